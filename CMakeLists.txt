@@ -1,0 +1,48 @@
+# PRT baker and renderer: Clustered Principal Components for Precomputed Radiance Transfer
+# (Sloan, Hall, Hart, Snyder, SIGGRAPH 2003).
+cmake_minimum_required(VERSION 3.22)
+project(prt VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+option(PRT_WERROR "Treat warnings in the project's own code as errors" ON)
+option(PRT_BUILD_TESTS "Build the GoogleTest suite" ON)
+
+# Warnings apply to our targets only (imported targets' headers are SYSTEM includes).
+add_library(prt_warnings INTERFACE)
+target_compile_options(prt_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
+  -Wno-sign-conversion $<$<BOOL:${PRT_WERROR}>:-Werror>)
+
+# ---- Dependencies: the real libraries, as imported targets ----
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)            # Eigen3::Eigen
+find_package(OpenMesh REQUIRED)                        # OpenMeshCore, OpenMeshTools
+find_package(embree 3 REQUIRED)                        # embree
+find_package(OpenCL REQUIRED)                          # OpenCL::OpenCL (ICD loader)
+find_package(OpenCLHeaders REQUIRED)                   # OpenCL::Headers
+find_package(OpenCLHeadersCpp REQUIRED)                # OpenCL::HeadersCpp (opencl.hpp)
+find_package(OpenEXR 3 REQUIRED)                       # OpenEXR::OpenEXR
+find_package(glfw3 3.3 REQUIRED)                       # glfw
+find_package(OpenGL REQUIRED COMPONENTS OpenGL)        # OpenGL::GL
+find_package(CLI11 REQUIRED)                           # CLI11::CLI11
+find_package(nlohmann_json 3 REQUIRED)                 # nlohmann_json::nlohmann_json
+find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)    # PkgConfig::STB (stb_image for .hdr)
+pkg_check_modules(EPOXY REQUIRED IMPORTED_TARGET epoxy) # PkgConfig::EPOXY (GL function loading)
+
+add_subdirectory(kernels)
+add_subdirectory(host)
+add_subdirectory(render)
+add_subdirectory(meshes)
+
+if(PRT_BUILD_TESTS)
+  find_package(GTest REQUIRED)                         # GTest::gtest, GTest::gtest_main
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,157 @@
+// prt demo: the main job on the built-in default scene. It runs every stage that exists so far:
+// load and validate the default mesh, subdivide it to a PRT-dense vertex count, build the
+// per-vertex frames, list the OpenCL devices, evaluate the SH basis at every vertex normal on
+// the device and check it against the CPU twin, and report the SH core's accuracy.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
+#include "host/cl_runtime.h"
+#include "host/cli/commands.h"
+#include "host/error.h"
+#include "host/mesh.h"
+#include "host/mesh_frames.h"
+#include "host/mesh_gen.h"
+#include "host/mesh_io.h"
+#include "host/mesh_subdivide.h"
+#include "host/mesh_validate.h"
+#include "host/sh.h"
+#include "host/sh_check.h"
+#include "host/sh_kernel.h"
+
+namespace prt::cli {
+namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// Tolerance of the device SH evaluation against its float CPU twin: both run the same float
+// recurrence, so they differ only by fused multiply-adds and library rounding; 1e-4 absolute
+// at order 10 (|y| <= sqrt((2l+1)/(4 pi)) ~ 1.2) leaves two orders of magnitude of margin
+// over what tests/sh_kernel_test.cpp measures.
+constexpr double kDeviceTwinTolerance = 1e-4;
+
+}  // namespace
+
+void register_demo(CLI::App& app) {
+  auto* cmd = app.add_subcommand(
+      "demo", "The main job on the built-in default scene (the Stanford bunny if "
+              "meshes/fetch_bunny.sh has fetched it, else a generated scene)");
+  struct Opts {
+    std::string mesh, scheme = "loop", device, out_dir = "out/demo";
+    std::size_t subdivide_to = 20000;
+    int order = 10;
+    bool json = false;
+  };
+  auto o = std::make_shared<Opts>();
+  cmd->add_option("--mesh", o->mesh, "Mesh file instead of the default scene");
+  cmd->add_option("--subdivide-to", o->subdivide_to, "Vertex count to subdivide up to")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->add_option("--scheme", o->scheme, "Subdivision: loop or butterfly")
+      ->check(CLI::IsMember({"loop", "butterfly"}))
+      ->capture_default_str();
+  cmd->add_option("--order", o->order, "SH order evaluated on the device")
+      ->check(CLI::Range(1, 31))
+      ->capture_default_str();
+  cmd->add_option("--device", o->device,
+                  "OpenCL device: index, P:D, cpu|gpu|accelerator, all, or a name substring "
+                  "(default: first GPU, else first device)");
+  cmd->add_option("--out-dir", o->out_dir, "Where the subdivided mesh is written")
+      ->capture_default_str();
+  cmd->add_flag("--json", o->json, "Print a JSON summary on stdout");
+  cmd->callback([o] {
+    nlohmann::json summary;
+    auto log = [&](const char* fmt, auto... args) {
+      if (!o->json) std::printf(fmt, args...);
+    };
+
+    // 1. The scene.
+    auto t0 = std::chrono::steady_clock::now();
+    std::string source = o->mesh.empty() ? default_mesh_path() : o->mesh;
+    Mesh mesh;
+    if (source.empty()) {
+      mesh = make_mesh("plane_occluder");
+      source = "generated:plane_occluder";
+      log("scene: generated plane under an occluder (run meshes/fetch_bunny.sh for the bunny)\n");
+      summary["validation"] = nullptr;
+    } else {
+      LoadedMesh loaded = load_mesh(source);
+      print_report(source, loaded.report);
+      mesh = std::move(loaded.mesh);
+      summary["validation"] = report_json(loaded.report);
+      log("scene: %s (%zu vertices, %zu triangles, %zu validation warning(s))\n", source.c_str(),
+          mesh.positions.size(), mesh.triangles.size(), loaded.report.issues.size());
+    }
+    summary["mesh"] = source;
+    summary["vertices_in"] = mesh.positions.size();
+    summary["load_seconds"] = seconds_since(t0);
+
+    // 2. Dense enough for per-vertex transfer.
+    t0 = std::chrono::steady_clock::now();
+    const auto scheme =
+        o->scheme == "butterfly" ? SubdivisionScheme::Butterfly : SubdivisionScheme::Loop;
+    mesh = subdivide_to(mesh, o->subdivide_to, scheme);
+    compute_frames(mesh);
+    const double subdiv_s = seconds_since(t0);
+    std::filesystem::create_directories(o->out_dir);
+    const std::string mesh_out = (std::filesystem::path(o->out_dir) / "mesh.ply").string();
+    save_mesh(mesh_out, mesh);
+    log("subdivided (%s) to %zu vertices, %zu triangles, frames built, in %.2f s -> %s\n",
+        o->scheme.c_str(), mesh.positions.size(), mesh.triangles.size(), subdiv_s,
+        mesh_out.c_str());
+    summary["vertices"] = mesh.positions.size();
+    summary["triangles"] = mesh.triangles.size();
+    summary["subdivide_seconds"] = subdiv_s;
+    summary["mesh_output"] = mesh_out;
+
+    // 3. OpenCL: the devices, then SH at every vertex normal on the device against the twin.
+    const auto devices = cl::list_devices();
+    nlohmann::json devs = nlohmann::json::array();
+    for (const auto& d : devices) devs.push_back(device_json(d));
+    summary["devices"] = devs;
+    log("OpenCL devices: %zu\n", devices.size());
+    for (std::size_t i = 0; i < devices.size(); ++i)
+      log("  %zu: %s (%s, %u compute units)\n", i, devices[i].name.c_str(),
+          devices[i].type.c_str(), devices[i].compute_units);
+    const auto chosen = cl::select_devices(o->device);
+    cl::Device device(chosen.front());
+    t0 = std::chrono::steady_clock::now();
+    const auto on_device = evaluate_sh_device(device, o->order, mesh.normals);
+    const double device_s = seconds_since(t0);
+    t0 = std::chrono::steady_clock::now();
+    const auto on_cpu = evaluate_sh_twin(o->order, mesh.normals);
+    const double twin_s = seconds_since(t0);
+    double max_diff = 0;
+    for (std::size_t i = 0; i < on_cpu.size(); ++i)
+      max_diff = std::max(max_diff, static_cast<double>(std::abs(on_device[i] - on_cpu[i])));
+    const bool agree = max_diff <= kDeviceTwinTolerance;
+    log("SH order %d at %zu normals on '%s': %.3f s (incl. kernel build), CPU twin %.3f s, "
+        "max |device - twin| = %.2e (%s, tolerance %.0e)\n",
+        o->order, mesh.normals.size(), chosen.front().name.c_str(), device_s, twin_s, max_diff,
+        agree ? "agree" : "DISAGREE", kDeviceTwinTolerance);
+    summary["sh_kernel"] = {{"device", chosen.front().name}, {"order", o->order},
+                            {"directions", mesh.normals.size()}, {"device_seconds", device_s},
+                            {"twin_seconds", twin_s}, {"max_abs_difference", max_diff},
+                            {"agree", agree}};
+
+    // 4. The SH core's accuracy at the orders the project relies on.
+    nlohmann::json ortho = nlohmann::json::array();
+    for (int n : {10, 20, 31}) {
+      const auto r = sh::orthonormality_error(n);
+      ortho.push_back({{"order", n}, {"max_abs_error", r.max_abs_error}});
+      log("SH orthonormality at %d bands: max |G - I| = %.2e\n", n, r.max_abs_error);
+    }
+    summary["orthonormality"] = ortho;
+    log("next stages (bake, compress, view) arrive with later releases; see README\n");
+    if (o->json) print_json(summary);
+    if (!agree)
+      throw std::runtime_error("device '" + chosen.front().name +
+                               "': its SH evaluation disagrees with the CPU twin");
+  });
+}
+
+}  // namespace prt::cli

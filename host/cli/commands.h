@@ -1,0 +1,38 @@
+// Subcommands of the `prt` executable. Each register_* adds its subcommand (with options and a
+// callback) to the application; callbacks throw prt::InputError for bad input, which main()
+// prints as "prt: error: <file or option>: <problem>" with exit status 1.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+#include <string>
+
+namespace prt::cli {
+
+void register_mesh(CLI::App& app);     // prt mesh info | generate | subdivide
+void register_devices(CLI::App& app);  // prt devices
+void register_env(CLI::App& app);      // prt env info
+void register_sh(CLI::App& app);       // prt sh check
+void register_demo(CLI::App& app);     // prt demo: the main job on the built-in default scene
+
+// Prints a JSON document to stdout (two-space indent, trailing newline).
+void print_json(const nlohmann::json& j);
+
+// The built-in default mesh: meshes/bunny.obj from the source tree (written by
+// meshes/fetch_bunny.sh) when present, else "" (the caller then generates a scene).
+std::string default_mesh_path();
+
+}  // namespace prt::cli
+
+namespace prt::cl { struct DeviceInfo; }
+namespace prt { struct ValidationReport; }
+
+namespace prt::cli {
+
+// JSON forms shared by several subcommands.
+nlohmann::json device_json(const cl::DeviceInfo& device);
+nlohmann::json report_json(const ValidationReport& report);
+// Human-readable validation summary on stderr ("warning: ..." lines).
+void print_report(const std::string& path, const ValidationReport& report);
+
+}  // namespace prt::cli

@@ -1,0 +1,57 @@
+// prt: the precomputed radiance transfer baker and viewer. One executable, with subcommands.
+#include <cstdio>
+#include <exception>
+#include <filesystem>
+#include <iostream>
+
+#include "host/cl_runtime.h"
+#include "host/cli/commands.h"
+#include "host/error.h"
+
+#ifndef PRT_SOURCE_DIR
+#error "PRT_SOURCE_DIR must be defined by the build"
+#endif
+
+namespace prt::cli {
+
+void print_json(const nlohmann::json& j) { std::cout << j.dump(2) << "\n"; }
+
+std::string default_mesh_path() {
+  // Looked up beside the sources the binary was built from, then in the working directory.
+  for (const std::filesystem::path& p : {std::filesystem::path(PRT_SOURCE_DIR) / "meshes/bunny.obj",
+                                         std::filesystem::path("meshes/bunny.obj")}) {
+    std::error_code ec;
+    if (std::filesystem::is_regular_file(p, ec) && std::filesystem::file_size(p, ec) > 0)
+      return p.string();
+  }
+  return "";
+}
+
+}  // namespace prt::cli
+
+int main(int argc, char** argv) {
+  CLI::App app{"prt: precomputed radiance transfer with clustered PCA "
+               "(Sloan, Hall, Hart, Snyder 2003)"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "prt 0.1.0");
+  prt::cli::register_demo(app);
+  prt::cli::register_mesh(app);
+  prt::cli::register_devices(app);
+  prt::cli::register_env(app);
+  prt::cli::register_sh(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const prt::InputError& e) {
+    std::fprintf(stderr, "prt: error: %s\n", e.what());
+    return 1;
+  } catch (const prt::cl::ClError& e) {
+    std::fprintf(stderr, "prt: OpenCL error: %s\n", e.what());
+    return 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "prt: internal error: %s\n", e.what());
+    return 2;
+  }
+  return 0;
+}

@@ -1,0 +1,39 @@
+/* Constants and layouts shared by the host (C++20) and the OpenCL C kernels (OpenCL C 1.2).
+ *
+ * This header is compiled twice: by the host compiler (included from the host sources) and by the
+ * device compiler (kernels/embed_kernels.cmake pastes it in place of `#include "prt_shared.h"`).
+ * It therefore holds only what both languages accept: macros, and plain structs of fixed-size
+ * scalars. Host-only or device-only parts are guarded with __OPENCL_VERSION__, which only the
+ * device compiler defines. Every value used on both sides lives here, so the two can never drift.
+ */
+#ifndef PRT_KERNELS_PRT_SHARED_H
+#define PRT_KERNELS_PRT_SHARED_H
+
+/* Largest SH order (number of bands, bands 0..order-1) the kernels evaluate. The project's
+ * accuracy target is 31 bands (DESIGN.md 2.1, host/sh.h); 32 keeps a margin and makes the
+ * widest row of one direction 32^2 = 1024 floats (4 KiB). Must not exceed prt::sh::kMaxOrder
+ * (host/sh.h, 64); host/sh_kernel.cpp checks that at compile time. */
+#define PRT_MAX_SH_ORDER 32
+
+/* Index of the real SH y_l^m in a coefficient vector: i = l(l+1) + m (host/sh.h). */
+#define PRT_SH_INDEX(l, m) ((l) * ((l) + 1) + (m))
+
+/* Number of coefficients of an order: order^2. */
+#define PRT_SH_NUM_COEFFS(order) ((order) * (order))
+
+/* The two constants of the normalised associated-Legendre recurrence used by sh_eval.cl and its
+ * CPU twin (host/sh_kernel.cpp), as float literals so that host and device start from the same
+ * bits: y_0^0 = 1/sqrt(4 pi) = 0.28209479177387814..., and sqrt(2), the factor of every m != 0
+ * real harmonic. Digits from the closed forms (17 significant digits, more than float holds). */
+#define PRT_SH_Y00 0.28209479177387814f
+#define PRT_SQRT2 1.4142135623730951f
+
+/* Layout of the sh_eval kernel's arguments (sh_eval.cl):
+ *   directions: count unit vectors as packed float triples x, y, z (12 bytes each; this is the
+ *               memory layout of std::vector<Eigen::Vector3f>, and deliberately not float3,
+ *               whose 16-byte alignment would differ from the host array);
+ *   out:        count rows of order^2 floats, row-major (row d = direction d).
+ * Floats per direction in the input: */
+#define PRT_DIRECTION_FLOATS 3
+
+#endif /* PRT_KERNELS_PRT_SHARED_H */

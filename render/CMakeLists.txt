@@ -1,0 +1,6 @@
+# render/: the GLFW window layer and the OpenGL 3.3 renderer. Links the math core and image
+# I/O only: never Embree or OpenCL (the viewer reads only compressed files).
+add_library(prt_render STATIC
+  gl_context.cpp
+)
+target_link_libraries(prt_render PUBLIC prt_core PkgConfig::EPOXY PRIVATE prt_warnings glfw)

@@ -1,0 +1,41 @@
+# One GoogleTest executable per concept, named after the file it tests (sh.cpp -> sh_test.cpp).
+# Every test case is registered with ctest individually (gtest_discover_tests).
+include(GoogleTest)
+
+function(prt_add_test name)
+  add_executable(${name} ${name}.cpp)
+  target_link_libraries(${name} PRIVATE prt_warnings GTest::gtest GTest::gtest_main ${ARGN})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+    PROPERTIES ENVIRONMENT "PRT_TEST_TMP=${CMAKE_CURRENT_BINARY_DIR}/tmp")
+endfunction()
+
+file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/tmp)
+
+# Math core
+prt_add_test(quadrature_test prt_core)
+prt_add_test(sh_test prt_core)
+prt_add_test(sh_rotation_test prt_core)
+prt_add_test(sh_projection_test prt_core)
+prt_add_test(hemisphere_gram_test prt_core)
+
+# Image files
+prt_add_test(image_io_test prt_io OpenEXR::OpenEXR)
+
+# Mesh pipeline
+prt_add_test(mesh_io_test prt_mesh)
+prt_add_test(mesh_validate_test prt_mesh)
+prt_add_test(mesh_frames_test prt_mesh)
+prt_add_test(mesh_subdivide_test prt_mesh)
+prt_add_test(mesh_gen_test prt_mesh)
+
+# OpenCL (PoCL in CI: a missing device is a failure, never a skip)
+prt_add_test(cl_runtime_test prt_cl)
+prt_add_test(sh_kernel_test prt_cl)
+
+# OpenGL (Xvfb + Mesa in CI: a missing display is a failure, never a skip)
+prt_add_test(gl_context_test prt_render)
+
+# The command line, end to end
+prt_add_test(cli_test prt_io nlohmann_json::nlohmann_json)
+target_compile_definitions(cli_test PRIVATE PRT_EXE="$<TARGET_FILE:prt>")
+add_dependencies(cli_test prt)

@@ -1,0 +1,214 @@
+// End-to-end tests of the `prt` executable: exit codes, JSON output, error messages.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <unistd.h>
+
+#include "host/image.h"
+#include "host/image_io.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Result {
+  int status = -1;
+  std::string out, err;
+};
+
+fs::path tmp_dir() {
+  const char* env = std::getenv("PRT_TEST_TMP");
+  fs::path dir = fs::path(env ? env : fs::temp_directory_path().string()) / "cli_test";
+  fs::create_directories(dir);
+  return dir;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// Runs `prt ARGS`, capturing stdout and stderr separately.
+Result run(const std::string& args) {
+  static int counter = 0;
+  // The pid keeps names apart when ctest runs several cases of this binary at once.
+  const fs::path err_file = tmp_dir() / ("stderr_" + std::to_string(getpid()) + "_" +
+                                         std::to_string(counter++) + ".txt");
+  const std::string cmd = std::string(PRT_EXE) + " " + args + " 2>" + err_file.string();
+  Result r;
+  FILE* pipe = popen(cmd.c_str(), "r");
+  if (!pipe) return r;
+  std::array<char, 4096> buf;
+  size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) r.out.append(buf.data(), n);
+  const int status = pclose(pipe);
+  r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.err = slurp(err_file);
+  return r;
+}
+
+nlohmann::json parse(const Result& r) {
+  try {
+    return nlohmann::json::parse(r.out);
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << "not JSON: " << e.what() << "\nstdout:\n" << r.out << "\nstderr:\n" << r.err;
+    return {};
+  }
+}
+
+std::string write_file(const std::string& name, const std::string& text) {
+  const fs::path p = tmp_dir() / name;
+  std::ofstream(p) << text;
+  return p.string();
+}
+
+TEST(Cli, HelpListsSubcommands) {
+  const Result r = run("--help");
+  EXPECT_EQ(r.status, 0);
+  for (const char* sub : {"demo", "mesh", "devices", "env", "sh"})
+    EXPECT_NE(r.out.find(sub), std::string::npos) << sub;
+}
+
+TEST(Cli, NoSubcommandIsAnError) { EXPECT_NE(run("").status, 0); }
+
+TEST(Cli, GenerateThenInfo) {
+  const std::string path = (tmp_dir() / "sphere.obj").string();
+  ASSERT_EQ(run("mesh generate sphere -o " + path).status, 0);
+  const Result r = run("mesh info " + path + " --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = parse(r);
+  EXPECT_GT(j["vertices"].get<int>(), 100);
+  EXPECT_FALSE(j["validation"]["fatal"].get<bool>());
+  EXPECT_TRUE(j["validation"]["issues"].empty()) << j.dump();
+  EXPECT_NEAR(j["bounds"]["diagonal"].get<double>(), 2.0 * std::sqrt(3.0), 0.1);
+}
+
+TEST(Cli, UnknownGeneratedKindIsAnError) {
+  const Result r = run("mesh generate teapot -o " + (tmp_dir() / "x.obj").string());
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("teapot"), std::string::npos) << r.err;
+}
+
+TEST(Cli, MissingMeshNamesTheFile) {
+  const Result r = run("mesh info /nonexistent/dir/missing.obj");
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("missing.obj"), std::string::npos) << r.err;
+}
+
+TEST(Cli, NanCoordinatesAreFatal) {
+  const std::string path = write_file("nan.obj", "v 0 0 0\nv 1 0 0\nv nan 1 0\nf 1 2 3\n");
+  const Result r = run("mesh info " + path);
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("nan.obj"), std::string::npos) << r.err;
+}
+
+TEST(Cli, OpenMeshWarningsAreReportedNotFatal) {
+  // A single triangle: an open mesh with three boundary edges.
+  const std::string path = write_file("tri.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+  const Result r = run("mesh info " + path + " --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = parse(r);
+  EXPECT_EQ(j["triangles"].get<int>(), 1);
+  EXPECT_FALSE(j["validation"]["issues"].empty());
+}
+
+TEST(Cli, SubdivideReachesTarget) {
+  const std::string in = (tmp_dir() / "torus.obj").string();
+  const std::string out = (tmp_dir() / "torus_dense.ply").string();
+  ASSERT_EQ(run("mesh generate torus -o " + in).status, 0);
+  for (const char* scheme : {"loop", "butterfly"}) {
+    const Result r =
+        run("mesh subdivide " + in + " -o " + out + " --to 5000 --scheme " + scheme + " --json");
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_GE(parse(r)["vertices"].get<int>(), 5000) << scheme;
+    const auto info = parse(run("mesh info " + out + " --json"));
+    EXPECT_GE(info["vertices"].get<int>(), 5000) << scheme;
+  }
+}
+
+TEST(Cli, ImpossibleOptionsAreRejected) {
+  EXPECT_NE(run("mesh subdivide a.obj -o b.obj --to -5").status, 0);
+  EXPECT_NE(run("mesh subdivide a.obj -o b.obj --scheme cubic").status, 0);
+  EXPECT_NE(run("sh check --orders 0").status, 0);
+}
+
+TEST(Cli, DevicesListsPocl) {
+  const Result r = run("devices --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = parse(r);
+  ASSERT_TRUE(j.is_array());
+  ASSERT_FALSE(j.empty()) << "no OpenCL device: CI needs PoCL (pocl-opencl-icd)";
+  EXPECT_GT(j[0]["compute_units"].get<int>(), 0);
+}
+
+TEST(Cli, UnknownDeviceListsAvailable) {
+  const std::string mesh = (tmp_dir() / "box.obj").string();
+  ASSERT_EQ(run("mesh generate box -o " + mesh).status, 0);
+  const Result r = run("demo --mesh " + mesh + " --device no-such-device --out-dir " +
+                       (tmp_dir() / "demo_bad").string());
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("no-such-device"), std::string::npos) << r.err;
+}
+
+TEST(Cli, ShCheckReportsSmallErrors) {
+  const Result r = run("sh check --orders 10 --gram-max-order 4 --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = parse(r);
+  EXPECT_LT(j["orders"][0]["orthonormality_error"].get<double>(), 1e-12);
+  EXPECT_LT(j["orders"][0]["rotation_error"].get<double>(), 1e-10);
+  EXPECT_EQ(j["hemisphere_gram"].size(), 4u);
+}
+
+TEST(Cli, EnvInfoProjectsConstantMap) {
+  prt::Image img;
+  img.width = 64;
+  img.height = 32;
+  img.rgb.assign(3 * 64 * 32, 0.0f);
+  for (int i = 0; i < 64 * 32; ++i) {
+    img.rgb[3 * i] = 1.0f;
+    img.rgb[3 * i + 1] = 0.5f;
+    img.rgb[3 * i + 2] = 0.25f;
+  }
+  const std::string path = (tmp_dir() / "constant.exr").string();
+  prt::write_exr(path, img);
+  const Result r = run("env info " + path + " --order 3 --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = parse(r);
+  // Mean radiance of a constant map is the constant (values are exact in half precision).
+  EXPECT_NEAR(j["mean_radiance"][0].get<double>(), 1.0, 1e-9);
+  EXPECT_NEAR(j["mean_radiance"][1].get<double>(), 0.5, 1e-9);
+  EXPECT_NEAR(j["mean_radiance"][2].get<double>(), 0.25, 1e-9);
+  EXPECT_EQ(j["coefficients"].size(), 9u);
+}
+
+TEST(Cli, EnvInfoRejectsGarbage) {
+  const std::string path = write_file("garbage.exr", "this is not an image");
+  const Result r = run("env info " + path);
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("garbage.exr"), std::string::npos) << r.err;
+}
+
+TEST(Cli, DemoRunsOnAGivenMesh) {
+  const std::string mesh = (tmp_dir() / "demo_sphere.obj").string();
+  ASSERT_EQ(run("mesh generate sphere -o " + mesh).status, 0);
+  const std::string out_dir = (tmp_dir() / "demo").string();
+  const Result r =
+      run("demo --mesh " + mesh + " --subdivide-to 3000 --json --out-dir " + out_dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = parse(r);
+  EXPECT_GE(j["vertices"].get<int>(), 3000);
+  EXPECT_TRUE(j["sh_kernel"]["agree"].get<bool>()) << j.dump(2);
+  EXPECT_TRUE(fs::exists(j["mesh_output"].get<std::string>()));
+  EXPECT_EQ(j["orthonormality"].size(), 3u);
+}
+
+}  // namespace
