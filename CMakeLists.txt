@@ -32,6 +32,7 @@ find_package(OpenGL REQUIRED COMPONENTS OpenGL)        # OpenGL::GL
 find_package(CLI11 REQUIRED)                           # CLI11::CLI11
 find_package(nlohmann_json 3 REQUIRED)                 # nlohmann_json::nlohmann_json
 find_package(Threads REQUIRED)
+find_package(ZLIB REQUIRED)                            # ZLIB::ZLIB (crc32 checksums)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)    # PkgConfig::STB (stb_image for .hdr)
 pkg_check_modules(EPOXY REQUIRED IMPORTED_TARGET epoxy) # PkgConfig::EPOXY (GL function loading)

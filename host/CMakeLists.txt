@@ -10,6 +10,8 @@ add_library(prt_core STATIC
   hemisphere_gram.cpp
   quadrature.cpp
   sh_check.cpp
+  sampling.cpp
+  brdf.cpp
 )
 target_include_directories(prt_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(prt_core PUBLIC Eigen3::Eigen PRIVATE prt_warnings)
@@ -17,8 +19,12 @@ target_link_libraries(prt_core PUBLIC Eigen3::Eigen PRIVATE prt_warnings)
 # Image input/output: OpenEXR (every compression it supports) and Radiance .hdr through stb.
 add_library(prt_io STATIC
   image_io.cpp
+  bake_file.cpp
+  npy.cpp
+  atomic_file.cpp
 )
-target_link_libraries(prt_io PUBLIC prt_core PRIVATE prt_warnings OpenEXR::OpenEXR PkgConfig::STB)
+target_link_libraries(prt_io PUBLIC prt_core PRIVATE prt_warnings OpenEXR::OpenEXR PkgConfig::STB
+  ZLIB::ZLIB)
 
 # Mesh pipeline: OpenMesh load, validation, frames, subdivision, generators.
 add_library(prt_mesh STATIC
@@ -34,11 +40,25 @@ target_link_libraries(prt_mesh PUBLIC prt_core PRIVATE prt_warnings OpenMeshCore
 add_library(prt_cl STATIC
   cl_runtime.cpp
   sh_kernel.cpp
+  transfer_kernels.cpp
 )
 target_link_libraries(prt_cl PUBLIC prt_core OpenCL::OpenCL OpenCL::HeadersCpp
   PRIVATE prt_warnings prt_kernels)
 target_compile_definitions(prt_cl PUBLIC CL_HPP_TARGET_OPENCL_VERSION=120
   CL_HPP_MINIMUM_OPENCL_VERSION=120 CL_HPP_ENABLE_EXCEPTIONS)
+
+# Ray casting: the only library that links Embree.
+add_library(prt_rays STATIC
+  ray_caster.cpp
+)
+target_link_libraries(prt_rays PUBLIC prt_core PRIVATE prt_warnings embree Threads::Threads)
+
+# The bake: orchestrates rays (prt_rays) and integration kernels (prt_cl) over devices.
+add_library(prt_bake STATIC
+  bake.cpp
+)
+target_link_libraries(prt_bake PUBLIC prt_core prt_io prt_mesh prt_rays prt_cl
+  PRIVATE prt_warnings Threads::Threads)
 
 # The one executable, with subcommands.
 add_executable(prt
@@ -48,7 +68,10 @@ add_executable(prt
   cli/cmd_env.cpp
   cli/cmd_demo.cpp
   cli/cmd_sh.cpp
+  cli/cmd_bake.cpp
+  cli/cmd_info.cpp
+  cli/cmd_bench.cpp
 )
-target_link_libraries(prt PRIVATE prt_warnings prt_core prt_io prt_mesh prt_cl
+target_link_libraries(prt PRIVATE prt_warnings prt_core prt_io prt_mesh prt_cl prt_bake
   CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(prt PRIVATE PRT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

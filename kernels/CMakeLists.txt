@@ -3,6 +3,7 @@
 # editing a .cl file rebuilds the embedding.
 set(PRT_KERNEL_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/sh_eval.cl
+  ${CMAKE_CURRENT_SOURCE_DIR}/transfer.cl
 )
 set(PRT_KERNEL_SHARED ${CMAKE_CURRENT_SOURCE_DIR}/prt_shared.h)
 set(PRT_KERNEL_EMBED ${CMAKE_CURRENT_BINARY_DIR}/kernels_embedded.cpp)

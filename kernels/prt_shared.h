@@ -36,4 +36,33 @@
  * Floats per direction in the input: */
 #define PRT_DIRECTION_FLOATS 3
 
+/* ---- Transfer kernels (kernels/transfer.cl, host/transfer_kernels.h) ---- */
+
+/* Closest-hit record, the device image of prt::RayHit (host/ray_caster.h): triangle index and
+ * Embree's barycentrics (u, v), p = (1 - u - v) p0 + u p1 + v p2. 12 bytes, 4-byte aligned, no
+ * padding; host/transfer_kernels.cpp static_asserts that it matches RayHit field by field. */
+typedef struct PrtRayHit {
+  unsigned int prim;
+  float u;
+  float v;
+} PrtRayHit;
+
+/* PrtRayHit.prim of a ray that escaped (prt::RayHit::kNoHit). */
+#define PRT_NO_HIT 0xffffffffu
+
+/* rotate_sh's fixed band matrices X+ = D(Rx(+90 degrees)) and X- = D(Rx(-90 degrees)) for bands
+ * 0..PRT_MAX_SH_ORDER-1, row-compressed: about 3/4 of their entries are zero by symmetry (10934
+ * of 43680 nonzero over 32 bands), and skipping them is exact (a sum started at +0 is unchanged
+ * by adding +-0). Rows are numbered like coefficients, r = l^2 + i for row i (m = i - l) of band
+ * l; an order n uses rows below n^2. Two arrays:
+ *   int   index[]: index[PRT_ROT_PLUS_FIRST + r] .. index[PRT_ROT_PLUS_FIRST + r + 1] - 1 are
+ *                  the entries of row r of X+, likewise from PRT_ROT_MINUS_FIRST for X-; entry t
+ *                  has column index[PRT_ROT_COLUMNS + t] within its band (0..2l, m' = col - l)
+ *   float value[]: value[t], the matrix element of entry t.
+ * Entries of one row are in increasing column order. */
+#define PRT_ROT_ROWS (PRT_MAX_SH_ORDER * PRT_MAX_SH_ORDER)
+#define PRT_ROT_PLUS_FIRST 0
+#define PRT_ROT_MINUS_FIRST (PRT_ROT_ROWS + 1)
+#define PRT_ROT_COLUMNS (2 * (PRT_ROT_ROWS + 1))
+
 #endif /* PRT_KERNELS_PRT_SHARED_H */

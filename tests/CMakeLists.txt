@@ -18,8 +18,13 @@ prt_add_test(sh_rotation_test prt_core)
 prt_add_test(sh_projection_test prt_core)
 prt_add_test(hemisphere_gram_test prt_core)
 
+prt_add_test(sampling_test prt_core)
+prt_add_test(brdf_test prt_core)
+
 # Image files
 prt_add_test(image_io_test prt_io OpenEXR::OpenEXR)
+prt_add_test(bake_file_test prt_io)
+prt_add_test(npy_test prt_io)
 
 # Mesh pipeline
 prt_add_test(mesh_io_test prt_mesh)
@@ -31,6 +36,11 @@ prt_add_test(mesh_gen_test prt_mesh)
 # OpenCL (PoCL in CI: a missing device is a failure, never a skip)
 prt_add_test(cl_runtime_test prt_cl)
 prt_add_test(sh_kernel_test prt_cl)
+prt_add_test(transfer_kernels_test prt_cl prt_rays)
+
+# Rays and the bake
+prt_add_test(ray_caster_test prt_rays prt_mesh)
+prt_add_test(bake_test prt_bake)
 
 # OpenGL (Xvfb + Mesa in CI: a missing display is a failure, never a skip)
 prt_add_test(gl_context_test prt_render)

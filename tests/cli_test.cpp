@@ -10,6 +10,8 @@
 #include <sstream>
 #include <string>
 #include <unistd.h>
+#include <utility>
+#include <vector>
 
 #include "host/image.h"
 #include "host/image_io.h"
@@ -202,13 +204,112 @@ TEST(Cli, DemoRunsOnAGivenMesh) {
   ASSERT_EQ(run("mesh generate sphere -o " + mesh).status, 0);
   const std::string out_dir = (tmp_dir() / "demo").string();
   const Result r =
-      run("demo --mesh " + mesh + " --subdivide-to 3000 --json --out-dir " + out_dir);
+      run("demo --mesh " + mesh + " --subdivide-to 3000 --rays 32 --device pthread --json --out-dir " + out_dir);
   ASSERT_EQ(r.status, 0) << r.err;
   const auto j = parse(r);
   EXPECT_GE(j["vertices"].get<int>(), 3000);
   EXPECT_TRUE(j["sh_kernel"]["agree"].get<bool>()) << j.dump(2);
   EXPECT_TRUE(fs::exists(j["mesh_output"].get<std::string>()));
   EXPECT_EQ(j["orthonormality"].size(), 3u);
+}
+
+// ---- prt bake / info / export ----
+
+std::string generated(const std::string& kind) {
+  const std::string path = (tmp_dir() / (kind + "_bake_input.obj")).string();
+  if (!fs::exists(path)) {
+    EXPECT_EQ(run("mesh generate " + kind + " -o " + path).status, 0);
+  }
+  return path;
+}
+
+TEST(CliBake, DiffuseBakeSummaryAndInfo) {
+  const std::string mesh = generated("plane_occluder");
+  const std::string out = (tmp_dir() / "po.prtb").string();
+  const Result r = run("bake " + mesh + " -o " + out +
+                       " --order 3 --rays 64 --device pthread --json --quiet");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = parse(r);
+  for (const char* key : {"vertices", "rays", "seconds", "rays_per_second", "devices",
+                          "ray_seconds", "integrate_seconds"})
+    EXPECT_TRUE(j.contains(key)) << key;
+  EXPECT_EQ(j["rays"].get<long>(), j["vertices"].get<long>() * 64);
+  const auto info = parse(run("info " + out + " --json"));
+  EXPECT_EQ(info.dump().find("diffuse") != std::string::npos, true) << info.dump();
+}
+
+TEST(CliBake, SameSeedSameFile) {
+  const std::string mesh = generated("torus");
+  const std::string a = (tmp_dir() / "seed_a.prtb").string();
+  const std::string b = (tmp_dir() / "seed_b.prtb").string();
+  const std::string opts = " --order 2 --rays 32 --device pthread --quiet --seed 9";
+  ASSERT_EQ(run("bake " + mesh + " -o " + a + opts).status, 0);
+  ASSERT_EQ(run("bake " + mesh + " -o " + b + opts).status, 0);
+  EXPECT_EQ(slurp(a), slurp(b));
+}
+
+TEST(CliBake, ImpossibleOptionsNameTheOption) {
+  const std::string mesh = generated("box");
+  const std::string out = (tmp_dir() / "never.prtb").string();
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"--order 0", "--order"},          {"--rays -4", "--rays"},
+      {"--material blinn:3", "--material"}, {"--material phong:-2", "--material"},
+      {"--albedo 2,0,0", "--albedo"},    {"--kind exit --order 12", "--order"}};
+  for (const auto& [args, option] : cases) {
+    const Result r = run("bake " + mesh + " -o " + out + " --quiet " + args);
+    EXPECT_NE(r.status, 0) << args;
+    EXPECT_NE(r.err.find(option), std::string::npos) << args << ": " << r.err;
+  }
+  EXPECT_FALSE(fs::exists(out));
+}
+
+TEST(CliBake, InvalidMeshStopsBeforeWork) {
+  const std::string mesh = write_file("bake_nan.obj", "v 0 0 0\nv 1 0 0\nv 0 nan 0\nf 1 2 3\n");
+  const std::string out = (tmp_dir() / "bad_mesh.prtb").string();
+  const Result r = run("bake " + mesh + " -o " + out + " --quiet");
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("bake_nan.obj"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+}
+
+TEST(CliBake, FailedBakeKeepsTheOldFile) {
+  const std::string mesh = generated("sphere");
+  const std::string out = (tmp_dir() / "keep.prtb").string();
+  ASSERT_EQ(run("bake " + mesh + " -o " + out + " --order 2 --rays 16 --device pthread --quiet")
+                .status,
+            0);
+  const std::string before = slurp(out);
+  EXPECT_NE(run("bake " + mesh + " -o " + out + " --device no-such-device --quiet").status, 0);
+  EXPECT_EQ(slurp(out), before);
+}
+
+TEST(CliBake, ExportNpy) {
+  const std::string mesh = generated("sphere");
+  const std::string out = (tmp_dir() / "export.prtb").string();
+  const std::string dir = (tmp_dir() / "npy").string();
+  ASSERT_EQ(run("bake " + mesh + " -o " + out +
+                " --kind exit --material phong:8 --order 2 --rays 16 --device pthread --quiet")
+                .status,
+            0);
+  const Result r = run("export " + out + " --npy " + dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  for (const char* name : {"positions.npy", "normals.npy", "indices.npy", "transfer.npy"})
+    EXPECT_TRUE(fs::exists(fs::path(dir) / name)) << name;
+}
+
+TEST(CliBake, TruncatedBakeFileIsAClearError) {
+  const std::string mesh = generated("sphere");
+  const std::string out = (tmp_dir() / "trunc.prtb").string();
+  ASSERT_EQ(run("bake " + mesh + " -o " + out + " --order 2 --rays 16 --device pthread --quiet")
+                .status,
+            0);
+  const std::string bytes = slurp(out);
+  const std::string cut = (tmp_dir() / "cut.prtb").string();
+  std::ofstream(cut, std::ios::binary) << bytes.substr(0, bytes.size() / 2);
+  const Result r = run("info " + cut);
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("cut.prtb"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("truncated"), std::string::npos) << r.err;
 }
 
 }  // namespace

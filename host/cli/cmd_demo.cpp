@@ -8,6 +8,9 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "host/bake.h"
+#include "host/bake_file.h"
+#include "host/brdf.h"
 #include "host/cl_runtime.h"
 #include "host/cli/commands.h"
 #include "host/error.h"
@@ -44,6 +47,8 @@ void register_demo(CLI::App& app) {
     std::string mesh, scheme = "loop", device, out_dir = "out/demo";
     std::size_t subdivide_to = 20000;
     int order = 10;
+    int rays = 256;
+    int bake_order = 5;
     bool json = false;
   };
   auto o = std::make_shared<Opts>();
@@ -56,6 +61,12 @@ void register_demo(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--order", o->order, "SH order evaluated on the device")
       ->check(CLI::Range(1, 31))
+      ->capture_default_str();
+  cmd->add_option("--rays", o->rays, "Rays per vertex of the demo bakes")
+      ->check(CLI::Range(1, 1 << 20))
+      ->capture_default_str();
+  cmd->add_option("--bake-order", o->bake_order, "SH order of the demo bakes")
+      ->check(CLI::Range(1, 10))
       ->capture_default_str();
   cmd->add_option("--device", o->device,
                   "OpenCL device: index, P:D, cpu|gpu|accelerator, all, or a name substring "
@@ -146,7 +157,29 @@ void register_demo(CLI::App& app) {
       log("SH orthonormality at %d bands: max |G - I| = %.2e\n", n, r.max_abs_error);
     }
     summary["orthonormality"] = ortho;
-    log("next stages (bake, compress, view) arrive with later releases; see README\n");
+
+    // 5. The bake: diffuse shadowed transfer vectors, then glossy exiting-radiance matrices.
+    nlohmann::json bakes = nlohmann::json::array();
+    for (const bool glossy : {false, true}) {
+      BakeOptions bo;
+      bo.order = o->bake_order;
+      bo.rays = o->rays;
+      bo.device = o->device;
+      bo.kind = glossy ? TransferKind::Exit : TransferKind::Diffuse;
+      bo.material = parse_material(glossy ? "phong:16" : "lambert", {0.8f, 0.8f, 0.8f});
+      BakeStats stats;
+      const BakeFile file = bake(mesh, bo, &stats);
+      const std::string path =
+          (std::filesystem::path(o->out_dir) / (glossy ? "glossy.prtb" : "diffuse.prtb")).string();
+      write_bake(path, file);
+      log("baked %s transfer (%u x %u per vertex, %d rays) in %.2f s, %.2f Mrays/s -> %s\n",
+          glossy ? "glossy exit" : "diffuse", file.header.rows(), file.header.cols(), bo.rays,
+          stats.seconds, static_cast<double>(stats.rays) / stats.seconds * 1e-6, path.c_str());
+      bakes.push_back({{"output", path}, {"kind", to_string(bo.kind)}, {"seconds", stats.seconds},
+                       {"rays", stats.rays}});
+    }
+    summary["bakes"] = bakes;
+    log("next stages (compress, view) arrive with later releases; see README\n");
     if (o->json) print_json(summary);
     if (!agree)
       throw std::runtime_error("device '" + chosen.front().name +

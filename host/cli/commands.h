@@ -14,6 +14,10 @@ void register_devices(CLI::App& app);  // prt devices
 void register_env(CLI::App& app);      // prt env info
 void register_sh(CLI::App& app);       // prt sh check
 void register_demo(CLI::App& app);     // prt demo: the main job on the built-in default scene
+void register_bake(CLI::App& app);     // prt bake
+void register_info(CLI::App& app);     // prt info (bake files; later compressed files)
+void register_export(CLI::App& app);   // prt export --npy
+void register_bench(CLI::App& app);    // prt bench bake
 
 // Prints a JSON document to stdout (two-space indent, trailing newline).
 void print_json(const nlohmann::json& j);

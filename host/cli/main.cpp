@@ -35,10 +35,14 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", "prt 0.1.0");
   prt::cli::register_demo(app);
+  prt::cli::register_bake(app);
+  prt::cli::register_info(app);
+  prt::cli::register_export(app);
   prt::cli::register_mesh(app);
   prt::cli::register_devices(app);
   prt::cli::register_env(app);
   prt::cli::register_sh(app);
+  prt::cli::register_bench(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,0 +1,65 @@
+// Atomic file replacement: a reader of the target path sees either the old file or the complete
+// new one, never a partial write, and a failed write leaves nothing behind.
+//
+// Method (POSIX): the bytes go to a hidden temporary file in the target's directory, created with
+// O_EXCL (so an existing file is never reused or clobbered), named
+//     .<target file name>.tmp.<pid>.<counter>
+// commit() flushes it to disk (fsync), closes it and rename()s it over the target; rename within
+// one file system is atomic. The directory is then fsync'ed so that the rename itself survives
+// a crash (best effort: the new file is already in place, so a failure there is not reported).
+// Until commit() returns the target is untouched; if commit() is never reached (an exception, an
+// early return), the destructor removes the temporary file.
+//
+// Every failure throws InputError(path, "<what failed>: <strerror text>") naming the target.
+#pragma once
+
+#include <cstddef>
+#include <string>
+
+namespace prt {
+
+class AtomicFile {
+ public:
+  // Creates the temporary file next to `path`. Throws InputError(path, ...) when the directory
+  // does not exist, is not writable, or is not a directory.
+  explicit AtomicFile(std::string path);
+  // Removes the temporary file unless commit() succeeded. Never throws.
+  ~AtomicFile();
+  AtomicFile(const AtomicFile&) = delete;
+  AtomicFile& operator=(const AtomicFile&) = delete;
+
+  // Appends size bytes (size 0 is a no-op; data may then be null). Throws InputError on a
+  // failed write (disk full, file size limit); the file is then unusable and must be dropped.
+  void write(const void* data, std::size_t size);
+  // fsync, close, rename over the target. Throws InputError on failure (the temporary is then
+  // removed and the target is untouched). Precondition: called once, after the last write().
+  void commit();
+
+  const std::string& path() const { return path_; }
+  const std::string& temp_path() const { return temp_; }
+
+ private:
+  [[noreturn]] void fail(const std::string& what, int err);
+  std::string path_, temp_;
+  int fd_ = -1;
+  bool committed_ = false;
+};
+
+// Writes size bytes to path through AtomicFile.
+void write_file_atomically(const std::string& path, const void* data, std::size_t size);
+
+// The read side of the project's binary files: a file descriptor opened read-only, closed on
+// destruction. Throws InputError(path, "cannot open: <reason>").
+class ReadOnlyFd {
+ public:
+  explicit ReadOnlyFd(const std::string& path);
+  ~ReadOnlyFd();
+  ReadOnlyFd(const ReadOnlyFd&) = delete;
+  ReadOnlyFd& operator=(const ReadOnlyFd&) = delete;
+  int get() const { return fd_; }
+
+ private:
+  int fd_;
+};
+
+}  // namespace prt

@@ -1,0 +1,429 @@
+#include "host/bake.h"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "host/cl_runtime.h"
+#include "host/error.h"
+#include "host/mesh_frames.h"
+#include "host/ray_caster.h"
+#include "host/sampling.h"
+#include "host/sh.h"
+#include "host/transfer_kernels.h"
+
+namespace prt {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// Largest orders accepted: vectors are limited by the kernels' SH tables (prt_shared.h's
+// PRT_MAX_SH_ORDER = 32); matrices by memory, N_r x N_l floats per vertex and channel
+// (order 10: 10^4 floats = 40 KB per vertex, 1.4 GB for the 36k-vertex bunny per channel).
+constexpr int kMaxVectorOrder = 32;
+constexpr int kMaxMatrixOrder = 10;
+constexpr int kMaxBounces = 16;
+constexpr int kMaxRays = 1 << 24;
+
+bool is_glossy(const Material& m) { return m.kind != Material::Kind::Lambert; }
+
+std::size_t worker_count(std::size_t devices) {
+  const std::size_t cores = std::max(1u, std::thread::hardware_concurrency());
+  return std::max(devices, cores);
+}
+
+// Per-vertex frames: the mesh's (tangent, bitangent, normal) turned about the normal by the
+// vertex's own azimuth, so that neighbours do not share one sampling pattern.
+std::vector<Frame> vertex_frames(const Mesh& mesh, std::uint64_t seed) {
+  std::vector<Frame> frames(mesh.positions.size());
+  for (std::size_t v = 0; v < frames.size(); ++v) {
+    const float a = vertex_azimuth(seed, static_cast<std::uint32_t>(v));
+    const float c = std::cos(a), s = std::sin(a);
+    const Eigen::Vector3f t = c * mesh.tangents[v] + s * mesh.bitangents[v];
+    const Eigen::Vector3f b = -s * mesh.tangents[v] + c * mesh.bitangents[v];
+    frames[v].col(0) = t;
+    frames[v].col(1) = b;
+    frames[v].col(2) = mesh.normals[v];
+  }
+  return frames;
+}
+
+// The dynamic split: workers take batches [begin, end) from a shared counter until none is left.
+class BatchQueue {
+ public:
+  BatchQueue(std::size_t total, std::size_t batch) : total_(total), batch_(batch) {}
+  bool next(std::size_t* begin, std::size_t* end) {
+    const std::size_t b = next_.fetch_add(batch_);
+    if (b >= total_) return false;
+    *begin = b;
+    *end = std::min(total_, b + batch_);
+    return true;
+  }
+
+ private:
+  std::size_t total_, batch_;
+  std::atomic<std::size_t> next_{0};
+};
+
+// Runs fn(worker_index) on `count` threads and rethrows the first exception.
+template <class F>
+void run_workers(std::size_t count, F&& fn) {
+  std::vector<std::thread> threads;
+  std::exception_ptr error;
+  std::mutex error_mutex;
+  for (std::size_t w = 0; w < count; ++w)
+    threads.emplace_back([&, w] {
+      try {
+        fn(w);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(error_mutex);
+        if (!error) error = std::current_exception();
+      }
+    });
+  for (auto& t : threads) t.join();
+  if (error) std::rethrow_exception(error);
+}
+
+std::size_t pick_batch(const BakeOptions& o, std::size_t vertices, std::size_t workers) {
+  if (o.batch_vertices > 0) return o.batch_vertices;
+  // Enough batches for the dynamic split to balance (>= 16 per worker), each large enough to
+  // amortise a kernel launch (>= 64 vertices) and small enough that per-batch buffers stay
+  // near 16M ray results.
+  const std::size_t by_balance = vertices / (16 * workers) + 1;
+  const std::size_t by_memory = std::max<std::size_t>(1, (16u << 20) / std::max(1, o.rays));
+  const std::size_t b = std::clamp<std::size_t>(std::min(by_balance, by_memory), 64, 4096);
+  return std::min(b, by_memory);
+}
+
+std::string options_json(const BakeOptions& o) {
+  nlohmann::json j = {{"order", o.order},
+                      {"exit_order", o.exit_order},
+                      {"rays", o.rays},
+                      {"bounces", o.bounces},
+                      {"material", to_string(o.material)},
+                      {"albedo", {o.material.albedo.x(), o.material.albedo.y(),
+                                  o.material.albedo.z()}},
+                      {"kind", to_string(o.kind)},
+                      {"shadows", o.shadows},
+                      {"projection", to_string(o.projection)},
+                      {"subdivide_to", o.subdivide_to},
+                      {"device", o.device},
+                      {"seed", o.seed}};
+  return j.dump();
+}
+
+}  // namespace
+
+void validate_bake_options(const BakeOptions& o) {
+  const bool vectors = o.kind == TransferKind::Diffuse;
+  const int max_order = vectors ? kMaxVectorOrder : kMaxMatrixOrder;
+  if (o.order < 1 || o.order > max_order)
+    throw InputError("--order", "must be between 1 and " + std::to_string(max_order) + " for " +
+                                    to_string(o.kind) + " transfer, got " +
+                                    std::to_string(o.order));
+  if (o.kind == TransferKind::Exit && (o.exit_order < 0 || o.exit_order > kMaxMatrixOrder))
+    throw InputError("--exit-order", "must be between 1 and " + std::to_string(kMaxMatrixOrder) +
+                                         " (0: same as --order), got " +
+                                         std::to_string(o.exit_order));
+  if (o.rays < 1 || o.rays > kMaxRays)
+    throw InputError("--rays", "must be between 1 and " + std::to_string(kMaxRays) + ", got " +
+                                   std::to_string(o.rays));
+  if (o.bounces < 0 || o.bounces > kMaxBounces)
+    throw InputError("--bounces", "must be between 0 and " + std::to_string(kMaxBounces) +
+                                      ", got " + std::to_string(o.bounces));
+  if (vectors && is_glossy(o.material))
+    throw InputError("--kind", "diffuse transfer vectors need --material lambert; a glossy "
+                               "material needs --kind exit or incident");
+  if (!vectors && o.bounces > 0)
+    throw InputError("--bounces", "interreflection is implemented for diffuse transfer only "
+                                  "so far; use --bounces 0 with --kind " +
+                                      std::string(to_string(o.kind)));
+  for (int c = 0; c < 3; ++c)
+    if (!std::isfinite(o.material.albedo[c]) || o.material.albedo[c] < 0 ||
+        o.material.albedo[c] > 1)
+      throw InputError("--albedo", "each component must be in [0, 1]");
+}
+
+BakeFile bake(const Mesh& input, const BakeOptions& o, BakeStats* stats,
+              const BakeProgress& progress) {
+  validate_bake_options(o);
+  const auto t_start = Clock::now();
+  if (input.positions.empty() || input.triangles.empty())
+    throw InputError("mesh", "nothing to bake: the mesh has no triangles");
+
+  BakeFile file;
+  file.mesh = input;
+  if (!file.mesh.has_frames()) compute_frames(file.mesh);
+  const Mesh& mesh = file.mesh;
+  const std::size_t V = mesh.positions.size();
+  const int S = o.rays;
+  const bool vectors = o.kind == TransferKind::Diffuse;
+  const int exit_order = o.kind == TransferKind::Exit
+                             ? (o.exit_order > 0 ? o.exit_order : o.order)
+                             : (o.kind == TransferKind::Incident ? o.order : 0);
+  const int cols = sh::num_coeffs(o.order);
+  const int rows = vectors ? 1 : sh::num_coeffs(exit_order);
+  const Eigen::Vector3f albedo = o.material.albedo;
+  // Incident transfer carries no BRDF (it is applied at render time), so no albedo either.
+  const bool grey = o.kind == TransferKind::Incident ||
+                    (albedo.x() == albedo.y() && albedo.y() == albedo.z());
+  const int channels = grey ? 1 : 3;
+  const float grey_albedo = o.kind == TransferKind::Incident ? 1.0f : albedo.x();
+
+  // Shared tables (DESIGN.md 2.3, 2.4; host/bake.h).
+  ProjectionTables tables;
+  tables.samples = S;
+  tables.cols = cols;
+  tables.rows = vectors ? 0 : rows;
+  const std::vector<Eigen::Vector3f> local_dirs =
+      vectors ? cosine_hemisphere_samples(S, o.seed) : uniform_hemisphere_samples(S, o.seed);
+  tables.y.resize(static_cast<std::size_t>(S) * cols);
+  if (!vectors) tables.z.resize(static_cast<std::size_t>(S) * rows);
+  Eigen::MatrixXd C;
+  if (o.kind == TransferKind::Exit)
+    C = local_operator(o.material, exit_order, o.order, o.projection);
+  const double w = vectors ? 1.0 / S : 2.0 * M_PI / S;
+  std::vector<double> ys(cols);
+  for (int k = 0; k < S; ++k) {
+    sh::evaluate(o.order, local_dirs[k].cast<double>().normalized(), ys.data());
+    for (int j = 0; j < cols; ++j)
+      tables.y[static_cast<std::size_t>(k) * cols + j] =
+          static_cast<float>(vectors ? ys[j] * w : ys[j]);
+    if (o.kind == TransferKind::Exit) {
+      const Eigen::VectorXd zk = w * (C * Eigen::Map<const Eigen::VectorXd>(ys.data(), cols));
+      for (int i = 0; i < rows; ++i)
+        tables.z[static_cast<std::size_t>(k) * rows + i] = static_cast<float>(zk[i]);
+    } else if (o.kind == TransferKind::Incident) {
+      for (int i = 0; i < rows; ++i)
+        tables.z[static_cast<std::size_t>(k) * rows + i] = static_cast<float>(w * ys[i]);
+    }
+  }
+  const std::vector<Frame> frames = vertex_frames(mesh, o.seed);
+  std::vector<float> rotations(9 * V);
+  for (std::size_t v = 0; v < V; ++v)
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) rotations[9 * v + 3 * r + c] = frames[v](r, c);
+
+  const bool need_rays = o.shadows || o.bounces > 0;
+  std::unique_ptr<RayCaster> caster;
+  if (need_rays) caster = std::make_unique<RayCaster>(mesh);
+
+  const auto chosen = cl::select_devices(o.device);
+  const std::size_t W = worker_count(chosen.size());
+  struct Worker {
+    std::unique_ptr<cl::Device> device;
+    std::unique_ptr<TransferKernels> kernels;
+    std::vector<std::uint8_t> visible;
+    std::vector<RayHit> hits;
+    std::vector<float> out;
+    double ray_s = 0, integrate_s = 0;
+    std::size_t batches = 0, vertices = 0;
+    std::uint64_t rays = 0;
+  };
+  std::vector<Worker> workers(W);
+  run_workers(W, [&](std::size_t wi) {  // devices and kernel builds in parallel
+    workers[wi].device = std::make_unique<cl::Device>(chosen[wi % chosen.size()]);
+    workers[wi].kernels = std::make_unique<TransferKernels>(*workers[wi].device, tables);
+  });
+  const double setup_s = since(t_start);
+
+  const std::size_t batch = pick_batch(o, V, W);
+  const std::size_t per_vertex = static_cast<std::size_t>(rows) * cols;  // one channel
+  const int passes = 1 + o.bounces;
+  std::mutex progress_mutex;
+  std::atomic<std::uint64_t> rays_total{0};
+  std::atomic<std::size_t> done{0};
+  auto report = [&](std::size_t n, int pass) {
+    const std::size_t d = done.fetch_add(n) + n;
+    if (!progress) return;
+    std::lock_guard<std::mutex> lock(progress_mutex);
+    progress(d, V, pass, passes, rays_total.load());
+  };
+
+  // Pass 0: direct transfer with unit albedo, one channel. With one channel it is baked
+  // straight into the output and scaled in place; with three it is expanded afterwards. Either
+  // way the peak is one channel's transfer plus the output (host/bake.h, memory).
+  std::vector<float>& transfer = file.transfer;
+  std::vector<float> unit_rgb;
+  std::vector<float>& unit = channels == 1 ? transfer : unit_rgb;
+  unit.assign(V * per_vertex, 0.0f);
+  {
+    BatchQueue queue(V, batch);
+    run_workers(W, [&](std::size_t wi) {
+      Worker& wk = workers[wi];
+      std::size_t b, e;
+      while (queue.next(&b, &e)) {
+        const std::size_t n = e - b;
+        wk.visible.resize(n * S);
+        auto t0 = Clock::now();
+        if (o.shadows) {
+          caster->vertex_visibility(mesh.positions, mesh.normals, frames, b, e, local_dirs,
+                                    wk.visible.data());
+          wk.rays += n * S;
+          rays_total += n * S;
+        } else {
+          std::fill(wk.visible.begin(), wk.visible.end(), std::uint8_t{1});
+        }
+        wk.ray_s += since(t0);
+        t0 = Clock::now();
+        float* dst = unit.data() + b * per_vertex;
+        wk.kernels->project_visibility(wk.visible.data(), n, dst);
+        wk.kernels->rotate_sh(o.order, rotations.data() + 9 * b, n, rows, dst);
+        wk.integrate_s += since(t0);
+        wk.batches++;
+        wk.vertices += n;
+        report(n, 0);
+      }
+    });
+  }
+
+  // Channels: the albedo scales each channel of the direct transfer.
+  if (channels == 1) {
+    for (float& x : transfer) x *= grey_albedo;
+  } else {
+    transfer.assign(V * channels * per_vertex, 0.0f);
+    for (std::size_t v = 0; v < V; ++v)
+      for (int c = 0; c < channels; ++c) {
+        const float* src = unit_rgb.data() + v * per_vertex;
+        float* dst = transfer.data() + (v * channels + c) * per_vertex;
+        for (std::size_t i = 0; i < per_vertex; ++i) dst[i] = albedo[c] * src[i];
+      }
+    unit_rgb.clear();
+    unit_rgb.shrink_to_fit();
+  }
+
+  // Diffuse bounces: gather the previous bounce at the hit points (host/bake.h). Memory: bounce
+  // 1 reads the output (the direct transfer) and writes a full copy; the last bounce (b >= 2)
+  // reads the previous one and adds straight into the output; bounces in between hold three
+  // arrays. So up to two bounces peak at twice the output.
+  if (o.bounces > 0) {
+    std::vector<float> prev, cur;
+    const int width = channels * cols;
+    const std::vector<std::uint32_t> tri_flat = [&] {
+      std::vector<std::uint32_t> t(3 * mesh.triangles.size());
+      for (std::size_t i = 0; i < mesh.triangles.size(); ++i)
+        for (int k = 0; k < 3; ++k) t[3 * i + k] = mesh.triangles[i][k];
+      return t;
+    }();
+    for (int bounce = 1; bounce <= o.bounces; ++bounce) {
+      const std::vector<float>& src = bounce == 1 ? transfer : prev;
+      const bool add_direct = bounce > 1 && bounce == o.bounces;
+      if (!add_direct) cur.assign(transfer.size(), 0.0f);
+      done = 0;
+      BatchQueue queue(V, batch);
+      run_workers(W, [&](std::size_t wi) {
+        Worker& wk = workers[wi];
+        auto t0 = Clock::now();
+        wk.kernels->set_gather_source(tri_flat.data(), mesh.triangles.size(), src.data(), V,
+                                      width);
+        wk.integrate_s += since(t0);
+        std::size_t b, e;
+        while (queue.next(&b, &e)) {
+          const std::size_t n = e - b;
+          wk.hits.resize(n * S);
+          t0 = Clock::now();
+          caster->vertex_hits(mesh.positions, mesh.normals, frames, b, e, local_dirs,
+                              wk.hits.data());
+          wk.rays += n * S;
+          rays_total += n * S;
+          wk.ray_s += since(t0);
+          t0 = Clock::now();
+          wk.out.resize(n * width);
+          wk.kernels->gather_hits(wk.hits.data(), n, S, 1.0f / static_cast<float>(S),
+                                  wk.out.data());
+          wk.integrate_s += since(t0);
+          float* dst = (add_direct ? transfer.data() : cur.data()) + b * width;
+          for (std::size_t v = 0; v < n; ++v)
+            for (int c = 0; c < channels; ++c) {
+              const float a = grey ? grey_albedo : albedo[c];
+              const float* in = wk.out.data() + v * width + c * cols;
+              float* row = dst + v * width + c * cols;
+              for (int j = 0; j < cols; ++j) row[j] += a * in[j];
+            }
+          wk.batches++;
+          report(n, bounce);
+        }
+      });
+      if (!add_direct) {
+        for (std::size_t i = 0; i < transfer.size(); ++i) transfer[i] += cur[i];
+        prev.swap(cur);
+      }
+    }
+  }
+
+  BakeHeader& h = file.header;
+  h.kind = o.kind;
+  h.vertices = static_cast<std::uint32_t>(V);
+  h.triangles = static_cast<std::uint32_t>(mesh.triangles.size());
+  h.channels = static_cast<std::uint32_t>(channels);
+  h.light_order = static_cast<std::uint32_t>(o.order);
+  // Only exit matrices have an exit side; incident matrices are N_l x N_l (host/bake_file.h).
+  h.exit_order = static_cast<std::uint32_t>(o.kind == TransferKind::Exit ? exit_order : 0);
+  h.rays = static_cast<std::uint32_t>(S);
+  h.bounces = static_cast<std::uint32_t>(o.bounces);
+  h.shadows = o.shadows;
+  h.seed = o.seed;
+  h.mesh_checksum = mesh_checksum(mesh);
+  h.material = to_string(o.material);
+  h.projection = to_string(o.projection);
+  h.options_json = options_json(o);
+
+  if (stats) {
+    *stats = {};
+    stats->vertices = V;
+    stats->rays = rays_total.load();
+    stats->setup_seconds = setup_s;
+    for (std::size_t d = 0; d < chosen.size(); ++d) {
+      BakeDeviceStats ds;
+      ds.name = chosen[d].name;
+      for (std::size_t wi = d; wi < W; wi += chosen.size()) {
+        ds.batches += workers[wi].batches;
+        ds.vertices += workers[wi].vertices;
+        ds.integrate_seconds += workers[wi].integrate_s;
+      }
+      stats->devices.push_back(ds);
+    }
+    for (const auto& wk : workers) {
+      stats->ray_seconds += wk.ray_s;
+      stats->integrate_seconds += wk.integrate_s;
+    }
+    stats->seconds = since(t_start);
+  }
+  return file;
+}
+
+double bare_ray_loop(const Mesh& input, const BakeOptions& o, std::uint64_t* rays) {
+  Mesh mesh = input;
+  if (!mesh.has_frames()) compute_frames(mesh);
+  const std::size_t V = mesh.positions.size();
+  const bool vectors = o.kind == TransferKind::Diffuse;
+  const std::vector<Eigen::Vector3f> local_dirs = vectors
+                                                      ? cosine_hemisphere_samples(o.rays, o.seed)
+                                                      : uniform_hemisphere_samples(o.rays, o.seed);
+  const std::vector<Frame> frames = vertex_frames(mesh, o.seed);
+  RayCaster caster(mesh);
+  const std::size_t W = worker_count(cl::select_devices(o.device).size());
+  const std::size_t batch = pick_batch(o, V, W);
+  BatchQueue queue(V, batch);
+  const auto t0 = Clock::now();
+  run_workers(W, [&](std::size_t) {
+    std::vector<std::uint8_t> visible;
+    std::size_t b, e;
+    while (queue.next(&b, &e)) {
+      visible.resize((e - b) * o.rays);
+      caster.vertex_visibility(mesh.positions, mesh.normals, frames, b, e, local_dirs,
+                               visible.data());
+    }
+  });
+  if (rays) *rays = static_cast<std::uint64_t>(V) * o.rays;
+  return since(t0);
+}
+
+}  // namespace prt

@@ -1,0 +1,87 @@
+// The bake: per-vertex transfer vectors (diffuse) and transfer matrices (glossy) from a mesh
+// and a material (DESIGN.md 2.3, 2.4), with rays from Embree (host/ray_caster.h) and the
+// integration on one or several OpenCL devices (host/transfer_kernels.h).
+//
+// Method, per vertex p with frame F_p = (tangent, bitangent, normal) turned about the normal by
+// a per-vertex random azimuth (host/sampling.h):
+//  - S shared local directions s_k: cosine-weighted for vectors, uniform for matrices.
+//  - Vectors:  t_local,j = (1/S) sum_k V_p(s_k) y_j(s_k)        (= (1/pi) int_H V y_j z ds)
+//  - Matrices: X_local = sum_k V_p(s_k) z_k y(s_k)^T, with z_k = (2 pi / S) C y(s_k) for
+//              exiting radiance (C = P_r B P_l, host/brdf.h) or (2 pi / S) y(s_k) for
+//              transferred incident radiance.
+//  - Global light side: every row r is rotated into the global frame, r <- Rot(F_p) r, since
+//    r . (Rot(F_p^T) l) = (Rot(F_p) r) . l. The exit side of M_p stays in the local frame:
+//    the renderer evaluates y(v_local) . (M_p l).
+//  - Albedo: RGB reflectance multiplies each channel (1 channel when R = G = B).
+//  - Diffuse interreflection, bounce b >= 1: closest-hit rays along the same directions;
+//    t^b_p = albedo (1/S) sum over hits of t^{b-1} interpolated at the hit; the stored transfer
+//    is the sum over b = 0..bounces.
+// Work is split into batches of vertices taken dynamically by one worker thread per device
+// (and at least one per CPU core), so a slow device takes fewer batches; the result does not
+// depend on the split (every per-vertex quantity depends only on the vertex and the seed).
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "host/bake_file.h"
+#include "host/brdf.h"
+#include "host/mesh.h"
+
+namespace prt {
+
+struct BakeOptions {
+  int order = 5;        // lighting order n_l: N_l = n_l^2
+  int exit_order = 0;   // exit order n_r for exit matrices (0: same as order)
+  int rays = 256;       // rays per vertex (S)
+  int bounces = 0;      // interreflection bounces
+  Material material;    // default Lambert, albedo 1
+  TransferKind kind = TransferKind::Diffuse;
+  bool shadows = true;  // false: V = 1 everywhere, no rays cast for direct transfer
+  Projection projection = Projection::LeastSquares;
+  std::size_t subdivide_to = 0;  // recorded in the header; the caller subdivides
+  std::string device;            // host/cl_runtime.h select_devices spec
+  std::uint64_t seed = 1;
+  std::size_t batch_vertices = 0;  // vertices per work item; 0 picks one
+};
+
+// Throws InputError("--option", problem) for an impossible combination: order out of
+// [1, 32] (vectors) or [1, 10] (matrices), exit order out of [1, 10], rays < 1, bounces < 0 or
+// > 16, a glossy material with --kind diffuse, glossy interreflection (not implemented yet),
+// a non-finite or out-of-[0,1] albedo.
+void validate_bake_options(const BakeOptions& options);
+
+struct BakeDeviceStats {
+  std::string name;
+  std::size_t batches = 0, vertices = 0;
+  double integrate_seconds = 0;  // time inside this device's kernels, transfers included
+};
+
+struct BakeStats {
+  std::size_t vertices = 0;
+  std::uint64_t rays = 0;         // every ray cast, all bounces
+  double seconds = 0;             // wall time of bake()
+  double ray_seconds = 0;         // summed over worker threads: inside Embree
+  double integrate_seconds = 0;   // summed over worker threads: inside OpenCL
+  double setup_seconds = 0;       // BRDF operator, tables, BVH, kernel builds
+  std::vector<BakeDeviceStats> devices;
+};
+
+// Called from worker threads (serialised by the bake) after each batch: vertices done out of
+// total for the current pass (`pass` counts from 0 = direct, then one per bounce).
+using BakeProgress = std::function<void(std::size_t done, std::size_t total, int pass,
+                                        int passes, std::uint64_t rays_so_far)>;
+
+// Bakes `mesh` (triangles, positions; frames are computed when absent). Validates the options
+// first and the mesh's frames; throws InputError for bad options, ClError for device failures.
+BakeFile bake(const Mesh& mesh, const BakeOptions& options, BakeStats* stats = nullptr,
+              const BakeProgress& progress = {});
+
+// The bare Embree loop of the benchmark: the same occlusion rays as bake() casts for direct
+// transfer with these options, on the same threads, doing nothing else. Returns wall seconds.
+double bare_ray_loop(const Mesh& mesh, const BakeOptions& options, std::uint64_t* rays = nullptr);
+
+}  // namespace prt

@@ -1,0 +1,122 @@
+// The bake file (.prtb): per-vertex transfer with the mesh it belongs to.
+// The byte layout is documented in docs/file-formats.md (versioned, little-endian, checksummed).
+//
+// In short: magic "PRTBAKE\0", version, header section (fixed fields and length-prefixed
+// strings) with a CRC-32, payload (positions, normals, tangents, bitangents, triangles, transfer)
+// with a CRC-32. Every size is explicit, so that read_bake tells truncation (with expected and
+// actual sizes), corruption (a checksum mismatch) and inconsistent values apart.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "host/mesh.h"
+
+namespace prt {
+
+// The first 8 bytes of every .prtb file: "PRTBAKE" and a NUL (sizeof is 8).
+inline constexpr char kBakeMagic[] = "PRTBAKE";
+inline constexpr std::size_t kBakeMagicBytes = sizeof kBakeMagic;
+// The format version this build writes and the only one it reads.
+inline constexpr std::uint32_t kBakeVersion = 1;
+
+enum class TransferKind : std::uint32_t {
+  Diffuse = 0,   // transfer vectors: rows = 1, cols = N_l; radiance = t . l
+  Exit = 1,      // exiting-radiance matrices M_p: rows = N_r, cols = N_l
+  Incident = 2,  // transferred-incident matrices R_p T_p: rows = cols = N_l
+};
+const char* to_string(TransferKind kind);
+TransferKind parse_transfer_kind(const std::string& name);  // diffuse, exit, incident; InputError
+
+// Valid headers (write_bake requires, read_bake checks):
+//  - kind is one of the three above; channels is 1 or 3;
+//  - 1 <= light_order <= sh::kMaxOrder (host/sh.h);
+//  - exit_order is 0 for Diffuse and Incident (the exit side is not in the file), and in
+//    [1, sh::kMaxOrder] for Exit;
+//  - material, projection and options_json are at most kMaxBakeStringBytes each and contain no
+//    NUL byte (their meaning is checked by their consumers: host/brdf.h parses the material);
+//  - mesh_checksum equals mesh_checksum() of the file's mesh.
+struct BakeHeader {
+  std::uint32_t version = 1;  // set by read_bake; write_bake always writes kBakeVersion
+  TransferKind kind = TransferKind::Diffuse;
+  std::uint32_t vertices = 0, triangles = 0;
+  std::uint32_t channels = 1;     // 1 (grey) or 3 (RGB)
+  std::uint32_t light_order = 0;  // N_l = light_order^2 columns
+  std::uint32_t exit_order = 0;   // N_r = exit_order^2 rows (0 for diffuse: one row)
+  std::uint32_t rays = 0, bounces = 0;
+  bool shadows = true;
+  std::uint64_t seed = 0;
+  std::uint64_t mesh_checksum = 0;  // of the baked mesh's positions and triangles
+  std::string material;             // spec as host/brdf.h's parse_material takes it
+  std::string projection;           // ls, plain, odd, even
+  std::string options_json;         // every bake option, for reproducibility
+  // Diffuse: 1; Exit: exit_order^2; Incident: light_order^2. InternalError for an unknown kind.
+  std::uint32_t rows() const;
+  std::uint32_t cols() const;  // light_order^2
+};
+
+// Longest string field accepted in a header (material, projection, options_json): 1 MiB, far
+// above any bake option list, and a bound on what a corrupted length can make the reader allocate.
+inline constexpr std::uint32_t kMaxBakeStringBytes = 1u << 20;
+
+struct BakeFile {
+  BakeHeader header;
+  Mesh mesh;                    // positions, triangles, normals, tangents, bitangents
+  std::vector<float> transfer;  // vertices x channels x rows x cols, row-major
+};
+
+// 64-bit checksum of the positions and triangles (bit patterns), stable across platforms.
+// It is FNV-1a 64 (Fowler, Noll, Vo; offset basis 0xcbf29ce484222325, prime 0x100000001b3) over
+// the little-endian bytes of: the vertex count and triangle count (uint64 each), every position's
+// x, y, z float bit patterns, every triangle's three uint32 indices. Bit patterns, not values:
+// 0.0 and -0.0 differ. Normals and frames are not included (they derive from these).
+std::uint64_t mesh_checksum(const Mesh& mesh);
+
+// Byte size of the payload for a header: 48 V + 12 T + 4 V channels rows cols. Precondition: a
+// valid header (InternalError otherwise).
+std::uint64_t bake_payload_bytes(const BakeHeader& header);
+
+// Writes atomically (temporary file in the same directory, then rename); on failure nothing is
+// left at `path`. Throws InputError(path, ...) for I/O failures, InternalError for a BakeFile
+// whose sizes disagree with its header. Rejects NaN or infinite transfer (InputError).
+// Also InternalError: an invalid header (see BakeHeader), a mesh without normals, tangents and
+// bitangents (the bake always fills them), non-finite or non-unit frames, non-finite positions,
+// a triangle index >= vertices, a header mesh_checksum that is not mesh_checksum(file.mesh).
+void write_bake(const std::string& path, const BakeFile& file);
+
+// Reads and verifies magic, version, sizes and checksums. Throws InputError(path, problem)
+// naming what is wrong: not a bake file, unsupported version, truncated (expected and actual
+// size), checksum mismatch (corrupted), inconsistent header.
+// Every check write_bake makes is repeated (header values, NaN or infinite values anywhere in the
+// payload, index range, unit frames, the mesh checksum), so a file read without error satisfies
+// every invariant of BakeFile. Trailing bytes after the payload checksum are an error too.
+BakeFile read_bake(const std::string& path);
+
+// One .npy file written by export_npy.
+struct NpyExport {
+  std::string path;
+  std::string dtype;  // "<f4" or "<u4"
+  std::vector<std::size_t> shape;
+};
+
+// Writes NumPy .npy files into dir (created if needed): positions (V x 3 float32), normals,
+// tangents, bitangents (V x 3 float32), indices (T x 3 uint32), transfer (float32,
+// V x channels x rows x cols), each written atomically.
+// Files: positions.npy, normals.npy, tangents.npy, bitangents.npy, indices.npy, transfer.npy,
+// returned in that order. InputError(dir or file, ...) on I/O failure; InternalError for a
+// BakeFile whose sizes disagree with its header or whose mesh has no frames.
+std::vector<NpyExport> export_npy(const BakeFile& file, const std::string& dir);
+
+// Statistics of the transfer of a consistent BakeFile (InternalError if transfer.size() is not
+// vertices x channels x rows x cols). With no vertices every field is zero (coeff0_mean zeros).
+struct TransferStats {
+  std::uint64_t values = 0;         // transfer.size()
+  double min = 0, max = 0;          // over every value
+  double mean = 0, rms = 0;         // mean and root mean square over every value
+  std::vector<double> coeff0_mean;  // per channel: mean over vertices of element (0, 0)
+  std::uint64_t zero_vertices = 0;  // vertices whose transfer is exactly 0 in every channel
+};
+TransferStats transfer_stats(const BakeFile& file);
+
+}  // namespace prt

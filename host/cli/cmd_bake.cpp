@@ -1,0 +1,183 @@
+// prt bake MESH -o OUT.prtb: per-vertex transfer (host/bake.h).
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <sstream>
+
+#include "host/bake.h"
+#include "host/bake_file.h"
+#include "host/brdf.h"
+#include "host/cli/commands.h"
+#include "host/error.h"
+#include "host/mesh_io.h"
+#include "host/mesh_subdivide.h"
+
+namespace prt::cli {
+namespace {
+
+Eigen::Vector3f parse_albedo(const std::string& text) {
+  std::vector<float> v;
+  std::stringstream ss(text);
+  std::string part;
+  while (std::getline(ss, part, ',')) {
+    try {
+      std::size_t used = 0;
+      v.push_back(std::stof(part, &used));
+      if (used != part.size()) throw std::invalid_argument(part);
+    } catch (const std::exception&) {
+      throw InputError("--albedo", "'" + text + "' is not R,G,B (three numbers in [0, 1])");
+    }
+  }
+  if (v.size() == 1) v = {v[0], v[0], v[0]};
+  if (v.size() != 3)
+    throw InputError("--albedo", "'" + text + "' is not R,G,B (three numbers in [0, 1])");
+  return {v[0], v[1], v[2]};
+}
+
+// A progress bar on stderr: redrawn in place on a terminal, a line per 10% otherwise.
+class ProgressBar {
+ public:
+  explicit ProgressBar(bool enabled) : enabled_(enabled), tty_(isatty(2) != 0) {}
+  void update(std::size_t done, std::size_t total, int pass, int passes, std::uint64_t rays) {
+    if (!enabled_) return;
+    const double t = std::chrono::duration<double>(Clock::now() - start_).count();
+    const double frac = (pass + static_cast<double>(done) / static_cast<double>(total)) / passes;
+    const int decile = static_cast<int>(frac * 10);
+    if (!tty_ && decile == last_decile_ && done != total) return;
+    last_decile_ = decile;
+    const double eta = frac > 0 ? t * (1 - frac) / frac : 0;
+    constexpr int kWidth = 30;
+    const int fill = static_cast<int>(frac * kWidth);
+    std::fprintf(stderr, "%s[%-*s] %s %d/%d %zu/%zu vertices, %.2f Mrays/s, %.0f s left%s",
+                 tty_ ? "\r" : "", kWidth, std::string(fill, '=').c_str(),
+                 pass == 0 ? "direct" : "bounce", pass, passes - 1, done, total,
+                 t > 0 ? static_cast<double>(rays) / t * 1e-6 : 0.0, eta, tty_ ? "" : "\n");
+  }
+  void finish() {
+    if (enabled_ && tty_) std::fprintf(stderr, "\n");
+  }
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  bool enabled_, tty_;
+  int last_decile_ = -1;
+  Clock::time_point start_ = Clock::now();
+};
+
+}  // namespace
+
+void register_bake(CLI::App& app) {
+  auto* cmd = app.add_subcommand("bake", "Bake per-vertex transfer vectors or matrices");
+  struct Opts {
+    std::string mesh, out, material = "lambert", albedo = "0.8,0.8,0.8", kind = "diffuse",
+                           projection = "ls", scheme = "loop";
+    BakeOptions bake;
+    bool shadows = true, json = false, quiet = false;
+  };
+  auto o = std::make_shared<Opts>();
+  cmd->add_option("MESH", o->mesh, "Mesh file: OBJ, PLY, OFF or STL")->required();
+  cmd->add_option("-o,--output", o->out, "Output bake file (.prtb), written atomically")
+      ->required();
+  cmd->add_option("--order", o->bake.order, "SH order of the lighting, N_l = order^2")
+      ->capture_default_str();
+  cmd->add_option("--exit-order", o->bake.exit_order,
+                  "SH order of the exit radiance for --kind exit (0: same as --order)")
+      ->capture_default_str();
+  cmd->add_option("--rays", o->bake.rays, "Rays per vertex")->capture_default_str();
+  cmd->add_option("--bounces", o->bake.bounces, "Interreflection bounces")
+      ->capture_default_str();
+  cmd->add_option("--material", o->material,
+                  "lambert, phong:EXPONENT, ward:ALPHA or ward:ALPHA_X,ALPHA_Y")
+      ->capture_default_str();
+  cmd->add_option("--albedo", o->albedo, "RGB reflectance R,G,B in [0, 1] (or one value)")
+      ->capture_default_str();
+  cmd->add_option("--kind", o->kind,
+                  "diffuse (transfer vectors), exit (exiting-radiance matrices M_p), incident "
+                  "(transferred-incident matrices R_p T_p)")
+      ->check(CLI::IsMember({"diffuse", "exit", "incident"}))
+      ->capture_default_str();
+  cmd->add_flag("--shadows,!--no-shadows", o->shadows,
+                "Shadowing (default on); --no-shadows casts no direct rays");
+  cmd->add_option("--projection", o->projection,
+                  "Hemispherical projection: ls (least squares), plain, odd, even")
+      ->check(CLI::IsMember({"ls", "plain", "odd", "even"}))
+      ->capture_default_str();
+  cmd->add_option("--subdivide-to", o->bake.subdivide_to,
+                  "Subdivide the mesh up to this many vertices first (0: no subdivision)")
+      ->capture_default_str();
+  cmd->add_option("--scheme", o->scheme, "Subdivision scheme: loop or butterfly")
+      ->check(CLI::IsMember({"loop", "butterfly"}))
+      ->capture_default_str();
+  cmd->add_option("--device", o->bake.device,
+                  "OpenCL device(s): index, P:D, cpu|gpu|accelerator, all, a name substring, "
+                  "or a comma-separated list (default: first GPU, else first device)");
+  cmd->add_option("--seed", o->bake.seed, "Seed of the sample directions")
+      ->capture_default_str();
+  cmd->add_flag("--json", o->json, "Print a JSON summary on stdout");
+  cmd->add_flag("-q,--quiet", o->quiet, "No progress bar");
+  cmd->callback([o] {
+    BakeOptions bo = o->bake;
+    bo.shadows = o->shadows;
+    bo.material = parse_material(o->material, parse_albedo(o->albedo));
+    bo.kind = parse_transfer_kind(o->kind);
+    bo.projection = parse_projection(o->projection);
+    // Every option is checked before the mesh is read or any work starts.
+    validate_bake_options(bo);
+    const auto t0 = std::chrono::steady_clock::now();
+    LoadedMesh loaded = load_mesh(o->mesh);  // fatal validation problems throw here
+    if (!o->quiet) print_report(o->mesh, loaded.report);
+    Mesh mesh = std::move(loaded.mesh);
+    if (bo.subdivide_to > 0)
+      mesh = subdivide_to(mesh, bo.subdivide_to, parse_subdivision_scheme(o->scheme));
+    const double prep_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+    ProgressBar bar(!o->quiet);
+    BakeStats stats;
+    BakeFile file = bake(mesh, bo, &stats,
+                         [&](std::size_t done, std::size_t total, int pass, int passes,
+                             std::uint64_t rays) { bar.update(done, total, pass, passes, rays); });
+    bar.finish();
+    write_bake(o->out, file);
+    const auto bytes = std::filesystem::file_size(o->out);
+    const double rps = stats.seconds > 0 ? static_cast<double>(stats.rays) / stats.seconds : 0;
+    if (o->json) {
+      nlohmann::json devices = nlohmann::json::array();
+      for (const auto& d : stats.devices)
+        devices.push_back({{"name", d.name}, {"batches", d.batches}, {"vertices", d.vertices},
+                           {"integrate_seconds", d.integrate_seconds}});
+      print_json({{"output", o->out},
+                  {"bytes", bytes},
+                  {"kind", o->kind},
+                  {"vertices", stats.vertices},
+                  {"triangles", file.header.triangles},
+                  {"channels", file.header.channels},
+                  {"rows", file.header.rows()},
+                  {"cols", file.header.cols()},
+                  {"rays", stats.rays},
+                  {"rays_per_vertex", bo.rays},
+                  {"seconds", stats.seconds},
+                  {"rays_per_second", rps},
+                  {"ray_seconds", stats.ray_seconds},
+                  {"integrate_seconds", stats.integrate_seconds},
+                  {"setup_seconds", stats.setup_seconds},
+                  {"mesh_seconds", prep_s},
+                  {"devices", devices}});
+      return;
+    }
+    std::printf("%s: %s transfer, %zu vertices x %u channel(s) x %u x %u, %llu rays in %.2f s "
+                "(%.2f Mrays/s; rays %.2f s, integration %.2f s thread time), %ju bytes\n",
+                o->out.c_str(), o->kind.c_str(), stats.vertices, file.header.channels,
+                file.header.rows(), file.header.cols(),
+                static_cast<unsigned long long>(stats.rays), stats.seconds, rps * 1e-6,
+                stats.ray_seconds, stats.integrate_seconds, static_cast<std::uintmax_t>(bytes));
+    for (const auto& d : stats.devices)
+      std::printf("  device %s: %zu batches, %zu vertices\n", d.name.c_str(), d.batches,
+                  d.vertices);
+  });
+}
+
+}  // namespace prt::cli

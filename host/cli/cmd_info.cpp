@@ -1,0 +1,229 @@
+// prt info FILE [--json] | prt export FILE --npy DIR [--json]
+//
+// Declarations for host/cli/commands.h (the lead adds them there, and the calls in main.cpp):
+//   void register_info(CLI::App& app);    // prt info: header and statistics of a .prtb file
+//   void register_export(CLI::App& app);  // prt export: a .prtb file to NumPy .npy files
+//
+// `prt info` identifies the file by its magic number, not its extension: kFormats below is the
+// one dispatch point, and a new format (the .cpca compressed transfer) adds a row there.
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "host/bake_file.h"
+#include "host/cli/commands.h"
+#include "host/error.h"
+
+namespace prt::cli {
+
+void register_info(CLI::App& app);
+void register_export(CLI::App& app);
+
+namespace {
+
+// The most magic bytes any known format needs to be recognised.
+constexpr std::size_t kMaxMagicBytes = 16;
+
+std::string hex64(std::uint64_t v) {
+  char buf[24];
+  std::snprintf(buf, sizeof buf, "0x%016llx", static_cast<unsigned long long>(v));
+  return buf;
+}
+
+std::string shape_text(const std::vector<std::size_t>& shape) {
+  std::string s;
+  for (std::size_t i = 0; i < shape.size(); ++i) s += (i ? " x " : "") + std::to_string(shape[i]);
+  return s;
+}
+
+// The first bytes of a file (fewer if it is shorter). InputError(path, ...) if it cannot be read.
+std::string read_magic(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw InputError(path, "is a directory");
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw InputError(path, std::string("cannot open: ") + std::strerror(errno));
+  char buf[kMaxMagicBytes];
+  ssize_t n = 0;
+  do n = ::read(fd, buf, sizeof buf);
+  while (n < 0 && errno == EINTR);
+  const int err = errno;
+  ::close(fd);
+  if (n < 0) throw InputError(path, std::string("cannot read: ") + std::strerror(err));
+  return std::string(buf, static_cast<std::size_t>(n));
+}
+
+// ---- .prtb -----------------------------------------------------------------------------------
+
+const char* kind_description(TransferKind kind) {
+  switch (kind) {
+    case TransferKind::Diffuse: return "diffuse transfer vectors";
+    case TransferKind::Exit: return "exiting-radiance transfer matrices";
+    case TransferKind::Incident: return "transferred incident radiance matrices";
+  }
+  return "unknown";
+}
+
+nlohmann::json bake_json(const std::string& path, const BakeFile& f, const TransferStats& s) {
+  const BakeHeader& h = f.header;
+  std::error_code ec;
+  const auto file_bytes = std::filesystem::file_size(path, ec);
+  // options_json is normally a JSON object; show it as one, or as the raw text if it is not.
+  nlohmann::json options = nlohmann::json::parse(h.options_json, nullptr, false);
+  if (options.is_discarded()) options = h.options_json;
+  const bool empty = s.values == 0;
+  return {{"file", path},
+          {"format", "prtb"},
+          {"version", h.version},
+          {"kind", to_string(h.kind)},
+          {"vertices", h.vertices},
+          {"triangles", h.triangles},
+          {"channels", h.channels},
+          {"light_order", h.light_order},
+          {"exit_order", h.exit_order},
+          {"rows", h.rows()},
+          {"cols", h.cols()},
+          {"rays", h.rays},
+          {"bounces", h.bounces},
+          {"shadows", h.shadows},
+          {"seed", h.seed},
+          {"material", h.material},
+          {"projection", h.projection},
+          {"mesh_checksum", hex64(h.mesh_checksum)},
+          {"options", options},
+          {"file_bytes", ec ? nlohmann::json(nullptr) : nlohmann::json(file_bytes)},
+          {"payload_bytes", bake_payload_bytes(h)},
+          {"transfer",
+           {{"values", s.values},
+            {"min", empty ? nlohmann::json(nullptr) : nlohmann::json(s.min)},
+            {"max", empty ? nlohmann::json(nullptr) : nlohmann::json(s.max)},
+            {"mean", empty ? nlohmann::json(nullptr) : nlohmann::json(s.mean)},
+            {"rms", empty ? nlohmann::json(nullptr) : nlohmann::json(s.rms)},
+            {"coeff0_mean", s.coeff0_mean},
+            {"zero_vertices", s.zero_vertices}}}};
+}
+
+void info_bake(const std::string& path, bool json) {
+  const BakeFile f = read_bake(path);
+  const TransferStats s = transfer_stats(f);
+  const nlohmann::json j = bake_json(path, f, s);
+  if (json) {
+    print_json(j);
+    return;
+  }
+  const BakeHeader& h = f.header;
+  std::printf("%s: .prtb version %u, %s bytes (payload %llu bytes)\n", path.c_str(), h.version,
+              j["file_bytes"].is_null()
+                  ? "?"
+                  : std::to_string(j["file_bytes"].get<std::uint64_t>()).c_str(),
+              static_cast<unsigned long long>(bake_payload_bytes(h)));
+  std::printf("kind: %s (%s), %u channel%s, %u x %u per vertex and channel (light order %u",
+              to_string(h.kind), kind_description(h.kind), h.channels, h.channels == 1 ? "" : "s",
+              h.rows(), h.cols(), h.light_order);
+  if (h.kind == TransferKind::Exit) std::printf(", exit order %u", h.exit_order);
+  std::printf(")\n");
+  std::printf("mesh: %u vertices, %u triangles, checksum %s\n", h.vertices, h.triangles,
+              hex64(h.mesh_checksum).c_str());
+  std::printf("bake: %u rays, %u bounce%s, shadows %s, seed %llu\n", h.rays, h.bounces,
+              h.bounces == 1 ? "" : "s", h.shadows ? "on" : "off",
+              static_cast<unsigned long long>(h.seed));
+  std::printf("material: %s\nprojection: %s\n", h.material.empty() ? "(none)" : h.material.c_str(),
+              h.projection.empty() ? "(none)" : h.projection.c_str());
+  std::printf("options: %s\n", h.options_json.empty() ? "(none)" : h.options_json.c_str());
+  if (s.values == 0) {
+    std::printf("transfer: empty\n");
+    return;
+  }
+  std::printf("transfer: %llu values, min %.6g, max %.6g, mean %.6g, rms %.6g\n",
+              static_cast<unsigned long long>(s.values), s.min, s.max, s.mean, s.rms);
+  std::printf("coefficient 0 mean per channel:");
+  for (double c : s.coeff0_mean) std::printf(" %.6g", c);
+  std::printf("\nzero vertices (transfer exactly 0 in every channel): %llu of %u\n",
+              static_cast<unsigned long long>(s.zero_vertices), h.vertices);
+}
+
+// ---- Dispatch by magic -------------------------------------------------------------------------
+
+struct KnownFormat {
+  const char* name;
+  std::string_view magic;
+  void (*info)(const std::string& path, bool json);
+};
+
+// Every format `prt info` knows. To add the .cpca file: {"cpca", kCpcaMagic-as-string_view,
+// info_cpca}, with info_cpca printing its header and statistics the way info_bake does.
+const KnownFormat kFormats[] = {
+    {"prtb", std::string_view(kBakeMagic, kBakeMagicBytes), info_bake},
+};
+
+}  // namespace
+
+void register_info(CLI::App& app) {
+  auto* cmd = app.add_subcommand("info", "Header and statistics of a bake file (.prtb)");
+  auto path = std::make_shared<std::string>();
+  auto json = std::make_shared<bool>(false);
+  cmd->add_option("FILE", *path, "Bake file (recognised by its magic number)")->required();
+  cmd->add_flag("--json", *json, "Print JSON");
+  cmd->callback([path, json] {
+    const std::string head = read_magic(*path);
+    for (const KnownFormat& format : kFormats)
+      if (head.size() >= format.magic.size() &&
+          head.compare(0, format.magic.size(), format.magic) == 0)
+        return format.info(*path, *json);
+    // A file cut inside the magic: let the matching reader report the truncation.
+    for (const KnownFormat& format : kFormats)
+      if (!head.empty() && format.magic.compare(0, head.size(), head) == 0)
+        return format.info(*path, *json);
+    if (head.empty())
+      throw InputError(*path,
+                       "empty file (0 bytes): not a .prtb bake file (or another format "
+                       "prt knows)");
+    std::string hex;
+    char byte[4];
+    for (std::size_t i = 0; i < std::min<std::size_t>(head.size(), 8); ++i) {
+      std::snprintf(byte, sizeof byte, i ? " %02x" : "%02x", static_cast<unsigned char>(head[i]));
+      hex += byte;
+    }
+    throw InputError(*path,
+                     "not a .prtb bake file (or another format prt knows); it starts " + hex);
+  });
+}
+
+void register_export(CLI::App& app) {
+  auto* cmd = app.add_subcommand("export", "Convert a bake file (.prtb) to NumPy .npy arrays");
+  struct Opts {
+    std::string path, npy;
+    bool json = false;
+  };
+  auto o = std::make_shared<Opts>();
+  cmd->add_option("FILE", o->path, "Bake file (.prtb)")->required();
+  cmd->add_option("--npy", o->npy,
+                  "Directory for positions, normals, tangents, bitangents, indices and transfer "
+                  ".npy files (created if needed)")
+      ->required();
+  cmd->add_flag("--json", o->json, "Print JSON");
+  cmd->callback([o] {
+    const BakeFile f = read_bake(o->path);
+    const std::vector<NpyExport> written = export_npy(f, o->npy);
+    if (o->json) {
+      nlohmann::json files = nlohmann::json::array();
+      for (const NpyExport& e : written)
+        files.push_back({{"path", e.path}, {"dtype", e.dtype}, {"shape", e.shape}});
+      print_json({{"input", o->path}, {"directory", o->npy}, {"files", files}});
+      return;
+    }
+    for (const NpyExport& e : written)
+      std::printf("%s: %s %s\n", e.path.c_str(), e.dtype.c_str(), shape_text(e.shape).c_str());
+    std::printf("%s: %zu files written to %s\n", o->path.c_str(), written.size(), o->npy.c_str());
+  });
+}
+
+}  // namespace prt::cli

@@ -1,0 +1,322 @@
+// The bake's integration kernels: visibility projection, per-vertex SH rotation, bounce gather.
+//
+// Contracts and layouts: host/transfer_kernels.h. CPU twins: host/transfer_kernels.cpp, the same
+// float operations in the same order; tests/transfer_kernels_test.cpp compares the two.
+//
+// Reproducibility with the twins: FP_CONTRACT is off (no fused multiply-add), every sum runs in
+// the same order as the twin's, and the only other operations (sqrt and division in rotate_sh)
+// are correctly rounded when the host passes -cl-fp32-correctly-rounded-divide-sqrt (it does when
+// the device supports it). No transcendental function is used: cos and sin of multiple angles
+// are powers of unit complex numbers. On a conforming device kernels and twins then agree bit
+// for bit.
+//
+// Compile-time configuration, passed by the host as -D options (host/transfer_kernels.cpp).
+// Each build compiles one kernel, selected by PRT_TK_PROJECT, PRT_TK_ROTATE or PRT_TK_GATHER,
+// so a program holds only the kernel whose shape its options describe.
+//   PRT_TK_LANES      4, 8 or 16: floats per explicit vector (project_visibility, gather_hits).
+//                     Each work item keeps its running sums in floatN registers: PoCL's CPU
+//                     compiler does not vectorise across work items when the kernel body is a
+//                     loop, so the vectors are written out.
+//   project_visibility (ProjectLayout in the host derives these from the table sizes):
+//   PRT_TK_HAS_Z      1 for matrices (a z table), 0 for vectors
+//   PRT_TK_SKIP       1: branch over invisible samples (see project_visibility)
+//   PRT_TK_RB         output rows per work item (1 for vectors)
+//   PRT_TK_NRB        row blocks per vertex; PRT_TK_RB * PRT_TK_NRB rows are computed, the z table
+//                     is padded with zero rows to that count
+//   PRT_TK_CC         lane blocks (PRT_TK_LANES columns each) per work item
+//   PRT_TK_NCC        column chunks per row block; the y table and the output have
+//                     PRT_TK_NCC * PRT_TK_CC * PRT_TK_LANES columns, zero-padded
+//   gather_hits:
+//   PRT_TK_GC         lane blocks per work item
+#include "prt_shared.h"
+
+#pragma OPENCL FP_CONTRACT OFF
+
+#if defined(PRT_TK_PROJECT) || defined(PRT_TK_GATHER)
+#if PRT_TK_LANES == 4
+typedef float4 lanes_t;
+#define LOAD_LANES vload4
+#define STORE_LANES vstore4
+#elif PRT_TK_LANES == 8
+typedef float8 lanes_t;
+#define LOAD_LANES vload8
+#define STORE_LANES vstore8
+#elif PRT_TK_LANES == 16
+typedef float16 lanes_t;
+#define LOAD_LANES vload16
+#define STORE_LANES vstore16
+#else
+#error "PRT_TK_LANES must be 4, 8 or 16"
+#endif
+#endif
+
+#ifdef PRT_TK_PROJECT
+#define PRT_TK_ROWS_PAD (PRT_TK_RB * PRT_TK_NRB)
+#define PRT_TK_COLS_PAD (PRT_TK_NCC * PRT_TK_CC * PRT_TK_LANES)
+
+// ---- project_visibility ----
+//
+// One work item per (vertex, row block, column chunk): it keeps PRT_TK_RB x PRT_TK_CC lane
+// vectors of running sums in registers and walks the vertex's S samples once:
+//   vectors:  acc[j]    += vis_k * y[k][j]
+//   matrices: acc[i][j] += (vis_k * z[k][i]) * y[k][j]
+// with vis_k the visibility byte as a float. Every output element is its own sum over k in
+// increasing k, the order of the twin. Work items of one vertex are consecutive, so the vertex's
+// visibility row is read from cache after the first.
+//
+// Invisible samples add (0 * z) * y, a signed zero; acc + (+-0) == acc for every acc that is
+// not -0, which a sum started at +0 never is (x + (-x) rounds to +0). So multiplying by the
+// visibility and skipping invisible samples give the same bits, and the kernel may do either:
+// PRT_TK_SKIP = 1 branches over them. The branch mispredicts on irregular visibility, which
+// costs more than the few vector operations of a vector's sample, but less than the N_r
+// row updates of a matrix's (measurements: host/transfer_kernels.cpp, the tuning notes), so the
+// host sets it for matrices only. The twin always skips.
+// Precondition (host-checked): tables finite (0 * inf would be NaN).
+//
+// visible: vertices x samples bytes. y: samples x PRT_TK_COLS_PAD. z: samples x PRT_TK_ROWS_PAD
+// (unused for vectors). out: vertices x PRT_TK_ROWS_PAD x PRT_TK_COLS_PAD.
+__kernel void project_visibility(__global const uchar* visible, const int vertices,
+                                 const int samples, __global const float* y,
+                                 __global const float* z, __global float* out) {
+  const int item = (int)get_global_id(0);
+  const int chunk = item % PRT_TK_NCC;
+  const int rest = item / PRT_TK_NCC;
+  const int rb = rest % PRT_TK_NRB;
+  const int v = rest / PRT_TK_NRB;
+  if (v >= vertices) return;  // the global size is rounded up to the work-group size
+
+  lanes_t acc[PRT_TK_RB][PRT_TK_CC];
+#pragma unroll
+  for (int r = 0; r < PRT_TK_RB; ++r) {
+#pragma unroll
+    for (int c = 0; c < PRT_TK_CC; ++c) acc[r][c] = (lanes_t)(0.0f);
+  }
+
+  __global const uchar* vis = visible + (size_t)v * (size_t)samples;
+  __global const float* y0 = y + chunk * (PRT_TK_CC * PRT_TK_LANES);
+#if PRT_TK_HAS_Z
+  __global const float* z0 = z + rb * PRT_TK_RB;
+#endif
+  for (int k = 0; k < samples; ++k) {
+#if PRT_TK_SKIP
+    if (vis[k] == 0) continue;
+#endif
+    const float s = (float)vis[k];
+    __global const float* yk = y0 + (size_t)k * PRT_TK_COLS_PAD;
+    lanes_t yv[PRT_TK_CC];
+#pragma unroll
+    for (int c = 0; c < PRT_TK_CC; ++c) yv[c] = LOAD_LANES(0, yk + c * PRT_TK_LANES);
+#if PRT_TK_HAS_Z
+    __global const float* zk = z0 + (size_t)k * PRT_TK_ROWS_PAD;
+#endif
+#pragma unroll
+    for (int r = 0; r < PRT_TK_RB; ++r) {
+#if PRT_TK_HAS_Z
+      const float vz = s * zk[r];
+#else
+      const float vz = s;
+#endif
+#pragma unroll
+      for (int c = 0; c < PRT_TK_CC; ++c) acc[r][c] = acc[r][c] + vz * yv[c];
+    }
+  }
+
+  __global float* o = out + ((size_t)v * PRT_TK_ROWS_PAD + (size_t)(rb * PRT_TK_RB)) *
+                                PRT_TK_COLS_PAD +
+                      (size_t)(chunk * PRT_TK_CC * PRT_TK_LANES);
+#pragma unroll
+  for (int r = 0; r < PRT_TK_RB; ++r) {
+#pragma unroll
+    for (int c = 0; c < PRT_TK_CC; ++c)
+      STORE_LANES(acc[r][c], 0, o + r * PRT_TK_COLS_PAD + c * PRT_TK_LANES);
+  }
+}
+#endif  // PRT_TK_PROJECT
+
+#ifdef PRT_TK_ROTATE
+// ---- rotate_sh ----
+//
+// R = Rz(a) Ry(b) Rz(c) (z-y-z Euler angles), and Ry(b) = Rx(-90) Rz(b) Rx(+90), so the SH
+// rotation is D(R) = Z(a) X- Z(b) X+ Z(c): X+- = D(Rx(+-90 degrees)), fixed band matrices built
+// once on the host by prt::sh::Rotation, and Z(t), which turns each (m, -m) pair by m t:
+//   c'_m = c_m cos(m t) - c_-m sin(m t),   c'_-m = c_m sin(m t) + c_-m cos(m t).
+// The angles come from the rotation's quaternion (w, x, y, z) (Shepperd's method), never as
+// angles: with p = w + i z = cos(b/2) e^{i(a+c)/2} and q = y - i x = sin(b/2) e^{i(a-c)/2},
+//   e^{ia} = (p/|p|)(q/|q|),  e^{ic} = (p/|p|) conj(q/|q|),
+//   cos b = (|p|^2 - |q|^2) / (|p|^2 + |q|^2),  sin b = 2 |p| |q| / (|p|^2 + |q|^2).
+// This stays accurate at the Euler singularities: at b = 0 (q = 0) or b = pi (p = 0) the
+// undefined phase is replaced by 1, which is exact there because only a + c (or a - c) matters;
+// near them the phase's error, ~eps / |q|, is multiplied by sin b ~ |q| in the result.
+// cos(m t), sin(m t) are the powers e^{imt} = e^{i(m-1)t} e^{it} (no trigonometric calls),
+// tabulated once per vertex.
+
+// Quaternion (w, x, y, z) of the row-major rotation matrix r, Shepperd's choice of the largest of
+// 4w^2, 4x^2, 4y^2, 4z^2 (S. W. Shepperd, "Quaternion from rotation matrix", J. Guidance and
+// Control 1 (1978) 223), which sum to 4, so the divisor s = 4 |component| is at least 2 and no
+// component is found by cancellation.
+static void quaternion_of(const float r[9], float q[4]) {
+  const float tr = (r[0] + r[4]) + r[8];
+  const float d0 = 1.0f + tr;                   // 4 w^2
+  const float d1 = ((1.0f + r[0]) - r[4]) - r[8];  // 4 x^2
+  const float d2 = ((1.0f + r[4]) - r[0]) - r[8];  // 4 y^2
+  const float d3 = ((1.0f + r[8]) - r[0]) - r[4];  // 4 z^2
+  if (d0 >= d1 && d0 >= d2 && d0 >= d3) {
+    const float s = 2.0f * sqrt(d0);  // 4 w
+    q[0] = 0.25f * s;
+    q[1] = (r[7] - r[5]) / s;
+    q[2] = (r[2] - r[6]) / s;
+    q[3] = (r[3] - r[1]) / s;
+  } else if (d1 >= d2 && d1 >= d3) {
+    const float s = 2.0f * sqrt(d1);  // 4 x
+    q[0] = (r[7] - r[5]) / s;
+    q[1] = 0.25f * s;
+    q[2] = (r[1] + r[3]) / s;
+    q[3] = (r[2] + r[6]) / s;
+  } else if (d2 >= d3) {
+    const float s = 2.0f * sqrt(d2);  // 4 y
+    q[0] = (r[2] - r[6]) / s;
+    q[1] = (r[1] + r[3]) / s;
+    q[2] = 0.25f * s;
+    q[3] = (r[5] + r[7]) / s;
+  } else {
+    const float s = 2.0f * sqrt(d3);  // 4 z
+    q[0] = (r[3] - r[1]) / s;
+    q[1] = (r[2] + r[6]) / s;
+    q[2] = (r[5] + r[7]) / s;
+    q[3] = 0.25f * s;
+  }
+}
+
+// cos(m t) and sin(m t) for m = 0..order-1, from e = (cos t, sin t) by complex powers.
+static void multiple_angles(const int order, const float e_re, const float e_im, float* c,
+                            float* s) {
+  c[0] = 1.0f;
+  s[0] = 0.0f;
+  for (int m = 1; m < order; ++m) {
+    c[m] = c[m - 1] * e_re - s[m - 1] * e_im;
+    s[m] = c[m - 1] * e_im + s[m - 1] * e_re;
+  }
+}
+
+// Turns each (m, -m) pair of band l (b[l + m], m = -l..l) by m t; c, s from multiple_angles.
+static void rotate_z(float* b, const int l, const float* c, const float* s) {
+  for (int m = 1; m <= l; ++m) {
+    const float p = b[l + m];
+    const float n = b[l - m];
+    b[l + m] = p * c[m] - n * s[m];
+    b[l - m] = p * s[m] + n * c[m];
+  }
+}
+
+// out = X in for band l of the row-compressed X (prt_shared.h): `first` is X's row-start array,
+// `column` and `value` the entries. Each row summed in increasing column order.
+static void band_multiply(__global const int* first, __global const int* column,
+                          __global const float* value, const int l, const float* in,
+                          float* out) {
+  for (int i = 0; i < 2 * l + 1; ++i) {
+    const int r = l * l + i;
+    float sum = 0.0f;
+    for (int t = first[r]; t < first[r + 1]; ++t) sum = sum + value[t] * in[column[t]];
+    out[i] = sum;
+  }
+}
+
+// One work item per vertex: the Euler factors and their multiple angles are computed once and
+// serve its `count` vectors. rotations: vertices x 9 (row-major). x_index, x_value: D(Rx(+90))
+// and D(Rx(-90)), row-compressed (prt_shared.h, PRT_ROT_*). data: vertices x count x order^2,
+// rotated in place. Precondition (host-checked): 1 <= order <= PRT_MAX_SH_ORDER, every matrix a
+// rotation within float rounding.
+__kernel void rotate_sh(__global const float* rotations, const int vertices, const int count,
+                        const int order, __global const int* x_index,
+                        __global const float* x_value, __global float* data) {
+  const int v = (int)get_global_id(0);
+  if (v >= vertices) return;
+  float r[9];
+  for (int i = 0; i < 9; ++i) r[i] = rotations[9 * (size_t)v + (size_t)i];
+  float q[4];
+  quaternion_of(r, q);
+  const float pp = q[0] * q[0] + q[3] * q[3];  // |p|^2 = cos^2(b/2)
+  const float qq = q[1] * q[1] + q[2] * q[2];  // |q|^2 = sin^2(b/2)
+  const float np = sqrt(pp);
+  const float nq = sqrt(qq);
+  const float u_re = np > 0.0f ? q[0] / np : 1.0f;
+  const float u_im = np > 0.0f ? q[3] / np : 0.0f;
+  const float w_re = nq > 0.0f ? q[2] / nq : 1.0f;
+  const float w_im = nq > 0.0f ? -q[1] / nq : 0.0f;
+  const float norm = pp + qq;
+  float cos_a[PRT_MAX_SH_ORDER], sin_a[PRT_MAX_SH_ORDER];
+  float cos_b[PRT_MAX_SH_ORDER], sin_b[PRT_MAX_SH_ORDER];
+  float cos_c[PRT_MAX_SH_ORDER], sin_c[PRT_MAX_SH_ORDER];
+  multiple_angles(order, u_re * w_re - u_im * w_im, u_re * w_im + u_im * w_re, cos_a, sin_a);
+  multiple_angles(order, (pp - qq) / norm, (2.0f * (np * nq)) / norm, cos_b, sin_b);
+  multiple_angles(order, u_re * w_re + u_im * w_im, u_im * w_re - u_re * w_im, cos_c, sin_c);
+
+  const int n2 = PRT_SH_NUM_COEFFS(order);
+  float band[2 * PRT_MAX_SH_ORDER - 1];
+  float tmp[2 * PRT_MAX_SH_ORDER - 1];
+  for (int t = 0; t < count; ++t) {
+    __global float* coeffs = data + ((size_t)v * (size_t)count + (size_t)t) * (size_t)n2;
+    for (int l = 1; l < order; ++l) {  // band 0 is invariant
+      const int size = 2 * l + 1;
+      __global float* bl = coeffs + l * l;
+      for (int i = 0; i < size; ++i) band[i] = bl[i];
+      rotate_z(band, l, cos_c, sin_c);
+      band_multiply(x_index + PRT_ROT_PLUS_FIRST, x_index + PRT_ROT_COLUMNS, x_value, l, band,
+                    tmp);
+      rotate_z(tmp, l, cos_b, sin_b);
+      band_multiply(x_index + PRT_ROT_MINUS_FIRST, x_index + PRT_ROT_COLUMNS, x_value, l, tmp,
+                    band);
+      rotate_z(band, l, cos_a, sin_a);
+      for (int i = 0; i < size; ++i) bl[i] = band[i];
+    }
+  }
+}
+
+#endif  // PRT_TK_ROTATE
+
+#ifdef PRT_TK_GATHER
+// ---- gather_hits ----
+//
+// One work item per (vertex, chunk of PRT_TK_GC lane blocks of the row). For every sample k of
+// the vertex that hit triangle t = (t0, t1, t2) at barycentrics (u, w):
+//   acc += (((1 - u) - w) * prev[t0] + u * prev[t1]) + w * prev[t2]
+// in increasing k; then out = scale * acc. hits: vertices x samples. triangles: 3 indices per
+// triangle. prev and out: rows of `stride` floats (stride = chunks * PRT_TK_GC * lanes, padding
+// zero in prev and ignored in out). Preconditions (host-checked): every prim is PRT_NO_HIT or a
+// valid triangle, every triangle index a valid row of prev.
+__kernel void gather_hits(__global const PrtRayHit* hits, const int vertices, const int samples,
+                          __global const uint* triangles, __global const float* prev,
+                          const int stride, const float scale, __global float* out) {
+  const int chunks = stride / (PRT_TK_GC * PRT_TK_LANES);
+  const int item = (int)get_global_id(0);
+  const int chunk = item % chunks;
+  const int v = item / chunks;
+  if (v >= vertices) return;
+  const size_t first = (size_t)(chunk * PRT_TK_GC * PRT_TK_LANES);
+
+  lanes_t acc[PRT_TK_GC];
+#pragma unroll
+  for (int c = 0; c < PRT_TK_GC; ++c) acc[c] = (lanes_t)(0.0f);
+
+  __global const PrtRayHit* h = hits + (size_t)v * (size_t)samples;
+  for (int k = 0; k < samples; ++k) {
+    const PrtRayHit hit = h[k];
+    if (hit.prim == PRT_NO_HIT) continue;
+    const float b0 = (1.0f - hit.u) - hit.v;
+    __global const uint* t = triangles + 3 * (size_t)hit.prim;
+    __global const float* p0 = prev + (size_t)t[0] * (size_t)stride + first;
+    __global const float* p1 = prev + (size_t)t[1] * (size_t)stride + first;
+    __global const float* p2 = prev + (size_t)t[2] * (size_t)stride + first;
+#pragma unroll
+    for (int c = 0; c < PRT_TK_GC; ++c) {
+      const int o = c * PRT_TK_LANES;
+      acc[c] = acc[c] + ((b0 * LOAD_LANES(0, p0 + o) + hit.u * LOAD_LANES(0, p1 + o)) +
+                         hit.v * LOAD_LANES(0, p2 + o));
+    }
+  }
+  __global float* dst = out + (size_t)v * (size_t)stride + first;
+#pragma unroll
+  for (int c = 0; c < PRT_TK_GC; ++c)
+    STORE_LANES(scale * acc[c], 0, dst + c * PRT_TK_LANES);
+}
+#endif  // PRT_TK_GATHER

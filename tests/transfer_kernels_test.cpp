@@ -1,0 +1,887 @@
+// Tests for host/transfer_kernels.h: each kernel of kernels/transfer.cl against its CPU twin on
+// every device (bit for bit), each twin against a straightforward double-precision computation
+// (within a rigorous float rounding bound), rotate_sh against prt::sh::Rotation, gather_hits
+// against a hand-computed case, two devices against each other, argument checks, and timings.
+//
+// A machine without an OpenCL device FAILS the device tests (CI runs PoCL; no skips).
+#include "host/transfer_kernels.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <iostream>
+#include <numbers>
+#include <random>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "host/sh_rotation.h"
+#include "kernels/prt_shared.h"
+
+namespace {
+
+// PoCL reads POCL_DEVICES once, at the first OpenCL call, so it is set in a static initialiser
+// (before main and any OpenCL call) to get two devices ("basic" and "pthread") for the
+// two-device test. Other platforms ignore it.
+const bool kPoclDevicesSet = [] { return setenv("POCL_DEVICES", "basic pthread", 1) == 0; }();
+
+constexpr double kPi = std::numbers::pi;
+
+// ---- Tolerances ----
+
+// Unit roundoff of float, 2^-24.
+constexpr double kFloatU = 0x1p-24;
+
+// Higham's gamma_n = n u / (1 - n u) ("Accuracy and Stability of Numerical Algorithms", 2nd ed.,
+// section 3.1): n roundings of relative error <= u each compound to at most gamma_n. Recursive
+// summation of n terms, each a product of p roundings, has |error| <= gamma_{n-1+p} sum |terms|
+// (section 4.2 there). The twins' results are checked against that rigorous bound; a wrong index
+// or sign changes a result by a sizeable fraction of sum |terms|, far above it.
+double gamma_n(std::size_t n) {
+  const double nu = static_cast<double>(n) * kFloatU;
+  return nu / (1.0 - nu);
+}
+
+// Kernel vs twin: identical float operations in identical order with contraction off (header
+// comments of transfer.cl), so a conforming device agrees to the bit; tests compare the bits
+// (memcmp). project_visibility and gather_hits use only + and *, which OpenCL rounds correctly
+// on every device; rotate_sh also divides and takes square roots, correctly rounded only with
+// -cl-fp32-correctly-rounded-divide-sqrt (the host passes it when supported; PoCL does). Test
+// data has no subnormal values, which a device may flush.
+//
+// rotate_sh on a device without correctly rounded division and sqrt (OpenCL 1.2 allows 2.5 and
+// 3 ulp): the Euler factors move by a few ulp, which moves the result as rounding does;
+// kRotateUlpsPerOrder below then bounds the difference.
+bool needs_exact_rotate(const prt::cl::Device& d) {
+  return d.info().fp32_correctly_rounded_divide_sqrt;
+}
+
+// Twin rotate_sh vs prt::sh::Rotation (double) applied to the same float input, per
+// coefficient, relative to the vector's 2-norm: kRotateUlpsPerOrder * order * u * |c|.
+// Why linear in order: an error delta in an Euler angle (~4 ulp: the quaternion's sqrt and
+// divisions, the normalisations) moves band l by up to l * delta * |c_l| (the generator of
+// rotations has norm l in band l); the complex powers e^{imt} pick up ~1 ulp per step m <= l;
+// each band product sums 2l+1 terms of a unit-norm row, ~(2l+1) u |c_l| by the bound above;
+// and the float input matrix deviates from its polar factor (what Rotation uses) by ~1 ulp, a
+// rotation error of the same kind. Measured (random and singular rotations, tests below): at
+// most 1.6 (order 3), 1.0 (order 5), 0.8 (order 10) times order u |c|; 8 leaves a 5x margin,
+// while a wrong sign or angle anywhere gives errors of order |c| (~10^5 times the bound).
+constexpr double kRotateUlpsPerOrder = 8.0;
+double rotate_float_tol(int order, double norm) {
+  return kRotateUlpsPerOrder * order * kFloatU * norm;
+}
+
+// The decomposition in double vs Rotation in double: both are ~1e-15 accurate per operation;
+// measured 5e-14 at most over orders up to 32. 1e-12 as in tests/sh_rotation_test.cpp; a wrong
+// factor or angle gives errors of order 0.1.
+constexpr double kDecompositionTolerance = 1e-12;
+
+// ---- Helpers ----
+
+std::vector<prt::cl::Device> all_devices() {
+  std::vector<prt::cl::Device> devices;
+  for (const auto& info : prt::cl::list_devices()) devices.emplace_back(info);
+  return devices;
+}
+
+// The device with the most compute units (PoCL's "pthread", multi-threaded) for timings.
+prt::cl::Device& fastest(std::vector<prt::cl::Device>& devices) {
+  return *std::max_element(devices.begin(), devices.end(), [](const auto& a, const auto& b) {
+    return a.info().compute_units < b.info().compute_units;
+  });
+}
+
+bool same_bits(const std::vector<float>& a, const std::vector<float>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0;
+}
+
+// First index where a and b differ in bits, or a.size().
+std::size_t first_difference(const std::vector<float>& a, const std::vector<float>& b) {
+  for (std::size_t i = 0; i < a.size(); ++i)
+    if (std::memcmp(&a[i], &b[i], sizeof(float)) != 0) return i;
+  return a.size();
+}
+
+// Tables with entries of both signs and magnitudes 0.01 .. 1 (no subnormals), fixed seed.
+prt::ProjectionTables random_tables(int samples, int cols, int rows, std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> mag(0.01f, 1.0f);
+  std::bernoulli_distribution neg(0.5);
+  auto value = [&] { return neg(rng) ? -mag(rng) : mag(rng); };
+  prt::ProjectionTables t;
+  t.samples = samples;
+  t.cols = cols;
+  t.rows = rows;
+  t.y.resize(static_cast<std::size_t>(samples) * cols);
+  t.z.resize(static_cast<std::size_t>(samples) * rows);
+  for (float& x : t.y) x = value();
+  for (float& x : t.z) x = value();
+  return t;
+}
+
+// Visibility with probability `p` per sample (0 and 1 give all-blocked and all-visible).
+std::vector<std::uint8_t> random_visibility(std::size_t vertices, int samples, double p,
+                                            std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::bernoulli_distribution visible(p);
+  std::vector<std::uint8_t> vis(vertices * static_cast<std::size_t>(samples));
+  for (auto& b : vis) b = visible(rng) ? 1 : 0;
+  return vis;
+}
+
+std::size_t out_floats(const prt::ProjectionTables& t, std::size_t vertices) {
+  return vertices * static_cast<std::size_t>(std::max(t.rows, 1)) * t.cols;
+}
+
+// Straightforward double computation of the projection, and the Higham bound of each element.
+void project_double(const prt::ProjectionTables& t, const std::vector<std::uint8_t>& vis,
+                    std::size_t vertices, std::vector<double>& ref, std::vector<double>& bound) {
+  const int rows = std::max(t.rows, 1);
+  ref.assign(out_floats(t, vertices), 0.0);
+  bound.assign(ref.size(), 0.0);
+  const std::size_t s = static_cast<std::size_t>(t.samples);
+  // Terms per element: S; roundings per term: 1 ((vis * z) is exact for vis in {0, 1}) or 0.
+  const double g = gamma_n(s + 1);
+  for (std::size_t v = 0; v < vertices; ++v) {
+    for (int i = 0; i < rows; ++i) {
+      for (int j = 0; j < t.cols; ++j) {
+        double sum = 0, abs_sum = 0;
+        for (std::size_t k = 0; k < s; ++k) {
+          const double zi = t.rows > 0 ? double(t.z[k * t.rows + i]) : 1.0;
+          const double term = double(vis[v * s + k]) * zi * double(t.y[k * t.cols + j]);
+          sum += term;
+          abs_sum += std::abs(term);
+        }
+        const std::size_t at = (v * rows + i) * t.cols + j;
+        ref[at] = sum;
+        bound[at] = g * abs_sum;
+      }
+    }
+  }
+}
+
+Eigen::Matrix3d random_rotation(std::mt19937& rng) {
+  std::normal_distribution<double> normal(0.0, 1.0);
+  // A normalised 4D Gaussian is a uniform unit quaternion, hence a uniform rotation.
+  return Eigen::Quaterniond(normal(rng), normal(rng), normal(rng), normal(rng))
+      .normalized()
+      .toRotationMatrix();
+}
+
+Eigen::Matrix3d rz(double a) {
+  return Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+}
+Eigen::Matrix3d ry(double a) {
+  return Eigen::AngleAxisd(a, Eigen::Vector3d::UnitY()).toRotationMatrix();
+}
+Eigen::Matrix3d about(const Eigen::Vector3d& axis, double a) {
+  return Eigen::AngleAxisd(a, axis.normalized()).toRotationMatrix();
+}
+
+// Rotations at and near the Euler singularities (b = 0: a z-rotation; b = pi: a half turn
+// about a horizontal axis), half turns (where Shepperd's method leaves the trace branch), the
+// identity, and random ones.
+std::vector<Eigen::Matrix3d> test_rotations() {
+  std::vector<Eigen::Matrix3d> r = {
+      Eigen::Matrix3d::Identity(),
+      rz(0.3),
+      rz(kPi),
+      rz(-kPi / 2),
+      ry(kPi),
+      about({1, 0, 0}, kPi),
+      about({1, 1, 0}, kPi),
+      about({1, 1, 1}, kPi),
+      about({0, 1, 1}, kPi),
+      about({1, 0, 0}, kPi / 2),
+      about({0, 1, 0}, -kPi / 2),
+      about({0.3, -0.2, 0.9}, 2.5),
+  };
+  for (double b : {1e-7, 1e-5, 1e-3, kPi - 1e-3, kPi - 1e-5, kPi - 1e-7})
+    r.push_back(rz(0.7) * ry(b) * rz(-2.1));
+  for (double b : {1e-6, kPi - 1e-6}) r.push_back(rz(2.9) * ry(b) * rz(2.9));
+  std::mt19937 rng(1998);  // any fixed seed (the Ivanic-Ruedenberg erratum's year)
+  for (int i = 0; i < 40; ++i) r.push_back(random_rotation(rng));
+  return r;
+}
+
+std::vector<float> to_row_major_float(const std::vector<Eigen::Matrix3d>& rs) {
+  std::vector<float> out;
+  for (const auto& m : rs)
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) out.push_back(static_cast<float>(m(i, j)));
+  return out;
+}
+
+Eigen::Matrix3d from_row_major(const float* r) {
+  Eigen::Matrix3d m;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) m(i, j) = r[3 * i + j];
+  return m;
+}
+
+std::vector<float> random_floats(std::size_t n, std::uint32_t seed, float lo = -1.0f,
+                                 float hi = 1.0f) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> d(lo, hi);
+  std::vector<float> out(n);
+  for (float& x : out) x = d(rng);
+  return out;
+}
+
+// ---- project_visibility ----
+
+const int kSampleCounts[] = {1, 7, 1024};
+
+struct Shape {
+  int cols;
+  int rows;  // 0: vectors
+};
+const Shape kShapes[] = {{1, 0}, {25, 0}, {100, 0}, {25, 25}, {25, 9}, {36, 16}};
+
+std::string describe(const Shape& s, int samples) {
+  return (s.rows == 0 ? "vectors N_l=" + std::to_string(s.cols)
+                      : "matrices " + std::to_string(s.rows) + "x" + std::to_string(s.cols)) +
+         ", S=" + std::to_string(samples);
+}
+
+TEST(ProjectVisibility, TablesAreValidated) {
+  prt::ProjectionTables t = random_tables(4, 3, 0, 1);
+  float out[3];
+  std::uint8_t vis[4] = {1, 1, 1, 1};
+  t.cols = 0;
+  EXPECT_THROW(prt::project_visibility_twin(t, vis, 1, out), std::invalid_argument);
+  t = random_tables(4, 3, 0, 1);
+  t.y.pop_back();
+  EXPECT_THROW(prt::project_visibility_twin(t, vis, 1, out), std::invalid_argument);
+  t = random_tables(4, 3, 2, 1);
+  t.z.push_back(0.0f);
+  EXPECT_THROW(prt::project_visibility_twin(t, vis, 1, out), std::invalid_argument);
+  t = random_tables(4, 3, 2, 1);
+  t.y[5] = std::numeric_limits<float>::infinity();
+  EXPECT_THROW(prt::project_visibility_twin(t, vis, 1, out), std::invalid_argument);
+  auto devices = all_devices();
+  ASSERT_FALSE(devices.empty()) << "no OpenCL device: install an OpenCL ICD (CI uses PoCL)";
+  EXPECT_THROW(prt::TransferKernels(devices[0], t), std::invalid_argument);
+}
+
+TEST(ProjectVisibility, TwinMatchesDoubleReference) {
+  for (const Shape& shape : kShapes) {
+    for (int samples : kSampleCounts) {
+      const auto t = random_tables(samples, shape.cols, shape.rows, 7);
+      const std::size_t vertices = 5;
+      const auto vis = random_visibility(vertices, samples, 0.6, 11);
+      std::vector<float> out(out_floats(t, vertices), -1.0f);
+      prt::project_visibility_twin(t, vis.data(), vertices, out.data());
+      std::vector<double> ref, bound;
+      project_double(t, vis, vertices, ref, bound);
+      double worst = 0;  // in units of the bound
+      for (std::size_t i = 0; i < out.size(); ++i) {
+        const double err = std::abs(double(out[i]) - ref[i]);
+        ASSERT_LE(err, bound[i]) << describe(shape, samples) << ", element " << i << ": twin "
+                                 << out[i] << ", double " << ref[i];
+        if (bound[i] > 0) worst = std::max(worst, err / bound[i]);
+      }
+      if (samples == 1024)
+        std::cout << "[ measure  ] twin vs double, " << describe(shape, samples) << ": max error "
+                  << worst << " of the Higham bound\n";
+    }
+  }
+}
+
+TEST(ProjectVisibility, TwinHandChecked) {
+  // Two samples, two coefficients, one 1x2 matrix: sums of exactly representable values.
+  prt::ProjectionTables t;
+  t.samples = 3;
+  t.cols = 2;
+  t.y = {1.0f, 2.0f, 0.5f, -4.0f, 8.0f, 16.0f};
+  const std::uint8_t vis[6] = {1, 0, 1, 0, 1, 1};  // vertex 0: samples 0, 2; vertex 1: 1, 2
+  std::vector<float> out(4);
+  prt::project_visibility_twin(t, vis, 2, out.data());
+  EXPECT_EQ(out, (std::vector<float>{9.0f, 18.0f, 8.5f, 12.0f}));
+  t.rows = 1;
+  t.z = {2.0f, -1.0f, 0.25f};
+  prt::project_visibility_twin(t, vis, 2, out.data());
+  // vertex 0: 2 * (1, 2) + 0.25 * (8, 16); vertex 1: -1 * (0.5, -4) + 0.25 * (8, 16).
+  EXPECT_EQ(out, (std::vector<float>{4.0f, 8.0f, 1.5f, 8.0f}));
+}
+
+TEST(ProjectVisibility, DegenerateInputs) {
+  // S = 0: every sum is empty, zeros. V = 0: nothing written.
+  const auto t0 = random_tables(0, 25, 9, 3);
+  std::vector<float> out(out_floats(t0, 3), -1.0f);
+  prt::project_visibility_twin(t0, nullptr, 3, out.data());
+  EXPECT_TRUE(std::all_of(out.begin(), out.end(), [](float x) { return x == 0.0f; }));
+  auto devices = all_devices();
+  ASSERT_FALSE(devices.empty()) << "no OpenCL device";
+  prt::TransferKernels k0(devices[0], t0);
+  std::fill(out.begin(), out.end(), -1.0f);
+  k0.project_visibility(nullptr, 3, out.data());
+  EXPECT_TRUE(std::all_of(out.begin(), out.end(), [](float x) { return x == 0.0f; }));
+  const auto t = random_tables(7, 25, 0, 3);
+  prt::TransferKernels k(devices[0], t);
+  float untouched = -1.0f;
+  k.project_visibility(nullptr, 0, &untouched);
+  prt::project_visibility_twin(t, nullptr, 0, &untouched);
+  EXPECT_EQ(untouched, -1.0f);
+}
+
+TEST(ProjectVisibility, KernelMatchesTwinBitForBitOnEveryDevice) {
+  ASSERT_TRUE(kPoclDevicesSet);
+  auto devices = all_devices();
+  ASSERT_FALSE(devices.empty()) << "no OpenCL device: install an OpenCL ICD (CI uses PoCL)";
+  for (auto& device : devices) {
+    for (const Shape& shape : kShapes) {
+      for (int samples : kSampleCounts) {
+        const auto t = random_tables(samples, shape.cols, shape.rows, 17);
+        prt::TransferKernels kernels(device, t);
+        // 37 vertices: not a multiple of the work-group size; visibility random, all, none.
+        const std::size_t vertices = 37;
+        for (double p : {0.6, 1.0, 0.0}) {
+          const auto vis = random_visibility(vertices, samples, p, 19);
+          std::vector<float> twin(out_floats(t, vertices)), dev(twin.size(), -1.0f);
+          prt::project_visibility_twin(t, vis.data(), vertices, twin.data());
+          kernels.project_visibility(vis.data(), vertices, dev.data());
+          const std::size_t at = first_difference(dev, twin);
+          EXPECT_EQ(at, twin.size())
+              << device.info().name << ", " << describe(shape, samples) << ", p " << p
+              << ": element " << at << ": device " << dev[at] << ", twin " << twin[at];
+        }
+      }
+    }
+  }
+}
+
+TEST(ProjectVisibility, BuffersGrowAndSplitLaunchesGiveTheSameResult) {
+  auto devices = all_devices();
+  ASSERT_FALSE(devices.empty()) << "no OpenCL device";
+  const auto t = random_tables(300, 25, 9, 23);
+  const auto vis = random_visibility(100, 300, 0.5, 29);
+  std::vector<float> twin(out_floats(t, 100));
+  prt::project_visibility_twin(t, vis.data(), 100, twin.data());
+  prt::TransferKernels kernels(devices[0], t);
+  // Growing batches, then a smaller one reusing the larger buffers.
+  for (std::size_t n : {3u, 50u, 100u, 10u}) {
+    std::vector<float> dev(out_floats(t, n));
+    kernels.project_visibility(vis.data(), n, dev.data());
+    EXPECT_TRUE(same_bits(dev, std::vector<float>(twin.begin(), twin.begin() + dev.size())))
+        << n << " vertices";
+  }
+  // 7 vertices per launch: many launches and a partial last one (100 = 14 * 7 + 2).
+  kernels.set_max_vertices_per_launch(7);
+  std::vector<float> dev(twin.size());
+  kernels.project_visibility(vis.data(), 100, dev.data());
+  EXPECT_TRUE(same_bits(dev, twin));
+}
+
+// ---- rotate_sh ----
+
+const int kRotateOrders[] = {1, 3, 5, 10};
+
+TEST(RotateSh, DecompositionMatchesRotationInDouble) {
+  // The math alone: quaternion -> z-y-z factors -> Z X- Z X+ Z, in double, against the
+  // Ivanic-Ruedenberg rotation, on every basis vector (so every matrix entry is compared).
+  double worst = 0;
+  for (int order : {1, 3, 5, 10, 20, PRT_MAX_SH_ORDER}) {
+    const int n2 = order * order;
+    for (const auto& R : test_rotations()) {
+      double r[9];
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) r[3 * i + j] = R(i, j);
+      const prt::sh::Rotation rot(order, R);
+      std::vector<double> e(static_cast<std::size_t>(n2)), expected(e.size());
+      for (int b = 0; b < n2; ++b) {
+        std::fill(e.begin(), e.end(), 0.0);
+        e[static_cast<std::size_t>(b)] = 1.0;
+        rot.apply(e.data(), expected.data());
+        prt::rotate_sh_euler_double(order, r, e.data());
+        for (int i = 0; i < n2; ++i) {
+          const double err = std::abs(e[i] - expected[i]);
+          worst = std::max(worst, err);
+          ASSERT_LE(err, kDecompositionTolerance)
+              << "order " << order << ", basis " << b << ", coefficient " << i << ", R =\n"
+              << R;
+        }
+      }
+    }
+  }
+  std::cout << "[ measure  ] Euler decomposition vs Rotation (double), orders <= "
+            << PRT_MAX_SH_ORDER << ": max |diff| " << worst << "\n";
+}
+
+TEST(RotateSh, TwinMatchesRotation) {
+  const auto rotations = test_rotations();
+  const std::vector<float> r = to_row_major_float(rotations);
+  const std::size_t vertices = rotations.size();
+  for (int order : kRotateOrders) {
+    const int n2 = order * order;
+    const int count = 3;
+    std::vector<float> data = random_floats(vertices * count * n2, 31);
+    const std::vector<float> input = data;
+    prt::rotate_sh_twin(order, r.data(), vertices, count, data.data());
+    double worst_ulps = 0;  // error / (order u |c|)
+    for (std::size_t v = 0; v < vertices; ++v) {
+      // The float matrix, as the twin saw it (Rotation takes its polar factor).
+      const prt::sh::Rotation rot(order, from_row_major(r.data() + 9 * v));
+      for (int t = 0; t < count; ++t) {
+        const std::size_t at = (v * count + t) * n2;
+        std::vector<double> in(input.begin() + at, input.begin() + at + n2), expected(in.size());
+        rot.apply(in.data(), expected.data());
+        double norm = 0;
+        for (double x : in) norm += x * x;
+        norm = std::sqrt(norm);
+        for (int i = 0; i < n2; ++i) {
+          const double err = std::abs(double(data[at + i]) - expected[i]);
+          worst_ulps = std::max(worst_ulps, err / (order * kFloatU * norm));
+          ASSERT_LE(err, rotate_float_tol(order, norm))
+              << "order " << order << ", rotation " << v << ", vector " << t << ", coefficient "
+              << i << ": twin " << data[at + i] << ", Rotation " << expected[i];
+        }
+      }
+    }
+    std::cout << "[ measure  ] rotate twin vs Rotation, order " << order << ": max error "
+              << worst_ulps << " ulp x order x |c| (bound " << kRotateUlpsPerOrder << ")\n";
+  }
+}
+
+TEST(RotateSh, RotatingBackRestoresTheInput) {
+  // D(R^T) D(R) = I: a group property the factors must keep (catches a transposed X table).
+  std::mt19937 rng(5);
+  std::vector<Eigen::Matrix3d> fwd, back;
+  for (int i = 0; i < 20; ++i) {
+    fwd.push_back(random_rotation(rng));
+    back.push_back(fwd.back().transpose());
+  }
+  const std::vector<float> rf = to_row_major_float(fwd), rb = to_row_major_float(back);
+  const int order = 10, n2 = 100;
+  std::vector<float> data = random_floats(20 * n2, 37);
+  const std::vector<float> input = data;
+  prt::rotate_sh_twin(order, rf.data(), 20, 1, data.data());
+  prt::rotate_sh_twin(order, rb.data(), 20, 1, data.data());
+  for (std::size_t v = 0; v < 20; ++v) {
+    double norm = 0;
+    for (int i = 0; i < n2; ++i) norm += double(input[v * n2 + i]) * input[v * n2 + i];
+    for (int i = 0; i < n2; ++i)
+      EXPECT_NEAR(data[v * n2 + i], input[v * n2 + i], 2 * rotate_float_tol(order, std::sqrt(norm)))
+          << v << ", " << i;
+  }
+}
+
+TEST(RotateSh, BadArgumentsThrow) {
+  const std::vector<float> identity = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+  const std::vector<float> scaled = {1.01f, 0, 0, 0, 1, 0, 0, 0, 1};
+  const std::vector<float> reflection = {-1, 0, 0, 0, 1, 0, 0, 0, 1};
+  std::vector<float> data(PRT_MAX_SH_ORDER * PRT_MAX_SH_ORDER, 1.0f);
+  EXPECT_THROW(prt::rotate_sh_twin(0, identity.data(), 1, 1, data.data()), std::invalid_argument);
+  EXPECT_THROW(prt::rotate_sh_twin(PRT_MAX_SH_ORDER + 1, identity.data(), 1, 1, data.data()),
+               std::invalid_argument);
+  EXPECT_THROW(prt::rotate_sh_twin(3, identity.data(), 1, -1, data.data()), std::invalid_argument);
+  EXPECT_THROW(prt::rotate_sh_twin(3, scaled.data(), 1, 1, data.data()), std::invalid_argument);
+  EXPECT_THROW(prt::rotate_sh_twin(3, reflection.data(), 1, 1, data.data()), std::invalid_argument);
+  auto devices = all_devices();
+  ASSERT_FALSE(devices.empty()) << "no OpenCL device";
+  prt::TransferKernels k(devices[0], random_tables(4, 4, 0, 1));
+  EXPECT_THROW(k.rotate_sh(3, reflection.data(), 1, 1, data.data()), std::invalid_argument);
+  EXPECT_THROW(k.rotate_sh(0, identity.data(), 1, 1, data.data()), std::invalid_argument);
+  // Identity, count 0 and no vertices leave the data alone.
+  const std::vector<float> before = data;
+  k.rotate_sh(PRT_MAX_SH_ORDER, identity.data(), 1, 0, data.data());
+  k.rotate_sh(PRT_MAX_SH_ORDER, identity.data(), 0, 1, data.data());
+  EXPECT_EQ(data, before);
+  // The identity: every Z factor is exactly 1, but X- X+ = I only within rounding.
+  prt::rotate_sh_twin(PRT_MAX_SH_ORDER, identity.data(), 1, 1, data.data());
+  for (std::size_t i = 0; i < data.size(); ++i)
+    EXPECT_NEAR(data[i], before[i], rotate_float_tol(PRT_MAX_SH_ORDER, PRT_MAX_SH_ORDER)) << i;
+}
+
+TEST(RotateSh, KernelMatchesTwinOnEveryDevice) {
+  ASSERT_TRUE(kPoclDevicesSet);
+  auto devices = all_devices();
+  ASSERT_FALSE(devices.empty()) << "no OpenCL device: install an OpenCL ICD (CI uses PoCL)";
+  const auto rotations = test_rotations();
+  const std::vector<float> r = to_row_major_float(rotations);
+  const std::size_t vertices = rotations.size();
+  for (auto& device : devices) {
+    prt::TransferKernels kernels(device, random_tables(4, 4, 0, 1));
+    for (int order : {1, 3, 5, 10, PRT_MAX_SH_ORDER}) {
+      for (int count : {1, 7, 36}) {
+        const std::size_t n2 = static_cast<std::size_t>(order) * order;
+        std::vector<float> twin = random_floats(vertices * count * n2, 41);
+        std::vector<float> dev = twin;
+        prt::rotate_sh_twin(order, r.data(), vertices, count, twin.data());
+        kernels.rotate_sh(order, r.data(), vertices, count, dev.data());
+        if (needs_exact_rotate(device)) {
+          const std::size_t at = first_difference(dev, twin);
+          EXPECT_EQ(at, twin.size())
+              << device.info().name << ", order " << order << ", count " << count << ": element "
+              << at << ": device " << dev[at] << ", twin " << twin[at];
+        } else {
+          for (std::size_t i = 0; i < twin.size(); ++i)
+            EXPECT_NEAR(dev[i], twin[i], rotate_float_tol(order, 2.0 * order))
+                << device.info().name << ", order " << order << ", element " << i;
+        }
+      }
+    }
+    // Split launches: same bits.
+    std::vector<float> a = random_floats(vertices * 5 * 25, 43), b = a;
+    kernels.rotate_sh(5, r.data(), vertices, 5, a.data());
+    kernels.set_max_vertices_per_launch(7);
+    kernels.rotate_sh(5, r.data(), vertices, 5, b.data());
+    EXPECT_TRUE(same_bits(a, b)) << device.info().name;
+  }
+}
+
+// ---- gather_hits ----
+
+TEST(GatherHits, HandComputedTwoTriangles) {
+  // A unit square split along its diagonal: triangles (0, 1, 2) and (0, 2, 3). prev rows of
+  // width 2, chosen so every product and sum below is exact in float.
+  const std::vector<std::uint32_t> triangles = {0, 1, 2, 0, 2, 3};
+  const std::vector<float> prev = {
+      1.0f, 10.0f,  // vertex 0
+      2.0f, 20.0f,  // vertex 1
+      4.0f, 40.0f,  // vertex 2
+      8.0f, 80.0f,  // vertex 3
+  };
+  using Hit = prt::RayHit;
+  const std::vector<Hit> hits = {
+      // vertex 0: triangle 0 at (u, v) = (0.25, 0.5): 0.25 * v0 + 0.25 * v1 + 0.5 * v2
+      //   = (0.25 + 0.5 + 2, ...) = (2.75, 27.5); a miss; triangle 1 at its corner t1 = v2
+      //   (u = 1): (4, 40). Sum (6.75, 67.5).
+      {0, 0.25f, 0.5f},
+      {Hit::kNoHit, 0.9f, 0.9f},  // ignored, whatever its barycentrics
+      {1, 1.0f, 0.0f},
+      // vertex 1: triangle 1 at (0.5, 0.25): 0.25 v0 + 0.5 v2 + 0.25 v3 = (4.25, 42.5); two misses.
+      {1, 0.5f, 0.25f},
+      {Hit::kNoHit, 0.0f, 0.0f},
+      {Hit::kNoHit, 0.0f, 0.0f},
+      // vertex 2: no hit at all: zero.
+      {Hit::kNoHit, 0.0f, 0.0f},
+      {Hit::kNoHit, 0.0f, 0.0f},
+      {Hit::kNoHit, 0.0f, 0.0f},
+  };
+  const float scale = 0.5f;
+  const std::vector<float> expected = {3.375f, 33.75f, 2.125f, 21.25f, 0.0f, 0.0f};
+  std::vector<float> out(6, -1.0f);
+  prt::gather_hits_twin(hits.data(), 3, 3, triangles.data(), prev.data(), 2, scale, out.data());
+  EXPECT_EQ(out, expected);
+  std::fill(out.begin(), out.end(), -1.0f);
+  prt::gather_hits_twin(hits.data(), 3, 3, triangles.data(), 2, prev.data(), 4, 2, scale,
+                        out.data());
+  EXPECT_EQ(out, expected);
+  auto devices = all_devices();
+  ASSERT_FALSE(devices.empty()) << "no OpenCL device";
+  for (auto& device : devices) {
+    prt::TransferKernels k(device, random_tables(4, 4, 0, 1));
+    k.set_gather_source(triangles.data(), 2, prev.data(), 4, 2);
+    std::fill(out.begin(), out.end(), -1.0f);
+    k.gather_hits(hits.data(), 3, 3, scale, out.data());
+    EXPECT_EQ(out, expected) << device.info().name;
+  }
+}
+
+TEST(GatherHits, DegenerateInputs) {
+  // No samples: zeros. No vertices: nothing written. A source without triangles (and without
+  // vertices) with every ray escaping: zeros.
+  const std::vector<prt::RayHit> misses(2 * 3);  // default: kNoHit
+  auto devices = all_devices();
+  ASSERT_FALSE(devices.empty()) << "no OpenCL device";
+  prt::TransferKernels k(devices[0], random_tables(4, 4, 0, 1));
+  for (std::size_t vertex_count : {0u, 5u}) {
+    const std::vector<float> prev(vertex_count * 3, 1.0f);
+    std::vector<float> twin(2 * 3, -1.0f), dev(2 * 3, -1.0f);
+    prt::gather_hits_twin(misses.data(), 2, 3, nullptr, 0, prev.data(), vertex_count, 3, 1.0f,
+                          twin.data());
+    k.set_gather_source(nullptr, 0, prev.data(), vertex_count, 3);
+    k.gather_hits(misses.data(), 2, 3, 1.0f, dev.data());
+    EXPECT_EQ(twin, std::vector<float>(6, 0.0f));
+    EXPECT_EQ(dev, std::vector<float>(6, 0.0f));
+    std::fill(dev.begin(), dev.end(), -1.0f);
+    k.gather_hits(nullptr, 2, 0, 1.0f, dev.data());
+    EXPECT_EQ(dev, std::vector<float>(6, 0.0f));
+    std::fill(dev.begin(), dev.end(), -1.0f);
+    k.gather_hits(nullptr, 0, 3, 1.0f, dev.data());
+    prt::gather_hits_twin(nullptr, 0, 3, nullptr, prev.data(), 3, 1.0f, dev.data());
+    EXPECT_EQ(dev, std::vector<float>(6, -1.0f));
+  }
+}
+
+// A random mesh-like source: `vertex_count` rows, triangles of random distinct vertices, hits
+// with probability p_hit, barycentrics uniform over the triangle.
+struct GatherCase {
+  std::size_t vertex_count = 0;
+  std::vector<std::uint32_t> triangles;
+  std::vector<float> prev;
+  std::vector<prt::RayHit> hits;
+};
+
+GatherCase random_gather(std::size_t vertices, int samples, int width, double p_hit,
+                         std::uint32_t seed) {
+  GatherCase g;
+  std::mt19937 rng(seed);
+  g.vertex_count = 200;
+  const std::size_t triangles = 300;
+  std::uniform_int_distribution<std::uint32_t> vert(0,
+                                                    static_cast<std::uint32_t>(g.vertex_count - 1));
+  for (std::size_t t = 0; t < triangles; ++t) {
+    std::uint32_t a = vert(rng), b = vert(rng), c = vert(rng);
+    while (b == a) b = vert(rng);
+    while (c == a || c == b) c = vert(rng);
+    g.triangles.insert(g.triangles.end(), {a, b, c});
+  }
+  g.prev = random_floats(g.vertex_count * static_cast<std::size_t>(width), seed + 1, 0.01f, 2.0f);
+  std::bernoulli_distribution hit(p_hit);
+  std::uniform_int_distribution<std::uint32_t> tri(0, static_cast<std::uint32_t>(triangles - 1));
+  std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+  g.hits.resize(vertices * static_cast<std::size_t>(samples));
+  for (auto& h : g.hits) {
+    if (!hit(rng)) continue;  // default: kNoHit
+    float u = unit(rng), v = unit(rng);
+    if (u + v > 1.0f) {
+      u = 1.0f - u;
+      v = 1.0f - v;
+    }
+    h = {tri(rng), u, v};
+  }
+  return g;
+}
+
+TEST(GatherHits, TwinMatchesDoubleReference) {
+  const float scale = 0.37f;
+  for (int width : {1, 3, 25, 300}) {
+    for (int samples : kSampleCounts) {
+      const std::size_t vertices = 9;
+      const GatherCase g = random_gather(vertices, samples, width, 0.5, 47);
+      std::vector<float> out(vertices * width);
+      prt::gather_hits_twin(g.hits.data(), vertices, samples, g.triangles.data(),
+                            g.triangles.size() / 3, g.prev.data(), g.vertex_count, width, scale,
+                            out.data());
+      // Bound: per term the float barycentric (1 - u) - w (2 roundings, |error| <= 3 gamma_2
+      // weighted by |p0|, since |1-u|, w, |b0| <= 1), three products and two additions
+      // (gamma_3), the sum over S terms (gamma_{S-1}) and the scale (gamma_1); gamma_{S+6}
+      // times the sum of |p0| (x3) + u |p1| + w |p2| covers all of them.
+      const double g_bound = gamma_n(static_cast<std::size_t>(samples) + 6);
+      double worst = 0;  // in units of the bound
+      for (std::size_t v = 0; v < vertices; ++v) {
+        for (int c = 0; c < width; ++c) {
+          double sum = 0, abs_sum = 0;
+          for (int k = 0; k < samples; ++k) {
+            const prt::RayHit& h = g.hits[v * samples + k];
+            if (h.prim == prt::RayHit::kNoHit) continue;
+            const std::uint32_t* t = &g.triangles[3 * h.prim];
+            const double p0 = g.prev[t[0] * width + c], p1 = g.prev[t[1] * width + c],
+                         p2 = g.prev[t[2] * width + c];
+            const double u = h.u, w = h.v;
+            sum += (1.0 - u - w) * p0 + u * p1 + w * p2;
+            abs_sum += 3 * std::abs(p0) + u * std::abs(p1) + w * std::abs(p2);
+          }
+          const double ref = scale * sum;
+          const double err = std::abs(out[v * width + c] - ref), bound = g_bound * scale * abs_sum;
+          ASSERT_LE(err, bound) << "width " << width << ", S " << samples << ", vertex " << v
+                                << ", c " << c << ": twin " << out[v * width + c] << ", double "
+                                << ref;
+          if (bound > 0) worst = std::max(worst, err / bound);
+        }
+      }
+      if (samples == 1024)
+        std::cout << "[ measure  ] gather twin vs double, width " << width << ", S=1024: max error "
+                  << worst << " of the Higham bound\n";
+    }
+  }
+}
+
+TEST(GatherHits, KernelMatchesTwinBitForBitOnEveryDevice) {
+  ASSERT_TRUE(kPoclDevicesSet);
+  auto devices = all_devices();
+  ASSERT_FALSE(devices.empty()) << "no OpenCL device: install an OpenCL ICD (CI uses PoCL)";
+  const float scale = 1.0f / 1024.0f * 0.9f;
+  for (auto& device : devices) {
+    prt::TransferKernels kernels(device, random_tables(4, 4, 0, 1));
+    for (int width : {1, 3, 25, 75, 300}) {
+      for (int samples : kSampleCounts) {
+        const std::size_t vertices = 37;
+        for (double p : {0.5, 1.0, 0.0}) {
+          const GatherCase g = random_gather(vertices, samples, width, p, 53);
+          std::vector<float> twin(vertices * width), dev(twin.size(), -1.0f);
+          prt::gather_hits_twin(g.hits.data(), vertices, samples, g.triangles.data(), g.prev.data(),
+                                width, scale, twin.data());
+          kernels.set_gather_source(g.triangles.data(), g.triangles.size() / 3, g.prev.data(),
+                                    g.vertex_count, width);
+          kernels.gather_hits(g.hits.data(), vertices, samples, scale, dev.data());
+          const std::size_t at = first_difference(dev, twin);
+          EXPECT_EQ(at, twin.size())
+              << device.info().name << ", width " << width << ", S " << samples << ", p " << p
+              << ": element " << at << ": device " << dev[at] << ", twin " << twin[at];
+        }
+      }
+    }
+    // Split launches.
+    const GatherCase g = random_gather(100, 64, 30, 0.5, 59);
+    kernels.set_gather_source(g.triangles.data(), g.triangles.size() / 3, g.prev.data(),
+                              g.vertex_count, 30);
+    std::vector<float> a(100 * 30), b(a.size());
+    kernels.gather_hits(g.hits.data(), 100, 64, scale, a.data());
+    kernels.set_max_vertices_per_launch(7);
+    kernels.gather_hits(g.hits.data(), 100, 64, scale, b.data());
+    EXPECT_TRUE(same_bits(a, b)) << device.info().name;
+  }
+}
+
+TEST(GatherHits, BadIndicesThrow) {
+  const std::vector<std::uint32_t> triangles = {0, 1, 2};
+  const std::vector<float> prev(3 * 4, 1.0f);
+  std::vector<prt::RayHit> hits = {{0, 0.1f, 0.2f}, {1, 0.1f, 0.2f}};  // triangle 1 is absent
+  std::vector<float> out(2 * 4);
+  EXPECT_THROW(prt::gather_hits_twin(hits.data(), 1, 2, triangles.data(), 1, prev.data(), 3, 4,
+                                     1.0f, out.data()),
+               std::invalid_argument);
+  const std::vector<std::uint32_t> bad_triangles = {0, 1, 3};  // vertex 3 is absent
+  EXPECT_THROW(prt::gather_hits_twin(hits.data(), 1, 1, bad_triangles.data(), 1, prev.data(), 3, 4,
+                                     1.0f, out.data()),
+               std::invalid_argument);
+  EXPECT_THROW(
+      prt::gather_hits_twin(hits.data(), 1, 1, triangles.data(), prev.data(), 0, 1.0f, out.data()),
+      std::invalid_argument);
+  auto devices = all_devices();
+  ASSERT_FALSE(devices.empty()) << "no OpenCL device";
+  prt::TransferKernels k(devices[0], random_tables(4, 4, 0, 1));
+  EXPECT_THROW(k.gather_hits(hits.data(), 1, 1, 1.0f, out.data()), std::logic_error);
+  EXPECT_THROW(k.set_gather_source(bad_triangles.data(), 1, prev.data(), 3, 4),
+               std::invalid_argument);
+  k.set_gather_source(triangles.data(), 1, prev.data(), 3, 4);
+  EXPECT_THROW(k.gather_hits(hits.data(), 1, 2, 1.0f, out.data()), std::invalid_argument);
+  k.gather_hits(hits.data(), 1, 1, 1.0f, out.data());  // the valid first sample alone is fine
+  // 0.7 * 1 + 0.1 * 1 + 0.2 * 1, rounded like the twin.
+  std::vector<float> twin(4);
+  prt::gather_hits_twin(hits.data(), 1, 1, triangles.data(), prev.data(), 4, 1.0f, twin.data());
+  EXPECT_TRUE(same_bits(std::vector<float>(out.begin(), out.begin() + 4), twin));
+}
+
+// ---- Two devices ----
+
+TEST(TransferKernels, TwoDevicesAgree) {
+  auto devices = all_devices();
+  ASSERT_GE(devices.size(), 2u)
+      << "needs two OpenCL devices; with PoCL, POCL_DEVICES=\"basic pthread\" (set by this test)";
+  // The kernels are deterministic (each output element is one work item's sequential sum), so
+  // two conforming devices agree to the bit.
+  const std::size_t vertices = 61;
+  for (const Shape& shape : {Shape{100, 0}, Shape{25, 25}}) {
+    const auto t = random_tables(1024, shape.cols, shape.rows, 61);
+    const auto vis = random_visibility(vertices, 1024, 0.6, 67);
+    std::vector<float> a(out_floats(t, vertices)), b(a.size());
+    prt::TransferKernels(devices[0], t).project_visibility(vis.data(), vertices, a.data());
+    prt::TransferKernels(devices[1], t).project_visibility(vis.data(), vertices, b.data());
+    EXPECT_TRUE(same_bits(a, b)) << "project " << describe(shape, 1024);
+  }
+  const auto t = random_tables(4, 4, 0, 1);
+  prt::TransferKernels k0(devices[0], t), k1(devices[1], t);
+  {
+    const auto rotations = test_rotations();
+    const std::vector<float> r = to_row_major_float(rotations);
+    std::vector<float> a = random_floats(rotations.size() * 3 * 100, 71), b = a;
+    k0.rotate_sh(10, r.data(), rotations.size(), 3, a.data());
+    k1.rotate_sh(10, r.data(), rotations.size(), 3, b.data());
+    EXPECT_TRUE(same_bits(a, b)) << "rotate order 10";
+  }
+  {
+    const GatherCase g = random_gather(vertices, 1024, 300, 0.5, 73);
+    std::vector<float> a(vertices * 300), b(a.size());
+    k0.set_gather_source(g.triangles.data(), g.triangles.size() / 3, g.prev.data(), g.vertex_count,
+                         300);
+    k1.set_gather_source(g.triangles.data(), g.triangles.size() / 3, g.prev.data(), g.vertex_count,
+                         300);
+    k0.gather_hits(g.hits.data(), vertices, 1024, 0.001f, a.data());
+    k1.gather_hits(g.hits.data(), vertices, 1024, 0.001f, b.data());
+    EXPECT_TRUE(same_bits(a, b)) << "gather width 300";
+  }
+}
+
+// ---- Timings ----
+
+template <class F>
+double seconds(F&& f) {
+  const auto start = std::chrono::steady_clock::now();
+  f();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+// Best of `runs` (the first call after construction also compiles PoCL's work-group function;
+// it is run once untimed).
+template <class F>
+double best_of(int runs, F&& f) {
+  f();
+  double best = 1e30;
+  for (int i = 0; i < runs; ++i) best = std::min(best, seconds(f));
+  return best;
+}
+
+TEST(TransferKernels, Timings) {
+  // The bake's batch shape: 4096 vertices x 1024 samples (4M rays, ~0.4 to 0.8 s of Embree on
+  // two cores). Reported, not asserted: timings depend on the machine. Times are whole calls
+  // (upload, kernel, read back) on the device with the most compute units, and the
+  // single-threaded twin.
+  auto devices = all_devices();
+  ASSERT_FALSE(devices.empty()) << "no OpenCL device";
+  prt::cl::Device& device = fastest(devices);
+  const std::size_t vertices = 4096;
+  const int samples = 1024;
+  const auto vis = random_visibility(vertices, samples, 0.6, 79);
+  for (const Shape& shape : {Shape{25, 0}, Shape{100, 0}, Shape{25, 25}}) {
+    const auto t = random_tables(samples, shape.cols, shape.rows, 83);
+    prt::TransferKernels kernels(device, t);
+    std::vector<float> dev(out_floats(t, vertices)), twin(dev.size());
+    const double td =
+        best_of(3, [&] { kernels.project_visibility(vis.data(), vertices, dev.data()); });
+    const double tt =
+        best_of(1, [&] { prt::project_visibility_twin(t, vis.data(), vertices, twin.data()); });
+    EXPECT_TRUE(same_bits(dev, twin));
+    const double macs = double(vertices) * samples * std::max(shape.rows, 1) * shape.cols;
+    std::cout << "[ measure  ] project " << describe(shape, samples)
+              << ", 4096 vertices: " << device.info().name << " " << td * 1e3 << " ms ("
+              << macs / td * 1e-9 << " G nominal multiply-adds/s: V S N_r N_l / time), twin "
+              << tt * 1e3 << " ms\n";
+  }
+  {
+    prt::TransferKernels kernels(device, random_tables(4, 4, 0, 1));
+    std::mt19937 rng(89);
+    std::vector<Eigen::Matrix3d> rs;
+    for (std::size_t v = 0; v < vertices; ++v) rs.push_back(random_rotation(rng));
+    const std::vector<float> r = to_row_major_float(rs);
+    for (auto [order, count] : {std::pair{5, 25}, std::pair{10, 3}}) {
+      std::vector<float> data = random_floats(vertices * count * order * order, 97);
+      std::vector<float> copy = data;
+      const double td =
+          best_of(3, [&] { kernels.rotate_sh(order, r.data(), vertices, count, data.data()); });
+      const double tt =
+          best_of(1, [&] { prt::rotate_sh_twin(order, r.data(), vertices, count, copy.data()); });
+      std::cout << "[ measure  ] rotate order " << order << " x " << count
+                << " vectors, 4096 vertices: " << device.info().name << " " << td * 1e3
+                << " ms, twin " << tt * 1e3 << " ms\n";
+    }
+  }
+  {
+    prt::TransferKernels kernels(device, random_tables(4, 4, 0, 1));
+    const int width = 300;
+    const GatherCase g = random_gather(vertices, samples, width, 0.4, 101);
+    kernels.set_gather_source(g.triangles.data(), g.triangles.size() / 3, g.prev.data(),
+                              g.vertex_count, width);
+    std::vector<float> dev(vertices * width), twin(dev.size());
+    const double td = best_of(
+        3, [&] { kernels.gather_hits(g.hits.data(), vertices, samples, 0.001f, dev.data()); });
+    const double tt = best_of(1, [&] {
+      prt::gather_hits_twin(g.hits.data(), vertices, samples, g.triangles.data(), g.prev.data(),
+                            width, 0.001f, twin.data());
+    });
+    EXPECT_TRUE(same_bits(dev, twin));
+    std::cout << "[ measure  ] gather width 300, 40% hits, 4096 vertices x 1024 samples: "
+              << device.info().name << " " << td * 1e3 << " ms, twin " << tt * 1e3 << " ms\n";
+  }
+}
+
+}  // namespace
