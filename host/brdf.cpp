@@ -226,9 +226,9 @@ void append_panels(std::vector<Node>& out, const std::vector<Edge>& edges, const
   }
 }
 
-// Node counts of the rules below. Each was chosen by a convergence study (docs/brdf.md, section
-// "Quadrature"): raising it alone no longer changed B at the 1e-7 level for the documented
-// materials, and `refinement` multiplies all of them for the convergence tests.
+// Node counts of the rules below. Each was chosen by a convergence study (docs/brdf.md,
+// "Accuracy and cost"): raising it alone no longer changed B beyond the errors documented in
+// host/brdf.h for the materials there; `refinement` multiplies all of them.
 struct Counts {
   int radial;        // Gauss-Legendre nodes per radial panel (light side)
   int phong_full;    // uniform nodes on a Phong ring wholly above the horizon
