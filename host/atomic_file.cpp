@@ -110,8 +110,24 @@ void write_file_atomically(const std::string& path, const void* data, std::size_
   file.commit();
 }
 
-ReadOnlyFd::ReadOnlyFd(const std::string& path) : fd_(::open(path.c_str(), O_RDONLY | O_CLOEXEC)) {
+ReadOnlyFd::ReadOnlyFd(const std::string& path)
+    : path_(path), fd_(::open(path.c_str(), O_RDONLY | O_CLOEXEC)) {
   if (fd_ < 0) throw InputError(path, std::string("cannot open: ") + std::strerror(errno));
+}
+
+std::size_t ReadOnlyFd::read_at(void* out, std::size_t size, std::uint64_t offset) const {
+  std::size_t done = 0;
+  while (done < size) {
+    const ssize_t n =
+        ::pread(fd_, static_cast<char*>(out) + done, size - done, static_cast<off_t>(offset + done));
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      throw InputError(path_, std::string("cannot read: ") + std::strerror(errno));
+    }
+    if (n == 0) break;
+    done += static_cast<std::size_t>(n);
+  }
+  return done;
 }
 
 ReadOnlyFd::~ReadOnlyFd() { ::close(fd_); }

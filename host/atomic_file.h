@@ -14,6 +14,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <string>
 
 namespace prt {
@@ -58,7 +59,12 @@ class ReadOnlyFd {
   ReadOnlyFd& operator=(const ReadOnlyFd&) = delete;
   int get() const { return fd_; }
 
+  // Reads up to size bytes at offset (pread, retried on EINTR and short reads); returns how
+  // many it got, fewer only at the end of the file. InputError(path, "cannot read: ...").
+  std::size_t read_at(void* out, std::size_t size, std::uint64_t offset) const;
+
  private:
+  std::string path_;
   int fd_;
 };
 

@@ -302,21 +302,12 @@ const std::uint32_t* indices(const std::vector<std::array<std::uint32_t, 3>>& t)
 
 // Reads exactly size bytes at offset (the caller has checked the file size); a short read means
 // the file shrank while it was read.
-void read_exact(const std::string& path, int fd, void* out, std::size_t size,
+void read_exact(const std::string& path, const ReadOnlyFd& fd, void* out, std::size_t size,
                 std::uint64_t offset) {
-  std::size_t done = 0;
-  while (done < size) {
-    const ssize_t n =
-        ::pread(fd, static_cast<char*>(out) + done, size - done, static_cast<off_t>(offset + done));
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      throw InputError(path, "cannot read: " + system_error_text(errno));
-    }
-    if (n == 0)
-      throw InputError(path, "truncated .prtb file: it shrank while it was read (at byte " +
-                                 std::to_string(offset + done) + ")");
-    done += static_cast<std::size_t>(n);
-  }
+  const std::size_t got = fd.read_at(out, size, offset);
+  if (got != size)
+    throw InputError(path, "truncated .prtb file: it shrank while it was read (at byte " +
+                               std::to_string(offset + got) + ")");
 }
 
 std::string first_bytes_hex(const unsigned char* p, std::size_t n) {
@@ -449,7 +440,7 @@ BakeFile read_bake(const std::string& path) {
   // Prefix: magic, version, header size.
   std::vector<unsigned char> head(
       static_cast<std::size_t>(std::min<std::uint64_t>(size, kPrefixBytes)));
-  read_exact(path, fd.get(), head.data(), head.size(), 0);
+  read_exact(path, fd, head.data(), head.size(), 0);
   if (size == 0)
     throw InputError(path, "empty file (0 bytes): a truncated or missing .prtb bake file");
   const std::size_t magic_seen = std::min(head.size(), kBakeMagicBytes);
@@ -485,7 +476,7 @@ BakeFile read_bake(const std::string& path) {
 
   // Header section and its checksum (over the prefix too).
   std::vector<unsigned char> section(header_bytes + kCrcBytes);
-  read_exact(path, fd.get(), section.data(), section.size(), kPrefixBytes);
+  read_exact(path, fd, section.data(), section.size(), kPrefixBytes);
   const std::uint32_t stored_header_crc = load_u32(section.data() + header_bytes);
   section.resize(header_bytes);
   const std::uint32_t header_crc =
@@ -561,12 +552,12 @@ BakeFile read_bake(const std::string& path) {
   std::uint64_t offset = payload_offset;
   std::uint32_t crc = 0;
   for (const auto& [data, bytes] : arrays) {
-    read_exact(path, fd.get(), data, bytes, offset);
+    read_exact(path, fd, data, bytes, offset);
     crc = crc_update(crc, data, bytes);
     offset += bytes;
   }
   unsigned char stored[kCrcBytes];
-  read_exact(path, fd.get(), stored, kCrcBytes, offset);
+  read_exact(path, fd, stored, kCrcBytes, offset);
   if (crc != load_u32(stored))
     throw InputError(path, "corrupted .prtb file: payload checksum mismatch (stored " +
                                hex32(load_u32(stored)) + ", computed " + hex32(crc) + ")");

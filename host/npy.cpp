@@ -200,23 +200,6 @@ class DictParser {
   std::size_t pos_ = 0;
 };
 
-// Reads up to size bytes at offset; returns how many it got (fewer only at the end of file).
-std::size_t read_at(const std::string& path, int fd, void* out, std::size_t size,
-                    std::size_t offset) {
-  std::size_t done = 0;
-  while (done < size) {
-    const ssize_t n =
-        ::pread(fd, static_cast<char*>(out) + done, size - done, static_cast<off_t>(offset + done));
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      throw InputError(path, "cannot read: " + errno_text(errno));
-    }
-    if (n == 0) break;
-    done += static_cast<std::size_t>(n);
-  }
-  return done;
-}
-
 }  // namespace
 
 std::string format_header(const std::string& dtype, const std::vector<std::size_t>& shape) {
@@ -305,7 +288,7 @@ Array read(const std::string& path) {
   const auto file_size = static_cast<std::size_t>(st.st_size);
 
   std::vector<unsigned char> head(std::min(file_size, kPreambleBytes + kMaxHeaderLen));
-  head.resize(read_at(path, fd.get(), head.data(), head.size(), 0));
+  head.resize(fd.read_at(head.data(), head.size(), 0));
   if (head.empty()) throw InputError(path, "empty file (0 bytes), not a NumPy .npy file");
   const Header h = parse_header(path, head.data(), head.size());
 
@@ -321,7 +304,7 @@ Array read(const std::string& path) {
                                std::to_string(h.data_offset) + "-byte header, the file has " +
                                std::to_string(actual));
   a.bytes.resize(expected);
-  if (read_at(path, fd.get(), a.bytes.data(), expected, h.data_offset) != expected)
+  if (fd.read_at(a.bytes.data(), expected, h.data_offset) != expected)
     throw InputError(path, "truncated .npy data: the file shrank while it was read");
   return a;
 }
