@@ -12,9 +12,10 @@ add_library(prt_core STATIC
   sh_check.cpp
   sampling.cpp
   brdf.cpp
+  cpca.cpp
 )
 target_include_directories(prt_core PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(prt_core PUBLIC Eigen3::Eigen PRIVATE prt_warnings)
+target_link_libraries(prt_core PUBLIC Eigen3::Eigen PRIVATE prt_warnings Threads::Threads)
 
 # Image input/output: OpenEXR (every compression it supports) and Radiance .hdr through stb.
 add_library(prt_io STATIC
@@ -22,6 +23,9 @@ add_library(prt_io STATIC
   bake_file.cpp
   npy.cpp
   atomic_file.cpp
+  cpca_file.cpp
+  binary_format.cpp
+  plot.cpp
 )
 target_link_libraries(prt_io PUBLIC prt_core PRIVATE prt_warnings OpenEXR::OpenEXR PkgConfig::STB
   ZLIB::ZLIB)
@@ -71,6 +75,7 @@ add_executable(prt
   cli/cmd_bake.cpp
   cli/cmd_info.cpp
   cli/cmd_bench.cpp
+  cli/cmd_compress.cpp
 )
 target_link_libraries(prt PRIVATE prt_warnings prt_core prt_io prt_mesh prt_cl prt_bake
   CLI11::CLI11 nlohmann_json::nlohmann_json)

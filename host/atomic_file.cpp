@@ -41,9 +41,15 @@ AtomicFile::AtomicFile(std::string path) : path_(std::move(path)) {
   if (target.filename().empty()) throw InputError(path_, "not a file name (ends in a separator)");
   const fs::path dir(directory_of(path_));
   for (int attempt = 0; attempt < kTempNameAttempts && fd_ < 0; ++attempt) {
-    temp_ = (dir / ("." + target.filename().string() + ".tmp." + std::to_string(::getpid()) + "." +
-                    std::to_string(counter++)))
-                .string();
+    // Built with append, not operator+ on a temporary: GCC 12 at -O3 reports a false
+    // -Wrestrict on `"." + std::string` (GCC bug 105329).
+    std::string name = ".";
+    name.append(target.filename().string())
+        .append(".tmp.")
+        .append(std::to_string(::getpid()))
+        .append(".")
+        .append(std::to_string(counter++));
+    temp_ = (dir / name).string();
     fd_ = ::open(temp_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
     if (fd_ < 0 && errno != EEXIST) {
       const int err = errno;

@@ -39,12 +39,21 @@ std::size_t worker_count(std::size_t devices) {
   return std::max(devices, cores);
 }
 
+// Whether the per-vertex sampling azimuth may turn the frame: for transfer vectors only.
+// Matrices keep the mesh's frame. Their exit side is expressed in the sampling frame, so a
+// per-vertex random turn would (a) orient an anisotropic lobe randomly per vertex and (b) make
+// neighbouring vertices' matrices differ by a random rotation of the exit side, which destroys
+// the spatial coherence CPCA relies on (measured on the bunny's glossy 25 x 25 bake,
+// docs/bake.md: relative CPCA error at 256 clusters, 8 vectors, 2.65e-2 turned, 5.3e-3 not).
+bool twist_frames(const BakeOptions& o) { return o.kind == TransferKind::Diffuse; }
+
 // Per-vertex frames: the mesh's (tangent, bitangent, normal) turned about the normal by the
-// vertex's own azimuth, so that neighbours do not share one sampling pattern.
-std::vector<Frame> vertex_frames(const Mesh& mesh, std::uint64_t seed) {
+// vertex's own azimuth, so that neighbours do not share one sampling pattern (not turned when
+// `twist` is false, see twist_frames).
+std::vector<Frame> vertex_frames(const Mesh& mesh, std::uint64_t seed, bool twist) {
   std::vector<Frame> frames(mesh.positions.size());
   for (std::size_t v = 0; v < frames.size(); ++v) {
-    const float a = vertex_azimuth(seed, static_cast<std::uint32_t>(v));
+    const float a = twist ? vertex_azimuth(seed, static_cast<std::uint32_t>(v)) : 0.0f;
     const float c = std::cos(a), s = std::sin(a);
     const Eigen::Vector3f t = c * mesh.tangents[v] + s * mesh.bitangents[v];
     const Eigen::Vector3f b = -s * mesh.tangents[v] + c * mesh.bitangents[v];
@@ -89,6 +98,22 @@ void run_workers(std::size_t count, F&& fn) {
     });
   for (auto& t : threads) t.join();
   if (error) std::rethrow_exception(error);
+}
+
+// Bounce passes hold a batch's closest hits (12 bytes per ray) per worker (the kernels read them
+// in place on CPU devices, host/transfer_kernels.h): batches of at most this many bytes of hits,
+// where the direct pass's batch size would hold 13 MiB per worker for the bunny at 1024 rays
+// (docs/bake.md, Memory). 170 vertices x 1024 rays still take ~15 ms of rays per batch, far
+// above a launch's cost; on the bunny 1 and 4 MiB measured the same speed within the noise of
+// the shared machine (two runs each, --bounces 2 and glossy with 1 bounce), and 1 MiB peaked
+// 7 MiB lower than 4 MiB for --bounces 2.
+constexpr std::size_t kBounceHitBytes = std::size_t{2} << 20;
+
+std::size_t pick_bounce_batch(const BakeOptions& o, std::size_t batch) {
+  if (o.batch_vertices > 0) return o.batch_vertices;
+  const std::size_t by_memory =
+      kBounceHitBytes / (sizeof(RayHit) * static_cast<std::size_t>(std::max(1, o.rays)));
+  return std::max<std::size_t>(1, std::min(batch, by_memory));
 }
 
 std::size_t pick_batch(const BakeOptions& o, std::size_t vertices, std::size_t workers) {
@@ -141,10 +166,6 @@ void validate_bake_options(const BakeOptions& o) {
   if (vectors && is_glossy(o.material))
     throw InputError("--kind", "diffuse transfer vectors need --material lambert; a glossy "
                                "material needs --kind exit or incident");
-  if (!vectors && o.bounces > 0)
-    throw InputError("--bounces", "interreflection is implemented for diffuse transfer only "
-                                  "so far; use --bounces 0 with --kind " +
-                                      std::string(to_string(o.kind)));
   for (int c = 0; c < 3; ++c)
     if (!std::isfinite(o.material.albedo[c]) || o.material.albedo[c] < 0 ||
         o.material.albedo[c] > 1)
@@ -171,11 +192,20 @@ BakeFile bake(const Mesh& input, const BakeOptions& o, BakeStats* stats,
   const int cols = sh::num_coeffs(o.order);
   const int rows = vectors ? 1 : sh::num_coeffs(exit_order);
   const Eigen::Vector3f albedo = o.material.albedo;
-  // Incident transfer carries no BRDF (it is applied at render time), so no albedo either.
-  const bool grey = o.kind == TransferKind::Incident ||
+  // Incident transfer carries no BRDF of its own vertex (it is applied at render time), so its
+  // direct term has no albedo; its bounce terms do (light reflected by the other vertices), so
+  // with bounces and a coloured albedo it has three channels too.
+  const bool incident = o.kind == TransferKind::Incident;
+  const bool grey = (incident && o.bounces == 0) ||
                     (albedo.x() == albedo.y() && albedo.y() == albedo.z());
   const int channels = grey ? 1 : 3;
-  const float grey_albedo = o.kind == TransferKind::Incident ? 1.0f : albedo.x();
+  // Per-channel factors of the direct term and of every bounce term.
+  Eigen::Vector3f direct_scale = incident ? Eigen::Vector3f::Ones() : albedo;
+  Eigen::Vector3f bounce_scale = albedo;
+  if (grey) {
+    direct_scale.setConstant(direct_scale.x());
+    bounce_scale.setConstant(bounce_scale.x());
+  }
 
   // Shared tables (DESIGN.md 2.3, 2.4; host/bake.h).
   ProjectionTables tables;
@@ -205,7 +235,7 @@ BakeFile bake(const Mesh& input, const BakeOptions& o, BakeStats* stats,
         tables.z[static_cast<std::size_t>(k) * rows + i] = static_cast<float>(w * ys[i]);
     }
   }
-  const std::vector<Frame> frames = vertex_frames(mesh, o.seed);
+  const std::vector<Frame> frames = vertex_frames(mesh, o.seed, twist_frames(o));
   std::vector<float> rotations(9 * V);
   for (std::size_t v = 0; v < V; ++v)
     for (int r = 0; r < 3; ++r)
@@ -281,48 +311,90 @@ BakeFile bake(const Mesh& input, const BakeOptions& o, BakeStats* stats,
         wk.vertices += n;
         report(n, 0);
       }
+      // The direct pass's batch buffers are not needed by the bounces.
+      wk.kernels->release_buffers();
+      std::vector<std::uint8_t>().swap(wk.visible);
     });
   }
 
   // Channels: the albedo scales each channel of the direct transfer.
   if (channels == 1) {
-    for (float& x : transfer) x *= grey_albedo;
+    if (direct_scale.x() != 1.0f)
+      for (float& x : transfer) x *= direct_scale.x();
   } else {
     transfer.assign(V * channels * per_vertex, 0.0f);
     for (std::size_t v = 0; v < V; ++v)
       for (int c = 0; c < channels; ++c) {
         const float* src = unit_rgb.data() + v * per_vertex;
         float* dst = transfer.data() + (v * channels + c) * per_vertex;
-        for (std::size_t i = 0; i < per_vertex; ++i) dst[i] = albedo[c] * src[i];
+        for (std::size_t i = 0; i < per_vertex; ++i) dst[i] = direct_scale[c] * src[i];
       }
     unit_rgb.clear();
     unit_rgb.shrink_to_fit();
   }
 
-  // Diffuse bounces: gather the previous bounce at the hit points (host/bake.h). Memory: bounce
-  // 1 reads the output (the direct transfer) and writes a full copy; the last bounce (b >= 2)
-  // reads the previous one and adds straight into the output; bounces in between hold three
-  // arrays. So up to two bounces peak at twice the output.
+  // Bounces: gather the previous bounce at the hit points (host/bake.h), diffuse with
+  // gather_hits, glossy with glossy_gather. Memory: bounce 1 reads the output (the direct
+  // transfer) and writes a full copy; the last bounce (b >= 2) reads the previous one and adds
+  // straight into the output; bounces in between hold three arrays. So up to two bounces peak at
+  // twice the output. The devices read the previous bounce, the mesh and the hits in place
+  // where they share host memory (host/transfer_kernels.h), and the batches are smaller than the
+  // direct pass's (pick_bounce_batch) so the closest hits stay small.
   if (o.bounces > 0) {
     std::vector<float> prev, cur;
-    const int width = channels * cols;
+    const std::size_t width = static_cast<std::size_t>(channels) * per_vertex;  // per vertex
     const std::vector<std::uint32_t> tri_flat = [&] {
       std::vector<std::uint32_t> t(3 * mesh.triangles.size());
       for (std::size_t i = 0; i < mesh.triangles.size(); ++i)
         for (int k = 0; k < 3; ++k) t[3 * i + k] = mesh.triangles[i][k];
       return t;
     }();
+    // Glossy: the sample directions, and for incident matrices the view operator C (the local
+    // BRDF operator at N_l x N_l, unit albedo): the hit vertex's exit radiance towards p is
+    // y(v)^T C T_q l.
+    std::vector<float> dirs_flat, view_op;
+    if (!vectors) {
+      dirs_flat.resize(3 * static_cast<std::size_t>(S));
+      for (int k = 0; k < S; ++k)
+        for (int i = 0; i < 3; ++i)
+          dirs_flat[3 * static_cast<std::size_t>(k) + static_cast<std::size_t>(i)] =
+              local_dirs[static_cast<std::size_t>(k)][i];
+      if (incident) {
+        const Eigen::MatrixXd Ci = local_operator(o.material, o.order, o.order, o.projection);
+        view_op.resize(static_cast<std::size_t>(cols) * static_cast<std::size_t>(cols));
+        for (int a = 0; a < cols; ++a)
+          for (int j = 0; j < cols; ++j)
+            view_op[static_cast<std::size_t>(a) * static_cast<std::size_t>(cols) +
+                    static_cast<std::size_t>(j)] = static_cast<float>(Ci(a, j));
+      }
+    }
+    const std::size_t bounce_batch = pick_bounce_batch(o, batch);
     for (int bounce = 1; bounce <= o.bounces; ++bounce) {
       const std::vector<float>& src = bounce == 1 ? transfer : prev;
       const bool add_direct = bounce > 1 && bounce == o.bounces;
       if (!add_direct) cur.assign(transfer.size(), 0.0f);
       done = 0;
-      BatchQueue queue(V, batch);
+      BatchQueue queue(V, bounce_batch);
       run_workers(W, [&](std::size_t wi) {
         Worker& wk = workers[wi];
         auto t0 = Clock::now();
-        wk.kernels->set_gather_source(tri_flat.data(), mesh.triangles.size(), src.data(), V,
-                                      width);
+        if (vectors) {
+          wk.kernels->set_gather_source(tri_flat.data(), mesh.triangles.size(), src.data(), V,
+                                        static_cast<int>(width));
+        } else {
+          GlossySource gs;
+          gs.frames = rotations.data();
+          gs.triangles = tri_flat.data();
+          gs.triangle_count = mesh.triangles.size();
+          gs.directions = dirs_flat.data();
+          gs.source = src.data();
+          gs.vertex_count = V;
+          gs.channels = channels;
+          gs.source_rows = rows;
+          gs.view_order = incident ? o.order : exit_order;
+          gs.view_operator = incident ? view_op.data() : nullptr;
+          wk.kernels->set_glossy_source(gs);
+        }
         wk.integrate_s += since(t0);
         std::size_t b, e;
         while (queue.next(&b, &e)) {
@@ -336,20 +408,25 @@ BakeFile bake(const Mesh& input, const BakeOptions& o, BakeStats* stats,
           wk.ray_s += since(t0);
           t0 = Clock::now();
           wk.out.resize(n * width);
-          wk.kernels->gather_hits(wk.hits.data(), n, S, 1.0f / static_cast<float>(S),
-                                  wk.out.data());
+          if (vectors)
+            wk.kernels->gather_hits(wk.hits.data(), n, S, 1.0f / static_cast<float>(S),
+                                    wk.out.data());
+          else
+            wk.kernels->glossy_gather(wk.hits.data(), b, n, wk.out.data());
           wk.integrate_s += since(t0);
           float* dst = (add_direct ? transfer.data() : cur.data()) + b * width;
           for (std::size_t v = 0; v < n; ++v)
             for (int c = 0; c < channels; ++c) {
-              const float a = grey ? grey_albedo : albedo[c];
-              const float* in = wk.out.data() + v * width + c * cols;
-              float* row = dst + v * width + c * cols;
-              for (int j = 0; j < cols; ++j) row[j] += a * in[j];
+              const float a = bounce_scale[c];
+              const std::size_t at = v * width + static_cast<std::size_t>(c) * per_vertex;
+              const float* in = wk.out.data() + at;
+              float* row = dst + at;
+              for (std::size_t j = 0; j < per_vertex; ++j) row[j] += a * in[j];
             }
           wk.batches++;
           report(n, bounce);
         }
+        if (!vectors) wk.kernels->clear_glossy_source();
       });
       if (!add_direct) {
         for (std::size_t i = 0; i < transfer.size(); ++i) transfer[i] += cur[i];
@@ -407,7 +484,7 @@ double bare_ray_loop(const Mesh& input, const BakeOptions& o, std::uint64_t* ray
   const std::vector<Eigen::Vector3f> local_dirs = vectors
                                                       ? cosine_hemisphere_samples(o.rays, o.seed)
                                                       : uniform_hemisphere_samples(o.rays, o.seed);
-  const std::vector<Frame> frames = vertex_frames(mesh, o.seed);
+  const std::vector<Frame> frames = vertex_frames(mesh, o.seed, twist_frames(o));
   RayCaster caster(mesh);
   const std::size_t W = worker_count(cl::select_devices(o.device).size());
   const std::size_t batch = pick_batch(o, V, W);

@@ -2,8 +2,11 @@
 // and a material (DESIGN.md 2.3, 2.4), with rays from Embree (host/ray_caster.h) and the
 // integration on one or several OpenCL devices (host/transfer_kernels.h).
 //
-// Method, per vertex p with frame F_p = (tangent, bitangent, normal) turned about the normal by
-// a per-vertex random azimuth (host/sampling.h):
+// Method, per vertex p with frame F_p = (tangent, bitangent, normal): for transfer vectors the
+// mesh's frame turned about the normal by a per-vertex random azimuth (host/sampling.h), so
+// that neighbours do not share one sampling pattern; for matrices exactly the mesh's frame, the
+// one stored in the file, since their exit side is expressed in it (an anisotropic lobe follows
+// the mesh's tangent, and neighbouring matrices stay coherent for CPCA):
 //  - S shared local directions s_k: cosine-weighted for vectors, uniform for matrices.
 //  - Vectors:  t_local,j = (1/S) sum_k V_p(s_k) y_j(s_k)        (= (1/pi) int_H V y_j z ds)
 //  - Matrices: X_local = sum_k V_p(s_k) z_k y(s_k)^T, with z_k = (2 pi / S) C y(s_k) for
@@ -11,11 +14,28 @@
 //              transferred incident radiance.
 //  - Global light side: every row r is rotated into the global frame, r <- Rot(F_p) r, since
 //    r . (Rot(F_p^T) l) = (Rot(F_p) r) . l. The exit side of M_p stays in the local frame:
-//    the renderer evaluates y(v_local) . (M_p l).
-//  - Albedo: RGB reflectance multiplies each channel (1 channel when R = G = B).
-//  - Diffuse interreflection, bounce b >= 1: closest-hit rays along the same directions;
-//    t^b_p = albedo (1/S) sum over hits of t^{b-1} interpolated at the hit; the stored transfer
-//    is the sum over b = 0..bounces.
+//    the renderer evaluates y(v_local) . (M_p l), v_local in the file's tangent frame.
+//  - Albedo: RGB reflectance multiplies each channel (1 channel when R = G = B). Incident
+//    matrices leave their own vertex's BRDF, albedo included, to the renderer: their direct term
+//    has unit albedo (one channel), only their bounce terms carry the albedo of the vertices
+//    the light bounced off (three channels for a coloured albedo with bounces).
+//  - Interreflection, bounce b >= 1: closest-hit rays along the same local directions s_k
+//    (d = F_p s_k), each hit at barycentrics b_i of triangle (t_0, t_1, t_2); the stored
+//    transfer is the sum over b = 0..bounces. One material over the whole mesh.
+//    Diffuse: t^b_p = albedo (1/S) sum over hits of t^{b-1} interpolated at the hit.
+//    Glossy: the light arriving at p from d is the previous bounce's exit radiance at the hit
+//    towards -d, interpolated from the triangle's vertices, as a row on the global lighting:
+//      r_k = sum_i b_i w_i E_{t_i}^T u_i,   v_i = F_{t_i}^T (-d),
+//    with w_i = 0 when -d is below t_i's horizon (dot(n_{t_i}, -d) <= 0: back faces and the SH
+//    extrapolation below a vertex's horizon contribute nothing), else 1, and
+//      exit:     E = M^{b-1}, u_i = y(v_i) at the exit order;
+//      incident: E = T^{b-1}, u_i = C^T y(v_i), C = local_operator at N_l x N_l (exit order =
+//                light order): the hit's exit radiance is y(v)^T C T l.
+//    Then X^b_p = albedo_c sum_k z_k r_k^T with the direct pass's z table (exit: (2 pi / S)
+//    C y(s_k); incident: (2 pi / S) y(s_k)), and no light-side rotation: r_k is already global.
+//    Kernel and twin: host/transfer_kernels.h, glossy_gather.
+//  - Memory: up to two bounces peak at twice the output (plus per-batch buffers: bounce
+//    batches keep their closest hits below 2 MiB per worker); three or more hold three arrays.
 // Work is split into batches of vertices taken dynamically by one worker thread per device
 // (and at least one per CPU core), so a slow device takes fewer batches; the result does not
 // depend on the split (every per-vertex quantity depends only on the vertex and the seed).
@@ -50,8 +70,7 @@ struct BakeOptions {
 
 // Throws InputError("--option", problem) for an impossible combination: order out of
 // [1, 32] (vectors) or [1, 10] (matrices), exit order out of [1, 10], rays < 1, bounces < 0 or
-// > 16, a glossy material with --kind diffuse, glossy interreflection (not implemented yet),
-// a non-finite or out-of-[0,1] albedo.
+// > 16, a glossy material with --kind diffuse, a non-finite or out-of-[0,1] albedo.
 void validate_bake_options(const BakeOptions& options);
 
 struct BakeDeviceStats {

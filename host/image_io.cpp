@@ -1,5 +1,7 @@
 #include "host/image_io.h"
 
+#include "host/atomic_file.h"
+
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -353,45 +355,6 @@ void check_writable_image(const std::string& path, const Image& image) {
                                " NaN or infinite values");
 }
 
-// Writes bytes to path atomically: a temporary file in the same directory (so that rename is
-// atomic on one file system), flushed to disk, then renamed over path. On failure the temporary
-// is removed and path is untouched.
-void write_atomically(const std::string& path, const std::string& bytes) {
-  namespace fs = std::filesystem;
-  const fs::path target(path);
-  const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
-  static std::atomic<unsigned> counter{0};
-  std::string temp;
-  int fd = -1;
-  for (int attempt = 0; attempt < 100 && fd < 0; ++attempt) {
-    // Hidden, unique per process and call; O_EXCL never reuses an existing file.
-    temp = (dir / ("." + target.filename().string() + ".tmp." + std::to_string(::getpid()) +
-                   "." + std::to_string(counter++)))
-               .string();
-    fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
-    if (fd < 0 && errno != EEXIST) throw InputError(path, "cannot create file: " + errno_text(errno));
-  }
-  if (fd < 0) throw InputError(path, "cannot create a temporary file next to it");
-  auto fail = [&](const std::string& what, int err) {
-    if (fd >= 0) ::close(fd);
-    ::unlink(temp.c_str());
-    throw InputError(path, what + ": " + errno_text(err));
-  };
-  for (std::size_t done = 0; done < bytes.size();) {
-    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      fail("cannot write", errno);
-    }
-    done += static_cast<std::size_t>(n);
-  }
-  if (::fsync(fd) != 0) fail("cannot flush to disk", errno);
-  const int closed = ::close(fd);
-  fd = -1;
-  if (closed != 0) fail("cannot close", errno);
-  if (::rename(temp.c_str(), path.c_str()) != 0) fail("cannot rename the temporary file", errno);
-}
-
 Imf::Compression to_imf(ExrCompression compression) {
   switch (compression) {
     case ExrCompression::None: return Imf::NO_COMPRESSION;
@@ -503,7 +466,7 @@ void write_exr(const std::string& path, const Image& image, ExrCompression compr
   } catch (const std::exception& e) {
     throw InputError(path, std::string("cannot encode OpenEXR: ") + e.what());
   }
-  write_atomically(path, bytes);
+  write_file_atomically(path, bytes.data(), bytes.size());
 }
 
 void write_hdr(const std::string& path, const Image& image) {
@@ -517,7 +480,7 @@ void write_hdr(const std::string& path, const Image& image) {
   if (!stbi_write_hdr_to_func(append_to_string, &bytes, image.width, image.height, 3,
                               clamped.data()))
     throw InputError(path, "cannot encode Radiance HDR (stb_image_write failed)");
-  write_atomically(path, bytes);
+  write_file_atomically(path, bytes.data(), bytes.size());
 }
 
 }  // namespace prt

@@ -385,6 +385,163 @@ void check_triangles(const std::uint32_t* triangles, std::size_t triangle_count,
   }
 }
 
+// Rows of `row` floats read in place with up to `overrun` floats past a row's end: the first row
+// whose reads could pass the end of `count` rows, and the padded copy of the rows from there on
+// (the kernels read those from the copy). count = 0 gives an empty copy.
+std::size_t tail_first(std::size_t count, std::size_t row, std::size_t overrun) {
+  const std::size_t k = 1 + overrun / std::max<std::size_t>(row, 1);
+  return count > k ? count - k : 0;
+}
+
+std::vector<float> tail_copy(const float* data, std::size_t count, std::size_t row,
+                             std::size_t overrun) {
+  const std::size_t first = tail_first(count, row, overrun);
+  std::vector<float> tail((count - first) * row + overrun, 0.0f);
+  if (count > first) std::copy_n(data + first * row, (count - first) * row, tail.begin());
+  return tail;
+}
+
+// ---- glossy_gather: shape, checks ----
+
+// Output rows per work item of glossy_gather (lane vectors of running sums, one per row, next to
+// the gathered row r and the source loads). 25 keeps a whole 25 x 25 matrix's column chunk in
+// one work item, so r (3 N_e lane-vector products per hit) is computed once per chunk. Measured
+// (tests Timings, 25 x 25 exit, 512 vertices x 1024 samples at 40% hits): 43 ms with 25, 82 to
+// 103 ms with 13 (two row blocks, r computed twice).
+constexpr int kGlossyRowBudget = 25;
+
+// How glossy_gather splits one vertex's output over work items (kernels/transfer.cl).
+struct GlossyLayout {
+  int lanes = 16;
+  int rows = 1;  // N_r
+  int rb = 1;    // rows per work item
+  int nrb = 1;   // row blocks
+  int ncc = 1;   // column chunks (one lane block each)
+  int cols = 1;  // N_l
+  int source_rows = 1;
+  int channels = 1;
+  int view_order = 1;
+  bool view_op = false;
+  int rows_pad() const { return rb * nrb; }
+  int cols_pad() const { return ncc * lanes; }
+  int gp() const { return ceil_div(source_rows, lanes) * lanes; }
+  std::size_t vstride() const {
+    return static_cast<std::size_t>(channels) * static_cast<std::size_t>(source_rows) *
+           static_cast<std::size_t>(cols);
+  }
+  int items_per_vertex() const { return channels * nrb * ncc; }
+  std::string options() const {
+    return "-DPRT_TK_GLOSSY -DPRT_TK_LANES=" + std::to_string(lanes) +
+           " -DPRT_TK_RB=" + std::to_string(rb) + " -DPRT_TK_NRB=" + std::to_string(nrb) +
+           " -DPRT_TK_NCC=" + std::to_string(ncc) + " -DPRT_TK_COLS=" + std::to_string(cols) +
+           " -DPRT_TK_SRC_ROWS=" + std::to_string(source_rows) +
+           " -DPRT_TK_CHANNELS=" + std::to_string(channels) +
+           " -DPRT_TK_VIEW_ORDER=" + std::to_string(view_order) +
+           " -DPRT_TK_VIEW_OP=" + std::to_string(view_op ? 1 : 0);
+  }
+};
+
+GlossyLayout make_glossy_layout(const GlossySource& s, const ProjectionTables& t) {
+  GlossyLayout g;
+  g.lanes = t.cols <= 4 ? 4 : t.cols <= 8 ? 8 : 16;
+  g.rows = t.rows;
+  g.ncc = ceil_div(t.cols, g.lanes);
+  g.nrb = ceil_div(t.rows, std::min(kGlossyRowBudget, t.rows));
+  g.rb = ceil_div(t.rows, g.nrb);
+  g.cols = t.cols;
+  g.source_rows = s.source_rows;
+  g.channels = s.channels;
+  g.view_order = s.view_order;
+  g.view_op = s.view_operator != nullptr;
+  return g;
+}
+
+bool all_finite(const float* a, std::size_t n) {
+  for (std::size_t i = 0; i < n; ++i)
+    if (!std::isfinite(a[i])) return false;
+  return true;
+}
+
+// Everything about a GlossySource that does not depend on the batch.
+void check_glossy_source(const GlossySource& s, const ProjectionTables& t) {
+  const std::string where = "glossy_gather: ";
+  if (t.rows < 1)
+    throw std::invalid_argument(where + "needs a z table (tables.rows >= 1), got rows " +
+                                std::to_string(t.rows));
+  if (s.channels < 1 || s.source_rows < 1)
+    throw std::invalid_argument(where + "channels and source_rows must be >= 1 (got " +
+                                std::to_string(s.channels) + ", " + std::to_string(s.source_rows) +
+                                ")");
+  if (s.view_order < 1 || s.view_order > kMaxGlossyViewOrder)
+    throw std::invalid_argument(where + "view order " + std::to_string(s.view_order) +
+                                " outside 1.." + std::to_string(kMaxGlossyViewOrder));
+  const std::size_t ny = static_cast<std::size_t>(s.view_order) * s.view_order;
+  if (!s.view_operator && ny != static_cast<std::size_t>(s.source_rows))
+    throw std::invalid_argument(where + "without a view operator the view order's " +
+                                std::to_string(ny) + " coefficients must equal source_rows " +
+                                std::to_string(s.source_rows));
+  if (s.vertex_count > 0 && (!s.frames || !s.source))
+    throw std::invalid_argument(where + "frames and source must be set");
+  if (t.samples > 0 && !s.directions)
+    throw std::invalid_argument(where + "directions must be set");
+  if (s.triangle_count > 0 && !s.triangles)
+    throw std::invalid_argument(where + "triangles must be set");
+  if (s.vertex_count >= (std::size_t{1} << 31))
+    throw std::invalid_argument(where + "at most 2^31 - 1 vertices");
+  if (s.vertex_count > 0 && !all_finite(s.frames, 9 * s.vertex_count))
+    throw std::invalid_argument(where + "frames must be finite");
+  if (t.samples > 0 && !all_finite(s.directions, 3 * static_cast<std::size_t>(t.samples)))
+    throw std::invalid_argument(where + "directions must be finite");
+  if (s.view_operator && !all_finite(s.view_operator, ny * static_cast<std::size_t>(s.source_rows)))
+    throw std::invalid_argument(where + "the view operator must be finite");
+  for (std::size_t i = 0; i < 3 * s.triangle_count; ++i) {
+    if (s.triangles[i] >= s.vertex_count)
+      throw std::invalid_argument(where + "triangle " + std::to_string(i / 3) + " names vertex " +
+                                  std::to_string(s.triangles[i]) + " of " +
+                                  std::to_string(s.vertex_count));
+  }
+}
+
+void check_glossy_batch(const GlossySource& s, std::size_t first, std::size_t vertices) {
+  if (first > s.vertex_count || vertices > s.vertex_count - first)
+    throw std::invalid_argument("glossy_gather: vertices " + std::to_string(first) + " + " +
+                                std::to_string(vertices) + " past the source's " +
+                                std::to_string(s.vertex_count));
+}
+
+// The scalar image of transfer.cl sh_eval4, one lane: out[a] for a < order^2.
+void sh_eval_lane(const float* sh_ab, int order, float x, float y, float z, float* out) {
+  const int ny = order * order;
+  float re = 1.0f;
+  float im = 0.0f;
+  for (int m = 0; m < order; ++m) {
+    if (m > 0) {
+      const float re_next = x * re - y * im;
+      im = x * im + y * re;
+      re = re_next;
+    }
+    const float cre = PRT_SQRT2 * re;
+    const float cim = PRT_SQRT2 * im;
+    const float nmm = sh_ab[PRT_SH_INDEX(m, m)];
+    float n_prev2 = 0.0f;
+    float n_prev = nmm;
+    for (int l = m; l < order; ++l) {
+      float n = nmm;
+      if (l > m) {
+        n = (sh_ab[PRT_SH_INDEX(l, m)] * z) * n_prev - sh_ab[ny + PRT_SH_INDEX(l, m)] * n_prev2;
+        n_prev2 = n_prev;
+        n_prev = n;
+      }
+      if (m == 0) {
+        out[PRT_SH_INDEX(l, 0)] = n;
+      } else {
+        out[PRT_SH_INDEX(l, m)] = n * cre;
+        out[PRT_SH_INDEX(l, -m)] = n * cim;
+      }
+    }
+  }
+}
+
 }  // namespace
 
 // ---- CPU twins ----
@@ -512,6 +669,116 @@ void gather_hits_twin(const RayHit* hits, std::size_t vertices, int samples,
   gather_hits_twin(hits, vertices, samples, triangles, prev, width, scale, out);
 }
 
+std::vector<float> glossy_sh_factors(int order) {
+  if (order < 1 || order > PRT_MAX_SH_ORDER)
+    throw std::invalid_argument("glossy_sh_factors: order " + std::to_string(order) +
+                                " outside 1.." + std::to_string(PRT_MAX_SH_ORDER));
+  // The normalised recurrences of kernels/sh_eval.cl, factor by factor in double:
+  //   N_0^0 = 1/sqrt(4 pi), N_m^m = sqrt((2m+1)/(2m)) N_{m-1}^{m-1},
+  //   N_{m+1}^m = sqrt(2m+3) z N_m^m, N_l^m = a z N_{l-1}^m - b N_{l-2}^m.
+  const int ny = order * order;
+  std::vector<float> f(2 * static_cast<std::size_t>(ny), 0.0f);
+  double nmm = 0.5 / std::sqrt(M_PI);
+  for (int m = 0; m < order; ++m) {
+    if (m > 0) nmm *= std::sqrt((2.0 * m + 1.0) / (2.0 * m));
+    f[static_cast<std::size_t>(PRT_SH_INDEX(m, m))] = static_cast<float>(nmm);
+    for (int l = m + 1; l < order; ++l) {
+      const std::size_t i = static_cast<std::size_t>(PRT_SH_INDEX(l, m));
+      if (l == m + 1) {
+        f[i] = static_cast<float>(std::sqrt(2.0 * m + 3.0));
+        continue;
+      }
+      const double ll = l, mm = m;
+      f[i] = static_cast<float>(std::sqrt((4 * ll * ll - 1) / (ll * ll - mm * mm)));
+      f[static_cast<std::size_t>(ny) + i] = static_cast<float>(std::sqrt(
+          (2 * ll + 1) * ((ll - 1) * (ll - 1) - mm * mm) / ((2 * ll - 3) * (ll * ll - mm * mm))));
+    }
+  }
+  return f;
+}
+
+void glossy_gather_twin(const GlossySource& s, const ProjectionTables& t, const RayHit* hits,
+                        std::size_t first, std::size_t vertices, float* out) {
+  check_tables(t);
+  check_glossy_source(s, t);
+  check_glossy_batch(s, first, vertices);
+  check_hits(hits, vertices, t.samples, s.triangle_count);
+  const std::size_t S = static_cast<std::size_t>(t.samples);
+  const std::size_t N = static_cast<std::size_t>(t.cols);
+  const std::size_t R = static_cast<std::size_t>(t.rows);
+  const std::size_t E = static_cast<std::size_t>(s.source_rows);
+  const std::size_t C = static_cast<std::size_t>(s.channels);
+  const int order = s.view_order;
+  const std::size_t Y = static_cast<std::size_t>(order) * static_cast<std::size_t>(order);
+  const std::vector<float> sh_ab = glossy_sh_factors(order);
+  const std::size_t vstride = C * E * N;
+  std::vector<float> ys(3 * Y), u(3 * E), g(3 * N), r(N), acc(C * R * N);
+  for (std::size_t v = 0; v < vertices; ++v) {
+    std::fill(acc.begin(), acc.end(), 0.0f);
+    const float* f = s.frames + 9 * (first + v);
+    const RayHit* h = hits + v * S;
+    for (std::size_t k = 0; k < S; ++k) {
+      const RayHit hit = h[k];
+      if (hit.prim == RayHit::kNoHit) continue;
+      const float* sk = s.directions + 3 * k;
+      const float e0 = -((f[0] * sk[0] + f[1] * sk[1]) + f[2] * sk[2]);
+      const float e1 = -((f[3] * sk[0] + f[4] * sk[1]) + f[5] * sk[2]);
+      const float e2 = -((f[6] * sk[0] + f[7] * sk[1]) + f[8] * sk[2]);
+      const std::uint32_t* tri = s.triangles + 3 * static_cast<std::size_t>(hit.prim);
+      bool counts[3];
+      for (int i = 0; i < 3; ++i) {
+        const float* fq = s.frames + 9 * static_cast<std::size_t>(tri[i]);
+        const float vx = (fq[0] * e0 + fq[3] * e1) + fq[6] * e2;
+        const float vy = (fq[1] * e0 + fq[4] * e1) + fq[7] * e2;
+        const float vz = (fq[2] * e0 + fq[5] * e1) + fq[8] * e2;
+        counts[i] = vz > 0.0f;
+        if (counts[i]) sh_eval_lane(sh_ab.data(), order, vx, vy, vz, ys.data() + i * Y);
+      }
+      if (!(counts[0] || counts[1] || counts[2])) continue;
+      const float w[3] = {counts[0] ? (1.0f - hit.u) - hit.v : 0.0f, counts[1] ? hit.u : 0.0f,
+                          counts[2] ? hit.v : 0.0f};
+      // u_i: y_i itself, or G^T y_i.
+      const float* weights[3] = {ys.data(), ys.data() + Y, ys.data() + 2 * Y};
+      if (s.view_operator) {
+        for (int i = 0; i < 3; ++i) {
+          if (!counts[i]) continue;
+          float* ui = u.data() + static_cast<std::size_t>(i) * E;
+          for (std::size_t j = 0; j < E; ++j) {
+            float x = 0.0f;
+            for (std::size_t a = 0; a < Y; ++a)
+              x = x + weights[i][a] * s.view_operator[a * E + j];
+            ui[j] = x;
+          }
+          weights[i] = ui;
+        }
+      }
+      const float* zk = t.z.data() + k * R;
+      for (std::size_t c = 0; c < C; ++c) {
+        for (int i = 0; i < 3; ++i) {
+          float* __restrict gi = g.data() + static_cast<std::size_t>(i) * N;
+          std::fill(gi, gi + N, 0.0f);
+          if (!counts[i]) continue;
+          const float* __restrict src = s.source + tri[i] * vstride + c * E * N;
+          for (std::size_t a = 0; a < E; ++a) {
+            const float wa = weights[i][a];
+            const float* __restrict row = src + a * N;
+            for (std::size_t j = 0; j < N; ++j) gi[j] = gi[j] + wa * row[j];
+          }
+        }
+        for (std::size_t j = 0; j < N; ++j)
+          r[j] = (w[0] * g[j] + w[1] * g[N + j]) + w[2] * g[2 * N + j];
+        float* ac = acc.data() + c * R * N;
+        for (std::size_t o = 0; o < R; ++o) {
+          const float zo = zk[o];
+          float* __restrict row = ac + o * N;
+          for (std::size_t j = 0; j < N; ++j) row[j] = row[j] + zo * r[j];
+        }
+      }
+    }
+    std::copy(acc.begin(), acc.end(), out + v * C * R * N);
+  }
+}
+
 // ---- The device ----
 
 namespace {
@@ -546,13 +813,28 @@ struct TransferKernels::Impl {
   bool x_uploaded = false;
   ::cl::Buffer x_index, x_value;
 
-  GrowingBuffer visible, project_out, rotations, rotate_data, hits, gather_out;
-  GrowingBuffer triangles, prev;
+  GrowingBuffer visible, project_out, rotations, rotate_data, gather_out;
+  ::cl::Buffer gather_triangles, gather_prev, gather_prev_tail;
+  std::size_t gather_tail_first = 0;
   std::vector<float> staging;  // padded project_visibility output on its way to the caller
   bool gather_source = false;
   std::size_t triangle_count = 0;
   int width = 0;
   int stride = 0;
+
+  // glossy_gather: the z table as given (padded per layout on set_glossy_source), the kernel of
+  // the current shape and the per-source buffers.
+  std::vector<float> z_host;
+  ::cl::Kernel glossy;
+  std::string glossy_options;
+  GlossyLayout glossy_layout;
+  bool glossy_source = false;
+  std::size_t glossy_vertex_count = 0;
+  std::size_t glossy_triangle_count = 0;
+  ::cl::Buffer g_frames, g_triangles, g_dirs, g_sh, g_view, g_z, g_src, g_src_tail;
+  std::size_t glossy_tail_first = 0;
+  GrowingBuffer g_out;
+  std::vector<float> g_staging;
 
   explicit Impl(cl::Device& d) : device(d) {}
 
@@ -564,6 +846,20 @@ struct TransferKernels::Impl {
     return cl::checked(what + " buffer, " + std::to_string(bytes) + " bytes" + on_device(), [&] {
       return ::cl::Buffer(device.context(), flags, std::max<std::size_t>(bytes, 16));
     });
+  }
+
+  // A read-only buffer over the caller's array (CL_MEM_USE_HOST_PTR): devices that share host
+  // memory (PoCL's CPU devices) read it in place, others copy it on use. The array must stay
+  // unchanged while the buffer is in use. At least 16 bytes, as make_buffer.
+  ::cl::Buffer wrap(const void* data, std::size_t bytes, const std::string& what) {
+    if (bytes == 0 || data == nullptr) return make_buffer(CL_MEM_READ_ONLY, 16, what);
+    return cl::checked(what + " buffer over the host array, " + std::to_string(bytes) + " bytes" +
+                           on_device(),
+                       [&] {
+                         return ::cl::Buffer(device.context(),
+                                             CL_MEM_READ_ONLY | CL_MEM_USE_HOST_PTR, bytes,
+                                             const_cast<void*>(data));
+                       });
   }
 
   void ensure(GrowingBuffer& b, cl_mem_flags flags, std::size_t bytes, const std::string& what) {
@@ -612,6 +908,7 @@ TransferKernels::TransferKernels(cl::Device& device, const ProjectionTables& tab
   m.cols = tables.cols;
   m.rows = tables.rows;
   m.layout = make_layout(tables.rows, tables.cols);
+  m.z_host = tables.z;
   m.max_bytes = std::min<std::uint64_t>(device.info().max_alloc, kMaxLaunchBytes);
   const ProjectLayout& p = m.layout;
 
@@ -754,27 +1051,25 @@ void TransferKernels::set_gather_source(const std::uint32_t* triangles, std::siz
     m.gather_kernel_blocks = blocks;
   }
   const int stride = gather_stride(width);
-  const std::size_t tri_bytes = 3 * triangle_count * sizeof(std::uint32_t);
-  const std::size_t row_bytes = static_cast<std::size_t>(stride) * sizeof(float);
-  const std::size_t host_row_bytes = static_cast<std::size_t>(width) * sizeof(float);
-  m.ensure(m.triangles, CL_MEM_READ_ONLY, tri_bytes, "gather_hits triangles");
-  m.ensure(m.prev, CL_MEM_READ_ONLY, vertex_count * row_bytes, "gather_hits previous bounce");
-  ::cl::CommandQueue& queue = m.device.queue();
-  cl::checked("uploading the gather source (" + std::to_string(triangle_count) + " triangles, " +
-                  std::to_string(vertex_count) + " x " + std::to_string(width) + " floats)" +
-                  m.on_device(),
+  const std::size_t w = static_cast<std::size_t>(width);
+  const std::size_t overrun = static_cast<std::size_t>(stride - width);
+  // Borrowed in place (no copy per worker on CPU devices); the rows whose reads could pass the
+  // end of prev are copied, padded (transfer.cl gather_hits).
+  m.gather_triangles = m.wrap(triangles, 3 * triangle_count * sizeof(std::uint32_t),
+                              "gather_hits triangles");
+  m.gather_prev = m.wrap(prev, vertex_count * w * sizeof(float), "gather_hits previous bounce");
+  const std::vector<float> tail = vertex_count > 0 ? tail_copy(prev, vertex_count, w, overrun)
+                                                   : std::vector<float>(overrun, 0.0f);
+  m.gather_prev_tail =
+      m.make_buffer(CL_MEM_READ_ONLY, tail.size() * sizeof(float), "gather_hits previous tail");
+  cl::checked("uploading the gather source's tail (" + std::to_string(vertex_count) + " x " +
+                  std::to_string(width) + " floats)" + m.on_device(),
               [&] {
-                if (tri_bytes > 0)
-                  queue.enqueueWriteBuffer(m.triangles.buffer, CL_TRUE, 0, tri_bytes, triangles);
-                if (vertex_count > 0) {
-                  // Zero padding: the padded columns only reach output columns that are never
-                  // read back, but defined values keep the device's arithmetic clean.
-                  queue.enqueueFillBuffer(m.prev.buffer, 0.0f, 0, vertex_count * row_bytes);
-                  queue.enqueueWriteBufferRect(m.prev.buffer, CL_TRUE, {0, 0, 0}, {0, 0, 0},
-                                               {host_row_bytes, vertex_count, 1}, row_bytes, 0,
-                                               host_row_bytes, 0, prev);
-                }
+                if (!tail.empty())
+                  m.device.queue().enqueueWriteBuffer(m.gather_prev_tail, CL_TRUE, 0,
+                                                      tail.size() * sizeof(float), tail.data());
               });
+  m.gather_tail_first = tail_first(vertex_count, w, overrun);
   m.triangle_count = triangle_count;
   m.width = width;
   m.stride = stride;
@@ -796,7 +1091,6 @@ void TransferKernels::gather_hits(const RayHit* hits, std::size_t vertices, int 
       static_cast<std::size_t>(m.stride / (m.gather_kernel_blocks * kGatherLanes));
   const std::size_t chunk =
       m.launch_vertices(vertices, std::max(s * sizeof(RayHit), row_bytes), chunks);
-  m.ensure(m.hits, CL_MEM_READ_ONLY, chunk * s * sizeof(RayHit), "gather_hits hits");
   m.ensure(m.gather_out, CL_MEM_WRITE_ONLY, chunk * row_bytes, "gather_hits output");
   ::cl::CommandQueue& queue = m.device.queue();
   for (std::size_t first = 0; first < vertices; first += chunk) {
@@ -804,21 +1098,165 @@ void TransferKernels::gather_hits(const RayHit* hits, std::size_t vertices, int 
     cl::checked("gather_hits launch of " + std::to_string(n) + " vertices x " + std::to_string(s) +
                     " samples, width " + std::to_string(m.width) + m.on_device(),
                 [&] {
-                  if (s > 0)
-                    queue.enqueueWriteBuffer(m.hits.buffer, CL_FALSE, 0, n * s * sizeof(RayHit),
-                                             hits + first * s);
-                  m.gather.setArg(0, m.hits.buffer);
+                  // The hits in place (no copy per worker on CPU devices).
+                  const ::cl::Buffer hit_buffer =
+                      m.wrap(s > 0 ? hits + first * s : nullptr, n * s * sizeof(RayHit),
+                             "gather_hits hits");
+                  m.gather.setArg(0, hit_buffer);
                   m.gather.setArg(1, static_cast<cl_int>(n));
                   m.gather.setArg(2, static_cast<cl_int>(samples));
-                  m.gather.setArg(3, m.triangles.buffer);
-                  m.gather.setArg(4, m.prev.buffer);
-                  m.gather.setArg(5, static_cast<cl_int>(m.stride));
-                  m.gather.setArg(6, scale);
-                  m.gather.setArg(7, m.gather_out.buffer);
+                  m.gather.setArg(3, m.gather_triangles);
+                  m.gather.setArg(4, m.gather_prev);
+                  m.gather.setArg(5, m.gather_prev_tail);
+                  m.gather.setArg(6, static_cast<cl_int>(m.gather_tail_first));
+                  m.gather.setArg(7, static_cast<cl_int>(m.width));
+                  m.gather.setArg(8, static_cast<cl_int>(m.stride));
+                  m.gather.setArg(9, scale);
+                  m.gather.setArg(10, m.gather_out.buffer);
                   m.run(m.gather, n * chunks);
                   queue.enqueueReadBufferRect(m.gather_out.buffer, CL_TRUE, {0, 0, 0}, {0, 0, 0},
                                               {host_row_bytes, n, 1}, row_bytes, 0, host_row_bytes,
                                               0, out + first * static_cast<std::size_t>(m.width));
+                });
+  }
+}
+
+
+void TransferKernels::release_buffers() {
+  Impl& m = *impl_;
+  for (GrowingBuffer* b :
+       {&m.visible, &m.project_out, &m.rotations, &m.rotate_data, &m.gather_out, &m.g_out})
+    *b = GrowingBuffer();
+  std::vector<float>().swap(m.staging);
+  std::vector<float>().swap(m.g_staging);
+}
+
+void TransferKernels::clear_glossy_source() {
+  Impl& m = *impl_;
+  m.glossy_source = false;
+  m.g_frames = m.g_triangles = m.g_dirs = m.g_sh = m.g_view = m.g_z = m.g_src = m.g_src_tail =
+      ::cl::Buffer();
+}
+
+void TransferKernels::set_glossy_source(const GlossySource& s) {
+  Impl& m = *impl_;
+  ProjectionTables shape;  // the constructor's tables, as far as the checks need them
+  shape.samples = m.samples;
+  shape.cols = m.cols;
+  shape.rows = m.rows;
+  shape.z = m.z_host;
+  clear_glossy_source();  // a failed set leaves none: the previous pointers may be stale
+  check_glossy_source(s, shape);
+  const GlossyLayout g = make_glossy_layout(s, shape);
+  if (g.options() != m.glossy_options) {
+    m.glossy = m.build("glossy_gather", g.options());
+    m.glossy_options = g.options();
+  }
+  m.glossy_layout = g;
+  const std::size_t S = static_cast<std::size_t>(m.samples);
+  const std::size_t V = s.vertex_count;
+  const std::size_t ny = static_cast<std::size_t>(s.view_order) * s.view_order;
+  const std::size_t vstride = g.vstride();
+  const std::vector<float> sh_ab = glossy_sh_factors(s.view_order);
+  const std::vector<float> z = padded(m.z_host, m.samples, m.rows, g.rows_pad());
+  std::vector<float> view;
+  if (s.view_operator) {
+    view.assign(ny * static_cast<std::size_t>(g.gp()), 0.0f);
+    for (std::size_t a = 0; a < ny; ++a)
+      std::copy_n(s.view_operator + a * static_cast<std::size_t>(s.source_rows), s.source_rows,
+                  view.begin() + static_cast<std::ptrdiff_t>(a * static_cast<std::size_t>(g.gp())));
+  }
+  // The vertices whose reads could pass the end of the source, padded (transfer.cl).
+  const std::size_t overrun = static_cast<std::size_t>(g.cols_pad() - g.cols);
+  const std::vector<float> tail = tail_copy(s.source, V, vstride, overrun);
+  const std::string what = " (glossy source: " + std::to_string(V) + " vertices, " +
+                           std::to_string(s.triangle_count) + " triangles)" + m.on_device();
+  auto upload = [&](const void* data, std::size_t bytes, const char* name) {
+    ::cl::Buffer b = m.make_buffer(CL_MEM_READ_ONLY, bytes, std::string("glossy_gather ") + name);
+    if (bytes > 0)
+      cl::checked(std::string("uploading glossy_gather ") + name + what, [&] {
+        m.device.queue().enqueueWriteBuffer(b, CL_FALSE, 0, bytes, data);
+      });
+    return b;
+  };
+  // The borrowed arrays in place (no copy per worker on CPU devices), the tables uploaded.
+  m.g_frames = m.wrap(s.frames, 9 * V * sizeof(float), "glossy_gather frames");
+  m.g_triangles = m.wrap(s.triangles, 3 * s.triangle_count * sizeof(std::uint32_t),
+                         "glossy_gather triangles");
+  m.g_dirs = m.wrap(s.directions, 3 * S * sizeof(float), "glossy_gather directions");
+  m.g_sh = upload(sh_ab.data(), sh_ab.size() * sizeof(float), "SH factors");
+  m.g_view = upload(view.data(), view.size() * sizeof(float), "view operator");
+  m.g_z = upload(z.data(), z.size() * sizeof(float), "z table");
+  m.g_src_tail = upload(tail.data(), tail.size() * sizeof(float), "source tail");
+  m.glossy_tail_first = tail_first(V, vstride, overrun);
+  // The source in place (see the header): the vertices before tail_first are read from it.
+  m.g_src = m.wrap(s.source, V * vstride * sizeof(float), "glossy_gather source");
+  cl::checked("finishing the glossy source uploads" + what, [&] { m.device.queue().finish(); });
+  m.glossy_vertex_count = V;
+  m.glossy_triangle_count = s.triangle_count;
+  m.glossy_source = true;
+}
+
+void TransferKernels::glossy_gather(const RayHit* hits, std::size_t first, std::size_t vertices,
+                                    float* out) {
+  Impl& m = *impl_;
+  if (!m.glossy_source)
+    throw std::logic_error("TransferKernels::glossy_gather: set_glossy_source was not called");
+  GlossySource bounds;
+  bounds.vertex_count = m.glossy_vertex_count;
+  check_glossy_batch(bounds, first, vertices);
+  check_hits(hits, vertices, m.samples, m.glossy_triangle_count);
+  if (vertices == 0) return;
+  const GlossyLayout& g = m.glossy_layout;
+  const std::size_t S = static_cast<std::size_t>(m.samples);
+  const std::size_t C = static_cast<std::size_t>(g.channels);
+  const std::size_t R = static_cast<std::size_t>(g.rows);
+  const std::size_t N = static_cast<std::size_t>(g.cols);
+  const std::size_t rp = static_cast<std::size_t>(g.rows_pad());
+  const std::size_t cp = static_cast<std::size_t>(g.cols_pad());
+  const std::size_t out_vertex_bytes = C * rp * cp * sizeof(float);
+  const bool padded_out = rp != R || cp != N;
+  const std::size_t chunk =
+      m.launch_vertices(vertices, std::max(S * sizeof(RayHit), out_vertex_bytes),
+                        static_cast<std::size_t>(g.items_per_vertex()));
+  m.ensure(m.g_out, CL_MEM_WRITE_ONLY, chunk * out_vertex_bytes, "glossy_gather output");
+  ::cl::CommandQueue& queue = m.device.queue();
+  for (std::size_t begin = 0; begin < vertices; begin += chunk) {
+    const std::size_t n = std::min(chunk, vertices - begin);
+    cl::checked("glossy_gather launch of " + std::to_string(n) + " vertices x " +
+                    std::to_string(S) + " samples" + m.on_device(),
+                [&] {
+                  const ::cl::Buffer hit_buffer =
+                      m.wrap(S > 0 ? hits + begin * S : nullptr, n * S * sizeof(RayHit),
+                             "glossy_gather hits");
+                  ::cl::Kernel& k = m.glossy;
+                  k.setArg(0, hit_buffer);
+                  k.setArg(1, static_cast<cl_int>(n));
+                  k.setArg(2, static_cast<cl_int>(S));
+                  k.setArg(3, static_cast<cl_int>(first + begin));
+                  k.setArg(4, m.g_frames);
+                  k.setArg(5, m.g_triangles);
+                  k.setArg(6, m.g_dirs);
+                  k.setArg(7, m.g_sh);
+                  k.setArg(8, m.g_view);
+                  k.setArg(9, m.g_z);
+                  k.setArg(10, m.g_src);
+                  k.setArg(11, m.g_src_tail);
+                  k.setArg(12, static_cast<cl_int>(m.glossy_tail_first));
+                  k.setArg(13, m.g_out.buffer);
+                  m.run(k, n * static_cast<std::size_t>(g.items_per_vertex()));
+                  float* dst = out + begin * C * R * N;
+                  if (!padded_out) {
+                    queue.enqueueReadBuffer(m.g_out.buffer, CL_TRUE, 0, n * out_vertex_bytes, dst);
+                    return;
+                  }
+                  m.g_staging.resize(n * out_vertex_bytes / sizeof(float));
+                  queue.enqueueReadBuffer(m.g_out.buffer, CL_TRUE, 0, n * out_vertex_bytes,
+                                          m.g_staging.data());
+                  for (std::size_t v = 0; v < n * C; ++v)
+                    for (std::size_t r = 0; r < R; ++r)
+                      std::copy_n(m.g_staging.data() + (v * rp + r) * cp, N,
+                                  dst + (v * R + r) * N);
                 });
   }
 }

@@ -11,6 +11,8 @@
 //  z table  S x N_r: row k is the exit-side vector paired with sample k (for exit matrices
 //           (C y(s_k)) with C = host/brdf.h's local_operator; for incident matrices y(s_k))
 //  vectors  V x N_l; matrices V x N_r x N_l
+//  glossy source  V x channels x N_e x N_l: the previous bounce read by glossy_gather
+//           (GlossySource below)
 //
 // Reproducibility: a kernel and its twin perform the same IEEE float operations in the same
 // order (no fused multiply-add on either side: FP_CONTRACT off in transfer.cl, fp-contract=off
@@ -22,7 +24,8 @@
 // sums, within Higham's bound gamma_{S+c} * sum |terms| (gamma_n = n u / (1 - n u), u = 2^-24,
 // c a few roundings per term; tests/transfer_kernels_test.cpp checks the bound, the measured
 // error is under 1% of it); rotate_sh is within 8 * order * u * |c|_2 of the exact rotation of
-// the float input (measured: at most 1.6 * order * u * |c|_2 at orders 1..10).
+// the float input (measured: at most 1.6 * order * u * |c|_2 at orders 1..10); glossy_gather's
+// bound is stated with it below.
 #pragma once
 
 #include <cstddef>
@@ -100,6 +103,72 @@ void gather_hits_twin(const RayHit* hits, std::size_t vertices, int samples,
                       const std::uint32_t* triangles, std::size_t triangle_count, const float* prev,
                       std::size_t vertex_count, int width, float scale, float* out);
 
+// ---- Glossy bounce gather (exit and incident matrices with interreflection, host/bake.h) ----
+//
+// Everything the glossy gather reads besides the z table and the hits. Pointers are borrowed:
+// they must stay valid and unchanged while a TransferKernels holds them (set_glossy_source until
+// the next set_glossy_source, clear_glossy_source or destruction).
+struct GlossySource {
+  const float* frames = nullptr;          // vertex_count x 9: every vertex's frame F (columns
+                                          // tangent, bitangent, normal; row-major; d = F s)
+  const std::uint32_t* triangles = nullptr;  // triangle_count x 3 vertex indices
+  std::size_t triangle_count = 0;
+  const float* directions = nullptr;  // samples x 3: the local sample directions s_k
+  const float* source = nullptr;      // vertex_count x channels x source_rows x N_l: the
+                                      // previous bounce (exit side local at its vertex, light
+                                      // side global)
+  std::size_t vertex_count = 0;
+  int channels = 1;
+  int source_rows = 0;  // N_e
+  int view_order = 0;   // n_y: the SH order evaluated at the hit vertices, N_y = n_y^2
+  // Null: u = y(v) (needs N_y == N_e: exit matrices). Otherwise N_y x N_e row-major G and
+  // u = G^T y(v) (incident matrices: G = C, the local BRDF operator at N_l x N_l).
+  const float* view_operator = nullptr;
+};
+
+// Largest view order of the glossy gather (N_y <= 100, the matrices' limit in host/bake.h).
+inline constexpr int kMaxGlossyViewOrder = 10;
+
+// Glossy bounce gather. For each of `vertices` vertices p = first + v (v from 0; hits row v, the
+// closest hits along the local directions of the z table's samples) and channel c:
+//   out[v][c][o][j] = sum over samples k (increasing k, from +0) of z[k][o] * r_k[j]
+// with, for a sample that hit triangle (q0, q1, q2) at barycentrics (u, w):
+//   d = F_p s_k (each component ((F_r0 s0 + F_r1 s1) + F_r2 s2)), e = -d,
+//   v_i = F_qi^T e (((F_0i e0 + F_1i e1) + F_2i e2)),
+//   vertex i counts when v_i.z > 0 (the ray arrives on the front of q_i's tangent plane),
+//   y_i = the real SH basis (host/sh.h) at v_i up to view_order, by the recurrence of
+//         kernels/transfer.cl sh_eval4 (factors tabulated in double, rounded to float; v_i is
+//         not renormalised: |v_i| = 1 within ~1e-6),
+//   u_i = y_i, or G^T y_i (u_ij = sum_a y_ia G_aj, increasing a, from +0),
+//   g_i[j] = sum_a u_ia source[q_i][c][a][j] (increasing a, from +0; 0 when i does not count),
+//   r_k[j] = (w0 g0[j] + w1 g1[j]) + w2 g2[j], (w0, w1, w2) = ((1 - u) - w, u, w), 0 where
+//         vertex i does not count;
+// samples that escaped, or where no vertex counts, add nothing. So r_k is the previous bounce's
+// exit radiance at the hit point towards p, as a row on the global lighting, with back faces and
+// the below-horizon extrapolation of the hit vertices' SH contributing nothing.
+// out holds vertices x channels x N_r x N_l floats (N_r = tables.rows, N_l = tables.cols), all
+// written; vertices = 0 and samples = 0 are valid (S = 0 writes zeros).
+// Preconditions, else std::invalid_argument: the tables as for project_visibility with
+// tables.rows >= 1; channels >= 1, source_rows >= 1, 1 <= view_order <= kMaxGlossyViewOrder,
+// N_y == source_rows without a view operator; first + vertices <= vertex_count; every
+// triangle index < vertex_count; every prim kNoHit or < triangle_count; frames, directions
+// and view operator finite. The source is not checked (it is the largest input): a non-finite
+// entry spoils only the outputs it reaches, as in exact arithmetic, and lanes past a row's end
+// never reach a written output.
+// Error against exact arithmetic on the same float inputs (tests/transfer_kernels_test.cpp):
+// |out - exact| <= (S + N_e + N_y + 4 n_y + 16) u sum_k |z_ko| sum_i |w_i| sum_a U_ia
+// |source_i[a][j]|, with u = 2^-24 and U_ia = Ybar_a (no view operator) or sum_b |G_ba| Ybar_b,
+// Ybar_b = sqrt((2l+1) / (4 pi)) for coefficient b of band l (the bound of band l's basis
+// functions); measured at most 1.5e-3 of it (printed by the test).
+// Single-threaded; cost per hit about 3 N_e N_l + N_r N_l multiply-adds per channel (plus
+// 3 N_y N_e with a view operator).
+void glossy_gather_twin(const GlossySource& source, const ProjectionTables& tables,
+                        const RayHit* hits, std::size_t first, std::size_t vertices, float* out);
+
+// The SH recurrence factors of glossy_gather (2 x order^2 floats: A then B, indexed by
+// sh::index(l, m), m >= 0; see kernels/transfer.cl sh_eval4), for tests.
+std::vector<float> glossy_sh_factors(int order);
+
 // The same operations on one OpenCL device. Tables are uploaded once; per-call buffers are
 // reused while the batch size does not grow. Not thread-safe: one instance per device thread.
 // Every OpenCL failure is a cl::ClError naming the call and what was being done; precondition
@@ -109,7 +178,9 @@ void gather_hits_twin(const RayHit* hits, std::size_t vertices, int samples,
 // Measured whole calls, 4096 vertices x 1024 samples, PoCL 3.1 "pthread" on 2 AVX-512 cores
 // (tests/transfer_kernels_test.cpp Timings; the twin single-threaded): project vectors N_l = 25
 // 3 ms (twin 35 ms), N_l = 100 7 ms (60 ms), 25x25 matrices 28 ms (380 ms); rotate 25 vectors
-// of order 5 per vertex 7 ms (11 ms); gather width 300 at 40% hits 44 ms (120 ms).
+// of order 5 per vertex 7 ms (11 ms); gather width 300 at 40% hits 44 ms (120 ms). Glossy
+// gather, 512 vertices x 1024 samples at 40% hits: exit 25x25 43 ms, 4.9 M hits/s (twin 80 ms),
+// incident 25x25 with the view operator 57 ms, 3.7 M hits/s (twin 150 ms).
 class TransferKernels {
  public:
   // Builds kernels/transfer.cl for this table shape (compiled once per shape and device, cached
@@ -121,14 +192,40 @@ class TransferKernels {
 
   void project_visibility(const std::uint8_t* visible, std::size_t vertices, float* out);
   void rotate_sh(int order, const float* rotations, std::size_t vertices, int count, float* data);
-  // triangles and prev are uploaded by set_gather_source (once per bounce), then gathered
-  // per batch. set_gather_source checks every triangle index < vertex_count and width >= 1,
-  // gather_hits every prim (kNoHit or < triangle_count), both with std::invalid_argument: the
-  // kernel would otherwise read out of bounds. Same result as the checking gather_hits_twin.
+  // set_gather_source sets triangles and prev (once per bounce), then gather_hits gathers per
+  // batch. Both are borrowed, like the hits of each call: where the device shares host memory
+  // they are read in place (CL_MEM_USE_HOST_PTR buffers; on PoCL's CPU devices no copy, so
+  // several workers on one device hold no copy of the previous bounce), so they must stay valid
+  // and unchanged until the next set_gather_source or the end of this object; the last rows of
+  // prev are copied, padded (the kernel's reads past a row's end). set_gather_source checks
+  // every triangle index < vertex_count and width >= 1, gather_hits every prim (kNoHit or
+  // < triangle_count), both with std::invalid_argument: the kernel would otherwise read out of
+  // bounds. Same result as the checking gather_hits_twin.
   void set_gather_source(const std::uint32_t* triangles, std::size_t triangle_count,
                          const float* prev, std::size_t vertex_count, int width);
   // Throws std::logic_error when no gather source was set.
   void gather_hits(const RayHit* hits, std::size_t vertices, int samples, float scale, float* out);
+
+  // Glossy gather: set_glossy_source checks the source (as glossy_gather_twin: shape, indices,
+  // finite values; tables.rows >= 1 at construction), builds the kernel for its shape and
+  // uploads frames, triangles, directions and the padded z table; glossy_gather checks first,
+  // vertices and the prims and runs one batch. Same result as glossy_gather_twin, bit for bit on
+  // a conforming device. The source matrices, frames, triangles, directions and each call's hits
+  // are not copied where the device shares host memory: the buffers wrap the caller's arrays
+  // (CL_MEM_USE_HOST_PTR; on PoCL's CPU devices no copy is made, so several workers on one
+  // device hold no extra copy of the previous bounce), and the last source vertex (or the last
+  // few, for blocks shorter than a lane block) is copied into a small padded buffer (the
+  // kernel's lane loads read past a row's end).
+  // glossy_gather throws std::logic_error when no glossy source is set.
+  void set_glossy_source(const GlossySource& source);
+  void glossy_gather(const RayHit* hits, std::size_t first, std::size_t vertices, float* out);
+  // Releases the glossy source's buffers (the borrowed pointers may then change).
+  void clear_glossy_source();
+
+  // Releases the per-call buffers of every operation (visibility, outputs, hits, staging): they
+  // grow again on the next call. Tables, kernels and the gather sources stay. The bake calls it
+  // between passes so one pass's batch buffers do not add to the next pass's peak memory.
+  void release_buffers();
 
   // Tests only: caps the vertices of one launch (0 = no cap beyond the memory limits), to
   // cover the split of large batches.

@@ -1,4 +1,5 @@
-// The bake's integration kernels: visibility projection, per-vertex SH rotation, bounce gather.
+// The bake's integration kernels: visibility projection, per-vertex SH rotation, bounce gathers
+// (diffuse and glossy).
 //
 // Contracts and layouts: host/transfer_kernels.h. CPU twins: host/transfer_kernels.cpp, the same
 // float operations in the same order; tests/transfer_kernels_test.cpp compares the two.
@@ -11,8 +12,8 @@
 // for bit.
 //
 // Compile-time configuration, passed by the host as -D options (host/transfer_kernels.cpp).
-// Each build compiles one kernel, selected by PRT_TK_PROJECT, PRT_TK_ROTATE or PRT_TK_GATHER,
-// so a program holds only the kernel whose shape its options describe.
+// Each build compiles one kernel, selected by PRT_TK_PROJECT, PRT_TK_ROTATE, PRT_TK_GATHER or
+// PRT_TK_GLOSSY, so a program holds only the kernel whose shape its options describe.
 //   PRT_TK_LANES      4, 8 or 16: floats per explicit vector (project_visibility, gather_hits).
 //                     Each work item keeps its running sums in floatN registers: PoCL's CPU
 //                     compiler does not vectorise across work items when the kernel body is a
@@ -28,11 +29,21 @@
 //                     PRT_TK_NCC * PRT_TK_CC * PRT_TK_LANES columns, zero-padded
 //   gather_hits:
 //   PRT_TK_GC         lane blocks per work item
+//   glossy_gather (GlossyLayout in the host):
+//   PRT_TK_RB, PRT_TK_NRB   output rows per work item and row blocks (z table padded to
+//                     PRT_TK_RB * PRT_TK_NRB rows, as for project_visibility)
+//   PRT_TK_NCC        column chunks of one lane block each (output padded to
+//                     PRT_TK_NCC * PRT_TK_LANES columns)
+//   PRT_TK_COLS       N_l, the row length of the source and of the output
+//   PRT_TK_SRC_ROWS   N_e, rows of one source matrix per channel
+//   PRT_TK_CHANNELS   channels per vertex (1 or 3)
+//   PRT_TK_VIEW_ORDER n_y, the SH order evaluated at the hit vertices (N_y = n_y^2)
+//   PRT_TK_VIEW_OP    1: u = G^T y(v) with the view operator G (N_y x N_e); 0: u = y(v)
 #include "prt_shared.h"
 
 #pragma OPENCL FP_CONTRACT OFF
 
-#if defined(PRT_TK_PROJECT) || defined(PRT_TK_GATHER)
+#if defined(PRT_TK_PROJECT) || defined(PRT_TK_GATHER) || defined(PRT_TK_GLOSSY)
 #if PRT_TK_LANES == 4
 typedef float4 lanes_t;
 #define LOAD_LANES vload4
@@ -281,11 +292,22 @@ __kernel void rotate_sh(__global const float* rotations, const int vertices, con
 // the vertex that hit triangle t = (t0, t1, t2) at barycentrics (u, w):
 //   acc += (((1 - u) - w) * prev[t0] + u * prev[t1]) + w * prev[t2]
 // in increasing k; then out = scale * acc. hits: vertices x samples. triangles: 3 indices per
-// triangle. prev and out: rows of `stride` floats (stride = chunks * PRT_TK_GC * lanes, padding
-// zero in prev and ignored in out). Preconditions (host-checked): every prim is PRT_NO_HIT or a
-// valid triangle, every triangle index a valid row of prev.
+// triangle. prev: rows of `width` floats, read in place (the host's array); a chunk reads up to
+// stride - width floats past a row's end (into the next rows; those lanes only reach padded
+// output columns), so the rows from tail_first on, whose reads could pass the buffer's end, are
+// read from prev_tail, a copy of them followed by stride - width zeros. out: rows of `stride`
+// floats (stride = chunks * PRT_TK_GC * lanes, padding ignored). Preconditions (host-checked):
+// every prim is PRT_NO_HIT or a valid triangle, every triangle index a valid row of prev.
+// The start of row q of prev: in place, or in the padded tail copy.
+static __global const float* prev_row(__global const float* prev, __global const float* prev_tail,
+                                      const int tail_first, const int width, const uint q) {
+  return q >= (uint)tail_first ? prev_tail + (size_t)(q - (uint)tail_first) * (size_t)width
+                               : prev + (size_t)q * (size_t)width;
+}
+
 __kernel void gather_hits(__global const PrtRayHit* hits, const int vertices, const int samples,
                           __global const uint* triangles, __global const float* prev,
+                          __global const float* prev_tail, const int tail_first, const int width,
                           const int stride, const float scale, __global float* out) {
   const int chunks = stride / (PRT_TK_GC * PRT_TK_LANES);
   const int item = (int)get_global_id(0);
@@ -304,9 +326,9 @@ __kernel void gather_hits(__global const PrtRayHit* hits, const int vertices, co
     if (hit.prim == PRT_NO_HIT) continue;
     const float b0 = (1.0f - hit.u) - hit.v;
     __global const uint* t = triangles + 3 * (size_t)hit.prim;
-    __global const float* p0 = prev + (size_t)t[0] * (size_t)stride + first;
-    __global const float* p1 = prev + (size_t)t[1] * (size_t)stride + first;
-    __global const float* p2 = prev + (size_t)t[2] * (size_t)stride + first;
+    __global const float* p0 = prev_row(prev, prev_tail, tail_first, width, t[0]) + first;
+    __global const float* p1 = prev_row(prev, prev_tail, tail_first, width, t[1]) + first;
+    __global const float* p2 = prev_row(prev, prev_tail, tail_first, width, t[2]) + first;
 #pragma unroll
     for (int c = 0; c < PRT_TK_GC; ++c) {
       const int o = c * PRT_TK_LANES;
@@ -320,3 +342,182 @@ __kernel void gather_hits(__global const PrtRayHit* hits, const int vertices, co
     STORE_LANES(scale * acc[c], 0, dst + c * PRT_TK_LANES);
 }
 #endif  // PRT_TK_GATHER
+
+#ifdef PRT_TK_GLOSSY
+// ---- glossy_gather ----
+//
+// The glossy bounce (host/transfer_kernels.h, glossy_gather_twin, for the contract; host/bake.h
+// for the mathematics). One work item per (vertex, channel, row block, column chunk); work items
+// of one vertex are consecutive. For every sample k of vertex p that hit triangle (q0, q1, q2)
+// at barycentrics (u, w):
+//   d   = F_p s_k,  e = -d                        (each component ((F0 s0 + F1 s1) + F2 s2))
+//   v_i = F_qi^T e                                (((F0i e0 + F1i e1) + F2i e2), i = 0, 1, 2)
+//   vertex i counts only when v_i.z > 0 (q_i's normal faces the ray); none: the sample is
+//   skipped
+//   y_i = the SH basis at v_i up to PRT_TK_VIEW_ORDER (sh_eval4, not renormalised)
+//   u_i = y_i, or G^T y_i (u_ij = sum_a y_ia G_aj in increasing a, from +0)
+//   g_i = sum_a u_ia src[q_i][c][a][.]            (increasing a, from +0; +0 when not counted)
+//   r   = (w0 g0 + w1 g1) + w2 g2,  (w0, w1, w2) = ((1 - u) - w, u, w), 0 where not counted
+//   acc[o] += z[k][o] r                           (increasing k, from +0)
+// The three triangle vertices ride in lanes 0..2 of float4 values (lane 3 is zero and never
+// counts), which is lane for lane the scalar arithmetic of the twin.
+//
+// The source is read unpadded (the host's array in place): the last chunk of a row reads up to
+// COLS_PAD - COLS floats past the row (into the next rows; those lanes only reach padded output
+// columns). Past the end of the buffer that would be out of bounds, so the vertices from
+// tail_first on (those whose reads could pass the end) are read from src_tail, a padded copy of
+// them.
+//
+// hits: vertices x samples. frames: every vertex's F, row-major (9 floats; d = F s). triangles:
+// 3 per triangle. dirs: samples x 3. sh_ab: the recurrence factors (2 x N_y: A then B, see
+// sh_eval4). view_op: N_y x PRT_TK_GP (unused without PRT_TK_VIEW_OP). z: samples x ROWS_PAD.
+// src: vertex_count x PRT_TK_VSTRIDE; src_tail: the vertices from tail_first on, then
+// COLS_PAD - COLS zero floats. out: vertices x channels x ROWS_PAD x COLS_PAD.
+// Preconditions (host-checked): prims kNoHit or valid triangles, triangle indices valid
+// vertices, first + vertices <= vertex_count, finite inputs.
+#define PRT_TK_NY (PRT_TK_VIEW_ORDER * PRT_TK_VIEW_ORDER)
+#define PRT_TK_ROWS_PAD (PRT_TK_RB * PRT_TK_NRB)
+#define PRT_TK_COLS_PAD (PRT_TK_NCC * PRT_TK_LANES)
+#define PRT_TK_VSTRIDE (PRT_TK_CHANNELS * PRT_TK_SRC_ROWS * PRT_TK_COLS)
+#define PRT_TK_GP (((PRT_TK_SRC_ROWS + PRT_TK_LANES - 1) / PRT_TK_LANES) * PRT_TK_LANES)
+
+// Real SH (host/sh.h's convention) at 4 directions (lanes), y[4 a + lane] for coefficient a,
+// with the recurrence of sh_eval.cl and its factors tabulated (sh_ab, computed in double and
+// rounded to float on the host): for each m, with (re, im) = (x + i y)^m by complex products,
+//   N_m^m = A[m,m],  N_l^m = (A[l,m] z) N_{l-1}^m - B[l,m] N_{l-2}^m  (l > m; N_{m-1}^m = 0),
+//   y_l^0 = N_l^0,  y_l^m = N_l^m (sqrt2 re),  y_l^-m = N_l^m (sqrt2 im)  (m > 0),
+// with A[l,m] = sh_ab[index(l, m)] and B[l,m] = sh_ab[N_y + index(l, m)].
+static void sh_eval4(__global const float* sh_ab, const float4 x, const float4 y, const float4 z,
+                     float* out) {
+  float4 re = (float4)(1.0f);
+  float4 im = (float4)(0.0f);
+  for (int m = 0; m < PRT_TK_VIEW_ORDER; ++m) {
+    if (m > 0) {
+      const float4 re_next = x * re - y * im;
+      im = x * im + y * re;
+      re = re_next;
+    }
+    const float4 cre = PRT_SQRT2 * re;
+    const float4 cim = PRT_SQRT2 * im;
+    const float4 nmm = (float4)(sh_ab[PRT_SH_INDEX(m, m)]);
+    float4 n_prev2 = (float4)(0.0f);
+    float4 n_prev = nmm;
+    for (int l = m; l < PRT_TK_VIEW_ORDER; ++l) {
+      float4 n = nmm;
+      if (l > m) {
+        n = (sh_ab[PRT_SH_INDEX(l, m)] * z) * n_prev -
+            sh_ab[PRT_TK_NY + PRT_SH_INDEX(l, m)] * n_prev2;
+        n_prev2 = n_prev;
+        n_prev = n;
+      }
+      if (m == 0) {
+        vstore4(n, PRT_SH_INDEX(l, 0), out);
+      } else {
+        vstore4(n * cre, PRT_SH_INDEX(l, m), out);
+        vstore4(n * cim, PRT_SH_INDEX(l, -m), out);
+      }
+    }
+  }
+}
+
+// g = sum_a u_a src_row_a (one lane block of the source rows of one vertex and channel), where
+// u_a = ys[4 a + lane] (no view operator) or the view operator's product.
+static lanes_t gather_vertex(__global const float* src, const float* ys, const int lane,
+                             __global const float* view_op) {
+  lanes_t g = (lanes_t)(0.0f);
+#if PRT_TK_VIEW_OP
+  float u[PRT_TK_GP];
+  for (int jb = 0; jb < PRT_TK_GP; jb += PRT_TK_LANES) {
+    lanes_t uu = (lanes_t)(0.0f);
+    for (int a = 0; a < PRT_TK_NY; ++a)
+      uu = uu + ys[4 * a + lane] * LOAD_LANES(0, view_op + a * PRT_TK_GP + jb);
+    STORE_LANES(uu, 0, u + jb);
+  }
+  for (int j = 0; j < PRT_TK_SRC_ROWS; ++j) g = g + u[j] * LOAD_LANES(0, src + j * PRT_TK_COLS);
+#else
+  for (int a = 0; a < PRT_TK_SRC_ROWS; ++a)
+    g = g + ys[4 * a + lane] * LOAD_LANES(0, src + a * PRT_TK_COLS);
+#endif
+  return g;
+}
+
+// The start of source vertex q's block: in place, or in the padded tail copy.
+static __global const float* source_row(__global const float* src, __global const float* src_tail,
+                                        const int tail_first, const uint q) {
+  return q >= (uint)tail_first ? src_tail + (size_t)(q - (uint)tail_first) * PRT_TK_VSTRIDE
+                               : src + (size_t)q * PRT_TK_VSTRIDE;
+}
+
+__kernel void glossy_gather(__global const PrtRayHit* hits, const int vertices, const int samples,
+                            const int first, __global const float* frames,
+                            __global const uint* triangles, __global const float* dirs,
+                            __global const float* sh_ab, __global const float* view_op,
+                            __global const float* z, __global const float* src,
+                            __global const float* src_tail, const int tail_first,
+                            __global float* out) {
+  const int item = (int)get_global_id(0);
+  const int chunk = item % PRT_TK_NCC;
+  int rest = item / PRT_TK_NCC;
+  const int rb = rest % PRT_TK_NRB;
+  rest /= PRT_TK_NRB;
+  const int c = rest % PRT_TK_CHANNELS;
+  const int v = rest / PRT_TK_CHANNELS;
+  if (v >= vertices) return;  // the global size is rounded up to the work-group size
+
+  __global const float* fp = frames + 9 * ((size_t)first + (size_t)v);
+  float f[9];
+  for (int i = 0; i < 9; ++i) f[i] = fp[i];
+  // This work item's part of a source row: channel c, columns from chunk * lanes.
+  const size_t part = (size_t)(c * PRT_TK_SRC_ROWS * PRT_TK_COLS + chunk * PRT_TK_LANES);
+
+  lanes_t acc[PRT_TK_RB];
+#pragma unroll
+  for (int r = 0; r < PRT_TK_RB; ++r) acc[r] = (lanes_t)(0.0f);
+
+  float ys[4 * PRT_TK_NY];
+  __global const PrtRayHit* h = hits + (size_t)v * (size_t)samples;
+  for (int k = 0; k < samples; ++k) {
+    const PrtRayHit hit = h[k];
+    if (hit.prim == PRT_NO_HIT) continue;
+    const float s0 = dirs[3 * k], s1 = dirs[3 * k + 1], s2 = dirs[3 * k + 2];
+    const float e0 = -((f[0] * s0 + f[1] * s1) + f[2] * s2);
+    const float e1 = -((f[3] * s0 + f[4] * s1) + f[5] * s2);
+    const float e2 = -((f[6] * s0 + f[7] * s1) + f[8] * s2);
+    __global const uint* t = triangles + 3 * (size_t)hit.prim;
+    const uint q0 = t[0], q1 = t[1], q2 = t[2];
+    __global const float* f0 = frames + 9 * (size_t)q0;
+    __global const float* f1 = frames + 9 * (size_t)q1;
+    __global const float* f2 = frames + 9 * (size_t)q2;
+    float4 fc[9];
+    for (int i = 0; i < 9; ++i) fc[i] = (float4)(f0[i], f1[i], f2[i], 0.0f);
+    // v = F^T e: component j is column j of F, row-major entries j, 3 + j, 6 + j.
+    const float4 vx = (fc[0] * e0 + fc[3] * e1) + fc[6] * e2;
+    const float4 vy = (fc[1] * e0 + fc[4] * e1) + fc[7] * e2;
+    const float4 vz = (fc[2] * e0 + fc[5] * e1) + fc[8] * e2;
+    const bool c0 = vz.s0 > 0.0f, c1 = vz.s1 > 0.0f, c2 = vz.s2 > 0.0f;
+    if (!(c0 || c1 || c2)) continue;
+    sh_eval4(sh_ab, vx, vy, vz, ys);
+    const float w0 = c0 ? (1.0f - hit.u) - hit.v : 0.0f;
+    const float w1 = c1 ? hit.u : 0.0f;
+    const float w2 = c2 ? hit.v : 0.0f;
+    lanes_t g0 = (lanes_t)(0.0f), g1 = (lanes_t)(0.0f), g2 = (lanes_t)(0.0f);
+    if (c0)
+      g0 = gather_vertex(source_row(src, src_tail, tail_first, q0) + part, ys, 0, view_op);
+    if (c1)
+      g1 = gather_vertex(source_row(src, src_tail, tail_first, q1) + part, ys, 1, view_op);
+    if (c2)
+      g2 = gather_vertex(source_row(src, src_tail, tail_first, q2) + part, ys, 2, view_op);
+    const lanes_t r = (w0 * g0 + w1 * g1) + w2 * g2;
+    __global const float* zk = z + (size_t)k * PRT_TK_ROWS_PAD + rb * PRT_TK_RB;
+#pragma unroll
+    for (int o = 0; o < PRT_TK_RB; ++o) acc[o] = acc[o] + zk[o] * r;
+  }
+
+  __global float* dst = out + (((size_t)v * PRT_TK_CHANNELS + (size_t)c) * PRT_TK_ROWS_PAD +
+                               (size_t)(rb * PRT_TK_RB)) *
+                                  PRT_TK_COLS_PAD +
+                        (size_t)(chunk * PRT_TK_LANES);
+#pragma unroll
+  for (int o = 0; o < PRT_TK_RB; ++o) STORE_LANES(acc[o], 0, dst + o * PRT_TK_COLS_PAD);
+}
+#endif  // PRT_TK_GLOSSY

@@ -20,11 +20,14 @@ prt_add_test(hemisphere_gram_test prt_core)
 
 prt_add_test(sampling_test prt_core)
 prt_add_test(brdf_test prt_core)
+prt_add_test(cpca_test prt_core)
 
 # Image files
 prt_add_test(image_io_test prt_io OpenEXR::OpenEXR)
 prt_add_test(bake_file_test prt_io)
 prt_add_test(npy_test prt_io)
+prt_add_test(cpca_file_test prt_io)
+prt_add_test(plot_test prt_io)
 
 # Mesh pipeline
 prt_add_test(mesh_io_test prt_mesh)

@@ -9,23 +9,15 @@
 #include "host/bake_file.h"
 
 #include <gtest/gtest.h>
-#include <sys/resource.h>
 #include <sys/stat.h>
-#include <unistd.h>
-#include <zlib.h>
 
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <bit>
 #include <cmath>
-#include <csignal>
-#include <cstdlib>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <functional>
-#include <initializer_list>
-#include <iterator>
 #include <limits>
 #include <random>
 #include <string>
@@ -34,6 +26,7 @@
 #include "host/atomic_file.h"
 #include "host/error.h"
 #include "host/npy.h"
+#include "tests/test_support.h"
 
 namespace {
 
@@ -41,10 +34,11 @@ namespace fs = std::filesystem;
 using prt::BakeFile;
 using prt::InputError;
 using prt::TransferKind;
+// The shared helpers (tests/test_support.h): files, framing, expected exceptions.
+using namespace prt::test;  // NOLINT(google-build-using-namespace)
 
 // ---- The layout, as docs/file-formats.md gives it (the tests check the code agrees) ----------
 
-constexpr std::size_t kPrefix = 16;           // magic, version, header size H
 constexpr std::size_t kOffPayloadBytes = 16;  // header section fields, absolute offsets
 constexpr std::size_t kOffSeed = 24;
 constexpr std::size_t kOffMeshChecksum = 32;
@@ -60,37 +54,6 @@ constexpr std::size_t kOffRays = 72;
 constexpr std::size_t kOffBounces = 76;
 constexpr std::size_t kOffShadows = 80;
 constexpr std::size_t kOffMaterialLength = 84;
-
-std::uint32_t get_u32(const std::string& b, std::size_t at) {
-  std::uint32_t v = 0;
-  for (int i = 3; i >= 0; --i)
-    v = v << 8 | static_cast<unsigned char>(b[at + static_cast<std::size_t>(i)]);
-  return v;
-}
-std::uint64_t get_u64(const std::string& b, std::size_t at) {
-  return std::uint64_t{get_u32(b, at)} | std::uint64_t{get_u32(b, at + 4)} << 32;
-}
-void put_u32(std::string& b, std::size_t at, std::uint32_t v) {
-  for (std::size_t i = 0; i < 4; ++i) b[at + i] = static_cast<char>(v >> (8 * i));
-}
-void put_u64(std::string& b, std::size_t at, std::uint64_t v) {
-  put_u32(b, at, static_cast<std::uint32_t>(v));
-  put_u32(b, at + 4, static_cast<std::uint32_t>(v >> 32));
-}
-std::uint32_t crc(const std::string& b, std::size_t begin, std::size_t end) {
-  return static_cast<std::uint32_t>(
-      crc32_z(0, reinterpret_cast<const Bytef*>(b.data()) + begin, end - begin));
-}
-std::size_t header_bytes(const std::string& b) { return get_u32(b, 12); }
-std::size_t payload_offset(const std::string& b) { return kPrefix + header_bytes(b) + 4; }
-// Recomputes the checksums after a deliberate edit, so that the reader's value checks (not its
-// checksum checks) are what the edited file exercises.
-void reseal_header(std::string& b) {
-  put_u32(b, kPrefix + header_bytes(b), crc(b, 0, kPrefix + header_bytes(b)));
-}
-void reseal_payload(std::string& b) {
-  put_u32(b, b.size() - 4, crc(b, payload_offset(b), b.size() - 4));
-}
 
 // ---- Test data ---------------------------------------------------------------------------------
 
@@ -155,12 +118,6 @@ Spec small() {
   return s;
 }
 
-template <class T>
-bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
-  return a.size() == b.size() &&
-         (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
-}
-
 void expect_same(const BakeFile& a, const BakeFile& b) {
   const prt::BakeHeader &x = a.header, &y = b.header;
   EXPECT_EQ(y.version, prt::kBakeVersion);
@@ -186,93 +143,17 @@ void expect_same(const BakeFile& a, const BakeFile& b) {
   EXPECT_TRUE(same_bits(a.transfer, b.transfer));
 }
 
-// Expects fn to throw InputError whose subject is `subject` and whose message contains `needle`.
-template <class Fn>
-void expect_input_error(Fn fn, const std::string& subject, const std::string& needle) {
-  try {
-    fn();
-    ADD_FAILURE() << "no exception; expected one containing '" << needle << "'";
-  } catch (const InputError& e) {
-    EXPECT_EQ(e.subject(), subject) << e.what();
-    EXPECT_NE(std::string(e.what()).find(needle), std::string::npos)
-        << "message: " << e.what() << "\nexpected to contain: " << needle;
-  }
-}
-
-template <class Fn>
-void expect_internal_error(Fn fn, const std::string& needle) {
-  try {
-    fn();
-    ADD_FAILURE() << "no exception; expected InternalError containing '" << needle << "'";
-  } catch (const prt::InternalError& e) {
-    EXPECT_NE(std::string(e.what()).find(needle), std::string::npos)
-        << "message: " << e.what() << "\nexpected to contain: " << needle;
-  }
-}
-
-class BakeFileTest : public ::testing::Test {
+class BakeFileTest : public prt::test::DamagedFileTest {
  protected:
-  void SetUp() override {
-    const char* base = std::getenv("PRT_TEST_TMP");
-    const fs::path root = base && *base ? fs::path(base) : fs::temp_directory_path();
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = root / ("bake_file_test-" + std::to_string(::getpid()) + "-" + info->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    fs::permissions(dir_, fs::perms::owner_all, fs::perm_options::add);
-    if (!HasFailure()) fs::remove_all(dir_);
-  }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  std::vector<std::string> files(const fs::path& dir) const {
-    std::vector<std::string> names;
-    for (const auto& e : fs::directory_iterator(dir)) names.push_back(e.path().filename().string());
-    std::sort(names.begin(), names.end());
-    return names;
-  }
-  std::vector<std::string> files() const { return files(dir_); }
-  static std::string read_bytes(const std::string& p) {
-    std::ifstream in(p, std::ios::binary);
-    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-  }
-  static void write_bytes(const std::string& p, const std::string& bytes) {
-    std::ofstream out(p, std::ios::binary | std::ios::trunc);
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-  }
-  // Writes `bytes` to a fresh file, expects read_bake to throw InputError naming it, and
-  // returns the message ("" and a test failure when nothing is thrown).
-  std::string read_error(const std::string& bytes) {
-    const std::string p = path("damaged.prtb");
-    write_bytes(p, bytes);
-    try {
-      prt::read_bake(p);
-    } catch (const InputError& e) {
-      EXPECT_EQ(e.subject(), p);
-      return e.what();
-    }
-    ADD_FAILURE() << "read_bake accepted the damaged file";
-    return "";
-  }
-  // Expects read_bake to fail on `bytes` with a message containing every needle.
-  void expect_read_error(const std::string& bytes, std::initializer_list<std::string> needles,
-                         const std::string& what = "") {
-    const std::string message = read_error(bytes);
-    for (const std::string& needle : needles)
-      EXPECT_NE(message.find(needle), std::string::npos)
-          << what << "\nmessage: " << message << "\nexpected to contain: " << needle;
-  }
-  void expect_read_error(const std::string& bytes, const std::string& needle,
-                         const std::string& what = "") {
-    expect_read_error(bytes, {needle}, what);
-  }
+  BakeFileTest()
+      : DamagedFileTest("bake_file_test", "damaged.prtb", "read_bake",
+                        [](const std::string& p) { prt::read_bake(p); }, false) {}
   // The bytes of a freshly written small bake.
   std::string small_file_bytes() {
     const std::string p = path("small.prtb");
     prt::write_bake(p, make_bake(small()));
     return read_bytes(p);
   }
-  fs::path dir_;
 };
 
 // ---- Round trips -------------------------------------------------------------------------------
@@ -430,25 +311,14 @@ TEST_F(BakeFileTest, EveryTruncationIsReported) {
 
 // Any byte of the header section or its checksum changed: a header checksum mismatch.
 TEST_F(BakeFileTest, FlippedHeaderByteIsCorrupted) {
-  const std::string good = small_file_bytes();
-  for (std::size_t at = kPrefix; at < payload_offset(good); ++at)
-    for (int mask : {0x01, 0x80, 0xff}) {
-      std::string bad = good;
-      bad[at] = static_cast<char>(bad[at] ^ mask);
-      expect_read_error(bad, "corrupted .prtb file: header checksum mismatch",
-                        "byte " + std::to_string(at));
-    }
+  expect_flipped_header_bytes_rejected(small_file_bytes(),
+                                       "corrupted .prtb file: header checksum mismatch");
 }
 
 // Any byte of the payload or its checksum changed: a payload checksum mismatch.
 TEST_F(BakeFileTest, FlippedPayloadByteIsCorrupted) {
-  const std::string good = small_file_bytes();
-  for (std::size_t at = payload_offset(good); at < good.size(); ++at) {
-    std::string bad = good;
-    bad[at] = static_cast<char>(bad[at] ^ 0x10);
-    expect_read_error(bad, "corrupted .prtb file: payload checksum mismatch",
-                      "byte " + std::to_string(at));
-  }
+  expect_flipped_payload_bytes_rejected(small_file_bytes(),
+                                        "corrupted .prtb file: payload checksum mismatch");
 }
 
 // The prefix (magic, version, header size) is read before any checksum: each field has its own
@@ -629,57 +499,17 @@ TEST_F(BakeFileTest, FailedWriteKeepsTheExistingFile) {
   // fail with EFBIG once the temporary file reaches it (SIGXFSZ ignored so that the process
   // survives); the temporary must be removed and the old file kept.
   const BakeFile big = make_bake(exit_rgb());
-  rlimit old_limit{};
-  ASSERT_EQ(::getrlimit(RLIMIT_FSIZE, &old_limit), 0);
-  void (*old_handler)(int) = std::signal(SIGXFSZ, SIG_IGN);
-  rlimit low = old_limit;
-  low.rlim_cur = 1000;  // the exit_rgb file is about 3.5 KB
-  ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &low), 0);
-  bool threw = false;
-  std::string message;
-  try {
-    prt::write_bake(p, big);
-  } catch (const InputError& e) {
-    threw = true;
-    message = e.what();
-  }
-  ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &old_limit), 0);
-  std::signal(SIGXFSZ, old_handler);
-  EXPECT_TRUE(threw);
-  EXPECT_NE(message.find(p + ": cannot write: File too large"), std::string::npos) << message;
-  EXPECT_EQ(read_bytes(p), before);
-  EXPECT_EQ(files(), std::vector<std::string>{"good.prtb"});
+  ASSERT_NO_FATAL_FAILURE(
+      expect_cut_write_keeps_target(p, before, [&] { prt::write_bake(p, big); }));  // the file is about 3.5 KB
   expect_same(make_bake({}), prt::read_bake(p));
 }
 
+// A directory without write permission, a parent that is a file, a missing parent, and a
+// non-empty directory in the way of the rename: each refused, nothing left behind.
 TEST_F(BakeFileTest, UnwritableDirectoryLeavesNothing) {
   const BakeFile f = make_bake({});
-  // A directory without write permission. Root ignores permission bits, so this case can only
-  // be checked as an ordinary user; the cases below fail for every user.
-  const fs::path locked = dir_ / "locked";
-  fs::create_directories(locked);
-  fs::permissions(locked, fs::perms::owner_read | fs::perms::owner_exec);
-  if (::access(locked.c_str(), W_OK) != 0) {
-    const std::string p = (locked / "x.prtb").string();
-    expect_input_error([&] { prt::write_bake(p, f); }, p, "cannot create file: Permission denied");
-    EXPECT_TRUE(files(locked).empty());
-  }
-  fs::permissions(locked, fs::perms::owner_all);
-
-  // The "directory" is a regular file.
-  write_bytes(path("plain"), "not a directory");
-  expect_input_error([&] { prt::write_bake(path("plain/x.prtb"), f); }, path("plain/x.prtb"),
-                     "cannot create file: Not a directory");
-  // The directory does not exist.
-  expect_input_error([&] { prt::write_bake(path("none/x.prtb"), f); }, path("none/x.prtb"),
-                     "cannot create file: No such file or directory");
-  // The target is a non-empty directory: the temporary is written in full, the rename fails,
-  // and the temporary is removed again.
-  fs::create_directories(dir_ / "taken.prtb" / "inside");
-  expect_input_error([&] { prt::write_bake(path("taken.prtb"), f); }, path("taken.prtb"),
-                     "cannot rename the temporary file");
-  EXPECT_EQ(files(), (std::vector<std::string>{"locked", "plain", "taken.prtb"}));
-  EXPECT_EQ(files(dir_ / "taken.prtb"), std::vector<std::string>{"inside"});
+  expect_unwritable_targets_leave_nothing("prtb",
+                                          [&](const std::string& p) { prt::write_bake(p, f); });
 }
 
 // Dropped without commit (an exception between creation and commit): the destructor removes

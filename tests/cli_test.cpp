@@ -1,6 +1,7 @@
 // End-to-end tests of the `prt` executable: exit codes, JSON output, error messages.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <cstdlib>
@@ -211,6 +212,12 @@ TEST(Cli, DemoRunsOnAGivenMesh) {
   EXPECT_TRUE(j["sh_kernel"]["agree"].get<bool>()) << j.dump(2);
   EXPECT_TRUE(fs::exists(j["mesh_output"].get<std::string>()));
   EXPECT_EQ(j["orthonormality"].size(), 3u);
+  // Both bakes are compressed into the files the renderer reads.
+  ASSERT_EQ(j["bakes"].size(), 2u);
+  for (const auto& b : j["bakes"]) {
+    EXPECT_TRUE(fs::exists(b["compressed"]["output"].get<std::string>())) << b.dump(2);
+    EXPECT_LT(b["compressed"]["relative_error"].get<double>(), 0.05) << b.dump(2);
+  }
 }
 
 // ---- prt bake / info / export ----
@@ -310,6 +317,144 @@ TEST(CliBake, TruncatedBakeFileIsAClearError) {
   EXPECT_EQ(r.status, 1);
   EXPECT_NE(r.err.find("cut.prtb"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("truncated"), std::string::npos) << r.err;
+}
+
+
+// ---- prt compress / info / export on .cpca ----
+
+// A small bake shared by the compress tests (made once per test binary run).
+std::string small_bake(const std::string& name, const std::string& options) {
+  const std::string out = (tmp_dir() / name).string();
+  if (!fs::exists(out)) {
+    const Result r = run("bake " + generated("torus") + " -o " + out + " " + options +
+                         " --rays 32 --device pthread --quiet");
+    EXPECT_EQ(r.status, 0) << r.err;
+  }
+  return out;
+}
+
+TEST(CliCompress, SummaryJsonMatchesInfo) {
+  const std::string bake = small_bake("cpca_in.prtb", "--order 3");
+  const std::string out = (tmp_dir() / "c.cpca").string();
+  const Result r = run("compress " + bake + " -o " + out + " --clusters 8 --pca 2 --json -q");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = parse(r);
+  for (const char* key : {"clusters", "pca", "method", "squared_error", "relative_error",
+                          "seconds", "iterations", "compression_ratio"})
+    EXPECT_TRUE(j.contains(key)) << key;
+  EXPECT_EQ(j["clusters"].get<int>(), 8);
+  EXPECT_EQ(j["pca"].get<int>(), 2);
+  EXPECT_EQ(j["method"].get<std::string>(), "iterative");
+  EXPECT_GT(j["relative_error"].get<double>(), 0.0);
+  EXPECT_LT(j["relative_error"].get<double>(), 1.0);
+  const Result ir = run("info " + out + " --json");
+  ASSERT_EQ(ir.status, 0) << ir.err;
+  const auto info = parse(ir);
+  EXPECT_EQ(info["format"].get<std::string>(), "cpca");
+  EXPECT_EQ(info["clusters"].get<int>(), 8);
+  EXPECT_DOUBLE_EQ(info["relative_error"].get<double>(), j["relative_error"].get<double>());
+  EXPECT_DOUBLE_EQ(info["squared_error"].get<double>(), j["squared_error"].get<double>());
+  EXPECT_NEAR(info["vertex_error_sum"].get<double>(), info["squared_error"].get<double>(),
+              1e-4 * info["squared_error"].get<double>());
+  EXPECT_GT(info["compression_ratio"].get<double>(), 1.0);
+  // The text form names the method and the error.
+  const Result text = run("info " + out);
+  EXPECT_NE(text.out.find("iterative"), std::string::npos) << text.out;
+}
+
+TEST(CliCompress, MoreVectorsLessError) {
+  const std::string bake = small_bake("cpca_in.prtb", "--order 3");
+  double previous = 2;
+  for (int pca : {0, 1, 3}) {
+    const std::string out = (tmp_dir() / ("n" + std::to_string(pca) + ".cpca")).string();
+    const auto j = parse(run("compress " + bake + " -o " + out + " --clusters 4 --pca " +
+                             std::to_string(pca) + " --method static --json -q"));
+    const double e = j["relative_error"].get<double>();
+    EXPECT_LE(e, previous) << "n' " << pca;
+    previous = e;
+  }
+}
+
+TEST(CliCompress, AdaptiveReportsPerClusterCounts) {
+  const std::string bake = small_bake("cpca_glossy.prtb", "--order 2 --kind exit --material phong:8");
+  const std::string out = (tmp_dir() / "adaptive.cpca").string();
+  const Result r = run("compress " + bake + " -o " + out +
+                       " --clusters 6 --pca 2 --adaptive --json -q");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = parse(r);
+  ASSERT_TRUE(j["pca"].is_array()) << j.dump(2);
+  EXPECT_EQ(j["pca"].size(), j["clusters"].get<std::size_t>());
+  EXPECT_LE(j["average_pca"].get<double>(), 2.0 + 1e-9);
+  const auto info = parse(run("info " + out + " --json"));
+  EXPECT_TRUE(info["adaptive"].get<bool>());
+  EXPECT_EQ(info["pca"], j["pca"]);
+}
+
+TEST(CliCompress, ImpossibleOptionsNameTheOption) {
+  const std::string bake = small_bake("cpca_in.prtb", "--order 3");
+  const std::string out = (tmp_dir() / "never.cpca").string();
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"--clusters 0", "--clusters"},        {"--pca -1", "--pca"},
+      {"--target-error 2 --adaptive", "--target-error"}, {"--method pca", "--method"},
+      {"--max-iterations -3", "--max-iterations"}};
+  for (const auto& [args, option] : cases) {
+    const Result r = run("compress " + bake + " -o " + out + " -q " + args);
+    EXPECT_NE(r.status, 0) << args;
+    EXPECT_NE(r.err.find(option), std::string::npos) << args << ": " << r.err;
+  }
+  EXPECT_FALSE(fs::exists(out));
+}
+
+TEST(CliCompress, BadInputNamesTheFile) {
+  const std::string text = write_file("not_a_bake.prtb", "hello, this is not a bake\n");
+  const std::string out = (tmp_dir() / "never2.cpca").string();
+  Result r = run("compress " + text + " -o " + out + " -q");
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("not_a_bake.prtb"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+  // A corrupted .cpca file: one flipped byte in the payload.
+  const std::string bake = small_bake("cpca_in.prtb", "--order 3");
+  const std::string good = (tmp_dir() / "good.cpca").string();
+  ASSERT_EQ(run("compress " + bake + " -o " + good + " --clusters 4 --pca 1 -q").status, 0);
+  std::string bytes = slurp(good);
+  bytes[bytes.size() - 40] = static_cast<char>(bytes[bytes.size() - 40] ^ 0x5a);
+  const std::string bad = (tmp_dir() / "flipped.cpca").string();
+  std::ofstream(bad, std::ios::binary) << bytes;
+  r = run("info " + bad);
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("flipped.cpca"), std::string::npos) << r.err;
+  // Truncated.
+  const std::string cut = (tmp_dir() / "cut.cpca").string();
+  std::ofstream(cut, std::ios::binary) << bytes.substr(0, bytes.size() / 3);
+  r = run("info " + cut);
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("truncated"), std::string::npos) << r.err;
+}
+
+TEST(CliCompress, ExportNpy) {
+  const std::string bake = small_bake("cpca_in.prtb", "--order 3");
+  const std::string out = (tmp_dir() / "exp.cpca").string();
+  ASSERT_EQ(run("compress " + bake + " -o " + out + " --clusters 4 --pca 2 -q").status, 0);
+  const std::string dir = (tmp_dir() / "cpca_npy").string();
+  const Result r = run("export " + out + " --npy " + dir + " --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  for (const char* name : {"positions.npy", "indices.npy", "cluster_ids.npy", "weights.npy",
+                           "means.npy", "basis.npy", "pca_counts.npy", "vertex_error.npy"})
+    EXPECT_TRUE(fs::exists(fs::path(dir) / name)) << name;
+}
+
+TEST(CliCompress, BenchWritesTablesChartAndCsv) {
+  const std::string bake = small_bake("cpca_in.prtb", "--order 3");
+  const std::string dir = (tmp_dir() / "bench_compress").string();
+  const Result r = run("bench compress " + bake + " --out-dir " + dir +
+                       " --cluster-list 1,4 --pca-list 0,2 --clusters 4 --pca 2");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("Equal render cost"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("iterative CPCA"), std::string::npos) << r.out;
+  EXPECT_TRUE(fs::exists(fs::path(dir) / "cpca_error_storage.png"));
+  const std::string csv = slurp(fs::path(dir) / "cpca_tradeoff.csv");
+  // Header, 2 main, 2 equal-cost, 4 curve points.
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 9) << csv;
 }
 
 }  // namespace

@@ -14,26 +14,26 @@
 #include <ImfRgbaFile.h>
 #include <ImfTiledRgbaFile.h>
 #include <half.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
 #include <iostream>
-#include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <limits>
 #include <random>
 #include <string>
 #include <vector>
 
 #include "host/error.h"
+#include "tests/test_support.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 using prt::ExrCompression;
 using prt::Image;
+using prt::test::read_bytes;
+using prt::test::write_bytes;
 
 // ---- Tolerances (each measured on the images below; see the comments) ----
 
@@ -58,26 +58,9 @@ constexpr double kYcRelTol = 2e-2;
 
 // ---- Helpers ----
 
-class ImageIoTest : public ::testing::Test {
+class ImageIoTest : public prt::test::TempDirTest {
  protected:
-  void SetUp() override {
-    const char* base = std::getenv("PRT_TEST_TMP");
-    const fs::path root = base && *base ? fs::path(base) : fs::temp_directory_path();
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = root / ("image_io_test-" + std::to_string(::getpid()) + "-" + info->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    if (!HasFailure()) fs::remove_all(dir_);
-  }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  std::vector<std::string> files() const {
-    std::vector<std::string> names;
-    for (const auto& e : fs::directory_iterator(dir_)) names.push_back(e.path().filename().string());
-    return names;
-  }
-  fs::path dir_;
+  ImageIoTest() : TempDirTest("image_io_test") {}
 };
 
 // Smooth HDR content in [0.05, ~5.3], distinct per channel and asymmetric in x and y (so a
@@ -117,16 +100,6 @@ Image wide_range_image(int width = 37, int height = 29, unsigned seed = 7) {
 }
 
 float to_half(float v) { return float(Imath::half(v)); }
-
-void write_bytes(const std::string& file, const std::string& bytes) {
-  std::ofstream out(file, std::ios::binary);
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-}
-
-std::string read_bytes(const std::string& file) {
-  std::ifstream in(file, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
 
 // load_image must throw InputError naming the file; returns the message.
 std::string expect_input_error(const std::string& file) {

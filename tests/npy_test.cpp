@@ -7,58 +7,30 @@
 #include "host/npy.h"
 
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
-#include <iterator>
 #include <limits>
 #include <string>
 #include <vector>
 
 #include "host/error.h"
+#include "tests/test_support.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 using prt::InputError;
+using prt::test::expect_input_error;
+using prt::test::read_bytes;
+using prt::test::write_bytes;
 
-class NpyTest : public ::testing::Test {
+class NpyTest : public prt::test::TempDirTest {
  protected:
-  void SetUp() override {
-    const char* base = std::getenv("PRT_TEST_TMP");
-    const fs::path root = base && *base ? fs::path(base) : fs::temp_directory_path();
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = root / ("npy_test-" + std::to_string(::getpid()) + "-" + info->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    if (!HasFailure()) fs::remove_all(dir_);
-  }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  std::vector<std::string> files() const {
-    std::vector<std::string> names;
-    for (const auto& e : fs::directory_iterator(dir_))
-      names.push_back(e.path().filename().string());
-    return names;
-  }
-  fs::path dir_;
+  NpyTest() : TempDirTest("npy_test") {}
 };
-
-std::string read_bytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
-void write_bytes(const std::string& path, const std::string& bytes) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-}
 
 // A .npy file with an arbitrary dict text (padded with spaces and '\n' to 64 bytes) and data.
 std::string make_npy(const std::string& dict, const std::string& data, unsigned char major = 1,
@@ -79,19 +51,6 @@ std::string zeros(std::size_t n) { return std::string(n, '\0'); }
 prt::npy::Header parse(const std::string& block) {
   return prt::npy::parse_header("test", reinterpret_cast<const unsigned char*>(block.data()),
                                 block.size());
-}
-
-// Expects fn to throw InputError whose message names `subject` and contains `needle`.
-template <class Fn>
-void expect_input_error(Fn fn, const std::string& subject, const std::string& needle) {
-  try {
-    fn();
-    ADD_FAILURE() << "no exception; expected one containing '" << needle << "'";
-  } catch (const InputError& e) {
-    EXPECT_EQ(e.subject(), subject) << e.what();
-    EXPECT_NE(std::string(e.what()).find(needle), std::string::npos)
-        << "message: " << e.what() << "\nexpected to contain: " << needle;
-  }
 }
 
 // ---- The header block --------------------------------------------------------------------------

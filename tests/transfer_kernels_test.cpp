@@ -1,7 +1,8 @@
 // Tests for host/transfer_kernels.h: each kernel of kernels/transfer.cl against its CPU twin on
 // every device (bit for bit), each twin against a straightforward double-precision computation
 // (within a rigorous float rounding bound), rotate_sh against prt::sh::Rotation, gather_hits
-// against a hand-computed case, two devices against each other, argument checks, and timings.
+// against a hand-computed case, glossy_gather against its twin and a double-precision reference,
+// two devices against each other, argument checks, and timings.
 //
 // A machine without an OpenCL device FAILS the device tests (CI runs PoCL; no skips).
 #include "host/transfer_kernels.h"
@@ -21,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "host/sh.h"
 #include "host/sh_rotation.h"
 #include "kernels/prt_shared.h"
 
@@ -50,8 +52,8 @@ double gamma_n(std::size_t n) {
 
 // Kernel vs twin: identical float operations in identical order with contraction off (header
 // comments of transfer.cl), so a conforming device agrees to the bit; tests compare the bits
-// (memcmp). project_visibility and gather_hits use only + and *, which OpenCL rounds correctly
-// on every device; rotate_sh also divides and takes square roots, correctly rounded only with
+// (memcmp). project_visibility, gather_hits and glossy_gather use only +, * and comparisons,
+// which OpenCL rounds correctly on every device; rotate_sh also divides and takes square roots, correctly rounded only with
 // -cl-fp32-correctly-rounded-divide-sqrt (the host passes it when supported; PoCL does). Test
 // data has no subnormal values, which a device may flush.
 //
@@ -762,6 +764,352 @@ TEST(GatherHits, BadIndicesThrow) {
   EXPECT_TRUE(same_bits(std::vector<float>(out.begin(), out.begin() + 4), twin));
 }
 
+// ---- glossy_gather ----
+
+// A random glossy gather: `vertex_count` vertices with random frames (rotations), 100 triangles
+// of random distinct vertices (so the last vertex, read from the padded copy, is hit often),
+// random source matrices, random unit directions on the upper hemisphere, hits with probability
+// p_hit and uniform barycentrics; tables with random z (S x rows) and y (S x cols).
+struct GlossyCase {
+  std::vector<float> frames, directions, source, view;
+  std::vector<std::uint32_t> triangles;
+  std::vector<prt::RayHit> hits;
+  prt::ProjectionTables tables;
+  prt::GlossySource src;
+};
+
+struct GlossyShape {
+  int rows, cols, source_rows, view_order, channels;
+  bool view_op;
+};
+
+std::string describe(const GlossyShape& g, int samples) {
+  return std::to_string(g.rows) + "x" + std::to_string(g.cols) + " from " +
+         std::to_string(g.source_rows) + " rows, view order " + std::to_string(g.view_order) +
+         (g.view_op ? " (view operator)" : "") + ", " + std::to_string(g.channels) +
+         " channel(s), S=" + std::to_string(samples);
+}
+
+GlossyCase random_glossy(const GlossyShape& shape, std::size_t vertex_count, std::size_t vertices,
+                         int samples, double p_hit, std::uint32_t seed) {
+  GlossyCase g;
+  std::mt19937 rng(seed);
+  for (std::size_t q = 0; q < vertex_count; ++q) {
+    const Eigen::Matrix3d f = random_rotation(rng);
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) g.frames.push_back(static_cast<float>(f(r, c)));
+  }
+  std::uniform_int_distribution<std::uint32_t> vert(0,
+                                                    static_cast<std::uint32_t>(vertex_count - 1));
+  for (int t = 0; t < 100; ++t) {
+    std::uint32_t a = vert(rng), b = vert(rng), c = vert(rng);
+    while (b == a) b = vert(rng);
+    while (c == a || c == b) c = vert(rng);
+    g.triangles.insert(g.triangles.end(), {a, b, c});
+  }
+  std::normal_distribution<double> normal(0.0, 1.0);
+  for (int k = 0; k < samples; ++k) {
+    Eigen::Vector3d d(normal(rng), normal(rng), normal(rng));
+    d.normalize();
+    d.z() = std::abs(d.z());
+    for (int i = 0; i < 3; ++i) g.directions.push_back(static_cast<float>(d[i]));
+  }
+  g.source = random_floats(vertex_count * shape.channels * shape.source_rows * shape.cols,
+                           seed + 1);
+  const int ny = shape.view_order * shape.view_order;
+  if (shape.view_op)
+    g.view = random_floats(static_cast<std::size_t>(ny) * shape.source_rows, seed + 2, -0.5f,
+                           0.5f);
+  std::bernoulli_distribution hit(p_hit);
+  std::uniform_int_distribution<std::uint32_t> tri(0, 99);
+  std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+  g.hits.resize(vertices * static_cast<std::size_t>(samples));
+  for (auto& h : g.hits) {
+    if (!hit(rng)) continue;
+    float u = unit(rng), v = unit(rng);
+    if (u + v > 1.0f) {
+      u = 1.0f - u;
+      v = 1.0f - v;
+    }
+    h = {tri(rng), u, v};
+  }
+  g.tables = random_tables(samples, shape.cols, shape.rows, seed + 3);
+  g.src.frames = g.frames.data();
+  g.src.triangles = g.triangles.data();
+  g.src.triangle_count = 100;
+  g.src.directions = g.directions.data();
+  g.src.source = g.source.data();
+  g.src.vertex_count = vertex_count;
+  g.src.channels = shape.channels;
+  g.src.source_rows = shape.source_rows;
+  g.src.view_order = shape.view_order;
+  g.src.view_operator = shape.view_op ? g.view.data() : nullptr;
+  return g;
+}
+
+// The shapes: exit 25 x 25 (the benchmark's), non-square exit 9 x 25 in RGB, incident 16 x 16
+// with a view operator, a 1 x 4 row (4-lane vectors), 1 x 1 (one float per vertex read with 4
+// lanes: the padded tail copy holds the last 4 vertices), and 36 x 36 (two row blocks, three
+// chunks).
+const GlossyShape kGlossyShapes[] = {{25, 25, 25, 5, 1, false}, {9, 25, 9, 3, 3, false},
+                                     {16, 16, 16, 4, 1, true},  {1, 4, 1, 1, 1, false},
+                                     {1, 1, 1, 1, 1, false},    {36, 36, 36, 6, 1, false}};
+
+// The float SH recurrence of glossy_gather against sh::evaluate (double) at the normalised
+// direction, per coefficient: the direction's own rounding (3 products and 2 sums per
+// component, twice) and ~2 roundings per recurrence step grow with the band; measured 1.5e-8
+// (order 1), 2.1e-7 (3), 1.7e-6 (6), 5.7e-6 (10; v is not renormalised, and |v| - 1 ~ 3e-7
+// moves band 9 by ~9 x 3e-7 relative). 2e-6 per order leaves a margin of 3.5 to 10.
+constexpr double kShTolerancePerOrder = 2e-6;
+
+TEST(GlossyGather, TwinEvaluatesTheShBasisAtTheHitVertex) {
+  // Source = identity (N_e = N_l), one sample hitting a triangle at its first vertex (u = w = 0),
+  // z = 1: out = y(v) with v = F_q^T (-F_p s), which must be host/sh.h's basis.
+  for (int order : {1, 3, 6, 10}) {
+    const int n = order * order;
+    GlossyShape shape{1, n, n, order, 1, false};
+    GlossyCase g = random_glossy(shape, 3, 1, 1, 0.0, 5);
+    g.triangles = {1, 2, 0};
+    g.src.triangle_count = 1;
+    g.source.assign(3 * static_cast<std::size_t>(n) * n, 0.0f);
+    for (std::size_t q = 0; q < 3; ++q)
+      for (int a = 0; a < n; ++a) g.source[(q * n + a) * n + a] = 1.0f;
+    g.tables.z = {1.0f};
+    double worst = 0;
+    int checked = 0;
+    std::mt19937 rng(order);
+    for (int trial = 0; trial < 200; ++trial) {
+      // New frames until the hit vertex faces the ray.
+      for (std::size_t q = 0; q < 3; ++q) {
+        const Eigen::Matrix3d f = random_rotation(rng);
+        for (int r = 0; r < 3; ++r)
+          for (int c = 0; c < 3; ++c) g.frames[9 * q + 3 * r + c] = static_cast<float>(f(r, c));
+      }
+      g.hits = {{0, 0.0f, 0.0f}};
+      std::vector<float> out(static_cast<std::size_t>(n), -1.0f);
+      prt::glossy_gather_twin(g.src, g.tables, g.hits.data(), 0, 1, out.data());
+      Eigen::Matrix3d fp, fq;
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 3; ++c) {
+          fp(r, c) = g.frames[3 * r + c];
+          fq(r, c) = g.frames[9 + 3 * r + c];
+        }
+      const Eigen::Vector3d s(g.directions[0], g.directions[1], g.directions[2]);
+      const Eigen::Vector3d v = fq.transpose() * (-(fp * s));
+      if (v.z() <= 1e-3) {  // below the horizon (or too close to decide): nothing gathered
+        if (v.z() < -1e-3) {
+          for (float x : out) ASSERT_EQ(x, 0.0f);
+        }
+        continue;
+      }
+      const std::vector<double> y = prt::sh::evaluate(order, v.normalized());
+      for (int a = 0; a < n; ++a) {
+        worst = std::max(worst, std::abs(out[a] - y[a]));
+        ASSERT_NEAR(out[a], y[a], kShTolerancePerOrder * order)
+            << "order " << order << ", coefficient " << a;
+      }
+      ++checked;
+    }
+    EXPECT_GT(checked, 50);
+    std::cout << "[ measure  ] glossy twin SH vs sh::evaluate, order " << order
+              << ": max |diff| " << worst << "\n";
+  }
+}
+
+TEST(GlossyGather, TwinMatchesDoubleReference) {
+  constexpr double kY[] = {0.28209479177387814, 0.4886025119029199, 0.6307831305050401,
+                           0.7463526651802308,  0.8462843753216345, 0.9356025796273889,
+                           1.0171072362820548,  1.0925484305920792, 1.1631066229203197,
+                           1.2296226898414839};  // sqrt((2l+1)/(4 pi)), l = 0..9
+  for (const GlossyShape& shape : kGlossyShapes) {
+    for (int samples : {7, 1024}) {
+      const std::size_t V = 40, first = 3, n = 9;
+      const GlossyCase g = random_glossy(shape, V, n, samples, 0.6, 71);
+      const std::size_t R = shape.rows, N = shape.cols, E = shape.source_rows,
+                        C = shape.channels;
+      const int ny = shape.view_order * shape.view_order;
+      std::vector<float> out(n * C * R * N, -1.0f);
+      prt::glossy_gather_twin(g.src, g.tables, g.hits.data(), first, n, out.data());
+      const double gamma =
+          static_cast<double>(static_cast<std::size_t>(samples) + E +
+                              static_cast<std::size_t>(ny + 4 * shape.view_order + 16)) *
+          kFloatU;
+      double worst = 0;  // in units of the bound
+      for (std::size_t v = 0; v < n; ++v) {
+        std::vector<double> ref(C * R * N, 0.0), bound(ref.size(), 0.0);
+        const float* f = &g.frames[9 * (first + v)];
+        Eigen::Matrix3d fp;
+        for (int r = 0; r < 3; ++r)
+          for (int c = 0; c < 3; ++c) fp(r, c) = f[3 * r + c];
+        for (int k = 0; k < samples; ++k) {
+          const prt::RayHit h = g.hits[v * samples + k];
+          if (h.prim == prt::RayHit::kNoHit) continue;
+          const float* sk = &g.directions[3 * k];
+          const Eigen::Vector3d e = -(fp * Eigen::Vector3d(sk[0], sk[1], sk[2]));
+          // The horizon decision as the twin takes it, in float.
+          const float ef[3] = {-((f[0] * sk[0] + f[1] * sk[1]) + f[2] * sk[2]),
+                               -((f[3] * sk[0] + f[4] * sk[1]) + f[5] * sk[2]),
+                               -((f[6] * sk[0] + f[7] * sk[1]) + f[8] * sk[2])};
+          const double w[3] = {1.0 - double(h.u) - double(h.v), h.u, h.v};
+          for (int i = 0; i < 3; ++i) {
+            const std::uint32_t q = g.triangles[3 * h.prim + i];
+            const float* fq = &g.frames[9 * q];
+            if (!((fq[2] * ef[0] + fq[5] * ef[1]) + fq[8] * ef[2] > 0.0f)) continue;
+            Eigen::Matrix3d fqd;
+            for (int r = 0; r < 3; ++r)
+              for (int c = 0; c < 3; ++c) fqd(r, c) = fq[3 * r + c];
+            const Eigen::Vector3d dir = fqd.transpose() * e;
+            const std::vector<double> y = prt::sh::evaluate(shape.view_order, dir.normalized());
+            std::vector<double> u(E), ubar(E);
+            for (std::size_t a = 0; a < E; ++a) {
+              if (!shape.view_op) {
+                u[a] = y[a];
+                ubar[a] = kY[prt::sh::band_of(static_cast<int>(a))];
+                continue;
+              }
+              u[a] = ubar[a] = 0;
+              for (int b = 0; b < ny; ++b) {
+                u[a] += y[b] * g.view[b * E + a];
+                ubar[a] += std::abs(g.view[b * E + a]) * kY[prt::sh::band_of(b)];
+              }
+            }
+            for (std::size_t c = 0; c < C; ++c)
+              for (std::size_t j = 0; j < N; ++j) {
+                double gij = 0, gabs = 0;
+                for (std::size_t a = 0; a < E; ++a) {
+                  const double m = g.source[((q * C + c) * E + a) * N + j];
+                  gij += u[a] * m;
+                  gabs += ubar[a] * std::abs(m);
+                }
+                for (std::size_t o = 0; o < R; ++o) {
+                  const double zo = g.tables.z[k * R + o];
+                  ref[(c * R + o) * N + j] += zo * w[i] * gij;
+                  bound[(c * R + o) * N + j] += std::abs(zo) * std::abs(w[i]) * gabs;
+                }
+              }
+          }
+        }
+        for (std::size_t i = 0; i < ref.size(); ++i) {
+          const double err = std::abs(out[v * ref.size() + i] - ref[i]);
+          const double b = gamma * bound[i];
+          ASSERT_LE(err, b) << describe(shape, samples) << ", vertex " << v << ", element " << i
+                            << ": twin " << out[v * ref.size() + i] << ", double " << ref[i];
+          if (b > 0) worst = std::max(worst, err / b);
+        }
+      }
+      if (samples == 1024)
+        std::cout << "[ measure  ] glossy twin vs double, " << describe(shape, samples)
+                  << ": max error " << worst << " of the bound\n";
+    }
+  }
+}
+
+TEST(GlossyGather, KernelMatchesTwinBitForBitOnEveryDevice) {
+  ASSERT_TRUE(kPoclDevicesSet);
+  auto devices = all_devices();
+  ASSERT_FALSE(devices.empty()) << "no OpenCL device: install an OpenCL ICD (CI uses PoCL)";
+  for (auto& device : devices) {
+    for (const GlossyShape& shape : kGlossyShapes) {
+      for (int samples : {1, 7, 300}) {
+        // 37 vertices from vertex 5 of 50: not a multiple of the work-group size, an offset
+        // batch, and the last vertex among the hit ones.
+        const std::size_t V = 50, first = 5, n = 37;
+        GlossyCase g = random_glossy(shape, V, n, samples, 0.7, 79);
+        prt::TransferKernels kernels(device, g.tables);
+        kernels.set_glossy_source(g.src);
+        const std::size_t per = static_cast<std::size_t>(shape.channels) * shape.rows * shape.cols;
+        for (double p : {0.7, 1.0, 0.0}) {
+          // Other hits on the same source (the kernels hold its memory: keep g's arrays).
+          if (p != 0.7) g.hits = random_glossy(shape, V, n, samples, p, 79).hits;
+          std::vector<float> twin(n * per), dev(twin.size(), -1.0f);
+          prt::glossy_gather_twin(g.src, g.tables, g.hits.data(), first, n, twin.data());
+          kernels.glossy_gather(g.hits.data(), first, n, dev.data());
+          const std::size_t at = first_difference(dev, twin);
+          EXPECT_EQ(at, twin.size()) << device.info().name << ", " << describe(shape, samples)
+                                     << ", p " << p << ": element " << at << ": device "
+                                     << dev[at] << ", twin " << twin[at];
+        }
+        if (samples == 300) {
+          // Split launches and a batch at the end of the mesh: same bits.
+          std::vector<float> a(n * per), b(a.size());
+          kernels.glossy_gather(g.hits.data(), V - n, n, a.data());
+          kernels.set_max_vertices_per_launch(6);
+          kernels.glossy_gather(g.hits.data(), V - n, n, b.data());
+          EXPECT_TRUE(same_bits(a, b)) << device.info().name << ", " << describe(shape, samples);
+          // Released batch buffers grow again.
+          kernels.release_buffers();
+          std::fill(b.begin(), b.end(), -1.0f);
+          kernels.glossy_gather(g.hits.data(), V - n, n, b.data());
+          EXPECT_TRUE(same_bits(a, b)) << device.info().name << ", after release_buffers";
+          std::vector<float> twin(a.size());
+          prt::glossy_gather_twin(g.src, g.tables, g.hits.data(), V - n, n, twin.data());
+          EXPECT_TRUE(same_bits(a, twin)) << device.info().name << ", " << describe(shape, samples);
+        }
+      }
+    }
+  }
+}
+
+TEST(GlossyGather, DegenerateInputsAndBadArgumentsThrow) {
+  const GlossyShape shape{9, 9, 9, 3, 1, false};
+  GlossyCase g = random_glossy(shape, 20, 4, 5, 0.5, 83);
+  auto devices = all_devices();
+  ASSERT_FALSE(devices.empty()) << "no OpenCL device";
+  prt::TransferKernels k(devices[0], g.tables);
+  std::vector<float> out(4 * 81, -1.0f);
+  EXPECT_THROW(k.glossy_gather(g.hits.data(), 0, 4, out.data()), std::logic_error);
+  // Vertices past the source, a prim past the triangles, a triangle naming a missing vertex,
+  // a view order that does not match the source rows, no z table.
+  EXPECT_THROW(prt::glossy_gather_twin(g.src, g.tables, g.hits.data(), 17, 4, out.data()),
+               std::invalid_argument);
+  k.set_glossy_source(g.src);
+  EXPECT_THROW(k.glossy_gather(g.hits.data(), 17, 4, out.data()), std::invalid_argument);
+  std::vector<prt::RayHit> bad = g.hits;
+  bad[3] = {100, 0.1f, 0.1f};
+  EXPECT_THROW(prt::glossy_gather_twin(g.src, g.tables, bad.data(), 0, 4, out.data()),
+               std::invalid_argument);
+  EXPECT_THROW(k.glossy_gather(bad.data(), 0, 4, out.data()), std::invalid_argument);
+  GlossyCase h = g;
+  h.src = g.src;
+  std::vector<std::uint32_t> tris = g.triangles;
+  tris[7] = 20;
+  h.src.triangles = tris.data();
+  EXPECT_THROW(prt::glossy_gather_twin(h.src, g.tables, g.hits.data(), 0, 4, out.data()),
+               std::invalid_argument);
+  EXPECT_THROW(k.set_glossy_source(h.src), std::invalid_argument);
+  h.src = g.src;
+  h.src.view_order = 2;
+  EXPECT_THROW(prt::glossy_gather_twin(h.src, g.tables, g.hits.data(), 0, 4, out.data()),
+               std::invalid_argument);
+  h.src.view_order = prt::kMaxGlossyViewOrder + 1;
+  EXPECT_THROW(prt::glossy_gather_twin(h.src, g.tables, g.hits.data(), 0, 4, out.data()),
+               std::invalid_argument);
+  prt::ProjectionTables vectors = random_tables(5, 9, 0, 1);
+  EXPECT_THROW(prt::glossy_gather_twin(g.src, vectors, g.hits.data(), 0, 4, out.data()),
+               std::invalid_argument);
+  prt::TransferKernels kv(devices[0], vectors);
+  EXPECT_THROW(kv.set_glossy_source(g.src), std::invalid_argument);
+  // A failed set leaves no source; a valid one works again, and clearing removes it.
+  EXPECT_THROW(k.glossy_gather(g.hits.data(), 0, 4, out.data()), std::logic_error);
+  k.set_glossy_source(g.src);
+  k.glossy_gather(g.hits.data(), 0, 4, out.data());
+  // No vertices: nothing written. No samples: zeros.
+  std::vector<float> untouched(81, -1.0f);
+  k.glossy_gather(nullptr, 20, 0, untouched.data());
+  prt::glossy_gather_twin(g.src, g.tables, nullptr, 20, 0, untouched.data());
+  EXPECT_EQ(untouched, std::vector<float>(81, -1.0f));
+  GlossyCase z = random_glossy(shape, 20, 2, 0, 0.5, 89);
+  prt::TransferKernels k0(devices[0], z.tables);
+  k0.set_glossy_source(z.src);
+  std::vector<float> zeros(2 * 81, -1.0f), zeros_twin(2 * 81, -1.0f);
+  k0.glossy_gather(nullptr, 0, 2, zeros.data());
+  prt::glossy_gather_twin(z.src, z.tables, nullptr, 0, 2, zeros_twin.data());
+  EXPECT_EQ(zeros, std::vector<float>(2 * 81, 0.0f));
+  EXPECT_EQ(zeros_twin, std::vector<float>(2 * 81, 0.0f));
+  k.clear_glossy_source();
+  EXPECT_THROW(k.glossy_gather(g.hits.data(), 0, 4, out.data()), std::logic_error);
+}
+
 // ---- Two devices ----
 
 TEST(TransferKernels, TwoDevicesAgree) {
@@ -881,6 +1229,24 @@ TEST(TransferKernels, Timings) {
     EXPECT_TRUE(same_bits(dev, twin));
     std::cout << "[ measure  ] gather width 300, 40% hits, 4096 vertices x 1024 samples: "
               << device.info().name << " " << td * 1e3 << " ms, twin " << tt * 1e3 << " ms\n";
+  }
+  for (bool view_op : {false, true}) {
+    // The glossy bounce of the benchmark (exit 25 x 25) and its incident twin (view operator),
+    // 512 vertices x 1024 samples at 40% hits.
+    const GlossyShape shape{25, 25, 25, 5, 1, view_op};
+    const std::size_t n = 512;
+    const GlossyCase g = random_glossy(shape, 2000, n, samples, 0.4, 103);
+    prt::TransferKernels kernels(device, g.tables);
+    kernels.set_glossy_source(g.src);
+    std::vector<float> dev(n * 625), twin(dev.size());
+    const double td = best_of(3, [&] { kernels.glossy_gather(g.hits.data(), 0, n, dev.data()); });
+    const double tt = seconds(
+        [&] { prt::glossy_gather_twin(g.src, g.tables, g.hits.data(), 0, n, twin.data()); });
+    EXPECT_TRUE(same_bits(dev, twin));
+    std::cout << "[ measure  ] glossy gather 25x25" << (view_op ? " with view operator" : "")
+              << ", 40% hits, 512 vertices x 1024 samples: " << device.info().name << " "
+              << td * 1e3 << " ms (" << 0.4 * n * samples / td * 1e-6 << " M hits/s), twin "
+              << tt * 1e3 << " ms\n";
   }
 }
 

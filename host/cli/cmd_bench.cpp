@@ -73,6 +73,7 @@ nlohmann::json run_config(const Mesh& mesh, const Config& c) {
 
 void register_bench(CLI::App& app) {
   auto* bench = app.add_subcommand("bench", "Benchmarks that print tables");
+  register_bench_compress(*bench);
   bench->require_subcommand(1);
   auto* cmd = bench->add_subcommand(
       "bake", "Bake time, rays/s and peak memory against a bare Embree loop on the same rays");
@@ -88,7 +89,8 @@ void register_bench(CLI::App& app) {
   cmd->add_option("--rays", o->rays, "Rays per vertex")->capture_default_str();
   cmd->add_option("--device", o->device, "OpenCL device(s), as for prt bake");
   cmd->add_option("--only", o->only,
-                  "Run only these configurations: diffuse5, diffuse10, glossy25, bounce2");
+                  "Run only these configurations: diffuse5, diffuse10, glossy25, bounce2, "
+                  "glossy25b1 (glossy 25 x 25 Phong with 1 bounce)");
   cmd->add_flag("--json", o->json, "Print JSON lines instead of a table");
   cmd->callback([o] {
     std::string path = o->mesh.empty() ? default_mesh_path() : o->mesh;
@@ -119,6 +121,12 @@ void register_bench(CLI::App& app) {
       c = {"bounce2", base()};
       c.options.order = 5;
       c.options.bounces = 2;
+      configs.push_back(c);
+      c = {"glossy25b1", base()};
+      c.options.order = 5;
+      c.options.kind = TransferKind::Exit;
+      c.options.material = parse_material("phong:16", {0.8f, 0.8f, 0.8f});
+      c.options.bounces = 1;
       configs.push_back(c);
     }
     if (!o->json)

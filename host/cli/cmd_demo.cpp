@@ -1,7 +1,8 @@
 // prt demo: the main job on the built-in default scene. It runs every stage that exists so far:
 // load and validate the default mesh, subdivide it to a PRT-dense vertex count, build the
 // per-vertex frames, list the OpenCL devices, evaluate the SH basis at every vertex normal on
-// the device and check it against the CPU twin, and report the SH core's accuracy.
+// the device and check it against the CPU twin, report the SH core's accuracy, bake diffuse and
+// glossy transfer, and compress both with iterative CPCA into the files the renderer reads.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -13,6 +14,8 @@
 #include "host/brdf.h"
 #include "host/cl_runtime.h"
 #include "host/cli/commands.h"
+#include "host/cpca.h"
+#include "host/cpca_file.h"
 #include "host/error.h"
 #include "host/mesh.h"
 #include "host/mesh_frames.h"
@@ -49,6 +52,8 @@ void register_demo(CLI::App& app) {
     int order = 10;
     int rays = 256;
     int bake_order = 5;
+    std::size_t clusters = 256;
+    int pca = 8;
     bool json = false;
   };
   auto o = std::make_shared<Opts>();
@@ -67,6 +72,12 @@ void register_demo(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--bake-order", o->bake_order, "SH order of the demo bakes")
       ->check(CLI::Range(1, 10))
+      ->capture_default_str();
+  cmd->add_option("--clusters", o->clusters, "CPCA clusters of the demo compressions")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->add_option("--pca", o->pca, "CPCA vectors per cluster of the demo compressions")
+      ->check(CLI::Range(0, cpca::kMaxPca))
       ->capture_default_str();
   cmd->add_option("--device", o->device,
                   "OpenCL device: index, P:D, cpu|gpu|accelerator, all, or a name substring "
@@ -172,14 +183,35 @@ void register_demo(CLI::App& app) {
       const std::string path =
           (std::filesystem::path(o->out_dir) / (glossy ? "glossy.prtb" : "diffuse.prtb")).string();
       write_bake(path, file);
+      // 6. The compression the renderer reads: iterative CPCA of the same transfer.
+      cpca::Options co;
+      co.clusters = o->clusters;
+      co.pca = o->pca;
+      cpca::Stats cs;
+      const std::size_t dims =
+          static_cast<std::size_t>(file.header.channels) * file.header.rows() * file.header.cols();
+      const cpca::Model model =
+          cpca::compress(file.transfer.data(), file.header.vertices, dims, co, &cs);
+      const std::string cpca_path =
+          (std::filesystem::path(o->out_dir) / (glossy ? "glossy.cpca" : "diffuse.cpca")).string();
+      write_cpca(cpca_path, make_cpca_file(file, model, cs, co, false));
       log("baked %s transfer (%u x %u per vertex, %d rays) in %.2f s, %.2f Mrays/s -> %s\n",
           glossy ? "glossy exit" : "diffuse", file.header.rows(), file.header.cols(), bo.rays,
           stats.seconds, static_cast<double>(stats.rays) / stats.seconds * 1e-6, path.c_str());
+      log("compressed it (iterative CPCA, %zu clusters, n' = %d) in %.2f s, relative squared "
+          "error %.3e, %.1fx smaller -> %s\n",
+          model.clusters, model.max_pca, cs.seconds, cs.relative_error,
+          static_cast<double>(file.transfer.size()) / cpca::storage_floats(model),
+          cpca_path.c_str());
       bakes.push_back({{"output", path}, {"kind", to_string(bo.kind)}, {"seconds", stats.seconds},
-                       {"rays", stats.rays}});
+                       {"rays", stats.rays},
+                       {"compressed", {{"output", cpca_path}, {"clusters", model.clusters},
+                                       {"pca", model.max_pca}, {"seconds", cs.seconds},
+                                       {"relative_error", cs.relative_error},
+                                       {"iterations", cs.iterations}}}});
     }
     summary["bakes"] = bakes;
-    log("next stages (compress, view) arrive with later releases; see README\n");
+    log("next stage (the viewer) arrives with a later release; see README\n");
     if (o->json) print_json(summary);
     if (!agree)
       throw std::runtime_error("device '" + chosen.front().name +

@@ -20,6 +20,8 @@
 #include <vector>
 
 #include "host/bake_file.h"
+#include "host/cpca.h"
+#include "host/cpca_file.h"
 #include "host/cli/commands.h"
 #include "host/error.h"
 
@@ -150,6 +152,98 @@ void info_bake(const std::string& path, bool json) {
               static_cast<unsigned long long>(s.zero_vertices), h.vertices);
 }
 
+// ---- .cpca -----------------------------------------------------------------------------------
+
+nlohmann::json cpca_json(const std::string& path, const CpcaFile& f) {
+  const CpcaHeader& h = f.header;
+  std::error_code ec;
+  const auto file_bytes = std::filesystem::file_size(path, ec);
+  nlohmann::json options = nlohmann::json::parse(h.options_json, nullptr, false);
+  if (options.is_discarded()) options = h.options_json;
+  nlohmann::json bake_options = nlohmann::json::parse(h.bake_options_json, nullptr, false);
+  if (bake_options.is_discarded()) bake_options = h.bake_options_json;
+  const double stored = cpca::storage_floats(f.model);
+  const double full = static_cast<double>(f.model.points) * static_cast<double>(f.model.dims);
+  double average_pca = 0;
+  for (std::uint32_t id : f.model.assignment)
+    average_pca += f.model.pca_count[id];
+  if (f.model.points > 0) average_pca /= static_cast<double>(f.model.points);
+  // Recompute the error from the stored per-vertex errors, as a consistency figure beside the
+  // header's (they agree to float rounding of the per-vertex values).
+  double vertex_error_sum = 0;
+  for (float e : f.vertex_error) vertex_error_sum += e;
+  nlohmann::json j = {{"file", path},
+                      {"format", "cpca"},
+                      {"version", h.version},
+                      {"kind", to_string(h.kind)},
+                      {"vertices", h.vertices},
+                      {"triangles", h.triangles},
+                      {"channels", h.channels},
+                      {"light_order", h.light_order},
+                      {"exit_order", h.exit_order},
+                      {"rows", h.rows()},
+                      {"cols", h.cols()},
+                      {"dims", h.dims()},
+                      {"material", h.material},
+                      {"bake", {{"rays", h.rays}, {"bounces", h.bounces},
+                                {"shadows", h.shadows}, {"projection", h.projection},
+                                {"options", bake_options}}},
+                      {"method", cpca::to_string(h.method)},
+                      {"adaptive", h.adaptive},
+                      {"clusters", h.clusters},
+                      {"max_pca", h.max_pca},
+                      {"pca", h.adaptive ? nlohmann::json(f.model.pca_count)
+                                         : nlohmann::json(h.max_pca)},
+                      {"average_pca", average_pca},
+                      {"cluster_sizes", f.cluster_size},
+                      {"iterations", h.iterations},
+                      {"seed", h.seed},
+                      {"squared_error", h.squared_error},
+                      {"data_squared_norm", h.data_squared_norm},
+                      {"relative_error", h.relative_error},
+                      {"vertex_error_sum", vertex_error_sum},
+                      {"storage_floats", stored},
+                      {"uncompressed_floats", full},
+                      {"compression_ratio", stored > 0 ? full / stored : 0.0},
+                      {"seconds", h.seconds},
+                      {"has_uncompressed", h.has_reference},
+                      {"mesh_checksum", hex64(h.mesh_checksum)},
+                      {"options", options},
+                      {"file_bytes", ec ? nlohmann::json(nullptr) : nlohmann::json(file_bytes)}};
+  return j;
+}
+
+void info_cpca(const std::string& path, bool json) {
+  const CpcaFile f = read_cpca(path);
+  const nlohmann::json j = cpca_json(path, f);
+  if (json) {
+    print_json(j);
+    return;
+  }
+  const CpcaHeader& h = f.header;
+  std::printf("%s: .cpca version %u, %s bytes\n", path.c_str(), h.version,
+              j["file_bytes"].is_null()
+                  ? "?"
+                  : std::to_string(j["file_bytes"].get<std::uint64_t>()).c_str());
+  std::printf("source: %s (%s), %u channel%s, %u x %u per vertex and channel, material %s\n",
+              to_string(h.kind), kind_description(h.kind), h.channels, h.channels == 1 ? "" : "s",
+              h.rows(), h.cols(), h.material.empty() ? "(none)" : h.material.c_str());
+  std::printf("mesh: %u vertices, %u triangles, checksum %s\n", h.vertices, h.triangles,
+              hex64(h.mesh_checksum).c_str());
+  std::printf("compression: %s%s, %u clusters, n' %s%.2f (max %u), %u iteration%s, %.2f s, "
+              "seed %llu\n",
+              cpca::to_string(h.method), h.adaptive ? " adaptive" : "", h.clusters,
+              h.adaptive ? "average " : "", j["average_pca"].get<double>(), h.max_pca,
+              h.iterations, h.iterations == 1 ? "" : "s", h.seconds,
+              static_cast<unsigned long long>(h.seed));
+  std::printf("error: squared %.6g, relative %.4e (of |data|^2 = %.6g)\n", h.squared_error,
+              h.relative_error, h.data_squared_norm);
+  std::printf("storage: %.0f floats against %.0f uncompressed (%.1fx)%s\n",
+              j["storage_floats"].get<double>(), j["uncompressed_floats"].get<double>(),
+              j["compression_ratio"].get<double>(),
+              h.has_reference ? "; the uncompressed transfer is stored too" : "");
+}
+
 // ---- Dispatch by magic -------------------------------------------------------------------------
 
 struct KnownFormat {
@@ -158,19 +252,20 @@ struct KnownFormat {
   void (*info)(const std::string& path, bool json);
 };
 
-// Every format `prt info` knows. To add the .cpca file: {"cpca", kCpcaMagic-as-string_view,
-// info_cpca}, with info_cpca printing its header and statistics the way info_bake does.
+// Every format `prt info` and `prt export` know.
 const KnownFormat kFormats[] = {
     {"prtb", std::string_view(kBakeMagic, kBakeMagicBytes), info_bake},
+    {"cpca", std::string_view(kCpcaMagic, kCpcaMagicBytes), info_cpca},
 };
 
 }  // namespace
 
 void register_info(CLI::App& app) {
-  auto* cmd = app.add_subcommand("info", "Header and statistics of a bake file (.prtb)");
+  auto* cmd = app.add_subcommand(
+      "info", "Header and statistics of a bake file (.prtb) or a compressed file (.cpca)");
   auto path = std::make_shared<std::string>();
   auto json = std::make_shared<bool>(false);
-  cmd->add_option("FILE", *path, "Bake file (recognised by its magic number)")->required();
+  cmd->add_option("FILE", *path, "A .prtb or .cpca file (recognised by its magic number)")->required();
   cmd->add_flag("--json", *json, "Print JSON");
   cmd->callback([path, json] {
     const std::string head = read_magic(*path);
@@ -184,8 +279,8 @@ void register_info(CLI::App& app) {
         return format.info(*path, *json);
     if (head.empty())
       throw InputError(*path,
-                       "empty file (0 bytes): not a .prtb bake file (or another format "
-                       "prt knows)");
+                       "empty file (0 bytes): neither a .prtb bake file nor a .cpca "
+                       "compressed file");
     std::string hex;
     char byte[4];
     for (std::size_t i = 0; i < std::min<std::size_t>(head.size(), 8); ++i) {
@@ -193,26 +288,31 @@ void register_info(CLI::App& app) {
       hex += byte;
     }
     throw InputError(*path,
-                     "not a .prtb bake file (or another format prt knows); it starts " + hex);
+                     "neither a .prtb bake file nor a .cpca compressed file; it starts " + hex);
   });
 }
 
 void register_export(CLI::App& app) {
-  auto* cmd = app.add_subcommand("export", "Convert a bake file (.prtb) to NumPy .npy arrays");
+  auto* cmd = app.add_subcommand(
+      "export", "Convert a bake (.prtb) or compressed (.cpca) file to NumPy .npy arrays");
   struct Opts {
     std::string path, npy;
     bool json = false;
   };
   auto o = std::make_shared<Opts>();
-  cmd->add_option("FILE", o->path, "Bake file (.prtb)")->required();
+  cmd->add_option("FILE", o->path, "A .prtb or .cpca file (recognised by its magic number)")
+      ->required();
   cmd->add_option("--npy", o->npy,
-                  "Directory for positions, normals, tangents, bitangents, indices and transfer "
-                  ".npy files (created if needed)")
+                  "Directory for the .npy files (created if needed): positions, normals, "
+                  "tangents, bitangents, indices, then transfer (.prtb) or cluster_ids, weights, "
+                  "means, basis, pca_counts, vertex_error (.cpca)")
       ->required();
   cmd->add_flag("--json", o->json, "Print JSON");
   cmd->callback([o] {
-    const BakeFile f = read_bake(o->path);
-    const std::vector<NpyExport> written = export_npy(f, o->npy);
+    const std::string type = sniff_file_type(o->path);
+    const std::vector<NpyExport> written =
+        type == "cpca" ? export_cpca_npy(read_cpca(o->path), o->npy)
+                       : export_npy(read_bake(o->path), o->npy);  // read_bake names bad files
     if (o->json) {
       nlohmann::json files = nlohmann::json::array();
       for (const NpyExport& e : written)

@@ -17,7 +17,10 @@ void register_demo(CLI::App& app);     // prt demo: the main job on the built-in
 void register_bake(CLI::App& app);     // prt bake
 void register_info(CLI::App& app);     // prt info (bake files; later compressed files)
 void register_export(CLI::App& app);   // prt export --npy
-void register_bench(CLI::App& app);    // prt bench bake
+void register_bench(CLI::App& app);    // prt bench bake (and compress, below)
+void register_compress(CLI::App& app); // prt compress
+// prt bench compress (host/cli/cmd_compress.cpp), registered under `bench` by register_bench.
+void register_bench_compress(CLI::App& bench);
 
 // Prints a JSON document to stdout (two-space indent, trailing newline).
 void print_json(const nlohmann::json& j);

@@ -36,6 +36,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "prt 0.1.0");
   prt::cli::register_demo(app);
   prt::cli::register_bake(app);
+  prt::cli::register_compress(app);
   prt::cli::register_info(app);
   prt::cli::register_export(app);
   prt::cli::register_mesh(app);

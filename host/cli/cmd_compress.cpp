@@ -1,0 +1,438 @@
+// prt compress IN.prtb -o OUT.cpca: clustered PCA of a bake's transfer (host/cpca.h), and
+// prt bench compress IN.prtb: the CPCA benchmark of docs/cpca.md (error against storage, VQ +
+// static PCA against iterative CPCA, PCA / VQ / CPCA at equal render cost), with a PNG chart.
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "host/atomic_file.h"
+#include "host/bake_file.h"
+#include "host/cli/commands.h"
+#include "host/cpca.h"
+#include "host/cpca_file.h"
+#include "host/error.h"
+#include "host/plot.h"
+
+namespace prt::cli {
+namespace {
+
+// Stderr progress of a compression: one line per phase change, then one per iteration.
+cpca::Progress stderr_progress(bool enabled) {
+  if (!enabled) return {};
+  return [](const char* phase, int step, int total, double error) {
+    if (total > 0)
+      std::fprintf(stderr, "compress: %-8s %d/%d  squared error %.6g\n", phase, step, total, error);
+    else
+      std::fprintf(stderr, "compress: %-8s %d  squared error %.6g\n", phase, step, error);
+  };
+}
+
+nlohmann::json options_json(const cpca::Options& o) {
+  return {{"clusters", o.clusters},         {"pca", o.pca},
+          {"pca_max", o.pca_max},           {"method", cpca::to_string(o.method)},
+          {"adaptive", o.adaptive},         {"target_error", o.target_error},
+          {"max_iterations", o.max_iterations}, {"lloyd_iterations", o.lloyd_iterations},
+          {"seed", o.seed}};
+}
+
+// Peak resident memory of this process so far (Linux reports kilobytes).
+std::uint64_t peak_rss_bytes() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<std::uint64_t>(u.ru_maxrss) * 1024;
+}
+
+// Floats of the uncompressed transfer: P x D.
+double uncompressed_floats(std::size_t points, std::size_t dims) {
+  return static_cast<double>(points) * static_cast<double>(dims);
+}
+
+struct RunResult {
+  cpca::Model model;
+  cpca::Stats stats;
+};
+
+RunResult run(const BakeFile& bake, const cpca::Options& o, const cpca::Progress& progress = {}) {
+  const std::size_t dims = static_cast<std::size_t>(bake.header.channels) * bake.header.rows() *
+                           bake.header.cols();
+  RunResult r;
+  r.model = cpca::compress(bake.transfer.data(), bake.header.vertices, dims, o, &r.stats, progress);
+  return r;
+}
+
+}  // namespace
+
+void register_compress(CLI::App& app) {
+  auto* cmd = app.add_subcommand(
+      "compress", "Compress a bake's transfer with clustered PCA (VQ, static or iterative)");
+  struct Opts {
+    std::string in, out, method = "iterative";
+    cpca::Options cpca;
+    bool json = false, quiet = false, keep_reference = false;
+  };
+  auto o = std::make_shared<Opts>();
+  cmd->add_option("BAKE", o->in, "Bake file (.prtb) from prt bake")->required();
+  cmd->add_option("-o,--output", o->out, "Output compressed file (.cpca), written atomically")
+      ->required();
+  cmd->add_option("--clusters", o->cpca.clusters, "Number of clusters m_c")->capture_default_str();
+  cmd->add_option("--pca", o->cpca.pca,
+                  "PCA vectors per cluster n' (with --adaptive: the average budget)")
+      ->capture_default_str();
+  cmd->add_option("--pca-max", o->cpca.pca_max,
+                  "With --adaptive: the most PCA vectors one cluster may get (0: 2 x --pca)")
+      ->capture_default_str();
+  cmd->add_option("--method", o->method,
+                  "vq (clusters only, n' = 0), static (VQ, then PCA per cluster), iterative "
+                  "(reassign by reconstruction error until the error stops falling)")
+      ->check(CLI::IsMember({"vq", "static", "iterative"}))
+      ->capture_default_str();
+  cmd->add_flag("--adaptive", o->cpca.adaptive,
+                "Per-cluster n': give vectors where they reduce the error most, under the "
+                "--pca average budget (or until --target-error)");
+  cmd->add_option("--target-error", o->cpca.target_error,
+                  "With --adaptive: stop adding vectors once the relative squared error "
+                  "(error / |data|^2) is at most this (0: use the whole budget)")
+      ->capture_default_str();
+  cmd->add_option("--max-iterations", o->cpca.max_iterations,
+                  "Cap on iterative reassignment passes")
+      ->capture_default_str();
+  cmd->add_option("--lloyd-iterations", o->cpca.lloyd_iterations,
+                  "Lloyd passes after each LBG split")
+      ->capture_default_str();
+  cmd->add_option("--seed", o->cpca.seed, "Seed of the cluster splits")->capture_default_str();
+  cmd->add_option("--threads", o->cpca.threads, "Worker threads (0: one per core)")
+      ->capture_default_str();
+  cmd->add_flag("--keep-uncompressed", o->keep_reference,
+                "Store the uncompressed transfer too (the viewer's ground-truth mode)");
+  cmd->add_flag("--json", o->json, "Print a JSON summary on stdout");
+  cmd->add_flag("-q,--quiet", o->quiet, "No progress on stderr");
+  cmd->callback([o] {
+    cpca::Options co = o->cpca;
+    co.method = cpca::parse_method(o->method);
+    if (co.method == cpca::Method::Vq) co.pca = 0;
+    cpca::validate_options(co);  // before reading anything
+    const BakeFile bake = read_bake(o->in);
+    if (bake.header.vertices == 0) throw InputError(o->in, "the bake has no vertices to compress");
+    const RunResult r = run(bake, co, stderr_progress(!o->quiet));
+    const CpcaFile file = make_cpca_file(bake, r.model, r.stats, co, o->keep_reference);
+    write_cpca(o->out, file);
+    const double stored = cpca::storage_floats(r.model);
+    const double ratio =
+        uncompressed_floats(r.model.points, r.model.dims) / std::max(stored, 1.0);
+    const auto bytes = std::filesystem::file_size(o->out);
+    if (o->json) {
+      nlohmann::json j = {{"input", o->in},
+                          {"output", o->out},
+                          {"bytes", bytes},
+                          {"vertices", r.model.points},
+                          {"dims", r.model.dims},
+                          {"clusters", r.model.clusters},
+                          {"clusters_requested", co.clusters},
+                          {"pca", co.adaptive ? nlohmann::json(r.model.pca_count)
+                                              : nlohmann::json(r.model.max_pca)},
+                          {"average_pca", r.stats.average_pca},
+                          {"method", cpca::to_string(co.method)},
+                          {"adaptive", co.adaptive},
+                          {"squared_error", r.stats.squared_error},
+                          {"relative_error", r.stats.relative_error},
+                          {"data_squared_norm", r.stats.data_squared_norm},
+                          {"error_history", r.stats.error_history},
+                          {"storage_floats", stored},
+                          {"compression_ratio", ratio},
+                          {"seconds", r.stats.seconds},
+                          {"iterations", r.stats.iterations},
+                          {"peak_memory_bytes", peak_rss_bytes()},
+                          {"input_transfer_bytes", bake.transfer.size() * sizeof(float)},
+                          {"options", options_json(co)}};
+      print_json(j);
+      return;
+    }
+    std::printf("%s: %s CPCA of %zu vertices x %zu floats: %zu clusters, n' %s%.2f, "
+                "relative squared error %.4g (squared error %.6g), %d iteration%s, %.2f s, "
+                "compression %.1fx, %ju bytes\n",
+                o->out.c_str(), cpca::to_string(co.method), r.model.points, r.model.dims,
+                r.model.clusters, co.adaptive ? "average " : "", r.stats.average_pca,
+                r.stats.relative_error, r.stats.squared_error, r.stats.iterations,
+                r.stats.iterations == 1 ? "" : "s", r.stats.seconds, ratio,
+                static_cast<std::uintmax_t>(bytes));
+  });
+}
+
+// ---- prt bench compress ------------------------------------------------------------------------
+
+namespace {
+
+struct Point {
+  std::string series;
+  std::size_t clusters;
+  int pca;
+  std::string method;
+  double storage, squared_error, relative_error, seconds;
+  int iterations;
+};
+
+std::string csv_line(const Point& p) {
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "%s,%zu,%d,%s,%.0f,%.9g,%.9g,%.4f,%d\n", p.series.c_str(),
+                p.clusters, p.pca, p.method.c_str(), p.storage, p.squared_error,
+                p.relative_error, p.seconds, p.iterations);
+  return buf;
+}
+
+Point measure(const BakeFile& bake, const std::string& series, std::size_t clusters, int pca,
+              cpca::Method method, int max_iterations, std::uint64_t seed) {
+  cpca::Options o;
+  o.clusters = clusters;
+  o.pca = method == cpca::Method::Vq ? 0 : pca;
+  o.method = method;
+  o.max_iterations = max_iterations;
+  o.seed = seed;
+  const RunResult r = run(bake, o);
+  Point p{series,
+          r.model.clusters,
+          r.model.max_pca,
+          cpca::to_string(method),
+          cpca::storage_floats(r.model),
+          r.stats.squared_error,
+          r.stats.relative_error,
+          r.stats.seconds,
+          r.stats.iterations};
+  std::fprintf(stderr,
+               "bench compress: %-6s m_c %5zu n' %2d %-9s  rel err %.4e  %.2f s, %d passes\n",
+               series.c_str(), p.clusters, p.pca, p.method.c_str(), p.relative_error, p.seconds,
+               p.iterations);
+  return p;
+}
+
+std::vector<std::size_t> parse_list(const std::string& text, const char* option) {
+  std::vector<std::size_t> v;
+  std::size_t start = 0;
+  while (start <= text.size()) {
+    const std::size_t comma = std::min(text.find(',', start), text.size());
+    const std::string part = text.substr(start, comma - start);
+    try {
+      std::size_t used = 0;
+      const unsigned long value = std::stoul(part, &used);
+      if (used != part.size()) throw std::invalid_argument(part);
+      v.push_back(value);
+    } catch (const std::exception&) {
+      throw InputError(option, "'" + text + "' is not a comma-separated list of integers");
+    }
+    start = comma + 1;
+  }
+  return v;
+}
+
+}  // namespace
+
+void register_bench_compress(CLI::App& bench) {
+  auto* cmd = bench.add_subcommand(
+      "compress",
+      "CPCA error against storage, VQ+static PCA against iterative CPCA, and PCA / VQ / CPCA "
+      "at equal render cost, on one bake");
+  struct Opts {
+    std::string in, out_dir = "bench-out", pcas = "0,1,2,4,8,16", clusters = "1,4,16,64,256";
+    std::string curve_method = "iterative";
+    int curve_iterations = 4;
+    std::size_t main_clusters = 256;
+    int main_pca = 8;
+    int max_iterations = 20;
+    std::uint64_t seed = 1;
+    bool json = false;
+  };
+  auto o = std::make_shared<Opts>();
+  cmd->add_option("BAKE", o->in, "Bake file (.prtb); docs/cpca.md uses the bunny glossy 25 x 25")
+      ->required();
+  cmd->add_option("--out-dir", o->out_dir,
+                  "Directory for cpca_tradeoff.csv and cpca_error_storage.png")
+      ->capture_default_str();
+  cmd->add_option("--pca-list", o->pcas, "n' of each curve of the error-storage chart")
+      ->capture_default_str();
+  cmd->add_option("--cluster-list", o->clusters, "m_c along each curve")->capture_default_str();
+  cmd->add_option("--curve-method", o->curve_method, "Method for the chart's curves")
+      ->check(CLI::IsMember({"static", "iterative"}))
+      ->capture_default_str();
+  cmd->add_option("--curve-iterations", o->curve_iterations,
+                  "Iteration cap for the chart's iterative runs")
+      ->capture_default_str();
+  cmd->add_option("--clusters", o->main_clusters, "m_c of the main comparison")
+      ->capture_default_str();
+  cmd->add_option("--pca", o->main_pca, "n' of the main comparison")->capture_default_str();
+  cmd->add_option("--max-iterations", o->max_iterations,
+                  "Iteration cap of the main comparison's iterative CPCA")
+      ->capture_default_str();
+  cmd->add_option("--seed", o->seed, "Seed")->capture_default_str();
+  cmd->add_flag("--json", o->json, "Print every measured point as JSON on stdout");
+  cmd->callback([o] {
+    const std::vector<std::size_t> pcas = parse_list(o->pcas, "--pca-list");
+    const std::vector<std::size_t> clusters = parse_list(o->clusters, "--cluster-list");
+    const BakeFile bake = read_bake(o->in);
+    if (bake.header.vertices == 0) throw InputError(o->in, "the bake has no vertices");
+    std::filesystem::create_directories(o->out_dir);
+    const std::size_t P = bake.header.vertices;
+    const std::size_t D =
+        static_cast<std::size_t>(bake.header.channels) * bake.header.rows() * bake.header.cols();
+    std::printf("# CPCA benchmark: %s, %zu vertices x %zu floats (%s, %u channel(s), %u x %u)\n\n",
+                o->in.c_str(), P, D, to_string(bake.header.kind), bake.header.channels,
+                bake.header.rows(), bake.header.cols());
+
+    std::vector<Point> points;
+    // 1. Main comparison at m_c, n'.
+    const Point vq_static = measure(bake, "main", o->main_clusters, o->main_pca,
+                                    cpca::Method::Static, 0, o->seed);
+    const Point iterative = measure(bake, "main", o->main_clusters, o->main_pca,
+                                    cpca::Method::Iterative, o->max_iterations, o->seed);
+    points.push_back(vq_static);
+    points.push_back(iterative);
+    std::printf("## VQ + static PCA against iterative CPCA (m_c = %zu, n' = %d)\n\n",
+                o->main_clusters, o->main_pca);
+    std::printf("| method | seconds | iterations | squared error | relative error |\n");
+    std::printf("|---|---:|---:|---:|---:|\n");
+    for (const Point* p : {&vq_static, &iterative})
+      std::printf("| %s | %.2f | %d | %.6g | %.4e |\n",
+                  p->method == "static" ? "VQ + static PCA" : "iterative CPCA", p->seconds,
+                  p->iterations, p->squared_error, p->relative_error);
+    std::printf("\nIterative / static squared error: %.3f\n\n",
+                iterative.squared_error / std::max(vq_static.squared_error, 1e-300));
+
+    // 2. Equal render cost. Per vertex the GPU forms e_p from n' + 1 N_r-vectors; per frame the
+    // CPU computes m_c (n' + 1) of them. Global PCA with n' vectors costs the same per vertex as
+    // CPCA (it has n' + 1 constants; CPU cost is lower); VQ costs less per vertex (1), so it gets
+    // the same CPU constants as CPCA: m_c (n' + 1) clusters.
+    const std::size_t vq_clusters =
+        o->main_clusters * static_cast<std::size_t>(o->main_pca + 1);
+    const Point pca = measure(bake, "equal", 1, o->main_pca, cpca::Method::Static, 0, o->seed);
+    const Point vq = measure(bake, "equal", vq_clusters, 0, cpca::Method::Vq, 0, o->seed);
+    points.push_back(pca);
+    points.push_back(vq);
+    std::printf("## Equal render cost\n\n");
+    std::printf("| representation | m_c | n' | GPU N_r-vectors per vertex | CPU constants per frame "
+                "| storage floats | relative error | seconds |\n");
+    std::printf("|---|---:|---:|---:|---:|---:|---:|---:|\n");
+    const auto row = [](const char* name, const Point& p) {
+      std::printf("| %s | %zu | %d | %d | %zu | %.0f | %.4e | %.2f |\n", name, p.clusters, p.pca,
+                  p.pca + 1, p.clusters * static_cast<std::size_t>(p.pca + 1), p.storage,
+                  p.relative_error, p.seconds);
+    };
+    row("global PCA", pca);
+    row("VQ", vq);
+    row("CPCA (iterative)", iterative);
+    std::printf("\n");
+
+    // 2b. Colour channels: one point per vertex with the channels concatenated (what prt
+    // compress does: shared clusters and weights) against each channel compressed on its own
+    // (its own clusters, vectors and weights), at the same m_c and n', and with a third of the
+    // clusters per channel (the same cluster constants in all).
+    if (bake.header.channels == 3) {
+      const std::size_t Dc = D / 3;
+      std::vector<float> channel(P * Dc);
+      const auto per_channel = [&](std::size_t m) {
+        Point sum{"channels", m, o->main_pca, "iterative", 0, 0, 0, 0, 0};
+        double norm = 0;
+        for (std::size_t c = 0; c < 3; ++c) {
+          for (std::size_t p = 0; p < P; ++p)
+            std::copy_n(bake.transfer.data() + p * D + c * Dc, Dc, channel.data() + p * Dc);
+          cpca::Options co;
+          co.clusters = m;
+          co.pca = o->main_pca;
+          co.max_iterations = o->max_iterations;
+          co.seed = o->seed;
+          cpca::Stats st;
+          const cpca::Model model = cpca::compress(channel.data(), P, Dc, co, &st);
+          sum.storage += cpca::storage_floats(model);
+          sum.squared_error += st.squared_error;
+          norm += st.data_squared_norm;
+          sum.seconds += st.seconds;
+          sum.iterations = std::max(sum.iterations, st.iterations);
+        }
+        sum.relative_error = norm > 0 ? sum.squared_error / norm : 0;
+        return sum;
+      };
+      const Point same = per_channel(o->main_clusters);
+      const Point third = per_channel(std::max<std::size_t>(1, o->main_clusters / 3));
+      points.push_back(same);
+      points.push_back(third);
+      std::printf("## Colour channels (m_c = %zu, n' = %d)\n\n", o->main_clusters, o->main_pca);
+      std::printf("| channels | clusters per channel | storage floats | relative error | seconds "
+                  "|\n|---|---:|---:|---:|---:|\n");
+      std::printf("| concatenated (shared clusters and weights) | %zu | %.0f | %.4e | %.2f |\n",
+                  iterative.clusters, iterative.storage, iterative.relative_error,
+                  iterative.seconds);
+      std::printf("| independent | %zu | %.0f | %.4e | %.2f |\n", same.clusters, same.storage,
+                  same.relative_error, same.seconds);
+      std::printf("| independent | %zu | %.0f | %.4e | %.2f |\n\n", third.clusters,
+                  third.storage, third.relative_error, third.seconds);
+    }
+
+    // 3. Error against storage.
+    const cpca::Method curve =
+        o->curve_method == "static" ? cpca::Method::Static : cpca::Method::Iterative;
+    plot::Chart chart;
+    chart.title = "CPCA: squared error against storage";
+    chart.x_label = "storage (floats)";
+    chart.y_label = "total squared error";
+    chart.log_x = chart.log_y = true;
+    std::printf("## Error against storage (%s%s)\n\n", o->curve_method.c_str(),
+                curve == cpca::Method::Iterative
+                    ? (", at most " + std::to_string(o->curve_iterations) + " passes").c_str()
+                    : "");
+    std::printf("| n' | m_c | storage floats | compression | squared error | relative error | "
+                "seconds |\n|---:|---:|---:|---:|---:|---:|---:|\n");
+    const double full = uncompressed_floats(P, D);
+    for (std::size_t n : pcas) {
+      plot::Series s;
+      s.label = "n' = " + std::to_string(n);
+      for (std::size_t m : clusters) {
+        if (m > P) continue;
+        const Point p = measure(bake, "curve", m, static_cast<int>(n),
+                                n == 0 ? cpca::Method::Vq : curve, o->curve_iterations, o->seed);
+        points.push_back(p);
+        s.x.push_back(p.storage);
+        s.y.push_back(p.squared_error);
+        std::printf("| %zu | %zu | %.0f | %.1fx | %.6g | %.4e | %.2f |\n", n, p.clusters,
+                    p.storage, full / p.storage, p.squared_error, p.relative_error, p.seconds);
+        std::fflush(stdout);
+      }
+      chart.series.push_back(std::move(s));
+    }
+    plot::Series raw;
+    raw.label = "uncompressed (error 0, drawn at 1e-6 of |data|^2)";
+    raw.x = {full};
+    // The uncompressed point has zero error, which a log axis cannot show: it is drawn at a
+    // floor one millionth of the data's squared norm, and the legend says so.
+    raw.y = {1e-6 * iterative.squared_error / std::max(iterative.relative_error, 1e-300)};
+    raw.lines = false;
+    raw.marker = plot::Marker::Diamond;
+    chart.series.push_back(raw);
+    const std::string png = (std::filesystem::path(o->out_dir) / "cpca_error_storage.png").string();
+    plot::write_png(png, chart);
+
+    std::string csv =
+        "series,clusters,pca,method,storage_floats,squared_error,relative_error,seconds,"
+        "iterations\n";
+    for (const Point& p : points) csv += csv_line(p);
+    const std::string csv_path =
+        (std::filesystem::path(o->out_dir) / "cpca_tradeoff.csv").string();
+    write_file_atomically(csv_path, csv.data(), csv.size());
+    std::printf("\nuncompressed: %.0f floats. Wrote %s and %s\n", full, png.c_str(),
+                csv_path.c_str());
+    if (o->json) {
+      nlohmann::json all = nlohmann::json::array();
+      for (const Point& p : points)
+        all.push_back({{"series", p.series}, {"clusters", p.clusters}, {"pca", p.pca},
+                       {"method", p.method}, {"storage_floats", p.storage},
+                       {"squared_error", p.squared_error}, {"relative_error", p.relative_error},
+                       {"seconds", p.seconds}, {"iterations", p.iterations}});
+      print_json(all);
+    }
+  });
+}
+
+}  // namespace prt::cli
