@@ -375,6 +375,25 @@ TEST(CliCompress, MoreVectorsLessError) {
   }
 }
 
+// Three colour channels are one point per vertex (docs/cpca.md): the model's dimension is
+// channels x rows x cols and the error is measured over all three.
+TEST(CliCompress, ThreeChannelBake) {
+  const std::string bake =
+      small_bake("cpca_rgb.prtb", "--order 3 --albedo 0.9,0.5,0.2 --bounces 1");
+  const auto info_bake = parse(run("info " + bake + " --json"));
+  ASSERT_EQ(info_bake["channels"].get<int>(), 3);
+  const std::string out = (tmp_dir() / "rgb.cpca").string();
+  const Result r = run("compress " + bake + " -o " + out + " --clusters 8 --pca 2 --json -q");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = parse(r);
+  EXPECT_EQ(j["dims"].get<int>(), 3 * 9);
+  EXPECT_GT(j["relative_error"].get<double>(), 0.0);
+  EXPECT_LT(j["relative_error"].get<double>(), 0.05);
+  const auto info = parse(run("info " + out + " --json"));
+  EXPECT_EQ(info["channels"].get<int>(), 3);
+  EXPECT_EQ(info["dims"].get<int>(), 27);
+}
+
 TEST(CliCompress, AdaptiveReportsPerClusterCounts) {
   const std::string bake = small_bake("cpca_glossy.prtb", "--order 2 --kind exit --material phong:8");
   const std::string out = (tmp_dir() / "adaptive.cpca").string();
