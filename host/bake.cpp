@@ -116,13 +116,31 @@ std::size_t pick_bounce_batch(const BakeOptions& o, std::size_t batch) {
   return std::max<std::size_t>(1, std::min(batch, by_memory));
 }
 
+// Direct-pass batches hold, per worker, the batch's transfer on the host and on the device
+// (rows x cols floats a vertex): at most this many bytes of it, so that matrices (625 floats a
+// vertex at 25 x 25) keep the per-worker buffers near 1 MiB each instead of 2.7 MiB at the
+// balance-only size for the bunny (docs/bake.md, Memory).
+constexpr std::size_t kBatchTransferBytes = std::size_t{1} << 20;
+
+// Floats of one vertex's transfer in one channel: N_l for vectors, N_r x N_l for matrices.
+std::size_t floats_per_vertex(const BakeOptions& o) {
+  const std::size_t cols = static_cast<std::size_t>(sh::num_coeffs(o.order));
+  if (o.kind == TransferKind::Diffuse) return cols;
+  const int exit = o.kind == TransferKind::Exit && o.exit_order > 0 ? o.exit_order : o.order;
+  return static_cast<std::size_t>(sh::num_coeffs(exit)) * cols;
+}
+
 std::size_t pick_batch(const BakeOptions& o, std::size_t vertices, std::size_t workers) {
+  const std::size_t floats = floats_per_vertex(o);
   if (o.batch_vertices > 0) return o.batch_vertices;
   // Enough batches for the dynamic split to balance (>= 16 per worker), each large enough to
   // amortise a kernel launch (>= 64 vertices) and small enough that per-batch buffers stay
-  // near 16M ray results.
+  // near 16M ray results and kBatchTransferBytes of transfer.
   const std::size_t by_balance = vertices / (16 * workers) + 1;
-  const std::size_t by_memory = std::max<std::size_t>(1, (16u << 20) / std::max(1, o.rays));
+  const std::size_t by_transfer =
+      std::max<std::size_t>(64, kBatchTransferBytes / (sizeof(float) * floats));
+  const std::size_t by_memory = std::min(
+      by_transfer, std::max<std::size_t>(1, (16u << 20) / std::max(1, o.rays)));
   const std::size_t b = std::clamp<std::size_t>(std::min(by_balance, by_memory), 64, 4096);
   return std::min(b, by_memory);
 }

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "host/bake_file.h"
+#include "host/binary_format.h"
 #include "host/cpca.h"
 #include "host/cpca_file.h"
 #include "host/cli/commands.h"
@@ -35,11 +36,7 @@ namespace {
 // The most magic bytes any known format needs to be recognised.
 constexpr std::size_t kMaxMagicBytes = 16;
 
-std::string hex64(std::uint64_t v) {
-  char buf[24];
-  std::snprintf(buf, sizeof buf, "0x%016llx", static_cast<unsigned long long>(v));
-  return buf;
-}
+using binfmt::hex64;  // "0x%016llx", shared with the file readers
 
 std::string shape_text(const std::vector<std::size_t>& shape) {
   std::string s;
