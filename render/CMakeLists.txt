@@ -2,5 +2,7 @@
 # I/O only: never Embree or OpenCL (the viewer reads only compressed files).
 add_library(prt_render STATIC
   gl_context.cpp
+  shading.cpp
+  gl_renderer.cpp
 )
-target_link_libraries(prt_render PUBLIC prt_core PkgConfig::EPOXY PRIVATE prt_warnings glfw)
+target_link_libraries(prt_render PUBLIC prt_core prt_io PkgConfig::EPOXY PRIVATE prt_warnings glfw)

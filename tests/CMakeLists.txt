@@ -47,6 +47,8 @@ prt_add_test(bake_test prt_bake)
 
 # OpenGL (Xvfb + Mesa in CI: a missing display is a failure, never a skip)
 prt_add_test(gl_context_test prt_render)
+prt_add_test(shading_test prt_render)
+prt_add_test(gl_renderer_test prt_render)
 
 # The command line, end to end
 prt_add_test(cli_test prt_io nlohmann_json::nlohmann_json)

@@ -1,0 +1,461 @@
+#include "render/gl_renderer.h"
+
+#include <algorithm>
+#include <cstddef>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "host/error.h"
+
+namespace prt::gl {
+namespace {
+
+const char* stage_name(GLenum type) {
+  switch (type) {
+    case GL_VERTEX_SHADER: return "vertex";
+    case GL_FRAGMENT_SHADER: return "fragment";
+    case GL_GEOMETRY_SHADER: return "geometry";
+    default: return "unknown-stage";
+  }
+}
+
+GLsizeiptr bytes_of(std::size_t count, std::size_t element) {
+  return static_cast<GLsizeiptr>(count * element);
+}
+
+GLuint make_buffer(GLenum target, GLsizeiptr bytes, const void* data, GLenum usage) {
+  GLuint buffer = 0;
+  glGenBuffers(1, &buffer);
+  glBindBuffer(target, buffer);
+  glBufferData(target, bytes, data, usage);
+  return buffer;
+}
+
+// The float polynomials of host/sh.cpp evaluate_fast_impl, bands 0..4.
+const char* const kShGlsl = R"glsl(
+void sh_evaluate25(vec3 s, out float y[25]) {
+  float x = s.x, yy = s.y, z = s.z;
+  y[0] = 0.28209479177387814;
+  float c1 = x, s1 = yy;
+  y[2] = 0.48860251190291992 * z;
+  y[3] = 0.48860251190291992 * c1;
+  y[1] = 0.48860251190291992 * s1;
+  float x2 = x * x, y2 = yy * yy, z2 = z * z;
+  float c2 = x2 - y2, s2 = 2.0 * x * yy;
+  y[6] = 0.94617469575755997 * z2 - 0.31539156525251999;
+  float q = 1.0925484305920792 * z;
+  y[7] = q * c1;
+  y[5] = q * s1;
+  y[8] = 0.54627421529603959 * c2;
+  y[4] = 0.54627421529603959 * s2;
+  float c3 = x * (x2 - 3.0 * y2), s3 = yy * (3.0 * x2 - y2);
+  y[12] = (1.865881662950577 * z2 - 1.1195289977703462) * z;
+  q = 2.2852289973223288 * z2 - 0.45704579946446572;
+  y[13] = q * c1;
+  y[11] = q * s1;
+  q = 1.4453057213202771 * z;
+  y[14] = q * c2;
+  y[10] = q * s2;
+  y[15] = 0.59004358992664352 * c3;
+  y[9] = 0.59004358992664352 * s3;
+  float c4 = x2 * x2 - 6.0 * x2 * y2 + y2 * y2, s4 = 4.0 * x * yy * (x2 - y2);
+  y[20] = (3.7024941420321507 * z2 - 3.1735664074561289) * z2 + 0.31735664074561293;
+  q = (4.683325804901024 * z2 - 2.0071396306718676) * z;
+  y[21] = q * c1;
+  y[19] = q * s1;
+  q = 3.3116114351514603 * z2 - 0.47308734787877998;
+  y[22] = q * c2;
+  y[18] = q * s2;
+  q = 1.7701307697799304 * z;
+  y[23] = q * c3;
+  y[17] = q * s3;
+  y[24] = 0.62583573544917614 * c4;
+  y[16] = 0.62583573544917614 * s4;
+}
+)glsl";
+
+const char* const kFragmentSource = R"glsl(#version 330 core
+in vec3 v_radiance;
+out vec4 f_colour;
+void main() { f_colour = vec4(v_radiance, 1.0); }
+)glsl";
+
+std::string vertex_shader(int terms, int rows, int weight_vec4s) {
+  std::string s = "#version 330 core\n";
+  s += "#define TERMS " + std::to_string(terms) + "\n";
+  s += "#define ROWS " + std::to_string(rows) + "\n";
+  s += "#define WEIGHT_VEC4S " + std::to_string(weight_vec4s) + "\n";
+  s += R"glsl(
+layout(location = 0) in vec3 a_position;
+layout(location = 1) in vec3 a_normal;
+layout(location = 2) in vec3 a_tangent;
+layout(location = 3) in vec3 a_bitangent;
+layout(location = 4) in uint a_cluster;
+#if WEIGHT_VEC4S > 0
+layout(location = 5) in vec4 a_weights[WEIGHT_VEC4S];
+#endif
+uniform samplerBuffer u_constants;  // clusters x TERMS x 3 x ROWS, GL_R32F
+uniform vec3 u_eye;
+uniform mat4 u_view_projection;
+out vec3 v_radiance;
+)glsl";
+  s += kShGlsl;
+  s += R"glsl(
+void main() {
+  // w[0] = 1 multiplies the mean's constants; w[i] = w^i for the PCA terms.
+  float w[TERMS];
+  w[0] = 1.0;
+#if WEIGHT_VEC4S > 0
+  for (int j = 0; j < WEIGHT_VEC4S; ++j) {
+    for (int e = 0; e < 4; ++e) {
+      int i = 4 * j + e + 1;
+      if (i < TERMS) w[i] = a_weights[j][e];
+    }
+  }
+#endif
+  int base = int(a_cluster) * (TERMS * 3 * ROWS);
+  vec3 radiance = vec3(0.0);
+#if ROWS == 1
+  for (int c = 0; c < 3; ++c) {
+    float e = 0.0;
+    for (int i = 0; i < TERMS; ++i) e += w[i] * texelFetch(u_constants, base + i * 3 + c).r;
+    radiance[c] = e;
+  }
+#else
+  vec3 d = normalize(u_eye - a_position);
+  vec3 v = vec3(dot(a_tangent, d), dot(a_bitangent, d), dot(a_normal, d));
+  float y[25];
+  sh_evaluate25(v, y);
+  for (int c = 0; c < 3; ++c) {
+    float sum = 0.0;
+    for (int r = 0; r < ROWS; ++r) {
+      float e = 0.0;
+      for (int i = 0; i < TERMS; ++i)
+        e += w[i] * texelFetch(u_constants, base + (i * 3 + c) * ROWS + r).r;
+      sum += y[r] * e;
+    }
+    radiance[c] = sum;
+  }
+#endif
+  v_radiance = radiance;
+  gl_Position = u_view_projection * vec4(a_position, 1.0);
+}
+)glsl";
+  return s;
+}
+
+void upload_vec3s(const std::vector<Eigen::Vector3f>& values, GLuint location,
+                  std::vector<GLuint>* buffers) {
+  static_assert(sizeof(Eigen::Vector3f) == 3 * sizeof(float));
+  buffers->push_back(make_buffer(GL_ARRAY_BUFFER, bytes_of(values.size(), sizeof(Eigen::Vector3f)),
+                                 values.data(), GL_STATIC_DRAW));
+  glEnableVertexAttribArray(location);
+  glVertexAttribPointer(location, 3, GL_FLOAT, GL_FALSE, 0, nullptr);
+}
+
+// Runs `program` over `count` points with transform feedback into a fresh buffer of
+// count x floats_per_vertex floats and returns it. The caller binds the vertex array.
+std::vector<float> capture_points(std::size_t count, std::size_t floats_per_vertex,
+                                  GLuint* feedback_buffer) {
+  std::vector<float> out(count * floats_per_vertex);
+  if (count == 0) return out;
+  if (*feedback_buffer == 0) glGenBuffers(1, feedback_buffer);
+  glBindBuffer(GL_TRANSFORM_FEEDBACK_BUFFER, *feedback_buffer);
+  glBufferData(GL_TRANSFORM_FEEDBACK_BUFFER, bytes_of(out.size(), sizeof(float)), nullptr,
+               GL_STREAM_READ);
+  glBindBufferBase(GL_TRANSFORM_FEEDBACK_BUFFER, 0, *feedback_buffer);
+  glEnable(GL_RASTERIZER_DISCARD);
+  glBeginTransformFeedback(GL_POINTS);
+  glDrawArrays(GL_POINTS, 0, static_cast<GLsizei>(count));
+  glEndTransformFeedback();
+  glDisable(GL_RASTERIZER_DISCARD);
+  glBindBuffer(GL_TRANSFORM_FEEDBACK_BUFFER, *feedback_buffer);
+  glGetBufferSubData(GL_TRANSFORM_FEEDBACK_BUFFER, 0, bytes_of(out.size(), sizeof(float)),
+                     out.data());
+  glBindBufferBase(GL_TRANSFORM_FEEDBACK_BUFFER, 0, 0);
+  const GLenum error = glGetError();
+  if (error != GL_NO_ERROR)
+    throw std::runtime_error("transform feedback failed: GL error " + std::to_string(error));
+  return out;
+}
+
+}  // namespace
+
+GLuint compile_shader(GLenum type, const std::string& source, const std::string& name) {
+  const GLuint shader = glCreateShader(type);
+  if (shader == 0) throw std::runtime_error("glCreateShader failed for " + name);
+  const char* text = source.c_str();
+  const auto length = static_cast<GLint>(source.size());
+  glShaderSource(shader, 1, &text, &length);
+  glCompileShader(shader);
+  GLint ok = GL_FALSE;
+  glGetShaderiv(shader, GL_COMPILE_STATUS, &ok);
+  if (ok != GL_TRUE) {
+    GLint log_length = 0;
+    glGetShaderiv(shader, GL_INFO_LOG_LENGTH, &log_length);
+    std::string log(static_cast<std::size_t>(std::max(log_length, 1)), '\0');
+    glGetShaderInfoLog(shader, static_cast<GLsizei>(log.size()), nullptr, log.data());
+    glDeleteShader(shader);
+    log.resize(log.find('\0') == std::string::npos ? log.size() : log.find('\0'));
+    throw std::runtime_error("cannot compile " + std::string(stage_name(type)) + " shader " +
+                             name + ": " + log);
+  }
+  return shader;
+}
+
+GLuint link_program(const std::vector<GLuint>& shaders,
+                    const std::vector<std::string>& feedback_varyings, const std::string& name) {
+  const GLuint program = glCreateProgram();
+  if (program == 0) throw std::runtime_error("glCreateProgram failed for " + name);
+  for (GLuint s : shaders) glAttachShader(program, s);
+  if (!feedback_varyings.empty()) {
+    std::vector<const char*> names;
+    for (const std::string& v : feedback_varyings) names.push_back(v.c_str());
+    glTransformFeedbackVaryings(program, static_cast<GLsizei>(names.size()), names.data(),
+                                GL_INTERLEAVED_ATTRIBS);
+  }
+  glLinkProgram(program);
+  for (GLuint s : shaders) glDetachShader(program, s);
+  GLint ok = GL_FALSE;
+  glGetProgramiv(program, GL_LINK_STATUS, &ok);
+  if (ok != GL_TRUE) {
+    GLint log_length = 0;
+    glGetProgramiv(program, GL_INFO_LOG_LENGTH, &log_length);
+    std::string log(static_cast<std::size_t>(std::max(log_length, 1)), '\0');
+    glGetProgramInfoLog(program, static_cast<GLsizei>(log.size()), nullptr, log.data());
+    glDeleteProgram(program);
+    log.resize(log.find('\0') == std::string::npos ? log.size() : log.find('\0'));
+    throw std::runtime_error("cannot link program " + name + ": " + log);
+  }
+  return program;
+}
+
+const std::string& sh_glsl_source() {
+  static const std::string source = kShGlsl;
+  return source;
+}
+
+std::vector<float> sh_evaluate_gpu(const std::vector<Eigen::Vector3f>& directions) {
+  const std::string vs = std::string("#version 330 core\n") +
+                         "layout(location = 0) in vec3 a_direction;\n"
+                         "out vec4 v_sh0, v_sh1, v_sh2, v_sh3, v_sh4, v_sh5, v_sh6;\n" +
+                         kShGlsl +
+                         "void main() {\n"
+                         "  float y[25];\n"
+                         "  sh_evaluate25(a_direction, y);\n"
+                         "  v_sh0 = vec4(y[0], y[1], y[2], y[3]);\n"
+                         "  v_sh1 = vec4(y[4], y[5], y[6], y[7]);\n"
+                         "  v_sh2 = vec4(y[8], y[9], y[10], y[11]);\n"
+                         "  v_sh3 = vec4(y[12], y[13], y[14], y[15]);\n"
+                         "  v_sh4 = vec4(y[16], y[17], y[18], y[19]);\n"
+                         "  v_sh5 = vec4(y[20], y[21], y[22], y[23]);\n"
+                         "  v_sh6 = vec4(y[24], 0.0, 0.0, 0.0);\n"
+                         "  gl_Position = vec4(0.0, 0.0, 0.0, 1.0);\n"
+                         "}\n";
+  const GLuint shader = compile_shader(GL_VERTEX_SHADER, vs, "sh_evaluate_gpu");
+  GLuint program = 0;
+  try {
+    program = link_program({shader},
+                           {"v_sh0", "v_sh1", "v_sh2", "v_sh3", "v_sh4", "v_sh5", "v_sh6"},
+                           "sh_evaluate_gpu");
+  } catch (...) {
+    glDeleteShader(shader);
+    throw;
+  }
+  glDeleteShader(shader);
+  GLuint vao = 0, feedback = 0;
+  glGenVertexArrays(1, &vao);
+  glBindVertexArray(vao);
+  std::vector<GLuint> buffers;
+  upload_vec3s(directions, 0, &buffers);
+  glUseProgram(program);
+  std::vector<float> captured;
+  try {
+    captured = capture_points(directions.size(), 28, &feedback);
+  } catch (...) {
+    glUseProgram(0);
+    glDeleteProgram(program);
+    throw;
+  }
+  glUseProgram(0);
+  glBindVertexArray(0);
+  glDeleteBuffers(static_cast<GLsizei>(buffers.size()), buffers.data());
+  if (feedback) glDeleteBuffers(1, &feedback);
+  glDeleteVertexArrays(1, &vao);
+  glDeleteProgram(program);
+  std::vector<float> out(directions.size() * 25);
+  for (std::size_t p = 0; p < directions.size(); ++p)
+    std::copy_n(captured.begin() + static_cast<std::ptrdiff_t>(p * 28), 25,
+                out.begin() + static_cast<std::ptrdiff_t>(p * 25));
+  return out;
+}
+
+CpcaRenderer::CpcaRenderer(const CpcaFile& file) {
+  const CpcaHeader& h = file.header;
+  if (h.kind == TransferKind::Incident)
+    throw InputError("cpca", "transferred-incident files are not rendered");
+  if (h.kind == TransferKind::Exit && (h.exit_order < 1 || h.exit_order > kMaxExitOrder))
+    throw InputError("cpca", "exit order " + std::to_string(h.exit_order) +
+                                 " is outside the renderer's range 1.." +
+                                 std::to_string(kMaxExitOrder));
+  if (file.model.max_pca < 0 || file.model.max_pca > kMaxRendererPca)
+    throw InputError("cpca", "max_pca " + std::to_string(file.model.max_pca) +
+                                 " is above the renderer's limit " +
+                                 std::to_string(kMaxRendererPca));
+  if (!file.mesh.has_frames() && !file.mesh.positions.empty())
+    throw InputError("cpca", "the mesh has no frames");
+  vertices_ = file.mesh.positions.size();
+  triangles_ = file.mesh.triangles.size();
+  clusters_ = file.model.clusters;
+  terms_ = file.model.max_pca + 1;
+  rows_ = static_cast<int>(h.rows());
+  weight_vec4s_ = (file.model.max_pca + 3) / 4;
+  if (file.model.assignment.size() != vertices_ ||
+      file.model.weights.size() != vertices_ * static_cast<std::size_t>(file.model.max_pca))
+    throw InternalError("CpcaRenderer: model sizes disagree with the mesh");
+
+  vertex_source_ = vertex_shader(terms_, rows_, weight_vec4s_);
+  const GLuint vs = compile_shader(GL_VERTEX_SHADER, vertex_source_, "cpca vertex");
+  GLuint fs = 0;
+  try {
+    fs = compile_shader(GL_FRAGMENT_SHADER, kFragmentSource, "cpca fragment");
+    program_ = link_program({vs, fs}, {"v_radiance"}, "cpca");
+  } catch (...) {
+    glDeleteShader(vs);
+    if (fs) glDeleteShader(fs);
+    throw;
+  }
+  glDeleteShader(vs);
+  glDeleteShader(fs);
+
+  glGenVertexArrays(1, &vao_);
+  glBindVertexArray(vao_);
+  upload_vec3s(file.mesh.positions, 0, &buffers_);
+  upload_vec3s(file.mesh.normals, 1, &buffers_);
+  upload_vec3s(file.mesh.tangents, 2, &buffers_);
+  upload_vec3s(file.mesh.bitangents, 3, &buffers_);
+  buffers_.push_back(make_buffer(GL_ARRAY_BUFFER, bytes_of(vertices_, sizeof(std::uint32_t)),
+                                 file.model.assignment.data(), GL_STATIC_DRAW));
+  glEnableVertexAttribArray(4);
+  glVertexAttribIPointer(4, 1, GL_UNSIGNED_INT, 0, nullptr);
+  if (weight_vec4s_ > 0) {
+    const auto stride = static_cast<std::size_t>(file.model.max_pca);
+    const auto padded = static_cast<std::size_t>(4 * weight_vec4s_);
+    std::vector<float> weights(vertices_ * padded, 0.0f);
+    for (std::size_t p = 0; p < vertices_; ++p)
+      std::copy_n(file.model.weights.begin() + static_cast<std::ptrdiff_t>(p * stride), stride,
+                  weights.begin() + static_cast<std::ptrdiff_t>(p * padded));
+    buffers_.push_back(make_buffer(GL_ARRAY_BUFFER, bytes_of(weights.size(), sizeof(float)),
+                                   weights.data(), GL_STATIC_DRAW));
+    for (int j = 0; j < weight_vec4s_; ++j) {
+      const auto location = static_cast<GLuint>(5 + j);
+      glEnableVertexAttribArray(location);
+      glVertexAttribPointer(location, 4, GL_FLOAT, GL_FALSE,
+                            static_cast<GLsizei>(padded * sizeof(float)),
+                            reinterpret_cast<const void*>(static_cast<std::uintptr_t>(
+                                static_cast<std::size_t>(j) * 4 * sizeof(float))));
+    }
+  }
+  static_assert(sizeof(decltype(file.mesh.triangles)::value_type) == 3 * sizeof(std::uint32_t));
+  index_buffer_ = make_buffer(GL_ELEMENT_ARRAY_BUFFER,
+                              bytes_of(triangles_, 3 * sizeof(std::uint32_t)),
+                              file.mesh.triangles.data(), GL_STATIC_DRAW);
+  glBindVertexArray(0);
+  glBindBuffer(GL_ARRAY_BUFFER, 0);
+
+  glGenBuffers(1, &constants_buffer_);
+  glGenTextures(1, &constants_texture_);
+  const GLenum error = glGetError();
+  if (error != GL_NO_ERROR) {
+    release();  // the destructor does not run for a constructor that throws
+    throw std::runtime_error("CpcaRenderer: GL error " + std::to_string(error) +
+                             " while uploading the mesh");
+  }
+}
+
+CpcaRenderer::~CpcaRenderer() { release(); }
+
+void CpcaRenderer::release() {
+  if (feedback_buffer_) glDeleteBuffers(1, &feedback_buffer_);
+  if (constants_texture_) glDeleteTextures(1, &constants_texture_);
+  if (constants_buffer_) glDeleteBuffers(1, &constants_buffer_);
+  if (index_buffer_) glDeleteBuffers(1, &index_buffer_);
+  if (!buffers_.empty()) glDeleteBuffers(static_cast<GLsizei>(buffers_.size()), buffers_.data());
+  if (vao_) glDeleteVertexArrays(1, &vao_);
+  if (program_) glDeleteProgram(program_);
+  feedback_buffer_ = constants_texture_ = constants_buffer_ = index_buffer_ = vao_ = program_ = 0;
+  buffers_.clear();
+}
+
+void CpcaRenderer::upload_constants(const render::ClusterConstants& constants) {
+  const std::size_t expected =
+      clusters_ * static_cast<std::size_t>(terms_) * 3 * static_cast<std::size_t>(rows_);
+  if (constants.clusters != clusters_ || constants.terms != terms_ || constants.rows != rows_ ||
+      constants.values.size() != expected)
+    throw InternalError("CpcaRenderer: cluster constants (" + std::to_string(constants.clusters) +
+                        " x " + std::to_string(constants.terms) + " x 3 x " +
+                        std::to_string(constants.rows) + ", " +
+                        std::to_string(constants.values.size()) +
+                        " values) disagree with the file");
+  GLint max_texels = 0;
+  glGetIntegerv(GL_MAX_TEXTURE_BUFFER_SIZE, &max_texels);
+  if (expected > static_cast<std::size_t>(max_texels))
+    throw std::runtime_error("CpcaRenderer: " + std::to_string(expected) +
+                             " constants exceed GL_MAX_TEXTURE_BUFFER_SIZE " +
+                             std::to_string(max_texels));
+  // An empty buffer store is not attachable everywhere: keep at least one texel.
+  const std::vector<float> one(1, 0.0f);
+  const std::vector<float>& data = expected ? constants.values : one;
+  glBindBuffer(GL_TEXTURE_BUFFER, constants_buffer_);
+  glBufferData(GL_TEXTURE_BUFFER, bytes_of(data.size(), sizeof(float)), data.data(),
+               GL_DYNAMIC_DRAW);
+  glBindBuffer(GL_TEXTURE_BUFFER, 0);
+  glActiveTexture(GL_TEXTURE0);
+  glBindTexture(GL_TEXTURE_BUFFER, constants_texture_);
+  glTexBuffer(GL_TEXTURE_BUFFER, GL_R32F, constants_buffer_);
+  glBindTexture(GL_TEXTURE_BUFFER, 0);
+  have_constants_ = true;
+}
+
+void CpcaRenderer::bind_common(const Eigen::Vector3d& eye,
+                               const Eigen::Matrix4f& view_projection) {
+  if (!have_constants_) throw InternalError("CpcaRenderer: no constants uploaded");
+  glUseProgram(program_);
+  glActiveTexture(GL_TEXTURE0);
+  glBindTexture(GL_TEXTURE_BUFFER, constants_texture_);
+  glUniform1i(glGetUniformLocation(program_, "u_constants"), 0);
+  glUniform3f(glGetUniformLocation(program_, "u_eye"), static_cast<float>(eye.x()),
+              static_cast<float>(eye.y()), static_cast<float>(eye.z()));
+  glUniformMatrix4fv(glGetUniformLocation(program_, "u_view_projection"), 1, GL_FALSE,
+                     view_projection.data());  // Eigen is column-major, as GL expects
+  glBindVertexArray(vao_);
+}
+
+std::vector<float> CpcaRenderer::vertex_radiance_gpu(const render::ClusterConstants& constants,
+                                                     const Eigen::Vector3d& eye) {
+  upload_constants(constants);
+  bind_common(eye, Eigen::Matrix4f::Identity());
+  std::vector<float> out;
+  try {
+    out = capture_points(vertices_, 3, &feedback_buffer_);
+  } catch (...) {
+    glBindVertexArray(0);
+    glUseProgram(0);
+    throw;
+  }
+  glBindVertexArray(0);
+  glUseProgram(0);
+  return out;
+}
+
+void CpcaRenderer::draw(const Eigen::Vector3d& eye, const Eigen::Matrix4f& view_projection) {
+  bind_common(eye, view_projection);
+  if (triangles_ > 0)
+    glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(3 * triangles_), GL_UNSIGNED_INT, nullptr);
+  glBindVertexArray(0);
+  glUseProgram(0);
+}
+
+}  // namespace prt::gl

@@ -1,0 +1,106 @@
+// The GPU half of the per-vertex CPCA evaluation (DESIGN.md 2.6; Sloan et al. 2003, section 6):
+// a GLSL 330 core vertex shader that forms e_p from the per-frame cluster constants of
+// render/shading.h and outputs the radiance towards the eye. Tests compare it against the CPU
+// formula of render/shading.h (tests/gl_renderer_test.cpp).
+//
+// Everything here needs a current OpenGL 3.3 core context on the calling thread (render/
+// gl_context.h); objects must be destroyed while that context is still current.
+//
+// Vertex attributes (one VBO each, non-interleaved):
+//   location 0 vec3 position, 1 vec3 normal, 2 vec3 tangent, 3 vec3 bitangent,
+//   4 uint cluster id (integer attribute, glVertexAttribIPointer),
+//   5 .. 5 + ceil(max_pca / 4) - 1: vec4 weights (w^1 .. w^max_pca, zero-padded to a multiple
+//   of 4; no weight attributes at all when max_pca = 0).
+// Triangles go to an index buffer (GL_ELEMENT_ARRAY_BUFFER of the vertex array object).
+//
+// Constants: ClusterConstants::values, clusters x terms x 3 x rows floats exactly as
+// render/shading.h lays them out, in one GL_R32F buffer texture (samplerBuffer, the
+// single-pass layout: every cluster's constants are visible to every vertex). Its size must not
+// exceed GL_MAX_TEXTURE_BUFFER_SIZE texels (at least 65536 in GL 3.3; std::runtime_error
+// otherwise).
+//
+// The shader, per vertex p in cluster k with weights w:
+//   e[c][r] = E[k][0][c][r] + sum_{i=1..max_pca} w^i E[k][i][c][r]   (float)
+//   diffuse: radiance[c] = e[c][0]
+//   exit:    radiance[c] = sum_r y_r(v) e[c][r], v = (t.d, b.d, n.d), d = normalize(eye - x)
+// (v is not renormalised, as in the CPU formula). y is a hard-coded real SH evaluation up to
+// order 5 (25 coefficients) in the convention of host/sh.h (z up, no Condon-Shortley phase,
+// index l(l+1)+m), the float polynomials of sh::evaluate_fast. Terms above n'_k have zero
+// constants and zero weights, so summing every term to max_pca is exact.
+// Undefined for a vertex at the eye (d = 0).
+#pragma once
+
+#include <epoxy/gl.h>
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "host/cpca_file.h"
+#include "render/shading.h"
+
+namespace prt::gl {
+
+inline constexpr int kMaxExitOrder = 5;        // 25 rows
+inline constexpr int kMaxRendererPca = 16;     // four vec4 weight attributes
+
+// Compiles one shader stage. Throws std::runtime_error containing `name`, the stage and the
+// driver's info log when compilation fails (the shader object is deleted first).
+GLuint compile_shader(GLenum type, const std::string& source, const std::string& name);
+
+// Links the given shader stages into a program; feedback_varyings (may be empty) are captured
+// interleaved by transform feedback. Throws std::runtime_error with the info log on failure.
+// The shaders stay owned by the caller.
+GLuint link_program(const std::vector<GLuint>& shaders,
+                    const std::vector<std::string>& feedback_varyings, const std::string& name);
+
+// The GLSL source of the SH evaluation the renderer compiles in: defines
+//   void sh_evaluate25(vec3 s, out float y[25]);
+const std::string& sh_glsl_source();
+
+// Test hook: runs sh_evaluate25 on the GPU for every direction (through transform feedback) and
+// returns directions.size() x 25 floats. Same precondition as sh::evaluate (unit directions).
+std::vector<float> sh_evaluate_gpu(const std::vector<Eigen::Vector3f>& directions);
+
+class CpcaRenderer {
+ public:
+  // Uploads the mesh, ids and weights of `file` and builds the program.
+  // InputError("cpca", ...) for an incident file, an exit order above kMaxExitOrder, max_pca
+  // above kMaxRendererPca, or a mesh without frames. std::runtime_error for GL failures.
+  explicit CpcaRenderer(const CpcaFile& file);
+  ~CpcaRenderer();
+  CpcaRenderer(const CpcaRenderer&) = delete;
+  CpcaRenderer& operator=(const CpcaRenderer&) = delete;
+
+  // Uploads the constants into the buffer texture. InternalError when their sizes disagree
+  // with the file (clusters, terms = max_pca + 1, rows, values.size()).
+  void upload_constants(const render::ClusterConstants& constants);
+
+  // The vertex shader's radiance of every vertex towards `eye` (world position), read back
+  // with transform feedback (GL_RASTERIZER_DISCARD, GL_POINTS over all vertices): V x 3 floats.
+  // Uploads `constants` first. Leaves GL_RASTERIZER_DISCARD disabled.
+  std::vector<float> vertex_radiance_gpu(const render::ClusterConstants& constants,
+                                         const Eigen::Vector3d& eye);
+
+  // Single-pass draw of the triangles with the last uploaded constants into the bound
+  // framebuffer; view_projection maps world positions to clip space. Colour = radiance.
+  void draw(const Eigen::Vector3d& eye, const Eigen::Matrix4f& view_projection);
+
+  GLuint program() const { return program_; }
+  const std::string& vertex_source() const { return vertex_source_; }
+  std::size_t vertices() const { return vertices_; }
+
+ private:
+  void release();  // deletes every GL object (idempotent)
+  void bind_common(const Eigen::Vector3d& eye, const Eigen::Matrix4f& view_projection);
+
+  std::size_t vertices_ = 0, triangles_ = 0, clusters_ = 0;
+  int terms_ = 1, rows_ = 1, weight_vec4s_ = 0;
+  std::string vertex_source_;
+  GLuint program_ = 0, vao_ = 0, index_buffer_ = 0;
+  std::vector<GLuint> buffers_;  // attribute VBOs
+  GLuint constants_buffer_ = 0, constants_texture_ = 0, feedback_buffer_ = 0;
+  bool have_constants_ = false;
+};
+
+}  // namespace prt::gl

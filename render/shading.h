@@ -1,0 +1,71 @@
+// The CPU side of rendering a .cpca file (DESIGN.md 2.6; Sloan et al. 2003, section 6): the
+// per-frame cluster constants and the reference per-vertex radiance the GPU must reproduce.
+// No GL here: render/gl_renderer.h uploads these constants and evaluates the same formula in
+// its vertex shader; tests compare the two.
+//
+// Conventions (host/sh.h): lighting is an RGB SH vector in the world frame, 3 x N_l floats
+// (channel-major: red's N_l coefficients, then green's, then blue's). A transfer with one
+// channel is applied to each light channel; a transfer with three channels applies channel c
+// to light channel c.
+//
+// Per-frame constants, for cluster k, term i = 0 (the mean) .. max_pca, light channel c and
+// row r (N_r rows for exit matrices, 1 for diffuse vectors):
+//   E[k][i][c][r] = sum_j B^k_i[tc][r][j] * l_c[j]     (tc = c with 3 transfer channels, else 0)
+// where B^k_0 is cluster k's mean and B^k_i its i-th PCA vector, each viewed as
+// channels x rows x cols. Terms i > n'_k are zero. Cost: K (max_pca + 1) 3 N_r N_l multiply-adds.
+// Per vertex p in cluster k with weights w_p:
+//   e_p[c][r] = E[k][0][c][r] + sum_{i=1..n'_k} w_p^i E[k][i][c][r]
+// Radiance of vertex p towards the eye, per light channel c:
+//   diffuse: e_p[c][0];
+//   exit:    sum_r y_r(v_local) e_p[c][r], v_local = F_p^T normalize(eye - x_p), F_p the file's
+//            (tangent, bitangent, normal) of the vertex, y of the file's exit order.
+// Incident (transferred-incident) files are not rendered: InputError.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstddef>
+#include <vector>
+
+#include "host/cpca_file.h"
+
+namespace prt::render {
+
+struct Lighting {
+  int order = 0;           // N_l = order^2
+  std::vector<float> rgb;  // 3 x N_l, channel-major
+};
+
+struct ClusterConstants {
+  std::size_t clusters = 0;
+  int terms = 0;           // max_pca + 1
+  int rows = 0;            // N_r (1 for diffuse)
+  std::vector<float> values;  // clusters x terms x 3 x rows, row-major
+};
+
+// Throws InputError(subject "lighting", ...) when lighting.order differs from the file's light
+// order or rgb.size() != 3 N_l, and InputError("cpca", ...) for an incident file.
+// Accumulates in double, stores float.
+ClusterConstants compute_constants(const CpcaFile& file, const Lighting& lighting);
+
+// Reference radiance of every vertex towards `eye` (world position): rgb holds V x 3 floats.
+// Accumulates in double. Precondition: constants computed from this file (InternalError if the
+// sizes disagree).
+void vertex_radiance(const CpcaFile& file, const ClusterConstants& constants,
+                     const Eigen::Vector3d& eye, std::vector<float>* rgb);
+
+// The same from the uncompressed transfer stored in the file (file.header.has_reference; else
+// InputError("cpca", "... --keep-uncompressed ...")): the ground truth of the viewer's
+// "uncompressed" mode.
+void vertex_radiance_uncompressed(const CpcaFile& file, const Lighting& lighting,
+                                  const Eigen::Vector3d& eye, std::vector<float>* rgb);
+
+// Lighting rotated by R (3x3 rotation, world frame): the coefficients of L(R^T s), through
+// prt::sh::Rotation (host/sh_rotation.h).
+Lighting rotate(const Lighting& lighting, const Eigen::Matrix3d& rotation);
+
+// The built-in analytic environment (the default when no map is given): a sky brighter towards
+// +z with a warm sun lobe, projected to `order` exactly by quadrature (host/sh_projection.h).
+// Non-negative everywhere; documented in its definition.
+Lighting default_environment(int order);
+
+}  // namespace prt::render

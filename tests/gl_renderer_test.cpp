@@ -1,0 +1,471 @@
+// Tests for render/gl_renderer.h with a real OpenGL 3.3 core context (Mesa under Xvfb in CI;
+// no display is a failure, never a skip): the GLSL SH evaluation against sh::evaluate, compile
+// and link failures carrying the info log, and the transform-feedback radiance of diffuse and
+// exit files (built from hand-filled bakes through cpca::compress and make_cpca_file) against
+// an independent CPU evaluation of the formula in render/shading.h, written here in double.
+#include "render/gl_renderer.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <random>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "host/bake_file.h"
+#include "host/cpca.h"
+#include "host/cpca_file.h"
+#include "host/error.h"
+#include "host/sh.h"
+#include "render/gl_context.h"
+#include "render/shading.h"
+
+namespace {
+
+using prt::BakeFile;
+using prt::CpcaFile;
+using prt::TransferKind;
+
+// |GLSL float SH - sh::evaluate (double)| per coefficient, unit directions, bands 0..4:
+// the float polynomials of sh::evaluate_fast are within 1e-6 (tests/sh_test.cpp); a GPU adds
+// its own rounding (FMA contraction, reordering).
+constexpr double kShTolerance = 2e-6;
+
+// |GPU radiance - CPU radiance| <= kRadianceRelTolerance x scale, where scale is the sum of the
+// magnitudes of every product the formula adds, sum_r |y_r| sum_i |w^i| |E_i[c][r]| (w^0 = 1):
+// float accumulation of at most 25 x 17 terms, plus the float SH and the float eye direction.
+constexpr double kRadianceRelTolerance = 1e-5;
+
+// |pixel - barycentric mix of the vertex radiance| <= kInterpolationTolerance x the largest
+// vertex radiance: the rasteriser's attribute interpolation is float (Mesa llvmpipe; GPUs
+// interpolate with fewer bits, hence the margin).
+constexpr double kInterpolationTolerance = 1e-3;
+
+struct Spec {
+  TransferKind kind = TransferKind::Diffuse;
+  std::uint32_t channels = 1, light_order = 3, exit_order = 0, vertices = 48, triangles = 30;
+  std::size_t clusters = 4;
+  int pca = 3;
+};
+
+// A bake with random positions, orthonormal frames, triangles and transfer (as in
+// tests/cpca_file_test.cpp).
+BakeFile make_bake(const Spec& s, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(-2.0f, 2.0f);
+  std::normal_distribution<float> g;
+  BakeFile f;
+  prt::BakeHeader& h = f.header;
+  h.kind = s.kind;
+  h.vertices = s.vertices;
+  h.triangles = s.triangles;
+  h.channels = s.channels;
+  h.light_order = s.light_order;
+  h.exit_order = s.exit_order;
+  h.rays = 256;
+  h.bounces = 0;
+  h.shadows = true;
+  h.seed = 5;
+  h.material = s.kind == TransferKind::Diffuse ? "lambert:0.8" : "phong:0.5,32";
+  h.projection = "ls";
+  h.options_json = "{}";
+  for (std::uint32_t v = 0; v < s.vertices; ++v) {
+    f.mesh.positions.emplace_back(u(rng), u(rng), u(rng));
+    const Eigen::Quaternionf q = Eigen::Quaternionf(g(rng), g(rng), g(rng), g(rng)).normalized();
+    const Eigen::Matrix3f r = q.toRotationMatrix();
+    f.mesh.tangents.push_back(r.col(0));
+    f.mesh.bitangents.push_back(r.col(1));
+    f.mesh.normals.push_back(r.col(2));
+  }
+  std::uniform_int_distribution<std::uint32_t> index(0, s.vertices - 1);
+  for (std::uint32_t t = 0; t < s.triangles; ++t)
+    f.mesh.triangles.push_back({index(rng), index(rng), index(rng)});
+  h.mesh_checksum = prt::mesh_checksum(f.mesh);
+  f.transfer.resize(std::size_t{s.vertices} * s.channels * h.rows() * h.cols());
+  for (float& x : f.transfer) x = u(rng);
+  return f;
+}
+
+CpcaFile make_file(const Spec& s, unsigned seed) {
+  const BakeFile bake = make_bake(s, seed);
+  prt::cpca::Options o;
+  o.clusters = s.clusters;
+  o.pca = s.pca;
+  o.method = prt::cpca::Method::Iterative;
+  o.threads = 1;
+  o.seed = seed;
+  prt::cpca::Stats stats;
+  const std::size_t dims = std::size_t{s.channels} * bake.header.rows() * bake.header.cols();
+  const prt::cpca::Model model =
+      prt::cpca::compress(bake.transfer.data(), s.vertices, dims, o, &stats);
+  return prt::make_cpca_file(bake, model, stats, o, false);
+}
+
+prt::render::Lighting random_lighting(int order, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  prt::render::Lighting l;
+  l.order = order;
+  l.rgb.resize(3 * static_cast<std::size_t>(order * order));
+  for (float& x : l.rgb) x = u(rng);
+  return l;
+}
+
+// The per-frame constants of render/shading.h, computed here independently (double
+// accumulation, float storage): E[k][i][c][r] = sum_j B^k_i[tc][r][j] l_c[j].
+prt::render::ClusterConstants reference_constants(const CpcaFile& file,
+                                                  const prt::render::Lighting& lighting) {
+  const auto rows = static_cast<std::size_t>(file.header.rows());
+  const auto cols = static_cast<std::size_t>(file.header.cols());
+  const std::size_t channels = file.header.channels;
+  const std::size_t dims = file.model.dims;
+  const auto max_pca = static_cast<std::size_t>(file.model.max_pca);
+  prt::render::ClusterConstants e;
+  e.clusters = file.model.clusters;
+  e.terms = file.model.max_pca + 1;
+  e.rows = static_cast<int>(rows);
+  const auto terms = static_cast<std::size_t>(e.terms);
+  e.values.assign(e.clusters * terms * 3 * rows, 0.0f);
+  for (std::size_t k = 0; k < e.clusters; ++k) {
+    const auto n = static_cast<std::size_t>(file.model.pca_count[k]);
+    for (std::size_t i = 0; i <= n; ++i) {
+      const float* b = i == 0 ? &file.model.means[k * dims]
+                              : &file.model.basis[(k * max_pca + (i - 1)) * dims];
+      for (std::size_t c = 0; c < 3; ++c) {
+        const std::size_t tc = channels == 3 ? c : 0;
+        for (std::size_t r = 0; r < rows; ++r) {
+          double sum = 0;
+          for (std::size_t j = 0; j < cols; ++j)
+            sum += double(b[(tc * rows + r) * cols + j]) * double(lighting.rgb[c * cols + j]);
+          e.values[((k * terms + i) * 3 + c) * rows + r] = static_cast<float>(sum);
+        }
+      }
+    }
+  }
+  return e;
+}
+
+// The per-vertex radiance of render/shading.h in double, and the scale of the tolerance.
+void reference_radiance(const CpcaFile& file, const prt::render::ClusterConstants& e,
+                        const Eigen::Vector3d& eye, std::vector<double>* rgb,
+                        std::vector<double>* scale) {
+  const std::size_t vertices = file.mesh.positions.size();
+  const auto rows = static_cast<std::size_t>(e.rows);
+  const auto terms = static_cast<std::size_t>(e.terms);
+  const auto max_pca = static_cast<std::size_t>(file.model.max_pca);
+  const bool is_exit = file.header.kind == TransferKind::Exit;
+  rgb->assign(vertices * 3, 0.0);
+  scale->assign(vertices * 3, 0.0);
+  std::vector<double> y(rows, 1.0);
+  for (std::size_t p = 0; p < vertices; ++p) {
+    if (is_exit) {
+      const Eigen::Vector3d x = file.mesh.positions[p].cast<double>();
+      const Eigen::Vector3d d = (eye - x).normalized();
+      const Eigen::Vector3d v(file.mesh.tangents[p].cast<double>().dot(d),
+                              file.mesh.bitangents[p].cast<double>().dot(d),
+                              file.mesh.normals[p].cast<double>().dot(d));
+      prt::sh::evaluate(static_cast<int>(file.header.exit_order), v, y.data());
+    }
+    const std::size_t k = file.model.assignment[p];
+    for (std::size_t c = 0; c < 3; ++c) {
+      double sum = 0, bound = 0;
+      for (std::size_t r = 0; r < rows; ++r) {
+        double ep = 0, eb = 0;
+        for (std::size_t i = 0; i < terms; ++i) {
+          const double w = i == 0 ? 1.0 : double(file.model.weights[p * max_pca + i - 1]);
+          const double value = e.values[((k * terms + i) * 3 + c) * rows + r];
+          ep += w * value;
+          eb += std::abs(w * value);
+        }
+        sum += y[r] * ep;
+        bound += std::abs(y[r]) * eb;
+      }
+      (*rgb)[p * 3 + c] = sum;
+      (*scale)[p * 3 + c] = bound;
+    }
+  }
+}
+
+// Compares the GPU's transform-feedback radiance with the CPU reference for every lighting
+// seed and eye.
+void expect_gpu_matches_cpu(const CpcaFile& file, const std::vector<Eigen::Vector3d>& eyes,
+                            const std::vector<unsigned>& lighting_seeds) {
+  prt::gl::CpcaRenderer renderer(file);
+  ASSERT_EQ(renderer.vertices(), file.mesh.positions.size());
+  double largest = 0;  // the comparison must not be of all-zero outputs
+  for (unsigned seed : lighting_seeds) {
+    const auto lighting = random_lighting(static_cast<int>(file.header.light_order), seed);
+    const auto constants = reference_constants(file, lighting);
+    for (const Eigen::Vector3d& eye : eyes) {
+      std::vector<double> cpu, scale;
+      reference_radiance(file, constants, eye, &cpu, &scale);
+      const std::vector<float> gpu = renderer.vertex_radiance_gpu(constants, eye);
+      ASSERT_EQ(gpu.size(), cpu.size());
+      double worst = 0;
+      for (std::size_t i = 0; i < gpu.size(); ++i) {
+        const double error = std::abs(double(gpu[i]) - cpu[i]);
+        largest = std::max(largest, std::abs(cpu[i]));
+        worst = std::max(worst, error / std::max(scale[i], 1e-30));
+        ASSERT_LE(error, kRadianceRelTolerance * scale[i] + 1e-30)
+            << "vertex " << i / 3 << " channel " << i % 3 << " lighting seed " << seed
+            << " eye " << eye.transpose() << ": gpu " << gpu[i] << " cpu " << cpu[i];
+      }
+      std::printf("lighting %u eye (%g %g %g): worst relative error %.3g\n", seed, eye.x(),
+                  eye.y(), eye.z(), worst);
+    }
+  }
+  EXPECT_GT(largest, 0.1);
+}
+
+const std::vector<Eigen::Vector3d>& test_eyes() {
+  static const std::vector<Eigen::Vector3d> eyes = {
+      {0.0, 0.0, 10.0}, {7.0, -3.0, 1.0}, {-4.0, 6.0, -5.0}, {0.5, 0.25, 3.0}};
+  return eyes;
+}
+
+TEST(GlRenderer, GlslShMatchesHostEvaluate) {
+  prt::gl::Context context;
+  std::mt19937 rng(11);
+  std::normal_distribution<double> g;
+  std::vector<Eigen::Vector3d> dirs = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1},
+                                       {-1, 0, 0}, {0, -1, 0}, {0, 0, -1}};
+  for (int i = 0; i < 500; ++i)
+    dirs.push_back(Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized());
+  std::vector<Eigen::Vector3f> dirs_f;
+  for (const auto& d : dirs) dirs_f.push_back(d.cast<float>());
+  const std::vector<float> gpu = prt::gl::sh_evaluate_gpu(dirs_f);
+  ASSERT_EQ(gpu.size(), dirs.size() * 25);
+  for (std::size_t p = 0; p < dirs.size(); ++p) {
+    // The reference at the float direction the GPU saw (renormalised in double).
+    const std::vector<double> y = prt::sh::evaluate(5, dirs_f[p].cast<double>().normalized());
+    for (std::size_t i = 0; i < 25; ++i)
+      ASSERT_NEAR(gpu[p * 25 + i], y[i], kShTolerance)
+          << "direction " << dirs[p].transpose() << " coefficient " << i;
+  }
+}
+
+TEST(GlRenderer, BrokenShaderThrowsWithInfoLog) {
+  prt::gl::Context context;
+  const std::string broken = "#version 330 core\nvoid main() { gl_Position = undeclared_x; }\n";
+  try {
+    prt::gl::compile_shader(GL_VERTEX_SHADER, broken, "broken-test-shader");
+    FAIL() << "compiling a broken shader did not throw";
+  } catch (const std::runtime_error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("broken-test-shader"), std::string::npos) << what;
+    EXPECT_NE(what.find("undeclared_x"), std::string::npos) << "no info log in: " << what;
+  }
+}
+
+TEST(GlRenderer, LinkFailureThrowsWithInfoLog) {
+  prt::gl::Context context;
+  const GLuint vs = prt::gl::compile_shader(
+      GL_VERTEX_SHADER, "#version 330 core\nout vec3 v_ok;\nvoid main() { v_ok = vec3(1.0); }\n",
+      "link-test");
+  try {
+    prt::gl::link_program({vs}, {"v_not_declared"}, "link-test-program");
+    glDeleteShader(vs);
+    FAIL() << "linking with an unknown feedback varying did not throw";
+  } catch (const std::runtime_error& e) {
+    glDeleteShader(vs);
+    const std::string what = e.what();
+    EXPECT_NE(what.find("link-test-program"), std::string::npos) << what;
+    EXPECT_GT(what.size(), std::string("cannot link program link-test-program: ").size()) << what;
+  }
+}
+
+TEST(GlRenderer, DiffuseGreyMatchesCpu) {
+  prt::gl::Context context;
+  Spec s;
+  s.kind = TransferKind::Diffuse;
+  s.channels = 1;
+  s.light_order = 4;
+  s.clusters = 5;
+  s.pca = 3;
+  const CpcaFile file = make_file(s, 3);
+  ASSERT_EQ(file.model.max_pca, 3);
+  expect_gpu_matches_cpu(file, {{0.0, 0.0, 10.0}}, {1, 2, 3});
+}
+
+TEST(GlRenderer, DiffuseRgbMatchesCpu) {
+  prt::gl::Context context;
+  Spec s;
+  s.kind = TransferKind::Diffuse;
+  s.channels = 3;
+  s.light_order = 3;
+  s.clusters = 3;
+  s.pca = 8;  // two whole vec4 weight attributes
+  const CpcaFile file = make_file(s, 4);
+  ASSERT_EQ(file.model.max_pca, 8);
+  expect_gpu_matches_cpu(file, {{0.0, 0.0, 10.0}, {1.0, 2.0, 3.0}}, {4, 5});
+}
+
+TEST(GlRenderer, ExitOrder2MatchesCpu) {
+  prt::gl::Context context;
+  Spec s;
+  s.kind = TransferKind::Exit;
+  s.channels = 3;
+  s.light_order = 3;
+  s.exit_order = 2;
+  s.clusters = 4;
+  s.pca = 5;  // a partly filled second vec4
+  const CpcaFile file = make_file(s, 6);
+  ASSERT_EQ(file.model.max_pca, 5);
+  expect_gpu_matches_cpu(file, test_eyes(), {7, 8});
+}
+
+TEST(GlRenderer, ExitOrder5MaxPca16MatchesCpu) {
+  prt::gl::Context context;
+  Spec s;
+  s.kind = TransferKind::Exit;
+  s.channels = 3;
+  s.light_order = 3;
+  s.exit_order = 5;  // 25 rows
+  s.vertices = 64;
+  s.clusters = 2;
+  s.pca = 16;  // four vec4 weight attributes
+  const CpcaFile file = make_file(s, 9);
+  ASSERT_EQ(file.header.rows(), 25u);
+  ASSERT_EQ(file.model.max_pca, 16);
+  expect_gpu_matches_cpu(file, test_eyes(), {10, 11, 12});
+}
+
+// The library's CPU side (render/shading.h) and the GPU agree: the constants the viewer will
+// upload equal this test's independent reference, and the transform-feedback radiance equals
+// render::vertex_radiance, under the built-in environment rotated arbitrarily.
+TEST(GlRenderer, GpuMatchesLibraryShading) {
+  prt::gl::Context context;
+  Spec s;
+  s.kind = TransferKind::Exit;
+  s.channels = 3;
+  s.light_order = 3;
+  s.exit_order = 4;
+  s.clusters = 3;
+  s.pca = 4;
+  const CpcaFile file = make_file(s, 21);
+  prt::gl::CpcaRenderer renderer(file);
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, -0.5).normalized()).toRotationMatrix();
+  for (const prt::render::Lighting& lighting :
+       {prt::render::default_environment(3),
+        prt::render::rotate(prt::render::default_environment(3), R), random_lighting(3, 5)}) {
+    const prt::render::ClusterConstants lib = prt::render::compute_constants(file, lighting);
+    const prt::render::ClusterConstants ref = reference_constants(file, lighting);
+    ASSERT_EQ(lib.values.size(), ref.values.size());
+    for (std::size_t i = 0; i < lib.values.size(); ++i)
+      ASSERT_NEAR(lib.values[i], ref.values[i], 1e-5 * (1 + std::abs(ref.values[i]))) << i;
+    for (const Eigen::Vector3d& eye : test_eyes()) {
+      std::vector<float> cpu;
+      prt::render::vertex_radiance(file, lib, eye, &cpu);
+      const std::vector<float> gpu = renderer.vertex_radiance_gpu(lib, eye);
+      ASSERT_EQ(gpu.size(), cpu.size());
+      double largest = 0;
+      for (float v : cpu) largest = std::max(largest, double(std::abs(v)));
+      ASSERT_GT(largest, 0.0);
+      for (std::size_t i = 0; i < gpu.size(); ++i)
+        ASSERT_NEAR(gpu[i], cpu[i], kRadianceRelTolerance * 10 * largest)
+            << "vertex " << i / 3 << " channel " << i % 3;
+    }
+  }
+}
+
+TEST(GlRenderer, ExitGreyVqMatchesCpu) {
+  prt::gl::Context context;
+  Spec s;
+  s.kind = TransferKind::Exit;
+  s.channels = 1;
+  s.light_order = 2;
+  s.exit_order = 3;
+  s.clusters = 6;
+  s.pca = 0;  // no weight attributes at all
+  const CpcaFile file = make_file(s, 13);
+  ASSERT_EQ(file.model.max_pca, 0);
+  expect_gpu_matches_cpu(file, test_eyes(), {14});
+}
+
+// draw(): one screen-covering triangle, identity view-projection, into a float framebuffer.
+// With Gouraud interpolation each pixel is the barycentric mix of the three vertices' radiance
+// (from transform feedback); also proves the index buffer and the fragment stage work.
+TEST(GlRenderer, DrawInterpolatesVertexRadiance) {
+  prt::gl::Context context;
+  Spec s;
+  s.kind = TransferKind::Diffuse;
+  s.channels = 3;
+  s.vertices = 3;
+  s.triangles = 1;
+  s.clusters = 1;
+  s.pca = 1;
+  CpcaFile file = make_file(s, 17);
+  // Clip-space positions (not written to disk, so the stale mesh checksum does not matter).
+  file.mesh.positions = {{-1.0f, -1.0f, 0.0f}, {3.0f, -1.0f, 0.0f}, {-1.0f, 3.0f, 0.0f}};
+  file.mesh.triangles = {{0, 1, 2}};
+  prt::gl::CpcaRenderer renderer(file);
+  const auto constants = reference_constants(file, random_lighting(3, 18));
+  const Eigen::Vector3d eye(0, 0, 5);
+  const std::vector<float> vertex = renderer.vertex_radiance_gpu(constants, eye);
+  ASSERT_EQ(vertex.size(), 9u);
+
+  constexpr int kSize = 16;
+  GLuint fbo = 0, colour = 0;
+  glGenFramebuffers(1, &fbo);
+  glBindFramebuffer(GL_FRAMEBUFFER, fbo);
+  glGenRenderbuffers(1, &colour);
+  glBindRenderbuffer(GL_RENDERBUFFER, colour);
+  glRenderbufferStorage(GL_RENDERBUFFER, GL_RGBA32F, kSize, kSize);
+  glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, colour);
+  ASSERT_EQ(glCheckFramebufferStatus(GL_FRAMEBUFFER),
+            static_cast<GLenum>(GL_FRAMEBUFFER_COMPLETE));
+  glViewport(0, 0, kSize, kSize);
+  glClearColor(0, 0, 0, 0);
+  glClear(GL_COLOR_BUFFER_BIT);
+  renderer.draw(eye, Eigen::Matrix4f::Identity());
+  std::vector<float> pixels(4 * kSize * kSize, -1.0f);
+  glReadPixels(0, 0, kSize, kSize, GL_RGBA, GL_FLOAT, pixels.data());
+  ASSERT_EQ(glGetError(), static_cast<GLenum>(GL_NO_ERROR));
+  double scale = 0;
+  for (float v : vertex) scale = std::max(scale, double(std::abs(v)));
+  for (int j = 0; j < kSize; ++j) {
+    for (int i = 0; i < kSize; ++i) {
+      const double x = (i + 0.5) / kSize * 2 - 1, y = (j + 0.5) / kSize * 2 - 1;
+      const double b = (x + 1) / 4, c = (y + 1) / 4, a = 1 - b - c;
+      const std::size_t at = 4 * static_cast<std::size_t>(j * kSize + i);
+      for (std::size_t ch = 0; ch < 3; ++ch) {
+        const double expected = a * vertex[ch] + b * vertex[3 + ch] + c * vertex[6 + ch];
+        ASSERT_NEAR(pixels[at + ch], expected, kInterpolationTolerance * scale)
+            << "pixel " << i << "," << j << " channel " << ch;
+      }
+      ASSERT_EQ(pixels[at + 3], 1.0f);
+    }
+  }
+  glDeleteRenderbuffers(1, &colour);
+  glDeleteFramebuffers(1, &fbo);
+}
+
+TEST(GlRenderer, MismatchedConstantsThrow) {
+  prt::gl::Context context;
+  Spec s;
+  const CpcaFile file = make_file(s, 15);
+  prt::gl::CpcaRenderer renderer(file);
+  auto constants = reference_constants(file, random_lighting(3, 1));
+  constants.values.pop_back();
+  EXPECT_THROW(renderer.vertex_radiance_gpu(constants, Eigen::Vector3d(0, 0, 5)),
+               prt::InternalError);
+  constants = reference_constants(file, random_lighting(3, 1));
+  constants.terms += 1;
+  EXPECT_THROW(renderer.upload_constants(constants), prt::InternalError);
+}
+
+TEST(GlRenderer, IncidentFileIsRejected) {
+  prt::gl::Context context;
+  Spec s;
+  s.kind = TransferKind::Incident;
+  s.light_order = 2;
+  const CpcaFile file = make_file(s, 16);
+  EXPECT_THROW(prt::gl::CpcaRenderer renderer(file), prt::InputError);
+}
+
+}  // namespace
