@@ -26,6 +26,7 @@
 #include "host/atomic_file.h"
 #include "host/error.h"
 #include "host/npy.h"
+#include "tests/test_bake.h"
 #include "tests/test_support.h"
 
 namespace {
@@ -65,39 +66,13 @@ struct Spec {
 // A bake with random positions, random orthonormal right-handed frames, random triangles and
 // random transfer: every byte differs from its neighbours, so a misplaced array shows.
 BakeFile make_bake(const Spec& s, unsigned seed = 1) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> u(-2.0f, 2.0f);
-  std::normal_distribution<float> g;
-  BakeFile f;
-  prt::BakeHeader& h = f.header;
-  h.kind = s.kind;
-  h.vertices = s.vertices;
-  h.triangles = s.triangles;
-  h.channels = s.channels;
-  h.light_order = s.light_order;
-  h.exit_order = s.exit_order;
-  h.rays = 4096;
-  h.bounces = 2;
-  h.shadows = seed % 2 == 1;
-  h.seed = 0x0123456789abcdefull + seed;
-  h.material = s.kind == TransferKind::Diffuse ? "lambert:0.8" : "phong:0.5,32";
-  h.projection = "ls";
-  h.options_json = R"({"rays": 4096, "note": "quotes \" and UTF-8 \u00e9 survive"})";
-  for (std::uint32_t v = 0; v < s.vertices; ++v) {
-    f.mesh.positions.emplace_back(u(rng), u(rng), u(rng));
-    const Eigen::Quaternionf q = Eigen::Quaternionf(g(rng), g(rng), g(rng), g(rng)).normalized();
-    const Eigen::Matrix3f r = q.toRotationMatrix();
-    f.mesh.tangents.push_back(r.col(0));
-    f.mesh.bitangents.push_back(r.col(1));
-    f.mesh.normals.push_back(r.col(2));
-  }
-  std::uniform_int_distribution<std::uint32_t> index(0, s.vertices ? s.vertices - 1 : 0);
-  for (std::uint32_t t = 0; t < s.triangles; ++t)
-    f.mesh.triangles.push_back({index(rng), index(rng), index(rng)});
-  h.mesh_checksum = prt::mesh_checksum(f.mesh);
-  f.transfer.resize(std::size_t{s.vertices} * s.channels * h.rows() * h.cols());
-  for (float& x : f.transfer) x = u(rng);
-  return f;
+  return random_bake(
+      {.kind = s.kind, .channels = s.channels, .light_order = s.light_order,
+       .exit_order = s.exit_order, .vertices = s.vertices, .triangles = s.triangles,
+       .rays = 4096, .bounces = 2, .shadows = seed % 2 == 1,
+       .seed = 0x0123456789abcdefull + seed,
+       .options_json = R"({"rays": 4096, "note": "quotes \" and UTF-8 \u00e9 survive"})"},
+      seed);
 }
 
 Spec exit_rgb() {  // 4 x 9 matrices: rows != cols

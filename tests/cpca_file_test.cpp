@@ -26,6 +26,7 @@
 #include "host/bake_file.h"
 #include "host/error.h"
 #include "host/npy.h"
+#include "tests/test_bake.h"
 #include "tests/test_support.h"
 
 namespace {
@@ -84,41 +85,13 @@ struct Spec {
   bool reference = false;
 };
 
-// A bake with random positions, frames, triangles and transfer (as in bake_file_test.cpp).
+// A bake with random positions, frames, triangles and transfer (tests/test_bake.h).
 BakeFile make_bake(const Spec& s, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> u(-2.0f, 2.0f);
-  std::normal_distribution<float> g;
-  BakeFile f;
-  prt::BakeHeader& h = f.header;
-  h.kind = s.kind;
-  h.vertices = s.vertices;
-  h.triangles = s.triangles;
-  h.channels = s.channels;
-  h.light_order = s.light_order;
-  h.exit_order = s.exit_order;
-  h.rays = 4096;
-  h.bounces = 2;
-  h.shadows = seed % 2 == 1;
-  h.seed = 99;
-  h.material = s.kind == TransferKind::Diffuse ? "lambert:0.8" : "phong:0.5,32";
-  h.projection = "ls";
-  h.options_json = R"({"rays": 4096, "note": "UTF-8 \u00e9"})";
-  for (std::uint32_t v = 0; v < s.vertices; ++v) {
-    f.mesh.positions.emplace_back(u(rng), u(rng), u(rng));
-    const Eigen::Quaternionf q = Eigen::Quaternionf(g(rng), g(rng), g(rng), g(rng)).normalized();
-    const Eigen::Matrix3f r = q.toRotationMatrix();
-    f.mesh.tangents.push_back(r.col(0));
-    f.mesh.bitangents.push_back(r.col(1));
-    f.mesh.normals.push_back(r.col(2));
-  }
-  std::uniform_int_distribution<std::uint32_t> index(0, s.vertices ? s.vertices - 1 : 0);
-  for (std::uint32_t t = 0; t < s.triangles; ++t)
-    f.mesh.triangles.push_back({index(rng), index(rng), index(rng)});
-  h.mesh_checksum = prt::mesh_checksum(f.mesh);
-  f.transfer.resize(std::size_t{s.vertices} * s.channels * h.rows() * h.cols());
-  for (float& x : f.transfer) x = u(rng);
-  return f;
+  return random_bake({.kind = s.kind, .channels = s.channels, .light_order = s.light_order,
+                      .exit_order = s.exit_order, .vertices = s.vertices, .triangles = s.triangles,
+                      .rays = 4096, .bounces = 2, .shadows = seed % 2 == 1, .seed = 99,
+                      .options_json = R"({"rays": 4096, "note": "UTF-8 \u00e9"})"},
+                     seed);
 }
 
 // A model built by hand: random means, random vectors for rows < n'_k and zero padding above,

@@ -23,6 +23,7 @@
 #include "host/sh.h"
 #include "render/gl_context.h"
 #include "render/shading.h"
+#include "tests/test_bake.h"
 
 namespace {
 
@@ -52,42 +53,14 @@ struct Spec {
   int pca = 3;
 };
 
-// A bake with random positions, orthonormal frames, triangles and transfer (as in
-// tests/cpca_file_test.cpp).
+// A bake with random positions, orthonormal frames, triangles and transfer
+// (tests/test_bake.h).
 BakeFile make_bake(const Spec& s, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> u(-2.0f, 2.0f);
-  std::normal_distribution<float> g;
-  BakeFile f;
-  prt::BakeHeader& h = f.header;
-  h.kind = s.kind;
-  h.vertices = s.vertices;
-  h.triangles = s.triangles;
-  h.channels = s.channels;
-  h.light_order = s.light_order;
-  h.exit_order = s.exit_order;
-  h.rays = 256;
-  h.bounces = 0;
-  h.shadows = true;
-  h.seed = 5;
-  h.material = s.kind == TransferKind::Diffuse ? "lambert:0.8" : "phong:0.5,32";
-  h.projection = "ls";
-  h.options_json = "{}";
-  for (std::uint32_t v = 0; v < s.vertices; ++v) {
-    f.mesh.positions.emplace_back(u(rng), u(rng), u(rng));
-    const Eigen::Quaternionf q = Eigen::Quaternionf(g(rng), g(rng), g(rng), g(rng)).normalized();
-    const Eigen::Matrix3f r = q.toRotationMatrix();
-    f.mesh.tangents.push_back(r.col(0));
-    f.mesh.bitangents.push_back(r.col(1));
-    f.mesh.normals.push_back(r.col(2));
-  }
-  std::uniform_int_distribution<std::uint32_t> index(0, s.vertices - 1);
-  for (std::uint32_t t = 0; t < s.triangles; ++t)
-    f.mesh.triangles.push_back({index(rng), index(rng), index(rng)});
-  h.mesh_checksum = prt::mesh_checksum(f.mesh);
-  f.transfer.resize(std::size_t{s.vertices} * s.channels * h.rows() * h.cols());
-  for (float& x : f.transfer) x = u(rng);
-  return f;
+  return prt::test::random_bake({.kind = s.kind, .channels = s.channels, .light_order = s.light_order,
+                                 .exit_order = s.exit_order, .vertices = s.vertices,
+                                 .triangles = s.triangles, .rays = 256, .bounces = 0,
+                                 .shadows = true, .seed = 5},
+                                seed);
 }
 
 CpcaFile make_file(const Spec& s, unsigned seed) {

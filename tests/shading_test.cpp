@@ -24,6 +24,7 @@
 #include "host/sh.h"
 #include "host/sh_projection.h"
 #include "host/sh_rotation.h"
+#include "tests/test_bake.h"
 #include "tests/test_support.h"
 
 namespace {
@@ -49,38 +50,12 @@ struct Spec {
 };
 
 // A bake with random positions, random right-handed unit frames, triangles and transfer in
-// [-1, 1] (as tests/cpca_file_test.cpp builds them).
+// [-1, 1] (tests/test_bake.h).
 BakeFile make_bake(const Spec& s, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
-  std::normal_distribution<float> g;
-  BakeFile f;
-  prt::BakeHeader& h = f.header;
-  h.kind = s.kind;
-  h.vertices = s.vertices;
-  h.triangles = s.triangles;
-  h.channels = s.channels;
-  h.light_order = s.light_order;
-  h.exit_order = s.exit_order;
-  h.rays = 64;
-  h.bounces = 0;
-  h.material = s.kind == TransferKind::Diffuse ? "lambert:0.8" : "phong:0.5,32";
-  h.projection = "ls";
-  h.options_json = "{}";
-  for (std::uint32_t v = 0; v < s.vertices; ++v) {
-    f.mesh.positions.emplace_back(u(rng), u(rng), u(rng));
-    const Eigen::Quaternionf q = Eigen::Quaternionf(g(rng), g(rng), g(rng), g(rng)).normalized();
-    const Eigen::Matrix3f r = q.toRotationMatrix();
-    f.mesh.tangents.push_back(r.col(0));
-    f.mesh.bitangents.push_back(r.col(1));
-    f.mesh.normals.push_back(r.col(2));
-  }
-  for (std::uint32_t t = 0; t < s.triangles; ++t)
-    f.mesh.triangles.push_back({t % s.vertices, (t + 1) % s.vertices, (t + 2) % s.vertices});
-  h.mesh_checksum = prt::mesh_checksum(f.mesh);
-  f.transfer.resize(std::size_t{s.vertices} * s.channels * h.rows() * h.cols());
-  for (float& x : f.transfer) x = u(rng);
-  return f;
+  return random_bake({.kind = s.kind, .channels = s.channels, .light_order = s.light_order,
+                      .exit_order = s.exit_order, .vertices = s.vertices, .triangles = s.triangles,
+                      .range = 1.0f, .random_triangles = false, .rays = 64, .bounces = 0},
+                     seed);
 }
 
 // A file from a bake compressed by cpca::compress.
