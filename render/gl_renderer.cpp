@@ -1,11 +1,14 @@
 #include "render/gl_renderer.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <stdexcept>
 #include <string>
 #include <vector>
+
+#include <Eigen/Geometry>
 
 #include "host/error.h"
 
@@ -99,7 +102,9 @@ layout(location = 5) in vec4 a_weights[WEIGHT_VEC4S];
 uniform samplerBuffer u_constants;  // clusters x TERMS x 3 x ROWS, GL_R32F
 uniform vec3 u_eye;
 uniform mat4 u_view_projection;
+uniform int u_cluster;  // -1: every vertex; k >= 0: vertices outside cluster k output 0
 out vec3 v_radiance;
+invariant gl_Position;
 )glsl";
   s += kShGlsl;
   s += R"glsl(
@@ -139,7 +144,7 @@ void main() {
     radiance[c] = sum;
   }
 #endif
-  v_radiance = radiance;
+  v_radiance = (u_cluster < 0 || int(a_cluster) == u_cluster) ? radiance : vec3(0.0);
   gl_Position = u_view_projection * vec4(a_position, 1.0);
 }
 )glsl";
@@ -316,6 +321,30 @@ CpcaRenderer::CpcaRenderer(const CpcaFile& file) {
       file.model.weights.size() != vertices_ * static_cast<std::size_t>(file.model.max_pca))
     throw InternalError("CpcaRenderer: model sizes disagree with the mesh");
 
+  // The index buffer: the full list, then each cluster's triangles (a vertex in the cluster).
+  for (std::uint32_t k : file.model.assignment)
+    if (k >= clusters_) throw InternalError("CpcaRenderer: cluster id out of range");
+  std::vector<std::uint32_t> indices;
+  indices.reserve(3 * triangles_);
+  for (const auto& t : file.mesh.triangles) indices.insert(indices.end(), {t[0], t[1], t[2]});
+  {
+    std::vector<std::vector<std::uint32_t>> per_cluster(clusters_);
+    for (const auto& t : file.mesh.triangles) {
+      const std::uint32_t a = file.model.assignment[t[0]], b = file.model.assignment[t[1]],
+                          c = file.model.assignment[t[2]];
+      per_cluster[a].insert(per_cluster[a].end(), {t[0], t[1], t[2]});
+      if (b != a) per_cluster[b].insert(per_cluster[b].end(), {t[0], t[1], t[2]});
+      if (c != a && c != b) per_cluster[c].insert(per_cluster[c].end(), {t[0], t[1], t[2]});
+    }
+    cluster_first_.assign(clusters_, 0);
+    cluster_count_.assign(clusters_, 0);
+    for (std::size_t k = 0; k < clusters_; ++k) {
+      cluster_first_[k] = indices.size() / 3;
+      cluster_count_[k] = per_cluster[k].size() / 3;
+      indices.insert(indices.end(), per_cluster[k].begin(), per_cluster[k].end());
+    }
+  }
+
   vertex_source_ = vertex_shader(terms_, rows_, weight_vec4s_);
   const GLuint vs = compile_shader(GL_VERTEX_SHADER, vertex_source_, "cpca vertex");
   GLuint fs = 0;
@@ -359,9 +388,9 @@ CpcaRenderer::CpcaRenderer(const CpcaFile& file) {
     }
   }
   static_assert(sizeof(decltype(file.mesh.triangles)::value_type) == 3 * sizeof(std::uint32_t));
-  index_buffer_ = make_buffer(GL_ELEMENT_ARRAY_BUFFER,
-                              bytes_of(triangles_, 3 * sizeof(std::uint32_t)),
-                              file.mesh.triangles.data(), GL_STATIC_DRAW);
+  index_buffer_ =
+      make_buffer(GL_ELEMENT_ARRAY_BUFFER, bytes_of(indices.size(), sizeof(std::uint32_t)),
+                  indices.data(), GL_STATIC_DRAW);
   glBindVertexArray(0);
   glBindBuffer(GL_ARRAY_BUFFER, 0);
 
@@ -437,6 +466,7 @@ std::vector<float> CpcaRenderer::vertex_radiance_gpu(const render::ClusterConsta
                                                      const Eigen::Vector3d& eye) {
   upload_constants(constants);
   bind_common(eye, Eigen::Matrix4f::Identity());
+  glUniform1i(glGetUniformLocation(program_, "u_cluster"), -1);
   std::vector<float> out;
   try {
     out = capture_points(vertices_, 3, &feedback_buffer_);
@@ -452,10 +482,140 @@ std::vector<float> CpcaRenderer::vertex_radiance_gpu(const render::ClusterConsta
 
 void CpcaRenderer::draw(const Eigen::Vector3d& eye, const Eigen::Matrix4f& view_projection) {
   bind_common(eye, view_projection);
+  glUniform1i(glGetUniformLocation(program_, "u_cluster"), -1);
   if (triangles_ > 0)
     glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(3 * triangles_), GL_UNSIGNED_INT, nullptr);
   glBindVertexArray(0);
   glUseProgram(0);
+}
+
+void CpcaRenderer::draw_multipass(const Eigen::Vector3d& eye,
+                                  const Eigen::Matrix4f& view_projection) {
+  bind_common(eye, view_projection);
+  const GLint cluster = glGetUniformLocation(program_, "u_cluster");
+  glEnable(GL_DEPTH_TEST);
+  // 1. Depth only.
+  glUniform1i(cluster, -1);
+  glColorMask(GL_FALSE, GL_FALSE, GL_FALSE, GL_FALSE);
+  glDepthMask(GL_TRUE);
+  glDepthFunc(GL_LESS);
+  if (triangles_ > 0)
+    glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(3 * triangles_), GL_UNSIGNED_INT, nullptr);
+  // 2. Add each cluster's contribution where its triangles are the visible surface.
+  glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
+  glDepthMask(GL_FALSE);
+  glDepthFunc(GL_EQUAL);
+  glEnable(GL_BLEND);
+  glBlendEquation(GL_FUNC_ADD);
+  glBlendFunc(GL_ONE, GL_ONE);
+  for (std::size_t k = 0; k < clusters_; ++k) {
+    if (cluster_count_[k] == 0) continue;
+    glUniform1i(cluster, static_cast<GLint>(k));
+    glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(3 * cluster_count_[k]), GL_UNSIGNED_INT,
+                   reinterpret_cast<const void*>(static_cast<std::uintptr_t>(
+                       cluster_first_[k] * 3 * sizeof(std::uint32_t))));
+  }
+  glDisable(GL_BLEND);
+  glDepthMask(GL_TRUE);
+  glDepthFunc(GL_LESS);
+  glBindVertexArray(0);
+  glUseProgram(0);
+}
+
+double CpcaRenderer::overdraw() const {
+  if (triangles_ == 0) return 1.0;
+  std::size_t sum = 0;
+  for (std::size_t n : cluster_count_) sum += n;
+  return static_cast<double>(sum) / static_cast<double>(triangles_);
+}
+
+OffscreenTarget::OffscreenTarget(int width, int height) : width_(width), height_(height) {
+  if (width <= 0 || height <= 0)
+    throw std::runtime_error("OffscreenTarget: size " + std::to_string(width) + " x " +
+                             std::to_string(height) + " is not positive");
+  glGenFramebuffers(1, &framebuffer_);
+  glBindFramebuffer(GL_FRAMEBUFFER, framebuffer_);
+  glGenTextures(1, &colour_);
+  glBindTexture(GL_TEXTURE_2D, colour_);
+  glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, width, height, 0, GL_RGBA, GL_FLOAT, nullptr);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+  glBindTexture(GL_TEXTURE_2D, 0);
+  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, colour_, 0);
+  glGenRenderbuffers(1, &depth_);
+  glBindRenderbuffer(GL_RENDERBUFFER, depth_);
+  glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, width, height);
+  glBindRenderbuffer(GL_RENDERBUFFER, 0);
+  glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, depth_);
+  const GLenum status = glCheckFramebufferStatus(GL_FRAMEBUFFER);
+  const GLenum error = glGetError();
+  if (status != GL_FRAMEBUFFER_COMPLETE || error != GL_NO_ERROR) {
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+    glDeleteRenderbuffers(1, &depth_);
+    glDeleteTextures(1, &colour_);
+    glDeleteFramebuffers(1, &framebuffer_);
+    throw std::runtime_error("OffscreenTarget: framebuffer status " + std::to_string(status) +
+                             ", GL error " + std::to_string(error));
+  }
+}
+
+OffscreenTarget::~OffscreenTarget() {
+  glDeleteRenderbuffers(1, &depth_);
+  glDeleteTextures(1, &colour_);
+  glDeleteFramebuffers(1, &framebuffer_);
+}
+
+void OffscreenTarget::bind() const {
+  glBindFramebuffer(GL_FRAMEBUFFER, framebuffer_);
+  glViewport(0, 0, width_, height_);
+}
+
+void OffscreenTarget::clear() const {
+  bind();
+  glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
+  glDepthMask(GL_TRUE);
+  glClearColor(0.0f, 0.0f, 0.0f, 0.0f);
+  glClearDepth(1.0);
+  glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+}
+
+std::vector<float> OffscreenTarget::read_rgb() const {
+  glBindFramebuffer(GL_FRAMEBUFFER, framebuffer_);
+  glReadBuffer(GL_COLOR_ATTACHMENT0);
+  glPixelStorei(GL_PACK_ALIGNMENT, 1);
+  std::vector<float> out(3 * static_cast<std::size_t>(width_) * static_cast<std::size_t>(height_));
+  glReadPixels(0, 0, width_, height_, GL_RGB, GL_FLOAT, out.data());
+  const GLenum error = glGetError();
+  if (error != GL_NO_ERROR)
+    throw std::runtime_error("OffscreenTarget: readback failed: GL error " +
+                             std::to_string(error));
+  return out;
+}
+
+Eigen::Matrix4f perspective(float fovy, float aspect, float near, float far) {
+  const float f = 1.0f / std::tan(fovy / 2.0f);
+  Eigen::Matrix4f m = Eigen::Matrix4f::Zero();
+  m(0, 0) = f / aspect;
+  m(1, 1) = f;
+  m(2, 2) = (far + near) / (near - far);
+  m(2, 3) = 2.0f * far * near / (near - far);
+  m(3, 2) = -1.0f;
+  return m;
+}
+
+Eigen::Matrix4f look_at(const Eigen::Vector3f& eye, const Eigen::Vector3f& target,
+                        const Eigen::Vector3f& up) {
+  const Eigen::Vector3f f = (target - eye).normalized();
+  const Eigen::Vector3f s = f.cross(up).normalized();
+  const Eigen::Vector3f u = s.cross(f);
+  Eigen::Matrix4f m = Eigen::Matrix4f::Identity();
+  m.block<1, 3>(0, 0) = s.transpose();
+  m.block<1, 3>(1, 0) = u.transpose();
+  m.block<1, 3>(2, 0) = -f.transpose();
+  m(0, 3) = -s.dot(eye);
+  m(1, 3) = -u.dot(eye);
+  m(2, 3) = f.dot(eye);
+  return m;
 }
 
 }  // namespace prt::gl

@@ -11,7 +11,9 @@
 //   4 uint cluster id (integer attribute, glVertexAttribIPointer),
 //   5 .. 5 + ceil(max_pca / 4) - 1: vec4 weights (w^1 .. w^max_pca, zero-padded to a multiple
 //   of 4; no weight attributes at all when max_pca = 0).
-// Triangles go to an index buffer (GL_ELEMENT_ARRAY_BUFFER of the vertex array object).
+// Triangles go to one index buffer (GL_ELEMENT_ARRAY_BUFFER of the vertex array object): first
+// every triangle in file order (single pass, depth pass), then for each cluster k in turn the
+// triangles with at least one vertex in k, in file order (the multi-pass ranges).
 //
 // Constants: ClusterConstants::values, clusters x terms x 3 x rows floats exactly as
 // render/shading.h lays them out, in one GL_R32F buffer texture (samplerBuffer, the
@@ -23,7 +25,9 @@
 //   e[c][r] = E[k][0][c][r] + sum_{i=1..max_pca} w^i E[k][i][c][r]   (float)
 //   diffuse: radiance[c] = e[c][0]
 //   exit:    radiance[c] = sum_r y_r(v) e[c][r], v = (t.d, b.d, n.d), d = normalize(eye - x)
-// (v is not renormalised, as in the CPU formula). y is a hard-coded real SH evaluation up to
+// (v is not renormalised, as in the CPU formula). With the uniform u_cluster >= 0 a vertex whose
+// cluster id is not u_cluster outputs radiance 0 (multi-pass); u_cluster = -1 is the single pass.
+// gl_Position is declared invariant, so every pass rasterises bit-identical depths. y is a hard-coded real SH evaluation up to
 // order 5 (25 coefficients) in the convention of host/sh.h (z up, no Condon-Shortley phase,
 // index l(l+1)+m), the float polynomials of sh::evaluate_fast. Terms above n'_k have zero
 // constants and zero weights, so summing every term to max_pca is exact.
@@ -84,7 +88,23 @@ class CpcaRenderer {
 
   // Single-pass draw of the triangles with the last uploaded constants into the bound
   // framebuffer; view_projection maps world positions to clip space. Colour = radiance.
+  // Uses the caller's depth, blend and mask state.
   void draw(const Eigen::Vector3d& eye, const Eigen::Matrix4f& view_projection);
+
+  // The paper's draw loop (DESIGN.md 2.6) into the bound framebuffer, whose colour and depth
+  // the caller has cleared: 1. every triangle into the depth buffer only (colour writes off,
+  // GL_LESS); 2. colour writes on, depth writes off, GL_EQUAL, blending GL_ONE + GL_ONE; for
+  // each cluster k, u_cluster = k and its triangle range. Equals draw() with GL_LESS depth up
+  // to float rounding of the sum (Gouraud interpolation is linear). Leaves depth test enabled
+  // with GL_LESS, depth and colour writes on, blending disabled.
+  void draw_multipass(const Eigen::Vector3d& eye, const Eigen::Matrix4f& view_projection);
+
+  // Sum over clusters of their triangle counts / triangle count (>= 1); 1 without triangles.
+  double overdraw() const;
+  // Triangles with at least one vertex in cluster k (k < clusters()).
+  std::size_t cluster_triangles(std::size_t k) const { return cluster_count_.at(k); }
+  std::size_t clusters() const { return clusters_; }
+  std::size_t triangles() const { return triangles_; }
 
   GLuint program() const { return program_; }
   const std::string& vertex_source() const { return vertex_source_; }
@@ -101,6 +121,40 @@ class CpcaRenderer {
   std::vector<GLuint> buffers_;  // attribute VBOs
   GLuint constants_buffer_ = 0, constants_texture_ = 0, feedback_buffer_ = 0;
   bool have_constants_ = false;
+  // Per cluster: first triangle (in triangles, after the triangles_ of the full list) and count.
+  std::vector<std::size_t> cluster_first_, cluster_count_;
 };
+
+// An offscreen render target: a framebuffer with an RGBA32F colour texture and a 24-bit depth
+// renderbuffer of width x height (both > 0; std::runtime_error when incomplete).
+class OffscreenTarget {
+ public:
+  OffscreenTarget(int width, int height);
+  ~OffscreenTarget();
+  OffscreenTarget(const OffscreenTarget&) = delete;
+  OffscreenTarget& operator=(const OffscreenTarget&) = delete;
+
+  // Binds the framebuffer and sets the viewport to its size.
+  void bind() const;
+  // Binds, then clears colour to 0 and depth to 1.
+  void clear() const;
+  // The colour texture's RGB as floats, width x height x 3, rows bottom to top (GL order).
+  // Leaves this framebuffer bound.
+  std::vector<float> read_rgb() const;
+
+  int width() const { return width_; }
+  int height() const { return height_; }
+  GLuint framebuffer() const { return framebuffer_; }
+
+ private:
+  int width_ = 0, height_ = 0;
+  GLuint framebuffer_ = 0, colour_ = 0, depth_ = 0;
+};
+
+// Column-major camera matrices in the conventions of gluPerspective / gluLookAt: fovy in
+// radians, near and far > 0; up not parallel to target - eye.
+Eigen::Matrix4f perspective(float fovy, float aspect, float near, float far);
+Eigen::Matrix4f look_at(const Eigen::Vector3f& eye, const Eigen::Vector3f& target,
+                        const Eigen::Vector3f& up);
 
 }  // namespace prt::gl

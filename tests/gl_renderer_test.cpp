@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdint>
 #include <random>
+#include <set>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -45,6 +46,12 @@ constexpr double kRadianceRelTolerance = 1e-5;
 // vertex radiance: the rasteriser's attribute interpolation is float (Mesa llvmpipe; GPUs
 // interpolate with fewer bits, hence the margin).
 constexpr double kInterpolationTolerance = 1e-3;
+
+// |multi-pass pixel - single-pass pixel| <= kMultipassTolerance x the single-pass image's
+// largest magnitude: one 8-bit step after an exposure that maps that maximum to 1. The passes
+// rasterise identical depths (invariant gl_Position), so the difference is the float rounding
+// of interpolating each cluster's masked radiance separately and adding the results.
+constexpr double kMultipassTolerance = 1.0 / 255.0;
 
 struct Spec {
   TransferKind kind = TransferKind::Diffuse;
@@ -439,6 +446,154 @@ TEST(GlRenderer, IncidentFileIsRejected) {
   s.light_order = 2;
   const CpcaFile file = make_file(s, 16);
   EXPECT_THROW(prt::gl::CpcaRenderer renderer(file), prt::InputError);
+}
+
+// The triangles with at least one vertex in each cluster, counted here independently.
+std::vector<std::size_t> independent_cluster_triangles(const CpcaFile& file) {
+  std::vector<std::size_t> counts(file.model.clusters, 0);
+  for (const auto& t : file.mesh.triangles) {
+    std::set<std::uint32_t> ids;
+    for (std::uint32_t v : t) ids.insert(file.model.assignment[v]);
+    for (std::uint32_t k : ids) ++counts[k];
+  }
+  return counts;
+}
+
+void expect_overdraw(const CpcaFile& file, const prt::gl::CpcaRenderer& renderer) {
+  const std::vector<std::size_t> counts = independent_cluster_triangles(file);
+  ASSERT_EQ(renderer.clusters(), counts.size());
+  std::size_t sum = 0;
+  for (std::size_t k = 0; k < counts.size(); ++k) {
+    EXPECT_EQ(renderer.cluster_triangles(k), counts[k]) << "cluster " << k;
+    sum += counts[k];
+  }
+  const double expected = double(sum) / double(file.mesh.triangles.size());
+  EXPECT_EQ(renderer.overdraw(), expected);
+  EXPECT_GE(renderer.overdraw(), 1.0);
+}
+
+struct Comparison {
+  double max_difference = 0, max_magnitude = 0;
+  std::size_t covered = 0;  // pixels with a non-zero single-pass colour
+};
+
+// Renders `file` both ways into a size x size float target with a camera 8 units from the mesh's
+// centre and compares the images.
+Comparison render_both_ways(const CpcaFile& file, int size, unsigned lighting_seed) {
+  prt::gl::CpcaRenderer renderer(file);
+  const auto lighting = random_lighting(static_cast<int>(file.header.light_order), lighting_seed);
+  renderer.upload_constants(prt::render::compute_constants(file, lighting));
+  Eigen::Vector3f lo = file.mesh.positions[0], hi = lo;
+  for (const auto& p : file.mesh.positions) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  const Eigen::Vector3f centre = (lo + hi) / 2;
+  const Eigen::Vector3f eye = centre + 8.0f * Eigen::Vector3f(0.3f, 0.4f, 1.0f).normalized();
+  const Eigen::Matrix4f view_projection =
+      prt::gl::perspective(0.8f, 1.0f, 1.0f, 20.0f) *
+      prt::gl::look_at(eye, centre, Eigen::Vector3f(0.0f, 1.0f, 0.0f));
+  const Eigen::Vector3d eye_d = eye.cast<double>();
+
+  prt::gl::OffscreenTarget target(size, size);
+  target.clear();
+  glEnable(GL_DEPTH_TEST);
+  glDepthFunc(GL_LESS);
+  glDisable(GL_BLEND);
+  renderer.draw(eye_d, view_projection);
+  const std::vector<float> single = target.read_rgb();
+  target.clear();
+  renderer.draw_multipass(eye_d, view_projection);
+  const std::vector<float> multi = target.read_rgb();
+  glDisable(GL_DEPTH_TEST);
+  EXPECT_EQ(glGetError(), static_cast<GLenum>(GL_NO_ERROR));
+  EXPECT_EQ(single.size(), 3 * static_cast<std::size_t>(size * size));
+  EXPECT_EQ(multi.size(), single.size());
+
+  Comparison c;
+  for (std::size_t i = 0; i < single.size() && i < multi.size(); ++i) {
+    c.max_difference = std::max(c.max_difference, std::abs(double(multi[i]) - double(single[i])));
+    c.max_magnitude = std::max(c.max_magnitude, std::abs(double(single[i])));
+  }
+  for (std::size_t p = 0; p + 2 < single.size(); p += 3)
+    if (single[p] != 0 || single[p + 1] != 0 || single[p + 2] != 0) ++c.covered;
+  std::printf("multipass vs single pass: max |difference| %.3g, max |pixel| %.3g, covered %zu, "
+              "overdraw %.4f\n",
+              c.max_difference, c.max_magnitude, c.covered, renderer.overdraw());
+  return c;
+}
+
+// The paper's multi-pass draw loop equals the single pass on a random exit mesh whose triangles
+// span several clusters.
+TEST(GlRenderer, MultipassMatchesSinglePass) {
+  prt::gl::Context context;
+  Spec s;
+  s.kind = TransferKind::Exit;
+  s.channels = 3;
+  s.light_order = 3;
+  s.exit_order = 3;
+  s.vertices = 200;
+  s.triangles = 300;
+  s.clusters = 6;
+  s.pca = 3;
+  const CpcaFile file = make_file(s, 31);
+  ASSERT_EQ(file.model.clusters, 6u);
+  {
+    prt::gl::CpcaRenderer renderer(file);
+    expect_overdraw(file, renderer);
+    EXPECT_GT(renderer.overdraw(), 1.5) << "random triangles should span clusters";
+  }
+  for (unsigned seed : {32u, 33u}) {
+    const Comparison c = render_both_ways(file, 128, seed);
+    EXPECT_GT(c.covered, 128u * 128u / 10) << "the camera should see the mesh";
+    EXPECT_GT(c.max_magnitude, 0.1);
+    EXPECT_LE(c.max_difference, kMultipassTolerance * c.max_magnitude);
+  }
+}
+
+TEST(GlRenderer, OverdrawCountsTrianglesPerCluster) {
+  prt::gl::Context context;
+  Spec s;
+  s.kind = TransferKind::Diffuse;
+  s.vertices = 60;
+  s.triangles = 80;
+  s.clusters = 4;
+  const CpcaFile file = make_file(s, 41);
+  prt::gl::CpcaRenderer renderer(file);
+  EXPECT_EQ(renderer.triangles(), 80u);
+  expect_overdraw(file, renderer);
+  EXPECT_GT(renderer.overdraw(), 1.0);
+  EXPECT_LE(renderer.overdraw(), 3.0);
+}
+
+TEST(GlRenderer, OneClusterHasOverdrawOne) {
+  prt::gl::Context context;
+  Spec s;
+  s.kind = TransferKind::Exit;
+  s.channels = 3;
+  s.exit_order = 2;
+  s.vertices = 40;
+  s.triangles = 50;
+  s.clusters = 1;
+  s.pca = 2;
+  const CpcaFile file = make_file(s, 43);
+  ASSERT_EQ(file.model.clusters, 1u);
+  prt::gl::CpcaRenderer renderer(file);
+  EXPECT_EQ(renderer.overdraw(), 1.0);
+  EXPECT_EQ(renderer.cluster_triangles(0), 50u);
+  const Comparison c = render_both_ways(file, 64, 44);
+  EXPECT_GT(c.max_magnitude, 0.0);
+  EXPECT_LE(c.max_difference, kMultipassTolerance * c.max_magnitude);
+}
+
+TEST(GlRenderer, OffscreenTargetClearsToZero) {
+  prt::gl::Context context;
+  prt::gl::OffscreenTarget target(7, 5);
+  target.clear();
+  const std::vector<float> rgb = target.read_rgb();
+  ASSERT_EQ(rgb.size(), 7u * 5u * 3u);
+  for (float v : rgb) ASSERT_EQ(v, 0.0f);
+  EXPECT_THROW(prt::gl::OffscreenTarget(0, 4), std::runtime_error);
 }
 
 }  // namespace
