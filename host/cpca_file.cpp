@@ -343,11 +343,21 @@ std::uint32_t CpcaHeader::cols() const { return transfer_cols(light_order); }
 
 std::uint64_t CpcaHeader::dims() const { return std::uint64_t{channels} * rows() * cols(); }
 
+std::size_t cpca_point_dims(const BakeHeader& header) {
+  return std::size_t{header.channels} * header.rows() * header.cols();
+}
+
+cpca::Model compress_bake(const BakeFile& bake, const cpca::Options& options, cpca::Stats* stats,
+                          const cpca::Progress& progress) {
+  return cpca::compress(bake.transfer.data(), bake.header.vertices, cpca_point_dims(bake.header),
+                        options, stats, progress);
+}
+
 CpcaFile make_cpca_file(const BakeFile& bake, const cpca::Model& model, const cpca::Stats& stats,
                         const cpca::Options& options, bool keep_reference) {
   const BakeHeader& b = bake.header;
   const std::size_t v_count = b.vertices;
-  const std::size_t d = std::size_t{b.channels} * b.rows() * b.cols();
+  const std::size_t d = cpca_point_dims(b);
   if (bake.transfer.size() != v_count * d || bake.mesh.positions.size() != v_count)
     throw InternalError("make_cpca_file: the bake has " + std::to_string(bake.transfer.size()) +
                         " transfer values and " + std::to_string(bake.mesh.positions.size()) +

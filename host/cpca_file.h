@@ -61,6 +61,15 @@ struct CpcaFile {
   std::vector<float> reference;             // V x D when header.has_reference, else empty
 };
 
+// Floats of one CPCA point for a bake: channels x rows x cols, one vertex's transfer with its
+// colour channels concatenated (docs/cpca.md, Colour channels).
+std::size_t cpca_point_dims(const BakeHeader& header);
+
+// cpca::compress of a bake's transfer, one point per vertex (cpca_point_dims floats each).
+// The one place that says how a bake becomes CPCA data; same errors as cpca::compress.
+cpca::Model compress_bake(const BakeFile& bake, const cpca::Options& options,
+                          cpca::Stats* stats = nullptr, const cpca::Progress& progress = {});
+
 // Builds a CpcaFile from a bake and its model (header fields copied from the bake, the options
 // and the stats; options_json written from `options`). vertex_error_p = |x_p - x~_p|^2 with
 // x~_p = x_0 + sum_{i < n'} w_p^i x_i evaluated in double from the float model (the same

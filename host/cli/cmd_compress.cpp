@@ -60,10 +60,8 @@ struct RunResult {
 };
 
 RunResult run(const BakeFile& bake, const cpca::Options& o, const cpca::Progress& progress = {}) {
-  const std::size_t dims = static_cast<std::size_t>(bake.header.channels) * bake.header.rows() *
-                           bake.header.cols();
   RunResult r;
-  r.model = cpca::compress(bake.transfer.data(), bake.header.vertices, dims, o, &r.stats, progress);
+  r.model = compress_bake(bake, o, &r.stats, progress);
   return r;
 }
 
@@ -277,8 +275,7 @@ void register_bench_compress(CLI::App& bench) {
     if (bake.header.vertices == 0) throw InputError(o->in, "the bake has no vertices");
     std::filesystem::create_directories(o->out_dir);
     const std::size_t P = bake.header.vertices;
-    const std::size_t D =
-        static_cast<std::size_t>(bake.header.channels) * bake.header.rows() * bake.header.cols();
+    const std::size_t D = cpca_point_dims(bake.header);
     std::printf("# CPCA benchmark: %s, %zu vertices x %zu floats (%s, %u channel(s), %u x %u)\n\n",
                 o->in.c_str(), P, D, to_string(bake.header.kind), bake.header.channels,
                 bake.header.rows(), bake.header.cols());

@@ -188,10 +188,7 @@ void register_demo(CLI::App& app) {
       co.clusters = o->clusters;
       co.pca = o->pca;
       cpca::Stats cs;
-      const std::size_t dims =
-          static_cast<std::size_t>(file.header.channels) * file.header.rows() * file.header.cols();
-      const cpca::Model model =
-          cpca::compress(file.transfer.data(), file.header.vertices, dims, co, &cs);
+      const cpca::Model model = compress_bake(file, co, &cs);
       const std::string cpca_path =
           (std::filesystem::path(o->out_dir) / (glossy ? "glossy.cpca" : "diffuse.cpca")).string();
       write_cpca(cpca_path, make_cpca_file(file, model, cs, co, false));

@@ -71,16 +71,20 @@ const char* kind_description(TransferKind kind) {
   return "unknown";
 }
 
-nlohmann::json bake_json(const std::string& path, const BakeFile& f, const TransferStats& s) {
-  const BakeHeader& h = f.header;
+// An options string as stored in a header: normally a JSON object, shown as one; the raw text
+// when it does not parse.
+nlohmann::json json_or_text(const std::string& text) {
+  nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+  return j.is_discarded() ? nlohmann::json(text) : j;
+}
+
+// The fields both file headers carry for the transfer they describe (BakeHeader, CpcaHeader).
+template <typename Header>
+nlohmann::json transfer_fields(const std::string& path, const char* format, const Header& h) {
   std::error_code ec;
   const auto file_bytes = std::filesystem::file_size(path, ec);
-  // options_json is normally a JSON object; show it as one, or as the raw text if it is not.
-  nlohmann::json options = nlohmann::json::parse(h.options_json, nullptr, false);
-  if (options.is_discarded()) options = h.options_json;
-  const bool empty = s.values == 0;
   return {{"file", path},
-          {"format", "prtb"},
+          {"format", format},
           {"version", h.version},
           {"kind", to_string(h.kind)},
           {"vertices", h.vertices},
@@ -90,24 +94,31 @@ nlohmann::json bake_json(const std::string& path, const BakeFile& f, const Trans
           {"exit_order", h.exit_order},
           {"rows", h.rows()},
           {"cols", h.cols()},
-          {"rays", h.rays},
-          {"bounces", h.bounces},
-          {"shadows", h.shadows},
-          {"seed", h.seed},
           {"material", h.material},
-          {"projection", h.projection},
           {"mesh_checksum", hex64(h.mesh_checksum)},
-          {"options", options},
-          {"file_bytes", ec ? nlohmann::json(nullptr) : nlohmann::json(file_bytes)},
-          {"payload_bytes", bake_payload_bytes(h)},
-          {"transfer",
-           {{"values", s.values},
-            {"min", empty ? nlohmann::json(nullptr) : nlohmann::json(s.min)},
-            {"max", empty ? nlohmann::json(nullptr) : nlohmann::json(s.max)},
-            {"mean", empty ? nlohmann::json(nullptr) : nlohmann::json(s.mean)},
-            {"rms", empty ? nlohmann::json(nullptr) : nlohmann::json(s.rms)},
-            {"coeff0_mean", s.coeff0_mean},
-            {"zero_vertices", s.zero_vertices}}}};
+          {"file_bytes", ec ? nlohmann::json(nullptr) : nlohmann::json(file_bytes)}};
+}
+
+nlohmann::json bake_json(const std::string& path, const BakeFile& f, const TransferStats& s) {
+  const BakeHeader& h = f.header;
+  const bool empty = s.values == 0;
+  nlohmann::json j = transfer_fields(path, "prtb", h);
+  j.update({{"rays", h.rays},
+            {"bounces", h.bounces},
+            {"shadows", h.shadows},
+            {"seed", h.seed},
+            {"projection", h.projection},
+            {"options", json_or_text(h.options_json)},
+            {"payload_bytes", bake_payload_bytes(h)},
+            {"transfer",
+             {{"values", s.values},
+              {"min", empty ? nlohmann::json(nullptr) : nlohmann::json(s.min)},
+              {"max", empty ? nlohmann::json(nullptr) : nlohmann::json(s.max)},
+              {"mean", empty ? nlohmann::json(nullptr) : nlohmann::json(s.mean)},
+              {"rms", empty ? nlohmann::json(nullptr) : nlohmann::json(s.rms)},
+              {"coeff0_mean", s.coeff0_mean},
+              {"zero_vertices", s.zero_vertices}}}});
+  return j;
 }
 
 void info_bake(const std::string& path, bool json) {
@@ -153,12 +164,6 @@ void info_bake(const std::string& path, bool json) {
 
 nlohmann::json cpca_json(const std::string& path, const CpcaFile& f) {
   const CpcaHeader& h = f.header;
-  std::error_code ec;
-  const auto file_bytes = std::filesystem::file_size(path, ec);
-  nlohmann::json options = nlohmann::json::parse(h.options_json, nullptr, false);
-  if (options.is_discarded()) options = h.options_json;
-  nlohmann::json bake_options = nlohmann::json::parse(h.bake_options_json, nullptr, false);
-  if (bake_options.is_discarded()) bake_options = h.bake_options_json;
   const double stored = cpca::storage_floats(f.model);
   const double full = static_cast<double>(f.model.points) * static_cast<double>(f.model.dims);
   double average_pca = 0;
@@ -169,44 +174,31 @@ nlohmann::json cpca_json(const std::string& path, const CpcaFile& f) {
   // header's (they agree to float rounding of the per-vertex values).
   double vertex_error_sum = 0;
   for (float e : f.vertex_error) vertex_error_sum += e;
-  nlohmann::json j = {{"file", path},
-                      {"format", "cpca"},
-                      {"version", h.version},
-                      {"kind", to_string(h.kind)},
-                      {"vertices", h.vertices},
-                      {"triangles", h.triangles},
-                      {"channels", h.channels},
-                      {"light_order", h.light_order},
-                      {"exit_order", h.exit_order},
-                      {"rows", h.rows()},
-                      {"cols", h.cols()},
-                      {"dims", h.dims()},
-                      {"material", h.material},
-                      {"bake", {{"rays", h.rays}, {"bounces", h.bounces},
-                                {"shadows", h.shadows}, {"projection", h.projection},
-                                {"options", bake_options}}},
-                      {"method", cpca::to_string(h.method)},
-                      {"adaptive", h.adaptive},
-                      {"clusters", h.clusters},
-                      {"max_pca", h.max_pca},
-                      {"pca", h.adaptive ? nlohmann::json(f.model.pca_count)
-                                         : nlohmann::json(h.max_pca)},
-                      {"average_pca", average_pca},
-                      {"cluster_sizes", f.cluster_size},
-                      {"iterations", h.iterations},
-                      {"seed", h.seed},
-                      {"squared_error", h.squared_error},
-                      {"data_squared_norm", h.data_squared_norm},
-                      {"relative_error", h.relative_error},
-                      {"vertex_error_sum", vertex_error_sum},
-                      {"storage_floats", stored},
-                      {"uncompressed_floats", full},
-                      {"compression_ratio", stored > 0 ? full / stored : 0.0},
-                      {"seconds", h.seconds},
-                      {"has_uncompressed", h.has_reference},
-                      {"mesh_checksum", hex64(h.mesh_checksum)},
-                      {"options", options},
-                      {"file_bytes", ec ? nlohmann::json(nullptr) : nlohmann::json(file_bytes)}};
+  nlohmann::json j = transfer_fields(path, "cpca", h);
+  j.update({{"dims", h.dims()},
+            {"bake", {{"rays", h.rays}, {"bounces", h.bounces},
+                      {"shadows", h.shadows}, {"projection", h.projection},
+                      {"options", json_or_text(h.bake_options_json)}}},
+            {"method", cpca::to_string(h.method)},
+            {"adaptive", h.adaptive},
+            {"clusters", h.clusters},
+            {"max_pca", h.max_pca},
+            {"pca", h.adaptive ? nlohmann::json(f.model.pca_count)
+                               : nlohmann::json(h.max_pca)},
+            {"average_pca", average_pca},
+            {"cluster_sizes", f.cluster_size},
+            {"iterations", h.iterations},
+            {"seed", h.seed},
+            {"squared_error", h.squared_error},
+            {"data_squared_norm", h.data_squared_norm},
+            {"relative_error", h.relative_error},
+            {"vertex_error_sum", vertex_error_sum},
+            {"storage_floats", stored},
+            {"uncompressed_floats", full},
+            {"compression_ratio", stored > 0 ? full / stored : 0.0},
+            {"seconds", h.seconds},
+            {"has_uncompressed", h.has_reference},
+            {"options", json_or_text(h.options_json)}});
   return j;
 }
 
