@@ -36,6 +36,7 @@ find_package(ZLIB REQUIRED)                            # ZLIB::ZLIB (crc32 check
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)    # PkgConfig::STB (stb_image for .hdr)
 pkg_check_modules(EPOXY REQUIRED IMPORTED_TARGET epoxy) # PkgConfig::EPOXY (GL function loading)
+pkg_check_modules(IMGUI REQUIRED IMPORTED_TARGET imgui) # PkgConfig::IMGUI (the viewer's panel)
 
 add_subdirectory(kernels)
 add_subdirectory(host)

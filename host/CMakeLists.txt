@@ -76,7 +76,9 @@ add_executable(prt
   cli/cmd_info.cpp
   cli/cmd_bench.cpp
   cli/cmd_compress.cpp
+  cli/cmd_render.cpp
+  cli/cmd_view.cpp
 )
 target_link_libraries(prt PRIVATE prt_warnings prt_core prt_io prt_mesh prt_cl prt_bake
-  CLI11::CLI11 nlohmann_json::nlohmann_json)
+  prt_render glfw PkgConfig::IMGUI CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(prt PRIVATE PRT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -3,6 +3,12 @@
 add_library(prt_render STATIC
   gl_context.cpp
   shading.cpp
+  environment.cpp
+  tonemap.cpp
+  false_colour.cpp
   gl_renderer.cpp
+  display.cpp
+  scene.cpp
 )
-target_link_libraries(prt_render PUBLIC prt_core prt_io PkgConfig::EPOXY PRIVATE prt_warnings glfw)
+target_link_libraries(prt_render PUBLIC prt_core prt_io PkgConfig::EPOXY
+  PRIVATE prt_warnings glfw PkgConfig::STB Threads::Threads nlohmann_json::nlohmann_json)

@@ -85,6 +85,23 @@ out vec4 f_colour;
 void main() { f_colour = vec4(v_radiance, 1.0); }
 )glsl";
 
+// draw_colours(): the main shader's positions and gl_Position (the same expression, declared
+// invariant, so both programs rasterise identical depths); the colour comes from attribute 9,
+// past the main shader's last weight attribute (5 + 4 - 1 = 8 at kMaxRendererPca = 16).
+constexpr GLuint kColourLocation = 9;
+static_assert(5 + (kMaxRendererPca + 3) / 4 <= static_cast<int>(kColourLocation));
+const char* const kColourVertexSource = R"glsl(#version 330 core
+layout(location = 0) in vec3 a_position;
+layout(location = 9) in vec3 a_colour;
+uniform mat4 u_view_projection;
+out vec3 v_radiance;
+invariant gl_Position;
+void main() {
+  v_radiance = a_colour;
+  gl_Position = u_view_projection * vec4(a_position, 1.0);
+}
+)glsl";
+
 std::string vertex_shader(int terms, int rows, int weight_vec4s) {
   std::string s = "#version 330 core\n";
   s += "#define TERMS " + std::to_string(terms) + "\n";
@@ -414,7 +431,10 @@ void CpcaRenderer::release() {
   if (!buffers_.empty()) glDeleteBuffers(static_cast<GLsizei>(buffers_.size()), buffers_.data());
   if (vao_) glDeleteVertexArrays(1, &vao_);
   if (program_) glDeleteProgram(program_);
+  if (colour_buffer_) glDeleteBuffers(1, &colour_buffer_);
+  if (colour_program_) glDeleteProgram(colour_program_);
   feedback_buffer_ = constants_texture_ = constants_buffer_ = index_buffer_ = vao_ = program_ = 0;
+  colour_buffer_ = colour_program_ = 0;
   buffers_.clear();
 }
 
@@ -520,6 +540,50 @@ void CpcaRenderer::draw_multipass(const Eigen::Vector3d& eye,
   glDepthFunc(GL_LESS);
   glBindVertexArray(0);
   glUseProgram(0);
+}
+
+void CpcaRenderer::draw_colours(const std::vector<float>& rgb,
+                                const Eigen::Matrix4f& view_projection) {
+  if (rgb.size() != 3 * vertices_)
+    throw InternalError("CpcaRenderer::draw_colours: " + std::to_string(rgb.size()) +
+                        " colour values for " + std::to_string(vertices_) + " vertices");
+  if (colour_program_ == 0) {  // built on first use: only some viewer modes need it
+    const GLuint vs = compile_shader(GL_VERTEX_SHADER, kColourVertexSource, "colour vertex");
+    GLuint fs = 0;
+    try {
+      fs = compile_shader(GL_FRAGMENT_SHADER, kFragmentSource, "colour fragment");
+      colour_program_ = link_program({vs, fs}, {}, "colour");
+    } catch (...) {
+      glDeleteShader(vs);
+      if (fs) glDeleteShader(fs);
+      throw;
+    }
+    glDeleteShader(vs);
+    glDeleteShader(fs);
+  }
+  if (colour_buffer_ == 0) glGenBuffers(1, &colour_buffer_);
+  glBindVertexArray(vao_);
+  glBindBuffer(GL_ARRAY_BUFFER, colour_buffer_);
+  // At least one element: a zero-sized store is not a valid attribute source everywhere.
+  const std::vector<float> one(3, 0.0f);
+  const std::vector<float>& data = rgb.empty() ? one : rgb;
+  glBufferData(GL_ARRAY_BUFFER, bytes_of(data.size(), sizeof(float)), data.data(),
+               GL_STREAM_DRAW);
+  glVertexAttribPointer(kColourLocation, 3, GL_FLOAT, GL_FALSE, 0, nullptr);
+  glEnableVertexAttribArray(kColourLocation);
+  glBindBuffer(GL_ARRAY_BUFFER, 0);
+  glUseProgram(colour_program_);
+  glUniformMatrix4fv(glGetUniformLocation(colour_program_, "u_view_projection"), 1, GL_FALSE,
+                     view_projection.data());
+  if (triangles_ > 0)
+    glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(3 * triangles_), GL_UNSIGNED_INT, nullptr);
+  // Attribute 9 stays off outside this draw, so the main program's vertex array is unchanged.
+  glDisableVertexAttribArray(kColourLocation);
+  glBindVertexArray(0);
+  glUseProgram(0);
+  const GLenum error = glGetError();
+  if (error != GL_NO_ERROR)
+    throw std::runtime_error("CpcaRenderer::draw_colours: GL error " + std::to_string(error));
 }
 
 double CpcaRenderer::overdraw() const {

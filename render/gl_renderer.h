@@ -99,6 +99,13 @@ class CpcaRenderer {
   // with GL_LESS, depth and colour writes on, blending disabled.
   void draw_multipass(const Eigen::Vector3d& eye, const Eigen::Matrix4f& view_projection);
 
+  // Per-vertex colours: draws every triangle with the given V x 3 linear RGB per vertex
+  // (uploaded now into attribute location 9, Gouraud-interpolated) into the bound framebuffer,
+  // with the caller's depth, blend and mask state; gl_Position as in draw(). The path of the
+  // viewer's CPU-evaluated modes (uncompressed, unshadowed) and false-colour modes (clusters,
+  // error). InternalError when rgb.size() != 3 V.
+  void draw_colours(const std::vector<float>& rgb, const Eigen::Matrix4f& view_projection);
+
   // Sum over clusters of their triangle counts / triangle count (>= 1); 1 without triangles.
   double overdraw() const;
   // Triangles with at least one vertex in cluster k (k < clusters()).
@@ -120,6 +127,7 @@ class CpcaRenderer {
   GLuint program_ = 0, vao_ = 0, index_buffer_ = 0;
   std::vector<GLuint> buffers_;  // attribute VBOs
   GLuint constants_buffer_ = 0, constants_texture_ = 0, feedback_buffer_ = 0;
+  GLuint colour_program_ = 0, colour_buffer_ = 0;
   bool have_constants_ = false;
   // Per cluster: first triangle (in triangles, after the triangles_ of the full list) and count.
   std::vector<std::size_t> cluster_first_, cluster_count_;
@@ -145,6 +153,7 @@ class OffscreenTarget {
   int width() const { return width_; }
   int height() const { return height_; }
   GLuint framebuffer() const { return framebuffer_; }
+  GLuint colour_texture() const { return colour_; }
 
  private:
   int width_ = 0, height_ = 0;

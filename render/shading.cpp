@@ -2,16 +2,26 @@
 // lighting rotation and the built-in environment. Formulas: render/shading.h.
 #include "render/shading.h"
 
+#include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <exception>
+#include <nlohmann/json.hpp>
+#include <numbers>
+#include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
+#include "host/brdf.h"
 #include "host/error.h"
+#include "host/hemisphere_gram.h"
 #include "host/sh.h"
 #include "host/sh_projection.h"
 #include "host/sh_rotation.h"
+#include "render/environment.h"
 
 namespace prt::render {
 namespace {
@@ -106,21 +116,58 @@ ClusterConstants compute_constants(const CpcaFile& file, const Lighting& lightin
   out.terms = static_cast<int>(terms);
   out.rows = static_cast<int>(s.rows);
   out.values.assign(k_count * terms * 3 * s.rows, 0.0f);
-  const float* l = lighting.rgb.data();
+
+  // The light converted to double once. Per row r of a term, the three dot products (one per
+  // light channel, with transfer channel tc(c)) run together, each split into two partial sums
+  // over even and odd j: six independent double accumulators hide the add latency that a
+  // single running sum per dot product is bound by (the compiler may not reorder a floating-
+  // point sum). Measured 1.0 ms against 2.7 ms for the plain loop on the size of the brief
+  // (tests/shading_test.cpp, ShadingConstants.DISABLED_Timing); Eigen's double GEMM on a
+  // converted copy took 1.2-1.5 ms (three columns are too few for its kernels), float GEMM
+  // 0.65 ms at the price of float accumulation. Terms past n'_k are skipped and stay zero.
+  const std::size_t rows = s.rows, cols = s.cols;
+  std::vector<double> light(3 * cols);
+  for (std::size_t q = 0; q < 3 * cols; ++q) light[q] = lighting.rgb[q];
   for (std::size_t k = 0; k < k_count; ++k) {
-    const std::size_t used = static_cast<std::size_t>(m.pca_count[k]);
-    for (std::size_t i = 0; i <= used && i < terms; ++i) {
+    const std::size_t used = std::min(static_cast<std::size_t>(m.pca_count[k]), stride);
+    for (std::size_t i = 0; i <= used; ++i) {
       const float* b = i == 0 ? &m.means[k * s.dims] : &m.basis[(k * stride + i - 1) * s.dims];
-      float* e = &out.values[(k * terms + i) * 3 * s.rows];
-      for (std::size_t c = 0; c < 3; ++c) {
-        const float* bc = b + transfer_channel(s, c) * s.rows * s.cols;
-        const float* lc = l + c * s.cols;
-        for (std::size_t r = 0; r < s.rows; ++r) {
-          double sum = 0;
-          for (std::size_t j = 0; j < s.cols; ++j)
-            sum += double{bc[r * s.cols + j]} * double{lc[j]};
-          e[c * s.rows + r] = static_cast<float>(sum);
+      float* e = &out.values[(k * terms + i) * 3 * rows];
+      const double *l0 = light.data(), *l1 = l0 + cols, *l2 = l1 + cols;
+      for (std::size_t r = 0; r < rows; ++r) {
+        const float* b0 = b + (transfer_channel(s, 0) * rows + r) * cols;
+        const float* b1 = b + (transfer_channel(s, 1) * rows + r) * cols;
+        const float* b2 = b + (transfer_channel(s, 2) * rows + r) * cols;
+        double s0 = 0, s0b = 0, s1 = 0, s1b = 0, s2 = 0, s2b = 0;
+        std::size_t j = 0;
+        if (s.channels == 1) {  // one row for all three: convert each entry once
+          for (; j + 1 < cols; j += 2) {
+            const double x = b0[j], y = b0[j + 1];
+            s0 += x * l0[j];
+            s0b += y * l0[j + 1];
+            s1 += x * l1[j];
+            s1b += y * l1[j + 1];
+            s2 += x * l2[j];
+            s2b += y * l2[j + 1];
+          }
+        } else {
+          for (; j + 1 < cols; j += 2) {
+            s0 += double{b0[j]} * l0[j];
+            s0b += double{b0[j + 1]} * l0[j + 1];
+            s1 += double{b1[j]} * l1[j];
+            s1b += double{b1[j + 1]} * l1[j + 1];
+            s2 += double{b2[j]} * l2[j];
+            s2b += double{b2[j + 1]} * l2[j + 1];
+          }
         }
+        if (j < cols) {
+          s0 += double{b0[j]} * l0[j];
+          s1 += double{b1[j]} * l1[j];
+          s2 += double{b2[j]} * l2[j];
+        }
+        e[r] = static_cast<float>(s0 + s0b);
+        e[rows + r] = static_cast<float>(s1 + s1b);
+        e[2 * rows + r] = static_cast<float>(s2 + s2b);
       }
     }
   }
@@ -227,32 +274,220 @@ Lighting rotate(const Lighting& lighting, const Eigen::Matrix3d& rotation) {
 //   L_c(s) = sky_c (0.7 + 0.3 z) + sun_c ((1 + s . d) / 2)^4,
 //   sky = (0.55, 0.65, 0.85) (bluish, brighter towards +z, dimmer but lit below the horizon),
 //   sun = (0.8, 0.65, 0.45) (warm), d = normalize(0.4, 0.3, 0.85).
-// Both terms are polynomials of degree <= 4 in s, so L has band <= 4: sh::project's default
-// rule projects it exactly at any order (bands >= 5 are zero to rounding) and for order >= 5 the
+// Both terms are polynomials of degree <= 4 in s, so L has band <= 4 (kEnvironmentBand). The
+// projection uses a rule exact for band < order + 4 (the band of L y_i is at most order + 3),
+// so every order is projected exactly, to rounding; bands >= 5 are zero and for order >= 5 the
 // SH sum is L itself, which is non-negative (each term is). For orders 1..4 the truncation
 // keeps the sum non-negative too: the sky term outweighs the sun lobe's ringing (checked at
-// every order in tests/shading_test.cpp).
+// every order in tests/shading_test.cpp). default_environment_radiance (render/environment.h)
+// evaluates the same function from the same constants.
+namespace {
+
+constexpr double kSkyRgb[3] = {0.55, 0.65, 0.85};
+constexpr double kSunRgb[3] = {0.8, 0.65, 0.45};
+constexpr int kEnvironmentBand = 4;
+
+const Eigen::Vector3d& sun_direction() {
+  static const Eigen::Vector3d d = Eigen::Vector3d(0.4, 0.3, 0.85).normalized();
+  return d;
+}
+double sky_term(const Eigen::Vector3d& s) { return 0.7 + 0.3 * s.z(); }
+double sun_term(const Eigen::Vector3d& s) {
+  const double h = 0.5 * (1.0 + s.dot(sun_direction()));
+  return (h * h) * (h * h);
+}
+
+}  // namespace
+
+Eigen::Vector3d default_environment_radiance(const Eigen::Vector3d& s) {
+  const double sky = sky_term(s), sun = sun_term(s);
+  return {kSkyRgb[0] * sky + kSunRgb[0] * sun, kSkyRgb[1] * sky + kSunRgb[1] * sun,
+          kSkyRgb[2] * sky + kSunRgb[2] * sun};
+}
+
 Lighting default_environment(int order) {
   if (order < 1 || order > sh::kMaxOrder)
     throw InputError("lighting", "order " + std::to_string(order) + " is outside [1, " +
                                      std::to_string(sh::kMaxOrder) + "]");
-  const Eigen::Vector3d sun_dir = Eigen::Vector3d(0.4, 0.3, 0.85).normalized();
-  const double sky_rgb[3] = {0.55, 0.65, 0.85};
-  const double sun_rgb[3] = {0.8, 0.65, 0.45};
-  const std::vector<double> sky =
-      sh::project(order, [](const Eigen::Vector3d& s) { return 0.7 + 0.3 * s.z(); });
-  const std::vector<double> sun = sh::project(order, [&](const Eigen::Vector3d& s) {
-    const double h = 0.5 * (1.0 + s.dot(sun_dir));
-    return (h * h) * (h * h);
-  });
+  const int bands = order + kEnvironmentBand;
+  const std::vector<double> sky = sh::project(order, sky_term, bands);
+  const std::vector<double> sun = sh::project(order, sun_term, bands);
   const std::size_t n = static_cast<std::size_t>(order) * static_cast<std::size_t>(order);
   Lighting out;
   out.order = order;
   out.rgb.resize(3 * n);
   for (std::size_t c = 0; c < 3; ++c)
     for (std::size_t j = 0; j < n; ++j)
-      out.rgb[c * n + j] = static_cast<float>(sky_rgb[c] * sky[j] + sun_rgb[c] * sun[j]);
+      out.rgb[c * n + j] = static_cast<float>(kSkyRgb[c] * sky[j] + kSunRgb[c] * sun[j]);
   return out;
+}
+
+// ---- Unshadowed transfer -----------------------------------------------------------------------
+
+namespace {
+
+// The albedo of the header's bake_options_json ("albedo": [r, g, b]; absent or an empty field:
+// 1, 1, 1). InputError("cpca", ...) naming the field for text that is not a JSON object or an
+// albedo that is not three numbers; the range is checked by parse_material.
+void header_albedo(const CpcaHeader& h, double albedo[3]) {
+  albedo[0] = albedo[1] = albedo[2] = 1.0;
+  if (h.bake_options_json.empty()) return;
+  const nlohmann::json j = nlohmann::json::parse(h.bake_options_json, nullptr, false);
+  if (j.is_discarded() || !j.is_object())
+    throw InputError("cpca", "header field bake_options_json is not a JSON object");
+  const auto it = j.find("albedo");
+  if (it == j.end()) return;
+  if (!it->is_array() || it->size() != 3 ||
+      !std::all_of(it->begin(), it->end(), [](const nlohmann::json& x) { return x.is_number(); }))
+    throw InputError("cpca", "header field bake_options_json: \"albedo\" is " + it->dump() +
+                                 ", not [r, g, b]");
+  for (std::size_t c = 0; c < 3; ++c) albedo[c] = (*it)[c].get<double>();
+}
+
+// Sizes shared by unshadowed_transfer and vertex_radiance_unshadowed.
+std::size_t coeffs(std::uint32_t order) { return std::size_t{order} * order; }
+
+}  // namespace
+
+UnshadowedTransfer unshadowed_transfer(const CpcaFile& file) {
+  const CpcaHeader& h = file.header;
+  const Shape s = shape_of(file);  // incident: InputError
+  UnshadowedTransfer t;
+  t.kind = h.kind;
+  header_albedo(h, t.albedo);
+  Material material;
+  Projection projection = Projection::LeastSquares;
+  const Eigen::Vector3f albedo(static_cast<float>(t.albedo[0]), static_cast<float>(t.albedo[1]),
+                               static_cast<float>(t.albedo[2]));
+  try {
+    material = parse_material(h.material, albedo);
+  } catch (const InputError& e) {
+    const std::string field = e.subject() == "--albedo" ? "bake_options_json albedo" : "material";
+    throw InputError("cpca", "header field " + field + " ('" + h.material + "'): " + e.problem());
+  }
+  try {
+    projection = parse_projection(h.projection);
+  } catch (const InputError& e) {
+    throw InputError("cpca", "header field projection: " + e.problem());
+  }
+  // parse_material checks the range only as floats: a double just above 1 rounds to 1.
+  for (const double a : t.albedo)
+    if (!(a >= 0.0 && a <= 1.0))
+      throw InputError("cpca", "header field bake_options_json albedo: " + std::to_string(a) +
+                                   " is outside [0, 1]");
+  t.light_order = static_cast<int>(h.light_order);
+  const std::size_t n = coeffs(h.light_order);
+  if (!s.exit) {
+    // t_local,j = (1/pi) int_H y_j(s) s_z ds: the clamped cosine's zonal coefficients on m = 0.
+    t.exit_order = 0;
+    t.local.assign(n, 0.0);
+    const std::vector<double> z = sh::clamped_cosine_zonal(t.light_order);
+    for (int l = 0; l < t.light_order; ++l)
+      t.local[static_cast<std::size_t>(sh::index(l, 0))] =
+          z[static_cast<std::size_t>(l)] / std::numbers::pi;
+    return t;
+  }
+  t.exit_order = static_cast<int>(h.exit_order);
+  Eigen::MatrixXd m;
+  try {
+    m = local_operator(material, t.exit_order, t.light_order, projection) *
+        sh::hemisphere_gram(t.light_order);
+  } catch (const std::invalid_argument& e) {
+    throw InputError("cpca", std::string("no unshadowed transfer for this file: ") + e.what());
+  }
+  PRT_CHECK(static_cast<std::size_t>(m.rows()) == s.rows &&
+            static_cast<std::size_t>(m.cols()) == s.cols);
+  t.local.resize(s.rows * s.cols);
+  for (std::size_t r = 0; r < s.rows; ++r)
+    for (std::size_t j = 0; j < s.cols; ++j)
+      t.local[r * s.cols + j] = m(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(j));
+  return t;
+}
+
+void vertex_radiance_unshadowed(const CpcaFile& file, const UnshadowedTransfer& transfer,
+                                const Lighting& lighting, const Eigen::Vector3d& eye,
+                                std::vector<float>* rgb) {
+  PRT_CHECK(rgb != nullptr);
+  const Shape s = shape_of(file);
+  check_lighting(file, lighting);
+  const CpcaHeader& h = file.header;
+  const std::size_t v_count = h.vertices, n = s.cols;
+  PRT_CHECK(transfer.kind == h.kind && transfer.light_order == static_cast<int>(h.light_order) &&
+            transfer.exit_order == (s.exit ? static_cast<int>(h.exit_order) : 0) &&
+            transfer.local.size() == s.rows * s.cols);
+  PRT_CHECK(file.mesh.positions.size() == v_count && file.mesh.normals.size() == v_count);
+  PRT_CHECK(!s.exit || file.mesh.has_frames());
+  const int light_order = transfer.light_order;
+
+  // Diffuse: t_local is zonal (m = 0 only, as unshadowed_transfer builds it), so its rotation
+  // into the world frame is closed form (addition theorem): Rot(F) t_local has coefficients
+  // sqrt(4 pi / (2l + 1)) t_l0 y_lm(n), and t_local . Rot(F^T) l = (Rot(F) t_local) . l.
+  std::vector<double> zonal(n, 0.0);
+  if (!s.exit)
+    for (std::size_t j = 0; j < n; ++j) {
+      const int l = sh::band_of(static_cast<int>(j));
+      const double tl0 = transfer.local[static_cast<std::size_t>(sh::index(l, 0))];
+      PRT_CHECK(sh::index(l, 0) == static_cast<int>(j) || transfer.local[j] == 0.0);
+      zonal[j] = std::sqrt(4.0 * std::numbers::pi / (2.0 * l + 1.0)) * tl0;
+    }
+
+  rgb->assign(3 * v_count, 0.0f);
+  auto work = [&](std::size_t begin, std::size_t end) {
+    std::vector<double> y(s.rows), u(n), w(n);
+    for (std::size_t p = begin; p < end; ++p) {
+      if (!s.exit) {
+        const Eigen::Vector3d normal = file.mesh.normals[p].cast<double>().normalized();
+        sh::evaluate(light_order, normal, w.data());
+        for (std::size_t j = 0; j < n; ++j) w[j] *= zonal[j];
+      } else {
+        // u = M_local^T y(v_local), then y(v) . (M Rot(F^T) l) = u . Rot(F)^T l = (Rot(F) u) . l
+        // (Rot orthogonal, Rot(F^T) = Rot(F)^-1): one rotation per vertex instead of three.
+        sh::evaluate(transfer.exit_order, local_view(file.mesh, p, eye), y.data());
+        std::fill(u.begin(), u.end(), 0.0);
+        for (std::size_t r = 0; r < s.rows; ++r)
+          for (std::size_t j = 0; j < n; ++j) u[j] += y[r] * transfer.local[r * n + j];
+        // The float frame made exactly orthonormal (Gram-Schmidt in double; right-handed per
+        // host/mesh.h), so that sh::Rotation's orthonormality precondition holds.
+        const Eigen::Vector3d nz = file.mesh.normals[p].cast<double>().normalized();
+        Eigen::Vector3d tx = file.mesh.tangents[p].cast<double>();
+        tx = (tx - tx.dot(nz) * nz).normalized();
+        Eigen::Matrix3d frame;
+        frame << tx, nz.cross(tx), nz;
+        sh::Rotation(light_order, frame).apply(u.data(), w.data());
+      }
+      for (std::size_t c = 0; c < 3; ++c) {
+        const float* lc = &lighting.rgb[c * n];
+        double sum = 0;
+        for (std::size_t j = 0; j < n; ++j) sum += w[j] * double{lc[j]};
+        (*rgb)[3 * p + c] = static_cast<float>(transfer.albedo[c] * sum);
+      }
+    }
+  };
+
+  // Parallel over vertices; at least kMinVerticesPerThread each so that small meshes do not pay
+  // for thread starts (a few microseconds per vertex for exit files: rotation build and apply).
+  constexpr std::size_t kMinVerticesPerThread = 512;
+  const std::size_t hw = std::max(1u, std::thread::hardware_concurrency());
+  const std::size_t threads =
+      std::clamp<std::size_t>(v_count / kMinVerticesPerThread, 1, hw);
+  if (threads == 1) {
+    work(0, v_count);
+    return;
+  }
+  std::vector<std::exception_ptr> errors(threads);
+  std::vector<std::thread> pool;
+  pool.reserve(threads);
+  for (std::size_t t = 0; t < threads; ++t)
+    pool.emplace_back([&, t] {
+      try {
+        work(v_count * t / threads, v_count * (t + 1) / threads);
+      } catch (...) {
+        errors[t] = std::current_exception();
+      }
+    });
+  for (std::thread& th : pool) th.join();
+  for (const std::exception_ptr& e : errors)
+    if (e) std::rethrow_exception(e);
 }
 
 }  // namespace prt::render

@@ -59,6 +59,36 @@ void vertex_radiance(const CpcaFile& file, const ClusterConstants& constants,
 void vertex_radiance_uncompressed(const CpcaFile& file, const Lighting& lighting,
                                   const Eigen::Vector3d& eye, std::vector<float>* rgb);
 
+// The viewer's "unshadowed" mode: the same material, frames and orders with visibility 1 and
+// no interreflection (the bake's direct pass of host/bake.h with V = 1, in closed form):
+//   diffuse: t_local,j = albedo (1/pi) int_H y_j(s) s_z ds (clamped-cosine zonal coefficients),
+//   exit:    M_local = albedo C G, C = local_operator(material, exit order, light order,
+//            projection) (host/brdf.h), G = hemisphere_gram(light order) (host/hemisphere_gram.h),
+// and per vertex the lighting turned into the vertex's frame, l_local = Rot(F_p^T) l_c, so
+//   diffuse radiance_c = t_local . l_local (albedo channel c),
+//   exit    radiance_c = y(v_local) . (M_local l_local) (albedo channel c).
+// Material and projection come from the header (material, projection), the albedo from the
+// header's bake_options_json field "albedo" ([r, g, b]; absent, or an empty field: 1, 1, 1).
+// Built once per file (exit: one local_operator, about 10 ms for Phong 5 x 5, host/brdf.h).
+// Per vertex the exit path evaluates (Rot(F_p) (M_local^T y(v_local))) . l_c, the same value
+// with one rotation instead of three; the frame is re-orthonormalised in double first.
+struct UnshadowedTransfer {
+  TransferKind kind = TransferKind::Diffuse;
+  int light_order = 0, exit_order = 0;  // exit_order 0 for diffuse
+  std::vector<double> local;            // rows x cols, unit albedo (rows 1 for diffuse; then
+                                        // zonal: only the m = 0 entries are non-zero, which
+                                        // vertex_radiance_unshadowed relies on)
+  double albedo[3] = {1, 1, 1};
+};
+// InputError("cpca", ...) for an incident file, or a material / projection / albedo in the
+// header that host/brdf.h refuses (the message names the field).
+UnshadowedTransfer unshadowed_transfer(const CpcaFile& file);
+// V x 3 floats, accumulated in double; parallel over vertices (std::thread, at most
+// hardware_concurrency). Same lighting checks as compute_constants.
+void vertex_radiance_unshadowed(const CpcaFile& file, const UnshadowedTransfer& transfer,
+                                const Lighting& lighting, const Eigen::Vector3d& eye,
+                                std::vector<float>* rgb);
+
 // Lighting rotated by R (3x3 rotation, world frame): the coefficients of L(R^T s), through
 // prt::sh::Rotation (host/sh_rotation.h).
 Lighting rotate(const Lighting& lighting, const Eigen::Matrix3d& rotation);

@@ -16,6 +16,7 @@
 
 #include "host/image.h"
 #include "host/image_io.h"
+#include "render/tonemap.h"
 
 namespace {
 
@@ -217,6 +218,12 @@ TEST(Cli, DemoRunsOnAGivenMesh) {
   for (const auto& b : j["bakes"]) {
     EXPECT_TRUE(fs::exists(b["compressed"]["output"].get<std::string>())) << b.dump(2);
     EXPECT_LT(b["compressed"]["relative_error"].get<double>(), 0.05) << b.dump(2);
+  }
+  // Then pictures of both (ctest runs under Xvfb), and no viewer: --json never opens it.
+  ASSERT_EQ(j["pictures"].size(), 5u) << j.dump(2);
+  for (const auto& p : j["pictures"]) {
+    const auto image = prt::render::read_png(p["output"].get<std::string>());
+    EXPECT_EQ(image.width, 960);
   }
 }
 
@@ -474,6 +481,177 @@ TEST(CliCompress, BenchWritesTablesChartAndCsv) {
   const std::string csv = slurp(fs::path(dir) / "cpca_tradeoff.csv");
   // Header, 2 main, 2 equal-cost, 4 curve points.
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 9) << csv;
+}
+
+
+// ---- prt render / prt view / prt bench render (GL under Xvfb in CI) ----
+
+// A small glossy file with its uncompressed transfer (made once per test binary run).
+std::string small_cpca(const std::string& name, bool keep) {
+  const std::string out = (tmp_dir() / name).string();
+  if (!fs::exists(out)) {
+    const std::string bake = small_bake("render_in.prtb",
+                                        "--kind exit --order 3 --material phong:8");
+    const Result r = run("compress " + bake + " -o " + out + " --clusters 6 --pca 2 -q" +
+                         (keep ? " --keep-uncompressed" : ""));
+    EXPECT_EQ(r.status, 0) << r.err;
+  }
+  return out;
+}
+
+TEST(CliRender, EveryModeWritesAPngAndItsFigures) {
+  const std::string file = small_cpca("render_keep.cpca", true);
+  for (const char* mode :
+       {"multipass", "singlepass", "uncompressed", "unshadowed", "clusters", "error"}) {
+    const std::string png = (tmp_dir() / (std::string("r_") + mode + ".png")).string();
+    fs::remove(png);
+    const Result r = run("render " + file + " -o " + png + " --mode " + mode +
+                         " --width 96 --height 64 --frames 2 --json -q");
+    ASSERT_EQ(r.status, 0) << mode << ": " << r.err;
+    const auto j = parse(r);
+    EXPECT_EQ(j["width"].get<int>(), 96);
+    EXPECT_EQ(j["height"].get<int>(), 64);
+    EXPECT_EQ(j["mode"].get<std::string>(), mode);
+    EXPECT_GT(j["frame_ms"].get<double>(), 0.0);
+    EXPECT_GE(j["cpu_constants_ms"].get<double>(), 0.0);
+    EXPECT_GE(j["overdraw"].get<double>(), 1.0);
+    if (std::string(mode) == "multipass") {
+      EXPECT_GT(j["draws"].get<int>(), 2) << "a depth pass plus one pass per cluster";
+      EXPECT_GT(j["overdraw"].get<double>(), 1.0);
+    } else {
+      EXPECT_EQ(j["draws"].get<int>(), 1);
+    }
+    const prt::render::Rgb8Image image = prt::render::read_png(png);
+    EXPECT_EQ(image.width, 96);
+    EXPECT_EQ(image.height, 64);
+  }
+}
+
+TEST(CliRender, MultipassAndSinglepassPngsAgreeWithin1Of255) {
+  const std::string file = small_cpca("render_keep.cpca", true);
+  const std::string a = (tmp_dir() / "mp.png").string(), b = (tmp_dir() / "sp.png").string();
+  const std::string common = " --width 128 --height 96 --camera 60,30 --light-rotation 40,10 -q";
+  ASSERT_EQ(run("render " + file + " -o " + a + " --mode multipass" + common).status, 0);
+  ASSERT_EQ(run("render " + file + " -o " + b + " --mode singlepass" + common).status, 0);
+  const auto ia = prt::render::read_png(a), ib = prt::render::read_png(b);
+  ASSERT_EQ(ia.rgb.size(), ib.rgb.size());
+  int worst = 0;
+  for (std::size_t i = 0; i < ia.rgb.size(); ++i)
+    worst = std::max(worst, std::abs(int{ia.rgb[i]} - int{ib.rgb[i]}));
+  EXPECT_LE(worst, 1);
+  // The light rotation changes the picture (so the option is not ignored).
+  const std::string c = (tmp_dir() / "turned.png").string();
+  ASSERT_EQ(run("render " + file + " -o " + c +
+                " --mode singlepass --width 128 --height 96 --camera 60,30 "
+                "--light-rotation 160,10 --no-background -q")
+                .status,
+            0);
+  const auto ic = prt::render::read_png(c);
+  int changed = 0;
+  for (std::size_t i = 0; i < ib.rgb.size(); ++i)
+    changed = std::max(changed, std::abs(int{ib.rgb[i]} - int{ic.rgb[i]}));
+  EXPECT_GT(changed, 8);
+}
+
+TEST(CliRender, BadInputIsAClearErrorAndLeavesNoImage) {
+  const std::string file = small_cpca("render_keep.cpca", true);
+  const std::string png = (tmp_dir() / "never.png").string();
+  fs::remove(png);
+  // A missing and a corrupted .cpca name the file.
+  Result r = run("render " + (tmp_dir() / "missing.cpca").string() + " -o " + png);
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("missing.cpca"), std::string::npos) << r.err;
+  std::string bytes = slurp(file);
+  bytes.resize(bytes.size() / 2);
+  const std::string cut = (tmp_dir() / "half.cpca").string();
+  std::ofstream(cut, std::ios::binary) << bytes;
+  r = run("render " + cut + " -o " + png);
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("half.cpca"), std::string::npos) << r.err;
+  // An unreadable environment map names the map.
+  const std::string map = write_file("not_a_map.exr", "definitely not an image");
+  r = run("render " + file + " --env " + map + " -o " + png);
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("not_a_map.exr"), std::string::npos) << r.err;
+  // Impossible options name the option.
+  for (const auto& [args, flag] : std::vector<std::pair<std::string, std::string>>{
+           {"--mode wireframe", "--mode"},
+           {"--camera 10", "--camera"},
+           {"--camera 0,95", "--camera"},
+           {"--camera 0,10,0.5", "--camera"},
+           {"--light-rotation a,b", "--light-rotation"},
+           {"--up w", "--up"},
+           {"--width 0", "--width"},
+           {"--frames 0", "--frames"}}) {
+    r = run("render " + file + " -o " + png + " " + args);
+    EXPECT_EQ(r.status, 1) << args;
+    EXPECT_NE(r.err.find(flag), std::string::npos) << args << ": " << r.err;
+  }
+  // Uncompressed needs a file written with --keep-uncompressed.
+  r = run("render " + small_cpca("render_nokeep.cpca", false) + " --mode uncompressed -o " + png);
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("--keep-uncompressed"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(png));
+  // A failed render keeps an existing picture.
+  ASSERT_EQ(run("render " + file + " -o " + png + " --width 32 --height 32 -q").status, 0);
+  const std::string before = slurp(png);
+  r = run("render " + file + " --env " + map + " -o " + png);
+  EXPECT_EQ(r.status, 1);
+  EXPECT_EQ(slurp(png), before);
+}
+
+TEST(CliRender, WithoutADisplayTheErrorSaysWhatToDo) {
+  const std::string file = small_cpca("render_keep.cpca", true);
+  // Run with DISPLAY removed from the environment.
+  const std::string cmd = "env -u DISPLAY -u WAYLAND_DISPLAY " + std::string(PRT_EXE) +
+                          " render " + file + " -o " + (tmp_dir() / "nodisplay.png").string() +
+                          " 2>&1";
+  FILE* pipe = popen(cmd.c_str(), "r");
+  ASSERT_NE(pipe, nullptr);
+  std::string out;
+  std::array<char, 4096> buf;
+  size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) out.append(buf.data(), n);
+  const int status = pclose(pipe);
+  EXPECT_EQ(WIFEXITED(status) ? WEXITSTATUS(status) : -1, 1) << out;
+  EXPECT_NE(out.find("xvfb-run"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(tmp_dir() / "nodisplay.png"));
+}
+
+TEST(CliView, RunsFramesUnderXvfbAndReportsThem) {
+  const std::string file = small_cpca("render_keep.cpca", true);
+  for (const char* mode : {"multipass", "error"}) {
+    const Result r = run("view " + file + " --frames 3 --width 200 --height 150 --mode " +
+                         std::string(mode) + " --json -q");
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto j = parse(r);
+    EXPECT_EQ(j["mode"].get<std::string>(), mode);
+    EXPECT_EQ(j["frames"].get<int>(), 3);
+    EXPECT_GT(j["frame_ms"].get<double>(), 0.0);
+    EXPECT_EQ(j["clusters"].get<int>(), 6);
+    EXPECT_EQ(j["max_pca"].get<int>(), 2);
+  }
+  Result r = run("view " + small_cpca("render_nokeep.cpca", false) +
+                 " --frames 1 --mode uncompressed -q");
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("--keep-uncompressed"), std::string::npos) << r.err;
+  r = run("view " + (tmp_dir() / "nope.cpca").string() + " --frames 1");
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("nope.cpca"), std::string::npos) << r.err;
+}
+
+TEST(CliRender, BenchPrintsEveryMode) {
+  const std::string file = small_cpca("render_keep.cpca", true);
+  const Result r = run("bench render " + file +
+                       " --width 64 --height 48 --frames 2 --constants-runs 5 --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  for (const char* mode :
+       {"multipass", "singlepass", "uncompressed", "unshadowed", "clusters", "error"})
+    EXPECT_NE(r.out.find(std::string("| ") + mode + " |"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("CPU cluster constants alone"), std::string::npos);
+  const auto j = nlohmann::json::parse(r.out.substr(r.out.find('{')));
+  EXPECT_EQ(j["modes"].size(), 6u);
+  EXPECT_GT(j["constants_ms_median"].get<double>(), 0.0);
 }
 
 }  // namespace

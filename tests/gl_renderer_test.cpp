@@ -597,3 +597,149 @@ TEST(GlRenderer, OffscreenTargetClearsToZero) {
 }
 
 }  // namespace
+
+namespace {
+
+// ---- draw_colours ----------------------------------------------------------------------------
+
+// The depth buffer of `target` (bound), width x height floats, rows bottom to top.
+std::vector<float> read_depth(const prt::gl::OffscreenTarget& target) {
+  glBindFramebuffer(GL_FRAMEBUFFER, target.framebuffer());
+  glPixelStorei(GL_PACK_ALIGNMENT, 1);
+  std::vector<float> depth(static_cast<std::size_t>(target.width() * target.height()), -1.0f);
+  glReadPixels(0, 0, target.width(), target.height(), GL_DEPTH_COMPONENT, GL_FLOAT, depth.data());
+  return depth;
+}
+
+// One screen-covering triangle, identity view-projection: each pixel is the barycentric mix of
+// the three vertex colours (values outside [0, 1] too: the target is float).
+TEST(GlRenderer, DrawColoursInterpolatesVertexColours) {
+  prt::gl::Context context;
+  Spec s;
+  s.kind = TransferKind::Diffuse;
+  s.channels = 3;
+  s.vertices = 3;
+  s.triangles = 1;
+  s.clusters = 1;
+  s.pca = 1;
+  CpcaFile file = make_file(s, 51);
+  file.mesh.positions = {{-1.0f, -1.0f, 0.0f}, {3.0f, -1.0f, 0.0f}, {-1.0f, 3.0f, 0.0f}};
+  file.mesh.triangles = {{0, 1, 2}};
+  prt::gl::CpcaRenderer renderer(file);
+  const std::vector<float> colours = {1.0f, 0.0f, 0.25f, 0.0f, 2.0f, -0.5f, 0.5f, 0.125f, 3.0f};
+  constexpr int kSize = 16;
+  prt::gl::OffscreenTarget target(kSize, kSize);
+  target.clear();
+  glDisable(GL_DEPTH_TEST);
+  glDisable(GL_BLEND);
+  renderer.draw_colours(colours, Eigen::Matrix4f::Identity());
+  const std::vector<float> pixels = target.read_rgb();
+  ASSERT_EQ(glGetError(), static_cast<GLenum>(GL_NO_ERROR));
+  constexpr double kScale = 3.0;  // the largest |colour|
+  for (int j = 0; j < kSize; ++j) {
+    for (int i = 0; i < kSize; ++i) {
+      const double x = (i + 0.5) / kSize * 2 - 1, y = (j + 0.5) / kSize * 2 - 1;
+      const double b = (x + 1) / 4, c = (y + 1) / 4, a = 1 - b - c;
+      const std::size_t at = 3 * static_cast<std::size_t>(j * kSize + i);
+      for (std::size_t ch = 0; ch < 3; ++ch) {
+        const double expected = a * colours[ch] + b * colours[3 + ch] + c * colours[6 + ch];
+        ASSERT_NEAR(pixels[at + ch], expected, kInterpolationTolerance * kScale)
+            << "pixel " << i << "," << j << " channel " << ch;
+      }
+    }
+  }
+}
+
+// On a random mesh seen through a perspective camera: draw_colours() with the vertex radiance
+// as colours reproduces draw(), and its depths are bit-identical to draw()'s (a GL_EQUAL pass
+// after draw() reaches exactly the pixels draw() covered). draw() is unchanged afterwards.
+TEST(GlRenderer, DrawColoursMatchesDrawAndItsDepth) {
+  prt::gl::Context context;
+  Spec s;
+  s.kind = TransferKind::Exit;
+  s.channels = 3;
+  s.light_order = 3;
+  s.exit_order = 3;
+  s.vertices = 200;
+  s.triangles = 300;
+  s.clusters = 6;
+  s.pca = 3;
+  const CpcaFile file = make_file(s, 53);
+  prt::gl::CpcaRenderer renderer(file);
+  const auto constants = prt::render::compute_constants(file, random_lighting(3, 54));
+  Eigen::Vector3f lo = file.mesh.positions[0], hi = lo;
+  for (const auto& p : file.mesh.positions) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  const Eigen::Vector3f centre = (lo + hi) / 2;
+  const Eigen::Vector3f eye = centre + 8.0f * Eigen::Vector3f(-0.2f, 0.5f, 1.0f).normalized();
+  const Eigen::Matrix4f view_projection =
+      prt::gl::perspective(0.8f, 1.0f, 1.0f, 20.0f) *
+      prt::gl::look_at(eye, centre, Eigen::Vector3f(0.0f, 1.0f, 0.0f));
+  const Eigen::Vector3d eye_d = eye.cast<double>();
+  const std::vector<float> radiance = renderer.vertex_radiance_gpu(constants, eye_d);
+
+  constexpr int kSize = 96;
+  prt::gl::OffscreenTarget target(kSize, kSize);
+  glEnable(GL_DEPTH_TEST);
+  glDepthFunc(GL_LESS);
+  glDisable(GL_BLEND);
+  target.clear();
+  renderer.draw(eye_d, view_projection);
+  const std::vector<float> drawn = target.read_rgb();
+  const std::vector<float> drawn_depth = read_depth(target);
+
+  target.clear();
+  renderer.draw_colours(radiance, view_projection);
+  const std::vector<float> coloured = target.read_rgb();
+  const std::vector<float> coloured_depth = read_depth(target);
+  EXPECT_EQ(coloured_depth, drawn_depth);
+  double largest = 0, difference = 0;
+  for (std::size_t i = 0; i < drawn.size(); ++i) {
+    largest = std::max(largest, std::abs(double(drawn[i])));
+    difference = std::max(difference, std::abs(double(coloured[i]) - double(drawn[i])));
+  }
+  EXPECT_GT(largest, 0.1);
+  EXPECT_LE(difference, kInterpolationTolerance * largest);
+
+  // GL_EQUAL after draw(): a constant colour reaches exactly the covered pixels.
+  target.clear();
+  renderer.draw(eye_d, view_projection);
+  glDepthFunc(GL_EQUAL);
+  glDepthMask(GL_FALSE);
+  renderer.draw_colours(std::vector<float>(3 * renderer.vertices(), 7.0f), view_projection);
+  glDepthMask(GL_TRUE);
+  glDepthFunc(GL_LESS);
+  const std::vector<float> equal = target.read_rgb();
+  std::size_t covered = 0;
+  for (std::size_t p = 0; p < drawn_depth.size(); ++p) {
+    const bool is_covered = drawn_depth[p] < 1.0f;
+    covered += is_covered;
+    // Perspective-correct interpolation of a constant is exact only to float rounding.
+    for (std::size_t c = 0; c < 3; ++c)
+      ASSERT_NEAR(equal[3 * p + c], is_covered ? 7.0f : 0.0f, kInterpolationTolerance * 7.0)
+          << "pixel " << p % kSize << "," << p / kSize << " depth " << drawn_depth[p];
+  }
+  EXPECT_GT(covered, drawn_depth.size() / 10);
+
+  // draw() after draw_colours(): the same image as before.
+  target.clear();
+  renderer.draw(eye_d, view_projection);
+  EXPECT_EQ(target.read_rgb(), drawn);
+  glDisable(GL_DEPTH_TEST);
+  EXPECT_EQ(glGetError(), static_cast<GLenum>(GL_NO_ERROR));
+}
+
+TEST(GlRenderer, DrawColoursRejectsWrongSize) {
+  prt::gl::Context context;
+  Spec s;
+  const CpcaFile file = make_file(s, 55);
+  prt::gl::CpcaRenderer renderer(file);
+  EXPECT_THROW(renderer.draw_colours(std::vector<float>(3 * renderer.vertices() - 1, 0.0f),
+                                     Eigen::Matrix4f::Identity()),
+               prt::InternalError);
+  EXPECT_THROW(renderer.draw_colours({}, Eigen::Matrix4f::Identity()), prt::InternalError);
+}
+
+}  // namespace

@@ -2,22 +2,29 @@
 // values (diffuse grey and exit RGB), per-vertex radiance against a direct evaluation from
 // cpca::reconstruct for diffuse and exit files, compressed versus uncompressed radiance for a
 // zero-error model, lighting rotation (round trip and against projecting the rotated function),
-// the default environment (non-negative, exact projection), and every InputError and
-// InternalError case. Files are built in memory (BakeFile by hand, then a model, then
+// the default environment (non-negative, exact projection), cluster constants against the plain
+// double loop (and a disabled timing test), the unshadowed transfer (closed forms under constant
+// and linear light, a hand-built reference with the bake's convention, Lambert exit = diffuse,
+// Phong exit against P_r B and brdf_light_row), and every InputError and InternalError case. Files are built in memory (BakeFile by hand, then a model, then
 // make_cpca_file); nothing is written to disk.
 #include "render/shading.h"
 
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <Eigen/SVD>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <numbers>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "host/bake_file.h"
+#include "host/brdf.h"
 #include "host/cpca.h"
 #include "host/cpca_file.h"
 #include "host/error.h"
@@ -445,6 +452,417 @@ TEST(ShadingErrors, ConstantsOfAnotherFileAreAnInternalError) {
   std::vector<float> rgb;
   expect_internal_error([&] { prt::render::vertex_radiance(f, c, {0, 0, 1}, &rgb); },
                         "vertex_radiance");
+}
+
+// ---- Cluster constants against the plain double loop ------------------------------------------
+
+// The definition of render/shading.h written as the plain triple loop (the implementation before
+// it used Eigen products), in double.
+std::vector<double> naive_constants(const CpcaFile& f, const Lighting& l) {
+  const auto& h = f.header;
+  const auto& m = f.model;
+  const std::size_t rows = h.rows(), cols = h.cols(), d = h.dims();
+  const std::size_t stride = static_cast<std::size_t>(m.max_pca), terms = stride + 1;
+  std::vector<double> out(m.clusters * terms * 3 * rows, 0.0);
+  for (std::size_t k = 0; k < m.clusters; ++k)
+    for (std::size_t i = 0; i <= static_cast<std::size_t>(m.pca_count[k]) && i < terms; ++i) {
+      const float* b = i == 0 ? &m.means[k * d] : &m.basis[(k * stride + i - 1) * d];
+      for (std::size_t c = 0; c < 3; ++c) {
+        const float* bc = b + (h.channels == 3 ? c : 0) * rows * cols;
+        for (std::size_t r = 0; r < rows; ++r) {
+          double sum = 0;
+          for (std::size_t j = 0; j < cols; ++j)
+            sum += double{bc[r * cols + j]} * double{l.rgb[c * cols + j]};
+          out[((k * terms + i) * 3 + c) * rows + r] = sum;
+        }
+      }
+    }
+  return out;
+}
+
+// A glossy file of `clusters` clusters (two vertices each) with max_pca PCA vectors, random
+// means, basis and weights in [-1, 1], built without compressing (the model is what matters).
+CpcaFile glossy_model_file(std::uint32_t channels, std::uint32_t order, std::size_t clusters,
+                           int max_pca, unsigned seed) {
+  const std::uint32_t v = static_cast<std::uint32_t>(2 * clusters);
+  const BakeFile bake = make_bake({TransferKind::Exit, channels, order, order, v, 2}, seed);
+  const std::size_t d = std::size_t{channels} * order * order * order * order;
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  prt::cpca::Model m;
+  m.points = v;
+  m.dims = d;
+  m.clusters = clusters;
+  m.max_pca = max_pca;
+  m.pca_count.assign(clusters, max_pca);
+  m.means.resize(clusters * d);
+  m.basis.resize(clusters * static_cast<std::size_t>(max_pca) * d);
+  m.weights.resize(std::size_t{v} * static_cast<std::size_t>(max_pca));
+  for (float& x : m.means) x = u(rng);
+  for (float& x : m.basis) x = u(rng);
+  for (float& x : m.weights) x = u(rng);
+  for (std::uint32_t p = 0; p < v; ++p)
+    m.assignment.push_back(static_cast<std::uint32_t>(p % clusters));
+  return prt::make_cpca_file(bake, m, prt::cpca::Stats{}, prt::cpca::Options{}, false);
+}
+
+// Float constants against the double loop: entries are sums of N_l products of values in
+// [-1, 1] (|E| <= 25), rounded once to float: 2^-24 * 25 = 1.5e-6; the Eigen kernel's other
+// summation order in double adds ~1e-14.
+constexpr double kConstantsTolerance = 2e-6;
+
+TEST(ShadingConstants, MatchTheDoubleLoopForGreyAndRgbGlossyFiles) {
+  for (const std::uint32_t channels : {1u, 3u}) {
+    CpcaFile f = glossy_model_file(channels, 5, 4, 3, 60 + channels);
+    // Cluster 2 uses fewer vectors than max_pca: its later terms must come out zero even though
+    // its basis rows there are not (the constants read only n'_k vectors).
+    f.model.pca_count[2] = 1;
+    f.model.pca_count[3] = 0;
+    const Lighting l = random_lighting(5, channels);
+    const ClusterConstants c = prt::render::compute_constants(f, l);
+    const std::vector<double> want = naive_constants(f, l);
+    ASSERT_EQ(c.values.size(), want.size());
+    for (std::size_t q = 0; q < want.size(); ++q)
+      ASSERT_NEAR(c.values[q], want[q], kConstantsTolerance) << "value " << q;
+    // Cluster 2, terms 2 and 3; cluster 3, terms 1..3: zero.
+    const std::size_t block = 3 * 25;
+    for (std::size_t q = (2 * 4 + 2) * block; q < (2 * 4 + 4) * block; ++q)
+      EXPECT_EQ(c.values[q], 0.0f);
+    for (std::size_t q = (3 * 4 + 1) * block; q < (3 * 4 + 4) * block; ++q)
+      EXPECT_EQ(c.values[q], 0.0f);
+  }
+}
+
+// Timing of compute_constants for the size named in the brief: 256 clusters, max_pca 8, one
+// transfer channel, 25 x 25, three light channels (4.3 M multiply-adds). Run by hand:
+//   build-cpu/tests/shading_test --gtest_also_run_disabled_tests --gtest_filter='*Timing*'
+TEST(ShadingConstants, DISABLED_Timing) {
+  const CpcaFile f = glossy_model_file(1, 5, 256, 8, 90);
+  const Lighting l = random_lighting(5, 91);
+  using Clock = std::chrono::steady_clock;
+  auto best_of = [](int runs, const auto& fn) {
+    double best = 1e300;
+    for (int r = 0; r < runs; ++r) {
+      const auto t0 = Clock::now();
+      fn();
+      best = std::min(best, std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+    }
+    return best;
+  };
+  volatile float sink = 0;
+  const double fast = best_of(50, [&] { sink = prt::render::compute_constants(f, l).values[7]; });
+  const double naive = best_of(20, [&] { sink = static_cast<float>(naive_constants(f, l)[7]); });
+  std::printf("compute_constants: %.3f ms (best of 50); plain double loop: %.3f ms (best of 20)\n",
+              fast, naive);
+  EXPECT_LT(fast, 3.0);
+}
+
+// ---- Unshadowed transfer -----------------------------------------------------------------------
+
+// Light-side tolerance of local_operator and the LS projection: P_l A = I to rounding up to
+// order 5, Phong operators accurate to 5e-8 per entry (host/brdf.h); radiance values here are
+// O(10) and rounded to float once (1e-6): 1e-5 covers both with margin.
+constexpr double kUnshadowedTolerance = 1e-5;
+
+std::string albedo_json(double r, double g, double b) {
+  return "{\"albedo\": [" + std::to_string(r) + ", " + std::to_string(g) + ", " +
+         std::to_string(b) + "], \"rays\": 64}";
+}
+
+// A bake with random frames and positions, the given material and albedo, and a transfer
+// that is zero (make_cpca_file only needs its size) unless filled by reference_transfer.
+BakeFile unshadowed_bake(TransferKind kind, std::uint32_t channels, std::uint32_t light_order,
+                         std::uint32_t exit_order, std::uint32_t vertices,
+                         const std::string& material, const std::string& options_json,
+                         unsigned seed) {
+  BakeFile b = random_bake({.kind = kind, .channels = channels, .light_order = light_order,
+                            .exit_order = exit_order, .vertices = vertices, .triangles = 2,
+                            .range = 1.0f, .random_triangles = false, .rays = 64, .bounces = 0,
+                            .shadows = false, .options_json = options_json},
+                           seed);
+  b.header.material = material;
+  b.header.projection = "ls";
+  std::fill(b.transfer.begin(), b.transfer.end(), 0.0f);
+  return b;
+}
+
+CpcaFile file_of(const BakeFile& b, bool reference) {
+  return compressed_file(b, 2, 0, reference);
+}
+
+// The bake's convention (host/bake.h) with V = 1 applied by hand: every row of the local
+// transfer rotated into the world frame, r <- Rot(F_p) r, times the albedo of each channel.
+void fill_reference_transfer(const prt::render::UnshadowedTransfer& t, BakeFile* b) {
+  const auto& h = b->header;
+  const std::size_t rows = h.rows(), cols = h.cols();
+  for (std::size_t p = 0; p < h.vertices; ++p) {
+    Eigen::Matrix3d frame;
+    frame << b->mesh.tangents[p].cast<double>(), b->mesh.bitangents[p].cast<double>(),
+        b->mesh.normals[p].cast<double>();
+    // Float frames are orthonormal to ~1e-6 only: the nearest rotation (polar factor), which
+    // differs from the renderer's Gram-Schmidt by that much (radiance changes ~1e-6).
+    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(frame, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    const prt::sh::Rotation rot(t.light_order, svd.matrixU() * svd.matrixV().transpose());
+    for (std::size_t r = 0; r < rows; ++r) {
+      const std::vector<double> local(t.local.begin() + static_cast<std::ptrdiff_t>(r * cols),
+                                      t.local.begin() + static_cast<std::ptrdiff_t>((r + 1) * cols));
+      const std::vector<double> global = rot.apply(local);
+      for (std::size_t c = 0; c < h.channels; ++c)
+        for (std::size_t j = 0; j < cols; ++j)
+          b->transfer[((p * h.channels + c) * rows + r) * cols + j] =
+              static_cast<float>(t.albedo[c] * global[j]);
+    }
+  }
+}
+
+// Lighting whose channel c is the constant k_c (coefficient 0 = k_c 2 sqrt(pi)).
+Lighting constant_lighting(int order, const double k[3]) {
+  Lighting l;
+  l.order = order;
+  const std::size_t n = static_cast<std::size_t>(order * order);
+  l.rgb.assign(3 * n, 0.0f);
+  for (std::size_t c = 0; c < 3; ++c)
+    l.rgb[c * n] = static_cast<float>(k[c] * 2.0 * std::sqrt(std::numbers::pi));
+  return l;
+}
+
+// Lighting whose channel c is L_c(s) = a_c . s: y_1,-1 = k y, y_1,0 = k z, y_1,1 = k x with
+// k = sqrt(3 / (4 pi)), so the coefficients are a_c / k in the order (y, z, x).
+Lighting linear_lighting(int order, const Eigen::Vector3d a[3]) {
+  Lighting l;
+  l.order = order;
+  const std::size_t n = static_cast<std::size_t>(order * order);
+  l.rgb.assign(3 * n, 0.0f);
+  const double k = std::sqrt(3.0 / (4.0 * std::numbers::pi));
+  for (std::size_t c = 0; c < 3; ++c) {
+    l.rgb[c * n + 1] = static_cast<float>(a[c].y() / k);
+    l.rgb[c * n + 2] = static_cast<float>(a[c].z() / k);
+    l.rgb[c * n + 3] = static_cast<float>(a[c].x() / k);
+  }
+  return l;
+}
+
+TEST(ShadingUnshadowed, DiffuseTransferIsTheClampedCosineOverPi) {
+  const CpcaFile f = file_of(
+      unshadowed_bake(TransferKind::Diffuse, 3, 4, 0, 6, "lambert", albedo_json(0.25, 0.5, 1), 1),
+      false);
+  const prt::render::UnshadowedTransfer t = prt::render::unshadowed_transfer(f);
+  EXPECT_EQ(t.kind, TransferKind::Diffuse);
+  EXPECT_EQ(t.light_order, 4);
+  EXPECT_EQ(t.exit_order, 0);
+  EXPECT_EQ(t.albedo[0], 0.25);
+  EXPECT_EQ(t.albedo[1], 0.5);
+  EXPECT_EQ(t.albedo[2], 1.0);
+  ASSERT_EQ(t.local.size(), 16u);
+  const double pi = std::numbers::pi;
+  // (1/pi) z_l on m = 0: z_0 = sqrt(pi)/2, z_1 = sqrt(pi/3), z_2 = sqrt(5 pi)/8, z_3 = 0.
+  for (std::size_t j = 0; j < 16; ++j) {
+    double want = 0;
+    if (j == 0) want = std::sqrt(pi) / 2 / pi;
+    if (j == 2) want = std::sqrt(pi / 3) / pi;
+    if (j == 6) want = std::sqrt(5 * pi) / 8 / pi;
+    EXPECT_NEAR(t.local[j], want, 1e-15) << "coefficient " << j;
+  }
+  // No albedo in the options: unit albedo.
+  const CpcaFile g =
+      file_of(unshadowed_bake(TransferKind::Diffuse, 1, 2, 0, 6, "lambert", "{}", 2), false);
+  const prt::render::UnshadowedTransfer tg = prt::render::unshadowed_transfer(g);
+  EXPECT_EQ(tg.albedo[0], 1.0);
+  EXPECT_EQ(tg.albedo[1], 1.0);
+  EXPECT_EQ(tg.albedo[2], 1.0);
+}
+
+TEST(ShadingUnshadowed, DiffuseUnderConstantLightIsTheAlbedo) {
+  const CpcaFile f = file_of(
+      unshadowed_bake(TransferKind::Diffuse, 3, 3, 0, 16, "lambert", albedo_json(0.2, 0.5, 0.9), 3),
+      false);
+  const auto t = prt::render::unshadowed_transfer(f);
+  const double k[3] = {2.0, 1.0, 0.5};
+  std::vector<float> rgb;
+  prt::render::vertex_radiance_unshadowed(f, t, constant_lighting(3, k), {1, 2, 3}, &rgb);
+  ASSERT_EQ(rgb.size(), 48u);
+  const double albedo[3] = {0.2, 0.5, 0.9};
+  for (std::size_t p = 0; p < 16; ++p)
+    for (std::size_t c = 0; c < 3; ++c)
+      EXPECT_NEAR(rgb[3 * p + c], albedo[c] * k[c], kUnshadowedTolerance) << "vertex " << p;
+}
+
+TEST(ShadingUnshadowed, DiffuseUnderLinearLightIsTwoThirdsADotN) {
+  // E(n) = int_H (a . s)(n . s) ds = (2 pi / 3) a . n, radiance albedo E / pi.
+  const CpcaFile f = file_of(
+      unshadowed_bake(TransferKind::Diffuse, 3, 4, 0, 16, "lambert", albedo_json(0.2, 0.5, 0.9), 4),
+      false);
+  const auto t = prt::render::unshadowed_transfer(f);
+  const Eigen::Vector3d a[3] = {{1, 0, 0}, {0.3, -0.7, 0.2}, {0, 0, 2}};
+  std::vector<float> rgb;
+  prt::render::vertex_radiance_unshadowed(f, t, linear_lighting(4, a), {0, 0, 0}, &rgb);
+  const double albedo[3] = {0.2, 0.5, 0.9};
+  for (std::size_t p = 0; p < 16; ++p) {
+    const Eigen::Vector3d n = f.mesh.normals[p].cast<double>();
+    for (std::size_t c = 0; c < 3; ++c)
+      EXPECT_NEAR(rgb[3 * p + c], albedo[c] * 2.0 / 3.0 * a[c].dot(n), kUnshadowedTolerance)
+          << "vertex " << p << " channel " << c;
+  }
+}
+
+// The closed forms against vertex_radiance_uncompressed of a file whose reference transfer was
+// built by hand with the bake's convention (rows rotated into the world frame, host/bake.h):
+// checks the frame direction of the rotation and the albedo per channel. 1100 vertices: above
+// two threads' minimum share, so the parallel split is exercised.
+void expect_matches_reference(TransferKind kind, std::uint32_t channels, std::uint32_t light,
+                              std::uint32_t exit, const std::string& material, double r, double g,
+                              double b, unsigned seed) {
+  BakeFile bake = unshadowed_bake(kind, channels, light, exit, 1100, material,
+                                  albedo_json(r, g, b), seed);
+  const auto t = prt::render::unshadowed_transfer(file_of(bake, false));
+  fill_reference_transfer(t, &bake);
+  const CpcaFile f = file_of(bake, true);
+  const Lighting l = random_lighting(static_cast<int>(light), seed);
+  for (const Eigen::Vector3d& eye : {Eigen::Vector3d(0, 0, 4), Eigen::Vector3d(-3, 2, -1)}) {
+    std::vector<float> got, want;
+    prt::render::vertex_radiance_unshadowed(f, t, l, eye, &got);
+    prt::render::vertex_radiance_uncompressed(f, l, eye, &want);
+    ASSERT_EQ(got.size(), want.size());
+    for (std::size_t q = 0; q < want.size(); ++q)
+      ASSERT_NEAR(got[q], want[q], kUnshadowedTolerance) << material << " value " << q;
+  }
+}
+
+TEST(ShadingUnshadowed, DiffuseMatchesHandBuiltReference) {
+  expect_matches_reference(TransferKind::Diffuse, 3, 4, 0, "lambert", 0.2, 0.5, 0.9, 11);
+}
+TEST(ShadingUnshadowed, PhongExitMatchesHandBuiltReference) {
+  expect_matches_reference(TransferKind::Exit, 1, 3, 4, "phong:12", 0.7, 0.7, 0.7, 12);
+}
+TEST(ShadingUnshadowed, WardExitRgbMatchesHandBuiltReference) {
+  expect_matches_reference(TransferKind::Exit, 3, 3, 3, "ward:0.3", 0.9, 0.4, 0.1, 13);
+}
+
+TEST(ShadingUnshadowed, LambertExitIsTheDiffuseValueFromEveryView) {
+  const std::string json = albedo_json(0.3, 0.6, 0.8);
+  const CpcaFile exit =
+      file_of(unshadowed_bake(TransferKind::Exit, 3, 3, 3, 10, "lambert", json, 21), false);
+  const CpcaFile diffuse =
+      file_of(unshadowed_bake(TransferKind::Diffuse, 3, 3, 0, 10, "lambert", json, 21), false);
+  ASSERT_EQ(exit.mesh.normals, diffuse.mesh.normals);  // same generator stream: same mesh
+  const auto te = prt::render::unshadowed_transfer(exit);
+  const auto td = prt::render::unshadowed_transfer(diffuse);
+  const Lighting l = random_lighting(3, 21);
+  std::vector<float> want;
+  prt::render::vertex_radiance_unshadowed(diffuse, td, l, {0, 0, 0}, &want);
+  for (const Eigen::Vector3d& eye :
+       {Eigen::Vector3d(0, 0, 5), Eigen::Vector3d(4, -1, 0.5), Eigen::Vector3d(-2, -6, -3)}) {
+    std::vector<float> got;
+    prt::render::vertex_radiance_unshadowed(exit, te, l, eye, &got);
+    ASSERT_EQ(got.size(), want.size());
+    for (std::size_t q = 0; q < want.size(); ++q)
+      EXPECT_NEAR(got[q], want[q], kUnshadowedTolerance) << "value " << q;
+  }
+}
+
+// The local side and the view side checked independently: y(v_local) . (P_r B l_local) with
+// B = brdf_operator, P_r the LS projection and l_local = Rot(F^T) l (three rotations, as
+// documented), against the implementation's C G with one rotation of M^T y. At exit order <= 5
+// C G = P_r B P_l A = P_r B (host/brdf.h).
+TEST(ShadingUnshadowed, PhongExitIsTheProjectedBrdfOperator) {
+  const int light = 3, exit_order = 5;
+  const double albedo[3] = {0.9, 0.6, 0.3};
+  const CpcaFile f = file_of(unshadowed_bake(TransferKind::Exit, 3, light, exit_order, 8,
+                                             "phong:8", albedo_json(0.9, 0.6, 0.3), 31),
+                             false);
+  const auto t = prt::render::unshadowed_transfer(f);
+  const prt::Material mat = prt::parse_material("phong:8", Eigen::Vector3f::Ones());
+  const Eigen::MatrixXd pb =
+      prt::projection_operator(prt::Projection::LeastSquares, exit_order) *
+      prt::brdf_operator(mat, exit_order, light);
+  const Lighting l = random_lighting(light, 31);
+  const Eigen::Vector3d eye(0.5, -1, 6);
+  std::vector<float> got;
+  prt::render::vertex_radiance_unshadowed(f, t, l, eye, &got);
+  double worst_truncation = 0;
+  for (std::size_t p = 0; p < 8; ++p) {
+    Eigen::Matrix3d frame;
+    frame << f.mesh.tangents[p].cast<double>(), f.mesh.bitangents[p].cast<double>(),
+        f.mesh.normals[p].cast<double>();
+    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(frame, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    const prt::sh::Rotation to_local(light, (svd.matrixU() * svd.matrixV().transpose()).transpose());
+    const Eigen::Vector3d v =
+        (frame.transpose() * (eye - f.mesh.positions[p].cast<double>()).normalized()).normalized();
+    const std::vector<double> y = prt::sh::evaluate(exit_order, v);
+    const Eigen::Map<const Eigen::VectorXd> yv(y.data(), 25);
+    for (std::size_t c = 0; c < 3; ++c) {
+      const std::vector<double> lc(l.rgb.begin() + static_cast<std::ptrdiff_t>(9 * c),
+                                   l.rgb.begin() + static_cast<std::ptrdiff_t>(9 * c + 9));
+      const std::vector<double> ll = to_local.apply(lc);
+      const Eigen::Map<const Eigen::VectorXd> lv(ll.data(), 9);
+      const double want = albedo[c] * yv.dot(pb * lv);
+      EXPECT_NEAR(got[3 * p + c], want, kUnshadowedTolerance) << "vertex " << p << " channel " << c;
+      // Against the exact exit radiance g(v) . l_local (no exit truncation), when v is above
+      // the horizon: the order-5 fit of a Phong-8 lobe's exit radiance.
+      if (v.z() > 0.2) {
+        const double exact = albedo[c] * prt::brdf_light_row(mat, v, light).dot(lv);
+        worst_truncation = std::max(worst_truncation, std::abs(got[3 * p + c] - exact));
+      }
+    }
+  }
+  // Exit-order truncation of an order-3 light through a Phong-8 lobe at exit order 5, views
+  // within 11.5 degrees of the horizon (v_z <= 0.2) excluded: measured 4.5e-4 for these vertices and lighting
+  // (values O(1)); the bound leaves a factor 4. A wrong frame or a missing Gram factor gives
+  // errors O(0.1) to O(1).
+  constexpr double kPhongTruncation = 2e-3;
+  EXPECT_LT(worst_truncation, kPhongTruncation);
+}
+
+TEST(ShadingUnshadowed, IncidentFileIsRejected) {
+  const CpcaFile f = file_of(
+      unshadowed_bake(TransferKind::Incident, 1, 2, 0, 6, "lambert", "{}", 41), false);
+  expect_input_error([&] { prt::render::unshadowed_transfer(f); }, "cpca", "incident");
+  std::vector<float> rgb;
+  expect_input_error([&] {
+    prt::render::vertex_radiance_unshadowed(f, prt::render::UnshadowedTransfer{},
+                                            random_lighting(2, 1), {0, 0, 1}, &rgb);
+  }, "cpca", "incident");
+}
+
+TEST(ShadingUnshadowed, BadHeaderFieldsAreRefusedNamingTheField) {
+  const struct {
+    std::string material, projection, json, needle;
+  } cases[] = {
+      {"glossy", "ls", "{}", "material ('glossy')"},
+      {"phong:0", "ls", "{}", "material"},
+      {"lambert:0.8", "ls", "{}", "material"},
+      {"phong:8", "fancy", "{}", "projection"},
+      {"lambert", "ls", "{\"albedo\": [2, 0, 0]}", "albedo"},
+      {"lambert", "ls", "{\"albedo\": [0.5, 0.5]}", "albedo"},
+      {"lambert", "ls", "{\"albedo\": \"grey\"}", "albedo"},
+      {"lambert", "ls", "not json", "bake_options_json"},
+  };
+  for (const auto& c : cases) {
+    BakeFile b = unshadowed_bake(TransferKind::Exit, 1, 2, 2, 6, c.material, c.json, 42);
+    b.header.projection = c.projection;
+    const CpcaFile f = file_of(b, false);
+    expect_input_error([&] { prt::render::unshadowed_transfer(f); }, "cpca", c.needle);
+  }
+}
+
+TEST(ShadingUnshadowed, LightingIsChecked) {
+  const CpcaFile f =
+      file_of(unshadowed_bake(TransferKind::Exit, 1, 3, 2, 6, "phong:4", "{}", 43), false);
+  const auto t = prt::render::unshadowed_transfer(f);
+  std::vector<float> rgb;
+  expect_input_error(
+      [&] { prt::render::vertex_radiance_unshadowed(f, t, random_lighting(2, 1), {0, 0, 1}, &rgb); },
+      "lighting", "order 2");
+  Lighting l = random_lighting(3, 1);
+  l.rgb.pop_back();
+  expect_input_error([&] { prt::render::vertex_radiance_unshadowed(f, t, l, {0, 0, 1}, &rgb); },
+                     "lighting", "needs 27");
+  // A transfer of another file is a bug of the caller.
+  const CpcaFile g =
+      file_of(unshadowed_bake(TransferKind::Exit, 1, 3, 3, 6, "phong:4", "{}", 44), false);
+  expect_internal_error(
+      [&] { prt::render::vertex_radiance_unshadowed(g, t, random_lighting(3, 1), {0, 0, 1}, &rgb); },
+      "check failed");
 }
 
 }  // namespace

@@ -74,6 +74,7 @@ nlohmann::json run_config(const Mesh& mesh, const Config& c) {
 void register_bench(CLI::App& app) {
   auto* bench = app.add_subcommand("bench", "Benchmarks that print tables");
   register_bench_compress(*bench);
+  register_bench_render(*bench);
   bench->require_subcommand(1);
   auto* cmd = bench->add_subcommand(
       "bake", "Bake time, rays/s and peak memory against a bare Embree loop on the same rays");

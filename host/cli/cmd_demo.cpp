@@ -2,12 +2,17 @@
 // load and validate the default mesh, subdivide it to a PRT-dense vertex count, build the
 // per-vertex frames, list the OpenCL devices, evaluate the SH basis at every vertex normal on
 // the device and check it against the CPU twin, report the SH core's accuracy, bake diffuse and
-// glossy transfer, and compress both with iterative CPCA into the files the renderer reads.
+// glossy transfer, compress both with iterative CPCA into the files the renderer reads, render
+// a few PNGs of them (render/scene.h), and open the viewer (prt view) when a display is there.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cerrno>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
+#include <unistd.h>
 
 #include "host/bake.h"
 #include "host/bake_file.h"
@@ -26,6 +31,10 @@
 #include "host/sh.h"
 #include "host/sh_check.h"
 #include "host/sh_kernel.h"
+#include "render/environment.h"
+#include "render/gl_context.h"
+#include "render/scene.h"
+#include "render/tonemap.h"
 
 namespace prt::cli {
 namespace {
@@ -55,6 +64,7 @@ void register_demo(CLI::App& app) {
     std::size_t clusters = 256;
     int pca = 8;
     bool json = false;
+    std::string view = "auto", up;
   };
   auto o = std::make_shared<Opts>();
   cmd->add_option("--mesh", o->mesh, "Mesh file instead of the default scene");
@@ -84,6 +94,14 @@ void register_demo(CLI::App& app) {
                   "(default: first GPU, else first device)");
   cmd->add_option("--out-dir", o->out_dir, "Where the subdivided mesh is written")
       ->capture_default_str();
+  cmd->add_option("--view", o->view,
+                  "Open the viewer at the end: auto (when a display is there and stdin is a "
+                  "terminal), yes, no")
+      ->check(CLI::IsMember({"auto", "yes", "no"}))
+      ->capture_default_str();
+  cmd->add_option("--up", o->up, "The mesh's up axis for the pictures and the viewer (default: "
+                                 "y for the bunny, z otherwise)")
+      ->check(CLI::IsMember({"x", "y", "z"}));
   cmd->add_flag("--json", o->json, "Print a JSON summary on stdout");
   cmd->callback([o] {
     nlohmann::json summary;
@@ -109,6 +127,8 @@ void register_demo(CLI::App& app) {
           mesh.positions.size(), mesh.triangles.size(), loaded.report.issues.size());
     }
     summary["mesh"] = source;
+    const bool bunny = o->mesh.empty() && source != "generated:plane_occluder";
+    const char up = o->up.empty() ? (bunny ? 'y' : 'z') : o->up[0];
     summary["vertices_in"] = mesh.positions.size();
     summary["load_seconds"] = seconds_since(t0);
 
@@ -191,7 +211,7 @@ void register_demo(CLI::App& app) {
       const cpca::Model model = compress_bake(file, co, &cs);
       const std::string cpca_path =
           (std::filesystem::path(o->out_dir) / (glossy ? "glossy.cpca" : "diffuse.cpca")).string();
-      write_cpca(cpca_path, make_cpca_file(file, model, cs, co, false));
+      write_cpca(cpca_path, make_cpca_file(file, model, cs, co, true));
       log("baked %s transfer (%u x %u per vertex, %d rays) in %.2f s, %.2f Mrays/s -> %s\n",
           glossy ? "glossy exit" : "diffuse", file.header.rows(), file.header.cols(), bo.rays,
           stats.seconds, static_cast<double>(stats.rays) / stats.seconds * 1e-6, path.c_str());
@@ -208,11 +228,71 @@ void register_demo(CLI::App& app) {
                                        {"iterations", cs.iterations}}}});
     }
     summary["bakes"] = bakes;
-    log("next stage (the viewer) arrives with a later release; see README\n");
+
+    // 7. Pictures of both files (render/scene.h), then the viewer.
+    const std::string glossy_cpca = (std::filesystem::path(o->out_dir) / "glossy.cpca").string();
+    const std::string diffuse_cpca = (std::filesystem::path(o->out_dir) / "diffuse.cpca").string();
+    nlohmann::json pictures = nlohmann::json::array();
+    try {
+      gl::ContextOptions ctx_opts;
+      ctx_opts.visible = false;
+      gl::Context context(ctx_opts);
+      struct Shot {
+        const std::string* file;
+        const char* name;
+        gl::Mode mode;
+        double yaw;
+      };
+      const Shot shots[] = {{&glossy_cpca, "glossy", gl::Mode::Multipass, 0},
+                            {&glossy_cpca, "glossy_turned", gl::Mode::Multipass, 150},
+                            {&diffuse_cpca, "diffuse", gl::Mode::Multipass, 0},
+                            {&glossy_cpca, "glossy_clusters", gl::Mode::Clusters, 0},
+                            {&glossy_cpca, "glossy_error", gl::Mode::Error, 0}};
+      std::string loaded;
+      CpcaFile cf;
+      std::unique_ptr<gl::Scene> scene;
+      for (const Shot& shot : shots) {
+        if (loaded != *shot.file) {
+          scene.reset();
+          cf = read_cpca(*shot.file);
+          scene = std::make_unique<gl::Scene>(cf, render::builtin_environment(), up);
+          loaded = *shot.file;
+        }
+        gl::FrameSettings fs;
+        fs.mode = shot.mode;
+        fs.light = gl::light_rotation(shot.yaw, 0, up);
+        gl::FrameStats st;
+        const render::Rgb8Image image = scene->render_image(fs, 960, 540, &st);
+        const std::string png =
+            (std::filesystem::path(o->out_dir) / (std::string(shot.name) + ".png")).string();
+        render::write_png(png, image);
+        log("rendered %s (%s, 960x540, %.1f ms, CPU constants %.2f ms) -> %s\n", shot.name,
+            gl::to_string(shot.mode), st.frame_ms, st.cpu_constants_ms, png.c_str());
+        pictures.push_back({{"output", png}, {"mode", gl::to_string(shot.mode)},
+                            {"frame_ms", st.frame_ms}});
+      }
+    } catch (const std::runtime_error& e) {
+      log("no pictures: %s (run under xvfb-run -a without a screen)\n", e.what());
+    }
+    summary["pictures"] = pictures;
     if (o->json) print_json(summary);
     if (!agree)
       throw std::runtime_error("device '" + chosen.front().name +
                                "': its SH evaluation disagrees with the CPU twin");
+    const bool display = std::getenv("DISPLAY") != nullptr && *std::getenv("DISPLAY") != 0;
+    const bool view = o->view == "yes" || (o->view == "auto" && display && !o->json &&
+                                           isatty(STDIN_FILENO) && std::getenv("CI") == nullptr);
+    if (!view) {
+      log("pictures are in %s; open the viewer with: build/host/prt view %s --up %c\n",
+          o->out_dir.c_str(), glossy_cpca.c_str(), up);
+      return;
+    }
+    log("opening the viewer: prt view %s --up %c\n", glossy_cpca.c_str(), up);
+    std::fflush(stdout);
+    const std::string up_arg(1, up);
+    execl("/proc/self/exe", "prt", "view", glossy_cpca.c_str(), "--up", up_arg.c_str(),
+          static_cast<char*>(nullptr));
+    throw std::runtime_error(std::string("cannot start the viewer: ") + std::strerror(errno));
   });
 }
 

@@ -19,8 +19,12 @@ void register_info(CLI::App& app);     // prt info (bake files; later compressed
 void register_export(CLI::App& app);   // prt export --npy
 void register_bench(CLI::App& app);    // prt bench bake (and compress, below)
 void register_compress(CLI::App& app); // prt compress
+void register_render(CLI::App& app);   // prt render (host/cli/cmd_render.cpp)
+void register_view(CLI::App& app);     // prt view: the desktop viewer (host/cli/cmd_view.cpp)
 // prt bench compress (host/cli/cmd_compress.cpp), registered under `bench` by register_bench.
 void register_bench_compress(CLI::App& bench);
+// prt bench render (host/cli/cmd_render.cpp), registered under `bench` by register_bench.
+void register_bench_render(CLI::App& bench);
 
 // Prints a JSON document to stdout (two-space indent, trailing newline).
 void print_json(const nlohmann::json& j);

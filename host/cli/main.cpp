@@ -37,6 +37,8 @@ int main(int argc, char** argv) {
   prt::cli::register_demo(app);
   prt::cli::register_bake(app);
   prt::cli::register_compress(app);
+  prt::cli::register_render(app);
+  prt::cli::register_view(app);
   prt::cli::register_info(app);
   prt::cli::register_export(app);
   prt::cli::register_mesh(app);

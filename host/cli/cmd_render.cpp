@@ -1,0 +1,322 @@
+// prt render FILE.cpca --out IMAGE.png: one headless frame of the renderer (render/scene.h)
+// written as a PNG, with the frame's timings as JSON; and prt bench render FILE.cpca: the
+// renderer benchmark of docs/render.md (frame time and its split per mode, median of N frames).
+// Both need an X display (a hidden GLFW window): run them under xvfb-run without a screen.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "host/cli/commands.h"
+#include "host/cpca_file.h"
+#include "host/error.h"
+#include "render/environment.h"
+#include "render/gl_context.h"
+#include "render/gl_renderer.h"
+#include "render/scene.h"
+#include "render/shading.h"
+#include "render/tonemap.h"
+
+namespace prt::cli {
+namespace {
+
+// "A,B[,C[,D]]" as numbers; InputError(option, ...) otherwise.
+std::vector<double> parse_numbers(const std::string& text, const std::string& option,
+                                  std::size_t min_count, std::size_t max_count,
+                                  const std::string& form) {
+  std::vector<double> out;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    std::size_t used = 0;
+    double v = 0;
+    try {
+      v = std::stod(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used == 0 || used != item.size() || !std::isfinite(v))
+      throw InputError(option, "'" + text + "' is not " + form);
+    out.push_back(v);
+  }
+  if (out.size() < min_count || out.size() > max_count)
+    throw InputError(option, "'" + text + "' is not " + form);
+  return out;
+}
+
+char parse_up(const std::string& text) {
+  if (text.size() != 1 || (text[0] != 'x' && text[0] != 'y' && text[0] != 'z'))
+    throw InputError("--up", "'" + text + "' is not one of x, y, z");
+  return text[0];
+}
+
+gl::Camera parse_camera(const std::string& text) {
+  const std::string form = "AZIMUTH,ELEVATION[,DISTANCE[,FOVY]] (degrees, radii, degrees)";
+  const std::vector<double> v = parse_numbers(text, "--camera", 2, 4, form);
+  gl::Camera c;
+  c.azimuth_deg = v[0];
+  c.elevation_deg = v[1];
+  if (v.size() > 2) c.distance = v[2];
+  if (v.size() > 3) c.fovy_deg = v[3];
+  if (c.elevation_deg < -89 || c.elevation_deg > 89)
+    throw InputError("--camera", "elevation " + text + " is outside [-89, 89] degrees");
+  if (!(c.distance > 1.0))
+    throw InputError("--camera", "distance must be above 1 bounding radius, got '" + text + "'");
+  if (!(c.fovy_deg > 0 && c.fovy_deg < 180))
+    throw InputError("--camera", "field of view must be in (0, 180) degrees, got '" + text + "'");
+  return c;
+}
+
+Eigen::Matrix3d parse_light(const std::string& text, char up) {
+  const std::vector<double> v =
+      parse_numbers(text, "--light-rotation", 2, 2, "YAW,PITCH (degrees)");
+  return gl::light_rotation(v[0], v[1], up);
+}
+
+void check_size(int width, int height) {
+  if (width < 1 || height < 1 || width > 16384 || height > 16384)
+    throw InputError("--width/--height", "image size " + std::to_string(width) + " x " +
+                                             std::to_string(height) +
+                                             " is outside 1..16384");
+}
+
+// A hidden window's GL 3.3 context, or a clear error when there is no display.
+std::unique_ptr<gl::Context> open_context(int width, int height) {
+  try {
+    gl::ContextOptions co;
+    co.width = width;
+    co.height = height;
+    co.visible = false;
+    return std::make_unique<gl::Context>(co);
+  } catch (const std::runtime_error& e) {
+    throw InputError("display", std::string(e.what()) +
+                                    " (set DISPLAY, or run under xvfb-run -a without a screen)");
+  }
+}
+
+render::Environment load_env(const std::string& path) {
+  return path.empty() ? render::builtin_environment() : render::load_environment(path);
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+double mean_pca(const CpcaFile& f) {
+  if (f.model.points == 0) return 0;
+  double sum = 0;
+  for (std::uint32_t k : f.model.assignment) sum += f.model.pca_count[k];
+  return sum / static_cast<double>(f.model.points);
+}
+
+nlohmann::json stats_json(const gl::FrameStats& s) {
+  return {{"width", s.width},
+          {"height", s.height},
+          {"frame_ms", s.frame_ms},
+          {"cpu_constants_ms", s.cpu_constants_ms},
+          {"gpu_draw_ms", s.gpu_draw_ms},
+          {"gpu_query_ms", s.gpu_query_ms},
+          {"draws", s.draws},
+          {"overdraw", s.overdraw},
+          {"triangles_drawn", s.triangles_drawn}};
+}
+
+}  // namespace
+
+void register_render(CLI::App& app) {
+  auto* cmd = app.add_subcommand(
+      "render", "Render a compressed file (.cpca) to a PNG, headless (needs an X display: "
+                "use xvfb-run without a screen)");
+  struct Opts {
+    std::string in, env, out, camera = "30,20,3.2,40", light = "0,0", mode = "multipass",
+                                 up = "z";
+    int width = 1280, height = 720, frames = 1;
+    float exposure = 0;
+    bool no_background = false, json = false, quiet = false;
+  };
+  auto o = std::make_shared<Opts>();
+  cmd->add_option("FILE", o->in, "Compressed file (.cpca) from prt compress")->required();
+  cmd->add_option("--env", o->env, "Environment map, equirectangular EXR or .hdr (default: "
+                                   "the built-in sky)");
+  cmd->add_option("-o,--out", o->out, "Output PNG (written atomically)")->required();
+  cmd->add_option("--width", o->width, "Image width in pixels")->capture_default_str();
+  cmd->add_option("--height", o->height, "Image height in pixels")->capture_default_str();
+  cmd->add_option("--camera", o->camera,
+                  "Orbit camera AZIMUTH,ELEVATION[,DISTANCE[,FOVY]]: degrees about the up "
+                  "axis and above the horizon, bounding radii from the centre, vertical field "
+                  "of view in degrees")
+      ->capture_default_str();
+  cmd->add_option("--light-rotation", o->light,
+                  "Light rotation YAW,PITCH in degrees (yaw about the up axis after pitch "
+                  "about the first horizontal axis)")
+      ->capture_default_str();
+  cmd->add_option("--mode", o->mode,
+                  "multipass, singlepass, uncompressed, unshadowed, clusters or error")
+      ->capture_default_str();
+  cmd->add_option("--up", o->up, "The mesh's up axis (x, y or z); the environment's +z is "
+                                 "turned onto it")
+      ->capture_default_str();
+  cmd->add_option("--exposure", o->exposure, "Exposure in EV (stops): radiance x 2^EV")
+      ->capture_default_str();
+  cmd->add_flag("--no-background", o->no_background, "Do not draw the environment behind");
+  cmd->add_option("--frames", o->frames,
+                  "Render this many frames and report the median timings (the image is the "
+                  "last)")
+      ->capture_default_str();
+  cmd->add_flag("--json", o->json, "Print the frame's figures as JSON on stdout");
+  cmd->add_flag("-q,--quiet", o->quiet, "No summary on stderr");
+  cmd->callback([o] {
+    check_size(o->width, o->height);
+    if (o->frames < 1) throw InputError("--frames", "must be at least 1");
+    const char up = parse_up(o->up);
+    gl::FrameSettings settings;
+    settings.mode = gl::parse_mode(o->mode);
+    settings.camera = parse_camera(o->camera);
+    settings.light = parse_light(o->light, up);
+    settings.exposure_ev = o->exposure;
+    settings.background = !o->no_background;
+    const CpcaFile file = read_cpca(o->in);
+    render::Environment env = load_env(o->env);
+    auto context = open_context(o->width, o->height);
+    gl::Scene scene(file, std::move(env), up);
+    const std::string why = scene.unavailable(settings.mode);
+    if (!why.empty()) throw InputError(o->in, std::string(to_string(settings.mode)) + ": " + why);
+    std::vector<double> frame, cpu, gpu;
+    gl::FrameStats stats;
+    render::Rgb8Image image;
+    for (int i = 0; i < o->frames; ++i) {
+      image = scene.render_image(settings, o->width, o->height, &stats);
+      frame.push_back(stats.frame_ms);
+      cpu.push_back(stats.cpu_constants_ms);
+      gpu.push_back(stats.gpu_draw_ms);
+    }
+    stats.frame_ms = median(frame);
+    stats.cpu_constants_ms = median(cpu);
+    stats.gpu_draw_ms = median(gpu);
+    render::write_png(o->out, image);
+    if (o->json) {
+      nlohmann::json j = stats_json(stats);
+      j["file"] = o->in;
+      j["out"] = o->out;
+      j["mode"] = to_string(settings.mode);
+      j["environment"] = scene.environment().name;
+      j["frames"] = o->frames;
+      j["clusters"] = file.model.clusters;
+      j["max_pca"] = file.model.max_pca;
+      j["mean_pca"] = mean_pca(file);
+      j["gl_renderer"] = context->info().renderer;
+      print_json(j);
+    }
+    if (!o->quiet)
+      std::fprintf(stderr,
+                   "render: %s %s %dx%d: frame %.2f ms (CPU constants %.2f ms, GPU draw %.2f "
+                   "ms), %zu draws, overdraw %.2f -> %s\n",
+                   o->in.c_str(), to_string(settings.mode), o->width, o->height, stats.frame_ms,
+                   stats.cpu_constants_ms, stats.gpu_draw_ms, stats.draws, stats.overdraw,
+                   o->out.c_str());
+  });
+}
+
+void register_bench_render(CLI::App& bench) {
+  auto* cmd = bench.add_subcommand(
+      "render", "Renderer benchmark: frame time and its split (CPU constants, GPU draw) per "
+                "mode, median of N frames (docs/render.md)");
+  struct Opts {
+    std::string in, env, up = "z", camera = "30,20,3.2,40";
+    int width = 1280, height = 720, frames = 20, constants_runs = 200;
+    bool json = false;
+  };
+  auto o = std::make_shared<Opts>();
+  cmd->add_option("FILE", o->in, "Compressed file (.cpca); docs/render.md uses the bunny "
+                                 "glossy bake at 256 clusters, n' = 8")
+      ->required();
+  cmd->add_option("--env", o->env, "Environment map (default: the built-in sky)");
+  cmd->add_option("--width", o->width, "Frame width")->capture_default_str();
+  cmd->add_option("--height", o->height, "Frame height")->capture_default_str();
+  cmd->add_option("--frames", o->frames, "Frames per mode (median reported)")
+      ->capture_default_str();
+  cmd->add_option("--constants-runs", o->constants_runs,
+                  "Timed runs of the CPU cluster constants alone")
+      ->capture_default_str();
+  cmd->add_option("--up", o->up, "The mesh's up axis")->capture_default_str();
+  cmd->add_option("--camera", o->camera, "Orbit camera, as prt render")->capture_default_str();
+  cmd->add_flag("--json", o->json, "Print the table as JSON on stdout");
+  cmd->callback([o] {
+    check_size(o->width, o->height);
+    if (o->frames < 1) throw InputError("--frames", "must be at least 1");
+    if (o->constants_runs < 1) throw InputError("--constants-runs", "must be at least 1");
+    const char up = parse_up(o->up);
+    const CpcaFile file = read_cpca(o->in);
+    render::Environment env = load_env(o->env);
+    auto context = open_context(o->width, o->height);
+    gl::Scene scene(file, std::move(env), up);
+    gl::FrameSettings settings;
+    settings.camera = parse_camera(o->camera);
+
+    // The CPU constants alone: lighting rotation + compute_constants, as the frame does it.
+    std::vector<double> constants_ms;
+    for (int i = 0; i < o->constants_runs; ++i) {
+      const Eigen::Matrix3d r = gl::light_rotation(3.0 * i, 10.0, up);
+      const auto t0 = std::chrono::steady_clock::now();
+      const render::ClusterConstants c = render::compute_constants(file, scene.lighting(r));
+      constants_ms.push_back(
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
+              .count());
+      if (c.values.empty() && file.model.clusters > 0) throw InternalError("no constants");
+    }
+    std::printf("# prt bench render: %s, %u vertices, %u triangles, %zu clusters, n' max %d "
+                "mean %.2f, %s %u x %u, %dx%d, %s\n",
+                o->in.c_str(), file.header.vertices, file.header.triangles, file.model.clusters,
+                file.model.max_pca, mean_pca(file),
+                file.header.kind == TransferKind::Diffuse ? "diffuse" : "exit",
+                file.header.rows(), file.header.cols(), o->width, o->height,
+                context->info().renderer.c_str());
+    std::printf("# CPU cluster constants alone: median %.3f ms over %d runs (target < 3 ms)\n",
+                median(constants_ms), o->constants_runs);
+    std::printf("| mode | frame ms | fps | CPU constants ms | GPU draw ms | draws | overdraw |\n");
+    std::printf("|---|---:|---:|---:|---:|---:|---:|\n");
+    nlohmann::json rows = nlohmann::json::array();
+    for (gl::Mode mode : gl::kAllModes) {
+      settings.mode = mode;
+      const std::string why = scene.unavailable(mode);
+      if (!why.empty()) {
+        std::printf("| %s | n/a (%s) | | | | | |\n", to_string(mode), why.c_str());
+        rows.push_back({{"mode", to_string(mode)}, {"unavailable", why}});
+        continue;
+      }
+      std::vector<double> frame, cpu, gpu;
+      gl::FrameStats s;
+      scene.render_image(settings, o->width, o->height, &s);  // warm-up
+      for (int i = 0; i < o->frames; ++i) {
+        settings.light = gl::light_rotation(5.0 * i, 0, up);
+        scene.render_image(settings, o->width, o->height, &s);
+        frame.push_back(s.frame_ms);
+        cpu.push_back(s.cpu_constants_ms);
+        gpu.push_back(s.gpu_draw_ms);
+      }
+      s.frame_ms = median(frame);
+      s.cpu_constants_ms = median(cpu);
+      s.gpu_draw_ms = median(gpu);
+      std::printf("| %s | %.2f | %.1f | %.3f | %.2f | %zu | %.3f |\n", to_string(mode),
+                  s.frame_ms, 1000.0 / s.frame_ms, s.cpu_constants_ms, s.gpu_draw_ms, s.draws,
+                  s.overdraw);
+      std::fflush(stdout);
+      nlohmann::json j = stats_json(s);
+      j["mode"] = to_string(mode);
+      rows.push_back(j);
+    }
+    if (o->json)
+      print_json({{"file", o->in},
+                  {"constants_ms_median", median(constants_ms)},
+                  {"gl_renderer", context->info().renderer},
+                  {"modes", rows}});
+  });
+}
+
+}  // namespace prt::cli

@@ -1,0 +1,67 @@
+// Lighting environments for the renderer (DESIGN.md 2.6): equirectangular HDR maps (EXR, .hdr)
+// projected to SH with the core (host/sh_projection.h), the built-in analytic environment as the
+// default, and the scene's up axis. Pure CPU, no GL.
+//
+// Frames: an environment is defined in its own frame with +z up (host/sh.h, the equirect
+// convention of host/sh_projection.h: row 0 is the zenith). The scene (the mesh's coordinates)
+// may have another up axis; up_rotation(axis) maps the environment's +z onto it. The lighting
+// the renderer uses for a light rotation R (world frame) is
+//   L_world(s) = L_env(Q^T s),  Q = R * up_rotation(up),
+// i.e. render::rotate(project(env), Q); the background shows the same L_world.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+
+#include "host/image.h"
+#include "render/shading.h"
+
+namespace prt::render {
+
+// An environment: a name for messages and panels ("built-in sky" or the file's path) and its
+// equirectangular map (for the built-in one, the analytic function sampled by
+// default_environment_map at kDefaultMapWidth x kDefaultMapHeight).
+struct Environment {
+  std::string name;
+  Image map;
+  bool builtin = false;
+};
+
+inline constexpr int kDefaultMapWidth = 256, kDefaultMapHeight = 128;
+
+// Loads an EXR or .hdr map (host/image_io.h load_image) as an environment. Throws
+// InputError(path, ...) for everything load_image refuses, and for a map that is not
+// equirectangular (width != 2 height), or holds a negative pixel below -kNegativeTolerance times
+// the map's largest value (lossy EXR compressors leave tiny negatives: those are clamped to 0,
+// larger ones are refused).
+Environment load_environment(const std::string& path);
+inline constexpr float kNegativeTolerance = 1e-3f;
+
+// The built-in environment: name "built-in sky", builtin = true, map from default_environment_map.
+Environment builtin_environment();
+
+// The analytic function of default_environment (render/shading.h), RGB, at unit direction s
+// (env frame, +z up). default_environment(order) is its exact SH projection. Defined in
+// render/shading.cpp beside default_environment, from the same constants.
+Eigen::Vector3d default_environment_radiance(const Eigen::Vector3d& s);
+
+// The analytic environment sampled at the pixel centres of a width x height equirect map
+// (both > 0; std::invalid_argument otherwise).
+Image default_environment_map(int width, int height);
+
+// SH lighting of order `order` (1..sh::kMaxOrder, else InputError("lighting", ...)) in the env
+// frame: for the built-in environment default_environment(order) (exact), else
+// sh::project_equirect of the map, channel-major.
+Lighting environment_lighting(const Environment& env, int order);
+
+// The rotation that maps the environment's +z onto the scene's up axis: 'z' identity,
+// 'y' the rotation by -90 degrees about +x (z -> y, y -> -z), 'x' the rotation by +90 degrees
+// about +y (z -> x). InputError("--up", ...) for any other letter.
+Eigen::Matrix3d up_rotation(char axis);
+
+// Linear RGB of the lighting's SH reconstruction at s (world frame), for tests and panels.
+// s is normalised first (any non-zero finite vector; std::invalid_argument otherwise).
+// InputError("lighting", ...) for an order outside 1..sh::kMaxOrder or rgb.size() != 3 N_l.
+Eigen::Vector3d evaluate_lighting(const Lighting& lighting, const Eigen::Vector3d& s);
+
+}  // namespace prt::render
