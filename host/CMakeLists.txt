@@ -77,6 +77,7 @@ add_executable(prt
   cli/cmd_bench.cpp
   cli/cmd_compress.cpp
   cli/cmd_render.cpp
+  cli/render_options.cpp
   cli/cmd_view.cpp
 )
 target_link_libraries(prt PRIVATE prt_warnings prt_core prt_io prt_mesh prt_cl prt_bake

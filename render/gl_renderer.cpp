@@ -102,8 +102,14 @@ void main() {
 }
 )glsl";
 
-std::string vertex_shader(int terms, int rows, int weight_vec4s) {
+// uniform_block: the multi-pass program, which reads the current cluster's constants from a
+// std140 uniform block (one cluster per pass); otherwise the single-pass program, which fetches
+// each vertex's cluster from the buffer texture.
+std::string vertex_shader(int terms, int rows, int weight_vec4s, bool uniform_block) {
   std::string s = "#version 330 core\n";
+  const int r4 = rows == 1 ? 1 : (rows + 3) / 4;
+  const int block = rows == 1 ? terms : terms * 3 * r4;
+  if (uniform_block) s += "#define UNIFORM_BLOCK 1\n#define BLOCK_VEC4S " + std::to_string(block) + "\n";
   s += "#define TERMS " + std::to_string(terms) + "\n";
   s += "#define ROWS " + std::to_string(rows) + "\n";
   s += "#define WEIGHT_VEC4S " + std::to_string(weight_vec4s) + "\n";
@@ -116,16 +122,28 @@ layout(location = 4) in uint a_cluster;
 #if WEIGHT_VEC4S > 0
 layout(location = 5) in vec4 a_weights[WEIGHT_VEC4S];
 #endif
-uniform samplerBuffer u_constants;  // clusters x TERMS x 3 x ROWS, GL_R32F
+#ifdef UNIFORM_BLOCK
+layout(std140) uniform ClusterConstants { vec4 u_block[BLOCK_VEC4S]; };  // cluster u_cluster
+#define FETCH(j) u_block[j]
+#else
+uniform samplerBuffer u_constants;  // GL_RGBA32F, layout in gl_renderer.h
+#define FETCH(j) texelFetch(u_constants, base + (j))
+#endif
 uniform vec3 u_eye;
 uniform mat4 u_view_projection;
 uniform int u_cluster;  // -1: every vertex; k >= 0: vertices outside cluster k output 0
+uniform int u_depth_only;  // 1: the multi-pass loop's depth pass, radiance not computed (0)
 out vec3 v_radiance;
 invariant gl_Position;
 )glsl";
   s += kShGlsl;
   s += R"glsl(
 void main() {
+  gl_Position = u_view_projection * vec4(a_position, 1.0);
+  v_radiance = vec3(0.0);
+  // Only vertices that contribute to this pass pay for the sum (a per-cluster pass also draws
+  // the vertices of other clusters that share its triangles; the depth pass needs no colour).
+  if (u_depth_only != 0 || (u_cluster >= 0 && int(a_cluster) != u_cluster)) return;
   // w[0] = 1 multiplies the mean's constants; w[i] = w^i for the PCA terms.
   float w[TERMS];
   w[0] = 1.0;
@@ -137,32 +155,35 @@ void main() {
     }
   }
 #endif
-  int base = int(a_cluster) * (TERMS * 3 * ROWS);
   vec3 radiance = vec3(0.0);
 #if ROWS == 1
-  for (int c = 0; c < 3; ++c) {
-    float e = 0.0;
-    for (int i = 0; i < TERMS; ++i) e += w[i] * texelFetch(u_constants, base + i * 3 + c).r;
-    radiance[c] = e;
-  }
+  // One RGBA32F texel per (cluster, term): the three channels' constants and a zero.
+  int base = int(a_cluster) * TERMS;
+  vec4 e = vec4(0.0);
+  for (int i = 0; i < TERMS; ++i) e += w[i] * FETCH(i);
+  radiance = e.rgb;
 #else
+  // R4 texels per (cluster, term, channel): the ROWS constants, zero-padded to 4 R4.
+  const int R4 = (ROWS + 3) / 4;
+  int base = int(a_cluster) * (TERMS * 3 * R4);
   vec3 d = normalize(u_eye - a_position);
   vec3 v = vec3(dot(a_tangent, d), dot(a_bitangent, d), dot(a_normal, d));
   float y[25];
   sh_evaluate25(v, y);
+  vec4 y4[R4];
+  for (int q = 0; q < R4; ++q)
+    for (int e = 0; e < 4; ++e) y4[q][e] = 4 * q + e < ROWS ? y[4 * q + e] : 0.0;
   for (int c = 0; c < 3; ++c) {
     float sum = 0.0;
-    for (int r = 0; r < ROWS; ++r) {
-      float e = 0.0;
-      for (int i = 0; i < TERMS; ++i)
-        e += w[i] * texelFetch(u_constants, base + (i * 3 + c) * ROWS + r).r;
-      sum += y[r] * e;
+    for (int q = 0; q < R4; ++q) {
+      vec4 e = vec4(0.0);
+      for (int i = 0; i < TERMS; ++i) e += w[i] * FETCH((i * 3 + c) * R4 + q);
+      sum += dot(y4[q], e);
     }
     radiance[c] = sum;
   }
 #endif
-  v_radiance = (u_cluster < 0 || int(a_cluster) == u_cluster) ? radiance : vec3(0.0);
-  gl_Position = u_view_projection * vec4(a_position, 1.0);
+  v_radiance = radiance;
 }
 )glsl";
   return s;
@@ -362,19 +383,25 @@ CpcaRenderer::CpcaRenderer(const CpcaFile& file) {
     }
   }
 
-  vertex_source_ = vertex_shader(terms_, rows_, weight_vec4s_);
-  const GLuint vs = compile_shader(GL_VERTEX_SHADER, vertex_source_, "cpca vertex");
-  GLuint fs = 0;
+  vertex_source_ = vertex_shader(terms_, rows_, weight_vec4s_, false);
+  multipass_source_ = vertex_shader(terms_, rows_, weight_vec4s_, true);
+  GLuint vs = 0, vs_multi = 0, fs = 0;
   try {
+    vs = compile_shader(GL_VERTEX_SHADER, vertex_source_, "cpca vertex");
+    vs_multi = compile_shader(GL_VERTEX_SHADER, multipass_source_, "cpca multi-pass vertex");
     fs = compile_shader(GL_FRAGMENT_SHADER, kFragmentSource, "cpca fragment");
     program_ = link_program({vs, fs}, {"v_radiance"}, "cpca");
+    multipass_program_ = link_program({vs_multi, fs}, {}, "cpca multi-pass");
   } catch (...) {
-    glDeleteShader(vs);
-    if (fs) glDeleteShader(fs);
+    for (GLuint sh : {vs, vs_multi, fs})
+      if (sh) glDeleteShader(sh);
+    if (program_) glDeleteProgram(program_);
+    program_ = 0;
     throw;
   }
-  glDeleteShader(vs);
-  glDeleteShader(fs);
+  for (GLuint sh : {vs, vs_multi, fs}) glDeleteShader(sh);
+  glUniformBlockBinding(multipass_program_,
+                        glGetUniformBlockIndex(multipass_program_, "ClusterConstants"), 0);
 
   glGenVertexArrays(1, &vao_);
   glBindVertexArray(vao_);
@@ -433,6 +460,9 @@ void CpcaRenderer::release() {
   if (program_) glDeleteProgram(program_);
   if (colour_buffer_) glDeleteBuffers(1, &colour_buffer_);
   if (colour_program_) glDeleteProgram(colour_program_);
+  if (multipass_program_) glDeleteProgram(multipass_program_);
+  if (uniform_buffer_) glDeleteBuffers(1, &uniform_buffer_);
+  multipass_program_ = uniform_buffer_ = 0;
   feedback_buffer_ = constants_texture_ = constants_buffer_ = index_buffer_ = vao_ = program_ = 0;
   colour_buffer_ = colour_program_ = 0;
   buffers_.clear();
@@ -448,22 +478,53 @@ void CpcaRenderer::upload_constants(const render::ClusterConstants& constants) {
                         std::to_string(constants.rows) + ", " +
                         std::to_string(constants.values.size()) +
                         " values) disagree with the file");
+  // Repack into vec4 texels (gl_renderer.h): diffuse (k, i) -> (E[..][0][0], E[..][1][0],
+  // E[..][2][0], 0); exit (k, i, c) -> the rows in ceil(rows / 4) texels, zero-padded.
+  const std::size_t r4 = rows_ == 1 ? 1 : (static_cast<std::size_t>(rows_) + 3) / 4;
+  const std::size_t blocks = clusters_ * static_cast<std::size_t>(terms_);
+  const std::size_t texels = rows_ == 1 ? blocks : blocks * 3 * r4;
   GLint max_texels = 0;
   glGetIntegerv(GL_MAX_TEXTURE_BUFFER_SIZE, &max_texels);
-  if (expected > static_cast<std::size_t>(max_texels))
-    throw std::runtime_error("CpcaRenderer: " + std::to_string(expected) +
-                             " constants exceed GL_MAX_TEXTURE_BUFFER_SIZE " +
+  if (texels > static_cast<std::size_t>(max_texels))
+    throw std::runtime_error("CpcaRenderer: " + std::to_string(texels) +
+                             " constant texels exceed GL_MAX_TEXTURE_BUFFER_SIZE " +
                              std::to_string(max_texels));
   // An empty buffer store is not attachable everywhere: keep at least one texel.
-  const std::vector<float> one(1, 0.0f);
-  const std::vector<float>& data = expected ? constants.values : one;
+  packed_.assign(4 * std::max<std::size_t>(1, texels), 0.0f);
+  const std::size_t rows = static_cast<std::size_t>(rows_);
+  for (std::size_t b = 0; b < blocks; ++b)
+    for (std::size_t c = 0; c < 3; ++c) {
+      const float* src = &constants.values[(b * 3 + c) * rows];
+      if (rows_ == 1)
+        packed_[4 * b + c] = src[0];
+      else
+        std::copy_n(src, rows, &packed_[4 * (b * 3 + c) * r4]);
+    }
+  const std::vector<float>& data = packed_;
+  // The multi-pass copy: cluster k's block at k * stride in one uniform buffer, the stride
+  // rounded up to GL_UNIFORM_BUFFER_OFFSET_ALIGNMENT for glBindBufferRange.
+  GLint align = 256;
+  glGetIntegerv(GL_UNIFORM_BUFFER_OFFSET_ALIGNMENT, &align);
+  const std::size_t block_floats = 4 * (texels / std::max<std::size_t>(1, clusters_));
+  block_bytes_ = std::max<std::size_t>(16, block_floats * sizeof(float));
+  const std::size_t a = static_cast<std::size_t>(std::max(align, 16));
+  block_stride_ = (block_bytes_ + a - 1) / a * a;
+  staged_.assign(std::max<std::size_t>(1, clusters_) * block_stride_ / sizeof(float), 0.0f);
+  for (std::size_t k = 0; k < clusters_; ++k)
+    std::copy_n(&packed_[k * block_floats], block_floats,
+                &staged_[k * block_stride_ / sizeof(float)]);
+  if (!uniform_buffer_) glGenBuffers(1, &uniform_buffer_);
+  glBindBuffer(GL_UNIFORM_BUFFER, uniform_buffer_);
+  glBufferData(GL_UNIFORM_BUFFER, bytes_of(staged_.size(), sizeof(float)), staged_.data(),
+               GL_DYNAMIC_DRAW);
+  glBindBuffer(GL_UNIFORM_BUFFER, 0);
   glBindBuffer(GL_TEXTURE_BUFFER, constants_buffer_);
   glBufferData(GL_TEXTURE_BUFFER, bytes_of(data.size(), sizeof(float)), data.data(),
                GL_DYNAMIC_DRAW);
   glBindBuffer(GL_TEXTURE_BUFFER, 0);
   glActiveTexture(GL_TEXTURE0);
   glBindTexture(GL_TEXTURE_BUFFER, constants_texture_);
-  glTexBuffer(GL_TEXTURE_BUFFER, GL_R32F, constants_buffer_);
+  glTexBuffer(GL_TEXTURE_BUFFER, GL_RGBA32F, constants_buffer_);
   glBindTexture(GL_TEXTURE_BUFFER, 0);
   have_constants_ = true;
 }
@@ -479,6 +540,7 @@ void CpcaRenderer::bind_common(const Eigen::Vector3d& eye,
               static_cast<float>(eye.y()), static_cast<float>(eye.z()));
   glUniformMatrix4fv(glGetUniformLocation(program_, "u_view_projection"), 1, GL_FALSE,
                      view_projection.data());  // Eigen is column-major, as GL expects
+  glUniform1i(glGetUniformLocation(program_, "u_depth_only"), 0);
   glBindVertexArray(vao_);
 }
 
@@ -511,30 +573,49 @@ void CpcaRenderer::draw(const Eigen::Vector3d& eye, const Eigen::Matrix4f& view_
 
 void CpcaRenderer::draw_multipass(const Eigen::Vector3d& eye,
                                   const Eigen::Matrix4f& view_projection) {
-  bind_common(eye, view_projection);
-  const GLint cluster = glGetUniformLocation(program_, "u_cluster");
+  if (!have_constants_) throw InternalError("CpcaRenderer: no constants uploaded");
+  const GLuint p = multipass_program_;
+  glUseProgram(p);
+  glUniform3f(glGetUniformLocation(p, "u_eye"), static_cast<float>(eye.x()),
+              static_cast<float>(eye.y()), static_cast<float>(eye.z()));
+  glUniformMatrix4fv(glGetUniformLocation(p, "u_view_projection"), 1, GL_FALSE,
+                     view_projection.data());
+  const GLint cluster = glGetUniformLocation(p, "u_cluster");
+  const GLint depth_only = glGetUniformLocation(p, "u_depth_only");
+  glBindVertexArray(vao_);
+  auto bind_block = [&](std::size_t k) {
+    glBindBufferRange(GL_UNIFORM_BUFFER, 0, uniform_buffer_,
+                      static_cast<GLintptr>(k * block_stride_),
+                      static_cast<GLsizeiptr>(block_bytes_));
+  };
   glEnable(GL_DEPTH_TEST);
-  // 1. Depth only.
+  // 1. Depth only (the shader skips the radiance sum; a block is bound, though unread).
+  bind_block(0);
+  glUniform1i(depth_only, 1);
   glUniform1i(cluster, -1);
   glColorMask(GL_FALSE, GL_FALSE, GL_FALSE, GL_FALSE);
   glDepthMask(GL_TRUE);
   glDepthFunc(GL_LESS);
   if (triangles_ > 0)
     glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(3 * triangles_), GL_UNSIGNED_INT, nullptr);
-  // 2. Add each cluster's contribution where its triangles are the visible surface.
+  // 2. Add each cluster's contribution where its triangles are the visible surface, with the
+  // cluster's constants as the pass's uniform block.
   glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
   glDepthMask(GL_FALSE);
   glDepthFunc(GL_EQUAL);
+  glUniform1i(depth_only, 0);
   glEnable(GL_BLEND);
   glBlendEquation(GL_FUNC_ADD);
   glBlendFunc(GL_ONE, GL_ONE);
   for (std::size_t k = 0; k < clusters_; ++k) {
     if (cluster_count_[k] == 0) continue;
+    bind_block(k);
     glUniform1i(cluster, static_cast<GLint>(k));
     glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(3 * cluster_count_[k]), GL_UNSIGNED_INT,
                    reinterpret_cast<const void*>(static_cast<std::uintptr_t>(
                        cluster_first_[k] * 3 * sizeof(std::uint32_t))));
   }
+  glBindBufferBase(GL_UNIFORM_BUFFER, 0, 0);
   glDisable(GL_BLEND);
   glDepthMask(GL_TRUE);
   glDepthFunc(GL_LESS);

@@ -15,11 +15,15 @@
 // every triangle in file order (single pass, depth pass), then for each cluster k in turn the
 // triangles with at least one vertex in k, in file order (the multi-pass ranges).
 //
-// Constants: ClusterConstants::values, clusters x terms x 3 x rows floats exactly as
-// render/shading.h lays them out, in one GL_R32F buffer texture (samplerBuffer, the
-// single-pass layout: every cluster's constants are visible to every vertex). Its size must not
-// exceed GL_MAX_TEXTURE_BUFFER_SIZE texels (at least 65536 in GL 3.3; std::runtime_error
-// otherwise).
+// Constants: ClusterConstants::values (clusters x terms x 3 x rows floats, render/shading.h),
+// repacked into one GL_RGBA32F buffer texture (samplerBuffer, the single-pass layout: every
+// cluster's constants are visible to every vertex), four constants per fetch:
+//   diffuse (rows = 1): texel k terms + i holds (E[k][i][0][0], E[k][i][1][0], E[k][i][2][0], 0);
+//   exit: texel ((k terms + i) 3 + c) R4 + q holds rows 4q .. 4q+3 of E[k][i][c] (zero past
+//   rows), R4 = ceil(rows / 4): 7 texels for 25 rows.
+// (On Mesa llvmpipe, bunny glossy 256 x 8 at 25 x 25, 1280 x 720, this cut the single pass's
+// draw from 77 to 41 ms against one float per fetch: the vertex shader's fetches dominate.) The texel count must not
+// exceed GL_MAX_TEXTURE_BUFFER_SIZE (at least 65536 in GL 3.3; std::runtime_error otherwise).
 //
 // The shader, per vertex p in cluster k with weights w:
 //   e[c][r] = E[k][0][c][r] + sum_{i=1..max_pca} w^i E[k][i][c][r]   (float)
@@ -94,7 +98,11 @@ class CpcaRenderer {
   // The paper's draw loop (DESIGN.md 2.6) into the bound framebuffer, whose colour and depth
   // the caller has cleared: 1. every triangle into the depth buffer only (colour writes off,
   // GL_LESS); 2. colour writes on, depth writes off, GL_EQUAL, blending GL_ONE + GL_ONE; for
-  // each cluster k, u_cluster = k and its triangle range. Equals draw() with GL_LESS depth up
+  // each cluster k, u_cluster = k, cluster k's constants bound as the pass's std140 uniform
+  // block (the same vec4 layout as the buffer texture, one cluster per block, bound with
+  // glBindBufferRange from one uniform buffer filled by upload_constants) and its triangle
+  // range. A second program (same attributes, invariant gl_Position) reads the block; vertices
+  // outside cluster k output 0 without reading it. Equals draw() with GL_LESS depth up
   // to float rounding of the sum (Gouraud interpolation is linear). Leaves depth test enabled
   // with GL_LESS, depth and colour writes on, blending disabled.
   void draw_multipass(const Eigen::Vector3d& eye, const Eigen::Matrix4f& view_projection);
@@ -128,6 +136,12 @@ class CpcaRenderer {
   std::vector<GLuint> buffers_;  // attribute VBOs
   GLuint constants_buffer_ = 0, constants_texture_ = 0, feedback_buffer_ = 0;
   GLuint colour_program_ = 0, colour_buffer_ = 0;
+  std::vector<float> packed_;  // the constants in texel layout (reused between frames)
+  // The multi-pass program and its per-cluster uniform blocks (one buffer, k at k stride).
+  GLuint multipass_program_ = 0, uniform_buffer_ = 0;
+  std::size_t block_bytes_ = 0, block_stride_ = 0;
+  std::vector<float> staged_;
+  std::string multipass_source_;
   bool have_constants_ = false;
   // Per cluster: first triangle (in triangles, after the triangles_ of the full list) and count.
   std::vector<std::size_t> cluster_first_, cluster_count_;

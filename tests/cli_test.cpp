@@ -631,7 +631,23 @@ TEST(CliView, RunsFramesUnderXvfbAndReportsThem) {
     EXPECT_EQ(j["clusters"].get<int>(), 6);
     EXPECT_EQ(j["max_pca"].get<int>(), 2);
   }
-  Result r = run("view " + small_cpca("render_nokeep.cpca", false) +
+  // A screenshot of the last frame, panel included, at the window's size.
+  const std::string shot = (tmp_dir() / "view_shot.png").string();
+  fs::remove(shot);
+  ASSERT_EQ(run("view " + file + " --frames 2 --width 240 --height 160 --camera 80,10,4 "
+                "--light-rotation 30,0 --screenshot " + shot + " -q")
+                .status,
+            0);
+  const auto image = prt::render::read_png(shot);
+  EXPECT_EQ(image.width, 240);
+  EXPECT_EQ(image.height, 160);
+  Result r = run("view " + file + " --screenshot " + shot);
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("--frames"), std::string::npos) << r.err;
+  r = run("view " + file + " --frames 1 --camera 1,2,0.5");
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("--camera"), std::string::npos) << r.err;
+  r = run("view " + small_cpca("render_nokeep.cpca", false) +
                  " --frames 1 --mode uncompressed -q");
   EXPECT_EQ(r.status, 1);
   EXPECT_NE(r.err.find("--keep-uncompressed"), std::string::npos) << r.err;

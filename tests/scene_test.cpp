@@ -7,6 +7,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <cstdio>
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -158,7 +159,11 @@ TEST_F(SceneTest, MultipassEqualsSinglepassWithin1Of255On8BitOutput) {
         const render::Rgb8Image multi = scene.render_image(s, kSize, kSize, &ms);
         s.mode = gl::Mode::Singlepass;
         const render::Rgb8Image single = scene.render_image(s, kSize, kSize, &ss);
-        EXPECT_LE(max_diff(multi, single), 1) << "yaw " << yaw << " ev " << ev;
+        const int diff = max_diff(multi, single);
+        EXPECT_LE(diff, 1) << "yaw " << yaw << " ev " << ev;
+        std::printf("%s yaw %3.0f ev %.0f: max |multipass - singlepass| = %d / 255, overdraw %.2f\n",
+                    kind == TransferKind::Exit ? "exit   " : "diffuse", yaw, double{ev}, diff,
+                    ms.overdraw);
         EXPECT_EQ(ms.draws, 1 + file.model.clusters);
         EXPECT_EQ(ss.draws, 1u);
         EXPECT_DOUBLE_EQ(ms.overdraw, scene.renderer().overdraw());
@@ -190,12 +195,16 @@ TEST_F(SceneTest, CpcaImageApproachesUncompressedAsPcaAndClustersGrow) {
   // float rounding and the rasteriser.
   const double e0 = error_of(1, 0), e1 = error_of(1, 1), e2 = error_of(1, 2),
                e3 = error_of(1, 3);
+  std::printf("relative RMS image error against uncompressed: m_c = 1, n' = 0..3: %.2e %.2e "
+              "%.2e %.2e\n", e0, e1, e2, e3);
   EXPECT_GT(e0, 1e-2);
   EXPECT_LT(e1, e0);
   EXPECT_LT(e2, e1);
   EXPECT_LT(e3, 1e-4) << "4-dimensional data at n' = 3 should be exact";
   // m_c grows at n' = 0 (VQ): the error falls.
   const double v4 = error_of(4, 0), v32 = error_of(32, 0), v256 = error_of(256, 0);
+  std::printf("relative RMS image error against uncompressed: n' = 0, m_c = 4, 32, 256: %.2e "
+              "%.2e %.2e\n", v4, v32, v256);
   EXPECT_LT(v4, e0);
   EXPECT_LT(v32, v4);
   EXPECT_LT(v256, v32);
@@ -247,8 +256,11 @@ TEST_F(SceneTest, RotatingTheLightEqualsRotatingTheEnvironment) {
   }
   const double scale = rms(rotated_map);
   ASSERT_GT(scale, 0);
-  EXPECT_LT(rms_diff(unrotated_map_rotated_light, rotated_map) / scale, kRotationTolerance);
-  EXPECT_GT(rms_diff(wrong, rotated_map) / scale, 10 * kRotationTolerance);
+  const double good = rms_diff(unrotated_map_rotated_light, rotated_map) / scale,
+               bad = rms_diff(wrong, rotated_map) / scale;
+  std::printf("rotated light vs rotated map: relative RMS %.2e (R^T instead: %.2e)\n", good, bad);
+  EXPECT_LT(good, kRotationTolerance);
+  EXPECT_GT(bad, 10 * kRotationTolerance);
 }
 
 TEST_F(SceneTest, LightRotationEqualsCpuShRotationPerVertex) {

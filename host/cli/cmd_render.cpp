@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "host/cli/commands.h"
+#include "host/cli/render_options.h"
 #include "host/cpca_file.h"
 #include "host/error.h"
 #include "render/environment.h"
@@ -23,56 +24,8 @@
 namespace prt::cli {
 namespace {
 
-// "A,B[,C[,D]]" as numbers; InputError(option, ...) otherwise.
-std::vector<double> parse_numbers(const std::string& text, const std::string& option,
-                                  std::size_t min_count, std::size_t max_count,
-                                  const std::string& form) {
-  std::vector<double> out;
-  std::stringstream ss(text);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    std::size_t used = 0;
-    double v = 0;
-    try {
-      v = std::stod(item, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used == 0 || used != item.size() || !std::isfinite(v))
-      throw InputError(option, "'" + text + "' is not " + form);
-    out.push_back(v);
-  }
-  if (out.size() < min_count || out.size() > max_count)
-    throw InputError(option, "'" + text + "' is not " + form);
-  return out;
-}
-
-char parse_up(const std::string& text) {
-  if (text.size() != 1 || (text[0] != 'x' && text[0] != 'y' && text[0] != 'z'))
-    throw InputError("--up", "'" + text + "' is not one of x, y, z");
-  return text[0];
-}
-
-gl::Camera parse_camera(const std::string& text) {
-  const std::string form = "AZIMUTH,ELEVATION[,DISTANCE[,FOVY]] (degrees, radii, degrees)";
-  const std::vector<double> v = parse_numbers(text, "--camera", 2, 4, form);
-  gl::Camera c;
-  c.azimuth_deg = v[0];
-  c.elevation_deg = v[1];
-  if (v.size() > 2) c.distance = v[2];
-  if (v.size() > 3) c.fovy_deg = v[3];
-  if (c.elevation_deg < -89 || c.elevation_deg > 89)
-    throw InputError("--camera", "elevation " + text + " is outside [-89, 89] degrees");
-  if (!(c.distance > 1.0))
-    throw InputError("--camera", "distance must be above 1 bounding radius, got '" + text + "'");
-  if (!(c.fovy_deg > 0 && c.fovy_deg < 180))
-    throw InputError("--camera", "field of view must be in (0, 180) degrees, got '" + text + "'");
-  return c;
-}
-
 Eigen::Matrix3d parse_light(const std::string& text, char up) {
-  const std::vector<double> v =
-      parse_numbers(text, "--light-rotation", 2, 2, "YAW,PITCH (degrees)");
+  const Eigen::Vector2d v = parse_light_rotation(text);
   return gl::light_rotation(v[0], v[1], up);
 }
 
@@ -311,10 +264,49 @@ void register_bench_render(CLI::App& bench) {
       j["mode"] = to_string(mode);
       rows.push_back(j);
     }
+    // Accuracy next to time: the 8-bit multi-pass image against the single pass, and each
+    // radiance mode's linear image against the uncompressed transfer's (no background).
+    settings.light = Eigen::Matrix3d::Identity();
+    settings.background = false;
+    settings.mode = gl::Mode::Multipass;
+    const render::Rgb8Image multi = scene.render_image(settings, o->width, o->height);
+    settings.mode = gl::Mode::Singlepass;
+    const render::Rgb8Image single = scene.render_image(settings, o->width, o->height);
+    int worst = 0;
+    std::size_t differing = 0;
+    for (std::size_t i = 0; i < multi.rgb.size(); ++i) {
+      const int d = std::abs(int{multi.rgb[i]} - int{single.rgb[i]});
+      worst = std::max(worst, d);
+      differing += d > 0 ? 1 : 0;
+    }
+    std::printf("# multipass vs singlepass, 8-bit sRGB: max difference %d/255, %zu of %zu "
+                "channel values differ\n",
+                worst, differing, multi.rgb.size());
+    nlohmann::json errors = nlohmann::json::object();
+    if (scene.unavailable(gl::Mode::Uncompressed).empty()) {
+      settings.mode = gl::Mode::Uncompressed;
+      const std::vector<float> truth = scene.render_linear(settings, o->width, o->height);
+      double norm = 0;
+      for (float x : truth) norm += double{x} * x;
+      std::printf("# image error against uncompressed (relative RMS of linear radiance):");
+      for (gl::Mode m : {gl::Mode::Multipass, gl::Mode::Singlepass, gl::Mode::Unshadowed}) {
+        settings.mode = m;
+        const std::vector<float> img = scene.render_linear(settings, o->width, o->height);
+        double err = 0;
+        for (std::size_t i = 0; i < img.size(); ++i)
+          err += (double{img[i]} - truth[i]) * (double{img[i]} - truth[i]);
+        const double rel = norm > 0 ? std::sqrt(err / norm) : 0.0;
+        std::printf(" %s %.3e", to_string(m), rel);
+        errors[to_string(m)] = rel;
+      }
+      std::printf("\n");
+    }
     if (o->json)
       print_json({{"file", o->in},
                   {"constants_ms_median", median(constants_ms)},
                   {"gl_renderer", context->info().renderer},
+                  {"multipass_vs_singlepass_max_8bit", worst},
+                  {"relative_rms_vs_uncompressed", errors},
                   {"modes", rows}});
   });
 }

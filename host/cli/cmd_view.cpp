@@ -22,12 +22,14 @@
 #include <string>
 
 #include "host/cli/commands.h"
+#include "host/cli/render_options.h"
 #include "host/cpca_file.h"
 #include "host/error.h"
 #include "render/environment.h"
 #include "render/false_colour.h"
 #include "render/gl_context.h"
 #include "render/scene.h"
+#include "render/tonemap.h"
 
 namespace prt::cli {
 namespace {
@@ -264,7 +266,8 @@ nlohmann::json stats_json(const std::string& path, const gl::Scene& scene,
 void register_view(CLI::App& app) {
   auto* cmd = app.add_subcommand("view", "Interactive viewer of a compressed transfer file");
   struct Opts {
-    std::string file, env, up = "z", mode = "multipass";
+    std::string file, env, up = "z", mode = "multipass", screenshot, camera = "30,20,3.2,40",
+                                 light = "0,0";
     int width = 1280, height = 720;
     float exposure = 0;
     bool no_background = false, vsync = false, json = false, quiet = false;
@@ -303,11 +306,22 @@ void register_view(CLI::App& app) {
           },
           "N >= 0"))
       ->capture_default_str();
+  cmd->add_option("--camera", o->camera,
+                  "Initial orbit camera AZIMUTH,ELEVATION[,DISTANCE[,FOVY]], as prt render")
+      ->capture_default_str();
+  cmd->add_option("--light-rotation", o->light, "Initial light rotation YAW,PITCH in degrees")
+      ->capture_default_str();
+  cmd->add_option("--screenshot", o->screenshot,
+                  "With --frames N: write the last frame, panel included, as a PNG");
   cmd->add_flag("--json", o->json, "On exit print the last frame's statistics as JSON on stdout");
   cmd->add_flag("-q,--quiet", o->quiet, "No messages on stderr");
   cmd->callback([o] {
     // Options first, then the files, then the display.
     const gl::Mode initial_mode = gl::parse_mode(o->mode, "--mode");
+    const gl::Camera initial_camera = parse_camera(o->camera);
+    const Eigen::Vector2d initial_light = parse_light_rotation(o->light);
+    if (!o->screenshot.empty() && o->frames == 0)
+      throw InputError("--screenshot", "needs --frames N (the screenshot is the last frame)");
     const char up = o->up.empty() ? 'z' : o->up[0];
     const CpcaFile file = read_cpca(o->file);
     render::Environment env =
@@ -348,6 +362,9 @@ void register_view(CLI::App& app) {
 
     ViewState state;
     state.settings.mode = initial_mode;
+    state.settings.camera = initial_camera;
+    state.light_yaw = static_cast<float>(initial_light[0]);
+    state.light_pitch = static_cast<float>(initial_light[1]);
     state.settings.exposure_ev = o->exposure;
     state.settings.background = !o->no_background;
     update_light(state, scene.up());
@@ -378,6 +395,17 @@ void register_view(CLI::App& app) {
       glDisable(GL_FRAMEBUFFER_SRGB);  // the panel's colours are sRGB already
       glViewport(0, 0, fb_w, fb_h);
       ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
+      if (!o->screenshot.empty() && frames + 1 == o->frames) {
+        // The back buffer before the swap (after it its content is undefined).
+        render::Rgb8Image shot;
+        shot.width = fb_w;
+        shot.height = fb_h;
+        shot.rgb.resize(3 * static_cast<std::size_t>(fb_w) * static_cast<std::size_t>(fb_h));
+        glReadBuffer(GL_BACK);
+        glPixelStorei(GL_PACK_ALIGNMENT, 1);
+        glReadPixels(0, 0, fb_w, fb_h, GL_RGB, GL_UNSIGNED_BYTE, shot.rgb.data());
+        render::write_png(o->screenshot, render::flip_rows(shot));
+      }
       glfwSwapBuffers(window);
       ++frames;
 

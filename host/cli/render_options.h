@@ -1,0 +1,24 @@
+// Option parsing shared by `prt render`, `prt bench render` and `prt view` (host/cli/
+// cmd_render.cpp, cmd_view.cpp): the camera, the light rotation and the up axis, with
+// InputError naming the option for anything malformed or out of range.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+
+#include "render/scene.h"
+
+namespace prt::cli {
+
+// "AZIMUTH,ELEVATION[,DISTANCE[,FOVY]]" (degrees, bounding radii, degrees), the omitted fields
+// at gl::Camera's defaults. InputError("--camera", ...) for a malformed list, an elevation
+// outside [-89, 89], a distance <= 1 or a field of view outside (0, 180).
+gl::Camera parse_camera(const std::string& text);
+
+// "YAW,PITCH" in degrees, as (yaw, pitch). InputError("--light-rotation", ...) otherwise.
+Eigen::Vector2d parse_light_rotation(const std::string& text);
+
+// "x", "y" or "z". InputError("--up", ...) otherwise.
+char parse_up(const std::string& text);
+
+}  // namespace prt::cli
