@@ -60,6 +60,7 @@ target_link_libraries(prt_rays PUBLIC prt_core PRIVATE prt_warnings embree Threa
 # The bake: orchestrates rays (prt_rays) and integration kernels (prt_cl) over devices.
 add_library(prt_bake STATIC
   bake.cpp
+  reference.cpp
 )
 target_link_libraries(prt_bake PUBLIC prt_core prt_io prt_mesh prt_rays prt_cl
   PRIVATE prt_warnings Threads::Threads)
@@ -78,6 +79,7 @@ add_executable(prt
   cli/cmd_compress.cpp
   cli/cmd_render.cpp
   cli/render_options.cpp
+  cli/cmd_tradeoff.cpp
   cli/cmd_view.cpp
 )
 target_link_libraries(prt PRIVATE prt_warnings prt_core prt_io prt_mesh prt_cl prt_bake

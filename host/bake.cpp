@@ -453,6 +453,22 @@ BakeFile bake(const Mesh& input, const BakeOptions& o, BakeStats* stats,
     }
   }
 
+  // No NaN or infinity leaves the bake (DESIGN.md; issue 6): every input is validated and every
+  // kernel maps finite inputs to finite outputs, so a non-finite value here is a bug, reported
+  // with where it is rather than passed on to a file or the renderer.
+  if (const auto bad = std::find_if(transfer.begin(), transfer.end(),
+                                    [](float x) { return !std::isfinite(x); });
+      bad != transfer.end()) {
+    const std::size_t at = static_cast<std::size_t>(bad - transfer.begin());
+    const std::size_t count = static_cast<std::size_t>(std::count_if(
+        transfer.begin(), transfer.end(), [](float x) { return !std::isfinite(x); }));
+    throw InternalError("bake: " + std::to_string(count) + " of " +
+                        std::to_string(transfer.size()) +
+                        " transfer values are NaN or infinite (the first at vertex " +
+                        std::to_string(at / (static_cast<std::size_t>(channels) * per_vertex)) +
+                        ")");
+  }
+
   BakeHeader& h = file.header;
   h.kind = o.kind;
   h.vertices = static_cast<std::uint32_t>(V);

@@ -7,8 +7,10 @@
 #include <charconv>
 #include <cmath>
 #include <cstddef>
+#include <cstdio>
 #include <limits>
 #include <numbers>
+#include <random>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -853,6 +855,136 @@ Eigen::MatrixXd local_operator(const Material& material, int exit_order, int lig
   const Eigen::MatrixXd B = brdf_operator(material, exit_order, light_order);
   return projection_operator(projection, exit_order, eigen_floor) * B *
          projection_operator(projection, light_order, eigen_floor);
+}
+
+
+LeastSquaresStability least_squares_stability(int order, double eigen_floor) {
+  const Eigen::MatrixXd P = projection_operator(Projection::LeastSquares, order, eigen_floor);
+  const Eigen::MatrixXd A = sh::hemisphere_gram(order);
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(A, Eigen::EigenvaluesOnly);
+  PRT_CHECK(eig.info() == Eigen::Success);
+  LeastSquaresStability r;
+  r.order = order;
+  r.condition_number = sh::condition_number(A);
+  r.min_eigenvalue = eig.eigenvalues().minCoeff();
+  for (Eigen::Index k = 0; k < eig.eigenvalues().size(); ++k) {
+    r.floored += eig.eigenvalues()(k) < eigen_floor;
+  }
+  // P is symmetric by construction (V D V^T); symmetrise the rounding before the solvers.
+  const Eigen::MatrixXd Ps = 0.5 * (P + P.transpose());
+  r.amplification =
+      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(Ps, Eigen::EigenvaluesOnly)
+          .eigenvalues()
+          .cwiseAbs()
+          .maxCoeff();
+  const Eigen::MatrixXd PAP = Ps * A * Ps;
+  r.hemisphere_amplification = std::sqrt(std::max(
+      0.0, Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(0.5 * (PAP + PAP.transpose()),
+                                                          Eigen::EigenvaluesOnly)
+               .eigenvalues()
+               .maxCoeff()));
+  std::mt19937 rng(1);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  const Eigen::Index n = A.rows();
+  for (int t = 0; t < 8; ++t) {
+    Eigen::VectorXd c(n);
+    for (Eigen::Index i = 0; i < n; ++i) c(i) = normal(rng);
+    const Eigen::VectorXd e = P * (A * c) - c;
+    r.round_trip_error = std::max(r.round_trip_error, std::sqrt(e.dot(A * e) / c.dot(A * c)));
+  }
+  return r;
+}
+
+namespace {
+
+void check_sh_order(int order, const char* where) {
+  if (order < 1 || order > sh::kMaxOrder) {
+    throw std::invalid_argument(std::string(where) + ": order " + std::to_string(order) +
+                                " is outside [1, " + std::to_string(sh::kMaxOrder) + "]");
+  }
+}
+
+// Fraction of the normalised Phong lobe's energy in bands >= order (see the header).
+double phong_energy_above(double n, int order) {
+  const std::vector<double> z = sh::phong_lobe_zonal(order, n);
+  double below = 0.0;
+  for (double zl : z) below += zl * zl;
+  const double total = (n + 1.0) * (n + 1.0) / (2.0 * std::numbers::pi * (2.0 * n + 1.0));
+  // Rounding can put `below` a few ulps above `total` for a lobe the order holds exactly.
+  return std::clamp(1.0 - below / total, 0.0, 1.0);
+}
+
+// The Phong exponent at which phong_energy_above(n, order) equals kLobeWarnEnergyFraction (it
+// rises monotonically with n), or 0 when even n = 0 is above it (order 1). Bisection in log n
+// over [1e-3, 1e7], 60 halvings: far finer than the one significant digit printed.
+double threshold_exponent(int order) {
+  if (phong_energy_above(0.0, order) > kLobeWarnEnergyFraction) return 0.0;
+  double lo = std::log(1e-3), hi = std::log(1e7);
+  if (phong_energy_above(std::exp(hi), order) <= kLobeWarnEnergyFraction) return std::exp(hi);
+  for (int it = 0; it < 60; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (phong_energy_above(std::exp(mid), order) > kLobeWarnEnergyFraction ? hi : lo) = mid;
+  }
+  return std::exp(lo);
+}
+
+std::string two_digits(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.2g", v);
+  return buf;
+}
+
+}  // namespace
+
+double lobe_equivalent_exponent(const Material& material) {
+  check_material(material, "lobe_equivalent_exponent");
+  switch (material.kind) {
+    case Material::Kind::Lambert:
+      return 0.0;
+    case Material::Kind::Phong:
+      return material.exponent;
+    case Material::Kind::Ward: {
+      const double a = std::min(material.alpha_x, material.alpha_y);
+      return 1.0 / (2.0 * a * a);
+    }
+  }
+  throw std::invalid_argument("lobe_equivalent_exponent: unknown material kind");
+}
+
+double lobe_width(const Material& material) {
+  const double n = lobe_equivalent_exponent(material);
+  if (material.kind == Material::Kind::Lambert || n <= 0.0) {
+    return std::numeric_limits<double>::infinity();
+  }
+  return 1.0 / std::sqrt(n);
+}
+
+double lobe_energy_above(const Material& material, int order) {
+  check_sh_order(order, "lobe_energy_above");
+  if (material.kind == Material::Kind::Lambert) {
+    check_material(material, "lobe_energy_above");
+    return 0.0;
+  }
+  return phong_energy_above(lobe_equivalent_exponent(material), order);
+}
+
+std::string lobe_resolution_warning(const Material& material, int exit_order, int light_order) {
+  check_sh_order(exit_order, "lobe_resolution_warning");
+  check_sh_order(light_order, "lobe_resolution_warning");
+  const int order = std::min(exit_order, light_order);
+  const double lost = lobe_energy_above(material, order);
+  if (lost <= kLobeWarnEnergyFraction) return "";
+  const double n_star = threshold_exponent(order);
+  const std::string resolves =
+      n_star > 0.0 ? "resolves ~" + two_digits(1.0 / std::sqrt(n_star)) + " rad"
+                   : "keeps only the lobe's mean";
+  char pct[16];
+  std::snprintf(pct, sizeof pct, "%.3g%%", 100.0 * lost);
+  return to_string(material) + " has a lobe ~" + two_digits(lobe_width(material)) +
+         " rad wide; order " + std::to_string(order) + " (exit " + std::to_string(exit_order) +
+         ", light " + std::to_string(light_order) + ") " + resolves +
+         ": the highlight will be blurred to the order's width (" + pct +
+         " of the lobe's energy in bands >= " + std::to_string(order) + ")";
 }
 
 }  // namespace prt

@@ -162,4 +162,72 @@ Eigen::MatrixXd brdf_operator(const Material& material, int exit_order, int ligh
 Eigen::MatrixXd local_operator(const Material& material, int exit_order, int light_order,
                                Projection projection, double eigen_floor = kGramEigenFloor);
 
+
+// ---- Stability at the extremes (docs/stability.md) --------------------------------------------
+
+// What the least-squares projection does at one order, measured on the shipped operator
+// P = projection_operator(LeastSquares, order, eigen_floor) and A = hemisphere_gram(order).
+struct LeastSquaresStability {
+  int order = 0;
+  double condition_number = 0;  // of A (host/hemisphere_gram.h condition_number)
+  double min_eigenvalue = 0;    // of A
+  int floored = 0;              // eigenvalues of A below eigen_floor
+  // max |eig(P)| = |P|_2: the worst growth of coefficients, |P e| / |e| for an error e in b.
+  // By construction 1 / max(lambda_min, floor), so at most 1 / floor.
+  double amplification = 0;
+  // sqrt(max eig(P A P)): the worst growth of an error e in b into the error of the fitted
+  // function over the hemisphere, |y.(P e)|_H / |e| (|c|_H^2 = c^T A c). By construction
+  // max_k sqrt(lambda_k) / max(lambda_k, floor) <= 1 / sqrt(floor): the floor bounds it by
+  // 1e3 where the plain inverse reaches 1 / sqrt(lambda_min) (1.8e6 at order 10).
+  double hemisphere_amplification = 0;
+  // Noise-free round trip: the worst over 8 seeded random band-limited c (i.i.d. normal) of the
+  // relative error over H, |P (A c) - c|_H / |c|_H. Floored components are lost, but they
+  // are the functions almost zero on H: it is at most sqrt(4 floor / 27) |c| / |c|_H plus
+  // rounding (the maximum of lambda (1 - lambda / floor)^2 on [0, floor] is 4 floor / 27).
+  double round_trip_error = 0;
+};
+
+// Throws std::invalid_argument for an order outside [1, sh::kMaxOrder] or eigen_floor outside
+// [0, 1) (as projection_operator). Cost: two eigendecompositions of order^2 x order^2, about
+// 10 ms at order 10.
+LeastSquaresStability least_squares_stability(int order, double eigen_floor = kGramEigenFloor);
+
+// LOBE RESOLUTION. A glossy lobe narrower than the SH order can hold is blurred to the order's
+// width and its peak falls: the bake silently shows a dull, wide highlight. The criterion is
+// the fraction of the lobe's energy (the squared L2 norm of its zonal profile around the
+// peak) in the bands the operator drops, bands >= min(exit_order, light_order): the exit
+// radiance is the lobe convolved with the light (Funk-Hecke), so a band missing on either
+// side is missing from the product.
+//  - Phong: the profile max(cos theta, 0)^n of sh::phong_lobe_zonal; its total energy is in
+//    closed form, (n + 1)^2 / (2 pi (2n + 1)) for the normalised lobe, so no quadrature.
+//  - Ward: the Phong lobe with the same Gaussian width at normal incidence. The half angle is
+//    half the angle theta from the mirror direction, so exp(-tan^2(theta/2) / a^2) ~
+//    exp(-theta^2 / (4 a^2)), and cos^n theta ~ exp(-n theta^2 / 2): n = 1 / (2 a^2), with a
+//    the smaller of a_x, a_y (the sharper axis decides what is lost).
+//  - Lambert: the BRDF is constant (band 0): nothing is lost, 0.
+// Width: 1 / sqrt(n) rad (the standard deviation of cos^n theta ~ exp(-n theta^2 / 2)), so
+// sqrt(2) a for Ward; infinity for Lambert and n = 0.
+// Throws std::invalid_argument for a bad material or an order outside [1, sh::kMaxOrder].
+double lobe_equivalent_exponent(const Material& material);  // Lambert: 0
+double lobe_width(const Material& material);
+double lobe_energy_above(const Material& material, int order);
+
+// The warning threshold on lobe_energy_above. In the Gaussian model above the energy beyond
+// band L is f ~ exp(-L^2 / n) and the truncated lobe's peak is 1 - sqrt(f) of the true one, so
+// f = 1/4 is where the order keeps half the highlight's peak and the truncated lobe's relative
+// L2 error reaches 50%: the highlight is visibly the order's, not the material's. Exponents at
+// the threshold (lobe_energy_above = 1/4, measured in tests/brdf_test.cpp, where the exact
+// lobe's kept peak is 0.50 to 0.55 of the true one): 2.0 at order 2, 17 at order 5 (width
+// 0.24 rad), 71 at order 10 (0.12 rad). The Ward model matches the energy of the actual Ward
+// lobe at normal incidence within 0.03 (alpha 0.08 to 0.3, tests/brdf_test.cpp).
+inline constexpr double kLobeWarnEnergyFraction = 0.25;
+
+// "" when lobe_energy_above(material, min(exit_order, light_order)) <= kLobeWarnEnergyFraction,
+// else one line naming the material, its lobe width, the width the order resolves (that of the
+// Phong lobe at the threshold) and the energy fraction lost, e.g. "phong:10000 has a lobe
+// ~0.01 rad wide; order 5 (exit 5, light 5) resolves ~0.24 rad: the highlight will be blurred
+// to the order's width (99.8% of the lobe's energy in bands >= 5)". Lambert never warns.
+// Same exceptions as lobe_energy_above.
+std::string lobe_resolution_warning(const Material& material, int exit_order, int light_order);
+
 }  // namespace prt

@@ -140,6 +140,71 @@ double rotation_error(int order, unsigned seed) {
   return err;
 }
 
+double rotation_orthogonality_error(int order, unsigned seed) {
+  check_order(order, "sh::rotation_orthogonality_error");
+  constexpr int kRotations = 8;
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  double err = 0.0;
+  for (int r = 0; r < kRotations; ++r) {
+    const Eigen::Matrix3d R =
+        Eigen::Quaterniond(normal(rng), normal(rng), normal(rng), normal(rng))
+            .normalized()
+            .toRotationMatrix();
+    const Rotation rot(order, R);
+    for (int l = 0; l < order; ++l) {
+      const Eigen::MatrixXd& D = rot.band(l);
+      err = std::max(err, (D * D.transpose() - Eigen::MatrixXd::Identity(D.rows(), D.cols()))
+                              .cwiseAbs()
+                              .maxCoeff());
+    }
+  }
+  return err;
+}
+
+ComposedRotationResult composed_rotations(int order, int count, unsigned seed) {
+  check_order(order, "sh::composed_rotations");
+  if (count < 1) {
+    throw std::invalid_argument("sh::composed_rotations: count " + std::to_string(count) +
+                                " must be >= 1");
+  }
+  using Matrix3ld = Eigen::Matrix<long double, 3, 3>;
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  const int n = num_coeffs(order);
+  std::vector<double> v0(static_cast<std::size_t>(n));
+  for (double& c : v0) c = normal(rng);
+  std::vector<double> v = v0;
+  Eigen::Matrix3d M = Eigen::Matrix3d::Identity();
+  Matrix3ld M_ld = Matrix3ld::Identity();
+  for (int k = 0; k < count; ++k) {
+    const Eigen::Matrix3d R =
+        Eigen::Quaterniond(normal(rng), normal(rng), normal(rng), normal(rng))
+            .normalized()
+            .toRotationMatrix();
+    Rotation(order, R).apply(v.data(), v.data());
+    M = (R * M).eval();
+    M_ld = (R.cast<long double>() * M_ld).eval();
+  }
+  const std::vector<double> single = Rotation(order, M).apply(v0);
+  double norm0 = 0.0, norm = 0.0, diff = 0.0;
+  for (std::size_t i = 0; i < v0.size(); ++i) {
+    norm0 += v0[i] * v0[i];
+    norm += v[i] * v[i];
+    diff = std::max(diff, std::abs(v[i] - single[i]));
+  }
+  norm0 = std::sqrt(norm0);
+  ComposedRotationResult r;
+  r.order = order;
+  r.count = count;
+  r.norm_drift = std::abs(std::sqrt(norm) / norm0 - 1.0);
+  r.sequence_vs_single = diff / norm0;
+  r.product_orthogonality = (M.transpose() * M - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  r.product_rounding =
+      static_cast<double>((M.cast<long double>() - M_ld).cwiseAbs().maxCoeff());
+  return r;
+}
+
 std::vector<double> gram_condition_numbers(int max_order) {
   check_order(max_order, "sh::gram_condition_numbers");
   std::vector<double> out;

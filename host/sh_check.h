@@ -31,6 +31,35 @@ OrthonormalityResult orthonormality_error(int order);
 // Throws std::invalid_argument for order outside [1, kMaxOrder].
 double rotation_error(int order, unsigned seed);
 
+// Band-block orthogonality of Rotation: the max over 8 random rotations (uniform unit
+// quaternions, seeded as rotation_error) and every band l < order of max |D_l D_l^T - I|.
+// Throws std::invalid_argument for order outside [1, kMaxOrder].
+double rotation_orthogonality_error(int order, unsigned seed);
+
+struct ComposedRotationResult {
+  int order;
+  int count;
+  // | |v_count| / |v_0| - 1 | for v_k = Rotation(order, R_k).apply(v_{k-1}), count random R_k
+  // and a random v_0 (i.i.d. normal entries).
+  double norm_drift;
+  // max_i |v_count - Rotation(order, M).apply(v_0)|_i / |v_0| with M = R_count ... R_1, the
+  // plain product of the 3x3 matrices in double, not re-orthonormalised (Rotation's
+  // constructor replaces M by its polar factor anyway).
+  double sequence_vs_single;
+  // max |M^T M - I| of that product: how far the double product drifts from a rotation.
+  double product_orthogonality;
+  // max |M - M_ld| against the same product in long double (x87 80-bit where available):
+  // the rounding of the product itself, the part of sequence_vs_single the polar factor
+  // cannot remove (it only removes the symmetric, non-rotation part).
+  double product_rounding;
+};
+
+// count composed random rotations applied one after another (see ComposedRotationResult).
+// Deterministic for a given seed and standard library. Cost: count constructions of Rotation,
+// about 1 ms each at order 10.
+// Throws std::invalid_argument for order outside [1, kMaxOrder] or count < 1.
+ComposedRotationResult composed_rotations(int order, int count, unsigned seed);
+
 // Condition number of hemisphere_gram(n) for n = 1..max_order (element n - 1).
 // Throws std::invalid_argument for max_order outside [1, kMaxOrder].
 std::vector<double> gram_condition_numbers(int max_order);

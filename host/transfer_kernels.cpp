@@ -62,6 +62,9 @@ constexpr std::size_t kMaxLaunchBytes = std::size_t{256} << 20;
 std::size_t round_up(std::size_t n, std::size_t m) { return (n + m - 1) / m * m; }
 int ceil_div(int a, int b) { return (a + b - 1) / b; }
 
+// The blocked sums' block size for a kernel build (kernels/transfer.cl, "Blocked sums").
+std::string sum_block_option() { return " -DPRT_TK_SUM_BLOCK=" + std::to_string(kSumBlock); }
+
 // How project_visibility splits one vertex's output over work items (kernels/transfer.cl).
 struct ProjectLayout {
   bool has_z = false;
@@ -80,7 +83,7 @@ struct ProjectLayout {
            " -DPRT_TK_HAS_Z=" + std::to_string(has_z ? 1 : 0) +
            " -DPRT_TK_SKIP=" + std::to_string(skip ? 1 : 0) + " -DPRT_TK_RB=" + std::to_string(rb) +
            " -DPRT_TK_NRB=" + std::to_string(nrb) + " -DPRT_TK_CC=" + std::to_string(cc) +
-           " -DPRT_TK_NCC=" + std::to_string(ncc);
+           " -DPRT_TK_NCC=" + std::to_string(ncc) + sum_block_option();
   }
 };
 
@@ -437,7 +440,7 @@ struct GlossyLayout {
            " -DPRT_TK_SRC_ROWS=" + std::to_string(source_rows) +
            " -DPRT_TK_CHANNELS=" + std::to_string(channels) +
            " -DPRT_TK_VIEW_ORDER=" + std::to_string(view_order) +
-           " -DPRT_TK_VIEW_OP=" + std::to_string(view_op ? 1 : 0);
+           " -DPRT_TK_VIEW_OP=" + std::to_string(view_op ? 1 : 0) + sum_block_option();
   }
 };
 
@@ -568,6 +571,7 @@ void project_visibility_twin(const ProjectionTables& tables, const std::uint8_t*
   std::vector<int> ks;         // visible samples of the vertex, increasing
   std::vector<float> weights;  // their visibility as a float
   std::vector<float> factors;  // (vis * z[k][i]) of row i, per visible sample
+  std::vector<std::size_t> segments;  // first visible sample of each block, then n
   ks.reserve(static_cast<std::size_t>(samples));
   for (std::size_t v = 0; v < vertices; ++v) {
     const std::uint8_t* vis = visible + v * static_cast<std::size_t>(samples);
@@ -582,6 +586,12 @@ void project_visibility_twin(const ProjectionTables& tables, const std::uint8_t*
       }
     }
     const std::size_t n = ks.size();
+    // Blocked sums (kernels/transfer.cl): where each block of kSumBlock samples starts among the
+    // visible ones (blocks without a visible sample add +0 in the kernel, which changes nothing).
+    segments.clear();
+    for (std::size_t t = 0; t < n; ++t)
+      if (t == 0 || ks[t] / kSumBlock != ks[t - 1] / kSumBlock) segments.push_back(t);
+    segments.push_back(n);
     factors.resize(n);
     float* o = out + v * per_vertex;
     for (int i = 0; i < rows; ++i) {
@@ -591,14 +601,18 @@ void project_visibility_twin(const ProjectionTables& tables, const std::uint8_t*
                            : weights[t];
       }
       for (int jb = 0; jb < cp; jb += kTwinLanes) {
-        float acc[kTwinLanes] = {};
-        for (std::size_t t = 0; t < n; ++t) {
-          const float vz = factors[t];
-          const float* __restrict yk = y.data() + static_cast<std::size_t>(ks[t]) * cp + jb;
-          for (int q = 0; q < kTwinLanes; ++q) acc[q] = acc[q] + vz * yk[q];
+        float total[kTwinLanes] = {};
+        for (std::size_t b = 0; b + 1 < segments.size(); ++b) {
+          float acc[kTwinLanes] = {};
+          for (std::size_t t = segments[b]; t < segments[b + 1]; ++t) {
+            const float vz = factors[t];
+            const float* __restrict yk = y.data() + static_cast<std::size_t>(ks[t]) * cp + jb;
+            for (int q = 0; q < kTwinLanes; ++q) acc[q] = acc[q] + vz * yk[q];
+          }
+          for (int q = 0; q < kTwinLanes; ++q) total[q] = total[q] + acc[q];
         }
         const int width = std::min(kTwinLanes, cols - jb);
-        std::copy_n(acc, width, o + static_cast<std::size_t>(i) * cols + jb);
+        std::copy_n(total, width, o + static_cast<std::size_t>(i) * cols + jb);
       }
     }
   }
@@ -633,30 +647,36 @@ void gather_hits_twin(const RayHit* hits, std::size_t vertices, int samples,
                       float* out) {
   check_gather_args(samples, width);
   const std::size_t w = static_cast<std::size_t>(width);
-  std::vector<float> acc(w);
+  std::vector<float> acc(w), total(w);
   for (std::size_t v = 0; v < vertices; ++v) {
-    std::fill(acc.begin(), acc.end(), 0.0f);
+    std::fill(total.begin(), total.end(), 0.0f);
     float* __restrict a = acc.data();
     const RayHit* h = hits + v * static_cast<std::size_t>(samples);
-    for (int k = 0; k < samples; ++k) {
-      const RayHit hit = h[k];
-      if (hit.prim == RayHit::kNoHit) continue;
-      const float b0 = (1.0f - hit.u) - hit.v;
-      const std::uint32_t* t = triangles + 3 * static_cast<std::size_t>(hit.prim);
-      const float* __restrict p0 = prev + t[0] * w;
-      const float* __restrict p1 = prev + t[1] * w;
-      const float* __restrict p2 = prev + t[2] * w;
-      // Blocks of a constant kTwinLanes columns (which the compiler vectorises), then the rest;
-      // every column is the same scalar expression.
-      std::size_t c = 0;
-      for (; c + kTwinLanes <= w; c += kTwinLanes) {
-        for (std::size_t q = c; q < c + kTwinLanes; ++q)
-          a[q] = a[q] + ((b0 * p0[q] + hit.u * p1[q]) + hit.v * p2[q]);
+    // Blocked sums, as in the kernel (kernels/transfer.cl).
+    for (int kb = 0; kb < samples; kb += kSumBlock) {
+      const int ke = std::min(samples, kb + kSumBlock);
+      std::fill(acc.begin(), acc.end(), 0.0f);
+      for (int k = kb; k < ke; ++k) {
+        const RayHit hit = h[k];
+        if (hit.prim == RayHit::kNoHit) continue;
+        const float b0 = (1.0f - hit.u) - hit.v;
+        const std::uint32_t* t = triangles + 3 * static_cast<std::size_t>(hit.prim);
+        const float* __restrict p0 = prev + t[0] * w;
+        const float* __restrict p1 = prev + t[1] * w;
+        const float* __restrict p2 = prev + t[2] * w;
+        // Blocks of a constant kTwinLanes columns (which the compiler vectorises), then the
+        // rest; every column is the same scalar expression.
+        std::size_t c = 0;
+        for (; c + kTwinLanes <= w; c += kTwinLanes) {
+          for (std::size_t q = c; q < c + kTwinLanes; ++q)
+            a[q] = a[q] + ((b0 * p0[q] + hit.u * p1[q]) + hit.v * p2[q]);
+        }
+        for (; c < w; ++c) a[c] = a[c] + ((b0 * p0[c] + hit.u * p1[c]) + hit.v * p2[c]);
       }
-      for (; c < w; ++c) a[c] = a[c] + ((b0 * p0[c] + hit.u * p1[c]) + hit.v * p2[c]);
+      for (std::size_t c = 0; c < w; ++c) total[c] = total[c] + a[c];
     }
     float* o = out + v * w;
-    for (std::size_t c = 0; c < w; ++c) o[c] = scale * a[c];
+    for (std::size_t c = 0; c < w; ++c) o[c] = scale * total[c];
   }
 }
 
@@ -712,70 +732,76 @@ void glossy_gather_twin(const GlossySource& s, const ProjectionTables& t, const 
   const std::size_t Y = static_cast<std::size_t>(order) * static_cast<std::size_t>(order);
   const std::vector<float> sh_ab = glossy_sh_factors(order);
   const std::size_t vstride = C * E * N;
-  std::vector<float> ys(3 * Y), u(3 * E), g(3 * N), r(N), acc(C * R * N);
+  std::vector<float> ys(3 * Y), u(3 * E), g(3 * N), r(N), acc(C * R * N), total(C * R * N);
   for (std::size_t v = 0; v < vertices; ++v) {
-    std::fill(acc.begin(), acc.end(), 0.0f);
+    std::fill(total.begin(), total.end(), 0.0f);
     const float* f = s.frames + 9 * (first + v);
     const RayHit* h = hits + v * S;
-    for (std::size_t k = 0; k < S; ++k) {
-      const RayHit hit = h[k];
-      if (hit.prim == RayHit::kNoHit) continue;
-      const float* sk = s.directions + 3 * k;
-      const float e0 = -((f[0] * sk[0] + f[1] * sk[1]) + f[2] * sk[2]);
-      const float e1 = -((f[3] * sk[0] + f[4] * sk[1]) + f[5] * sk[2]);
-      const float e2 = -((f[6] * sk[0] + f[7] * sk[1]) + f[8] * sk[2]);
-      const std::uint32_t* tri = s.triangles + 3 * static_cast<std::size_t>(hit.prim);
-      bool counts[3];
-      for (int i = 0; i < 3; ++i) {
-        const float* fq = s.frames + 9 * static_cast<std::size_t>(tri[i]);
-        const float vx = (fq[0] * e0 + fq[3] * e1) + fq[6] * e2;
-        const float vy = (fq[1] * e0 + fq[4] * e1) + fq[7] * e2;
-        const float vz = (fq[2] * e0 + fq[5] * e1) + fq[8] * e2;
-        counts[i] = vz > 0.0f;
-        if (counts[i]) sh_eval_lane(sh_ab.data(), order, vx, vy, vz, ys.data() + i * Y);
-      }
-      if (!(counts[0] || counts[1] || counts[2])) continue;
-      const float w[3] = {counts[0] ? (1.0f - hit.u) - hit.v : 0.0f, counts[1] ? hit.u : 0.0f,
-                          counts[2] ? hit.v : 0.0f};
-      // u_i: y_i itself, or G^T y_i.
-      const float* weights[3] = {ys.data(), ys.data() + Y, ys.data() + 2 * Y};
-      if (s.view_operator) {
+    // Blocked sums, as in the kernel (kernels/transfer.cl).
+    for (std::size_t kb = 0; kb < S; kb += static_cast<std::size_t>(kSumBlock)) {
+      const std::size_t ke = std::min(S, kb + static_cast<std::size_t>(kSumBlock));
+      std::fill(acc.begin(), acc.end(), 0.0f);
+      for (std::size_t k = kb; k < ke; ++k) {
+        const RayHit hit = h[k];
+        if (hit.prim == RayHit::kNoHit) continue;
+        const float* sk = s.directions + 3 * k;
+        const float e0 = -((f[0] * sk[0] + f[1] * sk[1]) + f[2] * sk[2]);
+        const float e1 = -((f[3] * sk[0] + f[4] * sk[1]) + f[5] * sk[2]);
+        const float e2 = -((f[6] * sk[0] + f[7] * sk[1]) + f[8] * sk[2]);
+        const std::uint32_t* tri = s.triangles + 3 * static_cast<std::size_t>(hit.prim);
+        bool counts[3];
         for (int i = 0; i < 3; ++i) {
-          if (!counts[i]) continue;
-          float* ui = u.data() + static_cast<std::size_t>(i) * E;
-          for (std::size_t j = 0; j < E; ++j) {
-            float x = 0.0f;
-            for (std::size_t a = 0; a < Y; ++a)
-              x = x + weights[i][a] * s.view_operator[a * E + j];
-            ui[j] = x;
-          }
-          weights[i] = ui;
+          const float* fq = s.frames + 9 * static_cast<std::size_t>(tri[i]);
+          const float vx = (fq[0] * e0 + fq[3] * e1) + fq[6] * e2;
+          const float vy = (fq[1] * e0 + fq[4] * e1) + fq[7] * e2;
+          const float vz = (fq[2] * e0 + fq[5] * e1) + fq[8] * e2;
+          counts[i] = vz > 0.0f;
+          if (counts[i]) sh_eval_lane(sh_ab.data(), order, vx, vy, vz, ys.data() + i * Y);
         }
-      }
-      const float* zk = t.z.data() + k * R;
-      for (std::size_t c = 0; c < C; ++c) {
-        for (int i = 0; i < 3; ++i) {
-          float* __restrict gi = g.data() + static_cast<std::size_t>(i) * N;
-          std::fill(gi, gi + N, 0.0f);
-          if (!counts[i]) continue;
-          const float* __restrict src = s.source + tri[i] * vstride + c * E * N;
-          for (std::size_t a = 0; a < E; ++a) {
-            const float wa = weights[i][a];
-            const float* __restrict row = src + a * N;
-            for (std::size_t j = 0; j < N; ++j) gi[j] = gi[j] + wa * row[j];
+        if (!(counts[0] || counts[1] || counts[2])) continue;
+        const float w[3] = {counts[0] ? (1.0f - hit.u) - hit.v : 0.0f, counts[1] ? hit.u : 0.0f,
+                            counts[2] ? hit.v : 0.0f};
+        // u_i: y_i itself, or G^T y_i.
+        const float* weights[3] = {ys.data(), ys.data() + Y, ys.data() + 2 * Y};
+        if (s.view_operator) {
+          for (int i = 0; i < 3; ++i) {
+            if (!counts[i]) continue;
+            float* ui = u.data() + static_cast<std::size_t>(i) * E;
+            for (std::size_t j = 0; j < E; ++j) {
+              float x = 0.0f;
+              for (std::size_t a = 0; a < Y; ++a)
+                x = x + weights[i][a] * s.view_operator[a * E + j];
+              ui[j] = x;
+            }
+            weights[i] = ui;
           }
         }
-        for (std::size_t j = 0; j < N; ++j)
-          r[j] = (w[0] * g[j] + w[1] * g[N + j]) + w[2] * g[2 * N + j];
-        float* ac = acc.data() + c * R * N;
-        for (std::size_t o = 0; o < R; ++o) {
-          const float zo = zk[o];
-          float* __restrict row = ac + o * N;
-          for (std::size_t j = 0; j < N; ++j) row[j] = row[j] + zo * r[j];
+        const float* zk = t.z.data() + k * R;
+        for (std::size_t c = 0; c < C; ++c) {
+          for (int i = 0; i < 3; ++i) {
+            float* __restrict gi = g.data() + static_cast<std::size_t>(i) * N;
+            std::fill(gi, gi + N, 0.0f);
+            if (!counts[i]) continue;
+            const float* __restrict src = s.source + tri[i] * vstride + c * E * N;
+            for (std::size_t a = 0; a < E; ++a) {
+              const float wa = weights[i][a];
+              const float* __restrict row = src + a * N;
+              for (std::size_t j = 0; j < N; ++j) gi[j] = gi[j] + wa * row[j];
+            }
+          }
+          for (std::size_t j = 0; j < N; ++j)
+            r[j] = (w[0] * g[j] + w[1] * g[N + j]) + w[2] * g[2 * N + j];
+          float* ac = acc.data() + c * R * N;
+          for (std::size_t o = 0; o < R; ++o) {
+            const float zo = zk[o];
+            float* __restrict row = ac + o * N;
+            for (std::size_t j = 0; j < N; ++j) row[j] = row[j] + zo * r[j];
+          }
         }
       }
+      for (std::size_t i = 0; i < acc.size(); ++i) total[i] = total[i] + acc[i];
     }
-    std::copy(acc.begin(), acc.end(), out + v * C * R * N);
+    std::copy(total.begin(), total.end(), out + v * C * R * N);
   }
 }
 
@@ -1047,7 +1073,8 @@ void TransferKernels::set_gather_source(const std::uint32_t* triangles, std::siz
   if (blocks != m.gather_kernel_blocks) {
     m.gather =
         m.build("gather_hits", "-DPRT_TK_GATHER -DPRT_TK_LANES=" + std::to_string(kGatherLanes) +
-                                   " -DPRT_TK_GC=" + std::to_string(blocks));
+                                   " -DPRT_TK_GC=" + std::to_string(blocks) +
+                                   sum_block_option());
     m.gather_kernel_blocks = blocks;
   }
   const int stride = gather_stride(width);

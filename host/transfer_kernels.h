@@ -17,12 +17,14 @@
 // Reproducibility: a kernel and its twin perform the same IEEE float operations in the same
 // order (no fused multiply-add on either side: FP_CONTRACT off in transfer.cl, fp-contract=off
 // in transfer_kernels.cpp; sqrt and division correctly rounded on devices that support it), so
-// on a conforming device (PoCL) they agree bit for bit. Each output element is summed in
-// increasing sample order k on both sides.
+// on a conforming device (PoCL) they agree bit for bit. Each output element is a blocked sum
+// over the samples on both sides (kSumBlock below): blocks of kSumBlock consecutive samples,
+// each summed in increasing k from +0, their sums added in block order to a total from +0.
 //
-// Float error against exact arithmetic: project_visibility and gather_hits are sequential float
-// sums, within Higham's bound gamma_{S+c} * sum |terms| (gamma_n = n u / (1 - n u), u = 2^-24,
-// c a few roundings per term; tests/transfer_kernels_test.cpp checks the bound, the measured
+// Float error against exact arithmetic: project_visibility and gather_hits are blocked float
+// sums, within Higham's bound gamma_{min(S, B) + ceil(S/B) + c} * sum |terms| (gamma_n =
+// n u / (1 - n u), u = 2^-24, B = kSumBlock, c a few roundings per term; for S <= B that is the
+// sequential sum's gamma_{S+c}; tests/transfer_kernels_test.cpp checks the bound, the measured
 // error is under 1% of it); rotate_sh is within 8 * order * u * |c|_2 of the exact rotation of
 // the float input (measured: at most 1.6 * order * u * |c|_2 at orders 1..10); glossy_gather's
 // bound is stated with it below.
@@ -38,6 +40,15 @@
 
 namespace prt {
 
+// Samples per partial sum of every sum over samples (project_visibility, gather_hits,
+// glossy_gather; kernels/transfer.cl "Blocked sums"). A sequential float sum of S same-sign terms
+// drifts by up to S u relative: measured 3.1e-3 at S = 10^6 rays for the bake's near-constant
+// terms (tests/bake_test.cpp BakeExtremes.MillionRaysPerVertexKeepFloatAccuracy), where blocks
+// bound it by (B + S/B) u, 1.2e-4 at S = 10^6 (minimal near B = sqrt(S)). 1024: every bake up to
+// 1024 rays per vertex (the defaults and the documented sweeps) has one block, the same bits as
+// the sequential sum, and S up to the bake's limit of 2^24 rays stays within (1024 + 16384) u.
+inline constexpr int kSumBlock = 1024;
+
 struct ProjectionTables {
   int samples = 0;       // S
   int cols = 0;          // N_l
@@ -49,7 +60,8 @@ struct ProjectionTables {
 // Vectors:  out[v][j]    = sum_k visible[v][k] * y[k][j]
 // Matrices: out[v][i][j] = sum_k visible[v][k] * z[k][i] * y[k][j]
 // with visible[v][k] read as a float (0 or 1; another byte value b weighs its sample by b), the
-// products taken in the order written ((vis * z) * y) and the sum in increasing k, from +0.
+// products taken in the order written ((vis * z) * y) and the sum blocked (kSumBlock: blocks of
+// increasing k from +0, block sums in order from +0).
 // out holds V x N_l (vectors) or V x N_r x N_l (matrices) floats, all written; V = 0 and S = 0
 // are valid (S = 0 writes zeros). Preconditions, else std::invalid_argument: samples >= 0,
 // cols >= 1, rows >= 0, y.size() == S * N_l, z.size() == S * N_r, every table entry finite
@@ -88,10 +100,11 @@ void rotate_sh_euler_double(int order, const double* rotation, double* data);
 // the barycentric interpolation of prev at the hit, component c:
 //   with t = triangles[3 prim .. 3 prim + 2] and (u, w) = the hit's (u, v),
 //   term = (((1 - u) - w) * prev[t0][c] + u * prev[t1][c]) + w * prev[t2][c],
-// summed in increasing k from +0, then multiplied by scale. out holds V x width floats, all
-// written; V = 0 and samples = 0 are valid. Preconditions: width >= 1 and samples >= 0 (else
-// std::invalid_argument); every prim is RayHit::kNoHit or a triangle of `triangles`, and every
-// triangle index a row of prev (not checked here: this overload does not know the counts).
+// summed over k as a blocked sum (kSumBlock), then multiplied by scale. out holds V x width
+// floats, all written; V = 0 and samples = 0 are valid. Preconditions: width >= 1 and
+// samples >= 0 (else std::invalid_argument); every prim is RayHit::kNoHit or a triangle of
+// `triangles`, and every triangle index a row of prev (not checked here: this overload does not
+// know the counts).
 void gather_hits_twin(const RayHit* hits, std::size_t vertices, int samples,
                       const std::uint32_t* triangles, const float* prev, int width, float scale,
                       float* out);
@@ -131,7 +144,7 @@ inline constexpr int kMaxGlossyViewOrder = 10;
 
 // Glossy bounce gather. For each of `vertices` vertices p = first + v (v from 0; hits row v, the
 // closest hits along the local directions of the z table's samples) and channel c:
-//   out[v][c][o][j] = sum over samples k (increasing k, from +0) of z[k][o] * r_k[j]
+//   out[v][c][o][j] = sum over samples k (blocked, kSumBlock) of z[k][o] * r_k[j]
 // with, for a sample that hit triangle (q0, q1, q2) at barycentrics (u, w):
 //   d = F_p s_k (each component ((F_r0 s0 + F_r1 s1) + F_r2 s2)), e = -d,
 //   v_i = F_qi^T e (((F_0i e0 + F_1i e1) + F_2i e2)),
@@ -159,7 +172,8 @@ inline constexpr int kMaxGlossyViewOrder = 10;
 // |out - exact| <= (S + N_e + N_y + 4 n_y + 16) u sum_k |z_ko| sum_i |w_i| sum_a U_ia
 // |source_i[a][j]|, with u = 2^-24 and U_ia = Ybar_a (no view operator) or sum_b |G_ba| Ybar_b,
 // Ybar_b = sqrt((2l+1) / (4 pi)) for coefficient b of band l (the bound of band l's basis
-// functions); measured at most 1.5e-3 of it (printed by the test).
+// functions); measured at most 1.5e-3 of it (printed by the test). With S > kSumBlock the blocked
+// sum allows B + ceil(S/B) in place of S.
 // Single-threaded; cost per hit about 3 N_e N_l + N_r N_l multiply-adds per channel (plus
 // 3 N_y N_e with a view operator).
 void glossy_gather_twin(const GlossySource& source, const ProjectionTables& tables,

@@ -27,6 +27,8 @@
 //   PRT_TK_CC         lane blocks (PRT_TK_LANES columns each) per work item
 //   PRT_TK_NCC        column chunks per row block; the y table and the output have
 //                     PRT_TK_NCC * PRT_TK_CC * PRT_TK_LANES columns, zero-padded
+//   PRT_TK_SUM_BLOCK  samples per partial sum (project_visibility, gather_hits, glossy_gather;
+//                     host/transfer_kernels.h kSumBlock): see "Blocked sums" below
 //   gather_hits:
 //   PRT_TK_GC         lane blocks per work item
 //   glossy_gather (GlossyLayout in the host):
@@ -42,6 +44,19 @@
 #include "prt_shared.h"
 
 #pragma OPENCL FP_CONTRACT OFF
+
+// Blocked sums: every sum over samples runs in blocks of PRT_TK_SUM_BLOCK consecutive samples k,
+// each block summed from +0 in increasing k, and the block sums added in increasing block order
+// to a total that starts at +0. A sequential float sum of S same-sign terms errs by up to
+// gamma_S ~ S u relative (u = 2^-24), and for the bake's near-constant terms it does drift:
+// measured 3.1e-3 at S = 1e6 (tests/bake_test.cpp BakeExtremes); the blocked sum's bound is
+// gamma_{B + S/B}, 2e3 u = 1.2e-4 at S = 1e6 for B = 1024. With S <= B there is one block and
+// total = +0 + block = block: the same bits as the plain sum. Skipping a sample or a whole
+// block adds +0, which changes no sum (they are never -0), so the skips below stay exact.
+#if (defined(PRT_TK_PROJECT) || defined(PRT_TK_GATHER) || defined(PRT_TK_GLOSSY)) && \
+    !defined(PRT_TK_SUM_BLOCK)
+#error "PRT_TK_SUM_BLOCK must be defined (host/transfer_kernels.h kSumBlock)"
+#endif
 
 #if defined(PRT_TK_PROJECT) || defined(PRT_TK_GATHER) || defined(PRT_TK_GLOSSY)
 #if PRT_TK_LANES == 4
@@ -96,11 +111,11 @@ __kernel void project_visibility(__global const uchar* visible, const int vertic
   const int v = rest / PRT_TK_NRB;
   if (v >= vertices) return;  // the global size is rounded up to the work-group size
 
-  lanes_t acc[PRT_TK_RB][PRT_TK_CC];
+  lanes_t acc[PRT_TK_RB][PRT_TK_CC], total[PRT_TK_RB][PRT_TK_CC];
 #pragma unroll
   for (int r = 0; r < PRT_TK_RB; ++r) {
 #pragma unroll
-    for (int c = 0; c < PRT_TK_CC; ++c) acc[r][c] = (lanes_t)(0.0f);
+    for (int c = 0; c < PRT_TK_CC; ++c) total[r][c] = (lanes_t)(0.0f);
   }
 
   __global const uchar* vis = visible + (size_t)v * (size_t)samples;
@@ -108,27 +123,40 @@ __kernel void project_visibility(__global const uchar* visible, const int vertic
 #if PRT_TK_HAS_Z
   __global const float* z0 = z + rb * PRT_TK_RB;
 #endif
-  for (int k = 0; k < samples; ++k) {
-#if PRT_TK_SKIP
-    if (vis[k] == 0) continue;
-#endif
-    const float s = (float)vis[k];
-    __global const float* yk = y0 + (size_t)k * PRT_TK_COLS_PAD;
-    lanes_t yv[PRT_TK_CC];
-#pragma unroll
-    for (int c = 0; c < PRT_TK_CC; ++c) yv[c] = LOAD_LANES(0, yk + c * PRT_TK_LANES);
-#if PRT_TK_HAS_Z
-    __global const float* zk = z0 + (size_t)k * PRT_TK_ROWS_PAD;
-#endif
+  for (int kb = 0; kb < samples; kb += PRT_TK_SUM_BLOCK) {
+    const int ke = min(samples, kb + PRT_TK_SUM_BLOCK);
 #pragma unroll
     for (int r = 0; r < PRT_TK_RB; ++r) {
+#pragma unroll
+      for (int c = 0; c < PRT_TK_CC; ++c) acc[r][c] = (lanes_t)(0.0f);
+    }
+    for (int k = kb; k < ke; ++k) {
+#if PRT_TK_SKIP
+      if (vis[k] == 0) continue;
+#endif
+      const float s = (float)vis[k];
+      __global const float* yk = y0 + (size_t)k * PRT_TK_COLS_PAD;
+      lanes_t yv[PRT_TK_CC];
+#pragma unroll
+      for (int c = 0; c < PRT_TK_CC; ++c) yv[c] = LOAD_LANES(0, yk + c * PRT_TK_LANES);
 #if PRT_TK_HAS_Z
-      const float vz = s * zk[r];
-#else
-      const float vz = s;
+      __global const float* zk = z0 + (size_t)k * PRT_TK_ROWS_PAD;
 #endif
 #pragma unroll
-      for (int c = 0; c < PRT_TK_CC; ++c) acc[r][c] = acc[r][c] + vz * yv[c];
+      for (int r = 0; r < PRT_TK_RB; ++r) {
+#if PRT_TK_HAS_Z
+        const float vz = s * zk[r];
+#else
+        const float vz = s;
+#endif
+#pragma unroll
+        for (int c = 0; c < PRT_TK_CC; ++c) acc[r][c] = acc[r][c] + vz * yv[c];
+      }
+    }
+#pragma unroll
+    for (int r = 0; r < PRT_TK_RB; ++r) {
+#pragma unroll
+      for (int c = 0; c < PRT_TK_CC; ++c) total[r][c] = total[r][c] + acc[r][c];
     }
   }
 
@@ -139,7 +167,7 @@ __kernel void project_visibility(__global const uchar* visible, const int vertic
   for (int r = 0; r < PRT_TK_RB; ++r) {
 #pragma unroll
     for (int c = 0; c < PRT_TK_CC; ++c)
-      STORE_LANES(acc[r][c], 0, o + r * PRT_TK_COLS_PAD + c * PRT_TK_LANES);
+      STORE_LANES(total[r][c], 0, o + r * PRT_TK_COLS_PAD + c * PRT_TK_LANES);
   }
 }
 #endif  // PRT_TK_PROJECT
@@ -316,30 +344,37 @@ __kernel void gather_hits(__global const PrtRayHit* hits, const int vertices, co
   if (v >= vertices) return;
   const size_t first = (size_t)(chunk * PRT_TK_GC * PRT_TK_LANES);
 
-  lanes_t acc[PRT_TK_GC];
+  lanes_t acc[PRT_TK_GC], total[PRT_TK_GC];
 #pragma unroll
-  for (int c = 0; c < PRT_TK_GC; ++c) acc[c] = (lanes_t)(0.0f);
+  for (int c = 0; c < PRT_TK_GC; ++c) total[c] = (lanes_t)(0.0f);
 
   __global const PrtRayHit* h = hits + (size_t)v * (size_t)samples;
-  for (int k = 0; k < samples; ++k) {
-    const PrtRayHit hit = h[k];
-    if (hit.prim == PRT_NO_HIT) continue;
-    const float b0 = (1.0f - hit.u) - hit.v;
-    __global const uint* t = triangles + 3 * (size_t)hit.prim;
-    __global const float* p0 = prev_row(prev, prev_tail, tail_first, width, t[0]) + first;
-    __global const float* p1 = prev_row(prev, prev_tail, tail_first, width, t[1]) + first;
-    __global const float* p2 = prev_row(prev, prev_tail, tail_first, width, t[2]) + first;
+  for (int kb = 0; kb < samples; kb += PRT_TK_SUM_BLOCK) {
+    const int ke = min(samples, kb + PRT_TK_SUM_BLOCK);
 #pragma unroll
-    for (int c = 0; c < PRT_TK_GC; ++c) {
-      const int o = c * PRT_TK_LANES;
-      acc[c] = acc[c] + ((b0 * LOAD_LANES(0, p0 + o) + hit.u * LOAD_LANES(0, p1 + o)) +
-                         hit.v * LOAD_LANES(0, p2 + o));
+    for (int c = 0; c < PRT_TK_GC; ++c) acc[c] = (lanes_t)(0.0f);
+    for (int k = kb; k < ke; ++k) {
+      const PrtRayHit hit = h[k];
+      if (hit.prim == PRT_NO_HIT) continue;
+      const float b0 = (1.0f - hit.u) - hit.v;
+      __global const uint* t = triangles + 3 * (size_t)hit.prim;
+      __global const float* p0 = prev_row(prev, prev_tail, tail_first, width, t[0]) + first;
+      __global const float* p1 = prev_row(prev, prev_tail, tail_first, width, t[1]) + first;
+      __global const float* p2 = prev_row(prev, prev_tail, tail_first, width, t[2]) + first;
+#pragma unroll
+      for (int c = 0; c < PRT_TK_GC; ++c) {
+        const int o = c * PRT_TK_LANES;
+        acc[c] = acc[c] + ((b0 * LOAD_LANES(0, p0 + o) + hit.u * LOAD_LANES(0, p1 + o)) +
+                           hit.v * LOAD_LANES(0, p2 + o));
+      }
     }
+#pragma unroll
+    for (int c = 0; c < PRT_TK_GC; ++c) total[c] = total[c] + acc[c];
   }
   __global float* dst = out + (size_t)v * (size_t)stride + first;
 #pragma unroll
   for (int c = 0; c < PRT_TK_GC; ++c)
-    STORE_LANES(scale * acc[c], 0, dst + c * PRT_TK_LANES);
+    STORE_LANES(scale * total[c], 0, dst + c * PRT_TK_LANES);
 }
 #endif  // PRT_TK_GATHER
 
@@ -470,47 +505,54 @@ __kernel void glossy_gather(__global const PrtRayHit* hits, const int vertices, 
   // This work item's part of a source row: channel c, columns from chunk * lanes.
   const size_t part = (size_t)(c * PRT_TK_SRC_ROWS * PRT_TK_COLS + chunk * PRT_TK_LANES);
 
-  lanes_t acc[PRT_TK_RB];
+  lanes_t acc[PRT_TK_RB], total[PRT_TK_RB];
 #pragma unroll
-  for (int r = 0; r < PRT_TK_RB; ++r) acc[r] = (lanes_t)(0.0f);
+  for (int r = 0; r < PRT_TK_RB; ++r) total[r] = (lanes_t)(0.0f);
 
   float ys[4 * PRT_TK_NY];
   __global const PrtRayHit* h = hits + (size_t)v * (size_t)samples;
-  for (int k = 0; k < samples; ++k) {
-    const PrtRayHit hit = h[k];
-    if (hit.prim == PRT_NO_HIT) continue;
-    const float s0 = dirs[3 * k], s1 = dirs[3 * k + 1], s2 = dirs[3 * k + 2];
-    const float e0 = -((f[0] * s0 + f[1] * s1) + f[2] * s2);
-    const float e1 = -((f[3] * s0 + f[4] * s1) + f[5] * s2);
-    const float e2 = -((f[6] * s0 + f[7] * s1) + f[8] * s2);
-    __global const uint* t = triangles + 3 * (size_t)hit.prim;
-    const uint q0 = t[0], q1 = t[1], q2 = t[2];
-    __global const float* f0 = frames + 9 * (size_t)q0;
-    __global const float* f1 = frames + 9 * (size_t)q1;
-    __global const float* f2 = frames + 9 * (size_t)q2;
-    float4 fc[9];
-    for (int i = 0; i < 9; ++i) fc[i] = (float4)(f0[i], f1[i], f2[i], 0.0f);
-    // v = F^T e: component j is column j of F, row-major entries j, 3 + j, 6 + j.
-    const float4 vx = (fc[0] * e0 + fc[3] * e1) + fc[6] * e2;
-    const float4 vy = (fc[1] * e0 + fc[4] * e1) + fc[7] * e2;
-    const float4 vz = (fc[2] * e0 + fc[5] * e1) + fc[8] * e2;
-    const bool c0 = vz.s0 > 0.0f, c1 = vz.s1 > 0.0f, c2 = vz.s2 > 0.0f;
-    if (!(c0 || c1 || c2)) continue;
-    sh_eval4(sh_ab, vx, vy, vz, ys);
-    const float w0 = c0 ? (1.0f - hit.u) - hit.v : 0.0f;
-    const float w1 = c1 ? hit.u : 0.0f;
-    const float w2 = c2 ? hit.v : 0.0f;
-    lanes_t g0 = (lanes_t)(0.0f), g1 = (lanes_t)(0.0f), g2 = (lanes_t)(0.0f);
-    if (c0)
-      g0 = gather_vertex(source_row(src, src_tail, tail_first, q0) + part, ys, 0, view_op);
-    if (c1)
-      g1 = gather_vertex(source_row(src, src_tail, tail_first, q1) + part, ys, 1, view_op);
-    if (c2)
-      g2 = gather_vertex(source_row(src, src_tail, tail_first, q2) + part, ys, 2, view_op);
-    const lanes_t r = (w0 * g0 + w1 * g1) + w2 * g2;
-    __global const float* zk = z + (size_t)k * PRT_TK_ROWS_PAD + rb * PRT_TK_RB;
+  for (int kb = 0; kb < samples; kb += PRT_TK_SUM_BLOCK) {
+    const int ke = min(samples, kb + PRT_TK_SUM_BLOCK);
 #pragma unroll
-    for (int o = 0; o < PRT_TK_RB; ++o) acc[o] = acc[o] + zk[o] * r;
+    for (int r = 0; r < PRT_TK_RB; ++r) acc[r] = (lanes_t)(0.0f);
+    for (int k = kb; k < ke; ++k) {
+      const PrtRayHit hit = h[k];
+      if (hit.prim == PRT_NO_HIT) continue;
+      const float s0 = dirs[3 * k], s1 = dirs[3 * k + 1], s2 = dirs[3 * k + 2];
+      const float e0 = -((f[0] * s0 + f[1] * s1) + f[2] * s2);
+      const float e1 = -((f[3] * s0 + f[4] * s1) + f[5] * s2);
+      const float e2 = -((f[6] * s0 + f[7] * s1) + f[8] * s2);
+      __global const uint* t = triangles + 3 * (size_t)hit.prim;
+      const uint q0 = t[0], q1 = t[1], q2 = t[2];
+      __global const float* f0 = frames + 9 * (size_t)q0;
+      __global const float* f1 = frames + 9 * (size_t)q1;
+      __global const float* f2 = frames + 9 * (size_t)q2;
+      float4 fc[9];
+      for (int i = 0; i < 9; ++i) fc[i] = (float4)(f0[i], f1[i], f2[i], 0.0f);
+      // v = F^T e: component j is column j of F, row-major entries j, 3 + j, 6 + j.
+      const float4 vx = (fc[0] * e0 + fc[3] * e1) + fc[6] * e2;
+      const float4 vy = (fc[1] * e0 + fc[4] * e1) + fc[7] * e2;
+      const float4 vz = (fc[2] * e0 + fc[5] * e1) + fc[8] * e2;
+      const bool c0 = vz.s0 > 0.0f, c1 = vz.s1 > 0.0f, c2 = vz.s2 > 0.0f;
+      if (!(c0 || c1 || c2)) continue;
+      sh_eval4(sh_ab, vx, vy, vz, ys);
+      const float w0 = c0 ? (1.0f - hit.u) - hit.v : 0.0f;
+      const float w1 = c1 ? hit.u : 0.0f;
+      const float w2 = c2 ? hit.v : 0.0f;
+      lanes_t g0 = (lanes_t)(0.0f), g1 = (lanes_t)(0.0f), g2 = (lanes_t)(0.0f);
+      if (c0)
+        g0 = gather_vertex(source_row(src, src_tail, tail_first, q0) + part, ys, 0, view_op);
+      if (c1)
+        g1 = gather_vertex(source_row(src, src_tail, tail_first, q1) + part, ys, 1, view_op);
+      if (c2)
+        g2 = gather_vertex(source_row(src, src_tail, tail_first, q2) + part, ys, 2, view_op);
+      const lanes_t r = (w0 * g0 + w1 * g1) + w2 * g2;
+      __global const float* zk = z + (size_t)k * PRT_TK_ROWS_PAD + rb * PRT_TK_RB;
+#pragma unroll
+      for (int o = 0; o < PRT_TK_RB; ++o) acc[o] = acc[o] + zk[o] * r;
+    }
+#pragma unroll
+    for (int o = 0; o < PRT_TK_RB; ++o) total[o] = total[o] + acc[o];
   }
 
   __global float* dst = out + (((size_t)v * PRT_TK_CHANNELS + (size_t)c) * PRT_TK_ROWS_PAD +
@@ -518,6 +560,6 @@ __kernel void glossy_gather(__global const PrtRayHit* hits, const int vertices, 
                                   PRT_TK_COLS_PAD +
                         (size_t)(chunk * PRT_TK_LANES);
 #pragma unroll
-  for (int o = 0; o < PRT_TK_RB; ++o) STORE_LANES(acc[o], 0, dst + o * PRT_TK_COLS_PAD);
+  for (int o = 0; o < PRT_TK_RB; ++o) STORE_LANES(total[o], 0, dst + o * PRT_TK_COLS_PAD);
 }
 #endif  // PRT_TK_GLOSSY

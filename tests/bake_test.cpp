@@ -5,11 +5,17 @@
 
 #include <Eigen/Geometry>
 
+#include <unistd.h>
+
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <initializer_list>
+#include <iostream>
 #include <iterator>
+#include <limits>
 
 #include "host/brdf.h"
 #include "host/error.h"
@@ -21,6 +27,7 @@
 #include "host/sh.h"
 #include "host/sh_projection.h"
 #include "host/sh_rotation.h"
+#include "host/transfer_kernels.h"
 
 namespace {
 
@@ -636,6 +643,529 @@ TEST(Bake, NoShadowsCastsNoDirectRays) {
   const BakeFile f = bake(box, o, &stats);
   EXPECT_EQ(stats.rays, 0u);
   EXPECT_GT(f.transfer[0], 0.0f);  // unshadowed: the inside-out box is lit as if open
+}
+
+
+// ---- Stability at the extremes: geometry, sampling, non-finite values (issue 6) ----------------
+//
+// Every test prints its measured figures as "[ measure  ]" lines, for docs/.
+
+// Bound of band l's real SH basis functions: |y_l^m| <= sqrt((2l+1)/(4 pi)) (the addition
+// theorem: sum over m of y_l^m(s)^2 = (2l+1)/(4 pi)).
+double sh_band_bound(int l) { return std::sqrt((2.0 * l + 1.0) / (4.0 * M_PI)); }
+
+// Largest |x| over a float array, and whether every value is finite.
+double max_abs(const std::vector<float>& v) {
+  double m = 0;
+  for (float x : v) m = std::max(m, double(std::abs(x)));
+  return m;
+}
+bool all_finite(const std::vector<float>& v) {
+  for (float x : v)
+    if (!std::isfinite(x)) return false;
+  return true;
+}
+
+// A flat (n + 1) x (n + 1) grid over [-1, 1]^2 at z = 0, facing +z: nothing shadows it.
+Mesh flat_grid(int n) {
+  Mesh m;
+  for (int j = 0; j <= n; ++j)
+    for (int i = 0; i <= n; ++i)
+      m.positions.emplace_back(-1.0f + 2.0f * static_cast<float>(i) / static_cast<float>(n),
+                               -1.0f + 2.0f * static_cast<float>(j) / static_cast<float>(n), 0.0f);
+  const auto at = [n](int i, int j) { return static_cast<std::uint32_t>(j * (n + 1) + i); };
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      m.triangles.push_back({at(i, j), at(i + 1, j), at(i + 1, j + 1)});
+      m.triangles.push_back({at(i, j), at(i + 1, j + 1), at(i, j + 1)});
+    }
+  return m;
+}
+
+// The four bake configurations of the geometry extremes: diffuse with shadows and a glossy exit
+// bake (Phong 8, 3 x 3 bands), each with 0 and 1 bounce at albedo 0.5.
+struct ExtremeCase {
+  const char* name;
+  BakeOptions options;
+};
+std::vector<ExtremeCase> extreme_cases() {
+  std::vector<ExtremeCase> cases;
+  for (int bounces : {0, 1}) {
+    BakeOptions d = diffuse_options(3, 256);
+    d.material.albedo = {0.5f, 0.5f, 0.5f};
+    d.bounces = bounces;
+    cases.push_back({bounces ? "diffuse, 1 bounce" : "diffuse", d});
+    BakeOptions g = diffuse_options(3, 128);
+    g.kind = TransferKind::Exit;
+    g.exit_order = 3;
+    g.material = parse_material("phong:8", {0.5f, 0.5f, 0.5f});
+    g.bounces = bounces;
+    cases.push_back({bounces ? "exit phong:8, 1 bounce" : "exit phong:8", g});
+  }
+  return cases;
+}
+
+// Most one ray can move one transfer element of a bake with these options and this result:
+//  - direct: albedo |y_j(s_k)| / S <= albedo Ybar / S for vectors; albedo max |z_ki y_kj| for
+//    matrices (the z and y tables, recomputed here as the bake builds them);
+//  - bounce: albedo times the largest gathered value of one ray, |t| / S for vectors (the
+//    interpolated previous bounce), |z_k| |r_k| for matrices with |r_kj| <= sum_a Ybar_a |M|.
+double one_ray_change(const BakeOptions& o, double max_transfer) {
+  const double a = o.material.albedo.x();
+  const int n = o.order;
+  if (o.kind == TransferKind::Diffuse)
+    return a * std::max(sh_band_bound(n - 1), o.bounces > 0 ? max_transfer : 0.0) / o.rays;
+  const int e = o.exit_order > 0 ? o.exit_order : n;
+  const Eigen::MatrixXd C = local_operator(o.material, e, n, o.projection);
+  double zy = 0, zmax = 0;
+  for (const auto& s : uniform_hemisphere_samples(o.rays, o.seed)) {
+    const std::vector<double> y = sh::evaluate(n, s.cast<double>().normalized());
+    const Eigen::VectorXd z =
+        (2 * M_PI / o.rays) * (C * Eigen::Map<const Eigen::VectorXd>(y.data(), n * n));
+    for (int i = 0; i < z.size(); ++i)
+      for (int j = 0; j < n * n; ++j) zy = std::max(zy, std::abs(z[i] * y[j]));
+    zmax = std::max(zmax, z.cwiseAbs().maxCoeff());
+  }
+  double ybar_sum = 0;
+  for (int l = 0; l < e; ++l) ybar_sum += (2 * l + 1) * sh_band_bound(l);
+  return a * std::max(zy, o.bounces > 0 ? zmax * ybar_sum * max_transfer : 0.0);
+}
+
+// Float precision of the same bake at another scale: positions, hence normals and frames, are
+// rounded differently (a few u = 2^-24 each), and the rotation into the global frame adds
+// 8 order u |c| (host/transfer_kernels.h): 64 u of the largest element covers both.
+double float_tolerance(double max_transfer) { return 64 * std::ldexp(1.0, -24) * max_transfer; }
+
+// Scales 1e-4 .. 1e5 of one mesh bake to the same transfer. The self-intersection offset is a
+// fraction of the bounding-box diagonal (host/ray_caster.h) and the degeneracy rule of the
+// frames is relative (host/mesh_validate.h), so nothing absolute depends on the scale; what
+// remains is float rounding of the scaled positions, which can flip a ray that grazes an edge.
+// Allowed: float_tolerance everywhere plus at most two flipped rays per element
+// (one_ray_change); the measured worst case is printed in units of one ray.
+TEST(BakeExtremes, ScaleFrom1em4To1e5GivesTheSameTransfer) {
+  PlaneOccluderParams params;
+  params.ground_segments = 16;
+  params.occluder_segments = 4;
+  const Mesh scene = make_plane_occluder(params);
+  for (const ExtremeCase& c : extreme_cases()) {
+    const BakeFile ref = bake(scene, c.options);
+    ASSERT_TRUE(all_finite(ref.transfer));
+    const double top = max_abs(ref.transfer);
+    const double ray = one_ray_change(c.options, top);
+    const double tol = float_tolerance(top) + 2 * ray;
+    std::cout << "[ measure  ] scale, " << c.name << " (max |t| " << top << ", one ray "
+              << ray << "):";
+    for (float scale : {1e-4f, 1e-2f, 1.0f, 1e3f, 1e5f}) {
+      Mesh scaled = scene;
+      for (auto& p : scaled.positions) p *= scale;
+      const BakeFile f = bake(scaled, c.options);
+      ASSERT_EQ(f.transfer.size(), ref.transfer.size());
+      ASSERT_TRUE(all_finite(f.transfer)) << "scale " << scale;
+      double worst = 0;
+      std::size_t beyond_float = 0;
+      for (std::size_t i = 0; i < ref.transfer.size(); ++i) {
+        const double d = std::abs(double(f.transfer[i]) - ref.transfer[i]);
+        worst = std::max(worst, d);
+        beyond_float += d > float_tolerance(top);
+      }
+      EXPECT_LE(worst, tol) << c.name << ", scale " << scale;
+      std::cout << " " << scale << ": " << worst / ray << " rays (" << beyond_float << " of "
+                << ref.transfer.size() << " beyond float);";
+    }
+    std::cout << "\n";
+  }
+}
+
+// Degenerate and sliver triangles added to a scene: exactly degenerate ones on the scene's own
+// vertices (a repeated index; three collinear grid vertices), and on vertices of their own a
+// zero-area triangle (three equal points), a near-zero one (sine 2e-9, below host/mesh_validate.h's
+// kDegenerateSine) and needles of aspect ratio 1e6, lying in the ground (one on two ground
+// vertices, same orientation) and one standing up. All lie inside the scene's bounding box, so
+// the ray offset (a fraction of its diagonal) is unchanged. The bake must finish with finite
+// values everywhere, and the scene's own vertices must keep their transfer: degenerate faces
+// add nothing to the frames (host/mesh_frames.h) and are hit by no ray in a generic direction;
+// the needles are thin enough (1e-6 wide) that hitting one is improbable, and one hit moves an
+// element by at most one_ray_change.
+TEST(BakeExtremes, DegenerateAndSliverTrianglesLeaveTheRestAlone) {
+  PlaneOccluderParams params;
+  params.ground_segments = 16;
+  params.occluder_segments = 4;
+  const Mesh scene = make_plane_occluder(params);
+  const std::size_t V = scene.positions.size();
+  const auto find = [&](float x, float y, float z) {
+    for (std::size_t v = 0; v < V; ++v)
+      if (scene.positions[v] == Eigen::Vector3f(x, y, z)) return static_cast<std::uint32_t>(v);
+    ADD_FAILURE() << "no vertex at " << x << ", " << y << ", " << z;
+    return std::uint32_t{0};
+  };
+  Mesh sliver = scene;
+  const std::uint32_t r0 = find(-1, -1, 0), r1 = find(-0.5f, -1, 0), r2 = find(0, -1, 0);
+  sliver.triangles.push_back({r0, r0, r1});  // repeated index
+  sliver.triangles.push_back({r0, r1, r2});  // exactly collinear (a ground row)
+  const auto add = [&](std::initializer_list<Eigen::Vector3f> ps) {
+    std::array<std::uint32_t, 3> t{};
+    int k = 0;
+    for (const auto& p : ps) {
+      t[k++] = static_cast<std::uint32_t>(sliver.positions.size());
+      sliver.positions.push_back(p);
+    }
+    sliver.triangles.push_back(t);
+  };
+  add({{2.5f, 2.5f, 0}, {2.5f, 2.5f, 0}, {2.5f, 2.5f, 0}});          // three equal points
+  add({{3.0f, 0.0f, 0}, {3.5f, 0.0f, 0}, {3.25f, 1e-9f, 0}});        // sine 2e-9
+  add({{-3.0f, 0.0f, 0}, {-2.0f, 0.0f, 0}, {-2.5f, 1e-6f, 0}});      // needle, 1 x 1e-6
+  add({{3.9f, 3.9f, 0}, {3.9f + 1e-6f, 3.9f, 0}, {3.9f, 3.9f, 1.0f}});  // standing needle
+  {
+    // A needle on the ground edge (1, 1)-(1.5, 1), pointing into the ground, counter-clockwise
+    // from +z like the ground: the two ground vertices' normals stay exactly +z.
+    const std::uint32_t p = find(1.0f, 1.0f, 0), q = find(1.5f, 1.0f, 0);
+    const auto r = static_cast<std::uint32_t>(sliver.positions.size());
+    sliver.positions.emplace_back(1.25f, 1.0f + 5e-7f, 0.0f);
+    sliver.triangles.push_back({p, q, r});
+  }
+  for (const ExtremeCase& c : extreme_cases()) {
+    const BakeFile ref = bake(scene, c.options);
+    const BakeFile f = bake(sliver, c.options);
+    ASSERT_TRUE(all_finite(f.transfer)) << c.name;
+    for (std::size_t v = 0; v < sliver.positions.size(); ++v)
+      ASSERT_TRUE(f.mesh.normals[v].allFinite() && f.mesh.tangents[v].allFinite()) << v;
+    const std::size_t per = ref.transfer.size() / V;
+    ASSERT_EQ(f.transfer.size(), per * sliver.positions.size());
+    double worst = 0;
+    for (std::size_t i = 0; i < ref.transfer.size(); ++i)
+      worst = std::max(worst, std::abs(double(f.transfer[i]) - ref.transfer[i]));
+    const double ray = one_ray_change(c.options, max_abs(ref.transfer));
+    EXPECT_LE(worst, ray) << c.name;
+    std::cout << "[ measure  ] slivers, " << c.name << ": max |t - t without slivers| over the "
+              << V << " scene vertices " << worst << " (one ray " << ray << "), max |t| over "
+              << "the sliver vertices "
+              << [&] {
+                   double m = 0;
+                   for (std::size_t i = ref.transfer.size(); i < f.transfer.size(); ++i)
+                     m = std::max(m, double(std::abs(f.transfer[i])));
+                   return m;
+                 }()
+              << "\n";
+  }
+}
+
+// A closed cavity: an inside-out box (half size 2, facing in) around an outward box (half size
+// 0.5). Every ray from either surface hits the other or the same box, so with shadows the
+// direct transfer is 0; the only light is the crease leak of the outer box's concave edges
+// (host/ray_caster.h: rays from a vertex on a concave edge graze the neighbouring wall within
+// the offset), measured and printed. Vertices off the outer box's edges, and all of the inner
+// box (convex: no crease), must be exactly 0. With bounces the gathered light is that leak
+// times the albedo series. Without shadows (V = 1: the light passes the walls) the white
+// furnace inside: under constant light L = 1 every bounce b adds albedo^(b+1) times the
+// fraction of rays that hit, so the radiance is at most sum_{b=0..B} a^(b+1). From below: the
+// bounce rays are the direct pass's rays, so a vertex's hit fraction is 1 - its leak; off the
+// creases every ray hits, but from bounce 2 on it gathers crease vertices' lower values, so
+// bounce b >= 1 of an off-crease vertex is at least a^(b+1) (1 - leak)^(b-1).
+TEST(BakeExtremes, ClosedCavityTransferIsZeroAndBouncesStayBounded) {
+  Mesh cave = make_box(Eigen::Vector3f::Constant(2.0f), 4);
+  for (auto& t : cave.triangles) std::swap(t[1], t[2]);  // facing in
+  const std::size_t outer = cave.positions.size();
+  {
+    const Mesh inner = make_box(Eigen::Vector3f::Constant(0.5f), 4);
+    const auto base = static_cast<std::uint32_t>(outer);
+    cave.positions.insert(cave.positions.end(), inner.positions.begin(), inner.positions.end());
+    for (auto t : inner.triangles)
+      cave.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
+  }
+  const std::size_t V = cave.positions.size();
+  const auto on_outer_edge = [&](std::size_t v) {
+    int at_wall = 0;
+    for (int i = 0; i < 3; ++i) at_wall += std::abs(cave.positions[v][i]) == 2.0f;
+    return v < outer && at_wall >= 2;
+  };
+  const double y0 = sh_band_bound(0);
+  constexpr float kAlbedo = 0.8f;
+  BakeOptions o = diffuse_options(2, 256);
+  o.material.albedo = Eigen::Vector3f::Constant(kAlbedo);
+  const BakeFile direct = bake(cave, o);
+  ASSERT_TRUE(all_finite(direct.transfer));
+  double leak = 0;  // largest t_0 / (albedo y_0): the fraction of the cosine-weighted sky seen
+  for (std::size_t v = 0; v < V; ++v) {
+    if (!on_outer_edge(v)) {
+      for (int j = 0; j < 4; ++j) ASSERT_EQ(direct.transfer[v * 4 + j], 0.0f) << "vertex " << v;
+    } else {
+      leak = std::max(leak, direct.transfer[v * 4] / (kAlbedo * y0));
+    }
+  }
+  // The leak is a sliver of the hemisphere along the neighbouring wall; a quarter of it would
+  // mean the crease is open.
+  EXPECT_LT(leak, 0.25);
+  o.bounces = 3;
+  const BakeFile bounced = bake(cave, o);
+  ASSERT_TRUE(all_finite(bounced.transfer));
+  const double series = kAlbedo * (1 - std::pow(kAlbedo, 4)) / (1 - kAlbedo);  // sum a^(b+1)
+  double worst_bounced = 0;
+  for (std::size_t v = 0; v < V; ++v)
+    worst_bounced = std::max(worst_bounced, std::abs(double(bounced.transfer[v * 4])) / y0);
+  EXPECT_LE(worst_bounced, leak * series * (1 + 1e-5));
+  // The white furnace without shadows.
+  o.shadows = false;
+  const BakeFile furnace = bake(cave, o);
+  ASSERT_TRUE(all_finite(furnace.transfer));
+  double lo = 1e30, hi = 0, lower = 0;
+  for (int b = 0; b <= 3; ++b)
+    lower += std::pow(kAlbedo, b + 1) * std::pow(1 - leak, std::max(0, b - 1));
+  for (std::size_t v = 0; v < V; ++v) {
+    const double radiance = furnace.transfer[v * 4] * 2 * std::sqrt(M_PI);  // l_0 = 2 sqrt(pi)
+    // Float sums of 256 terms per bounce, four passes: 1e-5 relative.
+    ASSERT_LE(radiance, series * (1 + 1e-5)) << "vertex " << v;
+    hi = std::max(hi, radiance);
+    if (!on_outer_edge(v)) lo = std::min(lo, radiance);
+  }
+  EXPECT_GE(lo, lower * (1 - 1e-5));
+  std::cout << "[ measure  ] closed cavity, 256 rays: direct t_0 exactly 0 off the creases, "
+               "crease leak <= "
+            << leak << " of the sky; 3 bounces at albedo 0.8: t_0 / y_0 <= " << worst_bounced
+            << "; unshadowed furnace radiance in [" << lo << " (off creases), " << hi
+            << "], series " << series << ", lower bound off creases " << lower << "\n";
+}
+
+// A single triangle, tilted (normal (0, -1, 1) / sqrt 2): nothing occludes its vertices, so
+//  - diffuse: t_lm = (1/pi) integral over H(n) of y_lm(s) (n . s) ds = (z_l / pi)
+//    sqrt(4 pi / (2l + 1)) y_lm(n) (Funk-Hecke, z_l the clamped cosine's zonal coefficients,
+//    host/sh_projection.h; t_0 = (sqrt(pi) / 2) / pi = 1 / (2 sqrt(pi)) = y_0), within
+//    mc_tolerance(Ybar_l, S);
+//  - exit: M = C A Rot(F^T) as in GlossyUnshadowedExitMatrixMatchesOperator, now for any view (the
+//    matrices are baked in the mesh's frame, so the file's frame is the bake's);
+//  - one bounce finds nothing to hit and changes nothing.
+TEST(BakeExtremes, SingleTriangleMatchesClosedForm) {
+  Mesh tri;
+  tri.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 1}};
+  tri.triangles = {{0, 1, 2}};
+  constexpr int kOrder = 4, kRays = 4096;
+  BakeOptions o = diffuse_options(kOrder, kRays);
+  const BakeFile f = bake(tri, o);
+  o.bounces = 1;
+  EXPECT_EQ(bake(tri, o).transfer, f.transfer);
+  const auto zonal = sh::clamped_cosine_zonal(kOrder);
+  const int N = kOrder * kOrder;
+  double worst = 0;
+  for (std::size_t v = 0; v < 3; ++v) {
+    const Eigen::Vector3d n = f.mesh.normals[v].cast<double>();
+    ASSERT_NEAR(n.dot(Eigen::Vector3d(0, -1, 1).normalized()), 1.0, 1e-6);
+    const std::vector<double> yn = sh::evaluate(kOrder, n.normalized());
+    for (int l = 0; l < kOrder; ++l)
+      for (int m = -l; m <= l; ++m) {
+        const int i = sh::index(l, m);
+        const double expect = zonal[l] / M_PI * std::sqrt(4 * M_PI / (2 * l + 1)) * yn[i];
+        EXPECT_NEAR(f.transfer[v * N + i], expect, mc_tolerance(sh_band_bound(l), kRays))
+            << "vertex " << v << " l " << l << " m " << m;
+        worst = std::max(worst, std::abs(f.transfer[v * N + i] - expect));
+      }
+    EXPECT_NEAR(zonal[0] / M_PI, 0.5 / std::sqrt(M_PI), 1e-15);
+  }
+  // Exit matrices.
+  BakeOptions g = diffuse_options(3, kRays);
+  g.kind = TransferKind::Exit;
+  g.material = parse_material("phong:8", {1, 1, 1});
+  const BakeFile e = bake(tri, g);
+  g.bounces = 1;
+  EXPECT_EQ(bake(tri, g).transfer, e.transfer);
+  const int Ng = 9;
+  const Eigen::MatrixXd C = local_operator(g.material, 3, 3, g.projection);
+  const Eigen::MatrixXd A = sh::hemisphere_gram(3);
+  double worst_exit = 0;
+  std::srand(11);
+  for (std::size_t v = 0; v < 3; ++v) {
+    const Eigen::Matrix3d F = baked_frame(e, v, g.seed);
+    const sh::Rotation to_local(3, F.transpose());
+    for (int trial = 0; trial < 5; ++trial) {
+      const Eigen::VectorXd l = Eigen::VectorXd::Random(Ng);
+      const std::vector<double> ll = to_local.apply(std::vector<double>(l.data(), l.data() + Ng));
+      const Eigen::VectorXd expect_exit = C * A * Eigen::Map<const Eigen::VectorXd>(ll.data(), Ng);
+      for (const Eigen::Vector3d& view :
+           {Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(0.5, 0.3, 0.81).normalized()}) {
+        const std::vector<double> yv = sh::evaluate(3, view);
+        const Eigen::Map<const Eigen::VectorXd> y(yv.data(), Ng);
+        const double tol = (C.transpose() * y).norm() * l.norm() * 2 * std::sqrt(double(Ng)) *
+                           mc_tolerance(2 * M_PI * 0.6, kRays);
+        const double got = baked_radiance(e, v, view, l), want = y.dot(expect_exit);
+        EXPECT_NEAR(got, want, tol) << "vertex " << v;
+        worst_exit = std::max(worst_exit, std::abs(got - want) / tol);
+      }
+    }
+  }
+  std::cout << "[ measure  ] single triangle, " << kRays << " rays: diffuse max |t - closed form| "
+            << worst << " (allowance at l = 3: " << mc_tolerance(sh_band_bound(3), kRays)
+            << "); exit radiance error <= " << worst_exit << " of its allowance\n";
+}
+
+// One ray per vertex: every output finite (diffuse with shadows and a bounce, glossy exit with a
+// bounce), and the estimator unbiased. On an unoccluded flat grid with one cosine-weighted
+// sample s shared by all vertices (host/bake.h), vertex v's local transfer is y(s) exactly,
+// turned about the normal by v's azimuth. Averaged over vertices and seeds (the scrambled
+// sample is a fresh uniform draw per seed), it must approach the closed form z_l / pi for
+// m = 0, 0 otherwise. Allowance: four standard errors of that average. t_0 = y_0 for any s;
+// t_1^0 = sqrt(3/(4 pi)) s_z, with s_z of mean 2/3 and variance 1/2 - 4/9 = 1/18 under the
+// cosine density, one draw per seed; m = +-1: |y| <= sqrt(3/(4 pi)) per vertex, independent
+// azimuths, so the seed-and-vertex average has a standard error below Ybar_1 / sqrt(seeds V).
+TEST(BakeExtremes, OneRayPerVertexIsFiniteAndUnbiased) {
+  {
+    PlaneOccluderParams params;
+    params.ground_segments = 16;
+    params.occluder_segments = 4;
+    const Mesh scene = make_plane_occluder(params);
+    for (ExtremeCase c : extreme_cases()) {
+      c.options.rays = 1;
+      c.options.bounces = 1;
+      const BakeFile f = bake(scene, c.options);
+      EXPECT_TRUE(all_finite(f.transfer)) << c.name;
+    }
+  }
+  const Mesh grid = flat_grid(32);
+  const std::size_t V = grid.positions.size();
+  constexpr int kSeeds = 32;
+  BakeOptions o = diffuse_options(2, 1);
+  std::vector<double> mean(4, 0.0);
+  for (int seed = 1; seed <= kSeeds; ++seed) {
+    o.seed = static_cast<std::uint64_t>(seed);
+    const BakeFile f = bake(grid, o);
+    ASSERT_TRUE(all_finite(f.transfer));
+    for (std::size_t v = 0; v < V; ++v)
+      for (int j = 0; j < 4; ++j) mean[j] += f.transfer[v * 4 + j] / double(V * kSeeds);
+  }
+  const auto zonal = sh::clamped_cosine_zonal(2);
+  const double y1 = sh_band_bound(1);
+  const double se_z = y1 * std::sqrt(1.0 / 18.0) / std::sqrt(double(kSeeds));
+  const double se_xy = y1 / std::sqrt(double(kSeeds * V));
+  EXPECT_NEAR(mean[0], zonal[0] / M_PI, 1e-6);  // constant: exact to float rounding
+  EXPECT_NEAR(mean[sh::index(1, 0)], zonal[1] / M_PI, 4 * se_z);
+  EXPECT_NEAR(mean[sh::index(1, -1)], 0.0, 4 * se_xy);
+  EXPECT_NEAR(mean[sh::index(1, 1)], 0.0, 4 * se_xy);
+  std::cout << "[ measure  ] 1 ray per vertex, " << V << " vertices x " << kSeeds
+            << " seeds: mean t = (" << mean[0] << ", " << mean[1] << ", " << mean[2] << ", "
+            << mean[3] << "), closed form (" << zonal[0] / M_PI << ", 0, " << zonal[1] / M_PI
+            << ", 0); standard errors " << se_z << " (m = 0), " << se_xy << " (m = +-1)\n";
+}
+
+// Many rays: a million per vertex on the four vertices of the flat square, order 2. The bake's
+// float sums over S samples are compared with the same sums in double over the same float table
+// entries y_j(s_k) / S (so only accumulation differs), and with the closed form (the stratified
+// samples integrate this smooth integrand to far below float precision at 1e6 samples). For
+// m = 0 (t_0, t_1^0) the rotation into the global frame is about the normal and does not mix
+// them; its error is within 8 order u |c| (host/transfer_kernels.h). The accumulation must stay
+// within the blocked sum's bound (host/transfer_kernels.h kSumBlock): (min(S, B) + ceil(S/B)) u
+// relative for these same-sign terms, 1.2e-4 at S = 1e6, where a plain sequential sum measured
+// 3.1e-3 (its bound S u = 6e-2) before the kernels summed in blocks.
+TEST(BakeExtremes, MillionRaysPerVertexKeepFloatAccuracy) {
+  const Mesh square = flat_square();
+  const auto zonal = sh::clamped_cosine_zonal(2);
+  const double u = std::ldexp(1.0, -24);
+  for (int rays : {10000, 100000, 1000000}) {
+    const double accumulation =
+        (std::min(rays, kSumBlock) + (rays + kSumBlock - 1) / kSumBlock) * u;
+    BakeOptions o = diffuse_options(2, rays);
+    const BakeFile f = bake(square, o);
+    ASSERT_TRUE(all_finite(f.transfer));
+    // The double reference over the bake's own float table entries.
+    double ref0 = 0, ref1 = 0;
+    for (const auto& s : cosine_hemisphere_samples(rays, o.seed)) {
+      const std::vector<double> y = sh::evaluate(2, s.cast<double>().normalized());
+      ref0 += static_cast<float>(y[0] * (1.0 / rays));
+      ref1 += static_cast<float>(y[sh::index(1, 0)] * (1.0 / rays));
+    }
+    double err_acc = 0, err_closed = 0;
+    for (std::size_t v = 0; v < 4; ++v) {
+      const double t0 = f.transfer[v * 4], t1 = f.transfer[v * 4 + sh::index(1, 0)];
+      err_acc = std::max({err_acc, std::abs(t0 - ref0) / ref0, std::abs(t1 - ref1) / ref1});
+      err_closed = std::max({err_closed, std::abs(t0 - zonal[0] / M_PI) / (zonal[0] / M_PI),
+                             std::abs(t1 - zonal[1] / M_PI) / (zonal[1] / M_PI)});
+    }
+    // Plus the rotation's 8 order u, and for the closed form the sampling error of 1e4 or
+    // more stratified samples of a smooth integrand (~S^-1.5, below 1e-6).
+    EXPECT_LE(err_acc, accumulation + 8 * 2 * u) << rays << " rays";
+    EXPECT_LE(err_closed, accumulation + 8 * 2 * u + 1e-6) << rays << " rays";
+    std::cout << "[ measure  ] " << rays << " rays per vertex, order 2: float sum vs double "
+              << "reference, relative " << err_acc << "; vs closed form " << err_closed
+              << " (bound " << accumulation << "; t_0 " << f.transfer[0] << ", closed form "
+              << zonal[0] / M_PI << ")\n";
+  }
+}
+
+// The bounce gather at a million rays: inside a closed cube (8 vertices, facing in) without
+// shadows, the direct term is albedo y_0 at every vertex (order 1), and the bounce gathers it
+// from every ray that hits, so bounce = albedo^2 y_0 h_v, with h_v = 1 - the vertex's escape
+// fraction. h_v is measured by the same rays: the shadowed direct bake is albedo y_0 (1 - h_v).
+// Each of the three float sums over 1e6 samples (direct, shadowed direct, gather) is within the
+// blocked sum's bound, so the bounce matches within three of them.
+TEST(BakeExtremes, MillionRayBounceGatherKeepsFloatAccuracy) {
+  Mesh cube = make_box(Eigen::Vector3f::Ones(), 1);
+  for (auto& t : cube.triangles) std::swap(t[1], t[2]);  // facing in
+  constexpr int kRays = 1000000;
+  constexpr float kAlbedo = 0.5f;
+  BakeOptions o = diffuse_options(1, kRays);
+  o.material.albedo = Eigen::Vector3f::Constant(kAlbedo);
+  const BakeFile shadowed = bake(cube, o);
+  o.shadows = false;
+  o.bounces = 1;
+  const BakeFile bounced = bake(cube, o);
+  const double y0 = sh_band_bound(0), u = std::ldexp(1.0, -24);
+  const double bound = (kSumBlock + (kRays + kSumBlock - 1) / kSumBlock) * u;
+  double worst = 0;
+  for (std::size_t v = 0; v < cube.positions.size(); ++v) {
+    const double hit = 1.0 - shadowed.transfer[v] / (kAlbedo * y0);
+    const double bounce = bounced.transfer[v] - kAlbedo * y0;  // minus the direct term
+    const double expect = kAlbedo * kAlbedo * y0 * hit;
+    ASSERT_GT(hit, 0.5) << "vertex " << v;
+    worst = std::max(worst, std::abs(bounce - expect) / expect);
+  }
+  // Three sums, each within `bound` relative, and the direct term's rounding relative to the
+  // (smaller) bounce: albedo y_0 bound / (albedo^2 y_0 h) <= 2 bound / (albedo h), h > 0.5.
+  EXPECT_LE(worst, 3 * bound + 4 * bound / kAlbedo);
+  std::cout << "[ measure  ] " << kRays << "-ray bounce gather in a closed cube: relative error "
+            << worst << " (blocked-sum bound per sum " << bound << ")\n";
+}
+
+// No NaN or infinity reaches a file: write_bake refuses non-finite transfer (InputError naming
+// the file, the count and the first element; tests/bake_file_test.cpp covers the message) and
+// leaves nothing behind; and a mesh so large that its cross products overflow float
+// (coordinates 1e37) stops with a clear error or bakes finite values, never NaN. (bake() also
+// checks its own output and throws InternalError naming the vertex rather than return a
+// non-finite value; no valid input reaches that check, so it has no test of its own.)
+TEST(BakeExtremes, NoNonFiniteValueReachesAFile) {
+  const BakeFile good = bake(flat_square(), diffuse_options(2, 64));
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("bake_extremes_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "nan.prtb").string();
+  for (float bad :
+       {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity()}) {
+    BakeFile f = good;
+    f.transfer[5] = bad;
+    try {
+      write_bake(path, f);
+      ADD_FAILURE() << "write_bake accepted " << bad;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("NaN or infinite"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("vertex 1"), std::string::npos) << e.what();
+    }
+    EXPECT_FALSE(std::filesystem::exists(path));
+  }
+  for (float scale : {1e30f, 1e37f}) {
+    Mesh huge = make_box(Eigen::Vector3f::Ones(), 2);
+    for (auto& p : huge.positions) p *= scale;
+    BakeOptions o = diffuse_options(2, 64);
+    o.bounces = 1;
+    o.material.albedo = {0.5f, 0.5f, 0.5f};
+    std::string outcome;
+    try {
+      const BakeFile f = bake(huge, o);
+      EXPECT_TRUE(all_finite(f.transfer)) << "scale " << scale;
+      write_bake(path, f);
+      outcome = "baked and written, all finite";
+    } catch (const std::exception& e) {
+      outcome = std::string("stopped: ") + e.what();
+      EXPECT_FALSE(std::filesystem::exists(path));
+    }
+    std::cout << "[ measure  ] box scaled by " << scale << ": " << outcome << "\n";
+    std::filesystem::remove(path);
+  }
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

@@ -894,5 +894,138 @@ TEST(BrdfOperator, CostAtOrderFiveAndTen) {
   }
 }
 
+
+// ---- Stability at the extremes (docs/stability.md) ------------------------------------------
+
+// The brief's extremes: Phong 1 to 10,000, Ward down to kMinWardAlpha, albedo 0 and 1. B and the
+// full least-squares local operator stay finite at orders 5 and 10 (at 10 the floor bounds P by
+// 1e6, so |C| <= |B| 1e12 at worst: finite, and measured far below), and albedo changes
+// nothing here (every function uses unit albedo; the bake scales): the operators for albedo
+// 0 and 1 are bitwise equal.
+TEST(MaterialExtremes, OperatorsStayFiniteFromPhongOneToWardMinimum) {
+  const std::string specs[] = {"lambert",     "phong:1",    "phong:10",   "phong:100",
+                               "phong:1000",  "phong:10000", "ward:1",    "ward:0.1",
+                               "ward:0.01",   "ward:0.001", "ward:0.001,0.01"};
+  for (const std::string& spec : specs) {
+    const Material m1 = parse_material(spec, Eigen::Vector3f(1, 1, 1));
+    const Material m0 = parse_material(spec, Eigen::Vector3f(0, 0, 0));
+    const Eigen::MatrixXd B = brdf_operator(m1, 5, 5);
+    const Eigen::MatrixXd C5 = local_operator(m1, 5, 5, Projection::LeastSquares);
+    const Eigen::MatrixXd C10 = local_operator(m1, 10, 10, Projection::LeastSquares);
+    std::printf("  %-16s max|B| (5x5) %.3e  max|C| 5x5 %.3e  10x10 %.3e  finite %d\n",
+                spec.c_str(), B.cwiseAbs().maxCoeff(), C5.cwiseAbs().maxCoeff(),
+                C10.cwiseAbs().maxCoeff(), B.allFinite() && C5.allFinite() && C10.allFinite());
+    EXPECT_TRUE(B.allFinite()) << spec;
+    EXPECT_TRUE(C5.allFinite()) << spec;
+    EXPECT_TRUE(C10.allFinite()) << spec;
+    EXPECT_TRUE((brdf_operator(m0, 5, 5).array() == B.array()).all()) << spec;
+    EXPECT_TRUE(
+        (local_operator(m0, 5, 5, Projection::LeastSquares).array() == C5.array()).all())
+        << spec;
+  }
+}
+
+// lobe_resolution_warning: the brief's cases, the threshold's meaning in the Gaussian model
+// (at kLobeWarnEnergyFraction the truncated lobe keeps about half the peak) and monotonicity.
+TEST(MaterialExtremes, NarrowLobesWarnAndResolvableOnesDoNot) {
+  const auto warning = [](const std::string& spec, int exit_order, int light_order) {
+    return lobe_resolution_warning(mat(spec), exit_order, light_order);
+  };
+  EXPECT_EQ(warning("phong:1", 5, 5), "");
+  EXPECT_EQ(warning("lambert", 1, 1), "");
+  for (int order : {1, 2, 5, 10, sh::kMaxOrder}) EXPECT_EQ(warning("lambert", order, order), "");
+  EXPECT_EQ(lobe_energy_above(mat("lambert"), 1), 0.0);
+  const std::string p = warning("phong:10000", 5, 5);
+  const std::string w = warning("ward:0.001", 5, 5);
+  std::printf("  phong:10000 at 5: %s\n  ward:0.001 at 5: %s\n", p.c_str(), w.c_str());
+  EXPECT_NE(p, "");
+  EXPECT_NE(w, "");
+  EXPECT_NE(p.find("phong:10000"), std::string::npos);
+  EXPECT_NE(p.find("0.01 rad"), std::string::npos);  // 1 / sqrt(1e4)
+  EXPECT_EQ(p.find('\n'), std::string::npos);
+  // The smaller of the two orders decides.
+  EXPECT_EQ(warning("phong:30", 10, 10), "");
+  EXPECT_NE(warning("phong:30", 10, 3).find("order 3 (exit 10, light 3)"), std::string::npos);
+  EXPECT_NE(warning("phong:30", 3, 10).find("order 3 (exit 3, light 10)"), std::string::npos);
+
+  std::printf("  order  threshold exponent  lobe width  energy above for phong 1 10 100 1e4, "
+              "ward 0.3 0.001\n");
+  for (int order : {2, 3, 5, 8, 10}) {
+    // The exponent at the threshold, by bisection on the public function (independent of the
+    // implementation's own search).
+    double lo = 0.0, hi = kMaxPhongExponent;
+    for (int it = 0; it < 200; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      Material m = mat("phong:1");
+      m.exponent = mid;
+      (lobe_energy_above(m, order) > kLobeWarnEnergyFraction ? hi : lo) = mid;
+    }
+    std::printf("  %5d  %18.4g  %10.3g  %.3g %.3g %.3g %.3g  %.3g %.3g\n", order, lo,
+                1.0 / std::sqrt(lo), lobe_energy_above(mat("phong:1"), order),
+                lobe_energy_above(mat("phong:10"), order),
+                lobe_energy_above(mat("phong:100"), order),
+                lobe_energy_above(mat("phong:10000"), order),
+                lobe_energy_above(mat("ward:0.3"), order),
+                lobe_energy_above(mat("ward:0.001"), order));
+    // Just below the threshold exponent no warning, just above one.
+    Material below = mat("phong:1"), above = below;
+    below.exponent = 0.99 * lo;
+    above.exponent = 1.01 * lo;
+    EXPECT_EQ(lobe_resolution_warning(below, order, order), "") << order;
+    EXPECT_NE(lobe_resolution_warning(above, order, order), "") << order;
+    // The threshold's meaning: the truncated lobe's peak, sum over l < order of
+    // z_l sqrt((2l + 1) / (4 pi)), against the true peak (n + 1) / (2 pi). The Gaussian model
+    // says 1 - sqrt(1/4) = 1/2; the exact lobe measured 0.546 (order 2), 0.516 (3), 0.505 (5),
+    // 0.502 (8), 0.501 (10): asserted within [0.45, 0.6].
+    const std::vector<double> z = sh::phong_lobe_zonal(order, lo);
+    double peak = 0.0;
+    for (int l = 0; l < order; ++l) {
+      peak += z[static_cast<std::size_t>(l)] * std::sqrt((2.0 * l + 1.0) / (4.0 * kPi));
+    }
+    const double ratio = peak / ((lo + 1.0) / (2.0 * kPi));
+    std::printf("         peak kept at the threshold %.3f\n", ratio);
+    EXPECT_GT(ratio, 0.45) << order;
+    EXPECT_LT(ratio, 0.6) << order;
+  }
+  // Monotone: a sharper lobe never loses less, a higher order never more.
+  double last = 0.0;
+  for (const char* spec : {"phong:1", "phong:10", "phong:100", "phong:1000", "phong:10000"}) {
+    const double f = lobe_energy_above(mat(spec), 5);
+    EXPECT_GE(f, last) << spec;
+    EXPECT_GE(f, 0.0);
+    EXPECT_LE(f, 1.0);
+    EXPECT_LE(lobe_energy_above(mat(spec), 10), f) << spec;
+    last = f;
+  }
+  EXPECT_THROW(lobe_resolution_warning(mat("phong:8"), 0, 5), std::invalid_argument);
+  EXPECT_THROW(lobe_energy_above(mat("phong:8"), sh::kMaxOrder + 1), std::invalid_argument);
+}
+
+// The Ward equivalence n = 1 / (2 a^2): the energy fraction of the actual isotropic Ward lobe
+// at normal incidence (zonal about +z there), projected by quadrature, against the Phong
+// model's. Only a moderate alpha can be integrated by a plain rule; the model is a width
+// match, so agreement within kWardModelTolerance (absolute fraction) is what it promises.
+TEST(MaterialExtremes, WardLobeEnergyMatchesItsPhongEquivalent) {
+  constexpr double kWardModelTolerance = 0.05;  // measured differences 0.011, 0.024, 0.004
+  for (const char* spec : {"ward:0.3", "ward:0.15", "ward:0.08"}) {
+    const Material m = mat(spec);
+    const Eigen::Vector3d v(0, 0, 1);
+    const sh::SphereFunction f = [&](const Eigen::Vector3d& s) { return brdf(m, v, s); };
+    const int order = 5;
+    const std::vector<double> c = sh::project(order, f, 400);
+    double below = 0.0;
+    for (int l = 0; l < order; ++l) below += c[static_cast<std::size_t>(sh::index(l, 0))] *
+                                              c[static_cast<std::size_t>(sh::index(l, 0))];
+    const HemiRule r = hemi_rule(64, 8, 8, 0.0);
+    double total = 0.0;
+    for (std::size_t k = 0; k < r.d.size(); ++k) total += r.w[k] * std::pow(f(r.d[k]), 2);
+    const double measured = 1.0 - below / total;
+    const double model = lobe_energy_above(m, order);
+    std::printf("  %-9s energy above band 4: Ward lobe %.3f, Phong-equivalent model %.3f\n",
+                spec, measured, model);
+    EXPECT_NEAR(measured, model, kWardModelTolerance) << spec;
+  }
+}
+
 }  // namespace
 }  // namespace prt

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -250,6 +251,44 @@ TEST(CliBake, DiffuseBakeSummaryAndInfo) {
   EXPECT_EQ(j["rays"].get<long>(), j["vertices"].get<long>() * 64);
   const auto info = parse(run("info " + out + " --json"));
   EXPECT_EQ(info.dump().find("diffuse") != std::string::npos, true) << info.dump();
+}
+
+TEST(CliBake, NarrowLobeWarnsAndStillBakes) {
+  const std::string out = (tmp_dir() / "narrow.prtb").string();
+  Result r = run("bake " + generated("sphere") + " -o " + out +
+                 " --kind exit --order 3 --material phong:10000 --rays 16 --device pthread "
+                 "--json --quiet");
+  ASSERT_EQ(r.status, 0) << r.err;
+  auto j = parse(r);
+  ASSERT_EQ(j["warnings"].size(), 1u) << j.dump(2);
+  EXPECT_NE(j["warnings"][0].get<std::string>().find("phong:10000"), std::string::npos);
+  EXPECT_NE(r.err.find("warning: --material"), std::string::npos) << r.err;
+  // A lobe the order holds: no warning.
+  r = run("bake " + generated("sphere") + " -o " + out +
+          " --kind exit --order 3 --material phong:1 --rays 16 --device pthread --json --quiet");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(parse(r)["warnings"].size(), 0u);
+}
+
+TEST(CliBench, TradeoffQuickWritesCsvChartsAndReport) {
+  const std::string mesh = generated("plane_occluder");
+  const std::string dir = (tmp_dir() / "tradeoff").string();
+  const Result r = run("bench tradeoff " + mesh + " --quick --subdivide-to 0 --vertices 8 "
+                       "--reference-samples 256 --device pthread --out-dir " + dir + " --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = parse(r);
+  ASSERT_GE(j["points"].size(), 10u);
+  bool any_front = false;
+  for (const auto& p : j["points"]) {
+    const double e = p["relative_error"].get<double>();
+    EXPECT_TRUE(std::isfinite(e) && e >= 0) << p.dump();
+    any_front = any_front || p["pareto"].get<bool>();
+  }
+  EXPECT_TRUE(any_front);
+  for (const char* f : {"tradeoff.csv", "tradeoff.md", "tradeoff_diffuse.png",
+                        "tradeoff_glossy.png", "tradeoff_cpca.png"})
+    EXPECT_TRUE(fs::exists(fs::path(dir) / f)) << f;
+  EXPECT_NE(slurp(fs::path(dir) / "tradeoff.md").find("on the front"), std::string::npos);
 }
 
 TEST(CliBake, SameSeedSameFile) {

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "host/brdf.h"
 #include "host/quadrature.h"
 #include "host/sh.h"
 #include "host/sh_check.h"
@@ -150,6 +151,63 @@ TEST(HemisphereGram, BadOrdersThrow) {
   EXPECT_THROW(hemisphere_gram(0), std::invalid_argument);
   EXPECT_THROW(hemisphere_gram(kMaxOrder + 1), std::invalid_argument);
   EXPECT_THROW(gram_condition_numbers(0), std::invalid_argument);
+}
+
+
+// ---- Stability at the extremes (docs/stability.md) ------------------------------------------
+
+// What the least-squares projection does where the Gram matrix's condition number grows
+// (host/brdf.h REGULARISATION POLICY), order 2 to 10, with the policy's floor and without.
+// The bounds asserted are derived, not fitted: for P = V diag(1 / max(lambda, f)) V^T,
+//   |P|_2 = 1 / max(lambda_min, f) <= 1 / f = 1e6, and
+//   |y.(P e)|_H / |e| <= max_lambda sqrt(lambda) / max(lambda, f) <= 1 / sqrt(f) = 1e3
+// (lambda / max(lambda, f)^2 <= 1 / f on both sides of f); kAmplificationSlack covers the
+// eigensolver's rounding of the measured norms (relative ~1e-10 of 1e6). The noise-free round
+// trip loses only the floored components: in the eigenbasis, error_H^2 = sum over lambda_k < f
+// of lambda_k (1 - lambda_k / f)^2 c_k^2 <= (4 f / 27) |c|^2 (the maximum of
+// lambda (1 - lambda / f)^2 on [0, f] is at lambda = f / 3), so the relative error is at most
+// sqrt(4 f / 27) |c| / |c|_H; random c have |c|^2 / |c|_H^2 ~ 2 (mean eigenvalue 1/2), bounded
+// here by 4: kRoundTripBound = 2 sqrt(4 f / 27) = 7.7e-4. Measured (printed): P_H 490 to 990
+// with the floor against 2.0e3 to 1.8e6 without (orders 6-10); round trip 6.8e-5 to 1.9e-4
+// with the floor (the floored functions lost) against 7e-11 to 1.0e-4 without (rounding times
+// the condition number: at order 10 the plain inverse is no more accurate even noise-free).
+constexpr double kAmplificationSlack = 1.0 + 1e-6;
+TEST(HemisphereGramStability, LeastSquaresAmplificationIsBoundedByTheFloor) {
+  const double floor = kGramEigenFloor;
+  const double kRoundTripBound = 2.0 * std::sqrt(4.0 * floor / 27.0);
+  std::printf("order  cond(A)    min eig    floored | |P|: floor   none      | |P|_H: floor  "
+              "none      | round trip: floor  none\n");
+  for (int order = 2; order <= 10; ++order) {
+    const LeastSquaresStability with = least_squares_stability(order, floor);
+    const LeastSquaresStability without = least_squares_stability(order, 0.0);
+    std::printf("%5d  %.3e  %.3e  %3d     | %.3e  %.3e | %.3e  %.3e | %.3e  %.3e\n", order,
+                with.condition_number, with.min_eigenvalue, with.floored, with.amplification,
+                without.amplification, with.hemisphere_amplification,
+                without.hemisphere_amplification, with.round_trip_error,
+                without.round_trip_error);
+    RecordProperty("ls_amplification_order_" + std::to_string(order),
+                   std::to_string(with.amplification));
+    EXPECT_EQ(with.order, order);
+    EXPECT_NEAR(with.condition_number, condition_number(hemisphere_gram(order)),
+                1e-9 * with.condition_number);
+    // The policy's bounds.
+    EXPECT_LE(with.amplification, kAmplificationSlack / floor) << "order " << order;
+    EXPECT_LE(with.hemisphere_amplification, kAmplificationSlack / std::sqrt(floor))
+        << "order " << order;
+    EXPECT_LE(with.round_trip_error, kRoundTripBound) << "order " << order;
+    // Where nothing is floored the floor changes nothing: the plain inverse, 1 / lambda_min.
+    if (with.floored == 0) {
+      EXPECT_NEAR(with.amplification, 1.0 / with.min_eigenvalue,
+                  1e-6 / with.min_eigenvalue) << "order " << order;
+      EXPECT_NEAR(with.amplification, without.amplification, 1e-6 * without.amplification);
+    } else {
+      // Where it floors, the plain inverse exceeds the bound it guarantees: the floor matters.
+      EXPECT_GT(without.amplification, 1.0 / floor) << "order " << order;
+      EXPECT_GT(without.hemisphere_amplification, 1.0 / std::sqrt(floor)) << "order " << order;
+    }
+  }
+  EXPECT_THROW(least_squares_stability(0), std::invalid_argument);
+  EXPECT_THROW(least_squares_stability(5, 1.0), std::invalid_argument);
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 #include <limits>
 #include <numbers>
 #include <random>
+#include <utility>
 #include <stdexcept>
 #include <vector>
 
@@ -259,6 +260,95 @@ TEST(ShRotation, InvalidMatricesAndOrdersThrow) {
   EXPECT_THROW(rot.apply(std::vector<double>(8)), std::invalid_argument);
   EXPECT_THROW(rot.apply_columns(Eigen::MatrixXd::Zero(10, 3)), std::invalid_argument);
   EXPECT_THROW(rotation_error(0, 1), std::invalid_argument);
+}
+
+
+// ---- Stability at the extremes (docs/stability.md) ------------------------------------------
+
+// Order 31 (the project's accuracy target) at the rotations where a recurrence could be
+// special: the identity's neighbourhood (angle 1e-9), half turns (R_zz = -1 sends the pole to
+// the pole, the Ivanic-Ruedenberg terms divide by nothing but mix signs), quarter turns about
+// each axis and about a diagonal, and the sh_check functions the stability table prints.
+// Tolerance: kRotationTolerance, the header's 1e-12 (see above). Measured: block orthogonality
+// 0 (half turns about axes: signed permutations) to 3.5e-14, rotated evaluation 3.6e-15 to
+// 5.3e-14; sh_check's rotation_orthogonality_error 2.8e-14, rotation_error 1.4e-14.
+TEST(ShRotationStability, SpecialRotationsAtOrder31) {
+  constexpr int kOrder = 31;
+  std::mt19937 rng(9);
+  const std::vector<Eigen::Vector3d> dirs = random_directions(40, rng);
+  const Eigen::Vector3d diag = Eigen::Vector3d(1, 1, 1).normalized();
+  const Eigen::Vector3d tilted = Eigen::Vector3d(0.3, -0.2, 0.93).normalized();
+  const std::pair<const char*, Eigen::Matrix3d> cases[] = {
+      {"1e-9 about a tilted axis", Eigen::AngleAxisd(1e-9, tilted).toRotationMatrix()},
+      {"pi about x", Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitX()).toRotationMatrix()},
+      {"pi about y", Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitY()).toRotationMatrix()},
+      {"pi about z", Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitZ()).toRotationMatrix()},
+      {"pi about (1,1,1)", Eigen::AngleAxisd(kPi, diag).toRotationMatrix()},
+      {"pi/2 about x", Eigen::AngleAxisd(kPi / 2, Eigen::Vector3d::UnitX()).toRotationMatrix()},
+      {"pi/2 about y", Eigen::AngleAxisd(kPi / 2, Eigen::Vector3d::UnitY()).toRotationMatrix()},
+      {"2pi/3 about (1,1,1)", Eigen::AngleAxisd(2 * kPi / 3, diag).toRotationMatrix()},
+  };
+  for (const auto& [name, R] : cases) {
+    const Rotation rot(kOrder, R);
+    double ortho = 0.0;
+    for (int l = 0; l < kOrder; ++l) {
+      const Eigen::MatrixXd& D = rot.band(l);
+      ortho = std::max(ortho, (D * D.transpose() - Eigen::MatrixXd::Identity(D.rows(), D.cols()))
+                                  .cwiseAbs()
+                                  .maxCoeff());
+    }
+    const double eval = basis_rotation_error(kOrder, R, dirs);
+    std::printf("order 31, %-22s max |B B^T - I| = %.3g, basis rotation error = %.3g\n", name,
+                ortho, eval);
+    EXPECT_LE(ortho, kRotationTolerance) << name;
+    EXPECT_LE(eval, kRotationTolerance) << name;
+  }
+  // The functions the stability table (prt sh check --stability) prints.
+  const double ortho = rotation_orthogonality_error(kOrder, 1);
+  const double rot = rotation_error(kOrder, 1);
+  std::printf("order 31: rotation_orthogonality_error = %.3g, rotation_error = %.3g\n", ortho,
+              rot);
+  EXPECT_LE(ortho, kRotationTolerance);
+  EXPECT_LE(rot, kRotationTolerance);
+  EXPECT_THROW(rotation_orthogonality_error(0, 1), std::invalid_argument);
+  EXPECT_THROW(rotation_orthogonality_error(kMaxOrder + 1, 1), std::invalid_argument);
+}
+
+// 1000 random rotations applied one after another to an order-10 vector, against the single
+// rotation by their product. Measured over seeds 1-3: norm drift 1.8e-13 to 1.9e-13 (each
+// apply() is orthogonal to a few 1e-15 per band, and the drift is systematic, ~1.9e-16 per
+// step, not a random walk); |sequence - single| / |v| 5.9e-14 to 7.7e-14. The product M of
+// the 1000 3x3 matrices is taken in double and NOT re-orthonormalised: it drifts from a
+// rotation by only 9e-15 to 3e-14 (max |M^T M - I|), far inside Rotation's 1e-6 acceptance, and
+// Rotation's constructor replaces it by its polar factor (the nearest rotation) anyway.
+// Re-orthonormalising would remove only that symmetric drift; the rotation part of the
+// product's rounding (|M - M_long_double| measured 2e-15 to 3.4e-15) stays either way, and with
+// the 1000 applies' rounding is what the two paths differ by. Tolerances: 5x the worst
+// measurement; a per-step orthogonality error of 1e-14 (a band block off by a few ulps more)
+// would already give a drift near 1e-11.
+constexpr double kComposedNormDrift = 1e-12;
+constexpr double kComposedDifference = 5e-13;
+TEST(ShRotationStability, ThousandComposedRotationsKeepTheNormAndMatchTheProduct) {
+  for (unsigned seed : {1u, 2u, 3u}) {
+    const ComposedRotationResult r = composed_rotations(10, 1000, seed);
+    std::printf("1000 composed rotations, order 10, seed %u: norm drift %.3g, |sequence - "
+                "single| / |v| %.3g, product |M^T M - I| %.3g, |M - M_long_double| %.3g\n",
+                seed, r.norm_drift, r.sequence_vs_single, r.product_orthogonality,
+                r.product_rounding);
+    RecordProperty("composed_norm_drift_seed_" + std::to_string(seed),
+                   std::to_string(r.norm_drift));
+    EXPECT_EQ(r.order, 10);
+    EXPECT_EQ(r.count, 1000);
+    EXPECT_LE(r.norm_drift, kComposedNormDrift) << "seed " << seed;
+    EXPECT_LE(r.sequence_vs_single, kComposedDifference) << "seed " << seed;
+    // Far inside Rotation's 1e-6 acceptance: re-orthonormalising the product is not needed.
+    EXPECT_LE(r.product_orthogonality, 1e-12) << "seed " << seed;
+  }
+  // One rotation: the two paths are the same computation.
+  const ComposedRotationResult one = composed_rotations(10, 1, 4);
+  EXPECT_EQ(one.sequence_vs_single, 0.0);
+  EXPECT_THROW(composed_rotations(10, 0, 1), std::invalid_argument);
+  EXPECT_THROW(composed_rotations(0, 10, 1), std::invalid_argument);
 }
 
 }  // namespace

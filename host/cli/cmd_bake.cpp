@@ -126,6 +126,18 @@ void register_bake(CLI::App& app) {
     bo.projection = parse_projection(o->projection);
     // Every option is checked before the mesh is read or any work starts.
     validate_bake_options(bo);
+    // A lobe narrower than the orders can hold is baked, blurred to the orders' width: say so
+    // before the work starts (host/brdf.h lobe_resolution_warning).
+    nlohmann::json warnings = nlohmann::json::array();
+    if (bo.kind != TransferKind::Diffuse) {
+      const int exit_order = bo.exit_order > 0 ? bo.exit_order : bo.order;
+      const std::string w = lobe_resolution_warning(
+          bo.material, bo.kind == TransferKind::Exit ? exit_order : bo.order, bo.order);
+      if (!w.empty()) {
+        warnings.push_back(w);
+        if (!o->quiet || o->json) std::fprintf(stderr, "warning: --material: %s\n", w.c_str());
+      }
+    }
     const auto t0 = std::chrono::steady_clock::now();
     LoadedMesh loaded = load_mesh(o->mesh);  // fatal validation problems throw here
     if (!o->quiet) print_report(o->mesh, loaded.report);
@@ -165,6 +177,7 @@ void register_bake(CLI::App& app) {
                   {"integrate_seconds", stats.integrate_seconds},
                   {"setup_seconds", stats.setup_seconds},
                   {"mesh_seconds", prep_s},
+                  {"warnings", warnings},
                   {"devices", devices}});
       return;
     }

@@ -75,6 +75,7 @@ void register_bench(CLI::App& app) {
   auto* bench = app.add_subcommand("bench", "Benchmarks that print tables");
   register_bench_compress(*bench);
   register_bench_render(*bench);
+  register_bench_tradeoff(*bench);
   bench->require_subcommand(1);
   auto* cmd = bench->add_subcommand(
       "bake", "Bake time, rays/s and peak memory against a bare Embree loop on the same rays");

@@ -25,6 +25,8 @@ void register_view(CLI::App& app);     // prt view: the desktop viewer (host/cli
 void register_bench_compress(CLI::App& bench);
 // prt bench render (host/cli/cmd_render.cpp), registered under `bench` by register_bench.
 void register_bench_render(CLI::App& bench);
+// prt bench tradeoff (host/cli/cmd_tradeoff.cpp), registered under `bench` by register_bench.
+void register_bench_tradeoff(CLI::App& bench);
 
 // Prints a JSON document to stdout (two-space indent, trailing newline).
 void print_json(const nlohmann::json& j);

@@ -1,0 +1,444 @@
+// prt bench tradeoff [MESH]: the speed/accuracy trade of every knob (docs/tradeoff.md). Each
+// point bakes (and for the CPCA sweep compresses) the scene with one setting changed, then
+// measures the end-to-end error of the PRT radiance at sample vertices against the independent
+// reference integrator (host/reference.h) under the same environment, material and bounces.
+// Output: a CSV, PNG charts of time against error with the Pareto front marked, and a Markdown
+// report naming the settings on the front.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "host/atomic_file.h"
+#include "host/bake.h"
+#include "host/bake_file.h"
+#include "host/brdf.h"
+#include "host/cli/commands.h"
+#include "host/cpca.h"
+#include "host/cpca_file.h"
+#include "host/error.h"
+#include "host/mesh.h"
+#include "host/mesh_frames.h"
+#include "host/mesh_gen.h"
+#include "host/mesh_io.h"
+#include "host/mesh_subdivide.h"
+#include "host/plot.h"
+#include "host/reference.h"
+#include "host/sh.h"
+#include "render/environment.h"
+#include "render/shading.h"
+
+namespace prt::cli {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// Where the error is measured: K sample vertices, each with its view (the normal for diffuse,
+// a direction 20-60 degrees off the normal for glossy, so the lobe's shape matters).
+struct Samples {
+  std::vector<std::uint32_t> vertices;
+  std::vector<Eigen::Vector3d> views;  // world, unit
+};
+
+Samples pick_samples(const Mesh& mesh, std::size_t count, bool glossy, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_int_distribution<std::size_t> pick(0, mesh.positions.size() - 1);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  Samples s;
+  for (std::size_t i = 0; i < count; ++i) {
+    const auto p = static_cast<std::uint32_t>(pick(rng));
+    const Eigen::Vector3d n = mesh.normals[p].cast<double>();
+    const Eigen::Vector3d t = mesh.tangents[p].cast<double>();
+    const Eigen::Vector3d b = mesh.bitangents[p].cast<double>();
+    Eigen::Vector3d w = n;
+    if (glossy) {
+      const double theta = (20.0 + 40.0 * u(rng)) * M_PI / 180.0, phi = 2 * M_PI * u(rng);
+      w = std::sin(theta) * (std::cos(phi) * t + std::sin(phi) * b) + std::cos(theta) * n;
+    }
+    s.vertices.push_back(p);
+    s.views.push_back(w.normalized());
+  }
+  return s;
+}
+
+// The PRT radiance of one vertex's transfer x (channels x rows x cols) towards world view w
+// under lighting l (render::Lighting, channel-major RGB).
+Eigen::Vector3d prt_radiance(const BakeHeader& h, const Mesh& mesh, std::uint32_t p,
+                             const float* x, const Eigen::Vector3d& w,
+                             const render::Lighting& l) {
+  const std::size_t rows = h.rows(), cols = h.cols();
+  std::vector<double> y(rows, 1.0);
+  if (h.kind == TransferKind::Exit) {
+    const Eigen::Vector3d v(mesh.tangents[p].cast<double>().dot(w),
+                            mesh.bitangents[p].cast<double>().dot(w),
+                            mesh.normals[p].cast<double>().dot(w));
+    sh::evaluate(static_cast<int>(h.exit_order), v.normalized(), y.data());
+  }
+  Eigen::Vector3d out = Eigen::Vector3d::Zero();
+  for (int c = 0; c < 3; ++c) {
+    const float* tc = x + (h.channels == 3 ? static_cast<std::size_t>(c) : 0) * rows * cols;
+    const float* lc = l.rgb.data() + static_cast<std::size_t>(c) * cols;
+    double sum = 0;
+    for (std::size_t r = 0; r < rows; ++r) {
+      double e = 0;
+      for (std::size_t j = 0; j < cols; ++j) e += double{tc[r * cols + j]} * double{lc[j]};
+      sum += y[r] * e;
+    }
+    out[c] = sum;
+  }
+  return out;
+}
+
+// Relative RMS error over the samples: sqrt(sum |prt - ref|^2 / sum |ref|^2).
+double relative_rms(const std::vector<Eigen::Vector3d>& prt,
+                    const std::vector<Eigen::Vector3d>& ref) {
+  double num = 0, den = 0;
+  for (std::size_t i = 0; i < ref.size(); ++i) {
+    num += (prt[i] - ref[i]).squaredNorm();
+    den += ref[i].squaredNorm();
+  }
+  return den > 0 ? std::sqrt(num / den) : 0.0;
+}
+
+struct Point {
+  std::string sweep, setting;  // e.g. "diffuse rays", "rays=256"
+  double bake_s = 0, compress_s = 0, constants_ms = 0;
+  double error = 0;            // end-to-end, against the reference
+  double floats = 0;           // per-vertex floats stored (transfer or CPCA)
+  std::uint64_t rays = 0;
+};
+
+std::string csv_line(const Point& p) {
+  char buf[512];
+  std::snprintf(buf, sizeof buf, "%s,%s,%.6f,%.6f,%.6f,%.6e,%.3f,%llu\n", p.sweep.c_str(),
+                p.setting.c_str(), p.bake_s, p.compress_s, p.constants_ms, p.error, p.floats,
+                static_cast<unsigned long long>(p.rays));
+  return buf;
+}
+
+}  // namespace
+
+void register_bench_tradeoff(CLI::App& bench) {
+  auto* cmd = bench.add_subcommand(
+      "tradeoff", "Time against end-to-end error (against an independent reference "
+                  "integrator) for rays, SH order, bounces, projection, clusters and PCA "
+                  "vectors: CSV, PNG charts with the Pareto front, Markdown report");
+  struct Opts {
+    std::string mesh, env, out_dir = "out/tradeoff", device;
+    std::size_t subdivide_to = 4000, vertices = 48, reference_samples = 16384;
+    bool quick = false, json = false;
+    std::uint64_t seed = 1;
+  };
+  auto o = std::make_shared<Opts>();
+  cmd->add_option("MESH", o->mesh, "Mesh (default: the built-in scene, the bunny when fetched)");
+  cmd->add_option("--env", o->env, "Environment map, equirect EXR or .hdr (default: the "
+                                   "built-in sky)");
+  cmd->add_option("--subdivide-to", o->subdivide_to, "Vertex count to subdivide up to")
+      ->capture_default_str();
+  cmd->add_option("--vertices", o->vertices, "Sample vertices where the error is measured")
+      ->capture_default_str();
+  cmd->add_option("--reference-samples", o->reference_samples,
+                  "Reference paths per sample vertex and view")
+      ->capture_default_str();
+  cmd->add_option("--out-dir", o->out_dir, "Where the CSV, charts and report go")
+      ->capture_default_str();
+  cmd->add_option("--device", o->device, "OpenCL device of the bakes (as prt bake)");
+  cmd->add_option("--seed", o->seed, "Seed of the sample choice, bakes and reference")
+      ->capture_default_str();
+  cmd->add_flag("--quick", o->quick, "A few points per sweep (for tests and a first look)");
+  cmd->add_flag("--json", o->json, "Print every point as JSON on stdout");
+  cmd->callback([o] {
+    if (o->vertices < 1) throw InputError("--vertices", "must be at least 1");
+    if (o->reference_samples < 1) throw InputError("--reference-samples", "must be at least 1");
+    // The scene.
+    std::string source = o->mesh.empty() ? default_mesh_path() : o->mesh;
+    Mesh mesh;
+    if (source.empty()) {
+      mesh = make_mesh("plane_occluder");
+      source = "generated:plane_occluder";
+    } else {
+      mesh = load_mesh(source).mesh;
+    }
+    if (o->subdivide_to > mesh.positions.size())
+      mesh = subdivide_to(mesh, o->subdivide_to, SubdivisionScheme::Loop);
+    compute_frames(mesh);
+    const render::Environment env =
+        o->env.empty() ? render::builtin_environment() : render::load_environment(o->env);
+    const Environment env_fn = env.builtin ? Environment(render::default_environment_radiance)
+                                           : equirect_environment(env.map);
+    std::filesystem::create_directories(o->out_dir);
+    std::fprintf(stderr, "tradeoff: %s, %zu vertices, %zu triangles, environment %s\n",
+                 source.c_str(), mesh.positions.size(), mesh.triangles.size(),
+                 env.name.c_str());
+
+    const Eigen::Vector3f albedo(0.8f, 0.8f, 0.8f);
+    const Material lambert = parse_material("lambert", albedo);
+    const Material phong = parse_material("phong:16", albedo);
+    const Samples diffuse_samples = pick_samples(mesh, o->vertices, false, o->seed);
+    const Samples glossy_samples = pick_samples(mesh, o->vertices, true, o->seed + 1);
+
+    // References, one per (material, bounces) the sweeps need.
+    std::map<std::string, ReferenceResult> refs;
+    double reference_seconds = 0;
+    auto reference = [&](const Material& m, int bounces, bool glossy) -> const ReferenceResult& {
+      const std::string key = to_string(m) + "/" + std::to_string(bounces);
+      auto it = refs.find(key);
+      if (it != refs.end()) return it->second;
+      ReferenceOptions ro;
+      ro.material = m;
+      ro.bounces = bounces;
+      ro.samples = o->reference_samples;
+      ro.seed = o->seed + 17;
+      const Samples& s = glossy ? glossy_samples : diffuse_samples;
+      ReferenceResult r = reference_radiance(mesh, s.vertices, s.views, env_fn, ro);
+      reference_seconds += r.seconds;
+      double noise = 0, norm = 0;
+      for (std::size_t i = 0; i < r.radiance.size(); ++i) {
+        noise += r.std_error[i].squaredNorm();
+        norm += r.radiance[i].squaredNorm();
+      }
+      std::fprintf(stderr,
+                   "tradeoff: reference %s, %zu paths x %zu samples in %.2f s, relative "
+                   "standard error %.2e\n",
+                   key.c_str(), o->reference_samples, r.radiance.size(), r.seconds,
+                   norm > 0 ? std::sqrt(noise / norm) : 0.0);
+      return refs.emplace(key, std::move(r)).first->second;
+    };
+
+    std::vector<Point> points;
+    auto measure = [&](const std::string& sweep, const std::string& setting, BakeOptions bo,
+                       BakeFile* keep = nullptr) {
+      bo.device = o->device;
+      bo.seed = o->seed;
+      BakeStats st;
+      BakeFile file = bake(mesh, bo, &st);
+      const bool glossy = bo.kind == TransferKind::Exit;
+      const Samples& s = glossy ? glossy_samples : diffuse_samples;
+      const ReferenceResult& ref = reference(bo.material, bo.bounces, glossy);
+      const render::Lighting l =
+          render::environment_lighting(env, static_cast<int>(file.header.light_order));
+      const std::size_t dims = cpca_point_dims(file.header);
+      std::vector<Eigen::Vector3d> prt;
+      for (std::size_t i = 0; i < s.vertices.size(); ++i)
+        prt.push_back(prt_radiance(file.header, file.mesh, s.vertices[i],
+                                   &file.transfer[s.vertices[i] * dims], s.views[i], l));
+      Point p;
+      p.sweep = sweep;
+      p.setting = setting;
+      p.bake_s = st.seconds;
+      p.rays = st.rays;
+      p.error = relative_rms(prt, ref.radiance);
+      p.floats = static_cast<double>(dims);
+      std::fprintf(stderr, "tradeoff: %-16s %-14s bake %.2f s, error %.3e\n", sweep.c_str(),
+                   setting.c_str(), p.bake_s, p.error);
+      points.push_back(p);
+      if (keep) *keep = std::move(file);
+    };
+
+    const bool q = o->quick;
+    BakeOptions d;
+    d.kind = TransferKind::Diffuse;
+    d.material = lambert;
+    d.order = 5;
+    d.rays = 1024;
+    for (int rays : q ? std::vector<int>{64, 256} : std::vector<int>{64, 256, 1024, 4096, 16384}) {
+      BakeOptions b = d;
+      b.rays = rays;
+      measure("diffuse rays", "rays=" + std::to_string(rays), b);
+    }
+    for (int order : q ? std::vector<int>{2, 3} : std::vector<int>{2, 3, 4, 5, 6, 8, 10}) {
+      BakeOptions b = d;
+      b.order = order;
+      measure("diffuse order", "order=" + std::to_string(order), b);
+    }
+    for (int bounces : q ? std::vector<int>{0, 1} : std::vector<int>{0, 1, 2, 3}) {
+      BakeOptions b = d;
+      b.bounces = bounces;
+      measure("diffuse bounces", "bounces=" + std::to_string(bounces), b);
+    }
+    BakeOptions g;
+    g.kind = TransferKind::Exit;
+    g.material = phong;
+    g.order = q ? 3 : 5;
+    g.rays = q ? 256 : 1024;
+    for (int order : q ? std::vector<int>{2, 3} : std::vector<int>{2, 3, 4, 5, 6}) {
+      BakeOptions b = g;
+      b.order = order;
+      measure("glossy order", "order=" + std::to_string(order), b);
+    }
+    for (int rays : q ? std::vector<int>{64, 256} : std::vector<int>{256, 1024, 4096}) {
+      BakeOptions b = g;
+      b.rays = rays;
+      measure("glossy rays", "rays=" + std::to_string(rays), b);
+    }
+    for (Projection pr : {Projection::LeastSquares, Projection::Plain, Projection::Odd,
+                          Projection::Even}) {
+      BakeOptions b = g;
+      b.projection = pr;
+      measure("glossy projection", std::string("projection=") + to_string(pr), b);
+    }
+    // CPCA on the glossy bake: compress time, per-frame constants and error, each against the
+    // same reference (the bake's own error included: the uncompressed point is the floor).
+    BakeFile base;
+    measure("cpca", "uncompressed", g, &base);
+    const double base_bake_s = points.back().bake_s;
+    {
+      const ReferenceResult& ref = reference(g.material, g.bounces, true);
+      const render::Lighting l =
+          render::environment_lighting(env, static_cast<int>(base.header.light_order));
+      const std::size_t dims = cpca_point_dims(base.header);
+      std::vector<std::pair<std::size_t, int>> grid =
+          q ? std::vector<std::pair<std::size_t, int>>{{4, 1}, {16, 2}}
+            : std::vector<std::pair<std::size_t, int>>{{16, 4}, {64, 4}, {256, 0}, {256, 2},
+                                                       {256, 4}, {256, 8}, {256, 16}, {1024, 8}};
+      for (const auto& [clusters, pca] : grid) {
+        if (clusters > base.mesh.positions.size()) continue;
+        cpca::Options co;
+        co.clusters = clusters;
+        co.pca = pca;
+        co.seed = o->seed;
+        cpca::Stats cs;
+        const auto t0 = Clock::now();
+        const cpca::Model model = compress_bake(base, co, &cs);
+        const double compress_s = seconds_since(t0);
+        const CpcaFile cf = make_cpca_file(base, model, cs, co, false);
+        std::vector<double> runs;
+        for (int r = 0; r < 25; ++r) {
+          const auto t1 = Clock::now();
+          const render::ClusterConstants cc = render::compute_constants(cf, l);
+          runs.push_back(seconds_since(t1) * 1e3);
+          if (cc.values.empty() && model.clusters > 0) throw InternalError("no constants");
+        }
+        std::sort(runs.begin(), runs.end());
+        std::vector<float> x(dims);
+        std::vector<Eigen::Vector3d> prt;
+        for (std::size_t i = 0; i < glossy_samples.vertices.size(); ++i) {
+          cpca::reconstruct(model, glossy_samples.vertices[i], x.data());
+          prt.push_back(prt_radiance(base.header, base.mesh, glossy_samples.vertices[i], x.data(),
+                                     glossy_samples.views[i], l));
+        }
+        Point p;
+        p.sweep = "cpca";
+        p.setting = "m_c=" + std::to_string(model.clusters) + " n'=" + std::to_string(pca);
+        p.bake_s = base_bake_s;
+        p.compress_s = compress_s;
+        p.constants_ms = runs[runs.size() / 2];
+        p.error = relative_rms(prt, ref.radiance);
+        p.floats = cpca::storage_floats(model) / static_cast<double>(base.mesh.positions.size());
+        std::fprintf(stderr, "tradeoff: %-16s %-14s compress %.2f s, constants %.3f ms, error "
+                             "%.3e\n",
+                     p.sweep.c_str(), p.setting.c_str(), p.compress_s, p.constants_ms, p.error);
+        points.push_back(p);
+      }
+    }
+
+    // CSV.
+    std::string csv = "sweep,setting,bake_seconds,compress_seconds,constants_ms,relative_error,"
+                      "floats_per_vertex,rays\n";
+    for (const Point& p : points) csv += csv_line(p);
+    const std::string csv_path = (std::filesystem::path(o->out_dir) / "tradeoff.csv").string();
+    write_file_atomically(csv_path, csv.data(), csv.size());
+
+    // Charts: one per family, x = time, y = error, a series per sweep, and the front.
+    struct Family {
+      std::string name, title, x_label;
+      bool cpca;
+    };
+    const Family families[] = {
+        {"diffuse", "Diffuse: bake time against error", "bake seconds", false},
+        {"glossy", "Glossy (Phong 16): bake time against error", "bake seconds", false},
+        {"cpca", "CPCA of the glossy bake: compress time against error", "compress seconds",
+         true}};
+    std::string md = "# Speed against accuracy: `prt bench tradeoff`\n\n";
+    md += "Scene: " + source + " (" + std::to_string(mesh.positions.size()) + " vertices), " +
+          "environment: " + env.name + ". Error: relative RMS exit radiance at " +
+          std::to_string(o->vertices) + " sample vertices against the reference integrator (" +
+          std::to_string(o->reference_samples) + " paths each; " +
+          std::to_string(static_cast<int>(reference_seconds)) + " s in all).\n\n";
+    md += "| sweep | setting | bake s | compress s | constants ms | error | Pareto |\n";
+    md += "|---|---|---:|---:|---:|---:|---|\n";
+    nlohmann::json json_points = nlohmann::json::array();
+    for (const Family& f : families) {
+      plot::Chart chart;
+      chart.title = f.title;
+      chart.x_label = f.x_label;
+      chart.y_label = "relative RMS error";
+      chart.log_x = chart.log_y = true;
+      std::vector<std::size_t> idx;
+      std::map<std::string, plot::Series> by_sweep;
+      for (std::size_t i = 0; i < points.size(); ++i) {
+        const Point& p = points[i];
+        const bool in = f.cpca ? p.sweep == "cpca" && p.setting != "uncompressed"
+                               : p.sweep.rfind(f.name, 0) == 0;
+        if (!in) continue;
+        idx.push_back(i);
+        plot::Series& s = by_sweep[p.sweep];
+        s.label = p.sweep;
+        s.lines = false;
+        s.x.push_back(f.cpca ? p.compress_s : p.bake_s);
+        s.y.push_back(p.error);
+      }
+      std::vector<double> xs, ys;
+      for (std::size_t i : idx) {
+        xs.push_back(f.cpca ? points[i].compress_s : points[i].bake_s);
+        ys.push_back(points[i].error);
+      }
+      const std::vector<std::size_t> front = plot::pareto_front(xs, ys);
+      std::vector<bool> on_front(idx.size(), false);
+      plot::Series fs;
+      fs.label = "Pareto front";
+      fs.marker = plot::Marker::None;
+      fs.colour = {0, 0, 0};
+      for (std::size_t k : front) {
+        on_front[k] = true;
+        fs.x.push_back(xs[k]);
+        fs.y.push_back(ys[k]);
+      }
+      for (auto& [name, s] : by_sweep) chart.series.push_back(s);
+      chart.series.push_back(fs);
+      plot::write_png(
+          (std::filesystem::path(o->out_dir) / ("tradeoff_" + f.name + ".png")).string(), chart);
+      for (std::size_t k = 0; k < idx.size(); ++k) {
+        const Point& p = points[idx[k]];
+        char row[512];
+        std::snprintf(row, sizeof row, "| %s | %s | %.2f | %.2f | %.3f | %.3e | %s |\n",
+                      p.sweep.c_str(), p.setting.c_str(), p.bake_s, p.compress_s,
+                      p.constants_ms, p.error, on_front[k] ? "**on the front**" : "");
+        md += row;
+        json_points.push_back({{"sweep", p.sweep}, {"setting", p.setting},
+                               {"bake_seconds", p.bake_s}, {"compress_seconds", p.compress_s},
+                               {"constants_ms", p.constants_ms}, {"relative_error", p.error},
+                               {"floats_per_vertex", p.floats}, {"rays", p.rays},
+                               {"pareto", static_cast<bool>(on_front[k])}});
+      }
+    }
+    for (const Point& p : points)
+      if (p.sweep == "cpca" && p.setting == "uncompressed") {
+        char row[256];
+        std::snprintf(row, sizeof row,
+                      "\nThe glossy bake the CPCA sweep compresses has error %.3e uncompressed: "
+                      "the floor of every CPCA point.\n",
+                      p.error);
+        md += row;
+      }
+    md += "\nCharts: tradeoff_diffuse.png, tradeoff_glossy.png, tradeoff_cpca.png; data: "
+          "tradeoff.csv.\n";
+    write_file_atomically((std::filesystem::path(o->out_dir) / "tradeoff.md").string(), md.data(),
+                          md.size());
+    std::fprintf(stderr, "tradeoff: wrote %s/{tradeoff.csv,tradeoff.md,tradeoff_*.png}\n",
+                 o->out_dir.c_str());
+    if (o->json) print_json({{"points", json_points}, {"reference_seconds", reference_seconds}});
+  });
+}
+
+}  // namespace prt::cli

@@ -1,0 +1,149 @@
+// The reference solution (issue 6): an independent brute-force Monte Carlo integrator of the
+// exit radiance at chosen vertices, towards chosen view directions, under an environment given
+// as a function of direction. It is what the PRT result (bake, CPCA, evaluation) is measured
+// against, so it shares no integration code with the bake (host/bake.cpp,
+// host/transfer_kernels.*, kernels/): only the ray tracer (host/ray_caster.h) and the BRDF
+// (prt::brdf, host/brdf.h). No SH anywhere on the transfer side: the light is evaluated as a
+// function of direction, the BRDF pointwise, the visibility ray by ray; the only truncation is
+// what the caller's Environment itself contains (sh_environment is band-limited by design).
+//
+// WHAT IT COMPUTES, at vertex p (mesh frame F_p = (tangent, bitangent, normal), unrotated: the
+// frame the bake stores for matrices), towards the world view direction w (towards the eye;
+// v = F_p^T w):
+//   L(p, v, 0..B) = integral over H of albedo f(v, s) s_z [ D(p, s) + G(p, s) ] ds,
+//   D(p, s) = env(F_p s) when shadows are off or the ray from p along F_p s escapes, else 0,
+//   G(p, s) = 0 at the last level (B bounces used up) or when the ray escapes; otherwise the
+//             ray hits triangle (t_0, t_1, t_2) at barycentrics b and G is the radiance leaving
+//             the hit point q towards -d (d = F_p s), L(q, F_q^T(-d), one bounce fewer), with q's
+//             position, normal, tangent interpolated from the triangle's vertices by b
+//             (normal and tangent renormalised, tangent re-orthogonalised, bitangent = n x t).
+//             It is 0 when -d is at or below q's interpolated horizon (n_q . (-d) <= 0: back
+//             faces and grazing hits contribute nothing).
+// f is prt::brdf with unit albedo (0 unless v_z > 0 and s_z > 0, so a view at or below p's
+// horizon gives exactly 0, for Lambert too) times the material's RGB albedo at every bounce.
+// This is the bake's model (host/bake.h): the same direct term with and without shadows (with
+// shadows off, D = env(F_p s) for every s, and bounces still cast closest-hit rays), the same
+// "bounce adds the hit's exit radiance, nothing from below its horizon" rule, one material on
+// the whole mesh, the bounce count summed 0..B. The one deliberate difference: the bake
+// interpolates the radiance of the hit triangle's three VERTICES (sum_i b_i w_i L(t_i, -d),
+// Gouraud, w_i the per-vertex horizon test), while this evaluates the radiance at the hit
+// POINT itself, the physically right answer. The two agree to the mesh's resolution; the
+// difference is part of the bake's discretisation error, which is what a reference must show.
+//
+// RAYS: the offset rule of RayCaster (origin x + offset() n, hits closer than offset()
+// ignored, offset() = a fixed fraction of the bounding-box diagonal), at vertices and at hit
+// points alike, n the (interpolated) shading normal. It is the bake's exact rule: with the same
+// rule both see the same self-shadowing at grazing angles and the same light leak in concave
+// creases (host/bake.h), so a difference measured against this reference is integration error,
+// not a different geometric model. (A ray leaving below the geometric plane of its own triangle
+// may still hit that triangle beyond the offset: that is self-shadowing in both.)
+//
+// ESTIMATOR: path tracing, one direction per level (one path = up to B + 1 rays), `samples`
+// independent paths per (vertex, view). Directions come from a mixture pdf
+//   p(s) = c p_cos(s) + (1 - c) p_lobe(s | v),   p_cos = max(s_z, 0) / pi,
+// c = 1 for Lambert (then the weight f s_z / p is exactly 1/pi * pi = 1), kCosineMixture for
+// Phong and Ward, with p_lobe the lobe's own distribution: for Phong (n+1)/(2 pi) (r.s)^n around
+// the mirror direction r(v), for Ward the half vector drawn from the elliptical Gaussian
+// (Walter 2005, "Notes on the Ward BRDF") and mapped to s with the Jacobian 1 / (4 v.h). The
+// mixture is the one-sample balance heuristic of multiple importance sampling (Veach 1997,
+// 9.2.2): the weight f s_z / p is bounded by f s_z / ((1 - c) p_lobe), about (n+2)/(n+1)/(1-c)
+// for Phong, so sharp lobes converge, and the cosine part keeps broad lobes and their far tails
+// covered. A direction with s_z <= 0 or zero weight ends the path without casting a ray.
+// Per path the RGB radiance estimate is recorded; the result is their mean and the standard
+// error of the mean, sqrt(sample variance / samples): an honest 1-sigma error bar (plain Monte
+// Carlo, independent paths; no quasi-random points, so the error bar is valid for any integrand).
+//
+// DETERMINISM: the random streams of a (vertex, view) pair are seeded by a hash of (seed,
+// vertex index, the bit patterns of the normalised view in double, the index of the chunk of
+// 4096 paths), so results do not depend on the thread count, on the order of the list, or on
+// which other pairs are in it; a repeated pair gives the same result (and is therefore not an
+// independent estimate). A path's first-level directions do not depend on `bounces`, so with
+// the same seed one more bounce only adds light to every path.
+//
+// Thread safety: reference_radiance may be called from several threads at once (it builds its
+// own RayCaster); the Environment it is given is called from `threads` threads at once and must
+// be thread-safe (the helpers below are: they only read their captured data).
+#pragma once
+
+#include <Eigen/Core>
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "host/brdf.h"
+#include "host/image.h"
+#include "host/mesh.h"
+
+namespace prt {
+
+// RGB radiance arriving from world direction s (unit, pointing away from the surface towards
+// the source). Must be thread-safe and return finite values.
+using Environment = std::function<Eigen::Vector3d(const Eigen::Vector3d& s)>;
+
+// Share of cosine-weighted directions in the mixture pdf of Phong and Ward (see the file
+// comment). Chosen, not tuned: 0.2 keeps the worst-case lobe weight within 1.25x of pure lobe
+// sampling (1 / (1 - c)) while giving broad lobes' tails and low exponents a cosine floor.
+inline constexpr double kCosineMixture = 0.2;
+
+// Upper bounds of the options: 16 bounces as the bake (host/bake.h); 2^31 paths per pair.
+inline constexpr int kMaxReferenceBounces = 16;
+inline constexpr std::size_t kMaxReferenceSamples = std::size_t{1} << 31;
+
+struct ReferenceOptions {
+  Material material;          // with albedo (host/brdf.h); validated as brdf() does
+  int bounces = 0;            // interreflection bounces, in [0, kMaxReferenceBounces]
+  bool shadows = true;        // false: the direct term sees the environment in every direction
+  std::size_t samples = 4096; // paths per (vertex, view), in [1, kMaxReferenceSamples]
+  std::uint64_t seed = 1;
+  int threads = 0;            // worker threads; 0 = std::thread::hardware_concurrency()
+};
+
+struct ReferenceResult {
+  // One entry per requested vertex, in the order asked: the mean RGB exit radiance and the
+  // standard error of that mean (0 when samples == 1, where no variance can be estimated).
+  std::vector<Eigen::Vector3d> radiance;
+  std::vector<Eigen::Vector3d> std_error;
+  std::uint64_t rays = 0;  // every ray cast (occlusion and closest hit), all levels
+  double seconds = 0;      // wall time, ray caster build included
+};
+
+// Exit radiance at mesh vertices `vertices[i]` towards the world view directions `views`:
+//  - views.size() == vertices.size(): views[i] is the view of entry i;
+//  - views.size() == 1: one view shared by every entry;
+//  - views empty: each vertex's own normal (the natural view for Lambert, whose radiance does
+//    not depend on it).
+// Views need not be unit (they are normalised; zero or non-finite is an error). A vertex may be
+// listed several times (e.g. with different views). The mesh needs positions, triangles and
+// frames (host/mesh_frames.h compute_frames); the frames are used as they are.
+// Cost: at most samples * (1 + bounces) rays per entry; memory ~1 MiB per thread (paths are
+// traced in fixed chunks of 4096, each from its own seeded stream).
+// Throws std::invalid_argument for: a mesh without frames or triangles (RayCaster's InputError
+// for a malformed one), a vertex index out of range, a views size other than 0, 1 or
+// vertices.size(), a zero or non-finite view, an empty env, options out of range or an invalid
+// material (prt::brdf's check). An empty `vertices` gives an empty result (no ray caster built
+// when nothing is asked). A non-finite env value propagates into the result (NaN in, NaN out).
+ReferenceResult reference_radiance(const Mesh& mesh, const std::vector<std::uint32_t>& vertices,
+                                   const std::vector<Eigen::Vector3d>& views,
+                                   const Environment& env, const ReferenceOptions& options);
+
+// The environment L(s) = sum_j c_j y_j(s) per channel (host/sh.h convention), coeffs of
+// order^2 x 3 as sh::project_equirect returns them, so a reference and a PRT render see the
+// same band-limited light (the SH truncation of the LIGHT is then shared on purpose; only the
+// transfer side differs). Values can be negative where the SH ring. Throws
+// std::invalid_argument for an order outside [1, sh::kMaxOrder] or coeffs not order^2 x 3.
+Environment sh_environment(int order, const Eigen::MatrixX3d& coeffs);
+
+// How equirect_environment reads the map between pixel centres.
+enum class EquirectFilter {
+  kNearest,   // the pixel covering (u, v) (host/sh_projection.h's pixel cells)
+  kBilinear,  // between the four nearest pixel centres ((x + 1/2) / W, (y + 1/2) / H), wrapping
+              // in u, clamping in v at the top and bottom rows
+};
+
+// The environment read from an equirectangular map (host/sh_projection.h convention: row 0 the
+// zenith +z, column 0 starting at +x then +y), a copy of the image held by the returned
+// function. Throws std::invalid_argument for an empty image or one whose rgb size is not 3 W H.
+Environment equirect_environment(const Image& map, EquirectFilter filter = EquirectFilter::kBilinear);
+
+}  // namespace prt
