@@ -80,6 +80,8 @@ add_executable(prt
   cli/cmd_render.cpp
   cli/render_options.cpp
   cli/cmd_tradeoff.cpp
+  cli/cmd_reference.cpp
+  cli/measure.cpp
   cli/cmd_view.cpp
 )
 target_link_libraries(prt PRIVATE prt_warnings prt_core prt_io prt_mesh prt_cl prt_bake

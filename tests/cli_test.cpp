@@ -709,4 +709,33 @@ TEST(CliRender, BenchPrintsEveryMode) {
   EXPECT_GT(j["constants_ms_median"].get<double>(), 0.0);
 }
 
+TEST(CliReference, SplitsTheErrorAndNamesBadInput) {
+  const std::string file = small_cpca("render_keep.cpca", true);
+  Result r = run("reference " + file + " --vertices 12 --samples 2048 --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = parse(r);
+  EXPECT_EQ(j["per_vertex"].size(), 12u);
+  for (const char* k : {"total", "transfer_only", "uncompressed", "compression", "lighting"}) {
+    const double e = j[k].get<double>();
+    EXPECT_TRUE(std::isfinite(e) && e >= 0) << k;
+  }
+  // Triangle inequality: |c - r| <= |u - r| + |c - u| and |u| <= |r| (1 + unc), with each part
+  // normalised by its own reference (total, uncompressed by |r|; compression by |u|).
+  const double unc = j["uncompressed"].get<double>(), comp = j["compression"].get<double>();
+  EXPECT_LE(j["total"].get<double>(), unc + comp * (1 + unc) + 1e-12);
+  EXPECT_GT(comp, 0.0) << "6 clusters x 2 vectors cannot be lossless on this bake";
+  EXPECT_GT(j["reference_rays"].get<double>(), 12.0 * 2048 - 1);
+  // Without the uncompressed transfer those parts are null; bad files name the file.
+  r = run("reference " + small_cpca("render_nokeep.cpca", false) + " --vertices 4 --samples 64 "
+          "--json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_TRUE(parse(r)["compression"].is_null());
+  r = run("reference " + (tmp_dir() / "absent.cpca").string());
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("absent.cpca"), std::string::npos) << r.err;
+  r = run("reference " + file + " --samples 0");
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("--samples"), std::string::npos) << r.err;
+}
+
 }  // namespace

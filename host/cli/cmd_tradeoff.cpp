@@ -20,6 +20,7 @@
 #include "host/bake_file.h"
 #include "host/brdf.h"
 #include "host/cli/commands.h"
+#include "host/cli/measure.h"
 #include "host/cpca.h"
 #include "host/cpca_file.h"
 #include "host/error.h"
@@ -41,73 +42,6 @@ using Clock = std::chrono::steady_clock;
 
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
-}
-
-// Where the error is measured: K sample vertices, each with its view (the normal for diffuse,
-// a direction 20-60 degrees off the normal for glossy, so the lobe's shape matters).
-struct Samples {
-  std::vector<std::uint32_t> vertices;
-  std::vector<Eigen::Vector3d> views;  // world, unit
-};
-
-Samples pick_samples(const Mesh& mesh, std::size_t count, bool glossy, std::uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::uniform_int_distribution<std::size_t> pick(0, mesh.positions.size() - 1);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  Samples s;
-  for (std::size_t i = 0; i < count; ++i) {
-    const auto p = static_cast<std::uint32_t>(pick(rng));
-    const Eigen::Vector3d n = mesh.normals[p].cast<double>();
-    const Eigen::Vector3d t = mesh.tangents[p].cast<double>();
-    const Eigen::Vector3d b = mesh.bitangents[p].cast<double>();
-    Eigen::Vector3d w = n;
-    if (glossy) {
-      const double theta = (20.0 + 40.0 * u(rng)) * M_PI / 180.0, phi = 2 * M_PI * u(rng);
-      w = std::sin(theta) * (std::cos(phi) * t + std::sin(phi) * b) + std::cos(theta) * n;
-    }
-    s.vertices.push_back(p);
-    s.views.push_back(w.normalized());
-  }
-  return s;
-}
-
-// The PRT radiance of one vertex's transfer x (channels x rows x cols) towards world view w
-// under lighting l (render::Lighting, channel-major RGB).
-Eigen::Vector3d prt_radiance(const BakeHeader& h, const Mesh& mesh, std::uint32_t p,
-                             const float* x, const Eigen::Vector3d& w,
-                             const render::Lighting& l) {
-  const std::size_t rows = h.rows(), cols = h.cols();
-  std::vector<double> y(rows, 1.0);
-  if (h.kind == TransferKind::Exit) {
-    const Eigen::Vector3d v(mesh.tangents[p].cast<double>().dot(w),
-                            mesh.bitangents[p].cast<double>().dot(w),
-                            mesh.normals[p].cast<double>().dot(w));
-    sh::evaluate(static_cast<int>(h.exit_order), v.normalized(), y.data());
-  }
-  Eigen::Vector3d out = Eigen::Vector3d::Zero();
-  for (int c = 0; c < 3; ++c) {
-    const float* tc = x + (h.channels == 3 ? static_cast<std::size_t>(c) : 0) * rows * cols;
-    const float* lc = l.rgb.data() + static_cast<std::size_t>(c) * cols;
-    double sum = 0;
-    for (std::size_t r = 0; r < rows; ++r) {
-      double e = 0;
-      for (std::size_t j = 0; j < cols; ++j) e += double{tc[r * cols + j]} * double{lc[j]};
-      sum += y[r] * e;
-    }
-    out[c] = sum;
-  }
-  return out;
-}
-
-// Relative RMS error over the samples: sqrt(sum |prt - ref|^2 / sum |ref|^2).
-double relative_rms(const std::vector<Eigen::Vector3d>& prt,
-                    const std::vector<Eigen::Vector3d>& ref) {
-  double num = 0, den = 0;
-  for (std::size_t i = 0; i < ref.size(); ++i) {
-    num += (prt[i] - ref[i]).squaredNorm();
-    den += ref[i].squaredNorm();
-  }
-  return den > 0 ? std::sqrt(num / den) : 0.0;
 }
 
 struct Point {
@@ -135,7 +69,7 @@ void register_bench_tradeoff(CLI::App& bench) {
                   "vectors: CSV, PNG charts with the Pareto front, Markdown report");
   struct Opts {
     std::string mesh, env, out_dir = "out/tradeoff", device;
-    std::size_t subdivide_to = 4000, vertices = 48, reference_samples = 16384;
+    std::size_t subdivide_to = 4000, vertices = 96, reference_samples = 262144;
     bool quick = false, json = false;
     std::uint64_t seed = 1;
   };
@@ -189,6 +123,7 @@ void register_bench_tradeoff(CLI::App& bench) {
 
     // References, one per (material, bounces) the sweeps need.
     std::map<std::string, ReferenceResult> refs;
+    std::map<std::string, double> ref_noise;  // relative standard error of each reference
     double reference_seconds = 0;
     auto reference = [&](const Material& m, int bounces, bool glossy) -> const ReferenceResult& {
       const std::string key = to_string(m) + "/" + std::to_string(bounces);
@@ -202,16 +137,12 @@ void register_bench_tradeoff(CLI::App& bench) {
       const Samples& s = glossy ? glossy_samples : diffuse_samples;
       ReferenceResult r = reference_radiance(mesh, s.vertices, s.views, env_fn, ro);
       reference_seconds += r.seconds;
-      double noise = 0, norm = 0;
-      for (std::size_t i = 0; i < r.radiance.size(); ++i) {
-        noise += r.std_error[i].squaredNorm();
-        norm += r.radiance[i].squaredNorm();
-      }
+      ref_noise[key] = relative_noise(r);
       std::fprintf(stderr,
                    "tradeoff: reference %s, %zu paths x %zu samples in %.2f s, relative "
                    "standard error %.2e\n",
                    key.c_str(), o->reference_samples, r.radiance.size(), r.seconds,
-                   norm > 0 ? std::sqrt(noise / norm) : 0.0);
+                   ref_noise[key]);
       return refs.emplace(key, std::move(r)).first->second;
     };
 
@@ -365,6 +296,15 @@ void register_bench_tradeoff(CLI::App& bench) {
           std::to_string(o->vertices) + " sample vertices against the reference integrator (" +
           std::to_string(o->reference_samples) + " paths each; " +
           std::to_string(static_cast<int>(reference_seconds)) + " s in all).\n\n";
+    md += "The reference's own Monte Carlo error (relative standard error over the samples) "
+          "is the floor below which differences are not resolved:";
+    for (const auto& [key, noise] : ref_noise) {
+      char buf[128];
+      std::snprintf(buf, sizeof buf, " %s %.1e;", key.c_str(), noise);
+      md += buf;
+    }
+    md += "\n\nThe Pareto column marks, within each chart (diffuse bakes, glossy bakes, CPCA), "
+          "the points that no other point beats in both time and error.\n\n";
     md += "| sweep | setting | bake s | compress s | constants ms | error | Pareto |\n";
     md += "|---|---|---:|---:|---:|---:|---|\n";
     nlohmann::json json_points = nlohmann::json::array();

@@ -21,6 +21,7 @@ void register_bench(CLI::App& app);    // prt bench bake (and compress, below)
 void register_compress(CLI::App& app); // prt compress
 void register_render(CLI::App& app);   // prt render (host/cli/cmd_render.cpp)
 void register_view(CLI::App& app);     // prt view: the desktop viewer (host/cli/cmd_view.cpp)
+void register_reference(CLI::App& app); // prt reference: end-to-end error (cmd_reference.cpp)
 // prt bench compress (host/cli/cmd_compress.cpp), registered under `bench` by register_bench.
 void register_bench_compress(CLI::App& bench);
 // prt bench render (host/cli/cmd_render.cpp), registered under `bench` by register_bench.

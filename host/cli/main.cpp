@@ -39,6 +39,7 @@ int main(int argc, char** argv) {
   prt::cli::register_compress(app);
   prt::cli::register_render(app);
   prt::cli::register_view(app);
+  prt::cli::register_reference(app);
   prt::cli::register_info(app);
   prt::cli::register_export(app);
   prt::cli::register_mesh(app);

@@ -1,0 +1,39 @@
+// Measuring PRT radiance against the reference integrator (host/reference.h), shared by
+// `prt bench tradeoff` (host/cli/cmd_tradeoff.cpp) and `prt reference` (cmd_reference.cpp).
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <vector>
+
+#include "host/bake_file.h"
+#include "host/mesh.h"
+#include "host/reference.h"
+#include "render/shading.h"
+
+namespace prt::cli {
+
+// Where the error is measured: sample vertices, each with a world view direction: the normal
+// for diffuse transfer, a direction 20-60 degrees off the normal (random azimuth) for glossy,
+// so that the lobe's shape matters. Deterministic for a seed. The mesh needs frames.
+struct Samples {
+  std::vector<std::uint32_t> vertices;
+  std::vector<Eigen::Vector3d> views;  // world, unit
+};
+Samples pick_samples(const Mesh& mesh, std::size_t count, bool glossy, std::uint64_t seed);
+
+// The PRT radiance of one vertex's transfer x (channels x rows x cols, as BakeHeader says)
+// towards world view w under lighting l (render::Lighting, channel-major RGB), in double:
+// diffuse t_c . l_c, exit y(F_p^T w) . (M_c l_c).
+Eigen::Vector3d prt_radiance(const BakeHeader& h, const Mesh& mesh, std::uint32_t p,
+                             const float* x, const Eigen::Vector3d& w,
+                             const render::Lighting& l);
+
+// The reference's own relative standard error over its samples: sqrt(sum |std_error|^2 /
+// sum |radiance|^2) (0 for an all-zero result).
+double relative_noise(const ReferenceResult& r);
+
+// sqrt(sum |a - b|^2 / sum |b|^2); 0 when b is all zero.
+double relative_rms(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& b);
+
+}  // namespace prt::cli
