@@ -283,6 +283,11 @@ TEST(CliBench, TradeoffQuickWritesCsvChartsAndReport) {
     const double e = p["relative_error"].get<double>();
     EXPECT_TRUE(std::isfinite(e) && e >= 0) << p.dump();
     any_front = any_front || p["pareto"].get<bool>();
+    // ctest runs under Xvfb, so every CPCA point has its frame time.
+    if (p["sweep"] == "cpca") {
+      ASSERT_TRUE(p["frame_ms"].is_number()) << p.dump();
+      EXPECT_GT(p["frame_ms"].get<double>(), 0.0);
+    }
   }
   EXPECT_TRUE(any_front);
   for (const char* f : {"tradeoff.csv", "tradeoff.md", "tradeoff_diffuse.png",

@@ -10,6 +10,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <map>
+#include <memory>
+#include <stdexcept>
 #include <random>
 #include <sstream>
 #include <string>
@@ -33,6 +35,9 @@
 #include "host/reference.h"
 #include "host/sh.h"
 #include "render/environment.h"
+#include "render/gl_context.h"
+#include "render/gl_renderer.h"
+#include "render/scene.h"
 #include "render/shading.h"
 
 namespace prt::cli {
@@ -47,6 +52,8 @@ double seconds_since(Clock::time_point t0) {
 struct Point {
   std::string sweep, setting;  // e.g. "diffuse rays", "rays=256"
   double bake_s = 0, compress_s = 0, constants_ms = 0;
+  double frame_ms = -1;        // multi-pass frame at 640 x 360 (CPCA points with a display;
+                               // -1: not measured)
   double error = 0;            // end-to-end, against the reference
   double floats = 0;           // per-vertex floats stored (transfer or CPCA)
   std::uint64_t rays = 0;
@@ -54,9 +61,9 @@ struct Point {
 
 std::string csv_line(const Point& p) {
   char buf[512];
-  std::snprintf(buf, sizeof buf, "%s,%s,%.6f,%.6f,%.6f,%.6e,%.3f,%llu\n", p.sweep.c_str(),
-                p.setting.c_str(), p.bake_s, p.compress_s, p.constants_ms, p.error, p.floats,
-                static_cast<unsigned long long>(p.rays));
+  std::snprintf(buf, sizeof buf, "%s,%s,%.6f,%.6f,%.6f,%.6f,%.6e,%.3f,%llu\n", p.sweep.c_str(),
+                p.setting.c_str(), p.bake_s, p.compress_s, p.constants_ms, p.frame_ms, p.error,
+                p.floats, static_cast<unsigned long long>(p.rays));
   return buf;
 }
 
@@ -232,6 +239,18 @@ void register_bench_tradeoff(CLI::App& bench) {
           q ? std::vector<std::pair<std::size_t, int>>{{4, 1}, {16, 2}}
             : std::vector<std::pair<std::size_t, int>>{{16, 4}, {64, 4}, {256, 0}, {256, 2},
                                                        {256, 4}, {256, 8}, {256, 16}, {1024, 8}};
+      // Frame time needs a GL context: a hidden window when there is a display (under
+      // xvfb-run without a screen); without one the points record the CPU constants only.
+      std::unique_ptr<gl::Context> context;
+      try {
+        gl::ContextOptions co;
+        co.visible = false;
+        co.width = 640;
+        co.height = 360;
+        context = std::make_unique<gl::Context>(co);
+      } catch (const std::runtime_error& e) {
+        std::fprintf(stderr, "tradeoff: no frame times (%s)\n", e.what());
+      }
       for (const auto& [clusters, pca] : grid) {
         if (clusters > base.mesh.positions.size()) continue;
         cpca::Options co;
@@ -264,17 +283,31 @@ void register_bench_tradeoff(CLI::App& bench) {
         p.bake_s = base_bake_s;
         p.compress_s = compress_s;
         p.constants_ms = runs[runs.size() / 2];
+        if (context && pca <= gl::kMaxRendererPca &&
+            static_cast<int>(base.header.exit_order) <= gl::kMaxExitOrder) {
+          gl::Scene scene(cf, env, 'z');
+          gl::FrameSettings fs;
+          std::vector<double> frames;
+          for (int r = 0; r < 6; ++r) {
+            gl::FrameStats st;
+            scene.render_image(fs, 640, 360, &st);
+            if (r > 0) frames.push_back(st.frame_ms);  // the first frame warms up
+          }
+          std::sort(frames.begin(), frames.end());
+          p.frame_ms = frames[frames.size() / 2];
+        }
         p.error = relative_rms(prt, ref.radiance);
         p.floats = cpca::storage_floats(model) / static_cast<double>(base.mesh.positions.size());
-        std::fprintf(stderr, "tradeoff: %-16s %-14s compress %.2f s, constants %.3f ms, error "
-                             "%.3e\n",
-                     p.sweep.c_str(), p.setting.c_str(), p.compress_s, p.constants_ms, p.error);
+        std::fprintf(stderr, "tradeoff: %-16s %-14s compress %.2f s, constants %.3f ms, frame "
+                             "%.1f ms, error %.3e\n",
+                     p.sweep.c_str(), p.setting.c_str(), p.compress_s, p.constants_ms,
+                     p.frame_ms, p.error);
         points.push_back(p);
       }
     }
 
     // CSV.
-    std::string csv = "sweep,setting,bake_seconds,compress_seconds,constants_ms,relative_error,"
+    std::string csv = "sweep,setting,bake_seconds,compress_seconds,constants_ms,frame_ms,relative_error,"
                       "floats_per_vertex,rays\n";
     for (const Point& p : points) csv += csv_line(p);
     const std::string csv_path = (std::filesystem::path(o->out_dir) / "tradeoff.csv").string();
@@ -305,8 +338,10 @@ void register_bench_tradeoff(CLI::App& bench) {
     }
     md += "\n\nThe Pareto column marks, within each chart (diffuse bakes, glossy bakes, CPCA), "
           "the points that no other point beats in both time and error.\n\n";
-    md += "| sweep | setting | bake s | compress s | constants ms | error | Pareto |\n";
-    md += "|---|---|---:|---:|---:|---:|---|\n";
+    md += "frame ms: one multi-pass frame of the CPCA file at 640 x 360 (render/scene.h), "
+          "median of 5, where a display was available; - where not measured.\n\n";
+    md += "| sweep | setting | bake s | compress s | constants ms | frame ms | error | Pareto |\n";
+    md += "|---|---|---:|---:|---:|---:|---:|---|\n";
     nlohmann::json json_points = nlohmann::json::array();
     for (const Family& f : families) {
       plot::Chart chart;
@@ -350,14 +385,18 @@ void register_bench_tradeoff(CLI::App& bench) {
           (std::filesystem::path(o->out_dir) / ("tradeoff_" + f.name + ".png")).string(), chart);
       for (std::size_t k = 0; k < idx.size(); ++k) {
         const Point& p = points[idx[k]];
-        char row[512];
-        std::snprintf(row, sizeof row, "| %s | %s | %.2f | %.2f | %.3f | %.3e | %s |\n",
+        char row[512], frame[32] = "-";
+        if (p.frame_ms >= 0) std::snprintf(frame, sizeof frame, "%.1f", p.frame_ms);
+        std::snprintf(row, sizeof row, "| %s | %s | %.2f | %.2f | %.3f | %s | %.3e | %s |\n",
                       p.sweep.c_str(), p.setting.c_str(), p.bake_s, p.compress_s,
-                      p.constants_ms, p.error, on_front[k] ? "**on the front**" : "");
+                      p.constants_ms, frame, p.error, on_front[k] ? "**on the front**" : "");
         md += row;
         json_points.push_back({{"sweep", p.sweep}, {"setting", p.setting},
                                {"bake_seconds", p.bake_s}, {"compress_seconds", p.compress_s},
-                               {"constants_ms", p.constants_ms}, {"relative_error", p.error},
+                               {"constants_ms", p.constants_ms},
+                               {"frame_ms", p.frame_ms >= 0 ? nlohmann::json(p.frame_ms)
+                                                            : nlohmann::json(nullptr)},
+                               {"relative_error", p.error},
                                {"floats_per_vertex", p.floats}, {"rays", p.rays},
                                {"pareto", static_cast<bool>(on_front[k])}});
       }
