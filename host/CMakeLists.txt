@@ -82,6 +82,7 @@ add_executable(prt
   cli/cmd_tradeoff.cpp
   cli/cmd_reference.cpp
   cli/measure.cpp
+  cli/bake_auto.cpp
   cli/cmd_view.cpp
 )
 target_link_libraries(prt PRIVATE prt_warnings prt_core prt_io prt_mesh prt_cl prt_bake

@@ -743,4 +743,56 @@ TEST(CliReference, SplitsTheErrorAndNamesBadInput) {
   EXPECT_NE(r.err.find("--samples"), std::string::npos) << r.err;
 }
 
+TEST(CliBake, AutoModelsOnlyWhatTheSceneNeeds) {
+  const std::string out = (tmp_dir() / "auto.prtb").string();
+  auto choice = [](const nlohmann::json& j, const std::string& option) {
+    for (const auto& c : j["auto"]["choices"])
+      if (c["option"] == option) {
+        EXPECT_FALSE(c["reason"].get<std::string>().empty()) << option;
+        return c["value"].get<std::string>();
+      }
+    ADD_FAILURE() << "no choice for " << option;
+    return std::string();
+  };
+  // A convex sphere: no shadow rays, no bounces, vectors for Lambert.
+  Result r = run("bake " + generated("sphere") + " -o " + out +
+                 " --auto --target-error 0.05 --device pthread --json --quiet");
+  ASSERT_EQ(r.status, 0) << r.err;
+  auto j = parse(r);
+  EXPECT_EQ(choice(j, "--kind"), "diffuse");
+  EXPECT_EQ(choice(j, "--shadows"), "off");
+  EXPECT_EQ(choice(j, "--bounces"), "0");
+  EXPECT_EQ(j["rays"].get<std::uint64_t>(), j["auto"]["pilot_rays"].get<std::uint64_t>())
+      << "a convex mesh casts only the pilot's rays";
+  // The plane under its occluder shadows itself; a tighter target never asks for fewer rays.
+  r = run("bake " + generated("plane_occluder") + " -o " + out +
+          " --auto --target-error 0.05 --device pthread --json --quiet");
+  ASSERT_EQ(r.status, 0) << r.err;
+  j = parse(r);
+  EXPECT_EQ(choice(j, "--shadows"), "on");
+  const int loose = std::stoi(choice(j, "--rays"));
+  EXPECT_GT(j["rays"].get<std::uint64_t>(), j["auto"]["pilot_rays"].get<std::uint64_t>());
+  r = run("bake " + generated("plane_occluder") + " -o " + out +
+          " --auto --target-error 0.005 --device pthread --json --quiet");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_GT(std::stoi(choice(parse(r), "--rays")), loose);
+  // A glossy material gets matrices with an exit order from its lobe.
+  r = run("bake " + generated("sphere") + " -o " + out +
+          " --auto --material phong:8 --target-error 0.05 --device pthread --json --quiet");
+  ASSERT_EQ(r.status, 0) << r.err;
+  j = parse(r);
+  EXPECT_EQ(choice(j, "--kind"), "exit");
+  EXPECT_GE(std::stoi(choice(j, "--exit-order")), 2);
+  // Impossible combinations name the option.
+  for (const auto& [args, flag] : std::vector<std::pair<std::string, std::string>>{
+           {"--auto --rays 64", "--auto"},
+           {"--auto --order 3", "--auto"},
+           {"--target-error 0.1", "--target-error"},
+           {"--auto --target-error 2", "--target-error"}}) {
+    r = run("bake " + generated("sphere") + " -o " + out + " " + args + " --quiet");
+    EXPECT_EQ(r.status, 1) << args;
+    EXPECT_NE(r.err.find(flag), std::string::npos) << args << ": " << r.err;
+  }
+}
+
 }  // namespace

@@ -10,6 +10,9 @@
 #include "host/bake.h"
 #include "host/bake_file.h"
 #include "host/brdf.h"
+#include "host/cli/bake_auto.h"
+#include "host/mesh_frames.h"
+#include "render/environment.h"
 #include "host/cli/commands.h"
 #include "host/error.h"
 #include "host/mesh_io.h"
@@ -75,7 +78,9 @@ void register_bake(CLI::App& app) {
     std::string mesh, out, material = "lambert", albedo = "0.8,0.8,0.8", kind = "diffuse",
                            projection = "ls", scheme = "loop";
     BakeOptions bake;
-    bool shadows = true, json = false, quiet = false;
+    bool shadows = true, json = false, quiet = false, automatic = false;
+    double target_error = 0.02;
+    std::string env;
   };
   auto o = std::make_shared<Opts>();
   cmd->add_option("MESH", o->mesh, "Mesh file: OBJ, PLY, OFF or STL")->required();
@@ -116,19 +121,73 @@ void register_bake(CLI::App& app) {
                   "or a comma-separated list (default: first GPU, else first device)");
   cmd->add_option("--seed", o->bake.seed, "Seed of the sample directions")
       ->capture_default_str();
+  cmd->add_flag("--auto", o->automatic,
+                "Choose --kind, --order, --exit-order, --shadows, --bounces and --rays from the "
+                "scene for --target-error (docs/tradeoff.md); --json lists each choice and why");
+  cmd->add_option("--target-error", o->target_error,
+                  "With --auto: relative RMS radiance error to meet against the reference")
+      ->capture_default_str();
+  cmd->add_option("--env", o->env,
+                  "With --auto: the environment the error is measured under (default: the "
+                  "built-in sky)");
   cmd->add_flag("--json", o->json, "Print a JSON summary on stdout");
   cmd->add_flag("-q,--quiet", o->quiet, "No progress bar");
-  cmd->callback([o] {
+  cmd->callback([o, cmd] {
+    if (o->automatic)
+      for (const char* opt : {"--kind", "--order", "--exit-order", "--rays", "--bounces",
+                              "--shadows", "--no-shadows"})
+        if (cmd->count(opt) > 0)
+          throw InputError("--auto", std::string("chooses ") + opt +
+                                         " itself: drop one of the two");
+    if (!o->automatic && (cmd->count("--target-error") > 0 || cmd->count("--env") > 0))
+      throw InputError("--target-error", "--target-error and --env need --auto");
     BakeOptions bo = o->bake;
     bo.shadows = o->shadows;
     bo.material = parse_material(o->material, parse_albedo(o->albedo));
     bo.kind = parse_transfer_kind(o->kind);
     bo.projection = parse_projection(o->projection);
+    // --auto picks the kind from the material (refined with the other choices below).
+    if (o->automatic)
+      bo.kind = bo.material.kind == Material::Kind::Lambert ? TransferKind::Diffuse
+                                                             : TransferKind::Exit;
     // Every option is checked before the mesh is read or any work starts.
     validate_bake_options(bo);
+    if (o->automatic && !(o->target_error > 0 && o->target_error < 1))
+      throw InputError("--target-error", "must be in (0, 1) (a relative RMS radiance error)");
+    const auto t0 = std::chrono::steady_clock::now();
+    LoadedMesh loaded = load_mesh(o->mesh);  // fatal validation problems throw here
+    if (!o->quiet) print_report(o->mesh, loaded.report);
+    Mesh mesh = std::move(loaded.mesh);
+    if (bo.subdivide_to > 0)
+      mesh = subdivide_to(mesh, bo.subdivide_to, parse_subdivision_scheme(o->scheme));
+    nlohmann::json warnings = nlohmann::json::array();
+    nlohmann::json auto_json = nullptr;
+    std::uint64_t pilot_rays = 0;
+    if (o->automatic) {
+      if (!mesh.has_frames()) compute_frames(mesh);
+      const render::Environment env =
+          o->env.empty() ? render::builtin_environment() : render::load_environment(o->env);
+      const AutoPlan plan = plan_auto_bake(mesh, bo, o->target_error, env);
+      bo = plan.options;
+      validate_bake_options(bo);
+      pilot_rays = plan.pilot_rays;
+      nlohmann::json choices = nlohmann::json::array();
+      for (const AutoChoice& c : plan.choices) {
+        choices.push_back({{"option", c.option}, {"value", c.value}, {"reason", c.reason}});
+        if (!o->quiet && !o->json)
+          std::fprintf(stderr, "auto: %s %s: %s\n", c.option.c_str(), c.value.c_str(),
+                       c.reason.c_str());
+      }
+      if (!o->quiet && !o->json)
+        std::fprintf(stderr, "auto: then compress with: %s\n", plan.compress_hint.c_str());
+      auto_json = {{"target_error", o->target_error}, {"environment", env.name},
+                   {"choices", choices}, {"pilot_rays", plan.pilot_rays},
+                   {"compress", plan.compress_hint}};
+    }
+    const double prep_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     // A lobe narrower than the orders can hold is baked, blurred to the orders' width: say so
     // before the work starts (host/brdf.h lobe_resolution_warning).
-    nlohmann::json warnings = nlohmann::json::array();
     if (bo.kind != TransferKind::Diffuse) {
       const int exit_order = bo.exit_order > 0 ? bo.exit_order : bo.order;
       const std::string w = lobe_resolution_warning(
@@ -138,14 +197,6 @@ void register_bake(CLI::App& app) {
         if (!o->quiet || o->json) std::fprintf(stderr, "warning: --material: %s\n", w.c_str());
       }
     }
-    const auto t0 = std::chrono::steady_clock::now();
-    LoadedMesh loaded = load_mesh(o->mesh);  // fatal validation problems throw here
-    if (!o->quiet) print_report(o->mesh, loaded.report);
-    Mesh mesh = std::move(loaded.mesh);
-    if (bo.subdivide_to > 0)
-      mesh = subdivide_to(mesh, bo.subdivide_to, parse_subdivision_scheme(o->scheme));
-    const double prep_s =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
     ProgressBar bar(!o->quiet);
     BakeStats stats;
@@ -169,7 +220,7 @@ void register_bake(CLI::App& app) {
                   {"channels", file.header.channels},
                   {"rows", file.header.rows()},
                   {"cols", file.header.cols()},
-                  {"rays", stats.rays},
+                  {"rays", stats.rays + pilot_rays},
                   {"rays_per_vertex", bo.rays},
                   {"seconds", stats.seconds},
                   {"rays_per_second", rps},
@@ -178,6 +229,7 @@ void register_bake(CLI::App& app) {
                   {"setup_seconds", stats.setup_seconds},
                   {"mesh_seconds", prep_s},
                   {"warnings", warnings},
+                  {"auto", auto_json},
                   {"devices", devices}});
       return;
     }
