@@ -163,11 +163,18 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
   const int n_l = o.order * o.order;
   std::vector<double> y(static_cast<std::size_t>(n_l));
   auto estimates = [&](int count) {
-    const std::vector<Eigen::Vector3f> d = glossy ? uniform_hemisphere_samples(count, base.seed)
-                                                  : cosine_hemisphere_samples(count, base.seed);
-    std::vector<std::uint8_t> vis(K * d.size(), 1);
-    if (o.shadows) caster.vertex_visibility(pos, nrm, frames, 0, K, d, vis.data());
-    plan.pilot_rays += o.shadows ? K * d.size() : 0;
+    // The 64-direction set is the one the blocked fraction was measured with: reuse its rays
+    // (with shadows off none was blocked, so every set is all visible).
+    const bool cast = count != kAutoPilotRays;
+    const std::vector<Eigen::Vector3f> d =
+        !cast ? dirs
+              : glossy ? uniform_hemisphere_samples(count, base.seed)
+                       : cosine_hemisphere_samples(count, base.seed);
+    std::vector<std::uint8_t> vis = cast ? std::vector<std::uint8_t>(K * d.size(), 1) : visible;
+    if (cast && o.shadows) {
+      caster.vertex_visibility(pos, nrm, frames, 0, K, d, vis.data());
+      plan.pilot_rays += K * d.size();
+    }
     std::vector<double> est(K, 0.0);
     for (std::size_t i = 0; i < K; ++i) {
       double sum = 0;

@@ -74,8 +74,7 @@ void register_reference(CLI::App& app) {
     const bool glossy = file.header.kind == TransferKind::Exit;
     const Samples s = pick_samples(file.mesh, o->vertices, glossy, o->seed);
 
-    const Environment full = env.builtin ? Environment(render::default_environment_radiance)
-                                         : equirect_environment(env.map);
+    const Environment full = reference_environment(env);
     Eigen::MatrixX3d coeffs(order * order, 3);
     for (int c = 0; c < 3; ++c)
       for (int j = 0; j < order * order; ++j)

@@ -115,8 +115,7 @@ void register_bench_tradeoff(CLI::App& bench) {
     compute_frames(mesh);
     const render::Environment env =
         o->env.empty() ? render::builtin_environment() : render::load_environment(o->env);
-    const Environment env_fn = env.builtin ? Environment(render::default_environment_radiance)
-                                           : equirect_environment(env.map);
+    const Environment env_fn = reference_environment(env);
     std::filesystem::create_directories(o->out_dir);
     std::fprintf(stderr, "tradeoff: %s, %zu vertices, %zu triangles, environment %s\n",
                  source.c_str(), mesh.positions.size(), mesh.triangles.size(),

@@ -64,6 +64,11 @@ double relative_rms(const std::vector<Eigen::Vector3d>& prt,
   return den > 0 ? std::sqrt(num / den) : 0.0;
 }
 
+Environment reference_environment(const render::Environment& env) {
+  return env.builtin ? Environment(render::default_environment_radiance)
+                     : equirect_environment(env.map);
+}
+
 double relative_noise(const ReferenceResult& r) {
   double noise = 0, norm = 0;
   for (std::size_t i = 0; i < r.radiance.size(); ++i) {

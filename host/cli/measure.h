@@ -9,6 +9,7 @@
 #include "host/bake_file.h"
 #include "host/mesh.h"
 #include "host/reference.h"
+#include "render/environment.h"
 #include "render/shading.h"
 
 namespace prt::cli {
@@ -28,6 +29,10 @@ Samples pick_samples(const Mesh& mesh, std::size_t count, bool glossy, std::uint
 Eigen::Vector3d prt_radiance(const BakeHeader& h, const Mesh& mesh, std::uint32_t p,
                              const float* x, const Eigen::Vector3d& w,
                              const render::Lighting& l);
+
+// The environment as the reference integrator sees it: the built-in sky's analytic function
+// (render::default_environment_radiance), or the map read bilinearly (equirect_environment).
+Environment reference_environment(const render::Environment& env);
 
 // The reference's own relative standard error over its samples: sqrt(sum |std_error|^2 /
 // sum |radiance|^2) (0 for an all-zero result).
