@@ -10,6 +10,7 @@ add_library(prt_core STATIC
   hemisphere_gram.cpp
   quadrature.cpp
   sh_check.cpp
+  env_distribution.cpp
   sampling.cpp
   brdf.cpp
   cpca.cpp
@@ -69,6 +70,8 @@ target_link_libraries(prt_bake PUBLIC prt_core prt_io prt_mesh prt_rays prt_cl
 add_library(prt_auto STATIC
   cli/bake_auto.cpp
   cli/compress_auto.cpp
+  cli/truncation_probe.cpp
+  cli/measure.cpp
 )
 target_link_libraries(prt_auto PUBLIC prt_bake prt_render PRIVATE prt_warnings)
 
@@ -88,7 +91,6 @@ add_executable(prt
   cli/render_options.cpp
   cli/cmd_tradeoff.cpp
   cli/cmd_reference.cpp
-  cli/measure.cpp
   cli/cmd_view.cpp
 )
 target_link_libraries(prt PRIVATE prt_warnings prt_core prt_io prt_mesh prt_cl prt_bake

@@ -72,6 +72,7 @@
 #include <vector>
 
 #include "host/brdf.h"
+#include "host/env_distribution.h"
 #include "host/image.h"
 #include "host/mesh.h"
 
@@ -133,13 +134,6 @@ ReferenceResult reference_radiance(const Mesh& mesh, const std::vector<std::uint
 // transfer side differs). Values can be negative where the SH ring. Throws
 // std::invalid_argument for an order outside [1, sh::kMaxOrder] or coeffs not order^2 x 3.
 Environment sh_environment(int order, const Eigen::MatrixX3d& coeffs);
-
-// How equirect_environment reads the map between pixel centres.
-enum class EquirectFilter {
-  kNearest,   // the pixel covering (u, v) (host/sh_projection.h's pixel cells)
-  kBilinear,  // between the four nearest pixel centres ((x + 1/2) / W, (y + 1/2) / H), wrapping
-              // in u, clamping in v at the top and bottom rows
-};
 
 // The environment read from an equirectangular map (host/sh_projection.h convention: row 0 the
 // zenith +z, column 0 starting at +x then +y), a copy of the image held by the returned

@@ -47,6 +47,7 @@ prt_add_test(bake_test prt_bake)
 prt_add_test(reference_test prt_bake prt_mesh)
 prt_add_test(bake_auto_test prt_auto prt_mesh)
 prt_add_test(compress_auto_test prt_auto)
+prt_add_test(truncation_probe_test prt_auto prt_mesh)
 
 # OpenGL (Xvfb + Mesa in CI: a missing display is a failure, never a skip)
 prt_add_test(gl_context_test prt_render)
@@ -59,6 +60,6 @@ prt_add_test(display_test prt_render)
 prt_add_test(scene_test prt_render prt_mesh)
 
 # The command line, end to end
-prt_add_test(cli_test prt_io prt_render nlohmann_json::nlohmann_json)
+prt_add_test(cli_test prt_io prt_mesh prt_render nlohmann_json::nlohmann_json)
 target_compile_definitions(cli_test PRIVATE PRT_EXE="$<TARGET_FILE:prt>")
 add_dependencies(cli_test prt)

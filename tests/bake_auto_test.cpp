@@ -89,3 +89,44 @@ TEST(BakeAuto, UniformRaysWhenAskedOrWhenNothingVaries) {
 }
 
 }  // namespace
+
+namespace {
+
+using namespace prt;
+
+// A dim sky with a small bright sun at 40 degrees from the zenith: an environment whose energy
+// reaches high bands, unlike the built-in sky.
+render::Environment sun_environment(float sun) {
+  render::Environment env;
+  env.name = "test sun";
+  env.map.width = 128;
+  env.map.height = 64;
+  env.map.rgb.assign(static_cast<std::size_t>(3 * 128 * 64), 0.3f);
+  for (int y = 13; y <= 14; ++y)
+    for (int x = 20; x <= 21; ++x)
+      for (int c = 0; c < 3; ++c)
+        env.map.rgb[static_cast<std::size_t>(3 * (y * 128 + x) + c)] = sun;
+  return env;
+}
+
+TEST(BakeAuto, OrdersAreMeasuredUnderTheMapAndAMissIsPredicted) {
+  const Mesh m = wide_plane();
+  const cli::AutoPlan sky =
+      cli::plan_auto_bake(m, lambert(), 0.05, render::builtin_environment(), false);
+  const cli::AutoPlan sun = cli::plan_auto_bake(m, lambert(), 0.05, sun_environment(2000.0f), false);
+  // The sun's energy in high bands needs a higher light order than the band-limited sky.
+  EXPECT_GT(sun.options.order, sky.options.order);
+  EXPECT_LE(sun.truncation_error, 0.025 + 1e-12) << sun.choices[2].reason;
+  EXPECT_TRUE(sky.warnings.empty());
+  // Every part is within its share, so the prediction is within the target.
+  EXPECT_LE(sun.expected_error, 0.05);
+  // A target out of reach within the caps (orders, 65536 rays) under the sun: a warning with
+  // the figures, the most the caps allow, and a prediction above the target.
+  const cli::AutoPlan tight = cli::plan_auto_bake(m, lambert(), 1e-3, sun_environment(2000.0f), false);
+  ASSERT_FALSE(tight.warnings.empty());
+  EXPECT_NE(tight.warnings.front().find("above"), std::string::npos) << tight.warnings.front();
+  EXPECT_GT(tight.expected_error, 1e-3);
+  EXPECT_GE(tight.options.order, sun.options.order);
+}
+
+}  // namespace

@@ -18,6 +18,8 @@
 #include "host/bake_file.h"
 #include "host/image.h"
 #include "host/image_io.h"
+#include "host/mesh_gen.h"
+#include "host/mesh_io.h"
 #include "render/tonemap.h"
 
 namespace {
@@ -742,6 +744,44 @@ TEST(CliReference, SplitsTheErrorAndNamesBadInput) {
   r = run("reference " + file + " --samples 0");
   EXPECT_EQ(r.status, 1);
   EXPECT_NE(r.err.find("--samples"), std::string::npos) << r.err;
+}
+
+TEST(CliBake, AutoPredictsItsErrorAndWarnsWhenTheTargetIsOutOfReach) {
+  const std::string out = (tmp_dir() / "auto_warn.cpca").string();
+  // A reachable target: the parts and the prediction are in the JSON, no warning.
+  Result r = run("bake " + generated("plane_occluder") + " -o " + out +
+                 " --auto --target-error 0.1 --device pthread --json --quiet");
+  ASSERT_EQ(r.status, 0) << r.err;
+  auto j = parse(r);
+  const auto& a = j["auto"];
+  EXPECT_TRUE(j["warnings"].empty()) << j["warnings"].dump();
+  const double expected = a["expected_error"].get<double>();
+  EXPECT_GT(expected, 0.0);
+  EXPECT_LE(expected, 0.1);
+  const double pt = a["parts"]["truncation"].get<double>(),
+               ps = a["parts"]["sampling"].get<double>(),
+               pc = a["parts"]["compression"].get<double>();
+  EXPECT_NEAR(expected, std::sqrt(pt * pt + ps * ps + pc * pc), 1e-9);
+  EXPECT_NEAR(pc, j["compression"]["radiance_error"].get<double>(), 1e-12);
+  // A target beyond the caps under a map with a sun, on a small sphere (42 vertices): the bake
+  // still runs, and the text and the JSON say why, with the expected error above the target;
+  // --quiet hides progress, not warnings.
+  prt::Image sun;
+  sun.width = 64;
+  sun.height = 32;
+  sun.rgb.assign(3 * 64 * 32, 0.2f);
+  for (int c = 0; c < 3; ++c) sun.rgb[3 * (8 * 64 + 10) + c] = 20000.0f;
+  const std::string map = (tmp_dir() / "sun.hdr").string();
+  prt::write_hdr(map, sun);
+  const std::string ball = (tmp_dir() / "ball42.obj").string();
+  prt::save_mesh(ball, prt::make_sphere(1));
+  r = run("bake " + ball + " -o " + out + " --env " + map +
+          " --auto --target-error 1e-4 --device pthread --json --quiet");
+  ASSERT_EQ(r.status, 0) << r.err;
+  j = parse(r);
+  ASSERT_FALSE(j["warnings"].empty());
+  EXPECT_GT(j["auto"]["expected_error"].get<double>(), 1e-4);
+  EXPECT_NE(r.err.find("warning: --target-error"), std::string::npos) << r.err;
 }
 
 TEST(CliBake, AutoModelsOnlyWhatTheSceneNeeds) {

@@ -1,5 +1,9 @@
 #include "host/cli/bake_auto.h"
 
+#include "host/cli/measure.h"
+#include "host/cli/truncation_probe.h"
+#include "host/env_distribution.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -19,19 +23,6 @@ std::string fmt(const char* f, double a, double b = 0, double c = 0) {
   char buf[256];
   std::snprintf(buf, sizeof buf, f, a, b, c);
   return buf;
-}
-
-// The material's zonal filter per band (unshadowed transfer): |z_l| sqrt(4 pi / (2l + 1)).
-std::vector<double> zonal_filter(const Material& m, int order) {
-  const std::vector<double> z =
-      m.kind == Material::Kind::Lambert
-          ? sh::clamped_cosine_zonal(order)
-          : sh::phong_lobe_zonal(order, lobe_equivalent_exponent(m));
-  std::vector<double> f(static_cast<std::size_t>(order));
-  for (int l = 0; l < order; ++l)
-    f[static_cast<std::size_t>(l)] =
-        std::abs(z[static_cast<std::size_t>(l)]) * std::sqrt(4 * M_PI / (2 * l + 1));
-  return f;
 }
 
 }  // namespace
@@ -55,28 +46,6 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
                 "view, so exit matrices"
               : std::string("Lambert: the exit radiance does not depend on the view, so one "
                             "transfer vector per vertex (no matrices)")});
-
-  // Light order from the environment's spectrum through the material's filter.
-  constexpr int kProbeOrder = 10;
-  const render::Lighting full = render::environment_lighting(env, kProbeOrder);
-  const std::vector<double> filter = zonal_filter(m, kProbeOrder);
-  std::vector<double> band(kProbeOrder, 0.0);
-  for (int c = 0; c < 3; ++c)
-    for (int j = 0; j < kProbeOrder * kProbeOrder; ++j) {
-      const double v = full.rgb[static_cast<std::size_t>(c * kProbeOrder * kProbeOrder + j)];
-      const int l = sh::band_of(j);
-      band[static_cast<std::size_t>(l)] += v * v * filter[static_cast<std::size_t>(l)] *
-                                           filter[static_cast<std::size_t>(l)];
-    }
-  double total = 0;
-  for (double e : band) total += e;
-  int light = 1;
-  auto lost_above = [&](int n) {
-    double s = 0;
-    for (int l = n; l < kProbeOrder; ++l) s += band[static_cast<std::size_t>(l)];
-    return total > 0 ? s / total : 0.0;
-  };
-  while (light < kProbeOrder && std::sqrt(lost_above(light)) > share) ++light;
 
   // Pilot rays: blocked fraction and the direct estimator's spread.
   const std::size_t V = mesh.positions.size();
@@ -117,26 +86,94 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
                  : "no pilot ray is blocked (" + std::to_string(plan.pilot_rays) +
                        " rays): the mesh does not shadow itself, so no shadow rays"});
 
-  // Orders: the unshadowed exit radiance is the environment convolved with the material's
-  // zonal filter, so its band l carries filter_l^2 E_l; `light` is the smallest order that
-  // loses at most (E/2)^2 of that. Shadowing spreads transfer into higher bands, which the
-  // unshadowed spectrum does not see: one band more when the mesh shadows itself (on the
-  // bunny, docs/tradeoff.md: glossy order 4 gives 2.1e-2, order 5 1.2e-2).
-  o.order = std::min(std::max(light + (o.shadows ? 1 : 0), 2), glossy ? 10 : 32);
+  // Orders: measured, not predicted. The truncation probe (host/cli/truncation_probe.h) gives,
+  // on sample (vertex, view) pairs chosen as prt reference chooses them, the error of converged
+  // transfer at every light order (and exit order) up to the caps, under this map with its
+  // shadows. The cheapest orders within the truncation share are kept; when none is, the
+  // orders with the least error, and the shares of sampling and compression shrink so that the
+  // parts still add (in quadrature) to at most E, or a warning says E is out of reach.
+  const int max_light = glossy ? kAutoMaxMatrixLightOrder : kAutoMaxVectorLightOrder;
+  const int max_exit = glossy ? gl::kMaxExitOrder : 1;
+  const Samples probe_at =
+      pick_samples(mesh, glossy ? kAutoProbeVerticesMatrix : kAutoProbeVertices, glossy,
+                   base.seed + 101);
+  const render::Lighting probe_light = render::environment_lighting(env, max_light);
+  Eigen::MatrixX3d env_sh(max_light * max_light, 3);
+  for (int c = 0; c < 3; ++c)
+    for (int j = 0; j < max_light * max_light; ++j)
+      env_sh(j, c) = probe_light.rgb[static_cast<std::size_t>(c * max_light * max_light + j)];
+  const EnvDistribution dist(env.map, EquirectFilter::kBilinear);
+  TruncationProbeOptions po;
+  po.material = m;
+  po.projection = base.projection;
+  po.shadows = o.shadows;
+  po.max_light_order = max_light;
+  po.max_exit_order = max_exit;
+  po.samples = glossy ? kAutoProbeSamplesMatrix : kAutoProbeSamples;
+  po.seed = base.seed;
+  const TruncationProbe probe = probe_truncation(mesh, probe_at.vertices, probe_at.views,
+                                                 reference_environment(env), env_sh, dist, po);
+  plan.pilot_rays += probe.rays;
+  plan.probe_seconds = probe.seconds;
+  int light = max_light, exit = max_exit;
+  // Chosen on the probe's upper bound (what it can certify), predicted with its estimate.
+  double cheapest = -1, best_err = probe.upper(max_light, max_exit);
+  bool meets = false;
+  for (int n = 1; n <= max_light; ++n)
+    for (int e = 1; e <= max_exit; ++e) {
+      const double err = probe.upper(n, e), cost = double(n * n) * double(e * e);
+      if (err <= share && (!meets || cost < cheapest)) {
+        meets = true, cheapest = cost, light = n, exit = e;
+      }
+      if (!meets && err < best_err) best_err = err, light = n, exit = e;
+    }
+  if (light < 2) light = 2;
+  plan.truncation_error = probe.at(light, exit);
+  const double certified = probe.upper(light, exit);
+  plan.probe_noise = probe.relative_noise;
+  // The other parts' shares: E/2 each when the truncation fits its share; else what is left of
+  // E^2, split between them, or E/2 each when nothing is left (the warning below).
+  double rest = share;
+  if (!meets) {
+    const double left = target * target - certified * certified;
+    rest = left > 0 ? std::sqrt(left / 2) : share;
+    plan.warnings.push_back(
+        fmt("the orders' truncation cannot be shown within its share E/2 = %.3g: at the caps "
+            "(light order %.0f",
+            share, light) +
+        (glossy ? fmt(", exit order %.0f", exit) : std::string()) +
+        fmt(") the probe measures %.3g, at most %.3g", plan.truncation_error, certified) +
+        (left > 0 ? fmt("; sampling and compression get %.3g each instead", rest)
+                  : fmt("; the target %.3g cannot be met under this map", target)));
+  }
+  plan.sampling_share = rest;
+  plan.compression_share = rest;
+  o.order = light;
+  auto table = [&](int e) {
+    std::string t;
+    for (int n = 1; n <= max_light; ++n)
+      t += (n > 1 ? ", " : "") + std::to_string(n) + ": " + fmt("%.3g", probe.at(n, e));
+    return t;
+  };
   plan.choices.push_back(
       {"--order", std::to_string(o.order),
-       fmt("the environment seen through the material's filter keeps a share %.2g of its "
-           "energy in bands >= %.0f (sqrt %.2g <= E/2)",
-           lost_above(light), light, std::sqrt(lost_above(light))) +
-           " (" + env.name + ", probed to order 10)" +
-           (o.shadows ? "; one band more because the mesh shadows itself" : "")});
+       std::string(meets ? "the cheapest orders whose truncation " : "the orders whose truncation ") +
+           fmt("%.3g (at most %.3g) is ", plan.truncation_error, certified) +
+           (meets ? fmt("within E/2 = %.3g", share) : fmt("least (above E/2 = %.3g)", share)) +
+           ", measured on " + std::to_string(probe_at.vertices.size()) + " vertices x " +
+           std::to_string(po.samples) + " directions under " + env.name +
+           (o.shadows ? " with their shadows" : "") +
+           fmt(" (probe noise %.2g); error by light order", probe.relative_noise) +
+           (glossy ? fmt(" at exit order %.0f", exit) : std::string()) + ": " + table(exit)});
   if (glossy) {
-    o.exit_order = std::min(o.order, gl::kMaxExitOrder);
+    o.exit_order = exit;
+    std::string by_exit;
+    for (int e = 1; e <= max_exit; ++e)
+      by_exit += (e > 1 ? ", " : "") + std::to_string(e) + ": " + fmt("%.3g", probe.at(light, e));
     plan.choices.push_back(
         {"--exit-order", std::to_string(o.exit_order),
-         std::string("the exit radiance has the same spectrum as the light's, through the "
-                     "lobe: the same order") +
-             (o.order > gl::kMaxExitOrder ? ", capped at the renderer's order 5" : "") +
+         "measured with the light order (renderer's cap " + std::to_string(gl::kMaxExitOrder) +
+             "); error by exit order at light order " + std::to_string(light) + ": " + by_exit +
              (lobe_energy_above(m, o.exit_order) > kLobeWarnEnergyFraction
                   ? fmt("; the lobe itself keeps %.2g of its energy beyond it (blurred "
                         "highlight, see the warning)",
@@ -217,7 +254,8 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
   const double alpha =
       err64 > 0 && err16 > 0 ? std::clamp(std::log(err16 / err64) / std::log(4.0), 0.5, 1.5)
                              : 1.0;
-  const double need = err64 > share ? 64 * std::pow(err64 / share, 1 / alpha) : 64;
+  const double sshare = plan.sampling_share;
+  const double need = err64 > sshare ? 64 * std::pow(err64 / sshare, 1 / alpha) : 64;
   int rays = 64;
   while (rays < kAutoMaxRays && rays < need) rays *= 2;
   o.rays = rays;
@@ -225,7 +263,7 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
       fmt("the pilot's direct estimate is off by %.3g at 16 rays and %.3g at 64 (against "
           "256), a rate S^-%.2f",
           err16, err64, alpha) +
-      fmt(": E/2 needs %.0f rays", need) + " (rounded up to a power of two in [64, 65536])";
+      fmt(": the sampling share %.3g needs %.0f rays", sshare, need) + " (rounded up to a power of two in [64, 65536])";
 
   // Rays per vertex (adaptive): where the visibility is mixed, the direct estimate converges
   // slowly; where a vertex sees all or none of the sky, only the smooth lighting is
@@ -298,7 +336,7 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
                           : 0;
     const double alpha_d = mn > 0 ? std::min(alpha, rate(m16, m64, 0.5, 1.5, alpha)) : alpha;
     const double kn = static_cast<double>(K);
-    const double budget = share * share * den * static_cast<double>(V) / kn;
+    const double budget = sshare * sshare * den * static_cast<double>(V) / kn;
     auto vertex_error = [&](std::size_t v, int c) {
       return fa * dil[v] * std::pow(c / 64.0, -2 * alpha_d) +
              fb * std::pow(c / 64.0, -2 * alpha_s);
@@ -376,7 +414,7 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
               static_cast<double>(vertex_pilot), static_cast<double>(pd.size()), fa) +
           fmt(" + %.3g (S/64)^-2b, a = %.2f (mixed visibility), b = %.2f (smooth)", fb, alpha_d,
               alpha_s) +
-          fmt(", predicted error %.3g <= E/2: ", std::sqrt(pred / (budget / (share * share)))) +
+          fmt(", predicted error %.3g <= the sampling share: ", std::sqrt(pred / (budget / (sshare * sshare)))) +
           levels + " vertices x rays";
     } else {
       rays_reason = uniform_reason +
@@ -395,8 +433,17 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
   plan.choices.push_back({"--rays", rays_value, rays_reason});
   char hint[160];
   std::snprintf(hint, sizeof hint, "prt compress BAKE -o OUT.cpca --adaptive --target-error %.3g",
-                share * share);
+                plan.compression_share * plan.compression_share);
   plan.compress_hint = hint;
+  plan.sampling_error = err64 * std::pow(o.rays / 64.0, -alpha);
+  if (!o.vertex_rays.empty()) plan.sampling_error = sshare;  // the per-vertex plan's bound
+  if (plan.sampling_error > sshare * (1 + 1e-9))
+    plan.warnings.push_back(fmt("%.0f rays per vertex (the cap) leave a sampling error of %.3g, ",
+                                o.rays, plan.sampling_error) +
+                            fmt("above its share %.3g", sshare));
+  plan.expected_error = std::sqrt(plan.truncation_error * plan.truncation_error +
+                                  plan.sampling_error * plan.sampling_error +
+                                  plan.compression_share * plan.compression_share);
   return plan;
 }
 

@@ -7,20 +7,19 @@
 // exactly what `prt reference` measures (docs/tradeoff.md). The plan gives each error source
 // a share E/2 (truncation and sampling are independent, so they add in quadrature to < E):
 //  - kind: vectors for Lambert, exit matrices otherwise;
-//  - light order: the smallest n whose lost share of the environment's energy, weighted by the
-//    material's zonal filter (clamped cosine for Lambert, the lobe's zonal coefficients
-//    otherwise: the unshadowed exit radiance's spectrum), has sqrt <= E/2, plus one band when
-//    the mesh shadows itself (shadowing spreads transfer into higher bands);
-//  - exit order (glossy): the same order (the exit radiance has that spectrum), at most the
-//    renderer's 5;
+//  - light order and, for matrices, exit order: measured (host/cli/truncation_probe.h): the
+//    error of converged transfer at every order up to the caps (kAutoMaxVectorLightOrder or
+//    kAutoMaxMatrixLightOrder, and the renderer's gl::kMaxExitOrder) on sample (vertex, view)
+//    pairs under the map with the mesh's shadows; the cheapest orders (n^2 e^2) within E/2, or
+//    the least error with a warning and smaller sampling and compression shares;
 //  - shadows: off when no pilot ray is blocked (a convex mesh), else on;
 //  - bounces: while (albedo x blocked fraction)^(b+1), the share a further bounce can add,
 //    exceeds E/2 (at most 3); none on a convex mesh;
 //  - rays: the measured convergence of the bake's own (stratified) point sets on the pilot:
 //    the direct term's estimate with 16, 64 and 256 directions per vertex, e(S) its RMS
 //    difference to the 256-ray estimate relative to the RMS radiance, a rate alpha fitted from
-//    e(16) / e(64), and S = 64 (e(64) / (E/2))^(1/alpha) rounded up to a power of two in
-//    [64, 65536].
+//    e(16) / e(64), and S = 64 (e(64) / share)^(1/alpha) rounded up to a power of two in
+//    [64, 65536] (share: the sampling share, E/2 unless the truncation took more).
 //  - rays per vertex (per_vertex, with shadows, on a mesh larger than the pilot): counts from a
 //    per-vertex error model fitted on the pilot (bake_auto.cpp, "Rays per vertex"), used when
 //    they cast fewer rays than the uniform S, pilot included.
@@ -46,6 +45,13 @@ struct AutoPlan {
   std::vector<AutoChoice> choices;  // in the order above
   std::uint64_t pilot_rays = 0;     // rays the pilot cast (counted in the bake's `rays`)
   std::string compress_hint;        // the recommended prt compress options
+  // The error budget: each part's share and the prediction, relative RMS radiance errors as
+  // prt reference measures them. expected_error = sqrt(truncation^2 + sampling^2 +
+  // compression_share^2) (the compression's own figure replaces its share once measured).
+  double truncation_error = 0, sampling_error = 0, expected_error = 0;
+  double sampling_share = 0, compression_share = 0;
+  double probe_noise = 0, probe_seconds = 0;
+  std::vector<std::string> warnings;  // targets out of reach within the caps, with figures
 };
 
 // Pilot: up to kAutoPilotVertices vertices spread over the mesh, kAutoPilotRays directions
@@ -55,6 +61,11 @@ inline constexpr int kAutoPilotRays = 64;
 inline constexpr int kAutoVertexPilotRays = 16;  // per-vertex pilot: rays at every vertex
 inline constexpr int kAutoMinVertexRays = 16;    // fewest rays a vertex gets per vertex
 inline constexpr int kAutoMaxRays = 65536;       // most rays a vertex gets
+// The truncation probe: orders probed, (vertex, view) pairs and directions per pair.
+inline constexpr int kAutoMaxVectorLightOrder = 16;
+inline constexpr int kAutoMaxMatrixLightOrder = 10;  // the bake's matrix limit (host/bake.h)
+inline constexpr std::size_t kAutoProbeVertices = 256, kAutoProbeVerticesMatrix = 128;
+inline constexpr int kAutoProbeSamples = 1024, kAutoProbeSamplesMatrix = 512;
 AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target_error,
                         const render::Environment& env, bool per_vertex = true);
 

@@ -16,9 +16,11 @@
 #include "host/brdf.h"
 #include "host/cli/bake_auto.h"
 #include "host/cli/compress_auto.h"
+#include "host/cli/measure.h"
 #include "host/cpca_file.h"
 #include "host/mesh_frames.h"
 #include "render/environment.h"
+#include "render/gl_renderer.h"
 #include "host/cli/commands.h"
 #include "host/error.h"
 #include "host/mesh_io.h"
@@ -225,12 +227,22 @@ void register_bake(CLI::App& app) {
     nlohmann::json auto_json = nullptr;
     std::uint64_t pilot_rays = 0;
     double plan_s = 0, compress_s = 0;
+    AutoPlan plan;
+    render::Environment env;
+    auto num = [](double v) {
+      char b[32];
+      std::snprintf(b, sizeof b, "%.3g", v);
+      return std::string(b);
+    };
+    auto warn = [&](const std::string& w) {
+      warnings.push_back(w);
+      std::fprintf(stderr, "warning: %s\n", w.c_str());
+    };
     if (o->automatic) {
       if (!mesh.has_frames()) compute_frames(mesh);
-      const render::Environment env =
-          o->env.empty() ? render::builtin_environment() : render::load_environment(o->env);
+      env = o->env.empty() ? render::builtin_environment() : render::load_environment(o->env);
       const auto t_plan = std::chrono::steady_clock::now();
-      const AutoPlan plan = plan_auto_bake(mesh, bo, o->target_error, env, !o->uniform_rays);
+      plan = plan_auto_bake(mesh, bo, o->target_error, env, !o->uniform_rays);
       plan_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_plan).count();
       bo = plan.options;
       validate_bake_options(bo);
@@ -245,8 +257,24 @@ void register_bake(CLI::App& app) {
       if (!o->quiet && !o->json && !to_cpca)
         std::fprintf(stderr, "auto: then compress with: %s\n", plan.compress_hint.c_str());
       auto_json = {{"target_error", o->target_error}, {"environment", env.name},
-                   {"choices", choices}, {"pilot_rays", plan.pilot_rays}};
+                   {"choices", choices}, {"pilot_rays", plan.pilot_rays},
+                   {"probe_seconds", plan.probe_seconds}, {"probe_noise", plan.probe_noise},
+                   {"parts", {{"truncation", plan.truncation_error},
+                              {"sampling", plan.sampling_error},
+                              {"compression_share", plan.compression_share}}},
+                   {"expected_error", plan.expected_error}};
       if (!to_cpca) auto_json["compress"] = plan.compress_hint;
+      for (const std::string& w : plan.warnings) warn("--target-error: " + w);
+      if (!to_cpca) {
+        if (!o->quiet && !o->json)
+          std::fprintf(stderr, "auto: expected error %.3g (truncation %.3g, sampling %.3g, "
+                               "compression's share %.3g) against the target %.3g\n",
+                       plan.expected_error, plan.truncation_error, plan.sampling_error,
+                       plan.compression_share, o->target_error);
+        if (plan.expected_error > o->target_error)
+          warn("--target-error: the expected error " + num(plan.expected_error) +
+               " is above the target " + num(o->target_error));
+      }
     }
     const double prep_s =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -282,7 +310,8 @@ void register_bake(CLI::App& app) {
               std::fprintf(stderr, "auto: compress: %d clusters\n", total);
             (void)error;
           })
-               : cpca::Progress());
+               : cpca::Progress(),
+          plan.compression_share);
       compress_s =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - t_compress).count();
       for (const AutoChoice& c : ac.choices) {
@@ -298,7 +327,36 @@ void register_bake(CLI::App& app) {
                          {"relative_error", c.relative_error},
                          {"storage_floats", c.storage_floats}, {"seconds", c.seconds},
                          {"meets", c.meets}});
+      // The compression's radiance error under the plan's lighting, measured (what prt reference
+      // reports as "compression"), replaces its share in the prediction.
+      const double c_err = compression_radiance_error(
+          file, ac.model, render::environment_lighting(env, static_cast<int>(bo.order)),
+          kAutoCompressionSamples, bo.seed + 7);
+      if (!(ac.stats.relative_error <= ac.target * (1 + 1e-6)) ||
+          c_err > plan.compression_share * kAutoCompressionSlack)
+        warn(std::string("--target-error: ") + "the compression's radiance error is " +
+             num(c_err) + ", above its share " +
+             num(plan.compression_share) +
+             (ac.stats.relative_error > ac.target * (1 + 1e-6)
+                  ? " (no cluster count met the transfer target " + num(ac.target) +
+                        " within the renderer's " + std::to_string(gl::kMaxRendererPca) +
+                        " PCA vectors)"
+                  : std::string()));
+      const double expected =
+          std::sqrt(plan.truncation_error * plan.truncation_error +
+                    plan.sampling_error * plan.sampling_error + c_err * c_err);
+      auto_json["parts"]["compression"] = c_err;
+      auto_json["expected_error"] = expected;
+      if (!o->quiet && !o->json)
+        std::fprintf(stderr, "auto: expected error %.3g (truncation %.3g, sampling %.3g, "
+                             "compression %.3g) against the target %.3g\n",
+                     expected, plan.truncation_error, plan.sampling_error, c_err,
+                     o->target_error);
+      if (expected > o->target_error)
+        warn("--target-error: the expected error " + num(expected) +
+             " is above the target " + num(o->target_error));
       compression = {{"clusters", ac.model.clusters},
+                     {"radiance_error", c_err},
                      {"average_pca", ac.stats.average_pca},
                      {"max_pca", ac.model.max_pca},
                      {"relative_error", ac.stats.relative_error},

@@ -10,14 +10,17 @@
 namespace prt::cli {
 
 AutoCompression plan_auto_compression(const BakeFile& bake, double target_error,
-                                      const cpca::Progress& progress) {
+                                      const cpca::Progress& progress, double share) {
   if (!(target_error > 0 && target_error < 1))
     throw InputError("--target-error", "must be in (0, 1) (a relative RMS radiance error)");
   const std::size_t points = bake.header.vertices;
   if (points == 0) throw InputError("bake", "the bake has no vertices to compress");
   const std::size_t dims = cpca_point_dims(bake.header);
   AutoCompression out;
-  out.target = (target_error / 2) * (target_error / 2);
+  if (!(share >= 0 && share < 1))
+    throw InputError("--target-error", "the compression's share must be in [0, 1)");
+  const double s = share > 0 ? share : target_error / 2;
+  out.target = s * s;
 
   // The ladder, largest first (at most points / kAutoMinPointsPerCluster clusters; 1 for tiny
   // meshes). With n' capped, fewer clusters never reach a lower error, so the search walks down

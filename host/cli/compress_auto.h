@@ -30,6 +30,11 @@ namespace prt::cli {
 
 inline constexpr std::size_t kAutoClusterCandidates[] = {16, 64, 256, 1024, 4096};
 inline constexpr std::size_t kAutoMinPointsPerCluster = 16;
+// The compression's radiance error is measured at this many (vertex, view) pairs
+// (host/cli/measure.h compression_radiance_error), and warned about when it exceeds its share
+// by more than this factor (its transfer-space target bounds it only on average).
+inline constexpr std::size_t kAutoCompressionSamples = 2048;
+inline constexpr double kAutoCompressionSlack = 1.25;
 
 struct AutoCompressionCandidate {
   std::size_t clusters = 0;  // requested m_c
@@ -47,8 +52,10 @@ struct AutoCompression {
 };
 
 // InputError("--target-error", ...) unless 0 < E < 1; InputError("bake", ...) for a bake
-// without vertices. `progress` gets each candidate's compression phases.
+// without vertices. `progress` gets each candidate's compression phases. `share` is the
+// compression's part of the budget as a relative RMS error (the target is share^2); 0 means
+// E/2 (bake_auto.h AutoPlan::compression_share gives the plan's).
 AutoCompression plan_auto_compression(const BakeFile& bake, double target_error,
-                                      const cpca::Progress& progress = {});
+                                      const cpca::Progress& progress = {}, double share = 0);
 
 }  // namespace prt::cli

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <random>
 
+#include "host/cpca_file.h"
 #include "host/sh.h"
 
 namespace prt::cli {
@@ -52,6 +53,23 @@ Eigen::Vector3d prt_radiance(const BakeHeader& h, const Mesh& mesh, std::uint32_
     out[c] = sum;
   }
   return out;
+}
+
+double compression_radiance_error(const BakeFile& bake, const cpca::Model& model,
+                                  const render::Lighting& l, std::size_t count,
+                                  std::uint64_t seed) {
+  const bool glossy = bake.header.kind == TransferKind::Exit;
+  const Samples s = pick_samples(bake.mesh, count, glossy, seed);
+  const std::size_t dims = cpca_point_dims(bake.header);
+  std::vector<float> x(dims);
+  std::vector<Eigen::Vector3d> raw, rec;
+  for (std::size_t i = 0; i < s.vertices.size(); ++i) {
+    cpca::reconstruct(model, s.vertices[i], x.data());
+    rec.push_back(prt_radiance(bake.header, bake.mesh, s.vertices[i], x.data(), s.views[i], l));
+    raw.push_back(prt_radiance(bake.header, bake.mesh, s.vertices[i],
+                               &bake.transfer[s.vertices[i] * dims], s.views[i], l));
+  }
+  return relative_rms(rec, raw);
 }
 
 double relative_rms(const std::vector<Eigen::Vector3d>& prt,

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "host/bake_file.h"
+#include "host/cpca.h"
 #include "host/mesh.h"
 #include "host/reference.h"
 #include "render/environment.h"
@@ -37,6 +38,13 @@ Environment reference_environment(const render::Environment& env);
 // The reference's own relative standard error over its samples: sqrt(sum |std_error|^2 /
 // sum |radiance|^2) (0 for an all-zero result).
 double relative_noise(const ReferenceResult& r);
+
+// The compression's part of the radiance error: relative_rms of the CPCA reconstruction's
+// radiance against the uncompressed transfer's, under lighting `l` (order = the bake's light
+// order), at `count` pairs of pick_samples(seed). The bake's header and mesh describe `model`.
+double compression_radiance_error(const BakeFile& bake, const cpca::Model& model,
+                                  const render::Lighting& l, std::size_t count,
+                                  std::uint64_t seed);
 
 // sqrt(sum |a - b|^2 / sum |b|^2); 0 when b is all zero.
 double relative_rms(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& b);
