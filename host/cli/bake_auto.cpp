@@ -102,7 +102,13 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
   for (int c = 0; c < 3; ++c)
     for (int j = 0; j < max_light * max_light; ++j)
       env_sh(j, c) = probe_light.rgb[static_cast<std::size_t>(c * max_light * max_light + j)];
-  const EnvDistribution dist(env.map, EquirectFilter::kBilinear);
+  // A map is read by texel, as its SH projection reads it (host/sh_projection.h pixel cells):
+  // L - L_n is then exactly the residual of the projection, and the importance density is
+  // exactly proportional to the luminance in each texel, so a sun's samples carry almost equal
+  // weights. The built-in sky is its analytic function.
+  const EnvDistribution dist(env.map, EquirectFilter::kNearest);
+  const Environment probe_env =
+      env.builtin ? reference_environment(env) : equirect_environment(env.map, EquirectFilter::kNearest);
   TruncationProbeOptions po;
   po.material = m;
   po.projection = base.projection;
@@ -112,7 +118,7 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
   po.samples = glossy ? kAutoProbeSamplesMatrix : kAutoProbeSamples;
   po.seed = base.seed;
   const TruncationProbe probe = probe_truncation(mesh, probe_at.vertices, probe_at.views,
-                                                 reference_environment(env), env_sh, dist, po);
+                                                 probe_env, env_sh, dist, po);
   plan.pilot_rays += probe.rays;
   plan.probe_seconds = probe.seconds;
   int light = max_light, exit = max_exit;

@@ -42,7 +42,7 @@ inline constexpr int kProbeViewsZ = 12, kProbeViewsPhi = 32;
 // Standard deviations above the estimate of the summed squared error for error_upper: where
 // the truncation is below the probe's own resolution the point estimate is near 0, and only
 // the bound says how small an error the probe can certify.
-inline constexpr double kProbeConfidence = 2.0;
+inline constexpr double kProbeConfidence = 1.0;
 
 struct TruncationProbeOptions {
   Material material;            // with albedo
