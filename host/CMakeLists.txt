@@ -10,6 +10,7 @@ add_library(prt_core STATIC
   hemisphere_gram.cpp
   quadrature.cpp
   sh_check.cpp
+  env_distribution.cpp
   sampling.cpp
   brdf.cpp
   cpca.cpp

@@ -155,36 +155,54 @@ Eigen::Vector3d sample_ward(double ax, double ay, const Eigen::Vector3d& v, doub
   return (2.0 * v.dot(h) * h - v).normalized();
 }
 
-// One direction for view v (local, v_z > 0) and its weight f(v, s) s_z / p(s) with unit
-// albedo; weight 0 means the path ends (s below the horizon, or outside the lobe).
+// The density of sample_brdf's directions at local s for view v (local, v_z > 0): the mixture
+// of the file comment (host/reference.h). 0 at or below the horizon.
+double brdf_pdf(const Material& m, const Eigen::Vector3d& v, const Eigen::Vector3d& s) {
+  if (!(s.z() > 0.0)) return 0.0;
+  if (m.kind == Material::Kind::Lambert) return cosine_pdf(s);
+  const double lobe = m.kind == Material::Kind::Phong ? phong_pdf(m.exponent, v, s)
+                                                      : ward_pdf(m.alpha_x, m.alpha_y, v, s);
+  return kCosineMixture * cosine_pdf(s) + (1.0 - kCosineMixture) * lobe;
+}
+
+// One direction for view v (local, v_z > 0), its weight f(v, s) s_z / p(s) with unit albedo
+// and its density p(s); weight 0 means the path ends (s below the horizon, or outside the
+// lobe). Always draws three uniforms.
 struct Sample {
   Eigen::Vector3d s;
   double weight;
+  double pdf;
 };
 
 Sample sample_brdf(const Material& m, const Eigen::Vector3d& v, Rng& rng) {
   const double u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
-  Sample out{{0, 0, 1}, 0.0};
+  Sample out{{0, 0, 1}, 0.0, 0.0};
   if (m.kind == Material::Kind::Lambert) {
     out.s = sample_cosine(u1, u2);
     // f s_z / p = (1 / pi) s_z / (s_z / pi) = 1 wherever s_z > 0.
+    out.pdf = cosine_pdf(out.s);
     out.weight = out.s.z() > 0.0 ? 1.0 : 0.0;
     return out;
   }
-  const bool phong = m.kind == Material::Kind::Phong;
   if (u0 < kCosineMixture)
     out.s = sample_cosine(u1, u2);
-  else if (phong)
+  else if (m.kind == Material::Kind::Phong)
     out.s = sample_phong(m.exponent, v, u1, u2);
   else
     out.s = sample_ward(m.alpha_x, m.alpha_y, v, u1, u2);
   if (!(out.s.z() > 0.0)) return out;
-  const double lobe = phong ? phong_pdf(m.exponent, v, out.s)
-                            : ward_pdf(m.alpha_x, m.alpha_y, v, out.s);
-  const double pdf = kCosineMixture * cosine_pdf(out.s) + (1.0 - kCosineMixture) * lobe;
-  if (!(pdf > 0.0)) return out;
-  out.weight = brdf(m, v, out.s) * out.s.z() / pdf;
+  out.pdf = brdf_pdf(m, v, out.s);
+  if (!(out.pdf > 0.0)) return out;
+  out.weight = brdf(m, v, out.s) * out.s.z() / out.pdf;
   return out;
+}
+
+// Veach's power heuristic (exponent 2): the weight of the strategy with density `a` at a
+// direction the other strategy would draw with density `b`. The two weights of a direction
+// sum to 1 wherever a + b > 0.
+double power_heuristic(double a, double b) {
+  const double a2 = a * a, b2 = b * b;
+  return a2 > 0.0 ? a2 / (a2 + b2) : 0.0;
 }
 
 // ---- Validation ---------------------------------------------------------------------------
@@ -229,9 +247,18 @@ struct Path {
   Eigen::Matrix3d F;       // its frame
   Eigen::Vector3d v;       // view, local to F
   Eigen::Vector3d beta;    // throughput: product of albedo * weight so far
-  Eigen::Vector3d sum;     // radiance gathered by this path
-  Eigen::Vector3d d;       // world direction of the current level's ray
+  Eigen::Vector3d sum[2];  // radiance gathered by this path, under each environment
+  Eigen::Vector3d d;       // world direction of the current level's BRDF ray
+  double w_brdf;           // MIS weight of that ray's escape
   bool alive;
+};
+
+// An environment sample waiting for its occlusion ray: the path, the world direction and the
+// scalar factor f s_z w_e / p_env (times the path's beta and albedo when it is visible).
+struct EnvRay {
+  std::size_t path;
+  Eigen::Vector3d dir;
+  Eigen::Vector3d factor;  // beta albedo f s_z w_e / p_env
 };
 
 struct Scratch {
@@ -240,10 +267,32 @@ struct Scratch {
   std::vector<Eigen::Vector3f> origins, dirs;
   std::vector<RayHit> hits;
   std::vector<std::uint8_t> visible;
+  std::vector<EnvRay> env_rays;
+  std::vector<Eigen::Vector3f> env_origins, env_dirs;
+  std::vector<std::uint8_t> env_visible;
 };
 
+// The environments one trace evaluates along the same paths: `first`, whose distribution (when
+// used) draws the environment samples, and optionally `second`; `dist` is the distribution in
+// use (null: BRDF sampling only).
+struct Lights {
+  const Environment* first;
+  const Environment* second;
+  const EnvDistribution* dist;
+};
+
+// Adds factor * L(dir) to the path's sum under each environment.
+void gather(Path& p, const Eigen::Vector3d& factor, const Eigen::Vector3d& dir,
+            const Lights& lights) {
+  p.sum[0] += factor.cwiseProduct((*lights.first)(dir));
+  if (lights.second) p.sum[1] += factor.cwiseProduct((*lights.second)(dir));
+}
+
+// Mean and standard error of each estimated quantity: the first environment's radiance, and
+// with a second one its radiance and the difference first - second.
+constexpr int kMaxQuantities = 3;
 struct PairResult {
-  Eigen::Vector3d mean, std_error;
+  Eigen::Vector3d mean[kMaxQuantities], std_error[kMaxQuantities];
   std::uint64_t rays;
 };
 
@@ -254,61 +303,101 @@ struct PairResult {
 // one more bounce only adds to every path).
 constexpr std::size_t kPathChunk = 4096;
 
+// The origin of every ray (bounce or occlusion) leaving surface point x with unit shading
+// normal n: RayCaster's offset rule (host/reference.h, RAYS); the rays also ignore hits closer
+// than `offset`. The one place that rule is applied here.
+Eigen::Vector3f ray_origin(const Eigen::Vector3d& x, const Eigen::Vector3d& n, double offset) {
+  return (x + offset * n).cast<float>();
+}
+
 // Traces paths [0, n) of `sc.paths` (already initialised at the vertex); adds each path's
-// radiance to its `sum`. Returns the rays cast.
-std::uint64_t trace_chunk(const Mesh& mesh, const RayCaster& caster, const Environment& env,
+// radiance to its `sum`s. Returns the rays cast.
+std::uint64_t trace_chunk(const Mesh& mesh, const RayCaster& caster, const Lights& lights,
                           const ReferenceOptions& o, Rng& rng, Scratch& sc) {
+  const EnvDistribution* dist = lights.dist;
   const Eigen::Vector3d albedo = o.material.albedo.cast<double>();
   const double offset = caster.offset();
+  const float tnear = static_cast<float>(offset);
   std::uint64_t rays = 0;
   for (int level = 0; level <= o.bounces; ++level) {
     const bool last = level == o.bounces;
     sc.active.clear();
     sc.origins.clear();
     sc.dirs.clear();
+    sc.env_rays.clear();
+    sc.env_origins.clear();
+    sc.env_dirs.clear();
     for (std::size_t k = 0; k < sc.paths.size(); ++k) {
       Path& p = sc.paths[k];
       if (!p.alive) continue;
+      const Eigen::Vector3d beta_albedo = p.beta.cwiseProduct(albedo);
+      // Next-event estimation: one environment sample (two uniforms, drawn for every live
+      // path so that the stream does not depend on what the sample finds).
+      if (dist) {
+        const double u1 = rng.uniform(), u2 = rng.uniform();
+        const EnvSample e = dist->sample(u1, u2);
+        const Eigen::Vector3d s = (p.F.transpose() * e.direction).normalized();
+        const double f = s.z() > 0.0 ? brdf(o.material, p.v, s) : 0.0;
+        if (f > 0.0) {
+          const double w = power_heuristic(e.pdf, brdf_pdf(o.material, p.v, s));
+          const Eigen::Vector3d factor = beta_albedo * (f * s.z() * w / e.pdf);
+          if (!o.shadows) {
+            gather(p, factor, e.direction, lights);
+          } else {
+            sc.env_rays.push_back({k, e.direction, factor});
+            sc.env_origins.push_back(ray_origin(p.x, p.F.col(2), offset));
+            sc.env_dirs.push_back(e.direction.cast<float>());
+          }
+        }
+      }
       const Sample smp = sample_brdf(o.material, p.v, rng);
       if (!(smp.weight > 0.0)) {
         p.alive = false;
         continue;
       }
-      p.beta = p.beta.cwiseProduct(albedo) * smp.weight;
+      p.beta = beta_albedo * smp.weight;
       p.d = (p.F * smp.s).normalized();
+      p.w_brdf = dist ? power_heuristic(smp.pdf, dist->pdf(p.d)) : 1.0;
       sc.active.push_back(k);
-      sc.origins.push_back((p.x + offset * p.F.col(2)).cast<float>());
+      sc.origins.push_back(ray_origin(p.x, p.F.col(2), offset));
       sc.dirs.push_back(p.d.cast<float>());
+    }
+    if (const std::size_t ne = sc.env_rays.size(); ne > 0) {
+      sc.env_visible.resize(ne);
+      caster.occluded(sc.env_origins.data(), sc.env_dirs.data(), ne, tnear,
+                      sc.env_visible.data());
+      rays += ne;
+      for (std::size_t i = 0; i < ne; ++i)
+        if (sc.env_visible[i]) {
+          const EnvRay& r = sc.env_rays[i];
+          gather(sc.paths[r.path], r.factor, r.dir, lights);
+        }
     }
     const std::size_t n = sc.active.size();
     if (n == 0) break;
+    auto add_escape = [&](Path& p) {
+      if (p.w_brdf > 0.0) gather(p, p.beta * p.w_brdf, p.d, lights);
+    };
     if (last && !o.shadows) {  // nothing to trace: the environment in every direction
-      for (std::size_t k : sc.active) {
-        Path& p = sc.paths[k];
-        p.sum += p.beta.cwiseProduct(env(p.d));
-      }
+      for (std::size_t k : sc.active) add_escape(sc.paths[k]);
       break;
     }
     if (last) {
       sc.visible.resize(n);
-      caster.occluded(sc.origins.data(), sc.dirs.data(), n, static_cast<float>(offset),
-                      sc.visible.data());
+      caster.occluded(sc.origins.data(), sc.dirs.data(), n, tnear, sc.visible.data());
       rays += n;
-      for (std::size_t i = 0; i < n; ++i) {
-        Path& p = sc.paths[sc.active[i]];
-        if (sc.visible[i]) p.sum += p.beta.cwiseProduct(env(p.d));
-      }
+      for (std::size_t i = 0; i < n; ++i)
+        if (sc.visible[i]) add_escape(sc.paths[sc.active[i]]);
       break;
     }
     sc.hits.resize(n);
-    caster.intersect(sc.origins.data(), sc.dirs.data(), n, static_cast<float>(offset),
-                     sc.hits.data());
+    caster.intersect(sc.origins.data(), sc.dirs.data(), n, tnear, sc.hits.data());
     rays += n;
     for (std::size_t i = 0; i < n; ++i) {
       Path& p = sc.paths[sc.active[i]];
       const RayHit& h = sc.hits[i];
       const bool escaped = h.prim == RayHit::kNoHit;
-      if (escaped || !o.shadows) p.sum += p.beta.cwiseProduct(env(p.d));
+      if (escaped || !o.shadows) add_escape(p);
       if (escaped) {
         p.alive = false;
         continue;
@@ -333,50 +422,64 @@ std::uint64_t trace_chunk(const Mesh& mesh, const RayCaster& caster, const Envir
 }
 
 PairResult trace_pair(const Mesh& mesh, const RayCaster& caster, std::uint32_t vertex,
-                      const Eigen::Vector3d& view, const Environment& env,
+                      const Eigen::Vector3d& view, const Lights& lights,
                       const ReferenceOptions& o, Scratch& sc) {
   const std::uint64_t seed = pair_seed(o.seed, vertex, view);
   const Eigen::Matrix3d F0 = vertex_frame(mesh, vertex);
   const Eigen::Vector3d x0 = mesh.positions[vertex].cast<double>();
   // The frame is orthonormal to float rounding; brdf wants unit length to 2e-6.
   const Eigen::Vector3d v0 = (F0.transpose() * view).normalized();
+  const Eigen::Vector3d zero = Eigen::Vector3d::Zero();
+  const int quantities = lights.second ? 3 : 1;
   std::uint64_t rays = 0;
-  // Mean and standard error over the paths (Welford's update, stable for any count).
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero(), m2 = Eigen::Vector3d::Zero();
+  // Means and standard errors over the paths (Welford's update, stable for any count).
+  PairResult r;
+  Eigen::Vector3d m2[kMaxQuantities];
+  for (int q = 0; q < kMaxQuantities; ++q) r.mean[q] = r.std_error[q] = m2[q] = zero;
   std::size_t count = 0;
   for (std::size_t begin = 0, chunk = 0; begin < o.samples; begin += kPathChunk, ++chunk) {
     const std::size_t n = std::min(kPathChunk, o.samples - begin);
-    sc.paths.assign(n, Path{x0, F0, v0, Eigen::Vector3d::Ones(), Eigen::Vector3d::Zero(),
-                            Eigen::Vector3d::Zero(), v0.z() > 0.0});
+    sc.paths.assign(n, Path{x0, F0, v0, Eigen::Vector3d::Ones(), {zero, zero}, zero, 1.0,
+                            v0.z() > 0.0});
     Rng rng(mix64(seed ^ mix64(chunk)));
-    rays += trace_chunk(mesh, caster, env, o, rng, sc);
+    rays += trace_chunk(mesh, caster, lights, o, rng, sc);
     for (const Path& p : sc.paths) {
       ++count;
-      const Eigen::Vector3d delta = p.sum - mean;
-      mean += delta / static_cast<double>(count);
-      m2 += delta.cwiseProduct(p.sum - mean);
+      const Eigen::Vector3d value[kMaxQuantities] = {p.sum[0], p.sum[1], p.sum[0] - p.sum[1]};
+      for (int q = 0; q < quantities; ++q) {
+        const Eigen::Vector3d delta = value[q] - r.mean[q];
+        r.mean[q] += delta / static_cast<double>(count);
+        m2[q] += delta.cwiseProduct(value[q] - r.mean[q]);
+      }
     }
   }
-  PairResult r{mean, Eigen::Vector3d::Zero(), rays};
+  r.rays = rays;
   if (count > 1)
-    r.std_error =
-        (m2 / (static_cast<double>(count - 1) * static_cast<double>(count))).cwiseSqrt();
+    for (int q = 0; q < quantities; ++q)
+      r.std_error[q] =
+          (m2[q] / (static_cast<double>(count - 1) * static_cast<double>(count))).cwiseSqrt();
   return r;
 }
 
-}  // namespace
-
-ReferenceResult reference_radiance(const Mesh& mesh, const std::vector<std::uint32_t>& vertices,
-                                   const std::vector<Eigen::Vector3d>& views,
-                                   const Environment& env, const ReferenceOptions& o) {
+// reference_radiance and reference_radiance_pair: `out` holds 1 or 3 results (Lights).
+void run(const Mesh& mesh, const std::vector<std::uint32_t>& vertices,
+         const std::vector<Eigen::Vector3d>& views, const Environment& first,
+         const Environment* second, const ReferenceOptions& o, ReferenceResult* out,
+         int quantities) {
   const auto t0 = std::chrono::steady_clock::now();
-  validate(mesh, vertices, views, env, o);
-  ReferenceResult out;
+  validate(mesh, vertices, views, first, o);
+  if (second && !*second) fail("empty second environment");
   const std::size_t E = vertices.size();
-  out.radiance.assign(E, Eigen::Vector3d::Zero());
-  out.std_error.assign(E, Eigen::Vector3d::Zero());
-  if (E == 0) return out;
+  for (int q = 0; q < quantities; ++q) {
+    out[q].radiance.assign(E, Eigen::Vector3d::Zero());
+    out[q].std_error.assign(E, Eigen::Vector3d::Zero());
+  }
+  if (E == 0) return;
   const RayCaster caster(mesh);
+  const Lights lights{&first, second,
+                      o.env_sampling && first.distribution && !first.distribution->empty()
+                          ? first.distribution.get()
+                          : nullptr};
 
   const std::size_t hw = std::max(1u, std::thread::hardware_concurrency());
   const std::size_t T = std::min(E, o.threads > 0 ? static_cast<std::size_t>(o.threads) : hw);
@@ -392,9 +495,11 @@ ReferenceResult reference_radiance(const Mesh& mesh, const std::vector<std::uint
         const Eigen::Vector3d view =
             views.empty() ? mesh.normals[vtx].cast<double>().normalized()
                           : (views.size() == 1 ? views[0] : views[i]).normalized();
-        const PairResult r = trace_pair(mesh, caster, vtx, view, env, o, sc);
-        out.radiance[i] = r.mean;
-        out.std_error[i] = r.std_error;
+        const PairResult r = trace_pair(mesh, caster, vtx, view, lights, o, sc);
+        for (int q = 0; q < quantities; ++q) {
+          out[q].radiance[i] = r.mean[q];
+          out[q].std_error[i] = r.std_error[q];
+        }
         rays += r.rays;
       }
     } catch (...) {
@@ -408,9 +513,32 @@ ReferenceResult reference_radiance(const Mesh& mesh, const std::vector<std::uint
   work();
   for (auto& t : threads) t.join();
   if (error) std::rethrow_exception(error);
-  out.rays = rays.load();
-  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  for (int q = 0; q < quantities; ++q) {
+    out[q].rays = rays.load();
+    out[q].seconds = seconds;
+  }
+}
+
+}  // namespace
+
+ReferenceResult reference_radiance(const Mesh& mesh, const std::vector<std::uint32_t>& vertices,
+                                   const std::vector<Eigen::Vector3d>& views,
+                                   const Environment& env, const ReferenceOptions& o) {
+  ReferenceResult out;
+  run(mesh, vertices, views, env, nullptr, o, &out, 1);
   return out;
+}
+
+ReferencePair reference_radiance_pair(const Mesh& mesh,
+                                      const std::vector<std::uint32_t>& vertices,
+                                      const std::vector<Eigen::Vector3d>& views,
+                                      const Environment& first, const Environment& second,
+                                      const ReferenceOptions& o) {
+  ReferenceResult out[3];
+  run(mesh, vertices, views, first, &second, o, out, 3);
+  return {std::move(out[0]), std::move(out[1]), std::move(out[2])};
 }
 
 Environment sh_environment(int order, const Eigen::MatrixX3d& coeffs) {
@@ -435,7 +563,8 @@ Environment equirect_environment(const Image& map, EquirectFilter filter) {
                             static_cast<std::size_t>(map.height))
     throw std::invalid_argument("equirect_environment: empty image or rgb size not 3 W H");
   auto img = std::make_shared<const Image>(map);
-  return [img, filter](const Eigen::Vector3d& s) -> Eigen::Vector3d {
+  auto dist = std::make_shared<const EnvDistribution>(map, filter);
+  RadianceFunction f = [img, filter](const Eigen::Vector3d& s) -> Eigen::Vector3d {
     const Eigen::Vector2d uv = sh::equirect_uv(s);
     const int W = img->width, H = img->height;
     auto texel = [&](int x, int y) {
@@ -456,6 +585,13 @@ Environment equirect_environment(const Image& map, EquirectFilter filter) {
     return (1 - ty) * ((1 - tx) * texel(x0, y0) + tx * texel(x1, y0)) +
            ty * ((1 - tx) * texel(x0, y1) + tx * texel(x1, y1));
   };
+  return Environment(std::move(f), std::move(dist));
+}
+
+Environment sampled_environment(RadianceFunction f, const Image& map) {
+  if (!f) throw std::invalid_argument("sampled_environment: empty radiance function");
+  return Environment(std::move(f),
+                     std::make_shared<const EnvDistribution>(map, EquirectFilter::kBilinear));
 }
 
 }  // namespace prt

@@ -1,4 +1,4 @@
-// The reference solution (issue 6): an independent brute-force Monte Carlo integrator of the
+// The reference solution: an independent brute-force Monte Carlo integrator of the
 // exit radiance at chosen vertices, towards chosen view directions, under an environment given
 // as a function of direction. It is what the PRT result (bake, CPCA, evaluation) is measured
 // against, so it shares no integration code with the bake (host/bake.cpp,
@@ -32,33 +32,54 @@
 //
 // RAYS: the offset rule of RayCaster (origin x + offset() n, hits closer than offset()
 // ignored, offset() = a fixed fraction of the bounding-box diagonal), at vertices and at hit
-// points alike, n the (interpolated) shading normal. It is the bake's exact rule: with the same
-// rule both see the same self-shadowing at grazing angles and the same light leak in concave
-// creases (host/bake.h), so a difference measured against this reference is integration error,
-// not a different geometric model. (A ray leaving below the geometric plane of its own triangle
-// may still hit that triangle beyond the offset: that is self-shadowing in both.)
+// points alike, for bounce and occlusion rays alike, n the (interpolated) shading normal. It is
+// the bake's exact rule: with the same rule both see the same self-shadowing at grazing angles
+// and the same light leak in concave creases (host/bake.h), so a difference measured against
+// this reference is integration error, not a different geometric model. (A ray leaving below
+// the geometric plane of its own triangle may still hit that triangle beyond the offset: that
+// is self-shadowing in both.)
 //
-// ESTIMATOR: path tracing, one direction per level (one path = up to B + 1 rays), `samples`
-// independent paths per (vertex, view). Directions come from a mixture pdf
-//   p(s) = c p_cos(s) + (1 - c) p_lobe(s | v),   p_cos = max(s_z, 0) / pi,
-// c = 1 for Lambert (then the weight f s_z / p is exactly 1/pi * pi = 1), kCosineMixture for
-// Phong and Ward, with p_lobe the lobe's own distribution: for Phong (n+1)/(2 pi) (r.s)^n around
-// the mirror direction r(v), for Ward the half vector drawn from the elliptical Gaussian
-// (Walter 2005, "Notes on the Ward BRDF") and mapped to s with the Jacobian 1 / (4 v.h). The
-// mixture is the one-sample balance heuristic of multiple importance sampling (Veach 1997,
-// 9.2.2): the weight f s_z / p is bounded by f s_z / ((1 - c) p_lobe), about (n+2)/(n+1)/(1-c)
-// for Phong, so sharp lobes converge, and the cosine part keeps broad lobes and their far tails
-// covered. A direction with s_z <= 0 or zero weight ends the path without casting a ray.
+// ESTIMATOR: path tracing with next-event estimation and multiple importance sampling at every
+// vertex of the path (Veach 1997, "Robust Monte Carlo Methods for Light Transport Simulation",
+// ch. 9), `samples` independent paths per (vertex, view). At each path vertex (level 0..B,
+// local view v, throughput beta) the direct term int albedo f s_z D ds is estimated from two
+// directions:
+//  - an ENVIRONMENT sample s_e ~ p_env (host/env_distribution.h: the map's texels by radiance
+//    times solid angle) when the Environment carries a distribution and env_sampling is on:
+//    beta albedo f(v, s_e) s_e,z env(s_e) w_e / p_env(s_e), with one occlusion ray when
+//    shadows are on (none when they are off); nothing when s_e is at or below the horizon;
+//  - a BRDF sample s_b ~ p_brdf: beta albedo f s_b,z / p_brdf(s_b) env(s_b) w_b when the ray
+//    along s_b escapes (or shadows are off);
+// with Veach's power heuristic (exponent 2), w_e = p_env^2 / (p_env^2 + p_brdf^2) and
+// w_b = p_brdf^2 / (p_brdf^2 + p_env^2), both densities evaluated exactly for the direction at
+// hand (p_env by EnvDistribution::pdf, p_brdf by the mixture below); without env sampling
+// w_b = 1. The weights of the two strategies sum to 1 wherever either density is positive, and
+// p_brdf covers every direction above the horizon, so the estimator is unbiased whatever the
+// distribution (a distribution built from a different map only costs variance). The path then
+// continues from the BRDF sample's hit (closest-hit ray; the level-B vertex casts no bounce).
+// BRDF directions come from a mixture pdf
+//   p_brdf(s) = c p_cos(s) + (1 - c) p_lobe(s | v),   p_cos = max(s_z, 0) / pi,
+// c = 1 for Lambert, kCosineMixture for Phong and Ward, with p_lobe the lobe's own
+// distribution: for Phong (n+1)/(2 pi) (r.s)^n around the mirror direction r(v), for Ward the
+// half vector drawn from the elliptical Gaussian (Walter 2005, "Notes on the Ward BRDF") and
+// mapped to s with the Jacobian 1 / (4 v.h). The weight f s_z / p_brdf is bounded (about
+// (n+2)/(n+1)/(1-c) for Phong), so sharp lobes converge, and the cosine part keeps broad lobes
+// and their far tails covered. A BRDF direction with s_z <= 0 or zero weight ends the path.
+// Without env sampling (no distribution, env_sampling off, an empty distribution) this is
+// plain BRDF-sampled path tracing, which finds a small bright source (a sun) rarely: its error
+// bars are then unreliable (rare large values the sample variance misses).
 // Per path the RGB radiance estimate is recorded; the result is their mean and the standard
 // error of the mean, sqrt(sample variance / samples): an honest 1-sigma error bar (plain Monte
-// Carlo, independent paths; no quasi-random points, so the error bar is valid for any integrand).
+// Carlo, independent paths; no quasi-random points, so the error bar is valid for any integrand
+// whose per-path values have a finite variance, which env sampling gives a map's sun).
 //
 // DETERMINISM: the random streams of a (vertex, view) pair are seeded by a hash of (seed,
 // vertex index, the bit patterns of the normalised view in double, the index of the chunk of
 // 4096 paths), so results do not depend on the thread count, on the order of the list, or on
 // which other pairs are in it; a repeated pair gives the same result (and is therefore not an
-// independent estimate). A path's first-level directions do not depend on `bounces`, so with
-// the same seed one more bounce only adds light to every path.
+// independent estimate). Every level draws the same count of uniforms per live path whatever
+// `bounces` is, so a path's first levels do not depend on `bounces`, and with the same seed one
+// more bounce only adds light to every path.
 //
 // Thread safety: reference_radiance may be called from several threads at once (it builds its
 // own RayCaster); the Environment it is given is called from `threads` threads at once and must
@@ -69,9 +90,13 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <memory>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "host/brdf.h"
+#include "host/env_distribution.h"
 #include "host/image.h"
 #include "host/mesh.h"
 
@@ -79,7 +104,27 @@ namespace prt {
 
 // RGB radiance arriving from world direction s (unit, pointing away from the surface towards
 // the source). Must be thread-safe and return finite values.
-using Environment = std::function<Eigen::Vector3d(const Eigen::Vector3d& s)>;
+using RadianceFunction = std::function<Eigen::Vector3d(const Eigen::Vector3d& s)>;
+
+// The light the reference integrates: the radiance function and, optionally, a distribution to
+// importance-sample it by (host/env_distribution.h). The distribution should follow the
+// function (built from the map it reads, or from a sampled copy of an analytic function) for
+// low variance; the estimator is unbiased with any distribution (file comment). Implicitly
+// made from any callable, so a lambda is an Environment without a distribution.
+struct Environment {
+  RadianceFunction radiance;
+  std::shared_ptr<const EnvDistribution> distribution;  // null: BRDF sampling only
+
+  Environment() = default;
+  template <class F>
+    requires(!std::is_same_v<std::remove_cvref_t<F>, Environment> &&
+             std::is_constructible_v<RadianceFunction, F>)
+  Environment(F&& f, std::shared_ptr<const EnvDistribution> d = nullptr)  // implicit on purpose
+      : radiance(std::forward<F>(f)), distribution(std::move(d)) {}
+
+  Eigen::Vector3d operator()(const Eigen::Vector3d& s) const { return radiance(s); }
+  explicit operator bool() const { return static_cast<bool>(radiance); }
+};
 
 // Share of cosine-weighted directions in the mixture pdf of Phong and Ward (see the file
 // comment). Chosen, not tuned: 0.2 keeps the worst-case lobe weight within 1.25x of pure lobe
@@ -97,6 +142,9 @@ struct ReferenceOptions {
   std::size_t samples = 4096; // paths per (vertex, view), in [1, kMaxReferenceSamples]
   std::uint64_t seed = 1;
   int threads = 0;            // worker threads; 0 = std::thread::hardware_concurrency()
+  // Next-event estimation from the Environment's distribution (file comment); false, or an
+  // Environment without one, samples the BRDF only.
+  bool env_sampling = true;
 };
 
 struct ReferenceResult {
@@ -116,7 +164,8 @@ struct ReferenceResult {
 // Views need not be unit (they are normalised; zero or non-finite is an error). A vertex may be
 // listed several times (e.g. with different views). The mesh needs positions, triangles and
 // frames (host/mesh_frames.h compute_frames); the frames are used as they are.
-// Cost: at most samples * (1 + bounces) rays per entry; memory ~1 MiB per thread (paths are
+// Cost: at most samples * (1 + bounces) rays per entry, twice that with env sampling and
+// shadows (one occlusion ray per environment sample); memory ~1 MiB per thread (paths are
 // traced in fixed chunks of 4096, each from its own seeded stream).
 // Throws std::invalid_argument for: a mesh without frames or triangles (RayCaster's InputError
 // for a malformed one), a vertex index out of range, a views size other than 0, 1 or
@@ -127,23 +176,44 @@ ReferenceResult reference_radiance(const Mesh& mesh, const std::vector<std::uint
                                    const std::vector<Eigen::Vector3d>& views,
                                    const Environment& env, const ReferenceOptions& options);
 
+// Two environments along the same paths: the paths (directions, environment samples drawn
+// from `first`'s distribution, rays) are those reference_radiance(first) traces, and each
+// path's estimate is evaluated under both lights. `first` and `second` are then exactly the
+// results reference_radiance would give for first, and for second traced with first's
+// distribution (unbiased for both: file comment), and `difference` is first - second with its
+// own standard error, which is far smaller than the two results' independent errors combined
+// when the lights are close (common random numbers). rays and seconds are the shared trace's,
+// the same in all three. Preconditions and errors as reference_radiance, and an empty `second`
+// is an error too.
+struct ReferencePair {
+  ReferenceResult first, second, difference;
+};
+ReferencePair reference_radiance_pair(const Mesh& mesh,
+                                      const std::vector<std::uint32_t>& vertices,
+                                      const std::vector<Eigen::Vector3d>& views,
+                                      const Environment& first, const Environment& second,
+                                      const ReferenceOptions& options);
+
 // The environment L(s) = sum_j c_j y_j(s) per channel (host/sh.h convention), coeffs of
 // order^2 x 3 as sh::project_equirect returns them, so a reference and a PRT render see the
 // same band-limited light (the SH truncation of the LIGHT is then shared on purpose; only the
-// transfer side differs). Values can be negative where the SH ring. Throws
+// transfer side differs). Values can be negative where the SH ring, so it carries no
+// distribution (BRDF sampling only: smooth light needs none). Throws
 // std::invalid_argument for an order outside [1, sh::kMaxOrder] or coeffs not order^2 x 3.
 Environment sh_environment(int order, const Eigen::MatrixX3d& coeffs);
 
-// How equirect_environment reads the map between pixel centres.
-enum class EquirectFilter {
-  kNearest,   // the pixel covering (u, v) (host/sh_projection.h's pixel cells)
-  kBilinear,  // between the four nearest pixel centres ((x + 1/2) / W, (y + 1/2) / H), wrapping
-              // in u, clamping in v at the top and bottom rows
-};
-
 // The environment read from an equirectangular map (host/sh_projection.h convention: row 0 the
 // zenith +z, column 0 starting at +x then +y), a copy of the image held by the returned
-// function. Throws std::invalid_argument for an empty image or one whose rgb size is not 3 W H.
-Environment equirect_environment(const Image& map, EquirectFilter filter = EquirectFilter::kBilinear);
+// function, with the EnvDistribution of the same map and filter (host/env_distribution.h), so
+// environment samples' densities follow the radiance actually read. Throws
+// std::invalid_argument for an empty image, one whose rgb size is not 3 W H, or a non-finite
+// pixel.
+Environment equirect_environment(const Image& map,
+                                 EquirectFilter filter = EquirectFilter::kBilinear);
+
+// An analytic radiance function with the distribution of `map`, its samples at the pixel centres
+// (e.g. render::default_environment_map for render::default_environment_radiance), read
+// bilinearly. Throws std::invalid_argument for an empty f or a map EnvDistribution refuses.
+Environment sampled_environment(RadianceFunction f, const Image& map);
 
 }  // namespace prt

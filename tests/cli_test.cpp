@@ -744,6 +744,51 @@ TEST(CliReference, SplitsTheErrorAndNamesBadInput) {
   EXPECT_NE(r.err.find("--samples"), std::string::npos) << r.err;
 }
 
+TEST(CliReference, ReportsItsNoiseUnderASunAndWarnsWhenItHidesAPart) {
+  // A 64 x 32 map: a dim sky and one texel 10^4 brighter (exact in half precision).
+  prt::Image img;
+  img.width = 64;
+  img.height = 32;
+  img.rgb.assign(3 * 64 * 32, 0.5f);
+  for (int c = 0; c < 3; ++c) img.rgb[3 * (8 * 64 + 4) + c] = 5000.0f;
+  const std::string map = (tmp_dir() / "sun.exr").string();
+  prt::write_exr(map, img);
+  const std::string file = small_cpca("render_keep.cpca", true);
+  const std::string args = "reference " + file + " --env " + map + " --vertices 8 --json";
+  Result r = run(args + " --samples 1024");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto on = parse(r);
+  EXPECT_TRUE(on["env_sampling"].get<bool>());
+  EXPECT_TRUE(on["warnings"].is_array());
+  for (const char* k : {"total", "transfer_only", "uncompressed", "lighting"})
+    EXPECT_GE(on["reference_noise"][k].get<double>(), 0.0) << k;
+  EXPECT_EQ(on["reference_noise"]["total"].get<double>(),
+            on["reference_relative_std_error"].get<double>());
+  // BRDF sampling alone: the same vertices, far noisier.
+  r = run(args + " --samples 1024 --no-env-sampling");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto off = parse(r);
+  EXPECT_FALSE(off["env_sampling"].get<bool>());
+  EXPECT_GT(off["reference_relative_std_error"].get<double>(),
+            2.0 * on["reference_relative_std_error"].get<double>());
+  // Another reference seed: the same vertices, an independent reference.
+  r = run(args + " --samples 1024 --reference-seed 99");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto other = parse(r);
+  EXPECT_EQ(other["reference_seed"].get<std::uint64_t>(), 99u);
+  for (std::size_t i = 0; i < 8; ++i) {
+    EXPECT_EQ(other["per_vertex"][i]["vertex"], on["per_vertex"][i]["vertex"]);
+    EXPECT_NE(other["per_vertex"][i]["reference"], on["per_vertex"][i]["reference"]);
+  }
+  // Four paths per vertex under the built-in sky: a relative noise of ~0.3 hides the parts of
+  // a few percent (lighting and uncompressed measure ~0.02 and ~0.05 at 4096 paths); warned
+  // on stderr and in the JSON.
+  r = run("reference " + file + " --vertices 8 --samples 4 --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_FALSE(parse(r)["warnings"].empty());
+  EXPECT_NE(r.err.find("warning: "), std::string::npos) << r.err;
+}
+
 TEST(CliBake, AutoModelsOnlyWhatTheSceneNeeds) {
   const std::string out = (tmp_dir() / "auto.prtb").string();
   auto choice = [](const nlohmann::json& j, const std::string& option) {

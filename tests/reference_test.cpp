@@ -1,7 +1,10 @@
 // The brute-force reference integrator (host/reference.h) against closed forms: unoccluded
 // Lambert under constant and linear light, a closed box (the environment is never reached),
 // the plane-occluder scene's projected solid angle, glossy directional albedo from
-// host/brdf.h's quadrature, bounce monotonicity, honest standard errors, determinism.
+// host/brdf.h's quadrature, bounce monotonicity, honest standard errors, determinism; and
+// under maps with a small very bright "sun", with environment importance sampling: closed
+// forms for Lambert, Phong and Ward, error bars calibrated by two independent estimates, and
+// the noise far below BRDF sampling's.
 #include "host/reference.h"
 
 #include <gtest/gtest.h>
@@ -11,10 +14,14 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <memory>
+#include <random>
 #include <stdexcept>
+#include <tuple>
 
 #include "host/bake.h"
 #include "host/brdf.h"
+#include "host/env_distribution.h"
 #include "host/mesh_frames.h"
 #include "host/mesh_gen.h"
 #include "host/sh.h"
@@ -93,6 +100,37 @@ std::uint32_t vertex_at(const Mesh& m, const Eigen::Vector3f& p) {
     if ((m.positions[v] - p).norm() < 1e-6f) return v;
   ADD_FAILURE() << "no vertex at " << p.transpose();
   return 0;
+}
+
+// A W x H equirect map of `sky` everywhere but texel (x, y), which is `sun`.
+Image sun_map(int W, int H, int x, int y, const Eigen::Vector3d& sky, const Eigen::Vector3d& sun) {
+  Image m;
+  m.width = W;
+  m.height = H;
+  m.rgb.resize(3 * static_cast<std::size_t>(W) * H);
+  for (int j = 0; j < H; ++j)
+    for (int i = 0; i < W; ++i)
+      for (int c = 0; c < 3; ++c)
+        m.pixel(i, j)[c] = static_cast<float>(i == x && j == y ? sun[c] : sky[c]);
+  return m;
+}
+
+// `env` with the distribution of a constant map (uniform over the sphere): env sampling on,
+// whatever env is (the estimator is unbiased with any distribution).
+Environment with_uniform_distribution(Environment env) {
+  env.distribution = std::make_shared<const EnvDistribution>(
+      sun_map(16, 8, 0, 0, {1, 1, 1}, {1, 1, 1}), EquirectFilter::kNearest);
+  return env;
+}
+
+// The reference's relative noise over its entries, channel 0: sqrt(sum se^2 / sum value^2).
+double relative_noise(const ReferenceResult& r) {
+  double n = 0, d = 0;
+  for (std::size_t i = 0; i < r.radiance.size(); ++i) {
+    n += r.std_error[i].x() * r.std_error[i].x();
+    d += r.radiance[i].x() * r.radiance[i].x();
+  }
+  return std::sqrt(n / d);
 }
 
 TEST(Reference, UnoccludedLambertUnderConstantLightIsAlbedoTimesLight) {
@@ -212,6 +250,17 @@ TEST(Reference, NoShadowsSeesTheEnvironmentEverywhere) {
   EXPECT_NEAR(r1.radiance[0].x(), 0.5 + 0.5 * 0.5 * P / M_PI, kSigmas * r1.std_error[0].x());
   EXPECT_GT(r1.std_error[0].x(), 0.0);
   EXPECT_EQ(r1.rays, 1024u);  // closest-hit rays for the bounce only
+  // With environment samples: no occlusion rays for them either, the same expectations.
+  const Environment sampled = with_uniform_distribution(constant_env({1, 1, 1}));
+  o.bounces = 0;
+  const ReferenceResult e0 = reference_radiance(scene, {centre}, {}, sampled, o);
+  EXPECT_NEAR(e0.radiance[0].x(), 0.5, kSigmas * e0.std_error[0].x());
+  EXPECT_GT(e0.std_error[0].x(), 0.0);  // MIS: no longer exact per path
+  EXPECT_EQ(e0.rays, 0u);
+  o.bounces = 1;
+  const ReferenceResult e1 = reference_radiance(scene, {centre}, {}, sampled, o);
+  EXPECT_NEAR(e1.radiance[0].x(), 0.5 + 0.5 * 0.5 * P / M_PI, kSigmas * e1.std_error[0].x());
+  EXPECT_EQ(e1.rays, 1024u);
 }
 
 // Directional albedo of unit-albedo material m towards local view v, int_H f(v, s) s_z ds, by
@@ -278,26 +327,30 @@ TEST(Reference, BouncesAddEnergyMonotonicallyInAnOpenBox) {
   // directions whatever the bounce count, so each extra bounce only adds to every path: the
   // sums are non-decreasing exactly. Bounce b (>= 1) adds at most albedo^(b+1) (the light
   // entering the box, reflected b + 1 times).
+  // With environment samples too: every level draws the same uniforms whatever the bounce
+  // count, and next-event estimates only add.
   const Mesh box = inward_box(true);
   const std::uint32_t centre = vertex_at(box, {0, 0, -1});
   const double a = 0.6;
-  std::vector<double> r;
-  for (int bounces = 0; bounces <= 3; ++bounces) {
-    const ReferenceResult res = reference_radiance(
-        box, {centre}, {}, constant_env({1, 1, 1}),
-        lambert({float(a), float(a), float(a)}, 8192, bounces));
-    r.push_back(res.radiance[0].x());
-  }
-  // Direct: the opening's projected solid angle, the occluder closed form with the opening as
-  // the "occluder" (half size 1 at height 2 above the floor centre).
-  PlaneOccluderParams opening;
-  opening.occluder_half_size = 1.0f;
-  opening.occluder_height = 2.0f;
-  const double direct = a * plane_occluder_projected_solid_angle(opening, 0, 0) / M_PI;
-  EXPECT_NEAR(r[0], direct, 0.02);  // 8192 Bernoulli paths: sigma ~ 0.003
-  for (int b = 1; b <= 3; ++b) {
-    EXPECT_GT(r[b], r[b - 1]) << "bounce " << b;
-    EXPECT_LE(r[b] - r[b - 1], std::pow(a, b + 1)) << "bounce " << b;
+  for (const Environment& env :
+       {constant_env({1, 1, 1}), with_uniform_distribution(constant_env({1, 1, 1}))}) {
+    std::vector<double> r;
+    for (int bounces = 0; bounces <= 3; ++bounces) {
+      const ReferenceResult res = reference_radiance(
+          box, {centre}, {}, env, lambert({float(a), float(a), float(a)}, 8192, bounces));
+      r.push_back(res.radiance[0].x());
+    }
+    // Direct: the opening's projected solid angle, the occluder closed form with the opening
+    // as the "occluder" (half size 1 at height 2 above the floor centre).
+    PlaneOccluderParams opening;
+    opening.occluder_half_size = 1.0f;
+    opening.occluder_height = 2.0f;
+    const double direct = a * plane_occluder_projected_solid_angle(opening, 0, 0) / M_PI;
+    EXPECT_NEAR(r[0], direct, 0.02);  // 8192 Bernoulli paths: sigma ~ 0.003
+    for (int b = 1; b <= 3; ++b) {
+      EXPECT_GT(r[b], r[b - 1]) << "bounce " << b;
+      EXPECT_LE(r[b] - r[b - 1], std::pow(a, b + 1)) << "bounce " << b;
+    }
   }
 }
 
@@ -324,26 +377,29 @@ TEST(Reference, DeterministicAcrossThreadsOrderAndSeed) {
   o.material.kind = Material::Kind::Phong;
   o.material.exponent = 8;
   const std::vector<Eigen::Vector3d> view{{0.3, -0.2, 1.0}};
-  const Environment env = [](const Eigen::Vector3d& s) -> Eigen::Vector3d {
+  const Environment plain = [](const Eigen::Vector3d& s) -> Eigen::Vector3d {
     return {1.0 + s.z(), 0.5 + s.x() * s.x(), 1.0};
   };
-  o.threads = 1;
-  const ReferenceResult one = reference_radiance(scene, vs, view, env, o);
-  o.threads = 3;
-  const ReferenceResult three = reference_radiance(scene, vs, view, env, o);
-  std::vector<std::uint32_t> reversed(vs.rbegin(), vs.rend());
-  const ReferenceResult rev = reference_radiance(scene, reversed, view, env, o);
-  o.seed = 2;
-  const ReferenceResult other = reference_radiance(scene, vs, view, env, o);
-  EXPECT_EQ(one.rays, three.rays);
-  std::size_t differ = 0;
-  for (std::size_t i = 0; i < vs.size(); ++i) {
-    EXPECT_EQ(one.radiance[i], three.radiance[i]);
-    EXPECT_EQ(one.std_error[i], three.std_error[i]);
-    EXPECT_EQ(one.radiance[i], rev.radiance[vs.size() - 1 - i]);
-    differ += one.radiance[i] != other.radiance[i];
+  for (const Environment& env : {plain, with_uniform_distribution(plain)}) {
+    o.seed = 1;
+    o.threads = 1;
+    const ReferenceResult one = reference_radiance(scene, vs, view, env, o);
+    o.threads = 3;
+    const ReferenceResult three = reference_radiance(scene, vs, view, env, o);
+    std::vector<std::uint32_t> reversed(vs.rbegin(), vs.rend());
+    const ReferenceResult rev = reference_radiance(scene, reversed, view, env, o);
+    o.seed = 2;
+    const ReferenceResult other = reference_radiance(scene, vs, view, env, o);
+    EXPECT_EQ(one.rays, three.rays);
+    std::size_t differ = 0;
+    for (std::size_t i = 0; i < vs.size(); ++i) {
+      EXPECT_EQ(one.radiance[i], three.radiance[i]);
+      EXPECT_EQ(one.std_error[i], three.std_error[i]);
+      EXPECT_EQ(one.radiance[i], rev.radiance[vs.size() - 1 - i]);
+      differ += one.radiance[i] != other.radiance[i];
+    }
+    EXPECT_GT(differ, vs.size() / 2);
   }
-  EXPECT_GT(differ, vs.size() / 2);
 }
 
 TEST(Reference, EmptyAndBadInput) {
@@ -469,6 +525,274 @@ TEST(Reference, EquirectEnvironmentReadsPixels) {
   EXPECT_NEAR(bilinear(Eigen::Vector3d(0, 0, 1)).y(), 0.0, 1e-9);
   Image bad;
   EXPECT_THROW(equirect_environment(bad), std::invalid_argument);
+}
+
+// ---- Maps with a sun: environment importance sampling ----------------------------------------
+
+// The sun of these tests: texel (kSunX, kSunY) of a kMapW x kMapH map, 10^4 times a dim sky.
+constexpr int kMapW = 64, kMapH = 32, kSunX = 4, kSunY = 8;
+const Eigen::Vector3d kSun(1e4, 8e3, 6e3);
+const Eigen::Vector3d kSky(0.5, 0.6, 0.8);
+
+// The integral over texel (x, y) of a W x H map of g(s) ds, by the midpoint rule on a G x G
+// grid uniform in phi and cos theta (each point carries the same solid angle). For the smooth
+// integrands below (a cosine, a Phong lobe of exponent 16 or a Ward lobe of width 0.2 over a
+// cell 0.1 rad wide) G = 256 is exact to ~1e-6 relative.
+template <class G>
+double texel_integral(int W, int H, int x, int y, G&& g) {
+  constexpr int kG = 256;
+  const double c0 = std::cos(M_PI * y / H), c1 = std::cos(M_PI * (y + 1) / H);
+  const double omega = 2.0 * M_PI / W * (c0 - c1);
+  double sum = 0;
+  for (int i = 0; i < kG; ++i) {
+    const double z = c0 + (i + 0.5) / kG * (c1 - c0), r = std::sqrt(1.0 - z * z);
+    for (int j = 0; j < kG; ++j) {
+      const double phi = 2.0 * M_PI * (x + (j + 0.5) / kG) / W;
+      sum += g(Eigen::Vector3d(r * std::cos(phi), r * std::sin(phi), z));
+    }
+  }
+  return sum * omega / (double(kG) * kG);
+}
+
+TEST(Reference, SunTexelClosedFormsForEveryMaterial) {
+  // One unoccluded vertex (the single triangle: frame = world, normal +z) under a map that is
+  // black but for one texel of radiance L, read nearest (constant over the cell):
+  //   radiance = albedo L int_cell f(v, s) s_z ds,
+  // for Lambert albedo / pi L (2 pi / W) (sin^2 theta_1 - sin^2 theta_0) / 2 in closed form.
+  // Glossy views look at the sun's mirror direction, where the lobe matters.
+  const Mesh tri = single_triangle();
+  const Image map = sun_map(kMapW, kMapH, kSunX, kSunY, {0, 0, 0}, kSun);
+  const Environment env = equirect_environment(map, EquirectFilter::kNearest);
+  const Eigen::Vector3d c = sh::equirect_direction((kSunX + 0.5) / kMapW, (kSunY + 0.5) / kMapH);
+  const Eigen::Vector3d mirror_view(-c.x(), -c.y(), c.z());
+  const Eigen::Vector3f albedo(0.8f, 0.6f, 0.4f);
+  constexpr std::size_t kSamples = 4096;
+  // Environment sampling finds the texel on every path, so the per-path values vary only with
+  // the cosine (and the lobe) across the cell: relative standard errors well below 1%.
+  constexpr double kMaxRelativeSigma = 0.01;
+  // The closed form is within 4 standard errors (a handful of estimates: 4 sigma is 6e-5 each).
+  constexpr double kClosedFormSigmas = 4.0;
+
+  std::vector<Material> materials(3);
+  materials[1].kind = Material::Kind::Phong;
+  materials[1].exponent = 16;
+  materials[2].kind = Material::Kind::Ward;
+  materials[2].alpha_x = 0.2;
+  materials[2].alpha_y = 0.3;
+  for (Material m : materials) {
+    m.albedo = albedo;
+    const bool lambertian = m.kind == Material::Kind::Lambert;
+    const Eigen::Vector3d v = lambertian ? Eigen::Vector3d::UnitZ() : mirror_view;
+    double expect = texel_integral(kMapW, kMapH, kSunX, kSunY, [&](const Eigen::Vector3d& s) {
+      return brdf(m, v, s) * s.z();
+    });
+    if (lambertian) {
+      const double s0 = std::sin(M_PI * kSunY / kMapH), s1 = std::sin(M_PI * (kSunY + 1) / kMapH);
+      const double closed = (2.0 * M_PI / kMapW) * (s1 * s1 - s0 * s0) / 2.0 / M_PI;
+      EXPECT_NEAR(expect, closed, 1e-9 * closed);  // the quadrature itself, checked once
+      expect = closed;
+    }
+    ReferenceOptions o = lambert(albedo, kSamples);
+    o.material = m;
+    const ReferenceResult r = reference_radiance(tri, {0}, {v}, env, o);
+    for (int ch = 0; ch < 3; ++ch) {
+      const double truth = albedo[ch] * kSun[ch] * expect;
+      EXPECT_NEAR(r.radiance[0][ch], truth, kClosedFormSigmas * r.std_error[0][ch])
+          << to_string(m) << " channel " << ch;
+      EXPECT_LT(r.std_error[0][ch], kMaxRelativeSigma * truth) << to_string(m);
+      EXPECT_GT(r.std_error[0][ch], 0.0);
+    }
+    // BRDF sampling alone rarely finds the texel (0.15% of cosine directions): its per-path
+    // standard deviation (se sqrt(N)) is many times larger. 4x the paths, so that even the
+    // cosine finds the texel ~25 times.
+    o.env_sampling = false;
+    o.samples = 4 * kSamples;
+    const ReferenceResult off = reference_radiance(tri, {0}, {v}, env, o);
+    constexpr double kMinDeviationGain = 10.0;
+    EXPECT_GT(off.std_error[0].x() * 2.0, kMinDeviationGain * r.std_error[0].x())
+        << to_string(m);
+  }
+}
+
+TEST(Reference, GlossyUnderConstantMapWithEnvSamplesIsDirectionalAlbedo) {
+  // The MIS weights of every material, at views from the normal to grazing: a constant map
+  // read through equirect_environment (which carries its distribution) must give the
+  // directional albedo, as BRDF sampling alone does.
+  const Mesh tri = single_triangle();
+  const Environment env = equirect_environment(sun_map(16, 8, 0, 0, {1, 1, 1}, {1, 1, 1}));
+  ASSERT_TRUE(env.distribution);
+  std::vector<Material> materials(4);
+  materials[1].kind = Material::Kind::Phong;
+  materials[1].exponent = 4;
+  materials[2].kind = Material::Kind::Phong;
+  materials[2].exponent = 1000;
+  materials[3].kind = Material::Kind::Ward;
+  materials[3].alpha_x = 0.1;
+  materials[3].alpha_y = 0.3;
+  std::vector<Eigen::Vector3d> views;
+  for (auto [theta, phi] : {std::pair{0.0, 0.0}, std::pair{45.0, 120.0}, std::pair{80.0, 200.0}}) {
+    const double t = theta * M_PI / 180, p = phi * M_PI / 180;
+    views.emplace_back(std::sin(t) * std::cos(p), std::sin(t) * std::sin(p), std::cos(t));
+  }
+  for (const Material& m : materials) {
+    ReferenceOptions o = lambert({1, 1, 1}, 8192);
+    o.material = m;
+    const std::vector<std::uint32_t> vs(views.size(), 0);
+    const ReferenceResult r = reference_radiance(tri, vs, views, env, o);
+    // One BRDF ray per path, and an occlusion ray for each environment sample that lies
+    // above the horizon inside the lobe (about half of the uniform ones for Lambert).
+    EXPECT_GT(r.rays, 8192u * views.size()) << to_string(m);
+    EXPECT_LT(r.rays, 2u * 8192u * views.size()) << to_string(m);
+    for (std::size_t i = 0; i < views.size(); ++i) {
+      const double expect =
+          m.kind == Material::Kind::Lambert ? 1.0 : directional_albedo(m, views[i]);
+      EXPECT_NEAR(r.radiance[i].x(), expect, kSigmas * r.std_error[i].x() + 1e-6)
+          << to_string(m) << " view " << views[i].transpose();
+    }
+  }
+}
+
+TEST(Reference, SunMapErrorBarsAreCalibratedAndFarBelowBrdfSampling) {
+  // The plane under the occluder, one bounce, under a 64 x 32 map with a sun 10^4 times the
+  // sky (read bilinearly, as prt reference reads maps): lit, shadowed and penumbra vertices.
+  // Two independent estimates (seeds 1 and 2) per vertex: z = (a - b) / sqrt(se_a^2 + se_b^2)
+  // is standard normal when the error bars are honest.
+  const Mesh scene = with_frames(make_plane_occluder());
+  std::vector<std::uint32_t> vs;
+  for (std::uint32_t v = 0; v < scene.positions.size(); v += 2) {
+    const Eigen::Vector3f p = scene.positions[v];
+    if (p.z() == 0.0f && std::abs(p.x()) <= 2.0f && std::abs(p.y()) <= 2.0f) vs.push_back(v);
+  }
+  ASSERT_GT(vs.size(), 100u);
+  const Environment env = equirect_environment(sun_map(kMapW, kMapH, kSunX, kSunY, kSky, kSun));
+  ReferenceOptions o = lambert({0.7f, 0.7f, 0.7f}, 2048, 1);
+  const ReferenceResult a = reference_radiance(scene, vs, {}, env, o);
+  o.seed = 2;
+  const ReferenceResult b = reference_radiance(scene, vs, {}, env, o);
+  double z2 = 0;
+  std::size_t lit = 0;
+  for (std::size_t i = 0; i < vs.size(); ++i) {
+    const double se = std::hypot(a.std_error[i].x(), b.std_error[i].x());
+    ASSERT_GT(se, 0.0);
+    const double z = (a.radiance[i].x() - b.radiance[i].x()) / se;
+    z2 += z * z;
+    lit += a.radiance[i].x() > 3.0;  // the sun alone gives ~10, the sky ~0.4
+  }
+  // RMS of ~145 standard normal z: its own spread is sqrt(1 / (2 N)) = 0.06; [0.7, 1.4] is
+  // about 5 of those below and 6 above (error bars estimated from 2048 paths vary a little
+  // more than a normal's).
+  constexpr double kMinZRms = 0.7, kMaxZRms = 1.4;
+  const double z_rms = std::sqrt(z2 / static_cast<double>(vs.size()));
+  EXPECT_GT(z_rms, kMinZRms);
+  EXPECT_LT(z_rms, kMaxZRms);
+  // The scene has both lit and shadowed vertices (the occluder's shadow falls on the plane).
+  EXPECT_GT(lit, vs.size() / 4);
+  EXPECT_LT(lit, vs.size());
+  // BRDF sampling alone finds the sun through ~0.2% of its directions: far noisier at the same
+  // sample count (measured ratio 13; 5 leaves room for the unreliable BRDF-only error bars).
+  constexpr double kMinNoiseGain = 5.0;
+  o.seed = 1;
+  o.env_sampling = false;
+  const ReferenceResult off = reference_radiance(scene, vs, {}, env, o);
+  EXPECT_GT(relative_noise(off), kMinNoiseGain * relative_noise(a))
+      << "on " << relative_noise(a) << " off " << relative_noise(off);
+}
+
+TEST(Reference, EnvSamplingOffIsPlainBrdfSampling) {
+  // env_sampling = false ignores the distribution: bit-identical to an environment without one.
+  const Mesh scene = with_frames(make_plane_occluder());
+  const std::vector<std::uint32_t> vs = {0, 100, 500, 1000};
+  const Environment with = equirect_environment(sun_map(kMapW, kMapH, kSunX, kSunY, kSky, kSun));
+  const Environment without(with.radiance);
+  ReferenceOptions o = lambert({0.7f, 0.7f, 0.7f}, 512, 1);
+  o.env_sampling = false;
+  const ReferenceResult a = reference_radiance(scene, vs, {}, with, o);
+  o.env_sampling = true;
+  const ReferenceResult b = reference_radiance(scene, vs, {}, without, o);
+  for (std::size_t i = 0; i < vs.size(); ++i) {
+    EXPECT_EQ(a.radiance[i], b.radiance[i]);
+    EXPECT_EQ(a.std_error[i], b.std_error[i]);
+  }
+  EXPECT_EQ(a.rays, b.rays);
+}
+
+TEST(Reference, EquirectEnvironmentCarriesAMatchingDistribution) {
+  // Sparse map: wherever the bilinear read is positive the density is too, and each cell's
+  // density is proportional to the mean of the read over the cell (in (u, v), as the file
+  // comment of host/env_distribution.h says).
+  constexpr int W = 16, H = 8;
+  Image map = sun_map(W, H, 0, 0, {0, 0, 0}, {0, 0, 0});
+  for (auto [x, y, v] : {std::tuple{3, 2, 5.0f}, std::tuple{0, 0, 1.0f}, std::tuple{15, 5, 2.0f}})
+    for (int c = 0; c < 3; ++c) map.pixel(x, y)[c] = v;
+  const Environment env = equirect_environment(map);
+  ASSERT_TRUE(env.distribution);
+  const EnvDistribution& d = *env.distribution;
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int i = 0; i < 20000; ++i) {
+    const Eigen::Vector3d s = sh::equirect_direction(u(rng), u(rng));
+    if (env(s).x() > 0.0) {
+      ASSERT_GT(d.pdf(s), 0.0) << s.transpose();
+    }
+  }
+  // Cell means by a fine (u, v) grid against the densities, relative to cell (3, 2).
+  auto cell_mean = [&](int x, int y) {
+    constexpr int kG = 64;
+    double sum = 0;
+    for (int i = 0; i < kG; ++i)
+      for (int j = 0; j < kG; ++j)
+        sum += env(sh::equirect_direction((x + (j + 0.5) / kG) / W, (y + (i + 0.5) / kG) / H)).x();
+    return sum / (kG * kG);
+  };
+  const Eigen::Vector3d ref_dir = sh::equirect_direction(3.5 / W, 2.5 / H);
+  const double ref_ratio = d.pdf(ref_dir) / cell_mean(3, 2);
+  for (auto [x, y] : {std::pair{2, 2}, std::pair{3, 1}, std::pair{4, 3}, std::pair{0, 0},
+                      std::pair{15, 0}, std::pair{1, 1}, std::pair{14, 5}, std::pair{15, 6}}) {
+    const double pdf = d.pdf(sh::equirect_direction((x + 0.5) / W, (y + 0.5) / H));
+    // The midpoint grid integrates the piecewise-bilinear read exactly up to its kinks on the
+    // cell's centre lines: 1e-9 relative.
+    EXPECT_NEAR(pdf / cell_mean(x, y), ref_ratio, 1e-9 * ref_ratio) << x << ", " << y;
+  }
+  // The analytic-function variant.
+  const Environment analytic = sampled_environment(env.radiance, map);
+  ASSERT_TRUE(analytic.distribution);
+  EXPECT_EQ(analytic.distribution->pdf(ref_dir), d.pdf(ref_dir));
+  EXPECT_THROW(sampled_environment(RadianceFunction{}, map), std::invalid_argument);
+}
+
+TEST(Reference, PairSharesThePathsOfBothLights) {
+  // The pair's results are reference_radiance's for each light (the second traced with the
+  // first's distribution), bit for bit, and the difference is their per-path difference: for
+  // second = 0.99 first exactly 0.01 first, with 0.01 of its error bar (common random numbers;
+  // independent estimates would give sqrt(1 + 0.99^2) = 1.4 of it).
+  const Mesh scene = with_frames(make_plane_occluder());
+  const std::vector<std::uint32_t> vs = {0, 100, 500, 1000, 1100};
+  const Environment first =
+      equirect_environment(sun_map(kMapW, kMapH, kSunX, kSunY, kSky, kSun));
+  const Environment second([&first](const Eigen::Vector3d& s) -> Eigen::Vector3d {
+    return 0.99 * first(s);
+  });
+  ReferenceOptions o = lambert({0.7f, 0.6f, 0.5f}, 1024, 1);
+  const ReferencePair pair = reference_radiance_pair(scene, vs, {}, first, second, o);
+  const ReferenceResult a = reference_radiance(scene, vs, {}, first, o);
+  const ReferenceResult b =
+      reference_radiance(scene, vs, {}, Environment(second.radiance, first.distribution), o);
+  EXPECT_EQ(pair.first.rays, a.rays);
+  EXPECT_EQ(pair.difference.rays, a.rays);
+  for (std::size_t i = 0; i < vs.size(); ++i) {
+    EXPECT_EQ(pair.first.radiance[i], a.radiance[i]);
+    EXPECT_EQ(pair.first.std_error[i], a.std_error[i]);
+    EXPECT_EQ(pair.second.radiance[i], b.radiance[i]);
+    EXPECT_EQ(pair.second.std_error[i], b.std_error[i]);
+    for (int c = 0; c < 3; ++c) {
+      const double scale = a.radiance[i][c];
+      EXPECT_NEAR(pair.difference.radiance[i][c], 0.01 * scale, 1e-12 * scale);
+      EXPECT_NEAR(pair.difference.std_error[i][c], 0.01 * a.std_error[i][c],
+                  1e-9 * a.std_error[i][c]);
+    }
+  }
+  EXPECT_THROW(reference_radiance_pair(scene, vs, {}, first, Environment{}, o),
+               std::invalid_argument);
 }
 
 }  // namespace

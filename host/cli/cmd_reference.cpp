@@ -7,11 +7,23 @@
 //   compression  |CPCA - uncompressed|
 //   lighting     |reference under the SH-projected environment - reference under the full
 //                one|: what the lighting order alone loses
-// Each as a relative RMS over the samples (host/cli/measure.h); the reference's own Monte Carlo
-// error is reported beside them. The file's header gives the material, albedo, bounces and
-// shadows the reference uses.
+// Each as a relative RMS over the samples (host/cli/measure.h). The file's header gives the
+// material, albedo, bounces and shadows the reference uses.
+//
+// The references under the full and the SH-projected environment share their paths
+// (reference_radiance_pair, the full environment's distribution drawing the environment
+// samples), so `lighting` comes with its own error bar, that of the per-path difference, not the
+// two references' independent noises.
+//
+// NOISE: beside each part that involves the reference, the reference's own relative standard
+// error in that part's units (total, uncompressed: sqrt(sum |se|^2 / sum |ref|^2) of the full
+// reference; transfer only: that of the SH reference; lighting: that of the difference,
+// relative to the full reference). A part whose noise exceeds kNoiseFraction of its value is not
+// resolved by the reference: warned on stderr ("warning: ...") and in the JSON `warnings`
+// array.
 #include <cmath>
 #include <cstdio>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -27,6 +39,24 @@
 
 namespace prt::cli {
 
+namespace {
+
+// A part is resolved when the reference's noise is at most this fraction of it: a noise of 1/3
+// adds sqrt(1 + 1/9) - 1 = 5% to a relative RMS (independent errors add in quadrature).
+constexpr double kNoiseFraction = 1.0 / 3.0;
+
+// sqrt(sum |se_i|^2 / sum |norm_i|^2), 0 for an all-zero norm.
+double noise_of(const std::vector<Eigen::Vector3d>& se, const std::vector<Eigen::Vector3d>& norm) {
+  double n = 0, d = 0;
+  for (std::size_t i = 0; i < se.size(); ++i) {
+    n += se[i].squaredNorm();
+    d += norm[i].squaredNorm();
+  }
+  return d > 0 ? std::sqrt(n / d) : 0.0;
+}
+
+}  // namespace
+
 void register_reference(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "reference", "End-to-end error of a compressed file against an independent Monte Carlo "
@@ -35,7 +65,8 @@ void register_reference(CLI::App& app) {
     std::string in, env;
     std::size_t vertices = 64, samples = 65536;
     std::uint64_t seed = 1;
-    bool json = false, per_vertex = false;
+    std::optional<std::uint64_t> reference_seed;
+    bool json = false, per_vertex = false, no_env_sampling = false;
   };
   auto o = std::make_shared<Opts>();
   cmd->add_option("FILE", o->in, "Compressed file (.cpca)")->required();
@@ -45,6 +76,11 @@ void register_reference(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--seed", o->seed, "Seed of the samples and the reference")
       ->capture_default_str();
+  cmd->add_option("--reference-seed", o->reference_seed,
+                  "Seed of the reference's paths alone (default: --seed + 17); two values give "
+                  "independent estimates at the same vertices");
+  cmd->add_flag("--no-env-sampling", o->no_env_sampling,
+                "Sample the BRDF only (no environment importance sampling): for comparison");
   cmd->add_flag("--per-vertex", o->per_vertex, "Print one line per sample vertex too");
   cmd->add_flag("--json", o->json, "Print the figures as JSON on stdout");
   cmd->callback([o] {
@@ -70,7 +106,8 @@ void register_reference(CLI::App& app) {
     ro.bounces = static_cast<int>(file.header.bounces);
     ro.shadows = file.header.shadows;
     ro.samples = o->samples;
-    ro.seed = o->seed + 17;
+    ro.seed = o->reference_seed ? *o->reference_seed : o->seed + 17;
+    ro.env_sampling = !o->no_env_sampling;
     const bool glossy = file.header.kind == TransferKind::Exit;
     const Samples s = pick_samples(file.mesh, o->vertices, glossy, o->seed);
 
@@ -79,9 +116,12 @@ void register_reference(CLI::App& app) {
     for (int c = 0; c < 3; ++c)
       for (int j = 0; j < order * order; ++j)
         coeffs(j, c) = l.rgb[static_cast<std::size_t>(c * order * order + j)];
-    const ReferenceResult ref = reference_radiance(file.mesh, s.vertices, s.views, full, ro);
-    const ReferenceResult ref_sh =
-        reference_radiance(file.mesh, s.vertices, s.views, sh_environment(order, coeffs), ro);
+    // Both lights along the same paths (reference_radiance_pair): `lighting` gets its own
+    // error bar, and the rays are traced once.
+    const ReferencePair pair = reference_radiance_pair(file.mesh, s.vertices, s.views, full,
+                                                       sh_environment(order, coeffs), ro);
+    const ReferenceResult& ref = pair.first;
+    const std::vector<Eigen::Vector3d>& ref_sh = pair.second.radiance;
 
     // The PRT side: CPCA, and the uncompressed transfer when the file holds it.
     BakeHeader bh;
@@ -100,12 +140,36 @@ void register_reference(CLI::App& app) {
                                        &file.reference[s.vertices[i] * dims], s.views[i], l));
     }
     const double total = relative_rms(cpca_rad, ref.radiance);
-    const double lighting = relative_rms(ref_sh.radiance, ref.radiance);
+    const double lighting = relative_rms(ref_sh, ref.radiance);
     const double noise = relative_noise(ref);
+    const double noise_sh = relative_noise(pair.second);
+    const double noise_lighting = noise_of(pair.difference.std_error, ref.radiance);
     const bool have_raw = file.header.has_reference;
     const double uncompressed = have_raw ? relative_rms(raw_rad, ref.radiance) : NAN;
     const double compression = have_raw ? relative_rms(cpca_rad, raw_rad) : NAN;
-    const double transfer_only = relative_rms(cpca_rad, ref_sh.radiance);
+    const double transfer_only = relative_rms(cpca_rad, ref_sh);
+
+    // The parts the reference's noise can hide (compression involves no reference).
+    struct Part {
+      const char* name;
+      double value, noise;
+    };
+    std::vector<Part> parts = {{"total", total, noise},
+                               {"transfer_only", transfer_only, noise_sh},
+                               {"lighting", lighting, noise_lighting}};
+    if (have_raw) parts.push_back({"uncompressed", uncompressed, noise});
+    std::vector<std::string> warnings;
+    for (const Part& p : parts)
+      if (p.noise > kNoiseFraction * p.value) {
+        char buf[320];
+        std::snprintf(buf, sizeof buf,
+                      "the reference's own noise %.2e is more than 1/3 of the %s error %.2e: "
+                      "that figure is not resolved (raise --samples%s)",
+                      p.noise, p.name, p.value,
+                      o->no_env_sampling ? ", or drop --no-env-sampling" : "");
+        warnings.emplace_back(buf);
+      }
+    for (const std::string& w : warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
 
     if (o->per_vertex && !o->json) {
       std::printf("| vertex | view | reference RGB | CPCA RGB | uncompressed RGB |\n");
@@ -138,30 +202,42 @@ void register_reference(CLI::App& app) {
                           {"environment", env.name},
                           {"samples", o->samples},
                           {"vertices", s.vertices.size()},
-                          {"reference_rays", ref.rays + ref_sh.rays},
-                          {"reference_seconds", ref.seconds + ref_sh.seconds},
+                          {"reference_rays", ref.rays},
+                          {"reference_seconds", ref.seconds},
+                          {"reference_seed", ro.seed},
+                          {"env_sampling", ro.env_sampling},
                           {"reference_relative_std_error", noise},
+                          {"reference_noise", {{"total", noise},
+                                               {"transfer_only", noise_sh},
+                                               {"lighting", noise_lighting}}},
+                          {"warnings", warnings},
                           {"total", total},
                           {"transfer_only", transfer_only},
                           {"lighting", lighting},
                           {"per_vertex", per}};
       j["uncompressed"] = have_raw ? nlohmann::json(uncompressed) : nlohmann::json(nullptr);
+      j["reference_noise"]["uncompressed"] =
+          have_raw ? nlohmann::json(noise) : nlohmann::json(nullptr);
       j["compression"] = have_raw ? nlohmann::json(compression) : nlohmann::json(nullptr);
       print_json(j);
       return;
     }
-    std::printf("%s against the reference (%zu sample vertices x %zu paths, %s, %.1f s):\n",
+    std::printf("%s against the reference (%zu sample vertices x %zu paths, %s, %.1f s%s):\n",
                 o->in.c_str(), s.vertices.size(), o->samples, env.name.c_str(),
-                ref.seconds + ref_sh.seconds);
-    std::printf("  total (CPCA vs reference, full environment)      %.3e\n", total);
-    std::printf("  transfer only (CPCA vs reference, SH lighting)   %.3e\n", transfer_only);
+                ref.seconds, ro.env_sampling ? "" : ", BRDF sampling only");
+    std::printf("  total (CPCA vs reference, full environment)      %.3e"
+                "  (reference noise %.1e)\n", total, noise);
+    std::printf("  transfer only (CPCA vs reference, SH lighting)   %.3e"
+                "  (reference noise %.1e)\n", transfer_only, noise_sh);
     if (have_raw) {
-      std::printf("  uncompressed transfer vs reference               %.3e\n", uncompressed);
+      std::printf("  uncompressed transfer vs reference               %.3e"
+                  "  (reference noise %.1e)\n", uncompressed, noise);
       std::printf("  compression (CPCA vs uncompressed)               %.3e\n", compression);
     } else {
       std::printf("  uncompressed, compression: n/a (compress with --keep-uncompressed)\n");
     }
-    std::printf("  lighting order %d (SH lighting vs full, reference) %.3e\n", order, lighting);
+    std::printf("  lighting order %d (SH lighting vs full, reference) %.3e"
+                "  (reference noise %.1e)\n", order, lighting, noise_lighting);
     std::printf("  reference's own relative standard error          %.3e\n", noise);
   });
 }

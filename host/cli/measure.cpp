@@ -65,7 +65,7 @@ double relative_rms(const std::vector<Eigen::Vector3d>& prt,
 }
 
 Environment reference_environment(const render::Environment& env) {
-  return env.builtin ? Environment(render::default_environment_radiance)
+  return env.builtin ? sampled_environment(render::default_environment_radiance, env.map)
                      : equirect_environment(env.map);
 }
 

@@ -31,7 +31,9 @@ Eigen::Vector3d prt_radiance(const BakeHeader& h, const Mesh& mesh, std::uint32_
                              const render::Lighting& l);
 
 // The environment as the reference integrator sees it: the built-in sky's analytic function
-// (render::default_environment_radiance), or the map read bilinearly (equirect_environment).
+// (render::default_environment_radiance) with the distribution of its sampled map (env.map,
+// render::default_environment_map), or the map read bilinearly with its own distribution
+// (equirect_environment), so that the reference importance-samples the environment.
 Environment reference_environment(const render::Environment& env);
 
 // The reference's own relative standard error over its samples: sqrt(sum |std_error|^2 /
