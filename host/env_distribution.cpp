@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <stdexcept>
 #include <string>
 
@@ -18,18 +19,47 @@ double luminance(const float* p) {
          0.0722 * std::max(0.0, double{p[2]});
 }
 
-// Index of the bin of `u` in a CDF of n + 1 values (cdf[0] = 0, cdf[n] = 1): the first i with
-// cdf[i] <= u < cdf[i + 1], so a bin of zero width is never returned for u in [0, 1).
-int find_bin(const double* cdf, int n, double u) {
-  const double* it = std::upper_bound(cdf + 1, cdf + n + 1, u);
-  return std::clamp(static_cast<int>(it - (cdf + 1)), 0, n - 1);
+// An alias table over n bins of weights w (Walker 1977; Vose 1991, "A linear algorithm for
+// generating random numbers with a given distribution", IEEE TSE 17(9)): bin i keeps the share
+// prob of its slot of width 1 / n and gives the rest to bin alias. Any bin of weight 0 has
+// prob 0 and a positive alias, so it is never drawn. Precondition: sum w > 0.
+void build_alias(const double* w, int n, AliasSlot* slots) {
+  double sum = 0.0;
+  for (int i = 0; i < n; ++i) sum += w[i];
+  std::vector<double> scaled(n);
+  std::vector<int> small, large;
+  for (int i = 0; i < n; ++i) {
+    scaled[i] = w[i] / sum * n;
+    (scaled[i] < 1.0 ? small : large).push_back(i);
+  }
+  while (!small.empty() && !large.empty()) {
+    const int s = small.back(), l = large.back();
+    small.pop_back();
+    slots[s] = {scaled[s], l};
+    scaled[l] -= 1.0 - scaled[s];
+    if (scaled[l] < 1.0) {
+      large.pop_back();
+      small.push_back(l);
+    }
+  }
+  // What is left holds (to rounding) a full slot of its own; a zero-weight bin can only be
+  // left by rounding, and then gives its slot to the heaviest bin.
+  const int heaviest = static_cast<int>(std::max_element(w, w + n) - w);
+  for (int i : large) slots[i] = {1.0, i};
+  for (int i : small) slots[i] = w[i] > 0.0 ? AliasSlot{1.0, i} : AliasSlot{0.0, heaviest};
 }
 
-// The position of u within bin i, in [0, 1).
-double within(const double* cdf, int i, double u) {
-  const double width = cdf[i + 1] - cdf[i];
-  const double t = width > 0.0 ? (u - cdf[i]) / width : 0.5;
-  return std::clamp(t, 0.0, std::nextafter(1.0, 0.0));
+// Draws a bin from an alias table with uniform u in [0, 1); *rest is a fresh uniform in [0, 1)
+// (what u's bits left after choosing the slot and the side).
+int draw_alias(const AliasSlot* slots, int n, double u, double* rest) {
+  const double x = u * n;
+  const int slot = std::min(static_cast<int>(x), n - 1);
+  const double f = std::min(x - slot, std::nextafter(1.0, 0.0));  // uniform in [0, 1)
+  const double p = slots[slot].prob;
+  const bool keep = f < p;
+  const double t = keep ? f / p : (f - p) / (1.0 - p);
+  *rest = std::clamp(t, 0.0, std::nextafter(1.0, 0.0));
+  return keep ? slot : slots[slot].alias;
 }
 
 double clamp_unit(double u) {
@@ -82,35 +112,27 @@ EnvDistribution::EnvDistribution(const Image& map, EquirectFilter filter)
   cos_edge_[0] = 1.0;
   cos_edge_[H] = -1.0;
 
-  // Weights, then the per-row conditional CDFs and the marginal over rows.
-  column_cdf_.assign(static_cast<std::size_t>(H) * (W + 1), 0.0);
-  row_cdf_.assign(static_cast<std::size_t>(H) + 1, 0.0);
-  std::vector<double> row_sum(H, 0.0);
+  // Weights; the conditional over columns per row and the marginal over rows.
+  std::vector<double> weight(n), row_sum(H, 0.0);
   for (int y = 0; y < H; ++y) {
     const double omega = texel_solid_angle(y);
-    double* cdf = &column_cdf_[static_cast<std::size_t>(y) * (W + 1)];
-    double acc = 0.0;
     for (int x = 0; x < W; ++x) {
-      acc += mean[static_cast<std::size_t>(y) * W + x] * omega;
-      cdf[x + 1] = acc;
+      const std::size_t i = static_cast<std::size_t>(y) * W + x;
+      weight[i] = mean[i] * omega;
+      row_sum[y] += weight[i];
     }
-    row_sum[y] = acc;
-    if (acc > 0.0) {
-      for (int x = 1; x <= W; ++x) cdf[x] /= acc;
-    } else {
-      for (int x = 1; x <= W; ++x) cdf[x] = static_cast<double>(x) / W;  // never chosen
-    }
-    cdf[W] = 1.0;
-    total_ += acc;
+    total_ += row_sum[y];
   }
   density_.assign(n, 0.0);
   if (total_ == 0.0) return;
-  double acc = 0.0;
-  for (int y = 0; y < H; ++y) {
-    acc += row_sum[y];
-    row_cdf_[y + 1] = acc / total_;
-  }
-  row_cdf_[H] = 1.0;
+  rows_.resize(H);
+  build_alias(row_sum.data(), H, rows_.data());
+  columns_.assign(n, AliasSlot{0.0, 0});
+  for (int y = 0; y < H; ++y)
+    if (row_sum[y] > 0.0) {
+      const std::size_t r = static_cast<std::size_t>(y) * W;
+      build_alias(&weight[r], W, &columns_[r]);
+    }
   // P_xy / Omega_y = mean_xy Omega_y / total / Omega_y.
   for (std::size_t i = 0; i < n; ++i) density_[i] = mean[i] / total_;
 }
@@ -128,11 +150,9 @@ EnvSample EnvDistribution::sample(double u1, double u2) const {
   u1 = clamp_unit(u1);
   u2 = clamp_unit(u2);
   const int W = width_, H = height_;
-  const int y = find_bin(row_cdf_.data(), H, u2);
-  const double fy = within(row_cdf_.data(), y, u2);
-  const double* cdf = &column_cdf_[static_cast<std::size_t>(y) * (W + 1)];
-  const int x = find_bin(cdf, W, u1);
-  const double fx = within(cdf, x, u1);
+  double fx = 0.0, fy = 0.0;
+  const int y = draw_alias(rows_.data(), H, u2, &fy);
+  const int x = draw_alias(&columns_[static_cast<std::size_t>(y) * W], W, u1, &fx);
   const double phi = 2.0 * kPi * (x + fx) / W;
   const double c = std::clamp(cos_edge_[y] + fy * (cos_edge_[y + 1] - cos_edge_[y]), -1.0, 1.0);
   const double s = std::sqrt(std::max(0.0, 1.0 - c * c));

@@ -19,8 +19,9 @@
 //   kBilinear  the exact (u, v) mean of the bilinear reconstruction over the cell: the
 //              separable kernel (1/8, 3/4, 1/8) over the texel and its neighbours, wrapping in
 //              x and clamping in y (the bilinear read clamps at the top and bottom rows).
-// A texel is chosen with probability P_xy = w_xy / sum w (rows from the marginal, then the
-// column from the row's conditional), then a direction uniformly in SOLID ANGLE within the cell
+// A texel is chosen with probability P_xy = w_xy / sum w (the row from the marginal over rows,
+// then the column from that row's conditional over columns, each drawn in O(1) from an alias
+// table: Walker 1977, Vose 1991), then a direction uniformly in SOLID ANGLE within the cell
 // (phi uniform, cos theta uniform), so the density is constant on each cell:
 //   pdf(s) = P_xy / Omega_y  for s in cell (x, y).
 // (pbrt weights by sin theta at the texel centre and samples uniformly in (u, v), a density
@@ -34,6 +35,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <vector>
 
 #include "host/image.h"
@@ -48,6 +50,13 @@ enum class EquirectFilter {
               // in u, clamping in v at the top and bottom rows
 };
 
+// One slot of an alias table (env_distribution.cpp): the share of the slot its own bin keeps,
+// and the bin that gets the rest.
+struct AliasSlot {
+  double prob;
+  std::int32_t alias;
+};
+
 // A sampled world direction (unit) and its density with respect to solid angle (> 0).
 struct EnvSample {
   Eigen::Vector3d direction;
@@ -56,8 +65,8 @@ struct EnvSample {
 
 class EnvDistribution {
  public:
-  // Builds the distribution of `map` read with `filter`. Cost O(W H) time and memory (three
-  // doubles per texel). Throws std::invalid_argument for an empty image, one whose rgb size is
+  // Builds the distribution of `map` read with `filter`. Cost O(W H) time and memory (24 bytes
+  // per texel). Throws std::invalid_argument for an empty image, one whose rgb size is
   // not 3 W H, or a non-finite pixel. A map whose every weight is 0 (black, or non-positive)
   // gives an empty() distribution.
   EnvDistribution(const Image& map, EquirectFilter filter);
@@ -67,7 +76,8 @@ class EnvDistribution {
   bool empty() const { return total_ == 0.0; }
 
   // A direction for uniforms u1 (column), u2 (row) in [0, 1) (values outside are clamped into
-  // it). The returned pdf is the cell's density P_xy / Omega_y (pdf(direction) returns the same
+  // it; the bits each leaves after choosing its texel place the direction within the cell).
+  // The returned pdf is the cell's density P_xy / Omega_y (pdf(direction) returns the same
   // value except within rounding of a cell border). Precondition: !empty() (std::logic_error).
   EnvSample sample(double u1, double u2) const;
 
@@ -84,11 +94,11 @@ class EnvDistribution {
 
  private:
   int width_, height_;
-  double total_;                       // sum of the weights
-  std::vector<double> row_cdf_;        // H + 1 values, 0 .. 1
-  std::vector<double> column_cdf_;     // H rows of W + 1 values, 0 .. 1 per row
-  std::vector<double> density_;        // W H values: P_xy / Omega_y
-  std::vector<double> cos_edge_;       // H + 1 values: cos(pi y / H)
+  double total_;                          // sum of the weights
+  std::vector<AliasSlot> rows_;           // alias table of the marginal over rows (H)
+  std::vector<AliasSlot> columns_;        // alias tables of each row's conditional (H x W)
+  std::vector<double> density_;           // W H values: P_xy / Omega_y
+  std::vector<double> cos_edge_;          // H + 1 values: cos(pi y / H)
 };
 
 }  // namespace prt

@@ -249,7 +249,7 @@ struct Path {
   Eigen::Vector3d beta;    // throughput: product of albedo * weight so far
   Eigen::Vector3d sum[2];  // radiance gathered by this path, under each environment
   Eigen::Vector3d d;       // world direction of the current level's BRDF ray
-  double w_brdf;           // MIS weight of that ray's escape
+  double pdf_brdf;         // its density
   bool alive;
 };
 
@@ -357,7 +357,7 @@ std::uint64_t trace_chunk(const Mesh& mesh, const RayCaster& caster, const Light
       }
       p.beta = beta_albedo * smp.weight;
       p.d = (p.F * smp.s).normalized();
-      p.w_brdf = dist ? power_heuristic(smp.pdf, dist->pdf(p.d)) : 1.0;
+      p.pdf_brdf = smp.pdf;
       sc.active.push_back(k);
       sc.origins.push_back(ray_origin(p.x, p.F.col(2), offset));
       sc.dirs.push_back(p.d.cast<float>());
@@ -375,8 +375,10 @@ std::uint64_t trace_chunk(const Mesh& mesh, const RayCaster& caster, const Light
     }
     const std::size_t n = sc.active.size();
     if (n == 0) break;
+    // The BRDF ray's escape, with its MIS weight (the env density only looked up here).
     auto add_escape = [&](Path& p) {
-      if (p.w_brdf > 0.0) gather(p, p.beta * p.w_brdf, p.d, lights);
+      const double w = dist ? power_heuristic(p.pdf_brdf, dist->pdf(p.d)) : 1.0;
+      if (w > 0.0) gather(p, p.beta * w, p.d, lights);
     };
     if (last && !o.shadows) {  // nothing to trace: the environment in every direction
       for (std::size_t k : sc.active) add_escape(sc.paths[k]);
