@@ -81,14 +81,14 @@ double lambert_radiance(const Eigen::Vector3d& n, int order) {
 
 TEST(TruncationProbe, LambertMatchesTheClosedFormAndVanishesOnceTheOrderHoldsTheLight) {
   const Scene s = sphere_scene();
-  const EnvDistribution dist(sampled_map(band2_light, 64, 32), EquirectFilter::kBilinear);
+  const Environment env = sampled_environment(band2_light, sampled_map(band2_light, 64, 32));
   cli::TruncationProbeOptions o;
   o.material.albedo = {1.0f, 1.0f, 1.0f};
   o.shadows = false;
   o.max_light_order = 5;
   o.samples = 4096;
   const cli::TruncationProbe p =
-      cli::probe_truncation(s.mesh, s.vertices, s.views, band2_light, band2_sh(5), dist, o);
+      cli::probe_truncation(s.mesh, s.vertices, s.views, env, band2_sh(5), o);
   // Closed form of the relative RMS error at orders 1 and 2.
   for (int n = 1; n <= 2; ++n) {
     double num = 0, den = 0;
@@ -114,7 +114,7 @@ TEST(TruncationProbe, LambertMatchesTheClosedFormAndVanishesOnceTheOrderHoldsThe
 
 TEST(TruncationProbe, ExitOrderTruncationFallsWithTheOrder) {
   const Scene s = sphere_scene();
-  const EnvDistribution dist(sampled_map(band2_light, 64, 32), EquirectFilter::kBilinear);
+  const Environment env = sampled_environment(band2_light, sampled_map(band2_light, 64, 32));
   cli::TruncationProbeOptions o;
   o.material.kind = Material::Kind::Phong;
   o.material.exponent = 16;
@@ -124,7 +124,7 @@ TEST(TruncationProbe, ExitOrderTruncationFallsWithTheOrder) {
   o.max_exit_order = 6;
   o.samples = 512;
   const cli::TruncationProbe p =
-      cli::probe_truncation(s.mesh, s.vertices, s.views, band2_light, band2_sh(3), dist, o);
+      cli::probe_truncation(s.mesh, s.vertices, s.views, env, band2_sh(3), o);
   EXPECT_GT(p.at(3, 1), 0.05);
   EXPECT_LT(p.at(3, 6), 0.5 * p.at(3, 1));
   EXPECT_LT(p.at(3, 6), p.at(3, 2));
@@ -143,8 +143,7 @@ TEST(TruncationProbe, ASunIsFoundAndItsTruncationIsLarge) {
   map.rgb.assign(static_cast<std::size_t>(3 * 64 * 32), 0.2f);
   const int sx = 10, sy = 5;
   for (int c = 0; c < 3; ++c) map.rgb[static_cast<std::size_t>(3 * (sy * 64 + sx) + c)] = 5000.0f;
-  const Environment env = equirect_environment(map, EquirectFilter::kBilinear);
-  const EnvDistribution dist(map, EquirectFilter::kBilinear);
+  const Environment env = equirect_environment(map, EquirectFilter::kNearest);
   const int NL = 12;
   const Eigen::MatrixX3d shc = sh::project_equirect(NL, map);
   Mesh plane = make_plane_occluder({4.0f, 16, 1.0f, 1.0f, 2});
@@ -159,34 +158,27 @@ TEST(TruncationProbe, ASunIsFoundAndItsTruncationIsLarge) {
   o.material.albedo = {0.8f, 0.8f, 0.8f};
   o.max_light_order = NL;
   o.samples = 1024;
-  const cli::TruncationProbe p = cli::probe_truncation(plane, vs, views, env, shc, dist, o);
+  const cli::TruncationProbe p = cli::probe_truncation(plane, vs, views, env, shc, o);
   EXPECT_GT(p.rays, 0u);
   EXPECT_GT(p.at(3, 1), p.at(8, 1));
   EXPECT_GT(p.at(8, 1), p.at(12, 1));
   EXPECT_GT(p.at(3, 1), 0.05);
   EXPECT_LT(p.relative_noise, 0.1);
   // Without the map's importance (cosine sampling only) the same probe is far noisier.
-  Image black;
-  black.width = 4;
-  black.height = 2;
-  black.rgb.assign(24, 0.0f);
-  const EnvDistribution none(black, EquirectFilter::kBilinear);
-  ASSERT_TRUE(none.empty());
-  const cli::TruncationProbe blind = cli::probe_truncation(plane, vs, views, env, shc, none, o);
+  const cli::TruncationProbe blind =
+      cli::probe_truncation(plane, vs, views, env.radiance, shc, o);
   EXPECT_GT(blind.relative_noise, 2 * p.relative_noise);
 }
 
 TEST(TruncationProbe, RejectsBadArguments) {
   const Scene s = sphere_scene();
-  const EnvDistribution dist(sampled_map(band2_light, 16, 8), EquirectFilter::kBilinear);
+  const Environment env = sampled_environment(band2_light, sampled_map(band2_light, 16, 8));
   cli::TruncationProbeOptions o;
   o.max_light_order = 3;
-  EXPECT_THROW(cli::probe_truncation(s.mesh, s.vertices, s.views, band2_light, band2_sh(2),
-                                     dist, o),
+  EXPECT_THROW(cli::probe_truncation(s.mesh, s.vertices, s.views, env, band2_sh(2), o),
                std::invalid_argument);
   o.samples = 1;
-  EXPECT_THROW(cli::probe_truncation(s.mesh, s.vertices, s.views, band2_light, band2_sh(3),
-                                     dist, o),
+  EXPECT_THROW(cli::probe_truncation(s.mesh, s.vertices, s.views, env, band2_sh(3), o),
                std::invalid_argument);
 }
 

@@ -106,7 +106,6 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
   // L - L_n is then exactly the residual of the projection, and the importance density is
   // exactly proportional to the luminance in each texel, so a sun's samples carry almost equal
   // weights. The built-in sky is its analytic function.
-  const EnvDistribution dist(env.map, EquirectFilter::kNearest);
   const Environment probe_env =
       env.builtin ? reference_environment(env) : equirect_environment(env.map, EquirectFilter::kNearest);
   TruncationProbeOptions po;
@@ -118,7 +117,7 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
   po.samples = glossy ? kAutoProbeSamplesMatrix : kAutoProbeSamples;
   po.seed = base.seed;
   const TruncationProbe probe = probe_truncation(mesh, probe_at.vertices, probe_at.views,
-                                                 probe_env, env_sh, dist, po);
+                                                 probe_env, env_sh, po);
   plan.pilot_rays += probe.rays;
   plan.probe_seconds = probe.seconds;
   int light = max_light, exit = max_exit;

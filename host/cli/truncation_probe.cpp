@@ -47,7 +47,15 @@ ViewRule view_rule() {
 TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32_t>& vertices,
                                  const std::vector<Eigen::Vector3d>& views,
                                  const Environment& env, const Eigen::MatrixX3d& env_sh,
-                                 const EnvDistribution& dist, const TruncationProbeOptions& o) {
+                                 const TruncationProbeOptions& o) {
+  static const EnvDistribution kNone = [] {
+    Image black;
+    black.width = 2;
+    black.height = 1;
+    black.rgb.assign(6, 0.0f);
+    return EnvDistribution(black, EquirectFilter::kNearest);
+  }();
+  const EnvDistribution& dist = env.distribution ? *env.distribution : kNone;
   const auto t0 = std::chrono::steady_clock::now();
   const int NL = o.max_light_order, NE = o.max_exit_order;
   if (NL < 1 || NL > sh::kMaxOrder || NE < 1 || NE > kMaxOperatorOrder || o.samples < 2)

@@ -73,13 +73,13 @@ struct TruncationProbe {
 
 // The probe at mesh vertices `vertices` towards world views `views` (one per vertex; for
 // vectors the views are not used), under `env` with SH coefficients `env_sh` (order
-// max_light_order, max_light_order^2 x 3) and the importance distribution `dist` of the map env
-// reads (may be empty(): then cosine sampling only), all three in the environment's frame.
+// max_light_order, max_light_order^2 x 3), both in the environment's frame; env's distribution
+// (host/reference.h Environment) is the importance half of the mixture (none, or an empty one:
+// cosine sampling only).
 // The mesh needs frames. std::invalid_argument for sizes or orders out of range.
 TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32_t>& vertices,
                                  const std::vector<Eigen::Vector3d>& views,
                                  const Environment& env, const Eigen::MatrixX3d& env_sh,
-                                 const EnvDistribution& dist,
                                  const TruncationProbeOptions& options);
 
 }  // namespace prt::cli
