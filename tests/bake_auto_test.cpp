@@ -124,7 +124,8 @@ TEST(BakeAuto, OrdersAreMeasuredUnderTheMapAndAMissIsPredicted) {
   // the figures, the most the caps allow, and a prediction above the target.
   const cli::AutoPlan tight = cli::plan_auto_bake(m, lambert(), 1e-3, sun_environment(2000.0f), false);
   ASSERT_FALSE(tight.warnings.empty());
-  EXPECT_NE(tight.warnings.front().find("above"), std::string::npos) << tight.warnings.front();
+  EXPECT_NE(tight.warnings.front().find("truncation"), std::string::npos) << tight.warnings.front();
+  EXPECT_GT(tight.truncation_error, 5e-4);
   EXPECT_GT(tight.expected_error, 1e-3);
   EXPECT_GE(tight.options.order, sun.options.order);
 }

@@ -121,20 +121,38 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
   plan.pilot_rays += probe.rays;
   plan.probe_seconds = probe.seconds;
   int light = max_light, exit = max_exit;
-  // Chosen on the probe's upper bound (what it can certify), predicted with its estimate.
-  double cheapest = -1, best_err = probe.upper(max_light, max_exit);
+  // The truncation of a small bright light oscillates with the order (a band can add or
+  // cancel), so a low figure at one order between higher ones is luck of the sample, not a
+  // property of the map: each order is credited with the largest estimate at any order at or
+  // above it (n' >= n, e' >= e), which falls with the order. The choice is made on the larger
+  // of that and the probe's upper bound at the order itself (what it can certify), the
+  // prediction on the estimate.
+  std::vector<double> tr_est(probe.error.size()), ub(probe.error.size());
+  for (int n = max_light; n >= 1; --n)
+    for (int e = max_exit; e >= 1; --e) {
+      const std::size_t i = probe.index(n, e);
+      tr_est[i] = probe.at(n, e);
+      if (n < max_light) tr_est[i] = std::max(tr_est[i], tr_est[probe.index(n + 1, e)]);
+      if (e < max_exit) tr_est[i] = std::max(tr_est[i], tr_est[probe.index(n, e + 1)]);
+      ub[i] = std::max(tr_est[i], probe.upper(n, e));
+    }
+  double cheapest = -1, best_err = ub[probe.index(max_light, max_exit)];
+  double least_cost = double(max_light * max_light) * double(max_exit * max_exit);
+  // (ub is not monotone in the order: the least is searched over all of them.)
   bool meets = false;
   for (int n = 1; n <= max_light; ++n)
     for (int e = 1; e <= max_exit; ++e) {
-      const double err = probe.upper(n, e), cost = double(n * n) * double(e * e);
+      const double err = ub[probe.index(n, e)], cost = double(n * n) * double(e * e);
       if (err <= share && (!meets || cost < cheapest)) {
         meets = true, cheapest = cost, light = n, exit = e;
       }
-      if (!meets && err < best_err) best_err = err, light = n, exit = e;
+      // Else the least error, the cheapest orders among equal ones (the plateau of the maxima).
+      if (!meets && (err < best_err || (err == best_err && cost < least_cost)))
+        best_err = err, least_cost = cost, light = n, exit = e;
     }
   if (light < 2) light = 2;
-  plan.truncation_error = probe.at(light, exit);
-  const double certified = probe.upper(light, exit);
+  plan.truncation_error = tr_est[probe.index(light, exit)];
+  const double certified = ub[probe.index(light, exit)];
   plan.probe_noise = probe.relative_noise;
   // The other parts' shares: E/2 each when the truncation fits its share; else what is left of
   // E^2, split between them, or E/2 each when nothing is left (the warning below).

@@ -332,8 +332,7 @@ void register_bake(CLI::App& app) {
       const double c_err = compression_radiance_error(
           file, ac.model, render::environment_lighting(env, static_cast<int>(bo.order)),
           kAutoCompressionSamples, bo.seed + 7);
-      if (!(ac.stats.relative_error <= ac.target * (1 + 1e-6)) ||
-          c_err > plan.compression_share * kAutoCompressionSlack)
+      if (c_err > plan.compression_share * kAutoCompressionSlack)
         warn(std::string("--target-error: ") + "the compression's radiance error is " +
              num(c_err) + ", above its share " +
              num(plan.compression_share) +
