@@ -37,6 +37,7 @@ add_library(prt_mesh STATIC
   mesh_frames.cpp
   mesh_subdivide.cpp
   mesh_gen.cpp
+  mesh_convexity.cpp
 )
 target_link_libraries(prt_mesh PUBLIC prt_core PRIVATE prt_warnings OpenMeshCore OpenMeshTools)
 

@@ -443,8 +443,8 @@ BakeFile bake(const Mesh& input, const BakeOptions& o, BakeStats* stats,
         wk.visible.resize(n * S);
         auto t0 = Clock::now();
         if (o.shadows) {
-          caster->vertex_visibility(work.positions, work.normals, frames, b, e, level.dirs,
-                                    wk.visible.data());
+          caster->vertex_visibility(work.positions, work.normals, caster->vertex_errors(),
+                                    frames, b, e, level.dirs, wk.visible.data());
           wk.rays += n * S;
           rays_total += n * S;
         } else {
@@ -560,8 +560,8 @@ BakeFile bake(const Mesh& input, const BakeOptions& o, BakeStats* stats,
             const std::size_t n = e - b;
             wk.hits.resize(n * S);
             t0 = Clock::now();
-            caster->vertex_hits(work.positions, work.normals, frames, b, e, level.dirs,
-                                wk.hits.data());
+            caster->vertex_hits(work.positions, work.normals, caster->vertex_errors(), frames,
+                                b, e, level.dirs, wk.hits.data());
             if (vectors) drop_back_facing_hits(fronts, frames, level.dirs, b, e, wk.hits.data());
             wk.rays += n * S;
             rays_total += n * S;
@@ -683,8 +683,8 @@ double bare_ray_loop(const Mesh& input, const BakeOptions& o, std::uint64_t* ray
     std::size_t b, e;
     while (queue.next(&b, &e)) {
       visible.resize((e - b) * o.rays);
-      caster.vertex_visibility(mesh.positions, mesh.normals, frames, b, e, local_dirs,
-                               visible.data());
+      caster.vertex_visibility(mesh.positions, mesh.normals, caster.vertex_errors(), frames, b,
+                               e, local_dirs, visible.data());
     }
   });
   if (rays) *rays = static_cast<std::uint64_t>(V) * o.rays;

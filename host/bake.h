@@ -119,8 +119,9 @@ using BakeProgress = std::function<void(std::size_t done, std::size_t total, int
 // and the mesh's frames; throws InputError for bad options, ClError for device failures.
 // Never returns a NaN or infinite transfer value: the output is checked, and a non-finite value
 // (a bug: every input is validated) is an InternalError naming the first vertex.
-// Scale-invariant: the ray offset and the frames' degeneracy rule are relative to the mesh's size
-// (host/ray_caster.h, host/mesh_validate.h); degenerate and sliver triangles are valid input
+// Scale-invariant: the ray origins' offset (a float error bound of the coordinates) and the
+// frames' degeneracy rule are relative to the mesh's size (host/ray_caster.h,
+// host/mesh_validate.h); degenerate and sliver triangles are valid input
 // (tests/bake_test.cpp BakeExtremes).
 BakeFile bake(const Mesh& mesh, const BakeOptions& options, BakeStats* stats = nullptr,
               const BakeProgress& progress = {});

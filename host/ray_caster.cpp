@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <atomic>
-#include <cfloat>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -14,20 +13,6 @@
 
 namespace prt {
 namespace {
-
-// ---- Self-intersection offset (see RayCaster::offset) ----
-// 1e-4 of the bounding-box diagonal. Lower bound: for a mesh around the origin every coordinate
-// is below the diagonal, so float spacing there is at most 2^-23 * diagonal = 1.2e-7 diagonal,
-// and Embree's hit distance for the ray's own triangles is off by a few such units: the offset
-// is ~800 of them. Upper bound: a ray starting offset above the surface misses occluders
-// closer than that (light leaks into creases), so it must stay far below the mesh's edge
-// length; the Stanford bunny's mean edge is 5.9e-3 of its diagonal (59 offsets; measured in the
-// manual benchmark of kDefaultBatching), and the generated test meshes are coarser.
-constexpr double kOffsetDiagonalFraction = 1e-4;
-// A mesh far from the origin relative to its size has coarser float spacing than its size
-// suggests; 64 ulps of the largest coordinate keeps the same safety margin (several ulps of
-// intersection error, times a factor ~10) there. Scales with the mesh like the first term.
-constexpr double kOffsetUlps = 64.0;
 
 // Stream mode hands Embree this many rays per rtcOccluded1M / rtcIntersect1M call: enough to
 // amortise the call and let Embree sort and packetise, small enough (48 or 80 bytes a ray) to
@@ -109,7 +94,8 @@ std::vector<std::uint32_t> coherent_order(const std::vector<Eigen::Vector3f>& di
 }
 
 // Vertices [begin, end) times local directions; slots are vertex-major (the output layout),
-// directions within a vertex are traced in coherent_order.
+// directions within a vertex are traced in coherent_order. Each vertex has two possible
+// origins (spawn_origin towards +n and -n); a ray takes the one on the side it leaves to.
 class VertexRays {
  public:
   // One origin and sorted directions per run of S rays: coherent by construction. Telling
@@ -119,18 +105,24 @@ class VertexRays {
   static constexpr RTCIntersectContextFlags kFlags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
 
   VertexRays(const std::vector<Eigen::Vector3f>& positions,
-             const std::vector<Eigen::Vector3f>& normals, const std::vector<Frame>& frames,
-             std::size_t begin, const std::vector<Eigen::Vector3f>& dirs, float offset)
-      : positions_(positions), normals_(normals), frames_(frames), dirs_(dirs),
-        order_(coherent_order(dirs)), v_(begin), offset_(offset) {}
+             const std::vector<Eigen::Vector3f>& normals,
+             const std::vector<Eigen::Vector3f>& errors, const std::vector<Frame>& frames,
+             std::size_t begin, const std::vector<Eigen::Vector3f>& dirs)
+      : positions_(positions), normals_(normals), errors_(errors), frames_(frames), dirs_(dirs),
+        order_(coherent_order(dirs)), v_(begin) {}
 
   RayDesc next() {
     if (j_ == 0) {
-      origin_ = positions_[v_] + offset_ * normals_[v_];
+      const Eigen::Vector3f& n = normals_[v_];
+      normal_ = n;
+      above_ = spawn_origin(positions_[v_], n, errors_[v_], n);
+      below_ = spawn_origin(positions_[v_], n, errors_[v_], -n);
       frame_ = frames_[v_];
     }
     const std::size_t k = order_[j_];
-    RayDesc r{origin_, frame_ * dirs_[k], offset_, base_ + k};
+    const Eigen::Vector3f d = frame_ * dirs_[k];
+    // The same side test as spawn_origin's.
+    RayDesc r{normal_.dot(d) < 0.0f ? below_ : above_, d, kSpawnTnear, base_ + k};
     if (++j_ == dirs_.size()) {
       j_ = 0;
       ++v_;
@@ -142,12 +134,12 @@ class VertexRays {
  private:
   const std::vector<Eigen::Vector3f>& positions_;
   const std::vector<Eigen::Vector3f>& normals_;
+  const std::vector<Eigen::Vector3f>& errors_;
   const std::vector<Frame>& frames_;
   const std::vector<Eigen::Vector3f>& dirs_;
   std::vector<std::uint32_t> order_;
   std::size_t v_, j_ = 0, base_ = 0;
-  float offset_;
-  Eigen::Vector3f origin_;
+  Eigen::Vector3f normal_, above_, below_;
   Frame frame_;
 };
 
@@ -353,7 +345,7 @@ struct Owned {
 struct RayCaster::Impl {
   RTCDevice device = nullptr;
   RTCScene scene = nullptr;
-  float offset = 0.0f;
+  std::vector<Eigen::Vector3f> vertex_errors;
   RayBatching batching = kDefaultBatching;
   int packet_width = 8;
   std::size_t memory_limit = 0;
@@ -420,20 +412,6 @@ void validate_mesh(const Mesh& mesh) {
         throw InputError("mesh", "triangle " + std::to_string(t) + " refers to vertex " +
                                      std::to_string(idx) + ", but there are only " +
                                      std::to_string(nv) + " vertices");
-}
-
-float compute_offset(const std::vector<Eigen::Vector3f>& positions) {
-  Eigen::Vector3d lo = positions[0].cast<double>(), hi = lo;
-  double max_abs = 0.0;
-  for (const Eigen::Vector3f& p : positions) {
-    const Eigen::Vector3d q = p.cast<double>();
-    lo = lo.cwiseMin(q);
-    hi = hi.cwiseMax(q);
-    max_abs = std::max(max_abs, q.cwiseAbs().maxCoeff());
-  }
-  const double diagonal = (hi - lo).norm();
-  return static_cast<float>(
-      std::max(kOffsetDiagonalFraction * diagonal, kOffsetUlps * FLT_EPSILON * max_abs));
 }
 
 }  // namespace
@@ -508,21 +486,25 @@ RayCaster::RayCaster(const Mesh& mesh, const RayCasterOptions& options)
   rtcCommitScene(im.scene);
   check_embree(im.device, "rtcCommitScene");
 
-  im.offset = compute_offset(mesh.positions);
+  im.vertex_errors = vertex_spawn_errors(mesh);
 }
 
 RayCaster::~RayCaster() = default;
 
-float RayCaster::offset() const { return impl_->offset; }
+const std::vector<Eigen::Vector3f>& RayCaster::vertex_errors() const {
+  return impl_->vertex_errors;
+}
 RayBatching RayCaster::batching() const { return impl_->batching; }
 int RayCaster::packet_width() const { return impl_->packet_width; }
 
 namespace {
 void check_vertex_args(const std::vector<Eigen::Vector3f>& positions,
                        const std::vector<Eigen::Vector3f>& normals,
+                       const std::vector<Eigen::Vector3f>& errors,
                        const std::vector<Frame>& frames, std::size_t begin, std::size_t end,
                        std::size_t n, const void* out) {
   PRT_CHECK(normals.size() == positions.size());
+  PRT_CHECK(errors.size() == positions.size());
   PRT_CHECK(frames.size() == positions.size());
   PRT_CHECK(begin <= end && end <= positions.size());
   PRT_CHECK(n == 0 || out != nullptr);
@@ -531,26 +513,28 @@ void check_vertex_args(const std::vector<Eigen::Vector3f>& positions,
 
 void RayCaster::vertex_visibility(const std::vector<Eigen::Vector3f>& positions,
                                   const std::vector<Eigen::Vector3f>& normals,
+                                  const std::vector<Eigen::Vector3f>& errors,
                                   const std::vector<Frame>& frames, std::size_t begin,
                                   std::size_t end,
                                   const std::vector<Eigen::Vector3f>& local_dirs,
                                   std::uint8_t* visible) const {
   const std::size_t n = (end - begin) * local_dirs.size();
-  check_vertex_args(positions, normals, frames, begin, end, n, visible);
+  check_vertex_args(positions, normals, errors, frames, begin, end, n, visible);
   if (n == 0) return;
-  VertexRays src(positions, normals, frames, begin, local_dirs, impl_->offset);
+  VertexRays src(positions, normals, errors, frames, begin, local_dirs);
   impl_->occluded(src, n, visible);
 }
 
 void RayCaster::vertex_hits(const std::vector<Eigen::Vector3f>& positions,
                             const std::vector<Eigen::Vector3f>& normals,
+                            const std::vector<Eigen::Vector3f>& errors,
                             const std::vector<Frame>& frames, std::size_t begin,
                             std::size_t end, const std::vector<Eigen::Vector3f>& local_dirs,
                             RayHit* hits) const {
   const std::size_t n = (end - begin) * local_dirs.size();
-  check_vertex_args(positions, normals, frames, begin, end, n, hits);
+  check_vertex_args(positions, normals, errors, frames, begin, end, n, hits);
   if (n == 0) return;
-  VertexRays src(positions, normals, frames, begin, local_dirs, impl_->offset);
+  VertexRays src(positions, normals, errors, frames, begin, local_dirs);
   impl_->intersect(src, n, hits, nullptr);
 }
 
@@ -570,6 +554,57 @@ void RayCaster::intersect(const Eigen::Vector3f* origins, const Eigen::Vector3f*
   PRT_CHECK(origins && dirs && hits);
   ArrayRays src(origins, dirs, tnear);
   impl_->intersect(src, n, hits, t);
+}
+
+// ---- Ray origins ----
+
+float spawn_gamma(int n) {
+  const double nu = n * std::ldexp(1.0, -24);
+  return static_cast<float>(nu / (1.0 - nu));
+}
+
+std::vector<Eigen::Vector3f> vertex_spawn_errors(const Mesh& mesh) {
+  const std::size_t nv = mesh.positions.size();
+  // own[v]: max |coordinate| of vertex v; ring[v]: the same over its one-ring, v included.
+  std::vector<float> own(nv);
+  for (std::size_t v = 0; v < nv; ++v) own[v] = mesh.positions[v].cwiseAbs().maxCoeff();
+  std::vector<float> ring(own);
+  for (const auto& t : mesh.triangles) {
+    for (std::uint32_t i : t) PRT_CHECK(i < nv);
+    const float m = std::max({own[t[0]], own[t[1]], own[t[2]]});
+    for (std::uint32_t i : t) ring[i] = std::max(ring[i], m);
+  }
+  const float g = spawn_gamma(kSpawnErrorUlps);
+  std::vector<Eigen::Vector3f> e(nv);
+  for (std::size_t v = 0; v < nv; ++v) e[v].setConstant(g * ring[v]);
+  return e;
+}
+
+Eigen::Vector3f triangle_spawn_error(const Mesh& mesh, std::uint32_t triangle) {
+  PRT_CHECK(triangle < mesh.triangles.size());
+  const auto& t = mesh.triangles[triangle];
+  for (std::uint32_t i : t) PRT_CHECK(i < mesh.positions.size());
+  const float m = std::max({mesh.positions[t[0]].cwiseAbs().maxCoeff(),
+                            mesh.positions[t[1]].cwiseAbs().maxCoeff(),
+                            mesh.positions[t[2]].cwiseAbs().maxCoeff()});
+  return Eigen::Vector3f::Constant(spawn_gamma(kSpawnErrorUlps) * m);
+}
+
+Eigen::Vector3f spawn_origin(const Eigen::Vector3f& p, const Eigen::Vector3f& n_g,
+                             const Eigen::Vector3f& p_error, const Eigen::Vector3f& dir) {
+  const float d = n_g.cwiseAbs().dot(p_error);
+  Eigen::Vector3f offset = d * n_g;
+  if (n_g.dot(dir) < 0.0f) offset = -offset;
+  Eigen::Vector3f o = p + offset;
+  // p + offset is rounded to nearest, possibly back towards the surface: one float further
+  // out on every axis the offset moves keeps the origin at least offset away (pbrt-v4's rule).
+  for (int i = 0; i < 3; ++i) {
+    if (offset[i] > 0.0f)
+      o[i] = std::nextafter(o[i], kInf);
+    else if (offset[i] < 0.0f)
+      o[i] = std::nextafter(o[i], -kInf);
+  }
+  return o;
 }
 
 }  // namespace prt

@@ -76,6 +76,83 @@ enum class RayBatching {
 // default. 8-wide packets measured ~12% below 16-wide (an earlier run, same sorted order).
 inline constexpr RayBatching kDefaultBatching = RayBatching::kPackets;
 
+// ---- Ray origins: leaving a surface without hitting it again ----
+//
+// A ray that leaves a point on the mesh must not hit the triangles that point lies on (self-
+// intersection "acne"), and must not start beyond anything else (a ray that starts past a
+// nearby surface sees through it). The rule is Wachter and Binder's ("A Fast and Robust Method
+// for Avoiding Self-Intersection", Ray Tracing Gems, 2019, ch. 6), in the form of pbrt-v4's
+// OffsetRayOrigin: the origin moves off the surface along the geometric normal n_g by the
+// floating-point error bound of the point, no further:
+//     offset = dot(|n_g|, p_error) n_g,   negated when dot(n_g, dir) < 0,
+//     origin = p + offset, each coordinate then rounded one float further from the surface
+//              (nextafter in the direction of its offset component),
+// and no hit is ignored (tnear = kSpawnTnear = 0). The offset is a few ulps of the coordinates:
+// 1e-6 of a unit sphere's radius, not a fraction of the scene's size, so no surface closer than
+// that is skipped: a shell 4e-5 of the diagonal under another, or two plates a 1e-5 gap apart,
+// shadow each other as they should (tests/ray_caster_test.cpp, ThinShell*, NarrowGap*).
+//
+// Error bound (p_error). Embree intersects a triangle after translating its vertices by the
+// ray origin, in float: for the triangles through the origin point, that subtraction and the
+// cross and dot products that follow (which mix the axes) are exact to a few ulps of the
+// largest coordinate involved, and the point itself is a float rounding of its exact position
+// (interpolated from a triangle's vertices: pbrt's bound gamma(7) sum_i |b_i p_i|, at most
+// gamma(7) max_i |p_i|). One bound covers both, the same on every axis: gamma(kSpawnErrorUlps)
+// times the largest |coordinate| (any axis) over the vertices of the triangles the point lies on:
+//   - at a vertex, its one-ring (every triangle that uses it; the vertex alone if none does):
+//     vertex_spawn_errors. The one-ring and not the vertex alone, because a vertex at the
+//     coordinate origin has |p| = 0 while Embree's arithmetic on its triangles still rounds at
+//     the scale of their edges;
+//   - at a point inside triangle t (a ray's hit point): triangle_spawn_error, over t's vertices.
+// Not per axis, because a plane whose coordinates on one axis are all exactly 0 (z = 0 through
+// the coordinate origin) would get no offset at all, and Embree accepts a hit at exactly t =
+// tnear (its depth test is t >= tnear): a ray from a point exactly on its own plane is blocked
+// by it (measured: every ray from the plane-occluder's ground).
+// gamma(n) = n u / (1 - n u), u = 2^-24 (Higham's notation, as pbrt's). Scale-invariant: the
+// bound scales with the coordinates, so a mesh scaled by 1e-3 or 1e3 casts the same rays
+// relative to its size (float rounding aside).
+//
+// Geometric normal. At a hit point it is the hit triangle's own (unit) normal: the point lies
+// on that plane only. At a vertex it is the vertex's shading normal, as the bake passes it:
+// the angle-weighted mean of its triangles' normals (host/mesh_frames.h), a positive
+// combination of them, so at a convex vertex the origin is above the plane of every triangle
+// around it and no ray in the hemisphere can reach one of them (a ray from above all those
+// planes enters the solid below them only along a direction below all of them, i.e. below the
+// normal's horizon). The hemisphere the bake samples is that normal's, so vertex rays are never
+// flipped below the surface. A ray that leaves below the plane of a triangle around its origin
+// (grazing rays at a curved vertex, most rays along a concave crease) hits that triangle a
+// distance ~offset / |dot(dir, n_f)| away: real self-shadowing, since it goes into the surface.
+//
+// Why kSpawnErrorUlps = 32: measured (manual sweep of the factor, icospheres of 3 to 6
+// subdivisions and boxes, at scales 1e-3, 1 and 1e3, centred and moved off the origin, 4096
+// uniform directions per vertex plus directions within 1e-3 rad of each face plane): acne
+// (a blocked ray above the tangent plane of a convex mesh) appears below a factor of 2 (none
+// at 2 and above); 32 keeps a factor-16 margin, for triangles more skewed than the test
+// meshes', and stays 1/70 of the thin shell's gap at the unit sphere.
+inline constexpr int kSpawnErrorUlps = 32;
+inline constexpr float kSpawnTnear = 0.0f;
+
+// gamma(n) = n u / (1 - n u), u = 2^-24: the relative rounding error bound of n float
+// operations.
+float spawn_gamma(int n);
+
+// The spawn error bound of every vertex of `mesh` (see Ray origins): gamma(kSpawnErrorUlps)
+// times the largest |coordinate| of the vertices of its triangles, on every axis. Precondition:
+// triangle indices < positions.size() (InternalError otherwise). O(V + F).
+std::vector<Eigen::Vector3f> vertex_spawn_errors(const Mesh& mesh);
+
+// The spawn error bound of a point inside triangle `triangle` of `mesh`: gamma(kSpawnErrorUlps)
+// times the largest |coordinate| of its three vertices, on every axis. Precondition: a valid
+// triangle (InternalError otherwise).
+Eigen::Vector3f triangle_spawn_error(const Mesh& mesh, std::uint32_t triangle);
+
+// The origin of a ray leaving surface point p along dir (see Ray origins): p moved by
+// dot(|n_g|, p_error) along n_g (unit), to the side dir leaves towards (n_g's when
+// dot(n_g, dir) = 0), then rounded one float further from the surface on every axis the
+// offset moves. p_error >= 0 per axis; p_error = 0 gives p itself.
+Eigen::Vector3f spawn_origin(const Eigen::Vector3f& p, const Eigen::Vector3f& n_g,
+                             const Eigen::Vector3f& p_error, const Eigen::Vector3f& dir);
+
 struct RayCasterOptions {
   RayBatching batching = kDefaultBatching;
   // Passed to rtcNewDevice (e.g. "threads=4,verbose=1"); empty means Embree's defaults (BVH
@@ -100,40 +177,40 @@ class RayCaster {
   RayCaster(const RayCaster&) = delete;
   RayCaster& operator=(const RayCaster&) = delete;
 
-  // Self-intersection offset: rays start at p + offset() * n and ignore hits closer than
-  // offset(). It is a fixed fraction of the bounding-box diagonal, so a mesh scaled by any
-  // factor casts the same rays relative to its size and bakes to the same transfer:
-  //   offset = max(1e-4 * diagonal, 64 * FLT_EPSILON * max |coordinate|)
-  // (the reasons for both constants are in ray_caster.cpp; the bunny gets 2.5e-5, 1/59 of its
-  // mean edge). The second term only matters for a mesh
-  // far from the origin relative to its size, where float spacing of the coordinates, not the
-  // size, limits the precision of hit distances; it scales with the mesh too.
-  float offset() const;
+  // The spawn error bounds of the mesh's own vertices (vertex_spawn_errors of the mesh given
+  // to the constructor), indexed like its positions: the `errors` argument of vertex_visibility
+  // and vertex_hits when they cast from the mesh's vertices.
+  const std::vector<Eigen::Vector3f>& vertex_errors() const;
   RayBatching batching() const;
   // Rays per packet in kPackets mode: 16 where the device runs 16-wide natively (AVX-512),
   // else 8.
   int packet_width() const;
 
-  // For every vertex v in [begin, end) and every local direction k: the ray from
-  // positions[v] + offset() * normals[v] along frames[v] * local_dirs[k], with tnear = offset().
-  // visible[(v - begin) * S + k] = 1 when it escapes the mesh, 0 when it is blocked
-  // (S = local_dirs.size()). Rays leaving at grazing angles may hit neighbouring triangles:
-  // that is real self-shadowing (the offset only prevents hits at the origin itself).
-  // positions, normals and frames are indexed by v and need not be the mesh's own vertices.
-  // Preconditions (InternalError otherwise): positions, normals and frames have the same size,
-  // begin <= end <= positions.size(), visible non-null unless there is nothing to write.
-  // local_dirs should be unit vectors (Embree's t is in units of |dir|). S = 0 or begin = end
-  // writes nothing.
+  // For every vertex v in [begin, end) and every local direction k: the ray along
+  // d = frames[v] * local_dirs[k] from spawn_origin(positions[v], normals[v], errors[v], d),
+  // with tnear = kSpawnTnear. visible[(v - begin) * S + k] = 1 when it escapes the mesh, 0 when
+  // it is blocked (S = local_dirs.size()). normals[v] is the offset direction (unit): the bake
+  // passes the shading normal, whose hemisphere the frames span (see Ray origins above), and
+  // errors[v] the vertex's spawn error (vertex_errors() for the mesh's own vertices). A ray that
+  // leaves below the plane of a triangle around the vertex hits it: that is real
+  // self-shadowing (the origin is above every such plane by the error bound only).
+  // positions, normals, errors and frames are indexed by v and need not be the mesh's own
+  // vertices. Preconditions (InternalError otherwise): positions, normals, errors and frames
+  // have the same size, begin <= end <= positions.size(), visible non-null unless there is
+  // nothing to write. local_dirs should be unit vectors (Embree's t is in units of |dir|).
+  // S = 0 or begin = end writes nothing.
   // Thread-safe: several threads may call it at once on disjoint outputs.
   void vertex_visibility(const std::vector<Eigen::Vector3f>& positions,
                          const std::vector<Eigen::Vector3f>& normals,
+                         const std::vector<Eigen::Vector3f>& errors,
                          const std::vector<Frame>& frames, std::size_t begin, std::size_t end,
                          const std::vector<Eigen::Vector3f>& local_dirs,
                          std::uint8_t* visible) const;
 
   // Same rays, closest hits: hits[(v - begin) * S + k]. Same preconditions and thread safety.
   void vertex_hits(const std::vector<Eigen::Vector3f>& positions,
-                   const std::vector<Eigen::Vector3f>& normals, const std::vector<Frame>& frames,
+                   const std::vector<Eigen::Vector3f>& normals,
+                   const std::vector<Eigen::Vector3f>& errors, const std::vector<Frame>& frames,
                    std::size_t begin, std::size_t end,
                    const std::vector<Eigen::Vector3f>& local_dirs, RayHit* hits) const;
 

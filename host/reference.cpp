@@ -232,6 +232,7 @@ struct Path {
   Eigen::Vector3d sum;     // radiance gathered by this path
   Eigen::Vector3d d;       // world direction of the current level's ray
   bool alive;
+  Eigen::Vector3f n_g, p_error;  // x's ray-origin rule inputs (host/ray_caster.h spawn_origin)
 };
 
 struct Scratch {
@@ -259,7 +260,6 @@ constexpr std::size_t kPathChunk = 4096;
 std::uint64_t trace_chunk(const Mesh& mesh, const RayCaster& caster, const Environment& env,
                           const ReferenceOptions& o, Rng& rng, Scratch& sc) {
   const Eigen::Vector3d albedo = o.material.albedo.cast<double>();
-  const double offset = caster.offset();
   std::uint64_t rays = 0;
   for (int level = 0; level <= o.bounces; ++level) {
     const bool last = level == o.bounces;
@@ -277,7 +277,7 @@ std::uint64_t trace_chunk(const Mesh& mesh, const RayCaster& caster, const Envir
       p.beta = p.beta.cwiseProduct(albedo) * smp.weight;
       p.d = (p.F * smp.s).normalized();
       sc.active.push_back(k);
-      sc.origins.push_back((p.x + offset * p.F.col(2)).cast<float>());
+      sc.origins.push_back(spawn_origin(p.x.cast<float>(), p.n_g, p.p_error, p.d.cast<float>()));
       sc.dirs.push_back(p.d.cast<float>());
     }
     const std::size_t n = sc.active.size();
@@ -291,8 +291,7 @@ std::uint64_t trace_chunk(const Mesh& mesh, const RayCaster& caster, const Envir
     }
     if (last) {
       sc.visible.resize(n);
-      caster.occluded(sc.origins.data(), sc.dirs.data(), n, static_cast<float>(offset),
-                      sc.visible.data());
+      caster.occluded(sc.origins.data(), sc.dirs.data(), n, kSpawnTnear, sc.visible.data());
       rays += n;
       for (std::size_t i = 0; i < n; ++i) {
         Path& p = sc.paths[sc.active[i]];
@@ -301,8 +300,7 @@ std::uint64_t trace_chunk(const Mesh& mesh, const RayCaster& caster, const Envir
       break;
     }
     sc.hits.resize(n);
-    caster.intersect(sc.origins.data(), sc.dirs.data(), n, static_cast<float>(offset),
-                     sc.hits.data());
+    caster.intersect(sc.origins.data(), sc.dirs.data(), n, kSpawnTnear, sc.hits.data());
     rays += n;
     for (std::size_t i = 0; i < n; ++i) {
       Path& p = sc.paths[sc.active[i]];
@@ -327,6 +325,11 @@ std::uint64_t trace_chunk(const Mesh& mesh, const RayCaster& caster, const Envir
       p.x = x;
       p.F = F;
       p.v = vl;
+      const auto& tri = mesh.triangles[h.prim];
+      p.n_g = (mesh.positions[tri[1]] - mesh.positions[tri[0]])
+                  .cross(mesh.positions[tri[2]] - mesh.positions[tri[0]])
+                  .normalized();
+      p.p_error = triangle_spawn_error(mesh, h.prim);
     }
   }
   return rays;
@@ -347,7 +350,8 @@ PairResult trace_pair(const Mesh& mesh, const RayCaster& caster, std::uint32_t v
   for (std::size_t begin = 0, chunk = 0; begin < o.samples; begin += kPathChunk, ++chunk) {
     const std::size_t n = std::min(kPathChunk, o.samples - begin);
     sc.paths.assign(n, Path{x0, F0, v0, Eigen::Vector3d::Ones(), Eigen::Vector3d::Zero(),
-                            Eigen::Vector3d::Zero(), v0.z() > 0.0});
+                            Eigen::Vector3d::Zero(), v0.z() > 0.0, mesh.normals[vertex],
+                            caster.vertex_errors()[vertex]});
     Rng rng(mix64(seed ^ mix64(chunk)));
     rays += trace_chunk(mesh, caster, env, o, rng, sc);
     for (const Path& p : sc.paths) {

@@ -30,13 +30,12 @@
 // POINT itself, the physically right answer. The two agree to the mesh's resolution; the
 // difference is part of the bake's discretisation error, which is what a reference must show.
 //
-// RAYS: the offset rule of RayCaster (origin x + offset() n, hits closer than offset()
-// ignored, offset() = a fixed fraction of the bounding-box diagonal), at vertices and at hit
-// points alike, n the (interpolated) shading normal. It is the bake's exact rule: with the same
-// rule both see the same self-shadowing at grazing angles and the same light leak in concave
-// creases (host/bake.h), so a difference measured against this reference is integration error,
-// not a different geometric model. (A ray leaving below the geometric plane of its own triangle
-// may still hit that triangle beyond the offset: that is self-shadowing in both.)
+// RAYS: the ray-origin rule of host/ray_caster.h (spawn_origin, tnear 0): at the vertex, the
+// bake's exact rays (the origin off p along its shading normal by the vertex's float error
+// bound, vertex_errors()), so both see the same self-shadowing; at a hit point, the offset is
+// along the hit triangle's own geometric normal by the triangle's error bound
+// (triangle_spawn_error), to the side the next ray leaves towards. (A ray that leaves a vertex
+// below the plane of one of its triangles hits that triangle: self-shadowing in both.)
 //
 // ESTIMATOR: path tracing, one direction per level (one path = up to B + 1 rays), `samples`
 // independent paths per (vertex, view). Directions come from a mixture pdf

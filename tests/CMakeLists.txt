@@ -35,6 +35,7 @@ prt_add_test(mesh_validate_test prt_mesh)
 prt_add_test(mesh_frames_test prt_mesh)
 prt_add_test(mesh_subdivide_test prt_mesh)
 prt_add_test(mesh_gen_test prt_mesh)
+prt_add_test(mesh_convexity_test prt_mesh)
 
 # OpenCL (PoCL in CI: a missing device is a failure, never a skip)
 prt_add_test(cl_runtime_test prt_cl)

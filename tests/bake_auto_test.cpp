@@ -1,4 +1,5 @@
-// prt bake --auto's plan (host/cli/bake_auto.h): the rays per vertex.
+// prt bake --auto's plan (host/cli/bake_auto.h): the rays per vertex, and shadows off only
+// when the mesh is proven unable to shadow itself.
 #include "host/cli/bake_auto.h"
 
 #include <gtest/gtest.h>
@@ -9,6 +10,7 @@
 
 #include "host/mesh_frames.h"
 #include "host/mesh_gen.h"
+#include "tests/test_shapes.h"
 
 namespace {
 
@@ -86,6 +88,32 @@ TEST(BakeAuto, UniformRaysWhenAskedOrWhenNothingVaries) {
       cli::plan_auto_bake(sphere, lambert(), 0.02, render::builtin_environment());
   EXPECT_FALSE(convex.options.shadows);
   EXPECT_TRUE(convex.options.vertex_rays.empty());
+}
+
+// Shadows need a proof to be turned off. A 40,962-vertex sphere with one dent of 55 vertices,
+// and a sphere with a small icosahedron floating above it, are nearly convex: the pilot's 512
+// index-strided vertices miss the dent and the satellite (none of the pilot's rays is blocked,
+// printed; the former rule, "off when no pilot ray is blocked", turned shadows off on both),
+// but neither mesh is convex, so shadows stay on. The convex sphere and box are proven and get
+// shadows off.
+TEST(BakeAuto, ShadowsOffOnlyWhenProven) {
+  for (Mesh m : {test::dented_sphere(6, 55, 0.03f), test::sphere_with_satellite(5, 2.0f, 0.02f)}) {
+    compute_frames(m);
+    const cli::AutoPlan plan = cli::plan_auto_bake(m, lambert(), 0.02, render::builtin_environment());
+    EXPECT_TRUE(plan.options.shadows) << m.positions.size() << " vertices";
+    const cli::AutoChoice& c = plan.choices[1];
+    ASSERT_EQ(c.option, "--shadows");
+    EXPECT_NE(c.reason.find("not proven"), std::string::npos) << c.reason;
+    std::cout << "[ measure  ] " << m.positions.size() << " vertices: --shadows " << c.value
+              << ": " << c.reason << "\n";
+  }
+  for (Mesh m : {make_sphere(5), make_box(Eigen::Vector3f(1.0f, 0.5f, 2.0f), 8)}) {
+    compute_frames(m);
+    const cli::AutoPlan plan = cli::plan_auto_bake(m, lambert(), 0.02, render::builtin_environment());
+    EXPECT_FALSE(plan.options.shadows) << m.positions.size() << " vertices";
+    EXPECT_EQ(plan.options.bounces, 0);
+    EXPECT_EQ(plan.choices[1].reason.rfind("proven: ", 0), 0u) << plan.choices[1].reason;
+  }
 }
 
 }  // namespace

@@ -28,6 +28,7 @@ namespace {
 
 using V = Eigen::Vector3f;
 constexpr double kPi = std::numbers::pi;
+constexpr float kInfF = std::numeric_limits<float>::infinity();
 constexpr RayBatching kBoth[] = {RayBatching::kPackets, RayBatching::kStreams};
 
 const char* name(RayBatching b) { return b == RayBatching::kPackets ? "packets" : "streams"; }
@@ -41,12 +42,12 @@ RayCaster make_caster(const Mesh& m, RayBatching b) {
 // Per-vertex frames as the bake builds them: (tangent, bitangent, normal) from compute_frames,
 // turned about the normal by the vertex's azimuth so that vertices do not share one pattern.
 struct VertexData {
-  std::vector<V> positions, normals;
+  std::vector<V> positions, normals, errors;
   std::vector<Frame> frames;
 };
 VertexData vertex_data(Mesh m, std::uint64_t azimuth_seed = 5) {
   compute_frames(m);
-  VertexData d{m.positions, m.normals, {}};
+  VertexData d{m.positions, m.normals, vertex_spawn_errors(m), {}};
   for (std::size_t v = 0; v < m.positions.size(); ++v) {
     Frame f;
     f.col(0) = m.tangents[v];
@@ -67,12 +68,12 @@ Mesh scaled(Mesh m, float s) {
 std::vector<std::uint8_t> visibility(const RayCaster& rc, const VertexData& d,
                                      const std::vector<V>& dirs) {
   std::vector<std::uint8_t> vis(d.positions.size() * dirs.size(), 7);
-  rc.vertex_visibility(d.positions, d.normals, d.frames, 0, d.positions.size(), dirs, vis.data());
+  rc.vertex_visibility(d.positions, d.normals, d.errors, d.frames, 0, d.positions.size(), dirs, vis.data());
   return vis;
 }
 std::vector<RayHit> hits(const RayCaster& rc, const VertexData& d, const std::vector<V>& dirs) {
   std::vector<RayHit> h(d.positions.size() * dirs.size());
-  rc.vertex_hits(d.positions, d.normals, d.frames, 0, d.positions.size(), dirs, h.data());
+  rc.vertex_hits(d.positions, d.normals, d.errors, d.frames, 0, d.positions.size(), dirs, h.data());
   return h;
 }
 
@@ -183,14 +184,16 @@ TEST(RayCaster, PreconditionViolationsAreInternalErrors) {
   const std::vector<V> dirs = cosine_hemisphere_samples(8, 1);
   std::vector<std::uint8_t> vis(d.positions.size() * dirs.size());
   const std::size_t nv = d.positions.size();
-  EXPECT_THROW(rc.vertex_visibility(d.positions, d.normals, d.frames, 2, 1, dirs, vis.data()),
+  EXPECT_THROW(rc.vertex_visibility(d.positions, d.normals, d.errors, d.frames, 2, 1, dirs, vis.data()),
                InternalError);
-  EXPECT_THROW(rc.vertex_visibility(d.positions, d.normals, d.frames, 0, nv + 1, dirs, vis.data()),
+  EXPECT_THROW(rc.vertex_visibility(d.positions, d.normals, d.errors, d.frames, 0, nv + 1, dirs, vis.data()),
                InternalError);
   std::vector<V> short_normals(d.normals.begin(), d.normals.end() - 1);
-  EXPECT_THROW(rc.vertex_visibility(d.positions, short_normals, d.frames, 0, 1, dirs, vis.data()),
+  EXPECT_THROW(rc.vertex_visibility(d.positions, short_normals, d.errors, d.frames, 0, 1, dirs, vis.data()),
                InternalError);
-  EXPECT_THROW(rc.vertex_visibility(d.positions, d.normals, d.frames, 0, 1, dirs, nullptr),
+  EXPECT_THROW(rc.vertex_visibility(d.positions, d.normals, short_normals, d.frames, 0, 1, dirs, vis.data()),
+               InternalError);
+  EXPECT_THROW(rc.vertex_visibility(d.positions, d.normals, d.errors, d.frames, 0, 1, dirs, nullptr),
                InternalError);
   EXPECT_THROW(rc.occluded(d.positions.data(), d.normals.data(), 1, -1.0f, vis.data()),
                InternalError);
@@ -201,38 +204,84 @@ TEST(RayCaster, EmptyRangesWriteNothing) {
   const Mesh m = make_box();
   const VertexData d = vertex_data(m);
   const RayCaster rc(m);
-  rc.vertex_visibility(d.positions, d.normals, d.frames, 3, 3, cosine_hemisphere_samples(8, 1),
+  rc.vertex_visibility(d.positions, d.normals, d.errors, d.frames, 3, 3, cosine_hemisphere_samples(8, 1),
                        nullptr);
-  rc.vertex_visibility(d.positions, d.normals, d.frames, 0, 5, {}, nullptr);
-  rc.vertex_hits(d.positions, d.normals, d.frames, 4, 4, cosine_hemisphere_samples(8, 1), nullptr);
+  rc.vertex_visibility(d.positions, d.normals, d.errors, d.frames, 0, 5, {}, nullptr);
+  rc.vertex_hits(d.positions, d.normals, d.errors, d.frames, 4, 4, cosine_hemisphere_samples(8, 1), nullptr);
   rc.occluded(nullptr, nullptr, 0, 0.0f, nullptr);
   rc.intersect(nullptr, nullptr, 0, 0.0f, nullptr);
 }
 
-// ---- Offset ----
+// ---- Ray origins ----
 
-TEST(RayCaster, OffsetIsFixedFractionOfDiagonal) {
-  const Eigen::Vector3f h(1, 2, 3);
-  const double diagonal = 2 * h.cast<double>().norm();
-  for (float s : {1e-3f, 1.0f, 1e4f}) {
-    const RayCaster rc(scaled(make_box(h, 2), s));
-    // 1e-4: kOffsetDiagonalFraction in ray_caster.cpp; float rounding of the result only.
-    EXPECT_NEAR(rc.offset() / (s * diagonal), 1e-4, 1e-4 * 1e-6) << s;
+// spawn_origin moves p by exactly the documented bound along n_g, to the side dir leaves
+// towards, and its rounding never brings the origin back towards the surface: in exact
+// arithmetic (double holds every float sum and product here), the displacement along n_g is at
+// least dot(|n_g|, p_error) and on each axis at least the offset's component.
+TEST(RayCaster, SpawnOriginIsOffsetByTheErrorBoundAwayFromTheSurface) {
+  const V p(0.3f, -1.7f, 2.5f), err(1e-6f, 2e-6f, 3e-6f);
+  const V n = V(1, -2, 0.5f).normalized();
+  const double bound = n.cast<double>().cwiseAbs().dot(err.cast<double>());
+  for (const V& dir : {V(0.2f, -0.9f, 0.1f), V(-0.2f, 0.9f, -0.1f), V(0.9f, 0.5f, 0.2f)}) {
+    const float side = n.dot(dir) < 0 ? -1.0f : 1.0f;
+    const V o = spawn_origin(p, n, err, dir);
+    const Eigen::Vector3d moved = o.cast<double>() - p.cast<double>();
+    EXPECT_GE(side * moved.dot(n.cast<double>()), bound * (1 - 1e-6)) << dir.transpose();
+    for (int i = 0; i < 3; ++i) {
+      const double want = side * bound * n[i];
+      EXPECT_GE(moved[i] * (want > 0 ? 1 : -1), std::abs(want)) << "axis " << i;
+      // ... and not much more: the offset plus two floats of rounding (p + offset, nextafter).
+      const double ulp = std::nextafter(std::abs(o[i]), kInfF) - std::abs(o[i]);
+      EXPECT_LE(std::abs(moved[i]), std::abs(want) + 2 * ulp) << "axis " << i;
+    }
   }
-  // Far from the origin the float-spacing floor takes over: 64 ulps of the largest coordinate.
-  Mesh far = make_box(Eigen::Vector3f::Constant(1e-3f), 2);
-  for (V& p : far.positions) p += V(1000, 0, 0);
-  EXPECT_NEAR(RayCaster(far).offset(), 64 * 1.1920929e-7 * 1000.001, 1e-6);
+  // No error, no offset; a zero normal component moves nothing on that axis.
+  EXPECT_EQ(spawn_origin(p, n, V::Zero(), n), p);
+  const V o = spawn_origin(p, V::UnitZ(), err, V::UnitZ());
+  EXPECT_EQ(o.x(), p.x());
+  EXPECT_EQ(o.y(), p.y());
+  EXPECT_GT(o.z(), p.z() + err.z() * 0.999f);
+}
+
+// The error bounds are gamma(kSpawnErrorUlps) times the largest |coordinate| over the triangles
+// at the point, on every axis: at a vertex its one-ring (so a vertex at the coordinate origin
+// still gets the scale of its edges), inside a triangle its three vertices. They scale with the
+// mesh.
+TEST(RayCaster, SpawnErrorsAreTheOneRingFloatBound) {
+  EXPECT_FLOAT_EQ(spawn_gamma(1), std::ldexp(1.0f, -24));
+  EXPECT_GT(spawn_gamma(kSpawnErrorUlps), kSpawnErrorUlps * std::ldexp(1.0f, -24));
+  Mesh m;
+  m.positions = {V(0, 0, 0), V(1, 0, 0.5f), V(0, -2, 0), V(4, 4, 4)};
+  m.triangles = {{0, 1, 2}};
+  const float g = spawn_gamma(kSpawnErrorUlps);
+  const std::vector<V> e = vertex_spawn_errors(m);
+  ASSERT_EQ(e.size(), 4u);
+  for (int v = 0; v < 3; ++v) EXPECT_EQ(e[std::size_t(v)], V::Constant(g * 2)) << v;
+  EXPECT_EQ(e[3], V::Constant(g * 4));  // on no triangle: its own coordinates
+  EXPECT_EQ(triangle_spawn_error(m, 0), V::Constant(g * 2));
+  const RayCaster rc(m);
+  EXPECT_EQ(rc.vertex_errors(), e);
+  for (float s : {1e-3f, 1e3f}) {
+    Mesh big = m;
+    for (V& p : big.positions) p *= s;
+    const std::vector<V> es = vertex_spawn_errors(big);
+    for (std::size_t v = 0; v < 4; ++v)
+      EXPECT_LT((es[v] - s * e[v]).norm(), 1e-6f * s * e[v].norm()) << s;
+  }
+  Mesh bad = m;
+  bad.triangles.push_back({0, 1, 9});
+  EXPECT_THROW(vertex_spawn_errors(bad), InternalError);
 }
 
 // ---- Visibility with known answers ----
 
 // A vertex of a convex surface sees the whole hemisphere above its tangent plane: the solid is
 // on the other side of that plane. Exact normals (position / radius, host/mesh_gen.h) make it
-// rigorous: the ray stays >= offset above the plane, the inscribed mesh is below it.
+// rigorous: the ray stays above the plane, the inscribed mesh is below it.
 TEST(RayCaster, SphereVertexSeesEverything) {
   Mesh m = make_sphere(3, 2.0f);
   VertexData d;
+  d.errors = vertex_spawn_errors(m);
   for (const V& p : m.positions) {
     const V n = p.normalized();
     Frame f;
@@ -320,7 +369,7 @@ TEST(RayCaster, PlaneOccluderBlocksProjectedSolidAngle) {
   for (RayBatching b : kBoth) {
     const RayCaster rc = make_caster(m, b);
     std::vector<std::uint8_t> vis(ground * dirs.size());
-    rc.vertex_visibility(d.positions, d.normals, d.frames, 0, ground, dirs, vis.data());
+    rc.vertex_visibility(d.positions, d.normals, d.errors, d.frames, 0, ground, dirs, vis.data());
     double worst = 0, sum_error = 0;
     bool saw_origin = false;
     for (std::size_t v = 0; v < ground; ++v) {
@@ -377,8 +426,9 @@ TEST(RayCaster, TorusSelfShadowing) {
 }
 
 // vertex_visibility and vertex_hits cast exactly the rays their contract names (origin
-// p + offset n, direction frame * local_dirs[k], tnear = offset, results in the caller's order
-// even though they are traced in another): the generic calls on those rays agree bit for bit.
+// spawn_origin(p, n, error, d), direction d = frame * local_dirs[k], tnear = kSpawnTnear,
+// results in the caller's order even though they are traced in another): the generic calls on
+// those rays agree bit for bit.
 TEST(RayCaster, VertexRaysAreTheDocumentedRays) {
   const Mesh m = make_torus(1.0f, 0.4f, 32, 16);
   const VertexData d = vertex_data(m);
@@ -388,20 +438,175 @@ TEST(RayCaster, VertexRaysAreTheDocumentedRays) {
     std::vector<V> origins, world;
     for (std::size_t v = 0; v < d.positions.size(); ++v)
       for (const V& s : dirs) {
-        origins.push_back(d.positions[v] + rc.offset() * d.normals[v]);
         world.push_back(d.frames[v] * s);
+        origins.push_back(spawn_origin(d.positions[v], d.normals[v], d.errors[v], world.back()));
       }
     std::vector<std::uint8_t> vis(origins.size());
-    rc.occluded(origins.data(), world.data(), origins.size(), rc.offset(), vis.data());
+    rc.occluded(origins.data(), world.data(), origins.size(), kSpawnTnear, vis.data());
     EXPECT_EQ(visibility(rc, d, dirs), vis) << name(b);
     EXPECT_GT(std::count(vis.begin(), vis.end(), 0), long(vis.size() / 20));
     std::vector<RayHit> h(origins.size());
-    rc.intersect(origins.data(), world.data(), origins.size(), rc.offset(), h.data());
+    rc.intersect(origins.data(), world.data(), origins.size(), kSpawnTnear, h.data());
     const auto vh = hits(rc, d, dirs);
     std::size_t mismatched = 0;
     for (std::size_t i = 0; i < h.size(); ++i)
       mismatched += h[i].prim != vh[i].prim || h[i].u != vh[i].u || h[i].v != vh[i].v;
     EXPECT_EQ(mismatched, 0u) << name(b);
+  }
+}
+
+// ---- Ray origins near other surfaces, and no self-intersection ----
+
+// Mesh a plus mesh b (b's indices shifted).
+Mesh combined(const Mesh& a, const Mesh& b) {
+  Mesh m = a;
+  m.clear_frames();
+  const auto base = static_cast<std::uint32_t>(a.positions.size());
+  m.positions.insert(m.positions.end(), b.positions.begin(), b.positions.end());
+  for (auto t : b.triangles) m.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
+  return m;
+}
+
+// Fraction of escaping rays of vertices [begin, end).
+double visible_fraction(const std::vector<std::uint8_t>& vis, std::size_t S, std::size_t begin,
+                        std::size_t end) {
+  const long n = std::count(vis.begin() + long(begin * S), vis.begin() + long(end * S), 1);
+  return double(n) / double((end - begin) * S);
+}
+
+// A thin shell: a closed sphere and, inside it, the same sphere scaled about the centre so that
+// the gap is 4e-5 of the bounding-box diagonal (the scaled polyhedron is strictly inside the
+// outer one, every face a parallel copy 1.4e-4 below). The outer vertices see the whole sky
+// above their tangent planes; the inner ones are enclosed and see none of it. An offset of
+// 1e-4 of the diagonal (the former rule) starts the inner rays outside the outer sphere: they
+// all escaped (measured 100% visible before, 0% now).
+TEST(RayCaster, ThinShellInsideClosedSphereSeesNothing) {
+  const Mesh outer = make_sphere(4, 1.0f);
+  const double diagonal = 2 * std::sqrt(3.0);
+  const double gap = 4e-5 * diagonal;
+  Mesh inner = outer;
+  for (V& p : inner.positions) p *= float(1 - gap);
+  const VertexData d = vertex_data(combined(outer, inner));
+  const std::size_t nv = outer.positions.size();
+  const std::vector<V> dirs = cosine_hemisphere_samples(256, 3);
+  for (RayBatching b : kBoth) {
+    const RayCaster rc = make_caster(combined(outer, inner), b);
+    const auto vis = visibility(rc, d, dirs);
+    EXPECT_EQ(visible_fraction(vis, dirs.size(), 0, nv), 1.0) << name(b) << ": outer sphere";
+    EXPECT_EQ(visible_fraction(vis, dirs.size(), nv, 2 * nv), 0.0) << name(b) << ": inner sphere";
+    const auto h = hits(rc, d, dirs);
+    std::size_t on_outer = 0;
+    for (std::size_t i = nv * dirs.size(); i < h.size(); ++i)
+      on_outer += h[i].prim != RayHit::kNoHit && h[i].prim < outer.triangles.size();
+    EXPECT_EQ(on_outer, nv * dirs.size()) << name(b) << ": inner rays end on the outer sphere";
+  }
+}
+
+// A narrow gap: a ground square [-1, 1]^2 and a parallel plate [-0.5, 0.5]^2 facing it from a
+// height of 1e-5 of the diagonal (a tenth of the former offset, 1e-4 x diagonal, which started
+// the ground's rays above the plate and the plate's below the ground: both saw the whole sky).
+// The ground's blocked fraction is the plate's projected solid angle / pi (the closed form of
+// host/mesh_gen.h, exact at any height): ~1 under the plate, 0.5 on its rim, ~0 away from it.
+// The plate's vertices look down at the ground and see nothing.
+TEST(RayCaster, NarrowGapBetweenPlatesBlocksWhatTheClosedFormSays) {
+  PlaneOccluderParams params;
+  params.ground_half_size = 1.0f;
+  params.ground_segments = 32;
+  params.occluder_half_size = 0.5f;
+  params.occluder_segments = 8;
+  params.occluder_height = float(1e-5 * std::sqrt(8.0));
+  const Mesh m = make_plane_occluder(params);
+  const VertexData d = vertex_data(m);
+  const std::size_t ground = 33 * 33;
+  const int S = 1024;
+  const std::vector<V> dirs = cosine_hemisphere_samples(S, 9);
+  for (RayBatching b : kBoth) {
+    const RayCaster rc = make_caster(m, b);
+    const auto vis = visibility(rc, d, dirs);
+    std::size_t under = 0;
+    for (std::size_t v = 0; v < ground; ++v) {
+      const V p = d.positions[v];
+      const double expected =
+          plane_occluder_projected_solid_angle(params, p.x(), p.y()) / kPi;
+      const double blocked = 1 - visible_fraction(vis, S, v, v + 1);
+      // 5 binomial sigmas (as PlaneOccluderBlocksProjectedSolidAngle), at least one ray.
+      const double sigma = std::sqrt(std::max(expected * (1 - expected), 1.0 / S) / S);
+      EXPECT_NEAR(blocked, expected, 5 * sigma) << name(b) << " ground vertex at " << p.transpose();
+      if (std::max(std::abs(p.x()), std::abs(p.y())) < 0.45f) {
+        ++under;
+        EXPECT_GT(expected, 0.999);
+      }
+    }
+    EXPECT_EQ(under, 15u * 15u);  // grid spacing 1/16: x, y in {-7/16, ..., 7/16}
+    EXPECT_EQ(visible_fraction(vis, S, ground, d.positions.size()), 0.0) << name(b) << ": plate";
+  }
+}
+
+// No self-intersection: on closed convex meshes every ray whose direction is above the vertex's
+// tangent plane escapes, including grazing ones, at every scale and away from the coordinate
+// origin. Meshes: icospheres (3 and 5 subdivisions) and boxes (2 and 8 segments: sharp 90-degree
+// edges and corners, where the angle-weighted normal is 45 and 55 degrees from the faces), at
+// scales 1e-3, 1, 1e3 and moved off the origin by 0.37 of their size, with compute_frames'
+// normals (not exact ones). Directions: 4096 uniform ones over the hemisphere (frames turned per
+// vertex), plus per vertex 8 azimuths at elevations 1e-2, 1e-3 and 1e-4 rad above the tangent
+// plane, and for the boxes, directions along each face through the vertex at elevation 1e-3
+// above that face (the rays that graze a triangle of the vertex's own one-ring).
+TEST(RayCaster, ConvexMeshesHaveNoSelfIntersectionAtAnyScale) {
+  struct Case {
+    const char* name;
+    Mesh mesh;
+    V half;  // a box's half extents (zero for a sphere)
+  };
+  const std::vector<Case> cases = {{"sphere 3", make_sphere(3, 1.0f), V::Zero()},
+                                   {"sphere 5", make_sphere(5, 1.0f), V::Zero()},
+                                   {"box 2", make_box(V(1.0f, 0.7f, 0.4f), 2), V(1.0f, 0.7f, 0.4f)},
+                                   {"box 8", make_box(V::Ones(), 8), V::Ones()}};
+  const std::vector<V> uniform = uniform_hemisphere_samples(4096, 21);
+  for (const Case& c : cases) {
+    for (float s : {1e-3f, 1.0f, 1e3f}) {
+      for (float shift : {0.0f, 0.37f}) {
+        Mesh m = scaled(c.mesh, s);
+        for (V& p : m.positions) p += V(shift, -0.6f * shift, 0.8f * shift) * (2 * s);
+        const VertexData d = vertex_data(m);
+        const RayCaster rc(m);
+        const auto vis = visibility(rc, d, uniform);
+        EXPECT_EQ(std::count(vis.begin(), vis.end(), 0), 0)
+            << c.name << ", scale " << s << ", shift " << shift;
+        // Grazing directions, world space, cast through the generic call with the same origins.
+        std::vector<V> origins, world;
+        for (std::size_t v = 0; v < m.positions.size(); ++v) {
+          const V n = d.normals[v], t = d.frames[v].col(0), bt = d.frames[v].col(1);
+          auto add = [&](const V& dir) {
+            if (!(dir.dot(n) > 0)) return;  // above the tangent plane only
+            world.push_back(dir);
+            origins.push_back(spawn_origin(d.positions[v], n, d.errors[v], dir));
+          };
+          for (float e : {1e-2f, 1e-3f, 1e-4f})
+            for (int k = 0; k < 8; ++k) {
+              const float a = float(k) * float(kPi) / 4;
+              add((std::cos(e) * (std::cos(a) * t + std::sin(a) * bt) + std::sin(e) * n).normalized());
+            }
+          for (int axis = 0; axis < 3; ++axis) {  // the box faces through v
+            const float q = c.mesh.positions[v][axis];
+            if (c.half[axis] == 0 || std::abs(q) != c.half[axis]) continue;
+            V fn = V::Zero();
+            fn[axis] = q > 0 ? 1.0f : -1.0f;
+            for (int k = 0; k < 16; ++k) {
+              const float a = float(k) * float(kPi) / 8;
+              V in_face = V::Zero();
+              in_face[(axis + 1) % 3] = std::cos(a);
+              in_face[(axis + 2) % 3] = std::sin(a);
+              add((std::cos(1e-3f) * in_face + std::sin(1e-3f) * fn).normalized());
+            }
+          }
+        }
+        std::vector<std::uint8_t> gv(world.size(), 7);
+        rc.occluded(origins.data(), world.data(), world.size(), kSpawnTnear, gv.data());
+        EXPECT_EQ(std::count(gv.begin(), gv.end(), 0), 0)
+            << c.name << ", scale " << s << ", shift " << shift << ": grazing rays blocked of "
+            << world.size();
+      }
+    }
   }
 }
 
@@ -454,9 +659,10 @@ TEST(RayCaster, VertexHitsAgreeWithVisibilityAndGeometry) {
     const auto h = hits(rc, d, dirs);
     std::size_t hit_count = 0;
     for (std::size_t v = 0; v < 33 * 33; v += 7) {
-      const V origin = d.positions[v] + rc.offset() * d.normals[v];
       for (std::size_t k = 0; k < dirs.size(); ++k) {
         const std::size_t i = v * dirs.size() + k;
+        const V origin = spawn_origin(d.positions[v], d.normals[v], d.errors[v],
+                                      d.frames[v] * dirs[k]);
         ASSERT_EQ(vis[i] == 0, h[i].prim != RayHit::kNoHit) << name(b) << " vertex " << v;
         if (h[i].prim == RayHit::kNoHit) continue;
         ++hit_count;
@@ -475,8 +681,8 @@ TEST(RayCaster, VertexHitsAgreeWithVisibilityAndGeometry) {
 
 // ---- Invariance ----
 
-// Scaling the scene scales the offset, so the rays are the same relative to the mesh and the
-// visibility bytes agree. Scaling by 1e-3 or 1e4 is not exact in binary, so a ray that passes
+// Scaling the scene scales the origins' offset (an error bound of the coordinates), so the rays
+// are the same relative to the mesh and the visibility bytes agree. Scaling by 1e-3 or 1e4 is not exact in binary, so a ray that passes
 // within float rounding (~1e-7 relative) of a silhouette edge may flip; measured: none of the
 // 3e5 rays per scene. Bound: 1e-4 of the rays (~30), while a systematic error flips far more
 // (an absolute offset of 3.5e-4 fails this test).
@@ -541,8 +747,8 @@ TEST(RayCaster, MultithreadedMatchesSingleThreaded) {
         // Interleaved small slices so the threads really overlap in time.
         for (std::size_t v0 = t * 16; v0 < nv; v0 += threads * 16) {
           const std::size_t v1 = std::min(nv, v0 + 16);
-          rc.vertex_visibility(d.positions, d.normals, d.frames, v0, v1, dirs, vis.data() + v0 * dirs.size());
-          rc.vertex_hits(d.positions, d.normals, d.frames, v0, v1, dirs, hit.data() + v0 * dirs.size());
+          rc.vertex_visibility(d.positions, d.normals, d.errors, d.frames, v0, v1, dirs, vis.data() + v0 * dirs.size());
+          rc.vertex_hits(d.positions, d.normals, d.errors, d.frames, v0, v1, dirs, hit.data() + v0 * dirs.size());
         }
       });
     for (auto& th : pool) th.join();

@@ -6,6 +6,7 @@
 
 #include "host/brdf.h"
 #include "host/error.h"
+#include "host/mesh_convexity.h"
 #include "host/ray_caster.h"
 #include "host/sampling.h"
 #include "host/sh.h"
@@ -89,39 +90,43 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
     f.col(2) = mesh.normals[v];
     return f;
   };
-  std::vector<Eigen::Vector3f> pos, nrm;
+  const RayCaster caster(mesh);
+  std::vector<Eigen::Vector3f> pos, nrm, spawn_err;
   std::vector<Frame> frames;
   for (std::size_t i = 0; i < K; ++i) {
     const std::size_t v = K == V ? i : (i * V) / K;
     pos.push_back(mesh.positions[v]);
     nrm.push_back(mesh.normals[v]);
+    spawn_err.push_back(caster.vertex_errors()[v]);
     frames.push_back(mesh_frame(v));
   }
   const std::vector<Eigen::Vector3f> dirs =
       glossy ? uniform_hemisphere_samples(kAutoPilotRays, base.seed)
              : cosine_hemisphere_samples(kAutoPilotRays, base.seed);
   std::vector<std::uint8_t> visible(K * dirs.size(), 1);
-  const RayCaster caster(mesh);
-  caster.vertex_visibility(pos, nrm, frames, 0, K, dirs, visible.data());
+  caster.vertex_visibility(pos, nrm, spawn_err, frames, 0, K, dirs, visible.data());
   plan.pilot_rays = K * dirs.size();
   std::size_t blocked = 0;
   for (std::uint8_t v : visible) blocked += v ? 0 : 1;
   const double blocked_fraction =
       static_cast<double>(blocked) / static_cast<double>(std::max<std::size_t>(1, visible.size()));
-  o.shadows = blocked > 0;
+  // Shadows off only when proven unnecessary (host/mesh_convexity.h): a pilot that sees no
+  // blocked ray proves nothing (it misses a small dent, or a small object over the mesh).
+  const SelfShadowProof proof = prove_no_self_shadowing(mesh);
+  o.shadows = !proof.proven;
+  const std::string pilot_seen = fmt("%.3g of the pilot's rays are blocked", blocked_fraction) +
+                                 " (" + std::to_string(K) + " vertices x " +
+                                 std::to_string(dirs.size()) + " rays)";
   plan.choices.push_back(
       {"--shadows", o.shadows ? "on" : "off",
-       o.shadows ? fmt("%.3g of the pilot's rays are blocked", blocked_fraction) +
-                       " (" + std::to_string(K) + " vertices x " +
-                       std::to_string(dirs.size()) + " rays)"
-                 : "no pilot ray is blocked (" + std::to_string(plan.pilot_rays) +
-                       " rays): the mesh does not shadow itself, so no shadow rays"});
+       o.shadows ? "the mesh is not proven shadow-free (" + proof.reason + "); " + pilot_seen
+                 : "proven: " + proof.reason + ", so no shadow rays"});
 
   // Orders: the unshadowed exit radiance is the environment convolved with the material's
   // zonal filter, so its band l carries filter_l^2 E_l; `light` is the smallest order that
   // loses at most (E/2)^2 of that. Shadowing spreads transfer into higher bands, which the
-  // unshadowed spectrum does not see: one band more when the mesh shadows itself (on the
-  // bunny, docs/tradeoff.md: glossy order 4 gives 2.1e-2, order 5 1.2e-2).
+  // unshadowed spectrum does not see: one band more when the mesh may shadow itself (shadows
+  // on; on the bunny, docs/tradeoff.md: glossy order 4 gives 2.1e-2, order 5 1.2e-2).
   o.order = std::min(std::max(light + (o.shadows ? 1 : 0), 2), glossy ? 10 : 32);
   plan.choices.push_back(
       {"--order", std::to_string(o.order),
@@ -129,7 +134,7 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
            "energy in bands >= %.0f (sqrt %.2g <= E/2)",
            lost_above(light), light, std::sqrt(lost_above(light))) +
            " (" + env.name + ", probed to order 10)" +
-           (o.shadows ? "; one band more because the mesh shadows itself" : "")});
+           (o.shadows ? "; one band more because the mesh may shadow itself" : "")});
   if (glossy) {
     o.exit_order = std::min(o.order, gl::kMaxExitOrder);
     plan.choices.push_back(
@@ -151,7 +156,7 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
   o.bounces = bounces;
   plan.choices.push_back(
       {"--bounces", std::to_string(bounces),
-       !o.shadows ? std::string("nothing to bounce off (no ray hits the mesh)")
+       !o.shadows ? std::string("nothing to bounce off (proven: no ray hits the mesh)")
                   : fmt("bounce %.0f would add at most (albedo %.2g x blocked %.3g)^b", bounces + 1,
                         albedo, blocked_fraction) +
                         fmt(" = %.2g of the light, below E/2 = %.2g",
@@ -190,7 +195,7 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
                        : cosine_hemisphere_samples(count, base.seed);
     std::vector<std::uint8_t> vis = cast ? std::vector<std::uint8_t>(K * d.size(), 1) : visible;
     if (cast && o.shadows) {
-      caster.vertex_visibility(pos, nrm, frames, 0, K, d, vis.data());
+      caster.vertex_visibility(pos, nrm, spawn_err, frames, 0, K, d, vis.data());
       plan.pilot_rays += K * d.size();
     }
     std::vector<double> est(K, 0.0);
@@ -246,7 +251,8 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
     std::vector<Frame> all_frames(V);
     for (std::size_t v = 0; v < V; ++v) all_frames[v] = mesh_frame(v);
     std::vector<std::uint8_t> vis(V * pd.size(), 1);
-    caster.vertex_visibility(mesh.positions, mesh.normals, all_frames, 0, V, pd, vis.data());
+    caster.vertex_visibility(mesh.positions, mesh.normals, caster.vertex_errors(), all_frames, 0,
+                             V, pd, vis.data());
     const std::uint64_t vertex_pilot = static_cast<std::uint64_t>(V) * pd.size();
     std::vector<double> sigma2(V, 0.0);
     for (std::size_t v = 0; v < V; ++v) {

@@ -13,9 +13,11 @@
 //    the mesh shadows itself (shadowing spreads transfer into higher bands);
 //  - exit order (glossy): the same order (the exit radiance has that spectrum), at most the
 //    renderer's 5;
-//  - shadows: off when no pilot ray is blocked (a convex mesh), else on;
+//  - shadows: off only when the mesh is proven unable to shadow itself (closed, connected,
+//    convex, every vertex's tangent plane above the mesh: host/mesh_convexity.h), else on;
+//    the pilot's blocked fraction (below) does not decide it, as it misses small occluders;
 //  - bounces: while (albedo x blocked fraction)^(b+1), the share a further bounce can add,
-//    exceeds E/2 (at most 3); none on a convex mesh;
+//    exceeds E/2 (at most 3), the blocked fraction measured by the pilot; none with shadows off;
 //  - rays: the measured convergence of the bake's own (stratified) point sets on the pilot:
 //    the direct term's estimate with 16, 64 and 256 directions per vertex, e(S) its RMS
 //    difference to the 256-ray estimate relative to the RMS radiance, a rate alpha fitted from
