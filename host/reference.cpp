@@ -251,6 +251,7 @@ struct Path {
   Eigen::Vector3d d;       // world direction of the current level's BRDF ray
   double pdf_brdf;         // its density
   bool alive;
+  Eigen::Vector3f n_g, p_error;  // x's ray-origin rule inputs (host/ray_caster.h spawn_origin)
 };
 
 // An environment sample waiting for its occlusion ray: the path, the world direction and the
@@ -303,11 +304,14 @@ struct PairResult {
 // one more bounce only adds to every path).
 constexpr std::size_t kPathChunk = 4096;
 
-// The origin of every ray (bounce or occlusion) leaving surface point x with unit shading
-// normal n: RayCaster's offset rule (host/reference.h, RAYS); the rays also ignore hits closer
-// than `offset`. The one place that rule is applied here.
-Eigen::Vector3f ray_origin(const Eigen::Vector3d& x, const Eigen::Vector3d& n, double offset) {
-  return (x + offset * n).cast<float>();
+// The origin of every ray (bounce or occlusion) leaving the path's surface point: the
+// ray-origin rule of host/ray_caster.h (spawn_origin; host/reference.h, RAYS), with tnear =
+// kSpawnTnear, always on the side of p.n_g, which faces the way the path arrived (at a vertex:
+// its shading normal). A reflected ray that leaves below that plane (possible where the
+// interpolated shading normal tilts away from the triangle's own) goes into the surface and
+// hits it, instead of starting on the far side of the wall. The one place that rule is applied.
+Eigen::Vector3f ray_origin(const Path& p) {
+  return spawn_origin(p.x.cast<float>(), p.n_g, p.p_error, p.n_g);
 }
 
 // Traces paths [0, n) of `sc.paths` (already initialised at the vertex); adds each path's
@@ -316,8 +320,7 @@ std::uint64_t trace_chunk(const Mesh& mesh, const RayCaster& caster, const Light
                           const ReferenceOptions& o, Rng& rng, Scratch& sc) {
   const EnvDistribution* dist = lights.dist;
   const Eigen::Vector3d albedo = o.material.albedo.cast<double>();
-  const double offset = caster.offset();
-  const float tnear = static_cast<float>(offset);
+  const float tnear = kSpawnTnear;
   std::uint64_t rays = 0;
   for (int level = 0; level <= o.bounces; ++level) {
     const bool last = level == o.bounces;
@@ -345,7 +348,7 @@ std::uint64_t trace_chunk(const Mesh& mesh, const RayCaster& caster, const Light
             gather(p, factor, e.direction, lights);
           } else {
             sc.env_rays.push_back({k, e.direction, factor});
-            sc.env_origins.push_back(ray_origin(p.x, p.F.col(2), offset));
+            sc.env_origins.push_back(ray_origin(p));
             sc.env_dirs.push_back(e.direction.cast<float>());
           }
         }
@@ -359,7 +362,7 @@ std::uint64_t trace_chunk(const Mesh& mesh, const RayCaster& caster, const Light
       p.d = (p.F * smp.s).normalized();
       p.pdf_brdf = smp.pdf;
       sc.active.push_back(k);
-      sc.origins.push_back(ray_origin(p.x, p.F.col(2), offset));
+      sc.origins.push_back(ray_origin(p));
       sc.dirs.push_back(p.d.cast<float>());
     }
     if (const std::size_t ne = sc.env_rays.size(); ne > 0) {
@@ -418,6 +421,12 @@ std::uint64_t trace_chunk(const Mesh& mesh, const RayCaster& caster, const Light
       p.x = x;
       p.F = F;
       p.v = vl;
+      const auto& tri = mesh.triangles[h.prim];
+      p.n_g = (mesh.positions[tri[1]] - mesh.positions[tri[0]])
+                  .cross(mesh.positions[tri[2]] - mesh.positions[tri[0]])
+                  .normalized();
+      if (p.n_g.cast<double>().dot(p.d) > 0.0) p.n_g = -p.n_g;  // facing the arriving ray
+      p.p_error = triangle_spawn_error(mesh, h.prim);
     }
   }
   return rays;
@@ -442,7 +451,7 @@ PairResult trace_pair(const Mesh& mesh, const RayCaster& caster, std::uint32_t v
   for (std::size_t begin = 0, chunk = 0; begin < o.samples; begin += kPathChunk, ++chunk) {
     const std::size_t n = std::min(kPathChunk, o.samples - begin);
     sc.paths.assign(n, Path{x0, F0, v0, Eigen::Vector3d::Ones(), {zero, zero}, zero, 1.0,
-                            v0.z() > 0.0});
+                            v0.z() > 0.0, mesh.normals[vertex], caster.vertex_errors()[vertex]});
     Rng rng(mix64(seed ^ mix64(chunk)));
     rays += trace_chunk(mesh, caster, lights, o, rng, sc);
     for (const Path& p : sc.paths) {

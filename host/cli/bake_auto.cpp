@@ -10,6 +10,7 @@
 
 #include "host/brdf.h"
 #include "host/error.h"
+#include "host/mesh_convexity.h"
 #include "host/ray_caster.h"
 #include "host/sampling.h"
 #include "host/sh.h"
@@ -58,33 +59,37 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
     f.col(2) = mesh.normals[v];
     return f;
   };
-  std::vector<Eigen::Vector3f> pos, nrm;
+  const RayCaster caster(mesh);
+  std::vector<Eigen::Vector3f> pos, nrm, spawn_err;
   std::vector<Frame> frames;
   for (std::size_t i = 0; i < K; ++i) {
     const std::size_t v = K == V ? i : (i * V) / K;
     pos.push_back(mesh.positions[v]);
     nrm.push_back(mesh.normals[v]);
+    spawn_err.push_back(caster.vertex_errors()[v]);
     frames.push_back(mesh_frame(v));
   }
   const std::vector<Eigen::Vector3f> dirs =
       glossy ? uniform_hemisphere_samples(kAutoPilotRays, base.seed)
              : cosine_hemisphere_samples(kAutoPilotRays, base.seed);
   std::vector<std::uint8_t> visible(K * dirs.size(), 1);
-  const RayCaster caster(mesh);
-  caster.vertex_visibility(pos, nrm, frames, 0, K, dirs, visible.data());
+  caster.vertex_visibility(pos, nrm, spawn_err, frames, 0, K, dirs, visible.data());
   plan.pilot_rays = K * dirs.size();
   std::size_t blocked = 0;
   for (std::uint8_t v : visible) blocked += v ? 0 : 1;
   const double blocked_fraction =
       static_cast<double>(blocked) / static_cast<double>(std::max<std::size_t>(1, visible.size()));
-  o.shadows = blocked > 0;
+  // Shadows off only when proven unnecessary (host/mesh_convexity.h): a pilot that sees no
+  // blocked ray proves nothing (it misses a small dent, or a small object over the mesh).
+  const SelfShadowProof proof = prove_no_self_shadowing(mesh);
+  o.shadows = !proof.proven;
+  const std::string pilot_seen = fmt("%.3g of the pilot's rays are blocked", blocked_fraction) +
+                                 " (" + std::to_string(K) + " vertices x " +
+                                 std::to_string(dirs.size()) + " rays)";
   plan.choices.push_back(
       {"--shadows", o.shadows ? "on" : "off",
-       o.shadows ? fmt("%.3g of the pilot's rays are blocked", blocked_fraction) +
-                       " (" + std::to_string(K) + " vertices x " +
-                       std::to_string(dirs.size()) + " rays)"
-                 : "no pilot ray is blocked (" + std::to_string(plan.pilot_rays) +
-                       " rays): the mesh does not shadow itself, so no shadow rays"});
+       o.shadows ? "the mesh is not proven shadow-free (" + proof.reason + "); " + pilot_seen
+                 : "proven: " + proof.reason + ", so no shadow rays"});
 
   // Orders: measured, not predicted. The truncation probe (host/cli/truncation_probe.h) gives,
   // on sample (vertex, view) pairs chosen as prt reference chooses them, the error of converged
@@ -211,7 +216,7 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
   o.bounces = bounces;
   plan.choices.push_back(
       {"--bounces", std::to_string(bounces),
-       !o.shadows ? std::string("nothing to bounce off (no ray hits the mesh)")
+       !o.shadows ? std::string("nothing to bounce off (proven: no ray hits the mesh)")
                   : fmt("bounce %.0f would add at most (albedo %.2g x blocked %.3g)^b", bounces + 1,
                         albedo, blocked_fraction) +
                         fmt(" = %.2g of the light, below E/2 = %.2g",
@@ -250,7 +255,7 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
                        : cosine_hemisphere_samples(count, base.seed);
     std::vector<std::uint8_t> vis = cast ? std::vector<std::uint8_t>(K * d.size(), 1) : visible;
     if (cast && o.shadows) {
-      caster.vertex_visibility(pos, nrm, frames, 0, K, d, vis.data());
+      caster.vertex_visibility(pos, nrm, spawn_err, frames, 0, K, d, vis.data());
       plan.pilot_rays += K * d.size();
     }
     std::vector<double> est(K, 0.0);
@@ -307,7 +312,8 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
     std::vector<Frame> all_frames(V);
     for (std::size_t v = 0; v < V; ++v) all_frames[v] = mesh_frame(v);
     std::vector<std::uint8_t> vis(V * pd.size(), 1);
-    caster.vertex_visibility(mesh.positions, mesh.normals, all_frames, 0, V, pd, vis.data());
+    caster.vertex_visibility(mesh.positions, mesh.normals, caster.vertex_errors(), all_frames, 0,
+                             V, pd, vis.data());
     const std::uint64_t vertex_pilot = static_cast<std::uint64_t>(V) * pd.size();
     std::vector<double> sigma2(V, 0.0);
     for (std::size_t v = 0; v < V; ++v) {

@@ -83,7 +83,6 @@ TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32
     }
 
   const RayCaster caster(mesh);
-  const float offset = caster.offset();
   const Eigen::Matrix3d to_env = o.env_to_world.transpose();
   std::vector<VertexSums> sums(P);
   std::atomic<std::size_t> next{0};
@@ -135,13 +134,13 @@ TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32
           ln[k * static_cast<std::size_t>(NL) + static_cast<std::size_t>(n - 1)] = acc;
         }
         if (o.shadows) {
-          org[cast] = (mesh.positions[p].cast<double>() +
-                       static_cast<double>(offset) * F.col(2)).cast<float>();
           dir[cast] = (F * s).normalized().cast<float>();
+          org[cast] = spawn_origin(mesh.positions[p], mesh.normals[p], caster.vertex_errors()[p],
+                                   dir[cast]);
           ++cast;
         }
       }
-      if (o.shadows && cast > 0) caster.occluded(org.data(), dir.data(), cast, offset, vis.data());
+      if (o.shadows && cast > 0) caster.occluded(org.data(), dir.data(), cast, kSpawnTnear, vis.data());
       rays += cast;
       // Visibility folded into the weights.
       for (std::size_t k = 0, c = 0; k < S; ++k) {

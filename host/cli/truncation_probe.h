@@ -19,7 +19,7 @@
 //
 // Estimator: per vertex, `samples` directions from the mixture 1/2 env + 1/2 cosine
 // (host/env_distribution.h: the map's importance; the cosine half covers every direction, so
-// the estimate is unbiased whatever the map), one shadow ray each (RayCaster's rule), shared by
+// the estimate is unbiased whatever the map), one shadow ray each (host/ray_caster.h spawn_origin, as the bake casts them), shared by
 // every lighting and every view, so the differences R(n, e) - R(full) are estimated with
 // correlated samples. The view integral uses a fixed hemisphere rule (kProbeViewsZ x
 // kProbeViewsPhi). |D|^2 is estimated without bias as D^2 minus D's sample variance, so the
