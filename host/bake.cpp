@@ -164,7 +164,8 @@ std::string options_json(const BakeOptions& o) {
                       {"subdivide_to", o.subdivide_to},
                       {"device", o.device},
                       {"seed", o.seed},
-                      {"accumulate", to_string(o.accumulate)}};
+                      {"accumulate", to_string(o.accumulate)},
+                      {"up", std::string(1, o.up)}};
   if (!o.vertex_rays.empty()) {
     const auto [lo, hi] = std::minmax_element(o.vertex_rays.begin(), o.vertex_rays.end());
     double sum = 0;
@@ -256,6 +257,8 @@ void validate_bake_options(const BakeOptions& o) {
     if (!std::isfinite(o.material.albedo[c]) || o.material.albedo[c] < 0 ||
         o.material.albedo[c] > 1)
       throw InputError("--albedo", "each component must be in [0, 1]");
+  if (!valid_up_axis(o.up))
+    throw InputError("--up", "'" + std::string(1, o.up) + "' is not one of x, y, z");
 }
 
 BakeFile bake(const Mesh& input, const BakeOptions& o, BakeStats* stats,
@@ -632,6 +635,7 @@ BakeFile bake(const Mesh& input, const BakeOptions& o, BakeStats* stats,
   h.rays = static_cast<std::uint32_t>(S_max);  // the most any vertex got
   h.bounces = static_cast<std::uint32_t>(o.bounces);
   h.shadows = o.shadows;
+  h.up = o.up;
   h.seed = o.seed;
   h.mesh_checksum = mesh_checksum(mesh);
   h.material = to_string(o.material);

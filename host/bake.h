@@ -76,6 +76,9 @@ struct BakeOptions {
   // uniform bake's at that count; bounces cast vertex_rays[v] closest-hit rays at v too.
   std::vector<int> vertex_rays;
   Accumulation accumulate = Accumulation::Float;  // sums over samples (host/transfer_kernels.h)
+  // The scene's up axis, recorded in the header (BakeHeader::up); the transfer does not depend
+  // on it, the lighting every later command applies does.
+  char up = 'z';
 };
 
 // Most distinct per-vertex ray counts of one bake (each level has its own tables per worker:
@@ -84,7 +87,8 @@ inline constexpr std::size_t kMaxRayLevels = 32;
 
 // Throws InputError("--option", problem) for an impossible combination: order out of
 // [1, 32] (vectors) or [1, 10] (matrices), exit order out of [1, 10], rays < 1, bounces < 0 or
-// > 16, a glossy material with --kind diffuse, a non-finite or out-of-[0,1] albedo.
+// > 16, a glossy material with --kind diffuse, a non-finite or out-of-[0,1] albedo, an up axis
+// other than x, y, z (InputError("--up", ...)).
 void validate_bake_options(const BakeOptions& options);
 
 struct BakeDeviceStats {

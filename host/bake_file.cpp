@@ -17,10 +17,11 @@ namespace {
 
 // ---- Layout (docs/file-formats.md has the table; the frame is host/binary_format.h's) --------
 
-// Fixed fields of the header section: 3 uint64 (payload size, seed, mesh checksum) and 11 uint32
+// Fixed fields of the header section: 3 uint64 (payload size, seed, mesh checksum) and 12 uint32
 // (kind, vertices, triangles, channels, light order, exit order, rows, cols, rays, bounces,
-// shadows), then three uint32 string lengths.
-constexpr std::size_t kFixedHeaderBytes = 3 * 8 + 11 * 4;
+// shadows, up), then three uint32 string lengths. Version 1 has no up field (11 uint32).
+constexpr std::size_t kFixedHeaderBytes = 3 * 8 + 12 * 4;
+constexpr std::size_t kFixedHeaderBytesV1 = kFixedHeaderBytes - 4;
 constexpr std::size_t kStringCount = 3;
 
 static_assert(kBakeMagicBytes == kMagicBytes);
@@ -28,7 +29,8 @@ constexpr Format kFormat{".prtb",
                          ".prtb bake file",
                          kBakeMagic,
                          kBakeVersion,
-                         min_header_bytes(kFixedHeaderBytes, kStringCount),
+                         kOldestBakeVersion,
+                         min_header_bytes(kFixedHeaderBytesV1, kStringCount),
                          max_header_bytes(kFixedHeaderBytes, kStringCount),
                          nullptr,
                          nullptr};
@@ -55,6 +57,7 @@ std::string header_problem(const BakeHeader& h) {
   if (std::string p = transfer_fields_problem(h.kind, h.channels, h.light_order, h.exit_order);
       !p.empty())
     return p;
+  if (std::string p = up_problem(h.up); !p.empty()) return p;
   const NamedString strings[] = {
       {"material", &h.material}, {"projection", &h.projection}, {"options", &h.options_json}};
   return strings_problem(strings);
@@ -120,6 +123,8 @@ TransferKind parse_transfer_kind(const std::string& name) {
   throw InputError(name, "unknown transfer kind (one of diffuse, exit, incident)");
 }
 
+bool valid_up_axis(char up) { return up == 'x' || up == 'y' || up == 'z'; }
+
 std::uint32_t BakeHeader::rows() const {
   return transfer_rows(kind, light_order, exit_order, "BakeHeader::rows");
 }
@@ -164,7 +169,7 @@ void write_bake(const std::string& path, const BakeFile& file) {
   w.u64(h.seed);
   w.u64(h.mesh_checksum);
   write_bake_fields(w, h);
-  for (std::uint32_t v : {h.rays, h.bounces, std::uint32_t{h.shadows}}) w.u32(v);
+  for (std::uint32_t v : {h.rays, h.bounces, std::uint32_t{h.shadows}, up_code(h.up)}) w.u32(v);
   w.string(h.material);
   w.string(h.projection);
   w.string(h.options_json);
@@ -191,6 +196,7 @@ BakeFile read_bake(const std::string& path) {
   h.rays = r.u32();
   h.bounces = r.u32();
   const std::uint32_t shadows = r.u32();
+  h.up = read_up(r, h.version);
   h.material = r.string("the material");
   h.projection = r.string("the projection");
   h.options_json = r.string("the options");

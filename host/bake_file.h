@@ -18,8 +18,16 @@ namespace prt {
 // The first 8 bytes of every .prtb file: "PRTBAKE" and a NUL (sizeof is 8).
 inline constexpr char kBakeMagic[] = "PRTBAKE";
 inline constexpr std::size_t kBakeMagicBytes = sizeof kBakeMagic;
-// The format version this build writes and the only one it reads.
-inline constexpr std::uint32_t kBakeVersion = 1;
+// The format version this build writes, and the oldest it reads: version 1 has no up axis field
+// (a version 1 file reads as up = 'z', the only axis prt used before version 2).
+inline constexpr std::uint32_t kBakeVersion = 2;
+inline constexpr std::uint32_t kOldestBakeVersion = 1;
+
+// The scene's up axis ('x', 'y' or 'z'): the axis onto which the renderer and `prt reference`
+// turn the environment's +z (render/environment.h up_rotation). The transfer itself does not
+// depend on it (it is in world coordinates); the file records it so that every command measures
+// and shows the bake under the same lighting. Stored as a uint32: 0 x, 1 y, 2 z.
+bool valid_up_axis(char up);
 
 enum class TransferKind : std::uint32_t {
   Diffuse = 0,   // transfer vectors: rows = 1, cols = N_l; radiance = t . l
@@ -36,9 +44,10 @@ TransferKind parse_transfer_kind(const std::string& name);  // diffuse, exit, in
 //    [1, sh::kMaxOrder] for Exit;
 //  - material, projection and options_json are at most kMaxBakeStringBytes each and contain no
 //    NUL byte (their meaning is checked by their consumers: host/brdf.h parses the material);
-//  - mesh_checksum equals mesh_checksum() of the file's mesh.
+//  - mesh_checksum equals mesh_checksum() of the file's mesh;
+//  - up is 'x', 'y' or 'z'.
 struct BakeHeader {
-  std::uint32_t version = 1;  // set by read_bake; write_bake always writes kBakeVersion
+  std::uint32_t version = kBakeVersion;  // set by read_bake; write_bake writes kBakeVersion
   TransferKind kind = TransferKind::Diffuse;
   std::uint32_t vertices = 0, triangles = 0;
   std::uint32_t channels = 1;     // 1 (grey) or 3 (RGB)
@@ -46,6 +55,7 @@ struct BakeHeader {
   std::uint32_t exit_order = 0;   // N_r = exit_order^2 rows (0 for diffuse: one row)
   std::uint32_t rays = 0, bounces = 0;
   bool shadows = true;
+  char up = 'z';  // the scene's up axis (version 1 files: 'z')
   std::uint64_t seed = 0;
   std::uint64_t mesh_checksum = 0;  // of the baked mesh's positions and triangles
   std::string material;             // spec as host/brdf.h's parse_material takes it
@@ -85,9 +95,10 @@ std::uint64_t bake_payload_bytes(const BakeHeader& header);
 // a triangle index >= vertices, a header mesh_checksum that is not mesh_checksum(file.mesh).
 void write_bake(const std::string& path, const BakeFile& file);
 
-// Reads and verifies magic, version, sizes and checksums. Throws InputError(path, problem)
-// naming what is wrong: not a bake file, unsupported version, truncated (expected and actual
-// size), checksum mismatch (corrupted), inconsistent header.
+// Reads and verifies magic, version (kOldestBakeVersion to kBakeVersion), sizes and checksums.
+// Throws InputError(path, problem) naming what is wrong: not a bake file, unsupported version,
+// truncated (expected and actual size), checksum mismatch (corrupted), inconsistent header (an
+// unknown up axis code among them).
 // Every check write_bake makes is repeated (header values, NaN or infinite values anywhere in the
 // payload, index range, unit frames, the mesh checksum), so a file read without error satisfies
 // every invariant of BakeFile. Trailing bytes after the payload checksum are an error too.

@@ -237,9 +237,11 @@ HeaderSection read_header_section(const std::string& path, const ReadOnlyFd& fd,
                                std::to_string(kPrefixBytes) +
                                "-byte prefix (magic, version, header size)");
   s.version = load_u32(head.data() + kVersionOffset);
-  if (s.version != format.version)
+  if (s.version < format.oldest_version || s.version > format.version)
     throw InputError(path, "unsupported " + ext + " version " + std::to_string(s.version) +
-                               " (this build reads version " + std::to_string(format.version) +
+                               " (this build reads versions " +
+                               std::to_string(format.oldest_version) + " to " +
+                               std::to_string(format.version) +
                                (s.version > format.version ? "; written by a newer prt?)" : ")"));
   const std::uint32_t header_bytes = load_u32(head.data() + kHeaderSizeOffset);
   if (header_bytes < format.min_header_bytes || header_bytes > format.max_header_bytes ||
@@ -436,6 +438,37 @@ std::uint32_t transfer_rows(TransferKind kind, std::uint32_t light_order,
   }
   throw InternalError(std::string(who) + ": unknown transfer kind " +
                       std::to_string(static_cast<std::uint32_t>(kind)));
+}
+
+std::uint32_t up_code(char up) {
+  switch (up) {
+    case 'x': return 0;
+    case 'y': return 1;
+    case 'z': return 2;
+  }
+  throw InternalError("up_code: " + up_problem(up));
+}
+
+char up_axis(std::uint32_t code) {
+  constexpr char kAxes[kUpAxisCodes] = {'x', 'y', 'z'};
+  return code < kUpAxisCodes ? kAxes[code] : '\0';
+}
+
+std::string up_problem(char up) {
+  if (valid_up_axis(up)) return "";
+  return "up axis '" + std::string(1, up) + "' (code " +
+         std::to_string(static_cast<int>(static_cast<unsigned char>(up))) +
+         ") is not x, y or z";
+}
+
+char read_up(ByteReader& r, std::uint32_t version) {
+  constexpr std::uint32_t kFirstVersionWithUp = 2;
+  if (version < kFirstVersionWithUp) return 'z';
+  const std::uint32_t code = r.u32();
+  const char up = up_axis(code);
+  if (up == '\0')
+    r.fail("up axis " + std::to_string(code) + " is not 0 (x), 1 (y) or 2 (z)");
+  return up;
 }
 
 std::string strings_problem(std::span<const NamedString> strings) {

@@ -79,8 +79,11 @@ struct Format {
   const char* extension;  // ".prtb": "truncated .prtb file", "inconsistent .prtb header", ...
   const char* noun;       // ".prtb bake file": "not a .prtb bake file", "is a directory, not a ..."
   const char* magic;      // kMagicBytes bytes: the printable name and its NUL ("PRTBAKE")
-  std::uint32_t version;  // the only version read (and the one written)
-  std::size_t min_header_bytes, max_header_bytes;  // the bounds on H (see above)
+  std::uint32_t version;  // the version written, and the newest read
+  std::uint32_t oldest_version;  // the oldest version read
+  // The bounds on H (see above) over every version read: the oldest's smallest header to the
+  // newest's largest.
+  std::size_t min_header_bytes, max_header_bytes;
   // Optionally another format's magic (kMagicBytes bytes) and the problem to report for it in
   // place of "not a <noun> (it starts ...)"; both null when there is none.
   const char* foreign_magic;
@@ -196,7 +199,7 @@ std::vector<ConstBlock> mesh_blocks(const Mesh& mesh, std::uint64_t vertices,
 
 // The prefix and header section of a file, verified.
 struct HeaderSection {
-  std::uint32_t version = 0;         // format.version (anything else is an error)
+  std::uint32_t version = 0;         // in [format.oldest_version, format.version]
   std::uint64_t file_size = 0;       // of the whole file
   std::uint64_t payload_offset = 0;  // kPrefixBytes + H + kCrcBytes
   std::vector<unsigned char> bytes;  // the H bytes of the section, without the CRC
@@ -213,7 +216,7 @@ void read_exact(const std::string& path, const Format& format, const ReadOnlyFd&
 // not a <noun>", "not a regular file", "empty file (0 bytes): a truncated or missing <noun>",
 // format.foreign_problem for the foreign magic, "not a <noun> (it starts <hex>, not
 // \"MAGIC\\0\")", "truncated <ext> file: N bytes, inside the 8-byte magic" (or "the 16-byte
-// prefix"), "unsupported <ext> version", "corrupted <ext> file: header size H is impossible",
+// prefix"), "unsupported <ext> version N" (outside [oldest_version, version]), "corrupted <ext> file: header size H is impossible",
 // "truncated <ext> file inside the header", "corrupted <ext> file: header checksum mismatch".
 HeaderSection read_header_section(const std::string& path, const ReadOnlyFd& fd,
                                   const Format& format);
@@ -322,6 +325,19 @@ StoredShape read_bake_fields(ByteReader& r, H& h) {
   const std::uint32_t rows = r.u32();
   return {rows, r.u32()};
 }
+
+// The up axis (BakeHeader::up, host/bake_file.h), shared by both headers: stored as a uint32,
+// 0 x, 1 y, 2 z. up_code: precondition valid_up_axis(up) (InternalError otherwise). up_axis:
+// the axis of a stored code, or 0 (the NUL character) for an unknown code. up_problem: "up
+// axis 'q' is not x, y or z" for an invalid axis, else "".
+inline constexpr std::uint32_t kUpAxisCodes = 3;
+std::uint32_t up_code(char up);
+char up_axis(std::uint32_t code);
+std::string up_problem(char up);
+// Reads the stored code for a header of `version` (the up field exists from version 2 on: older
+// versions read as 'z' without consuming a field); an unknown code fails the reader with
+// "up axis N is not 0 (x), 1 (y) or 2 (z)".
+char read_up(ByteReader& r, std::uint32_t version);
 
 // A header string and the name its problems use ("material", "options", ...).
 struct NamedString {

@@ -32,10 +32,12 @@ namespace {
 // ---- Layout (docs/file-formats.md has the table; the frame is host/binary_format.h's) --------
 
 // Fixed fields of the header section: 3 uint64 (payload size, mesh checksum, seed), 4 float64
-// (squared error, data squared norm, relative error, seconds), 18 uint32 (kind, vertices,
+// (squared error, data squared norm, relative error, seconds), 19 uint32 (kind, vertices,
 // triangles, channels, light order, exit order, rows, cols, dims, rays, bounces, shadows, method,
-// adaptive, clusters, max_pca, iterations, has_reference), then four uint32 string lengths.
-constexpr std::size_t kFixedHeaderBytes = 3 * 8 + 4 * 8 + 18 * 4;
+// adaptive, clusters, max_pca, iterations, has_reference, up), then four uint32 string lengths.
+// Version 1 has no up field (18 uint32).
+constexpr std::size_t kFixedHeaderBytes = 3 * 8 + 4 * 8 + 19 * 4;
+constexpr std::size_t kFixedHeaderBytesV1 = kFixedHeaderBytes - 4;
 constexpr std::size_t kStringCount = 4;
 constexpr std::uint32_t kMethodCount = 3;  // cpca::Method: 0 vq, 1 static, 2 iterative
 
@@ -44,7 +46,8 @@ constexpr Format kFormat{".cpca",
                          ".cpca file",
                          kCpcaMagic,
                          kCpcaVersion,
-                         min_header_bytes(kFixedHeaderBytes, kStringCount),
+                         kOldestCpcaVersion,
+                         min_header_bytes(kFixedHeaderBytesV1, kStringCount),
                          max_header_bytes(kFixedHeaderBytes, kStringCount),
                          kBakeMagic,
                          "not a .cpca file: it is a .prtb bake file (it starts \"PRTBAKE\\0\"; "
@@ -153,6 +156,7 @@ std::string header_problem(const CpcaHeader& h) {
   if (std::string p = transfer_fields_problem(h.kind, h.channels, h.light_order, h.exit_order);
       !p.empty())
     return p;
+  if (std::string p = up_problem(h.up); !p.empty()) return p;
   const NamedString strings[] = {{"material", &h.material},
                                  {"projection", &h.projection},
                                  {"bake options", &h.bake_options_json},
@@ -385,6 +389,7 @@ CpcaFile make_cpca_file(const BakeFile& bake, const cpca::Model& model, const cp
   h.rays = b.rays;
   h.bounces = b.bounces;
   h.shadows = b.shadows;
+  h.up = b.up;
   h.mesh_checksum = b.mesh_checksum;
   h.material = b.material;
   h.projection = b.projection;
@@ -487,7 +492,7 @@ void write_cpca(const std::string& path, const CpcaFile& file) {
   for (std::uint32_t v :
        {static_cast<std::uint32_t>(h.dims()), h.rays, h.bounces, std::uint32_t{h.shadows},
         static_cast<std::uint32_t>(h.method), std::uint32_t{h.adaptive}, h.clusters, h.max_pca,
-        h.iterations, std::uint32_t{h.has_reference}})
+        h.iterations, std::uint32_t{h.has_reference}, up_code(h.up)})
     w.u32(v);
   w.string(h.material);
   w.string(h.projection);
@@ -528,6 +533,7 @@ CpcaFile read_cpca(const std::string& path) {
   h.max_pca = r.u32();
   h.iterations = r.u32();
   const std::uint32_t has_reference = r.u32();
+  h.up = read_up(r, h.version);
   h.material = r.string("the material");
   h.projection = r.string("the projection");
   h.bake_options_json = r.string("the bake options");

@@ -22,16 +22,19 @@ namespace prt {
 // The first 8 bytes of every .cpca file: "PRTCPCA" and a NUL.
 inline constexpr char kCpcaMagic[] = "PRTCPCA";
 inline constexpr std::size_t kCpcaMagicBytes = sizeof kCpcaMagic;
-inline constexpr std::uint32_t kCpcaVersion = 1;
+// The version written, and the oldest read: version 1 has no up axis field (it reads as 'z').
+inline constexpr std::uint32_t kCpcaVersion = 2;
+inline constexpr std::uint32_t kOldestCpcaVersion = 1;
 
 struct CpcaHeader {
-  std::uint32_t version = 1;  // set by read_cpca; write_cpca always writes kCpcaVersion
+  std::uint32_t version = kCpcaVersion;  // set by read_cpca; write_cpca writes kCpcaVersion
   // The source bake (host/bake_file.h BakeHeader): what one point of the model means.
   TransferKind kind = TransferKind::Diffuse;
   std::uint32_t vertices = 0, triangles = 0;
   std::uint32_t channels = 1, light_order = 0, exit_order = 0;
   std::uint32_t rays = 0, bounces = 0;
   bool shadows = true;
+  char up = 'z';                    // the bake's up axis (BakeHeader::up; version 1: 'z')
   std::uint64_t mesh_checksum = 0;  // of the stored mesh, as in the .prtb
   std::string material, projection;
   std::string bake_options_json;    // the source bake's options_json
@@ -91,7 +94,7 @@ CpcaFile make_cpca_file(const BakeFile& bake, const cpca::Model& model, const cp
 void write_cpca(const std::string& path, const CpcaFile& file);
 
 // Reads and verifies everything write_cpca checks: InputError(path, problem) for a file that is
-// not a .cpca file, another version, truncation (expected and actual size), a checksum mismatch
+// not a .cpca file, a version outside [kOldestCpcaVersion, kCpcaVersion], an unknown up axis, truncation (expected and actual size), a checksum mismatch
 // (corrupted), inconsistent values. A file read without error satisfies every invariant above.
 CpcaFile read_cpca(const std::string& path);
 

@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "host/error.h"
 #include "host/quadrature.h"
 #include "host/sh.h"
 
@@ -162,6 +163,21 @@ void apply_window(int order, Window w, double* coeffs) {
     const double f = window_factor(w, l, order);
     for (int m = -l; m <= l; ++m) coeffs[index(l, m)] *= f;
   }
+}
+
+const char* to_string(Window w) {
+  switch (w) {
+    case Window::None: return "none";
+    case Window::Hanning: return "hanning";
+    case Window::Lanczos: return "lanczos";
+  }
+  return "unknown";
+}
+
+Window parse_window(const std::string& name, const std::string& option) {
+  for (Window w : {Window::None, Window::Hanning, Window::Lanczos})
+    if (name == to_string(w)) return w;
+  throw InputError(option, "unknown window '" + name + "' (one of none, hanning, lanczos)");
 }
 
 std::vector<double> clamped_cosine_zonal(int order) {

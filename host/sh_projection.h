@@ -4,6 +4,7 @@
 
 #include <Eigen/Core>
 #include <functional>
+#include <string>
 #include <vector>
 
 #include "host/image.h"
@@ -47,6 +48,10 @@ Eigen::MatrixX3d project_equirect(int order, const Image& map);
 enum class Window { None, Hanning, Lanczos };
 double window_factor(Window w, int l, int order);
 void apply_window(int order, Window w, double* coeffs);  // order^2 values, in place
+// The windows' names on the command line: "none", "hanning", "lanczos". parse_window throws
+// InputError(option, "unknown window 'NAME' (one of none, hanning, lanczos)") for another name.
+const char* to_string(Window w);
+Window parse_window(const std::string& name, const std::string& option = "--window");
 
 // Zonal harmonics of rotationally symmetric kernels around +z: returns z_l = coefficient of
 // y_l^0, for l = 0..order-1.

@@ -87,19 +87,33 @@ Image default_environment_map(int width, int height) {
   return map;
 }
 
-Lighting environment_lighting(const Environment& env, int order) {
+Lighting environment_lighting(const Environment& env, int order, sh::Window window) {
   check_order(order);
-  if (env.builtin) return default_environment(order);
-  const Eigen::MatrixX3d coeffs = sh::project_equirect(order, env.map);  // order^2 x 3
   const std::size_t n = static_cast<std::size_t>(order) * static_cast<std::size_t>(order);
   Lighting out;
-  out.order = order;
-  out.rgb.resize(3 * n);
-  for (std::size_t c = 0; c < 3; ++c)
-    for (std::size_t j = 0; j < n; ++j)
-      out.rgb[c * n + j] = static_cast<float>(
-          coeffs(static_cast<Eigen::Index>(j), static_cast<Eigen::Index>(c)));
+  if (env.builtin) {
+    out = default_environment(order);
+  } else {
+    const Eigen::MatrixX3d coeffs = sh::project_equirect(order, env.map);  // order^2 x 3
+    out.order = order;
+    out.rgb.resize(3 * n);
+    for (std::size_t c = 0; c < 3; ++c)
+      for (std::size_t j = 0; j < n; ++j)
+        out.rgb[c * n + j] = static_cast<float>(
+            coeffs(static_cast<Eigen::Index>(j), static_cast<Eigen::Index>(c)));
+  }
+  if (window != sh::Window::None)
+    for (std::size_t j = 0; j < n; ++j) {
+      const double f = sh::window_factor(window, sh::band_of(static_cast<int>(j)), order);
+      for (std::size_t c = 0; c < 3; ++c)
+        out.rgb[c * n + j] = static_cast<float>(out.rgb[c * n + j] * f);
+    }
   return out;
+}
+
+Lighting scene_lighting(const Environment& env, int order, char up, sh::Window window) {
+  const Eigen::Matrix3d q = up_rotation(up);
+  return rotate(environment_lighting(env, order, window), q);
 }
 
 Eigen::Matrix3d up_rotation(char axis) {

@@ -14,6 +14,7 @@
 #include <string>
 
 #include "host/image.h"
+#include "host/sh_projection.h"
 #include "render/shading.h"
 
 namespace prt::render {
@@ -51,8 +52,20 @@ Image default_environment_map(int width, int height);
 
 // SH lighting of order `order` (1..sh::kMaxOrder, else InputError("lighting", ...)) in the env
 // frame: for the built-in environment default_environment(order) (exact), else
-// sh::project_equirect of the map, channel-major.
-Lighting environment_lighting(const Environment& env, int order);
+// sh::project_equirect of the map, channel-major; then band l is multiplied by
+// sh::window_factor(window, l, order) (host/sh_projection.h; Window::None changes nothing), which
+// trades the ringing of a sharp light for blur. The window commutes with rotations (it scales
+// whole bands), so windowing before or after render::rotate gives the same lighting.
+Lighting environment_lighting(const Environment& env, int order,
+                              sh::Window window = sh::Window::None);
+
+// The world-frame lighting of a scene with up axis `up` and no light rotation:
+// rotate(environment_lighting(env, order, window), up_rotation(up)), i.e. the lighting of
+// gl::Scene::lighting(identity) (render/scene.h). The commands that measure PRT radiance (prt
+// reference, prt bench tradeoff, prt bake --auto) use it, so that they measure what the renderer
+// shows. InputError("--up", ...) for a bad axis, as up_rotation.
+Lighting scene_lighting(const Environment& env, int order, char up,
+                        sh::Window window = sh::Window::None);
 
 // The rotation that maps the environment's +z onto the scene's up axis: 'z' identity,
 // 'y' the rotation by -90 degrees about +x (z -> y, y -> -z), 'x' the rotation by +90 degrees

@@ -59,12 +59,12 @@ Eigen::Matrix3d light_rotation(double yaw_deg, double pitch_deg, char up) {
       .toRotationMatrix();
 }
 
-Scene::Scene(const CpcaFile& file, render::Environment environment, char up)
-    : file_(file), environment_(std::move(environment)), up_(up) {
+Scene::Scene(const CpcaFile& file, render::Environment environment, char up, sh::Window window)
+    : file_(file), environment_(std::move(environment)), up_(up), window_(window) {
   (void)render::up_rotation(up);  // validates the axis
   renderer_ = std::make_unique<CpcaRenderer>(file_);
-  env_lighting_ =
-      render::environment_lighting(environment_, static_cast<int>(file_.header.light_order));
+  env_lighting_ = render::environment_lighting(
+      environment_, static_cast<int>(file_.header.light_order), window_);
   unshadowed_ = render::unshadowed_transfer(file_);
   cluster_rgb_ = render::cluster_colours(file_);
   heat_ = render::error_colours(file_);

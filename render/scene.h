@@ -91,8 +91,11 @@ class Scene {
   // Keeps a reference to `file` (it must outlive the Scene). Builds the renderer, the
   // environment's lighting at the file's light order, the background, the false colours, and
   // the unshadowed transfer. InputError as CpcaRenderer (incident files, orders, n') and as
-  // unshadowed_transfer; InputError("--up", ...) for a bad axis.
-  Scene(const CpcaFile& file, render::Environment environment, char up = 'z');
+  // unshadowed_transfer; InputError("--up", ...) for a bad axis. `window` is applied to the
+  // environment's lighting once (render::environment_lighting): every frame's lighting is then
+  // the windowed one, rotated.
+  Scene(const CpcaFile& file, render::Environment environment, char up = 'z',
+        sh::Window window = sh::Window::None);
   ~Scene();
   Scene(const Scene&) = delete;
   Scene& operator=(const Scene&) = delete;
@@ -127,6 +130,7 @@ class Scene {
   Eigen::Vector3d centre() const { return centre_; }
   double radius() const { return radius_; }
   char up() const { return up_; }
+  sh::Window window() const { return window_; }
   const CpcaRenderer& renderer() const { return *renderer_; }
   const render::HeatMap& heat_map() const { return heat_; }
 
@@ -136,6 +140,7 @@ class Scene {
   const CpcaFile& file_;
   render::Environment environment_;
   char up_ = 'z';
+  sh::Window window_ = sh::Window::None;
   render::Lighting env_lighting_;
   Eigen::Vector3d centre_{0, 0, 0};
   double radius_ = 1;

@@ -54,7 +54,8 @@ constexpr std::size_t kOffCols = 68;
 constexpr std::size_t kOffRays = 72;
 constexpr std::size_t kOffBounces = 76;
 constexpr std::size_t kOffShadows = 80;
-constexpr std::size_t kOffMaterialLength = 84;
+constexpr std::size_t kOffUp = 84;  // version 2 on
+constexpr std::size_t kOffMaterialLength = 88;
 
 // ---- Test data ---------------------------------------------------------------------------------
 
@@ -66,13 +67,15 @@ struct Spec {
 // A bake with random positions, random orthonormal right-handed frames, random triangles and
 // random transfer: every byte differs from its neighbours, so a misplaced array shows.
 BakeFile make_bake(const Spec& s, unsigned seed = 1) {
-  return random_bake(
+  BakeFile f = random_bake(
       {.kind = s.kind, .channels = s.channels, .light_order = s.light_order,
        .exit_order = s.exit_order, .vertices = s.vertices, .triangles = s.triangles,
        .rays = 4096, .bounces = 2, .shadows = seed % 2 == 1,
        .seed = 0x0123456789abcdefull + seed,
        .options_json = R"({"rays": 4096, "note": "quotes \" and UTF-8 \u00e9 survive"})"},
       seed);
+  f.header.up = "xyz"[seed % 3];  // every axis among the seeds
+  return f;
 }
 
 Spec exit_rgb() {  // 4 x 9 matrices: rows != cols
@@ -93,9 +96,10 @@ Spec small() {
   return s;
 }
 
-void expect_same(const BakeFile& a, const BakeFile& b) {
+void expect_same(const BakeFile& a, const BakeFile& b,
+                 std::uint32_t version = prt::kBakeVersion) {
   const prt::BakeHeader &x = a.header, &y = b.header;
-  EXPECT_EQ(y.version, prt::kBakeVersion);
+  EXPECT_EQ(y.version, version);
   EXPECT_EQ(x.kind, y.kind);
   EXPECT_EQ(x.vertices, y.vertices);
   EXPECT_EQ(x.triangles, y.triangles);
@@ -105,6 +109,7 @@ void expect_same(const BakeFile& a, const BakeFile& b) {
   EXPECT_EQ(x.rays, y.rays);
   EXPECT_EQ(x.bounces, y.bounces);
   EXPECT_EQ(x.shadows, y.shadows);
+  EXPECT_EQ(x.up, y.up);
   EXPECT_EQ(x.seed, y.seed);
   EXPECT_EQ(x.mesh_checksum, y.mesh_checksum);
   EXPECT_EQ(x.material, y.material);
@@ -181,6 +186,34 @@ TEST_F(BakeFileTest, RoundTripEmptyMeshAndEmptyStrings) {
   EXPECT_TRUE(g.mesh.positions.empty());
 }
 
+// Each up axis is stored and read back (0 x, 1 y, 2 z at its documented offset).
+TEST_F(BakeFileTest, RoundTripEveryUpAxis) {
+  BakeFile f = make_bake(small());
+  for (const auto& [up, code] : {std::pair{'x', 0u}, std::pair{'y', 1u}, std::pair{'z', 2u}}) {
+    f.header.up = up;
+    prt::write_bake(path("up.prtb"), f);
+    EXPECT_EQ(get_u32(read_bytes(path("up.prtb")), kOffUp), code) << up;
+    expect_same(f, prt::read_bake(path("up.prtb")));
+  }
+}
+
+// A version 1 file (the layout without the up field, made here from a version 2 file) still
+// reads: as up = z, everything else as written.
+TEST_F(BakeFileTest, Version1FileReadsAsZUp) {
+  for (const Spec& spec : {small(), exit_rgb()}) {
+    BakeFile f = make_bake(spec, 4);
+    ASSERT_EQ(f.header.up, 'y');
+    prt::write_bake(path("v2.prtb"), f);
+    const std::string v1 = version1_of(read_bytes(path("v2.prtb")), kOffUp, 3);
+    EXPECT_EQ(get_u32(v1, 8), 1u);
+    EXPECT_EQ(get_u32(v1, kOffUp), f.header.material.size());  // the material length moved up
+    write_bytes(path("v1.prtb"), v1);
+    const BakeFile g = prt::read_bake(path("v1.prtb"));
+    f.header.up = 'z';
+    expect_same(f, g, 1);
+  }
+}
+
 TEST_F(BakeFileTest, ReplacesAnExistingFile) {
   prt::write_bake(path("x.prtb"), make_bake({}, 1));
   const BakeFile second = make_bake(exit_rgb(), 9);
@@ -214,7 +247,7 @@ TEST_F(BakeFileTest, LayoutMatchesTheDocumentation) {
   const std::string b = read_bytes(path("l.prtb"));
   const prt::BakeHeader& h = f.header;
   EXPECT_EQ(b.substr(0, 8), std::string("PRTBAKE\0", 8));
-  EXPECT_EQ(get_u32(b, 8), 1u);
+  EXPECT_EQ(get_u32(b, 8), 2u);
   const std::size_t hb = header_bytes(b);
   const std::uint64_t payload = 48ull * h.vertices + 12ull * h.triangles +
                                 4ull * h.vertices * h.channels * h.rows() * h.cols();
@@ -233,6 +266,7 @@ TEST_F(BakeFileTest, LayoutMatchesTheDocumentation) {
   EXPECT_EQ(get_u32(b, kOffRays), h.rays);
   EXPECT_EQ(get_u32(b, kOffBounces), h.bounces);
   EXPECT_EQ(get_u32(b, kOffShadows), h.shadows ? 1u : 0u);
+  EXPECT_EQ(get_u32(b, kOffUp), 1u);  // make_bake(_, 4) is y-up: 0 x, 1 y, 2 z
   // Strings: length, bytes; material, projection, options.
   std::size_t at = kOffMaterialLength;
   for (const std::string* s : {&h.material, &h.projection, &h.options_json}) {
@@ -306,12 +340,12 @@ TEST_F(BakeFileTest, DamagedPrefixFields) {
   expect_read_error("\x89PNG\r\n\x1a\n and more bytes of an image", "not a .prtb bake file");
   expect_read_error("PRTB", "truncated .prtb file: 4 bytes, inside the 8-byte magic");
   bad = good;
-  put_u32(bad, 8, 2);
+  put_u32(bad, 8, 3);
   expect_read_error(bad,
-                    "unsupported .prtb version 2 (this build reads version 1; written by a "
-                    "newer prt?)");
+                    "unsupported .prtb version 3 (this build reads versions 1 to 2; written by "
+                    "a newer prt?)");
   put_u32(bad, 8, 0);
-  expect_read_error(bad, "unsupported .prtb version 0");
+  expect_read_error(bad, "unsupported .prtb version 0 (this build reads versions 1 to 2)");
   bad = good;
   put_u32(bad, 12, 0xffffff00u);
   expect_read_error(bad, "corrupted .prtb file: header size");
@@ -345,6 +379,8 @@ TEST_F(BakeFileTest, HeaderValuesOutOfRange) {
       {kOffRows, 2, "has 1 x 4 matrices, the header says 2 x 4"},
       {kOffCols, 9, "has 1 x 4 matrices, the header says 1 x 9"},
       {kOffShadows, 2, "shadows is 2, not 0 or 1"},
+      {kOffUp, 3, "up axis 3 is not 0 (x), 1 (y) or 2 (z)"},
+      {kOffUp, 0x7a, "up axis 122 is not 0 (x), 1 (y) or 2 (z)"},  // 'z' as a letter
       {kOffVertices, 4, "payload size"},
       {kOffMaterialLength, 0x7fffffff, "more than the 1048576 allowed"},
       {kOffMaterialLength, 1000, "runs past the end of the"},
@@ -440,6 +476,8 @@ TEST_F(BakeFileTest, WriteRejectsInconsistentBakeFiles) {
   refuse([](BakeFile& f) { f.header.kind = static_cast<TransferKind>(5); },
          "unknown transfer kind 5");
   refuse([](BakeFile& f) { f.header.mesh_checksum ^= 1; }, "mesh_checksum");
+  refuse([](BakeFile& f) { f.header.up = 'Y'; },
+         "invalid header: up axis 'Y' (code 89) is not x, y or z");
   refuse([](BakeFile& f) { f.header.material = std::string("a\0b", 3); },
          "material contains a NUL");
   refuse([](BakeFile& f) { f.header.options_json.assign(prt::kMaxBakeStringBytes + 1, 'x'); },

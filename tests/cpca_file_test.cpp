@@ -66,7 +66,8 @@ constexpr std::size_t kOffClusters = 128;
 constexpr std::size_t kOffMaxPca = 132;
 constexpr std::size_t kOffIterations = 136;
 constexpr std::size_t kOffHasReference = 140;
-constexpr std::size_t kOffMaterialLength = 144;
+constexpr std::size_t kOffUp = 144;  // version 2 on
+constexpr std::size_t kOffMaterialLength = 148;
 
 // Payload size per docs/file-formats.md:
 // 56 V + 12 T + 16 K + 4 K (M + 1) D + 4 V M + [4 V D].
@@ -87,11 +88,13 @@ struct Spec {
 
 // A bake with random positions, frames, triangles and transfer (tests/test_bake.h).
 BakeFile make_bake(const Spec& s, unsigned seed) {
-  return random_bake({.kind = s.kind, .channels = s.channels, .light_order = s.light_order,
+  BakeFile f = random_bake({.kind = s.kind, .channels = s.channels, .light_order = s.light_order,
                       .exit_order = s.exit_order, .vertices = s.vertices, .triangles = s.triangles,
                       .rays = 4096, .bounces = 2, .shadows = seed % 2 == 1, .seed = 99,
                       .options_json = R"({"rays": 4096, "note": "UTF-8 \u00e9"})"},
                      seed);
+  f.header.up = "xyz"[seed % 3];  // every axis among the seeds
+  return f;
 }
 
 // A model built by hand: random means, random vectors for rows < n'_k and zero padding above,
@@ -211,9 +214,10 @@ Offsets offsets(std::size_t po, std::size_t v, std::size_t t, std::size_t k, std
   return o;
 }
 
-void expect_same(const CpcaFile& a, const CpcaFile& b) {
+void expect_same(const CpcaFile& a, const CpcaFile& b,
+                 std::uint32_t version = prt::kCpcaVersion) {
   const prt::CpcaHeader &x = a.header, &y = b.header;
-  EXPECT_EQ(y.version, prt::kCpcaVersion);
+  EXPECT_EQ(y.version, version);
   EXPECT_EQ(x.kind, y.kind);
   EXPECT_EQ(x.vertices, y.vertices);
   EXPECT_EQ(x.triangles, y.triangles);
@@ -223,6 +227,7 @@ void expect_same(const CpcaFile& a, const CpcaFile& b) {
   EXPECT_EQ(x.rays, y.rays);
   EXPECT_EQ(x.bounces, y.bounces);
   EXPECT_EQ(x.shadows, y.shadows);
+  EXPECT_EQ(x.up, y.up);
   EXPECT_EQ(x.mesh_checksum, y.mesh_checksum);
   EXPECT_EQ(x.material, y.material);
   EXPECT_EQ(x.projection, y.projection);
@@ -336,6 +341,37 @@ TEST_F(CpcaFileTest, RoundTripEmpty) {
   EXPECT_TRUE(g.mesh.positions.empty());
 }
 
+// The bake's up axis is copied into the header, and each axis is stored and read back.
+TEST_F(CpcaFileTest, RoundTripEveryUpAxis) {
+  for (const auto& [up, code] : {std::pair{'x', 0u}, std::pair{'y', 1u}, std::pair{'z', 2u}}) {
+    BakeFile bake = make_bake(small(), 1);
+    bake.header.up = up;
+    const prt::cpca::Model m = make_model(3, 4, small().pca_count, 1);
+    const CpcaFile f = prt::make_cpca_file(bake, m, make_stats(m), make_options(small()), true);
+    EXPECT_EQ(f.header.up, up);
+    prt::write_cpca(path("up.cpca"), f);
+    EXPECT_EQ(get_u32(read_bytes(path("up.cpca")), kOffUp), code) << up;
+    expect_same(f, prt::read_cpca(path("up.cpca")));
+  }
+}
+
+// A version 1 file (the layout without the up field, made here from a version 2 file) still
+// reads: as up = z, everything else as written.
+TEST_F(CpcaFileTest, Version1FileReadsAsZUp) {
+  for (const Spec& spec : {small(), exit_rgb(true)}) {
+    CpcaFile f = make_cpca(spec, 4);
+    ASSERT_EQ(f.header.up, 'y');
+    prt::write_cpca(path("v2.cpca"), f);
+    const std::string v1 = version1_of(read_bytes(path("v2.cpca")), kOffUp, 4);
+    EXPECT_EQ(get_u32(v1, 8), 1u);
+    EXPECT_EQ(get_u32(v1, kOffUp), f.header.material.size());  // the material length moved up
+    write_bytes(path("v1.cpca"), v1);
+    const CpcaFile g = prt::read_cpca(path("v1.cpca"));
+    f.header.up = 'z';
+    expect_same(f, g, 1);
+  }
+}
+
 TEST_F(CpcaFileTest, ReplacesAnExistingFile) {
   prt::write_cpca(path("x.cpca"), make_cpca({}, 1));
   const CpcaFile second = make_cpca(exit_rgb(true), 9);
@@ -367,7 +403,7 @@ TEST_F(CpcaFileTest, LayoutMatchesTheDocumentation) {
   const std::string b = read_bytes(path("l.cpca"));
   const prt::CpcaHeader& h = f.header;
   EXPECT_EQ(b.substr(0, 8), std::string("PRTCPCA\0", 8));
-  EXPECT_EQ(get_u32(b, 8), 1u);
+  EXPECT_EQ(get_u32(b, 8), 2u);
   const std::uint64_t payload = documented_payload(7, 5, 3, 4, 108, true);
   EXPECT_EQ(get_u64(b, kOffPayloadBytes), payload);
   EXPECT_EQ(get_u64(b, kOffMeshChecksum), h.mesh_checksum);
@@ -394,6 +430,7 @@ TEST_F(CpcaFileTest, LayoutMatchesTheDocumentation) {
   EXPECT_EQ(get_u32(b, kOffMaxPca), 4u);
   EXPECT_EQ(get_u32(b, kOffIterations), 3u);
   EXPECT_EQ(get_u32(b, kOffHasReference), 1u);
+  EXPECT_EQ(get_u32(b, kOffUp), 1u);  // seed 4: y
   std::size_t at = kOffMaterialLength;
   for (const std::string* s : {&h.material, &h.projection, &h.bake_options_json, &h.options_json}) {
     ASSERT_EQ(get_u32(b, at), s->size());
@@ -476,12 +513,12 @@ TEST_F(CpcaFileTest, DamagedPrefixFields) {
   expect_read_error(std::string("PRTCPCA\0\1\0", 10),
                     "truncated .cpca file: 10 bytes, inside the 16-byte prefix");
   bad = good;
-  put_u32(bad, 8, 2);
+  put_u32(bad, 8, 3);
   expect_read_error(bad,
-                    "unsupported .cpca version 2 (this build reads version 1; written by a "
-                    "newer prt?)");
+                    "unsupported .cpca version 3 (this build reads versions 1 to 2; written by "
+                    "a newer prt?)");
   put_u32(bad, 8, 0);
-  expect_read_error(bad, "unsupported .cpca version 0 (this build reads version 1)");
+  expect_read_error(bad, "unsupported .cpca version 0 (this build reads versions 1 to 2)");
   bad = good;
   put_u32(bad, 12, 0xffffff00u);
   expect_read_error(bad, "corrupted .cpca file: header size");
@@ -519,6 +556,8 @@ TEST_F(CpcaFileTest, HeaderValuesOutOfRange) {
       {kOffAdaptive, 2, "adaptive is 2, not 0 or 1"},
       {kOffHasReference, 7, "has_reference is 7, not 0 or 1"},
       {kOffShadows, 2, "shadows is 2, not 0 or 1"},
+      {kOffUp, 3, "up axis 3 is not 0 (x), 1 (y) or 2 (z)"},
+      {kOffUp, 0xffffffffu, "up axis 4294967295 is not 0 (x), 1 (y) or 2 (z)"},
       {kOffClusters, 4, "4 clusters for 3 vertices"},
       {kOffClusters, 0, "0 clusters for 3 vertices"},
       {kOffClusters, 1, "payload size"},
@@ -730,6 +769,7 @@ TEST_F(CpcaFileTest, WriteRejectsInconsistentFiles) {
          "reference values are NaN or infinite (the first at vertex 0, element 10)");
   refuse([](F f) { ++f.cluster_size[0]; }, "the size of cluster 0 is 4, but 3 vertices");
   refuse([](F f) { f.header.mesh_checksum ^= 1; }, "mesh_checksum");
+  refuse([](F f) { f.header.up = 'w'; }, "up axis 'w' (code 119) is not x, y or z");
   refuse([](F f) { f.mesh.clear_frames(); }, "no normals, tangents and bitangents");
   refuse([](F f) { f.mesh.normals[3] *= 2.0f; }, "frame (tangent, bitangent, normal) of vertex 3");
   refuse([](F f) { f.header.method = static_cast<prt::cpca::Method>(7); }, "unknown method 7");
@@ -866,6 +906,8 @@ TEST(MakeCpcaFile, RandomModelErrorsAndHeaderFields) {
   EXPECT_EQ(h.rays, bake.header.rays);
   EXPECT_EQ(h.bounces, bake.header.bounces);
   EXPECT_EQ(h.shadows, bake.header.shadows);
+  EXPECT_EQ(h.up, 'z');  // seed 8
+  EXPECT_EQ(h.up, bake.header.up);
   EXPECT_EQ(h.mesh_checksum, bake.header.mesh_checksum);
   EXPECT_EQ(h.material, bake.header.material);
   EXPECT_EQ(h.projection, bake.header.projection);

@@ -73,6 +73,22 @@ class EnvironmentFiles : public TempDirTest {
   EnvironmentFiles() : TempDirTest("environment") {}
 };
 
+// A delta-like light: a disc of angular radius kSharpRadius around `centre` at kSharpValue, the
+// rest of the map black, at W x H = 256 x 128 (a pixel is 1.4 degrees).
+constexpr double kSharpRadius = 4.0 * kPi / 180.0;
+constexpr float kSharpValue = 1000.0f;
+Environment sharp_light(const Eigen::Vector3d& centre) {
+  Image m = constant_map(256, 128, 0, 0, 0);
+  for (int y = 0; y < m.height; ++y)
+    for (int x = 0; x < m.width; ++x) {
+      const Eigen::Vector3d s =
+          prt::sh::equirect_direction((x + 0.5) / m.width, (y + 0.5) / m.height).normalized();
+      if (std::acos(std::clamp(s.dot(centre.normalized()), -1.0, 1.0)) <= kSharpRadius)
+        for (int c = 0; c < 3; ++c) m.pixel(x, y)[c] = kSharpValue;
+    }
+  return Environment{"sharp", std::move(m), false};
+}
+
 // ---- Loading -----------------------------------------------------------------------------------
 
 TEST_F(EnvironmentFiles, LoadsExrAndHdr) {
@@ -279,6 +295,88 @@ TEST(EnvironmentLighting, BadOrdersAndSizesAreRefused) {
 }
 
 // ---- Up axis -----------------------------------------------------------------------------------
+
+// ---- Ringing windows ---------------------------------------------------------------------------
+
+TEST(EnvironmentWindow, ScalesEveryBandByTheWindowFactor) {
+  constexpr int kOrder = 6;
+  for (const Environment& env : {prt::render::builtin_environment(),
+                                 sharp_light(Eigen::Vector3d(1, 1, 0.5))}) {
+    const Lighting plain = prt::render::environment_lighting(env, kOrder);
+    EXPECT_EQ(prt::render::environment_lighting(env, kOrder, prt::sh::Window::None).rgb,
+              plain.rgb);
+    for (prt::sh::Window w : {prt::sh::Window::Hanning, prt::sh::Window::Lanczos}) {
+      const Lighting windowed = prt::render::environment_lighting(env, kOrder, w);
+      ASSERT_EQ(windowed.rgb.size(), plain.rgb.size());
+      for (std::size_t c = 0; c < 3; ++c)
+        for (int j = 0; j < kOrder * kOrder; ++j) {
+          const std::size_t i = c * kOrder * kOrder + static_cast<std::size_t>(j);
+          const double f = prt::sh::window_factor(w, prt::sh::band_of(j), kOrder);
+          EXPECT_NEAR(windowed.rgb[i], plain.rgb[i] * f, kFloatTolerance * std::abs(plain.rgb[i]))
+              << env.name << " " << prt::sh::to_string(w) << " " << i;
+        }
+    }
+  }
+}
+
+// The SH reconstruction of a delta-like light rings: it goes negative around the light. A
+// window trades that for blur, so its negative lobe is shallower; the light's own direction
+// stays the brightest. Order 8, minimum over 4000 directions of the red channel.
+TEST(EnvironmentWindow, HanningAndLanczosReduceTheRingingOfASharpLight) {
+  constexpr int kOrder = 8;
+  const Eigen::Vector3d centre = Eigen::Vector3d(0.3, -0.5, 0.8).normalized();
+  const Environment env = sharp_light(centre);
+  const std::vector<Eigen::Vector3d> dirs = directions(4000);
+  struct Extremes {
+    double min, max, at_centre;
+  };
+  const auto extremes = [&](prt::sh::Window w) {
+    const Lighting l = prt::render::environment_lighting(env, kOrder, w);
+    Extremes e{1e300, -1e300, prt::render::evaluate_lighting(l, centre)[0]};
+    for (const Eigen::Vector3d& s : dirs) {
+      const double v = prt::render::evaluate_lighting(l, s)[0];
+      e.min = std::min(e.min, v);
+      e.max = std::max(e.max, v);
+    }
+    return e;
+  };
+  const Extremes none = extremes(prt::sh::Window::None);
+  const Extremes hanning = extremes(prt::sh::Window::Hanning);
+  const Extremes lanczos = extremes(prt::sh::Window::Lanczos);
+  // Unwindowed, the negative lobe is a sizeable fraction of the peak (not rounding).
+  ASSERT_LT(none.min, -0.05 * none.at_centre);
+  EXPECT_GT(hanning.min, none.min);
+  EXPECT_GT(lanczos.min, none.min);
+  // Relative to the peak too, at most half as deep (measured: none -0.14 of the peak, Hanning
+  // -0.03, Lanczos -0.04; a window that merely scaled everything down would not pass).
+  EXPECT_GT(hanning.min / hanning.at_centre, 0.5 * none.min / none.at_centre);
+  EXPECT_GT(lanczos.min / lanczos.at_centre, 0.5 * none.min / none.at_centre);
+  for (const Extremes& e : {none, hanning, lanczos})
+    EXPECT_GE(e.at_centre, 0.99 * e.max);
+}
+
+// scene_lighting is the environment's (windowed) lighting in the world frame of the up axis:
+// L_world(up_rotation(up) s) = L_env(s).
+TEST(EnvironmentWindow, SceneLightingIsTheRotatedWindowedLighting) {
+  constexpr int kOrder = 5;
+  const Environment env = sharp_light(Eigen::Vector3d(0.2, 0.4, 0.9));
+  for (char up : {'x', 'y', 'z'}) {
+    const Lighting env_frame =
+        prt::render::environment_lighting(env, kOrder, prt::sh::Window::Hanning);
+    const Lighting world =
+        prt::render::scene_lighting(env, kOrder, up, prt::sh::Window::Hanning);
+    const Eigen::Matrix3d q = prt::render::up_rotation(up);
+    double peak = 0;
+    for (const Eigen::Vector3d& s : directions(200))
+      peak = std::max(peak, prt::render::evaluate_lighting(env_frame, s).norm());
+    for (const Eigen::Vector3d& s : directions(200))
+      EXPECT_LT((prt::render::evaluate_lighting(world, q * s) -
+                 prt::render::evaluate_lighting(env_frame, s))
+                    .norm(),
+                kFloatTolerance * peak)
+          << up;
+  }
+}
 
 TEST(EnvironmentUp, MapsZOntoTheAxisAndIsARotation) {
   const struct {

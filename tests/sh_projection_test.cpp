@@ -13,8 +13,10 @@
 #include <numbers>
 #include <random>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
+#include "host/error.h"
 #include "host/quadrature.h"
 #include "host/sh.h"
 
@@ -244,6 +246,28 @@ TEST(ShWindow, ApplyWindowScalesEachBand) {
   std::vector<double> same = original;
   apply_window(kOrder, Window::None, same.data());
   EXPECT_EQ(same, original);
+}
+
+TEST(ShWindow, NamesRoundTripAndUnknownNamesNameTheOption) {
+  for (Window w : {Window::None, Window::Hanning, Window::Lanczos})
+    EXPECT_EQ(parse_window(to_string(w)), w) << to_string(w);
+  EXPECT_STREQ(to_string(Window::Hanning), "hanning");
+  for (const char* bad : {"", "Hanning", "hann", "gauss", "none "}) {
+    try {
+      parse_window(bad);
+      ADD_FAILURE() << "accepted '" << bad << "'";
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.subject(), "--window");
+      EXPECT_EQ(e.problem(),
+                "unknown window '" + std::string(bad) + "' (one of none, hanning, lanczos)");
+    }
+  }
+  try {
+    parse_window("box", "window");
+    ADD_FAILURE() << "accepted 'box'";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.subject(), "window");
+  }
 }
 
 // 2 pi integral_0^1 k(z) y_l^0(z) dz for a zonal kernel k, by Gauss-Legendre on [0, 1] with

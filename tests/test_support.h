@@ -316,6 +316,23 @@ inline void reseal_payload(std::string& b) {
   put_u32(b, b.size() - 4, crc(b, payload_offset(b), b.size() - 4));
 }
 
+// The version 1 file of a version 2 .prtb or .cpca file: version 1 is version 2 without the
+// 4-byte up axis field, which version 2 stores at absolute offset `up_at`, just before the
+// header's `strings` length-prefixed strings. Builds the version 1 header section (the fields
+// before up_at, the strings, zero padding to a 16-byte aligned payload), its size, version and
+// CRC; the payload and its CRC are copied unchanged.
+inline std::string version1_of(const std::string& v2, std::size_t up_at, int strings) {
+  std::size_t end = up_at + 4;  // past the strings
+  for (int i = 0; i < strings; ++i) end += 4 + get_u32(v2, end);
+  std::string out = v2.substr(0, up_at) + v2.substr(up_at + 4, end - up_at - 4);
+  while ((out.size() + 4) % 16 != 0) out.push_back('\0');
+  put_u32(out, 8, 1);
+  put_u32(out, 12, static_cast<std::uint32_t>(out.size() - kPrefix));
+  out += std::string(4, '\0');
+  reseal_header(out);
+  return out + v2.substr(payload_offset(v2));
+}
+
 inline void DamagedFileTest::expect_flipped_header_bytes_rejected(const std::string& good,
                                                                  const std::string& needle) {
   for (std::size_t at = kPrefix; at < payload_offset(good); ++at)

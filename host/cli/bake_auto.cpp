@@ -37,7 +37,7 @@ std::vector<double> zonal_filter(const Material& m, int order) {
 }  // namespace
 
 AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target,
-                        const render::Environment& env, bool per_vertex) {
+                        const render::Environment& env, bool per_vertex, sh::Window window) {
   if (!(target > 0 && target < 1))
     throw InputError("--target-error", "must be in (0, 1) (a relative RMS radiance error)");
   AutoPlan plan;
@@ -71,9 +71,13 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
   double total = 0;
   for (double e : band) total += e;
   int light = 1;
+  // The share order n loses: the bands >= n, and what the window takes off the bands below.
   auto lost_above = [&](int n) {
     double s = 0;
-    for (int l = n; l < kProbeOrder; ++l) s += band[static_cast<std::size_t>(l)];
+    for (int l = 0; l < kProbeOrder; ++l) {
+      const double kept = l < n ? sh::window_factor(window, l, n) : 0.0;
+      s += (1 - kept) * (1 - kept) * band[static_cast<std::size_t>(l)];
+    }
     return total > 0 ? s / total : 0.0;
   };
   while (light < kProbeOrder && std::sqrt(lost_above(light)) > share) ++light;
@@ -128,7 +132,12 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
        fmt("the environment seen through the material's filter keeps a share %.2g of its "
            "energy in bands >= %.0f (sqrt %.2g <= E/2)",
            lost_above(light), light, std::sqrt(lost_above(light))) +
-           " (" + env.name + ", probed to order 10)" +
+           " (" + env.name + ", probed to order 10" +
+           (window != sh::Window::None
+                ? std::string(", with the ") + sh::to_string(window) +
+                      " window's attenuation of the kept bands counted"
+                : std::string()) +
+           ")" +
            (o.shadows ? "; one band more because the mesh shadows itself" : "")});
   if (glossy) {
     o.exit_order = std::min(o.order, gl::kMaxExitOrder);
@@ -163,7 +172,7 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
   // e(S) = RMS over vertices of (estimate_S - estimate_256) relative to the RMS estimate; the
   // bake's point sets are stratified, so e falls faster than 1/sqrt(S): the rate alpha is
   // fitted from e(16) / e(64) (clamped to [0.5, 1.5]) and S solves e(64) (S / 64)^-alpha = E/2.
-  const render::Lighting light_sh = render::environment_lighting(env, o.order);
+  const render::Lighting light_sh = render::scene_lighting(env, o.order, o.up, window);
   const int n_l = o.order * o.order;
   std::vector<double> y(static_cast<std::size_t>(n_l));
   // The direct term's integrand at one pilot direction: the lighting's luminance at the global

@@ -3,14 +3,18 @@
 //
 // E is a relative RMS radiance error: sqrt(sum |L_prt - L_ref|^2 / sum |L_ref|^2) over vertices
 // (and, for glossy files, views 20-60 degrees off the normal), against the reference integrator
-// (host/reference.h) under the chosen environment (`--env`, default the built-in sky):
+// (host/reference.h) under the chosen environment (`--env`, default the built-in sky) turned
+// onto the bake's up axis (base.up: render::scene_lighting, as the renderer shows it):
 // exactly what `prt reference` measures (docs/tradeoff.md). The plan gives each error source
 // a share E/2 (truncation and sampling are independent, so they add in quadrature to < E):
 //  - kind: vectors for Lambert, exit matrices otherwise;
 //  - light order: the smallest n whose lost share of the environment's energy, weighted by the
 //    material's zonal filter (clamped cosine for Lambert, the lobe's zonal coefficients
 //    otherwise: the unshadowed exit radiance's spectrum), has sqrt <= E/2, plus one band when
-//    the mesh shadows itself (shadowing spreads transfer into higher bands);
+//    the mesh shadows itself (shadowing spreads transfer into higher bands). With a ringing
+//    window (the one the file will be rendered with, host/sh_projection.h) the lost share of
+//    order n also counts the window's attenuation of the bands it keeps: band l < n loses
+//    (1 - window_factor(l, n))^2 of its energy;
 //  - exit order (glossy): the same order (the exit radiance has that spectrum), at most the
 //    renderer's 5;
 //  - shadows: off when no pilot ray is blocked (a convex mesh), else on;
@@ -33,6 +37,7 @@
 
 #include "host/bake.h"
 #include "host/mesh.h"
+#include "host/sh_projection.h"
 #include "render/environment.h"
 
 namespace prt::cli {
@@ -56,6 +61,7 @@ inline constexpr int kAutoVertexPilotRays = 16;  // per-vertex pilot: rays at ev
 inline constexpr int kAutoMinVertexRays = 16;    // fewest rays a vertex gets per vertex
 inline constexpr int kAutoMaxRays = 65536;       // most rays a vertex gets
 AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target_error,
-                        const render::Environment& env, bool per_vertex = true);
+                        const render::Environment& env, bool per_vertex = true,
+                        sh::Window window = sh::Window::None);
 
 }  // namespace prt::cli

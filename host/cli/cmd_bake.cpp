@@ -23,6 +23,7 @@
 #include "host/error.h"
 #include "host/mesh_io.h"
 #include "host/mesh_subdivide.h"
+#include "host/sh_projection.h"
 
 namespace prt::cli {
 namespace {
@@ -114,7 +115,7 @@ void register_bake(CLI::App& app) {
     bool shadows = true, json = false, quiet = false, automatic = false, uniform_rays = false,
          keep_uncompressed = false;
     double target_error = 0.02;
-    std::string env, accumulate = "float", vertex_rays;
+    std::string env, accumulate = "float", vertex_rays, up = "z", window = "none";
   };
   auto o = std::make_shared<Opts>();
   cmd->add_option("MESH", o->mesh, "Mesh file: OBJ, PLY, OFF or STL")->required();
@@ -177,6 +178,15 @@ void register_bake(CLI::App& app) {
   cmd->add_option("--env", o->env,
                   "With --auto: the environment the error is measured under (default: the "
                   "built-in sky)");
+  cmd->add_option("--up", o->up,
+                  "The mesh's up axis (x, y or z), recorded in the file: prt render, view and "
+                  "reference turn the environment's +z onto it (with --auto the plan is made "
+                  "under that lighting)")
+      ->capture_default_str();
+  cmd->add_option("--window", o->window,
+                  "With --auto: the ringing window the file will be rendered with (none, "
+                  "hanning, lanczos); the light order is chosen with its cost counted")
+      ->capture_default_str();
   cmd->add_flag("--json", o->json, "Print a JSON summary on stdout");
   cmd->add_flag("-q,--quiet", o->quiet, "No progress bar");
   cmd->callback([o, cmd] {
@@ -188,6 +198,10 @@ void register_bake(CLI::App& app) {
                                          " itself: drop one of the two");
     if (!o->automatic && (cmd->count("--target-error") > 0 || cmd->count("--env") > 0))
       throw InputError("--target-error", "--target-error and --env need --auto");
+    if (!o->automatic && cmd->count("--window") > 0)
+      throw InputError("--window", "needs --auto (the window is chosen at render time: prt "
+                                   "render --window)");
+    const sh::Window window = sh::parse_window(o->window);
     if (!o->vertex_rays.empty() && (o->automatic || cmd->count("--rays") > 0))
       throw InputError("--vertex-rays", o->automatic ? "--auto chooses the rays itself"
                                                      : "replaces --rays: drop one of the two");
@@ -205,6 +219,9 @@ void register_bake(CLI::App& app) {
     bo.kind = parse_transfer_kind(o->kind);
     bo.projection = parse_projection(o->projection);
     bo.accumulate = parse_accumulation(o->accumulate);
+    if (o->up.size() != 1)
+      throw InputError("--up", "'" + o->up + "' is not one of x, y, z");
+    bo.up = o->up[0];  // validate_bake_options checks the letter
     // --auto picks the kind from the material (refined with the other choices below).
     if (o->automatic)
       bo.kind = bo.material.kind == Material::Kind::Lambert ? TransferKind::Diffuse
@@ -230,7 +247,8 @@ void register_bake(CLI::App& app) {
       const render::Environment env =
           o->env.empty() ? render::builtin_environment() : render::load_environment(o->env);
       const auto t_plan = std::chrono::steady_clock::now();
-      const AutoPlan plan = plan_auto_bake(mesh, bo, o->target_error, env, !o->uniform_rays);
+      const AutoPlan plan =
+          plan_auto_bake(mesh, bo, o->target_error, env, !o->uniform_rays, window);
       plan_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_plan).count();
       bo = plan.options;
       validate_bake_options(bo);
@@ -245,6 +263,7 @@ void register_bake(CLI::App& app) {
       if (!o->quiet && !o->json && !to_cpca)
         std::fprintf(stderr, "auto: then compress with: %s\n", plan.compress_hint.c_str());
       auto_json = {{"target_error", o->target_error}, {"environment", env.name},
+                   {"up", std::string(1, bo.up)}, {"window", sh::to_string(window)},
                    {"choices", choices}, {"pilot_rays", plan.pilot_rays}};
       if (!to_cpca) auto_json["compress"] = plan.compress_hint;
     }
@@ -332,6 +351,7 @@ void register_bake(CLI::App& app) {
       print_json({{"output", o->out},
                   {"bytes", bytes},
                   {"kind", to_string(bo.kind)},
+                  {"up", std::string(1, file.header.up)},
                   {"vertices", stats.vertices},
                   {"triangles", file.header.triangles},
                   {"channels", file.header.channels},

@@ -100,8 +100,9 @@ void register_demo(CLI::App& app) {
                   "terminal), yes, no")
       ->check(CLI::IsMember({"auto", "yes", "no"}))
       ->capture_default_str();
-  cmd->add_option("--up", o->up, "The mesh's up axis for the pictures and the viewer (default: "
-                                 "y for the bunny, z otherwise)")
+  cmd->add_option("--up", o->up, "The mesh's up axis for the bakes (recorded in the files), "
+                                 "the pictures and the viewer (default: y for the bunny, z "
+                                 "otherwise)")
       ->check(CLI::IsMember({"x", "y", "z"}));
   cmd->add_flag("--json", o->json, "Print a JSON summary on stdout");
   cmd->callback([o] {
@@ -199,6 +200,7 @@ void register_demo(CLI::App& app) {
       bo.device = o->device;
       bo.kind = glossy ? TransferKind::Exit : TransferKind::Diffuse;
       bo.material = parse_material(glossy ? "phong:16" : "lambert", {0.8f, 0.8f, 0.8f});
+      bo.up = up;
       BakeStats stats;
       const BakeFile file = bake(mesh, bo, &stats);
       const std::string path =

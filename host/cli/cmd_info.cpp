@@ -95,6 +95,7 @@ nlohmann::json transfer_fields(const std::string& path, const char* format, cons
           {"rows", h.rows()},
           {"cols", h.cols()},
           {"material", h.material},
+          {"up", std::string(1, h.up)},
           {"mesh_checksum", hex64(h.mesh_checksum)},
           {"file_bytes", ec ? nlohmann::json(nullptr) : nlohmann::json(file_bytes)}};
 }
@@ -140,8 +141,8 @@ void info_bake(const std::string& path, bool json) {
               h.rows(), h.cols(), h.light_order);
   if (h.kind == TransferKind::Exit) std::printf(", exit order %u", h.exit_order);
   std::printf(")\n");
-  std::printf("mesh: %u vertices, %u triangles, checksum %s\n", h.vertices, h.triangles,
-              hex64(h.mesh_checksum).c_str());
+  std::printf("mesh: %u vertices, %u triangles, checksum %s, up axis %c\n", h.vertices,
+              h.triangles, hex64(h.mesh_checksum).c_str(), h.up);
   std::printf("bake: %u rays, %u bounce%s, shadows %s, seed %llu\n", h.rays, h.bounces,
               h.bounces == 1 ? "" : "s", h.shadows ? "on" : "off",
               static_cast<unsigned long long>(h.seed));
@@ -217,8 +218,8 @@ void info_cpca(const std::string& path, bool json) {
   std::printf("source: %s (%s), %u channel%s, %u x %u per vertex and channel, material %s\n",
               to_string(h.kind), kind_description(h.kind), h.channels, h.channels == 1 ? "" : "s",
               h.rows(), h.cols(), h.material.empty() ? "(none)" : h.material.c_str());
-  std::printf("mesh: %u vertices, %u triangles, checksum %s\n", h.vertices, h.triangles,
-              hex64(h.mesh_checksum).c_str());
+  std::printf("mesh: %u vertices, %u triangles, checksum %s, up axis %c\n", h.vertices,
+              h.triangles, hex64(h.mesh_checksum).c_str(), h.up);
   std::printf("compression: %s%s, %u clusters, n' %s%.2f (max %u), %u iteration%s, %.2f s, "
               "seed %llu\n",
               cpca::to_string(h.method), h.adaptive ? " adaptive" : "", h.clusters,

@@ -6,10 +6,11 @@
 //                and the bake's sampling (needs a file written with --keep-uncompressed)
 //   compression  |CPCA - uncompressed|
 //   lighting     |reference under the SH-projected environment - reference under the full
-//                one|: what the lighting order alone loses
+//                one|: what the lighting order (and the --window, when one is given) loses
 // Each as a relative RMS over the samples (host/cli/measure.h); the reference's own Monte Carlo
-// error is reported beside them. The file's header gives the material, albedo, bounces and
-// shadows the reference uses.
+// error is reported beside them. The file's header gives the material, albedo, bounces, shadows
+// and up axis the reference uses; both sides see the environment turned onto that axis
+// (render::scene_lighting, reference_environment), as the renderer shows it.
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -18,10 +19,12 @@
 #include "host/brdf.h"
 #include "host/cli/commands.h"
 #include "host/cli/measure.h"
+#include "host/cli/render_options.h"
 #include "host/cpca.h"
 #include "host/cpca_file.h"
 #include "host/error.h"
 #include "host/reference.h"
+#include "host/sh_projection.h"
 #include "render/environment.h"
 #include "render/shading.h"
 
@@ -32,7 +35,7 @@ void register_reference(CLI::App& app) {
       "reference", "End-to-end error of a compressed file against an independent Monte Carlo "
                    "reference, split into transfer, compression and lighting parts");
   struct Opts {
-    std::string in, env;
+    std::string in, env, up, window = "none";
     std::size_t vertices = 64, samples = 65536;
     std::uint64_t seed = 1;
     bool json = false, per_vertex = false;
@@ -45,12 +48,20 @@ void register_reference(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--seed", o->seed, "Seed of the samples and the reference")
       ->capture_default_str();
+  cmd->add_option("--up", o->up, "The scene's up axis (default: the one the file records)");
+  cmd->add_option("--window", o->window,
+                  "Ringing window on the PRT side's lighting (none, hanning, lanczos); the "
+                  "reference keeps the full environment")
+      ->capture_default_str();
   cmd->add_flag("--per-vertex", o->per_vertex, "Print one line per sample vertex too");
   cmd->add_flag("--json", o->json, "Print the figures as JSON on stdout");
   cmd->callback([o] {
     if (o->vertices < 1) throw InputError("--vertices", "must be at least 1");
     if (o->samples < 1) throw InputError("--samples", "must be at least 1");
+    if (!o->up.empty()) parse_up(o->up);
+    const sh::Window window = sh::parse_window(o->window);
     const CpcaFile file = read_cpca(o->in);
+    const char up = resolve_up(o->up, file.header.up, o->in, false);
     if (file.header.kind == TransferKind::Incident)
       throw InputError(o->in, "transferred-incident files are not evaluated (exit or diffuse "
                               "only)");
@@ -58,7 +69,8 @@ void register_reference(CLI::App& app) {
     const render::Environment env =
         o->env.empty() ? render::builtin_environment() : render::load_environment(o->env);
     const int order = static_cast<int>(file.header.light_order);
-    const render::Lighting l = render::environment_lighting(env, order);
+    // The lighting as the renderer applies it: turned onto the up axis, windowed.
+    const render::Lighting l = render::scene_lighting(env, order, up, window);
 
     // What the reference integrates: the bake's material, albedo, bounces and shadows.
     const render::UnshadowedTransfer u = render::unshadowed_transfer(file);  // parses albedo
@@ -74,7 +86,7 @@ void register_reference(CLI::App& app) {
     const bool glossy = file.header.kind == TransferKind::Exit;
     const Samples s = pick_samples(file.mesh, o->vertices, glossy, o->seed);
 
-    const Environment full = reference_environment(env);
+    const Environment full = reference_environment(env, up);
     Eigen::MatrixX3d coeffs(order * order, 3);
     for (int c = 0; c < 3; ++c)
       for (int j = 0; j < order * order; ++j)
@@ -136,6 +148,8 @@ void register_reference(CLI::App& app) {
       }
       nlohmann::json j = {{"file", o->in},
                           {"environment", env.name},
+                          {"up", std::string(1, up)},
+                          {"window", sh::to_string(window)},
                           {"samples", o->samples},
                           {"vertices", s.vertices.size()},
                           {"reference_rays", ref.rays + ref_sh.rays},
@@ -150,9 +164,10 @@ void register_reference(CLI::App& app) {
       print_json(j);
       return;
     }
-    std::printf("%s against the reference (%zu sample vertices x %zu paths, %s, %.1f s):\n",
-                o->in.c_str(), s.vertices.size(), o->samples, env.name.c_str(),
-                ref.seconds + ref_sh.seconds);
+    std::printf("%s against the reference (%zu sample vertices x %zu paths, %s, up %c, window "
+                "%s, %.1f s):\n",
+                o->in.c_str(), s.vertices.size(), o->samples, env.name.c_str(), up,
+                sh::to_string(window), ref.seconds + ref_sh.seconds);
     std::printf("  total (CPCA vs reference, full environment)      %.3e\n", total);
     std::printf("  transfer only (CPCA vs reference, SH lighting)   %.3e\n", transfer_only);
     if (have_raw) {

@@ -15,6 +15,7 @@
 #include "host/cli/render_options.h"
 #include "host/cpca_file.h"
 #include "host/error.h"
+#include "host/sh_projection.h"
 #include "render/environment.h"
 #include "render/gl_context.h"
 #include "render/gl_renderer.h"
@@ -97,8 +98,8 @@ void register_render(CLI::App& app) {
       "render", "Render a compressed file (.cpca) to a PNG, headless (needs an X display: "
                 "use xvfb-run without a screen)");
   struct Opts {
-    std::string in, env, out, camera = "30,20,3.2,40", light = "0,0", mode = "multipass",
-                                 up = "z";
+    std::string in, env, out, camera = "30,20,3.2,40", light = "0,0", mode = "multipass", up,
+                                 window = "none";
     int width = 1280, height = 720, frames = 1;
     float exposure = 0;
     bool no_background = false, json = false, quiet = false;
@@ -122,8 +123,10 @@ void register_render(CLI::App& app) {
   cmd->add_option("--mode", o->mode,
                   "multipass, singlepass, uncompressed, unshadowed, clusters or error")
       ->capture_default_str();
-  cmd->add_option("--up", o->up, "The mesh's up axis (x, y or z); the environment's +z is "
-                                 "turned onto it")
+  cmd->add_option("--up", o->up, "The mesh's up axis (x, y or z; default: the one the file "
+                                 "records); the environment's +z is turned onto it");
+  cmd->add_option("--window", o->window, "Ringing window on the lighting's SH: none, hanning, "
+                                         "lanczos")
       ->capture_default_str();
   cmd->add_option("--exposure", o->exposure, "Exposure in EV (stops): radiance x 2^EV")
       ->capture_default_str();
@@ -137,17 +140,20 @@ void register_render(CLI::App& app) {
   cmd->callback([o] {
     check_size(o->width, o->height);
     if (o->frames < 1) throw InputError("--frames", "must be at least 1");
-    const char up = parse_up(o->up);
+    if (!o->up.empty()) parse_up(o->up);
+    const sh::Window window = sh::parse_window(o->window);
     gl::FrameSettings settings;
     settings.mode = gl::parse_mode(o->mode);
     settings.camera = parse_camera(o->camera);
-    settings.light = parse_light(o->light, up);
+    (void)parse_light_rotation(o->light);  // checked before the file is read
     settings.exposure_ev = o->exposure;
     settings.background = !o->no_background;
     const CpcaFile file = read_cpca(o->in);
+    const char up = resolve_up(o->up, file.header.up, o->in, o->quiet);
+    settings.light = parse_light(o->light, up);
     render::Environment env = load_env(o->env);
     auto context = open_hidden_context(o->width, o->height);
-    gl::Scene scene(file, std::move(env), up);
+    gl::Scene scene(file, std::move(env), up, window);
     const std::string why = scene.unavailable(settings.mode);
     if (!why.empty()) throw InputError(o->in, std::string(to_string(settings.mode)) + ": " + why);
     render::Rgb8Image image;
@@ -160,6 +166,8 @@ void register_render(CLI::App& app) {
       j["out"] = o->out;
       j["mode"] = to_string(settings.mode);
       j["environment"] = scene.environment().name;
+      j["up"] = std::string(1, up);
+      j["window"] = sh::to_string(window);
       j["frames"] = o->frames;
       j["clusters"] = file.model.clusters;
       j["max_pca"] = file.model.max_pca;
@@ -182,7 +190,7 @@ void register_bench_render(CLI::App& bench) {
       "render", "Renderer benchmark: frame time and its split (CPU constants, GPU draw) per "
                 "mode, median of N frames (docs/render.md)");
   struct Opts {
-    std::string in, env, up = "z", camera = "30,20,3.2,40";
+    std::string in, env, up, camera = "30,20,3.2,40", window = "none";
     int width = 1280, height = 720, frames = 20, constants_runs = 200;
     bool json = false;
   };
@@ -198,18 +206,22 @@ void register_bench_render(CLI::App& bench) {
   cmd->add_option("--constants-runs", o->constants_runs,
                   "Timed runs of the CPU cluster constants alone")
       ->capture_default_str();
-  cmd->add_option("--up", o->up, "The mesh's up axis")->capture_default_str();
+  cmd->add_option("--up", o->up, "The mesh's up axis (default: the one the file records)");
+  cmd->add_option("--window", o->window, "Ringing window on the lighting's SH, as prt render")
+      ->capture_default_str();
   cmd->add_option("--camera", o->camera, "Orbit camera, as prt render")->capture_default_str();
   cmd->add_flag("--json", o->json, "Print the table as JSON on stdout");
   cmd->callback([o] {
     check_size(o->width, o->height);
     if (o->frames < 1) throw InputError("--frames", "must be at least 1");
     if (o->constants_runs < 1) throw InputError("--constants-runs", "must be at least 1");
-    const char up = parse_up(o->up);
+    if (!o->up.empty()) parse_up(o->up);
+    const sh::Window window = sh::parse_window(o->window);
     const CpcaFile file = read_cpca(o->in);
+    const char up = resolve_up(o->up, file.header.up, o->in, false);
     render::Environment env = load_env(o->env);
     auto context = open_hidden_context(o->width, o->height);
-    gl::Scene scene(file, std::move(env), up);
+    gl::Scene scene(file, std::move(env), up, window);
     gl::FrameSettings settings;
     settings.camera = parse_camera(o->camera);
 
@@ -225,12 +237,12 @@ void register_bench_render(CLI::App& bench) {
       if (c.values.empty() && file.model.clusters > 0) throw InternalError("no constants");
     }
     std::printf("# prt bench render: %s, %u vertices, %u triangles, %zu clusters, n' max %d "
-                "mean %.2f, %s %u x %u, %dx%d, %s\n",
+                "mean %.2f, %s %u x %u, %dx%d, %s, up %c, window %s\n",
                 o->in.c_str(), file.header.vertices, file.header.triangles, file.model.clusters,
                 file.model.max_pca, mean_pca(file),
                 file.header.kind == TransferKind::Diffuse ? "diffuse" : "exit",
                 file.header.rows(), file.header.cols(), o->width, o->height,
-                context->info().renderer.c_str());
+                context->info().renderer.c_str(), up, sh::to_string(window));
     std::printf("# CPU cluster constants alone: median %.3f ms over %d runs (target < 3 ms)\n",
                 median(constants_ms), o->constants_runs);
     std::printf("| mode | frame ms | fps | CPU constants ms | GPU draw ms | draws | overdraw |\n");
@@ -296,6 +308,8 @@ void register_bench_render(CLI::App& bench) {
     }
     if (o->json)
       print_json({{"file", o->in},
+                  {"up", std::string(1, up)},
+                  {"window", sh::to_string(window)},
                   {"constants_ms_median", median(constants_ms)},
                   {"gl_renderer", context->info().renderer},
                   {"multipass_vs_singlepass_max_8bit", worst},

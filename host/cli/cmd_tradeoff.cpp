@@ -36,6 +36,7 @@
 #include "host/plot.h"
 #include "host/reference.h"
 #include "host/sh.h"
+#include "host/sh_projection.h"
 #include "render/environment.h"
 #include "render/gl_context.h"
 #include "render/gl_renderer.h"
@@ -74,10 +75,11 @@ std::string csv_line(const Point& p) {
 void register_bench_tradeoff(CLI::App& bench) {
   auto* cmd = bench.add_subcommand(
       "tradeoff", "Time against end-to-end error (against an independent reference "
-                  "integrator) for rays, SH order, bounces, projection, clusters and PCA "
-                  "vectors: CSV, PNG charts with the Pareto front, Markdown report");
+                  "integrator) for rays, SH order, bounces, projection, clusters, PCA "
+                  "vectors and the lighting window: CSV, PNG charts with the Pareto front, "
+                  "Markdown report");
   struct Opts {
-    std::string mesh, env, out_dir = "out/tradeoff", device, sweeps;
+    std::string mesh, env, out_dir = "out/tradeoff", device, sweeps, up = "z";
     std::size_t subdivide_to = 4000, vertices = 96, reference_samples = 262144;
     bool quick = false, json = false;
     std::uint64_t seed = 1;
@@ -96,17 +98,22 @@ void register_bench_tradeoff(CLI::App& bench) {
   cmd->add_option("--out-dir", o->out_dir, "Where the CSV, charts and report go")
       ->capture_default_str();
   cmd->add_option("--device", o->device, "OpenCL device of the bakes (as prt bake)");
+  cmd->add_option("--up", o->up, "The mesh's up axis (x, y or z): recorded in the bakes, and "
+                                 "the environment's +z is turned onto it for every measurement")
+      ->capture_default_str();
   cmd->add_option("--seed", o->seed, "Seed of the sample choice, bakes and reference")
       ->capture_default_str();
   cmd->add_flag("--quick", o->quick, "A few points per sweep (for tests and a first look)");
   cmd->add_option("--sweeps", o->sweeps,
                   "Only these sweeps, comma-separated: diffuse-rays, diffuse-order, "
                   "diffuse-bounces, diffuse-accumulate, diffuse-per-vertex, glossy-order, "
-                  "glossy-rays, glossy-projection, glossy-accumulate, cpca (default: all)");
+                  "glossy-rays, glossy-projection, glossy-accumulate, cpca, window (default: "
+                  "all)");
   cmd->add_flag("--json", o->json, "Print every point as JSON on stdout");
   cmd->callback([o] {
     if (o->vertices < 1) throw InputError("--vertices", "must be at least 1");
     if (o->reference_samples < 1) throw InputError("--reference-samples", "must be at least 1");
+    const char up = parse_up(o->up);
     // The scene.
     std::string source = o->mesh.empty() ? default_mesh_path() : o->mesh;
     Mesh mesh;
@@ -121,7 +128,7 @@ void register_bench_tradeoff(CLI::App& bench) {
     compute_frames(mesh);
     const render::Environment env =
         o->env.empty() ? render::builtin_environment() : render::load_environment(o->env);
-    const Environment env_fn = reference_environment(env);
+    const Environment env_fn = reference_environment(env, up);
     std::filesystem::create_directories(o->out_dir);
     std::fprintf(stderr, "tradeoff: %s, %zu vertices, %zu triangles, environment %s\n",
                  source.c_str(), mesh.positions.size(), mesh.triangles.size(),
@@ -162,7 +169,7 @@ void register_bench_tradeoff(CLI::App& bench) {
     const std::vector<std::string> sweep_keys = {
         "diffuse-rays",   "diffuse-order",      "diffuse-bounces",   "diffuse-accumulate",
         "diffuse-per-vertex", "glossy-order",   "glossy-rays",       "glossy-projection",
-        "glossy-accumulate",  "cpca"};
+        "glossy-accumulate",  "cpca",           "window"};
     std::vector<std::string> wanted;
     for (std::stringstream ss(o->sweeps); ss.good();) {
       std::string k;
@@ -178,30 +185,37 @@ void register_bench_tradeoff(CLI::App& bench) {
     };
 
     std::vector<Point> points;
+    // The end-to-end error of a bake under the scene's lighting with a window (the PRT side's
+    // lighting only: the reference keeps the full environment).
+    auto bake_error = [&](const BakeFile& file, const Material& m, sh::Window window) {
+      const bool glossy = file.header.kind == TransferKind::Exit;
+      const Samples& s = glossy ? glossy_samples : diffuse_samples;
+      const int order = static_cast<int>(file.header.light_order);
+      const ReferenceResult& ref = reference(m, static_cast<int>(file.header.bounces), glossy);
+      const render::Lighting l = render::scene_lighting(env, order, up, window);
+      const std::size_t dims = cpca_point_dims(file.header);
+      std::vector<Eigen::Vector3d> prt;
+      for (std::size_t i = 0; i < s.vertices.size(); ++i)
+        prt.push_back(prt_radiance(file.header, file.mesh, s.vertices[i],
+                                   &file.transfer[s.vertices[i] * dims], s.views[i], l));
+      return relative_rms(prt, ref.radiance);
+    };
     auto measure = [&](const std::string& sweep, const std::string& setting, BakeOptions bo,
                        BakeFile* keep = nullptr, double plan_s = 0,
                        std::uint64_t plan_rays = 0) {
       if (!want(sweep)) return;
       bo.device = o->device;
       bo.seed = o->seed;
+      bo.up = up;
       BakeStats st;
       BakeFile file = bake(mesh, bo, &st);
-      const bool glossy = bo.kind == TransferKind::Exit;
-      const Samples& s = glossy ? glossy_samples : diffuse_samples;
-      const ReferenceResult& ref = reference(bo.material, bo.bounces, glossy);
-      const render::Lighting l =
-          render::environment_lighting(env, static_cast<int>(file.header.light_order));
       const std::size_t dims = cpca_point_dims(file.header);
-      std::vector<Eigen::Vector3d> prt;
-      for (std::size_t i = 0; i < s.vertices.size(); ++i)
-        prt.push_back(prt_radiance(file.header, file.mesh, s.vertices[i],
-                                   &file.transfer[s.vertices[i] * dims], s.views[i], l));
       Point p;
       p.sweep = sweep;
       p.setting = setting;
       p.bake_s = st.seconds + plan_s;  // a per-vertex plan's pilot counts
       p.rays = st.rays + plan_rays;
-      p.error = relative_rms(prt, ref.radiance);
+      p.error = bake_error(file, bo.material, sh::Window::None);
       p.floats = static_cast<double>(dims);
       std::fprintf(stderr, "tradeoff: %-16s %-14s bake %.2f s, error %.3e\n", sweep.c_str(),
                    setting.c_str(), p.bake_s, p.error);
@@ -211,6 +225,7 @@ void register_bench_tradeoff(CLI::App& bench) {
 
     const bool q = o->quick;
     BakeOptions d;
+    d.up = up;
     d.kind = TransferKind::Diffuse;
     d.material = lambert;
     d.order = 5;
@@ -263,6 +278,7 @@ void register_bench_tradeoff(CLI::App& bench) {
       measure("diffuse per-vertex", setting, b, nullptr, plan_s, plan.pilot_rays);
     }
     BakeOptions g;
+    g.up = up;
     g.kind = TransferKind::Exit;
     g.material = phong;
     g.order = q ? 3 : 5;
@@ -297,7 +313,7 @@ void register_bench_tradeoff(CLI::App& bench) {
       const double base_bake_s = points.back().bake_s;
       const ReferenceResult& ref = reference(g.material, g.bounces, true);
       const render::Lighting l =
-          render::environment_lighting(env, static_cast<int>(base.header.light_order));
+          render::scene_lighting(env, static_cast<int>(base.header.light_order), up);
       const std::size_t dims = cpca_point_dims(base.header);
       std::vector<std::pair<std::size_t, int>> grid =
           q ? std::vector<std::pair<std::size_t, int>>{{4, 1}, {16, 2}}
@@ -345,7 +361,7 @@ void register_bench_tradeoff(CLI::App& bench) {
         p.constants_ms = runs[runs.size() / 2];
         if (context && pca <= gl::kMaxRendererPca &&
             static_cast<int>(base.header.exit_order) <= gl::kMaxExitOrder) {
-          gl::Scene scene(cf, env, 'z');
+          gl::Scene scene(cf, env, up);
           gl::FrameSettings fs;
           std::vector<double> frames;
           for (int r = 0; r < 6; ++r) {
@@ -366,6 +382,32 @@ void register_bench_tradeoff(CLI::App& bench) {
       }
     }
 
+    // Lighting window: one diffuse and one glossy bake (the sweeps' base settings), each
+    // measured with the PRT side's lighting unwindowed and windowed (host/sh_projection.h), the
+    // reference unchanged: the error difference is the window's own cost (or gain) at the bake.
+    if (want("window"))
+      for (const BakeOptions* base_options : {&d, &g}) {
+        BakeOptions b = *base_options;
+        b.device = o->device;
+        b.seed = o->seed;
+        BakeStats st;
+        const BakeFile file = bake(mesh, b, &st);
+        const std::string bake_name = std::string(b.kind == TransferKind::Exit ? "glossy" : "diffuse") +
+                                      " order=" + std::to_string(b.order);
+        for (sh::Window w : {sh::Window::None, sh::Window::Hanning, sh::Window::Lanczos}) {
+          Point p;
+          p.sweep = "window";
+          p.setting = bake_name + " " + sh::to_string(w);
+          p.bake_s = st.seconds;
+          p.rays = st.rays;
+          p.error = bake_error(file, b.material, w);
+          p.floats = static_cast<double>(cpca_point_dims(file.header));
+          std::fprintf(stderr, "tradeoff: %-16s %-14s bake %.2f s, error %.3e\n",
+                       p.sweep.c_str(), p.setting.c_str(), p.bake_s, p.error);
+          points.push_back(p);
+        }
+      }
+
     // CSV.
     std::string csv = "sweep,setting,bake_seconds,compress_seconds,constants_ms,frame_ms,relative_error,"
                       "floats_per_vertex,rays\n";
@@ -377,15 +419,17 @@ void register_bench_tradeoff(CLI::App& bench) {
     struct Family {
       std::string name, title, x_label;
       bool cpca;
+      bool chart = true;  // the window family's points share their bakes' times: a table only
     };
     const Family families[] = {
         {"diffuse", "Diffuse: bake time against error", "bake seconds", false},
         {"glossy", "Glossy (Phong 16): bake time against error", "bake seconds", false},
         {"cpca", "CPCA of the glossy bake: compress time against error", "compress seconds",
-         true}};
+         true},
+        {"window", "Lighting window at the same bakes", "bake seconds", false, false}};
     std::string md = "# Speed against accuracy: `prt bench tradeoff`\n\n";
     md += "Scene: " + source + " (" + std::to_string(mesh.positions.size()) + " vertices), " +
-          "environment: " + env.name + ". Error: relative RMS exit radiance at " +
+          "environment: " + env.name + " (up " + std::string(1, up) + "). Error: relative RMS exit radiance at " +
           std::to_string(o->vertices) + " sample vertices against the reference integrator (" +
           std::to_string(o->reference_samples) + " paths each; " +
           std::to_string(static_cast<int>(reference_seconds)) + " s in all).\n\n";
@@ -428,7 +472,8 @@ void register_bench_tradeoff(CLI::App& bench) {
         xs.push_back(f.cpca ? points[i].compress_s : points[i].bake_s);
         ys.push_back(points[i].error);
       }
-      const std::vector<std::size_t> front = plot::pareto_front(xs, ys);
+      const std::vector<std::size_t> front =
+          f.chart ? plot::pareto_front(xs, ys) : std::vector<std::size_t>{};
       std::vector<bool> on_front(idx.size(), false);
       plot::Series fs;
       fs.label = "Pareto front";
@@ -441,8 +486,10 @@ void register_bench_tradeoff(CLI::App& bench) {
       }
       for (auto& [name, s] : by_sweep) chart.series.push_back(s);
       chart.series.push_back(fs);
-      plot::write_png(
-          (std::filesystem::path(o->out_dir) / ("tradeoff_" + f.name + ".png")).string(), chart);
+      if (f.chart)
+        plot::write_png(
+            (std::filesystem::path(o->out_dir) / ("tradeoff_" + f.name + ".png")).string(),
+            chart);
       for (std::size_t k = 0; k < idx.size(); ++k) {
         const Point& p = points[idx[k]];
         char row[512], frame[32] = "-";
@@ -470,6 +517,24 @@ void register_bench_tradeoff(CLI::App& bench) {
                       p.error);
         md += row;
       }
+    // The window sweep as one row per bake, one error column per window.
+    std::map<std::string, std::map<std::string, double>> window_errors;  // bake -> window
+    for (const Point& p : points)
+      if (p.sweep == "window") {
+        const std::size_t cut = p.setting.rfind(' ');
+        window_errors[p.setting.substr(0, cut)][p.setting.substr(cut + 1)] = p.error;
+      }
+    if (!window_errors.empty()) {
+      md += "\nLighting window (the same bake measured with the PRT side's lighting windowed; "
+            "the reference keeps the full environment):\n\n"
+            "| bake | error, none | error, hanning | error, lanczos |\n|---|---:|---:|---:|\n";
+      for (const auto& [bake_name, errors] : window_errors) {
+        char row[256];
+        std::snprintf(row, sizeof row, "| %s | %.3e | %.3e | %.3e |\n", bake_name.c_str(),
+                      errors.at("none"), errors.at("hanning"), errors.at("lanczos"));
+        md += row;
+      }
+    }
     md += "\nCharts: tradeoff_diffuse.png, tradeoff_glossy.png, tradeoff_cpca.png; data: "
           "tradeoff.csv.\n";
     write_file_atomically((std::filesystem::path(o->out_dir) / "tradeoff.md").string(), md.data(),

@@ -25,6 +25,7 @@
 #include "host/cli/render_options.h"
 #include "host/cpca_file.h"
 #include "host/error.h"
+#include "host/sh_projection.h"
 #include "render/environment.h"
 #include "render/false_colour.h"
 #include "render/gl_context.h"
@@ -194,7 +195,8 @@ void panel(const gl::Scene& scene, const gl::FrameStats& stats, const PcaFigures
               file.mesh.triangles.size());
   ImGui::Text("draws %zu, triangles drawn %zu, overdraw %.3f", stats.draws,
               stats.triangles_drawn, stats.overdraw);
-  ImGui::Text("environment: %s", scene.environment().name.c_str());
+  ImGui::Text("environment: %s, up %c, window %s", scene.environment().name.c_str(), scene.up(),
+              sh::to_string(scene.window()));
   ImGui::Separator();
   for (std::size_t i = 0; i < std::size(gl::kAllModes); ++i) {
     const gl::Mode mode = gl::kAllModes[i];
@@ -234,6 +236,8 @@ nlohmann::json stats_json(const std::string& path, const gl::Scene& scene,
   const CpcaFile& file = scene.file();
   return {{"file", path},
           {"environment", scene.environment().name},
+          {"up", std::string(1, scene.up())},
+          {"window", sh::to_string(scene.window())},
           {"mode", gl::to_string(s.settings.mode)},
           {"frames", frames},
           {"width", st.width},
@@ -266,8 +270,8 @@ nlohmann::json stats_json(const std::string& path, const gl::Scene& scene,
 void register_view(CLI::App& app) {
   auto* cmd = app.add_subcommand("view", "Interactive viewer of a compressed transfer file");
   struct Opts {
-    std::string file, env, up = "z", mode = "multipass", screenshot, camera = "30,20,3.2,40",
-                                 light = "0,0";
+    std::string file, env, up, mode = "multipass", screenshot, camera = "30,20,3.2,40",
+                               light = "0,0", window = "none";
     int width = 1280, height = 720;
     float exposure = 0;
     bool no_background = false, vsync = false, json = false, quiet = false;
@@ -278,8 +282,10 @@ void register_view(CLI::App& app) {
       ->required();
   cmd->add_option("--env", o->env,
                   "Environment map (equirectangular EXR or .hdr); default: the built-in sky");
-  cmd->add_option("--up", o->up, "The scene's up axis")
-      ->check(CLI::IsMember({"x", "y", "z"}))
+  cmd->add_option("--up", o->up, "The scene's up axis (default: the one the file records)")
+      ->check(CLI::IsMember({"x", "y", "z"}));
+  cmd->add_option("--window", o->window, "Ringing window on the lighting's SH: none, hanning, "
+                                         "lanczos")
       ->capture_default_str();
   cmd->add_option("--width", o->width, "Window width")
       ->check(CLI::Range(1, 16384))
@@ -322,8 +328,9 @@ void register_view(CLI::App& app) {
     const Eigen::Vector2d initial_light = parse_light_rotation(o->light);
     if (!o->screenshot.empty() && o->frames == 0)
       throw InputError("--screenshot", "needs --frames N (the screenshot is the last frame)");
-    const char up = o->up.empty() ? 'z' : o->up[0];
+    const sh::Window lighting_window = sh::parse_window(o->window);
     const CpcaFile file = read_cpca(o->file);
+    const char up = resolve_up(o->up, file.header.up, o->file, o->quiet);
     render::Environment env =
         o->env.empty() ? render::builtin_environment() : render::load_environment(o->env);
 
@@ -348,7 +355,7 @@ void register_view(CLI::App& app) {
     GLFWwindow* window = context->window();
     glfwSwapInterval(o->vsync ? 1 : 0);
 
-    gl::Scene scene(file, std::move(env), up);
+    gl::Scene scene(file, std::move(env), up, lighting_window);
     if (const std::string why = scene.unavailable(initial_mode); !why.empty())
       throw InputError("--mode", std::string(gl::to_string(initial_mode)) + ": " + why);
     const PcaFigures pca = pca_figures(file);

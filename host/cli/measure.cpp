@@ -64,9 +64,13 @@ double relative_rms(const std::vector<Eigen::Vector3d>& prt,
   return den > 0 ? std::sqrt(num / den) : 0.0;
 }
 
-Environment reference_environment(const render::Environment& env) {
-  return env.builtin ? Environment(render::default_environment_radiance)
-                     : equirect_environment(env.map);
+Environment reference_environment(const render::Environment& env, char up) {
+  Environment base = env.builtin ? Environment(render::default_environment_radiance)
+                                 : equirect_environment(env.map);
+  if (up == 'z') return base;
+  // L_world(s) = L_env(Q^T s), Q = up_rotation(up): the renderer's frame (render/environment.h).
+  const Eigen::Matrix3d qt = render::up_rotation(up).transpose();
+  return [base = std::move(base), qt](const Eigen::Vector3d& s) { return base(qt * s); };
 }
 
 double relative_noise(const ReferenceResult& r) {

@@ -30,9 +30,12 @@ Eigen::Vector3d prt_radiance(const BakeHeader& h, const Mesh& mesh, std::uint32_
                              const float* x, const Eigen::Vector3d& w,
                              const render::Lighting& l);
 
-// The environment as the reference integrator sees it: the built-in sky's analytic function
-// (render::default_environment_radiance), or the map read bilinearly (equirect_environment).
-Environment reference_environment(const render::Environment& env);
+// The environment as the reference integrator sees it in a scene with up axis `up`: the
+// built-in sky's analytic function (render::default_environment_radiance), or the map read
+// bilinearly (equirect_environment), as a function of the world direction s evaluated at
+// up_rotation(up)^T s, the frame render::scene_lighting and the renderer use. InputError("--up",
+// ...) for a bad axis.
+Environment reference_environment(const render::Environment& env, char up = 'z');
 
 // The reference's own relative standard error over its samples: sqrt(sum |std_error|^2 /
 // sum |radiance|^2) (0 for an all-zero result).

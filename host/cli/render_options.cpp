@@ -1,6 +1,7 @@
 #include "host/cli/render_options.h"
 
 #include <cmath>
+#include <cstdio>
 #include <sstream>
 #include <vector>
 
@@ -39,6 +40,17 @@ char parse_up(const std::string& text) {
   if (text.size() != 1 || (text[0] != 'x' && text[0] != 'y' && text[0] != 'z'))
     throw InputError("--up", "'" + text + "' is not one of x, y, z");
   return text[0];
+}
+
+char resolve_up(const std::string& option, char file_up, const std::string& file, bool quiet) {
+  if (option.empty()) return file_up;
+  const char up = parse_up(option);
+  if (up != file_up && !quiet)
+    std::fprintf(stderr,
+                 "warning: --up %c overrides the up axis %c recorded in %s (the lighting is "
+                 "not the one the file was baked and measured under)\n",
+                 up, file_up, file.c_str());
+  return up;
 }
 
 gl::Camera parse_camera(const std::string& text) {

@@ -1,7 +1,8 @@
 // Option parsing shared by `prt render`, `prt bench render` and `prt view` (host/cli/
-// cmd_render.cpp, cmd_view.cpp): the camera, the light rotation and the up axis, with
-// InputError naming the option for anything malformed or out of range; and the hidden GL
-// context of the headless commands (render, bench render, bench tradeoff, demo).
+// cmd_render.cpp, cmd_view.cpp; the up axis also by prt reference): the camera, the light
+// rotation and the up axis, with InputError naming the option for anything malformed or out of
+// range; and the hidden GL context of the headless commands (render, bench render, bench
+// tradeoff, demo).
 #pragma once
 
 #include <Eigen/Core>
@@ -23,6 +24,13 @@ Eigen::Vector2d parse_light_rotation(const std::string& text);
 
 // "x", "y" or "z". InputError("--up", ...) otherwise.
 char parse_up(const std::string& text);
+
+// The up axis a command uses for `file`, whose header records `file_up` (host/bake_file.h
+// BakeHeader::up): the file's when `option` is empty (--up not given), else parse_up(option).
+// An explicit axis that disagrees with the file's overrides it (e.g. for a file baked before the
+// header recorded the axis), and a warning naming both axes and the file goes to stderr unless
+// `quiet`. InputError("--up", ...) as parse_up.
+char resolve_up(const std::string& option, char file_up, const std::string& file, bool quiet);
 
 // A hidden window's GL 3.3 context of width x height, or InputError("display", ...) with the
 // context's own message, which says how to get a display (DISPLAY, or xvfb-run).
