@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
@@ -905,6 +906,252 @@ TEST(CliBake, VertexRaysFileSetsEachVertexsCount) {
     EXPECT_EQ(r.status, 1) << args;
     EXPECT_NE(r.err.find(needle), std::string::npos) << args << ": " << r.err;
   }
+}
+
+// ---- The up axis (recorded at bake time) and the lighting window ----
+
+// A copy of the OBJ at `path` turned by up_rotation('y') of render/environment.h, (x, y, z) ->
+// (x, z, -y): its +z becomes +y, so a z-up scene becomes the same scene standing on +y.
+std::string y_up_copy(const std::string& path, const std::string& name) {
+  const std::string out = (tmp_dir() / name).string();
+  std::ifstream in(path);
+  std::ofstream o(out);
+  std::string line;
+  while (std::getline(in, line)) {
+    std::istringstream ls(line);
+    std::string tag;
+    double x = 0, y = 0, z = 0;
+    if ((ls >> tag) && (tag == "v" || tag == "vn") && (ls >> x >> y >> z)) {
+      char buf[160];
+      std::snprintf(buf, sizeof buf, "%s %.9g %.9g %.9g", tag.c_str(), x, z, -y);
+      o << buf << "\n";
+    } else {
+      o << line << "\n";
+    }
+  }
+  return out;
+}
+
+// The plane under its occluder, z-up, and the same scene y-up baked with --up y, both
+// compressed with their uncompressed transfer (made once per test binary run).
+struct UpFiles {
+  std::string z_cpca, y_cpca, y_prtb;
+};
+const UpFiles& up_files() {
+  static const UpFiles files = [] {
+    UpFiles f;
+    const std::string z_mesh = generated("plane_occluder");
+    const std::string y_mesh = y_up_copy(z_mesh, "plane_occluder_y_up.obj");
+    const std::string z_prtb = (tmp_dir() / "up_z.prtb").string();
+    f.y_prtb = (tmp_dir() / "up_y.prtb").string();
+    f.z_cpca = (tmp_dir() / "up_z.cpca").string();
+    f.y_cpca = (tmp_dir() / "up_y.cpca").string();
+    const std::string bake = " --order 3 --rays 64 --device pthread --quiet";
+    EXPECT_EQ(run("bake " + z_mesh + " -o " + z_prtb + bake).status, 0);
+    EXPECT_EQ(run("bake " + y_mesh + " -o " + f.y_prtb + " --up y" + bake).status, 0);
+    for (const auto& [in, out] : {std::pair{z_prtb, f.z_cpca}, std::pair{f.y_prtb, f.y_cpca}})
+      EXPECT_EQ(run("compress " + in + " -o " + out + " --clusters 8 --pca 2 -q "
+                    "--keep-uncompressed").status,
+                0);
+    return f;
+  }();
+  return files;
+}
+
+// sqrt(sum |a - b|^2 / sum |b|^2) over the per-vertex RGB triples under `key` of two
+// `prt reference --json` results.
+double relative_difference(const nlohmann::json& a, const nlohmann::json& b,
+                           const std::string& key) {
+  double diff = 0, norm = 0;
+  EXPECT_EQ(a["per_vertex"].size(), b["per_vertex"].size());
+  for (std::size_t i = 0; i < a["per_vertex"].size(); ++i)
+    for (int c = 0; c < 3; ++c) {
+      const double x = a["per_vertex"][i][key][c].get<double>();
+      const double y = b["per_vertex"][i][key][c].get<double>();
+      diff += (x - y) * (x - y);
+      norm += y * y;
+    }
+  return std::sqrt(diff / norm);
+}
+
+TEST(CliUp, BakeRecordsTheAxisCompressKeepsItBadAxesAreRefused) {
+  const UpFiles& f = up_files();
+  EXPECT_EQ(parse(run("info " + f.y_prtb + " --json"))["up"], "y");
+  EXPECT_EQ(parse(run("info " + f.y_cpca + " --json"))["up"], "y");
+  EXPECT_EQ(parse(run("info " + f.z_cpca + " --json"))["up"], "z");
+  const Result r = run("bake " + generated("sphere") + " -o " +
+                       (tmp_dir() / "up_x.prtb").string() +
+                       " --up x --order 2 --rays 8 --device pthread --json --quiet");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(parse(r)["up"], "x");
+  for (const char* bad : {"w", "Y", "xy", "''"}) {
+    const Result b = run("bake " + generated("sphere") + " -o " +
+                         (tmp_dir() / "up_bad.prtb").string() + " --up " + bad + " --quiet");
+    EXPECT_EQ(b.status, 1) << bad;
+    EXPECT_NE(b.err.find("--up"), std::string::npos) << bad << ": " << b.err;
+  }
+  EXPECT_FALSE(fs::exists(tmp_dir() / "up_bad.prtb"));
+}
+
+// The same scene z-up (baked with --up z) and y-up (baked with --up y) is measured under the
+// same physical lighting: the reference radiance agrees to its noise and the PRT error stays
+// small. Measuring the y-up file under the z-up lighting (--up z) is another lighting: the
+// radiance differs far beyond the noise. Without the file's axis the reference would measure
+// every file z-up.
+TEST(CliUp, ReferenceMeasuresUnderTheFilesAxis) {
+  const UpFiles& f = up_files();
+  const std::string opts = " --vertices 16 --samples 4096 --json";
+  Result r = run("reference " + f.z_cpca + opts);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto z = parse(r);
+  r = run("reference " + f.y_cpca + opts);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto y = parse(r);
+  EXPECT_EQ(z["up"], "z");
+  EXPECT_EQ(y["up"], "y");
+  const double noise = std::hypot(z["reference_relative_std_error"].get<double>(),
+                                  y["reference_relative_std_error"].get<double>());
+  ASSERT_GT(noise, 0.0);
+  EXPECT_LT(relative_difference(y, z, "reference"), 4 * noise);
+  for (const auto* j : {&z, &y}) EXPECT_LT((*j)["total"].get<double>(), 0.05) << j->dump();
+  r = run("reference " + f.y_cpca + opts + " --up z");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto wrong = parse(r);
+  EXPECT_EQ(wrong["up"], "z");
+  EXPECT_NE(r.err.find("warning: --up z overrides the up axis y recorded in"), std::string::npos)
+      << r.err;
+  EXPECT_GT(relative_difference(wrong, z, "reference"), 20 * noise);
+}
+
+TEST(CliUp, RenderViewAndBenchTakeTheFilesAxisByDefault) {
+  const UpFiles& f = up_files();
+  const auto png = [](const char* name) { return (tmp_dir() / name).string(); };
+  const std::string size = " --width 64 --height 48 -q";
+  Result r = run("render " + f.y_cpca + " -o " + png("up_default.png") + size + " --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(parse(r)["up"], "y");
+  ASSERT_EQ(run("render " + f.y_cpca + " -o " + png("up_y.png") + size + " --up y").status, 0);
+  r = run("render " + f.y_cpca + " -o " + png("up_z.png") + " --width 64 --height 48 --up z");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.err.find("warning: --up z overrides the up axis y recorded in"), std::string::npos)
+      << r.err;
+  EXPECT_EQ(slurp(png("up_default.png")), slurp(png("up_y.png")));
+  EXPECT_NE(slurp(png("up_default.png")), slurp(png("up_z.png")));
+  r = run("bench render " + f.y_cpca + " --width 32 --height 24 --frames 1 --constants-runs 1 "
+          "--json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out.substr(r.out.find('{')))["up"], "y");
+  r = run("view " + f.y_cpca + " --frames 1 --width 64 --height 48 --json -q");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(parse(r)["up"], "y");
+}
+
+TEST(CliWindow, RenderWindowsTheLightingAndBadNamesAreRefused) {
+  const UpFiles& f = up_files();
+  const auto png = [](const char* name) { return (tmp_dir() / name).string(); };
+  const std::string size = " --width 64 --height 48 -q";
+  for (const char* w : {"none", "hanning", "lanczos"}) {
+    const Result r = run("render " + f.y_cpca + " -o " + png(w) + size + " --json --window " + w);
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_EQ(parse(r)["window"], w);
+  }
+  EXPECT_NE(slurp(png("none")), slurp(png("hanning")));
+  EXPECT_NE(slurp(png("hanning")), slurp(png("lanczos")));
+  for (const std::string& cmd :
+       {"render " + f.y_cpca + " -o " + png("box.png"), "bench render " + f.y_cpca,
+        "view " + f.y_cpca + " --frames 1", "reference " + f.y_cpca,
+        "bake " + generated("sphere") + " --auto -o " + png("box.prtb")}) {
+    const Result r = run(cmd + " --window box");
+    EXPECT_EQ(r.status, 1) << cmd;
+    EXPECT_NE(r.err.find("--window: unknown window 'box' (one of none, hanning, lanczos)"),
+              std::string::npos)
+        << cmd << ": " << r.err;
+  }
+  EXPECT_FALSE(fs::exists(png("box.png")));
+  // Without --auto a bake has no lighting to window.
+  const Result r = run("bake " + generated("sphere") + " -o " + png("box.prtb") +
+                       " --window hanning --quiet");
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("--window: needs --auto"), std::string::npos) << r.err;
+}
+
+// The window applies to the PRT side only: the reference radiance is the same (same seed, full
+// map), the PRT radiance differs, and the lighting part of the error grows (order 3 Hanning
+// keeps 3/4 of band 1 and 1/4 of band 2).
+TEST(CliWindow, ReferenceChargesTheWindowToThePrtSide) {
+  const UpFiles& f = up_files();
+  const std::string opts = " --vertices 12 --samples 2048 --json";
+  Result r = run("reference " + f.y_cpca + opts);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto none = parse(r);
+  r = run("reference " + f.y_cpca + opts + " --window hanning");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto hanning = parse(r);
+  EXPECT_EQ(none["window"], "none");
+  EXPECT_EQ(hanning["window"], "hanning");
+  EXPECT_EQ(relative_difference(hanning, none, "reference"), 0.0);
+  EXPECT_GT(relative_difference(hanning, none, "cpca"), 0.01);
+  EXPECT_GT(hanning["lighting"].get<double>(), 2 * none["lighting"].get<double>());
+  EXPECT_NE(hanning["total"].get<double>(), none["total"].get<double>());
+}
+
+// --auto with a window: the light order is planned with the window's cost, and says so.
+TEST(CliWindow, AutoPlansTheLightOrderWithTheWindow) {
+  const std::string out = (tmp_dir() / "auto_window.prtb").string();
+  auto order = [&](const std::string& window, std::string* reason) {
+    const Result r = run("bake " + generated("sphere") + " -o " + out +
+                         " --auto --target-error 0.05 --device pthread --json --quiet" +
+                         " --window " + window);
+    EXPECT_EQ(r.status, 0) << r.err;
+    const auto j = parse(r);
+    EXPECT_EQ(j["auto"]["window"], window);
+    for (const auto& c : j["auto"]["choices"])
+      if (c["option"] == "--order") {
+        *reason = c["reason"].get<std::string>();
+        return std::stoi(c["value"].get<std::string>());
+      }
+    ADD_FAILURE() << "no --order choice";
+    return 0;
+  };
+  std::string none_reason, hanning_reason;
+  const int none = order("none", &none_reason);
+  const int hanning = order("hanning", &hanning_reason);
+  // Hanning attenuates every band above 0, so it needs more bands to lose no more than E/2.
+  EXPECT_GT(hanning, none);
+  EXPECT_NE(hanning_reason.find("hanning window"), std::string::npos) << hanning_reason;
+  EXPECT_EQ(none_reason.find("window"), std::string::npos) << none_reason;
+}
+
+TEST(CliBench, TradeoffWindowSweepAndUpAxis) {
+  const std::string dir = (tmp_dir() / "tradeoff_window").string();
+  const Result r = run("bench tradeoff " + generated("plane_occluder") +
+                       " --quick --subdivide-to 0 --vertices 8 --reference-samples 256 "
+                       "--device pthread --sweeps window --up y --out-dir " + dir + " --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = parse(r);
+  ASSERT_EQ(j["points"].size(), 6u) << j.dump(2);
+  std::map<std::string, double> error;
+  for (const auto& p : j["points"]) {
+    EXPECT_EQ(p["sweep"], "window");
+    error[p["setting"].get<std::string>()] = p["relative_error"].get<double>();
+  }
+  for (const char* bake : {"diffuse order=5", "glossy order=3"}) {
+    const std::string b = bake;
+    ASSERT_EQ(error.count(b + " none") + error.count(b + " hanning") + error.count(b + " lanczos"),
+              3u)
+        << b;
+    EXPECT_NE(error[b + " none"], error[b + " hanning"]) << b;
+    EXPECT_NE(error[b + " none"], error[b + " lanczos"]) << b;
+  }
+  const std::string md = slurp(fs::path(dir) / "tradeoff.md");
+  EXPECT_NE(md.find("| bake | error, none | error, hanning | error, lanczos |"),
+            std::string::npos)
+      << md;
+  EXPECT_NE(md.find("(up y)"), std::string::npos);
+  const Result bad = run("bench tradeoff " + generated("plane_occluder") +
+                         " --subdivide-to 0 --sweeps windows --quick");
+  EXPECT_EQ(bad.status, 1);
+  EXPECT_NE(bad.err.find("--sweeps"), std::string::npos) << bad.err;
 }
 
 }  // namespace

@@ -129,15 +129,16 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
   o.order = std::min(std::max(light + (o.shadows ? 1 : 0), 2), glossy ? 10 : 32);
   plan.choices.push_back(
       {"--order", std::to_string(o.order),
-       fmt("the environment seen through the material's filter keeps a share %.2g of its "
-           "energy in bands >= %.0f (sqrt %.2g <= E/2)",
-           lost_above(light), light, std::sqrt(lost_above(light))) +
-           " (" + env.name + ", probed to order 10" +
-           (window != sh::Window::None
-                ? std::string(", with the ") + sh::to_string(window) +
-                      " window's attenuation of the kept bands counted"
-                : std::string()) +
-           ")" +
+       (window == sh::Window::None
+            ? fmt("the environment seen through the material's filter keeps a share %.2g of "
+                  "its energy in bands >= %.0f (sqrt %.2g <= E/2)",
+                  lost_above(light), light, std::sqrt(lost_above(light)))
+            : fmt("the environment seen through the material's filter loses a share %.2g of "
+                  "its energy at order %.0f (sqrt %.2g <= E/2) under the ",
+                  lost_above(light), light, std::sqrt(lost_above(light))) +
+                  sh::to_string(window) +
+                  " window: the bands beyond, and what the window takes off the bands below") +
+           " (" + env.name + ", probed to order 10)" +
            (o.shadows ? "; one band more because the mesh shadows itself" : "")});
   if (glossy) {
     o.exit_order = std::min(o.order, gl::kMaxExitOrder);
