@@ -5,6 +5,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -456,9 +457,9 @@ char up_axis(std::uint32_t code) {
 
 std::string up_problem(char up) {
   if (valid_up_axis(up)) return "";
-  return "up axis '" + std::string(1, up) + "' (code " +
-         std::to_string(static_cast<int>(static_cast<unsigned char>(up))) +
-         ") is not x, y or z";
+  const auto code = static_cast<unsigned char>(up);
+  return "up axis " + (std::isgraph(code) ? "'" + std::string(1, up) + "' " : std::string()) +
+         "(code " + std::to_string(code) + ") is not x, y or z";
 }
 
 char read_up(ByteReader& r, std::uint32_t version) {

@@ -216,8 +216,9 @@ void read_exact(const std::string& path, const Format& format, const ReadOnlyFd&
 // not a <noun>", "not a regular file", "empty file (0 bytes): a truncated or missing <noun>",
 // format.foreign_problem for the foreign magic, "not a <noun> (it starts <hex>, not
 // \"MAGIC\\0\")", "truncated <ext> file: N bytes, inside the 8-byte magic" (or "the 16-byte
-// prefix"), "unsupported <ext> version N" (outside [oldest_version, version]), "corrupted <ext> file: header size H is impossible",
-// "truncated <ext> file inside the header", "corrupted <ext> file: header checksum mismatch".
+// prefix"), "unsupported <ext> version N" (outside [oldest_version, version]), "corrupted
+// <ext> file: header size H is impossible", "truncated <ext> file inside the header",
+// "corrupted <ext> file: header checksum mismatch".
 HeaderSection read_header_section(const std::string& path, const ReadOnlyFd& fd,
                                   const Format& format);
 
@@ -329,7 +330,8 @@ StoredShape read_bake_fields(ByteReader& r, H& h) {
 // The up axis (BakeHeader::up, host/bake_file.h), shared by both headers: stored as a uint32,
 // 0 x, 1 y, 2 z. up_code: precondition valid_up_axis(up) (InternalError otherwise). up_axis:
 // the axis of a stored code, or 0 (the NUL character) for an unknown code. up_problem: "up
-// axis 'q' is not x, y or z" for an invalid axis, else "".
+// axis 'q' (code 113) is not x, y or z" for an invalid axis (the letter only when printable),
+// else "".
 inline constexpr std::uint32_t kUpAxisCodes = 3;
 std::uint32_t up_code(char up);
 char up_axis(std::uint32_t code);

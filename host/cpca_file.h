@@ -94,8 +94,9 @@ CpcaFile make_cpca_file(const BakeFile& bake, const cpca::Model& model, const cp
 void write_cpca(const std::string& path, const CpcaFile& file);
 
 // Reads and verifies everything write_cpca checks: InputError(path, problem) for a file that is
-// not a .cpca file, a version outside [kOldestCpcaVersion, kCpcaVersion], an unknown up axis, truncation (expected and actual size), a checksum mismatch
-// (corrupted), inconsistent values. A file read without error satisfies every invariant above.
+// not a .cpca file, a version outside [kOldestCpcaVersion, kCpcaVersion], an unknown up axis,
+// truncation (expected and actual size), a checksum mismatch (corrupted), inconsistent values.
+// A file read without error satisfies every invariant above.
 CpcaFile read_cpca(const std::string& path);
 
 // Writes NumPy .npy files into dir: positions, normals, tangents, bitangents (V x 3 f4),

@@ -478,6 +478,7 @@ TEST_F(BakeFileTest, WriteRejectsInconsistentBakeFiles) {
   refuse([](BakeFile& f) { f.header.mesh_checksum ^= 1; }, "mesh_checksum");
   refuse([](BakeFile& f) { f.header.up = 'Y'; },
          "invalid header: up axis 'Y' (code 89) is not x, y or z");
+  refuse([](BakeFile& f) { f.header.up = '\0'; }, "invalid header: up axis (code 0) is not x");
   refuse([](BakeFile& f) { f.header.material = std::string("a\0b", 3); },
          "material contains a NUL");
   refuse([](BakeFile& f) { f.header.options_json.assign(prt::kMaxBakeStringBytes + 1, 'x'); },

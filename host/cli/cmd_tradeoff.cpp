@@ -392,8 +392,9 @@ void register_bench_tradeoff(CLI::App& bench) {
         b.seed = o->seed;
         BakeStats st;
         const BakeFile file = bake(mesh, b, &st);
-        const std::string bake_name = std::string(b.kind == TransferKind::Exit ? "glossy" : "diffuse") +
-                                      " order=" + std::to_string(b.order);
+        const std::string bake_name =
+            std::string(b.kind == TransferKind::Exit ? "glossy" : "diffuse") +
+            " order=" + std::to_string(b.order);
         for (sh::Window w : {sh::Window::None, sh::Window::Hanning, sh::Window::Lanczos}) {
           Point p;
           p.sweep = "window";
@@ -429,7 +430,8 @@ void register_bench_tradeoff(CLI::App& bench) {
         {"window", "Lighting window at the same bakes", "bake seconds", false, false}};
     std::string md = "# Speed against accuracy: `prt bench tradeoff`\n\n";
     md += "Scene: " + source + " (" + std::to_string(mesh.positions.size()) + " vertices), " +
-          "environment: " + env.name + " (up " + std::string(1, up) + "). Error: relative RMS exit radiance at " +
+          "environment: " + env.name + " (up " + std::string(1, up) +
+          "). Error: relative RMS exit radiance at " +
           std::to_string(o->vertices) + " sample vertices against the reference integrator (" +
           std::to_string(o->reference_samples) + " paths each; " +
           std::to_string(static_cast<int>(reference_seconds)) + " s in all).\n\n";
