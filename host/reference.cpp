@@ -280,6 +280,7 @@ struct Lights {
   const Environment* first;
   const Environment* second;
   const EnvDistribution* dist;
+  Eigen::Matrix3d to_world;  // the distribution's frame (Environment::distribution_to_world)
 };
 
 // Adds factor * L(dir) to the path's sum under each environment.
@@ -338,7 +339,8 @@ std::uint64_t trace_chunk(const Mesh& mesh, const RayCaster& caster, const Light
       // path so that the stream does not depend on what the sample finds).
       if (dist) {
         const double u1 = rng.uniform(), u2 = rng.uniform();
-        const EnvSample e = dist->sample(u1, u2);
+        EnvSample e = dist->sample(u1, u2);
+        e.direction = (lights.to_world * e.direction).normalized();
         const Eigen::Vector3d s = (p.F.transpose() * e.direction).normalized();
         const double f = s.z() > 0.0 ? brdf(o.material, p.v, s) : 0.0;
         if (f > 0.0) {
@@ -380,7 +382,7 @@ std::uint64_t trace_chunk(const Mesh& mesh, const RayCaster& caster, const Light
     if (n == 0) break;
     // The BRDF ray's escape, with its MIS weight (the env density only looked up here).
     auto add_escape = [&](Path& p) {
-      const double w = dist ? power_heuristic(p.pdf_brdf, dist->pdf(p.d)) : 1.0;
+      const double w = dist ? power_heuristic(p.pdf_brdf, dist->pdf(lights.to_world.transpose() * p.d)) : 1.0;
       if (w > 0.0) gather(p, p.beta * w, p.d, lights);
     };
     if (last && !o.shadows) {  // nothing to trace: the environment in every direction
@@ -490,7 +492,8 @@ void run(const Mesh& mesh, const std::vector<std::uint32_t>& vertices,
   const Lights lights{&first, second,
                       o.env_sampling && first.distribution && !first.distribution->empty()
                           ? first.distribution.get()
-                          : nullptr};
+                          : nullptr,
+                      first.distribution_to_world};
 
   const std::size_t hw = std::max(1u, std::thread::hardware_concurrency());
   const std::size_t T = std::min(E, o.threads > 0 ? static_cast<std::size_t>(o.threads) : hw);

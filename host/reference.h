@@ -113,6 +113,10 @@ using RadianceFunction = std::function<Eigen::Vector3d(const Eigen::Vector3d& s)
 struct Environment {
   RadianceFunction radiance;
   std::shared_ptr<const EnvDistribution> distribution;  // null: BRDF sampling only
+  // World direction = distribution_to_world * the distribution's direction (a rotation: the
+  // scene's up axis, render/environment.h up_rotation); identity when the map's frame is the
+  // world's.
+  Eigen::Matrix3d distribution_to_world = Eigen::Matrix3d::Identity();
 
   Environment() = default;
   template <class F>

@@ -29,7 +29,7 @@ std::string fmt(const char* f, double a, double b = 0, double c = 0) {
 }  // namespace
 
 AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target,
-                        const render::Environment& env, bool per_vertex) {
+                        const render::Environment& env, bool per_vertex, sh::Window window) {
   if (!(target > 0 && target < 1))
     throw InputError("--target-error", "must be in (0, 1) (a relative RMS radiance error)");
   AutoPlan plan;
@@ -121,6 +121,8 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
   po.max_exit_order = max_exit;
   po.samples = glossy ? kAutoProbeSamplesMatrix : kAutoProbeSamples;
   po.seed = base.seed;
+  po.window = window;
+  po.env_to_world = render::up_rotation(o.up);
   const TruncationProbe probe = probe_truncation(mesh, probe_at.vertices, probe_at.views,
                                                  probe_env, env_sh, po);
   plan.pilot_rays += probe.rays;
@@ -191,6 +193,9 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
            ", measured on " + std::to_string(probe_at.vertices.size()) + " vertices x " +
            std::to_string(po.samples) + " directions under " + env.name +
            (o.shadows ? " with their shadows" : "") +
+           (window != sh::Window::None ? std::string(", the light under the ") +
+                                             sh::to_string(window) + " window"
+                                       : std::string()) +
            fmt(" (probe noise %.2g); error by light order", probe.relative_noise) +
            (glossy ? fmt(" at exit order %.0f", exit) : std::string()) + ": " + table(exit)});
   if (glossy) {
@@ -228,7 +233,7 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
   // e(S) = RMS over vertices of (estimate_S - estimate_256) relative to the RMS estimate; the
   // bake's point sets are stratified, so e falls faster than 1/sqrt(S): the rate alpha is
   // fitted from e(16) / e(64) (clamped to [0.5, 1.5]) and S solves e(64) (S / 64)^-alpha = E/2.
-  const render::Lighting light_sh = render::environment_lighting(env, o.order);
+  const render::Lighting light_sh = render::scene_lighting(env, o.order, o.up, window);
   const int n_l = o.order * o.order;
   std::vector<double> y(static_cast<std::size_t>(n_l));
   // The direct term's integrand at one pilot direction: the lighting's luminance at the global

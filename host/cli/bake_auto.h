@@ -3,7 +3,8 @@
 //
 // E is a relative RMS radiance error: sqrt(sum |L_prt - L_ref|^2 / sum |L_ref|^2) over vertices
 // (and, for glossy files, views 20-60 degrees off the normal), against the reference integrator
-// (host/reference.h) under the chosen environment (`--env`, default the built-in sky):
+// (host/reference.h) under the chosen environment (`--env`, default the built-in sky) turned
+// onto the bake's up axis (base.up: render::scene_lighting, as the renderer shows it):
 // exactly what `prt reference` measures (docs/tradeoff.md). The plan gives each error source
 // a share E/2 (truncation and sampling are independent, so they add in quadrature to < E):
 //  - kind: vectors for Lambert, exit matrices otherwise;
@@ -11,7 +12,9 @@
 //    error of converged transfer at every order up to the caps (kAutoMaxVectorLightOrder or
 //    kAutoMaxMatrixLightOrder, and the renderer's gl::kMaxExitOrder) on sample (vertex, view)
 //    pairs under the map with the mesh's shadows; the cheapest orders (n^2 e^2) within E/2, or
-//    the least error with a warning and smaller sampling and compression shares;
+//    the least error with a warning and smaller sampling and compression shares. With a ringing
+//    window (the one the file will be rendered with, host/sh_projection.h) the probe's SH light
+//    is windowed, so its cost is measured with the rest;
 //  - shadows: off only when the mesh is proven unable to shadow itself (closed, connected,
 //    convex, every vertex's tangent plane above the mesh: host/mesh_convexity.h), else on;
 //    the pilot's blocked fraction (below) does not decide it, as it misses small occluders;
@@ -34,6 +37,7 @@
 
 #include "host/bake.h"
 #include "host/mesh.h"
+#include "host/sh_projection.h"
 #include "render/environment.h"
 
 namespace prt::cli {
@@ -69,6 +73,7 @@ inline constexpr int kAutoMaxMatrixLightOrder = 10;  // the bake's matrix limit 
 inline constexpr std::size_t kAutoProbeVertices = 256, kAutoProbeVerticesMatrix = 128;
 inline constexpr int kAutoProbeSamples = 2048, kAutoProbeSamplesMatrix = 512;
 AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target_error,
-                        const render::Environment& env, bool per_vertex = true);
+                        const render::Environment& env, bool per_vertex = true,
+                        sh::Window window = sh::Window::None);
 
 }  // namespace prt::cli

@@ -82,9 +82,18 @@ double relative_rms(const std::vector<Eigen::Vector3d>& prt,
   return den > 0 ? std::sqrt(num / den) : 0.0;
 }
 
-Environment reference_environment(const render::Environment& env) {
-  return env.builtin ? sampled_environment(render::default_environment_radiance, env.map)
-                     : equirect_environment(env.map);
+Environment reference_environment(const render::Environment& env, char up) {
+  Environment base = env.builtin ? sampled_environment(render::default_environment_radiance, env.map)
+                                 : equirect_environment(env.map);
+  if (up == 'z') return base;
+  // L_world(s) = L_env(Q^T s), Q = up_rotation(up): the renderer's frame (render/environment.h);
+  // the distribution draws in the map's frame, rotated by Q.
+  const Eigen::Matrix3d q = render::up_rotation(up);
+  Environment out([f = base.radiance, qt = Eigen::Matrix3d(q.transpose())](
+                      const Eigen::Vector3d& s) { return f(qt * s); },
+                  base.distribution);
+  out.distribution_to_world = q;
+  return out;
 }
 
 double relative_noise(const ReferenceResult& r) {

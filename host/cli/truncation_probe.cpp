@@ -82,6 +82,10 @@ TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32
         sh::evaluate(e, rule.v[q], Y.col(static_cast<Eigen::Index>(q)).data());
     }
 
+  std::vector<double> window_weight(static_cast<std::size_t>(NL * NL), 0.0);  // [n - 1][l]
+  for (int n = 1; n <= NL; ++n)
+    for (int l = 0; l < n; ++l)
+      window_weight[static_cast<std::size_t>((n - 1) * NL + l)] = window_factor(o.window, l, n);
   const RayCaster caster(mesh);
   const Eigen::Matrix3d to_env = o.env_to_world.transpose();
   std::vector<VertexSums> sums(P);
@@ -90,6 +94,7 @@ TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32
   auto work = [&] {
     std::vector<Eigen::Vector3d> local(S), lfull(S);
     std::vector<double> wv(S), y(static_cast<std::size_t>(NL * NL));
+    std::vector<Eigen::Vector3d> band(static_cast<std::size_t>(NL));
     std::vector<Eigen::Vector3d> ln(S * static_cast<std::size_t>(NL));
     std::vector<Eigen::Vector3f> org(S), dir(S);
     std::vector<std::uint8_t> vis(S);
@@ -127,10 +132,17 @@ TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32
         wv[k] = 1.0 / (pdf * static_cast<double>(S));  // f s_z applied per view below
         lfull[k] = env(se);
         sh::evaluate(NL, se, y.data());
-        Eigen::Vector3d acc = Eigen::Vector3d::Zero();
+        for (int l = 0; l < NL; ++l) {
+          Eigen::Vector3d b = Eigen::Vector3d::Zero();
+          for (int j = l * l; j < (l + 1) * (l + 1); ++j)
+            b += y[static_cast<std::size_t>(j)] * env_sh.row(j).transpose();
+          band[static_cast<std::size_t>(l)] = b;
+        }
         for (int n = 1; n <= NL; ++n) {
-          for (int j = (n - 1) * (n - 1); j < n * n; ++j)
-            acc += y[static_cast<std::size_t>(j)] * env_sh.row(j).transpose();
+          Eigen::Vector3d acc = Eigen::Vector3d::Zero();
+          for (int l = 0; l < n; ++l)
+            acc += window_weight[static_cast<std::size_t>((n - 1) * NL + l)] *
+                   band[static_cast<std::size_t>(l)];
           ln[k * static_cast<std::size_t>(NL) + static_cast<std::size_t>(n - 1)] = acc;
         }
         if (o.shadows) {

@@ -35,6 +35,7 @@
 #include "host/env_distribution.h"
 #include "host/mesh.h"
 #include "host/reference.h"
+#include "host/sh_projection.h"
 
 namespace prt::cli {
 
@@ -52,6 +53,9 @@ struct TruncationProbeOptions {
   int max_exit_order = 1;       // e in [1, max_exit_order]; 1 for vectors (Lambert)
   int samples = 1024;           // directions per vertex
   std::uint64_t seed = 1;
+  // The ringing window the result is rendered with: L_n = sum over l < n of
+  // window_factor(window, l, n) times band l of the map (host/sh_projection.h).
+  sh::Window window = sh::Window::None;
   // The scene's frame from the environment's: world direction = env_to_world * env direction
   // (render/environment.h up_rotation).
   Eigen::Matrix3d env_to_world = Eigen::Matrix3d::Identity();
