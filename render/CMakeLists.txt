@@ -3,6 +3,7 @@
 add_library(prt_render STATIC
   gl_context.cpp
   shading.cpp
+  lobe.cpp
   environment.cpp
   tonemap.cpp
   false_colour.cpp

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
+#include <exception>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -36,48 +38,77 @@ GLuint make_buffer(GLenum target, GLsizeiptr bytes, const void* data, GLenum usa
   return buffer;
 }
 
-// The float polynomials of host/sh.cpp evaluate_fast_impl, bands 0..4.
-const char* const kShGlsl = R"glsl(
-void sh_evaluate25(vec3 s, out float y[25]) {
-  float x = s.x, yy = s.y, z = s.z;
-  y[0] = 0.28209479177387814;
-  float c1 = x, s1 = yy;
-  y[2] = 0.48860251190291992 * z;
-  y[3] = 0.48860251190291992 * c1;
-  y[1] = 0.48860251190291992 * s1;
-  float x2 = x * x, y2 = yy * yy, z2 = z * z;
-  float c2 = x2 - y2, s2 = 2.0 * x * yy;
-  y[6] = 0.94617469575755997 * z2 - 0.31539156525251999;
-  float q = 1.0925484305920792 * z;
-  y[7] = q * c1;
-  y[5] = q * s1;
-  y[8] = 0.54627421529603959 * c2;
-  y[4] = 0.54627421529603959 * s2;
-  float c3 = x * (x2 - 3.0 * y2), s3 = yy * (3.0 * x2 - y2);
-  y[12] = (1.865881662950577 * z2 - 1.1195289977703462) * z;
-  q = 2.2852289973223288 * z2 - 0.45704579946446572;
-  y[13] = q * c1;
-  y[11] = q * s1;
-  q = 1.4453057213202771 * z;
-  y[14] = q * c2;
-  y[10] = q * s2;
-  y[15] = 0.59004358992664352 * c3;
-  y[9] = 0.59004358992664352 * s3;
-  float c4 = x2 * x2 - 6.0 * x2 * y2 + y2 * y2, s4 = 4.0 * x * yy * (x2 - y2);
-  y[20] = (3.7024941420321507 * z2 - 3.1735664074561289) * z2 + 0.31735664074561293;
-  q = (4.683325804901024 * z2 - 2.0071396306718676) * z;
-  y[21] = q * c1;
-  y[19] = q * s1;
-  q = 3.3116114351514603 * z2 - 0.47308734787877998;
-  y[22] = q * c2;
-  y[18] = q * s2;
-  q = 1.7701307697799304 * z;
-  y[23] = q * c3;
-  y[17] = q * s3;
-  y[24] = 0.62583573544917614 * c4;
-  y[16] = 0.62583573544917614 * s4;
+// A GLSL float literal that reads back to the nearest float of v (9 significant digits).
+std::string glsl_float(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.9e", v);
+  return buf;
 }
-)glsl";
+
+// The generated GLSL SH evaluation (declared in gl_renderer.h): the normalised associated-
+// Legendre recurrence of host/sh.cpp unrolled for one order, its constants as literals.
+//   y_l^m = sqrt(2) Q_l^m(z) {Re, Im} (x + i y)^m   (y_l^0 = Q_l^0),
+//   Q_m^m = sqrt((2m + 1) / (2m)) Q_{m-1}^{m-1},  Q_0^0 = 1 / sqrt(4 pi),
+//   Q_{m+1}^m = sqrt(2m + 3) z Q_m^m,  Q_l^m = a (z Q_{l-1}^m - b Q_{l-2}^m),
+//   a = sqrt((4 l^2 - 1) / (l^2 - m^2)), b = sqrt(((l - 1)^2 - m^2) / (4 (l - 1)^2 - 1)).
+// The sqrt(2) of m > 0 is folded into Q_1^1's factor (every later Q_m^m inherits it). With
+// `derivative`, also dy = w . grad of the same polynomials (render/lobe.h
+// sh_evaluate_with_derivative, its CPU twin): dp_m = dp_{m-1} (x + i y) + p_{m-1} (w_x + i w_y),
+// Q'_{m+1}^m = sqrt(2m + 3) Q_m^m, Q'_l = a (Q_{l-1} + z Q'_{l-1} - b Q'_{l-2}).
+std::string generate_sh_glsl(int order, bool derivative) {
+  const int n = order * order;
+  std::string s;
+  s += derivative ? "void sh_evaluate_dw(vec3 s, vec3 w, out float y[" + std::to_string(n) +
+                        "], out float dy[" + std::to_string(n) + "]) {\n"
+                  : "void sh_evaluate(vec3 s, out float y[" + std::to_string(n) + "]) {\n";
+  s += "  float z = s.z;\n  vec2 xy = s.xy, p = vec2(1.0, 0.0);\n";
+  s += "  float qmm = " + glsl_float(0.28209479177387814) + ";\n  float q0, q1, q2;\n";
+  if (derivative) s += "  vec2 wxy = w.xy, dp = vec2(0.0);\n  float d0, d1, d2;\n";
+  auto emit = [&](int l, int m, const std::string& q, const std::string& d) {
+    const std::string i = std::to_string(l * (l + 1) + m), k = std::to_string(l * (l + 1) - m);
+    if (m == 0) {
+      s += "  y[" + i + "] = " + q + ";\n";
+      if (derivative) s += "  dy[" + i + "] = " + (d.empty() ? "0.0" : "w.z * " + d) + ";\n";
+      return;
+    }
+    s += "  y[" + i + "] = " + q + " * p.x;\n  y[" + k + "] = " + q + " * p.y;\n";
+    if (derivative) {
+      const std::string wd = d.empty() ? "" : "w.z * " + d + " * ";
+      s += "  dy[" + i + "] = " + (d.empty() ? "" : wd + "p.x + ") + q + " * dp.x;\n";
+      s += "  dy[" + k + "] = " + (d.empty() ? "" : wd + "p.y + ") + q + " * dp.y;\n";
+    }
+  };
+  for (int m = 0; m < order; ++m) {
+    if (m > 0) {
+      if (derivative)
+        s += "  dp = vec2(dp.x * xy.x - dp.y * xy.y + p.x * wxy.x - p.y * wxy.y, "
+             "dp.x * xy.y + dp.y * xy.x + p.x * wxy.y + p.y * wxy.x);\n";
+      s += "  p = vec2(p.x * xy.x - p.y * xy.y, p.x * xy.y + p.y * xy.x);\n";
+      const double diag =
+          std::sqrt((2.0 * m + 1.0) / (2.0 * m)) * (m == 1 ? std::sqrt(2.0) : 1.0);
+      s += "  qmm *= " + glsl_float(diag) + ";\n";
+    }
+    emit(m, m, "qmm", "");
+    if (m + 1 >= order) continue;
+    const std::string sub = glsl_float(std::sqrt(2.0 * m + 3.0));
+    s += "  q2 = qmm;\n  q1 = " + sub + " * z * qmm;\n";
+    if (derivative) s += "  d2 = 0.0;\n  d1 = " + sub + " * qmm;\n";
+    emit(m + 1, m, "q1", derivative ? "d1" : "");
+    for (int l = m + 2; l < order; ++l) {
+      const double dl = l, dm = m;
+      const std::string a = glsl_float(std::sqrt((4.0 * dl * dl - 1.0) / (dl * dl - dm * dm)));
+      const std::string b = glsl_float(std::sqrt(((dl - 1.0) * (dl - 1.0) - dm * dm) /
+                                                 (4.0 * (dl - 1.0) * (dl - 1.0) - 1.0)));
+      s += "  q0 = " + a + " * (z * q1 - " + b + " * q2);\n";
+      if (derivative) s += "  d0 = " + a + " * (q1 + z * d1 - " + b + " * d2);\n";
+      emit(l, m, "q0", derivative ? "d0" : "");
+      s += "  q2 = q1;\n  q1 = q0;\n";
+      if (derivative) s += "  d2 = d1;\n  d1 = d0;\n";
+    }
+  }
+  s += "}\n";
+  return s;
+}
 
 const char* const kFragmentSource = R"glsl(#version 330 core
 in vec3 v_radiance;
@@ -102,16 +133,24 @@ void main() {
 }
 )glsl";
 
+// The vec4s of one cluster's constants (the uniform block of the multi-pass program).
+int block_vec4s(int terms, int rows) { return rows == 1 ? terms : terms * 3 * ((rows + 3) / 4); }
+
 // uniform_block: the multi-pass program, which reads the current cluster's constants from a
 // std140 uniform block (one cluster per pass); otherwise the single-pass program, which fetches
-// each vertex's cluster from the buffer texture.
-std::string vertex_shader(int terms, int rows, int weight_vec4s, bool uniform_block) {
+// each vertex's cluster from the buffer texture. kind decides the row weights: diffuse (rows =
+// 1), exit (y(v) at sh_order = exit order) or incident (the lobe weights u(v) of render/lobe.h at
+// sh_order = light order).
+std::string vertex_shader(TransferKind kind, int sh_order, int terms, int rows, int weight_vec4s,
+                          bool uniform_block) {
   std::string s = "#version 330 core\n";
-  const int r4 = rows == 1 ? 1 : (rows + 3) / 4;
-  const int block = rows == 1 ? terms : terms * 3 * r4;
-  if (uniform_block) s += "#define UNIFORM_BLOCK 1\n#define BLOCK_VEC4S " + std::to_string(block) + "\n";
+  if (uniform_block)
+    s += "#define UNIFORM_BLOCK 1\n#define BLOCK_VEC4S " +
+         std::to_string(block_vec4s(terms, rows)) + "\n";
+  if (kind == TransferKind::Incident) s += "#define INCIDENT 1\n";
   s += "#define TERMS " + std::to_string(terms) + "\n";
   s += "#define ROWS " + std::to_string(rows) + "\n";
+  s += "#define SH_ORDER " + std::to_string(sh_order) + "\n";
   s += "#define WEIGHT_VEC4S " + std::to_string(weight_vec4s) + "\n";
   s += R"glsl(
 layout(location = 0) in vec3 a_position;
@@ -133,10 +172,17 @@ uniform vec3 u_eye;
 uniform mat4 u_view_projection;
 uniform int u_cluster;  // -1: every vertex; k >= 0: vertices outside cluster k output 0
 uniform int u_depth_only;  // 1: the multi-pass loop's depth pass, radiance not computed (0)
+#ifdef INCIDENT
+// The run-time lobe (render/lobe.h): axis, Funk-Hecke factors g_l, dipole weight, albedo.
+uniform int u_lobe_mirror;
+uniform float u_lobe_g[SH_ORDER];
+uniform float u_lobe_dipole;
+uniform vec3 u_albedo;
+#endif
 out vec3 v_radiance;
 invariant gl_Position;
 )glsl";
-  s += kShGlsl;
+  if (rows > 1) s += generate_sh_glsl(sh_order, kind == TransferKind::Incident);
   s += R"glsl(
 void main() {
   gl_Position = u_view_projection * vec4(a_position, 1.0);
@@ -168,8 +214,18 @@ void main() {
   int base = int(a_cluster) * (TERMS * 3 * R4);
   vec3 d = normalize(u_eye - a_position);
   vec3 v = vec3(dot(a_tangent, d), dot(a_bitangent, d), dot(a_normal, d));
-  float y[25];
-  sh_evaluate25(v, y);
+  float y[ROWS];
+#ifdef INCIDENT
+  // u_j = g_l (a_z y_j(a) + dipole (w . grad y_j)(a)), a the lobe axis, w = e_z - a_z a.
+  vec3 axis = u_lobe_mirror != 0 ? vec3(-v.x, -v.y, v.z) : vec3(0.0, 0.0, 1.0);
+  float dy[ROWS];
+  sh_evaluate_dw(axis, vec3(0.0, 0.0, 1.0) - axis.z * axis, y, dy);
+  for (int l = 0; l < SH_ORDER; ++l)
+    for (int j = l * l; j < (l + 1) * (l + 1); ++j)
+      y[j] = u_lobe_g[l] * (axis.z * y[j] + u_lobe_dipole * dy[j]);
+#else
+  sh_evaluate(v, y);
+#endif
   vec4 y4[R4];
   for (int q = 0; q < R4; ++q)
     for (int e = 0; e < 4; ++e) y4[q][e] = 4 * q + e < ROWS ? y[4 * q + e] : 0.0;
@@ -182,6 +238,9 @@ void main() {
     }
     radiance[c] = sum;
   }
+#ifdef INCIDENT
+  radiance *= u_albedo;
+#endif
 #endif
   v_radiance = radiance;
 }
@@ -275,34 +334,44 @@ GLuint link_program(const std::vector<GLuint>& shaders,
   return program;
 }
 
-const std::string& sh_glsl_source() {
-  static const std::string source = kShGlsl;
-  return source;
+std::string sh_glsl_source(int order, bool derivative) {
+  if (order < 1 || order > kMaxShaderOrder)
+    throw std::invalid_argument("sh_glsl_source: order " + std::to_string(order) +
+                                " is outside [1, " + std::to_string(kMaxShaderOrder) + "]");
+  return generate_sh_glsl(order, derivative);
 }
 
-std::vector<float> sh_evaluate_gpu(const std::vector<Eigen::Vector3f>& directions) {
-  const std::string vs = std::string("#version 330 core\n") +
-                         "layout(location = 0) in vec3 a_direction;\n"
-                         "out vec4 v_sh0, v_sh1, v_sh2, v_sh3, v_sh4, v_sh5, v_sh6;\n" +
-                         kShGlsl +
-                         "void main() {\n"
-                         "  float y[25];\n"
-                         "  sh_evaluate25(a_direction, y);\n"
-                         "  v_sh0 = vec4(y[0], y[1], y[2], y[3]);\n"
-                         "  v_sh1 = vec4(y[4], y[5], y[6], y[7]);\n"
-                         "  v_sh2 = vec4(y[8], y[9], y[10], y[11]);\n"
-                         "  v_sh3 = vec4(y[12], y[13], y[14], y[15]);\n"
-                         "  v_sh4 = vec4(y[16], y[17], y[18], y[19]);\n"
-                         "  v_sh5 = vec4(y[20], y[21], y[22], y[23]);\n"
-                         "  v_sh6 = vec4(y[24], 0.0, 0.0, 0.0);\n"
-                         "  gl_Position = vec4(0.0, 0.0, 0.0, 1.0);\n"
-                         "}\n";
+namespace {
+
+// The test hooks: `values` floats per direction (y, then dy with w), read back 16 at a time
+// (four vec4 varyings, within GL 3.3's 64 interleaved components) by one transform-feedback
+// draw per block of 16, the block chosen by a uniform.
+std::vector<float> sh_gpu(int order, const std::vector<Eigen::Vector3f>& directions,
+                          const std::vector<Eigen::Vector3f>* ws) {
+  const int n = order * order;
+  const int values = ws ? 2 * n : n;
+  const std::string N = std::to_string(n), V = std::to_string(values);
+  std::string vs = "#version 330 core\nlayout(location = 0) in vec3 a_direction;\n"
+                   "layout(location = 1) in vec3 a_w;\nuniform int u_block;\n"
+                   "out vec4 v_sh0, v_sh1, v_sh2, v_sh3;\n" +
+                   sh_glsl_source(order, ws != nullptr) + "void main() {\n  float y[" + N +
+                   "];\n  float all_values[" + V + "];\n";
+  if (ws)
+    vs += "  float dy[" + N + "];\n  sh_evaluate_dw(a_direction, a_w, y, dy);\n"
+          "  for (int j = 0; j < " + N + "; ++j) { all_values[j] = y[j]; all_values[" + N +
+          " + j] = dy[j]; }\n";
+  else
+    vs += "  sh_evaluate(a_direction, y);\n  for (int j = 0; j < " + N +
+          "; ++j) all_values[j] = y[j];\n";
+  vs += "  float o[16];\n  for (int e = 0; e < 16; ++e) {\n    int j = 16 * u_block + e;\n"
+        "    o[e] = j < " + V + " ? all_values[min(j, " + V + " - 1)] : 0.0;\n  }\n"
+        "  v_sh0 = vec4(o[0], o[1], o[2], o[3]);\n  v_sh1 = vec4(o[4], o[5], o[6], o[7]);\n"
+        "  v_sh2 = vec4(o[8], o[9], o[10], o[11]);\n  v_sh3 = vec4(o[12], o[13], o[14], o[15]);\n"
+        "  gl_Position = vec4(0.0, 0.0, 0.0, 1.0);\n}\n";
   const GLuint shader = compile_shader(GL_VERTEX_SHADER, vs, "sh_evaluate_gpu");
   GLuint program = 0;
   try {
-    program = link_program({shader},
-                           {"v_sh0", "v_sh1", "v_sh2", "v_sh3", "v_sh4", "v_sh5", "v_sh6"},
-                           "sh_evaluate_gpu");
+    program = link_program({shader}, {"v_sh0", "v_sh1", "v_sh2", "v_sh3"}, "sh_evaluate_gpu");
   } catch (...) {
     glDeleteShader(shader);
     throw;
@@ -313,14 +382,23 @@ std::vector<float> sh_evaluate_gpu(const std::vector<Eigen::Vector3f>& direction
   glBindVertexArray(vao);
   std::vector<GLuint> buffers;
   upload_vec3s(directions, 0, &buffers);
+  upload_vec3s(ws ? *ws : std::vector<Eigen::Vector3f>(directions.size(), Eigen::Vector3f::Zero()),
+               1, &buffers);
   glUseProgram(program);
-  std::vector<float> captured;
-  try {
-    captured = capture_points(directions.size(), 28, &feedback);
-  } catch (...) {
-    glUseProgram(0);
-    glDeleteProgram(program);
-    throw;
+  const std::size_t count = directions.size();
+  std::vector<float> out(count * static_cast<std::size_t>(values));
+  std::exception_ptr failure;
+  for (int block = 0; block * 16 < values && !failure; ++block) {
+    glUniform1i(glGetUniformLocation(program, "u_block"), block);
+    try {
+      const std::vector<float> captured = capture_points(count, 16, &feedback);
+      for (std::size_t p = 0; p < count; ++p)
+        for (int e = 0; e < 16 && block * 16 + e < values; ++e)
+          out[p * static_cast<std::size_t>(values) + static_cast<std::size_t>(block * 16 + e)] =
+              captured[p * 16 + static_cast<std::size_t>(e)];
+    } catch (...) {
+      failure = std::current_exception();
+    }
   }
   glUseProgram(0);
   glBindVertexArray(0);
@@ -328,21 +406,40 @@ std::vector<float> sh_evaluate_gpu(const std::vector<Eigen::Vector3f>& direction
   if (feedback) glDeleteBuffers(1, &feedback);
   glDeleteVertexArrays(1, &vao);
   glDeleteProgram(program);
-  std::vector<float> out(directions.size() * 25);
-  for (std::size_t p = 0; p < directions.size(); ++p)
-    std::copy_n(captured.begin() + static_cast<std::ptrdiff_t>(p * 28), 25,
-                out.begin() + static_cast<std::ptrdiff_t>(p * 25));
+  if (failure) std::rethrow_exception(failure);
   return out;
+}
+
+}  // namespace
+
+std::vector<float> sh_evaluate_gpu(int order, const std::vector<Eigen::Vector3f>& directions) {
+  return sh_gpu(order, directions, nullptr);
+}
+
+std::vector<float> sh_evaluate_with_derivative_gpu(int order,
+                                                   const std::vector<Eigen::Vector3f>& directions,
+                                                   const std::vector<Eigen::Vector3f>& ws) {
+  if (ws.size() != directions.size())
+    throw InternalError("sh_evaluate_with_derivative_gpu: " + std::to_string(ws.size()) +
+                        " vectors w for " + std::to_string(directions.size()) + " directions");
+  return sh_gpu(order, directions, &ws);
 }
 
 CpcaRenderer::CpcaRenderer(const CpcaFile& file) {
   const CpcaHeader& h = file.header;
-  if (h.kind == TransferKind::Incident)
-    throw InputError("cpca", "transferred-incident files are not rendered");
   if (h.kind == TransferKind::Exit && (h.exit_order < 1 || h.exit_order > kMaxExitOrder))
     throw InputError("cpca", "exit order " + std::to_string(h.exit_order) +
                                  " is outside the renderer's range 1.." +
                                  std::to_string(kMaxExitOrder));
+  if (h.kind == TransferKind::Incident &&
+      (h.light_order < 1 || h.light_order > static_cast<std::uint32_t>(render::kMaxIncidentOrder)))
+    throw InputError("cpca", "a transferred-incident file of light order " +
+                                 std::to_string(h.light_order) +
+                                 " is outside the renderer's range 1.." +
+                                 std::to_string(render::kMaxIncidentOrder));
+  kind_ = h.kind;
+  sh_order_ = h.kind == TransferKind::Exit ? static_cast<int>(h.exit_order)
+                                           : static_cast<int>(h.light_order);
   if (file.model.max_pca < 0 || file.model.max_pca > kMaxRendererPca)
     throw InputError("cpca", "max_pca " + std::to_string(file.model.max_pca) +
                                  " is above the renderer's limit " +
@@ -383,15 +480,28 @@ CpcaRenderer::CpcaRenderer(const CpcaFile& file) {
     }
   }
 
-  vertex_source_ = vertex_shader(terms_, rows_, weight_vec4s_, false);
-  multipass_source_ = vertex_shader(terms_, rows_, weight_vec4s_, true);
+  // The multi-pass program needs one cluster's constants in a uniform block: at most
+  // GL_MAX_UNIFORM_BLOCK_SIZE bytes (16384 guaranteed by GL 3.3: 17 terms x 3 x 64 rows fit in
+  // 13,056; an incident file of light order 10 with n' = 16 needs 20,400).
+  GLint max_block = 0;
+  glGetIntegerv(GL_MAX_UNIFORM_BLOCK_SIZE, &max_block);
+  const std::size_t block_need = 16 * static_cast<std::size_t>(block_vec4s(terms_, rows_));
+  if (block_need > static_cast<std::size_t>(std::max(max_block, 0)))
+    multipass_unavailable_ = "one cluster's constants take " + std::to_string(block_need) +
+                             " bytes, above this GL's GL_MAX_UNIFORM_BLOCK_SIZE " +
+                             std::to_string(max_block) + " (use the single pass)";
+  const bool multipass = multipass_unavailable_.empty();
+  vertex_source_ = vertex_shader(kind_, sh_order_, terms_, rows_, weight_vec4s_, false);
+  if (multipass)
+    multipass_source_ = vertex_shader(kind_, sh_order_, terms_, rows_, weight_vec4s_, true);
   GLuint vs = 0, vs_multi = 0, fs = 0;
   try {
     vs = compile_shader(GL_VERTEX_SHADER, vertex_source_, "cpca vertex");
-    vs_multi = compile_shader(GL_VERTEX_SHADER, multipass_source_, "cpca multi-pass vertex");
+    if (multipass)
+      vs_multi = compile_shader(GL_VERTEX_SHADER, multipass_source_, "cpca multi-pass vertex");
     fs = compile_shader(GL_FRAGMENT_SHADER, kFragmentSource, "cpca fragment");
     program_ = link_program({vs, fs}, {"v_radiance"}, "cpca");
-    multipass_program_ = link_program({vs_multi, fs}, {}, "cpca multi-pass");
+    if (multipass) multipass_program_ = link_program({vs_multi, fs}, {}, "cpca multi-pass");
   } catch (...) {
     for (GLuint sh : {vs, vs_multi, fs})
       if (sh) glDeleteShader(sh);
@@ -399,9 +509,11 @@ CpcaRenderer::CpcaRenderer(const CpcaFile& file) {
     program_ = 0;
     throw;
   }
-  for (GLuint sh : {vs, vs_multi, fs}) glDeleteShader(sh);
-  glUniformBlockBinding(multipass_program_,
-                        glGetUniformBlockIndex(multipass_program_, "ClusterConstants"), 0);
+  for (GLuint sh : {vs, vs_multi, fs})
+    if (sh) glDeleteShader(sh);
+  if (multipass)
+    glUniformBlockBinding(multipass_program_,
+                          glGetUniformBlockIndex(multipass_program_, "ClusterConstants"), 0);
 
   glGenVertexArrays(1, &vao_);
   glBindVertexArray(vao_);
@@ -541,7 +653,30 @@ void CpcaRenderer::bind_common(const Eigen::Vector3d& eye,
   glUniformMatrix4fv(glGetUniformLocation(program_, "u_view_projection"), 1, GL_FALSE,
                      view_projection.data());  // Eigen is column-major, as GL expects
   glUniform1i(glGetUniformLocation(program_, "u_depth_only"), 0);
+  set_lobe_uniforms(program_);
   glBindVertexArray(vao_);
+}
+
+void CpcaRenderer::set_lobe(const render::IncidentLobe& lobe) {
+  if (kind_ != TransferKind::Incident)
+    throw InternalError("CpcaRenderer::set_lobe: the file is not transferred-incident");
+  if (lobe.order != sh_order_ || lobe.g.size() != static_cast<std::size_t>(sh_order_))
+    throw InternalError("CpcaRenderer::set_lobe: a lobe of order " + std::to_string(lobe.order) +
+                        " for a file of light order " + std::to_string(sh_order_));
+  lobe_ = lobe;
+  have_lobe_ = true;
+}
+
+void CpcaRenderer::set_lobe_uniforms(GLuint program) const {
+  if (kind_ != TransferKind::Incident) return;
+  if (!have_lobe_) throw InternalError("CpcaRenderer: no lobe set for a transferred-incident file");
+  std::vector<float> g(lobe_.g.begin(), lobe_.g.end());
+  glUniform1i(glGetUniformLocation(program, "u_lobe_mirror"), lobe_.mirror ? 1 : 0);
+  glUniform1fv(glGetUniformLocation(program, "u_lobe_g"), static_cast<GLsizei>(g.size()),
+               g.data());
+  glUniform1f(glGetUniformLocation(program, "u_lobe_dipole"), static_cast<float>(lobe_.dipole));
+  glUniform3f(glGetUniformLocation(program, "u_albedo"), static_cast<float>(lobe_.albedo[0]),
+              static_cast<float>(lobe_.albedo[1]), static_cast<float>(lobe_.albedo[2]));
 }
 
 std::vector<float> CpcaRenderer::vertex_radiance_gpu(const render::ClusterConstants& constants,
@@ -574,8 +709,11 @@ void CpcaRenderer::draw(const Eigen::Vector3d& eye, const Eigen::Matrix4f& view_
 void CpcaRenderer::draw_multipass(const Eigen::Vector3d& eye,
                                   const Eigen::Matrix4f& view_projection) {
   if (!have_constants_) throw InternalError("CpcaRenderer: no constants uploaded");
+  if (!multipass_unavailable_.empty())
+    throw std::runtime_error("CpcaRenderer: no multi-pass loop: " + multipass_unavailable_);
   const GLuint p = multipass_program_;
   glUseProgram(p);
+  set_lobe_uniforms(p);
   glUniform3f(glGetUniformLocation(p, "u_eye"), static_cast<float>(eye.x()),
               static_cast<float>(eye.y()), static_cast<float>(eye.z()));
   glUniformMatrix4fv(glGetUniformLocation(p, "u_view_projection"), 1, GL_FALSE,

@@ -19,23 +19,30 @@
 // repacked into one GL_RGBA32F buffer texture (samplerBuffer, the single-pass layout: every
 // cluster's constants are visible to every vertex), four constants per fetch:
 //   diffuse (rows = 1): texel k terms + i holds (E[k][i][0][0], E[k][i][1][0], E[k][i][2][0], 0);
-//   exit: texel ((k terms + i) 3 + c) R4 + q holds rows 4q .. 4q+3 of E[k][i][c] (zero past
-//   rows), R4 = ceil(rows / 4): 7 texels for 25 rows.
+//   exit and incident: texel ((k terms + i) 3 + c) R4 + q holds rows 4q .. 4q+3 of E[k][i][c]
+//   (zero past rows), R4 = ceil(rows / 4): 7 texels for 25 rows, 16 for 64, 25 for 100.
 // (On Mesa llvmpipe, bunny glossy 256 x 8 at 25 x 25, 1280 x 720, this cut the single pass's
-// draw from 77 to 41 ms against one float per fetch: the vertex shader's fetches dominate.) The texel count must not
-// exceed GL_MAX_TEXTURE_BUFFER_SIZE (at least 65536 in GL 3.3; std::runtime_error otherwise).
+// draw from 77 to 41 ms against one float per fetch: the vertex shader's fetches dominate.) The
+// texel count must not exceed GL_MAX_TEXTURE_BUFFER_SIZE (at least 65536 in GL 3.3;
+// std::runtime_error otherwise). The multi-pass loop's uniform block holds one cluster's
+// texels: 16 x terms x 3 x R4 bytes, at most GL_MAX_UNIFORM_BLOCK_SIZE (at least 16384; exit
+// order 8 with n' = 16 needs 13,056); above it the multi-pass loop is unavailable
+// (multipass_unavailable()) and the single pass still draws.
 //
 // The shader, per vertex p in cluster k with weights w:
 //   e[c][r] = E[k][0][c][r] + sum_{i=1..max_pca} w^i E[k][i][c][r]   (float)
-//   diffuse: radiance[c] = e[c][0]
-//   exit:    radiance[c] = sum_r y_r(v) e[c][r], v = (t.d, b.d, n.d), d = normalize(eye - x)
-// (v is not renormalised, as in the CPU formula). With the uniform u_cluster >= 0 a vertex whose
-// cluster id is not u_cluster outputs radiance 0 (multi-pass); u_cluster = -1 is the single pass.
-// gl_Position is declared invariant, so every pass rasterises bit-identical depths. y is a hard-coded real SH evaluation up to
-// order 5 (25 coefficients) in the convention of host/sh.h (z up, no Condon-Shortley phase,
-// index l(l+1)+m), the float polynomials of sh::evaluate_fast. Terms above n'_k have zero
-// constants and zero weights, so summing every term to max_pca is exact.
-// Undefined for a vertex at the eye (d = 0).
+//   diffuse:  radiance[c] = e[c][0]
+//   exit:     radiance[c] = sum_r y_r(v) e[c][r], v = (t.d, b.d, n.d), d = normalize(eye - x)
+//   incident: radiance[c] = a_c sum_r u_r(v) e[c][r], u the lobe weights of render/lobe.h
+//             (set_lobe: axis, Funk-Hecke factors, dipole weight, albedo, as uniforms)
+// (v is not renormalised). With the uniform u_cluster >= 0 a vertex whose cluster id is not
+// u_cluster outputs radiance 0 (multi-pass); u_cluster = -1 is the single pass. gl_Position is
+// declared invariant, so every pass rasterises bit-identical depths. y is the SH of host/sh.h
+// (z up, no Condon-Shortley phase, index l(l+1)+m) generated for the file's order
+// (sh_glsl_source: the normalised associated-Legendre recurrence of host/sh.cpp unrolled, float),
+// at the exit order for exit files and at the light order for incident files, which also
+// evaluate its directional derivative. Terms above n'_k have zero constants and zero weights, so
+// summing every term to max_pca is exact. Undefined for a vertex at the eye (d = 0).
 #pragma once
 
 #include <epoxy/gl.h>
@@ -45,12 +52,17 @@
 #include <vector>
 
 #include "host/cpca_file.h"
+#include "render/lobe.h"
 #include "render/shading.h"
 
 namespace prt::gl {
 
-inline constexpr int kMaxExitOrder = 5;        // 25 rows
+inline constexpr int kMaxExitOrder = 8;        // 64 rows
 inline constexpr int kMaxRendererPca = 16;     // four vec4 weight attributes
+// The highest SH order the shaders evaluate: exit files up to kMaxExitOrder, incident files up
+// to their light order, at most render::kMaxIncidentOrder.
+inline constexpr int kMaxShaderOrder =
+    kMaxExitOrder > render::kMaxIncidentOrder ? kMaxExitOrder : render::kMaxIncidentOrder;
 
 // Compiles one shader stage. Throws std::runtime_error containing `name`, the stage and the
 // driver's info log when compilation fails (the shader object is deleted first).
@@ -62,23 +74,42 @@ GLuint compile_shader(GLenum type, const std::string& source, const std::string&
 GLuint link_program(const std::vector<GLuint>& shaders,
                     const std::vector<std::string>& feedback_varyings, const std::string& name);
 
-// The GLSL source of the SH evaluation the renderer compiles in: defines
-//   void sh_evaluate25(vec3 s, out float y[25]);
-const std::string& sh_glsl_source();
+// The GLSL source of the SH evaluation at `order` (1 <= order <= kMaxShaderOrder, else
+// std::invalid_argument), N = order^2:
+//   void sh_evaluate(vec3 s, out float y[N]);
+// with `derivative`:
+//   void sh_evaluate_dw(vec3 s, vec3 w, out float y[N], out float dy[N]);
+// dy = w . grad of the same polynomials, the GPU twin of render::sh_evaluate_with_derivative.
+std::string sh_glsl_source(int order, bool derivative = false);
 
-// Test hook: runs sh_evaluate25 on the GPU for every direction (through transform feedback) and
-// returns directions.size() x 25 floats. Same precondition as sh::evaluate (unit directions).
-std::vector<float> sh_evaluate_gpu(const std::vector<Eigen::Vector3f>& directions);
+// Test hooks: run the generated GLSL on the GPU for every direction (through transform
+// feedback). sh_evaluate_gpu returns directions.size() x order^2 floats; the derivative hook
+// returns, per direction, the order^2 values y then the order^2 values dy (along ws[i]).
+// Same precondition as sh::evaluate (unit directions); InternalError for ws of another size.
+std::vector<float> sh_evaluate_gpu(int order, const std::vector<Eigen::Vector3f>& directions);
+std::vector<float> sh_evaluate_with_derivative_gpu(int order,
+                                                   const std::vector<Eigen::Vector3f>& directions,
+                                                   const std::vector<Eigen::Vector3f>& ws);
 
 class CpcaRenderer {
  public:
-  // Uploads the mesh, ids and weights of `file` and builds the program.
-  // InputError("cpca", ...) for an incident file, an exit order above kMaxExitOrder, max_pca
-  // above kMaxRendererPca, or a mesh without frames. std::runtime_error for GL failures.
+  // Uploads the mesh, ids and weights of `file` and builds the programs.
+  // InputError("cpca", ...) for an exit order above kMaxExitOrder, an incident file whose light
+  // order is above render::kMaxIncidentOrder, max_pca above kMaxRendererPca, or a mesh without
+  // frames. std::runtime_error for GL failures.
   explicit CpcaRenderer(const CpcaFile& file);
   ~CpcaRenderer();
   CpcaRenderer(const CpcaRenderer&) = delete;
   CpcaRenderer& operator=(const CpcaRenderer&) = delete;
+
+  // Incident files: the run-time lobe (render/lobe.h) the shaders apply, kept until the next
+  // call; needed before any draw or vertex_radiance_gpu (InternalError there otherwise).
+  // InternalError for a file of another kind or a lobe of another order.
+  void set_lobe(const render::IncidentLobe& lobe);
+
+  // Why draw_multipass() cannot run here (empty when it can): one cluster's constants exceed
+  // GL_MAX_UNIFORM_BLOCK_SIZE.
+  const std::string& multipass_unavailable() const { return multipass_unavailable_; }
 
   // Uploads the constants into the buffer texture. InternalError when their sizes disagree
   // with the file (clusters, terms = max_pca + 1, rows, values.size()).
@@ -104,7 +135,8 @@ class CpcaRenderer {
   // range. A second program (same attributes, invariant gl_Position) reads the block; vertices
   // outside cluster k output 0 without reading it. Equals draw() with GL_LESS depth up
   // to float rounding of the sum (Gouraud interpolation is linear). Leaves depth test enabled
-  // with GL_LESS, depth and colour writes on, blending disabled.
+  // with GL_LESS, depth and colour writes on, blending disabled. std::runtime_error when
+  // multipass_unavailable() is not empty.
   void draw_multipass(const Eigen::Vector3d& eye, const Eigen::Matrix4f& view_projection);
 
   // Per-vertex colours: draws every triangle with the given V x 3 linear RGB per vertex
@@ -128,9 +160,15 @@ class CpcaRenderer {
  private:
   void release();  // deletes every GL object (idempotent)
   void bind_common(const Eigen::Vector3d& eye, const Eigen::Matrix4f& view_projection);
+  void set_lobe_uniforms(GLuint program) const;  // incident files; no-op otherwise
 
   std::size_t vertices_ = 0, triangles_ = 0, clusters_ = 0;
+  TransferKind kind_ = TransferKind::Diffuse;
+  int sh_order_ = 0;  // exit order (exit), light order (incident), unused for diffuse
   int terms_ = 1, rows_ = 1, weight_vec4s_ = 0;
+  render::IncidentLobe lobe_;
+  bool have_lobe_ = false;
+  std::string multipass_unavailable_;
   std::string vertex_source_;
   GLuint program_ = 0, vao_ = 0, index_buffer_ = 0;
   std::vector<GLuint> buffers_;  // attribute VBOs

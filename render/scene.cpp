@@ -90,6 +90,7 @@ Scene::~Scene() = default;
 std::string Scene::unavailable(Mode mode) const {
   if (mode == Mode::Uncompressed && !file_.header.has_reference)
     return "the file holds no uncompressed transfer (compress with --keep-uncompressed)";
+  if (mode == Mode::Multipass) return renderer_->multipass_unavailable();
   return "";
 }
 
@@ -139,15 +140,27 @@ void Scene::draw_frame(const FrameSettings& settings, int width, int height, Fra
   const Eigen::Vector3d e = eye(settings.camera);
   const Eigen::Matrix4f vp = view_projection(settings.camera, width, height);
   const Mode mode = settings.mode;
+  // Incident files: the run-time lobe of this frame's material (a few zonal factors).
+  std::optional<render::IncidentLobe> lobe;
+  if (file_.header.kind == TransferKind::Incident) {
+    const Material m =
+        settings.material ? *settings.material : render::incident_material(file_, "");
+    lobe = render::incident_lobe(m, static_cast<int>(file_.header.light_order));
+    renderer_->set_lobe(*lobe);
+  } else if (settings.material) {
+    (void)render::incident_material(file_, "");  // InputError naming --material and the kind
+  }
+  const render::IncidentLobe* lobe_ptr = lobe ? &*lobe : nullptr;
   std::vector<float> rgb;
   const auto t_cpu = Clock::now();
   if (mode == Mode::Multipass || mode == Mode::Singlepass) {
     const render::Lighting l = lighting(settings.light);
     renderer_->upload_constants(render::compute_constants(file_, l));
   } else if (mode == Mode::Uncompressed) {
-    render::vertex_radiance_uncompressed(file_, lighting(settings.light), e, &rgb);
+    render::vertex_radiance_uncompressed(file_, lighting(settings.light), e, &rgb, lobe_ptr);
   } else if (mode == Mode::Unshadowed) {
-    render::vertex_radiance_unshadowed(file_, unshadowed_, lighting(settings.light), e, &rgb);
+    render::vertex_radiance_unshadowed(file_, unshadowed_, lighting(settings.light), e, &rgb,
+                                       lobe_ptr);
   }
   if (!false_colour(mode)) s.cpu_constants_ms = ms_since(t_cpu);
 

@@ -25,9 +25,11 @@
 
 #include <Eigen/Core>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "host/brdf.h"
 #include "host/cpca_file.h"
 #include "render/environment.h"
 #include "render/false_colour.h"
@@ -67,6 +69,11 @@ struct FrameSettings {
   Eigen::Matrix3d light = Eigen::Matrix3d::Identity();  // R
   float exposure_ev = 0;
   bool background = true;
+  // Transferred-incident files: the run-time BRDF (render/lobe.h; lambert or phong, albedo
+  // included: render::incident_material builds it). Empty: the file's own
+  // (render::incident_material(file, "")). Must be empty for other kinds: InputError
+  // ("--material", ...) from render().
+  std::optional<Material> material;
 };
 
 struct FrameStats {
@@ -90,7 +97,7 @@ class Scene {
  public:
   // Keeps a reference to `file` (it must outlive the Scene). Builds the renderer, the
   // environment's lighting at the file's light order, the background, the false colours, and
-  // the unshadowed transfer. InputError as CpcaRenderer (incident files, orders, n') and as
+  // the unshadowed transfer. InputError as CpcaRenderer (orders, n') and as
   // unshadowed_transfer; InputError("--up", ...) for a bad axis.
   Scene(const CpcaFile& file, render::Environment environment, char up = 'z');
   ~Scene();
@@ -98,7 +105,8 @@ class Scene {
   Scene& operator=(const Scene&) = delete;
 
   // Why a mode cannot be shown (empty when it can): uncompressed needs a file with the
-  // uncompressed transfer.
+  // uncompressed transfer; multipass a GL whose uniform blocks hold one cluster's constants
+  // (CpcaRenderer::multipass_unavailable).
   std::string unavailable(Mode mode) const;
 
   // Renders into the scene's float target (re-created when the size changes), then presents it

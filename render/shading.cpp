@@ -22,6 +22,7 @@
 #include "host/sh_projection.h"
 #include "host/sh_rotation.h"
 #include "render/environment.h"
+#include "render/lobe.h"
 
 namespace prt::render {
 namespace {
@@ -32,23 +33,33 @@ struct Shape {
   std::size_t rows = 1;      // N_r (1 for diffuse)
   std::size_t cols = 0;      // N_l
   std::size_t dims = 0;      // channels x rows x cols
-  bool exit = false;
+  bool exit = false;         // rows weighted by y(v_local) at the exit order
+  bool incident = false;     // rows weighted by the lobe weights u(v_local) (render/lobe.h)
 };
 
-// InputError("cpca", ...) for a kind the renderer does not draw.
 Shape shape_of(const CpcaFile& file) {
   const CpcaHeader& h = file.header;
-  if (h.kind == TransferKind::Incident)
-    throw InputError("cpca",
-                     "transferred-incident files cannot be rendered (compress a diffuse or exit "
-                     "bake)");
   Shape s;
   s.channels = h.channels;
   s.rows = h.rows();
   s.cols = h.cols();
   s.dims = s.channels * s.rows * s.cols;
   s.exit = h.kind == TransferKind::Exit;
+  s.incident = h.kind == TransferKind::Incident;
   return s;
+}
+
+// The lobe an incident file needs (InternalError when absent or of another order); nullptr for
+// the other kinds, which ignore it.
+const IncidentLobe* lobe_for(const CpcaFile& file, const Shape& s, const IncidentLobe* lobe) {
+  if (!s.incident) return nullptr;
+  if (lobe == nullptr)
+    throw InternalError("a transferred-incident file is rendered with a lobe (render/lobe.h)");
+  if (lobe->order < 0 || static_cast<std::uint32_t>(lobe->order) != file.header.light_order)
+    throw InternalError("a lobe of order " + std::to_string(lobe->order) +
+                        " for an incident file of light order " +
+                        std::to_string(file.header.light_order));
+  return lobe;
 }
 
 void check_lighting(const CpcaFile& file, const Lighting& lighting) {
@@ -83,19 +94,31 @@ Eigen::Vector3d local_view(const Mesh& mesh, std::size_t p, const Eigen::Vector3
   return local / ll;
 }
 
-// rgb[p] from e_p[c][r] (3 x rows, double): diffuse takes row 0, exit dots with y(v_local).
-void finish_vertex(const CpcaFile& file, const Shape& s, std::size_t p,
+// The weights of the rows at vertex p: exit y(v_local) at the exit order, incident the lobe
+// weights u(v_local); rows values in y.
+void row_weights(const CpcaFile& file, const Shape& s, const IncidentLobe* lobe, std::size_t p,
+                 const Eigen::Vector3d& eye, double* y) {
+  const Eigen::Vector3d v = local_view(file.mesh, p, eye);
+  if (s.incident)
+    lobe_weights(*lobe, v, y);
+  else
+    sh::evaluate(static_cast<int>(file.header.exit_order), v, y);
+}
+
+// rgb[p] from e_p[c][r] (3 x rows, double): diffuse takes row 0, exit dots with y(v_local),
+// incident with the lobe weights and multiplies by the lobe's albedo.
+void finish_vertex(const CpcaFile& file, const Shape& s, const IncidentLobe* lobe, std::size_t p,
                    const Eigen::Vector3d& eye, const std::vector<double>& e,
                    std::vector<double>& y, std::vector<float>* rgb) {
-  if (!s.exit) {
+  if (!s.exit && !s.incident) {
     for (std::size_t c = 0; c < 3; ++c) (*rgb)[3 * p + c] = static_cast<float>(e[c * s.rows]);
     return;
   }
-  sh::evaluate(static_cast<int>(file.header.exit_order), local_view(file.mesh, p, eye), y.data());
+  row_weights(file, s, lobe, p, eye, y.data());
   for (std::size_t c = 0; c < 3; ++c) {
     double sum = 0;
     for (std::size_t r = 0; r < s.rows; ++r) sum += y[r] * e[c * s.rows + r];
-    (*rgb)[3 * p + c] = static_cast<float>(sum);
+    (*rgb)[3 * p + c] = static_cast<float>(s.incident ? lobe->albedo[c] * sum : sum);
   }
 }
 
@@ -175,9 +198,11 @@ ClusterConstants compute_constants(const CpcaFile& file, const Lighting& lightin
 }
 
 void vertex_radiance(const CpcaFile& file, const ClusterConstants& constants,
-                     const Eigen::Vector3d& eye, std::vector<float>* rgb) {
+                     const Eigen::Vector3d& eye, std::vector<float>* rgb,
+                     const IncidentLobe* incident_lobe) {
   PRT_CHECK(rgb != nullptr);
   const Shape s = shape_of(file);
+  const IncidentLobe* lobe = lobe_for(file, s, incident_lobe);
   const cpca::Model& m = file.model;
   const std::size_t stride = static_cast<std::size_t>(m.max_pca);
   const std::size_t terms = stride + 1;
@@ -194,7 +219,7 @@ void vertex_radiance(const CpcaFile& file, const ClusterConstants& constants,
                         " terms, " + std::to_string(s.rows) + " rows");
   PRT_CHECK(m.assignment.size() == v_count && m.weights.size() == v_count * stride &&
             m.pca_count.size() == m.clusters && file.mesh.positions.size() == v_count);
-  PRT_CHECK(!s.exit || file.mesh.has_frames());
+  PRT_CHECK((!s.exit && !s.incident) || file.mesh.has_frames());
 
   rgb->assign(3 * v_count, 0.0f);
   std::vector<double> e(3 * s.rows);
@@ -211,14 +236,16 @@ void vertex_radiance(const CpcaFile& file, const ClusterConstants& constants,
       const float* ei = ek + i * block;
       for (std::size_t q = 0; q < block; ++q) e[q] += w * double{ei[q]};
     }
-    finish_vertex(file, s, p, eye, e, y, rgb);
+    finish_vertex(file, s, lobe, p, eye, e, y, rgb);
   }
 }
 
 void vertex_radiance_uncompressed(const CpcaFile& file, const Lighting& lighting,
-                                  const Eigen::Vector3d& eye, std::vector<float>* rgb) {
+                                  const Eigen::Vector3d& eye, std::vector<float>* rgb,
+                                  const IncidentLobe* incident_lobe) {
   PRT_CHECK(rgb != nullptr);
   const Shape s = shape_of(file);
+  const IncidentLobe* lobe = lobe_for(file, s, incident_lobe);
   if (!file.header.has_reference)
     throw InputError("cpca",
                      "the file holds no uncompressed transfer (compress with "
@@ -226,7 +253,7 @@ void vertex_radiance_uncompressed(const CpcaFile& file, const Lighting& lighting
   check_lighting(file, lighting);
   const std::size_t v_count = file.header.vertices;
   PRT_CHECK(file.reference.size() == v_count * s.dims && file.mesh.positions.size() == v_count);
-  PRT_CHECK(!s.exit || file.mesh.has_frames());
+  PRT_CHECK((!s.exit && !s.incident) || file.mesh.has_frames());
 
   rgb->assign(3 * v_count, 0.0f);
   std::vector<double> e(3 * s.rows);
@@ -243,7 +270,7 @@ void vertex_radiance_uncompressed(const CpcaFile& file, const Lighting& lighting
         e[c * s.rows + r] = sum;
       }
     }
-    finish_vertex(file, s, p, eye, e, y, rgb);
+    finish_vertex(file, s, lobe, p, eye, e, y, rgb);
   }
 }
 
@@ -351,9 +378,21 @@ std::size_t coeffs(std::uint32_t order) { return std::size_t{order} * order; }
 
 UnshadowedTransfer unshadowed_transfer(const CpcaFile& file) {
   const CpcaHeader& h = file.header;
-  const Shape s = shape_of(file);  // incident: InputError
+  const Shape s = shape_of(file);
   UnshadowedTransfer t;
   t.kind = h.kind;
+  if (s.incident) {
+    // b = A l_local, A the plain hemisphere Gram matrix (the bake's direct term with V = 1);
+    // the albedo is the lobe's.
+    t.light_order = static_cast<int>(h.light_order);
+    t.exit_order = 0;
+    const Eigen::MatrixXd a = sh::hemisphere_gram(t.light_order);
+    t.local.resize(s.rows * s.cols);
+    for (std::size_t r = 0; r < s.rows; ++r)
+      for (std::size_t j = 0; j < s.cols; ++j)
+        t.local[r * s.cols + j] = a(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(j));
+    return t;
+  }
   header_albedo(h, t.albedo);
   Material material;
   Projection projection = Projection::LeastSquares;
@@ -406,9 +445,10 @@ UnshadowedTransfer unshadowed_transfer(const CpcaFile& file) {
 
 void vertex_radiance_unshadowed(const CpcaFile& file, const UnshadowedTransfer& transfer,
                                 const Lighting& lighting, const Eigen::Vector3d& eye,
-                                std::vector<float>* rgb) {
+                                std::vector<float>* rgb, const IncidentLobe* incident_lobe) {
   PRT_CHECK(rgb != nullptr);
   const Shape s = shape_of(file);
+  const IncidentLobe* lobe = lobe_for(file, s, incident_lobe);
   check_lighting(file, lighting);
   const CpcaHeader& h = file.header;
   const std::size_t v_count = h.vertices, n = s.cols;
@@ -416,14 +456,15 @@ void vertex_radiance_unshadowed(const CpcaFile& file, const UnshadowedTransfer& 
             transfer.exit_order == (s.exit ? static_cast<int>(h.exit_order) : 0) &&
             transfer.local.size() == s.rows * s.cols);
   PRT_CHECK(file.mesh.positions.size() == v_count && file.mesh.normals.size() == v_count);
-  PRT_CHECK(!s.exit || file.mesh.has_frames());
+  PRT_CHECK((!s.exit && !s.incident) || file.mesh.has_frames());
   const int light_order = transfer.light_order;
 
   // Diffuse: t_local is zonal (m = 0 only, as unshadowed_transfer builds it), so its rotation
   // into the world frame is closed form (addition theorem): Rot(F) t_local has coefficients
   // sqrt(4 pi / (2l + 1)) t_l0 y_lm(n), and t_local . Rot(F^T) l = (Rot(F) t_local) . l.
   std::vector<double> zonal(n, 0.0);
-  if (!s.exit)
+  const bool rows_weighted = s.exit || s.incident;
+  if (!rows_weighted)
     for (std::size_t j = 0; j < n; ++j) {
       const int l = sh::band_of(static_cast<int>(j));
       const double tl0 = transfer.local[static_cast<std::size_t>(sh::index(l, 0))];
@@ -435,14 +476,15 @@ void vertex_radiance_unshadowed(const CpcaFile& file, const UnshadowedTransfer& 
   auto work = [&](std::size_t begin, std::size_t end) {
     std::vector<double> y(s.rows), u(n), w(n);
     for (std::size_t p = begin; p < end; ++p) {
-      if (!s.exit) {
+      if (!rows_weighted) {
         const Eigen::Vector3d normal = file.mesh.normals[p].cast<double>().normalized();
         sh::evaluate(light_order, normal, w.data());
         for (std::size_t j = 0; j < n; ++j) w[j] *= zonal[j];
       } else {
         // u = M_local^T y(v_local), then y(v) . (M Rot(F^T) l) = u . Rot(F)^T l = (Rot(F) u) . l
         // (Rot orthogonal, Rot(F^T) = Rot(F)^-1): one rotation per vertex instead of three.
-        sh::evaluate(transfer.exit_order, local_view(file.mesh, p, eye), y.data());
+        // Incident files weight the rows by the lobe weights instead of y.
+        row_weights(file, s, lobe, p, eye, y.data());
         std::fill(u.begin(), u.end(), 0.0);
         for (std::size_t r = 0; r < s.rows; ++r)
           for (std::size_t j = 0; j < n; ++j) u[j] += y[r] * transfer.local[r * n + j];
@@ -459,7 +501,8 @@ void vertex_radiance_unshadowed(const CpcaFile& file, const UnshadowedTransfer& 
         const float* lc = &lighting.rgb[c * n];
         double sum = 0;
         for (std::size_t j = 0; j < n; ++j) sum += w[j] * double{lc[j]};
-        (*rgb)[3 * p + c] = static_cast<float>(transfer.albedo[c] * sum);
+        const double albedo = s.incident ? lobe->albedo[c] : transfer.albedo[c];
+        (*rgb)[3 * p + c] = static_cast<float>(albedo * sum);
       }
     }
   };
@@ -488,6 +531,36 @@ void vertex_radiance_unshadowed(const CpcaFile& file, const UnshadowedTransfer& 
   for (std::thread& th : pool) th.join();
   for (const std::exception_ptr& e : errors)
     if (e) std::rethrow_exception(e);
+}
+
+Material incident_material(const CpcaFile& file, const std::string& spec) {
+  const CpcaHeader& h = file.header;
+  if (h.kind != TransferKind::Incident)
+    throw InputError("--material",
+                     std::string("applies only to transferred-incident files; this is a ") +
+                         to_string(h.kind) + " file, whose material (" + h.material +
+                         ") is baked into its transfer");
+  double a[3];
+  header_albedo(h, a);
+  const Eigen::Vector3f albedo(static_cast<float>(a[0]), static_cast<float>(a[1]),
+                               static_cast<float>(a[2]));
+  Material m;
+  if (spec.empty()) {
+    try {
+      m = parse_material(h.material, albedo);
+    } catch (const InputError& e) {
+      throw InputError("cpca", "header field material ('" + h.material + "'): " + e.problem() +
+                                   " (choose one with --material)");
+    }
+    if (m.kind == Material::Kind::Ward)
+      throw InputError("--material", "the file's material " + h.material +
+                                         " is not a zonal lobe: give --material lambert or "
+                                         "phong:EXPONENT");
+    return m;
+  }
+  m = parse_material(spec, albedo);
+  (void)incident_lobe(m, 1);  // Ward: InputError naming --material
+  return m;
 }
 
 }  // namespace prt::render

@@ -16,17 +16,24 @@
 // Per vertex p in cluster k with weights w_p:
 //   e_p[c][r] = E[k][0][c][r] + sum_{i=1..n'_k} w_p^i E[k][i][c][r]
 // Radiance of vertex p towards the eye, per light channel c:
-//   diffuse: e_p[c][0];
-//   exit:    sum_r y_r(v_local) e_p[c][r], v_local = F_p^T normalize(eye - x_p), F_p the file's
-//            (tangent, bitangent, normal) of the vertex, y of the file's exit order.
-// Incident (transferred-incident) files are not rendered: InputError.
+//   diffuse:  e_p[c][0];
+//   exit:     sum_r y_r(v_local) e_p[c][r], v_local = F_p^T normalize(eye - x_p), F_p the file's
+//             (tangent, bitangent, normal) of the vertex, y of the file's exit order;
+//   incident: a_c sum_r u_r(v_local) e_p[c][r], u the weights of a run-time lobe with albedo a
+//             (render/lobe.h: Lambert or Phong, chosen at run time, evaluated about the mirror
+//             direction of v_local), rows = N_l (the transferred incident radiance's SH).
+// The incident functions take the lobe as `incident_lobe` (required for incident files, of the
+// file's light order: InternalError otherwise; ignored for the other kinds).
 #pragma once
 
 #include <Eigen/Core>
 #include <cstddef>
+#include <string>
 #include <vector>
 
+#include "host/brdf.h"
 #include "host/cpca_file.h"
+#include "render/lobe.h"
 
 namespace prt::render {
 
@@ -43,21 +50,23 @@ struct ClusterConstants {
 };
 
 // Throws InputError(subject "lighting", ...) when lighting.order differs from the file's light
-// order or rgb.size() != 3 N_l, and InputError("cpca", ...) for an incident file.
-// Accumulates in double, stores float.
+// order or rgb.size() != 3 N_l. Accumulates in double, stores float. The light order is not
+// capped (cost above).
 ClusterConstants compute_constants(const CpcaFile& file, const Lighting& lighting);
 
 // Reference radiance of every vertex towards `eye` (world position): rgb holds V x 3 floats.
 // Accumulates in double. Precondition: constants computed from this file (InternalError if the
 // sizes disagree).
 void vertex_radiance(const CpcaFile& file, const ClusterConstants& constants,
-                     const Eigen::Vector3d& eye, std::vector<float>* rgb);
+                     const Eigen::Vector3d& eye, std::vector<float>* rgb,
+                     const IncidentLobe* incident_lobe = nullptr);
 
 // The same from the uncompressed transfer stored in the file (file.header.has_reference; else
 // InputError("cpca", "... --keep-uncompressed ...")): the ground truth of the viewer's
 // "uncompressed" mode.
 void vertex_radiance_uncompressed(const CpcaFile& file, const Lighting& lighting,
-                                  const Eigen::Vector3d& eye, std::vector<float>* rgb);
+                                  const Eigen::Vector3d& eye, std::vector<float>* rgb,
+                                  const IncidentLobe* incident_lobe = nullptr);
 
 // The viewer's "unshadowed" mode: the same material, frames and orders with visibility 1 and
 // no interreflection (the bake's direct pass of host/bake.h with V = 1, in closed form):
@@ -65,8 +74,11 @@ void vertex_radiance_uncompressed(const CpcaFile& file, const Lighting& lighting
 //   exit:    M_local = albedo C G, C = local_operator(material, exit order, light order,
 //            projection) (host/brdf.h), G = hemisphere_gram(light order) (host/hemisphere_gram.h),
 // and per vertex the lighting turned into the vertex's frame, l_local = Rot(F_p^T) l_c, so
+//   incident: T_local = A, the plain hemisphere Gram matrix A_ij = int_H y_i y_j (the incident
+//            bake's direct term with V = 1, host/bake.h), no albedo (the lobe's applies),
 //   diffuse radiance_c = t_local . l_local (albedo channel c),
-//   exit    radiance_c = y(v_local) . (M_local l_local) (albedo channel c).
+//   exit    radiance_c = y(v_local) . (M_local l_local) (albedo channel c),
+//   incident radiance_c = u(v_local) . (A l_local) (the lobe's albedo channel c).
 // Material and projection come from the header (material, projection), the albedo from the
 // header's bake_options_json field "albedo" ([r, g, b]; absent, or an empty field: 1, 1, 1).
 // Built once per file (exit: one local_operator, about 10 ms for Phong 5 x 5, host/brdf.h).
@@ -80,14 +92,24 @@ struct UnshadowedTransfer {
                                         // vertex_radiance_unshadowed relies on)
   double albedo[3] = {1, 1, 1};
 };
-// InputError("cpca", ...) for an incident file, or a material / projection / albedo in the
-// header that host/brdf.h refuses (the message names the field).
+// InputError("cpca", ...) for a material / projection / albedo in the header of a diffuse or
+// exit file that host/brdf.h refuses (the message names the field).
 UnshadowedTransfer unshadowed_transfer(const CpcaFile& file);
 // V x 3 floats, accumulated in double; parallel over vertices (std::thread, at most
 // hardware_concurrency). Same lighting checks as compute_constants.
 void vertex_radiance_unshadowed(const CpcaFile& file, const UnshadowedTransfer& transfer,
                                 const Lighting& lighting, const Eigen::Vector3d& eye,
-                                std::vector<float>* rgb);
+                                std::vector<float>* rgb,
+                                const IncidentLobe* incident_lobe = nullptr);
+
+// The run-time material of an incident file: `spec` as parse_material reads it (lambert or
+// phong:EXPONENT), or, when empty, the header's material (the one the bake's bounces used),
+// with the header's albedo (bake_options_json "albedo"; absent: 1, 1, 1) either way.
+// InputError("--material", ...) for a file of another kind (its material is baked in: the
+// message names the kind and that material), for Ward (spec or header: not a zonal lobe), and
+// parse_material's errors for a bad spec; InputError("cpca", ...) for a header material or
+// albedo that host/brdf.h refuses.
+Material incident_material(const CpcaFile& file, const std::string& spec);
 
 // Lighting rotated by R (3x3 rotation, world frame): the coefficients of L(R^T s), through
 // prt::sh::Rotation (host/sh_rotation.h).

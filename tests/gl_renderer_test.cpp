@@ -22,7 +22,9 @@
 #include "host/cpca_file.h"
 #include "host/error.h"
 #include "host/sh.h"
+#include "host/brdf.h"
 #include "render/gl_context.h"
+#include "render/lobe.h"
 #include "render/shading.h"
 #include "tests/test_bake.h"
 
@@ -32,10 +34,16 @@ using prt::BakeFile;
 using prt::CpcaFile;
 using prt::TransferKind;
 
-// |GLSL float SH - sh::evaluate (double)| per coefficient, unit directions, bands 0..4:
-// the float polynomials of sh::evaluate_fast are within 1e-6 (tests/sh_test.cpp); a GPU adds
-// its own rounding (FMA contraction, reordering).
-constexpr double kShTolerance = 2e-6;
+// |GLSL float SH - sh::evaluate (double)| per coefficient of band l, unit directions, at every
+// order up to kMaxShaderOrder: kShTolerancePerBand (l + 1). The float recurrence rounds each of
+// its l steps (2^-24 relative, values up to 1.2 in band 9, steps amplified up to ~3 near the
+// poles) and the direction itself is float; a GPU adds its own rounding (FMA contraction,
+// reordering). Measured on llvmpipe: 4.3e-7 worst at order 5, 1.5e-6 at order 9, 2.0e-6 at 10.
+constexpr double kShTolerancePerBand = 4e-7;
+double sh_tolerance(int l) { return kShTolerancePerBand * (l + 1); }
+// The same for the directional derivative along a unit w (render/lobe.h), whose band-l values
+// reach ~l^2 / 2: relative to that scale, per band, kShTolerancePerBand (l + 1)^3.
+double sh_derivative_tolerance(int l) { return kShTolerancePerBand * (l + 1) * (l + 1) * (l + 1); }
 
 // |GPU radiance - CPU radiance| <= kRadianceRelTolerance x scale, where scale is the sum of the
 // magnitudes of every product the formula adds, sum_r |y_r| sum_i |w^i| |E_i[c][r]| (w^0 = 1):
@@ -130,25 +138,32 @@ prt::render::ClusterConstants reference_constants(const CpcaFile& file,
 }
 
 // The per-vertex radiance of render/shading.h in double, and the scale of the tolerance.
+// Incident files weight the rows by the lobe weights of render/lobe.h (their CPU twin, tested
+// against the exact reflection integral in tests/lobe_test.cpp) and scale by the lobe's albedo.
 void reference_radiance(const CpcaFile& file, const prt::render::ClusterConstants& e,
                         const Eigen::Vector3d& eye, std::vector<double>* rgb,
-                        std::vector<double>* scale) {
+                        std::vector<double>* scale,
+                        const prt::render::IncidentLobe* lobe = nullptr) {
   const std::size_t vertices = file.mesh.positions.size();
   const auto rows = static_cast<std::size_t>(e.rows);
   const auto terms = static_cast<std::size_t>(e.terms);
   const auto max_pca = static_cast<std::size_t>(file.model.max_pca);
   const bool is_exit = file.header.kind == TransferKind::Exit;
+  const bool is_incident = file.header.kind == TransferKind::Incident;
   rgb->assign(vertices * 3, 0.0);
   scale->assign(vertices * 3, 0.0);
   std::vector<double> y(rows, 1.0);
   for (std::size_t p = 0; p < vertices; ++p) {
-    if (is_exit) {
+    if (is_exit || is_incident) {
       const Eigen::Vector3d x = file.mesh.positions[p].cast<double>();
       const Eigen::Vector3d d = (eye - x).normalized();
       const Eigen::Vector3d v(file.mesh.tangents[p].cast<double>().dot(d),
                               file.mesh.bitangents[p].cast<double>().dot(d),
                               file.mesh.normals[p].cast<double>().dot(d));
-      prt::sh::evaluate(static_cast<int>(file.header.exit_order), v, y.data());
+      if (is_exit)
+        prt::sh::evaluate(static_cast<int>(file.header.exit_order), v, y.data());
+      else
+        prt::render::lobe_weights(*lobe, v.normalized(), y.data());
     }
     const std::size_t k = file.model.assignment[p];
     for (std::size_t c = 0; c < 3; ++c) {
@@ -164,8 +179,9 @@ void reference_radiance(const CpcaFile& file, const prt::render::ClusterConstant
         sum += y[r] * ep;
         bound += std::abs(y[r]) * eb;
       }
-      (*rgb)[p * 3 + c] = sum;
-      (*scale)[p * 3 + c] = bound;
+      const double albedo = is_incident ? lobe->albedo[c] : 1.0;
+      (*rgb)[p * 3 + c] = albedo * sum;
+      (*scale)[p * 3 + c] = albedo * bound;
     }
   }
 }
@@ -173,8 +189,10 @@ void reference_radiance(const CpcaFile& file, const prt::render::ClusterConstant
 // Compares the GPU's transform-feedback radiance with the CPU reference for every lighting
 // seed and eye.
 void expect_gpu_matches_cpu(const CpcaFile& file, const std::vector<Eigen::Vector3d>& eyes,
-                            const std::vector<unsigned>& lighting_seeds) {
+                            const std::vector<unsigned>& lighting_seeds,
+                            const prt::render::IncidentLobe* lobe = nullptr) {
   prt::gl::CpcaRenderer renderer(file);
+  if (lobe) renderer.set_lobe(*lobe);
   ASSERT_EQ(renderer.vertices(), file.mesh.positions.size());
   double largest = 0;  // the comparison must not be of all-zero outputs
   for (unsigned seed : lighting_seeds) {
@@ -182,7 +200,7 @@ void expect_gpu_matches_cpu(const CpcaFile& file, const std::vector<Eigen::Vecto
     const auto constants = reference_constants(file, lighting);
     for (const Eigen::Vector3d& eye : eyes) {
       std::vector<double> cpu, scale;
-      reference_radiance(file, constants, eye, &cpu, &scale);
+      reference_radiance(file, constants, eye, &cpu, &scale, lobe);
       const std::vector<float> gpu = renderer.vertex_radiance_gpu(constants, eye);
       ASSERT_EQ(gpu.size(), cpu.size());
       double worst = 0;
@@ -207,24 +225,66 @@ const std::vector<Eigen::Vector3d>& test_eyes() {
   return eyes;
 }
 
-TEST(GlRenderer, GlslShMatchesHostEvaluate) {
-  prt::gl::Context context;
+std::vector<Eigen::Vector3f> test_directions() {
   std::mt19937 rng(11);
   std::normal_distribution<double> g;
-  std::vector<Eigen::Vector3d> dirs = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1},
+  std::vector<Eigen::Vector3f> dirs = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1},
                                        {-1, 0, 0}, {0, -1, 0}, {0, 0, -1}};
   for (int i = 0; i < 500; ++i)
-    dirs.push_back(Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized());
-  std::vector<Eigen::Vector3f> dirs_f;
-  for (const auto& d : dirs) dirs_f.push_back(d.cast<float>());
-  const std::vector<float> gpu = prt::gl::sh_evaluate_gpu(dirs_f);
-  ASSERT_EQ(gpu.size(), dirs.size() * 25);
-  for (std::size_t p = 0; p < dirs.size(); ++p) {
-    // The reference at the float direction the GPU saw (renormalised in double).
-    const std::vector<double> y = prt::sh::evaluate(5, dirs_f[p].cast<double>().normalized());
-    for (std::size_t i = 0; i < 25; ++i)
-      ASSERT_NEAR(gpu[p * 25 + i], y[i], kShTolerance)
-          << "direction " << dirs[p].transpose() << " coefficient " << i;
+    dirs.push_back(Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized().cast<float>());
+  return dirs;
+}
+
+// The generated GLSL at every order the shaders use, against the CPU recurrence.
+TEST(GlRenderer, GlslShMatchesHostEvaluateAtEveryOrder) {
+  prt::gl::Context context;
+  const std::vector<Eigen::Vector3f> dirs = test_directions();
+  for (int order = 1; order <= prt::gl::kMaxShaderOrder; ++order) {
+    const std::size_t n = static_cast<std::size_t>(order * order);
+    const std::vector<float> gpu = prt::gl::sh_evaluate_gpu(order, dirs);
+    ASSERT_EQ(gpu.size(), dirs.size() * n);
+    double worst = 0;
+    for (std::size_t p = 0; p < dirs.size(); ++p) {
+      // The reference at the float direction the GPU saw (renormalised in double).
+      const std::vector<double> y = prt::sh::evaluate(order, dirs[p].cast<double>().normalized());
+      for (std::size_t i = 0; i < n; ++i) {
+        worst = std::max(worst, std::abs(gpu[p * n + i] - y[i]));
+        ASSERT_NEAR(gpu[p * n + i], y[i], sh_tolerance(prt::sh::band_of(static_cast<int>(i))))
+            << "order " << order << " direction " << dirs[p].transpose() << " coefficient " << i;
+      }
+    }
+    std::printf("order %2d: worst |GLSL - sh::evaluate| %.2e\n", order, worst);
+  }
+}
+
+TEST(GlRenderer, GlslShDerivativeMatchesCpuTwin) {
+  prt::gl::Context context;
+  const std::vector<Eigen::Vector3f> dirs = test_directions();
+  std::vector<Eigen::Vector3f> ws;
+  std::mt19937 rng(12);
+  std::normal_distribution<float> g;
+  for (std::size_t p = 0; p < dirs.size(); ++p)  // unit, not orthogonal to the direction
+    ws.push_back(Eigen::Vector3f(g(rng), g(rng), g(rng)).normalized());
+  for (int order : {1, 2, 5, 8, prt::gl::kMaxShaderOrder}) {
+    const std::size_t n = static_cast<std::size_t>(order * order);
+    const std::vector<float> gpu = prt::gl::sh_evaluate_with_derivative_gpu(order, dirs, ws);
+    ASSERT_EQ(gpu.size(), dirs.size() * 2 * n);
+    std::vector<double> y(n), dy(n);
+    double worst = 0;
+    for (std::size_t p = 0; p < dirs.size(); ++p) {
+      prt::render::sh_evaluate_with_derivative(order, dirs[p].cast<double>().normalized(),
+                                               ws[p].cast<double>(), y.data(), dy.data());
+      for (std::size_t i = 0; i < n; ++i) {
+        const int l = prt::sh::band_of(static_cast<int>(i));
+        ASSERT_NEAR(gpu[p * 2 * n + i], y[i], sh_tolerance(l)) << "order " << order << " y " << i;
+        const double error = std::abs(gpu[p * 2 * n + n + i] - dy[i]);
+        worst = std::max(worst, error / ((l + 1) * (l + 1) * (l + 1)));
+        ASSERT_LE(error, sh_derivative_tolerance(l))
+            << "order " << order << " direction " << dirs[p].transpose() << " dy " << i
+            << ": gpu " << gpu[p * 2 * n + n + i] << " cpu " << dy[i];
+      }
+    }
+    std::printf("order %2d: worst |GLSL dy - CPU dy| / (l + 1)^3 %.2e\n", order, worst);
   }
 }
 
@@ -312,6 +372,121 @@ TEST(GlRenderer, ExitOrder5MaxPca16MatchesCpu) {
   ASSERT_EQ(file.header.rows(), 25u);
   ASSERT_EQ(file.model.max_pca, 16);
   expect_gpu_matches_cpu(file, test_eyes(), {10, 11, 12});
+}
+
+// The raised exit orders: 36 and 64 rows, four weight vec4s (the largest uniform block of an exit
+// file, 17 x 3 x 16 vec4s = 13,056 bytes).
+TEST(GlRenderer, ExitOrder6MaxPca16MatchesCpu) {
+  prt::gl::Context context;
+  Spec s;
+  s.kind = TransferKind::Exit;
+  s.channels = 3;
+  s.light_order = 3;
+  s.exit_order = 6;
+  s.vertices = 64;
+  s.clusters = 2;
+  s.pca = 16;
+  const CpcaFile file = make_file(s, 19);
+  ASSERT_EQ(file.header.rows(), 36u);
+  ASSERT_EQ(file.model.max_pca, 16);
+  expect_gpu_matches_cpu(file, test_eyes(), {20, 21});
+}
+
+TEST(GlRenderer, ExitOrder8MaxPca16MatchesCpu) {
+  prt::gl::Context context;
+  Spec s;
+  s.kind = TransferKind::Exit;
+  s.channels = 1;
+  s.light_order = 4;
+  s.exit_order = 8;
+  s.vertices = 64;
+  s.clusters = 3;
+  s.pca = 16;
+  const CpcaFile file = make_file(s, 22);
+  ASSERT_EQ(file.header.rows(), 64u);
+  ASSERT_EQ(file.model.max_pca, 16);
+  expect_gpu_matches_cpu(file, test_eyes(), {23, 24});
+  // And the paper's multi-pass loop at this block size.
+  prt::gl::CpcaRenderer renderer(file);
+  EXPECT_EQ(renderer.multipass_unavailable(), "");
+}
+
+// Light order 10 (100 columns) for diffuse vectors and exit matrices: nothing caps the CPU
+// constants (M l) or the shaders' light side.
+TEST(GlRenderer, LightOrder10MatchesCpu) {
+  prt::gl::Context context;
+  for (const TransferKind kind : {TransferKind::Diffuse, TransferKind::Exit}) {
+    Spec s;
+    s.kind = kind;
+    s.channels = 3;
+    s.light_order = 10;
+    s.exit_order = kind == TransferKind::Exit ? 3 : 0;
+    s.clusters = 3;
+    s.pca = 4;
+    const CpcaFile file = make_file(s, 25);
+    ASSERT_EQ(file.header.cols(), 100u);
+    expect_gpu_matches_cpu(file, test_eyes(), {26});
+    // The library's constants equal the reference's at this size too.
+    const auto lighting = random_lighting(10, 27);
+    const auto lib = prt::render::compute_constants(file, lighting);
+    const auto ref = reference_constants(file, lighting);
+    ASSERT_EQ(lib.values.size(), ref.values.size());
+    for (std::size_t i = 0; i < lib.values.size(); ++i)
+      ASSERT_NEAR(lib.values[i], ref.values[i], 1e-5 * (1 + std::abs(ref.values[i]))) << i;
+  }
+}
+
+// Transferred-incident files: the lobe weights at the light order instead of y(v).
+prt::render::IncidentLobe lobe_of(const std::string& spec, int order, const Eigen::Vector3f& albedo) {
+  return prt::render::incident_lobe(prt::parse_material(spec, albedo), order);
+}
+
+TEST(GlRenderer, IncidentPhongMatchesCpu) {
+  prt::gl::Context context;
+  Spec s;
+  s.kind = TransferKind::Incident;
+  s.channels = 3;
+  s.light_order = 5;  // 25 x 25
+  s.vertices = 64;
+  s.clusters = 3;
+  s.pca = 16;
+  const CpcaFile file = make_file(s, 28);
+  ASSERT_EQ(file.header.rows(), 25u);
+  for (const char* spec : {"phong:1", "phong:16", "phong:300"}) {
+    const auto lobe = lobe_of(spec, 5, {0.9f, 0.6f, 0.3f});
+    expect_gpu_matches_cpu(file, test_eyes(), {29, 30}, &lobe);
+  }
+}
+
+TEST(GlRenderer, IncidentLambertGreyMatchesCpu) {
+  prt::gl::Context context;
+  Spec s;
+  s.kind = TransferKind::Incident;
+  s.channels = 1;
+  s.light_order = 3;
+  s.clusters = 4;
+  s.pca = 3;
+  const CpcaFile file = make_file(s, 31);
+  const auto lobe = lobe_of("lambert", 3, {0.5f, 0.5f, 0.5f});
+  expect_gpu_matches_cpu(file, test_eyes(), {32}, &lobe);
+}
+
+// Light order 10 with n' = 16: 100 rows, the largest shader (a uniform block of 20,400 bytes,
+// which Mesa allows: GL_MAX_UNIFORM_BLOCK_SIZE 65536).
+TEST(GlRenderer, IncidentOrder10MaxPca16MatchesCpu) {
+  prt::gl::Context context;
+  Spec s;
+  s.kind = TransferKind::Incident;
+  s.channels = 1;
+  s.light_order = 10;
+  s.vertices = 40;
+  s.clusters = 2;
+  s.pca = 16;
+  const CpcaFile file = make_file(s, 33);
+  ASSERT_EQ(file.header.rows(), 100u);
+  ASSERT_EQ(file.model.max_pca, 16);
+  const auto lobe = lobe_of("phong:32", 10, {1.0f, 1.0f, 1.0f});
+  expect_gpu_matches_cpu(file, {test_eyes()[1], test_eyes()[2]}, {34}, &lobe);
 }
 
 // The library's CPU side (render/shading.h) and the GPU agree: the constants the viewer will
@@ -439,13 +614,48 @@ TEST(GlRenderer, MismatchedConstantsThrow) {
   EXPECT_THROW(renderer.upload_constants(constants), prt::InternalError);
 }
 
-TEST(GlRenderer, IncidentFileIsRejected) {
+// An incident file draws only with a lobe of its order; exit and diffuse files take none.
+TEST(GlRenderer, IncidentFileNeedsALobeOfItsOrder) {
   prt::gl::Context context;
   Spec s;
   s.kind = TransferKind::Incident;
   s.light_order = 2;
   const CpcaFile file = make_file(s, 16);
-  EXPECT_THROW(prt::gl::CpcaRenderer renderer(file), prt::InputError);
+  prt::gl::CpcaRenderer renderer(file);
+  const auto constants = reference_constants(file, random_lighting(2, 1));
+  EXPECT_THROW(renderer.vertex_radiance_gpu(constants, Eigen::Vector3d(0, 0, 5)),
+               prt::InternalError);
+  EXPECT_THROW(renderer.set_lobe(lobe_of("lambert", 3, {1, 1, 1})), prt::InternalError);
+  renderer.set_lobe(lobe_of("lambert", 2, {1, 1, 1}));
+  EXPECT_EQ(renderer.vertex_radiance_gpu(constants, Eigen::Vector3d(0, 0, 5)).size(),
+            3 * file.mesh.positions.size());
+  Spec e;
+  e.kind = TransferKind::Exit;
+  e.exit_order = 2;
+  const CpcaFile exit = make_file(e, 17);
+  prt::gl::CpcaRenderer exit_renderer(exit);
+  EXPECT_THROW(exit_renderer.set_lobe(lobe_of("lambert", 3, {1, 1, 1})), prt::InternalError);
+}
+
+TEST(GlRenderer, OrdersAboveTheShadersAreRefused) {
+  prt::gl::Context context;
+  Spec s;
+  s.kind = TransferKind::Exit;
+  s.light_order = 2;
+  s.exit_order = prt::gl::kMaxExitOrder + 1;
+  s.vertices = 8;
+  s.triangles = 4;
+  s.clusters = 1;
+  s.pca = 1;
+  EXPECT_THROW(prt::gl::CpcaRenderer renderer(make_file(s, 18)), prt::InputError);
+  Spec i;
+  i.kind = TransferKind::Incident;
+  i.light_order = prt::render::kMaxIncidentOrder + 1;
+  i.vertices = 4;
+  i.triangles = 2;
+  i.clusters = 1;
+  i.pca = 0;
+  EXPECT_THROW(prt::gl::CpcaRenderer renderer(make_file(i, 19)), prt::InputError);
 }
 
 // The triangles with at least one vertex in each cluster, counted here independently.
@@ -479,8 +689,10 @@ struct Comparison {
 
 // Renders `file` both ways into a size x size float target with a camera 8 units from the mesh's
 // centre and compares the images.
-Comparison render_both_ways(const CpcaFile& file, int size, unsigned lighting_seed) {
+Comparison render_both_ways(const CpcaFile& file, int size, unsigned lighting_seed,
+                            const prt::render::IncidentLobe* lobe = nullptr) {
   prt::gl::CpcaRenderer renderer(file);
+  if (lobe) renderer.set_lobe(*lobe);
   const auto lighting = random_lighting(static_cast<int>(file.header.light_order), lighting_seed);
   renderer.upload_constants(prt::render::compute_constants(file, lighting));
   Eigen::Vector3f lo = file.mesh.positions[0], hi = lo;
@@ -549,6 +761,24 @@ TEST(GlRenderer, MultipassMatchesSinglePass) {
     EXPECT_GT(c.max_magnitude, 0.1);
     EXPECT_LE(c.max_difference, kMultipassTolerance * c.max_magnitude);
   }
+}
+
+TEST(GlRenderer, IncidentMultipassMatchesSinglePass) {
+  prt::gl::Context context;
+  Spec s;
+  s.kind = TransferKind::Incident;
+  s.channels = 3;
+  s.light_order = 4;
+  s.vertices = 200;
+  s.triangles = 300;
+  s.clusters = 6;
+  s.pca = 3;
+  const CpcaFile file = make_file(s, 35);
+  const auto lobe = lobe_of("phong:8", 4, {0.8f, 0.7f, 0.6f});
+  const Comparison c = render_both_ways(file, 128, 36, &lobe);
+  EXPECT_GT(c.covered, 128u * 128u / 10);
+  EXPECT_GT(c.max_magnitude, 0.1);
+  EXPECT_LE(c.max_difference, kMultipassTolerance * c.max_magnitude);
 }
 
 TEST(GlRenderer, OverdrawCountsTrianglesPerCluster) {

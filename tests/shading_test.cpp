@@ -5,11 +5,16 @@
 // the default environment (non-negative, exact projection), cluster constants against the plain
 // double loop (and a disabled timing test), the unshadowed transfer (closed forms under constant
 // and linear light, a hand-built reference with the bake's convention, Lambert exit = diffuse,
-// Phong exit against P_r B and brdf_light_row), and every InputError and InternalError case. Files are built in memory (BakeFile by hand, then a model, then
-// make_cpca_file); nothing is written to disk.
+// Phong exit against P_r B and brdf_light_row), transferred-incident files (per-vertex radiance
+// with a run-time lobe against a direct evaluation, the unshadowed transfer against a hand-built
+// reference, the run-time material), and every InputError and InternalError case. Files are
+// built in memory (BakeFile by hand, then a model, then make_cpca_file); nothing is written to
+// disk.
 #include "render/shading.h"
 
 #include <gtest/gtest.h>
+
+#include "render/lobe.h"
 
 #include <Eigen/Geometry>
 #include <Eigen/SVD>
@@ -28,6 +33,7 @@
 #include "host/cpca.h"
 #include "host/cpca_file.h"
 #include "host/error.h"
+#include "host/hemisphere_gram.h"
 #include "host/sh.h"
 #include "host/sh_projection.h"
 #include "host/sh_rotation.h"
@@ -96,9 +102,11 @@ Eigen::Matrix3d random_rotation(unsigned seed) {
 }
 
 // The direct evaluation: x~_p by cpca::reconstruct, then per light channel c the vector
-// M_p^{tc} l_c and (exit) its dot product with y(F_p^T normalize(eye - x_p)); all in double.
+// M_p^{tc} l_c and (exit) its dot product with y(F_p^T normalize(eye - x_p)), (incident) with the
+// lobe weights u(F_p^T normalize(eye - x_p)) times the lobe's albedo; all in double.
 std::vector<double> direct_radiance(const CpcaFile& f, const Lighting& l,
-                                    const Eigen::Vector3d& eye) {
+                                    const Eigen::Vector3d& eye,
+                                    const prt::render::IncidentLobe* lobe = nullptr) {
   const auto& h = f.header;
   const std::size_t rows = h.rows(), cols = h.cols(), d = h.dims();
   std::vector<double> out(3 * std::size_t{h.vertices});
@@ -106,12 +114,15 @@ std::vector<double> direct_radiance(const CpcaFile& f, const Lighting& l,
   for (std::size_t p = 0; p < h.vertices; ++p) {
     prt::cpca::reconstruct(f.model, p, x.data());
     std::vector<double> y(rows, 1.0);
-    if (h.kind == TransferKind::Exit) {
+    if (h.kind == TransferKind::Exit || h.kind == TransferKind::Incident) {
       const Eigen::Vector3d v = (eye - f.mesh.positions[p].cast<double>()).normalized();
       Eigen::Vector3d local(f.mesh.tangents[p].cast<double>().dot(v),
                             f.mesh.bitangents[p].cast<double>().dot(v),
                             f.mesh.normals[p].cast<double>().dot(v));
-      y = prt::sh::evaluate(static_cast<int>(h.exit_order), local.normalized());
+      if (h.kind == TransferKind::Exit)
+        y = prt::sh::evaluate(static_cast<int>(h.exit_order), local.normalized());
+      else
+        prt::render::lobe_weights(*lobe, local.normalized(), y.data());
     }
     for (std::size_t c = 0; c < 3; ++c) {
       const std::size_t tc = h.channels == 3 ? c : 0;
@@ -122,7 +133,7 @@ std::vector<double> direct_radiance(const CpcaFile& f, const Lighting& l,
           ml += double{x[(tc * rows + r) * cols + j]} * double{l.rgb[c * cols + j]};
         sum += y[r] * ml;
       }
-      out[3 * p + c] = sum;
+      out[3 * p + c] = h.kind == TransferKind::Incident ? lobe->albedo[c] * sum : sum;
     }
   }
   return out;
@@ -244,7 +255,8 @@ TEST(ShadingConstants, TinyExitRgbMatchesHandValues) {
 
 // ---- Radiance against the direct evaluation ----------------------------------------------------
 
-void expect_matches_direct(const Spec& s, unsigned seed) {
+void expect_matches_direct(const Spec& s, unsigned seed,
+                           const prt::render::IncidentLobe* lobe = nullptr) {
   const CpcaFile f = compressed_file(make_bake(s, seed), 3, 2, false);
   const Eigen::Vector3d eyes[] = {{0, 0, 4}, {3, -2, 1}, {-5, 0.5, -2}, {0.2, 6, 0.1}};
   for (unsigned li = 0; li < 3; ++li) {
@@ -252,8 +264,8 @@ void expect_matches_direct(const Spec& s, unsigned seed) {
     const ClusterConstants c = prt::render::compute_constants(f, l);
     for (const Eigen::Vector3d& eye : eyes) {
       std::vector<float> rgb;
-      prt::render::vertex_radiance(f, c, eye, &rgb);
-      const std::vector<double> want = direct_radiance(f, l, eye);
+      prt::render::vertex_radiance(f, c, eye, &rgb, lobe);
+      const std::vector<double> want = direct_radiance(f, l, eye, lobe);
       ASSERT_EQ(rgb.size(), want.size());
       for (std::size_t q = 0; q < want.size(); ++q)
         EXPECT_NEAR(rgb[q], want[q], kRadianceTolerance) << "value " << q << " lighting " << li;
@@ -274,19 +286,33 @@ TEST(ShadingRadiance, ExitRgbMatchesReconstruct) {
   expect_matches_direct({TransferKind::Exit, 3, 3, 3, 12, 4}, 4);
 }
 
+prt::render::IncidentLobe lobe_of(const std::string& spec, int order, float r, float g, float b) {
+  return prt::render::incident_lobe(prt::parse_material(spec, Eigen::Vector3f(r, g, b)), order);
+}
+
+TEST(ShadingRadiance, IncidentGreyPhongMatchesReconstruct) {
+  const auto lobe = lobe_of("phong:12", 3, 0.8f, 0.5f, 0.25f);
+  expect_matches_direct({TransferKind::Incident, 1, 3, 0, 12, 4}, 5, &lobe);
+}
+TEST(ShadingRadiance, IncidentRgbLambertMatchesReconstruct) {
+  const auto lobe = lobe_of("lambert", 4, 0.3f, 0.6f, 0.9f);
+  expect_matches_direct({TransferKind::Incident, 3, 4, 0, 12, 4}, 6, &lobe);
+}
+
 TEST(ShadingRadiance, ZeroErrorModelMatchesUncompressed) {
   const Spec specs[] = {{TransferKind::Diffuse, 3, 3, 0, 6, 2}, {TransferKind::Exit, 3, 2, 3, 6, 2},
-                        {TransferKind::Exit, 1, 3, 2, 6, 2}};
+                        {TransferKind::Exit, 1, 3, 2, 6, 2}, {TransferKind::Incident, 3, 3, 0, 6, 2}};
   unsigned seed = 20;
   for (const Spec& s : specs) {
     const CpcaFile f = compressed_file(make_bake(s, ++seed), s.vertices, 1, true);
     ASSERT_EQ(f.header.squared_error, 0.0);  // one vertex per cluster: x~ = x exactly
     const Lighting l = random_lighting(static_cast<int>(s.light_order), seed);
     const ClusterConstants c = prt::render::compute_constants(f, l);
+    const auto lobe = lobe_of("phong:20", static_cast<int>(s.light_order), 0.5f, 0.7f, 0.9f);
     for (const Eigen::Vector3d& eye : {Eigen::Vector3d(0, 0, 3), Eigen::Vector3d(-4, 1, 2)}) {
       std::vector<float> a, b;
-      prt::render::vertex_radiance(f, c, eye, &a);
-      prt::render::vertex_radiance_uncompressed(f, l, eye, &b);
+      prt::render::vertex_radiance(f, c, eye, &a, &lobe);
+      prt::render::vertex_radiance_uncompressed(f, l, eye, &b, &lobe);
       ASSERT_EQ(a.size(), b.size());
       for (std::size_t q = 0; q < a.size(); ++q) EXPECT_NEAR(a[q], b[q], kRadianceTolerance);
     }
@@ -426,15 +452,22 @@ TEST(ShadingErrors, WrongLightingSize) {
   expect_input_error([] { prt::render::default_environment(0); }, "lighting", "order 0");
 }
 
-TEST(ShadingErrors, IncidentFileIsRejected) {
+// An incident file is rendered with a lobe of its light order: without one, or with one of
+// another order, the caller has a bug.
+TEST(ShadingErrors, IncidentFileNeedsALobeOfItsOrder) {
   const CpcaFile f = compressed_file(make_bake({TransferKind::Incident, 1, 2, 0, 6, 2}, 52), 2, 1, true);
   const Lighting l = random_lighting(2, 1);
+  const ClusterConstants c = prt::render::compute_constants(f, l);
   std::vector<float> rgb;
-  expect_input_error([&] { prt::render::compute_constants(f, l); }, "cpca", "incident");
-  expect_input_error([&] { prt::render::vertex_radiance_uncompressed(f, l, {0, 0, 1}, &rgb); },
-                     "cpca", "incident");
-  expect_input_error([&] { prt::render::vertex_radiance(f, ClusterConstants{}, {0, 0, 1}, &rgb); },
-                     "cpca", "incident");
+  expect_internal_error([&] { prt::render::vertex_radiance_uncompressed(f, l, {0, 0, 1}, &rgb); },
+                        "lobe");
+  expect_internal_error([&] { prt::render::vertex_radiance(f, c, {0, 0, 1}, &rgb); }, "lobe");
+  const auto wrong = lobe_of("lambert", 3, 1, 1, 1);
+  expect_internal_error(
+      [&] { prt::render::vertex_radiance(f, c, {0, 0, 1}, &rgb, &wrong); }, "light order 2");
+  const auto right = lobe_of("lambert", 2, 1, 1, 1);
+  prt::render::vertex_radiance(f, c, {0, 0, 1}, &rgb, &right);
+  EXPECT_EQ(rgb.size(), 18u);
 }
 
 TEST(ShadingErrors, MissingReference) {
@@ -813,15 +846,93 @@ TEST(ShadingUnshadowed, PhongExitIsTheProjectedBrdfOperator) {
   EXPECT_LT(worst_truncation, kPhongTruncation);
 }
 
-TEST(ShadingUnshadowed, IncidentFileIsRejected) {
+// Incident: T_local = A, the plain hemisphere Gram matrix (the bake's direct term with V = 1),
+// unit albedo (the lobe carries it).
+TEST(ShadingUnshadowed, IncidentTransferIsThePlainHemisphereGram) {
   const CpcaFile f = file_of(
-      unshadowed_bake(TransferKind::Incident, 1, 2, 0, 6, "lambert", "{}", 41), false);
-  expect_input_error([&] { prt::render::unshadowed_transfer(f); }, "cpca", "incident");
-  std::vector<float> rgb;
-  expect_input_error([&] {
-    prt::render::vertex_radiance_unshadowed(f, prt::render::UnshadowedTransfer{},
-                                            random_lighting(2, 1), {0, 0, 1}, &rgb);
-  }, "cpca", "incident");
+      unshadowed_bake(TransferKind::Incident, 1, 3, 0, 6, "phong:8", albedo_json(0.2, 0.4, 0.6), 41),
+      false);
+  const prt::render::UnshadowedTransfer t = prt::render::unshadowed_transfer(f);
+  EXPECT_EQ(t.kind, TransferKind::Incident);
+  EXPECT_EQ(t.light_order, 3);
+  EXPECT_EQ(t.exit_order, 0);
+  EXPECT_EQ(t.albedo[0], 1.0);
+  ASSERT_EQ(t.local.size(), 81u);
+  const Eigen::MatrixXd a = prt::sh::hemisphere_gram(3);
+  for (int r = 0; r < 9; ++r)
+    for (int j = 0; j < 9; ++j) EXPECT_EQ(t.local[static_cast<std::size_t>(r * 9 + j)], a(r, j));
+  // A_00 = int_H y_0^2 = 1/2.
+  EXPECT_NEAR(t.local[0], 0.5, 1e-15);
+}
+
+void expect_incident_matches_reference(std::uint32_t channels, std::uint32_t light,
+                                       const std::string& lobe_spec, unsigned seed) {
+  BakeFile bake = unshadowed_bake(TransferKind::Incident, channels, light, 0, 1100, "lambert",
+                                  albedo_json(0.9, 0.5, 0.2), seed);
+  const auto t = prt::render::unshadowed_transfer(file_of(bake, false));
+  fill_reference_transfer(t, &bake);
+  const CpcaFile f = file_of(bake, true);
+  const auto lobe = lobe_of(lobe_spec, static_cast<int>(light), 0.9f, 0.5f, 0.2f);
+  const Lighting l = random_lighting(static_cast<int>(light), seed);
+  for (const Eigen::Vector3d& eye : {Eigen::Vector3d(0, 0, 4), Eigen::Vector3d(-3, 2, -1)}) {
+    std::vector<float> got, want;
+    prt::render::vertex_radiance_unshadowed(f, t, l, eye, &got, &lobe);
+    prt::render::vertex_radiance_uncompressed(f, l, eye, &want, &lobe);
+    ASSERT_EQ(got.size(), want.size());
+    double largest = 0;
+    for (std::size_t q = 0; q < want.size(); ++q) {
+      largest = std::max(largest, double{std::abs(want[q])});
+      ASSERT_NEAR(got[q], want[q], kUnshadowedTolerance) << lobe_spec << " value " << q;
+    }
+    EXPECT_GT(largest, 0.1);
+  }
+}
+
+TEST(ShadingUnshadowed, IncidentPhongMatchesHandBuiltReference) {
+  expect_incident_matches_reference(1, 4, "phong:10", 45);
+}
+TEST(ShadingUnshadowed, IncidentLambertRgbMatchesHandBuiltReference) {
+  expect_incident_matches_reference(3, 3, "lambert", 46);
+}
+
+// ---- The run-time material of incident files ---------------------------------------------------
+
+TEST(ShadingIncidentMaterial, DefaultIsTheBakesMaterialWithTheFilesAlbedo) {
+  const CpcaFile f = file_of(unshadowed_bake(TransferKind::Incident, 1, 2, 0, 6, "phong:16",
+                                             albedo_json(0.25, 0.5, 0.75), 47),
+                             false);
+  const prt::Material d = prt::render::incident_material(f, "");
+  EXPECT_EQ(d.kind, prt::Material::Kind::Phong);
+  EXPECT_EQ(d.exponent, 16.0);
+  EXPECT_EQ(d.albedo, Eigen::Vector3f(0.25f, 0.5f, 0.75f));
+  const prt::Material l = prt::render::incident_material(f, "lambert");
+  EXPECT_EQ(l.kind, prt::Material::Kind::Lambert);
+  EXPECT_EQ(l.albedo, Eigen::Vector3f(0.25f, 0.5f, 0.75f));
+  const prt::Material p = prt::render::incident_material(f, "phong:3.5");
+  EXPECT_EQ(p.exponent, 3.5);
+}
+
+TEST(ShadingIncidentMaterial, OtherKindsWardAndBadSpecsAreRefused) {
+  const CpcaFile exit =
+      file_of(unshadowed_bake(TransferKind::Exit, 1, 2, 2, 6, "phong:16", "{}", 48), false);
+  expect_input_error([&] { prt::render::incident_material(exit, "lambert"); }, "--material",
+                     "exit file, whose material (phong:16)");
+  expect_input_error([&] { prt::render::incident_material(exit, ""); }, "--material",
+                     "transferred-incident");
+  const CpcaFile incident =
+      file_of(unshadowed_bake(TransferKind::Incident, 1, 2, 0, 6, "phong:16", "{}", 49), false);
+  expect_input_error([&] { prt::render::incident_material(incident, "ward:0.3"); }, "--material",
+                     "zonal");
+  expect_input_error([&] { prt::render::incident_material(incident, "phong:"); }, "--material",
+                     "phong:");
+  const CpcaFile ward =
+      file_of(unshadowed_bake(TransferKind::Incident, 1, 2, 0, 6, "ward:0.2", "{}", 50), false);
+  expect_input_error([&] { prt::render::incident_material(ward, ""); }, "--material",
+                     "ward:0.2 is not a zonal lobe");
+  const CpcaFile bad =
+      file_of(unshadowed_bake(TransferKind::Incident, 1, 2, 0, 6, "glossy", "{}", 51), false);
+  expect_input_error([&] { prt::render::incident_material(bad, ""); }, "cpca",
+                     "material ('glossy')");
 }
 
 TEST(ShadingUnshadowed, BadHeaderFieldsAreRefusedNamingTheField) {

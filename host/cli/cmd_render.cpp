@@ -7,11 +7,13 @@
 #include <cmath>
 #include <cstdio>
 #include <functional>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include "host/cli/commands.h"
+#include "host/brdf.h"
 #include "host/cli/render_options.h"
 #include "host/cpca_file.h"
 #include "host/error.h"
@@ -71,6 +73,17 @@ gl::FrameStats median_frames(gl::Scene& scene, const gl::FrameSettings& settings
   return stats;
 }
 
+// The run-time material of an incident file (--material, else the bake's); for other kinds
+// none, and --material is an error naming the kind (render::incident_material).
+std::optional<Material> runtime_material(const CpcaFile& file, const std::string& spec) {
+  if (file.header.kind != TransferKind::Incident && spec.empty()) return std::nullopt;
+  return render::incident_material(file, spec);
+}
+
+constexpr const char* kMaterialHelp =
+    "Transferred-incident files only (an error for other kinds): the BRDF applied at run "
+    "time, lambert or phong:EXPONENT, with the file's albedo (default: the bake's material)";
+
 double mean_pca(const CpcaFile& f) {
   if (f.model.points == 0) return 0;
   double sum = 0;
@@ -98,7 +111,7 @@ void register_render(CLI::App& app) {
                 "use xvfb-run without a screen)");
   struct Opts {
     std::string in, env, out, camera = "30,20,3.2,40", light = "0,0", mode = "multipass",
-                                 up = "z";
+                                 up = "z", material;
     int width = 1280, height = 720, frames = 1;
     float exposure = 0;
     bool no_background = false, json = false, quiet = false;
@@ -128,6 +141,7 @@ void register_render(CLI::App& app) {
   cmd->add_option("--exposure", o->exposure, "Exposure in EV (stops): radiance x 2^EV")
       ->capture_default_str();
   cmd->add_flag("--no-background", o->no_background, "Do not draw the environment behind");
+  cmd->add_option("--material", o->material, kMaterialHelp);
   cmd->add_option("--frames", o->frames,
                   "Render this many frames and report the median timings (the image is the "
                   "last)")
@@ -145,6 +159,7 @@ void register_render(CLI::App& app) {
     settings.exposure_ev = o->exposure;
     settings.background = !o->no_background;
     const CpcaFile file = read_cpca(o->in);
+    settings.material = runtime_material(file, o->material);
     render::Environment env = load_env(o->env);
     auto context = open_hidden_context(o->width, o->height);
     gl::Scene scene(file, std::move(env), up);
@@ -164,6 +179,7 @@ void register_render(CLI::App& app) {
       j["clusters"] = file.model.clusters;
       j["max_pca"] = file.model.max_pca;
       j["mean_pca"] = mean_pca(file);
+      if (settings.material) j["material"] = to_string(*settings.material);
       j["gl_renderer"] = context->info().renderer;
       print_json(j);
     }
@@ -182,7 +198,7 @@ void register_bench_render(CLI::App& bench) {
       "render", "Renderer benchmark: frame time and its split (CPU constants, GPU draw) per "
                 "mode, median of N frames (docs/render.md)");
   struct Opts {
-    std::string in, env, up = "z", camera = "30,20,3.2,40";
+    std::string in, env, up = "z", camera = "30,20,3.2,40", material;
     int width = 1280, height = 720, frames = 20, constants_runs = 200;
     bool json = false;
   };
@@ -200,6 +216,7 @@ void register_bench_render(CLI::App& bench) {
       ->capture_default_str();
   cmd->add_option("--up", o->up, "The mesh's up axis")->capture_default_str();
   cmd->add_option("--camera", o->camera, "Orbit camera, as prt render")->capture_default_str();
+  cmd->add_option("--material", o->material, kMaterialHelp);
   cmd->add_flag("--json", o->json, "Print the table as JSON on stdout");
   cmd->callback([o] {
     check_size(o->width, o->height);
@@ -207,10 +224,11 @@ void register_bench_render(CLI::App& bench) {
     if (o->constants_runs < 1) throw InputError("--constants-runs", "must be at least 1");
     const char up = parse_up(o->up);
     const CpcaFile file = read_cpca(o->in);
+    gl::FrameSettings settings;
+    settings.material = runtime_material(file, o->material);
     render::Environment env = load_env(o->env);
     auto context = open_hidden_context(o->width, o->height);
     gl::Scene scene(file, std::move(env), up);
-    gl::FrameSettings settings;
     settings.camera = parse_camera(o->camera);
 
     // The CPU constants alone: lighting rotation + compute_constants, as the frame does it.
@@ -224,13 +242,14 @@ void register_bench_render(CLI::App& bench) {
               .count());
       if (c.values.empty() && file.model.clusters > 0) throw InternalError("no constants");
     }
+    const std::string kind =
+        std::string(to_string(file.header.kind)) +
+        (settings.material ? " (material " + to_string(*settings.material) + ")" : "");
     std::printf("# prt bench render: %s, %u vertices, %u triangles, %zu clusters, n' max %d "
                 "mean %.2f, %s %u x %u, %dx%d, %s\n",
                 o->in.c_str(), file.header.vertices, file.header.triangles, file.model.clusters,
-                file.model.max_pca, mean_pca(file),
-                file.header.kind == TransferKind::Diffuse ? "diffuse" : "exit",
-                file.header.rows(), file.header.cols(), o->width, o->height,
-                context->info().renderer.c_str());
+                file.model.max_pca, mean_pca(file), kind.c_str(), file.header.rows(),
+                file.header.cols(), o->width, o->height, context->info().renderer.c_str());
     std::printf("# CPU cluster constants alone: median %.3f ms over %d runs (target < 3 ms)\n",
                 median(constants_ms), o->constants_runs);
     std::printf("| mode | frame ms | fps | CPU constants ms | GPU draw ms | draws | overdraw |\n");

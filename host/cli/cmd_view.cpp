@@ -18,9 +18,11 @@
 #include <cstdio>
 #include <iterator>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
+#include "host/brdf.h"
 #include "host/cli/commands.h"
 #include "host/cli/render_options.h"
 #include "host/cpca_file.h"
@@ -29,6 +31,7 @@
 #include "render/false_colour.h"
 #include "render/gl_context.h"
 #include "render/scene.h"
+#include "render/shading.h"
 #include "render/tonemap.h"
 
 namespace prt::cli {
@@ -40,6 +43,9 @@ constexpr double kMinDistance = 1.05, kMaxDistance = 100;
 constexpr double kMaxElevation = 89;
 constexpr float kMaxExposure = 8;
 constexpr double kFpsSmoothing = 0.05;    // weight of the newest frame in the smoothed fps
+// The panel's Phong exponent slider (incident files), logarithmic: from a broad lobe to one
+// far sharper than light order 10 resolves (about exponent 70, host/brdf.h).
+constexpr float kMinSliderExponent = 1, kMaxSliderExponent = 1000;
 
 // Dear ImGui with the GLFW and OpenGL 3 backends for one window; shut down on destruction
 // (before the window's context goes).
@@ -221,6 +227,27 @@ void panel(const gl::Scene& scene, const gl::FrameStats& stats, const PcaFigures
     light_changed = true;
   }
   if (light_changed) update_light(s, scene.up());
+  if (s.settings.material) {
+    // Transferred-incident files: the BRDF is applied at run time (render/lobe.h).
+    ImGui::Separator();
+    Material& m = *s.settings.material;
+    bool phong = m.kind == Material::Kind::Phong;
+    if (ImGui::RadioButton("lambert", !phong)) m.kind = Material::Kind::Lambert;
+    ImGui::SameLine();
+    if (ImGui::RadioButton("phong", phong)) {
+      m.kind = Material::Kind::Phong;
+      if (!(m.exponent >= kMinSliderExponent)) m.exponent = 16;
+    }
+    phong = m.kind == Material::Kind::Phong;
+    float exponent = static_cast<float>(phong ? m.exponent : 16.0);
+    ImGui::BeginDisabled(!phong);
+    if (ImGui::SliderFloat("Phong exponent", &exponent, kMinSliderExponent, kMaxSliderExponent,
+                           "%.1f", ImGuiSliderFlags_Logarithmic) &&
+        phong)
+      m.exponent = std::clamp(static_cast<double>(exponent), double{kMinSliderExponent},
+                              double{kMaxSliderExponent});
+    ImGui::EndDisabled();
+  }
   if (s.settings.mode == gl::Mode::Error) {
     ImGui::Separator();
     heat_map_legend(scene.heat_map());
@@ -257,6 +284,7 @@ nlohmann::json stats_json(const std::string& path, const gl::Scene& scene,
             {"elevation_deg", s.settings.camera.elevation_deg},
             {"distance", s.settings.camera.distance}}},
           {"light", {{"yaw_deg", s.light_yaw}, {"pitch_deg", s.light_pitch}}},
+          {"material", s.settings.material ? to_string(*s.settings.material) : ""},
           {"gl_renderer", info.renderer},
           {"gl_version", info.version}};
 }
@@ -267,7 +295,7 @@ void register_view(CLI::App& app) {
   auto* cmd = app.add_subcommand("view", "Interactive viewer of a compressed transfer file");
   struct Opts {
     std::string file, env, up = "z", mode = "multipass", screenshot, camera = "30,20,3.2,40",
-                                 light = "0,0";
+                                 light = "0,0", material;
     int width = 1280, height = 720;
     float exposure = 0;
     bool no_background = false, vsync = false, json = false, quiet = false;
@@ -311,6 +339,10 @@ void register_view(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--light-rotation", o->light, "Initial light rotation YAW,PITCH in degrees")
       ->capture_default_str();
+  cmd->add_option("--material", o->material,
+                  "Transferred-incident files only (an error for other kinds): the initial "
+                  "run-time BRDF, lambert or phong:EXPONENT (default: the bake's material); the "
+                  "panel switches it and has a Phong exponent slider");
   cmd->add_option("--screenshot", o->screenshot,
                   "With --frames N: write the last frame, panel included, as a PNG");
   cmd->add_flag("--json", o->json, "On exit print the last frame's statistics as JSON on stdout");
@@ -324,6 +356,9 @@ void register_view(CLI::App& app) {
       throw InputError("--screenshot", "needs --frames N (the screenshot is the last frame)");
     const char up = o->up.empty() ? 'z' : o->up[0];
     const CpcaFile file = read_cpca(o->file);
+    std::optional<Material> material;
+    if (file.header.kind == TransferKind::Incident || !o->material.empty())
+      material = render::incident_material(file, o->material);
     render::Environment env =
         o->env.empty() ? render::builtin_environment() : render::load_environment(o->env);
 
@@ -367,6 +402,7 @@ void register_view(CLI::App& app) {
     state.light_pitch = static_cast<float>(initial_light[1]);
     state.settings.exposure_ev = o->exposure;
     state.settings.background = !o->no_background;
+    state.settings.material = material;
     update_light(state, scene.up());
 
     const ImGuiSession imgui(window);
