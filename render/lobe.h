@@ -33,10 +33,11 @@
 // (2) equals sum_j b_j int_S K(v, s) y_j(s) ds with the whole-sphere kernel K = f s_z extended
 // by the same formula below the horizon, i.e. (1) with L_in 1_H replaced by its band-limited
 // projection: the error is the overlap of the bands >= N of the lobe and of L_in 1_H (the
-// horizon cut), e.g. relative L2 over the view hemisphere under a smooth light: phong:4 1.5e-2
-// at N = 5, 4e-5 at N = 8; phong:16 5.8e-2, 7.5e-3, 1.9e-3 at N = 5, 8, 10; Lambert below
-// 1e-12 (its kernel has no bands above 2 that the horizon cut meets... see lobe_test for the
-// figures, IncidentLobe.MatchesTheBrdfRowUnderSmoothLight).
+// horizon cut), at most |K - P_N K| |L_in 1_H - P_N (L_in 1_H)| per view (Cauchy-Schwarz).
+// Measured against the exact integral (host/brdf.h brdf_light_row) under a smooth light,
+// relative L2 over the view hemisphere: Lambert 4e-4 at N = 5, below 2e-5 at N = 8 and 10;
+// phong:4 1.4e-2, 4.4e-5, 8.6e-6 at N = 5, 8, 10; phong:16 5.7e-2, 7.1e-3, 1.8e-3
+// (IncidentLobe.MatchesTheBrdfRowUnderSmoothLightWithinTheTruncationBound, docs/render.md).
 // Ward is not zonal and is refused (InputError naming --material).
 #pragma once
 

@@ -537,9 +537,9 @@ Material incident_material(const CpcaFile& file, const std::string& spec) {
   const CpcaHeader& h = file.header;
   if (h.kind != TransferKind::Incident)
     throw InputError("--material",
-                     std::string("applies only to transferred-incident files; this is a ") +
-                         to_string(h.kind) + " file, whose material (" + h.material +
-                         ") is baked into its transfer");
+                     std::string("applies only to transferred-incident files: this file holds ") +
+                         to_string(h.kind) + " transfer, whose material (" + h.material +
+                         ") is baked in");
   double a[3];
   header_albedo(h, a);
   const Eigen::Vector3f albedo(static_cast<float>(a[0]), static_cast<float>(a[1]),

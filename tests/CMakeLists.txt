@@ -57,7 +57,7 @@ prt_add_test(environment_test prt_render)
 prt_add_test(tonemap_test prt_render)
 prt_add_test(false_colour_test prt_render)
 prt_add_test(display_test prt_render)
-prt_add_test(scene_test prt_render prt_mesh)
+prt_add_test(scene_test prt_render prt_mesh prt_bake)
 
 # The command line, end to end
 prt_add_test(cli_test prt_io prt_render nlohmann_json::nlohmann_json)

@@ -1,7 +1,9 @@
 // Image-level tests of one frame (render/scene.h) under Xvfb/Mesa: the paper's multi-pass loop
 // against the single pass on the 8-bit output, CPCA approaching the uncompressed transfer as
 // n' and m_c grow, light rotation against a rotated environment, the background, the
-// diagnostic modes, and clear errors. Meshes are generated (host/mesh_gen.h) and transfer is
+// diagnostic modes, light order 10, transferred-incident files (the incident bake rendered with
+// a material against the exit bake of that material, both baked here by prt::bake on a
+// generated sphere), and clear errors. Meshes are generated (host/mesh_gen.h) and transfer is
 // built here, so nothing depends on files outside the build.
 #include <gtest/gtest.h>
 
@@ -13,6 +15,8 @@
 #include <random>
 #include <set>
 
+#include "host/bake.h"
+#include "host/brdf.h"
 #include "host/cpca.h"
 #include "host/cpca_file.h"
 #include "host/error.h"
@@ -25,6 +29,7 @@
 #include "render/gl_context.h"
 #include "render/gl_renderer.h"
 #include "render/scene.h"
+#include "render/shading.h"
 #include "render/tonemap.h"
 
 namespace {
@@ -387,6 +392,176 @@ TEST_F(SceneTest, CameraOrbitsTheUpAxis) {
     EXPECT_GT(d.dot(axis), std::cos(2.0 * std::numbers::pi / 180)) << up;
     EXPECT_NEAR((scene.eye(c) - scene.centre()).norm(), c.distance * scene.radius(), 1e-9);
   }
+}
+
+// ---- Light order 10 and transferred-incident files -----------------------------------------
+
+// Relative RMS difference of two images.
+double relative_rms(const std::vector<float>& a, const std::vector<float>& ref) {
+  return rms_diff(a, ref) / std::max(rms(ref), 1e-30);
+}
+
+// Light order 10 (100 lighting coefficients) through the whole frame for diffuse vectors and
+// exit matrices: the CPCA passes equal the uncompressed CPU evaluation (n' = 3 spans the
+// transfer exactly), so nothing on the way (environment projection, constants, shaders,
+// unshadowed operator) caps the order.
+TEST_F(SceneTest, LightOrder10RendersDiffuseAndExitFiles) {
+  for (const TransferKind kind : {TransferKind::Diffuse, TransferKind::Exit}) {
+    const BakeFile bake = sphere_bake(kind, 10, 3, 37);
+    const CpcaFile file = compress(bake, 1, 3);
+    gl::Scene scene(file, render::builtin_environment(), 'z');
+    EXPECT_EQ(scene.environment_lighting().order, 10);
+    const std::vector<float> truth = scene.render_linear(settings(gl::Mode::Uncompressed), kSize, kSize);
+    ASSERT_GT(covered(truth), std::size_t{kSize * kSize / 10});
+    for (gl::Mode mode : {gl::Mode::Singlepass, gl::Mode::Multipass}) {
+      const double e = relative_rms(scene.render_linear(settings(mode), kSize, kSize), truth);
+      std::printf("%s light order 10 %s: relative RMS against uncompressed %.2e\n",
+                  prt::to_string(kind), gl::to_string(mode), e);
+      EXPECT_LT(e, 1e-5);  // float rounding of an exact model
+    }
+    for (float x : scene.render_linear(settings(gl::Mode::Unshadowed), kSize, kSize))
+      ASSERT_TRUE(std::isfinite(x));
+  }
+}
+
+// A lossless file of `bake`: one cluster per vertex (x~ = x exactly), the reference kept.
+CpcaFile lossless(const BakeFile& bake) {
+  prt::cpca::Options o;
+  o.clusters = bake.header.vertices;
+  o.pca = 0;
+  o.threads = 1;
+  prt::cpca::Stats stats;
+  const prt::cpca::Model model = prt::compress_bake(bake, o, &stats);
+  return prt::make_cpca_file(bake, model, stats, o, /*keep_reference=*/true);
+}
+
+// Relative RMS, over the vertices that face the eye (v_z > 0: what a closed mesh shows), of
+// two per-vertex radiance arrays.
+double facing_relative_rms(const CpcaFile& file, const Eigen::Vector3d& eye,
+                           const std::vector<float>& a, const std::vector<float>& ref) {
+  double err = 0, norm = 0;
+  for (std::size_t p = 0; p < file.mesh.positions.size(); ++p) {
+    const Eigen::Vector3d d = eye - file.mesh.positions[p].cast<double>();
+    if (file.mesh.normals[p].cast<double>().dot(d) <= 0) continue;
+    for (std::size_t c = 0; c < 3; ++c) {
+      const double x = a[3 * p + c], y = ref[3 * p + c];
+      err += (x - y) * (x - y);
+      norm += y * y;
+    }
+  }
+  return std::sqrt(err / std::max(norm, 1e-300));
+}
+
+// The incident bake's exit radiance with the run-time lobe of a material against the exit bake
+// of that material: same sphere (162 vertices, convex, so V = 1 above each vertex's tangent
+// plane except near grazing), same orders (light 8, exit 8), rays, seed and frames. Both bakes
+// share their Monte Carlo estimate b of the hemispherical projection; the exit bake maps it by
+// C = P_r B P_l (truncated at the exit order), the renderer by the lobe weights (truncated where
+// the lobe's and the horizon-cut light's bands >= 8 overlap, render/lobe.h; tests/lobe_test.cpp
+// prints 4.4e-5 for phong:4 and 7.1e-3 for phong:16 at order 8 under a light with more high
+// bands than this one). Measured here (CPU over the vertices facing the eye, GL over the image):
+// 4e-4 to 7e-4 for phong:8, 2e-4 for Lambert; kIncidentVsExitTolerance leaves a factor 3. A
+// wrong convention fails by far: the same file with phong:32, or Lambert's bake with phong:8,
+// 5e-2 and 0.5; the cosine taken at the lobe's centre (no dipole term), 0.1 for phong:8.
+constexpr double kIncidentVsExitTolerance = 2e-3;
+
+TEST_F(SceneTest, IncidentBakeRenderedWithItsMaterialMatchesTheExitBake) {
+  const prt::Mesh sphere = prt::make_sphere(2);
+  for (const char* spec : {"phong:8", "lambert"}) {
+    prt::BakeOptions o;
+    o.order = 8;
+    o.exit_order = 8;
+    o.rays = 1024;
+    o.seed = 3;
+    o.material = prt::parse_material(spec, Eigen::Vector3f(0.9f, 0.7f, 0.5f));
+    o.kind = TransferKind::Exit;
+    const CpcaFile exit = lossless(prt::bake(sphere, o));
+    o.kind = TransferKind::Incident;
+    const CpcaFile incident = lossless(prt::bake(sphere, o));
+    ASSERT_EQ(exit.header.squared_error, 0.0);
+    ASSERT_EQ(incident.header.squared_error, 0.0);
+    ASSERT_EQ(incident.header.rows(), 64u);
+
+    // CPU (render/shading.h): per vertex, the bake's own material (header) and albedo.
+    const prt::Material m = render::incident_material(incident, "");
+    ASSERT_EQ(prt::to_string(m), spec);
+    const render::IncidentLobe lobe = render::incident_lobe(m, 8);
+    const render::Lighting light = render::rotate(render::default_environment(8),
+                                                  gl::light_rotation(40, 25, 'z'));
+    for (const Eigen::Vector3d& eye : {Eigen::Vector3d(0, 0, 4), Eigen::Vector3d(3, -2, 1.5)}) {
+      std::vector<float> want, got;
+      render::vertex_radiance_uncompressed(exit, light, eye, &want);
+      render::vertex_radiance_uncompressed(incident, light, eye, &got, &lobe);
+      const double e = facing_relative_rms(incident, eye, got, want);
+      render::IncidentLobe centred = lobe;  // the cosine at the lobe's centre only
+      centred.dipole = 0;
+      render::vertex_radiance_uncompressed(incident, light, eye, &got, &centred);
+      const double e0 = facing_relative_rms(incident, eye, got, want);
+      std::printf("%s CPU eye (%g %g %g): incident vs exit relative RMS %.2e (%.2e without the "
+                  "dipole term)\n",
+                  spec, eye.x(), eye.y(), eye.z(), e, e0);
+      EXPECT_LT(e, kIncidentVsExitTolerance) << spec;
+      if (m.kind == prt::Material::Kind::Phong) {
+        EXPECT_GT(e0, 3 * kIncidentVsExitTolerance);
+      }
+    }
+
+    // GL (render/scene.h): the single pass and the multi-pass loop against the exit bake's.
+    gl::Scene exit_scene(exit, render::builtin_environment(), 'z');
+    gl::Scene incident_scene(incident, render::builtin_environment(), 'z');
+    gl::FrameSettings s = settings(gl::Mode::Singlepass);
+    s.light = gl::light_rotation(40, 25, 'z');
+    const std::vector<float> want = exit_scene.render_linear(s, kSize, kSize);
+    ASSERT_GT(covered(want), std::size_t{kSize * kSize / 10});
+    for (gl::Mode mode : {gl::Mode::Singlepass, gl::Mode::Multipass}) {
+      s.mode = mode;
+      const double e = relative_rms(incident_scene.render_linear(s, kSize, kSize), want);
+      std::printf("%s GL %s: incident vs exit image relative RMS %.2e\n", spec,
+                  gl::to_string(mode), e);
+      EXPECT_LT(e, kIncidentVsExitTolerance) << spec << " " << gl::to_string(mode);
+    }
+    // Another material on the same incident file does not match.
+    s.mode = gl::Mode::Singlepass;
+    s.material = render::incident_material(
+        incident, std::string(spec) == "lambert" ? "phong:8" : "phong:32");
+    const double other = relative_rms(incident_scene.render_linear(s, kSize, kSize), want);
+    std::printf("%s GL with %s instead: relative RMS %.2e\n", spec,
+                prt::to_string(*s.material).c_str(), other);
+    EXPECT_GT(other, 3 * kIncidentVsExitTolerance);
+  }
+}
+
+// --material belongs to incident files; the frame refuses it for others, naming the option.
+TEST_F(SceneTest, MaterialIsForIncidentFilesOnly) {
+  const CpcaFile exit = compress(sphere_bake(TransferKind::Exit, 3, 3, 41), 2, 1);
+  gl::Scene scene(exit, render::builtin_environment(), 'z');
+  gl::FrameSettings s = settings(gl::Mode::Singlepass);
+  s.material = prt::parse_material("lambert", Eigen::Vector3f::Ones());
+  try {
+    scene.render_linear(s, 16, 16);
+    FAIL() << "a material for an exit file was accepted";
+  } catch (const prt::InputError& e) {
+    EXPECT_EQ(e.subject(), "--material");
+    EXPECT_NE(std::string(e.what()).find("exit"), std::string::npos) << e.what();
+  }
+}
+
+// Every mode draws an incident file; its material follows the frame settings (the viewer's
+// slider), and the default is the bake's.
+TEST_F(SceneTest, IncidentFileRendersInEveryModeWithTheFramesMaterial) {
+  const CpcaFile file = compress(sphere_bake(TransferKind::Incident, 3, 0, 43), 3, 3);
+  gl::Scene scene(file, render::builtin_environment(), 'z');
+  for (gl::Mode mode : gl::kAllModes) {
+    const std::vector<float> img = scene.render_linear(settings(mode), kSize, kSize);
+    EXPECT_GT(covered(img), std::size_t{kSize * kSize / 10}) << gl::to_string(mode);
+    for (float x : img) ASSERT_TRUE(std::isfinite(x)) << gl::to_string(mode);
+  }
+  gl::FrameSettings s = settings(gl::Mode::Singlepass);
+  const std::vector<float> by_default = scene.render_linear(s, kSize, kSize);
+  s.material = render::incident_material(file, "lambert");  // the header's material
+  EXPECT_EQ(scene.render_linear(s, kSize, kSize), by_default);
+  s.material = render::incident_material(file, "phong:40");
+  EXPECT_GT(rms_diff(scene.render_linear(s, kSize, kSize), by_default), 1e-2 * rms(by_default));
 }
 
 }  // namespace

@@ -916,7 +916,7 @@ TEST(ShadingIncidentMaterial, OtherKindsWardAndBadSpecsAreRefused) {
   const CpcaFile exit =
       file_of(unshadowed_bake(TransferKind::Exit, 1, 2, 2, 6, "phong:16", "{}", 48), false);
   expect_input_error([&] { prt::render::incident_material(exit, "lambert"); }, "--material",
-                     "exit file, whose material (phong:16)");
+                     "exit transfer, whose material (phong:16)");
   expect_input_error([&] { prt::render::incident_material(exit, ""); }, "--material",
                      "transferred-incident");
   const CpcaFile incident =
