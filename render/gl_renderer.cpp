@@ -591,7 +591,8 @@ void CpcaRenderer::upload_constants(const render::ClusterConstants& constants) {
                         std::to_string(constants.values.size()) +
                         " values) disagree with the file");
   // Repack into vec4 texels (gl_renderer.h): diffuse (k, i) -> (E[..][0][0], E[..][1][0],
-  // E[..][2][0], 0); exit (k, i, c) -> the rows in ceil(rows / 4) texels, zero-padded.
+  // E[..][2][0], 0); exit and incident (k, i, c) -> the rows in ceil(rows / 4) texels,
+  // zero-padded.
   const std::size_t r4 = rows_ == 1 ? 1 : (static_cast<std::size_t>(rows_) + 3) / 4;
   const std::size_t blocks = clusters_ * static_cast<std::size_t>(terms_);
   const std::size_t texels = rows_ == 1 ? blocks : blocks * 3 * r4;

@@ -52,8 +52,7 @@ void sh_evaluate_with_derivative(int order, const Eigen::Vector3d& s, const Eige
                                 " is outside [1, " + std::to_string(sh::kMaxOrder) + "]");
   if (!(std::abs(s.squaredNorm() - 1.0) <= 2e-6))
     throw std::invalid_argument("sh_evaluate_with_derivative: direction is not unit length");
-  if (!w.allFinite())
-    throw std::invalid_argument("sh_evaluate_with_derivative: w is not finite");
+  if (!w.allFinite()) throw std::invalid_argument("sh_evaluate_with_derivative: w is not finite");
   // y_l^m = sqrt(2) Q_l^m(z) Re/Im p_m, p_m = (x + i y)^m (host/sh.h), so
   //   w . grad = sqrt(2) (w_z Q'(z) Re/Im p_m + Q Re/Im dp_m),  dp_m = w . grad p_m,
   //   p_m = p_{m-1} (x + i y),  dp_m = dp_{m-1} (x + i y) + p_{m-1} (w_x + i w_y),
@@ -110,8 +109,8 @@ void lobe_weights(const IncidentLobe& lobe, const Eigen::Vector3d& v, double* u)
   if (n < 1 || lobe.g.size() != static_cast<std::size_t>(n))
     throw InternalError("lobe_weights: a lobe of order " + std::to_string(n) + " with " +
                         std::to_string(lobe.g.size()) + " factors");
-  const Eigen::Vector3d a = lobe.mirror ? Eigen::Vector3d(-v.x(), -v.y(), v.z())
-                                        : Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d a =
+      lobe.mirror ? Eigen::Vector3d(-v.x(), -v.y(), v.z()) : Eigen::Vector3d::UnitZ();
   const Eigen::Vector3d w = Eigen::Vector3d::UnitZ() - a.z() * a;
   const std::size_t count = static_cast<std::size_t>(n) * static_cast<std::size_t>(n);
   thread_local std::vector<double> y, dy;

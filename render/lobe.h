@@ -53,10 +53,10 @@ namespace prt::render {
 inline constexpr int kMaxIncidentOrder = 10;
 
 struct IncidentLobe {
-  int order = 0;              // N: the file's light order
-  bool mirror = false;        // axis a: the local view's mirror direction (Phong), else e_z
-  std::vector<double> g;      // g_l, l = 0 .. order - 1
-  double dipole = 0;          // d
+  int order = 0;                 // N: the file's light order
+  bool mirror = false;           // axis a: the local view's mirror direction (Phong), else e_z
+  std::vector<double> g;         // g_l, l = 0 .. order - 1
+  double dipole = 0;             // d
   double albedo[3] = {1, 1, 1};  // a_c, from Material::albedo
 };
 

@@ -437,7 +437,8 @@ TEST(GlRenderer, LightOrder10MatchesCpu) {
 }
 
 // Transferred-incident files: the lobe weights at the light order instead of y(v).
-prt::render::IncidentLobe lobe_of(const std::string& spec, int order, const Eigen::Vector3f& albedo) {
+prt::render::IncidentLobe lobe_of(const std::string& spec, int order,
+                                  const Eigen::Vector3f& albedo) {
   return prt::render::incident_lobe(prt::parse_material(spec, albedo), order);
 }
 

@@ -44,13 +44,15 @@ std::vector<Eigen::Vector3d> directions(unsigned seed, int count) {
   std::mt19937 rng(seed);
   std::normal_distribution<double> g;
   std::vector<Eigen::Vector3d> out = {{0, 0, 1}, {0, 0, -1}, {1, 0, 0}, {0, 1, 0}};
-  for (int i = 0; i < count; ++i) out.push_back(Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized());
+  for (int i = 0; i < count; ++i)
+    out.push_back(Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized());
   return out;
 }
 
 // A unit vector orthogonal to s.
 Eigen::Vector3d tangent_of(const Eigen::Vector3d& s, unsigned salt) {
-  const Eigen::Vector3d t = std::abs(s.z()) < 0.9 ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitX();
+  const Eigen::Vector3d t =
+      std::abs(s.z()) < 0.9 ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitX();
   Eigen::Vector3d w = (t - t.dot(s) * s).normalized();
   const double a = 0.7 * salt;  // turned about s so that w is not always in the same plane
   return (std::cos(a) * w + std::sin(a) * s.cross(w)).normalized();
@@ -106,13 +108,15 @@ TEST(ShDerivative, TangentialDerivativeMatchesCentralDifferencesOnTheSphere) {
 
 TEST(ShDerivative, BadInputThrows) {
   std::vector<double> y(4), dy(4);
-  EXPECT_THROW(prt::render::sh_evaluate_with_derivative(0, {0, 0, 1}, {1, 0, 0}, y.data(), dy.data()),
-               std::invalid_argument);
-  EXPECT_THROW(prt::render::sh_evaluate_with_derivative(2, {0, 0, 2}, {1, 0, 0}, y.data(), dy.data()),
-               std::invalid_argument);
-  EXPECT_THROW(prt::render::sh_evaluate_with_derivative(2, {0, 0, 1}, {NAN, 0, 0}, y.data(),
-                                                        dy.data()),
-               std::invalid_argument);
+  EXPECT_THROW(
+      prt::render::sh_evaluate_with_derivative(0, {0, 0, 1}, {1, 0, 0}, y.data(), dy.data()),
+      std::invalid_argument);
+  EXPECT_THROW(
+      prt::render::sh_evaluate_with_derivative(2, {0, 0, 2}, {1, 0, 0}, y.data(), dy.data()),
+      std::invalid_argument);
+  EXPECT_THROW(
+      prt::render::sh_evaluate_with_derivative(2, {0, 0, 1}, {NAN, 0, 0}, y.data(), dy.data()),
+      std::invalid_argument);
 }
 
 // ---- The lobe against the exact reflection integral -------------------------------------------
@@ -145,11 +149,12 @@ double kernel_norm2(const prt::Material& m, const Eigen::Vector3d& v) {
   if (m.kind == prt::Material::Kind::Lambert) return 2.0 / (3.0 * kPi);
   const double n = m.exponent, c = (n + 2.0) / (2.0 * kPi), rz2 = v.z() * v.z();
   return 2.0 * kPi * c * c *
-         (rz2 / (2.0 * n + 3.0) + (1.0 - rz2) / 2.0 * (1.0 / (2.0 * n + 1.0) - 1.0 / (2.0 * n + 3.0)));
+         (rz2 / (2.0 * n + 3.0) +
+          (1.0 - rz2) / 2.0 * (1.0 / (2.0 * n + 1.0) - 1.0 / (2.0 * n + 3.0)));
 }
 
 struct LobeCheck {
-  double relative_l2 = 0;  // |u . b - truth| over the views, relative to |truth|
+  double relative_l2 = 0;   // |u . b - truth| over the views, relative to |truth|
   double worst_excess = 0;  // max over views of |error| - bound (<= 0 when the bound holds)
 };
 

@@ -411,7 +411,8 @@ TEST_F(SceneTest, LightOrder10RendersDiffuseAndExitFiles) {
     const CpcaFile file = compress(bake, 1, 3);
     gl::Scene scene(file, render::builtin_environment(), 'z');
     EXPECT_EQ(scene.environment_lighting().order, 10);
-    const std::vector<float> truth = scene.render_linear(settings(gl::Mode::Uncompressed), kSize, kSize);
+    const std::vector<float> truth =
+        scene.render_linear(settings(gl::Mode::Uncompressed), kSize, kSize);
     ASSERT_GT(covered(truth), std::size_t{kSize * kSize / 10});
     for (gl::Mode mode : {gl::Mode::Singlepass, gl::Mode::Multipass}) {
       const double e = relative_rms(scene.render_linear(settings(mode), kSize, kSize), truth);

@@ -300,8 +300,10 @@ TEST(ShadingRadiance, IncidentRgbLambertMatchesReconstruct) {
 }
 
 TEST(ShadingRadiance, ZeroErrorModelMatchesUncompressed) {
-  const Spec specs[] = {{TransferKind::Diffuse, 3, 3, 0, 6, 2}, {TransferKind::Exit, 3, 2, 3, 6, 2},
-                        {TransferKind::Exit, 1, 3, 2, 6, 2}, {TransferKind::Incident, 3, 3, 0, 6, 2}};
+  const Spec specs[] = {{TransferKind::Diffuse, 3, 3, 0, 6, 2},
+                        {TransferKind::Exit, 3, 2, 3, 6, 2},
+                        {TransferKind::Exit, 1, 3, 2, 6, 2},
+                        {TransferKind::Incident, 3, 3, 0, 6, 2}};
   unsigned seed = 20;
   for (const Spec& s : specs) {
     const CpcaFile f = compressed_file(make_bake(s, ++seed), s.vertices, 1, true);
@@ -849,9 +851,9 @@ TEST(ShadingUnshadowed, PhongExitIsTheProjectedBrdfOperator) {
 // Incident: T_local = A, the plain hemisphere Gram matrix (the bake's direct term with V = 1),
 // unit albedo (the lobe carries it).
 TEST(ShadingUnshadowed, IncidentTransferIsThePlainHemisphereGram) {
-  const CpcaFile f = file_of(
-      unshadowed_bake(TransferKind::Incident, 1, 3, 0, 6, "phong:8", albedo_json(0.2, 0.4, 0.6), 41),
-      false);
+  const CpcaFile f = file_of(unshadowed_bake(TransferKind::Incident, 1, 3, 0, 6, "phong:8",
+                                             albedo_json(0.2, 0.4, 0.6), 41),
+                             false);
   const prt::render::UnshadowedTransfer t = prt::render::unshadowed_transfer(f);
   EXPECT_EQ(t.kind, TransferKind::Incident);
   EXPECT_EQ(t.light_order, 3);
