@@ -87,10 +87,12 @@ inline constexpr RayBatching kDefaultBatching = RayBatching::kPackets;
 //     offset = dot(|n_g|, p_error) n_g,   negated when dot(n_g, dir) < 0,
 //     origin = p + offset, each coordinate then rounded one float further from the surface
 //              (nextafter in the direction of its offset component),
-// and no hit is ignored (tnear = kSpawnTnear = 0). The offset is a few ulps of the coordinates:
-// 1e-6 of a unit sphere's radius, not a fraction of the scene's size, so no surface closer than
-// that is skipped: a shell 4e-5 of the diagonal under another, or two plates a 1e-5 gap apart,
-// shadow each other as they should (tests/ray_caster_test.cpp, ThinShell*, NarrowGap*).
+// and no hit is ignored (tnear = kSpawnTnear = 0). The offset is a few dozen ulps of the
+// coordinates (2e-6 to 3.3e-6 of a unit sphere's radius), not a fraction of the scene's size,
+// so only a surface closer than that is skipped: a shell 4e-5 of the diagonal under another,
+// or two plates 1e-5 of the diagonal apart, shadow each other as they should
+// (tests/ray_caster_test.cpp ThinShell*, NarrowGap*), and a ray along the wall of a concave
+// crease hits the wall.
 //
 // Error bound (p_error). Embree intersects a triangle after translating its vertices by the
 // ray origin, in float: for the triangles through the origin point, that subtraction and the
@@ -123,12 +125,15 @@ inline constexpr RayBatching kDefaultBatching = RayBatching::kPackets;
 // (grazing rays at a curved vertex, most rays along a concave crease) hits that triangle a
 // distance ~offset / |dot(dir, n_f)| away: real self-shadowing, since it goes into the surface.
 //
-// Why kSpawnErrorUlps = 32: measured (manual sweep of the factor, icospheres of 3 to 6
-// subdivisions and boxes, at scales 1e-3, 1 and 1e3, centred and moved off the origin, 4096
-// uniform directions per vertex plus directions within 1e-3 rad of each face plane): acne
-// (a blocked ray above the tangent plane of a convex mesh) appears below a factor of 2 (none
-// at 2 and above); 32 keeps a factor-16 margin, for triangles more skewed than the test
-// meshes', and stays 1/70 of the thin shell's gap at the unit sphere.
+// Why kSpawnErrorUlps = 32: measured by a sweep of the factor (icospheres of 3, 4 and 5
+// subdivisions and boxes of 2 and 16 segments with compute_frames' normals, at scales 1e-3, 1
+// and 1e3, centred and moved 1 and 8.5 radii off the origin; 512 uniform directions per vertex
+// plus 64 at 1e-2 to 1e-5 rad above the tangent plane), a blocked ray above a convex mesh's
+// tangent plane (acne) appears at 8 ulps (15 rays, one sphere) and never at 16 or more; on the
+// Stanford bunny, spot, the teapot and fandisk (128 directions per vertex) no ray hits a
+// triangle of its own vertex's one-ring from above that triangle's plane at any factor down to
+// 2 ulps. 32 is twice the smallest clean factor; the offset at a unit sphere is then at most
+// 3.3e-6 (|n|_1 <= sqrt 3 times gamma(32)), 1/42 of the thin shell's gap.
 inline constexpr int kSpawnErrorUlps = 32;
 inline constexpr float kSpawnTnear = 0.0f;
 
@@ -149,7 +154,12 @@ Eigen::Vector3f triangle_spawn_error(const Mesh& mesh, std::uint32_t triangle);
 // The origin of a ray leaving surface point p along dir (see Ray origins): p moved by
 // dot(|n_g|, p_error) along n_g (unit), to the side dir leaves towards (n_g's when
 // dot(n_g, dir) = 0), then rounded one float further from the surface on every axis the
-// offset moves. p_error >= 0 per axis; p_error = 0 gives p itself.
+// offset moves. p_error >= 0 per axis; p_error = 0 gives p itself. Only the side of dir
+// matters: a ray reflected off an opaque surface's front should pass the front's direction
+// (the shading normal), so that a reflected direction below the geometric plane (shading and
+// geometric normals differ) starts in front and hits the surface rather than passing through
+// it (host/reference.h). The vertex rays need no such care: their directions are in the
+// hemisphere of the normal they are offset along.
 Eigen::Vector3f spawn_origin(const Eigen::Vector3f& p, const Eigen::Vector3f& n_g,
                              const Eigen::Vector3f& p_error, const Eigen::Vector3f& dir);
 

@@ -277,7 +277,9 @@ std::uint64_t trace_chunk(const Mesh& mesh, const RayCaster& caster, const Envir
       p.beta = p.beta.cwiseProduct(albedo) * smp.weight;
       p.d = (p.F * smp.s).normalized();
       sc.active.push_back(k);
-      sc.origins.push_back(spawn_origin(p.x.cast<float>(), p.n_g, p.p_error, p.d.cast<float>()));
+      // On the front side (the shading normal's): an opaque, one-sided surface (see reference.h).
+      sc.origins.push_back(
+          spawn_origin(p.x.cast<float>(), p.n_g, p.p_error, p.F.col(2).cast<float>()));
       sc.dirs.push_back(p.d.cast<float>());
     }
     const std::size_t n = sc.active.size();

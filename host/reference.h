@@ -34,8 +34,12 @@
 // bake's exact rays (the origin off p along its shading normal by the vertex's float error
 // bound, vertex_errors()), so both see the same self-shadowing; at a hit point, the offset is
 // along the hit triangle's own geometric normal by the triangle's error bound
-// (triangle_spawn_error), to the side the next ray leaves towards. (A ray that leaves a vertex
-// below the plane of one of its triangles hits that triangle: self-shadowing in both.)
+// (triangle_spawn_error), always to the front (the interpolated shading normal's side):
+// surfaces are opaque and reflect on their front only, so a sampled direction that goes below
+// the hit triangle's plane (possible where the interpolated normal tilts, near creases) hits
+// that triangle, as a vertex ray below one of its triangles does in the bake; started behind
+// the triangle it would pass through (out of a closed box: measured up to 0.033 of the sky at
+// its floor vertices at one bounce, where Reference.ClosedBoxNeverSeesTheEnvironment wants 0).
 //
 // ESTIMATOR: path tracing, one direction per level (one path = up to B + 1 rays), `samples`
 // independent paths per (vertex, view). Directions come from a mixture pdf

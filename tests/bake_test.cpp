@@ -90,17 +90,17 @@ TEST(Bake, VertexAtBottomOfClosedBoxGetsZero) {
   Mesh box = make_box();
   for (auto& t : box.triangles) std::swap(t[1], t[2]);  // normals inwards: every ray hits a wall
   const BakeFile f = bake(box, diffuse_options(3, 256));
-  // Vertices of the floor away from its edges. (Rays from a vertex on a concave edge that
-  // graze the neighbouring wall within the self-intersection offset pass it: a known light
-  // leak in creases, bounded by the offset, host/ray_caster.h.)
+  // Every vertex of the floor, those on its concave edges and corners included: a ray that
+  // leaves a crease vertex along the neighbouring wall hits that wall (the ray origin is off
+  // the surface by a float error bound only, host/ray_caster.h; an offset of 1e-4 of the
+  // diagonal let such rays pass the wall, 5% of the sky at the creases).
   int checked = 0;
   for (std::size_t v = 0; v < box.positions.size(); ++v) {
-    const Eigen::Vector3f p = box.positions[v];
-    if (p.z() != -1.0f || std::abs(p.x()) > 0.9f || std::abs(p.y()) > 0.9f) continue;
+    if (box.positions[v].z() != -1.0f) continue;
     for (int j = 0; j < 9; ++j) ASSERT_EQ(f.transfer[v * 9 + j], 0.0f) << "vertex " << v;
     ++checked;
   }
-  EXPECT_EQ(checked, 49);  // make_box(): 8 x 8 segments, the 7 x 7 interior floor vertices
+  EXPECT_EQ(checked, 81);  // make_box(): 8 x 8 segments, the 9 x 9 floor vertices
 }
 
 TEST(Bake, PlaneUnderOccluderMatchesAnalyticVisibleSolidAngle) {
@@ -122,6 +122,40 @@ TEST(Bake, PlaneUnderOccluderMatchesAnalyticVisibleSolidAngle) {
     ++checked;
   }
   EXPECT_GT(checked, 100);
+}
+
+// A narrow gap: the plane-occluder scene with the plate 1e-5 of the diagonal above a [-1, 1]^2
+// ground (a tenth of the former offset, 1e-4 x diagonal, which started the ground's rays above
+// the plate and the plate's below the ground). Under the plate the ground sees the closed
+// form's sliver of sky through the gap, and the light one bounce brings is at most what the
+// plate's underside receives, which faces the dark ground: both ~0. The former
+// offset baked t_0 = y_0 (the whole sky) there, and the bounce added the underside's full sky.
+TEST(Bake, NarrowGapUnderPlateStaysDark) {
+  PlaneOccluderParams params;
+  params.ground_half_size = 1.0f;
+  params.ground_segments = 16;
+  params.occluder_half_size = 0.5f;
+  params.occluder_segments = 4;
+  params.occluder_height = float(1e-5 * std::sqrt(8.0));
+  const Mesh scene = make_plane_occluder(params);
+  constexpr int kRays = 1024;
+  BakeOptions o = diffuse_options(1, kRays);
+  o.bounces = 1;
+  const BakeFile f = bake(scene, o);
+  const double y0 = 0.5 / std::sqrt(M_PI);
+  int under = 0;
+  for (std::size_t v = 0; v < scene.positions.size(); ++v) {
+    const Eigen::Vector3f p = scene.positions[v];
+    if (p.z() != 0.0f || std::max(std::abs(p.x()), std::abs(p.y())) > 0.4f) continue;
+    const double sky = 1 - plane_occluder_projected_solid_angle(params, p.x(), p.y()) / M_PI;
+    ASSERT_LT(sky, 1e-3);
+    // Direct y_0 sky (albedo 1), plus one bounce of at most y_0 times the underside's sky
+    // (~0), within the Monte Carlo allowance of one coefficient.
+    EXPECT_LE(f.transfer[v], y0 * sky + mc_tolerance(y0, kRays))
+        << "at (" << p.x() << ", " << p.y() << ")";
+    ++under;
+  }
+  EXPECT_EQ(under, 49);  // spacing 1/8: x, y in {-3/8, ..., 3/8}
 }
 
 TEST(Bake, AlbedoScalesChannels) {
@@ -761,9 +795,9 @@ double one_ray_change(const BakeOptions& o, double max_transfer) {
 // 8 order u |c| (host/transfer_kernels.h): 64 u of the largest element covers both.
 double float_tolerance(double max_transfer) { return 64 * std::ldexp(1.0, -24) * max_transfer; }
 
-// Scales 1e-4 .. 1e5 of one mesh bake to the same transfer. The self-intersection offset is a
-// fraction of the bounding-box diagonal (host/ray_caster.h) and the degeneracy rule of the
-// frames is relative (host/mesh_validate.h), so nothing absolute depends on the scale; what
+// Scales 1e-4 .. 1e5 of one mesh bake to the same transfer. The ray origins' offset is a float
+// error bound of the coordinates (host/ray_caster.h) and the degeneracy rule of the frames is
+// relative (host/mesh_validate.h), so nothing absolute depends on the scale; what
 // remains is float rounding of the scaled positions, which can flip a ray that grazes an edge.
 // Allowed: float_tolerance everywhere plus at most two flipped rays per element
 // (one_ray_change); the measured worst case is printed in units of one ray.
@@ -806,7 +840,9 @@ TEST(BakeExtremes, ScaleFrom1em4To1e5GivesTheSameTransfer) {
 // zero-area triangle (three equal points), a near-zero one (sine 2e-9, below host/mesh_validate.h's
 // kDegenerateSine) and needles of aspect ratio 1e6, lying in the ground (one on two ground
 // vertices, same orientation) and one standing up. All lie inside the scene's bounding box, so
-// the ray offset (a fraction of its diagonal) is unchanged. The bake must finish with finite
+// the ray offsets of the scene's own vertices (float error bounds of their one-rings'
+// coordinates) are unchanged: the triangles on scene vertices bring no coordinate larger than
+// their one-rings already have. The bake must finish with finite
 // values everywhere, and the scene's own vertices must keep their transfer: degenerate faces
 // add nothing to the frames (host/mesh_frames.h) and are hit by no ray in a generic direction;
 // the needles are thin enough (1e-6 wide) that hitting one is improbable, and one hit moves an
@@ -876,16 +912,13 @@ TEST(BakeExtremes, DegenerateAndSliverTrianglesLeaveTheRestAlone) {
 
 // A closed cavity: an inside-out box (half size 2, facing in) around an outward box (half size
 // 0.5). Every ray from either surface hits the other or the same box, so with shadows the
-// direct transfer is 0; the only light is the crease leak of the outer box's concave edges
-// (host/ray_caster.h: rays from a vertex on a concave edge graze the neighbouring wall within
-// the offset), measured and printed. Vertices off the outer box's edges, and all of the inner
-// box (convex: no crease), must be exactly 0. With bounces the gathered light is that leak
-// times the albedo series. Without shadows (V = 1: the light passes the walls) the white
-// furnace inside: under constant light L = 1 every bounce b adds albedo^(b+1) times the
-// fraction of rays that hit, so the radiance is at most sum_{b=0..B} a^(b+1). From below: the
-// bounce rays are the direct pass's rays, so a vertex's hit fraction is 1 - its leak; off the
-// creases every ray hits, but from bounce 2 on it gathers crease vertices' lower values, so
-// bounce b >= 1 of an off-crease vertex is at least a^(b+1) (1 - leak)^(b-1).
+// direct transfer is exactly 0 at every vertex, those on the outer box's concave edges and
+// corners included (a ray leaving along the neighbouring wall hits it: host/ray_caster.h; an
+// offset of 1e-4 of the diagonal let them pass, up to 0.0547 of the sky), and with bounces
+// there is no light to gather: 0 again. Without shadows (V = 1: the light passes the walls) the
+// white furnace inside: under constant light L = 1 every bounce b adds albedo^(b+1) times the
+// fraction of rays that hit, which is 1 for every vertex, so the radiance is
+// sum_{b=0..B} a^(b+1) everywhere.
 TEST(BakeExtremes, ClosedCavityTransferIsZeroAndBouncesStayBounded) {
   Mesh cave = make_box(Eigen::Vector3f::Constant(2.0f), 4);
   for (auto& t : cave.triangles) std::swap(t[1], t[2]);  // facing in
@@ -898,56 +931,34 @@ TEST(BakeExtremes, ClosedCavityTransferIsZeroAndBouncesStayBounded) {
       cave.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
   }
   const std::size_t V = cave.positions.size();
-  const auto on_outer_edge = [&](std::size_t v) {
-    int at_wall = 0;
-    for (int i = 0; i < 3; ++i) at_wall += std::abs(cave.positions[v][i]) == 2.0f;
-    return v < outer && at_wall >= 2;
-  };
-  const double y0 = sh_band_bound(0);
   constexpr float kAlbedo = 0.8f;
   BakeOptions o = diffuse_options(2, 256);
   o.material.albedo = Eigen::Vector3f::Constant(kAlbedo);
   const BakeFile direct = bake(cave, o);
   ASSERT_TRUE(all_finite(direct.transfer));
-  double leak = 0;  // largest t_0 / (albedo y_0): the fraction of the cosine-weighted sky seen
-  for (std::size_t v = 0; v < V; ++v) {
-    if (!on_outer_edge(v)) {
-      for (int j = 0; j < 4; ++j) ASSERT_EQ(direct.transfer[v * 4 + j], 0.0f) << "vertex " << v;
-    } else {
-      leak = std::max(leak, direct.transfer[v * 4] / (kAlbedo * y0));
-    }
-  }
-  // The leak is a sliver of the hemisphere along the neighbouring wall; a quarter of it would
-  // mean the crease is open.
-  EXPECT_LT(leak, 0.25);
+  for (std::size_t v = 0; v < V; ++v)
+    for (int j = 0; j < 4; ++j) ASSERT_EQ(direct.transfer[v * 4 + j], 0.0f) << "vertex " << v;
   o.bounces = 3;
   const BakeFile bounced = bake(cave, o);
   ASSERT_TRUE(all_finite(bounced.transfer));
-  const double series = kAlbedo * (1 - std::pow(kAlbedo, 4)) / (1 - kAlbedo);  // sum a^(b+1)
-  double worst_bounced = 0;
   for (std::size_t v = 0; v < V; ++v)
-    worst_bounced = std::max(worst_bounced, std::abs(double(bounced.transfer[v * 4])) / y0);
-  EXPECT_LE(worst_bounced, leak * series * (1 + 1e-5));
+    for (int j = 0; j < 4; ++j) ASSERT_EQ(bounced.transfer[v * 4 + j], 0.0f) << "vertex " << v;
   // The white furnace without shadows.
   o.shadows = false;
   const BakeFile furnace = bake(cave, o);
   ASSERT_TRUE(all_finite(furnace.transfer));
-  double lo = 1e30, hi = 0, lower = 0;
-  for (int b = 0; b <= 3; ++b)
-    lower += std::pow(kAlbedo, b + 1) * std::pow(1 - leak, std::max(0, b - 1));
+  const double series = kAlbedo * (1 - std::pow(kAlbedo, 4)) / (1 - kAlbedo);  // sum a^(b+1)
+  double lo = 1e30, hi = 0;
   for (std::size_t v = 0; v < V; ++v) {
     const double radiance = furnace.transfer[v * 4] * 2 * std::sqrt(M_PI);  // l_0 = 2 sqrt(pi)
     // Float sums of 256 terms per bounce, four passes: 1e-5 relative.
-    ASSERT_LE(radiance, series * (1 + 1e-5)) << "vertex " << v;
+    ASSERT_NEAR(radiance, series, 1e-5 * series) << "vertex " << v;
     hi = std::max(hi, radiance);
-    if (!on_outer_edge(v)) lo = std::min(lo, radiance);
+    lo = std::min(lo, radiance);
   }
-  EXPECT_GE(lo, lower * (1 - 1e-5));
-  std::cout << "[ measure  ] closed cavity, 256 rays: direct t_0 exactly 0 off the creases, "
-               "crease leak <= "
-            << leak << " of the sky; 3 bounces at albedo 0.8: t_0 / y_0 <= " << worst_bounced
-            << "; unshadowed furnace radiance in [" << lo << " (off creases), " << hi
-            << "], series " << series << ", lower bound off creases " << lower << "\n";
+  std::cout << "[ measure  ] closed cavity, 256 rays: direct and 3-bounce t exactly 0 at all "
+            << V << " vertices; unshadowed furnace radiance in [" << lo << ", " << hi
+            << "], series " << series << "\n";
 }
 
 // A single triangle, tilted (normal (0, -1, 1) / sqrt 2): nothing occludes its vertices, so

@@ -77,8 +77,6 @@ Mesh inward_box(bool open_top) {
 }
 
 // Floor vertices of make_box() (8 x 8 segments) away from the walls: the 7 x 7 interior ones.
-// (Rays from vertices on a concave edge can graze past the neighbouring wall within the
-// self-intersection offset: the known crease leak of host/ray_caster.h, shared with the bake.)
 std::vector<std::uint32_t> interior_floor(const Mesh& box) {
   std::vector<std::uint32_t> out;
   for (std::uint32_t v = 0; v < box.positions.size(); ++v) {
