@@ -88,7 +88,7 @@ inline constexpr RayBatching kDefaultBatching = RayBatching::kPackets;
 //     origin = p + offset, each coordinate then rounded one float further from the surface
 //              (nextafter in the direction of its offset component),
 // and no hit is ignored (tnear = kSpawnTnear = 0). The offset is a few dozen ulps of the
-// coordinates (2e-6 to 3.3e-6 of a unit sphere's radius), not a fraction of the scene's size,
+// coordinates (1.1e-6 to 3.3e-6 of a unit sphere's radius), not a fraction of the scene's size,
 // so only a surface closer than that is skipped: a shell 4e-5 of the diagonal under another,
 // or two plates 1e-5 of the diagonal apart, shadow each other as they should
 // (tests/ray_caster_test.cpp ThinShell*, NarrowGap*), and a ray along the wall of a concave

@@ -546,8 +546,8 @@ TEST(RayCaster, NarrowGapBetweenPlatesBlocksWhatTheClosedFormSays) {
 // tangent plane escapes, including grazing ones, at every scale and away from the coordinate
 // origin. Meshes: icospheres (3 and 5 subdivisions) and boxes (2 and 8 segments: sharp 90-degree
 // edges and corners, where the angle-weighted normal is 45 and 55 degrees from the faces), at
-// scales 1e-3, 1, 1e3 and moved off the origin by 0.37 of their size, with compute_frames'
-// normals (not exact ones). Directions: 4096 uniform ones over the hemisphere (frames turned per
+// scales 1e-3, 1, 1e3, centred and moved off the origin by about their size (1.05 radii), with
+// compute_frames' normals (not exact ones). Directions: 4096 uniform ones over the hemisphere (frames turned per
 // vertex), plus per vertex 8 azimuths at elevations 1e-2, 1e-3 and 1e-4 rad above the tangent
 // plane, and for the boxes, directions along each face through the vertex at elevation 1e-3
 // above that face (the rays that graze a triangle of the vertex's own one-ring).
