@@ -34,9 +34,13 @@
 // bake's exact rays (the origin off p along its shading normal by the vertex's float error
 // bound, vertex_errors()), so both see the same self-shadowing; at a hit point, the offset is
 // along the hit triangle's own geometric normal by the triangle's error bound
-// (triangle_spawn_error), to the side the path arrived from (a reflected ray that leaves below
-// the triangle's plane, where the shading normal tilts, goes into the surface and is blocked). (A ray that leaves a vertex
-// below the plane of one of its triangles hits that triangle: self-shadowing in both.)
+// (triangle_spawn_error), to the side the path arrived from (its front: a path arriving from
+// below the interpolated horizon has ended): surfaces are opaque and reflect on their front
+// only, so a sampled direction that goes below the hit triangle's plane (possible where the
+// interpolated normal tilts, near creases) hits that triangle, as a vertex ray below one of its
+// triangles does in the bake; started behind the triangle it would pass through (out of a
+// closed box: measured up to 0.033 of the sky at its floor vertices at one bounce, where
+// Reference.ClosedBoxNeverSeesTheEnvironment wants 0).
 //
 // ESTIMATOR: path tracing with next-event estimation and multiple importance sampling at every
 // vertex of the path (Veach 1997, "Robust Monte Carlo Methods for Light Transport Simulation",
