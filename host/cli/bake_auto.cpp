@@ -158,8 +158,11 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
         best_err = err, least_cost = cost, light = n, exit = e;
     }
   if (light < 2) light = 2;
-  plan.truncation_error = tr_est[probe.index(light, exit)];
+  // The prediction takes the bound: near the probe's resolution the estimate can fall to 0
+  // where the reference still measures the truncation.
+  plan.truncation_estimate = tr_est[probe.index(light, exit)];
   const double certified = ub[probe.index(light, exit)];
+  plan.truncation_error = certified;
   plan.probe_noise = probe.relative_noise;
   // The other parts' shares: E/2 each when the truncation fits its share; else what is left of
   // E^2, split between them, or E/2 each when nothing is left (the warning below).
@@ -172,7 +175,7 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
             "(light order %.0f",
             share, light) +
         (glossy ? fmt(", exit order %.0f", exit) : std::string()) +
-        fmt(") the probe measures %.3g, at most %.3g", plan.truncation_error, certified) +
+        fmt(") the probe measures %.3g, at most %.3g", plan.truncation_estimate, certified) +
         (left > 0 ? fmt("; sampling and compression get %.3g each instead", rest)
                   : fmt("; the target %.3g cannot be met under this map", target)));
   }
@@ -188,7 +191,7 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
   plan.choices.push_back(
       {"--order", std::to_string(o.order),
        std::string(meets ? "the cheapest orders whose truncation " : "the orders whose truncation ") +
-           fmt("%.3g (at most %.3g) is ", plan.truncation_error, certified) +
+           fmt("%.3g (at most %.3g) is ", plan.truncation_estimate, certified) +
            (meets ? fmt("within E/2 = %.3g", share) : fmt("least (above E/2 = %.3g)", share)) +
            ", measured on " + std::to_string(probe_at.vertices.size()) + " vertices x " +
            std::to_string(po.samples) + " directions under " + env.name +

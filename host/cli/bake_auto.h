@@ -54,7 +54,9 @@ struct AutoPlan {
   // The error budget: each part's share and the prediction, relative RMS radiance errors as
   // prt reference measures them. expected_error = sqrt(truncation^2 + sampling^2 +
   // compression_share^2) (the compression's own figure replaces its share once measured).
-  double truncation_error = 0, sampling_error = 0, expected_error = 0;
+  // truncation_error: the probe's bound at the chosen orders (truncation_estimate: its
+  // estimate, which can fall to 0 below the probe's resolution).
+  double truncation_error = 0, truncation_estimate = 0, sampling_error = 0, expected_error = 0;
   double sampling_share = 0, compression_share = 0;
   double probe_noise = 0, probe_seconds = 0;
   std::vector<std::string> warnings;  // targets out of reach within the caps, with figures

@@ -68,6 +68,34 @@ TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32
   const Eigen::Vector3d albedo = o.material.albedo.cast<double>();
   const std::size_t S = static_cast<std::size_t>(o.samples), P = vertices.size();
   const std::size_t pairs = static_cast<std::size_t>(NL * NE);
+  // The ringing of the truncated light: L_n spreads a small bright light into lobes ~pi / n
+  // wide, where the map itself (and so its distribution) is dark; cosine samples alone find
+  // them rarely and with large weights. A third strategy samples sum_n |L_n| over the probed
+  // orders, tabulated on a kRingingMapWidth x kRingingMapWidth / 2 grid.
+  const EnvDistribution ringing = [&] {
+    Image g;
+    g.width = kRingingMapWidth;
+    g.height = kRingingMapWidth / 2;
+    g.rgb.assign(static_cast<std::size_t>(3 * g.width * g.height), 0.0f);
+    std::vector<double> yy(static_cast<std::size_t>(NL * NL));
+    for (int r = 0; r < g.height; ++r)
+      for (int c = 0; c < g.width; ++c) {
+        sh::evaluate(NL, sh::equirect_direction((c + 0.5) / g.width, (r + 0.5) / g.height),
+                     yy.data());
+        Eigen::Vector3d acc = Eigen::Vector3d::Zero(), sum = Eigen::Vector3d::Zero();
+        for (int n = 1; n <= NL; ++n) {
+          for (int j = (n - 1) * (n - 1); j < n * n; ++j)
+            acc += yy[static_cast<std::size_t>(j)] * env_sh.row(j).transpose();
+          sum += acc.cwiseAbs();
+        }
+        for (int ch = 0; ch < 3; ++ch)
+          g.rgb[static_cast<std::size_t>(3 * (r * g.width + c) + ch)] = static_cast<float>(sum[ch]);
+      }
+    return EnvDistribution(g, EquirectFilter::kNearest);
+  }();
+  // Mixture weights of the three strategies (cosine always; the others when they exist).
+  const double w_env = dist.empty() ? 0.0 : 1.0, w_ring = ringing.empty() ? 0.0 : 1.0;
+  const double w_sum = 1.0 + w_env + w_ring;
 
   // Exit fits: P_e per order, and the view rule.
   const ViewRule rule = matrices ? view_rule() : ViewRule{};
@@ -114,8 +142,11 @@ TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32
       std::size_t cast = 0;
       for (std::size_t k = 0; k < S; ++k) {
         Eigen::Vector3d s;  // local
-        if (!dist.empty() && u(rng) < 0.5) {
+        const double pick = u(rng) * w_sum;
+        if (pick < w_env) {
           s = Fe.transpose() * dist.sample(u(rng), u(rng)).direction;
+        } else if (pick < w_env + w_ring) {
+          s = Fe.transpose() * ringing.sample(u(rng), u(rng)).direction;
         } else {
           const double r = std::sqrt(u(rng)), phi = 2 * kPi * u(rng);
           s = Eigen::Vector3d(r * std::cos(phi), r * std::sin(phi),
@@ -126,8 +157,9 @@ TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32
         wv[k] = 0;
         if (!(s.z() > 0)) continue;
         const Eigen::Vector3d se = Fe * s;
-        const double pdf = (dist.empty() ? 1.0 : 0.5) * s.z() / kPi +
-                           (dist.empty() ? 0.0 : 0.5 * dist.pdf(se));
+        const double pdf = (s.z() / kPi + (w_env > 0 ? dist.pdf(se) : 0.0) +
+                            (w_ring > 0 ? ringing.pdf(se) : 0.0)) /
+                           w_sum;
         if (!(pdf > 0)) continue;
         wv[k] = 1.0 / (pdf * static_cast<double>(S));  // f s_z applied per view below
         lfull[k] = env(se);

@@ -17,9 +17,11 @@
 // transfer (t . l_n = integral of T L_n for vectors; M l_n the projection over views of the exit
 // radiance under L_n for matrices).
 //
-// Estimator: per vertex, `samples` directions from the mixture 1/2 env + 1/2 cosine
-// (host/env_distribution.h: the map's importance; the cosine half covers every direction, so
-// the estimate is unbiased whatever the map), one shadow ray each (host/ray_caster.h spawn_origin, as the bake casts them), shared by
+// Estimator: per vertex, `samples` directions from an equal mixture of three strategies: the
+// map's importance (host/env_distribution.h), the ringing of the truncated light (sum over the
+// probed orders of |L_n|, where a small bright light's truncated lobes are, tabulated), and
+// the cosine (which covers every direction, so the estimate is unbiased whatever the map);
+// one shadow ray each (host/ray_caster.h spawn_origin, as the bake casts them), shared by
 // every lighting and every view, so the differences R(n, e) - R(full) are estimated with
 // correlated samples. The view integral uses a fixed hemisphere rule (kProbeViewsZ x
 // kProbeViewsPhi). |D|^2 is estimated without bias as D^2 minus D's sample variance, so the
@@ -40,6 +42,7 @@
 namespace prt::cli {
 
 inline constexpr int kProbeViewsZ = 12, kProbeViewsPhi = 32;
+inline constexpr int kRingingMapWidth = 128;  // the ringing strategy's grid (see the estimator)
 // Standard deviations above the estimate of the summed squared error for error_upper: where
 // the truncation is below the probe's own resolution the point estimate is near 0, and only
 // the bound says how small an error the probe can certify.
