@@ -198,7 +198,8 @@ ReferencePair reference_radiance_pair(const Mesh& mesh,
 // order^2 x 3 as sh::project_equirect returns them, so a reference and a PRT render see the
 // same band-limited light (the SH truncation of the LIGHT is then shared on purpose; only the
 // transfer side differs). Values can be negative where the SH ring, so it carries no
-// distribution (BRDF sampling only: smooth light needs none). Throws
+// distribution of its own (alone it is BRDF-sampled: smooth light needs no more; as the second
+// light of reference_radiance_pair it is traced with the first light's distribution). Throws
 // std::invalid_argument for an order outside [1, sh::kMaxOrder] or coeffs not order^2 x 3.
 Environment sh_environment(int order, const Eigen::MatrixX3d& coeffs);
 
