@@ -72,8 +72,8 @@ inline constexpr int kAutoMaxRays = 65536;       // most rays a vertex gets
 // The truncation probe: orders probed, (vertex, view) pairs and directions per pair.
 inline constexpr int kAutoMaxVectorLightOrder = 16;
 inline constexpr int kAutoMaxMatrixLightOrder = 10;  // the bake's matrix limit (host/bake.h)
-inline constexpr std::size_t kAutoProbeVertices = 256, kAutoProbeVerticesMatrix = 128;
-inline constexpr int kAutoProbeSamples = 8192, kAutoProbeSamplesMatrix = 1024;
+inline constexpr std::size_t kAutoProbeVertices = 256, kAutoProbeVerticesMatrix = 256;
+inline constexpr int kAutoProbeSamples = 8192, kAutoProbeSamplesMatrix = 4096;
 AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target_error,
                         const render::Environment& env, bool per_vertex = true,
                         sh::Window window = sh::Window::None);
