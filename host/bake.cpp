@@ -186,9 +186,11 @@ std::string options_json(const BakeOptions& o) {
 // front side's light: measured on the teapot at 2 bounces, relative error 1.245e-1 against the
 // reference before, 6.9e-3 after (docs/bake.md). The direct pass's visibility is separate and
 // unaffected: a back face still blocks the sky. The glossy gather has its own rule, per hit
-// vertex (host/transfer_kernels.h glossy_gather); the reference integrator drops a hit whose -d
-// is below the interpolated normal's horizon, which differs from this only where shading and
-// geometric normals disagree (grazing hits near silhouettes and coarse corners).
+// vertex (host/transfer_kernels.h glossy_gather). The reference integrator (host/reference.h)
+// applies this same geometric rule: with the interpolated normal's horizon instead it counted
+// back-face hits near creases that this drops, measured on fandisk under sunset.exr at one
+// bounce as a relative error of 0.0192 against 0.0066 with the same rule (0.0061 without
+// bounces).
 void drop_back_facing_hits(const std::vector<Eigen::Vector3f>& fronts,
                            const std::vector<Frame>& frames,
                            const std::vector<Eigen::Vector3f>& dirs, std::size_t begin,

@@ -247,7 +247,6 @@ struct Path {
   Eigen::Matrix3d F;       // its frame
   Eigen::Vector3d v;       // view, local to F
   Eigen::Vector3d beta;    // throughput: product of albedo * weight so far
-  Eigen::Vector3d sum[2];  // radiance gathered by this path, under each environment
   Eigen::Vector3d d;       // world direction of the current level's BRDF ray
   double pdf_brdf;         // its density
   bool alive;
@@ -264,6 +263,7 @@ struct EnvRay {
 
 struct Scratch {
   std::vector<Path> paths;
+  std::vector<Eigen::Vector3d> sums;  // paths x lights: the radiance each path gathered per light
   std::vector<std::size_t> active;
   std::vector<Eigen::Vector3f> origins, dirs;
   std::vector<RayHit> hits;
@@ -273,28 +273,27 @@ struct Scratch {
   std::vector<std::uint8_t> env_visible;
 };
 
-// The environments one trace evaluates along the same paths: `first`, whose distribution (when
-// used) draws the environment samples, and optionally `second`; `dist` is the distribution in
-// use (null: BRDF sampling only).
+// The environments one trace evaluates along the same paths: all[0] (the first), whose
+// distribution (when used) draws the environment samples, then the others; `dist` is the
+// distribution in use (null: BRDF sampling only).
 struct Lights {
-  const Environment* first;
-  const Environment* second;
+  std::vector<const Environment*> all;
   const EnvDistribution* dist;
   Eigen::Matrix3d to_world;  // the distribution's frame (Environment::distribution_to_world)
 };
 
-// Adds factor * L(dir) to the path's sum under each environment.
-void gather(Path& p, const Eigen::Vector3d& factor, const Eigen::Vector3d& dir,
+// Adds factor * L(dir) to path k's sum under each environment.
+void gather(Scratch& sc, std::size_t k, const Eigen::Vector3d& factor, const Eigen::Vector3d& dir,
             const Lights& lights) {
-  p.sum[0] += factor.cwiseProduct((*lights.first)(dir));
-  if (lights.second) p.sum[1] += factor.cwiseProduct((*lights.second)(dir));
+  const std::size_t n = lights.all.size();
+  for (std::size_t j = 0; j < n; ++j)
+    sc.sums[k * n + j] += factor.cwiseProduct((*lights.all[j])(dir));
 }
 
-// Mean and standard error of each estimated quantity: the first environment's radiance, and
-// with a second one its radiance and the difference first - second.
-constexpr int kMaxQuantities = 3;
+// Mean and standard error of each estimated quantity, in this order: the first environment's
+// radiance, each other one's, and each difference first - other.
 struct PairResult {
-  Eigen::Vector3d mean[kMaxQuantities], std_error[kMaxQuantities];
+  std::vector<Eigen::Vector3d> mean, std_error;
   std::uint64_t rays;
 };
 
@@ -347,7 +346,7 @@ std::uint64_t trace_chunk(const Mesh& mesh, const RayCaster& caster, const Light
           const double w = power_heuristic(e.pdf, brdf_pdf(o.material, p.v, s));
           const Eigen::Vector3d factor = beta_albedo * (f * s.z() * w / e.pdf);
           if (!o.shadows) {
-            gather(p, factor, e.direction, lights);
+            gather(sc, k, factor, e.direction, lights);
           } else {
             sc.env_rays.push_back({k, e.direction, factor});
             sc.env_origins.push_back(ray_origin(p));
@@ -375,18 +374,20 @@ std::uint64_t trace_chunk(const Mesh& mesh, const RayCaster& caster, const Light
       for (std::size_t i = 0; i < ne; ++i)
         if (sc.env_visible[i]) {
           const EnvRay& r = sc.env_rays[i];
-          gather(sc.paths[r.path], r.factor, r.dir, lights);
+          gather(sc, r.path, r.factor, r.dir, lights);
         }
     }
     const std::size_t n = sc.active.size();
     if (n == 0) break;
     // The BRDF ray's escape, with its MIS weight (the env density only looked up here).
-    auto add_escape = [&](Path& p) {
-      const double w = dist ? power_heuristic(p.pdf_brdf, dist->pdf(lights.to_world.transpose() * p.d)) : 1.0;
-      if (w > 0.0) gather(p, p.beta * w, p.d, lights);
+    auto add_escape = [&](std::size_t k) {
+      const Path& p = sc.paths[k];
+      const double w =
+          dist ? power_heuristic(p.pdf_brdf, dist->pdf(lights.to_world.transpose() * p.d)) : 1.0;
+      if (w > 0.0) gather(sc, k, p.beta * w, p.d, lights);
     };
     if (last && !o.shadows) {  // nothing to trace: the environment in every direction
-      for (std::size_t k : sc.active) add_escape(sc.paths[k]);
+      for (std::size_t k : sc.active) add_escape(k);
       break;
     }
     if (last) {
@@ -394,7 +395,7 @@ std::uint64_t trace_chunk(const Mesh& mesh, const RayCaster& caster, const Light
       caster.occluded(sc.origins.data(), sc.dirs.data(), n, tnear, sc.visible.data());
       rays += n;
       for (std::size_t i = 0; i < n; ++i)
-        if (sc.visible[i]) add_escape(sc.paths[sc.active[i]]);
+        if (sc.visible[i]) add_escape(sc.active[i]);
       break;
     }
     sc.hits.resize(n);
@@ -404,7 +405,7 @@ std::uint64_t trace_chunk(const Mesh& mesh, const RayCaster& caster, const Light
       Path& p = sc.paths[sc.active[i]];
       const RayHit& h = sc.hits[i];
       const bool escaped = h.prim == RayHit::kNoHit;
-      if (escaped || !o.shadows) add_escape(p);
+      if (escaped || !o.shadows) add_escape(sc.active[i]);
       if (escaped) {
         p.alive = false;
         continue;
@@ -415,19 +416,20 @@ std::uint64_t trace_chunk(const Mesh& mesh, const RayCaster& caster, const Light
         p.alive = false;
         continue;
       }
-      const Eigen::Vector3d vl = (F.transpose() * (-p.d)).normalized();
-      if (!(vl.z() > 0.0)) {  // -d at or below the hit's horizon: contributes nothing
+      // Surfaces are one-sided, by the triangle's winding (its geometric normal), as the bake's
+      // bounces are (host/bake.cpp): a ray reaching a triangle from behind ends there. The
+      // shading frame only orients the BRDF.
+      const auto& tri = mesh.triangles[h.prim];
+      const Eigen::Vector3f front = (mesh.positions[tri[1]] - mesh.positions[tri[0]])
+                                        .cross(mesh.positions[tri[2]] - mesh.positions[tri[0]]);
+      if (!(front.cast<double>().dot(p.d) < 0.0)) {
         p.alive = false;
         continue;
       }
       p.x = x;
       p.F = F;
-      p.v = vl;
-      const auto& tri = mesh.triangles[h.prim];
-      p.n_g = (mesh.positions[tri[1]] - mesh.positions[tri[0]])
-                  .cross(mesh.positions[tri[2]] - mesh.positions[tri[0]])
-                  .normalized();
-      if (p.n_g.cast<double>().dot(p.d) > 0.0) p.n_g = -p.n_g;  // facing the arriving ray
+      p.v = (F.transpose() * (-p.d)).normalized();
+      p.n_g = front.normalized();  // faces the arriving ray
       p.p_error = triangle_spawn_error(mesh, h.prim);
     }
   }
@@ -443,23 +445,30 @@ PairResult trace_pair(const Mesh& mesh, const RayCaster& caster, std::uint32_t v
   // The frame is orthonormal to float rounding; brdf wants unit length to 2e-6.
   const Eigen::Vector3d v0 = (F0.transpose() * view).normalized();
   const Eigen::Vector3d zero = Eigen::Vector3d::Zero();
-  const int quantities = lights.second ? 3 : 1;
+  const std::size_t n_lights = lights.all.size();
+  const std::size_t quantities = 2 * n_lights - 1;
   std::uint64_t rays = 0;
   // Means and standard errors over the paths (Welford's update, stable for any count).
   PairResult r;
-  Eigen::Vector3d m2[kMaxQuantities];
-  for (int q = 0; q < kMaxQuantities; ++q) r.mean[q] = r.std_error[q] = m2[q] = zero;
+  r.mean.assign(quantities, zero);
+  r.std_error.assign(quantities, zero);
+  std::vector<Eigen::Vector3d> m2(quantities, zero), value(quantities);
   std::size_t count = 0;
   for (std::size_t begin = 0, chunk = 0; begin < o.samples; begin += kPathChunk, ++chunk) {
     const std::size_t n = std::min(kPathChunk, o.samples - begin);
-    sc.paths.assign(n, Path{x0, F0, v0, Eigen::Vector3d::Ones(), {zero, zero}, zero, 1.0,
-                            v0.z() > 0.0, mesh.normals[vertex], caster.vertex_errors()[vertex]});
+    sc.paths.assign(n, Path{x0, F0, v0, Eigen::Vector3d::Ones(), zero, 1.0, v0.z() > 0.0,
+                            mesh.normals[vertex], caster.vertex_errors()[vertex]});
+    sc.sums.assign(n * n_lights, zero);
     Rng rng(mix64(seed ^ mix64(chunk)));
     rays += trace_chunk(mesh, caster, lights, o, rng, sc);
-    for (const Path& p : sc.paths) {
+    for (std::size_t k = 0; k < n; ++k) {
       ++count;
-      const Eigen::Vector3d value[kMaxQuantities] = {p.sum[0], p.sum[1], p.sum[0] - p.sum[1]};
-      for (int q = 0; q < quantities; ++q) {
+      const Eigen::Vector3d* sum = &sc.sums[k * n_lights];
+      for (std::size_t j = 0; j < n_lights; ++j) {
+        value[j] = sum[j];
+        if (j > 0) value[n_lights + j - 1] = sum[0] - sum[j];
+      }
+      for (std::size_t q = 0; q < quantities; ++q) {
         const Eigen::Vector3d delta = value[q] - r.mean[q];
         r.mean[q] += delta / static_cast<double>(count);
         m2[q] += delta.cwiseProduct(value[q] - r.mean[q]);
@@ -468,28 +477,34 @@ PairResult trace_pair(const Mesh& mesh, const RayCaster& caster, std::uint32_t v
   }
   r.rays = rays;
   if (count > 1)
-    for (int q = 0; q < quantities; ++q)
+    for (std::size_t q = 0; q < quantities; ++q)
       r.std_error[q] =
           (m2[q] / (static_cast<double>(count - 1) * static_cast<double>(count))).cwiseSqrt();
   return r;
 }
 
-// reference_radiance and reference_radiance_pair: `out` holds 1 or 3 results (Lights).
+// The reference under `first` and each of `others` along the same paths: `out` gets the
+// quantities of PairResult, 1 + 2 others.size() results.
 void run(const Mesh& mesh, const std::vector<std::uint32_t>& vertices,
          const std::vector<Eigen::Vector3d>& views, const Environment& first,
-         const Environment* second, const ReferenceOptions& o, ReferenceResult* out,
-         int quantities) {
+         const std::vector<const Environment*>& others, const ReferenceOptions& o,
+         std::vector<ReferenceResult>& out) {
   const auto t0 = std::chrono::steady_clock::now();
   validate(mesh, vertices, views, first, o);
-  if (second && !*second) fail("empty second environment");
+  for (const Environment* e : others)
+    if (!*e) fail("empty second environment");
   const std::size_t E = vertices.size();
-  for (int q = 0; q < quantities; ++q) {
+  const std::size_t quantities = 1 + 2 * others.size();
+  out.assign(quantities, ReferenceResult{});
+  for (std::size_t q = 0; q < quantities; ++q) {
     out[q].radiance.assign(E, Eigen::Vector3d::Zero());
     out[q].std_error.assign(E, Eigen::Vector3d::Zero());
   }
   if (E == 0) return;
   const RayCaster caster(mesh);
-  const Lights lights{&first, second,
+  std::vector<const Environment*> all{&first};
+  all.insert(all.end(), others.begin(), others.end());
+  const Lights lights{all,
                       o.env_sampling && first.distribution && !first.distribution->empty()
                           ? first.distribution.get()
                           : nullptr,
@@ -510,7 +525,7 @@ void run(const Mesh& mesh, const std::vector<std::uint32_t>& vertices,
             views.empty() ? mesh.normals[vtx].cast<double>().normalized()
                           : (views.size() == 1 ? views[0] : views[i]).normalized();
         const PairResult r = trace_pair(mesh, caster, vtx, view, lights, o, sc);
-        for (int q = 0; q < quantities; ++q) {
+        for (std::size_t q = 0; q < quantities; ++q) {
           out[q].radiance[i] = r.mean[q];
           out[q].std_error[i] = r.std_error[q];
         }
@@ -529,7 +544,7 @@ void run(const Mesh& mesh, const std::vector<std::uint32_t>& vertices,
   if (error) std::rethrow_exception(error);
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  for (int q = 0; q < quantities; ++q) {
+  for (std::size_t q = 0; q < quantities; ++q) {
     out[q].rays = rays.load();
     out[q].seconds = seconds;
   }
@@ -540,9 +555,9 @@ void run(const Mesh& mesh, const std::vector<std::uint32_t>& vertices,
 ReferenceResult reference_radiance(const Mesh& mesh, const std::vector<std::uint32_t>& vertices,
                                    const std::vector<Eigen::Vector3d>& views,
                                    const Environment& env, const ReferenceOptions& o) {
-  ReferenceResult out;
-  run(mesh, vertices, views, env, nullptr, o, &out, 1);
-  return out;
+  std::vector<ReferenceResult> out;
+  run(mesh, vertices, views, env, {}, o, out);
+  return std::move(out[0]);
 }
 
 ReferencePair reference_radiance_pair(const Mesh& mesh,
@@ -550,9 +565,27 @@ ReferencePair reference_radiance_pair(const Mesh& mesh,
                                       const std::vector<Eigen::Vector3d>& views,
                                       const Environment& first, const Environment& second,
                                       const ReferenceOptions& o) {
-  ReferenceResult out[3];
-  run(mesh, vertices, views, first, &second, o, out, 3);
+  std::vector<ReferenceResult> out;
+  run(mesh, vertices, views, first, {&second}, o, out);
   return {std::move(out[0]), std::move(out[1]), std::move(out[2])};
+}
+
+ReferenceSet reference_radiance_set(const Mesh& mesh, const std::vector<std::uint32_t>& vertices,
+                                    const std::vector<Eigen::Vector3d>& views,
+                                    const Environment& first,
+                                    const std::vector<Environment>& others,
+                                    const ReferenceOptions& o) {
+  std::vector<const Environment*> ptrs;
+  for (const Environment& e : others) ptrs.push_back(&e);
+  std::vector<ReferenceResult> out;
+  run(mesh, vertices, views, first, ptrs, o, out);
+  ReferenceSet set;
+  set.first = std::move(out[0]);
+  for (std::size_t j = 0; j < others.size(); ++j) {
+    set.others.push_back(std::move(out[1 + j]));
+    set.differences.push_back(std::move(out[1 + others.size() + j]));
+  }
+  return set;
 }
 
 Environment sh_environment(int order, const Eigen::MatrixX3d& coeffs) {

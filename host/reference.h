@@ -17,13 +17,15 @@
 //             the hit point q towards -d (d = F_p s), L(q, F_q^T(-d), one bounce fewer), with q's
 //             position, normal, tangent interpolated from the triangle's vertices by b
 //             (normal and tangent renormalised, tangent re-orthogonalised, bitangent = n x t).
-//             It is 0 when -d is at or below q's interpolated horizon (n_q . (-d) <= 0: back
-//             faces and grazing hits contribute nothing).
+//             It is 0 when the ray reaches the hit triangle from behind (d . n_g >= 0, n_g =
+//             (p1 - p0) x (p2 - p0), the winding's front: surfaces are one-sided by their
+//             geometry, as the bake's bounces are), and 0 through f when -d is at or below q's
+//             interpolated horizon (the shading frame orients the BRDF only).
 // f is prt::brdf with unit albedo (0 unless v_z > 0 and s_z > 0, so a view at or below p's
 // horizon gives exactly 0, for Lambert too) times the material's RGB albedo at every bounce.
 // This is the bake's model (host/bake.h): the same direct term with and without shadows (with
 // shadows off, D = env(F_p s) for every s, and bounces still cast closest-hit rays), the same
-// "bounce adds the hit's exit radiance, nothing from below its horizon" rule, one material on
+// "bounce adds the hit's exit radiance, nothing from a triangle's back" rule, one material on
 // the whole mesh, the bounce count summed 0..B. The one deliberate difference: the bake
 // interpolates the radiance of the hit triangle's three VERTICES (sum_i b_i w_i L(t_i, -d),
 // Gouraud, w_i the per-vertex horizon test), while this evaluates the radiance at the hit
@@ -34,8 +36,8 @@
 // bake's exact rays (the origin off p along its shading normal by the vertex's float error
 // bound, vertex_errors()), so both see the same self-shadowing; at a hit point, the offset is
 // along the hit triangle's own geometric normal by the triangle's error bound
-// (triangle_spawn_error), to the side the path arrived from (its front: a path arriving from
-// below the interpolated horizon has ended): surfaces are opaque and reflect on their front
+// (triangle_spawn_error), to the side the path arrived from (its front: a path arriving at
+// a triangle's back has ended): surfaces are opaque and reflect on their front
 // only, so a sampled direction that goes below the hit triangle's plane (possible where the
 // interpolated normal tilts, near creases) hits that triangle, as a vertex ray below one of its
 // triangles does in the bake; started behind the triangle it would pass through (out of a
@@ -200,6 +202,20 @@ ReferencePair reference_radiance_pair(const Mesh& mesh,
                                       const std::vector<Eigen::Vector3d>& views,
                                       const Environment& first, const Environment& second,
                                       const ReferenceOptions& options);
+
+// Any number of environments along the same paths, as reference_radiance_pair: `others[j]` and
+// `differences[j]` are exactly the `second` and `difference` reference_radiance_pair(first,
+// others[j]) gives, and `first` its `first`, for the cost of one trace (plus one evaluation of
+// each light per gathered sample). Errors as reference_radiance_pair for each of `others`.
+struct ReferenceSet {
+  ReferenceResult first;
+  std::vector<ReferenceResult> others, differences;
+};
+ReferenceSet reference_radiance_set(const Mesh& mesh, const std::vector<std::uint32_t>& vertices,
+                                    const std::vector<Eigen::Vector3d>& views,
+                                    const Environment& first,
+                                    const std::vector<Environment>& others,
+                                    const ReferenceOptions& options);
 
 // The environment L(s) = sum_j c_j y_j(s) per channel (host/sh.h convention), coeffs of
 // order^2 x 3 as sh::project_equirect returns them, so a reference and a PRT render see the

@@ -214,6 +214,12 @@ void main() {
   int base = int(a_cluster) * (TERMS * 3 * R4);
   vec3 d = normalize(u_eye - a_position);
   vec3 v = vec3(dot(a_tangent, d), dot(a_bitangent, d), dot(a_normal, d));
+  // Below the horizon: the horizon direction of the same azimuth (render/shading.h
+  // horizon_view).
+  if (v.z < 0.0) {
+    float r = length(v.xy);
+    v = r > 0.0 ? vec3(v.xy / r, 0.0) : vec3(1.0, 0.0, 0.0);
+  }
   float y[ROWS];
 #ifdef INCIDENT
   // u_j = g_l (a_z y_j(a) + dipole (w . grad y_j)(a)), a the lobe axis, w = e_z - a_z a.

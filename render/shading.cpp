@@ -78,7 +78,7 @@ void check_lighting(const CpcaFile& file, const Lighting& lighting) {
 // The transfer channel applied to light channel c.
 std::size_t transfer_channel(const Shape& s, std::size_t c) { return s.channels == 3 ? c : 0; }
 
-// v_local = F^T normalize(eye - x) for vertex p, F = (tangent, bitangent, normal). When the eye
+// v_local = horizon_view(F^T normalize(eye - x)) for vertex p, F = (tangent, bitangent, normal). When the eye
 // sits on the vertex (no direction), the normal direction (0, 0, 1) is used. Renormalised so
 // that float frames still give a unit vector for sh::evaluate.
 Eigen::Vector3d local_view(const Mesh& mesh, std::size_t p, const Eigen::Vector3d& eye) {
@@ -91,7 +91,7 @@ Eigen::Vector3d local_view(const Mesh& mesh, std::size_t p, const Eigen::Vector3
                         mesh.normals[p].cast<double>().dot(v));
   const double ll = local.norm();
   if (!(ll > 0)) return Eigen::Vector3d::UnitZ();
-  return local / ll;
+  return horizon_view(local / ll);
 }
 
 // The weights of the rows at vertex p: exit y(v_local) at the exit order, incident the lobe
@@ -123,6 +123,12 @@ void finish_vertex(const CpcaFile& file, const Shape& s, const IncidentLobe* lob
 }
 
 }  // namespace
+
+Eigen::Vector3d horizon_view(const Eigen::Vector3d& v) {
+  if (v.z() >= 0.0) return v;
+  const double r = std::hypot(v.x(), v.y());
+  return r > 0.0 ? Eigen::Vector3d(v.x() / r, v.y() / r, 0.0) : Eigen::Vector3d::UnitX();
+}
 
 ClusterConstants compute_constants(const CpcaFile& file, const Lighting& lighting) {
   const Shape s = shape_of(file);

@@ -17,8 +17,9 @@
 //   e_p[c][r] = E[k][0][c][r] + sum_{i=1..n'_k} w_p^i E[k][i][c][r]
 // Radiance of vertex p towards the eye, per light channel c:
 //   diffuse:  e_p[c][0];
-//   exit:     sum_r y_r(v_local) e_p[c][r], v_local = F_p^T normalize(eye - x_p), F_p the file's
-//             (tangent, bitangent, normal) of the vertex, y of the file's exit order;
+//   exit:     sum_r y_r(v_local) e_p[c][r], v_local = horizon_view(F_p^T normalize(eye - x_p)),
+//             F_p the file's (tangent, bitangent, normal) of the vertex, y of the file's exit
+//             order;
 //   incident: a_c sum_r u_r(v_local) e_p[c][r], u the weights of a run-time lobe with albedo a
 //             (render/lobe.h: Lambert or Phong, chosen at run time, evaluated about the mirror
 //             direction of v_local), rows = N_l (the transferred incident radiance's SH).
@@ -36,6 +37,14 @@
 #include "render/lobe.h"
 
 namespace prt::render {
+
+// The local view the exit and incident rows are evaluated at: v itself on or above the horizon
+// (v_z >= 0); below it (a silhouette, where the vertex's normal turns away from the eye), the
+// horizon direction of the same azimuth, (v_x, v_y, 0) normalised, or +x when v has no azimuth.
+// The exit fit is constrained over the upper hemisphere only; below it the SH swing freely (a
+// Phong-16 fit at order 8 under constant light: 0.079 at the horizon, 0.027 at v_z = -0.2,
+// -0.040 straight below), which drew dark rims on glossy silhouettes. The GLSL is the same.
+Eigen::Vector3d horizon_view(const Eigen::Vector3d& v);
 
 struct Lighting {
   int order = 0;           // N_l = order^2

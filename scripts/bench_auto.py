@@ -7,7 +7,10 @@ material) runs in the same session, for time and error beside it.
 
 Usage: scripts/bench_auto.py MESH... --env MAP... [--targets 0.05,0.02]
        [--materials lambert,phong:16] [--up MESH=AXIS ...] [--out-dir DIR] [--no-high]
-       [--reference-vertices N] [--prt PATH]
+       [--reference-vertices N] [--reference-samples S] [--prt PATH]
+The reference measures 256 vertices x 16,384 paths by default: under maps with small bright
+lights the error is concentrated on few vertices, and 64 vertices measured the same file 1.6x
+apart with two vertex seeds (fandisk under studio.exr: 0.034 and 0.021).
 The table goes to stdout; every command and its JSON go to DIR/log.jsonl.
 """
 import argparse
@@ -55,7 +58,8 @@ def main():
     ap.add_argument("--up", nargs="*", default=[], help="MESH=AXIS (basename)")
     ap.add_argument("--out-dir", default="out/bench_auto")
     ap.add_argument("--no-high", action="store_true")
-    ap.add_argument("--reference-vertices", default="64")
+    ap.add_argument("--reference-vertices", default="256")
+    ap.add_argument("--reference-samples", default="16384")
     ap.add_argument("--prt", default=os.path.join(os.path.dirname(__file__), "..", "build", "host", "prt"))
     a = ap.parse_args()
     os.makedirs(a.out_dir, exist_ok=True)
@@ -83,7 +87,7 @@ def main():
                         continue
                     bj = b["json"]
                     r = run([a.prt, "reference", out, "--env", env, "--vertices",
-                             a.reference_vertices, "--json"], log)
+                             a.reference_vertices, "--samples", a.reference_samples, "--json"], log)
                     if r["rc"] != 0 or not r["json"]:
                         print("| %s | %s | %s | %s | FAILED (reference) | | | | | | | | | |" % (mname, ename, mat, E))
                         continue
@@ -115,7 +119,7 @@ def main():
                 if b["rc"] != 0 or c["rc"] != 0:
                     print("| %s | %s | %s | high | FAILED | | | | | | | | | |" % (mname, ename, mat))
                     continue
-                r = run([a.prt, "reference", cpca, "--env", env, "--vertices", a.reference_vertices, "--json"], log)
+                r = run([a.prt, "reference", cpca, "--env", env, "--vertices", a.reference_vertices, "--samples", a.reference_samples, "--json"], log)
                 if r["rc"] != 0 or not r["json"]:
                     continue
                 rj = r["json"]

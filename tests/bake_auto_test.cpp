@@ -11,6 +11,7 @@
 #include "host/mesh_frames.h"
 #include "host/mesh_gen.h"
 #include "tests/test_shapes.h"
+#include "tests/test_maps.h"
 
 namespace {
 
@@ -127,13 +128,7 @@ using namespace prt;
 render::Environment sun_environment(float sun) {
   render::Environment env;
   env.name = "test sun";
-  env.map.width = 128;
-  env.map.height = 64;
-  env.map.rgb.assign(static_cast<std::size_t>(3 * 128 * 64), 0.3f);
-  for (int y = 13; y <= 14; ++y)
-    for (int x = 20; x <= 21; ++x)
-      for (int c = 0; c < 3; ++c)
-        env.map.rgb[static_cast<std::size_t>(3 * (y * 128 + x) + c)] = sun;
+  env.map = prt::test::sun_map(128, 64, 20, 13, 0.3f, sun, 2);
   return env;
 }
 

@@ -22,6 +22,7 @@
 #include "host/mesh_gen.h"
 #include "host/mesh_io.h"
 #include "render/tonemap.h"
+#include "tests/test_maps.h"
 
 namespace {
 
@@ -767,11 +768,7 @@ TEST(CliBake, AutoPredictsItsErrorAndWarnsWhenTheTargetIsOutOfReach) {
   // A target beyond the caps under a map with a sun, on a small sphere (42 vertices): the bake
   // still runs, and the text and the JSON say why, with the expected error above the target;
   // --quiet hides progress, not warnings.
-  prt::Image sun;
-  sun.width = 64;
-  sun.height = 32;
-  sun.rgb.assign(3 * 64 * 32, 0.2f);
-  for (int c = 0; c < 3; ++c) sun.rgb[3 * (8 * 64 + 10) + c] = 20000.0f;
+  const prt::Image sun = prt::test::sun_map(64, 32, 10, 8, 0.2f, 20000.0f);
   const std::string map = (tmp_dir() / "sun.hdr").string();
   prt::write_hdr(map, sun);
   const std::string ball = (tmp_dir() / "ball42.obj").string();
@@ -787,11 +784,7 @@ TEST(CliBake, AutoPredictsItsErrorAndWarnsWhenTheTargetIsOutOfReach) {
 
 TEST(CliReference, ReportsItsNoiseUnderASunAndWarnsWhenItHidesAPart) {
   // A 64 x 32 map: a dim sky and one texel 10^4 brighter (exact in half precision).
-  prt::Image img;
-  img.width = 64;
-  img.height = 32;
-  img.rgb.assign(3 * 64 * 32, 0.5f);
-  for (int c = 0; c < 3; ++c) img.rgb[3 * (8 * 64 + 4) + c] = 5000.0f;
+  const prt::Image img = prt::test::sun_map(64, 32, 4, 8, 0.5f, 5000.0f);
   const std::string map = (tmp_dir() / "sun.exr").string();
   prt::write_exr(map, img);
   const std::string file = small_cpca("render_keep.cpca", true);
@@ -1207,32 +1200,61 @@ TEST(CliWindow, AutoPlansTheLightOrderWithTheWindow) {
   EXPECT_EQ(none_reason.find("window"), std::string::npos) << none_reason;
 }
 
-TEST(CliBench, TradeoffWindowSweepAndUpAxis) {
+TEST(CliBench, TradeoffWindowSweepAndUpAxisUnderSeveralEnvironments) {
+  // The built-in sky (nothing above band 4) and a map with a sun (energy in every band).
+  const prt::Image img = prt::test::sun_map(64, 32, 20, 6, 0.5f, 2000.0f);
+  const std::string map = (tmp_dir() / "tradeoff_sun.exr").string();
+  prt::write_exr(map, img);
   const std::string dir = (tmp_dir() / "tradeoff_window").string();
   const Result r = run("bench tradeoff " + generated("plane_occluder") +
                        " --quick --subdivide-to 0 --vertices 8 --reference-samples 256 "
-                       "--device pthread --sweeps window --up y --out-dir " + dir + " --json");
+                       "--device pthread --sweeps window --up y --env sky," + map +
+                       " --out-dir " + dir + " --json");
   ASSERT_EQ(r.status, 0) << r.err;
   const auto j = parse(r);
+  ASSERT_EQ(j["environments"], nlohmann::json::parse(R"(["sky", "tradeoff_sun"])"));
   ASSERT_EQ(j["points"].size(), 6u) << j.dump(2);
-  std::map<std::string, double> error;
+  std::map<std::string, nlohmann::json> point;
   for (const auto& p : j["points"]) {
     EXPECT_EQ(p["sweep"], "window");
-    error[p["setting"].get<std::string>()] = p["relative_error"].get<double>();
+    point[p["setting"].get<std::string>()] = p;
   }
+  auto part = [&](const std::string& setting, const char* env, const char* key) {
+    return point.at(setting)["environments"][env][key].get<double>();
+  };
   for (const char* bake : {"diffuse order=5", "glossy order=3"}) {
     const std::string b = bake;
-    ASSERT_EQ(error.count(b + " none") + error.count(b + " hanning") + error.count(b + " lanczos"),
+    ASSERT_EQ(point.count(b + " none") + point.count(b + " hanning") + point.count(b + " lanczos"),
               3u)
         << b;
-    EXPECT_NE(error[b + " none"], error[b + " hanning"]) << b;
-    EXPECT_NE(error[b + " none"], error[b + " lanczos"]) << b;
+    // The first environment's error is the point's own.
+    EXPECT_EQ(point[b + " none"]["relative_error"].get<double>(),
+              part(b + " none", "sky", "relative_error"));
+    for (const char* env : {"sky", "tradeoff_sun"}) {
+      EXPECT_NE(part(b + " none", env, "relative_error"),
+                part(b + " hanning", env, "relative_error")) << b << " " << env;
+      EXPECT_NE(part(b + " none", env, "relative_error"),
+                part(b + " lanczos", env, "relative_error")) << b << " " << env;
+      // The window changes the SH lighting, not the transfer's sampling: only the lighting
+      // part moves by much.
+      EXPECT_NE(part(b + " none", env, "lighting"), part(b + " hanning", env, "lighting"));
+      EXPECT_TRUE(point[b + " none"]["environments"][env]["compression"].is_null());
+    }
+    // The sun's bands above the order are lost; the sky has almost none there.
+    EXPECT_GT(part(b + " none", "tradeoff_sun", "lighting"),
+              3.0 * part(b + " none", "sky", "lighting")) << b;
+    EXPECT_NE(part(b + " none", "tradeoff_sun", "relative_error"),
+              part(b + " none", "sky", "relative_error")) << b;
   }
   const std::string md = slurp(fs::path(dir) / "tradeoff.md");
-  EXPECT_NE(md.find("| bake | error, none | error, hanning | error, lanczos |"),
-            std::string::npos)
-      << md;
-  EXPECT_NE(md.find("(up y)"), std::string::npos);
+  for (const char* s : {"| bake | environment | error, none | error, hanning | error, lanczos |",
+                        " error, sky | error, tradeoff_sun |", "(up y)",
+                        "The error's parts under sky", "The error's parts under tradeoff_sun"})
+    EXPECT_NE(md.find(s), std::string::npos) << s << "\n" << md;
+  // The CSV: one row per point and environment.
+  const std::string csv = slurp(fs::path(dir) / "tradeoff.csv");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + 12) << csv;
+  EXPECT_NE(csv.find("window,diffuse order=5 none,tradeoff_sun,"), std::string::npos) << csv;
   const Result bad = run("bench tradeoff " + generated("plane_occluder") +
                          " --subdivide-to 0 --sweeps windows --quick");
   EXPECT_EQ(bad.status, 1);

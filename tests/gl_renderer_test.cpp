@@ -157,13 +157,16 @@ void reference_radiance(const CpcaFile& file, const prt::render::ClusterConstant
     if (is_exit || is_incident) {
       const Eigen::Vector3d x = file.mesh.positions[p].cast<double>();
       const Eigen::Vector3d d = (eye - x).normalized();
-      const Eigen::Vector3d v(file.mesh.tangents[p].cast<double>().dot(d),
-                              file.mesh.bitangents[p].cast<double>().dot(d),
-                              file.mesh.normals[p].cast<double>().dot(d));
+      // Below the vertex's horizon the horizon direction of the same azimuth (render/shading.h).
+      const Eigen::Vector3d v = prt::render::horizon_view(
+          Eigen::Vector3d(file.mesh.tangents[p].cast<double>().dot(d),
+                          file.mesh.bitangents[p].cast<double>().dot(d),
+                          file.mesh.normals[p].cast<double>().dot(d))
+              .normalized());
       if (is_exit)
         prt::sh::evaluate(static_cast<int>(file.header.exit_order), v, y.data());
       else
-        prt::render::lobe_weights(*lobe, v.normalized(), y.data());
+        prt::render::lobe_weights(*lobe, v, y.data());
     }
     const std::size_t k = file.model.assignment[p];
     for (std::size_t c = 0; c < 3; ++c) {

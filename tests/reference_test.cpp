@@ -26,6 +26,7 @@
 #include "host/mesh_gen.h"
 #include "host/sh.h"
 #include "host/sh_projection.h"
+#include "tests/test_maps.h"
 
 namespace {
 
@@ -100,18 +101,7 @@ std::uint32_t vertex_at(const Mesh& m, const Eigen::Vector3f& p) {
   return 0;
 }
 
-// A W x H equirect map of `sky` everywhere but texel (x, y), which is `sun`.
-Image sun_map(int W, int H, int x, int y, const Eigen::Vector3d& sky, const Eigen::Vector3d& sun) {
-  Image m;
-  m.width = W;
-  m.height = H;
-  m.rgb.resize(3 * static_cast<std::size_t>(W) * H);
-  for (int j = 0; j < H; ++j)
-    for (int i = 0; i < W; ++i)
-      for (int c = 0; c < 3; ++c)
-        m.pixel(i, j)[c] = static_cast<float>(i == x && j == y ? sun[c] : sky[c]);
-  return m;
-}
+using prt::test::sun_map;
 
 // `env` with the distribution of a constant map (uniform over the sphere): env sampling on,
 // whatever env is (the estimator is unbiased with any distribution).
@@ -791,6 +781,82 @@ TEST(Reference, PairSharesThePathsOfBothLights) {
   }
   EXPECT_THROW(reference_radiance_pair(scene, vs, {}, first, Environment{}, o),
                std::invalid_argument);
+}
+
+TEST(Reference, TrianglesAreOneSidedByTheirWindingWhateverTheShadingNormals) {
+  // A small floor (winding facing +z) under a large plate whose winding faces +z too, away from the floor,
+  // while its vertex normals are turned to -z, towards it: the floor sees the plate's back,
+  // which reflects nothing (as the bake's bounces treat it), so a bounce adds nothing at all to
+  // the floor's centre. With the shading normal's horizon deciding, the plate reflected the
+  // sky onto the floor.
+  Mesh m;
+  for (float y : {-0.5f, 0.0f, 0.5f})
+    for (float x : {-0.5f, 0.0f, 0.5f}) m.positions.emplace_back(x, y, 0.0f);
+  for (int j = 0; j < 2; ++j)
+    for (int i = 0; i < 2; ++i) {
+      const std::uint32_t a = static_cast<std::uint32_t>(3 * j + i);
+      m.triangles.push_back({a, a + 1, a + 4});
+      m.triangles.push_back({a, a + 4, a + 3});
+    }
+  const std::uint32_t q = static_cast<std::uint32_t>(m.positions.size());
+  for (const auto& xy : {Eigen::Vector2f(-4, -4), Eigen::Vector2f(4, -4), Eigen::Vector2f(4, 4),
+                         Eigen::Vector2f(-4, 4)})
+    m.positions.emplace_back(xy.x(), xy.y(), 0.5f);
+  m.triangles.push_back({q, q + 1, q + 2});
+  m.triangles.push_back({q, q + 2, q + 3});
+  compute_frames(m);
+  for (std::uint32_t v = q; v < q + 4; ++v) {
+    m.normals[v] = {0, 0, -1};
+    m.tangents[v] = {1, 0, 0};
+    m.bitangents[v] = m.normals[v].cross(m.tangents[v]);
+  }
+  const std::vector<std::uint32_t> centre = {4};
+  const Environment sky = constant_env({1, 1, 1});
+  const Eigen::Vector3f albedo(0.8f, 0.8f, 0.8f);
+  const ReferenceResult direct = reference_radiance(m, centre, {}, sky, lambert(albedo, 4096, 0));
+  const ReferenceResult bounced = reference_radiance(m, centre, {}, sky, lambert(albedo, 4096, 1));
+  ASSERT_GT(direct.radiance[0].x(), 0.01);  // the sky beside the plate
+  for (int c = 0; c < 3; ++c)
+    EXPECT_NEAR(bounced.radiance[0][c], direct.radiance[0][c], 1e-9) << c;
+}
+
+TEST(Reference, SetEqualsOnePairPerLight) {
+  // Three lights along one trace give exactly what three pairs give (the paths do not depend on
+  // the other lights), each difference its own pair's.
+  const Mesh scene = with_frames(make_plane_occluder());
+  const std::vector<std::uint32_t> vs = {0, 500, 1100};
+  const Environment first =
+      equirect_environment(sun_map(kMapW, kMapH, kSunX, kSunY, kSky, kSun));
+  std::vector<Environment> others;
+  for (double k : {0.5, 0.9, 1.2})
+    others.emplace_back([&first, k](const Eigen::Vector3d& s) -> Eigen::Vector3d {
+      return k * first(s) + Eigen::Vector3d(0.1 * s.z(), 0.0, 0.05);
+    });
+  ReferenceOptions o = lambert({0.7f, 0.6f, 0.5f}, 512, 1);
+  const ReferenceSet set = reference_radiance_set(scene, vs, {}, first, others, o);
+  ASSERT_EQ(set.others.size(), 3u);
+  ASSERT_EQ(set.differences.size(), 3u);
+  for (std::size_t j = 0; j < others.size(); ++j) {
+    const ReferencePair pair = reference_radiance_pair(scene, vs, {}, first, others[j], o);
+    EXPECT_EQ(set.others[j].rays, pair.second.rays);
+    for (std::size_t i = 0; i < vs.size(); ++i) {
+      EXPECT_EQ(set.first.radiance[i], pair.first.radiance[i]);
+      EXPECT_EQ(set.others[j].radiance[i], pair.second.radiance[i]) << j;
+      EXPECT_EQ(set.others[j].std_error[i], pair.second.std_error[i]) << j;
+      EXPECT_EQ(set.differences[j].radiance[i], pair.difference.radiance[i]) << j;
+      EXPECT_EQ(set.differences[j].std_error[i], pair.difference.std_error[i]) << j;
+    }
+  }
+  // The lights differ, so their results do.
+  EXPECT_NE(set.others[0].radiance[0], set.others[1].radiance[0]);
+  // No others: the plain reference.
+  const ReferenceSet alone = reference_radiance_set(scene, vs, {}, first, {}, o);
+  const ReferenceResult plain = reference_radiance(scene, vs, {}, first, o);
+  EXPECT_TRUE(alone.others.empty());
+  for (std::size_t i = 0; i < vs.size(); ++i)
+    EXPECT_EQ(alone.first.radiance[i], plain.radiance[i]);
+  others.emplace_back();
+  EXPECT_THROW(reference_radiance_set(scene, vs, {}, first, others, o), std::invalid_argument);
 }
 
 }  // namespace

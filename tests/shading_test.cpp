@@ -119,6 +119,9 @@ std::vector<double> direct_radiance(const CpcaFile& f, const Lighting& l,
       Eigen::Vector3d local(f.mesh.tangents[p].cast<double>().dot(v),
                             f.mesh.bitangents[p].cast<double>().dot(v),
                             f.mesh.normals[p].cast<double>().dot(v));
+      // Below the horizon: the horizon direction of the same azimuth (these random eyes
+      // always have one).
+      if (local.z() < 0) local.z() = 0;
       if (h.kind == TransferKind::Exit)
         y = prt::sh::evaluate(static_cast<int>(h.exit_order), local.normalized());
       else
@@ -821,8 +824,9 @@ TEST(ShadingUnshadowed, PhongExitIsTheProjectedBrdfOperator) {
         f.mesh.normals[p].cast<double>();
     const Eigen::JacobiSVD<Eigen::Matrix3d> svd(frame, Eigen::ComputeFullU | Eigen::ComputeFullV);
     const prt::sh::Rotation to_local(light, (svd.matrixU() * svd.matrixV().transpose()).transpose());
-    const Eigen::Vector3d v =
+    Eigen::Vector3d v =
         (frame.transpose() * (eye - f.mesh.positions[p].cast<double>()).normalized()).normalized();
+    if (v.z() < 0) v = Eigen::Vector3d(v.x(), v.y(), 0).normalized();  // the horizon rule
     const std::vector<double> y = prt::sh::evaluate(exit_order, v);
     const Eigen::Map<const Eigen::VectorXd> yv(y.data(), 25);
     for (std::size_t c = 0; c < 3; ++c) {
@@ -846,6 +850,42 @@ TEST(ShadingUnshadowed, PhongExitIsTheProjectedBrdfOperator) {
   // errors O(0.1) to O(1).
   constexpr double kPhongTruncation = 2e-3;
   EXPECT_LT(worst_truncation, kPhongTruncation);
+}
+
+// Views below a vertex's horizon (silhouettes, where the interpolated normal turns away from the
+// eye) are evaluated at the horizon, in the same azimuth: the exit fit is constrained over the
+// upper hemisphere only, and below it the order-8 fit of a Phong-16 lobe under constant light
+// swings far from the horizon's value (the thin dark rims of glossy silhouettes).
+TEST(ShadingUnshadowed, ViewsBelowTheHorizonAreEvaluatedAtTheHorizon) {
+  const int order = 8;
+  const CpcaFile f = file_of(unshadowed_bake(TransferKind::Exit, 1, order, order, 4, "phong:16",
+                                             albedo_json(0.8, 0.8, 0.8), 51),
+                             false);
+  const auto t = prt::render::unshadowed_transfer(f);
+  const double k[3] = {1.0, 1.0, 1.0};
+  const Lighting l = constant_lighting(order, k);
+  const std::size_t p = 0;
+  Eigen::Matrix3d frame;
+  frame << f.mesh.tangents[p].cast<double>(), f.mesh.bitangents[p].cast<double>(),
+      f.mesh.normals[p].cast<double>();
+  const Eigen::Vector3d x = f.mesh.positions[p].cast<double>();
+  auto radiance_at = [&](double vz) {  // local view (sqrt(1 - vz^2), 0, vz), azimuth 0
+    const Eigen::Vector3d v(std::sqrt(1.0 - vz * vz), 0.0, vz);
+    std::vector<float> rgb;
+    prt::render::vertex_radiance_unshadowed(f, t, l, x + 3.0 * (frame * v), &rgb);
+    return static_cast<double>(rgb[3 * p]);
+  };
+  const double horizon = radiance_at(0.0);
+  EXPECT_GT(horizon, 0.0);
+  for (double vz : {-0.05, -0.2, -0.5, -0.9})
+    EXPECT_NEAR(radiance_at(vz), horizon, kUnshadowedTolerance) << "v_z " << vz;
+  // Above the horizon nothing changes: the value moves with the view.
+  EXPECT_GT(std::abs(radiance_at(0.5) - horizon), 100 * kUnshadowedTolerance);
+  // Straight below the vertex (no azimuth): a horizon direction, still the lobe's value there
+  // for this isotropic lobe under constant light.
+  std::vector<float> rgb;
+  prt::render::vertex_radiance_unshadowed(f, t, l, x - 3.0 * frame.col(2), &rgb);
+  EXPECT_NEAR(rgb[3 * p], horizon, 1e-3 * horizon + kUnshadowedTolerance);
 }
 
 // Incident: T_local = A, the plain hemisphere Gram matrix (the bake's direct term with V = 1),

@@ -12,6 +12,7 @@
 #include "host/mesh_gen.h"
 #include "host/sh.h"
 #include "host/sh_projection.h"
+#include "tests/test_maps.h"
 
 namespace {
 
@@ -137,12 +138,7 @@ TEST(TruncationProbe, ASunIsFoundAndItsTruncationIsLarge) {
   // A dim sky with one bright texel (a "sun" at 30 degrees from the zenith): the truncation at
   // order 3 is large, falls with the order, and the probe's noise stays small because the map's
   // importance sampling finds the sun.
-  Image map;
-  map.width = 64;
-  map.height = 32;
-  map.rgb.assign(static_cast<std::size_t>(3 * 64 * 32), 0.2f);
-  const int sx = 10, sy = 5;
-  for (int c = 0; c < 3; ++c) map.rgb[static_cast<std::size_t>(3 * (sy * 64 + sx) + c)] = 5000.0f;
+  const Image map = prt::test::sun_map(64, 32, 10, 5, 0.2f, 5000.0f);
   const Environment env = equirect_environment(map, EquirectFilter::kNearest);
   const int NL = 12;
   const Eigen::MatrixX3d shc = sh::project_equirect(NL, map);

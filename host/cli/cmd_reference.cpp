@@ -125,14 +125,10 @@ void register_reference(CLI::App& app) {
     const Samples s = pick_samples(file.mesh, o->vertices, glossy, o->seed);
 
     const Environment full = reference_environment(env, up);
-    Eigen::MatrixX3d coeffs(order * order, 3);
-    for (int c = 0; c < 3; ++c)
-      for (int j = 0; j < order * order; ++j)
-        coeffs(j, c) = l.rgb[static_cast<std::size_t>(c * order * order + j)];
     // Both lights along the same paths (reference_radiance_pair): `lighting` gets its own
     // error bar, and the rays are traced once.
     const ReferencePair pair = reference_radiance_pair(file.mesh, s.vertices, s.views, full,
-                                                       sh_environment(order, coeffs), ro);
+                                                       lighting_environment(l), ro);
     const ReferenceResult& ref = pair.first;
     const std::vector<Eigen::Vector3d>& ref_sh = pair.second.radiance;
 

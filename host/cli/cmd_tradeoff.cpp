@@ -1,9 +1,11 @@
 // prt bench tradeoff [MESH]: the speed/accuracy trade of every knob (docs/tradeoff.md). Each
 // point bakes (and for the CPCA sweep compresses) the scene with one setting changed, then
 // measures the end-to-end error of the PRT radiance at sample vertices against the independent
-// reference integrator (host/reference.h) under the same environment, material and bounces.
-// Output: a CSV, PNG charts of time against error with the Pareto front marked, and a Markdown
-// report naming the settings on the front.
+// reference integrator (host/reference.h) under the same environment, material and bounces,
+// split into its lighting, transfer and compression parts, under every environment asked for
+// (the transfer does not depend on the light, so each bake is measured under all of them).
+// Output: a CSV, PNG charts of time against error with the Pareto front marked (one set per
+// environment), and a Markdown report naming the settings on the front.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -52,22 +54,73 @@ double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
+// One point's error under one environment, and its parts (as `prt reference` splits it):
+// lighting = |reference under the SH lighting - reference|, transfer = |uncompressed PRT -
+// reference under the SH lighting|, compression = |CPCA - uncompressed PRT| (-1: a bake, no
+// compression).
+struct Parts {
+  double error = 0, lighting = 0, transfer = 0, compression = -1;
+};
+
+// What a point's error under one environment is computed from once its reference is made: the
+// PRT radiance at the sample vertices (raw: the uncompressed transfer; rec: the CPCA
+// reconstruction, empty for a bake) under the PRT side's lighting, and what the reference needs.
+struct Pending {
+  std::size_t env = 0;
+  Material material;
+  int bounces = 0;
+  bool glossy = false;
+  render::Lighting lighting;
+  std::string light_key;  // order and window: the lighting's name within its reference
+  std::vector<Eigen::Vector3d> raw, rec;
+};
+
 struct Point {
   std::string sweep, setting;  // e.g. "diffuse rays", "rays=256"
   double bake_s = 0, compress_s = 0, constants_ms = 0;
   double frame_ms = -1;        // multi-pass frame at 640 x 360 (CPCA points with a display;
                                // -1: not measured)
-  double error = 0;            // end-to-end, against the reference
+  std::vector<Pending> pending;  // one per environment, until the references are made
+  std::vector<Parts> parts;    // end-to-end, against the reference: one per environment
   double floats = 0;           // per-vertex floats stored (transfer or CPCA)
   std::uint64_t rays = 0;
 };
 
-std::string csv_line(const Point& p) {
-  char buf[512];
-  std::snprintf(buf, sizeof buf, "%s,%s,%.6f,%.6f,%.6f,%.6f,%.6e,%.3f,%llu\n", p.sweep.c_str(),
-                p.setting.c_str(), p.bake_s, p.compress_s, p.constants_ms, p.frame_ms, p.error,
+// One environment of the run: its label in tables and file names, the renderer's and the
+// reference's view of it.
+struct Light {
+  std::string label;
+  render::Environment env;
+  Environment reference;
+};
+
+std::string csv_line(const Point& p, std::size_t e, const std::string& label) {
+  const Parts& q = p.parts[e];
+  char buf[640];
+  std::snprintf(buf, sizeof buf, "%s,%s,%s,%.6f,%.6f,%.6f,%.6f,%.6e,%.6e,%.6e,%.6e,%.3f,%llu\n",
+                p.sweep.c_str(), p.setting.c_str(), label.c_str(), p.bake_s, p.compress_s,
+                p.constants_ms, p.frame_ms, q.error, q.lighting, q.transfer, q.compression,
                 p.floats, static_cast<unsigned long long>(p.rays));
   return buf;
+}
+
+// "sky" for the built-in sky, else the map's file stem; a repeated label gets "-2", "-3"...
+std::vector<Light> load_lights(const std::vector<std::string>& names, char up) {
+  std::vector<Light> out;
+  for (const std::string& name : names.empty() ? std::vector<std::string>{"sky"} : names) {
+    Light l;
+    const bool sky = name == "sky" || name == "builtin";
+    l.env = sky ? render::builtin_environment() : render::load_environment(name);
+    l.label = sky ? "sky" : std::filesystem::path(name).stem().string();
+    const std::string base = l.label;
+    for (int k = 2; std::any_of(out.begin(), out.end(),
+                                [&](const Light& o) { return o.label == l.label; });
+         ++k)
+      l.label = base + "-" + std::to_string(k);
+    l.reference = reference_environment(l.env, up);
+    out.push_back(std::move(l));
+  }
+  return out;
 }
 
 }  // namespace
@@ -79,15 +132,18 @@ void register_bench_tradeoff(CLI::App& bench) {
                   "vectors and the lighting window: CSV, PNG charts with the Pareto front, "
                   "Markdown report");
   struct Opts {
-    std::string mesh, env, out_dir = "out/tradeoff", device, sweeps, up = "z";
+    std::string mesh, out_dir = "out/tradeoff", device, sweeps, up = "z";
+    std::vector<std::string> envs;
     std::size_t subdivide_to = 4000, vertices = 96, reference_samples = 262144;
     bool quick = false, json = false;
     std::uint64_t seed = 1;
   };
   auto o = std::make_shared<Opts>();
   cmd->add_option("MESH", o->mesh, "Mesh (default: the built-in scene, the bunny when fetched)");
-  cmd->add_option("--env", o->env, "Environment map, equirect EXR or .hdr (default: the "
-                                   "built-in sky)");
+  cmd->add_option("--env", o->envs, "Environments to measure under, repeated or comma-separated: "
+                                    "equirect EXR or .hdr maps, and `sky` for the built-in sky "
+                                    "(default: sky); every bake is measured under each")
+      ->delimiter(',');
   cmd->add_option("--subdivide-to", o->subdivide_to, "Vertex count to subdivide up to")
       ->capture_default_str();
   cmd->add_option("--vertices", o->vertices, "Sample vertices where the error is measured")
@@ -126,13 +182,15 @@ void register_bench_tradeoff(CLI::App& bench) {
     if (o->subdivide_to > mesh.positions.size())
       mesh = subdivide_to(mesh, o->subdivide_to, SubdivisionScheme::Loop);
     compute_frames(mesh);
-    const render::Environment env =
-        o->env.empty() ? render::builtin_environment() : render::load_environment(o->env);
-    const Environment env_fn = reference_environment(env, up);
+    const std::vector<Light> lights = load_lights(o->envs, up);
+    const std::size_t n_env = lights.size();
+    const render::Environment& env = lights.front().env;  // the plans' and frames' environment
     std::filesystem::create_directories(o->out_dir);
-    std::fprintf(stderr, "tradeoff: %s, %zu vertices, %zu triangles, environment %s\n",
+    std::string env_names;
+    for (const Light& l : lights) env_names += (env_names.empty() ? "" : ", ") + l.label;
+    std::fprintf(stderr, "tradeoff: %s, %zu vertices, %zu triangles, environments %s\n",
                  source.c_str(), mesh.positions.size(), mesh.triangles.size(),
-                 env.name.c_str());
+                 env_names.c_str());
 
     const Eigen::Vector3f albedo(0.8f, 0.8f, 0.8f);
     const Material lambert = parse_material("lambert", albedo);
@@ -140,30 +198,12 @@ void register_bench_tradeoff(CLI::App& bench) {
     const Samples diffuse_samples = pick_samples(mesh, o->vertices, false, o->seed);
     const Samples glossy_samples = pick_samples(mesh, o->vertices, true, o->seed + 1);
 
-    // References, one per (material, bounces) the sweeps need.
-    std::map<std::string, ReferenceResult> refs;
-    std::map<std::string, double> ref_noise;  // relative standard error of each reference
+    // References, one trace per (environment, material, bounces), made after the sweeps: the
+    // full environment and every SH lighting the PRT side used under it along the same paths
+    // (reference_radiance_set), so the lighting part of each point is measured with common
+    // random numbers and every order's total shares one full reference.
+    std::map<std::string, double> ref_noise;  // relative standard error, per env/material/bounces
     double reference_seconds = 0;
-    auto reference = [&](const Material& m, int bounces, bool glossy) -> const ReferenceResult& {
-      const std::string key = to_string(m) + "/" + std::to_string(bounces);
-      auto it = refs.find(key);
-      if (it != refs.end()) return it->second;
-      ReferenceOptions ro;
-      ro.material = m;
-      ro.bounces = bounces;
-      ro.samples = o->reference_samples;
-      ro.seed = o->seed + 17;
-      const Samples& s = glossy ? glossy_samples : diffuse_samples;
-      ReferenceResult r = reference_radiance(mesh, s.vertices, s.views, env_fn, ro);
-      reference_seconds += r.seconds;
-      ref_noise[key] = relative_noise(r);
-      std::fprintf(stderr,
-                   "tradeoff: reference %s, %zu paths x %zu samples in %.2f s, relative "
-                   "standard error %.2e\n",
-                   key.c_str(), o->reference_samples, r.radiance.size(), r.seconds,
-                   ref_noise[key]);
-      return refs.emplace(key, std::move(r)).first->second;
-    };
 
     // The sweeps to run: a sweep's key is its name with '-' for spaces.
     const std::vector<std::string> sweep_keys = {
@@ -185,20 +225,38 @@ void register_bench_tradeoff(CLI::App& bench) {
     };
 
     std::vector<Point> points;
-    // The end-to-end error of a bake under the scene's lighting with a window (the PRT side's
-    // lighting only: the reference keeps the full environment).
-    auto bake_error = [&](const BakeFile& file, const Material& m, sh::Window window) {
+    // A bake's PRT radiance (uncompressed, and `model`'s reconstruction of it) at the sample
+    // vertices under every environment, with a window on the PRT side's lighting (the reference
+    // keeps the full environment), for resolve() to measure once the references are made.
+    auto record = [&](const BakeFile& file, const Material& m, sh::Window window,
+                      const cpca::Model* model = nullptr) {
       const bool glossy = file.header.kind == TransferKind::Exit;
       const Samples& s = glossy ? glossy_samples : diffuse_samples;
       const int order = static_cast<int>(file.header.light_order);
-      const ReferenceResult& ref = reference(m, static_cast<int>(file.header.bounces), glossy);
-      const render::Lighting l = render::scene_lighting(env, order, up, window);
       const std::size_t dims = cpca_point_dims(file.header);
-      std::vector<Eigen::Vector3d> prt;
-      for (std::size_t i = 0; i < s.vertices.size(); ++i)
-        prt.push_back(prt_radiance(file.header, file.mesh, s.vertices[i],
-                                   &file.transfer[s.vertices[i] * dims], s.views[i], l));
-      return relative_rms(prt, ref.radiance);
+      std::vector<Pending> out;
+      std::vector<float> x(dims);
+      for (std::size_t e = 0; e < n_env; ++e) {
+        Pending q;
+        q.env = e;
+        q.material = m;
+        q.bounces = static_cast<int>(file.header.bounces);
+        q.glossy = glossy;
+        q.lighting = render::scene_lighting(lights[e].env, order, up, window);
+        q.light_key = std::to_string(order) + " " + sh::to_string(window);
+        for (std::size_t i = 0; i < s.vertices.size(); ++i) {
+          const std::uint32_t v = s.vertices[i];
+          q.raw.push_back(prt_radiance(file.header, file.mesh, v, &file.transfer[v * dims],
+                                       s.views[i], q.lighting));
+          if (model) {
+            cpca::reconstruct(*model, v, x.data());
+            q.rec.push_back(prt_radiance(file.header, file.mesh, v, x.data(), s.views[i],
+                                         q.lighting));
+          }
+        }
+        out.push_back(std::move(q));
+      }
+      return out;
     };
     auto measure = [&](const std::string& sweep, const std::string& setting, BakeOptions bo,
                        BakeFile* keep = nullptr, double plan_s = 0,
@@ -215,38 +273,38 @@ void register_bench_tradeoff(CLI::App& bench) {
       p.setting = setting;
       p.bake_s = st.seconds + plan_s;  // a per-vertex plan's pilot counts
       p.rays = st.rays + plan_rays;
-      p.error = bake_error(file, bo.material, sh::Window::None);
+      p.pending = record(file, bo.material, sh::Window::None);
       p.floats = static_cast<double>(dims);
-      std::fprintf(stderr, "tradeoff: %-16s %-14s bake %.2f s, error %.3e\n", sweep.c_str(),
-                   setting.c_str(), p.bake_s, p.error);
+      std::fprintf(stderr, "tradeoff: %-16s %-14s bake %.2f s\n", sweep.c_str(),
+                   setting.c_str(), p.bake_s);
       points.push_back(p);
       if (keep) *keep = std::move(file);
     };
 
-    const bool q = o->quick;
+    const bool quick = o->quick;
     BakeOptions d;
     d.up = up;
     d.kind = TransferKind::Diffuse;
     d.material = lambert;
     d.order = 5;
     d.rays = 1024;
-    for (int rays : q ? std::vector<int>{64, 256} : std::vector<int>{64, 256, 1024, 4096, 16384}) {
+    for (int rays : quick ? std::vector<int>{64, 256} : std::vector<int>{64, 256, 1024, 4096, 16384}) {
       BakeOptions b = d;
       b.rays = rays;
       measure("diffuse rays", "rays=" + std::to_string(rays), b);
     }
-    for (int order : q ? std::vector<int>{2, 3} : std::vector<int>{2, 3, 4, 5, 6, 8, 10}) {
+    for (int order : quick ? std::vector<int>{2, 3} : std::vector<int>{2, 3, 4, 5, 6, 8, 10}) {
       BakeOptions b = d;
       b.order = order;
       measure("diffuse order", "order=" + std::to_string(order), b);
     }
-    for (int bounces : q ? std::vector<int>{0, 1} : std::vector<int>{0, 1, 2, 3}) {
+    for (int bounces : quick ? std::vector<int>{0, 1} : std::vector<int>{0, 1, 2, 3}) {
       BakeOptions b = d;
       b.bounces = bounces;
       measure("diffuse bounces", "bounces=" + std::to_string(bounces), b);
     }
     // Accumulation: the same bakes with the sums over rays in float and in double.
-    for (int rays : q ? std::vector<int>{256} : std::vector<int>{1024, 16384})
+    for (int rays : quick ? std::vector<int>{256} : std::vector<int>{1024, 16384})
       for (Accumulation acc : {Accumulation::Float, Accumulation::Double}) {
         BakeOptions b = d;
         b.rays = rays;
@@ -258,7 +316,7 @@ void register_bench_tradeoff(CLI::App& bench) {
     // targets, the plan's pilot included in time and rays, at the sweep's order and bounces;
     // against the uniform counts of "diffuse rays".
     for (double target : !want("diffuse per-vertex") ? std::vector<double>{}
-                         : q                         ? std::vector<double>{0.02}
+                         : quick                     ? std::vector<double>{0.02}
                                                      : std::vector<double>{0.04, 0.02, 0.01, 0.005}) {
       const auto t0 = Clock::now();
       AutoPlan plan = plan_auto_bake(mesh, d, target, env);
@@ -281,14 +339,14 @@ void register_bench_tradeoff(CLI::App& bench) {
     g.up = up;
     g.kind = TransferKind::Exit;
     g.material = phong;
-    g.order = q ? 3 : 5;
-    g.rays = q ? 256 : 1024;
-    for (int order : q ? std::vector<int>{2, 3} : std::vector<int>{2, 3, 4, 5, 6}) {
+    g.order = quick ? 3 : 5;
+    g.rays = quick ? 256 : 1024;
+    for (int order : quick ? std::vector<int>{2, 3} : std::vector<int>{2, 3, 4, 5, 6}) {
       BakeOptions b = g;
       b.order = order;
       measure("glossy order", "order=" + std::to_string(order), b);
     }
-    for (int rays : q ? std::vector<int>{64, 256} : std::vector<int>{256, 1024, 4096}) {
+    for (int rays : quick ? std::vector<int>{64, 256} : std::vector<int>{256, 1024, 4096}) {
       BakeOptions b = g;
       b.rays = rays;
       measure("glossy rays", "rays=" + std::to_string(rays), b);
@@ -311,12 +369,10 @@ void register_bench_tradeoff(CLI::App& bench) {
     measure("cpca", "uncompressed", g, &base);
     if (want("cpca")) {
       const double base_bake_s = points.back().bake_s;
-      const ReferenceResult& ref = reference(g.material, g.bounces, true);
       const render::Lighting l =
           render::scene_lighting(env, static_cast<int>(base.header.light_order), up);
-      const std::size_t dims = cpca_point_dims(base.header);
       std::vector<std::pair<std::size_t, int>> grid =
-          q ? std::vector<std::pair<std::size_t, int>>{{4, 1}, {16, 2}}
+          quick ? std::vector<std::pair<std::size_t, int>>{{4, 1}, {16, 2}}
             : std::vector<std::pair<std::size_t, int>>{{16, 4}, {64, 4}, {256, 0}, {256, 2},
                                                        {256, 4}, {256, 8}, {256, 16}, {1024, 8}};
       // Frame time needs a GL context: a hidden window when there is a display (under
@@ -346,13 +402,6 @@ void register_bench_tradeoff(CLI::App& bench) {
           if (cc.values.empty() && model.clusters > 0) throw InternalError("no constants");
         }
         std::sort(runs.begin(), runs.end());
-        std::vector<float> x(dims);
-        std::vector<Eigen::Vector3d> prt;
-        for (std::size_t i = 0; i < glossy_samples.vertices.size(); ++i) {
-          cpca::reconstruct(model, glossy_samples.vertices[i], x.data());
-          prt.push_back(prt_radiance(base.header, base.mesh, glossy_samples.vertices[i], x.data(),
-                                     glossy_samples.views[i], l));
-        }
         Point p;
         p.sweep = "cpca";
         p.setting = "m_c=" + std::to_string(model.clusters) + " n'=" + std::to_string(pca);
@@ -372,12 +421,12 @@ void register_bench_tradeoff(CLI::App& bench) {
           std::sort(frames.begin(), frames.end());
           p.frame_ms = frames[frames.size() / 2];
         }
-        p.error = relative_rms(prt, ref.radiance);
+        p.pending = record(base, g.material, sh::Window::None, &model);
         p.floats = cpca::storage_floats(model) / static_cast<double>(base.mesh.positions.size());
         std::fprintf(stderr, "tradeoff: %-16s %-14s compress %.2f s, constants %.3f ms, frame "
-                             "%.1f ms, error %.3e\n",
+                             "%.1f ms\n",
                      p.sweep.c_str(), p.setting.c_str(), p.compress_s, p.constants_ms,
-                     p.frame_ms, p.error);
+                     p.frame_ms);
         points.push_back(p);
       }
     }
@@ -401,22 +450,85 @@ void register_bench_tradeoff(CLI::App& bench) {
           p.setting = bake_name + " " + sh::to_string(w);
           p.bake_s = st.seconds;
           p.rays = st.rays;
-          p.error = bake_error(file, b.material, w);
+          p.pending = record(file, b.material, w);
           p.floats = static_cast<double>(cpca_point_dims(file.header));
-          std::fprintf(stderr, "tradeoff: %-16s %-14s bake %.2f s, error %.3e\n",
-                       p.sweep.c_str(), p.setting.c_str(), p.bake_s, p.error);
+          std::fprintf(stderr, "tradeoff: %-16s %-14s bake %.2f s\n", p.sweep.c_str(),
+                       p.setting.c_str(), p.bake_s);
           points.push_back(p);
         }
       }
 
-    // CSV.
-    std::string csv = "sweep,setting,bake_seconds,compress_seconds,constants_ms,frame_ms,relative_error,"
-                      "floats_per_vertex,rays\n";
-    for (const Point& p : points) csv += csv_line(p);
+    // The references, one trace per (environment, material, bounces) with every SH lighting its
+    // points used, then every point's parts.
+    struct Group {
+      const Pending* first = nullptr;  // material, bounces, environment
+      std::vector<std::string> light_keys;
+      std::vector<Environment> sh_lights;
+      ReferenceSet set;
+    };
+    std::map<std::string, Group> groups;
+    auto group_key = [&](const Pending& q) {
+      return lights[q.env].label + ": " + to_string(q.material) + "/" + std::to_string(q.bounces);
+    };
+    for (const Point& p : points)
+      for (const Pending& q : p.pending) {
+        Group& gr = groups[group_key(q)];
+        if (!gr.first) gr.first = &q;
+        if (std::find(gr.light_keys.begin(), gr.light_keys.end(), q.light_key) ==
+            gr.light_keys.end()) {
+          gr.light_keys.push_back(q.light_key);
+          gr.sh_lights.push_back(lighting_environment(q.lighting));
+        }
+      }
+    for (auto& [key, gr] : groups) {
+      const Pending& q = *gr.first;
+      ReferenceOptions ro;
+      ro.material = q.material;
+      ro.bounces = q.bounces;
+      ro.samples = o->reference_samples;
+      ro.seed = o->seed + 17;
+      const Samples& s = q.glossy ? glossy_samples : diffuse_samples;
+      gr.set = reference_radiance_set(mesh, s.vertices, s.views, lights[q.env].reference,
+                                      gr.sh_lights, ro);
+      reference_seconds += gr.set.first.seconds;
+      ref_noise[key] = relative_noise(gr.set.first);
+      std::fprintf(stderr,
+                   "tradeoff: reference %s (%zu SH lightings), %zu paths x %zu samples in %.2f "
+                   "s, relative standard error %.2e\n",
+                   key.c_str(), gr.sh_lights.size(), o->reference_samples,
+                   gr.set.first.radiance.size(), gr.set.first.seconds, ref_noise[key]);
+    }
+    for (Point& p : points) {
+      for (const Pending& q : p.pending) {
+        const Group& gr = groups.at(group_key(q));
+        const std::size_t j = static_cast<std::size_t>(
+            std::find(gr.light_keys.begin(), gr.light_keys.end(), q.light_key) -
+            gr.light_keys.begin());
+        const std::vector<Eigen::Vector3d>& full = gr.set.first.radiance;
+        const std::vector<Eigen::Vector3d>& band = gr.set.others[j].radiance;
+        Parts pt;
+        pt.error = relative_rms(q.rec.empty() ? q.raw : q.rec, full);
+        pt.lighting = relative_rms(band, full);
+        pt.transfer = relative_rms(q.raw, band);
+        if (!q.rec.empty()) pt.compression = relative_rms(q.rec, q.raw);
+        p.parts.push_back(pt);
+      }
+      std::fprintf(stderr, "tradeoff: %-16s %-14s error %.3e (%s)\n", p.sweep.c_str(),
+                   p.setting.c_str(), p.parts[0].error, lights[0].label.c_str());
+    }
+
+    // CSV: one row per point and environment.
+    std::string csv = "sweep,setting,environment,bake_seconds,compress_seconds,constants_ms,"
+                      "frame_ms,relative_error,lighting,transfer,compression,floats_per_vertex,"
+                      "rays\n";
+    for (const Point& p : points)
+      for (std::size_t e = 0; e < n_env; ++e) csv += csv_line(p, e, lights[e].label);
     const std::string csv_path = (std::filesystem::path(o->out_dir) / "tradeoff.csv").string();
     write_file_atomically(csv_path, csv.data(), csv.size());
 
-    // Charts: one per family, x = time, y = error, a series per sweep, and the front.
+    // Charts: one per family and environment, x = time, y = error, a series per sweep, and the
+    // front; the first environment's are tradeoff_FAMILY.png, the others'
+    // tradeoff_FAMILY_LABEL.png.
     struct Family {
       std::string name, title, x_label;
       bool cpca;
@@ -430,7 +542,7 @@ void register_bench_tradeoff(CLI::App& bench) {
         {"window", "Lighting window at the same bakes", "bake seconds", false, false}};
     std::string md = "# Speed against accuracy: `prt bench tradeoff`\n\n";
     md += "Scene: " + source + " (" + std::to_string(mesh.positions.size()) + " vertices), " +
-          "environment: " + env.name + " (up " + std::string(1, up) +
+          "environments: " + env_names + " (up " + std::string(1, up) +
           "). Error: relative RMS exit radiance at " +
           std::to_string(o->vertices) + " sample vertices against the reference integrator (" +
           std::to_string(o->reference_samples) + " paths each; " +
@@ -438,112 +550,166 @@ void register_bench_tradeoff(CLI::App& bench) {
     md += "The reference's own Monte Carlo error (relative standard error over the samples) "
           "is the floor below which differences are not resolved:";
     for (const auto& [key, noise] : ref_noise) {
-      char buf[128];
+      char buf[160];
       std::snprintf(buf, sizeof buf, " %s %.1e;", key.c_str(), noise);
       md += buf;
     }
     md += "\n\nThe Pareto column marks, within each chart (diffuse bakes, glossy bakes, CPCA), "
-          "the points that no other point beats in both time and error.\n\n";
-    md += "frame ms: one multi-pass frame of the CPCA file at 640 x 360 (render/scene.h), "
-          "median of 5, where a display was available; - where not measured.\n\n";
-    md += "| sweep | setting | bake s | compress s | constants ms | frame ms | error | Pareto |\n";
-    md += "|---|---|---:|---:|---:|---:|---:|---|\n";
+          "the points that no other point beats in both time and error";
+    md += n_env > 1 ? ", and under which environments.\n\n" : ".\n\n";
+    md += "frame ms: one multi-pass frame of the CPCA file at 640 x 360 (render/scene.h) under " +
+          lights[0].label + ", median of 5, where a display was available; - where not "
+          "measured.\n\n";
+    md += "| sweep | setting | bake s | compress s | constants ms | frame ms |";
+    std::string rule = "|---|---|---:|---:|---:|---:|";
+    for (const Light& l : lights) {
+      md += n_env > 1 ? " error, " + l.label + " |" : std::string(" error |");
+      rule += "---:|";
+    }
+    md += " Pareto |\n" + rule + "---|\n";
     nlohmann::json json_points = nlohmann::json::array();
     for (const Family& f : families) {
-      plot::Chart chart;
-      chart.title = f.title;
-      chart.x_label = f.x_label;
-      chart.y_label = "relative RMS error";
-      chart.log_x = chart.log_y = true;
       std::vector<std::size_t> idx;
-      std::map<std::string, plot::Series> by_sweep;
       for (std::size_t i = 0; i < points.size(); ++i) {
         const Point& p = points[i];
         const bool in = f.cpca ? p.sweep == "cpca" && p.setting != "uncompressed"
                                : p.sweep.rfind(f.name, 0) == 0;
-        if (!in) continue;
-        idx.push_back(i);
-        plot::Series& s = by_sweep[p.sweep];
-        s.label = p.sweep;
-        s.lines = false;
-        s.x.push_back(f.cpca ? p.compress_s : p.bake_s);
-        s.y.push_back(p.error);
+        if (in) idx.push_back(i);
       }
-      std::vector<double> xs, ys;
-      for (std::size_t i : idx) {
-        xs.push_back(f.cpca ? points[i].compress_s : points[i].bake_s);
-        ys.push_back(points[i].error);
+      // on_front[k][e]: point idx[k] is on environment e's front.
+      std::vector<std::vector<bool>> on_front(idx.size(), std::vector<bool>(n_env, false));
+      for (std::size_t e = 0; e < n_env && f.chart; ++e) {
+        plot::Chart chart;
+        chart.title = f.title + (n_env > 1 ? " (" + lights[e].label + ")" : std::string());
+        chart.x_label = f.x_label;
+        chart.y_label = "relative RMS error";
+        chart.log_x = chart.log_y = true;
+        std::map<std::string, plot::Series> by_sweep;
+        std::vector<double> xs, ys;
+        for (std::size_t i : idx) {
+          const Point& p = points[i];
+          xs.push_back(f.cpca ? p.compress_s : p.bake_s);
+          ys.push_back(p.parts[e].error);
+          plot::Series& s = by_sweep[p.sweep];
+          s.label = p.sweep;
+          s.lines = false;
+          s.x.push_back(xs.back());
+          s.y.push_back(ys.back());
+        }
+        plot::Series fs;
+        fs.label = "Pareto front";
+        fs.marker = plot::Marker::None;
+        fs.colour = {0, 0, 0};
+        for (std::size_t k : plot::pareto_front(xs, ys)) {
+          on_front[k][e] = true;
+          fs.x.push_back(xs[k]);
+          fs.y.push_back(ys[k]);
+        }
+        for (auto& [name, s] : by_sweep) chart.series.push_back(s);
+        chart.series.push_back(fs);
+        const std::string suffix = e == 0 ? "" : "_" + lights[e].label;
+        plot::write_png((std::filesystem::path(o->out_dir) /
+                         ("tradeoff_" + f.name + suffix + ".png"))
+                            .string(),
+                        chart);
       }
-      const std::vector<std::size_t> front =
-          f.chart ? plot::pareto_front(xs, ys) : std::vector<std::size_t>{};
-      std::vector<bool> on_front(idx.size(), false);
-      plot::Series fs;
-      fs.label = "Pareto front";
-      fs.marker = plot::Marker::None;
-      fs.colour = {0, 0, 0};
-      for (std::size_t k : front) {
-        on_front[k] = true;
-        fs.x.push_back(xs[k]);
-        fs.y.push_back(ys[k]);
-      }
-      for (auto& [name, s] : by_sweep) chart.series.push_back(s);
-      chart.series.push_back(fs);
-      if (f.chart)
-        plot::write_png(
-            (std::filesystem::path(o->out_dir) / ("tradeoff_" + f.name + ".png")).string(),
-            chart);
       for (std::size_t k = 0; k < idx.size(); ++k) {
         const Point& p = points[idx[k]];
         char row[512], frame[32] = "-";
         if (p.frame_ms >= 0) std::snprintf(frame, sizeof frame, "%.1f", p.frame_ms);
-        std::snprintf(row, sizeof row, "| %s | %s | %.2f | %.2f | %.3f | %s | %.3e | %s |\n",
-                      p.sweep.c_str(), p.setting.c_str(), p.bake_s, p.compress_s,
-                      p.constants_ms, frame, p.error, on_front[k] ? "**on the front**" : "");
+        std::snprintf(row, sizeof row, "| %s | %s | %.2f | %.2f | %.3f | %s |", p.sweep.c_str(),
+                      p.setting.c_str(), p.bake_s, p.compress_s, p.constants_ms, frame);
         md += row;
+        std::string front;
+        nlohmann::json per_env = nlohmann::json::object();
+        for (std::size_t e = 0; e < n_env; ++e) {
+          const Parts& pe = p.parts[e];
+          char cell[32];
+          std::snprintf(cell, sizeof cell, " %.3e |", pe.error);
+          md += cell;
+          if (on_front[k][e]) front += (front.empty() ? "" : ", ") + lights[e].label;
+          per_env[lights[e].label] = {
+              {"relative_error", pe.error}, {"lighting", pe.lighting}, {"transfer", pe.transfer},
+              {"compression", pe.compression >= 0 ? nlohmann::json(pe.compression)
+                                                 : nlohmann::json(nullptr)},
+              {"pareto", static_cast<bool>(on_front[k][e])}};
+        }
+        md += front.empty() ? " |\n"
+              : n_env > 1   ? " **on the front**: " + front + " |\n"
+                            : std::string(" **on the front** |\n");
         json_points.push_back({{"sweep", p.sweep}, {"setting", p.setting},
                                {"bake_seconds", p.bake_s}, {"compress_seconds", p.compress_s},
                                {"constants_ms", p.constants_ms},
                                {"frame_ms", p.frame_ms >= 0 ? nlohmann::json(p.frame_ms)
                                                             : nlohmann::json(nullptr)},
-                               {"relative_error", p.error},
+                               {"relative_error", p.parts[0].error},
                                {"floats_per_vertex", p.floats}, {"rays", p.rays},
-                               {"pareto", static_cast<bool>(on_front[k])}});
+                               {"pareto", static_cast<bool>(on_front[k][0])},
+                               {"environments", per_env}});
       }
     }
     for (const Point& p : points)
       if (p.sweep == "cpca" && p.setting == "uncompressed") {
-        char row[256];
-        std::snprintf(row, sizeof row,
-                      "\nThe glossy bake the CPCA sweep compresses has error %.3e uncompressed: "
-                      "the floor of every CPCA point.\n",
-                      p.error);
+        md += "\nThe glossy bake the CPCA sweep compresses has error";
+        for (std::size_t e = 0; e < n_env; ++e) {
+          char cell[96];
+          std::snprintf(cell, sizeof cell, "%s %.3e%s", e ? "," : "", p.parts[e].error,
+                        n_env > 1 ? (" (" + lights[e].label + ")").c_str() : "");
+          md += cell;
+        }
+        md += " uncompressed: the floor of every CPCA point.\n";
+      }
+    // The split of every point's error, one table per environment.
+    for (std::size_t e = 0; e < n_env; ++e) {
+      md += "\nThe error's parts under " + lights[e].label +
+            " (lighting: the reference under the SH lighting against the full one; transfer: "
+            "the uncompressed PRT against the reference under the SH lighting; compression: "
+            "CPCA against the uncompressed PRT):\n\n"
+            "| sweep | setting | total | lighting | transfer | compression |\n"
+            "|---|---|---:|---:|---:|---:|\n";
+      for (const Point& p : points) {
+        const Parts& pe = p.parts[e];
+        char row[320], comp[32] = "-";
+        if (pe.compression >= 0) std::snprintf(comp, sizeof comp, "%.3e", pe.compression);
+        std::snprintf(row, sizeof row, "| %s | %s | %.3e | %.3e | %.3e | %s |\n",
+                      p.sweep.c_str(), p.setting.c_str(), pe.error, pe.lighting, pe.transfer, comp);
         md += row;
       }
-    // The window sweep as one row per bake, one error column per window.
-    std::map<std::string, std::map<std::string, double>> window_errors;  // bake -> window
+    }
+    // The window sweep as one row per bake and environment, one error column per window.
+    std::map<std::pair<std::string, std::size_t>, std::map<std::string, double>> window_errors;
     for (const Point& p : points)
       if (p.sweep == "window") {
         const std::size_t cut = p.setting.rfind(' ');
-        window_errors[p.setting.substr(0, cut)][p.setting.substr(cut + 1)] = p.error;
+        for (std::size_t e = 0; e < n_env; ++e)
+          window_errors[{p.setting.substr(0, cut), e}][p.setting.substr(cut + 1)] =
+              p.parts[e].error;
       }
     if (!window_errors.empty()) {
       md += "\nLighting window (the same bake measured with the PRT side's lighting windowed; "
             "the reference keeps the full environment):\n\n"
-            "| bake | error, none | error, hanning | error, lanczos |\n|---|---:|---:|---:|\n";
-      for (const auto& [bake_name, errors] : window_errors) {
+            "| bake | environment | error, none | error, hanning | error, lanczos |\n"
+            "|---|---|---:|---:|---:|\n";
+      for (const auto& [bake_env, errors] : window_errors) {
         char row[256];
-        std::snprintf(row, sizeof row, "| %s | %.3e | %.3e | %.3e |\n", bake_name.c_str(),
+        std::snprintf(row, sizeof row, "| %s | %s | %.3e | %.3e | %.3e |\n",
+                      bake_env.first.c_str(), lights[bake_env.second].label.c_str(),
                       errors.at("none"), errors.at("hanning"), errors.at("lanczos"));
         md += row;
       }
     }
-    md += "\nCharts: tradeoff_diffuse.png, tradeoff_glossy.png, tradeoff_cpca.png; data: "
-          "tradeoff.csv.\n";
+    md += "\nCharts: tradeoff_diffuse.png, tradeoff_glossy.png, tradeoff_cpca.png";
+    if (n_env > 1) md += " (" + lights[0].label + "; the others with _LABEL before .png)";
+    md += "; data: tradeoff.csv.\n";
     write_file_atomically((std::filesystem::path(o->out_dir) / "tradeoff.md").string(), md.data(),
                           md.size());
     std::fprintf(stderr, "tradeoff: wrote %s/{tradeoff.csv,tradeoff.md,tradeoff_*.png}\n",
                  o->out_dir.c_str());
-    if (o->json) print_json({{"points", json_points}, {"reference_seconds", reference_seconds}});
+    nlohmann::json labels = nlohmann::json::array();
+    for (const Light& l : lights) labels.push_back(l.label);
+    if (o->json)
+      print_json({{"points", json_points}, {"environments", labels},
+                  {"reference_seconds", reference_seconds}});
   });
 }
 

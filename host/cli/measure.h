@@ -39,6 +39,11 @@ Eigen::Vector3d prt_radiance(const BakeHeader& h, const Mesh& mesh, std::uint32_
 // ...) for a bad axis.
 Environment reference_environment(const render::Environment& env, char up = 'z');
 
+// The band-limited environment a PRT render lights with: sh_environment of l's coefficients (all
+// of l.order^2 per channel), as the reference's second light (reference_radiance_pair), so that
+// the lighting part of an error is measured along the same paths as the full environment.
+Environment lighting_environment(const render::Lighting& l);
+
 // The reference's own relative standard error over its samples: sqrt(sum |std_error|^2 /
 // sum |radiance|^2) (0 for an all-zero result).
 double relative_noise(const ReferenceResult& r);

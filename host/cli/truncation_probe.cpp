@@ -270,13 +270,19 @@ TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32
   for (std::size_t idx = 0; idx < pairs; ++idx) {
     // num estimates sum |D|^2; its variance per channel is about 4 D^2 var + 2 var^2 (D
     // normal with variance var), summed over vertices and channels.
-    double num = 0, num_var = 0;
+    // Its spread is taken as the larger of that model and the vertices' own spread (the
+    // variance of the per-vertex terms times their count), which also sees heavy tails.
+    double num = 0, num_var = 0, u_sq = 0;
     for (const VertexSums& vs : sums) {
-      num += unbiased(vs.d[idx], vs.d2[idx]);
+      const double u = unbiased(vs.d[idx], vs.d2[idx]);
+      num += u;
+      u_sq += u * u;
       const Eigen::Vector3d var = (vs.d2[idx] - vs.d[idx].cwiseProduct(vs.d[idx]) / s) * (s / (s - 1));
       for (int c = 0; c < 3; ++c)
         num_var += 4 * vs.d[idx][c] * vs.d[idx][c] * var[c] + 2 * var[c] * var[c];
     }
+    const double np = static_cast<double>(sums.size());
+    if (np > 1) num_var = std::max(num_var, np / (np - 1) * (u_sq - num * num / np));
     out.error[idx] = den > 0 ? std::sqrt(std::max(0.0, num) / den) : 0.0;
     out.error_upper[idx] =
         den > 0 ? std::sqrt(std::max(0.0, num + kProbeConfidence * std::sqrt(num_var)) / den)

@@ -25,7 +25,8 @@
 // every lighting and every view, so the differences R(n, e) - R(full) are estimated with
 // correlated samples. The view integral uses a fixed hemisphere rule (kProbeViewsZ x
 // kProbeViewsPhi). |D|^2 is estimated without bias as D^2 minus D's sample variance, so the
-// probe's own noise does not inflate the error; `relative_noise` is the standard error of
+// probe's own noise does not inflate the error (error_upper adds kProbeConfidence standard
+// deviations of that sum, the larger of a normal model's and the vertices' own spread); `relative_noise` is the standard error of
 // R(full) relative to it, sqrt(sum var / sum R^2).
 #pragma once
 
@@ -45,8 +46,11 @@ inline constexpr int kProbeViewsZ = 12, kProbeViewsPhi = 32;
 inline constexpr int kRingingMapWidth = 128;  // the ringing strategy's grid (see the estimator)
 // Standard deviations above the estimate of the summed squared error for error_upper: where
 // the truncation is below the probe's own resolution the point estimate is near 0, and only
-// the bound says how small an error the probe can certify.
-inline constexpr double kProbeConfidence = 1.0;
+// the bound says how small an error the probe can certify. The estimate's distribution is
+// heavy-tailed under a map with small bright lights (the probe's orders share their samples,
+// so a low draw lowers every high order at once): at 1 standard deviation fandisk under
+// studio.exr got a bound of 0 at orders 11-16 where the reference measured 0.0205.
+inline constexpr double kProbeConfidence = 2.0;
 
 struct TruncationProbeOptions {
   Material material;            // with albedo

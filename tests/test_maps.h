@@ -1,0 +1,34 @@
+// Small equirect maps for tests (host/image.h, host/sh_projection.h convention): a uniform sky
+// with a square "sun" of bright texels, the simplest map with energy in every SH band.
+// Header-only.
+#pragma once
+
+#include <Eigen/Core>
+
+#include "host/image.h"
+
+namespace prt::test {
+
+// A W x H map of `sky` everywhere but the size x size texels from column x, row y (clipped to
+// the map), which are `sun`.
+inline Image sun_map(int W, int H, int x, int y, const Eigen::Vector3d& sky,
+                     const Eigen::Vector3d& sun, int size = 1) {
+  Image m;
+  m.width = W;
+  m.height = H;
+  m.rgb.resize(3 * static_cast<std::size_t>(W) * static_cast<std::size_t>(H));
+  for (int j = 0; j < H; ++j)
+    for (int i = 0; i < W; ++i) {
+      const bool lit = i >= x && i < x + size && j >= y && j < y + size;
+      for (int c = 0; c < 3; ++c) m.pixel(i, j)[c] = static_cast<float>(lit ? sun[c] : sky[c]);
+    }
+  return m;
+}
+
+// The same with grey sky and sun.
+inline Image sun_map(int W, int H, int x, int y, float sky, float sun, int size = 1) {
+  return sun_map(W, H, x, y, Eigen::Vector3d::Constant(sky), Eigen::Vector3d::Constant(sun),
+                 size);
+}
+
+}  // namespace prt::test
