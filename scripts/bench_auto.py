@@ -7,14 +7,21 @@ material) runs in the same session, for time and error beside it.
 
 Usage: scripts/bench_auto.py MESH... --env MAP... [--targets 0.05,0.02]
        [--materials lambert,phong:16] [--up MESH=AXIS ...] [--out-dir DIR] [--no-high]
-       [--reference-vertices N] [--reference-samples S] [--prt PATH]
+       [--reference-vertices N] [--reference-samples S] [--prt PATH] [--remeasure]
 The reference measures 256 vertices x 16,384 paths by default: under maps with small bright
 lights the error is concentrated on few vertices, and 64 vertices measured the same file 1.6x
 apart with two vertex seeds (fandisk under studio.exr: 0.034 and 0.021).
-The table goes to stdout; every command and its JSON go to DIR/log.jsonl.
+The table goes to stdout; every command and its JSON go to DIR/log.jsonl. --remeasure takes the
+bakes (and their times, rays and plans) from that log and runs only the references again, e.g.
+after a change to the reference integrator.
+
+`measured` is the reference's total; `corrected` removes the reference's own noise from it in
+quadrature, sqrt(measured^2 - noise^2) (the expected squared difference against a noisy reference
+is the true squared error plus the noise's), and `result` is judged on `corrected`.
 """
 import argparse
 import json
+import math
 import os
 import subprocess
 import sys
@@ -40,6 +47,21 @@ def run(cmd, log):
     return rec
 
 
+def reuse_or_run(cmd, log, previous, remeasure):
+    # With --remeasure, the last successful record of the same command (binary path aside).
+    if remeasure:
+        for rec in reversed(previous):
+            if rec["cmd"][1:] == cmd[1:] and rec["rc"] == 0:
+                return rec
+        sys.stderr.write("no previous record of %s: running it\n" % " ".join(cmd))
+    return run(cmd, log)
+
+
+def corrected(rj):
+    m, n = rj["total"], rj["reference_relative_std_error"]
+    return math.sqrt(max(0.0, m * m - n * n))
+
+
 def high_setting(material):
     # Lambert: order 10 vectors, 2048 rays, 1 bounce; glossy: order 10, exit order 8, 1024 rays,
     # 1 bounce; compressed 256 x 8 (16 for glossy).
@@ -60,14 +82,17 @@ def main():
     ap.add_argument("--no-high", action="store_true")
     ap.add_argument("--reference-vertices", default="256")
     ap.add_argument("--reference-samples", default="16384")
+    ap.add_argument("--remeasure", action="store_true")
     ap.add_argument("--prt", default=os.path.join(os.path.dirname(__file__), "..", "build", "host", "prt"))
     a = ap.parse_args()
     os.makedirs(a.out_dir, exist_ok=True)
     ups = dict(u.split("=", 1) for u in a.up)
-    log = open(os.path.join(a.out_dir, "log.jsonl"), "a")
-    print("| mesh | map | material | E | result | auto s | rays | expected | measured | "
+    log_path = os.path.join(a.out_dir, "log.jsonl")
+    previous = [json.loads(l) for l in open(log_path)] if os.path.exists(log_path) else []
+    log = open(log_path, "a")
+    print("| mesh | map | material | E | result | auto s | rays | expected | measured | corrected | "
           "lighting | uncompressed | compression | ref noise | warnings |")
-    print("|---|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---|")
+    print("|---|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
     sys.stdout.flush()
     tally = {"met": 0, "warned": 0, "missed": 0}
     for mesh in a.meshes:
@@ -79,32 +104,34 @@ def main():
                 tag = "%s_%s_%s" % (mname, ename, mat.replace(":", ""))
                 for E in a.targets.split(","):
                     out = os.path.join(a.out_dir, "%s_%s.cpca" % (tag, E))
-                    b = run([a.prt, "bake", mesh, "-o", out, "--auto", "--target-error", E,
-                             "--env", env, "--material", mat, "--keep-uncompressed", "--json",
-                             "-q"] + up, log)
+                    b = reuse_or_run([a.prt, "bake", mesh, "-o", out, "--auto", "--target-error", E,
+                                      "--env", env, "--material", mat, "--keep-uncompressed",
+                                      "--json", "-q"] + up, log, previous, a.remeasure)
                     if b["rc"] != 0 or not b["json"]:
-                        print("| %s | %s | %s | %s | FAILED (bake) | | | | | | | | | |" % (mname, ename, mat, E))
+                        print("| %s | %s | %s | %s | FAILED (bake) | | | | | | | | | | |" % (mname, ename, mat, E))
                         continue
                     bj = b["json"]
                     r = run([a.prt, "reference", out, "--env", env, "--vertices",
                              a.reference_vertices, "--samples", a.reference_samples, "--json"], log)
                     if r["rc"] != 0 or not r["json"]:
-                        print("| %s | %s | %s | %s | FAILED (reference) | | | | | | | | | |" % (mname, ename, mat, E))
+                        print("| %s | %s | %s | %s | FAILED (reference) | | | | | | | | | | |" % (mname, ename, mat, E))
                         continue
                     rj = r["json"]
                     measured = rj["total"]
+                    judged = corrected(rj)
                     expected = (bj.get("auto") or {}).get("expected_error")
                     warns = bj.get("warnings", [])
-                    if measured <= float(E):
+                    if judged <= float(E):
                         result = "met"
-                    elif warns and expected and 1 / PREDICTION_FACTOR <= expected / measured <= PREDICTION_FACTOR:
+                    elif warns and expected and 1 / PREDICTION_FACTOR <= expected / judged <= PREDICTION_FACTOR:
                         result = "warned, predicted"
                     else:
                         result = "MISSED"
                     tally["met" if result == "met" else "warned" if result.startswith("warned") else "missed"] += 1
-                    print("| %s | %s | %s | %s | %s | %.1f | %.3g | %s | %.3g | %.3g | %s | %s | %.2g | %d |" % (
+                    print("| %s | %s | %s | %s | %s | %.1f | %.3g | %s | %.3g | %.3g | %.3g | %s | %s | %.2g | %d |" % (
                         mname, ename, mat, E, result, b["seconds"], bj["rays"],
-                        "%.3g" % expected if expected is not None else "n/a", measured, rj["lighting"],
+                        "%.3g" % expected if expected is not None else "n/a", measured, judged,
+                        rj["lighting"],
                         "%.3g" % rj["uncompressed"] if rj.get("uncompressed") is not None else "n/a",
                         "%.3g" % rj["compression"] if rj.get("compression") is not None else "n/a",
                         rj["reference_relative_std_error"], len(warns)))
@@ -114,18 +141,20 @@ def main():
                 bake_opts, comp_opts = high_setting(mat)
                 prtb = os.path.join(a.out_dir, "%s_high.prtb" % tag)
                 cpca = os.path.join(a.out_dir, "%s_high.cpca" % tag)
-                b = run([a.prt, "bake", mesh, "-o", prtb, "--material", mat, "--json", "-q"] + bake_opts + up, log)
-                c = run([a.prt, "compress", prtb, "-o", cpca, "--keep-uncompressed", "--json"] + comp_opts, log)
+                b = reuse_or_run([a.prt, "bake", mesh, "-o", prtb, "--material", mat, "--json", "-q"]
+                                 + bake_opts + up, log, previous, a.remeasure)
+                c = reuse_or_run([a.prt, "compress", prtb, "-o", cpca, "--keep-uncompressed", "--json"]
+                                 + comp_opts, log, previous, a.remeasure)
                 if b["rc"] != 0 or c["rc"] != 0:
-                    print("| %s | %s | %s | high | FAILED | | | | | | | | | |" % (mname, ename, mat))
+                    print("| %s | %s | %s | high | FAILED | | | | | | | | | | |" % (mname, ename, mat))
                     continue
                 r = run([a.prt, "reference", cpca, "--env", env, "--vertices", a.reference_vertices, "--samples", a.reference_samples, "--json"], log)
                 if r["rc"] != 0 or not r["json"]:
                     continue
                 rj = r["json"]
-                print("| %s | %s | %s | high | %s | %.1f | %.3g | | %.3g | %.3g | %s | %s | %.2g | |" % (
+                print("| %s | %s | %s | high | %s | %.1f | %.3g | | %.3g | %.3g | %.3g | %s | %s | %.2g | |" % (
                     mname, ename, mat, "fixed", b["seconds"] + c["seconds"], b["json"]["rays"], rj["total"],
-                    rj["lighting"],
+                    corrected(rj), rj["lighting"],
                     "%.3g" % rj["uncompressed"] if rj.get("uncompressed") is not None else "n/a",
                     "%.3g" % rj["compression"] if rj.get("compression") is not None else "n/a",
                     rj["reference_relative_std_error"]))
