@@ -1018,12 +1018,14 @@ struct UpFiles {
 const UpFiles& up_files() {
   static const UpFiles files = [] {
     UpFiles f;
+    // Per process: ctest runs the tests that share these files in parallel processes.
+    const std::string id = std::to_string(getpid());
     const std::string z_mesh = generated("plane_occluder");
-    const std::string y_mesh = y_up_copy(z_mesh, "plane_occluder_y_up.obj");
-    const std::string z_prtb = (tmp_dir() / "up_z.prtb").string();
-    f.y_prtb = (tmp_dir() / "up_y.prtb").string();
-    f.z_cpca = (tmp_dir() / "up_z.cpca").string();
-    f.y_cpca = (tmp_dir() / "up_y.cpca").string();
+    const std::string y_mesh = y_up_copy(z_mesh, "plane_occluder_y_up_" + id + ".obj");
+    const std::string z_prtb = (tmp_dir() / ("up_z_" + id + ".prtb")).string();
+    f.y_prtb = (tmp_dir() / ("up_y_" + id + ".prtb")).string();
+    f.z_cpca = (tmp_dir() / ("up_z_" + id + ".cpca")).string();
+    f.y_cpca = (tmp_dir() / ("up_y_" + id + ".cpca")).string();
     const std::string bake = " --order 3 --rays 64 --device pthread --quiet";
     EXPECT_EQ(run("bake " + z_mesh + " -o " + z_prtb + bake).status, 0);
     EXPECT_EQ(run("bake " + y_mesh + " -o " + f.y_prtb + " --up y" + bake).status, 0);
