@@ -103,10 +103,7 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
       pick_samples(mesh, glossy ? kAutoProbeVerticesMatrix : kAutoProbeVertices, glossy,
                    base.seed + 101);
   const render::Lighting probe_light = render::environment_lighting(env, max_light);
-  Eigen::MatrixX3d env_sh(max_light * max_light, 3);
-  for (int c = 0; c < 3; ++c)
-    for (int j = 0; j < max_light * max_light; ++j)
-      env_sh(j, c) = probe_light.rgb[static_cast<std::size_t>(c * max_light * max_light + j)];
+  const Eigen::MatrixX3d env_sh = lighting_coefficients(probe_light);
   // A map is read by texel, as its SH projection reads it (host/sh_projection.h pixel cells):
   // L - L_n is then exactly the residual of the projection, and the importance density is
   // exactly proportional to the luminance in each texel, so a sun's samples carry almost equal

@@ -72,12 +72,16 @@ double compression_radiance_error(const BakeFile& bake, const cpca::Model& model
   return relative_rms(rec, raw);
 }
 
-Environment lighting_environment(const render::Lighting& l) {
+Eigen::MatrixX3d lighting_coefficients(const render::Lighting& l) {
   const int n = l.order * l.order;
   Eigen::MatrixX3d coeffs(n, 3);
   for (int c = 0; c < 3; ++c)
     for (int j = 0; j < n; ++j) coeffs(j, c) = l.rgb[static_cast<std::size_t>(c * n + j)];
-  return sh_environment(l.order, coeffs);
+  return coeffs;
+}
+
+Environment lighting_environment(const render::Lighting& l) {
+  return sh_environment(l.order, lighting_coefficients(l));
 }
 
 double relative_rms(const std::vector<Eigen::Vector3d>& prt,

@@ -39,6 +39,10 @@ Eigen::Vector3d prt_radiance(const BakeHeader& h, const Mesh& mesh, std::uint32_
 // ...) for a bad axis.
 Environment reference_environment(const render::Environment& env, char up = 'z');
 
+// l's coefficients as an l.order^2 x 3 matrix (column c: channel c), the layout of
+// sh::project_equirect.
+Eigen::MatrixX3d lighting_coefficients(const render::Lighting& l);
+
 // The band-limited environment a PRT render lights with: sh_environment of l's coefficients (all
 // of l.order^2 per channel), as the reference's second light (reference_radiance_pair), so that
 // the lighting part of an error is measured along the same paths as the full environment.
