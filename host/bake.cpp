@@ -187,10 +187,7 @@ std::string options_json(const BakeOptions& o) {
 // reference before, 6.9e-3 after (docs/bake.md). The direct pass's visibility is separate and
 // unaffected: a back face still blocks the sky. The glossy gather has its own rule, per hit
 // vertex (host/transfer_kernels.h glossy_gather). The reference integrator (host/reference.h)
-// applies this same geometric rule: with the interpolated normal's horizon instead it counted
-// back-face hits near creases that this drops, measured on fandisk under sunset.exr at one
-// bounce as a relative error of 0.0192 against 0.0066 with the same rule (0.0061 without
-// bounces).
+// applies this same geometric rule (docs/bake.md has the measurement).
 void drop_back_facing_hits(const std::vector<Eigen::Vector3f>& fronts,
                            const std::vector<Frame>& frames,
                            const std::vector<Eigen::Vector3f>& dirs, std::size_t begin,

@@ -41,9 +41,8 @@ namespace prt::render {
 // The local view the exit and incident rows are evaluated at: v itself on or above the horizon
 // (v_z >= 0); below it (a silhouette, where the vertex's normal turns away from the eye), the
 // horizon direction of the same azimuth, (v_x, v_y, 0) normalised, or +x when v has no azimuth.
-// The exit fit is constrained over the upper hemisphere only; below it the SH swing freely (a
-// Phong-16 fit at order 8 under constant light: 0.079 at the horizon, 0.027 at v_z = -0.2,
-// -0.040 straight below), which drew dark rims on glossy silhouettes. The GLSL is the same.
+// The exit fit is constrained over the upper hemisphere only; below it the SH are unconstrained
+// (docs/render.md, "Views below the horizon"). The GLSL applies the same rule.
 Eigen::Vector3d horizon_view(const Eigen::Vector3d& v);
 
 struct Lighting {

@@ -46,10 +46,9 @@ inline constexpr int kProbeViewsZ = 12, kProbeViewsPhi = 32;
 inline constexpr int kRingingMapWidth = 128;  // the ringing strategy's grid (see the estimator)
 // Standard deviations above the estimate of the summed squared error for error_upper: where
 // the truncation is below the probe's own resolution the point estimate is near 0, and only
-// the bound says how small an error the probe can certify. The estimate's distribution is
-// heavy-tailed under a map with small bright lights (the probe's orders share their samples,
-// so a low draw lowers every high order at once): at 1 standard deviation fandisk under
-// studio.exr got a bound of 0 at orders 11-16 where the reference measured 0.0205.
+// the bound says how small an error the probe can certify. Two, because the estimate is
+// heavy-tailed under a map with small bright lights and the probe's orders share their
+// samples, so a low draw lowers every high order at once (docs/tradeoff.md).
 inline constexpr double kProbeConfidence = 2.0;
 
 struct TruncationProbeOptions {
