@@ -227,7 +227,7 @@ void register_bench_tradeoff(CLI::App& bench) {
     std::vector<Point> points;
     // A bake's PRT radiance (uncompressed, and `model`'s reconstruction of it) at the sample
     // vertices under every environment, with a window on the PRT side's lighting (the reference
-    // keeps the full environment), for resolve() to measure once the references are made.
+    // keeps the full environment), measured once the references are made (below).
     auto record = [&](const BakeFile& file, const Material& m, sh::Window window,
                       const cpca::Model* model = nullptr) {
       const bool glossy = file.header.kind == TransferKind::Exit;
