@@ -166,6 +166,44 @@ TEST(TruncationProbe, ASunIsFoundAndItsTruncationIsLarge) {
   EXPECT_GT(blind.relative_noise, 2 * p.relative_noise);
 }
 
+TEST(TruncationProbe, TheBoundCoversTheConvergedErrorUnderASun) {
+  // Under a small bright light the estimate at a few hundred directions is heavy-tailed, and
+  // its orders share their samples: a low draw lowers every high order at once. The bound
+  // (error_upper) of eight independent low-sample probes must cover the converged truncation
+  // (the same probe at 64x the directions) at nearly every order where it is not negligible.
+  const Image map = prt::test::sun_map(64, 32, 10, 5, 0.2f, 5000.0f);
+  const Environment env = equirect_environment(map, EquirectFilter::kNearest);
+  const int NL = 12;
+  const Eigen::MatrixX3d shc = sh::project_equirect(NL, map);
+  Mesh plane = make_plane_occluder({4.0f, 16, 1.0f, 1.0f, 2});
+  compute_frames(plane);
+  std::vector<std::uint32_t> vs;
+  std::vector<Eigen::Vector3d> views;
+  for (std::uint32_t v = 0; v < plane.positions.size(); v += 7) {
+    vs.push_back(v);
+    views.push_back(plane.normals[v].cast<double>());
+  }
+  cli::TruncationProbeOptions o;
+  o.material.albedo = {0.8f, 0.8f, 0.8f};
+  o.max_light_order = NL;
+  o.samples = 16384;
+  const cli::TruncationProbe truth = cli::probe_truncation(plane, vs, views, env, shc, o);
+  o.samples = 256;
+  int checked = 0, covered = 0;
+  for (std::uint64_t seed = 1; seed <= 8; ++seed) {
+    o.seed = seed;
+    const cli::TruncationProbe p = cli::probe_truncation(plane, vs, views, env, shc, o);
+    for (int n = 4; n <= NL; ++n) {
+      ++checked;
+      covered += p.upper(n, 1) >= truth.at(n, 1);
+    }
+  }
+  // Two standard deviations of a normal estimate cover 97.7%; the heavy tail and the shared
+  // samples leave fewer. At least 90%.
+  constexpr double kMinCoverage = 0.9;
+  EXPECT_GE(covered, kMinCoverage * checked);
+}
+
 TEST(TruncationProbe, RejectsBadArguments) {
   const Scene s = sphere_scene();
   const Environment env = sampled_environment(band2_light, sampled_map(band2_light, 16, 8));
