@@ -134,27 +134,42 @@ TEST(TruncationProbe, ExitOrderTruncationFallsWithTheOrder) {
   EXPECT_GT(p.at(2, 6), p.at(3, 6));
 }
 
+// A dim sky with one bright texel (a "sun" at 30 degrees from the zenith) over the plane under
+// its occluder, every `stride`-th vertex viewed along its normal, and the map's SH to order
+// kSunOrder.
+constexpr int kSunOrder = 12;
+struct SunScene {
+  Mesh plane;
+  std::vector<std::uint32_t> vertices;
+  std::vector<Eigen::Vector3d> views;
+  Environment env;
+  Eigen::MatrixX3d sh;
+};
+SunScene sun_scene(std::uint32_t stride) {
+  SunScene s;
+  const Image map = prt::test::sun_map(64, 32, 10, 5, 0.2f, 5000.0f);
+  s.env = equirect_environment(map, EquirectFilter::kNearest);
+  s.sh = sh::project_equirect(kSunOrder, map);
+  s.plane = make_plane_occluder({4.0f, 16, 1.0f, 1.0f, 2});
+  compute_frames(s.plane);
+  for (std::uint32_t v = 0; v < s.plane.positions.size(); v += stride) {
+    s.vertices.push_back(v);
+    s.views.push_back(s.plane.normals[v].cast<double>());
+  }
+  return s;
+}
+
 TEST(TruncationProbe, ASunIsFoundAndItsTruncationIsLarge) {
   // A dim sky with one bright texel (a "sun" at 30 degrees from the zenith): the truncation at
   // order 3 is large, falls with the order, and the probe's noise stays small because the map's
   // importance sampling finds the sun.
-  const Image map = prt::test::sun_map(64, 32, 10, 5, 0.2f, 5000.0f);
-  const Environment env = equirect_environment(map, EquirectFilter::kNearest);
-  const int NL = 12;
-  const Eigen::MatrixX3d shc = sh::project_equirect(NL, map);
-  Mesh plane = make_plane_occluder({4.0f, 16, 1.0f, 1.0f, 2});
-  compute_frames(plane);
-  std::vector<std::uint32_t> vs;
-  std::vector<Eigen::Vector3d> views;
-  for (std::uint32_t v = 0; v < plane.positions.size(); v += 3) {
-    vs.push_back(v);
-    views.push_back(plane.normals[v].cast<double>());
-  }
+  const SunScene sc = sun_scene(3);
+  const int NL = kSunOrder;
   cli::TruncationProbeOptions o;
   o.material.albedo = {0.8f, 0.8f, 0.8f};
   o.max_light_order = NL;
   o.samples = 1024;
-  const cli::TruncationProbe p = cli::probe_truncation(plane, vs, views, env, shc, o);
+  const cli::TruncationProbe p = cli::probe_truncation(sc.plane, sc.vertices, sc.views, sc.env, sc.sh, o);
   EXPECT_GT(p.rays, 0u);
   EXPECT_GT(p.at(3, 1), p.at(8, 1));
   EXPECT_GT(p.at(8, 1), p.at(12, 1));
@@ -162,7 +177,7 @@ TEST(TruncationProbe, ASunIsFoundAndItsTruncationIsLarge) {
   EXPECT_LT(p.relative_noise, 0.1);
   // Without the map's importance (cosine sampling only) the same probe is far noisier.
   const cli::TruncationProbe blind =
-      cli::probe_truncation(plane, vs, views, env.radiance, shc, o);
+      cli::probe_truncation(sc.plane, sc.vertices, sc.views, sc.env.radiance, sc.sh, o);
   EXPECT_GT(blind.relative_noise, 2 * p.relative_noise);
 }
 
@@ -171,28 +186,18 @@ TEST(TruncationProbe, TheBoundCoversTheConvergedErrorUnderASun) {
   // its orders share their samples: a low draw lowers every high order at once. The bound
   // (error_upper) of eight independent low-sample probes must cover the converged truncation
   // (the same probe at 64x the directions) at nearly every order where it is not negligible.
-  const Image map = prt::test::sun_map(64, 32, 10, 5, 0.2f, 5000.0f);
-  const Environment env = equirect_environment(map, EquirectFilter::kNearest);
-  const int NL = 12;
-  const Eigen::MatrixX3d shc = sh::project_equirect(NL, map);
-  Mesh plane = make_plane_occluder({4.0f, 16, 1.0f, 1.0f, 2});
-  compute_frames(plane);
-  std::vector<std::uint32_t> vs;
-  std::vector<Eigen::Vector3d> views;
-  for (std::uint32_t v = 0; v < plane.positions.size(); v += 7) {
-    vs.push_back(v);
-    views.push_back(plane.normals[v].cast<double>());
-  }
+  const SunScene sc = sun_scene(7);
+  const int NL = kSunOrder;
   cli::TruncationProbeOptions o;
   o.material.albedo = {0.8f, 0.8f, 0.8f};
   o.max_light_order = NL;
   o.samples = 16384;
-  const cli::TruncationProbe truth = cli::probe_truncation(plane, vs, views, env, shc, o);
+  const cli::TruncationProbe truth = cli::probe_truncation(sc.plane, sc.vertices, sc.views, sc.env, sc.sh, o);
   o.samples = 256;
   int checked = 0, covered = 0;
   for (std::uint64_t seed = 1; seed <= 8; ++seed) {
     o.seed = seed;
-    const cli::TruncationProbe p = cli::probe_truncation(plane, vs, views, env, shc, o);
+    const cli::TruncationProbe p = cli::probe_truncation(sc.plane, sc.vertices, sc.views, sc.env, sc.sh, o);
     for (int n = 4; n <= NL; ++n) {
       ++checked;
       covered += p.upper(n, 1) >= truth.at(n, 1);
