@@ -13,6 +13,8 @@ add_library(prt_core STATIC
   env_distribution.cpp
   sampling.cpp
   brdf.cpp
+  brdf_sampling.cpp
+  exit_kernel.cpp
   cpca.cpp
 )
 target_include_directories(prt_core PUBLIC ${PROJECT_SOURCE_DIR})

@@ -13,6 +13,7 @@
 #include <string>
 #include <thread>
 
+#include "host/brdf_sampling.h"
 #include "host/ray_caster.h"
 #include "host/sh.h"
 #include "host/sh_projection.h"
@@ -60,13 +61,6 @@ Eigen::Matrix3d vertex_frame(const Mesh& m, std::uint32_t v) {
   return F;
 }
 
-// Any unit vector orthogonal to unit n (Frisvad-style branch on the larger component).
-Eigen::Vector3d any_perpendicular(const Eigen::Vector3d& n) {
-  const Eigen::Vector3d a = std::abs(n.x()) < 0.9 ? Eigen::Vector3d::UnitX()
-                                                  : Eigen::Vector3d::UnitY();
-  return (a - a.dot(n) * n).normalized();
-}
-
 // The frame interpolated at barycentrics (1 - u - v, u, v) of triangle `tri`: normal and
 // tangent blended and renormalised, tangent made orthogonal to the normal, bitangent n x t.
 // Returns false where the blended normal vanishes (opposite normals cancelling).
@@ -90,111 +84,6 @@ bool hit_frame(const Mesh& m, const std::array<std::uint32_t, 3>& tri, double u,
   F->col(1) = n.cross(t);
   F->col(2) = n;
   return true;
-}
-
-// ---- Sampling (local frame, +z the normal) -----------------------------------------------
-
-// Unit vector with polar cosine `c` and azimuth `phi` about the unit axis `a`.
-Eigen::Vector3d around(const Eigen::Vector3d& a, double c, double phi) {
-  const Eigen::Vector3d e1 = any_perpendicular(a), e2 = a.cross(e1);
-  const double s = std::sqrt(std::max(0.0, 1.0 - c * c));
-  return (s * std::cos(phi) * e1 + s * std::sin(phi) * e2 + c * a).normalized();
-}
-
-double cosine_pdf(const Eigen::Vector3d& s) { return std::max(0.0, s.z()) / kPi; }
-
-Eigen::Vector3d sample_cosine(double u1, double u2) {
-  const double r = std::sqrt(u1), phi = 2.0 * kPi * u2;
-  return Eigen::Vector3d(r * std::cos(phi), r * std::sin(phi), std::sqrt(std::max(0.0, 1.0 - u1)))
-      .normalized();
-}
-
-Eigen::Vector3d mirror(const Eigen::Vector3d& v) { return {-v.x(), -v.y(), v.z()}; }
-
-// Phong lobe: density (n + 1) / (2 pi) (r . s)^n on the cap r . s > 0 (integrates to 1 over
-// it: integral of c^n over the cap is 2 pi / (n + 1)).
-double phong_pdf(double n, const Eigen::Vector3d& v, const Eigen::Vector3d& s) {
-  const double c = mirror(v).dot(s);
-  return c > 0.0 ? (n + 1.0) / (2.0 * kPi) * std::pow(c, n) : 0.0;
-}
-
-Eigen::Vector3d sample_phong(double n, const Eigen::Vector3d& v, double u1, double u2) {
-  // CDF of c in (0, 1] with density (n + 1) c^n: c = u^(1 / (n + 1)); 1 - u1 avoids c = 0.
-  const double c = std::pow(1.0 - u1, 1.0 / (n + 1.0));
-  return around(mirror(v), c, 2.0 * kPi * u2);
-}
-
-// Ward: half vector h with density exp(-tan^2(d) g(phi)) / (pi a_x a_y cos^3(d)),
-// g = cos^2 phi / a_x^2 + sin^2 phi / a_y^2 (normalised over the hemisphere: the integral of
-// exp(-t^2 g) t dt is 1 / (2 g), and that of 1 / (2 g) over phi is pi a_x a_y); then s is the
-// reflection of v about h, density pdf_h / (4 v . h).
-double ward_pdf(double ax, double ay, const Eigen::Vector3d& v, const Eigen::Vector3d& s) {
-  const Eigen::Vector3d sum = v + s;
-  const double len = sum.norm();
-  if (!(len > 0.0)) return 0.0;
-  const Eigen::Vector3d h = sum / len;
-  const double vh = v.dot(h);
-  if (!(h.z() > 0.0) || !(vh > 0.0)) return 0.0;
-  const double px = h.x() / (h.z() * ax), py = h.y() / (h.z() * ay);
-  const double e = px * px + py * py;
-  if (!(e < 745.0)) return 0.0;  // exp underflows in double (as prt::brdf)
-  const double pdf_h = std::exp(-e) / (kPi * ax * ay * h.z() * h.z() * h.z());
-  return pdf_h / (4.0 * vh);
-}
-
-Eigen::Vector3d sample_ward(double ax, double ay, const Eigen::Vector3d& v, double u1,
-                            double u2) {
-  // Marginal of phi proportional to 1 / g(phi): tan phi = (a_y / a_x) tan(2 pi u1), quadrant
-  // kept by atan2 (Walter 2005, "Notes on the Ward BRDF", Cornell PCG-05-06).
-  const double psi = 2.0 * kPi * u1;
-  const double phi = std::atan2(ay * std::sin(psi), ax * std::cos(psi));
-  const double cp = std::cos(phi), sp = std::sin(phi);
-  const double g = cp * cp / (ax * ax) + sp * sp / (ay * ay);
-  const double t = std::sqrt(-std::log(1.0 - u2) / g);  // 1 - u2 in (0, 1]: log finite
-  const Eigen::Vector3d h = Eigen::Vector3d(t * cp, t * sp, 1.0).normalized();
-  return (2.0 * v.dot(h) * h - v).normalized();
-}
-
-// The density of sample_brdf's directions at local s for view v (local, v_z > 0): the mixture
-// of the file comment (host/reference.h). 0 at or below the horizon.
-double brdf_pdf(const Material& m, const Eigen::Vector3d& v, const Eigen::Vector3d& s) {
-  if (!(s.z() > 0.0)) return 0.0;
-  if (m.kind == Material::Kind::Lambert) return cosine_pdf(s);
-  const double lobe = m.kind == Material::Kind::Phong ? phong_pdf(m.exponent, v, s)
-                                                      : ward_pdf(m.alpha_x, m.alpha_y, v, s);
-  return kCosineMixture * cosine_pdf(s) + (1.0 - kCosineMixture) * lobe;
-}
-
-// One direction for view v (local, v_z > 0), its weight f(v, s) s_z / p(s) with unit albedo
-// and its density p(s); weight 0 means the path ends (s below the horizon, or outside the
-// lobe). Always draws three uniforms.
-struct Sample {
-  Eigen::Vector3d s;
-  double weight;
-  double pdf;
-};
-
-Sample sample_brdf(const Material& m, const Eigen::Vector3d& v, Rng& rng) {
-  const double u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
-  Sample out{{0, 0, 1}, 0.0, 0.0};
-  if (m.kind == Material::Kind::Lambert) {
-    out.s = sample_cosine(u1, u2);
-    // f s_z / p = (1 / pi) s_z / (s_z / pi) = 1 wherever s_z > 0.
-    out.pdf = cosine_pdf(out.s);
-    out.weight = out.s.z() > 0.0 ? 1.0 : 0.0;
-    return out;
-  }
-  if (u0 < kCosineMixture)
-    out.s = sample_cosine(u1, u2);
-  else if (m.kind == Material::Kind::Phong)
-    out.s = sample_phong(m.exponent, v, u1, u2);
-  else
-    out.s = sample_ward(m.alpha_x, m.alpha_y, v, u1, u2);
-  if (!(out.s.z() > 0.0)) return out;
-  out.pdf = brdf_pdf(m, v, out.s);
-  if (!(out.pdf > 0.0)) return out;
-  out.weight = brdf(m, v, out.s) * out.s.z() / out.pdf;
-  return out;
 }
 
 // Veach's power heuristic (exponent 2): the weight of the strategy with density `a` at a
@@ -354,7 +243,8 @@ std::uint64_t trace_chunk(const Mesh& mesh, const RayCaster& caster, const Light
           }
         }
       }
-      const Sample smp = sample_brdf(o.material, p.v, rng);
+      const double u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
+      const BrdfSample smp = sample_brdf(o.material, p.v, u0, u1, u2);
       if (!(smp.weight > 0.0)) {
         p.alive = false;
         continue;

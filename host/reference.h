@@ -62,14 +62,11 @@
 // p_brdf covers every direction above the horizon, so the estimator is unbiased whatever the
 // distribution (a distribution built from a different map only costs variance). The path then
 // continues from the BRDF sample's hit (closest-hit ray; the level-B vertex casts no bounce).
-// BRDF directions come from a mixture pdf
-//   p_brdf(s) = c p_cos(s) + (1 - c) p_lobe(s | v),   p_cos = max(s_z, 0) / pi,
-// c = 1 for Lambert, kCosineMixture for Phong and Ward, with p_lobe the lobe's own
-// distribution: for Phong (n+1)/(2 pi) (r.s)^n around the mirror direction r(v), for Ward the
-// half vector drawn from the elliptical Gaussian (Walter 2005, "Notes on the Ward BRDF") and
-// mapped to s with the Jacobian 1 / (4 v.h). The weight f s_z / p_brdf is bounded (about
-// (n+2)/(n+1)/(1-c) for Phong), so sharp lobes converge, and the cosine part keeps broad lobes
-// and their far tails covered. A BRDF direction with s_z <= 0 or zero weight ends the path.
+// BRDF directions come from the mixture p_brdf of host/brdf_sampling.h (a kCosineMixture
+// share of cosine directions, the rest from the material's lobe). The weight f s_z / p_brdf is
+// bounded (about (n+2)/(n+1)/(1-c) for Phong), so sharp lobes converge, and the cosine part
+// keeps broad lobes and their far tails covered. A BRDF direction with s_z <= 0 or zero
+// weight ends the path.
 // Without env sampling (no distribution, env_sampling off, an empty distribution) this is
 // plain BRDF-sampled path tracing, which finds a small bright source (a sun) rarely: its error
 // bars are then unreliable (rare large values the sample variance misses).
@@ -134,11 +131,6 @@ struct Environment {
   Eigen::Vector3d operator()(const Eigen::Vector3d& s) const { return radiance(s); }
   explicit operator bool() const { return static_cast<bool>(radiance); }
 };
-
-// Share of cosine-weighted directions in the mixture pdf of Phong and Ward (see the file
-// comment). Chosen, not tuned: 0.2 keeps the worst-case lobe weight within 1.25x of pure lobe
-// sampling (1 / (1 - c)) while giving broad lobes' tails and low exponents a cosine floor.
-inline constexpr double kCosineMixture = 0.2;
 
 // Upper bounds of the options: 16 bounces as the bake (host/bake.h); 2^31 paths per pair.
 inline constexpr int kMaxReferenceBounces = 16;
