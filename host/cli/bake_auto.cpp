@@ -131,7 +131,7 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
   // above it (n' >= n, e' >= e), which falls with the order. The choice is made on the larger
   // of that and the probe's upper bound at the order itself (what it can certify), the
   // prediction on the estimate.
-  std::vector<double> tr_est(probe.error.size()), ub(probe.error.size());
+  std::vector<double> tr_est(probe.error.size()), ub(probe.error.size()), central(probe.error.size());
   for (int n = max_light; n >= 1; --n)
     for (int e = max_exit; e >= 1; --e) {
       const std::size_t i = probe.index(n, e);
@@ -139,6 +139,7 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
       if (n < max_light) tr_est[i] = std::max(tr_est[i], tr_est[probe.index(n + 1, e)]);
       if (e < max_exit) tr_est[i] = std::max(tr_est[i], tr_est[probe.index(n, e + 1)]);
       ub[i] = std::max(tr_est[i], probe.upper(n, e));
+      central[i] = std::max(tr_est[i], probe.expected(n, e));
     }
   double cheapest = -1, best_err = ub[probe.index(max_light, max_exit)];
   double least_cost = double(max_light * max_light) * double(max_exit * max_exit);
@@ -155,11 +156,13 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
         best_err = err, least_cost = cost, light = n, exit = e;
     }
   if (light < 2) light = 2;
-  // The prediction takes the bound: near the probe's resolution the estimate can fall to 0
-  // where the reference still measures the truncation.
+  // The prediction takes the estimate plus one deviation (kProbeExpectedSigmas): near the
+  // probe's resolution the estimate alone can fall to 0 where the reference still measures
+  // the truncation, and the bound is a margin for the choice, not a prediction.
   plan.truncation_estimate = tr_est[probe.index(light, exit)];
   const double certified = ub[probe.index(light, exit)];
-  plan.truncation_error = certified;
+  plan.truncation_bound = certified;
+  plan.truncation_error = central[probe.index(light, exit)];
   plan.probe_noise = probe.relative_noise;
   // The other parts' shares: E/2 each when the truncation fits its share; else what is left of
   // E^2, split between them, or E/2 each when nothing is left (the warning below).

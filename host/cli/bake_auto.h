@@ -54,9 +54,12 @@ struct AutoPlan {
   // The error budget: each part's share and the prediction, relative RMS radiance errors as
   // prt reference measures them. expected_error = sqrt(truncation^2 + sampling^2 +
   // compression_share^2) (the compression's own figure replaces its share once measured).
-  // truncation_error: the probe's bound at the chosen orders (truncation_estimate: its
-  // estimate, which can fall to 0 below the probe's resolution).
-  double truncation_error = 0, truncation_estimate = 0, sampling_error = 0, expected_error = 0;
+  // truncation_error: the probe's prediction at the chosen orders (its estimate plus
+  // kProbeExpectedSigmas), truncation_bound its upper bound (kProbeConfidence), on which the
+  // orders are chosen, truncation_estimate its estimate, which can fall to 0 below the
+  // probe's resolution.
+  double truncation_error = 0, truncation_bound = 0, truncation_estimate = 0;
+  double sampling_error = 0, expected_error = 0;
   double sampling_share = 0, compression_share = 0;
   double probe_noise = 0, probe_seconds = 0;
   std::vector<std::string> warnings;  // targets out of reach within the caps, with figures
@@ -73,7 +76,7 @@ inline constexpr int kAutoMaxRays = 65536;       // most rays a vertex gets
 inline constexpr int kAutoMaxVectorLightOrder = 16;
 inline constexpr int kAutoMaxMatrixLightOrder = 10;  // the bake's matrix limit (host/bake.h)
 inline constexpr std::size_t kAutoProbeVertices = 256, kAutoProbeVerticesMatrix = 256;
-inline constexpr int kAutoProbeSamples = 8192, kAutoProbeSamplesMatrix = 4096;
+inline constexpr int kAutoProbeSamples = 8192, kAutoProbeSamplesMatrix = 32768;
 AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target_error,
                         const render::Environment& env, bool per_vertex = true,
                         sh::Window window = sh::Window::None);

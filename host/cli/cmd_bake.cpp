@@ -278,6 +278,7 @@ void register_bake(CLI::App& app) {
                    {"choices", choices}, {"pilot_rays", plan.pilot_rays},
                    {"probe_seconds", plan.probe_seconds}, {"probe_noise", plan.probe_noise},
                    {"parts", {{"truncation", plan.truncation_error},
+                              {"truncation_bound", plan.truncation_bound},
                               {"truncation_estimate", plan.truncation_estimate},
                               {"sampling", plan.sampling_error},
                               {"compression_share", plan.compression_share}}},

@@ -4,10 +4,13 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <random>
 #include <stdexcept>
 #include <thread>
 
+#include "host/brdf_sampling.h"
+#include "host/exit_kernel.h"
 #include "host/quadrature.h"
 #include "host/ray_caster.h"
 #include "host/sh.h"
@@ -48,14 +51,8 @@ TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32
                                  const std::vector<Eigen::Vector3d>& views,
                                  const Environment& env, const Eigen::MatrixX3d& env_sh,
                                  const TruncationProbeOptions& o) {
-  static const EnvDistribution kNone = [] {
-    Image black;
-    black.width = 2;
-    black.height = 1;
-    black.rgb.assign(6, 0.0f);
-    return EnvDistribution(black, EquirectFilter::kNearest);
-  }();
-  const EnvDistribution& dist = env.distribution ? *env.distribution : kNone;
+  const EnvDistribution* dist =
+      env.distribution && !env.distribution->empty() ? env.distribution.get() : nullptr;
   const auto t0 = std::chrono::steady_clock::now();
   const int NL = o.max_light_order, NE = o.max_exit_order;
   if (NL < 1 || NL > sh::kMaxOrder || NE < 1 || NE > kMaxOperatorOrder || o.samples < 2)
@@ -93,15 +90,25 @@ TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32
       }
     return EnvDistribution(g, EquirectFilter::kNearest);
   }();
-  // Mixture weights of the three strategies (cosine always; the others when they exist).
-  const double w_env = dist.empty() ? 0.0 : 1.0, w_ring = ringing.empty() ? 0.0 : 1.0;
-  const double w_sum = 1.0 + w_env + w_ring;
+  // Mixture weights of the strategies: cosine always, the map and the ringing when they
+  // exist, and for a glossy BRDF its lobe at the vertex's view, where the exit radiance
+  // towards that view gathers its light (cosine samples find a Phong 16 lobe about once in
+  // ten).
+  const bool lobe = matrices && o.material.kind != Material::Kind::Lambert;
+  const double w_env = dist ? 1.0 : 0.0, w_ring = ringing.empty() ? 0.0 : 1.0;
+  const double w_lobe = lobe ? 1.0 : 0.0;
+  const double w_sum = 1.0 + w_env + w_ring + w_lobe;
 
-  // Exit fits: P_e per order, and the view rule.
-  const ViewRule rule = matrices ? view_rule() : ViewRule{};
+  // Exit fits: for an isotropic BRDF the tabulated exit kernel (host/exit_kernel.h); else
+  // P_e per order and a view rule.
+  const bool tabulated = matrices && ExitKernel::supports(o.material);
+  const std::optional<ExitKernel> kernel =
+      tabulated ? std::optional<ExitKernel>(std::in_place, o.material, o.projection, NE)
+                : std::nullopt;
+  const ViewRule rule = matrices && !tabulated ? view_rule() : ViewRule{};
   std::vector<Eigen::MatrixXd> proj(static_cast<std::size_t>(NE));
   std::vector<Eigen::MatrixXd> y_rule(static_cast<std::size_t>(NE));  // e^2 x Q each
-  if (matrices)
+  if (matrices && !tabulated)
     for (int e = 1; e <= NE; ++e) {
       proj[static_cast<std::size_t>(e - 1)] = projection_operator(o.projection, e);
       Eigen::MatrixXd& Y = y_rule[static_cast<std::size_t>(e - 1)];
@@ -143,22 +150,24 @@ TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32
       for (std::size_t k = 0; k < S; ++k) {
         Eigen::Vector3d s;  // local
         const double pick = u(rng) * w_sum;
+        const double u1 = u(rng), u2 = u(rng);
         if (pick < w_env) {
-          s = Fe.transpose() * dist.sample(u(rng), u(rng)).direction;
+          s = Fe.transpose() * dist->sample(u1, u2).direction;
         } else if (pick < w_env + w_ring) {
-          s = Fe.transpose() * ringing.sample(u(rng), u(rng)).direction;
+          s = Fe.transpose() * ringing.sample(u1, u2).direction;
+        } else if (pick < w_env + w_ring + w_lobe) {
+          s = sample_lobe(o.material, v, u1, u2);
         } else {
-          const double r = std::sqrt(u(rng)), phi = 2 * kPi * u(rng);
-          s = Eigen::Vector3d(r * std::cos(phi), r * std::sin(phi),
-                              std::sqrt(std::max(0.0, 1 - r * r)));
+          s = sample_cosine(u1, u2);
         }
         s.normalize();
         local[k] = s;
         wv[k] = 0;
         if (!(s.z() > 0)) continue;
         const Eigen::Vector3d se = Fe * s;
-        const double pdf = (s.z() / kPi + (w_env > 0 ? dist.pdf(se) : 0.0) +
-                            (w_ring > 0 ? ringing.pdf(se) : 0.0)) /
+        const double pdf = (cosine_pdf(s) + (dist ? dist->pdf(se) : 0.0) +
+                            (w_ring > 0 ? ringing.pdf(se) : 0.0) +
+                            (lobe ? lobe_pdf(o.material, v, s) : 0.0)) /
                            w_sum;
         if (!(pdf > 0)) continue;
         wv[k] = 1.0 / (pdf * static_cast<double>(S));  // f s_z applied per view below
@@ -198,7 +207,17 @@ TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32
         if (wv[k] != 0)
           wt[k] = wv[k] * local[k].z() *
                   (matrices ? brdf(o.material, v, local[k]) : 1.0 / kPi);
-      if (matrices) {
+      if (tabulated) {
+        std::vector<double> he(static_cast<std::size_t>(NE));
+        for (int e = 1; e <= NE; ++e) h[static_cast<std::size_t>(e - 1)].setZero(static_cast<Eigen::Index>(S));
+        for (std::size_t k = 0; k < S; ++k) {
+          if (wv[k] == 0) continue;
+          kernel->evaluate(v, local[k], he.data());
+          for (int e = 1; e <= NE; ++e)
+            h[static_cast<std::size_t>(e - 1)][static_cast<Eigen::Index>(k)] =
+                wv[k] * he[static_cast<std::size_t>(e - 1)];
+        }
+      } else if (matrices) {
         wq.setZero(static_cast<Eigen::Index>(rule.v.size()), static_cast<Eigen::Index>(S));
         for (std::size_t k = 0; k < S; ++k) {
           if (wv[k] == 0) continue;
@@ -267,6 +286,7 @@ TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32
     noise += variance(vs.r, vs.r2);
   }
   out.error_upper.assign(pairs, 0.0);
+  out.error_expected.assign(pairs, 0.0);
   for (std::size_t idx = 0; idx < pairs; ++idx) {
     // num estimates sum |D|^2; its variance per channel is about 4 D^2 var + 2 var^2 (D
     // normal with variance var), summed over vertices and channels.
@@ -284,9 +304,11 @@ TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32
     const double np = static_cast<double>(sums.size());
     if (np > 1) num_var = std::max(num_var, np / (np - 1) * (u_sq - num * num / np));
     out.error[idx] = den > 0 ? std::sqrt(std::max(0.0, num) / den) : 0.0;
-    out.error_upper[idx] =
-        den > 0 ? std::sqrt(std::max(0.0, num + kProbeConfidence * std::sqrt(num_var)) / den)
-                : 0.0;
+    auto above = [&](double sigmas) {
+      return den > 0 ? std::sqrt(std::max(0.0, num + sigmas * std::sqrt(num_var)) / den) : 0.0;
+    };
+    out.error_upper[idx] = above(kProbeConfidence);
+    out.error_expected[idx] = above(kProbeExpectedSigmas);
   }
   out.relative_noise = den > 0 ? std::sqrt(std::max(0.0, noise) / den) : 0.0;
   out.rays = rays.load();

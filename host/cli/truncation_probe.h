@@ -17,17 +17,19 @@
 // transfer (t . l_n = integral of T L_n for vectors; M l_n the projection over views of the exit
 // radiance under L_n for matrices).
 //
-// Estimator: per vertex, `samples` directions from an equal mixture of three strategies: the
-// map's importance (host/env_distribution.h), the ringing of the truncated light (sum over the
-// probed orders of |L_n|, where a small bright light's truncated lobes are, tabulated), and
-// the cosine (which covers every direction, so the estimate is unbiased whatever the map);
+// Estimator: per vertex, `samples` directions from an equal mixture of strategies: the map's
+// importance (host/env_distribution.h), the ringing of the truncated light (sum over the
+// probed orders of |L_n|, where a small bright light's truncated lobes are, tabulated), for a
+// glossy BRDF its lobe at the vertex's view (host/brdf_sampling.h), and the cosine (which
+// covers every direction, so the estimate is unbiased whatever the map);
 // one shadow ray each (host/ray_caster.h spawn_origin, as the bake casts them), shared by
 // every lighting and every view, so the differences R(n, e) - R(full) are estimated with
 // correlated samples. The view integral uses a fixed hemisphere rule (kProbeViewsZ x
 // kProbeViewsPhi). |D|^2 is estimated without bias as D^2 minus D's sample variance, so the
 // probe's own noise does not inflate the error (error_upper adds kProbeConfidence standard
-// deviations of that sum, the larger of a normal model's and the vertices' own spread); `relative_noise` is the standard error of
-// R(full) relative to it, sqrt(sum var / sum R^2).
+// deviations of that sum, the larger of a normal model's and the vertices' own spread,
+// error_expected kProbeExpectedSigmas); `relative_noise` is the standard error of R(full)
+// relative to it, sqrt(sum var / sum R^2).
 #pragma once
 
 #include <Eigen/Core>
@@ -50,6 +52,12 @@ inline constexpr int kRingingMapWidth = 128;  // the ringing strategy's grid (se
 // heavy-tailed under a map with small bright lights and the probe's orders share their
 // samples, so a low draw lowers every high order at once (docs/tradeoff.md).
 inline constexpr double kProbeConfidence = 2.0;
+// Standard deviations above the estimate for error_expected, the central prediction: the
+// point estimate's median sits above the converged value at a few thousand directions (the
+// sample variance it subtracts misses rare large terms) yet falls to 0 where the truncation is
+// below the probe's resolution; one deviation keeps the prediction off 0 without the bound's
+// margin (docs/tradeoff.md, the --auto benchmark).
+inline constexpr double kProbeExpectedSigmas = 1.0;
 
 struct TruncationProbeOptions {
   Material material;            // with albedo
@@ -71,11 +79,13 @@ struct TruncationProbe {
   int max_light_order = 0, max_exit_order = 0;
   std::vector<double> error;        // err(n, e) at [(n - 1) max_exit_order + (e - 1)]
   std::vector<double> error_upper;  // err(n, e) plus kProbeConfidence of its noise, likewise
+  std::vector<double> error_expected;  // plus kProbeExpectedSigmas of it, likewise
   double relative_noise = 0;    // of the full-map radiance estimate
   std::uint64_t rays = 0;
   double seconds = 0;
   double at(int n, int e) const { return error[index(n, e)]; }
   double upper(int n, int e) const { return error_upper[index(n, e)]; }
+  double expected(int n, int e) const { return error_expected[index(n, e)]; }
   std::size_t index(int n, int e) const {
     return static_cast<std::size_t>((n - 1) * max_exit_order + (e - 1));
   }
