@@ -20,6 +20,7 @@ prt_add_test(hemisphere_gram_test prt_core)
 
 prt_add_test(sampling_test prt_core)
 prt_add_test(brdf_test prt_core)
+prt_add_test(brdf_sampling_test prt_core)
 prt_add_test(exit_kernel_test prt_core)
 prt_add_test(env_distribution_test prt_core)
 prt_add_test(cpca_test prt_core)
