@@ -10,19 +10,19 @@
 #define PRT_KERNELS_PRT_SHARED_H
 
 /* Largest SH order (number of bands, bands 0..order-1) the kernels evaluate. The project's
- * accuracy target is 31 bands (DESIGN.md 2.1, host/sh.h); 32 keeps a margin and makes the
+ * accuracy target is 31 bands (host/core/sh.h); 32 keeps a margin and makes the
  * widest row of one direction 32^2 = 1024 floats (4 KiB). Must not exceed prt::sh::kMaxOrder
- * (host/sh.h, 64); host/sh_kernel.cpp checks that at compile time. */
+ * (host/core/sh.h, 64); host/cl/sh_kernel.cpp checks that at compile time. */
 #define PRT_MAX_SH_ORDER 32
 
-/* Index of the real SH y_l^m in a coefficient vector: i = l(l+1) + m (host/sh.h). */
+/* Index of the real SH y_l^m in a coefficient vector: i = l(l+1) + m (host/core/sh.h). */
 #define PRT_SH_INDEX(l, m) ((l) * ((l) + 1) + (m))
 
 /* Number of coefficients of an order: order^2. */
 #define PRT_SH_NUM_COEFFS(order) ((order) * (order))
 
 /* The two constants of the normalised associated-Legendre recurrence used by sh_eval.cl and its
- * CPU twin (host/sh_kernel.cpp), as float literals so that host and device start from the same
+ * CPU twin (host/cl/sh_kernel.cpp), as float literals so that host and device start from the same
  * bits: y_0^0 = 1/sqrt(4 pi) = 0.28209479177387814..., and sqrt(2), the factor of every m != 0
  * real harmonic. Digits from the closed forms (17 significant digits, more than float holds). */
 #define PRT_SH_Y00 0.28209479177387814f
@@ -36,11 +36,11 @@
  * Floats per direction in the input: */
 #define PRT_DIRECTION_FLOATS 3
 
-/* ---- Transfer kernels (kernels/transfer.cl, host/transfer_kernels.h) ---- */
+/* ---- Transfer kernels (kernels/transfer.cl, host/cl/transfer_kernels.h) ---- */
 
-/* Closest-hit record, the device image of prt::RayHit (host/ray_caster.h): triangle index and
+/* Closest-hit record, the device image of prt::RayHit (host/rays/ray_caster.h): triangle index and
  * Embree's barycentrics (u, v), p = (1 - u - v) p0 + u p1 + v p2. 12 bytes, 4-byte aligned, no
- * padding; host/transfer_kernels.cpp static_asserts that it matches RayHit field by field. */
+ * padding; host/cl/transfer_kernels.cpp static_asserts that it matches RayHit field by field. */
 typedef struct PrtRayHit {
   unsigned int prim;
   float u;

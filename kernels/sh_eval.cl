@@ -1,8 +1,8 @@
 // Real spherical harmonics for a batch of directions, in float.
 //
-// Convention: host/sh.h (no Condon-Shortley phase; band 1 = sqrt(3/(4 pi)) (y, z, x); index
-// l(l+1)+m). CPU twin: prt::evaluate_sh_twin in host/sh_kernel.cpp, the same operations in the
-// same order; tests/sh_kernel_test.cpp compares the two.
+// Convention: host/core/sh.h (no Condon-Shortley phase; band 1 = sqrt(3/(4 pi)) (y, z, x); index
+// l(l+1)+m). CPU twin: prt::evaluate_sh_twin in host/cl/sh_kernel.cpp, the same operations in the
+// same order; tests/cl/sh_kernel_test.cpp compares the two.
 //
 // Method (no factorials, no trigonometry, regular at the poles). With P_l^m = sin^m(theta) Q_l^m
 // (Q a polynomial in z = cos theta) and sin^m(theta) e^{i m phi} = (x + i y)^m,

@@ -1,8 +1,8 @@
 // The bake's integration kernels: visibility projection, per-vertex SH rotation, bounce gathers
 // (diffuse and glossy).
 //
-// Contracts and layouts: host/transfer_kernels.h. CPU twins: host/transfer_kernels.cpp, the same
-// float operations in the same order; tests/transfer_kernels_test.cpp compares the two.
+// Contracts and layouts: host/cl/transfer_kernels.h. CPU twins: host/cl/transfer_kernels.cpp, the same
+// float operations in the same order; tests/cl/transfer_kernels_test.cpp compares the two.
 //
 // Reproducibility with the twins: FP_CONTRACT is off (no fused multiply-add), every sum runs in
 // the same order as the twin's, and the only other operations (sqrt and division in rotate_sh)
@@ -11,7 +11,7 @@
 // are powers of unit complex numbers. On a conforming device kernels and twins then agree bit
 // for bit.
 //
-// Compile-time configuration, passed by the host as -D options (host/transfer_kernels.cpp).
+// Compile-time configuration, passed by the host as -D options (host/cl/transfer_kernels.cpp).
 // Each build compiles one kernel, selected by PRT_TK_PROJECT, PRT_TK_ROTATE, PRT_TK_GATHER or
 // PRT_TK_GLOSSY, so a program holds only the kernel whose shape its options describe.
 //   PRT_TK_LANES      4, 8 or 16: floats per explicit vector (project_visibility, gather_hits).
@@ -28,9 +28,9 @@
 //   PRT_TK_NCC        column chunks per row block; the y table and the output have
 //                     PRT_TK_NCC * PRT_TK_CC * PRT_TK_LANES columns, zero-padded
 //   PRT_TK_SUM_BLOCK  samples per partial sum (project_visibility, gather_hits, glossy_gather;
-//                     host/transfer_kernels.h kSumBlock): see "Blocked sums" below
+//                     host/cl/transfer_kernels.h kSumBlock): see "Blocked sums" below
 //   PRT_TK_DOUBLE     0: the sums over samples accumulate in float; 1: in double (needs
-//                     cl_khr_fp64; host/transfer_kernels.h Accumulation): see "Blocked sums"
+//                     cl_khr_fp64; host/cl/transfer_kernels.h Accumulation): see "Blocked sums"
 //   gather_hits:
 //   PRT_TK_GC         lane blocks per work item
 //   glossy_gather (GlossyLayout in the host):
@@ -51,7 +51,7 @@
 // each block summed from +0 in increasing k, and the block sums added in increasing block order
 // to a total that starts at +0. A sequential float sum of S same-sign terms errs by up to
 // gamma_S ~ S u relative (u = 2^-24), and for the bake's near-constant terms it does drift:
-// measured 3.1e-3 at S = 1e6 (tests/bake_test.cpp BakeExtremes); the blocked sum's bound is
+// measured 3.1e-3 at S = 1e6 (tests/bake/bake_test.cpp BakeExtremes); the blocked sum's bound is
 // gamma_{B + S/B}, 2e3 u = 1.2e-4 at S = 1e6 for B = 1024. With S <= B there is one block and
 // total = +0 + block = block: the same bits as the plain sum. Skipping a sample or a whole
 // block adds +0, which changes no sum (they are never -0), so the skips below stay exact.
@@ -64,7 +64,7 @@
 // reason (a float +-0 converts to a double +-0).
 #if (defined(PRT_TK_PROJECT) || defined(PRT_TK_GATHER) || defined(PRT_TK_GLOSSY)) && \
     (!defined(PRT_TK_SUM_BLOCK) || !defined(PRT_TK_DOUBLE))
-#error "PRT_TK_SUM_BLOCK and PRT_TK_DOUBLE must be defined (host/transfer_kernels.cpp)"
+#error "PRT_TK_SUM_BLOCK and PRT_TK_DOUBLE must be defined (host/cl/transfer_kernels.cpp)"
 #endif
 
 #if defined(PRT_TK_PROJECT) || defined(PRT_TK_GATHER) || defined(PRT_TK_GLOSSY)
@@ -129,7 +129,7 @@ typedef lanes_t acc_t;
 // visibility and skipping invisible samples give the same bits, and the kernel may do either:
 // PRT_TK_SKIP = 1 branches over them. The branch mispredicts on irregular visibility, which
 // costs more than the few vector operations of a vector's sample, but less than the N_r
-// row updates of a matrix's (measurements: host/transfer_kernels.cpp, the tuning notes), so the
+// row updates of a matrix's (measurements: host/cl/transfer_kernels.cpp, the tuning notes), so the
 // host sets it for matrices only. The twin always skips.
 // Precondition (host-checked): tables finite (0 * inf would be NaN).
 //
@@ -421,7 +421,7 @@ __kernel void gather_hits(__global const PrtRayHit* hits, const int vertices, co
 #ifdef PRT_TK_GLOSSY
 // ---- glossy_gather ----
 //
-// The glossy bounce (host/transfer_kernels.h, glossy_gather_twin, for the contract; host/bake.h
+// The glossy bounce (host/cl/transfer_kernels.h, glossy_gather_twin, for the contract; host/bake/bake.h
 // for the mathematics). One work item per (vertex, channel, row block, column chunk); work items
 // of one vertex are consecutive. For every sample k of vertex p that hit triangle (q0, q1, q2)
 // at barycentrics (u, w):
@@ -457,7 +457,7 @@ __kernel void gather_hits(__global const PrtRayHit* hits, const int vertices, co
 #define PRT_TK_VSTRIDE (PRT_TK_CHANNELS * PRT_TK_SRC_ROWS * PRT_TK_COLS)
 #define PRT_TK_GP (((PRT_TK_SRC_ROWS + PRT_TK_LANES - 1) / PRT_TK_LANES) * PRT_TK_LANES)
 
-// Real SH (host/sh.h's convention) at 4 directions (lanes), y[4 a + lane] for coefficient a,
+// Real SH (host/core/sh.h's convention) at 4 directions (lanes), y[4 a + lane] for coefficient a,
 // with the recurrence of sh_eval.cl and its factors tabulated (sh_ab, computed in double and
 // rounded to float on the host): for each m, with (re, im) = (x + i y)^m by complex products,
 //   N_m^m = A[m,m],  N_l^m = (A[l,m] z) N_{l-1}^m - B[l,m] N_{l-2}^m  (l > m; N_{m-1}^m = 0),

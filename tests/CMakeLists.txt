@@ -2,69 +2,86 @@
 # Every test case is registered with ctest individually (gtest_discover_tests).
 include(GoogleTest)
 
-function(prt_add_test name)
-  add_executable(${name} ${name}.cpp)
-  target_link_libraries(${name} PRIVATE prt_warnings GTest::gtest GTest::gtest_main ${ARGN})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
-    PROPERTIES ENVIRONMENT "PRT_TEST_TMP=${CMAKE_CURRENT_BINARY_DIR}/tmp")
+# prt_add_test(DIR/NAME LIBS... [TIMING FILTER]): tests/DIR/NAME.cpp, the test of the module of
+# the same name in the folder of the same name (host/DIR or render/DIR). The cases matching the
+# GoogleTest FILTER (patterns joined by ':') are timings, not tests: they carry the ctest label
+# "timing", which the default run excludes (scripts/test.sh: ctest -LE timing) and
+# `ctest -L timing` runs.
+function(prt_add_test path)
+  cmake_parse_arguments(ARG "" "TIMING" "" ${ARGN})
+  get_filename_component(name ${path} NAME)
+  add_executable(${name} ${path}.cpp)
+  target_link_libraries(${name} PRIVATE prt_warnings GTest::gtest GTest::gtest_main
+    ${ARG_UNPARSED_ARGUMENTS})
+  set(env "PRT_TEST_TMP=${CMAKE_CURRENT_BINARY_DIR}/tmp")
+  if(ARG_TIMING)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "-${ARG_TIMING}"
+      PROPERTIES ENVIRONMENT "${env}")
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "${ARG_TIMING}"
+      PROPERTIES ENVIRONMENT "${env}" LABELS timing)
+  else()
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${env}")
+  endif()
 endfunction()
 
 file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/tmp)
 
 # Math core
-prt_add_test(quadrature_test prt_core)
-prt_add_test(sh_test prt_core)
-prt_add_test(sh_rotation_test prt_core)
-prt_add_test(sh_projection_test prt_core)
-prt_add_test(hemisphere_gram_test prt_core)
+prt_add_test(core/quadrature_test prt_core)
+prt_add_test(core/sh_test prt_core)
+prt_add_test(core/sh_rotation_test prt_core)
+prt_add_test(core/sh_projection_test prt_core)
+prt_add_test(core/hemisphere_gram_test prt_core)
 
-prt_add_test(sampling_test prt_core)
-prt_add_test(brdf_test prt_core)
-prt_add_test(brdf_sampling_test prt_core)
-prt_add_test(exit_kernel_test prt_core)
-prt_add_test(env_distribution_test prt_core)
-prt_add_test(cpca_test prt_core)
+prt_add_test(core/sampling_test prt_core)
+prt_add_test(core/random_test prt_core)
+prt_add_test(core/brdf_test prt_core TIMING BrdfOperator.Cost*)
+prt_add_test(core/brdf_sampling_test prt_core)
+prt_add_test(core/exit_kernel_test prt_core)
+prt_add_test(lighting/env_distribution_test prt_lighting)
+prt_add_test(cpca/cpca_test prt_cpca TIMING CpcaBenchmark.*)
 
 # Image files
-prt_add_test(image_io_test prt_io OpenEXR::OpenEXR)
-prt_add_test(bake_file_test prt_io)
-prt_add_test(npy_test prt_io)
-prt_add_test(cpca_file_test prt_io)
-prt_add_test(plot_test prt_io)
+prt_add_test(io/image_io_test prt_io OpenEXR::OpenEXR)
+prt_add_test(io/bake_file_test prt_io)
+prt_add_test(io/npy_test prt_io)
+prt_add_test(io/cpca_file_test prt_io)
+prt_add_test(io/plot_test prt_io)
 
 # Mesh pipeline
-prt_add_test(mesh_io_test prt_mesh)
-prt_add_test(mesh_validate_test prt_mesh)
-prt_add_test(mesh_frames_test prt_mesh)
-prt_add_test(mesh_subdivide_test prt_mesh)
-prt_add_test(mesh_gen_test prt_mesh)
-prt_add_test(mesh_convexity_test prt_mesh)
+prt_add_test(mesh/mesh_io_test prt_mesh)
+prt_add_test(mesh/mesh_validate_test prt_mesh)
+prt_add_test(mesh/mesh_frames_test prt_mesh)
+prt_add_test(mesh/mesh_subdivide_test prt_mesh)
+prt_add_test(mesh/mesh_gen_test prt_mesh)
+prt_add_test(mesh/mesh_convexity_test prt_mesh)
 
 # OpenCL (PoCL in CI: a missing device is a failure, never a skip)
-prt_add_test(cl_runtime_test prt_cl)
-prt_add_test(sh_kernel_test prt_cl)
-prt_add_test(transfer_kernels_test prt_cl prt_rays)
+prt_add_test(cl/cl_runtime_test prt_cl)
+prt_add_test(cl/sh_kernel_test prt_cl)
+prt_add_test(cl/transfer_kernels_test prt_cl prt_rays
+  TIMING TransferKernels.Timings:TransferKernelsDouble.ProjectVectorsTimings)
 
 # Rays and the bake
-prt_add_test(ray_caster_test prt_rays prt_mesh)
-prt_add_test(bake_test prt_bake)
-prt_add_test(reference_test prt_bake prt_mesh)
-prt_add_test(bake_auto_test prt_auto prt_mesh)
-prt_add_test(compress_auto_test prt_auto)
-prt_add_test(truncation_probe_test prt_auto prt_mesh)
+prt_add_test(rays/ray_caster_test prt_rays prt_mesh)
+prt_add_test(bake/bake_test prt_bake)
+prt_add_test(bake/reference_test prt_bake prt_mesh)
+prt_add_test(pipeline/bake_auto_test prt_pipeline prt_mesh)
+prt_add_test(pipeline/compress_auto_test prt_pipeline)
+prt_add_test(pipeline/truncation_probe_test prt_pipeline prt_mesh)
 
 # OpenGL (Xvfb + Mesa in CI: a missing display is a failure, never a skip)
-prt_add_test(gl_context_test prt_render)
-prt_add_test(shading_test prt_render)
-prt_add_test(lobe_test prt_render)
-prt_add_test(gl_renderer_test prt_render)
-prt_add_test(environment_test prt_render)
-prt_add_test(tonemap_test prt_render)
-prt_add_test(false_colour_test prt_render)
-prt_add_test(display_test prt_render)
-prt_add_test(scene_test prt_render prt_mesh prt_bake)
+prt_add_test(render/gl/gl_context_test prt_render_gl)
+prt_add_test(render/cpu/shading_test prt_render_cpu TIMING ShadingConstants.Timing)
+prt_add_test(render/cpu/lobe_test prt_render_cpu)
+prt_add_test(render/gl/gl_renderer_test prt_render_gl)
+prt_add_test(lighting/environment_test prt_lighting)
+prt_add_test(render/cpu/tonemap_test prt_render_cpu)
+prt_add_test(render/cpu/false_colour_test prt_render_cpu)
+prt_add_test(render/gl/display_test prt_render_gl)
+prt_add_test(render/gl/scene_test prt_render_gl prt_mesh prt_bake)
 
 # The command line, end to end
-prt_add_test(cli_test prt_io prt_mesh prt_render nlohmann_json::nlohmann_json)
+prt_add_test(cli/cli_test prt_io prt_mesh prt_render_gl nlohmann_json::nlohmann_json)
 target_compile_definitions(cli_test PRIVATE PRT_EXE="$<TARGET_FILE:prt>")
 add_dependencies(cli_test prt)

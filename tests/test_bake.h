@@ -1,5 +1,5 @@
-// A random but valid prt::BakeFile for the tests that need one (tests/bake_file_test.cpp,
-// tests/cpca_file_test.cpp, tests/shading_test.cpp, tests/gl_renderer_test.cpp): random
+// A random but valid prt::BakeFile for the tests that need one (tests/io/bake_file_test.cpp,
+// tests/io/cpca_file_test.cpp, tests/render/cpu/shading_test.cpp, tests/render/gl/gl_renderer_test.cpp): random
 // positions, random right-handed orthonormal frames, triangles and transfer, with the header
 // fields each test wants. Header-only; kept apart from tests/test_support.h so that file stays
 // free of format types.
@@ -11,7 +11,7 @@
 #include <random>
 #include <string>
 
-#include "host/bake_file.h"
+#include "host/io/bake_file.h"
 
 namespace prt::test {
 

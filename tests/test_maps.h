@@ -1,11 +1,11 @@
-// Small equirect maps for tests (host/image.h, host/sh_projection.h convention): a uniform sky
+// Small equirect maps for tests (host/core/image.h, host/core/sh_projection.h convention): a uniform sky
 // with a square "sun" of bright texels, the simplest map with energy in every SH band.
 // Header-only.
 #pragma once
 
 #include <Eigen/Core>
 
-#include "host/image.h"
+#include "host/core/image.h"
 
 namespace prt::test {
 

@@ -1,7 +1,7 @@
 // Generated shapes that almost cannot shadow themselves, for the tests of the self-shadowing
-// proof (tests/mesh_convexity_test.cpp) and of prt bake --auto's shadows choice
-// (tests/bake_auto_test.cpp): a sphere with one small dent, and a sphere with a small object
-// floating above it. Header-only; no frames (host/mesh_frames.h compute_frames adds them).
+// proof (tests/mesh/mesh_convexity_test.cpp) and of prt bake --auto's shadows choice
+// (tests/pipeline/bake_auto_test.cpp): a sphere with one small dent, and a sphere with a small object
+// floating above it. Header-only; no frames (host/mesh/mesh_frames.h compute_frames adds them).
 #pragma once
 
 #include <Eigen/Core>
@@ -11,8 +11,8 @@
 #include <numeric>
 #include <vector>
 
-#include "host/mesh.h"
-#include "host/mesh_gen.h"
+#include "host/mesh/mesh.h"
+#include "host/mesh/mesh_gen.h"
 
 namespace prt::test {
 

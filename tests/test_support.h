@@ -25,7 +25,7 @@
 #include <utility>
 #include <vector>
 
-#include "host/error.h"
+#include "host/core/error.h"
 
 namespace prt::test {
 

@@ -1,4 +1,4 @@
-// prt bake MESH -o OUT.prtb: per-vertex transfer (host/bake.h).
+// prt bake MESH -o OUT.prtb: per-vertex transfer (host/bake/bake.h).
 #include <unistd.h>
 
 #include <chrono>
@@ -11,21 +11,21 @@
 #include <string_view>
 #include <vector>
 
-#include "host/bake.h"
-#include "host/bake_file.h"
-#include "host/brdf.h"
-#include "host/cli/bake_auto.h"
-#include "host/cli/compress_auto.h"
-#include "host/cli/measure.h"
-#include "host/cpca_file.h"
-#include "host/mesh_frames.h"
-#include "render/environment.h"
-#include "render/gl_renderer.h"
+#include "host/bake/bake.h"
+#include "host/io/bake_file.h"
+#include "host/core/brdf.h"
+#include "host/pipeline/bake_auto.h"
+#include "host/pipeline/compress_auto.h"
+#include "host/pipeline/measure.h"
+#include "host/io/cpca_file.h"
+#include "host/mesh/mesh_frames.h"
+#include "host/lighting/environment.h"
+#include "render/gl/gl_renderer.h"
 #include "host/cli/commands.h"
-#include "host/error.h"
-#include "host/mesh_io.h"
-#include "host/mesh_subdivide.h"
-#include "host/sh_projection.h"
+#include "host/core/error.h"
+#include "host/mesh/mesh_io.h"
+#include "host/mesh/mesh_subdivide.h"
+#include "host/core/sh_projection.h"
 
 namespace prt::cli {
 namespace {
@@ -299,7 +299,7 @@ void register_bake(CLI::App& app) {
     const double prep_s =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     // A lobe narrower than the orders can hold is baked, blurred to the orders' width: say so
-    // before the work starts (host/brdf.h lobe_resolution_warning).
+    // before the work starts (host/core/brdf.h lobe_resolution_warning).
     if (bo.kind != TransferKind::Diffuse) {
       const int exit_order = bo.exit_order > 0 ? bo.exit_order : bo.order;
       const std::string w = lobe_resolution_warning(

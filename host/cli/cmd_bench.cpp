@@ -12,13 +12,13 @@
 #include <string>
 #include <vector>
 
-#include "host/bake.h"
-#include "host/brdf.h"
+#include "host/bake/bake.h"
+#include "host/core/brdf.h"
 #include "host/cli/commands.h"
-#include "host/error.h"
-#include "host/mesh_frames.h"
-#include "host/mesh_io.h"
-#include "host/ray_caster.h"
+#include "host/core/error.h"
+#include "host/mesh/mesh_frames.h"
+#include "host/mesh/mesh_io.h"
+#include "host/rays/ray_caster.h"
 
 namespace prt::cli {
 namespace {

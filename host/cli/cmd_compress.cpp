@@ -1,4 +1,4 @@
-// prt compress IN.prtb -o OUT.cpca: clustered PCA of a bake's transfer (host/cpca.h), and
+// prt compress IN.prtb -o OUT.cpca: clustered PCA of a bake's transfer (host/cpca/cpca.h), and
 // prt bench compress IN.prtb: the CPCA benchmark of docs/cpca.md (error against storage, VQ +
 // static PCA against iterative CPCA, PCA / VQ / CPCA at equal render cost), with a PNG chart.
 #include <sys/resource.h>
@@ -12,13 +12,13 @@
 #include <string>
 #include <vector>
 
-#include "host/atomic_file.h"
-#include "host/bake_file.h"
+#include "host/io/atomic_file.h"
+#include "host/io/bake_file.h"
 #include "host/cli/commands.h"
-#include "host/cpca.h"
-#include "host/cpca_file.h"
-#include "host/error.h"
-#include "host/plot.h"
+#include "host/cpca/cpca.h"
+#include "host/io/cpca_file.h"
+#include "host/core/error.h"
+#include "host/io/plot.h"
 
 namespace prt::cli {
 namespace {

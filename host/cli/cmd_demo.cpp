@@ -3,7 +3,7 @@
 // per-vertex frames, list the OpenCL devices, evaluate the SH basis at every vertex normal on
 // the device and check it against the CPU twin, report the SH core's accuracy, bake diffuse and
 // glossy transfer, compress both with iterative CPCA into the files the renderer reads, render
-// a few PNGs of them (render/scene.h), and open the viewer (prt view) when a display is there.
+// a few PNGs of them (render/gl/scene.h), and open the viewer (prt view) when a display is there.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -14,28 +14,28 @@
 #include <filesystem>
 #include <unistd.h>
 
-#include "host/bake.h"
-#include "host/bake_file.h"
-#include "host/brdf.h"
-#include "host/cl_runtime.h"
+#include "host/bake/bake.h"
+#include "host/io/bake_file.h"
+#include "host/core/brdf.h"
+#include "host/cl/cl_runtime.h"
 #include "host/cli/commands.h"
 #include "host/cli/render_options.h"
-#include "host/cpca.h"
-#include "host/cpca_file.h"
-#include "host/error.h"
-#include "host/mesh.h"
-#include "host/mesh_frames.h"
-#include "host/mesh_gen.h"
-#include "host/mesh_io.h"
-#include "host/mesh_subdivide.h"
-#include "host/mesh_validate.h"
-#include "host/sh.h"
-#include "host/sh_check.h"
-#include "host/sh_kernel.h"
-#include "render/environment.h"
-#include "render/gl_context.h"
-#include "render/scene.h"
-#include "render/tonemap.h"
+#include "host/cpca/cpca.h"
+#include "host/io/cpca_file.h"
+#include "host/core/error.h"
+#include "host/mesh/mesh.h"
+#include "host/mesh/mesh_frames.h"
+#include "host/mesh/mesh_gen.h"
+#include "host/mesh/mesh_io.h"
+#include "host/mesh/mesh_subdivide.h"
+#include "host/mesh/mesh_validate.h"
+#include "host/core/sh.h"
+#include "host/core/sh_check.h"
+#include "host/cl/sh_kernel.h"
+#include "host/lighting/environment.h"
+#include "render/gl/gl_context.h"
+#include "render/gl/scene.h"
+#include "render/cpu/tonemap.h"
 
 namespace prt::cli {
 namespace {
@@ -47,7 +47,7 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 // Tolerance of the device SH evaluation against its float CPU twin: both run the same float
 // recurrence, so they differ only by fused multiply-adds and library rounding; 1e-4 absolute
 // at order 10 (|y| <= sqrt((2l+1)/(4 pi)) ~ 1.2) leaves two orders of magnitude of margin
-// over what tests/sh_kernel_test.cpp measures.
+// over what tests/cl/sh_kernel_test.cpp measures.
 constexpr double kDeviceTwinTolerance = 1e-4;
 
 }  // namespace
@@ -232,7 +232,7 @@ void register_demo(CLI::App& app) {
     }
     summary["bakes"] = bakes;
 
-    // 7. Pictures of both files (render/scene.h), then the viewer.
+    // 7. Pictures of both files (render/gl/scene.h), then the viewer.
     const std::string glossy_cpca = (std::filesystem::path(o->out_dir) / "glossy.cpca").string();
     const std::string diffuse_cpca = (std::filesystem::path(o->out_dir) / "diffuse.cpca").string();
     nlohmann::json pictures = nlohmann::json::array();

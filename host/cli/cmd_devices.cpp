@@ -1,7 +1,7 @@
 // prt devices [--json]: every OpenCL platform and device.
 #include <cstdio>
 
-#include "host/cl_runtime.h"
+#include "host/cl/cl_runtime.h"
 #include "host/cli/commands.h"
 
 namespace prt::cli {

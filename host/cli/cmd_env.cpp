@@ -3,12 +3,13 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <numbers>
 
 #include "host/cli/commands.h"
-#include "host/error.h"
-#include "host/image_io.h"
-#include "host/sh.h"
-#include "host/sh_projection.h"
+#include "host/core/error.h"
+#include "host/io/image_io.h"
+#include "host/core/sh.h"
+#include "host/core/sh_projection.h"
 
 namespace prt::cli {
 
@@ -48,7 +49,7 @@ void register_env(CLI::App& app) {
     }
     const auto t2 = std::chrono::steady_clock::now();
     // Mean radiance = c_0 / (2 sqrt(pi)) since y_0 = 1 / (2 sqrt(pi)).
-    const double y0 = 0.5 / std::sqrt(M_PI);
+    const double y0 = 0.5 / std::sqrt(std::numbers::pi);
     std::vector<double> band_energy(o->order, 0.0);
     for (Eigen::Index i = 0; i < c.rows(); ++i)
       band_energy[sh::band_of(static_cast<int>(i))] += c.row(i).squaredNorm();

@@ -19,12 +19,12 @@
 #include <string_view>
 #include <vector>
 
-#include "host/bake_file.h"
-#include "host/binary_format.h"
-#include "host/cpca.h"
-#include "host/cpca_file.h"
+#include "host/io/bake_file.h"
+#include "host/io/binary_format.h"
+#include "host/cpca/cpca.h"
+#include "host/io/cpca_file.h"
 #include "host/cli/commands.h"
-#include "host/error.h"
+#include "host/core/error.h"
 
 namespace prt::cli {
 

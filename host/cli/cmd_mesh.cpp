@@ -4,12 +4,12 @@
 #include <map>
 
 #include "host/cli/commands.h"
-#include "host/error.h"
-#include "host/mesh.h"
-#include "host/mesh_gen.h"
-#include "host/mesh_io.h"
-#include "host/mesh_subdivide.h"
-#include "host/mesh_validate.h"
+#include "host/core/error.h"
+#include "host/mesh/mesh.h"
+#include "host/mesh/mesh_gen.h"
+#include "host/mesh/mesh_io.h"
+#include "host/mesh/mesh_subdivide.h"
+#include "host/mesh/mesh_validate.h"
 
 namespace prt::cli {
 

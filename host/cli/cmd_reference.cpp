@@ -1,5 +1,5 @@
 // prt reference FILE.cpca: the end-to-end error of a PRT result (bake, then CPCA, then
-// evaluation) against the independent reference integrator (host/reference.h), per sample
+// evaluation) against the independent reference integrator (host/bake/reference.h), per sample
 // vertex and as a summary, split into its parts:
 //   total        |CPCA radiance - reference under the full environment|
 //   uncompressed |uncompressed transfer's radiance - reference|: SH truncation of the transfer
@@ -7,7 +7,7 @@
 //   compression  |CPCA - uncompressed|
 //   lighting     |reference under the SH-projected environment - reference under the full
 //                one|: what the lighting order (and the --window, when one is given) loses
-// Each as a relative RMS over the samples (host/cli/measure.h). The file's header gives the
+// Each as a relative RMS over the samples (host/pipeline/measure.h). The file's header gives the
 // material, albedo, bounces, shadows and up axis the reference uses; both sides see the
 // environment turned onto that axis (render::scene_lighting, reference_environment), as the
 // renderer shows it.
@@ -29,17 +29,17 @@
 #include <string>
 #include <vector>
 
-#include "host/brdf.h"
+#include "host/core/brdf.h"
 #include "host/cli/commands.h"
-#include "host/cli/measure.h"
+#include "host/pipeline/measure.h"
 #include "host/cli/render_options.h"
-#include "host/cpca.h"
-#include "host/cpca_file.h"
-#include "host/error.h"
-#include "host/reference.h"
-#include "host/sh_projection.h"
-#include "render/environment.h"
-#include "render/shading.h"
+#include "host/cpca/cpca.h"
+#include "host/io/cpca_file.h"
+#include "host/core/error.h"
+#include "host/bake/reference.h"
+#include "host/core/sh_projection.h"
+#include "host/lighting/environment.h"
+#include "render/cpu/shading.h"
 
 namespace prt::cli {
 

@@ -1,4 +1,4 @@
-// prt render FILE.cpca --out IMAGE.png: one headless frame of the renderer (render/scene.h)
+// prt render FILE.cpca --out IMAGE.png: one headless frame of the renderer (render/gl/scene.h)
 // written as a PNG, with the frame's timings as JSON; and prt bench render FILE.cpca: the
 // renderer benchmark of docs/render.md (frame time and its split per mode, median of N frames).
 // Both need an X display (a hidden GLFW window): run them under xvfb-run without a screen.
@@ -13,17 +13,17 @@
 #include <vector>
 
 #include "host/cli/commands.h"
-#include "host/brdf.h"
+#include "host/core/brdf.h"
 #include "host/cli/render_options.h"
-#include "host/cpca_file.h"
-#include "host/error.h"
-#include "host/sh_projection.h"
-#include "render/environment.h"
-#include "render/gl_context.h"
-#include "render/gl_renderer.h"
-#include "render/scene.h"
-#include "render/shading.h"
-#include "render/tonemap.h"
+#include "host/io/cpca_file.h"
+#include "host/core/error.h"
+#include "host/core/sh_projection.h"
+#include "host/lighting/environment.h"
+#include "render/gl/gl_context.h"
+#include "render/gl/gl_renderer.h"
+#include "render/gl/scene.h"
+#include "render/cpu/shading.h"
+#include "render/cpu/tonemap.h"
 
 namespace prt::cli {
 namespace {

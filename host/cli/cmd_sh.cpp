@@ -7,16 +7,16 @@
 #include <string>
 #include <vector>
 
-#include "host/brdf.h"
+#include "host/core/brdf.h"
 #include "host/cli/commands.h"
-#include "host/error.h"
-#include "host/sh.h"
-#include "host/sh_check.h"
+#include "host/core/error.h"
+#include "host/core/sh.h"
+#include "host/core/sh_check.h"
 
 namespace prt::cli {
 namespace {
 
-// The extremes of issue 6: Phong 1 to 10,000, Ward from 1 down to kMinWardAlpha (isotropic and
+// The extremes of the materials: Phong 1 to 10,000, Ward from 1 down to kMinWardAlpha (isotropic and
 // anisotropic), Lambert; each at albedo 0 and 1.
 const char* const kExtremeMaterials[] = {"lambert",    "phong:1",     "phong:10",  "phong:100",
                                          "phong:1000", "phong:10000", "ward:1",    "ward:0.1",
@@ -64,7 +64,7 @@ void print_stability(int order31, int material_order, unsigned seed, bool json) 
   // The least-squares projection against the Gram matrix's condition number.
   nlohmann::json gram = nlohmann::json::array();
   if (!json) {
-    std::printf("\nLeast-squares hemispherical projection, floor %.0e (host/brdf.h); bounds with "
+    std::printf("\nLeast-squares hemispherical projection, floor %.0e (host/core/brdf.h); bounds with "
                 "the floor: |P| <= %.0e, |P|_H <= %.0e\n",
                 kGramEigenFloor, 1.0 / kGramEigenFloor, 1.0 / std::sqrt(kGramEigenFloor));
     std::printf("  %5s %10s %10s %7s | %-21s | %-21s | %-21s\n", "order", "cond(A)",

@@ -1,7 +1,7 @@
 // prt bench tradeoff [MESH]: the speed/accuracy trade of every knob (docs/tradeoff.md). Each
 // point bakes (and for the CPCA sweep compresses) the scene with one setting changed, then
 // measures the end-to-end error of the PRT radiance at sample vertices against the independent
-// reference integrator (host/reference.h) under the same environment, material and bounces,
+// reference integrator (host/bake/reference.h) under the same environment, material and bounces,
 // split into its lighting, transfer and compression parts, under every environment asked for
 // (the transfer does not depend on the light, so each bake is measured under all of them).
 // Output: a CSV, PNG charts of time against error with the Pareto front marked (one set per
@@ -19,31 +19,31 @@
 #include <string>
 #include <vector>
 
-#include "host/atomic_file.h"
-#include "host/bake.h"
-#include "host/bake_file.h"
-#include "host/brdf.h"
-#include "host/cli/bake_auto.h"
+#include "host/io/atomic_file.h"
+#include "host/bake/bake.h"
+#include "host/io/bake_file.h"
+#include "host/core/brdf.h"
+#include "host/pipeline/bake_auto.h"
 #include "host/cli/commands.h"
-#include "host/cli/measure.h"
+#include "host/pipeline/measure.h"
 #include "host/cli/render_options.h"
-#include "host/cpca.h"
-#include "host/cpca_file.h"
-#include "host/error.h"
-#include "host/mesh.h"
-#include "host/mesh_frames.h"
-#include "host/mesh_gen.h"
-#include "host/mesh_io.h"
-#include "host/mesh_subdivide.h"
-#include "host/plot.h"
-#include "host/reference.h"
-#include "host/sh.h"
-#include "host/sh_projection.h"
-#include "render/environment.h"
-#include "render/gl_context.h"
-#include "render/gl_renderer.h"
-#include "render/scene.h"
-#include "render/shading.h"
+#include "host/cpca/cpca.h"
+#include "host/io/cpca_file.h"
+#include "host/core/error.h"
+#include "host/mesh/mesh.h"
+#include "host/mesh/mesh_frames.h"
+#include "host/mesh/mesh_gen.h"
+#include "host/mesh/mesh_io.h"
+#include "host/mesh/mesh_subdivide.h"
+#include "host/io/plot.h"
+#include "host/bake/reference.h"
+#include "host/core/sh.h"
+#include "host/core/sh_projection.h"
+#include "host/lighting/environment.h"
+#include "render/gl/gl_context.h"
+#include "render/gl/gl_renderer.h"
+#include "render/gl/scene.h"
+#include "render/cpu/shading.h"
 
 namespace prt::cli {
 namespace {
@@ -312,7 +312,7 @@ void register_bench_tradeoff(CLI::App& bench) {
         measure("diffuse accumulate",
                 "rays=" + std::to_string(rays) + " " + std::string(to_string(acc)), b);
       }
-    // Rays per vertex: --auto's per-vertex counts (host/cli/bake_auto.h) for a range of
+    // Rays per vertex: --auto's per-vertex counts (host/pipeline/bake_auto.h) for a range of
     // targets, the plan's pilot included in time and rays, at the sweep's order and bounces;
     // against the uniform counts of "diffuse rays".
     for (double target : !want("diffuse per-vertex") ? std::vector<double>{}
@@ -432,7 +432,7 @@ void register_bench_tradeoff(CLI::App& bench) {
     }
 
     // Lighting window: one diffuse and one glossy bake (the sweeps' base settings), each
-    // measured with the PRT side's lighting unwindowed and windowed (host/sh_projection.h), the
+    // measured with the PRT side's lighting unwindowed and windowed (host/core/sh_projection.h), the
     // reference unchanged: the error difference is the window's own cost (or gain) at the bake.
     if (want("window"))
       for (const BakeOptions* base_options : {&d, &g}) {
@@ -557,7 +557,7 @@ void register_bench_tradeoff(CLI::App& bench) {
     md += "\n\nThe Pareto column marks, within each chart (diffuse bakes, glossy bakes, CPCA), "
           "the points that no other point beats in both time and error";
     md += n_env > 1 ? ", and under which environments.\n\n" : ".\n\n";
-    md += "frame ms: one multi-pass frame of the CPCA file at 640 x 360 (render/scene.h) under " +
+    md += "frame ms: one multi-pass frame of the CPCA file at 640 x 360 (render/gl/scene.h) under " +
           lights[0].label + ", median of 5, where a display was available; - where not "
           "measured.\n\n";
     md += "| sweep | setting | bake s | compress s | constants ms | frame ms |";

@@ -1,5 +1,5 @@
-// prt view FILE.cpca [--env MAP]: the desktop viewer (DESIGN.md 2.6). A GLFW window
-// (render/gl_context.h), the frame of render/scene.h, and a Dear ImGui panel on top.
+// prt view FILE.cpca [--env MAP]: the desktop viewer (docs/render.md). A GLFW window
+// (render/gl/gl_context.h), the frame of render/gl/scene.h, and a Dear ImGui panel on top.
 //
 // Mouse (ignored while the panel wants it): left drag orbits the camera (azimuth, elevation),
 // the wheel zooms, right drag (or shift + left drag) rotates the light (yaw about the scene's up
@@ -22,18 +22,18 @@
 #include <stdexcept>
 #include <string>
 
-#include "host/brdf.h"
+#include "host/core/brdf.h"
 #include "host/cli/commands.h"
 #include "host/cli/render_options.h"
-#include "host/cpca_file.h"
-#include "host/error.h"
-#include "host/sh_projection.h"
-#include "render/environment.h"
-#include "render/false_colour.h"
-#include "render/gl_context.h"
-#include "render/scene.h"
-#include "render/shading.h"
-#include "render/tonemap.h"
+#include "host/io/cpca_file.h"
+#include "host/core/error.h"
+#include "host/core/sh_projection.h"
+#include "host/lighting/environment.h"
+#include "render/cpu/false_colour.h"
+#include "render/gl/gl_context.h"
+#include "render/gl/scene.h"
+#include "render/cpu/shading.h"
+#include "render/cpu/tonemap.h"
 
 namespace prt::cli {
 namespace {
@@ -45,7 +45,7 @@ constexpr double kMaxElevation = 89;
 constexpr float kMaxExposure = 8;
 constexpr double kFpsSmoothing = 0.05;    // weight of the newest frame in the smoothed fps
 // The panel's Phong exponent slider (incident files), logarithmic: from a broad lobe to one
-// far sharper than light order 10 resolves (about exponent 70, host/brdf.h).
+// far sharper than light order 10 resolves (about exponent 70, host/core/brdf.h).
 constexpr float kMinSliderExponent = 1, kMaxSliderExponent = 1000;
 
 // Dear ImGui with the GLFW and OpenGL 3 backends for one window; shut down on destruction
@@ -230,7 +230,7 @@ void panel(const gl::Scene& scene, const gl::FrameStats& stats, const PcaFigures
   }
   if (light_changed) update_light(s, scene.up());
   if (s.settings.material) {
-    // Transferred-incident files: the BRDF is applied at run time (render/lobe.h).
+    // Transferred-incident files: the BRDF is applied at run time (render/cpu/lobe.h).
     ImGui::Separator();
     Material& m = *s.settings.material;
     bool phong = m.kind == Material::Kind::Phong;

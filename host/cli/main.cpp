@@ -4,9 +4,9 @@
 #include <filesystem>
 #include <iostream>
 
-#include "host/cl_runtime.h"
+#include "host/cl/cl_runtime.h"
 #include "host/cli/commands.h"
-#include "host/error.h"
+#include "host/core/error.h"
 
 #ifndef PRT_SOURCE_DIR
 #error "PRT_SOURCE_DIR must be defined by the build"

@@ -5,7 +5,7 @@
 #include <sstream>
 #include <vector>
 
-#include "host/error.h"
+#include "host/core/error.h"
 
 namespace prt::cli {
 namespace {
@@ -84,7 +84,7 @@ std::unique_ptr<gl::Context> open_hidden_context(int width, int height) {
     co.visible = false;
     return std::make_unique<gl::Context>(co);
   } catch (const std::runtime_error& e) {
-    // The context's message already says how to get a display (render/gl_context.h).
+    // The context's message already says how to get a display (render/gl/gl_context.h).
     throw InputError("display", e.what());
   }
 }

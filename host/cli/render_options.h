@@ -9,8 +9,8 @@
 #include <memory>
 #include <string>
 
-#include "render/gl_context.h"
-#include "render/scene.h"
+#include "render/gl/gl_context.h"
+#include "render/gl/scene.h"
 
 namespace prt::cli {
 
@@ -25,7 +25,7 @@ Eigen::Vector2d parse_light_rotation(const std::string& text);
 // "x", "y" or "z". InputError("--up", ...) otherwise.
 char parse_up(const std::string& text);
 
-// The up axis a command uses for `file`, whose header records `file_up` (host/bake_file.h
+// The up axis a command uses for `file`, whose header records `file_up` (host/io/bake_file.h
 // BakeHeader::up): the file's when `option` is empty (--up not given), else parse_up(option).
 // An explicit axis that disagrees with the file's overrides it (e.g. for a file baked before the
 // header recorded the axis), and a warning naming both axes and the file goes to stderr unless

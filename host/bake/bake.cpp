@@ -1,0 +1,698 @@
+#include "host/bake/bake.h"
+
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <numbers>
+#include <thread>
+
+#include "host/cl/cl_runtime.h"
+#include "host/core/error.h"
+#include "host/mesh/mesh_frames.h"
+#include "host/rays/ray_caster.h"
+#include "host/core/sampling.h"
+#include "host/core/sh.h"
+#include "host/cl/transfer_kernels.h"
+
+namespace prt {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// Largest orders accepted: vectors are limited by the kernels' SH tables (prt_shared.h's
+// PRT_MAX_SH_ORDER = 32); matrices by memory, N_r x N_l floats per vertex and channel
+// (order 10: 10^4 floats = 40 KB per vertex, 1.4 GB for the 36k-vertex bunny per channel).
+constexpr int kMaxVectorOrder = 32;
+constexpr int kMaxMatrixOrder = 10;
+constexpr int kMaxBounces = 16;
+constexpr int kMaxRays = 1 << 24;
+
+bool is_glossy(const Material& m) { return m.kind != Material::Kind::Lambert; }
+
+std::size_t worker_count(std::size_t devices) {
+  const std::size_t cores = std::max(1u, std::thread::hardware_concurrency());
+  return std::max(devices, cores);
+}
+
+// Whether the per-vertex sampling azimuth may turn the frame: for transfer vectors only.
+// Matrices keep the mesh's frame. Their exit side is expressed in the sampling frame, so a
+// per-vertex random turn would (a) orient an anisotropic lobe randomly per vertex and (b) make
+// neighbouring vertices' matrices differ by a random rotation of the exit side, which destroys
+// the spatial coherence CPCA relies on (measured on the bunny's glossy 25 x 25 bake,
+// docs/bake.md: relative CPCA error at 256 clusters, 8 vectors, 2.65e-2 turned, 5.3e-3 not).
+bool twist_frames(const BakeOptions& o) { return o.kind == TransferKind::Diffuse; }
+
+// Per-vertex frames: the mesh's (tangent, bitangent, normal) turned about the normal by the
+// vertex's own azimuth, so that neighbours do not share one sampling pattern (not turned when
+// `twist` is false, see twist_frames).
+std::vector<Frame> vertex_frames(const Mesh& mesh, std::uint64_t seed, bool twist) {
+  std::vector<Frame> frames(mesh.positions.size());
+  for (std::size_t v = 0; v < frames.size(); ++v) {
+    const float a = twist ? vertex_azimuth(seed, static_cast<std::uint32_t>(v)) : 0.0f;
+    const float c = std::cos(a), s = std::sin(a);
+    const Eigen::Vector3f t = c * mesh.tangents[v] + s * mesh.bitangents[v];
+    const Eigen::Vector3f b = -s * mesh.tangents[v] + c * mesh.bitangents[v];
+    frames[v].col(0) = t;
+    frames[v].col(1) = b;
+    frames[v].col(2) = mesh.normals[v];
+  }
+  return frames;
+}
+
+// The dynamic split: workers take batches [begin, end) from a shared counter until none is left.
+class BatchQueue {
+ public:
+  // Batches of [first, last).
+  BatchQueue(std::size_t first, std::size_t last, std::size_t batch)
+      : last_(last), batch_(batch), next_(first) {}
+  bool next(std::size_t* begin, std::size_t* end) {
+    const std::size_t b = next_.fetch_add(batch_);
+    if (b >= last_) return false;
+    *begin = b;
+    *end = std::min(last_, b + batch_);
+    return true;
+  }
+
+ private:
+  std::size_t last_, batch_;
+  std::atomic<std::size_t> next_;
+};
+
+// Runs fn(worker_index) on `count` threads and rethrows the first exception.
+template <class F>
+void run_workers(std::size_t count, F&& fn) {
+  std::vector<std::thread> threads;
+  std::exception_ptr error;
+  std::mutex error_mutex;
+  for (std::size_t w = 0; w < count; ++w)
+    threads.emplace_back([&, w] {
+      try {
+        fn(w);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(error_mutex);
+        if (!error) error = std::current_exception();
+      }
+    });
+  for (auto& t : threads) t.join();
+  if (error) std::rethrow_exception(error);
+}
+
+// Bounce passes hold a batch's closest hits (12 bytes per ray) per worker (the kernels read them
+// in place on CPU devices, host/cl/transfer_kernels.h): batches of at most this many bytes of hits,
+// where the direct pass's batch size would hold 13 MiB per worker for the bunny at 1024 rays
+// (docs/bake.md, Memory). 170 vertices x 1024 rays still take ~15 ms of rays per batch, far
+// above a launch's cost; on the bunny 1 and 4 MiB measured the same speed within the noise of
+// the shared machine (two runs each, --bounces 2 and glossy with 1 bounce), and 1 MiB peaked
+// 7 MiB lower than 4 MiB for --bounces 2.
+constexpr std::size_t kBounceHitBytes = std::size_t{2} << 20;
+
+std::size_t pick_bounce_batch(const BakeOptions& o, int rays, std::size_t batch) {
+  if (o.batch_vertices > 0) return o.batch_vertices;
+  const std::size_t by_memory =
+      kBounceHitBytes / (sizeof(RayHit) * static_cast<std::size_t>(std::max(1, rays)));
+  return std::max<std::size_t>(1, std::min(batch, by_memory));
+}
+
+// Direct-pass batches hold, per worker, the batch's transfer on the host and on the device
+// (rows x cols floats a vertex): at most this many bytes of it, so that matrices (625 floats a
+// vertex at 25 x 25) keep the per-worker buffers near 1 MiB each instead of 2.7 MiB at the
+// balance-only size for the bunny (docs/bake.md, Memory).
+constexpr std::size_t kBatchTransferBytes = std::size_t{1} << 20;
+
+// Floats of one vertex's transfer in one channel: N_l for vectors, N_r x N_l for matrices.
+std::size_t floats_per_vertex(const BakeOptions& o) {
+  const std::size_t cols = static_cast<std::size_t>(sh::num_coeffs(o.order));
+  if (o.kind == TransferKind::Diffuse) return cols;
+  const int exit = o.kind == TransferKind::Exit && o.exit_order > 0 ? o.exit_order : o.order;
+  return static_cast<std::size_t>(sh::num_coeffs(exit)) * cols;
+}
+
+std::size_t pick_batch(const BakeOptions& o, int rays, std::size_t vertices,
+                       std::size_t workers) {
+  const std::size_t floats = floats_per_vertex(o);
+  if (o.batch_vertices > 0) return o.batch_vertices;
+  // Enough batches for the dynamic split to balance (>= 16 per worker), each large enough to
+  // amortise a kernel launch (>= 64 vertices) and small enough that per-batch buffers stay
+  // near 16M ray results and kBatchTransferBytes of transfer.
+  const std::size_t by_balance = vertices / (16 * workers) + 1;
+  const std::size_t by_transfer =
+      std::max<std::size_t>(64, kBatchTransferBytes / (sizeof(float) * floats));
+  const std::size_t by_memory = std::min(
+      by_transfer, std::max<std::size_t>(1, (16u << 20) / std::max(1, rays)));
+  const std::size_t b = std::clamp<std::size_t>(std::min(by_balance, by_memory), 64, 4096);
+  return std::min(b, by_memory);
+}
+
+std::string options_json(const BakeOptions& o) {
+  nlohmann::json j = {{"order", o.order},
+                      {"exit_order", o.exit_order},
+                      {"rays", o.rays},
+                      {"bounces", o.bounces},
+                      {"material", to_string(o.material)},
+                      {"albedo", {o.material.albedo.x(), o.material.albedo.y(),
+                                  o.material.albedo.z()}},
+                      {"kind", to_string(o.kind)},
+                      {"shadows", o.shadows},
+                      {"projection", to_string(o.projection)},
+                      {"subdivide_to", o.subdivide_to},
+                      {"device", o.device},
+                      {"seed", o.seed},
+                      {"accumulate", to_string(o.accumulate)},
+                      {"up", std::string(1, o.up)}};
+  if (!o.vertex_rays.empty()) {
+    const auto [lo, hi] = std::minmax_element(o.vertex_rays.begin(), o.vertex_rays.end());
+    double sum = 0;
+    for (int r : o.vertex_rays) sum += r;
+    j["rays"] = *hi;
+    j["vertex_rays"] = {{"min", *lo},
+                        {"max", *hi},
+                        {"mean", sum / static_cast<double>(o.vertex_rays.size())}};
+  }
+  return j.dump();
+}
+
+// Surfaces are one-sided for the bounces: a diffuse bounce ray that reaches a triangle from
+// behind (d . n_geometric >= 0, n_geometric = (p1 - p0) x (p2 - p0), the winding's front, which
+// the vertex normals follow; `fronts` holds it per triangle, face_normals below) carries no light; such hits are marked as escaped (kNoHit), which
+// the gather skips. On a closed, consistently oriented mesh almost no ray does this; on an open
+// one (a teapot's body and lid seen from inside) the back faces would otherwise reflect their
+// front side's light: measured on the teapot at 2 bounces, relative error 1.245e-1 against the
+// reference before, 6.9e-3 after (docs/bake.md). The direct pass's visibility is separate and
+// unaffected: a back face still blocks the sky. The glossy gather has its own rule, per hit
+// vertex (host/cl/transfer_kernels.h glossy_gather). The reference integrator (host/bake/reference.h)
+// applies this same geometric rule (docs/bake.md has the measurement).
+void drop_back_facing_hits(const std::vector<Eigen::Vector3f>& fronts,
+                           const std::vector<Frame>& frames,
+                           const std::vector<Eigen::Vector3f>& dirs, std::size_t begin,
+                           std::size_t end, RayHit* hits) {
+  const std::size_t S = dirs.size();
+  for (std::size_t v = begin; v < end; ++v)
+    for (std::size_t k = 0; k < S; ++k) {
+      RayHit& h = hits[(v - begin) * S + k];
+      if (h.prim == RayHit::kNoHit) continue;
+      const Eigen::Vector3f d = frames[v] * dirs[k];
+      if (!(fronts[h.prim].dot(d) < 0.0f)) h.prim = RayHit::kNoHit;
+    }
+}
+
+// (p1 - p0) x (p2 - p0) of every triangle: its winding's front, unnormalised.
+std::vector<Eigen::Vector3f> face_normals(const Mesh& mesh) {
+  std::vector<Eigen::Vector3f> n(mesh.triangles.size());
+  for (std::size_t i = 0; i < n.size(); ++i) {
+    const auto& t = mesh.triangles[i];
+    const Eigen::Vector3f& p0 = mesh.positions[t[0]];
+    const Eigen::Vector3f e1 = mesh.positions[t[1]] - p0, e2 = mesh.positions[t[2]] - p0;
+    n[i] = e1.cross(e2);
+  }
+  return n;
+}
+
+}  // namespace
+
+void validate_bake_options(const BakeOptions& o) {
+  const bool vectors = o.kind == TransferKind::Diffuse;
+  const int max_order = vectors ? kMaxVectorOrder : kMaxMatrixOrder;
+  if (o.order < 1 || o.order > max_order)
+    throw InputError("--order", "must be between 1 and " + std::to_string(max_order) + " for " +
+                                    to_string(o.kind) + " transfer, got " +
+                                    std::to_string(o.order));
+  if (o.kind == TransferKind::Exit && (o.exit_order < 0 || o.exit_order > kMaxMatrixOrder))
+    throw InputError("--exit-order", "must be between 1 and " + std::to_string(kMaxMatrixOrder) +
+                                         " (0: same as --order), got " +
+                                         std::to_string(o.exit_order));
+  if (o.rays < 1 || o.rays > kMaxRays)
+    throw InputError("--rays", "must be between 1 and " + std::to_string(kMaxRays) + ", got " +
+                                   std::to_string(o.rays));
+  if (!o.vertex_rays.empty()) {
+    std::vector<int> distinct;
+    for (std::size_t v = 0; v < o.vertex_rays.size(); ++v) {
+      const int r = o.vertex_rays[v];
+      if (r < 1 || r > kMaxRays)
+        throw InputError("--vertex-rays", "vertex " + std::to_string(v) + " has " +
+                                              std::to_string(r) + " rays; each count must be "
+                                              "between 1 and " + std::to_string(kMaxRays));
+      if (distinct.size() <= kMaxRayLevels &&
+          std::find(distinct.begin(), distinct.end(), r) == distinct.end())
+        distinct.push_back(r);
+    }
+    if (distinct.size() > kMaxRayLevels)
+      throw InputError("--vertex-rays", "more than " + std::to_string(kMaxRayLevels) +
+                                            " distinct ray counts (use powers of two)");
+  }
+  if (o.bounces < 0 || o.bounces > kMaxBounces)
+    throw InputError("--bounces", "must be between 0 and " + std::to_string(kMaxBounces) +
+                                      ", got " + std::to_string(o.bounces));
+  if (vectors && is_glossy(o.material))
+    throw InputError("--kind", "diffuse transfer vectors need --material lambert; a glossy "
+                               "material needs --kind exit or incident");
+  for (int c = 0; c < 3; ++c)
+    if (!std::isfinite(o.material.albedo[c]) || o.material.albedo[c] < 0 ||
+        o.material.albedo[c] > 1)
+      throw InputError("--albedo", "each component must be in [0, 1]");
+  if (!valid_up_axis(o.up))
+    throw InputError("--up", "'" + std::string(1, o.up) + "' is not one of x, y, z");
+}
+
+BakeFile bake(const Mesh& input, const BakeOptions& o, BakeStats* stats,
+              const BakeProgress& progress) {
+  validate_bake_options(o);
+  const auto t_start = Clock::now();
+  if (input.positions.empty() || input.triangles.empty())
+    throw InputError("mesh", "nothing to bake: the mesh has no triangles");
+  if (!o.vertex_rays.empty() && o.vertex_rays.size() != input.positions.size())
+    throw InputError("--vertex-rays", "has " + std::to_string(o.vertex_rays.size()) +
+                                          " counts for a mesh of " +
+                                          std::to_string(input.positions.size()) + " vertices");
+
+  BakeFile file;
+  file.mesh = input;
+  if (!file.mesh.has_frames()) compute_frames(file.mesh);
+  const Mesh& mesh = file.mesh;
+  const std::size_t V = mesh.positions.size();
+  const bool vectors = o.kind == TransferKind::Diffuse;
+  const int exit_order = o.kind == TransferKind::Exit
+                             ? (o.exit_order > 0 ? o.exit_order : o.order)
+                             : (o.kind == TransferKind::Incident ? o.order : 0);
+  const int cols = sh::num_coeffs(o.order);
+  const int rows = vectors ? 1 : sh::num_coeffs(exit_order);
+  const Eigen::Vector3f albedo = o.material.albedo;
+  // Incident transfer carries no BRDF of its own vertex (it is applied at render time), so its
+  // direct term has no albedo; its bounce terms do (light reflected by the other vertices), so
+  // with bounces and a coloured albedo it has three channels too.
+  const bool incident = o.kind == TransferKind::Incident;
+  const bool grey = (incident && o.bounces == 0) ||
+                    (albedo.x() == albedo.y() && albedo.y() == albedo.z());
+  const int channels = grey ? 1 : 3;
+  // Per-channel factors of the direct term and of every bounce term.
+  Eigen::Vector3f direct_scale = incident ? Eigen::Vector3f::Ones() : albedo;
+  Eigen::Vector3f bounce_scale = albedo;
+  if (grey) {
+    direct_scale.setConstant(direct_scale.x());
+    bounce_scale.setConstant(bounce_scale.x());
+  }
+
+  // Ray levels (adaptive sampling, BakeOptions::vertex_rays): vertices are baked in groups of
+  // equal ray count, each group a contiguous range of a permuted copy of the mesh (ordered by
+  // count, then index) so every kernel call keeps its contiguous vertex ranges; the result is
+  // put back in the mesh's order at the end. One count for all: no copy, no permutation.
+  const bool adaptive = !o.vertex_rays.empty();
+  struct Level {
+    int rays = 0;
+    std::size_t begin = 0, end = 0;  // permuted vertex range
+    ProjectionTables tables;
+    std::vector<Eigen::Vector3f> dirs;
+  };
+  std::vector<Level> levels;
+  std::vector<std::uint32_t> order;  // adaptive: permuted position i holds mesh vertex order[i]
+  Mesh permuted;  // adaptive: positions, normals and triangles in that order (what passes read)
+  if (!adaptive) {
+    levels.emplace_back();
+    levels.back().rays = o.rays;
+    levels.back().end = V;
+  } else {
+    const std::vector<int>& r = o.vertex_rays;
+    order.resize(V);
+    for (std::size_t v = 0; v < V; ++v) order[v] = static_cast<std::uint32_t>(v);
+    std::stable_sort(order.begin(), order.end(),
+                     [&](std::uint32_t a, std::uint32_t b) { return r[a] < r[b]; });
+    for (std::size_t i = 0; i < V; ++i) {
+      if (levels.empty() || levels.back().rays != r[order[i]]) {
+        if (!levels.empty()) levels.back().end = i;
+        levels.emplace_back();
+        levels.back().rays = r[order[i]];
+        levels.back().begin = i;
+      }
+    }
+    levels.back().end = V;
+    std::vector<std::uint32_t> where(V);
+    for (std::size_t i = 0; i < V; ++i) where[order[i]] = static_cast<std::uint32_t>(i);
+    permuted.positions.resize(V);
+    permuted.normals.resize(V);
+    for (std::size_t i = 0; i < V; ++i) {
+      permuted.positions[i] = mesh.positions[order[i]];
+      permuted.normals[i] = mesh.normals[order[i]];
+    }
+    permuted.triangles = mesh.triangles;
+    for (auto& t : permuted.triangles)
+      for (int k = 0; k < 3; ++k) t[k] = where[t[k]];
+  }
+  const Mesh& work = adaptive ? permuted : mesh;  // the mesh the passes see
+  const int S_max = levels.back().rays;
+
+  // Shared tables per level (host/bake/bake.h).
+  Eigen::MatrixXd C;
+  if (o.kind == TransferKind::Exit)
+    C = local_operator(o.material, exit_order, o.order, o.projection);
+  for (Level& level : levels) {
+    const int S = level.rays;
+    ProjectionTables& tables = level.tables;
+    tables.samples = S;
+    tables.cols = cols;
+    tables.rows = vectors ? 0 : rows;
+    level.dirs =
+        vectors ? cosine_hemisphere_samples(S, o.seed) : uniform_hemisphere_samples(S, o.seed);
+    tables.y.resize(static_cast<std::size_t>(S) * cols);
+    if (!vectors) tables.z.resize(static_cast<std::size_t>(S) * rows);
+    const double w = vectors ? 1.0 / S : 2.0 * std::numbers::pi / S;
+    std::vector<double> ys(cols);
+    for (int k = 0; k < S; ++k) {
+      sh::evaluate(o.order, level.dirs[k].cast<double>().normalized(), ys.data());
+      for (int j = 0; j < cols; ++j)
+        tables.y[static_cast<std::size_t>(k) * cols + j] =
+            static_cast<float>(vectors ? ys[j] * w : ys[j]);
+      if (o.kind == TransferKind::Exit) {
+        const Eigen::VectorXd zk = w * (C * Eigen::Map<const Eigen::VectorXd>(ys.data(), cols));
+        for (int i = 0; i < rows; ++i)
+          tables.z[static_cast<std::size_t>(k) * rows + i] = static_cast<float>(zk[i]);
+      } else if (o.kind == TransferKind::Incident) {
+        for (int i = 0; i < rows; ++i)
+          tables.z[static_cast<std::size_t>(k) * rows + i] = static_cast<float>(w * ys[i]);
+      }
+    }
+  }
+  // Frames from the mesh's own vertex indices (the azimuth hashes the index), then permuted.
+  std::vector<Frame> frames = vertex_frames(mesh, o.seed, twist_frames(o));
+  if (adaptive) {
+    std::vector<Frame> in_order(V);
+    for (std::size_t i = 0; i < V; ++i) in_order[i] = frames[order[i]];
+    frames.swap(in_order);
+  }
+  std::vector<float> rotations(9 * V);
+  for (std::size_t v = 0; v < V; ++v)
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) rotations[9 * v + 3 * r + c] = frames[v](r, c);
+
+  const bool need_rays = o.shadows || o.bounces > 0;
+  std::unique_ptr<RayCaster> caster;
+  if (need_rays) caster = std::make_unique<RayCaster>(work);
+
+  const auto chosen = cl::select_devices(o.device);
+  const std::size_t W = worker_count(chosen.size());
+  struct Worker {
+    std::unique_ptr<cl::Device> device;
+    std::vector<std::unique_ptr<TransferKernels>> kernels;  // one per level
+    std::vector<std::uint8_t> visible;
+    std::vector<RayHit> hits;
+    std::vector<float> out;
+    double ray_s = 0, integrate_s = 0;
+    std::size_t batches = 0, vertices = 0;
+    std::uint64_t rays = 0;
+  };
+  std::vector<Worker> workers(W);
+  run_workers(W, [&](std::size_t wi) {  // devices and kernel builds in parallel
+    workers[wi].device = std::make_unique<cl::Device>(chosen[wi % chosen.size()]);
+    for (const Level& level : levels)
+      workers[wi].kernels.push_back(
+          std::make_unique<TransferKernels>(*workers[wi].device, level.tables, o.accumulate));
+  });
+  const double setup_s = since(t_start);
+
+  const std::size_t per_vertex = static_cast<std::size_t>(rows) * cols;  // one channel
+  const int passes = 1 + o.bounces;
+  std::mutex progress_mutex;
+  std::atomic<std::uint64_t> rays_total{0};
+  std::atomic<std::size_t> done{0};
+  auto report = [&](std::size_t n, int pass) {
+    const std::size_t d = done.fetch_add(n) + n;
+    if (!progress) return;
+    std::lock_guard<std::mutex> lock(progress_mutex);
+    progress(d, V, pass, passes, rays_total.load());
+  };
+
+  // Pass 0: direct transfer with unit albedo, one channel. With one channel it is baked
+  // straight into the output and scaled in place; with three it is expanded afterwards. Either
+  // way the peak is one channel's transfer plus the output (host/bake/bake.h, memory).
+  std::vector<float>& transfer = file.transfer;
+  std::vector<float> unit_rgb;
+  std::vector<float>& unit = channels == 1 ? transfer : unit_rgb;
+  unit.assign(V * per_vertex, 0.0f);
+  for (std::size_t li = 0; li < levels.size(); ++li) {
+    const Level& level = levels[li];
+    const int S = level.rays;
+    BatchQueue queue(level.begin, level.end, pick_batch(o, S, V, W));
+    run_workers(W, [&](std::size_t wi) {
+      Worker& wk = workers[wi];
+      std::size_t b, e;
+      while (queue.next(&b, &e)) {
+        const std::size_t n = e - b;
+        wk.visible.resize(n * S);
+        auto t0 = Clock::now();
+        if (o.shadows) {
+          caster->vertex_visibility(work.positions, work.normals, caster->vertex_errors(),
+                                    frames, b, e, level.dirs, wk.visible.data());
+          wk.rays += n * S;
+          rays_total += n * S;
+        } else {
+          std::fill(wk.visible.begin(), wk.visible.end(), std::uint8_t{1});
+        }
+        wk.ray_s += since(t0);
+        t0 = Clock::now();
+        float* dst = unit.data() + b * per_vertex;
+        wk.kernels[li]->project_visibility(wk.visible.data(), n, dst);
+        wk.kernels[li]->rotate_sh(o.order, rotations.data() + 9 * b, n, rows, dst);
+        wk.integrate_s += since(t0);
+        wk.batches++;
+        wk.vertices += n;
+        report(n, 0);
+      }
+      // The direct pass's batch buffers are not needed by the bounces.
+      wk.kernels[li]->release_buffers();
+      std::vector<std::uint8_t>().swap(wk.visible);
+    });
+  }
+
+  // Channels: the albedo scales each channel of the direct transfer.
+  if (channels == 1) {
+    if (direct_scale.x() != 1.0f)
+      for (float& x : transfer) x *= direct_scale.x();
+  } else {
+    transfer.assign(V * channels * per_vertex, 0.0f);
+    for (std::size_t v = 0; v < V; ++v)
+      for (int c = 0; c < channels; ++c) {
+        const float* src = unit_rgb.data() + v * per_vertex;
+        float* dst = transfer.data() + (v * channels + c) * per_vertex;
+        for (std::size_t i = 0; i < per_vertex; ++i) dst[i] = direct_scale[c] * src[i];
+      }
+    unit_rgb.clear();
+    unit_rgb.shrink_to_fit();
+  }
+
+  // Bounces: gather the previous bounce at the hit points (host/bake/bake.h), diffuse with
+  // gather_hits, glossy with glossy_gather. Memory: bounce 1 reads the output (the direct
+  // transfer) and writes a full copy; the last bounce (b >= 2) reads the previous one and adds
+  // straight into the output; bounces in between hold three arrays. So up to two bounces peak at
+  // twice the output. The devices read the previous bounce, the mesh and the hits in place
+  // where they share host memory (host/cl/transfer_kernels.h), and the batches are smaller than the
+  // direct pass's (pick_bounce_batch) so the closest hits stay small. Each level gathers its
+  // own vertex range with its own directions, from the previous bounce of every vertex.
+  if (o.bounces > 0) {
+    std::vector<float> prev, cur;
+    const std::size_t width = static_cast<std::size_t>(channels) * per_vertex;  // per vertex
+    const std::vector<Eigen::Vector3f> fronts =
+        vectors ? face_normals(work) : std::vector<Eigen::Vector3f>();
+    const std::vector<std::uint32_t> tri_flat = [&] {
+      std::vector<std::uint32_t> t(3 * work.triangles.size());
+      for (std::size_t i = 0; i < work.triangles.size(); ++i)
+        for (int k = 0; k < 3; ++k) t[3 * i + k] = work.triangles[i][k];
+      return t;
+    }();
+    // Glossy: the sample directions, and for incident matrices the view operator C (the local
+    // BRDF operator at N_l x N_l, unit albedo): the hit vertex's exit radiance towards p is
+    // y(v)^T C T_q l.
+    std::vector<std::vector<float>> dirs_flat(levels.size());
+    std::vector<float> view_op;
+    if (!vectors) {
+      for (std::size_t li = 0; li < levels.size(); ++li) {
+        const std::vector<Eigen::Vector3f>& d = levels[li].dirs;
+        dirs_flat[li].resize(3 * d.size());
+        for (std::size_t k = 0; k < d.size(); ++k)
+          for (int i = 0; i < 3; ++i)
+            dirs_flat[li][3 * k + static_cast<std::size_t>(i)] = d[k][i];
+      }
+      if (incident) {
+        const Eigen::MatrixXd Ci = local_operator(o.material, o.order, o.order, o.projection);
+        view_op.resize(static_cast<std::size_t>(cols) * static_cast<std::size_t>(cols));
+        for (int a = 0; a < cols; ++a)
+          for (int j = 0; j < cols; ++j)
+            view_op[static_cast<std::size_t>(a) * static_cast<std::size_t>(cols) +
+                    static_cast<std::size_t>(j)] = static_cast<float>(Ci(a, j));
+      }
+    }
+    for (int bounce = 1; bounce <= o.bounces; ++bounce) {
+      const std::vector<float>& src = bounce == 1 ? transfer : prev;
+      const bool add_direct = bounce > 1 && bounce == o.bounces;
+      if (!add_direct) cur.assign(transfer.size(), 0.0f);
+      done = 0;
+      for (std::size_t li = 0; li < levels.size(); ++li) {
+        const Level& level = levels[li];
+        const int S = level.rays;
+        BatchQueue queue(level.begin, level.end,
+                         pick_bounce_batch(o, S, pick_batch(o, S, V, W)));
+        run_workers(W, [&](std::size_t wi) {
+          Worker& wk = workers[wi];
+          TransferKernels& kernels = *wk.kernels[li];
+          auto t0 = Clock::now();
+          if (vectors) {
+            kernels.set_gather_source(tri_flat.data(), work.triangles.size(), src.data(), V,
+                                      static_cast<int>(width));
+          } else {
+            GlossySource gs;
+            gs.frames = rotations.data();
+            gs.triangles = tri_flat.data();
+            gs.triangle_count = work.triangles.size();
+            gs.directions = dirs_flat[li].data();
+            gs.source = src.data();
+            gs.vertex_count = V;
+            gs.channels = channels;
+            gs.source_rows = rows;
+            gs.view_order = incident ? o.order : exit_order;
+            gs.view_operator = incident ? view_op.data() : nullptr;
+            kernels.set_glossy_source(gs);
+          }
+          wk.integrate_s += since(t0);
+          std::size_t b, e;
+          while (queue.next(&b, &e)) {
+            const std::size_t n = e - b;
+            wk.hits.resize(n * S);
+            t0 = Clock::now();
+            caster->vertex_hits(work.positions, work.normals, caster->vertex_errors(), frames,
+                                b, e, level.dirs, wk.hits.data());
+            if (vectors) drop_back_facing_hits(fronts, frames, level.dirs, b, e, wk.hits.data());
+            wk.rays += n * S;
+            rays_total += n * S;
+            wk.ray_s += since(t0);
+            t0 = Clock::now();
+            wk.out.resize(n * width);
+            if (vectors)
+              kernels.gather_hits(wk.hits.data(), n, S, 1.0f / static_cast<float>(S),
+                                  wk.out.data());
+            else
+              kernels.glossy_gather(wk.hits.data(), b, n, wk.out.data());
+            wk.integrate_s += since(t0);
+            float* dst = (add_direct ? transfer.data() : cur.data()) + b * width;
+            for (std::size_t v = 0; v < n; ++v)
+              for (int c = 0; c < channels; ++c) {
+                const float a = bounce_scale[c];
+                const std::size_t at = v * width + static_cast<std::size_t>(c) * per_vertex;
+                const float* in = wk.out.data() + at;
+                float* row = dst + at;
+                for (std::size_t j = 0; j < per_vertex; ++j) row[j] += a * in[j];
+              }
+            wk.batches++;
+            report(n, bounce);
+          }
+          if (!vectors) kernels.clear_glossy_source();
+        });
+      }
+      if (!add_direct) {
+        for (std::size_t i = 0; i < transfer.size(); ++i) transfer[i] += cur[i];
+        prev.swap(cur);
+      }
+    }
+  }
+
+  // Back to the mesh's vertex order.
+  if (adaptive) {
+    const std::size_t width = static_cast<std::size_t>(channels) * per_vertex;
+    std::vector<float> ordered(transfer.size());
+    for (std::size_t i = 0; i < V; ++i)
+      std::copy_n(transfer.data() + i * width, width, ordered.data() + order[i] * width);
+    transfer.swap(ordered);
+  }
+
+  // No NaN or infinity leaves the bake: every input is validated and every
+  // kernel maps finite inputs to finite outputs, so a non-finite value here is a bug, reported
+  // with where it is rather than passed on to a file or the renderer.
+  if (const auto bad = std::find_if(transfer.begin(), transfer.end(),
+                                    [](float x) { return !std::isfinite(x); });
+      bad != transfer.end()) {
+    const std::size_t at = static_cast<std::size_t>(bad - transfer.begin());
+    const std::size_t count = static_cast<std::size_t>(std::count_if(
+        transfer.begin(), transfer.end(), [](float x) { return !std::isfinite(x); }));
+    throw InternalError("bake: " + std::to_string(count) + " of " +
+                        std::to_string(transfer.size()) +
+                        " transfer values are NaN or infinite (the first at vertex " +
+                        std::to_string(at / (static_cast<std::size_t>(channels) * per_vertex)) +
+                        ")");
+  }
+
+  BakeHeader& h = file.header;
+  h.kind = o.kind;
+  h.vertices = static_cast<std::uint32_t>(V);
+  h.triangles = static_cast<std::uint32_t>(mesh.triangles.size());
+  h.channels = static_cast<std::uint32_t>(channels);
+  h.light_order = static_cast<std::uint32_t>(o.order);
+  // Only exit matrices have an exit side; incident matrices are N_l x N_l (host/io/bake_file.h).
+  h.exit_order = static_cast<std::uint32_t>(o.kind == TransferKind::Exit ? exit_order : 0);
+  h.rays = static_cast<std::uint32_t>(S_max);  // the most any vertex got
+  h.bounces = static_cast<std::uint32_t>(o.bounces);
+  h.shadows = o.shadows;
+  h.up = o.up;
+  h.seed = o.seed;
+  h.mesh_checksum = mesh_checksum(mesh);
+  h.material = to_string(o.material);
+  h.projection = to_string(o.projection);
+  h.options_json = options_json(o);
+
+  if (stats) {
+    *stats = {};
+    stats->vertices = V;
+    for (const Level& level : levels)
+      stats->levels.push_back({level.rays, level.end - level.begin});
+    stats->rays = rays_total.load();
+    stats->setup_seconds = setup_s;
+    for (std::size_t d = 0; d < chosen.size(); ++d) {
+      BakeDeviceStats ds;
+      ds.name = chosen[d].name;
+      for (std::size_t wi = d; wi < W; wi += chosen.size()) {
+        ds.batches += workers[wi].batches;
+        ds.vertices += workers[wi].vertices;
+        ds.integrate_seconds += workers[wi].integrate_s;
+      }
+      stats->devices.push_back(ds);
+    }
+    for (const auto& wk : workers) {
+      stats->ray_seconds += wk.ray_s;
+      stats->integrate_seconds += wk.integrate_s;
+    }
+    stats->seconds = since(t_start);
+  }
+  return file;
+}
+
+double bare_ray_loop(const Mesh& input, const BakeOptions& o, std::uint64_t* rays) {
+  Mesh mesh = input;
+  if (!mesh.has_frames()) compute_frames(mesh);
+  const std::size_t V = mesh.positions.size();
+  const bool vectors = o.kind == TransferKind::Diffuse;
+  const std::vector<Eigen::Vector3f> local_dirs = vectors
+                                                      ? cosine_hemisphere_samples(o.rays, o.seed)
+                                                      : uniform_hemisphere_samples(o.rays, o.seed);
+  const std::vector<Frame> frames = vertex_frames(mesh, o.seed, twist_frames(o));
+  RayCaster caster(mesh);
+  const std::size_t W = worker_count(cl::select_devices(o.device).size());
+  const std::size_t batch = pick_batch(o, o.rays, V, W);
+  BatchQueue queue(0, V, batch);
+  const auto t0 = Clock::now();
+  run_workers(W, [&](std::size_t) {
+    std::vector<std::uint8_t> visible;
+    std::size_t b, e;
+    while (queue.next(&b, &e)) {
+      visible.resize((e - b) * o.rays);
+      caster.vertex_visibility(mesh.positions, mesh.normals, caster.vertex_errors(), frames, b,
+                               e, local_dirs, visible.data());
+    }
+  });
+  if (rays) *rays = static_cast<std::uint64_t>(V) * o.rays;
+  return since(t0);
+}
+
+}  // namespace prt

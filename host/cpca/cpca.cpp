@@ -1,0 +1,1766 @@
+// Clustered PCA (host/cpca/cpca.h; Sloan, Hall, Hart, Snyder 2003, section 4).
+//
+// The file in order: threads; the float GEMM of the assignment step (AVX-512 / AVX2 kernels
+// with an Eigen fallback); the scorer that assigns points to clusters; per-cluster mean, PCA and
+// projection; LBG; the iterative passes; adaptive n'; the public functions.
+//
+// Determinism: every parallel loop splits its work into tasks fixed by the data (point chunks,
+// clusters), each task writes only its own outputs, and sums over tasks are taken in task order
+// afterwards. Nothing depends on the number of threads or on which thread runs a task.
+#include "host/cpca/cpca.h"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <exception>
+#include <limits>
+#include <mutex>
+#include <numeric>
+#include <queue>
+#include <system_error>
+#include <thread>
+#include <utility>
+
+#include <Eigen/Dense>
+
+#include "host/core/error.h"
+#include "host/core/random.h"
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>
+#define PRT_CPCA_X86_KERNELS 1
+#else
+#define PRT_CPCA_X86_KERNELS 0
+#endif
+
+namespace prt::cpca {
+namespace {
+
+using Index = Eigen::Index;
+using RowMatF = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+using RowMatD = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+// Points per task of the assignment step: a whole number of panels of both kernels (12 and 6
+// rows). The scratch of one task is kAssignChunk x K (n'+1) floats of scores (2.5 MB at K = 256,
+// n' = 8); its packed points (kAssignChunk x D floats, 660 KB at D = 625) stay in a 1 MB L2
+// while the cluster rows stream past in 80 KB panels.
+constexpr std::size_t kAssignChunk = 264;
+
+// An assignment reuses cached scores (ScoreCache) when that leaves less than this fraction of
+// a full pass's GEMM work: gathering and packing the points scored in full, and the second
+// GEMM, cost a little beyond their share of the products.
+constexpr double kIncrementalWork = 0.85;
+
+// Rows gathered at once when a cluster is processed in pieces (projection, covariance, split):
+// 512 x D doubles is 2.5 MB at D = 625; large enough for Eigen's GEMM to run at full speed.
+constexpr std::size_t kGatherRows = 512;
+
+// Eigenvalues below this fraction of the largest give no PCA vector. In the m x m Gram matrix
+// (formed in double, so lambda_i is known to ~1e-16 lambda_max) x_i = Y^T v_i / sqrt(lambda_i)
+// would be mostly rounding for such a vector; either way it captures at most 1e-10 of the
+// cluster's variance. The basis is completed with orthonormal directions instead (weight ~0),
+// as the header promises.
+constexpr double kRankTolerance = 1e-10;
+
+// Power iterations for the principal direction of a cluster being split. The split needs a
+// direction of large spread, not an exact eigenvector: 8 steps from a random start leave a
+// component of (lambda_2 / lambda_1)^8 along the second direction.
+constexpr int kSplitPowerIterations = 8;
+// Clusters up to this many floats (16 MB) are gathered once for the split's power iteration.
+constexpr std::size_t kSplitGatherFloats = std::size_t{1} << 22;
+
+// Upper bound on LBG rounds: each round at least doubles K' until the last one, so 64 rounds
+// cover any size_t K; the bound only matters when clusters are dropped (duplicate points).
+constexpr int kMaxLbgRounds = 128;
+
+// Salt of the split directions' random starts (digits of pi), so that seed s here and seed s in
+// another module give unrelated streams.
+constexpr std::uint64_t kSplitSalt = 0x243f6a8885a308d3ULL;
+
+// ---------------------------------------------------------------------------------------------
+// Threads
+
+unsigned resolve_threads(unsigned requested) {
+  if (requested > 0) return requested;
+  const unsigned hw = std::thread::hardware_concurrency();
+  return hw > 0 ? hw : 1;
+}
+
+// Runs fn(task, worker) for every task in [0, count) on up to `threads` workers (the calling
+// thread is worker 0); tasks are handed out in order from a shared counter. The first exception
+// stops the loop and is rethrown here.
+template <class Fn>
+void parallel_for(unsigned threads, std::size_t count, Fn&& fn) {
+  const unsigned workers = static_cast<unsigned>(std::min<std::size_t>(threads, count));
+  if (workers <= 1) {
+    for (std::size_t i = 0; i < count; ++i) fn(i, 0u);
+    return;
+  }
+  std::atomic<std::size_t> next{0};
+  std::exception_ptr failure;
+  std::mutex failure_mutex;
+  auto work = [&](unsigned worker) {
+    try {
+      for (std::size_t i = next.fetch_add(1); i < count; i = next.fetch_add(1)) fn(i, worker);
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(failure_mutex);
+      if (!failure) failure = std::current_exception();
+      next.store(count);
+    }
+  };
+  std::vector<std::thread> pool;
+  pool.reserve(workers - 1);
+  for (unsigned w = 1; w < workers; ++w) {
+    try {
+      pool.emplace_back(work, w);
+    } catch (const std::system_error&) {
+      break;  // fewer workers: the counter hands their tasks to the others
+    }
+  }
+  work(0);
+  for (std::thread& t : pool) t.join();
+  if (failure) std::rethrow_exception(failure);
+}
+
+// The seeded stream of the split directions: SplitMix64's output for state z (host/core/random.h).
+std::uint64_t split_hash(std::uint64_t z) { return mix64(z + kSplitMixGamma); }
+
+// ---------------------------------------------------------------------------------------------
+// C = A B^T in float, the assignment step's GEMM
+//
+// B (the cluster rows) is fixed for a whole pass and packed once; A (a chunk of points) is packed
+// per task, with the global centre subtracted on the way. Packed layout: panels of r rows (r = mr
+// for A, nr for B), each stored as d groups of r floats, zero padded. The micro-kernel computes
+// an mr x nr block of C over the whole depth d with broadcast FMAs; every element of C is one
+// dot product summed in t order, so a row's result does not depend on the chunk it is in.
+
+struct SimdKernel {
+  const char* name;
+  std::size_t mr, nr;
+  void (*micro)(const float* a, const float* b, std::size_t d, float* c, std::size_t ldc);
+};
+
+#if PRT_CPCA_X86_KERNELS
+// 12 x 32: 24 zmm accumulators, 2 for B, 1 broadcast (of 32 registers). FMA latency 4 x 2
+// pipes needs >= 8 independent accumulators.
+__attribute__((target("avx512f"))) void micro_avx512(const float* a, const float* b,
+                                                     std::size_t d, float* c, std::size_t ldc) {
+  __m512 acc[12][2];
+#pragma GCC unroll 12
+  for (int r = 0; r < 12; ++r) acc[r][0] = acc[r][1] = _mm512_setzero_ps();
+  for (std::size_t t = 0; t < d; ++t, a += 12, b += 32) {
+    const __m512 b0 = _mm512_loadu_ps(b), b1 = _mm512_loadu_ps(b + 16);
+#pragma GCC unroll 12
+    for (int r = 0; r < 12; ++r) {
+      const __m512 av = _mm512_set1_ps(a[r]);
+      acc[r][0] = _mm512_fmadd_ps(av, b0, acc[r][0]);
+      acc[r][1] = _mm512_fmadd_ps(av, b1, acc[r][1]);
+    }
+  }
+#pragma GCC unroll 12
+  for (int r = 0; r < 12; ++r) {
+    _mm512_storeu_ps(c + static_cast<std::size_t>(r) * ldc, acc[r][0]);
+    _mm512_storeu_ps(c + static_cast<std::size_t>(r) * ldc + 16, acc[r][1]);
+  }
+}
+
+// 6 x 16: 12 ymm accumulators, 2 for B, 1 broadcast (of 16 registers).
+__attribute__((target("avx2,fma"))) void micro_avx2(const float* a, const float* b,
+                                                    std::size_t d, float* c, std::size_t ldc) {
+  __m256 acc[6][2];
+#pragma GCC unroll 6
+  for (int r = 0; r < 6; ++r) acc[r][0] = acc[r][1] = _mm256_setzero_ps();
+  for (std::size_t t = 0; t < d; ++t, a += 6, b += 16) {
+    const __m256 b0 = _mm256_loadu_ps(b), b1 = _mm256_loadu_ps(b + 8);
+#pragma GCC unroll 6
+    for (int r = 0; r < 6; ++r) {
+      const __m256 av = _mm256_broadcast_ss(a + r);
+      acc[r][0] = _mm256_fmadd_ps(av, b0, acc[r][0]);
+      acc[r][1] = _mm256_fmadd_ps(av, b1, acc[r][1]);
+    }
+  }
+#pragma GCC unroll 6
+  for (int r = 0; r < 6; ++r) {
+    _mm256_storeu_ps(c + static_cast<std::size_t>(r) * ldc, acc[r][0]);
+    _mm256_storeu_ps(c + static_cast<std::size_t>(r) * ldc + 8, acc[r][1]);
+  }
+}
+
+constexpr SimdKernel kAvx512Kernel{"avx512", 12, 32, micro_avx512};
+constexpr SimdKernel kAvx2Kernel{"avx2", 6, 16, micro_avx2};
+
+// The same in double, for the per-cluster Gram matrices (12 x 16 and 6 x 8 tiles).
+__attribute__((target("avx512f"))) void micro_avx512_d(const double* a, const double* b,
+                                                       std::size_t d, double* c,
+                                                       std::size_t ldc) {
+  __m512d acc[12][2];
+#pragma GCC unroll 12
+  for (int r = 0; r < 12; ++r) acc[r][0] = acc[r][1] = _mm512_setzero_pd();
+  for (std::size_t t = 0; t < d; ++t, a += 12, b += 16) {
+    const __m512d b0 = _mm512_loadu_pd(b), b1 = _mm512_loadu_pd(b + 8);
+#pragma GCC unroll 12
+    for (int r = 0; r < 12; ++r) {
+      const __m512d av = _mm512_set1_pd(a[r]);
+      acc[r][0] = _mm512_fmadd_pd(av, b0, acc[r][0]);
+      acc[r][1] = _mm512_fmadd_pd(av, b1, acc[r][1]);
+    }
+  }
+#pragma GCC unroll 12
+  for (int r = 0; r < 12; ++r) {
+    _mm512_storeu_pd(c + static_cast<std::size_t>(r) * ldc, acc[r][0]);
+    _mm512_storeu_pd(c + static_cast<std::size_t>(r) * ldc + 8, acc[r][1]);
+  }
+}
+
+__attribute__((target("avx2,fma"))) void micro_avx2_d(const double* a, const double* b,
+                                                      std::size_t d, double* c,
+                                                      std::size_t ldc) {
+  __m256d acc[6][2];
+#pragma GCC unroll 6
+  for (int r = 0; r < 6; ++r) acc[r][0] = acc[r][1] = _mm256_setzero_pd();
+  for (std::size_t t = 0; t < d; ++t, a += 6, b += 8) {
+    const __m256d b0 = _mm256_loadu_pd(b), b1 = _mm256_loadu_pd(b + 4);
+#pragma GCC unroll 6
+    for (int r = 0; r < 6; ++r) {
+      const __m256d av = _mm256_broadcast_sd(a + r);
+      acc[r][0] = _mm256_fmadd_pd(av, b0, acc[r][0]);
+      acc[r][1] = _mm256_fmadd_pd(av, b1, acc[r][1]);
+    }
+  }
+#pragma GCC unroll 6
+  for (int r = 0; r < 6; ++r) {
+    _mm256_storeu_pd(c + static_cast<std::size_t>(r) * ldc, acc[r][0]);
+    _mm256_storeu_pd(c + static_cast<std::size_t>(r) * ldc + 4, acc[r][1]);
+  }
+}
+#endif
+
+struct SimdKernelD {
+  std::size_t mr, nr;
+  void (*micro)(const double* a, const double* b, std::size_t d, double* c, std::size_t ldc);
+};
+
+#if PRT_CPCA_X86_KERNELS
+constexpr SimdKernelD kAvx512KernelD{12, 16, micro_avx512_d};
+constexpr SimdKernelD kAvx2KernelD{6, 8, micro_avx2_d};
+#endif
+
+// The kernel this CPU runs, or null for Eigen's GEMM (whatever this build compiles it to).
+const SimdKernel* simd_kernel() {
+#if PRT_CPCA_X86_KERNELS
+  static const SimdKernel* const kernel = []() -> const SimdKernel* {
+    __builtin_cpu_init();
+    if (__builtin_cpu_supports("avx512f")) return &kAvx512Kernel;
+    if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) return &kAvx2Kernel;
+    return nullptr;
+  }();
+  return kernel;
+#else
+  return nullptr;
+#endif
+}
+
+// The double kernel of the same instruction set as simd_kernel(), or null.
+const SimdKernelD* simd_kernel_d() {
+#if PRT_CPCA_X86_KERNELS
+  const SimdKernel* k = simd_kernel();
+  if (k == &kAvx512Kernel) return &kAvx512KernelD;
+  if (k == &kAvx2Kernel) return &kAvx2KernelD;
+#endif
+  return nullptr;
+}
+
+// g = y y^T (m x m, double) for the row-major m x d matrix y. With a SIMD kernel the whole
+// square is formed (twice the products of a rank update, but ~7x the throughput of Eigen's
+// SSE2 GEMM in this build); every element is one dot product in t order, so g is exactly
+// symmetric.
+void gram(const RowMatD& y, Eigen::MatrixXd& g) {
+  const std::size_t m = static_cast<std::size_t>(y.rows()), d = static_cast<std::size_t>(y.cols());
+  const SimdKernelD* kernel = simd_kernel_d();
+  if (!kernel || m == 0) {
+    g = Eigen::MatrixXd::Zero(static_cast<Index>(m), static_cast<Index>(m));
+    g.selfadjointView<Eigen::Lower>().rankUpdate(y);
+    return;
+  }
+  auto pack = [&](std::size_t r, std::vector<double>& out) {
+    const std::size_t panels = (m + r - 1) / r;
+    out.assign(panels * r * d, 0.0);
+    for (std::size_t i = 0; i < m; ++i) {
+      double* dst = out.data() + (i / r) * r * d + (i % r);
+      const double* src = y.data() + i * d;
+      for (std::size_t t = 0; t < d; ++t) dst[t * r] = src[t];
+    }
+    return panels;
+  };
+  std::vector<double> a, b;
+  const std::size_t a_panels = pack(kernel->mr, a), b_panels = pack(kernel->nr, b);
+  const std::size_t ldc = b_panels * kernel->nr;
+  std::vector<double> c(a_panels * kernel->mr * ldc);
+  for (std::size_t j = 0; j < b_panels; ++j)
+    for (std::size_t i = 0; i < a_panels; ++i)
+      kernel->micro(a.data() + i * kernel->mr * d, b.data() + j * kernel->nr * d, d,
+                    c.data() + i * kernel->mr * ldc + j * kernel->nr, ldc);
+  g.resize(static_cast<Index>(m), static_cast<Index>(m));
+  for (std::size_t i = 0; i < m; ++i)
+    for (std::size_t j = 0; j < m; ++j) g(static_cast<Index>(i), static_cast<Index>(j)) = c[i * ldc + j];
+}
+
+// Rows laid out for the GEMM: for a SIMD kernel, panels of r rows (r = mr for the points, nr
+// for the cluster rows), each stored as d groups of r floats, zero padded; for Eigen, plain
+// row-major (r = 1). Row i is stored as (row_i - subtract) * scale, formed in double;
+// norms[i] = its squared length, from the stored floats.
+struct GemmRows {
+  std::size_t rows = 0, d = 0, r = 1;
+  std::vector<float> data;
+};
+
+GemmRows make_rows(const SimdKernel* kernel, bool left, const float* src, std::size_t rows,
+                   std::size_t d, const float* subtract, double* norms, double scale = 1.0) {
+  GemmRows out;
+  out.rows = rows;
+  out.d = d;
+  out.r = kernel ? (left ? kernel->mr : kernel->nr) : 1;
+  const std::size_t r = out.r, panels = (rows + r - 1) / r;
+  out.data.resize(panels * r * d);
+  for (std::size_t panel = 0; panel < panels; ++panel) {
+    const std::size_t i0 = panel * r, live = std::min(r, rows - i0);
+    for (std::size_t i = 0; i < r; ++i) {
+      float* dst = out.data.data() + panel * r * d + i;
+      if (i >= live) {
+        for (std::size_t t = 0; t < d; ++t) dst[t * r] = 0.0f;
+        continue;
+      }
+      const float* row = src + (i0 + i) * d;
+      double norm = 0;
+      for (std::size_t t = 0; t < d; ++t) {
+        const double centred = subtract ? static_cast<double>(row[t]) - subtract[t] : row[t];
+        const float v = static_cast<float>(centred * scale);
+        dst[t * r] = v;
+        norm += static_cast<double>(v) * v;
+      }
+      if (norms) norms[i0 + i] = norm;
+    }
+  }
+  return out;
+}
+
+// Row i of packed rows, back in plain order.
+void unpack_row(const GemmRows& g, std::size_t i, float* out) {
+  const float* src = g.data.data() + (i / g.r) * g.r * g.d + (i % g.r);
+  for (std::size_t t = 0; t < g.d; ++t) out[t] = src[t * g.r];
+}
+
+// Columns of C for B: whole panels for a kernel.
+std::size_t padded_cols(const GemmRows& b) { return (b.rows + b.r - 1) / b.r * b.r; }
+
+// c = A[a0, a0 + n) B^T, c being (n rounded up to a multiple of a.r) x ldc with
+// ldc >= padded_cols(b); a0 is a multiple of a.r. Both operands made for the same kernel.
+void multiply(const SimdKernel* kernel, const GemmRows& a, std::size_t a0, std::size_t n,
+              const GemmRows& b, float* c, std::size_t ldc) {
+  if (n == 0 || b.rows == 0) return;
+  const std::size_t d = a.d;
+  if (kernel) {
+    const std::size_t mr = kernel->mr, nr = kernel->nr;
+    PRT_CHECK(a.r == mr && b.r == nr && a0 % mr == 0);
+    const std::size_t first = a0 / mr, a_panels = (n + mr - 1) / mr, b_panels = padded_cols(b) / nr;
+    for (std::size_t j = 0; j < b_panels; ++j)
+      for (std::size_t i = 0; i < a_panels; ++i)
+        kernel->micro(a.data.data() + (first + i) * mr * d, b.data.data() + j * nr * d, d,
+                      c + i * mr * ldc + j * nr, ldc);
+    return;
+  }
+  const Eigen::Map<const RowMatF> x(a.data.data() + a0 * d, static_cast<Index>(n),
+                                    static_cast<Index>(d));
+  const Eigen::Map<const RowMatF> y(b.data.data(), static_cast<Index>(b.rows),
+                                    static_cast<Index>(d));
+  Eigen::Map<RowMatF, 0, Eigen::OuterStride<>> out(c, static_cast<Index>(n),
+                                                   static_cast<Index>(b.rows),
+                                                   Eigen::OuterStride<>(static_cast<Index>(ldc)));
+  out.noalias() = x * y.transpose();
+}
+
+// ---------------------------------------------------------------------------------------------
+// Shared state of one compression
+
+struct Data {
+  const float* x = nullptr;
+  std::size_t points = 0, dims = 0;
+  unsigned threads = 1;
+  const SimdKernel* kernel = nullptr;
+  // The working copy: (x - centre) * scale, centre the global mean, laid out for the GEMM once,
+  // so that the assignment's float dot products see small norms (less cancellation in
+  // |x|^2 - 2 x.c + |c|^2) and no pass repacks the points. scale is the power of two that
+  // brings the largest |x_j - centre_j| into [1, 2): exact, and it keeps the float products
+  // clear of overflow and underflow for any finite data. Every score is homogeneous of degree 2
+  // in (x - centre, x0 - centre), so the argmin is the same. norms: the rows' squared lengths.
+  std::vector<float> centre;
+  double scale = 1.0;
+  GemmRows centred;
+  std::vector<double> norms;
+  // Per-worker buffers of the assignment, kept across passes (fresh multi-megabyte buffers
+  // cost a page fault per 4 KB on every pass).
+  struct Scratch {
+    std::vector<float> scores, rows;
+    GemmRows packed;
+  };
+  mutable std::vector<Scratch> scratch;
+  const float* row(std::size_t p) const { return x + p * dims; }
+};
+
+// A model under construction. Cluster k has count[k] <= stride vectors; basis rows >= count[k]
+// and weights >= count[c(p)] are zero.
+struct Fit {
+  std::size_t clusters = 0;
+  int stride = 0;
+  std::vector<std::uint32_t> assign;  // P
+  std::vector<float> means;           // K x D
+  std::vector<float> basis;           // K x stride x D
+  std::vector<int> count;             // K
+  std::vector<double> lambda;         // K x stride: D_i^2, the variance each vector captures
+  std::vector<double> energy;         // K: sum_p |x_p - x_0|^2 (the error with no vectors)
+  std::vector<float> weights;         // P x stride
+  std::vector<double> error;          // K: squared error with count[k] vectors
+
+  void resize_clusters(std::size_t k, std::size_t dims) {
+    clusters = k;
+    means.resize(k * dims);
+    basis.resize(k * static_cast<std::size_t>(stride) * dims);
+    count.resize(k);
+    lambda.resize(k * static_cast<std::size_t>(stride));
+    energy.resize(k);
+    error.resize(k);
+  }
+  double total_error() const {
+    double e = 0;
+    for (double v : error) e += v;
+    return e;
+  }
+};
+
+// Points grouped by cluster, ascending within each (a stable counting sort).
+struct Members {
+  std::vector<std::size_t> start;  // K + 1
+  std::vector<std::uint32_t> point;
+  std::size_t size(std::size_t k) const { return start[k + 1] - start[k]; }
+  const std::uint32_t* begin(std::size_t k) const { return point.data() + start[k]; }
+};
+
+Members group(const std::vector<std::uint32_t>& assign, std::size_t clusters) {
+  Members m;
+  m.start.assign(clusters + 1, 0);
+  for (std::uint32_t k : assign) {
+    PRT_CHECK(k < clusters);
+    ++m.start[k + 1];
+  }
+  for (std::size_t k = 0; k < clusters; ++k) m.start[k + 1] += m.start[k];
+  m.point.resize(assign.size());
+  std::vector<std::size_t> fill(m.start.begin(), m.start.end() - 1);
+  for (std::size_t p = 0; p < assign.size(); ++p)
+    m.point[fill[assign[p]]++] = static_cast<std::uint32_t>(p);
+  return m;
+}
+
+bool same_members(const Members& a, std::size_t ka, const Members& b, std::size_t kb) {
+  return a.size(ka) == b.size(kb) && std::equal(a.begin(ka), a.begin(ka) + a.size(ka), b.begin(kb));
+}
+
+// Clusters in decreasing size (ties: lower id), so the largest tasks start first.
+std::vector<std::size_t> by_size(const Members& m, std::vector<std::size_t> clusters) {
+  std::stable_sort(clusters.begin(), clusters.end(),
+                   [&](std::size_t a, std::size_t b) { return m.size(a) > m.size(b); });
+  return clusters;
+}
+
+std::vector<std::size_t> all_clusters(std::size_t k) {
+  std::vector<std::size_t> v(k);
+  std::iota(v.begin(), v.end(), std::size_t{0});
+  return v;
+}
+
+// Rows idx[0..m) of the data minus `mean`, in double (exact: the difference of two floats).
+void gather_centred(const Data& d, const std::uint32_t* idx, std::size_t m, const float* mean,
+                    RowMatD& y) {
+  y.resize(static_cast<Index>(m), static_cast<Index>(d.dims));
+  for (std::size_t r = 0; r < m; ++r) {
+    const float* x = d.row(idx[r]);
+    double* dst = y.data() + r * d.dims;
+    for (std::size_t j = 0; j < d.dims; ++j)
+      dst[j] = static_cast<double>(x[j]) - static_cast<double>(mean[j]);
+  }
+}
+
+// Cluster mean in double, stored as float.
+void cluster_mean(const Data& d, const std::uint32_t* idx, std::size_t m, float* out) {
+  PRT_CHECK(m > 0);
+  std::vector<double> acc(d.dims, 0.0);
+  for (std::size_t r = 0; r < m; ++r) {
+    const float* x = d.row(idx[r]);
+    for (std::size_t j = 0; j < d.dims; ++j) acc[j] += x[j];
+  }
+  for (std::size_t j = 0; j < d.dims; ++j)
+    out[j] = static_cast<float>(acc[j] / static_cast<double>(m));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Assignment: for every point the cluster whose affine subspace reconstructs it best,
+//   |x - x0|^2 - sum_i ((x - x0).x_i)^2 = |x|^2 - 2 x.x0 + |x0|^2 - sum_i (x.x_i - x0.x_i)^2,
+// with x, x0 taken relative to the global centre. The dot products come from one float GEMM
+// per chunk against the stacked cluster rows; the combination is in double. Ties go to the
+// lower cluster id. With n = 0 this is Lloyd's nearest-centroid step.
+
+// Scores kept between assignments. For every point, the kDepth smallest (score, cluster) pairs
+// under the model of the last assignment, in lexicographic order (ties: lower id), as an exact
+// prefix: every cluster not listed has a larger pair. Rows of clusters flagged in `changed` have
+// been replaced since. For an unchanged cluster the next assignment would compute bit for bit
+// the same score (each GEMM element is one dot product in fixed order; the combination uses
+// the same per-cluster constants), so only the changed clusters are scored again: the listed
+// unchanged pairs stay the exact prefix among unchanged clusters up to the last of them, beta,
+// and a changed cluster's pair joins the list if it is below beta. A point whose listed clusters
+// all changed is scored against every cluster. The assignment is the one a full pass makes.
+struct ScoreCache {
+  static constexpr std::size_t kDepth = 8;
+  std::size_t clusters = 0;  // K of the model the lists describe; 0: no lists
+  std::vector<double> score;        // P x kDepth
+  std::vector<std::uint32_t> id;    // P x kDepth
+  std::vector<std::uint8_t> length;  // P
+  std::vector<char> changed;        // K
+};
+
+// A sorted list of at most kDepth (score, cluster) pairs.
+struct Top {
+  double score[ScoreCache::kDepth];
+  std::uint32_t id[ScoreCache::kDepth];
+  std::size_t n = 0;
+  static bool less(double s, std::uint32_t k, double t, std::uint32_t l) {
+    return s < t || (s == t && k < l);
+  }
+  // Inserts (s, k) if it belongs among the kDepth smallest; the largest falls off when full.
+  void offer(double s, std::uint32_t k) {
+    if (n == ScoreCache::kDepth && !less(s, k, score[n - 1], id[n - 1])) return;
+    std::size_t i = n == ScoreCache::kDepth ? n - 1 : n++;
+    for (; i > 0 && less(s, k, score[i - 1], id[i - 1]); --i) {
+      score[i] = score[i - 1];
+      id[i] = id[i - 1];
+    }
+    score[i] = s;
+    id[i] = k;
+  }
+};
+
+class Scorer {
+ public:
+  // Scores against the clusters of f with n vectors each. With a cache that describes f's
+  // cluster ids, only the clusters flagged changed are scored for most points.
+  Scorer(const Data& d, const Fit& f, int n, const ScoreCache* cache = nullptr)
+      : d_(d), clusters_(f.clusters), n_(n), per_(static_cast<std::size_t>(n) + 1) {
+    const std::size_t D = d.dims;
+    std::vector<float> rows(clusters_ * per_ * D, 0.0f);
+    cc_.assign(clusters_, 0.0);
+    cb_.assign(clusters_ * static_cast<std::size_t>(n), 0.0);
+    for (std::size_t k = 0; k < clusters_; ++k) {
+      float* c = rows.data() + k * per_ * D;
+      for (std::size_t j = 0; j < D; ++j)
+        c[j] = static_cast<float>(
+            (static_cast<double>(f.means[k * D + j]) - static_cast<double>(d.centre[j])) *
+            d.scale);
+      double cc = 0;
+      for (std::size_t j = 0; j < D; ++j) cc += static_cast<double>(c[j]) * c[j];
+      cc_[k] = cc;
+      const int vectors = std::min(f.count[k], n);
+      for (int i = 0; i < vectors; ++i) {
+        const float* b = f.basis.data() + (k * static_cast<std::size_t>(f.stride) + i) * D;
+        float* dst = c + (static_cast<std::size_t>(i) + 1) * D;
+        double cb = 0;
+        for (std::size_t j = 0; j < D; ++j) {
+          dst[j] = b[j];
+          cb += static_cast<double>(c[j]) * b[j];
+        }
+        cb_[k * static_cast<std::size_t>(n) + i] = cb;
+      }
+    }
+    all_ = make_rows(d.kernel, false, rows.data(), clusters_ * per_, D, nullptr, nullptr);
+    if (cache && cache->clusters == clusters_ && cache->changed.size() == clusters_) {
+      for (std::size_t k = 0; k < clusters_; ++k)
+        if (cache->changed[k]) changed_.push_back(static_cast<std::uint32_t>(k));
+      // GEMM work relative to a full pass: the changed clusters for every point, plus every
+      // cluster for the points none of whose listed clusters survived.
+      std::size_t exhausted = 0;
+      const std::size_t T = ScoreCache::kDepth;
+      for (std::size_t p = 0; p < d.points; ++p) {
+        bool any = false;
+        for (std::size_t i = 0; i < cache->length[p] && !any; ++i)
+          any = !cache->changed[cache->id[p * T + i]];
+        exhausted += any ? 0 : 1;
+      }
+      const double work = static_cast<double>(changed_.size()) / static_cast<double>(clusters_) +
+                          static_cast<double>(exhausted) / static_cast<double>(d.points);
+      incremental_ = work < kIncrementalWork;
+      if (incremental_) {
+        std::vector<float> sub(changed_.size() * per_ * D);
+        for (std::size_t j = 0; j < changed_.size(); ++j)
+          std::copy_n(rows.data() + changed_[j] * per_ * D, per_ * D, sub.data() + j * per_ * D);
+        changed_rows_ = make_rows(d.kernel, false, sub.data(), changed_.size() * per_, D,
+                                  nullptr, nullptr);
+      }
+    }
+  }
+
+  // best[p] and error[p] (the estimate of |x_p - x~_p|^2, clamped at 0) for every point. With
+  // a cache, its lists are read (when the constructor accepted them) and rewritten for f.
+  void assign(std::vector<std::uint32_t>& best, std::vector<double>& error,
+              ScoreCache* cache = nullptr) const {
+    const std::size_t P = d_.points, T = ScoreCache::kDepth;
+    best.assign(P, 0);
+    error.assign(P, 0.0);
+    if (cache && !incremental_) {
+      cache->score.resize(P * T);
+      cache->id.resize(P * T);
+      cache->length.assign(P, 0);
+    }
+    const std::size_t chunks = (P + kAssignChunk - 1) / kAssignChunk;
+    if (d_.scratch.size() < d_.threads) d_.scratch.resize(d_.threads);
+    parallel_for(d_.threads, chunks, [&](std::size_t chunk, unsigned worker) {
+      Data::Scratch& s = d_.scratch[worker];
+      const std::size_t p0 = chunk * kAssignChunk, n = std::min(kAssignChunk, P - p0);
+      const std::size_t rows = (n + d_.centred.r - 1) / d_.centred.r * d_.centred.r;
+      std::vector<std::size_t> full;  // chunk rows scored against every cluster
+      if (incremental_) {
+        const std::size_t ldc = padded_cols(changed_rows_);
+        s.scores.resize(rows * ldc);
+        multiply(d_.kernel, d_.centred, p0, n, changed_rows_, s.scores.data(), ldc);
+        for (std::size_t r = 0; r < n; ++r) {
+          const std::size_t p = p0 + r;
+          Top top;
+          for (std::size_t i = 0; i < cache->length[p]; ++i) {
+            const std::uint32_t k = cache->id[p * T + i];
+            if (!cache->changed[k]) top.offer(cache->score[p * T + i], k);
+          }
+          if (top.n == 0) {
+            full.push_back(r);
+            continue;
+          }
+          const double beta = top.score[top.n - 1];
+          const std::uint32_t beta_id = top.id[top.n - 1];
+          for (std::size_t j = 0; j < changed_.size(); ++j) {
+            const std::uint32_t k = changed_[j];
+            const double e = score(s.scores.data() + r * ldc + j * per_, k, d_.norms[p]);
+            if (Top::less(e, k, beta, beta_id)) top.offer(e, k);
+          }
+          finish(top, p, best, error, cache);
+        }
+      } else {
+        for (std::size_t r = 0; r < n; ++r) full.push_back(r);
+      }
+      if (full.empty()) return;
+      // Score the rows in `full` against every cluster: in place for a whole chunk, else from
+      // a packed copy of just those rows.
+      const std::size_t ldc = padded_cols(all_);
+      const GemmRows* a = &d_.centred;
+      std::size_t a0 = p0, count = n;
+      if (incremental_) {
+        s.rows.resize(full.size() * d_.dims);
+        for (std::size_t i = 0; i < full.size(); ++i)
+          unpack_row(d_.centred, p0 + full[i], s.rows.data() + i * d_.dims);
+        s.packed = make_rows(d_.kernel, true, s.rows.data(), full.size(), d_.dims, nullptr,
+                             nullptr);
+        a = &s.packed;
+        a0 = 0;
+        count = full.size();
+      }
+      s.scores.resize((count + a->r - 1) / a->r * a->r * ldc);
+      multiply(d_.kernel, *a, a0, count, all_, s.scores.data(), ldc);
+      for (std::size_t i = 0; i < full.size(); ++i) {
+        const std::size_t p = p0 + full[i];
+        const float* row = s.scores.data() + (incremental_ ? i : full[i]) * ldc;
+        Top top;
+        // Ids rise through the scan, so a pair ties the list's last one only with a larger id:
+        // below the last score is the whole test.
+        double worst = std::numeric_limits<double>::infinity();
+        for (std::size_t k = 0; k < clusters_; ++k) {
+          const double e = score(row + k * per_, static_cast<std::uint32_t>(k), d_.norms[p]);
+          if (!(e < worst)) continue;
+          top.offer(e, static_cast<std::uint32_t>(k));
+          if (top.n == T) worst = top.score[T - 1];
+        }
+        finish(top, p, best, error, cache);
+      }
+    });
+    if (cache) {
+      cache->clusters = clusters_;
+      cache->changed.assign(clusters_, 0);
+    }
+  }
+
+ private:
+  // |x - x0|^2 - sum_i ((x - x0).x_i)^2 from the dot products v of one cluster's rows.
+  double score(const float* v, std::uint32_t k, double norm) const {
+    double e = norm + cc_[k] - 2.0 * static_cast<double>(v[0]);
+    const double* cb = cb_.data() + static_cast<std::size_t>(k) * static_cast<std::size_t>(n_);
+    for (int i = 0; i < n_; ++i) {
+      const double w = static_cast<double>(v[i + 1]) - cb[i];
+      e -= w * w;
+    }
+    return e;
+  }
+  void finish(const Top& top, std::size_t p, std::vector<std::uint32_t>& best,
+              std::vector<double>& error, ScoreCache* cache) const {
+    best[p] = top.id[0];
+    error[p] = std::max(top.score[0], 0.0);
+    if (!cache) return;
+    const std::size_t T = ScoreCache::kDepth;
+    std::copy_n(top.score, top.n, cache->score.data() + p * T);
+    std::copy_n(top.id, top.n, cache->id.data() + p * T);
+    cache->length[p] = static_cast<std::uint8_t>(top.n);
+  }
+
+  const Data& d_;
+  std::size_t clusters_;
+  int n_;
+  std::size_t per_;              // rows per cluster: mean, then n vectors
+  std::vector<double> cc_, cb_;  // |x0 - centre|^2 and (x0 - centre).x_i per cluster
+  GemmRows all_;                 // every cluster's rows
+  bool incremental_ = false;
+  std::vector<std::uint32_t> changed_;  // incremental: the clusters to score again
+  GemmRows changed_rows_;               // and their rows
+};
+
+// Re-seeds empty clusters: each takes the point of largest error (ties: lowest index) whose own
+// cluster keeps at least one point; that point's error becomes 0. An empty cluster that no point
+// can improve (every point exact, or alone in its cluster) is removed and the ids above it move
+// down. Returns the number re-seeded; kept[new id] = old id.
+int reseed_empty(std::vector<std::uint32_t>& assign, std::vector<double>& error,
+                 std::size_t clusters, std::vector<std::uint32_t>& kept) {
+  std::vector<std::size_t> counts(clusters, 0);
+  for (std::uint32_t k : assign) ++counts[k];
+  std::vector<std::size_t> empty;
+  for (std::size_t k = 0; k < clusters; ++k)
+    if (counts[k] == 0) empty.push_back(k);
+  kept.resize(clusters);
+  std::iota(kept.begin(), kept.end(), 0u);
+  if (empty.empty()) return 0;
+
+  std::vector<std::uint32_t> order;
+  for (std::size_t p = 0; p < assign.size(); ++p)
+    if (error[p] > 0) order.push_back(static_cast<std::uint32_t>(p));
+  std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
+    return error[a] != error[b] ? error[a] > error[b] : a < b;
+  });
+  int reseeded = 0;
+  std::size_t next = 0;
+  std::vector<bool> dropped(clusters, false);
+  bool any_dropped = false;
+  for (std::size_t e : empty) {
+    // Counts only fall, so a candidate skipped once stays unusable.
+    while (next < order.size() && counts[assign[order[next]]] <= 1) ++next;
+    if (next == order.size()) {
+      dropped[e] = any_dropped = true;
+      continue;
+    }
+    const std::uint32_t p = order[next++];
+    --counts[assign[p]];
+    assign[p] = static_cast<std::uint32_t>(e);
+    counts[e] = 1;
+    error[p] = 0;
+    ++reseeded;
+  }
+  if (any_dropped) {
+    std::vector<std::uint32_t> renumber(clusters, 0);
+    kept.clear();
+    for (std::size_t k = 0; k < clusters; ++k) {
+      if (dropped[k]) continue;
+      renumber[k] = static_cast<std::uint32_t>(kept.size());
+      kept.push_back(static_cast<std::uint32_t>(k));
+    }
+    for (std::uint32_t& k : assign) k = renumber[k];
+  }
+  return reseeded;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Per-cluster PCA
+
+// Eigenvectors of the symmetric tridiagonal matrix T (diagonal a, off-diagonal b) for its
+// eigenvalues `lambda` (descending), by inverse iteration with LAPACK dstein's scheme (Anderson
+// et al., LAPACK Users' Guide, 3rd ed.; constants below are dstein's): shifts of close
+// eigenvalues pulled apart by 10 eps |lambda|, Gram-Schmidt against the earlier vectors of a
+// group of eigenvalues closer than 1e-3 |T|_1, at most 5 iterations, 2 more once the iterate's
+// growth shows convergence. Factorisation: LU with partial pivoting (dgttrf), tiny pivots raised
+// to eps * max |U| (dlagts, job -1).
+Eigen::MatrixXd tridiagonal_vectors(const Eigen::VectorXd& a, const Eigen::VectorXd& b,
+                                    const Eigen::VectorXd& lambda) {
+  constexpr int kMaxIterations = 5, kExtraIterations = 2;
+  constexpr double kOrthogonaliseFraction = 1e-3, kGrowthTolerance = 0.1;
+  const double eps = std::numeric_limits<double>::epsilon();
+  const std::size_t m = static_cast<std::size_t>(a.size());
+  const Index k = lambda.size();
+  double onenrm = 0;
+  for (std::size_t i = 0; i < m; ++i) {
+    double row = std::abs(a(static_cast<Index>(i)));
+    if (i > 0) row += std::abs(b(static_cast<Index>(i - 1)));
+    if (i + 1 < m) row += std::abs(b(static_cast<Index>(i)));
+    onenrm = std::max(onenrm, row);
+  }
+  const double ortol = kOrthogonaliseFraction * onenrm;
+  const double dztol = std::sqrt(kGrowthTolerance / static_cast<double>(m));
+  Eigen::MatrixXd z(static_cast<Index>(m), k);
+  std::vector<double> dl(m), d(m), du(m), du2(m), v(m);
+  std::vector<char> swapped(m);
+  double previous = 0;
+  Index group = 0;
+  for (Index j = 0; j < k; ++j) {
+    double x = lambda(j);
+    if (j > 0) {
+      const double pertol = 10 * std::abs(eps * x);
+      if (previous - x < pertol) x = previous - pertol;
+      if (std::abs(previous - x) > ortol) group = j;
+    }
+    previous = x;
+    // LU of T - x I with partial pivoting: row i may swap with row i + 1 (dgttrf).
+    for (std::size_t i = 0; i < m; ++i) {
+      d[i] = a(static_cast<Index>(i)) - x;
+      if (i + 1 < m) dl[i] = du[i] = b(static_cast<Index>(i));
+      du2[i] = 0;
+      swapped[i] = 0;
+    }
+    for (std::size_t i = 0; i + 1 < m; ++i) {
+      if (std::abs(d[i]) >= std::abs(dl[i])) {
+        const double fact = d[i] != 0 ? dl[i] / d[i] : 0.0;
+        dl[i] = fact;
+        d[i + 1] -= fact * du[i];
+      } else {
+        const double fact = d[i] / dl[i];
+        d[i] = dl[i];
+        dl[i] = fact;
+        const double temp = du[i];
+        du[i] = d[i + 1];
+        d[i + 1] = temp - fact * d[i + 1];
+        if (i + 2 < m) {
+          du2[i] = du[i + 1];
+          du[i + 1] = -fact * du[i + 1];
+        }
+        swapped[i] = 1;
+      }
+    }
+    double tol = 0;
+    for (std::size_t i = 0; i < m; ++i)
+      tol = std::max({tol, std::abs(d[i]), std::abs(du[i]), std::abs(du2[i])});
+    tol = tol > 0 ? tol * eps : eps;
+    for (std::size_t i = 0; i < m; ++i)
+      if (std::abs(d[i]) < tol) d[i] = d[i] < 0 ? -tol : tol;
+
+    // Start: a fixed pseudo-random vector in [-1, 1] (dstein uses a fixed-seed dlarnv).
+    std::uint64_t state = split_hash(static_cast<std::uint64_t>(j));
+    for (std::size_t i = 0; i < m; ++i) {
+      state = split_hash(state);
+      v[i] = static_cast<double>(state >> 11) * 0x1.0p-53 * 2.0 - 1.0;
+    }
+    int checks = 0;
+    for (int it = 0; it < kMaxIterations; ++it) {
+      std::size_t jmax = 0;
+      for (std::size_t i = 1; i < m; ++i)
+        if (std::abs(v[i]) > std::abs(v[jmax])) jmax = i;
+      const double scale = static_cast<double>(m) * onenrm * std::max(eps, std::abs(d[m - 1])) /
+                           std::max(std::abs(v[jmax]), std::numeric_limits<double>::min());
+      for (double& e : v) e *= scale;
+      for (std::size_t i = 0; i + 1 < m; ++i) {  // L
+        if (!swapped[i]) {
+          v[i + 1] -= dl[i] * v[i];
+        } else {
+          const double temp = v[i];
+          v[i] = v[i + 1];
+          v[i + 1] = temp - dl[i] * v[i];
+        }
+      }
+      for (std::size_t i = m; i-- > 0;) {  // U
+        double r = v[i];
+        if (i + 1 < m) r -= du[i] * v[i + 1];
+        if (i + 2 < m) r -= du2[i] * v[i + 2];
+        v[i] = r / d[i];
+      }
+      for (Index g = group; g < j; ++g) {
+        double dot = 0;
+        for (std::size_t i = 0; i < m; ++i) dot += z(static_cast<Index>(i), g) * v[i];
+        for (std::size_t i = 0; i < m; ++i) v[i] -= dot * z(static_cast<Index>(i), g);
+      }
+      double nrm = 0;
+      for (double e : v) nrm = std::max(nrm, std::abs(e));
+      if (!std::isfinite(nrm)) break;
+      if (nrm < dztol) continue;
+      if (++checks >= kExtraIterations + 1) break;
+    }
+    double norm = 0;
+    std::size_t jmax = 0;
+    for (std::size_t i = 0; i < m; ++i) {
+      norm += v[i] * v[i];
+      if (std::abs(v[i]) > std::abs(v[jmax])) jmax = i;
+    }
+    norm = std::sqrt(norm);
+    const bool ok = norm > 0 && std::isfinite(norm);
+    const double sign = v[jmax] < 0 ? -1.0 : 1.0;
+    for (std::size_t i = 0; i < m; ++i)
+      z(static_cast<Index>(i), j) = ok ? sign * v[i] / norm : 0.0;  // 0: dropped later
+  }
+  return z;
+}
+
+// The eigenpairs of the symmetric matrix s (lower triangle read) among its n largest whose
+// eigenvalue exceeds floor_fraction of the largest (and 0), largest first: Householder
+// tridiagonalisation and the eigenvalues by implicit QL (Eigen; values only, O(m^2) after the
+// 4/3 m^3 reduction), eigenvectors by inverse iteration, back through the reflectors (O(n m^2)).
+// Against Eigen's full solver with vectors (~9 m^3) this is 3x faster at m = 140, n = 8, and
+// just as accurate. Vectors come out orthonormal to ~1e-12 (they are re-orthonormalised later).
+void top_eigen(const Eigen::MatrixXd& s, int n, double floor_fraction, Eigen::VectorXd& values,
+               Eigen::MatrixXd& vectors) {
+  const Index size = s.rows();
+  const Index take = std::min<Index>(n, size);
+  if (size == 1 || take == 0) {
+    const double v = size == 1 ? s(0, 0) : 0.0;
+    const bool keep = take > 0 && v > 0;
+    values = Eigen::VectorXd::Constant(keep ? 1 : 0, v);
+    vectors = Eigen::MatrixXd::Ones(size, keep ? 1 : 0);
+    return;
+  }
+  // Normalise to a largest entry in [0.5, 1) by a power of two (exact), as Eigen's compute()
+  // does internally: computeFromTridiagonal's deflation test, (e / eps)^2 <= |d_i| + |d_i+1|,
+  // is not scale invariant and would deflate too early for small matrices.
+  const double largest = s.triangularView<Eigen::Lower>().toDenseMatrix().cwiseAbs().maxCoeff();
+  int exponent = 0;
+  if (largest > 0) std::frexp(largest, &exponent);
+  const Eigen::MatrixXd normalised = s * std::ldexp(1.0, -exponent);
+  Eigen::Tridiagonalization<Eigen::MatrixXd> tri(normalised);
+  const Eigen::VectorXd diag = tri.diagonal();
+  const Eigen::VectorXd sub = tri.subDiagonal();
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> solver;
+  solver.computeFromTridiagonal(diag, sub, Eigen::EigenvaluesOnly);
+  PRT_CHECK(solver.info() == Eigen::Success);
+  const Eigen::VectorXd& ascending = solver.eigenvalues();
+  const double top = ascending(size - 1);
+  Index usable = 0;
+  while (usable < take) {
+    const double v = ascending(size - 1 - usable);
+    if (!(v > 0) || !(v > top * floor_fraction)) break;
+    ++usable;
+  }
+  values.resize(usable);
+  for (Index i = 0; i < usable; ++i) values(i) = ascending(size - 1 - i);
+  if (usable == 0) {
+    vectors.resize(size, 0);
+    return;
+  }
+  const Eigen::MatrixXd z = tridiagonal_vectors(diag, sub, values);
+  vectors = tri.matrixQ() * z;
+  values *= std::ldexp(1.0, exponent);
+}
+
+// n orthonormal columns (D x n): the candidates in order (modified Gram-Schmidt, twice; one that
+// loses more than half its length to the earlier ones is dropped, with its lambda), then unit
+// vectors e_j, each the one least covered by the columns so far (its residual 1 - |row_j|^2 is
+// at least (D - r) / D > 0, so this never fails for n <= D). Completion vectors get lambda 0.
+Eigen::MatrixXd orthonormal_basis(const Eigen::MatrixXd& candidates, const Eigen::VectorXd& lambda,
+                                  int n, std::size_t dims, Eigen::VectorXd& lambda_out) {
+  const Index D = static_cast<Index>(dims);
+  Eigen::MatrixXd q(D, n);
+  lambda_out = Eigen::VectorXd::Zero(n);
+  Index r = 0;
+  auto orthogonalise = [&](Eigen::VectorXd& v) {
+    for (int pass = 0; pass < 2; ++pass)
+      for (Index i = 0; i < r; ++i) v -= q.col(i).dot(v) * q.col(i);
+  };
+  for (Index c = 0; c < candidates.cols() && r < n; ++c) {
+    Eigen::VectorXd v = candidates.col(c);
+    const double before = v.norm();
+    if (!(before > 0)) continue;
+    orthogonalise(v);
+    const double after = v.norm();
+    if (!(after > 0.5 * before)) continue;
+    q.col(r) = v / after;
+    lambda_out(r) = lambda(c);
+    ++r;
+  }
+  while (r < n) {
+    const Eigen::VectorXd covered = q.leftCols(r).rowwise().squaredNorm();
+    Index j = 0;
+    for (Index i = 1; i < D; ++i)
+      if (covered(i) < covered(j)) j = i;
+    Eigen::VectorXd v = Eigen::VectorXd::Unit(D, j);
+    orthogonalise(v);
+    q.col(r) = v / v.norm();
+    ++r;
+  }
+  return q;
+}
+
+// Mean, energy and n PCA vectors (with their lambda) of cluster k; sets count[k] = n.
+// m < D: eigenvectors v_i of the m x m Gram matrix G = Y Y^T give x_i = Y^T v_i / sqrt(lambda_i)
+// (cost m^2 D + O(m^3)). m >= D: eigenvectors of the D x D scatter matrix Y^T Y (m D^2 + O(D^3)).
+// Both in double: the Gram matrix squares the condition number, and double keeps lambda to
+// ~1e-16 of the largest, so the vectors that matter are exact to float precision.
+//
+// In the Gram case the cluster's centred points are left in *y (one gather serves mean, Gram
+// matrix and projection); otherwise *y is emptied.
+void pca_cluster(const Data& d, Fit& f, const Members& mem, std::size_t k, int n, RowMatD& y) {
+  const std::size_t D = d.dims, m = mem.size(k);
+  float* mean = f.means.data() + k * D;
+  y.resize(0, 0);
+  if (m < D) {
+    // Gather raw, take the mean (summed in member order, as cluster_mean does), centre.
+    PRT_CHECK(m > 0);
+    y.resize(static_cast<Index>(m), static_cast<Index>(D));
+    std::vector<double> acc(D, 0.0);
+    for (std::size_t r = 0; r < m; ++r) {
+      const float* x = d.row(mem.begin(k)[r]);
+      double* dst = y.data() + r * D;
+      for (std::size_t j = 0; j < D; ++j) {
+        dst[j] = x[j];
+        acc[j] += x[j];
+      }
+    }
+    for (std::size_t j = 0; j < D; ++j)
+      mean[j] = static_cast<float>(acc[j] / static_cast<double>(m));
+    for (std::size_t r = 0; r < m; ++r) {
+      double* dst = y.data() + r * D;
+      for (std::size_t j = 0; j < D; ++j) dst[j] -= static_cast<double>(mean[j]);
+    }
+  } else {
+    cluster_mean(d, mem.begin(k), m, mean);
+  }
+  const std::size_t stride = static_cast<std::size_t>(f.stride);
+  float* basis = f.basis.data() + k * stride * D;
+  double* lambda = f.lambda.data() + k * stride;
+  std::fill(basis, basis + stride * D, 0.0f);
+  std::fill(lambda, lambda + stride, 0.0);
+  f.count[k] = n;
+
+  Eigen::MatrixXd q;
+  Eigen::VectorXd lam;
+  double energy = 0;
+  if (m < D) {
+    Eigen::MatrixXd g;
+    gram(y, g);
+    energy = g.diagonal().sum();
+    if (n == 0) {
+      f.energy[k] = energy;
+      return;
+    }
+    Eigen::VectorXd values;
+    Eigen::MatrixXd v;
+    top_eigen(g, n, kRankTolerance, values, v);
+    Eigen::MatrixXd candidates = y.transpose() * v;
+    for (Index i = 0; i < values.size(); ++i) candidates.col(i) /= std::sqrt(values(i));
+    q = orthonormal_basis(candidates, values, n, D, lam);
+  } else {
+    Eigen::MatrixXd scatter = Eigen::MatrixXd::Zero(static_cast<Index>(D), static_cast<Index>(D));
+    RowMatD piece;
+    for (std::size_t r0 = 0; r0 < m; r0 += kGatherRows) {
+      gather_centred(d, mem.begin(k) + r0, std::min(kGatherRows, m - r0), mean, piece);
+      scatter.selfadjointView<Eigen::Lower>().rankUpdate(piece.transpose());
+    }
+    energy = scatter.diagonal().sum();
+    if (n == 0) {
+      f.energy[k] = energy;
+      return;
+    }
+    Eigen::VectorXd values;
+    Eigen::MatrixXd v;
+    top_eigen(scatter, n, kRankTolerance, values, v);
+    q = orthonormal_basis(v, values, n, D, lam);
+  }
+  f.energy[k] = energy;
+  for (int i = 0; i < n; ++i) {
+    lambda[i] = lam(i);
+    for (std::size_t j = 0; j < D; ++j)
+      basis[static_cast<std::size_t>(i) * D + j] = static_cast<float>(q(static_cast<Index>(j), i));
+  }
+}
+
+// Weights w_p^i = x_i . (x_p - x_0) (in double, stored as float) of cluster k's points for its
+// count[k] vectors, and the cluster's squared error |x_p - x_0 - sum_i w_p^i x_i|^2 from those
+// float weights and the float model. `all` (when not empty) holds the cluster's points centred
+// on its mean, as pca_cluster leaves them; otherwise they are gathered in pieces.
+void project_cluster(const Data& d, Fit& f, const Members& mem, std::size_t k,
+                     const RowMatD& all = RowMatD()) {
+  const std::size_t D = d.dims, m = mem.size(k), stride = static_cast<std::size_t>(f.stride);
+  const int n = f.count[k];
+  const float* mean = f.means.data() + k * D;
+  const std::uint32_t* idx = mem.begin(k);
+  RowMatD b(n, static_cast<Index>(D));
+  for (int i = 0; i < n; ++i)
+    for (std::size_t j = 0; j < D; ++j)
+      b(i, static_cast<Index>(j)) = f.basis[(k * stride + static_cast<std::size_t>(i)) * D + j];
+  double error = 0;
+  RowMatD piece, w, residual;
+  const bool gathered = all.rows() == static_cast<Index>(m) && m > 0;
+  const std::size_t step = gathered ? m : kGatherRows;
+  for (std::size_t r0 = 0; r0 < m; r0 += step) {
+    const std::size_t rows = std::min(step, m - r0);
+    if (!gathered) gather_centred(d, idx + r0, rows, mean, piece);
+    const RowMatD& y = gathered ? all : piece;
+    if (n == 0) {
+      error += y.squaredNorm();
+      for (std::size_t r = 0; r < rows; ++r)
+        std::fill_n(f.weights.data() + idx[r0 + r] * stride, stride, 0.0f);
+      continue;
+    }
+    w.noalias() = y * b.transpose();
+    for (std::size_t r = 0; r < rows; ++r) {
+      float* dst = f.weights.data() + idx[r0 + r] * stride;
+      for (std::size_t i = 0; i < stride; ++i) {
+        const bool used = i < static_cast<std::size_t>(n);
+        dst[i] = used ? static_cast<float>(w(static_cast<Index>(r), static_cast<Index>(i))) : 0.0f;
+        if (used) w(static_cast<Index>(r), static_cast<Index>(i)) = dst[i];
+      }
+    }
+    residual.noalias() = y - w * b;
+    error += residual.squaredNorm();
+  }
+  f.error[k] = error;
+}
+
+// PCA with n vectors, then projection, for the listed clusters (in parallel over clusters).
+void fit_clusters(const Data& d, Fit& f, const Members& mem, const std::vector<std::size_t>& list,
+                  int n) {
+  const std::vector<std::size_t> order = by_size(mem, list);
+  parallel_for(d.threads, order.size(), [&](std::size_t t, unsigned) {
+    RowMatD y;
+    pca_cluster(d, f, mem, order[t], n, y);
+    project_cluster(d, f, mem, order[t], y);
+  });
+}
+
+// Calls add(c(p), p) for every point in index order, on the calling thread. Reading the data
+// front to back runs at memory bandwidth, where gathering each cluster's rows (even in
+// parallel) waits on memory latency; each cluster still sees its points in ascending order, as
+// cluster_mean does, so the sums are the same bit for bit.
+template <class Add>
+void stream_clusters(const Data& d, const std::vector<std::uint32_t>& assign, Add&& add) {
+  for (std::size_t p = 0; p < d.points; ++p) add(assign[p], p);
+}
+
+// Means of the clusters flagged in `changed` (all when null).
+void fit_means(const Data& d, Fit& f, const Members& mem,
+               const std::vector<std::size_t>* changed = nullptr) {
+  const std::size_t D = d.dims;
+  std::vector<char> flag(f.clusters, changed ? 0 : 1);
+  if (changed)
+    for (std::size_t k : *changed) flag[k] = 1;
+  std::vector<double> acc(f.clusters * D, 0.0);
+  stream_clusters(d, f.assign, [&](std::uint32_t k, std::size_t p) {
+    if (!flag[k]) return;
+    const float* x = d.row(p);
+    double* a = acc.data() + static_cast<std::size_t>(k) * D;
+    for (std::size_t j = 0; j < D; ++j) a[j] += x[j];
+  });
+  for (std::size_t k = 0; k < f.clusters; ++k) {
+    if (!flag[k]) continue;
+    const std::size_t m = mem.size(k);
+    PRT_CHECK(m > 0);
+    for (std::size_t j = 0; j < D; ++j)
+      f.means[k * D + j] = static_cast<float>(acc[k * D + j] / static_cast<double>(m));
+  }
+}
+
+// Squared errors with no vectors: sum_p |x_p - x_0|^2 per cluster (also the energies).
+void vq_errors(const Data& d, Fit& f) {
+  const std::size_t D = d.dims;
+  std::fill(f.error.begin(), f.error.end(), 0.0);
+  stream_clusters(d, f.assign, [&](std::uint32_t k, std::size_t p) {
+    const float* x = d.row(p);
+    const float* mean = f.means.data() + static_cast<std::size_t>(k) * D;
+    double e = 0;
+    for (std::size_t j = 0; j < D; ++j) {
+      const double v = static_cast<double>(x[j]) - static_cast<double>(mean[j]);
+      e += v * v;
+    }
+    f.error[k] += e;
+  });
+  for (std::size_t k = 0; k < f.clusters; ++k) {
+    f.count[k] = 0;
+    f.energy[k] = f.error[k];
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// LBG (Linde, Buzo, Gray 1980): one cluster, split, Lloyd iterations, repeat.
+
+// Splits cluster k: the points on the positive side of the hyperplane through its mean normal to
+// its principal direction (power iteration from a seeded random start) move to cluster `child`.
+// This is the nearest-centroid rule between x_0 +- t u for any t, i.e. the split and the first
+// Lloyd step restricted to the cluster; the caller recomputes the means. If no point crosses
+// (a direction without spread), the point farthest from the mean moves, so both are non-empty.
+void split_cluster(const Data& d, Fit& f, const Members& mem, std::size_t k, std::size_t child,
+                   std::uint64_t seed) {
+  const std::size_t D = d.dims, m = mem.size(k);
+  const std::uint32_t* idx = mem.begin(k);
+  const float* mean = f.means.data() + k * D;
+  Eigen::VectorXd u(static_cast<Index>(D));
+  std::uint64_t state = split_hash(seed ^ kSplitSalt) ^ split_hash(child);
+  for (std::size_t j = 0; j < D; ++j) {
+    state = split_hash(state);
+    u(static_cast<Index>(j)) = static_cast<double>(state >> 11) * 0x1.0p-53 * 2.0 - 1.0;
+  }
+  u.normalize();
+  // Float is plenty for a direction (scaled as the working copy is); a cluster of up to
+  // kSplitGatherFloats floats is gathered once, a larger one in pieces on every iteration.
+  const bool once = m * D <= kSplitGatherFloats;
+  const std::size_t piece = once ? m : kGatherRows;
+  RowMatF y;
+  auto gather = [&](std::size_t r0, std::size_t rows) {
+    y.resize(static_cast<Index>(rows), static_cast<Index>(D));
+    for (std::size_t r = 0; r < rows; ++r) {
+      const float* x = d.row(idx[r0 + r]);
+      for (std::size_t j = 0; j < D; ++j)
+        y(static_cast<Index>(r), static_cast<Index>(j)) = static_cast<float>(
+            (static_cast<double>(x[j]) - static_cast<double>(mean[j])) * d.scale);
+    }
+  };
+  if (once) gather(0, m);
+  Eigen::VectorXf uf = u.cast<float>(), w(static_cast<Index>(D)), t;
+  std::vector<double> side(m, 0.0);
+  for (int it = 0; it <= kSplitPowerIterations; ++it) {
+    w.setZero();
+    for (std::size_t r0 = 0; r0 < m; r0 += piece) {
+      const std::size_t rows = std::min(piece, m - r0);
+      if (!once) gather(r0, rows);
+      t.noalias() = y * uf;
+      if (it == kSplitPowerIterations) {
+        for (std::size_t r = 0; r < rows; ++r) side[r0 + r] = t(static_cast<Index>(r));
+      } else {
+        w.noalias() += y.transpose() * t;
+      }
+    }
+    if (it == kSplitPowerIterations) break;
+    const float norm = w.norm();
+    if (!(norm > 0) || !std::isfinite(norm)) break;  // u has no spread: keep it, fallback below
+    uf = w / norm;
+  }
+  std::size_t moved = 0;
+  for (std::size_t r = 0; r < m; ++r)
+    if (side[r] > 0) {
+      f.assign[idx[r]] = static_cast<std::uint32_t>(child);
+      ++moved;
+    }
+  if (moved == 0 || moved == m) {
+    // Farthest point from the mean (ties: lowest index) alone to the child.
+    std::size_t far = 0;
+    double far_d = -1;
+    for (std::size_t r = 0; r < m; ++r) {
+      const float* x = d.row(idx[r]);
+      double dist = 0;
+      for (std::size_t j = 0; j < D; ++j) {
+        const double v = static_cast<double>(x[j]) - mean[j];
+        dist += v * v;
+      }
+      if (dist > far_d) {
+        far_d = dist;
+        far = r;
+      }
+    }
+    for (std::size_t r = 0; r < m; ++r)
+      f.assign[idx[r]] = static_cast<std::uint32_t>(r == far ? child : k);
+  }
+}
+
+Fit lbg(const Data& d, const Options& o, Stats& st, const Progress& progress) {
+  Fit f;
+  f.stride = 0;
+  f.assign.assign(d.points, 0);
+  f.resize_clusters(1, d.dims);
+  f.weights.clear();
+  Members mem = group(f.assign, 1);
+  fit_means(d, f, mem);
+  vq_errors(d, f);
+  if (progress) progress("lbg", 1, static_cast<int>(std::min<std::size_t>(o.clusters, 1u << 30)),
+                         f.total_error());
+  for (int round = 0; round < kMaxLbgRounds && f.clusters < o.clusters; ++round) {
+    std::vector<std::size_t> candidates;
+    for (std::size_t k = 0; k < f.clusters; ++k)
+      if (f.error[k] > 0 && mem.size(k) >= 2) candidates.push_back(k);
+    if (candidates.empty()) break;  // every cluster is exact: K' = number of distinct points
+    std::stable_sort(candidates.begin(), candidates.end(),
+                     [&](std::size_t a, std::size_t b) { return f.error[a] > f.error[b]; });
+    const std::size_t splits = std::min(candidates.size(), o.clusters - f.clusters);
+    const std::size_t base = f.clusters;
+    f.resize_clusters(base + splits, d.dims);
+    parallel_for(d.threads, splits, [&](std::size_t s, unsigned) {
+      split_cluster(d, f, mem, candidates[s], base + s, o.seed);
+    });
+    mem = group(f.assign, f.clusters);
+    fit_means(d, f, mem);
+    ScoreCache cache;  // new clusters: the first Lloyd step scores them all
+    for (int it = 0; it < o.lloyd_iterations; ++it) {
+      std::vector<std::uint32_t> next;
+      std::vector<double> err;
+      Scorer(d, f, 0, &cache).assign(next, err, &cache);
+      std::vector<std::uint32_t> kept;
+      st.reseeded += reseed_empty(next, err, f.clusters, kept);
+      if (kept.size() == f.clusters && next == f.assign) break;  // converged
+      Members next_mem = group(next, kept.size());
+      if (kept.size() == f.clusters) {  // same ids: only clusters whose points changed
+        std::vector<std::size_t> changed;
+        for (std::size_t k = 0; k < f.clusters; ++k)
+          if (!same_members(next_mem, k, mem, k)) changed.push_back(k);
+        f.assign = std::move(next);
+        mem = std::move(next_mem);
+        fit_means(d, f, mem, &changed);
+        for (std::size_t k : changed) cache.changed[k] = 1;
+      } else {
+        f.assign = std::move(next);
+        f.resize_clusters(kept.size(), d.dims);
+        mem = std::move(next_mem);
+        fit_means(d, f, mem);
+        cache.clusters = 0;  // ids moved
+      }
+    }
+    vq_errors(d, f);
+    if (progress)
+      progress("lbg", static_cast<int>(std::min<std::size_t>(f.clusters, 1u << 30)),
+               static_cast<int>(std::min<std::size_t>(o.clusters, 1u << 30)), f.total_error());
+  }
+  return f;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Static PCA, iterative passes, adaptive n'
+
+// Changes the stride of a fit (vectors per cluster), keeping the first min(old, new) vectors.
+void restride(Fit& f, int stride, std::size_t dims) {
+  if (f.stride == stride) return;
+  const std::size_t os = static_cast<std::size_t>(f.stride), ns = static_cast<std::size_t>(stride);
+  const std::size_t keep = std::min(os, ns), K = f.clusters, P = f.assign.size();
+  std::vector<float> basis(K * ns * dims, 0.0f), weights(P * ns, 0.0f);
+  std::vector<double> lambda(K * ns, 0.0);
+  for (std::size_t k = 0; k < K; ++k) {
+    for (std::size_t i = 0; i < keep; ++i) {
+      std::copy_n(f.basis.data() + (k * os + i) * dims, dims, basis.data() + (k * ns + i) * dims);
+      lambda[k * ns + i] = f.lambda[k * os + i];
+    }
+    f.count[k] = std::min(f.count[k], stride);
+  }
+  for (std::size_t p = 0; p < P; ++p)
+    std::copy_n(f.weights.data() + p * os, keep, weights.data() + p * ns);
+  f.basis = std::move(basis);
+  f.weights = std::move(weights);
+  f.lambda = std::move(lambda);
+  f.stride = stride;
+}
+
+// One pass: reassign, re-seed, refit the clusters whose points changed. Returns false when no
+// point moved (converged); otherwise `next` holds the refitted model, and the cache describes
+// f with next's refitted clusters flagged.
+bool iterate_once(const Data& d, const Fit& f, const Members& mem, int n, Fit& next,
+                  Members& next_mem, int& reseeded, ScoreCache& cache) {
+  std::vector<std::uint32_t> assign;
+  std::vector<double> err;
+  Scorer(d, f, n, &cache).assign(assign, err, &cache);
+  std::vector<std::uint32_t> kept;
+  reseeded = reseed_empty(assign, err, f.clusters, kept);
+  if (kept.size() == f.clusters && assign == f.assign) return false;
+
+  next_mem = group(assign, kept.size());
+  next = Fit{};
+  next.stride = f.stride;
+  next.assign = std::move(assign);
+  next.weights = f.weights;  // points of unchanged clusters keep theirs
+  next.resize_clusters(kept.size(), d.dims);
+  const std::size_t D = d.dims, s = static_cast<std::size_t>(f.stride);
+  std::vector<std::size_t> changed;
+  for (std::size_t k = 0; k < kept.size(); ++k) {
+    const std::size_t old = kept[k];
+    if (!same_members(next_mem, k, mem, old)) {
+      changed.push_back(k);
+      continue;
+    }
+    std::copy_n(f.means.data() + old * D, D, next.means.data() + k * D);
+    std::copy_n(f.basis.data() + old * s * D, s * D, next.basis.data() + k * s * D);
+    std::copy_n(f.lambda.data() + old * s, s, next.lambda.data() + k * s);
+    next.count[k] = f.count[old];
+    next.energy[k] = f.energy[old];
+    next.error[k] = f.error[old];
+  }
+  fit_clusters(d, next, next_mem, changed, n);
+  if (kept.size() == f.clusters) {
+    for (std::size_t k : changed) cache.changed[k] = 1;
+  } else {
+    cache.clusters = 0;  // ids moved
+  }
+  return true;
+}
+
+// Greedy allocation of vectors (docs/cpca.md): the next vector of cluster k reduces the error
+// by lambda_k,i and costs m_k weights plus D floats; take the best ratio first. Budget mode
+// (target 0): total weights sum_k m_k n'_k <= pca * P, and never worse than uniform n' = pca.
+// Target mode: no budget; stop once the error estimate (energy - sum of lambdas taken) reaches
+// target * |data|^2. n'_k <= stride everywhere.
+std::vector<int> allocate(const Fit& f, const Members& mem, int uniform, double target,
+                          double data_norm, std::size_t dims) {
+  const std::size_t K = f.clusters, s = static_cast<std::size_t>(f.stride);
+  std::vector<int> counts(K, 0);
+  double error = 0;
+  for (std::size_t k = 0; k < K; ++k) error += f.energy[k];
+  const double goal = target * data_norm;
+  if (target > 0 && error <= goal) return counts;
+  struct Item {
+    double priority;
+    std::size_t k;
+    bool operator<(const Item& o) const {  // max-heap on priority, then lower k
+      return priority != o.priority ? priority < o.priority : k > o.k;
+    }
+  };
+  auto gain = [&](std::size_t k, int i) {
+    return static_cast<std::size_t>(i) < s ? f.lambda[k * s + static_cast<std::size_t>(i)] : 0.0;
+  };
+  auto cost = [&](std::size_t k) { return static_cast<double>(mem.size(k) + dims); };
+  std::priority_queue<Item> queue;
+  for (std::size_t k = 0; k < K; ++k)
+    if (gain(k, 0) > 0) queue.push({gain(k, 0) / cost(k), k});
+  const double budget = static_cast<double>(uniform) * static_cast<double>(mem.point.size());
+  double used = 0;
+  while (!queue.empty()) {
+    const std::size_t k = queue.top().k;
+    queue.pop();
+    const double m = static_cast<double>(mem.size(k));
+    if (target <= 0 && used + m > budget) continue;  // k's vectors all cost m: k is done
+    const int i = counts[k]++;
+    used += m;
+    error -= gain(k, i);
+    if (target > 0 && error <= goal) break;
+    if (static_cast<std::size_t>(counts[k]) < s && gain(k, counts[k]) > 0)
+      queue.push({gain(k, counts[k]) / cost(k), k});
+  }
+  if (target <= 0) {
+    const int u = std::min(uniform, f.stride);
+    double uniform_error = 0;
+    for (std::size_t k = 0; k < K; ++k) {
+      uniform_error += f.energy[k];
+      for (int i = 0; i < u; ++i) uniform_error -= gain(k, i);
+    }
+    if (uniform_error < error) std::fill(counts.begin(), counts.end(), u);
+  }
+  return counts;
+}
+
+// Iterative CPCA from a static fit with n vectors: passes until the relative decrease of the
+// error falls below kIterativeStopDecrease, no point moves, or max_iterations. A pass that
+// raises the error (possible only through float rounding in the assignment) is not kept.
+void iterate(const Data& d, Fit& f, Members& mem, int n, const Options& o, Stats& st,
+             const Progress& progress) {
+  double previous = f.total_error();
+  ScoreCache cache;
+  for (int pass = 1; pass <= o.max_iterations && previous > 0; ++pass) {
+    Fit next;
+    Members next_mem;
+    int reseeded = 0;
+    if (!iterate_once(d, f, mem, n, next, next_mem, reseeded, cache)) break;
+    const double e = next.total_error();
+    if (e > previous) break;
+    f = std::move(next);
+    mem = std::move(next_mem);
+    ++st.iterations;
+    st.reseeded += reseeded;
+    st.error_history.push_back(e);
+    if (progress) progress("iterate", pass, o.max_iterations, e);
+    const bool stalled = previous - e < kIterativeStopDecrease * previous;
+    previous = e;
+    if (stalled) break;
+  }
+}
+
+// Adaptive n' on final clusters: pca_max vectors everywhere, the greedy allocation, then the
+// weights and errors for the chosen counts.
+void adapt(const Data& d, Fit& f, const Members& mem, int uniform, int pca_max, double target) {
+  double data_norm = 0;
+  for (std::size_t i = 0; i < d.points * d.dims; ++i)
+    data_norm += static_cast<double>(d.x[i]) * d.x[i];
+  restride(f, pca_max, d.dims);
+  const std::vector<std::size_t> order = by_size(mem, all_clusters(f.clusters));
+  parallel_for(d.threads, order.size(), [&](std::size_t t, unsigned) {
+    RowMatD y;
+    pca_cluster(d, f, mem, order[t], pca_max, y);
+  });
+  const std::vector<int> counts = allocate(f, mem, uniform, target, data_norm, d.dims);
+  parallel_for(d.threads, order.size(), [&](std::size_t t, unsigned) {
+    f.count[order[t]] = counts[order[t]];
+    project_cluster(d, f, mem, order[t]);
+  });
+}
+
+// ---------------------------------------------------------------------------------------------
+// Evaluation
+
+void reconstruct_unchecked(const Model& model, std::size_t p, float* out) {
+  const std::size_t D = model.dims, k = model.assignment[p];
+  const std::size_t stride = static_cast<std::size_t>(model.max_pca);
+  const int n = model.pca_count[k];
+  const float* mean = model.means.data() + k * D;
+  const float* w = model.weights.data() + p * stride;
+  const float* basis = model.basis.data() + k * stride * D;
+  constexpr std::size_t kBlock = 64;
+  double acc[kBlock];
+  for (std::size_t j0 = 0; j0 < D; j0 += kBlock) {
+    const std::size_t len = std::min(kBlock, D - j0);
+    for (std::size_t j = 0; j < len; ++j) acc[j] = mean[j0 + j];
+    for (int i = 0; i < n; ++i) {
+      const double wi = w[i];
+      const float* b = basis + static_cast<std::size_t>(i) * D + j0;
+      for (std::size_t j = 0; j < len; ++j) acc[j] += wi * static_cast<double>(b[j]);
+    }
+    for (std::size_t j = 0; j < len; ++j) out[j0 + j] = static_cast<float>(acc[j]);
+  }
+}
+
+// The model's arrays have the sizes its header fields promise (a broken model is a bug of its
+// producer: compress() or a file reader that validated its input).
+void check_shape(const Model& model) {
+  const std::size_t P = model.points, D = model.dims, K = model.clusters;
+  PRT_CHECK(model.max_pca >= 0);
+  const std::size_t s = static_cast<std::size_t>(model.max_pca);
+  PRT_CHECK(model.assignment.size() == P && model.pca_count.size() == K);
+  PRT_CHECK(model.means.size() == K * D && model.basis.size() == K * s * D);
+  PRT_CHECK(model.weights.size() == P * s);
+  for (int n : model.pca_count) PRT_CHECK(n >= 0 && n <= model.max_pca);
+}
+
+Stats evaluate_impl(const Model& model, const float* data, unsigned threads) {
+  Stats st;
+  const std::size_t P = model.points, D = model.dims, K = model.clusters;
+  check_shape(model);
+  st.cluster_error.assign(K, 0.0);
+  st.cluster_size.assign(K, 0);
+  if (P == 0) return st;
+  PRT_CHECK(data != nullptr);
+  for (std::size_t p = 0; p < P; ++p) PRT_CHECK(model.assignment[p] < K);
+  std::vector<double> err(P), norm(P);
+  const std::size_t chunk = 1024, chunks = (P + chunk - 1) / chunk;
+  parallel_for(threads, chunks, [&](std::size_t c, unsigned) {
+    std::vector<float> x(D);
+    for (std::size_t p = c * chunk; p < std::min(P, (c + 1) * chunk); ++p) {
+      reconstruct_unchecked(model, p, x.data());
+      const float* src = data + p * D;
+      double e = 0, s = 0;
+      for (std::size_t j = 0; j < D; ++j) {
+        const double diff = static_cast<double>(src[j]) - x[j];
+        e += diff * diff;
+        s += static_cast<double>(src[j]) * src[j];
+      }
+      err[p] = e;
+      norm[p] = s;
+    }
+  });
+  double pca_sum = 0;
+  for (std::size_t p = 0; p < P; ++p) {
+    const std::uint32_t k = model.assignment[p];
+    st.cluster_error[k] += err[p];
+    ++st.cluster_size[k];
+    st.squared_error += err[p];
+    st.data_squared_norm += norm[p];
+    pca_sum += model.pca_count[k];
+  }
+  st.relative_error = st.data_squared_norm > 0 ? st.squared_error / st.data_squared_norm : 0.0;
+  st.average_pca = pca_sum / static_cast<double>(P);
+  return st;
+}
+
+Model to_model(const Fit& f, std::size_t points, std::size_t dims) {
+  Model model;
+  model.points = points;
+  model.dims = dims;
+  model.clusters = f.clusters;
+  model.pca_count = f.count;
+  int stride = 0;
+  for (int c : f.count) stride = std::max(stride, c);
+  model.max_pca = stride;
+  model.means = f.means;
+  model.assignment = f.assign;
+  const std::size_t os = static_cast<std::size_t>(f.stride), ns = static_cast<std::size_t>(stride);
+  model.basis.assign(f.clusters * ns * dims, 0.0f);
+  for (std::size_t k = 0; k < f.clusters; ++k)
+    for (std::size_t i = 0; i < static_cast<std::size_t>(f.count[k]); ++i)
+      std::copy_n(f.basis.data() + (k * os + i) * dims, dims,
+                  model.basis.data() + (k * ns + i) * dims);
+  model.weights.assign(points * ns, 0.0f);
+  for (std::size_t p = 0; p < points; ++p) {
+    const std::size_t n = static_cast<std::size_t>(f.count[f.assign[p]]);
+    std::copy_n(f.weights.data() + p * os, n, model.weights.data() + p * ns);
+  }
+  return model;
+}
+
+int clamp_int(std::size_t v) {
+  return static_cast<int>(std::min<std::size_t>(v, std::numeric_limits<int>::max()));
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// Public functions
+
+const char* to_string(Method method) {
+  switch (method) {
+    case Method::Vq: return "vq";
+    case Method::Static: return "static";
+    case Method::Iterative: return "iterative";
+  }
+  return "unknown";
+}
+
+Method parse_method(const std::string& name) {
+  if (name == "vq") return Method::Vq;
+  if (name == "static") return Method::Static;
+  if (name == "iterative") return Method::Iterative;
+  throw InputError("--method", "unknown method '" + name + "' (expected vq, static or iterative)");
+}
+
+void validate_options(const Options& o) {
+  const std::string range = "must be in [0, " + std::to_string(kMaxPca) + "]";
+  if (o.clusters == 0) throw InputError("--clusters", "must be at least 1");
+  if (o.clusters > std::numeric_limits<std::uint32_t>::max())
+    throw InputError("--clusters", "must fit a 32-bit cluster id");
+  if (o.pca < 0 || o.pca > kMaxPca)
+    throw InputError("--pca", range + ", got " + std::to_string(o.pca));
+  if (o.pca_max < 0 || o.pca_max > kMaxPca)
+    throw InputError("--pca-max", range + ", got " + std::to_string(o.pca_max));
+  if (o.method != Method::Vq && o.method != Method::Static && o.method != Method::Iterative)
+    throw InputError("--method", "unknown method");
+  if (o.adaptive && o.method == Method::Vq)
+    throw InputError("--adaptive", "needs --method static or iterative (vq keeps no PCA vectors)");
+  if (o.adaptive && o.pca_max > 0 && o.pca_max < o.pca)
+    throw InputError("--pca-max", "must be at least --pca (" + std::to_string(o.pca) + ")");
+  if (!std::isfinite(o.target_error) || o.target_error < 0 || o.target_error >= 1)
+    throw InputError("--target-error", "must be in [0, 1), got " + std::to_string(o.target_error));
+  if (o.target_error > 0 && !o.adaptive)
+    throw InputError("--target-error", "needs --adaptive");
+  if (o.max_iterations < 0)
+    throw InputError("--max-iterations", "must be >= 0, got " + std::to_string(o.max_iterations));
+  if (o.lloyd_iterations < 0)
+    throw InputError("--lloyd-iterations",
+                     "must be >= 0, got " + std::to_string(o.lloyd_iterations));
+}
+
+Model compress(const float* data, std::size_t points, std::size_t dims, const Options& options,
+               Stats* stats, const Progress& progress) {
+  const auto start = std::chrono::steady_clock::now();
+  validate_options(options);
+  if (points > 0 && dims == 0) throw InputError("data", "points have no components (D = 0)");
+  if (points > std::numeric_limits<std::uint32_t>::max())
+    throw InputError("data", "more points than 32-bit cluster ids can index");
+  PRT_CHECK(points == 0 || data != nullptr);
+  for (std::size_t i = 0; i < points * dims; ++i)
+    if (!std::isfinite(data[i]))
+      throw InputError("data", "value " + std::to_string(i % dims) + " of point " +
+                                   std::to_string(i / dims) + " is not finite");
+
+  Stats st;
+  if (points == 0) {
+    Model empty;
+    empty.dims = dims;
+    if (stats) {
+      st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      *stats = st;
+    }
+    return empty;
+  }
+
+  Data d;
+  d.x = data;
+  d.points = points;
+  d.dims = dims;
+  d.threads = resolve_threads(options.threads);
+  {
+    std::vector<double> acc(dims, 0.0);
+    for (std::size_t p = 0; p < points; ++p)
+      for (std::size_t j = 0; j < dims; ++j) acc[j] += data[p * dims + j];
+    d.centre.resize(dims);
+    for (std::size_t j = 0; j < dims; ++j)
+      d.centre[j] = static_cast<float>(acc[j] / static_cast<double>(points));
+  }
+  {
+    double spread = 0;
+    for (std::size_t p = 0; p < points; ++p)
+      for (std::size_t j = 0; j < dims; ++j)
+        spread = std::max(spread, std::abs(static_cast<double>(data[p * dims + j]) - d.centre[j]));
+    int exponent = 0;
+    if (spread > 0) std::frexp(spread, &exponent);  // spread = f 2^exponent, f in [0.5, 1)
+    d.scale = std::ldexp(1.0, 1 - exponent);
+  }
+  d.kernel = simd_kernel();
+  d.norms.resize(points);
+  d.centred = make_rows(d.kernel, true, data, points, dims, d.centre.data(), d.norms.data(),
+                        d.scale);
+  const int uniform =
+      options.method == Method::Vq ? 0 : std::min(options.pca, clamp_int(dims));
+  const int pca_max = std::min(options.pca_max > 0 ? options.pca_max : std::max(2 * options.pca, 1),
+                               clamp_int(dims));
+
+  Fit f = lbg(d, options, st, progress);
+  st.error_history.push_back(f.total_error());
+  Members mem = group(f.assign, f.clusters);
+
+  if (options.method != Method::Vq) {
+    restride(f, uniform, dims);
+    f.weights.assign(points * static_cast<std::size_t>(uniform), 0.0f);
+    fit_clusters(d, f, mem, all_clusters(f.clusters), uniform);
+    st.error_history.push_back(f.total_error());
+    if (progress) progress("pca", 1, 1, f.total_error());
+
+    if (options.method == Method::Iterative) iterate(d, f, mem, uniform, options, st, progress);
+    if (options.adaptive) {
+      adapt(d, f, mem, uniform, pca_max, options.target_error);
+      st.error_history.push_back(f.total_error());
+      if (progress) progress("adapt", 1, 1, f.total_error());
+    }
+  }
+
+  Model model = to_model(f, points, dims);
+  if (stats) {
+    Stats final_stats = evaluate_impl(model, data, d.threads);
+    final_stats.iterations = st.iterations;
+    final_stats.reseeded = st.reseeded;
+    final_stats.error_history = std::move(st.error_history);
+    final_stats.seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    *stats = std::move(final_stats);
+  }
+  return model;
+}
+
+void reconstruct(const Model& model, std::size_t p, float* out) {
+  PRT_CHECK(p < model.points);
+  check_shape(model);
+  PRT_CHECK(model.assignment[p] < model.clusters);
+  reconstruct_unchecked(model, p, out);
+}
+
+Stats evaluate(const Model& model, const float* data) {
+  return evaluate_impl(model, data, resolve_threads(0));
+}
+
+double storage_floats(const Model& model) {
+  double total = static_cast<double>(model.clusters) * static_cast<double>(model.dims) +
+                 static_cast<double>(model.points);
+  for (int n : model.pca_count) total += static_cast<double>(n) * static_cast<double>(model.dims);
+  for (std::uint32_t k : model.assignment) total += model.pca_count[k];
+  return total;
+}
+
+namespace detail {
+
+void gemm_abt(const float* a, std::size_t n, const float* b, std::size_t k, std::size_t d,
+              float* c, bool portable) {
+  if (n == 0 || k == 0) return;
+  const SimdKernel* kernel = portable ? nullptr : simd_kernel();
+  const GemmRows left = make_rows(kernel, true, a, n, d, nullptr, nullptr);
+  const GemmRows right = make_rows(kernel, false, b, k, d, nullptr, nullptr);
+  const std::size_t ldc = padded_cols(right);
+  std::vector<float> out((n + left.r - 1) / left.r * left.r * ldc);
+  multiply(kernel, left, 0, n, right, out.data(), ldc);
+  for (std::size_t i = 0; i < n; ++i) std::copy_n(out.data() + i * ldc, k, c + i * k);
+}
+
+const char* gemm_kernel() {
+  const SimdKernel* kernel = simd_kernel();
+  return kernel ? kernel->name : "eigen";
+}
+
+}  // namespace detail
+}  // namespace prt::cpca

@@ -1,0 +1,13 @@
+# Files: atomic replacement, the shared binary machinery, .prtb, .cpca, .npy, images (OpenEXR,
+# stb) and charts.
+add_library(prt_io STATIC
+  atomic_file.cpp
+  binary_format.cpp
+  bake_file.cpp
+  cpca_file.cpp
+  npy.cpp
+  image_io.cpp
+  plot.cpp
+)
+target_link_libraries(prt_io PUBLIC prt_core prt_mesh prt_cpca PRIVATE prt_warnings OpenEXR::OpenEXR
+  PkgConfig::STB ZLIB::ZLIB)

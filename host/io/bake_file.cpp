@@ -1,0 +1,236 @@
+#include "host/io/bake_file.h"
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+
+#include "host/io/atomic_file.h"
+#include "host/io/binary_format.h"
+#include "host/core/error.h"
+#include "host/io/npy.h"
+
+namespace prt {
+
+using namespace binfmt;
+
+namespace {
+
+// ---- Layout (docs/file-formats.md has the table; the frame is host/io/binary_format.h's) --------
+
+// Fixed fields of the header section: 3 uint64 (payload size, seed, mesh checksum) and 12 uint32
+// (kind, vertices, triangles, channels, light order, exit order, rows, cols, rays, bounces,
+// shadows, up), then three uint32 string lengths. Version 1 has no up field (11 uint32).
+constexpr std::size_t kFixedHeaderBytes = 3 * 8 + 12 * 4;
+constexpr std::size_t kFixedHeaderBytesV1 = kFixedHeaderBytes - 4;
+constexpr std::size_t kStringCount = 3;
+
+static_assert(kBakeMagicBytes == kMagicBytes);
+constexpr Format kFormat{".prtb",
+                         ".prtb bake file",
+                         kBakeMagic,
+                         kBakeVersion,
+                         kOldestBakeVersion,
+                         min_header_bytes(kFixedHeaderBytesV1, kStringCount),
+                         max_header_bytes(kFixedHeaderBytes, kStringCount),
+                         nullptr,
+                         nullptr};
+
+// ---- Validation shared by the writer (InternalError) and the reader (InputError) ------------
+
+// The first problem of a header, or "" when it is valid (see BakeHeader in bake_file.h).
+std::string header_problem(const BakeHeader& h) {
+  if (std::string p = transfer_fields_problem(h.kind, h.channels, h.light_order, h.exit_order);
+      !p.empty())
+    return p;
+  if (std::string p = up_problem(h.up); !p.empty()) return p;
+  const NamedString strings[] = {
+      {"material", &h.material}, {"projection", &h.projection}, {"options", &h.options_json}};
+  return strings_problem(strings);
+}
+
+// The count of non-finite transfer values and where the first is, or "" when all are finite.
+std::string transfer_problem(const BakeHeader& h, const std::vector<float>& transfer) {
+  std::size_t bad = 0, first = 0;
+  for (std::size_t i = 0; i < transfer.size(); ++i)
+    if (!std::isfinite(transfer[i])) {
+      if (bad++ == 0) first = i;
+    }
+  if (bad == 0) return "";
+  const std::size_t cols = h.cols(), rows = h.rows();
+  const std::size_t col = first % cols, row = first / cols % rows;
+  const std::size_t channel = first / cols / rows % h.channels,
+                    vertex = first / cols / rows / h.channels;
+  return std::to_string(bad) + " of " + std::to_string(transfer.size()) +
+         " transfer values are NaN or infinite (the first at vertex " + std::to_string(vertex) +
+         ", channel " + std::to_string(channel) + ", row " + std::to_string(row) + ", col " +
+         std::to_string(col) + ")";
+}
+
+std::uint64_t transfer_count(const BakeHeader& h) {
+  return std::uint64_t{h.vertices} * h.channels * h.rows() * h.cols();
+}
+
+// Checks what write_bake and export_npy need of an in-memory BakeFile; InternalError otherwise.
+void check_consistent(const char* who, const BakeFile& f) {
+  const std::string problem = header_problem(f.header);
+  if (!problem.empty()) throw InternalError(std::string(who) + ": invalid header: " + problem);
+  if (const std::string p = mesh_size_problem(f.mesh, f.header.vertices, f.header.triangles);
+      !p.empty())
+    throw InternalError(std::string(who) + ": " + p);
+  if (!f.mesh.has_frames() && !f.mesh.positions.empty())
+    throw InternalError(std::string(who) +
+                        ": the mesh has no normals, tangents and bitangents (compute_frames "
+                        "must run before the bake is stored)");
+  if (f.transfer.size() != transfer_count(f.header))
+    throw InternalError(std::string(who) + ": " + std::to_string(f.transfer.size()) +
+                        " transfer values, the header needs " +
+                        std::to_string(transfer_count(f.header)) + " (vertices x channels x " +
+                        std::to_string(f.header.rows()) + " x " + std::to_string(f.header.cols()) +
+                        ")");
+}
+
+}  // namespace
+
+// ---- Public API -------------------------------------------------------------------------------
+
+std::uint32_t BakeHeader::rows() const {
+  return transfer_rows(kind, light_order, exit_order, "BakeHeader::rows");
+}
+
+std::uint32_t BakeHeader::cols() const { return transfer_cols(light_order); }
+
+std::uint64_t bake_payload_bytes(const BakeHeader& header) {
+  const std::string problem = header_problem(header);
+  if (!problem.empty()) throw InternalError("bake_payload_bytes: invalid header: " + problem);
+  // No overflow: with vertices < 2^32, channels <= 3 and rows, cols <= 64^2 = 2^12 the total is
+  // below 2^32 * 3 * 2^24 * 4 < 2^60.
+  return kMeshBytesPerVertex * header.vertices + kBytesPerTriangle * header.triangles +
+         sizeof(float) * transfer_count(header);
+}
+
+void write_bake(const std::string& path, const BakeFile& file) {
+  check_consistent("write_bake", file);
+  const BakeHeader& h = file.header;
+  if (const std::string p = mesh_problem(file.mesh); !p.empty())
+    throw InternalError("write_bake: invalid mesh: " + p);
+  if (const std::string p = mesh_checksum_problem(h.mesh_checksum, mesh_checksum(file.mesh));
+      !p.empty())
+    throw InternalError("write_bake: " + p);
+  if (const std::string p = transfer_problem(h, file.transfer); !p.empty())
+    throw InputError(path, "refusing to write a bake file: " + p);
+
+  // Header section: fixed fields, strings, zero padding up to the payload alignment.
+  const std::uint64_t payload_bytes = bake_payload_bytes(h);
+  ByteWriter w = begin_header(kFormat);
+  w.u64(payload_bytes);
+  w.u64(h.seed);
+  w.u64(h.mesh_checksum);
+  write_bake_fields(w, h);
+  for (std::uint32_t v : {h.rays, h.bounces, std::uint32_t{h.shadows}, up_code(h.up)}) w.u32(v);
+  w.string(h.material);
+  w.string(h.projection);
+  w.string(h.options_json);
+  end_header(w);
+
+  // Payload, written straight from memory, then its CRC.
+  std::vector<ConstBlock> payload = mesh_blocks(file.mesh, h.vertices, h.triangles);
+  payload.push_back({file.transfer.data(), sizeof(float) * file.transfer.size()});
+  write_file(path, w, payload, payload_bytes);
+}
+
+BakeFile read_bake(const std::string& path) {
+  ReadOnlyFd fd(path);
+  const HeaderSection section = read_header_section(path, fd, kFormat);
+
+  BakeFile f;
+  BakeHeader& h = f.header;
+  h.version = section.version;
+  ByteReader r(path, section.bytes, "inconsistent .prtb header: ");
+  const std::uint64_t payload_bytes = r.u64();
+  h.seed = r.u64();
+  h.mesh_checksum = r.u64();
+  const auto [rows, cols] = read_bake_fields(r, h);
+  h.rays = r.u32();
+  h.bounces = r.u32();
+  const std::uint32_t shadows = r.u32();
+  h.up = read_up(r, h.version);
+  h.material = r.string("the material");
+  h.projection = r.string("the projection");
+  h.options_json = r.string("the options");
+  r.padding();
+  if (shadows > 1) r.fail("shadows is " + std::to_string(shadows) + ", not 0 or 1");
+  h.shadows = shadows != 0;
+  if (const std::string p = header_problem(h); !p.empty()) r.fail(p);
+  if (rows != h.rows() || cols != h.cols())
+    r.fail("a " + std::string(to_string(h.kind)) + " bake of light order " +
+           std::to_string(h.light_order) + " and exit order " + std::to_string(h.exit_order) +
+           " has " + std::to_string(h.rows()) + " x " + std::to_string(h.cols()) +
+           " matrices, the header says " + std::to_string(rows) + " x " + std::to_string(cols));
+  if (payload_bytes != bake_payload_bytes(h))
+    r.fail("payload size " + std::to_string(payload_bytes) + " disagrees with the " +
+           std::to_string(bake_payload_bytes(h)) + " bytes the counts need");
+
+  // Payload: sizes first (so that a corrupted count never allocates more than the file holds).
+  check_file_size(path, kFormat, section, payload_bytes);
+  Mesh& m = f.mesh;
+  std::vector<Block> payload = resize_mesh(m, h.vertices, h.triangles);
+  f.transfer.resize(transfer_count(h));
+  payload.push_back({f.transfer.data(), sizeof(float) * f.transfer.size()});
+  read_payload(path, kFormat, fd, section, payload);
+
+  // Values: the checksums prove the bytes are what was written, these prove it was valid.
+  if (const std::string p = mesh_problem(m); !p.empty())
+    throw InputError(path, "invalid .prtb payload: " + p);
+  if (const std::string p = transfer_problem(h, f.transfer); !p.empty())
+    throw InputError(path, "invalid .prtb payload: " + p);
+  check_mesh_checksum(path, kFormat, m, h.mesh_checksum);
+  return f;
+}
+
+std::vector<NpyExport> export_npy(const BakeFile& file, const std::string& dir) {
+  check_consistent("export_npy", file);
+  const BakeHeader& h = file.header;
+  std::vector<NpyExport> written = export_mesh_npy(file.mesh, h.vertices, h.triangles, dir);
+  written.push_back(
+      {path_in(dir, "transfer.npy"), npy::kFloat32, {h.vertices, h.channels, h.rows(), h.cols()}});
+  npy::write_f32(written.back().path, file.transfer.data(), written.back().shape);
+  return written;
+}
+
+TransferStats transfer_stats(const BakeFile& file) {
+  const BakeHeader& h = file.header;
+  if (const std::string p = header_problem(h); !p.empty())
+    throw InternalError("transfer_stats: invalid header: " + p);
+  if (file.transfer.size() != transfer_count(h))
+    throw InternalError("transfer_stats: " + std::to_string(file.transfer.size()) +
+                        " transfer values, the header needs " + std::to_string(transfer_count(h)));
+  TransferStats s;
+  s.values = file.transfer.size();
+  s.coeff0_mean.assign(h.channels, 0.0);
+  if (s.values == 0) return s;
+  const std::size_t block = std::size_t{h.rows()} * h.cols();  // one channel of one vertex
+  double sum = 0, sum_sq = 0;
+  s.min = s.max = file.transfer[0];
+  for (std::size_t v = 0; v < h.vertices; ++v) {
+    bool all_zero = true;
+    for (std::size_t c = 0; c < h.channels; ++c) {
+      const float* x = file.transfer.data() + (v * h.channels + c) * block;
+      s.coeff0_mean[c] += x[0];
+      for (std::size_t i = 0; i < block; ++i) {
+        const double value = x[i];
+        sum += value;
+        sum_sq += value * value;
+        s.min = std::min(s.min, value);
+        s.max = std::max(s.max, value);
+        all_zero &= x[i] == 0.0f;
+      }
+    }
+    s.zero_vertices += all_zero;
+  }
+  for (double& c : s.coeff0_mean) c /= h.vertices;
+  s.mean = sum / static_cast<double>(s.values);
+  s.rms = std::sqrt(sum_sq / static_cast<double>(s.values));
+  return s;
+}
+
+}  // namespace prt

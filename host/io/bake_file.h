@@ -1,0 +1,105 @@
+// The bake file (.prtb): per-vertex transfer with the mesh it belongs to.
+// The byte layout is documented in docs/file-formats.md (versioned, little-endian, checksummed).
+//
+// In short: magic "PRTBAKE\0", version, header section (fixed fields and length-prefixed
+// strings) with a CRC-32, payload (positions, normals, tangents, bitangents, triangles, transfer)
+// with a CRC-32. Every size is explicit, so that read_bake tells truncation (with expected and
+// actual sizes), corruption (a checksum mismatch) and inconsistent values apart.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "host/core/transfer.h"
+#include "host/io/binary_format.h"
+#include "host/io/npy.h"
+#include "host/mesh/mesh.h"
+
+namespace prt {
+
+// The first 8 bytes of every .prtb file: "PRTBAKE" and a NUL (sizeof is 8).
+inline constexpr char kBakeMagic[] = "PRTBAKE";
+inline constexpr std::size_t kBakeMagicBytes = sizeof kBakeMagic;
+// The format version this build writes, and the oldest it reads: version 1 has no up axis field
+// (a version 1 file reads as up = 'z', the only axis prt used before version 2).
+inline constexpr std::uint32_t kBakeVersion = 2;
+inline constexpr std::uint32_t kOldestBakeVersion = 1;
+
+// Valid headers (write_bake requires, read_bake checks):
+//  - kind is a TransferKind (host/core/transfer.h); channels is 1 or 3;
+//  - 1 <= light_order <= sh::kMaxOrder (host/core/sh.h);
+//  - exit_order is 0 for Diffuse and Incident (the exit side is not in the file), and in
+//    [1, sh::kMaxOrder] for Exit;
+//  - material, projection and options_json are at most kMaxBakeStringBytes each and contain no
+//    NUL byte (their meaning is checked by their consumers: host/core/brdf.h parses the material);
+//  - mesh_checksum equals mesh_checksum() of the file's mesh;
+//  - up is 'x', 'y' or 'z'.
+struct BakeHeader {
+  std::uint32_t version = kBakeVersion;  // set by read_bake; write_bake writes kBakeVersion
+  TransferKind kind = TransferKind::Diffuse;
+  std::uint32_t vertices = 0, triangles = 0;
+  std::uint32_t channels = 1;     // 1 (grey) or 3 (RGB)
+  std::uint32_t light_order = 0;  // N_l = light_order^2 columns
+  std::uint32_t exit_order = 0;   // N_r = exit_order^2 rows (0 for diffuse: one row)
+  std::uint32_t rays = 0, bounces = 0;
+  bool shadows = true;
+  char up = 'z';  // the scene's up axis (version 1 files: 'z')
+  std::uint64_t seed = 0;
+  std::uint64_t mesh_checksum = 0;  // of the baked mesh's positions and triangles
+  std::string material;             // spec as host/core/brdf.h's parse_material takes it
+  std::string projection;           // ls, plain, odd, even
+  std::string options_json;         // every bake option, for reproducibility
+  // Diffuse: 1; Exit: exit_order^2; Incident: light_order^2. InternalError for an unknown kind.
+  std::uint32_t rows() const;
+  std::uint32_t cols() const;  // light_order^2
+};
+
+struct BakeFile {
+  BakeHeader header;
+  Mesh mesh;                    // positions, triangles, normals, tangents, bitangents
+  std::vector<float> transfer;  // vertices x channels x rows x cols, row-major
+};
+
+// Byte size of the payload for a header: 48 V + 12 T + 4 V channels rows cols. Precondition: a
+// valid header (InternalError otherwise).
+std::uint64_t bake_payload_bytes(const BakeHeader& header);
+
+// Writes atomically (temporary file in the same directory, then rename); on failure nothing is
+// left at `path`. Throws InputError(path, ...) for I/O failures, InternalError for a BakeFile
+// whose sizes disagree with its header. Rejects NaN or infinite transfer (InputError).
+// Also InternalError: an invalid header (see BakeHeader), a mesh without normals, tangents and
+// bitangents (the bake always fills them), non-finite or non-unit frames, non-finite positions,
+// a triangle index >= vertices, a header mesh_checksum that is not mesh_checksum(file.mesh).
+void write_bake(const std::string& path, const BakeFile& file);
+
+// Reads and verifies magic, version (kOldestBakeVersion to kBakeVersion), sizes and checksums.
+// Throws InputError(path, problem) naming what is wrong: not a bake file, unsupported version,
+// truncated (expected and actual size), checksum mismatch (corrupted), inconsistent header (an
+// unknown up axis code among them).
+// Every check write_bake makes is repeated (header values, NaN or infinite values anywhere in the
+// payload, index range, unit frames, the mesh checksum), so a file read without error satisfies
+// every invariant of BakeFile. Trailing bytes after the payload checksum are an error too.
+BakeFile read_bake(const std::string& path);
+
+
+// Writes NumPy .npy files into dir (created if needed): positions (V x 3 float32), normals,
+// tangents, bitangents (V x 3 float32), indices (T x 3 uint32), transfer (float32,
+// V x channels x rows x cols), each written atomically.
+// Files: positions.npy, normals.npy, tangents.npy, bitangents.npy, indices.npy, transfer.npy,
+// returned in that order. InputError(dir or file, ...) on I/O failure; InternalError for a
+// BakeFile whose sizes disagree with its header or whose mesh has no frames.
+std::vector<NpyExport> export_npy(const BakeFile& file, const std::string& dir);
+
+// Statistics of the transfer of a consistent BakeFile (InternalError if transfer.size() is not
+// vertices x channels x rows x cols). With no vertices every field is zero (coeff0_mean zeros).
+struct TransferStats {
+  std::uint64_t values = 0;         // transfer.size()
+  double min = 0, max = 0;          // over every value
+  double mean = 0, rms = 0;         // mean and root mean square over every value
+  std::vector<double> coeff0_mean;  // per channel: mean over vertices of element (0, 0)
+  std::uint64_t zero_vertices = 0;  // vertices whose transfer is exactly 0 in every channel
+};
+TransferStats transfer_stats(const BakeFile& file);
+
+}  // namespace prt

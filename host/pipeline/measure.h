@@ -1,0 +1,65 @@
+// Measuring PRT radiance against the reference integrator (host/bake/reference.h), shared by
+// `prt bench tradeoff` (host/cli/cmd_tradeoff.cpp) and `prt reference` (cmd_reference.cpp).
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <vector>
+
+#include "host/io/bake_file.h"
+#include "host/cpca/cpca.h"
+#include "host/mesh/mesh.h"
+#include "host/bake/reference.h"
+#include "host/lighting/environment.h"
+#include "render/cpu/shading.h"
+
+namespace prt::cli {
+
+// Where the error is measured: sample vertices, each with a world view direction: the normal
+// for diffuse transfer, a direction 20-60 degrees off the normal (random azimuth) for glossy,
+// so that the lobe's shape matters. Deterministic for a seed. The mesh needs frames.
+struct Samples {
+  std::vector<std::uint32_t> vertices;
+  std::vector<Eigen::Vector3d> views;  // world, unit
+};
+Samples pick_samples(const Mesh& mesh, std::size_t count, bool glossy, std::uint64_t seed);
+
+// The PRT radiance of one vertex's transfer x (channels x rows x cols, as BakeHeader says)
+// towards world view w under lighting l (render::Lighting, channel-major RGB), in double:
+// diffuse t_c . l_c, exit y(F_p^T w) . (M_c l_c).
+Eigen::Vector3d prt_radiance(const BakeHeader& h, const Mesh& mesh, std::uint32_t p,
+                             const float* x, const Eigen::Vector3d& w,
+                             const render::Lighting& l);
+
+// The environment as the reference integrator sees it in a scene with up axis `up`: the
+// built-in sky's analytic function (render::default_environment_radiance), or the map read
+// bilinearly (equirect_environment), each with the distribution of its map to sample it by
+// (host/bake/reference.h Environment), as a function of the world direction s evaluated at
+// up_rotation(up)^T s, the frame render::scene_lighting and the renderer use. InputError("--up",
+// ...) for a bad axis.
+Environment reference_environment(const render::Environment& env, char up = 'z');
+
+// l's coefficients as an l.order^2 x 3 matrix (column c: channel c), the layout of
+// sh::project_equirect.
+Eigen::MatrixX3d lighting_coefficients(const render::Lighting& l);
+
+// The band-limited environment a PRT render lights with: sh_environment of l's coefficients (all
+// of l.order^2 per channel), as the reference's second light (reference_radiance_pair), so that
+// the lighting part of an error is measured along the same paths as the full environment.
+Environment lighting_environment(const render::Lighting& l);
+
+// The reference's own relative standard error over its samples: sqrt(sum |std_error|^2 /
+// sum |radiance|^2) (0 for an all-zero result).
+double relative_noise(const ReferenceResult& r);
+
+// The compression's part of the radiance error: relative_rms of the CPCA reconstruction's
+// radiance against the uncompressed transfer's, under lighting `l` (order = the bake's light
+// order), at `count` pairs of pick_samples(seed). The bake's header and mesh describe `model`.
+double compression_radiance_error(const BakeFile& bake, const cpca::Model& model,
+                                  const render::Lighting& l, std::size_t count,
+                                  std::uint64_t seed);
+
+// sqrt(sum |a - b|^2 / sum |b|^2); 0 when b is all zero.
+double relative_rms(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& b);
+
+}  // namespace prt::cli

@@ -1,0 +1,320 @@
+#include "host/pipeline/truncation_probe.h"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <numbers>
+#include <optional>
+#include <random>
+#include <stdexcept>
+#include <thread>
+
+#include "host/core/brdf_sampling.h"
+#include "host/core/exit_kernel.h"
+#include "host/core/quadrature.h"
+#include "host/rays/ray_caster.h"
+#include "host/core/sh.h"
+
+namespace prt::cli {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+// Sums of one vertex: per (n, e) the difference D and its squared terms, and R(full).
+struct VertexSums {
+  std::vector<Eigen::Vector3d> d, d2;  // per (n, e): sum of terms, sum of squared terms
+  Eigen::Vector3d r = Eigen::Vector3d::Zero(), r2 = Eigen::Vector3d::Zero();
+};
+
+// A hemisphere rule over views: Gauss-Legendre in z on [0, 1] times equal azimuths.
+struct ViewRule {
+  std::vector<Eigen::Vector3d> v;
+  std::vector<double> w;
+};
+
+ViewRule view_rule() {
+  ViewRule r;
+  const Rule1D z = gauss_legendre(kProbeViewsZ, 0.0, 1.0);
+  for (std::size_t i = 0; i < z.nodes.size(); ++i)
+    for (int k = 0; k < kProbeViewsPhi; ++k) {
+      const double phi = 2 * kPi * (k + 0.5) / kProbeViewsPhi;
+      const double s = std::sqrt(std::max(0.0, 1 - z.nodes[i] * z.nodes[i]));
+      r.v.emplace_back(s * std::cos(phi), s * std::sin(phi), z.nodes[i]);
+      r.w.push_back(z.weights[i] * 2 * kPi / kProbeViewsPhi);
+    }
+  return r;
+}
+
+}  // namespace
+
+TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32_t>& vertices,
+                                 const std::vector<Eigen::Vector3d>& views,
+                                 const Environment& env, const Eigen::MatrixX3d& env_sh,
+                                 const TruncationProbeOptions& o) {
+  const EnvDistribution* dist =
+      env.distribution && !env.distribution->empty() ? env.distribution.get() : nullptr;
+  const auto t0 = std::chrono::steady_clock::now();
+  const int NL = o.max_light_order, NE = o.max_exit_order;
+  if (NL < 1 || NL > sh::kMaxOrder || NE < 1 || NE > kMaxOperatorOrder || o.samples < 2)
+    throw std::invalid_argument("probe_truncation: orders or samples out of range");
+  if (env_sh.rows() != NL * NL) throw std::invalid_argument("probe_truncation: env_sh size");
+  if (views.size() != vertices.size())
+    throw std::invalid_argument("probe_truncation: one view per vertex");
+  if (!mesh.has_frames()) throw std::invalid_argument("probe_truncation: mesh without frames");
+  const bool matrices = NE > 1 || o.material.kind != Material::Kind::Lambert;
+  const Eigen::Vector3d albedo = o.material.albedo.cast<double>();
+  const std::size_t S = static_cast<std::size_t>(o.samples), P = vertices.size();
+  const std::size_t pairs = static_cast<std::size_t>(NL * NE);
+  // The ringing of the truncated light: L_n spreads a small bright light into lobes ~pi / n
+  // wide, where the map itself (and so its distribution) is dark; cosine samples alone find
+  // them rarely and with large weights. A third strategy samples sum_n |L_n| over the probed
+  // orders, tabulated on a kRingingMapWidth x kRingingMapWidth / 2 grid.
+  const EnvDistribution ringing = [&] {
+    Image g;
+    g.width = kRingingMapWidth;
+    g.height = kRingingMapWidth / 2;
+    g.rgb.assign(static_cast<std::size_t>(3 * g.width * g.height), 0.0f);
+    std::vector<double> yy(static_cast<std::size_t>(NL * NL));
+    for (int r = 0; r < g.height; ++r)
+      for (int c = 0; c < g.width; ++c) {
+        sh::evaluate(NL, sh::equirect_direction((c + 0.5) / g.width, (r + 0.5) / g.height),
+                     yy.data());
+        Eigen::Vector3d acc = Eigen::Vector3d::Zero(), sum = Eigen::Vector3d::Zero();
+        for (int n = 1; n <= NL; ++n) {
+          for (int j = (n - 1) * (n - 1); j < n * n; ++j)
+            acc += yy[static_cast<std::size_t>(j)] * env_sh.row(j).transpose();
+          sum += acc.cwiseAbs();
+        }
+        for (int ch = 0; ch < 3; ++ch)
+          g.rgb[static_cast<std::size_t>(3 * (r * g.width + c) + ch)] = static_cast<float>(sum[ch]);
+      }
+    return EnvDistribution(g, EquirectFilter::kNearest);
+  }();
+  // Mixture weights of the strategies: cosine always, the map and the ringing when they
+  // exist, and for a glossy BRDF its lobe at the vertex's view, where the exit radiance
+  // towards that view gathers its light (cosine samples find a Phong 16 lobe about once in
+  // ten).
+  const bool lobe = matrices && o.material.kind != Material::Kind::Lambert;
+  const double w_env = dist ? 1.0 : 0.0, w_ring = ringing.empty() ? 0.0 : 1.0;
+  const double w_lobe = lobe ? 1.0 : 0.0;
+  const double w_sum = 1.0 + w_env + w_ring + w_lobe;
+
+  // Exit fits: for an isotropic BRDF the tabulated exit kernel (host/core/exit_kernel.h); else
+  // P_e per order and a view rule.
+  const bool tabulated = matrices && ExitKernel::supports(o.material);
+  const std::optional<ExitKernel> kernel =
+      tabulated ? std::optional<ExitKernel>(std::in_place, o.material, o.projection, NE)
+                : std::nullopt;
+  const ViewRule rule = matrices && !tabulated ? view_rule() : ViewRule{};
+  std::vector<Eigen::MatrixXd> proj(static_cast<std::size_t>(NE));
+  std::vector<Eigen::MatrixXd> y_rule(static_cast<std::size_t>(NE));  // e^2 x Q each
+  if (matrices && !tabulated)
+    for (int e = 1; e <= NE; ++e) {
+      proj[static_cast<std::size_t>(e - 1)] = projection_operator(o.projection, e);
+      Eigen::MatrixXd& Y = y_rule[static_cast<std::size_t>(e - 1)];
+      Y.resize(e * e, static_cast<Eigen::Index>(rule.v.size()));
+      for (std::size_t q = 0; q < rule.v.size(); ++q)
+        sh::evaluate(e, rule.v[q], Y.col(static_cast<Eigen::Index>(q)).data());
+    }
+
+  std::vector<double> window_weight(static_cast<std::size_t>(NL * NL), 0.0);  // [n - 1][l]
+  for (int n = 1; n <= NL; ++n)
+    for (int l = 0; l < n; ++l)
+      window_weight[static_cast<std::size_t>((n - 1) * NL + l)] = window_factor(o.window, l, n);
+  const RayCaster caster(mesh);
+  const Eigen::Matrix3d to_env = o.env_to_world.transpose();
+  std::vector<VertexSums> sums(P);
+  std::atomic<std::size_t> next{0};
+  std::atomic<std::uint64_t> rays{0};
+  auto work = [&] {
+    std::vector<Eigen::Vector3d> local(S), lfull(S);
+    std::vector<double> wv(S), y(static_cast<std::size_t>(NL * NL));
+    std::vector<Eigen::Vector3d> band(static_cast<std::size_t>(NL));
+    std::vector<Eigen::Vector3d> ln(S * static_cast<std::size_t>(NL));
+    std::vector<Eigen::Vector3f> org(S), dir(S);
+    std::vector<std::uint8_t> vis(S);
+    Eigen::MatrixXd wq;  // Q x S
+    std::vector<Eigen::VectorXd> h(static_cast<std::size_t>(NE));
+    for (std::size_t i; (i = next.fetch_add(1)) < P;) {
+      const std::uint32_t p = vertices[i];
+      Eigen::Matrix3d F;
+      F.col(0) = mesh.tangents[p].cast<double>();
+      F.col(1) = mesh.bitangents[p].cast<double>();
+      F.col(2) = mesh.normals[p].cast<double>();
+      const Eigen::Matrix3d Fe = to_env * F;  // local -> environment frame
+      const Eigen::Vector3d v =
+          matrices ? Eigen::Vector3d((F.transpose() * views[i]).normalized()) : Eigen::Vector3d::UnitZ();
+      std::mt19937_64 rng(o.seed * 0x9e3779b97f4a7c15ull + p);
+      std::uniform_real_distribution<double> u(0.0, 1.0);
+      std::size_t cast = 0;
+      for (std::size_t k = 0; k < S; ++k) {
+        Eigen::Vector3d s;  // local
+        const double pick = u(rng) * w_sum;
+        const double u1 = u(rng), u2 = u(rng);
+        if (pick < w_env) {
+          s = Fe.transpose() * dist->sample(u1, u2).direction;
+        } else if (pick < w_env + w_ring) {
+          s = Fe.transpose() * ringing.sample(u1, u2).direction;
+        } else if (pick < w_env + w_ring + w_lobe) {
+          s = sample_lobe(o.material, v, u1, u2);
+        } else {
+          s = sample_cosine(u1, u2);
+        }
+        s.normalize();
+        local[k] = s;
+        wv[k] = 0;
+        if (!(s.z() > 0)) continue;
+        const Eigen::Vector3d se = Fe * s;
+        const double pdf = (cosine_pdf(s) + (dist ? dist->pdf(se) : 0.0) +
+                            (w_ring > 0 ? ringing.pdf(se) : 0.0) +
+                            (lobe ? lobe_pdf(o.material, v, s) : 0.0)) /
+                           w_sum;
+        if (!(pdf > 0)) continue;
+        wv[k] = 1.0 / (pdf * static_cast<double>(S));  // f s_z applied per view below
+        lfull[k] = env(se);
+        sh::evaluate(NL, se, y.data());
+        for (int l = 0; l < NL; ++l) {
+          Eigen::Vector3d b = Eigen::Vector3d::Zero();
+          for (int j = l * l; j < (l + 1) * (l + 1); ++j)
+            b += y[static_cast<std::size_t>(j)] * env_sh.row(j).transpose();
+          band[static_cast<std::size_t>(l)] = b;
+        }
+        for (int n = 1; n <= NL; ++n) {
+          Eigen::Vector3d acc = Eigen::Vector3d::Zero();
+          for (int l = 0; l < n; ++l)
+            acc += window_weight[static_cast<std::size_t>((n - 1) * NL + l)] *
+                   band[static_cast<std::size_t>(l)];
+          ln[k * static_cast<std::size_t>(NL) + static_cast<std::size_t>(n - 1)] = acc;
+        }
+        if (o.shadows) {
+          dir[cast] = (F * s).normalized().cast<float>();
+          org[cast] = spawn_origin(mesh.positions[p], mesh.normals[p], caster.vertex_errors()[p],
+                                   dir[cast]);
+          ++cast;
+        }
+      }
+      if (o.shadows && cast > 0) caster.occluded(org.data(), dir.data(), cast, kSpawnTnear, vis.data());
+      rays += cast;
+      // Visibility folded into the weights.
+      for (std::size_t k = 0, c = 0; k < S; ++k) {
+        if (wv[k] == 0) continue;
+        if (o.shadows && !vis[c++]) wv[k] = 0;
+      }
+      // Per-sample weights at the test view (f s_z / pdf / S) and, for matrices, the fitted
+      // weights h_e(k) = sum_q a_q(e) f(v_q, s_k) s_z / pdf / S, a_q(e) = w_q y_e(v) . P_e y_e(v_q).
+      std::vector<double> wt(S, 0.0);
+      for (std::size_t k = 0; k < S; ++k)
+        if (wv[k] != 0)
+          wt[k] = wv[k] * local[k].z() *
+                  (matrices ? brdf(o.material, v, local[k]) : 1.0 / kPi);
+      if (tabulated) {
+        std::vector<double> he(static_cast<std::size_t>(NE));
+        for (int e = 1; e <= NE; ++e) h[static_cast<std::size_t>(e - 1)].setZero(static_cast<Eigen::Index>(S));
+        for (std::size_t k = 0; k < S; ++k) {
+          if (wv[k] == 0) continue;
+          kernel->evaluate(v, local[k], he.data());
+          for (int e = 1; e <= NE; ++e)
+            h[static_cast<std::size_t>(e - 1)][static_cast<Eigen::Index>(k)] =
+                wv[k] * he[static_cast<std::size_t>(e - 1)];
+        }
+      } else if (matrices) {
+        wq.setZero(static_cast<Eigen::Index>(rule.v.size()), static_cast<Eigen::Index>(S));
+        for (std::size_t k = 0; k < S; ++k) {
+          if (wv[k] == 0) continue;
+          for (std::size_t q = 0; q < rule.v.size(); ++q)
+            wq(static_cast<Eigen::Index>(q), static_cast<Eigen::Index>(k)) =
+                wv[k] * local[k].z() * brdf(o.material, rule.v[q], local[k]);
+        }
+        for (int e = 1; e <= NE; ++e) {
+          const auto ei = static_cast<std::size_t>(e - 1);
+          Eigen::VectorXd ye(e * e);
+          sh::evaluate(e, v, ye.data());
+          const Eigen::VectorXd ue = proj[ei].transpose() * ye;
+          Eigen::VectorXd a = (y_rule[ei].transpose() * ue);
+          for (std::size_t q = 0; q < rule.v.size(); ++q)
+            a[static_cast<Eigen::Index>(q)] *= rule.w[q];
+          h[ei] = wq.transpose() * a;  // S
+        }
+      }
+      VertexSums& vs = sums[i];
+      vs.d.assign(pairs, Eigen::Vector3d::Zero());
+      vs.d2.assign(pairs, Eigen::Vector3d::Zero());
+      for (std::size_t k = 0; k < S; ++k) {
+        if (wv[k] == 0) continue;
+        const Eigen::Vector3d full = wt[k] * lfull[k].cwiseProduct(albedo);
+        vs.r += full;
+        vs.r2 += full.cwiseProduct(full);
+        for (int n = 1; n <= NL; ++n) {
+          const Eigen::Vector3d lk =
+              ln[k * static_cast<std::size_t>(NL) + static_cast<std::size_t>(n - 1)]
+                  .cwiseProduct(albedo);
+          for (int e = 1; e <= NE; ++e) {
+            const double he =
+                matrices ? h[static_cast<std::size_t>(e - 1)][static_cast<Eigen::Index>(k)] : wt[k];
+            const Eigen::Vector3d t = he * lk - full;
+            const std::size_t idx = static_cast<std::size_t>((n - 1) * NE + (e - 1));
+            vs.d[idx] += t;
+            vs.d2[idx] += t.cwiseProduct(t);
+          }
+        }
+      }
+    }
+  };
+  const unsigned T = std::max(1u, std::min<unsigned>(std::thread::hardware_concurrency(),
+                                                     static_cast<unsigned>(P)));
+  std::vector<std::thread> threads;
+  for (unsigned t = 1; t < T; ++t) threads.emplace_back(work);
+  work();
+  for (auto& t : threads) t.join();
+
+  // Unbiased squared sums: |sum t|^2 - S/(S-1) sum (t - mean)^2 per channel.
+  const double s = static_cast<double>(S);
+  auto unbiased = [&](const Eigen::Vector3d& sum, const Eigen::Vector3d& sq) {
+    const Eigen::Vector3d var = (sq - sum.cwiseProduct(sum) / s) * (s / (s - 1));
+    return (sum.cwiseProduct(sum) - var).sum();
+  };
+  auto variance = [&](const Eigen::Vector3d& sum, const Eigen::Vector3d& sq) {
+    return ((sq - sum.cwiseProduct(sum) / s) * (s / (s - 1))).sum();
+  };
+  TruncationProbe out;
+  out.max_light_order = NL;
+  out.max_exit_order = NE;
+  out.error.assign(pairs, 0.0);
+  double den = 0, noise = 0;
+  for (const VertexSums& vs : sums) {
+    den += unbiased(vs.r, vs.r2);
+    noise += variance(vs.r, vs.r2);
+  }
+  out.error_upper.assign(pairs, 0.0);
+  out.error_expected.assign(pairs, 0.0);
+  for (std::size_t idx = 0; idx < pairs; ++idx) {
+    // num estimates sum |D|^2; its variance per channel is about 4 D^2 var + 2 var^2 (D
+    // normal with variance var), summed over vertices and channels.
+    // Its spread is taken as the larger of that model and the vertices' own spread (the
+    // variance of the per-vertex terms times their count), which also sees heavy tails.
+    double num = 0, num_var = 0, u_sq = 0;
+    for (const VertexSums& vs : sums) {
+      const double u = unbiased(vs.d[idx], vs.d2[idx]);
+      num += u;
+      u_sq += u * u;
+      const Eigen::Vector3d var = (vs.d2[idx] - vs.d[idx].cwiseProduct(vs.d[idx]) / s) * (s / (s - 1));
+      for (int c = 0; c < 3; ++c)
+        num_var += 4 * vs.d[idx][c] * vs.d[idx][c] * var[c] + 2 * var[c] * var[c];
+    }
+    const double np = static_cast<double>(sums.size());
+    if (np > 1) num_var = std::max(num_var, np / (np - 1) * (u_sq - num * num / np));
+    out.error[idx] = den > 0 ? std::sqrt(std::max(0.0, num) / den) : 0.0;
+    auto above = [&](double sigmas) {
+      return den > 0 ? std::sqrt(std::max(0.0, num + sigmas * std::sqrt(num_var)) / den) : 0.0;
+    };
+    out.error_upper[idx] = above(kProbeConfidence);
+    out.error_expected[idx] = above(kProbeExpectedSigmas);
+  }
+  out.relative_noise = den > 0 ? std::sqrt(std::max(0.0, noise) / den) : 0.0;
+  out.rays = rays.load();
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return out;
+}
+
+}  // namespace prt::cli

@@ -1,0 +1,301 @@
+// The screen side of a frame: see render/gl/display.h.
+//
+// Both full-screen passes draw one triangle that covers the viewport, its corners made from
+// gl_VertexID (a core profile still needs a bound vertex array object, so each pass owns an
+// empty one). The fragment shaders work from gl_FragCoord (pixel centres) and the viewport, read
+// with glGetIntegerv(GL_VIEWPORT) at draw time, rather than from interpolated varyings.
+#include "render/gl/display.h"
+
+#include <Eigen/LU>
+#include <cmath>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "render/gl/gl_renderer.h"
+
+namespace prt::gl {
+namespace {
+
+// Clip-space corners (-1, -1), (3, -1), (-1, 3): the triangle's inscribed square is the screen.
+// z = w puts every fragment at window depth 1 (the far plane, the cleared depth).
+const char* const kFullScreenVertex = R"glsl(#version 330 core
+invariant gl_Position;
+void main() {
+  vec2 p = vec2(gl_VertexID == 1 ? 3.0 : -1.0, gl_VertexID == 2 ? 3.0 : -1.0);
+  gl_Position = vec4(p, 1.0, 1.0);
+}
+)glsl";
+
+// The world direction through the pixel centre: the inverse view-projection maps the pixel's
+// points on the near (z_ndc = -1) and far (z_ndc = +1) planes back to world space. Then the
+// equirect convention of host/core/sh_projection.h (equirect_uv): u = atan2(y, x) / 2 pi wrapped to
+// [0, 1), v = theta / pi with theta = atan2(|(x, y)|, z) (= acos(z / |s|), better conditioned
+// near the poles). Texture row 0 is the map's row 0 (the zenith), so t = v with no flip.
+const char* const kBackgroundFragment = R"glsl(#version 330 core
+uniform mat4 u_clip_to_world;
+uniform mat3 u_env_from_world;
+uniform vec4 u_viewport;  // x, y, width, height
+uniform float u_scale;
+uniform sampler2D u_map;
+out vec4 f_colour;
+const float kPi = 3.14159265358979;
+void main() {
+  vec2 ndc = 2.0 * (gl_FragCoord.xy - u_viewport.xy) / u_viewport.zw - 1.0;
+  vec4 near_point = u_clip_to_world * vec4(ndc, -1.0, 1.0);
+  vec4 far_point = u_clip_to_world * vec4(ndc, 1.0, 1.0);
+  vec3 d = far_point.xyz / far_point.w - near_point.xyz / near_point.w;
+  vec3 s = u_env_from_world * d;
+  float u = atan(s.y, s.x) / (2.0 * kPi);
+  if (u < 0.0) u += 1.0;
+  float v = atan(length(s.xy), s.z) / kPi;
+  f_colour = vec4(u_scale * texture(u_map, vec2(u, v)).rgb, 1.0);
+}
+)glsl";
+
+// render/cpu/tonemap.h's display(x) = srgb_encode(clamp(x 2^ev, 0, 1)), NaN -> 0, with the same
+// constants; the unorm8 conversion of the target rounds to nearest. Nearest sampling by
+// texelFetch: source texel floor((frag - origin) size / viewport), the identity at equal sizes.
+const char* const kPresentFragment = R"glsl(#version 330 core
+uniform sampler2D u_source;
+uniform vec4 u_viewport;
+uniform float u_gain;  // 2^exposure_ev
+out vec4 f_colour;
+float encode(float x) {
+  float u = isnan(x) ? 0.0 : clamp(x, 0.0, 1.0);
+  return u <= 0.0031308 ? 12.92 * u : 1.055 * pow(u, 1.0 / 2.4) - 0.055;
+}
+void main() {
+  ivec2 size = textureSize(u_source, 0);
+  vec2 rel = (gl_FragCoord.xy - u_viewport.xy) / u_viewport.zw;
+  ivec2 texel = clamp(ivec2(floor(rel * vec2(size))), ivec2(0), size - 1);
+  vec3 x = texelFetch(u_source, texel, 0).rgb * u_gain;
+  f_colour = vec4(encode(x.r), encode(x.g), encode(x.b), 1.0);
+}
+)glsl";
+
+GLuint build_program(const char* fragment, const std::string& name) {
+  const GLuint vs = compile_shader(GL_VERTEX_SHADER, kFullScreenVertex, name + " vertex");
+  GLuint fs = 0, program = 0;
+  try {
+    fs = compile_shader(GL_FRAGMENT_SHADER, fragment, name + " fragment");
+    program = link_program({vs, fs}, {}, name);
+  } catch (...) {
+    glDeleteShader(vs);
+    if (fs) glDeleteShader(fs);
+    throw;
+  }
+  glDeleteShader(vs);
+  glDeleteShader(fs);
+  return program;
+}
+
+void check_gl(const std::string& what) {
+  const GLenum error = glGetError();
+  if (error != GL_NO_ERROR)
+    throw std::runtime_error(what + ": GL error " + std::to_string(error));
+}
+
+void set_viewport_uniform(GLuint program) {
+  GLint viewport[4] = {0, 0, 1, 1};
+  glGetIntegerv(GL_VIEWPORT, viewport);
+  glUniform4f(glGetUniformLocation(program, "u_viewport"), static_cast<float>(viewport[0]),
+              static_cast<float>(viewport[1]), static_cast<float>(viewport[2]),
+              static_cast<float>(viewport[3]));
+}
+
+}  // namespace
+
+// ---- Background ----------------------------------------------------------------------------
+
+Background::Background(const Image& equirect) {
+  if (equirect.width <= 0 || equirect.height <= 0)
+    throw std::invalid_argument("Background: empty environment map (" +
+                                std::to_string(equirect.width) + " x " +
+                                std::to_string(equirect.height) + ")");
+  if (equirect.rgb.size() != 3 * static_cast<std::size_t>(equirect.width) *
+                                 static_cast<std::size_t>(equirect.height))
+    throw std::invalid_argument("Background: environment map data size " +
+                                std::to_string(equirect.rgb.size()) + " is not 3 x " +
+                                std::to_string(equirect.width) + " x " +
+                                std::to_string(equirect.height));
+  GLint max_size = 0;
+  glGetIntegerv(GL_MAX_TEXTURE_SIZE, &max_size);
+  if (equirect.width > max_size || equirect.height > max_size)
+    throw std::runtime_error("Background: environment map " + std::to_string(equirect.width) +
+                             " x " + std::to_string(equirect.height) +
+                             " exceeds GL_MAX_TEXTURE_SIZE " + std::to_string(max_size));
+  program_ = build_program(kBackgroundFragment, "background");
+  glGenVertexArrays(1, &vao_);
+  glGenTextures(1, &texture_);
+  glActiveTexture(GL_TEXTURE0);
+  glBindTexture(GL_TEXTURE_2D, texture_);
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB32F, equirect.width, equirect.height, 0, GL_RGB, GL_FLOAT,
+               equirect.rgb.data());
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_REPEAT);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAX_LEVEL, 0);
+  glBindTexture(GL_TEXTURE_2D, 0);
+  const GLenum error = glGetError();
+  if (error != GL_NO_ERROR) {
+    glDeleteTextures(1, &texture_);
+    glDeleteVertexArrays(1, &vao_);
+    glDeleteProgram(program_);
+    throw std::runtime_error("Background: GL error " + std::to_string(error) +
+                             " while uploading the environment map");
+  }
+}
+
+Background::~Background() {
+  glDeleteTextures(1, &texture_);
+  glDeleteVertexArrays(1, &vao_);
+  glDeleteProgram(program_);
+}
+
+void Background::draw(const Eigen::Matrix4f& view_projection,
+                      const Eigen::Matrix3f& env_from_world, float scale) {
+  // The inverse in double: a perspective matrix with a distant far plane is ill-conditioned.
+  const Eigen::Matrix4f clip_to_world = view_projection.cast<double>().inverse().cast<float>();
+  glUseProgram(program_);
+  glUniformMatrix4fv(glGetUniformLocation(program_, "u_clip_to_world"), 1, GL_FALSE,
+                     clip_to_world.data());  // Eigen is column-major, as GL expects
+  glUniformMatrix3fv(glGetUniformLocation(program_, "u_env_from_world"), 1, GL_FALSE,
+                     env_from_world.data());
+  glUniform1f(glGetUniformLocation(program_, "u_scale"), scale);
+  glUniform1i(glGetUniformLocation(program_, "u_map"), 0);
+  set_viewport_uniform(program_);
+  glActiveTexture(GL_TEXTURE0);
+  glBindTexture(GL_TEXTURE_2D, texture_);
+  glEnable(GL_DEPTH_TEST);
+  glDepthFunc(GL_LEQUAL);
+  glDepthMask(GL_FALSE);
+  glDisable(GL_BLEND);
+  glBindVertexArray(vao_);
+  glDrawArrays(GL_TRIANGLES, 0, 3);
+  glBindVertexArray(0);
+  glBindTexture(GL_TEXTURE_2D, 0);
+  glUseProgram(0);
+  glDepthFunc(GL_LESS);
+  glDepthMask(GL_TRUE);
+  check_gl("Background::draw");
+}
+
+// ---- Presenter -----------------------------------------------------------------------------
+
+Presenter::Presenter() {
+  program_ = build_program(kPresentFragment, "present");
+  glGenVertexArrays(1, &vao_);
+  const GLenum error = glGetError();
+  if (error != GL_NO_ERROR) {
+    glDeleteVertexArrays(1, &vao_);
+    glDeleteProgram(program_);
+    throw std::runtime_error("Presenter: GL error " + std::to_string(error));
+  }
+}
+
+Presenter::~Presenter() {
+  glDeleteVertexArrays(1, &vao_);
+  glDeleteProgram(program_);
+}
+
+void Presenter::present(GLuint source_texture, float exposure_ev) {
+  glUseProgram(program_);
+  glUniform1i(glGetUniformLocation(program_, "u_source"), 0);
+  glUniform1f(glGetUniformLocation(program_, "u_gain"), std::exp2(exposure_ev));
+  set_viewport_uniform(program_);
+  glActiveTexture(GL_TEXTURE0);
+  glBindTexture(GL_TEXTURE_2D, source_texture);
+  glDisable(GL_DEPTH_TEST);
+  glDisable(GL_BLEND);
+  glBindVertexArray(vao_);
+  glDrawArrays(GL_TRIANGLES, 0, 3);
+  glBindVertexArray(0);
+  glBindTexture(GL_TEXTURE_2D, 0);
+  glUseProgram(0);
+  check_gl("Presenter::present");
+}
+
+// ---- Rgb8Target ----------------------------------------------------------------------------
+
+Rgb8Target::Rgb8Target(int width, int height) : width_(width), height_(height) {
+  if (width <= 0 || height <= 0)
+    throw std::runtime_error("Rgb8Target: size " + std::to_string(width) + " x " +
+                             std::to_string(height) + " is not positive");
+  glGenFramebuffers(1, &framebuffer_);
+  glBindFramebuffer(GL_FRAMEBUFFER, framebuffer_);
+  glGenRenderbuffers(1, &colour_);
+  glBindRenderbuffer(GL_RENDERBUFFER, colour_);
+  glRenderbufferStorage(GL_RENDERBUFFER, GL_RGBA8, width, height);
+  glBindRenderbuffer(GL_RENDERBUFFER, 0);
+  glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, colour_);
+  const GLenum status = glCheckFramebufferStatus(GL_FRAMEBUFFER);
+  const GLenum error = glGetError();
+  if (status != GL_FRAMEBUFFER_COMPLETE || error != GL_NO_ERROR) {
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+    glDeleteRenderbuffers(1, &colour_);
+    glDeleteFramebuffers(1, &framebuffer_);
+    throw std::runtime_error("Rgb8Target: framebuffer status " + std::to_string(status) +
+                             ", GL error " + std::to_string(error));
+  }
+}
+
+Rgb8Target::~Rgb8Target() {
+  glDeleteRenderbuffers(1, &colour_);
+  glDeleteFramebuffers(1, &framebuffer_);
+}
+
+void Rgb8Target::bind() const {
+  glBindFramebuffer(GL_FRAMEBUFFER, framebuffer_);
+  glViewport(0, 0, width_, height_);
+}
+
+render::Rgb8Image Rgb8Target::read() const {
+  glBindFramebuffer(GL_FRAMEBUFFER, framebuffer_);
+  glReadBuffer(GL_COLOR_ATTACHMENT0);
+  glPixelStorei(GL_PACK_ALIGNMENT, 1);
+  render::Rgb8Image image;
+  image.width = width_;
+  image.height = height_;
+  image.rgb.resize(3 * static_cast<std::size_t>(width_) * static_cast<std::size_t>(height_));
+  glReadPixels(0, 0, width_, height_, GL_RGB, GL_UNSIGNED_BYTE, image.rgb.data());
+  check_gl("Rgb8Target: readback failed");
+  return render::flip_rows(image);
+}
+
+// ---- GpuTimer ------------------------------------------------------------------------------
+
+GpuTimer::GpuTimer() {
+  glGenQueries(1, &query_);
+  check_gl("GpuTimer: glGenQueries");
+}
+
+GpuTimer::~GpuTimer() { glDeleteQueries(1, &query_); }
+
+void GpuTimer::begin() {
+  // A query still in flight is simply restarted: elapsed_ms() reports the newest pair.
+  glBeginQuery(GL_TIME_ELAPSED, query_);
+  check_gl("GpuTimer::begin");
+}
+
+void GpuTimer::end() {
+  glEndQuery(GL_TIME_ELAPSED);
+  check_gl("GpuTimer::end");
+  pending_ = true;
+}
+
+double GpuTimer::elapsed_ms() {
+  if (pending_) {
+    GLuint64 nanoseconds = 0;
+    glGetQueryObjectui64v(query_, GL_QUERY_RESULT, &nanoseconds);  // waits for the GPU
+    check_gl("GpuTimer::elapsed_ms");
+    last_ms_ = static_cast<double>(nanoseconds) * 1e-6;
+    pending_ = false;
+  }
+  return last_ms_;
+}
+
+}  // namespace prt::gl

@@ -1,0 +1,911 @@
+#include "render/gl/gl_renderer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <exception>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "host/core/error.h"
+
+namespace prt::gl {
+namespace {
+
+const char* stage_name(GLenum type) {
+  switch (type) {
+    case GL_VERTEX_SHADER: return "vertex";
+    case GL_FRAGMENT_SHADER: return "fragment";
+    case GL_GEOMETRY_SHADER: return "geometry";
+    default: return "unknown-stage";
+  }
+}
+
+GLsizeiptr bytes_of(std::size_t count, std::size_t element) {
+  return static_cast<GLsizeiptr>(count * element);
+}
+
+GLuint make_buffer(GLenum target, GLsizeiptr bytes, const void* data, GLenum usage) {
+  GLuint buffer = 0;
+  glGenBuffers(1, &buffer);
+  glBindBuffer(target, buffer);
+  glBufferData(target, bytes, data, usage);
+  return buffer;
+}
+
+// A GLSL float literal that reads back to the nearest float of v (9 significant digits).
+std::string glsl_float(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.9e", v);
+  return buf;
+}
+
+// The generated GLSL SH evaluation (declared in gl_renderer.h): the normalised associated-
+// Legendre recurrence of host/core/sh.cpp unrolled for one order, its constants as literals.
+//   y_l^m = sqrt(2) Q_l^m(z) {Re, Im} (x + i y)^m   (y_l^0 = Q_l^0),
+//   Q_m^m = sqrt((2m + 1) / (2m)) Q_{m-1}^{m-1},  Q_0^0 = 1 / sqrt(4 pi),
+//   Q_{m+1}^m = sqrt(2m + 3) z Q_m^m,  Q_l^m = a (z Q_{l-1}^m - b Q_{l-2}^m),
+//   a = sqrt((4 l^2 - 1) / (l^2 - m^2)), b = sqrt(((l - 1)^2 - m^2) / (4 (l - 1)^2 - 1)).
+// The sqrt(2) of m > 0 is folded into Q_1^1's factor (every later Q_m^m inherits it). With
+// `derivative`, also dy = w . grad of the same polynomials (render/cpu/lobe.h
+// sh_evaluate_with_derivative, its CPU twin): dp_m = dp_{m-1} (x + i y) + p_{m-1} (w_x + i w_y),
+// Q'_{m+1}^m = sqrt(2m + 3) Q_m^m, Q'_l = a (Q_{l-1} + z Q'_{l-1} - b Q'_{l-2}).
+std::string generate_sh_glsl(int order, bool derivative) {
+  const int n = order * order;
+  std::string s;
+  s += derivative ? "void sh_evaluate_dw(vec3 s, vec3 w, out float y[" + std::to_string(n) +
+                        "], out float dy[" + std::to_string(n) + "]) {\n"
+                  : "void sh_evaluate(vec3 s, out float y[" + std::to_string(n) + "]) {\n";
+  s += "  float z = s.z;\n  vec2 xy = s.xy, p = vec2(1.0, 0.0);\n";
+  s += "  float qmm = " + glsl_float(0.28209479177387814) + ";\n  float q0, q1, q2;\n";
+  if (derivative) s += "  vec2 wxy = w.xy, dp = vec2(0.0);\n  float d0, d1, d2;\n";
+  auto emit = [&](int l, int m, const std::string& q, const std::string& d) {
+    const std::string i = std::to_string(l * (l + 1) + m), k = std::to_string(l * (l + 1) - m);
+    if (m == 0) {
+      s += "  y[" + i + "] = " + q + ";\n";
+      if (derivative) s += "  dy[" + i + "] = " + (d.empty() ? "0.0" : "w.z * " + d) + ";\n";
+      return;
+    }
+    s += "  y[" + i + "] = " + q + " * p.x;\n  y[" + k + "] = " + q + " * p.y;\n";
+    if (derivative) {
+      const std::string wd = d.empty() ? "" : "w.z * " + d + " * ";
+      s += "  dy[" + i + "] = " + (d.empty() ? "" : wd + "p.x + ") + q + " * dp.x;\n";
+      s += "  dy[" + k + "] = " + (d.empty() ? "" : wd + "p.y + ") + q + " * dp.y;\n";
+    }
+  };
+  for (int m = 0; m < order; ++m) {
+    if (m > 0) {
+      if (derivative)
+        s += "  dp = vec2(dp.x * xy.x - dp.y * xy.y + p.x * wxy.x - p.y * wxy.y, "
+             "dp.x * xy.y + dp.y * xy.x + p.x * wxy.y + p.y * wxy.x);\n";
+      s += "  p = vec2(p.x * xy.x - p.y * xy.y, p.x * xy.y + p.y * xy.x);\n";
+      const double diag =
+          std::sqrt((2.0 * m + 1.0) / (2.0 * m)) * (m == 1 ? std::sqrt(2.0) : 1.0);
+      s += "  qmm *= " + glsl_float(diag) + ";\n";
+    }
+    emit(m, m, "qmm", "");
+    if (m + 1 >= order) continue;
+    const std::string sub = glsl_float(std::sqrt(2.0 * m + 3.0));
+    s += "  q2 = qmm;\n  q1 = " + sub + " * z * qmm;\n";
+    if (derivative) s += "  d2 = 0.0;\n  d1 = " + sub + " * qmm;\n";
+    emit(m + 1, m, "q1", derivative ? "d1" : "");
+    for (int l = m + 2; l < order; ++l) {
+      const double dl = l, dm = m;
+      const std::string a = glsl_float(std::sqrt((4.0 * dl * dl - 1.0) / (dl * dl - dm * dm)));
+      const std::string b = glsl_float(std::sqrt(((dl - 1.0) * (dl - 1.0) - dm * dm) /
+                                                 (4.0 * (dl - 1.0) * (dl - 1.0) - 1.0)));
+      s += "  q0 = " + a + " * (z * q1 - " + b + " * q2);\n";
+      if (derivative) s += "  d0 = " + a + " * (q1 + z * d1 - " + b + " * d2);\n";
+      emit(l, m, "q0", derivative ? "d0" : "");
+      s += "  q2 = q1;\n  q1 = q0;\n";
+      if (derivative) s += "  d2 = d1;\n  d1 = d0;\n";
+    }
+  }
+  s += "}\n";
+  return s;
+}
+
+const char* const kFragmentSource = R"glsl(#version 330 core
+in vec3 v_radiance;
+out vec4 f_colour;
+void main() { f_colour = vec4(v_radiance, 1.0); }
+)glsl";
+
+// draw_colours(): the main shader's positions and gl_Position (the same expression, declared
+// invariant, so both programs rasterise identical depths); the colour comes from attribute 9,
+// past the main shader's last weight attribute (5 + 4 - 1 = 8 at kMaxRendererPca = 16).
+constexpr GLuint kColourLocation = 9;
+static_assert(5 + (kMaxRendererPca + 3) / 4 <= static_cast<int>(kColourLocation));
+const char* const kColourVertexSource = R"glsl(#version 330 core
+layout(location = 0) in vec3 a_position;
+layout(location = 9) in vec3 a_colour;
+uniform mat4 u_view_projection;
+out vec3 v_radiance;
+invariant gl_Position;
+void main() {
+  v_radiance = a_colour;
+  gl_Position = u_view_projection * vec4(a_position, 1.0);
+}
+)glsl";
+
+// The vec4s of one cluster's constants (the uniform block of the multi-pass program).
+int block_vec4s(int terms, int rows) { return rows == 1 ? terms : terms * 3 * ((rows + 3) / 4); }
+
+// uniform_block: the multi-pass program, which reads the current cluster's constants from a
+// std140 uniform block (one cluster per pass); otherwise the single-pass program, which fetches
+// each vertex's cluster from the buffer texture. kind decides the row weights: diffuse (rows =
+// 1), exit (y(v) at sh_order = exit order) or incident (the lobe weights u(v) of render/cpu/lobe.h at
+// sh_order = light order).
+std::string vertex_shader(TransferKind kind, int sh_order, int terms, int rows, int weight_vec4s,
+                          bool uniform_block) {
+  std::string s = "#version 330 core\n";
+  if (uniform_block)
+    s += "#define UNIFORM_BLOCK 1\n#define BLOCK_VEC4S " +
+         std::to_string(block_vec4s(terms, rows)) + "\n";
+  if (kind == TransferKind::Incident) s += "#define INCIDENT 1\n";
+  s += "#define TERMS " + std::to_string(terms) + "\n";
+  s += "#define ROWS " + std::to_string(rows) + "\n";
+  s += "#define SH_ORDER " + std::to_string(sh_order) + "\n";
+  s += "#define WEIGHT_VEC4S " + std::to_string(weight_vec4s) + "\n";
+  s += R"glsl(
+layout(location = 0) in vec3 a_position;
+layout(location = 1) in vec3 a_normal;
+layout(location = 2) in vec3 a_tangent;
+layout(location = 3) in vec3 a_bitangent;
+layout(location = 4) in uint a_cluster;
+#if WEIGHT_VEC4S > 0
+layout(location = 5) in vec4 a_weights[WEIGHT_VEC4S];
+#endif
+#ifdef UNIFORM_BLOCK
+layout(std140) uniform ClusterConstants { vec4 u_block[BLOCK_VEC4S]; };  // cluster u_cluster
+#define FETCH(j) u_block[j]
+#else
+uniform samplerBuffer u_constants;  // GL_RGBA32F, layout in gl_renderer.h
+#define FETCH(j) texelFetch(u_constants, base + (j))
+#endif
+uniform vec3 u_eye;
+uniform mat4 u_view_projection;
+uniform int u_cluster;  // -1: every vertex; k >= 0: vertices outside cluster k output 0
+uniform int u_depth_only;  // 1: the multi-pass loop's depth pass, radiance not computed (0)
+#ifdef INCIDENT
+// The run-time lobe (render/cpu/lobe.h): axis, Funk-Hecke factors g_l, dipole weight, albedo.
+uniform int u_lobe_mirror;
+uniform float u_lobe_g[SH_ORDER];
+uniform float u_lobe_dipole;
+uniform vec3 u_albedo;
+#endif
+out vec3 v_radiance;
+invariant gl_Position;
+)glsl";
+  if (rows > 1) s += generate_sh_glsl(sh_order, kind == TransferKind::Incident);
+  s += R"glsl(
+void main() {
+  gl_Position = u_view_projection * vec4(a_position, 1.0);
+  v_radiance = vec3(0.0);
+  // Only vertices that contribute to this pass pay for the sum (a per-cluster pass also draws
+  // the vertices of other clusters that share its triangles; the depth pass needs no colour).
+  if (u_depth_only != 0 || (u_cluster >= 0 && int(a_cluster) != u_cluster)) return;
+  // w[0] = 1 multiplies the mean's constants; w[i] = w^i for the PCA terms.
+  float w[TERMS];
+  w[0] = 1.0;
+#if WEIGHT_VEC4S > 0
+  for (int j = 0; j < WEIGHT_VEC4S; ++j) {
+    for (int e = 0; e < 4; ++e) {
+      int i = 4 * j + e + 1;
+      if (i < TERMS) w[i] = a_weights[j][e];
+    }
+  }
+#endif
+  vec3 radiance = vec3(0.0);
+#if ROWS == 1
+  // One RGBA32F texel per (cluster, term): the three channels' constants and a zero.
+  int base = int(a_cluster) * TERMS;
+  vec4 e = vec4(0.0);
+  for (int i = 0; i < TERMS; ++i) e += w[i] * FETCH(i);
+  radiance = e.rgb;
+#else
+  // R4 texels per (cluster, term, channel): the ROWS constants, zero-padded to 4 R4.
+  const int R4 = (ROWS + 3) / 4;
+  int base = int(a_cluster) * (TERMS * 3 * R4);
+  vec3 d = normalize(u_eye - a_position);
+  vec3 v = vec3(dot(a_tangent, d), dot(a_bitangent, d), dot(a_normal, d));
+  // Below the horizon: the horizon direction of the same azimuth (render/cpu/shading.h
+  // horizon_view).
+  if (v.z < 0.0) {
+    float r = length(v.xy);
+    v = r > 0.0 ? vec3(v.xy / r, 0.0) : vec3(1.0, 0.0, 0.0);
+  }
+  float y[ROWS];
+#ifdef INCIDENT
+  // u_j = g_l (a_z y_j(a) + dipole (w . grad y_j)(a)), a the lobe axis, w = e_z - a_z a.
+  vec3 axis = u_lobe_mirror != 0 ? vec3(-v.x, -v.y, v.z) : vec3(0.0, 0.0, 1.0);
+  float dy[ROWS];
+  sh_evaluate_dw(axis, vec3(0.0, 0.0, 1.0) - axis.z * axis, y, dy);
+  for (int l = 0; l < SH_ORDER; ++l)
+    for (int j = l * l; j < (l + 1) * (l + 1); ++j)
+      y[j] = u_lobe_g[l] * (axis.z * y[j] + u_lobe_dipole * dy[j]);
+#else
+  sh_evaluate(v, y);
+#endif
+  vec4 y4[R4];
+  for (int q = 0; q < R4; ++q)
+    for (int e = 0; e < 4; ++e) y4[q][e] = 4 * q + e < ROWS ? y[4 * q + e] : 0.0;
+  for (int c = 0; c < 3; ++c) {
+    float sum = 0.0;
+    for (int q = 0; q < R4; ++q) {
+      vec4 e = vec4(0.0);
+      for (int i = 0; i < TERMS; ++i) e += w[i] * FETCH((i * 3 + c) * R4 + q);
+      sum += dot(y4[q], e);
+    }
+    radiance[c] = sum;
+  }
+#ifdef INCIDENT
+  radiance *= u_albedo;
+#endif
+#endif
+  v_radiance = radiance;
+}
+)glsl";
+  return s;
+}
+
+void upload_vec3s(const std::vector<Eigen::Vector3f>& values, GLuint location,
+                  std::vector<GLuint>* buffers) {
+  static_assert(sizeof(Eigen::Vector3f) == 3 * sizeof(float));
+  buffers->push_back(make_buffer(GL_ARRAY_BUFFER, bytes_of(values.size(), sizeof(Eigen::Vector3f)),
+                                 values.data(), GL_STATIC_DRAW));
+  glEnableVertexAttribArray(location);
+  glVertexAttribPointer(location, 3, GL_FLOAT, GL_FALSE, 0, nullptr);
+}
+
+// Runs `program` over `count` points with transform feedback into a fresh buffer of
+// count x floats_per_vertex floats and returns it. The caller binds the vertex array.
+std::vector<float> capture_points(std::size_t count, std::size_t floats_per_vertex,
+                                  GLuint* feedback_buffer) {
+  std::vector<float> out(count * floats_per_vertex);
+  if (count == 0) return out;
+  if (*feedback_buffer == 0) glGenBuffers(1, feedback_buffer);
+  glBindBuffer(GL_TRANSFORM_FEEDBACK_BUFFER, *feedback_buffer);
+  glBufferData(GL_TRANSFORM_FEEDBACK_BUFFER, bytes_of(out.size(), sizeof(float)), nullptr,
+               GL_STREAM_READ);
+  glBindBufferBase(GL_TRANSFORM_FEEDBACK_BUFFER, 0, *feedback_buffer);
+  glEnable(GL_RASTERIZER_DISCARD);
+  glBeginTransformFeedback(GL_POINTS);
+  glDrawArrays(GL_POINTS, 0, static_cast<GLsizei>(count));
+  glEndTransformFeedback();
+  glDisable(GL_RASTERIZER_DISCARD);
+  glBindBuffer(GL_TRANSFORM_FEEDBACK_BUFFER, *feedback_buffer);
+  glGetBufferSubData(GL_TRANSFORM_FEEDBACK_BUFFER, 0, bytes_of(out.size(), sizeof(float)),
+                     out.data());
+  glBindBufferBase(GL_TRANSFORM_FEEDBACK_BUFFER, 0, 0);
+  const GLenum error = glGetError();
+  if (error != GL_NO_ERROR)
+    throw std::runtime_error("transform feedback failed: GL error " + std::to_string(error));
+  return out;
+}
+
+}  // namespace
+
+GLuint compile_shader(GLenum type, const std::string& source, const std::string& name) {
+  const GLuint shader = glCreateShader(type);
+  if (shader == 0) throw std::runtime_error("glCreateShader failed for " + name);
+  const char* text = source.c_str();
+  const auto length = static_cast<GLint>(source.size());
+  glShaderSource(shader, 1, &text, &length);
+  glCompileShader(shader);
+  GLint ok = GL_FALSE;
+  glGetShaderiv(shader, GL_COMPILE_STATUS, &ok);
+  if (ok != GL_TRUE) {
+    GLint log_length = 0;
+    glGetShaderiv(shader, GL_INFO_LOG_LENGTH, &log_length);
+    std::string log(static_cast<std::size_t>(std::max(log_length, 1)), '\0');
+    glGetShaderInfoLog(shader, static_cast<GLsizei>(log.size()), nullptr, log.data());
+    glDeleteShader(shader);
+    log.resize(log.find('\0') == std::string::npos ? log.size() : log.find('\0'));
+    throw std::runtime_error("cannot compile " + std::string(stage_name(type)) + " shader " +
+                             name + ": " + log);
+  }
+  return shader;
+}
+
+GLuint link_program(const std::vector<GLuint>& shaders,
+                    const std::vector<std::string>& feedback_varyings, const std::string& name) {
+  const GLuint program = glCreateProgram();
+  if (program == 0) throw std::runtime_error("glCreateProgram failed for " + name);
+  for (GLuint s : shaders) glAttachShader(program, s);
+  if (!feedback_varyings.empty()) {
+    std::vector<const char*> names;
+    for (const std::string& v : feedback_varyings) names.push_back(v.c_str());
+    glTransformFeedbackVaryings(program, static_cast<GLsizei>(names.size()), names.data(),
+                                GL_INTERLEAVED_ATTRIBS);
+  }
+  glLinkProgram(program);
+  for (GLuint s : shaders) glDetachShader(program, s);
+  GLint ok = GL_FALSE;
+  glGetProgramiv(program, GL_LINK_STATUS, &ok);
+  if (ok != GL_TRUE) {
+    GLint log_length = 0;
+    glGetProgramiv(program, GL_INFO_LOG_LENGTH, &log_length);
+    std::string log(static_cast<std::size_t>(std::max(log_length, 1)), '\0');
+    glGetProgramInfoLog(program, static_cast<GLsizei>(log.size()), nullptr, log.data());
+    glDeleteProgram(program);
+    log.resize(log.find('\0') == std::string::npos ? log.size() : log.find('\0'));
+    throw std::runtime_error("cannot link program " + name + ": " + log);
+  }
+  return program;
+}
+
+std::string sh_glsl_source(int order, bool derivative) {
+  if (order < 1 || order > kMaxShaderOrder)
+    throw std::invalid_argument("sh_glsl_source: order " + std::to_string(order) +
+                                " is outside [1, " + std::to_string(kMaxShaderOrder) + "]");
+  return generate_sh_glsl(order, derivative);
+}
+
+namespace {
+
+// The test hooks: `values` floats per direction (y, then dy with w), read back 16 at a time
+// (four vec4 varyings, within GL 3.3's 64 interleaved components) by one transform-feedback
+// draw per block of 16, the block chosen by a uniform.
+std::vector<float> sh_gpu(int order, const std::vector<Eigen::Vector3f>& directions,
+                          const std::vector<Eigen::Vector3f>* ws) {
+  const int n = order * order;
+  const int values = ws ? 2 * n : n;
+  const std::string N = std::to_string(n), V = std::to_string(values);
+  std::string vs = "#version 330 core\nlayout(location = 0) in vec3 a_direction;\n"
+                   "layout(location = 1) in vec3 a_w;\nuniform int u_block;\n"
+                   "out vec4 v_sh0, v_sh1, v_sh2, v_sh3;\n" +
+                   sh_glsl_source(order, ws != nullptr) + "void main() {\n  float y[" + N +
+                   "];\n  float all_values[" + V + "];\n";
+  if (ws)
+    vs += "  float dy[" + N + "];\n  sh_evaluate_dw(a_direction, a_w, y, dy);\n"
+          "  for (int j = 0; j < " + N + "; ++j) { all_values[j] = y[j]; all_values[" + N +
+          " + j] = dy[j]; }\n";
+  else
+    vs += "  sh_evaluate(a_direction, y);\n  for (int j = 0; j < " + N +
+          "; ++j) all_values[j] = y[j];\n";
+  vs += "  float o[16];\n  for (int e = 0; e < 16; ++e) {\n    int j = 16 * u_block + e;\n"
+        "    o[e] = j < " + V + " ? all_values[min(j, " + V + " - 1)] : 0.0;\n  }\n"
+        "  v_sh0 = vec4(o[0], o[1], o[2], o[3]);\n  v_sh1 = vec4(o[4], o[5], o[6], o[7]);\n"
+        "  v_sh2 = vec4(o[8], o[9], o[10], o[11]);\n  v_sh3 = vec4(o[12], o[13], o[14], o[15]);\n"
+        "  gl_Position = vec4(0.0, 0.0, 0.0, 1.0);\n}\n";
+  const GLuint shader = compile_shader(GL_VERTEX_SHADER, vs, "sh_evaluate_gpu");
+  GLuint program = 0;
+  try {
+    program = link_program({shader}, {"v_sh0", "v_sh1", "v_sh2", "v_sh3"}, "sh_evaluate_gpu");
+  } catch (...) {
+    glDeleteShader(shader);
+    throw;
+  }
+  glDeleteShader(shader);
+  GLuint vao = 0, feedback = 0;
+  glGenVertexArrays(1, &vao);
+  glBindVertexArray(vao);
+  std::vector<GLuint> buffers;
+  upload_vec3s(directions, 0, &buffers);
+  upload_vec3s(ws ? *ws : std::vector<Eigen::Vector3f>(directions.size(), Eigen::Vector3f::Zero()),
+               1, &buffers);
+  glUseProgram(program);
+  const std::size_t count = directions.size();
+  std::vector<float> out(count * static_cast<std::size_t>(values));
+  std::exception_ptr failure;
+  for (int block = 0; block * 16 < values && !failure; ++block) {
+    glUniform1i(glGetUniformLocation(program, "u_block"), block);
+    try {
+      const std::vector<float> captured = capture_points(count, 16, &feedback);
+      for (std::size_t p = 0; p < count; ++p)
+        for (int e = 0; e < 16 && block * 16 + e < values; ++e)
+          out[p * static_cast<std::size_t>(values) + static_cast<std::size_t>(block * 16 + e)] =
+              captured[p * 16 + static_cast<std::size_t>(e)];
+    } catch (...) {
+      failure = std::current_exception();
+    }
+  }
+  glUseProgram(0);
+  glBindVertexArray(0);
+  glDeleteBuffers(static_cast<GLsizei>(buffers.size()), buffers.data());
+  if (feedback) glDeleteBuffers(1, &feedback);
+  glDeleteVertexArrays(1, &vao);
+  glDeleteProgram(program);
+  if (failure) std::rethrow_exception(failure);
+  return out;
+}
+
+}  // namespace
+
+std::vector<float> sh_evaluate_gpu(int order, const std::vector<Eigen::Vector3f>& directions) {
+  return sh_gpu(order, directions, nullptr);
+}
+
+std::vector<float> sh_evaluate_with_derivative_gpu(int order,
+                                                   const std::vector<Eigen::Vector3f>& directions,
+                                                   const std::vector<Eigen::Vector3f>& ws) {
+  if (ws.size() != directions.size())
+    throw InternalError("sh_evaluate_with_derivative_gpu: " + std::to_string(ws.size()) +
+                        " vectors w for " + std::to_string(directions.size()) + " directions");
+  return sh_gpu(order, directions, &ws);
+}
+
+CpcaRenderer::CpcaRenderer(const CpcaFile& file) {
+  const CpcaHeader& h = file.header;
+  if (h.kind == TransferKind::Exit && (h.exit_order < 1 || h.exit_order > kMaxExitOrder))
+    throw InputError("cpca", "exit order " + std::to_string(h.exit_order) +
+                                 " is outside the renderer's range 1.." +
+                                 std::to_string(kMaxExitOrder));
+  if (h.kind == TransferKind::Incident &&
+      (h.light_order < 1 || h.light_order > static_cast<std::uint32_t>(render::kMaxIncidentOrder)))
+    throw InputError("cpca", "a transferred-incident file of light order " +
+                                 std::to_string(h.light_order) +
+                                 " is outside the renderer's range 1.." +
+                                 std::to_string(render::kMaxIncidentOrder));
+  kind_ = h.kind;
+  sh_order_ = h.kind == TransferKind::Exit ? static_cast<int>(h.exit_order)
+                                           : static_cast<int>(h.light_order);
+  if (file.model.max_pca < 0 || file.model.max_pca > kMaxRendererPca)
+    throw InputError("cpca", "max_pca " + std::to_string(file.model.max_pca) +
+                                 " is above the renderer's limit " +
+                                 std::to_string(kMaxRendererPca));
+  if (!file.mesh.has_frames() && !file.mesh.positions.empty())
+    throw InputError("cpca", "the mesh has no frames");
+  vertices_ = file.mesh.positions.size();
+  triangles_ = file.mesh.triangles.size();
+  clusters_ = file.model.clusters;
+  terms_ = file.model.max_pca + 1;
+  rows_ = static_cast<int>(h.rows());
+  weight_vec4s_ = (file.model.max_pca + 3) / 4;
+  if (file.model.assignment.size() != vertices_ ||
+      file.model.weights.size() != vertices_ * static_cast<std::size_t>(file.model.max_pca))
+    throw InternalError("CpcaRenderer: model sizes disagree with the mesh");
+
+  // The index buffer: the full list, then each cluster's triangles (a vertex in the cluster).
+  for (std::uint32_t k : file.model.assignment)
+    if (k >= clusters_) throw InternalError("CpcaRenderer: cluster id out of range");
+  std::vector<std::uint32_t> indices;
+  indices.reserve(3 * triangles_);
+  for (const auto& t : file.mesh.triangles) indices.insert(indices.end(), {t[0], t[1], t[2]});
+  {
+    std::vector<std::vector<std::uint32_t>> per_cluster(clusters_);
+    for (const auto& t : file.mesh.triangles) {
+      const std::uint32_t a = file.model.assignment[t[0]], b = file.model.assignment[t[1]],
+                          c = file.model.assignment[t[2]];
+      per_cluster[a].insert(per_cluster[a].end(), {t[0], t[1], t[2]});
+      if (b != a) per_cluster[b].insert(per_cluster[b].end(), {t[0], t[1], t[2]});
+      if (c != a && c != b) per_cluster[c].insert(per_cluster[c].end(), {t[0], t[1], t[2]});
+    }
+    cluster_first_.assign(clusters_, 0);
+    cluster_count_.assign(clusters_, 0);
+    for (std::size_t k = 0; k < clusters_; ++k) {
+      cluster_first_[k] = indices.size() / 3;
+      cluster_count_[k] = per_cluster[k].size() / 3;
+      indices.insert(indices.end(), per_cluster[k].begin(), per_cluster[k].end());
+    }
+  }
+
+  // The multi-pass program needs one cluster's constants in a uniform block: at most
+  // GL_MAX_UNIFORM_BLOCK_SIZE bytes (16384 guaranteed by GL 3.3: 17 terms x 3 x 64 rows fit in
+  // 13,056; an incident file of light order 10 with n' = 16 needs 20,400).
+  GLint max_block = 0;
+  glGetIntegerv(GL_MAX_UNIFORM_BLOCK_SIZE, &max_block);
+  const std::size_t block_need = 16 * static_cast<std::size_t>(block_vec4s(terms_, rows_));
+  if (block_need > static_cast<std::size_t>(std::max(max_block, 0)))
+    multipass_unavailable_ = "one cluster's constants take " + std::to_string(block_need) +
+                             " bytes, above this GL's GL_MAX_UNIFORM_BLOCK_SIZE " +
+                             std::to_string(max_block) + " (use the single pass)";
+  const bool multipass = multipass_unavailable_.empty();
+  vertex_source_ = vertex_shader(kind_, sh_order_, terms_, rows_, weight_vec4s_, false);
+  if (multipass)
+    multipass_source_ = vertex_shader(kind_, sh_order_, terms_, rows_, weight_vec4s_, true);
+  GLuint vs = 0, vs_multi = 0, fs = 0;
+  try {
+    vs = compile_shader(GL_VERTEX_SHADER, vertex_source_, "cpca vertex");
+    if (multipass)
+      vs_multi = compile_shader(GL_VERTEX_SHADER, multipass_source_, "cpca multi-pass vertex");
+    fs = compile_shader(GL_FRAGMENT_SHADER, kFragmentSource, "cpca fragment");
+    program_ = link_program({vs, fs}, {"v_radiance"}, "cpca");
+    if (multipass) multipass_program_ = link_program({vs_multi, fs}, {}, "cpca multi-pass");
+  } catch (...) {
+    for (GLuint sh : {vs, vs_multi, fs})
+      if (sh) glDeleteShader(sh);
+    if (program_) glDeleteProgram(program_);
+    program_ = 0;
+    throw;
+  }
+  for (GLuint sh : {vs, vs_multi, fs})
+    if (sh) glDeleteShader(sh);
+  if (multipass)
+    glUniformBlockBinding(multipass_program_,
+                          glGetUniformBlockIndex(multipass_program_, "ClusterConstants"), 0);
+
+  glGenVertexArrays(1, &vao_);
+  glBindVertexArray(vao_);
+  upload_vec3s(file.mesh.positions, 0, &buffers_);
+  upload_vec3s(file.mesh.normals, 1, &buffers_);
+  upload_vec3s(file.mesh.tangents, 2, &buffers_);
+  upload_vec3s(file.mesh.bitangents, 3, &buffers_);
+  buffers_.push_back(make_buffer(GL_ARRAY_BUFFER, bytes_of(vertices_, sizeof(std::uint32_t)),
+                                 file.model.assignment.data(), GL_STATIC_DRAW));
+  glEnableVertexAttribArray(4);
+  glVertexAttribIPointer(4, 1, GL_UNSIGNED_INT, 0, nullptr);
+  if (weight_vec4s_ > 0) {
+    const auto stride = static_cast<std::size_t>(file.model.max_pca);
+    const auto padded = static_cast<std::size_t>(4 * weight_vec4s_);
+    std::vector<float> weights(vertices_ * padded, 0.0f);
+    for (std::size_t p = 0; p < vertices_; ++p)
+      std::copy_n(file.model.weights.begin() + static_cast<std::ptrdiff_t>(p * stride), stride,
+                  weights.begin() + static_cast<std::ptrdiff_t>(p * padded));
+    buffers_.push_back(make_buffer(GL_ARRAY_BUFFER, bytes_of(weights.size(), sizeof(float)),
+                                   weights.data(), GL_STATIC_DRAW));
+    for (int j = 0; j < weight_vec4s_; ++j) {
+      const auto location = static_cast<GLuint>(5 + j);
+      glEnableVertexAttribArray(location);
+      glVertexAttribPointer(location, 4, GL_FLOAT, GL_FALSE,
+                            static_cast<GLsizei>(padded * sizeof(float)),
+                            reinterpret_cast<const void*>(static_cast<std::uintptr_t>(
+                                static_cast<std::size_t>(j) * 4 * sizeof(float))));
+    }
+  }
+  static_assert(sizeof(decltype(file.mesh.triangles)::value_type) == 3 * sizeof(std::uint32_t));
+  index_buffer_ =
+      make_buffer(GL_ELEMENT_ARRAY_BUFFER, bytes_of(indices.size(), sizeof(std::uint32_t)),
+                  indices.data(), GL_STATIC_DRAW);
+  glBindVertexArray(0);
+  glBindBuffer(GL_ARRAY_BUFFER, 0);
+
+  glGenBuffers(1, &constants_buffer_);
+  glGenTextures(1, &constants_texture_);
+  const GLenum error = glGetError();
+  if (error != GL_NO_ERROR) {
+    release();  // the destructor does not run for a constructor that throws
+    throw std::runtime_error("CpcaRenderer: GL error " + std::to_string(error) +
+                             " while uploading the mesh");
+  }
+}
+
+CpcaRenderer::~CpcaRenderer() { release(); }
+
+void CpcaRenderer::release() {
+  if (feedback_buffer_) glDeleteBuffers(1, &feedback_buffer_);
+  if (constants_texture_) glDeleteTextures(1, &constants_texture_);
+  if (constants_buffer_) glDeleteBuffers(1, &constants_buffer_);
+  if (index_buffer_) glDeleteBuffers(1, &index_buffer_);
+  if (!buffers_.empty()) glDeleteBuffers(static_cast<GLsizei>(buffers_.size()), buffers_.data());
+  if (vao_) glDeleteVertexArrays(1, &vao_);
+  if (program_) glDeleteProgram(program_);
+  if (colour_buffer_) glDeleteBuffers(1, &colour_buffer_);
+  if (colour_program_) glDeleteProgram(colour_program_);
+  if (multipass_program_) glDeleteProgram(multipass_program_);
+  if (uniform_buffer_) glDeleteBuffers(1, &uniform_buffer_);
+  multipass_program_ = uniform_buffer_ = 0;
+  feedback_buffer_ = constants_texture_ = constants_buffer_ = index_buffer_ = vao_ = program_ = 0;
+  colour_buffer_ = colour_program_ = 0;
+  buffers_.clear();
+}
+
+void CpcaRenderer::upload_constants(const render::ClusterConstants& constants) {
+  const std::size_t expected =
+      clusters_ * static_cast<std::size_t>(terms_) * 3 * static_cast<std::size_t>(rows_);
+  if (constants.clusters != clusters_ || constants.terms != terms_ || constants.rows != rows_ ||
+      constants.values.size() != expected)
+    throw InternalError("CpcaRenderer: cluster constants (" + std::to_string(constants.clusters) +
+                        " x " + std::to_string(constants.terms) + " x 3 x " +
+                        std::to_string(constants.rows) + ", " +
+                        std::to_string(constants.values.size()) +
+                        " values) disagree with the file");
+  // Repack into vec4 texels (gl_renderer.h): diffuse (k, i) -> (E[..][0][0], E[..][1][0],
+  // E[..][2][0], 0); exit and incident (k, i, c) -> the rows in ceil(rows / 4) texels,
+  // zero-padded.
+  const std::size_t r4 = rows_ == 1 ? 1 : (static_cast<std::size_t>(rows_) + 3) / 4;
+  const std::size_t blocks = clusters_ * static_cast<std::size_t>(terms_);
+  const std::size_t texels = rows_ == 1 ? blocks : blocks * 3 * r4;
+  GLint max_texels = 0;
+  glGetIntegerv(GL_MAX_TEXTURE_BUFFER_SIZE, &max_texels);
+  if (texels > static_cast<std::size_t>(max_texels))
+    throw std::runtime_error("CpcaRenderer: " + std::to_string(texels) +
+                             " constant texels exceed GL_MAX_TEXTURE_BUFFER_SIZE " +
+                             std::to_string(max_texels));
+  // An empty buffer store is not attachable everywhere: keep at least one texel.
+  packed_.assign(4 * std::max<std::size_t>(1, texels), 0.0f);
+  const std::size_t rows = static_cast<std::size_t>(rows_);
+  for (std::size_t b = 0; b < blocks; ++b)
+    for (std::size_t c = 0; c < 3; ++c) {
+      const float* src = &constants.values[(b * 3 + c) * rows];
+      if (rows_ == 1)
+        packed_[4 * b + c] = src[0];
+      else
+        std::copy_n(src, rows, &packed_[4 * (b * 3 + c) * r4]);
+    }
+  const std::vector<float>& data = packed_;
+  // The multi-pass copy: cluster k's block at k * stride in one uniform buffer, the stride
+  // rounded up to GL_UNIFORM_BUFFER_OFFSET_ALIGNMENT for glBindBufferRange.
+  GLint align = 256;
+  glGetIntegerv(GL_UNIFORM_BUFFER_OFFSET_ALIGNMENT, &align);
+  const std::size_t block_floats = 4 * (texels / std::max<std::size_t>(1, clusters_));
+  block_bytes_ = std::max<std::size_t>(16, block_floats * sizeof(float));
+  const std::size_t a = static_cast<std::size_t>(std::max(align, 16));
+  block_stride_ = (block_bytes_ + a - 1) / a * a;
+  staged_.assign(std::max<std::size_t>(1, clusters_) * block_stride_ / sizeof(float), 0.0f);
+  for (std::size_t k = 0; k < clusters_; ++k)
+    std::copy_n(&packed_[k * block_floats], block_floats,
+                &staged_[k * block_stride_ / sizeof(float)]);
+  if (!uniform_buffer_) glGenBuffers(1, &uniform_buffer_);
+  glBindBuffer(GL_UNIFORM_BUFFER, uniform_buffer_);
+  glBufferData(GL_UNIFORM_BUFFER, bytes_of(staged_.size(), sizeof(float)), staged_.data(),
+               GL_DYNAMIC_DRAW);
+  glBindBuffer(GL_UNIFORM_BUFFER, 0);
+  glBindBuffer(GL_TEXTURE_BUFFER, constants_buffer_);
+  glBufferData(GL_TEXTURE_BUFFER, bytes_of(data.size(), sizeof(float)), data.data(),
+               GL_DYNAMIC_DRAW);
+  glBindBuffer(GL_TEXTURE_BUFFER, 0);
+  glActiveTexture(GL_TEXTURE0);
+  glBindTexture(GL_TEXTURE_BUFFER, constants_texture_);
+  glTexBuffer(GL_TEXTURE_BUFFER, GL_RGBA32F, constants_buffer_);
+  glBindTexture(GL_TEXTURE_BUFFER, 0);
+  have_constants_ = true;
+}
+
+void CpcaRenderer::bind_common(const Eigen::Vector3d& eye,
+                               const Eigen::Matrix4f& view_projection) {
+  if (!have_constants_) throw InternalError("CpcaRenderer: no constants uploaded");
+  glUseProgram(program_);
+  glActiveTexture(GL_TEXTURE0);
+  glBindTexture(GL_TEXTURE_BUFFER, constants_texture_);
+  glUniform1i(glGetUniformLocation(program_, "u_constants"), 0);
+  glUniform3f(glGetUniformLocation(program_, "u_eye"), static_cast<float>(eye.x()),
+              static_cast<float>(eye.y()), static_cast<float>(eye.z()));
+  glUniformMatrix4fv(glGetUniformLocation(program_, "u_view_projection"), 1, GL_FALSE,
+                     view_projection.data());  // Eigen is column-major, as GL expects
+  glUniform1i(glGetUniformLocation(program_, "u_depth_only"), 0);
+  set_lobe_uniforms(program_);
+  glBindVertexArray(vao_);
+}
+
+void CpcaRenderer::set_lobe(const render::IncidentLobe& lobe) {
+  if (kind_ != TransferKind::Incident)
+    throw InternalError("CpcaRenderer::set_lobe: the file is not transferred-incident");
+  if (lobe.order != sh_order_ || lobe.g.size() != static_cast<std::size_t>(sh_order_))
+    throw InternalError("CpcaRenderer::set_lobe: a lobe of order " + std::to_string(lobe.order) +
+                        " for a file of light order " + std::to_string(sh_order_));
+  lobe_ = lobe;
+  have_lobe_ = true;
+}
+
+void CpcaRenderer::set_lobe_uniforms(GLuint program) const {
+  if (kind_ != TransferKind::Incident) return;
+  if (!have_lobe_) throw InternalError("CpcaRenderer: no lobe set for a transferred-incident file");
+  std::vector<float> g(lobe_.g.begin(), lobe_.g.end());
+  glUniform1i(glGetUniformLocation(program, "u_lobe_mirror"), lobe_.mirror ? 1 : 0);
+  glUniform1fv(glGetUniformLocation(program, "u_lobe_g"), static_cast<GLsizei>(g.size()),
+               g.data());
+  glUniform1f(glGetUniformLocation(program, "u_lobe_dipole"), static_cast<float>(lobe_.dipole));
+  glUniform3f(glGetUniformLocation(program, "u_albedo"), static_cast<float>(lobe_.albedo[0]),
+              static_cast<float>(lobe_.albedo[1]), static_cast<float>(lobe_.albedo[2]));
+}
+
+std::vector<float> CpcaRenderer::vertex_radiance_gpu(const render::ClusterConstants& constants,
+                                                     const Eigen::Vector3d& eye) {
+  upload_constants(constants);
+  bind_common(eye, Eigen::Matrix4f::Identity());
+  glUniform1i(glGetUniformLocation(program_, "u_cluster"), -1);
+  std::vector<float> out;
+  try {
+    out = capture_points(vertices_, 3, &feedback_buffer_);
+  } catch (...) {
+    glBindVertexArray(0);
+    glUseProgram(0);
+    throw;
+  }
+  glBindVertexArray(0);
+  glUseProgram(0);
+  return out;
+}
+
+void CpcaRenderer::draw(const Eigen::Vector3d& eye, const Eigen::Matrix4f& view_projection) {
+  bind_common(eye, view_projection);
+  glUniform1i(glGetUniformLocation(program_, "u_cluster"), -1);
+  if (triangles_ > 0)
+    glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(3 * triangles_), GL_UNSIGNED_INT, nullptr);
+  glBindVertexArray(0);
+  glUseProgram(0);
+}
+
+void CpcaRenderer::draw_multipass(const Eigen::Vector3d& eye,
+                                  const Eigen::Matrix4f& view_projection) {
+  if (!have_constants_) throw InternalError("CpcaRenderer: no constants uploaded");
+  if (!multipass_unavailable_.empty())
+    throw std::runtime_error("CpcaRenderer: no multi-pass loop: " + multipass_unavailable_);
+  const GLuint p = multipass_program_;
+  glUseProgram(p);
+  set_lobe_uniforms(p);
+  glUniform3f(glGetUniformLocation(p, "u_eye"), static_cast<float>(eye.x()),
+              static_cast<float>(eye.y()), static_cast<float>(eye.z()));
+  glUniformMatrix4fv(glGetUniformLocation(p, "u_view_projection"), 1, GL_FALSE,
+                     view_projection.data());
+  const GLint cluster = glGetUniformLocation(p, "u_cluster");
+  const GLint depth_only = glGetUniformLocation(p, "u_depth_only");
+  glBindVertexArray(vao_);
+  auto bind_block = [&](std::size_t k) {
+    glBindBufferRange(GL_UNIFORM_BUFFER, 0, uniform_buffer_,
+                      static_cast<GLintptr>(k * block_stride_),
+                      static_cast<GLsizeiptr>(block_bytes_));
+  };
+  glEnable(GL_DEPTH_TEST);
+  // 1. Depth only (the shader skips the radiance sum; a block is bound, though unread).
+  bind_block(0);
+  glUniform1i(depth_only, 1);
+  glUniform1i(cluster, -1);
+  glColorMask(GL_FALSE, GL_FALSE, GL_FALSE, GL_FALSE);
+  glDepthMask(GL_TRUE);
+  glDepthFunc(GL_LESS);
+  if (triangles_ > 0)
+    glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(3 * triangles_), GL_UNSIGNED_INT, nullptr);
+  // 2. Add each cluster's contribution where its triangles are the visible surface, with the
+  // cluster's constants as the pass's uniform block.
+  glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
+  glDepthMask(GL_FALSE);
+  glDepthFunc(GL_EQUAL);
+  glUniform1i(depth_only, 0);
+  glEnable(GL_BLEND);
+  glBlendEquation(GL_FUNC_ADD);
+  glBlendFunc(GL_ONE, GL_ONE);
+  for (std::size_t k = 0; k < clusters_; ++k) {
+    if (cluster_count_[k] == 0) continue;
+    bind_block(k);
+    glUniform1i(cluster, static_cast<GLint>(k));
+    glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(3 * cluster_count_[k]), GL_UNSIGNED_INT,
+                   reinterpret_cast<const void*>(static_cast<std::uintptr_t>(
+                       cluster_first_[k] * 3 * sizeof(std::uint32_t))));
+  }
+  glBindBufferBase(GL_UNIFORM_BUFFER, 0, 0);
+  glDisable(GL_BLEND);
+  glDepthMask(GL_TRUE);
+  glDepthFunc(GL_LESS);
+  glBindVertexArray(0);
+  glUseProgram(0);
+}
+
+void CpcaRenderer::draw_colours(const std::vector<float>& rgb,
+                                const Eigen::Matrix4f& view_projection) {
+  if (rgb.size() != 3 * vertices_)
+    throw InternalError("CpcaRenderer::draw_colours: " + std::to_string(rgb.size()) +
+                        " colour values for " + std::to_string(vertices_) + " vertices");
+  if (colour_program_ == 0) {  // built on first use: only some viewer modes need it
+    const GLuint vs = compile_shader(GL_VERTEX_SHADER, kColourVertexSource, "colour vertex");
+    GLuint fs = 0;
+    try {
+      fs = compile_shader(GL_FRAGMENT_SHADER, kFragmentSource, "colour fragment");
+      colour_program_ = link_program({vs, fs}, {}, "colour");
+    } catch (...) {
+      glDeleteShader(vs);
+      if (fs) glDeleteShader(fs);
+      throw;
+    }
+    glDeleteShader(vs);
+    glDeleteShader(fs);
+  }
+  if (colour_buffer_ == 0) glGenBuffers(1, &colour_buffer_);
+  glBindVertexArray(vao_);
+  glBindBuffer(GL_ARRAY_BUFFER, colour_buffer_);
+  // At least one element: a zero-sized store is not a valid attribute source everywhere.
+  const std::vector<float> one(3, 0.0f);
+  const std::vector<float>& data = rgb.empty() ? one : rgb;
+  glBufferData(GL_ARRAY_BUFFER, bytes_of(data.size(), sizeof(float)), data.data(),
+               GL_STREAM_DRAW);
+  glVertexAttribPointer(kColourLocation, 3, GL_FLOAT, GL_FALSE, 0, nullptr);
+  glEnableVertexAttribArray(kColourLocation);
+  glBindBuffer(GL_ARRAY_BUFFER, 0);
+  glUseProgram(colour_program_);
+  glUniformMatrix4fv(glGetUniformLocation(colour_program_, "u_view_projection"), 1, GL_FALSE,
+                     view_projection.data());
+  if (triangles_ > 0)
+    glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(3 * triangles_), GL_UNSIGNED_INT, nullptr);
+  // Attribute 9 stays off outside this draw, so the main program's vertex array is unchanged.
+  glDisableVertexAttribArray(kColourLocation);
+  glBindVertexArray(0);
+  glUseProgram(0);
+  const GLenum error = glGetError();
+  if (error != GL_NO_ERROR)
+    throw std::runtime_error("CpcaRenderer::draw_colours: GL error " + std::to_string(error));
+}
+
+double CpcaRenderer::overdraw() const {
+  if (triangles_ == 0) return 1.0;
+  std::size_t sum = 0;
+  for (std::size_t n : cluster_count_) sum += n;
+  return static_cast<double>(sum) / static_cast<double>(triangles_);
+}
+
+OffscreenTarget::OffscreenTarget(int width, int height) : width_(width), height_(height) {
+  if (width <= 0 || height <= 0)
+    throw std::runtime_error("OffscreenTarget: size " + std::to_string(width) + " x " +
+                             std::to_string(height) + " is not positive");
+  glGenFramebuffers(1, &framebuffer_);
+  glBindFramebuffer(GL_FRAMEBUFFER, framebuffer_);
+  glGenTextures(1, &colour_);
+  glBindTexture(GL_TEXTURE_2D, colour_);
+  glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, width, height, 0, GL_RGBA, GL_FLOAT, nullptr);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+  glBindTexture(GL_TEXTURE_2D, 0);
+  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, colour_, 0);
+  glGenRenderbuffers(1, &depth_);
+  glBindRenderbuffer(GL_RENDERBUFFER, depth_);
+  glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, width, height);
+  glBindRenderbuffer(GL_RENDERBUFFER, 0);
+  glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, depth_);
+  const GLenum status = glCheckFramebufferStatus(GL_FRAMEBUFFER);
+  const GLenum error = glGetError();
+  if (status != GL_FRAMEBUFFER_COMPLETE || error != GL_NO_ERROR) {
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+    glDeleteRenderbuffers(1, &depth_);
+    glDeleteTextures(1, &colour_);
+    glDeleteFramebuffers(1, &framebuffer_);
+    throw std::runtime_error("OffscreenTarget: framebuffer status " + std::to_string(status) +
+                             ", GL error " + std::to_string(error));
+  }
+}
+
+OffscreenTarget::~OffscreenTarget() {
+  glDeleteRenderbuffers(1, &depth_);
+  glDeleteTextures(1, &colour_);
+  glDeleteFramebuffers(1, &framebuffer_);
+}
+
+void OffscreenTarget::bind() const {
+  glBindFramebuffer(GL_FRAMEBUFFER, framebuffer_);
+  glViewport(0, 0, width_, height_);
+}
+
+void OffscreenTarget::clear() const {
+  bind();
+  glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
+  glDepthMask(GL_TRUE);
+  glClearColor(0.0f, 0.0f, 0.0f, 0.0f);
+  glClearDepth(1.0);
+  glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+}
+
+std::vector<float> OffscreenTarget::read_rgb() const {
+  glBindFramebuffer(GL_FRAMEBUFFER, framebuffer_);
+  glReadBuffer(GL_COLOR_ATTACHMENT0);
+  glPixelStorei(GL_PACK_ALIGNMENT, 1);
+  std::vector<float> out(3 * static_cast<std::size_t>(width_) * static_cast<std::size_t>(height_));
+  glReadPixels(0, 0, width_, height_, GL_RGB, GL_FLOAT, out.data());
+  const GLenum error = glGetError();
+  if (error != GL_NO_ERROR)
+    throw std::runtime_error("OffscreenTarget: readback failed: GL error " +
+                             std::to_string(error));
+  return out;
+}
+
+Eigen::Matrix4f perspective(float fovy, float aspect, float near, float far) {
+  const float f = 1.0f / std::tan(fovy / 2.0f);
+  Eigen::Matrix4f m = Eigen::Matrix4f::Zero();
+  m(0, 0) = f / aspect;
+  m(1, 1) = f;
+  m(2, 2) = (far + near) / (near - far);
+  m(2, 3) = 2.0f * far * near / (near - far);
+  m(3, 2) = -1.0f;
+  return m;
+}
+
+Eigen::Matrix4f look_at(const Eigen::Vector3f& eye, const Eigen::Vector3f& target,
+                        const Eigen::Vector3f& up) {
+  const Eigen::Vector3f f = (target - eye).normalized();
+  const Eigen::Vector3f s = f.cross(up).normalized();
+  const Eigen::Vector3f u = s.cross(f);
+  Eigen::Matrix4f m = Eigen::Matrix4f::Identity();
+  m.block<1, 3>(0, 0) = s.transpose();
+  m.block<1, 3>(1, 0) = u.transpose();
+  m.block<1, 3>(2, 0) = -f.transpose();
+  m(0, 3) = -s.dot(eye);
+  m(1, 3) = -u.dot(eye);
+  m(2, 3) = f.dot(eye);
+  return m;
+}
+
+}  // namespace prt::gl

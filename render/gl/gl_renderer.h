@@ -1,0 +1,216 @@
+// The GPU half of the per-vertex CPCA evaluation (docs/render.md; Sloan et al. 2003, section 6):
+// a GLSL 330 core vertex shader that forms e_p from the per-frame cluster constants of
+// render/cpu/shading.h and outputs the radiance towards the eye. Tests compare it against the CPU
+// formula of render/cpu/shading.h (tests/render/gl/gl_renderer_test.cpp).
+//
+// Everything here needs a current OpenGL 3.3 core context on the calling thread (render/
+// gl_context.h); objects must be destroyed while that context is still current.
+//
+// Vertex attributes (one VBO each, non-interleaved):
+//   location 0 vec3 position, 1 vec3 normal, 2 vec3 tangent, 3 vec3 bitangent,
+//   4 uint cluster id (integer attribute, glVertexAttribIPointer),
+//   5 .. 5 + ceil(max_pca / 4) - 1: vec4 weights (w^1 .. w^max_pca, zero-padded to a multiple
+//   of 4; no weight attributes at all when max_pca = 0).
+// Triangles go to one index buffer (GL_ELEMENT_ARRAY_BUFFER of the vertex array object): first
+// every triangle in file order (single pass, depth pass), then for each cluster k in turn the
+// triangles with at least one vertex in k, in file order (the multi-pass ranges).
+//
+// Constants: ClusterConstants::values (clusters x terms x 3 x rows floats, render/cpu/shading.h),
+// repacked into one GL_RGBA32F buffer texture (samplerBuffer, the single-pass layout: every
+// cluster's constants are visible to every vertex), four constants per fetch:
+//   diffuse (rows = 1): texel k terms + i holds (E[k][i][0][0], E[k][i][1][0], E[k][i][2][0], 0);
+//   exit and incident: texel ((k terms + i) 3 + c) R4 + q holds rows 4q .. 4q+3 of E[k][i][c]
+//   (zero past rows), R4 = ceil(rows / 4): 7 texels for 25 rows, 16 for 64, 25 for 100.
+// (On Mesa llvmpipe, bunny glossy 256 x 8 at 25 x 25, 1280 x 720, this cut the single pass's
+// draw from 77 to 41 ms against one float per fetch: the vertex shader's fetches dominate.) The
+// texel count must not exceed GL_MAX_TEXTURE_BUFFER_SIZE (at least 65536 in GL 3.3;
+// std::runtime_error otherwise). The multi-pass loop's uniform block holds one cluster's
+// texels: 16 x terms x 3 x R4 bytes, at most GL_MAX_UNIFORM_BLOCK_SIZE (at least 16384; exit
+// order 8 with n' = 16 needs 13,056); above it the multi-pass loop is unavailable
+// (multipass_unavailable()) and the single pass still draws.
+//
+// The shader, per vertex p in cluster k with weights w:
+//   e[c][r] = E[k][0][c][r] + sum_{i=1..max_pca} w^i E[k][i][c][r]   (float)
+//   diffuse:  radiance[c] = e[c][0]
+//   exit:     radiance[c] = sum_r y_r(v) e[c][r], v = (t.d, b.d, n.d), d = normalize(eye - x)
+//   incident: radiance[c] = a_c sum_r u_r(v) e[c][r], u the lobe weights of render/cpu/lobe.h
+//             (set_lobe: axis, Funk-Hecke factors, dipole weight, albedo, as uniforms)
+// (v is not renormalised). With the uniform u_cluster >= 0 a vertex whose cluster id is not
+// u_cluster outputs radiance 0 (multi-pass); u_cluster = -1 is the single pass. gl_Position is
+// declared invariant, so every pass rasterises bit-identical depths. y is the SH of host/core/sh.h
+// (z up, no Condon-Shortley phase, index l(l+1)+m) generated for the file's order
+// (sh_glsl_source: the normalised associated-Legendre recurrence of host/core/sh.cpp unrolled, float),
+// at the exit order for exit files and at the light order for incident files, which also
+// evaluate its directional derivative. Terms above n'_k have zero constants and zero weights, so
+// summing every term to max_pca is exact. Undefined for a vertex at the eye (d = 0).
+#pragma once
+
+#include <epoxy/gl.h>
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "host/io/cpca_file.h"
+#include "render/cpu/lobe.h"
+#include "render/cpu/renderer_limits.h"
+#include "render/cpu/shading.h"
+
+namespace prt::gl {
+
+
+// Compiles one shader stage. Throws std::runtime_error containing `name`, the stage and the
+// driver's info log when compilation fails (the shader object is deleted first).
+GLuint compile_shader(GLenum type, const std::string& source, const std::string& name);
+
+// Links the given shader stages into a program; feedback_varyings (may be empty) are captured
+// interleaved by transform feedback. Throws std::runtime_error with the info log on failure.
+// The shaders stay owned by the caller.
+GLuint link_program(const std::vector<GLuint>& shaders,
+                    const std::vector<std::string>& feedback_varyings, const std::string& name);
+
+// The GLSL source of the SH evaluation at `order` (1 <= order <= kMaxShaderOrder, else
+// std::invalid_argument), N = order^2:
+//   void sh_evaluate(vec3 s, out float y[N]);
+// with `derivative`:
+//   void sh_evaluate_dw(vec3 s, vec3 w, out float y[N], out float dy[N]);
+// dy = w . grad of the same polynomials, the GPU twin of render::sh_evaluate_with_derivative.
+std::string sh_glsl_source(int order, bool derivative = false);
+
+// Test hooks: run the generated GLSL on the GPU for every direction (through transform
+// feedback). sh_evaluate_gpu returns directions.size() x order^2 floats; the derivative hook
+// returns, per direction, the order^2 values y then the order^2 values dy (along ws[i]).
+// Same precondition as sh::evaluate (unit directions); InternalError for ws of another size.
+std::vector<float> sh_evaluate_gpu(int order, const std::vector<Eigen::Vector3f>& directions);
+std::vector<float> sh_evaluate_with_derivative_gpu(int order,
+                                                   const std::vector<Eigen::Vector3f>& directions,
+                                                   const std::vector<Eigen::Vector3f>& ws);
+
+class CpcaRenderer {
+ public:
+  // Uploads the mesh, ids and weights of `file` and builds the programs.
+  // InputError("cpca", ...) for an exit order above kMaxExitOrder, an incident file whose light
+  // order is above render::kMaxIncidentOrder, max_pca above kMaxRendererPca, or a mesh without
+  // frames. std::runtime_error for GL failures.
+  explicit CpcaRenderer(const CpcaFile& file);
+  ~CpcaRenderer();
+  CpcaRenderer(const CpcaRenderer&) = delete;
+  CpcaRenderer& operator=(const CpcaRenderer&) = delete;
+
+  // Incident files: the run-time lobe (render/cpu/lobe.h) the shaders apply, kept until the next
+  // call; needed before any draw or vertex_radiance_gpu (InternalError there otherwise).
+  // InternalError for a file of another kind or a lobe of another order.
+  void set_lobe(const render::IncidentLobe& lobe);
+
+  // Why draw_multipass() cannot run here (empty when it can): one cluster's constants exceed
+  // GL_MAX_UNIFORM_BLOCK_SIZE.
+  const std::string& multipass_unavailable() const { return multipass_unavailable_; }
+
+  // Uploads the constants into the buffer texture. InternalError when their sizes disagree
+  // with the file (clusters, terms = max_pca + 1, rows, values.size()).
+  void upload_constants(const render::ClusterConstants& constants);
+
+  // The vertex shader's radiance of every vertex towards `eye` (world position), read back
+  // with transform feedback (GL_RASTERIZER_DISCARD, GL_POINTS over all vertices): V x 3 floats.
+  // Uploads `constants` first. Leaves GL_RASTERIZER_DISCARD disabled.
+  std::vector<float> vertex_radiance_gpu(const render::ClusterConstants& constants,
+                                         const Eigen::Vector3d& eye);
+
+  // Single-pass draw of the triangles with the last uploaded constants into the bound
+  // framebuffer; view_projection maps world positions to clip space. Colour = radiance.
+  // Uses the caller's depth, blend and mask state.
+  void draw(const Eigen::Vector3d& eye, const Eigen::Matrix4f& view_projection);
+
+  // The paper's draw loop (docs/render.md) into the bound framebuffer, whose colour and depth
+  // the caller has cleared: 1. every triangle into the depth buffer only (colour writes off,
+  // GL_LESS); 2. colour writes on, depth writes off, GL_EQUAL, blending GL_ONE + GL_ONE; for
+  // each cluster k, u_cluster = k, cluster k's constants bound as the pass's std140 uniform
+  // block (the same vec4 layout as the buffer texture, one cluster per block, bound with
+  // glBindBufferRange from one uniform buffer filled by upload_constants) and its triangle
+  // range. A second program (same attributes, invariant gl_Position) reads the block; vertices
+  // outside cluster k output 0 without reading it. Equals draw() with GL_LESS depth up
+  // to float rounding of the sum (Gouraud interpolation is linear). Leaves depth test enabled
+  // with GL_LESS, depth and colour writes on, blending disabled. std::runtime_error when
+  // multipass_unavailable() is not empty.
+  void draw_multipass(const Eigen::Vector3d& eye, const Eigen::Matrix4f& view_projection);
+
+  // Per-vertex colours: draws every triangle with the given V x 3 linear RGB per vertex
+  // (uploaded now into attribute location 9, Gouraud-interpolated) into the bound framebuffer,
+  // with the caller's depth, blend and mask state; gl_Position as in draw(). The path of the
+  // viewer's CPU-evaluated modes (uncompressed, unshadowed) and false-colour modes (clusters,
+  // error). InternalError when rgb.size() != 3 V.
+  void draw_colours(const std::vector<float>& rgb, const Eigen::Matrix4f& view_projection);
+
+  // Sum over clusters of their triangle counts / triangle count (>= 1); 1 without triangles.
+  double overdraw() const;
+  // Triangles with at least one vertex in cluster k (k < clusters()).
+  std::size_t cluster_triangles(std::size_t k) const { return cluster_count_.at(k); }
+  std::size_t clusters() const { return clusters_; }
+  std::size_t triangles() const { return triangles_; }
+
+  GLuint program() const { return program_; }
+  const std::string& vertex_source() const { return vertex_source_; }
+  std::size_t vertices() const { return vertices_; }
+
+ private:
+  void release();  // deletes every GL object (idempotent)
+  void bind_common(const Eigen::Vector3d& eye, const Eigen::Matrix4f& view_projection);
+  void set_lobe_uniforms(GLuint program) const;  // incident files; no-op otherwise
+
+  std::size_t vertices_ = 0, triangles_ = 0, clusters_ = 0;
+  TransferKind kind_ = TransferKind::Diffuse;
+  int sh_order_ = 0;  // exit order (exit), light order (incident), unused for diffuse
+  int terms_ = 1, rows_ = 1, weight_vec4s_ = 0;
+  render::IncidentLobe lobe_;
+  bool have_lobe_ = false;
+  std::string multipass_unavailable_;
+  std::string vertex_source_;
+  GLuint program_ = 0, vao_ = 0, index_buffer_ = 0;
+  std::vector<GLuint> buffers_;  // attribute VBOs
+  GLuint constants_buffer_ = 0, constants_texture_ = 0, feedback_buffer_ = 0;
+  GLuint colour_program_ = 0, colour_buffer_ = 0;
+  std::vector<float> packed_;  // the constants in texel layout (reused between frames)
+  // The multi-pass program and its per-cluster uniform blocks (one buffer, k at k stride).
+  GLuint multipass_program_ = 0, uniform_buffer_ = 0;
+  std::size_t block_bytes_ = 0, block_stride_ = 0;
+  std::vector<float> staged_;
+  std::string multipass_source_;
+  bool have_constants_ = false;
+  // Per cluster: first triangle (in triangles, after the triangles_ of the full list) and count.
+  std::vector<std::size_t> cluster_first_, cluster_count_;
+};
+
+// An offscreen render target: a framebuffer with an RGBA32F colour texture and a 24-bit depth
+// renderbuffer of width x height (both > 0; std::runtime_error when incomplete).
+class OffscreenTarget {
+ public:
+  OffscreenTarget(int width, int height);
+  ~OffscreenTarget();
+  OffscreenTarget(const OffscreenTarget&) = delete;
+  OffscreenTarget& operator=(const OffscreenTarget&) = delete;
+
+  // Binds the framebuffer and sets the viewport to its size.
+  void bind() const;
+  // Binds, then clears colour to 0 and depth to 1.
+  void clear() const;
+  // The colour texture's RGB as floats, width x height x 3, rows bottom to top (GL order).
+  // Leaves this framebuffer bound.
+  std::vector<float> read_rgb() const;
+
+  int width() const { return width_; }
+  int height() const { return height_; }
+  GLuint framebuffer() const { return framebuffer_; }
+  GLuint colour_texture() const { return colour_; }
+
+ private:
+  int width_ = 0, height_ = 0;
+  GLuint framebuffer_ = 0, colour_ = 0, depth_ = 0;
+};
+
+// Column-major camera matrices in the conventions of gluPerspective / gluLookAt: fovy in
+// radians, near and far > 0; up not parallel to target - eye.
+Eigen::Matrix4f perspective(float fovy, float aspect, float near, float far);
+Eigen::Matrix4f look_at(const Eigen::Vector3f& eye, const Eigen::Vector3f& target,
+                        const Eigen::Vector3f& up);
+
+}  // namespace prt::gl
