@@ -27,8 +27,7 @@ inline Image sun_map(int W, int H, int x, int y, const Eigen::Vector3d& sky,
 
 // The same with grey sky and sun.
 inline Image sun_map(int W, int H, int x, int y, float sky, float sun, int size = 1) {
-  return sun_map(W, H, x, y, Eigen::Vector3d::Constant(sky), Eigen::Vector3d::Constant(sun),
-                 size);
+  return sun_map(W, H, x, y, Eigen::Vector3d::Constant(sky), Eigen::Vector3d::Constant(sun), size);
 }
 
 }  // namespace prt::test

@@ -212,8 +212,7 @@ inline void TempDirTest::expect_cut_write_keeps_target(const std::string& target
   std::string message;
   ASSERT_NO_FATAL_FAILURE(run_under_file_size_limit(1000, write, &threw, &message));
   EXPECT_TRUE(threw);
-  EXPECT_NE(message.find(target + ": cannot write: File too large"), std::string::npos)
-      << message;
+  EXPECT_NE(message.find(target + ": cannot write: File too large"), std::string::npos) << message;
   EXPECT_EQ(read_bytes(target), before);
   EXPECT_EQ(files(), std::vector<std::string>{std::filesystem::path(target).filename().string()});
 }
@@ -334,7 +333,7 @@ inline std::string version1_of(const std::string& v2, std::size_t up_at, int str
 }
 
 inline void DamagedFileTest::expect_flipped_header_bytes_rejected(const std::string& good,
-                                                                 const std::string& needle) {
+                                                                  const std::string& needle) {
   for (std::size_t at = kPrefix; at < payload_offset(good); ++at)
     for (int mask : {0x01, 0x80, 0xff}) {
       std::string bad = good;
@@ -344,7 +343,7 @@ inline void DamagedFileTest::expect_flipped_header_bytes_rejected(const std::str
 }
 
 inline void DamagedFileTest::expect_flipped_payload_bytes_rejected(const std::string& good,
-                                                                  const std::string& needle) {
+                                                                   const std::string& needle) {
   for (std::size_t at = payload_offset(good); at < good.size(); ++at) {
     std::string bad = good;
     bad[at] = static_cast<char>(bad[at] ^ 0x10);

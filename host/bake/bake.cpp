@@ -135,8 +135,7 @@ std::size_t floats_per_vertex(const BakeOptions& o) {
   return static_cast<std::size_t>(sh::num_coeffs(exit)) * cols;
 }
 
-std::size_t pick_batch(const BakeOptions& o, int rays, std::size_t vertices,
-                       std::size_t workers) {
+std::size_t pick_batch(const BakeOptions& o, int rays, std::size_t vertices, std::size_t workers) {
   const std::size_t floats = floats_per_vertex(o);
   if (o.batch_vertices > 0) return o.batch_vertices;
   // Enough batches for the dynamic split to balance (>= 16 per worker), each large enough to
@@ -145,36 +144,35 @@ std::size_t pick_batch(const BakeOptions& o, int rays, std::size_t vertices,
   const std::size_t by_balance = vertices / (16 * workers) + 1;
   const std::size_t by_transfer =
       std::max<std::size_t>(64, kBatchTransferBytes / (sizeof(float) * floats));
-  const std::size_t by_memory = std::min(
-      by_transfer, std::max<std::size_t>(1, (16u << 20) / std::max(1, rays)));
+  const std::size_t by_memory =
+      std::min(by_transfer, std::max<std::size_t>(1, (16u << 20) / std::max(1, rays)));
   const std::size_t b = std::clamp<std::size_t>(std::min(by_balance, by_memory), 64, 4096);
   return std::min(b, by_memory);
 }
 
 std::string options_json(const BakeOptions& o) {
-  nlohmann::json j = {{"order", o.order},
-                      {"exit_order", o.exit_order},
-                      {"rays", o.rays},
-                      {"bounces", o.bounces},
-                      {"material", to_string(o.material)},
-                      {"albedo", {o.material.albedo.x(), o.material.albedo.y(),
-                                  o.material.albedo.z()}},
-                      {"kind", to_string(o.kind)},
-                      {"shadows", o.shadows},
-                      {"projection", to_string(o.projection)},
-                      {"subdivide_to", o.subdivide_to},
-                      {"device", o.device},
-                      {"seed", o.seed},
-                      {"accumulate", to_string(o.accumulate)},
-                      {"up", std::string(1, o.up)}};
+  nlohmann::json j = {
+      {"order", o.order},
+      {"exit_order", o.exit_order},
+      {"rays", o.rays},
+      {"bounces", o.bounces},
+      {"material", to_string(o.material)},
+      {"albedo", {o.material.albedo.x(), o.material.albedo.y(), o.material.albedo.z()}},
+      {"kind", to_string(o.kind)},
+      {"shadows", o.shadows},
+      {"projection", to_string(o.projection)},
+      {"subdivide_to", o.subdivide_to},
+      {"device", o.device},
+      {"seed", o.seed},
+      {"accumulate", to_string(o.accumulate)},
+      {"up", std::string(1, o.up)}};
   if (!o.vertex_rays.empty()) {
     const auto [lo, hi] = std::minmax_element(o.vertex_rays.begin(), o.vertex_rays.end());
     double sum = 0;
     for (int r : o.vertex_rays) sum += r;
     j["rays"] = *hi;
-    j["vertex_rays"] = {{"min", *lo},
-                        {"max", *hi},
-                        {"mean", sum / static_cast<double>(o.vertex_rays.size())}};
+    j["vertex_rays"] = {
+        {"min", *lo}, {"max", *hi}, {"mean", sum / static_cast<double>(o.vertex_rays.size())}};
   }
   return j.dump();
 }
@@ -237,8 +235,10 @@ void validate_bake_options(const BakeOptions& o) {
       const int r = o.vertex_rays[v];
       if (r < 1 || r > kMaxRays)
         throw InputError("--vertex-rays", "vertex " + std::to_string(v) + " has " +
-                                              std::to_string(r) + " rays; each count must be "
-                                              "between 1 and " + std::to_string(kMaxRays));
+                                              std::to_string(r) +
+                                              " rays; each count must be "
+                                              "between 1 and " +
+                                              std::to_string(kMaxRays));
       if (distinct.size() <= kMaxRayLevels &&
           std::find(distinct.begin(), distinct.end(), r) == distinct.end())
         distinct.push_back(r);
@@ -251,8 +251,9 @@ void validate_bake_options(const BakeOptions& o) {
     throw InputError("--bounces", "must be between 0 and " + std::to_string(kMaxBounces) +
                                       ", got " + std::to_string(o.bounces));
   if (vectors && is_glossy(o.material))
-    throw InputError("--kind", "diffuse transfer vectors need --material lambert; a glossy "
-                               "material needs --kind exit or incident");
+    throw InputError("--kind",
+                     "diffuse transfer vectors need --material lambert; a glossy "
+                     "material needs --kind exit or incident");
   for (int c = 0; c < 3; ++c)
     if (!std::isfinite(o.material.albedo[c]) || o.material.albedo[c] < 0 ||
         o.material.albedo[c] > 1)
@@ -288,8 +289,8 @@ BakeFile bake(const Mesh& input, const BakeOptions& o, BakeStats* stats,
   // direct term has no albedo; its bounce terms do (light reflected by the other vertices), so
   // with bounces and a coloured albedo it has three channels too.
   const bool incident = o.kind == TransferKind::Incident;
-  const bool grey = (incident && o.bounces == 0) ||
-                    (albedo.x() == albedo.y() && albedo.y() == albedo.z());
+  const bool grey =
+      (incident && o.bounces == 0) || (albedo.x() == albedo.y() && albedo.y() == albedo.z());
   const int channels = grey ? 1 : 3;
   // Per-channel factors of the direct term and of every bounce term.
   Eigen::Vector3f direct_scale = incident ? Eigen::Vector3f::Ones() : albedo;
@@ -446,8 +447,8 @@ BakeFile bake(const Mesh& input, const BakeOptions& o, BakeStats* stats,
         wk.visible.resize(n * S);
         auto t0 = Clock::now();
         if (o.shadows) {
-          caster->vertex_visibility(work.positions, work.normals, caster->vertex_errors(),
-                                    frames, b, e, level.dirs, wk.visible.data());
+          caster->vertex_visibility(work.positions, work.normals, caster->vertex_errors(), frames,
+                                    b, e, level.dirs, wk.visible.data());
           wk.rays += n * S;
           rays_total += n * S;
         } else {
@@ -514,8 +515,7 @@ BakeFile bake(const Mesh& input, const BakeOptions& o, BakeStats* stats,
         const std::vector<Eigen::Vector3f>& d = levels[li].dirs;
         dirs_flat[li].resize(3 * d.size());
         for (std::size_t k = 0; k < d.size(); ++k)
-          for (int i = 0; i < 3; ++i)
-            dirs_flat[li][3 * k + static_cast<std::size_t>(i)] = d[k][i];
+          for (int i = 0; i < 3; ++i) dirs_flat[li][3 * k + static_cast<std::size_t>(i)] = d[k][i];
       }
       if (incident) {
         const Eigen::MatrixXd Ci = local_operator(o.material, o.order, o.order, o.projection);
@@ -534,8 +534,7 @@ BakeFile bake(const Mesh& input, const BakeOptions& o, BakeStats* stats,
       for (std::size_t li = 0; li < levels.size(); ++li) {
         const Level& level = levels[li];
         const int S = level.rays;
-        BatchQueue queue(level.begin, level.end,
-                         pick_bounce_batch(o, S, pick_batch(o, S, V, W)));
+        BatchQueue queue(level.begin, level.end, pick_bounce_batch(o, S, pick_batch(o, S, V, W)));
         run_workers(W, [&](std::size_t wi) {
           Worker& wk = workers[wi];
           TransferKernels& kernels = *wk.kernels[li];
@@ -563,8 +562,8 @@ BakeFile bake(const Mesh& input, const BakeOptions& o, BakeStats* stats,
             const std::size_t n = e - b;
             wk.hits.resize(n * S);
             t0 = Clock::now();
-            caster->vertex_hits(work.positions, work.normals, caster->vertex_errors(), frames,
-                                b, e, level.dirs, wk.hits.data());
+            caster->vertex_hits(work.positions, work.normals, caster->vertex_errors(), frames, b, e,
+                                level.dirs, wk.hits.data());
             if (vectors) drop_back_facing_hits(fronts, frames, level.dirs, b, e, wk.hits.data());
             wk.rays += n * S;
             rays_total += n * S;
@@ -611,17 +610,16 @@ BakeFile bake(const Mesh& input, const BakeOptions& o, BakeStats* stats,
   // No NaN or infinity leaves the bake: every input is validated and every
   // kernel maps finite inputs to finite outputs, so a non-finite value here is a bug, reported
   // with where it is rather than passed on to a file or the renderer.
-  if (const auto bad = std::find_if(transfer.begin(), transfer.end(),
-                                    [](float x) { return !std::isfinite(x); });
+  if (const auto bad =
+          std::find_if(transfer.begin(), transfer.end(), [](float x) { return !std::isfinite(x); });
       bad != transfer.end()) {
     const std::size_t at = static_cast<std::size_t>(bad - transfer.begin());
-    const std::size_t count = static_cast<std::size_t>(std::count_if(
-        transfer.begin(), transfer.end(), [](float x) { return !std::isfinite(x); }));
-    throw InternalError("bake: " + std::to_string(count) + " of " +
-                        std::to_string(transfer.size()) +
-                        " transfer values are NaN or infinite (the first at vertex " +
-                        std::to_string(at / (static_cast<std::size_t>(channels) * per_vertex)) +
-                        ")");
+    const std::size_t count = static_cast<std::size_t>(
+        std::count_if(transfer.begin(), transfer.end(), [](float x) { return !std::isfinite(x); }));
+    throw InternalError(
+        "bake: " + std::to_string(count) + " of " + std::to_string(transfer.size()) +
+        " transfer values are NaN or infinite (the first at vertex " +
+        std::to_string(at / (static_cast<std::size_t>(channels) * per_vertex)) + ")");
   }
 
   BakeHeader& h = file.header;
@@ -687,8 +685,8 @@ double bare_ray_loop(const Mesh& input, const BakeOptions& o, std::uint64_t* ray
     std::size_t b, e;
     while (queue.next(&b, &e)) {
       visible.resize((e - b) * o.rays);
-      caster.vertex_visibility(mesh.positions, mesh.normals, caster.vertex_errors(), frames, b,
-                               e, local_dirs, visible.data());
+      caster.vertex_visibility(mesh.positions, mesh.normals, caster.vertex_errors(), frames, b, e,
+                               local_dirs, visible.data());
     }
   });
   if (rays) *rays = static_cast<std::uint64_t>(V) * o.rays;

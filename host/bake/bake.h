@@ -57,11 +57,11 @@
 namespace prt {
 
 struct BakeOptions {
-  int order = 5;        // lighting order n_l: N_l = n_l^2
-  int exit_order = 0;   // exit order n_r for exit matrices (0: same as order)
-  int rays = 256;       // rays per vertex (S)
-  int bounces = 0;      // interreflection bounces
-  Material material;    // default Lambert, albedo 1
+  int order = 5;       // lighting order n_l: N_l = n_l^2
+  int exit_order = 0;  // exit order n_r for exit matrices (0: same as order)
+  int rays = 256;      // rays per vertex (S)
+  int bounces = 0;     // interreflection bounces
+  Material material;   // default Lambert, albedo 1
   TransferKind kind = TransferKind::Diffuse;
   bool shadows = true;  // false: V = 1 everywhere, no rays cast for direct transfer
   Projection projection = Projection::LeastSquares;
@@ -105,18 +105,18 @@ struct BakeRayLevel {
 struct BakeStats {
   std::size_t vertices = 0;
   std::vector<BakeRayLevel> levels;  // one per distinct ray count, increasing
-  std::uint64_t rays = 0;         // every ray cast, all bounces
-  double seconds = 0;             // wall time of bake()
-  double ray_seconds = 0;         // summed over worker threads: inside Embree
-  double integrate_seconds = 0;   // summed over worker threads: inside OpenCL
-  double setup_seconds = 0;       // BRDF operator, tables, BVH, kernel builds
+  std::uint64_t rays = 0;            // every ray cast, all bounces
+  double seconds = 0;                // wall time of bake()
+  double ray_seconds = 0;            // summed over worker threads: inside Embree
+  double integrate_seconds = 0;      // summed over worker threads: inside OpenCL
+  double setup_seconds = 0;          // BRDF operator, tables, BVH, kernel builds
   std::vector<BakeDeviceStats> devices;
 };
 
 // Called from worker threads (serialised by the bake) after each batch: vertices done out of
 // total for the current pass (`pass` counts from 0 = direct, then one per bounce).
-using BakeProgress = std::function<void(std::size_t done, std::size_t total, int pass,
-                                        int passes, std::uint64_t rays_so_far)>;
+using BakeProgress = std::function<void(std::size_t done, std::size_t total, int pass, int passes,
+                                        std::uint64_t rays_so_far)>;
 
 // Bakes `mesh` (triangles, positions; frames are computed when absent). Validates the options
 // first (and vertex_rays against the mesh: one count per vertex, else InputError("--vertex-rays"))

@@ -117,12 +117,12 @@ void validate(const Mesh& mesh, const std::vector<std::uint32_t>& vertices,
 // ---- One (vertex, view) pair: `samples` paths traced level by level ------------------------
 
 struct Path {
-  Eigen::Vector3d x;       // current surface point
-  Eigen::Matrix3d F;       // its frame
-  Eigen::Vector3d v;       // view, local to F
-  Eigen::Vector3d beta;    // throughput: product of albedo * weight so far
-  Eigen::Vector3d d;       // world direction of the current level's BRDF ray
-  double pdf_brdf;         // its density
+  Eigen::Vector3d x;     // current surface point
+  Eigen::Matrix3d F;     // its frame
+  Eigen::Vector3d v;     // view, local to F
+  Eigen::Vector3d beta;  // throughput: product of albedo * weight so far
+  Eigen::Vector3d d;     // world direction of the current level's BRDF ray
+  double pdf_brdf;       // its density
   bool alive;
   Eigen::Vector3f n_g, p_error;  // x's ray-origin rule inputs (host/rays/ray_caster.h spawn_origin)
 };
@@ -243,8 +243,7 @@ std::uint64_t trace_chunk(const Mesh& mesh, const RayCaster& caster, const Light
     }
     if (const std::size_t ne = sc.env_rays.size(); ne > 0) {
       sc.env_visible.resize(ne);
-      caster.occluded(sc.env_origins.data(), sc.env_dirs.data(), ne, tnear,
-                      sc.env_visible.data());
+      caster.occluded(sc.env_origins.data(), sc.env_dirs.data(), ne, tnear, sc.env_visible.data());
       rays += ne;
       for (std::size_t i = 0; i < ne; ++i)
         if (sc.env_visible[i]) {
@@ -312,8 +311,8 @@ std::uint64_t trace_chunk(const Mesh& mesh, const RayCaster& caster, const Light
 }
 
 PairResult trace_pair(const Mesh& mesh, const RayCaster& caster, std::uint32_t vertex,
-                      const Eigen::Vector3d& view, const Lights& lights,
-                      const ReferenceOptions& o, Scratch& sc) {
+                      const Eigen::Vector3d& view, const Lights& lights, const ReferenceOptions& o,
+                      Scratch& sc) {
   const std::uint64_t seed = pair_seed(o.seed, vertex, view);
   const Eigen::Matrix3d F0 = vertex_frame(mesh, vertex);
   const Eigen::Vector3d x0 = mesh.positions[vertex].cast<double>();
@@ -396,9 +395,9 @@ void run(const Mesh& mesh, const std::vector<std::uint32_t>& vertices,
       Scratch sc;
       for (std::size_t i; (i = next.fetch_add(1)) < E;) {
         const std::uint32_t vtx = vertices[i];
-        const Eigen::Vector3d view =
-            views.empty() ? mesh.normals[vtx].cast<double>().normalized()
-                          : (views.size() == 1 ? views[0] : views[i]).normalized();
+        const Eigen::Vector3d view = views.empty()
+                                         ? mesh.normals[vtx].cast<double>().normalized()
+                                         : (views.size() == 1 ? views[0] : views[i]).normalized();
         const PairResult r = trace_pair(mesh, caster, vtx, view, lights, o, sc);
         for (std::size_t q = 0; q < quantities; ++q) {
           out[q].radiance[i] = r.mean[q];
@@ -435,8 +434,7 @@ ReferenceResult reference_radiance(const Mesh& mesh, const std::vector<std::uint
   return std::move(out[0]);
 }
 
-ReferencePair reference_radiance_pair(const Mesh& mesh,
-                                      const std::vector<std::uint32_t>& vertices,
+ReferencePair reference_radiance_pair(const Mesh& mesh, const std::vector<std::uint32_t>& vertices,
                                       const std::vector<Eigen::Vector3d>& views,
                                       const Environment& first, const Environment& second,
                                       const ReferenceOptions& o) {
@@ -465,12 +463,12 @@ ReferenceSet reference_radiance_set(const Mesh& mesh, const std::vector<std::uin
 
 Environment sh_environment(int order, const Eigen::MatrixX3d& coeffs) {
   if (order < 1 || order > sh::kMaxOrder)
-    throw std::invalid_argument("sh_environment: order " + std::to_string(order) +
-                                " outside [1, " + std::to_string(sh::kMaxOrder) + "]");
+    throw std::invalid_argument("sh_environment: order " + std::to_string(order) + " outside [1, " +
+                                std::to_string(sh::kMaxOrder) + "]");
   if (coeffs.rows() != sh::num_coeffs(order))
-    throw std::invalid_argument("sh_environment: coeffs has " + std::to_string(coeffs.rows()) +
-                                " rows, expected order^2 = " +
-                                std::to_string(sh::num_coeffs(order)));
+    throw std::invalid_argument(
+        "sh_environment: coeffs has " + std::to_string(coeffs.rows()) +
+        " rows, expected order^2 = " + std::to_string(sh::num_coeffs(order)));
   return [order, c = Eigen::MatrixX3d(coeffs)](const Eigen::Vector3d& s) -> Eigen::Vector3d {
     thread_local std::vector<double> y;
     y.resize(static_cast<std::size_t>(sh::num_coeffs(order)));
@@ -481,8 +479,8 @@ Environment sh_environment(int order, const Eigen::MatrixX3d& coeffs) {
 
 Environment equirect_environment(const Image& map, EquirectFilter filter) {
   if (map.width <= 0 || map.height <= 0 ||
-      map.rgb.size() != 3 * static_cast<std::size_t>(map.width) *
-                            static_cast<std::size_t>(map.height))
+      map.rgb.size() !=
+          3 * static_cast<std::size_t>(map.width) * static_cast<std::size_t>(map.height))
     throw std::invalid_argument("equirect_environment: empty image or rgb size not 3 W H");
   auto img = std::make_shared<const Image>(map);
   auto dist = std::make_shared<const EnvDistribution>(map, filter);

@@ -123,9 +123,9 @@ struct Environment {
 
   Environment() = default;
   template <class F>
-    requires(!std::is_same_v<std::remove_cvref_t<F>, Environment> &&
-             std::is_constructible_v<RadianceFunction, F>)
-  Environment(F&& f, std::shared_ptr<const EnvDistribution> d = nullptr)  // implicit on purpose
+  requires(!std::is_same_v<std::remove_cvref_t<F>, Environment> &&
+           std::is_constructible_v<RadianceFunction, F>)
+      Environment(F&& f, std::shared_ptr<const EnvDistribution> d = nullptr)  // implicit on purpose
       : radiance(std::forward<F>(f)), distribution(std::move(d)) {}
 
   Eigen::Vector3d operator()(const Eigen::Vector3d& s) const { return radiance(s); }
@@ -137,12 +137,12 @@ inline constexpr int kMaxReferenceBounces = 16;
 inline constexpr std::size_t kMaxReferenceSamples = std::size_t{1} << 31;
 
 struct ReferenceOptions {
-  Material material;          // with albedo (host/core/brdf.h); validated as brdf() does
-  int bounces = 0;            // interreflection bounces, in [0, kMaxReferenceBounces]
-  bool shadows = true;        // false: the direct term sees the environment in every direction
-  std::size_t samples = 4096; // paths per (vertex, view), in [1, kMaxReferenceSamples]
+  Material material;           // with albedo (host/core/brdf.h); validated as brdf() does
+  int bounces = 0;             // interreflection bounces, in [0, kMaxReferenceBounces]
+  bool shadows = true;         // false: the direct term sees the environment in every direction
+  std::size_t samples = 4096;  // paths per (vertex, view), in [1, kMaxReferenceSamples]
   std::uint64_t seed = 1;
-  int threads = 0;            // worker threads; 0 = std::thread::hardware_concurrency()
+  int threads = 0;  // worker threads; 0 = std::thread::hardware_concurrency()
   // Next-event estimation from the Environment's distribution (file comment); false, or an
   // Environment without one, samples the BRDF only.
   bool env_sampling = true;
@@ -189,8 +189,7 @@ ReferenceResult reference_radiance(const Mesh& mesh, const std::vector<std::uint
 struct ReferencePair {
   ReferenceResult first, second, difference;
 };
-ReferencePair reference_radiance_pair(const Mesh& mesh,
-                                      const std::vector<std::uint32_t>& vertices,
+ReferencePair reference_radiance_pair(const Mesh& mesh, const std::vector<std::uint32_t>& vertices,
                                       const std::vector<Eigen::Vector3d>& views,
                                       const Environment& first, const Environment& second,
                                       const ReferenceOptions& options);

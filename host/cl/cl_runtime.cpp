@@ -97,8 +97,9 @@ std::string available(const std::vector<DeviceInfo>& all) {
 }
 
 bool all_digits(const std::string& s) {
-  return !s.empty() && std::all_of(s.begin(), s.end(),
-                                   [](char c) { return std::isdigit(static_cast<unsigned char>(c)); });
+  return !s.empty() && std::all_of(s.begin(), s.end(), [](char c) {
+    return std::isdigit(static_cast<unsigned char>(c));
+  });
 }
 
 // Parses a decimal position; -1 when it does not fit an int (then it matches nothing).
@@ -148,7 +149,7 @@ std::vector<DeviceInfo> select_devices(const std::string& spec) {
     std::string entry;
     std::istringstream in(spec);
     while (std::getline(in, entry, ',')) entries.push_back(clean(entry));
-    if (entries.empty()) entries.push_back("");      // spec "" means "default"
+    if (entries.empty()) entries.push_back("");                      // spec "" means "default"
     if (!spec.empty() && spec.back() == ',') entries.push_back("");  // getline drops it
   }
   const bool single = entries.size() == 1;
@@ -157,8 +158,8 @@ std::vector<DeviceInfo> select_devices(const std::string& spec) {
     const std::string entry = lower(raw);
     if (entry.empty() && !single) fail("empty entry in device list '" + spec + "'");
     if (entry.empty() || entry == "default") {
-      auto gpu = std::find_if(all.begin(), all.end(),
-                              [](const DeviceInfo& d) { return d.type == "gpu"; });
+      auto gpu =
+          std::find_if(all.begin(), all.end(), [](const DeviceInfo& d) { return d.type == "gpu"; });
       add(gpu != all.end() ? static_cast<std::size_t>(gpu - all.begin()) : 0);
     } else if (entry == "all") {
       for (std::size_t i = 0; i < all.size(); ++i) add(i);
@@ -167,9 +168,9 @@ std::vector<DeviceInfo> select_devices(const std::string& spec) {
       if (n < 0 || static_cast<std::size_t>(n) >= all.size())
         fail("no device number " + raw + " (there are " + std::to_string(all.size()) + ")");
       add(static_cast<std::size_t>(n));
-    } else if (const std::size_t colon = entry.find(':');
-               colon != std::string::npos && all_digits(entry.substr(0, colon)) &&
-               all_digits(entry.substr(colon + 1))) {
+    } else if (const std::size_t colon = entry.find(':'); colon != std::string::npos &&
+                                                          all_digits(entry.substr(0, colon)) &&
+                                                          all_digits(entry.substr(colon + 1))) {
       const int p = position(entry.substr(0, colon));
       const int d = position(entry.substr(colon + 1));
       auto it = std::find_if(all.begin(), all.end(), [&](const DeviceInfo& info) {
@@ -219,9 +220,9 @@ const char* error_name(cl_int code) {
     case -10: return "CL_IMAGE_FORMAT_NOT_SUPPORTED";
     case -11: return "CL_BUILD_PROGRAM_FAILURE";
     case -12: return "CL_MAP_FAILURE";
-    case -13: return "CL_MISALIGNED_SUB_BUFFER_OFFSET";              // 1.1
-    case -14: return "CL_EXEC_STATUS_ERROR_FOR_EVENTS_IN_WAIT_LIST"; // 1.1
-    case -15: return "CL_COMPILE_PROGRAM_FAILURE";                   // 1.2
+    case -13: return "CL_MISALIGNED_SUB_BUFFER_OFFSET";               // 1.1
+    case -14: return "CL_EXEC_STATUS_ERROR_FOR_EVENTS_IN_WAIT_LIST";  // 1.1
+    case -15: return "CL_COMPILE_PROGRAM_FAILURE";                    // 1.2
     case -16: return "CL_LINKER_NOT_AVAILABLE";
     case -17: return "CL_LINK_PROGRAM_FAILURE";
     case -18: return "CL_DEVICE_PARTITION_FAILED";
@@ -259,15 +260,15 @@ const char* error_name(cl_int code) {
     case -60: return "CL_INVALID_GL_OBJECT";
     case -61: return "CL_INVALID_BUFFER_SIZE";
     case -62: return "CL_INVALID_MIP_LEVEL";
-    case -63: return "CL_INVALID_GLOBAL_WORK_SIZE";                  // 1.1
-    case -64: return "CL_INVALID_PROPERTY";                          // 1.1
-    case -65: return "CL_INVALID_IMAGE_DESCRIPTOR";                  // 1.2
+    case -63: return "CL_INVALID_GLOBAL_WORK_SIZE";  // 1.1
+    case -64: return "CL_INVALID_PROPERTY";          // 1.1
+    case -65: return "CL_INVALID_IMAGE_DESCRIPTOR";  // 1.2
     case -66: return "CL_INVALID_COMPILER_OPTIONS";
     case -67: return "CL_INVALID_LINKER_OPTIONS";
     case -68: return "CL_INVALID_DEVICE_PARTITION_COUNT";
-    case -69: return "CL_INVALID_PIPE_SIZE";                         // 2.0
+    case -69: return "CL_INVALID_PIPE_SIZE";  // 2.0
     case -70: return "CL_INVALID_DEVICE_QUEUE";
-    case -71: return "CL_INVALID_SPEC_ID";                           // 2.2
+    case -71: return "CL_INVALID_SPEC_ID";  // 2.2
     case -72: return "CL_MAX_SIZE_RESTRICTION_EXCEEDED";
     // Extensions.
     case -1000: return "CL_INVALID_GL_SHAREGROUP_REFERENCE_KHR";
@@ -309,9 +310,11 @@ const char* error_name(cl_int code) {
 }
 
 ClError::ClError(const std::string& call, cl_int code, const std::string& detail)
-    : std::runtime_error(call + " failed: " + error_name(code) + " (" + std::to_string(code) +
-                         ")" + (detail.empty() ? "" : ": " + detail)),
-      call_(call), code_(code), detail_(detail) {}
+    : std::runtime_error(call + " failed: " + error_name(code) + " (" + std::to_string(code) + ")" +
+                         (detail.empty() ? "" : ": " + detail)),
+      call_(call),
+      code_(code),
+      detail_(detail) {}
 
 void check(cl_int code, const char* call) {
   if (code != CL_SUCCESS) throw ClError(call, code);
@@ -349,8 +352,8 @@ Device::Device(const DeviceInfo& info) : info_(info) {
 ::cl::Program Device::build_source(const std::string& name, const std::string& source,
                                    const std::string& options) {
   const std::string text = "#line 1 \"" + name + "\"\n" + source;
-  ::cl::Program program = checked("creating program " + name,
-                                  [&] { return ::cl::Program(context_, text); });
+  ::cl::Program program =
+      checked("creating program " + name, [&] { return ::cl::Program(context_, text); });
   const cl_int err = clBuildProgram(program(), 1, &device_(), options.c_str(), nullptr, nullptr);
   if (err == CL_SUCCESS) return program;
 
@@ -359,7 +362,8 @@ Device::Device(const DeviceInfo& info) : info_(info) {
   std::string log;
   std::size_t size = 0;
   if (clGetProgramBuildInfo(program(), device_(), CL_PROGRAM_BUILD_LOG, 0, nullptr, &size) ==
-          CL_SUCCESS && size > 0) {
+          CL_SUCCESS &&
+      size > 0) {
     log.resize(size);
     if (clGetProgramBuildInfo(program(), device_(), CL_PROGRAM_BUILD_LOG, size, log.data(),
                               nullptr) != CL_SUCCESS)

@@ -25,15 +25,15 @@ namespace prt::cl {
 
 // One OpenCL device as the ICD loader reports it. Plain data: copyable, no OpenCL handles.
 struct DeviceInfo {
-  int platform_index = 0;      // position of the platform in clGetPlatformIDs
-  int device_index = 0;        // position of the device in its platform (CL_DEVICE_TYPE_ALL)
-  std::string platform;        // CL_PLATFORM_NAME
-  std::string name;            // CL_DEVICE_NAME
-  std::string vendor;          // CL_DEVICE_VENDOR
-  std::string version;         // CL_DEVICE_VERSION, "OpenCL <major>.<minor> <vendor text>"
-  std::string driver;          // CL_DRIVER_VERSION
-  std::string type;            // "gpu", "cpu", "accelerator", "custom" or "other"
-  unsigned compute_units = 0;  // CL_DEVICE_MAX_COMPUTE_UNITS
+  int platform_index = 0;           // position of the platform in clGetPlatformIDs
+  int device_index = 0;             // position of the device in its platform (CL_DEVICE_TYPE_ALL)
+  std::string platform;             // CL_PLATFORM_NAME
+  std::string name;                 // CL_DEVICE_NAME
+  std::string vendor;               // CL_DEVICE_VENDOR
+  std::string version;              // CL_DEVICE_VERSION, "OpenCL <major>.<minor> <vendor text>"
+  std::string driver;               // CL_DRIVER_VERSION
+  std::string type;                 // "gpu", "cpu", "accelerator", "custom" or "other"
+  unsigned compute_units = 0;       // CL_DEVICE_MAX_COMPUTE_UNITS
   std::uint64_t global_memory = 0;  // CL_DEVICE_GLOBAL_MEM_SIZE, bytes
   std::uint64_t local_memory = 0;   // CL_DEVICE_LOCAL_MEM_SIZE, bytes
   std::uint64_t max_alloc = 0;      // CL_DEVICE_MAX_MEM_ALLOC_SIZE, bytes (largest one buffer)

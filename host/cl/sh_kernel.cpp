@@ -75,8 +75,8 @@ std::vector<float> evaluate_sh_twin(int order, const std::vector<Eigen::Vector3f
         } else if (l == m + 1) {
           n = std::sqrt(static_cast<float>(2 * m + 3)) * z * nmm;
         } else {
-          const float a = std::sqrt(static_cast<float>(4 * l * l - 1) /
-                                    static_cast<float>(l * l - m * m));
+          const float a =
+              std::sqrt(static_cast<float>(4 * l * l - 1) / static_cast<float>(l * l - m * m));
           const float b = std::sqrt(static_cast<float>((2 * l + 1) * ((l - 1) * (l - 1) - m * m)) /
                                     static_cast<float>((2 * l - 3) * (l * l - m * m)));
           n = a * z * n_prev - b * n_prev2;
@@ -107,12 +107,12 @@ std::vector<float> evaluate_sh_device(cl::Device& device, int order,
 
   // Correctly rounded division and sqrt make the kernel round like the twin; devices that lack
   // them (allowed by OpenCL 1.2: 2.5 ulp division, 3 ulp sqrt) differ by a few ulp.
-  const std::string options =
-      device.info().fp32_correctly_rounded_divide_sqrt ? "-cl-fp32-correctly-rounded-divide-sqrt"
-                                                       : "";
+  const std::string options = device.info().fp32_correctly_rounded_divide_sqrt
+                                  ? "-cl-fp32-correctly-rounded-divide-sqrt"
+                                  : "";
   ::cl::Program program = device.build("sh_eval.cl", options);
-  ::cl::Kernel kernel = cl::checked("creating kernel sh_eval",
-                                    [&] { return ::cl::Kernel(program, "sh_eval"); });
+  ::cl::Kernel kernel =
+      cl::checked("creating kernel sh_eval", [&] { return ::cl::Kernel(program, "sh_eval"); });
 
   const std::size_t row_bytes = n2 * sizeof(float);
   const std::size_t max_bytes = std::min<std::uint64_t>(device.info().max_alloc, kMaxLaunchBytes);

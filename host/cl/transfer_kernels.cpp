@@ -500,8 +500,7 @@ void check_glossy_source(const GlossySource& s, const ProjectionTables& t) {
                                 std::to_string(s.source_rows));
   if (s.vertex_count > 0 && (!s.frames || !s.source))
     throw std::invalid_argument(where + "frames and source must be set");
-  if (t.samples > 0 && !s.directions)
-    throw std::invalid_argument(where + "directions must be set");
+  if (t.samples > 0 && !s.directions) throw std::invalid_argument(where + "directions must be set");
   if (s.triangle_count > 0 && !s.triangles)
     throw std::invalid_argument(where + "triangles must be set");
   if (s.vertex_count >= (std::size_t{1} << 31))
@@ -620,9 +619,9 @@ void project_visibility_impl(const ProjectionTables& tables, const std::uint8_t*
   const std::vector<float> y = padded(tables.y, samples, cols, cp);
   const std::size_t per_vertex = static_cast<std::size_t>(rows) * cols;
 
-  std::vector<int> ks;         // visible samples of the vertex, increasing
-  std::vector<float> weights;  // their visibility as a float
-  std::vector<float> factors;  // (vis * z[k][i]) of row i, per visible sample
+  std::vector<int> ks;                // visible samples of the vertex, increasing
+  std::vector<float> weights;         // their visibility as a float
+  std::vector<float> factors;         // (vis * z[k][i]) of row i, per visible sample
   std::vector<std::size_t> segments;  // first visible sample of each block, then n
   ks.reserve(static_cast<std::size_t>(samples));
   for (std::size_t v = 0; v < vertices; ++v) {
@@ -976,13 +975,12 @@ struct TransferKernels::Impl {
   // unchanged while the buffer is in use. At least 16 bytes, as make_buffer.
   ::cl::Buffer wrap(const void* data, std::size_t bytes, const std::string& what) {
     if (bytes == 0 || data == nullptr) return make_buffer(CL_MEM_READ_ONLY, 16, what);
-    return cl::checked(what + " buffer over the host array, " + std::to_string(bytes) + " bytes" +
-                           on_device(),
-                       [&] {
-                         return ::cl::Buffer(device.context(),
-                                             CL_MEM_READ_ONLY | CL_MEM_USE_HOST_PTR, bytes,
-                                             const_cast<void*>(data));
-                       });
+    return cl::checked(
+        what + " buffer over the host array, " + std::to_string(bytes) + " bytes" + on_device(),
+        [&] {
+          return ::cl::Buffer(device.context(), CL_MEM_READ_ONLY | CL_MEM_USE_HOST_PTR, bytes,
+                              const_cast<void*>(data));
+        });
   }
 
   void ensure(GrowingBuffer& b, cl_mem_flags flags, std::size_t bytes, const std::string& what) {
@@ -1176,8 +1174,7 @@ void TransferKernels::set_gather_source(const std::uint32_t* triangles, std::siz
   if (blocks != m.gather_kernel_blocks) {
     m.gather =
         m.build("gather_hits", "-DPRT_TK_GATHER -DPRT_TK_LANES=" + std::to_string(kGatherLanes) +
-                                   " -DPRT_TK_GC=" + std::to_string(blocks) +
-                                   sum_options(m.acc));
+                                   " -DPRT_TK_GC=" + std::to_string(blocks) + sum_options(m.acc));
     m.gather_kernel_blocks = blocks;
   }
   const int stride = gather_stride(width);
@@ -1185,8 +1182,8 @@ void TransferKernels::set_gather_source(const std::uint32_t* triangles, std::siz
   const std::size_t overrun = static_cast<std::size_t>(stride - width);
   // Borrowed in place (no copy per worker on CPU devices); the rows whose reads could pass the
   // end of prev are copied, padded (transfer.cl gather_hits).
-  m.gather_triangles = m.wrap(triangles, 3 * triangle_count * sizeof(std::uint32_t),
-                              "gather_hits triangles");
+  m.gather_triangles =
+      m.wrap(triangles, 3 * triangle_count * sizeof(std::uint32_t), "gather_hits triangles");
   m.gather_prev = m.wrap(prev, vertex_count * w * sizeof(float), "gather_hits previous bounce");
   const std::vector<float> tail = vertex_count > 0 ? tail_copy(prev, vertex_count, w, overrun)
                                                    : std::vector<float>(overrun, 0.0f);
@@ -1251,7 +1248,6 @@ void TransferKernels::gather_hits(const RayHit* hits, std::size_t vertices, int 
   }
 }
 
-
 void TransferKernels::release_buffers() {
   Impl& m = *impl_;
   for (GrowingBuffer* b :
@@ -1304,15 +1300,14 @@ void TransferKernels::set_glossy_source(const GlossySource& s) {
   auto upload = [&](const void* data, std::size_t bytes, const char* name) {
     ::cl::Buffer b = m.make_buffer(CL_MEM_READ_ONLY, bytes, std::string("glossy_gather ") + name);
     if (bytes > 0)
-      cl::checked(std::string("uploading glossy_gather ") + name + what, [&] {
-        m.device.queue().enqueueWriteBuffer(b, CL_FALSE, 0, bytes, data);
-      });
+      cl::checked(std::string("uploading glossy_gather ") + name + what,
+                  [&] { m.device.queue().enqueueWriteBuffer(b, CL_FALSE, 0, bytes, data); });
     return b;
   };
   // The borrowed arrays in place (no copy per worker on CPU devices), the tables uploaded.
   m.g_frames = m.wrap(s.frames, 9 * V * sizeof(float), "glossy_gather frames");
-  m.g_triangles = m.wrap(s.triangles, 3 * s.triangle_count * sizeof(std::uint32_t),
-                         "glossy_gather triangles");
+  m.g_triangles =
+      m.wrap(s.triangles, 3 * s.triangle_count * sizeof(std::uint32_t), "glossy_gather triangles");
   m.g_dirs = m.wrap(s.directions, 3 * S * sizeof(float), "glossy_gather directions");
   m.g_sh = upload(sh_ab.data(), sh_ab.size() * sizeof(float), "SH factors");
   m.g_view = upload(view.data(), view.size() * sizeof(float), "view operator");
@@ -1385,8 +1380,7 @@ void TransferKernels::glossy_gather(const RayHit* hits, std::size_t first, std::
                                           m.g_staging.data());
                   for (std::size_t v = 0; v < n * C; ++v)
                     for (std::size_t r = 0; r < R; ++r)
-                      std::copy_n(m.g_staging.data() + (v * rp + r) * cp, N,
-                                  dst + (v * R + r) * N);
+                      std::copy_n(m.g_staging.data() + (v * rp + r) * cp, N, dst + (v * R + r) * N);
                 });
   }
 }

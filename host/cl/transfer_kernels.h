@@ -70,7 +70,7 @@ inline constexpr int kSumBlock = 1024;
 // float terms, in the same blocked order, summed in double and rounded to float once at the end;
 // needs a device with cl_khr_fp64; docs/stability.md compares the two).
 enum class Accumulation { Float, Double };
-const char* to_string(Accumulation a);                    // "float", "double"
+const char* to_string(Accumulation a);                     // "float", "double"
 Accumulation parse_accumulation(const std::string& name);  // InputError("--accumulate", ...)
 // Whether the device can run the Double kernels (cl_khr_fp64 / a non-zero double FP config).
 bool supports_double(cl::Device& device);
@@ -156,8 +156,8 @@ void gather_hits_twin(const RayHit* hits, std::size_t vertices, int samples,
 // they must stay valid and unchanged while a TransferKernels holds them (set_glossy_source until
 // the next set_glossy_source, clear_glossy_source or destruction).
 struct GlossySource {
-  const float* frames = nullptr;          // vertex_count x 9: every vertex's frame F (columns
-                                          // tangent, bitangent, normal; row-major; d = F s)
+  const float* frames = nullptr;             // vertex_count x 9: every vertex's frame F (columns
+                                             // tangent, bitangent, normal; row-major; d = F s)
   const std::uint32_t* triangles = nullptr;  // triangle_count x 3 vertex indices
   std::size_t triangle_count = 0;
   const float* directions = nullptr;  // samples x 3: the local sample directions s_k

@@ -131,8 +131,7 @@ void register_bake(CLI::App& app) {
                   "SH order of the exit radiance for --kind exit (0: same as --order)")
       ->capture_default_str();
   cmd->add_option("--rays", o->bake.rays, "Rays per vertex")->capture_default_str();
-  cmd->add_option("--bounces", o->bake.bounces, "Interreflection bounces")
-      ->capture_default_str();
+  cmd->add_option("--bounces", o->bake.bounces, "Interreflection bounces")->capture_default_str();
   cmd->add_option("--material", o->material,
                   "lambert, phong:EXPONENT, ward:ALPHA or ward:ALPHA_X,ALPHA_Y")
       ->capture_default_str();
@@ -158,8 +157,7 @@ void register_bake(CLI::App& app) {
   cmd->add_option("--device", o->bake.device,
                   "OpenCL device(s): index, P:D, cpu|gpu|accelerator, all, a name substring, "
                   "or a comma-separated list (default: first GPU, else first device)");
-  cmd->add_option("--seed", o->bake.seed, "Seed of the sample directions")
-      ->capture_default_str();
+  cmd->add_option("--seed", o->bake.seed, "Seed of the sample directions")->capture_default_str();
   cmd->add_option("--accumulate", o->accumulate,
                   "Precision of the sums over rays: float, or double (needs cl_khr_fp64)")
       ->capture_default_str();
@@ -196,13 +194,14 @@ void register_bake(CLI::App& app) {
       for (const char* opt : {"--kind", "--order", "--exit-order", "--rays", "--bounces",
                               "--shadows", "--no-shadows"})
         if (cmd->count(opt) > 0)
-          throw InputError("--auto", std::string("chooses ") + opt +
-                                         " itself: drop one of the two");
+          throw InputError("--auto",
+                           std::string("chooses ") + opt + " itself: drop one of the two");
     if (!o->automatic && (cmd->count("--target-error") > 0 || cmd->count("--env") > 0))
       throw InputError("--target-error", "--target-error and --env need --auto");
     if (!o->automatic && cmd->count("--window") > 0)
-      throw InputError("--window", "needs --auto (the window is chosen at render time: prt "
-                                   "render --window)");
+      throw InputError("--window",
+                       "needs --auto (the window is chosen at render time: prt "
+                       "render --window)");
     const sh::Window window = sh::parse_window(o->window);
     if (!o->vertex_rays.empty() && (o->automatic || cmd->count("--rays") > 0))
       throw InputError("--vertex-rays", o->automatic ? "--auto chooses the rays itself"
@@ -211,8 +210,9 @@ void register_bake(CLI::App& app) {
       throw InputError("--uniform-rays", "needs --auto (without it every vertex gets --rays)");
     const bool to_cpca = std::filesystem::path(o->out).extension() == ".cpca";
     if (to_cpca && !o->automatic)
-      throw InputError("--output", o->out + ": a .cpca output needs --auto (else bake to .prtb "
-                                            "and run prt compress)");
+      throw InputError("--output", o->out +
+                                       ": a .cpca output needs --auto (else bake to .prtb "
+                                       "and run prt compress)");
     if (o->keep_uncompressed && !to_cpca)
       throw InputError("--keep-uncompressed", "needs --auto and a .cpca output");
     BakeOptions bo = o->bake;
@@ -221,13 +221,12 @@ void register_bake(CLI::App& app) {
     bo.kind = parse_transfer_kind(o->kind);
     bo.projection = parse_projection(o->projection);
     bo.accumulate = parse_accumulation(o->accumulate);
-    if (o->up.size() != 1)
-      throw InputError("--up", "'" + o->up + "' is not one of x, y, z");
+    if (o->up.size() != 1) throw InputError("--up", "'" + o->up + "' is not one of x, y, z");
     bo.up = o->up[0];  // validate_bake_options checks the letter
     // --auto picks the kind from the material (refined with the other choices below).
     if (o->automatic)
-      bo.kind = bo.material.kind == Material::Kind::Lambert ? TransferKind::Diffuse
-                                                             : TransferKind::Exit;
+      bo.kind =
+          bo.material.kind == Material::Kind::Lambert ? TransferKind::Diffuse : TransferKind::Exit;
     // Every option is checked before the mesh is read or any work starts.
     validate_bake_options(bo);
     if (o->automatic && !(o->target_error > 0 && o->target_error < 1))
@@ -273,22 +272,28 @@ void register_bake(CLI::App& app) {
       }
       if (!o->quiet && !o->json && !to_cpca)
         std::fprintf(stderr, "auto: then compress with: %s\n", plan.compress_hint.c_str());
-      auto_json = {{"target_error", o->target_error}, {"environment", env.name},
-                   {"up", std::string(1, bo.up)}, {"window", sh::to_string(window)},
-                   {"choices", choices}, {"pilot_rays", plan.pilot_rays},
-                   {"probe_seconds", plan.probe_seconds}, {"probe_noise", plan.probe_noise},
-                   {"parts", {{"truncation", plan.truncation_error},
-                              {"truncation_bound", plan.truncation_bound},
-                              {"truncation_estimate", plan.truncation_estimate},
-                              {"sampling", plan.sampling_error},
-                              {"compression_share", plan.compression_share}}},
+      auto_json = {{"target_error", o->target_error},
+                   {"environment", env.name},
+                   {"up", std::string(1, bo.up)},
+                   {"window", sh::to_string(window)},
+                   {"choices", choices},
+                   {"pilot_rays", plan.pilot_rays},
+                   {"probe_seconds", plan.probe_seconds},
+                   {"probe_noise", plan.probe_noise},
+                   {"parts",
+                    {{"truncation", plan.truncation_error},
+                     {"truncation_bound", plan.truncation_bound},
+                     {"truncation_estimate", plan.truncation_estimate},
+                     {"sampling", plan.sampling_error},
+                     {"compression_share", plan.compression_share}}},
                    {"expected_error", plan.expected_error}};
       if (!to_cpca) auto_json["compress"] = plan.compress_hint;
       for (const std::string& w : plan.warnings) warn("--target-error: " + w);
       if (!to_cpca) {
         if (!o->quiet && !o->json)
-          std::fprintf(stderr, "auto: expected error %.3g (truncation %.3g, sampling %.3g, "
-                               "compression's share %.3g) against the target %.3g\n",
+          std::fprintf(stderr,
+                       "auto: expected error %.3g (truncation %.3g, sampling %.3g, "
+                       "compression's share %.3g) against the target %.3g\n",
                        plan.expected_error, plan.truncation_error, plan.sampling_error,
                        plan.compression_share, o->target_error);
         if (plan.expected_error > o->target_error)
@@ -320,8 +325,9 @@ void register_bake(CLI::App& app) {
     if (to_cpca) {
       const bool talk = !o->quiet && !o->json;
       if (talk)
-        std::fprintf(stderr, "auto: compressing: cluster counts from the largest down, to a "
-                             "relative squared error of (E/2)^2\n");
+        std::fprintf(stderr,
+                     "auto: compressing: cluster counts from the largest down, to a "
+                     "relative squared error of (E/2)^2\n");
       const auto t_compress = std::chrono::steady_clock::now();
       const AutoCompression ac = plan_auto_compression(
           file, o->target_error,
@@ -343,9 +349,11 @@ void register_bake(CLI::App& app) {
       }
       nlohmann::json tried = nlohmann::json::array();
       for (const auto& c : ac.tried)
-        tried.push_back({{"clusters", c.clusters}, {"average_pca", c.average_pca},
+        tried.push_back({{"clusters", c.clusters},
+                         {"average_pca", c.average_pca},
                          {"relative_error", c.relative_error},
-                         {"storage_floats", c.storage_floats}, {"seconds", c.seconds},
+                         {"storage_floats", c.storage_floats},
+                         {"seconds", c.seconds},
                          {"meets", c.meets}});
       // The compression's radiance error under the plan's lighting, measured (what prt reference
       // reports as "compression"), replaces its share in the prediction.
@@ -353,27 +361,25 @@ void register_bake(CLI::App& app) {
           file, ac.model, render::environment_lighting(env, static_cast<int>(bo.order)),
           kAutoCompressionSamples, bo.seed + 7);
       if (c_err > plan.compression_share * kAutoCompressionSlack)
-        warn(std::string("--target-error: ") + "the compression's radiance error is " +
-             num(c_err) + ", above its share " +
-             num(plan.compression_share) +
+        warn(std::string("--target-error: ") + "the compression's radiance error is " + num(c_err) +
+             ", above its share " + num(plan.compression_share) +
              (ac.stats.relative_error > ac.target * (1 + 1e-6)
                   ? " (no cluster count met the transfer target " + num(ac.target) +
                         " within the renderer's " + std::to_string(gl::kMaxRendererPca) +
                         " PCA vectors)"
                   : std::string()));
-      const double expected =
-          std::sqrt(plan.truncation_error * plan.truncation_error +
-                    plan.sampling_error * plan.sampling_error + c_err * c_err);
+      const double expected = std::sqrt(plan.truncation_error * plan.truncation_error +
+                                        plan.sampling_error * plan.sampling_error + c_err * c_err);
       auto_json["parts"]["compression"] = c_err;
       auto_json["expected_error"] = expected;
       if (!o->quiet && !o->json)
-        std::fprintf(stderr, "auto: expected error %.3g (truncation %.3g, sampling %.3g, "
-                             "compression %.3g) against the target %.3g\n",
-                     expected, plan.truncation_error, plan.sampling_error, c_err,
-                     o->target_error);
+        std::fprintf(stderr,
+                     "auto: expected error %.3g (truncation %.3g, sampling %.3g, "
+                     "compression %.3g) against the target %.3g\n",
+                     expected, plan.truncation_error, plan.sampling_error, c_err, o->target_error);
       if (expected > o->target_error)
-        warn("--target-error: the expected error " + num(expected) +
-             " is above the target " + num(o->target_error));
+        warn("--target-error: the expected error " + num(expected) + " is above the target " +
+             num(o->target_error));
       compression = {{"clusters", ac.model.clusters},
                      {"radiance_error", c_err},
                      {"average_pca", ac.stats.average_pca},
@@ -382,8 +388,8 @@ void register_bake(CLI::App& app) {
                      {"target", ac.target},
                      {"storage_floats", cpca::storage_floats(ac.model)},
                      {"tried", tried}};
-      write_cpca(o->out, make_cpca_file(file, ac.model, ac.stats, ac.options,
-                                        o->keep_uncompressed));
+      write_cpca(o->out,
+                 make_cpca_file(file, ac.model, ac.stats, ac.options, o->keep_uncompressed));
     } else {
       write_bake(o->out, file);
     }
@@ -404,7 +410,9 @@ void register_bake(CLI::App& app) {
     if (o->json) {
       nlohmann::json devices = nlohmann::json::array();
       for (const auto& d : stats.devices)
-        devices.push_back({{"name", d.name}, {"batches", d.batches}, {"vertices", d.vertices},
+        devices.push_back({{"name", d.name},
+                           {"batches", d.batches},
+                           {"vertices", d.vertices},
                            {"integrate_seconds", d.integrate_seconds}});
       print_json({{"output", o->out},
                   {"bytes", bytes},
@@ -433,12 +441,13 @@ void register_bake(CLI::App& app) {
                   {"devices", devices}});
       return;
     }
-    std::printf("%s: %s transfer, %zu vertices x %u channel(s) x %u x %u, %llu rays in %.2f s "
-                "(%.2f Mrays/s; rays %.2f s, integration %.2f s thread time), %ju bytes\n",
-                o->out.c_str(), to_string(bo.kind), stats.vertices, file.header.channels,
-                file.header.rows(), file.header.cols(),
-                static_cast<unsigned long long>(stats.rays), stats.seconds, rps * 1e-6,
-                stats.ray_seconds, stats.integrate_seconds, static_cast<std::uintmax_t>(bytes));
+    std::printf(
+        "%s: %s transfer, %zu vertices x %u channel(s) x %u x %u, %llu rays in %.2f s "
+        "(%.2f Mrays/s; rays %.2f s, integration %.2f s thread time), %ju bytes\n",
+        o->out.c_str(), to_string(bo.kind), stats.vertices, file.header.channels,
+        file.header.rows(), file.header.cols(), static_cast<unsigned long long>(stats.rays),
+        stats.seconds, rps * 1e-6, stats.ray_seconds, stats.integrate_seconds,
+        static_cast<std::uintmax_t>(bytes));
     for (const auto& d : stats.devices)
       std::printf("  device %s: %zu batches, %zu vertices\n", d.name.c_str(), d.batches,
                   d.vertices);
@@ -448,12 +457,11 @@ void register_bake(CLI::App& app) {
       std::printf(" (mean %.1f)\n", ray_sum / static_cast<double>(stats.vertices));
     }
     if (!compression.is_null())
-      std::printf("  compressed: %zu clusters, mean n' %.2f, relative squared error %.3g "
-                  "(target %.3g)\n",
-                  compression["clusters"].get<std::size_t>(),
-                  compression["average_pca"].get<double>(),
-                  compression["relative_error"].get<double>(),
-                  compression["target"].get<double>());
+      std::printf(
+          "  compressed: %zu clusters, mean n' %.2f, relative squared error %.3g "
+          "(target %.3g)\n",
+          compression["clusters"].get<std::size_t>(), compression["average_pca"].get<double>(),
+          compression["relative_error"].get<double>(), compression["target"].get<double>());
   });
 }
 

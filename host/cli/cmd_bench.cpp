@@ -132,14 +132,14 @@ void register_bench(CLI::App& app) {
       configs.push_back(c);
     }
     if (!o->json)
-      std::printf("%s: %zu vertices, %d rays per vertex\n\n"
-                  "| config | wall s | Mrays/s | bare Embree s | ratio | per-ray ratio | ray s | "
-                  "integrate s | peak MiB | baseline MiB | output MiB |\n"
-                  "|---|---|---|---|---|---|---|---|---|---|---|\n",
-                  path.c_str(), mesh.positions.size(), o->rays);
+      std::printf(
+          "%s: %zu vertices, %d rays per vertex\n\n"
+          "| config | wall s | Mrays/s | bare Embree s | ratio | per-ray ratio | ray s | "
+          "integrate s | peak MiB | baseline MiB | output MiB |\n"
+          "|---|---|---|---|---|---|---|---|---|---|---|\n",
+          path.c_str(), mesh.positions.size(), o->rays);
     for (const auto& c : configs) {
-      if (!o->only.empty() &&
-          std::find(o->only.begin(), o->only.end(), c.name) == o->only.end())
+      if (!o->only.empty() && std::find(o->only.begin(), o->only.end(), c.name) == o->only.end())
         continue;
       int fds[2];
       if (pipe(fds) != 0) throw std::runtime_error("pipe failed");
@@ -182,10 +182,9 @@ void register_bench(CLI::App& app) {
           r["rays"].get<double>() / std::max(1.0, r["bare_rays"].get<double>());
       std::printf("| %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.0f | %.0f | %.1f |\n",
                   c.name.c_str(), r["seconds"].get<double>(),
-                  r["rays_per_second"].get<double>() * 1e-6, r["bare_seconds"].get<double>(),
-                  ratio, ratio / ray_factor, r["ray_seconds"].get<double>(),
-                  r["integrate_seconds"].get<double>(),
-                  r["peak_memory_bytes"].get<double>() / mib,
+                  r["rays_per_second"].get<double>() * 1e-6, r["bare_seconds"].get<double>(), ratio,
+                  ratio / ray_factor, r["ray_seconds"].get<double>(),
+                  r["integrate_seconds"].get<double>(), r["peak_memory_bytes"].get<double>() / mib,
                   r["baseline_memory_bytes"].get<double>() / mib,
                   r["output_bytes"].get<double>() / mib);
       std::fflush(stdout);

@@ -35,10 +35,14 @@ cpca::Progress stderr_progress(bool enabled) {
 }
 
 nlohmann::json options_json(const cpca::Options& o) {
-  return {{"clusters", o.clusters},         {"pca", o.pca},
-          {"pca_max", o.pca_max},           {"method", cpca::to_string(o.method)},
-          {"adaptive", o.adaptive},         {"target_error", o.target_error},
-          {"max_iterations", o.max_iterations}, {"lloyd_iterations", o.lloyd_iterations},
+  return {{"clusters", o.clusters},
+          {"pca", o.pca},
+          {"pca_max", o.pca_max},
+          {"method", cpca::to_string(o.method)},
+          {"adaptive", o.adaptive},
+          {"target_error", o.target_error},
+          {"max_iterations", o.max_iterations},
+          {"lloyd_iterations", o.lloyd_iterations},
           {"seed", o.seed}};
 }
 
@@ -122,8 +126,7 @@ void register_compress(CLI::App& app) {
     const CpcaFile file = make_cpca_file(bake, r.model, r.stats, co, o->keep_reference);
     write_cpca(o->out, file);
     const double stored = cpca::storage_floats(r.model);
-    const double ratio =
-        uncompressed_floats(r.model.points, r.model.dims) / std::max(stored, 1.0);
+    const double ratio = uncompressed_floats(r.model.points, r.model.dims) / std::max(stored, 1.0);
     const auto bytes = std::filesystem::file_size(o->out);
     if (o->json) {
       nlohmann::json j = {{"input", o->in},
@@ -152,14 +155,14 @@ void register_compress(CLI::App& app) {
       print_json(j);
       return;
     }
-    std::printf("%s: %s CPCA of %zu vertices x %zu floats: %zu clusters, n' %s%.2f, "
-                "relative squared error %.4g (squared error %.6g), %d iteration%s, %.2f s, "
-                "compression %.1fx, %ju bytes\n",
-                o->out.c_str(), cpca::to_string(co.method), r.model.points, r.model.dims,
-                r.model.clusters, co.adaptive ? "average " : "", r.stats.average_pca,
-                r.stats.relative_error, r.stats.squared_error, r.stats.iterations,
-                r.stats.iterations == 1 ? "" : "s", r.stats.seconds, ratio,
-                static_cast<std::uintmax_t>(bytes));
+    std::printf(
+        "%s: %s CPCA of %zu vertices x %zu floats: %zu clusters, n' %s%.2f, "
+        "relative squared error %.4g (squared error %.6g), %d iteration%s, %.2f s, "
+        "compression %.1fx, %ju bytes\n",
+        o->out.c_str(), cpca::to_string(co.method), r.model.points, r.model.dims, r.model.clusters,
+        co.adaptive ? "average " : "", r.stats.average_pca, r.stats.relative_error,
+        r.stats.squared_error, r.stats.iterations, r.stats.iterations == 1 ? "" : "s",
+        r.stats.seconds, ratio, static_cast<std::uintmax_t>(bytes));
   });
 }
 
@@ -179,8 +182,8 @@ struct Point {
 std::string csv_line(const Point& p) {
   char buf[256];
   std::snprintf(buf, sizeof buf, "%s,%zu,%d,%s,%.0f,%.9g,%.9g,%.4f,%d\n", p.series.c_str(),
-                p.clusters, p.pca, p.method.c_str(), p.storage, p.squared_error,
-                p.relative_error, p.seconds, p.iterations);
+                p.clusters, p.pca, p.method.c_str(), p.storage, p.squared_error, p.relative_error,
+                p.seconds, p.iterations);
   return buf;
 }
 
@@ -282,8 +285,8 @@ void register_bench_compress(CLI::App& bench) {
 
     std::vector<Point> points;
     // 1. Main comparison at m_c, n'.
-    const Point vq_static = measure(bake, "main", o->main_clusters, o->main_pca,
-                                    cpca::Method::Static, 0, o->seed);
+    const Point vq_static =
+        measure(bake, "main", o->main_clusters, o->main_pca, cpca::Method::Static, 0, o->seed);
     const Point iterative = measure(bake, "main", o->main_clusters, o->main_pca,
                                     cpca::Method::Iterative, o->max_iterations, o->seed);
     points.push_back(vq_static);
@@ -303,15 +306,15 @@ void register_bench_compress(CLI::App& bench) {
     // CPU computes m_c (n' + 1) of them. Global PCA with n' vectors costs the same per vertex as
     // CPCA (it has n' + 1 constants; CPU cost is lower); VQ costs less per vertex (1), so it gets
     // the same CPU constants as CPCA: m_c (n' + 1) clusters.
-    const std::size_t vq_clusters =
-        o->main_clusters * static_cast<std::size_t>(o->main_pca + 1);
+    const std::size_t vq_clusters = o->main_clusters * static_cast<std::size_t>(o->main_pca + 1);
     const Point pca = measure(bake, "equal", 1, o->main_pca, cpca::Method::Static, 0, o->seed);
     const Point vq = measure(bake, "equal", vq_clusters, 0, cpca::Method::Vq, 0, o->seed);
     points.push_back(pca);
     points.push_back(vq);
     std::printf("## Equal render cost\n\n");
-    std::printf("| representation | m_c | n' | GPU N_r-vectors per vertex | CPU constants per frame "
-                "| storage floats | relative error | seconds |\n");
+    std::printf(
+        "| representation | m_c | n' | GPU N_r-vectors per vertex | CPU constants per frame "
+        "| storage floats | relative error | seconds |\n");
     std::printf("|---|---:|---:|---:|---:|---:|---:|---:|\n");
     const auto row = [](const char* name, const Point& p) {
       std::printf("| %s | %zu | %d | %d | %zu | %.0f | %.4e | %.2f |\n", name, p.clusters, p.pca,
@@ -357,15 +360,16 @@ void register_bench_compress(CLI::App& bench) {
       points.push_back(same);
       points.push_back(third);
       std::printf("## Colour channels (m_c = %zu, n' = %d)\n\n", o->main_clusters, o->main_pca);
-      std::printf("| channels | clusters per channel | storage floats | relative error | seconds "
-                  "|\n|---|---:|---:|---:|---:|\n");
+      std::printf(
+          "| channels | clusters per channel | storage floats | relative error | seconds "
+          "|\n|---|---:|---:|---:|---:|\n");
       std::printf("| concatenated (shared clusters and weights) | %zu | %.0f | %.4e | %.2f |\n",
                   iterative.clusters, iterative.storage, iterative.relative_error,
                   iterative.seconds);
       std::printf("| independent | %zu | %.0f | %.4e | %.2f |\n", same.clusters, same.storage,
                   same.relative_error, same.seconds);
-      std::printf("| independent | %zu | %.0f | %.4e | %.2f |\n\n", third.clusters,
-                  third.storage, third.relative_error, third.seconds);
+      std::printf("| independent | %zu | %.0f | %.4e | %.2f |\n\n", third.clusters, third.storage,
+                  third.relative_error, third.seconds);
     }
 
     // 3. Error against storage.
@@ -380,8 +384,9 @@ void register_bench_compress(CLI::App& bench) {
                 curve == cpca::Method::Iterative
                     ? (", at most " + std::to_string(o->curve_iterations) + " passes").c_str()
                     : "");
-    std::printf("| n' | m_c | storage floats | compression | squared error | relative error | "
-                "seconds |\n|---:|---:|---:|---:|---:|---:|---:|\n");
+    std::printf(
+        "| n' | m_c | storage floats | compression | squared error | relative error | "
+        "seconds |\n|---:|---:|---:|---:|---:|---:|---:|\n");
     const double full = uncompressed_floats(P, D);
     for (std::size_t n : pcas) {
       plot::Series s;
@@ -393,8 +398,8 @@ void register_bench_compress(CLI::App& bench) {
         points.push_back(p);
         s.x.push_back(p.storage);
         s.y.push_back(p.squared_error);
-        std::printf("| %zu | %zu | %.0f | %.1fx | %.6g | %.4e | %.2f |\n", n, p.clusters,
-                    p.storage, full / p.storage, p.squared_error, p.relative_error, p.seconds);
+        std::printf("| %zu | %zu | %.0f | %.1fx | %.6g | %.4e | %.2f |\n", n, p.clusters, p.storage,
+                    full / p.storage, p.squared_error, p.relative_error, p.seconds);
         std::fflush(stdout);
       }
       chart.series.push_back(std::move(s));
@@ -415,18 +420,22 @@ void register_bench_compress(CLI::App& bench) {
         "series,clusters,pca,method,storage_floats,squared_error,relative_error,seconds,"
         "iterations\n";
     for (const Point& p : points) csv += csv_line(p);
-    const std::string csv_path =
-        (std::filesystem::path(o->out_dir) / "cpca_tradeoff.csv").string();
+    const std::string csv_path = (std::filesystem::path(o->out_dir) / "cpca_tradeoff.csv").string();
     write_file_atomically(csv_path, csv.data(), csv.size());
     std::printf("\nuncompressed: %.0f floats. Wrote %s and %s\n", full, png.c_str(),
                 csv_path.c_str());
     if (o->json) {
       nlohmann::json all = nlohmann::json::array();
       for (const Point& p : points)
-        all.push_back({{"series", p.series}, {"clusters", p.clusters}, {"pca", p.pca},
-                       {"method", p.method}, {"storage_floats", p.storage},
-                       {"squared_error", p.squared_error}, {"relative_error", p.relative_error},
-                       {"seconds", p.seconds}, {"iterations", p.iterations}});
+        all.push_back({{"series", p.series},
+                       {"clusters", p.clusters},
+                       {"pca", p.pca},
+                       {"method", p.method},
+                       {"storage_floats", p.storage},
+                       {"squared_error", p.squared_error},
+                       {"relative_error", p.relative_error},
+                       {"seconds", p.seconds},
+                       {"iterations", p.iterations}});
       print_json(all);
     }
   });

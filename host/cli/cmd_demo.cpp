@@ -53,9 +53,10 @@ constexpr double kDeviceTwinTolerance = 1e-4;
 }  // namespace
 
 void register_demo(CLI::App& app) {
-  auto* cmd = app.add_subcommand(
-      "demo", "The main job on the built-in default scene (the Stanford bunny if "
-              "meshes/fetch_bunny.sh has fetched it, else a generated scene)");
+  auto* cmd =
+      app.add_subcommand("demo",
+                         "The main job on the built-in default scene (the Stanford bunny if "
+                         "meshes/fetch_bunny.sh has fetched it, else a generated scene)");
   struct Opts {
     std::string mesh, scheme = "loop", device, out_dir = "out/demo";
     std::size_t subdivide_to = 20000;
@@ -100,9 +101,10 @@ void register_demo(CLI::App& app) {
                   "terminal), yes, no")
       ->check(CLI::IsMember({"auto", "yes", "no"}))
       ->capture_default_str();
-  cmd->add_option("--up", o->up, "The mesh's up axis for the bakes (recorded in the files), "
-                                 "the pictures and the viewer (default: y for the bunny, z "
-                                 "otherwise)")
+  cmd->add_option("--up", o->up,
+                  "The mesh's up axis for the bakes (recorded in the files), "
+                  "the pictures and the viewer (default: y for the bunny, z "
+                  "otherwise)")
       ->check(CLI::IsMember({"x", "y", "z"}));
   cmd->add_flag("--json", o->json, "Print a JSON summary on stdout");
   cmd->callback([o] {
@@ -159,8 +161,8 @@ void register_demo(CLI::App& app) {
     summary["devices"] = devs;
     log("OpenCL devices: %zu\n", devices.size());
     for (std::size_t i = 0; i < devices.size(); ++i)
-      log("  %zu: %s (%s, %u compute units)\n", i, devices[i].name.c_str(),
-          devices[i].type.c_str(), devices[i].compute_units);
+      log("  %zu: %s (%s, %u compute units)\n", i, devices[i].name.c_str(), devices[i].type.c_str(),
+          devices[i].compute_units);
     const auto chosen = cl::select_devices(o->device);
     cl::Device device(chosen.front());
     t0 = std::chrono::steady_clock::now();
@@ -177,9 +179,12 @@ void register_demo(CLI::App& app) {
         "max |device - twin| = %.2e (%s, tolerance %.0e)\n",
         o->order, mesh.normals.size(), chosen.front().name.c_str(), device_s, twin_s, max_diff,
         agree ? "agree" : "DISAGREE", kDeviceTwinTolerance);
-    summary["sh_kernel"] = {{"device", chosen.front().name}, {"order", o->order},
-                            {"directions", mesh.normals.size()}, {"device_seconds", device_s},
-                            {"twin_seconds", twin_s}, {"max_abs_difference", max_diff},
+    summary["sh_kernel"] = {{"device", chosen.front().name},
+                            {"order", o->order},
+                            {"directions", mesh.normals.size()},
+                            {"device_seconds", device_s},
+                            {"twin_seconds", twin_s},
+                            {"max_abs_difference", max_diff},
                             {"agree", agree}};
 
     // 4. The SH core's accuracy at the orders the project relies on.
@@ -223,12 +228,17 @@ void register_demo(CLI::App& app) {
           model.clusters, model.max_pca, cs.seconds, cs.relative_error,
           static_cast<double>(file.transfer.size()) / cpca::storage_floats(model),
           cpca_path.c_str());
-      bakes.push_back({{"output", path}, {"kind", to_string(bo.kind)}, {"seconds", stats.seconds},
+      bakes.push_back({{"output", path},
+                       {"kind", to_string(bo.kind)},
+                       {"seconds", stats.seconds},
                        {"rays", stats.rays},
-                       {"compressed", {{"output", cpca_path}, {"clusters", model.clusters},
-                                       {"pca", model.max_pca}, {"seconds", cs.seconds},
-                                       {"relative_error", cs.relative_error},
-                                       {"iterations", cs.iterations}}}});
+                       {"compressed",
+                        {{"output", cpca_path},
+                         {"clusters", model.clusters},
+                         {"pca", model.max_pca},
+                         {"seconds", cs.seconds},
+                         {"relative_error", cs.relative_error},
+                         {"iterations", cs.iterations}}}});
     }
     summary["bakes"] = bakes;
 
@@ -269,8 +279,8 @@ void register_demo(CLI::App& app) {
         render::write_png(png, image);
         log("rendered %s (%s, 960x540, %.1f ms, CPU constants %.2f ms) -> %s\n", shot.name,
             gl::to_string(shot.mode), st.frame_ms, st.cpu_constants_ms, png.c_str());
-        pictures.push_back({{"output", png}, {"mode", gl::to_string(shot.mode)},
-                            {"frame_ms", st.frame_ms}});
+        pictures.push_back(
+            {{"output", png}, {"mode", gl::to_string(shot.mode)}, {"frame_ms", st.frame_ms}});
       }
     } catch (const std::runtime_error& e) {
       log("no pictures: %s\n", e.what());

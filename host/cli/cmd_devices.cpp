@@ -7,11 +7,18 @@
 namespace prt::cli {
 
 nlohmann::json device_json(const cl::DeviceInfo& d) {
-  return {{"platform_index", d.platform_index}, {"device_index", d.device_index},
-          {"platform", d.platform}, {"name", d.name}, {"vendor", d.vendor},
-          {"version", d.version}, {"driver", d.driver}, {"type", d.type},
-          {"compute_units", d.compute_units}, {"global_memory_bytes", d.global_memory},
-          {"local_memory_bytes", d.local_memory}, {"max_alloc_bytes", d.max_alloc},
+  return {{"platform_index", d.platform_index},
+          {"device_index", d.device_index},
+          {"platform", d.platform},
+          {"name", d.name},
+          {"vendor", d.vendor},
+          {"version", d.version},
+          {"driver", d.driver},
+          {"type", d.type},
+          {"compute_units", d.compute_units},
+          {"global_memory_bytes", d.global_memory},
+          {"local_memory_bytes", d.local_memory},
+          {"max_alloc_bytes", d.max_alloc},
           {"fp64", d.fp64}};
 }
 

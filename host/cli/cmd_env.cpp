@@ -38,9 +38,9 @@ void register_env(CLI::App& app) {
     const Image map = load_image(o->path);
     const auto t1 = std::chrono::steady_clock::now();
     Eigen::MatrixX3d c = sh::project_equirect(o->order, map);
-    const std::map<std::string, sh::Window> windows = {
-        {"none", sh::Window::None}, {"hanning", sh::Window::Hanning},
-        {"lanczos", sh::Window::Lanczos}};
+    const std::map<std::string, sh::Window> windows = {{"none", sh::Window::None},
+                                                       {"hanning", sh::Window::Hanning},
+                                                       {"lanczos", sh::Window::Lanczos}};
     for (int ch = 0; ch < 3; ++ch) {
       std::vector<double> col(c.rows());
       for (Eigen::Index i = 0; i < c.rows(); ++i) col[i] = c(i, ch);
@@ -58,11 +58,16 @@ void register_env(CLI::App& app) {
     if (o->json) {
       nlohmann::json coeffs = nlohmann::json::array();
       for (Eigen::Index i = 0; i < c.rows(); ++i) coeffs.push_back({c(i, 0), c(i, 1), c(i, 2)});
-      print_json({{"file", o->path}, {"width", map.width}, {"height", map.height},
-                  {"order", o->order}, {"window", o->window},
+      print_json({{"file", o->path},
+                  {"width", map.width},
+                  {"height", map.height},
+                  {"order", o->order},
+                  {"window", o->window},
                   {"mean_radiance", {c(0, 0) * y0, c(0, 1) * y0, c(0, 2) * y0}},
-                  {"band_energy", band_energy}, {"coefficients", coeffs},
-                  {"load_seconds", load_s}, {"projection_seconds", proj_s}});
+                  {"band_energy", band_energy},
+                  {"coefficients", coeffs},
+                  {"load_seconds", load_s},
+                  {"projection_seconds", proj_s}});
       return;
     }
     std::printf("%s: %d x %d, loaded in %.3f s, projected to order %d in %.3f s (window %s)\n",

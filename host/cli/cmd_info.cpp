@@ -141,8 +141,8 @@ void info_bake(const std::string& path, bool json) {
               h.rows(), h.cols(), h.light_order);
   if (h.kind == TransferKind::Exit) std::printf(", exit order %u", h.exit_order);
   std::printf(")\n");
-  std::printf("mesh: %u vertices, %u triangles, checksum %s, up axis %c\n", h.vertices,
-              h.triangles, hex64(h.mesh_checksum).c_str(), h.up);
+  std::printf("mesh: %u vertices, %u triangles, checksum %s, up axis %c\n", h.vertices, h.triangles,
+              hex64(h.mesh_checksum).c_str(), h.up);
   std::printf("bake: %u rays, %u bounce%s, shadows %s, seed %llu\n", h.rays, h.bounces,
               h.bounces == 1 ? "" : "s", h.shadows ? "on" : "off",
               static_cast<unsigned long long>(h.seed));
@@ -168,8 +168,7 @@ nlohmann::json cpca_json(const std::string& path, const CpcaFile& f) {
   const double stored = cpca::storage_floats(f.model);
   const double full = static_cast<double>(f.model.points) * static_cast<double>(f.model.dims);
   double average_pca = 0;
-  for (std::uint32_t id : f.model.assignment)
-    average_pca += f.model.pca_count[id];
+  for (std::uint32_t id : f.model.assignment) average_pca += f.model.pca_count[id];
   if (f.model.points > 0) average_pca /= static_cast<double>(f.model.points);
   // Recompute the error from the stored per-vertex errors, as a consistency figure beside the
   // header's (they agree to float rounding of the per-vertex values).
@@ -177,15 +176,17 @@ nlohmann::json cpca_json(const std::string& path, const CpcaFile& f) {
   for (float e : f.vertex_error) vertex_error_sum += e;
   nlohmann::json j = transfer_fields(path, "cpca", h);
   j.update({{"dims", h.dims()},
-            {"bake", {{"rays", h.rays}, {"bounces", h.bounces},
-                      {"shadows", h.shadows}, {"projection", h.projection},
-                      {"options", json_or_text(h.bake_options_json)}}},
+            {"bake",
+             {{"rays", h.rays},
+              {"bounces", h.bounces},
+              {"shadows", h.shadows},
+              {"projection", h.projection},
+              {"options", json_or_text(h.bake_options_json)}}},
             {"method", cpca::to_string(h.method)},
             {"adaptive", h.adaptive},
             {"clusters", h.clusters},
             {"max_pca", h.max_pca},
-            {"pca", h.adaptive ? nlohmann::json(f.model.pca_count)
-                               : nlohmann::json(h.max_pca)},
+            {"pca", h.adaptive ? nlohmann::json(f.model.pca_count) : nlohmann::json(h.max_pca)},
             {"average_pca", average_pca},
             {"cluster_sizes", f.cluster_size},
             {"iterations", h.iterations},
@@ -218,14 +219,14 @@ void info_cpca(const std::string& path, bool json) {
   std::printf("source: %s (%s), %u channel%s, %u x %u per vertex and channel, material %s\n",
               to_string(h.kind), kind_description(h.kind), h.channels, h.channels == 1 ? "" : "s",
               h.rows(), h.cols(), h.material.empty() ? "(none)" : h.material.c_str());
-  std::printf("mesh: %u vertices, %u triangles, checksum %s, up axis %c\n", h.vertices,
-              h.triangles, hex64(h.mesh_checksum).c_str(), h.up);
-  std::printf("compression: %s%s, %u clusters, n' %s%.2f (max %u), %u iteration%s, %.2f s, "
-              "seed %llu\n",
-              cpca::to_string(h.method), h.adaptive ? " adaptive" : "", h.clusters,
-              h.adaptive ? "average " : "", j["average_pca"].get<double>(), h.max_pca,
-              h.iterations, h.iterations == 1 ? "" : "s", h.seconds,
-              static_cast<unsigned long long>(h.seed));
+  std::printf("mesh: %u vertices, %u triangles, checksum %s, up axis %c\n", h.vertices, h.triangles,
+              hex64(h.mesh_checksum).c_str(), h.up);
+  std::printf(
+      "compression: %s%s, %u clusters, n' %s%.2f (max %u), %u iteration%s, %.2f s, "
+      "seed %llu\n",
+      cpca::to_string(h.method), h.adaptive ? " adaptive" : "", h.clusters,
+      h.adaptive ? "average " : "", j["average_pca"].get<double>(), h.max_pca, h.iterations,
+      h.iterations == 1 ? "" : "s", h.seconds, static_cast<unsigned long long>(h.seed));
   std::printf("error: squared %.6g, relative %.4e (of |data|^2 = %.6g)\n", h.squared_error,
               h.relative_error, h.data_squared_norm);
   std::printf("storage: %.0f floats against %.0f uncompressed (%.1fx)%s\n",
@@ -255,7 +256,8 @@ void register_info(CLI::App& app) {
       "info", "Header and statistics of a bake file (.prtb) or a compressed file (.cpca)");
   auto path = std::make_shared<std::string>();
   auto json = std::make_shared<bool>(false);
-  cmd->add_option("FILE", *path, "A .prtb or .cpca file (recognised by its magic number)")->required();
+  cmd->add_option("FILE", *path, "A .prtb or .cpca file (recognised by its magic number)")
+      ->required();
   cmd->add_flag("--json", *json, "Print JSON");
   cmd->callback([path, json] {
     const std::string head = read_magic(*path);

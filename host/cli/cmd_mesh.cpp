@@ -20,7 +20,9 @@ nlohmann::json report_json(const ValidationReport& r) {
                       {"severity", i.severity == Severity::Fatal ? "fatal" : "warning"},
                       {"count", i.count},
                       {"message", i.message}});
-  return {{"vertices_read", r.vertices}, {"faces_read", r.faces}, {"fatal", r.has_fatal()},
+  return {{"vertices_read", r.vertices},
+          {"faces_read", r.faces},
+          {"fatal", r.has_fatal()},
           {"issues", issues}};
 }
 
@@ -40,7 +42,8 @@ nlohmann::json bounds_json(const Mesh& m) {
     hi = hi.cwiseMax(p);
   }
   if (m.positions.empty()) lo = hi = Eigen::Vector3f::Zero();
-  return {{"min", {lo.x(), lo.y(), lo.z()}}, {"max", {hi.x(), hi.y(), hi.z()}},
+  return {{"min", {lo.x(), lo.y(), lo.z()}},
+          {"max", {hi.x(), hi.y(), hi.z()}},
           {"diagonal", (hi - lo).norm()}};
 }
 
@@ -133,9 +136,12 @@ void register_mesh(CLI::App& app) {
           std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       save_mesh(o->out, m);
       if (o->json) {
-        print_json({{"input", o->path}, {"output", o->out}, {"scheme", o->scheme},
+        print_json({{"input", o->path},
+                    {"output", o->out},
+                    {"scheme", o->scheme},
                     {"vertices_in", loaded.mesh.positions.size()},
-                    {"vertices", m.positions.size()}, {"triangles", m.triangles.size()},
+                    {"vertices", m.positions.size()},
+                    {"triangles", m.triangles.size()},
                     {"seconds", secs}});
         return;
       }

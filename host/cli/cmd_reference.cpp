@@ -62,9 +62,10 @@ double noise_of(const std::vector<Eigen::Vector3d>& se, const std::vector<Eigen:
 }  // namespace
 
 void register_reference(CLI::App& app) {
-  auto* cmd = app.add_subcommand(
-      "reference", "End-to-end error of a compressed file against an independent Monte Carlo "
-                   "reference, split into transfer, compression and lighting parts");
+  auto* cmd =
+      app.add_subcommand("reference",
+                         "End-to-end error of a compressed file against an independent Monte Carlo "
+                         "reference, split into transfer, compression and lighting parts");
   struct Opts {
     std::string in, env, up, window = "none";
     std::size_t vertices = 64, samples = 65536;
@@ -100,8 +101,9 @@ void register_reference(CLI::App& app) {
     const CpcaFile file = read_cpca(o->in);
     const char up = resolve_up(o->up, file.header.up, o->in, false);
     if (file.header.kind == TransferKind::Incident)
-      throw InputError(o->in, "transferred-incident files are not evaluated (exit or diffuse "
-                              "only)");
+      throw InputError(o->in,
+                       "transferred-incident files are not evaluated (exit or diffuse "
+                       "only)");
     if (file.mesh.positions.empty()) throw InputError(o->in, "the mesh has no vertices");
     const render::Environment env =
         o->env.empty() ? render::builtin_environment() : render::load_environment(o->env);
@@ -112,10 +114,10 @@ void register_reference(CLI::App& app) {
     // What the reference integrates: the bake's material, albedo, bounces and shadows.
     const render::UnshadowedTransfer u = render::unshadowed_transfer(file);  // parses albedo
     ReferenceOptions ro;
-    ro.material = parse_material(
-        file.header.material,
-        Eigen::Vector3f(static_cast<float>(u.albedo[0]), static_cast<float>(u.albedo[1]),
-                        static_cast<float>(u.albedo[2])));
+    ro.material =
+        parse_material(file.header.material, Eigen::Vector3f(static_cast<float>(u.albedo[0]),
+                                                             static_cast<float>(u.albedo[1]),
+                                                             static_cast<float>(u.albedo[2])));
     ro.bounces = static_cast<int>(file.header.bounces);
     ro.shadows = file.header.shadows;
     ro.samples = o->samples;
@@ -127,8 +129,8 @@ void register_reference(CLI::App& app) {
     const Environment full = reference_environment(env, up);
     // Both lights along the same paths (reference_radiance_pair): `lighting` gets its own
     // error bar, and the rays are traced once.
-    const ReferencePair pair = reference_radiance_pair(file.mesh, s.vertices, s.views, full,
-                                                       lighting_environment(l), ro);
+    const ReferencePair pair =
+        reference_radiance_pair(file.mesh, s.vertices, s.views, full, lighting_environment(l), ro);
     const ReferenceResult& ref = pair.first;
     const std::vector<Eigen::Vector3d>& ref_sh = pair.second.radiance;
 
@@ -197,35 +199,35 @@ void register_reference(CLI::App& app) {
     if (o->json) {
       nlohmann::json per = nlohmann::json::array();
       for (std::size_t i = 0; i < s.vertices.size(); ++i) {
-        nlohmann::json v = {{"vertex", s.vertices[i]},
-                            {"view", {s.views[i].x(), s.views[i].y(), s.views[i].z()}},
-                            {"reference", {ref.radiance[i].x(), ref.radiance[i].y(),
-                                           ref.radiance[i].z()}},
-                            {"reference_std_error", {ref.std_error[i].x(), ref.std_error[i].y(),
-                                                     ref.std_error[i].z()}},
-                            {"cpca", {cpca_rad[i].x(), cpca_rad[i].y(), cpca_rad[i].z()}}};
+        nlohmann::json v = {
+            {"vertex", s.vertices[i]},
+            {"view", {s.views[i].x(), s.views[i].y(), s.views[i].z()}},
+            {"reference", {ref.radiance[i].x(), ref.radiance[i].y(), ref.radiance[i].z()}},
+            {"reference_std_error",
+             {ref.std_error[i].x(), ref.std_error[i].y(), ref.std_error[i].z()}},
+            {"cpca", {cpca_rad[i].x(), cpca_rad[i].y(), cpca_rad[i].z()}}};
         if (have_raw) v["uncompressed"] = {raw_rad[i].x(), raw_rad[i].y(), raw_rad[i].z()};
         per.push_back(v);
       }
-      nlohmann::json j = {{"file", o->in},
-                          {"environment", env.name},
-                          {"up", std::string(1, up)},
-                          {"window", sh::to_string(window)},
-                          {"samples", o->samples},
-                          {"vertices", s.vertices.size()},
-                          {"reference_rays", ref.rays},
-                          {"reference_seconds", ref.seconds},
-                          {"reference_seed", ro.seed},
-                          {"env_sampling", ro.env_sampling},
-                          {"reference_relative_std_error", noise},
-                          {"reference_noise", {{"total", noise},
-                                               {"transfer_only", noise_sh},
-                                               {"lighting", noise_lighting}}},
-                          {"warnings", warnings},
-                          {"total", total},
-                          {"transfer_only", transfer_only},
-                          {"lighting", lighting},
-                          {"per_vertex", per}};
+      nlohmann::json j = {
+          {"file", o->in},
+          {"environment", env.name},
+          {"up", std::string(1, up)},
+          {"window", sh::to_string(window)},
+          {"samples", o->samples},
+          {"vertices", s.vertices.size()},
+          {"reference_rays", ref.rays},
+          {"reference_seconds", ref.seconds},
+          {"reference_seed", ro.seed},
+          {"env_sampling", ro.env_sampling},
+          {"reference_relative_std_error", noise},
+          {"reference_noise",
+           {{"total", noise}, {"transfer_only", noise_sh}, {"lighting", noise_lighting}}},
+          {"warnings", warnings},
+          {"total", total},
+          {"transfer_only", transfer_only},
+          {"lighting", lighting},
+          {"per_vertex", per}};
       j["uncompressed"] = have_raw ? nlohmann::json(uncompressed) : nlohmann::json(nullptr);
       j["reference_noise"]["uncompressed"] =
           have_raw ? nlohmann::json(noise) : nlohmann::json(nullptr);
@@ -233,23 +235,32 @@ void register_reference(CLI::App& app) {
       print_json(j);
       return;
     }
-    std::printf("%s against the reference (%zu sample vertices x %zu paths, %s, up %c, window "
-                "%s, %.1f s%s):\n",
-                o->in.c_str(), s.vertices.size(), o->samples, env.name.c_str(), up,
-                sh::to_string(window), ref.seconds, ro.env_sampling ? "" : ", BRDF sampling only");
-    std::printf("  total (CPCA vs reference, full environment)      %.3e"
-                "  (reference noise %.1e)\n", total, noise);
-    std::printf("  transfer only (CPCA vs reference, SH lighting)   %.3e"
-                "  (reference noise %.1e)\n", transfer_only, noise_sh);
+    std::printf(
+        "%s against the reference (%zu sample vertices x %zu paths, %s, up %c, window "
+        "%s, %.1f s%s):\n",
+        o->in.c_str(), s.vertices.size(), o->samples, env.name.c_str(), up, sh::to_string(window),
+        ref.seconds, ro.env_sampling ? "" : ", BRDF sampling only");
+    std::printf(
+        "  total (CPCA vs reference, full environment)      %.3e"
+        "  (reference noise %.1e)\n",
+        total, noise);
+    std::printf(
+        "  transfer only (CPCA vs reference, SH lighting)   %.3e"
+        "  (reference noise %.1e)\n",
+        transfer_only, noise_sh);
     if (have_raw) {
-      std::printf("  uncompressed transfer vs reference               %.3e"
-                  "  (reference noise %.1e)\n", uncompressed, noise);
+      std::printf(
+          "  uncompressed transfer vs reference               %.3e"
+          "  (reference noise %.1e)\n",
+          uncompressed, noise);
       std::printf("  compression (CPCA vs uncompressed)               %.3e\n", compression);
     } else {
       std::printf("  uncompressed, compression: n/a (compress with --keep-uncompressed)\n");
     }
-    std::printf("  lighting order %d (SH lighting vs full, reference) %.3e"
-                "  (reference noise %.1e)\n", order, lighting, noise_lighting);
+    std::printf(
+        "  lighting order %d (SH lighting vs full, reference) %.3e"
+        "  (reference noise %.1e)\n",
+        order, lighting, noise_lighting);
     std::printf("  reference's own relative standard error          %.3e\n", noise);
   });
 }

@@ -36,8 +36,7 @@ Eigen::Matrix3d parse_light(const std::string& text, char up) {
 void check_size(int width, int height) {
   if (width < 1 || height < 1 || width > 16384 || height > 16384)
     throw InputError("--width/--height", "image size " + std::to_string(width) + " x " +
-                                             std::to_string(height) +
-                                             " is outside 1..16384");
+                                             std::to_string(height) + " is outside 1..16384");
 }
 
 render::Environment load_env(const std::string& path) {
@@ -107,20 +106,22 @@ nlohmann::json stats_json(const gl::FrameStats& s) {
 }  // namespace
 
 void register_render(CLI::App& app) {
-  auto* cmd = app.add_subcommand(
-      "render", "Render a compressed file (.cpca) to a PNG, headless (needs an X display: "
-                "use xvfb-run without a screen)");
+  auto* cmd =
+      app.add_subcommand("render",
+                         "Render a compressed file (.cpca) to a PNG, headless (needs an X display: "
+                         "use xvfb-run without a screen)");
   struct Opts {
     std::string in, env, out, camera = "30,20,3.2,40", light = "0,0", mode = "multipass", up,
-                                 window = "none", material;
+                              window = "none", material;
     int width = 1280, height = 720, frames = 1;
     float exposure = 0;
     bool no_background = false, json = false, quiet = false;
   };
   auto o = std::make_shared<Opts>();
   cmd->add_option("FILE", o->in, "Compressed file (.cpca) from prt compress")->required();
-  cmd->add_option("--env", o->env, "Environment map, equirectangular EXR or .hdr (default: "
-                                   "the built-in sky)");
+  cmd->add_option("--env", o->env,
+                  "Environment map, equirectangular EXR or .hdr (default: "
+                  "the built-in sky)");
   cmd->add_option("-o,--out", o->out, "Output PNG (written atomically)")->required();
   cmd->add_option("--width", o->width, "Image width in pixels")->capture_default_str();
   cmd->add_option("--height", o->height, "Image height in pixels")->capture_default_str();
@@ -136,10 +137,12 @@ void register_render(CLI::App& app) {
   cmd->add_option("--mode", o->mode,
                   "multipass, singlepass, uncompressed, unshadowed, clusters or error")
       ->capture_default_str();
-  cmd->add_option("--up", o->up, "The mesh's up axis (x, y or z; default: the one the file "
-                                 "records); the environment's +z is turned onto it");
-  cmd->add_option("--window", o->window, "Ringing window on the lighting's SH: none, hanning, "
-                                         "lanczos")
+  cmd->add_option("--up", o->up,
+                  "The mesh's up axis (x, y or z; default: the one the file "
+                  "records); the environment's +z is turned onto it");
+  cmd->add_option("--window", o->window,
+                  "Ringing window on the lighting's SH: none, hanning, "
+                  "lanczos")
       ->capture_default_str();
   cmd->add_option("--exposure", o->exposure, "Exposure in EV (stops): radiance x 2^EV")
       ->capture_default_str();
@@ -203,16 +206,18 @@ void register_render(CLI::App& app) {
 
 void register_bench_render(CLI::App& bench) {
   auto* cmd = bench.add_subcommand(
-      "render", "Renderer benchmark: frame time and its split (CPU constants, GPU draw) per "
-                "mode, median of N frames (docs/render.md)");
+      "render",
+      "Renderer benchmark: frame time and its split (CPU constants, GPU draw) per "
+      "mode, median of N frames (docs/render.md)");
   struct Opts {
     std::string in, env, up, camera = "30,20,3.2,40", window = "none", material;
     int width = 1280, height = 720, frames = 20, constants_runs = 200;
     bool json = false;
   };
   auto o = std::make_shared<Opts>();
-  cmd->add_option("FILE", o->in, "Compressed file (.cpca); docs/render.md uses the bunny "
-                                 "glossy bake at 256 clusters, n' = 8")
+  cmd->add_option("FILE", o->in,
+                  "Compressed file (.cpca); docs/render.md uses the bunny "
+                  "glossy bake at 256 clusters, n' = 8")
       ->required();
   cmd->add_option("--env", o->env, "Environment map (default: the built-in sky)");
   cmd->add_option("--width", o->width, "Frame width")->capture_default_str();
@@ -250,19 +255,18 @@ void register_bench_render(CLI::App& bench) {
       const auto t0 = std::chrono::steady_clock::now();
       const render::ClusterConstants c = render::compute_constants(file, scene.lighting(r));
       constants_ms.push_back(
-          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
-              .count());
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
       if (c.values.empty() && file.model.clusters > 0) throw InternalError("no constants");
     }
     const std::string kind =
         std::string(to_string(file.header.kind)) +
         (settings.material ? " (material " + to_string(*settings.material) + ")" : "");
-    std::printf("# prt bench render: %s, %u vertices, %u triangles, %zu clusters, n' max %d "
-                "mean %.2f, %s %u x %u, %dx%d, %s, up %c, window %s\n",
-                o->in.c_str(), file.header.vertices, file.header.triangles, file.model.clusters,
-                file.model.max_pca, mean_pca(file), kind.c_str(), file.header.rows(),
-                file.header.cols(), o->width, o->height, context->info().renderer.c_str(), up,
-                sh::to_string(window));
+    std::printf(
+        "# prt bench render: %s, %u vertices, %u triangles, %zu clusters, n' max %d "
+        "mean %.2f, %s %u x %u, %dx%d, %s, up %c, window %s\n",
+        o->in.c_str(), file.header.vertices, file.header.triangles, file.model.clusters,
+        file.model.max_pca, mean_pca(file), kind.c_str(), file.header.rows(), file.header.cols(),
+        o->width, o->height, context->info().renderer.c_str(), up, sh::to_string(window));
     std::printf("# CPU cluster constants alone: median %.3f ms over %d runs (target < 3 ms)\n",
                 median(constants_ms), o->constants_runs);
     std::printf("| mode | frame ms | fps | CPU constants ms | GPU draw ms | draws | overdraw |\n");
@@ -281,9 +285,8 @@ void register_bench_render(CLI::App& bench) {
       const gl::FrameStats s = median_frames(
           scene, settings, o->width, o->height, o->frames,
           [&](int i) { settings.light = gl::light_rotation(5.0 * i, 0, up); }, nullptr);
-      std::printf("| %s | %.2f | %.1f | %.3f | %.2f | %zu | %.3f |\n", to_string(mode),
-                  s.frame_ms, 1000.0 / s.frame_ms, s.cpu_constants_ms, s.gpu_draw_ms, s.draws,
-                  s.overdraw);
+      std::printf("| %s | %.2f | %.1f | %.3f | %.2f | %zu | %.3f |\n", to_string(mode), s.frame_ms,
+                  1000.0 / s.frame_ms, s.cpu_constants_ms, s.gpu_draw_ms, s.draws, s.overdraw);
       std::fflush(stdout);
       nlohmann::json j = stats_json(s);
       j["mode"] = to_string(mode);
@@ -304,9 +307,10 @@ void register_bench_render(CLI::App& bench) {
       worst = std::max(worst, d);
       differing += d > 0 ? 1 : 0;
     }
-    std::printf("# multipass vs singlepass, 8-bit sRGB: max difference %d/255, %zu of %zu "
-                "channel values differ\n",
-                worst, differing, multi.rgb.size());
+    std::printf(
+        "# multipass vs singlepass, 8-bit sRGB: max difference %d/255, %zu of %zu "
+        "channel values differ\n",
+        worst, differing, multi.rgb.size());
     nlohmann::json errors = nlohmann::json::object();
     if (scene.unavailable(gl::Mode::Uncompressed).empty()) {
       settings.mode = gl::Mode::Uncompressed;

@@ -18,8 +18,8 @@ namespace {
 
 // The extremes of the materials: Phong 1 to 10,000, Ward from 1 down to kMinWardAlpha (isotropic and
 // anisotropic), Lambert; each at albedo 0 and 1.
-const char* const kExtremeMaterials[] = {"lambert",    "phong:1",     "phong:10",  "phong:100",
-                                         "phong:1000", "phong:10000", "ward:1",    "ward:0.1",
+const char* const kExtremeMaterials[] = {"lambert",    "phong:1",     "phong:10",       "phong:100",
+                                         "phong:1000", "phong:10000", "ward:1",         "ward:0.1",
                                          "ward:0.01",  "ward:0.001",  "ward:0.001,0.01"};
 
 // The stability table (docs/stability.md). `order31` is the SH order of the first section,
@@ -64,29 +64,29 @@ void print_stability(int order31, int material_order, unsigned seed, bool json) 
   // The least-squares projection against the Gram matrix's condition number.
   nlohmann::json gram = nlohmann::json::array();
   if (!json) {
-    std::printf("\nLeast-squares hemispherical projection, floor %.0e (host/core/brdf.h); bounds with "
-                "the floor: |P| <= %.0e, |P|_H <= %.0e\n",
-                kGramEigenFloor, 1.0 / kGramEigenFloor, 1.0 / std::sqrt(kGramEigenFloor));
-    std::printf("  %5s %10s %10s %7s | %-21s | %-21s | %-21s\n", "order", "cond(A)",
-                "min eig", "floored", "|P|: floor, none", "|P|_H: floor, none",
-                "round trip: floor, none");
+    std::printf(
+        "\nLeast-squares hemispherical projection, floor %.0e (host/core/brdf.h); bounds with "
+        "the floor: |P| <= %.0e, |P|_H <= %.0e\n",
+        kGramEigenFloor, 1.0 / kGramEigenFloor, 1.0 / std::sqrt(kGramEigenFloor));
+    std::printf("  %5s %10s %10s %7s | %-21s | %-21s | %-21s\n", "order", "cond(A)", "min eig",
+                "floored", "|P|: floor, none", "|P|_H: floor, none", "round trip: floor, none");
   }
   for (int order = 2; order <= 10; ++order) {
     const auto w = least_squares_stability(order, kGramEigenFloor);
     const auto n = least_squares_stability(order, 0.0);
-    gram.push_back({{"order", order},
-                    {"condition_number", w.condition_number},
-                    {"min_eigenvalue", w.min_eigenvalue},
-                    {"floored", w.floored},
-                    {"amplification", {w.amplification, n.amplification}},
-                    {"hemisphere_amplification",
-                     {w.hemisphere_amplification, n.hemisphere_amplification}},
-                    {"round_trip_error", {w.round_trip_error, n.round_trip_error}}});
+    gram.push_back(
+        {{"order", order},
+         {"condition_number", w.condition_number},
+         {"min_eigenvalue", w.min_eigenvalue},
+         {"floored", w.floored},
+         {"amplification", {w.amplification, n.amplification}},
+         {"hemisphere_amplification", {w.hemisphere_amplification, n.hemisphere_amplification}},
+         {"round_trip_error", {w.round_trip_error, n.round_trip_error}}});
     if (!json) {
-      std::printf("  %5d %10.3e %10.3e %7d | %9.3e %9.3e   | %9.3e %9.3e   | %9.3e %9.3e\n",
-                  order, w.condition_number, w.min_eigenvalue, w.floored, w.amplification,
-                  n.amplification, w.hemisphere_amplification, n.hemisphere_amplification,
-                  w.round_trip_error, n.round_trip_error);
+      std::printf("  %5d %10.3e %10.3e %7d | %9.3e %9.3e   | %9.3e %9.3e   | %9.3e %9.3e\n", order,
+                  w.condition_number, w.min_eigenvalue, w.floored, w.amplification, n.amplification,
+                  w.hemisphere_amplification, n.hemisphere_amplification, w.round_trip_error,
+                  n.round_trip_error);
     }
   }
   out["least_squares"] = gram;
@@ -95,11 +95,12 @@ void print_stability(int order31, int material_order, unsigned seed, bool json) 
   nlohmann::json mats = nlohmann::json::array();
   std::vector<std::string> warnings;
   if (!json) {
-    std::printf("\nExtreme materials, exit and light order %d, least squares (warn above %.0f%% "
-                "of the lobe's energy in bands >= %d)\n",
-                material_order, 100.0 * kLobeWarnEnergyFraction, material_order);
-    std::printf("  %-16s %10s %12s %10s %10s %8s %6s\n", "material", "lobe (rad)",
-                "energy lost", "max|B|", "max|C|", "finite", "warns");
+    std::printf(
+        "\nExtreme materials, exit and light order %d, least squares (warn above %.0f%% "
+        "of the lobe's energy in bands >= %d)\n",
+        material_order, 100.0 * kLobeWarnEnergyFraction, material_order);
+    std::printf("  %-16s %10s %12s %10s %10s %8s %6s\n", "material", "lobe (rad)", "energy lost",
+                "max|B|", "max|C|", "finite", "warns");
   }
   for (const char* spec : kExtremeMaterials) {
     const Material m1 = parse_material(spec, Eigen::Vector3f(1, 1, 1));
@@ -135,7 +136,8 @@ void print_stability(int order31, int material_order, unsigned seed, bool json) 
     print_json(out);
     return;
   }
-  std::printf("  (finite: B and C have no NaN or inf, and albedo 0 and 1 give the same operators)\n");
+  std::printf(
+      "  (finite: B and C have no NaN or inf, and albedo 0 and 1 give the same operators)\n");
   for (const std::string& w : warnings) std::printf("  warning: %s\n", w.c_str());
 }
 
@@ -169,12 +171,14 @@ void register_sh(CLI::App& app) {
                   "Print the stability table of docs/stability.md instead (SH at 31 bands, "
                   "1000 composed rotations, least squares against the Gram condition number, "
                   "extreme materials)");
-  check->add_option("--stability-order", o->stability_order,
-                    "SH order of the stability table's first section")
+  check
+      ->add_option("--stability-order", o->stability_order,
+                   "SH order of the stability table's first section")
       ->check(CLI::Range(1, sh::kMaxOrder))
       ->capture_default_str();
-  check->add_option("--material-order", o->material_order,
-                    "Exit and light order of the stability table's material section")
+  check
+      ->add_option("--material-order", o->material_order,
+                   "Exit and light order of the stability table's material section")
       ->check(CLI::Range(1, kMaxOperatorOrder))
       ->capture_default_str();
   check->callback([o] {
@@ -183,16 +187,19 @@ void register_sh(CLI::App& app) {
       return;
     }
     nlohmann::json rows = nlohmann::json::array();
-    if (!o->json) std::printf("%6s %22s %22s %10s\n", "order", "orthonormality max|G-I|",
-                              "rotation max error", "seconds");
+    if (!o->json)
+      std::printf("%6s %22s %22s %10s\n", "order", "orthonormality max|G-I|", "rotation max error",
+                  "seconds");
     for (int n : o->orders) {
       auto t0 = std::chrono::steady_clock::now();
       const auto ortho = sh::orthonormality_error(n);
       const double rot = sh::rotation_error(n, o->seed);
       const double secs =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      rows.push_back({{"order", n}, {"orthonormality_error", ortho.max_abs_error},
-                      {"rotation_error", rot}, {"seconds", secs}});
+      rows.push_back({{"order", n},
+                      {"orthonormality_error", ortho.max_abs_error},
+                      {"rotation_error", rot},
+                      {"seconds", secs}});
       if (!o->json) std::printf("%6d %22.3e %22.3e %10.3f\n", n, ortho.max_abs_error, rot, secs);
     }
     const auto cond = sh::gram_condition_numbers(o->gram_max);

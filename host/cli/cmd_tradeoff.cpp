@@ -78,11 +78,11 @@ struct Pending {
 struct Point {
   std::string sweep, setting;  // e.g. "diffuse rays", "rays=256"
   double bake_s = 0, compress_s = 0, constants_ms = 0;
-  double frame_ms = -1;        // multi-pass frame at 640 x 360 (CPCA points with a display;
-                               // -1: not measured)
+  double frame_ms = -1;          // multi-pass frame at 640 x 360 (CPCA points with a display;
+                                 // -1: not measured)
   std::vector<Pending> pending;  // one per environment, until the references are made
-  std::vector<Parts> parts;    // end-to-end, against the reference: one per environment
-  double floats = 0;           // per-vertex floats stored (transfer or CPCA)
+  std::vector<Parts> parts;      // end-to-end, against the reference: one per environment
+  double floats = 0;             // per-vertex floats stored (transfer or CPCA)
   std::uint64_t rays = 0;
 };
 
@@ -113,8 +113,8 @@ std::vector<Light> load_lights(const std::vector<std::string>& names, char up) {
     l.env = sky ? render::builtin_environment() : render::load_environment(name);
     l.label = sky ? "sky" : std::filesystem::path(name).stem().string();
     const std::string base = l.label;
-    for (int k = 2; std::any_of(out.begin(), out.end(),
-                                [&](const Light& o) { return o.label == l.label; });
+    for (int k = 2;
+         std::any_of(out.begin(), out.end(), [&](const Light& o) { return o.label == l.label; });
          ++k)
       l.label = base + "-" + std::to_string(k);
     l.reference = reference_environment(l.env, up);
@@ -127,10 +127,11 @@ std::vector<Light> load_lights(const std::vector<std::string>& names, char up) {
 
 void register_bench_tradeoff(CLI::App& bench) {
   auto* cmd = bench.add_subcommand(
-      "tradeoff", "Time against end-to-end error (against an independent reference "
-                  "integrator) for rays, SH order, bounces, projection, clusters, PCA "
-                  "vectors and the lighting window: CSV, PNG charts with the Pareto front, "
-                  "Markdown report");
+      "tradeoff",
+      "Time against end-to-end error (against an independent reference "
+      "integrator) for rays, SH order, bounces, projection, clusters, PCA "
+      "vectors and the lighting window: CSV, PNG charts with the Pareto front, "
+      "Markdown report");
   struct Opts {
     std::string mesh, out_dir = "out/tradeoff", device, sweeps, up = "z";
     std::vector<std::string> envs;
@@ -140,9 +141,10 @@ void register_bench_tradeoff(CLI::App& bench) {
   };
   auto o = std::make_shared<Opts>();
   cmd->add_option("MESH", o->mesh, "Mesh (default: the built-in scene, the bunny when fetched)");
-  cmd->add_option("--env", o->envs, "Environments to measure under, repeated or comma-separated: "
-                                    "equirect EXR or .hdr maps, and `sky` for the built-in sky "
-                                    "(default: sky); every bake is measured under each")
+  cmd->add_option("--env", o->envs,
+                  "Environments to measure under, repeated or comma-separated: "
+                  "equirect EXR or .hdr maps, and `sky` for the built-in sky "
+                  "(default: sky); every bake is measured under each")
       ->delimiter(',');
   cmd->add_option("--subdivide-to", o->subdivide_to, "Vertex count to subdivide up to")
       ->capture_default_str();
@@ -154,8 +156,9 @@ void register_bench_tradeoff(CLI::App& bench) {
   cmd->add_option("--out-dir", o->out_dir, "Where the CSV, charts and report go")
       ->capture_default_str();
   cmd->add_option("--device", o->device, "OpenCL device of the bakes (as prt bake)");
-  cmd->add_option("--up", o->up, "The mesh's up axis (x, y or z): recorded in the bakes, and "
-                                 "the environment's +z is turned onto it for every measurement")
+  cmd->add_option("--up", o->up,
+                  "The mesh's up axis (x, y or z): recorded in the bakes, and "
+                  "the environment's +z is turned onto it for every measurement")
       ->capture_default_str();
   cmd->add_option("--seed", o->seed, "Seed of the sample choice, bakes and reference")
       ->capture_default_str();
@@ -189,8 +192,7 @@ void register_bench_tradeoff(CLI::App& bench) {
     std::string env_names;
     for (const Light& l : lights) env_names += (env_names.empty() ? "" : ", ") + l.label;
     std::fprintf(stderr, "tradeoff: %s, %zu vertices, %zu triangles, environments %s\n",
-                 source.c_str(), mesh.positions.size(), mesh.triangles.size(),
-                 env_names.c_str());
+                 source.c_str(), mesh.positions.size(), mesh.triangles.size(), env_names.c_str());
 
     const Eigen::Vector3f albedo(0.8f, 0.8f, 0.8f);
     const Material lambert = parse_material("lambert", albedo);
@@ -207,9 +209,9 @@ void register_bench_tradeoff(CLI::App& bench) {
 
     // The sweeps to run: a sweep's key is its name with '-' for spaces.
     const std::vector<std::string> sweep_keys = {
-        "diffuse-rays",   "diffuse-order",      "diffuse-bounces",   "diffuse-accumulate",
-        "diffuse-per-vertex", "glossy-order",   "glossy-rays",       "glossy-projection",
-        "glossy-accumulate",  "cpca",           "window"};
+        "diffuse-rays",       "diffuse-order", "diffuse-bounces", "diffuse-accumulate",
+        "diffuse-per-vertex", "glossy-order",  "glossy-rays",     "glossy-projection",
+        "glossy-accumulate",  "cpca",          "window"};
     std::vector<std::string> wanted;
     for (std::stringstream ss(o->sweeps); ss.good();) {
       std::string k;
@@ -250,8 +252,8 @@ void register_bench_tradeoff(CLI::App& bench) {
                                        s.views[i], q.lighting));
           if (model) {
             cpca::reconstruct(*model, v, x.data());
-            q.rec.push_back(prt_radiance(file.header, file.mesh, v, x.data(), s.views[i],
-                                         q.lighting));
+            q.rec.push_back(
+                prt_radiance(file.header, file.mesh, v, x.data(), s.views[i], q.lighting));
           }
         }
         out.push_back(std::move(q));
@@ -259,8 +261,7 @@ void register_bench_tradeoff(CLI::App& bench) {
       return out;
     };
     auto measure = [&](const std::string& sweep, const std::string& setting, BakeOptions bo,
-                       BakeFile* keep = nullptr, double plan_s = 0,
-                       std::uint64_t plan_rays = 0) {
+                       BakeFile* keep = nullptr, double plan_s = 0, std::uint64_t plan_rays = 0) {
       if (!want(sweep)) return;
       bo.device = o->device;
       bo.seed = o->seed;
@@ -275,8 +276,8 @@ void register_bench_tradeoff(CLI::App& bench) {
       p.rays = st.rays + plan_rays;
       p.pending = record(file, bo.material, sh::Window::None);
       p.floats = static_cast<double>(dims);
-      std::fprintf(stderr, "tradeoff: %-16s %-14s bake %.2f s\n", sweep.c_str(),
-                   setting.c_str(), p.bake_s);
+      std::fprintf(stderr, "tradeoff: %-16s %-14s bake %.2f s\n", sweep.c_str(), setting.c_str(),
+                   p.bake_s);
       points.push_back(p);
       if (keep) *keep = std::move(file);
     };
@@ -288,7 +289,8 @@ void register_bench_tradeoff(CLI::App& bench) {
     d.material = lambert;
     d.order = 5;
     d.rays = 1024;
-    for (int rays : quick ? std::vector<int>{64, 256} : std::vector<int>{64, 256, 1024, 4096, 16384}) {
+    for (int rays :
+         quick ? std::vector<int>{64, 256} : std::vector<int>{64, 256, 1024, 4096, 16384}) {
       BakeOptions b = d;
       b.rays = rays;
       measure("diffuse rays", "rays=" + std::to_string(rays), b);
@@ -317,13 +319,13 @@ void register_bench_tradeoff(CLI::App& bench) {
     // against the uniform counts of "diffuse rays".
     for (double target : !want("diffuse per-vertex") ? std::vector<double>{}
                          : quick                     ? std::vector<double>{0.02}
-                                                     : std::vector<double>{0.04, 0.02, 0.01, 0.005}) {
+                                 : std::vector<double>{0.04, 0.02, 0.01, 0.005}) {
       const auto t0 = Clock::now();
       AutoPlan plan = plan_auto_bake(mesh, d, target, env);
       const double plan_s = seconds_since(t0);
       if (plan.options.vertex_rays.empty()) {
-        std::fprintf(stderr, "tradeoff: diffuse per-vertex: E=%g keeps one count (%s)\n",
-                     target, plan.choices.back().reason.c_str());
+        std::fprintf(stderr, "tradeoff: diffuse per-vertex: E=%g keeps one count (%s)\n", target,
+                     plan.choices.back().reason.c_str());
         continue;
       }
       double mean = 0;
@@ -351,8 +353,8 @@ void register_bench_tradeoff(CLI::App& bench) {
       b.rays = rays;
       measure("glossy rays", "rays=" + std::to_string(rays), b);
     }
-    for (Projection pr : {Projection::LeastSquares, Projection::Plain, Projection::Odd,
-                          Projection::Even}) {
+    for (Projection pr :
+         {Projection::LeastSquares, Projection::Plain, Projection::Odd, Projection::Even}) {
       BakeOptions b = g;
       b.projection = pr;
       measure("glossy projection", std::string("projection=") + to_string(pr), b);
@@ -372,9 +374,10 @@ void register_bench_tradeoff(CLI::App& bench) {
       const render::Lighting l =
           render::scene_lighting(env, static_cast<int>(base.header.light_order), up);
       std::vector<std::pair<std::size_t, int>> grid =
-          quick ? std::vector<std::pair<std::size_t, int>>{{4, 1}, {16, 2}}
-            : std::vector<std::pair<std::size_t, int>>{{16, 4}, {64, 4}, {256, 0}, {256, 2},
-                                                       {256, 4}, {256, 8}, {256, 16}, {1024, 8}};
+          quick
+              ? std::vector<std::pair<std::size_t, int>>{{4, 1}, {16, 2}}
+              : std::vector<std::pair<std::size_t, int>>{{16, 4},  {64, 4},  {256, 0},  {256, 2},
+                                                         {256, 4}, {256, 8}, {256, 16}, {1024, 8}};
       // Frame time needs a GL context: a hidden window when there is a display (under
       // xvfb-run without a screen); without one the points record the CPU constants only.
       std::unique_ptr<gl::Context> context;
@@ -423,10 +426,10 @@ void register_bench_tradeoff(CLI::App& bench) {
         }
         p.pending = record(base, g.material, sh::Window::None, &model);
         p.floats = cpca::storage_floats(model) / static_cast<double>(base.mesh.positions.size());
-        std::fprintf(stderr, "tradeoff: %-16s %-14s compress %.2f s, constants %.3f ms, frame "
-                             "%.1f ms\n",
-                     p.sweep.c_str(), p.setting.c_str(), p.compress_s, p.constants_ms,
-                     p.frame_ms);
+        std::fprintf(stderr,
+                     "tradeoff: %-16s %-14s compress %.2f s, constants %.3f ms, frame "
+                     "%.1f ms\n",
+                     p.sweep.c_str(), p.setting.c_str(), p.compress_s, p.constants_ms, p.frame_ms);
         points.push_back(p);
       }
     }
@@ -518,9 +521,10 @@ void register_bench_tradeoff(CLI::App& bench) {
     }
 
     // CSV: one row per point and environment.
-    std::string csv = "sweep,setting,environment,bake_seconds,compress_seconds,constants_ms,"
-                      "frame_ms,relative_error,lighting,transfer,compression,floats_per_vertex,"
-                      "rays\n";
+    std::string csv =
+        "sweep,setting,environment,bake_seconds,compress_seconds,constants_ms,"
+        "frame_ms,relative_error,lighting,transfer,compression,floats_per_vertex,"
+        "rays\n";
     for (const Point& p : points)
       for (std::size_t e = 0; e < n_env; ++e) csv += csv_line(p, e, lights[e].label);
     const std::string csv_path = (std::filesystem::path(o->out_dir) / "tradeoff.csv").string();
@@ -537,29 +541,32 @@ void register_bench_tradeoff(CLI::App& bench) {
     const Family families[] = {
         {"diffuse", "Diffuse: bake time against error", "bake seconds", false},
         {"glossy", "Glossy (Phong 16): bake time against error", "bake seconds", false},
-        {"cpca", "CPCA of the glossy bake: compress time against error", "compress seconds",
-         true},
+        {"cpca", "CPCA of the glossy bake: compress time against error", "compress seconds", true},
         {"window", "Lighting window at the same bakes", "bake seconds", false, false}};
     std::string md = "# Speed against accuracy: `prt bench tradeoff`\n\n";
     md += "Scene: " + source + " (" + std::to_string(mesh.positions.size()) + " vertices), " +
           "environments: " + env_names + " (up " + std::string(1, up) +
-          "). Error: relative RMS exit radiance at " +
-          std::to_string(o->vertices) + " sample vertices against the reference integrator (" +
+          "). Error: relative RMS exit radiance at " + std::to_string(o->vertices) +
+          " sample vertices against the reference integrator (" +
           std::to_string(o->reference_samples) + " paths each; " +
           std::to_string(static_cast<int>(reference_seconds)) + " s in all).\n\n";
-    md += "The reference's own Monte Carlo error (relative standard error over the samples) "
-          "is the floor below which differences are not resolved:";
+    md +=
+        "The reference's own Monte Carlo error (relative standard error over the samples) "
+        "is the floor below which differences are not resolved:";
     for (const auto& [key, noise] : ref_noise) {
       char buf[160];
       std::snprintf(buf, sizeof buf, " %s %.1e;", key.c_str(), noise);
       md += buf;
     }
-    md += "\n\nThe Pareto column marks, within each chart (diffuse bakes, glossy bakes, CPCA), "
-          "the points that no other point beats in both time and error";
+    md +=
+        "\n\nThe Pareto column marks, within each chart (diffuse bakes, glossy bakes, CPCA), "
+        "the points that no other point beats in both time and error";
     md += n_env > 1 ? ", and under which environments.\n\n" : ".\n\n";
-    md += "frame ms: one multi-pass frame of the CPCA file at 640 x 360 (render/gl/scene.h) under " +
-          lights[0].label + ", median of 5, where a display was available; - where not "
-          "measured.\n\n";
+    md +=
+        "frame ms: one multi-pass frame of the CPCA file at 640 x 360 (render/gl/scene.h) under " +
+        lights[0].label +
+        ", median of 5, where a display was available; - where not "
+        "measured.\n\n";
     md += "| sweep | setting | bake s | compress s | constants ms | frame ms |";
     std::string rule = "|---|---|---:|---:|---:|---:|";
     for (const Light& l : lights) {
@@ -608,10 +615,9 @@ void register_bench_tradeoff(CLI::App& bench) {
         for (auto& [name, s] : by_sweep) chart.series.push_back(s);
         chart.series.push_back(fs);
         const std::string suffix = e == 0 ? "" : "_" + lights[e].label;
-        plot::write_png((std::filesystem::path(o->out_dir) /
-                         ("tradeoff_" + f.name + suffix + ".png"))
-                            .string(),
-                        chart);
+        plot::write_png(
+            (std::filesystem::path(o->out_dir) / ("tradeoff_" + f.name + suffix + ".png")).string(),
+            chart);
       }
       for (std::size_t k = 0; k < idx.size(); ++k) {
         const Point& p = points[idx[k]];
@@ -629,23 +635,28 @@ void register_bench_tradeoff(CLI::App& bench) {
           md += cell;
           if (on_front[k][e]) front += (front.empty() ? "" : ", ") + lights[e].label;
           per_env[lights[e].label] = {
-              {"relative_error", pe.error}, {"lighting", pe.lighting}, {"transfer", pe.transfer},
-              {"compression", pe.compression >= 0 ? nlohmann::json(pe.compression)
-                                                 : nlohmann::json(nullptr)},
+              {"relative_error", pe.error},
+              {"lighting", pe.lighting},
+              {"transfer", pe.transfer},
+              {"compression",
+               pe.compression >= 0 ? nlohmann::json(pe.compression) : nlohmann::json(nullptr)},
               {"pareto", static_cast<bool>(on_front[k][e])}};
         }
         md += front.empty() ? " |\n"
               : n_env > 1   ? " **on the front**: " + front + " |\n"
                             : std::string(" **on the front** |\n");
-        json_points.push_back({{"sweep", p.sweep}, {"setting", p.setting},
-                               {"bake_seconds", p.bake_s}, {"compress_seconds", p.compress_s},
-                               {"constants_ms", p.constants_ms},
-                               {"frame_ms", p.frame_ms >= 0 ? nlohmann::json(p.frame_ms)
-                                                            : nlohmann::json(nullptr)},
-                               {"relative_error", p.parts[0].error},
-                               {"floats_per_vertex", p.floats}, {"rays", p.rays},
-                               {"pareto", static_cast<bool>(on_front[k][0])},
-                               {"environments", per_env}});
+        json_points.push_back(
+            {{"sweep", p.sweep},
+             {"setting", p.setting},
+             {"bake_seconds", p.bake_s},
+             {"compress_seconds", p.compress_s},
+             {"constants_ms", p.constants_ms},
+             {"frame_ms", p.frame_ms >= 0 ? nlohmann::json(p.frame_ms) : nlohmann::json(nullptr)},
+             {"relative_error", p.parts[0].error},
+             {"floats_per_vertex", p.floats},
+             {"rays", p.rays},
+             {"pareto", static_cast<bool>(on_front[k][0])},
+             {"environments", per_env}});
       }
     }
     for (const Point& p : points)
@@ -671,8 +682,8 @@ void register_bench_tradeoff(CLI::App& bench) {
         const Parts& pe = p.parts[e];
         char row[320], comp[32] = "-";
         if (pe.compression >= 0) std::snprintf(comp, sizeof comp, "%.3e", pe.compression);
-        std::snprintf(row, sizeof row, "| %s | %s | %.3e | %.3e | %.3e | %s |\n",
-                      p.sweep.c_str(), p.setting.c_str(), pe.error, pe.lighting, pe.transfer, comp);
+        std::snprintf(row, sizeof row, "| %s | %s | %.3e | %.3e | %.3e | %s |\n", p.sweep.c_str(),
+                      p.setting.c_str(), pe.error, pe.lighting, pe.transfer, comp);
         md += row;
       }
     }
@@ -686,15 +697,16 @@ void register_bench_tradeoff(CLI::App& bench) {
               p.parts[e].error;
       }
     if (!window_errors.empty()) {
-      md += "\nLighting window (the same bake measured with the PRT side's lighting windowed; "
-            "the reference keeps the full environment):\n\n"
-            "| bake | environment | error, none | error, hanning | error, lanczos |\n"
-            "|---|---|---:|---:|---:|\n";
+      md +=
+          "\nLighting window (the same bake measured with the PRT side's lighting windowed; "
+          "the reference keeps the full environment):\n\n"
+          "| bake | environment | error, none | error, hanning | error, lanczos |\n"
+          "|---|---|---:|---:|---:|\n";
       for (const auto& [bake_env, errors] : window_errors) {
         char row[256];
-        std::snprintf(row, sizeof row, "| %s | %s | %.3e | %.3e | %.3e |\n",
-                      bake_env.first.c_str(), lights[bake_env.second].label.c_str(),
-                      errors.at("none"), errors.at("hanning"), errors.at("lanczos"));
+        std::snprintf(row, sizeof row, "| %s | %s | %.3e | %.3e | %.3e |\n", bake_env.first.c_str(),
+                      lights[bake_env.second].label.c_str(), errors.at("none"),
+                      errors.at("hanning"), errors.at("lanczos"));
         md += row;
       }
     }
@@ -708,7 +720,8 @@ void register_bench_tradeoff(CLI::App& bench) {
     nlohmann::json labels = nlohmann::json::array();
     for (const Light& l : lights) labels.push_back(l.label);
     if (o->json)
-      print_json({{"points", json_points}, {"environments", labels},
+      print_json({{"points", json_points},
+                  {"environments", labels},
                   {"reference_seconds", reference_seconds}});
   });
 }

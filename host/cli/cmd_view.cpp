@@ -43,7 +43,7 @@ constexpr double kZoomPerStep = 0.9;      // distance factor per wheel step
 constexpr double kMinDistance = 1.05, kMaxDistance = 100;
 constexpr double kMaxElevation = 89;
 constexpr float kMaxExposure = 8;
-constexpr double kFpsSmoothing = 0.05;    // weight of the newest frame in the smoothed fps
+constexpr double kFpsSmoothing = 0.05;  // weight of the newest frame in the smoothed fps
 // The panel's Phong exponent slider (incident files), logarithmic: from a broad lobe to one
 // far sharper than light order 10 resolves (about exponent 70, host/core/brdf.h).
 constexpr float kMinSliderExponent = 1, kMaxSliderExponent = 1000;
@@ -129,8 +129,8 @@ void handle_input(GLFWwindow* window, const gl::Scene& scene, ViewState& s) {
           std::clamp(cam.elevation_deg + dy * kDegreesPerPixel, -kMaxElevation, kMaxElevation);
     }
     if (io.MouseWheel != 0)
-      cam.distance = std::clamp(cam.distance * std::pow(kZoomPerStep, io.MouseWheel),
-                                kMinDistance, kMaxDistance);
+      cam.distance = std::clamp(cam.distance * std::pow(kZoomPerStep, io.MouseWheel), kMinDistance,
+                                kMaxDistance);
   }
   if (!io.WantCaptureKeyboard) {
     for (std::size_t i = 0; i < std::size(gl::kAllModes); ++i) {
@@ -171,7 +171,8 @@ void heat_map_legend(const render::HeatMap& heat) {
     draw->AddRectFilledMultiColor(ImVec2(x0, p0.y), ImVec2(x1, p0.y + height), ca, cb, cb, ca);
   }
   ImGui::Dummy(ImVec2(width, height));
-  const int lo = static_cast<int>(std::lround(heat.lo)), hi = static_cast<int>(std::lround(heat.hi));
+  const int lo = static_cast<int>(std::lround(heat.lo)),
+            hi = static_cast<int>(std::lround(heat.hi));
   const int decades = std::max(hi - lo, 1);
   const float y = ImGui::GetCursorPosY();
   const float x0 = ImGui::GetCursorPosX();
@@ -199,8 +200,8 @@ void panel(const gl::Scene& scene, const gl::FrameStats& stats, const PcaFigures
   ImGui::Text("clusters %zu, n' max %d, mean %.2f", file.model.clusters, pca.max, pca.mean);
   ImGui::Text("vertices %zu, triangles %zu", file.mesh.positions.size(),
               file.mesh.triangles.size());
-  ImGui::Text("draws %zu, triangles drawn %zu, overdraw %.3f", stats.draws,
-              stats.triangles_drawn, stats.overdraw);
+  ImGui::Text("draws %zu, triangles drawn %zu, overdraw %.3f", stats.draws, stats.triangles_drawn,
+              stats.overdraw);
   ImGui::Text("environment: %s, up %c, window %s", scene.environment().name.c_str(), scene.up(),
               sh::to_string(scene.window()));
   ImGui::Separator();
@@ -218,8 +219,7 @@ void panel(const gl::Scene& scene, const gl::FrameStats& stats, const PcaFigures
   const bool false_colour =
       s.settings.mode == gl::Mode::Clusters || s.settings.mode == gl::Mode::Error;
   ImGui::BeginDisabled(false_colour);
-  ImGui::SliderFloat("exposure (EV)", &s.settings.exposure_ev, -kMaxExposure, kMaxExposure,
-                     "%.2f");
+  ImGui::SliderFloat("exposure (EV)", &s.settings.exposure_ev, -kMaxExposure, kMaxExposure, "%.2f");
   ImGui::EndDisabled();
   ImGui::Checkbox("background (B)", &s.settings.background);
   bool light_changed = ImGui::SliderFloat("light yaw", &s.light_yaw, -180, 180, "%.1f deg");
@@ -257,9 +257,9 @@ void panel(const gl::Scene& scene, const gl::FrameStats& stats, const PcaFigures
   ImGui::End();
 }
 
-nlohmann::json stats_json(const std::string& path, const gl::Scene& scene,
-                          const gl::FrameStats& st, const ViewState& s, const PcaFigures& pca,
-                          long frames, const gl::ContextInfo& info) {
+nlohmann::json stats_json(const std::string& path, const gl::Scene& scene, const gl::FrameStats& st,
+                          const ViewState& s, const PcaFigures& pca, long frames,
+                          const gl::ContextInfo& info) {
   const CpcaFile& file = scene.file();
   return {{"file", path},
           {"environment", scene.environment().name},
@@ -312,8 +312,9 @@ void register_view(CLI::App& app) {
                   "Environment map (equirectangular EXR or .hdr); default: the built-in sky");
   cmd->add_option("--up", o->up, "The scene's up axis (default: the one the file records)")
       ->check(CLI::IsMember({"x", "y", "z"}));
-  cmd->add_option("--window", o->window, "Ringing window on the lighting's SH: none, hanning, "
-                                         "lanczos")
+  cmd->add_option("--window", o->window,
+                  "Ringing window on the lighting's SH: none, hanning, "
+                  "lanczos")
       ->capture_default_str();
   cmd->add_option("--width", o->width, "Window width")
       ->check(CLI::Range(1, 16384))
@@ -329,14 +330,15 @@ void register_view(CLI::App& app) {
       ->check(CLI::Range(-kMaxExposure, kMaxExposure))
       ->capture_default_str();
   cmd->add_flag("--no-background", o->no_background, "Start without the environment background");
-  cmd->add_flag("--vsync", o->vsync, "Synchronise to the display (default off: fps measures "
-                                     "the renderer)");
+  cmd->add_flag("--vsync", o->vsync,
+                "Synchronise to the display (default off: fps measures "
+                "the renderer)");
   cmd->add_option("--frames", o->frames,
                   "Render this many frames, then exit (0: until the window closes)")
       ->check(CLI::Validator(
           [](std::string& text) {
             return !text.empty() && text[0] == '-' ? "must be 0 or more, not " + text
-                                                    : std::string();
+                                                   : std::string();
           },
           "N >= 0"))
       ->capture_default_str();
@@ -384,8 +386,9 @@ void register_view(CLI::App& app) {
       const std::string why = e.what();
       throw InputError("display", why.find("xvfb-run") != std::string::npos
                                       ? why
-                                      : why + " (the viewer needs a display with OpenGL 3.3: "
-                                              "set DISPLAY or run under xvfb-run)");
+                                      : why +
+                                            " (the viewer needs a display with OpenGL 3.3: "
+                                            "set DISPLAY or run under xvfb-run)");
     }
     GLFWwindow* window = context->window();
     glfwSwapInterval(o->vsync ? 1 : 0);
@@ -458,16 +461,15 @@ void register_view(CLI::App& app) {
       if (interval > 0) {
         const double instant = 1.0 / interval;
         // The first frame (shader compilation, uploads) seeds the average only when alone.
-        state.fps = frames <= 2 ? instant
-                                : (1 - kFpsSmoothing) * state.fps + kFpsSmoothing * instant;
+        state.fps =
+            frames <= 2 ? instant : (1 - kFpsSmoothing) * state.fps + kFpsSmoothing * instant;
       }
     }
     if (!o->quiet)
       std::fprintf(stderr, "view: %ld frame%s, last %s %d x %d in %.2f ms (%.1f fps)\n", frames,
                    frames == 1 ? "" : "s", gl::to_string(state.settings.mode), last.width,
                    last.height, last.frame_ms, state.fps);
-    if (o->json)
-      print_json(stats_json(o->file, scene, last, state, pca, frames, context->info()));
+    if (o->json) print_json(stats_json(o->file, scene, last, state, pca, frames, context->info()));
   });
 }
 

@@ -9,19 +9,19 @@
 
 namespace prt::cli {
 
-void register_mesh(CLI::App& app);     // prt mesh info | generate | subdivide
-void register_devices(CLI::App& app);  // prt devices
-void register_env(CLI::App& app);      // prt env info
-void register_sh(CLI::App& app);       // prt sh check
-void register_demo(CLI::App& app);     // prt demo: the main job on the built-in default scene
-void register_bake(CLI::App& app);     // prt bake
-void register_info(CLI::App& app);     // prt info (bake files; later compressed files)
-void register_export(CLI::App& app);   // prt export --npy
-void register_bench(CLI::App& app);    // prt bench bake (and compress, below)
-void register_compress(CLI::App& app); // prt compress
-void register_render(CLI::App& app);   // prt render (host/cli/cmd_render.cpp)
-void register_view(CLI::App& app);     // prt view: the desktop viewer (host/cli/cmd_view.cpp)
-void register_reference(CLI::App& app); // prt reference: end-to-end error (cmd_reference.cpp)
+void register_mesh(CLI::App& app);       // prt mesh info | generate | subdivide
+void register_devices(CLI::App& app);    // prt devices
+void register_env(CLI::App& app);        // prt env info
+void register_sh(CLI::App& app);         // prt sh check
+void register_demo(CLI::App& app);       // prt demo: the main job on the built-in default scene
+void register_bake(CLI::App& app);       // prt bake
+void register_info(CLI::App& app);       // prt info (bake files; later compressed files)
+void register_export(CLI::App& app);     // prt export --npy
+void register_bench(CLI::App& app);      // prt bench bake (and compress, below)
+void register_compress(CLI::App& app);   // prt compress
+void register_render(CLI::App& app);     // prt render (host/cli/cmd_render.cpp)
+void register_view(CLI::App& app);       // prt view: the desktop viewer (host/cli/cmd_view.cpp)
+void register_reference(CLI::App& app);  // prt reference: end-to-end error (cmd_reference.cpp)
 // prt bench compress (host/cli/cmd_compress.cpp), registered under `bench` by register_bench.
 void register_bench_compress(CLI::App& bench);
 // prt bench render (host/cli/cmd_render.cpp), registered under `bench` by register_bench.
@@ -38,8 +38,12 @@ std::string default_mesh_path();
 
 }  // namespace prt::cli
 
-namespace prt::cl { struct DeviceInfo; }
-namespace prt { struct ValidationReport; }
+namespace prt::cl {
+struct DeviceInfo;
+}
+namespace prt {
+struct ValidationReport;
+}
 
 namespace prt::cli {
 

@@ -30,8 +30,9 @@ std::string default_mesh_path() {
 }  // namespace prt::cli
 
 int main(int argc, char** argv) {
-  CLI::App app{"prt: precomputed radiance transfer with clustered PCA "
-               "(Sloan, Hall, Hart, Snyder 2003)"};
+  CLI::App app{
+      "prt: precomputed radiance transfer with clustered PCA "
+      "(Sloan, Hall, Hart, Snyder 2003)"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "prt 0.1.0");
   prt::cli::register_demo(app);

@@ -55,8 +55,7 @@ double parse_parameter(const std::string& spec, std::string_view text, const cha
   const char* last = text.data() + text.size();
   const auto [ptr, ec] = std::from_chars(first, last, value);
   if (ec != std::errc() || ptr != last || !std::isfinite(value)) {
-    material_error(spec, std::string(what) + " '" + std::string(text) +
-                             "' is not a finite number");
+    material_error(spec, std::string(what) + " '" + std::string(text) + "' is not a finite number");
   }
   if (!(value > 0.0)) {
     material_error(spec, std::string(what) + " must be > 0, got " + std::string(text));
@@ -75,8 +74,7 @@ void check_material(const Material& m, const char* where) {
     throw std::invalid_argument(std::string(where) + ": " + what);
   };
   switch (m.kind) {
-    case Material::Kind::Lambert:
-      return;
+    case Material::Kind::Lambert: return;
     case Material::Kind::Phong:
       if (!(m.exponent >= 0.0 && m.exponent <= kMaxPhongExponent)) {
         fail("Phong exponent must be in [0, " + shortest(kMaxPhongExponent) + "], got " +
@@ -104,9 +102,8 @@ void check_order(int order, const char* what, const char* where) {
 
 void check_refinement(int refinement, const char* where) {
   if (refinement < 1 || refinement > kMaxRefinement) {
-    throw std::invalid_argument(std::string(where) + ": refinement " +
-                                std::to_string(refinement) + " is outside [1, " +
-                                std::to_string(kMaxRefinement) + "]");
+    throw std::invalid_argument(std::string(where) + ": refinement " + std::to_string(refinement) +
+                                " is outside [1, " + std::to_string(kMaxRefinement) + "]");
   }
 }
 
@@ -114,8 +111,8 @@ void check_refinement(int refinement, const char* where) {
 void check_unit(const Eigen::Vector3d& d, const char* where) {
   const double n2 = d.squaredNorm();
   if (!(std::abs(n2 - 1.0) <= 2e-6)) {
-    throw std::invalid_argument(std::string(where) + ": direction is not unit length (|d|^2 = " +
-                                std::to_string(n2) + ")");
+    throw std::invalid_argument(
+        std::string(where) + ": direction is not unit length (|d|^2 = " + std::to_string(n2) + ")");
   }
 }
 
@@ -232,13 +229,13 @@ void append_panels(std::vector<Node>& out, const std::vector<Edge>& edges, const
 // "Accuracy and cost"): raising it alone no longer changed B beyond the errors documented in
 // host/core/brdf.h for the materials there; `refinement` multiplies all of them.
 struct Counts {
-  int radial;        // Gauss-Legendre nodes per radial panel (light side)
-  int phong_full;    // uniform nodes on a Phong ring wholly above the horizon
-  int phong_arc;     // Gauss-Legendre nodes on a clipped Phong ring
-  int ward_full;     // uniform nodes on a Ward ring wholly inside the visible disk
-  int ward_arc;      // Gauss-Legendre nodes on each arc of a clipped Ward ring
-  int view_panel;    // Gauss-Legendre nodes per panel in z_v = cos theta_v (view side)
-  int view_phi;      // uniform view azimuths over the circle (anisotropic only); % 4 == 0
+  int radial;      // Gauss-Legendre nodes per radial panel (light side)
+  int phong_full;  // uniform nodes on a Phong ring wholly above the horizon
+  int phong_arc;   // Gauss-Legendre nodes on a clipped Phong ring
+  int ward_full;   // uniform nodes on a Ward ring wholly inside the visible disk
+  int ward_arc;    // Gauss-Legendre nodes on each arc of a clipped Ward ring
+  int view_panel;  // Gauss-Legendre nodes per panel in z_v = cos theta_v (view side)
+  int view_phi;    // uniform view azimuths over the circle (anisotropic only); % 4 == 0
 };
 
 Counts counts_for(const Material& m, int exit_order, int light_order, int refinement) {
@@ -313,8 +310,8 @@ void phong_samples(double n, const Eigen::Vector3d& v, const Counts& q, UnitRule
     t_full = std::atan2(cos_r, sin_r);
   }
   const double scale = std::min(0.5, 1.5 / std::sqrt(std::max(n, 1.0)));
-  const double end = n > 0.0 ? std::min(0.5 * kPi, std::sqrt(2.0 * kLobeCutoffExponent / n))
-                             : 0.5 * kPi;
+  const double end =
+      n > 0.0 ? std::min(0.5 * kPi, std::sqrt(2.0 * kLobeCutoffExponent / n)) : 0.5 * kPi;
   const bool end_is_support_edge = end == 0.5 * kPi;  // (r.s)^n has an end point there
   std::vector<Node> radial, ring;
   append_panels(radial, panel_edges(end, scale, scale, {t_full}, end_is_support_edge),
@@ -432,8 +429,8 @@ void sign_changes(const Trig2& g, std::vector<double>& roots) {
 // edges, so each panel integrates a smooth function. Arc ends are clustered: near them s_z and
 // (h.v) h_z - v_z / 2 vanish together, and for grazing views the factor s_z / ((h.v) h_z)
 // varies on the scale of v_z there. The radial weight is cut at rho^2 = 40.
-void ward_samples(double ax, double ay, const Eigen::Vector3d& v, const Counts& q,
-                  UnitRules& rules, std::vector<Sample>& out) {
+void ward_samples(double ax, double ay, const Eigen::Vector3d& v, const Counts& q, UnitRules& rules,
+                  std::vector<Sample>& out) {
   out.clear();
   const double vz = v.z();
   const double cx = v.x() / vz, cy = v.y() / vz, R = 1.0 / vz;
@@ -545,8 +542,8 @@ Eigen::VectorXd lambert_row(int light_order) {
   return g;
 }
 
-void light_samples(const Material& m, const Eigen::Vector3d& v, const Counts& q,
-                   UnitRules& rules, std::vector<Sample>& out) {
+void light_samples(const Material& m, const Eigen::Vector3d& v, const Counts& q, UnitRules& rules,
+                   std::vector<Sample>& out) {
   if (m.kind == Material::Kind::Phong) {
     phong_samples(m.exponent, v, q, rules, out);
   } else {
@@ -589,8 +586,7 @@ Material parse_material(const std::string& spec, const Eigen::Vector3f& albedo) 
   for (int c = 0; c < 3; ++c) {
     const float a = albedo(c);
     if (!(a >= 0.0f && a <= 1.0f)) {
-      throw InputError("--albedo", "each component must be in [0, 1], got " +
-                                       std::to_string(a));
+      throw InputError("--albedo", "each component must be in [0, 1], got " + std::to_string(a));
     }
   }
   Material m;
@@ -640,10 +636,8 @@ Material parse_material(const std::string& spec, const Eigen::Vector3f& albedo) 
 
 std::string to_string(const Material& material) {
   switch (material.kind) {
-    case Material::Kind::Lambert:
-      return "lambert";
-    case Material::Kind::Phong:
-      return "phong:" + shortest(material.exponent);
+    case Material::Kind::Lambert: return "lambert";
+    case Material::Kind::Phong: return "phong:" + shortest(material.exponent);
     case Material::Kind::Ward:
       if (material.alpha_x == material.alpha_y) return "ward:" + shortest(material.alpha_x);
       return "ward:" + shortest(material.alpha_x) + "," + shortest(material.alpha_y);
@@ -657,8 +651,7 @@ double brdf(const Material& material, const Eigen::Vector3d& v, const Eigen::Vec
   check_unit(s, "brdf");
   if (!(v.z() > 0.0) || !(s.z() > 0.0)) return 0.0;
   switch (material.kind) {
-    case Material::Kind::Lambert:
-      return 1.0 / kPi;
+    case Material::Kind::Lambert: return 1.0 / kPi;
     case Material::Kind::Phong: {
       const double c = -v.x() * s.x() - v.y() * s.y() + v.z() * s.z();  // r(v) . s
       if (!(c > 0.0)) return 0.0;
@@ -673,8 +666,8 @@ double brdf(const Material& material, const Eigen::Vector3d& v, const Eigen::Vec
       // exp(-e) is 0 in double beyond e ~ 745; returning first also avoids inf * 0 when h_z
       // is tiny (both directions grazing, far from the lobe).
       if (!(e < 745.0)) return 0.0;
-      return h.squaredNorm() /
-             (kPi * material.alpha_x * material.alpha_y * hz * hz * hz * hz) * std::exp(-e);
+      return h.squaredNorm() / (kPi * material.alpha_x * material.alpha_y * hz * hz * hz * hz) *
+             std::exp(-e);
     }
   }
   return 0.0;
@@ -691,14 +684,10 @@ Projection parse_projection(const std::string& name) {
 
 const char* to_string(Projection projection) {
   switch (projection) {
-    case Projection::LeastSquares:
-      return "ls";
-    case Projection::Plain:
-      return "plain";
-    case Projection::Odd:
-      return "odd";
-    case Projection::Even:
-      return "even";
+    case Projection::LeastSquares: return "ls";
+    case Projection::Plain: return "plain";
+    case Projection::Odd: return "odd";
+    case Projection::Even: return "even";
   }
   return "unknown";
 }
@@ -714,8 +703,7 @@ Eigen::MatrixXd projection_operator(Projection projection, int order, double eig
   }
   const int n = sh::num_coeffs(order);
   switch (projection) {
-    case Projection::Plain:
-      return Eigen::MatrixXd::Identity(n, n);
+    case Projection::Plain: return Eigen::MatrixXd::Identity(n, n);
     case Projection::Odd:
     case Projection::Even: {
       // f extended by f(x, y, -z) = -/+ f(x, y, z), and y_lm(x, y, -z) = (-1)^(l+m) y_lm(x, y, z):
@@ -743,8 +731,8 @@ Eigen::MatrixXd projection_operator(Projection projection, int order, double eig
   throw std::invalid_argument("projection_operator: unknown projection");
 }
 
-Eigen::VectorXd brdf_light_row(const Material& material, const Eigen::Vector3d& v,
-                               int light_order, int refinement) {
+Eigen::VectorXd brdf_light_row(const Material& material, const Eigen::Vector3d& v, int light_order,
+                               int refinement) {
   check_material(material, "brdf_light_row");
   check_order(light_order, "light order", "brdf_light_row");
   check_unit(v, "brdf_light_row");
@@ -857,7 +845,6 @@ Eigen::MatrixXd local_operator(const Material& material, int exit_order, int lig
          projection_operator(projection, light_order, eigen_floor);
 }
 
-
 LeastSquaresStability least_squares_stability(int order, double eigen_floor) {
   const Eigen::MatrixXd P = projection_operator(Projection::LeastSquares, order, eigen_floor);
   const Eigen::MatrixXd A = sh::hemisphere_gram(order);
@@ -872,17 +859,16 @@ LeastSquaresStability least_squares_stability(int order, double eigen_floor) {
   }
   // P is symmetric by construction (V D V^T); symmetrise the rounding before the solvers.
   const Eigen::MatrixXd Ps = 0.5 * (P + P.transpose());
-  r.amplification =
-      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(Ps, Eigen::EigenvaluesOnly)
-          .eigenvalues()
-          .cwiseAbs()
-          .maxCoeff();
+  r.amplification = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(Ps, Eigen::EigenvaluesOnly)
+                        .eigenvalues()
+                        .cwiseAbs()
+                        .maxCoeff();
   const Eigen::MatrixXd PAP = Ps * A * Ps;
-  r.hemisphere_amplification = std::sqrt(std::max(
-      0.0, Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(0.5 * (PAP + PAP.transpose()),
-                                                          Eigen::EigenvaluesOnly)
-               .eigenvalues()
-               .maxCoeff()));
+  r.hemisphere_amplification =
+      std::sqrt(std::max(0.0, Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(
+                                  0.5 * (PAP + PAP.transpose()), Eigen::EigenvaluesOnly)
+                                  .eigenvalues()
+                                  .maxCoeff()));
   std::mt19937 rng(1);
   std::normal_distribution<double> normal(0.0, 1.0);
   const Eigen::Index n = A.rows();
@@ -939,10 +925,8 @@ std::string two_digits(double v) {
 double lobe_equivalent_exponent(const Material& material) {
   check_material(material, "lobe_equivalent_exponent");
   switch (material.kind) {
-    case Material::Kind::Lambert:
-      return 0.0;
-    case Material::Kind::Phong:
-      return material.exponent;
+    case Material::Kind::Lambert: return 0.0;
+    case Material::Kind::Phong: return material.exponent;
     case Material::Kind::Ward: {
       const double a = std::min(material.alpha_x, material.alpha_y);
       return 1.0 / (2.0 * a * a);
@@ -975,9 +959,9 @@ std::string lobe_resolution_warning(const Material& material, int exit_order, in
   const double lost = lobe_energy_above(material, order);
   if (lost <= kLobeWarnEnergyFraction) return "";
   const double n_star = threshold_exponent(order);
-  const std::string resolves =
-      n_star > 0.0 ? "resolves ~" + two_digits(1.0 / std::sqrt(n_star)) + " rad"
-                   : "keeps only the lobe's mean";
+  const std::string resolves = n_star > 0.0
+                                   ? "resolves ~" + two_digits(1.0 / std::sqrt(n_star)) + " rad"
+                                   : "keeps only the lobe's mean";
   char pct[16];
   std::snprintf(pct, sizeof pct, "%.3g%%", 100.0 * lost);
   return to_string(material) + " has a lobe ~" + two_digits(lobe_width(material)) +

@@ -122,8 +122,8 @@ inline constexpr int kMaxRefinement = 4;
 // use the lobe-adapted rule of brdf_operator; error as stated there.
 // Throws std::invalid_argument for a bad material, light_order outside
 // [1, kMaxOperatorOrder], a non-unit v or refinement outside [1, kMaxRefinement].
-Eigen::VectorXd brdf_light_row(const Material& material, const Eigen::Vector3d& v,
-                               int light_order, int refinement = 1);
+Eigen::VectorXd brdf_light_row(const Material& material, const Eigen::Vector3d& v, int light_order,
+                               int refinement = 1);
 
 // B (exit_order^2 x light_order^2), unit albedo: B_ij = integral over H of y_i(v) g_j(v) dv,
 // g as in brdf_light_row; B l is the plain projection of the exit radiance over the view
@@ -161,7 +161,6 @@ Eigen::MatrixXd brdf_operator(const Material& material, int exit_order, int ligh
 // larger floor, 1e-4 (docs/brdf.md). Same exceptions as brdf_operator and projection_operator.
 Eigen::MatrixXd local_operator(const Material& material, int exit_order, int light_order,
                                Projection projection, double eigen_floor = kGramEigenFloor);
-
 
 // ---- Stability at the extremes (docs/stability.md) --------------------------------------------
 

@@ -23,8 +23,8 @@ Eigen::Vector3d mirror(const Eigen::Vector3d& v) { return {-v.x(), -v.y(), v.z()
 
 Eigen::Vector3d any_perpendicular(const Eigen::Vector3d& n) {
   // Branch on the larger component so that the cross term never vanishes.
-  const Eigen::Vector3d a = std::abs(n.x()) < 0.9 ? Eigen::Vector3d::UnitX()
-                                                  : Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d a =
+      std::abs(n.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
   return (a - a.dot(n) * n).normalized();
 }
 
@@ -62,8 +62,7 @@ double ward_pdf(double ax, double ay, const Eigen::Vector3d& v, const Eigen::Vec
   return pdf_h / (4.0 * vh);
 }
 
-Eigen::Vector3d sample_ward(double ax, double ay, const Eigen::Vector3d& v, double u1,
-                            double u2) {
+Eigen::Vector3d sample_ward(double ax, double ay, const Eigen::Vector3d& v, double u1, double u2) {
   // Marginal of phi proportional to 1 / g(phi): tan phi = (a_y / a_x) tan(2 pi u1), quadrant
   // kept by atan2.
   const double psi = 2.0 * kPi * u1;

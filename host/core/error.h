@@ -14,7 +14,8 @@ class InputError : public std::runtime_error {
  public:
   InputError(const std::string& subject, const std::string& problem)
       : std::runtime_error(subject.empty() ? problem : subject + ": " + problem),
-        subject_(subject), problem_(problem) {}
+        subject_(subject),
+        problem_(problem) {}
   const std::string& subject() const { return subject_; }
   const std::string& problem() const { return problem_; }
 
@@ -35,6 +36,6 @@ class InternalError : public std::logic_error {
 #define PRT_CHECK(cond)                                                                  \
   do {                                                                                   \
     if (!(cond))                                                                         \
-      throw ::prt::InternalError(std::string(__FILE__ ":" PRT_STRINGIFY(__LINE__)        \
-                                             ": check failed: ") + #cond);               \
+      throw ::prt::InternalError(                                                        \
+          std::string(__FILE__ ":" PRT_STRINGIFY(__LINE__) ": check failed: ") + #cond); \
   } while (0)

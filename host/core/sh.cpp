@@ -22,8 +22,8 @@ template <typename V>
 void check_unit(const V& s, const char* where) {
   const double n2 = static_cast<double>(s.squaredNorm());
   if (!(std::abs(n2 - 1.0) <= 2e-6)) {
-    throw std::invalid_argument(std::string(where) + ": direction is not unit length (|s|^2 = " +
-                                std::to_string(n2) + ")");
+    throw std::invalid_argument(
+        std::string(where) + ": direction is not unit length (|s|^2 = " + std::to_string(n2) + ")");
   }
 }
 
@@ -78,8 +78,8 @@ void for_each_q(int order, double z, Emit&& emit) {
     if (m > 0) qmm *= r.diag[m];
     emit(m, m, qmm);
     if (m + 1 >= order) break;
-    double q2 = qmm;                  // Q_{l-2}^m
-    double q1 = r.sub[m] * z * qmm;   // Q_{l-1}^m
+    double q2 = qmm;                 // Q_{l-2}^m
+    double q1 = r.sub[m] * z * qmm;  // Q_{l-1}^m
     emit(m + 1, m, q1);
     for (int l = m + 2; l < order; ++l) {
       const double q = r.a[l][m] * (z * q1 - r.b[l][m] * q2);
@@ -249,8 +249,7 @@ std::vector<double> evaluate(int order, const Eigen::Vector3d& s) {
 void legendre(int order, double z, double* out) {
   check_order(order, kMaxOrder, "sh::legendre");
   if (!(z >= -1.0 && z <= 1.0)) {
-    throw std::invalid_argument("sh::legendre: z = " + std::to_string(z) +
-                                " is outside [-1, 1]");
+    throw std::invalid_argument("sh::legendre: z = " + std::to_string(z) + " is outside [-1, 1]");
   }
   // (1 - z)(1 + z) keeps relative accuracy of sin theta near the poles, where 1 - z^2 cancels.
   const double sin_theta = std::sqrt((1.0 - z) * (1.0 + z));

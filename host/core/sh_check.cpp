@@ -133,8 +133,8 @@ double rotation_error(int order, unsigned seed) {
     for (int d = 0; d < kDirections; ++d) {
       const Eigen::Vector3d s = random_unit();
       const Eigen::Vector3d rs = R * s;
-      err = std::max(err, std::abs(reconstruct(order, g.data(), rs) -
-                                   reconstruct(order, f.data(), s)));
+      err = std::max(err,
+                     std::abs(reconstruct(order, g.data(), rs) - reconstruct(order, f.data(), s)));
     }
   }
   return err;
@@ -147,10 +147,9 @@ double rotation_orthogonality_error(int order, unsigned seed) {
   std::normal_distribution<double> normal(0.0, 1.0);
   double err = 0.0;
   for (int r = 0; r < kRotations; ++r) {
-    const Eigen::Matrix3d R =
-        Eigen::Quaterniond(normal(rng), normal(rng), normal(rng), normal(rng))
-            .normalized()
-            .toRotationMatrix();
+    const Eigen::Matrix3d R = Eigen::Quaterniond(normal(rng), normal(rng), normal(rng), normal(rng))
+                                  .normalized()
+                                  .toRotationMatrix();
     const Rotation rot(order, R);
     for (int l = 0; l < order; ++l) {
       const Eigen::MatrixXd& D = rot.band(l);
@@ -178,10 +177,9 @@ ComposedRotationResult composed_rotations(int order, int count, unsigned seed) {
   Eigen::Matrix3d M = Eigen::Matrix3d::Identity();
   Matrix3ld M_ld = Matrix3ld::Identity();
   for (int k = 0; k < count; ++k) {
-    const Eigen::Matrix3d R =
-        Eigen::Quaterniond(normal(rng), normal(rng), normal(rng), normal(rng))
-            .normalized()
-            .toRotationMatrix();
+    const Eigen::Matrix3d R = Eigen::Quaterniond(normal(rng), normal(rng), normal(rng), normal(rng))
+                                  .normalized()
+                                  .toRotationMatrix();
     Rotation(order, R).apply(v.data(), v.data());
     M = (R * M).eval();
     M_ld = (R.cast<long double>() * M_ld).eval();
@@ -200,8 +198,7 @@ ComposedRotationResult composed_rotations(int order, int count, unsigned seed) {
   r.norm_drift = std::abs(std::sqrt(norm) / norm0 - 1.0);
   r.sequence_vs_single = diff / norm0;
   r.product_orthogonality = (M.transpose() * M - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
-  r.product_rounding =
-      static_cast<double>((M.cast<long double>() - M_ld).cwiseAbs().maxCoeff());
+  r.product_rounding = static_cast<double>((M.cast<long double>() - M_ld).cwiseAbs().maxCoeff());
   return r;
 }
 

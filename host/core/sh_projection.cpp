@@ -74,9 +74,8 @@ Eigen::Vector2d equirect_uv(const Eigen::Vector3d& s) {
 Eigen::MatrixX3d project_equirect(int order, const Image& map) {
   check_order(order, "sh::project_equirect");
   if (map.width <= 0 || map.height <= 0) {
-    throw std::invalid_argument("sh::project_equirect: empty image (" +
-                                std::to_string(map.width) + " x " + std::to_string(map.height) +
-                                ")");
+    throw std::invalid_argument("sh::project_equirect: empty image (" + std::to_string(map.width) +
+                                " x " + std::to_string(map.height) + ")");
   }
   const int W = map.width, H = map.height;
   if (map.rgb.size() != 3 * static_cast<std::size_t>(W) * static_cast<std::size_t>(H)) {
@@ -147,12 +146,9 @@ double window_factor(Window w, int l, int order) {
   if (l >= order) return 0.0;
   const double t = static_cast<double>(l) / order;
   switch (w) {
-    case Window::Hanning:
-      return 0.5 * (1.0 + std::cos(kPi * t));
-    case Window::Lanczos:
-      return l == 0 ? 1.0 : std::sin(kPi * t) / (kPi * t);
-    case Window::None:
-      break;
+    case Window::Hanning: return 0.5 * (1.0 + std::cos(kPi * t));
+    case Window::Lanczos: return l == 0 ? 1.0 : std::sin(kPi * t) / (kPi * t);
+    case Window::None: break;
   }
   return 1.0;
 }
@@ -236,8 +232,7 @@ void convolve_zonal(int order, const std::vector<double>& zonal, double* coeffs)
                                 " zonal coefficients for order " + std::to_string(order));
   }
   for (int l = 0; l < order; ++l) {
-    const double f =
-        std::sqrt(4.0 * kPi / (2.0 * l + 1.0)) * zonal[static_cast<std::size_t>(l)];
+    const double f = std::sqrt(4.0 * kPi / (2.0 * l + 1.0)) * zonal[static_cast<std::size_t>(l)];
     for (int m = -l; m <= l; ++m) coeffs[index(l, m)] *= f;
   }
 }

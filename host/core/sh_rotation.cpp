@@ -54,8 +54,8 @@ class BandBuilder {
     const double dam = am;
     const bool m0 = m == 0;
     // The paper's u, v, w coefficients; the denominator depends on whether |n| < l.
-    const double denom = std::abs(n) < l_ ? static_cast<double>((l_ + n) * (l_ - n))
-                                          : 2.0 * dl * (2.0 * dl - 1.0);
+    const double denom =
+        std::abs(n) < l_ ? static_cast<double>((l_ + n) * (l_ - n)) : 2.0 * dl * (2.0 * dl - 1.0);
     const double u = std::sqrt(static_cast<double>((l_ + m) * (l_ - m)) / denom);
     const double v = 0.5 * std::sqrt((m0 ? 2.0 : 1.0) * (dl + dam - 1.0) * (dl + dam) / denom) *
                      (m0 ? -1.0 : 1.0);
@@ -98,8 +98,8 @@ Eigen::Matrix3d checked_rotation(const Eigen::Matrix3d& R) {
   if (!R.allFinite()) throw std::invalid_argument("sh::Rotation: matrix has non-finite entries");
   const double orth = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
   if (!(orth <= kRotationTolerance)) {
-    throw std::invalid_argument("sh::Rotation: matrix is not orthonormal (max |R^T R - I| = " +
-                                std::to_string(orth) + ")");
+    throw std::invalid_argument(
+        "sh::Rotation: matrix is not orthonormal (max |R^T R - I| = " + std::to_string(orth) + ")");
   }
   const double det = R.determinant();
   if (!(std::abs(det - 1.0) <= kRotationTolerance)) {

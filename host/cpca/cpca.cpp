@@ -144,8 +144,8 @@ struct SimdKernel {
 #if PRT_CPCA_X86_KERNELS
 // 12 x 32: 24 zmm accumulators, 2 for B, 1 broadcast (of 32 registers). FMA latency 4 x 2
 // pipes needs >= 8 independent accumulators.
-__attribute__((target("avx512f"))) void micro_avx512(const float* a, const float* b,
-                                                     std::size_t d, float* c, std::size_t ldc) {
+__attribute__((target("avx512f"))) void micro_avx512(const float* a, const float* b, std::size_t d,
+                                                     float* c, std::size_t ldc) {
   __m512 acc[12][2];
 #pragma GCC unroll 12
   for (int r = 0; r < 12; ++r) acc[r][0] = acc[r][1] = _mm512_setzero_ps();
@@ -166,8 +166,8 @@ __attribute__((target("avx512f"))) void micro_avx512(const float* a, const float
 }
 
 // 6 x 16: 12 ymm accumulators, 2 for B, 1 broadcast (of 16 registers).
-__attribute__((target("avx2,fma"))) void micro_avx2(const float* a, const float* b,
-                                                    std::size_t d, float* c, std::size_t ldc) {
+__attribute__((target("avx2,fma"))) void micro_avx2(const float* a, const float* b, std::size_t d,
+                                                    float* c, std::size_t ldc) {
   __m256 acc[6][2];
 #pragma GCC unroll 6
   for (int r = 0; r < 6; ++r) acc[r][0] = acc[r][1] = _mm256_setzero_ps();
@@ -192,8 +192,7 @@ constexpr SimdKernel kAvx2Kernel{"avx2", 6, 16, micro_avx2};
 
 // The same in double, for the per-cluster Gram matrices (12 x 16 and 6 x 8 tiles).
 __attribute__((target("avx512f"))) void micro_avx512_d(const double* a, const double* b,
-                                                       std::size_t d, double* c,
-                                                       std::size_t ldc) {
+                                                       std::size_t d, double* c, std::size_t ldc) {
   __m512d acc[12][2];
 #pragma GCC unroll 12
   for (int r = 0; r < 12; ++r) acc[r][0] = acc[r][1] = _mm512_setzero_pd();
@@ -214,8 +213,7 @@ __attribute__((target("avx512f"))) void micro_avx512_d(const double* a, const do
 }
 
 __attribute__((target("avx2,fma"))) void micro_avx2_d(const double* a, const double* b,
-                                                      std::size_t d, double* c,
-                                                      std::size_t ldc) {
+                                                      std::size_t d, double* c, std::size_t ldc) {
   __m256d acc[6][2];
 #pragma GCC unroll 6
   for (int r = 0; r < 6; ++r) acc[r][0] = acc[r][1] = _mm256_setzero_pd();
@@ -303,7 +301,8 @@ void gram(const RowMatD& y, Eigen::MatrixXd& g) {
                     c.data() + i * kernel->mr * ldc + j * kernel->nr, ldc);
   g.resize(static_cast<Index>(m), static_cast<Index>(m));
   for (std::size_t i = 0; i < m; ++i)
-    for (std::size_t j = 0; j < m; ++j) g(static_cast<Index>(i), static_cast<Index>(j)) = c[i * ldc + j];
+    for (std::size_t j = 0; j < m; ++j)
+      g(static_cast<Index>(i), static_cast<Index>(j)) = c[i * ldc + j];
 }
 
 // Rows laid out for the GEMM: for a SIMD kernel, panels of r rows (r = mr for the points, nr
@@ -520,11 +519,11 @@ void cluster_mean(const Data& d, const std::uint32_t* idx, std::size_t m, float*
 // all changed is scored against every cluster. The assignment is the one a full pass makes.
 struct ScoreCache {
   static constexpr std::size_t kDepth = 8;
-  std::size_t clusters = 0;  // K of the model the lists describe; 0: no lists
-  std::vector<double> score;        // P x kDepth
-  std::vector<std::uint32_t> id;    // P x kDepth
+  std::size_t clusters = 0;          // K of the model the lists describe; 0: no lists
+  std::vector<double> score;         // P x kDepth
+  std::vector<std::uint32_t> id;     // P x kDepth
   std::vector<std::uint8_t> length;  // P
-  std::vector<char> changed;        // K
+  std::vector<char> changed;         // K
 };
 
 // A sorted list of at most kDepth (score, cluster) pairs.
@@ -562,8 +561,7 @@ class Scorer {
       float* c = rows.data() + k * per_ * D;
       for (std::size_t j = 0; j < D; ++j)
         c[j] = static_cast<float>(
-            (static_cast<double>(f.means[k * D + j]) - static_cast<double>(d.centre[j])) *
-            d.scale);
+            (static_cast<double>(f.means[k * D + j]) - static_cast<double>(d.centre[j])) * d.scale);
       double cc = 0;
       for (std::size_t j = 0; j < D; ++j) cc += static_cast<double>(c[j]) * c[j];
       cc_[k] = cc;
@@ -600,8 +598,8 @@ class Scorer {
         std::vector<float> sub(changed_.size() * per_ * D);
         for (std::size_t j = 0; j < changed_.size(); ++j)
           std::copy_n(rows.data() + changed_[j] * per_ * D, per_ * D, sub.data() + j * per_ * D);
-        changed_rows_ = make_rows(d.kernel, false, sub.data(), changed_.size() * per_, D,
-                                  nullptr, nullptr);
+        changed_rows_ =
+            make_rows(d.kernel, false, sub.data(), changed_.size() * per_, D, nullptr, nullptr);
       }
     }
   }
@@ -662,8 +660,8 @@ class Scorer {
         s.rows.resize(full.size() * d_.dims);
         for (std::size_t i = 0; i < full.size(); ++i)
           unpack_row(d_.centred, p0 + full[i], s.rows.data() + i * d_.dims);
-        s.packed = make_rows(d_.kernel, true, s.rows.data(), full.size(), d_.dims, nullptr,
-                             nullptr);
+        s.packed =
+            make_rows(d_.kernel, true, s.rows.data(), full.size(), d_.dims, nullptr, nullptr);
         a = &s.packed;
         a0 = 0;
         count = full.size();
@@ -1270,8 +1268,9 @@ Fit lbg(const Data& d, const Options& o, Stats& st, const Progress& progress) {
   Members mem = group(f.assign, 1);
   fit_means(d, f, mem);
   vq_errors(d, f);
-  if (progress) progress("lbg", 1, static_cast<int>(std::min<std::size_t>(o.clusters, 1u << 30)),
-                         f.total_error());
+  if (progress)
+    progress("lbg", 1, static_cast<int>(std::min<std::size_t>(o.clusters, 1u << 30)),
+             f.total_error());
   for (int round = 0; round < kMaxLbgRounds && f.clusters < o.clusters; ++round) {
     std::vector<std::size_t> candidates;
     for (std::size_t k = 0; k < f.clusters; ++k)
@@ -1628,8 +1627,7 @@ void validate_options(const Options& o) {
     throw InputError("--pca-max", "must be at least --pca (" + std::to_string(o.pca) + ")");
   if (!std::isfinite(o.target_error) || o.target_error < 0 || o.target_error >= 1)
     throw InputError("--target-error", "must be in [0, 1), got " + std::to_string(o.target_error));
-  if (o.target_error > 0 && !o.adaptive)
-    throw InputError("--target-error", "needs --adaptive");
+  if (o.target_error > 0 && !o.adaptive) throw InputError("--target-error", "needs --adaptive");
   if (o.max_iterations < 0)
     throw InputError("--max-iterations", "must be >= 0, got " + std::to_string(o.max_iterations));
   if (o.lloyd_iterations < 0)
@@ -1685,10 +1683,9 @@ Model compress(const float* data, std::size_t points, std::size_t dims, const Op
   }
   d.kernel = simd_kernel();
   d.norms.resize(points);
-  d.centred = make_rows(d.kernel, true, data, points, dims, d.centre.data(), d.norms.data(),
-                        d.scale);
-  const int uniform =
-      options.method == Method::Vq ? 0 : std::min(options.pca, clamp_int(dims));
+  d.centred =
+      make_rows(d.kernel, true, data, points, dims, d.centre.data(), d.norms.data(), d.scale);
+  const int uniform = options.method == Method::Vq ? 0 : std::min(options.pca, clamp_int(dims));
   const int pca_max = std::min(options.pca_max > 0 ? options.pca_max : std::max(2 * options.pca, 1),
                                clamp_int(dims));
 
@@ -1745,8 +1742,8 @@ double storage_floats(const Model& model) {
 
 namespace detail {
 
-void gemm_abt(const float* a, std::size_t n, const float* b, std::size_t k, std::size_t d,
-              float* c, bool portable) {
+void gemm_abt(const float* a, std::size_t n, const float* b, std::size_t k, std::size_t d, float* c,
+              bool portable) {
   if (n == 0 || k == 0) return;
   const SimdKernel* kernel = portable ? nullptr : simd_kernel();
   const GemmRows left = make_rows(kernel, true, a, n, d, nullptr, nullptr);

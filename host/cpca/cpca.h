@@ -57,8 +57,8 @@
 namespace prt::cpca {
 
 enum class Method : std::uint32_t { Vq = 0, Static = 1, Iterative = 2 };
-const char* to_string(Method method);           // "vq", "static", "iterative"
-Method parse_method(const std::string& name);   // InputError("--method", ...) when unknown
+const char* to_string(Method method);          // "vq", "static", "iterative"
+Method parse_method(const std::string& name);  // InputError("--method", ...) when unknown
 
 // The relative error decrease below which Iterative stops: (E_prev - E) / E_prev < 1e-4.
 inline constexpr double kIterativeStopDecrease = 1e-4;
@@ -69,11 +69,11 @@ struct Options {
   int pca_max = 0;            // adaptive only: largest n'_k (0: 2 * pca, at least 1)
   Method method = Method::Iterative;
   bool adaptive = false;
-  double target_error = 0;    // relative error goal for adaptive n' (0: none); in [0, 1)
-  int max_iterations = 20;    // cap on Iterative reassignment passes, >= 0
-  int lloyd_iterations = 8;   // Lloyd passes after each LBG split, >= 0
-  std::uint64_t seed = 1;     // start vectors of the split directions (ties break by index)
-  unsigned threads = 0;       // 0: hardware concurrency
+  double target_error = 0;   // relative error goal for adaptive n' (0: none); in [0, 1)
+  int max_iterations = 20;   // cap on Iterative reassignment passes, >= 0
+  int lloyd_iterations = 8;  // Lloyd passes after each LBG split, >= 0
+  std::uint64_t seed = 1;    // start vectors of the split directions (ties break by index)
+  unsigned threads = 0;      // 0: hardware concurrency
 };
 
 // Throws InputError(flag, problem), the flag being "--clusters", "--pca", "--pca-max",
@@ -86,27 +86,27 @@ void validate_options(const Options& options);
 
 struct Model {
   std::size_t points = 0, dims = 0;
-  std::size_t clusters = 0;           // K' actually used (<= options.clusters)
-  int max_pca = 0;                    // stride of basis and weights (max over n'_k)
-  std::vector<int> pca_count;         // K': n'_k
-  std::vector<float> means;           // K' x D
-  std::vector<float> basis;           // K' x max_pca x D; rows >= n'_k are zero
+  std::size_t clusters = 0;               // K' actually used (<= options.clusters)
+  int max_pca = 0;                        // stride of basis and weights (max over n'_k)
+  std::vector<int> pca_count;             // K': n'_k
+  std::vector<float> means;               // K' x D
+  std::vector<float> basis;               // K' x max_pca x D; rows >= n'_k are zero
   std::vector<std::uint32_t> assignment;  // P: cluster id
-  std::vector<float> weights;         // P x max_pca; entries >= n'_{c(p)} are zero
+  std::vector<float> weights;             // P x max_pca; entries >= n'_{c(p)} are zero
 };
 
 struct Stats {
-  double squared_error = 0;        // sum_p |x_p - x~_p|^2, in double from the float model
-  double data_squared_norm = 0;    // sum_p |x_p|^2
-  double relative_error = 0;       // squared_error / data_squared_norm (0 when the norm is 0)
-  std::vector<double> cluster_error;        // K'
+  double squared_error = 0;           // sum_p |x_p - x~_p|^2, in double from the float model
+  double data_squared_norm = 0;       // sum_p |x_p|^2
+  double relative_error = 0;          // squared_error / data_squared_norm (0 when the norm is 0)
+  std::vector<double> cluster_error;  // K'
   std::vector<std::uint32_t> cluster_size;  // K'
-  int iterations = 0;              // Iterative passes kept (0 for Vq and Static)
-  int reseeded = 0;                // empty clusters re-seeded (Lloyd and kept Iterative passes)
+  int iterations = 0;                       // Iterative passes kept (0 for Vq and Static)
+  int reseeded = 0;                   // empty clusters re-seeded (Lloyd and kept Iterative passes)
   std::vector<double> error_history;  // total squared error after LBG, Static, each pass kept
                                       // and the adaptive allocation (when adaptive)
   double seconds = 0;
-  double average_pca = 0;          // sum_p n'_{c(p)} / P
+  double average_pca = 0;  // sum_p n'_{c(p)} / P
 };
 
 // Reports phases to the caller (from the calling thread): a short phase name ("lbg", "pca",
@@ -136,8 +136,8 @@ namespace detail {
 // C = A B^T in float (A n x d, B k x d, C n x k; all row-major, dense) with the kernel of
 // compress()'s assignment step: AVX-512 or AVX2+FMA when the CPU has them (chosen at run time),
 // else Eigen's GEMM; portable = true forces Eigen's. Exposed for tests.
-void gemm_abt(const float* a, std::size_t n, const float* b, std::size_t k, std::size_t d,
-              float* c, bool portable = false);
+void gemm_abt(const float* a, std::size_t n, const float* b, std::size_t k, std::size_t d, float* c,
+              bool portable = false);
 const char* gemm_kernel();  // "avx512", "avx2" or "eigen"
 }  // namespace detail
 

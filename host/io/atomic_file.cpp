@@ -124,8 +124,8 @@ ReadOnlyFd::ReadOnlyFd(const std::string& path)
 std::size_t ReadOnlyFd::read_at(void* out, std::size_t size, std::uint64_t offset) const {
   std::size_t done = 0;
   while (done < size) {
-    const ssize_t n =
-        ::pread(fd_, static_cast<char*>(out) + done, size - done, static_cast<off_t>(offset + done));
+    const ssize_t n = ::pread(fd_, static_cast<char*>(out) + done, size - done,
+                              static_cast<off_t>(offset + done));
     if (n < 0) {
       if (errno == EINTR) continue;
       throw InputError(path_, std::string("cannot read: ") + std::strerror(errno));

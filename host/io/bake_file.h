@@ -82,7 +82,6 @@ void write_bake(const std::string& path, const BakeFile& file);
 // every invariant of BakeFile. Trailing bytes after the payload checksum are an error too.
 BakeFile read_bake(const std::string& path);
 
-
 // Writes NumPy .npy files into dir (created if needed): positions (V x 3 float32), normals,
 // tangents, bitangents (V x 3 float32), indices (T x 3 uint32), transfer (float32,
 // V x channels x rows x cols), each written atomically.

@@ -281,12 +281,11 @@ HeaderSection read_header_section(const std::string& path, const ReadOnlyFd& fd,
   const std::uint32_t header_bytes = load_u32(head.data() + kHeaderSizeOffset);
   if (header_bytes < format.min_header_bytes || header_bytes > format.max_header_bytes ||
       (kPrefixBytes + header_bytes + kCrcBytes) % kPayloadAlign != 0)
-    throw InputError(path, "corrupted " + ext + " file: header size " +
-                               std::to_string(header_bytes) + " is impossible (at least " +
-                               std::to_string(format.min_header_bytes) + ", at most " +
-                               std::to_string(format.max_header_bytes) +
-                               ", and aligning the payload to " + std::to_string(kPayloadAlign) +
-                               " bytes)");
+    throw InputError(
+        path, "corrupted " + ext + " file: header size " + std::to_string(header_bytes) +
+                  " is impossible (at least " + std::to_string(format.min_header_bytes) +
+                  ", at most " + std::to_string(format.max_header_bytes) +
+                  ", and aligning the payload to " + std::to_string(kPayloadAlign) + " bytes)");
   s.payload_offset = kPrefixBytes + header_bytes + kCrcBytes;
   if (size < s.payload_offset)
     throw InputError(
@@ -464,8 +463,8 @@ std::string transfer_fields_problem(TransferKind kind, std::uint32_t channels,
   return "";
 }
 
-std::uint32_t transfer_rows(TransferKind kind, std::uint32_t light_order,
-                            std::uint32_t exit_order, const char* who) {
+std::uint32_t transfer_rows(TransferKind kind, std::uint32_t light_order, std::uint32_t exit_order,
+                            const char* who) {
   switch (kind) {
     case TransferKind::Diffuse: return 1;
     case TransferKind::Exit: return exit_order * exit_order;
@@ -501,8 +500,7 @@ char read_up(ByteReader& r, std::uint32_t version) {
   if (version < kFirstVersionWithUp) return 'z';
   const std::uint32_t code = r.u32();
   const char up = up_axis(code);
-  if (up == '\0')
-    r.fail("up axis " + std::to_string(code) + " is not 0 (x), 1 (y) or 2 (z)");
+  if (up == '\0') r.fail("up axis " + std::to_string(code) + " is not 0 (x), 1 (y) or 2 (z)");
   return up;
 }
 

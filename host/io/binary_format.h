@@ -306,8 +306,8 @@ std::string transfer_fields_problem(TransferKind kind, std::uint32_t channels,
 
 // Rows of one transfer matrix: Diffuse 1, Exit exit_order^2, Incident light_order^2.
 // InternalError("<who>: unknown transfer kind N") for another kind.
-std::uint32_t transfer_rows(TransferKind kind, std::uint32_t light_order,
-                            std::uint32_t exit_order, const char* who);
+std::uint32_t transfer_rows(TransferKind kind, std::uint32_t light_order, std::uint32_t exit_order,
+                            const char* who);
 // Columns: light_order^2.
 inline std::uint32_t transfer_cols(std::uint32_t light_order) { return light_order * light_order; }
 
@@ -320,8 +320,8 @@ inline std::uint32_t transfer_cols(std::uint32_t light_order) { return light_ord
 // errors.
 template <class H>
 void write_bake_fields(ByteWriter& w, const H& h) {
-  for (std::uint32_t v : {static_cast<std::uint32_t>(h.kind), h.vertices, h.triangles,
-                          h.channels, h.light_order, h.exit_order, h.rows(), h.cols()})
+  for (std::uint32_t v : {static_cast<std::uint32_t>(h.kind), h.vertices, h.triangles, h.channels,
+                          h.light_order, h.exit_order, h.rows(), h.cols()})
     w.u32(v);
 }
 struct StoredShape {

@@ -172,8 +172,8 @@ std::string header_problem(const CpcaHeader& h) {
   if (h.clusters > h.vertices)
     return std::to_string(h.clusters) + " clusters for " + std::to_string(h.vertices) +
            " vertices (K' is at most the number of points)";
-  if (h.vertices > 0 && h.clusters == 0) return "0 clusters for " + std::to_string(h.vertices) +
-                                                " vertices";
+  if (h.vertices > 0 && h.clusters == 0)
+    return "0 clusters for " + std::to_string(h.vertices) + " vertices";
   const std::pair<const char*, double> figures[] = {{"squared error", h.squared_error},
                                                     {"data squared norm", h.data_squared_norm},
                                                     {"relative error", h.relative_error},
@@ -285,8 +285,8 @@ void check_sizes(const char* who, const CpcaFile& f) {
   if (!f.mesh.has_frames() && !f.mesh.positions.empty())
     throw InternalError(w + ": the mesh has no normals, tangents and bitangents");
   const cpca::Model& m = f.model;
-  if (m.points != h.vertices || m.dims != h.dims() || m.clusters != h.clusters ||
-      m.max_pca < 0 || static_cast<std::uint32_t>(m.max_pca) != h.max_pca)
+  if (m.points != h.vertices || m.dims != h.dims() || m.clusters != h.clusters || m.max_pca < 0 ||
+      static_cast<std::uint32_t>(m.max_pca) != h.max_pca)
     throw InternalError(w + ": the model has " + std::to_string(m.points) + " points of " +
                         std::to_string(m.dims) + " dims, " + std::to_string(m.clusters) +
                         " clusters and max_pca " + std::to_string(m.max_pca) +
@@ -295,13 +295,17 @@ void check_sizes(const char* who, const CpcaFile& f) {
                         std::to_string(h.max_pca));
   const Counts c = counts_of(h);
   const std::pair<std::size_t, std::uint64_t> sizes[] = {
-      {m.pca_count.size(), c.k},     {m.means.size(), c.means()},
-      {m.basis.size(), c.basis()},   {m.assignment.size(), c.v},
-      {m.weights.size(), c.weights()}, {f.cluster_size.size(), c.k},
-      {f.cluster_error.size(), c.k}, {f.vertex_error.size(), c.v},
+      {m.pca_count.size(), c.k},
+      {m.means.size(), c.means()},
+      {m.basis.size(), c.basis()},
+      {m.assignment.size(), c.v},
+      {m.weights.size(), c.weights()},
+      {f.cluster_size.size(), c.k},
+      {f.cluster_error.size(), c.k},
+      {f.vertex_error.size(), c.v},
       {f.reference.size(), c.reference_values()}};
-  const char* names[] = {"n' counts",     "mean values",   "basis values",
-                         "cluster ids",   "weights",       "cluster sizes",
+  const char* names[] = {"n' counts",      "mean values",   "basis values",
+                         "cluster ids",    "weights",       "cluster sizes",
                          "cluster errors", "vertex errors", "reference values"};
   for (std::size_t i = 0; i < std::size(sizes); ++i)
     if (sizes[i].first != sizes[i].second)
@@ -327,8 +331,9 @@ std::string options_json(const cpca::Options& o) {
   const auto method = static_cast<std::uint32_t>(o.method);
   return std::string("{\"clusters\": ") + std::to_string(o.clusters) +
          ", \"pca\": " + std::to_string(o.pca) + ", \"pca_max\": " + std::to_string(o.pca_max) +
-         ", \"method\": \"" + method_name(method) + "\", \"adaptive\": " +
-         (o.adaptive ? "true" : "false") + ", \"target_error\": " + number_text(o.target_error) +
+         ", \"method\": \"" + method_name(method) +
+         "\", \"adaptive\": " + (o.adaptive ? "true" : "false") +
+         ", \"target_error\": " + number_text(o.target_error) +
          ", \"max_iterations\": " + std::to_string(o.max_iterations) +
          ", \"lloyd_iterations\": " + std::to_string(o.lloyd_iterations) +
          ", \"seed\": " + std::to_string(o.seed) + ", \"threads\": " + std::to_string(o.threads) +
@@ -414,9 +419,8 @@ CpcaFile make_cpca_file(const BakeFile& bake, const cpca::Model& model, const cp
   for (std::size_t p = 0; p < v_count; ++p)
     if (model.assignment[p] >= k_count)
       throw InternalError("make_cpca_file: invalid model: the cluster id " +
-                          std::to_string(model.assignment[p]) + " of vertex " +
-                          std::to_string(p) + " is not below the " + std::to_string(k_count) +
-                          " clusters");
+                          std::to_string(model.assignment[p]) + " of vertex " + std::to_string(p) +
+                          " is not below the " + std::to_string(k_count) + " clusters");
   for (std::size_t k = 0; k < k_count; ++k)
     if (model.pca_count[k] < 0 || model.pca_count[k] > model.max_pca)
       throw InternalError("make_cpca_file: invalid model: cluster " + std::to_string(k) +
@@ -561,8 +565,7 @@ CpcaFile read_cpca(const std::string& path) {
     r.fail("payload size " + std::to_string(payload_size) + " disagrees with the " +
            std::to_string(needed.v) + " bytes the counts need");
 
-  if (payload_size >
-      std::numeric_limits<std::uint64_t>::max() - section.payload_offset - kCrcBytes)
+  if (payload_size > std::numeric_limits<std::uint64_t>::max() - section.payload_offset - kCrcBytes)
     r.fail("payload size " + std::to_string(payload_size) + " is impossibly large");
 
   // Payload: sizes first, so that a damaged count never allocates more than the file holds.
@@ -592,10 +595,10 @@ CpcaFile read_cpca(const std::string& path) {
   m.pca_count.resize(c.k);
   for (std::size_t k = 0; k < c.k; ++k) {
     if (pca_count[k] > h.max_pca)
-      throw InputError(path, "invalid .cpca payload: cluster " + std::to_string(k) + " has n' = " +
-                                 std::to_string(pca_count[k]) +
-                                 " PCA vectors, not in [0, max_pca = " +
-                                 std::to_string(h.max_pca) + "]");
+      throw InputError(path, "invalid .cpca payload: cluster " + std::to_string(k) +
+                                 " has n' = " + std::to_string(pca_count[k]) +
+                                 " PCA vectors, not in [0, max_pca = " + std::to_string(h.max_pca) +
+                                 "]");
     m.pca_count[k] = static_cast<int>(pca_count[k]);
   }
   if (const std::string p = values_problem(f); !p.empty())
@@ -627,8 +630,8 @@ std::vector<NpyExport> export_cpca_npy(const CpcaFile& file, const std::string& 
   std::vector<std::uint32_t> counts(m.pca_count.size());
   for (std::size_t i = 0; i < counts.size(); ++i) {
     if (m.pca_count[i] < 0)
-      throw InternalError("export_cpca_npy: cluster " + std::to_string(i) + " has n' = " +
-                          std::to_string(m.pca_count[i]));
+      throw InternalError("export_cpca_npy: cluster " + std::to_string(i) +
+                          " has n' = " + std::to_string(m.pca_count[i]));
     counts[i] = static_cast<std::uint32_t>(m.pca_count[i]);
   }
   u32("pca_counts.npy", counts.data(), {k});

@@ -37,17 +37,17 @@ struct CpcaHeader {
   char up = 'z';                    // the bake's up axis (BakeHeader::up; version 1: 'z')
   std::uint64_t mesh_checksum = 0;  // of the stored mesh, as in the .prtb
   std::string material, projection;
-  std::string bake_options_json;    // the source bake's options_json
+  std::string bake_options_json;  // the source bake's options_json
   // The compression.
   cpca::Method method = cpca::Method::Iterative;
   bool adaptive = false;
-  std::uint32_t clusters = 0;       // K' (model.clusters)
-  std::uint32_t max_pca = 0;        // model.max_pca
+  std::uint32_t clusters = 0;  // K' (model.clusters)
+  std::uint32_t max_pca = 0;   // model.max_pca
   std::uint32_t iterations = 0;
   std::uint64_t seed = 0;
   double squared_error = 0, data_squared_norm = 0, relative_error = 0, seconds = 0;
-  std::string options_json;         // every compress option
-  bool has_reference = false;       // the uncompressed transfer is stored too
+  std::string options_json;    // every compress option
+  bool has_reference = false;  // the uncompressed transfer is stored too
   // Point dimension D = channels x rows x cols (rows, cols as BakeHeader's).
   std::uint32_t rows() const;
   std::uint32_t cols() const;
@@ -56,8 +56,8 @@ struct CpcaHeader {
 
 struct CpcaFile {
   CpcaHeader header;
-  Mesh mesh;                          // positions, triangles, normals, tangents, bitangents
-  cpca::Model model;                  // points = vertices, dims = header.dims()
+  Mesh mesh;                                // positions, triangles, normals, tangents, bitangents
+  cpca::Model model;                        // points = vertices, dims = header.dims()
   std::vector<std::uint32_t> cluster_size;  // K'
   std::vector<double> cluster_error;        // K': squared error per cluster
   std::vector<float> vertex_error;          // V: |x_p - x~_p|^2 (the viewer's heat map)

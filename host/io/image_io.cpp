@@ -108,16 +108,17 @@ void check_finite(const std::string& path, const Image& image) {
   }
   if (bad > 0) {
     std::ostringstream problem;
-    problem << bad << " of " << pixels << " pixels are NaN or infinite (the first at x = "
-            << first % image.width << ", y = " << first / image.width << ")";
+    problem << bad << " of " << pixels
+            << " pixels are NaN or infinite (the first at x = " << first % image.width
+            << ", y = " << first / image.width << ")";
     throw InputError(path, problem.str());
   }
 }
 
 void check_size(const std::string& path, std::int64_t width, std::int64_t height) {
   if (width <= 0 || height <= 0)
-    throw InputError(path, "invalid image size " + std::to_string(width) + " x " +
-                               std::to_string(height));
+    throw InputError(
+        path, "invalid image size " + std::to_string(width) + " x " + std::to_string(height));
   if (width * height > kMaxPixels)
     throw InputError(path, "image of " + std::to_string(width) + " x " + std::to_string(height) +
                                " pixels is larger than the supported 2^28 pixels");
@@ -177,8 +178,9 @@ Image load_exr(const std::string& path, std::vector<char>& data) {
   auto full_resolution = [&](const char* name) {
     const Imf::Channel* c = channels.findChannel(name);
     if (c && (c->xSampling != 1 || c->ySampling != 1))
-      throw InputError(path, std::string("channel ") + name + " is subsampled; only luminance/"
-                             "chroma (Y, RY, BY) images may subsample");
+      throw InputError(path, std::string("channel ") + name +
+                                 " is subsampled; only luminance/"
+                                 "chroma (Y, RY, BY) images may subsample");
     return c != nullptr;
   };
   const std::size_t pixel_stride = 3 * sizeof(float);
@@ -238,8 +240,9 @@ void validate_radiance(const std::string& path, const std::vector<char>& data) {
   auto line = [&](const char* what) {
     const auto begin = data.begin() + static_cast<std::ptrdiff_t>(pos);
     const auto end = std::find(begin, data.end(), '\n');
-    if (end == data.end()) throw InputError(path, std::string("truncated Radiance header (") +
-                                                      what + " has no end of line)");
+    if (end == data.end())
+      throw InputError(path,
+                       std::string("truncated Radiance header (") + what + " has no end of line)");
     pos = static_cast<std::size_t>(end - data.begin()) + 1;
     return std::string(begin, end);
   };
@@ -299,15 +302,18 @@ void validate_radiance(const std::string& path, const std::vector<char>& data) {
         if (pos >= data.size()) truncated(row);
         const unsigned count = byte(pos++);
         if (count > 128) {  // a run: one value repeated count - 128 times
-          if (count - 128 > w - x) throw InputError(path, "corrupted Radiance RLE data (run past "
-                                                          "the end of scanline " + std::to_string(row) + ")");
+          if (count - 128 > w - x)
+            throw InputError(path,
+                             "corrupted Radiance RLE data (run past "
+                             "the end of scanline " +
+                                 std::to_string(row) + ")");
           if (pos >= data.size()) truncated(row);
           pos += 1;
           x += count - 128;
         } else {  // a dump: count literal values; a count of 0 would never advance
           if (count == 0 || count > w - x)
-            throw InputError(path, "corrupted Radiance RLE data in scanline " +
-                                       std::to_string(row));
+            throw InputError(path,
+                             "corrupted Radiance RLE data in scanline " + std::to_string(row));
           if (data.size() - pos < count) truncated(row);
           pos += count;
           x += count;
@@ -351,8 +357,8 @@ void check_writable_image(const std::string& path, const Image& image) {
   std::size_t bad = 0;
   for (float v : image.rgb) bad += !std::isfinite(v);
   if (bad > 0)
-    throw InputError(path, "refusing to write an image with " + std::to_string(bad) +
-                               " NaN or infinite values");
+    throw InputError(
+        path, "refusing to write an image with " + std::to_string(bad) + " NaN or infinite values");
 }
 
 Imf::Compression to_imf(ExrCompression compression) {
@@ -451,9 +457,10 @@ void write_exr(const std::string& path, const Image& image, ExrCompression compr
     Imf::FrameBuffer frame;
     for (int c = 0; c < 3; ++c) {
       header.channels().insert(names[c], Imf::Channel(Imf::HALF));
-      frame.insert(names[c], Imf::Slice(Imf::HALF, reinterpret_cast<char*>(halves.data() + c),
-                                        3 * sizeof(Imath::half),
-                                        3 * sizeof(Imath::half) * static_cast<std::size_t>(image.width)));
+      frame.insert(
+          names[c],
+          Imf::Slice(Imf::HALF, reinterpret_cast<char*>(halves.data() + c), 3 * sizeof(Imath::half),
+                     3 * sizeof(Imath::half) * static_cast<std::size_t>(image.width)));
     }
     Imf::StdOSStream stream;
     {
@@ -491,10 +498,12 @@ void write_png_rgb8(const std::string& path, int width, int height,
   // stb_image_write takes int strides: keep 3 W and W H within int.
   constexpr auto kMaxInt = static_cast<std::size_t>(std::numeric_limits<int>::max());
   const auto w = static_cast<std::size_t>(width), h = static_cast<std::size_t>(height);
-  if (3 * w > kMaxInt || w * h > kMaxInt / 3) throw InputError(path, "image too large for PNG output");
+  if (3 * w > kMaxInt || w * h > kMaxInt / 3)
+    throw InputError(path, "image too large for PNG output");
   if (rgb.size() != 3 * w * h)
-    throw InputError(path, "image data has " + std::to_string(rgb.size()) + " bytes, expected 3 x " +
-                               std::to_string(width) + " x " + std::to_string(height));
+    throw InputError(path, "image data has " + std::to_string(rgb.size()) +
+                               " bytes, expected 3 x " + std::to_string(width) + " x " +
+                               std::to_string(height));
   std::string bytes;
   if (!stbi_write_png_to_func(append_to_string, &bytes, width, height, 3, rgb.data(), width * 3))
     throw InputError(path, "cannot encode PNG (stb_image_write failed)");

@@ -135,7 +135,7 @@ constexpr Rgb kGridMajor{215, 215, 215};
 constexpr Rgb kGridMinor{236, 236, 236};
 constexpr Rgb kLegendBorder{120, 120, 120};
 // Ten well separated hues (the "category 10" palette most plotting tools default to).
-constexpr Rgb kPalette[] = {{31, 119, 180}, {255, 127, 14}, {44, 160, 44},  {214, 39, 40},
+constexpr Rgb kPalette[] = {{31, 119, 180},  {255, 127, 14}, {44, 160, 44},   {214, 39, 40},
                             {148, 103, 189}, {140, 86, 75},  {227, 119, 194}, {127, 127, 127},
                             {188, 189, 34},  {23, 190, 207}};
 constexpr std::size_t kPaletteSize = sizeof(kPalette) / sizeof(kPalette[0]);
@@ -156,8 +156,8 @@ void validate(const Chart& chart) {
                                  std::to_string(kMinSize) + ", " + std::to_string(kMaxSize) +
                                  "] pixels");
   if (chart.text_scale < 1 || chart.text_scale > 4)
-    throw InputError("plot", "text scale " + std::to_string(chart.text_scale) +
-                                 " is outside [1, 4]");
+    throw InputError("plot",
+                     "text scale " + std::to_string(chart.text_scale) + " is outside [1, 4]");
   for (const Series& s : chart.series) {
     if (s.x.size() != s.y.size())
       throw InternalError("plot: series '" + s.label + "' has " + std::to_string(s.x.size()) +
@@ -190,7 +190,8 @@ class Canvas {
   void set(int x, int y, Rgb c) {
     if (x < 0 || y < 0 || x >= w_ || y >= h_) return;
     std::uint8_t* p = &rgb_[(static_cast<std::size_t>(y) * static_cast<std::size_t>(w_) +
-                             static_cast<std::size_t>(x)) * 3];
+                             static_cast<std::size_t>(x)) *
+                            3];
     p[0] = c[0];
     p[1] = c[1];
     p[2] = c[2];
@@ -248,8 +249,10 @@ class Canvas {
   }
 
   void marker(Marker kind, double cx, double cy, double r, Rgb c) {
-    const int i0 = static_cast<int>(std::floor(cx - r - 1)), i1 = static_cast<int>(std::ceil(cx + r + 1));
-    const int j0 = static_cast<int>(std::floor(cy - r - 1)), j1 = static_cast<int>(std::ceil(cy + r + 1));
+    const int i0 = static_cast<int>(std::floor(cx - r - 1)),
+              i1 = static_cast<int>(std::ceil(cx + r + 1));
+    const int j0 = static_cast<int>(std::floor(cy - r - 1)),
+              j1 = static_cast<int>(std::ceil(cy + r + 1));
     switch (kind) {
       case Marker::None: return;
       case Marker::Cross: {
@@ -266,9 +269,12 @@ class Canvas {
       for (int i = i0; i <= i1; ++i) {
         const double dx = i + 0.5 - cx, dy = j + 0.5 - cy;
         bool in = false;
-        if (kind == Marker::Circle) in = dx * dx + dy * dy <= r * r;
-        else if (kind == Marker::Square) in = std::abs(dx) <= r * 0.82 && std::abs(dy) <= r * 0.82;
-        else in = std::abs(dx) + std::abs(dy) <= r * 1.25;
+        if (kind == Marker::Circle)
+          in = dx * dx + dy * dy <= r * r;
+        else if (kind == Marker::Square)
+          in = std::abs(dx) <= r * 0.82 && std::abs(dy) <= r * 0.82;
+        else
+          in = std::abs(dx) + std::abs(dy) <= r * 1.25;
         if (in) set(i, j, c);
       }
   }
@@ -281,7 +287,8 @@ class Canvas {
       for (int row = 0; row < kGlyphH; ++row)
         for (int col = 0; col < kGlyphW; ++col)
           if (glyph[row] & (1u << (kGlyphW - 1 - col)))
-            fill(gx + col * scale, y + row * scale, gx + (col + 1) * scale, y + (row + 1) * scale, c);
+            fill(gx + col * scale, y + row * scale, gx + (col + 1) * scale, y + (row + 1) * scale,
+                 c);
     }
   }
   // Text turned 90 degrees anticlockwise (read bottom to top), the glyphs' tops facing left:
@@ -478,9 +485,7 @@ struct Layout {
   AxisSpec x, y;
   std::vector<Tick> x_ticks, y_ticks;
   double px(double t) const { return left + 0.5 + (t - x.t0) / (x.t1 - x.t0) * (right - left); }
-  double py(double t) const {
-    return bottom + 0.5 - (t - y.t0) / (y.t1 - y.t0) * (bottom - top);
-  }
+  double py(double t) const { return bottom + 0.5 - (t - y.t0) / (y.t1 - y.t0) * (bottom - top); }
 };
 
 // Rows above and below the plot area: they depend only on the text, never on the data.
@@ -532,8 +537,8 @@ Layout make_layout(const Chart& chart, double xt0, double xt1, double yt0, doubl
 }
 
 // Axis range (axis units) for the data extent [lo, hi] (axis units; lo > hi: no data).
-std::pair<double, double> choose_range(double lo, double hi, bool log, int length,
-                                       bool horizontal, const Metrics& m) {
+std::pair<double, double> choose_range(double lo, double hi, bool log, int length, bool horizontal,
+                                       const Metrics& m) {
   if (lo > hi) return {0.0, 1.0};  // no data: [1, 10] on a log axis, [0, 1] on a linear one
   if (log) {
     // Whole decades around the data, at least one; widened to the label stride.
@@ -616,7 +621,8 @@ Image render(const Chart& chart, RenderInfo* info_out) {
   int top = 0, bottom = 0;
   vertical_frame(chart, m, &top, &bottom);
   const auto [yt0, yt1] = choose_range(ylo, yhi, chart.log_y, std::max(1, bottom - top), false, m);
-  const int left = left_margin(chart, m, make_ticks({chart.log_y, yt0, yt1, std::max(1, bottom - top), false}, m));
+  const int left = left_margin(
+      chart, m, make_ticks({chart.log_y, yt0, yt1, std::max(1, bottom - top), false}, m));
   const int approx_w = std::max(10, chart.width - 1 - (2 * m.unit + 3 * m.advance) - left);
   const auto [xt0, xt1] = choose_range(xlo, xhi, chart.log_x, approx_w, true, m);
   const Layout L = make_layout(chart, xt0, xt1, yt0, yt1);
@@ -653,8 +659,8 @@ Image render(const Chart& chart, RenderInfo* info_out) {
     const int len = t.label.empty() ? m.tick_len / 2 : m.tick_len;
     c.fill(col - fw + 1, L.bottom + fw, col + 1, L.bottom + fw + len, kAxisColour);
     if (!t.label.empty())
-      c.text(col - text_width(t.label, m.s) / 2, L.bottom + fw + m.tick_len + m.label_gap,
-             t.label, m.s, kTextColour);
+      c.text(col - text_width(t.label, m.s) / 2, L.bottom + fw + m.tick_len + m.label_gap, t.label,
+             m.s, kTextColour);
   }
   for (const Tick& t : L.y_ticks) {
     const int row = static_cast<int>(std::floor(L.py(t.t)));
@@ -751,7 +757,8 @@ Image render(const Chart& chart, RenderInfo* info_out) {
   if (!chart.title.empty()) {
     const int w = text_width(chart.title, m.title_scale);
     int x = (L.left + L.right) / 2 - w / 2;
-    if (x < 0 || x + w > chart.width) x = std::max(0, (chart.width - w) / 2);  // centre on the image
+    if (x < 0 || x + w > chart.width)
+      x = std::max(0, (chart.width - w) / 2);  // centre on the image
     c.text(x, 2 * m.unit, chart.title, m.title_scale, kTextColour);
   }
   if (!chart.x_label.empty()) {

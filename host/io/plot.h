@@ -22,11 +22,11 @@ enum class Marker : std::uint8_t { None, Circle, Square, Cross, Diamond };
 
 struct Series {
   std::string label;
-  std::vector<double> x, y;      // same length (InternalError otherwise)
-  bool lines = true;             // connect consecutive points
+  std::vector<double> x, y;  // same length (InternalError otherwise)
+  bool lines = true;         // connect consecutive points
   Marker marker = Marker::Circle;
   std::array<std::uint8_t, 3> colour{0, 0, 0};  // all zero: palette colour
-  int line_width = 2;            // pixels
+  int line_width = 2;                           // pixels
 };
 
 struct Chart {

@@ -72,8 +72,8 @@ double clamp_unit(double u) {
 EnvDistribution::EnvDistribution(const Image& map, EquirectFilter filter)
     : width_(map.width), height_(map.height), total_(0.0) {
   if (map.width <= 0 || map.height <= 0 ||
-      map.rgb.size() != 3 * static_cast<std::size_t>(map.width) *
-                            static_cast<std::size_t>(map.height))
+      map.rgb.size() !=
+          3 * static_cast<std::size_t>(map.width) * static_cast<std::size_t>(map.height))
     throw std::invalid_argument("EnvDistribution: empty image or rgb size not 3 W H (" +
                                 std::to_string(map.width) + " x " + std::to_string(map.height) +
                                 ", " + std::to_string(map.rgb.size()) + " floats)");

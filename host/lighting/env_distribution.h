@@ -94,11 +94,11 @@ class EnvDistribution {
 
  private:
   int width_, height_;
-  double total_;                          // sum of the weights
-  std::vector<AliasSlot> rows_;           // alias table of the marginal over rows (H)
-  std::vector<AliasSlot> columns_;        // alias tables of each row's conditional (H x W)
-  std::vector<double> density_;           // W H values: P_xy / Omega_y
-  std::vector<double> cos_edge_;          // H + 1 values: cos(pi y / H)
+  double total_;                    // sum of the weights
+  std::vector<AliasSlot> rows_;     // alias table of the marginal over rows (H)
+  std::vector<AliasSlot> columns_;  // alias tables of each row's conditional (H x W)
+  std::vector<double> density_;     // W H values: P_xy / Omega_y
+  std::vector<double> cos_edge_;    // H + 1 values: cos(pi y / H)
 };
 
 }  // namespace prt

@@ -32,8 +32,7 @@ void check_order(int order) {
 Environment load_environment(const std::string& path) {
   Image map = load_image(path);  // InputError(path, ...) for every file problem
   if (map.width != 2 * map.height)
-    throw InputError(path, "is " + std::to_string(map.width) + " x " +
-                               std::to_string(map.height) +
+    throw InputError(path, "is " + std::to_string(map.width) + " x " + std::to_string(map.height) +
                                ", not an equirectangular map (the width must be twice the "
                                "height)");
   float largest = 0.0f;
@@ -52,11 +51,10 @@ Environment load_environment(const std::string& path) {
   if (refused > 0) {
     const std::size_t pixel = first / 3, w = static_cast<std::size_t>(map.width);
     throw InputError(path, std::to_string(refused) + " negative pixel value(s) below -" +
-                               std::to_string(kNegativeTolerance) +
-                               " times the largest value " + std::to_string(largest) +
-                               " (first at x " + std::to_string(pixel % w) + ", y " +
-                               std::to_string(pixel / w) + ": " +
-                               std::to_string(map.rgb[first]) +
+                               std::to_string(kNegativeTolerance) + " times the largest value " +
+                               std::to_string(largest) + " (first at x " +
+                               std::to_string(pixel % w) + ", y " + std::to_string(pixel / w) +
+                               ": " + std::to_string(map.rgb[first]) +
                                "); radiance cannot be negative");
   }
   return Environment{path, std::move(map), false};
@@ -98,8 +96,8 @@ Lighting environment_lighting(const Environment& env, int order, sh::Window wind
     out.rgb.resize(3 * n);
     for (std::size_t c = 0; c < 3; ++c)
       for (std::size_t j = 0; j < n; ++j)
-        out.rgb[c * n + j] = static_cast<float>(
-            coeffs(static_cast<Eigen::Index>(j), static_cast<Eigen::Index>(c)));
+        out.rgb[c * n + j] =
+            static_cast<float>(coeffs(static_cast<Eigen::Index>(j), static_cast<Eigen::Index>(c)));
   }
   if (window != sh::Window::None)
     for (std::size_t j = 0; j < n; ++j) {
@@ -118,24 +116,23 @@ Lighting scene_lighting(const Environment& env, int order, char up, sh::Window w
 Eigen::Matrix3d up_rotation(char axis) {
   Eigen::Matrix3d r;
   switch (axis) {
-    case 'z':
-      return Eigen::Matrix3d::Identity();
-    case 'y':  // -90 degrees about +x: z -> y, y -> -z
+    case 'z': return Eigen::Matrix3d::Identity();
+    case 'y':        // -90 degrees about +x: z -> y, y -> -z
       r << 1, 0, 0,  //
           0, 0, 1,   //
           0, -1, 0;
       return r;
-    case 'x':  // +90 degrees about +y: z -> x, x -> -z
+    case 'x':        // +90 degrees about +y: z -> x, x -> -z
       r << 0, 0, 1,  //
           0, 1, 0,   //
           -1, 0, 0;
       return r;
     default:
-      throw InputError("--up", (std::isgraph(static_cast<unsigned char>(axis))
-                                    ? "'" + std::string(1, axis) + "'"
-                                    : "character code " +
-                                          std::to_string(static_cast<unsigned char>(axis))) +
-                                   " is not an axis (use x, y or z)");
+      throw InputError(
+          "--up", (std::isgraph(static_cast<unsigned char>(axis))
+                       ? "'" + std::string(1, axis) + "'"
+                       : "character code " + std::to_string(static_cast<unsigned char>(axis))) +
+                      " is not an axis (use x, y or z)");
   }
 }
 
@@ -154,7 +151,8 @@ Eigen::Vector3d evaluate_lighting(const Lighting& lighting, const Eigen::Vector3
   sh::evaluate(lighting.order, s / len, y.data());
   Eigen::Vector3d out = Eigen::Vector3d::Zero();
   for (std::size_t c = 0; c < 3; ++c)
-    for (std::size_t j = 0; j < n; ++j) out[static_cast<Eigen::Index>(c)] += y[j] * lighting.rgb[c * n + j];
+    for (std::size_t j = 0; j < n; ++j)
+      out[static_cast<Eigen::Index>(c)] += y[j] * lighting.rgb[c * n + j];
   return out;
 }
 

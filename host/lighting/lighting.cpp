@@ -14,8 +14,8 @@ Lighting rotate(const Lighting& lighting, const Eigen::Matrix3d& rotation) {
   if (lighting.order < 1 || lighting.order > sh::kMaxOrder)
     throw InputError("lighting", "order " + std::to_string(lighting.order) + " is outside [1, " +
                                      std::to_string(sh::kMaxOrder) + "]");
-  const std::size_t n = static_cast<std::size_t>(lighting.order) *
-                        static_cast<std::size_t>(lighting.order);
+  const std::size_t n =
+      static_cast<std::size_t>(lighting.order) * static_cast<std::size_t>(lighting.order);
   if (lighting.rgb.size() != 3 * n)
     throw InputError("lighting", "has " + std::to_string(lighting.rgb.size()) +
                                      " coefficients, order " + std::to_string(lighting.order) +

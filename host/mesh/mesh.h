@@ -23,7 +23,8 @@ using Frame = Eigen::Matrix3f;
 struct Mesh {
   std::vector<Eigen::Vector3f> positions;
   std::vector<std::array<std::uint32_t, 3>> triangles;  // counter-clockwise seen from outside
-  std::vector<Eigen::Vector3f> normals, tangents, bitangents;  // per vertex; empty until compute_frames
+  std::vector<Eigen::Vector3f> normals, tangents,
+      bitangents;  // per vertex; empty until compute_frames
 
   bool has_frames() const {
     return !normals.empty() && normals.size() == positions.size() &&

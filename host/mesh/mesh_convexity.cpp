@@ -150,8 +150,10 @@ SelfShadowProof prove_no_self_shadowing(const Mesh& mesh) {
     i = j;
   }
   if (open > 0)
-    return fail("the mesh is open: " + std::to_string(open) + " boundary edges (the first on "
-                "triangle " + std::to_string(open_tri) + ")");
+    return fail("the mesh is open: " + std::to_string(open) +
+                " boundary edges (the first on "
+                "triangle " +
+                std::to_string(open_tri) + ")");
   const std::size_t E = half.size() / 2;
 
   // 3. One fan per vertex: the triangles (w, a, b) around w map a -> b; that map must be a
@@ -180,8 +182,8 @@ SelfShadowProof prove_no_self_shadowing(const Mesh& mesh) {
       std::uint32_t a = fan[0].first;
       std::size_t steps = 0;
       do {
-        const auto it = std::lower_bound(fan.begin(), fan.end(),
-                                         std::pair<std::uint32_t, std::uint32_t>{a, 0});
+        const auto it =
+            std::lower_bound(fan.begin(), fan.end(), std::pair<std::uint32_t, std::uint32_t>{a, 0});
         a = it->second;  // present: every edge has its reverse, once (step 2)
         ++steps;
       } while (a != fan[0].first && steps <= fan.size());
@@ -203,11 +205,12 @@ SelfShadowProof prove_no_self_shadowing(const Mesh& mesh) {
     std::size_t components = 0;
     for (std::uint32_t w = 0; w < W; ++w) components += find_root(parent, w) == w;
     if (components != 1)
-      return fail(std::to_string(components) + " connected components (parts of a mesh can "
+      return fail(std::to_string(components) +
+                  " connected components (parts of a mesh can "
                   "shadow each other)");
   }
-  const long long euler = static_cast<long long>(W) - static_cast<long long>(E) +
-                          static_cast<long long>(F);
+  const long long euler =
+      static_cast<long long>(W) - static_cast<long long>(E) + static_cast<long long>(F);
   if (euler != 2)
     return fail("not a topological sphere: V - E + F = " + std::to_string(euler) +
                 " (a convex surface has 2)");
@@ -240,8 +243,10 @@ SelfShadowProof prove_no_self_shadowing(const Mesh& mesh) {
     double turn = 0;
     for (std::uint32_t i = start[w]; i < start[w + 1]; ++i) {
       if (!(normal[inc[i]].dot(m) > 0.0))
-        return fail("triangle " + std::to_string(inc[i]) + " faces away from the normal of its "
-                    "vertex " + std::to_string(first[w]) + " (a fold or a needle)");
+        return fail("triangle " + std::to_string(inc[i]) +
+                    " faces away from the normal of its "
+                    "vertex " +
+                    std::to_string(first[w]) + " (a fold or a needle)");
       const auto [a, b] = corner(inc[i], w);
       Vec ra = p[a] - p[w], rb = p[b] - p[w];
       ra -= ra.dot(m) * m;
@@ -263,15 +268,18 @@ SelfShadowProof prove_no_self_shadowing(const Mesh& mesh) {
       (void)b;  // each neighbour is some triangle's `a`
       const double above = n.dot(p[a] - p[w]);
       if (above > tol)
-        return fail("the tangent plane of vertex " + std::to_string(v) + " (its normal) cuts the "
-                    "mesh: a neighbour is " + fmt("%.3g", above / (hi - lo).norm()) +
-                    " of the diagonal above it");
+        return fail("the tangent plane of vertex " + std::to_string(v) +
+                    " (its normal) cuts the "
+                    "mesh: a neighbour is " +
+                    fmt("%.3g", above / (hi - lo).norm()) + " of the diagonal above it");
     }
   }
 
-  return {true, "the mesh is closed, connected and convex, and every vertex's tangent plane "
-                "has the whole mesh below it (to " + fmt("%.0e", kConvexityTolerance) +
-                " of the diagonal): no ray above a vertex's horizon can hit it"};
+  return {true,
+          "the mesh is closed, connected and convex, and every vertex's tangent plane "
+          "has the whole mesh below it (to " +
+              fmt("%.0e", kConvexityTolerance) +
+              " of the diagonal): no ray above a vertex's horizon can hit it"};
 }
 
 }  // namespace prt

@@ -20,8 +20,8 @@ std::vector<Eigen::Vector3f> vertex_normals(const Mesh& mesh) {
                                   mesh.positions[t[1]].cast<double>(),
                                   mesh.positions[t[2]].cast<double>()};
     const Eigen::Vector3d cross = (p[1] - p[0]).cross(p[2] - p[0]);
-    const double longest2 = std::max({(p[1] - p[0]).squaredNorm(), (p[2] - p[1]).squaredNorm(),
-                                      (p[0] - p[2]).squaredNorm()});
+    const double longest2 = std::max(
+        {(p[1] - p[0]).squaredNorm(), (p[2] - p[1]).squaredNorm(), (p[0] - p[2]).squaredNorm()});
     for (int k = 0; k < 3; ++k)
       if (cross.squaredNorm() > largest[t[k]].squaredNorm()) largest[t[k]] = cross;
     if (!(cross.norm() > kDegenerateSine * longest2)) continue;

@@ -29,14 +29,19 @@ void add_grid(Mesh& m, float half_size, float z, int segments, bool facing_up) {
   const int n = segments;
   for (int j = 0; j <= n; ++j)
     for (int i = 0; i <= n; ++i)
-      m.positions.emplace_back(half_size * (2.0f * static_cast<float>(i) / static_cast<float>(n) - 1.0f),
-                               half_size * (2.0f * static_cast<float>(j) / static_cast<float>(n) - 1.0f), z);
-  auto at = [&](int i, int j) { return base + index_of(static_cast<std::size_t>(j * (n + 1) + i)); };
+      m.positions.emplace_back(
+          half_size * (2.0f * static_cast<float>(i) / static_cast<float>(n) - 1.0f),
+          half_size * (2.0f * static_cast<float>(j) / static_cast<float>(n) - 1.0f), z);
+  auto at = [&](int i, int j) {
+    return base + index_of(static_cast<std::size_t>(j * (n + 1) + i));
+  };
   for (int j = 0; j < n; ++j)
     for (int i = 0; i < n; ++i) {
       // Increasing i (x) then j (y) is counter-clockwise seen from +z.
-      if (facing_up) add_quad(m, at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
-      else add_quad(m, at(i, j), at(i, j + 1), at(i + 1, j + 1), at(i + 1, j));
+      if (facing_up)
+        add_quad(m, at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+      else
+        add_quad(m, at(i, j), at(i, j + 1), at(i + 1, j + 1), at(i + 1, j));
     }
 }
 
@@ -53,9 +58,9 @@ Mesh make_sphere(int subdivisions, float radius) {
 
   // The icosahedron's 12 vertices are the cyclic permutations of (+-1, +-phi, 0).
   const double phi = std::numbers::phi;
-  const double base[12][3] = {{-1, phi, 0}, {1, phi, 0},  {-1, -phi, 0}, {1, -phi, 0},
-                              {0, -1, phi}, {0, 1, phi},  {0, -1, -phi}, {0, 1, -phi},
-                              {phi, 0, -1}, {phi, 0, 1},  {-phi, 0, -1}, {-phi, 0, 1}};
+  const double base[12][3] = {{-1, phi, 0}, {1, phi, 0}, {-1, -phi, 0}, {1, -phi, 0},
+                              {0, -1, phi}, {0, 1, phi}, {0, -1, -phi}, {0, 1, -phi},
+                              {phi, 0, -1}, {phi, 0, 1}, {-phi, 0, -1}, {-phi, 0, 1}};
   std::vector<Eigen::Vector3d> unit;
   for (const auto& p : base) unit.push_back(Eigen::Vector3d(p[0], p[1], p[2]).normalized());
   std::vector<Triangle> faces = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11},
@@ -89,7 +94,8 @@ Mesh make_sphere(int subdivisions, float radius) {
 
   Mesh m;
   m.positions.reserve(unit.size());
-  for (const Eigen::Vector3d& u : unit) m.positions.push_back((u * static_cast<double>(radius)).cast<float>());
+  for (const Eigen::Vector3d& u : unit)
+    m.positions.push_back((u * static_cast<double>(radius)).cast<float>());
   m.triangles = std::move(faces);
   return m;
 }
@@ -106,7 +112,9 @@ Mesh make_box(const Eigen::Vector3f& half_extents, int segments) {
     if (inserted) {
       Eigen::Vector3f p;
       for (int k = 0; k < 3; ++k)
-        p[k] = half_extents[k] * (2.0f * static_cast<float>(l[static_cast<std::size_t>(k)]) / static_cast<float>(n) - 1.0f);
+        p[k] = half_extents[k] *
+               (2.0f * static_cast<float>(l[static_cast<std::size_t>(k)]) / static_cast<float>(n) -
+                1.0f);
       m.positions.push_back(p);
     }
     return it->second;
@@ -124,8 +132,10 @@ Mesh make_box(const Eigen::Vector3f& half_extents, int segments) {
       };
       for (int j = 0; j < n; ++j)
         for (int i = 0; i < n; ++i) {
-          if (side == n) add_quad(m, at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
-          else add_quad(m, at(i, j), at(i, j + 1), at(i + 1, j + 1), at(i + 1, j));
+          if (side == n)
+            add_quad(m, at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+          else
+            add_quad(m, at(i, j), at(i, j + 1), at(i + 1, j + 1), at(i + 1, j));
         }
     }
   }
@@ -150,11 +160,14 @@ Mesh make_torus(float major_radius, float minor_radius, int major_segments, int 
                                static_cast<float>(minor_radius * std::sin(theta)));
     }
   }
-  auto at = [&](int i, int j) { return index_of(static_cast<std::size_t>((i % nu) * nv + (j % nv))); };
+  auto at = [&](int i, int j) {
+    return index_of(static_cast<std::size_t>((i % nu) * nv + (j % nv)));
+  };
   // d/dphi x d/dtheta points out of the tube, so increasing i then j is counter-clockwise
   // seen from outside.
   for (int i = 0; i < nu; ++i)
-    for (int j = 0; j < nv; ++j) add_quad(m, at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+    for (int j = 0; j < nv; ++j)
+      add_quad(m, at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
   return m;
 }
 

@@ -43,7 +43,9 @@ std::string extension_of(const std::string& path) {
   return lower(ext);
 }
 
-bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\f' || c == '\v'; }
+bool is_space(char c) {
+  return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\f' || c == '\v';
+}
 
 std::string_view trim(std::string_view s) {
   while (!s.empty() && is_space(s.front())) s.remove_prefix(1);
@@ -104,7 +106,9 @@ std::optional<double> parse_real(std::string_view token) {
   // Out of double's range: strtod tells overflow ("1e999", +-HUGE_VAL, which the caller takes
   // as infinite) from underflow ("1e-999", 0 or a denormal, a legitimate tiny coordinate).
   if (ec == std::errc::result_out_of_range)
-    return std::strtod(std::string(token.substr(0, static_cast<std::size_t>(ptr - token.data()))).c_str(), nullptr);
+    return std::strtod(
+        std::string(token.substr(0, static_cast<std::size_t>(ptr - token.data()))).c_str(),
+        nullptr);
   if (ec != std::errc()) return std::nullopt;
   return value;
 }
@@ -130,8 +134,8 @@ std::string plural(std::size_t n, const char* one, const char* many) {
 // Census: what the file holds, independent of OpenMesh (see the header for why).
 
 struct Census {
-  bool available = false;           // false: no census for this variant (e.g. binary OFF)
-  bool vertex_count_known = true;   // false for STL, whose vertices OpenMesh merges
+  bool available = false;          // false: no census for this variant (e.g. binary OFF)
+  bool vertex_count_known = true;  // false for STL, whose vertices OpenMesh merges
   std::size_t vertices = 0, faces = 0;
   std::size_t reader_dropped_faces = 0;  // faces OpenMesh's reader drops without a trace
   std::size_t non_finite = 0;            // vertex records with a NaN/infinite coordinate
@@ -303,9 +307,13 @@ std::optional<PlyType> ply_type(std::string_view name) {
 
 std::size_t ply_size(PlyType t) {
   switch (t) {
-    case PlyType::Int8: case PlyType::UInt8: return 1;
-    case PlyType::Int16: case PlyType::UInt16: return 2;
-    case PlyType::Int32: case PlyType::UInt32: case PlyType::Float32: return 4;
+    case PlyType::Int8:
+    case PlyType::UInt8: return 1;
+    case PlyType::Int16:
+    case PlyType::UInt16: return 2;
+    case PlyType::Int32:
+    case PlyType::UInt32:
+    case PlyType::Float32: return 4;
     case PlyType::Float64: return 8;
   }
   return 0;
@@ -399,9 +407,12 @@ void census_ply(std::string_view text, Census& c, ValidationReport& r) {
       break;
     }
     if (tok[0] == "format" && tok.size() >= 2) {
-      if (tok[1] == "ascii") encoding = PlyBody::Encoding::Ascii;
-      else if (tok[1] == "binary_little_endian") encoding = PlyBody::Encoding::Little;
-      else if (tok[1] == "binary_big_endian") encoding = PlyBody::Encoding::Big;
+      if (tok[1] == "ascii")
+        encoding = PlyBody::Encoding::Ascii;
+      else if (tok[1] == "binary_little_endian")
+        encoding = PlyBody::Encoding::Little;
+      else if (tok[1] == "binary_big_endian")
+        encoding = PlyBody::Encoding::Big;
     } else if (tok[0] == "element" && tok.size() >= 3) {
       const auto count = parse_integer(tok[2]);
       if (!count || *count < 0) {
@@ -480,7 +491,9 @@ std::uint32_t byte_swapped(std::uint32_t x) {
   return (x >> 24) | ((x >> 8) & 0xff00u) | ((x << 8) & 0xff0000u) | (x << 24);
 }
 
-bool same_corner(const float* a, const float* b) { return a[0] == b[0] && a[1] == b[1] && a[2] == b[2]; }
+bool same_corner(const float* a, const float* b) {
+  return a[0] == b[0] && a[1] == b[1] && a[2] == b[2];
+}
 
 void census_stl_binary(std::string_view data, std::size_t n_triangles, Census& c) {
   c.available = true;
@@ -493,7 +506,8 @@ void census_stl_binary(std::string_view data, std::size_t n_triangles, Census& c
       for (float& x : v) x = std::bit_cast<float>(byte_swapped(std::bit_cast<std::uint32_t>(x)));
     bool finite = true;
     for (int i = 3; i < 12; ++i) finite = finite && std::isfinite(v[i]);
-    if (!finite) note_non_finite(c, "triangle " + std::to_string(t));
+    if (!finite)
+      note_non_finite(c, "triangle " + std::to_string(t));
     else if (same_corner(v + 3, v + 6) || same_corner(v + 3, v + 9) || same_corner(v + 6, v + 9))
       ++c.reader_dropped_faces;
   }
@@ -523,13 +537,14 @@ void census_stl_ascii(std::string_view text, Census& c, ValidationReport& r) {
       const std::vector<std::string_view> tok = tokens_of(*vertex_line);
       for (std::size_t k = 0; k < 3; ++k) {
         const auto x = tok.size() == 4 && lower(std::string(tok[0])) == "vertex"
-                           ? parse_real(tok[k + 1]) : std::nullopt;
+                           ? parse_real(tok[k + 1])
+                           : std::nullopt;
         if (!x) {
           Lines rest = lines;  // a bad last line is where the file was cut
           const bool cut = !rest.next_content().has_value();
           r.add(cut ? "truncated" : "malformed", Severity::Fatal, 1,
                 cut ? "the file ends inside triangle " + std::to_string(c.faces - 1)
-                     : "line " + std::to_string(lines.number()) + ": expected 'vertex x y z'");
+                    : "line " + std::to_string(lines.number()) + ": expected 'vertex x y z'");
           return;
         }
         finite = finite && finite_as_float(*x);
@@ -537,7 +552,8 @@ void census_stl_ascii(std::string_view text, Census& c, ValidationReport& r) {
       }
       last = trim(*vertex_line);
     }
-    if (!finite) note_non_finite(c, "triangle " + std::to_string(c.faces - 1));
+    if (!finite)
+      note_non_finite(c, "triangle " + std::to_string(c.faces - 1));
     else if (same_corner(corner[0], corner[1]) || same_corner(corner[0], corner[2]) ||
              same_corner(corner[1], corner[2]))
       ++c.reader_dropped_faces;
@@ -562,9 +578,8 @@ void census_stl(std::string_view data, Census& c, ValidationReport& r) {
       return;
     }
   }
-  const bool looks_ascii =
-      lower(std::string(trim(data.substr(0, 256)).substr(0, 5))) == "solid" &&
-      std::find(data.begin(), data.end(), '\0') == data.end();
+  const bool looks_ascii = lower(std::string(trim(data.substr(0, 256)).substr(0, 5))) == "solid" &&
+                           std::find(data.begin(), data.end(), '\0') == data.end();
   if (looks_ascii) {
     census_stl_ascii(data, c, r);
     return;
@@ -613,10 +628,14 @@ class SoupImporter final : public OM::IO::BaseImporter {
 
   // Halfedge-level input is only used by OpenMesh's own .om format, which we do not accept;
   // attributes (normals, colours, texture coordinates, status) are not part of the pipeline.
-  OM::HalfedgeHandle add_edge(OM::VertexHandle, OM::VertexHandle) override { return OM::HalfedgeHandle(); }
+  OM::HalfedgeHandle add_edge(OM::VertexHandle, OM::VertexHandle) override {
+    return OM::HalfedgeHandle();
+  }
   OM::FaceHandle add_face(OM::HalfedgeHandle) override { return OM::FaceHandle(); }
-  void add_face_texcoords(OM::FaceHandle, OM::VertexHandle, const std::vector<OM::Vec2f>&) override {}
-  void add_face_texcoords(OM::FaceHandle, OM::VertexHandle, const std::vector<OM::Vec3f>&) override {}
+  void add_face_texcoords(OM::FaceHandle, OM::VertexHandle,
+                          const std::vector<OM::Vec2f>&) override {}
+  void add_face_texcoords(OM::FaceHandle, OM::VertexHandle,
+                          const std::vector<OM::Vec3f>&) override {}
   void set_face_texindex(OM::FaceHandle, int) override {}
   void set_halfedge(OM::VertexHandle, OM::HalfedgeHandle) override {}
   void set_normal(OM::VertexHandle, const OM::Vec3f&) override {}
@@ -711,7 +730,9 @@ class MeshExporter final : public OM::IO::BaseExporter {
   OM::Vec2f texcoord(OM::VertexHandle) const override { return zero<OM::Vec2f>(); }
   OM::Vec2f texcoord(OM::HalfedgeHandle) const override { return zero<OM::Vec2f>(); }
   OM::Attributes::StatusInfo status(OM::VertexHandle) const override { return {}; }
-  OM::HalfedgeHandle getHeh(OM::FaceHandle, OM::VertexHandle) const override { return OM::HalfedgeHandle(); }
+  OM::HalfedgeHandle getHeh(OM::FaceHandle, OM::VertexHandle) const override {
+    return OM::HalfedgeHandle();
+  }
   unsigned int get_face_texcoords(std::vector<OM::Vec2f>&) const override { return 0; }
   OM::Vec3uc color(OM::FaceHandle) const override { return zero<OM::Vec3uc>(); }
   OM::Vec4uc colorA(OM::FaceHandle) const override { return zero<OM::Vec4uc>(); }
@@ -736,7 +757,9 @@ class MeshExporter final : public OM::IO::BaseExporter {
 
  private:
   template <class Handle>
-  static std::size_t index(Handle h) { return static_cast<std::size_t>(h.idx()); }
+  static std::size_t index(Handle h) {
+    return static_cast<std::size_t>(h.idx());
+  }
   const Mesh& mesh_;
   OM::BaseKernel no_properties_;
 };
@@ -845,10 +868,14 @@ PolygonSoup read_polygon_soup(const std::string& path, ValidationReport* file_is
   }
 
   Census census;
-  if (ext == "obj") census_obj(*data, census, r);
-  else if (ext == "off") census_off(*data, census, r);
-  else if (ext == "ply") census_ply(*data, census, r);
-  else census_stl(*data, census, r);
+  if (ext == "obj")
+    census_obj(*data, census, r);
+  else if (ext == "off")
+    census_off(*data, census, r);
+  else if (ext == "ply")
+    census_ply(*data, census, r);
+  else
+    census_stl(*data, census, r);
   r.vertices = census.vertices;
   r.faces = census.faces;
   if (r.has_fatal()) return {};
@@ -872,7 +899,8 @@ PolygonSoup read_polygon_soup(const std::string& path, ValidationReport* file_is
   }
   if (census.available) {
     const std::size_t expected_faces = census.faces - census.reader_dropped_faces;
-    const bool vertices_match = !census.vertex_count_known || soup.positions.size() == census.vertices;
+    const bool vertices_match =
+        !census.vertex_count_known || soup.positions.size() == census.vertices;
     if (!vertices_match || soup.faces.size() != expected_faces) {
       r.add("reader-mismatch", Severity::Fatal, 1,
             "OpenMesh's reader returned " + plural(soup.positions.size(), "vertex", "vertices") +
@@ -915,9 +943,9 @@ void save_mesh(const std::string& path, const Mesh& mesh) {
   // The temporary keeps the extension, which is how OpenMesh chooses its writer.
   static std::atomic<unsigned> counter{0};
   const fs::path target(path);
-  const fs::path temp = target.parent_path() /
-                        ("." + target.stem().string() + ".tmp-" + std::to_string(::getpid()) +
-                         "-" + std::to_string(counter++) + "." + ext);
+  const fs::path temp =
+      target.parent_path() / ("." + target.stem().string() + ".tmp-" + std::to_string(::getpid()) +
+                              "-" + std::to_string(counter++) + "." + ext);
   OM::IO::Options options;
   if (ext == "ply" || ext == "stl") options += OM::IO::Options::Binary;
   if (mesh.has_frames() && ext != "stl") options += OM::IO::Options::VertexNormal;

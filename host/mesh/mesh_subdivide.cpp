@@ -90,7 +90,8 @@ Mesh run(const Mesh& in, TriMesh& m, std::size_t detached, std::size_t steps,
       if (thin_interior > 0)
         throw InputError("subdivision",
                          "the butterfly scheme needs every interior vertex to have at least 3 "
-                         "neighbours, and " + std::to_string(thin_interior) +
+                         "neighbours, and " +
+                             std::to_string(thin_interior) +
                              (thin_interior == 1 ? " vertex has" : " vertices have") + " fewer");
       OpenMesh::Subdivider::Uniform::ModifiedButterflyT<TriMesh> butterfly;
       butterfly.attach(m);
@@ -118,7 +119,8 @@ Mesh run(const Mesh& in, TriMesh& m, std::size_t detached, std::size_t steps,
   }
   // Loop leaves vertices without faces at an unspecified position; they do not move.
   for (std::size_t v = 0; v < in.positions.size(); ++v)
-    if (m.is_isolated(OpenMesh::VertexHandle(static_cast<int>(v)))) out.positions[v] = in.positions[v];
+    if (m.is_isolated(OpenMesh::VertexHandle(static_cast<int>(v))))
+      out.positions[v] = in.positions[v];
 
   if (stats) {
     stats->steps = steps;

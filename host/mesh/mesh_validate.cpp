@@ -54,7 +54,8 @@ FaceClass classify(const PolygonSoup& soup, const std::vector<std::int64_t>& fac
   for (std::size_t i = 0; i < face.size(); ++i) {
     const auto a = static_cast<std::size_t>(face[i]);
     const auto b = static_cast<std::size_t>(face[(i + 1) % face.size()]);
-    longest2 = std::max(longest2, (to_double(soup.positions[a]) - to_double(soup.positions[b])).squaredNorm());
+    longest2 = std::max(
+        longest2, (to_double(soup.positions[a]) - to_double(soup.positions[b])).squaredNorm());
   }
   const double twice_area = newell_vector(soup.positions, face).norm();
   if (!(twice_area > kDegenerateSine * longest2)) return FaceClass::Degenerate;
@@ -81,8 +82,8 @@ struct UnionFind {
 };
 
 struct DirectedEdge {
-  std::uint64_t key;   // (min << 32) | max: the undirected edge
-  bool forward;        // traversed from min to max
+  std::uint64_t key;  // (min << 32) | max: the undirected edge
+  bool forward;       // traversed from min to max
 };
 
 std::string plural(std::size_t n, const char* one, const char* many) {
@@ -159,8 +160,8 @@ std::string ValidationReport::summary() const {
   }
   s << "\n";
   for (const ValidationIssue& issue : issues)
-    s << (issue.severity == Severity::Fatal ? "  error: " : "  warning: ") << issue.message
-      << " [" << issue.code << "]\n";
+    s << (issue.severity == Severity::Fatal ? "  error: " : "  warning: ") << issue.message << " ["
+      << issue.code << "]\n";
   return s.str();
 }
 
@@ -184,9 +185,9 @@ ValidationReport validate(const PolygonSoup& soup) {
   r.faces = soup.faces.size();
   if (r.vertices == 0 || r.faces == 0) {
     r.add("empty", Severity::Fatal, 0,
-          r.vertices == 0 ? std::string("the mesh has no vertices")
-                          : "the mesh has " + plural(r.vertices, "vertex", "vertices") +
-                                " but no faces");
+          r.vertices == 0
+              ? std::string("the mesh has no vertices")
+              : "the mesh has " + plural(r.vertices, "vertex", "vertices") + " but no faces");
     return r;
   }
   if (r.vertices > std::numeric_limits<std::uint32_t>::max()) {
@@ -364,7 +365,8 @@ ValidationReport validate(const PolygonSoup& soup) {
         return static_cast<std::uint32_t>(std::lower_bound(local.begin(), local.end(), w) -
                                           local.begin());
       };
-      for (std::uint32_t k = begin; k < end; ++k) pieces.unite(index_of(link[k][0]), index_of(link[k][1]));
+      for (std::uint32_t k = begin; k < end; ++k)
+        pieces.unite(index_of(link[k][0]), index_of(link[k][1]));
       std::size_t roots = 0;
       for (std::uint32_t k = 0; k < local.size(); ++k) roots += pieces.find(k) == k ? 1 : 0;
       if (roots > 1) ++r.non_manifold_vertices;
@@ -446,7 +448,8 @@ ValidationReport validate(const Mesh& mesh) {
 
 Mesh build_mesh(const PolygonSoup& soup) {
   std::vector<char> finite(soup.positions.size());
-  for (std::size_t v = 0; v < soup.positions.size(); ++v) finite[v] = is_finite(soup.positions[v]) ? 1 : 0;
+  for (std::size_t v = 0; v < soup.positions.size(); ++v)
+    finite[v] = is_finite(soup.positions[v]) ? 1 : 0;
   std::vector<std::array<std::int64_t, 3>> triangles;
   triangles.reserve(soup.faces.size());
   for (const auto& face : soup.faces) {

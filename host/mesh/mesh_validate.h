@@ -55,28 +55,28 @@ struct PolygonSoup {
 enum class Severity { Warning, Fatal };
 
 struct ValidationIssue {
-  std::string code;      // one of the codes listed at the top of this header
+  std::string code;  // one of the codes listed at the top of this header
   Severity severity;
-  std::size_t count;     // how many vertices / faces / edges / components have the problem
-  std::string message;   // one sentence, without the file name (the caller prefixes it)
+  std::size_t count;    // how many vertices / faces / edges / components have the problem
+  std::string message;  // one sentence, without the file name (the caller prefixes it)
 };
 
 struct ValidationReport {
   std::size_t vertices = 0, faces = 0;  // as read from the file, before any repair
   std::size_t non_finite_vertices = 0;
   std::size_t out_of_range_faces = 0;
-  std::size_t degenerate_faces = 0;     // dropped
+  std::size_t degenerate_faces = 0;       // dropped
   std::size_t unreferenced_vertices = 0;  // dropped
   std::size_t coincident_vertices = 0;
-  std::size_t polygons = 0;             // kept faces with more than 3 vertices (triangulated)
-  std::size_t triangles = 0;            // triangles of the mesh build_mesh makes
-  std::size_t edges = 0;                // distinct undirected edges of the kept faces
+  std::size_t polygons = 0;   // kept faces with more than 3 vertices (triangulated)
+  std::size_t triangles = 0;  // triangles of the mesh build_mesh makes
+  std::size_t edges = 0;      // distinct undirected edges of the kept faces
   std::size_t boundary_edges = 0, non_manifold_edges = 0, inconsistent_edges = 0;
   std::size_t non_manifold_vertices = 0;
-  std::size_t components = 0;           // connected by shared vertices
-  std::size_t closed_components = 0;    // every edge shared by exactly two faces
+  std::size_t components = 0;         // connected by shared vertices
+  std::size_t closed_components = 0;  // every edge shared by exactly two faces
   std::size_t inward_components = 0;
-  bool closed = false;                  // every kept edge has exactly two faces
+  bool closed = false;  // every kept edge has exactly two faces
   // Sum of the signed volumes of the closed, consistently oriented components; positive when
   // they face outward. 0 when there is none.
   double signed_volume = 0.0;

@@ -44,8 +44,9 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
   o.kind = glossy ? TransferKind::Exit : TransferKind::Diffuse;
   plan.choices.push_back(
       {"--kind", to_string(o.kind),
-       glossy ? "the material " + to_string(m) + " is glossy: its exit radiance depends on the "
-                "view, so exit matrices"
+       glossy ? "the material " + to_string(m) +
+                    " is glossy: its exit radiance depends on the "
+                    "view, so exit matrices"
               : std::string("Lambert: the exit radiance does not depend on the view, so one "
                             "transfer vector per vertex (no matrices)")});
 
@@ -100,17 +101,17 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
   // parts still add (in quadrature) to at most E, or a warning says E is out of reach.
   const int max_light = glossy ? kAutoMaxMatrixLightOrder : kAutoMaxVectorLightOrder;
   const int max_exit = glossy ? gl::kMaxExitOrder : 1;
-  const Samples probe_at =
-      pick_samples(mesh, glossy ? kAutoProbeVerticesMatrix : kAutoProbeVertices, glossy,
-                   base.seed + 101);
+  const Samples probe_at = pick_samples(
+      mesh, glossy ? kAutoProbeVerticesMatrix : kAutoProbeVertices, glossy, base.seed + 101);
   const render::Lighting probe_light = render::environment_lighting(env, max_light);
   const Eigen::MatrixX3d env_sh = lighting_coefficients(probe_light);
   // A map is read by texel, as its SH projection reads it (host/core/sh_projection.h pixel cells):
   // L - L_n is then exactly the residual of the projection, and the importance density is
   // exactly proportional to the luminance in each texel, so a sun's samples carry almost equal
   // weights. The built-in sky is its analytic function.
-  const Environment probe_env =
-      env.builtin ? reference_environment(env) : equirect_environment(env.map, EquirectFilter::kNearest);
+  const Environment probe_env = env.builtin
+                                    ? reference_environment(env)
+                                    : equirect_environment(env.map, EquirectFilter::kNearest);
   TruncationProbeOptions po;
   po.material = m;
   po.projection = base.projection;
@@ -121,8 +122,8 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
   po.seed = base.seed;
   po.window = window;
   po.env_to_world = render::up_rotation(o.up);
-  const TruncationProbe probe = probe_truncation(mesh, probe_at.vertices, probe_at.views,
-                                                 probe_env, env_sh, po);
+  const TruncationProbe probe =
+      probe_truncation(mesh, probe_at.vertices, probe_at.views, probe_env, env_sh, po);
   plan.pilot_rays += probe.rays;
   plan.probe_seconds = probe.seconds;
   int light = max_light, exit = max_exit;
@@ -132,7 +133,8 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
   // above it (n' >= n, e' >= e), which falls with the order. The choice is made on the larger
   // of that and the probe's upper bound at the order itself (what it can certify), the
   // prediction on the estimate.
-  std::vector<double> tr_est(probe.error.size()), ub(probe.error.size()), central(probe.error.size());
+  std::vector<double> tr_est(probe.error.size()), ub(probe.error.size()),
+      central(probe.error.size());
   for (int n = max_light; n >= 1; --n)
     for (int e = max_exit; e >= 1; --e) {
       const std::size_t i = probe.index(n, e);
@@ -191,15 +193,16 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
   };
   plan.choices.push_back(
       {"--order", std::to_string(o.order),
-       std::string(meets ? "the cheapest orders whose truncation " : "the orders whose truncation ") +
+       std::string(meets ? "the cheapest orders whose truncation "
+                         : "the orders whose truncation ") +
            fmt("%.3g (at most %.3g) is ", plan.truncation_estimate, certified) +
            (meets ? fmt("within E/2 = %.3g", share) : fmt("least (above E/2 = %.3g)", share)) +
            ", measured on " + std::to_string(probe_at.vertices.size()) + " vertices x " +
            std::to_string(po.samples) + " directions under " + env.name +
            (o.shadows ? " with their shadows" : "") +
-           (window != sh::Window::None ? std::string(", the light under the ") +
-                                             sh::to_string(window) + " window"
-                                       : std::string()) +
+           (window != sh::Window::None
+                ? std::string(", the light under the ") + sh::to_string(window) + " window"
+                : std::string()) +
            fmt(" (probe noise %.2g); error by light order", probe.relative_noise) +
            (glossy ? fmt(" at exit order %.0f", exit) : std::string()) + ": " + table(exit)});
   if (glossy) {
@@ -219,17 +222,16 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
   }
   const double albedo = std::max({m.albedo.x(), m.albedo.y(), m.albedo.z()});
   int bounces = 0;
-  while (o.shadows && bounces < 3 &&
-         std::pow(albedo * blocked_fraction, bounces + 1) > share)
+  while (o.shadows && bounces < 3 && std::pow(albedo * blocked_fraction, bounces + 1) > share)
     ++bounces;
   o.bounces = bounces;
-  plan.choices.push_back(
-      {"--bounces", std::to_string(bounces),
-       !o.shadows ? std::string("nothing to bounce off (proven: no ray hits the mesh)")
-                  : fmt("bounce %.0f would add at most (albedo %.2g x blocked %.3g)^b", bounces + 1,
-                        albedo, blocked_fraction) +
-                        fmt(" = %.2g of the light, below E/2 = %.2g",
-                            std::pow(albedo * blocked_fraction, bounces + 1), share)});
+  plan.choices.push_back({"--bounces", std::to_string(bounces),
+                          !o.shadows
+                              ? std::string("nothing to bounce off (proven: no ray hits the mesh)")
+                              : fmt("bounce %.0f would add at most (albedo %.2g x blocked %.3g)^b",
+                                    bounces + 1, albedo, blocked_fraction) +
+                                    fmt(" = %.2g of the light, below E/2 = %.2g",
+                                        std::pow(albedo * blocked_fraction, bounces + 1), share)});
 
   // Rays from the measured convergence of the bake's own sampling: per pilot vertex, the
   // direct term's estimate (radiance under the chosen lighting, cosine-weighted point sets for
@@ -258,10 +260,9 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
     // The 64-direction set is the one the blocked fraction was measured with: reuse its rays
     // (with shadows off none was blocked, so every set is all visible).
     const bool cast = count != kAutoPilotRays;
-    const std::vector<Eigen::Vector3f> d =
-        !cast ? dirs
-              : glossy ? uniform_hemisphere_samples(count, base.seed)
-                       : cosine_hemisphere_samples(count, base.seed);
+    const std::vector<Eigen::Vector3f> d = !cast    ? dirs
+                                           : glossy ? uniform_hemisphere_samples(count, base.seed)
+                                                    : cosine_hemisphere_samples(count, base.seed);
     std::vector<std::uint8_t> vis = cast ? std::vector<std::uint8_t>(K * d.size(), 1) : visible;
     if (cast && o.shadows) {
       caster.vertex_visibility(pos, nrm, spawn_err, frames, 0, K, d, vis.data());
@@ -289,8 +290,7 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
   };
   const double err16 = rel(e16), err64 = rel(e64);
   const double alpha =
-      err64 > 0 && err16 > 0 ? std::clamp(std::log(err16 / err64) / std::log(4.0), 0.5, 1.5)
-                             : 1.0;
+      err64 > 0 && err16 > 0 ? std::clamp(std::log(err16 / err64) / std::log(4.0), 0.5, 1.5) : 1.0;
   const double sshare = plan.sampling_share;
   const double need = err64 > sshare ? 64 * std::pow(err64 / sshare, 1 / alpha) : 64;
   int rays = 64;
@@ -300,7 +300,8 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
       fmt("the pilot's direct estimate is off by %.3g at 16 rays and %.3g at 64 (against "
           "256), a rate S^-%.2f",
           err16, err64, alpha) +
-      fmt(": the sampling share %.3g needs %.0f rays", sshare, need) + " (rounded up to a power of two in [64, 65536])";
+      fmt(": the sampling share %.3g needs %.0f rays", sshare, need) +
+      " (rounded up to a power of two in [64, 65536])";
 
   // Rays per vertex (adaptive): where the visibility is mixed, the direct estimate converges
   // slowly; where a vertex sees all or none of the sky, only the smooth lighting is
@@ -321,8 +322,8 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
     std::vector<Frame> all_frames(V);
     for (std::size_t v = 0; v < V; ++v) all_frames[v] = mesh_frame(v);
     std::vector<std::uint8_t> vis(V * pd.size(), 1);
-    caster.vertex_visibility(mesh.positions, mesh.normals, caster.vertex_errors(), all_frames, 0,
-                             V, pd, vis.data());
+    caster.vertex_visibility(mesh.positions, mesh.normals, caster.vertex_errors(), all_frames, 0, V,
+                             pd, vis.data());
     const std::uint64_t vertex_pilot = static_cast<std::uint64_t>(V) * pd.size();
     std::vector<double> sigma2(V, 0.0);
     for (std::size_t v = 0; v < V; ++v) {
@@ -369,15 +370,13 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
     // per-vertex counts only move rays between vertices. (With a free smooth rate, 1.74 against
     // 1.50, the open teapot with Phong 16 got 256 rays everywhere where the rule asked for 258.)
     const double alpha_s = zn > 0 ? std::min(alpha, rate(z16, z64, 0.5, 2.0, 1.5)) : alpha;
-    const double fa = mn > 0 && msig > 0
-                          ? std::max(0.0, (m64 - fb * static_cast<double>(mn)) / msig)
-                          : 0;
+    const double fa =
+        mn > 0 && msig > 0 ? std::max(0.0, (m64 - fb * static_cast<double>(mn)) / msig) : 0;
     const double alpha_d = mn > 0 ? std::min(alpha, rate(m16, m64, 0.5, 1.5, alpha)) : alpha;
     const double kn = static_cast<double>(K);
     const double budget = sshare * sshare * den * static_cast<double>(V) / kn;
     auto vertex_error = [&](std::size_t v, int c) {
-      return fa * dil[v] * std::pow(c / 64.0, -2 * alpha_d) +
-             fb * std::pow(c / 64.0, -2 * alpha_s);
+      return fa * dil[v] * std::pow(c / 64.0, -2 * alpha_d) + fb * std::pow(c / 64.0, -2 * alpha_s);
     };
     // For a multiplier lambda each vertex takes the power of two minimising
     // c + lambda err_v(c) (the Lagrangian of: fewest rays under the error budget, separable per
@@ -452,7 +451,8 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
               static_cast<double>(vertex_pilot), static_cast<double>(pd.size()), fa) +
           fmt(" + %.3g (S/64)^-2b, a = %.2f (mixed visibility), b = %.2f (smooth)", fb, alpha_d,
               alpha_s) +
-          fmt(", predicted error %.3g <= the sampling share: ", std::sqrt(pred / (budget / (sshare * sshare)))) +
+          fmt(", predicted error %.3g <= the sampling share: ",
+              std::sqrt(pred / (budget / (sshare * sshare)))) +
           levels + " vertices x rays";
     } else {
       rays_reason = uniform_reason +

@@ -42,8 +42,8 @@ AutoCompression plan_auto_compression(const BakeFile& bake, double target_error,
     co.adaptive = true;
     co.target_error = out.target;
     // At most what the renderer can draw (four vec4 weight attributes) and what the data has.
-    co.pca_max = static_cast<int>(std::min<std::size_t>(
-        std::min(cpca::kMaxPca, gl::kMaxRendererPca), dims));
+    co.pca_max =
+        static_cast<int>(std::min<std::size_t>(std::min(cpca::kMaxPca, gl::kMaxRendererPca), dims));
     co.pca = std::min(8, co.pca_max);
     cpca::Stats stats;
     cpca::Model model = compress_bake(bake, co, &stats, progress);
@@ -98,8 +98,8 @@ AutoCompression plan_auto_compression(const BakeFile& bake, double target_error,
   std::snprintf(reason, sizeof reason,
                 "%s the relative squared transfer error target (E/2)^2 = %.3g with the least "
                 "storage, %.3g floats (%.1fx smaller than the %.3g uncompressed); tried: ",
-                kept.meets ? "meets" : "no candidate meets; the least error misses",
-                out.target, kept.storage_floats, uncompressed / std::max(1.0, kept.storage_floats),
+                kept.meets ? "meets" : "no candidate meets; the least error misses", out.target,
+                kept.storage_floats, uncompressed / std::max(1.0, kept.storage_floats),
                 uncompressed);
   out.choices.push_back({"--clusters", std::to_string(out.model.clusters), reason + table});
   char pca[300];

@@ -21,7 +21,8 @@ Samples pick_samples(const Mesh& mesh, std::size_t count, bool glossy, std::uint
     const Eigen::Vector3d b = mesh.bitangents[p].cast<double>();
     Eigen::Vector3d w = n;
     if (glossy) {
-      const double theta = (20.0 + 40.0 * u(rng)) * std::numbers::pi / 180.0, phi = 2 * std::numbers::pi * u(rng);
+      const double theta = (20.0 + 40.0 * u(rng)) * std::numbers::pi / 180.0,
+                   phi = 2 * std::numbers::pi * u(rng);
       w = std::sin(theta) * (std::cos(phi) * t + std::sin(phi) * b) + std::cos(theta) * n;
     }
     s.vertices.push_back(p);
@@ -30,9 +31,8 @@ Samples pick_samples(const Mesh& mesh, std::size_t count, bool glossy, std::uint
   return s;
 }
 
-Eigen::Vector3d prt_radiance(const BakeHeader& h, const Mesh& mesh, std::uint32_t p,
-                             const float* x, const Eigen::Vector3d& w,
-                             const render::Lighting& l) {
+Eigen::Vector3d prt_radiance(const BakeHeader& h, const Mesh& mesh, std::uint32_t p, const float* x,
+                             const Eigen::Vector3d& w, const render::Lighting& l) {
   const std::size_t rows = h.rows(), cols = h.cols();
   std::vector<double> y(rows, 1.0);
   if (h.kind == TransferKind::Exit) {
@@ -96,8 +96,9 @@ double relative_rms(const std::vector<Eigen::Vector3d>& prt,
 }
 
 Environment reference_environment(const render::Environment& env, char up) {
-  Environment base = env.builtin ? sampled_environment(render::default_environment_radiance, env.map)
-                                 : equirect_environment(env.map);
+  Environment base = env.builtin
+                         ? sampled_environment(render::default_environment_radiance, env.map)
+                         : equirect_environment(env.map);
   if (up == 'z') return base;
   // L_world(s) = L_env(Q^T s), Q = up_rotation(up): the renderer's frame (host/lighting/environment.h);
   // the distribution draws in the map's frame, rotated by Q.

@@ -27,9 +27,8 @@ Samples pick_samples(const Mesh& mesh, std::size_t count, bool glossy, std::uint
 // The PRT radiance of one vertex's transfer x (channels x rows x cols, as BakeHeader says)
 // towards world view w under lighting l (render::Lighting, channel-major RGB), in double:
 // diffuse t_c . l_c, exit y(F_p^T w) . (M_c l_c).
-Eigen::Vector3d prt_radiance(const BakeHeader& h, const Mesh& mesh, std::uint32_t p,
-                             const float* x, const Eigen::Vector3d& w,
-                             const render::Lighting& l);
+Eigen::Vector3d prt_radiance(const BakeHeader& h, const Mesh& mesh, std::uint32_t p, const float* x,
+                             const Eigen::Vector3d& w, const render::Lighting& l);
 
 // The environment as the reference integrator sees it in a scene with up axis `up`: the
 // built-in sky's analytic function (render::default_environment_radiance), or the map read
@@ -56,8 +55,7 @@ double relative_noise(const ReferenceResult& r);
 // radiance against the uncompressed transfer's, under lighting `l` (order = the bake's light
 // order), at `count` pairs of pick_samples(seed). The bake's header and mesh describe `model`.
 double compression_radiance_error(const BakeFile& bake, const cpca::Model& model,
-                                  const render::Lighting& l, std::size_t count,
-                                  std::uint64_t seed);
+                                  const render::Lighting& l, std::size_t count, std::uint64_t seed);
 
 // sqrt(sum |a - b|^2 / sum |b|^2); 0 when b is all zero.
 double relative_rms(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& b);

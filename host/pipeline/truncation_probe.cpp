@@ -49,9 +49,8 @@ ViewRule view_rule() {
 }  // namespace
 
 TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32_t>& vertices,
-                                 const std::vector<Eigen::Vector3d>& views,
-                                 const Environment& env, const Eigen::MatrixX3d& env_sh,
-                                 const TruncationProbeOptions& o) {
+                                 const std::vector<Eigen::Vector3d>& views, const Environment& env,
+                                 const Eigen::MatrixX3d& env_sh, const TruncationProbeOptions& o) {
   const EnvDistribution* dist =
       env.distribution && !env.distribution->empty() ? env.distribution.get() : nullptr;
   const auto t0 = std::chrono::steady_clock::now();
@@ -143,8 +142,8 @@ TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32
       F.col(1) = mesh.bitangents[p].cast<double>();
       F.col(2) = mesh.normals[p].cast<double>();
       const Eigen::Matrix3d Fe = to_env * F;  // local -> environment frame
-      const Eigen::Vector3d v =
-          matrices ? Eigen::Vector3d((F.transpose() * views[i]).normalized()) : Eigen::Vector3d::UnitZ();
+      const Eigen::Vector3d v = matrices ? Eigen::Vector3d((F.transpose() * views[i]).normalized())
+                                         : Eigen::Vector3d::UnitZ();
       std::mt19937_64 rng(o.seed * 0x9e3779b97f4a7c15ull + p);
       std::uniform_real_distribution<double> u(0.0, 1.0);
       std::size_t cast = 0;
@@ -166,10 +165,10 @@ TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32
         wv[k] = 0;
         if (!(s.z() > 0)) continue;
         const Eigen::Vector3d se = Fe * s;
-        const double pdf = (cosine_pdf(s) + (dist ? dist->pdf(se) : 0.0) +
-                            (w_ring > 0 ? ringing.pdf(se) : 0.0) +
-                            (lobe ? lobe_pdf(o.material, v, s) : 0.0)) /
-                           w_sum;
+        const double pdf =
+            (cosine_pdf(s) + (dist ? dist->pdf(se) : 0.0) + (w_ring > 0 ? ringing.pdf(se) : 0.0) +
+             (lobe ? lobe_pdf(o.material, v, s) : 0.0)) /
+            w_sum;
         if (!(pdf > 0)) continue;
         wv[k] = 1.0 / (pdf * static_cast<double>(S));  // f s_z applied per view below
         lfull[k] = env(se);
@@ -194,7 +193,8 @@ TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32
           ++cast;
         }
       }
-      if (o.shadows && cast > 0) caster.occluded(org.data(), dir.data(), cast, kSpawnTnear, vis.data());
+      if (o.shadows && cast > 0)
+        caster.occluded(org.data(), dir.data(), cast, kSpawnTnear, vis.data());
       rays += cast;
       // Visibility folded into the weights.
       for (std::size_t k = 0, c = 0; k < S; ++k) {
@@ -206,11 +206,11 @@ TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32
       std::vector<double> wt(S, 0.0);
       for (std::size_t k = 0; k < S; ++k)
         if (wv[k] != 0)
-          wt[k] = wv[k] * local[k].z() *
-                  (matrices ? brdf(o.material, v, local[k]) : 1.0 / kPi);
+          wt[k] = wv[k] * local[k].z() * (matrices ? brdf(o.material, v, local[k]) : 1.0 / kPi);
       if (tabulated) {
         std::vector<double> he(static_cast<std::size_t>(NE));
-        for (int e = 1; e <= NE; ++e) h[static_cast<std::size_t>(e - 1)].setZero(static_cast<Eigen::Index>(S));
+        for (int e = 1; e <= NE; ++e)
+          h[static_cast<std::size_t>(e - 1)].setZero(static_cast<Eigen::Index>(S));
         for (std::size_t k = 0; k < S; ++k) {
           if (wv[k] == 0) continue;
           kernel->evaluate(v, local[k], he.data());
@@ -247,8 +247,8 @@ TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32
         vs.r2 += full.cwiseProduct(full);
         for (int n = 1; n <= NL; ++n) {
           const Eigen::Vector3d lk =
-              ln[k * static_cast<std::size_t>(NL) + static_cast<std::size_t>(n - 1)]
-                  .cwiseProduct(albedo);
+              ln[k * static_cast<std::size_t>(NL) + static_cast<std::size_t>(n - 1)].cwiseProduct(
+                  albedo);
           for (int e = 1; e <= NE; ++e) {
             const double he =
                 matrices ? h[static_cast<std::size_t>(e - 1)][static_cast<Eigen::Index>(k)] : wt[k];
@@ -261,8 +261,8 @@ TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32
       }
     }
   };
-  const unsigned T = std::max(1u, std::min<unsigned>(std::thread::hardware_concurrency(),
-                                                     static_cast<unsigned>(P)));
+  const unsigned T = std::max(
+      1u, std::min<unsigned>(std::thread::hardware_concurrency(), static_cast<unsigned>(P)));
   std::vector<std::thread> threads;
   for (unsigned t = 1; t < T; ++t) threads.emplace_back(work);
   work();
@@ -298,7 +298,8 @@ TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32
       const double u = unbiased(vs.d[idx], vs.d2[idx]);
       num += u;
       u_sq += u * u;
-      const Eigen::Vector3d var = (vs.d2[idx] - vs.d[idx].cwiseProduct(vs.d[idx]) / s) * (s / (s - 1));
+      const Eigen::Vector3d var =
+          (vs.d2[idx] - vs.d[idx].cwiseProduct(vs.d[idx]) / s) * (s / (s - 1));
       for (int c = 0; c < 3; ++c)
         num_var += 4 * vs.d[idx][c] * vs.d[idx][c] * var[c] + 2 * var[c] * var[c];
     }

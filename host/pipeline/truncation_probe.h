@@ -60,12 +60,12 @@ inline constexpr double kProbeConfidence = 2.0;
 inline constexpr double kProbeExpectedSigmas = 1.0;
 
 struct TruncationProbeOptions {
-  Material material;            // with albedo
+  Material material;  // with albedo
   Projection projection = Projection::LeastSquares;
   bool shadows = true;
-  int max_light_order = 10;     // n in [1, max_light_order], at most sh::kMaxOrder
-  int max_exit_order = 1;       // e in [1, max_exit_order]; 1 for vectors (Lambert)
-  int samples = 1024;           // directions per vertex
+  int max_light_order = 10;  // n in [1, max_light_order], at most sh::kMaxOrder
+  int max_exit_order = 1;    // e in [1, max_exit_order]; 1 for vectors (Lambert)
+  int samples = 1024;        // directions per vertex
   std::uint64_t seed = 1;
   // The ringing window the result is rendered with: L_n = sum over l < n of
   // window_factor(window, l, n) times band l of the map (host/core/sh_projection.h).
@@ -77,10 +77,10 @@ struct TruncationProbeOptions {
 
 struct TruncationProbe {
   int max_light_order = 0, max_exit_order = 0;
-  std::vector<double> error;        // err(n, e) at [(n - 1) max_exit_order + (e - 1)]
-  std::vector<double> error_upper;  // err(n, e) plus kProbeConfidence of its noise, likewise
+  std::vector<double> error;           // err(n, e) at [(n - 1) max_exit_order + (e - 1)]
+  std::vector<double> error_upper;     // err(n, e) plus kProbeConfidence of its noise, likewise
   std::vector<double> error_expected;  // plus kProbeExpectedSigmas of it, likewise
-  double relative_noise = 0;    // of the full-map radiance estimate
+  double relative_noise = 0;           // of the full-map radiance estimate
   std::uint64_t rays = 0;
   double seconds = 0;
   double at(int n, int e) const { return error[index(n, e)]; }
@@ -98,8 +98,8 @@ struct TruncationProbe {
 // cosine sampling only).
 // The mesh needs frames. std::invalid_argument for sizes or orders out of range.
 TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32_t>& vertices,
-                                 const std::vector<Eigen::Vector3d>& views,
-                                 const Environment& env, const Eigen::MatrixX3d& env_sh,
+                                 const std::vector<Eigen::Vector3d>& views, const Environment& env,
+                                 const Eigen::MatrixX3d& env_sh,
                                  const TruncationProbeOptions& options);
 
 }  // namespace prt::cli

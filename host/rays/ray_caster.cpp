@@ -72,7 +72,7 @@ struct RayDesc {
 // with the coherent flag (VertexRays::kFlags): 16-wide packets went from ~9 to ~12.5 Mrays/s
 // (occlusion) and from ~6.3 to ~11-12.5 Mrays/s (closest hit) on one core.
 std::vector<std::uint32_t> coherent_order(const std::vector<Eigen::Vector3f>& dirs) {
-  constexpr int kBits = 10;  // 1024 cells a side: finer than any sensible S needs
+  constexpr int kBits = 10;            // 1024 cells a side: finer than any sensible S needs
   auto spread = [](std::uint32_t x) {  // bits b of x to bits 2b
     std::uint32_t r = 0;
     for (int b = 0; b < kBits; ++b) r |= ((x >> b) & 1u) << (2 * b);
@@ -108,8 +108,13 @@ class VertexRays {
              const std::vector<Eigen::Vector3f>& normals,
              const std::vector<Eigen::Vector3f>& errors, const std::vector<Frame>& frames,
              std::size_t begin, const std::vector<Eigen::Vector3f>& dirs)
-      : positions_(positions), normals_(normals), errors_(errors), frames_(frames), dirs_(dirs),
-        order_(coherent_order(dirs)), v_(begin) {}
+      : positions_(positions),
+        normals_(normals),
+        errors_(errors),
+        frames_(frames),
+        dirs_(dirs),
+        order_(coherent_order(dirs)),
+        v_(begin) {}
 
   RayDesc next() {
     if (j_ == 0) {
@@ -397,8 +402,8 @@ namespace {
 
 void validate_mesh(const Mesh& mesh) {
   if (mesh.positions.empty() || mesh.triangles.empty())
-    throw InputError("mesh", "is empty (" + std::to_string(mesh.positions.size()) +
-                                 " vertices, " + std::to_string(mesh.triangles.size()) +
+    throw InputError("mesh", "is empty (" + std::to_string(mesh.positions.size()) + " vertices, " +
+                                 std::to_string(mesh.triangles.size()) +
                                  " triangles): there is nothing to cast rays against");
   if (mesh.positions.size() > std::numeric_limits<std::uint32_t>::max())
     throw InputError("mesh", "has more vertices than 32-bit indices can address");
@@ -440,7 +445,8 @@ RayCaster::RayCaster(const Mesh& mesh, const RayCasterOptions& options)
         "EMBREE_BACKFACE_CULLING");
   // A packet width the device does not run natively still works (Embree splits it), but 8-wide
   // is then the sensible size (AVX2, or SSE as two halves).
-  im.packet_width = rtcGetDeviceProperty(im.device, RTC_DEVICE_PROPERTY_NATIVE_RAY16_SUPPORTED) ? 16 : 8;
+  im.packet_width =
+      rtcGetDeviceProperty(im.device, RTC_DEVICE_PROPERTY_NATIVE_RAY16_SUPPORTED) ? 16 : 8;
 
   Owned<RTCGeometry, rtcReleaseGeometry> geom;
   geom.h = rtcNewGeometry(im.device, RTC_GEOMETRY_TYPE_TRIANGLE);
@@ -467,7 +473,8 @@ RayCaster::RayCaster(const Mesh& mesh, const RayCasterOptions& options)
     check_embree(im.device, "rtcNewBuffer (triangles)");
     auto* p = static_cast<std::uint32_t*>(rtcGetBufferData(ib.h));
     for (std::size_t t = 0; t < nt; ++t)
-      for (int c = 0; c < 3; ++c) p[3 * t + static_cast<std::size_t>(c)] = mesh.triangles[t][static_cast<std::size_t>(c)];
+      for (int c = 0; c < 3; ++c)
+        p[3 * t + static_cast<std::size_t>(c)] = mesh.triangles[t][static_cast<std::size_t>(c)];
     p[3 * nt] = 0;
     rtcSetGeometryBuffer(geom.h, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, ib.h, 0,
                          3 * sizeof(std::uint32_t), nt);
@@ -500,9 +507,8 @@ int RayCaster::packet_width() const { return impl_->packet_width; }
 namespace {
 void check_vertex_args(const std::vector<Eigen::Vector3f>& positions,
                        const std::vector<Eigen::Vector3f>& normals,
-                       const std::vector<Eigen::Vector3f>& errors,
-                       const std::vector<Frame>& frames, std::size_t begin, std::size_t end,
-                       std::size_t n, const void* out) {
+                       const std::vector<Eigen::Vector3f>& errors, const std::vector<Frame>& frames,
+                       std::size_t begin, std::size_t end, std::size_t n, const void* out) {
   PRT_CHECK(normals.size() == positions.size());
   PRT_CHECK(errors.size() == positions.size());
   PRT_CHECK(frames.size() == positions.size());
@@ -515,8 +521,7 @@ void RayCaster::vertex_visibility(const std::vector<Eigen::Vector3f>& positions,
                                   const std::vector<Eigen::Vector3f>& normals,
                                   const std::vector<Eigen::Vector3f>& errors,
                                   const std::vector<Frame>& frames, std::size_t begin,
-                                  std::size_t end,
-                                  const std::vector<Eigen::Vector3f>& local_dirs,
+                                  std::size_t end, const std::vector<Eigen::Vector3f>& local_dirs,
                                   std::uint8_t* visible) const {
   const std::size_t n = (end - begin) * local_dirs.size();
   check_vertex_args(positions, normals, errors, frames, begin, end, n, visible);
@@ -528,9 +533,8 @@ void RayCaster::vertex_visibility(const std::vector<Eigen::Vector3f>& positions,
 void RayCaster::vertex_hits(const std::vector<Eigen::Vector3f>& positions,
                             const std::vector<Eigen::Vector3f>& normals,
                             const std::vector<Eigen::Vector3f>& errors,
-                            const std::vector<Frame>& frames, std::size_t begin,
-                            std::size_t end, const std::vector<Eigen::Vector3f>& local_dirs,
-                            RayHit* hits) const {
+                            const std::vector<Frame>& frames, std::size_t begin, std::size_t end,
+                            const std::vector<Eigen::Vector3f>& local_dirs, RayHit* hits) const {
   const std::size_t n = (end - begin) * local_dirs.size();
   check_vertex_args(positions, normals, errors, frames, begin, end, n, hits);
   if (n == 0) return;
@@ -538,8 +542,8 @@ void RayCaster::vertex_hits(const std::vector<Eigen::Vector3f>& positions,
   impl_->intersect(src, n, hits, nullptr);
 }
 
-void RayCaster::occluded(const Eigen::Vector3f* origins, const Eigen::Vector3f* dirs,
-                         std::size_t n, float tnear, std::uint8_t* visible) const {
+void RayCaster::occluded(const Eigen::Vector3f* origins, const Eigen::Vector3f* dirs, std::size_t n,
+                         float tnear, std::uint8_t* visible) const {
   PRT_CHECK(std::isfinite(tnear) && tnear >= 0.0f);
   if (n == 0) return;
   PRT_CHECK(origins && dirs && visible);

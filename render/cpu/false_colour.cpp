@@ -45,9 +45,9 @@ void hsv_to_rgb(double h, double s, double v, float out[3]) {
 // (0, 0.146, 0.317, 0.568, 0.854, 1), and so, per segment, does the linear luminance
 // (tests/render/cpu/false_colour_test.cpp checks both on a fine grid).
 constexpr int kHeatStops = 6;
-constexpr float kHeatPalette[kHeatStops][3] = {
-    {0.00f, 0.00f, 0.00f}, {0.34f, 0.06f, 0.43f}, {0.80f, 0.18f, 0.25f},
-    {0.97f, 0.50f, 0.05f}, {0.99f, 0.87f, 0.30f}, {1.00f, 1.00f, 1.00f}};
+constexpr float kHeatPalette[kHeatStops][3] = {{0.00f, 0.00f, 0.00f}, {0.34f, 0.06f, 0.43f},
+                                               {0.80f, 0.18f, 0.25f}, {0.97f, 0.50f, 0.05f},
+                                               {0.99f, 0.87f, 0.30f}, {1.00f, 1.00f, 1.00f}};
 
 void linearise(const float srgb[3], float* out) {
   for (int c = 0; c < 3; ++c) out[c] = srgb_decode(srgb[c]);
@@ -92,7 +92,8 @@ HeatMap error_colours(const CpcaFile& file) {
   PRT_CHECK(file.vertex_error.size() == v_count);
   HeatMap out;
   out.rgb.resize(3 * v_count);
-  const double mean_norm = v_count > 0 ? file.header.data_squared_norm / static_cast<double>(v_count) : 0.0;
+  const double mean_norm =
+      v_count > 0 ? file.header.data_squared_norm / static_cast<double>(v_count) : 0.0;
   std::vector<double> e(v_count, 0.0);
   if (mean_norm > 0)
     for (std::size_t p = 0; p < v_count; ++p) {

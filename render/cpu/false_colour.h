@@ -22,9 +22,9 @@ void cluster_colour_srgb(std::size_t k, float out[3]);
 // A file whose errors are all zero (or data norm zero) maps every vertex to the lowest colour.
 inline constexpr int kHeatMapDecades = 3;
 struct HeatMap {
-  std::vector<float> rgb;   // V x 3 linear floats
-  double lo = 0, hi = 0;    // log10 range of the palette
-  double max_error = 0;     // max e_p
+  std::vector<float> rgb;  // V x 3 linear floats
+  double lo = 0, hi = 0;   // log10 range of the palette
+  double max_error = 0;    // max e_p
 };
 HeatMap error_colours(const CpcaFile& file);
 // The palette at t in [0, 1] (clamped), sRGB-encoded in [0, 1]^3.

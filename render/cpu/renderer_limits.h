@@ -6,8 +6,8 @@
 
 namespace prt::gl {
 
-inline constexpr int kMaxExitOrder = 8;        // 64 rows
-inline constexpr int kMaxRendererPca = 16;     // four vec4 weight attributes
+inline constexpr int kMaxExitOrder = 8;     // 64 rows
+inline constexpr int kMaxRendererPca = 16;  // four vec4 weight attributes
 // The highest SH order the shaders evaluate: exit files up to kMaxExitOrder, incident files up
 // to their light order, at most render::kMaxIncidentOrder.
 inline constexpr int kMaxShaderOrder =

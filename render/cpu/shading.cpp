@@ -107,8 +107,8 @@ void row_weights(const CpcaFile& file, const Shape& s, const IncidentLobe* lobe,
 // rgb[p] from e_p[c][r] (3 x rows, double): diffuse takes row 0, exit dots with y(v_local),
 // incident with the lobe weights and multiplies by the lobe's albedo.
 void finish_vertex(const CpcaFile& file, const Shape& s, const IncidentLobe* lobe, std::size_t p,
-                   const Eigen::Vector3d& eye, const std::vector<double>& e,
-                   std::vector<double>& y, std::vector<float>* rgb) {
+                   const Eigen::Vector3d& eye, const std::vector<double>& e, std::vector<double>& y,
+                   std::vector<float>* rgb) {
   if (!s.exit && !s.incident) {
     for (std::size_t c = 0; c < 3; ++c) (*rgb)[3 * p + c] = static_cast<float>(e[c * s.rows]);
     return;
@@ -296,8 +296,8 @@ void header_albedo(const CpcaHeader& h, double albedo[3]) {
   if (it == j.end()) return;
   if (!it->is_array() || it->size() != 3 ||
       !std::all_of(it->begin(), it->end(), [](const nlohmann::json& x) { return x.is_number(); }))
-    throw InputError("cpca", "header field bake_options_json: \"albedo\" is " + it->dump() +
-                                 ", not [r, g, b]");
+    throw InputError(
+        "cpca", "header field bake_options_json: \"albedo\" is " + it->dump() + ", not [r, g, b]");
   for (std::size_t c = 0; c < 3; ++c) albedo[c] = (*it)[c].get<double>();
 }
 
@@ -441,8 +441,7 @@ void vertex_radiance_unshadowed(const CpcaFile& file, const UnshadowedTransfer& 
   // for thread starts (a few microseconds per vertex for exit files: rotation build and apply).
   constexpr std::size_t kMinVerticesPerThread = 512;
   const std::size_t hw = std::max(1u, std::thread::hardware_concurrency());
-  const std::size_t threads =
-      std::clamp<std::size_t>(v_count / kMinVerticesPerThread, 1, hw);
+  const std::size_t threads = std::clamp<std::size_t>(v_count / kMinVerticesPerThread, 1, hw);
   if (threads == 1) {
     work(0, v_count);
     return;

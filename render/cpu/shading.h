@@ -46,11 +46,10 @@ namespace prt::render {
 // (docs/render.md, "Views below the horizon"). The GLSL applies the same rule.
 Eigen::Vector3d horizon_view(const Eigen::Vector3d& v);
 
-
 struct ClusterConstants {
   std::size_t clusters = 0;
-  int terms = 0;           // max_pca + 1
-  int rows = 0;            // N_r (1 for diffuse)
+  int terms = 0;              // max_pca + 1
+  int rows = 0;               // N_r (1 for diffuse)
   std::vector<float> values;  // clusters x terms x 3 x rows, row-major
 };
 

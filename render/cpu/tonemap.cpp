@@ -99,15 +99,14 @@ Rgb8Image read_png(const std::string& path) {
       stbi_load_from_memory(bytes, size, &width, &height, &channels, 3), stbi_image_free);
   if (!pixels) {
     const char* reason = stbi_failure_reason();
-    throw InputError(path, std::string("cannot decode PNG: ") +
-                               (reason ? reason : "unknown stb_image error"));
+    throw InputError(
+        path, std::string("cannot decode PNG: ") + (reason ? reason : "unknown stb_image error"));
   }
   Rgb8Image image;
   image.width = width;
   image.height = height;
-  image.rgb.assign(pixels.get(),
-                   pixels.get() + 3 * static_cast<std::size_t>(width) *
-                                      static_cast<std::size_t>(height));
+  image.rgb.assign(pixels.get(), pixels.get() + 3 * static_cast<std::size_t>(width) *
+                                                    static_cast<std::size_t>(height));
   return image;
 }
 

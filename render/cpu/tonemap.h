@@ -15,8 +15,8 @@
 
 namespace prt::render {
 
-float srgb_encode(float linear);  // u in [0, 1] -> [0, 1]; values outside are clamped first
-float srgb_decode(float encoded); // the inverse, [0, 1] -> [0, 1]
+float srgb_encode(float linear);   // u in [0, 1] -> [0, 1]; values outside are clamped first
+float srgb_decode(float encoded);  // the inverse, [0, 1] -> [0, 1]
 
 // rgb: width x height x 3 linear floats; returns the same layout as bytes.
 std::vector<std::uint8_t> to_srgb8(const std::vector<float>& rgb, float exposure_ev);

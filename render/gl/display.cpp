@@ -93,8 +93,7 @@ GLuint build_program(const char* fragment, const std::string& name) {
 
 void check_gl(const std::string& what) {
   const GLenum error = glGetError();
-  if (error != GL_NO_ERROR)
-    throw std::runtime_error(what + ": GL error " + std::to_string(error));
+  if (error != GL_NO_ERROR) throw std::runtime_error(what + ": GL error " + std::to_string(error));
 }
 
 void set_viewport_uniform(GLuint program) {
@@ -114,12 +113,11 @@ Background::Background(const Image& equirect) {
     throw std::invalid_argument("Background: empty environment map (" +
                                 std::to_string(equirect.width) + " x " +
                                 std::to_string(equirect.height) + ")");
-  if (equirect.rgb.size() != 3 * static_cast<std::size_t>(equirect.width) *
-                                 static_cast<std::size_t>(equirect.height))
-    throw std::invalid_argument("Background: environment map data size " +
-                                std::to_string(equirect.rgb.size()) + " is not 3 x " +
-                                std::to_string(equirect.width) + " x " +
-                                std::to_string(equirect.height));
+  if (equirect.rgb.size() !=
+      3 * static_cast<std::size_t>(equirect.width) * static_cast<std::size_t>(equirect.height))
+    throw std::invalid_argument(
+        "Background: environment map data size " + std::to_string(equirect.rgb.size()) +
+        " is not 3 x " + std::to_string(equirect.width) + " x " + std::to_string(equirect.height));
   GLint max_size = 0;
   glGetIntegerv(GL_MAX_TEXTURE_SIZE, &max_size);
   if (equirect.width > max_size || equirect.height > max_size)
@@ -156,8 +154,8 @@ Background::~Background() {
   glDeleteProgram(program_);
 }
 
-void Background::draw(const Eigen::Matrix4f& view_projection,
-                      const Eigen::Matrix3f& env_from_world, float scale) {
+void Background::draw(const Eigen::Matrix4f& view_projection, const Eigen::Matrix3f& env_from_world,
+                      float scale) {
   // The inverse in double: a perspective matrix with a distant far plane is ill-conditioned.
   const Eigen::Matrix4f clip_to_world = view_projection.cast<double>().inverse().cast<float>();
   glUseProgram(program_);

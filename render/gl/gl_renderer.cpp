@@ -84,8 +84,7 @@ std::string generate_sh_glsl(int order, bool derivative) {
         s += "  dp = vec2(dp.x * xy.x - dp.y * xy.y + p.x * wxy.x - p.y * wxy.y, "
              "dp.x * xy.y + dp.y * xy.x + p.x * wxy.y + p.y * wxy.x);\n";
       s += "  p = vec2(p.x * xy.x - p.y * xy.y, p.x * xy.y + p.y * xy.x);\n";
-      const double diag =
-          std::sqrt((2.0 * m + 1.0) / (2.0 * m)) * (m == 1 ? std::sqrt(2.0) : 1.0);
+      const double diag = std::sqrt((2.0 * m + 1.0) / (2.0 * m)) * (m == 1 ? std::sqrt(2.0) : 1.0);
       s += "  qmm *= " + glsl_float(diag) + ";\n";
     }
     emit(m, m, "qmm", "");
@@ -97,8 +96,8 @@ std::string generate_sh_glsl(int order, bool derivative) {
     for (int l = m + 2; l < order; ++l) {
       const double dl = l, dm = m;
       const std::string a = glsl_float(std::sqrt((4.0 * dl * dl - 1.0) / (dl * dl - dm * dm)));
-      const std::string b = glsl_float(std::sqrt(((dl - 1.0) * (dl - 1.0) - dm * dm) /
-                                                 (4.0 * (dl - 1.0) * (dl - 1.0) - 1.0)));
+      const std::string b = glsl_float(
+          std::sqrt(((dl - 1.0) * (dl - 1.0) - dm * dm) / (4.0 * (dl - 1.0) * (dl - 1.0) - 1.0)));
       s += "  q0 = " + a + " * (z * q1 - " + b + " * q2);\n";
       if (derivative) s += "  d0 = " + a + " * (q1 + z * d1 - " + b + " * d2);\n";
       emit(l, m, "q0", derivative ? "d0" : "");
@@ -307,8 +306,8 @@ GLuint compile_shader(GLenum type, const std::string& source, const std::string&
     glGetShaderInfoLog(shader, static_cast<GLsizei>(log.size()), nullptr, log.data());
     glDeleteShader(shader);
     log.resize(log.find('\0') == std::string::npos ? log.size() : log.find('\0'));
-    throw std::runtime_error("cannot compile " + std::string(stage_name(type)) + " shader " +
-                             name + ": " + log);
+    throw std::runtime_error("cannot compile " + std::string(stage_name(type)) + " shader " + name +
+                             ": " + log);
   }
   return shader;
 }
@@ -357,23 +356,28 @@ std::vector<float> sh_gpu(int order, const std::vector<Eigen::Vector3f>& directi
   const int n = order * order;
   const int values = ws ? 2 * n : n;
   const std::string N = std::to_string(n), V = std::to_string(values);
-  std::string vs = "#version 330 core\nlayout(location = 0) in vec3 a_direction;\n"
-                   "layout(location = 1) in vec3 a_w;\nuniform int u_block;\n"
-                   "out vec4 v_sh0, v_sh1, v_sh2, v_sh3;\n" +
-                   sh_glsl_source(order, ws != nullptr) + "void main() {\n  float y[" + N +
-                   "];\n  float all_values[" + V + "];\n";
+  std::string vs =
+      "#version 330 core\nlayout(location = 0) in vec3 a_direction;\n"
+      "layout(location = 1) in vec3 a_w;\nuniform int u_block;\n"
+      "out vec4 v_sh0, v_sh1, v_sh2, v_sh3;\n" +
+      sh_glsl_source(order, ws != nullptr) + "void main() {\n  float y[" + N +
+      "];\n  float all_values[" + V + "];\n";
   if (ws)
-    vs += "  float dy[" + N + "];\n  sh_evaluate_dw(a_direction, a_w, y, dy);\n"
-          "  for (int j = 0; j < " + N + "; ++j) { all_values[j] = y[j]; all_values[" + N +
-          " + j] = dy[j]; }\n";
+    vs += "  float dy[" + N +
+          "];\n  sh_evaluate_dw(a_direction, a_w, y, dy);\n"
+          "  for (int j = 0; j < " +
+          N + "; ++j) { all_values[j] = y[j]; all_values[" + N + " + j] = dy[j]; }\n";
   else
     vs += "  sh_evaluate(a_direction, y);\n  for (int j = 0; j < " + N +
           "; ++j) all_values[j] = y[j];\n";
-  vs += "  float o[16];\n  for (int e = 0; e < 16; ++e) {\n    int j = 16 * u_block + e;\n"
-        "    o[e] = j < " + V + " ? all_values[min(j, " + V + " - 1)] : 0.0;\n  }\n"
-        "  v_sh0 = vec4(o[0], o[1], o[2], o[3]);\n  v_sh1 = vec4(o[4], o[5], o[6], o[7]);\n"
-        "  v_sh2 = vec4(o[8], o[9], o[10], o[11]);\n  v_sh3 = vec4(o[12], o[13], o[14], o[15]);\n"
-        "  gl_Position = vec4(0.0, 0.0, 0.0, 1.0);\n}\n";
+  vs +=
+      "  float o[16];\n  for (int e = 0; e < 16; ++e) {\n    int j = 16 * u_block + e;\n"
+      "    o[e] = j < " +
+      V + " ? all_values[min(j, " + V +
+      " - 1)] : 0.0;\n  }\n"
+      "  v_sh0 = vec4(o[0], o[1], o[2], o[3]);\n  v_sh1 = vec4(o[4], o[5], o[6], o[7]);\n"
+      "  v_sh2 = vec4(o[8], o[9], o[10], o[11]);\n  v_sh3 = vec4(o[12], o[13], o[14], o[15]);\n"
+      "  gl_Position = vec4(0.0, 0.0, 0.0, 1.0);\n}\n";
   const GLuint shader = compile_shader(GL_VERTEX_SHADER, vs, "sh_evaluate_gpu");
   GLuint program = 0;
   try {
@@ -543,10 +547,10 @@ CpcaRenderer::CpcaRenderer(const CpcaFile& file) {
     for (int j = 0; j < weight_vec4s_; ++j) {
       const auto location = static_cast<GLuint>(5 + j);
       glEnableVertexAttribArray(location);
-      glVertexAttribPointer(location, 4, GL_FLOAT, GL_FALSE,
-                            static_cast<GLsizei>(padded * sizeof(float)),
-                            reinterpret_cast<const void*>(static_cast<std::uintptr_t>(
-                                static_cast<std::size_t>(j) * 4 * sizeof(float))));
+      glVertexAttribPointer(
+          location, 4, GL_FLOAT, GL_FALSE, static_cast<GLsizei>(padded * sizeof(float)),
+          reinterpret_cast<const void*>(
+              static_cast<std::uintptr_t>(static_cast<std::size_t>(j) * 4 * sizeof(float))));
     }
   }
   static_assert(sizeof(decltype(file.mesh.triangles)::value_type) == 3 * sizeof(std::uint32_t));
@@ -591,11 +595,10 @@ void CpcaRenderer::upload_constants(const render::ClusterConstants& constants) {
       clusters_ * static_cast<std::size_t>(terms_) * 3 * static_cast<std::size_t>(rows_);
   if (constants.clusters != clusters_ || constants.terms != terms_ || constants.rows != rows_ ||
       constants.values.size() != expected)
-    throw InternalError("CpcaRenderer: cluster constants (" + std::to_string(constants.clusters) +
-                        " x " + std::to_string(constants.terms) + " x 3 x " +
-                        std::to_string(constants.rows) + ", " +
-                        std::to_string(constants.values.size()) +
-                        " values) disagree with the file");
+    throw InternalError(
+        "CpcaRenderer: cluster constants (" + std::to_string(constants.clusters) + " x " +
+        std::to_string(constants.terms) + " x 3 x " + std::to_string(constants.rows) + ", " +
+        std::to_string(constants.values.size()) + " values) disagree with the file");
   // Repack into vec4 texels (gl_renderer.h): diffuse (k, i) -> (E[..][0][0], E[..][1][0],
   // E[..][2][0], 0); exit and incident (k, i, c) -> the rows in ceil(rows / 4) texels,
   // zero-padded.
@@ -648,8 +651,7 @@ void CpcaRenderer::upload_constants(const render::ClusterConstants& constants) {
   have_constants_ = true;
 }
 
-void CpcaRenderer::bind_common(const Eigen::Vector3d& eye,
-                               const Eigen::Matrix4f& view_projection) {
+void CpcaRenderer::bind_common(const Eigen::Vector3d& eye, const Eigen::Matrix4f& view_projection) {
   if (!have_constants_) throw InternalError("CpcaRenderer: no constants uploaded");
   glUseProgram(program_);
   glActiveTexture(GL_TEXTURE0);
@@ -679,8 +681,7 @@ void CpcaRenderer::set_lobe_uniforms(GLuint program) const {
   if (!have_lobe_) throw InternalError("CpcaRenderer: no lobe set for a transferred-incident file");
   std::vector<float> g(lobe_.g.begin(), lobe_.g.end());
   glUniform1i(glGetUniformLocation(program, "u_lobe_mirror"), lobe_.mirror ? 1 : 0);
-  glUniform1fv(glGetUniformLocation(program, "u_lobe_g"), static_cast<GLsizei>(g.size()),
-               g.data());
+  glUniform1fv(glGetUniformLocation(program, "u_lobe_g"), static_cast<GLsizei>(g.size()), g.data());
   glUniform1f(glGetUniformLocation(program, "u_lobe_dipole"), static_cast<float>(lobe_.dipole));
   glUniform3f(glGetUniformLocation(program, "u_albedo"), static_cast<float>(lobe_.albedo[0]),
               static_cast<float>(lobe_.albedo[1]), static_cast<float>(lobe_.albedo[2]));
@@ -757,8 +758,8 @@ void CpcaRenderer::draw_multipass(const Eigen::Vector3d& eye,
     bind_block(k);
     glUniform1i(cluster, static_cast<GLint>(k));
     glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(3 * cluster_count_[k]), GL_UNSIGNED_INT,
-                   reinterpret_cast<const void*>(static_cast<std::uintptr_t>(
-                       cluster_first_[k] * 3 * sizeof(std::uint32_t))));
+                   reinterpret_cast<const void*>(
+                       static_cast<std::uintptr_t>(cluster_first_[k] * 3 * sizeof(std::uint32_t))));
   }
   glBindBufferBase(GL_UNIFORM_BUFFER, 0, 0);
   glDisable(GL_BLEND);
@@ -793,8 +794,7 @@ void CpcaRenderer::draw_colours(const std::vector<float>& rgb,
   // At least one element: a zero-sized store is not a valid attribute source everywhere.
   const std::vector<float> one(3, 0.0f);
   const std::vector<float>& data = rgb.empty() ? one : rgb;
-  glBufferData(GL_ARRAY_BUFFER, bytes_of(data.size(), sizeof(float)), data.data(),
-               GL_STREAM_DRAW);
+  glBufferData(GL_ARRAY_BUFFER, bytes_of(data.size(), sizeof(float)), data.data(), GL_STREAM_DRAW);
   glVertexAttribPointer(kColourLocation, 3, GL_FLOAT, GL_FALSE, 0, nullptr);
   glEnableVertexAttribArray(kColourLocation);
   glBindBuffer(GL_ARRAY_BUFFER, 0);
@@ -877,8 +877,7 @@ std::vector<float> OffscreenTarget::read_rgb() const {
   glReadPixels(0, 0, width_, height_, GL_RGB, GL_FLOAT, out.data());
   const GLenum error = glGetError();
   if (error != GL_NO_ERROR)
-    throw std::runtime_error("OffscreenTarget: readback failed: GL error " +
-                             std::to_string(error));
+    throw std::runtime_error("OffscreenTarget: readback failed: GL error " + std::to_string(error));
   return out;
 }
 

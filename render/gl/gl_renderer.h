@@ -58,7 +58,6 @@
 
 namespace prt::gl {
 
-
 // Compiles one shader stage. Throws std::runtime_error containing `name`, the stage and the
 // driver's info log when compilation fails (the shader object is deleted first).
 GLuint compile_shader(GLenum type, const std::string& source, const std::string& name);

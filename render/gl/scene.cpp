@@ -63,8 +63,8 @@ Scene::Scene(const CpcaFile& file, render::Environment environment, char up, sh:
     : file_(file), environment_(std::move(environment)), up_(up), window_(window) {
   (void)render::up_rotation(up);  // validates the axis
   renderer_ = std::make_unique<CpcaRenderer>(file_);
-  env_lighting_ = render::environment_lighting(
-      environment_, static_cast<int>(file_.header.light_order), window_);
+  env_lighting_ = render::environment_lighting(environment_,
+                                               static_cast<int>(file_.header.light_order), window_);
   unshadowed_ = render::unshadowed_transfer(file_);
   cluster_rgb_ = render::cluster_colours(file_);
   heat_ = render::error_colours(file_);
@@ -100,8 +100,7 @@ render::Lighting Scene::lighting(const Eigen::Matrix3d& light) const {
 
 Eigen::Vector3d Scene::eye(const Camera& camera) const {
   const double az = radians(camera.azimuth_deg), el = radians(camera.elevation_deg);
-  const Eigen::Vector3d dir(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az),
-                            std::sin(el));
+  const Eigen::Vector3d dir(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
   return centre_ + camera.distance * radius_ * (render::up_rotation(up_) * dir);
 }
 
@@ -115,8 +114,8 @@ Eigen::Matrix4f Scene::view_projection(const Camera& camera, int width, int heig
   const double far = (camera.distance + 1.0) * radius_ * 1.5;
   const Eigen::Matrix4f projection =
       perspective(static_cast<float>(radians(camera.fovy_deg)),
-                  static_cast<float>(width) / static_cast<float>(height),
-                  static_cast<float>(near), static_cast<float>(far));
+                  static_cast<float>(width) / static_cast<float>(height), static_cast<float>(near),
+                  static_cast<float>(far));
   return projection * look_at(e.cast<float>(), centre_.cast<float>(), up.cast<float>());
 }
 
@@ -201,8 +200,7 @@ void Scene::draw_frame(const FrameSettings& settings, int width, int height, Fra
   *stats = s;
 }
 
-FrameStats Scene::render(const FrameSettings& settings, int width, int height,
-                         GLuint destination) {
+FrameStats Scene::render(const FrameSettings& settings, int width, int height, GLuint destination) {
   const auto t0 = Clock::now();
   FrameStats s;
   draw_frame(settings, width, height, &s);
@@ -243,10 +241,9 @@ std::vector<float> Scene::render_linear(const FrameSettings& settings, int width
   std::vector<float> out(bottom_up.size());
   const std::size_t row = 3 * static_cast<std::size_t>(width);
   for (int y = 0; y < height; ++y)
-    std::copy_n(bottom_up.begin() + static_cast<std::ptrdiff_t>(row * static_cast<std::size_t>(y)),
-                row,
-                out.begin() + static_cast<std::ptrdiff_t>(
-                                  row * static_cast<std::size_t>(height - 1 - y)));
+    std::copy_n(
+        bottom_up.begin() + static_cast<std::ptrdiff_t>(row * static_cast<std::size_t>(y)), row,
+        out.begin() + static_cast<std::ptrdiff_t>(row * static_cast<std::size_t>(height - 1 - y)));
   return out;
 }
 

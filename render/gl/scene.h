@@ -46,8 +46,8 @@ class GpuTimer;
 class Rgb8Target;
 
 enum class Mode { Multipass, Singlepass, Uncompressed, Unshadowed, Clusters, Error };
-inline constexpr Mode kAllModes[] = {Mode::Multipass,    Mode::Singlepass, Mode::Uncompressed,
-                                     Mode::Unshadowed,   Mode::Clusters,   Mode::Error};
+inline constexpr Mode kAllModes[] = {Mode::Multipass,  Mode::Singlepass, Mode::Uncompressed,
+                                     Mode::Unshadowed, Mode::Clusters,   Mode::Error};
 const char* to_string(Mode mode);
 // InputError(option, ...) listing the names for an unknown one.
 Mode parse_mode(const std::string& name, const std::string& option = "--mode");
@@ -78,18 +78,18 @@ struct FrameSettings {
 
 struct FrameStats {
   int width = 0, height = 0;
-  double cpu_constants_ms = 0;  // CPU work of the mode: lighting rotation plus cluster
-                                // constants (CPCA modes) or the per-vertex evaluation
-                                // (uncompressed, unshadowed); 0 for the false-colour modes
-  double gpu_draw_ms = 0;       // the mesh draw calls, wall time from their submission to
-                                // glFinish (a glFinish before them drains earlier work): what
-                                // the GPU spends on them, also on a software rasteriser
-  double gpu_query_ms = 0;      // the same calls by a GL_TIME_ELAPSED query; Mesa's llvmpipe
-                                // rasterises after the query ends, so there it reads ~0
-  double frame_ms = 0;          // wall time of the whole frame, to glFinish
-  std::size_t draws = 0;        // mesh draw calls (multipass: 1 + clusters with triangles)
-  double overdraw = 1;          // triangles drawn / triangles in the mesh (multipass: the
-                                // per-cluster ranges; depth pass not counted)
+  double cpu_constants_ms = 0;      // CPU work of the mode: lighting rotation plus cluster
+                                    // constants (CPCA modes) or the per-vertex evaluation
+                                    // (uncompressed, unshadowed); 0 for the false-colour modes
+  double gpu_draw_ms = 0;           // the mesh draw calls, wall time from their submission to
+                                    // glFinish (a glFinish before them drains earlier work): what
+                                    // the GPU spends on them, also on a software rasteriser
+  double gpu_query_ms = 0;          // the same calls by a GL_TIME_ELAPSED query; Mesa's llvmpipe
+                                    // rasterises after the query ends, so there it reads ~0
+  double frame_ms = 0;              // wall time of the whole frame, to glFinish
+  std::size_t draws = 0;            // mesh draw calls (multipass: 1 + clusters with triangles)
+  double overdraw = 1;              // triangles drawn / triangles in the mesh (multipass: the
+                                    // per-cluster ranges; depth pass not counted)
   std::size_t triangles_drawn = 0;  // colour-pass triangles
 };
 

@@ -148,7 +148,8 @@ TEST(Bake, NarrowGapUnderPlateStaysDark) {
   for (std::size_t v = 0; v < scene.positions.size(); ++v) {
     const Eigen::Vector3f p = scene.positions[v];
     if (p.z() != 0.0f || std::max(std::abs(p.x()), std::abs(p.y())) > 0.4f) continue;
-    const double sky = 1 - plane_occluder_projected_solid_angle(params, p.x(), p.y()) / std::numbers::pi;
+    const double sky =
+        1 - plane_occluder_projected_solid_angle(params, p.x(), p.y()) / std::numbers::pi;
     ASSERT_LT(sky, 1e-3);
     // Direct y_0 sky (albedo 1), plus one bounce of at most y_0 times the underside's sky
     // (~0), within the Monte Carlo allowance of one coefficient.
@@ -215,8 +216,8 @@ TEST(Bake, GlossyUnshadowedExitMatrixMatchesOperator) {
       // about 2 sqrt(N) times that; the radiance error is bounded by |C^T y| |E| |l|, taken
       // at four standard deviations.
       const Eigen::VectorXd cy = C.transpose() * Eigen::Map<Eigen::VectorXd>(yv.data(), N);
-      const double tol =
-          cy.norm() * l.norm() * 2 * std::sqrt(double(N)) * mc_tolerance(2 * std::numbers::pi * 0.6, kRays);
+      const double tol = cy.norm() * l.norm() * 2 * std::sqrt(double(N)) *
+                         mc_tolerance(2 * std::numbers::pi * 0.6, kRays);
       EXPECT_NEAR(baked, expect, tol) << "vertex " << v;
     }
   }
@@ -361,8 +362,8 @@ TEST(Bake, GlossyExitRadianceMatchesBruteForceIntegral) {
         EXPECT_NEAR(exact, brute, kExactRow) << c.material << ", view " << w.transpose();
         const double baked = baked_radiance(f, v, v_local, l);
         const double tol_mc = sobol_tolerance(C.transpose() * yv, F, l, kOrder, kRays);
-        EXPECT_NEAR(fit, brute, c.truncation) << c.material << ", vertex " << v << ", view "
-                                              << w.transpose();
+        EXPECT_NEAR(fit, brute, c.truncation)
+            << c.material << ", vertex " << v << ", view " << w.transpose();
         EXPECT_NEAR(baked, brute, c.truncation + tol_mc)
             << c.material << ", vertex " << v << ", view " << w.transpose();
         worst_fit = std::max(worst_fit, std::abs(fit - brute));
@@ -373,8 +374,8 @@ TEST(Bake, GlossyExitRadianceMatchesBruteForceIntegral) {
     }
     std::cout << "[ measure  ] " << c.material << ", exit order " << kExitOrder
               << ": |fit - brute force| <= " << worst_fit << " (allowed " << c.truncation
-              << "), |baked - brute force| <= " << worst_baked << " (sampling allowance <= "
-              << worst_tol << ")\n";
+              << "), |baked - brute force| <= " << worst_baked
+              << " (sampling allowance <= " << worst_tol << ")\n";
   }
 }
 
@@ -450,8 +451,8 @@ TEST(Bake, GlossyBouncesAddEnergyBoundedByAlbedo) {
     // albedo is at most 1): a geometric series.
     EXPECT_LT(energy[2] - energy[1], 0.5 * (energy[1] - energy[0])) << to_string(kind);
     std::cout << "[ measure  ] " << to_string(kind) << " phong:4, albedo 0.5, plane occluder: "
-              << "radiance to the normal under L = 1, summed over vertices: " << energy[0]
-              << ", " << energy[1] << ", " << energy[2] << " for 0, 1, 2 bounces\n";
+              << "radiance to the normal under L = 1, summed over vertices: " << energy[0] << ", "
+              << energy[1] << ", " << energy[2] << " for 0, 1, 2 bounces\n";
   }
 }
 
@@ -499,7 +500,8 @@ TEST(Bake, LambertGlossyBounceMatchesDiffuseBounce) {
     const BakeFile direct = bake(scene, o);
     o.bounces = 1;
     const BakeFile bounced = bake(scene, o);
-    const double y0 = 0.5 / std::sqrt(std::numbers::pi), scale = kind == TransferKind::Diffuse ? 1.0 : y0;
+    const double y0 = 0.5 / std::sqrt(std::numbers::pi),
+                 scale = kind == TransferKind::Diffuse ? 1.0 : y0;
     const std::size_t per = direct.transfer.size() / scene.positions.size();
     std::vector<double> sums(per, 0.0);
     for (std::size_t v = 0; v < scene.positions.size(); ++v)
@@ -538,10 +540,10 @@ TEST(Bake, GlossyIncidentBouncesMatchExitBounces) {
   using Mat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   double worst = 0;
   for (std::size_t v = 0; v < scene.positions.size(); ++v) {
-    const Eigen::MatrixXd M = Eigen::Map<const Mat>(exit.transfer.data() + v * N * N, N, N)
-                                  .cast<double>();
-    const Eigen::MatrixXd T = Eigen::Map<const Mat>(incident.transfer.data() + v * N * N, N, N)
-                                  .cast<double>();
+    const Eigen::MatrixXd M =
+        Eigen::Map<const Mat>(exit.transfer.data() + v * N * N, N, N).cast<double>();
+    const Eigen::MatrixXd T =
+        Eigen::Map<const Mat>(incident.transfer.data() + v * N * N, N, N).cast<double>();
     const double err = (M - C * T).norm(), scale = M.norm() + 1e-30;
     worst = std::max(worst, err / scale);
     // Float rounding of sums over 128 samples and 9-term products, with |C| ~ 1: ~1e-6.
@@ -705,7 +707,6 @@ TEST(Bake, NoShadowsCastsNoDirectRays) {
   EXPECT_GT(f.transfer[0], 0.0f);  // unshadowed: the inside-out box is lit as if open
 }
 
-
 // ---- Stability at the extremes: geometry, sampling, non-finite values -----------------------
 //
 // Every test prints its measured figures as "[ measure  ]" lines, for docs/.
@@ -813,8 +814,8 @@ TEST(BakeExtremes, ScaleFrom1em4To1e5GivesTheSameTransfer) {
     const double top = max_abs(ref.transfer);
     const double ray = one_ray_change(c.options, top);
     const double tol = float_tolerance(top) + 2 * ray;
-    std::cout << "[ measure  ] scale, " << c.name << " (max |t| " << top << ", one ray "
-              << ray << "):";
+    std::cout << "[ measure  ] scale, " << c.name << " (max |t| " << top << ", one ray " << ray
+              << "):";
     for (float scale : {1e-4f, 1e-2f, 1.0f, 1e3f, 1e5f}) {
       Mesh scaled = scene;
       for (auto& p : scaled.positions) p *= scale;
@@ -873,9 +874,9 @@ TEST(BakeExtremes, DegenerateAndSliverTrianglesLeaveTheRestAlone) {
     }
     sliver.triangles.push_back(t);
   };
-  add({{2.5f, 2.5f, 0}, {2.5f, 2.5f, 0}, {2.5f, 2.5f, 0}});          // three equal points
-  add({{3.0f, 0.0f, 0}, {3.5f, 0.0f, 0}, {3.25f, 1e-9f, 0}});        // sine 2e-9
-  add({{-3.0f, 0.0f, 0}, {-2.0f, 0.0f, 0}, {-2.5f, 1e-6f, 0}});      // needle, 1 x 1e-6
+  add({{2.5f, 2.5f, 0}, {2.5f, 2.5f, 0}, {2.5f, 2.5f, 0}});             // three equal points
+  add({{3.0f, 0.0f, 0}, {3.5f, 0.0f, 0}, {3.25f, 1e-9f, 0}});           // sine 2e-9
+  add({{-3.0f, 0.0f, 0}, {-2.0f, 0.0f, 0}, {-2.5f, 1e-6f, 0}});         // needle, 1 x 1e-6
   add({{3.9f, 3.9f, 0}, {3.9f + 1e-6f, 3.9f, 0}, {3.9f, 3.9f, 1.0f}});  // standing needle
   {
     // A needle on the ground edge (1, 1)-(1.5, 1), pointing into the ground, counter-clockwise
@@ -900,14 +901,13 @@ TEST(BakeExtremes, DegenerateAndSliverTrianglesLeaveTheRestAlone) {
     EXPECT_LE(worst, ray) << c.name;
     std::cout << "[ measure  ] slivers, " << c.name << ": max |t - t without slivers| over the "
               << V << " scene vertices " << worst << " (one ray " << ray << "), max |t| over "
-              << "the sliver vertices "
-              << [&] {
-                   double m = 0;
-                   for (std::size_t i = ref.transfer.size(); i < f.transfer.size(); ++i)
-                     m = std::max(m, double(std::abs(f.transfer[i])));
-                   return m;
-                 }()
-              << "\n";
+              << "the sliver vertices " <<
+        [&] {
+          double m = 0;
+          for (std::size_t i = ref.transfer.size(); i < f.transfer.size(); ++i)
+            m = std::max(m, double(std::abs(f.transfer[i])));
+          return m;
+        }() << "\n";
   }
 }
 
@@ -951,15 +951,16 @@ TEST(BakeExtremes, ClosedCavityTransferIsZeroAndBouncesStayBounded) {
   const double series = kAlbedo * (1 - std::pow(kAlbedo, 4)) / (1 - kAlbedo);  // sum a^(b+1)
   double lo = 1e30, hi = 0;
   for (std::size_t v = 0; v < V; ++v) {
-    const double radiance = furnace.transfer[v * 4] * 2 * std::sqrt(std::numbers::pi);  // l_0 = 2 sqrt(pi)
+    const double radiance =
+        furnace.transfer[v * 4] * 2 * std::sqrt(std::numbers::pi);  // l_0 = 2 sqrt(pi)
     // Float sums of 256 terms per bounce, four passes: 1e-5 relative.
     ASSERT_NEAR(radiance, series, 1e-5 * series) << "vertex " << v;
     hi = std::max(hi, radiance);
     lo = std::min(lo, radiance);
   }
-  std::cout << "[ measure  ] closed cavity, 256 rays: direct and 3-bounce t exactly 0 at all "
-            << V << " vertices; unshadowed furnace radiance in [" << lo << ", " << hi
-            << "], series " << series << "\n";
+  std::cout << "[ measure  ] closed cavity, 256 rays: direct and 3-bounce t exactly 0 at all " << V
+            << " vertices; unshadowed furnace radiance in [" << lo << ", " << hi << "], series "
+            << series << "\n";
 }
 
 // A single triangle, tilted (normal (0, -1, 1) / sqrt 2): nothing occludes its vertices, so
@@ -989,7 +990,8 @@ TEST(BakeExtremes, SingleTriangleMatchesClosedForm) {
     for (int l = 0; l < kOrder; ++l)
       for (int m = -l; m <= l; ++m) {
         const int i = sh::index(l, m);
-        const double expect = zonal[l] / std::numbers::pi * std::sqrt(4 * std::numbers::pi / (2 * l + 1)) * yn[i];
+        const double expect =
+            zonal[l] / std::numbers::pi * std::sqrt(4 * std::numbers::pi / (2 * l + 1)) * yn[i];
         EXPECT_NEAR(f.transfer[v * N + i], expect, mc_tolerance(sh_band_bound(l), kRays))
             << "vertex " << v << " l " << l << " m " << m;
         worst = std::max(worst, std::abs(f.transfer[v * N + i] - expect));
@@ -1076,8 +1078,9 @@ TEST(BakeExtremes, OneRayPerVertexIsFiniteAndUnbiased) {
   EXPECT_NEAR(mean[sh::index(1, 1)], 0.0, 4 * se_xy);
   std::cout << "[ measure  ] 1 ray per vertex, " << V << " vertices x " << kSeeds
             << " seeds: mean t = (" << mean[0] << ", " << mean[1] << ", " << mean[2] << ", "
-            << mean[3] << "), closed form (" << zonal[0] / std::numbers::pi << ", 0, " << zonal[1] / std::numbers::pi
-            << ", 0); standard errors " << se_z << " (m = 0), " << se_xy << " (m = +-1)\n";
+            << mean[3] << "), closed form (" << zonal[0] / std::numbers::pi << ", 0, "
+            << zonal[1] / std::numbers::pi << ", 0); standard errors " << se_z << " (m = 0), "
+            << se_xy << " (m = +-1)\n";
 }
 
 // Many rays: a million per vertex on the four vertices of the flat square, order 2. The bake's
@@ -1110,8 +1113,9 @@ TEST(BakeExtremes, MillionRaysPerVertexKeepFloatAccuracy) {
     for (std::size_t v = 0; v < 4; ++v) {
       const double t0 = f.transfer[v * 4], t1 = f.transfer[v * 4 + sh::index(1, 0)];
       err_acc = std::max({err_acc, std::abs(t0 - ref0) / ref0, std::abs(t1 - ref1) / ref1});
-      err_closed = std::max({err_closed, std::abs(t0 - zonal[0] / std::numbers::pi) / (zonal[0] / std::numbers::pi),
-                             std::abs(t1 - zonal[1] / std::numbers::pi) / (zonal[1] / std::numbers::pi)});
+      err_closed = std::max(
+          {err_closed, std::abs(t0 - zonal[0] / std::numbers::pi) / (zonal[0] / std::numbers::pi),
+           std::abs(t1 - zonal[1] / std::numbers::pi) / (zonal[1] / std::numbers::pi)});
     }
     // Plus the rotation's 8 order u, and for the closed form the sampling error of 1e4 or
     // more stratified samples of a smooth integrand (~S^-1.5, below 1e-6).

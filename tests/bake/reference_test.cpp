@@ -204,7 +204,8 @@ TEST(Reference, PlaneUnderOccluderMatchesProjectedSolidAngleWithHonestErrorBars)
   for (std::size_t i = 0; i < vs.size(); ++i) {
     const Eigen::Vector3f p = scene.positions[vs[i]];
     const double visible =
-        (std::numbers::pi - plane_occluder_projected_solid_angle(params, p.x(), p.y())) / std::numbers::pi;
+        (std::numbers::pi - plane_occluder_projected_solid_angle(params, p.x(), p.y())) /
+        std::numbers::pi;
     const double expect = 0.7 * c * visible;
     EXPECT_NEAR(r.radiance[i].x(), expect, kSigmas * r.std_error[i].x())
         << "at (" << p.x() << ", " << p.y() << ")";
@@ -236,7 +237,8 @@ TEST(Reference, NoShadowsSeesTheEnvironmentEverywhere) {
   // so it sends a c towards the ground; the bounce adds a (a c) P / pi, P the occluder's
   // projected solid angle (host/mesh/mesh_gen.h).
   const double P = plane_occluder_projected_solid_angle(PlaneOccluderParams{}, 0, 0);
-  EXPECT_NEAR(r1.radiance[0].x(), 0.5 + 0.5 * 0.5 * P / std::numbers::pi, kSigmas * r1.std_error[0].x());
+  EXPECT_NEAR(r1.radiance[0].x(), 0.5 + 0.5 * 0.5 * P / std::numbers::pi,
+              kSigmas * r1.std_error[0].x());
   EXPECT_GT(r1.std_error[0].x(), 0.0);
   EXPECT_EQ(r1.rays, 1024u);  // closest-hit rays for the bounce only
   // With environment samples: no occlusion rays for them either, the same expectations.
@@ -248,7 +250,8 @@ TEST(Reference, NoShadowsSeesTheEnvironmentEverywhere) {
   EXPECT_EQ(e0.rays, 0u);
   o.bounces = 1;
   const ReferenceResult e1 = reference_radiance(scene, {centre}, {}, sampled, o);
-  EXPECT_NEAR(e1.radiance[0].x(), 0.5 + 0.5 * 0.5 * P / std::numbers::pi, kSigmas * e1.std_error[0].x());
+  EXPECT_NEAR(e1.radiance[0].x(), 0.5 + 0.5 * 0.5 * P / std::numbers::pi,
+              kSigmas * e1.std_error[0].x());
   EXPECT_EQ(e1.rays, 1024u);
 }
 
@@ -334,7 +337,8 @@ TEST(Reference, BouncesAddEnergyMonotonicallyInAnOpenBox) {
     PlaneOccluderParams opening;
     opening.occluder_half_size = 1.0f;
     opening.occluder_height = 2.0f;
-    const double direct = a * plane_occluder_projected_solid_angle(opening, 0, 0) / std::numbers::pi;
+    const double direct =
+        a * plane_occluder_projected_solid_angle(opening, 0, 0) / std::numbers::pi;
     EXPECT_NEAR(r[0], direct, 0.02);  // 8192 Bernoulli paths: sigma ~ 0.003
     for (int b = 1; b <= 3; ++b) {
       EXPECT_GT(r[b], r[b - 1]) << "bounce " << b;
@@ -404,8 +408,9 @@ TEST(Reference, EmptyAndBadInput) {
 
   auto throws = [&](auto&& f) { EXPECT_THROW(f(), std::invalid_argument); };
   throws([&] { reference_radiance(tri, {3}, {}, env, lambert({1, 1, 1}, 16)); });
-  throws([&] { reference_radiance(tri, {0, 1}, {{0, 0, 1}, {0, 0, 1}, {0, 0, 1}}, env,
-                                  lambert({1, 1, 1}, 16)); });
+  throws([&] {
+    reference_radiance(tri, {0, 1}, {{0, 0, 1}, {0, 0, 1}, {0, 0, 1}}, env, lambert({1, 1, 1}, 16));
+  });
   throws([&] { reference_radiance(tri, {0}, {{0, 0, 0}}, env, lambert({1, 1, 1}, 16)); });
   throws([&] { reference_radiance(tri, {0}, {}, Environment{}, lambert({1, 1, 1}, 16)); });
   throws([&] { reference_radiance(tri, {0}, {}, env, lambert({1, 1, 1}, 0)); });
@@ -439,8 +444,8 @@ TEST(Reference, AgreesWithTheDiffuseBakeUnderBandLimitedLight) {
   constexpr int kOrder = 3;
   Eigen::MatrixX3d light = Eigen::MatrixX3d::Zero(9, 3);
   light.row(0).setConstant(2.0 * std::sqrt(std::numbers::pi));  // radiance 1
-  light(sh::index(1, 0), 0) = 1.0;                  // brighter above, red
-  light(sh::index(1, 1), 1) = 0.5;                  // towards +x, green
+  light(sh::index(1, 0), 0) = 1.0;                              // brighter above, red
+  light(sh::index(1, 1), 1) = 0.5;                              // towards +x, green
   light(sh::index(2, 0), 2) = 0.4;
   const Environment env = sh_environment(kOrder, light);
   for (int bounces : {0, 1}) {
@@ -475,8 +480,8 @@ TEST(Reference, ShEnvironmentReconstructsTheCoefficients) {
   c(0, 1) = 1.0;
   c(2, 2) = 0.5;  // y_1^0 = sqrt(3 / (4 pi)) z
   const Environment env = sh_environment(2, c);
-  for (const Eigen::Vector3d& s : {Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(0.6, 0, 0.8),
-                                  Eigen::Vector3d(0, -1, 0)}) {
+  for (const Eigen::Vector3d& s :
+       {Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(0.6, 0, 0.8), Eigen::Vector3d(0, -1, 0)}) {
     const Eigen::Vector3d L = env(s);
     EXPECT_NEAR(L.x(), 1.0, kRoundingTol);
     EXPECT_NEAR(L.y(), 0.5 / std::sqrt(std::numbers::pi), kRoundingTol);
@@ -530,7 +535,8 @@ const Eigen::Vector3d kSky(0.5, 0.6, 0.8);
 template <class G>
 double texel_integral(int W, int H, int x, int y, G&& g) {
   constexpr int kG = 256;
-  const double c0 = std::cos(std::numbers::pi * y / H), c1 = std::cos(std::numbers::pi * (y + 1) / H);
+  const double c0 = std::cos(std::numbers::pi * y / H),
+               c1 = std::cos(std::numbers::pi * (y + 1) / H);
   const double omega = 2.0 * std::numbers::pi / W * (c0 - c1);
   double sum = 0;
   for (int i = 0; i < kG; ++i) {
@@ -572,12 +578,13 @@ TEST(Reference, SunTexelClosedFormsForEveryMaterial) {
     m.albedo = albedo;
     const bool lambertian = m.kind == Material::Kind::Lambert;
     const Eigen::Vector3d v = lambertian ? Eigen::Vector3d::UnitZ() : mirror_view;
-    double expect = texel_integral(kMapW, kMapH, kSunX, kSunY, [&](const Eigen::Vector3d& s) {
-      return brdf(m, v, s) * s.z();
-    });
+    double expect = texel_integral(kMapW, kMapH, kSunX, kSunY,
+                                   [&](const Eigen::Vector3d& s) { return brdf(m, v, s) * s.z(); });
     if (lambertian) {
-      const double s0 = std::sin(std::numbers::pi * kSunY / kMapH), s1 = std::sin(std::numbers::pi * (kSunY + 1) / kMapH);
-      const double closed = (2.0 * std::numbers::pi / kMapW) * (s1 * s1 - s0 * s0) / 2.0 / std::numbers::pi;
+      const double s0 = std::sin(std::numbers::pi * kSunY / kMapH),
+                   s1 = std::sin(std::numbers::pi * (kSunY + 1) / kMapH);
+      const double closed =
+          (2.0 * std::numbers::pi / kMapW) * (s1 * s1 - s0 * s0) / 2.0 / std::numbers::pi;
       EXPECT_NEAR(expect, closed, 1e-9 * closed);  // the quadrature itself, checked once
       expect = closed;
     }
@@ -598,8 +605,7 @@ TEST(Reference, SunTexelClosedFormsForEveryMaterial) {
     o.samples = 4 * kSamples;
     const ReferenceResult off = reference_radiance(tri, {0}, {v}, env, o);
     constexpr double kMinDeviationGain = 10.0;
-    EXPECT_GT(off.std_error[0].x() * 2.0, kMinDeviationGain * r.std_error[0].x())
-        << to_string(m);
+    EXPECT_GT(off.std_error[0].x() * 2.0, kMinDeviationGain * r.std_error[0].x()) << to_string(m);
   }
 }
 
@@ -756,11 +762,9 @@ TEST(Reference, PairSharesThePathsOfBothLights) {
   // independent estimates would give sqrt(1 + 0.99^2) = 1.4 of it).
   const Mesh scene = with_frames(make_plane_occluder());
   const std::vector<std::uint32_t> vs = {0, 100, 500, 1000, 1100};
-  const Environment first =
-      equirect_environment(sun_map(kMapW, kMapH, kSunX, kSunY, kSky, kSun));
-  const Environment second([&first](const Eigen::Vector3d& s) -> Eigen::Vector3d {
-    return 0.99 * first(s);
-  });
+  const Environment first = equirect_environment(sun_map(kMapW, kMapH, kSunX, kSunY, kSky, kSun));
+  const Environment second(
+      [&first](const Eigen::Vector3d& s) -> Eigen::Vector3d { return 0.99 * first(s); });
   ReferenceOptions o = lambert({0.7f, 0.6f, 0.5f}, 1024, 1);
   const ReferencePair pair = reference_radiance_pair(scene, vs, {}, first, second, o);
   const ReferenceResult a = reference_radiance(scene, vs, {}, first, o);
@@ -817,8 +821,7 @@ TEST(Reference, TrianglesAreOneSidedByTheirWindingWhateverTheShadingNormals) {
   const ReferenceResult direct = reference_radiance(m, centre, {}, sky, lambert(albedo, 4096, 0));
   const ReferenceResult bounced = reference_radiance(m, centre, {}, sky, lambert(albedo, 4096, 1));
   ASSERT_GT(direct.radiance[0].x(), 0.01);  // the sky beside the plate
-  for (int c = 0; c < 3; ++c)
-    EXPECT_NEAR(bounced.radiance[0][c], direct.radiance[0][c], 1e-9) << c;
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(bounced.radiance[0][c], direct.radiance[0][c], 1e-9) << c;
 }
 
 TEST(Reference, SetEqualsOnePairPerLight) {
@@ -826,8 +829,7 @@ TEST(Reference, SetEqualsOnePairPerLight) {
   // the other lights), each difference its own pair's.
   const Mesh scene = with_frames(make_plane_occluder());
   const std::vector<std::uint32_t> vs = {0, 500, 1100};
-  const Environment first =
-      equirect_environment(sun_map(kMapW, kMapH, kSunX, kSunY, kSky, kSun));
+  const Environment first = equirect_environment(sun_map(kMapW, kMapH, kSunX, kSunY, kSky, kSun));
   std::vector<Environment> others;
   for (double k : {0.5, 0.9, 1.2})
     others.emplace_back([&first, k](const Eigen::Vector3d& s) -> Eigen::Vector3d {
@@ -854,8 +856,7 @@ TEST(Reference, SetEqualsOnePairPerLight) {
   const ReferenceSet alone = reference_radiance_set(scene, vs, {}, first, {}, o);
   const ReferenceResult plain = reference_radiance(scene, vs, {}, first, o);
   EXPECT_TRUE(alone.others.empty());
-  for (std::size_t i = 0; i < vs.size(); ++i)
-    EXPECT_EQ(alone.first.radiance[i], plain.radiance[i]);
+  for (std::size_t i = 0; i < vs.size(); ++i) EXPECT_EQ(alone.first.radiance[i], plain.radiance[i]);
   others.emplace_back();
   EXPECT_THROW(reference_radiance_set(scene, vs, {}, first, others, o), std::invalid_argument);
 }

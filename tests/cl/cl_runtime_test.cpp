@@ -213,7 +213,8 @@ TEST(ClRuntime, ClErrorMessage) {
   EXPECT_EQ(plain.call(), "clEnqueueNDRangeKernel");
   EXPECT_EQ(plain.code(), -5);
   const ClError detailed("clCreateBuffer", -61, "output buffer");
-  EXPECT_STREQ(detailed.what(), "clCreateBuffer failed: CL_INVALID_BUFFER_SIZE (-61): output buffer");
+  EXPECT_STREQ(detailed.what(),
+               "clCreateBuffer failed: CL_INVALID_BUFFER_SIZE (-61): output buffer");
   EXPECT_THROW(prt::cl::check(-36, "clFinish"), ClError);
   EXPECT_NO_THROW(prt::cl::check(0, "clFinish"));
 }
@@ -295,7 +296,8 @@ TEST(ClRuntimeDeathTest, NoPlatformMeansNoDevicesNotAnError) {
   GTEST_FLAG_SET(death_test_style, "threadsafe");
   const char* base = std::getenv("PRT_TEST_TMP");
   const std::filesystem::path empty =
-      std::filesystem::path(base && *base ? base : std::filesystem::temp_directory_path().string()) /
+      std::filesystem::path(base && *base ? base
+                                          : std::filesystem::temp_directory_path().string()) /
       "cl_runtime_test_no_icd";
   std::filesystem::create_directories(empty);
   ASSERT_EQ(setenv("OCL_ICD_VENDORS", empty.c_str(), 1), 0);

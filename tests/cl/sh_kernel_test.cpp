@@ -58,9 +58,10 @@ const int kOrders[] = {1, 4, 10, 31, PRT_MAX_SH_ORDER};
 // power quickly) and many uniform random directions (fixed seed: reproducible).
 std::vector<Eigen::Vector3f> test_directions() {
   std::vector<Eigen::Vector3f> dirs = {
-      {0, 0, 1},  {0, 0, -1}, {1, 0, 0},  {-1, 0, 0}, {0, 1, 0},  {0, -1, 0},
-      {1, 1, 0},  {1, -1, 0}, {1, 0, 1},  {0, 1, -1}, {1, 1, 1},  {-1, -1, -1},
-      {1e-4f, 0, 1}, {0, -1e-4f, -1}, {3e-7f, 2e-7f, 1}, {0.6f, 0.8f, 0}, {-0.8f, 0.6f, 0},
+      {0, 0, 1},       {0, 0, -1},       {1, 0, 0},     {-1, 0, 0},      {0, 1, 0},
+      {0, -1, 0},      {1, 1, 0},        {1, -1, 0},    {1, 0, 1},       {0, 1, -1},
+      {1, 1, 1},       {-1, -1, -1},     {1e-4f, 0, 1}, {0, -1e-4f, -1}, {3e-7f, 2e-7f, 1},
+      {0.6f, 0.8f, 0}, {-0.8f, 0.6f, 0},
   };
   std::mt19937 rng(20030727);  // any fixed seed (SIGGRAPH 2003's opening day)
   std::normal_distribution<float> normal;
@@ -185,8 +186,8 @@ TEST(ShKernel, TwoDevicesAgree) {
     const std::vector<float> a = prt::evaluate_sh_device(devices[0], order, dirs);
     const std::vector<float> b = prt::evaluate_sh_device(devices[1], order, dirs);
     const MaxDiff m = max_diff(a, b);
-    EXPECT_LE(m.value, device_vs_device_tol(order)) << devices[0].info().name << " vs "
-                                           << devices[1].info().name << ", order " << order;
+    EXPECT_LE(m.value, device_vs_device_tol(order))
+        << devices[0].info().name << " vs " << devices[1].info().name << ", order " << order;
   }
 }
 

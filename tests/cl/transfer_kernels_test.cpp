@@ -817,12 +817,11 @@ GlossyCase random_glossy(const GlossyShape& shape, std::size_t vertex_count, std
     d.z() = std::abs(d.z());
     for (int i = 0; i < 3; ++i) g.directions.push_back(static_cast<float>(d[i]));
   }
-  g.source = random_floats(vertex_count * shape.channels * shape.source_rows * shape.cols,
-                           seed + 1);
+  g.source =
+      random_floats(vertex_count * shape.channels * shape.source_rows * shape.cols, seed + 1);
   const int ny = shape.view_order * shape.view_order;
   if (shape.view_op)
-    g.view = random_floats(static_cast<std::size_t>(ny) * shape.source_rows, seed + 2, -0.5f,
-                           0.5f);
+    g.view = random_floats(static_cast<std::size_t>(ny) * shape.source_rows, seed + 2, -0.5f, 0.5f);
   std::bernoulli_distribution hit(p_hit);
   std::uniform_int_distribution<std::uint32_t> tri(0, 99);
   std::uniform_real_distribution<float> unit(0.0f, 1.0f);
@@ -914,8 +913,8 @@ TEST(GlossyGather, TwinEvaluatesTheShBasisAtTheHitVertex) {
       ++checked;
     }
     EXPECT_GT(checked, 50);
-    std::cout << "[ measure  ] glossy twin SH vs sh::evaluate, order " << order
-              << ": max |diff| " << worst << "\n";
+    std::cout << "[ measure  ] glossy twin SH vs sh::evaluate, order " << order << ": max |diff| "
+              << worst << "\n";
   }
 }
 
@@ -928,8 +927,7 @@ TEST(GlossyGather, TwinMatchesDoubleReference) {
     for (int samples : {7, 1024}) {
       const std::size_t V = 40, first = 3, n = 9;
       const GlossyCase g = random_glossy(shape, V, n, samples, 0.6, 71);
-      const std::size_t R = shape.rows, N = shape.cols, E = shape.source_rows,
-                        C = shape.channels;
+      const std::size_t R = shape.rows, N = shape.cols, E = shape.source_rows, C = shape.channels;
       const int ny = shape.view_order * shape.view_order;
       std::vector<float> out(n * C * R * N, -1.0f);
       prt::glossy_gather_twin(g.src, g.tables, g.hits.data(), first, n, out.data());
@@ -1028,9 +1026,9 @@ TEST(GlossyGather, KernelMatchesTwinBitForBitOnEveryDevice) {
           prt::glossy_gather_twin(g.src, g.tables, g.hits.data(), first, n, twin.data());
           kernels.glossy_gather(g.hits.data(), first, n, dev.data());
           const std::size_t at = first_difference(dev, twin);
-          EXPECT_EQ(at, twin.size()) << device.info().name << ", " << describe(shape, samples)
-                                     << ", p " << p << ": element " << at << ": device "
-                                     << dev[at] << ", twin " << twin[at];
+          EXPECT_EQ(at, twin.size())
+              << device.info().name << ", " << describe(shape, samples) << ", p " << p
+              << ": element " << at << ": device " << dev[at] << ", twin " << twin[at];
         }
         if (samples == 300) {
           // Split launches and a batch at the end of the mesh: same bits.
@@ -1279,8 +1277,8 @@ TEST(TransferKernelsDouble, SupportedOnPocl) {
   int pocl = 0;
   const auto t = random_tables(4, 4, 0, 1);
   for (auto& device : devices) {
-    const bool is_pocl = device.info().platform.find("Portable Computing Language") !=
-                         std::string::npos;
+    const bool is_pocl =
+        device.info().platform.find("Portable Computing Language") != std::string::npos;
     if (is_pocl) {
       ++pocl;
       EXPECT_TRUE(prt::supports_double(device)) << device.info().name;
@@ -1368,9 +1366,9 @@ TEST(TransferKernelsDouble, GatherKernelMatchesTwinBitForBit) {
                                 g.vertex_count, width);
       kernels.gather_hits(g.hits.data(), vertices, samples, scale, dev.data());
       const std::size_t at = first_difference(dev, twin);
-      EXPECT_EQ(at, twin.size()) << device->info().name << ", width " << width << ", S "
-                                 << samples << ": element " << at << ": device " << dev[at]
-                                 << ", twin " << twin[at];
+      EXPECT_EQ(at, twin.size()) << device->info().name << ", width " << width << ", S " << samples
+                                 << ": element " << at << ": device " << dev[at] << ", twin "
+                                 << twin[at];
     }
   }
 }

@@ -51,8 +51,8 @@ std::string slurp(const fs::path& p) {
 Result run(const std::string& args) {
   static int counter = 0;
   // The pid keeps names apart when ctest runs several cases of this binary at once.
-  const fs::path err_file = tmp_dir() / ("stderr_" + std::to_string(getpid()) + "_" +
-                                         std::to_string(counter++) + ".txt");
+  const fs::path err_file =
+      tmp_dir() / ("stderr_" + std::to_string(getpid()) + "_" + std::to_string(counter++) + ".txt");
   const std::string cmd = std::string(PRT_EXE) + " " + args + " 2>" + err_file.string();
   Result r;
   FILE* pipe = popen(cmd.c_str(), "r");
@@ -212,7 +212,8 @@ TEST(Cli, DemoRunsOnAGivenMesh) {
   ASSERT_EQ(run("mesh generate sphere -o " + mesh).status, 0);
   const std::string out_dir = (tmp_dir() / "demo").string();
   const Result r =
-      run("demo --mesh " + mesh + " --subdivide-to 3000 --rays 32 --device pthread --json --out-dir " + out_dir);
+      run("demo --mesh " + mesh +
+          " --subdivide-to 3000 --rays 32 --device pthread --json --out-dir " + out_dir);
   ASSERT_EQ(r.status, 0) << r.err;
   const auto j = parse(r);
   EXPECT_GE(j["vertices"].get<int>(), 3000);
@@ -246,8 +247,8 @@ std::string generated(const std::string& kind) {
 TEST(CliBake, DiffuseBakeSummaryAndInfo) {
   const std::string mesh = generated("plane_occluder");
   const std::string out = (tmp_dir() / "po.prtb").string();
-  const Result r = run("bake " + mesh + " -o " + out +
-                       " --order 3 --rays 64 --device pthread --json --quiet");
+  const Result r =
+      run("bake " + mesh + " -o " + out + " --order 3 --rays 64 --device pthread --json --quiet");
   ASSERT_EQ(r.status, 0) << r.err;
   const auto j = parse(r);
   for (const char* key : {"vertices", "rays", "seconds", "rays_per_second", "devices",
@@ -278,8 +279,10 @@ TEST(CliBake, NarrowLobeWarnsAndStillBakes) {
 TEST(CliBench, TradeoffQuickWritesCsvChartsAndReport) {
   const std::string mesh = generated("plane_occluder");
   const std::string dir = (tmp_dir() / "tradeoff").string();
-  const Result r = run("bench tradeoff " + mesh + " --quick --subdivide-to 0 --vertices 8 "
-                       "--reference-samples 256 --device pthread --out-dir " + dir + " --json");
+  const Result r = run("bench tradeoff " + mesh +
+                       " --quick --subdivide-to 0 --vertices 8 "
+                       "--reference-samples 256 --device pthread --out-dir " +
+                       dir + " --json");
   ASSERT_EQ(r.status, 0) << r.err;
   const auto j = parse(r);
   ASSERT_GE(j["points"].size(), 10u);
@@ -315,9 +318,12 @@ TEST(CliBake, ImpossibleOptionsNameTheOption) {
   const std::string mesh = generated("box");
   const std::string out = (tmp_dir() / "never.prtb").string();
   const std::vector<std::pair<std::string, std::string>> cases = {
-      {"--order 0", "--order"},          {"--rays -4", "--rays"},
-      {"--material blinn:3", "--material"}, {"--material phong:-2", "--material"},
-      {"--albedo 2,0,0", "--albedo"},    {"--kind exit --order 12", "--order"}};
+      {"--order 0", "--order"},
+      {"--rays -4", "--rays"},
+      {"--material blinn:3", "--material"},
+      {"--material phong:-2", "--material"},
+      {"--albedo 2,0,0", "--albedo"},
+      {"--kind exit --order 12", "--order"}};
   for (const auto& [args, option] : cases) {
     const Result r = run("bake " + mesh + " -o " + out + " --quiet " + args);
     EXPECT_NE(r.status, 0) << args;
@@ -338,9 +344,9 @@ TEST(CliBake, InvalidMeshStopsBeforeWork) {
 TEST(CliBake, FailedBakeKeepsTheOldFile) {
   const std::string mesh = generated("sphere");
   const std::string out = (tmp_dir() / "keep.prtb").string();
-  ASSERT_EQ(run("bake " + mesh + " -o " + out + " --order 2 --rays 16 --device pthread --quiet")
-                .status,
-            0);
+  ASSERT_EQ(
+      run("bake " + mesh + " -o " + out + " --order 2 --rays 16 --device pthread --quiet").status,
+      0);
   const std::string before = slurp(out);
   EXPECT_NE(run("bake " + mesh + " -o " + out + " --device no-such-device --quiet").status, 0);
   EXPECT_EQ(slurp(out), before);
@@ -363,9 +369,9 @@ TEST(CliBake, ExportNpy) {
 TEST(CliBake, TruncatedBakeFileIsAClearError) {
   const std::string mesh = generated("sphere");
   const std::string out = (tmp_dir() / "trunc.prtb").string();
-  ASSERT_EQ(run("bake " + mesh + " -o " + out + " --order 2 --rays 16 --device pthread --quiet")
-                .status,
-            0);
+  ASSERT_EQ(
+      run("bake " + mesh + " -o " + out + " --order 2 --rays 16 --device pthread --quiet").status,
+      0);
   const std::string bytes = slurp(out);
   const std::string cut = (tmp_dir() / "cut.prtb").string();
   std::ofstream(cut, std::ios::binary) << bytes.substr(0, bytes.size() / 2);
@@ -374,7 +380,6 @@ TEST(CliBake, TruncatedBakeFileIsAClearError) {
   EXPECT_NE(r.err.find("cut.prtb"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("truncated"), std::string::npos) << r.err;
 }
-
 
 // ---- prt compress / info / export on .cpca ----
 
@@ -395,8 +400,8 @@ TEST(CliCompress, SummaryJsonMatchesInfo) {
   const Result r = run("compress " + bake + " -o " + out + " --clusters 8 --pca 2 --json -q");
   ASSERT_EQ(r.status, 0) << r.err;
   const auto j = parse(r);
-  for (const char* key : {"clusters", "pca", "method", "squared_error", "relative_error",
-                          "seconds", "iterations", "compression_ratio"})
+  for (const char* key : {"clusters", "pca", "method", "squared_error", "relative_error", "seconds",
+                          "iterations", "compression_ratio"})
     EXPECT_TRUE(j.contains(key)) << key;
   EXPECT_EQ(j["clusters"].get<int>(), 8);
   EXPECT_EQ(j["pca"].get<int>(), 2);
@@ -451,10 +456,11 @@ TEST(CliCompress, ThreeChannelBake) {
 }
 
 TEST(CliCompress, AdaptiveReportsPerClusterCounts) {
-  const std::string bake = small_bake("cpca_glossy.prtb", "--order 2 --kind exit --material phong:8");
+  const std::string bake =
+      small_bake("cpca_glossy.prtb", "--order 2 --kind exit --material phong:8");
   const std::string out = (tmp_dir() / "adaptive.cpca").string();
-  const Result r = run("compress " + bake + " -o " + out +
-                       " --clusters 6 --pca 2 --adaptive --json -q");
+  const Result r =
+      run("compress " + bake + " -o " + out + " --clusters 6 --pca 2 --adaptive --json -q");
   ASSERT_EQ(r.status, 0) << r.err;
   const auto j = parse(r);
   ASSERT_TRUE(j["pca"].is_array()) << j.dump(2);
@@ -469,8 +475,10 @@ TEST(CliCompress, ImpossibleOptionsNameTheOption) {
   const std::string bake = small_bake("cpca_in.prtb", "--order 3");
   const std::string out = (tmp_dir() / "never.cpca").string();
   const std::vector<std::pair<std::string, std::string>> cases = {
-      {"--clusters 0", "--clusters"},        {"--pca -1", "--pca"},
-      {"--target-error 2 --adaptive", "--target-error"}, {"--method pca", "--method"},
+      {"--clusters 0", "--clusters"},
+      {"--pca -1", "--pca"},
+      {"--target-error 2 --adaptive", "--target-error"},
+      {"--method pca", "--method"},
       {"--max-iterations -3", "--max-iterations"}};
   for (const auto& [args, option] : cases) {
     const Result r = run("compress " + bake + " -o " + out + " -q " + args);
@@ -532,15 +540,14 @@ TEST(CliCompress, BenchWritesTablesChartAndCsv) {
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 9) << csv;
 }
 
-
 // ---- prt render / prt view / prt bench render (GL under Xvfb in CI) ----
 
 // A small glossy file with its uncompressed transfer (made once per test binary run).
 std::string small_cpca(const std::string& name, bool keep) {
   const std::string out = (tmp_dir() / name).string();
   if (!fs::exists(out)) {
-    const std::string bake = small_bake("render_in.prtb",
-                                        "--kind exit --order 3 --material phong:8");
+    const std::string bake =
+        small_bake("render_in.prtb", "--kind exit --order 3 --material phong:8");
     const Result r = run("compress " + bake + " -o " + out + " --clusters 6 --pca 2 -q" +
                          (keep ? " --keep-uncompressed" : ""));
     EXPECT_EQ(r.status, 0) << r.err;
@@ -652,9 +659,8 @@ TEST(CliRender, BadInputIsAClearErrorAndLeavesNoImage) {
 TEST(CliRender, WithoutADisplayTheErrorSaysWhatToDo) {
   const std::string file = small_cpca("render_keep.cpca", true);
   // Run with DISPLAY removed from the environment.
-  const std::string cmd = "env -u DISPLAY -u WAYLAND_DISPLAY " + std::string(PRT_EXE) +
-                          " render " + file + " -o " + (tmp_dir() / "nodisplay.png").string() +
-                          " 2>&1";
+  const std::string cmd = "env -u DISPLAY -u WAYLAND_DISPLAY " + std::string(PRT_EXE) + " render " +
+                          file + " -o " + (tmp_dir() / "nodisplay.png").string() + " 2>&1";
   FILE* pipe = popen(cmd.c_str(), "r");
   ASSERT_NE(pipe, nullptr);
   std::string out;
@@ -683,8 +689,10 @@ TEST(CliView, RunsFramesUnderXvfbAndReportsThem) {
   // A screenshot of the last frame, panel included, at the window's size.
   const std::string shot = (tmp_dir() / "view_shot.png").string();
   fs::remove(shot);
-  ASSERT_EQ(run("view " + file + " --frames 2 --width 240 --height 160 --camera 80,10,4 "
-                "--light-rotation 30,0 --screenshot " + shot + " -q")
+  ASSERT_EQ(run("view " + file +
+                " --frames 2 --width 240 --height 160 --camera 80,10,4 "
+                "--light-rotation 30,0 --screenshot " +
+                shot + " -q")
                 .status,
             0);
   const auto image = prt::render::read_png(shot);
@@ -696,8 +704,7 @@ TEST(CliView, RunsFramesUnderXvfbAndReportsThem) {
   r = run("view " + file + " --frames 1 --camera 1,2,0.5");
   EXPECT_EQ(r.status, 1);
   EXPECT_NE(r.err.find("--camera"), std::string::npos) << r.err;
-  r = run("view " + small_cpca("render_nokeep.cpca", false) +
-                 " --frames 1 --mode uncompressed -q");
+  r = run("view " + small_cpca("render_nokeep.cpca", false) + " --frames 1 --mode uncompressed -q");
   EXPECT_EQ(r.status, 1);
   EXPECT_NE(r.err.find("--keep-uncompressed"), std::string::npos) << r.err;
   r = run("view " + (tmp_dir() / "nope.cpca").string() + " --frames 1");
@@ -707,8 +714,8 @@ TEST(CliView, RunsFramesUnderXvfbAndReportsThem) {
 
 TEST(CliRender, BenchPrintsEveryMode) {
   const std::string file = small_cpca("render_keep.cpca", true);
-  const Result r = run("bench render " + file +
-                       " --width 64 --height 48 --frames 2 --constants-runs 5 --json");
+  const Result r =
+      run("bench render " + file + " --width 64 --height 48 --frames 2 --constants-runs 5 --json");
   ASSERT_EQ(r.status, 0) << r.err;
   for (const char* mode :
        {"multipass", "singlepass", "uncompressed", "unshadowed", "clusters", "error"})
@@ -736,7 +743,8 @@ TEST(CliReference, SplitsTheErrorAndNamesBadInput) {
   EXPECT_GT(comp, 0.0) << "6 clusters x 2 vectors cannot be lossless on this bake";
   EXPECT_GT(j["reference_rays"].get<double>(), 12.0 * 2048 - 1);
   // Without the uncompressed transfer those parts are null; bad files name the file.
-  r = run("reference " + small_cpca("render_nokeep.cpca", false) + " --vertices 4 --samples 64 "
+  r = run("reference " + small_cpca("render_nokeep.cpca", false) +
+          " --vertices 4 --samples 64 "
           "--json");
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_TRUE(parse(r)["compression"].is_null());
@@ -1030,8 +1038,10 @@ const UpFiles& up_files() {
     EXPECT_EQ(run("bake " + z_mesh + " -o " + z_prtb + bake).status, 0);
     EXPECT_EQ(run("bake " + y_mesh + " -o " + f.y_prtb + " --up y" + bake).status, 0);
     for (const auto& [in, out] : {std::pair{z_prtb, f.z_cpca}, std::pair{f.y_prtb, f.y_cpca}})
-      EXPECT_EQ(run("compress " + in + " -o " + out + " --clusters 8 --pca 2 -q "
-                    "--keep-uncompressed").status,
+      EXPECT_EQ(run("compress " + in + " -o " + out +
+                    " --clusters 8 --pca 2 -q "
+                    "--keep-uncompressed")
+                    .status,
                 0);
     return f;
   }();
@@ -1059,8 +1069,7 @@ TEST(CliUp, BakeRecordsTheAxisCompressKeepsItBadAxesAreRefused) {
   EXPECT_EQ(parse(run("info " + f.y_prtb + " --json"))["up"], "y");
   EXPECT_EQ(parse(run("info " + f.y_cpca + " --json"))["up"], "y");
   EXPECT_EQ(parse(run("info " + f.z_cpca + " --json"))["up"], "z");
-  const Result r = run("bake " + generated("sphere") + " -o " +
-                       (tmp_dir() / "up_x.prtb").string() +
+  const Result r = run("bake " + generated("sphere") + " -o " + (tmp_dir() / "up_x.prtb").string() +
                        " --up x --order 2 --rays 8 --device pthread --json --quiet");
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_EQ(parse(r)["up"], "x");
@@ -1117,7 +1126,8 @@ TEST(CliUp, RenderViewAndBenchTakeTheFilesAxisByDefault) {
       << r.err;
   EXPECT_EQ(slurp(png("up_default.png")), slurp(png("up_y.png")));
   EXPECT_NE(slurp(png("up_default.png")), slurp(png("up_z.png")));
-  r = run("bench render " + f.y_cpca + " --width 32 --height 24 --frames 1 --constants-runs 1 "
+  r = run("bench render " + f.y_cpca +
+          " --width 32 --height 24 --frames 1 --constants-runs 1 "
           "--json");
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_EQ(nlohmann::json::parse(r.out.substr(r.out.find('{')))["up"], "y");
@@ -1149,8 +1159,8 @@ TEST(CliWindow, RenderWindowsTheLightingAndBadNamesAreRefused) {
   }
   EXPECT_FALSE(fs::exists(png("box.png")));
   // Without --auto a bake has no lighting to window.
-  const Result r = run("bake " + generated("sphere") + " -o " + png("box.prtb") +
-                       " --window hanning --quiet");
+  const Result r =
+      run("bake " + generated("sphere") + " -o " + png("box.prtb") + " --window hanning --quiet");
   EXPECT_EQ(r.status, 1);
   EXPECT_NE(r.err.find("--window: needs --auto"), std::string::npos) << r.err;
 }
@@ -1179,9 +1189,9 @@ TEST(CliWindow, ReferenceChargesTheWindowToThePrtSide) {
 TEST(CliWindow, AutoPlansTheLightOrderWithTheWindow) {
   const std::string out = (tmp_dir() / "auto_window.prtb").string();
   auto order = [&](const std::string& window, std::string* reason) {
-    const Result r = run("bake " + generated("sphere") + " -o " + out +
-                         " --auto --target-error 0.05 --device pthread --json --quiet" +
-                         " --window " + window);
+    const Result r =
+        run("bake " + generated("sphere") + " -o " + out +
+            " --auto --target-error 0.05 --device pthread --json --quiet" + " --window " + window);
     EXPECT_EQ(r.status, 0) << r.err;
     const auto j = parse(r);
     EXPECT_EQ(j["auto"]["window"], window);
@@ -1210,8 +1220,8 @@ TEST(CliBench, TradeoffWindowSweepAndUpAxisUnderSeveralEnvironments) {
   const std::string dir = (tmp_dir() / "tradeoff_window").string();
   const Result r = run("bench tradeoff " + generated("plane_occluder") +
                        " --quick --subdivide-to 0 --vertices 8 --reference-samples 256 "
-                       "--device pthread --sweeps window --up y --env sky," + map +
-                       " --out-dir " + dir + " --json");
+                       "--device pthread --sweeps window --up y --env sky," +
+                       map + " --out-dir " + dir + " --json");
   ASSERT_EQ(r.status, 0) << r.err;
   const auto j = parse(r);
   ASSERT_EQ(j["environments"], nlohmann::json::parse(R"(["sky", "tradeoff_sun"])"));
@@ -1234,9 +1244,11 @@ TEST(CliBench, TradeoffWindowSweepAndUpAxisUnderSeveralEnvironments) {
               part(b + " none", "sky", "relative_error"));
     for (const char* env : {"sky", "tradeoff_sun"}) {
       EXPECT_NE(part(b + " none", env, "relative_error"),
-                part(b + " hanning", env, "relative_error")) << b << " " << env;
+                part(b + " hanning", env, "relative_error"))
+          << b << " " << env;
       EXPECT_NE(part(b + " none", env, "relative_error"),
-                part(b + " lanczos", env, "relative_error")) << b << " " << env;
+                part(b + " lanczos", env, "relative_error"))
+          << b << " " << env;
       // The window changes the SH lighting, not the transfer's sampling: only the lighting
       // part moves by much.
       EXPECT_NE(part(b + " none", env, "lighting"), part(b + " hanning", env, "lighting"));
@@ -1244,9 +1256,11 @@ TEST(CliBench, TradeoffWindowSweepAndUpAxisUnderSeveralEnvironments) {
     }
     // The sun's bands above the order are lost; the sky has almost none there.
     EXPECT_GT(part(b + " none", "tradeoff_sun", "lighting"),
-              3.0 * part(b + " none", "sky", "lighting")) << b;
+              3.0 * part(b + " none", "sky", "lighting"))
+        << b;
     EXPECT_NE(part(b + " none", "tradeoff_sun", "relative_error"),
-              part(b + " none", "sky", "relative_error")) << b;
+              part(b + " none", "sky", "relative_error"))
+        << b;
   }
   const std::string md = slurp(fs::path(dir) / "tradeoff.md");
   for (const char* s : {"| bake | environment | error, none | error, hanning | error, lanczos |",

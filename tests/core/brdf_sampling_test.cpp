@@ -42,7 +42,8 @@ std::vector<double> bin_mass(const Pdf& pdf, double* total) {
   for (int bz = 0; bz < kBinsZ; ++bz) {
     const Rule1D z = gauss_legendre(24, double(bz) / kBinsZ, double(bz + 1) / kBinsZ);
     for (int bp = 0; bp < kBinsPhi; ++bp) {
-      const double p0 = 2 * std::numbers::pi * bp / kBinsPhi, p1 = 2 * std::numbers::pi * (bp + 1) / kBinsPhi;
+      const double p0 = 2 * std::numbers::pi * bp / kBinsPhi,
+                   p1 = 2 * std::numbers::pi * (bp + 1) / kBinsPhi;
       const Rule1D phi = gauss_legendre(24, p0, p1);
       double acc = 0;
       for (std::size_t i = 0; i < z.nodes.size(); ++i)
@@ -74,7 +75,8 @@ void expect_distributed_as(const std::string& what, const Sampler& sample, const
     }
   }
   // The share above the horizon is the pdf's mass there.
-  EXPECT_NEAR(double(above) / kSamples, total, kBinSigmas * std::sqrt(total * (1 - total) / kSamples) + 1e-3)
+  EXPECT_NEAR(double(above) / kSamples, total,
+              kBinSigmas * std::sqrt(total * (1 - total) / kSamples) + 1e-3)
       << what;
   int tested = 0;
   for (std::size_t b = 0; b < mass.size(); ++b) {
@@ -88,16 +90,18 @@ void expect_distributed_as(const std::string& what, const Sampler& sample, const
 
 TEST(BrdfSampling, EachSamplerFollowsItsPdf) {
   const Eigen::Vector3d v = Eigen::Vector3d(0.5, -0.3, 0.8).normalized();
-  expect_distributed_as("cosine", [](double a, double b) { return sample_cosine(a, b); },
-                        [](const Eigen::Vector3d& s) { return cosine_pdf(s); });
+  expect_distributed_as(
+      "cosine", [](double a, double b) { return sample_cosine(a, b); },
+      [](const Eigen::Vector3d& s) { return cosine_pdf(s); });
   for (double n : {2.0, 16.0, 200.0})
-    expect_distributed_as("phong " + std::to_string(n),
-                          [&](double a, double b) { return sample_phong(n, v, a, b); },
-                          [&](const Eigen::Vector3d& s) { return phong_pdf(n, v, s); });
+    expect_distributed_as(
+        "phong " + std::to_string(n), [&](double a, double b) { return sample_phong(n, v, a, b); },
+        [&](const Eigen::Vector3d& s) { return phong_pdf(n, v, s); });
   for (auto [ax, ay] : {std::pair{0.3, 0.3}, std::pair{0.1, 0.4}})
-    expect_distributed_as("ward " + std::to_string(ax) + "," + std::to_string(ay),
-                          [&](double a, double b) { return sample_ward(ax, ay, v, a, b); },
-                          [&](const Eigen::Vector3d& s) { return ward_pdf(ax, ay, v, s); });
+    expect_distributed_as(
+        "ward " + std::to_string(ax) + "," + std::to_string(ay),
+        [&](double a, double b) { return sample_ward(ax, ay, v, a, b); },
+        [&](const Eigen::Vector3d& s) { return ward_pdf(ax, ay, v, s); });
 }
 
 TEST(BrdfSampling, TheMixtureFollowsItsPdfAndWeighsByTheBrdf) {
@@ -127,15 +131,17 @@ TEST(BrdfSampling, TheMixtureFollowsItsPdfAndWeighsByTheBrdf) {
 TEST(BrdfSampling, APhongLobeAboutTheNormalHoldsAllItsMass) {
   // Viewed along the normal the mirror direction is the normal: the cap is the hemisphere.
   double total = 0;
-  bin_mass([](const Eigen::Vector3d& s) { return phong_pdf(16, Eigen::Vector3d::UnitZ(), s); }, &total);
+  bin_mass([](const Eigen::Vector3d& s) { return phong_pdf(16, Eigen::Vector3d::UnitZ(), s); },
+           &total);
   EXPECT_NEAR(total, 1.0, 1e-6);
   bin_mass([](const Eigen::Vector3d& s) { return cosine_pdf(s); }, &total);
   EXPECT_NEAR(total, 1.0, 1e-9);
 }
 
 TEST(BrdfSampling, AnyPerpendicularIsUnitAndOrthogonal) {
-  for (const Eigen::Vector3d& n : {Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0, 1, 0),
-                                  Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(0.95, 0.1, 0.3).normalized()}) {
+  for (const Eigen::Vector3d& n :
+       {Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0, 1, 0), Eigen::Vector3d(0, 0, 1),
+        Eigen::Vector3d(0.95, 0.1, 0.3).normalized()}) {
     const Eigen::Vector3d t = any_perpendicular(n);
     EXPECT_NEAR(t.norm(), 1.0, 1e-12);
     EXPECT_NEAR(t.dot(n), 0.0, 1e-12);

@@ -169,8 +169,9 @@ TEST(MaterialParse, RejectsBadSpecsNamingTheOptionAndTheForms) {
 }
 
 TEST(MaterialParse, RejectsAlbedoOutsideTheUnitInterval) {
-  for (const Eigen::Vector3f& a : {Eigen::Vector3f(1.5f, 0.5f, 0.5f), Eigen::Vector3f(0.5f, -0.1f, 0.5f),
-                                   Eigen::Vector3f(0.5f, 0.5f, std::nanf(""))}) {
+  for (const Eigen::Vector3f& a :
+       {Eigen::Vector3f(1.5f, 0.5f, 0.5f), Eigen::Vector3f(0.5f, -0.1f, 0.5f),
+        Eigen::Vector3f(0.5f, 0.5f, std::nanf(""))}) {
     try {
       (void)parse_material("lambert", a);
       ADD_FAILURE() << "albedo accepted";
@@ -182,8 +183,8 @@ TEST(MaterialParse, RejectsAlbedoOutsideTheUnitInterval) {
 }
 
 TEST(ProjectionParse, NamesRoundTripAndUnknownNamesAreRejected) {
-  for (Projection p : {Projection::LeastSquares, Projection::Plain, Projection::Odd,
-                       Projection::Even}) {
+  for (Projection p :
+       {Projection::LeastSquares, Projection::Plain, Projection::Odd, Projection::Even}) {
     EXPECT_EQ(parse_projection(to_string(p)), p);
   }
   EXPECT_STREQ(to_string(Projection::LeastSquares), "ls");
@@ -272,9 +273,9 @@ TEST(Brdf, AlbedoIsAtMostOneAndPhongIsNormalisedAtNormalIncidence) {
   for (double t : thetas) std::printf(" %7g", t);
   std::printf("\n");
   const HemiRule rule = hemi_rule(24, 12, 2048);
-  for (const char* spec : {"phong:1", "phong:4", "phong:16", "phong:100", "phong:1000",
-                           "ward:0.05", "ward:0.1", "ward:0.3", "ward:0.5", "ward:1",
-                           "ward:0.2,0.5", "ward:0.5,0.1", "ward:0.05,0.3"}) {
+  for (const char* spec :
+       {"phong:1", "phong:4", "phong:16", "phong:100", "phong:1000", "ward:0.05", "ward:0.1",
+        "ward:0.3", "ward:0.5", "ward:1", "ward:0.2,0.5", "ward:0.5,0.1", "ward:0.05,0.3"}) {
     const Material m = mat(spec);
     std::printf("  %-14s", spec);
     double worst = 0.0;
@@ -295,9 +296,8 @@ TEST(Brdf, AlbedoIsAtMostOneAndPhongIsNormalisedAtNormalIncidence) {
           << spec;
     }
     for (double t : {0.0, 60.0, 85.0}) {
-      const bool sharp = m.kind == Material::Kind::Phong
-                             ? m.exponent > 100
-                             : std::min(m.alpha_x, m.alpha_y) < 0.1;
+      const bool sharp =
+          m.kind == Material::Kind::Phong ? m.exponent > 100 : std::min(m.alpha_x, m.alpha_y) < 0.1;
       if (sharp) continue;  // beyond the plain rule's resolution
       const Eigen::Vector3d v = direction(t * kPi / 180.0, 0.7);
       double brute = 0.0;
@@ -351,10 +351,10 @@ TEST(ProjectionOperator, PlainIsIdentityAndOddEvenAreComplementaryDiagonals) {
     EXPECT_EQ(odd.diagonal().asDiagonal().toDenseMatrix(), odd);  // diagonal
   }
   const Eigen::MatrixXd odd = projection_operator(Projection::Odd, 3);
-  EXPECT_EQ(odd(sh::index(0, 0), sh::index(0, 0)), 0.0);   // l + |m| = 0
-  EXPECT_EQ(odd(sh::index(1, 0), sh::index(1, 0)), 2.0);   // 1
+  EXPECT_EQ(odd(sh::index(0, 0), sh::index(0, 0)), 0.0);    // l + |m| = 0
+  EXPECT_EQ(odd(sh::index(1, 0), sh::index(1, 0)), 2.0);    // 1
   EXPECT_EQ(odd(sh::index(1, -1), sh::index(1, -1)), 0.0);  // 2
-  EXPECT_EQ(odd(sh::index(2, 1), sh::index(2, 1)), 2.0);   // 3
+  EXPECT_EQ(odd(sh::index(2, 1), sh::index(2, 1)), 2.0);    // 3
   EXPECT_THROW((void)projection_operator(Projection::Plain, 0), std::invalid_argument);
   EXPECT_THROW((void)projection_operator(Projection::LeastSquares, sh::kMaxOrder + 1),
                std::invalid_argument);
@@ -378,8 +378,8 @@ TEST(ProjectionOperator, OddAndEvenAreTheSphereCoefficientsOfTheReflectedFunctio
     const Eigen::Vector3d s_low(s.x(), s.y(), -s.z());
     const Eigen::VectorXd y = sh_at(kOrder, s), y_low = sh_at(kOrder, s_low);
     b += upper.w[k] * f(s) * y;
-    c_odd += upper.w[k] * f(s) * (y - y_low);    // the lower half carries -f(x, y, |z|)
-    c_even += upper.w[k] * f(s) * (y + y_low);   // and +f(x, y, |z|)
+    c_odd += upper.w[k] * f(s) * (y - y_low);   // the lower half carries -f(x, y, |z|)
+    c_even += upper.w[k] * f(s) * (y + y_low);  // and +f(x, y, |z|)
   }
   // Sums of ~2e4 terms of size <= e^2: rounding only.
   constexpr double kTolerance = 1e-12;
@@ -415,8 +415,7 @@ TEST(ProjectionOperator, LeastSquaresInvertsTheGramMatrixUpToOrderFive) {
     const Eigen::MatrixXd A = sh::hemisphere_gram(order);
     const Eigen::MatrixXd P = projection_operator(Projection::LeastSquares, order);
     // Rounding times the condition number (<= 1.5e5) times ~eps: measured 4.0e-11 at order 5.
-    EXPECT_LE((P * A - Eigen::MatrixXd::Identity(A.rows(), A.cols())).cwiseAbs().maxCoeff(),
-              1e-9)
+    EXPECT_LE((P * A - Eigen::MatrixXd::Identity(A.rows(), A.cols())).cwiseAbs().maxCoeff(), 1e-9)
         << "order " << order;
     EXPECT_LE((P - P.transpose()).cwiseAbs().maxCoeff(), 1e-9);
   }
@@ -509,10 +508,11 @@ Eigen::VectorXd brute_row_half_vector(const Material& m, const Eigen::Vector3d& 
     const bool full = x <= -1.0;
     const double beta = full ? kPi : std::acos(std::min(1.0, x));
     for (int k = 0; k < kRing; ++k) {
-      const double phi = full ? 2.0 * kPi * k / kRing
-                              : phi_v - beta + 2.0 * beta * unit_arc.nodes[static_cast<std::size_t>(k)];
-      const double w_phi = full ? 2.0 * kPi / kRing
-                                : 2.0 * beta * unit_arc.weights[static_cast<std::size_t>(k)];
+      const double phi =
+          full ? 2.0 * kPi * k / kRing
+               : phi_v - beta + 2.0 * beta * unit_arc.nodes[static_cast<std::size_t>(k)];
+      const double w_phi =
+          full ? 2.0 * kPi / kRing : 2.0 * beta * unit_arc.weights[static_cast<std::size_t>(k)];
       const Eigen::Vector3d h = direction(delta, phi);
       const double hv = h.dot(v);
       const Eigen::Vector3d s = (2.0 * hv * h - v).normalized();
@@ -545,8 +545,8 @@ TEST(BrdfOperator, MatchesBruteForceDoubleIntegral) {
   // square-root ends of its arcs limit plain Gauss-Legendre) and 1e-8 (Phong); the operator's
   // are below 1e-6. A convention error (a sign, an axis, a factor) is 1e-2 or more.
   constexpr double kTolerance = 5e-6;
-  for (const char* spec : {"lambert", "phong:4", "phong:16", "ward:0.3", "ward:0.2,0.5",
-                           "ward:0.5,0.15"}) {
+  for (const char* spec :
+       {"lambert", "phong:4", "phong:16", "ward:0.3", "ward:0.2,0.5", "ward:0.5,0.15"}) {
     const Material m = mat(spec);
     Eigen::MatrixXd brute = Eigen::MatrixXd::Zero(n, n);
     for (std::size_t a = 0; a < vr.d.size(); ++a) {
@@ -611,10 +611,10 @@ TEST(BrdfOperator, ConvergesUnderRefinement) {
     int order;
     double tolerance;  // the header's statement for this material, with margin for ref 2
   };
-  for (const Case& c : {Case{"phong:1", 5, 5e-8}, Case{"phong:16", 5, 1e-10},
-                        Case{"phong:1000", 5, 1e-10}, Case{"ward:0.05", 5, 1e-6},
-                        Case{"ward:0.3", 5, 1e-6}, Case{"ward:1", 5, 1e-6},
-                        Case{"ward:0.3", 10, 1e-6}, Case{"ward:0.2,0.5", 5, 3e-6}}) {
+  for (const Case& c :
+       {Case{"phong:1", 5, 5e-8}, Case{"phong:16", 5, 1e-10}, Case{"phong:1000", 5, 1e-10},
+        Case{"ward:0.05", 5, 1e-6}, Case{"ward:0.3", 5, 1e-6}, Case{"ward:1", 5, 1e-6},
+        Case{"ward:0.3", 10, 1e-6}, Case{"ward:0.2,0.5", 5, 3e-6}}) {
     const Material m = mat(c.spec);
     const Eigen::MatrixXd B1 = brdf_operator(m, c.order, c.order, 1);
     const Eigen::MatrixXd B2 = brdf_operator(m, c.order, c.order, 2);
@@ -709,10 +709,10 @@ TEST(LocalOperator, LeastSquaresHasTheLowestHemisphereError) {
       fit[p] = error(projection_operator(ps[p], kOrder) * (B * light));
       full[p] = error(local_operator(m, kOrder, kOrder, ps[p]) * (A * light));
     }
-    std::printf("  %-13s exit fit        %.2e  %.2e  %.2e  %.2e\n", spec, fit[0], fit[1],
-                fit[2], fit[3]);
-    std::printf("  %-13s local operator  %.2e  %.2e  %.2e  %.2e\n", spec, full[0], full[1],
-                full[2], full[3]);
+    std::printf("  %-13s exit fit        %.2e  %.2e  %.2e  %.2e\n", spec, fit[0], fit[1], fit[2],
+                fit[3]);
+    std::printf("  %-13s local operator  %.2e  %.2e  %.2e  %.2e\n", spec, full[0], full[1], full[2],
+                full[3]);
     for (int p = 1; p < 4; ++p) {
       EXPECT_LT(fit[0], fit[p]) << spec << " " << to_string(ps[p]);
       EXPECT_LT(full[0], full[p]) << spec << " " << to_string(ps[p]);
@@ -731,9 +731,10 @@ TEST(LocalOperator, LeastSquaresFloorStudy) {
   constexpr int kMaxOrder = 10;
   const HemiRule vr = hemi_rule(8, 5, 48);
   const double floors[] = {0.0, 1e-8, kGramEigenFloor, 1e-4};
-  std::printf("  relative L2 error over H of y(v).(C (A l + noise)), light order = exit order\n"
-              "  %-9s order eta    | floor 0   1e-8      1e-6      1e-4     | plain     odd       even\n",
-              "material");
+  std::printf(
+      "  relative L2 error over H of y(v).(C (A l + noise)), light order = exit order\n"
+      "  %-9s order eta    | floor 0   1e-8      1e-6      1e-4     | plain     odd       even\n",
+      "material");
   for (const char* spec : {"phong:8", "ward:0.3"}) {
     const Material m = mat(spec);
     std::vector<Eigen::VectorXd> rows, ys;
@@ -847,7 +848,8 @@ TEST(BrdfOperator, ExtremeLobesAreFiniteAndApproachTheMirror) {
   Eigen::MatrixXd mirror = Eigen::MatrixXd::Zero(n, n), mirror_cos = mirror;
   for (std::size_t k = 0; k < vr.d.size(); ++k) {
     const Eigen::Vector3d& v = vr.d[k];
-    const Eigen::MatrixXd yy = sh_at(kOrder, v) * sh_at(kOrder, {-v.x(), -v.y(), v.z()}).transpose();
+    const Eigen::MatrixXd yy =
+        sh_at(kOrder, v) * sh_at(kOrder, {-v.x(), -v.y(), v.z()}).transpose();
     mirror += vr.w[k] * yy;
     mirror_cos += vr.w[k] * v.z() * yy;
   }
@@ -857,9 +859,9 @@ TEST(BrdfOperator, ExtremeLobesAreFiniteAndApproachTheMirror) {
     double tolerance;  // distance to the limit, O(1/n) resp. O(alpha): measured 3.0e-4,
                        // 3.0e-6, 7.1e-3, 7.0e-4 (the expected 100x and 10x steps), doubled
   };
-  for (const Case& c : {Case{"phong:10000", &mirror_cos, 6e-4}, Case{"phong:1e+06", &mirror_cos, 6e-6},
-                        Case{"ward:0.01", &mirror, 1.5e-2}, Case{"ward:0.001", &mirror, 1.5e-3},
-                        Case{"ward:0.01,1", nullptr, 0.0}}) {
+  for (const Case& c : {Case{"phong:10000", &mirror_cos, 6e-4},
+                        Case{"phong:1e+06", &mirror_cos, 6e-6}, Case{"ward:0.01", &mirror, 1.5e-2},
+                        Case{"ward:0.001", &mirror, 1.5e-3}, Case{"ward:0.01,1", nullptr, 0.0}}) {
     const Eigen::MatrixXd B = brdf_operator(mat(c.spec), kOrder, kOrder);
     ASSERT_TRUE(B.allFinite()) << c.spec;
     // |B_ij| <= max|y_j| integral over H of |y_i| <= sqrt((2 l_j + 1) / (2 pi)) sqrt(pi)
@@ -886,11 +888,9 @@ TEST(BrdfOperator, CostAtOrderFiveAndTen) {
     t0 = std::clock();
     (void)brdf_operator(m, 10, 10);
     const double ms10 = cpu_ms(t0);
-    std::printf("  brdf_operator CPU time %-13s 5x5 %7.1f ms   10x10 %7.1f ms\n", spec, ms5,
-                ms10);
+    std::printf("  brdf_operator CPU time %-13s 5x5 %7.1f ms   10x10 %7.1f ms\n", spec, ms5, ms10);
   }
 }
-
 
 // ---- Stability at the extremes (docs/stability.md) ------------------------------------------
 
@@ -900,24 +900,23 @@ TEST(BrdfOperator, CostAtOrderFiveAndTen) {
 // nothing here (every function uses unit albedo; the bake scales): the operators for albedo
 // 0 and 1 are bitwise equal.
 TEST(MaterialExtremes, OperatorsStayFiniteFromPhongOneToWardMinimum) {
-  const std::string specs[] = {"lambert",     "phong:1",    "phong:10",   "phong:100",
-                               "phong:1000",  "phong:10000", "ward:1",    "ward:0.1",
-                               "ward:0.01",   "ward:0.001", "ward:0.001,0.01"};
+  const std::string specs[] = {"lambert",    "phong:1",     "phong:10",       "phong:100",
+                               "phong:1000", "phong:10000", "ward:1",         "ward:0.1",
+                               "ward:0.01",  "ward:0.001",  "ward:0.001,0.01"};
   for (const std::string& spec : specs) {
     const Material m1 = parse_material(spec, Eigen::Vector3f(1, 1, 1));
     const Material m0 = parse_material(spec, Eigen::Vector3f(0, 0, 0));
     const Eigen::MatrixXd B = brdf_operator(m1, 5, 5);
     const Eigen::MatrixXd C5 = local_operator(m1, 5, 5, Projection::LeastSquares);
     const Eigen::MatrixXd C10 = local_operator(m1, 10, 10, Projection::LeastSquares);
-    std::printf("  %-16s max|B| (5x5) %.3e  max|C| 5x5 %.3e  10x10 %.3e  finite %d\n",
-                spec.c_str(), B.cwiseAbs().maxCoeff(), C5.cwiseAbs().maxCoeff(),
-                C10.cwiseAbs().maxCoeff(), B.allFinite() && C5.allFinite() && C10.allFinite());
+    std::printf("  %-16s max|B| (5x5) %.3e  max|C| 5x5 %.3e  10x10 %.3e  finite %d\n", spec.c_str(),
+                B.cwiseAbs().maxCoeff(), C5.cwiseAbs().maxCoeff(), C10.cwiseAbs().maxCoeff(),
+                B.allFinite() && C5.allFinite() && C10.allFinite());
     EXPECT_TRUE(B.allFinite()) << spec;
     EXPECT_TRUE(C5.allFinite()) << spec;
     EXPECT_TRUE(C10.allFinite()) << spec;
     EXPECT_TRUE((brdf_operator(m0, 5, 5).array() == B.array()).all()) << spec;
-    EXPECT_TRUE(
-        (local_operator(m0, 5, 5, Projection::LeastSquares).array() == C5.array()).all())
+    EXPECT_TRUE((local_operator(m0, 5, 5, Projection::LeastSquares).array() == C5.array()).all())
         << spec;
   }
 }
@@ -945,8 +944,9 @@ TEST(MaterialExtremes, NarrowLobesWarnAndResolvableOnesDoNot) {
   EXPECT_NE(warning("phong:30", 10, 3).find("order 3 (exit 10, light 3)"), std::string::npos);
   EXPECT_NE(warning("phong:30", 3, 10).find("order 3 (exit 3, light 10)"), std::string::npos);
 
-  std::printf("  order  threshold exponent  lobe width  energy above for phong 1 10 100 1e4, "
-              "ward 0.3 0.001\n");
+  std::printf(
+      "  order  threshold exponent  lobe width  energy above for phong 1 10 100 1e4, "
+      "ward 0.3 0.001\n");
   for (int order : {2, 3, 5, 8, 10}) {
     // The exponent at the threshold, by bisection on the public function (independent of the
     // implementation's own search).
@@ -957,13 +957,11 @@ TEST(MaterialExtremes, NarrowLobesWarnAndResolvableOnesDoNot) {
       m.exponent = mid;
       (lobe_energy_above(m, order) > kLobeWarnEnergyFraction ? hi : lo) = mid;
     }
-    std::printf("  %5d  %18.4g  %10.3g  %.3g %.3g %.3g %.3g  %.3g %.3g\n", order, lo,
-                1.0 / std::sqrt(lo), lobe_energy_above(mat("phong:1"), order),
-                lobe_energy_above(mat("phong:10"), order),
-                lobe_energy_above(mat("phong:100"), order),
-                lobe_energy_above(mat("phong:10000"), order),
-                lobe_energy_above(mat("ward:0.3"), order),
-                lobe_energy_above(mat("ward:0.001"), order));
+    std::printf(
+        "  %5d  %18.4g  %10.3g  %.3g %.3g %.3g %.3g  %.3g %.3g\n", order, lo, 1.0 / std::sqrt(lo),
+        lobe_energy_above(mat("phong:1"), order), lobe_energy_above(mat("phong:10"), order),
+        lobe_energy_above(mat("phong:100"), order), lobe_energy_above(mat("phong:10000"), order),
+        lobe_energy_above(mat("ward:0.3"), order), lobe_energy_above(mat("ward:0.001"), order));
     // Just below the threshold exponent no warning, just above one.
     Material below = mat("phong:1"), above = below;
     below.exponent = 0.99 * lo;
@@ -1011,15 +1009,16 @@ TEST(MaterialExtremes, WardLobeEnergyMatchesItsPhongEquivalent) {
     const int order = 5;
     const std::vector<double> c = sh::project(order, f, 400);
     double below = 0.0;
-    for (int l = 0; l < order; ++l) below += c[static_cast<std::size_t>(sh::index(l, 0))] *
-                                              c[static_cast<std::size_t>(sh::index(l, 0))];
+    for (int l = 0; l < order; ++l)
+      below += c[static_cast<std::size_t>(sh::index(l, 0))] *
+               c[static_cast<std::size_t>(sh::index(l, 0))];
     const HemiRule r = hemi_rule(64, 8, 8, 0.0);
     double total = 0.0;
     for (std::size_t k = 0; k < r.d.size(); ++k) total += r.w[k] * std::pow(f(r.d[k]), 2);
     const double measured = 1.0 - below / total;
     const double model = lobe_energy_above(m, order);
-    std::printf("  %-9s energy above band 4: Ward lobe %.3f, Phong-equivalent model %.3f\n",
-                spec, measured, model);
+    std::printf("  %-9s energy above band 4: Ward lobe %.3f, Phong-equivalent model %.3f\n", spec,
+                measured, model);
     EXPECT_NEAR(measured, model, kWardModelTolerance) << spec;
   }
 }

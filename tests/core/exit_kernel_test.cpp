@@ -107,9 +107,9 @@ TEST(ExitKernel, ZeroBelowTheHorizonAndRefusals) {
   h.assign(3, 1.0);
   k.evaluate(Eigen::Vector3d(1, 0, -0.1).normalized(), Eigen::Vector3d(0, 0, 1), h.data());
   for (double x : h) EXPECT_EQ(x, 0.0);
-  EXPECT_THROW(ExitKernel(parse_material("ward:0.2", Eigen::Vector3f::Ones()),
-                          Projection::LeastSquares, 3),
-               std::invalid_argument);
+  EXPECT_THROW(
+      ExitKernel(parse_material("ward:0.2", Eigen::Vector3f::Ones()), Projection::LeastSquares, 3),
+      std::invalid_argument);
   EXPECT_THROW(ExitKernel(m, Projection::LeastSquares, 0), std::invalid_argument);
   EXPECT_THROW(ExitKernel(m, Projection::LeastSquares, kMaxOperatorOrder + 1),
                std::invalid_argument);

@@ -104,8 +104,7 @@ TEST(HemisphereGram, UpperPlusLowerIsIdentity) {
   // And the reflection formula itself, against a brute-force lower hemisphere.
   const Eigen::MatrixXd A = hemisphere_gram(5);
   const Eigen::MatrixXd lower = brute_force_gram(5, false);
-  EXPECT_LE((A + lower - Eigen::MatrixXd::Identity(25, 25)).cwiseAbs().maxCoeff(),
-            kGramTolerance);
+  EXPECT_LE((A + lower - Eigen::MatrixXd::Identity(25, 25)).cwiseAbs().maxCoeff(), kGramTolerance);
 }
 
 TEST(HemisphereGram, PositiveDefiniteWithEigenvaluesInZeroOne) {
@@ -121,8 +120,8 @@ TEST(HemisphereGram, PositiveDefiniteWithEigenvaluesInZeroOne) {
     EXPECT_LT(ev.maxCoeff(), 1.0) << "order " << order;
     const double c = cond[static_cast<std::size_t>(order - 1)];
     EXPECT_NEAR(c, ev.maxCoeff() / ev.minCoeff(), 1e-6 * c);
-    std::printf("hemisphere Gram order %d: condition number %.4g (min eigenvalue %.3g)\n", order,
-                c, ev.minCoeff());
+    std::printf("hemisphere Gram order %d: condition number %.4g (min eigenvalue %.3g)\n", order, c,
+                ev.minCoeff());
     RecordProperty("gram_condition_order_" + std::to_string(order), std::to_string(c));
     // It grows with the order (band-limited functions concentrate ever better on the lower
     // hemisphere, the Slepian concentration problem); order 1 is the constant, A = [1/2].
@@ -153,7 +152,6 @@ TEST(HemisphereGram, BadOrdersThrow) {
   EXPECT_THROW(gram_condition_numbers(0), std::invalid_argument);
 }
 
-
 // ---- Stability at the extremes (docs/stability.md) ------------------------------------------
 
 // What the least-squares projection does where the Gram matrix's condition number grows
@@ -175,16 +173,16 @@ constexpr double kAmplificationSlack = 1.0 + 1e-6;
 TEST(HemisphereGramStability, LeastSquaresAmplificationIsBoundedByTheFloor) {
   const double floor = kGramEigenFloor;
   const double kRoundTripBound = 2.0 * std::sqrt(4.0 * floor / 27.0);
-  std::printf("order  cond(A)    min eig    floored | |P|: floor   none      | |P|_H: floor  "
-              "none      | round trip: floor  none\n");
+  std::printf(
+      "order  cond(A)    min eig    floored | |P|: floor   none      | |P|_H: floor  "
+      "none      | round trip: floor  none\n");
   for (int order = 2; order <= 10; ++order) {
     const LeastSquaresStability with = least_squares_stability(order, floor);
     const LeastSquaresStability without = least_squares_stability(order, 0.0);
     std::printf("%5d  %.3e  %.3e  %3d     | %.3e  %.3e | %.3e  %.3e | %.3e  %.3e\n", order,
                 with.condition_number, with.min_eigenvalue, with.floored, with.amplification,
                 without.amplification, with.hemisphere_amplification,
-                without.hemisphere_amplification, with.round_trip_error,
-                without.round_trip_error);
+                without.hemisphere_amplification, with.round_trip_error, without.round_trip_error);
     RecordProperty("ls_amplification_order_" + std::to_string(order),
                    std::to_string(with.amplification));
     EXPECT_EQ(with.order, order);
@@ -197,8 +195,8 @@ TEST(HemisphereGramStability, LeastSquaresAmplificationIsBoundedByTheFloor) {
     EXPECT_LE(with.round_trip_error, kRoundTripBound) << "order " << order;
     // Where nothing is floored the floor changes nothing: the plain inverse, 1 / lambda_min.
     if (with.floored == 0) {
-      EXPECT_NEAR(with.amplification, 1.0 / with.min_eigenvalue,
-                  1e-6 / with.min_eigenvalue) << "order " << order;
+      EXPECT_NEAR(with.amplification, 1.0 / with.min_eigenvalue, 1e-6 / with.min_eigenvalue)
+          << "order " << order;
       EXPECT_NEAR(with.amplification, without.amplification, 1e-6 * without.amplification);
     } else {
       // Where it floors, the plain inverse exceeds the bound it guarantees: the floor matters.

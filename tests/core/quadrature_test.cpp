@@ -92,8 +92,7 @@ TEST(GaussLegendre, ExactUpToDegree2nMinus1) {
       const double exact = monomial_integral(k, -1.0, 1.0);
       // Odd monomials integrate to 0; compare them against the scale of |x|^k instead.
       const double scale = 2.0 / (k + 1);
-      EXPECT_NEAR(integrate(r, k), exact, kMonomialRelTolerance * scale)
-          << "n=" << n << " k=" << k;
+      EXPECT_NEAR(integrate(r, k), exact, kMonomialRelTolerance * scale) << "n=" << n << " k=" << k;
     }
   }
 }

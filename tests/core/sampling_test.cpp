@@ -145,7 +145,8 @@ TEST(Sampling, AnotherSeedGivesOtherDirections) {
   for (std::uint64_t other : {std::uint64_t{2}, std::uint64_t{1} << 40}) {
     const auto a = cosine_hemisphere_samples(n, 1), b = cosine_hemisphere_samples(n, other);
     int same = 0;
-    for (int k = 0; k < n; ++k) same += (a[static_cast<std::size_t>(k)] == b[static_cast<std::size_t>(k)]);
+    for (int k = 0; k < n; ++k)
+      same += (a[static_cast<std::size_t>(k)] == b[static_cast<std::size_t>(k)]);
     EXPECT_EQ(same, 0) << "seed " << other;
     const auto c = uniform_hemisphere_samples(n, 1), d = uniform_hemisphere_samples(n, other);
     EXPECT_NE(c, d);
@@ -163,7 +164,8 @@ TEST(Sampling, SmallerCountIsPrefixOfLarger) {
 TEST(Sampling, DirectionsAreUnitAndInUpperHemisphere) {
   for (int n : {1, 2, 3, 5, 64, 1000, 4096})
     for (std::uint64_t seed : {0ull, 1ull, 0xffffffffffffffffull}) {
-      for (const auto& set : {cosine_hemisphere_samples(n, seed), uniform_hemisphere_samples(n, seed)}) {
+      for (const auto& set :
+           {cosine_hemisphere_samples(n, seed), uniform_hemisphere_samples(n, seed)}) {
         ASSERT_EQ(set.size(), static_cast<std::size_t>(n));
         for (const V& s : set) {
           ASSERT_GE(s.z(), 0.0f);
@@ -235,7 +237,8 @@ TEST(Sampling, CosineErrorIsFarBelowPlainMonteCarlo) {
   const int n = 1024;
   for (const Case& c : cosine_cases()) {
     if (c.name == "y_0") continue;  // a constant: both are exact to rounding
-    const double qmc = rms_error(cosine_hemisphere_samples, cosine_estimate, n, c.g, c.cosine_integral);
+    const double qmc =
+        rms_error(cosine_hemisphere_samples, cosine_estimate, n, c.g, c.cosine_integral);
     const double mc = rms_error(random_cosine, cosine_estimate, n, c.g, c.cosine_integral);
     std::printf("  cosine %-7s RMS over %d seeds: sobol %.2e, random %.2e, gain %.1f\n",
                 c.name.c_str(), kSeeds, qmc, mc, mc / qmc);
@@ -248,12 +251,14 @@ TEST(Sampling, UniformErrorIsFarBelowPlainMonteCarlo) {
   const std::vector<std::pair<const char*, std::pair<Fn, double>>> cases = {
       {"z", {[](const Eigen::Vector3d& s) { return s.z(); }, kPi}},
       {"x^2", {[](const Eigen::Vector3d& s) { return s.x() * s.x(); }, 2 * kPi / 3}},
-      {"y_2^0", {[](const Eigen::Vector3d& s) { return sh(2, 0, s); },
-                 // 2 pi K_2^0 int_0^1 P_2 = 0: P_2 integrates to zero over [0, 1].
-                 0.0}},
+      {"y_2^0",
+       {[](const Eigen::Vector3d& s) { return sh(2, 0, s); },
+        // 2 pi K_2^0 int_0^1 P_2 = 0: P_2 integrates to zero over [0, 1].
+        0.0}},
   };
   for (const auto& [name, c] : cases) {
-    const double qmc = rms_error(uniform_hemisphere_samples, uniform_estimate, n, c.first, c.second);
+    const double qmc =
+        rms_error(uniform_hemisphere_samples, uniform_estimate, n, c.first, c.second);
     const double mc = rms_error(random_uniform, uniform_estimate, n, c.first, c.second);
     std::printf("  uniform %-6s RMS over %d seeds: sobol %.2e, random %.2e, gain %.1f\n", name,
                 kSeeds, qmc, mc, mc / qmc);
@@ -264,8 +269,10 @@ TEST(Sampling, UniformErrorIsFarBelowPlainMonteCarlo) {
 TEST(Sampling, ErrorConvergesFasterThanMonteCarlo) {
   for (const Case& c : cosine_cases()) {
     if (c.name == "y_0") continue;  // a constant: exact at every count
-    const double e256 = rms_error(cosine_hemisphere_samples, cosine_estimate, 256, c.g, c.cosine_integral);
-    const double e4096 = rms_error(cosine_hemisphere_samples, cosine_estimate, 4096, c.g, c.cosine_integral);
+    const double e256 =
+        rms_error(cosine_hemisphere_samples, cosine_estimate, 256, c.g, c.cosine_integral);
+    const double e4096 =
+        rms_error(cosine_hemisphere_samples, cosine_estimate, 4096, c.g, c.cosine_integral);
     std::printf("  cosine %-7s RMS 256: %.2e, 4096: %.2e, ratio %.1f\n", c.name.c_str(), e256,
                 e4096, e256 / e4096);
     EXPECT_GT(e256, e4096 * kMinConvergenceRatio) << c.name;
@@ -310,7 +317,8 @@ TEST(VertexAzimuth, RoughlyUniformAndUncorrelated) {
     float prev = vertex_azimuth(seed, 0);
     for (std::uint32_t v = 0; v < kCount; ++v) {
       const float a = vertex_azimuth(seed, v);
-      ++bins[static_cast<std::size_t>(std::min(kBins - 1, static_cast<int>(a / (2 * kPi) * kBins)))];
+      ++bins[static_cast<std::size_t>(
+          std::min(kBins - 1, static_cast<int>(a / (2 * kPi) * kBins)))];
       if (v > 0) serial += std::cos(static_cast<double>(a) - prev);
       prev = a;
     }

@@ -176,14 +176,13 @@ TEST(ShEquirect, SampledBandLimitedMapConvergesAtSecondOrder) {
     double worst = 0.0;
     for (int c = 0; c < 3; ++c) {
       for (int i = 0; i < num_coeffs(kOrder); ++i) {
-        const double expected =
-            coeffs[static_cast<std::size_t>(c)][static_cast<std::size_t>(i)];
+        const double expected = coeffs[static_cast<std::size_t>(c)][static_cast<std::size_t>(i)];
         worst = std::max(worst, std::abs(p(i, c) - expected));
       }
     }
     const double bound = kEquirectConstant * (kOrder * kOrder) / static_cast<double>(H * H);
-    std::printf("equirect %d x %d, order %d: max coefficient error %.3g (bound %.3g)\n", 2 * H,
-                H, kOrder, worst, bound);
+    std::printf("equirect %d x %d, order %d: max coefficient error %.3g (bound %.3g)\n", 2 * H, H,
+                kOrder, worst, bound);
     EXPECT_LE(worst, bound) << "H=" << H;
     // Second order: halving the pixel size cuts the error about 4x (float pixels set a floor
     // near 1e-7 that these resolutions stay above).
@@ -307,8 +306,8 @@ TEST(ShZonal, ClampedCosineClosedForm) {
 TEST(ShZonal, ClampedCosineAgainstGenericProjection) {
   constexpr int kOrder = 10;
   const std::vector<double> z = clamped_cosine_zonal(kOrder);
-  const std::vector<double> p =
-      project(kOrder, [](const Eigen::Vector3d& s) { return std::max(s.z(), 0.0); }, 400);
+  const std::vector<double> p = project(
+      kOrder, [](const Eigen::Vector3d& s) { return std::max(s.z(), 0.0); }, 400);
   double worst = 0.0;
   for (int l = 0; l < kOrder; ++l) {
     for (int m = -l; m <= l; ++m) {
@@ -328,9 +327,8 @@ TEST(ShZonal, PhongLobeAgainstQuadrature) {
     EXPECT_NEAR(z[0], 1.0 / std::sqrt(4.0 * kPi), 1e-15) << "n=" << n;
     const int degree = static_cast<int>(n) + kOrder;  // z^n P_l(z), l < kOrder
     for (int l = 0; l < kOrder; ++l) {
-      const double q = zonal_by_quadrature(l, degree / 2 + 1, [n](double t) {
-        return (n + 1.0) / (2.0 * kPi) * std::pow(t, n);
-      });
+      const double q = zonal_by_quadrature(
+          l, degree / 2 + 1, [n](double t) { return (n + 1.0) / (2.0 * kPi) * std::pow(t, n); });
       const double tol = kZonalTolerance + 4.0 * n * kUlp * std::abs(q);
       EXPECT_NEAR(z[static_cast<std::size_t>(l)], q, tol) << "n=" << n << " l=" << l;
     }
@@ -339,8 +337,8 @@ TEST(ShZonal, PhongLobeAgainstQuadrature) {
   // derivative at 0), so the quadrature converges algebraically; 400 nodes reach ~1e-12.
   const std::vector<double> z = phong_lobe_zonal(kOrder, 2.5);
   for (int l = 0; l < kOrder; ++l) {
-    const double q = zonal_by_quadrature(
-        l, 400, [](double t) { return 3.5 / (2.0 * kPi) * std::pow(t, 2.5); });
+    const double q =
+        zonal_by_quadrature(l, 400, [](double t) { return 3.5 / (2.0 * kPi) * std::pow(t, 2.5); });
     EXPECT_NEAR(z[static_cast<std::size_t>(l)], q, 1e-10) << "l=" << l;
   }
 }
@@ -369,8 +367,7 @@ TEST(ShZonal, PhongLobeSharpExponentIsStable) {
     EXPECT_NEAR(zl, (kN + 1.0) * sum, 1e-12) << "l=" << l;
   }
   EXPECT_THROW(phong_lobe_zonal(4, -0.5), std::invalid_argument);
-  EXPECT_THROW(phong_lobe_zonal(4, std::numeric_limits<double>::infinity()),
-               std::invalid_argument);
+  EXPECT_THROW(phong_lobe_zonal(4, std::numeric_limits<double>::infinity()), std::invalid_argument);
   EXPECT_THROW(phong_lobe_zonal(0, 1.0), std::invalid_argument);
   EXPECT_THROW(clamped_cosine_zonal(0), std::invalid_argument);
 }

@@ -109,8 +109,8 @@ TEST(ShRotation, RotatingCoefficientsEqualsEvaluatingAtRotatedDirections) {
       worst = std::max(worst, basis_rotation_error(order, R, random_directions(40, rng)));
     }
     const double check = rotation_error(order, 17);
-    std::printf("rotation order %d: basis max err = %.3g, sh_check rotation_error = %.3g\n",
-                order, worst, check);
+    std::printf("rotation order %d: basis max err = %.3g, sh_check rotation_error = %.3g\n", order,
+                worst, check);
     RecordProperty("rotation_error_order_" + std::to_string(order), std::to_string(check));
     EXPECT_LE(worst, kRotationTolerance) << "order " << order;
     EXPECT_LE(check, kRotationTolerance) << "order " << order;
@@ -262,7 +262,6 @@ TEST(ShRotation, InvalidMatricesAndOrdersThrow) {
   EXPECT_THROW(rotation_error(0, 1), std::invalid_argument);
 }
 
-
 // ---- Stability at the extremes (docs/stability.md) ------------------------------------------
 
 // Order 31 (the project's accuracy target) at the rotations where a recurrence could be
@@ -306,8 +305,7 @@ TEST(ShRotationStability, SpecialRotationsAtOrder31) {
   // The functions the stability table (prt sh check --stability) prints.
   const double ortho = rotation_orthogonality_error(kOrder, 1);
   const double rot = rotation_error(kOrder, 1);
-  std::printf("order 31: rotation_orthogonality_error = %.3g, rotation_error = %.3g\n", ortho,
-              rot);
+  std::printf("order 31: rotation_orthogonality_error = %.3g, rotation_error = %.3g\n", ortho, rot);
   EXPECT_LE(ortho, kRotationTolerance);
   EXPECT_LE(rot, kRotationTolerance);
   EXPECT_THROW(rotation_orthogonality_error(0, 1), std::invalid_argument);
@@ -331,10 +329,10 @@ constexpr double kComposedDifference = 5e-13;
 TEST(ShRotationStability, ThousandComposedRotationsKeepTheNormAndMatchTheProduct) {
   for (unsigned seed : {1u, 2u, 3u}) {
     const ComposedRotationResult r = composed_rotations(10, 1000, seed);
-    std::printf("1000 composed rotations, order 10, seed %u: norm drift %.3g, |sequence - "
-                "single| / |v| %.3g, product |M^T M - I| %.3g, |M - M_long_double| %.3g\n",
-                seed, r.norm_drift, r.sequence_vs_single, r.product_orthogonality,
-                r.product_rounding);
+    std::printf(
+        "1000 composed rotations, order 10, seed %u: norm drift %.3g, |sequence - "
+        "single| / |v| %.3g, product |M^T M - I| %.3g, |M - M_long_double| %.3g\n",
+        seed, r.norm_drift, r.sequence_vs_single, r.product_orthogonality, r.product_rounding);
     RecordProperty("composed_norm_drift_seed_" + std::to_string(seed),
                    std::to_string(r.norm_drift));
     EXPECT_EQ(r.order, 10);

@@ -51,9 +51,9 @@ std::vector<Eigen::Vector3d> random_directions(int count, unsigned seed) {
     if (v.norm() > 1e-3) out.push_back(v.normalized());
   }
   // The special directions where the usual bugs live: axes and poles.
-  for (const Eigen::Vector3d& a : {Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0, 1, 0),
-                                   Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(-1, 0, 0),
-                                   Eigen::Vector3d(0, -1, 0), Eigen::Vector3d(0, 0, -1)}) {
+  for (const Eigen::Vector3d& a :
+       {Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0, 1, 0), Eigen::Vector3d(0, 0, 1),
+        Eigen::Vector3d(-1, 0, 0), Eigen::Vector3d(0, -1, 0), Eigen::Vector3d(0, 0, -1)}) {
     out.push_back(a);
   }
   return out;
@@ -123,8 +123,7 @@ TEST(ShConvention, SignsOfBandsTwoAndThreeAtChosenDirections) {
   EXPECT_NEAR(evaluate(3, {0, 1, 0})[8], -std::sqrt(15.0 / (16.0 * kPi)), kClosedFormTolerance);
   // y_2^0 = sqrt(5/(16 pi)) (3 z^2 - 1): 2 sqrt(5/(16 pi)) at the pole, -sqrt(5/(16 pi)) at
   // the equator.
-  EXPECT_NEAR(evaluate(3, {0, 0, 1})[6], 2.0 * std::sqrt(5.0 / (16.0 * kPi)),
-              kClosedFormTolerance);
+  EXPECT_NEAR(evaluate(3, {0, 0, 1})[6], 2.0 * std::sqrt(5.0 / (16.0 * kPi)), kClosedFormTolerance);
   EXPECT_NEAR(evaluate(3, {1, 0, 0})[6], -std::sqrt(5.0 / (16.0 * kPi)), kClosedFormTolerance);
   // y_3^3 = sqrt(35/(32 pi)) (x^3 - 3 x y^2): +0.59 at +x.
   // y_3^-3 = sqrt(35/(32 pi)) (3 x^2 y - y^3): -0.59 at +y (sin(3 pi/2) = -1), a sign that a
@@ -142,8 +141,8 @@ TEST(ShConvention, SignsOfBandsTwoAndThreeAtChosenDirections) {
 TEST(ShConvention, BandsZeroToThreeMatchClosedFormsInThetaPhi) {
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> angle(0.0, 1.0);
-  std::vector<std::pair<double, double>> dirs = {
-      {0.0, 0.0}, {kPi, 0.0}, {kPi / 2, 0.0}, {kPi / 2, kPi / 2}, {kPi / 3, 5.0}, {2.5, -2.0}};
+  std::vector<std::pair<double, double>> dirs = {{0.0, 0.0},         {kPi, 0.0},     {kPi / 2, 0.0},
+                                                 {kPi / 2, kPi / 2}, {kPi / 3, 5.0}, {2.5, -2.0}};
   for (int k = 0; k < 200; ++k) dirs.emplace_back(kPi * angle(rng), 2.0 * kPi * angle(rng));
   for (const auto& [theta, phi] : dirs) {
     const Eigen::Vector3d s = from_angles(theta, phi);

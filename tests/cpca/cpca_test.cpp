@@ -93,8 +93,10 @@ Data decaying(std::size_t points, std::size_t dims, unsigned seed) {
   for (std::size_t p = 0; p < points; ++p) {
     Eigen::VectorXd v = Eigen::VectorXd::Constant(static_cast<Eigen::Index>(dims), 1.5);
     for (std::size_t j = 0; j < dims; ++j)
-      v += q.col(static_cast<Eigen::Index>(j)) * (std::pow(0.7, static_cast<double>(j)) * normal(rng));
-    for (std::size_t j = 0; j < dims; ++j) x[p * dims + j] = static_cast<float>(v(static_cast<Eigen::Index>(j)));
+      v += q.col(static_cast<Eigen::Index>(j)) *
+           (std::pow(0.7, static_cast<double>(j)) * normal(rng));
+    for (std::size_t j = 0; j < dims; ++j)
+      x[p * dims + j] = static_cast<float>(v(static_cast<Eigen::Index>(j)));
   }
   return x;
 }
@@ -201,8 +203,8 @@ void expect_model_contract(const Model& m, const Data& x) {
       }
       double proj = 0;
       for (std::size_t j = 0; j < D; ++j)
-        proj += (static_cast<double>(x[p * D + j]) - m.means[k * D + j]) *
-                m.basis[(k * s + i) * D + j];
+        proj +=
+            (static_cast<double>(x[p * D + j]) - m.means[k * D + j]) * m.basis[(k * s + i) * D + j];
       EXPECT_NEAR(w, proj, kWeightTolerance * std::max(std::sqrt(centred), 1e-30))
           << "point " << p << " weight " << i;
     }
@@ -351,7 +353,8 @@ TEST(CpcaBaselines, PcaZeroStaticIsVq) {
   double e = 0;
   for (std::size_t p = 0; p < P; ++p)
     for (std::size_t j = 0; j < D; ++j) {
-      const double v = static_cast<double>(x[p * D + j]) - vq.model.means[vq.model.assignment[p] * D + j];
+      const double v =
+          static_cast<double>(x[p * D + j]) - vq.model.means[vq.model.assignment[p] * D + j];
       e += v * v;
     }
   EXPECT_NEAR(vq.stats.squared_error, e, 1e-12 * e);
@@ -384,7 +387,8 @@ TEST(CpcaBaselines, OneClusterIsGlobalPcaGramPath) {
   for (int n : {1, 3, 8, 29, 40}) {
     const Result r = run(x, P, D, opts(1, n, Method::Static));
     const double svd = global_pca_error(x, P, D, n);
-    EXPECT_NEAR(r.stats.squared_error, svd, kErrorRelativeTolerance * svd + kErrorFloorFraction * norm)
+    EXPECT_NEAR(r.stats.squared_error, svd,
+                kErrorRelativeTolerance * svd + kErrorFloorFraction * norm)
         << "n' = " << n;
     expect_model_contract(r.model, x);
   }
@@ -402,7 +406,8 @@ TEST(CpcaBaselines, OneClusterWithRepeatedEigenvalues) {
     }
     for (int n = 0; n <= 7; ++n) {
       const Result r = run(x, 12, D, opts(1, n, Method::Static));
-      EXPECT_NEAR(r.stats.squared_error, 8.0 * std::max(6 - n, 0), 1e-5) << "D " << D << " n' " << n;
+      EXPECT_NEAR(r.stats.squared_error, 8.0 * std::max(6 - n, 0), 1e-5)
+          << "D " << D << " n' " << n;
       expect_model_contract(r.model, x);
     }
   }
@@ -742,13 +747,15 @@ TEST(CpcaCorners, DuplicatePoints) {
   const std::size_t distinct = 5, copies = 4, D = 6, P = distinct * copies;
   const Data base = decaying(distinct, D, 20);
   Data x(P * D);
-  for (std::size_t p = 0; p < P; ++p) std::copy_n(base.data() + (p % distinct) * D, D, x.data() + p * D);
+  for (std::size_t p = 0; p < P; ++p)
+    std::copy_n(base.data() + (p % distinct) * D, D, x.data() + p * D);
   for (Method method : {Method::Vq, Method::Static, Method::Iterative}) {
     const Result r = run(x, P, D, opts(16, 2, method));
     EXPECT_EQ(r.model.clusters, distinct) << to_string(method);
     EXPECT_EQ(r.stats.squared_error, 0.0);
     for (std::size_t p = distinct; p < P; ++p)
-      EXPECT_EQ(r.model.assignment[p], r.model.assignment[p % distinct]) << "copies share a cluster";
+      EXPECT_EQ(r.model.assignment[p], r.model.assignment[p % distinct])
+          << "copies share a cluster";
     expect_model_contract(r.model, x);
   }
 }
@@ -766,7 +773,8 @@ TEST(CpcaCorners, ZeroVarianceCluster) {
   EXPECT_EQ(r.stats.cluster_error[flat], 0.0);
   EXPECT_EQ(r.model.pca_count[flat], 3);
   for (std::size_t p = 0; p < 40; ++p)
-    for (int i = 0; i < 3; ++i) EXPECT_EQ(r.model.weights[p * 3 + static_cast<std::size_t>(i)], 0.0f);
+    for (int i = 0; i < 3; ++i)
+      EXPECT_EQ(r.model.weights[p * 3 + static_cast<std::size_t>(i)], 0.0f);
   expect_model_contract(r.model, x);  // the flat cluster's vectors are orthonormal too
 }
 
@@ -831,7 +839,8 @@ TEST(CpcaCorners, HugeAndTinyMagnitudes) {
     Data y(x);
     for (float& v : y) v = std::ldexp(v, exponent);
     const Result r = run(y, P, D, opts(8, 2, Method::Iterative));
-    EXPECT_TRUE(all_finite(r.model.means) && all_finite(r.model.basis) && all_finite(r.model.weights));
+    EXPECT_TRUE(all_finite(r.model.means) && all_finite(r.model.basis) &&
+                all_finite(r.model.weights));
     EXPECT_EQ(r.model.assignment, base.model.assignment) << exponent;
     EXPECT_NEAR(r.stats.relative_error, base.stats.relative_error, 1e-9 * base.stats.relative_error)
         << exponent;
@@ -949,8 +958,8 @@ TEST(CpcaBenchmark, Synthetic35947x625) {
   Data x(P * D);
   for (std::size_t p = 0; p < P; ++p)
     for (std::size_t j = 0; j < D; ++j)
-      x[p * D + j] = static_cast<float>(values(static_cast<Eigen::Index>(p), static_cast<Eigen::Index>(j)) +
-                                        1e-3 * normal(rng));
+      x[p * D + j] = static_cast<float>(
+          values(static_cast<Eigen::Index>(p), static_cast<Eigen::Index>(j)) + 1e-3 * normal(rng));
   std::printf("kernel %s, %u hardware threads\n", detail::gemm_kernel(),
               std::thread::hardware_concurrency());
   for (Method method : {Method::Static, Method::Iterative}) {

@@ -68,9 +68,15 @@ struct Spec {
 // random transfer: every byte differs from its neighbours, so a misplaced array shows.
 BakeFile make_bake(const Spec& s, unsigned seed = 1) {
   BakeFile f = random_bake(
-      {.kind = s.kind, .channels = s.channels, .light_order = s.light_order,
-       .exit_order = s.exit_order, .vertices = s.vertices, .triangles = s.triangles,
-       .rays = 4096, .bounces = 2, .shadows = seed % 2 == 1,
+      {.kind = s.kind,
+       .channels = s.channels,
+       .light_order = s.light_order,
+       .exit_order = s.exit_order,
+       .vertices = s.vertices,
+       .triangles = s.triangles,
+       .rays = 4096,
+       .bounces = 2,
+       .shadows = seed % 2 == 1,
        .seed = 0x0123456789abcdefull + seed,
        .options_json = R"({"rays": 4096, "note": "quotes \" and UTF-8 \u00e9 survive"})"},
       seed);
@@ -96,8 +102,7 @@ Spec small() {
   return s;
 }
 
-void expect_same(const BakeFile& a, const BakeFile& b,
-                 std::uint32_t version = prt::kBakeVersion) {
+void expect_same(const BakeFile& a, const BakeFile& b, std::uint32_t version = prt::kBakeVersion) {
   const prt::BakeHeader &x = a.header, &y = b.header;
   EXPECT_EQ(y.version, version);
   EXPECT_EQ(x.kind, y.kind);
@@ -126,8 +131,9 @@ void expect_same(const BakeFile& a, const BakeFile& b,
 class BakeFileTest : public prt::test::DamagedFileTest {
  protected:
   BakeFileTest()
-      : DamagedFileTest("bake_file_test", "damaged.prtb", "read_bake",
-                        [](const std::string& p) { prt::read_bake(p); }, false) {}
+      : DamagedFileTest(
+            "bake_file_test", "damaged.prtb", "read_bake",
+            [](const std::string& p) { prt::read_bake(p); }, false) {}
   // The bytes of a freshly written small bake.
   std::string small_file_bytes() {
     const std::string p = path("small.prtb");
@@ -513,8 +519,8 @@ TEST_F(BakeFileTest, FailedWriteKeepsTheExistingFile) {
   // fail with EFBIG once the temporary file reaches it (SIGXFSZ ignored so that the process
   // survives); the temporary must be removed and the old file kept.
   const BakeFile big = make_bake(exit_rgb());
-  ASSERT_NO_FATAL_FAILURE(
-      expect_cut_write_keeps_target(p, before, [&] { prt::write_bake(p, big); }));  // the file is about 3.5 KB
+  ASSERT_NO_FATAL_FAILURE(expect_cut_write_keeps_target(
+      p, before, [&] { prt::write_bake(p, big); }));  // the file is about 3.5 KB
   expect_same(make_bake({}), prt::read_bake(p));
 }
 

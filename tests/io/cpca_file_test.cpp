@@ -71,8 +71,8 @@ constexpr std::size_t kOffMaterialLength = 148;
 
 // Payload size per docs/file-formats.md:
 // 56 V + 12 T + 16 K + 4 K (M + 1) D + 4 V M + [4 V D].
-std::uint64_t documented_payload(std::uint64_t v, std::uint64_t t, std::uint64_t k,
-                                 std::uint64_t m, std::uint64_t d, bool reference) {
+std::uint64_t documented_payload(std::uint64_t v, std::uint64_t t, std::uint64_t k, std::uint64_t m,
+                                 std::uint64_t d, bool reference) {
   return 56 * v + 12 * t + 16 * k + 4 * k * (m + 1) * d + 4 * v * m + (reference ? 4 * v * d : 0);
 }
 
@@ -88,11 +88,18 @@ struct Spec {
 
 // A bake with random positions, frames, triangles and transfer (tests/test_bake.h).
 BakeFile make_bake(const Spec& s, unsigned seed) {
-  BakeFile f = random_bake({.kind = s.kind, .channels = s.channels, .light_order = s.light_order,
-                      .exit_order = s.exit_order, .vertices = s.vertices, .triangles = s.triangles,
-                      .rays = 4096, .bounces = 2, .shadows = seed % 2 == 1, .seed = 99,
-                      .options_json = R"({"rays": 4096, "note": "UTF-8 \u00e9"})"},
-                     seed);
+  BakeFile f = random_bake({.kind = s.kind,
+                            .channels = s.channels,
+                            .light_order = s.light_order,
+                            .exit_order = s.exit_order,
+                            .vertices = s.vertices,
+                            .triangles = s.triangles,
+                            .rays = 4096,
+                            .bounces = 2,
+                            .shadows = seed % 2 == 1,
+                            .seed = 99,
+                            .options_json = R"({"rays": 4096, "note": "UTF-8 \u00e9"})"},
+                           seed);
   f.header.up = "xyz"[seed % 3];  // every axis among the seeds
   return f;
 }
@@ -155,9 +162,9 @@ prt::cpca::Options make_options(const Spec& s) {
 
 CpcaFile make_cpca(const Spec& s, unsigned seed = 1) {
   const BakeFile bake = make_bake(s, seed);
-  const prt::cpca::Model m = make_model(s.vertices, std::size_t{s.channels} * bake.header.rows() *
-                                                        bake.header.cols(),
-                                        s.pca_count, seed);
+  const prt::cpca::Model m =
+      make_model(s.vertices, std::size_t{s.channels} * bake.header.rows() * bake.header.cols(),
+                 s.pca_count, seed);
   return prt::make_cpca_file(bake, m, make_stats(m), make_options(s), s.reference);
 }
 
@@ -214,8 +221,7 @@ Offsets offsets(std::size_t po, std::size_t v, std::size_t t, std::size_t k, std
   return o;
 }
 
-void expect_same(const CpcaFile& a, const CpcaFile& b,
-                 std::uint32_t version = prt::kCpcaVersion) {
+void expect_same(const CpcaFile& a, const CpcaFile& b, std::uint32_t version = prt::kCpcaVersion) {
   const prt::CpcaHeader &x = a.header, &y = b.header;
   EXPECT_EQ(y.version, version);
   EXPECT_EQ(x.kind, y.kind);
@@ -269,8 +275,9 @@ void expect_same(const CpcaFile& a, const CpcaFile& b,
 class CpcaFileTest : public prt::test::DamagedFileTest {
  protected:
   CpcaFileTest()
-      : DamagedFileTest("cpca_file_test", "damaged.cpca", "read_cpca",
-                        [](const std::string& p) { prt::read_cpca(p); }, true) {}
+      : DamagedFileTest(
+            "cpca_file_test", "damaged.cpca", "read_cpca",
+            [](const std::string& p) { prt::read_cpca(p); }, true) {}
   std::string small_file_bytes() {
     const std::string p = path("small.cpca");
     prt::write_cpca(p, make_cpca(small()));
@@ -390,8 +397,8 @@ TEST_F(CpcaFileTest, PayloadIsAlignedForEveryStringLength) {
     const std::string b = read_bytes(path("a.cpca"));
     EXPECT_EQ(payload_offset(b) % 16, 0u) << n;
     const std::size_t strings_end = kOffMaterialLength + 16 + f.header.material.size() +
-                                    f.header.projection.size() +
-                                    f.header.bake_options_json.size() + n;
+                                    f.header.projection.size() + f.header.bake_options_json.size() +
+                                    n;
     EXPECT_LT(kPrefix + header_bytes(b) - strings_end, 16u) << n;
     EXPECT_EQ(prt::read_cpca(path("a.cpca")).header.options_json, f.header.options_json);
   }
@@ -609,10 +616,9 @@ TEST_F(CpcaFileTest, HeaderValuesOutOfRange) {
     for (int n = 0; n < 16; ++n, f.header.options_json += ' ') {
       prt::write_cpca(path("padded.cpca"), f);
       padded = read_bytes(path("padded.cpca"));
-      if (kPrefix + header_bytes(padded) > kOffMaterialLength + 16 + f.header.material.size() +
-                                                f.header.projection.size() +
-                                                f.header.bake_options_json.size() +
-                                                f.header.options_json.size())
+      if (kPrefix + header_bytes(padded) >
+          kOffMaterialLength + 16 + f.header.material.size() + f.header.projection.size() +
+              f.header.bake_options_json.size() + f.header.options_json.size())
         break;
     }
     const std::size_t last = kPrefix + header_bytes(padded) - 1;
@@ -642,7 +648,7 @@ TEST_F(CpcaFileTest, HeaderValuesOutOfRange) {
   put_u64(bad, kOffPayloadBytes, big);
   reseal_header(bad);
   expect_read_error(bad, {"truncated .cpca file inside the payload: expected " +
-                              std::to_string(payload_offset(good) + big + 4) + " bytes"});
+                          std::to_string(payload_offset(good) + big + 4) + " bytes"});
   // The mesh checksum in the header must be that of the stored mesh.
   bad = good;
   put_u64(bad, kOffMeshChecksum, get_u64(good, kOffMeshChecksum) ^ 1);
@@ -684,17 +690,20 @@ TEST_F(CpcaFileTest, InvalidPayloadValues) {
                     {invalid, "basis vector 0 of cluster 1 (n' = 0) is padding"});
   // Basis row 1 of cluster 0 (n' = 1) is padding: element 2 at ((0 * 2 + 1) * 4 + 2).
   expect_read_error(with_f32(o.basis + 4 * 6, 0.5f),
-                    {invalid, "basis vector 1 of cluster 0 (n' = 1) is padding but its element 2 "
-                              "is 0.5, not zero"});
+                    {invalid,
+                     "basis vector 1 of cluster 0 (n' = 1) is padding but its element 2 "
+                     "is 0.5, not zero"});
   // Weight 1 of vertex 2 (cluster 0, n' = 1) is padding.
   expect_read_error(with_f32(o.weights + 4 * 5, 0.25f),
-                    {invalid, "weight 1 of vertex 2 (cluster 0, n' = 1) is padding but is 0.25, "
-                              "not zero"});
+                    {invalid,
+                     "weight 1 of vertex 2 (cluster 0, n' = 1) is padding but is 0.25, "
+                     "not zero"});
   expect_read_error(with_u32(o.sizes, 5),
                     {invalid, "the size of cluster 0 is 5, but 2 vertices have that cluster id"});
   expect_read_error(with_f32(o.means + 4 * 7, nan),
-                    {invalid, "1 of 8 mean values are NaN or infinite (the first at cluster 1, "
-                              "element 3)"});
+                    {invalid,
+                     "1 of 8 mean values are NaN or infinite (the first at cluster 1, "
+                     "element 3)"});
   expect_read_error(with_f32(o.basis + 4 * 13, -inf),
                     "1 of 16 basis values are NaN or infinite (the first at cluster 1, vector 1, "
                     "element 1)");
@@ -796,8 +805,8 @@ TEST_F(CpcaFileTest, FailedWriteKeepsTheExistingFile) {
 
   // The write fails part way (file size limit; SIGXFSZ ignored): temporary removed, old kept.
   const CpcaFile big = make_cpca(exit_rgb(true));
-  ASSERT_NO_FATAL_FAILURE(
-      expect_cut_write_keeps_target(p, before, [&] { prt::write_cpca(p, big); }));  // the file is about 10 KB
+  ASSERT_NO_FATAL_FAILURE(expect_cut_write_keeps_target(
+      p, before, [&] { prt::write_cpca(p, big); }));  // the file is about 10 KB
   expect_same(make_cpca({}), prt::read_cpca(p));
 }
 
@@ -961,10 +970,10 @@ TEST_F(CpcaFileTest, ExportNpyShapesAndContents) {
     const CpcaFile f = make_cpca(exit_rgb(reference), 5);
     const std::string out = path(reference ? "npy/ref" : "npy/noref");
     const std::vector<prt::NpyExport> written = prt::export_cpca_npy(f, out);
-    std::vector<std::string> names = {
-        "positions.npy", "normals.npy", "tangents.npy",   "bitangents.npy",
-        "indices.npy",   "cluster_ids.npy", "weights.npy",    "means.npy",
-        "basis.npy",     "pca_counts.npy",  "vertex_error.npy"};
+    std::vector<std::string> names = {"positions.npy",  "normals.npy",     "tangents.npy",
+                                      "bitangents.npy", "indices.npy",     "cluster_ids.npy",
+                                      "weights.npy",    "means.npy",       "basis.npy",
+                                      "pca_counts.npy", "vertex_error.npy"};
     if (reference) names.push_back("reference.npy");
     ASSERT_EQ(written.size(), names.size());
     const std::vector<std::uint32_t> counts = {0, 4, 1};

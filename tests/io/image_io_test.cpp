@@ -75,8 +75,9 @@ Image smooth_image(int width = 67, int height = 45) {
     for (int x = 0; x < width; ++x)
       for (int c = 0; c < 3; ++c) {
         const float fx = float(x), fy = float(y), fc = float(c);
-        image.pixel(x, y)[c] = 0.05f + 4.0f * (0.5f + 0.5f * std::sin(0.11f * fx + 0.7f * fc)) *
-                                           (0.5f + 0.5f * std::cos(0.07f * fy)) +
+        image.pixel(x, y)[c] = 0.05f +
+                               4.0f * (0.5f + 0.5f * std::sin(0.11f * fx + 0.7f * fc)) *
+                                   (0.5f + 0.5f * std::cos(0.07f * fy)) +
                                0.01f * fx + 0.02f * fy * (fc + 1) / 3.0f;
       }
   return image;
@@ -183,7 +184,8 @@ TEST_F(ImageIoTest, ExrLossyCompressionsRoundTripWithinTolerance) {
     ASSERT_EQ(back.height, image.height);
     double worst = 0, sum = 0;
     for (std::size_t i = 0; i < image.rgb.size(); ++i) {
-      const double rel = std::abs(back.rgb[i] - image.rgb[i]) / std::max(1.0f, std::abs(image.rgb[i]));
+      const double rel =
+          std::abs(back.rgb[i] - image.rgb[i]) / std::max(1.0f, std::abs(image.rgb[i]));
       worst = std::max(worst, rel);
       sum += rel;
     }
@@ -381,8 +383,8 @@ TEST_F(ImageIoTest, GarbageIsInputError) {
 }
 
 TEST_F(ImageIoTest, TruncatedExrIsInputError) {
-  for (ExrCompression c : {ExrCompression::None, ExrCompression::ZIP, ExrCompression::PIZ,
-                           ExrCompression::DWAB}) {
+  for (ExrCompression c :
+       {ExrCompression::None, ExrCompression::ZIP, ExrCompression::PIZ, ExrCompression::DWAB}) {
     SCOPED_TRACE(prt::to_string(c));
     const std::string whole = path("whole.exr");
     prt::write_exr(whole, smooth_image(), c);
@@ -407,8 +409,8 @@ TEST_F(ImageIoTest, TruncatedHdrIsInputError) {
     const std::size_t data_start = bytes.find("+X") + bytes.substr(bytes.find("+X")).find('\n') + 1;
     // Inside the magic line, inside the header, right after the resolution line, halfway, one
     // byte short.
-    for (std::size_t size : {std::size_t{5}, std::size_t{30}, data_start, bytes.size() / 2,
-                             bytes.size() - 1}) {
+    for (std::size_t size :
+         {std::size_t{5}, std::size_t{30}, data_start, bytes.size() / 2, bytes.size() - 1}) {
       SCOPED_TRACE(size);
       const std::string cut = path("truncated_" + std::to_string(size) + ".hdr");
       write_bytes(cut, bytes.substr(0, size));

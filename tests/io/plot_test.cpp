@@ -402,8 +402,8 @@ TEST(PlotRender, InvalidChartsThrow) {
     EXPECT_THROW(to_pixel(c, info, 0.5, 0.5, &px, &py), InputError);
   };
   Chart c;
-  for (auto [w, h] : {std::array<int, 2>{199, 640}, {960, 199}, {8193, 640}, {960, 8193},
-                      {0, 0}, {-5, 640}}) {
+  for (auto [w, h] :
+       {std::array<int, 2>{199, 640}, {960, 199}, {8193, 640}, {960, 8193}, {0, 0}, {-5, 640}}) {
     c.width = w;
     c.height = h;
     expect_input_error(c);

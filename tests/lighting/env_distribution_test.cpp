@@ -103,8 +103,7 @@ TEST(EnvDistribution, SampledDensityIsPdfOfTheSampledDirection) {
   EXPECT_LE(mismatches, kCount / 1000);
   // The extremes of the unit square stay on the sphere.
   for (double a : {0.0, 1.0, -0.5, 2.0})
-    for (double b : {0.0, 1.0})
-      EXPECT_NEAR(d.sample(a, b).direction.norm(), 1.0, kRoundingTol);
+    for (double b : {0.0, 1.0}) EXPECT_NEAR(d.sample(a, b).direction.norm(), 1.0, kRoundingTol);
 }
 
 TEST(EnvDistribution, HistogramOfSamplesMatchesTheDensity) {
@@ -137,8 +136,8 @@ TEST(EnvDistribution, HistogramOfSamplesMatchesTheDensity) {
           const double c = count[(y * W + x) * 4 + sub];
           chi2 += (c - expect) * (c - expect) / expect;
         }
-    EXPECT_LT(chi2, chi2_bound(W * H * 4)) << (filter == EquirectFilter::kNearest ? "nearest"
-                                                                                 : "bilinear");
+    EXPECT_LT(chi2, chi2_bound(W * H * 4))
+        << (filter == EquirectFilter::kNearest ? "nearest" : "bilinear");
   }
 }
 
@@ -149,7 +148,9 @@ TEST(EnvDistribution, OneBrightTexelIsSampledWithItsDensity) {
   // Nearest: every sample lies in the texel, density 1 / Omega.
   const EnvDistribution nearest(map, EquirectFilter::kNearest);
   const double omega = nearest.texel_solid_angle(kY);
-  EXPECT_NEAR(omega, 2.0 * std::numbers::pi / W * (std::cos(std::numbers::pi * kY / H) - std::cos(std::numbers::pi * (kY + 1) / H)),
+  EXPECT_NEAR(omega,
+              2.0 * std::numbers::pi / W *
+                  (std::cos(std::numbers::pi * kY / H) - std::cos(std::numbers::pi * (kY + 1) / H)),
               kRoundingTol);
   std::mt19937_64 rng(17);
   std::uniform_real_distribution<double> u(0.0, 1.0);

@@ -300,11 +300,10 @@ TEST(EnvironmentLighting, BadOrdersAndSizesAreRefused) {
 
 TEST(EnvironmentWindow, ScalesEveryBandByTheWindowFactor) {
   constexpr int kOrder = 6;
-  for (const Environment& env : {prt::render::builtin_environment(),
-                                 sharp_light(Eigen::Vector3d(1, 1, 0.5))}) {
+  for (const Environment& env :
+       {prt::render::builtin_environment(), sharp_light(Eigen::Vector3d(1, 1, 0.5))}) {
     const Lighting plain = prt::render::environment_lighting(env, kOrder);
-    EXPECT_EQ(prt::render::environment_lighting(env, kOrder, prt::sh::Window::None).rgb,
-              plain.rgb);
+    EXPECT_EQ(prt::render::environment_lighting(env, kOrder, prt::sh::Window::None).rgb, plain.rgb);
     for (prt::sh::Window w : {prt::sh::Window::Hanning, prt::sh::Window::Lanczos}) {
       const Lighting windowed = prt::render::environment_lighting(env, kOrder, w);
       ASSERT_EQ(windowed.rgb.size(), plain.rgb.size());
@@ -351,8 +350,7 @@ TEST(EnvironmentWindow, HanningAndLanczosReduceTheRingingOfASharpLight) {
   // -0.03, Lanczos -0.04; a window that merely scaled everything down would not pass).
   EXPECT_GT(hanning.min / hanning.at_centre, 0.5 * none.min / none.at_centre);
   EXPECT_GT(lanczos.min / lanczos.at_centre, 0.5 * none.min / none.at_centre);
-  for (const Extremes& e : {none, hanning, lanczos})
-    EXPECT_GE(e.at_centre, 0.99 * e.max);
+  for (const Extremes& e : {none, hanning, lanczos}) EXPECT_GE(e.at_centre, 0.99 * e.max);
 }
 
 // scene_lighting is the environment's (windowed) lighting in the world frame of the up axis:
@@ -363,8 +361,7 @@ TEST(EnvironmentWindow, SceneLightingIsTheRotatedWindowedLighting) {
   for (char up : {'x', 'y', 'z'}) {
     const Lighting env_frame =
         prt::render::environment_lighting(env, kOrder, prt::sh::Window::Hanning);
-    const Lighting world =
-        prt::render::scene_lighting(env, kOrder, up, prt::sh::Window::Hanning);
+    const Lighting world = prt::render::scene_lighting(env, kOrder, up, prt::sh::Window::Hanning);
     const Eigen::Matrix3d q = prt::render::up_rotation(up);
     double peak = 0;
     for (const Eigen::Vector3d& s : directions(200))
@@ -382,9 +379,10 @@ TEST(EnvironmentUp, MapsZOntoTheAxisAndIsARotation) {
   const struct {
     char axis;
     Eigen::Vector3d z_to, also_from, also_to;  // also_from -> also_to, as documented
-  } cases[] = {{'z', Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitX()},
-               {'y', Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitY(), -Eigen::Vector3d::UnitZ()},
-               {'x', Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitX(), -Eigen::Vector3d::UnitZ()}};
+  } cases[] = {
+      {'z', Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitX()},
+      {'y', Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitY(), -Eigen::Vector3d::UnitZ()},
+      {'x', Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitX(), -Eigen::Vector3d::UnitZ()}};
   for (const auto& c : cases) {
     const Eigen::Matrix3d r = prt::render::up_rotation(c.axis);
     EXPECT_LT((r * Eigen::Vector3d::UnitZ() - c.z_to).norm(), 1e-15) << c.axis;

@@ -121,9 +121,7 @@ TEST(MeshConvexity, SecondPartAboveIsNotProven) {
   expect_failure(framed(test::sphere_with_satellite(4)), "2 connected components");
 }
 
-TEST(MeshConvexity, TorusIsNotASphere) {
-  expect_failure(framed(make_torus()), "V - E + F = 0");
-}
+TEST(MeshConvexity, TorusIsNotASphere) { expect_failure(framed(make_torus()), "V - E + F = 0"); }
 
 TEST(MeshConvexity, OpenPlaneWithOccluderIsNotProven) {
   expect_failure(framed(make_plane_occluder()), "open");
@@ -184,7 +182,7 @@ TEST(MeshConvexity, StrayDegenerateAndNonManifoldInputIsNotProven) {
 // vertex has two fans.
 TEST(MeshConvexity, TwoConesAtOneVertexAreCaught) {
   Mesh m;
-  m.positions = {V(0, 0, 0), V(1, 0, 1), V(-1, 1, 1), V(-1, -1, 1),
+  m.positions = {V(0, 0, 0),  V(1, 0, 1),   V(-1, 1, 1),  V(-1, -1, 1),
                  V(1, 0, -1), V(-1, 1, -1), V(-1, -1, -1)};
   m.triangles = {{0, 2, 1}, {0, 3, 2}, {0, 1, 3}, {1, 2, 3},
                  {0, 4, 5}, {0, 5, 6}, {0, 6, 4}, {4, 6, 5}};

@@ -19,9 +19,7 @@ using V = Eigen::Vector3f;
 // Frames are built in double and stored as float: a few float ulps.
 constexpr float kFrameTolerance = 1e-6f;
 
-double angle_between(const V& a, const V& b) {
-  return std::atan2(a.cross(b).norm(), a.dot(b));
-}
+double angle_between(const V& a, const V& b) { return std::atan2(a.cross(b).norm(), a.dot(b)); }
 
 void expect_orthonormal_right_handed(const Mesh& m) {
   ASSERT_TRUE(m.has_frames());
@@ -62,7 +60,8 @@ std::size_t expect_tangent_turn_bounded(const Mesh& m, float max_abs_nz) {
     ++checked;
     const double cot = nz / std::sqrt(1.0 - double(nz) * nz);
     // 5% for the chord-versus-arc and finite-step differences; 1e-6 for float rounding.
-    const double bound = 1.05 * std::max(1.0, cot) * angle_between(m.normals[a], m.normals[b]) + 1e-6;
+    const double bound =
+        1.05 * std::max(1.0, cot) * angle_between(m.normals[a], m.normals[b]) + 1e-6;
     EXPECT_LE(angle_between(m.tangents[a], m.tangents[b]), bound) << "edge " << a << "-" << b;
   }
   return checked;

@@ -46,7 +46,8 @@ TEST(MeshGen, SphereCountsRadiusAndOrientation) {
     expect_clean_closed(m, 2);
     // Every face faces away from the centre, not just the total.
     for (const auto& t : m.triangles) {
-      const V n = (m.positions[t[1]] - m.positions[t[0]]).cross(m.positions[t[2]] - m.positions[t[0]]);
+      const V n =
+          (m.positions[t[1]] - m.positions[t[0]]).cross(m.positions[t[2]] - m.positions[t[0]]);
       EXPECT_GT(n.dot(m.positions[t[0]]), 0.0f);
     }
   }
@@ -95,7 +96,8 @@ TEST(MeshGen, PlaneOccluderGeometry) {
   for (const V& q : m.positions) origin_vertex = origin_vertex || q == V(0, 0, 0);
   EXPECT_TRUE(origin_vertex);
   for (const auto& t : m.triangles) {
-    const V n = 0.5f * (m.positions[t[1]] - m.positions[t[0]]).cross(m.positions[t[2]] - m.positions[t[0]]);
+    const V n =
+        0.5f * (m.positions[t[1]] - m.positions[t[0]]).cross(m.positions[t[2]] - m.positions[t[0]]);
     if (m.positions[t[0]].z() == 0.0f) {
       EXPECT_GT(n.z(), 0.0f);  // ground faces up
       ground_area += n.z();

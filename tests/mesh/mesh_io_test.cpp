@@ -65,7 +65,8 @@ std::string binary_stl(const std::vector<Tri>& tris, std::int64_t declared = -1,
                        const std::string& header = "binary stl written by mesh_io_test") {
   std::string out = header;
   out.resize(80, ' ');
-  put<std::uint32_t>(out, static_cast<std::uint32_t>(declared < 0 ? static_cast<std::int64_t>(tris.size()) : declared));
+  put<std::uint32_t>(out, static_cast<std::uint32_t>(
+                              declared < 0 ? static_cast<std::int64_t>(tris.size()) : declared));
   for (const Tri& t : tris) {
     for (int k = 0; k < 3; ++k) put<float>(out, 0.0f);  // normal: readers recompute
     for (const auto& p : t)
@@ -94,7 +95,8 @@ std::string ply_header(const std::string& format, std::size_t nv, std::size_t nf
          std::to_string(nf) + "\nproperty list uchar int vertex_indices\nend_header\n";
 }
 
-std::string binary_ply(const std::vector<Eigen::Vector3f>& v, const std::vector<std::vector<int>>& f) {
+std::string binary_ply(const std::vector<Eigen::Vector3f>& v,
+                       const std::vector<std::vector<int>>& f) {
   std::string out = ply_header("binary_little_endian", v.size(), f.size());
   for (const auto& p : v)
     for (int k = 0; k < 3; ++k) put<float>(out, p[k]);
@@ -107,7 +109,8 @@ std::string binary_ply(const std::vector<Eigen::Vector3f>& v, const std::vector<
 
 const char* const kTetObj =
     "# tetrahedron\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n";
-const char* const kTetOff = "OFF\n4 4 6\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n";
+const char* const kTetOff =
+    "OFF\n4 4 6\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n";
 const std::string kTetPlyBody = "0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n";
 
 // The InputError of load_mesh, checked to name the file.
@@ -146,7 +149,8 @@ TEST(MeshIo, ReadsEachFormat) {
   const fs::path dir = test_dir();
   expect_clean_tetrahedron(write_file(dir, "tet.obj", kTetObj));
   expect_clean_tetrahedron(write_file(dir, "tet.off", kTetOff));
-  expect_clean_tetrahedron(write_file(dir, "tet_ascii.ply", ply_header("ascii", 4, 4) + kTetPlyBody));
+  expect_clean_tetrahedron(
+      write_file(dir, "tet_ascii.ply", ply_header("ascii", 4, 4) + kTetPlyBody));
   expect_clean_tetrahedron(write_file(dir, "tet_binary.ply",
                                       binary_ply({kTet[0], kTet[1], kTet[2], kTet[3]},
                                                  {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}})));
@@ -154,8 +158,8 @@ TEST(MeshIo, ReadsEachFormat) {
   expect_clean_tetrahedron(write_file(dir, "tet_binary.stl", binary_stl(tet_triangles())));
   // A binary STL whose 80-byte comment starts with "solid" (some exporters do this) is still
   // binary: its size matches its triangle count.
-  expect_clean_tetrahedron(write_file(dir, "tet_solid_header.stl",
-                                      binary_stl(tet_triangles(), -1, "solid but binary")));
+  expect_clean_tetrahedron(
+      write_file(dir, "tet_solid_header.stl", binary_stl(tet_triangles(), -1, "solid but binary")));
   // Extensions are case-insensitive.
   expect_clean_tetrahedron(write_file(dir, "TET.OBJ", kTetObj));
 }
@@ -202,11 +206,13 @@ TEST(MeshIo, EmptyFilesInEachFormat) {
   const fs::path dir = test_dir();
   EXPECT_TRUE(check_mesh_file(write_file(dir, "empty.obj", "")).has("empty"));
   EXPECT_TRUE(check_mesh_file(write_file(dir, "comments.obj", "# nothing\n")).has("empty"));
-  const ValidationReport no_faces = check_mesh_file(write_file(dir, "points.obj", "v 0 0 0\nv 1 0 0\n"));
+  const ValidationReport no_faces =
+      check_mesh_file(write_file(dir, "points.obj", "v 0 0 0\nv 1 0 0\n"));
   EXPECT_TRUE(no_faces.has("empty"));
   EXPECT_EQ(no_faces.vertices, 2u);
   EXPECT_TRUE(check_mesh_file(write_file(dir, "empty.off", "OFF\n0 0 0\n")).has("empty"));
-  EXPECT_TRUE(check_mesh_file(write_file(dir, "empty.ply", ply_header("ascii", 0, 0))).has("empty"));
+  EXPECT_TRUE(
+      check_mesh_file(write_file(dir, "empty.ply", ply_header("ascii", 0, 0))).has("empty"));
   EXPECT_TRUE(check_mesh_file(write_file(dir, "empty.stl", "solid x\nendsolid x\n")).has("empty"));
   EXPECT_TRUE(check_mesh_file(write_file(dir, "empty_binary.stl", binary_stl({}))).has("empty"));
   // A zero-byte OFF/PLY/STL is not even a header.
@@ -226,17 +232,19 @@ TEST(MeshIo, NonFiniteCoordinatesInEachFormat) {
   EXPECT_NE(obj.fatal_message().find("line 2"), std::string::npos) << obj.fatal_message();
   EXPECT_EQ(obj.vertices, 5u);
   // Underflow is not infinity: a coordinate of 1e-999 is just 0.
-  const LoadedMesh tiny = load_mesh(write_file(dir, "tiny.obj", "v 0 0 1e-999\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"));
+  const LoadedMesh tiny =
+      load_mesh(write_file(dir, "tiny.obj", "v 0 0 1e-999\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"));
   EXPECT_FALSE(tiny.report.has_fatal()) << tiny.report.summary();
   EXPECT_FALSE(tiny.report.has("non-finite-coordinate"));
 
-  const ValidationReport off = check_mesh_file(
-      write_file(dir, "nan.off", "OFF\n3 1 0\n0 0 0\nNaN 0 0\n0 1 0\n3 0 1 2\n"));
+  const ValidationReport off =
+      check_mesh_file(write_file(dir, "nan.off", "OFF\n3 1 0\n0 0 0\nNaN 0 0\n0 1 0\n3 0 1 2\n"));
   EXPECT_EQ(count_of(off, "non-finite-coordinate"), 1u) << off.summary();
 
-  const ValidationReport ply = check_mesh_file(write_file(
-      dir, "nan.ply", ply_header("ascii", 4, 4) + "0 0 0\n1 0 0\n0 1 0\nnan 0 1\n" +
-                          kTetPlyBody.substr(kTetPlyBody.find("3 0 2 1"))));
+  const ValidationReport ply =
+      check_mesh_file(write_file(dir, "nan.ply",
+                                 ply_header("ascii", 4, 4) + "0 0 0\n1 0 0\n0 1 0\nnan 0 1\n" +
+                                     kTetPlyBody.substr(kTetPlyBody.find("3 0 2 1"))));
   EXPECT_EQ(count_of(ply, "non-finite-coordinate"), 1u) << ply.summary();
 
   const ValidationReport plyb = check_mesh_file(write_file(
@@ -265,7 +273,8 @@ TEST(MeshIo, MalformedRecords) {
   EXPECT_TRUE(check_mesh_file(write_file(dir, "badref.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 x 3\n"))
                   .has("malformed"));
   EXPECT_TRUE(check_mesh_file(write_file(dir, "noheader.off", "4 4 0\n")).has("malformed"));
-  EXPECT_TRUE(check_mesh_file(write_file(dir, "noheader.ply", "format ascii 1.0\n")).has("malformed"));
+  EXPECT_TRUE(
+      check_mesh_file(write_file(dir, "noheader.ply", "format ascii 1.0\n")).has("malformed"));
   // Not ASCII ("solid") and not the size of the binary STL its header declares.
   EXPECT_TRUE(check_mesh_file(write_file(dir, "junk.stl", binary_stl(tet_triangles()) + "xx"))
                   .has("malformed"));
@@ -275,24 +284,24 @@ TEST(MeshIo, MalformedRecords) {
 
 TEST(MeshIo, OutOfRangeIndicesInEachFormat) {
   const fs::path dir = test_dir();
-  const ValidationReport obj = check_mesh_file(write_file(
-      dir, "range.obj", std::string(kTetObj) + "f 1 2 5\nf 0 1 2\nf -5 1 2\n"));
+  const ValidationReport obj = check_mesh_file(
+      write_file(dir, "range.obj", std::string(kTetObj) + "f 1 2 5\nf 0 1 2\nf -5 1 2\n"));
   EXPECT_EQ(count_of(obj, "index-out-of-range"), 3u) << obj.summary();
-  const ValidationReport huge = check_mesh_file(
-      write_file(dir, "huge.obj", std::string(kTetObj) + "f 1 2 99999999999\n"));
+  const ValidationReport huge =
+      check_mesh_file(write_file(dir, "huge.obj", std::string(kTetObj) + "f 1 2 99999999999\n"));
   EXPECT_TRUE(huge.has("index-out-of-range")) << huge.summary();
 
   const ValidationReport off = check_mesh_file(
       write_file(dir, "range.off", "OFF\n3 2 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n3 0 1 3\n"));
   EXPECT_EQ(count_of(off, "index-out-of-range"), 1u) << off.summary();
 
-  const ValidationReport ply = check_mesh_file(write_file(
-      dir, "range.ply", ply_header("ascii", 4, 5) + kTetPlyBody + "3 0 1 9\n"));
+  const ValidationReport ply = check_mesh_file(
+      write_file(dir, "range.ply", ply_header("ascii", 4, 5) + kTetPlyBody + "3 0 1 9\n"));
   EXPECT_EQ(count_of(ply, "index-out-of-range"), 1u) << ply.summary();
 
-  const ValidationReport plyb = check_mesh_file(write_file(
-      dir, "range_binary.ply",
-      binary_ply({kTet[0], kTet[1], kTet[2], kTet[3]}, {{0, 2, 1}, {0, 1, -1}})));
+  const ValidationReport plyb = check_mesh_file(
+      write_file(dir, "range_binary.ply",
+                 binary_ply({kTet[0], kTet[1], kTet[2], kTet[3]}, {{0, 2, 1}, {0, 1, -1}})));
   EXPECT_EQ(count_of(plyb, "index-out-of-range"), 1u) << plyb.summary();
 
   const std::string message = load_error((dir / "range.off").string()).what();
@@ -305,31 +314,40 @@ TEST(MeshIo, TruncatedFilesInEachFormat) {
   const fs::path dir = test_dir();
   const std::string stl = binary_stl(tet_triangles());
   // Cut inside the last triangle: OpenMesh would take it for ASCII and read nothing.
-  const ValidationReport stlb = check_mesh_file(write_file(dir, "cut.stl", stl.substr(0, stl.size() - 30)));
+  const ValidationReport stlb =
+      check_mesh_file(write_file(dir, "cut.stl", stl.substr(0, stl.size() - 30)));
   EXPECT_TRUE(stlb.has("truncated")) << stlb.summary();
-  EXPECT_NE(stlb.fatal_message().find("declares 4 triangles"), std::string::npos) << stlb.fatal_message();
+  EXPECT_NE(stlb.fatal_message().find("declares 4 triangles"), std::string::npos)
+      << stlb.fatal_message();
   // Header claims more triangles than present.
-  EXPECT_TRUE(check_mesh_file(write_file(dir, "short.stl", binary_stl(tet_triangles(), 6))).has("truncated"));
+  EXPECT_TRUE(check_mesh_file(write_file(dir, "short.stl", binary_stl(tet_triangles(), 6)))
+                  .has("truncated"));
   // Shorter than the header.
   EXPECT_TRUE(check_mesh_file(write_file(dir, "tiny.stl", stl.substr(0, 40))).has("truncated"));
 
   const std::string ascii = ascii_stl(tet_triangles());
-  EXPECT_TRUE(check_mesh_file(write_file(dir, "noend.stl", ascii_stl(tet_triangles(), false))).has("truncated"));
-  EXPECT_TRUE(check_mesh_file(write_file(dir, "midfacet.stl", ascii.substr(0, ascii.find("endloop") - 20)))
+  EXPECT_TRUE(check_mesh_file(write_file(dir, "noend.stl", ascii_stl(tet_triangles(), false)))
                   .has("truncated"));
+  EXPECT_TRUE(
+      check_mesh_file(write_file(dir, "midfacet.stl", ascii.substr(0, ascii.find("endloop") - 20)))
+          .has("truncated"));
 
   const std::string ply = binary_ply({kTet[0], kTet[1], kTet[2], kTet[3]},
                                      {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}});
-  const ValidationReport plyb = check_mesh_file(write_file(dir, "cut.ply", ply.substr(0, ply.size() - 5)));
+  const ValidationReport plyb =
+      check_mesh_file(write_file(dir, "cut.ply", ply.substr(0, ply.size() - 5)));
   EXPECT_TRUE(plyb.has("truncated")) << plyb.summary();
   EXPECT_NE(plyb.fatal_message().find("record 3 of 4"), std::string::npos) << plyb.fatal_message();
   const std::string plya = ply_header("ascii", 4, 4) + kTetPlyBody;
-  EXPECT_TRUE(check_mesh_file(write_file(dir, "cut_ascii.ply", plya.substr(0, plya.size() - 4))).has("truncated"));
-  EXPECT_TRUE(check_mesh_file(write_file(dir, "header.ply", "ply\nformat ascii 1.0\nelement vertex 3\n"))
+  EXPECT_TRUE(check_mesh_file(write_file(dir, "cut_ascii.ply", plya.substr(0, plya.size() - 4)))
                   .has("truncated"));
+  EXPECT_TRUE(
+      check_mesh_file(write_file(dir, "header.ply", "ply\nformat ascii 1.0\nelement vertex 3\n"))
+          .has("truncated"));
 
   const std::string off(kTetOff);
-  EXPECT_TRUE(check_mesh_file(write_file(dir, "cut.off", off.substr(0, off.size() - 3))).has("truncated"));
+  EXPECT_TRUE(
+      check_mesh_file(write_file(dir, "cut.off", off.substr(0, off.size() - 3))).has("truncated"));
   EXPECT_TRUE(check_mesh_file(write_file(dir, "cut_vertices.off", "OFF\n4 4 0\n0 0 0\n1 0 0\n"))
                   .has("truncated"));
 
@@ -342,7 +360,8 @@ TEST(MeshIo, TruncatedFilesInEachFormat) {
 TEST(MeshIo, DegenerateFacesAreCountedEvenWhenTheReaderDropsThem) {
   const fs::path dir = test_dir();
   // OBJ: OpenMesh drops "f 1 1 2" and "f 1 2" without a word.
-  const LoadedMesh obj = load_mesh(write_file(dir, "deg.obj", std::string(kTetObj) + "f 1 1 2\nf 1 2\n"));
+  const LoadedMesh obj =
+      load_mesh(write_file(dir, "deg.obj", std::string(kTetObj) + "f 1 1 2\nf 1 2\n"));
   EXPECT_EQ(obj.report.faces, 6u);
   EXPECT_EQ(count_of(obj.report, "degenerate-face"), 2u) << obj.report.summary();
   EXPECT_EQ(obj.mesh.triangles.size(), 4u);
@@ -352,7 +371,8 @@ TEST(MeshIo, DegenerateFacesAreCountedEvenWhenTheReaderDropsThem) {
   std::vector<Tri> tris = tet_triangles();
   tris.push_back({kTet[0], kTet[0], kTet[1]});
   for (const char* name : {"deg_binary.stl", "deg_ascii.stl"}) {
-    const std::string bytes = std::string(name) == "deg_binary.stl" ? binary_stl(tris) : ascii_stl(tris);
+    const std::string bytes =
+        std::string(name) == "deg_binary.stl" ? binary_stl(tris) : ascii_stl(tris);
     const LoadedMesh stl = load_mesh(write_file(dir, name, bytes));
     EXPECT_EQ(stl.report.faces, 5u) << name;
     EXPECT_EQ(count_of(stl.report, "degenerate-face"), 1u) << name << stl.report.summary();
@@ -360,16 +380,19 @@ TEST(MeshIo, DegenerateFacesAreCountedEvenWhenTheReaderDropsThem) {
   }
 
   // OFF and PLY pass repeated indices through: validation sees and drops them itself.
-  const LoadedMesh off = load_mesh(write_file(
-      dir, "deg.off", "OFF\n4 6 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n3 0 0 1\n2 0 1\n"));
+  const LoadedMesh off = load_mesh(write_file(dir, "deg.off",
+                                              "OFF\n4 6 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 "
+                                              "0 1 3\n3 0 3 2\n3 1 2 3\n3 0 0 1\n2 0 1\n"));
   EXPECT_EQ(count_of(off.report, "degenerate-face"), 2u) << off.report.summary();
-  const LoadedMesh ply = load_mesh(write_file(dir, "deg.ply", ply_header("ascii", 4, 5) + kTetPlyBody + "3 1 1 2\n"));
+  const LoadedMesh ply =
+      load_mesh(write_file(dir, "deg.ply", ply_header("ascii", 4, 5) + kTetPlyBody + "3 1 1 2\n"));
   EXPECT_EQ(count_of(ply.report, "degenerate-face"), 1u) << ply.report.summary();
 }
 
 TEST(MeshIo, AllDegenerateIsFatal) {
   const fs::path dir = test_dir();
-  const std::string path = write_file(dir, "line.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\nf 1 1 2\n");
+  const std::string path =
+      write_file(dir, "line.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\nf 1 1 2\n");
   const std::string message = load_error(path).what();
   EXPECT_NE(message.find("degenerate"), std::string::npos) << message;
 }
@@ -385,7 +408,8 @@ TEST(MeshIo, NonManifoldFacesAreKeptAndReported) {
   EXPECT_EQ(count_of(fin.report, "boundary-edge"), 2u);
   EXPECT_EQ(fin.mesh.triangles.size(), 5u);  // the fin is kept
 
-  const std::string flipped = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 2 4\nf 1 4 3\nf 2 3 4\n";
+  const std::string flipped =
+      "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 2 4\nf 1 4 3\nf 2 3 4\n";
   const LoadedMesh bad = load_mesh(write_file(dir, "flipped.obj", flipped));
   EXPECT_EQ(count_of(bad.report, "inconsistent-orientation"), 3u) << bad.report.summary();
   EXPECT_EQ(bad.mesh.triangles.size(), 4u);
@@ -393,8 +417,9 @@ TEST(MeshIo, NonManifoldFacesAreKeptAndReported) {
 
 TEST(MeshIo, InwardFacingMeshIsAWarning) {
   const fs::path dir = test_dir();
-  const LoadedMesh m = load_mesh(write_file(
-      dir, "inward.off", "OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 1 2\n3 0 3 1\n3 0 2 3\n3 1 3 2\n"));
+  const LoadedMesh m = load_mesh(
+      write_file(dir, "inward.off",
+                 "OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 1 2\n3 0 3 1\n3 0 2 3\n3 1 3 2\n"));
   EXPECT_EQ(count_of(m.report, "inward-facing"), 1u) << m.report.summary();
   EXPECT_LT(m.report.signed_volume, 0.0);
   EXPECT_FALSE(m.report.has_fatal());
@@ -404,8 +429,10 @@ TEST(MeshIo, OffCommentLinesAreAReaderMismatchNotGarbage) {
   // The OFF format allows comment lines; OpenMesh 9.0's reader misreads the whole file when it
   // meets one. Refusing is better than baking garbage.
   const fs::path dir = test_dir();
-  const ValidationReport r = check_mesh_file(write_file(
-      dir, "comment.off", "OFF\n# made by hand\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n"));
+  const ValidationReport r =
+      check_mesh_file(write_file(dir, "comment.off",
+                                 "OFF\n# made by hand\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 "
+                                 "1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n"));
   EXPECT_TRUE(r.has("reader-mismatch")) << r.summary();
   EXPECT_TRUE(r.has_fatal());
 }
@@ -415,7 +442,8 @@ TEST(MeshIo, OffCommentLinesAreAReaderMismatchNotGarbage) {
 TEST(MeshIo, OpenMeshChatterIsCapturedAndStreamsRestored) {
   const fs::path dir = test_dir();
   // The OBJ reader complains on omerr about a missing material library.
-  const std::string path = write_file(dir, "mtl.obj", "mtllib missing.mtl\n" + std::string(kTetObj));
+  const std::string path =
+      write_file(dir, "mtl.obj", "mtllib missing.mtl\n" + std::string(kTetObj));
   ::testing::internal::CaptureStderr();
   const LoadedMesh m = load_mesh(path);
   omerr() << "after-load" << std::endl;  // proves omerr is connected to stderr again

@@ -120,7 +120,8 @@ TEST(MeshSubdivide, ButterflyInterpolatesLoopSmooths) {
   // New butterfly vertices bulge out towards the sphere, past the flat midpoints (radius
   // cos(edge/2) ~ 0.97 for the 42-vertex icosphere).
   double mean_new = 0;
-  for (std::size_t v = sphere.positions.size(); v < b.positions.size(); ++v) mean_new += b.positions[v].norm();
+  for (std::size_t v = sphere.positions.size(); v < b.positions.size(); ++v)
+    mean_new += b.positions[v].norm();
   mean_new /= static_cast<double>(b.positions.size() - sphere.positions.size());
   EXPECT_GT(mean_new, 0.98);
 }
@@ -146,7 +147,8 @@ TEST(MeshSubdivide, NonManifoldFacesAreDetachedNotLost) {
     EXPECT_EQ(out.positions.size(), 5u + 2u + 8u);
     EXPECT_FALSE(r.has("unreferenced-vertex"));
     EXPECT_FALSE(r.has("degenerate-face"));
-    const std::size_t coincident = r.has("coincident-vertices") ? r.find("coincident-vertices")->count : 0;
+    const std::size_t coincident =
+        r.has("coincident-vertices") ? r.find("coincident-vertices")->count : 0;
     EXPECT_EQ(coincident, scheme == SubdivisionScheme::Butterfly ? 2u : 0u) << r.summary();
   }
 }
@@ -160,7 +162,8 @@ TEST(MeshSubdivide, HighValenceAndDegenerateStencils) {
     const float a = 2.0f * 3.14159265f * static_cast<float>(i) / kSpokes;
     fan.positions.push_back(V(std::cos(a), std::sin(a), 0));
   }
-  for (std::uint32_t i = 0; i < kSpokes; ++i) fan.triangles.push_back({0, 1 + i, 1 + (i + 1) % kSpokes});
+  for (std::uint32_t i = 0; i < kSpokes; ++i)
+    fan.triangles.push_back({0, 1 + i, 1 + (i + 1) % kSpokes});
   for (SubdivisionScheme scheme : kSchemes) {
     const Mesh out = subdivide(fan, 1, scheme);
     for (const V& p : out.positions) {
@@ -190,7 +193,8 @@ TEST(MeshSubdivide, IsolatedVerticesStayPut) {
 
 TEST(MeshSubdivide, RefusesImpossibleRequests) {
   const Mesh sphere = make_sphere(1);
-  EXPECT_THROW(subdivide_to(sphere, kMaxSubdividedVertices + 1, SubdivisionScheme::Loop), InputError);
+  EXPECT_THROW(subdivide_to(sphere, kMaxSubdividedVertices + 1, SubdivisionScheme::Loop),
+               InputError);
   EXPECT_THROW(subdivide(sphere, 40, SubdivisionScheme::Loop), InputError);
   Mesh points;
   points.positions = {V(0, 0, 0)};

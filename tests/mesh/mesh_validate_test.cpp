@@ -265,7 +265,8 @@ TEST(MeshValidate, PolygonsAreTriangulatedAlongTheBetterDiagonal) {
   const Mesh m = build_mesh(s);
   ASSERT_EQ(m.triangles.size(), 2u);
   for (const auto& t : m.triangles) {
-    const V n = (m.positions[t[1]] - m.positions[t[0]]).cross(m.positions[t[2]] - m.positions[t[0]]);
+    const V n =
+        (m.positions[t[1]] - m.positions[t[0]]).cross(m.positions[t[2]] - m.positions[t[0]]);
     EXPECT_GT(n.z(), 0.5f);  // both counter-clockwise from +z, neither a sliver
   }
   // Pentagon: 3 triangles, total area preserved.
@@ -276,14 +277,16 @@ TEST(MeshValidate, PolygonsAreTriangulatedAlongTheBetterDiagonal) {
   ASSERT_EQ(pm.triangles.size(), 3u);
   double area = 0;
   for (const auto& t : pm.triangles)
-    area += 0.5 * (pm.positions[t[1]] - pm.positions[t[0]]).cross(pm.positions[t[2]] - pm.positions[t[0]]).z();
+    area += 0.5 * (pm.positions[t[1]] - pm.positions[t[0]])
+                      .cross(pm.positions[t[2]] - pm.positions[t[0]])
+                      .z();
   EXPECT_NEAR(area, 5.0, 1e-6);  // shoelace area of the pentagon
 }
 
 TEST(MeshValidate, FatalIssuesComeFirstAndSummaryListsAll) {
   PolygonSoup s = tetrahedron();
-  s.faces.pop_back();              // warning: boundary
-  s.faces.push_back({0, 1, 9});    // fatal: out of range
+  s.faces.pop_back();            // warning: boundary
+  s.faces.push_back({0, 1, 9});  // fatal: out of range
   const ValidationReport r = validate(s);
   ASSERT_GE(r.issues.size(), 2u);
   EXPECT_EQ(r.issues.front().severity, Severity::Fatal);

@@ -60,14 +60,13 @@ TEST(BakeAuto, PerVertexRaysGoWhereTheShadowIsMixed) {
   const double near_mean = near_sum / near_n, far_mean = far_sum / far_n;
   EXPECT_GT(near_mean, 1.5 * far_mean);
   // Fewer rays than the uniform count it replaces, pilot included.
-  const double per_vertex_pilot = static_cast<double>(m.positions.size()) *
-                                  cli::kAutoVertexPilotRays;
-  EXPECT_LT(total + per_vertex_pilot,
-            static_cast<double>(m.positions.size()) * plan.options.rays);
+  const double per_vertex_pilot =
+      static_cast<double>(m.positions.size()) * cli::kAutoVertexPilotRays;
+  EXPECT_LT(total + per_vertex_pilot, static_cast<double>(m.positions.size()) * plan.options.rays);
   std::cout << "[ measure  ] E = 0.005, wide plane under an occluder: mean rays near the rim "
             << near_mean << ", far " << far_mean << "; " << total << " rays against "
-            << static_cast<double>(m.positions.size()) * plan.options.rays
-            << " uniform (" << plan.options.rays << " each)\n";
+            << static_cast<double>(m.positions.size()) * plan.options.rays << " uniform ("
+            << plan.options.rays << " each)\n";
   // A looser target never gives a vertex more rays.
   const cli::AutoPlan loose =
       cli::plan_auto_bake(m, lambert(), 0.01, render::builtin_environment());
@@ -100,17 +99,19 @@ TEST(BakeAuto, UniformRaysWhenAskedOrWhenNothingVaries) {
 TEST(BakeAuto, ShadowsOffOnlyWhenProven) {
   for (Mesh m : {test::dented_sphere(6, 55, 0.03f), test::sphere_with_satellite(5, 2.0f, 0.02f)}) {
     compute_frames(m);
-    const cli::AutoPlan plan = cli::plan_auto_bake(m, lambert(), 0.02, render::builtin_environment());
+    const cli::AutoPlan plan =
+        cli::plan_auto_bake(m, lambert(), 0.02, render::builtin_environment());
     EXPECT_TRUE(plan.options.shadows) << m.positions.size() << " vertices";
     const cli::AutoChoice& c = plan.choices[1];
     ASSERT_EQ(c.option, "--shadows");
     EXPECT_NE(c.reason.find("not proven"), std::string::npos) << c.reason;
-    std::cout << "[ measure  ] " << m.positions.size() << " vertices: --shadows " << c.value
-              << ": " << c.reason << "\n";
+    std::cout << "[ measure  ] " << m.positions.size() << " vertices: --shadows " << c.value << ": "
+              << c.reason << "\n";
   }
   for (Mesh m : {make_sphere(5), make_box(Eigen::Vector3f(1.0f, 0.5f, 2.0f), 8)}) {
     compute_frames(m);
-    const cli::AutoPlan plan = cli::plan_auto_bake(m, lambert(), 0.02, render::builtin_environment());
+    const cli::AutoPlan plan =
+        cli::plan_auto_bake(m, lambert(), 0.02, render::builtin_environment());
     EXPECT_FALSE(plan.options.shadows) << m.positions.size() << " vertices";
     EXPECT_EQ(plan.options.bounces, 0);
     EXPECT_EQ(plan.choices[1].reason.rfind("proven: ", 0), 0u) << plan.choices[1].reason;
@@ -136,7 +137,8 @@ TEST(BakeAuto, OrdersAreMeasuredUnderTheMapAndAMissIsPredicted) {
   const Mesh m = wide_plane();
   const cli::AutoPlan sky =
       cli::plan_auto_bake(m, lambert(), 0.05, render::builtin_environment(), false);
-  const cli::AutoPlan sun = cli::plan_auto_bake(m, lambert(), 0.05, sun_environment(2000.0f), false);
+  const cli::AutoPlan sun =
+      cli::plan_auto_bake(m, lambert(), 0.05, sun_environment(2000.0f), false);
   // The sun's energy in high bands needs a higher light order than the band-limited sky.
   EXPECT_GT(sun.options.order, sky.options.order);
   EXPECT_TRUE(sky.warnings.empty());
@@ -149,7 +151,8 @@ TEST(BakeAuto, OrdersAreMeasuredUnderTheMapAndAMissIsPredicted) {
     EXPECT_FALSE(sun.warnings.empty()) << sun.choices[2].reason;
   // A target out of reach within the caps (orders, 65536 rays) under the sun: a warning with
   // the figures, the most the caps allow, and a prediction above the target.
-  const cli::AutoPlan tight = cli::plan_auto_bake(m, lambert(), 1e-3, sun_environment(2000.0f), false);
+  const cli::AutoPlan tight =
+      cli::plan_auto_bake(m, lambert(), 1e-3, sun_environment(2000.0f), false);
   ASSERT_FALSE(tight.warnings.empty());
   EXPECT_NE(tight.warnings.front().find("truncation"), std::string::npos) << tight.warnings.front();
   EXPECT_GT(tight.truncation_error, 5e-4);

@@ -46,7 +46,8 @@ Image sampled_map(const Environment& f, int w, int h) {
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) {
       const Eigen::Vector3d v = f(sh::equirect_direction((x + 0.5) / w, (y + 0.5) / h));
-      for (int c = 0; c < 3; ++c) img.rgb[static_cast<std::size_t>(3 * (y * w + x) + c)] = float(v[c]);
+      for (int c = 0; c < 3; ++c)
+        img.rgb[static_cast<std::size_t>(3 * (y * w + x) + c)] = float(v[c]);
     }
   return img;
 }
@@ -170,7 +171,8 @@ TEST(TruncationProbe, ASunIsFoundAndItsTruncationIsLarge) {
   o.material.albedo = {0.8f, 0.8f, 0.8f};
   o.max_light_order = NL;
   o.samples = 1024;
-  const cli::TruncationProbe p = cli::probe_truncation(sc.plane, sc.vertices, sc.views, sc.env, sc.sh, o);
+  const cli::TruncationProbe p =
+      cli::probe_truncation(sc.plane, sc.vertices, sc.views, sc.env, sc.sh, o);
   EXPECT_GT(p.rays, 0u);
   EXPECT_GT(p.at(3, 1), p.at(8, 1));
   EXPECT_GT(p.at(8, 1), p.at(12, 1));
@@ -193,12 +195,14 @@ TEST(TruncationProbe, TheBoundCoversTheConvergedErrorUnderASun) {
   o.material.albedo = {0.8f, 0.8f, 0.8f};
   o.max_light_order = NL;
   o.samples = 16384;
-  const cli::TruncationProbe truth = cli::probe_truncation(sc.plane, sc.vertices, sc.views, sc.env, sc.sh, o);
+  const cli::TruncationProbe truth =
+      cli::probe_truncation(sc.plane, sc.vertices, sc.views, sc.env, sc.sh, o);
   o.samples = 256;
   int checked = 0, covered = 0;
   for (std::uint64_t seed = 1; seed <= 8; ++seed) {
     o.seed = seed;
-    const cli::TruncationProbe p = cli::probe_truncation(sc.plane, sc.vertices, sc.views, sc.env, sc.sh, o);
+    const cli::TruncationProbe p =
+        cli::probe_truncation(sc.plane, sc.vertices, sc.views, sc.env, sc.sh, o);
     for (int n = 4; n <= NL; ++n) {
       ++checked;
       covered += p.upper(n, 1) >= truth.at(n, 1);

@@ -68,7 +68,8 @@ Mesh scaled(Mesh m, float s) {
 std::vector<std::uint8_t> visibility(const RayCaster& rc, const VertexData& d,
                                      const std::vector<V>& dirs) {
   std::vector<std::uint8_t> vis(d.positions.size() * dirs.size(), 7);
-  rc.vertex_visibility(d.positions, d.normals, d.errors, d.frames, 0, d.positions.size(), dirs, vis.data());
+  rc.vertex_visibility(d.positions, d.normals, d.errors, d.frames, 0, d.positions.size(), dirs,
+                       vis.data());
   return vis;
 }
 std::vector<RayHit> hits(const RayCaster& rc, const VertexData& d, const std::vector<V>& dirs) {
@@ -90,7 +91,8 @@ V interpolate(const Mesh& m, const RayHit& h) {
   return (1 - h.u - h.v) * m.positions[t[0]] + h.u * m.positions[t[1]] + h.v * m.positions[t[2]];
 }
 
-std::size_t count_different(const std::vector<std::uint8_t>& a, const std::vector<std::uint8_t>& b) {
+std::size_t count_different(const std::vector<std::uint8_t>& a,
+                            const std::vector<std::uint8_t>& b) {
   std::size_t n = 0;
   for (std::size_t i = 0; i < a.size(); ++i) n += a[i] != b[i];
   return n;
@@ -184,17 +186,22 @@ TEST(RayCaster, PreconditionViolationsAreInternalErrors) {
   const std::vector<V> dirs = cosine_hemisphere_samples(8, 1);
   std::vector<std::uint8_t> vis(d.positions.size() * dirs.size());
   const std::size_t nv = d.positions.size();
-  EXPECT_THROW(rc.vertex_visibility(d.positions, d.normals, d.errors, d.frames, 2, 1, dirs, vis.data()),
-               InternalError);
-  EXPECT_THROW(rc.vertex_visibility(d.positions, d.normals, d.errors, d.frames, 0, nv + 1, dirs, vis.data()),
-               InternalError);
+  EXPECT_THROW(
+      rc.vertex_visibility(d.positions, d.normals, d.errors, d.frames, 2, 1, dirs, vis.data()),
+      InternalError);
+  EXPECT_THROW(
+      rc.vertex_visibility(d.positions, d.normals, d.errors, d.frames, 0, nv + 1, dirs, vis.data()),
+      InternalError);
   std::vector<V> short_normals(d.normals.begin(), d.normals.end() - 1);
-  EXPECT_THROW(rc.vertex_visibility(d.positions, short_normals, d.errors, d.frames, 0, 1, dirs, vis.data()),
-               InternalError);
-  EXPECT_THROW(rc.vertex_visibility(d.positions, d.normals, short_normals, d.frames, 0, 1, dirs, vis.data()),
-               InternalError);
-  EXPECT_THROW(rc.vertex_visibility(d.positions, d.normals, d.errors, d.frames, 0, 1, dirs, nullptr),
-               InternalError);
+  EXPECT_THROW(
+      rc.vertex_visibility(d.positions, short_normals, d.errors, d.frames, 0, 1, dirs, vis.data()),
+      InternalError);
+  EXPECT_THROW(
+      rc.vertex_visibility(d.positions, d.normals, short_normals, d.frames, 0, 1, dirs, vis.data()),
+      InternalError);
+  EXPECT_THROW(
+      rc.vertex_visibility(d.positions, d.normals, d.errors, d.frames, 0, 1, dirs, nullptr),
+      InternalError);
   EXPECT_THROW(rc.occluded(d.positions.data(), d.normals.data(), 1, -1.0f, vis.data()),
                InternalError);
 }
@@ -204,10 +211,11 @@ TEST(RayCaster, EmptyRangesWriteNothing) {
   const Mesh m = make_box();
   const VertexData d = vertex_data(m);
   const RayCaster rc(m);
-  rc.vertex_visibility(d.positions, d.normals, d.errors, d.frames, 3, 3, cosine_hemisphere_samples(8, 1),
-                       nullptr);
+  rc.vertex_visibility(d.positions, d.normals, d.errors, d.frames, 3, 3,
+                       cosine_hemisphere_samples(8, 1), nullptr);
   rc.vertex_visibility(d.positions, d.normals, d.errors, d.frames, 0, 5, {}, nullptr);
-  rc.vertex_hits(d.positions, d.normals, d.errors, d.frames, 4, 4, cosine_hemisphere_samples(8, 1), nullptr);
+  rc.vertex_hits(d.positions, d.normals, d.errors, d.frames, 4, 4, cosine_hemisphere_samples(8, 1),
+                 nullptr);
   rc.occluded(nullptr, nullptr, 0, 0.0f, nullptr);
   rc.intersect(nullptr, nullptr, 0, 0.0f, nullptr);
 }
@@ -298,8 +306,9 @@ TEST(RayCaster, SphereVertexSeesEverything) {
     const auto vis = visibility(rc, d, dirs);
     EXPECT_EQ(std::count(vis.begin(), vis.end(), 1), static_cast<long>(vis.size())) << name(b);
     const auto h = hits(rc, d, dirs);
-    EXPECT_TRUE(std::all_of(h.begin(), h.end(), [](const RayHit& x) { return x.prim == RayHit::kNoHit; }))
-        << name(b);
+    EXPECT_TRUE(std::all_of(h.begin(), h.end(), [](const RayHit& x) {
+      return x.prim == RayHit::kNoHit;
+    })) << name(b);
   }
 }
 
@@ -325,7 +334,8 @@ TEST(RayCaster, PointInsideClosedBoxSeesNothing) {
           << name(b) << " from " << origin.transpose();
       std::vector<RayHit> h(dirs.size());
       rc.intersect(origins.data(), dirs.data(), dirs.size(), 0.0f, h.data());
-      EXPECT_TRUE(std::none_of(h.begin(), h.end(), [](const RayHit& x) { return x.prim == RayHit::kNoHit; }));
+      EXPECT_TRUE(std::none_of(h.begin(), h.end(),
+                               [](const RayHit& x) { return x.prim == RayHit::kNoHit; }));
     }
   }
 }
@@ -343,11 +353,15 @@ TEST(RayCaster, RaysThroughSharedEdgesDoNotLeak) {
       std::vector<V> dirs;
       for (const auto& t : m.triangles)
         for (int k = 0; k < 3; ++k)
-          dirs.push_back((0.5f * (m.positions[t[std::size_t(k)]] + m.positions[t[std::size_t(k + 1) % 3]]) - origin).normalized());
+          dirs.push_back(
+              (0.5f * (m.positions[t[std::size_t(k)]] + m.positions[t[std::size_t(k + 1) % 3]]) -
+               origin)
+                  .normalized());
       const std::vector<V> origins(dirs.size(), origin);
       std::vector<std::uint8_t> vis(dirs.size(), 7);
       rc.occluded(origins.data(), dirs.data(), dirs.size(), 0.0f, vis.data());
-      EXPECT_EQ(std::count(vis.begin(), vis.end(), 1), 0) << name(b) << " from " << origin.transpose();
+      EXPECT_EQ(std::count(vis.begin(), vis.end(), 1), 0)
+          << name(b) << " from " << origin.transpose();
     }
   }
 }
@@ -405,7 +419,8 @@ TEST(RayCaster, TorusSelfShadowing) {
   const RayCaster rc(m);
   const auto vis = visibility(rc, d, dirs);
   auto blocked = [&](std::size_t v) {
-    return std::count(vis.begin() + long(v * dirs.size()), vis.begin() + long((v + 1) * dirs.size()), 0);
+    return std::count(vis.begin() + long(v * dirs.size()),
+                      vis.begin() + long((v + 1) * dirs.size()), 0);
   };
   std::size_t outer = 0, inner = 0;
   for (std::size_t v = 0; v < m.positions.size(); ++v) {
@@ -526,8 +541,7 @@ TEST(RayCaster, NarrowGapBetweenPlatesBlocksWhatTheClosedFormSays) {
     std::size_t under = 0;
     for (std::size_t v = 0; v < ground; ++v) {
       const V p = d.positions[v];
-      const double expected =
-          plane_occluder_projected_solid_angle(params, p.x(), p.y()) / kPi;
+      const double expected = plane_occluder_projected_solid_angle(params, p.x(), p.y()) / kPi;
       const double blocked = 1 - visible_fraction(vis, S, v, v + 1);
       // 5 binomial sigmas (as PlaneOccluderBlocksProjectedSolidAngle), at least one ray.
       const double sigma = std::sqrt(std::max(expected * (1 - expected), 1.0 / S) / S);
@@ -584,7 +598,8 @@ TEST(RayCaster, ConvexMeshesHaveNoSelfIntersectionAtAnyScale) {
           for (float e : {1e-2f, 1e-3f, 1e-4f})
             for (int k = 0; k < 8; ++k) {
               const float a = float(k) * float(kPi) / 4;
-              add((std::cos(e) * (std::cos(a) * t + std::sin(a) * bt) + std::sin(e) * n).normalized());
+              add((std::cos(e) * (std::cos(a) * t + std::sin(a) * bt) + std::sin(e) * n)
+                      .normalized());
             }
           for (int axis = 0; axis < 3; ++axis) {  // the box faces through v
             const float q = c.mesh.positions[v][axis];
@@ -636,9 +651,12 @@ TEST(RayCaster, ClosestHitsReproduceHitPoints) {
         EXPECT_LT((interpolate(m, h[i]) - p).norm(), kHitPointTolerance) << name(b) << " ray " << i;
         // The exit face: the axis where the ray meets |coordinate| = 1 first.
         Eigen::Index axis;
-        (V::Ones() - origin.cwiseProduct(dirs[i].cwiseSign())).cwiseQuotient(dirs[i].cwiseAbs()).minCoeff(&axis);
+        (V::Ones() - origin.cwiseProduct(dirs[i].cwiseSign()))
+            .cwiseQuotient(dirs[i].cwiseAbs())
+            .minCoeff(&axis);
         const auto& tri = m.triangles[h[i].prim];
-        const V n = (m.positions[tri[1]] - m.positions[tri[0]]).cross(m.positions[tri[2]] - m.positions[tri[0]]);
+        const V n = (m.positions[tri[1]] - m.positions[tri[0]])
+                        .cross(m.positions[tri[2]] - m.positions[tri[0]]);
         EXPECT_GT(n[axis] * dirs[i][axis], 0.0f) << "outward normal of the exit face";
       }
     }
@@ -661,8 +679,8 @@ TEST(RayCaster, VertexHitsAgreeWithVisibilityAndGeometry) {
     for (std::size_t v = 0; v < 33 * 33; v += 7) {
       for (std::size_t k = 0; k < dirs.size(); ++k) {
         const std::size_t i = v * dirs.size() + k;
-        const V origin = spawn_origin(d.positions[v], d.normals[v], d.errors[v],
-                                      d.frames[v] * dirs[k]);
+        const V origin =
+            spawn_origin(d.positions[v], d.normals[v], d.errors[v], d.frames[v] * dirs[k]);
         ASSERT_EQ(vis[i] == 0, h[i].prim != RayHit::kNoHit) << name(b) << " vertex " << v;
         if (h[i].prim == RayHit::kNoHit) continue;
         ++hit_count;
@@ -747,15 +765,18 @@ TEST(RayCaster, MultithreadedMatchesSingleThreaded) {
         // Interleaved small slices so the threads really overlap in time.
         for (std::size_t v0 = t * 16; v0 < nv; v0 += threads * 16) {
           const std::size_t v1 = std::min(nv, v0 + 16);
-          rc.vertex_visibility(d.positions, d.normals, d.errors, d.frames, v0, v1, dirs, vis.data() + v0 * dirs.size());
-          rc.vertex_hits(d.positions, d.normals, d.errors, d.frames, v0, v1, dirs, hit.data() + v0 * dirs.size());
+          rc.vertex_visibility(d.positions, d.normals, d.errors, d.frames, v0, v1, dirs,
+                               vis.data() + v0 * dirs.size());
+          rc.vertex_hits(d.positions, d.normals, d.errors, d.frames, v0, v1, dirs,
+                         hit.data() + v0 * dirs.size());
         }
       });
     for (auto& th : pool) th.join();
     EXPECT_EQ(vis, ref_vis) << name(b);
     std::size_t mismatched = 0;
     for (std::size_t i = 0; i < hit.size(); ++i)
-      mismatched += hit[i].prim != ref_hits[i].prim || hit[i].u != ref_hits[i].u || hit[i].v != ref_hits[i].v;
+      mismatched +=
+          hit[i].prim != ref_hits[i].prim || hit[i].u != ref_hits[i].u || hit[i].v != ref_hits[i].v;
     EXPECT_EQ(mismatched, 0u) << name(b);
   }
 }

@@ -90,8 +90,10 @@ TEST(ClusterColours, DeterministicAndPerVertexLinear) {
     }
   }
   // Same id, same colour; different ids, different colours.
-  EXPECT_EQ(std::vector<float>(a.begin(), a.begin() + 3), std::vector<float>(a.begin() + 9, a.begin() + 12));
-  EXPECT_NE(std::vector<float>(a.begin(), a.begin() + 3), std::vector<float>(a.begin() + 3, a.begin() + 6));
+  EXPECT_EQ(std::vector<float>(a.begin(), a.begin() + 3),
+            std::vector<float>(a.begin() + 9, a.begin() + 12));
+  EXPECT_NE(std::vector<float>(a.begin(), a.begin() + 3),
+            std::vector<float>(a.begin() + 3, a.begin() + 6));
   // A fixed value: id 0 has hue 0 (red) at the bright level.
   float zero[3];
   prt::render::cluster_colour_srgb(0, zero);
@@ -196,8 +198,8 @@ TEST(ErrorColours, PowerOfTenMaximumIsTheTopColour) {
 }
 
 TEST(ErrorColours, AllZeroErrorsAndZeroNormGiveTheLowestColour) {
-  for (const CpcaFile& f : {file_with({0, 1, 0}, 2, {0, 0, 0}, 5.0),
-                            file_with({0, 1, 0}, 2, {1, 2, 3}, 0.0)}) {
+  for (const CpcaFile& f :
+       {file_with({0, 1, 0}, 2, {0, 0, 0}, 5.0), file_with({0, 1, 0}, 2, {1, 2, 3}, 0.0)}) {
     const prt::render::HeatMap h = prt::render::error_colours(f);
     EXPECT_EQ(h.max_error, 0.0);
     EXPECT_EQ(h.hi, 0.0);
@@ -211,10 +213,14 @@ TEST(ErrorColours, AllZeroErrorsAndZeroNormGiveTheLowestColour) {
 
 TEST(ErrorColours, CompressedFileMatchesItsStoredErrors) {
   // A real file: random diffuse bake compressed to 2 clusters, 1 PCA vector.
-  const prt::BakeFile bake = prt::test::random_bake(
-      {.kind = prt::TransferKind::Diffuse, .light_order = 3, .vertices = 20, .triangles = 4,
-       .range = 1.0f, .random_triangles = false, .bounces = 0},
-      3);
+  const prt::BakeFile bake = prt::test::random_bake({.kind = prt::TransferKind::Diffuse,
+                                                     .light_order = 3,
+                                                     .vertices = 20,
+                                                     .triangles = 4,
+                                                     .range = 1.0f,
+                                                     .random_triangles = false,
+                                                     .bounces = 0},
+                                                    3);
   prt::cpca::Options o;
   o.clusters = 2;
   o.pca = 1;

@@ -65,9 +65,16 @@ struct Spec {
 // A bake with random positions, random right-handed unit frames, triangles and transfer in
 // [-1, 1] (tests/test_bake.h).
 BakeFile make_bake(const Spec& s, unsigned seed) {
-  return random_bake({.kind = s.kind, .channels = s.channels, .light_order = s.light_order,
-                      .exit_order = s.exit_order, .vertices = s.vertices, .triangles = s.triangles,
-                      .range = 1.0f, .random_triangles = false, .rays = 64, .bounces = 0},
+  return random_bake({.kind = s.kind,
+                      .channels = s.channels,
+                      .light_order = s.light_order,
+                      .exit_order = s.exit_order,
+                      .vertices = s.vertices,
+                      .triangles = s.triangles,
+                      .range = 1.0f,
+                      .random_triangles = false,
+                      .rays = 64,
+                      .bounces = 0},
                      seed);
 }
 
@@ -179,8 +186,8 @@ prt::cpca::Model tiny_model(std::size_t dims) {
 }
 
 CpcaFile tiny_file(TransferKind kind, std::uint32_t channels, const prt::cpca::Model& m) {
-  return prt::make_cpca_file(tiny_bake(kind, channels), m, prt::cpca::Stats{},
-                             prt::cpca::Options{}, false);
+  return prt::make_cpca_file(tiny_bake(kind, channels), m, prt::cpca::Stats{}, prt::cpca::Options{},
+                             false);
 }
 
 TEST(ShadingConstants, TinyDiffuseGreyMatchesHandValues) {
@@ -214,8 +221,10 @@ TEST(ShadingConstants, TinyExitRgbMatchesHandValues) {
   // D = 3 channels x 4 rows x 4 cols = 48; entry (tc, r, j) at (tc * 4 + r) * 4 + j.
   prt::cpca::Model m = tiny_model(48);
   for (int tc = 0; tc < 3; ++tc)  // cluster 0 mean: (tc + 1) I per channel
-    for (int r = 0; r < 4; ++r) m.means[static_cast<std::size_t>((tc * 4 + r) * 4 + r)] = float(tc + 1);
-  for (int q = 0; q < 16; ++q) m.basis[static_cast<std::size_t>(q)] = 1.0f;  // cluster 0: ones, channel 0
+    for (int r = 0; r < 4; ++r)
+      m.means[static_cast<std::size_t>((tc * 4 + r) * 4 + r)] = float(tc + 1);
+  for (int q = 0; q < 16; ++q)
+    m.basis[static_cast<std::size_t>(q)] = 1.0f;  // cluster 0: ones, channel 0
   for (int j = 0; j < 4; ++j)  // cluster 1 mean: channel 2, row 3 = (1, 2, 3, 4); vector zero
     m.means[48 + static_cast<std::size_t>((2 * 4 + 3) * 4 + j)] = float(j + 1);
   const CpcaFile f = tiny_file(TransferKind::Exit, 3, m);
@@ -433,22 +442,30 @@ TEST(ShadingEnvironment, ProjectionMatchesQuadratureAtOrder8) {
 // ---- Errors ------------------------------------------------------------------------------------
 
 TEST(ShadingErrors, WrongLightingOrder) {
-  const CpcaFile f = compressed_file(make_bake({TransferKind::Diffuse, 1, 3, 0, 6, 2}, 50), 2, 1, true);
+  const CpcaFile f =
+      compressed_file(make_bake({TransferKind::Diffuse, 1, 3, 0, 6, 2}, 50), 2, 1, true);
   const Lighting l = random_lighting(4, 1);
   std::vector<float> rgb;
   expect_input_error([&] { prt::render::compute_constants(f, l); }, "lighting", "order 4");
-  expect_input_error([&] { prt::render::vertex_radiance_uncompressed(f, l, {0, 0, 1}, &rgb); },
-                     "lighting", "light order 3");
+  expect_input_error(
+      [&] {
+        prt::render::vertex_radiance_uncompressed(f, l, {0, 0, 1}, &rgb);
+      },
+      "lighting", "light order 3");
 }
 
 TEST(ShadingErrors, WrongLightingSize) {
-  const CpcaFile f = compressed_file(make_bake({TransferKind::Exit, 3, 2, 2, 6, 2}, 51), 2, 1, true);
+  const CpcaFile f =
+      compressed_file(make_bake({TransferKind::Exit, 3, 2, 2, 6, 2}, 51), 2, 1, true);
   Lighting l = random_lighting(2, 1);
   l.rgb.pop_back();
   std::vector<float> rgb;
   expect_input_error([&] { prt::render::compute_constants(f, l); }, "lighting", "11 coefficients");
-  expect_input_error([&] { prt::render::vertex_radiance_uncompressed(f, l, {0, 0, 1}, &rgb); },
-                     "lighting", "needs 12");
+  expect_input_error(
+      [&] {
+        prt::render::vertex_radiance_uncompressed(f, l, {0, 0, 1}, &rgb);
+      },
+      "lighting", "needs 12");
   expect_input_error([&] { prt::render::rotate(l, Eigen::Matrix3d::Identity()); }, "lighting",
                      "needs 12");
   Lighting empty;
@@ -460,36 +477,52 @@ TEST(ShadingErrors, WrongLightingSize) {
 // An incident file is rendered with a lobe of its light order: without one, or with one of
 // another order, the caller has a bug.
 TEST(ShadingErrors, IncidentFileNeedsALobeOfItsOrder) {
-  const CpcaFile f = compressed_file(make_bake({TransferKind::Incident, 1, 2, 0, 6, 2}, 52), 2, 1, true);
+  const CpcaFile f =
+      compressed_file(make_bake({TransferKind::Incident, 1, 2, 0, 6, 2}, 52), 2, 1, true);
   const Lighting l = random_lighting(2, 1);
   const ClusterConstants c = prt::render::compute_constants(f, l);
   std::vector<float> rgb;
-  expect_internal_error([&] { prt::render::vertex_radiance_uncompressed(f, l, {0, 0, 1}, &rgb); },
-                        "lobe");
+  expect_internal_error(
+      [&] {
+        prt::render::vertex_radiance_uncompressed(f, l, {0, 0, 1}, &rgb);
+      },
+      "lobe");
   expect_internal_error([&] { prt::render::vertex_radiance(f, c, {0, 0, 1}, &rgb); }, "lobe");
   const auto wrong = lobe_of("lambert", 3, 1, 1, 1);
   expect_internal_error(
-      [&] { prt::render::vertex_radiance(f, c, {0, 0, 1}, &rgb, &wrong); }, "light order 2");
+      [&] {
+        prt::render::vertex_radiance(f, c, {0, 0, 1}, &rgb, &wrong);
+      },
+      "light order 2");
   const auto right = lobe_of("lambert", 2, 1, 1, 1);
   prt::render::vertex_radiance(f, c, {0, 0, 1}, &rgb, &right);
   EXPECT_EQ(rgb.size(), 18u);
 }
 
 TEST(ShadingErrors, MissingReference) {
-  const CpcaFile f = compressed_file(make_bake({TransferKind::Diffuse, 1, 2, 0, 6, 2}, 53), 2, 1, false);
+  const CpcaFile f =
+      compressed_file(make_bake({TransferKind::Diffuse, 1, 2, 0, 6, 2}, 53), 2, 1, false);
   const Lighting l = random_lighting(2, 1);
   std::vector<float> rgb;
-  expect_input_error([&] { prt::render::vertex_radiance_uncompressed(f, l, {0, 0, 1}, &rgb); },
-                     "cpca", "--keep-uncompressed");
+  expect_input_error(
+      [&] {
+        prt::render::vertex_radiance_uncompressed(f, l, {0, 0, 1}, &rgb);
+      },
+      "cpca", "--keep-uncompressed");
 }
 
 TEST(ShadingErrors, ConstantsOfAnotherFileAreAnInternalError) {
-  const CpcaFile f = compressed_file(make_bake({TransferKind::Diffuse, 1, 2, 0, 6, 2}, 54), 3, 1, false);
-  const CpcaFile g = compressed_file(make_bake({TransferKind::Diffuse, 1, 2, 0, 6, 2}, 55), 2, 1, false);
+  const CpcaFile f =
+      compressed_file(make_bake({TransferKind::Diffuse, 1, 2, 0, 6, 2}, 54), 3, 1, false);
+  const CpcaFile g =
+      compressed_file(make_bake({TransferKind::Diffuse, 1, 2, 0, 6, 2}, 55), 2, 1, false);
   const ClusterConstants c = prt::render::compute_constants(g, random_lighting(2, 1));
   std::vector<float> rgb;
-  expect_internal_error([&] { prt::render::vertex_radiance(f, c, {0, 0, 1}, &rgb); },
-                        "vertex_radiance");
+  expect_internal_error(
+      [&] {
+        prt::render::vertex_radiance(f, c, {0, 0, 1}, &rgb);
+      },
+      "vertex_radiance");
 }
 
 // ---- Cluster constants against the plain double loop ------------------------------------------
@@ -613,10 +646,18 @@ BakeFile unshadowed_bake(TransferKind kind, std::uint32_t channels, std::uint32_
                          std::uint32_t exit_order, std::uint32_t vertices,
                          const std::string& material, const std::string& options_json,
                          unsigned seed) {
-  BakeFile b = random_bake({.kind = kind, .channels = channels, .light_order = light_order,
-                            .exit_order = exit_order, .vertices = vertices, .triangles = 2,
-                            .range = 1.0f, .random_triangles = false, .rays = 64, .bounces = 0,
-                            .shadows = false, .options_json = options_json},
+  BakeFile b = random_bake({.kind = kind,
+                            .channels = channels,
+                            .light_order = light_order,
+                            .exit_order = exit_order,
+                            .vertices = vertices,
+                            .triangles = 2,
+                            .range = 1.0f,
+                            .random_triangles = false,
+                            .rays = 64,
+                            .bounces = 0,
+                            .shadows = false,
+                            .options_json = options_json},
                            seed);
   b.header.material = material;
   b.header.projection = "ls";
@@ -624,9 +665,7 @@ BakeFile unshadowed_bake(TransferKind kind, std::uint32_t channels, std::uint32_
   return b;
 }
 
-CpcaFile file_of(const BakeFile& b, bool reference) {
-  return compressed_file(b, 2, 0, reference);
-}
+CpcaFile file_of(const BakeFile& b, bool reference) { return compressed_file(b, 2, 0, reference); }
 
 // The bake's convention (host/bake/bake.h) with V = 1 applied by hand: every row of the local
 // transfer rotated into the world frame, r <- Rot(F_p) r, times the albedo of each channel.
@@ -642,8 +681,9 @@ void fill_reference_transfer(const prt::render::UnshadowedTransfer& t, BakeFile*
     const Eigen::JacobiSVD<Eigen::Matrix3d> svd(frame, Eigen::ComputeFullU | Eigen::ComputeFullV);
     const prt::sh::Rotation rot(t.light_order, svd.matrixU() * svd.matrixV().transpose());
     for (std::size_t r = 0; r < rows; ++r) {
-      const std::vector<double> local(t.local.begin() + static_cast<std::ptrdiff_t>(r * cols),
-                                      t.local.begin() + static_cast<std::ptrdiff_t>((r + 1) * cols));
+      const std::vector<double> local(
+          t.local.begin() + static_cast<std::ptrdiff_t>(r * cols),
+          t.local.begin() + static_cast<std::ptrdiff_t>((r + 1) * cols));
       const std::vector<double> global = rot.apply(local);
       for (std::size_t c = 0; c < h.channels; ++c)
         for (std::size_t j = 0; j < cols; ++j)
@@ -750,8 +790,8 @@ TEST(ShadingUnshadowed, DiffuseUnderLinearLightIsTwoThirdsADotN) {
 void expect_matches_reference(TransferKind kind, std::uint32_t channels, std::uint32_t light,
                               std::uint32_t exit, const std::string& material, double r, double g,
                               double b, unsigned seed) {
-  BakeFile bake = unshadowed_bake(kind, channels, light, exit, 1100, material,
-                                  albedo_json(r, g, b), seed);
+  BakeFile bake =
+      unshadowed_bake(kind, channels, light, exit, 1100, material, albedo_json(r, g, b), seed);
   const auto t = prt::render::unshadowed_transfer(file_of(bake, false));
   fill_reference_transfer(t, &bake);
   const CpcaFile f = file_of(bake, true);
@@ -805,14 +845,13 @@ TEST(ShadingUnshadowed, LambertExitIsTheDiffuseValueFromEveryView) {
 TEST(ShadingUnshadowed, PhongExitIsTheProjectedBrdfOperator) {
   const int light = 3, exit_order = 5;
   const double albedo[3] = {0.9, 0.6, 0.3};
-  const CpcaFile f = file_of(unshadowed_bake(TransferKind::Exit, 3, light, exit_order, 8,
-                                             "phong:8", albedo_json(0.9, 0.6, 0.3), 31),
+  const CpcaFile f = file_of(unshadowed_bake(TransferKind::Exit, 3, light, exit_order, 8, "phong:8",
+                                             albedo_json(0.9, 0.6, 0.3), 31),
                              false);
   const auto t = prt::render::unshadowed_transfer(f);
   const prt::Material mat = prt::parse_material("phong:8", Eigen::Vector3f::Ones());
-  const Eigen::MatrixXd pb =
-      prt::projection_operator(prt::Projection::LeastSquares, exit_order) *
-      prt::brdf_operator(mat, exit_order, light);
+  const Eigen::MatrixXd pb = prt::projection_operator(prt::Projection::LeastSquares, exit_order) *
+                             prt::brdf_operator(mat, exit_order, light);
   const Lighting l = random_lighting(light, 31);
   const Eigen::Vector3d eye(0.5, -1, 6);
   std::vector<float> got;
@@ -823,7 +862,8 @@ TEST(ShadingUnshadowed, PhongExitIsTheProjectedBrdfOperator) {
     frame << f.mesh.tangents[p].cast<double>(), f.mesh.bitangents[p].cast<double>(),
         f.mesh.normals[p].cast<double>();
     const Eigen::JacobiSVD<Eigen::Matrix3d> svd(frame, Eigen::ComputeFullU | Eigen::ComputeFullV);
-    const prt::sh::Rotation to_local(light, (svd.matrixU() * svd.matrixV().transpose()).transpose());
+    const prt::sh::Rotation to_local(light,
+                                     (svd.matrixU() * svd.matrixV().transpose()).transpose());
     Eigen::Vector3d v =
         (frame.transpose() * (eye - f.mesh.positions[p].cast<double>()).normalized()).normalized();
     if (v.z() < 0) v = Eigen::Vector3d(v.x(), v.y(), 0).normalized();  // the horizon rule
@@ -1004,17 +1044,24 @@ TEST(ShadingUnshadowed, LightingIsChecked) {
   const auto t = prt::render::unshadowed_transfer(f);
   std::vector<float> rgb;
   expect_input_error(
-      [&] { prt::render::vertex_radiance_unshadowed(f, t, random_lighting(2, 1), {0, 0, 1}, &rgb); },
+      [&] {
+        prt::render::vertex_radiance_unshadowed(f, t, random_lighting(2, 1), {0, 0, 1}, &rgb);
+      },
       "lighting", "order 2");
   Lighting l = random_lighting(3, 1);
   l.rgb.pop_back();
-  expect_input_error([&] { prt::render::vertex_radiance_unshadowed(f, t, l, {0, 0, 1}, &rgb); },
-                     "lighting", "needs 27");
+  expect_input_error(
+      [&] {
+        prt::render::vertex_radiance_unshadowed(f, t, l, {0, 0, 1}, &rgb);
+      },
+      "lighting", "needs 27");
   // A transfer of another file is a bug of the caller.
   const CpcaFile g =
       file_of(unshadowed_bake(TransferKind::Exit, 1, 3, 3, 6, "phong:4", "{}", 44), false);
   expect_internal_error(
-      [&] { prt::render::vertex_radiance_unshadowed(g, t, random_lighting(3, 1), {0, 0, 1}, &rgb); },
+      [&] {
+        prt::render::vertex_radiance_unshadowed(g, t, random_lighting(3, 1), {0, 0, 1}, &rgb);
+      },
       "check failed");
 }
 

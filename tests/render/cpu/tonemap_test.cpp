@@ -78,7 +78,8 @@ Rgb8Image random_image(int width, int height, unsigned seed) {
 TEST(Tonemap, EncodeKnownValues) {
   EXPECT_EQ(prt::render::srgb_encode(0.0f), 0.0f);
   EXPECT_NEAR(prt::render::srgb_encode(1.0f), 1.0, kEncodeTolerance);
-  EXPECT_NEAR(prt::render::srgb_encode(0.5f), 0.735357, kEncodeTolerance);  // 1.055 / 2^(1/2.4) - .055
+  EXPECT_NEAR(prt::render::srgb_encode(0.5f), 0.735357,
+              kEncodeTolerance);  // 1.055 / 2^(1/2.4) - .055
   EXPECT_NEAR(prt::render::srgb_encode(0.18f), 0.461356, kEncodeTolerance);  // mid grey
   // The breakpoint belongs to the linear segment: 12.92 x 0.0031308.
   EXPECT_NEAR(prt::render::srgb_encode(0.0031308f), 12.92 * 0.0031308, kEncodeTolerance);
@@ -122,7 +123,12 @@ TEST(Tonemap, DecodeKnownValuesAndInverse) {
 }
 
 TEST(Tonemap, To8BitKnownValues) {
-  const std::vector<float> rgb = {0.0f, 1.0f, 0.5f, 0.18f, 2.0f, -1.0f,
+  const std::vector<float> rgb = {0.0f,
+                                  1.0f,
+                                  0.5f,
+                                  0.18f,
+                                  2.0f,
+                                  -1.0f,
                                   std::numeric_limits<float>::quiet_NaN(),
                                   std::numeric_limits<float>::infinity(),
                                   -std::numeric_limits<float>::infinity()};
@@ -166,7 +172,7 @@ TEST(Tonemap, ExposureScalesByPowersOfTwo) {
   for (int i = 0; i <= 1000; ++i) {
     const float x = static_cast<float>(i) / 1000.0f;
     one.push_back(x);
-    half.push_back(x / 2);     // exact in float
+    half.push_back(x / 2);  // exact in float
     quarter.push_back(x / 4);
   }
   EXPECT_EQ(prt::render::to_srgb8(half, 1.0f), prt::render::to_srgb8(one, 0.0f));
@@ -184,7 +190,7 @@ TEST(Tonemap, FlipRowsReversesRows) {
   ASSERT_EQ(flipped.width, 2);
   ASSERT_EQ(flipped.height, 3);
   const std::vector<std::uint8_t> expected = {12, 13, 14, 15, 16, 17, 6, 7, 8,
-                                              9,  10, 11, 0,  1,  2,  3,  4, 5};
+                                              9,  10, 11, 0,  1,  2,  3, 4, 5};
   EXPECT_EQ(flipped.rgb, expected);
   EXPECT_EQ(prt::render::flip_rows(flipped).rgb, image.rgb);
   EXPECT_TRUE(prt::render::flip_rows(Rgb8Image{}).rgb.empty());

@@ -124,11 +124,13 @@ void main() {
   vec2 p[3] = vec2[3](vec2(-0.7, -0.8), vec2(0.6, -0.5), vec2(-0.2, 0.7));
   gl_Position = vec4(p[gl_VertexID], 0.25, 1.0);
 }
-)glsl", "test triangle vertex");
+)glsl",
+                                            "test triangle vertex");
   const GLuint fs = prt::gl::compile_shader(GL_FRAGMENT_SHADER, R"glsl(#version 330 core
 out vec4 f_colour;
 void main() { f_colour = vec4(-1.0, -2.0, -3.0, 1.0); }
-)glsl", "test triangle fragment");
+)glsl",
+                                            "test triangle fragment");
   const GLuint program = prt::gl::link_program({vs, fs}, {}, "test triangle");
   glDeleteShader(vs);
   glDeleteShader(fs);
@@ -170,7 +172,11 @@ TEST(Display, PresenterMatchesToSrgb8) {
       for (int c = 0; c < 3; ++c)
         rgb[3 * static_cast<std::size_t>(j * kWidth + i) + static_cast<std::size_t>(c)] =
             1.6f * static_cast<float>((i + j * kWidth) * 3 + c) / (3.0f * kWidth * kHeight);
-  const float specials[] = {-1.0f, 0.0031308f, 0.0031309f, 1.0f, 1e30f,
+  const float specials[] = {-1.0f,
+                            0.0031308f,
+                            0.0031309f,
+                            1.0f,
+                            1e30f,
                             std::numeric_limits<float>::infinity(),
                             -std::numeric_limits<float>::infinity(),
                             std::numeric_limits<float>::quiet_NaN()};
@@ -200,8 +206,7 @@ TEST(Display, PresenterMatchesToSrgb8) {
       exact += d == 0;
       ASSERT_LE(d, kPresentTolerance) << "exposure " << ev << " byte " << k << " (pixel "
                                       << (k / 3) % kWidth << ", row from top " << k / 3 / kWidth
-                                      << "): gpu " << int(gpu.rgb[k]) << " cpu "
-                                      << int(cpu.rgb[k]);
+                                      << "): gpu " << int(gpu.rgb[k]) << " cpu " << int(cpu.rgb[k]);
     }
     // The special values (bottom row, first 8 bytes) exactly: NaN -> 0, +inf -> 255, ...
     const std::size_t bottom = 3 * static_cast<std::size_t>((kHeight - 1) * kWidth);
@@ -240,8 +245,8 @@ TEST(Display, BackgroundMatchesBilinearSample) {
       // The same lookup with v flipped: a convention error the test must be able to see.
       const Eigen::Vector3d flipped = kScale * bilinear(map, uv.x(), 1 - uv.y());
       for (int c = 0; c < 3; ++c) {
-        const double value = gpu[3 * static_cast<std::size_t>(j * kWidth + i) +
-                                 static_cast<std::size_t>(c)];
+        const double value =
+            gpu[3 * static_cast<std::size_t>(j * kWidth + i) + static_cast<std::size_t>(c)];
         worst = std::max(worst, std::abs(value - expected[c]));
         worst_flipped = std::max(worst_flipped, std::abs(value - flipped[c]));
         ASSERT_NEAR(value, expected[c], kBilinearTolerance * kScale)
@@ -371,8 +376,8 @@ TEST(Display, Rgb8TargetReadsTopRowFirst) {
     return std::vector<int>{image.rgb[at], image.rgb[at + 1], image.rgb[at + 2]};
   };
   for (int x = 0; x < 5; ++x) {
-    EXPECT_EQ(pixel(x, 0), (std::vector<int>{0, 255, 0})) << x;   // top: green
-    EXPECT_EQ(pixel(x, 2), (std::vector<int>{255, 0, 0})) << x;   // bottom: red
+    EXPECT_EQ(pixel(x, 0), (std::vector<int>{0, 255, 0})) << x;  // top: green
+    EXPECT_EQ(pixel(x, 2), (std::vector<int>{255, 0, 0})) << x;  // bottom: red
   }
   EXPECT_EQ(pixel(4, 1), (std::vector<int>{0, 0, 255}));
   EXPECT_EQ(pixel(0, 1), (std::vector<int>{0, 0, 0}));

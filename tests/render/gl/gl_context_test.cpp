@@ -15,8 +15,8 @@ TEST(GlContext, Creates33CoreContext) {
   EXPECT_TRUE(info.major > 3 || (info.major == 3 && info.minor >= 3)) << info.version;
   EXPECT_TRUE(info.core_profile) << info.version;
   EXPECT_FALSE(info.renderer.empty());
-  std::printf("GL %d.%d core: %s | %s | GLSL %s\n", info.major, info.minor,
-              info.renderer.c_str(), info.vendor.c_str(), info.glsl.c_str());
+  std::printf("GL %d.%d core: %s | %s | GLSL %s\n", info.major, info.minor, info.renderer.c_str(),
+              info.vendor.c_str(), info.glsl.c_str());
 }
 
 // Draws nothing but a clear into an offscreen float framebuffer and reads it back: proves the

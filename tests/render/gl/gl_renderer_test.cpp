@@ -71,10 +71,16 @@ struct Spec {
 // A bake with random positions, orthonormal frames, triangles and transfer
 // (tests/test_bake.h).
 BakeFile make_bake(const Spec& s, unsigned seed) {
-  return prt::test::random_bake({.kind = s.kind, .channels = s.channels, .light_order = s.light_order,
-                                 .exit_order = s.exit_order, .vertices = s.vertices,
-                                 .triangles = s.triangles, .rays = 256, .bounces = 0,
-                                 .shadows = true, .seed = 5},
+  return prt::test::random_bake({.kind = s.kind,
+                                 .channels = s.channels,
+                                 .light_order = s.light_order,
+                                 .exit_order = s.exit_order,
+                                 .vertices = s.vertices,
+                                 .triangles = s.triangles,
+                                 .rays = 256,
+                                 .bounces = 0,
+                                 .shadows = true,
+                                 .seed = 5},
                                 seed);
 }
 
@@ -121,8 +127,8 @@ prt::render::ClusterConstants reference_constants(const CpcaFile& file,
   for (std::size_t k = 0; k < e.clusters; ++k) {
     const auto n = static_cast<std::size_t>(file.model.pca_count[k]);
     for (std::size_t i = 0; i <= n; ++i) {
-      const float* b = i == 0 ? &file.model.means[k * dims]
-                              : &file.model.basis[(k * max_pca + (i - 1)) * dims];
+      const float* b =
+          i == 0 ? &file.model.means[k * dims] : &file.model.basis[(k * max_pca + (i - 1)) * dims];
       for (std::size_t c = 0; c < 3; ++c) {
         const std::size_t tc = channels == 3 ? c : 0;
         for (std::size_t r = 0; r < rows; ++r) {
@@ -158,11 +164,11 @@ void reference_radiance(const CpcaFile& file, const prt::render::ClusterConstant
       const Eigen::Vector3d x = file.mesh.positions[p].cast<double>();
       const Eigen::Vector3d d = (eye - x).normalized();
       // Below the vertex's horizon the horizon direction of the same azimuth (render/cpu/shading.h).
-      const Eigen::Vector3d v = prt::render::horizon_view(
-          Eigen::Vector3d(file.mesh.tangents[p].cast<double>().dot(d),
-                          file.mesh.bitangents[p].cast<double>().dot(d),
-                          file.mesh.normals[p].cast<double>().dot(d))
-              .normalized());
+      const Eigen::Vector3d v =
+          prt::render::horizon_view(Eigen::Vector3d(file.mesh.tangents[p].cast<double>().dot(d),
+                                                    file.mesh.bitangents[p].cast<double>().dot(d),
+                                                    file.mesh.normals[p].cast<double>().dot(d))
+                                        .normalized());
       if (is_exit)
         prt::sh::evaluate(static_cast<int>(file.header.exit_order), v, y.data());
       else
@@ -212,11 +218,11 @@ void expect_gpu_matches_cpu(const CpcaFile& file, const std::vector<Eigen::Vecto
         largest = std::max(largest, std::abs(cpu[i]));
         worst = std::max(worst, error / std::max(scale[i], 1e-30));
         ASSERT_LE(error, kRadianceRelTolerance * scale[i] + 1e-30)
-            << "vertex " << i / 3 << " channel " << i % 3 << " lighting seed " << seed
-            << " eye " << eye.transpose() << ": gpu " << gpu[i] << " cpu " << cpu[i];
+            << "vertex " << i / 3 << " channel " << i % 3 << " lighting seed " << seed << " eye "
+            << eye.transpose() << ": gpu " << gpu[i] << " cpu " << cpu[i];
       }
-      std::printf("lighting %u eye (%g %g %g): worst relative error %.3g\n", seed, eye.x(),
-                  eye.y(), eye.z(), worst);
+      std::printf("lighting %u eye (%g %g %g): worst relative error %.3g\n", seed, eye.x(), eye.y(),
+                  eye.z(), worst);
     }
   }
   EXPECT_GT(largest, 0.1);
@@ -231,7 +237,7 @@ const std::vector<Eigen::Vector3d>& test_eyes() {
 std::vector<Eigen::Vector3f> test_directions() {
   std::mt19937 rng(11);
   std::normal_distribution<double> g;
-  std::vector<Eigen::Vector3f> dirs = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1},
+  std::vector<Eigen::Vector3f> dirs = {{1, 0, 0},  {0, 1, 0},  {0, 0, 1},
                                        {-1, 0, 0}, {0, -1, 0}, {0, 0, -1}};
   for (int i = 0; i < 500; ++i)
     dirs.push_back(Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized().cast<float>());
@@ -283,8 +289,8 @@ TEST(GlRenderer, GlslShDerivativeMatchesCpuTwin) {
         const double error = std::abs(gpu[p * 2 * n + n + i] - dy[i]);
         worst = std::max(worst, error / ((l + 1) * (l + 1) * (l + 1)));
         ASSERT_LE(error, sh_derivative_tolerance(l))
-            << "order " << order << " direction " << dirs[p].transpose() << " dy " << i
-            << ": gpu " << gpu[p * 2 * n + n + i] << " cpu " << dy[i];
+            << "order " << order << " direction " << dirs[p].transpose() << " dy " << i << ": gpu "
+            << gpu[p * 2 * n + n + i] << " cpu " << dy[i];
       }
     }
     std::printf("order %2d: worst |GLSL dy - CPU dy| / (l + 1)^3 %.2e\n", order, worst);
@@ -576,8 +582,7 @@ TEST(GlRenderer, DrawInterpolatesVertexRadiance) {
   glBindRenderbuffer(GL_RENDERBUFFER, colour);
   glRenderbufferStorage(GL_RENDERBUFFER, GL_RGBA32F, kSize, kSize);
   glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, colour);
-  ASSERT_EQ(glCheckFramebufferStatus(GL_FRAMEBUFFER),
-            static_cast<GLenum>(GL_FRAMEBUFFER_COMPLETE));
+  ASSERT_EQ(glCheckFramebufferStatus(GL_FRAMEBUFFER), static_cast<GLenum>(GL_FRAMEBUFFER_COMPLETE));
   glViewport(0, 0, kSize, kSize);
   glClearColor(0, 0, 0, 0);
   glClear(GL_COLOR_BUFFER_BIT);
@@ -733,9 +738,10 @@ Comparison render_both_ways(const CpcaFile& file, int size, unsigned lighting_se
   }
   for (std::size_t p = 0; p + 2 < single.size(); p += 3)
     if (single[p] != 0 || single[p + 1] != 0 || single[p + 2] != 0) ++c.covered;
-  std::printf("multipass vs single pass: max |difference| %.3g, max |pixel| %.3g, covered %zu, "
-              "overdraw %.4f\n",
-              c.max_difference, c.max_magnitude, c.covered, renderer.overdraw());
+  std::printf(
+      "multipass vs single pass: max |difference| %.3g, max |pixel| %.3g, covered %zu, "
+      "overdraw %.4f\n",
+      c.max_difference, c.max_magnitude, c.covered, renderer.overdraw());
   return c;
 }
 

@@ -166,9 +166,9 @@ TEST_F(SceneTest, MultipassEqualsSinglepassWithin1Of255On8BitOutput) {
         const render::Rgb8Image single = scene.render_image(s, kSize, kSize, &ss);
         const int diff = max_diff(multi, single);
         EXPECT_LE(diff, 1) << "yaw " << yaw << " ev " << ev;
-        std::printf("%s yaw %3.0f ev %.0f: max |multipass - singlepass| = %d / 255, overdraw %.2f\n",
-                    kind == TransferKind::Exit ? "exit   " : "diffuse", yaw, double{ev}, diff,
-                    ms.overdraw);
+        std::printf(
+            "%s yaw %3.0f ev %.0f: max |multipass - singlepass| = %d / 255, overdraw %.2f\n",
+            kind == TransferKind::Exit ? "exit   " : "diffuse", yaw, double{ev}, diff, ms.overdraw);
         EXPECT_EQ(ms.draws, 1 + file.model.clusters);
         EXPECT_EQ(ss.draws, 1u);
         EXPECT_DOUBLE_EQ(ms.overdraw, scene.renderer().overdraw());
@@ -198,18 +198,21 @@ TEST_F(SceneTest, CpcaImageApproachesUncompressedAsPcaAndClustersGrow) {
   };
   // n' grows at m_c = 1 (global PCA): the transfer spans 4 dimensions, so n' = 3 is exact up to
   // float rounding and the rasteriser.
-  const double e0 = error_of(1, 0), e1 = error_of(1, 1), e2 = error_of(1, 2),
-               e3 = error_of(1, 3);
-  std::printf("relative RMS image error against uncompressed: m_c = 1, n' = 0..3: %.2e %.2e "
-              "%.2e %.2e\n", e0, e1, e2, e3);
+  const double e0 = error_of(1, 0), e1 = error_of(1, 1), e2 = error_of(1, 2), e3 = error_of(1, 3);
+  std::printf(
+      "relative RMS image error against uncompressed: m_c = 1, n' = 0..3: %.2e %.2e "
+      "%.2e %.2e\n",
+      e0, e1, e2, e3);
   EXPECT_GT(e0, 1e-2);
   EXPECT_LT(e1, e0);
   EXPECT_LT(e2, e1);
   EXPECT_LT(e3, 1e-4) << "4-dimensional data at n' = 3 should be exact";
   // m_c grows at n' = 0 (VQ): the error falls.
   const double v4 = error_of(4, 0), v32 = error_of(32, 0), v256 = error_of(256, 0);
-  std::printf("relative RMS image error against uncompressed: n' = 0, m_c = 4, 32, 256: %.2e "
-              "%.2e %.2e\n", v4, v32, v256);
+  std::printf(
+      "relative RMS image error against uncompressed: n' = 0, m_c = 4, 32, 256: %.2e "
+      "%.2e %.2e\n",
+      v4, v32, v256);
   EXPECT_LT(v4, e0);
   EXPECT_LT(v32, v4);
   EXPECT_LT(v256, v32);
@@ -319,8 +322,7 @@ TEST_F(SceneTest, ClusterModeShowsThePaletteAndErrorModeTheHeatMap) {
   // Distinct colours: at least as many as clusters (interpolation adds mixtures).
   std::set<std::uint32_t> colours;
   for (std::size_t i = 0; i + 2 < a.rgb.size(); i += 3)
-    colours.insert(std::uint32_t{a.rgb[i]} << 16 | std::uint32_t{a.rgb[i + 1]} << 8 |
-                   a.rgb[i + 2]);
+    colours.insert(std::uint32_t{a.rgb[i]} << 16 | std::uint32_t{a.rgb[i + 1]} << 8 | a.rgb[i + 2]);
   EXPECT_GE(colours.size(), file.model.clusters);
   s.mode = gl::Mode::Error;
   gl::FrameStats st;
@@ -334,8 +336,8 @@ TEST_F(SceneTest, UnshadowedModeRendersAndDiffersFromTheBake) {
   const CpcaFile file = compress(bake, 4, 2);
   gl::Scene scene(file, render::builtin_environment(), 'z');
   gl::FrameStats st;
-  const std::vector<float> un = scene.render_linear(settings(gl::Mode::Unshadowed), kSize, kSize,
-                                                    &st);
+  const std::vector<float> un =
+      scene.render_linear(settings(gl::Mode::Unshadowed), kSize, kSize, &st);
   EXPECT_GT(covered(un), std::size_t{kSize * kSize / 10});
   for (float x : un) ASSERT_TRUE(std::isfinite(x));
   EXPECT_GT(st.cpu_constants_ms, 0.0);
@@ -374,10 +376,9 @@ TEST_F(SceneTest, ModeNamesRoundTripAndUnknownNamesAreRefused) {
     EXPECT_NE(msg.find("--mode"), std::string::npos) << msg;
     EXPECT_NE(msg.find("multipass"), std::string::npos) << msg;
   }
-  EXPECT_THROW(
-      gl::Scene(compress(sphere_bake(TransferKind::Diffuse, 2, 0, 1), 2, 0),
-                render::builtin_environment(), 'w'),
-      prt::InputError);
+  EXPECT_THROW(gl::Scene(compress(sphere_bake(TransferKind::Diffuse, 2, 0, 1), 2, 0),
+                         render::builtin_environment(), 'w'),
+               prt::InputError);
 }
 
 TEST_F(SceneTest, CameraOrbitsTheUpAxis) {
@@ -487,8 +488,8 @@ TEST_F(SceneTest, IncidentBakeRenderedWithItsMaterialMatchesTheExitBake) {
     const prt::Material m = render::incident_material(incident, "");
     ASSERT_EQ(prt::to_string(m), spec);
     const render::IncidentLobe lobe = render::incident_lobe(m, 8);
-    const render::Lighting light = render::rotate(render::default_environment(8),
-                                                  gl::light_rotation(40, 25, 'z'));
+    const render::Lighting light =
+        render::rotate(render::default_environment(8), gl::light_rotation(40, 25, 'z'));
     for (const Eigen::Vector3d& eye : {Eigen::Vector3d(0, 0, 4), Eigen::Vector3d(3, -2, 1.5)}) {
       std::vector<float> want, got;
       render::vertex_radiance_uncompressed(exit, light, eye, &want);
@@ -498,9 +499,10 @@ TEST_F(SceneTest, IncidentBakeRenderedWithItsMaterialMatchesTheExitBake) {
       centred.dipole = 0;
       render::vertex_radiance_uncompressed(incident, light, eye, &got, &centred);
       const double e0 = facing_relative_rms(incident, eye, got, want);
-      std::printf("%s CPU eye (%g %g %g): incident vs exit relative RMS %.2e (%.2e without the "
-                  "dipole term)\n",
-                  spec, eye.x(), eye.y(), eye.z(), e, e0);
+      std::printf(
+          "%s CPU eye (%g %g %g): incident vs exit relative RMS %.2e (%.2e without the "
+          "dipole term)\n",
+          spec, eye.x(), eye.y(), eye.z(), e, e0);
       EXPECT_LT(e, kIncidentVsExitTolerance) << spec;
       if (m.kind == prt::Material::Kind::Phong) {
         EXPECT_GT(e0, 3 * kIncidentVsExitTolerance);
@@ -517,14 +519,14 @@ TEST_F(SceneTest, IncidentBakeRenderedWithItsMaterialMatchesTheExitBake) {
     for (gl::Mode mode : {gl::Mode::Singlepass, gl::Mode::Multipass}) {
       s.mode = mode;
       const double e = relative_rms(incident_scene.render_linear(s, kSize, kSize), want);
-      std::printf("%s GL %s: incident vs exit image relative RMS %.2e\n", spec,
-                  gl::to_string(mode), e);
+      std::printf("%s GL %s: incident vs exit image relative RMS %.2e\n", spec, gl::to_string(mode),
+                  e);
       EXPECT_LT(e, kIncidentVsExitTolerance) << spec << " " << gl::to_string(mode);
     }
     // Another material on the same incident file does not match.
     s.mode = gl::Mode::Singlepass;
-    s.material = render::incident_material(
-        incident, std::string(spec) == "lambert" ? "phong:8" : "phong:32");
+    s.material = render::incident_material(incident,
+                                           std::string(spec) == "lambert" ? "phong:8" : "phong:32");
     const double other = relative_rms(incident_scene.render_linear(s, kSize, kSize), want);
     std::printf("%s GL with %s instead: relative RMS %.2e\n", spec,
                 prt::to_string(*s.material).c_str(), other);
