@@ -163,10 +163,11 @@ def timed_commands(prt):
     size = ["--width", "1280", "--height", "720", "--env", "sun.hdr", "-q", "--frames", "10"]
     return [
         ("bake_diffuse", [prt, "bake", "plane_occluder.obj", "-o", "td.prtb", "--order", "6",
-                          "--rays", "1024", "--bounces", "1", "-q"]),
+                          "--rays", "1024", "--bounces", "1", "--subdivide-to", "20000", "-q"]),
         ("bake_exit", [prt, "bake", "torus.obj", "-o", "te.prtb", "--kind", "exit", "--material",
-                       "phong:16", "--order", "5", "--exit-order", "5", "--rays", "512", "-q"]),
-        ("compress_exit", [prt, "compress", "te.prtb", "-o", "te.cpca", "--clusters", "32",
+                       "phong:16", "--order", "5", "--exit-order", "5", "--rays", "512",
+                       "--subdivide-to", "8000", "-q"]),
+        ("compress_exit", [prt, "compress", "te.prtb", "-o", "te.cpca", "--clusters", "64",
                            "--pca", "8"]),
         ("compress_diffuse", [prt, "compress", "td.prtb", "-o", "td.cpca", "--clusters", "64",
                               "--pca", "8"]),

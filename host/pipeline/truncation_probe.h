@@ -24,8 +24,9 @@
 // covers every direction, so the estimate is unbiased whatever the map);
 // one shadow ray each (host/rays/ray_caster.h spawn_origin, as the bake casts them), shared by
 // every lighting and every view, so the differences R(n, e) - R(full) are estimated with
-// correlated samples. The view integral uses a fixed hemisphere rule (kProbeViewsZ x
-// kProbeViewsPhi). |D|^2 is estimated without bias as D^2 minus D's sample variance, so the
+// correlated samples. The view integral is the tabulated exit kernel for Lambert and Phong
+// (host/core/exit_kernel.h), a fixed hemisphere rule (kProbeViewsZ x kProbeViewsPhi) for Ward.
+// |D|^2 is estimated without bias as D^2 minus D's sample variance, so the
 // probe's own noise does not inflate the error (error_upper adds kProbeConfidence standard
 // deviations of that sum, the larger of a normal model's and the vertices' own spread,
 // error_expected kProbeExpectedSigmas); `relative_noise` is the standard error of R(full)
