@@ -227,16 +227,7 @@ std::vector<float> glossy_sh_factors(int order);
 // failures are the twins' std::invalid_argument. Calls block until the results are on the host.
 // A batch larger than the device's largest buffer (or 256 MiB) is split into several launches;
 // results do not depend on the split.
-// Measured whole calls, 4096 vertices x 1024 samples, PoCL 3.1 "pthread" on 2 AVX-512 cores
-// (tests/cl/transfer_kernels_test.cpp Timings; the twin single-threaded): project vectors N_l = 25
-// 3 ms (twin 35 ms), N_l = 100 7 ms (60 ms), 25x25 matrices 28 ms (380 ms); rotate 25 vectors
-// of order 5 per vertex 7 ms (11 ms); gather width 300 at 40% hits 44 ms (120 ms). Glossy
-// gather, 512 vertices x 1024 samples at 40% hits: exit 25x25 43 ms, 4.9 M hits/s (twin 80 ms),
-// incident 25x25 with the view operator 57 ms, 3.7 M hits/s (twin 150 ms).
-// Accumulation::Double (tests TransferKernelsDouble.ProjectVectorsTimings, median of 9 calls,
-// the median of 5 such runs on the same, shared machine): project vectors N_l = 25 at 4096 x 1024
-// 5.2 ms against 3.3 ms in float (runs ranged 4.7..8.4 and 2.9..4.9 ms); 25x25 matrices 71 ms
-// against 28 ms (host/cl/transfer_kernels.cpp, the accumulator budget).
+// Timings: docs/bake.md, "Kernel and ray timings".
 class TransferKernels {
  public:
   // Builds kernels/transfer.cl for this table shape (compiled once per shape and device, cached

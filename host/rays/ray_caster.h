@@ -61,15 +61,8 @@ enum class RayBatching {
   kStreams,  // rtcOccluded1M, rtcIntersect1M over chunks of consecutive rays
 };
 
-// Measured on the development machine (AMD EPYC, AVX-512, so 16-wide packets; Embree 3.13.5;
-// one thread, CPU time; Stanford bunny, 69451 triangles, first 4000 vertices x 1024 cosine
-// directions = 4.1 M rays per run; 21 interleaved paired runs; the 2 cores were shared with
-// other builds, so single runs vary by ~15%):
-//   occlusion    packets median 12.3 Mrays/s (best 13.2), streams 11.5 (best 12.6);
-//                packets faster in 18 of the 21 pairs
-//   closest hit  packets median 11.0 Mrays/s (best 12.7), streams 11.1 (best 12.4): a tie
-// Packets win occlusion, the bake's bulk of rays, and tie on closest hits, so they are the
-// default. 8-wide packets measured ~12% below 16-wide (an earlier run, same sorted order).
+// The default: packets, measured faster for occlusion (the bake's bulk of rays) and equal for
+// closest hits (docs/bake.md, "Kernel and ray timings").
 inline constexpr RayBatching kDefaultBatching = RayBatching::kPackets;
 
 // ---- Ray origins: leaving a surface without hitting it again ----
