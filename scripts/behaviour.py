@@ -4,7 +4,7 @@ output, so that two builds (before and after a refactor) can be shown to behave 
 
 Usage: scripts/behaviour.py run --prt PATH --out DIR     writes DIR/manifest.txt
        scripts/behaviour.py compare A/manifest.txt B/manifest.txt
-       scripts/behaviour.py time --prt A --prt-b B --out DIR [--runs 5]
+       scripts/behaviour.py time --prt A --prt-b B --out DIR [--runs 5] [--only NAME,...]
 
 The list covers a diffuse bake with one bounce, a glossy exit bake, a transferred-incident bake,
 their compression, `prt render` in every mode (and the incident file with a run-time material),
@@ -190,6 +190,8 @@ def time_both(args):
     for r in range(args.runs):
         for which, prt in (("A", a), ("B", b)) if r % 2 == 0 else (("B", b), ("A", a)):
             for name, cmd in timed_commands(prt):
+                if args.only and name not in args.only.split(","):
+                    continue
                 if cmd[1] == "render" and not display:
                     cmd = ["xvfb-run", "-a", "-s", "-screen 0 1280x1024x24 -noreset"] + cmd
                 t0 = clock.monotonic()
@@ -198,6 +200,8 @@ def time_both(args):
     print("| command | A median s | B median s | B / A |")
     print("|---|---:|---:|---:|")
     for name, _ in timed_commands(a):
+        if (name, "A") not in times:
+            continue
         ta, tb = statistics.median(times[(name, "A")]), statistics.median(times[(name, "B")])
         print("| %s | %.3f | %.3f | %.3f |" % (name, ta, tb, tb / ta))
 
@@ -234,6 +238,7 @@ def main():
     t.add_argument("--prt-b", required=True)
     t.add_argument("--out", required=True)
     t.add_argument("--runs", type=int, default=5)
+    t.add_argument("--only", default="", help="comma-separated command names (with their inputs)")
     args = ap.parse_args()
     if args.what == "time":
         time_both(args)
