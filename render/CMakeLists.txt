@@ -13,6 +13,7 @@ target_link_libraries(prt_render_cpu PUBLIC prt_core prt_io prt_lighting
 
 add_library(prt_render_gl STATIC
   gl/gl_context.cpp
+  gl/framebuffer.cpp
   gl/gl_renderer.cpp
   gl/display.cpp
   gl/scene.cpp

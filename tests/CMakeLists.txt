@@ -72,6 +72,7 @@ prt_add_test(pipeline/truncation_probe_test prt_pipeline prt_mesh)
 
 # OpenGL (Xvfb + Mesa in CI: a missing display is a failure, never a skip)
 prt_add_test(render/gl/gl_context_test prt_render_gl)
+prt_add_test(render/gl/framebuffer_test prt_render_gl)
 prt_add_test(render/cpu/shading_test prt_render_cpu TIMING ShadingConstants.Timing)
 prt_add_test(render/cpu/lobe_test prt_render_cpu)
 prt_add_test(render/gl/gl_renderer_test prt_render_gl)

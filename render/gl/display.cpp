@@ -219,47 +219,21 @@ void Presenter::present(GLuint source_texture, float exposure_ev) {
 
 // ---- Rgb8Target ----------------------------------------------------------------------------
 
-Rgb8Target::Rgb8Target(int width, int height) : width_(width), height_(height) {
-  if (width <= 0 || height <= 0)
-    throw std::runtime_error("Rgb8Target: size " + std::to_string(width) + " x " +
-                             std::to_string(height) + " is not positive");
-  glGenFramebuffers(1, &framebuffer_);
-  glBindFramebuffer(GL_FRAMEBUFFER, framebuffer_);
-  glGenRenderbuffers(1, &colour_);
-  glBindRenderbuffer(GL_RENDERBUFFER, colour_);
-  glRenderbufferStorage(GL_RENDERBUFFER, GL_RGBA8, width, height);
-  glBindRenderbuffer(GL_RENDERBUFFER, 0);
-  glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, colour_);
-  const GLenum status = glCheckFramebufferStatus(GL_FRAMEBUFFER);
-  const GLenum error = glGetError();
-  if (status != GL_FRAMEBUFFER_COMPLETE || error != GL_NO_ERROR) {
-    glBindFramebuffer(GL_FRAMEBUFFER, 0);
-    glDeleteRenderbuffers(1, &colour_);
-    glDeleteFramebuffers(1, &framebuffer_);
-    throw std::runtime_error("Rgb8Target: framebuffer status " + std::to_string(status) +
-                             ", GL error " + std::to_string(error));
-  }
-}
+Rgb8Target::Rgb8Target(int width, int height)
+    : fb_("Rgb8Target", width, height, GL_RGBA8, Framebuffer::Colour::Renderbuffer, false) {}
 
-Rgb8Target::~Rgb8Target() {
-  glDeleteRenderbuffers(1, &colour_);
-  glDeleteFramebuffers(1, &framebuffer_);
-}
-
-void Rgb8Target::bind() const {
-  glBindFramebuffer(GL_FRAMEBUFFER, framebuffer_);
-  glViewport(0, 0, width_, height_);
-}
+void Rgb8Target::bind() const { fb_.bind(); }
 
 render::Rgb8Image Rgb8Target::read() const {
-  glBindFramebuffer(GL_FRAMEBUFFER, framebuffer_);
+  glBindFramebuffer(GL_FRAMEBUFFER, fb_.id());
   glReadBuffer(GL_COLOR_ATTACHMENT0);
   glPixelStorei(GL_PACK_ALIGNMENT, 1);
   render::Rgb8Image image;
-  image.width = width_;
-  image.height = height_;
-  image.rgb.resize(3 * static_cast<std::size_t>(width_) * static_cast<std::size_t>(height_));
-  glReadPixels(0, 0, width_, height_, GL_RGB, GL_UNSIGNED_BYTE, image.rgb.data());
+  image.width = fb_.width();
+  image.height = fb_.height();
+  image.rgb.resize(3 * static_cast<std::size_t>(image.width) *
+                   static_cast<std::size_t>(image.height));
+  glReadPixels(0, 0, image.width, image.height, GL_RGB, GL_UNSIGNED_BYTE, image.rgb.data());
   check_gl("Rgb8Target: readback failed");
   return render::flip_rows(image);
 }

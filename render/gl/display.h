@@ -13,6 +13,7 @@
 
 #include "host/core/image.h"
 #include "render/cpu/tonemap.h"
+#include "render/gl/framebuffer.h"
 
 namespace prt::gl {
 
@@ -58,20 +59,18 @@ class Presenter {
 class Rgb8Target {
  public:
   Rgb8Target(int width, int height);  // std::runtime_error when not positive or incomplete
-  ~Rgb8Target();
   Rgb8Target(const Rgb8Target&) = delete;
   Rgb8Target& operator=(const Rgb8Target&) = delete;
 
   void bind() const;  // binds and sets the viewport
   // The image, row 0 at the top (flipped from GL's bottom-up order).
   render::Rgb8Image read() const;
-  int width() const { return width_; }
-  int height() const { return height_; }
-  GLuint framebuffer() const { return framebuffer_; }
+  int width() const { return fb_.width(); }
+  int height() const { return fb_.height(); }
+  GLuint framebuffer() const { return fb_.id(); }
 
  private:
-  int width_ = 0, height_ = 0;
-  GLuint framebuffer_ = 0, colour_ = 0;
+  Framebuffer fb_;
 };
 
 // GPU time of the commands between begin() and end(), from GL_TIME_ELAPSED queries (core in

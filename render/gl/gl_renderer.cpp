@@ -819,46 +819,10 @@ double CpcaRenderer::overdraw() const {
   return static_cast<double>(sum) / static_cast<double>(triangles_);
 }
 
-OffscreenTarget::OffscreenTarget(int width, int height) : width_(width), height_(height) {
-  if (width <= 0 || height <= 0)
-    throw std::runtime_error("OffscreenTarget: size " + std::to_string(width) + " x " +
-                             std::to_string(height) + " is not positive");
-  glGenFramebuffers(1, &framebuffer_);
-  glBindFramebuffer(GL_FRAMEBUFFER, framebuffer_);
-  glGenTextures(1, &colour_);
-  glBindTexture(GL_TEXTURE_2D, colour_);
-  glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, width, height, 0, GL_RGBA, GL_FLOAT, nullptr);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-  glBindTexture(GL_TEXTURE_2D, 0);
-  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, colour_, 0);
-  glGenRenderbuffers(1, &depth_);
-  glBindRenderbuffer(GL_RENDERBUFFER, depth_);
-  glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, width, height);
-  glBindRenderbuffer(GL_RENDERBUFFER, 0);
-  glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, depth_);
-  const GLenum status = glCheckFramebufferStatus(GL_FRAMEBUFFER);
-  const GLenum error = glGetError();
-  if (status != GL_FRAMEBUFFER_COMPLETE || error != GL_NO_ERROR) {
-    glBindFramebuffer(GL_FRAMEBUFFER, 0);
-    glDeleteRenderbuffers(1, &depth_);
-    glDeleteTextures(1, &colour_);
-    glDeleteFramebuffers(1, &framebuffer_);
-    throw std::runtime_error("OffscreenTarget: framebuffer status " + std::to_string(status) +
-                             ", GL error " + std::to_string(error));
-  }
-}
+OffscreenTarget::OffscreenTarget(int width, int height)
+    : fb_("OffscreenTarget", width, height, GL_RGBA32F, Framebuffer::Colour::Texture, true) {}
 
-OffscreenTarget::~OffscreenTarget() {
-  glDeleteRenderbuffers(1, &depth_);
-  glDeleteTextures(1, &colour_);
-  glDeleteFramebuffers(1, &framebuffer_);
-}
-
-void OffscreenTarget::bind() const {
-  glBindFramebuffer(GL_FRAMEBUFFER, framebuffer_);
-  glViewport(0, 0, width_, height_);
-}
+void OffscreenTarget::bind() const { fb_.bind(); }
 
 void OffscreenTarget::clear() const {
   bind();
@@ -870,11 +834,12 @@ void OffscreenTarget::clear() const {
 }
 
 std::vector<float> OffscreenTarget::read_rgb() const {
-  glBindFramebuffer(GL_FRAMEBUFFER, framebuffer_);
+  const int w = fb_.width(), h = fb_.height();
+  glBindFramebuffer(GL_FRAMEBUFFER, fb_.id());
   glReadBuffer(GL_COLOR_ATTACHMENT0);
   glPixelStorei(GL_PACK_ALIGNMENT, 1);
-  std::vector<float> out(3 * static_cast<std::size_t>(width_) * static_cast<std::size_t>(height_));
-  glReadPixels(0, 0, width_, height_, GL_RGB, GL_FLOAT, out.data());
+  std::vector<float> out(3 * static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
+  glReadPixels(0, 0, w, h, GL_RGB, GL_FLOAT, out.data());
   const GLenum error = glGetError();
   if (error != GL_NO_ERROR)
     throw std::runtime_error("OffscreenTarget: readback failed: GL error " + std::to_string(error));

@@ -55,6 +55,7 @@
 #include "render/cpu/lobe.h"
 #include "render/cpu/renderer_limits.h"
 #include "render/cpu/shading.h"
+#include "render/gl/framebuffer.h"
 
 namespace prt::gl {
 
@@ -184,7 +185,6 @@ class CpcaRenderer {
 class OffscreenTarget {
  public:
   OffscreenTarget(int width, int height);
-  ~OffscreenTarget();
   OffscreenTarget(const OffscreenTarget&) = delete;
   OffscreenTarget& operator=(const OffscreenTarget&) = delete;
 
@@ -196,14 +196,13 @@ class OffscreenTarget {
   // Leaves this framebuffer bound.
   std::vector<float> read_rgb() const;
 
-  int width() const { return width_; }
-  int height() const { return height_; }
-  GLuint framebuffer() const { return framebuffer_; }
-  GLuint colour_texture() const { return colour_; }
+  int width() const { return fb_.width(); }
+  int height() const { return fb_.height(); }
+  GLuint framebuffer() const { return fb_.id(); }
+  GLuint colour_texture() const { return fb_.colour(); }
 
  private:
-  int width_ = 0, height_ = 0;
-  GLuint framebuffer_ = 0, colour_ = 0, depth_ = 0;
+  Framebuffer fb_;
 };
 
 // Column-major camera matrices in the conventions of gluPerspective / gluLookAt: fovy in
