@@ -37,24 +37,10 @@ static_assert(sizeof(RayHit::prim) == 4 && sizeof(RayHit::u) == 4 && sizeof(RayH
 static_assert(PRT_NO_HIT == RayHit::kNoHit, "PRT_NO_HIT must be RayHit::kNoHit");
 static_assert(PRT_MAX_SH_ORDER <= sh::kMaxOrder, "rotation tables come from prt::sh::Rotation");
 
-// Tuning of the explicit-vector kernels, measured with PoCL 3.1 on the 2-core AVX-512 EPYC this
-// project is developed on (kernel alone, 4096 vertices x 1024 samples, random 60% visibility,
-// best of 4 on an otherwise idle machine; differences under ~10% are noise):
-//  - 16 lanes (one AVX-512 register): 25x25 matrices 25 ms against 38 ms with 8 lanes; vectors
-//    N_l = 100 in 6.7 ms (7.5 ms with 8 lanes). Fewer lanes only serve tables of at most 8
-//    columns (less padding).
-//  - Accumulator budget (lane vectors of running sums per work item, PRT_TK_RB x PRT_TK_CC; AVX-512
-//    has 32 vector registers): 16, 20, 24 and 28 all ran 25x25 matrices in 24..27 ms; 20 keeps
-//    room for the loaded y vectors on narrower register files.
-//  - Skipping invisible samples (PRT_TK_SKIP): 25x25 matrices 25 ms with the branch, 33 ms
-//    without; vectors 2.4 ms without, 9.6 ms with (N_l = 25: a mispredicted branch per sample
-//    against 2 vector additions). So matrices skip and vectors multiply.
-//  - gather_hits, width 300: 16 lanes x 4 blocks (64 floats of the row per work item) 54 ms,
-//    against 60..190 ms for other chunk shapes; width 25: 16 x 2 blocks 11.6 ms (best). Widths
-//    below 64 use ceil(width / 16) blocks.
-//  - Double accumulation (Accumulation::Double): a double lane vector takes two registers, so
-//    the budget is halved there: 25x25 matrices 71 ms with 10, 81 ms with 20 (whole calls,
-//    median of 5; vectors N_l <= 160 have the same layout either way).
+// The explicit-vector kernels' tuning: 16 lanes, an accumulator budget of 20 lane vectors per
+// work item (10 for doubles), invisible samples skipped for matrices only, gather chunks of 16
+// lanes x 4 blocks. Chosen by measurement (docs/bake.md, "Kernel and ray timings"); every
+// choice gives the same results.
 constexpr int kAccumulatorBudget = 20;
 constexpr int kDoubleAccumulatorBudget = kAccumulatorBudget / 2;
 constexpr int kGatherLanes = 16;
