@@ -15,7 +15,6 @@
 #include <utility>
 #include <vector>
 
-#include "host/io/atomic_file.h"
 #include "host/io/image_io.h"
 #include "host/core/error.h"
 

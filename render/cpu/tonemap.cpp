@@ -19,7 +19,6 @@
 #include <string>
 #include <vector>
 
-#include "host/io/atomic_file.h"
 #include "host/io/image_io.h"
 #include "host/core/error.h"
 
