@@ -15,7 +15,10 @@ The table goes to stdout; every command and its JSON go to DIR/log.jsonl. --reme
 bakes (and their times, rays and plans) from that log and runs only the references again, e.g.
 after a change to the reference integrator.
 
-`measured` is the reference's total; `corrected` removes the reference's own noise from it in
+`predicted` is --auto's figure from its planned parts (auto.predicted_error), `expected` its
+measurement of the result after the bake (auto.expected_error: 256 other vertices, the
+reference's noise removed; the parts' figure when run with --no-check). `measured` is the
+reference's total; `corrected` removes the reference's own noise from it in
 quadrature, sqrt(measured^2 - noise^2) (the expected squared difference against a noisy reference
 is the true squared error plus the noise's), and `result` is judged on `corrected`.
 """
@@ -90,9 +93,9 @@ def main():
     log_path = os.path.join(a.out_dir, "log.jsonl")
     previous = [json.loads(l) for l in open(log_path)] if os.path.exists(log_path) else []
     log = open(log_path, "a")
-    print("| mesh | map | material | E | result | auto s | rays | expected | measured | corrected | "
-          "lighting | uncompressed | compression | ref noise | warnings |")
-    print("|---|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
+    print("| mesh | map | material | E | result | auto s | rays | predicted | expected | measured | "
+          "corrected | lighting | uncompressed | compression | ref noise | warnings |")
+    print("|---|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
     sys.stdout.flush()
     tally = {"met": 0, "warned": 0, "missed": 0}
     for mesh in a.meshes:
@@ -108,18 +111,19 @@ def main():
                                       "--env", env, "--material", mat, "--keep-uncompressed",
                                       "--json", "-q"] + up, log, previous, a.remeasure)
                     if b["rc"] != 0 or not b["json"]:
-                        print("| %s | %s | %s | %s | FAILED (bake) | | | | | | | | | | |" % (mname, ename, mat, E))
+                        print("| %s | %s | %s | %s | FAILED (bake) | | | | | | | | | | | |" % (mname, ename, mat, E))
                         continue
                     bj = b["json"]
                     r = run([a.prt, "reference", out, "--env", env, "--vertices",
                              a.reference_vertices, "--samples", a.reference_samples, "--json"], log)
                     if r["rc"] != 0 or not r["json"]:
-                        print("| %s | %s | %s | %s | FAILED (reference) | | | | | | | | | | |" % (mname, ename, mat, E))
+                        print("| %s | %s | %s | %s | FAILED (reference) | | | | | | | | | | | |" % (mname, ename, mat, E))
                         continue
                     rj = r["json"]
                     measured = rj["total"]
                     judged = corrected(rj)
                     expected = (bj.get("auto") or {}).get("expected_error")
+                    predicted = (bj.get("auto") or {}).get("predicted_error")
                     warns = bj.get("warnings", [])
                     if judged <= float(E):
                         result = "met"
@@ -128,8 +132,9 @@ def main():
                     else:
                         result = "MISSED"
                     tally["met" if result == "met" else "warned" if result.startswith("warned") else "missed"] += 1
-                    print("| %s | %s | %s | %s | %s | %.1f | %.3g | %s | %.3g | %.3g | %.3g | %s | %s | %.2g | %d |" % (
+                    print("| %s | %s | %s | %s | %s | %.1f | %.3g | %s | %s | %.3g | %.3g | %.3g | %s | %s | %.2g | %d |" % (
                         mname, ename, mat, E, result, b["seconds"], bj["rays"],
+                        "%.3g" % predicted if predicted is not None else "n/a",
                         "%.3g" % expected if expected is not None else "n/a", measured, judged,
                         rj["lighting"],
                         "%.3g" % rj["uncompressed"] if rj.get("uncompressed") is not None else "n/a",
@@ -146,13 +151,13 @@ def main():
                 c = reuse_or_run([a.prt, "compress", prtb, "-o", cpca, "--keep-uncompressed", "--json"]
                                  + comp_opts, log, previous, a.remeasure)
                 if b["rc"] != 0 or c["rc"] != 0:
-                    print("| %s | %s | %s | high | FAILED | | | | | | | | | | |" % (mname, ename, mat))
+                    print("| %s | %s | %s | high | FAILED | | | | | | | | | | | |" % (mname, ename, mat))
                     continue
                 r = run([a.prt, "reference", cpca, "--env", env, "--vertices", a.reference_vertices, "--samples", a.reference_samples, "--json"], log)
                 if r["rc"] != 0 or not r["json"]:
                     continue
                 rj = r["json"]
-                print("| %s | %s | %s | high | %s | %.1f | %.3g | | %.3g | %.3g | %.3g | %s | %s | %.2g | |" % (
+                print("| %s | %s | %s | high | %s | %.1f | %.3g | | | %.3g | %.3g | %.3g | %s | %s | %.2g | |" % (
                     mname, ename, mat, "fixed", b["seconds"] + c["seconds"], b["json"]["rays"], rj["total"],
                     corrected(rj), rj["lighting"],
                     "%.3g" % rj["uncompressed"] if rj.get("uncompressed") is not None else "n/a",

@@ -27,6 +27,7 @@ endfunction()
 file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/tmp)
 
 # Math core
+prt_add_test(core/parallel_test prt_core)
 prt_add_test(core/quadrature_test prt_core)
 prt_add_test(core/sh_test prt_core)
 prt_add_test(core/sh_rotation_test prt_core)
@@ -68,6 +69,7 @@ prt_add_test(bake/bake_test prt_bake)
 prt_add_test(bake/reference_test prt_bake prt_mesh)
 prt_add_test(pipeline/bake_auto_test prt_pipeline prt_mesh)
 prt_add_test(pipeline/compress_auto_test prt_pipeline)
+prt_add_test(pipeline/measure_test prt_pipeline prt_mesh)
 prt_add_test(pipeline/truncation_probe_test prt_pipeline prt_mesh)
 
 # OpenGL (Xvfb + Mesa in CI: a missing display is a failure, never a skip)
@@ -83,6 +85,6 @@ prt_add_test(render/gl/display_test prt_render_gl)
 prt_add_test(render/gl/scene_test prt_render_gl prt_mesh prt_bake)
 
 # The command line, end to end
-prt_add_test(cli/cli_test prt_io prt_mesh prt_render_gl nlohmann_json::nlohmann_json)
+prt_add_test(cli/cli_test prt_io prt_mesh prt_pipeline prt_render_gl nlohmann_json::nlohmann_json)
 target_compile_definitions(cli_test PRIVATE PRT_EXE="$<TARGET_FILE:prt>")
 add_dependencies(cli_test prt)

@@ -9,10 +9,10 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <numbers>
-#include <thread>
 
 #include "host/cl/cl_runtime.h"
 #include "host/core/error.h"
+#include "host/core/parallel.h"
 #include "host/mesh/mesh_frames.h"
 #include "host/rays/ray_caster.h"
 #include "host/core/sampling.h"
@@ -38,7 +38,7 @@ constexpr int kMaxRays = 1 << 24;
 bool is_glossy(const Material& m) { return m.kind != Material::Kind::Lambert; }
 
 std::size_t worker_count(std::size_t devices) {
-  const std::size_t cores = std::max(1u, std::thread::hardware_concurrency());
+  const std::size_t cores = resolve_threads(0);
   return std::max(devices, cores);
 }
 
@@ -86,23 +86,12 @@ class BatchQueue {
   std::atomic<std::size_t> next_;
 };
 
-// Runs fn(worker_index) on `count` threads and rethrows the first exception.
+// Runs fn(w) for every worker w in [0, count), each on a thread of its own (core/parallel.h; the
+// caller's is worker 0's), and rethrows the first exception.
 template <class F>
 void run_workers(std::size_t count, F&& fn) {
-  std::vector<std::thread> threads;
-  std::exception_ptr error;
-  std::mutex error_mutex;
-  for (std::size_t w = 0; w < count; ++w)
-    threads.emplace_back([&, w] {
-      try {
-        fn(w);
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(error_mutex);
-        if (!error) error = std::current_exception();
-      }
-    });
-  for (auto& t : threads) t.join();
-  if (error) std::rethrow_exception(error);
+  parallel_for(
+      count, [&](std::size_t w, unsigned) { fn(w); }, static_cast<unsigned>(count));
 }
 
 // Bounce passes hold a batch's closest hits (12 bytes per ray) per worker (the kernels read them
@@ -219,47 +208,47 @@ void validate_bake_options(const BakeOptions& o) {
   const bool vectors = o.kind == TransferKind::Diffuse;
   const int max_order = vectors ? kMaxVectorOrder : kMaxMatrixOrder;
   if (o.order < 1 || o.order > max_order)
-    throw InputError("--order", "must be between 1 and " + std::to_string(max_order) + " for " +
-                                    to_string(o.kind) + " transfer, got " +
-                                    std::to_string(o.order));
+    throw InputError::value("order", "must be between 1 and " + std::to_string(max_order) +
+                                         " for " + to_string(o.kind) + " transfer, got " +
+                                         std::to_string(o.order));
   if (o.kind == TransferKind::Exit && (o.exit_order < 0 || o.exit_order > kMaxMatrixOrder))
-    throw InputError("--exit-order", "must be between 1 and " + std::to_string(kMaxMatrixOrder) +
-                                         " (0: same as --order), got " +
-                                         std::to_string(o.exit_order));
+    throw InputError::value("exit_order",
+                            "must be between 1 and " + std::to_string(kMaxMatrixOrder) +
+                                " (0: same as order), got " + std::to_string(o.exit_order));
   if (o.rays < 1 || o.rays > kMaxRays)
-    throw InputError("--rays", "must be between 1 and " + std::to_string(kMaxRays) + ", got " +
-                                   std::to_string(o.rays));
+    throw InputError::value("rays", "must be between 1 and " + std::to_string(kMaxRays) + ", got " +
+                                        std::to_string(o.rays));
   if (!o.vertex_rays.empty()) {
     std::vector<int> distinct;
     for (std::size_t v = 0; v < o.vertex_rays.size(); ++v) {
       const int r = o.vertex_rays[v];
       if (r < 1 || r > kMaxRays)
-        throw InputError("--vertex-rays", "vertex " + std::to_string(v) + " has " +
-                                              std::to_string(r) +
-                                              " rays; each count must be "
-                                              "between 1 and " +
-                                              std::to_string(kMaxRays));
+        throw InputError::value("vertex_rays", "vertex " + std::to_string(v) + " has " +
+                                                   std::to_string(r) +
+                                                   " rays; each count must be "
+                                                   "between 1 and " +
+                                                   std::to_string(kMaxRays));
       if (distinct.size() <= kMaxRayLevels &&
           std::find(distinct.begin(), distinct.end(), r) == distinct.end())
         distinct.push_back(r);
     }
     if (distinct.size() > kMaxRayLevels)
-      throw InputError("--vertex-rays", "more than " + std::to_string(kMaxRayLevels) +
-                                            " distinct ray counts (use powers of two)");
+      throw InputError::value("vertex_rays", "more than " + std::to_string(kMaxRayLevels) +
+                                                 " distinct ray counts (use powers of two)");
   }
   if (o.bounces < 0 || o.bounces > kMaxBounces)
-    throw InputError("--bounces", "must be between 0 and " + std::to_string(kMaxBounces) +
-                                      ", got " + std::to_string(o.bounces));
+    throw InputError::value("bounces", "must be between 0 and " + std::to_string(kMaxBounces) +
+                                           ", got " + std::to_string(o.bounces));
   if (vectors && is_glossy(o.material))
-    throw InputError("--kind",
-                     "diffuse transfer vectors need --material lambert; a glossy "
-                     "material needs --kind exit or incident");
+    throw InputError::value("kind",
+                            "diffuse transfer vectors need material lambert; a glossy "
+                            "material needs kind exit or incident");
   for (int c = 0; c < 3; ++c)
     if (!std::isfinite(o.material.albedo[c]) || o.material.albedo[c] < 0 ||
         o.material.albedo[c] > 1)
-      throw InputError("--albedo", "each component must be in [0, 1]");
+      throw InputError::value("albedo", "each component must be in [0, 1]");
   if (!valid_up_axis(o.up))
-    throw InputError("--up", "'" + std::string(1, o.up) + "' is not one of x, y, z");
+    throw InputError::value("up", "'" + std::string(1, o.up) + "' is not one of x, y, z");
 }
 
 BakeFile bake(const Mesh& input, const BakeOptions& o, BakeStats* stats,
@@ -269,9 +258,9 @@ BakeFile bake(const Mesh& input, const BakeOptions& o, BakeStats* stats,
   if (input.positions.empty() || input.triangles.empty())
     throw InputError("mesh", "nothing to bake: the mesh has no triangles");
   if (!o.vertex_rays.empty() && o.vertex_rays.size() != input.positions.size())
-    throw InputError("--vertex-rays", "has " + std::to_string(o.vertex_rays.size()) +
-                                          " counts for a mesh of " +
-                                          std::to_string(input.positions.size()) + " vertices");
+    throw InputError::value(
+        "vertex_rays", "has " + std::to_string(o.vertex_rays.size()) + " counts for a mesh of " +
+                           std::to_string(input.positions.size()) + " vertices");
 
   BakeFile file;
   file.mesh = input;

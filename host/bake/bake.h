@@ -85,10 +85,10 @@ struct BakeOptions {
 // powers of two from 1 to 2^16 are 17).
 inline constexpr std::size_t kMaxRayLevels = 32;
 
-// Throws InputError("--option", problem) for an impossible combination: order out of
+// Throws InputError::value("option", problem) for an impossible combination: order out of
 // [1, 32] (vectors) or [1, 10] (matrices), exit order out of [1, 10], rays < 1, bounces < 0 or
 // > 16, a glossy material with --kind diffuse, a non-finite or out-of-[0,1] albedo, an up axis
-// other than x, y, z (InputError("--up", ...)).
+// other than x, y, z (InputError::value("up", ...)).
 void validate_bake_options(const BakeOptions& options);
 
 struct BakeDeviceStats {

@@ -6,15 +6,13 @@
 #include <bit>
 #include <chrono>
 #include <cmath>
-#include <exception>
 #include <memory>
-#include <mutex>
 #include <numbers>
 #include <stdexcept>
 #include <string>
-#include <thread>
 
 #include "host/core/brdf_sampling.h"
+#include "host/core/parallel.h"
 #include "host/core/random.h"
 #include "host/rays/ray_caster.h"
 #include "host/core/sh.h"
@@ -384,38 +382,24 @@ void run(const Mesh& mesh, const std::vector<std::uint32_t>& vertices,
                           : nullptr,
                       first.distribution_to_world};
 
-  const std::size_t hw = std::max(1u, std::thread::hardware_concurrency());
-  const std::size_t T = std::min(E, o.threads > 0 ? static_cast<std::size_t>(o.threads) : hw);
-  std::atomic<std::size_t> next{0};
+  const unsigned threads = o.threads > 0 ? static_cast<unsigned>(o.threads) : 0u;
+  std::vector<Scratch> scratch(parallel_workers(E, threads));
   std::atomic<std::uint64_t> rays{0};
-  std::exception_ptr error;
-  std::mutex error_mutex;
-  auto work = [&] {
-    try {
-      Scratch sc;
-      for (std::size_t i; (i = next.fetch_add(1)) < E;) {
+  parallel_for(
+      E,
+      [&](std::size_t i, unsigned worker) {
         const std::uint32_t vtx = vertices[i];
         const Eigen::Vector3d view = views.empty()
                                          ? mesh.normals[vtx].cast<double>().normalized()
                                          : (views.size() == 1 ? views[0] : views[i]).normalized();
-        const PairResult r = trace_pair(mesh, caster, vtx, view, lights, o, sc);
+        const PairResult r = trace_pair(mesh, caster, vtx, view, lights, o, scratch[worker]);
         for (std::size_t q = 0; q < quantities; ++q) {
           out[q].radiance[i] = r.mean[q];
           out[q].std_error[i] = r.std_error[q];
         }
         rays += r.rays;
-      }
-    } catch (...) {
-      std::lock_guard<std::mutex> lock(error_mutex);
-      if (!error) error = std::current_exception();
-      next = E;  // stop the other workers early
-    }
-  };
-  std::vector<std::thread> threads;
-  for (std::size_t t = 1; t < T; ++t) threads.emplace_back(work);
-  work();
-  for (auto& t : threads) t.join();
-  if (error) std::rethrow_exception(error);
+      },
+      threads);
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   for (std::size_t q = 0; q < quantities; ++q) {

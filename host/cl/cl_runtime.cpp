@@ -132,16 +132,17 @@ std::string describe(const DeviceInfo& info, int list_position) {
 std::vector<DeviceInfo> select_devices(const std::string& spec) {
   const std::vector<DeviceInfo> all = list_devices();
   if (all.empty())
-    throw InputError("--device",
-                     "no OpenCL device found (no OpenCL platform is installed; install an ICD "
-                     "such as PoCL, package pocl-opencl-icd)");
+    throw InputError::value(
+        "device",
+        "no OpenCL device found (no OpenCL platform is installed; install an ICD "
+        "such as PoCL, package pocl-opencl-icd)");
 
   std::vector<std::size_t> chosen;
   auto add = [&](std::size_t i) {
     if (std::find(chosen.begin(), chosen.end(), i) == chosen.end()) chosen.push_back(i);
   };
   auto fail = [&](const std::string& problem) {
-    throw InputError("--device", problem + "; " + available(all));
+    throw InputError::value("device", problem + "; " + available(all));
   };
 
   std::vector<std::string> entries;
@@ -326,16 +327,16 @@ Device::Device(const DeviceInfo& info) : info_(info) {
   if (info.platform_index >= 0 && static_cast<std::size_t>(info.platform_index) < all.size())
     devices = devices_of(all[static_cast<std::size_t>(info.platform_index)]);
   if (info.device_index < 0 || static_cast<std::size_t>(info.device_index) >= devices.size())
-    throw InputError("--device", "no OpenCL device " + std::to_string(info.platform_index) + ":" +
-                                     std::to_string(info.device_index) + " ('" + info.name +
-                                     "'); " + available(list_devices()));
+    throw InputError::value("device", "no OpenCL device " + std::to_string(info.platform_index) +
+                                          ":" + std::to_string(info.device_index) + " ('" +
+                                          info.name + "'); " + available(list_devices()));
   device_ = devices[static_cast<std::size_t>(info.device_index)];
   const std::string where = "opening device '" + info.name + "'";
   const std::string name = checked(where, [&] { return clean(device_.getInfo<CL_DEVICE_NAME>()); });
   if (name != info.name)
-    throw InputError("--device", "device " + std::to_string(info.platform_index) + ":" +
-                                     std::to_string(info.device_index) + " is now '" + name +
-                                     "', not '" + info.name + "' (the device list changed)");
+    throw InputError::value("device", "device " + std::to_string(info.platform_index) + ":" +
+                                          std::to_string(info.device_index) + " is now '" + name +
+                                          "', not '" + info.name + "' (the device list changed)");
   context_ = checked(where, [&] { return ::cl::Context(device_); });
   queue_ = checked(where, [&] { return ::cl::CommandQueue(context_, device_); });
 }

@@ -60,7 +60,7 @@ std::string describe(const DeviceInfo& info, int list_position);
 //   "all"             every device;
 //   anything else     every device whose name contains it.
 // The result keeps the order of the entries, each device at most once. Throws
-// prt::InputError("--device", ...) when an entry matches nothing, an entry is empty, or no device
+// prt::InputError::value("device", ...) when an entry matches nothing, an entry is empty, or no device
 // exists at all; the message lists the available devices.
 std::vector<DeviceInfo> select_devices(const std::string& spec);
 
@@ -105,7 +105,7 @@ decltype(auto) checked(const std::string& context, F&& f) {
 class Device {
  public:
   // Opens the device that `info` (from list_devices or select_devices) describes. Throws
-  // prt::InputError("--device", ...) when that platform/device position no longer exists or
+  // prt::InputError::value("device", ...) when that platform/device position no longer exists or
   // holds a differently named device, and ClError when the context or queue cannot be created.
   explicit Device(const DeviceInfo& info);
   Device(Device&&) noexcept = default;

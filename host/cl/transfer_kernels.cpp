@@ -554,7 +554,8 @@ const char* to_string(Accumulation a) { return a == Accumulation::Double ? "doub
 Accumulation parse_accumulation(const std::string& name) {
   if (name == "float") return Accumulation::Float;
   if (name == "double") return Accumulation::Double;
-  throw InputError("--accumulate", "unknown accumulation '" + name + "' (expected float|double)");
+  throw InputError::value("accumulate",
+                          "unknown accumulation '" + name + "' (expected float|double)");
 }
 
 bool supports_double(cl::Device& device) {
@@ -1012,9 +1013,9 @@ TransferKernels::TransferKernels(cl::Device& device, const ProjectionTables& tab
     : impl_(std::make_unique<Impl>(device)) {
   check_tables(tables);
   if (acc == Accumulation::Double && !supports_double(device))
-    throw InputError("--accumulate", "device " + device.info().name +
-                                         " has no double precision (cl_khr_fp64); use "
-                                         "--accumulate float");
+    throw InputError::value("accumulate", "device " + device.info().name +
+                                              " has no double precision (cl_khr_fp64); use "
+                                              "accumulate float");
   Impl& m = *impl_;
   m.acc = acc;
   m.samples = tables.samples;

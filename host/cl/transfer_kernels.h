@@ -71,7 +71,7 @@ inline constexpr int kSumBlock = 1024;
 // needs a device with cl_khr_fp64; docs/stability.md compares the two).
 enum class Accumulation { Float, Double };
 const char* to_string(Accumulation a);                     // "float", "double"
-Accumulation parse_accumulation(const std::string& name);  // InputError("--accumulate", ...)
+Accumulation parse_accumulation(const std::string& name);  // InputError::value("accumulate", ...)
 // Whether the device can run the Double kernels (cl_khr_fp64 / a non-zero double FP config).
 bool supports_double(cl::Device& device);
 
@@ -234,7 +234,7 @@ class TransferKernels {
   // by the Device) and uploads the tables. The Device must outlive this object. `acc` selects
   // the accumulator of project_visibility, gather_hits and glossy_gather for this object's
   // lifetime (as the twins' acc; rotate_sh is unaffected). Double on a device without it
-  // (supports_double false) throws prt::InputError("--accumulate", "device <name> has no double
+  // (supports_double false) throws prt::InputError::value("accumulate", "device <name> has no double
   // precision (cl_khr_fp64); use --accumulate float"), after the tables' std::invalid_argument.
   TransferKernels(cl::Device& device, const ProjectionTables& tables,
                   Accumulation acc = Accumulation::Float);

@@ -115,7 +115,7 @@ void register_bake(CLI::App& app) {
                            projection = "ls", scheme = "loop";
     BakeOptions bake;
     bool shadows = true, json = false, quiet = false, automatic = false, uniform_rays = false,
-         keep_uncompressed = false;
+         keep_uncompressed = false, no_check = false;
     double target_error = 0.02;
     std::string env, accumulate = "float", vertex_rays, up = "z", window = "none";
   };
@@ -172,6 +172,11 @@ void register_bake(CLI::App& app) {
                 "With --auto: the same ray count at every vertex (no per-vertex counts)");
   cmd->add_flag("--keep-uncompressed", o->keep_uncompressed,
                 "With --auto and a .cpca output: store the uncompressed transfer too");
+  cmd->add_flag("--no-check", o->no_check,
+                "With --auto: skip the measurement of the result against the reference after "
+                "the bake (" +
+                    std::to_string(kAutoCheckVertices) + " vertices x " +
+                    std::to_string(kAutoCheckSamples) + " paths)");
   cmd->add_option("--target-error", o->target_error,
                   "With --auto: relative RMS radiance error to meet against the reference")
       ->capture_default_str();
@@ -206,6 +211,8 @@ void register_bake(CLI::App& app) {
     if (!o->vertex_rays.empty() && (o->automatic || cmd->count("--rays") > 0))
       throw InputError("--vertex-rays", o->automatic ? "--auto chooses the rays itself"
                                                      : "replaces --rays: drop one of the two");
+    if (!o->automatic && cmd->count("--no-check") > 0)
+      throw InputError("--no-check", "needs --auto (only --auto measures its result)");
     if (!o->automatic && cmd->count("--uniform-rays") > 0)
       throw InputError("--uniform-rays", "needs --auto (without it every vertex gets --rays)");
     const bool to_cpca = std::filesystem::path(o->out).extension() == ".cpca";
@@ -292,11 +299,11 @@ void register_bake(CLI::App& app) {
       if (!to_cpca) {
         if (!o->quiet && !o->json)
           std::fprintf(stderr,
-                       "auto: expected error %.3g (truncation %.3g, sampling %.3g, "
+                       "auto: predicted error %.3g (truncation %.3g, sampling %.3g, "
                        "compression's share %.3g) against the target %.3g\n",
                        plan.expected_error, plan.truncation_error, plan.sampling_error,
                        plan.compression_share, o->target_error);
-        if (plan.expected_error > o->target_error)
+        if (o->no_check && plan.expected_error > o->target_error)
           warn("--target-error: the expected error " + num(plan.expected_error) +
                " is above the target " + num(o->target_error));
       }
@@ -314,6 +321,48 @@ void register_bake(CLI::App& app) {
         if (!o->quiet || o->json) std::fprintf(stderr, "warning: --material: %s\n", w.c_str());
       }
     }
+
+    // --auto measures what it made: the result against the reference on sample vertices
+    // (host/pipeline/measure.h check_bake, the measure of prt reference), which sees what the
+    // parts do not model (the bounce's interpolation of transfer over the triangles it hits,
+    // among others). The measurement becomes the expected error; the parts' figure stays as
+    // predicted_error.
+    const auto check = [&](const BakeFile& baked, const cpca::Model* model, double predicted) {
+      auto_json["predicted_error"] = predicted;
+      if (o->no_check) return;
+      const bool talk = !o->quiet && !o->json;
+      if (talk)
+        std::fprintf(stderr, "auto: checking the result against the reference (%zu x %zu)\n",
+                     kAutoCheckVertices, kAutoCheckSamples);
+      const BakeCheck c = check_bake(baked, model, bo.material, env, window, kAutoCheckVertices,
+                                     kAutoCheckSamples, bo.seed + kAutoCheckSeedOffset);
+      auto_json["check"] = {{"total", c.total},         {"reference_noise", c.noise},
+                            {"corrected", c.corrected}, {"vertices", c.vertices},
+                            {"samples", c.samples},     {"seconds", c.seconds}};
+      auto_json["expected_error"] = c.corrected;
+      if (talk)
+        std::fprintf(stderr,
+                     "auto: measured error %.3g (the reference's noise %.2g removed: %.3g; "
+                     "%.1f s), predicted %.3g, target %.3g\n",
+                     c.total, c.noise, c.corrected, c.seconds, predicted, o->target_error);
+      if (c.noise > kAutoCheckNoiseFraction * c.total)
+        warn("--target-error: the check's reference noise " + num(c.noise) +
+             " is more than 1/3 of the measured error " + num(c.total) +
+             ": the measurement is not resolved");
+      if (c.corrected > o->target_error) {
+        const double outside = c.corrected > predicted
+                                   ? std::sqrt(c.corrected * c.corrected - predicted * predicted)
+                                   : 0.0;
+        warn("--target-error: measured after the bake: " + num(c.corrected) +
+             " (the reference's noise removed) is above the target " + num(o->target_error) +
+             (outside > 0.5 * o->target_error
+                  ? "; " + num(outside) +
+                        " of it (in quadrature) is outside the planned parts (truncation, "
+                        "sampling, compression), e.g. the bounce's interpolation of transfer "
+                        "over large triangles (docs/tradeoff.md); --subdivide-to lowers that"
+                  : std::string()));
+      }
+    };
 
     ProgressBar bar(!o->quiet);
     BakeStats stats;
@@ -374,12 +423,13 @@ void register_bake(CLI::App& app) {
       auto_json["expected_error"] = expected;
       if (!o->quiet && !o->json)
         std::fprintf(stderr,
-                     "auto: expected error %.3g (truncation %.3g, sampling %.3g, "
+                     "auto: predicted error %.3g (truncation %.3g, sampling %.3g, "
                      "compression %.3g) against the target %.3g\n",
                      expected, plan.truncation_error, plan.sampling_error, c_err, o->target_error);
-      if (expected > o->target_error)
+      if (o->no_check && expected > o->target_error)
         warn("--target-error: the expected error " + num(expected) + " is above the target " +
              num(o->target_error));
+      check(file, &ac.model, expected);
       compression = {{"clusters", ac.model.clusters},
                      {"radiance_error", c_err},
                      {"average_pca", ac.stats.average_pca},
@@ -391,6 +441,7 @@ void register_bake(CLI::App& app) {
       write_cpca(o->out,
                  make_cpca_file(file, ac.model, ac.stats, ac.options, o->keep_uncompressed));
     } else {
+      if (o->automatic) check(file, nullptr, plan.expected_error);
       write_bake(o->out, file);
     }
     const auto bytes = std::filesystem::file_size(o->out);

@@ -124,7 +124,7 @@ void register_reference(CLI::App& app) {
     ro.seed = o->reference_seed ? *o->reference_seed : o->seed + 17;
     ro.env_sampling = !o->no_env_sampling;
     const bool glossy = file.header.kind == TransferKind::Exit;
-    const Samples s = pick_samples(file.mesh, o->vertices, glossy, o->seed);
+    const Samples s = pick_samples(file.mesh, o->vertices, glossy, o->seed, up);
 
     const Environment full = reference_environment(env, up);
     // Both lights along the same paths (reference_radiance_pair): `lighting` gets its own

@@ -197,8 +197,8 @@ void register_bench_tradeoff(CLI::App& bench) {
     const Eigen::Vector3f albedo(0.8f, 0.8f, 0.8f);
     const Material lambert = parse_material("lambert", albedo);
     const Material phong = parse_material("phong:16", albedo);
-    const Samples diffuse_samples = pick_samples(mesh, o->vertices, false, o->seed);
-    const Samples glossy_samples = pick_samples(mesh, o->vertices, true, o->seed + 1);
+    const Samples diffuse_samples = pick_samples(mesh, o->vertices, false, o->seed, up);
+    const Samples glossy_samples = pick_samples(mesh, o->vertices, true, o->seed + 1, up);
 
     // References, one trace per (environment, material, bounces), made after the sweeps: the
     // full environment and every SH lighting the PRT side used under it along the same paths
@@ -384,7 +384,7 @@ void register_bench_tradeoff(CLI::App& bench) {
       try {
         context = open_hidden_context(640, 360);
       } catch (const InputError& e) {
-        std::fprintf(stderr, "tradeoff: no frame times (%s)\n", e.what());
+        std::fprintf(stderr, "tradeoff: no frame times (%s)\n", cli_message(e).c_str());
       }
       for (const auto& [clusters, pca] : grid) {
         if (clusters > base.mesh.positions.size()) continue;

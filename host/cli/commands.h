@@ -7,6 +7,8 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "host/core/error.h"
+
 namespace prt::cli {
 
 void register_mesh(CLI::App& app);       // prt mesh info | generate | subdivide
@@ -31,6 +33,10 @@ void register_bench_tradeoff(CLI::App& bench);
 
 // Prints a JSON document to stdout (two-space indent, trailing newline).
 void print_json(const nlohmann::json& j);
+
+// The message of an InputError as the command line prints it: a bad value of a named parameter
+// (InputError::value, "exit_order") under its flag ("--exit-order: ..."), anything else as is.
+std::string cli_message(const InputError& e);
 
 // The built-in default mesh: meshes/bunny.obj from the source tree (written by
 // meshes/fetch_bunny.sh) when present, else "" (the caller then generates a scene).

@@ -1,4 +1,5 @@
 // prt: the precomputed radiance transfer baker and viewer. One executable, with subcommands.
+#include <algorithm>
 #include <cstdio>
 #include <exception>
 #include <filesystem>
@@ -15,6 +16,13 @@
 namespace prt::cli {
 
 void print_json(const nlohmann::json& j) { std::cout << j.dump(2) << "\n"; }
+
+std::string cli_message(const InputError& e) {
+  if (!e.is_value()) return e.what();
+  std::string flag = "--" + e.subject();
+  std::replace(flag.begin(), flag.end(), '_', '-');
+  return flag + ": " + e.problem();
+}
 
 std::string default_mesh_path() {
   // Looked up beside the sources the binary was built from, then in the working directory.
@@ -53,7 +61,7 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   } catch (const prt::InputError& e) {
-    std::fprintf(stderr, "prt: error: %s\n", e.what());
+    std::fprintf(stderr, "prt: error: %s\n", prt::cli::cli_message(e).c_str());
     return 1;
   } catch (const prt::cl::ClError& e) {
     std::fprintf(stderr, "prt: OpenCL error: %s\n", e.what());

@@ -1,5 +1,6 @@
 # The pure math core: SH, rotation, projection, Gram matrices, quadrature, sampling, BRDFs and
-# their samplers, the error types. Only Eigen; no I/O, no mesh, no threads.
+# their samplers, the error types, and the one parallel loop (parallel.h). Only Eigen and the
+# standard library; no I/O, no mesh.
 add_library(prt_core STATIC
   sh.cpp
   sh_rotation.cpp
@@ -14,4 +15,4 @@ add_library(prt_core STATIC
   transfer.cpp
 )
 target_include_directories(prt_core PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(prt_core PUBLIC Eigen3::Eigen PRIVATE prt_warnings)
+target_link_libraries(prt_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE prt_warnings)

@@ -43,7 +43,7 @@ std::string shortest(double value) {
 }
 
 [[noreturn]] void material_error(const std::string& spec, const std::string& problem) {
-  throw InputError("--material", "'" + spec + "': " + problem + " (" + kMaterialForms + ")");
+  throw InputError::value("material", "'" + spec + "': " + problem + " (" + kMaterialForms + ")");
 }
 
 // One parameter in [lower, upper] and > 0; `what` names it in the message.
@@ -586,7 +586,8 @@ Material parse_material(const std::string& spec, const Eigen::Vector3f& albedo) 
   for (int c = 0; c < 3; ++c) {
     const float a = albedo(c);
     if (!(a >= 0.0f && a <= 1.0f)) {
-      throw InputError("--albedo", "each component must be in [0, 1], got " + std::to_string(a));
+      throw InputError::value("albedo",
+                              "each component must be in [0, 1], got " + std::to_string(a));
     }
   }
   Material m;
@@ -678,8 +679,8 @@ Projection parse_projection(const std::string& name) {
   if (name == "plain") return Projection::Plain;
   if (name == "odd") return Projection::Odd;
   if (name == "even") return Projection::Even;
-  throw InputError("--projection",
-                   "unknown projection '" + name + "' (accepted: ls, plain, odd, even)");
+  throw InputError::value("projection",
+                          "unknown projection '" + name + "' (accepted: ls, plain, odd, even)");
 }
 
 const char* to_string(Projection projection) {

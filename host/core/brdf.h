@@ -36,10 +36,10 @@ inline constexpr double kMaxWardAlpha = 1.0;
 // Parses "lambert", "phong:EXPONENT", "ward:ALPHA" (isotropic) or "ward:ALPHA_X,ALPHA_Y"
 // (lower case, no spaces; numbers as std::from_chars reads them). EXPONENT must be in
 // (0, kMaxPhongExponent] (0 is refused: phong:0 is not Lambert, see brdf()); each ALPHA in
-// [kMinWardAlpha, kMaxWardAlpha]. Throws InputError("--material", ...) for an empty spec, an
+// [kMinWardAlpha, kMaxWardAlpha]. Throws InputError::value("material", ...) for an empty spec, an
 // unknown name, a missing, extra, non-numeric, non-finite, zero, negative or out-of-range
 // parameter; the message quotes the spec and lists the accepted forms. Throws
-// InputError("--albedo", ...) when a component of albedo is outside [0, 1] (or NaN).
+// InputError::value("albedo", ...) when a component of albedo is outside [0, 1] (or NaN).
 Material parse_material(const std::string& spec, const Eigen::Vector3f& albedo);
 
 // The spec parse_material accepts, with the shortest decimal that reads back to the same
@@ -78,7 +78,7 @@ double brdf(const Material& material, const Eigen::Vector3d& v, const Eigen::Vec
 //                where l + |m| is odd (resp. even), 0 elsewhere.
 enum class Projection { LeastSquares, Plain, Odd, Even };
 
-// "ls", "plain", "odd", "even"; anything else throws InputError("--projection", ...) listing
+// "ls", "plain", "odd", "even"; anything else throws InputError::value("projection", ...) listing
 // them. to_string is its inverse.
 Projection parse_projection(const std::string& name);
 const char* to_string(Projection projection);

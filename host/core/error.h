@@ -19,8 +19,19 @@ class InputError : public std::runtime_error {
   const std::string& subject() const { return subject_; }
   const std::string& problem() const { return problem_; }
 
+  // A bad value of a named parameter: `name` is the field of an options struct ("clusters",
+  // "exit_order"), not a command-line flag; what() is "<name>: <problem>", and each front end
+  // names its own spelling of it (host/cli/main.cpp: --exit-order).
+  static InputError value(const std::string& name, const std::string& problem) {
+    InputError e(name, problem);
+    e.value_ = true;
+    return e;
+  }
+  bool is_value() const { return value_; }
+
  private:
   std::string subject_, problem_;
+  bool value_ = false;
 };
 
 // A broken internal invariant.

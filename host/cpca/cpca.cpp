@@ -10,21 +10,17 @@
 #include "host/cpca/cpca.h"
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
-#include <exception>
 #include <limits>
-#include <mutex>
 #include <numeric>
 #include <queue>
-#include <system_error>
-#include <thread>
 #include <utility>
 
 #include <Eigen/Dense>
 
 #include "host/core/error.h"
+#include "host/core/parallel.h"
 #include "host/core/random.h"
 
 #if defined(__x86_64__) && defined(__GNUC__)
@@ -77,51 +73,6 @@ constexpr int kMaxLbgRounds = 128;
 // Salt of the split directions' random starts (digits of pi), so that seed s here and seed s in
 // another module give unrelated streams.
 constexpr std::uint64_t kSplitSalt = 0x243f6a8885a308d3ULL;
-
-// ---------------------------------------------------------------------------------------------
-// Threads
-
-unsigned resolve_threads(unsigned requested) {
-  if (requested > 0) return requested;
-  const unsigned hw = std::thread::hardware_concurrency();
-  return hw > 0 ? hw : 1;
-}
-
-// Runs fn(task, worker) for every task in [0, count) on up to `threads` workers (the calling
-// thread is worker 0); tasks are handed out in order from a shared counter. The first exception
-// stops the loop and is rethrown here.
-template <class Fn>
-void parallel_for(unsigned threads, std::size_t count, Fn&& fn) {
-  const unsigned workers = static_cast<unsigned>(std::min<std::size_t>(threads, count));
-  if (workers <= 1) {
-    for (std::size_t i = 0; i < count; ++i) fn(i, 0u);
-    return;
-  }
-  std::atomic<std::size_t> next{0};
-  std::exception_ptr failure;
-  std::mutex failure_mutex;
-  auto work = [&](unsigned worker) {
-    try {
-      for (std::size_t i = next.fetch_add(1); i < count; i = next.fetch_add(1)) fn(i, worker);
-    } catch (...) {
-      std::lock_guard<std::mutex> lock(failure_mutex);
-      if (!failure) failure = std::current_exception();
-      next.store(count);
-    }
-  };
-  std::vector<std::thread> pool;
-  pool.reserve(workers - 1);
-  for (unsigned w = 1; w < workers; ++w) {
-    try {
-      pool.emplace_back(work, w);
-    } catch (const std::system_error&) {
-      break;  // fewer workers: the counter hands their tasks to the others
-    }
-  }
-  work(0);
-  for (std::thread& t : pool) t.join();
-  if (failure) std::rethrow_exception(failure);
-}
 
 // The seeded stream of the split directions: SplitMix64's output for state z (host/core/random.h).
 std::uint64_t split_hash(std::uint64_t z) { return mix64(z + kSplitMixGamma); }
@@ -618,72 +569,75 @@ class Scorer {
     }
     const std::size_t chunks = (P + kAssignChunk - 1) / kAssignChunk;
     if (d_.scratch.size() < d_.threads) d_.scratch.resize(d_.threads);
-    parallel_for(d_.threads, chunks, [&](std::size_t chunk, unsigned worker) {
-      Data::Scratch& s = d_.scratch[worker];
-      const std::size_t p0 = chunk * kAssignChunk, n = std::min(kAssignChunk, P - p0);
-      const std::size_t rows = (n + d_.centred.r - 1) / d_.centred.r * d_.centred.r;
-      std::vector<std::size_t> full;  // chunk rows scored against every cluster
-      if (incremental_) {
-        const std::size_t ldc = padded_cols(changed_rows_);
-        s.scores.resize(rows * ldc);
-        multiply(d_.kernel, d_.centred, p0, n, changed_rows_, s.scores.data(), ldc);
-        for (std::size_t r = 0; r < n; ++r) {
-          const std::size_t p = p0 + r;
-          Top top;
-          for (std::size_t i = 0; i < cache->length[p]; ++i) {
-            const std::uint32_t k = cache->id[p * T + i];
-            if (!cache->changed[k]) top.offer(cache->score[p * T + i], k);
+    parallel_for(
+        chunks,
+        [&](std::size_t chunk, unsigned worker) {
+          Data::Scratch& s = d_.scratch[worker];
+          const std::size_t p0 = chunk * kAssignChunk, n = std::min(kAssignChunk, P - p0);
+          const std::size_t rows = (n + d_.centred.r - 1) / d_.centred.r * d_.centred.r;
+          std::vector<std::size_t> full;  // chunk rows scored against every cluster
+          if (incremental_) {
+            const std::size_t ldc = padded_cols(changed_rows_);
+            s.scores.resize(rows * ldc);
+            multiply(d_.kernel, d_.centred, p0, n, changed_rows_, s.scores.data(), ldc);
+            for (std::size_t r = 0; r < n; ++r) {
+              const std::size_t p = p0 + r;
+              Top top;
+              for (std::size_t i = 0; i < cache->length[p]; ++i) {
+                const std::uint32_t k = cache->id[p * T + i];
+                if (!cache->changed[k]) top.offer(cache->score[p * T + i], k);
+              }
+              if (top.n == 0) {
+                full.push_back(r);
+                continue;
+              }
+              const double beta = top.score[top.n - 1];
+              const std::uint32_t beta_id = top.id[top.n - 1];
+              for (std::size_t j = 0; j < changed_.size(); ++j) {
+                const std::uint32_t k = changed_[j];
+                const double e = score(s.scores.data() + r * ldc + j * per_, k, d_.norms[p]);
+                if (Top::less(e, k, beta, beta_id)) top.offer(e, k);
+              }
+              finish(top, p, best, error, cache);
+            }
+          } else {
+            for (std::size_t r = 0; r < n; ++r) full.push_back(r);
           }
-          if (top.n == 0) {
-            full.push_back(r);
-            continue;
+          if (full.empty()) return;
+          // Score the rows in `full` against every cluster: in place for a whole chunk, else from
+          // a packed copy of just those rows.
+          const std::size_t ldc = padded_cols(all_);
+          const GemmRows* a = &d_.centred;
+          std::size_t a0 = p0, count = n;
+          if (incremental_) {
+            s.rows.resize(full.size() * d_.dims);
+            for (std::size_t i = 0; i < full.size(); ++i)
+              unpack_row(d_.centred, p0 + full[i], s.rows.data() + i * d_.dims);
+            s.packed =
+                make_rows(d_.kernel, true, s.rows.data(), full.size(), d_.dims, nullptr, nullptr);
+            a = &s.packed;
+            a0 = 0;
+            count = full.size();
           }
-          const double beta = top.score[top.n - 1];
-          const std::uint32_t beta_id = top.id[top.n - 1];
-          for (std::size_t j = 0; j < changed_.size(); ++j) {
-            const std::uint32_t k = changed_[j];
-            const double e = score(s.scores.data() + r * ldc + j * per_, k, d_.norms[p]);
-            if (Top::less(e, k, beta, beta_id)) top.offer(e, k);
+          s.scores.resize((count + a->r - 1) / a->r * a->r * ldc);
+          multiply(d_.kernel, *a, a0, count, all_, s.scores.data(), ldc);
+          for (std::size_t i = 0; i < full.size(); ++i) {
+            const std::size_t p = p0 + full[i];
+            const float* row = s.scores.data() + (incremental_ ? i : full[i]) * ldc;
+            Top top;
+            // Ids rise through the scan, so a pair ties the list's last one only with a larger id:
+            // below the last score is the whole test.
+            double worst = std::numeric_limits<double>::infinity();
+            for (std::size_t k = 0; k < clusters_; ++k) {
+              const double e = score(row + k * per_, static_cast<std::uint32_t>(k), d_.norms[p]);
+              if (!(e < worst)) continue;
+              top.offer(e, static_cast<std::uint32_t>(k));
+              if (top.n == T) worst = top.score[T - 1];
+            }
+            finish(top, p, best, error, cache);
           }
-          finish(top, p, best, error, cache);
-        }
-      } else {
-        for (std::size_t r = 0; r < n; ++r) full.push_back(r);
-      }
-      if (full.empty()) return;
-      // Score the rows in `full` against every cluster: in place for a whole chunk, else from
-      // a packed copy of just those rows.
-      const std::size_t ldc = padded_cols(all_);
-      const GemmRows* a = &d_.centred;
-      std::size_t a0 = p0, count = n;
-      if (incremental_) {
-        s.rows.resize(full.size() * d_.dims);
-        for (std::size_t i = 0; i < full.size(); ++i)
-          unpack_row(d_.centred, p0 + full[i], s.rows.data() + i * d_.dims);
-        s.packed =
-            make_rows(d_.kernel, true, s.rows.data(), full.size(), d_.dims, nullptr, nullptr);
-        a = &s.packed;
-        a0 = 0;
-        count = full.size();
-      }
-      s.scores.resize((count + a->r - 1) / a->r * a->r * ldc);
-      multiply(d_.kernel, *a, a0, count, all_, s.scores.data(), ldc);
-      for (std::size_t i = 0; i < full.size(); ++i) {
-        const std::size_t p = p0 + full[i];
-        const float* row = s.scores.data() + (incremental_ ? i : full[i]) * ldc;
-        Top top;
-        // Ids rise through the scan, so a pair ties the list's last one only with a larger id:
-        // below the last score is the whole test.
-        double worst = std::numeric_limits<double>::infinity();
-        for (std::size_t k = 0; k < clusters_; ++k) {
-          const double e = score(row + k * per_, static_cast<std::uint32_t>(k), d_.norms[p]);
-          if (!(e < worst)) continue;
-          top.offer(e, static_cast<std::uint32_t>(k));
-          if (top.n == T) worst = top.score[T - 1];
-        }
-        finish(top, p, best, error, cache);
-      }
-    });
+        },
+        d_.threads);
     if (cache) {
       cache->clusters = clusters_;
       cache->changed.assign(clusters_, 0);
@@ -1119,11 +1073,14 @@ void project_cluster(const Data& d, Fit& f, const Members& mem, std::size_t k,
 void fit_clusters(const Data& d, Fit& f, const Members& mem, const std::vector<std::size_t>& list,
                   int n) {
   const std::vector<std::size_t> order = by_size(mem, list);
-  parallel_for(d.threads, order.size(), [&](std::size_t t, unsigned) {
-    RowMatD y;
-    pca_cluster(d, f, mem, order[t], n, y);
-    project_cluster(d, f, mem, order[t], y);
-  });
+  parallel_for(
+      order.size(),
+      [&](std::size_t t, unsigned) {
+        RowMatD y;
+        pca_cluster(d, f, mem, order[t], n, y);
+        project_cluster(d, f, mem, order[t], y);
+      },
+      d.threads);
 }
 
 // Calls add(c(p), p) for every point in index order, on the calling thread. Reading the data
@@ -1281,9 +1238,10 @@ Fit lbg(const Data& d, const Options& o, Stats& st, const Progress& progress) {
     const std::size_t splits = std::min(candidates.size(), o.clusters - f.clusters);
     const std::size_t base = f.clusters;
     f.resize_clusters(base + splits, d.dims);
-    parallel_for(d.threads, splits, [&](std::size_t s, unsigned) {
-      split_cluster(d, f, mem, candidates[s], base + s, o.seed);
-    });
+    parallel_for(
+        splits,
+        [&](std::size_t s, unsigned) { split_cluster(d, f, mem, candidates[s], base + s, o.seed); },
+        d.threads);
     mem = group(f.assign, f.clusters);
     fit_means(d, f, mem);
     ScoreCache cache;  // new clusters: the first Lloyd step scores them all
@@ -1473,15 +1431,21 @@ void adapt(const Data& d, Fit& f, const Members& mem, int uniform, int pca_max, 
     data_norm += static_cast<double>(d.x[i]) * d.x[i];
   restride(f, pca_max, d.dims);
   const std::vector<std::size_t> order = by_size(mem, all_clusters(f.clusters));
-  parallel_for(d.threads, order.size(), [&](std::size_t t, unsigned) {
-    RowMatD y;
-    pca_cluster(d, f, mem, order[t], pca_max, y);
-  });
+  parallel_for(
+      order.size(),
+      [&](std::size_t t, unsigned) {
+        RowMatD y;
+        pca_cluster(d, f, mem, order[t], pca_max, y);
+      },
+      d.threads);
   const std::vector<int> counts = allocate(f, mem, uniform, target, data_norm, d.dims);
-  parallel_for(d.threads, order.size(), [&](std::size_t t, unsigned) {
-    f.count[order[t]] = counts[order[t]];
-    project_cluster(d, f, mem, order[t]);
-  });
+  parallel_for(
+      order.size(),
+      [&](std::size_t t, unsigned) {
+        f.count[order[t]] = counts[order[t]];
+        project_cluster(d, f, mem, order[t]);
+      },
+      d.threads);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1531,21 +1495,24 @@ Stats evaluate_impl(const Model& model, const float* data, unsigned threads) {
   for (std::size_t p = 0; p < P; ++p) PRT_CHECK(model.assignment[p] < K);
   std::vector<double> err(P), norm(P);
   const std::size_t chunk = 1024, chunks = (P + chunk - 1) / chunk;
-  parallel_for(threads, chunks, [&](std::size_t c, unsigned) {
-    std::vector<float> x(D);
-    for (std::size_t p = c * chunk; p < std::min(P, (c + 1) * chunk); ++p) {
-      reconstruct_unchecked(model, p, x.data());
-      const float* src = data + p * D;
-      double e = 0, s = 0;
-      for (std::size_t j = 0; j < D; ++j) {
-        const double diff = static_cast<double>(src[j]) - x[j];
-        e += diff * diff;
-        s += static_cast<double>(src[j]) * src[j];
-      }
-      err[p] = e;
-      norm[p] = s;
-    }
-  });
+  parallel_for(
+      chunks,
+      [&](std::size_t c, unsigned) {
+        std::vector<float> x(D);
+        for (std::size_t p = c * chunk; p < std::min(P, (c + 1) * chunk); ++p) {
+          reconstruct_unchecked(model, p, x.data());
+          const float* src = data + p * D;
+          double e = 0, s = 0;
+          for (std::size_t j = 0; j < D; ++j) {
+            const double diff = static_cast<double>(src[j]) - x[j];
+            e += diff * diff;
+            s += static_cast<double>(src[j]) * src[j];
+          }
+          err[p] = e;
+          norm[p] = s;
+        }
+      },
+      threads);
   double pca_sum = 0;
   for (std::size_t p = 0; p < P; ++p) {
     const std::uint32_t k = model.assignment[p];
@@ -1607,32 +1574,36 @@ Method parse_method(const std::string& name) {
   if (name == "vq") return Method::Vq;
   if (name == "static") return Method::Static;
   if (name == "iterative") return Method::Iterative;
-  throw InputError("--method", "unknown method '" + name + "' (expected vq, static or iterative)");
+  throw InputError::value("method",
+                          "unknown method '" + name + "' (expected vq, static or iterative)");
 }
 
 void validate_options(const Options& o) {
   const std::string range = "must be in [0, " + std::to_string(kMaxPca) + "]";
-  if (o.clusters == 0) throw InputError("--clusters", "must be at least 1");
+  if (o.clusters == 0) throw InputError::value("clusters", "must be at least 1");
   if (o.clusters > std::numeric_limits<std::uint32_t>::max())
-    throw InputError("--clusters", "must fit a 32-bit cluster id");
+    throw InputError::value("clusters", "must fit a 32-bit cluster id");
   if (o.pca < 0 || o.pca > kMaxPca)
-    throw InputError("--pca", range + ", got " + std::to_string(o.pca));
+    throw InputError::value("pca", range + ", got " + std::to_string(o.pca));
   if (o.pca_max < 0 || o.pca_max > kMaxPca)
-    throw InputError("--pca-max", range + ", got " + std::to_string(o.pca_max));
+    throw InputError::value("pca_max", range + ", got " + std::to_string(o.pca_max));
   if (o.method != Method::Vq && o.method != Method::Static && o.method != Method::Iterative)
-    throw InputError("--method", "unknown method");
+    throw InputError::value("method", "unknown method");
   if (o.adaptive && o.method == Method::Vq)
-    throw InputError("--adaptive", "needs --method static or iterative (vq keeps no PCA vectors)");
+    throw InputError::value("adaptive",
+                            "needs method static or iterative (vq keeps no PCA vectors)");
   if (o.adaptive && o.pca_max > 0 && o.pca_max < o.pca)
-    throw InputError("--pca-max", "must be at least --pca (" + std::to_string(o.pca) + ")");
+    throw InputError::value("pca_max", "must be at least pca (" + std::to_string(o.pca) + ")");
   if (!std::isfinite(o.target_error) || o.target_error < 0 || o.target_error >= 1)
-    throw InputError("--target-error", "must be in [0, 1), got " + std::to_string(o.target_error));
-  if (o.target_error > 0 && !o.adaptive) throw InputError("--target-error", "needs --adaptive");
+    throw InputError::value("target_error",
+                            "must be in [0, 1), got " + std::to_string(o.target_error));
+  if (o.target_error > 0 && !o.adaptive) throw InputError::value("target_error", "needs adaptive");
   if (o.max_iterations < 0)
-    throw InputError("--max-iterations", "must be >= 0, got " + std::to_string(o.max_iterations));
+    throw InputError::value("max_iterations",
+                            "must be >= 0, got " + std::to_string(o.max_iterations));
   if (o.lloyd_iterations < 0)
-    throw InputError("--lloyd-iterations",
-                     "must be >= 0, got " + std::to_string(o.lloyd_iterations));
+    throw InputError::value("lloyd_iterations",
+                            "must be >= 0, got " + std::to_string(o.lloyd_iterations));
 }
 
 Model compress(const float* data, std::size_t points, std::size_t dims, const Options& options,

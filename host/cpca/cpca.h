@@ -58,7 +58,7 @@ namespace prt::cpca {
 
 enum class Method : std::uint32_t { Vq = 0, Static = 1, Iterative = 2 };
 const char* to_string(Method method);          // "vq", "static", "iterative"
-Method parse_method(const std::string& name);  // InputError("--method", ...) when unknown
+Method parse_method(const std::string& name);  // InputError::value("method", ...) when unknown
 
 // The relative error decrease below which Iterative stops: (E_prev - E) / E_prev < 1e-4.
 inline constexpr double kIterativeStopDecrease = 1e-4;

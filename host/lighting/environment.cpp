@@ -128,8 +128,8 @@ Eigen::Matrix3d up_rotation(char axis) {
           -1, 0, 0;
       return r;
     default:
-      throw InputError(
-          "--up", (std::isgraph(static_cast<unsigned char>(axis))
+      throw InputError::value(
+          "up", (std::isgraph(static_cast<unsigned char>(axis))
                        ? "'" + std::string(1, axis) + "'"
                        : "character code " + std::to_string(static_cast<unsigned char>(axis))) +
                       " is not an axis (use x, y or z)");

@@ -58,13 +58,13 @@ Lighting environment_lighting(const Environment& env, int order,
 // rotate(environment_lighting(env, order, window), up_rotation(up)), i.e. the lighting of
 // gl::Scene::lighting(identity) (render/gl/scene.h). The commands that measure PRT radiance (prt
 // reference, prt bench tradeoff, prt bake --auto) use it, so that they measure what the renderer
-// shows. InputError("--up", ...) for a bad axis, as up_rotation.
+// shows. InputError::value("up", ...) for a bad axis, as up_rotation.
 Lighting scene_lighting(const Environment& env, int order, char up,
                         sh::Window window = sh::Window::None);
 
 // The rotation that maps the environment's +z onto the scene's up axis: 'z' identity,
 // 'y' the rotation by -90 degrees about +x (z -> y, y -> -z), 'x' the rotation by +90 degrees
-// about +y (z -> x). InputError("--up", ...) for any other letter.
+// about +y (z -> x). InputError::value("up", ...) for any other letter.
 Eigen::Matrix3d up_rotation(char axis);
 
 // Linear RGB of the lighting's SH reconstruction at s (world frame), for tests and panels.

@@ -32,7 +32,7 @@ std::string fmt(const char* f, double a, double b = 0, double c = 0) {
 AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target,
                         const render::Environment& env, bool per_vertex, sh::Window window) {
   if (!(target > 0 && target < 1))
-    throw InputError("--target-error", "must be in (0, 1) (a relative RMS radiance error)");
+    throw InputError::value("target_error", "must be in (0, 1) (a relative RMS radiance error)");
   AutoPlan plan;
   BakeOptions& o = plan.options;
   o = base;
@@ -102,7 +102,7 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
   const int max_light = glossy ? kAutoMaxMatrixLightOrder : kAutoMaxVectorLightOrder;
   const int max_exit = glossy ? gl::kMaxExitOrder : 1;
   const Samples probe_at = pick_samples(
-      mesh, glossy ? kAutoProbeVerticesMatrix : kAutoProbeVertices, glossy, base.seed + 101);
+      mesh, glossy ? kAutoProbeVerticesMatrix : kAutoProbeVertices, glossy, base.seed + 101, o.up);
   const render::Lighting probe_light = render::environment_lighting(env, max_light);
   const Eigen::MatrixX3d env_sh = lighting_coefficients(probe_light);
   // A map is read by texel, as its SH projection reads it (host/core/sh_projection.h pixel cells):
@@ -122,6 +122,7 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
   po.seed = base.seed;
   po.window = window;
   po.env_to_world = render::up_rotation(o.up);
+  po.exact_map = env.builtin ? nullptr : &env.map;
   const TruncationProbe probe =
       probe_truncation(mesh, probe_at.vertices, probe_at.views, probe_env, env_sh, po);
   plan.pilot_rays += probe.rays;

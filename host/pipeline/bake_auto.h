@@ -66,17 +66,26 @@ struct AutoPlan {
 };
 
 // Pilot: up to kAutoPilotVertices vertices spread over the mesh, kAutoPilotRays directions
-// each. The mesh needs frames. InputError("--target-error", ...) unless 0 < E < 1.
+// each. The mesh needs frames. InputError::value("target_error", ...) unless 0 < E < 1.
 inline constexpr std::size_t kAutoPilotVertices = 512;
 inline constexpr int kAutoPilotRays = 64;
 inline constexpr int kAutoVertexPilotRays = 16;  // per-vertex pilot: rays at every vertex
 inline constexpr int kAutoMinVertexRays = 16;    // fewest rays a vertex gets per vertex
 inline constexpr int kAutoMaxRays = 65536;       // most rays a vertex gets
-// The truncation probe: orders probed, (vertex, view) pairs and directions per pair.
+// The truncation probe: orders probed, (vertex, view) pairs and directions per pair. Vectors
+// under a map sample only the blocked directions (TruncationProbeOptions::exact_map), so their
+// noise is mostly which vertices are picked: many vertices, few directions each.
 inline constexpr int kAutoMaxVectorLightOrder = 16;
 inline constexpr int kAutoMaxMatrixLightOrder = 10;  // the bake's matrix limit (host/bake/bake.h)
-inline constexpr std::size_t kAutoProbeVertices = 256, kAutoProbeVerticesMatrix = 256;
-inline constexpr int kAutoProbeSamples = 8192, kAutoProbeSamplesMatrix = 32768;
+inline constexpr std::size_t kAutoProbeVertices = 1024, kAutoProbeVerticesMatrix = 256;
+inline constexpr int kAutoProbeSamples = 2048, kAutoProbeSamplesMatrix = 32768;
+// The check after an --auto bake (host/pipeline/measure.h check_bake): sample vertices, paths
+// each, the vertex seed's offset from the bake's seed (so the check's vertices are not the
+// probe's), and the share of the measured error above which the check's own noise leaves the
+// figure unresolved (as prt reference warns).
+inline constexpr std::size_t kAutoCheckVertices = 256, kAutoCheckSamples = 16384;
+inline constexpr std::uint64_t kAutoCheckSeedOffset = 303;
+inline constexpr double kAutoCheckNoiseFraction = 1.0 / 3.0;
 AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target_error,
                         const render::Environment& env, bool per_vertex = true,
                         sh::Window window = sh::Window::None);

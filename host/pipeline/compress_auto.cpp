@@ -12,13 +12,13 @@ namespace prt::cli {
 AutoCompression plan_auto_compression(const BakeFile& bake, double target_error,
                                       const cpca::Progress& progress, double share) {
   if (!(target_error > 0 && target_error < 1))
-    throw InputError("--target-error", "must be in (0, 1) (a relative RMS radiance error)");
+    throw InputError::value("target_error", "must be in (0, 1) (a relative RMS radiance error)");
   const std::size_t points = bake.header.vertices;
   if (points == 0) throw InputError("bake", "the bake has no vertices to compress");
   const std::size_t dims = cpca_point_dims(bake.header);
   AutoCompression out;
   if (!(share >= 0 && share < 1))
-    throw InputError("--target-error", "the compression's share must be in [0, 1)");
+    throw InputError::value("target_error", "the compression's share must be in [0, 1)");
   const double s = share > 0 ? share : target_error / 2;
   out.target = s * s;
 

@@ -50,7 +50,7 @@ struct AutoCompression {
   double target = 0;                // the relative squared error goal, (E/2)^2
 };
 
-// InputError("--target-error", ...) unless 0 < E < 1; InputError("bake", ...) for a bake
+// InputError::value("target_error", ...) unless 0 < E < 1; InputError("bake", ...) for a bake
 // without vertices. `progress` gets each candidate's compression phases. `share` is the
 // compression's part of the budget as a relative RMS error (the target is share^2); 0 means
 // E/2 (bake_auto.h AutoPlan::compression_share gives the plan's).

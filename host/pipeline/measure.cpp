@@ -1,21 +1,72 @@
 #include "host/pipeline/measure.h"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <random>
 
 #include "host/io/cpca_file.h"
+#include "host/core/error.h"
 #include "host/core/sh.h"
 
 namespace prt::cli {
 
-Samples pick_samples(const Mesh& mesh, std::size_t count, bool glossy, std::uint64_t seed) {
+namespace {
+
+// Spreads the low 16 bits of x to the even bits of the result.
+std::uint32_t spread_bits(std::uint32_t x) {
+  x &= 0xffffu;
+  x = (x | (x << 8)) & 0x00ff00ffu;
+  x = (x | (x << 4)) & 0x0f0f0f0fu;
+  x = (x | (x << 2)) & 0x33333333u;
+  x = (x | (x << 1)) & 0x55555555u;
+  return x;
+}
+
+// A key that orders directions along a Morton curve over the octahedral map of the sphere:
+// directions close in key are close on the sphere.
+std::uint32_t normal_key(const Eigen::Vector3f& n) {
+  const float l1 = std::abs(n.x()) + std::abs(n.y()) + std::abs(n.z());
+  float x = l1 > 0 ? n.x() / l1 : 0.0f, y = l1 > 0 ? n.y() / l1 : 0.0f;
+  if (n.z() < 0) {
+    const float fx = (1.0f - std::abs(y)) * (x >= 0 ? 1.0f : -1.0f);
+    const float fy = (1.0f - std::abs(x)) * (y >= 0 ? 1.0f : -1.0f);
+    x = fx;
+    y = fy;
+  }
+  auto q = [](float c) {
+    const float u = std::clamp(0.5f * (c + 1.0f), 0.0f, 1.0f);
+    return static_cast<std::uint32_t>(u * 65535.0f + 0.5f);
+  };
+  return spread_bits(q(x)) | (spread_bits(q(y)) << 1);
+}
+
+}  // namespace
+
+std::vector<std::uint32_t> normal_order(const Mesh& mesh, char up) {
+  const Eigen::Matrix3f to_env = render::up_rotation(up).transpose().cast<float>();
+  std::vector<std::uint32_t> order(mesh.positions.size());
+  std::vector<std::uint32_t> key(order.size());
+  for (std::size_t v = 0; v < order.size(); ++v) {
+    order[v] = static_cast<std::uint32_t>(v);
+    key[v] = normal_key(to_env * mesh.normals[v]);
+  }
+  std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
+    return key[a] != key[b] ? key[a] < key[b] : a < b;
+  });
+  return order;
+}
+
+Samples pick_samples(const Mesh& mesh, std::size_t count, bool glossy, std::uint64_t seed,
+                     char up) {
   std::mt19937_64 rng(seed);
-  std::uniform_int_distribution<std::size_t> pick(0, mesh.positions.size() - 1);
   std::uniform_real_distribution<double> u(0.0, 1.0);
+  const std::vector<std::uint32_t> order = normal_order(mesh, up);
+  const double V = static_cast<double>(order.size());
   Samples s;
   for (std::size_t i = 0; i < count; ++i) {
-    const auto p = static_cast<std::uint32_t>(pick(rng));
+    const double at = (static_cast<double>(i) + u(rng)) * V / static_cast<double>(count);
+    const auto p = order[std::min(order.size() - 1, static_cast<std::size_t>(at))];
     const Eigen::Vector3d n = mesh.normals[p].cast<double>();
     const Eigen::Vector3d t = mesh.tangents[p].cast<double>();
     const Eigen::Vector3d b = mesh.bitangents[p].cast<double>();
@@ -60,7 +111,7 @@ double compression_radiance_error(const BakeFile& bake, const cpca::Model& model
                                   const render::Lighting& l, std::size_t count,
                                   std::uint64_t seed) {
   const bool glossy = bake.header.kind == TransferKind::Exit;
-  const Samples s = pick_samples(bake.mesh, count, glossy, seed);
+  const Samples s = pick_samples(bake.mesh, count, glossy, seed, bake.header.up);
   const std::size_t dims = cpca_point_dims(bake.header);
   std::vector<float> x(dims);
   std::vector<Eigen::Vector3d> raw, rec;
@@ -71,6 +122,45 @@ double compression_radiance_error(const BakeFile& bake, const cpca::Model& model
                                &bake.transfer[s.vertices[i] * dims], s.views[i], l));
   }
   return relative_rms(rec, raw);
+}
+
+BakeCheck check_bake(const BakeFile& bake, const cpca::Model* model, const Material& material,
+                     const render::Environment& env, sh::Window window, std::size_t count,
+                     std::size_t samples, std::uint64_t seed) {
+  const BakeHeader& h = bake.header;
+  if (h.kind == TransferKind::Incident)
+    throw InternalError("check_bake: transferred-incident bakes have no exit radiance");
+  const bool glossy = h.kind == TransferKind::Exit;
+  const Samples s = pick_samples(bake.mesh, count, glossy, seed, h.up);
+  const render::Lighting l =
+      render::scene_lighting(env, static_cast<int>(h.light_order), h.up, window);
+  ReferenceOptions ro;
+  ro.material = material;
+  ro.bounces = static_cast<int>(h.bounces);
+  ro.shadows = h.shadows;
+  ro.samples = samples;
+  ro.seed = seed + 17;
+  const ReferenceResult ref =
+      reference_radiance(bake.mesh, s.vertices, s.views, reference_environment(env, h.up), ro);
+  const std::size_t dims = cpca_point_dims(h);
+  std::vector<float> x(dims);
+  std::vector<Eigen::Vector3d> prt;
+  for (std::size_t i = 0; i < s.vertices.size(); ++i) {
+    const float* t = &bake.transfer[s.vertices[i] * dims];
+    if (model) {
+      cpca::reconstruct(*model, s.vertices[i], x.data());
+      t = x.data();
+    }
+    prt.push_back(prt_radiance(h, bake.mesh, s.vertices[i], t, s.views[i], l));
+  }
+  BakeCheck c;
+  c.total = relative_rms(prt, ref.radiance);
+  c.noise = relative_noise(ref);
+  c.corrected = std::sqrt(std::max(0.0, c.total * c.total - c.noise * c.noise));
+  c.seconds = ref.seconds;
+  c.vertices = s.vertices.size();
+  c.samples = samples;
+  return c;
 }
 
 Eigen::MatrixX3d lighting_coefficients(const render::Lighting& l) {

@@ -17,12 +17,23 @@ namespace prt::cli {
 
 // Where the error is measured: sample vertices, each with a world view direction: the normal
 // for diffuse transfer, a direction 20-60 degrees off the normal (random azimuth) for glossy,
-// so that the lobe's shape matters. Deterministic for a seed. The mesh needs frames.
+// so that the lobe's shape matters. The vertices are a stratified sample, uniform over the
+// mesh's vertices: normal_order(up) cut into `count` equal runs, one uniform pick in each, so each
+// vertex is picked with probability count / V and an unweighted mean over the picks estimates
+// the mean over all vertices, with less spread than independent picks where the error follows
+// the normal (a small bright light lights the vertices that face it). Deterministic for a seed;
+// a mesh turned with its up axis gets the same vertices. The mesh needs frames.
 struct Samples {
   std::vector<std::uint32_t> vertices;
   std::vector<Eigen::Vector3d> views;  // world, unit
 };
-Samples pick_samples(const Mesh& mesh, std::size_t count, bool glossy, std::uint64_t seed);
+Samples pick_samples(const Mesh& mesh, std::size_t count, bool glossy, std::uint64_t seed,
+                     char up = 'z');
+
+// The mesh's vertex indices sorted along a Morton curve over the octahedral map of their
+// normals in the environment's frame (up_rotation(up)^T n; ties by index): neighbours in the
+// order have close normals. InputError::value("up", ...) for a bad axis, as up_rotation.
+std::vector<std::uint32_t> normal_order(const Mesh& mesh, char up = 'z');
 
 // The PRT radiance of one vertex's transfer x (channels x rows x cols, as BakeHeader says)
 // towards world view w under lighting l (render::Lighting, channel-major RGB), in double:
@@ -34,7 +45,7 @@ Eigen::Vector3d prt_radiance(const BakeHeader& h, const Mesh& mesh, std::uint32_
 // built-in sky's analytic function (render::default_environment_radiance), or the map read
 // bilinearly (equirect_environment), each with the distribution of its map to sample it by
 // (host/bake/reference.h Environment), as a function of the world direction s evaluated at
-// up_rotation(up)^T s, the frame render::scene_lighting and the renderer use. InputError("--up",
+// up_rotation(up)^T s, the frame render::scene_lighting and the renderer use. InputError::value("up",
 // ...) for a bad axis.
 Environment reference_environment(const render::Environment& env, char up = 'z');
 
@@ -56,6 +67,22 @@ double relative_noise(const ReferenceResult& r);
 // order), at `count` pairs of pick_samples(seed). The bake's header and mesh describe `model`.
 double compression_radiance_error(const BakeFile& bake, const cpca::Model& model,
                                   const render::Lighting& l, std::size_t count, std::uint64_t seed);
+
+// A bake's total error as `prt reference` measures it: relative_rms of the PRT radiance (the
+// CPCA reconstruction when `model` is given, else the uncompressed transfer) under
+// render::scene_lighting(env, light order, the file's up, window) against the reference with
+// `material`, the file's bounces and shadows, and the full environment
+// (reference_environment), at `count` pairs of pick_samples(seed) with `samples` paths each.
+// `corrected` removes the reference's own noise in quadrature, sqrt(max(0, total^2 - noise^2)):
+// the expected squared difference against a noisy reference is the true squared error plus
+// the noise's. Exit and diffuse bakes only (InternalError for incident).
+struct BakeCheck {
+  double total = 0, noise = 0, corrected = 0, seconds = 0;
+  std::size_t vertices = 0, samples = 0;
+};
+BakeCheck check_bake(const BakeFile& bake, const cpca::Model* model, const Material& material,
+                     const render::Environment& env, sh::Window window, std::size_t count,
+                     std::size_t samples, std::uint64_t seed);
 
 // sqrt(sum |a - b|^2 / sum |b|^2); 0 when b is all zero.
 double relative_rms(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& b);

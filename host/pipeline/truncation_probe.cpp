@@ -8,10 +8,10 @@
 #include <optional>
 #include <random>
 #include <stdexcept>
-#include <thread>
 
 #include "host/core/brdf_sampling.h"
 #include "host/core/exit_kernel.h"
+#include "host/core/parallel.h"
 #include "host/core/quadrature.h"
 #include "host/rays/ray_caster.h"
 #include "host/core/sh.h"
@@ -22,10 +22,55 @@ namespace {
 constexpr double kPi = std::numbers::pi;
 
 // Sums of one vertex: per (n, e) the difference D and its squared terms, and R(full).
+// With the unshadowed part exact (TruncationProbeOptions::exact_map), the terms are those of
+// the blocked directions only, and d0, r0 the exact parts added to their sums.
 struct VertexSums {
   std::vector<Eigen::Vector3d> d, d2;  // per (n, e): sum of terms, sum of squared terms
+  std::vector<Eigen::Vector3d> d0;     // per (n, e): exact part (zero without exact_map)
   Eigen::Vector3d r = Eigen::Vector3d::Zero(), r2 = Eigen::Vector3d::Zero();
+  Eigen::Vector3d r0 = Eigen::Vector3d::Zero();
 };
+
+// The map's texels as the exact unshadowed integrals read them: direction (environment frame)
+// and radiance times solid angle, at the texel centre (the midpoint rule of
+// sh::project_equirect).
+struct TexelSum {
+  std::vector<Eigen::Vector3f> dir;
+  std::vector<Eigen::Vector3f> weighted;  // L_t * solid angle_t
+};
+
+TexelSum texel_sum(const Image& map) {
+  TexelSum t;
+  const double dphi = 2 * kPi / map.width;
+  for (int y = 0; y < map.height; ++y) {
+    const double omega =
+        dphi * (std::cos(kPi * y / map.height) - std::cos(kPi * (y + 1) / map.height));
+    for (int x = 0; x < map.width; ++x) {
+      const float* px = map.pixel(x, y);
+      if (!(px[0] > 0 || px[1] > 0 || px[2] > 0)) continue;
+      t.dir.push_back(
+          sh::equirect_direction((x + 0.5) / map.width, (y + 0.5) / map.height).cast<float>());
+      t.weighted.push_back(Eigen::Vector3f(px[0], px[1], px[2]) * static_cast<float>(omega));
+    }
+  }
+  return t;
+}
+
+// integral over the sphere of max(n . s, 0) L(s) ds by the texel sum, in double.
+Eigen::Vector3d cosine_integral(const TexelSum& t, const Eigen::Vector3d& n) {
+  const Eigen::Vector3f nf = n.cast<float>();
+  Eigen::Vector3d acc = Eigen::Vector3d::Zero();
+  Eigen::Vector3f part = Eigen::Vector3f::Zero();
+  for (std::size_t i = 0; i < t.dir.size(); ++i) {
+    const float c = nf.dot(t.dir[i]);
+    if (c > 0) part += c * t.weighted[i];
+    if ((i & 1023u) == 1023u) {
+      acc += part.cast<double>();
+      part.setZero();
+    }
+  }
+  return acc + part.cast<double>();
+}
 
 // A hemisphere rule over views: Gauss-Legendre in z on [0, 1] times equal azimuths.
 struct ViewRule {
@@ -62,6 +107,21 @@ TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32
     throw std::invalid_argument("probe_truncation: one view per vertex");
   if (!mesh.has_frames()) throw std::invalid_argument("probe_truncation: mesh without frames");
   const bool matrices = NE > 1 || o.material.kind != Material::Kind::Lambert;
+  if (o.exact_map && (o.exact_map->width < 1 || o.exact_map->height < 1 ||
+                      o.exact_map->rgb.size() != 3u * static_cast<std::size_t>(o.exact_map->width) *
+                                                     static_cast<std::size_t>(o.exact_map->height)))
+    throw std::invalid_argument("probe_truncation: exact_map size");
+  // The control variate: for vectors, R(g) = a / pi (integral of max(s_z, 0) g minus that over
+  // the blocked directions); the first is exact (the map's texel sum for L, Funk-Hecke for L_n),
+  // so only blocked directions carry sampling noise, and an unblocked vertex carries none.
+  const bool exact = o.exact_map && !matrices;
+  const TexelSum texels = exact ? texel_sum(*o.exact_map) : TexelSum{};
+  std::vector<double> cos_zonal;  // sqrt(4 pi / (2l + 1)) z_l of the clamped cosine
+  if (exact) {
+    cos_zonal = sh::clamped_cosine_zonal(NL);
+    for (int l = 0; l < NL; ++l)
+      cos_zonal[static_cast<std::size_t>(l)] *= std::sqrt(4 * kPi / (2 * l + 1));
+  }
   const Eigen::Vector3d albedo = o.material.albedo.cast<double>();
   const std::size_t S = static_cast<std::size_t>(o.samples), P = vertices.size();
   const std::size_t pairs = static_cast<std::size_t>(NL * NE);
@@ -124,149 +184,182 @@ TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32
   const RayCaster caster(mesh);
   const Eigen::Matrix3d to_env = o.env_to_world.transpose();
   std::vector<VertexSums> sums(P);
-  std::atomic<std::size_t> next{0};
   std::atomic<std::uint64_t> rays{0};
-  auto work = [&] {
-    std::vector<Eigen::Vector3d> local(S), lfull(S);
-    std::vector<double> wv(S), y(static_cast<std::size_t>(NL * NL));
-    std::vector<Eigen::Vector3d> band(static_cast<std::size_t>(NL));
-    std::vector<Eigen::Vector3d> ln(S * static_cast<std::size_t>(NL));
-    std::vector<Eigen::Vector3f> org(S), dir(S);
-    std::vector<std::uint8_t> vis(S);
+  // Per-worker buffers, reused from vertex to vertex.
+  struct Buffers {
+    std::vector<Eigen::Vector3d> local, lfull, band, ln;
+    std::vector<double> wv, y;
+    std::vector<Eigen::Vector3f> org, dir;
+    std::vector<std::uint8_t> vis;
     Eigen::MatrixXd wq;  // Q x S
-    std::vector<Eigen::VectorXd> h(static_cast<std::size_t>(NE));
-    for (std::size_t i; (i = next.fetch_add(1)) < P;) {
-      const std::uint32_t p = vertices[i];
-      Eigen::Matrix3d F;
-      F.col(0) = mesh.tangents[p].cast<double>();
-      F.col(1) = mesh.bitangents[p].cast<double>();
-      F.col(2) = mesh.normals[p].cast<double>();
-      const Eigen::Matrix3d Fe = to_env * F;  // local -> environment frame
-      const Eigen::Vector3d v = matrices ? Eigen::Vector3d((F.transpose() * views[i]).normalized())
-                                         : Eigen::Vector3d::UnitZ();
-      std::mt19937_64 rng(o.seed * 0x9e3779b97f4a7c15ull + p);
-      std::uniform_real_distribution<double> u(0.0, 1.0);
-      std::size_t cast = 0;
-      for (std::size_t k = 0; k < S; ++k) {
-        Eigen::Vector3d s;  // local
-        const double pick = u(rng) * w_sum;
-        const double u1 = u(rng), u2 = u(rng);
-        if (pick < w_env) {
-          s = Fe.transpose() * dist->sample(u1, u2).direction;
-        } else if (pick < w_env + w_ring) {
-          s = Fe.transpose() * ringing.sample(u1, u2).direction;
-        } else if (pick < w_env + w_ring + w_lobe) {
-          s = sample_lobe(o.material, v, u1, u2);
-        } else {
-          s = sample_cosine(u1, u2);
-        }
-        s.normalize();
-        local[k] = s;
+    std::vector<Eigen::VectorXd> h;
+  };
+  std::vector<Buffers> buffers(parallel_workers(P));
+  for (Buffers& b : buffers) {
+    b.local.resize(S);
+    b.lfull.resize(S);
+    b.band.resize(static_cast<std::size_t>(NL));
+    b.ln.resize(S * static_cast<std::size_t>(NL));
+    b.wv.resize(S);
+    b.y.resize(static_cast<std::size_t>(NL * NL));
+    b.org.resize(S);
+    b.dir.resize(S);
+    b.vis.resize(S);
+    b.h.resize(static_cast<std::size_t>(NE));
+  }
+  parallel_for(P, [&](std::size_t i, unsigned worker) {
+    Buffers& buf = buffers[worker];
+    auto& [local, lfull, band, ln, wv, y, org, dir, vis, wq, h] = buf;
+    const std::uint32_t p = vertices[i];
+    Eigen::Matrix3d F;
+    F.col(0) = mesh.tangents[p].cast<double>();
+    F.col(1) = mesh.bitangents[p].cast<double>();
+    F.col(2) = mesh.normals[p].cast<double>();
+    const Eigen::Matrix3d Fe = to_env * F;  // local -> environment frame
+    const Eigen::Vector3d v = matrices ? Eigen::Vector3d((F.transpose() * views[i]).normalized())
+                                       : Eigen::Vector3d::UnitZ();
+    std::mt19937_64 rng(o.seed * 0x9e3779b97f4a7c15ull + p);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    std::size_t cast = 0;
+    for (std::size_t k = 0; k < S; ++k) {
+      Eigen::Vector3d s;  // local
+      const double pick = u(rng) * w_sum;
+      const double u1 = u(rng), u2 = u(rng);
+      if (pick < w_env) {
+        s = Fe.transpose() * dist->sample(u1, u2).direction;
+      } else if (pick < w_env + w_ring) {
+        s = Fe.transpose() * ringing.sample(u1, u2).direction;
+      } else if (pick < w_env + w_ring + w_lobe) {
+        s = sample_lobe(o.material, v, u1, u2);
+      } else {
+        s = sample_cosine(u1, u2);
+      }
+      s.normalize();
+      local[k] = s;
+      wv[k] = 0;
+      if (!(s.z() > 0)) continue;
+      const Eigen::Vector3d se = Fe * s;
+      const double pdf =
+          (cosine_pdf(s) + (dist ? dist->pdf(se) : 0.0) + (w_ring > 0 ? ringing.pdf(se) : 0.0) +
+           (lobe ? lobe_pdf(o.material, v, s) : 0.0)) /
+          w_sum;
+      if (!(pdf > 0)) continue;
+      wv[k] = 1.0 / (pdf * static_cast<double>(S));  // f s_z applied per view below
+      lfull[k] = env(se);
+      sh::evaluate(NL, se, y.data());
+      for (int l = 0; l < NL; ++l) {
+        Eigen::Vector3d b = Eigen::Vector3d::Zero();
+        for (int j = l * l; j < (l + 1) * (l + 1); ++j)
+          b += y[static_cast<std::size_t>(j)] * env_sh.row(j).transpose();
+        band[static_cast<std::size_t>(l)] = b;
+      }
+      for (int n = 1; n <= NL; ++n) {
+        Eigen::Vector3d acc = Eigen::Vector3d::Zero();
+        for (int l = 0; l < n; ++l)
+          acc += window_weight[static_cast<std::size_t>((n - 1) * NL + l)] *
+                 band[static_cast<std::size_t>(l)];
+        ln[k * static_cast<std::size_t>(NL) + static_cast<std::size_t>(n - 1)] = acc;
+      }
+      if (o.shadows) {
+        dir[cast] = (F * s).normalized().cast<float>();
+        org[cast] =
+            spawn_origin(mesh.positions[p], mesh.normals[p], caster.vertex_errors()[p], dir[cast]);
+        ++cast;
+      }
+    }
+    if (o.shadows && cast > 0)
+      caster.occluded(org.data(), dir.data(), cast, kSpawnTnear, vis.data());
+    rays += cast;
+    // Visibility folded into the weights; with the exact unshadowed part, only the blocked
+    // directions remain, with the sign of their removal.
+    for (std::size_t k = 0, c = 0; k < S; ++k) {
+      if (wv[k] == 0) continue;
+      const bool blocked = o.shadows && !vis[c++];
+      if (exact)
+        wv[k] = blocked ? -wv[k] : 0.0;
+      else if (blocked)
         wv[k] = 0;
-        if (!(s.z() > 0)) continue;
-        const Eigen::Vector3d se = Fe * s;
-        const double pdf =
-            (cosine_pdf(s) + (dist ? dist->pdf(se) : 0.0) + (w_ring > 0 ? ringing.pdf(se) : 0.0) +
-             (lobe ? lobe_pdf(o.material, v, s) : 0.0)) /
-            w_sum;
-        if (!(pdf > 0)) continue;
-        wv[k] = 1.0 / (pdf * static_cast<double>(S));  // f s_z applied per view below
-        lfull[k] = env(se);
-        sh::evaluate(NL, se, y.data());
-        for (int l = 0; l < NL; ++l) {
-          Eigen::Vector3d b = Eigen::Vector3d::Zero();
-          for (int j = l * l; j < (l + 1) * (l + 1); ++j)
-            b += y[static_cast<std::size_t>(j)] * env_sh.row(j).transpose();
-          band[static_cast<std::size_t>(l)] = b;
-        }
-        for (int n = 1; n <= NL; ++n) {
-          Eigen::Vector3d acc = Eigen::Vector3d::Zero();
-          for (int l = 0; l < n; ++l)
-            acc += window_weight[static_cast<std::size_t>((n - 1) * NL + l)] *
-                   band[static_cast<std::size_t>(l)];
-          ln[k * static_cast<std::size_t>(NL) + static_cast<std::size_t>(n - 1)] = acc;
-        }
-        if (o.shadows) {
-          dir[cast] = (F * s).normalized().cast<float>();
-          org[cast] = spawn_origin(mesh.positions[p], mesh.normals[p], caster.vertex_errors()[p],
-                                   dir[cast]);
-          ++cast;
-        }
-      }
-      if (o.shadows && cast > 0)
-        caster.occluded(org.data(), dir.data(), cast, kSpawnTnear, vis.data());
-      rays += cast;
-      // Visibility folded into the weights.
-      for (std::size_t k = 0, c = 0; k < S; ++k) {
-        if (wv[k] == 0) continue;
-        if (o.shadows && !vis[c++]) wv[k] = 0;
-      }
-      // Per-sample weights at the test view (f s_z / pdf / S) and, for matrices, the fitted
-      // weights h_e(k) = sum_q a_q(e) f(v_q, s_k) s_z / pdf / S, a_q(e) = w_q y_e(v) . P_e y_e(v_q).
-      std::vector<double> wt(S, 0.0);
-      for (std::size_t k = 0; k < S; ++k)
-        if (wv[k] != 0)
-          wt[k] = wv[k] * local[k].z() * (matrices ? brdf(o.material, v, local[k]) : 1.0 / kPi);
-      if (tabulated) {
-        std::vector<double> he(static_cast<std::size_t>(NE));
-        for (int e = 1; e <= NE; ++e)
-          h[static_cast<std::size_t>(e - 1)].setZero(static_cast<Eigen::Index>(S));
-        for (std::size_t k = 0; k < S; ++k) {
-          if (wv[k] == 0) continue;
-          kernel->evaluate(v, local[k], he.data());
-          for (int e = 1; e <= NE; ++e)
-            h[static_cast<std::size_t>(e - 1)][static_cast<Eigen::Index>(k)] =
-                wv[k] * he[static_cast<std::size_t>(e - 1)];
-        }
-      } else if (matrices) {
-        wq.setZero(static_cast<Eigen::Index>(rule.v.size()), static_cast<Eigen::Index>(S));
-        for (std::size_t k = 0; k < S; ++k) {
-          if (wv[k] == 0) continue;
-          for (std::size_t q = 0; q < rule.v.size(); ++q)
-            wq(static_cast<Eigen::Index>(q), static_cast<Eigen::Index>(k)) =
-                wv[k] * local[k].z() * brdf(o.material, rule.v[q], local[k]);
-        }
-        for (int e = 1; e <= NE; ++e) {
-          const auto ei = static_cast<std::size_t>(e - 1);
-          Eigen::VectorXd ye(e * e);
-          sh::evaluate(e, v, ye.data());
-          const Eigen::VectorXd ue = proj[ei].transpose() * ye;
-          Eigen::VectorXd a = (y_rule[ei].transpose() * ue);
-          for (std::size_t q = 0; q < rule.v.size(); ++q)
-            a[static_cast<Eigen::Index>(q)] *= rule.w[q];
-          h[ei] = wq.transpose() * a;  // S
-        }
-      }
-      VertexSums& vs = sums[i];
-      vs.d.assign(pairs, Eigen::Vector3d::Zero());
-      vs.d2.assign(pairs, Eigen::Vector3d::Zero());
+    }
+    // Per-sample weights at the test view (f s_z / pdf / S) and, for matrices, the fitted
+    // weights h_e(k) = sum_q a_q(e) f(v_q, s_k) s_z / pdf / S, a_q(e) = w_q y_e(v) . P_e y_e(v_q).
+    std::vector<double> wt(S, 0.0);
+    for (std::size_t k = 0; k < S; ++k)
+      if (wv[k] != 0)
+        wt[k] = wv[k] * local[k].z() * (matrices ? brdf(o.material, v, local[k]) : 1.0 / kPi);
+    if (tabulated) {
+      std::vector<double> he(static_cast<std::size_t>(NE));
+      for (int e = 1; e <= NE; ++e)
+        h[static_cast<std::size_t>(e - 1)].setZero(static_cast<Eigen::Index>(S));
       for (std::size_t k = 0; k < S; ++k) {
         if (wv[k] == 0) continue;
-        const Eigen::Vector3d full = wt[k] * lfull[k].cwiseProduct(albedo);
-        vs.r += full;
-        vs.r2 += full.cwiseProduct(full);
-        for (int n = 1; n <= NL; ++n) {
-          const Eigen::Vector3d lk =
-              ln[k * static_cast<std::size_t>(NL) + static_cast<std::size_t>(n - 1)].cwiseProduct(
-                  albedo);
-          for (int e = 1; e <= NE; ++e) {
-            const double he =
-                matrices ? h[static_cast<std::size_t>(e - 1)][static_cast<Eigen::Index>(k)] : wt[k];
-            const Eigen::Vector3d t = he * lk - full;
-            const std::size_t idx = static_cast<std::size_t>((n - 1) * NE + (e - 1));
-            vs.d[idx] += t;
-            vs.d2[idx] += t.cwiseProduct(t);
-          }
+        kernel->evaluate(v, local[k], he.data());
+        for (int e = 1; e <= NE; ++e)
+          h[static_cast<std::size_t>(e - 1)][static_cast<Eigen::Index>(k)] =
+              wv[k] * he[static_cast<std::size_t>(e - 1)];
+      }
+    } else if (matrices) {
+      wq.setZero(static_cast<Eigen::Index>(rule.v.size()), static_cast<Eigen::Index>(S));
+      for (std::size_t k = 0; k < S; ++k) {
+        if (wv[k] == 0) continue;
+        for (std::size_t q = 0; q < rule.v.size(); ++q)
+          wq(static_cast<Eigen::Index>(q), static_cast<Eigen::Index>(k)) =
+              wv[k] * local[k].z() * brdf(o.material, rule.v[q], local[k]);
+      }
+      for (int e = 1; e <= NE; ++e) {
+        const auto ei = static_cast<std::size_t>(e - 1);
+        Eigen::VectorXd ye(e * e);
+        sh::evaluate(e, v, ye.data());
+        const Eigen::VectorXd ue = proj[ei].transpose() * ye;
+        Eigen::VectorXd a = (y_rule[ei].transpose() * ue);
+        for (std::size_t q = 0; q < rule.v.size(); ++q)
+          a[static_cast<Eigen::Index>(q)] *= rule.w[q];
+        h[ei] = wq.transpose() * a;  // S
+      }
+    }
+    VertexSums& vs = sums[i];
+    vs.d.assign(pairs, Eigen::Vector3d::Zero());
+    vs.d2.assign(pairs, Eigen::Vector3d::Zero());
+    vs.d0.assign(pairs, Eigen::Vector3d::Zero());
+    if (exact) {
+      const Eigen::Vector3d ne = Fe.col(2).normalized();
+      const Eigen::Vector3d full = cosine_integral(texels, ne).cwiseProduct(albedo) / kPi;
+      sh::evaluate(NL, ne, y.data());
+      Eigen::Vector3d acc = Eigen::Vector3d::Zero();
+      for (int l = 0; l < NL; ++l) {
+        Eigen::Vector3d b = Eigen::Vector3d::Zero();
+        for (int j = l * l; j < (l + 1) * (l + 1); ++j)
+          b += y[static_cast<std::size_t>(j)] * env_sh.row(j).transpose();
+        band[static_cast<std::size_t>(l)] = cos_zonal[static_cast<std::size_t>(l)] * b;
+      }
+      for (int n = 1; n <= NL; ++n) {
+        acc.setZero();
+        for (int l = 0; l < n; ++l)
+          acc += window_weight[static_cast<std::size_t>((n - 1) * NL + l)] *
+                 band[static_cast<std::size_t>(l)];
+        vs.d0[static_cast<std::size_t>(n - 1)] = acc.cwiseProduct(albedo) / kPi - full;
+      }
+      vs.r0 = full;
+    }
+    for (std::size_t k = 0; k < S; ++k) {
+      if (wv[k] == 0) continue;
+      const Eigen::Vector3d full = wt[k] * lfull[k].cwiseProduct(albedo);
+      vs.r += full;
+      vs.r2 += full.cwiseProduct(full);
+      for (int n = 1; n <= NL; ++n) {
+        const Eigen::Vector3d lk =
+            ln[k * static_cast<std::size_t>(NL) + static_cast<std::size_t>(n - 1)].cwiseProduct(
+                albedo);
+        for (int e = 1; e <= NE; ++e) {
+          const double he =
+              matrices ? h[static_cast<std::size_t>(e - 1)][static_cast<Eigen::Index>(k)] : wt[k];
+          const Eigen::Vector3d t = he * lk - full;
+          const std::size_t idx = static_cast<std::size_t>((n - 1) * NE + (e - 1));
+          vs.d[idx] += t;
+          vs.d2[idx] += t.cwiseProduct(t);
         }
       }
     }
-  };
-  const unsigned T = std::max(
-      1u, std::min<unsigned>(std::thread::hardware_concurrency(), static_cast<unsigned>(P)));
-  std::vector<std::thread> threads;
-  for (unsigned t = 1; t < T; ++t) threads.emplace_back(work);
-  work();
-  for (auto& t : threads) t.join();
+  });
 
   // Unbiased squared sums: |sum t|^2 - S/(S-1) sum (t - mean)^2 per channel.
   const double s = static_cast<double>(S);
@@ -282,8 +375,13 @@ TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32
   out.max_exit_order = NE;
   out.error.assign(pairs, 0.0);
   double den = 0, noise = 0;
+  // |c + sum t|^2 - var(sum t): the exact part c adds no variance.
+  auto unbiased_with = [&](const Eigen::Vector3d& c, const Eigen::Vector3d& sum,
+                           const Eigen::Vector3d& sq) {
+    return unbiased(sum, sq) + (c.cwiseProduct(c) + 2 * c.cwiseProduct(sum)).sum();
+  };
   for (const VertexSums& vs : sums) {
-    den += unbiased(vs.r, vs.r2);
+    den += unbiased_with(vs.r0, vs.r, vs.r2);
     noise += variance(vs.r, vs.r2);
   }
   out.error_upper.assign(pairs, 0.0);
@@ -295,13 +393,13 @@ TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32
     // variance of the per-vertex terms times their count), which also sees heavy tails.
     double num = 0, num_var = 0, u_sq = 0;
     for (const VertexSums& vs : sums) {
-      const double u = unbiased(vs.d[idx], vs.d2[idx]);
+      const double u = unbiased_with(vs.d0[idx], vs.d[idx], vs.d2[idx]);
       num += u;
       u_sq += u * u;
       const Eigen::Vector3d var =
           (vs.d2[idx] - vs.d[idx].cwiseProduct(vs.d[idx]) / s) * (s / (s - 1));
-      for (int c = 0; c < 3; ++c)
-        num_var += 4 * vs.d[idx][c] * vs.d[idx][c] * var[c] + 2 * var[c] * var[c];
+      const Eigen::Vector3d dt = vs.d0[idx] + vs.d[idx];
+      for (int c = 0; c < 3; ++c) num_var += 4 * dt[c] * dt[c] * var[c] + 2 * var[c] * var[c];
     }
     const double np = static_cast<double>(sums.size());
     if (np > 1) num_var = std::max(num_var, np / (np - 1) * (u_sq - num * num / np));

@@ -74,6 +74,12 @@ struct TruncationProbeOptions {
   // The scene's frame from the environment's: world direction = env_to_world * env direction
   // (host/lighting/environment.h up_rotation).
   Eigen::Matrix3d env_to_world = Eigen::Matrix3d::Identity();
+  // The equirectangular map (environment frame) that `env` reads by texel, or null. With it,
+  // for vectors, the unshadowed part of each vertex's R(full) and R(n) is computed exactly
+  // (the texel sum of max(s_z, 0) L, with each texel at its centre and its solid angle as
+  // sh::project_equirect weighs it, and Funk-Hecke of the clamped cosine on L_n), and only the
+  // blocked directions are sampled: an unblocked vertex's err(n) then carries no noise.
+  const Image* exact_map = nullptr;
 };
 
 struct TruncationProbe {

@@ -34,9 +34,10 @@ IncidentLobe incident_lobe(const Material& material, int order) {
       lobe.dipole = 1.0 / (material.exponent + 1.0);
       break;
     case Material::Kind::Ward:
-      throw InputError("--material",
-                       "ward is not a zonal lobe: a transferred-incident file is rendered with "
-                       "lambert or phong:EXPONENT");
+      throw InputError::value(
+          "material",
+          "ward is not a zonal lobe: a transferred-incident file is rendered with "
+          "lambert or phong:EXPONENT");
   }
   lobe.g.resize(static_cast<std::size_t>(order));
   for (int l = 0; l < order; ++l)

@@ -60,7 +60,7 @@ struct IncidentLobe {
   double albedo[3] = {1, 1, 1};  // a_c, from Material::albedo
 };
 
-// The lobe of `material` at light order `order`. InputError("--material", ...) for Ward (not a
+// The lobe of `material` at light order `order`. InputError::value("material", ...) for Ward (not a
 // zonal lobe: the message lists lambert and phong:E); std::invalid_argument for an order outside
 // [1, kMaxIncidentOrder].
 IncidentLobe incident_lobe(const Material& material, int order);

@@ -7,17 +7,16 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <exception>
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <stdexcept>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "host/core/brdf.h"
 #include "host/core/error.h"
 #include "host/core/hemisphere_gram.h"
+#include "host/core/parallel.h"
 #include "host/core/sh.h"
 #include "host/core/sh_projection.h"
 #include "host/core/sh_rotation.h"
@@ -331,7 +330,7 @@ UnshadowedTransfer unshadowed_transfer(const CpcaFile& file) {
   try {
     material = parse_material(h.material, albedo);
   } catch (const InputError& e) {
-    const std::string field = e.subject() == "--albedo" ? "bake_options_json albedo" : "material";
+    const std::string field = e.subject() == "albedo" ? "bake_options_json albedo" : "material";
     throw InputError("cpca", "header field " + field + " ('" + h.material + "'): " + e.problem());
   }
   try {
@@ -440,35 +439,20 @@ void vertex_radiance_unshadowed(const CpcaFile& file, const UnshadowedTransfer& 
   // Parallel over vertices; at least kMinVerticesPerThread each so that small meshes do not pay
   // for thread starts (a few microseconds per vertex for exit files: rotation build and apply).
   constexpr std::size_t kMinVerticesPerThread = 512;
-  const std::size_t hw = std::max(1u, std::thread::hardware_concurrency());
-  const std::size_t threads = std::clamp<std::size_t>(v_count / kMinVerticesPerThread, 1, hw);
-  if (threads == 1) {
-    work(0, v_count);
-    return;
-  }
-  std::vector<std::exception_ptr> errors(threads);
-  std::vector<std::thread> pool;
-  pool.reserve(threads);
-  for (std::size_t t = 0; t < threads; ++t)
-    pool.emplace_back([&, t] {
-      try {
-        work(v_count * t / threads, v_count * (t + 1) / threads);
-      } catch (...) {
-        errors[t] = std::current_exception();
-      }
-    });
-  for (std::thread& th : pool) th.join();
-  for (const std::exception_ptr& e : errors)
-    if (e) std::rethrow_exception(e);
+  const std::size_t chunks =
+      std::clamp<std::size_t>(v_count / kMinVerticesPerThread, 1, resolve_threads(0));
+  parallel_for(chunks, [&](std::size_t c, unsigned) {
+    work(v_count * c / chunks, v_count * (c + 1) / chunks);
+  });
 }
 
 Material incident_material(const CpcaFile& file, const std::string& spec) {
   const CpcaHeader& h = file.header;
   if (h.kind != TransferKind::Incident)
-    throw InputError("--material",
-                     std::string("applies only to transferred-incident files: this file holds ") +
-                         to_string(h.kind) + " transfer, whose material (" + h.material +
-                         ") is baked in");
+    throw InputError::value(
+        "material", std::string("applies only to transferred-incident files: this file holds ") +
+                        to_string(h.kind) + " transfer, whose material (" + h.material +
+                        ") is baked in");
   double a[3];
   header_albedo(h, a);
   const Eigen::Vector3f albedo(static_cast<float>(a[0]), static_cast<float>(a[1]),
@@ -482,9 +466,9 @@ Material incident_material(const CpcaFile& file, const std::string& spec) {
                                    " (choose one with --material)");
     }
     if (m.kind == Material::Kind::Ward)
-      throw InputError("--material", "the file's material " + h.material +
-                                         " is not a zonal lobe: give --material lambert or "
-                                         "phong:EXPONENT");
+      throw InputError::value("material", "the file's material " + h.material +
+                                              " is not a zonal lobe: give material lambert or "
+                                              "phong:EXPONENT");
     return m;
   }
   m = parse_material(spec, albedo);

@@ -99,8 +99,9 @@ struct UnshadowedTransfer {
 // InputError("cpca", ...) for a material / projection / albedo in the header of a diffuse or
 // exit file that host/core/brdf.h refuses (the message names the field).
 UnshadowedTransfer unshadowed_transfer(const CpcaFile& file);
-// V x 3 floats, accumulated in double; parallel over vertices (std::thread, at most
-// hardware_concurrency). Same lighting checks as compute_constants.
+
+// V x 3 floats, accumulated in double; parallel over vertices (host/core/parallel.h). Same
+// lighting checks as compute_constants.
 void vertex_radiance_unshadowed(const CpcaFile& file, const UnshadowedTransfer& transfer,
                                 const Lighting& lighting, const Eigen::Vector3d& eye,
                                 std::vector<float>* rgb,
@@ -109,7 +110,7 @@ void vertex_radiance_unshadowed(const CpcaFile& file, const UnshadowedTransfer& 
 // The run-time material of an incident file: `spec` as parse_material reads it (lambert or
 // phong:EXPONENT), or, when empty, the header's material (the one the bake's bounces used),
 // with the header's albedo (bake_options_json "albedo"; absent: 1, 1, 1) either way.
-// InputError("--material", ...) for a file of another kind (its material is baked in: the
+// InputError::value("material", ...) for a file of another kind (its material is baked in: the
 // message names the kind and that material), for Ward (spec or header: not a zonal lobe), and
 // parse_material's errors for a bad spec; InputError("cpca", ...) for a header material or
 // albedo that host/core/brdf.h refuses.

@@ -124,7 +124,8 @@ void Scene::draw_frame(const FrameSettings& settings, int width, int height, Fra
     throw std::invalid_argument("Scene: frame size " + std::to_string(width) + " x " +
                                 std::to_string(height) + " is not positive");
   const std::string why = unavailable(settings.mode);
-  if (!why.empty()) throw InputError("--mode", std::string(to_string(settings.mode)) + ": " + why);
+  if (!why.empty())
+    throw InputError::value("mode", std::string(to_string(settings.mode)) + ": " + why);
   if (!target_ || target_->width() != width || target_->height() != height) {
     target_.reset();
     target_ = std::make_unique<OffscreenTarget>(width, height);

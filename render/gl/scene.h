@@ -98,7 +98,7 @@ class Scene {
   // Keeps a reference to `file` (it must outlive the Scene). Builds the renderer, the
   // environment's lighting at the file's light order, the background, the false colours, and
   // the unshadowed transfer. InputError as CpcaRenderer (orders, n') and as
-  // unshadowed_transfer; InputError("--up", ...) for a bad axis. `window` is applied to the
+  // unshadowed_transfer; InputError::value("up", ...) for a bad axis. `window` is applied to the
   // environment's lighting once (render::environment_lighting): every frame's lighting is then
   // the windowed one, rotated.
   Scene(const CpcaFile& file, render::Environment environment, char up = 'z',
@@ -115,7 +115,7 @@ class Scene {
   // Renders into the scene's float target (re-created when the size changes), then presents it
   // into framebuffer `destination` (0: the window's) with a width x height viewport. Leaves
   // `destination` bound with that viewport, depth test and blending disabled, program 0.
-  // InputError("--mode", ...) for an unavailable mode; std::invalid_argument for a size <= 0.
+  // InputError::value("mode", ...) for an unavailable mode; std::invalid_argument for a size <= 0.
   FrameStats render(const FrameSettings& settings, int width, int height, GLuint destination);
 
   // render() into an RGBA8 target, read back: row 0 at the top.

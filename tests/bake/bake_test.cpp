@@ -679,19 +679,19 @@ TEST(Bake, ImpossibleOptionsAreRejected) {
   };
   BakeOptions o;
   o.order = 0;
-  expect_error(o, "--order");
+  expect_error(o, "order");
   o = {};
   o.rays = -5;
-  expect_error(o, "--rays");
+  expect_error(o, "rays");
   o = {};
   o.bounces = -1;
-  expect_error(o, "--bounces");
+  expect_error(o, "bounces");
   o = {};
   o.material = parse_material("phong:10", {1, 1, 1});
-  expect_error(o, "--kind");  // glossy material with diffuse vectors
+  expect_error(o, "kind");  // glossy material with diffuse vectors
   o.kind = TransferKind::Exit;
   o.order = 11;
-  expect_error(o, "--order");
+  expect_error(o, "order");
   EXPECT_THROW(parse_material("blinn:3", {1, 1, 1}), InputError);
   EXPECT_THROW(parse_material("phong:-2", {1, 1, 1}), InputError);
 }
@@ -1304,7 +1304,7 @@ TEST(BakeAdaptive, BadCountsAreRejectedNamingTheOption) {
       bake(scene, o);
       ADD_FAILURE() << "accepted " << what;
     } catch (const InputError& e) {
-      EXPECT_NE(std::string(e.what()).find("--vertex-rays"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("vertex_rays"), std::string::npos) << e.what();
       EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
     }
   };

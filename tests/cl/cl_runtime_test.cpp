@@ -178,7 +178,7 @@ TEST(ClRuntime, BadSpecGivesInputErrorListingDevices) {
       prt::cl::select_devices(spec);
       ADD_FAILURE() << "spec '" << spec << "' selected something";
     } catch (const prt::InputError& e) {
-      EXPECT_EQ(e.subject(), "--device");
+      EXPECT_EQ(e.subject(), "device");
       const std::string what = e.what();
       EXPECT_NE(what.find("available devices"), std::string::npos) << what;
       for (const DeviceInfo& d : all) EXPECT_NE(what.find(d.name), std::string::npos) << what;

@@ -1262,7 +1262,8 @@ TEST(TransferKernelsDouble, ParseAndToStringRoundTrip) {
     prt::parse_accumulation("half");
     FAIL() << "parse_accumulation(\"half\") did not throw";
   } catch (const prt::InputError& e) {
-    EXPECT_EQ(e.subject(), "--accumulate");
+    EXPECT_EQ(e.subject(), "accumulate");
+    EXPECT_TRUE(e.is_value());
     EXPECT_NE(e.problem().find("half"), std::string::npos) << e.what();
     EXPECT_NE(e.problem().find("float|double"), std::string::npos) << e.what();
   }
@@ -1288,7 +1289,8 @@ TEST(TransferKernelsDouble, SupportedOnPocl) {
         prt::TransferKernels k(device, t, prt::Accumulation::Double);
         ADD_FAILURE() << device.info().name << ": Double without fp64 did not throw";
       } catch (const prt::InputError& e) {
-        EXPECT_EQ(e.subject(), "--accumulate");
+        EXPECT_EQ(e.subject(), "accumulate");
+    EXPECT_TRUE(e.is_value());
         EXPECT_NE(e.problem().find(device.info().name), std::string::npos) << e.what();
       }
     }

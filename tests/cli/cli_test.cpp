@@ -21,6 +21,7 @@
 #include "host/io/image_io.h"
 #include "host/mesh/mesh_gen.h"
 #include "host/mesh/mesh_io.h"
+#include "host/pipeline/bake_auto.h"
 #include "render/cpu/tonemap.h"
 #include "tests/test_maps.h"
 
@@ -765,14 +766,34 @@ TEST(CliBake, AutoPredictsItsErrorAndWarnsWhenTheTargetIsOutOfReach) {
   auto j = parse(r);
   const auto& a = j["auto"];
   EXPECT_TRUE(j["warnings"].empty()) << j["warnings"].dump();
-  const double expected = a["expected_error"].get<double>();
-  EXPECT_GT(expected, 0.0);
-  EXPECT_LE(expected, 0.1);
+  const double predicted = a["predicted_error"].get<double>();
+  EXPECT_GT(predicted, 0.0);
+  EXPECT_LE(predicted, 0.1);
   const double pt = a["parts"]["truncation"].get<double>(),
                ps = a["parts"]["sampling"].get<double>(),
                pc = a["parts"]["compression"].get<double>();
-  EXPECT_NEAR(expected, std::sqrt(pt * pt + ps * ps + pc * pc), 1e-9);
+  EXPECT_NEAR(predicted, std::sqrt(pt * pt + ps * ps + pc * pc), 1e-9);
   EXPECT_NEAR(pc, j["compression"]["radiance_error"].get<double>(), 1e-12);
+  // The result is measured against the reference after the bake, and that is the expected
+  // error: the measured total with the reference's noise removed in quadrature.
+  const auto& c = a["check"];
+  EXPECT_EQ(c["vertices"].get<std::size_t>(), prt::cli::kAutoCheckVertices);
+  EXPECT_EQ(c["samples"].get<std::size_t>(), prt::cli::kAutoCheckSamples);
+  const double total = c["total"].get<double>(), noise = c["reference_noise"].get<double>();
+  EXPECT_GT(noise, 0.0);
+  EXPECT_NEAR(a["expected_error"].get<double>(), std::sqrt(total * total - noise * noise), 1e-9);
+  EXPECT_LE(a["expected_error"].get<double>(), 0.1);
+  // --no-check: no measurement, the prediction is the expected error.
+  r = run("bake " + generated("plane_occluder") + " -o " + out +
+          " --auto --target-error 0.1 --device pthread --json --quiet --no-check");
+  ASSERT_EQ(r.status, 0) << r.err;
+  j = parse(r);
+  EXPECT_FALSE(j["auto"].contains("check"));
+  EXPECT_EQ(j["auto"]["expected_error"], j["auto"]["predicted_error"]);
+  EXPECT_EQ(run("bake " + generated("plane_occluder") + " -o " + (tmp_dir() / "nc.prtb").string() +
+                " --no-check")
+                .status,
+            1);
   // A target beyond the caps under a map with a sun, on a small sphere (42 vertices): the bake
   // still runs, and the text and the JSON say why, with the expected error above the target;
   // --quiet hides progress, not warnings.

@@ -120,7 +120,7 @@ TEST(MaterialParse, AcceptsTheFourFormsAndRoundTrips) {
   EXPECT_EQ(mat(to_string(p)).exponent, p.exponent);
 }
 
-TEST(MaterialParse, RejectsBadSpecsNamingTheOptionAndTheForms) {
+TEST(MaterialParse, RejectsBadSpecsNamingTheValueAndTheForms) {
   struct Case {
     const char* spec;
     const char* says;  // a fragment of the problem text
@@ -158,7 +158,7 @@ TEST(MaterialParse, RejectsBadSpecsNamingTheOptionAndTheForms) {
       (void)mat(c.spec);
       ADD_FAILURE() << "'" << c.spec << "' was accepted";
     } catch (const InputError& e) {
-      EXPECT_EQ(e.subject(), "--material") << c.spec;
+      EXPECT_EQ(e.subject(), "material") << c.spec;
       const std::string problem = e.problem();
       EXPECT_NE(problem.find(c.says), std::string::npos) << c.spec << ": " << problem;
       EXPECT_NE(problem.find("'" + std::string(c.spec) + "'"), std::string::npos) << problem;
@@ -176,7 +176,7 @@ TEST(MaterialParse, RejectsAlbedoOutsideTheUnitInterval) {
       (void)parse_material("lambert", a);
       ADD_FAILURE() << "albedo accepted";
     } catch (const InputError& e) {
-      EXPECT_EQ(e.subject(), "--albedo");
+      EXPECT_EQ(e.subject(), "albedo");
     }
   }
   EXPECT_NO_THROW((void)parse_material("lambert", Eigen::Vector3f(0, 1, 0.5f)));
@@ -193,7 +193,7 @@ TEST(ProjectionParse, NamesRoundTripAndUnknownNamesAreRejected) {
       (void)parse_projection(bad);
       ADD_FAILURE() << bad;
     } catch (const InputError& e) {
-      EXPECT_EQ(e.subject(), "--projection");
+      EXPECT_EQ(e.subject(), "projection");
       EXPECT_NE(e.problem().find("ls, plain, odd, even"), std::string::npos);
     }
   }

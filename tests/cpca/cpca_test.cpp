@@ -233,11 +233,11 @@ TEST(CpcaOptions, MethodNamesRoundTrip) {
     parse_method("kmeans");
     FAIL() << "expected InputError";
   } catch (const InputError& e) {
-    EXPECT_EQ(e.subject(), "--method");
+    EXPECT_EQ(e.subject(), "method");
   }
 }
 
-TEST(CpcaOptions, BadOptionsGiveInputErrorNamingTheFlag) {
+TEST(CpcaOptions, BadOptionsGiveInputErrorNamingTheValue) {
   struct Case {
     const char* flag;
     Options o;
@@ -248,35 +248,35 @@ TEST(CpcaOptions, BadOptionsGiveInputErrorNamingTheFlag) {
     change(o);
     cases.push_back({flag, o});
   };
-  add("--clusters", [](Options& o) { o.clusters = 0; });
-  add("--pca", [](Options& o) { o.pca = -1; });
-  add("--pca", [](Options& o) { o.pca = kMaxPca + 1; });
-  add("--pca-max", [](Options& o) { o.pca_max = -1; });
-  add("--pca-max", [](Options& o) { o.pca_max = kMaxPca + 1; });
-  add("--pca-max", [](Options& o) {
+  add("clusters", [](Options& o) { o.clusters = 0; });
+  add("pca", [](Options& o) { o.pca = -1; });
+  add("pca", [](Options& o) { o.pca = kMaxPca + 1; });
+  add("pca_max", [](Options& o) { o.pca_max = -1; });
+  add("pca_max", [](Options& o) { o.pca_max = kMaxPca + 1; });
+  add("pca_max", [](Options& o) {
     o.adaptive = true;
     o.pca = 8;
     o.pca_max = 4;
   });
-  add("--adaptive", [](Options& o) {
+  add("adaptive", [](Options& o) {
     o.adaptive = true;
     o.method = Method::Vq;
   });
-  add("--target-error", [](Options& o) {
+  add("target_error", [](Options& o) {
     o.adaptive = true;
     o.target_error = -0.1;
   });
-  add("--target-error", [](Options& o) {
+  add("target_error", [](Options& o) {
     o.adaptive = true;
     o.target_error = 1.0;
   });
-  add("--target-error", [](Options& o) {
+  add("target_error", [](Options& o) {
     o.adaptive = true;
     o.target_error = std::numeric_limits<double>::quiet_NaN();
   });
-  add("--target-error", [](Options& o) { o.target_error = 0.01; });  // without --adaptive
-  add("--max-iterations", [](Options& o) { o.max_iterations = -1; });
-  add("--lloyd-iterations", [](Options& o) { o.lloyd_iterations = -1; });
+  add("target_error", [](Options& o) { o.target_error = 0.01; });  // without --adaptive
+  add("max_iterations", [](Options& o) { o.max_iterations = -1; });
+  add("lloyd_iterations", [](Options& o) { o.lloyd_iterations = -1; });
   const Data x = {1, 2, 3, 4};
   for (const Case& c : cases) {
     try {
@@ -284,6 +284,7 @@ TEST(CpcaOptions, BadOptionsGiveInputErrorNamingTheFlag) {
       ADD_FAILURE() << c.flag << ": expected InputError";
     } catch (const InputError& e) {
       EXPECT_EQ(e.subject(), c.flag);
+      EXPECT_TRUE(e.is_value());
     }
     // compress validates before it looks at the data.
     EXPECT_THROW(compress(x.data(), 2, 2, c.o), InputError) << c.flag;

@@ -403,7 +403,7 @@ TEST(EnvironmentUp, MapsZOntoTheAxisAndIsARotation) {
 
 TEST(EnvironmentUp, OtherLettersAreRefused) {
   for (char c : {'w', 'X', '-', '\0'})
-    expect_input_error([&] { prt::render::up_rotation(c); }, "--up", "x, y or z");
+    expect_input_error([&] { prt::render::up_rotation(c); }, "up", "x, y or z");
 }
 
 }  // namespace

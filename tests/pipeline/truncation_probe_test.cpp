@@ -144,14 +144,15 @@ struct SunScene {
   Mesh plane;
   std::vector<std::uint32_t> vertices;
   std::vector<Eigen::Vector3d> views;
+  Image map;
   Environment env;
   Eigen::MatrixX3d sh;
 };
 SunScene sun_scene(std::uint32_t stride) {
   SunScene s;
-  const Image map = prt::test::sun_map(64, 32, 10, 5, 0.2f, 5000.0f);
-  s.env = equirect_environment(map, EquirectFilter::kNearest);
-  s.sh = sh::project_equirect(kSunOrder, map);
+  s.map = prt::test::sun_map(64, 32, 10, 5, 0.2f, 5000.0f);
+  s.env = equirect_environment(s.map, EquirectFilter::kNearest);
+  s.sh = sh::project_equirect(kSunOrder, s.map);
   s.plane = make_plane_occluder({4.0f, 16, 1.0f, 1.0f, 2});
   compute_frames(s.plane);
   for (std::uint32_t v = 0; v < s.plane.positions.size(); v += stride) {
@@ -161,18 +162,26 @@ SunScene sun_scene(std::uint32_t stride) {
   return s;
 }
 
+cli::TruncationProbe probe(const SunScene& sc, const cli::TruncationProbeOptions& o) {
+  return cli::probe_truncation(sc.plane, sc.vertices, sc.views, sc.env, sc.sh, o);
+}
+
+// The probe's options under the sun: grey albedo 0.8, every order up to kSunOrder.
+cli::TruncationProbeOptions sun_options() {
+  cli::TruncationProbeOptions o;
+  o.material.albedo = {0.8f, 0.8f, 0.8f};
+  o.max_light_order = kSunOrder;
+  return o;
+}
+
 TEST(TruncationProbe, ASunIsFoundAndItsTruncationIsLarge) {
   // A dim sky with one bright texel (a "sun" at 30 degrees from the zenith): the truncation at
   // order 3 is large, falls with the order, and the probe's noise stays small because the map's
   // importance sampling finds the sun.
   const SunScene sc = sun_scene(3);
-  const int NL = kSunOrder;
-  cli::TruncationProbeOptions o;
-  o.material.albedo = {0.8f, 0.8f, 0.8f};
-  o.max_light_order = NL;
+  cli::TruncationProbeOptions o = sun_options();
   o.samples = 1024;
-  const cli::TruncationProbe p =
-      cli::probe_truncation(sc.plane, sc.vertices, sc.views, sc.env, sc.sh, o);
+  const cli::TruncationProbe p = probe(sc, o);
   EXPECT_GT(p.rays, 0u);
   EXPECT_GT(p.at(3, 1), p.at(8, 1));
   EXPECT_GT(p.at(8, 1), p.at(12, 1));
@@ -190,20 +199,15 @@ TEST(TruncationProbe, TheBoundCoversTheConvergedErrorUnderASun) {
   // (error_upper) of eight independent low-sample probes must cover the converged truncation
   // (the same probe at 64x the directions) at nearly every order where it is not negligible.
   const SunScene sc = sun_scene(7);
-  const int NL = kSunOrder;
-  cli::TruncationProbeOptions o;
-  o.material.albedo = {0.8f, 0.8f, 0.8f};
-  o.max_light_order = NL;
+  cli::TruncationProbeOptions o = sun_options();
   o.samples = 16384;
-  const cli::TruncationProbe truth =
-      cli::probe_truncation(sc.plane, sc.vertices, sc.views, sc.env, sc.sh, o);
+  const cli::TruncationProbe truth = probe(sc, o);
   o.samples = 256;
   int checked = 0, covered = 0;
   for (std::uint64_t seed = 1; seed <= 8; ++seed) {
     o.seed = seed;
-    const cli::TruncationProbe p =
-        cli::probe_truncation(sc.plane, sc.vertices, sc.views, sc.env, sc.sh, o);
-    for (int n = 4; n <= NL; ++n) {
+    const cli::TruncationProbe p = probe(sc, o);
+    for (int n = 4; n <= kSunOrder; ++n) {
       ++checked;
       covered += p.upper(n, 1) >= truth.at(n, 1);
     }
@@ -214,6 +218,64 @@ TEST(TruncationProbe, TheBoundCoversTheConvergedErrorUnderASun) {
   EXPECT_GE(covered, kMinCoverage * checked);
 }
 
+TEST(TruncationProbe, TheExactUnshadowedPartIsTheClosedFormWithoutNoise) {
+  // With the map given, an unshadowed vertex's R(full) and R(n) are its texel sum and
+  // Funk-Hecke: on the sphere with shadows on (no ray is blocked) the probe has no noise at
+  // all and meets the closed form to the map's midpoint rule, at 64 directions.
+  const Scene s = sphere_scene();
+  const Image map = sampled_map(band2_light, 256, 128);
+  const Environment env = sampled_environment(band2_light, map);
+  cli::TruncationProbeOptions o;
+  o.material.albedo = {1.0f, 1.0f, 1.0f};
+  o.max_light_order = 5;
+  o.samples = 64;
+  o.exact_map = &map;
+  const cli::TruncationProbe p =
+      cli::probe_truncation(s.mesh, s.vertices, s.views, env, band2_sh(5), o);
+  EXPECT_GT(p.rays, 0u);
+  EXPECT_EQ(p.relative_noise, 0.0);
+  for (int n = 1; n <= 2; ++n) {
+    double num = 0, den = 0;
+    for (std::uint32_t v : s.vertices) {
+      const Eigen::Vector3d nv = s.mesh.normals[v].cast<double>().normalized();
+      const double full = lambert_radiance(nv, 3), trunc = lambert_radiance(nv, n);
+      num += 3 * (full - trunc) * (full - trunc);
+      den += 3 * full * full;
+    }
+    const double expected = std::sqrt(num / den);
+    // The texel sum's midpoint rule on a 256 x 128 map, and the map's float texels.
+    constexpr double kMidpointTolerance = 2e-3;
+    EXPECT_NEAR(p.at(n, 1), expected, kMidpointTolerance * expected) << "order " << n;
+  }
+  for (int n = 3; n <= 5; ++n) EXPECT_LT(p.at(n, 1), 1e-3) << n;
+}
+
+TEST(TruncationProbe, TheExactUnshadowedPartAgreesWithSamplingUnderASunAndIsLessNoisy) {
+  // Under the sun over the occluded plane, the probe with the exact unshadowed part agrees
+  // with the sampled probe at 4x its directions at every order where the truncation is not
+  // negligible, and has a quarter of the sampled probe's noise at the same count. (At a few
+  // hundred directions both fall short of the converged value under this one-texel sun: the
+  // blocked part of a rare bright direction is heavy-tailed; docs/tradeoff.md.)
+  const SunScene sc = sun_scene(3);
+  cli::TruncationProbeOptions o = sun_options();
+  o.samples = 65536;
+  const cli::TruncationProbe sampled = probe(sc, o);
+  o.samples = 16384;
+  const cli::TruncationProbe sampled_same = probe(sc, o);
+  o.exact_map = &sc.map;
+  const cli::TruncationProbe exact = probe(sc, o);
+  EXPECT_GT(exact.rays, 0u);
+  EXPECT_GT(exact.relative_noise, 0.0);  // some vertices are under the occluder
+  EXPECT_LT(exact.relative_noise, 0.4 * sampled_same.relative_noise);
+  // Both estimate the same quantity; the tolerance is about two of their standard deviations
+  // (at 262,144 directions both give 0.0558 / 0.0552 at order 5 and 0.0333 / 0.0326 at 10).
+  constexpr double kAgreement = 0.15;
+  for (int n = 3; n <= kSunOrder; ++n) {
+    if (sampled.at(n, 1) < 0.02) continue;
+    EXPECT_NEAR(exact.at(n, 1), sampled.at(n, 1), kAgreement * sampled.at(n, 1)) << "order " << n;
+  }
+}
+
 TEST(TruncationProbe, RejectsBadArguments) {
   const Scene s = sphere_scene();
   const Environment env = sampled_environment(band2_light, sampled_map(band2_light, 16, 8));
@@ -222,6 +284,12 @@ TEST(TruncationProbe, RejectsBadArguments) {
   EXPECT_THROW(cli::probe_truncation(s.mesh, s.vertices, s.views, env, band2_sh(2), o),
                std::invalid_argument);
   o.samples = 1;
+  EXPECT_THROW(cli::probe_truncation(s.mesh, s.vertices, s.views, env, band2_sh(3), o),
+               std::invalid_argument);
+  o.samples = 64;
+  Image bad = sampled_map(band2_light, 16, 8);
+  bad.rgb.pop_back();
+  o.exact_map = &bad;
   EXPECT_THROW(cli::probe_truncation(s.mesh, s.vertices, s.views, env, band2_sh(3), o),
                std::invalid_argument);
 }

@@ -247,7 +247,7 @@ TEST(IncidentLobe, WardAndBadOrdersAreRefused) {
     prt::render::incident_lobe(material("ward:0.3"), 3);
     FAIL() << "ward accepted";
   } catch (const prt::InputError& e) {
-    EXPECT_EQ(e.subject(), "--material");
+    EXPECT_EQ(e.subject(), "material");
     EXPECT_NE(std::string(e.what()).find("phong"), std::string::npos) << e.what();
   }
   EXPECT_THROW(prt::render::incident_lobe(material("lambert"), 0), std::invalid_argument);

@@ -997,19 +997,19 @@ TEST(ShadingIncidentMaterial, DefaultIsTheBakesMaterialWithTheFilesAlbedo) {
 TEST(ShadingIncidentMaterial, OtherKindsWardAndBadSpecsAreRefused) {
   const CpcaFile exit =
       file_of(unshadowed_bake(TransferKind::Exit, 1, 2, 2, 6, "phong:16", "{}", 48), false);
-  expect_input_error([&] { prt::render::incident_material(exit, "lambert"); }, "--material",
+  expect_input_error([&] { prt::render::incident_material(exit, "lambert"); }, "material",
                      "exit transfer, whose material (phong:16)");
-  expect_input_error([&] { prt::render::incident_material(exit, ""); }, "--material",
+  expect_input_error([&] { prt::render::incident_material(exit, ""); }, "material",
                      "transferred-incident");
   const CpcaFile incident =
       file_of(unshadowed_bake(TransferKind::Incident, 1, 2, 0, 6, "phong:16", "{}", 49), false);
-  expect_input_error([&] { prt::render::incident_material(incident, "ward:0.3"); }, "--material",
+  expect_input_error([&] { prt::render::incident_material(incident, "ward:0.3"); }, "material",
                      "zonal");
-  expect_input_error([&] { prt::render::incident_material(incident, "phong:"); }, "--material",
+  expect_input_error([&] { prt::render::incident_material(incident, "phong:"); }, "material",
                      "phong:");
   const CpcaFile ward =
       file_of(unshadowed_bake(TransferKind::Incident, 1, 2, 0, 6, "ward:0.2", "{}", 50), false);
-  expect_input_error([&] { prt::render::incident_material(ward, ""); }, "--material",
+  expect_input_error([&] { prt::render::incident_material(ward, ""); }, "material",
                      "ward:0.2 is not a zonal lobe");
   const CpcaFile bad =
       file_of(unshadowed_bake(TransferKind::Incident, 1, 2, 0, 6, "glossy", "{}", 51), false);

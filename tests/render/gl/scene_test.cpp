@@ -373,7 +373,7 @@ TEST_F(SceneTest, ModeNamesRoundTripAndUnknownNamesAreRefused) {
     FAIL();
   } catch (const prt::InputError& e) {
     const std::string msg = e.what();
-    EXPECT_NE(msg.find("--mode"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("mode: "), std::string::npos) << msg;
     EXPECT_NE(msg.find("multipass"), std::string::npos) << msg;
   }
   EXPECT_THROW(gl::Scene(compress(sphere_bake(TransferKind::Diffuse, 2, 0, 1), 2, 0),
@@ -544,7 +544,7 @@ TEST_F(SceneTest, MaterialIsForIncidentFilesOnly) {
     scene.render_linear(s, 16, 16);
     FAIL() << "a material for an exit file was accepted";
   } catch (const prt::InputError& e) {
-    EXPECT_EQ(e.subject(), "--material");
+    EXPECT_EQ(e.subject(), "material");
     EXPECT_NE(std::string(e.what()).find("exit"), std::string::npos) << e.what();
   }
 }
