@@ -14,69 +14,13 @@
 #include <vector>
 
 #include "render/gl/gl_renderer.h"
+#include "render/gl/shaders/shaders.h"
 
 namespace prt::gl {
 namespace {
 
-// Clip-space corners (-1, -1), (3, -1), (-1, 3): the triangle's inscribed square is the screen.
-// z = w puts every fragment at window depth 1 (the far plane, the cleared depth).
-const char* const kFullScreenVertex = R"glsl(#version 330 core
-invariant gl_Position;
-void main() {
-  vec2 p = vec2(gl_VertexID == 1 ? 3.0 : -1.0, gl_VertexID == 2 ? 3.0 : -1.0);
-  gl_Position = vec4(p, 1.0, 1.0);
-}
-)glsl";
-
-// The world direction through the pixel centre: the inverse view-projection maps the pixel's
-// points on the near (z_ndc = -1) and far (z_ndc = +1) planes back to world space. Then the
-// equirect convention of host/core/sh_projection.h (equirect_uv): u = atan2(y, x) / 2 pi wrapped to
-// [0, 1), v = theta / pi with theta = atan2(|(x, y)|, z) (= acos(z / |s|), better conditioned
-// near the poles). Texture row 0 is the map's row 0 (the zenith), so t = v with no flip.
-const char* const kBackgroundFragment = R"glsl(#version 330 core
-uniform mat4 u_clip_to_world;
-uniform mat3 u_env_from_world;
-uniform vec4 u_viewport;  // x, y, width, height
-uniform float u_scale;
-uniform sampler2D u_map;
-out vec4 f_colour;
-const float kPi = 3.14159265358979;
-void main() {
-  vec2 ndc = 2.0 * (gl_FragCoord.xy - u_viewport.xy) / u_viewport.zw - 1.0;
-  vec4 near_point = u_clip_to_world * vec4(ndc, -1.0, 1.0);
-  vec4 far_point = u_clip_to_world * vec4(ndc, 1.0, 1.0);
-  vec3 d = far_point.xyz / far_point.w - near_point.xyz / near_point.w;
-  vec3 s = u_env_from_world * d;
-  float u = atan(s.y, s.x) / (2.0 * kPi);
-  if (u < 0.0) u += 1.0;
-  float v = atan(length(s.xy), s.z) / kPi;
-  f_colour = vec4(u_scale * texture(u_map, vec2(u, v)).rgb, 1.0);
-}
-)glsl";
-
-// render/cpu/tonemap.h's display(x) = srgb_encode(clamp(x 2^ev, 0, 1)), NaN -> 0, with the same
-// constants; the unorm8 conversion of the target rounds to nearest. Nearest sampling by
-// texelFetch: source texel floor((frag - origin) size / viewport), the identity at equal sizes.
-const char* const kPresentFragment = R"glsl(#version 330 core
-uniform sampler2D u_source;
-uniform vec4 u_viewport;
-uniform float u_gain;  // 2^exposure_ev
-out vec4 f_colour;
-float encode(float x) {
-  float u = isnan(x) ? 0.0 : clamp(x, 0.0, 1.0);
-  return u <= 0.0031308 ? 12.92 * u : 1.055 * pow(u, 1.0 / 2.4) - 0.055;
-}
-void main() {
-  ivec2 size = textureSize(u_source, 0);
-  vec2 rel = (gl_FragCoord.xy - u_viewport.xy) / u_viewport.zw;
-  ivec2 texel = clamp(ivec2(floor(rel * vec2(size))), ivec2(0), size - 1);
-  vec3 x = texelFetch(u_source, texel, 0).rgb * u_gain;
-  f_colour = vec4(encode(x.r), encode(x.g), encode(x.b), 1.0);
-}
-)glsl";
-
 GLuint build_program(const char* fragment, const std::string& name) {
-  const GLuint vs = compile_shader(GL_VERTEX_SHADER, kFullScreenVertex, name + " vertex");
+  const GLuint vs = compile_shader(GL_VERTEX_SHADER, shaders::kFullScreenVert, name + " vertex");
   GLuint fs = 0, program = 0;
   try {
     fs = compile_shader(GL_FRAGMENT_SHADER, fragment, name + " fragment");
@@ -124,7 +68,7 @@ Background::Background(const Image& equirect) {
     throw std::runtime_error("Background: environment map " + std::to_string(equirect.width) +
                              " x " + std::to_string(equirect.height) +
                              " exceeds GL_MAX_TEXTURE_SIZE " + std::to_string(max_size));
-  program_ = build_program(kBackgroundFragment, "background");
+  program_ = build_program(shaders::kBackgroundFrag, "background");
   glGenVertexArrays(1, &vao_);
   glGenTextures(1, &texture_);
   glActiveTexture(GL_TEXTURE0);
@@ -185,7 +129,7 @@ void Background::draw(const Eigen::Matrix4f& view_projection, const Eigen::Matri
 // ---- Presenter -----------------------------------------------------------------------------
 
 Presenter::Presenter() {
-  program_ = build_program(kPresentFragment, "present");
+  program_ = build_program(shaders::kPresentFrag, "present");
   glGenVertexArrays(1, &vao_);
   const GLenum error = glGetError();
   if (error != GL_NO_ERROR) {

@@ -13,6 +13,7 @@
 #include <Eigen/Geometry>
 
 #include "host/core/error.h"
+#include "render/gl/shaders/shaders.h"
 
 namespace prt::gl {
 namespace {
@@ -109,28 +110,11 @@ std::string generate_sh_glsl(int order, bool derivative) {
   return s;
 }
 
-const char* const kFragmentSource = R"glsl(#version 330 core
-in vec3 v_radiance;
-out vec4 f_colour;
-void main() { f_colour = vec4(v_radiance, 1.0); }
-)glsl";
-
 // draw_colours(): the main shader's positions and gl_Position (the same expression, declared
 // invariant, so both programs rasterise identical depths); the colour comes from attribute 9,
 // past the main shader's last weight attribute (5 + 4 - 1 = 8 at kMaxRendererPca = 16).
 constexpr GLuint kColourLocation = 9;
 static_assert(5 + (kMaxRendererPca + 3) / 4 <= static_cast<int>(kColourLocation));
-const char* const kColourVertexSource = R"glsl(#version 330 core
-layout(location = 0) in vec3 a_position;
-layout(location = 9) in vec3 a_colour;
-uniform mat4 u_view_projection;
-out vec3 v_radiance;
-invariant gl_Position;
-void main() {
-  v_radiance = a_colour;
-  gl_Position = u_view_projection * vec4(a_position, 1.0);
-}
-)glsl";
 
 // The vec4s of one cluster's constants (the uniform block of the multi-pass program).
 int block_vec4s(int terms, int rows) { return rows == 1 ? terms : terms * 3 * ((rows + 3) / 4); }
@@ -151,105 +135,14 @@ std::string vertex_shader(TransferKind kind, int sh_order, int terms, int rows, 
   s += "#define ROWS " + std::to_string(rows) + "\n";
   s += "#define SH_ORDER " + std::to_string(sh_order) + "\n";
   s += "#define WEIGHT_VEC4S " + std::to_string(weight_vec4s) + "\n";
-  s += R"glsl(
-layout(location = 0) in vec3 a_position;
-layout(location = 1) in vec3 a_normal;
-layout(location = 2) in vec3 a_tangent;
-layout(location = 3) in vec3 a_bitangent;
-layout(location = 4) in uint a_cluster;
-#if WEIGHT_VEC4S > 0
-layout(location = 5) in vec4 a_weights[WEIGHT_VEC4S];
-#endif
-#ifdef UNIFORM_BLOCK
-layout(std140) uniform ClusterConstants { vec4 u_block[BLOCK_VEC4S]; };  // cluster u_cluster
-#define FETCH(j) u_block[j]
-#else
-uniform samplerBuffer u_constants;  // GL_RGBA32F, layout in gl_renderer.h
-#define FETCH(j) texelFetch(u_constants, base + (j))
-#endif
-uniform vec3 u_eye;
-uniform mat4 u_view_projection;
-uniform int u_cluster;  // -1: every vertex; k >= 0: vertices outside cluster k output 0
-uniform int u_depth_only;  // 1: the multi-pass loop's depth pass, radiance not computed (0)
-#ifdef INCIDENT
-// The run-time lobe (render/cpu/lobe.h): axis, Funk-Hecke factors g_l, dipole weight, albedo.
-uniform int u_lobe_mirror;
-uniform float u_lobe_g[SH_ORDER];
-uniform float u_lobe_dipole;
-uniform vec3 u_albedo;
-#endif
-out vec3 v_radiance;
-invariant gl_Position;
-)glsl";
-  if (rows > 1) s += generate_sh_glsl(sh_order, kind == TransferKind::Incident);
-  s += R"glsl(
-void main() {
-  gl_Position = u_view_projection * vec4(a_position, 1.0);
-  v_radiance = vec3(0.0);
-  // Only vertices that contribute to this pass pay for the sum (a per-cluster pass also draws
-  // the vertices of other clusters that share its triangles; the depth pass needs no colour).
-  if (u_depth_only != 0 || (u_cluster >= 0 && int(a_cluster) != u_cluster)) return;
-  // w[0] = 1 multiplies the mean's constants; w[i] = w^i for the PCA terms.
-  float w[TERMS];
-  w[0] = 1.0;
-#if WEIGHT_VEC4S > 0
-  for (int j = 0; j < WEIGHT_VEC4S; ++j) {
-    for (int e = 0; e < 4; ++e) {
-      int i = 4 * j + e + 1;
-      if (i < TERMS) w[i] = a_weights[j][e];
-    }
-  }
-#endif
-  vec3 radiance = vec3(0.0);
-#if ROWS == 1
-  // One RGBA32F texel per (cluster, term): the three channels' constants and a zero.
-  int base = int(a_cluster) * TERMS;
-  vec4 e = vec4(0.0);
-  for (int i = 0; i < TERMS; ++i) e += w[i] * FETCH(i);
-  radiance = e.rgb;
-#else
-  // R4 texels per (cluster, term, channel): the ROWS constants, zero-padded to 4 R4.
-  const int R4 = (ROWS + 3) / 4;
-  int base = int(a_cluster) * (TERMS * 3 * R4);
-  vec3 d = normalize(u_eye - a_position);
-  vec3 v = vec3(dot(a_tangent, d), dot(a_bitangent, d), dot(a_normal, d));
-  // Below the horizon: the horizon direction of the same azimuth (render/cpu/shading.h
-  // horizon_view).
-  if (v.z < 0.0) {
-    float r = length(v.xy);
-    v = r > 0.0 ? vec3(v.xy / r, 0.0) : vec3(1.0, 0.0, 0.0);
-  }
-  float y[ROWS];
-#ifdef INCIDENT
-  // u_j = g_l (a_z y_j(a) + dipole (w . grad y_j)(a)), a the lobe axis, w = e_z - a_z a.
-  vec3 axis = u_lobe_mirror != 0 ? vec3(-v.x, -v.y, v.z) : vec3(0.0, 0.0, 1.0);
-  float dy[ROWS];
-  sh_evaluate_dw(axis, vec3(0.0, 0.0, 1.0) - axis.z * axis, y, dy);
-  for (int l = 0; l < SH_ORDER; ++l)
-    for (int j = l * l; j < (l + 1) * (l + 1); ++j)
-      y[j] = u_lobe_g[l] * (axis.z * y[j] + u_lobe_dipole * dy[j]);
-#else
-  sh_evaluate(v, y);
-#endif
-  vec4 y4[R4];
-  for (int q = 0; q < R4; ++q)
-    for (int e = 0; e < 4; ++e) y4[q][e] = 4 * q + e < ROWS ? y[4 * q + e] : 0.0;
-  for (int c = 0; c < 3; ++c) {
-    float sum = 0.0;
-    for (int q = 0; q < R4; ++q) {
-      vec4 e = vec4(0.0);
-      for (int i = 0; i < TERMS; ++i) e += w[i] * FETCH((i * 3 + c) * R4 + q);
-      sum += dot(y4[q], e);
-    }
-    radiance[c] = sum;
-  }
-#ifdef INCIDENT
-  radiance *= u_albedo;
-#endif
-#endif
-  v_radiance = radiance;
-}
-)glsl";
+  // The shader's text with its marker line replaced by the SH evaluation (exit and incident).
+  std::string body = shaders::kTransferVert;
+  const std::string marker = "// @sh_functions@";
+  const std::size_t at = body.find(marker);
+  PRT_CHECK(at != std::string::npos);
+  body.replace(at, marker.size(),
+               rows > 1 ? generate_sh_glsl(sh_order, kind == TransferKind::Incident) : "");
+  s += body;
   return s;
 }
 
@@ -509,7 +402,7 @@ CpcaRenderer::CpcaRenderer(const CpcaFile& file) {
     vs = compile_shader(GL_VERTEX_SHADER, vertex_source_, "cpca vertex");
     if (multipass)
       vs_multi = compile_shader(GL_VERTEX_SHADER, multipass_source_, "cpca multi-pass vertex");
-    fs = compile_shader(GL_FRAGMENT_SHADER, kFragmentSource, "cpca fragment");
+    fs = compile_shader(GL_FRAGMENT_SHADER, shaders::kRadianceFrag, "cpca fragment");
     program_ = link_program({vs, fs}, {"v_radiance"}, "cpca");
     if (multipass) multipass_program_ = link_program({vs_multi, fs}, {}, "cpca multi-pass");
   } catch (...) {
@@ -775,10 +668,10 @@ void CpcaRenderer::draw_colours(const std::vector<float>& rgb,
     throw InternalError("CpcaRenderer::draw_colours: " + std::to_string(rgb.size()) +
                         " colour values for " + std::to_string(vertices_) + " vertices");
   if (colour_program_ == 0) {  // built on first use: only some viewer modes need it
-    const GLuint vs = compile_shader(GL_VERTEX_SHADER, kColourVertexSource, "colour vertex");
+    const GLuint vs = compile_shader(GL_VERTEX_SHADER, shaders::kColourVert, "colour vertex");
     GLuint fs = 0;
     try {
-      fs = compile_shader(GL_FRAGMENT_SHADER, kFragmentSource, "colour fragment");
+      fs = compile_shader(GL_FRAGMENT_SHADER, shaders::kRadianceFrag, "colour fragment");
       colour_program_ = link_program({vs, fs}, {}, "colour");
     } catch (...) {
       glDeleteShader(vs);
