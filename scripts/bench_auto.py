@@ -8,9 +8,10 @@ material) runs in the same session, for time and error beside it.
 Usage: scripts/bench_auto.py MESH... --env MAP... [--targets 0.05,0.02]
        [--materials lambert,phong:16] [--up MESH=AXIS ...] [--out-dir DIR] [--no-high]
        [--reference-vertices N] [--reference-samples S] [--prt PATH] [--remeasure]
-The reference measures 256 vertices x 16,384 paths by default: under maps with small bright
-lights the error is concentrated on few vertices, and 64 vertices measured the same file 1.6x
-apart with two vertex seeds (fandisk under studio.exr: 0.034 and 0.021).
+The reference measures 1024 vertices x 8192 paths by default: under maps with small bright
+lights the error is concentrated on few vertices (teapot, Phong 16, under studio.exr: 5 of 2048
+vertices hold 22-35% of the squared error), and 256 vertices measured the same file 0.099 and
+0.153 with two vertex seeds, 2048 vertices 0.118 and 0.130.
 The table goes to stdout; every command and its JSON go to DIR/log.jsonl. --remeasure takes the
 bakes (and their times, rays and plans) from that log and runs only the references again, e.g.
 after a change to the reference integrator.
@@ -83,8 +84,8 @@ def main():
     ap.add_argument("--up", nargs="*", default=[], help="MESH=AXIS (basename)")
     ap.add_argument("--out-dir", default="out/bench_auto")
     ap.add_argument("--no-high", action="store_true")
-    ap.add_argument("--reference-vertices", default="256")
-    ap.add_argument("--reference-samples", default="16384")
+    ap.add_argument("--reference-vertices", default="1024")
+    ap.add_argument("--reference-samples", default="8192")
     ap.add_argument("--remeasure", action="store_true")
     ap.add_argument("--prt", default=os.path.join(os.path.dirname(__file__), "..", "build", "host", "prt"))
     a = ap.parse_args()

@@ -227,7 +227,7 @@ Environment equirect_environment(const Image& map,
                                  EquirectFilter filter = EquirectFilter::kBilinear);
 
 // An analytic radiance function with the distribution of `map`, its samples at the pixel centres
-// (e.g. render::default_environment_map for render::default_environment_radiance), read
+// (e.g. lighting::default_environment_map for lighting::default_environment_radiance), read
 // bilinearly. Throws std::invalid_argument for an empty f or a map EnvDistribution refuses.
 Environment sampled_environment(RadianceFunction f, const Image& map);
 

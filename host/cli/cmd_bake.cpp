@@ -28,6 +28,8 @@
 #include "host/core/sh_projection.h"
 
 namespace prt::cli {
+
+using namespace prt::pipeline;  // the planners and the measurement (host/pipeline)
 namespace {
 
 Eigen::Vector3f parse_albedo(const std::string& text) {
@@ -251,7 +253,7 @@ void register_bake(CLI::App& app) {
     std::uint64_t pilot_rays = 0;
     double plan_s = 0, compress_s = 0;
     AutoPlan plan;
-    render::Environment env;
+    lighting::Environment env;
     auto num = [](double v) {
       char b[32];
       std::snprintf(b, sizeof b, "%.3g", v);
@@ -263,7 +265,7 @@ void register_bake(CLI::App& app) {
     };
     if (o->automatic) {
       if (!mesh.has_frames()) compute_frames(mesh);
-      env = o->env.empty() ? render::builtin_environment() : render::load_environment(o->env);
+      env = o->env.empty() ? lighting::builtin_environment() : lighting::load_environment(o->env);
       const auto t_plan = std::chrono::steady_clock::now();
       plan = plan_auto_bake(mesh, bo, o->target_error, env, !o->uniform_rays, window);
       plan_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_plan).count();
@@ -407,7 +409,7 @@ void register_bake(CLI::App& app) {
       // The compression's radiance error under the plan's lighting, measured (what prt reference
       // reports as "compression"), replaces its share in the prediction.
       const double c_err = compression_radiance_error(
-          file, ac.model, render::environment_lighting(env, static_cast<int>(bo.order)),
+          file, ac.model, lighting::environment_lighting(env, static_cast<int>(bo.order)),
           kAutoCompressionSamples, bo.seed + 7);
       if (c_err > plan.compression_share * kAutoCompressionSlack)
         warn(std::string("--target-error: ") + "the compression's radiance error is " + num(c_err) +

@@ -266,7 +266,7 @@ void register_demo(CLI::App& app) {
         if (loaded != *shot.file) {
           scene.reset();
           cf = read_cpca(*shot.file);
-          scene = std::make_unique<gl::Scene>(cf, render::builtin_environment(), up);
+          scene = std::make_unique<gl::Scene>(cf, lighting::builtin_environment(), up);
           loaded = *shot.file;
         }
         gl::FrameSettings fs;

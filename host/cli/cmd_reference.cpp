@@ -9,7 +9,7 @@
 //                one|: what the lighting order (and the --window, when one is given) loses
 // Each as a relative RMS over the samples (host/pipeline/measure.h). The file's header gives the
 // material, albedo, bounces, shadows and up axis the reference uses; both sides see the
-// environment turned onto that axis (render::scene_lighting, reference_environment), as the
+// environment turned onto that axis (lighting::scene_lighting, reference_environment), as the
 // renderer shows it.
 //
 // The references under the full and the SH-projected environment share their paths
@@ -42,6 +42,8 @@
 #include "render/cpu/shading.h"
 
 namespace prt::cli {
+
+using namespace prt::pipeline;  // the planners and the measurement (host/pipeline)
 
 namespace {
 
@@ -105,11 +107,11 @@ void register_reference(CLI::App& app) {
                        "transferred-incident files are not evaluated (exit or diffuse "
                        "only)");
     if (file.mesh.positions.empty()) throw InputError(o->in, "the mesh has no vertices");
-    const render::Environment env =
-        o->env.empty() ? render::builtin_environment() : render::load_environment(o->env);
+    const lighting::Environment env =
+        o->env.empty() ? lighting::builtin_environment() : lighting::load_environment(o->env);
     const int order = static_cast<int>(file.header.light_order);
     // The lighting as the renderer applies it: turned onto the up axis, windowed.
-    const render::Lighting l = render::scene_lighting(env, order, up, window);
+    const lighting::Lighting l = lighting::scene_lighting(env, order, up, window);
 
     // What the reference integrates: the bake's material, albedo, bounces and shadows.
     const render::UnshadowedTransfer u = render::unshadowed_transfer(file);  // parses albedo

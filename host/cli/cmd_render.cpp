@@ -39,8 +39,8 @@ void check_size(int width, int height) {
                                              std::to_string(height) + " is outside 1..16384");
 }
 
-render::Environment load_env(const std::string& path) {
-  return path.empty() ? render::builtin_environment() : render::load_environment(path);
+lighting::Environment load_env(const std::string& path) {
+  return path.empty() ? lighting::builtin_environment() : lighting::load_environment(path);
 }
 
 double median(std::vector<double> v) {
@@ -169,7 +169,7 @@ void register_render(CLI::App& app) {
     const char up = resolve_up(o->up, file.header.up, o->in, o->quiet);
     settings.light = parse_light(o->light, up);
     settings.material = runtime_material(file, o->material);
-    render::Environment env = load_env(o->env);
+    lighting::Environment env = load_env(o->env);
     auto context = open_hidden_context(o->width, o->height);
     gl::Scene scene(file, std::move(env), up, window);
     const std::string why = scene.unavailable(settings.mode);
@@ -243,7 +243,7 @@ void register_bench_render(CLI::App& bench) {
     const char up = resolve_up(o->up, file.header.up, o->in, false);
     gl::FrameSettings settings;
     settings.material = runtime_material(file, o->material);
-    render::Environment env = load_env(o->env);
+    lighting::Environment env = load_env(o->env);
     auto context = open_hidden_context(o->width, o->height);
     gl::Scene scene(file, std::move(env), up, window);
     settings.camera = parse_camera(o->camera);

@@ -46,6 +46,8 @@
 #include "render/cpu/shading.h"
 
 namespace prt::cli {
+
+using namespace prt::pipeline;  // the planners and the measurement (host/pipeline)
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -70,7 +72,7 @@ struct Pending {
   Material material;
   int bounces = 0;
   bool glossy = false;
-  render::Lighting lighting;
+  lighting::Lighting lighting;
   std::string light_key;  // order and window: the lighting's name within its reference
   std::vector<Eigen::Vector3d> raw, rec;
 };
@@ -90,7 +92,7 @@ struct Point {
 // reference's view of it.
 struct Light {
   std::string label;
-  render::Environment env;
+  lighting::Environment env;
   Environment reference;
 };
 
@@ -110,7 +112,7 @@ std::vector<Light> load_lights(const std::vector<std::string>& names, char up) {
   for (const std::string& name : names.empty() ? std::vector<std::string>{"sky"} : names) {
     Light l;
     const bool sky = name == "sky" || name == "builtin";
-    l.env = sky ? render::builtin_environment() : render::load_environment(name);
+    l.env = sky ? lighting::builtin_environment() : lighting::load_environment(name);
     l.label = sky ? "sky" : std::filesystem::path(name).stem().string();
     const std::string base = l.label;
     for (int k = 2;
@@ -187,7 +189,7 @@ void register_bench_tradeoff(CLI::App& bench) {
     compute_frames(mesh);
     const std::vector<Light> lights = load_lights(o->envs, up);
     const std::size_t n_env = lights.size();
-    const render::Environment& env = lights.front().env;  // the plans' and frames' environment
+    const lighting::Environment& env = lights.front().env;  // the plans' and frames' environment
     std::filesystem::create_directories(o->out_dir);
     std::string env_names;
     for (const Light& l : lights) env_names += (env_names.empty() ? "" : ", ") + l.label;
@@ -244,7 +246,7 @@ void register_bench_tradeoff(CLI::App& bench) {
         q.material = m;
         q.bounces = static_cast<int>(file.header.bounces);
         q.glossy = glossy;
-        q.lighting = render::scene_lighting(lights[e].env, order, up, window);
+        q.lighting = lighting::scene_lighting(lights[e].env, order, up, window);
         q.light_key = std::to_string(order) + " " + sh::to_string(window);
         for (std::size_t i = 0; i < s.vertices.size(); ++i) {
           const std::uint32_t v = s.vertices[i];
@@ -371,8 +373,8 @@ void register_bench_tradeoff(CLI::App& bench) {
     measure("cpca", "uncompressed", g, &base);
     if (want("cpca")) {
       const double base_bake_s = points.back().bake_s;
-      const render::Lighting l =
-          render::scene_lighting(env, static_cast<int>(base.header.light_order), up);
+      const lighting::Lighting l =
+          lighting::scene_lighting(env, static_cast<int>(base.header.light_order), up);
       std::vector<std::pair<std::size_t, int>> grid =
           quick
               ? std::vector<std::pair<std::size_t, int>>{{4, 1}, {16, 2}}
@@ -542,7 +544,7 @@ void register_bench_tradeoff(CLI::App& bench) {
         {"diffuse", "Diffuse: bake time against error", "bake seconds", false},
         {"glossy", "Glossy (Phong 16): bake time against error", "bake seconds", false},
         {"cpca", "CPCA of the glossy bake: compress time against error", "compress seconds", true},
-        {"window", "Lighting window at the same bakes", "bake seconds", false, false}};
+        {"window", "lighting::Lighting window at the same bakes", "bake seconds", false, false}};
     std::string md = "# Speed against accuracy: `prt bench tradeoff`\n\n";
     md += "Scene: " + source + " (" + std::to_string(mesh.positions.size()) + " vertices), " +
           "environments: " + env_names + " (up " + std::string(1, up) +

@@ -368,8 +368,8 @@ void register_view(CLI::App& app) {
     std::optional<Material> material;
     if (file.header.kind == TransferKind::Incident || !o->material.empty())
       material = render::incident_material(file, o->material);
-    render::Environment env =
-        o->env.empty() ? render::builtin_environment() : render::load_environment(o->env);
+    lighting::Environment env =
+        o->env.empty() ? lighting::builtin_environment() : lighting::load_environment(o->env);
 
     gl::ContextOptions copts;
     copts.visible = true;

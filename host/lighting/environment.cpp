@@ -18,7 +18,7 @@
 #include "host/core/sh.h"
 #include "host/core/sh_projection.h"
 
-namespace prt::render {
+namespace prt::lighting {
 namespace {
 
 void check_order(int order) {
@@ -130,9 +130,9 @@ Eigen::Matrix3d up_rotation(char axis) {
     default:
       throw InputError::value(
           "up", (std::isgraph(static_cast<unsigned char>(axis))
-                       ? "'" + std::string(1, axis) + "'"
-                       : "character code " + std::to_string(static_cast<unsigned char>(axis))) +
-                      " is not an axis (use x, y or z)");
+                     ? "'" + std::string(1, axis) + "'"
+                     : "character code " + std::to_string(static_cast<unsigned char>(axis))) +
+                    " is not an axis (use x, y or z)");
   }
 }
 
@@ -156,4 +156,4 @@ Eigen::Vector3d evaluate_lighting(const Lighting& lighting, const Eigen::Vector3
   return out;
 }
 
-}  // namespace prt::render
+}  // namespace prt::lighting

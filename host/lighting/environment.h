@@ -7,7 +7,7 @@
 // may have another up axis; up_rotation(axis) maps the environment's +z onto it. The lighting
 // the renderer uses for a light rotation R (world frame) is
 //   L_world(s) = L_env(Q^T s),  Q = R * up_rotation(up),
-// i.e. render::rotate(project(env), Q); the background shows the same L_world.
+// i.e. lighting::rotate(project(env), Q); the background shows the same L_world.
 #pragma once
 
 #include <Eigen/Core>
@@ -17,7 +17,7 @@
 #include "host/core/sh_projection.h"
 #include "host/lighting/lighting.h"
 
-namespace prt::render {
+namespace prt::lighting {
 
 // An environment: a name for messages and panels ("built-in sky" or the file's path) and its
 // equirectangular map (for the built-in one, the analytic function sampled by
@@ -50,7 +50,7 @@ Image default_environment_map(int width, int height);
 // sh::project_equirect of the map, channel-major; then band l is multiplied by
 // sh::window_factor(window, l, order) (host/core/sh_projection.h; Window::None changes nothing), which
 // trades the ringing of a sharp light for blur. The window commutes with rotations (it scales
-// whole bands), so windowing before or after render::rotate gives the same lighting.
+// whole bands), so windowing before or after lighting::rotate gives the same lighting.
 Lighting environment_lighting(const Environment& env, int order,
                               sh::Window window = sh::Window::None);
 
@@ -72,4 +72,4 @@ Eigen::Matrix3d up_rotation(char axis);
 // InputError("lighting", ...) for an order outside 1..sh::kMaxOrder or rgb.size() != 3 N_l.
 Eigen::Vector3d evaluate_lighting(const Lighting& lighting, const Eigen::Vector3d& s);
 
-}  // namespace prt::render
+}  // namespace prt::lighting

@@ -8,7 +8,7 @@
 #include "host/core/sh_projection.h"
 #include "host/core/sh_rotation.h"
 
-namespace prt::render {
+namespace prt::lighting {
 
 Lighting rotate(const Lighting& lighting, const Eigen::Matrix3d& rotation) {
   if (lighting.order < 1 || lighting.order > sh::kMaxOrder)
@@ -85,4 +85,4 @@ Lighting default_environment(int order) {
   return out;
 }
 
-}  // namespace prt::render
+}  // namespace prt::lighting

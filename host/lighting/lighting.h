@@ -7,7 +7,7 @@
 #include <Eigen/Core>
 #include <vector>
 
-namespace prt::render {
+namespace prt::lighting {
 
 struct Lighting {
   int order = 0;           // N_l = order^2
@@ -27,4 +27,4 @@ Lighting default_environment(int order);
 // default_environment(order) is its exact SH projection.
 Eigen::Vector3d default_environment_radiance(const Eigen::Vector3d& s);
 
-}  // namespace prt::render
+}  // namespace prt::lighting

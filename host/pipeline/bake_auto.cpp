@@ -18,7 +18,7 @@
 #include "host/core/sh_projection.h"
 #include "render/cpu/renderer_limits.h"
 
-namespace prt::cli {
+namespace prt::pipeline {
 namespace {
 
 std::string fmt(const char* f, double a, double b = 0, double c = 0) {
@@ -30,7 +30,7 @@ std::string fmt(const char* f, double a, double b = 0, double c = 0) {
 }  // namespace
 
 AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target,
-                        const render::Environment& env, bool per_vertex, sh::Window window) {
+                        const lighting::Environment& env, bool per_vertex, sh::Window window) {
   if (!(target > 0 && target < 1))
     throw InputError::value("target_error", "must be in (0, 1) (a relative RMS radiance error)");
   AutoPlan plan;
@@ -103,7 +103,7 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
   const int max_exit = glossy ? gl::kMaxExitOrder : 1;
   const Samples probe_at = pick_samples(
       mesh, glossy ? kAutoProbeVerticesMatrix : kAutoProbeVertices, glossy, base.seed + 101, o.up);
-  const render::Lighting probe_light = render::environment_lighting(env, max_light);
+  const lighting::Lighting probe_light = lighting::environment_lighting(env, max_light);
   const Eigen::MatrixX3d env_sh = lighting_coefficients(probe_light);
   // A map is read by texel, as its SH projection reads it (host/core/sh_projection.h pixel cells):
   // L - L_n is then exactly the residual of the projection, and the importance density is
@@ -121,7 +121,7 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
   po.samples = glossy ? kAutoProbeSamplesMatrix : kAutoProbeSamples;
   po.seed = base.seed;
   po.window = window;
-  po.env_to_world = render::up_rotation(o.up);
+  po.env_to_world = lighting::up_rotation(o.up);
   po.exact_map = env.builtin ? nullptr : &env.map;
   const TruncationProbe probe =
       probe_truncation(mesh, probe_at.vertices, probe_at.views, probe_env, env_sh, po);
@@ -240,7 +240,7 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
   // e(S) = RMS over vertices of (estimate_S - estimate_256) relative to the RMS estimate; the
   // bake's point sets are stratified, so e falls faster than 1/sqrt(S): the rate alpha is
   // fitted from e(16) / e(64) (clamped to [0.5, 1.5]) and S solves e(64) (S / 64)^-alpha = E/2.
-  const render::Lighting light_sh = render::scene_lighting(env, o.order, o.up, window);
+  const lighting::Lighting light_sh = lighting::scene_lighting(env, o.order, o.up, window);
   const int n_l = o.order * o.order;
   std::vector<double> y(static_cast<std::size_t>(n_l));
   // The direct term's integrand at one pilot direction: the lighting's luminance at the global
@@ -486,4 +486,4 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
   return plan;
 }
 
-}  // namespace prt::cli
+}  // namespace prt::pipeline

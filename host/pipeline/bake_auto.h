@@ -4,7 +4,7 @@
 // E is a relative RMS radiance error: sqrt(sum |L_prt - L_ref|^2 / sum |L_ref|^2) over vertices
 // (and, for glossy files, views 20-60 degrees off the normal), against the reference integrator
 // (host/bake/reference.h) under the chosen environment (`--env`, default the built-in sky) turned
-// onto the bake's up axis (base.up: render::scene_lighting, as the renderer shows it):
+// onto the bake's up axis (base.up: lighting::scene_lighting, as the renderer shows it):
 // exactly what `prt reference` measures (docs/tradeoff.md). The plan gives each error source
 // a share E/2 (truncation and sampling are independent, so they add in quadrature to < E):
 //  - kind: vectors for Lambert, exit matrices otherwise;
@@ -40,7 +40,7 @@
 #include "host/core/sh_projection.h"
 #include "host/lighting/environment.h"
 
-namespace prt::cli {
+namespace prt::pipeline {
 
 struct AutoChoice {
   std::string option, value, reason;
@@ -83,11 +83,11 @@ inline constexpr int kAutoProbeSamples = 2048, kAutoProbeSamplesMatrix = 32768;
 // each, the vertex seed's offset from the bake's seed (so the check's vertices are not the
 // probe's), and the share of the measured error above which the check's own noise leaves the
 // figure unresolved (as prt reference warns).
-inline constexpr std::size_t kAutoCheckVertices = 256, kAutoCheckSamples = 16384;
+inline constexpr std::size_t kAutoCheckVertices = 1024, kAutoCheckSamples = 8192;
 inline constexpr std::uint64_t kAutoCheckSeedOffset = 303;
 inline constexpr double kAutoCheckNoiseFraction = 1.0 / 3.0;
 AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target_error,
-                        const render::Environment& env, bool per_vertex = true,
+                        const lighting::Environment& env, bool per_vertex = true,
                         sh::Window window = sh::Window::None);
 
-}  // namespace prt::cli
+}  // namespace prt::pipeline

@@ -7,7 +7,7 @@
 #include "host/core/error.h"
 #include "render/cpu/renderer_limits.h"
 
-namespace prt::cli {
+namespace prt::pipeline {
 
 AutoCompression plan_auto_compression(const BakeFile& bake, double target_error,
                                       const cpca::Progress& progress, double share) {
@@ -113,4 +113,4 @@ AutoCompression plan_auto_compression(const BakeFile& bake, double target_error,
   return out;
 }
 
-}  // namespace prt::cli
+}  // namespace prt::pipeline

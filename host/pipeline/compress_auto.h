@@ -25,7 +25,7 @@
 #include "host/pipeline/bake_auto.h"
 #include "host/cpca/cpca.h"
 
-namespace prt::cli {
+namespace prt::pipeline {
 
 inline constexpr std::size_t kAutoClusterCandidates[] = {16, 64, 256, 1024, 4096};
 inline constexpr std::size_t kAutoMinPointsPerCluster = 16;
@@ -57,4 +57,4 @@ struct AutoCompression {
 AutoCompression plan_auto_compression(const BakeFile& bake, double target_error,
                                       const cpca::Progress& progress = {}, double share = 0);
 
-}  // namespace prt::cli
+}  // namespace prt::pipeline

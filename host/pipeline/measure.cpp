@@ -9,7 +9,7 @@
 #include "host/core/error.h"
 #include "host/core/sh.h"
 
-namespace prt::cli {
+namespace prt::pipeline {
 
 namespace {
 
@@ -44,7 +44,7 @@ std::uint32_t normal_key(const Eigen::Vector3f& n) {
 }  // namespace
 
 std::vector<std::uint32_t> normal_order(const Mesh& mesh, char up) {
-  const Eigen::Matrix3f to_env = render::up_rotation(up).transpose().cast<float>();
+  const Eigen::Matrix3f to_env = lighting::up_rotation(up).transpose().cast<float>();
   std::vector<std::uint32_t> order(mesh.positions.size());
   std::vector<std::uint32_t> key(order.size());
   for (std::size_t v = 0; v < order.size(); ++v) {
@@ -83,7 +83,7 @@ Samples pick_samples(const Mesh& mesh, std::size_t count, bool glossy, std::uint
 }
 
 Eigen::Vector3d prt_radiance(const BakeHeader& h, const Mesh& mesh, std::uint32_t p, const float* x,
-                             const Eigen::Vector3d& w, const render::Lighting& l) {
+                             const Eigen::Vector3d& w, const lighting::Lighting& l) {
   const std::size_t rows = h.rows(), cols = h.cols();
   std::vector<double> y(rows, 1.0);
   if (h.kind == TransferKind::Exit) {
@@ -108,7 +108,7 @@ Eigen::Vector3d prt_radiance(const BakeHeader& h, const Mesh& mesh, std::uint32_
 }
 
 double compression_radiance_error(const BakeFile& bake, const cpca::Model& model,
-                                  const render::Lighting& l, std::size_t count,
+                                  const lighting::Lighting& l, std::size_t count,
                                   std::uint64_t seed) {
   const bool glossy = bake.header.kind == TransferKind::Exit;
   const Samples s = pick_samples(bake.mesh, count, glossy, seed, bake.header.up);
@@ -125,15 +125,15 @@ double compression_radiance_error(const BakeFile& bake, const cpca::Model& model
 }
 
 BakeCheck check_bake(const BakeFile& bake, const cpca::Model* model, const Material& material,
-                     const render::Environment& env, sh::Window window, std::size_t count,
+                     const lighting::Environment& env, sh::Window window, std::size_t count,
                      std::size_t samples, std::uint64_t seed) {
   const BakeHeader& h = bake.header;
   if (h.kind == TransferKind::Incident)
     throw InternalError("check_bake: transferred-incident bakes have no exit radiance");
   const bool glossy = h.kind == TransferKind::Exit;
   const Samples s = pick_samples(bake.mesh, count, glossy, seed, h.up);
-  const render::Lighting l =
-      render::scene_lighting(env, static_cast<int>(h.light_order), h.up, window);
+  const lighting::Lighting l =
+      lighting::scene_lighting(env, static_cast<int>(h.light_order), h.up, window);
   ReferenceOptions ro;
   ro.material = material;
   ro.bounces = static_cast<int>(h.bounces);
@@ -163,7 +163,7 @@ BakeCheck check_bake(const BakeFile& bake, const cpca::Model* model, const Mater
   return c;
 }
 
-Eigen::MatrixX3d lighting_coefficients(const render::Lighting& l) {
+Eigen::MatrixX3d lighting_coefficients(const lighting::Lighting& l) {
   const int n = l.order * l.order;
   Eigen::MatrixX3d coeffs(n, 3);
   for (int c = 0; c < 3; ++c)
@@ -171,7 +171,7 @@ Eigen::MatrixX3d lighting_coefficients(const render::Lighting& l) {
   return coeffs;
 }
 
-Environment lighting_environment(const render::Lighting& l) {
+Environment lighting_environment(const lighting::Lighting& l) {
   return sh_environment(l.order, lighting_coefficients(l));
 }
 
@@ -185,14 +185,14 @@ double relative_rms(const std::vector<Eigen::Vector3d>& prt,
   return den > 0 ? std::sqrt(num / den) : 0.0;
 }
 
-Environment reference_environment(const render::Environment& env, char up) {
+Environment reference_environment(const lighting::Environment& env, char up) {
   Environment base = env.builtin
-                         ? sampled_environment(render::default_environment_radiance, env.map)
+                         ? sampled_environment(lighting::default_environment_radiance, env.map)
                          : equirect_environment(env.map);
   if (up == 'z') return base;
   // L_world(s) = L_env(Q^T s), Q = up_rotation(up): the renderer's frame (host/lighting/environment.h);
   // the distribution draws in the map's frame, rotated by Q.
-  const Eigen::Matrix3d q = render::up_rotation(up);
+  const Eigen::Matrix3d q = lighting::up_rotation(up);
   Environment out([f = base.radiance, qt = Eigen::Matrix3d(q.transpose())](
                       const Eigen::Vector3d& s) { return f(qt * s); },
                   base.distribution);
@@ -209,4 +209,4 @@ double relative_noise(const ReferenceResult& r) {
   return norm > 0 ? std::sqrt(noise / norm) : 0.0;
 }
 
-}  // namespace prt::cli
+}  // namespace prt::pipeline

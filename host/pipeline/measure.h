@@ -13,7 +13,7 @@
 #include "host/lighting/environment.h"
 #include "render/cpu/shading.h"
 
-namespace prt::cli {
+namespace prt::pipeline {
 
 // Where the error is measured: sample vertices, each with a world view direction: the normal
 // for diffuse transfer, a direction 20-60 degrees off the normal (random azimuth) for glossy,
@@ -36,27 +36,27 @@ Samples pick_samples(const Mesh& mesh, std::size_t count, bool glossy, std::uint
 std::vector<std::uint32_t> normal_order(const Mesh& mesh, char up = 'z');
 
 // The PRT radiance of one vertex's transfer x (channels x rows x cols, as BakeHeader says)
-// towards world view w under lighting l (render::Lighting, channel-major RGB), in double:
+// towards world view w under lighting l (lighting::Lighting, channel-major RGB), in double:
 // diffuse t_c . l_c, exit y(F_p^T w) . (M_c l_c).
 Eigen::Vector3d prt_radiance(const BakeHeader& h, const Mesh& mesh, std::uint32_t p, const float* x,
-                             const Eigen::Vector3d& w, const render::Lighting& l);
+                             const Eigen::Vector3d& w, const lighting::Lighting& l);
 
 // The environment as the reference integrator sees it in a scene with up axis `up`: the
-// built-in sky's analytic function (render::default_environment_radiance), or the map read
+// built-in sky's analytic function (lighting::default_environment_radiance), or the map read
 // bilinearly (equirect_environment), each with the distribution of its map to sample it by
 // (host/bake/reference.h Environment), as a function of the world direction s evaluated at
-// up_rotation(up)^T s, the frame render::scene_lighting and the renderer use. InputError::value("up",
+// up_rotation(up)^T s, the frame lighting::scene_lighting and the renderer use. InputError::value("up",
 // ...) for a bad axis.
-Environment reference_environment(const render::Environment& env, char up = 'z');
+Environment reference_environment(const lighting::Environment& env, char up = 'z');
 
 // l's coefficients as an l.order^2 x 3 matrix (column c: channel c), the layout of
 // sh::project_equirect.
-Eigen::MatrixX3d lighting_coefficients(const render::Lighting& l);
+Eigen::MatrixX3d lighting_coefficients(const lighting::Lighting& l);
 
 // The band-limited environment a PRT render lights with: sh_environment of l's coefficients (all
 // of l.order^2 per channel), as the reference's second light (reference_radiance_pair), so that
 // the lighting part of an error is measured along the same paths as the full environment.
-Environment lighting_environment(const render::Lighting& l);
+Environment lighting_environment(const lighting::Lighting& l);
 
 // The reference's own relative standard error over its samples: sqrt(sum |std_error|^2 /
 // sum |radiance|^2) (0 for an all-zero result).
@@ -66,11 +66,12 @@ double relative_noise(const ReferenceResult& r);
 // radiance against the uncompressed transfer's, under lighting `l` (order = the bake's light
 // order), at `count` pairs of pick_samples(seed). The bake's header and mesh describe `model`.
 double compression_radiance_error(const BakeFile& bake, const cpca::Model& model,
-                                  const render::Lighting& l, std::size_t count, std::uint64_t seed);
+                                  const lighting::Lighting& l, std::size_t count,
+                                  std::uint64_t seed);
 
 // A bake's total error as `prt reference` measures it: relative_rms of the PRT radiance (the
 // CPCA reconstruction when `model` is given, else the uncompressed transfer) under
-// render::scene_lighting(env, light order, the file's up, window) against the reference with
+// lighting::scene_lighting(env, light order, the file's up, window) against the reference with
 // `material`, the file's bounces and shadows, and the full environment
 // (reference_environment), at `count` pairs of pick_samples(seed) with `samples` paths each.
 // `corrected` removes the reference's own noise in quadrature, sqrt(max(0, total^2 - noise^2)):
@@ -81,10 +82,10 @@ struct BakeCheck {
   std::size_t vertices = 0, samples = 0;
 };
 BakeCheck check_bake(const BakeFile& bake, const cpca::Model* model, const Material& material,
-                     const render::Environment& env, sh::Window window, std::size_t count,
+                     const lighting::Environment& env, sh::Window window, std::size_t count,
                      std::size_t samples, std::uint64_t seed);
 
 // sqrt(sum |a - b|^2 / sum |b|^2); 0 when b is all zero.
 double relative_rms(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& b);
 
-}  // namespace prt::cli
+}  // namespace prt::pipeline

@@ -16,7 +16,7 @@
 #include "host/rays/ray_caster.h"
 #include "host/core/sh.h"
 
-namespace prt::cli {
+namespace prt::pipeline {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
@@ -416,4 +416,4 @@ TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32
   return out;
 }
 
-}  // namespace prt::cli
+}  // namespace prt::pipeline

@@ -43,7 +43,7 @@
 #include "host/bake/reference.h"
 #include "host/core/sh_projection.h"
 
-namespace prt::cli {
+namespace prt::pipeline {
 
 inline constexpr int kProbeViewsZ = 12, kProbeViewsPhi = 32;
 inline constexpr int kRingingMapWidth = 128;  // the ringing strategy's grid (see the estimator)
@@ -109,4 +109,4 @@ TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32
                                  const Eigen::MatrixX3d& env_sh,
                                  const TruncationProbeOptions& options);
 
-}  // namespace prt::cli
+}  // namespace prt::pipeline

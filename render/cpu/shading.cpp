@@ -60,7 +60,7 @@ const IncidentLobe* lobe_for(const CpcaFile& file, const Shape& s, const Inciden
   return lobe;
 }
 
-void check_lighting(const CpcaFile& file, const Lighting& lighting) {
+void check_lighting(const CpcaFile& file, const lighting::Lighting& lighting) {
   const std::uint32_t order = file.header.light_order;
   if (lighting.order < 0 || static_cast<std::uint32_t>(lighting.order) != order)
     throw InputError("lighting", "order " + std::to_string(lighting.order) +
@@ -128,7 +128,7 @@ Eigen::Vector3d horizon_view(const Eigen::Vector3d& v) {
   return r > 0.0 ? Eigen::Vector3d(v.x() / r, v.y() / r, 0.0) : Eigen::Vector3d::UnitX();
 }
 
-ClusterConstants compute_constants(const CpcaFile& file, const Lighting& lighting) {
+ClusterConstants compute_constants(const CpcaFile& file, const lighting::Lighting& lighting) {
   const Shape s = shape_of(file);
   check_lighting(file, lighting);
   const cpca::Model& m = file.model;
@@ -244,7 +244,7 @@ void vertex_radiance(const CpcaFile& file, const ClusterConstants& constants,
   }
 }
 
-void vertex_radiance_uncompressed(const CpcaFile& file, const Lighting& lighting,
+void vertex_radiance_uncompressed(const CpcaFile& file, const lighting::Lighting& lighting,
                                   const Eigen::Vector3d& eye, std::vector<float>* rgb,
                                   const IncidentLobe* incident_lobe) {
   PRT_CHECK(rgb != nullptr);
@@ -373,7 +373,7 @@ UnshadowedTransfer unshadowed_transfer(const CpcaFile& file) {
 }
 
 void vertex_radiance_unshadowed(const CpcaFile& file, const UnshadowedTransfer& transfer,
-                                const Lighting& lighting, const Eigen::Vector3d& eye,
+                                const lighting::Lighting& lighting, const Eigen::Vector3d& eye,
                                 std::vector<float>* rgb, const IncidentLobe* incident_lobe) {
   PRT_CHECK(rgb != nullptr);
   const Shape s = shape_of(file);

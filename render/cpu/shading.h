@@ -56,7 +56,7 @@ struct ClusterConstants {
 // Throws InputError(subject "lighting", ...) when lighting.order differs from the file's light
 // order or rgb.size() != 3 N_l. Accumulates in double, stores float. The light order is not
 // capped (cost above).
-ClusterConstants compute_constants(const CpcaFile& file, const Lighting& lighting);
+ClusterConstants compute_constants(const CpcaFile& file, const lighting::Lighting& lighting);
 
 // Reference radiance of every vertex towards `eye` (world position): rgb holds V x 3 floats.
 // Accumulates in double. Precondition: constants computed from this file (InternalError if the
@@ -68,7 +68,7 @@ void vertex_radiance(const CpcaFile& file, const ClusterConstants& constants,
 // The same from the uncompressed transfer stored in the file (file.header.has_reference; else
 // InputError("cpca", "... --keep-uncompressed ...")): the ground truth of the viewer's
 // "uncompressed" mode.
-void vertex_radiance_uncompressed(const CpcaFile& file, const Lighting& lighting,
+void vertex_radiance_uncompressed(const CpcaFile& file, const lighting::Lighting& lighting,
                                   const Eigen::Vector3d& eye, std::vector<float>* rgb,
                                   const IncidentLobe* incident_lobe = nullptr);
 
@@ -103,7 +103,7 @@ UnshadowedTransfer unshadowed_transfer(const CpcaFile& file);
 // V x 3 floats, accumulated in double; parallel over vertices (host/core/parallel.h). Same
 // lighting checks as compute_constants.
 void vertex_radiance_unshadowed(const CpcaFile& file, const UnshadowedTransfer& transfer,
-                                const Lighting& lighting, const Eigen::Vector3d& eye,
+                                const lighting::Lighting& lighting, const Eigen::Vector3d& eye,
                                 std::vector<float>* rgb,
                                 const IncidentLobe* incident_lobe = nullptr);
 

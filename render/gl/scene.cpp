@@ -51,7 +51,7 @@ Mode parse_mode(const std::string& name, const std::string& option) {
 }
 
 Eigen::Matrix3d light_rotation(double yaw_deg, double pitch_deg, char up) {
-  const Eigen::Matrix3d u = render::up_rotation(up);
+  const Eigen::Matrix3d u = lighting::up_rotation(up);
   const Eigen::Vector3d up_axis = u * Eigen::Vector3d::UnitZ();
   const Eigen::Vector3d horizontal = u * Eigen::Vector3d::UnitX();
   return (Eigen::AngleAxisd(radians(yaw_deg), up_axis) *
@@ -59,12 +59,12 @@ Eigen::Matrix3d light_rotation(double yaw_deg, double pitch_deg, char up) {
       .toRotationMatrix();
 }
 
-Scene::Scene(const CpcaFile& file, render::Environment environment, char up, sh::Window window)
+Scene::Scene(const CpcaFile& file, lighting::Environment environment, char up, sh::Window window)
     : file_(file), environment_(std::move(environment)), up_(up), window_(window) {
-  (void)render::up_rotation(up);  // validates the axis
+  (void)lighting::up_rotation(up);  // validates the axis
   renderer_ = std::make_unique<CpcaRenderer>(file_);
-  env_lighting_ = render::environment_lighting(environment_,
-                                               static_cast<int>(file_.header.light_order), window_);
+  env_lighting_ = lighting::environment_lighting(
+      environment_, static_cast<int>(file_.header.light_order), window_);
   unshadowed_ = render::unshadowed_transfer(file_);
   cluster_rgb_ = render::cluster_colours(file_);
   heat_ = render::error_colours(file_);
@@ -94,21 +94,21 @@ std::string Scene::unavailable(Mode mode) const {
   return "";
 }
 
-render::Lighting Scene::lighting(const Eigen::Matrix3d& light) const {
-  return render::rotate(env_lighting_, light * render::up_rotation(up_));
+lighting::Lighting Scene::lighting(const Eigen::Matrix3d& light) const {
+  return lighting::rotate(env_lighting_, light * lighting::up_rotation(up_));
 }
 
 Eigen::Vector3d Scene::eye(const Camera& camera) const {
   const double az = radians(camera.azimuth_deg), el = radians(camera.elevation_deg);
   const Eigen::Vector3d dir(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
-  return centre_ + camera.distance * radius_ * (render::up_rotation(up_) * dir);
+  return centre_ + camera.distance * radius_ * (lighting::up_rotation(up_) * dir);
 }
 
 Eigen::Matrix4f Scene::view_projection(const Camera& camera, int width, int height) const {
   if (!(camera.distance > 1.0) || !(camera.fovy_deg > 0 && camera.fovy_deg < 180))
     throw std::invalid_argument("Scene: camera distance must be > 1 radius, fovy in (0, 180)");
   const Eigen::Vector3d e = eye(camera);
-  const Eigen::Vector3d up = render::up_rotation(up_) * Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d up = lighting::up_rotation(up_) * Eigen::Vector3d::UnitZ();
   // The bounding sphere lies between distance - 1 and distance + 1 radii from the eye.
   const double near = std::max(1e-3 * radius_, 0.5 * (camera.distance - 1.0) * radius_);
   const double far = (camera.distance + 1.0) * radius_ * 1.5;
@@ -154,7 +154,7 @@ void Scene::draw_frame(const FrameSettings& settings, int width, int height, Fra
   std::vector<float> rgb;
   const auto t_cpu = Clock::now();
   if (mode == Mode::Multipass || mode == Mode::Singlepass) {
-    const render::Lighting l = lighting(settings.light);
+    const lighting::Lighting l = lighting(settings.light);
     renderer_->upload_constants(render::compute_constants(file_, l));
   } else if (mode == Mode::Uncompressed) {
     render::vertex_radiance_uncompressed(file_, lighting(settings.light), e, &rgb, lobe_ptr);
@@ -194,7 +194,7 @@ void Scene::draw_frame(const FrameSettings& settings, int width, int height, Fra
     s.overdraw = 1;
   }
   if (settings.background && background_) {
-    const Eigen::Matrix3d q = settings.light * render::up_rotation(up_);
+    const Eigen::Matrix3d q = settings.light * lighting::up_rotation(up_);
     background_->draw(vp, q.transpose().cast<float>(), 1.0f);
   }
   glDepthFunc(GL_LESS);

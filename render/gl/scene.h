@@ -99,9 +99,9 @@ class Scene {
   // environment's lighting at the file's light order, the background, the false colours, and
   // the unshadowed transfer. InputError as CpcaRenderer (orders, n') and as
   // unshadowed_transfer; InputError::value("up", ...) for a bad axis. `window` is applied to the
-  // environment's lighting once (render::environment_lighting): every frame's lighting is then
+  // environment's lighting once (lighting::environment_lighting): every frame's lighting is then
   // the windowed one, rotated.
-  Scene(const CpcaFile& file, render::Environment environment, char up = 'z',
+  Scene(const CpcaFile& file, lighting::Environment environment, char up = 'z',
         sh::Window window = sh::Window::None);
   ~Scene();
   Scene(const Scene&) = delete;
@@ -127,14 +127,14 @@ class Scene {
                                    FrameStats* stats = nullptr);
 
   // The lighting this frame uses: rotate(environment lighting, R * up_rotation(up)).
-  render::Lighting lighting(const Eigen::Matrix3d& light) const;
+  lighting::Lighting lighting(const Eigen::Matrix3d& light) const;
   // Camera maths.
   Eigen::Vector3d eye(const Camera& camera) const;
   Eigen::Matrix4f view_projection(const Camera& camera, int width, int height) const;
 
   const CpcaFile& file() const { return file_; }
-  const render::Environment& environment() const { return environment_; }
-  const render::Lighting& environment_lighting() const { return env_lighting_; }
+  const lighting::Environment& environment() const { return environment_; }
+  const lighting::Lighting& environment_lighting() const { return env_lighting_; }
   Eigen::Vector3d centre() const { return centre_; }
   double radius() const { return radius_; }
   char up() const { return up_; }
@@ -146,10 +146,10 @@ class Scene {
   void draw_frame(const FrameSettings& settings, int width, int height, FrameStats* stats);
 
   const CpcaFile& file_;
-  render::Environment environment_;
+  lighting::Environment environment_;
   char up_ = 'z';
   sh::Window window_ = sh::Window::None;
-  render::Lighting env_lighting_;
+  lighting::Lighting env_lighting_;
   Eigen::Vector3d centre_{0, 0, 0};
   double radius_ = 1;
   render::UnshadowedTransfer unshadowed_;

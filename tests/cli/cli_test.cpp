@@ -777,8 +777,8 @@ TEST(CliBake, AutoPredictsItsErrorAndWarnsWhenTheTargetIsOutOfReach) {
   // The result is measured against the reference after the bake, and that is the expected
   // error: the measured total with the reference's noise removed in quadrature.
   const auto& c = a["check"];
-  EXPECT_EQ(c["vertices"].get<std::size_t>(), prt::cli::kAutoCheckVertices);
-  EXPECT_EQ(c["samples"].get<std::size_t>(), prt::cli::kAutoCheckSamples);
+  EXPECT_EQ(c["vertices"].get<std::size_t>(), prt::pipeline::kAutoCheckVertices);
+  EXPECT_EQ(c["samples"].get<std::size_t>(), prt::pipeline::kAutoCheckSamples);
   const double total = c["total"].get<double>(), noise = c["reference_noise"].get<double>();
   EXPECT_GT(noise, 0.0);
   EXPECT_NEAR(a["expected_error"].get<double>(), std::sqrt(total * total - noise * noise), 1e-9);

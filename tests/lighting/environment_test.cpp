@@ -26,8 +26,8 @@
 namespace {
 
 using prt::Image;
-using prt::render::Environment;
-using prt::render::Lighting;
+using prt::lighting::Environment;
+using prt::lighting::Lighting;
 using namespace prt::test;  // NOLINT(google-build-using-namespace)
 
 constexpr double kPi = std::numbers::pi;
@@ -96,7 +96,7 @@ TEST_F(EnvironmentFiles, LoadsExrAndHdr) {
   prt::write_exr(path("sky.exr"), m);
   prt::write_hdr(path("sky.hdr"), m);
   for (const std::string name : {"sky.exr", "sky.hdr"}) {
-    const Environment env = prt::render::load_environment(path(name));
+    const Environment env = prt::lighting::load_environment(path(name));
     EXPECT_EQ(env.name, path(name));
     EXPECT_FALSE(env.builtin);
     EXPECT_EQ(env.map.width, 16);
@@ -106,8 +106,8 @@ TEST_F(EnvironmentFiles, LoadsExrAndHdr) {
 }
 
 TEST_F(EnvironmentFiles, MissingFileIsRefusedNamingThePath) {
-  expect_input_error([&] { prt::render::load_environment(path("absent.exr")); }, path("absent.exr"),
-                     "cannot open");
+  expect_input_error([&] { prt::lighting::load_environment(path("absent.exr")); },
+                     path("absent.exr"), "cannot open");
 }
 
 TEST_F(EnvironmentFiles, TruncatedFilesAreRefused) {
@@ -119,14 +119,14 @@ TEST_F(EnvironmentFiles, TruncatedFilesAreRefused) {
     ASSERT_GT(bytes.size(), 200u);
     const std::string cut = path("cut." + ext);
     write_bytes(cut, bytes.substr(0, bytes.size() / 2));
-    expect_input_error([&] { prt::render::load_environment(cut); }, cut, "");
+    expect_input_error([&] { prt::lighting::load_environment(cut); }, cut, "");
   }
 }
 
 TEST_F(EnvironmentFiles, MapThatIsNotTwoToOneIsRefused) {
   for (const auto& [w, h] : {std::pair{16, 16}, std::pair{17, 8}, std::pair{8, 16}}) {
     prt::write_exr(path("square.exr"), constant_map(w, h, 1, 1, 1));
-    expect_input_error([&] { prt::render::load_environment(path("square.exr")); },
+    expect_input_error([&] { prt::lighting::load_environment(path("square.exr")); },
                        path("square.exr"), "not an equirectangular map");
   }
 }
@@ -136,36 +136,36 @@ TEST_F(EnvironmentFiles, LargeNegativePixelsAreRefusedSmallOnesClamped) {
   // -1/1024 ~ -9.8e-4 (exact in half): within kNegativeTolerance = 1e-3 of the largest value 1.
   m.pixel(3, 1)[2] = -1.0f / 1024.0f;
   prt::write_exr(path("small.exr"), m);
-  const Environment env = prt::render::load_environment(path("small.exr"));
+  const Environment env = prt::lighting::load_environment(path("small.exr"));
   EXPECT_EQ(env.map.pixel(3, 1)[2], 0.0f);
   EXPECT_EQ(*std::min_element(env.map.rgb.begin(), env.map.rgb.end()), 0.0f);
 
   // -1/512 ~ -2e-3 is twice the tolerance: refused, with where it is.
   m.pixel(5, 2)[0] = -1.0f / 512.0f;
   prt::write_exr(path("large.exr"), m);
-  expect_input_error([&] { prt::render::load_environment(path("large.exr")); }, path("large.exr"),
+  expect_input_error([&] { prt::lighting::load_environment(path("large.exr")); }, path("large.exr"),
                      "negative");
-  expect_input_error([&] { prt::render::load_environment(path("large.exr")); }, path("large.exr"),
+  expect_input_error([&] { prt::lighting::load_environment(path("large.exr")); }, path("large.exr"),
                      "x 5, y 2");
   // Scaled with the map: the same pixel is tolerated in a map 4x brighter.
   for (float& v : m.rgb)
     if (v > 0) v = 4.0f;
   prt::write_exr(path("bright.exr"), m);
-  EXPECT_EQ(prt::render::load_environment(path("bright.exr")).map.pixel(5, 2)[0], 0.0f);
+  EXPECT_EQ(prt::lighting::load_environment(path("bright.exr")).map.pixel(5, 2)[0], 0.0f);
 }
 
 // ---- The built-in environment ------------------------------------------------------------------
 
 TEST(EnvironmentBuiltin, RadianceIsTheDocumentedFunction) {
   for (const Eigen::Vector3d& s : directions(500)) {
-    const Eigen::Vector3d got = prt::render::default_environment_radiance(s);
+    const Eigen::Vector3d got = prt::lighting::default_environment_radiance(s);
     EXPECT_LT((got - documented_sky(s)).cwiseAbs().maxCoeff(), 1e-14);
     EXPECT_GE(got.minCoeff(), 0.0);
   }
 }
 
 TEST(EnvironmentBuiltin, MapSamplesPixelCentres) {
-  const Image m = prt::render::default_environment_map(32, 16);
+  const Image m = prt::lighting::default_environment_map(32, 16);
   ASSERT_EQ(m.width, 32);
   ASSERT_EQ(m.height, 16);
   ASSERT_EQ(m.rgb.size(), 3u * 32u * 16u);
@@ -177,32 +177,32 @@ TEST(EnvironmentBuiltin, MapSamplesPixelCentres) {
     }
   // Row 0 is the zenith (brighter), the last row the nadir.
   EXPECT_GT(m.pixel(0, 0)[2], m.pixel(0, 15)[2]);
-  EXPECT_THROW(prt::render::default_environment_map(0, 16), std::invalid_argument);
-  EXPECT_THROW(prt::render::default_environment_map(32, -1), std::invalid_argument);
+  EXPECT_THROW(prt::lighting::default_environment_map(0, 16), std::invalid_argument);
+  EXPECT_THROW(prt::lighting::default_environment_map(32, -1), std::invalid_argument);
 }
 
 TEST(EnvironmentBuiltin, BuiltinIsTheDefaultMapAndExactLighting) {
-  const Environment env = prt::render::builtin_environment();
+  const Environment env = prt::lighting::builtin_environment();
   EXPECT_EQ(env.name, "built-in sky");
   EXPECT_TRUE(env.builtin);
-  EXPECT_EQ(env.map.width, prt::render::kDefaultMapWidth);
-  EXPECT_EQ(env.map.height, prt::render::kDefaultMapHeight);
-  EXPECT_EQ(env.map.rgb, prt::render::default_environment_map(prt::render::kDefaultMapWidth,
-                                                              prt::render::kDefaultMapHeight)
+  EXPECT_EQ(env.map.width, prt::lighting::kDefaultMapWidth);
+  EXPECT_EQ(env.map.height, prt::lighting::kDefaultMapHeight);
+  EXPECT_EQ(env.map.rgb, prt::lighting::default_environment_map(prt::lighting::kDefaultMapWidth,
+                                                                prt::lighting::kDefaultMapHeight)
                              .rgb);
   for (int order : {1, 3, 5, 8}) {
-    const Lighting l = prt::render::environment_lighting(env, order);
+    const Lighting l = prt::lighting::environment_lighting(env, order);
     EXPECT_EQ(l.order, order);
-    EXPECT_EQ(l.rgb, prt::render::default_environment(order).rgb) << "order " << order;
+    EXPECT_EQ(l.rgb, prt::lighting::default_environment(order).rgb) << "order " << order;
   }
 }
 
 // Exact at low orders too: default_environment(order) is the truncation of the order-8
 // projection (the quadrature is exact at every order, so coefficients agree).
 TEST(EnvironmentBuiltin, LowOrdersAreTruncationsOfTheExactProjection) {
-  const Lighting high = prt::render::default_environment(8);
+  const Lighting high = prt::lighting::default_environment(8);
   for (int order = 1; order <= 5; ++order) {
-    const Lighting low = prt::render::default_environment(order);
+    const Lighting low = prt::lighting::default_environment(order);
     const std::size_t n = static_cast<std::size_t>(order * order);
     for (std::size_t c = 0; c < 3; ++c)
       for (std::size_t j = 0; j < n; ++j)
@@ -213,13 +213,13 @@ TEST(EnvironmentBuiltin, LowOrdersAreTruncationsOfTheExactProjection) {
 
 TEST(EnvironmentBuiltin, EvaluateLightingOfOrder5IsTheFunction) {
   // The function has band 4: the order-5 sum is the function itself, up to float coefficients.
-  const Lighting l = prt::render::default_environment(5);
+  const Lighting l = prt::lighting::default_environment(5);
   for (const Eigen::Vector3d& s : directions(400)) {
-    const Eigen::Vector3d got = prt::render::evaluate_lighting(l, s);
-    const Eigen::Vector3d want = prt::render::default_environment_radiance(s);
+    const Eigen::Vector3d got = prt::lighting::evaluate_lighting(l, s);
+    const Eigen::Vector3d want = prt::lighting::default_environment_radiance(s);
     EXPECT_LT((got - want).cwiseAbs().maxCoeff(), kFloatTolerance);
     // Not normalised first: evaluate_lighting normalises.
-    EXPECT_LT((prt::render::evaluate_lighting(l, 3.0 * s) - got).cwiseAbs().maxCoeff(), 1e-12);
+    EXPECT_LT((prt::lighting::evaluate_lighting(l, 3.0 * s) - got).cwiseAbs().maxCoeff(), 1e-12);
   }
 }
 
@@ -239,10 +239,10 @@ double midpoint_bound(int order, int band, double max_l, int height) {
 double default_bound(int order, int height) { return midpoint_bound(order, 4, 0.85 + 0.8, height); }
 
 double map_projection_error(int order, int width, int height) {
-  prt::render::Environment env{"sampled", prt::render::default_environment_map(width, height),
-                               false};
-  const Lighting got = prt::render::environment_lighting(env, order);
-  const Lighting want = prt::render::default_environment(order);
+  prt::lighting::Environment env{"sampled", prt::lighting::default_environment_map(width, height),
+                                 false};
+  const Lighting got = prt::lighting::environment_lighting(env, order);
+  const Lighting want = prt::lighting::default_environment(order);
   EXPECT_EQ(got.rgb.size(), want.rgb.size());
   double worst = 0;
   for (std::size_t q = 0; q < want.rgb.size(); ++q)
@@ -264,7 +264,7 @@ TEST(EnvironmentLighting, ConstantMapIsCoefficientZero) {
   const float c[3] = {0.75f, 1.5f, 0.125f};
   const Environment env{"constant", constant_map(64, 32, c[0], c[1], c[2]), false};
   const int order = 4;
-  const Lighting l = prt::render::environment_lighting(env, order);
+  const Lighting l = prt::lighting::environment_lighting(env, order);
   ASSERT_EQ(l.order, order);
   ASSERT_EQ(l.rgb.size(), 48u);
   for (std::size_t ch = 0; ch < 3; ++ch) {
@@ -281,17 +281,18 @@ TEST(EnvironmentLighting, ConstantMapIsCoefficientZero) {
 }
 
 TEST(EnvironmentLighting, BadOrdersAndSizesAreRefused) {
-  const Environment env = prt::render::builtin_environment();
-  expect_input_error([&] { prt::render::environment_lighting(env, 0); }, "lighting", "order 0");
+  const Environment env = prt::lighting::builtin_environment();
+  expect_input_error([&] { prt::lighting::environment_lighting(env, 0); }, "lighting", "order 0");
   const Environment map{"m", constant_map(8, 4, 1, 1, 1), false};
-  expect_input_error([&] { prt::render::environment_lighting(map, prt::sh::kMaxOrder + 1); },
+  expect_input_error([&] { prt::lighting::environment_lighting(map, prt::sh::kMaxOrder + 1); },
                      "lighting", "outside");
-  Lighting l = prt::render::default_environment(3);
+  Lighting l = prt::lighting::default_environment(3);
   l.rgb.pop_back();
-  expect_input_error([&] { prt::render::evaluate_lighting(l, Eigen::Vector3d::UnitZ()); },
+  expect_input_error([&] { prt::lighting::evaluate_lighting(l, Eigen::Vector3d::UnitZ()); },
                      "lighting", "needs 27");
-  const Lighting ok = prt::render::default_environment(3);
-  EXPECT_THROW(prt::render::evaluate_lighting(ok, Eigen::Vector3d::Zero()), std::invalid_argument);
+  const Lighting ok = prt::lighting::default_environment(3);
+  EXPECT_THROW(prt::lighting::evaluate_lighting(ok, Eigen::Vector3d::Zero()),
+               std::invalid_argument);
 }
 
 // ---- Up axis -----------------------------------------------------------------------------------
@@ -301,11 +302,12 @@ TEST(EnvironmentLighting, BadOrdersAndSizesAreRefused) {
 TEST(EnvironmentWindow, ScalesEveryBandByTheWindowFactor) {
   constexpr int kOrder = 6;
   for (const Environment& env :
-       {prt::render::builtin_environment(), sharp_light(Eigen::Vector3d(1, 1, 0.5))}) {
-    const Lighting plain = prt::render::environment_lighting(env, kOrder);
-    EXPECT_EQ(prt::render::environment_lighting(env, kOrder, prt::sh::Window::None).rgb, plain.rgb);
+       {prt::lighting::builtin_environment(), sharp_light(Eigen::Vector3d(1, 1, 0.5))}) {
+    const Lighting plain = prt::lighting::environment_lighting(env, kOrder);
+    EXPECT_EQ(prt::lighting::environment_lighting(env, kOrder, prt::sh::Window::None).rgb,
+              plain.rgb);
     for (prt::sh::Window w : {prt::sh::Window::Hanning, prt::sh::Window::Lanczos}) {
-      const Lighting windowed = prt::render::environment_lighting(env, kOrder, w);
+      const Lighting windowed = prt::lighting::environment_lighting(env, kOrder, w);
       ASSERT_EQ(windowed.rgb.size(), plain.rgb.size());
       for (std::size_t c = 0; c < 3; ++c)
         for (int j = 0; j < kOrder * kOrder; ++j) {
@@ -330,10 +332,10 @@ TEST(EnvironmentWindow, HanningAndLanczosReduceTheRingingOfASharpLight) {
     double min, max, at_centre;
   };
   const auto extremes = [&](prt::sh::Window w) {
-    const Lighting l = prt::render::environment_lighting(env, kOrder, w);
-    Extremes e{1e300, -1e300, prt::render::evaluate_lighting(l, centre)[0]};
+    const Lighting l = prt::lighting::environment_lighting(env, kOrder, w);
+    Extremes e{1e300, -1e300, prt::lighting::evaluate_lighting(l, centre)[0]};
     for (const Eigen::Vector3d& s : dirs) {
-      const double v = prt::render::evaluate_lighting(l, s)[0];
+      const double v = prt::lighting::evaluate_lighting(l, s)[0];
       e.min = std::min(e.min, v);
       e.max = std::max(e.max, v);
     }
@@ -360,15 +362,15 @@ TEST(EnvironmentWindow, SceneLightingIsTheRotatedWindowedLighting) {
   const Environment env = sharp_light(Eigen::Vector3d(0.2, 0.4, 0.9));
   for (char up : {'x', 'y', 'z'}) {
     const Lighting env_frame =
-        prt::render::environment_lighting(env, kOrder, prt::sh::Window::Hanning);
-    const Lighting world = prt::render::scene_lighting(env, kOrder, up, prt::sh::Window::Hanning);
-    const Eigen::Matrix3d q = prt::render::up_rotation(up);
+        prt::lighting::environment_lighting(env, kOrder, prt::sh::Window::Hanning);
+    const Lighting world = prt::lighting::scene_lighting(env, kOrder, up, prt::sh::Window::Hanning);
+    const Eigen::Matrix3d q = prt::lighting::up_rotation(up);
     double peak = 0;
     for (const Eigen::Vector3d& s : directions(200))
-      peak = std::max(peak, prt::render::evaluate_lighting(env_frame, s).norm());
+      peak = std::max(peak, prt::lighting::evaluate_lighting(env_frame, s).norm());
     for (const Eigen::Vector3d& s : directions(200))
-      EXPECT_LT((prt::render::evaluate_lighting(world, q * s) -
-                 prt::render::evaluate_lighting(env_frame, s))
+      EXPECT_LT((prt::lighting::evaluate_lighting(world, q * s) -
+                 prt::lighting::evaluate_lighting(env_frame, s))
                     .norm(),
                 kFloatTolerance * peak)
           << up;
@@ -384,18 +386,18 @@ TEST(EnvironmentUp, MapsZOntoTheAxisAndIsARotation) {
       {'y', Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitY(), -Eigen::Vector3d::UnitZ()},
       {'x', Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitX(), -Eigen::Vector3d::UnitZ()}};
   for (const auto& c : cases) {
-    const Eigen::Matrix3d r = prt::render::up_rotation(c.axis);
+    const Eigen::Matrix3d r = prt::lighting::up_rotation(c.axis);
     EXPECT_LT((r * Eigen::Vector3d::UnitZ() - c.z_to).norm(), 1e-15) << c.axis;
     EXPECT_LT((r * c.also_from - c.also_to).norm(), 1e-15) << c.axis;
     EXPECT_LT((r.transpose() * r - Eigen::Matrix3d::Identity()).norm(), 1e-15) << c.axis;
     EXPECT_NEAR(r.determinant(), 1.0, 1e-15) << c.axis;
   }
   // 'y' is -90 degrees about +x, 'x' +90 degrees about +y.
-  EXPECT_LT((prt::render::up_rotation('y') -
+  EXPECT_LT((prt::lighting::up_rotation('y') -
              Eigen::AngleAxisd(-kPi / 2, Eigen::Vector3d::UnitX()).toRotationMatrix())
                 .norm(),
             1e-15);
-  EXPECT_LT((prt::render::up_rotation('x') -
+  EXPECT_LT((prt::lighting::up_rotation('x') -
              Eigen::AngleAxisd(kPi / 2, Eigen::Vector3d::UnitY()).toRotationMatrix())
                 .norm(),
             1e-15);
@@ -403,7 +405,7 @@ TEST(EnvironmentUp, MapsZOntoTheAxisAndIsARotation) {
 
 TEST(EnvironmentUp, OtherLettersAreRefused) {
   for (char c : {'w', 'X', '-', '\0'})
-    expect_input_error([&] { prt::render::up_rotation(c); }, "up", "x, y or z");
+    expect_input_error([&] { prt::lighting::up_rotation(c); }, "up", "x, y or z");
 }
 
 }  // namespace

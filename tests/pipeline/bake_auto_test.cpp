@@ -37,16 +37,16 @@ Mesh wide_plane() {
 
 TEST(BakeAuto, PerVertexRaysGoWhereTheShadowIsMixed) {
   const Mesh m = wide_plane();
-  const cli::AutoPlan plan =
-      cli::plan_auto_bake(m, lambert(), 0.005, render::builtin_environment());
+  const pipeline::AutoPlan plan =
+      pipeline::plan_auto_bake(m, lambert(), 0.005, lighting::builtin_environment());
   ASSERT_EQ(plan.options.vertex_rays.size(), m.positions.size())
       << "expected per-vertex counts; reason: " << plan.choices.back().reason;
   double near_sum = 0, far_sum = 0, total = 0;
   int near_n = 0, far_n = 0;
   for (std::size_t v = 0; v < m.positions.size(); ++v) {
     const int r = plan.options.vertex_rays[v];
-    EXPECT_GE(r, cli::kAutoMinVertexRays);
-    EXPECT_LE(r, cli::kAutoMaxRays);
+    EXPECT_GE(r, pipeline::kAutoMinVertexRays);
+    EXPECT_LE(r, pipeline::kAutoMaxRays);
     EXPECT_EQ(r & (r - 1), 0) << "a power of two";
     total += r;
     const Eigen::Vector3f& p = m.positions[v];
@@ -61,15 +61,15 @@ TEST(BakeAuto, PerVertexRaysGoWhereTheShadowIsMixed) {
   EXPECT_GT(near_mean, 1.5 * far_mean);
   // Fewer rays than the uniform count it replaces, pilot included.
   const double per_vertex_pilot =
-      static_cast<double>(m.positions.size()) * cli::kAutoVertexPilotRays;
+      static_cast<double>(m.positions.size()) * pipeline::kAutoVertexPilotRays;
   EXPECT_LT(total + per_vertex_pilot, static_cast<double>(m.positions.size()) * plan.options.rays);
   std::cout << "[ measure  ] E = 0.005, wide plane under an occluder: mean rays near the rim "
             << near_mean << ", far " << far_mean << "; " << total << " rays against "
             << static_cast<double>(m.positions.size()) * plan.options.rays << " uniform ("
             << plan.options.rays << " each)\n";
   // A looser target never gives a vertex more rays.
-  const cli::AutoPlan loose =
-      cli::plan_auto_bake(m, lambert(), 0.01, render::builtin_environment());
+  const pipeline::AutoPlan loose =
+      pipeline::plan_auto_bake(m, lambert(), 0.01, lighting::builtin_environment());
   ASSERT_EQ(loose.options.vertex_rays.size(), m.positions.size());
   for (std::size_t v = 0; v < m.positions.size(); ++v)
     EXPECT_LE(loose.options.vertex_rays[v], plan.options.vertex_rays[v]) << v;
@@ -77,15 +77,15 @@ TEST(BakeAuto, PerVertexRaysGoWhereTheShadowIsMixed) {
 
 TEST(BakeAuto, UniformRaysWhenAskedOrWhenNothingVaries) {
   const Mesh m = wide_plane();
-  const cli::AutoPlan uniform =
-      cli::plan_auto_bake(m, lambert(), 0.02, render::builtin_environment(), false);
+  const pipeline::AutoPlan uniform =
+      pipeline::plan_auto_bake(m, lambert(), 0.02, lighting::builtin_environment(), false);
   EXPECT_TRUE(uniform.options.vertex_rays.empty());
   EXPECT_EQ(uniform.choices.back().option, "--rays");
   EXPECT_EQ(std::to_string(uniform.options.rays), uniform.choices.back().value);
   Mesh sphere = make_sphere(4);
   compute_frames(sphere);
-  const cli::AutoPlan convex =
-      cli::plan_auto_bake(sphere, lambert(), 0.02, render::builtin_environment());
+  const pipeline::AutoPlan convex =
+      pipeline::plan_auto_bake(sphere, lambert(), 0.02, lighting::builtin_environment());
   EXPECT_FALSE(convex.options.shadows);
   EXPECT_TRUE(convex.options.vertex_rays.empty());
 }
@@ -99,10 +99,10 @@ TEST(BakeAuto, UniformRaysWhenAskedOrWhenNothingVaries) {
 TEST(BakeAuto, ShadowsOffOnlyWhenProven) {
   for (Mesh m : {test::dented_sphere(6, 55, 0.03f), test::sphere_with_satellite(5, 2.0f, 0.02f)}) {
     compute_frames(m);
-    const cli::AutoPlan plan =
-        cli::plan_auto_bake(m, lambert(), 0.02, render::builtin_environment());
+    const pipeline::AutoPlan plan =
+        pipeline::plan_auto_bake(m, lambert(), 0.02, lighting::builtin_environment());
     EXPECT_TRUE(plan.options.shadows) << m.positions.size() << " vertices";
-    const cli::AutoChoice& c = plan.choices[1];
+    const pipeline::AutoChoice& c = plan.choices[1];
     ASSERT_EQ(c.option, "--shadows");
     EXPECT_NE(c.reason.find("not proven"), std::string::npos) << c.reason;
     std::cout << "[ measure  ] " << m.positions.size() << " vertices: --shadows " << c.value << ": "
@@ -110,8 +110,8 @@ TEST(BakeAuto, ShadowsOffOnlyWhenProven) {
   }
   for (Mesh m : {make_sphere(5), make_box(Eigen::Vector3f(1.0f, 0.5f, 2.0f), 8)}) {
     compute_frames(m);
-    const cli::AutoPlan plan =
-        cli::plan_auto_bake(m, lambert(), 0.02, render::builtin_environment());
+    const pipeline::AutoPlan plan =
+        pipeline::plan_auto_bake(m, lambert(), 0.02, lighting::builtin_environment());
     EXPECT_FALSE(plan.options.shadows) << m.positions.size() << " vertices";
     EXPECT_EQ(plan.options.bounces, 0);
     EXPECT_EQ(plan.choices[1].reason.rfind("proven: ", 0), 0u) << plan.choices[1].reason;
@@ -126,8 +126,8 @@ using namespace prt;
 
 // A dim sky with a small bright sun at 40 degrees from the zenith: an environment whose energy
 // reaches high bands, unlike the built-in sky.
-render::Environment sun_environment(float sun) {
-  render::Environment env;
+lighting::Environment sun_environment(float sun) {
+  lighting::Environment env;
   env.name = "test sun";
   env.map = prt::test::sun_map(128, 64, 20, 13, 0.3f, sun, 2);
   return env;
@@ -135,10 +135,10 @@ render::Environment sun_environment(float sun) {
 
 TEST(BakeAuto, OrdersAreMeasuredUnderTheMapAndAMissIsPredicted) {
   const Mesh m = wide_plane();
-  const cli::AutoPlan sky =
-      cli::plan_auto_bake(m, lambert(), 0.05, render::builtin_environment(), false);
-  const cli::AutoPlan sun =
-      cli::plan_auto_bake(m, lambert(), 0.05, sun_environment(2000.0f), false);
+  const pipeline::AutoPlan sky =
+      pipeline::plan_auto_bake(m, lambert(), 0.05, lighting::builtin_environment(), false);
+  const pipeline::AutoPlan sun =
+      pipeline::plan_auto_bake(m, lambert(), 0.05, sun_environment(2000.0f), false);
   // The sun's energy in high bands needs a higher light order than the band-limited sky.
   EXPECT_GT(sun.options.order, sky.options.order);
   EXPECT_TRUE(sky.warnings.empty());
@@ -151,8 +151,8 @@ TEST(BakeAuto, OrdersAreMeasuredUnderTheMapAndAMissIsPredicted) {
     EXPECT_FALSE(sun.warnings.empty()) << sun.choices[2].reason;
   // A target out of reach within the caps (orders, 65536 rays) under the sun: a warning with
   // the figures, the most the caps allow, and a prediction above the target.
-  const cli::AutoPlan tight =
-      cli::plan_auto_bake(m, lambert(), 1e-3, sun_environment(2000.0f), false);
+  const pipeline::AutoPlan tight =
+      pipeline::plan_auto_bake(m, lambert(), 1e-3, sun_environment(2000.0f), false);
   ASSERT_FALSE(tight.warnings.empty());
   EXPECT_NE(tight.warnings.front().find("truncation"), std::string::npos) << tight.warnings.front();
   EXPECT_GT(tight.truncation_error, 5e-4);

@@ -45,7 +45,7 @@ BakeFile synthetic_bake(std::size_t points) {
 TEST(CompressAuto, MeetsTheTargetWithTheLeastStorageOfTheCandidates) {
   const BakeFile bake = synthetic_bake(5000);
   const double E = 0.02;
-  const cli::AutoCompression ac = cli::plan_auto_compression(bake, E);
+  const pipeline::AutoCompression ac = pipeline::plan_auto_compression(bake, E);
   EXPECT_DOUBLE_EQ(ac.target, (E / 2) * (E / 2));
   ASSERT_EQ(ac.tried.size(), 3u);  // 16, 64, 256 (1024 x 16 > 5000 points)
   EXPECT_LE(ac.stats.relative_error, ac.target * (1 + 1e-6));
@@ -64,19 +64,19 @@ TEST(CompressAuto, MeetsTheTargetWithTheLeastStorageOfTheCandidates) {
   EXPECT_EQ(ac.choices[0].value, std::to_string(ac.model.clusters));
   EXPECT_NE(ac.choices[0].reason.find("meets"), std::string::npos) << ac.choices[0].reason;
   // A tighter target costs more storage.
-  const cli::AutoCompression tight = cli::plan_auto_compression(bake, 0.002);
+  const pipeline::AutoCompression tight = pipeline::plan_auto_compression(bake, 0.002);
   EXPECT_LE(tight.stats.relative_error, tight.target * (1 + 1e-6));
   EXPECT_GT(cpca::storage_floats(tight.model), kept);
 }
 
 TEST(CompressAuto, ImpossibleInputNamesTheProblem) {
-  EXPECT_THROW(cli::plan_auto_compression(synthetic_bake(100), 0.0), InputError);
-  EXPECT_THROW(cli::plan_auto_compression(synthetic_bake(100), 1.5), InputError);
+  EXPECT_THROW(pipeline::plan_auto_compression(synthetic_bake(100), 0.0), InputError);
+  EXPECT_THROW(pipeline::plan_auto_compression(synthetic_bake(100), 1.5), InputError);
   BakeFile empty;
   empty.header.light_order = 4;
-  EXPECT_THROW(cli::plan_auto_compression(empty, 0.02), InputError);
+  EXPECT_THROW(pipeline::plan_auto_compression(empty, 0.02), InputError);
   // A mesh smaller than 16 x 16 points still gets one candidate (one cluster).
-  const cli::AutoCompression tiny = cli::plan_auto_compression(synthetic_bake(100), 0.02);
+  const pipeline::AutoCompression tiny = pipeline::plan_auto_compression(synthetic_bake(100), 0.02);
   ASSERT_EQ(tiny.tried.size(), 1u);
   EXPECT_EQ(tiny.tried[0].clusters, 1u);
 }

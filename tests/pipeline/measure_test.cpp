@@ -28,7 +28,7 @@ Mesh sphere() {
 
 TEST(PickSamples, NeighboursInTheNormalOrderHaveCloseNormals) {
   const Mesh m = sphere();
-  const std::vector<std::uint32_t> order = cli::normal_order(m);
+  const std::vector<std::uint32_t> order = pipeline::normal_order(m);
   ASSERT_EQ(order.size(), m.positions.size());
   std::vector<bool> seen(order.size(), false);
   for (std::uint32_t v : order) seen[v] = true;
@@ -51,7 +51,7 @@ TEST(PickSamples, EveryVertexIsEquallyLikely) {
   constexpr int kSeeds = 4000;
   std::vector<int> hits(V, 0);
   for (int seed = 1; seed <= kSeeds; ++seed)
-    for (std::uint32_t v : cli::pick_samples(m, count, false, seed).vertices) ++hits[v];
+    for (std::uint32_t v : pipeline::pick_samples(m, count, false, seed).vertices) ++hits[v];
   const double p = static_cast<double>(count) / static_cast<double>(V);
   const double mean = kSeeds * p, sigma = std::sqrt(kSeeds * p * (1 - p));
   constexpr double kSigmas = 5.0;
@@ -72,7 +72,7 @@ TEST(PickSamples, StratificationLowersTheSpreadOfAMeanThatFollowsTheNormal) {
   double sa = 0, sa2 = 0, si = 0, si2 = 0;
   for (int seed = 1; seed <= kSeeds; ++seed) {
     double a = 0, b = 0;
-    for (std::uint32_t v : cli::pick_samples(m, kCount, false, seed).vertices) a += f(v);
+    for (std::uint32_t v : pipeline::pick_samples(m, kCount, false, seed).vertices) a += f(v);
     for (std::size_t i = 0; i < kCount; ++i) b += f(static_cast<std::uint32_t>(pick(rng)));
     a /= kCount;
     b /= kCount;
@@ -89,7 +89,7 @@ TEST(PickSamples, StratificationLowersTheSpreadOfAMeanThatFollowsTheNormal) {
 
 TEST(PickSamples, GlossyViewsAreTwentyToSixtyDegreesOffTheNormal) {
   const Mesh m = sphere();
-  const cli::Samples s = cli::pick_samples(m, 300, true, 3);
+  const pipeline::Samples s = pipeline::pick_samples(m, 300, true, 3);
   ASSERT_EQ(s.views.size(), 300u);
   for (std::size_t i = 0; i < s.views.size(); ++i) {
     const double deg =
@@ -120,10 +120,9 @@ BakeFile exact_sphere_bake(int order, float albedo) {
     sh::evaluate(order, n.cast<double>().normalized(), y.data());
     for (int j = 0; j < order * order; ++j) {
       const int l = sh::band_of(j);
-      f.transfer.push_back(static_cast<float>(albedo / std::numbers::pi *
-                                              std::sqrt(4 * std::numbers::pi / (2 * l + 1)) *
-                                              z[static_cast<std::size_t>(l)] *
-                                              y[static_cast<std::size_t>(j)]));
+      f.transfer.push_back(static_cast<float>(
+          albedo / std::numbers::pi * std::sqrt(4 * std::numbers::pi / (2 * l + 1)) *
+          z[static_cast<std::size_t>(l)] * y[static_cast<std::size_t>(j)]));
     }
   }
   h.mesh_checksum = mesh_checksum(f.mesh);
@@ -136,17 +135,17 @@ TEST(CheckBake, AnExactBakeMeasuresNearZeroAndAScaledOneItsScale) {
   // measures 0.1.
   const Material lambert = parse_material("lambert", Eigen::Vector3f::Constant(0.8f));
   BakeFile f = exact_sphere_bake(6, 0.8f);
-  const render::Environment sky = render::builtin_environment();
-  const cli::BakeCheck exact =
-      cli::check_bake(f, nullptr, lambert, sky, sh::Window::None, 64, 2048, 5);
+  const lighting::Environment sky = lighting::builtin_environment();
+  const pipeline::BakeCheck exact =
+      pipeline::check_bake(f, nullptr, lambert, sky, sh::Window::None, 64, 2048, 5);
   EXPECT_EQ(exact.vertices, 64u);
   EXPECT_EQ(exact.samples, 2048u);
   EXPECT_GT(exact.noise, 0.0);
   constexpr double kExactTolerance = 0.01;
   EXPECT_LT(exact.corrected, kExactTolerance);
   for (float& t : f.transfer) t *= 1.1f;
-  const cli::BakeCheck scaled =
-      cli::check_bake(f, nullptr, lambert, sky, sh::Window::None, 64, 2048, 5);
+  const pipeline::BakeCheck scaled =
+      pipeline::check_bake(f, nullptr, lambert, sky, sh::Window::None, 64, 2048, 5);
   EXPECT_NEAR(scaled.total, 0.1, 0.02);
   EXPECT_LE(scaled.corrected, scaled.total);
 }

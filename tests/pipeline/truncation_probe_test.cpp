@@ -85,13 +85,13 @@ double lambert_radiance(const Eigen::Vector3d& n, int order) {
 TEST(TruncationProbe, LambertMatchesTheClosedFormAndVanishesOnceTheOrderHoldsTheLight) {
   const Scene s = sphere_scene();
   const Environment env = sampled_environment(band2_light, sampled_map(band2_light, 64, 32));
-  cli::TruncationProbeOptions o;
+  pipeline::TruncationProbeOptions o;
   o.material.albedo = {1.0f, 1.0f, 1.0f};
   o.shadows = false;
   o.max_light_order = 5;
   o.samples = 4096;
-  const cli::TruncationProbe p =
-      cli::probe_truncation(s.mesh, s.vertices, s.views, env, band2_sh(5), o);
+  const pipeline::TruncationProbe p =
+      pipeline::probe_truncation(s.mesh, s.vertices, s.views, env, band2_sh(5), o);
   // Closed form of the relative RMS error at orders 1 and 2.
   for (int n = 1; n <= 2; ++n) {
     double num = 0, den = 0;
@@ -118,7 +118,7 @@ TEST(TruncationProbe, LambertMatchesTheClosedFormAndVanishesOnceTheOrderHoldsThe
 TEST(TruncationProbe, ExitOrderTruncationFallsWithTheOrder) {
   const Scene s = sphere_scene();
   const Environment env = sampled_environment(band2_light, sampled_map(band2_light, 64, 32));
-  cli::TruncationProbeOptions o;
+  pipeline::TruncationProbeOptions o;
   o.material.kind = Material::Kind::Phong;
   o.material.exponent = 16;
   o.material.albedo = {1.0f, 1.0f, 1.0f};
@@ -126,8 +126,8 @@ TEST(TruncationProbe, ExitOrderTruncationFallsWithTheOrder) {
   o.max_light_order = 3;
   o.max_exit_order = 6;
   o.samples = 512;
-  const cli::TruncationProbe p =
-      cli::probe_truncation(s.mesh, s.vertices, s.views, env, band2_sh(3), o);
+  const pipeline::TruncationProbe p =
+      pipeline::probe_truncation(s.mesh, s.vertices, s.views, env, band2_sh(3), o);
   EXPECT_GT(p.at(3, 1), 0.05);
   EXPECT_LT(p.at(3, 6), 0.5 * p.at(3, 1));
   EXPECT_LT(p.at(3, 6), p.at(3, 2));
@@ -162,13 +162,13 @@ SunScene sun_scene(std::uint32_t stride) {
   return s;
 }
 
-cli::TruncationProbe probe(const SunScene& sc, const cli::TruncationProbeOptions& o) {
-  return cli::probe_truncation(sc.plane, sc.vertices, sc.views, sc.env, sc.sh, o);
+pipeline::TruncationProbe probe(const SunScene& sc, const pipeline::TruncationProbeOptions& o) {
+  return pipeline::probe_truncation(sc.plane, sc.vertices, sc.views, sc.env, sc.sh, o);
 }
 
 // The probe's options under the sun: grey albedo 0.8, every order up to kSunOrder.
-cli::TruncationProbeOptions sun_options() {
-  cli::TruncationProbeOptions o;
+pipeline::TruncationProbeOptions sun_options() {
+  pipeline::TruncationProbeOptions o;
   o.material.albedo = {0.8f, 0.8f, 0.8f};
   o.max_light_order = kSunOrder;
   return o;
@@ -179,17 +179,17 @@ TEST(TruncationProbe, ASunIsFoundAndItsTruncationIsLarge) {
   // order 3 is large, falls with the order, and the probe's noise stays small because the map's
   // importance sampling finds the sun.
   const SunScene sc = sun_scene(3);
-  cli::TruncationProbeOptions o = sun_options();
+  pipeline::TruncationProbeOptions o = sun_options();
   o.samples = 1024;
-  const cli::TruncationProbe p = probe(sc, o);
+  const pipeline::TruncationProbe p = probe(sc, o);
   EXPECT_GT(p.rays, 0u);
   EXPECT_GT(p.at(3, 1), p.at(8, 1));
   EXPECT_GT(p.at(8, 1), p.at(12, 1));
   EXPECT_GT(p.at(3, 1), 0.05);
   EXPECT_LT(p.relative_noise, 0.1);
   // Without the map's importance (cosine sampling only) the same probe is far noisier.
-  const cli::TruncationProbe blind =
-      cli::probe_truncation(sc.plane, sc.vertices, sc.views, sc.env.radiance, sc.sh, o);
+  const pipeline::TruncationProbe blind =
+      pipeline::probe_truncation(sc.plane, sc.vertices, sc.views, sc.env.radiance, sc.sh, o);
   EXPECT_GT(blind.relative_noise, 2 * p.relative_noise);
 }
 
@@ -199,14 +199,14 @@ TEST(TruncationProbe, TheBoundCoversTheConvergedErrorUnderASun) {
   // (error_upper) of eight independent low-sample probes must cover the converged truncation
   // (the same probe at 64x the directions) at nearly every order where it is not negligible.
   const SunScene sc = sun_scene(7);
-  cli::TruncationProbeOptions o = sun_options();
+  pipeline::TruncationProbeOptions o = sun_options();
   o.samples = 16384;
-  const cli::TruncationProbe truth = probe(sc, o);
+  const pipeline::TruncationProbe truth = probe(sc, o);
   o.samples = 256;
   int checked = 0, covered = 0;
   for (std::uint64_t seed = 1; seed <= 8; ++seed) {
     o.seed = seed;
-    const cli::TruncationProbe p = probe(sc, o);
+    const pipeline::TruncationProbe p = probe(sc, o);
     for (int n = 4; n <= kSunOrder; ++n) {
       ++checked;
       covered += p.upper(n, 1) >= truth.at(n, 1);
@@ -225,13 +225,13 @@ TEST(TruncationProbe, TheExactUnshadowedPartIsTheClosedFormWithoutNoise) {
   const Scene s = sphere_scene();
   const Image map = sampled_map(band2_light, 256, 128);
   const Environment env = sampled_environment(band2_light, map);
-  cli::TruncationProbeOptions o;
+  pipeline::TruncationProbeOptions o;
   o.material.albedo = {1.0f, 1.0f, 1.0f};
   o.max_light_order = 5;
   o.samples = 64;
   o.exact_map = &map;
-  const cli::TruncationProbe p =
-      cli::probe_truncation(s.mesh, s.vertices, s.views, env, band2_sh(5), o);
+  const pipeline::TruncationProbe p =
+      pipeline::probe_truncation(s.mesh, s.vertices, s.views, env, band2_sh(5), o);
   EXPECT_GT(p.rays, 0u);
   EXPECT_EQ(p.relative_noise, 0.0);
   for (int n = 1; n <= 2; ++n) {
@@ -257,13 +257,13 @@ TEST(TruncationProbe, TheExactUnshadowedPartAgreesWithSamplingUnderASunAndIsLess
   // hundred directions both fall short of the converged value under this one-texel sun: the
   // blocked part of a rare bright direction is heavy-tailed; docs/tradeoff.md.)
   const SunScene sc = sun_scene(3);
-  cli::TruncationProbeOptions o = sun_options();
+  pipeline::TruncationProbeOptions o = sun_options();
   o.samples = 65536;
-  const cli::TruncationProbe sampled = probe(sc, o);
+  const pipeline::TruncationProbe sampled = probe(sc, o);
   o.samples = 16384;
-  const cli::TruncationProbe sampled_same = probe(sc, o);
+  const pipeline::TruncationProbe sampled_same = probe(sc, o);
   o.exact_map = &sc.map;
-  const cli::TruncationProbe exact = probe(sc, o);
+  const pipeline::TruncationProbe exact = probe(sc, o);
   EXPECT_GT(exact.rays, 0u);
   EXPECT_GT(exact.relative_noise, 0.0);  // some vertices are under the occluder
   EXPECT_LT(exact.relative_noise, 0.4 * sampled_same.relative_noise);
@@ -279,18 +279,18 @@ TEST(TruncationProbe, TheExactUnshadowedPartAgreesWithSamplingUnderASunAndIsLess
 TEST(TruncationProbe, RejectsBadArguments) {
   const Scene s = sphere_scene();
   const Environment env = sampled_environment(band2_light, sampled_map(band2_light, 16, 8));
-  cli::TruncationProbeOptions o;
+  pipeline::TruncationProbeOptions o;
   o.max_light_order = 3;
-  EXPECT_THROW(cli::probe_truncation(s.mesh, s.vertices, s.views, env, band2_sh(2), o),
+  EXPECT_THROW(pipeline::probe_truncation(s.mesh, s.vertices, s.views, env, band2_sh(2), o),
                std::invalid_argument);
   o.samples = 1;
-  EXPECT_THROW(cli::probe_truncation(s.mesh, s.vertices, s.views, env, band2_sh(3), o),
+  EXPECT_THROW(pipeline::probe_truncation(s.mesh, s.vertices, s.views, env, band2_sh(3), o),
                std::invalid_argument);
   o.samples = 64;
   Image bad = sampled_map(band2_light, 16, 8);
   bad.rgb.pop_back();
   o.exact_map = &bad;
-  EXPECT_THROW(cli::probe_truncation(s.mesh, s.vertices, s.views, env, band2_sh(3), o),
+  EXPECT_THROW(pipeline::probe_truncation(s.mesh, s.vertices, s.views, env, band2_sh(3), o),
                std::invalid_argument);
 }
 

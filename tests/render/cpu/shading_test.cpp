@@ -45,8 +45,8 @@ namespace {
 using prt::BakeFile;
 using prt::CpcaFile;
 using prt::TransferKind;
+using prt::lighting::Lighting;
 using prt::render::ClusterConstants;
-using prt::render::Lighting;
 using namespace prt::test;  // NOLINT(google-build-using-namespace)
 
 // Radiance from float constants (rounded once) against a double evaluation from the float model:
@@ -351,7 +351,7 @@ TEST(ShadingRotate, RoundTripIsIdentity) {
   for (int order : {1, 3, 6}) {
     const Lighting l = random_lighting(order, static_cast<unsigned>(order));
     const Eigen::Matrix3d r = random_rotation(static_cast<unsigned>(order) + 40);
-    const Lighting back = prt::render::rotate(prt::render::rotate(l, r), r.transpose());
+    const Lighting back = prt::lighting::rotate(prt::lighting::rotate(l, r), r.transpose());
     EXPECT_EQ(back.order, order);
     ASSERT_EQ(back.rgb.size(), l.rgb.size());
     for (std::size_t q = 0; q < l.rgb.size(); ++q)
@@ -363,7 +363,7 @@ TEST(ShadingRotate, MatchesProjectingTheRotatedFunction) {
   const int order = 4;
   const Lighting l = random_lighting(order, 77);
   const Eigen::Matrix3d r = random_rotation(78);
-  const Lighting rotated = prt::render::rotate(l, r);
+  const Lighting rotated = prt::lighting::rotate(l, r);
   const std::size_t n = 16;
   for (std::size_t c = 0; c < 3; ++c) {
     const std::vector<double> coeffs(l.rgb.begin() + static_cast<std::ptrdiff_t>(c * n),
@@ -401,7 +401,7 @@ std::vector<Eigen::Vector3d> sphere_samples(int count) {
 TEST(ShadingEnvironment, NonNegativeAtEveryOrder) {
   const std::vector<Eigen::Vector3d> dirs = sphere_samples(4000);
   for (int order = 1; order <= 9; ++order) {
-    const Lighting l = prt::render::default_environment(order);
+    const Lighting l = prt::lighting::default_environment(order);
     ASSERT_EQ(l.order, order);
     const std::size_t n = static_cast<std::size_t>(order * order);
     ASSERT_EQ(l.rgb.size(), 3 * n);
@@ -418,7 +418,7 @@ TEST(ShadingEnvironment, NonNegativeAtEveryOrder) {
 
 TEST(ShadingEnvironment, ProjectionMatchesQuadratureAtOrder8) {
   const int order = 8;
-  const Lighting l = prt::render::default_environment(order);
+  const Lighting l = prt::lighting::default_environment(order);
   const std::size_t n = 64;
   for (std::size_t c = 0; c < 3; ++c) {
     const std::vector<double> want = prt::sh::project(
@@ -466,12 +466,12 @@ TEST(ShadingErrors, WrongLightingSize) {
         prt::render::vertex_radiance_uncompressed(f, l, {0, 0, 1}, &rgb);
       },
       "lighting", "needs 12");
-  expect_input_error([&] { prt::render::rotate(l, Eigen::Matrix3d::Identity()); }, "lighting",
+  expect_input_error([&] { prt::lighting::rotate(l, Eigen::Matrix3d::Identity()); }, "lighting",
                      "needs 12");
   Lighting empty;
-  expect_input_error([&] { prt::render::rotate(empty, Eigen::Matrix3d::Identity()); }, "lighting",
+  expect_input_error([&] { prt::lighting::rotate(empty, Eigen::Matrix3d::Identity()); }, "lighting",
                      "order 0");
-  expect_input_error([] { prt::render::default_environment(0); }, "lighting", "order 0");
+  expect_input_error([] { prt::lighting::default_environment(0); }, "lighting", "order 0");
 }
 
 // An incident file is rendered with a lobe of its light order: without one, or with one of

@@ -99,10 +99,10 @@ CpcaFile make_file(const Spec& s, unsigned seed) {
   return prt::make_cpca_file(bake, model, stats, o, false);
 }
 
-prt::render::Lighting random_lighting(int order, unsigned seed) {
+prt::lighting::Lighting random_lighting(int order, unsigned seed) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> u(-1.0f, 1.0f);
-  prt::render::Lighting l;
+  prt::lighting::Lighting l;
   l.order = order;
   l.rgb.resize(3 * static_cast<std::size_t>(order * order));
   for (float& x : l.rgb) x = u(rng);
@@ -112,7 +112,7 @@ prt::render::Lighting random_lighting(int order, unsigned seed) {
 // The per-frame constants of render/cpu/shading.h, computed here independently (double
 // accumulation, float storage): E[k][i][c][r] = sum_j B^k_i[tc][r][j] l_c[j].
 prt::render::ClusterConstants reference_constants(const CpcaFile& file,
-                                                  const prt::render::Lighting& lighting) {
+                                                  const prt::lighting::Lighting& lighting) {
   const auto rows = static_cast<std::size_t>(file.header.rows());
   const auto cols = static_cast<std::size_t>(file.header.cols());
   const std::size_t channels = file.header.channels;
@@ -515,9 +515,9 @@ TEST(GlRenderer, GpuMatchesLibraryShading) {
   prt::gl::CpcaRenderer renderer(file);
   const Eigen::Matrix3d R =
       Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, -0.5).normalized()).toRotationMatrix();
-  for (const prt::render::Lighting& lighting :
-       {prt::render::default_environment(3),
-        prt::render::rotate(prt::render::default_environment(3), R), random_lighting(3, 5)}) {
+  for (const prt::lighting::Lighting& lighting :
+       {prt::lighting::default_environment(3),
+        prt::lighting::rotate(prt::lighting::default_environment(3), R), random_lighting(3, 5)}) {
     const prt::render::ClusterConstants lib = prt::render::compute_constants(file, lighting);
     const prt::render::ClusterConstants ref = reference_constants(file, lighting);
     ASSERT_EQ(lib.values.size(), ref.values.size());

@@ -39,6 +39,7 @@ using prt::CpcaFile;
 using prt::TransferKind;
 namespace gl = prt::gl;
 namespace render = prt::render;
+namespace lighting = prt::lighting;
 
 // One hidden-window context for every test in this file.
 class SceneTest : public ::testing::Test {
@@ -153,7 +154,7 @@ TEST_F(SceneTest, MultipassEqualsSinglepassWithin1Of255On8BitOutput) {
   for (const TransferKind kind : {TransferKind::Exit, TransferKind::Diffuse}) {
     const BakeFile bake = sphere_bake(kind, 4, 4, 3);
     const CpcaFile file = compress(bake, 24, 2);
-    gl::Scene scene(file, render::builtin_environment(), 'z');
+    gl::Scene scene(file, lighting::builtin_environment(), 'z');
     EXPECT_GT(scene.renderer().overdraw(), 1.05) << "clusters should share triangles";
     for (double yaw : {0.0, 70.0, 200.0})
       for (float ev : {0.0f, 1.0f}) {
@@ -185,14 +186,14 @@ TEST_F(SceneTest, CpcaImageApproachesUncompressedAsPcaAndClustersGrow) {
   std::vector<float> truth;
   {
     const CpcaFile f = compress(bake, 1, 0);
-    gl::Scene scene(f, render::builtin_environment(), 'z');
+    gl::Scene scene(f, lighting::builtin_environment(), 'z');
     truth = scene.render_linear(s0, kSize, kSize);
   }
   ASSERT_GT(covered(truth), std::size_t{kSize * kSize / 8});
   const double scale = rms(truth);
   auto error_of = [&](std::size_t clusters, int pca) {
     const CpcaFile f = compress(bake, clusters, pca);
-    gl::Scene scene(f, render::builtin_environment(), 'z');
+    gl::Scene scene(f, lighting::builtin_environment(), 'z');
     return rms_diff(scene.render_linear(settings(gl::Mode::Multipass), kSize, kSize), truth) /
            scale;
   };
@@ -219,8 +220,8 @@ TEST_F(SceneTest, CpcaImageApproachesUncompressedAsPcaAndClustersGrow) {
 }
 
 // An equirect map of f(R^T s) for the analytic sky f: the environment rotated by R, sampled.
-render::Environment rotated_sky(const Eigen::Matrix3d& r, int width) {
-  render::Environment env;
+lighting::Environment rotated_sky(const Eigen::Matrix3d& r, int width) {
+  lighting::Environment env;
   env.name = "rotated sky";
   env.map.width = width;
   env.map.height = width / 2;
@@ -231,7 +232,7 @@ render::Environment rotated_sky(const Eigen::Matrix3d& r, int width) {
       const double ph = 2 * std::numbers::pi * (x + 0.5) / env.map.width;
       const Eigen::Vector3d s(std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph),
                               std::cos(th));
-      const Eigen::Vector3d c = render::default_environment_radiance(r.transpose() * s);
+      const Eigen::Vector3d c = lighting::default_environment_radiance(r.transpose() * s);
       for (int k = 0; k < 3; ++k) env.map.pixel(x, y)[k] = static_cast<float>(c[k]);
     }
   return env;
@@ -276,11 +277,11 @@ TEST_F(SceneTest, LightRotationEqualsCpuShRotationPerVertex) {
   // (host/core/sh_rotation.h): checked coefficient by coefficient against sh::Rotation directly.
   const BakeFile bake = sphere_bake(TransferKind::Diffuse, 5, 0, 11);
   const CpcaFile file = compress(bake, 4, 1);
-  gl::Scene scene(file, render::builtin_environment(), 'y');
+  gl::Scene scene(file, lighting::builtin_environment(), 'y');
   const Eigen::Matrix3d r = gl::light_rotation(40, -20, 'y');
-  const render::Lighting got = scene.lighting(r);
-  const render::Lighting env = scene.environment_lighting();
-  const prt::sh::Rotation rot(5, r * render::up_rotation('y'));
+  const lighting::Lighting got = scene.lighting(r);
+  const lighting::Lighting env = scene.environment_lighting();
+  const prt::sh::Rotation rot(5, r * lighting::up_rotation('y'));
   for (int c = 0; c < 3; ++c) {
     std::vector<double> in(25), out(25);
     for (int j = 0; j < 25; ++j) in[j] = env.rgb[c * 25 + j];
@@ -292,7 +293,7 @@ TEST_F(SceneTest, LightRotationEqualsCpuShRotationPerVertex) {
 TEST_F(SceneTest, BackgroundFillsOnlyUncoveredPixels) {
   const BakeFile bake = sphere_bake(TransferKind::Diffuse, 3, 0, 13);
   const CpcaFile file = compress(bake, 4, 1);
-  gl::Scene scene(file, render::builtin_environment(), 'z');
+  gl::Scene scene(file, lighting::builtin_environment(), 'z');
   const std::vector<float> bare = scene.render_linear(settings(gl::Mode::Singlepass), kSize, kSize);
   const std::vector<float> with_bg =
       scene.render_linear(settings(gl::Mode::Singlepass, true), kSize, kSize);
@@ -312,7 +313,7 @@ TEST_F(SceneTest, BackgroundFillsOnlyUncoveredPixels) {
 TEST_F(SceneTest, ClusterModeShowsThePaletteAndErrorModeTheHeatMap) {
   const BakeFile bake = sphere_bake(TransferKind::Exit, 3, 3, 17);
   const CpcaFile file = compress(bake, 6, 1);
-  gl::Scene scene(file, render::builtin_environment(), 'z');
+  gl::Scene scene(file, lighting::builtin_environment(), 'z');
   // Exposure does not change false colours.
   gl::FrameSettings s = settings(gl::Mode::Clusters);
   const render::Rgb8Image a = scene.render_image(s, kSize, kSize);
@@ -334,7 +335,7 @@ TEST_F(SceneTest, ClusterModeShowsThePaletteAndErrorModeTheHeatMap) {
 TEST_F(SceneTest, UnshadowedModeRendersAndDiffersFromTheBake) {
   const BakeFile bake = sphere_bake(TransferKind::Exit, 4, 4, 19);
   const CpcaFile file = compress(bake, 4, 2);
-  gl::Scene scene(file, render::builtin_environment(), 'z');
+  gl::Scene scene(file, lighting::builtin_environment(), 'z');
   gl::FrameStats st;
   const std::vector<float> un =
       scene.render_linear(settings(gl::Mode::Unshadowed), kSize, kSize, &st);
@@ -354,7 +355,7 @@ TEST_F(SceneTest, UncompressedNeedsTheReference) {
   prt::cpca::Stats stats;
   const CpcaFile file =
       prt::make_cpca_file(bake, prt::compress_bake(bake, o, &stats), stats, o, false);
-  gl::Scene scene(file, render::builtin_environment(), 'z');
+  gl::Scene scene(file, lighting::builtin_environment(), 'z');
   EXPECT_NE(scene.unavailable(gl::Mode::Uncompressed).find("--keep-uncompressed"),
             std::string::npos);
   EXPECT_TRUE(scene.unavailable(gl::Mode::Multipass).empty());
@@ -377,7 +378,7 @@ TEST_F(SceneTest, ModeNamesRoundTripAndUnknownNamesAreRefused) {
     EXPECT_NE(msg.find("multipass"), std::string::npos) << msg;
   }
   EXPECT_THROW(gl::Scene(compress(sphere_bake(TransferKind::Diffuse, 2, 0, 1), 2, 0),
-                         render::builtin_environment(), 'w'),
+                         lighting::builtin_environment(), 'w'),
                prt::InputError);
 }
 
@@ -385,11 +386,11 @@ TEST_F(SceneTest, CameraOrbitsTheUpAxis) {
   const BakeFile bake = sphere_bake(TransferKind::Diffuse, 2, 0, 29);
   const CpcaFile file = compress(bake, 2, 0);
   for (char up : {'x', 'y', 'z'}) {
-    gl::Scene scene(file, render::builtin_environment(), up);
+    gl::Scene scene(file, lighting::builtin_environment(), up);
     gl::Camera c;
     c.elevation_deg = 89;
     const Eigen::Vector3d d = (scene.eye(c) - scene.centre()).normalized();
-    const Eigen::Vector3d axis = render::up_rotation(up) * Eigen::Vector3d::UnitZ();
+    const Eigen::Vector3d axis = lighting::up_rotation(up) * Eigen::Vector3d::UnitZ();
     EXPECT_GT(d.dot(axis), std::cos(2.0 * std::numbers::pi / 180)) << up;
     EXPECT_NEAR((scene.eye(c) - scene.centre()).norm(), c.distance * scene.radius(), 1e-9);
   }
@@ -410,7 +411,7 @@ TEST_F(SceneTest, LightOrder10RendersDiffuseAndExitFiles) {
   for (const TransferKind kind : {TransferKind::Diffuse, TransferKind::Exit}) {
     const BakeFile bake = sphere_bake(kind, 10, 3, 37);
     const CpcaFile file = compress(bake, 1, 3);
-    gl::Scene scene(file, render::builtin_environment(), 'z');
+    gl::Scene scene(file, lighting::builtin_environment(), 'z');
     EXPECT_EQ(scene.environment_lighting().order, 10);
     const std::vector<float> truth =
         scene.render_linear(settings(gl::Mode::Uncompressed), kSize, kSize);
@@ -488,8 +489,8 @@ TEST_F(SceneTest, IncidentBakeRenderedWithItsMaterialMatchesTheExitBake) {
     const prt::Material m = render::incident_material(incident, "");
     ASSERT_EQ(prt::to_string(m), spec);
     const render::IncidentLobe lobe = render::incident_lobe(m, 8);
-    const render::Lighting light =
-        render::rotate(render::default_environment(8), gl::light_rotation(40, 25, 'z'));
+    const lighting::Lighting light =
+        lighting::rotate(lighting::default_environment(8), gl::light_rotation(40, 25, 'z'));
     for (const Eigen::Vector3d& eye : {Eigen::Vector3d(0, 0, 4), Eigen::Vector3d(3, -2, 1.5)}) {
       std::vector<float> want, got;
       render::vertex_radiance_uncompressed(exit, light, eye, &want);
@@ -510,8 +511,8 @@ TEST_F(SceneTest, IncidentBakeRenderedWithItsMaterialMatchesTheExitBake) {
     }
 
     // GL (render/gl/scene.h): the single pass and the multi-pass loop against the exit bake's.
-    gl::Scene exit_scene(exit, render::builtin_environment(), 'z');
-    gl::Scene incident_scene(incident, render::builtin_environment(), 'z');
+    gl::Scene exit_scene(exit, lighting::builtin_environment(), 'z');
+    gl::Scene incident_scene(incident, lighting::builtin_environment(), 'z');
     gl::FrameSettings s = settings(gl::Mode::Singlepass);
     s.light = gl::light_rotation(40, 25, 'z');
     const std::vector<float> want = exit_scene.render_linear(s, kSize, kSize);
@@ -537,7 +538,7 @@ TEST_F(SceneTest, IncidentBakeRenderedWithItsMaterialMatchesTheExitBake) {
 // --material belongs to incident files; the frame refuses it for others, naming the option.
 TEST_F(SceneTest, MaterialIsForIncidentFilesOnly) {
   const CpcaFile exit = compress(sphere_bake(TransferKind::Exit, 3, 3, 41), 2, 1);
-  gl::Scene scene(exit, render::builtin_environment(), 'z');
+  gl::Scene scene(exit, lighting::builtin_environment(), 'z');
   gl::FrameSettings s = settings(gl::Mode::Singlepass);
   s.material = prt::parse_material("lambert", Eigen::Vector3f::Ones());
   try {
@@ -553,7 +554,7 @@ TEST_F(SceneTest, MaterialIsForIncidentFilesOnly) {
 // slider), and the default is the bake's.
 TEST_F(SceneTest, IncidentFileRendersInEveryModeWithTheFramesMaterial) {
   const CpcaFile file = compress(sphere_bake(TransferKind::Incident, 3, 0, 43), 3, 3);
-  gl::Scene scene(file, render::builtin_environment(), 'z');
+  gl::Scene scene(file, lighting::builtin_environment(), 'z');
   for (gl::Mode mode : gl::kAllModes) {
     const std::vector<float> img = scene.render_linear(settings(mode), kSize, kSize);
     EXPECT_GT(covered(img), std::size_t{kSize * kSize / 10}) << gl::to_string(mode);
