@@ -1,5 +1,6 @@
 # Clustered PCA (Sloan et al. 2003, section 4): VQ, static and iterative CPCA, adaptive n'.
 add_library(prt_cpca STATIC
   cpca.cpp
+  cpca_gemm.cpp
 )
 target_link_libraries(prt_cpca PUBLIC prt_core PRIVATE prt_warnings Threads::Threads)

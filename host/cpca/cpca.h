@@ -132,13 +132,4 @@ Stats evaluate(const Model& model, const float* data);
 // K' D (means) + sum_k n'_k D (vectors) + P (ids) + sum_p n'_{c(p)} (weights).
 double storage_floats(const Model& model);
 
-namespace detail {
-// C = A B^T in float (A n x d, B k x d, C n x k; all row-major, dense) with the kernel of
-// compress()'s assignment step: AVX-512 or AVX2+FMA when the CPU has them (chosen at run time),
-// else Eigen's GEMM; portable = true forces Eigen's. Exposed for tests.
-void gemm_abt(const float* a, std::size_t n, const float* b, std::size_t k, std::size_t d, float* c,
-              bool portable = false);
-const char* gemm_kernel();  // "avx512", "avx2" or "eigen"
-}  // namespace detail
-
 }  // namespace prt::cpca
