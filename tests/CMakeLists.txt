@@ -42,6 +42,7 @@ prt_add_test(core/exit_kernel_test prt_core)
 prt_add_test(lighting/env_distribution_test prt_lighting)
 prt_add_test(cpca/cpca_test prt_cpca TIMING CpcaBenchmark.*)
 prt_add_test(cpca/cpca_gemm_test prt_cpca)
+prt_add_test(cpca/cpca_eigen_test prt_cpca)
 
 # Image files
 prt_add_test(io/image_io_test prt_io OpenEXR::OpenEXR)

@@ -17,6 +17,10 @@ constexpr std::uint64_t mix64(std::uint64_t z) {
   return z ^ (z >> 31);
 }
 
+// SplitMix64's output for state z, SplitMix64(z).next(): a stream's value as a function of its
+// position, for streams that are walked by hashing (state = splitmix64(state)).
+constexpr std::uint64_t splitmix64(std::uint64_t z) { return mix64(z + kSplitMixGamma); }
+
 class SplitMix64 {
  public:
   explicit constexpr SplitMix64(std::uint64_t seed) : state_(seed) {}

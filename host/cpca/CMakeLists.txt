@@ -2,5 +2,6 @@
 add_library(prt_cpca STATIC
   cpca.cpp
   cpca_gemm.cpp
+  cpca_eigen.cpp
 )
 target_link_libraries(prt_cpca PUBLIC prt_core PRIVATE prt_warnings Threads::Threads)
