@@ -97,10 +97,8 @@ void run_workers(std::size_t count, F&& fn) {
 // Bounce passes hold a batch's closest hits (12 bytes per ray) per worker (the kernels read them
 // in place on CPU devices, host/cl/transfer_kernels.h): batches of at most this many bytes of hits,
 // where the direct pass's batch size would hold 13 MiB per worker for the bunny at 1024 rays
-// (docs/bake.md, Memory). 170 vertices x 1024 rays still take ~15 ms of rays per batch, far
-// above a launch's cost; on the bunny 1 and 4 MiB measured the same speed within the noise of
-// the shared machine (two runs each, --bounces 2 and glossy with 1 bounce), and 1 MiB peaked
-// 7 MiB lower than 4 MiB for --bounces 2.
+// (docs/bake.md, Memory); a batch of 170 vertices x 1024 rays still costs far more rays than a
+// launch (docs/bake.md, "Kernel and ray timings").
 constexpr std::size_t kBounceHitBytes = std::size_t{2} << 20;
 
 std::size_t pick_bounce_batch(const BakeOptions& o, int rays, std::size_t batch) {

@@ -406,9 +406,8 @@ std::vector<float> tail_copy(const float* data, std::size_t count, std::size_t r
 
 // Output rows per work item of glossy_gather (lane vectors of running sums, one per row, next to
 // the gathered row r and the source loads). 25 keeps a whole 25 x 25 matrix's column chunk in
-// one work item, so r (3 N_e lane-vector products per hit) is computed once per chunk. Measured
-// (tests Timings, 25 x 25 exit, 512 vertices x 1024 samples at 40% hits): 43 ms with 25, 82 to
-// 103 ms with 13 (two row blocks, r computed twice).
+// one work item, so r (3 N_e lane-vector products per hit) is computed once per chunk (the
+// timings: docs/bake.md, "Kernel and ray timings").
 constexpr int kGlossyRowBudget = 25;
 
 // How glossy_gather splits one vertex's output over work items (kernels/transfer.cl).
@@ -1086,8 +1085,8 @@ void TransferKernels::project_visibility(const std::uint8_t* visible, std::size_
             return;
           }
           // Padding (columns past N_l, rows past N_r) is dropped on the host: one
-          // contiguous read and a copy measured 2 ms for 4096 25x25 matrices, where
-          // PoCL's clEnqueueReadBufferRect took 6 ms (a copy per 100-byte row).
+          // contiguous read and a copy, not a rectangular read (a copy per row; docs/bake.md,
+          // "Kernel and ray timings").
           m.staging.resize(n * out_vertex_bytes / sizeof(float));
           queue.enqueueReadBuffer(m.project_out.buffer, CL_TRUE, 0, n * out_vertex_bytes,
                                   m.staging.data());

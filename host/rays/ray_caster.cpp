@@ -16,7 +16,7 @@ namespace {
 
 // Stream mode hands Embree this many rays per rtcOccluded1M / rtcIntersect1M call: enough to
 // amortise the call and let Embree sort and packetise, small enough (48 or 80 bytes a ray) to
-// stay in L2 with the outputs. 256, 1024 and 4096 measured the same within noise on the bunny.
+// stay in L2 with the outputs (docs/bake.md, "Kernel and ray timings").
 constexpr std::size_t kStreamChunk = 1024;
 
 constexpr float kInf = std::numeric_limits<float>::infinity();
@@ -68,9 +68,8 @@ struct RayDesc {
 // apart, so the vertex rays are traced in this order instead: the directions sorted along a
 // Morton (Z-order) curve over their projection (x, y) onto the tangent plane, which keeps each
 // run of 8 or 16 directions in a small solid angle. Only the order of tracing changes; every
-// result goes to its own slot. Measured on the bunny (kDefaultBatching's benchmark), together
-// with the coherent flag (VertexRays::kFlags): 16-wide packets went from ~9 to ~12.5 Mrays/s
-// (occlusion) and from ~6.3 to ~11-12.5 Mrays/s (closest hit) on one core.
+// result goes to its own slot; with the coherent flag (VertexRays::kFlags) it speeds both
+// queries up (docs/bake.md, "Kernel and ray timings").
 std::vector<std::uint32_t> coherent_order(const std::vector<Eigen::Vector3f>& dirs) {
   constexpr int kBits = 10;            // 1024 cells a side: finer than any sensible S needs
   auto spread = [](std::uint32_t x) {  // bits b of x to bits 2b
@@ -98,10 +97,9 @@ std::vector<std::uint32_t> coherent_order(const std::vector<Eigen::Vector3f>& di
 // origins (spawn_origin towards +n and -n); a ray takes the one on the side it leaves to.
 class VertexRays {
  public:
-  // One origin and sorted directions per run of S rays: coherent by construction. Telling
-  // Embree so (measured, bunny) doubles closest-hit throughput for packets and streams alike
-  // and leaves occlusion as fast or slightly faster; on the samples' own (unsorted) order the
-  // same flag would cut throughput to ~5 Mrays/s.
+  // One origin and sorted directions per run of S rays: coherent by construction, and Embree
+  // is told so (the flag pays only on the sorted order: docs/bake.md, "Kernel and ray
+  // timings").
   static constexpr RTCIntersectContextFlags kFlags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
 
   VertexRays(const std::vector<Eigen::Vector3f>& positions,

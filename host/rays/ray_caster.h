@@ -3,7 +3,7 @@
 // Scene: one RTC_GEOMETRY_TYPE_TRIANGLE geometry (geometry id 0) holding a copy of the mesh's
 // positions and triangles, so primitive ids are triangle indices. Built with
 // RTC_BUILD_QUALITY_HIGH (spatial-split SAH: the bake casts ~10^8 rays or more per build, so a
-// slower build that speeds up traversal pays for itself; measured 0.05 s for the bunny) and
+// slower build that speeds up traversal pays for itself) and
 // RTC_SCENE_FLAG_ROBUST (no accuracy-reducing shortcuts; see Watertightness). Both faces of every triangle block and report hits (Embree's default build has no
 // back-face culling; the constructor checks that).
 //
