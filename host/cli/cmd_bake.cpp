@@ -327,9 +327,11 @@ void register_bake(CLI::App& app) {
     // --auto measures what it made: the result against the reference on sample vertices
     // (host/pipeline/measure.h check_bake, the measure of prt reference), which sees what the
     // parts do not model (the bounce's interpolation of transfer over the triangles it hits,
-    // among others). The measurement becomes the expected error; the parts' figure stays as
-    // predicted_error.
-    const auto check = [&](const BakeFile& baked, const cpca::Model* model, double predicted) {
+    // among others). The measurement becomes the expected error, with `pending` (the
+    // compression's share, for a .prtb that is still to be compressed) added in quadrature;
+    // the parts' figure stays as predicted_error.
+    const auto check = [&](const BakeFile& baked, const cpca::Model* model, double predicted,
+                           double pending) {
       auto_json["predicted_error"] = predicted;
       if (o->no_check) return;
       const bool talk = !o->quiet && !o->json;
@@ -341,7 +343,8 @@ void register_bake(CLI::App& app) {
       auto_json["check"] = {{"total", c.total},         {"reference_noise", c.noise},
                             {"corrected", c.corrected}, {"vertices", c.vertices},
                             {"samples", c.samples},     {"seconds", c.seconds}};
-      auto_json["expected_error"] = c.corrected;
+      const double expected = std::sqrt(c.corrected * c.corrected + pending * pending);
+      auto_json["expected_error"] = expected;
       if (talk)
         std::fprintf(stderr,
                      "auto: measured error %.3g (the reference's noise %.2g removed: %.3g; "
@@ -351,12 +354,13 @@ void register_bake(CLI::App& app) {
         warn("--target-error: the check's reference noise " + num(c.noise) +
              " is more than 1/3 of the measured error " + num(c.total) +
              ": the measurement is not resolved");
-      if (c.corrected > o->target_error) {
-        const double outside = c.corrected > predicted
-                                   ? std::sqrt(c.corrected * c.corrected - predicted * predicted)
-                                   : 0.0;
-        warn("--target-error: measured after the bake: " + num(c.corrected) +
-             " (the reference's noise removed) is above the target " + num(o->target_error) +
+      if (expected > o->target_error) {
+        const double outside =
+            expected > predicted ? std::sqrt(expected * expected - predicted * predicted) : 0.0;
+        warn("--target-error: measured after the bake: " + num(expected) +
+             (pending > 0 ? " (the reference's noise removed, the compression's share added)"
+                          : " (the reference's noise removed)") +
+             " is above the target " + num(o->target_error) +
              (outside > 0.5 * o->target_error
                   ? "; " + num(outside) +
                         " of it (in quadrature) is outside the planned parts (truncation, "
@@ -431,7 +435,7 @@ void register_bake(CLI::App& app) {
       if (o->no_check && expected > o->target_error)
         warn("--target-error: the expected error " + num(expected) + " is above the target " +
              num(o->target_error));
-      check(file, &ac.model, expected);
+      check(file, &ac.model, expected, 0.0);
       compression = {{"clusters", ac.model.clusters},
                      {"radiance_error", c_err},
                      {"average_pca", ac.stats.average_pca},
@@ -443,7 +447,7 @@ void register_bake(CLI::App& app) {
       write_cpca(o->out,
                  make_cpca_file(file, ac.model, ac.stats, ac.options, o->keep_uncompressed));
     } else {
-      if (o->automatic) check(file, nullptr, plan.expected_error);
+      if (o->automatic) check(file, nullptr, plan.expected_error, plan.compression_share);
       write_bake(o->out, file);
     }
     const auto bytes = std::filesystem::file_size(o->out);

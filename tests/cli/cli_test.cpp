@@ -783,6 +783,17 @@ TEST(CliBake, AutoPredictsItsErrorAndWarnsWhenTheTargetIsOutOfReach) {
   EXPECT_GT(noise, 0.0);
   EXPECT_NEAR(a["expected_error"].get<double>(), std::sqrt(total * total - noise * noise), 1e-9);
   EXPECT_LE(a["expected_error"].get<double>(), 0.1);
+  // A .prtb is still to be compressed: its expected error adds the compression's share.
+  r = run("bake " + generated("plane_occluder") + " -o " +
+          (tmp_dir() / "auto_check.prtb").string() +
+          " --auto --target-error 0.1 --device pthread --json --quiet");
+  ASSERT_EQ(r.status, 0) << r.err;
+  j = parse(r);
+  const double corrected = j["auto"]["check"]["corrected"].get<double>(),
+               share = j["auto"]["parts"]["compression_share"].get<double>();
+  EXPECT_GT(share, 0.0);
+  EXPECT_NEAR(j["auto"]["expected_error"].get<double>(),
+              std::sqrt(corrected * corrected + share * share), 1e-9);
   // --no-check: no measurement, the prediction is the expected error.
   r = run("bake " + generated("plane_occluder") + " -o " + out +
           " --auto --target-error 0.1 --device pthread --json --quiet --no-check");
