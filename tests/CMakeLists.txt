@@ -53,6 +53,7 @@ prt_add_test(io/plot_test prt_io)
 
 # Mesh pipeline
 prt_add_test(mesh/mesh_io_test prt_mesh)
+prt_add_test(mesh/mesh_census_test prt_mesh)
 prt_add_test(mesh/mesh_validate_test prt_mesh)
 prt_add_test(mesh/mesh_frames_test prt_mesh)
 prt_add_test(mesh/mesh_subdivide_test prt_mesh)

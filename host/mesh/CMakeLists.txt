@@ -2,6 +2,7 @@
 # the convexity proof.
 add_library(prt_mesh STATIC
   mesh_io.cpp
+  mesh_census.cpp
   mesh_validate.cpp
   mesh_frames.cpp
   mesh_subdivide.cpp

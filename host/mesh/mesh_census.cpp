@@ -1,0 +1,584 @@
+// The census of a mesh file (host/mesh/mesh_census.h): OBJ, OFF, PLY and STL counted from
+// their bytes.
+#include "host/mesh/mesh_census.h"
+
+#include <algorithm>
+#include <bit>
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace prt {
+namespace {
+
+// ---------------------------------------------------------------------------------------------
+// Text helpers
+
+bool is_space(char c) {
+  return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\f' || c == '\v';
+}
+
+// Whitespace-separated tokens of one line.
+std::vector<std::string_view> tokens_of(std::string_view line) {
+  std::vector<std::string_view> out;
+  std::size_t i = 0;
+  while (i < line.size()) {
+    while (i < line.size() && is_space(line[i])) ++i;
+    const std::size_t start = i;
+    while (i < line.size() && !is_space(line[i])) ++i;
+    if (i > start) out.push_back(line.substr(start, i - start));
+  }
+  return out;
+}
+
+// Splits text into lines (without the terminator; '\r' of CRLF files is removed by trim).
+class Lines {
+ public:
+  explicit Lines(std::string_view text) : text_(text) {}
+  // The next line, or nullopt at the end. `number` is 1-based.
+  std::optional<std::string_view> next() {
+    if (pos_ >= text_.size()) return std::nullopt;
+    std::size_t end = text_.find('\n', pos_);
+    if (end == std::string_view::npos) end = text_.size();
+    std::string_view line = text_.substr(pos_, end - pos_);
+    pos_ = end + 1;
+    ++number_;
+    return line;
+  }
+  // The next line that is neither blank nor a '#' comment, trimmed.
+  std::optional<std::string_view> next_content() {
+    while (auto line = next()) {
+      std::string_view t = trim(*line);
+      if (!t.empty() && t[0] != '#') return t;
+    }
+    return std::nullopt;
+  }
+  std::size_t number() const { return number_; }
+
+ private:
+  std::string_view text_;
+  std::size_t pos_ = 0;
+  std::size_t number_ = 0;
+};
+
+// A number as the file spells it, NaN and infinity included (std::from_chars accepts "nan",
+// "inf", "infinity"; a leading '+' is allowed in mesh files but not by from_chars).
+std::optional<double> parse_real(std::string_view token) {
+  if (!token.empty() && token[0] == '+') token.remove_prefix(1);
+  double value = 0.0;
+  const auto [ptr, ec] = std::from_chars(token.data(), token.data() + token.size(), value);
+  if (ptr == token.data()) return std::nullopt;
+  // Out of double's range: strtod tells overflow ("1e999", +-HUGE_VAL, which the caller takes
+  // as infinite) from underflow ("1e-999", 0 or a denormal, a legitimate tiny coordinate).
+  if (ec == std::errc::result_out_of_range)
+    return std::strtod(
+        std::string(token.substr(0, static_cast<std::size_t>(ptr - token.data()))).c_str(),
+        nullptr);
+  if (ec != std::errc()) return std::nullopt;
+  return value;
+}
+
+std::optional<std::int64_t> parse_integer(std::string_view token) {
+  if (!token.empty() && token[0] == '+') token.remove_prefix(1);
+  std::int64_t value = 0;
+  const auto [ptr, ec] = std::from_chars(token.data(), token.data() + token.size(), value);
+  if (ec != std::errc() || ptr != token.data() + token.size()) return std::nullopt;
+  return value;
+}
+
+// Finite once stored as float, the precision the mesh keeps.
+bool finite_as_float(double v) {
+  return std::isfinite(v) && std::abs(v) <= static_cast<double>(std::numeric_limits<float>::max());
+}
+
+void report_non_finite(const Census& c, ValidationReport& r) {
+  if (c.non_finite == 0) return;
+  r.add("non-finite-coordinate", Severity::Fatal, c.non_finite,
+        plural(c.non_finite, "vertex has", "vertices have") +
+            " a NaN or infinite coordinate (first: " + c.first_non_finite + ")");
+}
+
+void note_non_finite(Census& c, const std::string& where) {
+  if (c.non_finite++ == 0) c.first_non_finite = where;
+}
+
+// OBJ: tokenised the way OpenMesh 9.0's reader does (a line's first token is its keyword; only
+// "v" and "f" matter), so that its counts are comparable with the soup.
+void census_obj(std::string_view text, Census& c, ValidationReport& r) {
+  c.available = true;
+  Lines lines(text);
+  std::vector<std::int64_t> face;
+  while (auto raw = lines.next()) {
+    const std::string_view line = trim(*raw);
+    if (line.empty() || line[0] == '#') continue;
+    const std::vector<std::string_view> tok = tokens_of(line);
+    const std::string where = "line " + std::to_string(lines.number());
+    if (tok[0] == "v") {
+      ++c.vertices;
+      bool finite = true;
+      for (std::size_t i = 1; i <= 3; ++i) {
+        const std::optional<double> x = i < tok.size() ? parse_real(tok[i]) : std::nullopt;
+        if (!x) {
+          r.add("malformed", Severity::Fatal, 1, where + ": a vertex needs 3 coordinates");
+          return;
+        }
+        finite = finite && finite_as_float(*x);
+      }
+      if (!finite) note_non_finite(c, where);
+    } else if (tok[0] == "f") {
+      ++c.faces;
+      face.clear();
+      for (std::size_t i = 1; i < tok.size(); ++i) {
+        const std::string_view index_text = tok[i].substr(0, tok[i].find('/'));
+        const std::optional<std::int64_t> index = parse_integer(index_text);
+        if (!index) {
+          r.add("malformed", Severity::Fatal, 1,
+                where + ": '" + std::string(tok[i]) + "' is not a vertex reference");
+          return;
+        }
+        // OpenMesh keeps indices in an int; beyond that its reader loses them silently.
+        if (*index > std::numeric_limits<int>::max() || *index < -std::numeric_limits<int>::max()) {
+          r.add("index-out-of-range", Severity::Fatal, 1,
+                where + ": vertex index " + std::to_string(*index) + " is out of range");
+          return;
+        }
+        // OBJ indices are 1-based; negative ones count back from the latest vertex.
+        face.push_back(*index < 0 ? static_cast<std::int64_t>(c.vertices) + *index : *index - 1);
+      }
+      std::sort(face.begin(), face.end());
+      face.erase(std::unique(face.begin(), face.end()), face.end());
+      if (face.size() < 3) ++c.reader_dropped_faces;
+    }
+  }
+  report_non_finite(c, r);
+}
+
+// ASCII OFF (with the optional ST/C/N prefixes). Blank and '#' lines are skipped here, as the
+// format allows; OpenMesh's reader misreads files that have them, which the soup comparison
+// then reports as a reader mismatch.
+void census_off(std::string_view text, Census& c, ValidationReport& r) {
+  Lines lines(text);
+  const auto header = lines.next_content();
+  if (!header) {
+    r.add("malformed", Severity::Fatal, 1, "the file is empty (no OFF header)");
+    return;
+  }
+  std::vector<std::string_view> tok = tokens_of(*header);
+  const std::string_view keyword = tok[0];
+  if (keyword.size() < 3 || keyword.substr(keyword.size() - 3) != "OFF") {
+    r.add("malformed", Severity::Fatal, 1, "the file does not start with an OFF header");
+    return;
+  }
+  const std::string_view prefix = keyword.substr(0, keyword.size() - 3);
+  // Binary OFF and higher-dimensional variants ("4OFF", "nOFF") are left to OpenMesh alone.
+  if (prefix.find('4') != std::string_view::npos || prefix.find('n') != std::string_view::npos)
+    return;
+  for (std::string_view t : tok)
+    if (t == "BINARY") return;
+  c.available = true;
+  tok.erase(tok.begin());
+  if (tok.empty()) {
+    const auto counts = lines.next_content();
+    if (counts) tok = tokens_of(*counts);
+  }
+  const auto nv = tok.size() >= 2 ? parse_integer(tok[0]) : std::nullopt;
+  const auto nf = tok.size() >= 2 ? parse_integer(tok[1]) : std::nullopt;
+  if (!nv || !nf || *nv < 0 || *nf < 0) {
+    r.add("malformed", Severity::Fatal, 1, "the OFF header has no vertex and face counts");
+    return;
+  }
+  c.vertices = static_cast<std::size_t>(*nv);
+  c.faces = static_cast<std::size_t>(*nf);
+  for (std::size_t v = 0; v < c.vertices; ++v) {
+    const auto line = lines.next_content();
+    if (!line) {
+      r.add("truncated", Severity::Fatal, 1,
+            "the file ends after " + plural(v, "vertex", "vertices") + " of the " +
+                std::to_string(c.vertices) + " its header declares");
+      return;
+    }
+    const std::vector<std::string_view> vt = tokens_of(*line);
+    bool finite = true;
+    for (std::size_t i = 0; i < 3; ++i) {
+      const std::optional<double> x = i < vt.size() ? parse_real(vt[i]) : std::nullopt;
+      if (!x) {
+        r.add("malformed", Severity::Fatal, 1,
+              "line " + std::to_string(lines.number()) + ": a vertex needs 3 coordinates");
+        return;
+      }
+      finite = finite && finite_as_float(*x);
+    }
+    if (!finite) note_non_finite(c, "vertex " + std::to_string(v));
+  }
+  for (std::size_t f = 0; f < c.faces; ++f) {
+    const auto line = lines.next_content();
+    if (!line) {
+      r.add("truncated", Severity::Fatal, 1,
+            "the file ends after " + plural(f, "face", "faces") + " of the " +
+                std::to_string(c.faces) + " its header declares");
+      return;
+    }
+    const std::vector<std::string_view> ft = tokens_of(*line);
+    const auto n = parse_integer(ft[0]);
+    bool ok = n && *n >= 0 && ft.size() >= static_cast<std::size_t>(*n) + 1;
+    for (std::size_t i = 1; ok && i <= static_cast<std::size_t>(*n); ++i) {
+      const auto index = parse_integer(ft[i]);
+      ok = index && *index <= std::numeric_limits<int>::max() &&
+           *index >= std::numeric_limits<int>::min();
+    }
+    if (!ok) {
+      Lines rest = lines;
+      const bool last = !rest.next_content().has_value();
+      r.add(last ? "truncated" : "malformed", Severity::Fatal, 1,
+            "line " + std::to_string(lines.number()) + ": face " + std::to_string(f) +
+                (last ? " is cut short" : " is not a vertex count followed by that many indices"));
+      return;
+    }
+  }
+  report_non_finite(c, r);
+}
+
+// PLY, ASCII and binary: the header, then a walk over every record so that truncation and
+// non-finite coordinates are seen.
+enum class PlyType { Int8, UInt8, Int16, UInt16, Int32, UInt32, Float32, Float64 };
+
+std::optional<PlyType> ply_type(std::string_view name) {
+  if (name == "char" || name == "int8") return PlyType::Int8;
+  if (name == "uchar" || name == "uint8") return PlyType::UInt8;
+  if (name == "short" || name == "int16") return PlyType::Int16;
+  if (name == "ushort" || name == "uint16") return PlyType::UInt16;
+  if (name == "int" || name == "int32") return PlyType::Int32;
+  if (name == "uint" || name == "uint32") return PlyType::UInt32;
+  if (name == "float" || name == "float32") return PlyType::Float32;
+  if (name == "double" || name == "float64") return PlyType::Float64;
+  return std::nullopt;
+}
+
+std::size_t ply_size(PlyType t) {
+  switch (t) {
+    case PlyType::Int8:
+    case PlyType::UInt8: return 1;
+    case PlyType::Int16:
+    case PlyType::UInt16: return 2;
+    case PlyType::Int32:
+    case PlyType::UInt32:
+    case PlyType::Float32: return 4;
+    case PlyType::Float64: return 8;
+  }
+  return 0;
+}
+
+struct PlyProperty {
+  std::string name;
+  bool is_list = false;
+  PlyType count_type = PlyType::UInt8, type = PlyType::Float32;
+};
+
+struct PlyElement {
+  std::string name;
+  std::size_t count = 0;
+  std::vector<PlyProperty> properties;
+};
+
+// Reads PLY values one at a time from the body, in the file's encoding.
+class PlyBody {
+ public:
+  enum class Encoding { Ascii, Little, Big };
+  PlyBody(std::string_view body, Encoding e) : body_(body), encoding_(e) {}
+
+  // nullopt at the end of the data (truncation) or for a token that is not a number.
+  std::optional<double> read(PlyType t) {
+    if (encoding_ == Encoding::Ascii) {
+      while (pos_ < body_.size() && is_space(body_[pos_])) ++pos_;
+      const std::size_t start = pos_;
+      while (pos_ < body_.size() && !is_space(body_[pos_])) ++pos_;
+      if (pos_ == start) {
+        at_end_ = true;
+        return std::nullopt;
+      }
+      return parse_real(body_.substr(start, pos_ - start));
+    }
+    const std::size_t n = ply_size(t);
+    if (pos_ + n > body_.size()) {
+      at_end_ = true;
+      return std::nullopt;
+    }
+    unsigned char bytes[8];
+    std::memcpy(bytes, body_.data() + pos_, n);
+    pos_ += n;
+    const bool swap = (encoding_ == Encoding::Big) != (std::endian::native == std::endian::big);
+    if (swap) std::reverse(bytes, bytes + n);
+    switch (t) {
+      case PlyType::Int8: return static_cast<double>(static_cast<std::int8_t>(bytes[0]));
+      case PlyType::UInt8: return static_cast<double>(bytes[0]);
+      case PlyType::Int16: return static_cast<double>(load<std::int16_t>(bytes));
+      case PlyType::UInt16: return static_cast<double>(load<std::uint16_t>(bytes));
+      case PlyType::Int32: return static_cast<double>(load<std::int32_t>(bytes));
+      case PlyType::UInt32: return static_cast<double>(load<std::uint32_t>(bytes));
+      case PlyType::Float32: return static_cast<double>(load<float>(bytes));
+      case PlyType::Float64: return load<double>(bytes);
+    }
+    return std::nullopt;
+  }
+  bool at_end() const { return at_end_; }
+
+ private:
+  template <class T>
+  static T load(const unsigned char* bytes) {
+    T value;
+    std::memcpy(&value, bytes, sizeof(T));
+    return value;
+  }
+  std::string_view body_;
+  Encoding encoding_;
+  std::size_t pos_ = 0;
+  bool at_end_ = false;
+};
+
+void census_ply(std::string_view text, Census& c, ValidationReport& r) {
+  Lines lines(text);
+  const auto magic = lines.next();
+  if (!magic || trim(*magic) != "ply") {
+    r.add("malformed", Severity::Fatal, 1, "the file does not start with 'ply'");
+    return;
+  }
+  std::optional<PlyBody::Encoding> encoding;
+  std::vector<PlyElement> elements;
+  bool header_done = false;
+  std::size_t body_offset = 0;
+  while (auto raw = lines.next()) {
+    const std::vector<std::string_view> tok = tokens_of(*raw);
+    if (tok.empty()) continue;
+    const std::string where = "header line " + std::to_string(lines.number());
+    if (tok[0] == "end_header") {
+      header_done = true;
+      body_offset = static_cast<std::size_t>(raw->data() + raw->size() - text.data()) + 1;
+      break;
+    }
+    if (tok[0] == "format" && tok.size() >= 2) {
+      if (tok[1] == "ascii")
+        encoding = PlyBody::Encoding::Ascii;
+      else if (tok[1] == "binary_little_endian")
+        encoding = PlyBody::Encoding::Little;
+      else if (tok[1] == "binary_big_endian")
+        encoding = PlyBody::Encoding::Big;
+    } else if (tok[0] == "element" && tok.size() >= 3) {
+      const auto count = parse_integer(tok[2]);
+      if (!count || *count < 0) {
+        r.add("malformed", Severity::Fatal, 1, where + ": bad element count");
+        return;
+      }
+      elements.push_back({std::string(tok[1]), static_cast<std::size_t>(*count), {}});
+    } else if (tok[0] == "property" && !elements.empty()) {
+      PlyProperty p;
+      std::optional<PlyType> type, count_type;
+      if (tok.size() >= 5 && tok[1] == "list") {
+        p.is_list = true;
+        count_type = ply_type(tok[2]);
+        type = ply_type(tok[3]);
+        p.name = std::string(tok[4]);
+      } else if (tok.size() >= 3) {
+        count_type = PlyType::UInt8;
+        type = ply_type(tok[1]);
+        p.name = std::string(tok[2]);
+      }
+      if (!type || !count_type) {
+        r.add("malformed", Severity::Fatal, 1, where + ": unknown property type");
+        return;
+      }
+      p.type = *type;
+      p.count_type = *count_type;
+      elements.back().properties.push_back(p);
+    }
+  }
+  if (!header_done || !encoding) {
+    r.add(header_done ? "malformed" : "truncated", Severity::Fatal, 1,
+          header_done ? "the PLY header has no known format line"
+                      : "the file ends inside the PLY header");
+    return;
+  }
+  c.available = true;
+  PlyBody body(text.substr(std::min(body_offset, text.size())), *encoding);
+  for (const PlyElement& e : elements) {
+    const bool is_vertex = e.name == "vertex", is_face = e.name == "face";
+    if (is_vertex) c.vertices = e.count;
+    if (is_face) c.faces = e.count;
+    for (std::size_t k = 0; k < e.count; ++k) {
+      bool finite = true;
+      for (const PlyProperty& p : e.properties) {
+        // A list is its length, then that many values; a scalar is one value.
+        std::optional<double> length = p.is_list ? body.read(p.count_type) : 1.0;
+        bool ok = length && *length >= 0 && *length == std::floor(*length);
+        for (std::size_t i = 0; ok && i < static_cast<std::size_t>(*length); ++i) {
+          const std::optional<double> value = body.read(p.type);
+          ok = value.has_value();
+          if (ok && is_vertex && (p.name == "x" || p.name == "y" || p.name == "z"))
+            finite = finite && finite_as_float(*value);
+        }
+        if (!ok) {
+          const std::string record = "element '" + e.name + "' record " + std::to_string(k) +
+                                     " of " + std::to_string(e.count);
+          if (body.at_end())
+            r.add("truncated", Severity::Fatal, 1, "the file ends in " + record);
+          else
+            r.add("malformed", Severity::Fatal, 1, "unreadable value in " + record);
+          return;
+        }
+      }
+      if (is_vertex && !finite) note_non_finite(c, "vertex " + std::to_string(k));
+    }
+  }
+  report_non_finite(c, r);
+}
+
+// STL: binary when the size matches the header's triangle count (OpenMesh's own rule), ASCII
+// when the text starts with "solid"; anything else is a truncated or foreign binary file.
+constexpr std::size_t kStlHeaderBytes = 84;    // 80-byte comment + uint32 triangle count
+constexpr std::size_t kStlTriangleBytes = 50;  // normal + 3 corners (12 floats) + uint16 attribute
+
+std::uint32_t byte_swapped(std::uint32_t x) {
+  return (x >> 24) | ((x >> 8) & 0xff00u) | ((x << 8) & 0xff0000u) | (x << 24);
+}
+
+bool same_corner(const float* a, const float* b) {
+  return a[0] == b[0] && a[1] == b[1] && a[2] == b[2];
+}
+
+void census_stl_binary(std::string_view data, std::size_t n_triangles, Census& c) {
+  c.available = true;
+  c.vertex_count_known = false;
+  c.faces = n_triangles;
+  for (std::size_t t = 0; t < n_triangles; ++t) {
+    float v[12];
+    std::memcpy(v, data.data() + kStlHeaderBytes + t * kStlTriangleBytes, sizeof v);
+    if constexpr (std::endian::native == std::endian::big)
+      for (float& x : v) x = std::bit_cast<float>(byte_swapped(std::bit_cast<std::uint32_t>(x)));
+    bool finite = true;
+    for (int i = 3; i < 12; ++i) finite = finite && std::isfinite(v[i]);
+    if (!finite)
+      note_non_finite(c, "triangle " + std::to_string(t));
+    else if (same_corner(v + 3, v + 6) || same_corner(v + 3, v + 9) || same_corner(v + 6, v + 9))
+      ++c.reader_dropped_faces;
+  }
+}
+
+void census_stl_ascii(std::string_view text, Census& c, ValidationReport& r) {
+  c.available = true;
+  c.vertex_count_known = false;
+  Lines lines(text);
+  std::string_view last;
+  while (auto raw = lines.next()) {
+    const std::string_view line = trim(*raw);
+    if (line.empty()) continue;
+    last = line;
+    // OpenMesh takes any line containing "outer" as the start of a triangle's 3 corners.
+    if (lower(std::string(line)).find("outer") == std::string::npos) continue;
+    ++c.faces;
+    float corner[3][3];
+    bool finite = true;
+    for (int i = 0; i < 3; ++i) {
+      const auto vertex_line = lines.next();
+      if (!vertex_line) {
+        r.add("truncated", Severity::Fatal, 1,
+              "the file ends inside triangle " + std::to_string(c.faces - 1));
+        return;
+      }
+      const std::vector<std::string_view> tok = tokens_of(*vertex_line);
+      for (std::size_t k = 0; k < 3; ++k) {
+        const auto x = tok.size() == 4 && lower(std::string(tok[0])) == "vertex"
+                           ? parse_real(tok[k + 1])
+                           : std::nullopt;
+        if (!x) {
+          Lines rest = lines;  // a bad last line is where the file was cut
+          const bool cut = !rest.next_content().has_value();
+          r.add(cut ? "truncated" : "malformed", Severity::Fatal, 1,
+                cut ? "the file ends inside triangle " + std::to_string(c.faces - 1)
+                    : "line " + std::to_string(lines.number()) + ": expected 'vertex x y z'");
+          return;
+        }
+        finite = finite && finite_as_float(*x);
+        corner[i][k] = static_cast<float>(*x);
+      }
+      last = trim(*vertex_line);
+    }
+    if (!finite)
+      note_non_finite(c, "triangle " + std::to_string(c.faces - 1));
+    else if (same_corner(corner[0], corner[1]) || same_corner(corner[0], corner[2]) ||
+             same_corner(corner[1], corner[2]))
+      ++c.reader_dropped_faces;
+  }
+  if (lower(std::string(last)).rfind("endsolid", 0) != 0) {
+    r.add("truncated", Severity::Fatal, 1, "the file ends before 'endsolid'");
+    return;
+  }
+  report_non_finite(c, r);
+}
+
+void census_stl(std::string_view data, Census& c, ValidationReport& r) {
+  std::size_t declared = 0;
+  if (data.size() >= kStlHeaderBytes) {
+    std::uint32_t n = 0;
+    std::memcpy(&n, data.data() + 80, sizeof n);
+    if constexpr (std::endian::native == std::endian::big) n = byte_swapped(n);
+    declared = n;
+    if (data.size() == kStlHeaderBytes + kStlTriangleBytes * declared) {
+      census_stl_binary(data, declared, c);
+      report_non_finite(c, r);
+      return;
+    }
+  }
+  const bool looks_ascii = lower(std::string(trim(data.substr(0, 256)).substr(0, 5))) == "solid" &&
+                           std::find(data.begin(), data.end(), '\0') == data.end();
+  if (looks_ascii) {
+    census_stl_ascii(data, c, r);
+    return;
+  }
+  if (data.size() < kStlHeaderBytes) {
+    r.add("truncated", Severity::Fatal, 1,
+          "binary STL shorter than its " + std::to_string(kStlHeaderBytes) + "-byte header");
+  } else if (data.size() < kStlHeaderBytes + kStlTriangleBytes * declared) {
+    r.add("truncated", Severity::Fatal, 1,
+          "binary STL header declares " + std::to_string(declared) + " triangles (" +
+              std::to_string(kStlHeaderBytes + kStlTriangleBytes * declared) +
+              " bytes) but the file has " + std::to_string(data.size()) + " bytes");
+  } else {
+    r.add("malformed", Severity::Fatal, 1,
+          "neither ASCII STL nor binary STL of the size its header declares");
+  }
+}
+
+}  // namespace
+
+std::string lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+std::string_view trim(std::string_view s) {
+  while (!s.empty() && is_space(s.front())) s.remove_prefix(1);
+  while (!s.empty() && is_space(s.back())) s.remove_suffix(1);
+  return s;
+}
+
+std::string plural(std::size_t n, const char* one, const char* many) {
+  return std::to_string(n) + " " + (n == 1 ? one : many);
+}
+
+Census take_census(std::string_view data, const std::string& ext, ValidationReport& r) {
+  Census census;
+  if (ext == "obj")
+    census_obj(data, census, r);
+  else if (ext == "off")
+    census_off(data, census, r);
+  else if (ext == "ply")
+    census_ply(data, census, r);
+  else if (ext == "stl")
+    census_stl(data, census, r);
+  return census;
+}
+
+}  // namespace prt

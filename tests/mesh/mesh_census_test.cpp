@@ -1,0 +1,52 @@
+// The census of a mesh file (host/mesh/mesh_census.h): counts from the bytes for each format,
+// non-finite coordinates, malformed data as a fatal issue, and the text helpers.
+#include "host/mesh/mesh_census.h"
+
+#include <gtest/gtest.h>
+
+#include <string>
+
+namespace {
+
+using prt::Census;
+using prt::take_census;
+using prt::ValidationReport;
+
+TEST(MeshCensus, CountsObjAndOffRecordsAndNonFiniteCoordinates) {
+  ValidationReport r;
+  const Census obj = take_census(
+      "# a quad and a triangle\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 nan\nf 1 2 3 4\nf 1 2 3\n", "obj",
+      r);
+  EXPECT_TRUE(obj.available);
+  EXPECT_EQ(obj.vertices, 4u);
+  EXPECT_EQ(obj.faces, 2u);
+  EXPECT_EQ(obj.non_finite, 1u);
+  EXPECT_FALSE(obj.first_non_finite.empty());
+  ValidationReport r2;
+  const Census off = take_census("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n", "off", r2);
+  EXPECT_TRUE(off.available);
+  EXPECT_EQ(off.vertices, 3u);
+  EXPECT_EQ(off.faces, 1u);
+  EXPECT_EQ(off.non_finite, 0u);
+  EXPECT_FALSE(r2.has_fatal());
+}
+
+TEST(MeshCensus, MalformedDataIsFatalAndAnUnknownFormatHasNoCensus) {
+  ValidationReport r;
+  (void)take_census("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nend_header\n1\n",
+                    "ply", r);
+  EXPECT_TRUE(r.has_fatal());
+  ValidationReport r2;
+  const Census none = take_census("anything", "xyz", r2);
+  EXPECT_FALSE(none.available);
+  EXPECT_FALSE(r2.has_fatal());
+}
+
+TEST(MeshCensus, TextHelpers) {
+  EXPECT_EQ(prt::lower("ObJ"), "obj");
+  EXPECT_EQ(prt::trim(" \t x y \r\n"), "x y");
+  EXPECT_EQ(prt::plural(1, "vertex", "vertices"), "1 vertex");
+  EXPECT_EQ(prt::plural(3, "vertex", "vertices"), "3 vertices");
+}
+
+}  // namespace
