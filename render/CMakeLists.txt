@@ -33,6 +33,8 @@ add_custom_command(
 add_library(prt_render_gl STATIC
   gl/gl_context.cpp
   gl/framebuffer.cpp
+  gl/gl_program.cpp
+  gl/sh_glsl.cpp
   gl/gl_renderer.cpp
   gl/display.cpp
   gl/scene.cpp

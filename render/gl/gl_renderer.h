@@ -56,35 +56,10 @@
 #include "render/cpu/renderer_limits.h"
 #include "render/cpu/shading.h"
 #include "render/gl/framebuffer.h"
+#include "render/gl/gl_program.h"
+#include "render/gl/sh_glsl.h"
 
 namespace prt::gl {
-
-// Compiles one shader stage. Throws std::runtime_error containing `name`, the stage and the
-// driver's info log when compilation fails (the shader object is deleted first).
-GLuint compile_shader(GLenum type, const std::string& source, const std::string& name);
-
-// Links the given shader stages into a program; feedback_varyings (may be empty) are captured
-// interleaved by transform feedback. Throws std::runtime_error with the info log on failure.
-// The shaders stay owned by the caller.
-GLuint link_program(const std::vector<GLuint>& shaders,
-                    const std::vector<std::string>& feedback_varyings, const std::string& name);
-
-// The GLSL source of the SH evaluation at `order` (1 <= order <= kMaxShaderOrder, else
-// std::invalid_argument), N = order^2:
-//   void sh_evaluate(vec3 s, out float y[N]);
-// with `derivative`:
-//   void sh_evaluate_dw(vec3 s, vec3 w, out float y[N], out float dy[N]);
-// dy = w . grad of the same polynomials, the GPU twin of render::sh_evaluate_with_derivative.
-std::string sh_glsl_source(int order, bool derivative = false);
-
-// Test hooks: run the generated GLSL on the GPU for every direction (through transform
-// feedback). sh_evaluate_gpu returns directions.size() x order^2 floats; the derivative hook
-// returns, per direction, the order^2 values y then the order^2 values dy (along ws[i]).
-// Same precondition as sh::evaluate (unit directions); InternalError for ws of another size.
-std::vector<float> sh_evaluate_gpu(int order, const std::vector<Eigen::Vector3f>& directions);
-std::vector<float> sh_evaluate_with_derivative_gpu(int order,
-                                                   const std::vector<Eigen::Vector3f>& directions,
-                                                   const std::vector<Eigen::Vector3f>& ws);
 
 class CpcaRenderer {
  public:
