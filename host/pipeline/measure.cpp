@@ -107,21 +107,35 @@ Eigen::Vector3d prt_radiance(const BakeHeader& h, const Mesh& mesh, std::uint32_
   return out;
 }
 
+namespace {
+
+// prt_radiance at every pair of s: from the CPCA reconstruction when `model` is given, else from
+// the bake's uncompressed transfer.
+std::vector<Eigen::Vector3d> sample_radiance(const BakeFile& bake, const cpca::Model* model,
+                                             const Samples& s, const lighting::Lighting& l) {
+  const std::size_t dims = cpca_point_dims(bake.header);
+  std::vector<float> x(dims);
+  std::vector<Eigen::Vector3d> out;
+  out.reserve(s.vertices.size());
+  for (std::size_t i = 0; i < s.vertices.size(); ++i) {
+    const float* t = &bake.transfer[s.vertices[i] * dims];
+    if (model) {
+      cpca::reconstruct(*model, s.vertices[i], x.data());
+      t = x.data();
+    }
+    out.push_back(prt_radiance(bake.header, bake.mesh, s.vertices[i], t, s.views[i], l));
+  }
+  return out;
+}
+
+}  // namespace
+
 double compression_radiance_error(const BakeFile& bake, const cpca::Model& model,
                                   const lighting::Lighting& l, std::size_t count,
                                   std::uint64_t seed) {
   const bool glossy = bake.header.kind == TransferKind::Exit;
   const Samples s = pick_samples(bake.mesh, count, glossy, seed, bake.header.up);
-  const std::size_t dims = cpca_point_dims(bake.header);
-  std::vector<float> x(dims);
-  std::vector<Eigen::Vector3d> raw, rec;
-  for (std::size_t i = 0; i < s.vertices.size(); ++i) {
-    cpca::reconstruct(model, s.vertices[i], x.data());
-    rec.push_back(prt_radiance(bake.header, bake.mesh, s.vertices[i], x.data(), s.views[i], l));
-    raw.push_back(prt_radiance(bake.header, bake.mesh, s.vertices[i],
-                               &bake.transfer[s.vertices[i] * dims], s.views[i], l));
-  }
-  return relative_rms(rec, raw);
+  return relative_rms(sample_radiance(bake, &model, s, l), sample_radiance(bake, nullptr, s, l));
 }
 
 BakeCheck check_bake(const BakeFile& bake, const cpca::Model* model, const Material& material,
@@ -142,19 +156,8 @@ BakeCheck check_bake(const BakeFile& bake, const cpca::Model* model, const Mater
   ro.seed = seed + 17;
   const ReferenceResult ref =
       reference_radiance(bake.mesh, s.vertices, s.views, reference_environment(env, h.up), ro);
-  const std::size_t dims = cpca_point_dims(h);
-  std::vector<float> x(dims);
-  std::vector<Eigen::Vector3d> prt;
-  for (std::size_t i = 0; i < s.vertices.size(); ++i) {
-    const float* t = &bake.transfer[s.vertices[i] * dims];
-    if (model) {
-      cpca::reconstruct(*model, s.vertices[i], x.data());
-      t = x.data();
-    }
-    prt.push_back(prt_radiance(h, bake.mesh, s.vertices[i], t, s.views[i], l));
-  }
   BakeCheck c;
-  c.total = relative_rms(prt, ref.radiance);
+  c.total = relative_rms(sample_radiance(bake, model, s, l), ref.radiance);
   c.noise = relative_noise(ref);
   c.corrected = std::sqrt(std::max(0.0, c.total * c.total - c.noise * c.noise));
   c.seconds = ref.seconds;

@@ -181,6 +181,28 @@ TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32
   for (int n = 1; n <= NL; ++n)
     for (int l = 0; l < n; ++l)
       window_weight[static_cast<std::size_t>((n - 1) * NL + l)] = window_factor(o.window, l, n);
+  // The windowed light of every order n = 1..NL at direction d (environment frame) into
+  // out[n - 1]; with band_scale, band l scaled by band_scale[l] first (the clamped cosine's
+  // Funk-Hecke factors turn it into the irradiance at normal d). y and band are scratch.
+  auto light_orders = [&](const Eigen::Vector3d& d, const std::vector<double>* band_scale,
+                          std::vector<double>& y, std::vector<Eigen::Vector3d>& band,
+                          Eigen::Vector3d* out) {
+    sh::evaluate(NL, d, y.data());
+    for (int l = 0; l < NL; ++l) {
+      Eigen::Vector3d b = Eigen::Vector3d::Zero();
+      for (int j = l * l; j < (l + 1) * (l + 1); ++j)
+        b += y[static_cast<std::size_t>(j)] * env_sh.row(j).transpose();
+      band[static_cast<std::size_t>(l)] =
+          band_scale ? Eigen::Vector3d((*band_scale)[static_cast<std::size_t>(l)] * b) : b;
+    }
+    for (int n = 1; n <= NL; ++n) {
+      Eigen::Vector3d acc = Eigen::Vector3d::Zero();
+      for (int l = 0; l < n; ++l)
+        acc += window_weight[static_cast<std::size_t>((n - 1) * NL + l)] *
+               band[static_cast<std::size_t>(l)];
+      out[n - 1] = acc;
+    }
+  };
   const RayCaster caster(mesh);
   const Eigen::Matrix3d to_env = o.env_to_world.transpose();
   std::vector<VertexSums> sums(P);
@@ -246,20 +268,7 @@ TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32
       if (!(pdf > 0)) continue;
       wv[k] = 1.0 / (pdf * static_cast<double>(S));  // f s_z applied per view below
       lfull[k] = env(se);
-      sh::evaluate(NL, se, y.data());
-      for (int l = 0; l < NL; ++l) {
-        Eigen::Vector3d b = Eigen::Vector3d::Zero();
-        for (int j = l * l; j < (l + 1) * (l + 1); ++j)
-          b += y[static_cast<std::size_t>(j)] * env_sh.row(j).transpose();
-        band[static_cast<std::size_t>(l)] = b;
-      }
-      for (int n = 1; n <= NL; ++n) {
-        Eigen::Vector3d acc = Eigen::Vector3d::Zero();
-        for (int l = 0; l < n; ++l)
-          acc += window_weight[static_cast<std::size_t>((n - 1) * NL + l)] *
-                 band[static_cast<std::size_t>(l)];
-        ln[k * static_cast<std::size_t>(NL) + static_cast<std::size_t>(n - 1)] = acc;
-      }
+      light_orders(se, nullptr, y, band, &ln[k * static_cast<std::size_t>(NL)]);
       if (o.shadows) {
         dir[cast] = (F * s).normalized().cast<float>();
         org[cast] =
@@ -323,21 +332,11 @@ TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32
     if (exact) {
       const Eigen::Vector3d ne = Fe.col(2).normalized();
       const Eigen::Vector3d full = cosine_integral(texels, ne).cwiseProduct(albedo) / kPi;
-      sh::evaluate(NL, ne, y.data());
-      Eigen::Vector3d acc = Eigen::Vector3d::Zero();
-      for (int l = 0; l < NL; ++l) {
-        Eigen::Vector3d b = Eigen::Vector3d::Zero();
-        for (int j = l * l; j < (l + 1) * (l + 1); ++j)
-          b += y[static_cast<std::size_t>(j)] * env_sh.row(j).transpose();
-        band[static_cast<std::size_t>(l)] = cos_zonal[static_cast<std::size_t>(l)] * b;
-      }
-      for (int n = 1; n <= NL; ++n) {
-        acc.setZero();
-        for (int l = 0; l < n; ++l)
-          acc += window_weight[static_cast<std::size_t>((n - 1) * NL + l)] *
-                 band[static_cast<std::size_t>(l)];
-        vs.d0[static_cast<std::size_t>(n - 1)] = acc.cwiseProduct(albedo) / kPi - full;
-      }
+      std::vector<Eigen::Vector3d> irradiance(static_cast<std::size_t>(NL));
+      light_orders(ne, &cos_zonal, y, band, irradiance.data());
+      for (int n = 1; n <= NL; ++n)
+        vs.d0[static_cast<std::size_t>(n - 1)] =
+            irradiance[static_cast<std::size_t>(n - 1)].cwiseProduct(albedo) / kPi - full;
       vs.r0 = full;
     }
     for (std::size_t k = 0; k < S; ++k) {
