@@ -200,6 +200,473 @@ std::vector<Eigen::Vector3f> face_normals(const Mesh& mesh) {
   return n;
 }
 
+// The shape of one bake's transfer: orders, matrix size and the albedo's channels.
+struct Shape {
+  bool vectors = false, incident = false;
+  int exit_order = 0;  // 0 for vectors
+  int cols = 0, rows = 0;
+  int channels = 1;
+  std::size_t per_vertex = 0;  // rows x cols floats, one channel
+  // Per-channel factors of the direct term and of every bounce term.
+  Eigen::Vector3f direct_scale, bounce_scale;
+};
+
+Shape shape_of(const BakeOptions& o) {
+  Shape s;
+  s.vectors = o.kind == TransferKind::Diffuse;
+  s.incident = o.kind == TransferKind::Incident;
+  s.exit_order = o.kind == TransferKind::Exit ? (o.exit_order > 0 ? o.exit_order : o.order)
+                                              : (s.incident ? o.order : 0);
+  s.cols = sh::num_coeffs(o.order);
+  s.rows = s.vectors ? 1 : sh::num_coeffs(s.exit_order);
+  s.per_vertex = static_cast<std::size_t>(s.rows) * s.cols;
+  const Eigen::Vector3f albedo = o.material.albedo;
+  // Incident transfer carries no BRDF of its own vertex (it is applied at render time), so its
+  // direct term has no albedo; its bounce terms do (light reflected by the other vertices), so
+  // with bounces and a coloured albedo it has three channels too.
+  const bool grey =
+      (s.incident && o.bounces == 0) || (albedo.x() == albedo.y() && albedo.y() == albedo.z());
+  s.channels = grey ? 1 : 3;
+  s.direct_scale = s.incident ? Eigen::Vector3f::Ones() : albedo;
+  s.bounce_scale = albedo;
+  if (grey) {
+    s.direct_scale.setConstant(s.direct_scale.x());
+    s.bounce_scale.setConstant(s.bounce_scale.x());
+  }
+  return s;
+}
+
+// One ray count's vertices: a contiguous range of the (permuted) mesh and its shared tables.
+struct Level {
+  int rays = 0;
+  std::size_t begin = 0, end = 0;  // permuted vertex range
+  ProjectionTables tables;
+  std::vector<Eigen::Vector3f> dirs;
+};
+
+// Ray levels (adaptive sampling, BakeOptions::vertex_rays): vertices are baked in groups of
+// equal ray count, each group a contiguous range of a permuted copy of the mesh (ordered by
+// count, then index) so every kernel call keeps its contiguous vertex ranges; the result is put
+// back in the mesh's order at the end. One count for all: no copy, no permutation.
+struct Levels {
+  std::vector<Level> levels;
+  std::vector<std::uint32_t> order;  // adaptive: permuted position i holds mesh vertex order[i]
+  Mesh permuted;  // adaptive: positions, normals and triangles in that order (what passes read)
+  bool adaptive() const { return !order.empty(); }
+};
+
+Levels make_levels(const Mesh& mesh, const BakeOptions& o) {
+  const std::size_t V = mesh.positions.size();
+  Levels L;
+  if (o.vertex_rays.empty()) {
+    L.levels.emplace_back();
+    L.levels.back().rays = o.rays;
+    L.levels.back().end = V;
+    return L;
+  }
+  const std::vector<int>& r = o.vertex_rays;
+  L.order.resize(V);
+  for (std::size_t v = 0; v < V; ++v) L.order[v] = static_cast<std::uint32_t>(v);
+  std::stable_sort(L.order.begin(), L.order.end(),
+                   [&](std::uint32_t a, std::uint32_t b) { return r[a] < r[b]; });
+  std::vector<Level>& levels = L.levels;
+  for (std::size_t i = 0; i < V; ++i) {
+    if (levels.empty() || levels.back().rays != r[L.order[i]]) {
+      if (!levels.empty()) levels.back().end = i;
+      levels.emplace_back();
+      levels.back().rays = r[L.order[i]];
+      levels.back().begin = i;
+    }
+  }
+  levels.back().end = V;
+  std::vector<std::uint32_t> where(V);
+  for (std::size_t i = 0; i < V; ++i) where[L.order[i]] = static_cast<std::uint32_t>(i);
+  L.permuted.positions.resize(V);
+  L.permuted.normals.resize(V);
+  for (std::size_t i = 0; i < V; ++i) {
+    L.permuted.positions[i] = mesh.positions[L.order[i]];
+    L.permuted.normals[i] = mesh.normals[L.order[i]];
+  }
+  L.permuted.triangles = mesh.triangles;
+  for (auto& t : L.permuted.triangles)
+    for (int k = 0; k < 3; ++k) t[k] = where[t[k]];
+  return L;
+}
+
+// Each level's sample directions and shared projection tables (host/bake/bake.h).
+void fill_tables(std::vector<Level>& levels, const BakeOptions& o, const Shape& s) {
+  Eigen::MatrixXd C;
+  if (o.kind == TransferKind::Exit)
+    C = local_operator(o.material, s.exit_order, o.order, o.projection);
+  const int cols = s.cols, rows = s.rows;
+  for (Level& level : levels) {
+    const int S = level.rays;
+    ProjectionTables& tables = level.tables;
+    tables.samples = S;
+    tables.cols = cols;
+    tables.rows = s.vectors ? 0 : rows;
+    level.dirs =
+        s.vectors ? cosine_hemisphere_samples(S, o.seed) : uniform_hemisphere_samples(S, o.seed);
+    tables.y.resize(static_cast<std::size_t>(S) * cols);
+    if (!s.vectors) tables.z.resize(static_cast<std::size_t>(S) * rows);
+    const double w = s.vectors ? 1.0 / S : 2.0 * std::numbers::pi / S;
+    std::vector<double> ys(cols);
+    for (int k = 0; k < S; ++k) {
+      sh::evaluate(o.order, level.dirs[k].cast<double>().normalized(), ys.data());
+      for (int j = 0; j < cols; ++j)
+        tables.y[static_cast<std::size_t>(k) * cols + j] =
+            static_cast<float>(s.vectors ? ys[j] * w : ys[j]);
+      if (o.kind == TransferKind::Exit) {
+        const Eigen::VectorXd zk = w * (C * Eigen::Map<const Eigen::VectorXd>(ys.data(), cols));
+        for (int i = 0; i < rows; ++i)
+          tables.z[static_cast<std::size_t>(k) * rows + i] = static_cast<float>(zk[i]);
+      } else if (o.kind == TransferKind::Incident) {
+        for (int i = 0; i < rows; ++i)
+          tables.z[static_cast<std::size_t>(k) * rows + i] = static_cast<float>(w * ys[i]);
+      }
+    }
+  }
+}
+
+// Frames from the mesh's own vertex indices (the azimuth hashes the index), in the order the
+// passes see the vertices.
+std::vector<Frame> pass_frames(const Mesh& mesh, const BakeOptions& o, const Levels& L) {
+  std::vector<Frame> frames = vertex_frames(mesh, o.seed, twist_frames(o));
+  if (!L.adaptive()) return frames;
+  std::vector<Frame> in_order(frames.size());
+  for (std::size_t i = 0; i < frames.size(); ++i) in_order[i] = frames[L.order[i]];
+  return in_order;
+}
+
+// Row-major 3 x 3 rotations of the frames, as the kernels read them.
+std::vector<float> frame_rotations(const std::vector<Frame>& frames) {
+  std::vector<float> rotations(9 * frames.size());
+  for (std::size_t v = 0; v < frames.size(); ++v)
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) rotations[9 * v + 3 * r + c] = frames[v](r, c);
+  return rotations;
+}
+
+// Triangles as 3 x T vertex indices, as the gather kernels read them.
+std::vector<std::uint32_t> flat_triangles(const Mesh& mesh) {
+  std::vector<std::uint32_t> t(3 * mesh.triangles.size());
+  for (std::size_t i = 0; i < mesh.triangles.size(); ++i)
+    for (int k = 0; k < 3; ++k) t[3 * i + k] = mesh.triangles[i][k];
+  return t;
+}
+
+// A worker: one device (several workers may share one), its kernels and batch buffers.
+struct Worker {
+  std::unique_ptr<cl::Device> device;
+  std::vector<std::unique_ptr<TransferKernels>> kernels;  // one per level
+  std::vector<std::uint8_t> visible;
+  std::vector<RayHit> hits;
+  std::vector<float> out;
+  double ray_s = 0, integrate_s = 0;
+  std::size_t batches = 0, vertices = 0;
+  std::uint64_t rays = 0;
+};
+
+// One bake's state between its passes: the mesh the passes see, its levels and frames, the
+// workers, and the progress count.
+class BakeRun {
+ public:
+  BakeRun(const BakeOptions& o, const Shape& s, const Mesh& work, const std::vector<Level>& levels,
+          const std::vector<Frame>& frames, const BakeProgress& progress)
+      : o_(o), s_(s), work_(work), levels_(levels), frames_(frames),
+        rotations_(frame_rotations(frames)), V_(work.positions.size()), progress_(progress) {
+    if (o.shadows || o.bounces > 0) caster_ = std::make_unique<RayCaster>(work);
+    chosen_ = cl::select_devices(o.device);
+    W_ = worker_count(chosen_.size());
+    workers_.resize(W_);
+    run_workers(W_, [&](std::size_t wi) {  // devices and kernel builds in parallel
+      workers_[wi].device = std::make_unique<cl::Device>(chosen_[wi % chosen_.size()]);
+      for (const Level& level : levels_)
+        workers_[wi].kernels.push_back(
+            std::make_unique<TransferKernels>(*workers_[wi].device, level.tables, o.accumulate));
+    });
+  }
+
+  // Pass 0: the direct transfer with unit albedo, one channel, into `unit` (V x per_vertex).
+  void direct_pass(std::vector<float>& unit);
+  // Every bounce (host/bake/bake.h), added into `transfer` (V x channels x per_vertex).
+  void bounce_passes(std::vector<float>& transfer);
+  void fill_stats(BakeStats& stats) const;
+
+ private:
+  void report(std::size_t n, int pass) {
+    const std::size_t d = done_.fetch_add(n) + n;
+    if (!progress_) return;
+    std::lock_guard<std::mutex> lock(progress_mutex_);
+    progress_(d, V_, pass, 1 + o_.bounces, rays_total_.load());
+  }
+  // One bounce over one level: gathers `src` at the hits into `dst`.
+  void gather_level(std::size_t li, const std::vector<float>& src, float* dst,
+                    const std::vector<Eigen::Vector3f>& fronts,
+                    const std::vector<std::uint32_t>& tri_flat, const std::vector<float>& dirs_flat,
+                    const std::vector<float>& view_op, int bounce);
+
+  const BakeOptions& o_;
+  const Shape& s_;
+  const Mesh& work_;
+  const std::vector<Level>& levels_;
+  const std::vector<Frame>& frames_;
+  const std::vector<float> rotations_;
+  const std::size_t V_;
+  const BakeProgress& progress_;
+  std::unique_ptr<RayCaster> caster_;
+  std::vector<cl::DeviceInfo> chosen_;
+  std::size_t W_ = 0;
+  std::vector<Worker> workers_;
+  std::mutex progress_mutex_;
+  std::atomic<std::uint64_t> rays_total_{0};
+  std::atomic<std::size_t> done_{0};
+};
+
+void BakeRun::direct_pass(std::vector<float>& unit) {
+  const std::size_t per_vertex = s_.per_vertex;
+  unit.assign(V_ * per_vertex, 0.0f);
+  for (std::size_t li = 0; li < levels_.size(); ++li) {
+    const Level& level = levels_[li];
+    const int S = level.rays;
+    BatchQueue queue(level.begin, level.end, pick_batch(o_, S, V_, W_));
+    run_workers(W_, [&](std::size_t wi) {
+      Worker& wk = workers_[wi];
+      std::size_t b, e;
+      while (queue.next(&b, &e)) {
+        const std::size_t n = e - b;
+        wk.visible.resize(n * S);
+        auto t0 = Clock::now();
+        if (o_.shadows) {
+          caster_->vertex_visibility(work_.positions, work_.normals, caster_->vertex_errors(),
+                                     frames_, b, e, level.dirs, wk.visible.data());
+          wk.rays += n * S;
+          rays_total_ += n * S;
+        } else {
+          std::fill(wk.visible.begin(), wk.visible.end(), std::uint8_t{1});
+        }
+        wk.ray_s += since(t0);
+        t0 = Clock::now();
+        float* dst = unit.data() + b * per_vertex;
+        wk.kernels[li]->project_visibility(wk.visible.data(), n, dst);
+        wk.kernels[li]->rotate_sh(o_.order, rotations_.data() + 9 * b, n, s_.rows, dst);
+        wk.integrate_s += since(t0);
+        wk.batches++;
+        wk.vertices += n;
+        report(n, 0);
+      }
+      // The direct pass's batch buffers are not needed by the bounces.
+      wk.kernels[li]->release_buffers();
+      std::vector<std::uint8_t>().swap(wk.visible);
+    });
+  }
+}
+
+void BakeRun::gather_level(std::size_t li, const std::vector<float>& src, float* dst,
+                           const std::vector<Eigen::Vector3f>& fronts,
+                           const std::vector<std::uint32_t>& tri_flat,
+                           const std::vector<float>& dirs_flat, const std::vector<float>& view_op,
+                           int bounce) {
+  const Level& level = levels_[li];
+  const int S = level.rays;
+  const bool vectors = s_.vectors;
+  const int channels = s_.channels;
+  const std::size_t per_vertex = s_.per_vertex;
+  const std::size_t width = static_cast<std::size_t>(channels) * per_vertex;  // per vertex
+  BatchQueue queue(level.begin, level.end, pick_bounce_batch(o_, S, pick_batch(o_, S, V_, W_)));
+  run_workers(W_, [&](std::size_t wi) {
+    Worker& wk = workers_[wi];
+    TransferKernels& kernels = *wk.kernels[li];
+    auto t0 = Clock::now();
+    if (vectors) {
+      kernels.set_gather_source(tri_flat.data(), work_.triangles.size(), src.data(), V_,
+                                static_cast<int>(width));
+    } else {
+      GlossySource gs;
+      gs.frames = rotations_.data();
+      gs.triangles = tri_flat.data();
+      gs.triangle_count = work_.triangles.size();
+      gs.directions = dirs_flat.data();
+      gs.source = src.data();
+      gs.vertex_count = V_;
+      gs.channels = channels;
+      gs.source_rows = s_.rows;
+      gs.view_order = s_.incident ? o_.order : s_.exit_order;
+      gs.view_operator = s_.incident ? view_op.data() : nullptr;
+      kernels.set_glossy_source(gs);
+    }
+    wk.integrate_s += since(t0);
+    std::size_t b, e;
+    while (queue.next(&b, &e)) {
+      const std::size_t n = e - b;
+      wk.hits.resize(n * S);
+      t0 = Clock::now();
+      caster_->vertex_hits(work_.positions, work_.normals, caster_->vertex_errors(), frames_, b, e,
+                           level.dirs, wk.hits.data());
+      if (vectors) drop_back_facing_hits(fronts, frames_, level.dirs, b, e, wk.hits.data());
+      wk.rays += n * S;
+      rays_total_ += n * S;
+      wk.ray_s += since(t0);
+      t0 = Clock::now();
+      wk.out.resize(n * width);
+      if (vectors)
+        kernels.gather_hits(wk.hits.data(), n, S, 1.0f / static_cast<float>(S), wk.out.data());
+      else
+        kernels.glossy_gather(wk.hits.data(), b, n, wk.out.data());
+      wk.integrate_s += since(t0);
+      float* batch_dst = dst + b * width;
+      for (std::size_t v = 0; v < n; ++v)
+        for (int c = 0; c < channels; ++c) {
+          const float a = s_.bounce_scale[c];
+          const std::size_t at = v * width + static_cast<std::size_t>(c) * per_vertex;
+          const float* in = wk.out.data() + at;
+          float* row = batch_dst + at;
+          for (std::size_t j = 0; j < per_vertex; ++j) row[j] += a * in[j];
+        }
+      wk.batches++;
+      report(n, bounce);
+    }
+    if (!vectors) kernels.clear_glossy_source();
+  });
+}
+
+// Bounces: gather the previous bounce at the hit points (host/bake/bake.h), diffuse with
+// gather_hits, glossy with glossy_gather. Memory: bounce 1 reads the output (the direct
+// transfer) and writes a full copy; the last bounce (b >= 2) reads the previous one and adds
+// straight into the output; bounces in between hold three arrays. So up to two bounces peak at
+// twice the output. The devices read the previous bounce, the mesh and the hits in place where
+// they share host memory (host/cl/transfer_kernels.h), and the batches are smaller than the
+// direct pass's (pick_bounce_batch) so the closest hits stay small. Each level gathers its own
+// vertex range with its own directions, from the previous bounce of every vertex.
+void BakeRun::bounce_passes(std::vector<float>& transfer) {
+  if (o_.bounces == 0) return;
+  std::vector<float> prev, cur;
+  const int cols = s_.cols;
+  const std::vector<Eigen::Vector3f> fronts =
+      s_.vectors ? face_normals(work_) : std::vector<Eigen::Vector3f>();
+  const std::vector<std::uint32_t> tri_flat = flat_triangles(work_);
+  // Glossy: the sample directions, and for incident matrices the view operator C (the local
+  // BRDF operator at N_l x N_l, unit albedo): the hit vertex's exit radiance towards p is
+  // y(v)^T C T_q l.
+  std::vector<std::vector<float>> dirs_flat(levels_.size());
+  std::vector<float> view_op;
+  if (!s_.vectors) {
+    for (std::size_t li = 0; li < levels_.size(); ++li) {
+      const std::vector<Eigen::Vector3f>& d = levels_[li].dirs;
+      dirs_flat[li].resize(3 * d.size());
+      for (std::size_t k = 0; k < d.size(); ++k)
+        for (int i = 0; i < 3; ++i) dirs_flat[li][3 * k + static_cast<std::size_t>(i)] = d[k][i];
+    }
+    if (s_.incident) {
+      const Eigen::MatrixXd Ci = local_operator(o_.material, o_.order, o_.order, o_.projection);
+      view_op.resize(static_cast<std::size_t>(cols) * static_cast<std::size_t>(cols));
+      for (int a = 0; a < cols; ++a)
+        for (int j = 0; j < cols; ++j)
+          view_op[static_cast<std::size_t>(a) * static_cast<std::size_t>(cols) +
+                  static_cast<std::size_t>(j)] = static_cast<float>(Ci(a, j));
+    }
+  }
+  for (int bounce = 1; bounce <= o_.bounces; ++bounce) {
+    const std::vector<float>& src = bounce == 1 ? transfer : prev;
+    const bool add_direct = bounce > 1 && bounce == o_.bounces;
+    if (!add_direct) cur.assign(transfer.size(), 0.0f);
+    done_ = 0;
+    float* dst = add_direct ? transfer.data() : cur.data();
+    for (std::size_t li = 0; li < levels_.size(); ++li)
+      gather_level(li, src, dst, fronts, tri_flat, dirs_flat[li], view_op, bounce);
+    if (!add_direct) {
+      for (std::size_t i = 0; i < transfer.size(); ++i) transfer[i] += cur[i];
+      prev.swap(cur);
+    }
+  }
+}
+
+void BakeRun::fill_stats(BakeStats& stats) const {
+  stats.vertices = V_;
+  for (const Level& level : levels_) stats.levels.push_back({level.rays, level.end - level.begin});
+  stats.rays = rays_total_.load();
+  for (std::size_t d = 0; d < chosen_.size(); ++d) {
+    BakeDeviceStats ds;
+    ds.name = chosen_[d].name;
+    for (std::size_t wi = d; wi < W_; wi += chosen_.size()) {
+      ds.batches += workers_[wi].batches;
+      ds.vertices += workers_[wi].vertices;
+      ds.integrate_seconds += workers_[wi].integrate_s;
+    }
+    stats.devices.push_back(ds);
+  }
+  for (const auto& wk : workers_) {
+    stats.ray_seconds += wk.ray_s;
+    stats.integrate_seconds += wk.integrate_s;
+  }
+}
+
+// The albedo scales each channel of the direct transfer `unit` (one channel) into `transfer`;
+// with one channel they are the same array, scaled in place.
+void apply_direct_albedo(const Shape& s, std::size_t V, std::vector<float>& unit_rgb,
+                         std::vector<float>& transfer) {
+  if (s.channels == 1) {
+    if (s.direct_scale.x() != 1.0f)
+      for (float& x : transfer) x *= s.direct_scale.x();
+    return;
+  }
+  const std::size_t per_vertex = s.per_vertex;
+  transfer.assign(V * s.channels * per_vertex, 0.0f);
+  for (std::size_t v = 0; v < V; ++v)
+    for (int c = 0; c < s.channels; ++c) {
+      const float* src = unit_rgb.data() + v * per_vertex;
+      float* dst = transfer.data() + (v * s.channels + c) * per_vertex;
+      for (std::size_t i = 0; i < per_vertex; ++i) dst[i] = s.direct_scale[c] * src[i];
+    }
+  unit_rgb.clear();
+  unit_rgb.shrink_to_fit();
+}
+
+// Back to the mesh's vertex order (adaptive levels only).
+void restore_vertex_order(const std::vector<std::uint32_t>& order, std::size_t width,
+                          std::vector<float>& transfer) {
+  std::vector<float> ordered(transfer.size());
+  for (std::size_t i = 0; i < order.size(); ++i)
+    std::copy_n(transfer.data() + i * width, width, ordered.data() + order[i] * width);
+  transfer.swap(ordered);
+}
+
+// No NaN or infinity leaves the bake: every input is validated and every kernel maps finite
+// inputs to finite outputs, so a non-finite value here is a bug, reported with where it is
+// rather than passed on to a file or the renderer.
+void check_finite(const std::vector<float>& transfer, std::size_t width) {
+  const auto bad =
+      std::find_if(transfer.begin(), transfer.end(), [](float x) { return !std::isfinite(x); });
+  if (bad == transfer.end()) return;
+  const std::size_t at = static_cast<std::size_t>(bad - transfer.begin());
+  const std::size_t count = static_cast<std::size_t>(
+      std::count_if(transfer.begin(), transfer.end(), [](float x) { return !std::isfinite(x); }));
+  throw InternalError("bake: " + std::to_string(count) + " of " + std::to_string(transfer.size()) +
+                      " transfer values are NaN or infinite (the first at vertex " +
+                      std::to_string(at / width) + ")");
+}
+
+BakeHeader make_header(const Mesh& mesh, const BakeOptions& o, const Shape& s, int max_rays) {
+  BakeHeader h;
+  h.kind = o.kind;
+  h.vertices = static_cast<std::uint32_t>(mesh.positions.size());
+  h.triangles = static_cast<std::uint32_t>(mesh.triangles.size());
+  h.channels = static_cast<std::uint32_t>(s.channels);
+  h.light_order = static_cast<std::uint32_t>(o.order);
+  // Only exit matrices have an exit side; incident matrices are N_l x N_l (host/io/bake_file.h).
+  h.exit_order = static_cast<std::uint32_t>(o.kind == TransferKind::Exit ? s.exit_order : 0);
+  h.rays = static_cast<std::uint32_t>(max_rays);  // the most any vertex got
+  h.bounces = static_cast<std::uint32_t>(o.bounces);
+  h.shadows = o.shadows;
+  h.up = o.up;
+  h.seed = o.seed;
+  h.mesh_checksum = mesh_checksum(mesh);
+  h.material = to_string(o.material);
+  h.projection = to_string(o.projection);
+  h.options_json = options_json(o);
+  return h;
+}
+
 }  // namespace
 
 void validate_bake_options(const BakeOptions& o) {
@@ -265,389 +732,31 @@ BakeFile bake(const Mesh& input, const BakeOptions& o, BakeStats* stats,
   if (!file.mesh.has_frames()) compute_frames(file.mesh);
   const Mesh& mesh = file.mesh;
   const std::size_t V = mesh.positions.size();
-  const bool vectors = o.kind == TransferKind::Diffuse;
-  const int exit_order = o.kind == TransferKind::Exit
-                             ? (o.exit_order > 0 ? o.exit_order : o.order)
-                             : (o.kind == TransferKind::Incident ? o.order : 0);
-  const int cols = sh::num_coeffs(o.order);
-  const int rows = vectors ? 1 : sh::num_coeffs(exit_order);
-  const Eigen::Vector3f albedo = o.material.albedo;
-  // Incident transfer carries no BRDF of its own vertex (it is applied at render time), so its
-  // direct term has no albedo; its bounce terms do (light reflected by the other vertices), so
-  // with bounces and a coloured albedo it has three channels too.
-  const bool incident = o.kind == TransferKind::Incident;
-  const bool grey =
-      (incident && o.bounces == 0) || (albedo.x() == albedo.y() && albedo.y() == albedo.z());
-  const int channels = grey ? 1 : 3;
-  // Per-channel factors of the direct term and of every bounce term.
-  Eigen::Vector3f direct_scale = incident ? Eigen::Vector3f::Ones() : albedo;
-  Eigen::Vector3f bounce_scale = albedo;
-  if (grey) {
-    direct_scale.setConstant(direct_scale.x());
-    bounce_scale.setConstant(bounce_scale.x());
-  }
-
-  // Ray levels (adaptive sampling, BakeOptions::vertex_rays): vertices are baked in groups of
-  // equal ray count, each group a contiguous range of a permuted copy of the mesh (ordered by
-  // count, then index) so every kernel call keeps its contiguous vertex ranges; the result is
-  // put back in the mesh's order at the end. One count for all: no copy, no permutation.
-  const bool adaptive = !o.vertex_rays.empty();
-  struct Level {
-    int rays = 0;
-    std::size_t begin = 0, end = 0;  // permuted vertex range
-    ProjectionTables tables;
-    std::vector<Eigen::Vector3f> dirs;
-  };
-  std::vector<Level> levels;
-  std::vector<std::uint32_t> order;  // adaptive: permuted position i holds mesh vertex order[i]
-  Mesh permuted;  // adaptive: positions, normals and triangles in that order (what passes read)
-  if (!adaptive) {
-    levels.emplace_back();
-    levels.back().rays = o.rays;
-    levels.back().end = V;
-  } else {
-    const std::vector<int>& r = o.vertex_rays;
-    order.resize(V);
-    for (std::size_t v = 0; v < V; ++v) order[v] = static_cast<std::uint32_t>(v);
-    std::stable_sort(order.begin(), order.end(),
-                     [&](std::uint32_t a, std::uint32_t b) { return r[a] < r[b]; });
-    for (std::size_t i = 0; i < V; ++i) {
-      if (levels.empty() || levels.back().rays != r[order[i]]) {
-        if (!levels.empty()) levels.back().end = i;
-        levels.emplace_back();
-        levels.back().rays = r[order[i]];
-        levels.back().begin = i;
-      }
-    }
-    levels.back().end = V;
-    std::vector<std::uint32_t> where(V);
-    for (std::size_t i = 0; i < V; ++i) where[order[i]] = static_cast<std::uint32_t>(i);
-    permuted.positions.resize(V);
-    permuted.normals.resize(V);
-    for (std::size_t i = 0; i < V; ++i) {
-      permuted.positions[i] = mesh.positions[order[i]];
-      permuted.normals[i] = mesh.normals[order[i]];
-    }
-    permuted.triangles = mesh.triangles;
-    for (auto& t : permuted.triangles)
-      for (int k = 0; k < 3; ++k) t[k] = where[t[k]];
-  }
-  const Mesh& work = adaptive ? permuted : mesh;  // the mesh the passes see
-  const int S_max = levels.back().rays;
-
-  // Shared tables per level (host/bake/bake.h).
-  Eigen::MatrixXd C;
-  if (o.kind == TransferKind::Exit)
-    C = local_operator(o.material, exit_order, o.order, o.projection);
-  for (Level& level : levels) {
-    const int S = level.rays;
-    ProjectionTables& tables = level.tables;
-    tables.samples = S;
-    tables.cols = cols;
-    tables.rows = vectors ? 0 : rows;
-    level.dirs =
-        vectors ? cosine_hemisphere_samples(S, o.seed) : uniform_hemisphere_samples(S, o.seed);
-    tables.y.resize(static_cast<std::size_t>(S) * cols);
-    if (!vectors) tables.z.resize(static_cast<std::size_t>(S) * rows);
-    const double w = vectors ? 1.0 / S : 2.0 * std::numbers::pi / S;
-    std::vector<double> ys(cols);
-    for (int k = 0; k < S; ++k) {
-      sh::evaluate(o.order, level.dirs[k].cast<double>().normalized(), ys.data());
-      for (int j = 0; j < cols; ++j)
-        tables.y[static_cast<std::size_t>(k) * cols + j] =
-            static_cast<float>(vectors ? ys[j] * w : ys[j]);
-      if (o.kind == TransferKind::Exit) {
-        const Eigen::VectorXd zk = w * (C * Eigen::Map<const Eigen::VectorXd>(ys.data(), cols));
-        for (int i = 0; i < rows; ++i)
-          tables.z[static_cast<std::size_t>(k) * rows + i] = static_cast<float>(zk[i]);
-      } else if (o.kind == TransferKind::Incident) {
-        for (int i = 0; i < rows; ++i)
-          tables.z[static_cast<std::size_t>(k) * rows + i] = static_cast<float>(w * ys[i]);
-      }
-    }
-  }
-  // Frames from the mesh's own vertex indices (the azimuth hashes the index), then permuted.
-  std::vector<Frame> frames = vertex_frames(mesh, o.seed, twist_frames(o));
-  if (adaptive) {
-    std::vector<Frame> in_order(V);
-    for (std::size_t i = 0; i < V; ++i) in_order[i] = frames[order[i]];
-    frames.swap(in_order);
-  }
-  std::vector<float> rotations(9 * V);
-  for (std::size_t v = 0; v < V; ++v)
-    for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) rotations[9 * v + 3 * r + c] = frames[v](r, c);
-
-  const bool need_rays = o.shadows || o.bounces > 0;
-  std::unique_ptr<RayCaster> caster;
-  if (need_rays) caster = std::make_unique<RayCaster>(work);
-
-  const auto chosen = cl::select_devices(o.device);
-  const std::size_t W = worker_count(chosen.size());
-  struct Worker {
-    std::unique_ptr<cl::Device> device;
-    std::vector<std::unique_ptr<TransferKernels>> kernels;  // one per level
-    std::vector<std::uint8_t> visible;
-    std::vector<RayHit> hits;
-    std::vector<float> out;
-    double ray_s = 0, integrate_s = 0;
-    std::size_t batches = 0, vertices = 0;
-    std::uint64_t rays = 0;
-  };
-  std::vector<Worker> workers(W);
-  run_workers(W, [&](std::size_t wi) {  // devices and kernel builds in parallel
-    workers[wi].device = std::make_unique<cl::Device>(chosen[wi % chosen.size()]);
-    for (const Level& level : levels)
-      workers[wi].kernels.push_back(
-          std::make_unique<TransferKernels>(*workers[wi].device, level.tables, o.accumulate));
-  });
+  const Shape s = shape_of(o);
+  Levels L = make_levels(mesh, o);
+  fill_tables(L.levels, o, s);
+  const std::vector<Frame> frames = pass_frames(mesh, o, L);
+  const Mesh& work = L.adaptive() ? L.permuted : mesh;  // the mesh the passes see
+  BakeRun run(o, s, work, L.levels, frames, progress);
   const double setup_s = since(t_start);
 
-  const std::size_t per_vertex = static_cast<std::size_t>(rows) * cols;  // one channel
-  const int passes = 1 + o.bounces;
-  std::mutex progress_mutex;
-  std::atomic<std::uint64_t> rays_total{0};
-  std::atomic<std::size_t> done{0};
-  auto report = [&](std::size_t n, int pass) {
-    const std::size_t d = done.fetch_add(n) + n;
-    if (!progress) return;
-    std::lock_guard<std::mutex> lock(progress_mutex);
-    progress(d, V, pass, passes, rays_total.load());
-  };
-
-  // Pass 0: direct transfer with unit albedo, one channel. With one channel it is baked
-  // straight into the output and scaled in place; with three it is expanded afterwards. Either
-  // way the peak is one channel's transfer plus the output (host/bake/bake.h, memory).
+  // The direct pass writes one channel, straight into the output when there is one channel;
+  // with three it is expanded afterwards. Either way the peak is one channel's transfer plus
+  // the output (host/bake/bake.h, memory).
   std::vector<float>& transfer = file.transfer;
   std::vector<float> unit_rgb;
-  std::vector<float>& unit = channels == 1 ? transfer : unit_rgb;
-  unit.assign(V * per_vertex, 0.0f);
-  for (std::size_t li = 0; li < levels.size(); ++li) {
-    const Level& level = levels[li];
-    const int S = level.rays;
-    BatchQueue queue(level.begin, level.end, pick_batch(o, S, V, W));
-    run_workers(W, [&](std::size_t wi) {
-      Worker& wk = workers[wi];
-      std::size_t b, e;
-      while (queue.next(&b, &e)) {
-        const std::size_t n = e - b;
-        wk.visible.resize(n * S);
-        auto t0 = Clock::now();
-        if (o.shadows) {
-          caster->vertex_visibility(work.positions, work.normals, caster->vertex_errors(), frames,
-                                    b, e, level.dirs, wk.visible.data());
-          wk.rays += n * S;
-          rays_total += n * S;
-        } else {
-          std::fill(wk.visible.begin(), wk.visible.end(), std::uint8_t{1});
-        }
-        wk.ray_s += since(t0);
-        t0 = Clock::now();
-        float* dst = unit.data() + b * per_vertex;
-        wk.kernels[li]->project_visibility(wk.visible.data(), n, dst);
-        wk.kernels[li]->rotate_sh(o.order, rotations.data() + 9 * b, n, rows, dst);
-        wk.integrate_s += since(t0);
-        wk.batches++;
-        wk.vertices += n;
-        report(n, 0);
-      }
-      // The direct pass's batch buffers are not needed by the bounces.
-      wk.kernels[li]->release_buffers();
-      std::vector<std::uint8_t>().swap(wk.visible);
-    });
-  }
+  run.direct_pass(s.channels == 1 ? transfer : unit_rgb);
+  apply_direct_albedo(s, V, unit_rgb, transfer);
+  run.bounce_passes(transfer);
 
-  // Channels: the albedo scales each channel of the direct transfer.
-  if (channels == 1) {
-    if (direct_scale.x() != 1.0f)
-      for (float& x : transfer) x *= direct_scale.x();
-  } else {
-    transfer.assign(V * channels * per_vertex, 0.0f);
-    for (std::size_t v = 0; v < V; ++v)
-      for (int c = 0; c < channels; ++c) {
-        const float* src = unit_rgb.data() + v * per_vertex;
-        float* dst = transfer.data() + (v * channels + c) * per_vertex;
-        for (std::size_t i = 0; i < per_vertex; ++i) dst[i] = direct_scale[c] * src[i];
-      }
-    unit_rgb.clear();
-    unit_rgb.shrink_to_fit();
-  }
-
-  // Bounces: gather the previous bounce at the hit points (host/bake/bake.h), diffuse with
-  // gather_hits, glossy with glossy_gather. Memory: bounce 1 reads the output (the direct
-  // transfer) and writes a full copy; the last bounce (b >= 2) reads the previous one and adds
-  // straight into the output; bounces in between hold three arrays. So up to two bounces peak at
-  // twice the output. The devices read the previous bounce, the mesh and the hits in place
-  // where they share host memory (host/cl/transfer_kernels.h), and the batches are smaller than the
-  // direct pass's (pick_bounce_batch) so the closest hits stay small. Each level gathers its
-  // own vertex range with its own directions, from the previous bounce of every vertex.
-  if (o.bounces > 0) {
-    std::vector<float> prev, cur;
-    const std::size_t width = static_cast<std::size_t>(channels) * per_vertex;  // per vertex
-    const std::vector<Eigen::Vector3f> fronts =
-        vectors ? face_normals(work) : std::vector<Eigen::Vector3f>();
-    const std::vector<std::uint32_t> tri_flat = [&] {
-      std::vector<std::uint32_t> t(3 * work.triangles.size());
-      for (std::size_t i = 0; i < work.triangles.size(); ++i)
-        for (int k = 0; k < 3; ++k) t[3 * i + k] = work.triangles[i][k];
-      return t;
-    }();
-    // Glossy: the sample directions, and for incident matrices the view operator C (the local
-    // BRDF operator at N_l x N_l, unit albedo): the hit vertex's exit radiance towards p is
-    // y(v)^T C T_q l.
-    std::vector<std::vector<float>> dirs_flat(levels.size());
-    std::vector<float> view_op;
-    if (!vectors) {
-      for (std::size_t li = 0; li < levels.size(); ++li) {
-        const std::vector<Eigen::Vector3f>& d = levels[li].dirs;
-        dirs_flat[li].resize(3 * d.size());
-        for (std::size_t k = 0; k < d.size(); ++k)
-          for (int i = 0; i < 3; ++i) dirs_flat[li][3 * k + static_cast<std::size_t>(i)] = d[k][i];
-      }
-      if (incident) {
-        const Eigen::MatrixXd Ci = local_operator(o.material, o.order, o.order, o.projection);
-        view_op.resize(static_cast<std::size_t>(cols) * static_cast<std::size_t>(cols));
-        for (int a = 0; a < cols; ++a)
-          for (int j = 0; j < cols; ++j)
-            view_op[static_cast<std::size_t>(a) * static_cast<std::size_t>(cols) +
-                    static_cast<std::size_t>(j)] = static_cast<float>(Ci(a, j));
-      }
-    }
-    for (int bounce = 1; bounce <= o.bounces; ++bounce) {
-      const std::vector<float>& src = bounce == 1 ? transfer : prev;
-      const bool add_direct = bounce > 1 && bounce == o.bounces;
-      if (!add_direct) cur.assign(transfer.size(), 0.0f);
-      done = 0;
-      for (std::size_t li = 0; li < levels.size(); ++li) {
-        const Level& level = levels[li];
-        const int S = level.rays;
-        BatchQueue queue(level.begin, level.end, pick_bounce_batch(o, S, pick_batch(o, S, V, W)));
-        run_workers(W, [&](std::size_t wi) {
-          Worker& wk = workers[wi];
-          TransferKernels& kernels = *wk.kernels[li];
-          auto t0 = Clock::now();
-          if (vectors) {
-            kernels.set_gather_source(tri_flat.data(), work.triangles.size(), src.data(), V,
-                                      static_cast<int>(width));
-          } else {
-            GlossySource gs;
-            gs.frames = rotations.data();
-            gs.triangles = tri_flat.data();
-            gs.triangle_count = work.triangles.size();
-            gs.directions = dirs_flat[li].data();
-            gs.source = src.data();
-            gs.vertex_count = V;
-            gs.channels = channels;
-            gs.source_rows = rows;
-            gs.view_order = incident ? o.order : exit_order;
-            gs.view_operator = incident ? view_op.data() : nullptr;
-            kernels.set_glossy_source(gs);
-          }
-          wk.integrate_s += since(t0);
-          std::size_t b, e;
-          while (queue.next(&b, &e)) {
-            const std::size_t n = e - b;
-            wk.hits.resize(n * S);
-            t0 = Clock::now();
-            caster->vertex_hits(work.positions, work.normals, caster->vertex_errors(), frames, b, e,
-                                level.dirs, wk.hits.data());
-            if (vectors) drop_back_facing_hits(fronts, frames, level.dirs, b, e, wk.hits.data());
-            wk.rays += n * S;
-            rays_total += n * S;
-            wk.ray_s += since(t0);
-            t0 = Clock::now();
-            wk.out.resize(n * width);
-            if (vectors)
-              kernels.gather_hits(wk.hits.data(), n, S, 1.0f / static_cast<float>(S),
-                                  wk.out.data());
-            else
-              kernels.glossy_gather(wk.hits.data(), b, n, wk.out.data());
-            wk.integrate_s += since(t0);
-            float* dst = (add_direct ? transfer.data() : cur.data()) + b * width;
-            for (std::size_t v = 0; v < n; ++v)
-              for (int c = 0; c < channels; ++c) {
-                const float a = bounce_scale[c];
-                const std::size_t at = v * width + static_cast<std::size_t>(c) * per_vertex;
-                const float* in = wk.out.data() + at;
-                float* row = dst + at;
-                for (std::size_t j = 0; j < per_vertex; ++j) row[j] += a * in[j];
-              }
-            wk.batches++;
-            report(n, bounce);
-          }
-          if (!vectors) kernels.clear_glossy_source();
-        });
-      }
-      if (!add_direct) {
-        for (std::size_t i = 0; i < transfer.size(); ++i) transfer[i] += cur[i];
-        prev.swap(cur);
-      }
-    }
-  }
-
-  // Back to the mesh's vertex order.
-  if (adaptive) {
-    const std::size_t width = static_cast<std::size_t>(channels) * per_vertex;
-    std::vector<float> ordered(transfer.size());
-    for (std::size_t i = 0; i < V; ++i)
-      std::copy_n(transfer.data() + i * width, width, ordered.data() + order[i] * width);
-    transfer.swap(ordered);
-  }
-
-  // No NaN or infinity leaves the bake: every input is validated and every
-  // kernel maps finite inputs to finite outputs, so a non-finite value here is a bug, reported
-  // with where it is rather than passed on to a file or the renderer.
-  if (const auto bad =
-          std::find_if(transfer.begin(), transfer.end(), [](float x) { return !std::isfinite(x); });
-      bad != transfer.end()) {
-    const std::size_t at = static_cast<std::size_t>(bad - transfer.begin());
-    const std::size_t count = static_cast<std::size_t>(
-        std::count_if(transfer.begin(), transfer.end(), [](float x) { return !std::isfinite(x); }));
-    throw InternalError(
-        "bake: " + std::to_string(count) + " of " + std::to_string(transfer.size()) +
-        " transfer values are NaN or infinite (the first at vertex " +
-        std::to_string(at / (static_cast<std::size_t>(channels) * per_vertex)) + ")");
-  }
-
-  BakeHeader& h = file.header;
-  h.kind = o.kind;
-  h.vertices = static_cast<std::uint32_t>(V);
-  h.triangles = static_cast<std::uint32_t>(mesh.triangles.size());
-  h.channels = static_cast<std::uint32_t>(channels);
-  h.light_order = static_cast<std::uint32_t>(o.order);
-  // Only exit matrices have an exit side; incident matrices are N_l x N_l (host/io/bake_file.h).
-  h.exit_order = static_cast<std::uint32_t>(o.kind == TransferKind::Exit ? exit_order : 0);
-  h.rays = static_cast<std::uint32_t>(S_max);  // the most any vertex got
-  h.bounces = static_cast<std::uint32_t>(o.bounces);
-  h.shadows = o.shadows;
-  h.up = o.up;
-  h.seed = o.seed;
-  h.mesh_checksum = mesh_checksum(mesh);
-  h.material = to_string(o.material);
-  h.projection = to_string(o.projection);
-  h.options_json = options_json(o);
-
+  const std::size_t width = static_cast<std::size_t>(s.channels) * s.per_vertex;
+  if (L.adaptive()) restore_vertex_order(L.order, width, transfer);
+  check_finite(transfer, width);
+  file.header = make_header(mesh, o, s, L.levels.back().rays);
   if (stats) {
     *stats = {};
-    stats->vertices = V;
-    for (const Level& level : levels)
-      stats->levels.push_back({level.rays, level.end - level.begin});
-    stats->rays = rays_total.load();
+    run.fill_stats(*stats);
     stats->setup_seconds = setup_s;
-    for (std::size_t d = 0; d < chosen.size(); ++d) {
-      BakeDeviceStats ds;
-      ds.name = chosen[d].name;
-      for (std::size_t wi = d; wi < W; wi += chosen.size()) {
-        ds.batches += workers[wi].batches;
-        ds.vertices += workers[wi].vertices;
-        ds.integrate_seconds += workers[wi].integrate_s;
-      }
-      stats->devices.push_back(ds);
-    }
-    for (const auto& wk : workers) {
-      stats->ray_seconds += wk.ray_s;
-      stats->integrate_seconds += wk.integrate_s;
-    }
     stats->seconds = since(t_start);
   }
   return file;
