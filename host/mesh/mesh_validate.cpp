@@ -179,46 +179,96 @@ void ValidationReport::add(std::string code, Severity severity, std::size_t coun
   }
 }
 
-ValidationReport validate(const PolygonSoup& soup) {
-  ValidationReport r;
-  r.vertices = soup.positions.size();
-  r.faces = soup.faces.size();
+namespace {
+
+// The soup's checks, in order, each adding its findings to the report.
+class Validator {
+ public:
+  explicit Validator(const PolygonSoup& soup)
+      : soup_(soup), components_(0) {
+    r_.vertices = soup.positions.size();
+    r_.faces = soup.faces.size();
+  }
+  ValidationReport run() {
+    if (!check_size()) return r_;
+    mark_finite();
+    classify_faces();
+    vertex_use();
+    count_coincident();
+    classify_edges();
+    count_non_manifold_vertices();
+    report_topology();
+    if (r_.non_finite_vertices == 0) component_volumes();
+    return r_;
+  }
+
+ private:
+  bool check_size();
+  void mark_finite();
+  void classify_faces();
+  void vertex_use();
+  void count_coincident();
+  void classify_edges();
+  void count_non_manifold_vertices();
+  void report_topology();
+  void component_volumes();
+
+  const PolygonSoup& soup_;
+  ValidationReport r_;
+  std::vector<char> finite_;
+  // Kept faces (and faces whose only fault is a non-finite vertex, which is already fatal):
+  // the ones that take part in the topology.
+  std::vector<std::size_t> topo_faces_;
+  std::vector<char> used_;
+  UnionFind components_;
+  // Per component (indexed by union-find root): an edge not shared by exactly two faces, an
+  // edge whose two faces disagree in orientation.
+  std::vector<char> component_open_, component_inconsistent_;
+};
+
+// Empty meshes and meshes beyond 32-bit indices are fatal before anything else.
+bool Validator::check_size() {
+  ValidationReport& r = r_;
   if (r.vertices == 0 || r.faces == 0) {
     r.add("empty", Severity::Fatal, 0,
           r.vertices == 0
               ? std::string("the mesh has no vertices")
               : "the mesh has " + plural(r.vertices, "vertex", "vertices") + " but no faces");
-    return r;
+    return false;
   }
   if (r.vertices > std::numeric_limits<std::uint32_t>::max()) {
     r.add("too-large", Severity::Fatal, r.vertices,
           "the mesh has " + std::to_string(r.vertices) +
               " vertices, more than 32-bit indices can address");
-    return r;
+    return false;
   }
+  return true;
+}
 
-  std::vector<char> finite(r.vertices);
+void Validator::mark_finite() {
+  ValidationReport& r = r_;
+  finite_.assign(r.vertices, 0);
   for (std::size_t v = 0; v < r.vertices; ++v) {
-    finite[v] = is_finite(soup.positions[v]) ? 1 : 0;
-    if (!finite[v]) ++r.non_finite_vertices;
+    finite_[v] = is_finite(soup_.positions[v]) ? 1 : 0;
+    if (!finite_[v]) ++r.non_finite_vertices;
   }
   if (r.non_finite_vertices > 0) {
     std::size_t first = 0;
-    while (finite[first]) ++first;
+    while (finite_[first]) ++first;
     r.add("non-finite-coordinate", Severity::Fatal, r.non_finite_vertices,
           plural(r.non_finite_vertices, "vertex has", "vertices have") +
               " a NaN or infinite coordinate (first: vertex " + std::to_string(first) + ")");
   }
+}
 
-  // Classify faces; only kept faces (and faces whose only fault is a non-finite vertex, which is
-  // already fatal) take part in the topology below.
-  std::vector<std::size_t> topo_faces;
-  topo_faces.reserve(r.faces);
+void Validator::classify_faces() {
+  ValidationReport& r = r_;
+  topo_faces_.reserve(r.faces);
   std::size_t first_out_of_range = 0;
   std::int64_t bad_index = 0;
   for (std::size_t f = 0; f < r.faces; ++f) {
-    const auto& face = soup.faces[f];
-    switch (classify(soup, face, finite)) {
+    const auto& face = soup_.faces[f];
+    switch (classify(soup_, face, finite_)) {
       case FaceClass::OutOfRange:
         if (r.out_of_range_faces++ == 0) {
           first_out_of_range = f;
@@ -230,9 +280,9 @@ ValidationReport validate(const PolygonSoup& soup) {
         }
         break;
       case FaceClass::Degenerate: ++r.degenerate_faces; break;
-      case FaceClass::NonFinite: topo_faces.push_back(f); break;
+      case FaceClass::NonFinite: topo_faces_.push_back(f); break;
       case FaceClass::Kept:
-        topo_faces.push_back(f);
+        topo_faces_.push_back(f);
         if (face.size() > 3) ++r.polygons;
         r.triangles += face.size() - 2;
         break;
@@ -245,7 +295,7 @@ ValidationReport validate(const PolygonSoup& soup) {
               std::to_string(first_out_of_range) + ", 0-based vertex index " +
               std::to_string(bad_index) + ", but there are " +
               plural(r.vertices, "vertex", "vertices") + ")");
-  if (topo_faces.empty() && r.out_of_range_faces == 0) {
+  if (topo_faces_.empty() && r.out_of_range_faces == 0) {
     r.add("no-valid-face", Severity::Fatal, r.faces,
           (r.faces == 1 ? std::string("the only face is")
                         : "all " + std::to_string(r.faces) + " faces are") +
@@ -255,47 +305,55 @@ ValidationReport validate(const PolygonSoup& soup) {
     r.add("degenerate-face", Severity::Warning, r.degenerate_faces,
           plural(r.degenerate_faces, "degenerate face", "degenerate faces") +
               " (fewer than 3 distinct vertices or zero area) dropped");
+}
 
-  // Vertex use and components.
-  std::vector<char> used(r.vertices, 0);
-  UnionFind components(r.vertices);
-  for (std::size_t f : topo_faces) {
-    const auto& face = soup.faces[f];
+// Vertex use and components.
+void Validator::vertex_use() {
+  ValidationReport& r = r_;
+  used_.assign(r.vertices, 0);
+  components_ = UnionFind(r.vertices);
+  for (std::size_t f : topo_faces_) {
+    const auto& face = soup_.faces[f];
     for (std::size_t i = 0; i < face.size(); ++i) {
-      used[static_cast<std::size_t>(face[i])] = 1;
-      components.unite(static_cast<std::uint32_t>(face[0]), static_cast<std::uint32_t>(face[i]));
+      used_[static_cast<std::size_t>(face[i])] = 1;
+      components_.unite(static_cast<std::uint32_t>(face[0]), static_cast<std::uint32_t>(face[i]));
     }
   }
-  r.unreferenced_vertices = static_cast<std::size_t>(std::count(used.begin(), used.end(), 0));
-  if (r.unreferenced_vertices > 0 && !topo_faces.empty())
+  r.unreferenced_vertices = static_cast<std::size_t>(std::count(used_.begin(), used_.end(), 0));
+  if (r.unreferenced_vertices > 0 && !topo_faces_.empty())
     r.add("unreferenced-vertex", Severity::Warning, r.unreferenced_vertices,
           plural(r.unreferenced_vertices, "vertex is", "vertices are") +
               " used by no valid face (dropped)");
+}
 
-  // Exact duplicates among the used vertices: an unwelded seam.
-  {
-    std::vector<std::uint32_t> order;
-    for (std::size_t v = 0; v < r.vertices; ++v)
-      if (used[v] && finite[v]) order.push_back(static_cast<std::uint32_t>(v));
-    auto less = [&](std::uint32_t a, std::uint32_t b) {
-      const auto& p = soup.positions[a];
-      const auto& q = soup.positions[b];
-      return std::lexicographical_compare(p.data(), p.data() + 3, q.data(), q.data() + 3);
-    };
-    std::sort(order.begin(), order.end(), less);
-    for (std::size_t i = 1; i < order.size(); ++i)
-      if (soup.positions[order[i]] == soup.positions[order[i - 1]]) ++r.coincident_vertices;
-    if (r.coincident_vertices > 0)
-      r.add("coincident-vertices", Severity::Warning, r.coincident_vertices,
-            plural(r.coincident_vertices, "vertex has", "vertices have") +
-                " the same position as another vertex (an unwelded seam; rays can leak "
-                "through it)");
-  }
+// Exact duplicates among the used vertices: an unwelded seam.
+void Validator::count_coincident() {
+  ValidationReport& r = r_;
+  std::vector<std::uint32_t> order;
+  for (std::size_t v = 0; v < r.vertices; ++v)
+    if (used_[v] && finite_[v]) order.push_back(static_cast<std::uint32_t>(v));
+  auto less = [&](std::uint32_t a, std::uint32_t b) {
+    const auto& p = soup_.positions[a];
+    const auto& q = soup_.positions[b];
+    return std::lexicographical_compare(p.data(), p.data() + 3, q.data(), q.data() + 3);
+  };
+  std::sort(order.begin(), order.end(), less);
+  for (std::size_t i = 1; i < order.size(); ++i)
+    if (soup_.positions[order[i]] == soup_.positions[order[i - 1]]) ++r.coincident_vertices;
+  if (r.coincident_vertices > 0)
+    r.add("coincident-vertices", Severity::Warning, r.coincident_vertices,
+          plural(r.coincident_vertices, "vertex has", "vertices have") +
+              " the same position as another vertex (an unwelded seam; rays can leak "
+              "through it)");
+}
 
-  // Edges: sort the directed edges of all topology faces by undirected key.
+// Edges: the directed edges of all topology faces sorted by undirected key, then counted:
+// boundary (one use), non-manifold (more than two), inconsistent (two in the same direction).
+void Validator::classify_edges() {
+  ValidationReport& r = r_;
   std::vector<DirectedEdge> directed;
-  for (std::size_t f : topo_faces) {
-    const auto& face = soup.faces[f];
+  for (std::size_t f : topo_faces_) {
+    const auto& face = soup_.faces[f];
     for (std::size_t i = 0; i < face.size(); ++i) {
       const auto a = static_cast<std::uint64_t>(face[i]);
       const auto b = static_cast<std::uint64_t>(face[(i + 1) % face.size()]);
@@ -304,9 +362,8 @@ ValidationReport validate(const PolygonSoup& soup) {
   }
   std::sort(directed.begin(), directed.end(),
             [](const DirectedEdge& x, const DirectedEdge& y) { return x.key < y.key; });
-  // Per component (indexed by union-find root): does it have an edge that is not shared by
-  // exactly two faces in opposite directions?
-  std::vector<char> component_open(r.vertices, 0), component_inconsistent(r.vertices, 0);
+  component_open_.assign(r.vertices, 0);
+  component_inconsistent_.assign(r.vertices, 0);
   for (std::size_t i = 0; i < directed.size();) {
     std::size_t j = i;
     std::size_t forward = 0;
@@ -315,64 +372,68 @@ ValidationReport validate(const PolygonSoup& soup) {
       ++j;
     }
     const std::size_t uses = j - i;
-    const std::uint32_t root = components.find(static_cast<std::uint32_t>(directed[i].key >> 32));
+    const std::uint32_t root = components_.find(static_cast<std::uint32_t>(directed[i].key >> 32));
     ++r.edges;
     if (uses == 1) {
       ++r.boundary_edges;
-      component_open[root] = 1;
+      component_open_[root] = 1;
     } else if (uses > 2) {
       ++r.non_manifold_edges;
-      component_open[root] = 1;
+      component_open_[root] = 1;
     } else if (forward != 1) {
       ++r.inconsistent_edges;
-      component_inconsistent[root] = 1;
+      component_inconsistent_[root] = 1;
     }
     i = j;
   }
+}
 
-  // Non-manifold vertices: the link of a manifold vertex (the opposite edges of its faces) is
-  // one path or one cycle; a bowtie's link falls apart into several pieces.
-  {
-    std::vector<std::uint32_t> offsets(r.vertices + 1, 0);
-    for (std::size_t f : topo_faces)
-      for (std::int64_t v : soup.faces[f]) ++offsets[static_cast<std::size_t>(v) + 1];
-    std::partial_sum(offsets.begin(), offsets.end(), offsets.begin());
-    // For each (vertex, incident face) the neighbours before and after it in that face.
-    std::vector<std::array<std::uint32_t, 2>> link(offsets.back());
-    std::vector<std::uint32_t> fill(offsets.begin(), offsets.end() - 1);
-    for (std::size_t f : topo_faces) {
-      const auto& face = soup.faces[f];
-      const std::size_t n = face.size();
-      for (std::size_t i = 0; i < n; ++i) {
-        const auto v = static_cast<std::size_t>(face[i]);
-        link[fill[v]++] = {static_cast<std::uint32_t>(face[(i + n - 1) % n]),
-                           static_cast<std::uint32_t>(face[(i + 1) % n])};
-      }
-    }
-    std::vector<std::uint32_t> local;
-    for (std::size_t v = 0; v < r.vertices; ++v) {
-      const std::uint32_t begin = offsets[v], end = offsets[v + 1];
-      if (end - begin < 2) continue;
-      local.clear();
-      for (std::uint32_t k = begin; k < end; ++k) {
-        local.push_back(link[k][0]);
-        local.push_back(link[k][1]);
-      }
-      std::sort(local.begin(), local.end());
-      local.erase(std::unique(local.begin(), local.end()), local.end());
-      UnionFind pieces(local.size());
-      auto index_of = [&](std::uint32_t w) {
-        return static_cast<std::uint32_t>(std::lower_bound(local.begin(), local.end(), w) -
-                                          local.begin());
-      };
-      for (std::uint32_t k = begin; k < end; ++k)
-        pieces.unite(index_of(link[k][0]), index_of(link[k][1]));
-      std::size_t roots = 0;
-      for (std::uint32_t k = 0; k < local.size(); ++k) roots += pieces.find(k) == k ? 1 : 0;
-      if (roots > 1) ++r.non_manifold_vertices;
+// Non-manifold vertices: the link of a manifold vertex (the opposite edges of its faces) is one
+// path or one cycle; a bowtie's link falls apart into several pieces.
+void Validator::count_non_manifold_vertices() {
+  ValidationReport& r = r_;
+  std::vector<std::uint32_t> offsets(r.vertices + 1, 0);
+  for (std::size_t f : topo_faces_)
+    for (std::int64_t v : soup_.faces[f]) ++offsets[static_cast<std::size_t>(v) + 1];
+  std::partial_sum(offsets.begin(), offsets.end(), offsets.begin());
+  // For each (vertex, incident face) the neighbours before and after it in that face.
+  std::vector<std::array<std::uint32_t, 2>> link(offsets.back());
+  std::vector<std::uint32_t> fill(offsets.begin(), offsets.end() - 1);
+  for (std::size_t f : topo_faces_) {
+    const auto& face = soup_.faces[f];
+    const std::size_t n = face.size();
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto v = static_cast<std::size_t>(face[i]);
+      link[fill[v]++] = {static_cast<std::uint32_t>(face[(i + n - 1) % n]),
+                         static_cast<std::uint32_t>(face[(i + 1) % n])};
     }
   }
+  std::vector<std::uint32_t> local;
+  for (std::size_t v = 0; v < r.vertices; ++v) {
+    const std::uint32_t begin = offsets[v], end = offsets[v + 1];
+    if (end - begin < 2) continue;
+    local.clear();
+    for (std::uint32_t k = begin; k < end; ++k) {
+      local.push_back(link[k][0]);
+      local.push_back(link[k][1]);
+    }
+    std::sort(local.begin(), local.end());
+    local.erase(std::unique(local.begin(), local.end()), local.end());
+    UnionFind pieces(local.size());
+    auto index_of = [&](std::uint32_t w) {
+      return static_cast<std::uint32_t>(std::lower_bound(local.begin(), local.end(), w) -
+                                        local.begin());
+    };
+    for (std::uint32_t k = begin; k < end; ++k)
+      pieces.unite(index_of(link[k][0]), index_of(link[k][1]));
+    std::size_t roots = 0;
+    for (std::uint32_t k = 0; k < local.size(); ++k) roots += pieces.find(k) == k ? 1 : 0;
+    if (roots > 1) ++r.non_manifold_vertices;
+  }
+}
 
+void Validator::report_topology() {
+  ValidationReport& r = r_;
   if (r.non_manifold_edges > 0)
     r.add("non-manifold-edge", Severity::Warning, r.non_manifold_edges,
           plural(r.non_manifold_edges, "edge is", "edges are") + " shared by more than two faces");
@@ -388,12 +449,14 @@ ValidationReport validate(const PolygonSoup& soup) {
     r.add("boundary-edge", Severity::Warning, r.boundary_edges,
           "the mesh is open: " + plural(r.boundary_edges, "edge is", "edges are") +
               " used by only one face");
-  r.closed = !topo_faces.empty() && r.boundary_edges == 0 && r.non_manifold_edges == 0;
+  r.closed = !topo_faces_.empty() && r.boundary_edges == 0 && r.non_manifold_edges == 0;
+}
 
-  // Components, and the signed volume of each closed, consistently oriented one (divergence
-  // theorem over a fan of each polygon, relative to the component's first vertex to keep the
-  // determinants small when the mesh is far from the origin).
-  if (r.non_finite_vertices > 0) return r;
+// Components, and the signed volume of each closed, consistently oriented one (divergence
+// theorem over a fan of each polygon, relative to the component's first vertex to keep the
+// determinants small when the mesh is far from the origin). Needs finite positions.
+void Validator::component_volumes() {
+  ValidationReport& r = r_;
   struct ComponentStats {
     bool present = false;
     Vec3d origin, lo, hi;
@@ -401,9 +464,9 @@ ValidationReport validate(const PolygonSoup& soup) {
   };
   std::vector<ComponentStats> stats(r.vertices);
   for (std::size_t v = 0; v < r.vertices; ++v) {
-    if (!used[v]) continue;
-    ComponentStats& c = stats[components.find(static_cast<std::uint32_t>(v))];
-    const Vec3d p = to_double(soup.positions[v]);
+    if (!used_[v]) continue;
+    ComponentStats& c = stats[components_.find(static_cast<std::uint32_t>(v))];
+    const Vec3d p = to_double(soup_.positions[v]);
     if (!c.present) {
       c.present = true;
       c.origin = c.lo = c.hi = p;
@@ -412,21 +475,21 @@ ValidationReport validate(const PolygonSoup& soup) {
     c.lo = c.lo.cwiseMin(p);
     c.hi = c.hi.cwiseMax(p);
   }
-  for (std::size_t f : topo_faces) {
-    const auto& face = soup.faces[f];
-    ComponentStats& c = stats[components.find(static_cast<std::uint32_t>(face[0]))];
-    const Vec3d a = to_double(soup.positions[static_cast<std::size_t>(face[0])]) - c.origin;
+  for (std::size_t f : topo_faces_) {
+    const auto& face = soup_.faces[f];
+    ComponentStats& c = stats[components_.find(static_cast<std::uint32_t>(face[0]))];
+    const Vec3d a = to_double(soup_.positions[static_cast<std::size_t>(face[0])]) - c.origin;
     for (std::size_t i = 1; i + 1 < face.size(); ++i) {
-      const Vec3d b = to_double(soup.positions[static_cast<std::size_t>(face[i])]) - c.origin;
-      const Vec3d d = to_double(soup.positions[static_cast<std::size_t>(face[i + 1])]) - c.origin;
+      const Vec3d b = to_double(soup_.positions[static_cast<std::size_t>(face[i])]) - c.origin;
+      const Vec3d d = to_double(soup_.positions[static_cast<std::size_t>(face[i + 1])]) - c.origin;
       c.volume += a.dot(b.cross(d)) / 6.0;
     }
   }
   for (std::size_t root = 0; root < r.vertices; ++root) {
     const ComponentStats& c = stats[root];
-    if (!c.present || component_open[root]) continue;
+    if (!c.present || component_open_[root]) continue;
     ++r.closed_components;
-    if (component_inconsistent[root]) continue;
+    if (component_inconsistent_[root]) continue;
     r.signed_volume += c.volume;
     const double diagonal = (c.hi - c.lo).norm();
     if (c.volume < -kVolumeTolerance * diagonal * diagonal * diagonal) ++r.inward_components;
@@ -435,8 +498,11 @@ ValidationReport validate(const PolygonSoup& soup) {
     r.add("inward-facing", Severity::Warning, r.inward_components,
           plural(r.inward_components, "closed component faces", "closed components face") +
               " inward (negative signed volume: its faces are clockwise seen from outside)");
-  return r;
 }
+
+}  // namespace
+
+ValidationReport validate(const PolygonSoup& soup) { return Validator(soup).run(); }
 
 ValidationReport validate(const Mesh& mesh) {
   PolygonSoup soup;
