@@ -373,8 +373,14 @@ class BakeRun {
  public:
   BakeRun(const BakeOptions& o, const Shape& s, const Mesh& work, const std::vector<Level>& levels,
           const std::vector<Frame>& frames, const BakeProgress& progress)
-      : o_(o), s_(s), work_(work), levels_(levels), frames_(frames),
-        rotations_(frame_rotations(frames)), V_(work.positions.size()), progress_(progress) {
+      : o_(o),
+        s_(s),
+        work_(work),
+        levels_(levels),
+        frames_(frames),
+        rotations_(frame_rotations(frames)),
+        V_(work.positions.size()),
+        progress_(progress) {
     if (o.shadows || o.bounces > 0) caster_ = std::make_unique<RayCaster>(work);
     chosen_ = cl::select_devices(o.device);
     W_ = worker_count(chosen_.size());

@@ -222,8 +222,7 @@ Tradeoff::Tradeoff(const TradeoffOptions& o) : o_(o) {
   std::filesystem::create_directories(o.out_dir);
   for (const Light& l : lights_) env_names_ += (env_names_.empty() ? "" : ", ") + l.label;
   std::fprintf(stderr, "tradeoff: %s, %zu vertices, %zu triangles, environments %s\n",
-               source_.c_str(), mesh_.positions.size(), mesh_.triangles.size(),
-               env_names_.c_str());
+               source_.c_str(), mesh_.positions.size(), mesh_.triangles.size(), env_names_.c_str());
   diffuse_samples_ = pick_samples(mesh_, o.vertices, false, o.seed, up_);
   glossy_samples_ = pick_samples(mesh_, o.vertices, true, o.seed + 1, up_);
   wanted_ = parse_sweeps(o.sweeps);
@@ -262,8 +261,8 @@ std::vector<Pending> Tradeoff::record(const BakeFile& file, const Material& m, s
     q.light_key = std::to_string(order) + " " + sh::to_string(window);
     for (std::size_t i = 0; i < s.vertices.size(); ++i) {
       const std::uint32_t v = s.vertices[i];
-      q.raw.push_back(prt_radiance(file.header, file.mesh, v, &file.transfer[v * dims],
-                                   s.views[i], q.lighting));
+      q.raw.push_back(prt_radiance(file.header, file.mesh, v, &file.transfer[v * dims], s.views[i],
+                                   q.lighting));
       if (model) {
         cpca::reconstruct(*model, v, x.data());
         q.rec.push_back(prt_radiance(file.header, file.mesh, v, x.data(), s.views[i], q.lighting));
@@ -330,7 +329,7 @@ void Tradeoff::diffuse_sweeps() {
   // against the uniform counts of "diffuse rays".
   for (double target : !want("diffuse per-vertex") ? std::vector<double>{}
                        : quick                     ? std::vector<double>{0.02}
-                               : std::vector<double>{0.04, 0.02, 0.01, 0.005}) {
+                                                   : std::vector<double>{0.04, 0.02, 0.01, 0.005}) {
     const auto t0 = Clock::now();
     AutoPlan plan = plan_auto_bake(mesh_, d, target, lights_.front().env);
     const double plan_s = seconds_since(t0);
@@ -386,9 +385,8 @@ void Tradeoff::cpca_sweep(const BakeFile& base) {
       lighting::scene_lighting(env, static_cast<int>(base.header.light_order), up_);
   std::vector<std::pair<std::size_t, int>> grid =
       o_.quick ? std::vector<std::pair<std::size_t, int>>{{4, 1}, {16, 2}}
-               : std::vector<std::pair<std::size_t, int>>{{16, 4},  {64, 4},  {256, 0},
-                                                          {256, 2}, {256, 4}, {256, 8},
-                                                          {256, 16}, {1024, 8}};
+               : std::vector<std::pair<std::size_t, int>>{{16, 4},  {64, 4},  {256, 0},  {256, 2},
+                                                          {256, 4}, {256, 8}, {256, 16}, {1024, 8}};
   // Frame time needs a GL context: a hidden window when there is a display (under xvfb-run
   // without a screen); without one the points record the CPU constants only.
   std::unique_ptr<gl::Context> context;
@@ -585,8 +583,8 @@ std::string Tradeoff::family_rows(const Family& f, nlohmann::json& json_points) 
   std::vector<std::size_t> idx;
   for (std::size_t i = 0; i < points_.size(); ++i) {
     const Point& p = points_[i];
-    const bool in = f.cpca ? p.sweep == "cpca" && p.setting != "uncompressed"
-                           : p.sweep.rfind(f.name, 0) == 0;
+    const bool in =
+        f.cpca ? p.sweep == "cpca" && p.setting != "uncompressed" : p.sweep.rfind(f.name, 0) == 0;
     if (in) idx.push_back(i);
   }
   // on_front[k][e]: point idx[k] is on environment e's front.

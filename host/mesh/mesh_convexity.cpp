@@ -69,18 +69,61 @@ std::uint32_t find_root(std::vector<std::uint32_t>& parent, std::uint32_t x) {
   return x;
 }
 
-}  // namespace
+// The proof's state: the mesh welded by position, its triangles, half-edges and fans. Each
+// step returns why the proof fails, or an empty string.
+class ConvexityProof {
+ public:
+  explicit ConvexityProof(const Mesh& m) : mesh(m), V(m.positions.size()), F(m.triangles.size()) {}
+  SelfShadowProof run() {
+    PRT_CHECK(mesh.normals.size() == V);
+    for (const auto& t : mesh.triangles)
+      for (std::uint32_t i : t) PRT_CHECK(i < V);
+    if (F == 0) return fail("the mesh has no triangles");
+    for (std::string (ConvexityProof::*step)() :
+         {&ConvexityProof::weld_positions, &ConvexityProof::closed, &ConvexityProof::single_fans,
+          &ConvexityProof::sphere, &ConvexityProof::convex_edges, &ConvexityProof::height_fields,
+          &ConvexityProof::tangent_planes})
+      if (std::string why = (this->*step)(); !why.empty()) return fail(std::move(why));
+    return {true,
+            "the mesh is closed, connected and convex, and every vertex's tangent plane "
+            "has the whole mesh below it (to " +
+                fmt("%.0e", kConvexityTolerance) +
+                " of the diagonal): no ray above a vertex's horizon can hit it"};
+  }
 
-SelfShadowProof prove_no_self_shadowing(const Mesh& mesh) {
-  const std::size_t V = mesh.positions.size(), F = mesh.triangles.size();
-  PRT_CHECK(mesh.normals.size() == V);
-  for (const auto& t : mesh.triangles)
-    for (std::uint32_t i : t) PRT_CHECK(i < V);
-  if (F == 0) return fail("the mesh has no triangles");
+ private:
+  std::string weld_positions();
+  std::string closed();
+  std::string single_fans();
+  std::string sphere();
+  std::string convex_edges();
+  std::string height_fields();
+  std::string tangent_planes();
+  // The corner of triangle f at w: (next, previous) welded vertices in winding order.
+  std::pair<std::uint32_t, std::uint32_t> corner(std::uint32_t f, std::uint32_t w) const {
+    const auto& t = tri[f];
+    const int k = t[0] == w ? 0 : (t[1] == w ? 1 : 2);
+    return {t[(k + 1) % 3], t[(k + 2) % 3]};
+  }
 
-  // 1. Weld by position.
-  std::vector<std::uint32_t> weld(V);
+  const Mesh& mesh;
+  const std::size_t V, F;
+  std::vector<std::uint32_t> weld;   // input vertex -> welded index
   std::vector<std::uint32_t> first;  // welded index -> its first input vertex
+  std::size_t W = 0, E = 0;          // welded vertices, edges
+  std::vector<Vec> p;                // welded positions
+  Eigen::Vector3d lo, hi;            // bounding box
+  double tol = 0;
+  std::vector<std::array<std::uint32_t, 3>> tri;  // welded triangles
+  std::vector<Vec> normal;                        // unit, per triangle
+  std::vector<HalfEdge> half;                     // sorted by undirected edge
+  std::vector<std::uint32_t> twin;                // half[twin[i]]: the other half of half[i]'s edge
+  std::vector<std::uint32_t> start, inc;          // incident triangles per welded vertex (CSR)
+};
+
+// 1. Weld by position.
+std::string ConvexityProof::weld_positions() {
+  weld.resize(V);
   {
     std::unordered_map<PositionKey, std::uint32_t, PositionHash> ids;
     ids.reserve(V);
@@ -91,35 +134,38 @@ SelfShadowProof prove_no_self_shadowing(const Mesh& mesh) {
       weld[v] = it->second;
     }
   }
-  const std::size_t W = first.size();
-  std::vector<Vec> p(W);
+  W = first.size();
+  p.resize(W);
   for (std::size_t w = 0; w < W; ++w) p[w] = mesh.positions[first[w]].cast<double>();
-  Eigen::Vector3d lo = p[0], hi = p[0];
+  lo = p[0], hi = p[0];
   for (const Vec& q : p) {
     lo = lo.cwiseMin(q);
     hi = hi.cwiseMax(q);
   }
-  const double tol = kConvexityTolerance * (hi - lo).norm();
+  tol = kConvexityTolerance * (hi - lo).norm();
 
-  std::vector<std::array<std::uint32_t, 3>> tri(F);
-  std::vector<Vec> normal(F);  // unit
+  tri.resize(F);
+  normal.resize(F);
   std::vector<std::uint8_t> used(W, 0);
   for (std::size_t f = 0; f < F; ++f) {
     const auto& t = mesh.triangles[f];
     tri[f] = {weld[t[0]], weld[t[1]], weld[t[2]]};
     if (tri[f][0] == tri[f][1] || tri[f][1] == tri[f][2] || tri[f][0] == tri[f][2])
-      return fail("triangle " + std::to_string(f) + " has two corners at the same position");
+      return std::string("triangle " + std::to_string(f) + " has two corners at the same position");
     const Vec n = (p[tri[f][1]] - p[tri[f][0]]).cross(p[tri[f][2]] - p[tri[f][0]]);
-    if (!(n.norm() > 0.0)) return fail("triangle " + std::to_string(f) + " has zero area");
+    if (!(n.norm() > 0.0)) return std::string("triangle " + std::to_string(f) + " has zero area");
     normal[f] = n.normalized();
     for (std::uint32_t w : tri[f]) used[w] = 1;
   }
   for (std::size_t v = 0; v < V; ++v)
-    if (!used[weld[v]]) return fail("vertex " + std::to_string(v) + " is on no triangle");
+    if (!used[weld[v]]) return std::string("vertex " + std::to_string(v) + " is on no triangle");
+  return {};
+}
 
-  // 2. Closed and consistently oriented. Sorted by undirected edge, the two half-edges of an
-  // edge are neighbours; twin[i] is the other one.
-  std::vector<HalfEdge> half(3 * F);
+// 2. Closed and consistently oriented. Sorted by undirected edge, the two half-edges of an
+// edge are neighbours; twin[i] is the other one.
+std::string ConvexityProof::closed() {
+  half.resize(3 * F);
   for (std::size_t f = 0; f < F; ++f)
     for (int k = 0; k < 3; ++k) {
       const std::uint32_t a = tri[f][k], b = tri[f][(k + 1) % 3], c = tri[f][(k + 2) % 3];
@@ -130,7 +176,7 @@ SelfShadowProof prove_no_self_shadowing(const Mesh& mesh) {
   std::sort(half.begin(), half.end(), [](const HalfEdge& x, const HalfEdge& y) {
     return x.edge != y.edge ? x.edge < y.edge : x.key < y.key;
   });
-  std::vector<std::uint32_t> twin(half.size());
+  twin.resize(half.size());
   std::size_t open = 0;
   std::uint32_t open_tri = 0;
   for (std::size_t i = 0; i < half.size();) {
@@ -139,10 +185,11 @@ SelfShadowProof prove_no_self_shadowing(const Mesh& mesh) {
     if (j - i == 1) {
       if (open++ == 0) open_tri = half[i].tri;
     } else if (j - i > 2 || half[i].key == half[i + 1].key) {
-      return fail("the edge between triangles " + std::to_string(half[i].tri) + " and " +
-                  std::to_string(half[i + 1].tri) +
-                  (j - i > 2 ? " has " + std::to_string(j - i) + " triangles (a non-manifold edge)"
-                             : " is traversed twice in one direction (flipped triangles)"));
+      return std::string("the edge between triangles " + std::to_string(half[i].tri) + " and " +
+                         std::to_string(half[i + 1].tri) +
+                         (j - i > 2
+                              ? " has " + std::to_string(j - i) + " triangles (a non-manifold edge)"
+                              : " is traversed twice in one direction (flipped triangles)"));
     } else {
       twin[i] = static_cast<std::uint32_t>(i + 1);
       twin[i + 1] = static_cast<std::uint32_t>(i);
@@ -150,15 +197,19 @@ SelfShadowProof prove_no_self_shadowing(const Mesh& mesh) {
     i = j;
   }
   if (open > 0)
-    return fail("the mesh is open: " + std::to_string(open) +
-                " boundary edges (the first on "
-                "triangle " +
-                std::to_string(open_tri) + ")");
-  const std::size_t E = half.size() / 2;
+    return std::string("the mesh is open: " + std::to_string(open) +
+                       " boundary edges (the first on "
+                       "triangle " +
+                       std::to_string(open_tri) + ")");
+  E = half.size() / 2;
+  return {};
+}
 
-  // 3. One fan per vertex: the triangles (w, a, b) around w map a -> b; that map must be a
-  // single cycle through all of them. Incident triangles in CSR form.
-  std::vector<std::uint32_t> start(W + 1, 0), inc(3 * F);
+// 3. One fan per vertex: the triangles (w, a, b) around w map a -> b; that map must be a
+// single cycle through all of them. Incident triangles in CSR form.
+std::string ConvexityProof::single_fans() {
+  start.assign(W + 1, 0);
+  inc.resize(3 * F);
   for (const auto& t : tri)
     for (std::uint32_t w : t) ++start[w + 1];
   for (std::size_t w = 0; w < W; ++w) start[w + 1] += start[w];
@@ -167,12 +218,6 @@ SelfShadowProof prove_no_self_shadowing(const Mesh& mesh) {
     for (std::size_t f = 0; f < F; ++f)
       for (std::uint32_t w : tri[f]) inc[fill[w]++] = static_cast<std::uint32_t>(f);
   }
-  // The corner of triangle f at w: (next, previous) welded vertices in winding order.
-  auto corner = [&](std::uint32_t f, std::uint32_t w) {
-    const auto& t = tri[f];
-    const int k = t[0] == w ? 0 : (t[1] == w ? 1 : 2);
-    return std::pair<std::uint32_t, std::uint32_t>{t[(k + 1) % 3], t[(k + 2) % 3]};
-  };
   {
     std::vector<std::pair<std::uint32_t, std::uint32_t>> fan;  // (a, b), sorted by a
     for (std::uint32_t w = 0; w < W; ++w) {
@@ -188,12 +233,15 @@ SelfShadowProof prove_no_self_shadowing(const Mesh& mesh) {
         ++steps;
       } while (a != fan[0].first && steps <= fan.size());
       if (steps != fan.size())
-        return fail("the triangles at vertex " + std::to_string(first[w]) +
-                    " form more than one fan (surfaces touching at a point)");
+        return std::string("the triangles at vertex " + std::to_string(first[w]) +
+                           " form more than one fan (surfaces touching at a point)");
     }
   }
+  return {};
+}
 
-  // 4. Connected, a topological sphere.
+// 4. Connected, a topological sphere.
+std::string ConvexityProof::sphere() {
   {
     std::vector<std::uint32_t> parent(W);
     for (std::uint32_t w = 0; w < W; ++w) parent[w] = w;
@@ -205,31 +253,37 @@ SelfShadowProof prove_no_self_shadowing(const Mesh& mesh) {
     std::size_t components = 0;
     for (std::uint32_t w = 0; w < W; ++w) components += find_root(parent, w) == w;
     if (components != 1)
-      return fail(std::to_string(components) +
-                  " connected components (parts of a mesh can "
-                  "shadow each other)");
+      return std::string(std::to_string(components) +
+                         " connected components (parts of a mesh can "
+                         "shadow each other)");
   }
   const long long euler =
       static_cast<long long>(W) - static_cast<long long>(E) + static_cast<long long>(F);
   if (euler != 2)
-    return fail("not a topological sphere: V - E + F = " + std::to_string(euler) +
-                " (a convex surface has 2)");
+    return std::string("not a topological sphere: V - E + F = " + std::to_string(euler) +
+                       " (a convex surface has 2)");
+  return {};
+}
 
-  // 5. Convex edges: across edge a -> b of triangle f, the far vertex of the other triangle.
+// 5. Convex edges: across edge a -> b of triangle f, the far vertex of the other triangle.
+std::string ConvexityProof::convex_edges() {
   for (std::size_t i = 0; i < half.size(); ++i) {
     const HalfEdge& h = half[i];
     const std::uint32_t a = static_cast<std::uint32_t>(h.key >> 32);
     const HalfEdge* other = &half[twin[i]];
     const double above = normal[h.tri].dot(p[other->far] - p[a]);
     if (above > tol)
-      return fail("the edge between triangles " + std::to_string(h.tri) + " and " +
-                  std::to_string(other->tri) + " is concave: a corner of one is " +
-                  fmt("%.3g", above / (hi - lo).norm()) +
-                  " of the diagonal above the other's plane (tolerance " +
-                  fmt("%.0e", kConvexityTolerance) + ")");
+      return std::string("the edge between triangles " + std::to_string(h.tri) + " and " +
+                         std::to_string(other->tri) + " is concave: a corner of one is " +
+                         fmt("%.3g", above / (hi - lo).norm()) +
+                         " of the diagonal above the other's plane (tolerance " +
+                         fmt("%.0e", kConvexityTolerance) + ")");
   }
+  return {};
+}
 
-  // 6. Each fan a height field winding once around its vertex.
+// 6. Each fan a height field winding once around its vertex.
+std::string ConvexityProof::height_fields() {
   for (std::uint32_t w = 0; w < W; ++w) {
     Vec m = Vec::Zero();
     for (std::uint32_t i = start[w]; i < start[w + 1]; ++i) {
@@ -238,15 +292,15 @@ SelfShadowProof prove_no_self_shadowing(const Mesh& mesh) {
       m += std::acos(std::clamp(ea.dot(eb), -1.0, 1.0)) * normal[inc[i]];
     }
     if (!(m.norm() > 0.0))
-      return fail("vertex " + std::to_string(first[w]) + " has no geometric normal");
+      return std::string("vertex " + std::to_string(first[w]) + " has no geometric normal");
     m.normalize();
     double turn = 0;
     for (std::uint32_t i = start[w]; i < start[w + 1]; ++i) {
       if (!(normal[inc[i]].dot(m) > 0.0))
-        return fail("triangle " + std::to_string(inc[i]) +
-                    " faces away from the normal of its "
-                    "vertex " +
-                    std::to_string(first[w]) + " (a fold or a needle)");
+        return std::string("triangle " + std::to_string(inc[i]) +
+                           " faces away from the normal of its "
+                           "vertex " +
+                           std::to_string(first[w]) + " (a fold or a needle)");
       const auto [a, b] = corner(inc[i], w);
       Vec ra = p[a] - p[w], rb = p[b] - p[w];
       ra -= ra.dot(m) * m;
@@ -254,12 +308,15 @@ SelfShadowProof prove_no_self_shadowing(const Mesh& mesh) {
       turn += std::atan2(m.dot(ra.cross(rb)), ra.dot(rb));
     }
     if (!(std::abs(turn - 2 * std::numbers::pi) < kWindingSlack))
-      return fail("the triangles at vertex " + std::to_string(first[w]) + " wind " +
-                  fmt("%.3g", turn / (2 * std::numbers::pi)) +
-                  " times around it (a convex vertex winds once)");
+      return std::string("the triangles at vertex " + std::to_string(first[w]) + " wind " +
+                         fmt("%.3g", turn / (2 * std::numbers::pi)) +
+                         " times around it (a convex vertex winds once)");
   }
+  return {};
+}
 
-  // 7. Every copy's tangent plane holds the one-ring below it.
+// 7. Every copy's tangent plane holds the one-ring below it.
+std::string ConvexityProof::tangent_planes() {
   for (std::size_t v = 0; v < V; ++v) {
     const std::uint32_t w = weld[v];
     const Vec n = mesh.normals[v].cast<double>();
@@ -268,18 +325,17 @@ SelfShadowProof prove_no_self_shadowing(const Mesh& mesh) {
       (void)b;  // each neighbour is some triangle's `a`
       const double above = n.dot(p[a] - p[w]);
       if (above > tol)
-        return fail("the tangent plane of vertex " + std::to_string(v) +
-                    " (its normal) cuts the "
-                    "mesh: a neighbour is " +
-                    fmt("%.3g", above / (hi - lo).norm()) + " of the diagonal above it");
+        return std::string("the tangent plane of vertex " + std::to_string(v) +
+                           " (its normal) cuts the "
+                           "mesh: a neighbour is " +
+                           fmt("%.3g", above / (hi - lo).norm()) + " of the diagonal above it");
     }
   }
-
-  return {true,
-          "the mesh is closed, connected and convex, and every vertex's tangent plane "
-          "has the whole mesh below it (to " +
-              fmt("%.0e", kConvexityTolerance) +
-              " of the diagonal): no ray above a vertex's horizon can hit it"};
+  return {};
 }
+
+}  // namespace
+
+SelfShadowProof prove_no_self_shadowing(const Mesh& mesh) { return ConvexityProof(mesh).run(); }
 
 }  // namespace prt

@@ -184,8 +184,7 @@ namespace {
 // The soup's checks, in order, each adding its findings to the report.
 class Validator {
  public:
-  explicit Validator(const PolygonSoup& soup)
-      : soup_(soup), components_(0) {
+  explicit Validator(const PolygonSoup& soup) : soup_(soup), components_(0) {
     r_.vertices = soup.positions.size();
     r_.faces = soup.faces.size();
   }

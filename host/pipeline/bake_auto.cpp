@@ -74,7 +74,11 @@ Pilot cast_pilot(const Mesh& mesh, const RayCaster& caster, bool glossy, std::ui
 class DirectIntegrand {
  public:
   DirectIntegrand(const lighting::Lighting& light, int order, const Material& m, bool glossy)
-      : light_(light), order_(order), n_l_(order * order), m_(m), glossy_(glossy),
+      : light_(light),
+        order_(order),
+        n_l_(order * order),
+        m_(m),
+        glossy_(glossy),
         y_(static_cast<std::size_t>(n_l_)) {}
   double operator()(const Frame& frame, const Eigen::Vector3f& dir) {
     const Eigen::Vector3d local = dir.cast<double>().normalized();
@@ -103,9 +107,16 @@ class AutoPlanner {
  public:
   AutoPlanner(const Mesh& mesh, const BakeOptions& base, double target,
               const lighting::Environment& env, bool per_vertex, sh::Window window)
-      : mesh_(mesh), base_(base), target_(target), share_(target / 2), env_(env),
-        per_vertex_(per_vertex), window_(window), m_(base.material),
-        glossy_(m_.kind != Material::Kind::Lambert), caster_(mesh) {
+      : mesh_(mesh),
+        base_(base),
+        target_(target),
+        share_(target / 2),
+        env_(env),
+        per_vertex_(per_vertex),
+        window_(window),
+        m_(base.material),
+        glossy_(m_.kind != Material::Kind::Lambert),
+        caster_(mesh) {
     plan_.options = base;
   }
   AutoPlan plan() {
@@ -310,13 +321,13 @@ void AutoPlanner::choose_bounces() {
   while (o_.shadows && bounces < 3 && std::pow(albedo * blocked_fraction, bounces + 1) > share_)
     ++bounces;
   o_.bounces = bounces;
-  plan_.choices.push_back({"--bounces", std::to_string(bounces),
-                           !o_.shadows
-                               ? std::string("nothing to bounce off (proven: no ray hits the mesh)")
-                               : fmt("bounce %.0f would add at most (albedo %.2g x blocked %.3g)^b",
-                                     bounces + 1, albedo, blocked_fraction) +
-                                     fmt(" = %.2g of the light, below E/2 = %.2g",
-                                         std::pow(albedo * blocked_fraction, bounces + 1), share_)});
+  plan_.choices.push_back(
+      {"--bounces", std::to_string(bounces),
+       !o_.shadows ? std::string("nothing to bounce off (proven: no ray hits the mesh)")
+                   : fmt("bounce %.0f would add at most (albedo %.2g x blocked %.3g)^b",
+                         bounces + 1, albedo, blocked_fraction) +
+                         fmt(" = %.2g of the light, below E/2 = %.2g",
+                             std::pow(albedo * blocked_fraction, bounces + 1), share_)});
 }
 
 // Per pilot vertex, the direct term's estimate with `count` directions of the bake's point set.

@@ -232,8 +232,7 @@ class Prober {
   // For matrices, the fitted weights h_e(k) = sum_q a_q(e) f(v_q, s_k) s_z / pdf / S,
   // a_q(e) = w_q y_e(v) . P_e y_e(v_q) (or the tabulated kernel's).
   void exit_weights(const Eigen::Vector3d& v, Buffers& buf) const;
-  void accumulate(std::size_t i, const Eigen::Matrix3d& Fe, const Eigen::Vector3d& v,
-                  Buffers& buf);
+  void accumulate(std::size_t i, const Eigen::Matrix3d& Fe, const Eigen::Vector3d& v, Buffers& buf);
   TruncationProbe summarise() const;
 
   const Mesh& mesh_;
@@ -262,12 +261,18 @@ class Prober {
 Prober::Prober(const Mesh& mesh, const std::vector<std::uint32_t>& vertices,
                const std::vector<Eigen::Vector3d>& views, const Environment& env,
                const Eigen::MatrixX3d& env_sh, const TruncationProbeOptions& o)
-    : mesh_(mesh), vertices_(vertices), views_(views), env_(env), o_(o),
+    : mesh_(mesh),
+      vertices_(vertices),
+      views_(views),
+      env_(env),
+      o_(o),
       t0_(std::chrono::steady_clock::now()),
       dist_(env.distribution && !env.distribution->empty() ? env.distribution.get() : nullptr),
-      NL_(o.max_light_order), NE_(o.max_exit_order),
+      NL_(o.max_light_order),
+      NE_(o.max_exit_order),
       ringing_(ringing_distribution(env_sh, o.max_light_order)),
-      light_orders_(env_sh, o.max_light_order, o.window), caster_(mesh) {
+      light_orders_(env_sh, o.max_light_order, o.window),
+      caster_(mesh) {
   const int NL = NL_, NE = NE_;
   matrices_ = NE > 1 || o.material.kind != Material::Kind::Lambert;
   // The control variate: for vectors, R(g) = a / pi (integral of max(s_z, 0) g minus that over
