@@ -50,6 +50,264 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 // over what tests/cl/sh_kernel_test.cpp measures.
 constexpr double kDeviceTwinTolerance = 1e-4;
 
+// The options of `prt demo`.
+struct DemoOptions {
+  std::string mesh, scheme = "loop", device, out_dir = "out/demo";
+  std::size_t subdivide_to = 20000;
+  int order = 10;
+  int rays = 256;
+  int bake_order = 5;
+  std::size_t clusters = 256;
+  int pca = 8;
+  bool json = false;
+  std::string view = "auto", up;
+};
+// One run of the demo, stage by stage (the file's first comment); the summary collects what
+// each stage reports, printed as JSON with --json.
+class Demo {
+ public:
+  explicit Demo(const DemoOptions& o) : o_(o) {}
+  void run() {
+    scene();
+    subdivide();
+    device_check();
+    sh_accuracy();
+    bake_and_compress();
+    pictures();
+    if (o_.json) print_json(summary_);
+    if (!agree_)
+      throw std::runtime_error("device '" + device_name_ +
+                               "': its SH evaluation disagrees with the CPU twin");
+    open_viewer();
+  }
+
+ private:
+  template <class... Args>
+  void log(const char* fmt, Args... args) const {
+    if (!o_.json) std::printf(fmt, args...);
+  }
+  std::string out_path(const std::string& name) const {
+    return (std::filesystem::path(o_.out_dir) / name).string();
+  }
+  void scene();
+  void subdivide();
+  void device_check();
+  void sh_accuracy();
+  void bake_and_compress();
+  void pictures();
+  void open_viewer() const;
+
+  const DemoOptions& o_;
+  nlohmann::json summary_;
+  Mesh mesh_;
+  char up_ = 'z';
+  bool agree_ = false;
+  std::string device_name_;
+};
+
+// 1. The scene: the given mesh, the bunny when fetched, else a generated one.
+void Demo::scene() {
+  const auto t0 = std::chrono::steady_clock::now();
+  std::string source = o_.mesh.empty() ? default_mesh_path() : o_.mesh;
+  if (source.empty()) {
+    mesh_ = make_mesh("plane_occluder");
+    source = "generated:plane_occluder";
+    log("scene: generated plane under an occluder (run meshes/fetch_bunny.sh for the bunny)\n");
+    summary_["validation"] = nullptr;
+  } else {
+    LoadedMesh loaded = load_mesh(source);
+    print_report(source, loaded.report);
+    mesh_ = std::move(loaded.mesh);
+    summary_["validation"] = report_json(loaded.report);
+    log("scene: %s (%zu vertices, %zu triangles, %zu validation warning(s))\n", source.c_str(),
+        mesh_.positions.size(), mesh_.triangles.size(), loaded.report.issues.size());
+  }
+  summary_["mesh"] = source;
+  const bool bunny = o_.mesh.empty() && source != "generated:plane_occluder";
+  up_ = o_.up.empty() ? (bunny ? 'y' : 'z') : o_.up[0];
+  summary_["vertices_in"] = mesh_.positions.size();
+  summary_["load_seconds"] = seconds_since(t0);
+}
+
+// 2. Dense enough for per-vertex transfer.
+void Demo::subdivide() {
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto scheme =
+      o_.scheme == "butterfly" ? SubdivisionScheme::Butterfly : SubdivisionScheme::Loop;
+  mesh_ = subdivide_to(mesh_, o_.subdivide_to, scheme);
+  compute_frames(mesh_);
+  const double subdiv_s = seconds_since(t0);
+  std::filesystem::create_directories(o_.out_dir);
+  const std::string mesh_out = out_path("mesh.ply");
+  save_mesh(mesh_out, mesh_);
+  log("subdivided (%s) to %zu vertices, %zu triangles, frames built, in %.2f s -> %s\n",
+      o_.scheme.c_str(), mesh_.positions.size(), mesh_.triangles.size(), subdiv_s,
+      mesh_out.c_str());
+  summary_["vertices"] = mesh_.positions.size();
+  summary_["triangles"] = mesh_.triangles.size();
+  summary_["subdivide_seconds"] = subdiv_s;
+  summary_["mesh_output"] = mesh_out;
+}
+
+// 3. OpenCL: the devices, then SH at every vertex normal on the device against the twin.
+void Demo::device_check() {
+  const auto devices = cl::list_devices();
+  nlohmann::json devs = nlohmann::json::array();
+  for (const auto& d : devices) devs.push_back(device_json(d));
+  summary_["devices"] = devs;
+  log("OpenCL devices: %zu\n", devices.size());
+  for (std::size_t i = 0; i < devices.size(); ++i)
+    log("  %zu: %s (%s, %u compute units)\n", i, devices[i].name.c_str(), devices[i].type.c_str(),
+        devices[i].compute_units);
+  const auto chosen = cl::select_devices(o_.device);
+  device_name_ = chosen.front().name;
+  cl::Device device(chosen.front());
+  auto t0 = std::chrono::steady_clock::now();
+  const auto on_device = evaluate_sh_device(device, o_.order, mesh_.normals);
+  const double device_s = seconds_since(t0);
+  t0 = std::chrono::steady_clock::now();
+  const auto on_cpu = evaluate_sh_twin(o_.order, mesh_.normals);
+  const double twin_s = seconds_since(t0);
+  double max_diff = 0;
+  for (std::size_t i = 0; i < on_cpu.size(); ++i)
+    max_diff = std::max(max_diff, static_cast<double>(std::abs(on_device[i] - on_cpu[i])));
+  agree_ = max_diff <= kDeviceTwinTolerance;
+  log("SH order %d at %zu normals on '%s': %.3f s (incl. kernel build), CPU twin %.3f s, "
+      "max |device - twin| = %.2e (%s, tolerance %.0e)\n",
+      o_.order, mesh_.normals.size(), device_name_.c_str(), device_s, twin_s, max_diff,
+      agree_ ? "agree" : "DISAGREE", kDeviceTwinTolerance);
+  summary_["sh_kernel"] = {{"device", device_name_},
+                           {"order", o_.order},
+                           {"directions", mesh_.normals.size()},
+                           {"device_seconds", device_s},
+                           {"twin_seconds", twin_s},
+                           {"max_abs_difference", max_diff},
+                           {"agree", agree_}};
+}
+
+// 4. The SH core's accuracy at the orders the project relies on.
+void Demo::sh_accuracy() {
+  nlohmann::json ortho = nlohmann::json::array();
+  for (int n : {10, 20, 31}) {
+    const auto r = sh::orthonormality_error(n);
+    ortho.push_back({{"order", n}, {"max_abs_error", r.max_abs_error}});
+    log("SH orthonormality at %d bands: max |G - I| = %.2e\n", n, r.max_abs_error);
+  }
+  summary_["orthonormality"] = ortho;
+}
+
+// 5. The bake: diffuse shadowed transfer vectors, then glossy exiting-radiance matrices; and
+// 6. the compression the renderer reads: iterative CPCA of the same transfer.
+void Demo::bake_and_compress() {
+  nlohmann::json bakes = nlohmann::json::array();
+  for (const bool glossy : {false, true}) {
+    BakeOptions bo;
+    bo.order = o_.bake_order;
+    bo.rays = o_.rays;
+    bo.device = o_.device;
+    bo.kind = glossy ? TransferKind::Exit : TransferKind::Diffuse;
+    bo.material = parse_material(glossy ? "phong:16" : "lambert", {0.8f, 0.8f, 0.8f});
+    bo.up = up_;
+    BakeStats stats;
+    const BakeFile file = bake(mesh_, bo, &stats);
+    const std::string path = out_path(glossy ? "glossy.prtb" : "diffuse.prtb");
+    write_bake(path, file);
+    cpca::Options co;
+    co.clusters = o_.clusters;
+    co.pca = o_.pca;
+    cpca::Stats cs;
+    const cpca::Model model = compress_bake(file, co, &cs);
+    const std::string cpca_path = out_path(glossy ? "glossy.cpca" : "diffuse.cpca");
+    write_cpca(cpca_path, make_cpca_file(file, model, cs, co, true));
+    log("baked %s transfer (%u x %u per vertex, %d rays) in %.2f s, %.2f Mrays/s -> %s\n",
+        glossy ? "glossy exit" : "diffuse", file.header.rows(), file.header.cols(), bo.rays,
+        stats.seconds, static_cast<double>(stats.rays) / stats.seconds * 1e-6, path.c_str());
+    log("compressed it (iterative CPCA, %zu clusters, n' = %d) in %.2f s, relative squared "
+        "error %.3e, %.1fx smaller -> %s\n",
+        model.clusters, model.max_pca, cs.seconds, cs.relative_error,
+        static_cast<double>(file.transfer.size()) / cpca::storage_floats(model),
+        cpca_path.c_str());
+    bakes.push_back({{"output", path},
+                     {"kind", to_string(bo.kind)},
+                     {"seconds", stats.seconds},
+                     {"rays", stats.rays},
+                     {"compressed",
+                      {{"output", cpca_path},
+                       {"clusters", model.clusters},
+                       {"pca", model.max_pca},
+                       {"seconds", cs.seconds},
+                       {"relative_error", cs.relative_error},
+                       {"iterations", cs.iterations}}}});
+  }
+  summary_["bakes"] = bakes;
+}
+
+// 7. Pictures of both files (render/gl/scene.h); none without a display.
+void Demo::pictures() {
+  const std::string glossy_cpca = out_path("glossy.cpca");
+  const std::string diffuse_cpca = out_path("diffuse.cpca");
+  nlohmann::json pictures = nlohmann::json::array();
+  try {
+    const std::unique_ptr<gl::Context> context = open_hidden_context(1280, 720);
+    struct Shot {
+      const std::string* file;
+      const char* name;
+      gl::Mode mode;
+      double yaw;
+    };
+    const Shot shots[] = {{&glossy_cpca, "glossy", gl::Mode::Multipass, 0},
+                          {&glossy_cpca, "glossy_turned", gl::Mode::Multipass, 150},
+                          {&diffuse_cpca, "diffuse", gl::Mode::Multipass, 0},
+                          {&glossy_cpca, "glossy_clusters", gl::Mode::Clusters, 0},
+                          {&glossy_cpca, "glossy_error", gl::Mode::Error, 0}};
+    std::string loaded;
+    CpcaFile cf;
+    std::unique_ptr<gl::Scene> scene;
+    for (const Shot& shot : shots) {
+      if (loaded != *shot.file) {
+        scene.reset();
+        cf = read_cpca(*shot.file);
+        scene = std::make_unique<gl::Scene>(cf, lighting::builtin_environment(), up_);
+        loaded = *shot.file;
+      }
+      gl::FrameSettings fs;
+      fs.mode = shot.mode;
+      fs.light = gl::light_rotation(shot.yaw, 0, up_);
+      gl::FrameStats st;
+      const render::Rgb8Image image = scene->render_image(fs, 960, 540, &st);
+      const std::string png = out_path(std::string(shot.name) + ".png");
+      render::write_png(png, image);
+      log("rendered %s (%s, 960x540, %.1f ms, CPU constants %.2f ms) -> %s\n", shot.name,
+          gl::to_string(shot.mode), st.frame_ms, st.cpu_constants_ms, png.c_str());
+      pictures.push_back(
+          {{"output", png}, {"mode", gl::to_string(shot.mode)}, {"frame_ms", st.frame_ms}});
+    }
+  } catch (const std::runtime_error& e) {
+    log("no pictures: %s\n", e.what());
+  }
+  summary_["pictures"] = pictures;
+}
+
+// The viewer on the glossy file (this process becomes `prt view`), when asked for or when a
+// display and a terminal are there outside CI.
+void Demo::open_viewer() const {
+  const std::string glossy_cpca = out_path("glossy.cpca");
+  const bool display = std::getenv("DISPLAY") != nullptr && *std::getenv("DISPLAY") != 0;
+  const bool view = o_.view == "yes" || (o_.view == "auto" && display && !o_.json &&
+                                         isatty(STDIN_FILENO) && std::getenv("CI") == nullptr);
+  if (!view) {
+    log("pictures are in %s; open the viewer with: build/host/prt view %s --up %c\n",
+        o_.out_dir.c_str(), glossy_cpca.c_str(), up_);
+    return;
+  }
+  log("opening the viewer: prt view %s --up %c\n", glossy_cpca.c_str(), up_);
+  std::fflush(stdout);
+  const std::string up_arg(1, up_);
+  execl("/proc/self/exe", "prt", "view", glossy_cpca.c_str(), "--up", up_arg.c_str(),
+        static_cast<char*>(nullptr));
+  throw std::runtime_error(std::string("cannot start the viewer: ") + std::strerror(errno));
+}
+
 }  // namespace
 
 void register_demo(CLI::App& app) {
@@ -57,18 +315,8 @@ void register_demo(CLI::App& app) {
       app.add_subcommand("demo",
                          "The main job on the built-in default scene (the Stanford bunny if "
                          "meshes/fetch_bunny.sh has fetched it, else a generated scene)");
-  struct Opts {
-    std::string mesh, scheme = "loop", device, out_dir = "out/demo";
-    std::size_t subdivide_to = 20000;
-    int order = 10;
-    int rays = 256;
-    int bake_order = 5;
-    std::size_t clusters = 256;
-    int pca = 8;
-    bool json = false;
-    std::string view = "auto", up;
-  };
-  auto o = std::make_shared<Opts>();
+
+  auto o = std::make_shared<DemoOptions>();
   cmd->add_option("--mesh", o->mesh, "Mesh file instead of the default scene");
   cmd->add_option("--subdivide-to", o->subdivide_to, "Vertex count to subdivide up to")
       ->check(CLI::PositiveNumber)
@@ -107,204 +355,7 @@ void register_demo(CLI::App& app) {
                   "otherwise)")
       ->check(CLI::IsMember({"x", "y", "z"}));
   cmd->add_flag("--json", o->json, "Print a JSON summary on stdout");
-  cmd->callback([o] {
-    nlohmann::json summary;
-    auto log = [&](const char* fmt, auto... args) {
-      if (!o->json) std::printf(fmt, args...);
-    };
-
-    // 1. The scene.
-    auto t0 = std::chrono::steady_clock::now();
-    std::string source = o->mesh.empty() ? default_mesh_path() : o->mesh;
-    Mesh mesh;
-    if (source.empty()) {
-      mesh = make_mesh("plane_occluder");
-      source = "generated:plane_occluder";
-      log("scene: generated plane under an occluder (run meshes/fetch_bunny.sh for the bunny)\n");
-      summary["validation"] = nullptr;
-    } else {
-      LoadedMesh loaded = load_mesh(source);
-      print_report(source, loaded.report);
-      mesh = std::move(loaded.mesh);
-      summary["validation"] = report_json(loaded.report);
-      log("scene: %s (%zu vertices, %zu triangles, %zu validation warning(s))\n", source.c_str(),
-          mesh.positions.size(), mesh.triangles.size(), loaded.report.issues.size());
-    }
-    summary["mesh"] = source;
-    const bool bunny = o->mesh.empty() && source != "generated:plane_occluder";
-    const char up = o->up.empty() ? (bunny ? 'y' : 'z') : o->up[0];
-    summary["vertices_in"] = mesh.positions.size();
-    summary["load_seconds"] = seconds_since(t0);
-
-    // 2. Dense enough for per-vertex transfer.
-    t0 = std::chrono::steady_clock::now();
-    const auto scheme =
-        o->scheme == "butterfly" ? SubdivisionScheme::Butterfly : SubdivisionScheme::Loop;
-    mesh = subdivide_to(mesh, o->subdivide_to, scheme);
-    compute_frames(mesh);
-    const double subdiv_s = seconds_since(t0);
-    std::filesystem::create_directories(o->out_dir);
-    const std::string mesh_out = (std::filesystem::path(o->out_dir) / "mesh.ply").string();
-    save_mesh(mesh_out, mesh);
-    log("subdivided (%s) to %zu vertices, %zu triangles, frames built, in %.2f s -> %s\n",
-        o->scheme.c_str(), mesh.positions.size(), mesh.triangles.size(), subdiv_s,
-        mesh_out.c_str());
-    summary["vertices"] = mesh.positions.size();
-    summary["triangles"] = mesh.triangles.size();
-    summary["subdivide_seconds"] = subdiv_s;
-    summary["mesh_output"] = mesh_out;
-
-    // 3. OpenCL: the devices, then SH at every vertex normal on the device against the twin.
-    const auto devices = cl::list_devices();
-    nlohmann::json devs = nlohmann::json::array();
-    for (const auto& d : devices) devs.push_back(device_json(d));
-    summary["devices"] = devs;
-    log("OpenCL devices: %zu\n", devices.size());
-    for (std::size_t i = 0; i < devices.size(); ++i)
-      log("  %zu: %s (%s, %u compute units)\n", i, devices[i].name.c_str(), devices[i].type.c_str(),
-          devices[i].compute_units);
-    const auto chosen = cl::select_devices(o->device);
-    cl::Device device(chosen.front());
-    t0 = std::chrono::steady_clock::now();
-    const auto on_device = evaluate_sh_device(device, o->order, mesh.normals);
-    const double device_s = seconds_since(t0);
-    t0 = std::chrono::steady_clock::now();
-    const auto on_cpu = evaluate_sh_twin(o->order, mesh.normals);
-    const double twin_s = seconds_since(t0);
-    double max_diff = 0;
-    for (std::size_t i = 0; i < on_cpu.size(); ++i)
-      max_diff = std::max(max_diff, static_cast<double>(std::abs(on_device[i] - on_cpu[i])));
-    const bool agree = max_diff <= kDeviceTwinTolerance;
-    log("SH order %d at %zu normals on '%s': %.3f s (incl. kernel build), CPU twin %.3f s, "
-        "max |device - twin| = %.2e (%s, tolerance %.0e)\n",
-        o->order, mesh.normals.size(), chosen.front().name.c_str(), device_s, twin_s, max_diff,
-        agree ? "agree" : "DISAGREE", kDeviceTwinTolerance);
-    summary["sh_kernel"] = {{"device", chosen.front().name},
-                            {"order", o->order},
-                            {"directions", mesh.normals.size()},
-                            {"device_seconds", device_s},
-                            {"twin_seconds", twin_s},
-                            {"max_abs_difference", max_diff},
-                            {"agree", agree}};
-
-    // 4. The SH core's accuracy at the orders the project relies on.
-    nlohmann::json ortho = nlohmann::json::array();
-    for (int n : {10, 20, 31}) {
-      const auto r = sh::orthonormality_error(n);
-      ortho.push_back({{"order", n}, {"max_abs_error", r.max_abs_error}});
-      log("SH orthonormality at %d bands: max |G - I| = %.2e\n", n, r.max_abs_error);
-    }
-    summary["orthonormality"] = ortho;
-
-    // 5. The bake: diffuse shadowed transfer vectors, then glossy exiting-radiance matrices.
-    nlohmann::json bakes = nlohmann::json::array();
-    for (const bool glossy : {false, true}) {
-      BakeOptions bo;
-      bo.order = o->bake_order;
-      bo.rays = o->rays;
-      bo.device = o->device;
-      bo.kind = glossy ? TransferKind::Exit : TransferKind::Diffuse;
-      bo.material = parse_material(glossy ? "phong:16" : "lambert", {0.8f, 0.8f, 0.8f});
-      bo.up = up;
-      BakeStats stats;
-      const BakeFile file = bake(mesh, bo, &stats);
-      const std::string path =
-          (std::filesystem::path(o->out_dir) / (glossy ? "glossy.prtb" : "diffuse.prtb")).string();
-      write_bake(path, file);
-      // 6. The compression the renderer reads: iterative CPCA of the same transfer.
-      cpca::Options co;
-      co.clusters = o->clusters;
-      co.pca = o->pca;
-      cpca::Stats cs;
-      const cpca::Model model = compress_bake(file, co, &cs);
-      const std::string cpca_path =
-          (std::filesystem::path(o->out_dir) / (glossy ? "glossy.cpca" : "diffuse.cpca")).string();
-      write_cpca(cpca_path, make_cpca_file(file, model, cs, co, true));
-      log("baked %s transfer (%u x %u per vertex, %d rays) in %.2f s, %.2f Mrays/s -> %s\n",
-          glossy ? "glossy exit" : "diffuse", file.header.rows(), file.header.cols(), bo.rays,
-          stats.seconds, static_cast<double>(stats.rays) / stats.seconds * 1e-6, path.c_str());
-      log("compressed it (iterative CPCA, %zu clusters, n' = %d) in %.2f s, relative squared "
-          "error %.3e, %.1fx smaller -> %s\n",
-          model.clusters, model.max_pca, cs.seconds, cs.relative_error,
-          static_cast<double>(file.transfer.size()) / cpca::storage_floats(model),
-          cpca_path.c_str());
-      bakes.push_back({{"output", path},
-                       {"kind", to_string(bo.kind)},
-                       {"seconds", stats.seconds},
-                       {"rays", stats.rays},
-                       {"compressed",
-                        {{"output", cpca_path},
-                         {"clusters", model.clusters},
-                         {"pca", model.max_pca},
-                         {"seconds", cs.seconds},
-                         {"relative_error", cs.relative_error},
-                         {"iterations", cs.iterations}}}});
-    }
-    summary["bakes"] = bakes;
-
-    // 7. Pictures of both files (render/gl/scene.h), then the viewer.
-    const std::string glossy_cpca = (std::filesystem::path(o->out_dir) / "glossy.cpca").string();
-    const std::string diffuse_cpca = (std::filesystem::path(o->out_dir) / "diffuse.cpca").string();
-    nlohmann::json pictures = nlohmann::json::array();
-    try {
-      const std::unique_ptr<gl::Context> context = open_hidden_context(1280, 720);
-      struct Shot {
-        const std::string* file;
-        const char* name;
-        gl::Mode mode;
-        double yaw;
-      };
-      const Shot shots[] = {{&glossy_cpca, "glossy", gl::Mode::Multipass, 0},
-                            {&glossy_cpca, "glossy_turned", gl::Mode::Multipass, 150},
-                            {&diffuse_cpca, "diffuse", gl::Mode::Multipass, 0},
-                            {&glossy_cpca, "glossy_clusters", gl::Mode::Clusters, 0},
-                            {&glossy_cpca, "glossy_error", gl::Mode::Error, 0}};
-      std::string loaded;
-      CpcaFile cf;
-      std::unique_ptr<gl::Scene> scene;
-      for (const Shot& shot : shots) {
-        if (loaded != *shot.file) {
-          scene.reset();
-          cf = read_cpca(*shot.file);
-          scene = std::make_unique<gl::Scene>(cf, lighting::builtin_environment(), up);
-          loaded = *shot.file;
-        }
-        gl::FrameSettings fs;
-        fs.mode = shot.mode;
-        fs.light = gl::light_rotation(shot.yaw, 0, up);
-        gl::FrameStats st;
-        const render::Rgb8Image image = scene->render_image(fs, 960, 540, &st);
-        const std::string png =
-            (std::filesystem::path(o->out_dir) / (std::string(shot.name) + ".png")).string();
-        render::write_png(png, image);
-        log("rendered %s (%s, 960x540, %.1f ms, CPU constants %.2f ms) -> %s\n", shot.name,
-            gl::to_string(shot.mode), st.frame_ms, st.cpu_constants_ms, png.c_str());
-        pictures.push_back(
-            {{"output", png}, {"mode", gl::to_string(shot.mode)}, {"frame_ms", st.frame_ms}});
-      }
-    } catch (const std::runtime_error& e) {
-      log("no pictures: %s\n", e.what());
-    }
-    summary["pictures"] = pictures;
-    if (o->json) print_json(summary);
-    if (!agree)
-      throw std::runtime_error("device '" + chosen.front().name +
-                               "': its SH evaluation disagrees with the CPU twin");
-    const bool display = std::getenv("DISPLAY") != nullptr && *std::getenv("DISPLAY") != 0;
-    const bool view = o->view == "yes" || (o->view == "auto" && display && !o->json &&
-                                           isatty(STDIN_FILENO) && std::getenv("CI") == nullptr);
-    if (!view) {
-      log("pictures are in %s; open the viewer with: build/host/prt view %s --up %c\n",
-          o->out_dir.c_str(), glossy_cpca.c_str(), up);
-      return;
-    }
-    log("opening the viewer: prt view %s --up %c\n", glossy_cpca.c_str(), up);
-    std::fflush(stdout);
-    const std::string up_arg(1, up);
-    execl("/proc/self/exe", "prt", "view", glossy_cpca.c_str(), "--up", up_arg.c_str(),
-          static_cast<char*>(nullptr));
-    throw std::runtime_error(std::string("cannot start the viewer: ") + std::strerror(errno));
-  });
+  cmd->callback([o] { Demo(*o).run(); });
 }
 
 }  // namespace prt::cli
