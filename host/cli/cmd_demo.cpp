@@ -225,8 +225,7 @@ void Demo::bake_and_compress() {
     log("compressed it (iterative CPCA, %zu clusters, n' = %d) in %.2f s, relative squared "
         "error %.3e, %.1fx smaller -> %s\n",
         model.clusters, model.max_pca, cs.seconds, cs.relative_error,
-        static_cast<double>(file.transfer.size()) / cpca::storage_floats(model),
-        cpca_path.c_str());
+        static_cast<double>(file.transfer.size()) / cpca::storage_floats(model), cpca_path.c_str());
     bakes.push_back({{"output", path},
                      {"kind", to_string(bo.kind)},
                      {"seconds", stats.seconds},

@@ -506,11 +506,9 @@ void Tradeoff::measure_references() {
     }
   for (auto& [key, gr] : groups) {
     const Pending& q = *gr.first;
-    ReferenceOptions ro;
-    ro.material = q.material;
-    ro.bounces = q.bounces;
-    ro.samples = o_.reference_samples;
-    ro.seed = o_.seed + 17;
+    // The sweeps bake with shadows.
+    const ReferenceOptions ro = scene_reference_options(
+        q.material, q.bounces, true, o_.reference_samples, o_.seed + kReferencePathSeedOffset);
     const Samples& s = q.glossy ? glossy_samples_ : diffuse_samples_;
     gr.set = reference_radiance_set(mesh_, s.vertices, s.views, lights_[q.env].reference,
                                     gr.sh_lights, ro);

@@ -138,6 +138,17 @@ double compression_radiance_error(const BakeFile& bake, const cpca::Model& model
   return relative_rms(sample_radiance(bake, &model, s, l), sample_radiance(bake, nullptr, s, l));
 }
 
+ReferenceOptions scene_reference_options(const Material& material, int bounces, bool shadows,
+                                         std::size_t samples, std::uint64_t path_seed) {
+  ReferenceOptions ro;
+  ro.material = material;
+  ro.bounces = bounces;
+  ro.shadows = shadows;
+  ro.samples = samples;
+  ro.seed = path_seed;
+  return ro;
+}
+
 BakeCheck check_bake(const BakeFile& bake, const cpca::Model* model, const Material& material,
                      const lighting::Environment& env, sh::Window window, std::size_t count,
                      std::size_t samples, std::uint64_t seed) {
@@ -148,12 +159,8 @@ BakeCheck check_bake(const BakeFile& bake, const cpca::Model* model, const Mater
   const Samples s = pick_samples(bake.mesh, count, glossy, seed, h.up);
   const lighting::Lighting l =
       lighting::scene_lighting(env, static_cast<int>(h.light_order), h.up, window);
-  ReferenceOptions ro;
-  ro.material = material;
-  ro.bounces = static_cast<int>(h.bounces);
-  ro.shadows = h.shadows;
-  ro.samples = samples;
-  ro.seed = seed + 17;
+  const ReferenceOptions ro = scene_reference_options(
+      material, static_cast<int>(h.bounces), h.shadows, samples, seed + kReferencePathSeedOffset);
   const ReferenceResult ref =
       reference_radiance(bake.mesh, s.vertices, s.views, reference_environment(env, h.up), ro);
   BakeCheck c;

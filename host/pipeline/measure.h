@@ -69,6 +69,15 @@ double compression_radiance_error(const BakeFile& bake, const cpca::Model& model
                                   const lighting::Lighting& l, std::size_t count,
                                   std::uint64_t seed);
 
+// The reference's paths use the sample seed plus this offset unless told otherwise (prt
+// reference --reference-seed), so that they do not repeat the sample choice's stream.
+inline constexpr std::uint64_t kReferencePathSeedOffset = 17;
+
+// The reference's options for a PRT file's scene: its material (with albedo), bounces and
+// shadows, `samples` paths per pair drawn with `path_seed`, environment sampling on.
+ReferenceOptions scene_reference_options(const Material& material, int bounces, bool shadows,
+                                         std::size_t samples, std::uint64_t path_seed);
+
 // A bake's total error as `prt reference` measures it: relative_rms of the PRT radiance (the
 // CPCA reconstruction when `model` is given, else the uncompressed transfer) under
 // lighting::scene_lighting(env, light order, the file's up, window) against the reference with
