@@ -233,22 +233,232 @@ std::vector<std::size_t> parse_list(const std::string& text, const char* option)
 
 }  // namespace
 
+namespace {
+
+// The options of `prt bench compress`.
+struct CompressBenchOptions {
+  std::string in, out_dir = "bench-out", pcas = "0,1,2,4,8,16", clusters = "1,4,16,64,256";
+  std::string curve_method = "iterative";
+  int curve_iterations = 4;
+  std::size_t main_clusters = 256;
+  int main_pca = 8;
+  int max_iterations = 20;
+  std::uint64_t seed = 1;
+  bool json = false;
+};
+// One run of `prt bench compress` on one bake: the sections of its report, in order, each
+// adding its points.
+class CompressBench {
+ public:
+  explicit CompressBench(const CompressBenchOptions& options) : o(&options) {
+    pcas = parse_list(o->pcas, "--pca-list");
+    clusters = parse_list(o->clusters, "--cluster-list");
+    bake = read_bake(o->in);
+    if (bake.header.vertices == 0) throw InputError(o->in, "the bake has no vertices");
+    std::filesystem::create_directories(o->out_dir);
+    P = bake.header.vertices;
+    D = cpca_point_dims(bake.header);
+    std::printf("# CPCA benchmark: %s, %zu vertices x %zu floats (%s, %u channel(s), %u x %u)\n\n",
+                o->in.c_str(), P, D, to_string(bake.header.kind), bake.header.channels,
+                bake.header.rows(), bake.header.cols());
+  }
+  void run() {
+    main_comparison();
+    equal_cost();
+    if (bake.header.channels == 3) channels();
+    error_storage();
+    write_outputs();
+  }
+
+ private:
+  void main_comparison();
+  void equal_cost();
+  void channels();
+  void error_storage();
+  void write_outputs() const;
+
+  const CompressBenchOptions* o;
+  std::vector<std::size_t> pcas, clusters;
+  BakeFile bake;
+  std::size_t P = 0, D = 0;
+  std::vector<Point> points;
+  Point iterative;  // the main comparison's iterative CPCA
+  double full = 0;  // uncompressed floats
+  std::string png;  // the error-storage chart
+};
+
+// 1. Main comparison at m_c, n'.
+void CompressBench::main_comparison() {
+  const Point vq_static =
+      measure(bake, "main", o->main_clusters, o->main_pca, cpca::Method::Static, 0, o->seed);
+  iterative = measure(bake, "main", o->main_clusters, o->main_pca, cpca::Method::Iterative,
+                      o->max_iterations, o->seed);
+  points.push_back(vq_static);
+  points.push_back(iterative);
+  std::printf("## VQ + static PCA against iterative CPCA (m_c = %zu, n' = %d)\n\n",
+              o->main_clusters, o->main_pca);
+  std::printf("| method | seconds | iterations | squared error | relative error |\n");
+  std::printf("|---|---:|---:|---:|---:|\n");
+  for (const Point* p : {&vq_static, static_cast<const Point*>(&iterative)})
+    std::printf("| %s | %.2f | %d | %.6g | %.4e |\n",
+                p->method == "static" ? "VQ + static PCA" : "iterative CPCA", p->seconds,
+                p->iterations, p->squared_error, p->relative_error);
+  std::printf("\nIterative / static squared error: %.3f\n\n",
+              iterative.squared_error / std::max(vq_static.squared_error, 1e-300));
+}
+
+// 2. Equal render cost. Per vertex the GPU forms e_p from n' + 1 N_r-vectors; per frame the
+// CPU computes m_c (n' + 1) of them. Global PCA with n' vectors costs the same per vertex as
+// CPCA (it has n' + 1 constants; CPU cost is lower); VQ costs less per vertex (1), so it gets
+// the same CPU constants as CPCA: m_c (n' + 1) clusters.
+void CompressBench::equal_cost() {
+  const std::size_t vq_clusters = o->main_clusters * static_cast<std::size_t>(o->main_pca + 1);
+  const Point pca = measure(bake, "equal", 1, o->main_pca, cpca::Method::Static, 0, o->seed);
+  const Point vq = measure(bake, "equal", vq_clusters, 0, cpca::Method::Vq, 0, o->seed);
+  points.push_back(pca);
+  points.push_back(vq);
+  std::printf("## Equal render cost\n\n");
+  std::printf(
+      "| representation | m_c | n' | GPU N_r-vectors per vertex | CPU constants per frame "
+      "| storage floats | relative error | seconds |\n");
+  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|\n");
+  const auto row = [](const char* name, const Point& p) {
+    std::printf("| %s | %zu | %d | %d | %zu | %.0f | %.4e | %.2f |\n", name, p.clusters, p.pca,
+                p.pca + 1, p.clusters * static_cast<std::size_t>(p.pca + 1), p.storage,
+                p.relative_error, p.seconds);
+  };
+  row("global PCA", pca);
+  row("VQ", vq);
+  row("CPCA (iterative)", iterative);
+  std::printf("\n");
+}
+
+// 2b. Colour channels: one point per vertex with the channels concatenated (what prt
+// compress does: shared clusters and weights) against each channel compressed on its own
+// (its own clusters, vectors and weights), at the same m_c and n', and with a third of the
+// clusters per channel (the same cluster constants in all).
+void CompressBench::channels() {
+  const std::size_t Dc = D / 3;
+  std::vector<float> channel(P * Dc);
+  const auto per_channel = [&](std::size_t m) {
+    Point sum{"channels", m, o->main_pca, "iterative", 0, 0, 0, 0, 0};
+    double norm = 0;
+    for (std::size_t c = 0; c < 3; ++c) {
+      for (std::size_t p = 0; p < P; ++p)
+        std::copy_n(bake.transfer.data() + p * D + c * Dc, Dc, channel.data() + p * Dc);
+      cpca::Options co;
+      co.clusters = m;
+      co.pca = o->main_pca;
+      co.max_iterations = o->max_iterations;
+      co.seed = o->seed;
+      cpca::Stats st;
+      const cpca::Model model = cpca::compress(channel.data(), P, Dc, co, &st);
+      sum.storage += cpca::storage_floats(model);
+      sum.squared_error += st.squared_error;
+      norm += st.data_squared_norm;
+      sum.seconds += st.seconds;
+      sum.iterations = std::max(sum.iterations, st.iterations);
+    }
+    sum.relative_error = norm > 0 ? sum.squared_error / norm : 0;
+    return sum;
+  };
+  const Point same = per_channel(o->main_clusters);
+  const Point third = per_channel(std::max<std::size_t>(1, o->main_clusters / 3));
+  points.push_back(same);
+  points.push_back(third);
+  std::printf("## Colour channels (m_c = %zu, n' = %d)\n\n", o->main_clusters, o->main_pca);
+  std::printf(
+      "| channels | clusters per channel | storage floats | relative error | seconds "
+      "|\n|---|---:|---:|---:|---:|\n");
+  std::printf("| concatenated (shared clusters and weights) | %zu | %.0f | %.4e | %.2f |\n",
+              iterative.clusters, iterative.storage, iterative.relative_error, iterative.seconds);
+  std::printf("| independent | %zu | %.0f | %.4e | %.2f |\n", same.clusters, same.storage,
+              same.relative_error, same.seconds);
+  std::printf("| independent | %zu | %.0f | %.4e | %.2f |\n\n", third.clusters, third.storage,
+              third.relative_error, third.seconds);
+}
+
+// 3. Error against storage.
+void CompressBench::error_storage() {
+  const cpca::Method curve =
+      o->curve_method == "static" ? cpca::Method::Static : cpca::Method::Iterative;
+  plot::Chart chart;
+  chart.title = "CPCA: squared error against storage";
+  chart.x_label = "storage (floats)";
+  chart.y_label = "total squared error";
+  chart.log_x = chart.log_y = true;
+  std::printf("## Error against storage (%s%s)\n\n", o->curve_method.c_str(),
+              curve == cpca::Method::Iterative
+                  ? (", at most " + std::to_string(o->curve_iterations) + " passes").c_str()
+                  : "");
+  std::printf(
+      "| n' | m_c | storage floats | compression | squared error | relative error | "
+      "seconds |\n|---:|---:|---:|---:|---:|---:|---:|\n");
+  full = uncompressed_floats(P, D);
+  for (std::size_t n : pcas) {
+    plot::Series s;
+    s.label = "n' = " + std::to_string(n);
+    for (std::size_t m : clusters) {
+      if (m > P) continue;
+      const Point p = measure(bake, "curve", m, static_cast<int>(n),
+                              n == 0 ? cpca::Method::Vq : curve, o->curve_iterations, o->seed);
+      points.push_back(p);
+      s.x.push_back(p.storage);
+      s.y.push_back(p.squared_error);
+      std::printf("| %zu | %zu | %.0f | %.1fx | %.6g | %.4e | %.2f |\n", n, p.clusters, p.storage,
+                  full / p.storage, p.squared_error, p.relative_error, p.seconds);
+      std::fflush(stdout);
+    }
+    chart.series.push_back(std::move(s));
+  }
+  plot::Series raw;
+  raw.label = "uncompressed (error 0, drawn at 1e-6 of |data|^2)";
+  raw.x = {full};
+  // The uncompressed point has zero error, which a log axis cannot show: it is drawn at a
+  // floor one millionth of the data's squared norm, and the legend says so.
+  raw.y = {1e-6 * iterative.squared_error / std::max(iterative.relative_error, 1e-300)};
+  raw.lines = false;
+  raw.marker = plot::Marker::Diamond;
+  chart.series.push_back(raw);
+  png = (std::filesystem::path(o->out_dir) / "cpca_error_storage.png").string();
+  plot::write_png(png, chart);
+}
+
+// The CSV of every point, and with --json the points on stdout.
+void CompressBench::write_outputs() const {
+  std::string csv =
+      "series,clusters,pca,method,storage_floats,squared_error,relative_error,seconds,"
+      "iterations\n";
+  for (const Point& p : points) csv += csv_line(p);
+  const std::string csv_path = (std::filesystem::path(o->out_dir) / "cpca_tradeoff.csv").string();
+  write_file_atomically(csv_path, csv.data(), csv.size());
+  std::printf("\nuncompressed: %.0f floats. Wrote %s and %s\n", full, png.c_str(),
+              csv_path.c_str());
+  if (o->json) {
+    nlohmann::json all = nlohmann::json::array();
+    for (const Point& p : points)
+      all.push_back({{"series", p.series},
+                     {"clusters", p.clusters},
+                     {"pca", p.pca},
+                     {"method", p.method},
+                     {"storage_floats", p.storage},
+                     {"squared_error", p.squared_error},
+                     {"relative_error", p.relative_error},
+                     {"seconds", p.seconds},
+                     {"iterations", p.iterations}});
+    print_json(all);
+  }
+}
+
+}  // namespace
+
 void register_bench_compress(CLI::App& bench) {
   auto* cmd = bench.add_subcommand(
       "compress",
       "CPCA error against storage, VQ+static PCA against iterative CPCA, and PCA / VQ / CPCA "
       "at equal render cost, on one bake");
-  struct Opts {
-    std::string in, out_dir = "bench-out", pcas = "0,1,2,4,8,16", clusters = "1,4,16,64,256";
-    std::string curve_method = "iterative";
-    int curve_iterations = 4;
-    std::size_t main_clusters = 256;
-    int main_pca = 8;
-    int max_iterations = 20;
-    std::uint64_t seed = 1;
-    bool json = false;
-  };
-  auto o = std::make_shared<Opts>();
+
+  auto o = std::make_shared<CompressBenchOptions>();
   cmd->add_option("BAKE", o->in, "Bake file (.prtb); docs/cpca.md uses the bunny glossy 25 x 25")
       ->required();
   cmd->add_option("--out-dir", o->out_dir,
@@ -271,174 +481,7 @@ void register_bench_compress(CLI::App& bench) {
       ->capture_default_str();
   cmd->add_option("--seed", o->seed, "Seed")->capture_default_str();
   cmd->add_flag("--json", o->json, "Print every measured point as JSON on stdout");
-  cmd->callback([o] {
-    const std::vector<std::size_t> pcas = parse_list(o->pcas, "--pca-list");
-    const std::vector<std::size_t> clusters = parse_list(o->clusters, "--cluster-list");
-    const BakeFile bake = read_bake(o->in);
-    if (bake.header.vertices == 0) throw InputError(o->in, "the bake has no vertices");
-    std::filesystem::create_directories(o->out_dir);
-    const std::size_t P = bake.header.vertices;
-    const std::size_t D = cpca_point_dims(bake.header);
-    std::printf("# CPCA benchmark: %s, %zu vertices x %zu floats (%s, %u channel(s), %u x %u)\n\n",
-                o->in.c_str(), P, D, to_string(bake.header.kind), bake.header.channels,
-                bake.header.rows(), bake.header.cols());
-
-    std::vector<Point> points;
-    // 1. Main comparison at m_c, n'.
-    const Point vq_static =
-        measure(bake, "main", o->main_clusters, o->main_pca, cpca::Method::Static, 0, o->seed);
-    const Point iterative = measure(bake, "main", o->main_clusters, o->main_pca,
-                                    cpca::Method::Iterative, o->max_iterations, o->seed);
-    points.push_back(vq_static);
-    points.push_back(iterative);
-    std::printf("## VQ + static PCA against iterative CPCA (m_c = %zu, n' = %d)\n\n",
-                o->main_clusters, o->main_pca);
-    std::printf("| method | seconds | iterations | squared error | relative error |\n");
-    std::printf("|---|---:|---:|---:|---:|\n");
-    for (const Point* p : {&vq_static, &iterative})
-      std::printf("| %s | %.2f | %d | %.6g | %.4e |\n",
-                  p->method == "static" ? "VQ + static PCA" : "iterative CPCA", p->seconds,
-                  p->iterations, p->squared_error, p->relative_error);
-    std::printf("\nIterative / static squared error: %.3f\n\n",
-                iterative.squared_error / std::max(vq_static.squared_error, 1e-300));
-
-    // 2. Equal render cost. Per vertex the GPU forms e_p from n' + 1 N_r-vectors; per frame the
-    // CPU computes m_c (n' + 1) of them. Global PCA with n' vectors costs the same per vertex as
-    // CPCA (it has n' + 1 constants; CPU cost is lower); VQ costs less per vertex (1), so it gets
-    // the same CPU constants as CPCA: m_c (n' + 1) clusters.
-    const std::size_t vq_clusters = o->main_clusters * static_cast<std::size_t>(o->main_pca + 1);
-    const Point pca = measure(bake, "equal", 1, o->main_pca, cpca::Method::Static, 0, o->seed);
-    const Point vq = measure(bake, "equal", vq_clusters, 0, cpca::Method::Vq, 0, o->seed);
-    points.push_back(pca);
-    points.push_back(vq);
-    std::printf("## Equal render cost\n\n");
-    std::printf(
-        "| representation | m_c | n' | GPU N_r-vectors per vertex | CPU constants per frame "
-        "| storage floats | relative error | seconds |\n");
-    std::printf("|---|---:|---:|---:|---:|---:|---:|---:|\n");
-    const auto row = [](const char* name, const Point& p) {
-      std::printf("| %s | %zu | %d | %d | %zu | %.0f | %.4e | %.2f |\n", name, p.clusters, p.pca,
-                  p.pca + 1, p.clusters * static_cast<std::size_t>(p.pca + 1), p.storage,
-                  p.relative_error, p.seconds);
-    };
-    row("global PCA", pca);
-    row("VQ", vq);
-    row("CPCA (iterative)", iterative);
-    std::printf("\n");
-
-    // 2b. Colour channels: one point per vertex with the channels concatenated (what prt
-    // compress does: shared clusters and weights) against each channel compressed on its own
-    // (its own clusters, vectors and weights), at the same m_c and n', and with a third of the
-    // clusters per channel (the same cluster constants in all).
-    if (bake.header.channels == 3) {
-      const std::size_t Dc = D / 3;
-      std::vector<float> channel(P * Dc);
-      const auto per_channel = [&](std::size_t m) {
-        Point sum{"channels", m, o->main_pca, "iterative", 0, 0, 0, 0, 0};
-        double norm = 0;
-        for (std::size_t c = 0; c < 3; ++c) {
-          for (std::size_t p = 0; p < P; ++p)
-            std::copy_n(bake.transfer.data() + p * D + c * Dc, Dc, channel.data() + p * Dc);
-          cpca::Options co;
-          co.clusters = m;
-          co.pca = o->main_pca;
-          co.max_iterations = o->max_iterations;
-          co.seed = o->seed;
-          cpca::Stats st;
-          const cpca::Model model = cpca::compress(channel.data(), P, Dc, co, &st);
-          sum.storage += cpca::storage_floats(model);
-          sum.squared_error += st.squared_error;
-          norm += st.data_squared_norm;
-          sum.seconds += st.seconds;
-          sum.iterations = std::max(sum.iterations, st.iterations);
-        }
-        sum.relative_error = norm > 0 ? sum.squared_error / norm : 0;
-        return sum;
-      };
-      const Point same = per_channel(o->main_clusters);
-      const Point third = per_channel(std::max<std::size_t>(1, o->main_clusters / 3));
-      points.push_back(same);
-      points.push_back(third);
-      std::printf("## Colour channels (m_c = %zu, n' = %d)\n\n", o->main_clusters, o->main_pca);
-      std::printf(
-          "| channels | clusters per channel | storage floats | relative error | seconds "
-          "|\n|---|---:|---:|---:|---:|\n");
-      std::printf("| concatenated (shared clusters and weights) | %zu | %.0f | %.4e | %.2f |\n",
-                  iterative.clusters, iterative.storage, iterative.relative_error,
-                  iterative.seconds);
-      std::printf("| independent | %zu | %.0f | %.4e | %.2f |\n", same.clusters, same.storage,
-                  same.relative_error, same.seconds);
-      std::printf("| independent | %zu | %.0f | %.4e | %.2f |\n\n", third.clusters, third.storage,
-                  third.relative_error, third.seconds);
-    }
-
-    // 3. Error against storage.
-    const cpca::Method curve =
-        o->curve_method == "static" ? cpca::Method::Static : cpca::Method::Iterative;
-    plot::Chart chart;
-    chart.title = "CPCA: squared error against storage";
-    chart.x_label = "storage (floats)";
-    chart.y_label = "total squared error";
-    chart.log_x = chart.log_y = true;
-    std::printf("## Error against storage (%s%s)\n\n", o->curve_method.c_str(),
-                curve == cpca::Method::Iterative
-                    ? (", at most " + std::to_string(o->curve_iterations) + " passes").c_str()
-                    : "");
-    std::printf(
-        "| n' | m_c | storage floats | compression | squared error | relative error | "
-        "seconds |\n|---:|---:|---:|---:|---:|---:|---:|\n");
-    const double full = uncompressed_floats(P, D);
-    for (std::size_t n : pcas) {
-      plot::Series s;
-      s.label = "n' = " + std::to_string(n);
-      for (std::size_t m : clusters) {
-        if (m > P) continue;
-        const Point p = measure(bake, "curve", m, static_cast<int>(n),
-                                n == 0 ? cpca::Method::Vq : curve, o->curve_iterations, o->seed);
-        points.push_back(p);
-        s.x.push_back(p.storage);
-        s.y.push_back(p.squared_error);
-        std::printf("| %zu | %zu | %.0f | %.1fx | %.6g | %.4e | %.2f |\n", n, p.clusters, p.storage,
-                    full / p.storage, p.squared_error, p.relative_error, p.seconds);
-        std::fflush(stdout);
-      }
-      chart.series.push_back(std::move(s));
-    }
-    plot::Series raw;
-    raw.label = "uncompressed (error 0, drawn at 1e-6 of |data|^2)";
-    raw.x = {full};
-    // The uncompressed point has zero error, which a log axis cannot show: it is drawn at a
-    // floor one millionth of the data's squared norm, and the legend says so.
-    raw.y = {1e-6 * iterative.squared_error / std::max(iterative.relative_error, 1e-300)};
-    raw.lines = false;
-    raw.marker = plot::Marker::Diamond;
-    chart.series.push_back(raw);
-    const std::string png = (std::filesystem::path(o->out_dir) / "cpca_error_storage.png").string();
-    plot::write_png(png, chart);
-
-    std::string csv =
-        "series,clusters,pca,method,storage_floats,squared_error,relative_error,seconds,"
-        "iterations\n";
-    for (const Point& p : points) csv += csv_line(p);
-    const std::string csv_path = (std::filesystem::path(o->out_dir) / "cpca_tradeoff.csv").string();
-    write_file_atomically(csv_path, csv.data(), csv.size());
-    std::printf("\nuncompressed: %.0f floats. Wrote %s and %s\n", full, png.c_str(),
-                csv_path.c_str());
-    if (o->json) {
-      nlohmann::json all = nlohmann::json::array();
-      for (const Point& p : points)
-        all.push_back({{"series", p.series},
-                       {"clusters", p.clusters},
-                       {"pca", p.pca},
-                       {"method", p.method},
-                       {"storage_floats", p.storage},
-                       {"squared_error", p.squared_error},
-                       {"relative_error", p.relative_error},
-                       {"seconds", p.seconds},
-                       {"iterations", p.iterations}});
-      print_json(all);
-    }
-  });
+  cmd->callback([o] { CompressBench(*o).run(); });
 }
 
 }  // namespace prt::cli
