@@ -293,19 +293,102 @@ nlohmann::json stats_json(const std::string& path, const gl::Scene& scene, const
           {"gl_version", info.version}};
 }
 
+// The options of `prt view`.
+struct ViewOptions {
+  std::string file, env, up, mode = "multipass", screenshot, camera = "30,20,3.2,40", light = "0,0",
+                             window = "none", material;
+  int width = 1280, height = 720;
+  float exposure = 0;
+  bool no_background = false, vsync = false, json = false, quiet = false;
+  long frames = 0;
+};
+
+// The viewer's window: InputError("display", ...) saying what to do when there is no display
+// with OpenGL 3.3.
+std::unique_ptr<gl::Context> open_view_window(const ViewOptions& o) {
+  gl::ContextOptions copts;
+  copts.visible = true;
+  copts.width = o.width;
+  copts.height = o.height;
+  copts.title = "prt view: " + o.file;
+  try {
+    return std::make_unique<gl::Context>(copts);
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::runtime_error& e) {
+    // Context's message already says what to do when GLFW finds no display.
+    const std::string why = e.what();
+    throw InputError("display", why.find("xvfb-run") != std::string::npos
+                                    ? why
+                                    : why +
+                                          " (the viewer needs a display with OpenGL 3.3: "
+                                          "set DISPLAY or run under xvfb-run)");
+  }
+}
+
+// The back buffer before the swap (after it its content is undefined), as a PNG.
+void write_back_buffer(const std::string& path, int width, int height) {
+  render::Rgb8Image shot;
+  shot.width = width;
+  shot.height = height;
+  shot.rgb.resize(3 * static_cast<std::size_t>(width) * static_cast<std::size_t>(height));
+  glReadBuffer(GL_BACK);
+  glPixelStorei(GL_PACK_ALIGNMENT, 1);
+  glReadPixels(0, 0, width, height, GL_RGB, GL_UNSIGNED_BYTE, shot.rgb.data());
+  render::write_png(path, render::flip_rows(shot));
+}
+
+// The frame loop: input, panel, scene and panel drawn, until the window closes or --frames
+// frames; `last` holds the last frame's figures. Returns the frames drawn.
+long run_frames(const ViewOptions& o, GLFWwindow* window, gl::Scene& scene, const PcaFigures& pca,
+                ViewState& state, gl::FrameStats& last) {
+  long frames = 0;
+  double previous = glfwGetTime();
+  while (!glfwWindowShouldClose(window) && (o.frames == 0 || frames < o.frames)) {
+    glfwPollEvents();
+    int fb_w = 0, fb_h = 0;
+    glfwGetFramebufferSize(window, &fb_w, &fb_h);
+    if (fb_w <= 0 || fb_h <= 0) {  // minimised: nothing to draw into
+      glfwWaitEventsTimeout(0.1);
+      previous = glfwGetTime();
+      continue;
+    }
+    ImGui_ImplOpenGL3_NewFrame();
+    ImGui_ImplGlfw_NewFrame();
+    ImGui::NewFrame();
+    handle_input(window, scene, state);
+    panel(scene, last, pca, state);
+
+    last = scene.render(state.settings, fb_w, fb_h, 0);
+
+    ImGui::Render();
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+    glDisable(GL_FRAMEBUFFER_SRGB);  // the panel's colours are sRGB already
+    glViewport(0, 0, fb_w, fb_h);
+    ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
+    if (!o.screenshot.empty() && frames + 1 == o.frames)
+      write_back_buffer(o.screenshot, fb_w, fb_h);
+    glfwSwapBuffers(window);
+    ++frames;
+
+    const double now = glfwGetTime();
+    const double interval = now - previous;
+    previous = now;
+    if (interval > 0) {
+      const double instant = 1.0 / interval;
+      // The first frame (shader compilation, uploads) seeds the average only when alone.
+      state.fps = frames <= 2 ? instant : (1 - kFpsSmoothing) * state.fps + kFpsSmoothing * instant;
+    }
+  }
+  return frames;
+}
+
 }  // namespace
 
 void register_view(CLI::App& app) {
   auto* cmd = app.add_subcommand("view", "Interactive viewer of a compressed transfer file");
-  struct Opts {
-    std::string file, env, up, mode = "multipass", screenshot, camera = "30,20,3.2,40",
-                               light = "0,0", window = "none", material;
-    int width = 1280, height = 720;
-    float exposure = 0;
-    bool no_background = false, vsync = false, json = false, quiet = false;
-    long frames = 0;
-  };
-  auto o = std::make_shared<Opts>();
+
+  auto o = std::make_shared<ViewOptions>();
   cmd->add_option("FILE", o->file, "Compressed transfer file (.cpca) from prt compress")
       ->required();
   cmd->add_option("--env", o->env,
@@ -371,25 +454,7 @@ void register_view(CLI::App& app) {
     lighting::Environment env =
         o->env.empty() ? lighting::builtin_environment() : lighting::load_environment(o->env);
 
-    gl::ContextOptions copts;
-    copts.visible = true;
-    copts.width = o->width;
-    copts.height = o->height;
-    copts.title = "prt view: " + o->file;
-    std::unique_ptr<gl::Context> context;
-    try {
-      context = std::make_unique<gl::Context>(copts);
-    } catch (const InputError&) {
-      throw;
-    } catch (const std::runtime_error& e) {
-      // Context's message already says what to do when GLFW finds no display.
-      const std::string why = e.what();
-      throw InputError("display", why.find("xvfb-run") != std::string::npos
-                                      ? why
-                                      : why +
-                                            " (the viewer needs a display with OpenGL 3.3: "
-                                            "set DISPLAY or run under xvfb-run)");
-    }
+    const std::unique_ptr<gl::Context> context = open_view_window(*o);
     GLFWwindow* window = context->window();
     glfwSwapInterval(o->vsync ? 1 : 0);
 
@@ -417,54 +482,7 @@ void register_view(CLI::App& app) {
 
     const ImGuiSession imgui(window);
     gl::FrameStats last;
-    long frames = 0;
-    double previous = glfwGetTime();
-    while (!glfwWindowShouldClose(window) && (o->frames == 0 || frames < o->frames)) {
-      glfwPollEvents();
-      int fb_w = 0, fb_h = 0;
-      glfwGetFramebufferSize(window, &fb_w, &fb_h);
-      if (fb_w <= 0 || fb_h <= 0) {  // minimised: nothing to draw into
-        glfwWaitEventsTimeout(0.1);
-        previous = glfwGetTime();
-        continue;
-      }
-      ImGui_ImplOpenGL3_NewFrame();
-      ImGui_ImplGlfw_NewFrame();
-      ImGui::NewFrame();
-      handle_input(window, scene, state);
-      panel(scene, last, pca, state);
-
-      last = scene.render(state.settings, fb_w, fb_h, 0);
-
-      ImGui::Render();
-      glBindFramebuffer(GL_FRAMEBUFFER, 0);
-      glDisable(GL_FRAMEBUFFER_SRGB);  // the panel's colours are sRGB already
-      glViewport(0, 0, fb_w, fb_h);
-      ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
-      if (!o->screenshot.empty() && frames + 1 == o->frames) {
-        // The back buffer before the swap (after it its content is undefined).
-        render::Rgb8Image shot;
-        shot.width = fb_w;
-        shot.height = fb_h;
-        shot.rgb.resize(3 * static_cast<std::size_t>(fb_w) * static_cast<std::size_t>(fb_h));
-        glReadBuffer(GL_BACK);
-        glPixelStorei(GL_PACK_ALIGNMENT, 1);
-        glReadPixels(0, 0, fb_w, fb_h, GL_RGB, GL_UNSIGNED_BYTE, shot.rgb.data());
-        render::write_png(o->screenshot, render::flip_rows(shot));
-      }
-      glfwSwapBuffers(window);
-      ++frames;
-
-      const double now = glfwGetTime();
-      const double interval = now - previous;
-      previous = now;
-      if (interval > 0) {
-        const double instant = 1.0 / interval;
-        // The first frame (shader compilation, uploads) seeds the average only when alone.
-        state.fps =
-            frames <= 2 ? instant : (1 - kFpsSmoothing) * state.fps + kFpsSmoothing * instant;
-      }
-    }
+    const long frames = run_frames(*o, window, scene, pca, state, last);
     if (!o->quiet)
       std::fprintf(stderr, "view: %ld frame%s, last %s %d x %d in %.2f ms (%.1f fps)\n", frames,
                    frames == 1 ? "" : "s", gl::to_string(state.settings.mode), last.width,
