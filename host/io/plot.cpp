@@ -592,47 +592,32 @@ struct LegendBox {
 
 double marker_radius(const Metrics& m) { return 1.5 * m.s + 1.5; }
 
-}  // namespace
-
-Image render(const Chart& chart, RenderInfo* info_out) {
-  validate(chart);
-  const Metrics m = metrics_for(chart);
-  RenderInfo info;
-
-  // Data extents over the drawable points, in axis units.
+// Data extents of the drawable points in axis units (infinite when there is none).
+struct Extents {
   double xlo = std::numeric_limits<double>::infinity(), xhi = -xlo, ylo = xlo, yhi = -xlo;
+};
+
+// Data extents over the drawable points, in axis units.
+Extents data_extents(const Chart& chart, RenderInfo* info) {
+  Extents e;
   for (const Series& s : chart.series)
     for (std::size_t i = 0; i < s.x.size(); ++i) {
       if (!drawable(s.x[i], chart.log_x) || !drawable(s.y[i], chart.log_y)) {
-        ++info.skipped;
+        ++info->skipped;
         continue;
       }
-      ++info.drawn;
+      ++info->drawn;
       const double tx = to_axis(s.x[i], chart.log_x), ty = to_axis(s.y[i], chart.log_y);
-      xlo = std::min(xlo, tx);
-      xhi = std::max(xhi, tx);
-      ylo = std::min(ylo, ty);
-      yhi = std::max(yhi, ty);
+      e.xlo = std::min(e.xlo, tx);
+      e.xhi = std::max(e.xhi, tx);
+      e.ylo = std::min(e.ylo, ty);
+      e.yhi = std::max(e.yhi, ty);
     }
+  return e;
+}
 
-  // Ranges: y first (the plot height does not depend on ticks), then x with the width left
-  // once the y labels are known.
-  int top = 0, bottom = 0;
-  vertical_frame(chart, m, &top, &bottom);
-  const auto [yt0, yt1] = choose_range(ylo, yhi, chart.log_y, std::max(1, bottom - top), false, m);
-  const int left = left_margin(
-      chart, m, make_ticks({chart.log_y, yt0, yt1, std::max(1, bottom - top), false}, m));
-  const int approx_w = std::max(10, chart.width - 1 - (2 * m.unit + 3 * m.advance) - left);
-  const auto [xt0, xt1] = choose_range(xlo, xhi, chart.log_x, approx_w, true, m);
-  const Layout L = make_layout(chart, xt0, xt1, yt0, yt1);
-  info.x_min = chart.log_x ? std::pow(10.0, xt0) : xt0;
-  info.x_max = chart.log_x ? std::pow(10.0, xt1) : xt1;
-  info.y_min = chart.log_y ? std::pow(10.0, yt0) : yt0;
-  info.y_max = chart.log_y ? std::pow(10.0, yt1) : yt1;
-
-  Canvas c(chart.width, chart.height);
-
-  // Grid: minor lines first, then major ones over them.
+// Grid: minor lines first, then major ones over them.
+void draw_grid(Canvas& c, const Layout& L) {
   for (int pass = 0; pass < 2; ++pass) {
     const bool major = pass == 1;
     for (const Tick& t : L.x_ticks)
@@ -646,9 +631,10 @@ Image render(const Chart& chart, RenderInfo* info_out) {
         c.fill(L.left, row, L.right + 1, row + 1, major ? kGridMajor : kGridMinor);
       }
   }
+}
 
-  // Frame, max(1, s / 2) pixels wide, growing outward from the plot area, and outward ticks.
-  const int fw = std::max(1, m.s / 2);
+// Frame, max(1, s / 2) pixels wide, growing outward from the plot area, and outward ticks.
+void draw_frame(Canvas& c, const Layout& L, const Metrics& m, int fw) {
   c.fill(L.left - fw + 1, L.top - fw + 1, L.right + fw, L.top + 1, kAxisColour);
   c.fill(L.left - fw + 1, L.bottom, L.right + fw, L.bottom + fw, kAxisColour);
   c.fill(L.left - fw + 1, L.top - fw + 1, L.left + 1, L.bottom + fw, kAxisColour);
@@ -669,11 +655,21 @@ Image render(const Chart& chart, RenderInfo* info_out) {
       c.text(L.left - fw + 1 - m.tick_len - m.label_gap - text_width(t.label, m.s),
              row - m.glyph_h / 2, t.label, m.s, kTextColour);
   }
+}
 
-  // Series: lines (broken at skipped points), then markers over them.
+// Pixels the series cover (for placing the legend) and each series' drawn points.
+struct Drawn {
+  std::vector<std::pair<double, double>> occupied;
+  std::vector<std::size_t> points_in;
+};
+
+// Series: lines (broken at skipped points), then markers over them.
+Drawn draw_series(Canvas& c, const Chart& chart, const Layout& L, const Metrics& m) {
+  Drawn d;
+  std::vector<std::pair<double, double>>& occupied = d.occupied;
+  std::vector<std::size_t>& points_in = d.points_in;
+  points_in.assign(chart.series.size(), 0);
   const double mr = marker_radius(m);
-  std::vector<std::pair<double, double>> occupied;  // pixels covered, for placing the legend
-  std::vector<std::size_t> points_in(chart.series.size(), 0);
   for (std::size_t si = 0; si < chart.series.size(); ++si) {
     const Series& s = chart.series[si];
     const Rgb colour = series_colour(s, si);
@@ -701,58 +697,64 @@ Image render(const Chart& chart, RenderInfo* info_out) {
     for (const auto& [x, y] : pts)
       if (!std::isnan(x)) c.marker(s.marker, x, y, mr, colour);
   }
+  return d;
+}
 
-  // Legend: one row per series (a short line with the marker, then the label), in the corner
-  // of the plot area that covers the fewest drawn pixels (top right on a tie).
-  if (!chart.series.empty()) {
-    LegendBox box;
-    box.pad = m.unit;
-    box.row_h = std::max(m.glyph_h, static_cast<int>(2 * mr) + 2) + 3 * m.s + 1;
-    box.sample_w = 4 * m.advance;
-    int widest = 0;
-    for (const Series& s : chart.series) widest = std::max(widest, text_width(s.label, m.s));
-    box.w = 2 * box.pad + box.sample_w + m.advance + widest;
-    box.h = 2 * box.pad + static_cast<int>(chart.series.size()) * box.row_h - 3 * m.s - 1;
-    const int inset = m.unit * 2;
-    const int xl = L.left + inset, xr = L.right - inset - box.w;
-    const int xc = (L.left + L.right - box.w) / 2;
-    const int yt = L.top + inset, yb = L.bottom - inset - box.h;
-    const int ym = (L.top + L.bottom - box.h) / 2;
-    const std::pair<int, int> candidates[] = {{xr, yt}, {xl, yt}, {xr, yb}, {xl, yb},
-                                              {xc, yt}, {xc, yb}, {xr, ym}, {xl, ym}};
-    std::size_t best = std::numeric_limits<std::size_t>::max();
-    for (const auto& [cx, cy] : candidates) {
-      std::size_t hits = 0;
-      for (const auto& [px, py] : occupied)
-        if (px >= cx - mr && px <= cx + box.w + mr && py >= cy - mr && py <= cy + box.h + mr)
-          ++hits;
-      if (hits < best) {
-        best = hits;
-        box.x = cx;
-        box.y = cy;
-      }
-    }
-    // Too many series for the plot area: keep the box on the image, at the top right.
-    if (box.w > L.right - L.left - 2 * inset) box.x = std::max(0, chart.width - 1 - box.w);
-    if (box.h > L.bottom - L.top - 2 * inset) box.y = std::max(0, L.top);
-
-    c.fill(box.x, box.y, box.x + box.w, box.y + box.h, kLegendBorder);
-    c.fill(box.x + 1, box.y + 1, box.x + box.w - 1, box.y + box.h - 1, kBackground);
-    for (std::size_t si = 0; si < chart.series.size(); ++si) {
-      const Series& s = chart.series[si];
-      const Rgb colour = series_colour(s, si);
-      const int row_top = box.y + box.pad + static_cast<int>(si) * box.row_h;
-      const double cy = row_top + m.glyph_h / 2.0;
-      const double x0 = box.x + box.pad, x1 = x0 + box.sample_w;
-      // A single point has no line to show: its sample is the marker alone.
-      if (s.lines && !(points_in[si] == 1 && s.marker != Marker::None))
-        c.segment(x0, cy, x1, cy, s.line_width / 2.0, colour);
-      c.marker(s.marker, (x0 + x1) / 2, cy, mr, colour);
-      c.text(static_cast<int>(x1) + m.advance, row_top, s.label, m.s, kTextColour);
+// Legend: one row per series (a short line with the marker, then the label), in the corner
+// of the plot area that covers the fewest drawn pixels (top right on a tie).
+void draw_legend(Canvas& c, const Chart& chart, const Layout& L, const Metrics& m, const Drawn& d) {
+  if (chart.series.empty()) return;
+  const double mr = marker_radius(m);
+  const std::vector<std::pair<double, double>>& occupied = d.occupied;
+  const std::vector<std::size_t>& points_in = d.points_in;
+  LegendBox box;
+  box.pad = m.unit;
+  box.row_h = std::max(m.glyph_h, static_cast<int>(2 * mr) + 2) + 3 * m.s + 1;
+  box.sample_w = 4 * m.advance;
+  int widest = 0;
+  for (const Series& s : chart.series) widest = std::max(widest, text_width(s.label, m.s));
+  box.w = 2 * box.pad + box.sample_w + m.advance + widest;
+  box.h = 2 * box.pad + static_cast<int>(chart.series.size()) * box.row_h - 3 * m.s - 1;
+  const int inset = m.unit * 2;
+  const int xl = L.left + inset, xr = L.right - inset - box.w;
+  const int xc = (L.left + L.right - box.w) / 2;
+  const int yt = L.top + inset, yb = L.bottom - inset - box.h;
+  const int ym = (L.top + L.bottom - box.h) / 2;
+  const std::pair<int, int> candidates[] = {{xr, yt}, {xl, yt}, {xr, yb}, {xl, yb},
+                                            {xc, yt}, {xc, yb}, {xr, ym}, {xl, ym}};
+  std::size_t best = std::numeric_limits<std::size_t>::max();
+  for (const auto& [cx, cy] : candidates) {
+    std::size_t hits = 0;
+    for (const auto& [px, py] : occupied)
+      if (px >= cx - mr && px <= cx + box.w + mr && py >= cy - mr && py <= cy + box.h + mr) ++hits;
+    if (hits < best) {
+      best = hits;
+      box.x = cx;
+      box.y = cy;
     }
   }
+  // Too many series for the plot area: keep the box on the image, at the top right.
+  if (box.w > L.right - L.left - 2 * inset) box.x = std::max(0, chart.width - 1 - box.w);
+  if (box.h > L.bottom - L.top - 2 * inset) box.y = std::max(0, L.top);
 
-  // Title, centred over the plot area; axis labels centred on their axes.
+  c.fill(box.x, box.y, box.x + box.w, box.y + box.h, kLegendBorder);
+  c.fill(box.x + 1, box.y + 1, box.x + box.w - 1, box.y + box.h - 1, kBackground);
+  for (std::size_t si = 0; si < chart.series.size(); ++si) {
+    const Series& s = chart.series[si];
+    const Rgb colour = series_colour(s, si);
+    const int row_top = box.y + box.pad + static_cast<int>(si) * box.row_h;
+    const double cy = row_top + m.glyph_h / 2.0;
+    const double x0 = box.x + box.pad, x1 = x0 + box.sample_w;
+    // A single point has no line to show: its sample is the marker alone.
+    if (s.lines && !(points_in[si] == 1 && s.marker != Marker::None))
+      c.segment(x0, cy, x1, cy, s.line_width / 2.0, colour);
+    c.marker(s.marker, (x0 + x1) / 2, cy, mr, colour);
+    c.text(static_cast<int>(x1) + m.advance, row_top, s.label, m.s, kTextColour);
+  }
+}
+
+// Title, centred over the plot area; axis labels centred on their axes.
+void draw_titles(Canvas& c, const Chart& chart, const Layout& L, const Metrics& m, int fw) {
   if (!chart.title.empty()) {
     const int w = text_width(chart.title, m.title_scale);
     int x = (L.left + L.right) / 2 - w / 2;
@@ -770,6 +772,42 @@ Image render(const Chart& chart, RenderInfo* info_out) {
     c.text_up(m.unit + m.unit / 2, std::min(chart.height, (L.top + L.bottom) / 2 + w / 2),
               chart.y_label, m.s, kTextColour);
   }
+}
+
+}  // namespace
+
+Image render(const Chart& chart, RenderInfo* info_out) {
+  validate(chart);
+  const Metrics m = metrics_for(chart);
+  RenderInfo info;
+
+  const Extents e = data_extents(chart, &info);
+  const double xlo = e.xlo, xhi = e.xhi, ylo = e.ylo, yhi = e.yhi;
+
+  // Ranges: y first (the plot height does not depend on ticks), then x with the width left
+  // once the y labels are known.
+  int top = 0, bottom = 0;
+  vertical_frame(chart, m, &top, &bottom);
+  const auto [yt0, yt1] = choose_range(ylo, yhi, chart.log_y, std::max(1, bottom - top), false, m);
+  const int left = left_margin(
+      chart, m, make_ticks({chart.log_y, yt0, yt1, std::max(1, bottom - top), false}, m));
+  const int approx_w = std::max(10, chart.width - 1 - (2 * m.unit + 3 * m.advance) - left);
+  const auto [xt0, xt1] = choose_range(xlo, xhi, chart.log_x, approx_w, true, m);
+  const Layout L = make_layout(chart, xt0, xt1, yt0, yt1);
+  info.x_min = chart.log_x ? std::pow(10.0, xt0) : xt0;
+  info.x_max = chart.log_x ? std::pow(10.0, xt1) : xt1;
+  info.y_min = chart.log_y ? std::pow(10.0, yt0) : yt0;
+  info.y_max = chart.log_y ? std::pow(10.0, yt1) : yt1;
+
+  Canvas c(chart.width, chart.height);
+
+  draw_grid(c, L);
+  // The frame is max(1, s / 2) pixels wide.
+  const int fw = std::max(1, m.s / 2);
+  draw_frame(c, L, m, fw);
+  const Drawn drawn = draw_series(c, chart, L, m);
+  draw_legend(c, chart, L, m, drawn);
+  draw_titles(c, chart, L, m, fw);
 
   if (info_out) *info_out = info;
   Image image;
