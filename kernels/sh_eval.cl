@@ -35,43 +35,8 @@ __kernel void sh_eval(__global const float* directions, const int count, const i
   const float z = directions[PRT_DIRECTION_FLOATS * d + 2];
   __global float* row = out + (size_t)d * (size_t)PRT_SH_NUM_COEFFS(order);
 
-  float re = 1.0f;          // Re (x + i y)^m
-  float im = 0.0f;          // Im (x + i y)^m
-  float nmm = PRT_SH_Y00;   // N_m^m
-  for (int m = 0; m < order; ++m) {
-    if (m > 0) {
-      const float re_next = x * re - y * im;
-      im = x * im + y * re;
-      re = re_next;
-      nmm = nmm * sqrt((float)(2 * m + 1) / (float)(2 * m));
-    }
-    const float cre = PRT_SQRT2 * re;  // the m != 0 factors, sqrt(2) Re and sqrt(2) Im
-    const float cim = PRT_SQRT2 * im;
-
-    float n_prev2 = 0.0f;  // N_{l-2}^m
-    float n_prev = nmm;    // N_{l-1}^m
-    for (int l = m; l < order; ++l) {
-      float n;
-      if (l == m) {
-        n = nmm;
-      } else if (l == m + 1) {
-        n = sqrt((float)(2 * m + 3)) * z * nmm;
-      } else {
-        const float a = sqrt((float)(4 * l * l - 1) / (float)(l * l - m * m));
-        const float b = sqrt((float)((2 * l + 1) * ((l - 1) * (l - 1) - m * m)) /
-                             (float)((2 * l - 3) * (l * l - m * m)));
-        n = a * z * n_prev - b * n_prev2;
-      }
-      if (l > m) {
-        n_prev2 = n_prev;
-        n_prev = n;
-      }
-      if (m == 0) {
-        row[PRT_SH_INDEX(l, 0)] = n;
-      } else {
-        row[PRT_SH_INDEX(l, m)] = n * cre;
-        row[PRT_SH_INDEX(l, -m)] = n * cim;
-      }
-    }
-  }
+#define PRT_SH_STORE_ROW(i, v) (row[(i)] = (v))
+  PRT_SH_RECURRENCE(float, 0.0f, 1.0f, order, x, y, z, PRT_SH_NMM, PRT_SH_FA, PRT_SH_FB,
+                    PRT_SH_STORE_ROW);
+#undef PRT_SH_STORE_ROW
 }

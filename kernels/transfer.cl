@@ -1,7 +1,7 @@
 // The bake's integration kernels: visibility projection, per-vertex SH rotation, bounce gathers
 // (diffuse and glossy).
 //
-// Contracts and layouts: host/cl/transfer_kernels.h. CPU twins: host/cl/transfer_kernels.cpp, the same
+// Contracts and layouts: host/cl/transfer_kernels.h. CPU twins: host/cl/transfer_twins.cpp and transfer_rotation.cpp, the same
 // float operations in the same order; tests/cl/transfer_kernels_test.cpp compares the two.
 //
 // Reproducibility with the twins: FP_CONTRACT is off (no fused multiply-add), every sum runs in
@@ -129,7 +129,7 @@ typedef lanes_t acc_t;
 // visibility and skipping invisible samples give the same bits, and the kernel may do either:
 // PRT_TK_SKIP = 1 branches over them. The branch mispredicts on irregular visibility, which
 // costs more than the few vector operations of a vector's sample, but less than the N_r
-// row updates of a matrix's (measurements: host/cl/transfer_kernels.cpp, the tuning notes), so the
+// row updates of a matrix's (measurements: docs/bake.md, "Kernel and ray timings"), so the
 // host sets it for matrices only. The twin always skips.
 // Precondition (host-checked): tables finite (0 * inf would be NaN).
 //
@@ -223,76 +223,8 @@ __kernel void project_visibility(__global const uchar* visible, const int vertic
 // cos(m t), sin(m t) are the powers e^{imt} = e^{i(m-1)t} e^{it} (no trigonometric calls),
 // tabulated once per vertex.
 
-// Quaternion (w, x, y, z) of the row-major rotation matrix r, Shepperd's choice of the largest of
-// 4w^2, 4x^2, 4y^2, 4z^2 (S. W. Shepperd, "Quaternion from rotation matrix", J. Guidance and
-// Control 1 (1978) 223), which sum to 4, so the divisor s = 4 |component| is at least 2 and no
-// component is found by cancellation.
-static void quaternion_of(const float r[9], float q[4]) {
-  const float tr = (r[0] + r[4]) + r[8];
-  const float d0 = 1.0f + tr;                   // 4 w^2
-  const float d1 = ((1.0f + r[0]) - r[4]) - r[8];  // 4 x^2
-  const float d2 = ((1.0f + r[4]) - r[0]) - r[8];  // 4 y^2
-  const float d3 = ((1.0f + r[8]) - r[0]) - r[4];  // 4 z^2
-  if (d0 >= d1 && d0 >= d2 && d0 >= d3) {
-    const float s = 2.0f * sqrt(d0);  // 4 w
-    q[0] = 0.25f * s;
-    q[1] = (r[7] - r[5]) / s;
-    q[2] = (r[2] - r[6]) / s;
-    q[3] = (r[3] - r[1]) / s;
-  } else if (d1 >= d2 && d1 >= d3) {
-    const float s = 2.0f * sqrt(d1);  // 4 x
-    q[0] = (r[7] - r[5]) / s;
-    q[1] = 0.25f * s;
-    q[2] = (r[1] + r[3]) / s;
-    q[3] = (r[2] + r[6]) / s;
-  } else if (d2 >= d3) {
-    const float s = 2.0f * sqrt(d2);  // 4 y
-    q[0] = (r[2] - r[6]) / s;
-    q[1] = (r[1] + r[3]) / s;
-    q[2] = 0.25f * s;
-    q[3] = (r[5] + r[7]) / s;
-  } else {
-    const float s = 2.0f * sqrt(d3);  // 4 z
-    q[0] = (r[3] - r[1]) / s;
-    q[1] = (r[2] + r[6]) / s;
-    q[2] = (r[5] + r[7]) / s;
-    q[3] = 0.25f * s;
-  }
-}
-
-// cos(m t) and sin(m t) for m = 0..order-1, from e = (cos t, sin t) by complex powers.
-static void multiple_angles(const int order, const float e_re, const float e_im, float* c,
-                            float* s) {
-  c[0] = 1.0f;
-  s[0] = 0.0f;
-  for (int m = 1; m < order; ++m) {
-    c[m] = c[m - 1] * e_re - s[m - 1] * e_im;
-    s[m] = c[m - 1] * e_im + s[m - 1] * e_re;
-  }
-}
-
-// Turns each (m, -m) pair of band l (b[l + m], m = -l..l) by m t; c, s from multiple_angles.
-static void rotate_z(float* b, const int l, const float* c, const float* s) {
-  for (int m = 1; m <= l; ++m) {
-    const float p = b[l + m];
-    const float n = b[l - m];
-    b[l + m] = p * c[m] - n * s[m];
-    b[l - m] = p * s[m] + n * c[m];
-  }
-}
-
-// out = X in for band l of the row-compressed X (prt_shared.h): `first` is X's row-start array,
-// `column` and `value` the entries. Each row summed in increasing column order.
-static void band_multiply(__global const int* first, __global const int* column,
-                          __global const float* value, const int l, const float* in,
-                          float* out) {
-  for (int i = 0; i < 2 * l + 1; ++i) {
-    const int r = l * l + i;
-    float sum = 0.0f;
-    for (int t = first[r]; t < first[r + 1]; ++t) sum = sum + value[t] * in[column[t]];
-    out[i] = sum;
-  }
-}
+// rotate_sh's steps: prt_shared.h PRT_QUATERNION_OF, PRT_EULER_FACTORS, PRT_MULTIPLE_ANGLES,
+// PRT_ROTATE_Z and PRT_BAND_MULTIPLY (the twin expands the same macros).
 
 // One work item per vertex: the Euler factors and their multiple angles are computed once and
 // serve its `count` vectors. rotations: vertices x 9 (row-major). x_index, x_value: D(Rx(+90))
@@ -307,22 +239,15 @@ __kernel void rotate_sh(__global const float* rotations, const int vertices, con
   float r[9];
   for (int i = 0; i < 9; ++i) r[i] = rotations[9 * (size_t)v + (size_t)i];
   float q[4];
-  quaternion_of(r, q);
-  const float pp = q[0] * q[0] + q[3] * q[3];  // |p|^2 = cos^2(b/2)
-  const float qq = q[1] * q[1] + q[2] * q[2];  // |q|^2 = sin^2(b/2)
-  const float np = sqrt(pp);
-  const float nq = sqrt(qq);
-  const float u_re = np > 0.0f ? q[0] / np : 1.0f;
-  const float u_im = np > 0.0f ? q[3] / np : 0.0f;
-  const float w_re = nq > 0.0f ? q[2] / nq : 1.0f;
-  const float w_im = nq > 0.0f ? -q[1] / nq : 0.0f;
-  const float norm = pp + qq;
+  PRT_QUATERNION_OF(float, r, q);
+  float e[6];  // e^{ia}, e^{ib}, e^{ic} as (re, im)
+  PRT_EULER_FACTORS(float, q, e);
   float cos_a[PRT_MAX_SH_ORDER], sin_a[PRT_MAX_SH_ORDER];
   float cos_b[PRT_MAX_SH_ORDER], sin_b[PRT_MAX_SH_ORDER];
   float cos_c[PRT_MAX_SH_ORDER], sin_c[PRT_MAX_SH_ORDER];
-  multiple_angles(order, u_re * w_re - u_im * w_im, u_re * w_im + u_im * w_re, cos_a, sin_a);
-  multiple_angles(order, (pp - qq) / norm, (2.0f * (np * nq)) / norm, cos_b, sin_b);
-  multiple_angles(order, u_re * w_re + u_im * w_im, u_im * w_re - u_re * w_im, cos_c, sin_c);
+  PRT_MULTIPLE_ANGLES(float, order, e[0], e[1], cos_a, sin_a);
+  PRT_MULTIPLE_ANGLES(float, order, e[2], e[3], cos_b, sin_b);
+  PRT_MULTIPLE_ANGLES(float, order, e[4], e[5], cos_c, sin_c);
 
   const int n2 = PRT_SH_NUM_COEFFS(order);
   float band[2 * PRT_MAX_SH_ORDER - 1];
@@ -333,13 +258,13 @@ __kernel void rotate_sh(__global const float* rotations, const int vertices, con
       const int size = 2 * l + 1;
       __global float* bl = coeffs + l * l;
       for (int i = 0; i < size; ++i) band[i] = bl[i];
-      rotate_z(band, l, cos_c, sin_c);
-      band_multiply(x_index + PRT_ROT_PLUS_FIRST, x_index + PRT_ROT_COLUMNS, x_value, l, band,
-                    tmp);
-      rotate_z(tmp, l, cos_b, sin_b);
-      band_multiply(x_index + PRT_ROT_MINUS_FIRST, x_index + PRT_ROT_COLUMNS, x_value, l, tmp,
-                    band);
-      rotate_z(band, l, cos_a, sin_a);
+      PRT_ROTATE_Z(float, band, l, cos_c, sin_c);
+      PRT_BAND_MULTIPLY(float, x_index + PRT_ROT_PLUS_FIRST, x_index + PRT_ROT_COLUMNS, x_value, l,
+                        band, tmp);
+      PRT_ROTATE_Z(float, tmp, l, cos_b, sin_b);
+      PRT_BAND_MULTIPLY(float, x_index + PRT_ROT_MINUS_FIRST, x_index + PRT_ROT_COLUMNS, x_value, l,
+                        tmp, band);
+      PRT_ROTATE_Z(float, band, l, cos_a, sin_a);
       for (int i = 0; i < size; ++i) bl[i] = band[i];
     }
   }
@@ -458,42 +383,23 @@ __kernel void gather_hits(__global const PrtRayHit* hits, const int vertices, co
 #define PRT_TK_GP (((PRT_TK_SRC_ROWS + PRT_TK_LANES - 1) / PRT_TK_LANES) * PRT_TK_LANES)
 
 // Real SH (host/core/sh.h's convention) at 4 directions (lanes), y[4 a + lane] for coefficient a,
-// with the recurrence of sh_eval.cl and its factors tabulated (sh_ab, computed in double and
+// with the recurrence of sh_eval.cl (prt_shared.h PRT_SH_RECURRENCE) and its factors tabulated (sh_ab, computed in double and
 // rounded to float on the host): for each m, with (re, im) = (x + i y)^m by complex products,
 //   N_m^m = A[m,m],  N_l^m = (A[l,m] z) N_{l-1}^m - B[l,m] N_{l-2}^m  (l > m; N_{m-1}^m = 0),
 //   y_l^0 = N_l^0,  y_l^m = N_l^m (sqrt2 re),  y_l^-m = N_l^m (sqrt2 im)  (m > 0),
 // with A[l,m] = sh_ab[index(l, m)] and B[l,m] = sh_ab[N_y + index(l, m)].
 static void sh_eval4(__global const float* sh_ab, const float4 x, const float4 y, const float4 z,
                      float* out) {
-  float4 re = (float4)(1.0f);
-  float4 im = (float4)(0.0f);
-  for (int m = 0; m < PRT_TK_VIEW_ORDER; ++m) {
-    if (m > 0) {
-      const float4 re_next = x * re - y * im;
-      im = x * im + y * re;
-      re = re_next;
-    }
-    const float4 cre = PRT_SQRT2 * re;
-    const float4 cim = PRT_SQRT2 * im;
-    const float4 nmm = (float4)(sh_ab[PRT_SH_INDEX(m, m)]);
-    float4 n_prev2 = (float4)(0.0f);
-    float4 n_prev = nmm;
-    for (int l = m; l < PRT_TK_VIEW_ORDER; ++l) {
-      float4 n = nmm;
-      if (l > m) {
-        n = (sh_ab[PRT_SH_INDEX(l, m)] * z) * n_prev -
-            sh_ab[PRT_TK_NY + PRT_SH_INDEX(l, m)] * n_prev2;
-        n_prev2 = n_prev;
-        n_prev = n;
-      }
-      if (m == 0) {
-        vstore4(n, PRT_SH_INDEX(l, 0), out);
-      } else {
-        vstore4(n * cre, PRT_SH_INDEX(l, m), out);
-        vstore4(n * cim, PRT_SH_INDEX(l, -m), out);
-      }
-    }
-  }
+#define PRT_TK_NMM(m, prev) ((float4)(sh_ab[PRT_SH_INDEX(m, m)]))
+#define PRT_TK_FA(l, m) (sh_ab[PRT_SH_INDEX(l, m)])
+#define PRT_TK_FB(l, m) (sh_ab[PRT_TK_NY + PRT_SH_INDEX(l, m)])
+#define PRT_TK_STORE(i, v) vstore4((v), (i), out)
+  PRT_SH_RECURRENCE(float4, (float4)(0.0f), (float4)(1.0f), PRT_TK_VIEW_ORDER, x, y, z,
+                    PRT_TK_NMM, PRT_TK_FA, PRT_TK_FB, PRT_TK_STORE);
+#undef PRT_TK_NMM
+#undef PRT_TK_FA
+#undef PRT_TK_FB
+#undef PRT_TK_STORE
 }
 
 // g = sum_a u_a src_row_a (one lane block of the source rows of one vertex and channel), where

@@ -3,7 +3,10 @@
 add_library(prt_cl STATIC
   cl_runtime.cpp
   sh_kernel.cpp
+  transfer_checks.cpp
   transfer_kernels.cpp
+  transfer_rotation.cpp
+  transfer_twins.cpp
 )
 target_link_libraries(prt_cl PUBLIC prt_core prt_rays OpenCL::OpenCL OpenCL::HeadersCpp
   PRIVATE prt_warnings prt_kernels)

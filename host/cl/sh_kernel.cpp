@@ -45,54 +45,18 @@ std::vector<float> evaluate_sh_twin(int order, const std::vector<Eigen::Vector3f
   check_order(order);
   const std::size_t n2 = static_cast<std::size_t>(PRT_SH_NUM_COEFFS(order));
   std::vector<float> out(directions.size() * n2);
-  // Line for line kernels/sh_eval.cl: keep the two in step. std::sqrt(float) and float division
-  // are correctly rounded IEEE operations on the host, and contraction is off (above).
+  // kernels/sh_eval.cl's recurrence (prt_shared.h PRT_SH_RECURRENCE with its float factors):
+  // std::sqrt(float) and float division are correctly rounded IEEE operations on the host, and
+  // contraction is off (above).
   for (std::size_t d = 0; d < directions.size(); ++d) {
     const float x = directions[d].x();
     const float y = directions[d].y();
     const float z = directions[d].z();
     float* row = out.data() + d * n2;
-
-    float re = 1.0f;         // Re (x + i y)^m
-    float im = 0.0f;         // Im (x + i y)^m
-    float nmm = PRT_SH_Y00;  // N_m^m
-    for (int m = 0; m < order; ++m) {
-      if (m > 0) {
-        const float re_next = x * re - y * im;
-        im = x * im + y * re;
-        re = re_next;
-        nmm = nmm * std::sqrt(static_cast<float>(2 * m + 1) / static_cast<float>(2 * m));
-      }
-      const float cre = PRT_SQRT2 * re;
-      const float cim = PRT_SQRT2 * im;
-
-      float n_prev2 = 0.0f;  // N_{l-2}^m
-      float n_prev = nmm;    // N_{l-1}^m
-      for (int l = m; l < order; ++l) {
-        float n;
-        if (l == m) {
-          n = nmm;
-        } else if (l == m + 1) {
-          n = std::sqrt(static_cast<float>(2 * m + 3)) * z * nmm;
-        } else {
-          const float a =
-              std::sqrt(static_cast<float>(4 * l * l - 1) / static_cast<float>(l * l - m * m));
-          const float b = std::sqrt(static_cast<float>((2 * l + 1) * ((l - 1) * (l - 1) - m * m)) /
-                                    static_cast<float>((2 * l - 3) * (l * l - m * m)));
-          n = a * z * n_prev - b * n_prev2;
-        }
-        if (l > m) {
-          n_prev2 = n_prev;
-          n_prev = n;
-        }
-        if (m == 0) {
-          row[PRT_SH_INDEX(l, 0)] = n;
-        } else {
-          row[PRT_SH_INDEX(l, m)] = n * cre;
-          row[PRT_SH_INDEX(l, -m)] = n * cim;
-        }
-      }
-    }
+#define PRT_SH_STORE_ROW(i, v) (row[(i)] = (v))
+    PRT_SH_RECURRENCE(float, 0.0f, 1.0f, order, x, y, z, PRT_SH_NMM, PRT_SH_FA, PRT_SH_FB,
+                      PRT_SH_STORE_ROW);
+#undef PRT_SH_STORE_ROW
   }
   return out;
 }

@@ -16,7 +16,7 @@
 //
 // Reproducibility: a kernel and its twin perform the same IEEE float operations in the same
 // order (no fused multiply-add on either side: FP_CONTRACT off in transfer.cl, fp-contract=off
-// in transfer_kernels.cpp; sqrt and division correctly rounded on devices that support it), so
+// in transfer_twins.cpp and transfer_rotation.cpp; sqrt and division correctly rounded on devices that support it), so
 // on a conforming device (PoCL) they agree bit for bit. Each output element is a blocked sum
 // over the samples on both sides (kSumBlock below): blocks of kSumBlock consecutive samples,
 // each summed in increasing k from +0, their sums added in block order to a total from +0.
