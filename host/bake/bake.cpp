@@ -46,8 +46,7 @@ std::size_t worker_count(std::size_t devices) {
 // Matrices keep the mesh's frame. Their exit side is expressed in the sampling frame, so a
 // per-vertex random turn would (a) orient an anisotropic lobe randomly per vertex and (b) make
 // neighbouring vertices' matrices differ by a random rotation of the exit side, which destroys
-// the spatial coherence CPCA relies on (measured on the bunny's glossy 25 x 25 bake,
-// docs/bake.md: relative CPCA error at 256 clusters, 8 vectors, 2.65e-2 turned, 5.3e-3 not).
+// the spatial coherence CPCA relies on (docs/bake.md has the measurement).
 bool twist_frames(const BakeOptions& o) { return o.kind == TransferKind::Diffuse; }
 
 // Per-vertex frames: the mesh's (tangent, bitangent, normal) turned about the normal by the
@@ -166,14 +165,13 @@ std::string options_json(const BakeOptions& o) {
 
 // Surfaces are one-sided for the bounces: a diffuse bounce ray that reaches a triangle from
 // behind (d . n_geometric >= 0, n_geometric = (p1 - p0) x (p2 - p0), the winding's front, which
-// the vertex normals follow; `fronts` holds it per triangle, face_normals below) carries no light; such hits are marked as escaped (kNoHit), which
-// the gather skips. On a closed, consistently oriented mesh almost no ray does this; on an open
+// the vertex normals follow; `fronts` holds it per triangle, face_normals below) carries no
+// light; such hits are marked as escaped (kNoHit), which the gather skips. On a closed, consistently oriented mesh almost no ray does this; on an open
 // one (a teapot's body and lid seen from inside) the back faces would otherwise reflect their
-// front side's light: measured on the teapot at 2 bounces, relative error 1.245e-1 against the
-// reference before, 6.9e-3 after (docs/bake.md). The direct pass's visibility is separate and
-// unaffected: a back face still blocks the sky. The glossy gather has its own rule, per hit
-// vertex (host/cl/transfer_kernels.h glossy_gather). The reference integrator (host/bake/reference.h)
-// applies this same geometric rule (docs/bake.md has the measurement).
+// front side's light (docs/bake.md has the measurement on the teapot). The direct pass's
+// visibility is separate and unaffected: a back face still blocks the sky. The glossy gather has
+// its own rule, per hit vertex (host/cl/transfer_kernels.h glossy_gather). The reference
+// integrator (host/bake/reference.h) applies this same geometric rule.
 void drop_back_facing_hits(const std::vector<Eigen::Vector3f>& fronts,
                            const std::vector<Frame>& frames,
                            const std::vector<Eigen::Vector3f>& dirs, std::size_t begin,

@@ -41,8 +41,7 @@
 // only, so a sampled direction that goes below the hit triangle's plane (possible where the
 // interpolated normal tilts, near creases) hits that triangle, as a vertex ray below one of its
 // triangles does in the bake; started behind the triangle it would pass through (out of a
-// closed box: measured up to 0.033 of the sky at its floor vertices at one bounce, where
-// Reference.ClosedBoxNeverSeesTheEnvironment wants 0).
+// closed box, which Reference.ClosedBoxNeverSeesTheEnvironment tests).
 //
 // ESTIMATOR: path tracing with next-event estimation and multiple importance sampling at every
 // vertex of the path (Veach 1997, "Robust Monte Carlo Methods for Light Transport Simulation",

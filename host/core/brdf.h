@@ -143,9 +143,8 @@ Eigen::VectorXd brdf_light_row(const Material& material, const Eigen::Vector3d& 
 // refinement, 5 x 5 and 10 x 10: Phong n >= 1 below 5e-8 (n >= 16 below 1e-10); Ward isotropic
 // 0.01 to 1 below 1e-6; Ward anisotropic below 3e-6 (0.1 x 0.2, 0.2 x 0.5, 0.05 x 0.3); axis
 // ratios beyond ~10 converge more slowly (1.5e-4 at 0.01 x 1) and the sharpest materials
-// allowed stay finite and bounded. Cost (CPU, one core): 5 x 5 about 10 ms (Phong, isotropic
-// Ward), 0.1-0.25 s (anisotropic Ward up to axis ratio 6; ~1 s at 0.01 x 1); 10 x 10 below
-// 0.1 s and 0.7-1.2 s.
+// allowed stay finite and bounded. Cost: milliseconds for Phong and isotropic Ward, up to about
+// a second for strongly anisotropic Ward at 10 x 10 (docs/brdf.md, "Accuracy and cost").
 // Throws std::invalid_argument for a bad material, an order outside [1, kMaxOperatorOrder] or
 // refinement outside [1, kMaxRefinement].
 Eigen::MatrixXd brdf_operator(const Material& material, int exit_order, int light_order,
@@ -187,8 +186,7 @@ struct LeastSquaresStability {
 };
 
 // Throws std::invalid_argument for an order outside [1, sh::kMaxOrder] or eigen_floor outside
-// [0, 1) (as projection_operator). Cost: two eigendecompositions of order^2 x order^2, about
-// 10 ms at order 10.
+// [0, 1) (as projection_operator). Cost: two eigendecompositions of order^2 x order^2.
 LeastSquaresStability least_squares_stability(int order, double eigen_floor = kGramEigenFloor);
 
 // LOBE RESOLUTION. A glossy lobe narrower than the SH order can hold is blurred to the order's

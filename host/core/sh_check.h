@@ -17,7 +17,7 @@ struct OrthonormalityResult {
 // The rule's z -> -z symmetry and the bitwise parity of evaluate() (verified at every node;
 // the plain full product is used if it ever failed) make the blocks of mixed (l + m) parity
 // exactly zero, so only the two parity blocks are multiplied: a quarter of the full work.
-// Cost O(order^6): about 0.1 s at order 31 and 2.5 s at order 64 on one core.
+// Cost O(order^6) (timings: docs/stability.md).
 // Throws std::invalid_argument for order outside [1, kMaxOrder].
 OrthonormalityResult orthonormality_error(int order);
 
@@ -55,8 +55,7 @@ struct ComposedRotationResult {
 };
 
 // count composed random rotations applied one after another (see ComposedRotationResult).
-// Deterministic for a given seed and standard library. Cost: count constructions of Rotation,
-// about 1 ms each at order 10.
+// Deterministic for a given seed and standard library. Cost: count constructions of Rotation.
 // Throws std::invalid_argument for order outside [1, kMaxOrder] or count < 1.
 ComposedRotationResult composed_rotations(int order, int count, unsigned seed);
 

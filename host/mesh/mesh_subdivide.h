@@ -43,9 +43,9 @@ struct SubdivisionStats {
 };
 
 // Larger results are refused before any work (InputError): 32-bit indices would still hold
-// them, but subdivision needs about 260 bytes per resulting vertex (measured: 590 MB for the
-// bunny's 2.2 million vertices after 3 steps, OpenMesh's halfedge mesh plus the result), so the
-// limit is about 5 GB. PRT meshes are 10^4 to 10^6 vertices.
+// them, but subdivision needs about 260 bytes per resulting vertex (OpenMesh's halfedge mesh plus
+// the result; docs/bake.md, Memory), so the limit is about 5 GB. PRT meshes are 10^4 to 10^6
+// vertices.
 inline constexpr std::size_t kMaxSubdividedVertices = 20'000'000;
 
 // Exactly `steps` uniform steps. steps == 0 returns a copy without frames.

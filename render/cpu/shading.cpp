@@ -148,10 +148,8 @@ ClusterConstants compute_constants(const CpcaFile& file, const lighting::Lightin
   // light channel, with transfer channel tc(c)) run together, each split into two partial sums
   // over even and odd j: six independent double accumulators hide the add latency that a
   // single running sum per dot product is bound by (the compiler may not reorder a floating-
-  // point sum). Measured 1.0 ms against 2.7 ms for the plain loop on the size of the brief
-  // (tests/render/cpu/shading_test.cpp, ShadingConstants.DISABLED_Timing); Eigen's double GEMM on a
-  // converted copy took 1.2-1.5 ms (three columns are too few for its kernels), float GEMM
-  // 0.65 ms at the price of float accumulation. Terms past n'_k are skipped and stay zero.
+  // point sum); the timings against the plain loop and Eigen's GEMM are in docs/render.md.
+  // Terms past n'_k are skipped and stay zero.
   const std::size_t rows = s.rows, cols = s.cols;
   std::vector<double> light(3 * cols);
   for (std::size_t q = 0; q < 3 * cols; ++q) light[q] = lighting.rgb[q];

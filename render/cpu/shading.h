@@ -85,7 +85,7 @@ void vertex_radiance_uncompressed(const CpcaFile& file, const lighting::Lighting
 //   incident radiance_c = u(v_local) . (A l_local) (the lobe's albedo channel c).
 // Material and projection come from the header (material, projection), the albedo from the
 // header's bake_options_json field "albedo" ([r, g, b]; absent, or an empty field: 1, 1, 1).
-// Built once per file (exit: one local_operator, about 10 ms for Phong 5 x 5, host/core/brdf.h).
+// Built once per file (exit: one local_operator, host/core/brdf.h).
 // Per vertex the exit path evaluates (Rot(F_p) (M_local^T y(v_local))) . l_c, the same value
 // with one rotation instead of three; the frame is re-orthonormalised in double first.
 struct UnshadowedTransfer {

@@ -21,8 +21,7 @@
 //   diffuse (rows = 1): texel k terms + i holds (E[k][i][0][0], E[k][i][1][0], E[k][i][2][0], 0);
 //   exit and incident: texel ((k terms + i) 3 + c) R4 + q holds rows 4q .. 4q+3 of E[k][i][c]
 //   (zero past rows), R4 = ceil(rows / 4): 7 texels for 25 rows, 16 for 64, 25 for 100.
-// (On Mesa llvmpipe, bunny glossy 256 x 8 at 25 x 25, 1280 x 720, this cut the single pass's
-// draw from 77 to 41 ms against one float per fetch: the vertex shader's fetches dominate.) The
+// (Four per fetch because the vertex shader's fetches dominate the draw: docs/render.md.) The
 // texel count must not exceed GL_MAX_TEXTURE_BUFFER_SIZE (at least 65536 in GL 3.3;
 // std::runtime_error otherwise). The multi-pass loop's uniform block holds one cluster's
 // texels: 16 x terms x 3 x R4 bytes, at most GL_MAX_UNIFORM_BLOCK_SIZE (at least 16384; exit
