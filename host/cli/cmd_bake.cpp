@@ -299,10 +299,15 @@ void BakeCommand::check(const BakeFile& baked, const cpca::Model* model, double 
                  kAutoCheckVertices, kAutoCheckSamples);
   const BakeCheck c = check_bake(baked, model, bo_.material, env_, window_, kAutoCheckVertices,
                                  kAutoCheckSamples, bo_.seed + kAutoCheckSeedOffset);
+  // The expected error and its interval at kAutoCheckSigmas standard errors of the squared figure.
+  const double c2 = c.corrected * c.corrected, p2 = pending * pending;
+  const double band = kAutoCheckSigmas * c.corrected_sq_std_error;
+  const double expected = std::sqrt(c2 + p2);
+  const double low = std::sqrt(std::max(0.0, c2 - band) + p2), high = std::sqrt(c2 + band + p2);
   auto_json_["check"] = {{"total", c.total},         {"reference_noise", c.noise},
-                         {"corrected", c.corrected}, {"vertices", c.vertices},
-                         {"samples", c.samples},     {"seconds", c.seconds}};
-  const double expected = std::sqrt(c.corrected * c.corrected + pending * pending);
+                         {"corrected", c.corrected}, {"expected_interval", {low, high}},
+                         {"vertices", c.vertices},   {"samples", c.samples},
+                         {"seconds", c.seconds}};
   auto_json_["expected_error"] = expected;
   const double target = o_.target_error;
   if (talk())
@@ -310,10 +315,11 @@ void BakeCommand::check(const BakeFile& baked, const cpca::Model* model, double 
                  "auto: measured error %.3g (the reference's noise %.2g removed: %.3g; "
                  "%.1f s), predicted %.3g, target %.3g\n",
                  c.total, c.noise, c.corrected, c.seconds, predicted, target);
-  if (c.noise > kAutoCheckNoiseFraction * c.total)
-    warn("--target-error: the check's reference noise " + num(c.noise) +
-         " is more than 1/3 of the measured error " + num(c.total) +
-         ": the measurement is not resolved");
+  // Resolved when the target lies outside the interval.
+  if (low < target && target < high)
+    warn("--target-error: the check cannot tell whether the target " + num(target) +
+         " is met: it expects " + num(expected) + " (the reference's noise " + num(c.noise) +
+         " removed), between " + num(low) + " and " + num(high) + " at two standard errors");
   if (expected <= target) return;
   const double outside =
       expected > predicted ? std::sqrt(expected * expected - predicted * predicted) : 0.0;

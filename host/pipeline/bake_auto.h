@@ -81,11 +81,11 @@ inline constexpr std::size_t kAutoProbeVertices = 1024, kAutoProbeVerticesMatrix
 inline constexpr int kAutoProbeSamples = 2048, kAutoProbeSamplesMatrix = 32768;
 // The check after an --auto bake (host/pipeline/measure.h check_bake): sample vertices, paths
 // each, the vertex seed's offset from the bake's seed (so the check's vertices are not the
-// probe's), and the share of the measured error above which the check's own noise leaves the
-// figure unresolved (as prt reference warns).
+// probe's), and the standard errors of its squared figure within which the target counts as
+// not resolved (the check cannot tell whether the target is met: a warning says so).
 inline constexpr std::size_t kAutoCheckVertices = 1024, kAutoCheckSamples = 8192;
 inline constexpr std::uint64_t kAutoCheckSeedOffset = 303;
-inline constexpr double kAutoCheckNoiseFraction = 1.0 / 3.0;
+inline constexpr double kAutoCheckSigmas = 2.0;
 AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target_error,
                         const lighting::Environment& env, bool per_vertex = true,
                         sh::Window window = sh::Window::None);

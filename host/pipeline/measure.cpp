@@ -164,9 +164,24 @@ BakeCheck check_bake(const BakeFile& bake, const cpca::Model* model, const Mater
   const ReferenceResult ref =
       reference_radiance(bake.mesh, s.vertices, s.views, reference_environment(env, h.up), ro);
   BakeCheck c;
-  c.total = relative_rms(sample_radiance(bake, model, s, l), ref.radiance);
+  const std::vector<Eigen::Vector3d> prt = sample_radiance(bake, model, s, l);
+  c.total = relative_rms(prt, ref.radiance);
   c.noise = relative_noise(ref);
   c.corrected = std::sqrt(std::max(0.0, c.total * c.total - c.noise * c.noise));
+  double den = 0;
+  for (const Eigen::Vector3d& r : ref.radiance) den += r.squaredNorm();
+  const std::size_t n = prt.size();
+  if (den > 0 && n > 1) {
+    const double c2 = c.corrected * c.corrected;
+    double spread = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const double a = (prt[i] - ref.radiance[i]).squaredNorm() - ref.std_error[i].squaredNorm();
+      const double d = a - c2 * ref.radiance[i].squaredNorm();
+      spread += d * d;
+    }
+    c.corrected_sq_std_error =
+        std::sqrt(spread * static_cast<double>(n) / static_cast<double>(n - 1)) / den;
+  }
   c.seconds = ref.seconds;
   c.vertices = s.vertices.size();
   c.samples = samples;

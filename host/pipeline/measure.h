@@ -85,9 +85,13 @@ ReferenceOptions scene_reference_options(const Material& material, int bounces, 
 // (reference_environment), at `count` pairs of pick_samples(seed) with `samples` paths each.
 // `corrected` removes the reference's own noise in quadrature, sqrt(max(0, total^2 - noise^2)):
 // the expected squared difference against a noisy reference is the true squared error plus
-// the noise's. Exit and diffuse bakes only (InternalError for incident).
+// the noise's. corrected_sq_std_error is the standard error of corrected^2 as an estimate of the
+// true squared error, over the sampled vertices and the reference's paths (the ratio estimator's
+// spread, sum_i (a_i - c^2 b_i)^2 V / (V - 1) / (sum_i b_i)^2 with a_i = |prt_i - ref_i|^2 -
+// |se_i|^2 and b_i = |ref_i|^2): what says whether a target is resolved. Exit and diffuse bakes
+// only (InternalError for incident).
 struct BakeCheck {
-  double total = 0, noise = 0, corrected = 0, seconds = 0;
+  double total = 0, noise = 0, corrected = 0, corrected_sq_std_error = 0, seconds = 0;
   std::size_t vertices = 0, samples = 0;
 };
 BakeCheck check_bake(const BakeFile& bake, const cpca::Model* model, const Material& material,

@@ -150,4 +150,27 @@ TEST(CheckBake, AnExactBakeMeasuresNearZeroAndAScaledOneItsScale) {
   EXPECT_LE(scaled.corrected, scaled.total);
 }
 
+TEST(CheckBake, TheSquaredFigureCarriesAnHonestStandardError) {
+  // Two checks of the same bake at different seeds (other vertices, other paths) estimate the
+  // same squared error: their difference is within three standard errors of it; and four times
+  // the vertices give about half the standard error.
+  const Material lambert = parse_material("lambert", Eigen::Vector3f::Constant(0.8f));
+  BakeFile f = exact_sphere_bake(6, 0.8f);
+  for (float& t : f.transfer) t *= 1.1f;
+  const lighting::Environment sky = lighting::builtin_environment();
+  const pipeline::BakeCheck a =
+      pipeline::check_bake(f, nullptr, lambert, sky, sh::Window::None, 64, 1024, 5);
+  const pipeline::BakeCheck b =
+      pipeline::check_bake(f, nullptr, lambert, sky, sh::Window::None, 64, 1024, 6);
+  const pipeline::BakeCheck wide =
+      pipeline::check_bake(f, nullptr, lambert, sky, sh::Window::None, 256, 1024, 5);
+  ASSERT_GT(a.corrected_sq_std_error, 0.0);
+  ASSERT_GT(b.corrected_sq_std_error, 0.0);
+  constexpr double kSigmas = 3.0;
+  EXPECT_LT(std::abs(a.corrected * a.corrected - b.corrected * b.corrected),
+            kSigmas * std::hypot(a.corrected_sq_std_error, b.corrected_sq_std_error));
+  EXPECT_LT(wide.corrected_sq_std_error, 0.75 * a.corrected_sq_std_error);
+  EXPECT_GT(wide.corrected_sq_std_error, 0.25 * a.corrected_sq_std_error);
+}
+
 }  // namespace
