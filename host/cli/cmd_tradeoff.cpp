@@ -175,8 +175,10 @@ class Tradeoff {
     std::replace(sweep.begin(), sweep.end(), ' ', '-');
     return wanted_.empty() || std::find(wanted_.begin(), wanted_.end(), sweep) != wanted_.end();
   }
-  std::vector<Pending> record(const BakeFile& file, const Material& m, sh::Window window,
-                              const cpca::Model* model = nullptr) const;
+  std::vector<Pending> record(const BakeFile& file, const Material& m, sh::Window window) const;
+  // `uncompressed` (record's result for `file`) with the radiance of `model`'s reconstruction.
+  std::vector<Pending> reconstructed(const BakeFile& file, const cpca::Model& model,
+                                     std::vector<Pending> uncompressed) const;
   void measure(const std::string& sweep, const std::string& setting, BakeOptions bo,
                BakeFile* keep = nullptr, double plan_s = 0, std::uint64_t plan_rays = 0);
   void diffuse_sweeps();
@@ -240,17 +242,16 @@ Tradeoff::Tradeoff(const TradeoffOptions& o) : o_(o) {
   g_.rays = o.quick ? 256 : 1024;
 }
 
-// A bake's PRT radiance (uncompressed, and `model`'s reconstruction of it) at the sample
-// vertices under every environment, with a window on the PRT side's lighting (the reference
-// keeps the full environment), measured once the references are made (measure_references).
-std::vector<Pending> Tradeoff::record(const BakeFile& file, const Material& m, sh::Window window,
-                                      const cpca::Model* model) const {
+// A bake's uncompressed PRT radiance at the sample vertices under every environment, with a
+// window on the PRT side's lighting (the reference keeps the full environment), measured once
+// the references are made (measure_references).
+std::vector<Pending> Tradeoff::record(const BakeFile& file, const Material& m,
+                                      sh::Window window) const {
   const bool glossy = file.header.kind == TransferKind::Exit;
   const Samples& s = glossy ? glossy_samples_ : diffuse_samples_;
   const int order = static_cast<int>(file.header.light_order);
   const std::size_t dims = cpca_point_dims(file.header);
   std::vector<Pending> out;
-  std::vector<float> x(dims);
   for (std::size_t e = 0; e < n_env_; ++e) {
     Pending q;
     q.env = e;
@@ -263,14 +264,24 @@ std::vector<Pending> Tradeoff::record(const BakeFile& file, const Material& m, s
       const std::uint32_t v = s.vertices[i];
       q.raw.push_back(prt_radiance(file.header, file.mesh, v, &file.transfer[v * dims], s.views[i],
                                    q.lighting));
-      if (model) {
-        cpca::reconstruct(*model, v, x.data());
-        q.rec.push_back(prt_radiance(file.header, file.mesh, v, x.data(), s.views[i], q.lighting));
-      }
     }
     out.push_back(std::move(q));
   }
   return out;
+}
+
+std::vector<Pending> Tradeoff::reconstructed(const BakeFile& file, const cpca::Model& model,
+                                             std::vector<Pending> uncompressed) const {
+  const bool glossy = file.header.kind == TransferKind::Exit;
+  const Samples& s = glossy ? glossy_samples_ : diffuse_samples_;
+  std::vector<float> x(cpca_point_dims(file.header));
+  for (Pending& q : uncompressed)
+    for (std::size_t i = 0; i < s.vertices.size(); ++i) {
+      const std::uint32_t v = s.vertices[i];
+      cpca::reconstruct(model, v, x.data());
+      q.rec.push_back(prt_radiance(file.header, file.mesh, v, x.data(), s.views[i], q.lighting));
+    }
+  return uncompressed;
 }
 
 // Bakes one point (when its sweep is wanted) and records it; `keep` receives the bake.
@@ -381,6 +392,7 @@ void Tradeoff::glossy_sweeps() {
 void Tradeoff::cpca_sweep(const BakeFile& base) {
   const lighting::Environment& env = lights_.front().env;
   const double base_bake_s = points_.back().bake_s;
+  const std::vector<Pending> base_pending = points_.back().pending;  // the uncompressed radiance
   const lighting::Lighting l =
       lighting::scene_lighting(env, static_cast<int>(base.header.light_order), up_);
   std::vector<std::pair<std::size_t, int>> grid =
@@ -433,7 +445,7 @@ void Tradeoff::cpca_sweep(const BakeFile& base) {
       std::sort(frames.begin(), frames.end());
       p.frame_ms = frames[frames.size() / 2];
     }
-    p.pending = record(base, g_.material, sh::Window::None, &model);
+    p.pending = reconstructed(base, model, base_pending);
     p.floats = cpca::storage_floats(model) / static_cast<double>(base.mesh.positions.size());
     std::fprintf(stderr,
                  "tradeoff: %-16s %-14s compress %.2f s, constants %.3f ms, frame "
