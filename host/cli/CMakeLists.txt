@@ -15,6 +15,7 @@ add_executable(prt
   cmd_tradeoff.cpp
   cmd_reference.cpp
   cmd_view.cpp
+  option_checks.cpp
 )
 target_link_libraries(prt PRIVATE prt_warnings prt_core prt_io prt_mesh prt_cl prt_bake
   prt_pipeline prt_render_cpu prt_render_gl glfw PkgConfig::IMGUI CLI11::CLI11

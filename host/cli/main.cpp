@@ -4,9 +4,13 @@
 #include <exception>
 #include <filesystem>
 #include <iostream>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "host/cl/cl_runtime.h"
 #include "host/cli/commands.h"
+#include "host/cli/option_checks.h"
 #include "host/core/error.h"
 
 #ifndef PRT_SOURCE_DIR
@@ -56,10 +60,26 @@ int main(int argc, char** argv) {
   prt::cli::register_env(app);
   prt::cli::register_sh(app);
   prt::cli::register_bench(app);
+  prt::cli::check_numeric_options(app);
+  // Every error leaves as "prt: error: ..." with exit status 1, the parser's included; help and
+  // --version print and exit 0.
+  const std::vector<const CLI::App*> commands =
+      std::as_const(app).get_subcommands([](const CLI::App*) { return true; });
+  if (argc >= 2 && argv[1][0] != '-' &&
+      std::none_of(commands.begin(), commands.end(),
+                   [&](const CLI::App* c) { return c->check_name(argv[1]); })) {
+    std::string names;
+    for (const CLI::App* sub : commands) names += (names.empty() ? "" : ", ") + sub->get_name();
+    std::fprintf(stderr, "prt: error: unknown command '%s' (one of: %s; prt --help says more)\n",
+                 argv[1], names.c_str());
+    return 1;
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
+    std::fprintf(stderr, "prt: error: %s\n", e.what());
+    return 1;
   } catch (const prt::InputError& e) {
     std::fprintf(stderr, "prt: error: %s\n", prt::cli::cli_message(e).c_str());
     return 1;

@@ -91,6 +91,42 @@ TEST(Cli, HelpListsSubcommands) {
 
 TEST(Cli, NoSubcommandIsAnError) { EXPECT_NE(run("").status, 0); }
 
+// The error contract: every error is "prt: error: ..." on stderr with exit status 1, the
+// parser's own errors included; a value CLI11 would convert silently is refused by name.
+TEST(CliErrors, UnknownCommandAndParserErrorsUseTheErrorFormat) {
+  const Result unknown = run("frobnicate");
+  EXPECT_EQ(unknown.status, 1);
+  EXPECT_EQ(unknown.err.rfind("prt: error: unknown command 'frobnicate'", 0), 0u) << unknown.err;
+  EXPECT_NE(unknown.err.find("bake"), std::string::npos) << unknown.err;
+  const Result missing = run("bake");
+  EXPECT_EQ(missing.status, 1);
+  EXPECT_EQ(missing.err.rfind("prt: error: ", 0), 0u) << missing.err;
+  const Result bad_flag = run("devices --frobnicate");
+  EXPECT_EQ(bad_flag.status, 1);
+  EXPECT_EQ(bad_flag.err.rfind("prt: error: ", 0), 0u) << bad_flag.err;
+  EXPECT_EQ(run("--version").status, 0);
+  EXPECT_EQ(run("bake --help").status, 0);
+}
+
+TEST(CliErrors, NegativeEmptyAndNonFiniteNumbersAreRefusedByName) {
+  const struct {
+    const char* args;
+    const char* message;
+  } cases[] = {
+      {"reference x.cpca --samples -1", "prt: error: --samples: must not be negative, got -1"},
+      {"bake x.obj -o x.prtb --seed -1", "prt: error: --seed: must not be negative, got -1"},
+      {"compress x.prtb -o x.cpca --pca ''", "prt: error: --pca: needs a number"},
+      {"render x.cpca -o x.png --exposure nan", "prt: error: --exposure: must be a finite number"},
+      {"render x.cpca -o x.png --exposure 1e999",
+       "prt: error: --exposure: must be a finite number"},
+  };
+  for (const auto& c : cases) {
+    const Result r = run(c.args);
+    EXPECT_EQ(r.status, 1) << c.args;
+    EXPECT_EQ(r.err.rfind(c.message, 0), 0u) << c.args << "\n" << r.err;
+  }
+}
+
 TEST(Cli, GenerateThenInfo) {
   const std::string path = (tmp_dir() / "sphere.obj").string();
   ASSERT_EQ(run("mesh generate sphere -o " + path).status, 0);
