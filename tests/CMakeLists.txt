@@ -45,6 +45,8 @@ prt_add_test(cpca/cpca_gemm_test prt_cpca)
 prt_add_test(cpca/cpca_eigen_test prt_cpca)
 
 # Image files
+prt_add_test(io/atomic_file_test prt_io)
+prt_add_test(io/mesh_file_test prt_io prt_mesh)
 prt_add_test(io/image_io_test prt_io OpenEXR::OpenEXR)
 prt_add_test(io/bake_file_test prt_io)
 prt_add_test(io/npy_test prt_io)
@@ -52,7 +54,7 @@ prt_add_test(io/cpca_file_test prt_io)
 prt_add_test(io/plot_test prt_io)
 
 # Mesh pipeline
-prt_add_test(mesh/mesh_io_test prt_mesh)
+prt_add_test(mesh/mesh_io_test prt_mesh prt_io)
 prt_add_test(mesh/mesh_census_test prt_mesh)
 prt_add_test(mesh/mesh_validate_test prt_mesh)
 prt_add_test(mesh/mesh_frames_test prt_mesh)

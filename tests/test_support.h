@@ -94,7 +94,7 @@ class TempDirTest : public ::testing::Test {
   // Writes with `write` (which writes through AtomicFile) into targets that cannot be created or
   // replaced: a directory without write permission (checked only where permissions are enforced,
   // i.e. not as root), a parent that is a regular file, a missing parent, and a target that is a
-  // non-empty directory (the temporary is written in full, the rename fails). Expects the
+  // directory (refused before a temporary is made). Expects the
   // documented InputError for each and nothing left behind: dir_ holds exactly locked/, plain
   // and taken.<ext>/ (with only inside/) afterwards.
   void expect_unwritable_targets_leave_nothing(
@@ -198,9 +198,10 @@ inline void TempDirTest::expect_unwritable_targets_leave_nothing(
   // The directory does not exist.
   expect_input_error([&] { write(path("none/" + name)); }, path("none/" + name),
                      "cannot create file: No such file or directory");
-  // The target is a non-empty directory: the temporary is removed again after the rename fails.
+  // The target is a directory: refused before any temporary is made.
   fs::create_directories(dir_ / taken / "inside");
-  expect_input_error([&] { write(path(taken)); }, path(taken), "cannot rename the temporary file");
+  expect_input_error([&] { write(path(taken)); }, path(taken),
+                     "is a directory, not a regular file: refusing to replace it");
   EXPECT_EQ(files(), (std::vector<std::string>{"locked", "plain", taken}));
   EXPECT_EQ(files(dir_ / taken), std::vector<std::string>{"inside"});
 }

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "host/bake/bake.h"
+#include "host/io/atomic_file.h"
 #include "host/io/bake_file.h"
 #include "host/core/brdf.h"
 #include "host/pipeline/bake_auto.h"
@@ -85,6 +86,7 @@ class ProgressBar {
 // for an unreadable file, a token that is not an integer in [1, 2^24], or a count other than the
 // mesh's vertex count (the range and level limits are checked again by the bake).
 std::vector<int> read_vertex_rays(const std::string& path, std::size_t vertices) {
+  require_regular_input(path);
   std::ifstream in(path);
   if (!in) throw InputError(path, "cannot open the --vertex-rays file");
   std::vector<int> counts;

@@ -26,6 +26,7 @@
 #include "host/mesh/mesh.h"
 #include "host/mesh/mesh_frames.h"
 #include "host/mesh/mesh_gen.h"
+#include "host/io/mesh_file.h"
 #include "host/mesh/mesh_io.h"
 #include "host/mesh/mesh_subdivide.h"
 #include "host/mesh/mesh_validate.h"

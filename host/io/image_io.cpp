@@ -55,7 +55,8 @@ std::string errno_text(int err) { return std::strerror(err); }
 // ---- Whole-file reading --------------------------------------------------------------------
 
 std::vector<char> read_file(const std::string& path) {
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  // Non-blocking, so that a FIFO is refused below instead of blocking the open.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
   if (fd < 0) throw InputError(path, "cannot open: " + errno_text(errno));
   struct FdCloser {
     int fd;
@@ -64,8 +65,12 @@ std::vector<char> read_file(const std::string& path) {
   struct stat st {};
   if (::fstat(fd, &st) != 0) throw InputError(path, "cannot stat: " + errno_text(errno));
   if (S_ISDIR(st.st_mode)) throw InputError(path, "is a directory, not an image file");
+  // A FIFO would block and a device (/dev/zero) never ends.
+  if (!S_ISREG(st.st_mode))
+    throw InputError(path, "is not a regular file (a FIFO, device or socket), not an image file");
+  ::fcntl(fd, F_SETFL, ::fcntl(fd, F_GETFL) & ~O_NONBLOCK);
   std::vector<char> data;
-  if (S_ISREG(st.st_mode)) data.reserve(static_cast<std::size_t>(st.st_size));
+  data.reserve(static_cast<std::size_t>(st.st_size));
   char buffer[1 << 16];
   for (;;) {
     const ssize_t n = ::read(fd, buffer, sizeof buffer);

@@ -219,6 +219,11 @@ std::optional<std::string> read_whole_file(const std::string& path, std::string&
     problem = "cannot read the file (it is a directory)";
     return std::nullopt;
   }
+  // A FIFO would block the read forever and a device (/dev/zero) never ends.
+  if (!fs::is_regular_file(st)) {
+    problem = "cannot read the file (it is not a regular file: a FIFO, device or socket)";
+    return std::nullopt;
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     problem = "cannot open the file (" + std::string(std::strerror(errno)) + ")";
@@ -362,48 +367,33 @@ LoadedMesh load_mesh(const std::string& path) {
   return loaded;
 }
 
-void save_mesh(const std::string& path, const Mesh& mesh) {
+std::string encode_mesh(const std::string& path, const Mesh& mesh) {
   const std::string ext = extension_of(path);
   if (!known_format(ext))
     throw InputError(path, "unknown mesh format '" + fs::path(path).extension().string() +
                                "' (expected " + kFormats + ")");
   for (const auto& t : mesh.triangles)
     for (std::uint32_t v : t) PRT_CHECK(v < mesh.positions.size());
-
-  // The temporary keeps the extension, which is how OpenMesh chooses its writer.
-  static std::atomic<unsigned> counter{0};
-  const fs::path target(path);
-  const fs::path temp =
-      target.parent_path() / ("." + target.stem().string() + ".tmp-" + std::to_string(::getpid()) +
-                              "-" + std::to_string(counter++) + "." + ext);
   OM::IO::Options options;
   if (ext == "ply" || ext == "stl") options += OM::IO::Options::Binary;
   if (mesh.has_frames() && ext != "stl") options += OM::IO::Options::VertexNormal;
   // 9 significant digits make every float round-trip exactly (FLT_DECIMAL_DIG).
   constexpr std::streamsize kTextPrecision = std::numeric_limits<float>::max_digits10;
-
+  std::ostringstream out(std::ios::binary);
   bool ok = false;
   std::string openmesh_said;
   {
     std::lock_guard<std::mutex> lock(detail::openmesh_mutex());
     detail::OpenMeshLogCapture capture;
     MeshExporter exporter(mesh);
-    ok = OM::IO::IOManager().write(temp.string(), exporter, options, kTextPrecision);
+    ok = OM::IO::IOManager().write(out, ext, exporter, options, kTextPrecision);
     openmesh_said = capture.text();
   }
-  std::error_code ec;
-  if (!ok || !fs::exists(temp, ec)) {
-    fs::remove(temp, ec);
+  if (!ok || !out)
     throw InputError(path, "cannot write the mesh" +
                                (openmesh_said.empty() ? std::string()
                                                       : " (OpenMesh says: " + openmesh_said + ")"));
-  }
-  fs::rename(temp, target, ec);
-  if (ec) {
-    std::error_code ignored;
-    fs::remove(temp, ignored);
-    throw InputError(path, "cannot replace the file: " + ec.message());
-  }
+  return std::move(out).str();
 }
 
 }  // namespace prt

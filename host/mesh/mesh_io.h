@@ -54,13 +54,13 @@ ValidationReport check_mesh_file(const std::string& path);
 // The soup is empty when a file-level issue is fatal.
 PolygonSoup read_polygon_soup(const std::string& path, ValidationReport* file_issues);
 
-// Writes `mesh` by extension through OpenMesh's writers: .obj and .off as text with 9
-// significant digits (float round-trips exactly), .ply and .stl binary. Vertex normals are
-// written to OBJ, PLY and OFF when the mesh has frames. The file appears atomically: the data
-// goes to a temporary file in the same directory, which is then renamed over `path`.
-// Throws InputError(path, problem) for an unknown extension or a failed write (the temporary
-// file is removed). Precondition: every triangle index < mesh.positions.size() (InternalError).
-void save_mesh(const std::string& path, const Mesh& mesh);
+// The bytes of `mesh` in the format of `path`'s extension, through OpenMesh's writers: .obj and
+// .off as text with 9 significant digits (float round-trips exactly), .ply and .stl binary.
+// Vertex normals are written to OBJ, PLY and OFF when the mesh has frames. Nothing is written
+// to `path` (host/io/mesh_file.h save_mesh writes it atomically). Throws InputError(path,
+// problem) for an unknown extension or a writer that fails. Precondition: every triangle index
+// < mesh.positions.size() (InternalError).
+std::string encode_mesh(const std::string& path, const Mesh& mesh);
 
 namespace detail {
 // For the other OpenMesh users of this library (host/mesh/mesh_subdivide.cpp), not for callers.

@@ -20,6 +20,7 @@
 #include "host/core/image.h"
 #include "host/io/image_io.h"
 #include "host/mesh/mesh_gen.h"
+#include "host/io/mesh_file.h"
 #include "host/mesh/mesh_io.h"
 #include "host/pipeline/bake_auto.h"
 #include "render/cpu/tonemap.h"

@@ -311,11 +311,10 @@ TEST_F(NpyTest, WritesAtomicallyAndLeavesNothingOnFailure) {
   const std::string missing_dir = path("no/such/dir/y.npy");
   expect_input_error([&] { prt::npy::write_f32(missing_dir, a.data(), {3}); }, missing_dir,
                      "cannot create file");
-  // The target is a directory: the temporary file is written, the rename fails, and the
-  // temporary is removed again.
+  // The target is a directory: refused before any temporary is made.
   fs::create_directories(path("taken.npy/inside"));
   expect_input_error([&] { prt::npy::write_f32(path("taken.npy"), a.data(), {3}); },
-                     path("taken.npy"), "cannot rename");
+                     path("taken.npy"), "is a directory, not a regular file");
   std::vector<std::string> names = files();
   std::sort(names.begin(), names.end());
   EXPECT_EQ(names, (std::vector<std::string>{"taken.npy", "x.npy"}));

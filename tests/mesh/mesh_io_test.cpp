@@ -2,6 +2,8 @@
 // format, written by the test itself, plus round trips and the atomic write.
 #include "host/mesh/mesh_io.h"
 
+#include "host/io/mesh_file.h"
+
 #include "host/core/error.h"
 #include "host/mesh/mesh_frames.h"
 #include "host/mesh/mesh_gen.h"
