@@ -23,6 +23,7 @@
 #include "host/lighting/environment.h"
 #include "render/gl/gl_renderer.h"
 #include "host/cli/commands.h"
+#include "host/cli/option_checks.h"
 #include "host/core/error.h"
 #include "host/mesh/mesh_io.h"
 #include "host/mesh/mesh_subdivide.h"
@@ -188,6 +189,7 @@ void BakeCommand::options(const CLI::App& cmd) {
   if (!o->automatic && cmd.count("--uniform-rays") > 0)
     throw InputError("--uniform-rays", "needs --auto (without it every vertex gets --rays)");
   to_cpca_ = std::filesystem::path(o->out).extension() == ".cpca";
+  check_output("--output", o->out, {".prtb", ".cpca"}, {o->mesh, o->vertex_rays, o->env});
   if (to_cpca_ && !o->automatic)
     throw InputError("--output", o->out +
                                      ": a .cpca output needs --auto (else bake to .prtb "

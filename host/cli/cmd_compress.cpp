@@ -15,6 +15,7 @@
 #include "host/io/atomic_file.h"
 #include "host/io/bake_file.h"
 #include "host/cli/commands.h"
+#include "host/cli/option_checks.h"
 #include "host/cpca/cpca.h"
 #include "host/io/cpca_file.h"
 #include "host/core/error.h"
@@ -120,6 +121,7 @@ void register_compress(CLI::App& app) {
     co.method = cpca::parse_method(o->method);
     if (co.method == cpca::Method::Vq) co.pca = 0;
     cpca::validate_options(co);  // before reading anything
+    check_output("--output", o->out, {".cpca"}, {o->in});
     const BakeFile bake = read_bake(o->in);
     if (bake.header.vertices == 0) throw InputError(o->in, "the bake has no vertices to compress");
     const RunResult r = run(bake, co, stderr_progress(!o->quiet));

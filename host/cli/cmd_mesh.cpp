@@ -4,6 +4,7 @@
 #include <map>
 
 #include "host/cli/commands.h"
+#include "host/cli/option_checks.h"
 #include "host/core/error.h"
 #include "host/mesh/mesh.h"
 #include "host/mesh/mesh_gen.h"
@@ -103,6 +104,7 @@ void register_mesh(CLI::App& app) {
     cmd->add_option("KIND", *kind, "sphere, box, plane_occluder or torus")->required();
     cmd->add_option("-o,--output", *out, "Output mesh file (format by extension)")->required();
     cmd->callback([kind, out] {
+      check_output("--output", *out, {".obj", ".ply", ".off", ".stl"}, {});
       const Mesh m = make_mesh(*kind);
       save_mesh(*out, m);
       std::printf("%s: %s, %zu vertices, %zu triangles\n", out->c_str(), kind->c_str(),
@@ -129,6 +131,7 @@ void register_mesh(CLI::App& app) {
         ->capture_default_str();
     cmd->add_flag("--json", o->json, "Print JSON");
     cmd->callback([o] {
+      check_output("--output", o->out, {".obj", ".ply", ".off", ".stl"}, {o->path});
       LoadedMesh loaded = load_mesh(o->path);
       if (!o->json) print_report(o->path, loaded.report);
       const auto t0 = std::chrono::steady_clock::now();

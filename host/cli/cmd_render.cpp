@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "host/cli/commands.h"
+#include "host/cli/option_checks.h"
 #include "host/core/brdf.h"
 #include "host/cli/render_options.h"
 #include "host/io/cpca_file.h"
@@ -165,6 +166,7 @@ void register_render(CLI::App& app) {
     (void)parse_light_rotation(o->light);  // checked before the file is read
     settings.exposure_ev = o->exposure;
     settings.background = !o->no_background;
+    check_output("--output", o->out, {".png"}, {o->in, o->env});
     const CpcaFile file = read_cpca(o->in);
     const char up = resolve_up(o->up, file.header.up, o->in, o->quiet);
     settings.light = parse_light(o->light, up);

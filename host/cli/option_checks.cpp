@@ -1,9 +1,16 @@
 #include "host/cli/option_checks.h"
 
+#include <unistd.h>
+
+#include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <string>
+
+#include "host/core/error.h"
 
 namespace prt::cli {
 
@@ -32,6 +39,35 @@ void check_numeric_options(CLI::App& app) {
   }
   for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; }))
     check_numeric_options(*sub);
+}
+
+void check_output(const std::string& option, const std::string& path,
+                  std::initializer_list<const char*> extensions,
+                  std::initializer_list<std::string> inputs) {
+  namespace fs = std::filesystem;
+  std::string ext = fs::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  if (std::none_of(extensions.begin(), extensions.end(), [&](const char* e) { return ext == e; })) {
+    std::string list;
+    for (const char* e : extensions) list += (list.empty() ? "" : " or ") + std::string(e);
+    throw InputError(option, "'" + path + "' must end in " + list);
+  }
+  for (const std::string& in : inputs) {
+    if (in.empty()) continue;
+    std::error_code ec;
+    const bool same = fs::equivalent(path, in, ec) ||
+                      fs::weakly_canonical(path, ec) == fs::weakly_canonical(in, ec);
+    if (same)
+      throw InputError(option,
+                       "'" + path + "' is the input file " + in + ": refusing to overwrite it");
+  }
+  const fs::path dir = fs::path(path).has_parent_path() ? fs::path(path).parent_path() : ".";
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec))
+    throw InputError(path, "the directory " + dir.string() + " does not exist");
+  if (::access(dir.c_str(), W_OK) != 0)
+    throw InputError(path, "the directory " + dir.string() + " is not writable");
 }
 
 }  // namespace prt::cli

@@ -5,6 +5,8 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <initializer_list>
+#include <string>
 
 namespace prt::cli {
 
@@ -15,5 +17,13 @@ void check_numeric_options(CLI::App& app);
 // The message for a value of an option of CLI11 type `type` ("INT", "UINT", "FLOAT"; other types
 // accept everything), empty when the value is acceptable.
 std::string numeric_value_problem(const std::string& type, const std::string& value);
+
+// Checks an output path before any work starts: its extension is one of `extensions` (lower
+// case, with the dot; compared case-insensitively), it is not one of `inputs` (the same file by
+// path or by identity), and its directory exists and is writable. InputError naming `option`
+// for the extension and the input, and the path for the directory.
+void check_output(const std::string& option, const std::string& path,
+                  std::initializer_list<const char*> extensions,
+                  std::initializer_list<std::string> inputs);
 
 }  // namespace prt::cli

@@ -1,5 +1,6 @@
 // End-to-end tests of the `prt` executable: exit codes, JSON output, error messages.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <algorithm>
 #include <array>
@@ -126,6 +127,48 @@ TEST(CliErrors, NegativeEmptyAndNonFiniteNumbersAreRefusedByName) {
     EXPECT_EQ(r.status, 1) << c.args;
     EXPECT_EQ(r.err.rfind(c.message, 0), 0u) << c.args << "\n" << r.err;
   }
+}
+
+// Outputs are checked before the work starts: the extension, not an input, a directory that
+// exists; a refused output leaves the input as it was.
+TEST(CliErrors, OutputsAreCheckedBeforeTheWork) {
+  const std::string mesh =
+      (tmp_dir() / ("out_check_" + std::to_string(getpid()) + ".obj")).string();
+  ASSERT_EQ(run("mesh generate torus -o " + mesh).status, 0);
+  const std::string before = slurp(mesh);
+  const struct {
+    std::string args, message;
+  } cases[] = {
+      {"mesh subdivide " + mesh + " -o " + mesh + " --to 100",
+       "prt: error: --output: '" + mesh + "' is the input file"},
+      {"bake " + mesh + " -o " + mesh,
+       "prt: error: --output: '" + mesh + "' must end in .prtb or .cpca"},
+      {"compress x.prtb -o x.prtb", "prt: error: --output: 'x.prtb' must end in .cpca"},
+      {"render x.cpca -o x.jpg", "prt: error: --output: 'x.jpg' must end in .png"},
+      {"bake " + mesh + " -o /no/such/dir/x.prtb",
+       "prt: error: /no/such/dir/x.prtb: the directory /no/such/dir does not exist"},
+  };
+  for (const auto& c : cases) {
+    const Result r = run(c.args);
+    EXPECT_EQ(r.status, 1) << c.args;
+    EXPECT_EQ(r.err.rfind(c.message, 0), 0u) << c.args << "\n" << r.err;
+  }
+  EXPECT_EQ(slurp(mesh), before);
+  fs::remove(mesh);
+}
+
+// A FIFO given as an input is refused at once instead of blocking the read.
+TEST(CliErrors, AFifoInputIsRefusedWithoutBlocking) {
+  const fs::path fifo = tmp_dir() / ("fifo_" + std::to_string(getpid()) + ".obj");
+  fs::remove(fifo);
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  const Result mesh = run("mesh info " + fifo.string());
+  EXPECT_EQ(mesh.status, 1);
+  EXPECT_NE(mesh.err.find("not a regular file"), std::string::npos) << mesh.err;
+  const Result env = run("env info " + fifo.string());
+  EXPECT_EQ(env.status, 1);
+  EXPECT_NE(env.err.find("not a regular file"), std::string::npos) << env.err;
+  fs::remove(fifo);
 }
 
 TEST(Cli, GenerateThenInfo) {
@@ -1207,7 +1250,9 @@ TEST(CliUp, RenderViewAndBenchTakeTheFilesAxisByDefault) {
 
 TEST(CliWindow, RenderWindowsTheLightingAndBadNamesAreRefused) {
   const UpFiles& f = up_files();
-  const auto png = [](const char* name) { return (tmp_dir() / name).string(); };
+  const auto png = [](const char* name) {
+    return (tmp_dir() / (std::string(name) + ".png")).string();
+  };
   const std::string size = " --width 64 --height 48 -q";
   for (const char* w : {"none", "hanning", "lanczos"}) {
     const Result r = run("render " + f.y_cpca + " -o " + png(w) + size + " --json --window " + w);
