@@ -218,7 +218,7 @@ void BakeCommand::options(const CLI::App& cmd) {
 void BakeCommand::load() {
   t0_ = std::chrono::steady_clock::now();
   LoadedMesh loaded = load_mesh(o_.mesh);
-  if (!o_.quiet) print_report(o_.mesh, loaded.report);
+  print_report(o_.mesh, loaded.report);  // warnings print with --quiet too
   mesh_ = std::move(loaded.mesh);
   if (bo_.subdivide_to > 0)
     mesh_ = subdivide_to(mesh_, bo_.subdivide_to, parse_subdivision_scheme(o_.scheme));
@@ -285,7 +285,7 @@ void BakeCommand::warn_lobe() {
       bo_.material, bo_.kind == TransferKind::Exit ? exit_order : bo_.order, bo_.order);
   if (w.empty()) return;
   warnings_.push_back(w);
-  if (!o_.quiet || o_.json) std::fprintf(stderr, "warning: --material: %s\n", w.c_str());
+  std::fprintf(stderr, "warning: --material: %s\n", w.c_str());
 }
 
 // --auto measures what it made: the result against the reference on sample vertices
@@ -580,7 +580,7 @@ void register_bake(CLI::App& app) {
                   "hanning, lanczos); the light order is chosen with its cost counted")
       ->capture_default_str();
   cmd->add_flag("--json", o->json, "Print a JSON summary on stdout");
-  cmd->add_flag("-q,--quiet", o->quiet, "No progress bar");
+  cmd->add_flag("-q,--quiet", o->quiet, "No progress bar or status lines (warnings still print)");
   cmd->callback([o, cmd] { BakeCommand(*o, *cmd).run(); });
 }
 

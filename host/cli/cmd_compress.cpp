@@ -115,7 +115,7 @@ void register_compress(CLI::App& app) {
   cmd->add_flag("--keep-uncompressed", o->keep_reference,
                 "Store the uncompressed transfer too (the viewer's ground-truth mode)");
   cmd->add_flag("--json", o->json, "Print a JSON summary on stdout");
-  cmd->add_flag("-q,--quiet", o->quiet, "No progress on stderr");
+  cmd->add_flag("-q,--quiet", o->quiet, "No progress on stderr (warnings still print)");
   cmd->callback([o] {
     cpca::Options co = o->cpca;
     co.method = cpca::parse_method(o->method);

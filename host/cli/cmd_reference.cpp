@@ -122,7 +122,7 @@ ReferenceCommand::ReferenceCommand(const ReferenceCommandOptions& o) : o_(o) {
   if (!o.up.empty()) parse_up(o.up);
   window_ = sh::parse_window(o.window);
   file_ = read_cpca(o.in);
-  up_ = resolve_up(o.up, file_.header.up, o.in, false);
+  up_ = resolve_up(o.up, file_.header.up, o.in);
   if (file_.header.kind == TransferKind::Incident)
     throw InputError(o.in,
                      "transferred-incident files are not evaluated (exit or diffuse "

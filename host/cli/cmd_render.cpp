@@ -154,7 +154,7 @@ void register_render(CLI::App& app) {
                   "last)")
       ->capture_default_str();
   cmd->add_flag("--json", o->json, "Print the frame's figures as JSON on stdout");
-  cmd->add_flag("-q,--quiet", o->quiet, "No summary on stderr");
+  cmd->add_flag("-q,--quiet", o->quiet, "No summary on stderr (warnings still print)");
   cmd->callback([o] {
     check_size(o->width, o->height);
     if (o->frames < 1) throw InputError("--frames", "must be at least 1");
@@ -168,7 +168,7 @@ void register_render(CLI::App& app) {
     settings.background = !o->no_background;
     check_output("--output", o->out, {".png"}, {o->in, o->env});
     const CpcaFile file = read_cpca(o->in);
-    const char up = resolve_up(o->up, file.header.up, o->in, o->quiet);
+    const char up = resolve_up(o->up, file.header.up, o->in);
     settings.light = parse_light(o->light, up);
     settings.material = runtime_material(file, o->material);
     lighting::Environment env = load_env(o->env);
@@ -242,7 +242,7 @@ void register_bench_render(CLI::App& bench) {
     if (!o->up.empty()) parse_up(o->up);
     const sh::Window window = sh::parse_window(o->window);
     const CpcaFile file = read_cpca(o->in);
-    const char up = resolve_up(o->up, file.header.up, o->in, false);
+    const char up = resolve_up(o->up, file.header.up, o->in);
     gl::FrameSettings settings;
     settings.material = runtime_material(file, o->material);
     lighting::Environment env = load_env(o->env);

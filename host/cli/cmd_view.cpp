@@ -437,7 +437,7 @@ void register_view(CLI::App& app) {
   cmd->add_option("--screenshot", o->screenshot,
                   "With --frames N: write the last frame, panel included, as a PNG");
   cmd->add_flag("--json", o->json, "On exit print the last frame's statistics as JSON on stdout");
-  cmd->add_flag("-q,--quiet", o->quiet, "No messages on stderr");
+  cmd->add_flag("-q,--quiet", o->quiet, "No status messages on stderr (warnings still print)");
   cmd->callback([o] {
     // Options first, then the files, then the display.
     const gl::Mode initial_mode = gl::parse_mode(o->mode, "--mode");
@@ -447,7 +447,7 @@ void register_view(CLI::App& app) {
       throw InputError("--screenshot", "needs --frames N (the screenshot is the last frame)");
     const sh::Window lighting_window = sh::parse_window(o->window);
     const CpcaFile file = read_cpca(o->file);
-    const char up = resolve_up(o->up, file.header.up, o->file, o->quiet);
+    const char up = resolve_up(o->up, file.header.up, o->file);
     std::optional<Material> material;
     if (file.header.kind == TransferKind::Incident || !o->material.empty())
       material = render::incident_material(file, o->material);

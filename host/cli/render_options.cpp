@@ -42,10 +42,10 @@ char parse_up(const std::string& text) {
   return text[0];
 }
 
-char resolve_up(const std::string& option, char file_up, const std::string& file, bool quiet) {
+char resolve_up(const std::string& option, char file_up, const std::string& file) {
   if (option.empty()) return file_up;
   const char up = parse_up(option);
-  if (up != file_up && !quiet)
+  if (up != file_up)
     std::fprintf(stderr,
                  "warning: --up %c overrides the up axis %c recorded in %s (the lighting is "
                  "not the one the file was baked and measured under)\n",

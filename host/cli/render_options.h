@@ -28,9 +28,10 @@ char parse_up(const std::string& text);
 // The up axis a command uses for `file`, whose header records `file_up` (host/io/bake_file.h
 // BakeHeader::up): the file's when `option` is empty (--up not given), else parse_up(option).
 // An explicit axis that disagrees with the file's overrides it (e.g. for a file baked before the
-// header recorded the axis), and a warning naming both axes and the file goes to stderr unless
-// `quiet`. InputError("--up", ...) as parse_up.
-char resolve_up(const std::string& option, char file_up, const std::string& file, bool quiet);
+// header recorded the axis), and a warning naming both axes and the file goes to stderr (also
+// with --quiet, which hides only progress and status lines). InputError("--up", ...) as
+// parse_up.
+char resolve_up(const std::string& option, char file_up, const std::string& file);
 
 // A hidden window's GL 3.3 context of width x height, or InputError("display", ...) with the
 // context's own message, which says how to get a display (DISPLAY, or xvfb-run).

@@ -171,6 +171,18 @@ TEST(CliErrors, AFifoInputIsRefusedWithoutBlocking) {
   fs::remove(fifo);
 }
 
+// --quiet hides progress and status, never a warning.
+TEST(CliErrors, QuietKeepsWarnings) {
+  const std::string open_mesh = write_file("quiet_open_" + std::to_string(getpid()) + ".obj",
+                                           "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+  const std::string out = (tmp_dir() / ("quiet_" + std::to_string(getpid()) + ".prtb")).string();
+  const Result r = run("bake " + open_mesh + " -o " + out + " --rays 4 --order 2 -q");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.err.find("warning: the mesh is open"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("vertices, "), std::string::npos) << r.err;  // no progress bar
+  fs::remove(out);
+}
+
 TEST(Cli, GenerateThenInfo) {
   const std::string path = (tmp_dir() / "sphere.obj").string();
   ASSERT_EQ(run("mesh generate sphere -o " + path).status, 0);
