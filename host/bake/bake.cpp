@@ -6,6 +6,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <numbers>
@@ -34,6 +35,11 @@ constexpr int kMaxVectorOrder = 32;
 constexpr int kMaxMatrixOrder = 10;
 constexpr int kMaxBounces = 16;
 constexpr int kMaxRays = 1 << 24;
+// The shared tables (y: S x N_l floats, z: S x N_r; one per ray count) are the part of a bake's
+// memory that grows with the rays rather than the vertices, and each worker's device holds a
+// copy: their sum is bounded by this, so --rays at its maximum is refused at high orders (at
+// order 5, vectors, 2^24 rays need 1.7 GB of table) instead of exhausting memory.
+constexpr double kMaxTableBytes = double(std::size_t{1} << 30);
 
 bool is_glossy(const Material& m) { return m.kind != Material::Kind::Lambert; }
 
@@ -704,6 +710,25 @@ void validate_bake_options(const BakeOptions& o) {
     if (distinct.size() > kMaxRayLevels)
       throw InputError::value("vertex_rays", "more than " + std::to_string(kMaxRayLevels) +
                                                  " distinct ray counts (use powers of two)");
+  }
+  {
+    const int exit = o.kind == TransferKind::Exit && o.exit_order > 0 ? o.exit_order : o.order;
+    const double per_ray = sizeof(float) * double(sh::num_coeffs(o.order) +
+                                                  (vectors ? 0 : sh::num_coeffs(exit)));
+    std::vector<int> counts = o.vertex_rays.empty() ? std::vector<int>{o.rays} : o.vertex_rays;
+    std::sort(counts.begin(), counts.end());
+    counts.erase(std::unique(counts.begin(), counts.end()), counts.end());
+    double bytes = 0;
+    for (int r : counts) bytes += per_ray * r;
+    if (bytes > kMaxTableBytes) {
+      char buf[256];
+      std::snprintf(buf, sizeof buf,
+                    "%d rays need %.2g GB of sample tables at these orders (rays x %.0f "
+                    "bytes), more than the %.2g GB allowed: at most %.0f rays per vertex",
+                    counts.back(), bytes * 1e-9, per_ray, kMaxTableBytes * 1e-9,
+                    std::floor(kMaxTableBytes / per_ray));
+      throw InputError::value(o.vertex_rays.empty() ? "rays" : "vertex_rays", buf);
+    }
   }
   if (o.bounces < 0 || o.bounces > kMaxBounces)
     throw InputError::value("bounces", "must be between 0 and " + std::to_string(kMaxBounces) +

@@ -696,6 +696,29 @@ TEST(Bake, ImpossibleOptionsAreRejected) {
   EXPECT_THROW(parse_material("phong:-2", {1, 1, 1}), InputError);
 }
 
+// The sample tables grow with the rays (rays x (N_l + N_r) floats): the documented maximum of
+// 2^24 rays is accepted where its tables fit and refused, before any work, where they would not.
+TEST(Bake, RaysWhoseTablesWouldNotFitAreRejected) {
+  BakeOptions o;
+  o.rays = 1 << 24;
+  o.order = 1;  // 4 bytes a ray: 64 MiB
+  EXPECT_NO_THROW(validate_bake_options(o));
+  o.order = 5;  // 100 bytes a ray: 1.6 GiB
+  try {
+    validate_bake_options(o);
+    ADD_FAILURE() << "no error for 2^24 rays at order 5";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.subject(), "rays");
+    EXPECT_NE(std::string(e.what()).find("sample tables"), std::string::npos) << e.what();
+  }
+  o.rays = 1 << 20;  // 100 MiB
+  EXPECT_NO_THROW(validate_bake_options(o));
+  o.kind = TransferKind::Exit;  // 25 + 25 floats a ray at 5 x 5
+  o.material = parse_material("phong:16", {1, 1, 1});
+  o.rays = 1 << 23;
+  EXPECT_THROW(validate_bake_options(o), InputError);
+}
+
 TEST(Bake, NoShadowsCastsNoDirectRays) {
   BakeOptions o = diffuse_options(2, 64);
   o.shadows = false;
