@@ -128,6 +128,10 @@ ReferenceCommand::ReferenceCommand(const ReferenceCommandOptions& o) : o_(o) {
                      "transferred-incident files are not evaluated (exit or diffuse "
                      "only)");
   if (file_.mesh.positions.empty()) throw InputError(o.in, "the mesh has no vertices");
+  if (o.vertices > file_.mesh.positions.size())
+    throw InputError("--vertices", std::to_string(o.vertices) + " is more than the " +
+                                       std::to_string(file_.mesh.positions.size()) +
+                                       " vertices of " + o.in);
   env_ = o.env.empty() ? lighting::builtin_environment() : lighting::load_environment(o.env);
   order_ = static_cast<int>(file_.header.light_order);
   l_ = lighting::scene_lighting(env_, order_, up_, window_);

@@ -847,6 +847,14 @@ TEST(CliReference, SplitsTheErrorAndNamesBadInput) {
   r = run("reference " + file + " --samples 0");
   EXPECT_EQ(r.status, 1);
   EXPECT_NE(r.err.find("--samples"), std::string::npos) << r.err;
+  // More sample vertices than the mesh has (or 2^32) is refused before any allocation.
+  for (const char* n : {"1000000", "4294967296"}) {
+    r = run("reference " + file + " --vertices " + n);
+    EXPECT_EQ(r.status, 1) << n;
+    EXPECT_EQ(r.err.rfind(std::string("prt: error: --vertices: ") + n + " is more than the ", 0),
+              0u)
+        << r.err;
+  }
 }
 
 TEST(CliBake, AutoPredictsItsErrorAndWarnsWhenTheTargetIsOutOfReach) {
