@@ -607,37 +607,39 @@ CpcaFile read_cpca(const std::string& path) {
   return f;
 }
 
-std::vector<NpyExport> export_cpca_npy(const CpcaFile& file, const std::string& dir) {
+std::vector<NpyExport> export_cpca_npy(const CpcaFile& file, const std::string& out_dir) {
   check_sizes("export_cpca_npy", file);
-  const CpcaHeader& h = file.header;
-  const cpca::Model& m = file.model;
-  const std::size_t v = h.vertices, k = h.clusters, mp = h.max_pca;
-  const std::size_t ch = h.channels, rows = h.rows(), cols = h.cols();
-  std::vector<NpyExport> written = export_mesh_npy(file.mesh, v, h.triangles, dir);
-  const auto f32 = [&](const char* name, const float* data, std::vector<std::size_t> shape) {
-    written.push_back({path_in(dir, name), npy::kFloat32, std::move(shape)});
-    npy::write_f32(written.back().path, data, written.back().shape);
-  };
-  const auto u32 = [&](const char* name, const std::uint32_t* data,
-                       std::vector<std::size_t> shape) {
-    written.push_back({path_in(dir, name), npy::kUint32, std::move(shape)});
-    npy::write_u32(written.back().path, data, written.back().shape);
-  };
-  u32("cluster_ids.npy", m.assignment.data(), {v});
-  f32("weights.npy", m.weights.data(), {v, mp});
-  f32("means.npy", m.means.data(), {k, ch, rows, cols});
-  f32("basis.npy", m.basis.data(), {k, mp, ch, rows, cols});
-  std::vector<std::uint32_t> counts(m.pca_count.size());
-  for (std::size_t i = 0; i < counts.size(); ++i) {
-    if (m.pca_count[i] < 0)
-      throw InternalError("export_cpca_npy: cluster " + std::to_string(i) +
-                          " has n' = " + std::to_string(m.pca_count[i]));
-    counts[i] = static_cast<std::uint32_t>(m.pca_count[i]);
-  }
-  u32("pca_counts.npy", counts.data(), {k});
-  f32("vertex_error.npy", file.vertex_error.data(), {v});
-  if (h.has_reference) f32("reference.npy", file.reference.data(), {v, ch, rows, cols});
-  return written;
+  return write_npy_set(out_dir, [&](const std::string& dir) {
+    const CpcaHeader& h = file.header;
+    const cpca::Model& m = file.model;
+    const std::size_t v = h.vertices, k = h.clusters, mp = h.max_pca;
+    const std::size_t ch = h.channels, rows = h.rows(), cols = h.cols();
+    std::vector<NpyExport> written = export_mesh_npy(file.mesh, v, h.triangles, dir);
+    const auto f32 = [&](const char* name, const float* data, std::vector<std::size_t> shape) {
+      written.push_back({path_in(dir, name), npy::kFloat32, std::move(shape)});
+      npy::write_f32(written.back().path, data, written.back().shape);
+    };
+    const auto u32 = [&](const char* name, const std::uint32_t* data,
+                         std::vector<std::size_t> shape) {
+      written.push_back({path_in(dir, name), npy::kUint32, std::move(shape)});
+      npy::write_u32(written.back().path, data, written.back().shape);
+    };
+    u32("cluster_ids.npy", m.assignment.data(), {v});
+    f32("weights.npy", m.weights.data(), {v, mp});
+    f32("means.npy", m.means.data(), {k, ch, rows, cols});
+    f32("basis.npy", m.basis.data(), {k, mp, ch, rows, cols});
+    std::vector<std::uint32_t> counts(m.pca_count.size());
+    for (std::size_t i = 0; i < counts.size(); ++i) {
+      if (m.pca_count[i] < 0)
+        throw InternalError("export_cpca_npy: cluster " + std::to_string(i) +
+                            " has n' = " + std::to_string(m.pca_count[i]));
+      counts[i] = static_cast<std::uint32_t>(m.pca_count[i]);
+    }
+    u32("pca_counts.npy", counts.data(), {k});
+    f32("vertex_error.npy", file.vertex_error.data(), {v});
+    if (h.has_reference) f32("reference.npy", file.reference.data(), {v, ch, rows, cols});
+    return written;
+  });
 }
 
 std::string sniff_file_type(const std::string& path) {

@@ -8,7 +8,9 @@
 #include <cctype>
 #include <cerrno>
 #include <cstring>
+#include <filesystem>
 #include <limits>
+#include <string>
 
 #include "host/io/atomic_file.h"
 #include "host/core/error.h"
@@ -310,3 +312,43 @@ Array read(const std::string& path) {
 }
 
 }  // namespace prt::npy
+
+namespace prt {
+
+std::vector<NpyExport> write_npy_set(
+    const std::string& dir,
+    const std::function<std::vector<NpyExport>(const std::string&)>& write) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw InputError(dir, "cannot create directory: " + ec.message());
+  const fs::path staging = fs::path(dir) / (".prt-export.tmp." + std::to_string(::getpid()));
+  fs::remove_all(staging, ec);
+  if (!fs::create_directory(staging, ec) || ec)
+    throw InputError(dir, "cannot create a staging directory in it: " + ec.message());
+  const auto final_path = [&](const std::string& p) {
+    return (fs::path(dir) / fs::path(p).filename()).string();
+  };
+  try {
+    std::vector<NpyExport> written = write(staging.string());
+    for (NpyExport& e : written) {
+      const std::string to = final_path(e.path);
+      fs::rename(e.path, to, ec);
+      if (ec) throw InputError(to, "cannot move into place: " + ec.message());
+      e.path = to;
+    }
+    fs::remove(staging, ec);
+    return written;
+  } catch (const InputError& e) {
+    fs::remove_all(staging, ec);
+    const std::string subject = e.subject();
+    if (fs::path(subject).parent_path() == staging)
+      throw InputError(final_path(subject), e.problem());
+    throw;
+  } catch (...) {
+    fs::remove_all(staging, ec);
+    throw;
+  }
+}
+
+}  // namespace prt

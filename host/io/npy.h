@@ -15,6 +15,7 @@
 #pragma once
 
 #include <cstddef>
+#include <functional>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -79,5 +80,13 @@ struct NpyExport {
   std::string dtype;  // "<f4" or "<u4"
   std::vector<std::size_t> shape;
 };
+
+// Writes a set of .npy files into `dir` (created when missing) all or nothing: `write` writes
+// them into a fresh staging directory inside `dir` (its argument) and returns them; only once
+// every one is complete are they renamed into `dir`. On any failure (a full disk part way) the
+// staging directory is removed and `dir` keeps what it had; an InputError from `write` is
+// rethrown naming the file's final path.
+std::vector<NpyExport> write_npy_set(
+    const std::string& dir, const std::function<std::vector<NpyExport>(const std::string&)>& write);
 
 }  // namespace prt

@@ -597,6 +597,31 @@ TEST(MeshChecksum, SeesEveryBitOfPositionsAndIndicesButNotFrames) {
 
 // ---- Export and statistics ---------------------------------------------------------------------
 
+// A full disk part way through an export (a file size limit that the transfer array, the last
+// and largest, passes) leaves the directory as it was: no array of the new set, no staging.
+TEST_F(BakeFileTest, ExportNpyIsAllOrNothing) {
+  const BakeFile f = make_bake(exit_rgb(), 5);
+  fs::create_directories(path("npy"));
+  write_bytes(path("npy/positions.npy"), "old positions");
+  std::size_t largest_small = 0;  // every array but the transfer fits under the limit
+  {
+    const std::vector<prt::NpyExport> probe = prt::export_npy(f, path("probe"));
+    for (const prt::NpyExport& e : probe)
+      if (fs::path(e.path).filename() != "transfer.npy")
+        largest_small = std::max<std::size_t>(largest_small, fs::file_size(e.path));
+    ASSERT_GT(fs::file_size(path("probe/transfer.npy")), largest_small + 64);
+  }
+  bool threw = false;
+  std::string message;
+  ASSERT_NO_FATAL_FAILURE(prt::test::run_under_file_size_limit(
+      largest_small + 64, [&] { prt::export_npy(f, path("npy")); }, &threw, &message));
+  EXPECT_TRUE(threw);
+  EXPECT_NE(message.find(path("npy/transfer.npy") + ": cannot write"), std::string::npos)
+      << message;
+  EXPECT_EQ(files(dir_ / "npy"), std::vector<std::string>{"positions.npy"});
+  EXPECT_EQ(read_bytes(path("npy/positions.npy")), "old positions");
+}
+
 TEST_F(BakeFileTest, ExportNpyWritesEveryArray) {
   const BakeFile f = make_bake(exit_rgb(), 5);
   const std::string out = path("npy/sub");  // created, parents included
