@@ -401,6 +401,17 @@ void census_ply(std::string_view text, Census& c, ValidationReport& r) {
                       : "the file ends inside the PLY header");
     return;
   }
+  // Triangle strips (element "tristrips", a vertex_indices list with -1 between strips) are not
+  // read: say so rather than report a mesh without faces.
+  const bool has_faces = std::any_of(elements.begin(), elements.end(),
+                                     [](const PlyElement& e) { return e.name == "face"; });
+  if (!has_faces && std::any_of(elements.begin(), elements.end(),
+                                [](const PlyElement& e) { return e.name == "tristrips"; })) {
+    r.add("unsupported", Severity::Fatal, 1,
+          "the faces are stored as triangle strips (element 'tristrips'), which are not read: "
+          "convert them to an element 'face' (for example with MeshLab or meshio)");
+    return;
+  }
   c.available = true;
   PlyBody body(text.substr(std::min(body_offset, text.size())), *encoding);
   for (const PlyElement& e : elements) {

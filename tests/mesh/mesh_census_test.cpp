@@ -42,6 +42,17 @@ TEST(MeshCensus, MalformedDataIsFatalAndAnUnknownFormatHasNoCensus) {
   EXPECT_FALSE(r2.has_fatal());
 }
 
+TEST(MeshCensus, TriangleStripsAreNamedAsUnsupported) {
+  ValidationReport r;
+  (void)take_census(
+      "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+      "property float z\nelement tristrips 1\nproperty list int int vertex_indices\n"
+      "end_header\n0 0 0\n1 0 0\n0 1 0\n1 1 0\n4 0 1 2 3\n",
+      "ply", r);
+  ASSERT_TRUE(r.has_fatal());
+  EXPECT_NE(r.fatal_message().find("triangle strips"), std::string::npos) << r.fatal_message();
+}
+
 TEST(MeshCensus, TextHelpers) {
   EXPECT_EQ(prt::lower("ObJ"), "obj");
   EXPECT_EQ(prt::trim(" \t x y \r\n"), "x y");
