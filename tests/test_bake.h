@@ -15,7 +15,7 @@
 
 namespace prt::test {
 
-// What random_bake builds. The material follows the kind (lambert:0.8 for diffuse, phong:0.5,32
+// What random_bake builds. The material follows the kind (lambert for diffuse, phong:32
 // otherwise) and the projection is always "ls".
 struct RandomBake {
   TransferKind kind = TransferKind::Diffuse;
@@ -47,7 +47,7 @@ inline BakeFile random_bake(const RandomBake& r, unsigned seed) {
   h.bounces = r.bounces;
   h.shadows = r.shadows;
   h.seed = r.seed;
-  h.material = r.kind == TransferKind::Diffuse ? "lambert:0.8" : "phong:0.5,32";
+  h.material = r.kind == TransferKind::Diffuse ? "lambert" : "phong:32";
   h.projection = "ls";
   h.options_json = r.options_json;
   for (std::uint32_t v = 0; v < r.vertices; ++v) {

@@ -161,6 +161,10 @@ BakeFile read_bake(const std::string& path) {
   if (shadows > 1) r.fail("shadows is " + std::to_string(shadows) + ", not 0 or 1");
   h.shadows = shadows != 0;
   if (const std::string p = header_problem(h); !p.empty()) r.fail(p);
+  if (const std::string p = scene_fields_problem(h.vertices, h.triangles, h.rays, h.bounces,
+                                                 h.material, h.projection);
+      !p.empty())
+    r.fail(p);
   if (rows != h.rows() || cols != h.cols())
     r.fail("a " + std::string(to_string(h.kind)) + " bake of light order " +
            std::to_string(h.light_order) + " and exit order " + std::to_string(h.exit_order) +

@@ -17,6 +17,7 @@
 #include <utility>
 
 #include "host/io/atomic_file.h"
+#include "host/core/brdf.h"
 #include "host/core/error.h"
 #include "host/io/npy.h"
 #include "host/core/sh.h"
@@ -441,6 +442,30 @@ void check_mesh_checksum(const std::string& path, const Format& format, const Me
 bool known_kind(TransferKind kind) {
   return kind == TransferKind::Diffuse || kind == TransferKind::Exit ||
          kind == TransferKind::Incident;
+}
+
+std::string scene_fields_problem(std::uint32_t vertices, std::uint32_t triangles,
+                                 std::uint32_t rays, std::uint32_t bounces,
+                                 const std::string& material, const std::string& projection) {
+  if (vertices > 0 && triangles == 0)
+    return "a mesh of " + std::to_string(vertices) + " vertices and no triangles";
+  if (rays < 1 || rays > kStoredMaxRays)
+    return "rays is " + std::to_string(rays) + ", not in [1, " + std::to_string(kStoredMaxRays) +
+           "]";
+  if (bounces > kStoredMaxBounces)
+    return "bounces is " + std::to_string(bounces) + ", more than " +
+           std::to_string(kStoredMaxBounces);
+  try {
+    (void)parse_material(material, Eigen::Vector3f::Ones());
+  } catch (const InputError& e) {
+    return "the material '" + material + "' does not parse (" + e.problem() + ")";
+  }
+  try {
+    (void)parse_projection(projection);
+  } catch (const InputError& e) {
+    return "the projection '" + projection + "' does not parse (" + e.problem() + ")";
+  }
+  return "";
 }
 
 std::string transfer_fields_problem(TransferKind kind, std::uint32_t channels,

@@ -304,6 +304,17 @@ bool known_kind(TransferKind kind);  // Diffuse, Exit or Incident
 std::string transfer_fields_problem(TransferKind kind, std::uint32_t channels,
                                     std::uint32_t light_order, std::uint32_t exit_order);
 
+// Bounds of the scene fields a stored file may hold: what `prt bake` can write (host/bake/bake.h).
+inline constexpr std::uint32_t kStoredMaxRays = 1u << 24, kStoredMaxBounces = 16;
+
+// The first problem of the scene fields a reader gets, or "": a mesh with vertices and no
+// triangles, rays outside [1, kStoredMaxRays], bounces above kStoredMaxBounces, a material or a
+// projection that does not parse (host/core/brdf.h). Checked on read (a file whose checksum is
+// right but whose fields are absurd), not on the in-memory structs tests build.
+std::string scene_fields_problem(std::uint32_t vertices, std::uint32_t triangles,
+                                 std::uint32_t rays, std::uint32_t bounces,
+                                 const std::string& material, const std::string& projection);
+
 // Rows of one transfer matrix: Diffuse 1, Exit exit_order^2, Incident light_order^2.
 // InternalError("<who>: unknown transfer kind N") for another kind.
 std::uint32_t transfer_rows(TransferKind kind, std::uint32_t light_order, std::uint32_t exit_order,

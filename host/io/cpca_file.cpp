@@ -551,6 +551,10 @@ CpcaFile read_cpca(const std::string& path) {
   h.adaptive = adaptive != 0;
   h.has_reference = has_reference != 0;
   if (const std::string p = header_problem(h); !p.empty()) r.fail(p);
+  if (const std::string p = scene_fields_problem(h.vertices, h.triangles, h.rays, h.bounces,
+                                                 h.material, h.projection);
+      !p.empty())
+    r.fail(p);
   if (rows != h.rows() || cols != h.cols() || dims != h.dims())
     r.fail("a " + std::string(to_string(h.kind)) + " bake of " + std::to_string(h.channels) +
            " channels, light order " + std::to_string(h.light_order) + " and exit order " +

@@ -182,14 +182,39 @@ TEST_F(BakeFileTest, RoundTripEmptyMeshAndEmptyStrings) {
   s.vertices = 0;
   s.triangles = 0;
   BakeFile f = make_bake(s);
-  f.header.material.clear();
-  f.header.projection.clear();
   f.header.options_json.clear();
   f.mesh.clear_frames();  // an empty mesh has nothing to frame
   prt::write_bake(path("empty.prtb"), f);
   const BakeFile g = prt::read_bake(path("empty.prtb"));
   expect_same(f, g);
   EXPECT_TRUE(g.mesh.positions.empty());
+}
+
+// A file whose framing and checksum are right but whose scene fields are absurd (nothing `prt
+// bake` writes) is refused on read, naming the field.
+TEST_F(BakeFileTest, AbsurdSceneFieldsAreRefusedOnRead) {
+  const struct {
+    std::function<void(BakeFile&)> change;
+    const char* needle;
+  } cases[] = {
+      {[](BakeFile& f) { f.header.rays = 0; }, "rays is 0"},
+      {[](BakeFile& f) { f.header.bounces = 1000000000; }, "bounces is 1000000000"},
+      {[](BakeFile& f) { f.header.material = "velvet"; }, "the material 'velvet' does not parse"},
+      {[](BakeFile& f) { f.header.material.clear(); }, "the material '' does not parse"},
+      {[](BakeFile& f) { f.header.projection = "fancy"; }, "the projection 'fancy'"},
+      {[](BakeFile& f) {
+         f.mesh.triangles.clear();
+         f.header.triangles = 0;
+         f.header.mesh_checksum = prt::mesh_checksum(f.mesh);
+       },
+       "vertices and no triangles"},
+  };
+  for (const auto& c : cases) {
+    BakeFile f = make_bake(small());
+    c.change(f);
+    prt::write_bake(path("absurd.prtb"), f);
+    expect_input_error([&] { prt::read_bake(path("absurd.prtb")); }, path("absurd.prtb"), c.needle);
+  }
 }
 
 // Each up axis is stored and read back (0 x, 1 y, 2 z at its documented offset).
@@ -234,16 +259,16 @@ TEST_F(BakeFileTest, ReplacesAnExistingFile) {
 TEST_F(BakeFileTest, PayloadIsAlignedForEveryStringLength) {
   BakeFile f = make_bake(small());
   for (std::size_t n = 0; n < 40; ++n) {
-    f.header.material.assign(n, 'm');
+    f.header.options_json.assign(n, 'o');
     prt::write_bake(path("a.prtb"), f);
     const std::string b = read_bytes(path("a.prtb"));
     EXPECT_EQ(payload_offset(b) % 16, 0u) << n;
-    EXPECT_LT(kPrefix + header_bytes(b) -
-                  (kOffMaterialLength + 12 + n + f.header.projection.size() +
-                   f.header.options_json.size()),
-              16u)
+    EXPECT_LT(
+        kPrefix + header_bytes(b) -
+            (kOffMaterialLength + 12 + f.header.material.size() + f.header.projection.size() + n),
+        16u)
         << n;
-    EXPECT_EQ(prt::read_bake(path("a.prtb")).header.material, f.header.material);
+    EXPECT_EQ(prt::read_bake(path("a.prtb")).header.options_json, f.header.options_json);
   }
 }
 
