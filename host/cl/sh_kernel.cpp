@@ -8,15 +8,7 @@
 #include "host/core/sh.h"
 #include "kernels/prt_shared.h"
 
-// The twin must round like the kernel, which disables contraction (FP_CONTRACT OFF in
-// sh_eval.cl). Compilers may fuse a * b + c into one fused multiply-add when the target has FMA
-// (GCC's C++ default is -ffp-contract=fast, clang's is "on"); baseline x86-64 has no FMA, but a
-// -march=native build would. Turn contraction off for this file.
-#if defined(__clang__)
-#pragma STDC FP_CONTRACT OFF
-#elif defined(__GNUC__)
-#pragma GCC optimize("fp-contract=off")
-#endif
+#include "host/cl/twin_rounding.h"
 
 namespace prt {
 namespace {

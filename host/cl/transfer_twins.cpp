@@ -13,14 +13,7 @@
 #include "host/core/sh.h"
 #include "kernels/prt_shared.h"
 
-// The twins must round like the kernels, which disable contraction (FP_CONTRACT OFF in
-// transfer.cl): no fused multiply-add here either, whatever -march a build uses (see
-// host/cl/sh_kernel.cpp).
-#if defined(__clang__)
-#pragma STDC FP_CONTRACT OFF
-#elif defined(__GNUC__)
-#pragma GCC optimize("fp-contract=off")
-#endif
+#include "host/cl/twin_rounding.h"
 
 namespace prt {
 
