@@ -5,7 +5,7 @@ print one Markdown row: met, warned with a prediction within 1.5x, or missed; ti
 expected and measured errors and the measured parts. A fixed high setting per (mesh, map,
 material) runs in the same session, for time and error beside it.
 
-Usage: scripts/bench_auto.py MESH... --env MAP... [--targets 0.05,0.02]
+Usage: scripts/bench_auto.py MESH... --env MAP... [--targets 0.05,0.02 (or '' for the high only)]
        [--materials lambert,phong:16] [--up MESH=AXIS ...] [--out-dir DIR] [--no-high]
        [--reference-vertices N] [--reference-samples S] [--prt PATH] [--remeasure]
 The reference measures 1024 vertices x 8192 paths by default: under maps with small bright
@@ -106,7 +106,7 @@ def main():
             ename = os.path.splitext(os.path.basename(env))[0]
             for mat in a.materials.split(","):
                 tag = "%s_%s_%s" % (mname, ename, mat.replace(":", ""))
-                for E in a.targets.split(","):
+                for E in [t for t in a.targets.split(",") if t]:  # --targets '': the high only
                     out = os.path.join(a.out_dir, "%s_%s.cpca" % (tag, E))
                     b = reuse_or_run([a.prt, "bake", mesh, "-o", out, "--auto", "--target-error", E,
                                       "--env", env, "--material", mat, "--keep-uncompressed",
