@@ -55,9 +55,11 @@ void check_output(const std::string& option, const std::string& path,
   }
   for (const std::string& in : inputs) {
     if (in.empty()) continue;
-    std::error_code ec;
+    std::error_code ec, ec_out, ec_in;
+    const fs::path out_path = fs::weakly_canonical(path, ec_out);
+    const fs::path in_path = fs::weakly_canonical(in, ec_in);
     const bool same = fs::equivalent(path, in, ec) ||
-                      fs::weakly_canonical(path, ec) == fs::weakly_canonical(in, ec);
+                      (!ec_out && !ec_in && !out_path.empty() && out_path == in_path);
     if (same)
       throw InputError(option,
                        "'" + path + "' is the input file " + in + ": refusing to overwrite it");
