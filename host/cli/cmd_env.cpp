@@ -10,6 +10,7 @@
 #include "host/io/image_io.h"
 #include "host/core/sh.h"
 #include "host/core/sh_projection.h"
+#include "host/lighting/environment.h"
 
 namespace prt::cli {
 
@@ -35,7 +36,7 @@ void register_env(CLI::App& app) {
   info->add_flag("--json", o->json, "Print JSON (coefficients as order^2 x 3)");
   info->callback([o] {
     const auto t0 = std::chrono::steady_clock::now();
-    const Image map = load_image(o->path);
+    const Image map = lighting::load_environment(o->path).map;  // the one validation of maps
     const auto t1 = std::chrono::steady_clock::now();
     Eigen::MatrixX3d c = sh::project_equirect(o->order, map);
     const std::map<std::string, sh::Window> windows = {{"none", sh::Window::None},

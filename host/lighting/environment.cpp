@@ -5,6 +5,7 @@
 #include "host/lighting/environment.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <cctype>
 #include <cmath>
 #include <cstddef>
@@ -36,7 +37,17 @@ Environment load_environment(const std::string& path) {
                                ", not an equirectangular map (the width must be twice the "
                                "height)");
   float largest = 0.0f;
-  for (const float v : map.rgb) largest = std::max(largest, v);
+  std::size_t at = 0;
+  for (std::size_t q = 0; q < map.rgb.size(); ++q)
+    if (map.rgb[q] > largest) largest = map.rgb[q], at = q;
+  if (largest > kMaxRadiance) {
+    const std::size_t pixel = at / 3, w = static_cast<std::size_t>(map.width);
+    char value[32];
+    std::snprintf(value, sizeof value, "%.3g", static_cast<double>(largest));
+    throw InputError(path, std::string("pixel value ") + value + " (x " +
+                               std::to_string(pixel % w) + ", y " + std::to_string(pixel / w) +
+                               ") is above 1e30: its SH lighting would overflow float");
+  }
   // Pixels are finite (load_image refuses NaN and infinities), so the comparisons are exact.
   const float floor = -kNegativeTolerance * largest;
   std::size_t refused = 0, first = 0;

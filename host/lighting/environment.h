@@ -34,9 +34,15 @@ inline constexpr int kDefaultMapWidth = 256, kDefaultMapHeight = 128;
 // InputError(path, ...) for everything load_image refuses, and for a map that is not
 // equirectangular (width != 2 height), or holds a negative pixel below -kNegativeTolerance times
 // the map's largest value (lossy EXR compressors leave tiny negatives: those are clamped to 0,
-// larger ones are refused).
+// larger ones are refused), or a pixel above kMaxRadiance. Every reader of maps (render, view,
+// reference, --auto, bench tradeoff, prt env info) loads them through here.
 Environment load_environment(const std::string& path);
 inline constexpr float kNegativeTolerance = 1e-3f;
+// The largest pixel value accepted: the SH lighting sums radiance times solid angle over the
+// sphere (4 pi) with basis values up to about 2.5 at order 10, and the renderer holds it in float
+// (largest 3.4e38); 1e30 leaves eight orders of magnitude below that, and is 24 orders above the
+// brightest measured sun.
+inline constexpr float kMaxRadiance = 1e30f;
 
 // The built-in environment: name "built-in sky", builtin = true, map from default_environment_map.
 Environment builtin_environment();

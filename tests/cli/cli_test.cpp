@@ -293,6 +293,20 @@ TEST(Cli, EnvInfoProjectsConstantMap) {
   EXPECT_EQ(j["coefficients"].size(), 9u);
 }
 
+// prt env info validates a map as every other reader does (lighting::load_environment): a map
+// that render and --auto refuse is refused here too.
+TEST(Cli, EnvInfoRefusesWhatTheRenderersRefuse) {
+  prt::Image square;
+  square.width = square.height = 16;
+  square.rgb.assign(3 * 16 * 16, 1.0f);
+  const std::string path = (tmp_dir() / ("square_" + std::to_string(getpid()) + ".exr")).string();
+  prt::write_exr(path, square);
+  const Result r = run("env info " + path);
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("not an equirectangular map"), std::string::npos) << r.err;
+  fs::remove(path);
+}
+
 TEST(Cli, EnvInfoRejectsGarbage) {
   const std::string path = write_file("garbage.exr", "this is not an image");
   const Result r = run("env info " + path);

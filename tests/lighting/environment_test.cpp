@@ -154,6 +154,22 @@ TEST_F(EnvironmentFiles, LargeNegativePixelsAreRefusedSmallOnesClamped) {
   EXPECT_EQ(prt::lighting::load_environment(path("bright.exr")).map.pixel(5, 2)[0], 0.0f);
 }
 
+// A pixel near float's largest value would make the SH lighting overflow float (the renderer
+// drew 64% black, the reference printed inf): refused naming the pixel; 1e29 is accepted.
+TEST_F(EnvironmentFiles, RadianceThatWouldOverflowTheLightingIsRefused) {
+  // Radiance .hdr (RGBE) holds values up to about 1.7e38; the EXR writer stores half floats.
+  Image m = constant_map(8, 4, 1.0f, 1.0f, 1.0f);
+  m.pixel(6, 1)[1] = 1e35f;
+  prt::write_hdr(path("huge.hdr"), m);
+  expect_input_error([&] { prt::lighting::load_environment(path("huge.hdr")); }, path("huge.hdr"),
+                     "(x 6, y 1) is above 1e30: its SH lighting would overflow float");
+  m.pixel(6, 1)[1] = 1e29f;
+  prt::write_hdr(path("bright.hdr"), m);
+  const Environment env = prt::lighting::load_environment(path("bright.hdr"));
+  const prt::lighting::Lighting l = prt::lighting::environment_lighting(env, 10);
+  for (float c : l.rgb) EXPECT_TRUE(std::isfinite(c));
+}
+
 // ---- The built-in environment ------------------------------------------------------------------
 
 TEST(EnvironmentBuiltin, RadianceIsTheDocumentedFunction) {
