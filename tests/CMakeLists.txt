@@ -75,6 +75,7 @@ prt_add_test(bake/reference_test prt_bake prt_mesh)
 prt_add_test(pipeline/bake_auto_test prt_pipeline prt_mesh)
 prt_add_test(pipeline/compress_auto_test prt_pipeline)
 prt_add_test(pipeline/measure_test prt_pipeline prt_mesh)
+prt_add_test(pipeline/orientation_test prt_pipeline prt_mesh)
 prt_add_test(pipeline/truncation_probe_test prt_pipeline prt_mesh)
 
 # OpenGL (Xvfb + Mesa in CI: a missing display is a failure, never a skip)

@@ -18,6 +18,7 @@
 #include "host/pipeline/bake_auto.h"
 #include "host/pipeline/compress_auto.h"
 #include "host/pipeline/measure.h"
+#include "host/pipeline/orientation.h"
 #include "host/io/cpca_file.h"
 #include "host/mesh/mesh_frames.h"
 #include "host/lighting/environment.h"
@@ -116,6 +117,7 @@ struct BakeCommandOptions {
   std::string mesh, out, material = "lambert", albedo = "0.8,0.8,0.8", kind = "diffuse",
                          projection = "ls", scheme = "loop";
   BakeOptions bake;
+  bool flip = false;
   bool shadows = true, json = false, quiet = false, automatic = false, uniform_rays = false,
        keep_uncompressed = false, no_check = false;
   double target_error = 0.02;
@@ -220,8 +222,14 @@ void BakeCommand::load() {
   LoadedMesh loaded = load_mesh(o_.mesh);
   print_report(o_.mesh, loaded.report);  // warnings print with --quiet too
   mesh_ = std::move(loaded.mesh);
+  if (o_.flip) flip_winding(mesh_);
   if (bo_.subdivide_to > 0)
     mesh_ = subdivide_to(mesh_, bo_.subdivide_to, parse_subdivision_scheme(o_.scheme));
+  // Inward faces bake nearly black: the validation's volume test sees closed meshes only, this
+  // sees open ones too.
+  if (!mesh_.has_frames()) compute_frames(mesh_);
+  const std::string w = orientation_warning(check_orientation(mesh_), o_.mesh);
+  if (!w.empty()) warn(w);
   if (!o_.vertex_rays.empty())
     bo_.vertex_rays = read_vertex_rays(o_.vertex_rays, mesh_.positions.size());
 }
@@ -579,6 +587,9 @@ void register_bake(CLI::App& app) {
                   "With --auto: the ringing window the file will be rendered with (none, "
                   "hanning, lanczos); the light order is chosen with its cost counted")
       ->capture_default_str();
+  cmd->add_flag("--flip", o->flip,
+                "Reverse every face's winding (and so the normals) before baking: for a mesh "
+                "whose faces face inward (prt bake warns when they seem to)");
   cmd->add_flag("--json", o->json, "Print a JSON summary on stdout");
   cmd->add_flag("-q,--quiet", o->quiet, "No progress bar or status lines (warnings still print)");
   cmd->callback([o, cmd] { BakeCommand(*o, *cmd).run(); });

@@ -1,5 +1,7 @@
 #include "host/mesh/mesh_frames.h"
 
+#include <utility>
+
 #include "host/core/error.h"
 #include "host/mesh/mesh_validate.h"
 
@@ -51,6 +53,11 @@ Eigen::Vector3f tangent_for_normal(const Eigen::Vector3f& normal) {
   Eigen::Vector3d t = Eigen::Vector3d::UnitZ() - n.z() * n;
   if (t.norm() < kPoleSine) t = Eigen::Vector3d::UnitX() - n.x() * n;
   return t.normalized().cast<float>();
+}
+
+void flip_winding(Mesh& mesh) {
+  for (auto& t : mesh.triangles) std::swap(t[1], t[2]);
+  if (mesh.has_frames()) compute_frames(mesh);
 }
 
 void compute_frames(Mesh& mesh) {

@@ -39,6 +39,11 @@ inline constexpr double kPoleSine = 1e-6;
 // Precondition: triangle indices < positions.size() (InternalError otherwise). O(V + F).
 void compute_frames(Mesh& mesh);
 
+// Reverses every triangle's winding, so its front (and with it the vertex normals) turns round;
+// recomputes the frames when the mesh had them (`prt bake --flip`, for a mesh whose faces face
+// inward).
+void flip_winding(Mesh& mesh);
+
 // The angle-weighted vertex normals alone (same rules as compute_frames).
 std::vector<Eigen::Vector3f> vertex_normals(const Mesh& mesh);
 

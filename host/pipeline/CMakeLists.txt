@@ -5,6 +5,7 @@ add_library(prt_pipeline STATIC
   compress_auto.cpp
   truncation_probe.cpp
   measure.cpp
+  orientation.cpp
 )
 target_link_libraries(prt_pipeline PUBLIC prt_bake prt_lighting prt_render_cpu
   PRIVATE prt_warnings Threads::Threads)

@@ -183,6 +183,40 @@ TEST(CliErrors, QuietKeepsWarnings) {
   fs::remove(out);
 }
 
+// An open mesh whose faces face inward is warned about (the volume test sees only closed
+// meshes); --flip turns it and the warning goes.
+TEST(CliErrors, InwardOpenMeshesAreWarnedAndFlipTurnsThem) {
+  prt::Mesh sphere = prt::make_sphere(2), cap;
+  std::vector<std::uint32_t> index(sphere.positions.size(), UINT32_MAX);
+  for (const auto& t : sphere.triangles) {
+    // More than a hemisphere: from inside, a ray through a shallower cap's centre escapes.
+    if (!(sphere.positions[t[0]].z() > -0.6f && sphere.positions[t[1]].z() > -0.6f &&
+          sphere.positions[t[2]].z() > -0.6f))
+      continue;
+    std::array<std::uint32_t, 3> kept;
+    for (int k = 0; k < 3; ++k) {
+      if (index[t[k]] == UINT32_MAX) {
+        index[t[k]] = static_cast<std::uint32_t>(cap.positions.size());
+        cap.positions.push_back(sphere.positions[t[k]]);
+      }
+      kept[k] = index[t[k]];
+    }
+    cap.triangles.push_back({kept[0], kept[2], kept[1]});  // reversed: facing inward
+  }
+  const std::string mesh = (tmp_dir() / ("inward_" + std::to_string(getpid()) + ".obj")).string();
+  const std::string out = (tmp_dir() / ("inward_" + std::to_string(getpid()) + ".prtb")).string();
+  prt::save_mesh(mesh, cap);
+  Result r = run("bake " + mesh + " -o " + out + " --rays 4 --order 2 -q --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.err.find("the faces may face inward"), std::string::npos) << r.err;
+  EXPECT_NE(parse(r)["warnings"].dump().find("--flip"), std::string::npos);
+  r = run("bake " + mesh + " -o " + out + " --rays 4 --order 2 -q --flip");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(r.err.find("face inward"), std::string::npos) << r.err;
+  fs::remove(mesh);
+  fs::remove(out);
+}
+
 TEST(Cli, GenerateThenInfo) {
   const std::string path = (tmp_dir() / "sphere.obj").string();
   ASSERT_EQ(run("mesh generate sphere -o " + path).status, 0);
