@@ -65,6 +65,13 @@ gl::Camera parse_camera(const std::string& text) {
     throw InputError("--camera", "elevation " + text + " is outside [-89, 89] degrees");
   if (!(c.distance > 1.0))
     throw InputError("--camera", "distance must be above 1 bounding radius, got '" + text + "'");
+  // At this distance the mesh is about 5 pixels high in the largest image the renderer makes
+  // (16384 pixels, the default 40-degree field of view): farther shows nothing, and keeps the
+  // projection's depth range away from float's limits.
+  constexpr double kMaxCameraDistance = 1e4;
+  if (c.distance > kMaxCameraDistance)
+    throw InputError("--camera", "distance must be at most 10000 bounding radii, got '" + text +
+                                     "'");
   if (!(c.fovy_deg > 0 && c.fovy_deg < 180))
     throw InputError("--camera", "field of view must be in (0, 180) degrees, got '" + text + "'");
   return c;

@@ -16,7 +16,7 @@ namespace prt::cli {
 
 // "AZIMUTH,ELEVATION[,DISTANCE[,FOVY]]" (degrees, bounding radii, degrees), the omitted fields
 // at gl::Camera's defaults. InputError("--camera", ...) for a malformed list, an elevation
-// outside [-89, 89], a distance <= 1 or a field of view outside (0, 180).
+// outside [-89, 89], a distance <= 1 or above 10000, or a field of view outside (0, 180).
 gl::Camera parse_camera(const std::string& text);
 
 // "YAW,PITCH" in degrees, as (yaw, pitch). InputError("--light-rotation", ...) otherwise.

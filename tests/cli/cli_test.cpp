@@ -776,6 +776,7 @@ TEST(CliRender, BadInputIsAClearErrorAndLeavesNoImage) {
            {"--camera 10", "--camera"},
            {"--camera 0,95", "--camera"},
            {"--camera 0,10,0.5", "--camera"},
+           {"--camera 0,0,1e30", "--camera"},
            {"--light-rotation a,b", "--light-rotation"},
            {"--up w", "--up"},
            {"--width 0", "--width"},
