@@ -140,8 +140,7 @@ void remove_stale_temporaries(const std::string& dir, const std::string& target_
     if (dot == std::string::npos || dot == 0) continue;
     char* end = nullptr;
     const long pid = std::strtol(rest.c_str(), &end, 10);
-    if (end != rest.c_str() + dot || pid <= 0 || pid == ::getpid()) continue;
-    if (::kill(static_cast<pid_t>(pid), 0) == 0 || errno != ESRCH) continue;  // alive, or unknown
+    if (end != rest.c_str() + dot || !process_gone(pid)) continue;
     ::unlinkat(::dirfd(d), name.c_str(), 0);
   }
   ::closedir(d);
@@ -173,6 +172,11 @@ std::string temporary_name(const std::string& target_name, long pid, unsigned lo
     name.append(target_name.substr(0, kKeptNameBytes)).append("~").append(hash);
   }
   return name.append(suffix);
+}
+
+bool process_gone(long pid) {
+  if (pid <= 0 || pid == static_cast<long>(::getpid())) return false;
+  return ::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH;
 }
 
 void require_regular_input(const std::string& path) {

@@ -61,6 +61,10 @@ class AtomicFile {
 // <name>.
 std::string temporary_name(const std::string& target_name, long pid, unsigned long counter);
 
+// Whether process `pid` no longer exists (kill(pid, 0) fails with ESRCH): whose temporaries may
+// be removed. False for a live process, one of another user, and pid <= 0 or this process.
+bool process_gone(long pid);
+
 // Writes size bytes to path through AtomicFile.
 void write_file_atomically(const std::string& path, const void* data, std::size_t size);
 

@@ -7,6 +7,7 @@
 #include <bit>
 #include <cctype>
 #include <cerrno>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <limits>
@@ -322,7 +323,18 @@ std::vector<NpyExport> write_npy_set(
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) throw InputError(dir, "cannot create directory: " + ec.message());
-  const fs::path staging = fs::path(dir) / (".prt-export.tmp." + std::to_string(::getpid()));
+  // Staging directories of exports that died part way (SIGKILL, a crash) go first.
+  const std::string stem = ".prt-export.tmp.";
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name.compare(0, stem.size(), stem) != 0) continue;
+    char* rest = nullptr;
+    const long pid = std::strtol(name.c_str() + stem.size(), &rest, 10);
+    std::error_code ignored;
+    if (rest && *rest == 0 && process_gone(pid)) fs::remove_all(it->path(), ignored);
+  }
+  ec.clear();
+  const fs::path staging = fs::path(dir) / (stem + std::to_string(::getpid()));
   fs::remove_all(staging, ec);
   if (!fs::create_directory(staging, ec) || ec)
     throw InputError(dir, "cannot create a staging directory in it: " + ec.message());

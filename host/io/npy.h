@@ -85,7 +85,8 @@ struct NpyExport {
 // them into a fresh staging directory inside `dir` (its argument) and returns them; only once
 // every one is complete are they renamed into `dir`. On any failure (a full disk part way) the
 // staging directory is removed and `dir` keeps what it had; an InputError from `write` is
-// rethrown naming the file's final path.
+// rethrown naming the file's final path. Staging directories left in `dir` by exports whose
+// process is gone (process_gone, host/io/atomic_file.h) are removed first.
 std::vector<NpyExport> write_npy_set(
     const std::string& dir, const std::function<std::vector<NpyExport>(const std::string&)>& write);
 

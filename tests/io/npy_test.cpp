@@ -7,6 +7,8 @@
 #include "host/io/npy.h"
 
 #include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -186,6 +188,32 @@ TEST(NpyHeader, RejectsWrongMagicVersionAndTruncation) {
 
 // ---- Files
 // ----------------------------------------------------------------------------------------
+
+// A set written by write_npy_set moves into place whole; the staging directory of an export
+// that died (its process gone) is removed by the next one, a live process's is left alone.
+TEST_F(NpyTest, ASetMovesIntoPlaceAndDeadStagingIsRemoved) {
+  const pid_t child = ::fork();
+  if (child == 0) ::_exit(0);
+  ASSERT_GT(child, 0);
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
+  const std::string dead = ".prt-export.tmp." + std::to_string(child);
+  const std::string alive = ".prt-export.tmp.1";  // pid 1 always exists
+  fs::create_directories(dir_ / dead);
+  fs::create_directories(dir_ / alive);
+  write_bytes(path(dead + "/left.npy"), "partial");
+  const std::vector<float> a = {1, 2, 3};
+  const std::vector<prt::NpyExport> written =
+      prt::write_npy_set(dir_.string(), [&](const std::string& staging) {
+        std::vector<prt::NpyExport> w = {{staging + "/a.npy", prt::npy::kFloat32, {3}}};
+        prt::npy::write_f32(w[0].path, a.data(), w[0].shape);
+        return w;
+      });
+  ASSERT_EQ(written.size(), 1u);
+  EXPECT_EQ(written[0].path, path("a.npy"));
+  EXPECT_EQ(prt::npy::read(path("a.npy")).f32(), a);
+  EXPECT_EQ(files(), (std::vector<std::string>{alive, "a.npy"}));
+}
 
 TEST_F(NpyTest, Float32RoundTripIsBitExact) {
   const std::vector<float> values = {0.0f,
