@@ -1,7 +1,5 @@
 #include "host/io/cpca_file.h"
 
-#include <sys/stat.h>
-
 #include <algorithm>
 #include <cerrno>
 #include <charconv>
@@ -647,11 +645,7 @@ std::vector<NpyExport> export_cpca_npy(const CpcaFile& file, const std::string& 
 }
 
 std::string sniff_file_type(const std::string& path) {
-  ReadOnlyFd fd(path);
-  struct stat st {};
-  if (::fstat(fd.get(), &st) != 0)
-    throw InputError(path, "cannot stat: " + system_error_text(errno));
-  if (S_ISDIR(st.st_mode)) throw InputError(path, "is a directory, not a file");
+  ReadOnlyFd fd(path);  // refuses directories and other non-regular files
   static_assert(kBakeMagicBytes == kCpcaMagicBytes);
   unsigned char magic[kCpcaMagicBytes];
   if (fd.read_at(magic, sizeof magic, 0) != sizeof magic) return "";

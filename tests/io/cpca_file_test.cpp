@@ -1037,6 +1037,8 @@ TEST_F(CpcaFileTest, SniffFileType) {
   EXPECT_EQ(prt::sniff_file_type(path("bakeish")), "");
   expect_input_error([&] { prt::sniff_file_type(path("missing")); }, path("missing"),
                      "cannot open");
+  expect_input_error([&] { prt::sniff_file_type(dir_.string()); }, dir_.string(),
+                     "is a directory, not a regular file");
 }
 
 }  // namespace
