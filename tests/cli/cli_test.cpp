@@ -21,6 +21,7 @@
 #include "host/core/image.h"
 #include "host/io/image_io.h"
 #include "host/mesh/mesh_gen.h"
+#include "tests/test_mesh.h"
 #include "host/io/mesh_file.h"
 #include "host/mesh/mesh_io.h"
 #include "host/pipeline/bake_auto.h"
@@ -186,23 +187,8 @@ TEST(CliErrors, QuietKeepsWarnings) {
 // An open mesh whose faces face inward is warned about (the volume test sees only closed
 // meshes); --flip turns it and the warning goes.
 TEST(CliErrors, InwardOpenMeshesAreWarnedAndFlipTurnsThem) {
-  prt::Mesh sphere = prt::make_sphere(2), cap;
-  std::vector<std::uint32_t> index(sphere.positions.size(), UINT32_MAX);
-  for (const auto& t : sphere.triangles) {
-    // More than a hemisphere: from inside, a ray through a shallower cap's centre escapes.
-    if (!(sphere.positions[t[0]].z() > -0.6f && sphere.positions[t[1]].z() > -0.6f &&
-          sphere.positions[t[2]].z() > -0.6f))
-      continue;
-    std::array<std::uint32_t, 3> kept;
-    for (int k = 0; k < 3; ++k) {
-      if (index[t[k]] == UINT32_MAX) {
-        index[t[k]] = static_cast<std::uint32_t>(cap.positions.size());
-        cap.positions.push_back(sphere.positions[t[k]]);
-      }
-      kept[k] = index[t[k]];
-    }
-    cap.triangles.push_back({kept[0], kept[2], kept[1]});  // reversed: facing inward
-  }
+  // More than a hemisphere: from inside, a ray through a shallower cap's centre escapes.
+  const prt::Mesh cap = prt::test::sphere_cap(2, -0.6f, /*reversed=*/true);
   const std::string mesh = (tmp_dir() / ("inward_" + std::to_string(getpid()) + ".obj")).string();
   const std::string out = (tmp_dir() / ("inward_" + std::to_string(getpid()) + ".prtb")).string();
   prt::save_mesh(mesh, cap);

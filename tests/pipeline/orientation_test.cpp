@@ -12,31 +12,15 @@
 
 #include "host/mesh/mesh_frames.h"
 #include "host/mesh/mesh_gen.h"
+#include "tests/test_mesh.h"
 
 namespace {
 
 using prt::Mesh;
 
-// The upper part of a sphere (every triangle with all corners above z = -0.2): open at the
-// bottom, faces outward.
+// More than a hemisphere of a sphere, open at the bottom, facing outward, with frames.
 Mesh cap() {
-  const Mesh sphere = prt::make_sphere(3);
-  Mesh m;
-  std::vector<std::uint32_t> index(sphere.positions.size(), UINT32_MAX);  // only used vertices
-  for (const auto& t : sphere.triangles) {
-    if (!(sphere.positions[t[0]].z() > -0.2f && sphere.positions[t[1]].z() > -0.2f &&
-          sphere.positions[t[2]].z() > -0.2f))
-      continue;
-    std::array<std::uint32_t, 3> kept;
-    for (int k = 0; k < 3; ++k) {
-      if (index[t[k]] == UINT32_MAX) {
-        index[t[k]] = static_cast<std::uint32_t>(m.positions.size());
-        m.positions.push_back(sphere.positions[t[k]]);
-      }
-      kept[k] = index[t[k]];
-    }
-    m.triangles.push_back(kept);
-  }
+  Mesh m = prt::test::sphere_cap(3, -0.2f);
   prt::compute_frames(m);
   return m;
 }
