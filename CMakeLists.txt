@@ -13,6 +13,21 @@ endif()
 
 option(PRT_WERROR "Treat warnings in the project's own code as errors" ON)
 option(PRT_BUILD_TESTS "Build the GoogleTest suite" ON)
+set(PRT_SANITIZE "" CACHE STRING
+  "Sanitizers for every target, as -fsanitize takes them (e.g. address,undefined); empty: none")
+option(PRT_FUZZ "Build the libFuzzer targets of tests/fuzz (needs clang)" OFF)
+
+# Sanitizers instrument the whole build (the project's libraries, tests and tools alike), so that
+# the test suite runs under them unchanged (scripts/test.sh: the second build). UBSan's findings
+# abort instead of printing and going on, so that a test with undefined behaviour fails.
+if(PRT_SANITIZE)
+  add_compile_options(-fsanitize=${PRT_SANITIZE} -fno-omit-frame-pointer
+    -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${PRT_SANITIZE})
+endif()
+if(PRT_FUZZ AND NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  message(FATAL_ERROR "PRT_FUZZ needs clang (libFuzzer); configure with CXX=clang++ CC=clang")
+endif()
 
 # Warnings apply to our targets only (imported targets' headers are SYSTEM includes).
 add_library(prt_warnings INTERFACE)
@@ -42,6 +57,15 @@ add_subdirectory(kernels)
 add_subdirectory(host)
 add_subdirectory(render)
 add_subdirectory(meshes)
+
+# Fuzzing: the libraries that hold the readers carry libFuzzer's coverage instrumentation, and
+# only they (instrumenting the math core too would slow the sanitizer run of the suite many
+# times over); the fuzz targets link its driver (-fsanitize=fuzzer, tests/fuzz/CMakeLists.txt).
+if(PRT_FUZZ)
+  foreach(library prt_mesh prt_io prt_lighting)
+    target_compile_options(${library} PRIVATE -fsanitize=fuzzer-no-link)
+  endforeach()
+endif()
 
 if(PRT_BUILD_TESTS)
   find_package(GTest REQUIRED)                         # GTest::gtest, GTest::gtest_main

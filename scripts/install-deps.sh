@@ -16,6 +16,7 @@ PACKAGES=(
   libglfw3-dev libgl-dev libgl1-mesa-dri libepoxy-dev libimgui-dev  # viewer: GLFW, GL + loader, Mesa, ImGui
   xvfb xauth               # headless GL tests and rendering
   libgtest-dev libgmock-dev
+  clang libclang-rt-14-dev # the sanitizer build: ASan, UBSan and libFuzzer runtimes
 )
 
 missing=()

@@ -47,6 +47,7 @@ prt_add_test(cpca/cpca_eigen_test prt_cpca)
 # Image files
 prt_add_test(io/atomic_file_test prt_io)
 prt_add_test(io/mesh_file_test prt_io prt_mesh)
+prt_add_test(io/vertex_rays_test prt_io)
 prt_add_test(io/image_io_test prt_io OpenEXR::OpenEXR)
 prt_add_test(io/bake_file_test prt_io)
 prt_add_test(io/npy_test prt_io)
@@ -61,6 +62,7 @@ prt_add_test(mesh/mesh_frames_test prt_mesh)
 prt_add_test(mesh/mesh_subdivide_test prt_mesh)
 prt_add_test(mesh/mesh_gen_test prt_mesh)
 prt_add_test(mesh/mesh_convexity_test prt_mesh)
+prt_add_test(mesh/mesh_scale_test prt_mesh)
 
 # OpenCL (PoCL in CI: a missing device is a failure, never a skip)
 prt_add_test(cl/cl_runtime_test prt_cl)
@@ -96,3 +98,6 @@ prt_add_test(render/gl/scene_test prt_render_gl prt_mesh prt_bake)
 prt_add_test(cli/cli_test prt_io prt_mesh prt_pipeline prt_render_gl nlohmann_json::nlohmann_json)
 target_compile_definitions(cli_test PRIVATE PRT_EXE="$<TARGET_FILE:prt>")
 add_dependencies(cli_test prt)
+
+# The readers under fuzzing: libFuzzer targets with PRT_FUZZ, else a replay of their corpus
+add_subdirectory(fuzz)

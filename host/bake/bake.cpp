@@ -15,6 +15,7 @@
 #include "host/core/error.h"
 #include "host/core/parallel.h"
 #include "host/mesh/mesh_frames.h"
+#include "host/mesh/mesh_scale.h"
 #include "host/rays/ray_caster.h"
 #include "host/core/sampling.h"
 #include "host/core/sh.h"
@@ -759,7 +760,8 @@ BakeFile bake(const Mesh& input, const BakeOptions& o, BakeStats* stats,
   BakeFile file;
   file.mesh = input;
   if (!file.mesh.has_frames()) compute_frames(file.mesh);
-  const Mesh& mesh = file.mesh;
+  const RangeScaledMesh scaled(file.mesh);  // the file keeps the input's positions
+  const Mesh& mesh = scaled.mesh();
   const std::size_t V = mesh.positions.size();
   const Shape s = shape_of(o);
   Levels L = make_levels(mesh, o);
@@ -781,7 +783,7 @@ BakeFile bake(const Mesh& input, const BakeOptions& o, BakeStats* stats,
   const std::size_t width = static_cast<std::size_t>(s.channels) * s.per_vertex;
   if (L.adaptive()) restore_vertex_order(L.order, width, transfer);
   check_finite(transfer, width);
-  file.header = make_header(mesh, o, s, L.levels.back().rays);
+  file.header = make_header(file.mesh, o, s, L.levels.back().rays);
   if (stats) {
     *stats = {};
     run.fill_stats(*stats);
@@ -792,7 +794,7 @@ BakeFile bake(const Mesh& input, const BakeOptions& o, BakeStats* stats,
 }
 
 double bare_ray_loop(const Mesh& input, const BakeOptions& o, std::uint64_t* rays) {
-  Mesh mesh = input;
+  Mesh mesh = scale_by_power_of_two(input, range_exponent(input));
   if (!mesh.has_frames()) compute_frames(mesh);
   const std::size_t V = mesh.positions.size();
   const bool vectors = o.kind == TransferKind::Diffuse;

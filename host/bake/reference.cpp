@@ -14,6 +14,7 @@
 #include "host/core/brdf_sampling.h"
 #include "host/core/parallel.h"
 #include "host/core/random.h"
+#include "host/mesh/mesh_scale.h"
 #include "host/rays/ray_caster.h"
 #include "host/core/sh.h"
 #include "host/core/sh_projection.h"
@@ -21,7 +22,6 @@
 namespace prt {
 namespace {
 
-constexpr double kPi = std::numbers::pi;
 
 // ---- Random numbers: SplitMix64 (host/core/random.h), its own streams, so that nothing is
 // shared with the bake's Sobol points. 2^64 period per stream; plenty for ~10^9 draws per
@@ -357,12 +357,14 @@ PairResult trace_pair(const Mesh& mesh, const RayCaster& caster, std::uint32_t v
 
 // The reference under `first` and each of `others` along the same paths: `out` gets the
 // quantities of PairResult, 1 + 2 others.size() results.
-void run(const Mesh& mesh, const std::vector<std::uint32_t>& vertices,
+void run(const Mesh& input, const std::vector<std::uint32_t>& vertices,
          const std::vector<Eigen::Vector3d>& views, const Environment& first,
          const std::vector<const Environment*>& others, const ReferenceOptions& o,
          std::vector<ReferenceResult>& out) {
   const auto t0 = std::chrono::steady_clock::now();
-  validate(mesh, vertices, views, first, o);
+  validate(input, vertices, views, first, o);
+  const RangeScaledMesh scaled(input);
+  const Mesh& mesh = scaled.mesh();
   for (const Environment* e : others)
     if (!*e) fail("empty second environment");
   const std::size_t E = vertices.size();

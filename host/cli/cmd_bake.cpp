@@ -13,6 +13,7 @@
 
 #include "host/bake/bake.h"
 #include "host/io/atomic_file.h"
+#include "host/io/vertex_rays.h"
 #include "host/io/bake_file.h"
 #include "host/core/brdf.h"
 #include "host/pipeline/bake_auto.h"
@@ -83,34 +84,6 @@ class ProgressBar {
   int last_decile_ = -1;
   Clock::time_point start_ = Clock::now();
 };
-
-// --vertex-rays FILE: whitespace-separated integers, one per vertex. InputError naming the file
-// for an unreadable file, a token that is not an integer in [1, 2^24], or a count other than the
-// mesh's vertex count (the range and level limits are checked again by the bake).
-std::vector<int> read_vertex_rays(const std::string& path, std::size_t vertices) {
-  require_regular_input(path);
-  std::ifstream in(path);
-  if (!in) throw InputError(path, "cannot open the --vertex-rays file");
-  std::vector<int> counts;
-  std::string token;
-  while (in >> token) {
-    std::size_t used = 0;
-    long long value = 0;
-    try {
-      value = std::stoll(token, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used != token.size() || value < 1 || value > (1 << 24))
-      throw InputError(path, "entry " + std::to_string(counts.size()) + " ('" + token +
-                                 "') is not a ray count in [1, 16777216]");
-    counts.push_back(static_cast<int>(value));
-  }
-  if (counts.size() != vertices)
-    throw InputError(path, "has " + std::to_string(counts.size()) + " ray counts for a mesh of " +
-                               std::to_string(vertices) + " vertices");
-  return counts;
-}
 
 // The options of `prt bake`.
 struct BakeCommandOptions {

@@ -85,7 +85,11 @@ class Demo {
  private:
   template <class... Args>
   void log(const char* fmt, Args... args) const {
-    if (!o_.json) std::printf(fmt, args...);
+    if (o_.json) return;
+    if constexpr (sizeof...(Args) == 0)
+      std::fputs(fmt, stdout);  // no arguments: the text as it is
+    else
+      std::printf(fmt, args...);
   }
   std::string out_path(const std::string& name) const {
     return (std::filesystem::path(o_.out_dir) / name).string();

@@ -80,7 +80,8 @@ OrthonormalityResult orthonormality_error(int order) {
   }
   auto max_dev = [](const Eigen::MatrixXd& Y) {
     Eigen::MatrixXd G = Eigen::MatrixXd::Zero(Y.cols(), Y.cols());
-    G.selfadjointView<Eigen::Lower>().rankUpdate(Y.transpose());
+    // An empty Y (order 1 has no odd columns) adds nothing; Eigen's product would read null.
+    if (Y.size() > 0) G.selfadjointView<Eigen::Lower>().rankUpdate(Y.transpose());
     double err = 0.0;
     for (Eigen::Index j = 0; j < G.cols(); ++j) {
       for (Eigen::Index i = j; i < G.rows(); ++i) {

@@ -8,6 +8,7 @@ add_library(prt_io STATIC
   npy.cpp
   image_io.cpp
   mesh_file.cpp
+  vertex_rays.cpp
   plot.cpp
 )
 target_link_libraries(prt_io PUBLIC prt_core prt_mesh prt_cpca PRIVATE prt_warnings OpenEXR::OpenEXR

@@ -451,7 +451,7 @@ void census_ply(std::string_view text, Census& c, ValidationReport& r) {
 constexpr std::size_t kStlHeaderBytes = 84;    // 80-byte comment + uint32 triangle count
 constexpr std::size_t kStlTriangleBytes = 50;  // normal + 3 corners (12 floats) + uint16 attribute
 
-std::uint32_t byte_swapped(std::uint32_t x) {
+[[maybe_unused]] std::uint32_t byte_swapped(std::uint32_t x) {
   return (x >> 24) | ((x >> 8) & 0xff00u) | ((x << 8) & 0xff0000u) | (x << 24);
 }
 

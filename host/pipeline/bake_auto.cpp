@@ -12,6 +12,7 @@
 #include "host/core/brdf.h"
 #include "host/core/error.h"
 #include "host/mesh/mesh_convexity.h"
+#include "host/mesh/mesh_scale.h"
 #include "host/rays/ray_caster.h"
 #include "host/core/sampling.h"
 #include "host/core/sh.h"
@@ -598,7 +599,8 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
                         const lighting::Environment& env, bool per_vertex, sh::Window window) {
   if (!(target > 0 && target < 1))
     throw InputError::value("target_error", "must be in (0, 1) (a relative RMS radiance error)");
-  return AutoPlanner(mesh, base, target, env, per_vertex, window).plan();
+  const RangeScaledMesh scaled(mesh);
+  return AutoPlanner(scaled.mesh(), base, target, env, per_vertex, window).plan();
 }
 
 }  // namespace prt::pipeline

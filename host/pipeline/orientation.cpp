@@ -5,12 +5,15 @@
 #include <vector>
 
 #include "host/core/error.h"
+#include "host/mesh/mesh_scale.h"
 #include "host/rays/ray_caster.h"
 
 namespace prt::pipeline {
 
-OrientationCheck check_orientation(const Mesh& mesh, std::size_t vertices) {
+OrientationCheck check_orientation(const Mesh& input, std::size_t vertices) {
   OrientationCheck c;
+  const RangeScaledMesh scaled(input);
+  const Mesh& mesh = scaled.mesh();
   const std::size_t V = mesh.positions.size();
   if (V == 0 || mesh.triangles.empty() || vertices == 0) return c;
   if (!mesh.has_frames()) throw InternalError("check_orientation: the mesh has no frames");

@@ -13,6 +13,7 @@
 #include "host/core/exit_kernel.h"
 #include "host/core/parallel.h"
 #include "host/core/quadrature.h"
+#include "host/mesh/mesh_scale.h"
 #include "host/rays/ray_caster.h"
 #include "host/core/sh.h"
 
@@ -538,7 +539,8 @@ TruncationProbe probe_truncation(const Mesh& mesh, const std::vector<std::uint32
                                  const std::vector<Eigen::Vector3d>& views, const Environment& env,
                                  const Eigen::MatrixX3d& env_sh, const TruncationProbeOptions& o) {
   check_arguments(mesh, vertices, views, env_sh, o);
-  return Prober(mesh, vertices, views, env, env_sh, o).run();
+  const RangeScaledMesh scaled(mesh);
+  return Prober(scaled.mesh(), vertices, views, env, env_sh, o).run();
 }
 
 }  // namespace prt::pipeline

@@ -101,7 +101,8 @@ inline constexpr RayBatching kDefaultBatching = RayBatching::kPackets;
 // by it (measured: every ray from the plane-occluder's ground).
 // gamma(n) = n u / (1 - n u), u = 2^-24 (Higham's notation, as pbrt's). Scale-invariant: the
 // bound scales with the coordinates, so a mesh scaled by 1e-3 or 1e3 casts the same rays
-// relative to its size (float rounding aside).
+// relative to its size (float rounding aside). Embree itself resolves only coordinates of
+// moderate size: callers give a RayCaster meshes inside host/mesh/mesh_scale.h's range.
 //
 // Geometric normal. At a hit point it is the hit triangle's own (unit) normal: the point lies
 // on that plane only. At a vertex it is the vertex's shading normal, as the bake passes it:

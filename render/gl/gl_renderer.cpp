@@ -13,6 +13,7 @@
 #include <Eigen/Geometry>
 
 #include "host/core/error.h"
+#include "host/mesh/mesh_scale.h"
 #include "render/gl/gl_program.h"
 #include "render/gl/sh_glsl.h"
 #include "render/gl/shaders/shaders.h"
@@ -81,6 +82,7 @@ CpcaRenderer::CpcaRenderer(const CpcaFile& file) {
     throw InputError("cpca", "the mesh has no frames");
   vertices_ = file.mesh.positions.size();
   triangles_ = file.mesh.triangles.size();
+  frame_exponent_ = range_exponent(file.mesh);
   clusters_ = file.model.clusters;
   terms_ = file.model.max_pca + 1;
   rows_ = static_cast<int>(h.rows());
@@ -150,7 +152,9 @@ CpcaRenderer::CpcaRenderer(const CpcaFile& file) {
 
   glGenVertexArrays(1, &vao_);
   glBindVertexArray(vao_);
-  upload_vec3s(file.mesh.positions, 0, &buffers_);
+  upload_vec3s(frame_exponent_ == 0 ? file.mesh.positions
+                                    : scale_by_power_of_two(file.mesh, frame_exponent_).positions,
+               0, &buffers_);
   upload_vec3s(file.mesh.normals, 1, &buffers_);
   upload_vec3s(file.mesh.tangents, 2, &buffers_);
   upload_vec3s(file.mesh.bitangents, 3, &buffers_);
@@ -280,8 +284,7 @@ void CpcaRenderer::bind_common(const Eigen::Vector3d& eye, const Eigen::Matrix4f
   glActiveTexture(GL_TEXTURE0);
   glBindTexture(GL_TEXTURE_BUFFER, constants_texture_);
   glUniform1i(glGetUniformLocation(program_, "u_constants"), 0);
-  glUniform3f(glGetUniformLocation(program_, "u_eye"), static_cast<float>(eye.x()),
-              static_cast<float>(eye.y()), static_cast<float>(eye.z()));
+  set_eye(program_, eye);
   glUniformMatrix4fv(glGetUniformLocation(program_, "u_view_projection"), 1, GL_FALSE,
                      view_projection.data());  // Eigen is column-major, as GL expects
   glUniform1i(glGetUniformLocation(program_, "u_depth_only"), 0);
@@ -297,6 +300,11 @@ void CpcaRenderer::set_lobe(const render::IncidentLobe& lobe) {
                         " for a file of light order " + std::to_string(sh_order_));
   lobe_ = lobe;
   have_lobe_ = true;
+}
+
+void CpcaRenderer::set_eye(GLuint program, const Eigen::Vector3d& eye) const {
+  const Eigen::Vector3f e = (std::ldexp(1.0, frame_exponent_) * eye).cast<float>();
+  glUniform3f(glGetUniformLocation(program, "u_eye"), e.x(), e.y(), e.z());
 }
 
 void CpcaRenderer::set_lobe_uniforms(GLuint program) const {
@@ -345,8 +353,7 @@ void CpcaRenderer::draw_multipass(const Eigen::Vector3d& eye,
   const GLuint p = multipass_program_;
   glUseProgram(p);
   set_lobe_uniforms(p);
-  glUniform3f(glGetUniformLocation(p, "u_eye"), static_cast<float>(eye.x()),
-              static_cast<float>(eye.y()), static_cast<float>(eye.z()));
+  set_eye(p, eye);
   glUniformMatrix4fv(glGetUniformLocation(p, "u_view_projection"), 1, GL_FALSE,
                      view_projection.data());
   const GLint cluster = glGetUniformLocation(p, "u_cluster");

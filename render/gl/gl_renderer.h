@@ -91,7 +91,7 @@ class CpcaRenderer {
                                          const Eigen::Vector3d& eye);
 
   // Single-pass draw of the triangles with the last uploaded constants into the bound
-  // framebuffer; view_projection maps world positions to clip space. Colour = radiance.
+  // framebuffer; view_projection maps the frame (frame_exponent()) to clip space. Colour = radiance.
   // Uses the caller's depth, blend and mask state.
   void draw(const Eigen::Vector3d& eye, const Eigen::Matrix4f& view_projection);
 
@@ -125,12 +125,19 @@ class CpcaRenderer {
   GLuint program() const { return program_; }
   const std::string& vertex_source() const { return vertex_source_; }
   std::size_t vertices() const { return vertices_; }
+  // The renderer's frame: world positions times 2^frame_exponent() (host/mesh/mesh_scale.h
+  // range_exponent: 0, the world itself, for every mesh whose largest coordinate lies in
+  // [2^-20, 2^20]), so that GL's float arithmetic neither overflows nor underflows at any scale.
+  // Eyes are given in world coordinates; view_projection matrices map this frame to clip space.
+  int frame_exponent() const { return frame_exponent_; }
 
  private:
   void release();  // deletes every GL object (idempotent)
   void bind_common(const Eigen::Vector3d& eye, const Eigen::Matrix4f& view_projection);
   void set_lobe_uniforms(GLuint program) const;  // incident files; no-op otherwise
+  void set_eye(GLuint program, const Eigen::Vector3d& eye) const;  // u_eye, in the frame
 
+  int frame_exponent_ = 0;
   std::size_t vertices_ = 0, triangles_ = 0, clusters_ = 0;
   TransferKind kind_ = TransferKind::Diffuse;
   int sh_order_ = 0;  // exit order (exit), light order (incident), unused for diffuse

@@ -74,11 +74,11 @@ Scene::Scene(const CpcaFile& file, lighting::Environment environment, char up, s
       lo = lo.cwiseMin(p);
       hi = hi.cwiseMax(p);
     }
-    centre_ = (0.5f * (lo + hi)).cast<double>();
+    centre_ = 0.5 * (lo.cast<double>() + hi.cast<double>());  // no float overflow
     double r2 = 0;
     for (const auto& p : file_.mesh.positions)
       r2 = std::max(r2, (p.cast<double>() - centre_).squaredNorm());
-    radius_ = std::max(std::sqrt(r2), 1e-30);
+    if (r2 > 0) radius_ = std::sqrt(r2);  // else 1: every vertex at one point
   }
   if (!environment_.map.rgb.empty()) background_ = std::make_unique<Background>(environment_.map);
   presenter_ = std::make_unique<Presenter>();
@@ -109,14 +109,18 @@ Eigen::Matrix4f Scene::view_projection(const Camera& camera, int width, int heig
     throw std::invalid_argument("Scene: camera distance must be > 1 radius, fovy in (0, 180)");
   const Eigen::Vector3d e = eye(camera);
   const Eigen::Vector3d up = lighting::up_rotation(up_) * Eigen::Vector3d::UnitZ();
-  // The bounding sphere lies between distance - 1 and distance + 1 radii from the eye.
-  const double near = std::max(1e-3 * radius_, 0.5 * (camera.distance - 1.0) * radius_);
-  const double far = (camera.distance + 1.0) * radius_ * 1.5;
+  // In the renderer's frame (world times 2^frame_exponent, exact), where float neither
+  // overflows nor underflows. The bounding sphere lies between distance - 1 and distance + 1
+  // radii from the eye.
+  const double to_frame = std::ldexp(1.0, renderer_->frame_exponent()), r = to_frame * radius_;
+  const double near = std::max(1e-3 * r, 0.5 * (camera.distance - 1.0) * r);
+  const double far = (camera.distance + 1.0) * r * 1.5;
   const Eigen::Matrix4f projection =
       perspective(static_cast<float>(radians(camera.fovy_deg)),
                   static_cast<float>(width) / static_cast<float>(height), static_cast<float>(near),
                   static_cast<float>(far));
-  return projection * look_at(e.cast<float>(), centre_.cast<float>(), up.cast<float>());
+  return projection * look_at((to_frame * e).cast<float>(), (to_frame * centre_).cast<float>(),
+                              up.cast<float>());
 }
 
 void Scene::draw_frame(const FrameSettings& settings, int width, int height, FrameStats* stats) {

@@ -128,7 +128,8 @@ class Scene {
 
   // The lighting this frame uses: rotate(environment lighting, R * up_rotation(up)).
   lighting::Lighting lighting(const Eigen::Matrix3d& light) const;
-  // Camera maths.
+  // Camera maths: the eye in world coordinates; the matrix maps the renderer's frame
+  // (CpcaRenderer::frame_exponent) to clip space.
   Eigen::Vector3d eye(const Camera& camera) const;
   Eigen::Matrix4f view_projection(const Camera& camera, int width, int height) const;
 

@@ -820,6 +820,14 @@ double one_ray_change(const BakeOptions& o, double max_transfer) {
 // 8 order u |c| (host/cl/transfer_kernels.h): 64 u of the largest element covers both.
 double float_tolerance(double max_transfer) { return 64 * std::ldexp(1.0, -24) * max_transfer; }
 
+// The scene of the scale tests: the plane occluder, 16 x 16 ground, 4 x 4 occluder.
+Mesh scale_scene() {
+  PlaneOccluderParams params;
+  params.ground_segments = 16;
+  params.occluder_segments = 4;
+  return make_plane_occluder(params);
+}
+
 // Scales 1e-4 .. 1e5 of one mesh bake to the same transfer. The ray origins' offset is a float
 // error bound of the coordinates (host/rays/ray_caster.h) and the degeneracy rule of the frames is
 // relative (host/mesh/mesh_validate.h), so nothing absolute depends on the scale; what
@@ -827,10 +835,7 @@ double float_tolerance(double max_transfer) { return 64 * std::ldexp(1.0, -24) *
 // Allowed: float_tolerance everywhere plus at most two flipped rays per element
 // (one_ray_change); the measured worst case is printed in units of one ray.
 TEST(BakeExtremes, ScaleFrom1em4To1e5GivesTheSameTransfer) {
-  PlaneOccluderParams params;
-  params.ground_segments = 16;
-  params.occluder_segments = 4;
-  const Mesh scene = make_plane_occluder(params);
+  const Mesh scene = scale_scene();
   for (const ExtremeCase& c : extreme_cases()) {
     const BakeFile ref = bake(scene, c.options);
     ASSERT_TRUE(all_finite(ref.transfer));
@@ -857,6 +862,37 @@ TEST(BakeExtremes, ScaleFrom1em4To1e5GivesTheSameTransfer) {
                 << ref.transfer.size() << " beyond float);";
     }
     std::cout << "\n";
+  }
+}
+
+// Scales float rays cannot resolve as they are (Embree's products of three coordinates
+// underflow near 1e-15, and origins above 1.8e18 abort it): the bake traces the mesh rescaled by
+// a power of two (host/mesh/mesh_scale.h). A power-of-two scale of the input reaches the same
+// rescaled mesh, hence the same transfer bit for bit; other scales differ only by the rounding
+// of their positions (the tolerance of the test above).
+TEST(BakeExtremes, ScalesBeyondFloatRaysGiveTheSameTransfer) {
+  const Mesh scene = scale_scene();
+  for (const ExtremeCase& c : extreme_cases()) {
+    const BakeFile ref = bake(scene, c.options);
+    for (int e : {-100, -70, 70, 100}) {
+      Mesh scaled = scene;
+      for (auto& p : scaled.positions) p *= std::ldexp(1.0f, e);
+      const BakeFile f = bake(scaled, c.options);
+      EXPECT_EQ(f.transfer, ref.transfer) << c.name << ", scale 2^" << e;
+      EXPECT_EQ(f.mesh.positions, scaled.positions) << "the file keeps the input's positions";
+    }
+    const double top = max_abs(ref.transfer);
+    const double tol = float_tolerance(top) + 2 * one_ray_change(c.options, top);
+    for (float scale : {1e-30f, 1e-15f, 1e19f, 1e30f}) {
+      Mesh scaled = scene;
+      for (auto& p : scaled.positions) p *= scale;
+      const BakeFile f = bake(scaled, c.options);
+      ASSERT_EQ(f.transfer.size(), ref.transfer.size());
+      double worst = 0;
+      for (std::size_t i = 0; i < ref.transfer.size(); ++i)
+        worst = std::max(worst, std::abs(double(f.transfer[i]) - ref.transfer[i]));
+      EXPECT_LE(worst, tol) << c.name << ", scale " << scale;
+    }
   }
 }
 

@@ -347,6 +347,26 @@ TEST(Reference, BouncesAddEnergyMonotonicallyInAnOpenBox) {
   }
 }
 
+// A mesh at a scale float rays cannot resolve as it is (2^-100, 2^100: about 8e-31 and 1.3e30)
+// is traced rescaled by a power of two (host/mesh/mesh_scale.h), so the same paths give the
+// same estimates bit for bit: with a bounce and environment sampling, in an open box whose
+// floor sees both the sky and the walls.
+TEST(Reference, ExtremeScalesGiveTheSameEstimates) {
+  const Mesh box = inward_box(true);
+  const std::vector<std::uint32_t> vs = {vertex_at(box, {0, 0, -1}), 0, 3};
+  const Environment env = with_uniform_distribution(constant_env({1, 0.5, 0.25}));
+  const ReferenceOptions o = lambert({0.6f, 0.6f, 0.6f}, 512, 1);
+  const ReferenceResult ref = reference_radiance(box, vs, {}, env, o);
+  EXPECT_GT(ref.radiance[0].x(), 0.0);
+  for (int e : {-100, 100}) {
+    Mesh scaled = box;
+    for (auto& p : scaled.positions) p *= std::ldexp(1.0f, e);
+    const ReferenceResult r = reference_radiance(scaled, vs, {}, env, o);
+    EXPECT_EQ(r.radiance, ref.radiance) << "scale 2^" << e;
+    EXPECT_EQ(r.std_error, ref.std_error) << "scale 2^" << e;
+  }
+}
+
 TEST(Reference, StandardErrorShrinksLikeInverseSqrtSamples) {
   const Mesh scene = with_frames(make_plane_occluder());
   const std::uint32_t v = vertex_at(scene, {0.5f, 0.25f, 0});

@@ -1202,7 +1202,8 @@ TEST(TransferKernels, Timings) {
     std::vector<Eigen::Matrix3d> rs;
     for (std::size_t v = 0; v < vertices; ++v) rs.push_back(random_rotation(rng));
     const std::vector<float> r = to_row_major_float(rs);
-    for (auto [order, count] : {std::pair{5, 25}, std::pair{10, 3}}) {
+    for (const auto& shape : {std::pair{5, 25}, std::pair{10, 3}}) {
+      const int order = shape.first, count = shape.second;  // clang 14 cannot capture bindings
       std::vector<float> data = random_floats(vertices * count * order * order, 97);
       std::vector<float> copy = data;
       const double td =

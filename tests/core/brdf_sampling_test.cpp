@@ -97,11 +97,13 @@ TEST(BrdfSampling, EachSamplerFollowsItsPdf) {
     expect_distributed_as(
         "phong " + std::to_string(n), [&](double a, double b) { return sample_phong(n, v, a, b); },
         [&](const Eigen::Vector3d& s) { return phong_pdf(n, v, s); });
-  for (auto [ax, ay] : {std::pair{0.3, 0.3}, std::pair{0.1, 0.4}})
+  for (const auto& alpha : {std::pair{0.3, 0.3}, std::pair{0.1, 0.4}}) {
+    const double ax = alpha.first, ay = alpha.second;  // clang 14 cannot capture bindings
     expect_distributed_as(
         "ward " + std::to_string(ax) + "," + std::to_string(ay),
         [&](double a, double b) { return sample_ward(ax, ay, v, a, b); },
         [&](const Eigen::Vector3d& s) { return ward_pdf(ax, ay, v, s); });
+  }
 }
 
 TEST(BrdfSampling, TheMixtureFollowsItsPdfAndWeighsByTheBrdf) {

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -38,6 +39,22 @@ TEST(Orientation, AnInwardOpenCapIsFlaggedAndTheOutwardOneIsNot) {
   EXPECT_NEAR(in.back_escapes, out.front_escapes, 1e-12);
   EXPECT_NE(prt::pipeline::orientation_warning(in, "cap.obj").find("cap.obj: the faces may face"),
             std::string::npos);
+}
+
+// Float rays cannot resolve a mesh near 1e-30 or 1e30 as it is; the check traces it rescaled by
+// a power of two (host/mesh/mesh_scale.h) and finds the same escapes.
+TEST(Orientation, ExtremeScalesGiveTheSameVerdict) {
+  Mesh m = cap();
+  prt::flip_winding(m);
+  const prt::pipeline::OrientationCheck ref = prt::pipeline::check_orientation(m);
+  ASSERT_TRUE(ref.likely_inward);
+  for (int e : {-100, 100}) {
+    Mesh scaled = m;
+    for (auto& p : scaled.positions) p *= std::ldexp(1.0f, e);
+    const prt::pipeline::OrientationCheck c = prt::pipeline::check_orientation(scaled);
+    EXPECT_EQ(c.front_escapes, ref.front_escapes) << "scale 2^" << e;
+    EXPECT_EQ(c.back_escapes, ref.back_escapes) << "scale 2^" << e;
+  }
 }
 
 TEST(Orientation, AFlatSheetIsNotFlaggedEitherWay) {

@@ -180,6 +180,30 @@ TEST_F(SceneTest, MultipassEqualsSinglepassWithin1Of255On8BitOutput) {
   }
 }
 
+// A mesh near 1e-30 or 1e30 squares its distances past float's range in the camera matrices
+// and the shader's view directions; the renderer draws it rescaled by a power of two
+// (CpcaRenderer::frame_exponent), so a file scaled by 2^-100 or 2^100 gives the unscaled file's
+// image bit for bit, glossy (view-dependent) and diffuse, single- and multi-pass.
+TEST_F(SceneTest, ExtremeScalesRenderTheSameImage) {
+  for (const TransferKind kind : {TransferKind::Exit, TransferKind::Diffuse}) {
+    const CpcaFile file = compress(sphere_bake(kind, 4, 4, 3), 8, 2);
+    gl::Scene scene(file, lighting::builtin_environment(), 'z');
+    EXPECT_EQ(scene.renderer().frame_exponent(), 0);
+    for (const gl::Mode mode : {gl::Mode::Singlepass, gl::Mode::Multipass}) {
+      const std::vector<float> ref = scene.render_linear(settings(mode), kSize, kSize);
+      ASSERT_GT(covered(ref), ref.size() / 3 / 10);
+      for (int e : {-100, 100}) {
+        CpcaFile scaled = file;
+        for (auto& p : scaled.mesh.positions) p *= std::ldexp(1.0f, e);
+        gl::Scene other(scaled, lighting::builtin_environment(), 'z');
+        EXPECT_NE(other.renderer().frame_exponent(), 0);
+        EXPECT_EQ(other.render_linear(settings(mode), kSize, kSize), ref)
+            << to_string(mode) << ", scale 2^" << e;
+      }
+    }
+  }
+}
+
 TEST_F(SceneTest, CpcaImageApproachesUncompressedAsPcaAndClustersGrow) {
   const BakeFile bake = sphere_bake(TransferKind::Exit, 3, 3, 5);
   const gl::FrameSettings s0 = settings(gl::Mode::Uncompressed);
