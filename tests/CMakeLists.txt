@@ -14,13 +14,20 @@ function(prt_add_test path)
   target_link_libraries(${name} PRIVATE prt_warnings GTest::gtest GTest::gtest_main
     ${ARG_UNPARSED_ARGUMENTS})
   set(env "PRT_TEST_TMP=${CMAKE_CURRENT_BINARY_DIR}/tmp")
+  # Sanitizer build: Mesa's GL driver leaks, and is unloaded (glfwTerminate) before LeakSanitizer
+  # reports, so its leaks cannot be named in tests/sanitizers/lsan.supp; the GL layer's tests run
+  # without leak detection (address and undefined-behaviour checks stay on).
+  set(props ENVIRONMENT "${env}")
+  if(PRT_SANITIZE AND path MATCHES "^render/gl/")
+    list(APPEND props ENVIRONMENT_MODIFICATION "ASAN_OPTIONS=set:detect_leaks=0")
+  endif()
   if(ARG_TIMING)
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "-${ARG_TIMING}"
-      PROPERTIES ENVIRONMENT "${env}")
+      PROPERTIES ${props})
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "${ARG_TIMING}"
-      PROPERTIES ENVIRONMENT "${env}" LABELS timing)
+      PROPERTIES ${props} LABELS timing)
   else()
-    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${env}")
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ${props})
   endif()
 endfunction()
 
