@@ -124,7 +124,7 @@ void check_size(const std::string& path, std::int64_t width, std::int64_t height
   if (width <= 0 || height <= 0)
     throw InputError(
         path, "invalid image size " + std::to_string(width) + " x " + std::to_string(height));
-  if (width * height > kMaxPixels)
+  if (width > kMaxPixels || height > kMaxPixels || width * height > kMaxPixels)  // no overflow
     throw InputError(path, "image of " + std::to_string(width) + " x " + std::to_string(height) +
                                " pixels is larger than the supported 2^28 pixels");
 }

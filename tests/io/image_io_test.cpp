@@ -419,6 +419,18 @@ TEST_F(ImageIoTest, TruncatedHdrIsInputError) {
   }
 }
 
+// Resolutions whose product overflows 64 bits (found by fuzz_environment_hdr: the size check
+// multiplied them, undefined behaviour) are refused as too large, as are ones just past 2^28.
+TEST_F(ImageIoTest, HugeHdrResolutionsAreRefusedWithoutOverflow) {
+  for (const std::string& res :
+       {std::string("-Y 4 +X 899999999999999999999999999"), std::string("-Y 16385 +X 16385"),
+        std::string("-Y 9223372036854775807 +X 4")}) {
+    SCOPED_TRACE(res);
+    write_bytes(path("huge.hdr"), "#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n" + res + "\n");
+    EXPECT_NE(expect_input_error(path("huge.hdr")).find(path("huge.hdr")), std::string::npos);
+  }
+}
+
 TEST_F(ImageIoTest, CorruptedHdrIsInputError) {
   prt::write_hdr(path("whole.hdr"), smooth_image(67, 4));
   const std::string bytes = read_bytes(path("whole.hdr"));
