@@ -174,6 +174,18 @@ void census_off(std::string_view text, Census& c, ValidationReport& r) {
     return;
   }
   const std::string_view prefix = keyword.substr(0, keyword.size() - 3);
+  // The variants' letters, each at most once and in this order ([ST][C][N][4][n]OFF): anything
+  // else (a garbled keyword OpenMesh would still try to read as one) is refused.
+  std::size_t at = 0;
+  for (char ch : prefix) {
+    const std::size_t k = std::string_view("STCN4n").find(ch, at);
+    if (k == std::string_view::npos) {
+      r.add("malformed", Severity::Fatal, 1,
+            "the OFF header keyword is not one of [ST][C][N][4][n]OFF");
+      return;
+    }
+    at = k + 1;
+  }
   // Binary OFF and higher-dimensional variants ("4OFF", "nOFF") are left to OpenMesh alone.
   if (prefix.find('4') != std::string_view::npos || prefix.find('n') != std::string_view::npos)
     return;
@@ -366,7 +378,14 @@ void census_ply(std::string_view text, Census& c, ValidationReport& r) {
         encoding = PlyBody::Encoding::Little;
       else if (tok[1] == "binary_big_endian")
         encoding = PlyBody::Encoding::Big;
-    } else if (tok[0] == "element" && tok.size() >= 3) {
+    } else if (tok[0] == "element" && tok.size() < 3) {
+      r.add("malformed", Severity::Fatal, 1, where + ": an element needs a name and a count");
+      return;
+    } else if (tok[0] == "property" && elements.empty()) {
+      // OpenMesh's reader crashes on it (a property of no element).
+      r.add("malformed", Severity::Fatal, 1, where + ": a property before any element");
+      return;
+    } else if (tok[0] == "element") {
       const auto count = parse_integer(tok[2]);
       if (!count || *count < 0) {
         r.add("malformed", Severity::Fatal, 1, where + ": bad element count");

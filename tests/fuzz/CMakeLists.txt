@@ -6,10 +6,6 @@
 #  - Otherwise: the same targets linked with replay_main.cpp, which runs every corpus file once,
 #    as the ctest test fuzz_replay.<target>: the crash regressions stay in every build's suite.
 set(PRT_FUZZ_SECONDS 30 CACHE STRING "Seconds each fuzz target runs under ctest (PRT_FUZZ)")
-# Targets with a crash found and not yet fixed: their inputs are in open/<target>/ (not replayed),
-# and their fuzz.<target> test is registered but disabled (ctest lists it as not run) until the
-# fix lands, when the inputs move into corpus/<target>/ and the target leaves this list.
-set(PRT_FUZZ_OPEN fuzz_mesh_ply fuzz_mesh_off)
 
 function(prt_add_fuzzer name source)
   cmake_parse_arguments(ARG "" "EXTENSION" "LIBS" ${ARGN})
@@ -26,9 +22,6 @@ function(prt_add_fuzzer name source)
               ${work} ${seeds})
     math(EXPR limit "${PRT_FUZZ_SECONDS} * 3 + 120")
     set_tests_properties(fuzz.${name} PROPERTIES LABELS fuzz TIMEOUT ${limit})
-    if(name IN_LIST PRT_FUZZ_OPEN)
-      set_tests_properties(fuzz.${name} PROPERTIES DISABLED TRUE)
-    endif()
   else()
     add_executable(${name} ${source} replay_main.cpp)
     add_test(NAME fuzz_replay.${name} COMMAND ${name} ${seeds})

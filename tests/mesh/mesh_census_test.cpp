@@ -53,6 +53,34 @@ TEST(MeshCensus, TriangleStripsAreNamedAsUnsupported) {
   EXPECT_NE(r.fatal_message().find("triangle strips"), std::string::npos) << r.fatal_message();
 }
 
+// Headers OpenMesh's readers cannot be given (found by fuzz_mesh_ply and fuzz_mesh_off; their
+// inputs are in tests/fuzz/corpus): a PLY property before any element crashes OpenMesh's PLY
+// reader, and a garbled OFF keyword ending in "OFF" sent the file to OpenMesh unchecked, whose
+// reader then allocated gigabytes for a face count. Valid variants still pass.
+TEST(MeshCensus, HeadersOpenMeshCannotReadAreRefusedFirst) {
+  const auto fatal = [](const std::string& text, const char* ext) {
+    ValidationReport r;
+    (void)take_census(text, ext, r);
+    return r.has_fatal() ? r.fatal_message() : std::string();
+  };
+  EXPECT_NE(fatal("ply\nformat ascii 1.0\nelemement face 2\nproperty list uchar int "
+                  "vertex_indices\nend_header\n3 0 1 2\n",
+                  "ply")
+                .find("a property before any element"),
+            std::string::npos);
+  EXPECT_NE(fatal("ply\nformat ascii 1.0\nelement vertex\nend_header\n", "ply")
+                .find("an element needs a name and a count"),
+            std::string::npos);
+  EXPECT_NE(fatal("NOFFF\x8f""4OFF\n0 4 0\n", "off").find("[ST][C][N][4][n]OFF"),
+            std::string::npos);
+  EXPECT_NE(fatal("XOFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n", "off").find("OFF"),
+            std::string::npos);
+  for (const char* keyword : {"OFF", "COFF", "NOFF", "STCNOFF", "4OFF", "nOFF", "CN4nOFF"})
+    EXPECT_EQ(fatal(std::string(keyword) + "\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n", "off"),
+              "")
+        << keyword;
+}
+
 TEST(MeshCensus, TextHelpers) {
   EXPECT_EQ(prt::lower("ObJ"), "obj");
   EXPECT_EQ(prt::trim(" \t x y \r\n"), "x y");
