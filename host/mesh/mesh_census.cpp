@@ -250,6 +250,21 @@ void census_off(std::string_view text, Census& c, ValidationReport& r) {
                 (last ? " is cut short" : " is not a vertex count followed by that many indices"));
       return;
     }
+    // After the indices, an optional colour: 3 or 4 non-negative components. OpenMesh's reader
+    // allocates without bound on a negative one (found by fuzz_mesh_off).
+    const std::size_t extra = ft.size() - static_cast<std::size_t>(*n) - 1;
+    bool colour = extra == 0 || extra == 1 || extra == 3 || extra == 4;
+    for (std::size_t i = ft.size() - extra; colour && i < ft.size(); ++i) {
+      const std::optional<double> x = parse_real(ft[i]);
+      colour = x && *x >= 0;
+    }
+    if (!colour) {
+      r.add("malformed", Severity::Fatal, 1,
+            "line " + std::to_string(lines.number()) + ": face " + std::to_string(f) +
+                " has indices followed by something other than a colour (1, 3 or 4 "
+                "non-negative values)");
+      return;
+    }
   }
   report_non_finite(c, r);
 }
@@ -412,6 +427,14 @@ void census_ply(std::string_view text, Census& c, ValidationReport& r) {
       p.type = *type;
       p.count_type = *count_type;
       elements.back().properties.push_back(p);
+    } else if (tok[0] != "format" && tok[0] != "comment" && tok[0] != "obj_info") {
+      // OpenMesh's header parser can loop without end on an unknown line (found by
+      // fuzz_mesh_ply): the PLY header has only these keywords.
+      r.add("malformed", Severity::Fatal, 1,
+            where + ": '" + std::string(tok[0].substr(0, 32)) +
+                "' is not a PLY header keyword (format, comment, obj_info, element, property, "
+                "end_header)");
+      return;
     }
   }
   if (!header_done || !encoding) {

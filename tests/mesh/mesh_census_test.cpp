@@ -63,10 +63,13 @@ TEST(MeshCensus, HeadersOpenMeshCannotReadAreRefusedFirst) {
     (void)take_census(text, ext, r);
     return r.has_fatal() ? r.fatal_message() : std::string();
   };
-  EXPECT_NE(fatal("ply\nformat ascii 1.0\nelemement face 2\nproperty list uchar int "
-                  "vertex_indices\nend_header\n3 0 1 2\n",
+  EXPECT_NE(fatal("ply\nformat ascii 1.0\nproperty list uchar int vertex_indices\nend_header\n"
+                  "3 0 1 2\n",
                   "ply")
                 .find("a property before any element"),
+            std::string::npos);
+  EXPECT_NE(fatal("ply\nformat ascii 1.0\nelemement face 2\nend_header\n", "ply")
+                .find("'elemement' is not a PLY header keyword"),
             std::string::npos);
   EXPECT_NE(fatal("ply\nformat ascii 1.0\nelement vertex\nend_header\n", "ply")
                 .find("an element needs a name and a count"),
@@ -75,6 +78,20 @@ TEST(MeshCensus, HeadersOpenMeshCannotReadAreRefusedFirst) {
             std::string::npos);
   EXPECT_NE(fatal("XOFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n", "off").find("OFF"),
             std::string::npos);
+  EXPECT_NE(fatal("ply\nformat ascii 1.0\nlemment face 2\nend_header\n", "ply")
+                .find("'lemment' is not a PLY header keyword"),
+            std::string::npos);
+  EXPECT_EQ(fatal("ply\nformat ascii 1.0\ncomment c\nobj_info o\nelement vertex 1\nproperty "
+                  "float x\nend_header\n1\n",
+                  "ply"),
+            "");
+  // An OFF face's indices may be followed by a colour (1, 3 or 4 non-negative values) only: a
+  // negative one made OpenMesh's reader allocate without bound.
+  const std::string off4 = "OFF\n4 1 0\n1 1 1\n-1 -5 0\n-1 1 -1\n0 1 2\n";
+  EXPECT_NE(fatal(off4 + "3 0 3 1 -1 -1\n", "off").find("other than a colour"), std::string::npos);
+  EXPECT_NE(fatal(off4 + "3 0 3 1 1 1\n", "off").find("other than a colour"), std::string::npos);
+  for (const char* colour : {"", " 2", " 255 0 0", " 0.5 0.5 0.5 1"})
+    EXPECT_EQ(fatal(off4 + "3 0 3 1" + colour + "\n", "off"), "") << colour;
   for (const char* keyword : {"OFF", "COFF", "NOFF", "STCNOFF", "4OFF", "nOFF", "CN4nOFF"})
     EXPECT_EQ(fatal(std::string(keyword) + "\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n", "off"),
               "")
