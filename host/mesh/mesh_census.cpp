@@ -186,6 +186,8 @@ void census_off(std::string_view text, Census& c, ValidationReport& r) {
     }
     at = k + 1;
   }
+  const bool normals = prefix.find('N') != std::string_view::npos,
+             texture = prefix.find("ST") != std::string_view::npos;
   // Binary OFF and higher-dimensional variants ("4OFF", "nOFF") are left to OpenMesh alone.
   if (prefix.find('4') != std::string_view::npos || prefix.find('n') != std::string_view::npos)
     return;
@@ -223,6 +225,24 @@ void census_off(std::string_view text, Census& c, ValidationReport& r) {
         return;
       }
       finite = finite && finite_as_float(*x);
+    }
+    // The rest of the line: the variant's normal (N) and texture coordinates (ST), then any
+    // colour, every one a number. OpenMesh's reader allocates without bound on a line it cannot
+    // parse as such (found by fuzz_mesh_off).
+    const std::size_t expected = 3 + (normals ? 3 : 0) + (texture ? 2 : 0);
+    bool numbers = vt.size() >= expected;
+    for (std::size_t i = 3; numbers && i < vt.size(); ++i) {
+      double value = 0.0;
+      const std::string_view t = vt[i].substr(!vt[i].empty() && vt[i][0] == '+' ? 1 : 0);
+      const auto [ptr, ec] = std::from_chars(t.data(), t.data() + t.size(), value);
+      numbers = ptr == t.data() + t.size() && !t.empty() &&
+                (ec == std::errc() || ec == std::errc::result_out_of_range);  // the whole token
+    }
+    if (!numbers) {
+      r.add("malformed", Severity::Fatal, 1,
+            "line " + std::to_string(lines.number()) + ": a vertex of " + std::string(keyword) +
+                " is " + std::to_string(expected) + " numbers (then an optional colour)");
+      return;
     }
     if (!finite) note_non_finite(c, "vertex " + std::to_string(v));
   }
@@ -452,6 +472,12 @@ void census_ply(std::string_view text, Census& c, ValidationReport& r) {
     r.add("unsupported", Severity::Fatal, 1,
           "the faces are stored as triangle strips (element 'tristrips'), which are not read: "
           "convert them to an element 'face' (for example with MeshLab or meshio)");
+    return;
+  }
+  if (std::none_of(elements.begin(), elements.end(),
+                   [](const PlyElement& e) { return e.name == "vertex"; })) {
+    // OpenMesh's reader can hang on a header without one (found by fuzz_mesh_ply).
+    r.add("malformed", Severity::Fatal, 1, "the PLY header declares no element 'vertex'");
     return;
   }
   c.available = true;

@@ -81,6 +81,9 @@ TEST(MeshCensus, HeadersOpenMeshCannotReadAreRefusedFirst) {
   EXPECT_NE(fatal("ply\nformat ascii 1.0\nlemment face 2\nend_header\n", "ply")
                 .find("'lemment' is not a PLY header keyword"),
             std::string::npos);
+  EXPECT_NE(fatal("ply\nformat binary_little_endian 1.0\nend_header\n6 0 0\n", "ply")
+                .find("no element 'vertex'"),
+            std::string::npos);
   EXPECT_EQ(fatal("ply\nformat ascii 1.0\ncomment c\nobj_info o\nelement vertex 1\nproperty "
                   "float x\nend_header\n1\n",
                   "ply"),
@@ -90,9 +93,20 @@ TEST(MeshCensus, HeadersOpenMeshCannotReadAreRefusedFirst) {
   const std::string off4 = "OFF\n4 1 0\n1 1 1\n-1 -5 0\n-1 1 -1\n0 1 2\n";
   EXPECT_NE(fatal(off4 + "3 0 3 1 -1 -1\n", "off").find("other than a colour"), std::string::npos);
   EXPECT_NE(fatal(off4 + "3 0 3 1 1 1\n", "off").find("other than a colour"), std::string::npos);
+  // A vertex line is all numbers, as many as the variant needs.
+  EXPECT_NE(fatal("NOFF\n3 1 0\n0 0 0\n1 0 0 0 0 1\n0 1 0 0 0 1\n3 0 1 2\n", "off")
+                .find("a vertex of NOFF is 6 numbers"),
+            std::string::npos);
+  EXPECT_NE(fatal("OFF\n3 1 0\n0 0 0 0.57-0.9\n1 0 0\n0 1 0\n3 0 1 2\n", "off")
+                .find("a vertex of OFF is 3 numbers"),
+            std::string::npos);
+  EXPECT_EQ(fatal("NOFF\n3 1 0\n0 0 0 0 0 1\n1 0 0 0 0 1\n0 1 0 0 0 1\n3 0 1 2\n", "off"), "");
+  EXPECT_EQ(fatal("STCOFF\n3 1 0\n0 0 0 0 0 1 0 0\n1 0 0 1 0 0 1 0\n0 1 0 0 1 0 0 1\n3 0 1 2\n",
+                  "off"),
+            "");
   for (const char* colour : {"", " 2", " 255 0 0", " 0.5 0.5 0.5 1"})
     EXPECT_EQ(fatal(off4 + "3 0 3 1" + colour + "\n", "off"), "") << colour;
-  for (const char* keyword : {"OFF", "COFF", "NOFF", "STCNOFF", "4OFF", "nOFF", "CN4nOFF"})
+  for (const char* keyword : {"OFF", "COFF", "4OFF", "nOFF", "CN4nOFF"})
     EXPECT_EQ(fatal(std::string(keyword) + "\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n", "off"),
               "")
         << keyword;
