@@ -199,8 +199,11 @@ void census_off(std::string_view text, Census& c, ValidationReport& r) {
     const auto counts = lines.next_content();
     if (counts) tok = tokens_of(*counts);
   }
-  const auto nv = tok.size() >= 2 ? parse_integer(tok[0]) : std::nullopt;
-  const auto nf = tok.size() >= 2 ? parse_integer(tok[1]) : std::nullopt;
+  // "nv nf [ne]": nothing else on the line (OpenMesh's reader went on to read garbage after
+  // such a line as records and allocated without bound: found by fuzz_mesh_off).
+  const bool counts_only = tok.size() == 2 || (tok.size() == 3 && parse_integer(tok[2]));
+  const auto nv = counts_only ? parse_integer(tok[0]) : std::nullopt;
+  const auto nf = counts_only ? parse_integer(tok[1]) : std::nullopt;
   if (!nv || !nf || *nv < 0 || *nf < 0) {
     r.add("malformed", Severity::Fatal, 1, "the OFF header has no vertex and face counts");
     return;
@@ -406,7 +409,14 @@ void census_ply(std::string_view text, Census& c, ValidationReport& r) {
       body_offset = static_cast<std::size_t>(raw->data() + raw->size() - text.data()) + 1;
       break;
     }
-    if (tok[0] == "format" && tok.size() >= 2) {
+    if (tok[0] == "format") {
+      // "format <encoding> 1.0" exactly: OpenMesh's header parser hung on a garbled version
+      // (found by fuzz_mesh_ply).
+      if (tok.size() != 3 || tok[2] != "1.0") {
+        r.add("malformed", Severity::Fatal, 1,
+              where + ": the format line is not 'format <encoding> 1.0'");
+        return;
+      }
       if (tok[1] == "ascii")
         encoding = PlyBody::Encoding::Ascii;
       else if (tok[1] == "binary_little_endian")

@@ -74,7 +74,10 @@ TEST(MeshCensus, HeadersOpenMeshCannotReadAreRefusedFirst) {
   EXPECT_NE(fatal("ply\nformat ascii 1.0\nelement vertex\nend_header\n", "ply")
                 .find("an element needs a name and a count"),
             std::string::npos);
-  EXPECT_NE(fatal("NOFFF\x8f""4OFF\n0 4 0\n", "off").find("[ST][C][N][4][n]OFF"),
+  EXPECT_NE(fatal("NOFFF\x8f"
+                  "4OFF\n0 4 0\n",
+                  "off")
+                .find("[ST][C][N][4][n]OFF"),
             std::string::npos);
   EXPECT_NE(fatal("XOFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n", "off").find("OFF"),
             std::string::npos);
@@ -93,6 +96,13 @@ TEST(MeshCensus, HeadersOpenMeshCannotReadAreRefusedFirst) {
   const std::string off4 = "OFF\n4 1 0\n1 1 1\n-1 -5 0\n-1 1 -1\n0 1 2\n";
   EXPECT_NE(fatal(off4 + "3 0 3 1 -1 -1\n", "off").find("other than a colour"), std::string::npos);
   EXPECT_NE(fatal(off4 + "3 0 3 1 1 1\n", "off").find("other than a colour"), std::string::npos);
+  EXPECT_NE(fatal("ply\nformat binary_little_endian 66661.0\nelement vertex 0\nend_header\n", "ply")
+                .find("is not 'format <encoding> 1.0'"),
+            std::string::npos);
+  EXPECT_NE(fatal(std::string("NOFF 0 0 \0\0obj7 1\n", 18), "off").find("vertex and face counts"),
+            std::string::npos);
+  EXPECT_EQ(fatal("OFF 3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n", "off"), "");
+  EXPECT_EQ(fatal("OFF\n3 1\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n", "off"), "");
   // A vertex line is all numbers, as many as the variant needs.
   EXPECT_NE(fatal("NOFF\n3 1 0\n0 0 0\n1 0 0 0 0 1\n0 1 0 0 0 1\n3 0 1 2\n", "off")
                 .find("a vertex of NOFF is 6 numbers"),
@@ -101,14 +111,13 @@ TEST(MeshCensus, HeadersOpenMeshCannotReadAreRefusedFirst) {
                 .find("a vertex of OFF is 3 numbers"),
             std::string::npos);
   EXPECT_EQ(fatal("NOFF\n3 1 0\n0 0 0 0 0 1\n1 0 0 0 0 1\n0 1 0 0 0 1\n3 0 1 2\n", "off"), "");
-  EXPECT_EQ(fatal("STCOFF\n3 1 0\n0 0 0 0 0 1 0 0\n1 0 0 1 0 0 1 0\n0 1 0 0 1 0 0 1\n3 0 1 2\n",
-                  "off"),
-            "");
+  EXPECT_EQ(
+      fatal("STCOFF\n3 1 0\n0 0 0 0 0 1 0 0\n1 0 0 1 0 0 1 0\n0 1 0 0 1 0 0 1\n3 0 1 2\n", "off"),
+      "");
   for (const char* colour : {"", " 2", " 255 0 0", " 0.5 0.5 0.5 1"})
     EXPECT_EQ(fatal(off4 + "3 0 3 1" + colour + "\n", "off"), "") << colour;
   for (const char* keyword : {"OFF", "COFF", "4OFF", "nOFF", "CN4nOFF"})
-    EXPECT_EQ(fatal(std::string(keyword) + "\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n", "off"),
-              "")
+    EXPECT_EQ(fatal(std::string(keyword) + "\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n", "off"), "")
         << keyword;
 }
 
