@@ -15,10 +15,11 @@ function(prt_add_test path)
     ${ARG_UNPARSED_ARGUMENTS})
   set(env "PRT_TEST_TMP=${CMAKE_CURRENT_BINARY_DIR}/tmp")
   # Sanitizer build: Mesa's GL driver leaks, and is unloaded (glfwTerminate) before LeakSanitizer
-  # reports, so its leaks cannot be named in tests/sanitizers/lsan.supp; the GL layer's tests run
-  # without leak detection (address and undefined-behaviour checks stay on).
+  # reports, so its leaks cannot be named in tests/sanitizers/lsan.supp; the tests that open GL
+  # contexts (the GL layer's, and the command line's, whose prt runs render) run without leak
+  # detection (address and undefined-behaviour checks stay on).
   set(props ENVIRONMENT "${env}")
-  if(PRT_SANITIZE AND path MATCHES "^render/gl/")
+  if(PRT_SANITIZE AND path MATCHES "^(render/gl|cli)/")
     list(APPEND props ENVIRONMENT_MODIFICATION "ASAN_OPTIONS=set:detect_leaks=0")
   endif()
   if(ARG_TIMING)

@@ -335,9 +335,6 @@ TEST(Cli, EnvInfoRejectsGarbage) {
 }
 
 TEST(Cli, DemoRunsOnAGivenMesh) {
-  // The demo opens a GL context: in the sanitizer build its child runs without leak detection,
-  // as the GL layer's tests do (tests/CMakeLists.txt: Mesa's unloaded driver leaks).
-  ::setenv("ASAN_OPTIONS", "detect_leaks=0", 1);
   const std::string mesh = (tmp_dir() / "demo_sphere.obj").string();
   ASSERT_EQ(run("mesh generate sphere -o " + mesh).status, 0);
   const std::string out_dir = (tmp_dir() / "demo").string();
