@@ -51,6 +51,8 @@ prt_add_test(lighting/env_distribution_test prt_lighting)
 prt_add_test(cpca/cpca_test prt_cpca TIMING CpcaBenchmark.*)
 prt_add_test(cpca/cpca_gemm_test prt_cpca)
 prt_add_test(cpca/cpca_eigen_test prt_cpca)
+prt_add_test(cpca/coherence_test prt_cpca)
+prt_add_test(cpca/supercluster_test prt_cpca)
 
 # Image files
 prt_add_test(io/atomic_file_test prt_io)

@@ -321,16 +321,25 @@ inline void reseal_payload(std::string& b) {
 // header's `strings` length-prefixed strings. Builds the version 1 header section (the fields
 // before up_at, the strings, zero padding to a 16-byte aligned payload), its size, version and
 // CRC; the payload and its CRC are copied unchanged.
-inline std::string version1_of(const std::string& v2, std::size_t up_at, int strings) {
-  std::size_t end = up_at + 4;  // past the strings
-  for (int i = 0; i < strings; ++i) end += 4 + get_u32(v2, end);
-  std::string out = v2.substr(0, up_at) + v2.substr(up_at + 4, end - up_at - 4);
+// A file of an older version made from a newer one: the header without the `bytes` bytes of
+// fields at `at` (the `strings` length-prefixed strings follow them), re-padded and resealed,
+// with version `version`; the payload unchanged.
+inline std::string without_header_fields(const std::string& newer, std::size_t at,
+                                         std::size_t bytes, int strings, std::uint32_t version) {
+  std::size_t end = at + bytes;  // past the strings
+  for (int i = 0; i < strings; ++i) end += 4 + get_u32(newer, end);
+  std::string out = newer.substr(0, at) + newer.substr(at + bytes, end - at - bytes);
   while ((out.size() + 4) % 16 != 0) out.push_back('\0');
-  put_u32(out, 8, 1);
+  put_u32(out, 8, version);
   put_u32(out, 12, static_cast<std::uint32_t>(out.size() - kPrefix));
   out += std::string(4, '\0');
   reseal_header(out);
-  return out + v2.substr(payload_offset(v2));
+  return out + newer.substr(payload_offset(newer));
+}
+
+// A version 1 file made from a version 2 one: the header without its up field at up_at.
+inline std::string version1_of(const std::string& v2, std::size_t up_at, int strings) {
+  return without_header_fields(v2, up_at, 4, strings, 1);
 }
 
 inline void DamagedFileTest::expect_flipped_header_bytes_rejected(const std::string& good,

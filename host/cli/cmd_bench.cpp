@@ -74,6 +74,7 @@ nlohmann::json run_config(const Mesh& mesh, const Config& c) {
 void register_bench(CLI::App& app) {
   auto* bench = app.add_subcommand("bench", "Benchmarks that print tables");
   register_bench_compress(*bench);
+  register_bench_coherence(*bench);
   register_bench_render(*bench);
   register_bench_tradeoff(*bench);
   bench->require_subcommand(1);

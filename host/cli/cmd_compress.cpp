@@ -16,7 +16,10 @@
 #include "host/io/bake_file.h"
 #include "host/cli/commands.h"
 #include "host/cli/option_checks.h"
+#include "host/cpca/coherence.h"
 #include "host/cpca/cpca.h"
+#include "host/cpca/supercluster.h"
+#include "render/cpu/renderer_limits.h"
 #include "host/io/cpca_file.h"
 #include "host/core/error.h"
 #include "host/io/plot.h"
@@ -70,6 +73,29 @@ RunResult run(const BakeFile& bake, const cpca::Options& o, const cpca::Progress
   return r;
 }
 
+// --max-clusters-per-draw: "" (none), "auto", or a whole number >= 1. Returns 0 for none, and
+// kAuto for auto.
+constexpr std::size_t kAutoPerDraw = static_cast<std::size_t>(-1);
+std::size_t parse_per_draw(const std::string& text, std::size_t clusters) {
+  if (text.empty()) return 0;
+  if (text == "auto") return kAutoPerDraw;
+  std::size_t used = 0;
+  unsigned long long v = 0;
+  try {
+    if (text.find_first_not_of("0123456789") != std::string::npos) throw std::invalid_argument("");
+    v = std::stoull(text, &used);
+  } catch (const std::exception&) {
+    throw InputError("--max-clusters-per-draw",
+                     "'" + text + "' is not a whole number of clusters or 'auto'");
+  }
+  if (v == 0) throw InputError("--max-clusters-per-draw", "must be at least 1, got 0");
+  if (v > clusters)
+    throw InputError("--max-clusters-per-draw",
+                     std::to_string(v) + " is above the " + std::to_string(clusters) +
+                         " clusters of --clusters (one supercluster holds at most all of them)");
+  return static_cast<std::size_t>(v);
+}
+
 }  // namespace
 
 void register_compress(CLI::App& app) {
@@ -79,6 +105,8 @@ void register_compress(CLI::App& app) {
     std::string in, out, method = "iterative";
     cpca::Options cpca;
     bool json = false, quiet = false, keep_reference = false;
+    double coherence = 0;
+    std::string per_draw;
   };
   auto o = std::make_shared<Opts>();
   cmd->add_option("BAKE", o->in, "Bake file (.prtb) from prt bake")->required();
@@ -114,6 +142,15 @@ void register_compress(CLI::App& app) {
       ->capture_default_str();
   cmd->add_flag("--keep-uncompressed", o->keep_reference,
                 "Store the uncompressed transfer too (the viewer's ground-truth mode)");
+  cmd->add_option("--coherence", o->coherence,
+                  "After CPCA, move vertices to a neighbouring triangle's cluster so that fewer "
+                  "triangles straddle clusters, while the squared error rises by at most this "
+                  "fraction (e.g. 0.05; 0: off)")
+      ->capture_default_str();
+  cmd->add_option("--max-clusters-per-draw", o->per_draw,
+                  "Group clusters into superclusters drawn in one call each, at most this many "
+                  "clusters (or 'auto': as many as a 64 KiB uniform block holds) per draw; "
+                  "stored for the renderer's supercluster mode");
   cmd->add_flag("--json", o->json, "Print a JSON summary on stdout");
   cmd->add_flag("-q,--quiet", o->quiet, "No progress on stderr (warnings still print)");
   cmd->callback([o] {
@@ -121,11 +158,82 @@ void register_compress(CLI::App& app) {
     co.method = cpca::parse_method(o->method);
     if (co.method == cpca::Method::Vq) co.pca = 0;
     cpca::validate_options(co);  // before reading anything
+    if (!std::isfinite(o->coherence) || o->coherence < 0)
+      throw InputError("--coherence",
+                       "must be a finite number >= 0 (the allowed relative rise "
+                       "of the squared error), got " +
+                           std::to_string(o->coherence));
+    std::size_t per_draw = parse_per_draw(o->per_draw, co.clusters);
     check_output("--output", o->out, {".cpca"}, {o->in});
     const BakeFile bake = read_bake(o->in);
     if (bake.header.vertices == 0) throw InputError(o->in, "the bake has no vertices to compress");
-    const RunResult r = run(bake, co, stderr_progress(!o->quiet));
-    const CpcaFile file = make_cpca_file(bake, r.model, r.stats, co, o->keep_reference);
+    // The uniform-block budget, from the largest n' the options allow (the model's is at most
+    // that), before any work.
+    const int most_pca = co.method == cpca::Method::Vq ? 0
+                         : co.adaptive ? (co.pca_max > 0 ? co.pca_max : std::max(2 * co.pca, 1))
+                                       : co.pca;
+    const int rows = static_cast<int>(bake.header.rows());
+    const std::size_t fit =
+        gl::kPlannedUniformBlockBytes / gl::cluster_block_bytes(most_pca + 1, rows);
+    if (per_draw == kAutoPerDraw) {
+      if (fit == 0)
+        throw InputError("--max-clusters-per-draw",
+                         "auto: one cluster's constants (" +
+                             std::to_string(gl::cluster_block_bytes(most_pca + 1, rows)) +
+                             " bytes) exceed a " + std::to_string(gl::kPlannedUniformBlockBytes) +
+                             "-byte uniform block");
+      per_draw = std::min(fit, co.clusters);
+    } else if (per_draw > fit) {
+      throw InputError("--max-clusters-per-draw",
+                       std::to_string(per_draw) + " clusters of " +
+                           std::to_string(gl::cluster_block_bytes(most_pca + 1, rows)) +
+                           " bytes each exceed a " + std::to_string(gl::kPlannedUniformBlockBytes) +
+                           "-byte uniform block (the largest that fits is " + std::to_string(fit) +
+                           ")");
+    }
+    RunResult r = run(bake, co, stderr_progress(!o->quiet));
+    const std::uint32_t* triangles = bake.mesh.triangle_indices();
+    cpca::CoherenceStats coherence;
+    coherence.error_before = coherence.error_after = r.stats.squared_error;
+    coherence.overdraw_before = coherence.overdraw_after =
+        cpca::overdraw(r.model.assignment, triangles, bake.mesh.triangles.size());
+    if (o->coherence > 0) {
+      coherence = cpca::make_coherent(bake.transfer.data(), r.model, triangles,
+                                      bake.mesh.triangles.size(), o->coherence, co.threads);
+      cpca::Stats after = cpca::evaluate(r.model, bake.transfer.data());
+      after.iterations = r.stats.iterations;
+      after.error_history = r.stats.error_history;
+      after.error_history.push_back(after.squared_error);
+      after.seconds = r.stats.seconds;
+      r.stats = std::move(after);
+      if (!o->quiet)
+        std::fprintf(stderr,
+                     "compress: coherence W %g: %zu vertices moved, overdraw %.4f -> %.4f, "
+                     "squared error %.6g -> %.6g (%+.3f%%)\n",
+                     o->coherence, coherence.moved, coherence.overdraw_before,
+                     coherence.overdraw_after, coherence.error_before, coherence.error_after,
+                     100 * coherence.relative_rise);
+    }
+    CpcaFile file = make_cpca_file(bake, r.model, r.stats, co, o->keep_reference);
+    file.header.coherence = o->coherence;
+    file.header.error_before_coherence = coherence.error_before;
+    file.header.overdraw_before_coherence = coherence.overdraw_before;
+    cpca::SuperclusterStats super;
+    if (per_draw > 0) {
+      if (per_draw > r.model.clusters) {
+        std::fprintf(stderr,
+                     "warning: --max-clusters-per-draw %zu is above the %zu clusters CPCA made "
+                     "(duplicate points); using %zu\n",
+                     per_draw, r.model.clusters, r.model.clusters);
+        per_draw = r.model.clusters;
+      }
+      file.supercluster_of = cpca::group_superclusters(
+          r.model.assignment, r.model.clusters, triangles, bake.mesh.triangles.size(), per_draw);
+      super = cpca::supercluster_stats(r.model.assignment, file.supercluster_of, triangles,
+                                       bake.mesh.triangles.size());
+      file.header.superclusters = static_cast<std::uint32_t>(super.superclusters);
+      file.header.max_clusters_per_draw = static_cast<std::uint32_t>(per_draw);
+    }
     write_cpca(o->out, file);
     const double stored = cpca::storage_floats(r.model);
     const double ratio = uncompressed_floats(r.model.points, r.model.dims) / std::max(stored, 1.0);
@@ -153,6 +261,19 @@ void register_compress(CLI::App& app) {
                           {"iterations", r.stats.iterations},
                           {"peak_memory_bytes", peak_rss_bytes()},
                           {"input_transfer_bytes", bake.transfer.size() * sizeof(float)},
+                          {"coherence",
+                           {{"bound", o->coherence},
+                            {"moved", coherence.moved},
+                            {"rounds", coherence.rounds},
+                            {"overdraw_before", coherence.overdraw_before},
+                            {"overdraw_after", coherence.overdraw_after},
+                            {"squared_error_before", coherence.error_before},
+                            {"squared_error_after", coherence.error_after},
+                            {"relative_rise", coherence.relative_rise}}},
+                          {"superclusters", super.superclusters},
+                          {"max_clusters_per_draw", per_draw},
+                          {"supercluster_triangles_drawn", super.triangles_drawn},
+                          {"supercluster_overdraw", super.overdraw},
                           {"options", options_json(co)}};
       print_json(j);
       return;
@@ -165,6 +286,17 @@ void register_compress(CLI::App& app) {
         co.adaptive ? "average " : "", r.stats.average_pca, r.stats.relative_error,
         r.stats.squared_error, r.stats.iterations, r.stats.iterations == 1 ? "" : "s",
         r.stats.seconds, ratio, static_cast<std::uintmax_t>(bytes));
+    if (o->coherence > 0)
+      std::printf(
+          "coherence W %g: overdraw %.4f -> %.4f, squared error %+.3f%%, %zu vertices moved\n",
+          o->coherence, coherence.overdraw_before, coherence.overdraw_after,
+          100 * coherence.relative_rise, coherence.moved);
+    if (per_draw > 0)
+      std::printf(
+          "superclusters: %zu of at most %zu clusters: %zu draws (1 + %zu), triangles "
+          "drawn %.4f x the mesh (per cluster %.4f)\n",
+          super.superclusters, per_draw, super.superclusters + 1, super.superclusters,
+          super.overdraw, coherence.overdraw_after);
   });
 }
 
@@ -484,6 +616,123 @@ void register_bench_compress(CLI::App& bench) {
   cmd->add_option("--seed", o->seed, "Seed")->capture_default_str();
   cmd->add_flag("--json", o->json, "Print every measured point as JSON on stdout");
   cmd->callback([o] { CompressBench(*o).run(); });
+}
+
+// ---- prt bench coherence -----------------------------------------------------------------------
+
+void register_bench_coherence(CLI::App& bench) {
+  auto* cmd = bench.add_subcommand(
+      "coherence",
+      "Cluster coherence and superclusters (docs/render.md): one CPCA, then per bound W the "
+      "overdraw, triangles drawn, draws and error, with charts against W");
+  struct Opts {
+    std::string in, out_dir = "out/coherence", per_draw = "auto";
+    std::vector<double> bounds = {0, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5};
+    std::size_t clusters = 256;
+    int pca = 8;
+    bool json = false;
+  };
+  auto o = std::make_shared<Opts>();
+  cmd->add_option("BAKE", o->in, "Bake file (.prtb)")->required();
+  cmd->add_option("--clusters", o->clusters, "m_c")->capture_default_str();
+  cmd->add_option("--pca", o->pca, "n'")->capture_default_str();
+  cmd->add_option("--bounds", o->bounds, "The coherence bounds W to measure")
+      ->capture_default_str();
+  cmd->add_option("--max-clusters-per-draw", o->per_draw,
+                  "Superclusters' budget, as prt compress (auto: a 64 KiB uniform block)")
+      ->capture_default_str();
+  cmd->add_option("--out-dir", o->out_dir, "Where the charts go (created)")->capture_default_str();
+  cmd->add_flag("--json", o->json, "Print every row as JSON on stdout");
+  cmd->callback([o] {
+    for (double w : o->bounds)
+      if (!std::isfinite(w) || w < 0)
+        throw InputError("--bounds",
+                         "every bound must be a finite number >= 0, got " + std::to_string(w));
+    cpca::Options co;
+    co.clusters = o->clusters;
+    co.pca = o->pca;
+    cpca::validate_options(co);
+    std::size_t per_draw = parse_per_draw(o->per_draw, co.clusters);
+    if (per_draw == 0) throw InputError("--max-clusters-per-draw", "needs a budget or 'auto'");
+    const BakeFile bake = read_bake(o->in);
+    if (bake.header.vertices == 0) throw InputError(o->in, "the bake has no vertices");
+    const std::size_t block =
+        gl::cluster_block_bytes(o->pca + 1, static_cast<int>(bake.header.rows()));
+    if (per_draw == kAutoPerDraw)
+      per_draw = std::max<std::size_t>(1, gl::kPlannedUniformBlockBytes / block);
+    const RunResult base = run(bake, co);
+    per_draw = std::min(per_draw, base.model.clusters);
+    const std::uint32_t* t = bake.mesh.triangle_indices();
+    const std::size_t T = bake.mesh.triangles.size();
+    std::printf(
+        "# prt bench coherence: %s, %zu vertices, %zu triangles, %zu clusters, n' %d, "
+        "CPCA %.2f s; superclusters of at most %zu clusters (%zu bytes each)\n",
+        o->in.c_str(), base.model.points, T, base.model.clusters, o->pca, base.stats.seconds,
+        per_draw, block);
+    std::printf(
+        "| W | moved | overdraw | relative error | error rise | superclusters | draws | "
+        "triangles drawn | / mesh | coherence s | grouping s |\n");
+    std::printf("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    plot::Series per_cluster{"per-cluster loop (overdraw)", {}, {}}, super{"superclusters", {}, {}},
+        error{"relative squared error", {}, {}};
+    nlohmann::json rows = nlohmann::json::array();
+    for (double w : o->bounds) {
+      cpca::Model m = base.model;
+      const auto t0 = std::chrono::steady_clock::now();
+      const cpca::CoherenceStats c =
+          cpca::make_coherent(bake.transfer.data(), m, t, T, w, co.threads);
+      const auto t1 = std::chrono::steady_clock::now();
+      const auto of = cpca::group_superclusters(m.assignment, m.clusters, t, T, per_draw);
+      const auto t2 = std::chrono::steady_clock::now();
+      const cpca::SuperclusterStats s = cpca::supercluster_stats(m.assignment, of, t, T);
+      const double rel = c.error_after / base.stats.data_squared_norm;
+      const double cs = std::chrono::duration<double>(t1 - t0).count();
+      const double gs = std::chrono::duration<double>(t2 - t1).count();
+      std::printf("| %g | %zu | %.4f | %.4e | %+.2f%% | %zu | %zu | %zu | %.4f | %.2f | %.3f |\n",
+                  w, c.moved, c.overdraw_after, rel, 100 * c.relative_rise, s.superclusters,
+                  s.superclusters + 1, s.triangles_drawn, s.overdraw, cs, gs);
+      std::fflush(stdout);
+      per_cluster.x.push_back(w);
+      per_cluster.y.push_back(c.overdraw_after);
+      super.x.push_back(w);
+      super.y.push_back(s.overdraw);
+      error.x.push_back(w);
+      error.y.push_back(rel);
+      rows.push_back({{"bound", w},
+                      {"moved", c.moved},
+                      {"overdraw", c.overdraw_after},
+                      {"relative_error", rel},
+                      {"relative_rise", c.relative_rise},
+                      {"superclusters", s.superclusters},
+                      {"draws", s.superclusters + 1},
+                      {"triangles_drawn", s.triangles_drawn},
+                      {"supercluster_overdraw", s.overdraw},
+                      {"coherence_seconds", cs},
+                      {"grouping_seconds", gs}});
+    }
+    std::filesystem::create_directories(o->out_dir);
+    const std::string draw_png = o->out_dir + "/coherence_overdraw.png";
+    const std::string error_png = o->out_dir + "/coherence_error.png";
+    plot::Chart chart;
+    chart.title = "Triangles drawn / mesh triangles";
+    chart.x_label = "W (allowed relative rise of the squared error)";
+    chart.y_label = "triangles drawn / triangles";
+    chart.series = {per_cluster, super};
+    plot::write_png(draw_png, chart);
+    plot::Chart echart;
+    echart.title = "CPCA error against W";
+    echart.x_label = "W (allowed relative rise of the squared error)";
+    echart.y_label = "relative squared error";
+    echart.series = {error};
+    plot::write_png(error_png, echart);
+    std::printf("\nWrote %s and %s\n", draw_png.c_str(), error_png.c_str());
+    if (o->json)
+      print_json({{"file", o->in},
+                  {"clusters", base.model.clusters},
+                  {"pca", o->pca},
+                  {"max_clusters_per_draw", per_draw},
+                  {"rows", rows}});
+  });
 }
 
 }  // namespace prt::cli

@@ -6,6 +6,7 @@
 //
 // `prt info` identifies the file by its magic number, not its extension: kFormats below is the
 // one dispatch point, and a new format (the .cpca compressed transfer) adds a row there.
+#include <cmath>
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -21,7 +22,9 @@
 
 #include "host/io/bake_file.h"
 #include "host/io/binary_format.h"
+#include "host/cpca/coherence.h"
 #include "host/cpca/cpca.h"
+#include "host/cpca/supercluster.h"
 #include "host/io/cpca_file.h"
 #include "host/cli/commands.h"
 #include "host/core/error.h"
@@ -174,6 +177,42 @@ nlohmann::json cpca_json(const std::string& path, const CpcaFile& f) {
   // header's (they agree to float rounding of the per-vertex values).
   double vertex_error_sum = 0;
   for (float e : f.vertex_error) vertex_error_sum += e;
+  // Section 5: the draw figures of the per-cluster loop and of the stored superclusters.
+  const std::uint32_t* triangles = f.mesh.triangle_indices();
+  const std::size_t t_count = f.mesh.triangles.size();
+  const double overdraw = cpca::overdraw(f.model.assignment, triangles, t_count);
+  std::vector<char> used(f.model.clusters, 0);
+  for (const auto& t : f.mesh.triangles)
+    for (std::uint32_t v : t) used[f.model.assignment[v]] = 1;
+  std::size_t clusters_drawn = 0;
+  for (char u : used) clusters_drawn += u;
+  nlohmann::json draw = {
+      {"triangles", t_count},
+      {"multipass",
+       {{"draws", 1 + clusters_drawn},
+        {"triangles_drawn",
+         static_cast<std::size_t>(std::llround(overdraw * static_cast<double>(t_count)))},
+        {"overdraw", overdraw}}},
+      {"coherence",
+       {{"bound", h.coherence},
+        {"overdraw_before", h.overdraw_before_coherence},
+        {"overdraw_after", overdraw},
+        {"squared_error_before", h.error_before_coherence},
+        {"squared_error_after", h.squared_error},
+        {"relative_rise",
+         h.error_before_coherence > 0 ? h.squared_error / h.error_before_coherence - 1 : 0.0}}}};
+  if (h.superclusters > 0) {
+    const cpca::SuperclusterStats s =
+        cpca::supercluster_stats(f.model.assignment, f.supercluster_of, triangles, t_count);
+    draw["supercluster"] = {{"superclusters", s.superclusters},
+                            {"max_clusters_per_draw", h.max_clusters_per_draw},
+                            {"largest", s.largest},
+                            {"draws", 1 + s.superclusters},
+                            {"triangles_drawn", s.triangles_drawn},
+                            {"overdraw", s.overdraw}};
+  } else {
+    draw["supercluster"] = nullptr;
+  }
   nlohmann::json j = transfer_fields(path, "cpca", h);
   j.update({{"dims", h.dims()},
             {"bake",
@@ -200,6 +239,7 @@ nlohmann::json cpca_json(const std::string& path, const CpcaFile& f) {
             {"compression_ratio", stored > 0 ? full / stored : 0.0},
             {"seconds", h.seconds},
             {"has_uncompressed", h.has_reference},
+            {"draw", draw},
             {"options", json_or_text(h.options_json)}});
   return j;
 }
@@ -233,6 +273,31 @@ void info_cpca(const std::string& path, bool json) {
               j["storage_floats"].get<double>(), j["uncompressed_floats"].get<double>(),
               j["compression_ratio"].get<double>(),
               h.has_reference ? "; the uncompressed transfer is stored too" : "");
+  const nlohmann::json& d = j["draw"];
+  const nlohmann::json& mp = d["multipass"];
+  std::printf("multipass draw: %zu draws, %zu triangles drawn, overdraw %.4f\n",
+              mp["draws"].get<std::size_t>(), mp["triangles_drawn"].get<std::size_t>(),
+              mp["overdraw"].get<double>());
+  if (h.coherence > 0)
+    std::printf("coherence: W %g: overdraw %.4f -> %.4f, squared error %.6g -> %.6g (%+.3f%%)\n",
+                h.coherence, h.overdraw_before_coherence, mp["overdraw"].get<double>(),
+                h.error_before_coherence, h.squared_error,
+                100 * d["coherence"]["relative_rise"].get<double>());
+  else
+    std::printf("coherence: none (prt compress --coherence W)\n");
+  if (d["supercluster"].is_null()) {
+    std::printf(
+        "superclusters: none (prt compress --max-clusters-per-draw K; the renderer's "
+        "supercluster mode groups at load)\n");
+  } else {
+    const nlohmann::json& sc = d["supercluster"];
+    std::printf(
+        "superclusters: %zu of at most %u clusters (largest %zu): %zu draws, %zu "
+        "triangles drawn, overdraw %.4f\n",
+        sc["superclusters"].get<std::size_t>(), h.max_clusters_per_draw,
+        sc["largest"].get<std::size_t>(), sc["draws"].get<std::size_t>(),
+        sc["triangles_drawn"].get<std::size_t>(), sc["overdraw"].get<double>());
+  }
 }
 
 // ---- Dispatch by magic -------------------------------------------------------------------------

@@ -136,7 +136,8 @@ void register_render(CLI::App& app) {
                   "about the first horizontal axis)")
       ->capture_default_str();
   cmd->add_option("--mode", o->mode,
-                  "multipass, singlepass, uncompressed, unshadowed, clusters or error")
+                  "multipass, singlepass, uncompressed, unshadowed, clusters, error or "
+                  "supercluster")
       ->capture_default_str();
   cmd->add_option("--up", o->up,
                   "The mesh's up axis (x, y or z; default: the one the file "
@@ -179,6 +180,7 @@ void register_render(CLI::App& app) {
     render::Rgb8Image image;
     const gl::FrameStats stats =
         median_frames(scene, settings, o->width, o->height, o->frames, {}, &image);
+    warn_supercluster_note(scene, o->in);
     render::write_png(o->out, image);
     if (o->json) {
       nlohmann::json j = stats_json(stats);
@@ -194,6 +196,10 @@ void register_render(CLI::App& app) {
       j["mean_pca"] = mean_pca(file);
       if (settings.material) j["material"] = to_string(*settings.material);
       j["gl_renderer"] = context->info().renderer;
+      if (settings.mode == gl::Mode::Supercluster) {
+        j["superclusters"] = scene.renderer().superclusters();
+        j["supercluster_note"] = scene.supercluster_note();
+      }
       print_json(j);
     }
     if (!o->quiet)
@@ -271,14 +277,16 @@ void register_bench_render(CLI::App& bench) {
         o->width, o->height, context->info().renderer.c_str(), up, sh::to_string(window));
     std::printf("# CPU cluster constants alone: median %.3f ms over %d runs (target < 3 ms)\n",
                 median(constants_ms), o->constants_runs);
-    std::printf("| mode | frame ms | fps | CPU constants ms | GPU draw ms | draws | overdraw |\n");
-    std::printf("|---|---:|---:|---:|---:|---:|---:|\n");
+    std::printf(
+        "| mode | frame ms | fps | CPU constants ms | GPU draw ms | draws | triangles drawn | "
+        "overdraw |\n");
+    std::printf("|---|---:|---:|---:|---:|---:|---:|---:|\n");
     nlohmann::json rows = nlohmann::json::array();
     for (gl::Mode mode : gl::kAllModes) {
       settings.mode = mode;
       const std::string why = scene.unavailable(mode);
       if (!why.empty()) {
-        std::printf("| %s | n/a (%s) | | | | | |\n", to_string(mode), why.c_str());
+        std::printf("| %s | n/a (%s) | | | | | | |\n", to_string(mode), why.c_str());
         rows.push_back({{"mode", to_string(mode)}, {"unavailable", why}});
         continue;
       }
@@ -287,12 +295,30 @@ void register_bench_render(CLI::App& bench) {
       const gl::FrameStats s = median_frames(
           scene, settings, o->width, o->height, o->frames,
           [&](int i) { settings.light = gl::light_rotation(5.0 * i, 0, up); }, nullptr);
-      std::printf("| %s | %.2f | %.1f | %.3f | %.2f | %zu | %.3f |\n", to_string(mode), s.frame_ms,
-                  1000.0 / s.frame_ms, s.cpu_constants_ms, s.gpu_draw_ms, s.draws, s.overdraw);
+      std::printf("| %s | %.2f | %.1f | %.3f | %.2f | %zu | %zu | %.3f |\n", to_string(mode),
+                  s.frame_ms, 1000.0 / s.frame_ms, s.cpu_constants_ms, s.gpu_draw_ms, s.draws,
+                  s.triangles_drawn, s.overdraw);
       std::fflush(stdout);
       nlohmann::json j = stats_json(s);
       j["mode"] = to_string(mode);
       rows.push_back(j);
+      if (mode == gl::Mode::Supercluster) {
+        // The same draws reading the constants from the buffer texture instead of the block.
+        scene.set_supercluster_constants(gl::SuperclusterConstants::BufferTexture);
+        scene.render_image(settings, o->width, o->height, &warm_up);
+        const gl::FrameStats t = median_frames(
+            scene, settings, o->width, o->height, o->frames,
+            [&](int i) { settings.light = gl::light_rotation(5.0 * i, 0, up); }, nullptr);
+        scene.set_supercluster_constants(gl::SuperclusterConstants::UniformBlock);
+        std::printf(
+            "| supercluster (buffer texture) | %.2f | %.1f | %.3f | %.2f | %zu | %zu | "
+            "%.3f |\n",
+            t.frame_ms, 1000.0 / t.frame_ms, t.cpu_constants_ms, t.gpu_draw_ms, t.draws,
+            t.triangles_drawn, t.overdraw);
+        nlohmann::json jt = stats_json(t);
+        jt["mode"] = "supercluster (buffer texture)";
+        rows.push_back(jt);
+      }
     }
     // Accuracy next to time: the 8-bit multi-pass image against the single pass, and each
     // radiance mode's linear image against the uncompressed transfer's (no background).
@@ -302,17 +328,27 @@ void register_bench_render(CLI::App& bench) {
     const render::Rgb8Image multi = scene.render_image(settings, o->width, o->height);
     settings.mode = gl::Mode::Singlepass;
     const render::Rgb8Image single = scene.render_image(settings, o->width, o->height);
-    int worst = 0;
-    std::size_t differing = 0;
-    for (std::size_t i = 0; i < multi.rgb.size(); ++i) {
-      const int d = std::abs(int{multi.rgb[i]} - int{single.rgb[i]});
-      worst = std::max(worst, d);
-      differing += d > 0 ? 1 : 0;
+    const auto compare = [&](const char* name, const render::Rgb8Image& img) {
+      int worst = 0;
+      std::size_t differing = 0;
+      for (std::size_t i = 0; i < img.rgb.size(); ++i) {
+        const int d = std::abs(int{img.rgb[i]} - int{single.rgb[i]});
+        worst = std::max(worst, d);
+        differing += d > 0 ? 1 : 0;
+      }
+      std::printf(
+          "# %s vs singlepass, 8-bit sRGB: max difference %d/255, %zu of %zu "
+          "channel values differ\n",
+          name, worst, differing, img.rgb.size());
+      return worst;
+    };
+    const int worst = compare("multipass", multi);
+    int worst_super = -1;
+    if (scene.unavailable(gl::Mode::Supercluster).empty()) {
+      settings.mode = gl::Mode::Supercluster;
+      worst_super = compare("supercluster", scene.render_image(settings, o->width, o->height));
     }
-    std::printf(
-        "# multipass vs singlepass, 8-bit sRGB: max difference %d/255, %zu of %zu "
-        "channel values differ\n",
-        worst, differing, multi.rgb.size());
+    warn_supercluster_note(scene, o->in);
     nlohmann::json errors = nlohmann::json::object();
     if (scene.unavailable(gl::Mode::Uncompressed).empty()) {
       settings.mode = gl::Mode::Uncompressed;
@@ -320,7 +356,9 @@ void register_bench_render(CLI::App& bench) {
       double norm = 0;
       for (float x : truth) norm += double{x} * x;
       std::printf("# image error against uncompressed (relative RMS of linear radiance):");
-      for (gl::Mode m : {gl::Mode::Multipass, gl::Mode::Singlepass, gl::Mode::Unshadowed}) {
+      for (gl::Mode m : {gl::Mode::Multipass, gl::Mode::Supercluster, gl::Mode::Singlepass,
+                         gl::Mode::Unshadowed}) {
+        if (!scene.unavailable(m).empty()) continue;
         settings.mode = m;
         const std::vector<float> img = scene.render_linear(settings, o->width, o->height);
         double err = 0;
@@ -339,6 +377,9 @@ void register_bench_render(CLI::App& bench) {
                   {"constants_ms_median", median(constants_ms)},
                   {"gl_renderer", context->info().renderer},
                   {"multipass_vs_singlepass_max_8bit", worst},
+                  {"supercluster_vs_singlepass_max_8bit", worst_super},
+                  {"superclusters", scene.renderer().superclusters()},
+                  {"supercluster_note", scene.supercluster_note()},
                   {"relative_rms_vs_uncompressed", errors},
                   {"modes", rows}});
   });

@@ -3,7 +3,7 @@
 //
 // Mouse (ignored while the panel wants it): left drag orbits the camera (azimuth, elevation),
 // the wheel zooms, right drag (or shift + left drag) rotates the light (yaw about the scene's up
-// axis, pitch about the horizontal axis). Keys: 1-6 select the modes in the order of
+// axis, pitch about the horizontal axis). Keys: 1-7 select the modes in the order of
 // gl::kAllModes, B toggles the background, R resets the light, Esc closes the window.
 #include <epoxy/gl.h>
 // epoxy provides the GL declarations; GLFW must not include its own.
@@ -407,7 +407,7 @@ void register_view(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--mode", o->mode,
                   "Initial mode: multipass, singlepass, uncompressed, unshadowed, clusters, "
-                  "error (keys 1-6)")
+                  "error, supercluster (keys 1-7)")
       ->capture_default_str();
   cmd->add_option("--exposure", o->exposure, "Exposure in EV (stops)")
       ->check(CLI::Range(-kMaxExposure, kMaxExposure))
@@ -483,6 +483,7 @@ void register_view(CLI::App& app) {
     const ImGuiSession imgui(window);
     gl::FrameStats last;
     const long frames = run_frames(*o, window, scene, pca, state, last);
+    warn_supercluster_note(scene, o->file);
     if (!o->quiet)
       std::fprintf(stderr, "view: %ld frame%s, last %s %d x %d in %.2f ms (%.1f fps)\n", frames,
                    frames == 1 ? "" : "s", gl::to_string(state.settings.mode), last.width,

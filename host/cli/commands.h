@@ -26,6 +26,8 @@ void register_view(CLI::App& app);       // prt view: the desktop viewer (host/c
 void register_reference(CLI::App& app);  // prt reference: end-to-end error (cmd_reference.cpp)
 // prt bench compress (host/cli/cmd_compress.cpp), registered under `bench` by register_bench.
 void register_bench_compress(CLI::App& bench);
+// prt bench coherence (host/cli/cmd_compress.cpp), registered under `bench` by register_bench.
+void register_bench_coherence(CLI::App& bench);
 // prt bench render (host/cli/cmd_render.cpp), registered under `bench` by register_bench.
 void register_bench_render(CLI::App& bench);
 // prt bench tradeoff (host/cli/cmd_tradeoff.cpp), registered under `bench` by register_bench.

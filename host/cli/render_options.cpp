@@ -96,4 +96,10 @@ std::unique_ptr<gl::Context> open_hidden_context(int width, int height) {
   }
 }
 
+void warn_supercluster_note(const gl::Scene& scene, const std::string& file) {
+  if (scene.supercluster_note().empty()) return;
+  std::fprintf(stderr, "warning: %s: supercluster mode: %s\n", file.c_str(),
+               scene.supercluster_note().c_str());
+}
+
 }  // namespace prt::cli

@@ -37,4 +37,8 @@ char resolve_up(const std::string& option, char file_up, const std::string& file
 // context's own message, which says how to get a display (DISPLAY, or xvfb-run).
 std::unique_ptr<gl::Context> open_hidden_context(int width, int height);
 
+// Prints "warning: FILE: supercluster mode: NOTE" on stderr when the scene drew superclusters
+// grouped at load rather than the file's own (gl::Scene::supercluster_note); nothing otherwise.
+void warn_supercluster_note(const gl::Scene& scene, const std::string& file);
+
 }  // namespace prt::cli

@@ -3,5 +3,7 @@ add_library(prt_cpca STATIC
   cpca.cpp
   cpca_gemm.cpp
   cpca_eigen.cpp
+  coherence.cpp
+  supercluster.cpp
 )
 target_link_libraries(prt_cpca PUBLIC prt_core PRIVATE prt_warnings Threads::Threads)

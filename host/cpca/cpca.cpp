@@ -1241,6 +1241,44 @@ Stats evaluate(const Model& model, const float* data) {
   return evaluate_impl(model, data, resolve_threads(0));
 }
 
+void refit_clusters(const float* data, Model& model, const std::vector<std::size_t>& clusters,
+                    unsigned threads) {
+  check_shape(model);
+  const std::size_t P = model.points, D = model.dims, K = model.clusters;
+  PRT_CHECK(P == 0 || data != nullptr);
+  Data d;
+  d.x = data;
+  d.points = P;
+  d.dims = D;
+  d.threads = resolve_threads(threads);
+  Fit f;
+  f.stride = model.max_pca;
+  f.resize_clusters(K, D);
+  f.assign = model.assignment;
+  f.means = model.means;
+  f.basis = model.basis;
+  f.count = model.pca_count;
+  f.weights = model.weights;
+  const Members mem = group(f.assign, K);
+  for (std::size_t k : clusters) {
+    PRT_CHECK(k < K);
+    PRT_CHECK(mem.size(k) > 0);
+  }
+  const std::vector<std::size_t> order = by_size(mem, clusters);
+  parallel_for(
+      order.size(),
+      [&](std::size_t t, unsigned) {
+        const std::size_t k = order[t];
+        RowMatD y;
+        pca_cluster(d, f, mem, k, model.pca_count[k], y);
+        project_cluster(d, f, mem, k, y);
+      },
+      d.threads);
+  model.means = std::move(f.means);
+  model.basis = std::move(f.basis);
+  model.weights = std::move(f.weights);
+}
+
 double storage_floats(const Model& model) {
   double total = static_cast<double>(model.clusters) * static_cast<double>(model.dims) +
                  static_cast<double>(model.points);

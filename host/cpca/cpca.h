@@ -128,6 +128,16 @@ void reconstruct(const Model& model, std::size_t p, float* out);
 // compress() computes its Stats with this same code, so the two agree exactly.
 Stats evaluate(const Model& model, const float* data);
 
+// Refits the listed clusters to `data` (P x D, the data the model was made from) for their
+// current members: each gets the mean, n'_k PCA vectors and weights that compress() computes for
+// those members (the same per-cluster PCA, in double), keeping n'_k. For fixed members that fit
+// is the least-squares optimum among affine n'_k-subspaces, so no listed cluster's error rises
+// except by float rounding of the stored model. Used after a pass that moves points between
+// clusters (host/cpca/coherence.h). InternalError for a listed id >= K', an empty listed cluster
+// or array sizes not matching the model. threads as Options::threads.
+void refit_clusters(const float* data, Model& model, const std::vector<std::size_t>& clusters,
+                    unsigned threads = 0);
+
 // Storage of the model in floats (ids counted as one float each):
 // K' D (means) + sum_k n'_k D (vectors) + P (ids) + sum_p n'_{c(p)} (weights).
 double storage_floats(const Model& model);

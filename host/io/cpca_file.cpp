@@ -32,10 +32,13 @@ namespace {
 // Fixed fields of the header section: 3 uint64 (payload size, mesh checksum, seed), 4 float64
 // (squared error, data squared norm, relative error, seconds), 19 uint32 (kind, vertices,
 // triangles, channels, light order, exit order, rows, cols, dims, rays, bounces, shadows, method,
-// adaptive, clusters, max_pca, iterations, has_reference, up), then four uint32 string lengths.
-// Version 1 has no up field (18 uint32).
-constexpr std::size_t kFixedHeaderBytes = 3 * 8 + 4 * 8 + 19 * 4;
-constexpr std::size_t kFixedHeaderBytesV1 = kFixedHeaderBytes - 4;
+// adaptive, clusters, max_pca, iterations, has_reference, up), in version 3 2 uint32
+// (superclusters, max clusters per draw) and 3 float64 (coherence, error and overdraw before
+// coherence), then four uint32 string lengths. Version 2 has neither the supercluster nor the
+// coherence fields, version 1 not the up field either (18 uint32).
+constexpr std::size_t kFixedHeaderBytes = 3 * 8 + 4 * 8 + 19 * 4 + 2 * 4 + 3 * 8;
+constexpr std::size_t kFixedHeaderBytesV1 = 3 * 8 + 4 * 8 + 18 * 4;
+constexpr std::uint32_t kFirstVersionWithSuperclusters = 3;
 constexpr std::size_t kStringCount = 4;
 constexpr std::uint32_t kMethodCount = 3;  // cpca::Method: 0 vq, 1 static, 2 iterative
 
@@ -93,7 +96,7 @@ struct Checked {
 // The element counts of every payload array, from the header.
 struct Counts {
   std::uint64_t v = 0, t = 0, k = 0, m = 0, d = 0;
-  bool reference = false;
+  bool reference = false, superclusters = false;
   std::uint64_t means() const { return k * d; }
   std::uint64_t basis() const { return k * m * d; }
   std::uint64_t weights() const { return v * m; }
@@ -101,11 +104,13 @@ struct Counts {
 };
 
 Counts counts_of(const CpcaHeader& h) {
-  return {h.vertices, h.triangles, h.clusters, h.max_pca, h.dims(), h.has_reference};
+  return {h.vertices, h.triangles,     h.clusters,         h.max_pca,
+          h.dims(),   h.has_reference, h.superclusters > 0};
 }
 
 // Payload bytes: 48 V (mesh) + 12 T + 4 K D (means) + 4 K M D (basis) + 4 V (ids) + 4 V M
-// (weights) + 4 K (n') + 4 K (sizes) + 8 K (errors) + 4 V (vertex errors) + 4 V D (reference).
+// (weights) + 4 K (n') + 4 K (sizes) + 8 K (errors) + 4 V (vertex errors) + 4 V D (reference)
+// + 4 K (supercluster ids, when S > 0).
 // ok = false when that overflows 64 bits (only for a corrupted header: with K <= V < 2^32,
 // M <= 64 and D < 2^26 it can exceed 2^64 only through the basis term).
 Checked payload_bytes(const Counts& c) {
@@ -115,7 +120,8 @@ Checked payload_bytes(const Counts& c) {
        {Checked::product({per_vertex, c.v}), Checked::product({kBytesPerTriangle, c.t}),
         Checked::product({4, c.k, c.d}), Checked::product({4, c.k, c.m, c.d}),
         Checked::product({4, c.v, c.m}), Checked::product({16, c.k}),
-        Checked::product({4, c.v, c.d, c.reference ? 1u : 0u})}) {
+        Checked::product({4, c.v, c.d, c.reference ? 1u : 0u}),
+        Checked::product({4, c.k, c.superclusters ? 1u : 0u})}) {
     total.ok = total.ok && part.ok;
     total.add(part.v);
   }
@@ -137,7 +143,8 @@ void append_model_blocks(std::vector<B>& blocks, F& f, std::vector<std::uint32_t
                                {f.cluster_size.data(), 4 * c.k},
                                {f.cluster_error.data(), 8 * c.k},
                                {f.vertex_error.data(), 4 * c.v},
-                               {f.reference.data(), 4 * c.reference_values()}});
+                               {f.reference.data(), 4 * c.reference_values()},
+                               {f.supercluster_of.data(), c.superclusters ? 4 * c.k : 0}});
 }
 
 // ---- Validation shared by the writer (InternalError) and the reader (InputError) ------------
@@ -178,6 +185,23 @@ std::string header_problem(const CpcaHeader& h) {
                                                     {"seconds", h.seconds}};
   for (const auto& [name, v] : figures)
     if (std::string p = finite_problem(name, v); !p.empty()) return p;
+  // Section 5: superclusters and coherence.
+  if (h.superclusters == 0 && h.max_clusters_per_draw != 0)
+    return "max clusters per draw is " + std::to_string(h.max_clusters_per_draw) +
+           " without superclusters";
+  if (h.superclusters > 0 && (h.max_clusters_per_draw == 0 ||
+                              h.max_clusters_per_draw > h.clusters || h.superclusters > h.clusters))
+    return std::to_string(h.superclusters) + " superclusters of at most " +
+           std::to_string(h.max_clusters_per_draw) + " clusters for " + std::to_string(h.clusters) +
+           " clusters";
+  const std::pair<const char*, double> coherence[] = {
+      {"coherence", h.coherence},
+      {"error before coherence", h.error_before_coherence},
+      {"overdraw before coherence", h.overdraw_before_coherence}};
+  for (const auto& [name, v] : coherence)
+    if (std::string p = finite_problem(name, v); !p.empty()) return p;
+  if (h.overdraw_before_coherence < 1)
+    return "overdraw before coherence is " + number_text(h.overdraw_before_coherence) + ", below 1";
   return "";
 }
 
@@ -265,6 +289,21 @@ std::string values_problem(const CpcaFile& f) {
     if (f.vertex_error[p] < 0)
       return "the error of " + vertex_text(p) + " is " + number_text(f.vertex_error[p]) +
              ", negative";
+  // Superclusters: every id below S used, none holding more than the budget.
+  if (const std::size_t s = f.header.superclusters; s > 0) {
+    std::vector<std::uint32_t> members(s, 0);
+    for (std::size_t k = 0; k < k_count; ++k) {
+      const std::uint32_t id = f.supercluster_of[k];
+      if (id >= s)
+        return "the supercluster id " + std::to_string(id) + " of cluster " + std::to_string(k) +
+               " is not below the " + std::to_string(s) + " superclusters";
+      ++members[id];
+    }
+    for (std::size_t i = 0; i < s; ++i)
+      if (members[i] == 0 || members[i] > f.header.max_clusters_per_draw)
+        return "supercluster " + std::to_string(i) + " has " + std::to_string(members[i]) +
+               " clusters, not in [1, " + std::to_string(f.header.max_clusters_per_draw) + "]";
+  }
   return "";
 }
 
@@ -301,10 +340,11 @@ void check_sizes(const char* who, const CpcaFile& f) {
       {f.cluster_size.size(), c.k},
       {f.cluster_error.size(), c.k},
       {f.vertex_error.size(), c.v},
-      {f.reference.size(), c.reference_values()}};
-  const char* names[] = {"n' counts",      "mean values",   "basis values",
-                         "cluster ids",    "weights",       "cluster sizes",
-                         "cluster errors", "vertex errors", "reference values"};
+      {f.reference.size(), c.reference_values()},
+      {f.supercluster_of.size(), c.superclusters ? c.k : 0}};
+  const char* names[] = {"n' counts",        "mean values",     "basis values",   "cluster ids",
+                         "weights",          "cluster sizes",   "cluster errors", "vertex errors",
+                         "reference values", "supercluster ids"};
   for (std::size_t i = 0; i < std::size(sizes); ++i)
     if (sizes[i].first != sizes[i].second)
       throw InternalError(w + ": " + count_text(sizes[i].first, sizes[i].second, names[i]));
@@ -321,6 +361,19 @@ void check_consistent(const char* who, const CpcaFile& f) {
   if (const std::string p = mesh_checksum_problem(f.header.mesh_checksum, mesh_checksum(f.mesh));
       !p.empty())
     throw InternalError(w + ": " + p);
+}
+
+// Mean distinct clusters per triangle of the file's model (host/cpca/coherence.h overdraw,
+// computed here so that prt_io needs no prt_cpca code); ids and indices already checked.
+double model_overdraw(const CpcaFile& f) {
+  const std::vector<std::uint32_t>& a = f.model.assignment;
+  std::size_t distinct = 0;
+  for (const auto& v : f.mesh.triangles) {
+    const std::uint32_t x = a[v[0]], y = a[v[1]], z = a[v[2]];
+    distinct += 1 + (y != x) + (z != x && z != y);
+  }
+  const std::size_t t = f.mesh.triangles.size();
+  return t ? static_cast<double>(distinct) / static_cast<double>(t) : 1.0;
 }
 
 // Options as a JSON object (no JSON library in prt_io; every value is a number, a bool or one
@@ -471,6 +524,9 @@ CpcaFile make_cpca_file(const BakeFile& bake, const cpca::Model& model, const cp
     h.data_squared_norm = stats.data_squared_norm;
     h.relative_error = stats.relative_error;
   }
+  // No coherence pass yet: "before" is the model itself (the caller overwrites these after one).
+  h.error_before_coherence = h.squared_error;
+  h.overdraw_before_coherence = model_overdraw(f);
   check_consistent("make_cpca_file", f);
   return f;
 }
@@ -494,8 +550,12 @@ void write_cpca(const std::string& path, const CpcaFile& file) {
   for (std::uint32_t v :
        {static_cast<std::uint32_t>(h.dims()), h.rays, h.bounces, std::uint32_t{h.shadows},
         static_cast<std::uint32_t>(h.method), std::uint32_t{h.adaptive}, h.clusters, h.max_pca,
-        h.iterations, std::uint32_t{h.has_reference}, up_code(h.up)})
+        h.iterations, std::uint32_t{h.has_reference}, up_code(h.up), h.superclusters,
+        h.max_clusters_per_draw})
     w.u32(v);
+  w.f64(h.coherence);
+  w.f64(h.error_before_coherence);
+  w.f64(h.overdraw_before_coherence);
   w.string(h.material);
   w.string(h.projection);
   w.string(h.bake_options_json);
@@ -536,6 +596,15 @@ CpcaFile read_cpca(const std::string& path) {
   h.iterations = r.u32();
   const std::uint32_t has_reference = r.u32();
   h.up = read_up(r, h.version);
+  if (h.version >= kFirstVersionWithSuperclusters) {
+    h.superclusters = r.u32();
+    h.max_clusters_per_draw = r.u32();
+    h.coherence = r.f64();
+    h.error_before_coherence = r.f64();
+    h.overdraw_before_coherence = r.f64();
+  } else {
+    h.error_before_coherence = h.squared_error;
+  }
   h.material = r.string("the material");
   h.projection = r.string("the projection");
   h.bake_options_json = r.string("the bake options");
@@ -588,6 +657,7 @@ CpcaFile read_cpca(const std::string& path) {
   f.cluster_error.resize(c.k);
   f.vertex_error.resize(c.v);
   f.reference.resize(c.reference_values());
+  f.supercluster_of.resize(c.superclusters ? c.k : 0);
   append_model_blocks(blocks, f, pca_count, c);
   read_payload(path, kFormat, fd, section, blocks);
 
@@ -606,6 +676,7 @@ CpcaFile read_cpca(const std::string& path) {
   if (const std::string p = values_problem(f); !p.empty())
     throw InputError(path, "invalid .cpca payload: " + p);
   check_mesh_checksum(path, kFormat, mesh, h.mesh_checksum);
+  if (h.version < kFirstVersionWithSuperclusters) h.overdraw_before_coherence = model_overdraw(f);
   return f;
 }
 

@@ -22,8 +22,9 @@ namespace prt {
 // The first 8 bytes of every .cpca file: "PRTCPCA" and a NUL.
 inline constexpr char kCpcaMagic[] = "PRTCPCA";
 inline constexpr std::size_t kCpcaMagicBytes = sizeof kCpcaMagic;
-// The version written, and the oldest read: version 1 has no up axis field (it reads as 'z').
-inline constexpr std::uint32_t kCpcaVersion = 2;
+// The version written, and the oldest read: version 1 has no up axis field (it reads as 'z');
+// versions 1 and 2 have no supercluster and coherence fields (they read as none).
+inline constexpr std::uint32_t kCpcaVersion = 3;
 inline constexpr std::uint32_t kOldestCpcaVersion = 1;
 
 struct CpcaHeader {
@@ -48,6 +49,13 @@ struct CpcaHeader {
   double squared_error = 0, data_squared_norm = 0, relative_error = 0, seconds = 0;
   std::string options_json;    // every compress option
   bool has_reference = false;  // the uncompressed transfer is stored too
+  // Section 5 of the paper (host/cpca/coherence.h, host/cpca/supercluster.h); version >= 3.
+  std::uint32_t superclusters = 0;          // S: 0 without superclusters
+  std::uint32_t max_clusters_per_draw = 0;  // the budget they were grouped under (0 when S = 0)
+  double coherence = 0;                     // W of `prt compress --coherence` (0: off)
+  double error_before_coherence = 0;        // squared error before coherence (= squared_error
+                                            // when off)
+  double overdraw_before_coherence = 1;     // mean distinct clusters per triangle, before it
   // Point dimension D = channels x rows x cols (rows, cols as BakeHeader's).
   std::uint32_t rows() const;
   std::uint32_t cols() const;
@@ -62,6 +70,7 @@ struct CpcaFile {
   std::vector<double> cluster_error;        // K': squared error per cluster
   std::vector<float> vertex_error;          // V: |x_p - x~_p|^2 (the viewer's heat map)
   std::vector<float> reference;             // V x D when header.has_reference, else empty
+  std::vector<std::uint32_t> supercluster_of;  // K' supercluster ids when header.superclusters
 };
 
 // Floats of one CPCA point for a bake: channels x rows x cols, one vertex's transfer with its
@@ -90,7 +99,10 @@ CpcaFile make_cpca_file(const BakeFile& bake, const cpca::Model& model, const cp
 // header, an invalid header (the .prtb rules for the bake fields, method, max_pca <= kMaxPca,
 // K' <= vertices, finite non-negative figures), non-finite values, an id >= K', n'_k > max_pca,
 // a non-zero padding entry in basis or weights, negative errors, cluster_size entries that are
-// not the id counts, a mesh without frames, or a mesh checksum mismatch.
+// not the id counts, a mesh without frames, a mesh checksum mismatch, or superclusters that are
+// not a grouping of the K' clusters into S groups (every id < S used, none larger than
+// max_clusters_per_draw, 1 <= max_clusters_per_draw <= K' when S > 0, both 0 otherwise), or
+// coherence figures that are negative or not finite (overdraw below 1).
 void write_cpca(const std::string& path, const CpcaFile& file);
 
 // Reads and verifies everything write_cpca checks: InputError(path, problem) for a file that is

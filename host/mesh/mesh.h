@@ -36,6 +36,12 @@ struct Mesh {
     tangents.clear();
     bitangents.clear();
   }
+  // The triangles as 3 T vertex indices, row-major (the layout of the math core's triangle
+  // arrays: host/cpca/coherence.h, host/cpca/supercluster.h); null without triangles.
+  const std::uint32_t* triangle_indices() const {
+    static_assert(sizeof(std::array<std::uint32_t, 3>) == 3 * sizeof(std::uint32_t));
+    return triangles.empty() ? nullptr : triangles.front().data();
+  }
 };
 
 }  // namespace prt

@@ -13,6 +13,7 @@
 #include <Eigen/Geometry>
 
 #include "host/core/error.h"
+#include "host/cpca/supercluster.h"
 #include "host/mesh/mesh_scale.h"
 #include "render/gl/gl_program.h"
 #include "render/gl/sh_glsl.h"
@@ -28,19 +29,24 @@ constexpr GLuint kColourLocation = 9;
 static_assert(5 + (kMaxRendererPca + 3) / 4 <= static_cast<int>(kColourLocation));
 
 // The vec4s of one cluster's constants (the uniform block of the multi-pass program).
-int block_vec4s(int terms, int rows) { return rows == 1 ? terms : terms * 3 * ((rows + 3) / 4); }
+int block_vec4s(int terms, int rows) {
+  return static_cast<int>(cluster_block_bytes(terms, rows) / 16);
+}
 
 // uniform_block: the multi-pass program, which reads the current cluster's constants from a
 // std140 uniform block (one cluster per pass); otherwise the single-pass program, which fetches
 // each vertex's cluster from the buffer texture. kind decides the row weights: diffuse (rows =
 // 1), exit (y(v) at sh_order = exit order) or incident (the lobe weights u(v) of render/cpu/lobe.h at
 // sh_order = light order).
+// super_clusters > 0 (with uniform_block): the supercluster program, whose block holds that many
+// clusters' constants.
 std::string vertex_shader(TransferKind kind, int sh_order, int terms, int rows, int weight_vec4s,
-                          bool uniform_block) {
+                          bool uniform_block, std::size_t super_clusters = 0) {
   std::string s = "#version 330 core\n";
   if (uniform_block)
     s += "#define UNIFORM_BLOCK 1\n#define BLOCK_VEC4S " +
          std::to_string(block_vec4s(terms, rows)) + "\n";
+  if (super_clusters > 0) s += "#define SUPER_CLUSTERS " + std::to_string(super_clusters) + "\n";
   if (kind == TransferKind::Incident) s += "#define INCIDENT 1\n";
   s += "#define TERMS " + std::to_string(terms) + "\n";
   s += "#define ROWS " + std::to_string(rows) + "\n";
@@ -120,6 +126,10 @@ CpcaRenderer::CpcaRenderer(const CpcaFile& file) {
   // 13,056; an incident file of light order 10 with n' = 16 needs 20,400).
   GLint max_block = 0;
   glGetIntegerv(GL_MAX_UNIFORM_BLOCK_SIZE, &max_block);
+  max_block_bytes_ = std::max(max_block, 0);
+  assignment_ = file.model.assignment;
+  full_indices_.assign(indices.begin(),
+                       indices.begin() + static_cast<std::ptrdiff_t>(3 * triangles_));
   const std::size_t block_need = 16 * static_cast<std::size_t>(block_vec4s(terms_, rows_));
   if (block_need > static_cast<std::size_t>(std::max(max_block, 0)))
     multipass_unavailable_ = "one cluster's constants take " + std::to_string(block_need) +
@@ -212,6 +222,10 @@ void CpcaRenderer::release() {
   if (multipass_program_) glDeleteProgram(multipass_program_);
   if (uniform_buffer_) glDeleteBuffers(1, &uniform_buffer_);
   multipass_program_ = uniform_buffer_ = 0;
+  if (super_program_) glDeleteProgram(super_program_);
+  for (GLuint b : {super_index_buffer_, slot_buffer_, super_uniform_})
+    if (b) glDeleteBuffers(1, &b);
+  super_program_ = super_index_buffer_ = slot_buffer_ = super_uniform_ = 0;
   feedback_buffer_ = constants_texture_ = constants_buffer_ = index_buffer_ = vao_ = program_ = 0;
   colour_buffer_ = colour_program_ = 0;
   buffers_.clear();
@@ -266,6 +280,21 @@ void CpcaRenderer::upload_constants(const render::ClusterConstants& constants) {
   glBindBuffer(GL_UNIFORM_BUFFER, uniform_buffer_);
   glBufferData(GL_UNIFORM_BUFFER, bytes_of(staged_.size(), sizeof(float)), staged_.data(),
                GL_DYNAMIC_DRAW);
+  if (super_program_ && !super_texture_) {
+    // Supercluster s's region at s * region stride; its slot i (cluster cluster_of_slot_) at
+    // i * block_floats inside it.
+    const std::size_t region_floats = super_region_stride_ / sizeof(float);
+    super_staged_.assign(super_count_.size() * region_floats, 0.0f);
+    for (std::size_t sc = 0; sc < super_count_.size(); ++sc)
+      for (std::size_t i = 0; i < super_slots_[sc]; ++i) {
+        const std::size_t k = cluster_of_slot_[super_first_slot_[sc] + i];
+        std::copy_n(&packed_[k * block_floats], block_floats,
+                    &super_staged_[sc * region_floats + i * block_floats]);
+      }
+    glBindBuffer(GL_UNIFORM_BUFFER, super_uniform_);
+    glBufferData(GL_UNIFORM_BUFFER, bytes_of(super_staged_.size(), sizeof(float)),
+                 super_staged_.data(), GL_DYNAMIC_DRAW);
+  }
   glBindBuffer(GL_UNIFORM_BUFFER, 0);
   glBindBuffer(GL_TEXTURE_BUFFER, constants_buffer_);
   glBufferData(GL_TEXTURE_BUFFER, bytes_of(data.size(), sizeof(float)), data.data(),
@@ -364,25 +393,12 @@ void CpcaRenderer::draw_multipass(const Eigen::Vector3d& eye,
                       static_cast<GLintptr>(k * block_stride_),
                       static_cast<GLsizeiptr>(block_bytes_));
   };
-  glEnable(GL_DEPTH_TEST);
   // 1. Depth only (the shader skips the radiance sum; a block is bound, though unread).
   bind_block(0);
-  glUniform1i(depth_only, 1);
   glUniform1i(cluster, -1);
-  glColorMask(GL_FALSE, GL_FALSE, GL_FALSE, GL_FALSE);
-  glDepthMask(GL_TRUE);
-  glDepthFunc(GL_LESS);
-  if (triangles_ > 0)
-    glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(3 * triangles_), GL_UNSIGNED_INT, nullptr);
+  depth_pass_then_additive(depth_only);
   // 2. Add each cluster's contribution where its triangles are the visible surface, with the
   // cluster's constants as the pass's uniform block.
-  glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
-  glDepthMask(GL_FALSE);
-  glDepthFunc(GL_EQUAL);
-  glUniform1i(depth_only, 0);
-  glEnable(GL_BLEND);
-  glBlendEquation(GL_FUNC_ADD);
-  glBlendFunc(GL_ONE, GL_ONE);
   for (std::size_t k = 0; k < clusters_; ++k) {
     if (cluster_count_[k] == 0) continue;
     bind_block(k);
@@ -391,12 +407,33 @@ void CpcaRenderer::draw_multipass(const Eigen::Vector3d& eye,
                    reinterpret_cast<const void*>(
                        static_cast<std::uintptr_t>(cluster_first_[k] * 3 * sizeof(std::uint32_t))));
   }
+  end_additive();
+  glBindVertexArray(0);
+  glUseProgram(0);
+}
+
+void CpcaRenderer::depth_pass_then_additive(GLint depth_only) const {
+  glEnable(GL_DEPTH_TEST);
+  glUniform1i(depth_only, 1);
+  glColorMask(GL_FALSE, GL_FALSE, GL_FALSE, GL_FALSE);
+  glDepthMask(GL_TRUE);
+  glDepthFunc(GL_LESS);
+  if (triangles_ > 0)
+    glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(3 * triangles_), GL_UNSIGNED_INT, nullptr);
+  glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
+  glDepthMask(GL_FALSE);
+  glDepthFunc(GL_EQUAL);
+  glUniform1i(depth_only, 0);
+  glEnable(GL_BLEND);
+  glBlendEquation(GL_FUNC_ADD);
+  glBlendFunc(GL_ONE, GL_ONE);
+}
+
+void CpcaRenderer::end_additive() const {
   glBindBufferBase(GL_UNIFORM_BUFFER, 0, 0);
   glDisable(GL_BLEND);
   glDepthMask(GL_TRUE);
   glDepthFunc(GL_LESS);
-  glBindVertexArray(0);
-  glUseProgram(0);
 }
 
 void CpcaRenderer::draw_colours(const std::vector<float>& rgb,
@@ -440,6 +477,161 @@ void CpcaRenderer::draw_colours(const std::vector<float>& rgb,
   const GLenum error = glGetError();
   if (error != GL_NO_ERROR)
     throw std::runtime_error("CpcaRenderer::draw_colours: GL error " + std::to_string(error));
+}
+
+std::size_t CpcaRenderer::max_clusters_per_draw() const {
+  return static_cast<std::size_t>(max_block_bytes_) /
+         (16 * static_cast<std::size_t>(block_vec4s(terms_, rows_)));
+}
+
+std::string CpcaRenderer::set_superclusters(const std::vector<std::uint32_t>& of_cluster,
+                                            SuperclusterConstants source) {
+  if (of_cluster.size() != clusters_)
+    throw InternalError("CpcaRenderer::set_superclusters: " + std::to_string(of_cluster.size()) +
+                        " supercluster ids for " + std::to_string(clusters_) + " clusters");
+  std::size_t count = 0;
+  for (std::uint32_t s : of_cluster) count = std::max<std::size_t>(count, std::size_t{s} + 1);
+  std::vector<std::size_t> slots(count, 0);
+  for (std::uint32_t s : of_cluster) ++slots[s];
+  for (std::size_t n : slots)
+    if (n == 0) throw InternalError("CpcaRenderer::set_superclusters: an unused supercluster id");
+  const std::size_t largest = count ? *std::max_element(slots.begin(), slots.end()) : 0;
+  const std::size_t block = 16 * static_cast<std::size_t>(block_vec4s(terms_, rows_));
+  const bool texture = source == SuperclusterConstants::BufferTexture;
+  if (!texture && largest * block > static_cast<std::size_t>(max_block_bytes_))
+    return "the largest supercluster has " + std::to_string(largest) + " clusters, whose " +
+           "constants take " + std::to_string(largest * block) +
+           " bytes, above this GL's GL_MAX_UNIFORM_BLOCK_SIZE " + std::to_string(max_block_bytes_) +
+           " (it holds " + std::to_string(max_clusters_per_draw()) + " clusters per draw)";
+  // Slots in supercluster order, clusters in increasing id inside each.
+  super_first_slot_.assign(count, 0);
+  for (std::size_t s = 1; s < count; ++s)
+    super_first_slot_[s] = super_first_slot_[s - 1] + slots[s - 1];
+  super_slots_ = slots;
+  cluster_of_slot_.assign(clusters_, 0);
+  std::vector<std::uint32_t> slot_of_cluster(clusters_);
+  {
+    std::vector<std::size_t> fill = super_first_slot_;
+    for (std::size_t k = 0; k < clusters_; ++k) {
+      const std::size_t slot = fill[of_cluster[k]]++;
+      cluster_of_slot_[slot] = static_cast<std::uint32_t>(k);
+      slot_of_cluster[k] = static_cast<std::uint32_t>(slot);
+    }
+  }
+  const auto lists =
+      cpca::supercluster_triangles(assignment_, of_cluster, full_indices_.data(), triangles_);
+  std::vector<std::uint32_t> indices = full_indices_;
+  super_first_.assign(count, 0);
+  super_count_.assign(count, 0);
+  for (std::size_t s = 0; s < count; ++s) {
+    super_first_[s] = indices.size() / 3;
+    super_count_[s] = lists[s].size();
+    for (std::uint32_t t : lists[s])
+      indices.insert(indices.end(), full_indices_.begin() + 3 * std::ptrdiff_t{t},
+                     full_indices_.begin() + 3 * std::ptrdiff_t{t} + 3);
+  }
+  std::vector<std::uint32_t> slot_of_vertex(vertices_);
+  for (std::size_t p = 0; p < vertices_; ++p) slot_of_vertex[p] = slot_of_cluster[assignment_[p]];
+
+  // The program for blocks of `largest` clusters (rebuilt for each grouping).
+  const std::string shader_source = vertex_shader(kind_, sh_order_, terms_, rows_, weight_vec4s_,
+                                                  !texture, std::max<std::size_t>(1, largest));
+  GLuint vs = 0, fs = 0, program = 0;
+  try {
+    vs = compile_shader(GL_VERTEX_SHADER, shader_source, "cpca supercluster vertex");
+    fs = compile_shader(GL_FRAGMENT_SHADER, shaders::kRadianceFrag, "cpca fragment");
+    program = link_program({vs, fs}, {}, "cpca supercluster");
+  } catch (...) {
+    for (GLuint sh : {vs, fs})
+      if (sh) glDeleteShader(sh);
+    throw;
+  }
+  glDeleteShader(vs);
+  glDeleteShader(fs);
+  if (super_program_) glDeleteProgram(super_program_);
+  super_program_ = program;
+  if (const GLuint index = glGetUniformBlockIndex(super_program_, "ClusterConstants");
+      index != GL_INVALID_INDEX)
+    glUniformBlockBinding(super_program_, index, 0);
+  super_max_ = std::max<std::size_t>(1, largest);
+  GLint align = 256;
+  glGetIntegerv(GL_UNIFORM_BUFFER_OFFSET_ALIGNMENT, &align);
+  const std::size_t a = static_cast<std::size_t>(std::max(align, 16));
+  super_region_stride_ = (super_max_ * block + a - 1) / a * a;
+
+  if (!super_index_buffer_) glGenBuffers(1, &super_index_buffer_);
+  glBindBuffer(GL_ARRAY_BUFFER, super_index_buffer_);  // filled outside the vertex array
+  glBufferData(GL_ARRAY_BUFFER, bytes_of(indices.size(), sizeof(std::uint32_t)), indices.data(),
+               GL_STATIC_DRAW);
+  glBindVertexArray(vao_);
+  if (!slot_buffer_) glGenBuffers(1, &slot_buffer_);
+  glBindBuffer(GL_ARRAY_BUFFER, slot_buffer_);
+  const std::vector<std::uint32_t> one(1, 0);
+  const std::vector<std::uint32_t>& slot_data = slot_of_vertex.empty() ? one : slot_of_vertex;
+  glBufferData(GL_ARRAY_BUFFER, bytes_of(slot_data.size(), sizeof(std::uint32_t)), slot_data.data(),
+               GL_STATIC_DRAW);
+  glEnableVertexAttribArray(10);
+  glVertexAttribIPointer(10, 1, GL_UNSIGNED_INT, 0, nullptr);
+  glBindVertexArray(0);
+  glBindBuffer(GL_ARRAY_BUFFER, 0);
+  if (!super_uniform_) glGenBuffers(1, &super_uniform_);
+  super_texture_ = texture;
+  have_constants_ = false;  // the supercluster copy is staged by the next upload_constants
+  const GLenum error = glGetError();
+  if (error != GL_NO_ERROR)
+    throw std::runtime_error("CpcaRenderer::set_superclusters: GL error " + std::to_string(error));
+  return "";
+}
+
+std::size_t CpcaRenderer::supercluster_triangles_drawn() const {
+  std::size_t sum = 0;
+  for (std::size_t n : super_count_) sum += n;
+  return sum;
+}
+
+void CpcaRenderer::draw_superclusters(const Eigen::Vector3d& eye,
+                                      const Eigen::Matrix4f& view_projection) {
+  if (!have_constants_) throw InternalError("CpcaRenderer: no constants uploaded");
+  if (!super_program_) throw InternalError("CpcaRenderer: no superclusters set");
+  const GLuint p = super_program_;
+  glUseProgram(p);
+  set_lobe_uniforms(p);
+  set_eye(p, eye);
+  glUniformMatrix4fv(glGetUniformLocation(p, "u_view_projection"), 1, GL_FALSE,
+                     view_projection.data());
+  const GLint first_slot = glGetUniformLocation(p, "u_first_slot");
+  const GLint slot_count = glGetUniformLocation(p, "u_slot_count");
+  const GLint depth_only = glGetUniformLocation(p, "u_depth_only");
+  glUniform1i(glGetUniformLocation(p, "u_cluster"), -1);
+  glActiveTexture(GL_TEXTURE0);
+  glBindTexture(GL_TEXTURE_BUFFER, constants_texture_);
+  glUniform1i(glGetUniformLocation(p, "u_constants"), 0);
+  glBindVertexArray(vao_);
+  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, super_index_buffer_);
+  const auto bind_block = [&](std::size_t s) {
+    if (super_texture_) return;
+    glBindBufferRange(GL_UNIFORM_BUFFER, 0, super_uniform_,
+                      static_cast<GLintptr>(s * super_region_stride_),
+                      static_cast<GLsizeiptr>(
+                          super_max_ * 16 * static_cast<std::size_t>(block_vec4s(terms_, rows_))));
+  };
+  bind_block(0);
+  glUniform1i(first_slot, 0);
+  glUniform1i(slot_count, 0);
+  depth_pass_then_additive(depth_only);
+  for (std::size_t s = 0; s < super_count_.size(); ++s) {
+    if (super_count_[s] == 0) continue;
+    bind_block(s);
+    glUniform1i(first_slot, static_cast<GLint>(super_first_slot_[s]));
+    glUniform1i(slot_count, static_cast<GLint>(super_slots_[s]));
+    glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(3 * super_count_[s]), GL_UNSIGNED_INT,
+                   reinterpret_cast<const void*>(
+                       static_cast<std::uintptr_t>(super_first_[s] * 3 * sizeof(std::uint32_t))));
+  }
+  end_additive();
+  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, index_buffer_);  // the vertex array's own list again
+  glBindVertexArray(0);
+  glUseProgram(0);
 }
 
 double CpcaRenderer::overdraw() const {

@@ -11,9 +11,19 @@
 //   4 uint cluster id (integer attribute, glVertexAttribIPointer),
 //   5 .. 5 + ceil(max_pca / 4) - 1: vec4 weights (w^1 .. w^max_pca, zero-padded to a multiple
 //   of 4; no weight attributes at all when max_pca = 0).
+//   10 uint supercluster slot (after set_superclusters only).
 // Triangles go to one index buffer (GL_ELEMENT_ARRAY_BUFFER of the vertex array object): first
 // every triangle in file order (single pass, depth pass), then for each cluster k in turn the
-// triangles with at least one vertex in k, in file order (the multi-pass ranges).
+// triangles with at least one vertex in k, in file order (the multi-pass ranges). Superclusters
+// have a second index buffer: every triangle, then each supercluster's triangles
+// (host/cpca/supercluster.h supercluster_triangles), bound only during draw_superclusters.
+//
+// Superclusters (docs/render.md; Sloan et al. 2003, section 5): clusters are given slots in
+// supercluster order (supercluster s holds slots first_s .. first_s + n_s - 1, its clusters in
+// increasing id); each vertex carries its cluster's slot. A third program reads one
+// supercluster's constants per draw from a std140 block of S_max x the multi-pass block
+// (S_max the largest supercluster), the cluster at slot first_s + i at vec4 i x BLOCK_VEC4S;
+// vertices outside the supercluster output 0.
 //
 // Constants: ClusterConstants::values (clusters x terms x 3 x rows floats, render/cpu/shading.h),
 // repacked into one GL_RGBA32F buffer texture (samplerBuffer, the single-pass layout: every
@@ -59,6 +69,12 @@
 #include "render/gl/sh_glsl.h"
 
 namespace prt::gl {
+
+// Where the supercluster program reads a draw's constants: the paper's per-draw constant block
+// (a std140 uniform block holding the supercluster's clusters, within
+// GL_MAX_UNIFORM_BLOCK_SIZE), or the single pass's buffer texture (every cluster's, no size
+// limit per draw; the figures of both are in docs/render.md).
+enum class SuperclusterConstants { UniformBlock, BufferTexture };
 
 class CpcaRenderer {
  public:
@@ -115,6 +131,32 @@ class CpcaRenderer {
   // error). InternalError when rgb.size() != 3 V.
   void draw_colours(const std::vector<float>& rgb, const Eigen::Matrix4f& view_projection);
 
+  // Superclusters: of_cluster holds each cluster's supercluster id (K entries, every id below
+  // S = max + 1 used). Builds the supercluster program, the slot attribute and the triangle
+  // ranges, replacing earlier ones. Returns why it cannot draw them (empty when it can): the
+  // largest supercluster's constants exceed GL_MAX_UNIFORM_BLOCK_SIZE (the message gives both
+  // and max_clusters_per_draw()); nothing is changed then. InternalError for ids that are not
+  // such a grouping. Call upload_constants afterwards. With BufferTexture there is no block and
+  // no limit.
+  std::string set_superclusters(const std::vector<std::uint32_t>& of_cluster,
+                                SuperclusterConstants source = SuperclusterConstants::UniformBlock);
+  SuperclusterConstants supercluster_constants() const {
+    return super_texture_ ? SuperclusterConstants::BufferTexture
+                          : SuperclusterConstants::UniformBlock;
+  }
+  bool has_superclusters() const { return super_program_ != 0; }
+  // The most clusters whose constants fit one uniform block of this GL (0 when not even one).
+  std::size_t max_clusters_per_draw() const;
+  // The superclustered draw loop: the depth pass of draw_multipass, then per supercluster s
+  // (u_first_slot, u_slot_count, its block bound with glBindBufferRange) one additive GL_EQUAL
+  // draw of its triangles. Same state contract as draw_multipass. InternalError without
+  // set_superclusters or constants.
+  void draw_superclusters(const Eigen::Vector3d& eye, const Eigen::Matrix4f& view_projection);
+  std::size_t superclusters() const { return super_count_.size(); }
+  std::size_t supercluster_triangles(std::size_t s) const { return super_count_.at(s); }
+  // Sum of the superclusters' triangle counts (the colour passes' triangles).
+  std::size_t supercluster_triangles_drawn() const;
+
   // Sum over clusters of their triangle counts / triangle count (>= 1); 1 without triangles.
   double overdraw() const;
   // Triangles with at least one vertex in cluster k (k < clusters()).
@@ -136,6 +178,11 @@ class CpcaRenderer {
   void bind_common(const Eigen::Vector3d& eye, const Eigen::Matrix4f& view_projection);
   void set_lobe_uniforms(GLuint program) const;  // incident files; no-op otherwise
   void set_eye(GLuint program, const Eigen::Vector3d& eye) const;  // u_eye, in the frame
+  // The loops' shared state: the depth pass over every triangle (u_depth_only = 1, colour
+  // writes off, GL_LESS), then colour on, depth writes off, GL_EQUAL, additive blending;
+  // end_additive restores depth writes, GL_LESS, no blending and unbinds uniform binding 0.
+  void depth_pass_then_additive(GLint depth_only_location) const;
+  void end_additive() const;
 
   int frame_exponent_ = 0;
   std::size_t vertices_ = 0, triangles_ = 0, clusters_ = 0;
@@ -159,6 +206,17 @@ class CpcaRenderer {
   bool have_constants_ = false;
   // Per cluster: first triangle (in triangles, after the triangles_ of the full list) and count.
   std::vector<std::size_t> cluster_first_, cluster_count_;
+  // Superclusters: program, index buffer, slot VBO, uniform buffer (one region per
+  // supercluster, region_stride apart), per supercluster its first slot, slot count, first
+  // triangle and triangle count; the cluster at each slot; the largest supercluster.
+  GLuint super_program_ = 0, super_index_buffer_ = 0, slot_buffer_ = 0, super_uniform_ = 0;
+  std::vector<std::size_t> super_first_slot_, super_slots_, super_first_, super_count_;
+  std::vector<std::uint32_t> cluster_of_slot_;
+  std::size_t super_max_ = 0, super_region_stride_ = 0;
+  bool super_texture_ = false;
+  std::vector<float> super_staged_;
+  int max_block_bytes_ = 0;
+  std::vector<std::uint32_t> assignment_, full_indices_;  // the file's ids and triangles
 };
 
 // An offscreen render target: a framebuffer with an RGBA32F colour texture and a 24-bit depth

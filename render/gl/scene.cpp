@@ -10,6 +10,7 @@
 #include <Eigen/Geometry>
 
 #include "host/core/error.h"
+#include "host/cpca/supercluster.h"
 #include "render/gl/display.h"
 #include "render/gl/gl_renderer.h"
 
@@ -36,6 +37,7 @@ const char* to_string(Mode mode) {
     case Mode::Unshadowed: return "unshadowed";
     case Mode::Clusters: return "clusters";
     case Mode::Error: return "error";
+    case Mode::Supercluster: return "supercluster";
   }
   return "unknown";
 }
@@ -90,8 +92,47 @@ Scene::~Scene() = default;
 std::string Scene::unavailable(Mode mode) const {
   if (mode == Mode::Uncompressed && !file_.header.has_reference)
     return "the file holds no uncompressed transfer (compress with --keep-uncompressed)";
-  if (mode == Mode::Multipass) return renderer_->multipass_unavailable();
+  if (mode == Mode::Multipass || mode == Mode::Supercluster)
+    return renderer_->multipass_unavailable();
   return "";
+}
+
+void Scene::set_supercluster_constants(SuperclusterConstants source) {
+  if (source == supercluster_source_) return;
+  supercluster_source_ = source;
+  superclusters_ready_ = false;
+  supercluster_note_.clear();
+}
+
+void Scene::prepare_superclusters() {
+  if (superclusters_ready_) return;
+  const CpcaHeader& h = file_.header;
+  std::string why;
+  if (h.superclusters > 0) {
+    why = renderer_->set_superclusters(file_.supercluster_of, supercluster_source_);
+    if (why.empty()) {
+      superclusters_ready_ = true;
+      return;
+    }
+    why = "its " + std::to_string(h.superclusters) + " superclusters (at most " +
+          std::to_string(h.max_clusters_per_draw) + " clusters per draw) do not fit: " + why;
+  } else {
+    why = h.version < 3 ? "it stores no superclusters (a version " + std::to_string(h.version) +
+                              " file, written before they existed)"
+                        : "it stores no superclusters (compressed without "
+                          "--max-clusters-per-draw)";
+  }
+  const std::size_t budget = std::min<std::size_t>(renderer_->max_clusters_per_draw(),
+                                                   std::max<std::size_t>(1, h.clusters));
+  const std::vector<std::uint32_t> of_cluster =
+      cpca::group_superclusters(file_.model.assignment, file_.model.clusters,
+                                file_.mesh.triangle_indices(), file_.mesh.triangles.size(), budget);
+  const std::string again = renderer_->set_superclusters(of_cluster, supercluster_source_);
+  if (!again.empty()) throw InternalError("Scene: a load-time grouping does not fit: " + again);
+  supercluster_note_ = why + "; grouped at load into " +
+                       std::to_string(renderer_->superclusters()) + " superclusters of at most " +
+                       std::to_string(budget) + " clusters (this GL's uniform-block limit)";
+  superclusters_ready_ = true;
 }
 
 lighting::Lighting Scene::lighting(const Eigen::Matrix3d& light) const {
@@ -157,7 +198,8 @@ void Scene::draw_frame(const FrameSettings& settings, int width, int height, Fra
   const render::IncidentLobe* lobe_ptr = lobe ? &*lobe : nullptr;
   std::vector<float> rgb;
   const auto t_cpu = Clock::now();
-  if (mode == Mode::Multipass || mode == Mode::Singlepass) {
+  if (mode == Mode::Supercluster) prepare_superclusters();
+  if (mode == Mode::Multipass || mode == Mode::Singlepass || mode == Mode::Supercluster) {
     const lighting::Lighting l = lighting(settings.light);
     renderer_->upload_constants(render::compute_constants(file_, l));
   } else if (mode == Mode::Uncompressed) {
@@ -183,6 +225,16 @@ void Scene::draw_frame(const FrameSettings& settings, int width, int height, Fra
       }
       s.overdraw = renderer_->overdraw();
       break;
+    case Mode::Supercluster:
+      renderer_->draw_superclusters(e, vp);
+      s.draws = 1;
+      s.triangles_drawn = renderer_->supercluster_triangles_drawn();
+      for (std::size_t k = 0; k < renderer_->superclusters(); ++k)
+        s.draws += renderer_->supercluster_triangles(k) > 0 ? 1 : 0;
+      s.overdraw = renderer_->triangles() ? static_cast<double>(s.triangles_drawn) /
+                                                static_cast<double>(renderer_->triangles())
+                                          : 1.0;
+      break;
     case Mode::Singlepass: renderer_->draw(e, vp); break;
     case Mode::Uncompressed:
     case Mode::Unshadowed: renderer_->draw_colours(rgb, vp); break;
@@ -192,7 +244,7 @@ void Scene::draw_frame(const FrameSettings& settings, int width, int height, Fra
   timer_->end();
   glFinish();
   s.gpu_draw_ms = ms_since(t_draw);
-  if (mode != Mode::Multipass) {
+  if (mode != Mode::Multipass && mode != Mode::Supercluster) {
     s.draws = 1;
     s.triangles_drawn = renderer_->triangles();
     s.overdraw = 1;

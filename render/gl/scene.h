@@ -15,6 +15,11 @@
 //                (render::vertex_radiance_unshadowed)
 //   clusters     cluster ids in false colour (render/cpu/false_colour.h), exposure ignored
 //   error        per-vertex compression error as a heat map, exposure ignored
+//   supercluster the paper's section 5 loop: depth pass, then one additive pass per
+//                supercluster (CpcaRenderer::draw_superclusters), with the file's grouping
+//                (prt compress --max-clusters-per-draw) or, for a file without one or whose
+//                grouping does not fit this GL's uniform blocks, a grouping made at load
+//                (supercluster_note() says which)
 //
 // Camera: an orbit around the mesh's bounding-sphere centre; azimuth about the scene's up axis,
 // elevation above the plane orthogonal to it, distance in bounding-sphere radii.
@@ -35,19 +40,20 @@
 #include "render/cpu/false_colour.h"
 #include "render/cpu/shading.h"
 #include "render/cpu/tonemap.h"
+#include "render/gl/gl_renderer.h"
 
 namespace prt::gl {
 
-class CpcaRenderer;
 class OffscreenTarget;
 class Background;
 class Presenter;
 class GpuTimer;
 class Rgb8Target;
 
-enum class Mode { Multipass, Singlepass, Uncompressed, Unshadowed, Clusters, Error };
-inline constexpr Mode kAllModes[] = {Mode::Multipass,  Mode::Singlepass, Mode::Uncompressed,
-                                     Mode::Unshadowed, Mode::Clusters,   Mode::Error};
+enum class Mode { Multipass, Singlepass, Uncompressed, Unshadowed, Clusters, Error, Supercluster };
+inline constexpr Mode kAllModes[] = {Mode::Multipass,   Mode::Singlepass, Mode::Uncompressed,
+                                     Mode::Unshadowed,  Mode::Clusters,   Mode::Error,
+                                     Mode::Supercluster};
 const char* to_string(Mode mode);
 // InputError(option, ...) listing the names for an unknown one.
 Mode parse_mode(const std::string& name, const std::string& option = "--mode");
@@ -87,9 +93,10 @@ struct FrameStats {
   double gpu_query_ms = 0;          // the same calls by a GL_TIME_ELAPSED query; Mesa's llvmpipe
                                     // rasterises after the query ends, so there it reads ~0
   double frame_ms = 0;              // wall time of the whole frame, to glFinish
-  std::size_t draws = 0;            // mesh draw calls (multipass: 1 + clusters with triangles)
-  double overdraw = 1;              // triangles drawn / triangles in the mesh (multipass: the
-                                    // per-cluster ranges; depth pass not counted)
+  std::size_t draws = 0;            // mesh draw calls (multipass: 1 + clusters with triangles;
+                                    // supercluster: 1 + superclusters with triangles)
+  double overdraw = 1;              // triangles drawn / triangles in the mesh (multipass and
+                                    // supercluster: their ranges; depth pass not counted)
   std::size_t triangles_drawn = 0;  // colour-pass triangles
 };
 
@@ -108,9 +115,17 @@ class Scene {
   Scene& operator=(const Scene&) = delete;
 
   // Why a mode cannot be shown (empty when it can): uncompressed needs a file with the
-  // uncompressed transfer; multipass a GL whose uniform blocks hold one cluster's constants
-  // (CpcaRenderer::multipass_unavailable).
+  // uncompressed transfer; multipass and supercluster a GL whose uniform blocks hold one
+  // cluster's constants (CpcaRenderer::multipass_unavailable).
   std::string unavailable(Mode mode) const;
+  // How the supercluster mode's grouping was obtained, when it is not the file's own: empty
+  // when the file's grouping is drawn; otherwise one sentence naming the file's state (none
+  // stored, or too large for this GL) and the grouping made at load (clusters per draw). The
+  // grouping is made on the first supercluster frame.
+  const std::string& supercluster_note() const { return supercluster_note_; }
+  // Where the supercluster mode's program reads constants (default: the uniform block, the
+  // paper's design); a change takes effect on the next supercluster frame.
+  void set_supercluster_constants(SuperclusterConstants source);
 
   // Renders into the scene's float target (re-created when the size changes), then presents it
   // into framebuffer `destination` (0: the window's) with a width x height viewport. Leaves
@@ -145,6 +160,7 @@ class Scene {
 
  private:
   void draw_frame(const FrameSettings& settings, int width, int height, FrameStats* stats);
+  void prepare_superclusters();  // once, before the first supercluster frame
 
   const CpcaFile& file_;
   lighting::Environment environment_;
@@ -162,6 +178,9 @@ class Scene {
   std::unique_ptr<Presenter> presenter_;
   std::unique_ptr<GpuTimer> timer_;
   std::unique_ptr<Rgb8Target> rgb8_;
+  bool superclusters_ready_ = false;
+  SuperclusterConstants supercluster_source_ = SuperclusterConstants::UniformBlock;
+  std::string supercluster_note_;
 };
 
 }  // namespace prt::gl

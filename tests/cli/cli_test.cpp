@@ -615,6 +615,67 @@ TEST(CliCompress, ImpossibleOptionsNameTheOption) {
   EXPECT_FALSE(fs::exists(out));
 }
 
+// Section 5: --coherence and --max-clusters-per-draw, their figures in the summary and in
+// prt info, the supercluster mode drawing the stored grouping, and their impossible values.
+TEST(CliCompress, CoherenceAndSuperclusters) {
+  const std::string bake =
+      small_bake("cpca_glossy.prtb", "--order 2 --kind exit --material phong:8");
+  const std::string out = (tmp_dir() / "super.cpca").string();
+  const Result r =
+      run("compress " + bake + " -o " + out +
+          " --clusters 12 --pca 2 --coherence 0.1 --max-clusters-per-draw 4 --json -q");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = parse(r);
+  const auto& c = j["coherence"];
+  EXPECT_EQ(c["bound"].get<double>(), 0.1);
+  EXPECT_LE(c["squared_error_after"].get<double>(),
+            1.1 * c["squared_error_before"].get<double>() * (1 + 1e-12));
+  EXPECT_LE(c["overdraw_after"].get<double>(), c["overdraw_before"].get<double>());
+  EXPECT_DOUBLE_EQ(j["squared_error"].get<double>(), c["squared_error_after"].get<double>());
+  EXPECT_EQ(j["max_clusters_per_draw"].get<int>(), 4);
+  EXPECT_GE(j["superclusters"].get<int>(), 3);
+  EXPECT_LE(j["supercluster_overdraw"].get<double>(), c["overdraw_after"].get<double>());
+  const auto info = parse(run("info " + out + " --json"));
+  const auto& d = info["draw"];
+  EXPECT_EQ(d["supercluster"]["superclusters"], j["superclusters"]);
+  EXPECT_EQ(d["supercluster"]["draws"].get<int>(), 1 + j["superclusters"].get<int>());
+  EXPECT_DOUBLE_EQ(d["supercluster"]["overdraw"].get<double>(),
+                   j["supercluster_overdraw"].get<double>());
+  EXPECT_DOUBLE_EQ(d["multipass"]["overdraw"].get<double>(), c["overdraw_after"].get<double>());
+  EXPECT_DOUBLE_EQ(d["coherence"]["overdraw_before"].get<double>(),
+                   c["overdraw_before"].get<double>());
+  EXPECT_NE(run("info " + out).out.find("superclusters: "), std::string::npos);
+  const std::string png = (tmp_dir() / "super.png").string();
+  const Result rr =
+      run("render " + out + " -o " + png + " --mode supercluster --width 64 --height 48 --json -q");
+  ASSERT_EQ(rr.status, 0) << rr.err;
+  EXPECT_EQ(parse(rr)["draws"].get<int>(), 1 + j["superclusters"].get<int>());
+  EXPECT_EQ(rr.err.find("warning"), std::string::npos) << "the stored grouping fits: " << rr.err;
+
+  const std::string never = (tmp_dir() / "never_super.cpca").string();
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"--max-clusters-per-draw 0", "--max-clusters-per-draw: must be at least 1"},
+      {"--max-clusters-per-draw 13", "is above the 12 clusters"},
+      {"--max-clusters-per-draw x", "not a whole number"},
+      {"--max-clusters-per-draw -2", "not a whole number"},
+      {"--coherence -0.1", "--coherence: must be a finite number"},
+      {"--coherence nan", "--coherence"},
+      {"--coherence inf", "--coherence"}};
+  for (const auto& [args, needle] : cases) {
+    const Result bad = run("compress " + bake + " -o " + never + " --clusters 12 -q " + args);
+    EXPECT_EQ(bad.status, 1) << args;
+    EXPECT_NE(bad.err.find(needle), std::string::npos) << args << ": " << bad.err;
+  }
+  // A budget beyond a 64 KiB block: exit order 8, n' 16 takes 13,056 bytes per cluster.
+  const std::string big =
+      small_bake("cpca_order8.prtb", "--order 8 --kind exit --material phong:8");
+  const Result over = run("compress " + big + " -o " + never +
+                          " --clusters 8 --pca 16 --max-clusters-per-draw 6 -q");
+  EXPECT_EQ(over.status, 1);
+  EXPECT_NE(over.err.find("the largest that fits is 5"), std::string::npos) << over.err;
+  EXPECT_FALSE(fs::exists(never));
+}
+
 TEST(CliCompress, BadInputNamesTheFile) {
   const std::string text = write_file("not_a_bake.prtb", "hello, this is not a bake\n");
   const std::string out = (tmp_dir() / "never2.cpca").string();
@@ -684,8 +745,8 @@ std::string small_cpca(const std::string& name, bool keep) {
 
 TEST(CliRender, EveryModeWritesAPngAndItsFigures) {
   const std::string file = small_cpca("render_keep.cpca", true);
-  for (const char* mode :
-       {"multipass", "singlepass", "uncompressed", "unshadowed", "clusters", "error"}) {
+  for (const char* mode : {"multipass", "singlepass", "uncompressed", "unshadowed", "clusters",
+                           "error", "supercluster"}) {
     const std::string png = (tmp_dir() / (std::string("r_") + mode + ".png")).string();
     fs::remove(png);
     const Result r = run("render " + file + " -o " + png + " --mode " + mode +
@@ -701,6 +762,10 @@ TEST(CliRender, EveryModeWritesAPngAndItsFigures) {
     if (std::string(mode) == "multipass") {
       EXPECT_GT(j["draws"].get<int>(), 2) << "a depth pass plus one pass per cluster";
       EXPECT_GT(j["overdraw"].get<double>(), 1.0);
+    } else if (std::string(mode) == "supercluster") {
+      EXPECT_GE(j["draws"].get<int>(), 2) << "a depth pass plus one pass per supercluster";
+      EXPECT_NE(r.err.find("stores no superclusters"), std::string::npos)
+          << "the fallback for a file without superclusters says so: " << r.err;
     } else {
       EXPECT_EQ(j["draws"].get<int>(), 1);
     }
@@ -845,12 +910,15 @@ TEST(CliRender, BenchPrintsEveryMode) {
   const Result r =
       run("bench render " + file + " --width 64 --height 48 --frames 2 --constants-runs 5 --json");
   ASSERT_EQ(r.status, 0) << r.err;
-  for (const char* mode :
-       {"multipass", "singlepass", "uncompressed", "unshadowed", "clusters", "error"})
+  for (const char* mode : {"multipass", "singlepass", "uncompressed", "unshadowed", "clusters",
+                           "error", "supercluster", "supercluster (buffer texture)"})
     EXPECT_NE(r.out.find(std::string("| ") + mode + " |"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("CPU cluster constants alone"), std::string::npos);
+  EXPECT_NE(r.out.find("supercluster vs singlepass, 8-bit sRGB: max difference"),
+            std::string::npos);
   const auto j = nlohmann::json::parse(r.out.substr(r.out.find('{')));
-  EXPECT_EQ(j["modes"].size(), 6u);
+  EXPECT_EQ(j["modes"].size(), 8u);
+  EXPECT_LE(j["supercluster_vs_singlepass_max_8bit"].get<int>(), 1);
   EXPECT_GT(j["constants_ms_median"].get<double>(), 0.0);
 }
 

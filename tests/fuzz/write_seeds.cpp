@@ -91,7 +91,16 @@ void transfer_files(const fs::path& root, const fs::path& tmp) {
       o.threads = 1;
       prt::cpca::Stats stats;
       const prt::cpca::Model model = prt::compress_bake(bake, o, &stats);
-      prt::write_cpca(cpca.string(), prt::make_cpca_file(bake, model, stats, o, pca == 1));
+      prt::CpcaFile file = prt::make_cpca_file(bake, model, stats, o, pca == 1);
+      if (pca == 1) {  // version 3's section 5 fields: coherence figures and two superclusters
+        file.header.coherence = 0.05;
+        file.header.superclusters = static_cast<std::uint32_t>(model.clusters);
+        file.header.max_clusters_per_draw = 1;
+        file.supercluster_of.resize(model.clusters);
+        for (std::size_t k = 0; k < model.clusters; ++k)
+          file.supercluster_of[k] = static_cast<std::uint32_t>(model.clusters - 1 - k);
+      }
+      prt::write_cpca(cpca.string(), file);
       put(root / "fuzz_cpca_file",
           std::string("seed-") + c.name + "-pca" + std::to_string(pca) + ".cpca", bytes_of(cpca));
     }

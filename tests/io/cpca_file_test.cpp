@@ -67,7 +67,13 @@ constexpr std::size_t kOffMaxPca = 132;
 constexpr std::size_t kOffIterations = 136;
 constexpr std::size_t kOffHasReference = 140;
 constexpr std::size_t kOffUp = 144;  // version 2 on
-constexpr std::size_t kOffMaterialLength = 148;
+constexpr std::size_t kOffSuperclusters = 148;  // version 3 on, to kOffMaterialLength
+constexpr std::size_t kOffMaxClustersPerDraw = 152;
+constexpr std::size_t kOffCoherence = 156;
+constexpr std::size_t kOffErrorBeforeCoherence = 164;
+constexpr std::size_t kOffOverdrawBeforeCoherence = 172;
+constexpr std::size_t kOffMaterialLength = 180;
+constexpr std::size_t kSuperclusterFieldBytes = kOffMaterialLength - kOffSuperclusters;
 
 // Payload size per docs/file-formats.md:
 // 56 V + 12 T + 16 K + 4 K (M + 1) D + 4 V M + [4 V D].
@@ -251,6 +257,12 @@ void expect_same(const CpcaFile& a, const CpcaFile& b, std::uint32_t version = p
   EXPECT_EQ(x.seconds, y.seconds);
   EXPECT_EQ(x.options_json, y.options_json);
   EXPECT_EQ(x.has_reference, y.has_reference);
+  EXPECT_EQ(x.superclusters, y.superclusters);
+  EXPECT_EQ(x.max_clusters_per_draw, y.max_clusters_per_draw);
+  EXPECT_EQ(x.coherence, y.coherence);
+  EXPECT_EQ(x.error_before_coherence, y.error_before_coherence);
+  EXPECT_EQ(x.overdraw_before_coherence, y.overdraw_before_coherence);
+  EXPECT_EQ(a.supercluster_of, b.supercluster_of);
   EXPECT_TRUE(same_bits(a.mesh.positions, b.mesh.positions));
   EXPECT_TRUE(same_bits(a.mesh.normals, b.mesh.normals));
   EXPECT_TRUE(same_bits(a.mesh.tangents, b.mesh.tangents));
@@ -362,14 +374,20 @@ TEST_F(CpcaFileTest, RoundTripEveryUpAxis) {
   }
 }
 
-// A version 1 file (the layout without the up field, made here from a version 2 file) still
-// reads: as up = z, everything else as written.
-TEST_F(CpcaFileTest, Version1FileReadsAsZUp) {
+// Version 2 and 1 files (the layouts without the supercluster and coherence fields, and without
+// the up field too, made here from a version 3 file) still read: without superclusters, as up = z
+// for version 1, everything else as written.
+TEST_F(CpcaFileTest, Version1And2FilesRead) {
   for (const Spec& spec : {small(), exit_rgb(true)}) {
     CpcaFile f = make_cpca(spec, 4);
     ASSERT_EQ(f.header.up, 'y');
-    prt::write_cpca(path("v2.cpca"), f);
-    const std::string v1 = version1_of(read_bytes(path("v2.cpca")), kOffUp, 4);
+    prt::write_cpca(path("v3.cpca"), f);
+    const std::string v2 = prt::test::without_header_fields(
+        read_bytes(path("v3.cpca")), kOffSuperclusters, kSuperclusterFieldBytes, 4, 2);
+    EXPECT_EQ(get_u32(v2, 8), 2u);
+    write_bytes(path("v2.cpca"), v2);
+    expect_same(f, prt::read_cpca(path("v2.cpca")), 2);
+    const std::string v1 = version1_of(v2, kOffUp, 4);
     EXPECT_EQ(get_u32(v1, 8), 1u);
     EXPECT_EQ(get_u32(v1, kOffUp), f.header.material.size());  // the material length moved up
     write_bytes(path("v1.cpca"), v1);
@@ -377,6 +395,57 @@ TEST_F(CpcaFileTest, Version1FileReadsAsZUp) {
     f.header.up = 'z';
     expect_same(f, g, 1);
   }
+}
+
+// Superclusters and the coherence figures (version 3) round-trip; the ids follow the reference
+// at the end of the payload.
+TEST_F(CpcaFileTest, RoundTripSuperclustersAndCoherence) {
+  CpcaFile f = make_cpca(exit_rgb(true), 4);
+  f.header.superclusters = 2;
+  f.header.max_clusters_per_draw = 2;
+  f.header.coherence = 0.05;
+  f.header.error_before_coherence = 11.0;
+  f.header.overdraw_before_coherence = 1.75;
+  f.supercluster_of = {1, 0, 1};
+  prt::write_cpca(path("s.cpca"), f);
+  const std::string b = read_bytes(path("s.cpca"));
+  EXPECT_EQ(get_u32(b, kOffSuperclusters), 2u);
+  EXPECT_EQ(get_u32(b, kOffMaxClustersPerDraw), 2u);
+  EXPECT_EQ(get_f64(b, kOffCoherence), 0.05);
+  EXPECT_EQ(get_f64(b, kOffErrorBeforeCoherence), 11.0);
+  EXPECT_EQ(get_f64(b, kOffOverdrawBeforeCoherence), 1.75);
+  const Offsets o = offsets(payload_offset(b), 7, 5, 3, 4, 108, true);
+  ASSERT_EQ(b.size(), o.end + 12 + 4);
+  for (std::size_t k = 0; k < 3; ++k) EXPECT_EQ(get_u32(b, o.end + 4 * k), f.supercluster_of[k]);
+  expect_same(f, prt::read_cpca(path("s.cpca")));
+
+  // Impossible groupings are refused by the writer, and by the reader (checksums resealed).
+  const auto refuse = [&](const std::function<void(CpcaFile&)>& edit, const std::string& needle) {
+    CpcaFile g = f;
+    edit(g);
+    expect_internal_error([&] { prt::write_cpca(path("bad.cpca"), g); }, needle);
+  };
+  using F = CpcaFile&;
+  refuse([](F g) { g.supercluster_of = {0, 2, 1}; }, "supercluster id 2 of cluster 1");
+  refuse(
+      [](F g) {
+        g.supercluster_of = {0, 0, 0};
+      },
+      "supercluster 0 has 3 clusters, not in [1, 2]");
+  refuse([](F g) { g.supercluster_of = {0, 0}; }, "2 supercluster ids, the header needs 3");
+  refuse([](F g) { g.header.max_clusters_per_draw = 0; }, "2 superclusters of at most 0");
+  refuse([](F g) { g.header.max_clusters_per_draw = 4; }, "2 superclusters of at most 4 clusters");
+  refuse([](F g) { g.header.superclusters = 0; }, "max clusters per draw is 2 without");
+  refuse([](F g) { g.header.coherence = -1; }, "coherence is -1, negative");
+  refuse([](F g) { g.header.overdraw_before_coherence = 0.5; }, "below 1");
+  std::string bad = b;
+  put_u32(bad, o.end + 4, 5);
+  reseal_payload(bad);
+  expect_read_error(bad, "invalid .cpca payload: the supercluster id 5 of cluster 1");
+  bad = b;
+  put_u32(bad, kOffMaxClustersPerDraw, 9);
+  reseal_header(bad);
+  expect_read_error(bad, "inconsistent .cpca header: 2 superclusters of at most 9 clusters");
 }
 
 TEST_F(CpcaFileTest, ReplacesAnExistingFile) {
@@ -410,7 +479,7 @@ TEST_F(CpcaFileTest, LayoutMatchesTheDocumentation) {
   const std::string b = read_bytes(path("l.cpca"));
   const prt::CpcaHeader& h = f.header;
   EXPECT_EQ(b.substr(0, 8), std::string("PRTCPCA\0", 8));
-  EXPECT_EQ(get_u32(b, 8), 2u);
+  EXPECT_EQ(get_u32(b, 8), 3u);
   const std::uint64_t payload = documented_payload(7, 5, 3, 4, 108, true);
   EXPECT_EQ(get_u64(b, kOffPayloadBytes), payload);
   EXPECT_EQ(get_u64(b, kOffMeshChecksum), h.mesh_checksum);
@@ -520,12 +589,12 @@ TEST_F(CpcaFileTest, DamagedPrefixFields) {
   expect_read_error(std::string("PRTCPCA\0\1\0", 10),
                     "truncated .cpca file: 10 bytes, inside the 16-byte prefix");
   bad = good;
-  put_u32(bad, 8, 3);
+  put_u32(bad, 8, 4);
   expect_read_error(bad,
-                    "unsupported .cpca version 3 (this build reads versions 1 to 2; written by "
+                    "unsupported .cpca version 4 (this build reads versions 1 to 3; written by "
                     "a newer prt?)");
   put_u32(bad, 8, 0);
-  expect_read_error(bad, "unsupported .cpca version 0 (this build reads versions 1 to 2)");
+  expect_read_error(bad, "unsupported .cpca version 0 (this build reads versions 1 to 3)");
   bad = good;
   put_u32(bad, 12, 0xffffff00u);
   expect_read_error(bad, "corrupted .cpca file: header size");

@@ -3,8 +3,10 @@
 // lobe's weights (incident) or nothing (diffuse). gl_renderer.cpp prepends `#version 330 core`
 // and the defines TERMS (1 + PCA vectors), ROWS (1, or the exit or light order squared),
 // SH_ORDER, WEIGHT_VEC4S, and, when set, UNIFORM_BLOCK with BLOCK_VEC4S (multi-pass: one
-// cluster's constants in a std140 block) and INCIDENT; it replaces the marker line below with
-// the generated SH evaluation (generate_sh_glsl) for ROWS > 1.
+// cluster's constants in a std140 block), SUPER_CLUSTERS (with UNIFORM_BLOCK: the block holds
+// the constants of up to SUPER_CLUSTERS clusters of one supercluster, BLOCK_VEC4S each, in slot
+// order; without it the buffer texture is read, by cluster id) and INCIDENT; it replaces the marker line below with the generated SH evaluation
+// (generate_sh_glsl) for ROWS > 1.
 layout(location = 0) in vec3 a_position;
 layout(location = 1) in vec3 a_normal;
 layout(location = 2) in vec3 a_tangent;
@@ -13,10 +15,28 @@ layout(location = 4) in uint a_cluster;
 #if WEIGHT_VEC4S > 0
 layout(location = 5) in vec4 a_weights[WEIGHT_VEC4S];
 #endif
-#ifdef UNIFORM_BLOCK
+#if defined(UNIFORM_BLOCK) && defined(SUPER_CLUSTERS)
+// The draw's supercluster: slots u_first_slot .. u_first_slot + u_slot_count - 1.
+layout(location = 10) in uint a_slot;
+layout(std140) uniform ClusterConstants { vec4 u_block[BLOCK_VEC4S * SUPER_CLUSTERS]; };
+uniform int u_first_slot;
+uniform int u_slot_count;
+#define CLUSTER_INDEX (int(a_slot) - u_first_slot)
+#define FETCH(j) u_block[base + (j)]
+#elif defined(SUPER_CLUSTERS)
+// The draw's supercluster, constants from the buffer texture (every cluster's, by id).
+layout(location = 10) in uint a_slot;
+uniform samplerBuffer u_constants;
+uniform int u_first_slot;
+uniform int u_slot_count;
+#define CLUSTER_INDEX int(a_cluster)
+#define FETCH(j) texelFetch(u_constants, base + (j))
+#elif defined(UNIFORM_BLOCK)
 layout(std140) uniform ClusterConstants { vec4 u_block[BLOCK_VEC4S]; };  // cluster u_cluster
 #define FETCH(j) u_block[j]
+#define CLUSTER_INDEX int(a_cluster)
 #else
+#define CLUSTER_INDEX int(a_cluster)
 uniform samplerBuffer u_constants;  // GL_RGBA32F, layout in gl_renderer.h
 #define FETCH(j) texelFetch(u_constants, base + (j))
 #endif
@@ -40,6 +60,9 @@ void main() {
   // Only vertices that contribute to this pass pay for the sum (a per-cluster pass also draws
   // the vertices of other clusters that share its triangles; the depth pass needs no colour).
   if (u_depth_only != 0 || (u_cluster >= 0 && int(a_cluster) != u_cluster)) return;
+#ifdef SUPER_CLUSTERS
+  if (int(a_slot) < u_first_slot || int(a_slot) >= u_first_slot + u_slot_count) return;
+#endif
   // w[0] = 1 multiplies the mean's constants; w[i] = w^i for the PCA terms.
   float w[TERMS];
   w[0] = 1.0;
@@ -54,14 +77,14 @@ void main() {
   vec3 radiance = vec3(0.0);
 #if ROWS == 1
   // One RGBA32F texel per (cluster, term): the three channels' constants and a zero.
-  int base = int(a_cluster) * TERMS;
+  int base = CLUSTER_INDEX * TERMS;
   vec4 e = vec4(0.0);
   for (int i = 0; i < TERMS; ++i) e += w[i] * FETCH(i);
   radiance = e.rgb;
 #else
   // R4 texels per (cluster, term, channel): the ROWS constants, zero-padded to 4 R4.
   const int R4 = (ROWS + 3) / 4;
-  int base = int(a_cluster) * (TERMS * 3 * R4);
+  int base = CLUSTER_INDEX * (TERMS * 3 * R4);
   vec3 d = normalize(u_eye - a_position);
   vec3 v = vec3(dot(a_tangent, d), dot(a_bitangent, d), dot(a_normal, d));
   // Below the horizon: the horizon direction of the same azimuth (render/cpu/shading.h

@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <random>
 #include <set>
 #include <stdexcept>
@@ -19,6 +20,7 @@
 
 #include "host/io/bake_file.h"
 #include "host/cpca/cpca.h"
+#include "host/cpca/supercluster.h"
 #include "host/io/cpca_file.h"
 #include "host/core/error.h"
 #include "host/core/sh.h"
@@ -592,12 +594,14 @@ struct Comparison {
   std::size_t covered = 0;  // pixels with a non-zero single-pass colour
 };
 
-// Renders `file` both ways into a size x size float target with a camera 8 units from the mesh's
-// centre and compares the images.
-Comparison render_both_ways(const CpcaFile& file, int size, unsigned lighting_seed,
-                            const prt::render::IncidentLobe* lobe = nullptr) {
-  prt::gl::CpcaRenderer renderer(file);
-  if (lobe) renderer.set_lobe(*lobe);
+// Renders `file` with renderer.draw (single pass) and with `other` into a size x size float
+// target with a camera 8 units from the mesh's centre and compares the images; `exact` (when not
+// null) says whether every float is equal.
+Comparison compare_with_single_pass(
+    const CpcaFile& file, prt::gl::CpcaRenderer& renderer, int size, unsigned lighting_seed,
+    const std::function<void(prt::gl::CpcaRenderer&, const Eigen::Vector3d&,
+                             const Eigen::Matrix4f&)>& other,
+    const char* name, bool* exact = nullptr) {
   const auto lighting = random_lighting(static_cast<int>(file.header.light_order), lighting_seed);
   renderer.upload_constants(prt::render::compute_constants(file, lighting));
   Eigen::Vector3f lo = file.mesh.positions[0], hi = lo;
@@ -620,7 +624,7 @@ Comparison render_both_ways(const CpcaFile& file, int size, unsigned lighting_se
   renderer.draw(eye_d, view_projection);
   const std::vector<float> single = target.read_rgb();
   target.clear();
-  renderer.draw_multipass(eye_d, view_projection);
+  other(renderer, eye_d, view_projection);
   const std::vector<float> multi = target.read_rgb();
   glDisable(GL_DEPTH_TEST);
   EXPECT_EQ(glGetError(), static_cast<GLenum>(GL_NO_ERROR));
@@ -628,17 +632,131 @@ Comparison render_both_ways(const CpcaFile& file, int size, unsigned lighting_se
   EXPECT_EQ(multi.size(), single.size());
 
   Comparison c;
+  if (exact) *exact = multi == single;
   for (std::size_t i = 0; i < single.size() && i < multi.size(); ++i) {
     c.max_difference = std::max(c.max_difference, std::abs(double(multi[i]) - double(single[i])));
     c.max_magnitude = std::max(c.max_magnitude, std::abs(double(single[i])));
   }
   for (std::size_t p = 0; p + 2 < single.size(); p += 3)
     if (single[p] != 0 || single[p + 1] != 0 || single[p + 2] != 0) ++c.covered;
-  std::printf(
-      "multipass vs single pass: max |difference| %.3g, max |pixel| %.3g, covered %zu, "
-      "overdraw %.4f\n",
-      c.max_difference, c.max_magnitude, c.covered, renderer.overdraw());
+  std::printf("%s vs single pass: max |difference| %.3g, max |pixel| %.3g, covered %zu\n", name,
+              c.max_difference, c.max_magnitude, c.covered);
   return c;
+}
+
+// The multi-pass loop against the single pass.
+Comparison render_both_ways(const CpcaFile& file, int size, unsigned lighting_seed,
+                            const prt::render::IncidentLobe* lobe = nullptr) {
+  prt::gl::CpcaRenderer renderer(file);
+  if (lobe) renderer.set_lobe(*lobe);
+  std::printf("overdraw %.4f\n", renderer.overdraw());
+  return compare_with_single_pass(
+      file, renderer, size, lighting_seed,
+      [](prt::gl::CpcaRenderer& r, const Eigen::Vector3d& e, const Eigen::Matrix4f& vp) {
+        r.draw_multipass(e, vp);
+      },
+      "multipass");
+}
+
+// The superclustered draw (grouping `of_cluster`, constants from `source`) against the single
+// pass.
+Comparison render_superclustered(const CpcaFile& file, int size, unsigned lighting_seed,
+                                 const std::vector<std::uint32_t>& of_cluster, bool* exact,
+                                 prt::gl::SuperclusterConstants source) {
+  prt::gl::CpcaRenderer renderer(file);
+  EXPECT_EQ(renderer.set_superclusters(of_cluster, source), "");
+  EXPECT_EQ(renderer.supercluster_constants(), source);
+  std::printf("%zu superclusters\n", renderer.superclusters());
+  return compare_with_single_pass(
+      file, renderer, size, lighting_seed,
+      [](prt::gl::CpcaRenderer& r, const Eigen::Vector3d& e, const Eigen::Matrix4f& vp) {
+        r.draw_superclusters(e, vp);
+      },
+      "superclusters", exact);
+}
+
+// Superclustered draws equal the single pass: within float rounding of the sum for every
+// grouping, and exactly with one supercluster (each triangle drawn once, added to zero).
+TEST(GlRenderer, SuperclustersMatchSinglePass) {
+  prt::gl::Context context;
+  for (const TransferKind kind : {TransferKind::Exit, TransferKind::Diffuse}) {
+    Spec s;
+    s.kind = kind;
+    s.channels = 3;
+    s.light_order = 3;
+    s.exit_order = kind == TransferKind::Exit ? 3 : 0;
+    s.vertices = 200;
+    s.triangles = 300;
+    s.clusters = 6;
+    s.pca = 3;
+    const CpcaFile file = make_file(s, 51);
+    const std::uint32_t* triangles = file.mesh.triangle_indices();
+    for (std::size_t budget : {1u, 2u, 4u, 6u}) {
+      const auto of = prt::cpca::group_superclusters(file.model.assignment, file.model.clusters,
+                                                     triangles, file.mesh.triangles.size(), budget);
+      for (const auto source : {prt::gl::SuperclusterConstants::UniformBlock,
+                                prt::gl::SuperclusterConstants::BufferTexture}) {
+        bool exact = false;
+        const Comparison c = render_superclustered(file, 128, 52, of, &exact, source);
+        EXPECT_GT(c.covered, 128u * 128u / 10);
+        EXPECT_GT(c.max_magnitude, 0.1);
+        EXPECT_LE(c.max_difference, kMultipassTolerance * c.max_magnitude) << budget;
+        if (budget >= file.model.clusters) {
+          EXPECT_TRUE(exact) << "one supercluster";
+        }
+      }
+    }
+  }
+}
+
+// The superclustered draw's counts: one range per supercluster with exactly the triangles of
+// supercluster_triangles; a grouping whose largest supercluster exceeds the uniform-block limit
+// is refused with the limit named, and leaves the renderer without superclusters.
+TEST(GlRenderer, SuperclusterRangesAndTheBlockLimit) {
+  prt::gl::Context context;
+  Spec s;
+  s.kind = TransferKind::Exit;
+  s.channels = 3;
+  s.light_order = 8;
+  s.exit_order = 8;
+  s.vertices = 120;
+  s.triangles = 160;
+  s.clusters = 8;
+  s.pca = 16;
+  const CpcaFile file = make_file(s, 53);
+  ASSERT_EQ(file.model.clusters, 8u);
+  prt::gl::CpcaRenderer renderer(file);
+  GLint max_block = 0;
+  glGetIntegerv(GL_MAX_UNIFORM_BLOCK_SIZE, &max_block);
+  const std::size_t per_cluster = 16 * 17 * 3 * 16;  // 13,056 bytes
+  EXPECT_EQ(renderer.max_clusters_per_draw(), static_cast<std::size_t>(max_block) / per_cluster);
+  ASSERT_LT(renderer.max_clusters_per_draw(), 8u) << "this GL holds every cluster in one block";
+  const std::string why = renderer.set_superclusters(std::vector<std::uint32_t>(8, 0));
+  EXPECT_NE(why.find("GL_MAX_UNIFORM_BLOCK_SIZE"), std::string::npos) << why;
+  EXPECT_NE(why.find("8 clusters"), std::string::npos) << why;
+  EXPECT_FALSE(renderer.has_superclusters());
+  // The buffer texture has no per-draw limit.
+  EXPECT_EQ(renderer.set_superclusters(std::vector<std::uint32_t>(8, 0),
+                                       prt::gl::SuperclusterConstants::BufferTexture),
+            "");
+  EXPECT_EQ(renderer.superclusters(), 1u);
+  const std::uint32_t* triangles = file.mesh.triangle_indices();
+  const auto of =
+      prt::cpca::group_superclusters(file.model.assignment, 8, triangles,
+                                     file.mesh.triangles.size(), renderer.max_clusters_per_draw());
+  EXPECT_EQ(renderer.set_superclusters(of), "");
+  EXPECT_TRUE(renderer.has_superclusters());
+  const auto lists = prt::cpca::supercluster_triangles(file.model.assignment, of, triangles,
+                                                       file.mesh.triangles.size());
+  ASSERT_EQ(renderer.superclusters(), lists.size());
+  std::size_t sum = 0;
+  for (std::size_t i = 0; i < lists.size(); ++i) {
+    EXPECT_EQ(renderer.supercluster_triangles(i), lists[i].size());
+    sum += lists[i].size();
+  }
+  EXPECT_EQ(renderer.supercluster_triangles_drawn(), sum);
+  EXPECT_THROW(renderer.set_superclusters({0, 1}), prt::InternalError);
+  EXPECT_THROW(renderer.set_superclusters({0, 2, 2, 2, 2, 2, 2, 2}), prt::InternalError);
 }
 
 // The paper's multi-pass draw loop equals the single pass on a random exit mesh whose triangles

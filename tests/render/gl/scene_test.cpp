@@ -18,6 +18,7 @@
 #include "host/bake/bake.h"
 #include "host/core/brdf.h"
 #include "host/cpca/cpca.h"
+#include "host/cpca/supercluster.h"
 #include "host/io/cpca_file.h"
 #include "host/core/error.h"
 #include "host/mesh/mesh_frames.h"
@@ -29,6 +30,8 @@
 #include "render/gl/gl_context.h"
 #include "render/gl/gl_renderer.h"
 #include "render/gl/scene.h"
+
+#include "host/cpca/supercluster.h"
 #include "render/cpu/shading.h"
 #include "render/cpu/tonemap.h"
 
@@ -177,6 +180,45 @@ TEST_F(SceneTest, MultipassEqualsSinglepassWithin1Of255On8BitOutput) {
         for (std::uint8_t b : multi.rgb) lit += b > 8 ? 1 : 0;
         EXPECT_GT(lit, multi.rgb.size() / 10) << "the image should not be black";
       }
+  }
+}
+
+// The supercluster mode equals the single pass within 1/255 on the 8-bit output, with the
+// file's own grouping and with one made at load for a file that stores none (which says so).
+TEST_F(SceneTest, SuperclusterModeEqualsSinglepassWithin1Of255On8BitOutput) {
+  const BakeFile bake = sphere_bake(TransferKind::Exit, 4, 4, 3);
+  CpcaFile file = compress(bake, 24, 2);
+  const std::uint32_t* triangles = file.mesh.triangle_indices();
+  for (const bool stored : {false, true}) {
+    if (stored) {
+      file.supercluster_of = prt::cpca::group_superclusters(
+          file.model.assignment, file.model.clusters, triangles, file.mesh.triangles.size(), 4);
+      file.header.max_clusters_per_draw = 4;
+      file.header.superclusters =
+          1 + *std::max_element(file.supercluster_of.begin(), file.supercluster_of.end());
+    }
+    gl::Scene scene(file, lighting::builtin_environment(), 'z');
+    gl::FrameSettings s = settings(gl::Mode::Supercluster, true);
+    s.light = gl::light_rotation(70, 30, 'z');
+    gl::FrameStats sc, ss;
+    const render::Rgb8Image super = scene.render_image(s, kSize, kSize, &sc);
+    s.mode = gl::Mode::Singlepass;
+    const render::Rgb8Image single = scene.render_image(s, kSize, kSize, &ss);
+    const int diff = max_diff(super, single);
+    std::printf("%s grouping: %zu draws, overdraw %.3f (per cluster %.3f), max diff %d / 255\n",
+                stored ? "stored" : "load-time", sc.draws, sc.overdraw, scene.renderer().overdraw(),
+                diff);
+    EXPECT_LE(diff, 1);
+    EXPECT_EQ(sc.draws, 1 + scene.renderer().superclusters());
+    EXPECT_LT(sc.overdraw, scene.renderer().overdraw());
+    if (stored) {
+      EXPECT_EQ(scene.supercluster_note(), "");
+      EXPECT_EQ(scene.renderer().superclusters(), file.header.superclusters);
+    } else {
+      EXPECT_NE(scene.supercluster_note().find("stores no superclusters"), std::string::npos)
+          << scene.supercluster_note();
+      EXPECT_EQ(scene.renderer().superclusters(), 1u) << "24 small clusters fit one block";
+    }
   }
 }
 
