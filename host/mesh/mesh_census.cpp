@@ -6,10 +6,12 @@
 #include <bit>
 #include <charconv>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <limits>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace prt {
@@ -90,6 +92,18 @@ std::optional<std::int64_t> parse_integer(std::string_view token) {
   return value;
 }
 
+// A number that is the whole token, as C++ streams read one (OpenMesh's OFF and PLY readers):
+// a token with anything after its number ("0x", "-0+5") puts such a stream in a failed state,
+// after which OpenMesh's readers go on with stale counts.
+std::optional<double> parse_whole_real(std::string_view token) {
+  const std::string_view t = token.substr(!token.empty() && token[0] == '+' ? 1 : 0);
+  double value = 0.0;
+  const auto [ptr, ec] = std::from_chars(t.data(), t.data() + t.size(), value);
+  if (t.empty() || ptr != t.data() + t.size()) return std::nullopt;
+  if (ec != std::errc() && ec != std::errc::result_out_of_range) return std::nullopt;
+  return parse_real(token);
+}
+
 // Finite once stored as float, the precision the mesh keeps.
 bool finite_as_float(double v) {
   return std::isfinite(v) && std::abs(v) <= static_cast<double>(std::numeric_limits<float>::max());
@@ -157,9 +171,10 @@ void census_obj(std::string_view text, Census& c, ValidationReport& r) {
   report_non_finite(c, r);
 }
 
-// ASCII OFF (with the optional ST/C/N prefixes). Blank and '#' lines are skipped here, as the
-// format allows; OpenMesh's reader misreads files that have them, which the soup comparison
-// then reports as a reader mismatch.
+// ASCII OFF (with the optional ST/C/N prefixes), as OpenMesh's reader reads it: the keyword line
+// (whose rest it skips), then numbers that it reads word by word, so the census holds the file
+// to the layout under which that reading and this line-by-line one agree. Blank lines are
+// skipped by both; '#' lines only here, so they are refused in the data.
 void census_off(std::string_view text, Census& c, ValidationReport& r) {
   Lines lines(text);
   const auto header = lines.next_content();
@@ -186,60 +201,80 @@ void census_off(std::string_view text, Census& c, ValidationReport& r) {
     }
     at = k + 1;
   }
-  const bool normals = prefix.find('N') != std::string_view::npos,
-             texture = prefix.find("ST") != std::string_view::npos;
-  // Binary OFF and higher-dimensional variants ("4OFF", "nOFF") are left to OpenMesh alone.
-  if (prefix.find('4') != std::string_view::npos || prefix.find('n') != std::string_view::npos)
+  // The keyword line is the keyword, or the keyword, one blank and BINARY (OpenMesh's test for
+  // binary data): OpenMesh skips whatever else is on it, counts included, and reads on from the
+  // next line (counts there made it allocate without bound; a BINARY elsewhere on the line sent
+  // the file past the census as binary while OpenMesh read it as text: found by fuzz_mesh_off).
+  const bool binary = tok.size() == 2 && tok[1] == "BINARY" &&
+                      header->size() == keyword.size() + 1 + tok[1].size();
+  if (tok.size() > 1 && !binary) {
+    r.add("malformed", Severity::Fatal, 1,
+          "line " + std::to_string(lines.number()) + ": the OFF keyword line holds more than '" +
+              std::string(keyword) + "' (or '" + std::string(keyword) +
+              " BINARY'): OpenMesh skips the rest of it and reads the vertex and face counts "
+              "from the next line");
     return;
-  for (std::string_view t : tok)
-    if (t == "BINARY") return;
-  c.available = true;
-  tok.erase(tok.begin());
-  if (tok.empty()) {
-    const auto counts = lines.next_content();
-    if (counts) tok = tokens_of(*counts);
   }
-  // "nv nf [ne]": nothing else on the line (OpenMesh's reader went on to read garbage after
-  // such a line as records and allocated without bound: found by fuzz_mesh_off).
-  const bool counts_only = tok.size() == 2 || (tok.size() == 3 && parse_integer(tok[2]));
+  const bool normals = prefix.find('N') != std::string_view::npos,
+             texture = prefix.find("ST") != std::string_view::npos,
+             colours = prefix.find('C') != std::string_view::npos;
+  // Binary OFF and higher-dimensional variants ("4OFF", "nOFF") are left to OpenMesh alone.
+  if (binary || prefix.find('4') != std::string_view::npos ||
+      prefix.find('n') != std::string_view::npos)
+    return;
+  c.available = true;
+  // The next line of data, skipping blank lines; nullopt at the end of the file or (reported) at
+  // a comment line, which OpenMesh's reader would read as numbers, failing, then go on with
+  // stale counts and allocate without bound.
+  bool comment = false;
+  const auto next_data = [&]() -> std::optional<std::string_view> {
+    while (auto raw = lines.next()) {
+      const std::string_view t = trim(*raw);
+      if (t.empty()) continue;
+      if (t[0] != '#') return t;
+      comment = true;
+      r.add("malformed", Severity::Fatal, 1,
+            "line " + std::to_string(lines.number()) +
+                ": a comment line inside OFF data (OpenMesh's reader does not skip comments)");
+      return std::nullopt;
+    }
+    return std::nullopt;
+  };
+  // "nv nf ne", the three counts and nothing else: OpenMesh reads three (with two, it takes the
+  // first coordinate for the third; garbage after them it read as records).
+  const auto counts = next_data();
+  if (comment) return;
+  if (counts) tok = tokens_of(*counts);
+  const bool counts_only = counts && tok.size() == 3 && parse_integer(tok[2]) &&
+                           *parse_integer(tok[2]) >= 0;
   const auto nv = counts_only ? parse_integer(tok[0]) : std::nullopt;
   const auto nf = counts_only ? parse_integer(tok[1]) : std::nullopt;
   if (!nv || !nf || *nv < 0 || *nf < 0) {
-    r.add("malformed", Severity::Fatal, 1, "the OFF header has no vertex and face counts");
+    r.add("malformed", Severity::Fatal, 1,
+          "the OFF header has no vertex and face counts (a line 'nv nf ne' after the keyword)");
     return;
   }
   c.vertices = static_cast<std::size_t>(*nv);
   c.faces = static_cast<std::size_t>(*nf);
   for (std::size_t v = 0; v < c.vertices; ++v) {
-    const auto line = lines.next_content();
+    const auto line = next_data();
+    if (comment) return;
     if (!line) {
       r.add("truncated", Severity::Fatal, 1,
             "the file ends after " + plural(v, "vertex", "vertices") + " of the " +
                 std::to_string(c.vertices) + " its header declares");
       return;
     }
+    // The coordinates, the variant's normal (N) and texture coordinates (ST), then any colour,
+    // every one a number that is its whole word. OpenMesh's reader allocates without bound on a
+    // line it cannot parse as such (found by fuzz_mesh_off).
     const std::vector<std::string_view> vt = tokens_of(*line);
-    bool finite = true;
-    for (std::size_t i = 0; i < 3; ++i) {
-      const std::optional<double> x = i < vt.size() ? parse_real(vt[i]) : std::nullopt;
-      if (!x) {
-        r.add("malformed", Severity::Fatal, 1,
-              "line " + std::to_string(lines.number()) + ": a vertex needs 3 coordinates");
-        return;
-      }
-      finite = finite && finite_as_float(*x);
-    }
-    // The rest of the line: the variant's normal (N) and texture coordinates (ST), then any
-    // colour, every one a number. OpenMesh's reader allocates without bound on a line it cannot
-    // parse as such (found by fuzz_mesh_off).
     const std::size_t expected = 3 + (normals ? 3 : 0) + (texture ? 2 : 0);
-    bool numbers = vt.size() >= expected;
-    for (std::size_t i = 3; numbers && i < vt.size(); ++i) {
-      double value = 0.0;
-      const std::string_view t = vt[i].substr(!vt[i].empty() && vt[i][0] == '+' ? 1 : 0);
-      const auto [ptr, ec] = std::from_chars(t.data(), t.data() + t.size(), value);
-      numbers = ptr == t.data() + t.size() && !t.empty() &&
-                (ec == std::errc() || ec == std::errc::result_out_of_range);  // the whole token
+    bool numbers = vt.size() >= expected, finite = true;
+    for (std::size_t i = 0; numbers && i < vt.size(); ++i) {
+      const std::optional<double> x = parse_whole_real(vt[i]);
+      numbers = x.has_value();
+      if (numbers && i < 3) finite = finite && finite_as_float(*x);
     }
     if (!numbers) {
       r.add("malformed", Severity::Fatal, 1,
@@ -250,7 +285,8 @@ void census_off(std::string_view text, Census& c, ValidationReport& r) {
     if (!finite) note_non_finite(c, "vertex " + std::to_string(v));
   }
   for (std::size_t f = 0; f < c.faces; ++f) {
-    const auto line = lines.next_content();
+    const auto line = next_data();
+    if (comment) return;
     if (!line) {
       r.add("truncated", Severity::Fatal, 1,
             "the file ends after " + plural(f, "face", "faces") + " of the " +
@@ -273,12 +309,21 @@ void census_off(std::string_view text, Census& c, ValidationReport& r) {
                 (last ? " is cut short" : " is not a vertex count followed by that many indices"));
       return;
     }
-    // After the indices, an optional colour: 3 or 4 non-negative components. OpenMesh's reader
-    // allocates without bound on a negative one (found by fuzz_mesh_off).
     const std::size_t extra = ft.size() - static_cast<std::size_t>(*n) - 1;
+    // Without a colour variant (C), OpenMesh reads what follows a face's indices as the next
+    // face ("-0+577350259": a face of 577350259 vertices; found by fuzz_mesh_off).
+    if (!colours && extra > 0) {
+      r.add("malformed", Severity::Fatal, 1,
+            "line " + std::to_string(lines.number()) + ": face " + std::to_string(f) +
+                " has something after its indices, which OpenMesh reads as the next face (a face "
+                "colour needs a C variant, such as COFF)");
+      return;
+    }
+    // After the indices, an optional colour: 1, 3 or 4 non-negative numbers. OpenMesh's reader
+    // allocated without bound on a negative one (found by fuzz_mesh_off).
     bool colour = extra == 0 || extra == 1 || extra == 3 || extra == 4;
     for (std::size_t i = ft.size() - extra; colour && i < ft.size(); ++i) {
-      const std::optional<double> x = parse_real(ft[i]);
+      const std::optional<double> x = parse_whole_real(ft[i]);
       colour = x && *x >= 0;
     }
     if (!colour) {
@@ -322,6 +367,23 @@ std::size_t ply_size(PlyType t) {
   return 0;
 }
 
+bool ply_integral(PlyType t) { return t != PlyType::Float32 && t != PlyType::Float64; }
+
+// The range of an integer type.
+std::pair<double, double> ply_range(PlyType t) {
+  switch (t) {
+    case PlyType::Int8: return {-128.0, 127.0};
+    case PlyType::UInt8: return {0.0, 255.0};
+    case PlyType::Int16: return {-32768.0, 32767.0};
+    case PlyType::UInt16: return {0.0, 65535.0};
+    case PlyType::Int32: return {-2147483648.0, 2147483647.0};
+    case PlyType::UInt32: return {0.0, 4294967295.0};
+    case PlyType::Float32:
+    case PlyType::Float64: break;
+  }
+  return {-std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
+}
+
 struct PlyProperty {
   std::string name;
   bool is_list = false;
@@ -340,7 +402,9 @@ class PlyBody {
   enum class Encoding { Ascii, Little, Big };
   PlyBody(std::string_view body, Encoding e) : body_(body), encoding_(e) {}
 
-  // nullopt at the end of the data (truncation) or for a token that is not a number.
+  // nullopt at the end of the data (truncation) or, in ASCII, for a word that is not wholly a
+  // number of type t (an integer type's: a whole number in its range), which would leave
+  // OpenMesh's stream-based reader out of step or failed.
   std::optional<double> read(PlyType t) {
     if (encoding_ == Encoding::Ascii) {
       while (pos_ < body_.size() && is_space(body_[pos_])) ++pos_;
@@ -350,7 +414,13 @@ class PlyBody {
         at_end_ = true;
         return std::nullopt;
       }
-      return parse_real(body_.substr(start, pos_ - start));
+      const std::string_view word = body_.substr(start, pos_ - start);
+      if (!ply_integral(t)) return parse_whole_real(word);
+      const std::optional<std::int64_t> value = parse_integer(word);
+      const auto [low, high] = ply_range(t);
+      if (!value || static_cast<double>(*value) < low || static_cast<double>(*value) > high)
+        return std::nullopt;
+      return static_cast<double>(*value);
     }
     const std::size_t n = ply_size(t);
     if (pos_ + n > body_.size()) {
@@ -400,15 +470,37 @@ void census_ply(std::string_view text, Census& c, ValidationReport& r) {
   std::vector<PlyElement> elements;
   bool header_done = false;
   std::size_t body_offset = 0;
+  // Where the line after the latest comment starts (kNoComment: the last line was no comment).
+  constexpr std::size_t kNoComment = static_cast<std::size_t>(-1);
+  std::size_t after_comment = kNoComment;
   while (auto raw = lines.next()) {
     const std::vector<std::string_view> tok = tokens_of(*raw);
     if (tok.empty()) continue;
     const std::string where = "header line " + std::to_string(lines.number());
-    if (tok[0] == "end_header") {
+    if (tok.size() == 1 && tok[0] == "end_header") {
       header_done = true;
       body_offset = static_cast<std::size_t>(raw->data() + raw->size() - text.data()) + 1;
+      // OpenMesh takes binary data to start 12 bytes (14 where a CRLF comes first) past the end
+      // of the word before end_header, or of the latest comment line: "\nend_header\n" or
+      // "\r\nend_header\r\n". Any other gap has it read the data out of step (list lengths from
+      // the wrong bytes), so must not be there.
+      std::size_t from = static_cast<std::size_t>(raw->data() - text.data());
+      while (from > 0 && is_space(text[from - 1])) --from;
+      if (after_comment != kNoComment) from = std::min(after_comment, body_offset);
+      const std::string_view gap = text.substr(from, body_offset - from);
+      if (encoding && *encoding != PlyBody::Encoding::Ascii &&
+          gap.size() != (gap.substr(0, 2) == "\r\n" ? 14u : 12u)) {
+        r.add("malformed", Severity::Fatal, 1,
+              where + ": in binary PLY, end_header is the line right after the last header "
+                      "statement, which ends in its last word, with the same line ending "
+                      "(OpenMesh counts the bytes to the data from that word)");
+        return;
+      }
       break;
     }
+    after_comment = kNoComment;
+    if (tok[0] == "comment")
+      after_comment = static_cast<std::size_t>(raw->data() + raw->size() - text.data()) + 1;
     if (tok[0] == "format") {
       // "format <encoding> 1.0" exactly: OpenMesh's header parser hung on a garbled version
       // (found by fuzz_mesh_ply).
@@ -423,29 +515,44 @@ void census_ply(std::string_view text, Census& c, ValidationReport& r) {
         encoding = PlyBody::Encoding::Little;
       else if (tok[1] == "binary_big_endian")
         encoding = PlyBody::Encoding::Big;
-    } else if (tok[0] == "element" && tok.size() < 3) {
-      r.add("malformed", Severity::Fatal, 1, where + ": an element needs a name and a count");
+    } else if (tok[0] == "element" && tok.size() != 3) {
+      // OpenMesh reads the header as one stream of words, not lines: a word too many or too few
+      // puts it out of step, so that it takes end_header for a value and then loops at the end
+      // of the file (found by fuzz_mesh_ply). Every header line is its statement exactly.
+      r.add("malformed", Severity::Fatal, 1,
+            where + ": an element needs a name and a count, and nothing more");
+      return;
+    } else if (tok[0] == "end_header" && tok.size() != 1) {
+      r.add("malformed", Severity::Fatal, 1, where + ": end_header is a line of its own");
       return;
     } else if (tok[0] == "property" && elements.empty()) {
       // OpenMesh's reader crashes on it (a property of no element).
       r.add("malformed", Severity::Fatal, 1, where + ": a property before any element");
       return;
     } else if (tok[0] == "element") {
+      // OpenMesh reads the count into a 32-bit unsigned integer, looping forever on more.
       const auto count = parse_integer(tok[2]);
-      if (!count || *count < 0) {
-        r.add("malformed", Severity::Fatal, 1, where + ": bad element count");
+      if (!count || *count < 0 || *count > std::numeric_limits<std::uint32_t>::max()) {
+        r.add("malformed", Severity::Fatal, 1,
+              where + ": bad element count (a whole number from 0 to 4294967295)");
         return;
       }
       elements.push_back({std::string(tok[1]), static_cast<std::size_t>(*count), {}});
     } else if (tok[0] == "property" && !elements.empty()) {
       PlyProperty p;
       std::optional<PlyType> type, count_type;
-      if (tok.size() >= 5 && tok[1] == "list") {
+      if (tok.size() != (tok.size() > 1 && tok[1] == "list" ? 5u : 3u)) {
+        r.add("malformed", Severity::Fatal, 1,
+              where + ": a property line is 'property <type> <name>' or 'property list "
+                      "<count type> <type> <name>', nothing more");
+        return;
+      }
+      if (tok[1] == "list") {
         p.is_list = true;
         count_type = ply_type(tok[2]);
         type = ply_type(tok[3]);
         p.name = std::string(tok[4]);
-      } else if (tok.size() >= 3) {
+      } else {
         count_type = PlyType::UInt8;
         type = ply_type(tok[1]);
         p.name = std::string(tok[2]);
@@ -454,9 +561,25 @@ void census_ply(std::string_view text, Census& c, ValidationReport& r) {
         r.add("malformed", Severity::Fatal, 1, where + ": unknown property type");
         return;
       }
+      // A list's length is a count: an integer type (a float one, whose values reach past any
+      // count, was found by fuzz_mesh_ply).
+      if (!ply_integral(*count_type)) {
+        r.add("malformed", Severity::Fatal, 1,
+              where + ": the count type of list '" + p.name + "' is not an integer type");
+        return;
+      }
       p.type = *type;
       p.count_type = *count_type;
       elements.back().properties.push_back(p);
+    } else if (tok[0] == "obj_info" &&
+               std::any_of(tok.begin() + 1, tok.end(), [](std::string_view w) {
+                 return w == "element" || w == "property" || w == "end_header" ||
+                        w == "format" || w == "comment";
+               })) {
+      // OpenMesh reads an obj_info line's words as keywords (a comment's it skips).
+      r.add("malformed", Severity::Fatal, 1,
+            where + ": an obj_info line holds a header keyword, which OpenMesh would obey");
+      return;
     } else if (tok[0] != "format" && tok[0] != "comment" && tok[0] != "obj_info") {
       // OpenMesh's header parser can loop without end on an unknown line (found by
       // fuzz_mesh_ply): the PLY header has only these keywords.
@@ -496,6 +619,16 @@ void census_ply(std::string_view text, Census& c, ValidationReport& r) {
     const bool is_vertex = e.name == "vertex", is_face = e.name == "face";
     if (is_vertex) c.vertices = e.count;
     if (is_face) c.faces = e.count;
+    // Records of no properties hold no bytes: nothing to walk (a count of billions of them was
+    // a loop of billions here: found by fuzz_mesh_ply). OpenMesh makes a vertex or a face of
+    // each, though, which such a count would exhaust memory for.
+    if (e.properties.empty() && e.count > 0 && (is_vertex || is_face)) {
+      r.add("malformed", Severity::Fatal, 1,
+            "element '" + e.name + "' declares " + std::to_string(e.count) +
+                " records but no properties");
+      return;
+    }
+    if (e.properties.empty()) continue;
     for (std::size_t k = 0; k < e.count; ++k) {
       bool finite = true;
       for (const PlyProperty& p : e.properties) {
@@ -514,7 +647,8 @@ void census_ply(std::string_view text, Census& c, ValidationReport& r) {
           if (body.at_end())
             r.add("truncated", Severity::Fatal, 1, "the file ends in " + record);
           else
-            r.add("malformed", Severity::Fatal, 1, "unreadable value in " + record);
+            r.add("malformed", Severity::Fatal, 1,
+                  "unreadable value in " + record + " (not a number of the property's type)");
           return;
         }
       }

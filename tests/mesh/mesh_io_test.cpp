@@ -427,16 +427,18 @@ TEST(MeshIo, InwardFacingMeshIsAWarning) {
   EXPECT_FALSE(m.report.has_fatal());
 }
 
-TEST(MeshIo, OffCommentLinesAreAReaderMismatchNotGarbage) {
+TEST(MeshIo, OffCommentLinesAreRefusedNotGarbage) {
   // The OFF format allows comment lines; OpenMesh 9.0's reader misreads the whole file when it
-  // meets one. Refusing is better than baking garbage.
+  // meets one (and, with stale counts, can allocate without bound). The census refuses them
+  // before OpenMesh reads: better than baking garbage.
   const fs::path dir = test_dir();
   const ValidationReport r =
       check_mesh_file(write_file(dir, "comment.off",
                                  "OFF\n# made by hand\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 "
                                  "1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n"));
-  EXPECT_TRUE(r.has("reader-mismatch")) << r.summary();
-  EXPECT_TRUE(r.has_fatal());
+  ASSERT_TRUE(r.has_fatal());
+  EXPECT_NE(r.fatal_message().find("a comment line inside OFF data"), std::string::npos)
+      << r.summary();
 }
 
 // --- OpenMesh's own messages do not reach the terminal ------------------------------------
