@@ -309,15 +309,11 @@ void CpcaRenderer::upload_constants(const render::ClusterConstants& constants) {
 
 void CpcaRenderer::bind_common(const Eigen::Vector3d& eye, const Eigen::Matrix4f& view_projection) {
   if (!have_constants_) throw InternalError("CpcaRenderer: no constants uploaded");
-  glUseProgram(program_);
+  use_program(program_, eye, view_projection);
   glActiveTexture(GL_TEXTURE0);
   glBindTexture(GL_TEXTURE_BUFFER, constants_texture_);
   glUniform1i(glGetUniformLocation(program_, "u_constants"), 0);
-  set_eye(program_, eye);
-  glUniformMatrix4fv(glGetUniformLocation(program_, "u_view_projection"), 1, GL_FALSE,
-                     view_projection.data());  // Eigen is column-major, as GL expects
   glUniform1i(glGetUniformLocation(program_, "u_depth_only"), 0);
-  set_lobe_uniforms(program_);
   glBindVertexArray(vao_);
 }
 
@@ -329,6 +325,15 @@ void CpcaRenderer::set_lobe(const render::IncidentLobe& lobe) {
                         " for a file of light order " + std::to_string(sh_order_));
   lobe_ = lobe;
   have_lobe_ = true;
+}
+
+void CpcaRenderer::use_program(GLuint program, const Eigen::Vector3d& eye,
+                               const Eigen::Matrix4f& view_projection) const {
+  glUseProgram(program);
+  set_lobe_uniforms(program);
+  set_eye(program, eye);
+  glUniformMatrix4fv(glGetUniformLocation(program, "u_view_projection"), 1, GL_FALSE,
+                     view_projection.data());  // Eigen is column-major, as GL expects
 }
 
 void CpcaRenderer::set_eye(GLuint program, const Eigen::Vector3d& eye) const {
@@ -380,11 +385,7 @@ void CpcaRenderer::draw_multipass(const Eigen::Vector3d& eye,
   if (!multipass_unavailable_.empty())
     throw std::runtime_error("CpcaRenderer: no multi-pass loop: " + multipass_unavailable_);
   const GLuint p = multipass_program_;
-  glUseProgram(p);
-  set_lobe_uniforms(p);
-  set_eye(p, eye);
-  glUniformMatrix4fv(glGetUniformLocation(p, "u_view_projection"), 1, GL_FALSE,
-                     view_projection.data());
+  use_program(p, eye, view_projection);
   const GLint cluster = glGetUniformLocation(p, "u_cluster");
   const GLint depth_only = glGetUniformLocation(p, "u_depth_only");
   glBindVertexArray(vao_);
@@ -594,11 +595,7 @@ void CpcaRenderer::draw_superclusters(const Eigen::Vector3d& eye,
   if (!have_constants_) throw InternalError("CpcaRenderer: no constants uploaded");
   if (!super_program_) throw InternalError("CpcaRenderer: no superclusters set");
   const GLuint p = super_program_;
-  glUseProgram(p);
-  set_lobe_uniforms(p);
-  set_eye(p, eye);
-  glUniformMatrix4fv(glGetUniformLocation(p, "u_view_projection"), 1, GL_FALSE,
-                     view_projection.data());
+  use_program(p, eye, view_projection);
   const GLint first_slot = glGetUniformLocation(p, "u_first_slot");
   const GLint slot_count = glGetUniformLocation(p, "u_slot_count");
   const GLint depth_only = glGetUniformLocation(p, "u_depth_only");

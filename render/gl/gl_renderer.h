@@ -178,6 +178,9 @@ class CpcaRenderer {
   void bind_common(const Eigen::Vector3d& eye, const Eigen::Matrix4f& view_projection);
   void set_lobe_uniforms(GLuint program) const;  // incident files; no-op otherwise
   void set_eye(GLuint program, const Eigen::Vector3d& eye) const;  // u_eye, in the frame
+  // glUseProgram(program) with its lobe (incident files), eye and view_projection uniforms.
+  void use_program(GLuint program, const Eigen::Vector3d& eye,
+                   const Eigen::Matrix4f& view_projection) const;
   // The loops' shared state: the depth pass over every triangle (u_depth_only = 1, colour
   // writes off, GL_LESS), then colour on, depth writes off, GL_EQUAL, additive blending;
   // end_additive restores depth writes, GL_LESS, no blending and unbinds uniform binding 0.
