@@ -218,8 +218,17 @@ void census_off(std::string_view text, Census& c, ValidationReport& r) {
   const bool normals = prefix.find('N') != std::string_view::npos,
              texture = prefix.find("ST") != std::string_view::npos,
              colours = prefix.find('C') != std::string_view::npos;
-  // Binary OFF and higher-dimensional variants ("4OFF", "nOFF") are left to OpenMesh alone.
-  if (binary || prefix.find('4') != std::string_view::npos ||
+  // Binary OFF is not read: OpenMesh's binary OFF reader trusts every count and index in the
+  // data (no bounds checks), and the census does not walk binary OFF records.
+  if (binary) {
+    r.add("unsupported", Severity::Fatal, 1,
+          "binary OFF ('" + std::string(keyword) +
+              " BINARY') is not read: OpenMesh's binary OFF reader does not check its counts and "
+              "indices; convert the file to ASCII OFF, PLY or OBJ");
+    return;
+  }
+  // Higher-dimensional variants ("4OFF", "nOFF") are left to OpenMesh alone.
+  if (prefix.find('4') != std::string_view::npos ||
       prefix.find('n') != std::string_view::npos)
     return;
   c.available = true;

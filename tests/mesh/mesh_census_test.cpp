@@ -266,11 +266,14 @@ TEST(MeshCensus, OffIsBinaryOnlyAsOpenMeshSeesIt) {
   EXPECT_NE(fatal_of("NOFF  NO\tBINARY\n0 1 0\n3 0 1 2\n", "off").find("keyword line"),
             std::string::npos);
   EXPECT_NE(fatal_of("OFF  BINARY\n0 1 0\n", "off").find("keyword line"), std::string::npos);
+  // Binary OFF itself is refused: OpenMesh's binary reader does not check its counts.
   for (const char* keyword : {"OFF BINARY", "NOFF\tBINARY"}) {
     ValidationReport r;
     const Census c = take_census(std::string(keyword) + "\n\x03\0\0\0", "off", r);
-    EXPECT_FALSE(c.available) << keyword;  // binary OFF: left to OpenMesh
-    EXPECT_FALSE(r.has_fatal()) << keyword;
+    EXPECT_FALSE(c.available) << keyword;
+    ASSERT_TRUE(r.has_fatal()) << keyword;
+    EXPECT_NE(r.fatal_message().find("binary OFF"), std::string::npos) << r.fatal_message();
+    EXPECT_NE(r.fatal_message().find("convert the file to ASCII OFF"), std::string::npos);
   }
 }
 
