@@ -96,6 +96,35 @@ std::size_t parse_per_draw(const std::string& text, std::size_t clusters) {
   return static_cast<std::size_t>(v);
 }
 
+// A parsed --max-clusters-per-draw (0, kAutoPerDraw or K) checked against the uniform block
+// renderer_limits.h plans for, from the largest n' the options allow (the model's is at most
+// that), before any work: auto becomes the most clusters that fit (at most --clusters); a K
+// that does not fit is refused naming the largest that does.
+std::size_t resolve_per_draw(std::size_t per_draw, const cpca::Options& co,
+                             const BakeHeader& bake) {
+  if (per_draw == 0) return 0;
+  const int most_pca = co.method == cpca::Method::Vq ? 0
+                       : co.adaptive ? (co.pca_max > 0 ? co.pca_max : std::max(2 * co.pca, 1))
+                                     : co.pca;
+  const std::size_t block = gl::cluster_block_bytes(most_pca + 1, static_cast<int>(bake.rows()));
+  const std::size_t fit = gl::kPlannedUniformBlockBytes / block;
+  if (per_draw == kAutoPerDraw) {
+    if (fit == 0)
+      throw InputError("--max-clusters-per-draw",
+                       "auto: one cluster's constants (" + std::to_string(block) +
+                           " bytes) exceed a " + std::to_string(gl::kPlannedUniformBlockBytes) +
+                           "-byte uniform block");
+    return std::min(fit, co.clusters);
+  }
+  if (per_draw > fit)
+    throw InputError("--max-clusters-per-draw",
+                     std::to_string(per_draw) + " clusters of " + std::to_string(block) +
+                         " bytes each exceed a " + std::to_string(gl::kPlannedUniformBlockBytes) +
+                         "-byte uniform block (the largest that fits is " + std::to_string(fit) +
+                         ")");
+  return per_draw;
+}
+
 }  // namespace
 
 void register_compress(CLI::App& app) {
@@ -167,30 +196,7 @@ void register_compress(CLI::App& app) {
     check_output("--output", o->out, {".cpca"}, {o->in});
     const BakeFile bake = read_bake(o->in);
     if (bake.header.vertices == 0) throw InputError(o->in, "the bake has no vertices to compress");
-    // The uniform-block budget, from the largest n' the options allow (the model's is at most
-    // that), before any work.
-    const int most_pca = co.method == cpca::Method::Vq ? 0
-                         : co.adaptive ? (co.pca_max > 0 ? co.pca_max : std::max(2 * co.pca, 1))
-                                       : co.pca;
-    const int rows = static_cast<int>(bake.header.rows());
-    const std::size_t fit =
-        gl::kPlannedUniformBlockBytes / gl::cluster_block_bytes(most_pca + 1, rows);
-    if (per_draw == kAutoPerDraw) {
-      if (fit == 0)
-        throw InputError("--max-clusters-per-draw",
-                         "auto: one cluster's constants (" +
-                             std::to_string(gl::cluster_block_bytes(most_pca + 1, rows)) +
-                             " bytes) exceed a " + std::to_string(gl::kPlannedUniformBlockBytes) +
-                             "-byte uniform block");
-      per_draw = std::min(fit, co.clusters);
-    } else if (per_draw > fit) {
-      throw InputError("--max-clusters-per-draw",
-                       std::to_string(per_draw) + " clusters of " +
-                           std::to_string(gl::cluster_block_bytes(most_pca + 1, rows)) +
-                           " bytes each exceed a " + std::to_string(gl::kPlannedUniformBlockBytes) +
-                           "-byte uniform block (the largest that fits is " + std::to_string(fit) +
-                           ")");
-    }
+    per_draw = resolve_per_draw(per_draw, co, bake.header);
     RunResult r = run(bake, co, stderr_progress(!o->quiet));
     const std::uint32_t* triangles = bake.mesh.triangle_indices();
     cpca::CoherenceStats coherence;
@@ -658,8 +664,7 @@ void register_bench_coherence(CLI::App& bench) {
     if (bake.header.vertices == 0) throw InputError(o->in, "the bake has no vertices");
     const std::size_t block =
         gl::cluster_block_bytes(o->pca + 1, static_cast<int>(bake.header.rows()));
-    if (per_draw == kAutoPerDraw)
-      per_draw = std::max<std::size_t>(1, gl::kPlannedUniformBlockBytes / block);
+    per_draw = resolve_per_draw(per_draw, co, bake.header);
     const RunResult base = run(bake, co);
     per_draw = std::min(per_draw, base.model.clusters);
     const std::uint32_t* t = bake.mesh.triangle_indices();

@@ -9,6 +9,7 @@
 #include <limits>
 #include <utility>
 
+#include "host/cpca/coherence.h"
 #include "host/io/atomic_file.h"
 #include "host/io/binary_format.h"
 #include "host/core/error.h"
@@ -16,7 +17,8 @@
 
 // Note: this file does not call into host/cpca/cpca.cpp (reconstruct, to_string(Method)): the
 // reconstruction x~_p = x_0 + sum_i w_p^i x_i is computed inline from the Model fields, and the
-// method is stored as its enum value. Only the types of host/cpca/cpca.h are used.
+// method is stored as its enum value. Only the types of host/cpca/cpca.h are used, and
+// cpca::overdraw (host/cpca/coherence.h) for the overdraw before coherence.
 
 namespace prt {
 
@@ -363,17 +365,9 @@ void check_consistent(const char* who, const CpcaFile& f) {
     throw InternalError(w + ": " + p);
 }
 
-// Mean distinct clusters per triangle of the file's model (host/cpca/coherence.h overdraw,
-// computed here so that prt_io needs no prt_cpca code); ids and indices already checked.
+// Mean distinct clusters per triangle of the file's model (ids and indices already checked).
 double model_overdraw(const CpcaFile& f) {
-  const std::vector<std::uint32_t>& a = f.model.assignment;
-  std::size_t distinct = 0;
-  for (const auto& v : f.mesh.triangles) {
-    const std::uint32_t x = a[v[0]], y = a[v[1]], z = a[v[2]];
-    distinct += 1 + (y != x) + (z != x && z != y);
-  }
-  const std::size_t t = f.mesh.triangles.size();
-  return t ? static_cast<double>(distinct) / static_cast<double>(t) : 1.0;
+  return cpca::overdraw(f.model.assignment, f.mesh.triangle_indices(), f.mesh.triangles.size());
 }
 
 // Options as a JSON object (no JSON library in prt_io; every value is a number, a bool or one
