@@ -240,4 +240,51 @@ typedef struct PrtRayHit {
 #define PRT_ROT_MINUS_FIRST (PRT_ROT_ROWS + 1)
 #define PRT_ROT_COLUMNS (2 * (PRT_ROT_ROWS + 1))
 
+/* ---- The dipole gather (dipole.cl and its twin, host/cl/dipole_kernel.cpp) ---- */
+
+/* OUT = e^X in float without a library exp (whose rounding differs between the host's libm and
+ * a device compiler's builtins): Cody-Waite reduction X = k ln2 + r with |r| <= ln2 / 2 (ln2
+ * split into 0.693359375, exact in 9 bits, and the rest), the degree-7 Taylor polynomial of e^r
+ * in Horner form (truncation r^8 / 8! < 6e-9, below float rounding), then LDEXP(p, k), exact.
+ * RINT and LDEXP are the language's round-half-even and ldexp (rint, ldexp in OpenCL C;
+ * std::rint, std::ldexp on the host). X below -87 gives 0 (e^-87 is near float's smallest
+ * normal); X must be below 88. Measured against std::exp in tests/cl/dipole_kernel_test.cpp. */
+#define PRT_EXP(X, OUT, RINT, LDEXP)                                                        \
+  do {                                                                                      \
+    const float prt_ex = (X);                                                               \
+    if (prt_ex < -87.0f) {                                                                  \
+      (OUT) = 0.0f;                                                                         \
+    } else {                                                                                \
+      const float prt_ek = RINT(prt_ex * 1.44269504088896341f);                             \
+      const float prt_er = (prt_ex - prt_ek * 0.693359375f) - prt_ek * -2.12194440e-4f;     \
+      float prt_ep = 1.98412698e-4f;                                                        \
+      prt_ep = prt_ep * prt_er + 1.38888889e-3f;                                            \
+      prt_ep = prt_ep * prt_er + 8.33333333e-3f;                                            \
+      prt_ep = prt_ep * prt_er + 4.16666667e-2f;                                            \
+      prt_ep = prt_ep * prt_er + 1.66666667e-1f;                                            \
+      prt_ep = prt_ep * prt_er + 0.5f;                                                      \
+      prt_ep = prt_ep * prt_er + 1.0f;                                                      \
+      prt_ep = prt_ep * prt_er + 1.0f;                                                      \
+      (OUT) = LDEXP(prt_ep, (int)prt_ek);                                                   \
+    }                                                                                       \
+  } while (0)
+
+/* The dipole profile of one channel at squared distance R2 (host/core/dipole.h, R_d(r)):
+ * OUT = A [ ZR (S dr + 1) e^(-S dr) / dr^3 + ZV (S dv + 1) e^(-S dv) / dv^3 ],
+ * dr = sqrt(R2 + ZR^2), dv = sqrt(R2 + ZV^2), A = alpha' / (4 pi), S = sigma_tr. */
+#define PRT_DIPOLE_PROFILE(R2, A, S, ZR, ZV, OUT, SQRT, RINT, LDEXP)                        \
+  do {                                                                                      \
+    const float prt_dr = SQRT((R2) + (ZR) * (ZR));                                          \
+    const float prt_dv = SQRT((R2) + (ZV) * (ZV));                                          \
+    float prt_er_, prt_ev_;                                                                 \
+    PRT_EXP(-(S) * prt_dr, prt_er_, RINT, LDEXP);                                           \
+    PRT_EXP(-(S) * prt_dv, prt_ev_, RINT, LDEXP);                                           \
+    (OUT) = (A) * ((ZR) * ((S) * prt_dr + 1.0f) * prt_er_ / (prt_dr * prt_dr * prt_dr) +    \
+                   (ZV) * ((S) * prt_dv + 1.0f) * prt_ev_ / (prt_dv * prt_dv * prt_dv));    \
+  } while (0)
+
+/* The gather's per-channel constants: float [PRT_DIPOLE_CHANNEL_FLOATS * 3], channel c at
+ * 4c: alpha' / (4 pi), sigma_tr, z_r, z_v. */
+#define PRT_DIPOLE_CHANNEL_FLOATS 4
+
 #endif /* PRT_KERNELS_PRT_SHARED_H */

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <numbers>
 
+#include "host/bake/subsurface.h"
 #include "host/cl/cl_runtime.h"
 #include "host/core/error.h"
 #include "host/core/parallel.h"
@@ -159,6 +160,7 @@ std::string options_json(const BakeOptions& o) {
       {"seed", o.seed},
       {"accumulate", to_string(o.accumulate)},
       {"up", std::string(1, o.up)}};
+  if (o.irradiance) j["irradiance"] = true;
   if (!o.vertex_rays.empty()) {
     const auto [lo, hi] = std::minmax_element(o.vertex_rays.begin(), o.vertex_rays.end());
     double sum = 0;
@@ -229,10 +231,11 @@ Shape shape_of(const BakeOptions& o) {
   // Incident transfer carries no BRDF of its own vertex (it is applied at render time), so its
   // direct term has no albedo; its bounce terms do (light reflected by the other vertices), so
   // with bounces and a coloured albedo it has three channels too.
+  const bool unit_direct = s.incident || (s.vectors && o.irradiance);
   const bool grey =
-      (s.incident && o.bounces == 0) || (albedo.x() == albedo.y() && albedo.y() == albedo.z());
+      (unit_direct && o.bounces == 0) || (albedo.x() == albedo.y() && albedo.y() == albedo.z());
   s.channels = grey ? 1 : 3;
-  s.direct_scale = s.incident ? Eigen::Vector3f::Ones() : albedo;
+  s.direct_scale = unit_direct ? Eigen::Vector3f::Ones() : albedo;
   s.bounce_scale = albedo;
   if (grey) {
     s.direct_scale.setConstant(s.direct_scale.x());
@@ -734,6 +737,10 @@ void validate_bake_options(const BakeOptions& o) {
   if (o.bounces < 0 || o.bounces > kMaxBounces)
     throw InputError::value("bounces", "must be between 0 and " + std::to_string(kMaxBounces) +
                                            ", got " + std::to_string(o.bounces));
+  if (o.material.medium) {
+    validate_medium(*o.material.medium);
+    check_subsurface_kind(o);
+  }
   if (vectors && is_glossy(o.material))
     throw InputError::value("kind",
                             "diffuse transfer vectors need material lambert; a glossy "
@@ -749,6 +756,7 @@ void validate_bake_options(const BakeOptions& o) {
 BakeFile bake(const Mesh& input, const BakeOptions& o, BakeStats* stats,
               const BakeProgress& progress) {
   validate_bake_options(o);
+  if (o.material.medium) return bake_subsurface(input, o, stats, progress);
   const auto t_start = Clock::now();
   if (input.positions.empty() || input.triangles.empty())
     throw InputError("mesh", "nothing to bake: the mesh has no triangles");

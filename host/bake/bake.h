@@ -79,6 +79,10 @@ struct BakeOptions {
   // The scene's up axis, recorded in the header (BakeHeader::up); the transfer does not depend
   // on it, the lighting every later command applies does.
   char up = 'z';
+  // Diffuse only: the direct term with unit albedo, so that the transfer is the irradiance over
+  // pi (interreflected off surfaces of the material's albedo), the subsurface bake's first pass
+  // (host/bake/subsurface.h). The albedo then scales the bounces only.
+  bool irradiance = false;
 };
 
 // Most distinct per-vertex ray counts of one bake (each level has its own tables per worker:
@@ -88,7 +92,8 @@ inline constexpr std::size_t kMaxRayLevels = 32;
 // Throws InputError::value("option", problem) for an impossible combination: order out of
 // [1, 32] (vectors) or [1, 10] (matrices), exit order out of [1, 10], rays < 1, bounces < 0 or
 // > 16, a glossy material with --kind diffuse, a non-finite or out-of-[0,1] albedo, an up axis
-// other than x, y, z (InputError::value("up", ...)).
+// other than x, y, z (InputError::value("up", ...)); for a subsurface material an invalid medium
+// and a kind it does not allow (host/bake/subsurface.h).
 void validate_bake_options(const BakeOptions& options);
 
 struct BakeDeviceStats {
@@ -127,6 +132,7 @@ using BakeProgress = std::function<void(std::size_t done, std::size_t total, int
 // frames' degeneracy rule are relative to the mesh's size (host/rays/ray_caster.h,
 // host/mesh/mesh_validate.h); degenerate and sliver triangles are valid input
 // (tests/bake/bake_test.cpp BakeExtremes).
+// A material with a medium is baked by bake_subsurface (host/bake/subsurface.h).
 BakeFile bake(const Mesh& mesh, const BakeOptions& options, BakeStats* stats = nullptr,
               const BakeProgress& progress = {});
 

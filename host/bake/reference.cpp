@@ -410,13 +410,139 @@ void run(const Mesh& input, const std::vector<std::uint32_t>& vertices,
   }
 }
 
+// A subsurface material (host/core/dipole.h, the bake's model in host/bake/subsurface.h), by
+// brute force: the irradiance over pi at every vertex E_j (this reference with Lambert of albedo
+// R_d, divided by R_d: its bounces carry R_d, the direct term none), at
+// kSubsurfacePointSampleShare of the paths (each vertex's radiance sums hundreds of points,
+// whose independent noises average), then at each asked vertex p, per channel,
+//   L = disk(R_p) E_p + sum over every other vertex j of R_d(|p - x_j|) A_j E_j
+// (A_j a third of its triangles' area, R_p = sqrt(A_p / pi), in double, no tree and no
+// cut-off), zero for a view at or below p's horizon; with a glossy layer, F0 times the
+// layer's own reference (unit albedo, direct light) plus (1 - F0) L. Standard errors
+// propagate: the sum's variance is sum w_j^2 var(E_j) (independent points), plus the layer's.
+constexpr std::size_t kSubsurfacePointSampleShare = 16;
+constexpr std::size_t kMinSubsurfacePointSamples = 16;
+
+void run_subsurface(const Mesh& mesh, const std::vector<std::uint32_t>& vertices,
+                    const std::vector<Eigen::Vector3d>& views, const Environment& first,
+                    const std::vector<const Environment*>& others, const ReferenceOptions& o,
+                    std::vector<ReferenceResult>& out) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const Medium& medium = *o.material.medium;
+  validate_medium(medium);
+  const Eigen::Vector3d rd = total_diffuse_reflectance(medium);
+  {
+    ReferenceOptions layer_only = o;
+    layer_only.material.medium.reset();
+    validate(mesh, vertices, views, first, layer_only);
+  }
+  const std::size_t V = mesh.positions.size();
+  // Irradiance at every vertex, along its normal (a Lambert surface's radiance is the same
+  // towards every view above its horizon).
+  ReferenceOptions io = o;
+  io.material = Material();
+  io.material.albedo = rd.cast<float>();
+  io.samples = std::max(kMinSubsurfacePointSamples, o.samples / kSubsurfacePointSampleShare);
+  std::vector<std::uint32_t> all(V);
+  for (std::size_t v = 0; v < V; ++v) all[v] = static_cast<std::uint32_t>(v);
+  std::vector<ReferenceResult> irr;
+  run(mesh, all, {}, first, others, io, irr);
+  for (ReferenceResult& r : irr)
+    for (std::size_t v = 0; v < V; ++v)
+      for (int c = 0; c < 3; ++c) {
+        const double k = rd[c] > 0 ? 1 / rd[c] : 0.0;
+        r.radiance[v][c] *= k;
+        r.std_error[v][c] *= k;
+      }
+  std::vector<double> area(V, 0.0);
+  for (const auto& t : mesh.triangles) {
+    const Eigen::Vector3d a = mesh.positions[t[0]].cast<double>();
+    const double third = (mesh.positions[t[1]].cast<double>() - a)
+                             .cross(mesh.positions[t[2]].cast<double>() - a)
+                             .norm() /
+                         6.0;
+    for (int i = 0; i < 3; ++i) area[t[i]] += third;
+  }
+  Dipole d[3];
+  for (int c = 0; c < 3; ++c) d[c] = make_dipole(medium, c);
+  const bool layer = o.material.kind != Material::Kind::Lambert;
+  const double f0 = layer ? normal_fresnel_reflectance(medium.eta) : 0.0;
+  std::vector<ReferenceResult> top;
+  if (layer) {
+    ReferenceOptions lo = o;
+    lo.material.medium.reset();
+    lo.material.albedo = Eigen::Vector3f::Ones();
+    lo.bounces = 0;
+    run(mesh, vertices, views, first, others, lo, top);
+  }
+  const std::size_t E = vertices.size();
+  out.assign(irr.size(), ReferenceResult{});
+  for (std::size_t q = 0; q < out.size(); ++q) {
+    out[q].radiance.assign(E, Eigen::Vector3d::Zero());
+    out[q].std_error.assign(E, Eigen::Vector3d::Zero());
+  }
+  const unsigned threads = o.threads > 0 ? static_cast<unsigned>(o.threads) : 0u;
+  parallel_for(
+      E,
+      [&](std::size_t i, unsigned) {
+        const std::uint32_t p = vertices[i];
+        const Eigen::Vector3d view = views.empty()
+                                         ? mesh.normals[p].cast<double>().normalized()
+                                         : (views.size() == 1 ? views[0] : views[i]).normalized();
+        const bool above = view.dot(mesh.normals[p].cast<double>()) > 0;
+        const Eigen::Vector3d x = mesh.positions[p].cast<double>();
+        std::vector<Eigen::Vector3d> sum(out.size(), Eigen::Vector3d::Zero()),
+            var(out.size(), Eigen::Vector3d::Zero());
+        if (above)
+          for (std::size_t j = 0; j < V; ++j) {
+            Eigen::Vector3d w;
+            const double r = (mesh.positions[j].cast<double>() - x).norm();
+            for (int c = 0; c < 3; ++c)
+              w[c] = j == p ? d[c].disk(std::sqrt(area[p] / std::numbers::pi))
+                            : d[c].profile(r) * area[j];
+            for (std::size_t q = 0; q < out.size(); ++q) {
+              sum[q] += w.cwiseProduct(irr[q].radiance[j]);
+              var[q] += w.cwiseProduct(irr[q].std_error[j]).cwiseAbs2();
+            }
+          }
+        for (std::size_t q = 0; q < out.size(); ++q) {
+          Eigen::Vector3d L = (1 - f0) * sum[q];
+          Eigen::Vector3d v2 = (1 - f0) * (1 - f0) * var[q];
+          if (layer) {
+            L += f0 * top[q].radiance[i];
+            v2 += (f0 * top[q].std_error[i]).cwiseAbs2();
+          }
+          out[q].radiance[i] = L;
+          out[q].std_error[i] = v2.cwiseSqrt();
+        }
+      },
+      threads);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  for (std::size_t q = 0; q < out.size(); ++q) {
+    out[q].rays = irr[q].rays + (layer ? top[q].rays : 0);
+    out[q].seconds = seconds;
+  }
+}
+
+// run, or run_subsurface for a material with a medium.
+void run_any(const Mesh& mesh, const std::vector<std::uint32_t>& vertices,
+             const std::vector<Eigen::Vector3d>& views, const Environment& first,
+             const std::vector<const Environment*>& others, const ReferenceOptions& o,
+             std::vector<ReferenceResult>& out) {
+  if (o.material.medium)
+    run_subsurface(mesh, vertices, views, first, others, o, out);
+  else
+    run(mesh, vertices, views, first, others, o, out);
+}
+
 }  // namespace
 
 ReferenceResult reference_radiance(const Mesh& mesh, const std::vector<std::uint32_t>& vertices,
                                    const std::vector<Eigen::Vector3d>& views,
                                    const Environment& env, const ReferenceOptions& o) {
   std::vector<ReferenceResult> out;
-  run(mesh, vertices, views, env, {}, o, out);
+  run_any(mesh, vertices, views, env, {}, o, out);
   return std::move(out[0]);
 }
 
@@ -425,7 +551,7 @@ ReferencePair reference_radiance_pair(const Mesh& mesh, const std::vector<std::u
                                       const Environment& first, const Environment& second,
                                       const ReferenceOptions& o) {
   std::vector<ReferenceResult> out;
-  run(mesh, vertices, views, first, {&second}, o, out);
+  run_any(mesh, vertices, views, first, {&second}, o, out);
   return {std::move(out[0]), std::move(out[1]), std::move(out[2])};
 }
 
@@ -437,7 +563,7 @@ ReferenceSet reference_radiance_set(const Mesh& mesh, const std::vector<std::uin
   std::vector<const Environment*> ptrs;
   for (const Environment& e : others) ptrs.push_back(&e);
   std::vector<ReferenceResult> out;
-  run(mesh, vertices, views, first, ptrs, o, out);
+  run_any(mesh, vertices, views, first, ptrs, o, out);
   ReferenceSet set;
   set.first = std::move(out[0]);
   for (std::size_t j = 0; j < others.size(); ++j) {

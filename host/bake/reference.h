@@ -74,6 +74,10 @@
 // Carlo, independent paths; no quasi-random points, so the error bar is valid for any integrand
 // whose per-path values have a finite variance, which env sampling gives a map's sun).
 //
+// SUBSURFACE (a material with a medium, host/core/dipole.h): the dipole model by brute force
+// over every vertex, from this integrator's own irradiance at each (reference.cpp
+// run_subsurface has the formula and the sample counts).
+//
 // DETERMINISM: the random streams of a (vertex, view) pair are seeded by a hash of (seed,
 // vertex index, the bit patterns of the normalised view in double, the index of the chunk of
 // 4096 paths), so results do not depend on the thread count, on the order of the list, or on

@@ -2,6 +2,7 @@
 # CPU twins.
 add_library(prt_cl STATIC
   cl_runtime.cpp
+  dipole_kernel.cpp
   sh_kernel.cpp
   transfer_checks.cpp
   transfer_kernels.cpp

@@ -9,6 +9,7 @@ add_executable(prt
   cmd_bake.cpp
   cmd_info.cpp
   cmd_bench.cpp
+  cmd_bench_subsurface.cpp
   cmd_compress.cpp
   cmd_render.cpp
   render_options.cpp

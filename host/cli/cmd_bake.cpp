@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -12,6 +13,7 @@
 #include <vector>
 
 #include "host/bake/bake.h"
+#include "host/bake/subsurface.h"
 #include "host/io/atomic_file.h"
 #include "host/io/vertex_rays.h"
 #include "host/io/bake_file.h"
@@ -58,7 +60,9 @@ Eigen::Vector3f parse_albedo(const std::string& text) {
 // A progress bar on stderr: redrawn in place on a terminal, a line per 10% otherwise.
 class ProgressBar {
  public:
-  explicit ProgressBar(bool enabled) : enabled_(enabled), tty_(isatty(2) != 0) {}
+  // `gather_last`: the last pass is the subsurface dipole gather (host/bake/subsurface.h).
+  ProgressBar(bool enabled, bool gather_last)
+      : enabled_(enabled), tty_(isatty(2) != 0), gather_last_(gather_last) {}
   void update(std::size_t done, std::size_t total, int pass, int passes, std::uint64_t rays) {
     if (!enabled_) return;
     const double t = std::chrono::duration<double>(Clock::now() - start_).count();
@@ -71,7 +75,8 @@ class ProgressBar {
     const int fill = static_cast<int>(frac * kWidth);
     std::fprintf(stderr, "%s[%-*s] %s %d/%d %zu/%zu vertices, %.2f Mrays/s, %.0f s left%s",
                  tty_ ? "\r" : "", kWidth, std::string(fill, '=').c_str(),
-                 pass == 0 ? "direct" : "bounce", pass, passes - 1, done, total,
+                 pass == 0 ? "direct" : (gather_last_ && pass == passes - 1 ? "dipole" : "bounce"),
+                 pass, passes - 1, done, total,
                  t > 0 ? static_cast<double>(rays) / t * 1e-6 : 0.0, eta, tty_ ? "" : "\n");
   }
   void finish() {
@@ -80,7 +85,7 @@ class ProgressBar {
 
  private:
   using Clock = std::chrono::steady_clock;
-  bool enabled_, tty_;
+  bool enabled_, tty_, gather_last_;
   int last_decile_ = -1;
   Clock::time_point start_ = Clock::now();
 };
@@ -94,6 +99,7 @@ struct BakeCommandOptions {
   bool shadows = true, json = false, quiet = false, automatic = false, uniform_rays = false,
        keep_uncompressed = false, no_check = false;
   double target_error = 0.02;
+  double scale = 1.0;  // scene units per millimetre, for subsurface presets
   std::string env, accumulate = "float", vertex_rays, up = "z", window = "none";
 };
 
@@ -116,6 +122,7 @@ class BakeCommand {
   void load();
   void plan();
   void warn_lobe();
+  void check_medium_scale();
   void check(const BakeFile& baked, const cpca::Model* model, double predicted, double pending);
   void compress_to_cpca(const BakeFile& file);
   void print(const BakeFile& file, const BakeStats& stats) const;
@@ -137,6 +144,7 @@ class BakeCommand {
   std::uint64_t pilot_rays_ = 0;
   double plan_s_ = 0, compress_s_ = 0, prep_s_ = 0;
   AutoPlan plan_;
+  std::optional<AutoChoice> medium_choice_;  // --auto's Lambert for a sub-vertex medium
   lighting::Environment env_;
 };
 
@@ -174,7 +182,15 @@ void BakeCommand::options(const CLI::App& cmd) {
   BakeOptions& bo = bo_;
   bo = o->bake;
   bo.shadows = o->shadows;
-  bo.material = parse_material(o->material, parse_albedo(o->albedo));
+  const bool subsurface = o->material.rfind("subsurface", 0) == 0;
+  if (subsurface && cmd.count("--albedo") > 0)
+    throw InputError("--albedo", "does not apply to a subsurface material: its colour follows "
+                                 "from its coefficients (docs/subsurface.md)");
+  if (!subsurface && cmd.count("--scale") > 0)
+    throw InputError("--scale", "converts subsurface presets (--material subsurface:PRESET) and "
+                                "nothing else");
+  bo.material = parse_material(
+      o->material, subsurface ? Eigen::Vector3f::Ones() : parse_albedo(o->albedo), o->scale);
   bo.kind = parse_transfer_kind(o->kind);
   bo.projection = parse_projection(o->projection);
   bo.accumulate = parse_accumulation(o->accumulate);
@@ -203,8 +219,34 @@ void BakeCommand::load() {
   if (!mesh_.has_frames()) compute_frames(mesh_);
   const std::string w = orientation_warning(check_orientation(mesh_), o_.mesh);
   if (!w.empty()) warn(w);
+  if (bo_.material.medium) check_medium_scale();
   if (!o_.vertex_rays.empty())
     bo_.vertex_rays = read_vertex_rays(o_.vertex_rays, mesh_.positions.size());
+}
+
+// A subsurface medium far finer than the mesh is Lambert (--auto bakes it so, and says why);
+// one far coarser than the mesh is warned about (host/bake/subsurface.h classify_medium_scale).
+void BakeCommand::check_medium_scale() {
+  Eigen::Vector3f lo = mesh_.positions[0], hi = lo;
+  for (const auto& p : mesh_.positions) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  std::string why;
+  const MediumScale m = classify_medium_scale(*bo_.material.medium, mean_edge_length(mesh_),
+                                              double((hi - lo).norm()), &why);
+  if (m == MediumScale::Resolved) return;
+  if (m == MediumScale::BelowVertexSpacing && o_.automatic &&
+      bo_.material.kind == Material::Kind::Lambert) {
+    const Eigen::Vector3f rd = bo_.material.albedo;
+    bo_.material = Material();
+    bo_.material.albedo = rd;
+    char value[96];
+    std::snprintf(value, sizeof value, "lambert, albedo %.4g,%.4g,%.4g", rd.x(), rd.y(), rd.z());
+    medium_choice_ = AutoChoice{"--material", value, why};
+    return;
+  }
+  warn("--material: " + why);
 }
 
 // --auto: the plan (host/pipeline/bake_auto.h) replaces the options; its choices and parts go
@@ -213,9 +255,27 @@ void BakeCommand::plan() {
   if (!mesh_.has_frames()) compute_frames(mesh_);
   env_ = o_.env.empty() ? lighting::builtin_environment() : lighting::load_environment(o_.env);
   const auto t_plan = std::chrono::steady_clock::now();
+  // A subsurface medium is planned as what it blurs: the Lambert surface of albedo R_d (or its
+  // glossy layer, for exit matrices), whose orders and rays resolve the irradiance the dipole
+  // then spreads (docs/subsurface.md); the medium is put back for the bake.
+  const Material material = bo_.material;
+  if (material.medium) {
+    bo_.material.medium.reset();
+    if (material.kind != Material::Kind::Lambert) bo_.material.albedo.setOnes();
+  }
   plan_ = plan_auto_bake(mesh_, bo_, o_.target_error, env_, !o_.uniform_rays, window_);
   plan_s_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_plan).count();
   bo_ = plan_.options;
+  if (material.medium) {
+    bo_.material = material;
+    if (material.kind == Material::Kind::Lambert) {
+      bo_.kind = TransferKind::Diffuse;
+      bo_.exit_order = 0;
+    } else if (bo_.kind != TransferKind::Exit) {
+      bo_.kind = TransferKind::Exit;
+    }
+  }
+  if (medium_choice_) plan_.choices.insert(plan_.choices.begin(), *medium_choice_);
   validate_bake_options(bo_);
   pilot_rays_ = plan_.pilot_rays;
   nlohmann::json choices = nlohmann::json::array();
@@ -396,7 +456,7 @@ void BakeCommand::run() {
   if (o_.automatic) plan();
   prep_s_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
   warn_lobe();
-  ProgressBar bar(!o_.quiet);
+  ProgressBar bar(!o_.quiet, bo_.material.medium.has_value());
   BakeStats stats;
   BakeFile file = bake(mesh_, bo_, &stats,
                        [&](std::size_t done, std::size_t total, int pass, int passes,
@@ -501,7 +561,13 @@ void register_bake(CLI::App& app) {
   cmd->add_option("--rays", o->bake.rays, "Rays per vertex")->capture_default_str();
   cmd->add_option("--bounces", o->bake.bounces, "Interreflection bounces")->capture_default_str();
   cmd->add_option("--material", o->material,
-                  "lambert, phong:EXPONENT, ward:ALPHA or ward:ALPHA_X,ALPHA_Y")
+                  "lambert, phong:EXPONENT, ward:ALPHA, ward:ALPHA_X,ALPHA_Y, or "
+                  "subsurface:PRESET|SIGMA_S,SIGMA_A,ETA|SR,SG,SB,AR,AG,AB,ETA[+phong:N|+ward:A] "
+                  "(presets: apple, chicken1, chicken2, cream, ketchup, marble, potato, "
+                  "skimmilk, skin (skin1), skin2, wholemilk; docs/subsurface.md)")
+      ->capture_default_str();
+  cmd->add_option("--scale", o->scale,
+                  "Scene units per millimetre, for a subsurface preset's mm^-1 coefficients")
       ->capture_default_str();
   cmd->add_option("--albedo", o->albedo, "RGB reflectance R,G,B in [0, 1] (or one value)")
       ->capture_default_str();

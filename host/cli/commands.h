@@ -32,6 +32,8 @@ void register_bench_coherence(CLI::App& bench);
 void register_bench_render(CLI::App& bench);
 // prt bench tradeoff (host/cli/cmd_tradeoff.cpp), registered under `bench` by register_bench.
 void register_bench_tradeoff(CLI::App& bench);
+// prt bench subsurface (host/cli/cmd_bench_subsurface.cpp), registered under `bench`.
+void register_bench_subsurface(CLI::App& bench);
 
 // Prints a JSON document to stdout (two-space indent, trailing newline).
 void print_json(const nlohmann::json& j);

@@ -10,6 +10,7 @@ add_library(prt_core STATIC
   sh_check.cpp
   sampling.cpp
   brdf.cpp
+  dipole.cpp
   brdf_sampling.cpp
   exit_kernel.cpp
   transfer.cpp

@@ -4,6 +4,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstddef>
@@ -31,7 +32,9 @@ constexpr double kPi = std::numbers::pi;
 // ---- Parsing --------------------------------------------------------------------------------
 
 constexpr const char* kMaterialForms =
-    "accepted forms: lambert, phong:EXPONENT, ward:ALPHA, ward:ALPHA_X,ALPHA_Y";
+    "accepted forms: lambert, phong:EXPONENT, ward:ALPHA, ward:ALPHA_X,ALPHA_Y, "
+    "subsurface:PRESET, subsurface:SIGMA_S,SIGMA_A,ETA, subsurface:SR,SG,SB,AR,AG,AB,ETA, "
+    "each subsurface form optionally +phong:EXPONENT or +ward:...";
 
 // The shortest decimal text that reads back to the same double (std::to_chars), so that
 // parse_material(to_string(m)) reproduces m exactly.
@@ -582,7 +585,79 @@ int mirror_y_sign(int m) { return m >= 0 ? 1 : -1; }
 
 }  // namespace
 
-Material parse_material(const std::string& spec, const Eigen::Vector3f& albedo) {
+namespace {
+
+// The medium of "subsurface:PARAMS" (PARAMS without the layer).
+Medium parse_medium(const std::string& spec, std::string_view params, double units_per_mm) {
+  if (params.empty()) material_error(spec, "missing subsurface PRESET or coefficients");
+  const bool named = std::isalpha(static_cast<unsigned char>(params.front())) != 0;
+  if (named) return preset_medium(std::string(params), units_per_mm);
+  if (units_per_mm != 1.0)
+    throw InputError::value("scale", "converts a subsurface preset's mm^-1 coefficients; '" +
+                                         spec + "' gives its coefficients in inverse scene units "
+                                         "already (drop --scale, or use a preset)");
+  std::vector<double> v;
+  std::size_t at = 0;
+  while (true) {
+    const std::size_t comma = params.find(',', at);
+    const std::string_view item = params.substr(at, comma == std::string_view::npos
+                                                        ? std::string_view::npos
+                                                        : comma - at);
+    double x = 0;
+    const auto [ptr, ec] = std::from_chars(item.data(), item.data() + item.size(), x);
+    if (item.empty() || ec != std::errc() || ptr != item.data() + item.size() || !std::isfinite(x))
+      material_error(spec, "subsurface parameter '" + std::string(item) +
+                               "' is not a finite number");
+    v.push_back(x);
+    if (comma == std::string_view::npos) break;
+    at = comma + 1;
+  }
+  Medium m;
+  if (v.size() == 3) {
+    m.sigma_s.setConstant(v[0]);
+    m.sigma_a.setConstant(v[1]);
+    m.eta = v[2];
+  } else if (v.size() == 7) {
+    m.sigma_s = Eigen::Vector3d(v[0], v[1], v[2]);
+    m.sigma_a = Eigen::Vector3d(v[3], v[4], v[5]);
+    m.eta = v[6];
+  } else {
+    material_error(spec, "subsurface takes a PRESET, 3 numbers (SIGMA_S,SIGMA_A,ETA) or 7 "
+                         "(SR,SG,SB,AR,AG,AB,ETA), got " + std::to_string(v.size()) + " numbers");
+  }
+  validate_medium(m);
+  return m;
+}
+
+}  // namespace
+
+Material parse_material(const std::string& spec, const Eigen::Vector3f& albedo,
+                        double units_per_mm) {
+  if (!std::isfinite(units_per_mm) || units_per_mm <= 0)
+    throw InputError::value("scale", "scene units per millimetre must be finite and > 0, got " +
+                                         shortest(units_per_mm));
+  if (spec.rfind("subsurface", 0) == 0 && (spec.size() == 10 || spec[10] == ':')) {
+    const std::size_t plus = spec.find('+');
+    const std::string head = spec.substr(0, plus);
+    const std::string_view params =
+        head.size() > 11 ? std::string_view(head).substr(11) : std::string_view();
+    const Medium medium = parse_medium(spec, params, units_per_mm);
+    const Eigen::Vector3f rd = total_diffuse_reflectance(medium).cast<float>();
+    if (albedo != Eigen::Vector3f::Ones() && albedo != rd)
+      throw InputError::value("albedo", "does not apply to a subsurface material: its "
+                                        "reflectance follows from its coefficients");
+    Material m;
+    if (plus != std::string::npos) {
+      const std::string layer = spec.substr(plus + 1);
+      if (layer.rfind("phong", 0) != 0 && layer.rfind("ward", 0) != 0)
+        material_error(spec, "a subsurface layer is +phong:EXPONENT or +ward:..., got '+" +
+                                 layer + "'");
+      m = parse_material(layer, Eigen::Vector3f::Ones());
+    }
+    m.albedo = rd;
+    m.medium = medium;
+    return m;
+  }
   for (int c = 0; c < 3; ++c) {
     const float a = albedo(c);
     if (!(a >= 0.0f && a <= 1.0f)) {
@@ -636,6 +711,24 @@ Material parse_material(const std::string& spec, const Eigen::Vector3f& albedo) 
 }
 
 std::string to_string(const Material& material) {
+  if (material.medium) {
+    const Medium& m = *material.medium;
+    std::string out = "subsurface:";
+    const auto grey = [](const Eigen::Vector3d& x) { return x[0] == x[1] && x[1] == x[2]; };
+    if (grey(m.sigma_s) && grey(m.sigma_a)) {
+      out += shortest(m.sigma_s[0]) + "," + shortest(m.sigma_a[0]);
+    } else {
+      for (int c = 0; c < 3; ++c) out += shortest(m.sigma_s[c]) + ",";
+      for (int c = 0; c < 3; ++c) out += shortest(m.sigma_a[c]) + (c < 2 ? "," : "");
+    }
+    out += "," + shortest(m.eta);
+    if (material.kind != Material::Kind::Lambert) {
+      Material layer = material;
+      layer.medium.reset();
+      out += "+" + to_string(layer);
+    }
+    return out;
+  }
   switch (material.kind) {
     case Material::Kind::Lambert: return "lambert";
     case Material::Kind::Phong: return "phong:" + shortest(material.exponent);

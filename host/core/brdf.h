@@ -10,7 +10,10 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <optional>
 #include <string>
+
+#include "host/core/dipole.h"
 
 namespace prt {
 
@@ -22,6 +25,13 @@ struct Material {
                                     // (+y), each in [kMinWardAlpha, kMaxWardAlpha]
   Eigen::Vector3f albedo{1, 1, 1};  // RGB reflectance scale of the BRDF below, each in [0, 1];
                                     // every function here uses unit albedo, the bake scales
+  // A subsurface material (docs/subsurface.md): the medium under the surface, whose dipole
+  // light is view independent. `kind` is then the surface layer above it: Lambert for none
+  // (the material is the medium alone, baked as transfer vectors), Phong or Ward for a glossy
+  // layer of weight F0 = normal_fresnel_reflectance(eta) over (1 - F0) times the medium (exit
+  // matrices). albedo is the medium's total_diffuse_reflectance, the reflectance its bounce
+  // light carries. Every BRDF function below sees the layer only.
+  std::optional<Medium> medium;
 };
 
 // Parameter limits. A Phong lobe of exponent 1e6 is 1e-3 rad wide (1/sqrt(n)), as is a Ward lobe
@@ -40,7 +50,18 @@ inline constexpr double kMaxWardAlpha = 1.0;
 // unknown name, a missing, extra, non-numeric, non-finite, zero, negative or out-of-range
 // parameter; the message quotes the spec and lists the accepted forms. Throws
 // InputError::value("albedo", ...) when a component of albedo is outside [0, 1] (or NaN).
-Material parse_material(const std::string& spec, const Eigen::Vector3f& albedo);
+//
+// Subsurface (docs/subsurface.md): "subsurface:PRESET", "subsurface:SIGMA_S,SIGMA_A,ETA" (grey)
+// or "subsurface:SR,SG,SB,AR,AG,AB,ETA" (coefficients in inverse scene units), each optionally
+// followed by "+phong:EXPONENT" or "+ward:..." for a glossy surface layer. A preset's
+// coefficients are in mm^-1 and divided by units_per_mm (scene units per millimetre); explicit
+// coefficients take no scale: units_per_mm other than 1 with them throws
+// InputError::value("scale", ...), as does a units_per_mm that is not finite and > 0. The
+// medium must be valid (validate_medium). `albedo` must be (1, 1, 1) or the medium's own
+// total diffuse reflectance (what to_string's output reads back with), else
+// InputError::value("albedo", ...): the medium's coefficients set its colour.
+Material parse_material(const std::string& spec, const Eigen::Vector3f& albedo,
+                        double units_per_mm = 1.0);
 
 // The spec parse_material accepts, with the shortest decimal that reads back to the same
 // double: parse_material(to_string(m), m.albedo) reproduces m exactly.

@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <iostream>
 #include <memory>
 #include <numbers>
 #include <random>
@@ -22,6 +23,7 @@
 
 #include "host/bake/bake.h"
 #include "host/core/brdf.h"
+#include "host/core/dipole.h"
 #include "host/lighting/env_distribution.h"
 #include "host/mesh/mesh_frames.h"
 #include "host/mesh/mesh_gen.h"
@@ -491,6 +493,58 @@ TEST(Reference, AgreesWithTheDiffuseBakeUnderBandLimitedLight) {
             << "bounces " << bounces << " vertex " << vs[i] << " channel " << c;
       }
   }
+}
+
+// The subsurface reference (the dipole summed by brute force over every vertex, from the
+// reference's own irradiance) against the subsurface bake (its tree and cut-off, from the bake's
+// irradiance transfer) under band-limited light, where the projection is exact: they differ by
+// the tree (0.2%, tests/bake/subsurface_test.cpp), the bake's sampling, and the reference's
+// noise, which its error bars carry. Measured: worst relative difference 2.2% (4096 paths, 1/16
+// of them per point), inside 5 standard errors plus 1%.
+TEST(Reference, SubsurfaceAgreesWithTheSubsurfaceBake) {
+  setenv("POCL_DEVICES", "pthread", 0);
+  const Mesh sphere = with_frames(make_sphere(3));
+  constexpr int kOrder = 3;
+  Eigen::MatrixX3d light = Eigen::MatrixX3d::Zero(9, 3);
+  light.row(0).setConstant(2.0 * std::sqrt(std::numbers::pi));
+  light(sh::index(1, 0), 0) = 1.5;   // brighter above, red
+  light(sh::index(1, 1), 1) = -1.0;  // towards -x, green
+  light(sh::index(2, 0), 2) = 0.8;
+  const Environment env = sh_environment(kOrder, light);
+  Medium m;
+  m.sigma_s = Eigen::Vector3d(7, 9, 10);
+  m.sigma_a = Eigen::Vector3d(0.3, 1.5, 4);
+  BakeOptions bo;
+  bo.order = kOrder;
+  bo.rays = 1024;
+  bo.device = "pthread";
+  bo.material.medium = m;
+  bo.material.albedo = total_diffuse_reflectance(m).cast<float>();
+  const BakeFile baked = bake(sphere, bo);
+  ASSERT_EQ(baked.header.channels, 3u);
+  std::vector<std::uint32_t> vs;
+  for (std::uint32_t v = 0; v < sphere.positions.size(); v += 20) vs.push_back(v);
+  ReferenceOptions ro;
+  ro.material = bo.material;
+  ro.samples = 4096;
+  const ReferenceResult r = reference_radiance(sphere, vs, {}, env, ro);
+  double worst = 0;
+  for (std::size_t i = 0; i < vs.size(); ++i)
+    for (int c = 0; c < 3; ++c) {
+      double prt = 0;
+      for (int j = 0; j < 9; ++j)
+        prt += baked.transfer[(vs[i] * 3 + static_cast<std::size_t>(c)) * 9 +
+                              static_cast<std::size_t>(j)] *
+               light(j, c);
+      // The bake's tree and sampling: 1% of the value.
+      constexpr double kBakeRelTol = 0.01;
+      EXPECT_NEAR(r.radiance[i][c], prt, kSigmas * r.std_error[i][c] + kBakeRelTol * prt)
+          << "vertex " << vs[i] << " channel " << c;
+      EXPECT_GT(r.std_error[i][c], 0.0);
+      worst = std::max(worst, std::abs(r.radiance[i][c] - prt) / prt);
+    }
+  std::cout << "[ measure  ] subsurface reference vs bake: worst relative difference " << worst
+            << "\n";
 }
 
 TEST(Reference, ShEnvironmentReconstructsTheCoefficients) {

@@ -459,6 +459,73 @@ TEST(CliBake, ImpossibleOptionsNameTheOption) {
   EXPECT_FALSE(fs::exists(out));
 }
 
+TEST(CliSubsurface, BakesAPresetAndRecordsTheMedium) {
+  const std::string mesh = generated("sphere");
+  const std::string out = (tmp_dir() / "marble.prtb").string();
+  // The unit sphere as a 200 mm ball: 0.01 units per mm.
+  const Result r = run("bake " + mesh + " -o " + out +
+                       " --material subsurface:marble --scale 0.01 --order 3 --rays 32 "
+                       "--device pthread");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.err.find("dipole"), std::string::npos) << r.err;  // the gather's progress
+  const auto info = parse(run("info " + out + " --json"));
+  const std::string dump = info.dump();
+  EXPECT_NE(dump.find("subsurface:219,262,300,0.21"), std::string::npos) << dump;
+  EXPECT_NE(dump.find("\"channels\":3"), std::string::npos) << dump;
+}
+
+TEST(CliSubsurface, BadInputNamesTheOptionAndWritesNothing) {
+  const std::string mesh = generated("sphere");
+  const std::string out = (tmp_dir() / "never_ss.prtb").string();
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"--material subsurface:jade", "--material: unknown subsurface preset 'jade'"},
+      {"--material subsurface:marble --scale 0", "--scale"},
+      {"--material subsurface:marble --scale nan", "--scale"},
+      {"--material subsurface:1,-1,1.3", "sigma_a (red) must be finite and > 0, got -1"},
+      {"--material subsurface:0,1,1.3", "sigma_s' (red) must be finite and > 0, got 0"},
+      {"--material subsurface:1,0.1,1", "eta must be in (1, 3], got 1"},
+      {"--material subsurface:1,0.1,3.5", "got 3.5"},
+      {"--material subsurface:marble --albedo 0.5", "--albedo"},
+      {"--material lambert --scale 2", "--scale"},
+      {"--material subsurface:1,0.1,1.3 --scale 2", "--scale"},
+      {"--material subsurface:marble --kind incident", "--kind"},
+      {"--material subsurface:marble+phong:8", "--kind"},
+      {"--material subsurface:marble --kind exit", "--kind"}};
+  for (const auto& [args, needle] : cases) {
+    const Result r = run("bake " + mesh + " -o " + out + " --quiet --device pthread " + args);
+    EXPECT_NE(r.status, 0) << args;
+    EXPECT_NE(r.err.find(needle), std::string::npos) << args << ": " << r.err;
+  }
+  EXPECT_FALSE(fs::exists(out));
+}
+
+TEST(CliSubsurface, MediumScaleFarFromTheMeshIsToldAndAutoBakesLambert) {
+  const std::string mesh = generated("sphere");
+  const std::string out = (tmp_dir() / "scale_ss.prtb").string();
+  const std::string base = "bake " + mesh + " -o " + out + " --device pthread --quiet ";
+  Result r = run(base + "--material subsurface:1e6,1e4,1.3 --order 2 --rays 16");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.err.find("warning: --material: the medium's light leaves within"),
+            std::string::npos)
+      << r.err;
+  r = run(base + "--material subsurface:0.01,0.001,1.3 --order 2 --rays 16");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.err.find("beyond the mesh's extent"), std::string::npos) << r.err;
+  r = run("bake " + mesh + " -o " + out +
+          " --device pthread --auto --target-error 0.2 --no-check --json "
+          "--material subsurface:1e6,1e4,1.3");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = parse(r);
+  bool told = false;
+  for (const auto& c : j["auto"]["choices"])
+    told |= c["option"] == "--material" &&
+            c["value"].get<std::string>().rfind("lambert, albedo", 0) == 0 &&
+            c["reason"].get<std::string>().find("effectively Lambert") != std::string::npos;
+  EXPECT_TRUE(told) << r.out;
+  const auto info = parse(run("info " + out + " --json"));
+  EXPECT_NE(info.dump().find("\"material\":\"lambert\""), std::string::npos) << info.dump();
+}
+
 TEST(CliBake, InvalidMeshStopsBeforeWork) {
   const std::string mesh = write_file("bake_nan.obj", "v 0 0 0\nv 1 0 0\nv 0 nan 0\nf 1 2 3\n");
   const std::string out = (tmp_dir() / "bad_mesh.prtb").string();
