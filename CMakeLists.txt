@@ -7,6 +7,7 @@ set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+include(GNUInstallDirs)  # the install layout (cmake/install.cmake) the targets' paths name
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
 endif()
@@ -57,6 +58,7 @@ add_subdirectory(kernels)
 add_subdirectory(host)
 add_subdirectory(render)
 add_subdirectory(meshes)
+include(cmake/install.cmake)
 
 # Fuzzing: the libraries that hold the readers carry libFuzzer's coverage instrumentation, and
 # only they (instrumenting the math core too would slow the sanitizer run of the suite many

@@ -18,4 +18,5 @@ add_custom_command(
   VERBATIM)
 
 add_library(prt_kernels STATIC ${PRT_KERNEL_EMBED})
-target_include_directories(prt_kernels PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(prt_kernels PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/prt>)

@@ -17,6 +17,9 @@ PACKAGES=(
   xvfb xauth               # headless GL tests and rendering
   libgtest-dev libgmock-dev
   clang libclang-rt-14-dev # the sanitizer build: ASan, UBSan and libFuzzer runtimes
+  help2man                 # the man page of `cmake --install`
+  libtinygltf-dev          # glTF 2.0 meshes in and out
+  python3-dev pybind11-dev python3-numpy python3-pytest  # the Python module and its tests
 )
 
 missing=()

@@ -114,3 +114,14 @@ add_dependencies(cli_test prt)
 
 # The readers under fuzzing: libFuzzer targets with PRT_FUZZ, else a replay of their corpus
 add_subdirectory(fuzz)
+
+# The installed package (cmake/install.cmake): install into a scratch prefix, build a consumer
+# against it, run it. Not in sanitizer or fuzzing builds, whose libraries need their runtime's
+# link flags in the consumer too; the release run covers it.
+if(NOT PRT_SANITIZE AND NOT PRT_FUZZ)
+  add_test(NAME Install.ConsumerBuildsAgainstTheInstalledPackage
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/run_consumer.sh ${PROJECT_BINARY_DIR}
+            ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/tmp/install_test)
+  set_tests_properties(Install.ConsumerBuildsAgainstTheInstalledPackage PROPERTIES
+    ENVIRONMENT "POCL_DEVICES=pthread")
+endif()

@@ -15,5 +15,6 @@ add_library(prt_core STATIC
   exit_kernel.cpp
   transfer.cpp
 )
-target_include_directories(prt_core PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(prt_core PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/prt>)
 target_link_libraries(prt_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE prt_warnings)
