@@ -95,7 +95,8 @@ void register_bench(CLI::App& app) {
   cmd->add_option("--only", o->only,
                   "Run only these configurations: diffuse5, diffuse10, glossy25, bounce2, "
                   "glossy25b1 (glossy 25 x 25 Phong with 1 bounce)");
-  cmd->add_flag("--json", o->json, "Print JSON lines instead of a table");
+  cmd->add_flag("--json", o->json,
+                "Print one JSON document on stdout (the table goes to stderr)");
   cmd->callback([o] {
     std::string path = o->mesh.empty() ? default_mesh_path() : o->mesh;
     if (path.empty()) throw InputError("MESH", "no mesh given and no default bunny fetched");
@@ -133,8 +134,9 @@ void register_bench(CLI::App& app) {
       c.options.bounces = 1;
       configs.push_back(c);
     }
-    if (!o->json)
-      std::printf(
+    JsonStdout out(o->json);
+    nlohmann::json results = nlohmann::json::array();
+    std::printf(
           "%s: %zu vertices, %d rays per vertex\n\n"
           "| config | wall s | Mrays/s | bare Embree s | ratio | per-ray ratio | ray s | "
           "integrate s | peak MiB | baseline MiB | output MiB |\n"
@@ -168,10 +170,7 @@ void register_bench(CLI::App& app) {
       waitpid(pid, &status, 0);
       nlohmann::json r = text.empty() ? nlohmann::json{{"name", c.name}, {"error", "crashed"}}
                                       : nlohmann::json::parse(text);
-      if (o->json) {
-        std::printf("%s\n", r.dump().c_str());
-        continue;
-      }
+      results.push_back(r);
       if (r.contains("error")) {
         std::printf("| %s | error: %s |\n", c.name.c_str(), r["error"].get<std::string>().c_str());
         continue;
@@ -191,6 +190,10 @@ void register_bench(CLI::App& app) {
                   r["output_bytes"].get<double>() / mib);
       std::fflush(stdout);
     }
+    out.print({{"mesh", path},
+               {"vertices", mesh.positions.size()},
+               {"rays_per_vertex", o->rays},
+               {"configs", results}});
   });
 }
 

@@ -53,6 +53,7 @@ void register_bench_subsurface(CLI::App& bench) {
     double scale = 1.0;
     int order = 5, rays = 256;
     std::vector<std::size_t> sizes{10000, 30000, 100000};
+    bool json = false;
   };
   auto o = std::make_shared<Opts>();
   cmd->add_option("MESH", o->mesh, "Mesh file")->required();
@@ -66,7 +67,10 @@ void register_bench_subsurface(CLI::App& bench) {
                   "Vertex counts: the mesh subdivided (Loop) up to each, smallest first")
       ->capture_default_str();
   cmd->add_option("--device", o->device, "OpenCL device, as for prt bake");
+  cmd->add_flag("--json", o->json, "Print one JSON document on stdout (the table goes to stderr)");
   cmd->callback([o] {
+    JsonStdout out(o->json);
+    nlohmann::json rows = nlohmann::json::array();
     BakeOptions bo;
     bo.order = o->order;
     bo.rays = o->rays;
@@ -130,13 +134,34 @@ void register_bench_subsurface(CLI::App& bench) {
       std::printf("| %zu | %.2f | %.2f | %.2f | %.2f | %.2f | %zu | %.2e | %.2f |\n", V, bake_s,
                   tree_s, gather_s, ss_s, ss_s / bake_s, s.nodes(), std::sqrt(e2 / r2), brute_s);
       std::fflush(stdout);
+      rows.push_back({{"vertices", V},
+                      {"lambert_seconds", bake_s},
+                      {"tree_seconds", tree_s},
+                      {"gather_seconds", gather_s},
+                      {"subsurface_seconds", ss_s},
+                      {"nodes", s.nodes()},
+                      {"tree_vs_brute_relative_rms", std::sqrt(e2 / r2)},
+                      {"brute_seconds_sampled", brute_s},
+                      {"brute_sampled_vertices", (V + stride - 1) / stride}});
       vs.push_back(double(V));
       extra.push_back(tree_s + gather_s);
       total.push_back(ss_s);
     }
-    if (vs.size() >= 2)
+    nlohmann::json fit = nullptr;
+    if (vs.size() >= 2) {
       std::printf("fitted exponent (time ~ V^k): subsurface bake %.3f, tree + gather %.3f\n",
                   fitted_exponent(vs, total), fitted_exponent(vs, extra));
+      fit = {{"subsurface", fitted_exponent(vs, total)},
+             {"tree_and_gather", fitted_exponent(vs, extra)}};
+    }
+    out.print({{"mesh", o->mesh},
+               {"material", o->material},
+               {"scale", o->scale},
+               {"order", bo.order},
+               {"rays", bo.rays},
+               {"device", device.info().name},
+               {"rows", rows},
+               {"fitted_exponent", fit}});
   });
 }
 

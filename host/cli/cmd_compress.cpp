@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -27,14 +28,27 @@
 namespace prt::cli {
 namespace {
 
-// Stderr progress of a compression: one line per phase change, then one per iteration.
+// Stderr progress of a compression: one line per phase change, then one per iteration, with
+// the time left in the phase at its rate so far (an upper bound for iterations, which stop
+// early when the error stops falling).
 cpca::Progress stderr_progress(bool enabled) {
   if (!enabled) return {};
-  return [](const char* phase, int step, int total, double error) {
-    if (total > 0)
-      std::fprintf(stderr, "compress: %-8s %d/%d  squared error %.6g\n", phase, step, total, error);
-    else
+  struct Phase {
+    std::string name;
+    std::chrono::steady_clock::time_point start;
+  };
+  auto phase_state = std::make_shared<Phase>();
+  return [phase_state](const char* phase, int step, int total, double error) {
+    const auto now = std::chrono::steady_clock::now();
+    if (phase_state->name != phase) *phase_state = {phase, now};
+    const double elapsed = std::chrono::duration<double>(now - phase_state->start).count();
+    if (total > 0) {
+      const std::string eta = eta_text(elapsed, step, total);
+      std::fprintf(stderr, "compress: %-8s %d/%d  squared error %.6g%s%s\n", phase, step, total,
+                   error, eta.empty() ? "" : ", ", eta.c_str());
+    } else {
       std::fprintf(stderr, "compress: %-8s %d  squared error %.6g\n", phase, step, error);
+    }
   };
 }
 
@@ -621,7 +635,10 @@ void register_bench_compress(CLI::App& bench) {
       ->capture_default_str();
   cmd->add_option("--seed", o->seed, "Seed")->capture_default_str();
   cmd->add_flag("--json", o->json, "Print every measured point as JSON on stdout");
-  cmd->callback([o] { CompressBench(*o).run(); });
+  cmd->callback([o] {
+    JsonStdout out(o->json);
+    CompressBench(*o).run();
+  });
 }
 
 // ---- prt bench coherence -----------------------------------------------------------------------
@@ -650,6 +667,7 @@ void register_bench_coherence(CLI::App& bench) {
   cmd->add_option("--out-dir", o->out_dir, "Where the charts go (created)")->capture_default_str();
   cmd->add_flag("--json", o->json, "Print every row as JSON on stdout");
   cmd->callback([o] {
+    JsonStdout out(o->json);
     for (double w : o->bounds)
       if (!std::isfinite(w) || w < 0)
         throw InputError("--bounds",

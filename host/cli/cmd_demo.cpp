@@ -12,6 +12,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <memory>
 #include <unistd.h>
 
 #include "host/bake/bake.h"
@@ -69,12 +70,19 @@ class Demo {
  public:
   explicit Demo(const DemoOptions& o) : o_(o) {}
   void run() {
+    step(1, "scene");
     scene();
+    step(2, "subdivision");
     subdivide();
+    step(3, "device check");
     device_check();
+    step(4, "SH accuracy");
     sh_accuracy();
+    step(5, "bake and compression");
     bake_and_compress();
+    step(6, "pictures");
     pictures();
+    std::fprintf(stderr, "demo: done in %.1f s\n", seconds_since(start_));
     if (o_.json) print_json(summary_);
     if (!agree_)
       throw std::runtime_error("device '" + device_name_ +
@@ -91,6 +99,26 @@ class Demo {
     else
       std::printf(fmt, args...);
   }
+  // Progress on stderr (results go to stdout): the step, and the time so far.
+  void step(int k, const char* name) const {
+    std::fprintf(stderr, "demo: step %d/%d, %s (%.1f s so far)\n", k, kSteps, name,
+                 seconds_since(start_));
+  }
+  // A bake's progress on stderr, every tenth, with the time left.
+  BakeProgress bake_progress(const char* what) const {
+    auto last = std::make_shared<int>(-1);
+    const auto t0 = std::chrono::steady_clock::now();
+    return [what, last, t0](std::size_t done, std::size_t total, int pass, int passes,
+                            std::uint64_t) {
+      const double frac = (pass + double(done) / double(total)) / passes;
+      const int tenth = static_cast<int>(frac * 10);
+      if (tenth == *last) return;
+      *last = tenth;
+      const std::string eta = eta_text(seconds_since(t0), frac, 1.0);
+      std::fprintf(stderr, "demo: bake %s %3.0f%%%s%s\n", what, 100 * frac, eta.empty() ? "" : ", ",
+                   eta.c_str());
+    };
+  }
   std::string out_path(const std::string& name) const {
     return (std::filesystem::path(o_.out_dir) / name).string();
   }
@@ -102,7 +130,9 @@ class Demo {
   void pictures();
   void open_viewer() const;
 
+  static constexpr int kSteps = 6;
   const DemoOptions& o_;
+  const std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
   nlohmann::json summary_;
   Mesh mesh_;
   char up_ = 'z';
@@ -214,7 +244,7 @@ void Demo::bake_and_compress() {
     bo.material = parse_material(glossy ? "phong:16" : "lambert", {0.8f, 0.8f, 0.8f});
     bo.up = up_;
     BakeStats stats;
-    const BakeFile file = bake(mesh_, bo, &stats);
+    const BakeFile file = bake(mesh_, bo, &stats, bake_progress(glossy ? "glossy" : "diffuse"));
     const std::string path = out_path(glossy ? "glossy.prtb" : "diffuse.prtb");
     write_bake(path, file);
     cpca::Options co;

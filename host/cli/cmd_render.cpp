@@ -242,6 +242,7 @@ void register_bench_render(CLI::App& bench) {
   cmd->add_option("--material", o->material, kMaterialHelp);
   cmd->add_flag("--json", o->json, "Print the table as JSON on stdout");
   cmd->callback([o] {
+    JsonStdout out(o->json);
     check_size(o->width, o->height);
     if (o->frames < 1) throw InputError("--frames", "must be at least 1");
     if (o->constants_runs < 1) throw InputError("--constants-runs", "must be at least 1");

@@ -812,6 +812,7 @@ void register_bench_tradeoff(CLI::App& bench) {
                   "all)");
   cmd->add_flag("--json", o->json, "Print every point as JSON on stdout");
   cmd->callback([o] {
+    JsonStdout out(o->json);
     Tradeoff run(*o);
     run.run_sweeps();
     run.measure_references();

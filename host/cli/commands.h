@@ -38,6 +38,28 @@ void register_bench_subsurface(CLI::App& bench);
 // Prints a JSON document to stdout (two-space indent, trailing newline).
 void print_json(const nlohmann::json& j);
 
+// --json on a command that also prints tables for people: with `json` true, stdout points at
+// stderr from construction until print() (or destruction), so the tables and notes go to
+// stderr and the one JSON document that print() writes is all of stdout. print_json while one
+// is active prints through it. With `json` false (or another one active) it does nothing and
+// print() prints nothing.
+class JsonStdout {
+ public:
+  explicit JsonStdout(bool json);
+  ~JsonStdout();
+  JsonStdout(const JsonStdout&) = delete;
+  JsonStdout& operator=(const JsonStdout&) = delete;
+  void print(const nlohmann::json& j);
+
+ private:
+  void restore();
+  bool json_;
+  int saved_ = -1;  // the real stdout while redirected
+};
+
+// "ETA 12 s" for `done` of `total` units after `elapsed` seconds ("" before the first unit).
+std::string eta_text(double elapsed, double done, double total);
+
 // The message of an InputError as the command line prints it: a bad value of a named parameter
 // (InputError::value, "exit_order") under its flag ("--exit-order: ..."), anything else as is.
 std::string cli_message(const InputError& e);

@@ -1,7 +1,10 @@
 // prt: the precomputed radiance transfer baker and viewer. One executable, with subcommands.
+#include <unistd.h>
+
 #include <algorithm>
 #include <cstdio>
 #include <exception>
+#include <stdexcept>
 #include <filesystem>
 #include <iostream>
 #include <string>
@@ -19,7 +22,52 @@
 
 namespace prt::cli {
 
-void print_json(const nlohmann::json& j) { std::cout << j.dump(2) << "\n"; }
+namespace {
+JsonStdout* active_json_stdout = nullptr;  // the one redirecting stdout now, if any
+}  // namespace
+
+void print_json(const nlohmann::json& j) {
+  if (active_json_stdout) {
+    active_json_stdout->print(j);
+    return;
+  }
+  std::cout << j.dump(2) << "\n";
+}
+
+JsonStdout::JsonStdout(bool json) : json_(json && active_json_stdout == nullptr) {
+  if (!json_) return;
+  std::fflush(stdout);
+  std::cout.flush();
+  saved_ = dup(1);
+  if (saved_ < 0 || dup2(2, 1) < 0) throw std::runtime_error("--json: cannot redirect stdout");
+  active_json_stdout = this;
+}
+
+JsonStdout::~JsonStdout() { restore(); }
+
+void JsonStdout::restore() {
+  if (saved_ < 0) return;
+  active_json_stdout = nullptr;
+  std::fflush(stdout);
+  std::cout.flush();
+  dup2(saved_, 1);
+  close(saved_);
+  saved_ = -1;
+}
+
+void JsonStdout::print(const nlohmann::json& j) {
+  if (!json_) return;
+  restore();
+  print_json(j);
+  std::cout.flush();
+}
+
+std::string eta_text(double elapsed, double done, double total) {
+  if (!(done > 0) || !(total > done)) return "";
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "ETA %.0f s", elapsed * (total - done) / done);
+  return buf;
+}
 
 std::string cli_message(const InputError& e) {
   if (!e.is_value()) return e.what();

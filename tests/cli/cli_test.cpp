@@ -359,6 +359,10 @@ TEST(Cli, DemoRunsOnAGivenMesh) {
     const auto image = prt::render::read_png(p["output"].get<std::string>());
     EXPECT_EQ(image.width, 960);
   }
+  // Progress on stderr: every step, and the bakes with the time left.
+  for (const char* line : {"demo: step 1/6, scene", "demo: step 5/6, bake and compression",
+                           "demo: step 6/6, pictures", "demo: bake glossy", "ETA", "demo: done in"})
+    EXPECT_NE(r.err.find(line), std::string::npos) << line << "\n" << r.err;
 }
 
 // ---- prt bake / info / export ----
@@ -617,6 +621,16 @@ TEST(CliCompress, SummaryJsonMatchesInfo) {
   EXPECT_NE(text.out.find("iterative"), std::string::npos) << text.out;
 }
 
+TEST(CliCompress, ProgressGoesToStderrWithTheTimeLeft) {
+  const std::string bake = small_bake("cpca_in.prtb", "--order 3");
+  const std::string out = (tmp_dir() / "progress.cpca").string();
+  const Result r = run("compress " + bake + " -o " + out + " --clusters 8 --pca 2 --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.err.find("compress: lbg      2/8"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(", ETA "), std::string::npos) << r.err;
+  EXPECT_TRUE(nlohmann::json::accept(r.out)) << r.out;  // results alone on stdout
+}
+
 TEST(CliCompress, MoreVectorsLessError) {
   const std::string bake = small_bake("cpca_in.prtb", "--order 3");
   double previous = 2;
@@ -793,6 +807,36 @@ TEST(CliCompress, BenchWritesTablesChartAndCsv) {
   const std::string csv = slurp(fs::path(dir) / "cpca_tradeoff.csv");
   // Header, 2 main, 2 equal-cost, 4 curve points.
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 9) << csv;
+}
+
+TEST(CliBench, JsonIsOneDocumentOnStdout) {
+  // Each bench command's --json: stdout parses as one JSON document as a whole (no table, no
+  // JSON lines), the table and notes go to stderr.
+  const std::string bake = small_bake("cpca_in.prtb", "--order 3");
+  const std::string dir = (tmp_dir() / "bench_json").string();
+  const std::vector<std::string> commands = {
+      "bench compress " + bake + " --out-dir " + dir +
+          " --cluster-list 1,4 --pca-list 0,2 --clusters 4 --pca 2 --json",
+      "bench coherence " + bake + " --clusters 4 --pca 2 --bounds 0 0.05 --out-dir " + dir +
+          " --json",
+      "bench bake " + generated("box") + " --rays 16 --device pthread --only diffuse5 --json",
+      "bench subsurface " + generated("box") +
+          " --material subsurface:2,0.1,1.3 --sizes 100 400 --order 2 --rays 16 "
+          "--device pthread --json"};
+  for (const std::string& c : commands) {
+    const Result r = run(c);
+    ASSERT_EQ(r.status, 0) << c << ": " << r.err;
+    nlohmann::json j;
+    EXPECT_NO_THROW(j = nlohmann::json::parse(r.out)) << c << ": " << r.out;
+    EXPECT_FALSE(j.is_null()) << c;
+    EXPECT_EQ(r.out.find('|'), std::string::npos) << c << ": a table on stdout";
+    EXPECT_NE(r.err.find('|'), std::string::npos) << c << ": the table should be on stderr";
+  }
+  const auto bake_doc = nlohmann::json::parse(
+      run("bench bake " + generated("box") + " --rays 16 --device pthread --only diffuse5 --json")
+          .out);
+  ASSERT_EQ(bake_doc["configs"].size(), 1u);
+  EXPECT_EQ(bake_doc["configs"][0]["name"], "diffuse5");
 }
 
 // ---- prt render / prt view / prt bench render (GL under Xvfb in CI) ----
@@ -977,13 +1021,14 @@ TEST(CliRender, BenchPrintsEveryMode) {
   const Result r =
       run("bench render " + file + " --width 64 --height 48 --frames 2 --constants-runs 5 --json");
   ASSERT_EQ(r.status, 0) << r.err;
+  // With --json the table goes to stderr and stdout is one JSON document.
   for (const char* mode : {"multipass", "singlepass", "uncompressed", "unshadowed", "clusters",
                            "error", "supercluster", "supercluster (buffer texture)"})
-    EXPECT_NE(r.out.find(std::string("| ") + mode + " |"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("CPU cluster constants alone"), std::string::npos);
-  EXPECT_NE(r.out.find("supercluster vs singlepass, 8-bit sRGB: max difference"),
+    EXPECT_NE(r.err.find(std::string("| ") + mode + " |"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("CPU cluster constants alone"), std::string::npos);
+  EXPECT_NE(r.err.find("supercluster vs singlepass, 8-bit sRGB: max difference"),
             std::string::npos);
-  const auto j = nlohmann::json::parse(r.out.substr(r.out.find('{')));
+  const auto j = parse(r);
   EXPECT_EQ(j["modes"].size(), 8u);
   EXPECT_LE(j["supercluster_vs_singlepass_max_8bit"].get<int>(), 1);
   EXPECT_GT(j["constants_ms_median"].get<double>(), 0.0);
