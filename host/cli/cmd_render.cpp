@@ -5,7 +5,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cctype>
 #include <cstdio>
+#include <filesystem>
 #include <functional>
 #include <optional>
 #include <sstream>
@@ -17,6 +19,7 @@
 #include "host/core/brdf.h"
 #include "host/cli/render_options.h"
 #include "host/io/cpca_file.h"
+#include "host/io/image_io.h"
 #include "host/core/error.h"
 #include "host/core/sh_projection.h"
 #include "host/lighting/environment.h"
@@ -116,6 +119,7 @@ void register_render(CLI::App& app) {
                               window = "none", material;
     int width = 1280, height = 720, frames = 1;
     float exposure = 0;
+    std::string tonemap = "none";
     bool no_background = false, json = false, quiet = false;
   };
   auto o = std::make_shared<Opts>();
@@ -123,7 +127,10 @@ void register_render(CLI::App& app) {
   cmd->add_option("--env", o->env,
                   "Environment map, equirectangular EXR or .hdr (default: "
                   "the built-in sky)");
-  cmd->add_option("-o,--out", o->out, "Output PNG (written atomically)")->required();
+  cmd->add_option("-o,--out", o->out,
+                  "Output image, written atomically: .png (8-bit sRGB) or .exr (linear half "
+                  "float, the exposure applied, no tone curve)")
+      ->required();
   cmd->add_option("--width", o->width, "Image width in pixels")->capture_default_str();
   cmd->add_option("--height", o->height, "Image height in pixels")->capture_default_str();
   cmd->add_option("--camera", o->camera,
@@ -146,6 +153,10 @@ void register_render(CLI::App& app) {
                   "Ringing window on the lighting's SH: none, hanning, "
                   "lanczos")
       ->capture_default_str();
+  cmd->add_option("--tonemap", o->tonemap,
+                  "Tone curve of a PNG: none (clip at 1, as the viewer) or filmic (the ACES fit "
+                  "of Narkowicz 2015)")
+      ->capture_default_str();
   cmd->add_option("--exposure", o->exposure, "Exposure in EV (stops): radiance x 2^EV")
       ->capture_default_str();
   cmd->add_flag("--no-background", o->no_background, "Do not draw the environment behind");
@@ -167,7 +178,14 @@ void register_render(CLI::App& app) {
     (void)parse_light_rotation(o->light);  // checked before the file is read
     settings.exposure_ev = o->exposure;
     settings.background = !o->no_background;
-    check_output("--output", o->out, {".png"}, {o->in, o->env});
+    check_output("--output", o->out, {".png", ".exr"}, {o->in, o->env});
+    std::string ext = std::filesystem::path(o->out).extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(),
+                   [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    const bool exr = ext == ".exr";
+    const render::ToneCurve curve = render::parse_tone_curve(o->tonemap);
+    if (exr && curve != render::ToneCurve::None)
+      throw InputError("--tonemap", "applies to PNG output; an EXR holds linear radiance");
     const CpcaFile file = read_cpca(o->in);
     const char up = resolve_up(o->up, file.header.up, o->in);
     settings.light = parse_light(o->light, up);
@@ -181,7 +199,21 @@ void register_render(CLI::App& app) {
     const gl::FrameStats stats =
         median_frames(scene, settings, o->width, o->height, o->frames, {}, &image);
     warn_supercluster_note(scene, o->in);
-    render::write_png(o->out, image);
+    if (exr || curve != render::ToneCurve::None) {
+      // The frame's linear image (the same frame: the scene is deterministic), exposed.
+      const std::vector<float> linear = scene.render_linear(settings, o->width, o->height);
+      const float gain = std::exp2(o->exposure);
+      if (exr) {
+        Image img{o->width, o->height, linear};
+        for (float& x : img.rgb) x *= gain;
+        write_exr(o->out, img);
+      } else {
+        image.rgb = render::to_srgb8(linear, o->exposure, curve);
+        render::write_png(o->out, image);
+      }
+    } else {
+      render::write_png(o->out, image);
+    }
     if (o->json) {
       nlohmann::json j = stats_json(stats);
       j["file"] = o->in;

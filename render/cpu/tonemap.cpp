@@ -59,6 +59,28 @@ std::vector<std::uint8_t> to_srgb8(const std::vector<float>& rgb, float exposure
   return out;
 }
 
+ToneCurve parse_tone_curve(const std::string& name) {
+  if (name == "none") return ToneCurve::None;
+  if (name == "filmic") return ToneCurve::Filmic;
+  throw InputError::value("tonemap", "'" + name + "' is not one of none, filmic");
+}
+
+float filmic(float linear) {
+  const float x = std::isnan(linear) ? 0.0f : std::max(linear, 0.0f);
+  return clamp01(x * (2.51f * x + 0.03f) / (x * (2.43f * x + 0.59f) + 0.14f));
+}
+
+std::vector<std::uint8_t> to_srgb8(const std::vector<float>& rgb, float exposure_ev,
+                                   ToneCurve curve) {
+  if (curve == ToneCurve::None) return to_srgb8(rgb, exposure_ev);
+  const float gain = std::exp2(exposure_ev);
+  std::vector<std::uint8_t> out(rgb.size());
+  for (std::size_t i = 0; i < rgb.size(); ++i)
+    out[i] = static_cast<std::uint8_t>(
+        std::floor(255.0f * srgb_encode(filmic(rgb[i] * gain)) + 0.5f));
+  return out;
+}
+
 Rgb8Image flip_rows(const Rgb8Image& image) {
   Rgb8Image out = image;
   const auto row = 3 * static_cast<std::size_t>(std::max(image.width, 0));

@@ -21,6 +21,19 @@ float srgb_decode(float encoded);  // the inverse, [0, 1] -> [0, 1]
 // rgb: width x height x 3 linear floats; returns the same layout as bytes.
 std::vector<std::uint8_t> to_srgb8(const std::vector<float>& rgb, float exposure_ev);
 
+// The tone curve applied before the sRGB encoding: None clamps at 1 (the renderer's own present
+// pass), Filmic compresses highlights with the fit of the ACES reference rendering transform by
+// Narkowicz (2015, "ACES Filmic Tone Mapping Curve"),
+//   filmic(x) = x (2.51 x + 0.03) / (x (2.43 x + 0.59) + 0.14),  clamped to [0, 1],
+// which rises with slope 0.21 at 0, gives 0.80 at x = 1 and reaches 1 at x = 7.24: a bright sky
+// keeps its gradation up to 7x the white point instead of clipping at 1.
+enum class ToneCurve { None, Filmic };
+ToneCurve parse_tone_curve(const std::string& name);  // "none", "filmic"; InputError::value("tonemap")
+float filmic(float linear);
+// As to_srgb8, with the curve applied after the exposure.
+std::vector<std::uint8_t> to_srgb8(const std::vector<float>& rgb, float exposure_ev,
+                                   ToneCurve curve);
+
 // An 8-bit RGB image, row 0 at the top (PNG order).
 struct Rgb8Image {
   int width = 0, height = 0;

@@ -886,6 +886,35 @@ TEST(CliRender, EveryModeWritesAPngAndItsFigures) {
   }
 }
 
+TEST(CliRender, ExrIsTheLinearImageAndOtherExtensionsAreRefused) {
+  const std::string file = small_cpca("render_keep.cpca", true);
+  const std::string exr = (tmp_dir() / "r_linear.exr").string();
+  const std::string png = (tmp_dir() / "r_linear.png").string();
+  const std::string filmic = (tmp_dir() / "r_filmic.png").string();
+  const std::string args = " --mode singlepass --width 48 --height 32 -q";
+  ASSERT_EQ(run("render " + file + " -o " + exr + args).status, 0);
+  ASSERT_EQ(run("render " + file + " -o " + png + args).status, 0);
+  ASSERT_EQ(run("render " + file + " -o " + filmic + args + " --tonemap filmic").status, 0);
+  const prt::Image linear = prt::load_image(exr);
+  ASSERT_EQ(linear.width, 48);
+  ASSERT_EQ(linear.height, 32);
+  // The PNG is the EXR's values encoded (half-float storage: within 1 of 255 after encoding).
+  const prt::render::Rgb8Image image = prt::render::read_png(png);
+  const std::vector<std::uint8_t> encoded = prt::render::to_srgb8(linear.rgb, 0.0f);
+  int worst = 0;
+  for (std::size_t i = 0; i < encoded.size(); ++i)
+    worst = std::max(worst, std::abs(int{encoded[i]} - int{image.rgb[i]}));
+  EXPECT_LE(worst, 1);
+  EXPECT_NE(prt::render::read_png(filmic).rgb, image.rgb);  // the curve changed the picture
+  for (const char* bad : {"r.jpg", "r.tiff", "r"}) {
+    const Result r = run("render " + file + " -o " + (tmp_dir() / bad).string() + args);
+    EXPECT_NE(r.status, 0) << bad;
+    EXPECT_NE(r.err.find("must end in .png or .exr"), std::string::npos) << r.err;
+  }
+  const Result r = run("render " + file + " -o " + exr + args + " --tonemap filmic");
+  EXPECT_NE(r.err.find("--tonemap"), std::string::npos) << r.err;
+}
+
 TEST(CliRender, MultipassAndSinglepassPngsAgreeWithin1Of255) {
   const std::string file = small_cpca("render_keep.cpca", true);
   const std::string a = (tmp_dir() / "mp.png").string(), b = (tmp_dir() / "sp.png").string();

@@ -295,4 +295,28 @@ TEST(Tonemap, ReadPngErrorsNameThePath) {
   expect_input_error(text, "not a PNG");
 }
 
+TEST(Tonemap, FilmicCurveKnownValuesMonotoneAndBounded) {
+  // Narkowicz's fit at a few points, by hand: x (2.51 x + 0.03) / (x (2.43 x + 0.59) + 0.14).
+  EXPECT_EQ(prt::render::filmic(0.0f), 0.0f);
+  EXPECT_NEAR(prt::render::filmic(1.0f), 2.54 / 3.16, 1e-6);
+  EXPECT_NEAR(prt::render::filmic(0.1f), 0.1 * 0.281 / (0.1 * 0.833 + 0.14), 1e-6);
+  EXPECT_EQ(prt::render::filmic(8.0f), 1.0f);  // past 7.24 it is clamped
+  EXPECT_EQ(prt::render::filmic(-1.0f), 0.0f);
+  EXPECT_EQ(prt::render::filmic(std::nanf("")), 0.0f);
+  float previous = 0;
+  for (int i = 1; i <= 1000; ++i) {
+    const float y = prt::render::filmic(0.01f * static_cast<float>(i));
+    EXPECT_GE(y, previous) << i;
+    EXPECT_LE(y, 1.0f);
+    previous = y;
+  }
+  // With the curve, a value of 4 (two stops over white) is not white; without it, it is.
+  const std::vector<std::uint8_t> curved = prt::render::to_srgb8({4.0f, 0.5f, 0.0f}, 0.0f, prt::render::ToneCurve::Filmic);
+  EXPECT_LT(curved[0], 255);
+  EXPECT_EQ(prt::render::to_srgb8({4.0f, 0.5f, 0.0f}, 0.0f, prt::render::ToneCurve::None)[0], 255);
+  EXPECT_EQ(prt::render::to_srgb8({4.0f, 0.5f, 0.0f}, 0.0f, prt::render::ToneCurve::None), prt::render::to_srgb8({4.0f, 0.5f, 0.0f}, 0.0f));
+  EXPECT_EQ(prt::render::parse_tone_curve("filmic"), prt::render::ToneCurve::Filmic);
+  EXPECT_THROW(prt::render::parse_tone_curve("reinhard"), prt::InputError);
+}
+
 }  // namespace
