@@ -42,6 +42,45 @@
 namespace prt::cli {
 namespace {
 
+// The default scene's ground disc: radius in units of the bunny's largest horizontal
+// half-extent.
+constexpr float kGroundDiscFactor = 1.8f;
+// Its diffuse bake interreflects once: the ground lights the bunny's underside; a second bounce
+// adds little on a ground of albedo 0.8 seen mostly by the sky. The glossy bake has none: at
+// the demo's 256 rays a bounce's gather of a glossy neighbour is visibly noisy.
+constexpr int kDemoBounces = 1;
+// The showcase's camera azimuth about the up axis: the bunny's front three-quarters.
+constexpr double kShowcaseAzimuth = 245;
+// The showcase's exposure: the forest map's sky is bright enough to clip a white diffuse bunny.
+constexpr float kShowcaseExposure = -0.7f;
+
+// The map the pictures use when the source tree's data/ is there (the CC0 forest of Greg Zaal,
+// data/envmaps/README.md), else the built-in sky.
+lighting::Environment demo_environment() {
+  const std::filesystem::path p =
+      std::filesystem::path(PRT_SOURCE_DIR) / "data/envmaps/forest_256.exr";
+  std::error_code ec;
+  if (std::filesystem::is_regular_file(p, ec)) return lighting::load_environment(p.string());
+  return lighting::builtin_environment();
+}
+
+// `b` to the right of `a` (same height; `a` empty: `b`).
+render::Rgb8Image side_by_side(const render::Rgb8Image& a, const render::Rgb8Image& b) {
+  if (a.width == 0) return b;
+  render::Rgb8Image out;
+  out.width = a.width + b.width;
+  out.height = a.height;
+  out.rgb.resize(3 * static_cast<std::size_t>(out.width) * static_cast<std::size_t>(out.height));
+  const auto row = [](auto& im, int y) {
+    return im.rgb.begin() + 3 * static_cast<std::ptrdiff_t>(y) * im.width;
+  };
+  for (int y = 0; y < out.height; ++y) {
+    std::copy_n(row(a, y), 3 * a.width, row(out, y));
+    std::copy_n(row(b, y), 3 * b.width, row(out, y) + 3 * a.width);
+  }
+  return out;
+}
+
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -136,6 +175,7 @@ class Demo {
   nlohmann::json summary_;
   Mesh mesh_;
   char up_ = 'z';
+  bool ground_ = false;  // the default scene: the bunny stands on a ground disc
   bool agree_ = false;
   std::string device_name_;
 };
@@ -159,6 +199,7 @@ void Demo::scene() {
   }
   summary_["mesh"] = source;
   const bool bunny = o_.mesh.empty() && source != "generated:plane_occluder";
+  ground_ = bunny;
   up_ = o_.up.empty() ? (bunny ? 'y' : 'z') : o_.up[0];
   summary_["vertices_in"] = mesh_.positions.size();
   summary_["load_seconds"] = seconds_since(t0);
@@ -170,6 +211,15 @@ void Demo::subdivide() {
   const auto scheme =
       o_.scheme == "butterfly" ? SubdivisionScheme::Butterfly : SubdivisionScheme::Loop;
   mesh_ = subdivide_to(mesh_, o_.subdivide_to, scheme);
+  if (ground_) {
+    // Baked with the bunny: its contact shadow and the light bounced between them. Rings for
+    // about a third of the bunny's vertex count (1 + 3 R (R + 1) vertices).
+    const int rings = std::max(8, static_cast<int>(std::lround(
+                                       std::sqrt(static_cast<double>(mesh_.positions.size()) / 9.0))));
+    mesh_ = on_ground_disc(mesh_, up_, kGroundDiscFactor, rings);
+    log("ground disc: %d rings under the bunny, %zu vertices in all\n", rings,
+        mesh_.positions.size());
+  }
   compute_frames(mesh_);
   const double subdiv_s = seconds_since(t0);
   std::filesystem::create_directories(o_.out_dir);
@@ -243,6 +293,7 @@ void Demo::bake_and_compress() {
     bo.kind = glossy ? TransferKind::Exit : TransferKind::Diffuse;
     bo.material = parse_material(glossy ? "phong:16" : "lambert", {0.8f, 0.8f, 0.8f});
     bo.up = up_;
+    bo.bounces = glossy ? 0 : kDemoBounces;
     BakeStats stats;
     const BakeFile file = bake(mesh_, bo, &stats, bake_progress(glossy ? "glossy" : "diffuse"));
     const std::string path = out_path(glossy ? "glossy.prtb" : "diffuse.prtb");
@@ -283,39 +334,57 @@ void Demo::pictures() {
   nlohmann::json pictures = nlohmann::json::array();
   try {
     const std::unique_ptr<gl::Context> context = open_hidden_context(1280, 720);
+    const lighting::Environment env = demo_environment();
+    // The showcase: front three-quarters, close enough that the scene fills the frame.
+    gl::Camera showcase;
+    showcase.azimuth_deg = kShowcaseAzimuth;
+    showcase.elevation_deg = 15;
+    showcase.distance = ground_ ? 1.75 : 2.6;
     struct Shot {
       const std::string* file;
       const char* name;
       gl::Mode mode;
       double yaw;
+      int width, height;
     };
-    const Shot shots[] = {{&glossy_cpca, "glossy", gl::Mode::Multipass, 0},
-                          {&glossy_cpca, "glossy_turned", gl::Mode::Multipass, 150},
-                          {&diffuse_cpca, "diffuse", gl::Mode::Multipass, 0},
-                          {&glossy_cpca, "glossy_clusters", gl::Mode::Clusters, 0},
-                          {&glossy_cpca, "glossy_error", gl::Mode::Error, 0}};
+    const Shot shots[] = {{&diffuse_cpca, "diffuse", gl::Mode::Multipass, 0, 640, 540},
+                          {&glossy_cpca, "glossy", gl::Mode::Multipass, 0, 640, 540},
+                          {&glossy_cpca, "glossy_turned", gl::Mode::Multipass, 150, 640, 540},
+                          {&glossy_cpca, "glossy_clusters", gl::Mode::Clusters, 0, 960, 540},
+                          {&glossy_cpca, "glossy_error", gl::Mode::Error, 0, 960, 540}};
     std::string loaded;
     CpcaFile cf;
     std::unique_ptr<gl::Scene> scene;
+    render::Rgb8Image panels;  // the first three shots side by side
     for (const Shot& shot : shots) {
       if (loaded != *shot.file) {
         scene.reset();
         cf = read_cpca(*shot.file);
-        scene = std::make_unique<gl::Scene>(cf, lighting::builtin_environment(), up_);
+        scene = std::make_unique<gl::Scene>(cf, env, up_);
         loaded = *shot.file;
       }
       gl::FrameSettings fs;
       fs.mode = shot.mode;
+      fs.camera = showcase;
+      fs.exposure_ev = kShowcaseExposure;
       fs.light = gl::light_rotation(shot.yaw, 0, up_);
       gl::FrameStats st;
-      const render::Rgb8Image image = scene->render_image(fs, 960, 540, &st);
+      const render::Rgb8Image image = scene->render_image(fs, shot.width, shot.height, &st);
       const std::string png = out_path(std::string(shot.name) + ".png");
       render::write_png(png, image);
-      log("rendered %s (%s, 960x540, %.1f ms, CPU constants %.2f ms) -> %s\n", shot.name,
-          gl::to_string(shot.mode), st.frame_ms, st.cpu_constants_ms, png.c_str());
+      log("rendered %s (%s, %dx%d, %.1f ms, CPU constants %.2f ms) -> %s\n", shot.name,
+          gl::to_string(shot.mode), shot.width, shot.height, st.frame_ms, st.cpu_constants_ms,
+          png.c_str());
       pictures.push_back(
           {{"output", png}, {"mode", gl::to_string(shot.mode)}, {"frame_ms", st.frame_ms}});
+      if (&shot - shots < 3) panels = side_by_side(panels, image);
     }
+    const std::string png = out_path("prt_demo.png");
+    render::write_png(png, panels);
+    log("the showcase: diffuse, glossy, glossy with the light turned 150 degrees, under %s -> "
+        "%s\n",
+        env.name.c_str(), png.c_str());
+    pictures.push_back({{"output", png}, {"mode", "showcase"}, {"environment", env.name}});
   } catch (const std::runtime_error& e) {
     log("no pictures: %s\n", e.what());
   }

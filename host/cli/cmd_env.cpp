@@ -6,6 +6,7 @@
 #include <numbers>
 
 #include "host/cli/commands.h"
+#include "host/cli/option_checks.h"
 #include "host/core/error.h"
 #include "host/io/image_io.h"
 #include "host/core/sh.h"
@@ -17,6 +18,31 @@ namespace prt::cli {
 void register_env(CLI::App& app) {
   auto* env = app.add_subcommand("env", "Environment maps");
   env->require_subcommand(1);
+  {
+    auto* resample = env->add_subcommand(
+        "resample", "Shrink an equirectangular map by an integer factor (solid-angle-weighted "
+                    "box filter) into an EXR");
+    struct Opts {
+      std::string path, out;
+      int width = 256;
+    };
+    auto o = std::make_shared<Opts>();
+    resample->add_option("MAP", o->path, "Equirectangular map (.exr, .hdr)")->required();
+    resample->add_option("-o,--output", o->out, "Output EXR (written atomically)")->required();
+    resample->add_option("--width", o->width, "Width of the result (divides the map's width)")
+        ->capture_default_str();
+    resample->callback([o] {
+      check_output("--output", o->out, {".exr"}, {o->path});
+      const Image map = lighting::load_environment(o->path).map;
+      if (o->width < 1 || map.width % o->width != 0)
+        throw InputError("--width", std::to_string(o->width) + " does not divide the map's width " +
+                                        std::to_string(map.width));
+      const Image small = lighting::downsample_equirect(map, map.width / o->width);
+      write_exr(o->out, small);
+      std::printf("%s: %d x %d -> %s: %d x %d\n", o->path.c_str(), map.width, map.height,
+                  o->out.c_str(), small.width, small.height);
+    });
+  }
   auto* info = env->add_subcommand(
       "info", "Load an equirectangular EXR or .hdr map and print its SH projection");
   struct Opts {

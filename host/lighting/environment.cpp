@@ -9,6 +9,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstddef>
+#include <numbers>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -69,6 +70,35 @@ Environment load_environment(const std::string& path) {
                                "); radiance cannot be negative");
   }
   return Environment{path, std::move(map), false};
+}
+
+Image downsample_equirect(const Image& map, int factor) {
+  if (factor < 1 || map.width % factor != 0 || map.height % factor != 0)
+    throw InputError::value("width", "the map's " + std::to_string(map.width) + " x " +
+                                         std::to_string(map.height) +
+                                         " texels do not divide by " + std::to_string(factor));
+  Image out;
+  out.width = map.width / factor;
+  out.height = map.height / factor;
+  out.rgb.assign(3 * static_cast<std::size_t>(out.width) * static_cast<std::size_t>(out.height),
+                 0.0f);
+  const double pi = std::numbers::pi;
+  for (int Y = 0; Y < out.height; ++Y)
+    for (int X = 0; X < out.width; ++X) {
+      double sum[3] = {0, 0, 0}, weights = 0;
+      for (int dy = 0; dy < factor; ++dy) {
+        const int y = Y * factor + dy;
+        const double w = std::cos(pi * y / map.height) - std::cos(pi * (y + 1) / map.height);
+        for (int dx = 0; dx < factor; ++dx) {
+          const float* p = map.pixel(X * factor + dx, y);
+          for (int c = 0; c < 3; ++c) sum[c] += w * p[c];
+          weights += w;
+        }
+      }
+      float* q = out.pixel(X, Y);
+      for (int c = 0; c < 3; ++c) q[c] = static_cast<float>(sum[c] / weights);
+    }
+  return out;
 }
 
 Environment builtin_environment() {

@@ -44,6 +44,14 @@ inline constexpr float kNegativeTolerance = 1e-3f;
 // brightest measured sun.
 inline constexpr float kMaxRadiance = 1e30f;
 
+// An equirect map shrunk by `factor` in both directions: each texel of the result is the
+// solid-angle-weighted mean of the factor x factor texels it covers (row y of an H-row map spans
+// polar angles [pi y / H, pi (y + 1) / H], weight cos theta_0 - cos theta_1), so the map's
+// integral of radiance over the sphere, and with it the SH band 0 of its projection, is kept
+// up to rounding. Throws InputError::value("width", ...) unless factor >= 1 divides both the
+// width and the height.
+Image downsample_equirect(const Image& map, int factor);
+
 // The built-in environment: name "built-in sky", builtin = true, map from default_environment_map.
 Environment builtin_environment();
 

@@ -216,6 +216,77 @@ const std::vector<std::string>& mesh_kinds() {
   return kinds;
 }
 
+Mesh make_disc(float radius, int rings) {
+  if (rings < 1) throw InputError("disc rings", "must be at least 1");
+  if (!(radius > 0.0f)) throw InputError("disc radius", "must be positive");
+  Mesh m;
+  m.positions.push_back({0, 0, 0});
+  // first[k]: index of ring k's first vertex; ring k has 6k vertices at angles 2 pi j / 6k.
+  std::vector<std::uint32_t> first(static_cast<std::size_t>(rings) + 2, 0);
+  for (int k = 1; k <= rings; ++k) {
+    first[static_cast<std::size_t>(k)] = static_cast<std::uint32_t>(m.positions.size());
+    const double r = double(radius) * k / rings;
+    for (int j = 0; j < 6 * k; ++j) {
+      const double a = 2 * std::numbers::pi * j / (6.0 * k);
+      m.positions.push_back({static_cast<float>(r * std::cos(a)), static_cast<float>(r * std::sin(a)), 0.0f});
+    }
+  }
+  const auto ring_vertex = [&](int k, int j) {
+    if (k == 0) return std::uint32_t{0};
+    const int n = 6 * k;
+    return first[static_cast<std::size_t>(k)] + static_cast<std::uint32_t>(((j % n) + n) % n);
+  };
+  // Between ring k - 1 (inner, 6(k-1) vertices; the centre for k = 1) and ring k: advance
+  // along whichever ring's next vertex has the smaller angle, counter-clockwise seen from +z.
+  for (int k = 1; k <= rings; ++k) {
+    const int n_in = std::max(1, 6 * (k - 1)), n_out = 6 * k;
+    int i = 0, o = 0;
+    while (i < (k == 1 ? 0 : n_in) || o < n_out) {
+      const double next_in = k == 1 ? 2.0 : double(i + 1) / n_in;
+      const double next_out = double(o + 1) / n_out;
+      if (o < n_out && (next_out <= next_in || i >= (k == 1 ? 0 : n_in))) {
+        m.triangles.push_back({ring_vertex(k - 1, i), ring_vertex(k, o), ring_vertex(k, o + 1)});
+        ++o;
+      } else {
+        m.triangles.push_back({ring_vertex(k - 1, i), ring_vertex(k, o), ring_vertex(k - 1, i + 1)});
+        ++i;
+      }
+    }
+  }
+  return m;
+}
+
+Mesh on_ground_disc(const Mesh& mesh, char up, float radius_factor, int rings) {
+  if (mesh.positions.empty()) throw InputError("ground disc", "the mesh is empty");
+  if (up != 'x' && up != 'y' && up != 'z')
+    throw InputError("ground disc", std::string("unknown up axis '") + up + "'");
+  if (!(radius_factor > 0.0f)) throw InputError("ground disc", "the radius factor must be positive");
+  const int a = up - 'x', b = (a + 1) % 3, c = (a + 2) % 3;  // up, then two horizontal axes
+  Eigen::Vector3f lo = mesh.positions[0], hi = lo;
+  for (const auto& p : mesh.positions) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  const float half = 0.5f * std::max(hi[b] - lo[b], hi[c] - lo[c]);
+  const float radius = radius_factor * half;
+  const Mesh disc = make_disc(radius, rings);
+  Mesh out;
+  out.positions = mesh.positions;
+  out.triangles = mesh.triangles;
+  const auto offset = static_cast<std::uint32_t>(out.positions.size());
+  for (const auto& p : disc.positions) {
+    Eigen::Vector3f q;
+    q[a] = lo[a];
+    q[b] = 0.5f * (lo[b] + hi[b]) + p.x();
+    q[c] = 0.5f * (lo[c] + hi[c]) + p.y();
+    out.positions.push_back(q);
+  }
+  // (b, c, a) is a right-handed frame for every a, so the disc's +z lands on +up.
+  for (const auto& t : disc.triangles)
+    out.triangles.push_back({t[0] + offset, t[1] + offset, t[2] + offset});
+  return out;
+}
+
 Mesh make_mesh(const std::string& kind) {
   if (kind == "sphere") return make_sphere(4);
   if (kind == "box") return make_box(Eigen::Vector3f::Ones(), 16);

@@ -68,6 +68,21 @@ double plane_occluder_projected_solid_angle(const PlaneOccluderParams& params, d
 // (unit half extents, 16 segments: 1538 vertices), "plane_occluder" (default params: 1089 + 81
 // vertices), "torus" (defaults: 2048 vertices). InputError listing the kinds otherwise.
 Mesh make_mesh(const std::string& kind);
+
+// A flat disc of `radius` in z = 0 facing +z: a centre vertex and `rings` rings, ring k (k =
+// 1..rings) of 6k vertices at radius k / rings, neighbouring rings stitched by angle, so every
+// triangle has edges near radius / rings: 1 + 3 rings (rings + 1) vertices, 6 rings^2
+// triangles. InputError unless rings >= 1 and radius > 0.
+Mesh make_disc(float radius, int rings);
+
+// `mesh` standing on a ground disc, one mesh (the disc's vertices and triangles after the
+// mesh's), so that a bake gives the ground the mesh's contact shadow and their light bounces
+// between them. Up axis `up` ('x', 'y' or 'z'): the disc lies in the plane through the mesh's
+// lowest point along it, centred under the middle of its bounding box, with a radius of
+// `radius_factor` times the box's largest horizontal half-extent, facing +up, made of `rings`
+// rings (make_disc). InputError for an empty mesh, an unknown axis, radius_factor <= 0 or
+// rings < 1; no frames (compute_frames after).
+Mesh on_ground_disc(const Mesh& mesh, char up, float radius_factor, int rings);
 // The names make_mesh accepts, in the order above.
 const std::vector<std::string>& mesh_kinds();
 

@@ -354,11 +354,17 @@ TEST(Cli, DemoRunsOnAGivenMesh) {
     EXPECT_LT(b["compressed"]["relative_error"].get<double>(), 0.05) << b.dump(2);
   }
   // Then pictures of both (ctest runs under Xvfb), and no viewer: --json never opens it.
-  ASSERT_EQ(j["pictures"].size(), 5u) << j.dump(2);
-  for (const auto& p : j["pictures"]) {
-    const auto image = prt::render::read_png(p["output"].get<std::string>());
-    EXPECT_EQ(image.width, 960);
+  // Diffuse, glossy and glossy with the light turned (640 wide each), clusters and error (960),
+  // and the showcase: the first three side by side.
+  ASSERT_EQ(j["pictures"].size(), 6u) << j.dump(2);
+  const int widths[] = {640, 640, 640, 960, 960, 1920};
+  for (std::size_t i = 0; i < 6; ++i) {
+    const auto image = prt::render::read_png(j["pictures"][i]["output"].get<std::string>());
+    EXPECT_EQ(image.width, widths[i]) << i;
   }
+  EXPECT_EQ(j["pictures"][5]["mode"], "showcase");
+  EXPECT_NE(j["pictures"][5]["environment"].get<std::string>().find("forest_256.exr"),
+            std::string::npos);
   // Progress on stderr: every step, and the bakes with the time left.
   for (const char* line : {"demo: step 1/6, scene", "demo: step 5/6, bake and compression",
                            "demo: step 6/6, pictures", "demo: bake glossy", "ETA", "demo: done in"})

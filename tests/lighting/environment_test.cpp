@@ -21,6 +21,7 @@
 #include "host/core/sh.h"
 #include "host/core/sh_projection.h"
 #include "render/cpu/shading.h"
+#include "tests/test_maps.h"
 #include "tests/test_support.h"
 
 namespace {
@@ -422,6 +423,26 @@ TEST(EnvironmentUp, MapsZOntoTheAxisAndIsARotation) {
 TEST(EnvironmentUp, OtherLettersAreRefused) {
   for (char c : {'w', 'X', '-', '\0'})
     expect_input_error([&] { prt::lighting::up_rotation(c); }, "up", "x, y or z");
+}
+
+TEST(Environment, DownsampleKeepsTheIntegralAndConstants) {
+  // A map with a bright sun and a gradient: the solid-angle-weighted sum over the sphere, and so
+  // the SH band 0, is the same after a 4x shrink; a constant map stays that constant.
+  prt::Image map = sun_map(64, 32, 40, 9, 0.5f, 200.0f, 2);
+  for (int y = 0; y < map.height; ++y)
+    for (int x = 0; x < map.width; ++x) map.pixel(x, y)[1] += 0.01f * static_cast<float>(y);
+  const prt::Image small = prt::lighting::downsample_equirect(map, 4);
+  ASSERT_EQ(small.width, 16);
+  ASSERT_EQ(small.height, 8);
+  const Eigen::MatrixX3d a = prt::sh::project_equirect(1, map), b = prt::sh::project_equirect(1, small);
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(b(0, c), a(0, c), 1e-5 * std::abs(a(0, c))) << c;
+  prt::Image flat;
+  flat.width = 8;
+  flat.height = 4;
+  flat.rgb.assign(96, 0.25f);
+  for (float v : prt::lighting::downsample_equirect(flat, 2).rgb) EXPECT_FLOAT_EQ(v, 0.25f);
+  EXPECT_THROW(prt::lighting::downsample_equirect(map, 3), prt::InputError);
+  EXPECT_THROW(prt::lighting::downsample_equirect(map, 0), prt::InputError);
 }
 
 }  // namespace

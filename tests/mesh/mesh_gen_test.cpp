@@ -206,4 +206,41 @@ TEST(MeshGen, MakeMeshKindsAndErrors) {
 }
 
 }  // namespace
+TEST(MeshGen, DiscCountsOrientationAndArea) {
+  for (int rings : {1, 2, 7}) {
+    const prt::Mesh d = prt::make_disc(2.0f, rings);
+    EXPECT_EQ(d.positions.size(), static_cast<std::size_t>(1 + 3 * rings * (rings + 1)));
+    ASSERT_EQ(d.triangles.size(), static_cast<std::size_t>(6 * rings * rings));
+    double area = 0;
+    for (const auto& t : d.triangles) {
+      const Eigen::Vector3f n = (d.positions[t[1]] - d.positions[t[0]])
+                                    .cross(d.positions[t[2]] - d.positions[t[0]]);
+      EXPECT_GT(n.z(), 0.0f) << "every triangle faces +z";
+      area += 0.5 * n.z();
+    }
+    // The disc is the outer ring's regular n-gon (n = 6 rings, radius r = 2): (n / 2) r^2 sin(2 pi / n).
+    const double n = 6.0 * rings;
+    EXPECT_NEAR(area, 0.5 * n * 4.0 * std::sin(2 * std::numbers::pi / n), 1e-4) << rings;
+  }
+  EXPECT_THROW(prt::make_disc(1.0f, 0), prt::InputError);
+}
+
+TEST(MeshGen, GroundDiscLiesUnderTheMeshFacingUp) {
+  const prt::Mesh sphere = prt::make_sphere(2);
+  for (char up : {'x', 'y', 'z'}) {
+    const prt::Mesh m = prt::on_ground_disc(sphere, up, 2.0f, 5);
+    const int a = up - 'x';
+    ASSERT_EQ(m.positions.size(), sphere.positions.size() + 1 + 3 * 5 * 6);
+    for (std::size_t v = sphere.positions.size(); v < m.positions.size(); ++v)
+      EXPECT_FLOAT_EQ(m.positions[v][a], -1.0f) << up;  // the sphere's lowest point
+    for (std::size_t t = sphere.triangles.size(); t < m.triangles.size(); ++t) {
+      const auto& tri = m.triangles[t];
+      const Eigen::Vector3f n = (m.positions[tri[1]] - m.positions[tri[0]])
+                                    .cross(m.positions[tri[2]] - m.positions[tri[0]]);
+      EXPECT_GT(n[a], 0.0f) << up;
+    }
+  }
+  EXPECT_THROW(prt::on_ground_disc(sphere, 'w', 2.0f, 5), prt::InputError);
+}
+
 }  // namespace prt
