@@ -255,26 +255,10 @@ void BakeCommand::plan() {
   if (!mesh_.has_frames()) compute_frames(mesh_);
   env_ = o_.env.empty() ? lighting::builtin_environment() : lighting::load_environment(o_.env);
   const auto t_plan = std::chrono::steady_clock::now();
-  // A subsurface medium is planned as what it blurs: the Lambert surface of albedo R_d (or its
-  // glossy layer, for exit matrices), whose orders and rays resolve the irradiance the dipole
-  // then spreads (docs/subsurface.md); the medium is put back for the bake.
-  const Material material = bo_.material;
-  if (material.medium) {
-    bo_.material.medium.reset();
-    if (material.kind != Material::Kind::Lambert) bo_.material.albedo.setOnes();
-  }
-  plan_ = plan_auto_bake(mesh_, bo_, o_.target_error, env_, !o_.uniform_rays, window_);
+  // A subsurface medium is planned as what it blurs (host/pipeline/bake_auto.h).
+  plan_ = plan_auto_bake_material(mesh_, bo_, o_.target_error, env_, !o_.uniform_rays, window_);
   plan_s_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_plan).count();
   bo_ = plan_.options;
-  if (material.medium) {
-    bo_.material = material;
-    if (material.kind == Material::Kind::Lambert) {
-      bo_.kind = TransferKind::Diffuse;
-      bo_.exit_order = 0;
-    } else if (bo_.kind != TransferKind::Exit) {
-      bo_.kind = TransferKind::Exit;
-    }
-  }
   if (medium_choice_) plan_.choices.insert(plan_.choices.begin(), *medium_choice_);
   validate_bake_options(bo_);
   pilot_rays_ = plan_.pilot_rays;

@@ -603,4 +603,23 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
   return AutoPlanner(scaled.mesh(), base, target, env, per_vertex, window).plan();
 }
 
+AutoPlan plan_auto_bake_material(const Mesh& mesh, const BakeOptions& base, double target_error,
+                                 const lighting::Environment& env, bool per_vertex,
+                                 sh::Window window) {
+  const Material& material = base.material;
+  if (!material.medium) return plan_auto_bake(mesh, base, target_error, env, per_vertex, window);
+  BakeOptions surface = base;
+  surface.material.medium.reset();
+  if (material.kind != Material::Kind::Lambert) surface.material.albedo.setOnes();
+  AutoPlan plan = plan_auto_bake(mesh, surface, target_error, env, per_vertex, window);
+  plan.options.material = material;
+  if (material.kind == Material::Kind::Lambert) {
+    plan.options.kind = TransferKind::Diffuse;
+    plan.options.exit_order = 0;
+  } else {
+    plan.options.kind = TransferKind::Exit;
+  }
+  return plan;
+}
+
 }  // namespace prt::pipeline

@@ -90,4 +90,13 @@ AutoPlan plan_auto_bake(const Mesh& mesh, const BakeOptions& base, double target
                         const lighting::Environment& env, bool per_vertex = true,
                         sh::Window window = sh::Window::None);
 
+// plan_auto_bake for any material, the planner of `prt bake --auto` and the Python module's
+// auto=True: a subsurface medium is planned as what it blurs, the Lambert surface of albedo R_d
+// (or its glossy layer with unit albedo, for exit matrices), whose orders and rays resolve the
+// irradiance the dipole then spreads (docs/subsurface.md); the plan's options get the medium
+// back, with kind diffuse (exit order 0) for a Lambert surface, else exit.
+AutoPlan plan_auto_bake_material(const Mesh& mesh, const BakeOptions& base, double target_error,
+                                 const lighting::Environment& env, bool per_vertex = true,
+                                 sh::Window window = sh::Window::None);
+
 }  // namespace prt::pipeline
