@@ -58,6 +58,33 @@ add_subdirectory(host)
 add_subdirectory(render)
 add_subdirectory(meshes)
 
+# The Python module `prt` (python/, docs/python.md): built when pybind11 and Python are found,
+# unless PRT_BUILD_PYTHON is turned off. The static libraries it links are position-independent
+# (CMAKE_POSITION_INDEPENDENT_CODE above). It is built for the system Python, the one
+# scripts/install-deps.sh gives NumPy and pytest (python3-numpy, python3-pytest), when there is
+# one; -DPython3_EXECUTABLE=... picks another.
+if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python3_EXECUTABLE /usr/bin/python3)
+endif()
+find_package(Python3 COMPONENTS Interpreter Development.Module)
+if(Python3_FOUND)
+  set(PYBIND11_FINDPYTHON ON)
+  find_package(pybind11 2.10 CONFIG)
+endif()
+# A sanitizer build leaves it out: an instrumented module cannot be loaded by an uninstrumented
+# interpreter (the sanitizer's runtime must come first).
+if(Python3_FOUND AND pybind11_FOUND AND NOT PRT_SANITIZE)
+  option(PRT_BUILD_PYTHON "Build the Python module prt (pybind11)" ON)
+else()
+  option(PRT_BUILD_PYTHON "Build the Python module prt (pybind11)" OFF)
+endif()
+if(PRT_BUILD_PYTHON)
+  if(NOT pybind11_FOUND)
+    message(FATAL_ERROR "PRT_BUILD_PYTHON needs pybind11 (pybind11-dev) and python3-dev")
+  endif()
+  add_subdirectory(python)
+endif()
+
 # Fuzzing: the libraries that hold the readers carry libFuzzer's coverage instrumentation, and
 # only they (instrumenting the math core too would slow the sanitizer run of the suite many
 # times over); the fuzz targets link its driver (-fsanitize=fuzzer, tests/fuzz/CMakeLists.txt).

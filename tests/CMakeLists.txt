@@ -114,3 +114,20 @@ add_dependencies(cli_test prt)
 
 # The readers under fuzzing: libFuzzer targets with PRT_FUZZ, else a replay of their corpus
 add_subdirectory(fuzz)
+
+# The Python module (python/, docs/python.md): one ctest entry per pytest file, run by the
+# interpreter the module was built for, with PYTHONPATH at the built module and PRT_EXE at the
+# command line (the tests compare their bakes with its files). A module that does not import
+# fails the run (tests/python/conftest.py imports it unguarded).
+if(PRT_BUILD_PYTHON)
+  file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/tmp/python)
+  file(GLOB python_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/test_*.py)
+  foreach(test_file ${python_tests})
+    get_filename_component(name ${test_file} NAME_WE)
+    add_test(NAME python.${name}
+      COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider
+        --basetemp=${CMAKE_CURRENT_BINARY_DIR}/tmp/python/${name} ${test_file})
+    set_tests_properties(python.${name} PROPERTIES
+      ENVIRONMENT "PYTHONPATH=$<TARGET_FILE_DIR:prt_python>;PRT_EXE=$<TARGET_FILE:prt>")
+  endforeach()
+endif()
