@@ -60,8 +60,11 @@ class ProgressRelay {
 };
 
 Eigen::Vector3f albedo_of(py::handle obj) {
-  const bool scalar = py::isinstance<py::array>(obj) && obj.cast<py::array>().ndim() == 0;
-  if (scalar || py::isinstance<py::float_>(obj) || py::isinstance<py::int_>(obj)) {
+  py::array scalar = py::array::ensure(obj);  // a number, a NumPy scalar or a 0-d array
+  if (!scalar) PyErr_Clear();
+  if (scalar && scalar.ndim() == 0 &&
+      (scalar.dtype().kind() == 'f' || scalar.dtype().kind() == 'i' ||
+       scalar.dtype().kind() == 'u')) {
     const float a = obj.cast<float>();
     return {a, a, a};
   }
@@ -72,7 +75,9 @@ Eigen::Vector3f albedo_of(py::handle obj) {
 const Mesh& mesh_argument(py::handle obj, std::optional<PyMesh>& loaded) {
   if (py::isinstance<PyMesh>(obj)) return obj.cast<PyMesh&>().mesh;
   if (py::isinstance<py::str>(obj) || py::hasattr(obj, "__fspath__")) {
-    LoadedMesh l = load_mesh(py::str(obj).cast<std::string>());
+    const py::object path = py::module_::import("os").attr("fspath")(obj);
+    if (!py::isinstance<py::str>(path)) throw py::type_error("mesh: a path must be a str");
+    LoadedMesh l = load_mesh(path.cast<std::string>());
     loaded.emplace(PyMesh{std::move(l.mesh), {}});
     return loaded->mesh;
   }

@@ -178,11 +178,24 @@ def test_bad_options_name_their_keyword(torus_mesh, options, keyword):
     assert str(info.value).startswith(keyword + ": ")
 
 
+def test_albedo_and_path_forms(tmp_path, torus_mesh):
+    grey = prt.bake(torus_mesh, order=2, albedo=0.5, **FAST).transfer
+    for albedo in (np.float32(0.5), np.array(0.5), [0.5, 0.5, 0.5], np.full(3, 0.5)):
+        np.testing.assert_array_equal(prt.bake(torus_mesh, order=2, albedo=albedo,
+                                               **FAST).transfer, grey)
+    v, f = torus()
+    write_obj(str(tmp_path / "t.obj"), v, f)
+    np.testing.assert_array_equal(prt.bake(tmp_path / "t.obj", order=2, albedo=0.5,
+                                           **FAST).transfer, grey)
+
+
 def test_bad_albedo_type_and_mesh(torus_mesh):
     with pytest.raises(ValueError, match="albedo"):
         prt.bake(torus_mesh, albedo=(0.1, 0.2), **FAST)
     with pytest.raises(TypeError, match="mesh"):
         prt.bake(42, **FAST)
+    with pytest.raises(TypeError, match="mesh"):
+        prt.bake(b"bytes.obj", **FAST)
     with pytest.raises(prt.InputError, match="nothing.obj"):
         prt.bake("nothing.obj", **FAST)
     with pytest.raises(prt.InputError, match="env.hdr"):
