@@ -228,3 +228,17 @@ def test_the_gil_is_released_during_the_bake(torus_mesh):
     during = [t for t in ticks if start < t < end]
     assert end - start > 0.05, "the bake was too quick to tell"
     assert len(during) > 5, "another Python thread did not run during the bake"
+
+
+def test_ctrl_c_stops_the_bake(torus_mesh):
+    import _thread
+    calls = []
+
+    def progress(*args):
+        calls.append(args)
+        if len(calls) == 1:
+            _thread.interrupt_main()  # what Ctrl-C does
+
+    with pytest.raises(KeyboardInterrupt):
+        prt.bake(torus_mesh, order=2, bounces=3, progress=progress, **FAST)
+    assert len(calls) <= 2
