@@ -62,6 +62,7 @@ prt_add_test(io/vertex_rays_test prt_io)
 prt_add_test(io/image_io_test prt_io OpenEXR::OpenEXR)
 prt_add_test(io/bake_file_test prt_io)
 prt_add_test(io/npy_test prt_io)
+prt_add_test(io/npz_test prt_io ZLIB::ZLIB)
 prt_add_test(io/cpca_file_test prt_io)
 prt_add_test(io/plot_test prt_io)
 
@@ -87,6 +88,7 @@ prt_add_test(rays/ray_caster_test prt_rays prt_mesh)
 prt_add_test(bake/bake_test prt_bake)
 prt_add_test(bake/subsurface_test prt_bake prt_mesh)
 prt_add_test(bake/reference_test prt_bake prt_mesh)
+prt_add_test(bake/pifu_test prt_bake prt_mesh)
 prt_add_test(pipeline/bake_auto_test prt_pipeline prt_mesh)
 prt_add_test(pipeline/compress_auto_test prt_pipeline)
 prt_add_test(pipeline/measure_test prt_pipeline prt_mesh)
@@ -111,6 +113,12 @@ prt_add_test(render/gl/scene_test prt_render_gl prt_mesh prt_bake)
 prt_add_test(cli/cli_test prt_io prt_mesh prt_pipeline prt_render_gl nlohmann_json::nlohmann_json)
 target_compile_definitions(cli_test PRIVATE PRT_EXE="$<TARGET_FILE:prt>")
 add_dependencies(cli_test prt)
+# prt export --pifu / --npz / --mesh against NumPy (their PIFu formula written out independently).
+# The system's python3 first: python3-numpy is a Debian package (scripts/install-deps.sh).
+find_program(PRT_PYTHON3 NAMES python3 HINTS /usr/bin REQUIRED)
+add_test(NAME cli_pifu_numpy
+  COMMAND ${PRT_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/cli/pifu_test.py $<TARGET_FILE:prt>
+    ${CMAKE_CURRENT_BINARY_DIR}/tmp)
 
 # The readers under fuzzing: libFuzzer targets with PRT_FUZZ, else a replay of their corpus
 add_subdirectory(fuzz)

@@ -3,6 +3,7 @@ add_library(prt_bake STATIC
   bake.cpp
   subsurface.cpp
   reference.cpp
+  pifu.cpp
 )
 target_link_libraries(prt_bake PUBLIC prt_core prt_io prt_mesh prt_rays prt_cl prt_lighting
   PRIVATE prt_warnings Threads::Threads)

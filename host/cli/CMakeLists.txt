@@ -8,6 +8,7 @@ add_executable(prt
   cmd_sh.cpp
   cmd_bake.cpp
   cmd_info.cpp
+  cmd_export.cpp
   cmd_bench.cpp
   cmd_bench_subsurface.cpp
   cmd_compress.cpp

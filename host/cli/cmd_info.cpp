@@ -1,8 +1,7 @@
-// prt info FILE [--json] | prt export FILE --npy DIR [--json]
+// prt info FILE [--json] (prt export lives in host/cli/cmd_export.cpp)
 //
 // Declarations for host/cli/commands.h (the lead adds them there, and the calls in main.cpp):
 //   void register_info(CLI::App& app);    // prt info: header and statistics of a .prtb file
-//   void register_export(CLI::App& app);  // prt export: a .prtb file to NumPy .npy files
 //
 // `prt info` identifies the file by its magic number, not its extension: kFormats below is the
 // one dispatch point, and a new format (the .cpca compressed transfer) adds a row there.
@@ -32,7 +31,6 @@
 namespace prt::cli {
 
 void register_info(CLI::App& app);
-void register_export(CLI::App& app);
 
 namespace {
 
@@ -40,12 +38,6 @@ namespace {
 constexpr std::size_t kMaxMagicBytes = 16;
 
 using binfmt::hex64;  // "0x%016llx", shared with the file readers
-
-std::string shape_text(const std::vector<std::size_t>& shape) {
-  std::string s;
-  for (std::size_t i = 0; i < shape.size(); ++i) s += (i ? " x " : "") + std::to_string(shape[i]);
-  return s;
-}
 
 // The first bytes of a file (fewer if it is shorter). InputError(path, ...) if it cannot be read.
 std::string read_magic(const std::string& path) {
@@ -346,40 +338,6 @@ void register_info(CLI::App& app) {
     }
     throw InputError(*path,
                      "neither a .prtb bake file nor a .cpca compressed file; it starts " + hex);
-  });
-}
-
-void register_export(CLI::App& app) {
-  auto* cmd = app.add_subcommand(
-      "export", "Convert a bake (.prtb) or compressed (.cpca) file to NumPy .npy arrays");
-  struct Opts {
-    std::string path, npy;
-    bool json = false;
-  };
-  auto o = std::make_shared<Opts>();
-  cmd->add_option("FILE", o->path, "A .prtb or .cpca file (recognised by its magic number)")
-      ->required();
-  cmd->add_option("--npy", o->npy,
-                  "Directory for the .npy files (created if needed): positions, normals, "
-                  "tangents, bitangents, indices, then transfer (.prtb) or cluster_ids, weights, "
-                  "means, basis, pca_counts, vertex_error (.cpca)")
-      ->required();
-  cmd->add_flag("--json", o->json, "Print JSON");
-  cmd->callback([o] {
-    const std::string type = sniff_file_type(o->path);
-    const std::vector<NpyExport> written =
-        type == "cpca" ? export_cpca_npy(read_cpca(o->path), o->npy)
-                       : export_npy(read_bake(o->path), o->npy);  // read_bake names bad files
-    if (o->json) {
-      nlohmann::json files = nlohmann::json::array();
-      for (const NpyExport& e : written)
-        files.push_back({{"path", e.path}, {"dtype", e.dtype}, {"shape", e.shape}});
-      print_json({{"input", o->path}, {"directory", o->npy}, {"files", files}});
-      return;
-    }
-    for (const NpyExport& e : written)
-      std::printf("%s: %s %s\n", e.path.c_str(), e.dtype.c_str(), shape_text(e.shape).c_str());
-    std::printf("%s: %zu files written to %s\n", o->path.c_str(), written.size(), o->npy.c_str());
   });
 }
 

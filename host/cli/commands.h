@@ -18,7 +18,7 @@ void register_sh(CLI::App& app);         // prt sh check
 void register_demo(CLI::App& app);       // prt demo: the main job on the built-in default scene
 void register_bake(CLI::App& app);       // prt bake
 void register_info(CLI::App& app);       // prt info (bake files; later compressed files)
-void register_export(CLI::App& app);     // prt export --npy
+void register_export(CLI::App& app);     // prt export --npy | --npz | --pifu (cmd_export.cpp)
 void register_bench(CLI::App& app);      // prt bench bake (and compress, below)
 void register_compress(CLI::App& app);   // prt compress
 void register_render(CLI::App& app);     // prt render (host/cli/cmd_render.cpp)

@@ -6,6 +6,7 @@ add_library(prt_io STATIC
   bake_file.cpp
   cpca_file.cpp
   npy.cpp
+  npz.cpp
   image_io.cpp
   mesh_file.cpp
   vertex_rays.cpp

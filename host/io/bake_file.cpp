@@ -191,16 +191,21 @@ BakeFile read_bake(const std::string& path) {
   return f;
 }
 
+std::vector<NpyArray> bake_npy_arrays(const BakeFile& file) {
+  check_consistent("bake_npy_arrays", file);
+  const BakeHeader& h = file.header;
+  std::vector<NpyArray> arrays = mesh_npy_arrays(file.mesh, h.vertices, h.triangles);
+  arrays.push_back({"transfer.npy",
+                    npy::kFloat32,
+                    {h.vertices, h.channels, h.rows(), h.cols()},
+                    file.transfer.empty() ? nullptr : file.transfer.data()});
+  return arrays;
+}
+
 std::vector<NpyExport> export_npy(const BakeFile& file, const std::string& out_dir) {
   check_consistent("export_npy", file);
   return write_npy_set(out_dir, [&](const std::string& dir) {
-    const BakeHeader& h = file.header;
-    std::vector<NpyExport> written = export_mesh_npy(file.mesh, h.vertices, h.triangles, dir);
-    written.push_back({path_in(dir, "transfer.npy"),
-                       npy::kFloat32,
-                       {h.vertices, h.channels, h.rows(), h.cols()}});
-    npy::write_f32(written.back().path, file.transfer.data(), written.back().shape);
-    return written;
+    return write_npy_arrays(bake_npy_arrays(file), dir);
   });
 }
 

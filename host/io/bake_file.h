@@ -90,6 +90,10 @@ BakeFile read_bake(const std::string& path);
 // BakeFile whose sizes disagree with its header or whose mesh has no frames.
 std::vector<NpyExport> export_npy(const BakeFile& file, const std::string& dir);
 
+// The arrays export_npy writes, in memory and in that order (for the .npz export); they borrow
+// file's data. Same InternalError cases.
+std::vector<NpyArray> bake_npy_arrays(const BakeFile& file);
+
 // Statistics of the transfer of a consistent BakeFile (InternalError if transfer.size() is not
 // vertices x channels x rows x cols). With no vertices every field is zero (coeff0_mean zeros).
 struct TransferStats {

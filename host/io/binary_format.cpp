@@ -357,28 +357,39 @@ std::string path_in(const std::string& dir, const char* name) {
   return (std::filesystem::path(dir) / name).string();
 }
 
+std::vector<NpyArray> mesh_npy_arrays(const Mesh& mesh, std::size_t vertices,
+                                      std::size_t triangles) {
+  std::vector<NpyArray> arrays;
+  const std::pair<const char*, const std::vector<Eigen::Vector3f>*> vectors[] = {
+      {"positions.npy", &mesh.positions},
+      {"normals.npy", &mesh.normals},
+      {"tangents.npy", &mesh.tangents},
+      {"bitangents.npy", &mesh.bitangents}};
+  for (const auto& [name, data] : vectors)
+    arrays.push_back(
+        {name, npy::kFloat32, {vertices, 3}, data->empty() ? nullptr : data->front().data()});
+  arrays.push_back({"indices.npy", npy::kUint32, {triangles, 3},
+                    mesh.triangles.empty() ? nullptr : mesh.triangles.front().data()});
+  return arrays;
+}
+
+std::vector<NpyExport> write_npy_arrays(const std::vector<NpyArray>& arrays,
+                                        const std::string& dir) {
+  std::vector<NpyExport> written;
+  for (const NpyArray& a : arrays) {
+    written.push_back({path_in(dir, a.name.c_str()), a.dtype, a.shape});
+    npy::write(written.back().path, a.dtype, a.data, a.shape);
+  }
+  return written;
+}
+
 std::vector<NpyExport> export_mesh_npy(const Mesh& mesh, std::size_t vertices,
                                        std::size_t triangles, const std::string& dir) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) throw InputError(dir, "cannot create directory: " + ec.message());
   if (!std::filesystem::is_directory(dir, ec)) throw InputError(dir, "not a directory");
-  std::vector<NpyExport> written;
-  const std::pair<const char*, const std::vector<Eigen::Vector3f>*> vectors[] = {
-      {"positions.npy", &mesh.positions},
-      {"normals.npy", &mesh.normals},
-      {"tangents.npy", &mesh.tangents},
-      {"bitangents.npy", &mesh.bitangents}};
-  for (const auto& [name, data] : vectors) {
-    written.push_back({path_in(dir, name), npy::kFloat32, {vertices, 3}});
-    npy::write_f32(written.back().path, data->empty() ? nullptr : data->front().data(),
-                   written.back().shape);
-  }
-  written.push_back({path_in(dir, "indices.npy"), npy::kUint32, {triangles, 3}});
-  npy::write_u32(written.back().path,
-                 mesh.triangles.empty() ? nullptr : mesh.triangles.front().data(),
-                 written.back().shape);
-  return written;
+  return write_npy_arrays(mesh_npy_arrays(mesh, vertices, triangles), dir);
 }
 
 // ---- Validation -------------------------------------------------------------------------------

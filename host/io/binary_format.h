@@ -262,6 +262,15 @@ void read_payload(const std::string& path, const Format& format, const ReadOnlyF
 std::vector<NpyExport> export_mesh_npy(const Mesh& mesh, std::size_t vertices,
                                        std::size_t triangles, const std::string& dir);
 
+// The same five arrays in memory, in that order, borrowing the mesh's data (for the .npz
+// export, host/io/npz.h). Same precondition.
+std::vector<NpyArray> mesh_npy_arrays(const Mesh& mesh, std::size_t vertices,
+                                      std::size_t triangles);
+
+// Writes each array as dir/<name> (host/io/npy.h npy::write) and returns what it wrote.
+std::vector<NpyExport> write_npy_arrays(const std::vector<NpyArray>& arrays,
+                                        const std::string& dir);
+
 // dir / name, as a string.
 std::string path_in(const std::string& dir, const char* name);
 

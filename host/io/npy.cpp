@@ -29,12 +29,10 @@ constexpr unsigned char kMagic[6] = {0x93, 'N', 'U', 'M', 'P', 'Y'};
 constexpr unsigned char kMajor = 1, kMinor = 0;
 // Format 1.0 stores HEADER_LEN as uint16.
 constexpr std::size_t kMaxHeaderLen = std::numeric_limits<std::uint16_t>::max();
-// Both supported dtypes are 4 bytes an element.
-constexpr std::size_t kItemBytes = 4;
 
 std::string errno_text(int err) { return std::strerror(err); }
 
-bool supported_dtype(const std::string& dtype) { return dtype == kFloat32 || dtype == kUint32; }
+bool supported_dtype(const std::string& dtype) { return item_bytes(dtype) != 0; }
 
 // Python's repr of a shape tuple: "()", "(3,)", "(2, 3)".
 std::string shape_repr(const std::vector<std::size_t>& shape) {
@@ -44,8 +42,9 @@ std::string shape_repr(const std::vector<std::size_t>& shape) {
 }
 
 // Product of the shape times the item size; false when it overflows size_t.
-bool byte_size(const std::vector<std::size_t>& shape, std::size_t& bytes) {
-  std::size_t n = kItemBytes;
+bool byte_size(const std::string& dtype, const std::vector<std::size_t>& shape,
+               std::size_t& bytes) {
+  std::size_t n = item_bytes(dtype);
   for (std::size_t extent : shape) {
     if (extent != 0 && n > std::numeric_limits<std::size_t>::max() / extent) return false;
     n *= extent;
@@ -54,18 +53,6 @@ bool byte_size(const std::vector<std::size_t>& shape, std::size_t& bytes) {
   return true;
 }
 
-void write_array(const std::string& path, const std::string& dtype, const void* data,
-                 const std::vector<std::size_t>& shape) {
-  std::size_t bytes = 0;
-  if (!byte_size(shape, bytes))
-    throw InternalError("npy: shape " + shape_repr(shape) + " overflows size_t bytes");
-  PRT_CHECK(bytes == 0 || data != nullptr);
-  const std::string header = format_header(dtype, shape);
-  AtomicFile file(path);
-  file.write(header.data(), header.size());
-  file.write(data, bytes);
-  file.commit();
-}
 
 // A recursive-descent parser for the header dict, a Python literal of the restricted form
 // NumPy writes: {'descr': <str>, 'fortran_order': <bool>, 'shape': <tuple of ints>}.
@@ -119,7 +106,8 @@ class DictParser {
       throw InputError(subject_, "unsupported .npy layout: Fortran order (only C order)");
     if (!supported_dtype(h.dtype))
       throw InputError(subject_, "unsupported .npy dtype '" + h.dtype + "' (only '" + kFloat32 +
-                                     "' and '" + kUint32 + "')");
+                                     "', '" + kUint32 + "', '" + kFloat64 + "', '" + kInt64 +
+                                     "' and '" + kUint8 + "')");
     return h;
   }
 
@@ -245,20 +233,54 @@ Header parse_header(const std::string& subject, const unsigned char* bytes, std:
     throw InputError(subject, "malformed .npy header: it does not end with a newline");
   Header h = DictParser(subject, text).parse();
   std::size_t data_bytes = 0;
-  if (!byte_size(h.shape, data_bytes))
+  if (!byte_size(h.dtype, h.shape, data_bytes))
     throw InputError(subject,
                      "corrupted .npy header: shape " + shape_repr(h.shape) + " is too large");
   h.data_offset = kPreambleBytes + header_len;
   return h;
 }
 
+std::size_t item_bytes(const std::string& dtype) {
+  if (dtype == kFloat32 || dtype == kUint32) return 4;
+  if (dtype == kFloat64 || dtype == kInt64) return 8;
+  if (dtype == kUint8) return 1;
+  return 0;
+}
+
+void write(const std::string& path, const std::string& dtype, const void* data,
+           const std::vector<std::size_t>& shape) {
+  const std::string bytes = encode(dtype, data, shape);
+  write_file_atomically(path, bytes.data(), bytes.size());
+}
+
+std::string encode(const std::string& dtype, const void* data,
+                   const std::vector<std::size_t>& shape) {
+  if (!supported_dtype(dtype)) throw InternalError("npy: unsupported dtype '" + dtype + "'");
+  std::size_t bytes = 0;
+  if (!byte_size(dtype, shape, bytes))
+    throw InternalError("npy: shape " + shape_repr(shape) + " overflows size_t bytes");
+  PRT_CHECK(bytes == 0 || data != nullptr);
+  std::string out = format_header(dtype, shape);
+  out.append(static_cast<const char*>(data), bytes);
+  return out;
+}
+
+void write_f64(const std::string& path, const double* data, const std::vector<std::size_t>& shape) {
+  write(path, kFloat64, data, shape);
+}
+
+void write_i64(const std::string& path, const std::int64_t* data,
+               const std::vector<std::size_t>& shape) {
+  write(path, kInt64, data, shape);
+}
+
 void write_f32(const std::string& path, const float* data, const std::vector<std::size_t>& shape) {
-  write_array(path, kFloat32, data, shape);
+  write(path, kFloat32, data, shape);
 }
 
 void write_u32(const std::string& path, const std::uint32_t* data,
                const std::vector<std::size_t>& shape) {
-  write_array(path, kUint32, data, shape);
+  write(path, kUint32, data, shape);
 }
 
 std::size_t Array::elements() const {
@@ -267,20 +289,29 @@ std::size_t Array::elements() const {
   return n;
 }
 
-std::vector<float> Array::f32() const {
-  if (dtype != kFloat32) throw InternalError("npy::Array::f32 on dtype '" + dtype + "'");
-  PRT_CHECK(bytes.size() == elements() * sizeof(float));
-  std::vector<float> v(elements());
-  if (!v.empty()) std::memcpy(v.data(), bytes.data(), bytes.size());
+namespace {
+
+// The data of `a` as values of T, after checking that its dtype is `dtype` (`who` names the
+// accessor in the InternalError otherwise).
+template <class T>
+std::vector<T> values_of(const Array& a, const char* dtype, const char* who) {
+  if (a.dtype != dtype) throw InternalError(std::string("npy::Array::") + who + " on dtype '" +
+                                            a.dtype + "'");
+  PRT_CHECK(a.bytes.size() == a.elements() * sizeof(T));
+  std::vector<T> v(a.elements());
+  if (!v.empty()) std::memcpy(v.data(), a.bytes.data(), a.bytes.size());
   return v;
 }
 
+}  // namespace
+
+std::vector<float> Array::f32() const { return values_of<float>(*this, kFloat32, "f32"); }
 std::vector<std::uint32_t> Array::u32() const {
-  if (dtype != kUint32) throw InternalError("npy::Array::u32 on dtype '" + dtype + "'");
-  PRT_CHECK(bytes.size() == elements() * sizeof(std::uint32_t));
-  std::vector<std::uint32_t> v(elements());
-  if (!v.empty()) std::memcpy(v.data(), bytes.data(), bytes.size());
-  return v;
+  return values_of<std::uint32_t>(*this, kUint32, "u32");
+}
+std::vector<double> Array::f64() const { return values_of<double>(*this, kFloat64, "f64"); }
+std::vector<std::int64_t> Array::i64() const {
+  return values_of<std::int64_t>(*this, kInt64, "i64");
 }
 
 Array read(const std::string& path) {
@@ -298,7 +329,7 @@ Array read(const std::string& path) {
   Array a;
   a.dtype = h.dtype;
   a.shape = h.shape;
-  const std::size_t expected = a.elements() * kItemBytes;  // parse_header checked overflow
+  const std::size_t expected = a.elements() * item_bytes(a.dtype);  // parse_header checked it
   const std::size_t actual = file_size - h.data_offset;
   if (actual != expected)
     throw InputError(path, std::string(actual < expected ? "truncated" : "oversized") +

@@ -363,7 +363,7 @@ LoadedMesh load_mesh(const std::string& path) {
   LoadedMesh loaded;
   loaded.report = inspect(path, soup);
   if (loaded.report.has_fatal()) throw InputError(path, loaded.report.fatal_message());
-  loaded.mesh = build_mesh(soup);
+  loaded.mesh = build_mesh(soup, &loaded.index_map);
   return loaded;
 }
 

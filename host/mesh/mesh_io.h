@@ -32,6 +32,11 @@ namespace prt {
 struct LoadedMesh {
   Mesh mesh;                // triangles only; frames not computed
   ValidationReport report;  // vertices/faces as in the file; warnings describe what was repaired
+  // Per vertex of the file, in file order: its index in `mesh`, or -1 when the loader dropped it
+  // (unreferenced, or used only by dropped degenerate faces). Vertices are never welded, except
+  // in STL, whose corners OpenMesh's reader merges by position before this map is made (the
+  // file's "vertices" are then the distinct positions).
+  std::vector<std::int64_t> index_map;
 };
 
 // Reads, validates and builds a mesh. The format comes from the extension (case-insensitive):

@@ -511,7 +511,7 @@ ValidationReport validate(const Mesh& mesh) {
   return validate(soup);
 }
 
-Mesh build_mesh(const PolygonSoup& soup) {
+Mesh build_mesh(const PolygonSoup& soup, std::vector<std::int64_t>* index_map) {
   std::vector<char> finite(soup.positions.size());
   for (std::size_t v = 0; v < soup.positions.size(); ++v)
     finite[v] = is_finite(soup.positions[v]) ? 1 : 0;
@@ -540,6 +540,11 @@ Mesh build_mesh(const PolygonSoup& soup) {
     mesh.triangles.push_back({remap[static_cast<std::size_t>(t[0])],
                               remap[static_cast<std::size_t>(t[1])],
                               remap[static_cast<std::size_t>(t[2])]});
+  if (index_map) {
+    index_map->resize(remap.size());
+    for (std::size_t v = 0; v < remap.size(); ++v)
+      (*index_map)[v] = remap[v] == kUnused ? -1 : std::int64_t{remap[v]};
+  }
   return mesh;
 }
 

@@ -114,6 +114,7 @@ ValidationReport validate(const Mesh& mesh);
 // collinear corners is split along the diagonal that avoids a sliver). Non-manifold and
 // inconsistently oriented faces are kept as they are. normals/tangents/bitangents stay empty.
 // Precondition: validate(soup) has no fatal issue (throws InternalError otherwise).
-Mesh build_mesh(const PolygonSoup& soup);
+// index_map (when given) receives, per soup vertex, its index in the mesh or -1 if dropped.
+Mesh build_mesh(const PolygonSoup& soup, std::vector<std::int64_t>* index_map = nullptr);
 
 }  // namespace prt

@@ -160,7 +160,7 @@ TEST(NpyHeader, RejectsMalformedDictsNamingTheProblem) {
       {"{'descr': '<f4', 'fortran_order': 0, 'shape': (3,)}", "True or False"},
       {"{'descr': '<f4', 'fortran_order': True, 'shape': (3,)}",
        "unsupported .npy layout: Fortran order"},
-      {"{'descr': '<f8', 'fortran_order': False, 'shape': (3,)}", "unsupported .npy dtype '<f8'"},
+      {"{'descr': '<f2', 'fortran_order': False, 'shape': (3,)}", "unsupported .npy dtype '<f2'"},
       {"{'descr': '>f4', 'fortran_order': False, 'shape': (3,)}", "unsupported .npy dtype '>f4'"},
       {"{'descr': '<f4, 'fortran_order': False, 'shape': (3,)}", "malformed .npy header"},
       {"{'descr': '<f4', 'fortran_order': False, 'shape': (3,)} x", "unexpected characters"},
@@ -255,6 +255,26 @@ TEST_F(NpyTest, Uint32RoundTrip) {
   EXPECT_EQ(static_cast<unsigned char>(bytes[128 + 4]), v1 & 0xff);
   EXPECT_EQ(static_cast<unsigned char>(bytes[128 + 7]), v1 >> 24);
   EXPECT_THROW(a.f32(), prt::InternalError);
+}
+
+// The PIFu files' dtypes (float64, int64) and the .npz header's bytes (uint8, NumPy's '|u1').
+TEST_F(NpyTest, Float64Int64AndUint8RoundTrip) {
+  const std::vector<double> d = {0.1, -1e300, 5e-324, 1.0 / 3};
+  prt::npy::write_f64(path("d.npy"), d.data(), {2, 2});
+  const prt::npy::Array a = prt::npy::read(path("d.npy"));
+  EXPECT_EQ(a.dtype, "<f8");
+  EXPECT_EQ(a.f64(), d);
+  const std::vector<std::int64_t> i = {-1, 0, std::numeric_limits<std::int64_t>::max()};
+  prt::npy::write_i64(path("i.npy"), i.data(), {3});
+  EXPECT_EQ(prt::npy::read(path("i.npy")).i64(), i);
+  EXPECT_THROW(prt::npy::read(path("i.npy")).f64(), prt::InternalError);
+  const std::string text = "{}";
+  prt::npy::write(path("u.npy"), prt::npy::kUint8, text.data(), {text.size()});
+  const prt::npy::Array u = prt::npy::read(path("u.npy"));
+  EXPECT_EQ(u.dtype, "|u1");
+  EXPECT_EQ(std::string(u.bytes.begin(), u.bytes.end()), text);
+  EXPECT_EQ(prt::npy::item_bytes("<f8"), 8u);
+  EXPECT_EQ(prt::npy::item_bytes("<f2"), 0u);
 }
 
 TEST_F(NpyTest, EmptyAndZeroDimensionalArrays) {

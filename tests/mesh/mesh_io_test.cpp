@@ -185,6 +185,29 @@ TEST(MeshIo, ObjPolygonsRelativeIndicesAndAttributes) {
   EXPECT_NEAR(m.report.signed_volume, 1.0, 1e-6);
 }
 
+// The index map: file vertex -> mesh vertex, -1 for the ones the loader drops (unreferenced,
+// or used only by a degenerate face), the others renumbered in file order.
+TEST(MeshIo, IndexMapFromFileVerticesToMeshVertices) {
+  const fs::path dir = test_dir();
+  const std::string obj =
+      "v 9 9 9\n"                    // 0: unreferenced
+      "v 0 0 0\nv 1 0 0\nv 0 1 0\n"  // 1-3: a triangle
+      "v 5 5 5\n"                    // 4: only in the degenerate face
+      "v 0 0 1\n"                    // 5
+      "f 2 3 4\nf 2 4 6\nf 5 5 2\n";
+  const LoadedMesh m = load_mesh(write_file(dir, "map.obj", obj));
+  const std::vector<std::int64_t> want = {-1, 0, 1, 2, -1, 3};
+  EXPECT_EQ(m.index_map, want);
+  ASSERT_EQ(m.mesh.positions.size(), 4u);
+  EXPECT_EQ(m.mesh.positions[0], Eigen::Vector3f(0, 0, 0));
+  EXPECT_EQ(m.mesh.positions[3], Eigen::Vector3f(0, 0, 1));
+  // A clean file maps every vertex to itself.
+  const LoadedMesh clean = load_mesh(write_file(dir, "tet.obj", kTetObj));
+  for (std::size_t i = 0; i < clean.index_map.size(); ++i)
+    EXPECT_EQ(clean.index_map[i], static_cast<std::int64_t>(i));
+  EXPECT_EQ(clean.index_map.size(), clean.mesh.positions.size());
+}
+
 // --- unreadable, unknown, empty ---------------------------------------------------------------
 
 TEST(MeshIo, MissingFileDirectoryAndUnknownFormat) {
