@@ -46,6 +46,7 @@ find_package(glfw3 3.3 REQUIRED)                       # glfw
 find_package(OpenGL REQUIRED COMPONENTS OpenGL)        # OpenGL::GL
 find_package(CLI11 REQUIRED)                           # CLI11::CLI11
 find_package(nlohmann_json 3 REQUIRED)                 # nlohmann_json::nlohmann_json
+find_package(TinyGLTF 2.7 REQUIRED CONFIG)             # TinyGLTF::TinyGLTF (its include dir only)
 find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)                            # ZLIB::ZLIB (crc32 checksums)
 find_package(PkgConfig REQUIRED)

@@ -58,6 +58,7 @@ prt_add_test(cpca/supercluster_test prt_cpca)
 # Image files
 prt_add_test(io/atomic_file_test prt_io)
 prt_add_test(io/mesh_file_test prt_io prt_mesh)
+prt_add_test(io/gltf_export_test prt_io prt_cpca prt_mesh)
 prt_add_test(io/vertex_rays_test prt_io)
 prt_add_test(io/image_io_test prt_io OpenEXR::OpenEXR)
 prt_add_test(io/bake_file_test prt_io)
@@ -67,6 +68,7 @@ prt_add_test(io/plot_test prt_io)
 
 # Mesh pipeline
 prt_add_test(mesh/mesh_io_test prt_mesh prt_io)
+prt_add_test(mesh/mesh_gltf_test prt_mesh)
 prt_add_test(mesh/mesh_census_test prt_mesh)
 prt_add_test(mesh/mesh_validate_test prt_mesh)
 prt_add_test(mesh/mesh_frames_test prt_mesh)

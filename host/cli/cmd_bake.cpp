@@ -548,7 +548,7 @@ void BakeCommand::print(const BakeFile& file, const BakeStats& stats) const {
 void register_bake(CLI::App& app) {
   auto* cmd = app.add_subcommand("bake", "Bake per-vertex transfer vectors or matrices");
   auto o = std::make_shared<BakeCommandOptions>();
-  cmd->add_option("MESH", o->mesh, "Mesh file: OBJ, PLY, OFF or STL")->required();
+  cmd->add_option("MESH", o->mesh, "Mesh file: OBJ, PLY, OFF, STL, glTF (.gltf, .glb)")->required();
   cmd->add_option("-o,--output", o->out,
                   "Output file, written atomically: a bake (.prtb), or with --auto a compressed "
                   "file (.cpca) with the cluster and PCA counts chosen for --target-error")

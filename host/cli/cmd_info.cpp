@@ -1,4 +1,4 @@
-// prt info FILE [--json] | prt export FILE --npy DIR [--json]
+// prt info FILE [--json] | prt export FILE (--npy DIR | --gltf OUT.glb) [--json]
 //
 // Declarations for host/cli/commands.h (the lead adds them there, and the calls in main.cpp):
 //   void register_info(CLI::App& app);    // prt info: header and statistics of a .prtb file
@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -26,6 +27,7 @@
 #include "host/cpca/cpca.h"
 #include "host/cpca/supercluster.h"
 #include "host/io/cpca_file.h"
+#include "host/io/gltf_export.h"
 #include "host/cli/commands.h"
 #include "host/core/error.h"
 
@@ -351,22 +353,52 @@ void register_info(CLI::App& app) {
 
 void register_export(CLI::App& app) {
   auto* cmd = app.add_subcommand(
-      "export", "Convert a bake (.prtb) or compressed (.cpca) file to NumPy .npy arrays");
+      "export",
+      "Convert a bake (.prtb) or compressed (.cpca) file to NumPy .npy arrays, or a .cpca file "
+      "to a binary glTF (.glb) with its CPCA data");
   struct Opts {
-    std::string path, npy;
+    std::string path, npy, gltf;
     bool json = false;
   };
   auto o = std::make_shared<Opts>();
   cmd->add_option("FILE", o->path, "A .prtb or .cpca file (recognised by its magic number)")
       ->required();
-  cmd->add_option("--npy", o->npy,
-                  "Directory for the .npy files (created if needed): positions, normals, "
-                  "tangents, bitangents, indices, then transfer (.prtb) or cluster_ids, weights, "
-                  "means, basis, pca_counts, vertex_error (.cpca)")
-      ->required();
+  auto* npy = cmd->add_option(
+      "--npy", o->npy,
+      "Directory for the .npy files (created if needed): positions, normals, "
+      "tangents, bitangents, indices, then transfer (.prtb) or cluster_ids, weights, "
+      "means, basis, pca_counts, vertex_error (.cpca)");
+  auto* gltf = cmd->add_option(
+      "--gltf", o->gltf,
+      "Binary glTF file to write (.cpca only): the mesh with _CLUSTER and _PCA_WEIGHTS_* "
+      "attributes and the cluster means and PCA vectors (docs/file-formats.md, glTF export)");
+  npy->excludes(gltf);
+  gltf->excludes(npy);
   cmd->add_flag("--json", o->json, "Print JSON");
   cmd->callback([o] {
+    if (o->npy.empty() && o->gltf.empty())
+      throw InputError::value("npy", "give --npy DIR or --gltf OUT.glb (one is required)");
     const std::string type = sniff_file_type(o->path);
+    if (!o->gltf.empty()) {
+      std::string ext = std::filesystem::path(o->gltf).extension().string();
+      std::transform(ext.begin(), ext.end(), ext.begin(),
+                     [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+      if (ext != ".glb")
+        throw InputError::value("gltf", "'" + o->gltf +
+                                            "' does not end in .glb: the export is a binary "
+                                            "glTF file (one .glb, buffers inside)");
+      if (type != "cpca")
+        throw InputError(o->path, "is not a .cpca compressed file; --gltf exports the CPCA "
+                                  "model of a .cpca file (run prt compress first)");
+      export_cpca_gltf(read_cpca(o->path), o->gltf);
+      const auto bytes = std::filesystem::file_size(o->gltf);
+      if (o->json)
+        print_json({{"input", o->path}, {"gltf", o->gltf}, {"bytes", bytes}});
+      else
+        std::printf("%s: %ju bytes written to %s\n", o->path.c_str(),
+                    static_cast<std::uintmax_t>(bytes), o->gltf.c_str());
+      return;
+    }
     const std::vector<NpyExport> written =
         type == "cpca" ? export_cpca_npy(read_cpca(o->path), o->npy)
                        : export_npy(read_bake(o->path), o->npy);  // read_bake names bad files

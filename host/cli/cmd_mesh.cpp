@@ -64,7 +64,7 @@ void register_mesh(CLI::App& app) {
     auto* cmd = mesh->add_subcommand("info", "Counts, bounds and the validation report of a mesh");
     auto path = std::make_shared<std::string>();
     auto json = std::make_shared<bool>(false);
-    cmd->add_option("FILE", *path, "Mesh file: OBJ, PLY, OFF or STL")->required();
+    cmd->add_option("FILE", *path, "Mesh file: OBJ, PLY, OFF, STL, glTF (.gltf, .glb)")->required();
     cmd->add_flag("--json", *json, "Print JSON");
     cmd->callback([path, json] {
       const auto t0 = std::chrono::steady_clock::now();

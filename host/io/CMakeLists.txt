@@ -1,4 +1,4 @@
-# Files: atomic replacement, the shared binary machinery, .prtb, .cpca, .npy, images (OpenEXR,
+# Files: atomic replacement, the shared binary machinery, .prtb, .cpca, .npy, the .glb export, images (OpenEXR,
 # stb) and charts.
 add_library(prt_io STATIC
   atomic_file.cpp
@@ -8,6 +8,7 @@ add_library(prt_io STATIC
   npy.cpp
   image_io.cpp
   mesh_file.cpp
+  gltf_export.cpp
   vertex_rays.cpp
   plot.cpp
 )

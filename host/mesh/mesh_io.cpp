@@ -2,6 +2,7 @@
 
 #include "host/core/error.h"
 #include "host/mesh/mesh_census.h"
+#include "host/mesh/mesh_gltf.h"
 
 #include <OpenMesh/Core/IO/IOManager.hh>
 #include <OpenMesh/Core/System/omstream.hh>
@@ -202,11 +203,13 @@ class MeshExporter final : public OM::IO::BaseExporter {
   OM::BaseKernel no_properties_;
 };
 
-const char* const kFormats = ".obj, .ply, .off or .stl";
+const char* const kFormats = ".obj, .ply, .off or .stl";                   // written
+const char* const kReadFormats = ".obj, .ply, .off, .stl, .gltf or .glb";  // read
 
 bool known_format(const std::string& ext) {
   return ext == "obj" || ext == "ply" || ext == "off" || ext == "stl";
 }
+bool gltf_format(const std::string& ext) { return ext == "gltf" || ext == "glb"; }
 
 std::optional<std::string> read_whole_file(const std::string& path, std::string& problem) {
   std::error_code ec;
@@ -297,10 +300,10 @@ PolygonSoup read_polygon_soup(const std::string& path, ValidationReport* file_is
   PRT_CHECK(file_issues != nullptr);
   ValidationReport& r = *file_issues;
   const std::string ext = extension_of(path);
-  if (!known_format(ext)) {
+  if (!known_format(ext) && !gltf_format(ext)) {
     r.add("unknown-format", Severity::Fatal, 1,
           "unknown mesh format '" + fs::path(path).extension().string() + "' (expected " +
-              kFormats + ")");
+              kReadFormats + ")");
     return {};
   }
   std::string problem;
@@ -308,6 +311,12 @@ PolygonSoup read_polygon_soup(const std::string& path, ValidationReport* file_is
   if (!data) {
     r.add("unreadable", Severity::Fatal, 1, problem);
     return {};
+  }
+  if (gltf_format(ext)) {  // tinygltf reports what it reads; no census (host/mesh/mesh_gltf.h)
+    PolygonSoup soup = read_gltf_soup(path, *data, ext == "glb", &r);
+    r.vertices = soup.positions.size();
+    r.faces = soup.faces.size();
+    return soup;
   }
 
   const Census census = take_census(*data, ext, r);

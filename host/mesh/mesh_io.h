@@ -1,5 +1,6 @@
 // Mesh files: OBJ, PLY (ASCII and binary), OFF (ASCII) and STL (ASCII and binary), read and
-// written through OpenMesh's IO modules.
+// written through OpenMesh's IO modules; glTF 2.0 (.gltf, .glb) read through tinygltf
+// (host/mesh/mesh_gltf.h: its own checks instead of the census, then the same validation).
 //
 // Reading has two parts, because OpenMesh's readers cannot be trusted to report bad input
 // (measured with OpenMesh 9.0; each case has a test in tests/mesh/mesh_io_test.cpp):
@@ -35,7 +36,7 @@ struct LoadedMesh {
 };
 
 // Reads, validates and builds a mesh. The format comes from the extension (case-insensitive):
-// .obj, .ply, .off, .stl. Throws InputError(path, problem) when the report has a fatal issue
+// .obj, .ply, .off, .stl, .gltf, .glb. Throws InputError(path, problem) when the report has a fatal issue
 // (missing/unreadable file, unknown format, truncated or malformed file, empty mesh, NaN or
 // infinite coordinates, out-of-range indices, no valid face, reader mismatch); problem is the
 // report's fatal_message(). Warnings do not throw; they are in the returned report.

@@ -7,7 +7,9 @@
 //
 // Issue codes. Fatal: the data cannot become a usable mesh.
 //   unreadable            file missing or unreadable (set by host/mesh/mesh_io.cpp)
-//   unknown-format        extension not one of obj, ply, off, stl (host/mesh/mesh_io.cpp)
+//   unknown-format        extension not one of obj, ply, off, stl, gltf, glb (host/mesh/mesh_io.cpp)
+//   unsupported-feature   a glTF feature prt does not read: compression, points or lines,
+//                         several meshes, sparse accessors, ... (host/mesh/mesh_gltf.h)
 //   truncated             the file ends before the records its header declares (host/mesh/mesh_io.cpp)
 //   malformed             a record that cannot be parsed (host/mesh/mesh_io.cpp)
 //   empty                 no vertices or no faces
@@ -19,6 +21,8 @@
 //                         example an OFF file with comment lines, which OpenMesh 9.0 misreads);
 //                         the soup cannot be trusted (host/mesh/mesh_io.cpp)
 // Warning: loading continues; the fix named in brackets is applied by build_mesh.
+//   instanced-mesh        a glTF mesh placed by several nodes: read once, untransformed
+//                         (host/mesh/mesh_gltf.h)                        (count: nodes)
 //   degenerate-face       fewer than 3 distinct vertices, or zero area    (count: faces) [dropped]
 //   unreferenced-vertex   used by no kept face                            (count: vertices) [dropped]
 //   coincident-vertices   same position as another used vertex: an unwelded seam, which lets

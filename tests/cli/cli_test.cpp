@@ -781,6 +781,40 @@ TEST(CliCompress, ExportNpy) {
     EXPECT_TRUE(fs::exists(fs::path(dir) / name)) << name;
 }
 
+// --gltf writes one .glb (docs/file-formats.md, glTF export), which load_mesh reads back as the
+// same mesh; only .cpca files export to glTF, and one of --npy and --gltf is required.
+TEST(CliCompress, ExportGltf) {
+  const std::string bake = small_bake("cpca_in.prtb", "--order 3");
+  const std::string out = (tmp_dir() / "exp_gltf.cpca").string();
+  ASSERT_EQ(run("compress " + bake + " -o " + out + " --clusters 4 --pca 2 -q").status, 0);
+  const std::string glb = (tmp_dir() / "exp.glb").string();
+  Result r = run("export " + out + " --gltf " + glb + " --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = parse(r);
+  EXPECT_EQ(j["gltf"].get<std::string>(), glb);
+  EXPECT_EQ(j["bytes"].get<std::uintmax_t>(), fs::file_size(glb));
+  EXPECT_EQ(slurp(glb).substr(0, 4), "glTF");
+  const auto info = parse(run("mesh info " + glb + " --json"));
+  const auto cpca = parse(run("info " + out + " --json"));
+  EXPECT_EQ(info["vertices"], cpca["vertices"]) << info.dump();
+  EXPECT_EQ(info["triangles"], cpca["triangles"]) << info.dump();
+  r = run("export " + bake + " --gltf " + (tmp_dir() / "bake.glb").string());
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("is not a .cpca compressed file"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(tmp_dir() / "bake.glb"));
+  r = run("export " + out);
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("--npy: give --npy DIR or --gltf OUT.glb"), std::string::npos) << r.err;
+  r = run("export " + out + " --gltf " + (tmp_dir() / "exp.gltf").string());
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("--gltf: '"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("does not end in .glb"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(tmp_dir() / "exp.gltf"));
+  r = run("export " + out + " --gltf " + glb + " --npy " + (tmp_dir() / "both").string());
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE(r.err.find("excludes"), std::string::npos) << r.err;
+}
+
 TEST(CliCompress, BenchWritesTablesChartAndCsv) {
   const std::string bake = small_bake("cpca_in.prtb", "--order 3");
   const std::string dir = (tmp_dir() / "bench_compress").string();

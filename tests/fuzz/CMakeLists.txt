@@ -32,7 +32,7 @@ function(prt_add_fuzzer name source)
   endif()
 endfunction()
 
-foreach(format obj ply off stl)
+foreach(format obj ply off stl gltf glb)
   prt_add_fuzzer(fuzz_mesh_${format} fuzz_mesh.cpp EXTENSION .${format} LIBS prt_mesh)
 endforeach()
 prt_add_fuzzer(fuzz_bake_file fuzz_bake_file.cpp LIBS prt_io)

@@ -10,6 +10,7 @@
 
 #include "host/io/bake_file.h"
 #include "host/io/cpca_file.h"
+#include "host/io/gltf_export.h"
 #include "host/io/image_io.h"
 #include "host/mesh/mesh_frames.h"
 #include "host/mesh/mesh_io.h"
@@ -61,6 +62,20 @@ void meshes(const fs::path& root) {
       "vertex 0 1 0\nendloop\nendfacet\nendsolid t\n");
   put(root / "fuzz_mesh_off", "seed-quad.off",
       "OFF\n4 1 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n");
+  // The tetrahedron as glTF with its buffer in a data URI (a fuzzer input is one file): the 4
+  // positions (48 bytes), then the 12 unsigned short indices (24 bytes), base64.
+  put(root / "fuzz_mesh_gltf", "seed-tetrahedron.gltf",
+      R"({"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],)"
+      R"("nodes":[{"mesh":0,"translation":[0,0,1]}],)"
+      R"("meshes":[{"primitives":[{"attributes":{"POSITION":0},"indices":1}]}],)"
+      R"("buffers":[{"byteLength":72,"uri":"data:application/octet-stream;base64,)"
+      R"(AACAPwAAgD8AAIA/AACAvwAAgL8AAIA/AACAvwAAgD8AAIC/AACAPwAAgL8AAIC/AAABAAIAAAADAAEAAAACAAMAAQADAAIA"}],)"
+      R"("bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":48,"target":34962},)"
+      R"({"buffer":0,"byteOffset":48,"byteLength":24,"target":34963}],)"
+      R"("accessors":[{"bufferView":0,"componentType":5126,"count":4,"type":"VEC3",)"
+      R"("min":[-1,-1,-1],"max":[1,1,1]},)"
+      R"({"bufferView":1,"componentType":5123,"count":12,"type":"SCALAR"}]})"
+      "\n");
 }
 
 void transfer_files(const fs::path& root, const fs::path& tmp) {
@@ -103,6 +118,9 @@ void transfer_files(const fs::path& root, const fs::path& tmp) {
       prt::write_cpca(cpca.string(), file);
       put(root / "fuzz_cpca_file",
           std::string("seed-") + c.name + "-pca" + std::to_string(pca) + ".cpca", bytes_of(cpca));
+      if (pca == 1)  // the glTF export (host/io/gltf_export.h) is also a mesh input
+        put(root / "fuzz_mesh_glb", std::string("seed-") + c.name + "-export.glb",
+            prt::encode_cpca_gltf(file, "seed.glb"));
     }
   }
 }

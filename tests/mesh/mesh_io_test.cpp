@@ -200,7 +200,7 @@ TEST(MeshIo, MissingFileDirectoryAndUnknownFormat) {
   const std::string xyz = write_file(dir, "points.xyz", "0 0 0\n");
   const std::string message = load_error(xyz).what();
   EXPECT_NE(message.find("unknown mesh format '.xyz'"), std::string::npos) << message;
-  EXPECT_NE(message.find(".obj, .ply, .off or .stl"), std::string::npos) << message;
+  EXPECT_NE(message.find(".obj, .ply, .off, .stl, .gltf or .glb"), std::string::npos) << message;
   EXPECT_TRUE(check_mesh_file(write_file(dir, "noext", kTetObj)).has("unknown-format"));
 }
 
