@@ -1,4 +1,4 @@
-// prt export FILE (--npy DIR | --npz FILE.npz | --pifu DIR) [options] [--json]
+// prt export FILE (--npy DIR | --npz FILE.npz | --pifu DIR | --gltf OUT.glb) [options] [--json]
 //
 //   --npy DIR    a .prtb or .cpca file as .npy arrays (host/io/bake_file.h, cpca_file.h)
 //   --npz FILE   a .prtb file as one .npz archive: the --npy arrays and header.npy (the JSON
@@ -7,6 +7,8 @@
 //                mapped to the baked ones (-1 where the loader dropped one)
 //   --pifu DIR   FILE is a mesh file, or a directory of them (batch, resumable): the PIFu /
 //                ICON / ECON bounce.npy and face.npy (host/bake/pifu.h, docs/datasets.md)
+//   --gltf OUT   a .cpca file as one binary glTF: the mesh with its CPCA attributes and the
+//                cluster means and PCA vectors (host/io/gltf_export.h, docs/file-formats.md)
 #include <algorithm>
 #include <cctype>
 #include <chrono>
@@ -24,6 +26,7 @@
 #include "host/io/bake_file.h"
 #include "host/io/binary_format.h"
 #include "host/io/cpca_file.h"
+#include "host/io/gltf_export.h"
 #include "host/io/npy.h"
 #include "host/io/npz.h"
 #include "host/mesh/mesh_io.h"
@@ -35,7 +38,7 @@ namespace {
 namespace fs = std::filesystem;
 
 struct Opts {
-  std::string path, npy, npz, pifu, mesh;
+  std::string path, npy, npz, pifu, mesh, gltf;
   int rays = kPifuDefaultN * kPifuDefaultN;
   std::uint64_t seed = 0;
   bool drop_unreferenced = false;
@@ -334,13 +337,35 @@ void export_pifu(const Opts& o) {
                                  " meshes failed (listed above); rerun to retry them");
 }
 
+// --gltf: the .cpca file as one .glb.
+void export_gltf(const Opts& o) {
+  std::string ext = fs::path(o.gltf).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  if (ext != ".glb")
+    throw InputError::value("gltf", "'" + o.gltf +
+                                        "' does not end in .glb: the export is a binary glTF "
+                                        "file (one .glb, buffers inside)");
+  if (sniff_file_type(o.path) != "cpca")
+    throw InputError(o.path, "is not a .cpca compressed file; --gltf exports the CPCA model of a "
+                             ".cpca file (run prt compress first)");
+  export_cpca_gltf(read_cpca(o.path), o.gltf);
+  const auto bytes = fs::file_size(o.gltf);
+  if (o.json)
+    print_json({{"input", o.path}, {"gltf", o.gltf}, {"bytes", bytes}});
+  else
+    std::printf("%s: %ju bytes written to %s\n", o.path.c_str(),
+                static_cast<std::uintmax_t>(bytes), o.gltf.c_str());
+}
+
 }  // namespace
 
 void register_export(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "export",
       "Convert a bake (.prtb) or compressed (.cpca) file to NumPy .npy or .npz arrays, or a "
-      "mesh (or a directory of meshes) to PIFu's bounce.npy and face.npy");
+      "mesh (or a directory of meshes) to PIFu's bounce.npy and face.npy, or a .cpca file to a "
+      "binary glTF (.glb) with its CPCA data");
   auto o = std::make_shared<Opts>();
   cmd->add_option("FILE", o->path,
                   "A .prtb or .cpca file (recognised by its magic number); with --pifu a mesh "
@@ -360,8 +385,13 @@ void register_export(CLI::App& app) {
       "Directory for PIFu/ICON/ECON's bounce.npy (V x 9 float64) and face.npy (T x 3 int64), "
       "computed from the mesh FILE as their prt_util.py does; FILE a directory: one "
       "subdirectory per mesh, meshes already complete skipped (docs/datasets.md)");
-  npy_opt->excludes(npz_opt)->excludes(pifu_opt);
-  npz_opt->excludes(pifu_opt);
+  auto* gltf_opt = cmd->add_option(
+      "--gltf", o->gltf,
+      "Binary glTF file to write (.cpca only): the mesh with _CLUSTER and _PCA_WEIGHTS_* "
+      "attributes and the cluster means and PCA vectors (docs/file-formats.md, glTF export)");
+  npy_opt->excludes(npz_opt)->excludes(pifu_opt)->excludes(gltf_opt);
+  npz_opt->excludes(pifu_opt)->excludes(gltf_opt);
+  pifu_opt->excludes(gltf_opt);
   cmd->add_option("--mesh", o->mesh,
                   "With --npy or --npz: the mesh file the .prtb was baked from; adds "
                   "index_map.npy (int64, one per file vertex: its baked index or -1)");
@@ -377,13 +407,14 @@ void register_export(CLI::App& app) {
   cmd->add_flag("--json", o->json, "Print JSON");
   cmd->callback([o, cmd] {
     const bool pifu = !o->pifu.empty();
-    if (o->npy.empty() && o->npz.empty() && !pifu)
-      throw InputError("export", "give one of --npy DIR, --npz FILE, --pifu DIR");
+    if (o->npy.empty() && o->npz.empty() && !pifu && o->gltf.empty())
+      throw InputError("export", "give one of --npy DIR, --npz FILE, --pifu DIR, --gltf OUT.glb");
     if (!pifu) {
       for (const char* flag : {"--rays", "--seed", "--drop-unreferenced"})
         if (cmd->count(flag) > 0) throw InputError(flag, "applies to --pifu only");
     }
     if (pifu) return export_pifu(*o);
+    if (!o->gltf.empty()) return export_gltf(*o);
     const std::vector<NpyExport> written = o->npz.empty() ? export_npy_dir(*o) : export_npz(*o);
     const std::string target = o->npz.empty() ? o->npy : o->npz;
     if (o->json) {
