@@ -304,8 +304,7 @@ BakeFile bake_subsurface(const Mesh& input, const BakeOptions& o, BakeStats* sta
                      {"size_limit", tree.size_limit},
                      {"tail_fraction", tree.tail_fraction},
                      {"total_diffuse_reflectance", {rd[0], rd[1], rd[2]}},
-                     {"nodes", scene.nodes()},
-                     {"gather_seconds", gather_s}};
+                     {"nodes", scene.nodes()}};
   file.header.options_json = j.dump();
   for (float x : file.transfer)
     if (!std::isfinite(x)) throw InternalError("subsurface bake: a transfer value is not finite");

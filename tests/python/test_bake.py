@@ -1,5 +1,4 @@
 """prt.bake and .prtb files: every kind, the command line's options and defaults, bit for bit."""
-import json
 import subprocess
 
 import numpy as np
@@ -133,19 +132,7 @@ def test_auto_plans_as_the_cli(tmp_path, prt_exe, flags, options):
     b.write(str(tmp_path / "py.prtb"))
     expected = cli_bake(prt_exe, mesh_path, str(tmp_path / "cli.prtb"), "--auto",
                         "--target-error", "0.2", "--no-check", *flags)
-    if "material" not in options:
-        assert open(str(tmp_path / "py.prtb"), "rb").read() == expected
-        return
-    # A subsurface bake records its gather's wall time in options_json: every other field and
-    # array must be equal, bit for bit.
-    py, cli = prt.read_bake(str(tmp_path / "py.prtb")), prt.read_bake(str(tmp_path / "cli.prtb"))
-    j_py, j_cli = json.loads(py.options_json), json.loads(cli.options_json)
-    del j_py["subsurface"]["gather_seconds"], j_cli["subsurface"]["gather_seconds"]
-    assert j_py == j_cli
-    for field in ("kind", "order", "exit_order", "rays", "bounces", "shadows", "material"):
-        assert getattr(py, field) == getattr(cli, field), field
-    for field in ("transfer", "positions", "faces", "normals", "tangents", "bitangents"):
-        assert getattr(py, field).tobytes() == getattr(cli, field).tobytes(), field
+    assert open(str(tmp_path / "py.prtb"), "rb").read() == expected
 
 
 @pytest.mark.parametrize("options, keyword", [
