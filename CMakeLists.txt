@@ -54,6 +54,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)    # PkgConfig::STB (stb_image for .hdr)
 pkg_check_modules(EPOXY REQUIRED IMPORTED_TARGET epoxy) # PkgConfig::EPOXY (GL function loading)
 pkg_check_modules(IMGUI REQUIRED IMPORTED_TARGET imgui) # PkgConfig::IMGUI (the viewer's panel)
+pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo) # PkgConfig::CAIRO (the charts: host/io/plot.cpp)
 
 add_subdirectory(kernels)
 add_subdirectory(host)

@@ -20,6 +20,7 @@ PACKAGES=(
   help2man                 # the man page of `cmake --install`
   libtinygltf-dev          # glTF 2.0 meshes in and out
   python3-dev pybind11-dev python3-numpy python3-pytest  # the Python module and its tests
+  libcairo2-dev fonts-dejavu-core  # the charts (host/io/plot.cpp): anti-aliased drawing, DejaVu Sans text
 )
 
 missing=()

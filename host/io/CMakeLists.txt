@@ -1,5 +1,5 @@
 # Files: atomic replacement, the shared binary machinery, .prtb, .cpca, .npy, the .glb export, images (OpenEXR,
-# stb) and charts.
+# stb) and charts (cairo).
 add_library(prt_io STATIC
   atomic_file.cpp
   binary_format.cpp
@@ -14,4 +14,4 @@ add_library(prt_io STATIC
   plot.cpp
 )
 target_link_libraries(prt_io PUBLIC prt_core prt_mesh prt_cpca PRIVATE prt_warnings OpenEXR::OpenEXR
-  PkgConfig::STB ZLIB::ZLIB)
+  PkgConfig::STB PkgConfig::CAIRO ZLIB::ZLIB)

@@ -1,16 +1,28 @@
 // Line and scatter charts as PNG: see host/io/plot.h.
 //
+// Drawing is cairo's (an RGB image surface): anti-aliased lines and markers, and text in the
+// "DejaVu Sans" face through cairo's toy text API. Cairo rather than PLplot: a small, widely
+// packaged and maintained library whose anti-aliasing and text extents cover everything these
+// charts need, drawing into memory we own, without PLplot's output drivers, its global plotting
+// state (one current stream, not thread-safe) or its own layout rules that the tests could not
+// predict.
+//
 // Layout (pixels): the plot area's frame occupies columns [left, right] and rows [top, bottom];
 // a data point maps linearly (in log10 units on a log axis) onto the pixel centres, so x_min lies
-// at the centre of column `left` and y_max at the centre of row `top`. The margins come from the
-// text sizes (title, axis labels, tick labels); the tick labels depend only on the axis ranges
-// and the chart, so to_pixel() recomputes exactly the layout that render() drew.
+// at the centre of column `left` and y_max at the centre of row `top`. The legend sits to the
+// right of the plot area, which shrinks to make room for it. The margins come from the text
+// extents (title, axis labels, tick labels, legend labels) measured with cairo; they depend only
+// on the axis ranges and the chart, so to_pixel() recomputes exactly the layout render() drew.
 #include "host/io/plot.h"
+
+#include <cairo.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <memory>
+#include <numbers>
 #include <string>
 #include <utility>
 #include <vector>
@@ -22,109 +34,6 @@ namespace prt::plot {
 namespace {
 
 using Rgb = std::array<std::uint8_t, 3>;
-
-// ---- The 5 x 7 font -------------------------------------------------------------------------
-// One glyph per printable ASCII character 32..126, seven rows from the top, each a 5-bit mask
-// whose bit 4 is the leftmost column. There is no room for descenders: g, j, p, q and y keep
-// their tails inside the 7 rows. Characters outside the range are drawn as '?'.
-constexpr int kGlyphW = 5, kGlyphH = 7, kAdvance = 6;  // advance: glyph width + 1 column gap
-constexpr std::uint8_t kFont[95][kGlyphH] = {
-    {0b00000, 0b00000, 0b00000, 0b00000, 0b00000, 0b00000, 0b00000},  // ' '
-    {0b00100, 0b00100, 0b00100, 0b00100, 0b00100, 0b00000, 0b00100},  // '!'
-    {0b01010, 0b01010, 0b00000, 0b00000, 0b00000, 0b00000, 0b00000},  // '"'
-    {0b01010, 0b01010, 0b11111, 0b01010, 0b11111, 0b01010, 0b01010},  // '#'
-    {0b00100, 0b01111, 0b10100, 0b01110, 0b00101, 0b11110, 0b00100},  // '$'
-    {0b11000, 0b11001, 0b00010, 0b00100, 0b01000, 0b10011, 0b00011},  // '%'
-    {0b01100, 0b10010, 0b10100, 0b01000, 0b10101, 0b10010, 0b01101},  // '&'
-    {0b00100, 0b00100, 0b00000, 0b00000, 0b00000, 0b00000, 0b00000},  // '\''
-    {0b00010, 0b00100, 0b01000, 0b01000, 0b01000, 0b00100, 0b00010},  // '('
-    {0b01000, 0b00100, 0b00010, 0b00010, 0b00010, 0b00100, 0b01000},  // ')'
-    {0b00000, 0b00100, 0b10101, 0b01110, 0b10101, 0b00100, 0b00000},  // '*'
-    {0b00000, 0b00100, 0b00100, 0b11111, 0b00100, 0b00100, 0b00000},  // '+'
-    {0b00000, 0b00000, 0b00000, 0b00000, 0b01100, 0b00100, 0b01000},  // ','
-    {0b00000, 0b00000, 0b00000, 0b11111, 0b00000, 0b00000, 0b00000},  // '-'
-    {0b00000, 0b00000, 0b00000, 0b00000, 0b00000, 0b01100, 0b01100},  // '.'
-    {0b00000, 0b00001, 0b00010, 0b00100, 0b01000, 0b10000, 0b00000},  // '/'
-    {0b01110, 0b10001, 0b10011, 0b10101, 0b11001, 0b10001, 0b01110},  // '0'
-    {0b00100, 0b01100, 0b00100, 0b00100, 0b00100, 0b00100, 0b01110},  // '1'
-    {0b01110, 0b10001, 0b00001, 0b00010, 0b00100, 0b01000, 0b11111},  // '2'
-    {0b11111, 0b00010, 0b00100, 0b00010, 0b00001, 0b10001, 0b01110},  // '3'
-    {0b00010, 0b00110, 0b01010, 0b10010, 0b11111, 0b00010, 0b00010},  // '4'
-    {0b11111, 0b10000, 0b11110, 0b00001, 0b00001, 0b10001, 0b01110},  // '5'
-    {0b00110, 0b01000, 0b10000, 0b11110, 0b10001, 0b10001, 0b01110},  // '6'
-    {0b11111, 0b00001, 0b00010, 0b00100, 0b01000, 0b01000, 0b01000},  // '7'
-    {0b01110, 0b10001, 0b10001, 0b01110, 0b10001, 0b10001, 0b01110},  // '8'
-    {0b01110, 0b10001, 0b10001, 0b01111, 0b00001, 0b00010, 0b01100},  // '9'
-    {0b00000, 0b01100, 0b01100, 0b00000, 0b01100, 0b01100, 0b00000},  // ':'
-    {0b00000, 0b01100, 0b01100, 0b00000, 0b01100, 0b00100, 0b01000},  // ';'
-    {0b00010, 0b00100, 0b01000, 0b10000, 0b01000, 0b00100, 0b00010},  // '<'
-    {0b00000, 0b00000, 0b11111, 0b00000, 0b11111, 0b00000, 0b00000},  // '='
-    {0b01000, 0b00100, 0b00010, 0b00001, 0b00010, 0b00100, 0b01000},  // '>'
-    {0b01110, 0b10001, 0b00001, 0b00010, 0b00100, 0b00000, 0b00100},  // '?'
-    {0b01110, 0b10001, 0b00001, 0b01101, 0b10101, 0b10101, 0b01110},  // '@'
-    {0b01110, 0b10001, 0b10001, 0b11111, 0b10001, 0b10001, 0b10001},  // 'A'
-    {0b11110, 0b10001, 0b10001, 0b11110, 0b10001, 0b10001, 0b11110},  // 'B'
-    {0b01110, 0b10001, 0b10000, 0b10000, 0b10000, 0b10001, 0b01110},  // 'C'
-    {0b11100, 0b10010, 0b10001, 0b10001, 0b10001, 0b10010, 0b11100},  // 'D'
-    {0b11111, 0b10000, 0b10000, 0b11110, 0b10000, 0b10000, 0b11111},  // 'E'
-    {0b11111, 0b10000, 0b10000, 0b11110, 0b10000, 0b10000, 0b10000},  // 'F'
-    {0b01110, 0b10001, 0b10000, 0b10111, 0b10001, 0b10001, 0b01111},  // 'G'
-    {0b10001, 0b10001, 0b10001, 0b11111, 0b10001, 0b10001, 0b10001},  // 'H'
-    {0b01110, 0b00100, 0b00100, 0b00100, 0b00100, 0b00100, 0b01110},  // 'I'
-    {0b00111, 0b00010, 0b00010, 0b00010, 0b00010, 0b10010, 0b01100},  // 'J'
-    {0b10001, 0b10010, 0b10100, 0b11000, 0b10100, 0b10010, 0b10001},  // 'K'
-    {0b10000, 0b10000, 0b10000, 0b10000, 0b10000, 0b10000, 0b11111},  // 'L'
-    {0b10001, 0b11011, 0b10101, 0b10101, 0b10001, 0b10001, 0b10001},  // 'M'
-    {0b10001, 0b10001, 0b11001, 0b10101, 0b10011, 0b10001, 0b10001},  // 'N'
-    {0b01110, 0b10001, 0b10001, 0b10001, 0b10001, 0b10001, 0b01110},  // 'O'
-    {0b11110, 0b10001, 0b10001, 0b11110, 0b10000, 0b10000, 0b10000},  // 'P'
-    {0b01110, 0b10001, 0b10001, 0b10001, 0b10101, 0b10010, 0b01101},  // 'Q'
-    {0b11110, 0b10001, 0b10001, 0b11110, 0b10100, 0b10010, 0b10001},  // 'R'
-    {0b01111, 0b10000, 0b10000, 0b01110, 0b00001, 0b00001, 0b11110},  // 'S'
-    {0b11111, 0b00100, 0b00100, 0b00100, 0b00100, 0b00100, 0b00100},  // 'T'
-    {0b10001, 0b10001, 0b10001, 0b10001, 0b10001, 0b10001, 0b01110},  // 'U'
-    {0b10001, 0b10001, 0b10001, 0b10001, 0b10001, 0b01010, 0b00100},  // 'V'
-    {0b10001, 0b10001, 0b10001, 0b10101, 0b10101, 0b10101, 0b01010},  // 'W'
-    {0b10001, 0b10001, 0b01010, 0b00100, 0b01010, 0b10001, 0b10001},  // 'X'
-    {0b10001, 0b10001, 0b01010, 0b00100, 0b00100, 0b00100, 0b00100},  // 'Y'
-    {0b11111, 0b00001, 0b00010, 0b00100, 0b01000, 0b10000, 0b11111},  // 'Z'
-    {0b01110, 0b01000, 0b01000, 0b01000, 0b01000, 0b01000, 0b01110},  // '['
-    {0b00000, 0b10000, 0b01000, 0b00100, 0b00010, 0b00001, 0b00000},  // '\\'
-    {0b01110, 0b00010, 0b00010, 0b00010, 0b00010, 0b00010, 0b01110},  // ']'
-    {0b00100, 0b01010, 0b10001, 0b00000, 0b00000, 0b00000, 0b00000},  // '^'
-    {0b00000, 0b00000, 0b00000, 0b00000, 0b00000, 0b00000, 0b11111},  // '_'
-    {0b01000, 0b00100, 0b00000, 0b00000, 0b00000, 0b00000, 0b00000},  // '`'
-    {0b00000, 0b00000, 0b01110, 0b00001, 0b01111, 0b10001, 0b01111},  // 'a'
-    {0b10000, 0b10000, 0b10110, 0b11001, 0b10001, 0b10001, 0b11110},  // 'b'
-    {0b00000, 0b00000, 0b01110, 0b10000, 0b10000, 0b10001, 0b01110},  // 'c'
-    {0b00001, 0b00001, 0b01101, 0b10011, 0b10001, 0b10001, 0b01111},  // 'd'
-    {0b00000, 0b00000, 0b01110, 0b10001, 0b11111, 0b10000, 0b01110},  // 'e'
-    {0b00110, 0b01001, 0b01000, 0b11100, 0b01000, 0b01000, 0b01000},  // 'f'
-    {0b00000, 0b00000, 0b01110, 0b10001, 0b01111, 0b00001, 0b01110},  // 'g'
-    {0b10000, 0b10000, 0b10110, 0b11001, 0b10001, 0b10001, 0b10001},  // 'h'
-    {0b00100, 0b00000, 0b01100, 0b00100, 0b00100, 0b00100, 0b01110},  // 'i'
-    {0b00010, 0b00000, 0b00110, 0b00010, 0b00010, 0b10010, 0b01100},  // 'j'
-    {0b10000, 0b10000, 0b10010, 0b10100, 0b11000, 0b10100, 0b10010},  // 'k'
-    {0b01100, 0b00100, 0b00100, 0b00100, 0b00100, 0b00100, 0b01110},  // 'l'
-    {0b00000, 0b00000, 0b11010, 0b10101, 0b10101, 0b10001, 0b10001},  // 'm'
-    {0b00000, 0b00000, 0b10110, 0b11001, 0b10001, 0b10001, 0b10001},  // 'n'
-    {0b00000, 0b00000, 0b01110, 0b10001, 0b10001, 0b10001, 0b01110},  // 'o'
-    {0b00000, 0b00000, 0b11110, 0b10001, 0b11110, 0b10000, 0b10000},  // 'p'
-    {0b00000, 0b00000, 0b01111, 0b10001, 0b01111, 0b00001, 0b00001},  // 'q'
-    {0b00000, 0b00000, 0b10110, 0b11001, 0b10000, 0b10000, 0b10000},  // 'r'
-    {0b00000, 0b00000, 0b01111, 0b10000, 0b01110, 0b00001, 0b11110},  // 's'
-    {0b01000, 0b01000, 0b11100, 0b01000, 0b01000, 0b01001, 0b00110},  // 't'
-    {0b00000, 0b00000, 0b10001, 0b10001, 0b10001, 0b10011, 0b01101},  // 'u'
-    {0b00000, 0b00000, 0b10001, 0b10001, 0b10001, 0b01010, 0b00100},  // 'v'
-    {0b00000, 0b00000, 0b10001, 0b10001, 0b10101, 0b10101, 0b01010},  // 'w'
-    {0b00000, 0b00000, 0b10001, 0b01010, 0b00100, 0b01010, 0b10001},  // 'x'
-    {0b00000, 0b00000, 0b10001, 0b10001, 0b01111, 0b00001, 0b01110},  // 'y'
-    {0b00000, 0b00000, 0b11111, 0b00010, 0b00100, 0b01000, 0b11111},  // 'z'
-    {0b00010, 0b00100, 0b00100, 0b01000, 0b00100, 0b00100, 0b00010},  // '{'
-    {0b00100, 0b00100, 0b00100, 0b00100, 0b00100, 0b00100, 0b00100},  // '|'
-    {0b01000, 0b00100, 0b00100, 0b00010, 0b00100, 0b00100, 0b01000},  // '}'
-    {0b00000, 0b00000, 0b01000, 0b10101, 0b00010, 0b00000, 0b00000},  // '~'
-};
 
 // ---- Colours --------------------------------------------------------------------------------
 constexpr Rgb kBackground{255, 255, 255};
@@ -161,6 +70,10 @@ void validate(const Chart& chart) {
     if (s.x.size() != s.y.size())
       throw InternalError("plot: series '" + s.label + "' has " + std::to_string(s.x.size()) +
                           " x values and " + std::to_string(s.y.size()) + " y values");
+    if (!s.point_labels.empty() && s.point_labels.size() != s.x.size())
+      throw InternalError("plot: series '" + s.label + "' has " + std::to_string(s.x.size()) +
+                          " points and " + std::to_string(s.point_labels.size()) +
+                          " point labels");
     if (s.line_width < 1 || s.line_width > kMaxLineWidth)
       throw InputError("plot", "series '" + s.label + "': line width " +
                                    std::to_string(s.line_width) + " is outside [1, " +
@@ -171,152 +84,218 @@ void validate(const Chart& chart) {
 bool drawable(double v, bool log) { return std::isfinite(v) && (!log || v > 0); }
 double to_axis(double v, bool log) { return log ? std::log10(v) : v; }
 
+
+// ---- Text -----------------------------------------------------------------------------------
+constexpr const char* kFontFace = "DejaVu Sans";
+constexpr double kFontPx = 7.0;          // text size at text_scale 1 (pixels per em)
+constexpr double kTitleFactor = 1.35;    // the title's size over the other text's
+constexpr double kPointLabelFactor = 0.8;  // a point label's size over the tick labels'
+
+// Sets the face and the options every text call uses: grey-level anti-aliasing, no hinting (so
+// extents scale with the size and do not depend on the position).
+void set_font(cairo_t* cr, double size) {
+  cairo_select_font_face(cr, kFontFace, CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+  cairo_set_font_size(cr, size);
+  cairo_font_options_t* opts = cairo_font_options_create();
+  cairo_font_options_set_antialias(opts, CAIRO_ANTIALIAS_GRAY);
+  cairo_font_options_set_hint_style(opts, CAIRO_HINT_STYLE_NONE);
+  cairo_font_options_set_hint_metrics(opts, CAIRO_HINT_METRICS_OFF);
+  cairo_set_font_options(cr, opts);
+  cairo_font_options_destroy(opts);
+}
+
+// A cairo context on a 1 x 1 surface for measuring text, one per thread.
+class Measure {
+ public:
+  Measure()
+      : surface_(cairo_image_surface_create(CAIRO_FORMAT_RGB24, 1, 1)),
+        cr_(cairo_create(surface_)) {
+    if (cairo_status(cr_) != CAIRO_STATUS_SUCCESS)
+      throw InternalError(std::string("plot: cairo: ") + cairo_status_to_string(cairo_status(cr_)));
+  }
+  ~Measure() {
+    cairo_destroy(cr_);
+    cairo_surface_destroy(surface_);
+  }
+  Measure(const Measure&) = delete;
+  Measure& operator=(const Measure&) = delete;
+  cairo_t* get() { return cr_; }
+
+ private:
+  cairo_surface_t* surface_;
+  cairo_t* cr_;
+};
+
+cairo_t* measure_context() {
+  thread_local Measure m;
+  return m.get();
+}
+
+// Advance width of `s` at `size` pixels per em, rounded up to whole pixels.
+int text_width(const std::string& s, double size) {
+  if (s.empty()) return 0;
+  cairo_t* cr = measure_context();
+  set_font(cr, size);
+  cairo_text_extents_t e;
+  cairo_text_extents(cr, s.c_str(), &e);
+  return static_cast<int>(std::ceil(e.x_advance));
+}
+
+// Ascent and descent of the face at `size` (pixels).
+std::pair<double, double> font_extents(double size) {
+  cairo_t* cr = measure_context();
+  set_font(cr, size);
+  cairo_font_extents_t e;
+  cairo_font_extents(cr, &e);
+  return {e.ascent, e.descent};
+}
+
 // ---- Canvas ---------------------------------------------------------------------------------
+// A cairo image surface with the drawing primitives of the chart; pixel (i, j) covers
+// [i, i + 1) x [j, j + 1) in cairo's coordinates, so its centre is (i + 0.5, j + 0.5).
 class Canvas {
  public:
-  Canvas(int width, int height) : w_(width), h_(height) {
-    rgb_.resize(static_cast<std::size_t>(width) * static_cast<std::size_t>(height) * 3);
-    for (std::size_t i = 0; i < rgb_.size(); i += 3) {
-      rgb_[i] = kBackground[0];
-      rgb_[i + 1] = kBackground[1];
-      rgb_[i + 2] = kBackground[2];
+  Canvas(int width, int height)
+      : w_(width), h_(height), surface_(cairo_image_surface_create(CAIRO_FORMAT_RGB24, width, height)),
+        cr_(cairo_create(surface_)) {
+    if (cairo_status(cr_) != CAIRO_STATUS_SUCCESS) {
+      const std::string why = cairo_status_to_string(cairo_status(cr_));
+      release();
+      throw InternalError("plot: cairo surface " + std::to_string(width) + " x " +
+                          std::to_string(height) + ": " + why);
     }
+    fill(0, 0, width, height, kBackground);
   }
-  int width() const { return w_; }
-  int height() const { return h_; }
-  std::vector<std::uint8_t> take() { return std::move(rgb_); }
+  ~Canvas() { release(); }
+  Canvas(const Canvas&) = delete;
+  Canvas& operator=(const Canvas&) = delete;
 
-  void set(int x, int y, Rgb c) {
-    if (x < 0 || y < 0 || x >= w_ || y >= h_) return;
-    std::uint8_t* p = &rgb_[(static_cast<std::size_t>(y) * static_cast<std::size_t>(w_) +
-                             static_cast<std::size_t>(x)) *
-                            3];
-    p[0] = c[0];
-    p[1] = c[1];
-    p[2] = c[2];
-  }
-  // Pixels [x0, x1) x [y0, y1), clipped to the image.
-  void fill(int x0, int y0, int x1, int y1, Rgb c) {
-    x0 = std::max(x0, 0);
-    y0 = std::max(y0, 0);
-    x1 = std::min(x1, w_);
-    y1 = std::min(y1, h_);
-    for (int y = y0; y < y1; ++y)
-      for (int x = x0; x < x1; ++x) set(x, y, c);
-  }
-  // The pixels whose centres lie within `radius` of the segment (x0, y0)-(x1, y1) (continuous
-  // coordinates, pixel (i, j) centred at (i + 0.5, j + 0.5)): a line `2 radius` wide with round
-  // ends. Visits only a band around the segment, so long lines cost their length, not their
-  // bounding box.
-  void segment(double x0, double y0, double x1, double y1, double radius, Rgb c) {
-    const double dx = x1 - x0, dy = y1 - y0, len2 = dx * dx + dy * dy;
-    // The sample point is nudged by a hair so that a pixel centre exactly on the boundary is
-    // in on one side and out on the other: a horizontal or vertical line w pixels wide then
-    // covers exactly w rows or columns wherever it lies.
-    constexpr double kNudge = 1e-7;
-    auto inside = [&](int i, int j) {
-      const double px = i + 0.5 - kNudge - x0, py = j + 0.5 - kNudge - y0;
-      double t = len2 > 0 ? (px * dx + py * dy) / len2 : 0.0;
-      t = std::clamp(t, 0.0, 1.0);
-      const double ex = px - t * dx, ey = py - t * dy;
-      return ex * ex + ey * ey <= radius * radius;
-    };
-    const double reach = radius + 1.0;
-    const bool horizontal = std::abs(dx) >= std::abs(dy);
-    // Walk the major axis; at each step test the minor-axis band around the segment.
-    const double a0 = horizontal ? std::min(x0, x1) : std::min(y0, y1);
-    const double a1 = horizontal ? std::max(x0, x1) : std::max(y0, y1);
-    const int limit_major = horizontal ? w_ : h_, limit_minor = horizontal ? h_ : w_;
-    const int m0 = std::max(0, static_cast<int>(std::floor(a0 - reach)));
-    const int m1 = std::min(limit_major - 1, static_cast<int>(std::ceil(a1 + reach)));
-    for (int m = m0; m <= m1; ++m) {
-      // Minor coordinate of the segment's line at this major position, clamped to the segment.
-      const double centre = m + 0.5;
-      double t = 0;
-      const double d_major = horizontal ? dx : dy, d_minor = horizontal ? dy : dx;
-      const double o_major = horizontal ? x0 : y0, o_minor = horizontal ? y0 : x0;
-      if (d_major != 0) t = std::clamp((centre - o_major) / d_major, 0.0, 1.0);
-      const double minor = o_minor + t * d_minor;
-      const double half_band = reach * 1.5 + 1.0;
-      const int n0 = std::max(0, static_cast<int>(std::floor(minor - half_band)));
-      const int n1 = std::min(limit_minor - 1, static_cast<int>(std::ceil(minor + half_band)));
-      for (int n = n0; n <= n1; ++n) {
-        const int i = horizontal ? m : n, j = horizontal ? n : m;
-        if (inside(i, j)) set(i, j, c);
+  // The pixels as RGB bytes, row 0 at the top.
+  std::vector<std::uint8_t> take() {
+    cairo_surface_flush(surface_);
+    const unsigned char* data = cairo_image_surface_get_data(surface_);
+    const int stride = cairo_image_surface_get_stride(surface_);
+    std::vector<std::uint8_t> rgb(static_cast<std::size_t>(w_) * static_cast<std::size_t>(h_) * 3);
+    for (int y = 0; y < h_; ++y) {
+      const auto* row = reinterpret_cast<const std::uint32_t*>(data + static_cast<std::ptrdiff_t>(y) * stride);
+      for (int x = 0; x < w_; ++x) {
+        const std::uint32_t p = row[x];  // 0x00RRGGBB
+        std::uint8_t* o = &rgb[(static_cast<std::size_t>(y) * static_cast<std::size_t>(w_) +
+                                static_cast<std::size_t>(x)) * 3];
+        o[0] = static_cast<std::uint8_t>(p >> 16);
+        o[1] = static_cast<std::uint8_t>(p >> 8);
+        o[2] = static_cast<std::uint8_t>(p);
       }
     }
+    return rgb;
   }
 
+  // Pixels [x0, x1) x [y0, y1), clipped to the image (whole pixels: no anti-aliasing needed).
+  void fill(int x0, int y0, int x1, int y1, Rgb c) {
+    if (x1 <= x0 || y1 <= y0) return;
+    colour(c);
+    cairo_rectangle(cr_, x0, y0, x1 - x0, y1 - y0);
+    cairo_fill(cr_);
+  }
+  // A one-pixel rectangle outline around [x0, x1) x [y0, y1) (its inner edge on the box).
+  void outline(int x0, int y0, int x1, int y1, Rgb c) {
+    fill(x0, y0, x1, y0 + 1, c);
+    fill(x0, y1 - 1, x1, y1, c);
+    fill(x0, y0, x0 + 1, y1, c);
+    fill(x1 - 1, y0, x1, y1, c);
+  }
+  // A polyline `width` pixels wide with round joins and ends.
+  void polyline(const std::vector<std::pair<double, double>>& pts, double width, Rgb c) {
+    if (pts.size() < 2) return;
+    colour(c);
+    cairo_set_line_width(cr_, width);
+    cairo_set_line_cap(cr_, CAIRO_LINE_CAP_ROUND);
+    cairo_set_line_join(cr_, CAIRO_LINE_JOIN_ROUND);
+    cairo_move_to(cr_, pts[0].first, pts[0].second);
+    for (std::size_t i = 1; i < pts.size(); ++i) cairo_line_to(cr_, pts[i].first, pts[i].second);
+    cairo_stroke(cr_);
+  }
+
+  // A filled marker of radius `r` centred at (cx, cy) (a cross: two strokes).
   void marker(Marker kind, double cx, double cy, double r, Rgb c) {
-    const int i0 = static_cast<int>(std::floor(cx - r - 1)),
-              i1 = static_cast<int>(std::ceil(cx + r + 1));
-    const int j0 = static_cast<int>(std::floor(cy - r - 1)),
-              j1 = static_cast<int>(std::ceil(cy + r + 1));
+    colour(c);
     switch (kind) {
       case Marker::None: return;
       case Marker::Cross: {
-        const double a = r * 0.85, half = std::max(1.0, r * 0.3);
-        segment(cx - a, cy - a, cx + a, cy + a, half, c);
-        segment(cx - a, cy + a, cx + a, cy - a, half, c);
+        const double a = r * 0.85;
+        cairo_set_line_width(cr_, 2 * std::max(1.0, r * 0.3));
+        cairo_set_line_cap(cr_, CAIRO_LINE_CAP_ROUND);
+        cairo_move_to(cr_, cx - a, cy - a);
+        cairo_line_to(cr_, cx + a, cy + a);
+        cairo_move_to(cr_, cx - a, cy + a);
+        cairo_line_to(cr_, cx + a, cy - a);
+        cairo_stroke(cr_);
         return;
       }
-      case Marker::Circle:
-      case Marker::Square:
-      case Marker::Diamond: break;
-    }
-    for (int j = j0; j <= j1; ++j)
-      for (int i = i0; i <= i1; ++i) {
-        const double dx = i + 0.5 - cx, dy = j + 0.5 - cy;
-        bool in = false;
-        if (kind == Marker::Circle)
-          in = dx * dx + dy * dy <= r * r;
-        else if (kind == Marker::Square)
-          in = std::abs(dx) <= r * 0.82 && std::abs(dy) <= r * 0.82;
-        else
-          in = std::abs(dx) + std::abs(dy) <= r * 1.25;
-        if (in) set(i, j, c);
+      case Marker::Circle: cairo_arc(cr_, cx, cy, r, 0, 2 * std::numbers::pi); break;
+      case Marker::Square: {
+        const double h = r * 0.82;
+        cairo_rectangle(cr_, cx - h, cy - h, 2 * h, 2 * h);
+        break;
       }
+      case Marker::Diamond: {
+        const double d = r * 1.25;
+        cairo_move_to(cr_, cx, cy - d);
+        cairo_line_to(cr_, cx + d, cy);
+        cairo_line_to(cr_, cx, cy + d);
+        cairo_line_to(cr_, cx - d, cy);
+        cairo_close_path(cr_);
+        break;
+      }
+    }
+    cairo_fill(cr_);
   }
 
-  // Text with its top-left corner at (x, y), each font pixel a scale x scale block.
-  void text(int x, int y, const std::string& s, int scale, Rgb c) {
-    for (std::size_t k = 0; k < s.size(); ++k) {
-      const auto& glyph = kFont[glyph_index(s[k])];
-      const int gx = x + static_cast<int>(k) * kAdvance * scale;
-      for (int row = 0; row < kGlyphH; ++row)
-        for (int col = 0; col < kGlyphW; ++col)
-          if (glyph[row] & (1u << (kGlyphW - 1 - col)))
-            fill(gx + col * scale, y + row * scale, gx + (col + 1) * scale, y + (row + 1) * scale,
-                 c);
+  // Text at `size` pixels per em with its top-left corner at (x, y) (the top: the face's ascent
+  // above the baseline); clipped to [x, clip_right) when clip_right > x.
+  void text(double x, double y, const std::string& s, double size, Rgb c, double clip_right = 0) {
+    if (s.empty()) return;
+    cairo_save(cr_);
+    if (clip_right > x) {
+      cairo_rectangle(cr_, x, 0, clip_right - x, h_);
+      cairo_clip(cr_);
     }
+    set_font(cr_, size);
+    cairo_font_extents_t fe;
+    cairo_font_extents(cr_, &fe);
+    colour(c);
+    cairo_move_to(cr_, x, y + fe.ascent);
+    cairo_show_text(cr_, s.c_str());
+    cairo_restore(cr_);
   }
   // Text turned 90 degrees anticlockwise (read bottom to top), the glyphs' tops facing left:
   // its bounding box is [x, x + height) x [y_bottom - width, y_bottom).
-  void text_up(int x, int y_bottom, const std::string& s, int scale, Rgb c) {
-    for (std::size_t k = 0; k < s.size(); ++k) {
-      const auto& glyph = kFont[glyph_index(s[k])];
-      const int u0 = static_cast<int>(k) * kAdvance * scale;
-      for (int row = 0; row < kGlyphH; ++row)
-        for (int col = 0; col < kGlyphW; ++col)
-          if (glyph[row] & (1u << (kGlyphW - 1 - col))) {
-            const int u = u0 + col * scale, v = row * scale;
-            fill(x + v, y_bottom - u - scale, x + v + scale, y_bottom - u, c);
-          }
-    }
+  void text_up(double x, double y_bottom, const std::string& s, double size, Rgb c) {
+    if (s.empty()) return;
+    cairo_save(cr_);
+    set_font(cr_, size);
+    cairo_font_extents_t fe;
+    cairo_font_extents(cr_, &fe);
+    colour(c);
+    cairo_translate(cr_, x + fe.ascent, y_bottom);
+    cairo_rotate(cr_, -std::numbers::pi / 2);
+    cairo_move_to(cr_, 0, 0);
+    cairo_show_text(cr_, s.c_str());
+    cairo_restore(cr_);
   }
 
  private:
-  static std::size_t glyph_index(char ch) {
-    const int code = static_cast<unsigned char>(ch);
-    return static_cast<std::size_t>(code >= 32 && code <= 126 ? code - 32 : '?' - 32);
+  void colour(Rgb c) { cairo_set_source_rgb(cr_, c[0] / 255.0, c[1] / 255.0, c[2] / 255.0); }
+  void release() {
+    if (cr_) cairo_destroy(cr_);
+    if (surface_) cairo_surface_destroy(surface_);
+    cr_ = nullptr;
+    surface_ = nullptr;
   }
   int w_, h_;
-  std::vector<std::uint8_t> rgb_;
+  cairo_surface_t* surface_;
+  cairo_t* cr_;
 };
-
-int text_width(const std::string& s, int scale) {
-  return s.empty() ? 0 : (static_cast<int>(s.size()) * kAdvance - 1) * scale;
-}
 
 // ---- Ticks ----------------------------------------------------------------------------------
 struct Tick {
@@ -358,14 +337,20 @@ std::string linear_label(double v, double step, double magnitude) {
 }
 
 // The text sizes every layout decision derives from.
+
+// The text sizes every layout decision derives from.
 struct Metrics {
-  int s;            // text scale
-  int glyph_h;      // 7 s
-  int advance;      // 6 s
-  int title_scale;  // s + 1
-  int unit;         // basic padding, 4 s
-  int tick_len;     // major tick length (outward)
-  int label_gap;    // tick to tick label
+  int s;              // text scale
+  double font;        // tick, axis and legend labels: kFontPx s pixels per em
+  double title_font;  // the title: kTitleFactor font
+  double point_font;  // point labels: kPointLabelFactor font
+  double ascent;      // the face's ascent at `font`
+  int glyph_h;        // one text line at `font`: ascent + descent, whole pixels
+  int title_h;        // one text line at `title_font`
+  int advance;        // an average character's width at `font` (0.6 em), whole pixels
+  int unit;           // basic padding, 4 s
+  int tick_len;       // major tick length (outward)
+  int label_gap;      // tick to tick label
 };
 
 // The text scale used: Chart::text_scale, lowered where the margins it needs (about 53 s + 9
@@ -374,7 +359,21 @@ struct Metrics {
 Metrics metrics_for(const Chart& chart) {
   const int fit = std::max(1, std::min((chart.height / 2 - 9) / 53, chart.width / 150));
   const int s = std::min(chart.text_scale, fit);
-  return {s, kGlyphH * s, kAdvance * s, s + 1, 4 * s, 2 * s + 2, 2 * s};
+  Metrics m{};
+  m.s = s;
+  m.font = kFontPx * s;
+  m.title_font = kTitleFactor * m.font;
+  m.point_font = kPointLabelFactor * m.font;
+  const auto [asc, desc] = font_extents(m.font);
+  const auto [tasc, tdesc] = font_extents(m.title_font);
+  m.ascent = asc;
+  m.glyph_h = static_cast<int>(std::ceil(asc + desc));
+  m.title_h = static_cast<int>(std::ceil(tasc + tdesc));
+  m.advance = static_cast<int>(std::ceil(0.6 * m.font));
+  m.unit = 4 * s;
+  m.tick_len = 2 * s + 2;
+  m.label_gap = 2 * s;
+  return m;
 }
 
 struct AxisSpec {
@@ -413,7 +412,7 @@ std::vector<Tick> make_ticks(const AxisSpec& a, const Metrics& m, double* step_o
       for (long long k = k0; k <= k1; ++k)
         if (((k % st) + st) % st == 0) {
           ++count;
-          max_w = std::max(max_w, text_width(decade_label(k), m.s));
+          max_w = std::max(max_w, text_width(decade_label(k), m.font));
         }
       if (ticks_fit(a, m, static_cast<double>(st), max_w, count)) {
         stride = count < 2 && two_labels > 0 ? two_labels : st;
@@ -452,7 +451,7 @@ std::vector<Tick> make_ticks(const AxisSpec& a, const Metrics& m, double* step_o
         for (double i = i0; i <= i1; i += 1) {
           const double v = i * step;
           candidate.push_back({v, linear_label(v, step, magnitude)});
-          max_w = std::max(max_w, text_width(candidate.back().label, m.s));
+          max_w = std::max(max_w, text_width(candidate.back().label, m.font));
         }
         if (ticks_fit(a, m, step, max_w, candidate.size())) {
           if (candidate.size() < 2 && two_step > 0) {
@@ -477,12 +476,49 @@ std::vector<Tick> make_ticks(const AxisSpec& a, const Metrics& m, double* step_o
   return ticks;
 }
 
+
 // ---- Layout ---------------------------------------------------------------------------------
+struct Box {
+  int x0 = 0, y0 = 0, x1 = 0, y1 = 0;  // pixels [x0, x1) x [y0, y1)
+};
+
+// The legend's size: one row per series (a line sample with the marker, then the label).
+struct LegendSize {
+  int w = 0, h = 0, row_h = 0, pad = 0, sample_w = 0;
+};
+
+double marker_radius(const Metrics& m) { return 1.5 * m.s + 1.5; }
+
+// At most this fraction of the image's width goes to the legend; longer labels are clipped.
+constexpr double kMaxLegendFraction = 0.35;
+
+LegendSize legend_size(const Chart& chart, const Metrics& m) {
+  LegendSize l;
+  if (chart.series.empty()) return l;
+  l.pad = m.unit;
+  l.row_h = std::max(m.glyph_h, static_cast<int>(2 * marker_radius(m)) + 2) + 2 * m.s + 1;
+  l.sample_w = 4 * m.advance;
+  int widest = 0;
+  for (const Series& s : chart.series) widest = std::max(widest, text_width(s.label, m.font));
+  l.w = std::min(2 * l.pad + l.sample_w + m.advance + widest,
+                 static_cast<int>(kMaxLegendFraction * chart.width));
+  l.h = 2 * l.pad + static_cast<int>(chart.series.size()) * l.row_h - 2 * m.s - 1;
+  return l;
+}
+
+// Columns right of the plot area that the legend needs (its width and the gaps either side).
+int legend_margin(const Chart& chart, const Metrics& m) {
+  const LegendSize l = legend_size(chart, m);
+  return l.w == 0 ? 0 : l.w + 3 * m.unit;
+}
+
 struct Layout {
   Metrics m;
   int left = 0, right = 0, top = 0, bottom = 0;  // frame columns / rows (pixel indices)
   AxisSpec x, y;
   std::vector<Tick> x_ticks, y_ticks;
+  LegendSize legend;
+  Box legend_box;  // empty when there is no series
   double px(double t) const { return left + 0.5 + (t - x.t0) / (x.t1 - x.t0) * (right - left); }
   double py(double t) const { return bottom + 0.5 - (t - y.t0) / (y.t1 - y.t0) * (bottom - top); }
 };
@@ -490,7 +526,7 @@ struct Layout {
 // Rows above and below the plot area: they depend only on the text, never on the data.
 void vertical_frame(const Chart& chart, const Metrics& m, int* top, int* bottom) {
   int t = 2 * m.unit;
-  if (!chart.title.empty()) t += kGlyphH * m.title_scale + 2 * m.unit;
+  if (!chart.title.empty()) t += m.title_h + 2 * m.unit;
   int b = m.tick_len + m.label_gap + m.glyph_h + 2 * m.unit;
   if (!chart.x_label.empty()) b += m.glyph_h + m.unit + m.unit / 2;
   t = std::min(t, chart.height / 4);
@@ -501,7 +537,7 @@ void vertical_frame(const Chart& chart, const Metrics& m, int* top, int* bottom)
 
 int left_margin(const Chart& chart, const Metrics& m, const std::vector<Tick>& y_ticks) {
   int widest = 0;
-  for (const Tick& t : y_ticks) widest = std::max(widest, text_width(t.label, m.s));
+  for (const Tick& t : y_ticks) widest = std::max(widest, text_width(t.label, m.font));
   int l = 2 * m.unit + widest + m.label_gap + m.tick_len;
   if (!chart.y_label.empty()) l += m.glyph_h + m.unit + m.unit / 2;
   return std::min(l, chart.width / 3);
@@ -516,9 +552,11 @@ Layout make_layout(const Chart& chart, double xt0, double xt1, double yt0, doubl
   L.y = {chart.log_y, yt0, yt1, std::max(1, L.bottom - L.top), false};
   L.y_ticks = make_ticks(L.y, L.m);
   L.left = left_margin(chart, L.m, L.y_ticks);
-  // The right margin must hold half of the last x label; it depends on the x ticks, which
-  // depend a little on the width: a first guess, then the margin the labels chosen need.
-  int right_margin = 2 * L.m.unit + 3 * L.m.advance;
+  L.legend = legend_size(chart, L.m);
+  const int legend_cols = legend_margin(chart, L.m);
+  // The right margin must hold half of the last x label (and the legend); the label depends on
+  // the x ticks, which depend a little on the width: a first guess, then the margin they need.
+  int right_margin = std::max(2 * L.m.unit + 3 * L.m.advance, legend_cols);
   for (int pass = 0; pass < 2; ++pass) {
     L.right = std::max(L.left + 10, chart.width - 1 - right_margin);
     L.x = {chart.log_x, xt0, xt1, L.right - L.left, true};
@@ -526,14 +564,21 @@ Layout make_layout(const Chart& chart, double xt0, double xt1, double yt0, doubl
     int need = 2 * L.m.unit;
     for (const Tick& t : L.x_ticks)
       if (!t.label.empty()) {
-        const double overhang = L.px(t.t) + text_width(t.label, L.m.s) / 2.0 - L.right;
+        const double overhang = L.px(t.t) + text_width(t.label, L.m.font) / 2.0 - L.right;
         need = std::max(need, static_cast<int>(std::ceil(overhang)) + L.m.unit);
       }
-    need = std::min(need, chart.width / 6);
+    need = std::max(std::min(need, chart.width / 6), legend_cols);
     if (pass == 0) right_margin = need;
+  }
+  if (L.legend.w > 0) {
+    const int x0 = std::min(L.right + 2 * L.m.unit, std::max(0, chart.width - L.legend.w));
+    L.legend_box = {x0, L.top, x0 + L.legend.w, std::min(chart.height, L.top + L.legend.h)};
   }
   return L;
 }
+
+// Fraction of the data's span added on each side of a linear axis.
+constexpr double kLinearMargin = 0.04;
 
 // Axis range (axis units) for the data extent [lo, hi] (axis units; lo > hi: no data).
 std::pair<double, double> choose_range(double lo, double hi, bool log, int length, bool horizontal,
@@ -561,36 +606,18 @@ std::pair<double, double> choose_range(double lo, double hi, bool log, int lengt
     }
     return {std::max(d0, kMinDecade), std::min(d1, kMaxDecade)};
   }
-  // Linear: the data extent rounded out to multiples of the tick step (iterated, since rounding
-  // widens the range and may call for a larger step).
+  // Linear: the data extent and a small margin either side (0 is not forced in).
   if (!std::isfinite(hi - lo)) {
     lo = std::max(lo, -std::numeric_limits<double>::max() / 4);
     hi = std::min(hi, std::numeric_limits<double>::max() / 4);
   }
   if (hi - lo <= std::max(std::abs(lo), std::abs(hi)) * 1e-12) {
     const double d = lo == 0 ? 1.0 : std::abs(lo) * 0.1;
-    lo -= d;
-    hi += d;
+    return {lo - d, hi + d};
   }
-  double r0 = lo, r1 = hi;
-  for (int iter = 0; iter < 8; ++iter) {
-    double step = 0;
-    make_ticks({false, r0, r1, length, horizontal}, m, &step);
-    if (!(step > 0)) break;
-    const double n0 = std::floor(lo / step + 1e-9) * step, n1 = std::ceil(hi / step - 1e-9) * step;
-    if (n0 == r0 && n1 == r1) break;
-    r0 = n0;
-    r1 = n1;
-  }
-  return {r0, r1};
+  const double pad = (hi - lo) * kLinearMargin;
+  return {lo - pad, hi + pad};
 }
-
-// ---- Legend ---------------------------------------------------------------------------------
-struct LegendBox {
-  int x = 0, y = 0, w = 0, h = 0, row_h = 0, pad = 0, sample_w = 0;
-};
-
-double marker_radius(const Metrics& m) { return 1.5 * m.s + 1.5; }
 
 // Data extents of the drawable points in axis units (infinite when there is none).
 struct Extents {
@@ -615,6 +642,7 @@ Extents data_extents(const Chart& chart, RenderInfo* info) {
     }
   return e;
 }
+
 
 // Grid: minor lines first, then major ones over them.
 void draw_grid(Canvas& c, const Layout& L) {
@@ -644,31 +672,23 @@ void draw_frame(Canvas& c, const Layout& L, const Metrics& m, int fw) {
     const int len = t.label.empty() ? m.tick_len / 2 : m.tick_len;
     c.fill(col - fw + 1, L.bottom + fw, col + 1, L.bottom + fw + len, kAxisColour);
     if (!t.label.empty())
-      c.text(col - text_width(t.label, m.s) / 2, L.bottom + fw + m.tick_len + m.label_gap, t.label,
-             m.s, kTextColour);
+      c.text(col + 0.5 - text_width(t.label, m.font) / 2.0, L.bottom + fw + m.tick_len + m.label_gap,
+             t.label, m.font, kTextColour);
   }
   for (const Tick& t : L.y_ticks) {
     const int row = static_cast<int>(std::floor(L.py(t.t)));
     const int len = t.label.empty() ? m.tick_len / 2 : m.tick_len;
     c.fill(L.left - fw + 1 - len, row, L.left - fw + 1, row + fw, kAxisColour);
     if (!t.label.empty())
-      c.text(L.left - fw + 1 - m.tick_len - m.label_gap - text_width(t.label, m.s),
-             row - m.glyph_h / 2, t.label, m.s, kTextColour);
+      c.text(L.left - fw + 1 - m.tick_len - m.label_gap - text_width(t.label, m.font),
+             row + 0.5 - m.glyph_h / 2.0, t.label, m.font, kTextColour);
   }
 }
 
-// Pixels the series cover (for placing the legend) and each series' drawn points.
-struct Drawn {
-  std::vector<std::pair<double, double>> occupied;
-  std::vector<std::size_t> points_in;
-};
-
-// Series: lines (broken at skipped points), then markers over them.
-Drawn draw_series(Canvas& c, const Chart& chart, const Layout& L, const Metrics& m) {
-  Drawn d;
-  std::vector<std::pair<double, double>>& occupied = d.occupied;
-  std::vector<std::size_t>& points_in = d.points_in;
-  points_in.assign(chart.series.size(), 0);
+// Points drawn per series (the legend shows a single point's series without its line).
+std::vector<std::size_t> draw_series(Canvas& c, const Chart& chart, const Layout& L,
+                                     const Metrics& m) {
+  std::vector<std::size_t> points_in(chart.series.size(), 0);
   const double mr = marker_radius(m);
   for (std::size_t si = 0; si < chart.series.size(); ++si) {
     const Series& s = chart.series[si];
@@ -680,102 +700,78 @@ Drawn draw_series(Canvas& c, const Chart& chart, const Layout& L, const Metrics&
         continue;
       }
       pts.emplace_back(L.px(to_axis(s.x[i], chart.log_x)), L.py(to_axis(s.y[i], chart.log_y)));
-      occupied.push_back(pts.back());
       ++points_in[si];
     }
-    if (s.lines)
-      for (std::size_t i = 1; i < pts.size(); ++i) {
-        const auto [ax, ay] = pts[i - 1];
-        const auto [bx, by] = pts[i];
-        if (std::isnan(ax) || std::isnan(bx)) continue;
-        c.segment(ax, ay, bx, by, s.line_width / 2.0, colour);
-        const double len = std::hypot(bx - ax, by - ay);
-        const int n = static_cast<int>(len / 6);
-        for (int k = 1; k < n; ++k)
-          occupied.emplace_back(ax + (bx - ax) * k / n, ay + (by - ay) * k / n);
+    if (s.lines) {
+      // One polyline per run of drawable points: a skipped point breaks the line.
+      std::vector<std::pair<double, double>> run;
+      for (std::size_t i = 0; i <= pts.size(); ++i) {
+        if (i == pts.size() || std::isnan(pts[i].first)) {
+          c.polyline(run, s.line_width, colour);
+          run.clear();
+        } else {
+          run.push_back(pts[i]);
+        }
       }
+    }
     for (const auto& [x, y] : pts)
       if (!std::isnan(x)) c.marker(s.marker, x, y, mr, colour);
+    // Point labels: small, above and to the right of the marker.
+    if (!s.point_labels.empty())
+      for (std::size_t i = 0; i < pts.size(); ++i)
+        if (!std::isnan(pts[i].first) && !s.point_labels[i].empty())
+          c.text(pts[i].first + mr + m.s, pts[i].second - mr - m.point_font, s.point_labels[i],
+                 m.point_font, kTextColour);
   }
-  return d;
+  return points_in;
 }
 
-// Legend: one row per series (a short line with the marker, then the label), in the corner
-// of the plot area that covers the fewest drawn pixels (top right on a tie).
-void draw_legend(Canvas& c, const Chart& chart, const Layout& L, const Metrics& m, const Drawn& d) {
+// Legend: one row per series (a short line with the marker, then the label) in a box to the
+// right of the plot area, so it never covers a point.
+void draw_legend(Canvas& c, const Chart& chart, const Layout& L, const Metrics& m,
+                 const std::vector<std::size_t>& points_in) {
   if (chart.series.empty()) return;
   const double mr = marker_radius(m);
-  const std::vector<std::pair<double, double>>& occupied = d.occupied;
-  const std::vector<std::size_t>& points_in = d.points_in;
-  LegendBox box;
-  box.pad = m.unit;
-  box.row_h = std::max(m.glyph_h, static_cast<int>(2 * mr) + 2) + 3 * m.s + 1;
-  box.sample_w = 4 * m.advance;
-  int widest = 0;
-  for (const Series& s : chart.series) widest = std::max(widest, text_width(s.label, m.s));
-  box.w = 2 * box.pad + box.sample_w + m.advance + widest;
-  box.h = 2 * box.pad + static_cast<int>(chart.series.size()) * box.row_h - 3 * m.s - 1;
-  const int inset = m.unit * 2;
-  const int xl = L.left + inset, xr = L.right - inset - box.w;
-  const int xc = (L.left + L.right - box.w) / 2;
-  const int yt = L.top + inset, yb = L.bottom - inset - box.h;
-  const int ym = (L.top + L.bottom - box.h) / 2;
-  const std::pair<int, int> candidates[] = {{xr, yt}, {xl, yt}, {xr, yb}, {xl, yb},
-                                            {xc, yt}, {xc, yb}, {xr, ym}, {xl, ym}};
-  std::size_t best = std::numeric_limits<std::size_t>::max();
-  for (const auto& [cx, cy] : candidates) {
-    std::size_t hits = 0;
-    for (const auto& [px, py] : occupied)
-      if (px >= cx - mr && px <= cx + box.w + mr && py >= cy - mr && py <= cy + box.h + mr) ++hits;
-    if (hits < best) {
-      best = hits;
-      box.x = cx;
-      box.y = cy;
-    }
-  }
-  // Too many series for the plot area: keep the box on the image, at the top right.
-  if (box.w > L.right - L.left - 2 * inset) box.x = std::max(0, chart.width - 1 - box.w);
-  if (box.h > L.bottom - L.top - 2 * inset) box.y = std::max(0, L.top);
-
-  c.fill(box.x, box.y, box.x + box.w, box.y + box.h, kLegendBorder);
-  c.fill(box.x + 1, box.y + 1, box.x + box.w - 1, box.y + box.h - 1, kBackground);
+  const LegendSize& l = L.legend;
+  const Box& b = L.legend_box;
+  c.fill(b.x0, b.y0, b.x1, b.y1, kBackground);
+  c.outline(b.x0, b.y0, b.x1, b.y1, kLegendBorder);
   for (std::size_t si = 0; si < chart.series.size(); ++si) {
     const Series& s = chart.series[si];
     const Rgb colour = series_colour(s, si);
-    const int row_top = box.y + box.pad + static_cast<int>(si) * box.row_h;
+    const int row_top = b.y0 + l.pad + static_cast<int>(si) * l.row_h;
     const double cy = row_top + m.glyph_h / 2.0;
-    const double x0 = box.x + box.pad, x1 = x0 + box.sample_w;
+    const double x0 = b.x0 + l.pad, x1 = x0 + l.sample_w;
     // A single point has no line to show: its sample is the marker alone.
     if (s.lines && !(points_in[si] == 1 && s.marker != Marker::None))
-      c.segment(x0, cy, x1, cy, s.line_width / 2.0, colour);
+      c.polyline({{x0, cy}, {x1, cy}}, s.line_width, colour);
     c.marker(s.marker, (x0 + x1) / 2, cy, mr, colour);
-    c.text(static_cast<int>(x1) + m.advance, row_top, s.label, m.s, kTextColour);
+    c.text(x1 + m.advance, row_top, s.label, m.font, kTextColour, b.x1 - 1);
   }
 }
 
 // Title, centred over the plot area; axis labels centred on their axes.
 void draw_titles(Canvas& c, const Chart& chart, const Layout& L, const Metrics& m, int fw) {
   if (!chart.title.empty()) {
-    const int w = text_width(chart.title, m.title_scale);
+    const int w = text_width(chart.title, m.title_font);
     int x = (L.left + L.right) / 2 - w / 2;
     if (x < 0 || x + w > chart.width)
       x = std::max(0, (chart.width - w) / 2);  // centre on the image
-    c.text(x, 2 * m.unit, chart.title, m.title_scale, kTextColour);
+    c.text(x, 2 * m.unit, chart.title, m.title_font, kTextColour);
   }
   if (!chart.x_label.empty()) {
-    const int w = text_width(chart.x_label, m.s);
+    const int w = text_width(chart.x_label, m.font);
     const int y = L.bottom + fw + m.tick_len + m.label_gap + m.glyph_h + m.unit + m.unit / 2;
-    c.text(std::max(0, (L.left + L.right) / 2 - w / 2), y, chart.x_label, m.s, kTextColour);
+    c.text(std::max(0, (L.left + L.right) / 2 - w / 2), y, chart.x_label, m.font, kTextColour);
   }
   if (!chart.y_label.empty()) {
-    const int w = text_width(chart.y_label, m.s);
+    const int w = text_width(chart.y_label, m.font);
     c.text_up(m.unit + m.unit / 2, std::min(chart.height, (L.top + L.bottom) / 2 + w / 2),
-              chart.y_label, m.s, kTextColour);
+              chart.y_label, m.font, kTextColour);
   }
 }
 
 }  // namespace
-
 Image render(const Chart& chart, RenderInfo* info_out) {
   validate(chart);
   const Metrics m = metrics_for(chart);
@@ -791,7 +787,8 @@ Image render(const Chart& chart, RenderInfo* info_out) {
   const auto [yt0, yt1] = choose_range(ylo, yhi, chart.log_y, std::max(1, bottom - top), false, m);
   const int left = left_margin(
       chart, m, make_ticks({chart.log_y, yt0, yt1, std::max(1, bottom - top), false}, m));
-  const int approx_w = std::max(10, chart.width - 1 - (2 * m.unit + 3 * m.advance) - left);
+  const int approx_w = std::max(
+      10, chart.width - 1 - std::max(2 * m.unit + 3 * m.advance, legend_margin(chart, m)) - left);
   const auto [xt0, xt1] = choose_range(xlo, xhi, chart.log_x, approx_w, true, m);
   const Layout L = make_layout(chart, xt0, xt1, yt0, yt1);
   info.x_min = chart.log_x ? std::pow(10.0, xt0) : xt0;
@@ -805,9 +802,11 @@ Image render(const Chart& chart, RenderInfo* info_out) {
   // The frame is max(1, s / 2) pixels wide.
   const int fw = std::max(1, m.s / 2);
   draw_frame(c, L, m, fw);
-  const Drawn drawn = draw_series(c, chart, L, m);
-  draw_legend(c, chart, L, m, drawn);
+  const std::vector<std::size_t> points_in = draw_series(c, chart, L, m);
+  draw_legend(c, chart, L, m, points_in);
   draw_titles(c, chart, L, m, fw);
+  info.plot_area = {L.left, L.top, L.right + 1, L.bottom + 1};
+  info.legend = {L.legend_box.x0, L.legend_box.y0, L.legend_box.x1, L.legend_box.y1};
 
   if (info_out) *info_out = info;
   Image image;

@@ -1,11 +1,13 @@
-// Line and scatter charts written as PNG (stb_image_write): the benchmarks' pictures
-// (error against storage for CPCA, time against error with a Pareto front for the sweeps).
+// Line and scatter charts drawn with cairo and written as PNG (stb_image_write): the benchmarks'
+// pictures (error against storage for CPCA, time against error with a Pareto front for the
+// sweeps).
 //
-// A chart has a title, axis labels, linear or base-10 logarithmic axes with ticks chosen from
-// the data range (log axes: one tick per decade, labelled 1e-3 style; linear: 1, 2 or 5 x 10^k
-// steps), a grid, and a legend box listing every series with its colour and marker. Text is
-// drawn with a built-in 5 x 7 pixel bitmap font (printable ASCII 32..126), scaled by
-// Chart::text_scale. Colours come from a fixed palette in series order unless a series sets one.
+// A chart has a title, axis labels, linear or base-10 logarithmic axes fitted to the data
+// (log axes: the decades the data touch, one tick per decade, labelled 1e-3 style; linear: the
+// data range plus a small margin, ticks at 1, 2 or 5 x 10^k steps, thinned so that no two
+// labels collide), a grid, and a legend box to the right of the plot area (never over a point)
+// listing every series with its colour and marker. Lines and markers are anti-aliased; text is
+// set in DejaVu Sans (fonts-dejavu-core), its size scaled by Chart::text_scale. Colours come from a fixed palette in series order unless a series sets one.
 // Non-finite points, and non-positive values on a log axis, are skipped (and counted in
 // RenderInfo::skipped), never drawn or allowed to break the axis range.
 #pragma once
@@ -27,13 +29,16 @@ struct Series {
   Marker marker = Marker::Circle;
   std::array<std::uint8_t, 3> colour{0, 0, 0};  // all zero: palette colour
   int line_width = 2;                           // pixels
+  std::vector<std::string> point_labels{};      // empty: none; else one per point, drawn small
+                                                // beside its marker (InternalError otherwise)
 };
 
 struct Chart {
   std::string title, x_label, y_label;
   bool log_x = false, log_y = false;
   int width = 960, height = 640;  // pixels, each in [200, 8192] (InputError("plot", ...))
-  int text_scale = 2;             // font pixel size multiplier, 1..4
+  int text_scale = 2;  // text size multiplier, 1..4: the text is 7 x text_scale pixels per em
+                       // (the title 1.35 times that), lowered on images too small for it
   std::vector<Series> series;
 };
 
@@ -42,9 +47,16 @@ struct Image {
   std::vector<std::uint8_t> rgb;  // width x height x 3, row 0 at the top
 };
 
+// Pixels [x0, x1) x [y0, y1) of a rendered image.
+struct PixelBox {
+  int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+};
+
 struct RenderInfo {
   std::size_t drawn = 0, skipped = 0;  // points drawn and skipped (non-finite, <= 0 on log)
   double x_min = 0, x_max = 0, y_min = 0, y_max = 0;  // the axis ranges used (data units)
+  PixelBox plot_area;  // inside the frame, the frame's inner lines included
+  PixelBox legend;     // the legend's box, border included (empty without series)
 };
 
 // Draws the chart. A chart with no drawable point still draws axes, title and legend (range

@@ -231,10 +231,13 @@ TEST(PlotRender, LinesAreAsWideAsAsked) {
     const Image im = render(c, &info);
     double px, py;
     ASSERT_TRUE(to_pixel(c, info, 0.37, 0.5, &px, &py));
-    int rows = 0;
+    // Anti-aliased: the line's coverage down the column (each pixel's red channel, between
+    // the white background and the line's colour) adds up to the width.
+    double coverage = 0;
     for (int y = static_cast<int>(py) - 10; y <= static_cast<int>(py) + 10; ++y)
-      rows += pixel(im, static_cast<int>(px), y) == s.colour;
-    EXPECT_EQ(rows, width);
+      coverage += (255.0 - pixel(im, static_cast<int>(px), y)[0]) / (255.0 - s.colour[0]);
+    EXPECT_NEAR(coverage, width, 0.25);
+    EXPECT_EQ(pixel_at(im, px, py), s.colour);  // the centre fully covered
   }
 }
 
@@ -367,6 +370,111 @@ TEST(PlotRender, LegendStaysOffTheData) {
     ASSERT_TRUE(to_pixel(c, info, s.x[i], s.y[i], &px, &py));
     EXPECT_EQ(pixel_at(im, px, py), s.colour) << "point " << i;
   }
+}
+
+TEST(PlotRender, LegendSitsRightOfThePlotArea) {
+  for (Chart c : {sample_chart(), Chart()}) {
+    if (c.series.empty()) c.series.push_back(make_series("one", {1, 2}, {3, 4}));
+    RenderInfo info;
+    const Image im = render(c, &info);
+    const PixelBox& p = info.plot_area;
+    const PixelBox& l = info.legend;
+    EXPECT_LT(p.x0, p.x1);
+    EXPECT_LT(p.y0, p.y1);
+    ASSERT_LT(l.x0, l.x1);
+    ASSERT_LT(l.y0, l.y1);
+    EXPECT_GE(l.x0, p.x1) << "the legend overlaps the plot area";
+    EXPECT_LE(l.x1, im.width);
+    EXPECT_LE(l.y1, im.height);
+    // Its border is drawn (not the background), its inside holds the labels' text.
+    EXPECT_NE(pixel(im, l.x0, (l.y0 + l.y1) / 2), (Rgb{255, 255, 255}));
+    int dark_inside = 0;
+    for (int y = l.y0 + 1; y < l.y1 - 1; ++y)
+      for (int x = l.x0 + 1; x < l.x1 - 1; ++x) dark_inside += dark(pixel(im, x, y));
+    EXPECT_GT(dark_inside, 20);
+    // The plot area's right frame column is where to_pixel puts x_max.
+    double px, py;
+    ASSERT_TRUE(to_pixel(c, info, info.x_max, info.y_max, &px, &py));
+    EXPECT_EQ(static_cast<int>(std::floor(px)), p.x1 - 1);
+    EXPECT_EQ(static_cast<int>(std::floor(py)), p.y0);
+  }
+  // No series: no legend, and the plot area takes the room.
+  Chart none;
+  RenderInfo info;
+  render(none, &info);
+  EXPECT_EQ(info.legend.x1 - info.legend.x0, 0);
+}
+
+TEST(PlotRender, PointLabelsAreDrawnBesideTheirPoints) {
+  Chart c;
+  Series s = make_series("pts", {1, 2, 3}, {1, 3, 2});
+  s.lines = false;
+  c.series.push_back(s);
+  RenderInfo info;
+  const Image plain = render(c, &info);
+  c.series[0].point_labels = {"", "peak", ""};
+  RenderInfo labelled_info;
+  const Image labelled = render(c, &labelled_info);
+  EXPECT_EQ(labelled_info.x_min, info.x_min);  // the labels move nothing
+  double px, py;
+  ASSERT_TRUE(to_pixel(c, info, 2, 3, &px, &py));
+  // Pixels change near the labelled point (up to 60 pixels right and 30 above), nowhere else.
+  int near = 0, far = 0;
+  for (int y = 0; y < plain.height; ++y)
+    for (int x = 0; x < plain.width; ++x) {
+      if (pixel(plain, x, y) == pixel(labelled, x, y)) continue;
+      const bool close = x >= px && x <= px + 60 && y >= py - 30 && y <= py + 5;
+      (close ? near : far) += 1;
+    }
+  EXPECT_GT(near, 20);
+  EXPECT_EQ(far, 0);
+  // One label per point or none.
+  c.series[0].point_labels = {"a"};
+  EXPECT_THROW(render(c), InternalError);
+}
+
+TEST(PlotRender, TextIsSetInAnAntiAliasedFont) {
+  Chart c;
+  c.title = "squared error";
+  RenderInfo info;
+  const Image im = render(c, &info);
+  // The title band, above the plot area: text pixels (dark) and edge pixels in grey levels
+  // between the background and the text colour, which a bitmap font would not have.
+  int text = 0, grey = 0;
+  for (int y = 0; y < info.plot_area.y0 - 2; ++y)
+    for (int x = 0; x < im.width; ++x) {
+      const Rgb p = pixel(im, x, y);
+      text += dark(p);
+      grey += p[0] > 60 && p[0] < 200 && p[0] == p[1] && p[1] == p[2];
+    }
+  EXPECT_GT(text, 30);
+  EXPECT_GT(grey, 30);
+  // The "q" has a descender: text reaches below the baseline of "s", "u", "a", ... so the
+  // title's ink spans more rows than its x-height and ascenders alone (checked loosely: the
+  // dark rows span at least 0.9 em of the 9.45 pixel title at text_scale 1, i.e. > 8 rows).
+  int first = -1, last = -1;
+  for (int y = 0; y < info.plot_area.y0 - 2; ++y)
+    for (int x = 0; x < im.width; ++x)
+      if (dark(pixel(im, x, y))) {
+        if (first < 0) first = y;
+        last = y;
+      }
+  EXPECT_GT(last - first, 8);
+}
+
+TEST(PlotRender, LinearRangeFitsTheData) {
+  Chart c;
+  c.series.push_back(make_series("a", {100, 105, 110}, {-3, -2.5, -2}));
+  RenderInfo info;
+  render(c, &info);
+  EXPECT_LE(info.x_min, 100);
+  EXPECT_GT(info.x_min, 99);  // not forced down to 0
+  EXPECT_GE(info.x_max, 110);
+  EXPECT_LT(info.x_max, 111);
+  EXPECT_LE(info.y_min, -3);
+  EXPECT_GT(info.y_min, -3.1);
+  EXPECT_GE(info.y_max, -2);
+  EXPECT_LT(info.y_max, -1.9);  // not forced up to 0
 }
 
 TEST(PlotRender, LargeAndSmallImagesRender) {
