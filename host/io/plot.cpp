@@ -72,8 +72,7 @@ void validate(const Chart& chart) {
                           " x values and " + std::to_string(s.y.size()) + " y values");
     if (!s.point_labels.empty() && s.point_labels.size() != s.x.size())
       throw InternalError("plot: series '" + s.label + "' has " + std::to_string(s.x.size()) +
-                          " points and " + std::to_string(s.point_labels.size()) +
-                          " point labels");
+                          " points and " + std::to_string(s.point_labels.size()) + " point labels");
     if (s.line_width < 1 || s.line_width > kMaxLineWidth)
       throw InputError("plot", "series '" + s.label + "': line width " +
                                    std::to_string(s.line_width) + " is outside [1, " +
@@ -84,11 +83,10 @@ void validate(const Chart& chart) {
 bool drawable(double v, bool log) { return std::isfinite(v) && (!log || v > 0); }
 double to_axis(double v, bool log) { return log ? std::log10(v) : v; }
 
-
 // ---- Text -----------------------------------------------------------------------------------
 constexpr const char* kFontFace = "DejaVu Sans";
-constexpr double kFontPx = 7.0;          // text size at text_scale 1 (pixels per em)
-constexpr double kTitleFactor = 1.35;    // the title's size over the other text's
+constexpr double kFontPx = 7.0;            // text size at text_scale 1 (pixels per em)
+constexpr double kTitleFactor = 1.35;      // the title's size over the other text's
 constexpr double kPointLabelFactor = 0.8;  // a point label's size over the tick labels'
 
 // Sets the face and the options every text call uses: grey-level anti-aliasing, no hinting (so
@@ -156,7 +154,9 @@ std::pair<double, double> font_extents(double size) {
 class Canvas {
  public:
   Canvas(int width, int height)
-      : w_(width), h_(height), surface_(cairo_image_surface_create(CAIRO_FORMAT_RGB24, width, height)),
+      : w_(width),
+        h_(height),
+        surface_(cairo_image_surface_create(CAIRO_FORMAT_RGB24, width, height)),
         cr_(cairo_create(surface_)) {
     if (cairo_status(cr_) != CAIRO_STATUS_SUCCESS) {
       const std::string why = cairo_status_to_string(cairo_status(cr_));
@@ -177,11 +177,13 @@ class Canvas {
     const int stride = cairo_image_surface_get_stride(surface_);
     std::vector<std::uint8_t> rgb(static_cast<std::size_t>(w_) * static_cast<std::size_t>(h_) * 3);
     for (int y = 0; y < h_; ++y) {
-      const auto* row = reinterpret_cast<const std::uint32_t*>(data + static_cast<std::ptrdiff_t>(y) * stride);
+      const auto* row =
+          reinterpret_cast<const std::uint32_t*>(data + static_cast<std::ptrdiff_t>(y) * stride);
       for (int x = 0; x < w_; ++x) {
         const std::uint32_t p = row[x];  // 0x00RRGGBB
         std::uint8_t* o = &rgb[(static_cast<std::size_t>(y) * static_cast<std::size_t>(w_) +
-                                static_cast<std::size_t>(x)) * 3];
+                                static_cast<std::size_t>(x)) *
+                               3];
         o[0] = static_cast<std::uint8_t>(p >> 16);
         o[1] = static_cast<std::uint8_t>(p >> 8);
         o[2] = static_cast<std::uint8_t>(p);
@@ -476,33 +478,71 @@ std::vector<Tick> make_ticks(const AxisSpec& a, const Metrics& m, double* step_o
   return ticks;
 }
 
-
 // ---- Layout ---------------------------------------------------------------------------------
 struct Box {
   int x0 = 0, y0 = 0, x1 = 0, y1 = 0;  // pixels [x0, x1) x [y0, y1)
 };
 
-// The legend's size: one row per series (a line sample with the marker, then the label).
+// The legend's size: one entry per series (a line sample with the marker, then the label,
+// word-wrapped onto more lines where it is wider than the legend may be).
 struct LegendSize {
-  int w = 0, h = 0, row_h = 0, pad = 0, sample_w = 0;
+  int w = 0, h = 0, row_h = 0, line_h = 0, pad = 0, sample_w = 0;
+  std::vector<std::vector<std::string>> lines;  // each series' label, wrapped
+  std::vector<int> row_top;                     // each entry's top, from the box's top
 };
 
 double marker_radius(const Metrics& m) { return 1.5 * m.s + 1.5; }
 
-// At most this fraction of the image's width goes to the legend; longer labels are clipped.
-constexpr double kMaxLegendFraction = 0.35;
+// At most this fraction of the image's width goes to the legend; longer labels are wrapped.
+constexpr double kMaxLegendFraction = 0.3;
+
+// `text` broken at spaces into lines at most `width` pixels wide (a single word wider than
+// that keeps its own line, clipped when drawn).
+std::vector<std::string> wrap(const std::string& text, int width, double size) {
+  std::vector<std::string> lines;
+  std::string line, word;
+  const auto flush_word = [&] {
+    if (word.empty()) return;
+    const std::string joined = line.empty() ? word : line + " " + word;
+    if (line.empty() || text_width(joined, size) <= width) {
+      line = joined;
+    } else {
+      lines.push_back(line);
+      line = word;
+    }
+    word.clear();
+  };
+  for (char ch : text) {
+    if (ch == ' ')
+      flush_word();
+    else
+      word += ch;
+  }
+  flush_word();
+  if (!line.empty() || lines.empty()) lines.push_back(line);
+  return lines;
+}
 
 LegendSize legend_size(const Chart& chart, const Metrics& m) {
   LegendSize l;
   if (chart.series.empty()) return l;
   l.pad = m.unit;
+  l.line_h = m.glyph_h + m.s;
   l.row_h = std::max(m.glyph_h, static_cast<int>(2 * marker_radius(m)) + 2) + 2 * m.s + 1;
   l.sample_w = 4 * m.advance;
-  int widest = 0;
-  for (const Series& s : chart.series) widest = std::max(widest, text_width(s.label, m.font));
-  l.w = std::min(2 * l.pad + l.sample_w + m.advance + widest,
-                 static_cast<int>(kMaxLegendFraction * chart.width));
-  l.h = 2 * l.pad + static_cast<int>(chart.series.size()) * l.row_h - 2 * m.s - 1;
+  const int fixed = 2 * l.pad + l.sample_w + m.advance;
+  const int max_label =
+      std::max(m.advance, static_cast<int>(kMaxLegendFraction * chart.width) - fixed);
+  int widest = 0, y = l.pad;
+  for (const Series& s : chart.series) {
+    l.lines.push_back(wrap(s.label, max_label, m.font));
+    for (const std::string& line : l.lines.back())
+      widest = std::max(widest, std::min(max_label, text_width(line, m.font)));
+    l.row_top.push_back(y);
+    y += std::max(l.row_h, static_cast<int>(l.lines.back().size()) * l.line_h + 2 * m.s + 1);
+  }
+  l.w = fixed + widest;
+  l.h = y + l.pad - 2 * m.s - 1;
   return l;
 }
 
@@ -643,7 +683,6 @@ Extents data_extents(const Chart& chart, RenderInfo* info) {
   return e;
 }
 
-
 // Grid: minor lines first, then major ones over them.
 void draw_grid(Canvas& c, const Layout& L) {
   for (int pass = 0; pass < 2; ++pass) {
@@ -672,8 +711,8 @@ void draw_frame(Canvas& c, const Layout& L, const Metrics& m, int fw) {
     const int len = t.label.empty() ? m.tick_len / 2 : m.tick_len;
     c.fill(col - fw + 1, L.bottom + fw, col + 1, L.bottom + fw + len, kAxisColour);
     if (!t.label.empty())
-      c.text(col + 0.5 - text_width(t.label, m.font) / 2.0, L.bottom + fw + m.tick_len + m.label_gap,
-             t.label, m.font, kTextColour);
+      c.text(col + 0.5 - text_width(t.label, m.font) / 2.0,
+             L.bottom + fw + m.tick_len + m.label_gap, t.label, m.font, kTextColour);
   }
   for (const Tick& t : L.y_ticks) {
     const int row = static_cast<int>(std::floor(L.py(t.t)));
@@ -739,14 +778,16 @@ void draw_legend(Canvas& c, const Chart& chart, const Layout& L, const Metrics& 
   for (std::size_t si = 0; si < chart.series.size(); ++si) {
     const Series& s = chart.series[si];
     const Rgb colour = series_colour(s, si);
-    const int row_top = b.y0 + l.pad + static_cast<int>(si) * l.row_h;
+    const int row_top = b.y0 + l.row_top[si];
     const double cy = row_top + m.glyph_h / 2.0;
     const double x0 = b.x0 + l.pad, x1 = x0 + l.sample_w;
     // A single point has no line to show: its sample is the marker alone.
     if (s.lines && !(points_in[si] == 1 && s.marker != Marker::None))
       c.polyline({{x0, cy}, {x1, cy}}, s.line_width, colour);
     c.marker(s.marker, (x0 + x1) / 2, cy, mr, colour);
-    c.text(x1 + m.advance, row_top, s.label, m.font, kTextColour, b.x1 - 1);
+    for (std::size_t k = 0; k < l.lines[si].size(); ++k)
+      c.text(x1 + m.advance, row_top + static_cast<int>(k) * l.line_h, l.lines[si][k], m.font,
+             kTextColour, b.x1 - l.pad / 2);
   }
 }
 

@@ -1,10 +1,11 @@
 // Tests for host/io/plot.h: the pixel mapping (data corners onto the frame corners, monotone on
 // linear and log axes), markers drawn where to_pixel() says, lines as wide as asked, skipped
 // points (non-finite, non-positive on a log axis) counted and without effect on the picture, the
-// default ranges of an empty chart, the legend kept off the data, the PNG file (signature, IHDR,
-// decoded pixels equal to render()), the size checks, write failures, and pareto_front() on
-// hand-made sets and against a brute-force definition. Files are written under $PRT_TEST_TMP (set
-// by ctest) or the system temporary directory.
+// default ranges of an empty chart, the legend kept off the data (right of the plot area, long
+// labels wrapped), point labels, anti-aliased text, linear ranges fitted to the data, the PNG
+// file (signature, IHDR, decoded pixels equal to render()), the size checks, write failures, and
+// pareto_front() on hand-made sets and against a brute-force definition. Files are written under
+// $PRT_TEST_TMP (set by ctest) or the system temporary directory.
 #include "host/io/plot.h"
 
 #include <gtest/gtest.h>
@@ -398,6 +399,19 @@ TEST(PlotRender, LegendSitsRightOfThePlotArea) {
     EXPECT_EQ(static_cast<int>(std::floor(px)), p.x1 - 1);
     EXPECT_EQ(static_cast<int>(std::floor(py)), p.y0);
   }
+  // A long label wraps: the legend stays narrow (at most 0.3 of the width) and grows taller.
+  Chart c;
+  c.series.push_back(make_series("short", {1, 2}, {3, 4}));
+  RenderInfo short_info;
+  render(c, &short_info);
+  c.series[0].label =
+      "a label far longer than any legend should be allowed to be, broken at its spaces";
+  RenderInfo long_info;
+  render(c, &long_info);
+  EXPECT_LE(long_info.legend.x1 - long_info.legend.x0, 0.3 * c.width + 1);
+  EXPECT_GT(long_info.legend.y1 - long_info.legend.y0,
+            2 * (short_info.legend.y1 - short_info.legend.y0));
+  EXPECT_GT(long_info.plot_area.x1 - long_info.plot_area.x0, 0.6 * c.width);
   // No series: no legend, and the plot area takes the room.
   Chart none;
   RenderInfo info;
