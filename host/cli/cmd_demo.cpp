@@ -37,6 +37,7 @@
 #include "host/lighting/environment.h"
 #include "render/gl/gl_context.h"
 #include "render/gl/scene.h"
+#include "render/cpu/false_colour.h"
 #include "render/cpu/tonemap.h"
 
 namespace prt::cli {
@@ -369,7 +370,8 @@ void Demo::pictures() {
       fs.exposure_ev = kShowcaseExposure;
       fs.light = gl::light_rotation(shot.yaw, 0, up_);
       gl::FrameStats st;
-      const render::Rgb8Image image = scene->render_image(fs, shot.width, shot.height, &st);
+      render::Rgb8Image image = scene->render_image(fs, shot.width, shot.height, &st);
+      if (shot.mode == gl::Mode::Error) render::add_colour_bar(image, scene->heat_map());
       const std::string png = out_path(std::string(shot.name) + ".png");
       render::write_png(png, image);
       log("rendered %s (%s, %dx%d, %.1f ms, CPU constants %.2f ms) -> %s\n", shot.name,

@@ -27,6 +27,7 @@
 #include "render/gl/gl_renderer.h"
 #include "render/gl/scene.h"
 #include "render/cpu/shading.h"
+#include "render/cpu/false_colour.h"
 #include "render/cpu/tonemap.h"
 
 namespace prt::cli {
@@ -199,6 +200,8 @@ void register_render(CLI::App& app) {
     const gl::FrameStats stats =
         median_frames(scene, settings, o->width, o->height, o->frames, {}, &image);
     warn_supercluster_note(scene, o->in);
+    // An error-mode PNG gets the heat map's colour bar (the EXR keeps the bare radiance).
+    const bool colour_bar = settings.mode == gl::Mode::Error;
     if (exr || curve != render::ToneCurve::None) {
       // The frame's linear image (the same frame: the scene is deterministic), exposed.
       const std::vector<float> linear = scene.render_linear(settings, o->width, o->height);
@@ -209,9 +212,11 @@ void register_render(CLI::App& app) {
         write_exr(o->out, img);
       } else {
         image.rgb = render::to_srgb8(linear, o->exposure, curve);
+        if (colour_bar) render::add_colour_bar(image, scene.heat_map());
         render::write_png(o->out, image);
       }
     } else {
+      if (colour_bar) render::add_colour_bar(image, scene.heat_map());
       render::write_png(o->out, image);
     }
     if (o->json) {

@@ -170,6 +170,23 @@ class Canvas {
   Canvas(const Canvas&) = delete;
   Canvas& operator=(const Canvas&) = delete;
 
+  // Copies an RGB image of the canvas's size onto it.
+  void load(const std::vector<std::uint8_t>& rgb) {
+    cairo_surface_flush(surface_);
+    unsigned char* data = cairo_image_surface_get_data(surface_);
+    const int stride = cairo_image_surface_get_stride(surface_);
+    for (int y = 0; y < h_; ++y) {
+      auto* row = reinterpret_cast<std::uint32_t*>(data + static_cast<std::ptrdiff_t>(y) * stride);
+      for (int x = 0; x < w_; ++x) {
+        const std::uint8_t* p = &rgb[(static_cast<std::size_t>(y) * static_cast<std::size_t>(w_) +
+                                      static_cast<std::size_t>(x)) *
+                                     3];
+        row[x] = std::uint32_t{p[0]} << 16 | std::uint32_t{p[1]} << 8 | std::uint32_t{p[2]};
+      }
+    }
+    cairo_surface_mark_dirty(surface_);
+  }
+
   // The pixels as RGB bytes, row 0 at the top.
   std::vector<std::uint8_t> take() {
     cairo_surface_flush(surface_);
@@ -880,6 +897,84 @@ bool to_pixel(const Chart& chart, const RenderInfo& info, double x, double y, do
 void write_png(const std::string& path, const Chart& chart, RenderInfo* info) {
   const Image image = render(chart, info);
   write_png_rgb8(path, image.width, image.height, image.rgb);
+}
+
+ColourBarInfo draw_colour_bar(Image& image, const ColourBar& bar) {
+  constexpr int kMinImage = 64;
+  if (image.width < kMinImage || image.height < kMinImage ||
+      image.rgb.size() !=
+          static_cast<std::size_t>(image.width) * static_cast<std::size_t>(image.height) * 3)
+    throw InputError("plot", "colour bar: image " + std::to_string(image.width) + " x " +
+                                 std::to_string(image.height) + " with " +
+                                 std::to_string(image.rgb.size()) +
+                                 " bytes is not an RGB image of at least 64 x 64");
+  if (!std::isfinite(bar.lo) || !std::isfinite(bar.hi) || !(bar.lo < bar.hi))
+    throw InputError("plot", "colour bar: decade range [" + std::to_string(bar.lo) + ", " +
+                                 std::to_string(bar.hi) + "] is empty or not finite");
+  if (bar.text_scale < 1 || bar.text_scale > 4)
+    throw InputError(
+        "plot", "colour bar: text scale " + std::to_string(bar.text_scale) + " is outside [1, 4]");
+  if (!bar.palette) throw InputError("plot", "colour bar: no palette");
+  // The text scale, lowered so that the panel takes at most a quarter of the width.
+  int s = bar.text_scale;
+  const auto panel_width = [&](int scale, double font) {
+    int widest = text_width(bar.title, font);
+    for (long long k = static_cast<long long>(std::ceil(bar.lo - 1e-9));
+         k <= static_cast<long long>(std::floor(bar.hi + 1e-9)); ++k)
+      widest = std::max(
+          widest, 3 * 4 * scale + 2 * scale + 2 + 2 * scale + text_width(decade_label(k), font));
+    return widest + 2 * 4 * scale;
+  };
+  while (s > 1 && panel_width(s, kFontPx * s) > image.width / 4) --s;
+  const double font = kFontPx * s;
+  const int unit = 4 * s, bar_w = 3 * unit, tick = 2 * s + 2, gap = 2 * s;
+  const auto [ascent, descent] = font_extents(font);
+  const int line_h = static_cast<int>(std::ceil(ascent + descent));
+  ColourBarInfo info;
+  const int pw = std::min(panel_width(s, font), image.width / 2);
+  const int title_rows = bar.title.empty() ? 0 : line_h + unit;
+  const int bar_h = std::max(8, image.height * 3 / 5 - title_rows);
+  const int ph = std::min(image.height, bar_h + title_rows + line_h + 2 * unit);
+  info.panel = {image.width - unit - pw, (image.height - ph) / 2, image.width - unit,
+                (image.height - ph) / 2 + ph};
+  info.bar = {info.panel.x0 + unit, info.panel.y0 + unit / 2 + line_h / 2 + title_rows, 0, 0};
+  info.bar.x1 = info.bar.x0 + bar_w;
+  info.bar.y1 = std::min(info.panel.y1 - line_h / 2, info.bar.y0 + bar_h);
+
+  Canvas c(image.width, image.height);
+  c.load(image.rgb);
+  c.fill(info.panel.x0, info.panel.y0, info.panel.x1, info.panel.y1, kBackground);
+  c.outline(info.panel.x0, info.panel.y0, info.panel.x1, info.panel.y1, kLegendBorder);
+  const int rows = info.bar.y1 - info.bar.y0;
+  for (int r = 0; r < rows; ++r) {
+    const double t = rows > 1 ? 1.0 - static_cast<double>(r) / (rows - 1) : 1.0;
+    float rgb[3];
+    bar.palette(t, rgb);
+    Rgb colour;
+    for (int k = 0; k < 3; ++k)
+      colour[static_cast<std::size_t>(k)] =
+          static_cast<std::uint8_t>(std::lround(std::clamp(rgb[k], 0.0f, 1.0f) * 255.0f));
+    c.fill(info.bar.x0, info.bar.y0 + r, info.bar.x1, info.bar.y0 + r + 1, colour);
+  }
+  c.outline(info.bar.x0 - 1, info.bar.y0 - 1, info.bar.x1 + 1, info.bar.y1 + 1, kAxisColour);
+  // Decade ticks, thinned to every stride-th decade when the labels would touch.
+  const long long k0 = static_cast<long long>(std::ceil(bar.lo - 1e-9));
+  const long long k1 = static_cast<long long>(std::floor(bar.hi + 1e-9));
+  const double px_per_decade = (rows - 1) / (bar.hi - bar.lo);
+  long long stride = 1;
+  while (static_cast<double>(stride) * px_per_decade < 1.5 * line_h && stride < k1 - k0 + 1)
+    ++stride;
+  for (long long k = k0; k <= k1; ++k) {
+    if (((k - k0) % stride) != 0) continue;
+    const double y = info.bar.y0 + (bar.hi - static_cast<double>(k)) * px_per_decade;
+    const int row = static_cast<int>(std::floor(y));
+    c.fill(info.bar.x1, row, info.bar.x1 + tick, row + 1, kAxisColour);
+    c.text(info.bar.x1 + tick + gap, row + 0.5 - line_h / 2.0, decade_label(k), font, kTextColour);
+  }
+  if (!bar.title.empty())
+    c.text(info.panel.x0 + unit, info.panel.y0 + unit / 2, bar.title, font, kTextColour);
+  image.rgb = c.take();
+  return info;
 }
 
 std::vector<std::size_t> pareto_front(const std::vector<double>& x, const std::vector<double>& y) {

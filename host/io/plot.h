@@ -15,6 +15,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -72,6 +73,23 @@ bool to_pixel(const Chart& chart, const RenderInfo& info, double x, double y, do
 // render() then a PNG written atomically (host/io/atomic_file.h). InputError(path, ...) on I/O
 // failure.
 void write_png(const std::string& path, const Chart& chart, RenderInfo* info = nullptr);
+
+// A vertical colour bar for a heat-map image: the palette from its bottom (t = 0, decade lo)
+// to its top (t = 1, decade hi), each whole decade ticked and labelled (1e-3 style).
+struct ColourBar {
+  double lo = -3, hi = 0;                                // log10 at the bottom and top, lo < hi
+  std::function<void(double t, float srgb[3])> palette;  // t in [0, 1]; sRGB in [0, 1]
+  std::string title;                                     // above the bar; empty: none
+  int text_scale = 2;                                    // as Chart::text_scale, 1..4
+};
+struct ColourBarInfo {
+  PixelBox panel;  // the white panel painted over the image's right edge
+  PixelBox bar;    // the palette's pixels: top row t = 1, bottom row t = 0
+};
+// Paints the bar, on a white panel with its labels, over the right edge of `image` (8-bit RGB,
+// row 0 at the top), vertically centred. InputError("plot", ...) for an image under 64 x 64
+// pixels, a bad range, scale or palette; the image is then unchanged.
+ColourBarInfo draw_colour_bar(Image& image, const ColourBar& bar);
 
 // The points of (x, y) not dominated by another point when both coordinates are to be minimised
 // (a point dominates another when it is <= in both and < in one). Returns indices in increasing

@@ -113,4 +113,22 @@ HeatMap error_colours(const CpcaFile& file) {
   return out;
 }
 
+plot::ColourBarInfo add_colour_bar(Rgb8Image& image, const HeatMap& heat) {
+  plot::Image im{image.width, image.height, std::move(image.rgb)};
+  plot::ColourBar bar;
+  bar.lo = heat.lo;
+  bar.hi = heat.hi > heat.lo ? heat.hi : heat.lo + kHeatMapDecades;
+  bar.palette = heat_colour_srgb;
+  bar.title = "relative error";
+  plot::ColourBarInfo info;
+  try {
+    info = plot::draw_colour_bar(im, bar);
+  } catch (...) {
+    image.rgb = std::move(im.rgb);  // unchanged on error
+    throw;
+  }
+  image.rgb = std::move(im.rgb);
+  return info;
+}
+
 }  // namespace prt::render

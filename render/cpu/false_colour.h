@@ -5,6 +5,8 @@
 #include <vector>
 
 #include "host/io/cpca_file.h"
+#include "host/io/plot.h"
+#include "render/cpu/tonemap.h"
 
 namespace prt::render {
 
@@ -29,5 +31,9 @@ struct HeatMap {
 HeatMap error_colours(const CpcaFile& file);
 // The palette at t in [0, 1] (clamped), sRGB-encoded in [0, 1]^3.
 void heat_colour_srgb(double t, float out[3]);
+// Paints the heat map's colour bar (the palette from heat.lo to heat.hi, decade ticks, titled
+// "relative error") over the right edge of an error-mode image (host/io/plot.h draw_colour_bar).
+// Returns the bar's and its panel's pixels.
+plot::ColourBarInfo add_colour_bar(Rgb8Image& image, const HeatMap& heat);
 
 }  // namespace prt::render

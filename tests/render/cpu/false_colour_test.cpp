@@ -7,10 +7,12 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <vector>
 
+#include "host/core/error.h"
 #include "host/cpca/cpca.h"
 #include "host/io/cpca_file.h"
 #include "render/cpu/tonemap.h"
@@ -238,6 +240,71 @@ TEST(ErrorColours, CompressedFileMatchesItsStoredErrors) {
   ASSERT_EQ(h.rgb.size(), 60u);
   const std::vector<float> ids = prt::render::cluster_colours(f);
   ASSERT_EQ(ids.size(), 60u);
+}
+
+}  // namespace
+
+namespace {
+
+// The error-mode images' colour bar: the palette's ends at the bar's top and bottom rows, its
+// decade labels drawn beside it, the rest of the image untouched.
+TEST(ColourBar, ShowsThePaletteAndLabelsTheDecades) {
+  prt::render::Rgb8Image image;
+  image.width = 640;
+  image.height = 360;
+  image.rgb.assign(static_cast<std::size_t>(image.width) * image.height * 3, 0);  // black
+  prt::render::HeatMap heat;
+  heat.lo = -4;
+  heat.hi = -1;
+  const std::vector<std::uint8_t> before = image.rgb;
+  const prt::plot::ColourBarInfo info = prt::render::add_colour_bar(image, heat);
+  ASSERT_EQ(image.rgb.size(), before.size());
+  const auto at = [&](int x, int y) {
+    const std::size_t i = (static_cast<std::size_t>(y) * image.width + x) * 3;
+    return std::array<int, 3>{image.rgb[i], image.rgb[i + 1], image.rgb[i + 2]};
+  };
+  const auto expected = [](double t) {
+    float c[3];
+    prt::render::heat_colour_srgb(t, c);
+    return std::array<int, 3>{static_cast<int>(std::lround(c[0] * 255)),
+                              static_cast<int>(std::lround(c[1] * 255)),
+                              static_cast<int>(std::lround(c[2] * 255))};
+  };
+  const prt::plot::PixelBox& b = info.bar;
+  ASSERT_LT(b.x0, b.x1);
+  ASSERT_LT(b.y0 + 10, b.y1);
+  const int mid = (b.x0 + b.x1) / 2;
+  EXPECT_EQ(at(mid, b.y0), expected(1.0));      // top: the hottest colour
+  EXPECT_EQ(at(mid, b.y1 - 1), expected(0.0));  // bottom: the coolest
+  // On the right edge of the image, inside its panel.
+  const prt::plot::PixelBox& p = info.panel;
+  EXPECT_GT(p.x0, image.width / 2);
+  EXPECT_LE(p.x1, image.width);
+  EXPECT_LE(p.x0, b.x0);
+  EXPECT_GE(p.x1, b.x1);
+  // Labels: dark text pixels right of the bar, within the panel.
+  int text = 0;
+  for (int y = p.y0 + 1; y < p.y1 - 1; ++y)
+    for (int x = b.x1 + 2; x < p.x1 - 1; ++x) {
+      const auto c = at(x, y);
+      text += c[0] < 90 && c[1] < 90 && c[2] < 90;
+    }
+  EXPECT_GT(text, 40);
+  // Outside the panel the image is unchanged.
+  for (int y = 0; y < image.height; y += 7)
+    for (int x = 0; x < p.x0; x += 7) {
+      const std::size_t i = (static_cast<std::size_t>(y) * image.width + x) * 3;
+      ASSERT_EQ(image.rgb[i], before[i]) << x << "," << y;
+    }
+}
+
+TEST(ColourBar, RejectsATinyImage) {
+  prt::render::Rgb8Image image;
+  image.width = image.height = 32;
+  image.rgb.assign(32 * 32 * 3, 7);
+  const std::vector<std::uint8_t> before = image.rgb;
+  EXPECT_THROW(prt::render::add_colour_bar(image, prt::render::HeatMap{}), prt::InputError);
+  EXPECT_EQ(image.rgb, before);
 }
 
 }  // namespace
