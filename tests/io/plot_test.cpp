@@ -3,9 +3,9 @@
 // points (non-finite, non-positive on a log axis) counted and without effect on the picture, the
 // default ranges of an empty chart, the legend kept off the data (right of the plot area, long
 // labels wrapped), point labels, anti-aliased text, linear ranges fitted to the data, the PNG
-// file (signature, IHDR, decoded pixels equal to render()), the size checks, write failures, and
-// pareto_front() on hand-made sets and against a brute-force definition. Files are written under
-// $PRT_TEST_TMP (set by ctest) or the system temporary directory.
+// file (signature, IHDR, decoded pixels equal to render()), the size checks, write failures, the
+// colour bar, and pareto_front() on hand-made sets and against a brute-force definition. Files
+// are written under $PRT_TEST_TMP (set by ctest) or the system temporary directory.
 #include "host/io/plot.h"
 
 #include <gtest/gtest.h>
@@ -549,6 +549,55 @@ TEST(PlotRender, InvalidChartsThrow) {
   Chart mismatch;
   mismatch.series.push_back(make_series("m", {1, 2}, {1}));
   EXPECT_THROW(render(mismatch), InternalError);
+}
+
+// ---- Colour bar -----------------------------------------------------------------------------
+
+TEST(PlotColourBar, PaintsThePaletteEndsAndLabelsOnTheRight) {
+  Image im;
+  im.width = 400;
+  im.height = 300;
+  im.rgb.assign(static_cast<std::size_t>(im.width) * im.height * 3, 0);
+  ColourBar bar;
+  bar.lo = -3;
+  bar.hi = 0;
+  bar.palette = [](double t, float rgb[3]) {
+    rgb[0] = static_cast<float>(t);
+    rgb[1] = 0.5f;
+    rgb[2] = static_cast<float>(1 - t);
+  };
+  const ColourBarInfo info = draw_colour_bar(im, bar);
+  const int mid = (info.bar.x0 + info.bar.x1) / 2;
+  EXPECT_EQ(pixel(im, mid, info.bar.y0), (Rgb{255, 128, 0}));      // t = 1 at the top
+  EXPECT_EQ(pixel(im, mid, info.bar.y1 - 1), (Rgb{0, 128, 255}));  // t = 0 at the bottom
+  EXPECT_GT(info.panel.x0, im.width / 2);
+  EXPECT_LE(info.panel.x1, im.width);
+  int text = 0;
+  for (int y = info.panel.y0 + 1; y < info.panel.y1 - 1; ++y)
+    for (int x = info.bar.x1 + 2; x < info.panel.x1 - 1; ++x) text += dark(pixel(im, x, y));
+  EXPECT_GT(text, 40);                         // the four decade labels
+  EXPECT_EQ(pixel(im, 0, 0), (Rgb{0, 0, 0}));  // the rest untouched
+}
+
+TEST(PlotColourBar, BadInputsThrowAndLeaveTheImage) {
+  Image im;
+  im.width = im.height = 100;
+  im.rgb.assign(100 * 100 * 3, 9);
+  const std::vector<std::uint8_t> before = im.rgb;
+  ColourBar bar;
+  EXPECT_THROW(draw_colour_bar(im, bar), InputError);  // no palette
+  bar.palette = [](double, float rgb[3]) { rgb[0] = rgb[1] = rgb[2] = 0.5f; };
+  bar.lo = bar.hi = 1;
+  EXPECT_THROW(draw_colour_bar(im, bar), InputError);  // empty range
+  bar.lo = 0;
+  bar.text_scale = 5;
+  EXPECT_THROW(draw_colour_bar(im, bar), InputError);
+  bar.text_scale = 2;
+  Image tiny{32, 32, std::vector<std::uint8_t>(32 * 32 * 3, 9)};
+  EXPECT_THROW(draw_colour_bar(tiny, bar), InputError);
+  EXPECT_EQ(im.rgb, before);
+  EXPECT_NO_THROW(draw_colour_bar(im, bar));
+  EXPECT_NE(im.rgb, before);
 }
 
 // ---- PNG files ------------------------------------------------------------------------------
