@@ -22,6 +22,7 @@
 
 #include "host/bake/pifu.h"
 #include "host/cli/commands.h"
+#include "host/cli/option_checks.h"
 #include "host/core/error.h"
 #include "host/io/bake_file.h"
 #include "host/io/binary_format.h"
@@ -160,8 +161,7 @@ std::vector<NpyExport> export_npy_dir(const Opts& o) {
 // ---- --pifu -----------------------------------------------------------------------------------
 
 bool is_mesh_file(const fs::path& p) {
-  std::string ext = p.extension().string();
-  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  const std::string ext = lower_extension(p.string());
   return ext == ".obj" || ext == ".ply" || ext == ".off" || ext == ".stl";
 }
 
@@ -339,10 +339,7 @@ void export_pifu(const Opts& o) {
 
 // --gltf: the .cpca file as one .glb.
 void export_gltf(const Opts& o) {
-  std::string ext = fs::path(o.gltf).extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  if (ext != ".glb")
+  if (lower_extension(o.gltf) != ".glb")
     throw InputError::value("gltf", "'" + o.gltf +
                                         "' does not end in .glb: the export is a binary glTF "
                                         "file (one .glb, buffers inside)");

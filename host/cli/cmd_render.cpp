@@ -180,10 +180,7 @@ void register_render(CLI::App& app) {
     settings.exposure_ev = o->exposure;
     settings.background = !o->no_background;
     check_output("--output", o->out, {".png", ".exr"}, {o->in, o->env});
-    std::string ext = std::filesystem::path(o->out).extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(),
-                   [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-    const bool exr = ext == ".exr";
+    const bool exr = lower_extension(o->out) == ".exr";
     const render::ToneCurve curve = render::parse_tone_curve(o->tonemap);
     if (exr && curve != render::ToneCurve::None)
       throw InputError("--tonemap", "applies to PNG output; an EXR holds linear radiance");

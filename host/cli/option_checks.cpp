@@ -41,13 +41,18 @@ void check_numeric_options(CLI::App& app) {
     check_numeric_options(*sub);
 }
 
+std::string lower_extension(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return ext;
+}
+
 void check_output(const std::string& option, const std::string& path,
                   std::initializer_list<const char*> extensions,
                   std::initializer_list<std::string> inputs) {
   namespace fs = std::filesystem;
-  std::string ext = fs::path(path).extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  const std::string ext = lower_extension(path);
   if (std::none_of(extensions.begin(), extensions.end(), [&](const char* e) { return ext == e; })) {
     std::string list;
     for (const char* e : extensions) list += (list.empty() ? "" : " or ") + std::string(e);

@@ -18,6 +18,9 @@ void check_numeric_options(CLI::App& app);
 // accept everything), empty when the value is acceptable.
 std::string numeric_value_problem(const std::string& type, const std::string& value);
 
+// The extension of `path` in lower case, with the dot ("" when it has none).
+std::string lower_extension(const std::string& path);
+
 // Checks an output path before any work starts: its extension is one of `extensions` (lower
 // case, with the dot; compared case-insensitively), it is not one of `inputs` (the same file by
 // path or by identity), and its directory exists and is writable. InputError naming `option`
