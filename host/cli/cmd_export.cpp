@@ -160,10 +160,6 @@ std::vector<NpyExport> export_npy_dir(const Opts& o) {
 
 // ---- --pifu -----------------------------------------------------------------------------------
 
-bool is_mesh_file(const fs::path& p) {
-  const std::string ext = lower_extension(p.string());
-  return ext == ".obj" || ext == ".ply" || ext == ".off" || ext == ".stl";
-}
 
 // Whether dir holds a complete PIFu export: bounce.npy (V x 9 float64) and face.npy (T x 3
 // int64) that read back whole (npy::read checks the data size against the header).
@@ -275,10 +271,10 @@ void export_pifu(const Opts& o) {
   // Batch: every mesh file of the directory (not recursive), in name order, to DIR/<stem>/.
   std::vector<fs::path> meshes;
   for (fs::directory_iterator it(o.path, ec), end; !ec && it != end; it.increment(ec))
-    if (it->is_regular_file() && is_mesh_file(it->path())) meshes.push_back(it->path());
+    if (it->is_regular_file() && readable_mesh_path(it->path().string())) meshes.push_back(it->path());
   if (ec) throw InputError(o.path, "cannot list the directory: " + ec.message());
   if (meshes.empty())
-    throw InputError(o.path, "holds no mesh file (.obj, .ply, .off, .stl)");
+    throw InputError(o.path, "holds no mesh file (.obj, .ply, .off, .stl, .gltf, .glb)");
   std::sort(meshes.begin(), meshes.end());
   std::map<std::string, fs::path> by_stem;
   for (const fs::path& m : meshes)

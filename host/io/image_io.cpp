@@ -165,6 +165,32 @@ std::string channel_names(const Imf::ChannelList& channels) {
   return names.empty() ? "none" : names;
 }
 
+// Most uncompressed bytes a file may claim per byte it holds. Deflate (ZIP, ZIPS) expands at
+// most about 1032:1, RLE 64:1; the other codecs less. A header claiming more than this (plus
+// kExrSmallImageBytes) describes data the file cannot contain: a corrupted or truncated header.
+constexpr std::int64_t kExrMaxExpansion = 2048;
+// Images up to this many uncompressed bytes are allowed whatever the file's size (16 MiB).
+constexpr std::int64_t kExrSmallImageBytes = std::int64_t{1} << 24;
+
+// Refuses a header whose pixels, at the sizes its channels declare, could not be encoded in
+// `file_bytes` by any OpenEXR codec, before anything that size is allocated.
+void check_exr_payload(const std::string& path, const Imf::Header& header, std::int64_t width,
+                       std::int64_t height, std::size_t file_bytes) {
+  std::int64_t pixel_bytes = 0;
+  for (auto c = header.channels().begin(); c != header.channels().end(); ++c)
+    pixel_bytes += c.channel().type == Imf::HALF ? 2 : 4;
+  pixel_bytes = std::max<std::int64_t>(pixel_bytes, 2);
+  const std::int64_t claimed = width * height * pixel_bytes;  // <= 2^28 * 4 * channels
+  const std::int64_t limit =
+      kExrSmallImageBytes + kExrMaxExpansion * static_cast<std::int64_t>(file_bytes);
+  if (claimed > limit)
+    throw InputError(path, "header claims " + std::to_string(width) + " x " +
+                               std::to_string(height) + " pixels (" + std::to_string(claimed) +
+                               " bytes uncompressed), more than a file of " +
+                               std::to_string(file_bytes) +
+                               " bytes can hold: the file is truncated or corrupted");
+}
+
 Image load_exr(const std::string& path, std::vector<char>& data) {
   MemoryIStream stream(path, data);
   Imf::InputFile file(stream);
@@ -173,6 +199,7 @@ Image load_exr(const std::string& path, std::vector<char>& data) {
   const std::int64_t width = std::int64_t{window.max.x} - window.min.x + 1;
   const std::int64_t height = std::int64_t{window.max.y} - window.min.y + 1;
   check_size(path, width, height);
+  check_exr_payload(path, header, width, height, data.size());
 
   Image image;
   image.width = static_cast<int>(width);

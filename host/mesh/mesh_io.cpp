@@ -367,6 +367,11 @@ ValidationReport check_mesh_file(const std::string& path) {
   return inspect(path, soup);
 }
 
+bool readable_mesh_path(const std::string& path) {
+  const std::string ext = extension_of(path);
+  return known_format(ext) || gltf_format(ext);
+}
+
 LoadedMesh load_mesh(const std::string& path) {
   PolygonSoup soup;
   LoadedMesh loaded;

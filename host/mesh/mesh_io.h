@@ -49,6 +49,9 @@ struct LoadedMesh {
 // distinct positions, as OpenMesh's reader merges them.
 LoadedMesh load_mesh(const std::string& path);
 
+// Whether load_mesh reads a file of this path's extension (case-insensitive), by name only.
+bool readable_mesh_path(const std::string& path);
+
 // The same checks without throwing for bad input: a fatal problem is an issue in the report
 // (and no mesh is built). For `prt mesh check`-style tools that list every problem.
 ValidationReport check_mesh_file(const std::string& path);

@@ -9,6 +9,7 @@ Condon-Shortley phase on their (theta, phi), the clamped cosine with trimesh's a
 vertex normals, visibility by brute-force Moller-Trumbore ray-triangle tests from origins moved
 1e-3 x the smallest bounding-box extent along the normal, and the 4 pi / N average.
 """
+import base64
 import json
 import math
 import os
@@ -77,6 +78,29 @@ def write_obj(path, v, f):
             out.write("v %.9g %.9g %.9g\n" % tuple(p))
         for t in f:
             out.write("f %d %d %d\n" % tuple(t + 1))
+
+
+def write_gltf(path, v, f):
+    """A .gltf with one triangle primitive, its buffer embedded as a data URI."""
+    pos = v.astype("<f4").tobytes()
+    idx = f.astype("<u4").tobytes()
+    blob = pos + idx
+    doc = {
+        "asset": {"version": "2.0"},
+        "buffers": [{"byteLength": len(blob),
+                     "uri": "data:application/octet-stream;base64," + base64.b64encode(blob).decode()}],
+        "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": len(pos)},
+                        {"buffer": 0, "byteOffset": len(pos), "byteLength": len(idx)}],
+        "accessors": [{"bufferView": 0, "componentType": 5126, "count": len(v), "type": "VEC3",
+                       "min": v.min(0).tolist(), "max": v.max(0).tolist()},
+                      {"bufferView": 1, "componentType": 5125, "count": f.size, "type": "SCALAR"}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]}],
+        "nodes": [{"mesh": 0}],
+        "scenes": [{"nodes": [0]}],
+        "scene": 0,
+    }
+    with open(path, "w") as out:
+        json.dump(doc, out)
 
 
 # ---- Their formula, independently ----------------------------------------------------------
@@ -219,26 +243,32 @@ def test_batch():
     v, f = scene()
     write_obj(os.path.join(src, "a.obj"), v, f)
     write_obj(os.path.join(src, "b.obj"), v * 2.0, f)
+    # glTF is read too (the vertex that no face uses is dropped by its loader).
+    used = np.unique(f)
+    remap = -np.ones(len(v), dtype=np.int64)
+    remap[used] = np.arange(len(used))
+    write_gltf(os.path.join(src, "g.gltf"), v[used], remap[f])
     with open(os.path.join(src, "notes.txt"), "w") as out:
         out.write("not a mesh\n")
     p = run("export", src, "--pifu", dst, "--rays", "64")
-    check(p.stderr.count("\n") >= 2 and "[1/2]" in p.stderr and "[2/2]" in p.stderr, "one progress line per mesh: " + p.stderr)
-    check("2 baked" in p.stdout, "summary: " + p.stdout)
+    check(p.stderr.count("\n") >= 3 and "[1/3]" in p.stderr and "[3/3]" in p.stderr, "one progress line per mesh: " + p.stderr)
+    check("3 baked" in p.stdout, "summary: " + p.stdout)
     for stem in ("a", "b"):
         check(np.load(os.path.join(dst, stem, "bounce.npy")).shape == (len(v), 9), "batch output " + stem)
+    check(np.load(os.path.join(dst, "g", "bounce.npy")).shape == (len(used), 9), "batch output g (glTF)")
     stamp = os.stat(os.path.join(dst, "a", "bounce.npy")).st_mtime_ns
     # A half-finished earlier run: b's face.npy missing. The rerun skips a and redoes b.
     os.remove(os.path.join(dst, "b", "face.npy"))
     p = run("export", src, "--pifu", dst, "--rays", "64", "--json")
     j = json.loads(p.stdout)
-    check(j["skipped"] == 1 and j["baked"] == 1 and j["failed"] == 0, "rerun: %s" % p.stdout)
+    check(j["skipped"] == 2 and j["baked"] == 1 and j["failed"] == 0, "rerun: %s" % p.stdout)
     check(os.stat(os.path.join(dst, "a", "bounce.npy")).st_mtime_ns == stamp, "a was not rewritten")
     check(os.path.exists(os.path.join(dst, "b", "face.npy")), "b was redone")
     # A broken mesh fails alone, named, and the run says so in its exit status.
     with open(os.path.join(src, "c.obj"), "w") as out:
         out.write("v 0 0 0\nf 1 2 3\n")
     p = run("export", src, "--pifu", dst, "--rays", "64", ok=False)
-    check(p.returncode == 1 and "c.obj" in p.stderr and "2 skipped" in p.stdout, "a failed mesh: " + p.stderr + p.stdout)
+    check(p.returncode == 1 and "c.obj" in p.stderr and "3 skipped" in p.stdout, "a failed mesh: " + p.stderr + p.stdout)
 
 
 def test_errors():

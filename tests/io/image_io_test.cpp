@@ -17,6 +17,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <iostream>
 #include <filesystem>
 #include <limits>
@@ -398,6 +400,25 @@ TEST_F(ImageIoTest, TruncatedExrIsInputError) {
       expect_input_error(cut);
     }
   }
+}
+
+// A header whose data window claims far more pixels than the file could encode (here 2^27
+// pixels in a file of a few hundred bytes) is refused before the pixels are allocated.
+TEST_F(ImageIoTest, ExrHeaderClaimingMorePixelsThanTheFileHoldsIsInputError) {
+  const std::string whole = path("small.exr");
+  prt::write_exr(whole, smooth_image(4, 4), ExrCompression::ZIPS);
+  std::string bytes = read_bytes(whole);
+  const std::string key("dataWindow\0box2i\0", 17);
+  const std::size_t at = bytes.find(key);
+  ASSERT_NE(at, std::string::npos);
+  // box2i: the attribute size (4 bytes), then min.x, min.y, max.x, max.y (little-endian int32).
+  // ZIPS stores one row per chunk, so the line offset table stays 4 entries long.
+  const std::int32_t max_x = (1 << 25) - 1;
+  std::memcpy(bytes.data() + at + key.size() + 4 + 8, &max_x, sizeof max_x);
+  write_bytes(path("huge_window.exr"), bytes);
+  const std::string message = expect_input_error(path("huge_window.exr"));
+  EXPECT_NE(message.find("33554432 x 4 pixels"), std::string::npos) << message;
+  EXPECT_NE(message.find("truncated or corrupted"), std::string::npos) << message;
 }
 
 TEST_F(ImageIoTest, TruncatedHdrIsInputError) {
