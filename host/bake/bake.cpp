@@ -757,6 +757,13 @@ BakeFile bake(const Mesh& input, const BakeOptions& o, BakeStats* stats,
               const BakeProgress& progress) {
   validate_bake_options(o);
   if (o.material.medium) return bake_subsurface(input, o, stats, progress);
+  return bake(Mesh(input), o, stats, progress);
+}
+
+BakeFile bake(Mesh&& input, const BakeOptions& o, BakeStats* stats,
+              const BakeProgress& progress) {
+  validate_bake_options(o);
+  if (o.material.medium) return bake_subsurface(input, o, stats, progress);
   const auto t_start = Clock::now();
   if (input.positions.empty() || input.triangles.empty())
     throw InputError("mesh", "nothing to bake: the mesh has no triangles");
@@ -766,7 +773,7 @@ BakeFile bake(const Mesh& input, const BakeOptions& o, BakeStats* stats,
                            std::to_string(input.positions.size()) + " vertices");
 
   BakeFile file;
-  file.mesh = input;
+  file.mesh = std::move(input);
   if (!file.mesh.has_frames()) compute_frames(file.mesh);
   const RangeScaledMesh scaled(file.mesh);  // the file keeps the input's positions
   const Mesh& mesh = scaled.mesh();
@@ -799,6 +806,13 @@ BakeFile bake(const Mesh& input, const BakeOptions& o, BakeStats* stats,
     stats->seconds = since(t_start);
   }
   return file;
+}
+
+int bake_channels(const BakeOptions& o) { return shape_of(o).channels; }
+
+std::uint64_t bake_transfer_bytes_per_vertex(const BakeOptions& o) {
+  const Shape s = shape_of(o);
+  return sizeof(float) * static_cast<std::uint64_t>(s.channels) * s.per_vertex;
 }
 
 double bare_ray_loop(const Mesh& input, const BakeOptions& o, std::uint64_t* rays) {

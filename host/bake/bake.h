@@ -135,6 +135,15 @@ using BakeProgress = std::function<void(std::size_t done, std::size_t total, int
 // A material with a medium is baked by bake_subsurface (host/bake/subsurface.h).
 BakeFile bake(const Mesh& mesh, const BakeOptions& options, BakeStats* stats = nullptr,
               const BakeProgress& progress = {});
+// The same, taking the mesh over as the file's mesh instead of copying it (a caller that has
+// no further use for its mesh saves one copy of it at the bake's peak).
+BakeFile bake(Mesh&& mesh, const BakeOptions& options, BakeStats* stats = nullptr,
+              const BakeProgress& progress = {});
+
+// The channels (1 or 3) and the transfer bytes per vertex (4 x channels x rows x cols) that
+// bake() gives for these options (a subsurface material: those of its irradiance pass).
+int bake_channels(const BakeOptions& options);
+std::uint64_t bake_transfer_bytes_per_vertex(const BakeOptions& options);
 
 // The bare Embree loop of the benchmark: the same occlusion rays as bake() casts for direct
 // transfer with these options, on the same threads, doing nothing else. Returns wall seconds.

@@ -23,6 +23,7 @@
 #include "host/pipeline/measure.h"
 #include "host/pipeline/orientation.h"
 #include "host/io/cpca_file.h"
+#include "host/io/system_resources.h"
 #include "host/mesh/mesh_frames.h"
 #include "host/lighting/environment.h"
 #include "render/gl/gl_renderer.h"
@@ -100,6 +101,7 @@ struct BakeCommandOptions {
        keep_uncompressed = false, no_check = false;
   double target_error = 0.02;
   double scale = 1.0;  // scene units per millimetre, for subsurface presets
+  std::string memory_limit = "0";  // --memory-limit (0: the system's available memory)
   std::string env, accumulate = "float", vertex_rays, up = "z", window = "none";
 };
 
@@ -143,6 +145,7 @@ class BakeCommand {
   nlohmann::json compression_ = nullptr;
   std::uint64_t pilot_rays_ = 0;
   double plan_s_ = 0, compress_s_ = 0, prep_s_ = 0;
+  Footprint footprint_;
   AutoPlan plan_;
   std::optional<AutoChoice> medium_choice_;  // --auto's Lambert for a sub-vertex medium
   lighting::Environment env_;
@@ -152,6 +155,7 @@ class BakeCommand {
 // starts.
 void BakeCommand::options(const CLI::App& cmd) {
   const BakeCommandOptions* o = &o_;
+  parse_byte_size("memory-limit", o->memory_limit);  // refused before any work
   if (o->automatic)
     for (const char* opt :
          {"--kind", "--order", "--exit-order", "--rays", "--bounces", "--shadows", "--no-shadows"})
@@ -440,9 +444,11 @@ void BakeCommand::run() {
   if (o_.automatic) plan();
   prep_s_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
   warn_lobe();
+  footprint_ = bake_footprint(mesh_.positions.size(), mesh_.triangles.size(), bo_);
+  check_fits(footprint_, "the bake", o_.out, o_.memory_limit);
   ProgressBar bar(!o_.quiet, bo_.material.medium.has_value());
   BakeStats stats;
-  BakeFile file = bake(mesh_, bo_, &stats,
+  BakeFile file = bake(std::move(mesh_), bo_, &stats,
                        [&](std::size_t done, std::size_t total, int pass, int passes,
                            std::uint64_t rays) { bar.update(done, total, pass, passes, rays); });
   bar.finish();
@@ -501,6 +507,8 @@ void BakeCommand::print(const BakeFile& file, const BakeStats& stats) const {
                 {"mesh_seconds", prep_s_},
                 {"plan_seconds", plan_s_},
                 {"compress_seconds", compress_s_},
+                {"estimated_peak_bytes", footprint_.peak_bytes},
+                {"peak_memory_bytes", peak_rss_bytes()},
                 {"warnings", warnings_},
                 {"auto", auto_json_},
                 {"devices", devices}});
@@ -613,6 +621,7 @@ void register_bake(CLI::App& app) {
   cmd->add_flag("--flip", o->flip,
                 "Reverse every face's winding (and so the normals) before baking: for a mesh "
                 "whose faces face inward (prt bake warns when they seem to)");
+  add_memory_limit_option(cmd, o->memory_limit);
   cmd->add_flag("--json", o->json, "Print a JSON summary on stdout");
   cmd->add_flag("-q,--quiet", o->quiet, "No progress bar or status lines (warnings still print)");
   cmd->callback([o, cmd] { BakeCommand(*o, *cmd).run(); });

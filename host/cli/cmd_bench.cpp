@@ -1,7 +1,6 @@
 // prt bench bake [MESH]: the bake benchmark of docs/bake.md. Each configuration runs in a
 // child process (so its peak memory is its own), bakes, then times a bare Embree loop casting
 // the same rays on the same threads, and reports both.
-#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -16,6 +15,7 @@
 #include "host/core/brdf.h"
 #include "host/cli/commands.h"
 #include "host/core/error.h"
+#include "host/io/system_resources.h"
 #include "host/mesh/mesh_frames.h"
 #include "host/mesh/mesh_io.h"
 #include "host/rays/ray_caster.h"
@@ -27,23 +27,6 @@ struct Config {
   std::string name;
   BakeOptions options;
 };
-
-std::uint64_t peak_rss_bytes() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return static_cast<std::uint64_t>(u.ru_maxrss) * 1024;  // Linux reports kilobytes
-}
-
-// Resident memory now (Linux /proc/self/statm, second field, in pages).
-std::uint64_t current_rss_bytes() {
-  std::FILE* f = std::fopen("/proc/self/statm", "r");
-  unsigned long long size = 0, resident = 0;
-  if (f) {
-    if (std::fscanf(f, "%llu %llu", &size, &resident) != 2) resident = 0;
-    std::fclose(f);
-  }
-  return resident * static_cast<std::uint64_t>(sysconf(_SC_PAGESIZE));
-}
 
 // Runs one configuration in this (child) process; returns the JSON result.
 nlohmann::json run_config(const Mesh& mesh, const Config& c) {

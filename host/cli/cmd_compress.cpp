@@ -1,8 +1,6 @@
 // prt compress IN.prtb -o OUT.cpca: clustered PCA of a bake's transfer (host/cpca/cpca.h), and
 // prt bench compress IN.prtb: the CPCA benchmark of docs/cpca.md (error against storage, VQ +
 // static PCA against iterative CPCA, PCA / VQ / CPCA at equal render cost), with a PNG chart.
-#include <sys/resource.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -22,6 +20,7 @@
 #include "host/cpca/supercluster.h"
 #include "render/cpu/renderer_limits.h"
 #include "host/io/cpca_file.h"
+#include "host/io/system_resources.h"
 #include "host/core/error.h"
 #include "host/io/plot.h"
 
@@ -62,13 +61,6 @@ nlohmann::json options_json(const cpca::Options& o) {
           {"max_iterations", o.max_iterations},
           {"lloyd_iterations", o.lloyd_iterations},
           {"seed", o.seed}};
-}
-
-// Peak resident memory of this process so far (Linux reports kilobytes).
-std::uint64_t peak_rss_bytes() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return static_cast<std::uint64_t>(u.ru_maxrss) * 1024;
 }
 
 // Floats of the uncompressed transfer: P x D.
@@ -150,6 +142,7 @@ void register_compress(CLI::App& app) {
     bool json = false, quiet = false, keep_reference = false;
     double coherence = 0;
     std::string per_draw;
+    std::string memory_limit = "0";  // --memory-limit (0: the system's available memory)
   };
   auto o = std::make_shared<Opts>();
   cmd->add_option("BAKE", o->in, "Bake file (.prtb) from prt bake")->required();
@@ -194,6 +187,7 @@ void register_compress(CLI::App& app) {
                   "Group clusters into superclusters drawn in one call each, at most this many "
                   "clusters (or 'auto': as many as a 64 KiB uniform block holds) per draw; "
                   "stored for the renderer's supercluster mode");
+  add_memory_limit_option(cmd, o->memory_limit);
   cmd->add_flag("--json", o->json, "Print a JSON summary on stdout");
   cmd->add_flag("-q,--quiet", o->quiet, "No progress on stderr (warnings still print)");
   cmd->callback([o] {
@@ -201,6 +195,7 @@ void register_compress(CLI::App& app) {
     co.method = cpca::parse_method(o->method);
     if (co.method == cpca::Method::Vq) co.pca = 0;
     cpca::validate_options(co);  // before reading anything
+    parse_byte_size("memory-limit", o->memory_limit);
     if (!std::isfinite(o->coherence) || o->coherence < 0)
       throw InputError("--coherence",
                        "must be a finite number >= 0 (the allowed relative rise "
@@ -210,6 +205,9 @@ void register_compress(CLI::App& app) {
     check_output("--output", o->out, {".cpca"}, {o->in});
     const BakeFile bake = read_bake(o->in);
     if (bake.header.vertices == 0) throw InputError(o->in, "the bake has no vertices to compress");
+    const Footprint footprint = compress_footprint(
+        bake.header, std::filesystem::file_size(o->in), co, o->keep_reference);
+    check_fits(footprint, "the compression", o->out, o->memory_limit);
     per_draw = resolve_per_draw(per_draw, co, bake.header);
     RunResult r = run(bake, co, stderr_progress(!o->quiet));
     const std::uint32_t* triangles = bake.mesh.triangle_indices();
@@ -280,6 +278,7 @@ void register_compress(CLI::App& app) {
                           {"seconds", r.stats.seconds},
                           {"iterations", r.stats.iterations},
                           {"peak_memory_bytes", peak_rss_bytes()},
+                          {"estimated_peak_bytes", footprint.peak_bytes},
                           {"input_transfer_bytes", bake.transfer.size() * sizeof(float)},
                           {"coherence",
                            {{"bound", o->coherence},

@@ -8,9 +8,11 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <limits>
 #include <string>
 
 #include "host/core/error.h"
+#include "host/io/system_resources.h"
 
 namespace prt::cli {
 
@@ -75,6 +77,41 @@ void check_output(const std::string& option, const std::string& path,
     throw InputError(path, "the directory " + dir.string() + " does not exist");
   if (::access(dir.c_str(), W_OK) != 0)
     throw InputError(path, "the directory " + dir.string() + " is not writable");
+}
+
+std::uint64_t parse_byte_size(const std::string& option, const std::string& text) {
+  std::size_t end = 0;
+  while (end < text.size() && std::isdigit(static_cast<unsigned char>(text[end]))) ++end;
+  std::string unit = text.substr(end);
+  for (char& c : unit) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  if (!unit.empty() && unit.back() == 'B') unit.pop_back();
+  if (unit.size() == 2 && unit[1] == 'I') unit.pop_back();  // KiB, MiB, ...
+  const std::string units = "KMGT";
+  const std::size_t power = unit.empty() ? 0 : units.find(unit) + 1;
+  errno = 0;
+  const unsigned long long n = end > 0 ? std::strtoull(text.substr(0, end).c_str(), nullptr, 10) : 0;
+  if (end == 0 || unit.size() > 1 || (power == 0 && !unit.empty()) || errno == ERANGE ||
+      n > (std::numeric_limits<std::uint64_t>::max() >> (10 * power)))
+    throw InputError::value(option, "needs a size in bytes, optionally with a K, M, G or T "
+                                    "suffix (powers of 1024), got '" + text + "'");
+  return static_cast<std::uint64_t>(n) << (10 * power);
+}
+
+void add_memory_limit_option(CLI::App* cmd, std::string& limit) {
+  cmd->add_option("--memory-limit", limit,
+                  "Memory the command may use (bytes, or with K, M, G, T: powers of 1024); it "
+                  "refuses to start when its estimated peak is larger (0: the system's "
+                  "available memory)")
+      ->capture_default_str();
+}
+
+void check_fits(const Footprint& footprint, const std::string& what, const std::string& output,
+                const std::string& limit_text) {
+  const std::uint64_t limit = parse_byte_size("memory-limit", limit_text);
+  const std::optional<std::uint64_t> memory =
+      limit > 0 ? std::optional<std::uint64_t>(limit) : available_memory_bytes();
+  check_footprint(footprint, what, output, available_disk_bytes(output), memory, "memory-limit",
+                  limit > 0 ? "--memory-limit" : "MemAvailable");
 }
 
 }  // namespace prt::cli

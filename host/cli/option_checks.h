@@ -5,8 +5,11 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <cstdint>
 #include <initializer_list>
 #include <string>
+
+#include "host/pipeline/footprint.h"
 
 namespace prt::cli {
 
@@ -28,5 +31,21 @@ std::string lower_extension(const std::string& path);
 void check_output(const std::string& option, const std::string& path,
                   std::initializer_list<const char*> extensions,
                   std::initializer_list<std::string> inputs);
+
+// A size in bytes, or with a K, M, G or T suffix (powers of 1024; "KiB", "kb" and "k" alike).
+// InputError::value(option, ...) for anything else (a sign, a fraction, an unknown unit) and
+// for a size past 2^64.
+std::uint64_t parse_byte_size(const std::string& option, const std::string& text);
+
+// Adds --memory-limit SIZE to `cmd` (parse_byte_size): the memory the command may use; 0 (the
+// default) takes what the system reports.
+void add_memory_limit_option(CLI::App* cmd, std::string& limit);
+
+// Refuses, before it starts, a job whose footprint does not fit: its output the free space
+// where `output` goes, its peak against `limit` when non-zero, else the system's available memory
+// (host/pipeline/footprint.h check_footprint; the memory figure names --memory-limit).
+// `limit` is --memory-limit's text (parse_byte_size).
+void check_fits(const Footprint& footprint, const std::string& what, const std::string& output,
+                const std::string& limit);
 
 }  // namespace prt::cli

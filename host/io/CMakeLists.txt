@@ -1,4 +1,4 @@
-# Files: atomic replacement, the shared binary machinery, .prtb, .cpca, .npy, the .glb export, images (OpenEXR,
+# Files: atomic replacement, what the system reports (memory, disk), the shared binary machinery, .prtb, .cpca, .npy, the .glb export, images (OpenEXR,
 # stb) and charts (cairo).
 add_library(prt_io STATIC
   atomic_file.cpp
@@ -12,6 +12,7 @@ add_library(prt_io STATIC
   gltf_export.cpp
   vertex_rays.cpp
   plot.cpp
+  system_resources.cpp
 )
 target_link_libraries(prt_io PUBLIC prt_core prt_mesh prt_cpca PRIVATE prt_warnings OpenEXR::OpenEXR
   PkgConfig::STB PkgConfig::CAIRO ZLIB::ZLIB)

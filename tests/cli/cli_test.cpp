@@ -158,6 +158,38 @@ TEST(CliErrors, OutputsAreCheckedBeforeTheWork) {
   fs::remove(mesh);
 }
 
+// A job whose estimated peak exceeds --memory-limit is refused before it starts, with both
+// figures, and writes nothing; a size that is not one is refused by name before any work.
+TEST(CliErrors, JobsThatDoNotFitTheMemoryLimitAreRefusedBeforeTheyStart) {
+  const std::string tag = std::to_string(getpid());
+  const std::string mesh = (tmp_dir() / ("fit_" + tag + ".obj")).string();
+  const std::string prtb = (tmp_dir() / ("fit_" + tag + ".prtb")).string();
+  const std::string cpca = (tmp_dir() / ("fit_" + tag + ".cpca")).string();
+  ASSERT_EQ(run("mesh generate sphere -o " + mesh).status, 0);
+  Result r = run("bake " + mesh + " -o " + prtb + " --rays 8 -q --memory-limit 20M");
+  EXPECT_EQ(r.status, 1);
+  EXPECT_EQ(r.err.rfind("prt: error: --memory-limit: the bake needs about ", 0), 0u) << r.err;
+  EXPECT_NE(r.err.find("but 20 MiB are available (--memory-limit)"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(prtb));
+  for (const char* bad : {"-1", "1.5G", "12X", "''"}) {
+    r = run("bake " + mesh + " -o " + prtb + " --rays 8 -q --memory-limit " + bad);
+    EXPECT_EQ(r.status, 1) << bad;
+    EXPECT_NE(r.err.find("--memory-limit: needs a size in bytes"), std::string::npos) << r.err;
+  }
+  r = run("bake " + mesh + " -o " + prtb + " --rays 8 -q --json --memory-limit 4G");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const nlohmann::json j = parse(r);
+  EXPECT_GT(j["estimated_peak_bytes"].get<double>(), 0.5 * j["peak_memory_bytes"].get<double>());
+  EXPECT_LT(j["estimated_peak_bytes"].get<double>(), 2.0 * j["peak_memory_bytes"].get<double>());
+  r = run("compress " + prtb + " -o " + cpca + " --clusters 4 --pca 2 -q --memory-limit 1M");
+  EXPECT_EQ(r.status, 1);
+  EXPECT_EQ(r.err.rfind("prt: error: --memory-limit: the compression needs about ", 0), 0u)
+      << r.err;
+  EXPECT_FALSE(fs::exists(cpca));
+  fs::remove(mesh);
+  fs::remove(prtb);
+}
+
 // A FIFO given as an input is refused at once instead of blocking the read.
 TEST(CliErrors, AFifoInputIsRefusedWithoutBlocking) {
   const fs::path fifo = tmp_dir() / ("fifo_" + std::to_string(getpid()) + ".obj");

@@ -1,0 +1,65 @@
+// Before a long bake or compression starts: the output's size and an estimate of the peak
+// resident memory, checked against what the machine has (host/io/system_resources.h), so that a
+// job that cannot fit is refused with the figures instead of failing (or swapping) hours in.
+//
+// The bake's peak (host/bake/bake.h, memory) is modelled as
+//   fixed + mesh + working + arrays x transfer,
+// with the mesh as the file stores it (48 V + 12 T bytes), the working set per vertex (frames,
+// the ray caster's copies) and per triangle (Embree's copy and hierarchy, the bounce passes'
+// face tables), and arrays the transfer arrays held at once: 1 without bounces, 2 with one or
+// two, 3 with more (plus one channel's direct term when the file has three). The compression's
+// peak is the .prtb read whole, the model, the output and one working copy of the data.
+// The constants are fitted to peaks measured on this project's benchmarks (docs/scale.md
+// prints estimate and measurement side by side); the estimate is meant to be within 25%.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include "host/bake/bake.h"
+#include "host/cpca/cpca.h"
+
+namespace prt {
+
+struct Footprint {
+  std::uint64_t output_bytes = 0;  // the file written
+  std::uint64_t peak_bytes = 0;    // estimated peak resident memory of the whole command
+};
+
+// Resident memory of the command before it holds any data: the process, its libraries, the
+// OpenCL runtime and compiled kernels (measured: a 2,562-vertex bake peaks at 101 MiB, a
+// compression of it at 56 MiB).
+inline constexpr std::uint64_t kBakeFixedBytes = std::uint64_t{104} << 20;
+inline constexpr std::uint64_t kCompressFixedBytes = std::uint64_t{60} << 20;
+// Working bytes per vertex (frames 36, ray origins' error bounds 12, Embree's vertex copy 12)
+// and per triangle (Embree's index copy 12 and its hierarchy, ~80) of the bake.
+inline constexpr std::uint64_t kBakeBytesPerVertex = 60;
+inline constexpr std::uint64_t kBakeBytesPerTriangle = 92;
+// Per triangle added by bounce passes (face normals 12, the flat index table 12).
+inline constexpr std::uint64_t kBounceBytesPerTriangle = 24;
+
+// The .prtb's size and the bake's peak for a mesh of `vertices` and `triangles` baked with
+// `options` (validated by the caller). A subsurface material counts three channels.
+Footprint bake_footprint(std::size_t vertices, std::size_t triangles, const BakeOptions& options);
+
+// The .cpca's size and the compression's peak for a .prtb of `prtb_bytes` holding `header`
+// (its vertices, channels, rows and columns), compressed with `options` into a file that also
+// keeps the uncompressed transfer when `keep_uncompressed`.
+Footprint compress_footprint(const BakeHeader& header, std::uint64_t prtb_bytes,
+                             const cpca::Options& options, bool keep_uncompressed);
+
+// Throws InputError when the footprint does not fit: InputError(output, ...) when the output
+// exceeds `disk` (the free space where it goes), InputError::value(memory_option, ...) when the
+// peak exceeds `memory`. The message gives both figures in MiB or GiB and where `memory` came
+// from (`memory_source`, e.g. "MemAvailable" or "--memory-limit"). An unknown figure (nullopt)
+// is not checked.
+void check_footprint(const Footprint& footprint, const std::string& what,
+                     const std::string& output, std::optional<std::uint64_t> disk,
+                     std::optional<std::uint64_t> memory, const std::string& memory_option,
+                     const std::string& memory_source);
+
+// "1.5 GiB", "230 MiB", "512 bytes": one decimal below 10 units, none above.
+std::string byte_size_text(std::uint64_t bytes);
+
+}  // namespace prt
