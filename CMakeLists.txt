@@ -56,6 +56,27 @@ pkg_check_modules(EPOXY REQUIRED IMPORTED_TARGET epoxy) # PkgConfig::EPOXY (GL f
 pkg_check_modules(IMGUI REQUIRED IMPORTED_TARGET imgui) # PkgConfig::IMGUI (the viewer's panel)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo) # PkgConfig::CAIRO (the charts: host/io/plot.cpp)
 
+# The distributed bake (`mpirun -n N prt bake`, host/dist/, docs/scale.md): built when an MPI
+# library is found (Open MPI from Debian: libopenmpi-dev, openmpi-bin), unless PRT_MPI is
+# turned off; without it `prt bake` refuses to run under mpirun and tests/dist's mpirun tests
+# are not registered.
+find_package(MPI COMPONENTS C)                         # MPI::MPI_C
+if(MPI_C_FOUND)
+  option(PRT_MPI "Build the distributed bake on MPI (host/dist)" ON)
+else()
+  option(PRT_MPI "Build the distributed bake on MPI (host/dist)" OFF)
+endif()
+if(PRT_MPI AND NOT MPI_C_FOUND)
+  message(FATAL_ERROR "PRT_MPI needs an MPI library (libopenmpi-dev, openmpi-bin)")
+endif()
+if(PRT_MPI)
+  message(STATUS "PRT_MPI: on (MPI ${MPI_C_VERSION}): `mpirun -n N prt bake` shares the bake, "
+    "tests/dist runs it")
+else()
+  message(STATUS "PRT_MPI: off (no MPI library found, or -DPRT_MPI=OFF): prt bake runs in one "
+    "process; the mpirun tests of tests/dist are not registered")
+endif()
+
 add_subdirectory(kernels)
 add_subdirectory(host)
 add_subdirectory(render)

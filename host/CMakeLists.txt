@@ -1,5 +1,5 @@
 # host/: one folder per library, each linking only the layers below it (docs/architecture.md):
-#   core <- lighting, cpca, mesh <- io <- rays <- cl <- bake <- pipeline <- cli,
+#   core <- lighting, cpca, mesh <- io <- rays <- cl <- bake <- dist, pipeline <- cli,
 # with render/cpu and render/gl (../render) between pipeline and cli.
 add_subdirectory(core)
 add_subdirectory(cpca)
@@ -9,5 +9,6 @@ add_subdirectory(lighting)
 add_subdirectory(rays)
 add_subdirectory(cl)
 add_subdirectory(bake)
+add_subdirectory(dist)
 add_subdirectory(pipeline)
 add_subdirectory(cli)

@@ -21,6 +21,7 @@ PACKAGES=(
   libtinygltf-dev          # glTF 2.0 meshes in and out
   python3-dev pybind11-dev python3-numpy python3-pytest  # the Python module and its tests
   libcairo2-dev fonts-dejavu-core  # the charts (host/io/plot.cpp): anti-aliased drawing, DejaVu Sans text
+  libopenmpi-dev openmpi-bin  # the distributed bake (mpirun -n N prt bake, host/dist)
 )
 
 missing=()

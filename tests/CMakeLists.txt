@@ -91,6 +91,7 @@ prt_add_test(bake/bake_test prt_bake)
 prt_add_test(bake/subsurface_test prt_bake prt_mesh)
 prt_add_test(bake/reference_test prt_bake prt_mesh)
 prt_add_test(bake/pifu_test prt_bake prt_mesh)
+prt_add_test(bake/bake_share_test prt_bake prt_mesh)
 prt_add_test(pipeline/bake_auto_test prt_pipeline prt_mesh)
 prt_add_test(pipeline/compress_auto_test prt_pipeline)
 prt_add_test(pipeline/measure_test prt_pipeline prt_mesh)
@@ -121,6 +122,24 @@ find_program(PRT_PYTHON3 NAMES python3 HINTS /usr/bin REQUIRED)
 add_test(NAME cli_pifu_numpy
   COMMAND ${PRT_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/cli/pifu_test.py $<TARGET_FILE:prt>
     ${CMAKE_CURRENT_BINARY_DIR}/tmp)
+
+# The distributed bake (host/dist, docs/scale.md): the fingerprints and the launcher's
+# detection always; `mpirun -n 2 prt bake` against the single-process file, and the job's
+# failures, when PRT_MPI is on (each case a ctest entry with a timeout, so that no failure can
+# leave ranks waiting).
+prt_add_test(dist/bake_fingerprint_test prt_dist prt_mesh)
+prt_add_test(dist/mpi_launch_test prt_dist)
+if(PRT_MPI)
+  foreach(case diffuse glossy throw kill options mesh disk)
+    add_test(NAME dist.mpi_bake.${case}
+      COMMAND ${PRT_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/dist/mpi_bake_test.py
+        ${MPIEXEC_EXECUTABLE} $<TARGET_FILE:prt> ${CMAKE_CURRENT_BINARY_DIR}/tmp ${case})
+    set_tests_properties(dist.mpi_bake.${case} PROPERTIES TIMEOUT 240)
+  endforeach()
+  message(STATUS "tests/dist: the mpirun tests (dist.mpi_bake.*) are registered")
+else()
+  message(STATUS "tests/dist: PRT_MPI off, the mpirun tests (dist.mpi_bake.*) are not registered")
+endif()
 
 # The readers under fuzzing: libFuzzer targets with PRT_FUZZ, else a replay of their corpus
 add_subdirectory(fuzz)

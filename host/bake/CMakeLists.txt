@@ -1,6 +1,7 @@
 # The bake (direct and bounce passes over the devices) and the independent reference integrator.
 add_library(prt_bake STATIC
   bake.cpp
+  bake_share.cpp
   subsurface.cpp
   reference.cpp
   pifu.cpp

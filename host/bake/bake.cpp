@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <numbers>
 
+#include "host/bake/bake_share.h"
 #include "host/bake/subsurface.h"
 #include "host/cl/cl_runtime.h"
 #include "host/core/error.h"
@@ -73,25 +74,6 @@ std::vector<Frame> vertex_frames(const Mesh& mesh, std::uint64_t seed, bool twis
   }
   return frames;
 }
-
-// The dynamic split: workers take batches [begin, end) from a shared counter until none is left.
-class BatchQueue {
- public:
-  // Batches of [first, last).
-  BatchQueue(std::size_t first, std::size_t last, std::size_t batch)
-      : last_(last), batch_(batch), next_(first) {}
-  bool next(std::size_t* begin, std::size_t* end) {
-    const std::size_t b = next_.fetch_add(batch_);
-    if (b >= last_) return false;
-    *begin = b;
-    *end = std::min(last_, b + batch_);
-    return true;
-  }
-
- private:
-  std::size_t last_, batch_;
-  std::atomic<std::size_t> next_;
-};
 
 // Runs fn(w) for every worker w in [0, count), each on a thread of its own (core/parallel.h; the
 // caller's is worker 0's), and rethrows the first exception.
@@ -380,7 +362,7 @@ struct Worker {
 class BakeRun {
  public:
   BakeRun(const BakeOptions& o, const Shape& s, const Mesh& work, const std::vector<Level>& levels,
-          const std::vector<Frame>& frames, const BakeProgress& progress)
+          const std::vector<Frame>& frames, const BakeProgress& progress, BakeShare& share)
       : o_(o),
         s_(s),
         work_(work),
@@ -388,7 +370,8 @@ class BakeRun {
         frames_(frames),
         rotations_(frame_rotations(frames)),
         V_(work.positions.size()),
-        progress_(progress) {
+        progress_(progress),
+        share_(share) {
     if (o.shadows || o.bounces > 0) caster_ = std::make_unique<RayCaster>(work);
     chosen_ = cl::select_devices(o.device);
     W_ = worker_count(chosen_.size());
@@ -412,7 +395,7 @@ class BakeRun {
     const std::size_t d = done_.fetch_add(n) + n;
     if (!progress_) return;
     std::lock_guard<std::mutex> lock(progress_mutex_);
-    progress_(d, V_, pass, 1 + o_.bounces, rays_total_.load());
+    progress_(share_.progress(d), V_, pass, 1 + o_.bounces, rays_total_.load());
   }
   // One bounce over one level: gathers `src` at the hits into `dst`.
   void gather_level(std::size_t li, const std::vector<float>& src, float* dst,
@@ -428,6 +411,7 @@ class BakeRun {
   const std::vector<float> rotations_;
   const std::size_t V_;
   const BakeProgress& progress_;
+  BakeShare& share_;  // where the batches come from, how passes are exchanged
   std::unique_ptr<RayCaster> caster_;
   std::vector<cl::DeviceInfo> chosen_;
   std::size_t W_ = 0;
@@ -443,11 +427,11 @@ void BakeRun::direct_pass(std::vector<float>& unit) {
   for (std::size_t li = 0; li < levels_.size(); ++li) {
     const Level& level = levels_[li];
     const int S = level.rays;
-    BatchQueue queue(level.begin, level.end, pick_batch(o_, S, V_, W_));
+    share_.start(level.begin, level.end, pick_batch(o_, S, V_, share_.workers(W_)));
     run_workers(W_, [&](std::size_t wi) {
       Worker& wk = workers_[wi];
       std::size_t b, e;
-      while (queue.next(&b, &e)) {
+      while (share_.next(&b, &e)) {
         const std::size_t n = e - b;
         wk.visible.resize(n * S);
         auto t0 = Clock::now();
@@ -474,6 +458,7 @@ void BakeRun::direct_pass(std::vector<float>& unit) {
       std::vector<std::uint8_t>().swap(wk.visible);
     });
   }
+  share_.exchange(unit.data(), per_vertex, o_.bounces > 0);  // the bounces read every vertex
 }
 
 void BakeRun::gather_level(std::size_t li, const std::vector<float>& src, float* dst,
@@ -487,7 +472,8 @@ void BakeRun::gather_level(std::size_t li, const std::vector<float>& src, float*
   const int channels = s_.channels;
   const std::size_t per_vertex = s_.per_vertex;
   const std::size_t width = static_cast<std::size_t>(channels) * per_vertex;  // per vertex
-  BatchQueue queue(level.begin, level.end, pick_bounce_batch(o_, S, pick_batch(o_, S, V_, W_)));
+  share_.start(level.begin, level.end,
+               pick_bounce_batch(o_, S, pick_batch(o_, S, V_, share_.workers(W_))));
   run_workers(W_, [&](std::size_t wi) {
     Worker& wk = workers_[wi];
     TransferKernels& kernels = *wk.kernels[li];
@@ -511,7 +497,7 @@ void BakeRun::gather_level(std::size_t li, const std::vector<float>& src, float*
     }
     wk.integrate_s += since(t0);
     std::size_t b, e;
-    while (queue.next(&b, &e)) {
+    while (share_.next(&b, &e)) {
       const std::size_t n = e - b;
       wk.hits.resize(n * S);
       t0 = Clock::now();
@@ -588,6 +574,9 @@ void BakeRun::bounce_passes(std::vector<float>& transfer) {
     float* dst = add_direct ? transfer.data() : cur.data();
     for (std::size_t li = 0; li < levels_.size(); ++li)
       gather_level(li, src, dst, fronts, tri_flat, dirs_flat[li], view_op, bounce);
+    // The next bounce reads every vertex of this one; after the last only the writer needs it.
+    share_.exchange(dst, static_cast<std::size_t>(s_.channels) * s_.per_vertex,
+                    bounce < o_.bounces);
     if (!add_direct) {
       for (std::size_t i = 0; i < transfer.size(); ++i) transfer[i] += cur[i];
       prev.swap(cur);
@@ -754,8 +743,12 @@ void validate_bake_options(const BakeOptions& o) {
 }
 
 BakeFile bake(const Mesh& input, const BakeOptions& o, BakeStats* stats,
-              const BakeProgress& progress) {
+              const BakeProgress& progress, BakeShare* share) {
   validate_bake_options(o);
+  if (o.material.medium && share && share->processes() > 1)
+    throw InputError::value("material",
+                            "a subsurface material is baked by one process, not "
+                            "shared between several (mpirun -n 1, or no mpirun)");
   if (o.material.medium) return bake_subsurface(input, o, stats, progress);
   const auto t_start = Clock::now();
   if (input.positions.empty() || input.triangles.empty())
@@ -776,7 +769,8 @@ BakeFile bake(const Mesh& input, const BakeOptions& o, BakeStats* stats,
   fill_tables(L.levels, o, s);
   const std::vector<Frame> frames = pass_frames(mesh, o, L);
   const Mesh& work = L.adaptive() ? L.permuted : mesh;  // the mesh the passes see
-  BakeRun run(o, s, work, L.levels, frames, progress);
+  LocalShare local;
+  BakeRun run(o, s, work, L.levels, frames, progress, share ? *share : local);
   const double setup_s = since(t_start);
 
   // The direct pass writes one channel, straight into the output when there is one channel;
@@ -813,7 +807,8 @@ double bare_ray_loop(const Mesh& input, const BakeOptions& o, std::uint64_t* ray
   RayCaster caster(mesh);
   const std::size_t W = worker_count(cl::select_devices(o.device).size());
   const std::size_t batch = pick_batch(o, o.rays, V, W);
-  BatchQueue queue(0, V, batch);
+  LocalShare queue;
+  queue.start(0, V, batch);
   const auto t0 = Clock::now();
   run_workers(W, [&](std::size_t) {
     std::vector<std::uint8_t> visible;

@@ -40,7 +40,8 @@
 //    batches keep their closest hits below 2 MiB per worker); three or more hold three arrays.
 // Work is split into batches of vertices taken dynamically by one worker thread per device
 // (and at least one per CPU core), so a slow device takes fewer batches; the result does not
-// depend on the split (every per-vertex quantity depends only on the vertex and the seed).
+// depend on the split (every per-vertex quantity depends only on the vertex and the seed), nor
+// on how many processes share it (host/bake/bake_share.h: under MPI, host/dist/).
 #pragma once
 
 #include <cstddef>
@@ -55,6 +56,8 @@
 #include "host/cl/transfer_kernels.h"
 
 namespace prt {
+
+class BakeShare;  // host/bake/bake_share.h
 
 struct BakeOptions {
   int order = 5;       // lighting order n_l: N_l = n_l^2
@@ -133,8 +136,13 @@ using BakeProgress = std::function<void(std::size_t done, std::size_t total, int
 // host/mesh/mesh_validate.h); degenerate and sliver triangles are valid input
 // (tests/bake/bake_test.cpp BakeExtremes).
 // A material with a medium is baked by bake_subsurface (host/bake/subsurface.h).
+// `share`: the processes that bake it together (host/bake/bake_share.h; null: this one alone).
+// Every process passes the same mesh and options; each bakes the batches handed to it, and the
+// returned transfer is complete on the share's root (rank 0 under MPI), which writes the file;
+// the other processes' transfer holds only what they needed (their stats count their own work).
+// A subsurface material with a share of several processes is InputError::value("material").
 BakeFile bake(const Mesh& mesh, const BakeOptions& options, BakeStats* stats = nullptr,
-              const BakeProgress& progress = {});
+              const BakeProgress& progress = {}, BakeShare* share = nullptr);
 
 // The bare Embree loop of the benchmark: the same occlusion rays as bake() casts for direct
 // transfer with these options, on the same threads, doing nothing else. Returns wall seconds.

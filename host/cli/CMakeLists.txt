@@ -19,7 +19,7 @@ add_executable(prt
   cmd_view.cpp
   option_checks.cpp
 )
-target_link_libraries(prt PRIVATE prt_warnings prt_core prt_io prt_mesh prt_cl prt_bake
+target_link_libraries(prt PRIVATE prt_warnings prt_core prt_io prt_mesh prt_cl prt_bake prt_dist
   prt_pipeline prt_render_cpu prt_render_gl glfw PkgConfig::IMGUI CLI11::CLI11
   nlohmann_json::nlohmann_json)
 target_compile_definitions(prt PRIVATE PRT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

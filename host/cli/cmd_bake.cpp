@@ -3,6 +3,8 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
+#include <memory>
 #include <cstdio>
 #include <filesystem>
 #include <optional>
@@ -13,7 +15,15 @@
 #include <vector>
 
 #include "host/bake/bake.h"
+#include "host/bake/bake_share.h"
 #include "host/bake/subsurface.h"
+#include "host/dist/bake_fingerprint.h"
+#include "host/dist/mpi_launch.h"
+#if PRT_HAVE_MPI
+#include "host/dist/mpi_bake_job.h"
+#include "host/dist/mpi_bake_share.h"
+#include "host/dist/mpi_session.h"
+#endif
 #include "host/io/atomic_file.h"
 #include "host/io/vertex_rays.h"
 #include "host/io/bake_file.h"
@@ -90,6 +100,94 @@ class ProgressBar {
   Clock::time_point start_ = Clock::now();
 };
 
+// The processes that run one `prt bake`: this one alone, or the ranks of an MPI job when it was
+// started by mpirun (host/dist/, docs/scale.md "Distributed bake"). Each rank loads the mesh and
+// checks the options itself; the ranks then compare fingerprints of both, share the passes, and
+// rank 0 writes the file and prints the summary while the others wait for it.
+class BakeJob {
+ public:
+  BakeJob() {
+#if PRT_HAVE_MPI
+    session_ = std::make_unique<dist::MpiSession>();
+    shared_ = session_->active();
+    rank_ = session_->rank();
+    size_ = session_->size();
+#else
+    if (dist::launched_by_mpi())
+      throw InputError("mpirun",
+                       "this prt was built without MPI (PRT_MPI off): it cannot share "
+                       "a bake between ranks; run it without mpirun");
+#endif
+  }
+  int rank() const { return rank_; }
+  int size() const { return size_; }
+  bool root() const { return rank_ == 0; }
+  bool shared() const { return shared_; }  // under mpirun (-n 1 included)
+
+  // Stops the job if any rank bakes other options or another mesh than rank 0.
+  void check_same(const BakeOptions& options, const Mesh& mesh) const {
+#if PRT_HAVE_MPI
+    if (shared())
+      dist::check_same_bake(*session_, dist::bake_options_fingerprint(options),
+                            dist::mesh_fingerprint(mesh));
+#else
+    (void)options;
+    (void)mesh;
+#endif
+  }
+  // The share the bake runs on; null alone.
+  std::unique_ptr<BakeShare> share() const {
+#if PRT_HAVE_MPI
+    if (shared()) return std::make_unique<dist::MpiBakeShare>(*session_);
+#endif
+    return nullptr;
+  }
+  // The job's statistics on rank 0.
+  void reduce(BakeStats& stats) const {
+#if PRT_HAVE_MPI
+    if (shared()) dist::reduce_bake_stats(*session_, stats);
+#else
+    (void)stats;
+#endif
+  }
+  // Every rank waits for rank 0 (its file written, or the job aborted when that failed).
+  void wait_for_root() const {
+#if PRT_HAVE_MPI
+    if (shared()) session_->barrier();
+#endif
+  }
+  // A failed command: alone, rethrown (main prints it). Under MPI a mismatch that every rank
+  // found is printed by rank 0 and ends every rank with status 1; any other failure is printed
+  // with its rank and ends the whole job (MPI_Abort), since the other ranks may be waiting for
+  // this one.
+  [[noreturn]] void fail(const std::exception_ptr& error) {
+#if PRT_HAVE_MPI
+    if (shared()) {
+      try {
+        std::rethrow_exception(error);
+      } catch (const dist::JobMismatch&) {
+        const int code = root() ? print_error(error) : 1;
+        session_->barrier();  // printed before any rank leaves (mpirun then ends the job)
+        session_.reset();     // MPI_Finalize
+        std::exit(code);
+      } catch (...) {
+      }
+      const int code = print_error(
+          error, "rank " + std::to_string(rank()) + " of " + std::to_string(size()) + ": ");
+      session_->abort(code);
+    }
+#endif
+    std::rethrow_exception(error);
+  }
+
+ private:
+#if PRT_HAVE_MPI
+  std::unique_ptr<dist::MpiSession> session_;
+#endif
+  bool shared_ = false;
+  int rank_ = 0, size_ = 1;
+};
+
 // The options of `prt bake`.
 struct BakeCommandOptions {
   std::string mesh, out, material = "lambert", albedo = "0.8,0.8,0.8", kind = "diffuse",
@@ -114,7 +212,10 @@ std::string num(double v) {
 // written, and the summary printed.
 class BakeCommand {
  public:
-  BakeCommand(const BakeCommandOptions& o, const CLI::App& cmd) : o_(o) { options(cmd); }
+  BakeCommand(const BakeCommandOptions& o, const CLI::App& cmd, const BakeJob& job)
+      : o_(o), job_(job) {
+    options(cmd);
+  }
   void run();
 
  private:
@@ -133,6 +234,7 @@ class BakeCommand {
   }
 
   const BakeCommandOptions& o_;
+  const BakeJob& job_;
   BakeOptions bo_;
   sh::Window window_ = sh::Window::None;
   bool to_cpca_ = false;
@@ -201,6 +303,11 @@ void BakeCommand::options(const CLI::App& cmd) {
     bo.kind =
         bo.material.kind == Material::Kind::Lambert ? TransferKind::Diffuse : TransferKind::Exit;
   validate_bake_options(bo);
+  if (job_.size() > 1 && o->automatic)
+    throw InputError("--auto",
+                     "plans, checks and compresses in one process, not under mpirun "
+                     "with several ranks: bake with the options it prints, or run "
+                     "--auto without mpirun");
   if (o->automatic && !(o->target_error > 0 && o->target_error < 1))
     throw InputError("--target-error", "must be in (0, 1) (a relative RMS radiance error)");
 }
@@ -437,15 +544,25 @@ void BakeCommand::compress_to_cpca(const BakeFile& file) {
 
 void BakeCommand::run() {
   load();
+  job_.check_same(bo_, mesh_);
   if (o_.automatic) plan();
   prep_s_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
   warn_lobe();
-  ProgressBar bar(!o_.quiet, bo_.material.medium.has_value());
+  ProgressBar bar(!o_.quiet && job_.root(), bo_.material.medium.has_value());
   BakeStats stats;
-  BakeFile file = bake(mesh_, bo_, &stats,
-                       [&](std::size_t done, std::size_t total, int pass, int passes,
-                           std::uint64_t rays) { bar.update(done, total, pass, passes, rays); });
+  const std::unique_ptr<BakeShare> share = job_.share();
+  BakeFile file = bake(
+      mesh_, bo_, &stats,
+      [&](std::size_t done, std::size_t total, int pass, int passes, std::uint64_t rays) {
+        bar.update(done, total, pass, passes, rays);
+      },
+      share.get());
   bar.finish();
+  job_.reduce(stats);
+  if (!job_.root()) {  // rank 0 holds the result
+    job_.wait_for_root();
+    return;
+  }
   if (to_cpca_) {
     compress_to_cpca(file);
   } else {
@@ -453,6 +570,7 @@ void BakeCommand::run() {
     write_bake(o_.out, file);
   }
   print(file, stats);
+  job_.wait_for_root();
 }
 
 // The summary: JSON on stdout with --json, else a few lines.
@@ -615,7 +733,14 @@ void register_bake(CLI::App& app) {
                 "whose faces face inward (prt bake warns when they seem to)");
   cmd->add_flag("--json", o->json, "Print a JSON summary on stdout");
   cmd->add_flag("-q,--quiet", o->quiet, "No progress bar or status lines (warnings still print)");
-  cmd->callback([o, cmd] { BakeCommand(*o, *cmd).run(); });
+  cmd->callback([o, cmd] {
+    BakeJob job;
+    try {
+      BakeCommand(*o, *cmd, job).run();
+    } catch (...) {
+      job.fail(std::current_exception());
+    }
+  });
 }
 
 }  // namespace prt::cli

@@ -5,6 +5,7 @@
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
+#include <exception>
 #include <string>
 
 #include "host/core/error.h"
@@ -63,6 +64,11 @@ std::string eta_text(double elapsed, double done, double total);
 // The message of an InputError as the command line prints it: a bad value of a named parameter
 // (InputError::value, "exit_order") under its flag ("--exit-order: ..."), anything else as is.
 std::string cli_message(const InputError& e);
+
+// Prints a failed command's error on stderr as `prt` does for every command ("prt: error: ...",
+// "prt: OpenCL error: ...", "prt: internal error: ..."), with `where` (e.g. "rank 1 of 4: ")
+// before the message, and returns the exit status: 1, or 2 for an internal error.
+int print_error(const std::exception_ptr& error, const std::string& where = "");
 
 // The built-in default mesh: meshes/bunny.obj from the source tree (written by
 // meshes/fetch_bunny.sh) when present, else "" (the caller then generates a scene).

@@ -76,6 +76,24 @@ std::string cli_message(const InputError& e) {
   return flag + ": " + e.problem();
 }
 
+int print_error(const std::exception_ptr& error, const std::string& where) {
+  try {
+    std::rethrow_exception(error);
+  } catch (const prt::InputError& e) {
+    std::fprintf(stderr, "prt: error: %s%s\n", where.c_str(), cli_message(e).c_str());
+    return 1;
+  } catch (const prt::cl::ClError& e) {
+    std::fprintf(stderr, "prt: OpenCL error: %s%s\n", where.c_str(), e.what());
+    return 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "prt: internal error: %s%s\n", where.c_str(), e.what());
+    return 2;
+  } catch (...) {
+    std::fprintf(stderr, "prt: internal error: %san exception of unknown type\n", where.c_str());
+    return 2;
+  }
+}
+
 std::string default_mesh_path() {
   // Looked up beside the sources the binary was built from, then in the working directory.
   for (const std::filesystem::path& p : {std::filesystem::path(PRT_SOURCE_DIR) / "meshes/bunny.obj",
@@ -128,15 +146,8 @@ int main(int argc, char** argv) {
     if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
     std::fprintf(stderr, "prt: error: %s\n", e.what());
     return 1;
-  } catch (const prt::InputError& e) {
-    std::fprintf(stderr, "prt: error: %s\n", prt::cli::cli_message(e).c_str());
-    return 1;
-  } catch (const prt::cl::ClError& e) {
-    std::fprintf(stderr, "prt: OpenCL error: %s\n", e.what());
-    return 1;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "prt: internal error: %s\n", e.what());
-    return 2;
+  } catch (...) {
+    return prt::cli::print_error(std::current_exception());
   }
   return 0;
 }
