@@ -135,6 +135,13 @@ if(PRT_MPI)
       COMMAND ${PRT_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/dist/mpi_bake_test.py
         ${MPIEXEC_EXECUTABLE} $<TARGET_FILE:prt> ${CMAKE_CURRENT_BINARY_DIR}/tmp ${case})
     set_tests_properties(dist.mpi_bake.${case} PROPERTIES TIMEOUT 240)
+    # Sanitizer build: Open MPI's runtime keeps its allocations to the end of the process, as
+    # Mesa's GL driver does (above); leak detection off, address and undefined-behaviour checks
+    # on.
+    if(PRT_SANITIZE)
+      set_tests_properties(dist.mpi_bake.${case} PROPERTIES
+        ENVIRONMENT_MODIFICATION "ASAN_OPTIONS=set:detect_leaks=0")
+    endif()
   endforeach()
   message(STATUS "tests/dist: the mpirun tests (dist.mpi_bake.*) are registered")
 else()

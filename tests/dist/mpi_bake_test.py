@@ -30,7 +30,10 @@ RUN_TIMEOUT = 90
 OLD_BYTES = b"the previous file\n"
 
 MPI = [MPIEXEC, "--oversubscribe"] + (["--allow-run-as-root"] if os.geteuid() == 0 else [])
-ENV = dict(os.environ, POCL_DEVICES="pthread")
+# Open MPI's shared-memory transport copies large messages between processes with
+# process_vm_readv (CMA), which a container without ptrace rights refuses ("Read -1, expected
+# ..."): the tests use its copy-in, copy-out path instead, which works everywhere.
+ENV = dict(os.environ, POCL_DEVICES="pthread", OMPI_MCA_btl_vader_single_copy_mechanism="none")
 
 failures = []
 
