@@ -5,8 +5,10 @@ For each mesh (typically one mesh subdivided to several sizes with `prt mesh sub
 `prt bake` and, unless --no-compress, `prt compress` as child processes, and prints one Markdown
 row per mesh: vertices, output bytes, wall seconds and peak resident memory of each command (the
 child's own ru_maxrss from wait4, so one run's peak is not mixed with another's) beside the
-estimate `prt bake` makes before it starts (host/pipeline/footprint.h), and peak over output (the fixed runtime cost is measured by the smallest mesh's bake and printed first). Then
-the fitted growth exponents: the least-squares slope of log(seconds) on log(vertices).
+estimate `prt bake` makes before it starts (host/pipeline/footprint.h), and the peak above the
+fixed runtime cost over the output, where the fixed cost is the peak of the same bake of a
+generated 2,562-vertex sphere (printed first). Then the fitted growth exponents: the
+least-squares slope of log(seconds) on log(vertices).
 
 Usage: scripts/bench_scale.py MESH... [--bake "--rays 64 --bounces 1"] [--compress "--clusters
        256 --pca 8"] [--no-compress] [--out-dir DIR] [--prt PATH]
@@ -78,9 +80,12 @@ def main():
         os.remove(prtb)
         rows.append(row)
         sys.stderr.write("%s: %s\n" % (stem, json.dumps(row)))
-    fixed = min(rows, key=lambda r: r["vertices"])["bake_rss"]
+    sphere = os.path.join(a.out_dir, "fixed_sphere.obj")
+    run([a.prt, "mesh", "generate", "sphere", "-o", sphere])
+    _, fixed, _ = run([a.prt, "bake", sphere, "-o", sphere + ".prtb", "-q"] + shlex.split(a.bake))
+    os.remove(sphere + ".prtb")
     print("bake options: `%s`%s" % (a.bake, "" if a.no_compress else "; compress options: `%s`" % a.compress))
-    print("fixed runtime cost (the smallest bake's peak): %s MiB\n" % mib(fixed))
+    print("fixed runtime cost (the same bake of a 2,562-vertex sphere): %s MiB\n" % mib(fixed))
     head = "| mesh | vertices | .prtb MiB | bake s | bake peak MiB | estimated MiB | (peak - fixed) / .prtb |"
     if not a.no_compress:
         head += " compress s | compress peak MiB | relative error |"
