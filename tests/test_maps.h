@@ -1,13 +1,27 @@
 // Small equirect maps for tests (host/core/image.h, host/core/sh_projection.h convention): a uniform sky
 // with a square "sun" of bright texels, the simplest map with energy in every SH band.
-// Header-only.
+// Header-only; image_of builds any image from a function of the texel.
 #pragma once
 
 #include <Eigen/Core>
+#include <cstddef>
 
 #include "host/core/image.h"
 
 namespace prt::test {
+
+// A W x H image whose texel (x, y), channel c (row 0 at the top) is f(x, y, c).
+template <class F>
+Image image_of(int W, int H, F f) {
+  Image image;
+  image.width = W;
+  image.height = H;
+  image.rgb.resize(3 * static_cast<std::size_t>(W) * static_cast<std::size_t>(H));
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x)
+      for (int c = 0; c < 3; ++c) image.pixel(x, y)[c] = f(x, y, c);
+  return image;
+}
 
 // A W x H map of `sky` everywhere but the size x size texels from column x, row y (clipped to
 // the map), which are `sun`.

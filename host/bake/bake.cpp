@@ -161,6 +161,7 @@ std::string options_json(const BakeOptions& o) {
       {"accumulate", to_string(o.accumulate)},
       {"up", std::string(1, o.up)}};
   if (o.irradiance) j["irradiance"] = true;
+  if (!o.albedo_from.empty()) j["albedo_from"] = o.albedo_from;
   if (!o.vertex_rays.empty()) {
     const auto [lo, hi] = std::minmax_element(o.vertex_rays.begin(), o.vertex_rays.end());
     double sum = 0;
@@ -218,7 +219,7 @@ struct Shape {
   Eigen::Vector3f direct_scale, bounce_scale;
 };
 
-Shape shape_of(const BakeOptions& o) {
+Shape shape_of(const BakeOptions& o, const Mesh& mesh) {
   Shape s;
   s.vectors = o.kind == TransferKind::Diffuse;
   s.incident = o.kind == TransferKind::Incident;
@@ -227,6 +228,18 @@ Shape shape_of(const BakeOptions& o) {
   s.cols = sh::num_coeffs(o.order);
   s.rows = s.vectors ? 1 : sh::num_coeffs(s.exit_order);
   s.per_vertex = static_cast<std::size_t>(s.rows) * s.cols;
+  if (mesh.has_albedo()) {
+    // Per-vertex albedo (host/bake/bake.h): unit factors here, the hit vertices' albedos scale
+    // the bounces' source (BakeRun::bounce_passes); colour needs three channels only when it
+    // is carried from vertex to vertex.
+    const bool coloured = std::any_of(mesh.albedo.begin(), mesh.albedo.end(), [](const auto& a) {
+      return a.x() != a.y() || a.y() != a.z();
+    });
+    s.channels = coloured && o.bounces > 0 ? 3 : 1;
+    s.direct_scale.setOnes();
+    s.bounce_scale.setOnes();
+    return s;
+  }
   const Eigen::Vector3f albedo = o.material.albedo;
   // Incident transfer carries no BRDF of its own vertex (it is applied at render time), so its
   // direct term has no albedo; its bounce terms do (light reflected by the other vertices), so
@@ -291,9 +304,11 @@ Levels make_levels(const Mesh& mesh, const BakeOptions& o) {
   for (std::size_t i = 0; i < V; ++i) where[L.order[i]] = static_cast<std::uint32_t>(i);
   L.permuted.positions.resize(V);
   L.permuted.normals.resize(V);
+  L.permuted.albedo.resize(mesh.albedo.size());
   for (std::size_t i = 0; i < V; ++i) {
     L.permuted.positions[i] = mesh.positions[L.order[i]];
     L.permuted.normals[i] = mesh.normals[L.order[i]];
+    if (mesh.has_albedo()) L.permuted.albedo[i] = mesh.albedo[L.order[i]];
   }
   L.permuted.triangles = mesh.triangles;
   for (auto& t : L.permuted.triangles)
@@ -408,6 +423,8 @@ class BakeRun {
   void fill_stats(BakeStats& stats) const;
 
  private:
+  const std::vector<float>& times_albedo(const std::vector<float>& t,
+                                         std::vector<float>& out) const;
   void report(std::size_t n, int pass) {
     const std::size_t d = done_.fetch_add(n) + n;
     if (!progress_) return;
@@ -580,8 +597,10 @@ void BakeRun::bounce_passes(std::vector<float>& transfer) {
                   static_cast<std::size_t>(j)] = static_cast<float>(Ci(a, j));
     }
   }
+  std::vector<float> lit;  // per-vertex albedo: the previous bounce times each vertex's albedo
   for (int bounce = 1; bounce <= o_.bounces; ++bounce) {
-    const std::vector<float>& src = bounce == 1 ? transfer : prev;
+    const std::vector<float>& unlit = bounce == 1 ? transfer : prev;
+    const std::vector<float>& src = work_.has_albedo() ? times_albedo(unlit, lit) : unlit;
     const bool add_direct = bounce > 1 && bounce == o_.bounces;
     if (!add_direct) cur.assign(transfer.size(), 0.0f);
     done_ = 0;
@@ -593,6 +612,23 @@ void BakeRun::bounce_passes(std::vector<float>& transfer) {
       prev.swap(cur);
     }
   }
+}
+
+// The radiance leaving each vertex per unit lighting, alpha_q t_q (host/bake/bake.h: per-vertex
+// albedo), into `out`: channel c of a three-channel transfer times alpha_q's component c, one
+// channel (every albedo grey, or no bounce carries colour) times its first.
+const std::vector<float>& BakeRun::times_albedo(const std::vector<float>& t,
+                                                std::vector<float>& out) const {
+  const std::size_t per_vertex = s_.per_vertex;
+  const int channels = s_.channels;
+  out.resize(t.size());
+  for (std::size_t v = 0; v < V_; ++v)
+    for (int c = 0; c < channels; ++c) {
+      const float a = work_.albedo[v][c];
+      const std::size_t at = (v * static_cast<std::size_t>(channels) + static_cast<std::size_t>(c)) * per_vertex;
+      for (std::size_t j = 0; j < per_vertex; ++j) out[at + j] = a * t[at + j];
+    }
+  return out;
 }
 
 void BakeRun::fill_stats(BakeStats& stats) const {
@@ -675,10 +711,28 @@ BakeHeader make_header(const Mesh& mesh, const BakeOptions& o, const Shape& s, i
   h.up = o.up;
   h.seed = o.seed;
   h.mesh_checksum = mesh_checksum(mesh);
+  h.albedo = mesh.has_albedo();
   h.material = to_string(o.material);
   h.projection = to_string(o.projection);
   h.options_json = options_json(o);
   return h;
+}
+
+// A per-vertex albedo replaces the material's (host/bake/bake.h).
+void check_vertex_albedo(const Mesh& mesh, const BakeOptions& o) {
+  if (!mesh.has_albedo()) return;
+  if (mesh.albedo.size() != mesh.positions.size())
+    throw InputError("mesh", "the per-vertex albedo has " + std::to_string(mesh.albedo.size()) +
+                                 " entries for " + std::to_string(mesh.positions.size()) +
+                                 " vertices");
+  for (std::size_t v = 0; v < mesh.albedo.size(); ++v)
+    if (!mesh.albedo[v].allFinite() || mesh.albedo[v].minCoeff() < 0 ||
+        mesh.albedo[v].maxCoeff() > 1)
+      throw InputError("mesh", "the albedo of vertex " + std::to_string(v) +
+                                   " is not finite or not in [0, 1]");
+  if (o.material.albedo != Eigen::Vector3f::Ones())
+    throw InputError::value("albedo", "the mesh has a per-vertex albedo, which replaces the "
+                                      "material's: the material's albedo must be 1");
 }
 
 }  // namespace
@@ -756,6 +810,9 @@ void validate_bake_options(const BakeOptions& o) {
 BakeFile bake(const Mesh& input, const BakeOptions& o, BakeStats* stats,
               const BakeProgress& progress) {
   validate_bake_options(o);
+  if (o.material.medium && input.has_albedo())
+    throw InputError::value("material", "a subsurface medium sets its own colour; a per-vertex "
+                                        "albedo does not apply to it");
   if (o.material.medium) return bake_subsurface(input, o, stats, progress);
   const auto t_start = Clock::now();
   if (input.positions.empty() || input.triangles.empty())
@@ -771,7 +828,8 @@ BakeFile bake(const Mesh& input, const BakeOptions& o, BakeStats* stats,
   const RangeScaledMesh scaled(file.mesh);  // the file keeps the input's positions
   const Mesh& mesh = scaled.mesh();
   const std::size_t V = mesh.positions.size();
-  const Shape s = shape_of(o);
+  check_vertex_albedo(file.mesh, o);
+  const Shape s = shape_of(o, file.mesh);
   Levels L = make_levels(mesh, o);
   fill_tables(L.levels, o, s);
   const std::vector<Frame> frames = pass_frames(mesh, o, L);

@@ -15,6 +15,11 @@
 //  - Global light side: every row r is rotated into the global frame, r <- Rot(F_p) r, since
 //    r . (Rot(F_p^T) l) = (Rot(F_p) r) . l. The exit side of M_p stays in the local frame:
 //    the renderer evaluates y(v_local) . (M_p l), v_local in the file's tangent frame.
+//  - Per-vertex albedo (Mesh::albedo, alpha_p; docs/bake.md): no vertex's own albedo is in
+//    its transfer (the renderer multiplies by alpha_p), and every bounce gathers the previous
+//    bounce times the hit vertices' albedos, alpha_q t^{b-1}_q, interpolated at the hit: the
+//    radiance the renderer shows there. Three channels when some vertex is coloured and there
+//    are bounces, else one. The material's albedo must then be 1 (validate in bake()).
 //  - Albedo: RGB reflectance multiplies each channel (1 channel when R = G = B). Incident
 //    matrices leave their own vertex's BRDF, albedo included, to the renderer: their direct term
 //    has unit albedo (one channel), only their bounce terms carry the albedo of the vertices
@@ -83,6 +88,10 @@ struct BakeOptions {
   // pi (interreflected off surfaces of the material's albedo), the subsurface bake's first pass
   // (host/bake/subsurface.h). The albedo then scales the bounces only.
   bool irradiance = false;
+  // Where the mesh's per-vertex albedo (Mesh::albedo) came from (host/io/vertex_albedo.h
+  // VertexAlbedo::description), recorded in the header's options as "albedo_from" when not
+  // empty; the bake itself reads only Mesh::albedo.
+  std::string albedo_from;
 };
 
 // Most distinct per-vertex ray counts of one bake (each level has its own tables per worker:
@@ -123,8 +132,12 @@ struct BakeStats {
 using BakeProgress = std::function<void(std::size_t done, std::size_t total, int pass, int passes,
                                         std::uint64_t rays_so_far)>;
 
-// Bakes `mesh` (triangles, positions; frames are computed when absent). Validates the options
-// first (and vertex_rays against the mesh: one count per vertex, else InputError("--vertex-rays"))
+// Bakes `mesh` (triangles, positions; frames are computed when absent; a per-vertex albedo when
+// Mesh::albedo is set, stored in the file's mesh). Validates the options first (and vertex_rays
+// against the mesh: one count per vertex, else InputError("--vertex-rays"); a per-vertex albedo
+// against the options: InputError::value("albedo") for a material albedo other than 1,
+// InputError::value("material") for a subsurface medium, InputError("mesh") for an albedo not
+// of one entry per vertex in [0, 1])
 // and the mesh's frames; throws InputError for bad options, ClError for device failures.
 // Never returns a NaN or infinite transfer value: the output is checked, and a non-finite value
 // (a bug: every input is validated) is an InternalError naming the first vertex.

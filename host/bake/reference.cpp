@@ -123,6 +123,9 @@ struct Path {
   double pdf_brdf;       // its density
   bool alive;
   Eigen::Vector3f n_g, p_error;  // x's ray-origin rule inputs (host/rays/ray_caster.h spawn_origin)
+  // x's albedo: the material's times the mesh's per-vertex albedo (at a hit point interpolated
+  // over the triangle by its barycentrics), host/bake/reference.h.
+  Eigen::Vector3d albedo;
 };
 
 // An environment sample waiting for its occlusion ray: the path, the world direction and the
@@ -186,12 +189,23 @@ Eigen::Vector3f ray_origin(const Path& p) {
   return spawn_origin(p.x.cast<float>(), p.n_g, p.p_error, p.n_g);
 }
 
+// The albedo at barycentrics (u, v) of triangle tri: the material's, times the per-vertex albedo
+// interpolated there when the mesh has one.
+Eigen::Vector3d surface_albedo(const Mesh& mesh, const ReferenceOptions& o,
+                               const std::array<std::uint32_t, 3>& tri, double u, double v) {
+  const Eigen::Vector3d material = o.material.albedo.cast<double>();
+  if (!mesh.has_albedo()) return material;
+  const Eigen::Vector3d a = (1.0 - u - v) * mesh.albedo[tri[0]].cast<double>() +
+                            u * mesh.albedo[tri[1]].cast<double>() +
+                            v * mesh.albedo[tri[2]].cast<double>();
+  return material.cwiseProduct(a);
+}
+
 // Traces paths [0, n) of `sc.paths` (already initialised at the vertex); adds each path's
 // radiance to its `sum`s. Returns the rays cast.
 std::uint64_t trace_chunk(const Mesh& mesh, const RayCaster& caster, const Lights& lights,
                           const ReferenceOptions& o, Rng& rng, Scratch& sc) {
   const EnvDistribution* dist = lights.dist;
-  const Eigen::Vector3d albedo = o.material.albedo.cast<double>();
   const float tnear = kSpawnTnear;
   std::uint64_t rays = 0;
   for (int level = 0; level <= o.bounces; ++level) {
@@ -205,7 +219,7 @@ std::uint64_t trace_chunk(const Mesh& mesh, const RayCaster& caster, const Light
     for (std::size_t k = 0; k < sc.paths.size(); ++k) {
       Path& p = sc.paths[k];
       if (!p.alive) continue;
-      const Eigen::Vector3d beta_albedo = p.beta.cwiseProduct(albedo);
+      const Eigen::Vector3d beta_albedo = p.beta.cwiseProduct(p.albedo);
       // Next-event estimation: one environment sample (two uniforms, drawn for every live
       // path so that the stream does not depend on what the sample finds).
       if (dist) {
@@ -300,6 +314,7 @@ std::uint64_t trace_chunk(const Mesh& mesh, const RayCaster& caster, const Light
       }
       p.x = x;
       p.F = F;
+      p.albedo = surface_albedo(mesh, o, tri, h.u, h.v);
       p.v = (F.transpose() * (-p.d)).normalized();
       p.n_g = front.normalized();  // faces the arriving ray
       p.p_error = triangle_spawn_error(mesh, h.prim);
@@ -317,6 +332,10 @@ PairResult trace_pair(const Mesh& mesh, const RayCaster& caster, std::uint32_t v
   // The frame is orthonormal to float rounding; brdf wants unit length to 2e-6.
   const Eigen::Vector3d v0 = (F0.transpose() * view).normalized();
   const Eigen::Vector3d zero = Eigen::Vector3d::Zero();
+  const Eigen::Vector3d albedo0 =
+      mesh.has_albedo() ? Eigen::Vector3d(o.material.albedo.cast<double>().cwiseProduct(
+                              mesh.albedo[vertex].cast<double>()))
+                        : Eigen::Vector3d(o.material.albedo.cast<double>());
   const std::size_t n_lights = lights.all.size();
   const std::size_t quantities = 2 * n_lights - 1;
   std::uint64_t rays = 0;
@@ -329,7 +348,7 @@ PairResult trace_pair(const Mesh& mesh, const RayCaster& caster, std::uint32_t v
   for (std::size_t begin = 0, chunk = 0; begin < o.samples; begin += kPathChunk, ++chunk) {
     const std::size_t n = std::min(kPathChunk, o.samples - begin);
     sc.paths.assign(n, Path{x0, F0, v0, Eigen::Vector3d::Ones(), zero, 1.0, v0.z() > 0.0,
-                            mesh.normals[vertex], caster.vertex_errors()[vertex]});
+                            mesh.normals[vertex], caster.vertex_errors()[vertex], albedo0});
     sc.sums.assign(n * n_lights, zero);
     Rng rng(mix64(seed ^ mix64(chunk)));
     rays += trace_chunk(mesh, caster, lights, o, rng, sc);

@@ -22,7 +22,11 @@
 //             geometry, as the bake's bounces are), and 0 through f when -d is at or below q's
 //             interpolated horizon (the shading frame orients the BRDF only).
 // f is prt::brdf with unit albedo (0 unless v_z > 0 and s_z > 0, so a view at or below p's
-// horizon gives exactly 0, for Lambert too) times the material's RGB albedo at every bounce.
+// horizon gives exactly 0, for Lambert too) times the material's RGB albedo at every bounce,
+// and times the surface point's own albedo when the mesh has a per-vertex one (Mesh::albedo):
+// alpha_p at p, at a hit point q the hit triangle's vertex albedos interpolated by b. (The bake
+// interpolates the product alpha_{t_i} L(t_i) instead, docs/bake.md: the same to the mesh's
+// resolution, like the radiance below.)
 // This is the bake's model (host/bake/bake.h): the same direct term with and without shadows (with
 // shadows off, D = env(F_p s) for every s, and bounces still cast closest-hit rays), the same
 // "bounce adds the hit's exit radiance, nothing from a triangle's back" rule, one material on

@@ -30,6 +30,7 @@
 #include "host/cli/option_checks.h"
 #include "host/core/error.h"
 #include "host/mesh/mesh_io.h"
+#include "host/io/vertex_albedo.h"
 #include "host/mesh/mesh_subdivide.h"
 #include "host/core/sh_projection.h"
 
@@ -101,6 +102,7 @@ struct BakeCommandOptions {
   double target_error = 0.02;
   double scale = 1.0;  // scene units per millimetre, for subsurface presets
   std::string env, accumulate = "float", vertex_rays, up = "z", window = "none";
+  std::string albedo_from = "auto";
 };
 
 std::string num(double v) {
@@ -135,6 +137,7 @@ class BakeCommand {
   const BakeCommandOptions& o_;
   BakeOptions bo_;
   sh::Window window_ = sh::Window::None;
+  AlbedoFrom albedo_from_;
   bool to_cpca_ = false;
   std::chrono::steady_clock::time_point t0_;
   Mesh mesh_;
@@ -191,6 +194,16 @@ void BakeCommand::options(const CLI::App& cmd) {
                                 "nothing else");
   bo.material = parse_material(
       o->material, subsurface ? Eigen::Vector3f::Ones() : parse_albedo(o->albedo), o->scale);
+  albedo_from_ = parse_albedo_from(o->albedo_from);
+  // An explicit --albedo is one albedo for the whole mesh: the file's colours are not read then.
+  if (cmd.count("--albedo") > 0) {
+    if (albedo_from_.source != AlbedoFrom::Source::Auto &&
+        albedo_from_.source != AlbedoFrom::Source::None)
+      throw InputError("--albedo", "gives the whole mesh one albedo, --albedo-from " +
+                                       o->albedo_from + " one per vertex: drop one of the two");
+    albedo_from_.source = AlbedoFrom::Source::None;
+  }
+  if (subsurface) albedo_from_.source = AlbedoFrom::Source::None;
   bo.kind = parse_transfer_kind(o->kind);
   bo.projection = parse_projection(o->projection);
   bo.accumulate = parse_accumulation(o->accumulate);
@@ -210,7 +223,15 @@ void BakeCommand::load() {
   t0_ = std::chrono::steady_clock::now();
   LoadedMesh loaded = load_mesh(o_.mesh);
   print_report(o_.mesh, loaded.report);  // warnings print with --quiet too
+  VertexAlbedo albedo = vertex_albedo(loaded, o_.mesh, albedo_from_);
+  for (const std::string& note : albedo.notes) warn(note);
+  if (talk()) std::fprintf(stderr, "albedo: %s\n", albedo.description.c_str());
+  if (!albedo.albedo.empty()) {
+    bo_.material.albedo.setOnes();  // replaced by the vertices' own
+    bo_.albedo_from = albedo.description;
+  }
   mesh_ = std::move(loaded.mesh);
+  mesh_.albedo = std::move(albedo.albedo);
   if (o_.flip) flip_winding(mesh_);
   if (bo_.subdivide_to > 0)
     mesh_ = subdivide_to(mesh_, bo_.subdivide_to, parse_subdivision_scheme(o_.scheme));
@@ -554,6 +575,12 @@ void register_bake(CLI::App& app) {
                   "Scene units per millimetre, for a subsurface preset's mm^-1 coefficients")
       ->capture_default_str();
   cmd->add_option("--albedo", o->albedo, "RGB reflectance R,G,B in [0, 1] (or one value)")
+      ->capture_default_str();
+  cmd->add_option("--albedo-from", o->albedo_from,
+                  "Per-vertex albedo: vertex-colours (PLY, OBJ), texture:FILE (PNG, JPEG: sRGB; "
+                  "EXR: linear; sampled over each vertex's one-ring through the mesh's UVs), "
+                  "none (--albedo for all), or auto: the file's colours, else its OBJ "
+                  "material's texture, else none (docs/bake.md)")
       ->capture_default_str();
   cmd->add_option("--kind", o->kind,
                   "diffuse (transfer vectors), exit (exiting-radiance matrices M_p), incident "

@@ -418,6 +418,7 @@ class CompressBench {
   }
   void run() {
     main_comparison();
+    if (bake.header.albedo) albedo_fold();
     equal_cost();
     if (bake.header.channels == 3) channels();
     error_storage();
@@ -428,6 +429,7 @@ class CompressBench {
   void main_comparison();
   void equal_cost();
   void channels();
+  void albedo_fold();
   void error_storage();
   void write_outputs() const;
 
@@ -530,6 +532,68 @@ void CompressBench::channels() {
               same.relative_error, same.seconds);
   std::printf("| independent | %zu | %.0f | %.4e | %.2f |\n\n", third.clusters, third.storage,
               third.relative_error, third.seconds);
+}
+
+// 2c. A per-vertex albedo (docs/bake.md): the transfer compressed without it (what prt compress
+// does; the renderer multiplies by alpha_p) against the albedo folded into the points,
+// y_p[c] = alpha_p[c] x_p[tc] (three channels unless every albedo is grey), at the same m_c
+// and n'. Both errors are of the radiance transfer alpha_p x_p, relative to its squared norm;
+// the storage counts the 3 V albedo floats of the unfolded file.
+void CompressBench::albedo_fold() {
+  const std::size_t C = bake.header.channels, Dc = D / C;
+  const std::vector<Eigen::Vector3f>& albedo = bake.mesh.albedo;
+  const bool grey = std::all_of(albedo.begin(), albedo.end(), [](const Eigen::Vector3f& a) {
+    return a.x() == a.y() && a.y() == a.z();
+  });
+  const std::size_t FC = grey ? 1 : 3;  // folded channels
+  std::vector<float> folded(P * FC * Dc);
+  for (std::size_t p = 0; p < P; ++p)
+    for (std::size_t c = 0; c < FC; ++c)
+      for (std::size_t j = 0; j < Dc; ++j)
+        folded[(p * FC + c) * Dc + j] =
+            albedo[p][static_cast<Eigen::Index>(c)] * bake.transfer[p * D + (C == 3 ? c : 0) * Dc + j];
+  cpca::Options co;
+  co.clusters = o->main_clusters;
+  co.pca = o->main_pca;
+  co.max_iterations = o->max_iterations;
+  co.seed = o->seed;
+  cpca::Stats unfolded_stats, folded_stats;
+  const cpca::Model unfolded = compress_bake(bake, co, &unfolded_stats);
+  const cpca::Model fold = cpca::compress(folded.data(), P, FC * Dc, co, &folded_stats);
+  // Squared radiance-transfer errors of both, and the norm they are relative to.
+  double e_unfolded = 0, norm = 0;
+  std::vector<float> x(D);
+  for (std::size_t p = 0; p < P; ++p) {
+    cpca::reconstruct(unfolded, p, x.data());
+    for (std::size_t c = 0; c < FC; ++c)
+      for (std::size_t j = 0; j < Dc; ++j) {
+        const std::size_t at = (C == 3 ? c : 0) * Dc + j;
+        const double a = albedo[p][static_cast<Eigen::Index>(c)];
+        const double d = a * (double{bake.transfer[p * D + at]} - x[at]);
+        e_unfolded += d * d;
+        const double y = a * bake.transfer[p * D + at];
+        norm += y * y;
+      }
+  }
+  const double e_folded = folded_stats.squared_error;
+  const double s_unfolded = cpca::storage_floats(unfolded) + 3.0 * static_cast<double>(P);
+  const double s_folded = cpca::storage_floats(fold);
+  std::printf("## Per-vertex albedo: folded into the transfer or not (m_c = %zu, n' = %d)
+
+",
+              o->main_clusters, o->main_pca);
+  std::printf(
+      "| transfer | floats per point | storage floats | relative radiance error | seconds "
+      "|
+|---|---:|---:|---:|---:|
+");
+  std::printf("| without albedo (alpha_p stored per vertex) | %zu | %.0f | %.4e | %.2f |
+", D,
+              s_unfolded, norm > 0 ? e_unfolded / norm : 0.0, unfolded_stats.seconds);
+  std::printf("| albedo folded in | %zu | %.0f | %.4e | %.2f |
+
+", FC * Dc, s_folded,
+              norm > 0 ? e_folded / norm : 0.0, folded_stats.seconds);
 }
 
 // 3. Error against storage.

@@ -14,6 +14,7 @@ add_library(prt_core STATIC
   brdf_sampling.cpp
   exit_kernel.cpp
   transfer.cpp
+  colour.cpp
 )
 target_include_directories(prt_core PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/prt>)

@@ -11,6 +11,7 @@ add_library(prt_io STATIC
   mesh_file.cpp
   gltf_export.cpp
   vertex_rays.cpp
+  vertex_albedo.cpp
   plot.cpp
 )
 target_link_libraries(prt_io PUBLIC prt_core prt_mesh prt_cpca PRIVATE prt_warnings OpenEXR::OpenEXR

@@ -17,11 +17,12 @@ namespace {
 
 // ---- Layout (docs/file-formats.md has the table; the frame is host/io/binary_format.h's) --------
 
-// Fixed fields of the header section: 3 uint64 (payload size, seed, mesh checksum) and 12 uint32
+// Fixed fields of the header section: 3 uint64 (payload size, seed, mesh checksum) and 13 uint32
 // (kind, vertices, triangles, channels, light order, exit order, rows, cols, rays, bounces,
-// shadows, up), then three uint32 string lengths. Version 1 has no up field (11 uint32).
-constexpr std::size_t kFixedHeaderBytes = 3 * 8 + 12 * 4;
-constexpr std::size_t kFixedHeaderBytesV1 = kFixedHeaderBytes - 4;
+// shadows, up, albedo), then three uint32 string lengths. Version 2 has no albedo field (12
+// uint32), version 1 not the up field either (11 uint32).
+constexpr std::size_t kFixedHeaderBytes = 3 * 8 + 13 * 4;
+constexpr std::size_t kFixedHeaderBytesV1 = kFixedHeaderBytes - 2 * 4;
 constexpr std::size_t kStringCount = 3;
 
 static_assert(kBakeMagicBytes == kMagicBytes);
@@ -81,6 +82,10 @@ void check_consistent(const char* who, const BakeFile& f) {
     throw InternalError(std::string(who) +
                         ": the mesh has no normals, tangents and bitangents (compute_frames "
                         "must run before the bake is stored)");
+  if (f.header.albedo != f.mesh.has_albedo())
+    throw InternalError(std::string(who) + ": the header's albedo flag is " +
+                        (f.header.albedo ? "set" : "clear") + " but the mesh " +
+                        (f.mesh.has_albedo() ? "has" : "has no") + " per-vertex albedo");
   if (f.transfer.size() != transfer_count(f.header))
     throw InternalError(std::string(who) + ": " + std::to_string(f.transfer.size()) +
                         " transfer values, the header needs " +
@@ -105,7 +110,8 @@ std::uint64_t bake_payload_bytes(const BakeHeader& header) {
   // No overflow: with vertices < 2^32, channels <= 3 and rows, cols <= 64^2 = 2^12 the total is
   // below 2^32 * 3 * 2^24 * 4 < 2^60.
   return kMeshBytesPerVertex * header.vertices + kBytesPerTriangle * header.triangles +
-         sizeof(float) * transfer_count(header);
+         sizeof(float) * transfer_count(header) +
+         (header.albedo ? kBytesPerVector * header.vertices : 0);
 }
 
 void write_bake(const std::string& path, const BakeFile& file) {
@@ -126,7 +132,9 @@ void write_bake(const std::string& path, const BakeFile& file) {
   w.u64(h.seed);
   w.u64(h.mesh_checksum);
   write_bake_fields(w, h);
-  for (std::uint32_t v : {h.rays, h.bounces, std::uint32_t{h.shadows}, up_code(h.up)}) w.u32(v);
+  for (std::uint32_t v :
+       {h.rays, h.bounces, std::uint32_t{h.shadows}, up_code(h.up), std::uint32_t{h.albedo}})
+    w.u32(v);
   w.string(h.material);
   w.string(h.projection);
   w.string(h.options_json);
@@ -135,6 +143,7 @@ void write_bake(const std::string& path, const BakeFile& file) {
   // Payload, written straight from memory, then its CRC.
   std::vector<ConstBlock> payload = mesh_blocks(file.mesh, h.vertices, h.triangles);
   payload.push_back({file.transfer.data(), sizeof(float) * file.transfer.size()});
+  payload.push_back(albedo_block(file.mesh));
   write_file(path, w, payload, payload_bytes);
 }
 
@@ -154,6 +163,7 @@ BakeFile read_bake(const std::string& path) {
   h.bounces = r.u32();
   const std::uint32_t shadows = r.u32();
   h.up = read_up(r, h.version);
+  h.albedo = read_albedo_flag(r, h.version, kFirstBakeVersionWithAlbedo);
   h.material = r.string("the material");
   h.projection = r.string("the projection");
   h.options_json = r.string("the options");
@@ -180,6 +190,7 @@ BakeFile read_bake(const std::string& path) {
   std::vector<Block> payload = resize_mesh(m, h.vertices, h.triangles);
   f.transfer.resize(transfer_count(h));
   payload.push_back({f.transfer.data(), sizeof(float) * f.transfer.size()});
+  payload.push_back(resize_albedo(m, h.albedo, h.vertices));
   read_payload(path, kFormat, fd, section, payload);
 
   // Values: the checksums prove the bytes are what was written, these prove it was valid.
@@ -199,6 +210,8 @@ std::vector<NpyArray> bake_npy_arrays(const BakeFile& file) {
                     npy::kFloat32,
                     {h.vertices, h.channels, h.rows(), h.cols()},
                     file.transfer.empty() ? nullptr : file.transfer.data()});
+  if (h.albedo)
+    arrays.push_back({"albedo.npy", npy::kFloat32, {h.vertices, 3}, file.mesh.albedo.front().data()});
   return arrays;
 }
 

@@ -22,8 +22,10 @@ namespace prt {
 inline constexpr char kBakeMagic[] = "PRTBAKE";
 inline constexpr std::size_t kBakeMagicBytes = sizeof kBakeMagic;
 // The format version this build writes, and the oldest it reads: version 1 has no up axis field
-// (a version 1 file reads as up = 'z', the only axis prt used before version 2).
-inline constexpr std::uint32_t kBakeVersion = 2;
+// (a version 1 file reads as up = 'z', the only axis prt used before version 2); versions 1 and
+// 2 have no albedo flag and no per-vertex albedo (they read as none: unit albedo at run time).
+inline constexpr std::uint32_t kBakeVersion = 3;
+inline constexpr std::uint32_t kFirstBakeVersionWithAlbedo = 3;
 inline constexpr std::uint32_t kOldestBakeVersion = 1;
 
 // Valid headers (write_bake requires, read_bake checks):
@@ -45,6 +47,10 @@ struct BakeHeader {
   std::uint32_t rays = 0, bounces = 0;
   bool shadows = true;
   char up = 'z';  // the scene's up axis (version 1 files: 'z')
+  // The mesh carries a per-vertex albedo alpha_p (Mesh::albedo), stored after the transfer; the
+  // transfer then leaves each vertex's own albedo to the renderer (docs/bake.md). Versions 1
+  // and 2: false.
+  bool albedo = false;
   std::uint64_t seed = 0;
   std::uint64_t mesh_checksum = 0;  // of the baked mesh's positions and triangles
   std::string material;             // spec as host/core/brdf.h's parse_material takes it
@@ -57,11 +63,12 @@ struct BakeHeader {
 
 struct BakeFile {
   BakeHeader header;
-  Mesh mesh;                    // positions, triangles, normals, tangents, bitangents
+  Mesh mesh;  // positions, triangles, normals, tangents, bitangents, albedo (header.albedo)
   std::vector<float> transfer;  // vertices x channels x rows x cols, row-major
 };
 
-// Byte size of the payload for a header: 48 V + 12 T + 4 V channels rows cols. Precondition: a
+// Byte size of the payload for a header: 48 V + 12 T + 4 V channels rows cols (+ 12 V for the
+// per-vertex albedo). Precondition: a
 // valid header (InternalError otherwise).
 std::uint64_t bake_payload_bytes(const BakeHeader& header);
 
@@ -84,9 +91,10 @@ BakeFile read_bake(const std::string& path);
 
 // Writes NumPy .npy files into dir (created if needed): positions (V x 3 float32), normals,
 // tangents, bitangents (V x 3 float32), indices (T x 3 uint32), transfer (float32,
-// V x channels x rows x cols), each written atomically.
+// V x channels x rows x cols), and with a per-vertex albedo albedo.npy (V x 3 float32), each
+// written atomically.
 // Files: positions.npy, normals.npy, tangents.npy, bitangents.npy, indices.npy, transfer.npy,
-// returned in that order. InputError(dir or file, ...) on I/O failure; InternalError for a
+// albedo.npy, returned in that order. InputError(dir or file, ...) on I/O failure; InternalError for a
 // BakeFile whose sizes disagree with its header or whose mesh has no frames.
 std::vector<NpyExport> export_npy(const BakeFile& file, const std::string& dir);
 

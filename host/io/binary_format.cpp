@@ -407,6 +407,12 @@ std::string mesh_problem(const Mesh& m) {
       if (i >= n)
         return "triangle " + std::to_string(t) + " has vertex index " + std::to_string(i) +
                ", not below the " + std::to_string(n) + " vertices";
+  if (!m.albedo.empty() && m.albedo.size() != n)
+    return "the albedo has " + std::to_string(m.albedo.size()) + " entries for " +
+           std::to_string(n) + " vertices";
+  for (std::size_t v = 0; v < m.albedo.size(); ++v)
+    if (!finite(m.albedo[v]) || m.albedo[v].minCoeff() < 0 || m.albedo[v].maxCoeff() > 1)
+      return "the albedo of " + vertex_text(v) + " is not finite or not in [0, 1]";
   for (std::size_t v = 0; v < n; ++v) {
     const Eigen::Vector3f& nn = m.normals[v];
     const Eigen::Vector3f& t = m.tangents[v];
@@ -529,6 +535,22 @@ std::string up_problem(char up) {
   const auto code = static_cast<unsigned char>(up);
   return "up axis " + (std::isgraph(code) ? "'" + std::string(1, up) + "' " : std::string()) +
          "(code " + std::to_string(code) + ") is not x, y or z";
+}
+
+ConstBlock albedo_block(const Mesh& mesh) {
+  return {mesh.albedo.data(), kBytesPerVector * mesh.albedo.size()};
+}
+
+Block resize_albedo(Mesh& mesh, bool present, std::uint32_t vertices) {
+  mesh.albedo.assign(present ? vertices : 0, Eigen::Vector3f::Zero());
+  return {mesh.albedo.data(), kBytesPerVector * mesh.albedo.size()};
+}
+
+bool read_albedo_flag(ByteReader& r, std::uint32_t version, std::uint32_t first_version) {
+  if (version < first_version) return false;
+  const std::uint32_t flag = r.u32();
+  if (flag > 1) r.fail("albedo is " + std::to_string(flag) + ", not 0 or 1");
+  return flag == 1;
 }
 
 char read_up(ByteReader& r, std::uint32_t version) {

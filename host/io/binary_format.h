@@ -207,6 +207,16 @@ void write_file(const std::string& path, const ByteWriter& header,
 std::vector<ConstBlock> mesh_blocks(const Mesh& mesh, std::uint64_t vertices,
                                     std::uint64_t triangles);
 
+// The per-vertex albedo (Mesh::albedo) at the end of the payload, when the header's albedo flag
+// says it is there: vertices x 3 floats (kBytesPerVector x vertices bytes), or no bytes.
+ConstBlock albedo_block(const Mesh& mesh);
+// Resizes mesh.albedo to `vertices` entries when `present`, else empties it; its block to read.
+Block resize_albedo(Mesh& mesh, bool present, std::uint32_t vertices);
+// The header's albedo flag (0 or 1) in versions from `first_version` on; older files have none
+// (they read as no per-vertex albedo: unit albedo at run time). ByteReader::fail for another
+// value.
+bool read_albedo_flag(ByteReader& r, std::uint32_t version, std::uint32_t first_version);
+
 // ---- Reading ----------------------------------------------------------------------------------
 
 // The prefix and header section of a file, verified.
@@ -286,7 +296,8 @@ bool finite(const Eigen::Vector3f& v);  // every component finite
 
 // The first problem of a mesh with frames (see Mesh in host/mesh/mesh.h), or "": a non-finite
 // position, a triangle index >= vertices, a non-finite frame, a frame that is not right-handed
-// orthonormal to kFrameTolerance. Precondition: normals, tangents and bitangents have at least
+// orthonormal to kFrameTolerance, an albedo that is neither empty nor one per vertex, or has a
+// component that is not finite or outside [0, 1]. Precondition: normals, tangents and bitangents have at least
 // positions.size() entries.
 std::string mesh_problem(const Mesh& mesh);
 

@@ -36,9 +36,10 @@ namespace {
 // triangles, channels, light order, exit order, rows, cols, dims, rays, bounces, shadows, method,
 // adaptive, clusters, max_pca, iterations, has_reference, up), in version 3 2 uint32
 // (superclusters, max clusters per draw) and 3 float64 (coherence, error and overdraw before
-// coherence), then four uint32 string lengths. Version 2 has neither the supercluster nor the
-// coherence fields, version 1 not the up field either (18 uint32).
-constexpr std::size_t kFixedHeaderBytes = 3 * 8 + 4 * 8 + 19 * 4 + 2 * 4 + 3 * 8;
+// coherence), in version 4 1 uint32 (albedo), then four uint32 string lengths. Version 3 has no
+// albedo field, version 2 neither the supercluster nor the coherence fields, version 1 not the up
+// field either (18 uint32).
+constexpr std::size_t kFixedHeaderBytes = 3 * 8 + 4 * 8 + 19 * 4 + 2 * 4 + 3 * 8 + 4;
 constexpr std::size_t kFixedHeaderBytesV1 = 3 * 8 + 4 * 8 + 18 * 4;
 constexpr std::uint32_t kFirstVersionWithSuperclusters = 3;
 constexpr std::size_t kStringCount = 4;
@@ -98,7 +99,7 @@ struct Checked {
 // The element counts of every payload array, from the header.
 struct Counts {
   std::uint64_t v = 0, t = 0, k = 0, m = 0, d = 0;
-  bool reference = false, superclusters = false;
+  bool reference = false, superclusters = false, albedo = false;
   std::uint64_t means() const { return k * d; }
   std::uint64_t basis() const { return k * m * d; }
   std::uint64_t weights() const { return v * m; }
@@ -107,12 +108,12 @@ struct Counts {
 
 Counts counts_of(const CpcaHeader& h) {
   return {h.vertices, h.triangles,     h.clusters,         h.max_pca,
-          h.dims(),   h.has_reference, h.superclusters > 0};
+          h.dims(),   h.has_reference, h.superclusters > 0, h.albedo};
 }
 
 // Payload bytes: 48 V (mesh) + 12 T + 4 K D (means) + 4 K M D (basis) + 4 V (ids) + 4 V M
 // (weights) + 4 K (n') + 4 K (sizes) + 8 K (errors) + 4 V (vertex errors) + 4 V D (reference)
-// + 4 K (supercluster ids, when S > 0).
+// + 4 K (supercluster ids, when S > 0) + 12 V (the per-vertex albedo, when stored).
 // ok = false when that overflows 64 bits (only for a corrupted header: with K <= V < 2^32,
 // M <= 64 and D < 2^26 it can exceed 2^64 only through the basis term).
 Checked payload_bytes(const Counts& c) {
@@ -123,7 +124,8 @@ Checked payload_bytes(const Counts& c) {
         Checked::product({4, c.k, c.d}), Checked::product({4, c.k, c.m, c.d}),
         Checked::product({4, c.v, c.m}), Checked::product({16, c.k}),
         Checked::product({4, c.v, c.d, c.reference ? 1u : 0u}),
-        Checked::product({4, c.k, c.superclusters ? 1u : 0u})}) {
+        Checked::product({4, c.k, c.superclusters ? 1u : 0u}),
+        Checked::product({kBytesPerVector, c.v, c.albedo ? 1u : 0u})}) {
     total.ok = total.ok && part.ok;
     total.add(part.v);
   }
@@ -323,6 +325,8 @@ void check_sizes(const char* who, const CpcaFile& f) {
     throw InternalError(w + ": " + p);
   if (!f.mesh.has_frames() && !f.mesh.positions.empty())
     throw InternalError(w + ": the mesh has no normals, tangents and bitangents");
+  if (h.albedo != f.mesh.has_albedo())
+    throw InternalError(w + ": the header's albedo flag disagrees with the mesh's albedo");
   const cpca::Model& m = f.model;
   if (m.points != h.vertices || m.dims != h.dims() || m.clusters != h.clusters || m.max_pca < 0 ||
       static_cast<std::uint32_t>(m.max_pca) != h.max_pca)
@@ -453,6 +457,7 @@ CpcaFile make_cpca_file(const BakeFile& bake, const cpca::Model& model, const cp
   h.seconds = stats.seconds;
   h.options_json = options_json(options);
   h.has_reference = keep_reference;
+  h.albedo = bake.header.albedo;
   f.mesh = bake.mesh;
   f.model = model;
   f.cluster_size.assign(k_count, 0);
@@ -550,6 +555,7 @@ void write_cpca(const std::string& path, const CpcaFile& file) {
   w.f64(h.coherence);
   w.f64(h.error_before_coherence);
   w.f64(h.overdraw_before_coherence);
+  w.u32(std::uint32_t{h.albedo});
   w.string(h.material);
   w.string(h.projection);
   w.string(h.bake_options_json);
@@ -560,6 +566,7 @@ void write_cpca(const std::string& path, const CpcaFile& file) {
   std::vector<std::uint32_t> pca_count(m.pca_count.begin(), m.pca_count.end());
   std::vector<ConstBlock> blocks = mesh_blocks(file.mesh, c.v, c.t);
   append_model_blocks(blocks, file, pca_count, c);
+  blocks.push_back(albedo_block(file.mesh));
   write_file(path, w, blocks, payload.v);
 }
 
@@ -599,6 +606,7 @@ CpcaFile read_cpca(const std::string& path) {
   } else {
     h.error_before_coherence = h.squared_error;
   }
+  h.albedo = read_albedo_flag(r, h.version, kFirstCpcaVersionWithAlbedo);
   h.material = r.string("the material");
   h.projection = r.string("the projection");
   h.bake_options_json = r.string("the bake options");
@@ -653,6 +661,7 @@ CpcaFile read_cpca(const std::string& path) {
   f.reference.resize(c.reference_values());
   f.supercluster_of.resize(c.superclusters ? c.k : 0);
   append_model_blocks(blocks, f, pca_count, c);
+  blocks.push_back(resize_albedo(mesh, h.albedo, h.vertices));
   read_payload(path, kFormat, fd, section, blocks);
 
   // Values: the checksums prove the bytes are what was written, these prove it was valid.

@@ -23,8 +23,10 @@ namespace prt {
 inline constexpr char kCpcaMagic[] = "PRTCPCA";
 inline constexpr std::size_t kCpcaMagicBytes = sizeof kCpcaMagic;
 // The version written, and the oldest read: version 1 has no up axis field (it reads as 'z');
-// versions 1 and 2 have no supercluster and coherence fields (they read as none).
-inline constexpr std::uint32_t kCpcaVersion = 3;
+// versions 1 and 2 have no supercluster and coherence fields (they read as none); versions 1 to
+// 3 have no albedo flag and no per-vertex albedo (they read as none: unit albedo).
+inline constexpr std::uint32_t kCpcaVersion = 4;
+inline constexpr std::uint32_t kFirstCpcaVersionWithAlbedo = 4;
 inline constexpr std::uint32_t kOldestCpcaVersion = 1;
 
 struct CpcaHeader {
@@ -36,6 +38,7 @@ struct CpcaHeader {
   std::uint32_t rays = 0, bounces = 0;
   bool shadows = true;
   char up = 'z';                    // the bake's up axis (BakeHeader::up; version 1: 'z')
+  bool albedo = false;              // BakeHeader::albedo: mesh.albedo stored (version >= 4)
   std::uint64_t mesh_checksum = 0;  // of the stored mesh, as in the .prtb
   std::string material, projection;
   std::string bake_options_json;  // the source bake's options_json
@@ -64,7 +67,7 @@ struct CpcaHeader {
 
 struct CpcaFile {
   CpcaHeader header;
-  Mesh mesh;                                // positions, triangles, normals, tangents, bitangents
+  Mesh mesh;  // positions, triangles, normals, tangents, bitangents, albedo (header.albedo)
   cpca::Model model;                        // points = vertices, dims = header.dims()
   std::vector<std::uint32_t> cluster_size;  // K'
   std::vector<double> cluster_error;        // K': squared error per cluster

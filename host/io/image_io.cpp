@@ -23,6 +23,7 @@
 #include <atomic>
 #include <cctype>
 #include <cerrno>
+#include <climits>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -418,6 +419,53 @@ Image load_image(const std::string& path) {
   }
   check_finite(path, image);
   return image;
+}
+
+ColourTexture load_colour_texture(const std::string& path) {
+  std::vector<char> data = read_file(path);
+  if (data.empty()) throw InputError(path, "empty file (0 bytes)");
+  const bool png = starts_with(data, "\x89PNG\r\n\x1a\n");
+  const bool jpeg = data.size() >= 3 && static_cast<unsigned char>(data[0]) == 0xff &&
+                    static_cast<unsigned char>(data[1]) == 0xd8 &&
+                    static_cast<unsigned char>(data[2]) == 0xff;
+  ColourTexture t;
+  if (!png && !jpeg) {
+    const unsigned char exr_magic[4] = {0x76, 0x2f, 0x31, 0x01};
+    if (data.size() < 4 || std::memcmp(data.data(), exr_magic, 4) != 0)
+      throw InputError(path, "not a PNG, JPEG or OpenEXR texture (" + std::to_string(data.size()) +
+                                 " bytes, starting " + first_bytes_hex(data) + ")");
+    t.image = load_image(path);
+    return t;
+  }
+  const auto* bytes = reinterpret_cast<const stbi_uc*>(data.data());
+  const int size = static_cast<int>(std::min<std::size_t>(data.size(), INT_MAX));
+  int w = 0, h = 0, n = 0;
+  if (!stbi_info_from_memory(bytes, size, &w, &h, &n)) {
+    const char* reason = stbi_failure_reason();
+    throw InputError(path, std::string("corrupted or unsupported ") + (png ? "PNG" : "JPEG") +
+                               " file (" + (reason ? reason : "unknown stb_image error") + ")");
+  }
+  check_size(path, w, h);
+  const bool wide = stbi_is_16_bit_from_memory(bytes, size) != 0;
+  const double scale = wide ? 1.0 / 65535.0 : 1.0 / 255.0;
+  void* raw = wide ? static_cast<void*>(stbi_load_16_from_memory(bytes, size, &w, &h, &n, 3))
+                   : static_cast<void*>(stbi_load_from_memory(bytes, size, &w, &h, &n, 3));
+  const std::unique_ptr<void, void (*)(void*)> pixels(raw, stbi_image_free);
+  if (!pixels) {
+    const char* reason = stbi_failure_reason();
+    throw InputError(path, std::string("corrupted or truncated ") + (png ? "PNG" : "JPEG") +
+                               " file (" + (reason ? reason : "unknown stb_image error") + ")");
+  }
+  t.srgb = true;
+  t.image.width = w;
+  t.image.height = h;
+  const std::size_t values = 3 * static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
+  t.image.rgb.resize(values);
+  for (std::size_t i = 0; i < values; ++i)
+    t.image.rgb[i] = static_cast<float>(
+        scale * (wide ? static_cast<const std::uint16_t*>(pixels.get())[i]
+                      : static_cast<const stbi_uc*>(pixels.get())[i]));
+  return t;
 }
 
 const char* to_string(ExrCompression compression) {

@@ -36,6 +36,20 @@ namespace prt {
 // ones; callers decide).
 Image load_image(const std::string& path);
 
+// A colour texture (an asset's base-colour map, host/io/vertex_albedo.h), recognised by its first
+// bytes: PNG (8 or 16 bits a channel) and JPEG through stb_image, OpenEXR as load_image reads
+// it. Grey and grey-alpha images give R = G = B; alpha is ignored. `srgb` says how the values
+// are encoded: true for PNG and JPEG (the sRGB transfer function, their convention; the values
+// are the stored ones scaled to [0, 1], not yet decoded), false for OpenEXR (linear, as stored).
+// Throws InputError(path, problem) for a missing, unreadable, empty, truncated or corrupted
+// file, an unsupported format (the message names the formats read), more than 2^28 pixels, and
+// NaN or infinite pixels.
+struct ColourTexture {
+  Image image;
+  bool srgb = false;
+};
+ColourTexture load_colour_texture(const std::string& path);
+
 // OpenEXR compression methods (OpenEXR 3.1). Lossless on half data: None, RLE, ZIPS, ZIP, PIZ,
 // PXR24 (PXR24 rounds only 32-bit float channels). Lossy: B44, B44A, DWAA, DWAB.
 enum class ExrCompression { None, RLE, ZIPS, ZIP, PIZ, PXR24, B44, B44A, DWAA, DWAB };

@@ -8,6 +8,9 @@
 //  - normals, tangents and bitangents are either all empty (not computed yet) or all of
 //    positions.size(); when present they are unit length and (tangent, bitangent, normal) is a
 //    right-handed orthonormal frame per vertex (see host/mesh/mesh_frames.h).
+//  - albedo is empty (no per-vertex albedo: the material's applies) or of positions.size():
+//    the per-vertex linear RGB reflectance alpha_p, each component in [0, 1] (docs/bake.md,
+//    "Per-vertex albedo"; host/io/vertex_albedo.h makes it from a file's colours or texture).
 #pragma once
 #include <Eigen/Core>
 #include <array>
@@ -25,6 +28,9 @@ struct Mesh {
   std::vector<std::array<std::uint32_t, 3>> triangles;  // counter-clockwise seen from outside
   std::vector<Eigen::Vector3f> normals, tangents,
       bitangents;  // per vertex; empty until compute_frames
+  std::vector<Eigen::Vector3f> albedo;  // per vertex, linear RGB; empty: none
+
+  bool has_albedo() const { return !albedo.empty(); }
 
   bool has_frames() const {
     return !normals.empty() && normals.size() == positions.size() &&

@@ -143,6 +143,15 @@ void census_obj(std::string_view text, Census& c, ValidationReport& r) {
         finite = finite && finite_as_float(*x);
       }
       if (!finite) note_non_finite(c, where);
+      // "v x y z r g b": the colour OpenMesh's reader passes only for vertices of faces.
+      std::optional<double> rgb[3];
+      for (std::size_t i = 0; i < 3 && tok.size() == 7; ++i) rgb[i] = parse_real(tok[4 + i]);
+      if (rgb[0] && rgb[1] && rgb[2]) {
+        c.colours.resize(c.vertices, Eigen::Vector3d::Constant(-1.0));
+        c.colours.back() = Eigen::Vector3d(*rgb[0], *rgb[1], *rgb[2]);
+        c.coloured++;
+        c.colour_type = "float";
+      }
     } else if (tok[0] == "f") {
       ++c.faces;
       face.clear();
@@ -168,6 +177,7 @@ void census_obj(std::string_view text, Census& c, ValidationReport& r) {
       if (face.size() < 3) ++c.reader_dropped_faces;
     }
   }
+  if (!c.colours.empty()) c.colours.resize(c.vertices, Eigen::Vector3d::Constant(-1.0));
   report_non_finite(c, r);
 }
 
@@ -360,6 +370,20 @@ std::optional<PlyType> ply_type(std::string_view name) {
   if (name == "float" || name == "float32") return PlyType::Float32;
   if (name == "double" || name == "float64") return PlyType::Float64;
   return std::nullopt;
+}
+
+const char* ply_type_name(PlyType t) {
+  switch (t) {
+    case PlyType::Int8: return "char";
+    case PlyType::UInt8: return "uchar";
+    case PlyType::Int16: return "short";
+    case PlyType::UInt16: return "ushort";
+    case PlyType::Int32: return "int";
+    case PlyType::UInt32: return "uint";
+    case PlyType::Float32: return "float";
+    case PlyType::Float64: return "double";
+  }
+  return "";
 }
 
 std::size_t ply_size(PlyType t) {
@@ -626,6 +650,26 @@ void census_ply(std::string_view text, Census& c, ValidationReport& r) {
   PlyBody body(text.substr(std::min(body_offset, text.size())), *encoding);
   for (const PlyElement& e : elements) {
     const bool is_vertex = e.name == "vertex", is_face = e.name == "face";
+    // The vertex colour's properties (index into e.properties, or -1).
+    int colour_at[3] = {-1, -1, -1};
+    if (is_vertex) {
+      const char* const names[3] = {"red", "green", "blue"};
+      for (std::size_t i = 0; i < e.properties.size(); ++i)
+        for (int k = 0; k < 3; ++k)
+          if (!e.properties[i].is_list && e.properties[i].name == names[k])
+            colour_at[k] = static_cast<int>(i);
+      if (colour_at[0] >= 0 && colour_at[1] >= 0 && colour_at[2] >= 0) {
+        const PlyType t = e.properties[static_cast<std::size_t>(colour_at[0])].type;
+        bool same = true;
+        for (int k = 1; k < 3; ++k)
+          same = same && e.properties[static_cast<std::size_t>(colour_at[k])].type == t;
+        c.colour_type = same ? ply_type_name(t) : "mixed";
+        c.colours.resize(e.count);
+        c.coloured = e.count;
+      } else {
+        colour_at[0] = colour_at[1] = colour_at[2] = -1;
+      }
+    }
     if (is_vertex) c.vertices = e.count;
     if (is_face) c.faces = e.count;
     // Records of no properties hold no bytes: nothing to walk (a count of billions of them was
@@ -649,6 +693,9 @@ void census_ply(std::string_view text, Census& c, ValidationReport& r) {
           ok = value.has_value();
           if (ok && is_vertex && (p.name == "x" || p.name == "y" || p.name == "z"))
             finite = finite && finite_as_float(*value);
+          const int at = static_cast<int>(&p - e.properties.data());
+          for (int ch = 0; ok && ch < 3; ++ch)
+            if (colour_at[ch] == at) c.colours[k][ch] = *value;
         }
         if (!ok) {
           const std::string record = "element '" + e.name + "' record " + std::to_string(k) +

@@ -18,6 +18,15 @@ struct Census {
   std::size_t reader_dropped_faces = 0;  // faces OpenMesh's reader drops without a trace
   std::size_t non_finite = 0;            // vertex records with a NaN/infinite coordinate
   std::string first_non_finite;          // where the first one is, for the message
+  // Vertex colours as stored, one per vertex record, or empty when the file has none: PLY's
+  // vertex red, green and blue properties (integers not normalised), OBJ's "v x y z r g b".
+  // Not checked here (host/io/vertex_albedo.h does). coloured counts the records that have one
+  // (the others hold -1: an OBJ may colour only some). colour_type is "float" for OBJ, the PLY
+  // properties' type name as the header gives it ("uchar", "float", ...; "mixed" when the
+  // three differ).
+  std::vector<Eigen::Vector3d> colours;
+  std::size_t coloured = 0;
+  std::string colour_type;
 };
 
 // The census of `data`, the whole of a file of format `ext` ("obj", "off", "ply" or "stl"; any

@@ -44,7 +44,7 @@ std::string extension_of(const std::string& path) {
 // face is rejected and out-of-range indices survive to be reported.
 class SoupImporter final : public OM::IO::BaseImporter {
  public:
-  explicit SoupImporter(PolygonSoup& soup) : soup_(soup) {}
+  SoupImporter(PolygonSoup& soup, FileColour& colour) : soup_(soup), colour_(colour) {}
 
   OM::VertexHandle add_vertex(const OM::Vec3f& p) override {
     soup_.positions.emplace_back(p[0], p[1], p[2]);
@@ -65,14 +65,37 @@ class SoupImporter final : public OM::IO::BaseImporter {
   std::size_t n_faces() const override { return soup_.faces.size(); }
   std::size_t n_edges() const override { return 0; }
 
+  void set_texcoord(OM::VertexHandle v, const OM::Vec2f& t) override {
+    if (v.idx() < 0) return;
+    const std::size_t i = static_cast<std::size_t>(v.idx());
+    if (colour_.vertex_uvs.size() <= i) colour_.vertex_uvs.resize(i + 1, no_uv());
+    colour_.vertex_uvs[i] = Eigen::Vector2f(t[0], t[1]);
+  }
+  // OBJ: the texture coordinates of every corner of face f, in its corners' order.
+  void add_face_texcoords(OM::FaceHandle f, OM::VertexHandle,
+                          const std::vector<OM::Vec2f>& uvs) override {
+    if (f.idx() < 0) return;
+    const std::size_t i = static_cast<std::size_t>(f.idx());
+    if (colour_.corner_uvs.size() <= i) colour_.corner_uvs.resize(i + 1);
+    colour_.corner_uvs[i].clear();
+    for (const OM::Vec2f& t : uvs) colour_.corner_uvs[i].emplace_back(t[0], t[1]);
+  }
+  void add_texture_information(int, std::string name) override {
+    if (colour_.texture.empty()) colour_.texture = std::string(trim(name));
+  }
+  // A vertex that never got texture coordinates (NaN: host/io/vertex_albedo.h refuses it).
+  static Eigen::Vector2f no_uv() {
+    return Eigen::Vector2f::Constant(std::numeric_limits<float>::quiet_NaN());
+  }
+
   // Halfedge-level input is only used by OpenMesh's own .om format, which we do not accept;
-  // attributes (normals, colours, texture coordinates, status) are not part of the pipeline.
+  // the other attributes (normals, face colours, status) are not part of the pipeline. Vertex
+  // colours come from the census (OpenMesh's PLY reader rounds float ones to 8 bits, its OBJ
+  // reader passes them only for vertices of faces).
   OM::HalfedgeHandle add_edge(OM::VertexHandle, OM::VertexHandle) override {
     return OM::HalfedgeHandle();
   }
   OM::FaceHandle add_face(OM::HalfedgeHandle) override { return OM::FaceHandle(); }
-  void add_face_texcoords(OM::FaceHandle, OM::VertexHandle,
-                          const std::vector<OM::Vec2f>&) override {}
   void add_face_texcoords(OM::FaceHandle, OM::VertexHandle,
                           const std::vector<OM::Vec3f>&) override {}
   void set_face_texindex(OM::FaceHandle, int) override {}
@@ -81,14 +104,13 @@ class SoupImporter final : public OM::IO::BaseImporter {
   void set_normal(OM::VertexHandle, const OM::Vec3d&) override {}
   void set_color(OM::VertexHandle, const OM::Vec3uc&) override {}
   void set_color(OM::VertexHandle, const OM::Vec4uc&) override {}
-  void set_color(OM::VertexHandle, const OM::Vec3f&) override {}
-  void set_color(OM::VertexHandle, const OM::Vec4f&) override {}
-  void set_texcoord(OM::VertexHandle, const OM::Vec2f&) override {}
   void set_status(OM::VertexHandle, const OM::Attributes::StatusInfo&) override {}
   void set_next(OM::HalfedgeHandle, OM::HalfedgeHandle) override {}
   void set_face(OM::HalfedgeHandle, OM::FaceHandle) override {}
   void request_face_texcoords2D() override {}
   void set_texcoord(OM::HalfedgeHandle, const OM::Vec2f&) override {}
+  void set_color(OM::VertexHandle, const OM::Vec3f&) override {}
+  void set_color(OM::VertexHandle, const OM::Vec4f&) override {}
   void set_texcoord(OM::VertexHandle, const OM::Vec3f&) override {}
   void set_texcoord(OM::HalfedgeHandle, const OM::Vec3f&) override {}
   void set_status(OM::HalfedgeHandle, const OM::Attributes::StatusInfo&) override {}
@@ -104,10 +126,10 @@ class SoupImporter final : public OM::IO::BaseImporter {
   void set_color(OM::FaceHandle, const OM::Vec3f&) override {}
   void set_color(OM::FaceHandle, const OM::Vec4f&) override {}
   void set_status(OM::FaceHandle, const OM::Attributes::StatusInfo&) override {}
-  void add_texture_information(int, std::string) override {}
 
  private:
   PolygonSoup& soup_;
+  FileColour& colour_;
 };
 
 // Presents a Mesh to OpenMesh's writers without building a halfedge mesh (which would reject
@@ -242,9 +264,10 @@ std::optional<std::string> read_whole_file(const std::string& path, std::string&
 }
 
 // The report of a file and, when it has no fatal issue, its soup.
-ValidationReport inspect(const std::string& path, PolygonSoup& soup) {
+ValidationReport inspect(const std::string& path, PolygonSoup& soup,
+                         FileColour* colour = nullptr) {
   ValidationReport file_issues;
-  soup = read_polygon_soup(path, &file_issues);
+  soup = read_polygon_soup(path, &file_issues, colour);
   if (file_issues.has_fatal()) return file_issues;
   ValidationReport report = validate(soup);
   for (ValidationIssue& issue : file_issues.issues)
@@ -296,7 +319,8 @@ std::string OpenMeshLogCapture::text() const {
 
 }  // namespace detail
 
-PolygonSoup read_polygon_soup(const std::string& path, ValidationReport* file_issues) {
+PolygonSoup read_polygon_soup(const std::string& path, ValidationReport* file_issues,
+                              FileColour* colour_out) {
   PRT_CHECK(file_issues != nullptr);
   ValidationReport& r = *file_issues;
   const std::string ext = extension_of(path);
@@ -325,13 +349,18 @@ PolygonSoup read_polygon_soup(const std::string& path, ValidationReport* file_is
   if (r.has_fatal()) return {};
 
   PolygonSoup soup;
+  FileColour colour;
   std::string openmesh_said;
   bool ok = false;
   {
     std::lock_guard<std::mutex> lock(detail::openmesh_mutex());
     detail::OpenMeshLogCapture capture;
-    SoupImporter importer(soup);
-    OM::IO::Options options;  // geometry only
+    SoupImporter importer(soup, colour);
+    // Geometry, and the vertex colours and texture coordinates host/io/vertex_albedo.h uses.
+    OM::IO::Options options;
+    options += OM::IO::Options::VertexColor;
+    options += OM::IO::Options::VertexTexCoord;
+    options += OM::IO::Options::FaceTexCoord;
     ok = OM::IO::IOManager().read(path, importer, options);
     openmesh_said = capture.text();
   }
@@ -359,6 +388,16 @@ PolygonSoup read_polygon_soup(const std::string& path, ValidationReport* file_is
   }
   r.vertices = soup.positions.size();
   r.faces = soup.faces.size();
+  if (colour_out) {
+    colour.vertex_colours = census.colours;  // exact values (see SoupImporter)
+    colour.coloured = census.coloured;
+    colour.colour_type = census.colour_type;
+    const std::size_t V = soup.positions.size();
+    if (!colour.vertex_uvs.empty()) colour.vertex_uvs.resize(V, SoupImporter::no_uv());
+    if (!colour.corner_uvs.empty()) colour.corner_uvs.resize(soup.faces.size());
+    if (!colour.vertex_uvs.empty() || !colour.corner_uvs.empty()) colour.faces = soup.faces;
+    *colour_out = std::move(colour);
+  }
   return soup;
 }
 
@@ -370,7 +409,7 @@ ValidationReport check_mesh_file(const std::string& path) {
 LoadedMesh load_mesh(const std::string& path) {
   PolygonSoup soup;
   LoadedMesh loaded;
-  loaded.report = inspect(path, soup);
+  loaded.report = inspect(path, soup, &loaded.colour);
   if (loaded.report.has_fatal()) throw InputError(path, loaded.report.fatal_message());
   loaded.mesh = build_mesh(soup, &loaded.index_map);
   return loaded;

@@ -30,6 +30,28 @@
 
 namespace prt {
 
+// What a mesh file says about its colour, numbered as the file numbers its vertices and faces
+// (LoadedMesh::index_map takes a file vertex to the mesh's). Recorded as stored, unchecked:
+// host/io/vertex_albedo.h checks it and makes the per-vertex albedo. STL, OFF and glTF files
+// give none.
+struct FileColour {
+  // Vertex colours: OBJ "v x y z r g b" (floats), PLY red/green/blue properties (any type,
+  // integers not normalised). One entry per file vertex, or empty; `coloured` counts the
+  // vertices that had one (an OBJ may colour only some of them).
+  std::vector<Eigen::Vector3d> vertex_colours;
+  std::size_t coloured = 0;
+  std::string colour_type;  // "float" for OBJ; PLY: the properties' type ("uchar", "float", ...)
+  // Texture coordinates, either per face corner (OBJ "vt" with "f v/vt"): one vector per file
+  // face, one entry per corner (empty vectors for faces without), or per vertex (PLY s, t or
+  // u, v properties): one per file vertex.
+  std::vector<std::vector<Eigen::Vector2f>> corner_uvs;
+  std::vector<Eigen::Vector2f> vertex_uvs;
+  // With texture coordinates, the file's faces (PolygonSoup::faces) they belong to.
+  std::vector<std::vector<std::int64_t>> faces;
+  // The file's own base-colour texture: an OBJ material's map_Kd, as its .mtl names it, or "".
+  std::string texture;
+};
+
 struct LoadedMesh {
   Mesh mesh;                // triangles only; frames not computed
   ValidationReport report;  // vertices/faces as in the file; warnings describe what was repaired
@@ -38,6 +60,7 @@ struct LoadedMesh {
   // in STL, whose corners OpenMesh's reader merges by position before this map is made (the
   // file's "vertices" are then the distinct positions).
   std::vector<std::int64_t> index_map;
+  FileColour colour;  // the file's colours and texture coordinates, in file numbering
 };
 
 // Reads, validates and builds a mesh. The format comes from the extension (case-insensitive):
@@ -58,7 +81,10 @@ ValidationReport check_mesh_file(const std::string& path);
 // reader-mismatch) in *file_issues. Faces OpenMesh's reader drops without a trace (fewer than 3
 // distinct vertices) are appended as empty faces so that validation counts them as degenerate.
 // The soup is empty when a file-level issue is fatal.
-PolygonSoup read_polygon_soup(const std::string& path, ValidationReport* file_issues);
+// `colour`, when given, receives the file's colours and texture coordinates (empty for a file
+// without them, or when the soup is empty).
+PolygonSoup read_polygon_soup(const std::string& path, ValidationReport* file_issues,
+                              FileColour* colour = nullptr);
 
 // The bytes of `mesh` in the format of `path`'s extension, through OpenMesh's writers: .obj and
 // .off as text with 9 significant digits (float round-trips exactly), .ply and .stl binary.

@@ -146,8 +146,19 @@ const char* to_string(SubdivisionScheme scheme) {
   return scheme == SubdivisionScheme::Loop ? "loop" : "butterfly";
 }
 
+// The new vertices would have no albedo: refused rather than baked grey.
+void refuse_albedo(const Mesh& mesh) {
+  if (mesh.has_albedo())
+    throw InputError::value("subdivide_to",
+                            "the mesh has a per-vertex albedo (vertex colours or a texture), "
+                            "which subdivision does not carry to the new vertices: subdivide "
+                            "the asset before colouring it, or bake without the albedo "
+                            "(--albedo-from none)");
+}
+
 Mesh subdivide(const Mesh& mesh, std::size_t steps, SubdivisionScheme scheme,
                SubdivisionStats* stats) {
+  refuse_albedo(mesh);
   TriMesh m;
   const std::size_t detached = build_trimesh(mesh, m);
   if (!predicted_vertices(m.n_vertices(), m.n_edges(), m.n_faces(), steps)) throw_too_large(steps);
@@ -156,6 +167,7 @@ Mesh subdivide(const Mesh& mesh, std::size_t steps, SubdivisionScheme scheme,
 
 Mesh subdivide_to(const Mesh& mesh, std::size_t target_vertices, SubdivisionScheme scheme,
                   SubdivisionStats* stats) {
+  refuse_albedo(mesh);
   TriMesh m;
   const std::size_t detached = build_trimesh(mesh, m);
   std::size_t steps = 0;

@@ -48,6 +48,9 @@ struct SubdivisionStats {
 // vertices.
 inline constexpr std::size_t kMaxSubdividedVertices = 20'000'000;
 
+// A mesh with a per-vertex albedo (Mesh::albedo) is refused by both functions below
+// (InputError::value("subdivide_to", ...)): the new vertices would have none.
+
 // Exactly `steps` uniform steps. steps == 0 returns a copy without frames.
 // Throws InputError when the result would exceed kMaxSubdividedVertices, or (Butterfly only)
 // when an interior vertex has fewer than 3 neighbours, which the butterfly stencils cannot

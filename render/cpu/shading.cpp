@@ -103,20 +103,27 @@ void row_weights(const CpcaFile& file, const Shape& s, const IncidentLobe* lobe,
     sh::evaluate(static_cast<int>(file.header.exit_order), v, y);
 }
 
+// Vertex p's own albedo alpha_p for light channel c: the file's per-vertex albedo, 1 without.
+double vertex_albedo(const CpcaFile& file, std::size_t p, std::size_t c) {
+  return file.mesh.has_albedo() ? double{file.mesh.albedo[p][static_cast<Eigen::Index>(c)]} : 1.0;
+}
+
 // rgb[p] from e_p[c][r] (3 x rows, double): diffuse takes row 0, exit dots with y(v_local),
-// incident with the lobe weights and multiplies by the lobe's albedo.
+// incident with the lobe weights and multiplies by the lobe's albedo; each times alpha_p.
 void finish_vertex(const CpcaFile& file, const Shape& s, const IncidentLobe* lobe, std::size_t p,
                    const Eigen::Vector3d& eye, const std::vector<double>& e, std::vector<double>& y,
                    std::vector<float>* rgb) {
   if (!s.exit && !s.incident) {
-    for (std::size_t c = 0; c < 3; ++c) (*rgb)[3 * p + c] = static_cast<float>(e[c * s.rows]);
+    for (std::size_t c = 0; c < 3; ++c)
+      (*rgb)[3 * p + c] = static_cast<float>(vertex_albedo(file, p, c) * e[c * s.rows]);
     return;
   }
   row_weights(file, s, lobe, p, eye, y.data());
   for (std::size_t c = 0; c < 3; ++c) {
     double sum = 0;
     for (std::size_t r = 0; r < s.rows; ++r) sum += y[r] * e[c * s.rows + r];
-    (*rgb)[3 * p + c] = static_cast<float>(s.incident ? lobe->albedo[c] * sum : sum);
+    (*rgb)[3 * p + c] = static_cast<float>(vertex_albedo(file, p, c) *
+                                           (s.incident ? lobe->albedo[c] * sum : sum));
   }
 }
 
@@ -429,7 +436,7 @@ void vertex_radiance_unshadowed(const CpcaFile& file, const UnshadowedTransfer& 
         double sum = 0;
         for (std::size_t j = 0; j < n; ++j) sum += w[j] * double{lc[j]};
         const double albedo = s.incident ? lobe->albedo[c] : transfer.albedo[c];
-        (*rgb)[3 * p + c] = static_cast<float>(albedo * sum);
+        (*rgb)[3 * p + c] = static_cast<float>(vertex_albedo(file, p, c) * albedo * sum);
       }
     }
   };

@@ -23,6 +23,9 @@
 //   incident: a_c sum_r u_r(v_local) e_p[c][r], u the weights of a run-time lobe with albedo a
 //             (render/cpu/lobe.h: Lambert or Phong, chosen at run time, evaluated about the mirror
 //             direction of v_local), rows = N_l (the transferred incident radiance's SH).
+// Every kind's radiance is then multiplied per channel by the vertex's own albedo alpha_p when
+// the file has a per-vertex albedo (CpcaHeader::albedo, Mesh::albedo; 1 otherwise): the
+// transfer leaves it out (host/bake/bake.h), in every function below.
 // The incident functions take the lobe as `incident_lobe` (required for incident files, of the
 // file's light order: InternalError otherwise; ignored for the other kinds).
 #pragma once

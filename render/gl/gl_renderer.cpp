@@ -27,6 +27,8 @@ namespace {
 // past the main shader's last weight attribute (5 + 4 - 1 = 8 at kMaxRendererPca = 16).
 constexpr GLuint kColourLocation = 9;
 static_assert(5 + (kMaxRendererPca + 3) / 4 <= static_cast<int>(kColourLocation));
+// The transfer shader's per-vertex albedo a_albedo, past the supercluster slot (10).
+constexpr GLuint kAlbedoLocation = 11;
 
 // The vec4s of one cluster's constants (the uniform block of the multi-pass program).
 int block_vec4s(int terms, int rows) {
@@ -168,6 +170,11 @@ CpcaRenderer::CpcaRenderer(const CpcaFile& file) {
   upload_vec3s(file.mesh.normals, 1, &buffers_);
   upload_vec3s(file.mesh.tangents, 2, &buffers_);
   upload_vec3s(file.mesh.bitangents, 3, &buffers_);
+  // The vertex's own albedo alpha_p (ones without a per-vertex albedo: the radiance unchanged).
+  upload_vec3s(file.mesh.has_albedo()
+                   ? file.mesh.albedo
+                   : std::vector<Eigen::Vector3f>(vertices_, Eigen::Vector3f::Ones()),
+               kAlbedoLocation, &buffers_);
   buffers_.push_back(make_buffer(GL_ARRAY_BUFFER, bytes_of(vertices_, sizeof(std::uint32_t)),
                                  file.model.assignment.data(), GL_STATIC_DRAW));
   glEnableVertexAttribArray(4);

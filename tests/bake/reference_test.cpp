@@ -30,6 +30,7 @@
 #include "host/core/sh.h"
 #include "host/core/sh_projection.h"
 #include "tests/test_maps.h"
+#include "tests/test_shapes.h"
 
 namespace {
 
@@ -347,6 +348,43 @@ TEST(Reference, BouncesAddEnergyMonotonicallyInAnOpenBox) {
       EXPECT_LE(r[b] - r[b - 1], std::pow(a, b + 1)) << "bounce " << b;
     }
   }
+}
+
+// A per-vertex albedo (Mesh::albedo) is the surface's albedo at the vertex and, interpolated,
+// at every hit point: a constant grey one gives the material albedo's estimates (the same
+// paths, values equal to rounding).
+TEST(Reference, ConstantVertexAlbedoIsTheMaterialsAlbedo) {
+  const float a = 0.6f;
+  Mesh box = inward_box(true);
+  const std::uint32_t centre = vertex_at(box, {0, 0, -1});
+  const Environment env = constant_env({1, 1, 1});
+  const ReferenceResult uniform = reference_radiance(box, {centre}, {}, env, lambert({a, a, a}, 4096, 2));
+  box.albedo.assign(box.positions.size(), Eigen::Vector3f::Constant(a));
+  const ReferenceResult per_vertex = reference_radiance(box, {centre}, {}, env, lambert({1, 1, 1}, 4096, 2));
+  EXPECT_GT(uniform.radiance[0].x(), 0.0);
+  EXPECT_LT((per_vertex.radiance[0] - uniform.radiance[0]).norm(), kRoundingTol);
+}
+
+// A red wall beside a white floor: the floor near the wall is white without bounces and
+// red-tinted after one, the bounce light carrying the wall's interpolated albedo.
+TEST(Reference, RedWallTintsTheWhiteFloorAfterOneBounce) {
+  const int n = 4;
+  Mesh scene = with_frames(test::floor_and_wall(n));
+  const std::size_t floor_vertices = static_cast<std::size_t>((n + 1) * (n + 1));
+  scene.albedo.assign(scene.positions.size(), Eigen::Vector3f::Constant(0.9f));
+  for (std::size_t v = floor_vertices; v < scene.positions.size(); ++v)
+    scene.albedo[v] = Eigen::Vector3f(0.9f, 0.1f, 0.1f);
+  const std::uint32_t near_wall = vertex_at(scene, {0.5f, 0, 0});
+  const Environment env = constant_env({1, 1, 1});
+  const ReferenceResult direct = reference_radiance(scene, {near_wall}, {}, env, lambert({1, 1, 1}, 8192, 0));
+  EXPECT_EQ(direct.radiance[0].x(), direct.radiance[0].y());
+  const ReferenceResult bounced = reference_radiance(scene, {near_wall}, {}, env, lambert({1, 1, 1}, 8192, 1));
+  const Eigen::Vector3d r = bounced.radiance[0], e = bounced.std_error[0];
+  // The wall fills about a quarter of the floor point's cosine-weighted sky: 0.9 x that more
+  // red than green, at 0.8 of it; far beyond the errors.
+  EXPECT_GT(r.x() - r.y(), 0.05);
+  EXPECT_GT(r.x() - r.y(), kSigmas * (e.x() + e.y()));
+  EXPECT_NEAR(r.y(), r.z(), kRoundingTol);
 }
 
 // A mesh at a scale float rays cannot resolve as it is (2^-100, 2^100: about 8e-31 and 1.3e30)

@@ -54,8 +54,9 @@ constexpr std::size_t kOffCols = 68;
 constexpr std::size_t kOffRays = 72;
 constexpr std::size_t kOffBounces = 76;
 constexpr std::size_t kOffShadows = 80;
-constexpr std::size_t kOffUp = 84;  // version 2 on
-constexpr std::size_t kOffMaterialLength = 88;
+constexpr std::size_t kOffUp = 84;      // version 2 on
+constexpr std::size_t kOffAlbedo = 88;  // version 3 on
+constexpr std::size_t kOffMaterialLength = 92;
 
 // ---- Test data ---------------------------------------------------------------------------------
 
@@ -120,6 +121,8 @@ void expect_same(const BakeFile& a, const BakeFile& b, std::uint32_t version = p
   EXPECT_EQ(x.material, y.material);
   EXPECT_EQ(x.projection, y.projection);
   EXPECT_EQ(x.options_json, y.options_json);
+  EXPECT_EQ(x.albedo, y.albedo);
+  EXPECT_TRUE(same_bits(a.mesh.albedo, b.mesh.albedo));
   EXPECT_TRUE(same_bits(a.mesh.positions, b.mesh.positions));
   EXPECT_TRUE(same_bits(a.mesh.normals, b.mesh.normals));
   EXPECT_TRUE(same_bits(a.mesh.tangents, b.mesh.tangents));
@@ -228,14 +231,42 @@ TEST_F(BakeFileTest, RoundTripEveryUpAxis) {
   }
 }
 
-// A version 1 file (the layout without the up field, made here from a version 2 file) still
-// reads: as up = z, everything else as written.
+// A per-vertex albedo (version 3) is stored after the transfer and read back bit for bit.
+TEST_F(BakeFileTest, RoundTripWithAlbedo) {
+  BakeFile f = make_bake(exit_rgb(), 6);
+  for (std::size_t v = 0; v < f.mesh.positions.size(); ++v)
+    f.mesh.albedo.emplace_back(0.1f * static_cast<float>(v % 10), 0.5f, 1.0f);
+  f.header.albedo = true;
+  prt::write_bake(path("a.prtb"), f);
+  const std::string b = read_bytes(path("a.prtb"));
+  EXPECT_EQ(get_u32(b, kOffAlbedo), 1u);
+  EXPECT_EQ(get_u64(b, kOffPayloadBytes),
+            48ull * f.header.vertices + 12ull * f.header.triangles + 4ull * f.transfer.size() +
+                12ull * f.header.vertices);
+  expect_same(f, prt::read_bake(path("a.prtb")));
+  // An albedo outside [0, 1] is refused by the writer (nothing written) and the reader.
+  f.mesh.albedo[1].y() = 1.5f;
+  expect_internal_error([&] { prt::write_bake(path("b.prtb"), f); }, "albedo of vertex 1");
+  EXPECT_FALSE(std::filesystem::exists(path("b.prtb")));
+  // The flag and the mesh must agree.
+  f.mesh.albedo.clear();
+  expect_internal_error([&] { prt::write_bake(path("b.prtb"), f); }, "albedo flag");
+}
+
+// Version 2 and 1 files (the layouts without the albedo field, and without the up field too,
+// made here from a version 3 file) still read: without a per-vertex albedo, as up = z for
+// version 1, everything else as written.
 TEST_F(BakeFileTest, Version1FileReadsAsZUp) {
   for (const Spec& spec : {small(), exit_rgb()}) {
     BakeFile f = make_bake(spec, 4);
     ASSERT_EQ(f.header.up, 'y');
-    prt::write_bake(path("v2.prtb"), f);
-    const std::string v1 = version1_of(read_bytes(path("v2.prtb")), kOffUp, 3);
+    prt::write_bake(path("v3.prtb"), f);
+    const std::string v2 =
+        prt::test::without_header_fields(read_bytes(path("v3.prtb")), kOffAlbedo, 4, 3, 2);
+    EXPECT_EQ(get_u32(v2, 8), 2u);
+    write_bytes(path("v2.prtb"), v2);
+    expect_same(f, prt::read_bake(path("v2.prtb")), 2);
+    const std::string v1 = version1_of(v2, kOffUp, 3);
     EXPECT_EQ(get_u32(v1, 8), 1u);
     EXPECT_EQ(get_u32(v1, kOffUp), f.header.material.size());  // the material length moved up
     write_bytes(path("v1.prtb"), v1);
@@ -278,7 +309,7 @@ TEST_F(BakeFileTest, LayoutMatchesTheDocumentation) {
   const std::string b = read_bytes(path("l.prtb"));
   const prt::BakeHeader& h = f.header;
   EXPECT_EQ(b.substr(0, 8), std::string("PRTBAKE\0", 8));
-  EXPECT_EQ(get_u32(b, 8), 2u);
+  EXPECT_EQ(get_u32(b, 8), 3u);
   const std::size_t hb = header_bytes(b);
   const std::uint64_t payload = 48ull * h.vertices + 12ull * h.triangles +
                                 4ull * h.vertices * h.channels * h.rows() * h.cols();
@@ -298,6 +329,7 @@ TEST_F(BakeFileTest, LayoutMatchesTheDocumentation) {
   EXPECT_EQ(get_u32(b, kOffBounces), h.bounces);
   EXPECT_EQ(get_u32(b, kOffShadows), h.shadows ? 1u : 0u);
   EXPECT_EQ(get_u32(b, kOffUp), 1u);  // make_bake(_, 4) is y-up: 0 x, 1 y, 2 z
+  EXPECT_EQ(get_u32(b, kOffAlbedo), 0u);
   // Strings: length, bytes; material, projection, options.
   std::size_t at = kOffMaterialLength;
   for (const std::string* s : {&h.material, &h.projection, &h.options_json}) {
@@ -371,12 +403,12 @@ TEST_F(BakeFileTest, DamagedPrefixFields) {
   expect_read_error("\x89PNG\r\n\x1a\n and more bytes of an image", "not a .prtb bake file");
   expect_read_error("PRTB", "truncated .prtb file: 4 bytes, inside the 8-byte magic");
   bad = good;
-  put_u32(bad, 8, 3);
+  put_u32(bad, 8, 4);
   expect_read_error(bad,
-                    "unsupported .prtb version 3 (this build reads versions 1 to 2; written by "
+                    "unsupported .prtb version 4 (this build reads versions 1 to 3; written by "
                     "a newer prt?)");
   put_u32(bad, 8, 0);
-  expect_read_error(bad, "unsupported .prtb version 0 (this build reads versions 1 to 2)");
+  expect_read_error(bad, "unsupported .prtb version 0 (this build reads versions 1 to 3)");
   bad = good;
   put_u32(bad, 12, 0xffffff00u);
   expect_read_error(bad, "corrupted .prtb file: header size");
@@ -412,6 +444,8 @@ TEST_F(BakeFileTest, HeaderValuesOutOfRange) {
       {kOffShadows, 2, "shadows is 2, not 0 or 1"},
       {kOffUp, 3, "up axis 3 is not 0 (x), 1 (y) or 2 (z)"},
       {kOffUp, 0x7a, "up axis 122 is not 0 (x), 1 (y) or 2 (z)"},  // 'z' as a letter
+      {kOffAlbedo, 2, "albedo is 2, not 0 or 1"},
+      {kOffAlbedo, 1, "payload size"},
       {kOffVertices, 4, "payload size"},
       {kOffMaterialLength, 0x7fffffff, "more than the 1048576 allowed"},
       {kOffMaterialLength, 1000, "runs past the end of the"},

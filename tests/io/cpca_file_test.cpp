@@ -72,8 +72,9 @@ constexpr std::size_t kOffMaxClustersPerDraw = 152;
 constexpr std::size_t kOffCoherence = 156;
 constexpr std::size_t kOffErrorBeforeCoherence = 164;
 constexpr std::size_t kOffOverdrawBeforeCoherence = 172;
-constexpr std::size_t kOffMaterialLength = 180;
-constexpr std::size_t kSuperclusterFieldBytes = kOffMaterialLength - kOffSuperclusters;
+constexpr std::size_t kOffAlbedo = 180;  // version 4 on
+constexpr std::size_t kOffMaterialLength = 184;
+constexpr std::size_t kSuperclusterFieldBytes = kOffAlbedo - kOffSuperclusters;
 
 // Payload size per docs/file-formats.md:
 // 56 V + 12 T + 16 K + 4 K (M + 1) D + 4 V M + [4 V D].
@@ -257,6 +258,8 @@ void expect_same(const CpcaFile& a, const CpcaFile& b, std::uint32_t version = p
   EXPECT_EQ(x.seconds, y.seconds);
   EXPECT_EQ(x.options_json, y.options_json);
   EXPECT_EQ(x.has_reference, y.has_reference);
+  EXPECT_EQ(x.albedo, y.albedo);
+  EXPECT_EQ(a.mesh.albedo, b.mesh.albedo);
   EXPECT_EQ(x.superclusters, y.superclusters);
   EXPECT_EQ(x.max_clusters_per_draw, y.max_clusters_per_draw);
   EXPECT_EQ(x.coherence, y.coherence);
@@ -374,16 +377,22 @@ TEST_F(CpcaFileTest, RoundTripEveryUpAxis) {
   }
 }
 
-// Version 2 and 1 files (the layouts without the supercluster and coherence fields, and without
-// the up field too, made here from a version 3 file) still read: without superclusters, as up = z
-// for version 1, everything else as written.
+// Version 3, 2 and 1 files (the layouts without the albedo field, then without the supercluster
+// and coherence fields, and without the up field too, made here from a version 4 file) still
+// read: without a per-vertex albedo, without superclusters, as up = z for version 1, everything
+// else as written.
 TEST_F(CpcaFileTest, Version1And2FilesRead) {
   for (const Spec& spec : {small(), exit_rgb(true)}) {
     CpcaFile f = make_cpca(spec, 4);
     ASSERT_EQ(f.header.up, 'y');
-    prt::write_cpca(path("v3.cpca"), f);
-    const std::string v2 = prt::test::without_header_fields(
-        read_bytes(path("v3.cpca")), kOffSuperclusters, kSuperclusterFieldBytes, 4, 2);
+    prt::write_cpca(path("v4.cpca"), f);
+    const std::string v3 =
+        prt::test::without_header_fields(read_bytes(path("v4.cpca")), kOffAlbedo, 4, 4, 3);
+    EXPECT_EQ(get_u32(v3, 8), 3u);
+    write_bytes(path("v3.cpca"), v3);
+    expect_same(f, prt::read_cpca(path("v3.cpca")), 3);
+    const std::string v2 = prt::test::without_header_fields(v3, kOffSuperclusters,
+                                                            kSuperclusterFieldBytes, 4, 2);
     EXPECT_EQ(get_u32(v2, 8), 2u);
     write_bytes(path("v2.cpca"), v2);
     expect_same(f, prt::read_cpca(path("v2.cpca")), 2);
@@ -395,6 +404,22 @@ TEST_F(CpcaFileTest, Version1And2FilesRead) {
     f.header.up = 'z';
     expect_same(f, g, 1);
   }
+}
+
+// A per-vertex albedo (version 4) travels from the bake into the file and back, at the end of
+// the payload.
+TEST_F(CpcaFileTest, RoundTripWithAlbedo) {
+  CpcaFile f = make_cpca(exit_rgb(true), 4);
+  for (std::size_t v = 0; v < f.mesh.positions.size(); ++v)
+    f.mesh.albedo.emplace_back(0.25f, 0.1f * static_cast<float>(v), 1.0f);
+  f.header.albedo = true;
+  prt::write_cpca(path("a.cpca"), f);
+  const std::string b = read_bytes(path("a.cpca"));
+  EXPECT_EQ(get_u32(b, kOffAlbedo), 1u);
+  const Offsets o = offsets(payload_offset(b), 7, 5, 3, 4, 108, true);
+  ASSERT_EQ(b.size(), o.end + 12 * 7 + 4);
+  EXPECT_EQ(std::bit_cast<float>(get_u32(b, o.end + 8)), 1.0f);  // vertex 0's blue
+  expect_same(f, prt::read_cpca(path("a.cpca")));
 }
 
 // Superclusters and the coherence figures (version 3) round-trip; the ids follow the reference
@@ -479,7 +504,8 @@ TEST_F(CpcaFileTest, LayoutMatchesTheDocumentation) {
   const std::string b = read_bytes(path("l.cpca"));
   const prt::CpcaHeader& h = f.header;
   EXPECT_EQ(b.substr(0, 8), std::string("PRTCPCA\0", 8));
-  EXPECT_EQ(get_u32(b, 8), 3u);
+  EXPECT_EQ(get_u32(b, 8), 4u);
+  EXPECT_EQ(get_u32(b, kOffAlbedo), 0u);
   const std::uint64_t payload = documented_payload(7, 5, 3, 4, 108, true);
   EXPECT_EQ(get_u64(b, kOffPayloadBytes), payload);
   EXPECT_EQ(get_u64(b, kOffMeshChecksum), h.mesh_checksum);
@@ -589,12 +615,12 @@ TEST_F(CpcaFileTest, DamagedPrefixFields) {
   expect_read_error(std::string("PRTCPCA\0\1\0", 10),
                     "truncated .cpca file: 10 bytes, inside the 16-byte prefix");
   bad = good;
-  put_u32(bad, 8, 4);
+  put_u32(bad, 8, 5);
   expect_read_error(bad,
-                    "unsupported .cpca version 4 (this build reads versions 1 to 3; written by "
+                    "unsupported .cpca version 5 (this build reads versions 1 to 4; written by "
                     "a newer prt?)");
   put_u32(bad, 8, 0);
-  expect_read_error(bad, "unsupported .cpca version 0 (this build reads versions 1 to 3)");
+  expect_read_error(bad, "unsupported .cpca version 0 (this build reads versions 1 to 4)");
   bad = good;
   put_u32(bad, 12, 0xffffff00u);
   expect_read_error(bad, "corrupted .cpca file: header size");
@@ -634,6 +660,8 @@ TEST_F(CpcaFileTest, HeaderValuesOutOfRange) {
       {kOffShadows, 2, "shadows is 2, not 0 or 1"},
       {kOffUp, 3, "up axis 3 is not 0 (x), 1 (y) or 2 (z)"},
       {kOffUp, 0xffffffffu, "up axis 4294967295 is not 0 (x), 1 (y) or 2 (z)"},
+      {kOffAlbedo, 2, "albedo is 2, not 0 or 1"},
+      {kOffAlbedo, 1, "payload size"},
       {kOffClusters, 4, "4 clusters for 3 vertices"},
       {kOffClusters, 0, "0 clusters for 3 vertices"},
       {kOffClusters, 1, "payload size"},

@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "host/core/error.h"
+#include "tests/test_maps.h"
 #include "tests/test_support.h"
 
 namespace {
@@ -67,20 +68,13 @@ class ImageIoTest : public prt::test::TempDirTest {
 // flipped or transposed read cannot pass). Sizes not multiples of 4, 8, 16 or 32 exercise the
 // partial blocks and chunks of every compression.
 Image smooth_image(int width = 67, int height = 45) {
-  Image image;
-  image.width = width;
-  image.height = height;
-  image.rgb.resize(3 * static_cast<std::size_t>(width) * height);
-  for (int y = 0; y < height; ++y)
-    for (int x = 0; x < width; ++x)
-      for (int c = 0; c < 3; ++c) {
-        const float fx = float(x), fy = float(y), fc = float(c);
-        image.pixel(x, y)[c] = 0.05f +
-                               4.0f * (0.5f + 0.5f * std::sin(0.11f * fx + 0.7f * fc)) *
-                                   (0.5f + 0.5f * std::cos(0.07f * fy)) +
-                               0.01f * fx + 0.02f * fy * (fc + 1) / 3.0f;
-      }
-  return image;
+  return prt::test::image_of(width, height, [](int x, int y, int c) {
+    const float fx = float(x), fy = float(y), fc = float(c);
+    return 0.05f +
+           4.0f * (0.5f + 0.5f * std::sin(0.11f * fx + 0.7f * fc)) *
+               (0.5f + 0.5f * std::cos(0.07f * fy)) +
+           0.01f * fx + 0.02f * fy * (fc + 1) / 3.0f;
+  });
 }
 
 // Values spread over the whole half range, signs and subnormals included: lossless paths must

@@ -12,6 +12,7 @@ layout(location = 1) in vec3 a_normal;
 layout(location = 2) in vec3 a_tangent;
 layout(location = 3) in vec3 a_bitangent;
 layout(location = 4) in uint a_cluster;
+layout(location = 11) in vec3 a_albedo;  // the vertex's own albedo alpha_p (kAlbedoLocation)
 #if WEIGHT_VEC4S > 0
 layout(location = 5) in vec4 a_weights[WEIGHT_VEC4S];
 #endif
@@ -121,5 +122,5 @@ void main() {
   radiance *= u_albedo;
 #endif
 #endif
-  v_radiance = radiance;
+  v_radiance = radiance * a_albedo;
 }

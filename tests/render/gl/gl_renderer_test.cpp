@@ -57,6 +57,7 @@ struct Spec {
   std::uint32_t channels = 1, light_order = 3, exit_order = 0, vertices = 48, triangles = 30;
   std::size_t clusters = 4;
   int pca = 3;
+  bool vertex_albedo = false;  // a random per-vertex albedo (Mesh::albedo) in [0, 1]
 };
 
 // A bake with random positions, orthonormal frames, triangles and transfer
@@ -76,7 +77,13 @@ BakeFile make_bake(const Spec& s, unsigned seed) {
 }
 
 CpcaFile make_file(const Spec& s, unsigned seed) {
-  const BakeFile bake = make_bake(s, seed);
+  BakeFile bake = make_bake(s, seed);
+  if (s.vertex_albedo) {
+    std::mt19937 rng(seed + 1000);
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    for (std::uint32_t v = 0; v < s.vertices; ++v) bake.mesh.albedo.emplace_back(u(rng), u(rng), u(rng));
+    bake.header.albedo = true;
+  }
   prt::cpca::Options o;
   o.clusters = s.clusters;
   o.pca = s.pca;
@@ -179,7 +186,8 @@ void reference_radiance(const CpcaFile& file, const prt::render::ClusterConstant
         sum += y[r] * ep;
         bound += std::abs(y[r]) * eb;
       }
-      const double albedo = is_incident ? lobe->albedo[c] : 1.0;
+      const double albedo = (is_incident ? lobe->albedo[c] : 1.0) *
+                            (file.mesh.has_albedo() ? file.mesh.albedo[p][static_cast<int>(c)] : 1.0);
       (*rgb)[p * 3 + c] = albedo * sum;
       (*scale)[p * 3 + c] = albedo * bound;
     }
@@ -400,6 +408,24 @@ TEST(GlRenderer, IncidentOrder10MaxPca16MatchesCpu) {
 // The library's CPU side (render/cpu/shading.h) and the GPU agree: the constants the viewer will
 // upload equal this test's independent reference, and the transform-feedback radiance equals
 // render::vertex_radiance, under the built-in environment rotated arbitrarily.
+// The library's CPU radiance (render/cpu/shading.h) and the GPU's towards `eye`, and the largest
+// magnitude of the former (checked > 0: the comparison must not be of zeros).
+struct LibraryAndGpu {
+  std::vector<float> cpu, gpu;
+  double largest = 0;
+};
+LibraryAndGpu library_and_gpu(const CpcaFile& file, prt::gl::CpcaRenderer& renderer,
+                              const prt::render::ClusterConstants& constants,
+                              const Eigen::Vector3d& eye) {
+  LibraryAndGpu r;
+  prt::render::vertex_radiance(file, constants, eye, &r.cpu);
+  r.gpu = renderer.vertex_radiance_gpu(constants, eye);
+  EXPECT_EQ(r.gpu.size(), r.cpu.size());
+  for (float v : r.cpu) r.largest = std::max(r.largest, double(std::abs(v)));
+  EXPECT_GT(r.largest, 0.0);
+  return r;
+}
+
 TEST(GlRenderer, GpuMatchesLibraryShading) {
   prt::gl::Context context;
   Spec s;
@@ -422,17 +448,58 @@ TEST(GlRenderer, GpuMatchesLibraryShading) {
     for (std::size_t i = 0; i < lib.values.size(); ++i)
       ASSERT_NEAR(lib.values[i], ref.values[i], 1e-5 * (1 + std::abs(ref.values[i]))) << i;
     for (const Eigen::Vector3d& eye : test_eyes()) {
-      std::vector<float> cpu;
-      prt::render::vertex_radiance(file, lib, eye, &cpu);
-      const std::vector<float> gpu = renderer.vertex_radiance_gpu(lib, eye);
-      ASSERT_EQ(gpu.size(), cpu.size());
-      double largest = 0;
-      for (float v : cpu) largest = std::max(largest, double(std::abs(v)));
-      ASSERT_GT(largest, 0.0);
+      const auto [cpu, gpu, largest] = library_and_gpu(file, renderer, lib, eye);
       for (std::size_t i = 0; i < gpu.size(); ++i)
         ASSERT_NEAR(gpu[i], cpu[i], kRadianceRelTolerance * 10 * largest)
             << "vertex " << i / 3 << " channel " << i % 3;
     }
+  }
+}
+
+// The vertex's own albedo alpha_p (CpcaHeader::albedo) multiplies the radiance in every kind.
+TEST(GlRenderer, VertexAlbedoMatchesCpuInEveryKind) {
+  prt::gl::Context context;
+  for (const TransferKind kind : {TransferKind::Diffuse, TransferKind::Exit, TransferKind::Incident}) {
+    Spec s;
+    s.kind = kind;
+    s.channels = kind == TransferKind::Exit ? 3 : 1;
+    s.light_order = 3;
+    s.exit_order = kind == TransferKind::Exit ? 3 : 0;
+    s.vertex_albedo = true;
+    const CpcaFile file = make_file(s, 31);
+    ASSERT_TRUE(file.header.albedo);
+    SCOPED_TRACE(to_string(kind));
+    if (kind == TransferKind::Incident) {
+      const prt::render::IncidentLobe lobe =
+          prt::render::incident_lobe(prt::parse_material("phong:8", {1, 1, 1}), 3);
+      expect_gpu_matches_cpu(file, test_eyes(), {7}, &lobe);
+    } else {
+      expect_gpu_matches_cpu(file, test_eyes(), {7});
+    }
+  }
+}
+
+// The library's CPU radiance (render/cpu/shading.h) is the file's without the albedo times
+// alpha_p, and the GPU's equals it.
+TEST(GlRenderer, GpuMatchesLibraryShadingWithVertexAlbedo) {
+  prt::gl::Context context;
+  Spec s;
+  s.channels = 1;
+  s.vertex_albedo = true;
+  const CpcaFile file = make_file(s, 33);
+  CpcaFile plain = file;
+  plain.mesh.albedo.clear();
+  plain.header.albedo = false;
+  prt::gl::CpcaRenderer renderer(file);
+  const prt::lighting::Lighting lighting = random_lighting(3, 9);
+  const prt::render::ClusterConstants lib = prt::render::compute_constants(file, lighting);
+  const Eigen::Vector3d eye(0, 0, 10);
+  const auto [with, gpu, largest] = library_and_gpu(file, renderer, lib, eye);
+  std::vector<float> without;
+  prt::render::vertex_radiance(plain, lib, eye, &without);
+  for (std::size_t i = 0; i < with.size(); ++i) {
+    EXPECT_FLOAT_EQ(with[i], file.mesh.albedo[i / 3][static_cast<int>(i % 3)] * without[i]) << i;
+    ASSERT_NEAR(gpu[i], with[i], kRadianceRelTolerance * 10 * largest) << i;
   }
 }
 
