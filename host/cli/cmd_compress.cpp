@@ -578,21 +578,14 @@ void CompressBench::albedo_fold() {
   const double e_folded = folded_stats.squared_error;
   const double s_unfolded = cpca::storage_floats(unfolded) + 3.0 * static_cast<double>(P);
   const double s_folded = cpca::storage_floats(fold);
-  std::printf("## Per-vertex albedo: folded into the transfer or not (m_c = %zu, n' = %d)
-
-",
+  std::printf("## Per-vertex albedo: folded into the transfer or not (m_c = %zu, n' = %d)\n\n",
               o->main_clusters, o->main_pca);
   std::printf(
       "| transfer | floats per point | storage floats | relative radiance error | seconds "
-      "|
-|---|---:|---:|---:|---:|
-");
-  std::printf("| without albedo (alpha_p stored per vertex) | %zu | %.0f | %.4e | %.2f |
-", D,
+      "|\n|---|---:|---:|---:|---:|\n");
+  std::printf("| without albedo (alpha_p stored per vertex) | %zu | %.0f | %.4e | %.2f |\n", D,
               s_unfolded, norm > 0 ? e_unfolded / norm : 0.0, unfolded_stats.seconds);
-  std::printf("| albedo folded in | %zu | %.0f | %.4e | %.2f |
-
-", FC * Dc, s_folded,
+  std::printf("| albedo folded in | %zu | %.0f | %.4e | %.2f |\n\n", FC * Dc, s_folded,
               norm > 0 ? e_folded / norm : 0.0, folded_stats.seconds);
 }
 

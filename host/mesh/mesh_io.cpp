@@ -394,6 +394,11 @@ PolygonSoup read_polygon_soup(const std::string& path, ValidationReport* file_is
     colour.colour_type = census.colour_type;
     const std::size_t V = soup.positions.size();
     if (!colour.vertex_uvs.empty()) colour.vertex_uvs.resize(V, SoupImporter::no_uv());
+    // OpenMesh's OBJ reader passes every face's corners, without coordinates for a file that
+    // has none.
+    if (std::all_of(colour.corner_uvs.begin(), colour.corner_uvs.end(),
+                    [](const auto& uvs) { return uvs.empty(); }))
+      colour.corner_uvs.clear();
     if (!colour.corner_uvs.empty()) colour.corner_uvs.resize(soup.faces.size());
     if (!colour.vertex_uvs.empty() || !colour.corner_uvs.empty()) colour.faces = soup.faces;
     *colour_out = std::move(colour);

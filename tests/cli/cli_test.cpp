@@ -545,6 +545,48 @@ TEST(CliBake, InvalidMeshStopsBeforeWork) {
   EXPECT_FALSE(fs::exists(out));
 }
 
+// --albedo-from: the file's colours by default (printed, recorded in the header, stored per
+// vertex), none on request or with an explicit --albedo; bad colour input names the file and
+// writes nothing.
+TEST(CliBake, AlbedoFromTheFilesColours) {
+  const std::string mesh =
+      write_file("coloured.obj",
+                 "v 0 0 0 0.5 0.25 0.125\nv 1 0 0 0.5 0.25 0.125\nv 0 1 0 0.5 0.25 0.125\n"
+                 "v 1 1 0.5 0.5 0.25 0.125\nf 1 2 3\nf 2 4 3\n");
+  const std::string out = (tmp_dir() / "coloured.prtb").string();
+  const Result r = run("bake " + mesh + " -o " + out + " --order 2 --rays 16 --device pthread");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.err.find("albedo: vertex colours (float, linear)"), std::string::npos) << r.err;
+  const prt::BakeFile f = prt::read_bake(out);
+  EXPECT_TRUE(f.header.albedo);
+  ASSERT_EQ(f.mesh.albedo.size(), 4u);
+  EXPECT_EQ(f.mesh.albedo[3], Eigen::Vector3f(0.5f, 0.25f, 0.125f));
+  EXPECT_NE(f.header.options_json.find("\"albedo_from\":\"vertex colours"), std::string::npos);
+  for (const char* none : {"--albedo-from none", "--albedo 0.5"}) {
+    ASSERT_EQ(run("bake " + mesh + " -o " + out + " --order 2 --rays 16 --device pthread -q " +
+                  none).status,
+              0);
+    EXPECT_FALSE(prt::read_bake(out).header.albedo) << none;
+  }
+  const Result both = run("bake " + mesh + " -o " + out + " --albedo 0.5 --albedo-from vertex-colours");
+  EXPECT_EQ(both.status, 1);
+  EXPECT_NE(both.err.find("--albedo: gives the whole mesh one albedo"), std::string::npos) << both.err;
+  const std::string bad = write_file("bright.obj", "v 0 0 0 0.5 0.5 0.5\nv 1 0 0 3 0 0\nv 0 1 0 0 0 0\nf 1 2 3\n");
+  const std::string none_out = (tmp_dir() / "bright.prtb").string();
+  fs::remove(none_out);
+  const Result r2 = run("bake " + bad + " -o " + none_out + " -q");
+  EXPECT_EQ(r2.status, 1);
+  EXPECT_NE(r2.err.find("bright.obj: vertex 1's colour is outside [0, 1]"), std::string::npos) << r2.err;
+  const Result r3 = run("bake " + mesh + " -o " + none_out + " -q --albedo-from texture:" +
+                        (tmp_dir() / "no-such.png").string());
+  EXPECT_EQ(r3.status, 1);
+  EXPECT_NE(r3.err.find("coloured.obj: a texture needs texture coordinates"), std::string::npos) << r3.err;
+  const Result r4 = run("bake " + mesh + " -o " + none_out + " -q --subdivide-to 100");
+  EXPECT_EQ(r4.status, 1);
+  EXPECT_NE(r4.err.find("--subdivide-to: the mesh has a per-vertex albedo"), std::string::npos) << r4.err;
+  EXPECT_FALSE(fs::exists(none_out));
+}
+
 TEST(CliBake, FailedBakeKeepsTheOldFile) {
   const std::string mesh = generated("sphere");
   const std::string out = (tmp_dir() / "keep.prtb").string();
