@@ -625,7 +625,8 @@ const std::vector<float>& BakeRun::times_albedo(const std::vector<float>& t,
   for (std::size_t v = 0; v < V_; ++v)
     for (int c = 0; c < channels; ++c) {
       const float a = work_.albedo[v][c];
-      const std::size_t at = (v * static_cast<std::size_t>(channels) + static_cast<std::size_t>(c)) * per_vertex;
+      const std::size_t at =
+          (v * static_cast<std::size_t>(channels) + static_cast<std::size_t>(c)) * per_vertex;
       for (std::size_t j = 0; j < per_vertex; ++j) out[at + j] = a * t[at + j];
     }
   return out;

@@ -550,8 +550,8 @@ void CompressBench::albedo_fold() {
   for (std::size_t p = 0; p < P; ++p)
     for (std::size_t c = 0; c < FC; ++c)
       for (std::size_t j = 0; j < Dc; ++j)
-        folded[(p * FC + c) * Dc + j] =
-            albedo[p][static_cast<Eigen::Index>(c)] * bake.transfer[p * D + (C == 3 ? c : 0) * Dc + j];
+        folded[(p * FC + c) * Dc + j] = albedo[p][static_cast<Eigen::Index>(c)] *
+                                        bake.transfer[p * D + (C == 3 ? c : 0) * Dc + j];
   cpca::Options co;
   co.clusters = o->main_clusters;
   co.pca = o->main_pca;

@@ -37,14 +37,21 @@ Eigen::Vector3d bilinear(const Image& image, const Eigen::Vector2d& uv) {
          ay * ((1 - ax) * texel(x0, y1) + ax * texel(x1, y1));
 }
 
-// Sub-triangles per side for a triangle covering `texels` texels: at least one sample per 2.
-int grid_size(double texels) {
-  const double m = std::ceil(std::sqrt(std::max(0.0, texels) / 2.0));
+// Sub-triangles per side for a triangle covering `texels` texels: at least one sample per 2,
+// times `thin` (<= 1: the sampling budget's share, sample_texture_over_faces).
+int grid_size(double texels, double thin) {
+  const double m = std::ceil(thin * std::sqrt(std::max(0.0, texels) / 2.0));
   return static_cast<int>(std::clamp(m, 2.0, static_cast<double>(kMaxTextureGrid)));
 }
 
-std::string colour_problem(const std::string& what, std::size_t vertex,
-                           const Eigen::Vector3d& c) {
+// Texture area of the fan triangle (0, i, i + 1) of a face's corner coordinates, in uv units.
+double uv_area(const std::vector<Eigen::Vector2f>& uvs, std::size_t i) {
+  const Eigen::Vector2d e1 = (uvs[i] - uvs[0]).cast<double>(),
+                        e2 = (uvs[i + 1] - uvs[0]).cast<double>();
+  return 0.5 * std::abs(e1.x() * e2.y() - e1.y() * e2.x());
+}
+
+std::string colour_problem(const std::string& what, std::size_t vertex, const Eigen::Vector3d& c) {
   char buf[160];
   std::snprintf(buf, sizeof buf, "vertex %zu's %s (%.6g, %.6g, %.6g)", vertex, what.c_str(), c.x(),
                 c.y(), c.z());
@@ -78,11 +85,10 @@ std::vector<Eigen::Vector3f> decoded_colours(const FileColour& fc, const std::st
     if (!c.allFinite())
       throw InputError(path, colour_problem("colour is not finite", v, fc.vertex_colours[v]));
     if (c.minCoeff() < 0 || c.maxCoeff() > 1)
-      throw InputError(path, colour_problem("colour is outside [0, 1]", v, fc.vertex_colours[v]) +
-                                 (srgb ? std::string()
-                                       : ": float colours are linear reflectances in [0, 1]"));
-    for (int k = 0; k < 3; ++k)
-      out[v][k] = static_cast<float>(srgb ? srgb_to_linear(c[k]) : c[k]);
+      throw InputError(
+          path, colour_problem("colour is outside [0, 1]", v, fc.vertex_colours[v]) +
+                    (srgb ? std::string() : ": float colours are linear reflectances in [0, 1]"));
+    for (int k = 0; k < 3; ++k) out[v][k] = static_cast<float>(srgb ? srgb_to_linear(c[k]) : c[k]);
   }
   *description = "vertex colours (" + type + (srgb ? ", sRGB decoded)" : ", linear)");
   return out;
@@ -154,6 +160,13 @@ std::vector<Eigen::Vector3f> sample_texture_over_faces(
   std::vector<double> weight(positions.size(), 0.0);
   std::size_t outside = 0;
   const double texels_per_uv = static_cast<double>(texture.width) * texture.height;
+  // The samples one sample per 2 texels asks for; beyond kMaxTextureSamples (UVs that map
+  // many triangles over the same texels) every grid is thinned alike.
+  double wanted = 0;
+  for (std::size_t f = 0; f < faces.size(); ++f)
+    for (std::size_t i = 1; i + 1 < faces[f].size() && i + 1 < corner_uvs[f].size(); ++i)
+      wanted += uv_area(corner_uvs[f], i) * texels_per_uv / 2.0;
+  const double thin = wanted > kMaxTextureSamples ? std::sqrt(kMaxTextureSamples / wanted) : 1.0;
   for (std::size_t f = 0; f < faces.size(); ++f) {
     const std::vector<std::int64_t>& face = faces[f];
     PRT_CHECK(corner_uvs[f].size() == face.size() || face.size() < 3);
@@ -169,16 +182,15 @@ std::vector<Eigen::Vector3f> sample_texture_over_faces(
         uv[k] = corner_uvs[f][c[k]].cast<double>();
       }
       const Eigen::Vector3d p0 = positions[v[0]].cast<double>();
-      const double area = 0.5 * (positions[v[1]].cast<double>() - p0)
-                                    .cross(positions[v[2]].cast<double>() - p0)
-                                    .norm();
-      const Eigen::Vector2d e1 = uv[1] - uv[0], e2 = uv[2] - uv[0];
-      const double uv_area = 0.5 * std::abs(e1.x() * e2.y() - e1.y() * e2.x());
-      const int m = grid_size(uv_area * texels_per_uv);
+      const double area =
+          0.5 *
+          (positions[v[1]].cast<double>() - p0).cross(positions[v[2]].cast<double>() - p0).norm();
+      const int m = grid_size(uv_area(corner_uvs[f], i) * texels_per_uv, thin);
       const double w = area / (static_cast<double>(m) * m);
       auto sample = [&](double b1, double b2) {
         const double b[3] = {1 - b1 - b2, b1, b2};
-        const Eigen::Vector3d colour = bilinear(texture, b[0] * uv[0] + b[1] * uv[1] + b[2] * uv[2]);
+        const Eigen::Vector3d colour =
+            bilinear(texture, b[0] * uv[0] + b[1] * uv[1] + b[2] * uv[2]);
         for (int k = 0; k < 3; ++k) {
           sum[v[k]] += w * b[k] * colour;
           weight[v[k]] += w * b[k];

@@ -16,7 +16,8 @@
 // Texture sampling: the texture is decoded to linear first, then for every triangle (each file
 // face fan-split from its first corner) a grid of m^2 equal sub-triangles, m the smallest
 // number >= 2 that gives at least one sample per 2 texels of the triangle's area in the texture
-// (up to kMaxTextureGrid), is sampled at the sub-triangles' centroids with bilinear filtering;
+// (up to kMaxTextureGrid, and within kMaxTextureSamples in all), is sampled at the
+// sub-triangles' centroids with bilinear filtering;
 // each sample adds its colour with weight (area / m^2) x b_i to corner i (b_i its barycentric
 // coordinate), and a vertex's albedo is its weighted mean: the texture averaged over the
 // vertex's one-ring under the hat function of linear interpolation, so that a texture finer than
@@ -44,8 +45,12 @@ struct AlbedoFrom {
 // listing them otherwise (and for an empty FILE).
 AlbedoFrom parse_albedo_from(const std::string& spec);
 
-// Most sub-triangles per side of one triangle's sampling grid (kMaxTextureGrid^2 samples).
+// Most sub-triangles per side of one triangle's sampling grid (kMaxTextureGrid^2 samples), and
+// the most samples one texture gets in all before every grid is thinned alike (never below
+// 2 x 2 a triangle): a bound on the time for texture coordinates that map many triangles onto
+// the same texels.
 inline constexpr int kMaxTextureGrid = 512;
+inline constexpr double kMaxTextureSamples = double(1 << 26);
 
 struct VertexAlbedo {
   std::vector<Eigen::Vector3f> albedo;  // per mesh vertex (loaded.mesh), or empty for none

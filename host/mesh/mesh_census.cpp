@@ -664,8 +664,7 @@ void census_ply(std::string_view text, Census& c, ValidationReport& r) {
         for (int k = 1; k < 3; ++k)
           same = same && e.properties[static_cast<std::size_t>(colour_at[k])].type == t;
         c.colour_type = same ? ply_type_name(t) : "mixed";
-        c.colours.resize(e.count);
-        c.coloured = e.count;
+        c.coloured = e.count;  // one per record walked below (a corrupt count allocates nothing)
       } else {
         colour_at[0] = colour_at[1] = colour_at[2] = -1;
       }
@@ -684,6 +683,7 @@ void census_ply(std::string_view text, Census& c, ValidationReport& r) {
     if (e.properties.empty()) continue;
     for (std::size_t k = 0; k < e.count; ++k) {
       bool finite = true;
+      if (colour_at[0] >= 0) c.colours.emplace_back(Eigen::Vector3d::Constant(-1.0));
       for (const PlyProperty& p : e.properties) {
         // A list is its length, then that many values; a scalar is one value.
         std::optional<double> length = p.is_list ? body.read(p.count_type) : 1.0;
@@ -695,7 +695,7 @@ void census_ply(std::string_view text, Census& c, ValidationReport& r) {
             finite = finite && finite_as_float(*value);
           const int at = static_cast<int>(&p - e.properties.data());
           for (int ch = 0; ok && ch < 3; ++ch)
-            if (colour_at[ch] == at) c.colours[k][ch] = *value;
+            if (colour_at[ch] == at) c.colours.back()[ch] = *value;
         }
         if (!ok) {
           const std::string record = "element '" + e.name + "' record " + std::to_string(k) +

@@ -221,6 +221,55 @@ std::vector<Eigen::Vector3f> read_positions(const tinygltf::Model& model, int in
   return out;
 }
 
+// COLOR_0 of `count` vertices: rgb of float VEC3 / VEC4 or normalized unsigned byte / short.
+std::vector<Eigen::Vector3d> read_colours(const tinygltf::Model& model, int index,
+                                          std::size_t count, const std::string& what) {
+  if (index < 0 || static_cast<std::size_t>(index) >= model.accessors.size())
+    malformed(what + " refers to accessor " + std::to_string(index) + ", which does not exist");
+  const tinygltf::Accessor& a = model.accessors[static_cast<std::size_t>(index)];
+  const int n = a.type == TINYGLTF_TYPE_VEC3 ? 3 : a.type == TINYGLTF_TYPE_VEC4 ? 4 : 0;
+  std::size_t bytes = 0;
+  double scale = 1;
+  if (a.componentType == TINYGLTF_COMPONENT_TYPE_FLOAT && !a.normalized) {
+    bytes = 4;
+  } else if (a.componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE && a.normalized) {
+    bytes = 1;
+    scale = 1.0 / 255.0;
+  } else if (a.componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT && a.normalized) {
+    bytes = 2;
+    scale = 1.0 / 65535.0;
+  }
+  if (n == 0 || bytes == 0)
+    unsupported(what + " (accessor " + std::to_string(index) +
+                ") is not VEC3 or VEC4 of float or normalized unsigned byte or short");
+  const Elements e = elements(model, index, bytes * static_cast<std::size_t>(n), what);
+  if (e.count != count)
+    malformed(what + " has " + std::to_string(e.count) + " entries for " + std::to_string(count) +
+              " vertices");
+  std::vector<Eigen::Vector3d> out(count);
+  for (std::size_t i = 0; i < count; ++i)
+    for (int c = 0; c < 3; ++c) {
+      const unsigned char* p = e.first + i * e.stride + static_cast<std::size_t>(c) * bytes;
+      if (bytes == 4) {
+        float f;
+        std::memcpy(&f, p, 4);
+        out[i][c] = f;
+      } else {
+        out[i][c] = scale * (bytes == 1 ? p[0] : p[0] | (p[1] << 8));
+      }
+    }
+  return out;
+}
+
+// The rgb of a material's baseColorFactor (1 without a material).
+Eigen::Vector3d base_colour_factor(const tinygltf::Model& model, int material) {
+  if (material < 0 || static_cast<std::size_t>(material) >= model.materials.size())
+    return Eigen::Vector3d::Ones();
+  const std::vector<double>& f =
+      model.materials[static_cast<std::size_t>(material)].pbrMetallicRoughness.baseColorFactor;
+  return f.size() >= 3 ? Eigen::Vector3d(f[0], f[1], f[2]) : Eigen::Vector3d::Ones();
+}
+
 std::vector<std::uint64_t> read_indices(const tinygltf::Model& model, int index,
                                         const std::string& what) {
   std::size_t bytes = 0;
@@ -330,7 +379,7 @@ std::string mode_name(int mode) {
   }
 }
 
-PolygonSoup mesh_soup(const tinygltf::Model& model, ValidationReport& r) {
+PolygonSoup mesh_soup(const tinygltf::Model& model, ValidationReport& r, FileColour* colour) {
   if (model.meshes.empty()) refuse("empty", "the file holds no mesh");
   if (model.meshes.size() > 1)
     unsupported("the file holds " + std::to_string(model.meshes.size()) +
@@ -344,6 +393,8 @@ PolygonSoup mesh_soup(const tinygltf::Model& model, ValidationReport& r) {
   };
   std::vector<Pending> pending;
   std::map<int, std::size_t> offset_of;  // POSITION accessor -> first vertex
+  std::vector<Eigen::Vector3d> colours;   // per soup vertex: COLOR_0 x baseColorFactor
+  bool coloured = false;
   for (std::size_t pi = 0; pi < mesh.primitives.size(); ++pi) {
     const tinygltf::Primitive& p = mesh.primitives[pi];
     const std::string name = "primitive " + std::to_string(pi);
@@ -362,6 +413,16 @@ PolygonSoup mesh_soup(const tinygltf::Model& model, ValidationReport& r) {
           read_positions(model, pos->second, name + "'s POSITION");
       soup.positions.insert(soup.positions.end(), v.begin(), v.end());
       count = v.size();
+      const Eigen::Vector3d factor = base_colour_factor(model, p.material);
+      std::vector<Eigen::Vector3d> c(count, factor);
+      coloured = coloured || factor != Eigen::Vector3d::Ones();
+      if (const auto col = p.attributes.find("COLOR_0"); col != p.attributes.end()) {
+        const std::vector<Eigen::Vector3d> v0 =
+            read_colours(model, col->second, count, name + "'s COLOR_0");
+        for (std::size_t i = 0; i < count; ++i) c[i] = c[i].cwiseProduct(v0[i]);
+        coloured = true;
+      }
+      colours.insert(colours.end(), c.begin(), c.end());
     } else {
       count = model.accessors[static_cast<std::size_t>(pos->second)].count;
     }
@@ -420,18 +481,23 @@ PolygonSoup mesh_soup(const tinygltf::Model& model, ValidationReport& r) {
       }
     }
   }
+  if (colour && coloured) {
+    colour->vertex_colours = std::move(colours);
+    colour->coloured = colour->vertex_colours.size();
+    colour->colour_type = "float";  // linear, as the spec defines both
+  }
   return soup;
 }
 
 }  // namespace
 
 PolygonSoup read_gltf_soup(const std::string& path, const std::string& bytes, bool binary,
-                           ValidationReport* issues) {
+                           ValidationReport* issues, FileColour* colour) {
   PRT_CHECK(issues != nullptr);
   try {
     const tinygltf::Model model = parse(path, bytes, binary);
     check_extensions(model);
-    return mesh_soup(model, *issues);
+    return mesh_soup(model, *issues, colour);
   } catch (const Refusal& refusal) {
     issues->add(refusal.code, Severity::Fatal, 1, refusal.message);
     return {};

@@ -10,8 +10,13 @@
 // negative determinant the triangles' winding is reversed so that they keep facing outward
 // (the spec's rule). When no node instances it, or several do, the mesh's own coordinates are
 // used (several: warning "instanced-mesh"). Scenes are not walked: any number of scenes is
-// accepted. Normals, texture coordinates, materials, skins, morph targets and images are
-// ignored (images are never decoded).
+// accepted. Normals, texture coordinates, skins, morph targets and images are ignored (images
+// are never decoded: a baseColorTexture is not read). Colour, when a primitive has a COLOR_0
+// attribute or a material whose baseColorFactor is not 1: per vertex COLOR_0 (float VEC3 or
+// VEC4, or normalized unsigned byte or short; alpha ignored) times the rgb of its primitive's
+// baseColorFactor, both linear as the spec says (so reported as "float": linear), 1 where absent.
+// A COLOR_0 of another type is "unsupported-feature", one of another count than POSITION
+// "malformed".
 //
 // Refused (fatal issue "unsupported-feature", the message naming the feature): Draco
 // (KHR_draco_mesh_compression) or meshopt (EXT_meshopt_compression) compression, any other
@@ -25,6 +30,7 @@
 // "unreadable": an external buffer that cannot be read (tinygltf's message names it).
 // Out-of-range indices stay out of range in the soup (validation reports them).
 #pragma once
+#include "host/mesh/file_colour.h"
 #include "host/mesh/mesh_validate.h"
 
 #include <string>
@@ -33,8 +39,9 @@ namespace prt {
 
 // The soup of the glTF file `path` whose content is `bytes` (`binary`: a .glb). External buffers
 // are resolved against path's directory. File-level problems are added to *issues as above;
-// the soup is empty when one is fatal. Never throws for bad input.
+// the soup is empty when one is fatal. Never throws for bad input. `colour`, when given,
+// receives the vertex colours above (empty without any).
 PolygonSoup read_gltf_soup(const std::string& path, const std::string& bytes, bool binary,
-                           ValidationReport* issues);
+                           ValidationReport* issues, FileColour* colour = nullptr);
 
 }  // namespace prt

@@ -337,7 +337,7 @@ PolygonSoup read_polygon_soup(const std::string& path, ValidationReport* file_is
     return {};
   }
   if (gltf_format(ext)) {  // tinygltf reports what it reads; no census (host/mesh/mesh_gltf.h)
-    PolygonSoup soup = read_gltf_soup(path, *data, ext == "glb", &r);
+    PolygonSoup soup = read_gltf_soup(path, *data, ext == "glb", &r, colour_out);
     r.vertices = soup.positions.size();
     r.faces = soup.faces.size();
     return soup;

@@ -515,8 +515,7 @@ TEST(CliSubsurface, MediumScaleFarFromTheMeshIsToldAndAutoBakesLambert) {
   const std::string base = "bake " + mesh + " -o " + out + " --device pthread --quiet ";
   Result r = run(base + "--material subsurface:1e6,1e4,1.3 --order 2 --rays 16");
   ASSERT_EQ(r.status, 0) << r.err;
-  EXPECT_NE(r.err.find("warning: --material: the medium's light leaves within"),
-            std::string::npos)
+  EXPECT_NE(r.err.find("warning: --material: the medium's light leaves within"), std::string::npos)
       << r.err;
   r = run(base + "--material subsurface:0.01,0.001,1.3 --order 2 --rays 16");
   ASSERT_EQ(r.status, 0) << r.err;
@@ -563,27 +562,34 @@ TEST(CliBake, AlbedoFromTheFilesColours) {
   EXPECT_EQ(f.mesh.albedo[3], Eigen::Vector3f(0.5f, 0.25f, 0.125f));
   EXPECT_NE(f.header.options_json.find("\"albedo_from\":\"vertex colours"), std::string::npos);
   for (const char* none : {"--albedo-from none", "--albedo 0.5"}) {
-    ASSERT_EQ(run("bake " + mesh + " -o " + out + " --order 2 --rays 16 --device pthread -q " +
-                  none).status,
-              0);
+    ASSERT_EQ(
+        run("bake " + mesh + " -o " + out + " --order 2 --rays 16 --device pthread -q " + none)
+            .status,
+        0);
     EXPECT_FALSE(prt::read_bake(out).header.albedo) << none;
   }
-  const Result both = run("bake " + mesh + " -o " + out + " --albedo 0.5 --albedo-from vertex-colours");
+  const Result both =
+      run("bake " + mesh + " -o " + out + " --albedo 0.5 --albedo-from vertex-colours");
   EXPECT_EQ(both.status, 1);
-  EXPECT_NE(both.err.find("--albedo: gives the whole mesh one albedo"), std::string::npos) << both.err;
-  const std::string bad = write_file("bright.obj", "v 0 0 0 0.5 0.5 0.5\nv 1 0 0 3 0 0\nv 0 1 0 0 0 0\nf 1 2 3\n");
+  EXPECT_NE(both.err.find("--albedo: gives the whole mesh one albedo"), std::string::npos)
+      << both.err;
+  const std::string bad =
+      write_file("bright.obj", "v 0 0 0 0.5 0.5 0.5\nv 1 0 0 3 0 0\nv 0 1 0 0 0 0\nf 1 2 3\n");
   const std::string none_out = (tmp_dir() / "bright.prtb").string();
   fs::remove(none_out);
   const Result r2 = run("bake " + bad + " -o " + none_out + " -q");
   EXPECT_EQ(r2.status, 1);
-  EXPECT_NE(r2.err.find("bright.obj: vertex 1's colour is outside [0, 1]"), std::string::npos) << r2.err;
-  const Result r3 = run("bake " + mesh + " -o " + none_out + " -q --albedo-from texture:" +
-                        (tmp_dir() / "no-such.png").string());
+  EXPECT_NE(r2.err.find("bright.obj: vertex 1's colour is outside [0, 1]"), std::string::npos)
+      << r2.err;
+  const Result r3 = run("bake " + mesh + " -o " + none_out +
+                        " -q --albedo-from texture:" + (tmp_dir() / "no-such.png").string());
   EXPECT_EQ(r3.status, 1);
-  EXPECT_NE(r3.err.find("coloured.obj: a texture needs texture coordinates"), std::string::npos) << r3.err;
+  EXPECT_NE(r3.err.find("coloured.obj: a texture needs texture coordinates"), std::string::npos)
+      << r3.err;
   const Result r4 = run("bake " + mesh + " -o " + none_out + " -q --subdivide-to 100");
   EXPECT_EQ(r4.status, 1);
-  EXPECT_NE(r4.err.find("--subdivide-to: the mesh has a per-vertex albedo"), std::string::npos) << r4.err;
+  EXPECT_NE(r4.err.find("--subdivide-to: the mesh has a per-vertex albedo"), std::string::npos)
+      << r4.err;
   EXPECT_FALSE(fs::exists(none_out));
 }
 

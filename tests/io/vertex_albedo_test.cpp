@@ -68,7 +68,8 @@ std::string binary_ply_with_nan_colour() {
 }
 
 TEST_F(VertexAlbedoTest, PlyUcharColoursAreSrgbDecoded) {
-  const std::string mesh = write("c.ply", ply("uchar", "0 0 0 255 128 0\n1 0 0 10 20 30\n0 1 0 1 2 3\n"));
+  const std::string mesh =
+      write("c.ply", ply("uchar", "0 0 0 255 128 0\n1 0 0 10 20 30\n0 1 0 1 2 3\n"));
   const VertexAlbedo a = albedo_of(mesh, "auto");
   ASSERT_EQ(a.albedo.size(), 3u);
   EXPECT_EQ(a.albedo[0].x(), 1.0f);
@@ -79,12 +80,14 @@ TEST_F(VertexAlbedoTest, PlyUcharColoursAreSrgbDecoded) {
 }
 
 TEST_F(VertexAlbedoTest, PlyAndObjFloatColoursAreLinear) {
-  const std::string p = write("f.ply", ply("float", "0 0 0 0.5 0.25 0.125\n1 0 0 0.2 0.3 0.4\n0 1 0 1 0 1\n"));
+  const std::string p =
+      write("f.ply", ply("float", "0 0 0 0.5 0.25 0.125\n1 0 0 0.2 0.3 0.4\n0 1 0 1 0 1\n"));
   const VertexAlbedo a = albedo_of(p, "vertex-colours");
   ASSERT_EQ(a.albedo.size(), 3u);
   EXPECT_EQ(a.albedo[0], Eigen::Vector3f(0.5f, 0.25f, 0.125f));
   EXPECT_EQ(a.albedo[1], Eigen::Vector3f(0.2f, 0.3f, 0.4f));
-  const std::string o = write("f.obj", "v 0 0 0 0.5 0.25 0.125\nv 1 0 0 0.2 0.3 0.4\nv 0 1 0 1 0 1\nf 1 2 3\n");
+  const std::string o =
+      write("f.obj", "v 0 0 0 0.5 0.25 0.125\nv 1 0 0 0.2 0.3 0.4\nv 0 1 0 1 0 1\nf 1 2 3\n");
   const VertexAlbedo b = albedo_of(o, "auto");
   ASSERT_EQ(b.albedo.size(), 3u);
   EXPECT_EQ(b.albedo[1], Eigen::Vector3f(0.2f, 0.3f, 0.4f));
@@ -111,7 +114,9 @@ TEST_F(VertexAlbedoTest, NoneAndAutoWithoutColourGiveNoAlbedo) {
 }
 
 TEST_F(VertexAlbedoTest, ConstantTextureSamplesToTheConstant) {
-  write_exr(path("k.exr"), test::image_of(16, 8, [](int, int, int c) { return 0.25f * static_cast<float>(c + 1); }));
+  write_exr(path("k.exr"), test::image_of(16, 8, [](int, int, int c) {
+              return 0.25f * static_cast<float>(c + 1);
+            }));
   const std::string o = square_obj("s.obj", -0.5f, 2.0f);  // wrapping too
   const VertexAlbedo a = albedo_of(o, "texture:" + path("k.exr"));
   ASSERT_EQ(a.albedo.size(), 4u);
@@ -138,8 +143,9 @@ TEST_F(VertexAlbedoTest, TextureFinerThanTheMeshIsAveragedNotPointSampled) {
   // middle, where a point sample would read 1. The one-ring mean is the checker's mean, 1/2
   // (to the grid's sampling noise).
   constexpr float kMeanTolerance = 0.05f;
-  write_exr(path("c.exr"),
-            test::image_of(64, 64, [](int x, int y, int) { return ((x / 4 + y / 4) % 2) != 0 ? 0.0f : 1.0f; }));
+  write_exr(path("c.exr"), test::image_of(64, 64, [](int x, int y, int) {
+              return ((x / 4 + y / 4) % 2) != 0 ? 0.0f : 1.0f;
+            }));
   const float u0 = 2.0f / 64, u1 = 1.0f - 6.0f / 64;  // white texel centres
   const VertexAlbedo a = albedo_of(square_obj("s.obj", u0, u1), "texture:" + path("c.exr"));
   ASSERT_EQ(a.albedo.size(), 4u);
@@ -169,8 +175,10 @@ TEST_F(VertexAlbedoTest, BadInputNamesTheFile) {
                            "not a PNG, JPEG or OpenEXR");
   const std::string partial = write("p.obj", "v 0 0 0 0.1 0.1 0.1\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
   test::expect_input_error([&] { albedo_of(partial, "auto"); }, partial, "1 of the file's 3");
-  const std::string range = write("r.obj", "v 0 0 0 0.1 0.1 0.1\nv 1 0 0 2 0 0\nv 0 1 0 0 0 0\nf 1 2 3\n");
-  test::expect_input_error([&] { albedo_of(range, "auto"); }, range, "vertex 1's colour is outside");
+  const std::string range =
+      write("r.obj", "v 0 0 0 0.1 0.1 0.1\nv 1 0 0 2 0 0\nv 0 1 0 0 0 0\nf 1 2 3\n");
+  test::expect_input_error([&] { albedo_of(range, "auto"); }, range,
+                           "vertex 1's colour is outside");
   const std::string nan = write("n.ply", binary_ply_with_nan_colour());
   test::expect_input_error([&] { albedo_of(nan, "auto"); }, nan, "vertex 0's colour is not finite");
   const std::string ints = write("i.ply", ply("int", "0 0 0 1 0 0\n1 0 0 0 0 0\n0 1 0 0 0 0\n"));

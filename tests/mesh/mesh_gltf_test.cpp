@@ -136,6 +136,32 @@ TEST_F(GltfTest, GlbTetrahedronLoads) {
   EXPECT_EQ(m.report.faces, 4u);
 }
 
+// Colour: COLOR_0 (here normalized unsigned bytes) times the material's baseColorFactor, both
+// linear; without either, none; a COLOR_0 of another type is refused.
+TEST_F(GltfTest, VertexColoursAreColour0TimesTheBaseColourFactor) {
+  EXPECT_TRUE(load_mesh(write_glb(tetrahedron())).colour.vertex_colours.empty());
+  Gltf g = tetrahedron();
+  const std::uint8_t rgba[4][4] = {{255, 0, 0, 255}, {0, 255, 0, 255}, {0, 0, 255, 255},
+                                   {51, 102, 255, 0}};
+  put(g.bin, &rgba[0][0], 16);
+  g.doc["buffers"][0]["byteLength"] = 88;
+  g.doc["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", 72}, {"byteLength", 16}});
+  g.doc["accessors"].push_back(
+      {{"bufferView", 2}, {"componentType", 5121}, {"normalized", true}, {"count", 4}, {"type", "VEC4"}});
+  g.doc["meshes"][0]["primitives"][0]["attributes"]["COLOR_0"] = 2;
+  g.doc["meshes"][0]["primitives"][0]["material"] = 0;
+  g.doc["materials"] = {{{"pbrMetallicRoughness", {{"baseColorFactor", {0.5, 1.0, 0.25, 1.0}}}}}};
+  const LoadedMesh m = load_mesh(write_glb(g));
+  ASSERT_EQ(m.colour.vertex_colours.size(), 4u);
+  EXPECT_EQ(m.colour.coloured, 4u);
+  EXPECT_EQ(m.colour.colour_type, "float");
+  EXPECT_EQ(m.colour.vertex_colours[0], Eigen::Vector3d(0.5, 0, 0));
+  constexpr double kByteScaling = 1e-15;  // b x (1 / 255.0) against the decimal
+  EXPECT_LT((m.colour.vertex_colours[3] - Eigen::Vector3d(0.5 * 0.2, 0.4, 0.25)).norm(), kByteScaling);
+  g.doc["accessors"][2]["normalized"] = false;
+  expect_refused(write_glb(g, "bad.glb"), "unsupported-feature", "COLOR_0");
+}
+
 TEST_F(GltfTest, GltfWithExternalBufferLoadsAndExtensionIsCaseInsensitive) {
   expect_tetrahedron(load_mesh(write_gltf(tetrahedron())));
   Gltf g = tetrahedron();

@@ -81,7 +81,8 @@ CpcaFile make_file(const Spec& s, unsigned seed) {
   if (s.vertex_albedo) {
     std::mt19937 rng(seed + 1000);
     std::uniform_real_distribution<float> u(0.0f, 1.0f);
-    for (std::uint32_t v = 0; v < s.vertices; ++v) bake.mesh.albedo.emplace_back(u(rng), u(rng), u(rng));
+    for (std::uint32_t v = 0; v < s.vertices; ++v)
+      bake.mesh.albedo.emplace_back(u(rng), u(rng), u(rng));
     bake.header.albedo = true;
   }
   prt::cpca::Options o;
@@ -186,8 +187,9 @@ void reference_radiance(const CpcaFile& file, const prt::render::ClusterConstant
         sum += y[r] * ep;
         bound += std::abs(y[r]) * eb;
       }
-      const double albedo = (is_incident ? lobe->albedo[c] : 1.0) *
-                            (file.mesh.has_albedo() ? file.mesh.albedo[p][static_cast<int>(c)] : 1.0);
+      const double albedo =
+          (is_incident ? lobe->albedo[c] : 1.0) *
+          (file.mesh.has_albedo() ? file.mesh.albedo[p][static_cast<int>(c)] : 1.0);
       (*rgb)[p * 3 + c] = albedo * sum;
       (*scale)[p * 3 + c] = albedo * bound;
     }
@@ -459,7 +461,8 @@ TEST(GlRenderer, GpuMatchesLibraryShading) {
 // The vertex's own albedo alpha_p (CpcaHeader::albedo) multiplies the radiance in every kind.
 TEST(GlRenderer, VertexAlbedoMatchesCpuInEveryKind) {
   prt::gl::Context context;
-  for (const TransferKind kind : {TransferKind::Diffuse, TransferKind::Exit, TransferKind::Incident}) {
+  for (const TransferKind kind :
+       {TransferKind::Diffuse, TransferKind::Exit, TransferKind::Incident}) {
     Spec s;
     s.kind = kind;
     s.channels = kind == TransferKind::Exit ? 3 : 1;
