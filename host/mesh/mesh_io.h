@@ -21,6 +21,7 @@
 // Thread safety: OpenMesh's IO manager and log streams are process-wide; calls into this file
 // are serialised by a mutex, so they are safe but not parallel.
 #pragma once
+#include "host/mesh/file_colour.h"
 #include "host/mesh/mesh.h"
 #include "host/mesh/mesh_validate.h"
 
@@ -38,6 +39,7 @@ struct LoadedMesh {
   // in STL, whose corners OpenMesh's reader merges by position before this map is made (the
   // file's "vertices" are then the distinct positions).
   std::vector<std::int64_t> index_map;
+  FileColour colour;  // the file's colours and texture coordinates, in file numbering
 };
 
 // Reads, validates and builds a mesh. The format comes from the extension (case-insensitive):
@@ -61,7 +63,10 @@ ValidationReport check_mesh_file(const std::string& path);
 // reader-mismatch) in *file_issues. Faces OpenMesh's reader drops without a trace (fewer than 3
 // distinct vertices) are appended as empty faces so that validation counts them as degenerate.
 // The soup is empty when a file-level issue is fatal.
-PolygonSoup read_polygon_soup(const std::string& path, ValidationReport* file_issues);
+// `colour`, when given, receives the file's colours and texture coordinates (empty for a file
+// without them, or when the soup is empty).
+PolygonSoup read_polygon_soup(const std::string& path, ValidationReport* file_issues,
+                              FileColour* colour = nullptr);
 
 // The bytes of `mesh` in the format of `path`'s extension, through OpenMesh's writers: .obj and
 // .off as text with 9 significant digits (float round-trips exactly), .ply and .stl binary.

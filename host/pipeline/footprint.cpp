@@ -18,17 +18,20 @@ std::uint64_t mesh_bytes(std::uint64_t vertices, std::uint64_t triangles) {
 
 }  // namespace
 
-Footprint bake_footprint(std::size_t vertices, std::size_t triangles, const BakeOptions& o) {
-  const std::uint64_t V = vertices, T = triangles;
-  std::uint64_t per_vertex = bake_transfer_bytes_per_vertex(o);
-  if (o.material.medium) per_vertex = per_vertex / bake_channels(o) * 3;
+Footprint bake_footprint(const Mesh& mesh, const BakeOptions& o) {
+  const std::uint64_t V = mesh.positions.size(), T = mesh.triangles.size();
+  const int channels = bake_channels(o, mesh);
+  std::uint64_t per_vertex = bake_transfer_bytes_per_vertex(o, mesh);
+  if (o.material.medium) per_vertex = per_vertex / static_cast<std::uint64_t>(channels) * 3;
   const std::uint64_t transfer = per_vertex * V;
+  const std::uint64_t albedo = mesh.has_albedo() ? 12 * V : 0;
   Footprint f;
-  f.output_bytes = kHeaderBytes + mesh_bytes(V, T) + transfer;
-  const std::uint64_t arrays = o.bounces == 0 ? 1 : o.bounces <= 2 ? 2 : 3;
-  std::uint64_t peak = kBakeFixedBytes + mesh_bytes(V, T) + kBakeBytesPerVertex * V +
+  f.output_bytes = kHeaderBytes + mesh_bytes(V, T) + albedo + transfer;
+  std::uint64_t arrays = o.bounces == 0 ? 1 : o.bounces <= 2 ? 2 : 3;
+  if (mesh.has_albedo() && o.bounces > 0) ++arrays;
+  std::uint64_t peak = kBakeFixedBytes + mesh_bytes(V, T) + albedo + kBakeBytesPerVertex * V +
                        kBakeBytesPerTriangle * T + arrays * transfer;
-  if (bake_channels(o) == 3) peak += transfer / 3;  // the one-channel direct term
+  if (channels == 3) peak += transfer / 3;  // the one-channel direct term
   if (o.bounces > 0) peak += kBounceBytesPerTriangle * T;
   f.peak_bytes = peak;
   return f;

@@ -39,9 +39,10 @@ inline constexpr std::uint64_t kBakeBytesPerTriangle = 92;
 // Per triangle added by bounce passes (face normals 12, the flat index table 12).
 inline constexpr std::uint64_t kBounceBytesPerTriangle = 24;
 
-// The .prtb's size and the bake's peak for a mesh of `vertices` and `triangles` baked with
-// `options` (validated by the caller). A subsurface material counts three channels.
-Footprint bake_footprint(std::size_t vertices, std::size_t triangles, const BakeOptions& options);
+// The .prtb's size and the bake's peak for `mesh` baked with `options` (validated by the
+// caller). A subsurface material counts three channels; a per-vertex albedo with bounces one
+// more transfer array (the bounces' albedo-scaled source) and its 12 bytes per vertex.
+Footprint bake_footprint(const Mesh& mesh, const BakeOptions& options);
 
 // The .cpca's size and the compression's peak for a .prtb of `prtb_bytes` holding `header`
 // (its vertices, channels, rows and columns), compressed with `options` into a file that also

@@ -49,12 +49,12 @@ TEST_F(FootprintTest, OutputBytesCoverTheWrittenBakeAndCompression) {
                                options(prt::TransferKind::Exit, 3, 0)}) {
     const prt::BakeFile baked = prt::bake(mesh, o);
     EXPECT_EQ(baked.transfer.size() * sizeof(float),
-              prt::bake_transfer_bytes_per_vertex(o) * mesh.positions.size());
-    EXPECT_EQ(baked.header.channels, static_cast<std::uint32_t>(prt::bake_channels(o)));
+              prt::bake_transfer_bytes_per_vertex(o, mesh) * mesh.positions.size());
+    EXPECT_EQ(baked.header.channels, static_cast<std::uint32_t>(prt::bake_channels(o, mesh)));
     const std::string prtb = path("b.prtb");
     prt::write_bake(prtb, baked);
     const std::uint64_t prtb_bytes = std::filesystem::file_size(prtb);
-    const Footprint f = prt::bake_footprint(mesh.positions.size(), mesh.triangles.size(), o);
+    const Footprint f = prt::bake_footprint(mesh, o);
     EXPECT_GE(f.output_bytes, prtb_bytes);
     EXPECT_LE(f.output_bytes, prtb_bytes + kHeaderSlack);
     EXPECT_GT(f.peak_bytes, prt::kBakeFixedBytes + f.output_bytes - kHeaderSlack);
@@ -76,12 +76,15 @@ TEST_F(FootprintTest, OutputBytesCoverTheWrittenBakeAndCompression) {
 }
 
 TEST(Footprint, PeakGrowsWithTheArraysBouncesHold) {
-  const std::size_t V = 100000, T = 200000;
+  prt::Mesh mesh;
+  mesh.positions.resize(100000);
+  mesh.triangles.resize(200000);
+  const std::uint64_t V = mesh.positions.size(), T = mesh.triangles.size();
   const auto peak = [&](int bounces) {
-    return prt::bake_footprint(V, T, options(prt::TransferKind::Exit, 5, bounces)).peak_bytes;
+    return prt::bake_footprint(mesh, options(prt::TransferKind::Exit, 5, bounces)).peak_bytes;
   };
   const std::uint64_t transfer =
-      V * prt::bake_transfer_bytes_per_vertex(options(prt::TransferKind::Exit, 5, 0));
+      V * prt::bake_transfer_bytes_per_vertex(options(prt::TransferKind::Exit, 5, 0), mesh);
   // One array without bounces, two with one or two bounces, three with more (bake.h, memory).
   EXPECT_EQ(peak(1) - peak(0), transfer + prt::kBounceBytesPerTriangle * T);
   EXPECT_EQ(peak(2), peak(1));
