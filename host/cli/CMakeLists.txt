@@ -11,6 +11,7 @@ add_executable(prt
   cmd_export.cpp
   cmd_bench.cpp
   cmd_bench_subsurface.cpp
+  cmd_bench_cpca_search.cpp
   cmd_compress.cpp
   cmd_render.cpp
   render_options.cpp

@@ -78,6 +78,7 @@ void register_bench(CLI::App& app) {
   register_bench_render(*bench);
   register_bench_tradeoff(*bench);
   register_bench_subsurface(*bench);
+  register_bench_cpca_search(*bench);
   bench->require_subcommand(1);
   auto* cmd = bench->add_subcommand(
       "bake", "Bake time, rays/s and peak memory against a bare Embree loop on the same rays");

@@ -57,6 +57,7 @@ nlohmann::json options_json(const cpca::Options& o) {
           {"pca", o.pca},
           {"pca_max", o.pca_max},
           {"method", cpca::to_string(o.method)},
+          {"search", cpca::to_string(o.search)},
           {"adaptive", o.adaptive},
           {"target_error", o.target_error},
           {"max_iterations", o.max_iterations},
@@ -141,11 +142,21 @@ std::size_t resolve_per_draw(std::size_t per_draw, const cpca::Options& co,
 
 }  // namespace
 
+void add_cpca_pass_options(CLI::App* cmd, cpca::Options& o) {
+  cmd->add_option("--max-iterations", o.max_iterations, "Cap on iterative reassignment passes")
+      ->capture_default_str();
+  cmd->add_option("--lloyd-iterations", o.lloyd_iterations, "Lloyd passes after each LBG split")
+      ->capture_default_str();
+  cmd->add_option("--seed", o.seed, "Seed of the cluster splits")->capture_default_str();
+  cmd->add_option("--threads", o.threads, "Worker threads (0: one per core)")
+      ->capture_default_str();
+}
+
 void register_compress(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "compress", "Compress a bake's transfer with clustered PCA (VQ, static or iterative)");
   struct Opts {
-    std::string in, out, method = "iterative";
+    std::string in, out, method = "iterative", search = "full";
     cpca::Options cpca;
     bool json = false, quiet = false, keep_reference = false;
     double coherence = 0;
@@ -167,6 +178,12 @@ void register_compress(CLI::App& app) {
                   "(reassign by reconstruction error until the error stops falling)")
       ->check(CLI::IsMember({"vq", "static", "iterative"}))
       ->capture_default_str();
+  cmd->add_option("--search", o->search,
+                  "How the iterative reassignment finds each vertex's cluster: full (score "
+                  "every cluster) or candidates (score only the clusters a lower bound cannot "
+                  "rule out; the same model byte for byte, docs/scale.md)")
+      ->check(CLI::IsMember({"full", "candidates"}))
+      ->capture_default_str();
   cmd->add_flag("--adaptive", o->cpca.adaptive,
                 "Per-cluster n': give vectors where they reduce the error most, under the "
                 "--pca average budget (or until --target-error)");
@@ -174,15 +191,7 @@ void register_compress(CLI::App& app) {
                   "With --adaptive: stop adding vectors once the relative squared error "
                   "(error / |data|^2) is at most this (0: use the whole budget)")
       ->capture_default_str();
-  cmd->add_option("--max-iterations", o->cpca.max_iterations,
-                  "Cap on iterative reassignment passes")
-      ->capture_default_str();
-  cmd->add_option("--lloyd-iterations", o->cpca.lloyd_iterations,
-                  "Lloyd passes after each LBG split")
-      ->capture_default_str();
-  cmd->add_option("--seed", o->cpca.seed, "Seed of the cluster splits")->capture_default_str();
-  cmd->add_option("--threads", o->cpca.threads, "Worker threads (0: one per core)")
-      ->capture_default_str();
+  add_cpca_pass_options(cmd, o->cpca);
   cmd->add_flag("--keep-uncompressed", o->keep_reference,
                 "Store the uncompressed transfer too (the viewer's ground-truth mode)");
   cmd->add_option("--coherence", o->coherence,
@@ -199,6 +208,7 @@ void register_compress(CLI::App& app) {
   cmd->callback([o] {
     cpca::Options co = o->cpca;
     co.method = cpca::parse_method(o->method);
+    co.search = cpca::parse_search(o->search);
     if (co.method == cpca::Method::Vq) co.pca = 0;
     cpca::validate_options(co);  // before reading anything
     if (!std::isfinite(o->coherence) || o->coherence < 0)
@@ -279,6 +289,9 @@ void register_compress(CLI::App& app) {
                           {"compression_ratio", ratio},
                           {"seconds", r.stats.seconds},
                           {"iterations", r.stats.iterations},
+                          {"lbg_seconds", r.stats.lbg_seconds},
+                          {"iterate_seconds", r.stats.iterate_seconds},
+                          {"scored_fraction", r.stats.scored_fraction},
                           {"peak_memory_bytes", peak_rss_bytes()},
                           {"input_transfer_bytes", bake.transfer.size() * sizeof(float)},
                           {"coherence",

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "host/core/error.h"
+#include "host/cpca/cpca.h"
 
 namespace prt::cli {
 
@@ -34,6 +35,11 @@ void register_bench_render(CLI::App& bench);
 void register_bench_tradeoff(CLI::App& bench);
 // prt bench subsurface (host/cli/cmd_bench_subsurface.cpp), registered under `bench`.
 void register_bench_subsurface(CLI::App& bench);
+// prt bench cpca-search (host/cli/cmd_bench_cpca_search.cpp), registered under `bench`.
+void register_bench_cpca_search(CLI::App& bench);
+// The CPCA options prt compress and prt bench cpca-search share (defined in cmd_compress.cpp):
+// --max-iterations, --lloyd-iterations, --seed, --threads.
+void add_cpca_pass_options(CLI::App* cmd, cpca::Options& o);
 
 // Prints a JSON document to stdout (two-space indent, trailing newline).
 void print_json(const nlohmann::json& j);

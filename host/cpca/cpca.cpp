@@ -7,6 +7,20 @@
 // Determinism: every parallel loop splits its work into tasks fixed by the data (point chunks,
 // clusters), each task writes only its own outputs, and sums over tasks are taken in task order
 // afterwards. Nothing depends on the number of threads or on which thread runs a task.
+//
+// Towards a distributed CPCA (ranks each holding a block of points, statistics reduced with
+// MPI_Allreduce), not built: a reduction reproduces these sums bit for bit only if each is
+// formed in the same order whatever the rank count. Today a cluster's mean (cluster_mean,
+// fit_means) and energy are double sums over its members in ascending point order, i.e. one
+// sequential sum; to reduce them exactly, each would become a sum of per-block partial sums
+// over fixed blocks of points (a size fixed by the data, not by the rank count, e.g. 4096
+// points), the partials added in block order on every rank (an Allgather of partials, not
+// MPI_SUM, whose order is unspecified). That changes every model's rounding, so it waits for
+// the distributed version. The assignment needs no reduction (each point's choice is its own;
+// the candidate search's bound needs only the model, which every rank holds). The PCA of a
+// cluster with fewer members than dimensions uses the m x m Gram matrix of its gathered
+// members, which is not a sum over points: a distributed version would send each cluster's
+// members to one rank (an all-to-all by cluster) or reduce the D x D scatter instead.
 #include "host/cpca/cpca.h"
 
 #include <algorithm>
@@ -22,21 +36,27 @@
 #include "host/core/error.h"
 #include "host/core/parallel.h"
 #include "host/core/random.h"
+#include "host/cpca/cpca_bound.h"
 #include "host/cpca/cpca_eigen.h"
 #include "host/cpca/cpca_gemm.h"
 
 namespace prt::cpca {
 namespace {
 
+using detail::bound_features;
+using detail::bound_terms;
 using detail::GemmRows;
 using detail::gram;
 using detail::Index;
 using detail::make_rows;
 using detail::multiply;
+using detail::multiply_rows;
 using detail::orthonormal_basis;
 using detail::padded_cols;
+using detail::pair_terms;
 using detail::RowMatD;
 using detail::RowMatF;
+using detail::score_lower_bound;
 using detail::simd_kernel;
 using detail::SimdKernel;
 using detail::top_eigen;
@@ -52,6 +72,22 @@ constexpr std::size_t kAssignChunk = 264;
 // a full pass's GEMM work: gathering and packing the points scored in full, and the second
 // GEMM, cost a little beyond their share of the products.
 constexpr double kIncrementalWork = 0.85;
+
+// Members of one cluster scored together in the candidate search, against every group of
+// clusters that holds a candidate of one of them: a whole number of panels of both kernels
+// (12 and 6 points). Larger blocks touch more groups per point.
+constexpr std::size_t kCandidateBlock = 12;
+
+// The rounding allowance of the candidate search's bound, relative to (|X| + |c_a| + |c_k|)^2:
+// a float dot product of length D is within D 2^-24 |x||y| of its value; each score combines
+// 2 + 2 sqrt(n) of them and each pair term up to (n + 2)^2, and q_ak is a float dot product of
+// depth L = bound_terms(n) over terms of that size; doubled for safety. (The own cluster's
+// score is estimated in double from f's float weights, well inside this.)
+double candidate_tolerance(int n, std::size_t dims) {
+  const double u = std::ldexp(1.0, -24);
+  const double terms = 2.0 + 2.0 * std::sqrt(static_cast<double>(n)) + (n + 2.0) * (n + 2.0);
+  return 2.0 * u * (static_cast<double>(dims) * terms + static_cast<double>(bound_terms(n)));
+}
 
 // Rows gathered at once when a cluster is processed in pieces (projection, covariance, split):
 // 512 x D doubles is 2.5 MB at D = 625; large enough for Eigen's GEMM to run at full speed.
@@ -100,10 +136,15 @@ struct Data {
   // Per-worker buffers of the assignment, kept across passes (fresh multi-megabyte buffers
   // cost a page fault per 4 KB on every pass).
   struct Scratch {
-    std::vector<float> scores, rows;
+    std::vector<float> scores, rows, h, own, sub, points;
+    std::vector<double> theta, estimate, best_score;
+    std::vector<std::uint32_t> list, key, sorted, best_id;
+    std::vector<std::size_t> start;
     GemmRows packed;
   };
   mutable std::vector<Scratch> scratch;
+  // Scores the assignment steps computed, and those a full search would have (Stats).
+  mutable double scored = 0, full_scores = 0;
   const float* row(std::size_t p) const { return x + p * dims; }
 };
 
@@ -120,6 +161,9 @@ struct Fit {
   std::vector<double> energy;         // K: sum_p |x_p - x_0|^2 (the error with no vectors)
   std::vector<float> weights;         // P x stride
   std::vector<double> error;          // K: squared error with count[k] vectors
+  // The clusters in LBG's split-tree order (a child after its parent), which the candidate
+  // search groups by; any permutation is correct, and a wrong-sized one counts as the identity.
+  std::vector<std::uint32_t> layout;
 
   void resize_clusters(std::size_t k, std::size_t dims) {
     clusters = k;
@@ -252,9 +296,10 @@ class Scorer {
   // Scores against the clusters of f with n vectors each. With a cache that describes f's
   // cluster ids, only the clusters flagged changed are scored for most points.
   Scorer(const Data& d, const Fit& f, int n, const ScoreCache* cache = nullptr)
-      : d_(d), clusters_(f.clusters), n_(n), per_(static_cast<std::size_t>(n) + 1) {
+      : d_(d), f_(f), clusters_(f.clusters), n_(n), per_(static_cast<std::size_t>(n) + 1) {
     const std::size_t D = d.dims;
-    std::vector<float> rows(clusters_ * per_ * D, 0.0f);
+    std::vector<float>& rows = plain_;
+    rows.assign(clusters_ * per_ * D, 0.0f);
     cc_.assign(clusters_, 0.0);
     cb_.assign(clusters_ * static_cast<std::size_t>(n), 0.0);
     for (std::size_t k = 0; k < clusters_; ++k) {
@@ -393,6 +438,184 @@ class Scorer {
     }
   }
 
+  // The assignment assign() makes, scoring each point only against its own cluster (its
+  // current one, c(p) in f) and the clusters the bound of cpca_bound.h cannot exclude. A
+  // cluster k is skipped only when its lower bound exceeds the point's score in its own
+  // cluster by more than the rounding allowance, so k can neither beat nor tie the best. Each
+  // score computed is the same GEMM element and combination as in assign(), so best and error
+  // are the same bit for bit (with the SIMD kernels; Eigen's GEMM may block sums differently).
+  // mem: f's members. Adds to *scored the (point, cluster) scores computed.
+  //
+  // Per cluster a (one task): the pair terms theta_ak from a's rows against every cluster's;
+  // each member's weights and residual in a, from f (in double, so only an estimate of the
+  // score the GEMM gives, within the allowance); the quadratics q_ak for every member and k
+  // as one small float GEMM of the members' phi(w) against theta; the candidates; then the
+  // members, ordered by their nearest other cluster so that neighbours in the order share most
+  // candidates, in blocks scored against the union of the block's candidates and a.
+  void assign_candidates(const Members& mem, std::vector<std::uint32_t>& best,
+                         std::vector<double>& error, std::uint64_t* scored) const {
+    const std::size_t P = d_.points, D = d_.dims, K = clusters_, L = bound_terms(n_);
+    const std::size_t m = static_cast<std::size_t>(n_), stride = static_cast<std::size_t>(f_.stride);
+    best.assign(P, 0);
+    error.assign(P, 0.0);
+    std::vector<double> radius(K);
+    for (std::size_t k = 0; k < K; ++k) radius[k] = std::sqrt(cc_[k]);
+    const double kappa = candidate_tolerance(n_, D), scale2 = d_.scale * d_.scale;
+    std::vector<std::uint64_t> task_scored(K, 0);
+    // The clusters in groups of whole panels: `per_group` consecutive clusters of the layout
+    // order (f.layout: LBG's split tree, so that a group holds related clusters) per group,
+    // each group zero padded to a multiple of the panel height.
+    const std::size_t panel = all_.r, per_group = std::max<std::size_t>(1, panel / per_);
+    const std::size_t groups = (K + per_group - 1) / per_group;
+    const std::size_t group_rows = (per_group * per_ + panel - 1) / panel * panel;
+    std::vector<std::uint32_t> layout = f_.layout;
+    if (layout.size() != K) {
+      layout.resize(K);
+      std::iota(layout.begin(), layout.end(), 0u);
+    }
+    std::vector<std::uint32_t> group_of(K), slot_of(K);
+    std::vector<float> grouped_plain(groups * group_rows * D, 0.0f);
+    for (std::size_t i = 0; i < K; ++i) {
+      const std::uint32_t k = layout[i];
+      group_of[k] = static_cast<std::uint32_t>(i / per_group);
+      slot_of[k] = static_cast<std::uint32_t>(i % per_group);
+      std::copy_n(plain_.data() + k * per_ * D, per_ * D,
+                  grouped_plain.data() + ((i / per_group) * group_rows + slot_of[k] * per_) * D);
+    }
+    const GemmRows grouped = make_rows(d_.kernel, false, grouped_plain.data(), groups * group_rows,
+                                       D, nullptr, nullptr);
+    const std::vector<std::size_t> order = by_size(mem, all_clusters(K));
+    if (d_.scratch.size() < d_.threads) d_.scratch.resize(d_.threads);
+    parallel_for(
+        order.size(),
+        [&](std::size_t t, unsigned worker) {
+          const std::size_t a = order[t], size = mem.size(a);
+          if (size == 0) return;
+          Data::Scratch& s = d_.scratch[worker];
+          const std::uint32_t* idx = mem.begin(a);
+          const float* own_rows = plain_.data() + a * per_ * D;
+          const float* mean = f_.means.data() + a * D;
+          const int vectors = std::min(f_.count[a], n_);
+          // theta_ak for every k, from a's rows against every cluster's.
+          const GemmRows own_left = make_rows(d_.kernel, true, own_rows, per_, D, nullptr, nullptr);
+          const std::size_t ldh = padded_cols(all_);
+          s.h.resize((per_ + own_left.r - 1) / own_left.r * own_left.r * ldh);
+          multiply(d_.kernel, own_left, 0, per_, all_, s.h.data(), ldh);
+          s.theta.resize(K * L);
+          pair_terms(s.h.data(), ldh, K, n_, a, cc_.data(), cb_.data(), s.theta.data());
+          s.sub.resize(K * L);
+          std::copy(s.theta.begin(), s.theta.end(), s.sub.begin());  // as float
+          const GemmRows theta = make_rows(d_.kernel, false, s.sub.data(), K, L, nullptr, nullptr);
+          // Each member's estimated score in a and phi(w), in the GEMM's coordinates.
+          s.estimate.resize(size);
+          s.rows.resize(size * L);
+          std::vector<double> w(m), phi(L);
+          for (std::size_t i = 0; i < size; ++i) {
+            const std::size_t p = idx[i];
+            const float* x = d_.row(p);
+            double yy = 0;
+            for (std::size_t j = 0; j < D; ++j) {
+              const double y = static_cast<double>(x[j]) - static_cast<double>(mean[j]);
+              yy += y * y;
+            }
+            std::fill(w.begin(), w.end(), 0.0);
+            for (int j = 0; j < vectors; ++j) {
+              w[static_cast<std::size_t>(j)] =
+                  static_cast<double>(f_.weights[p * stride + static_cast<std::size_t>(j)]);
+              yy -= w[static_cast<std::size_t>(j)] * w[static_cast<std::size_t>(j)];
+              w[static_cast<std::size_t>(j)] *= d_.scale;
+            }
+            s.estimate[i] = std::max(yy, 0.0) * scale2;
+            bound_features(w.data(), n_, phi.data());
+            for (std::size_t l = 0; l < L; ++l) s.rows[i * L + l] = static_cast<float>(phi[l]);
+          }
+          const GemmRows features = make_rows(d_.kernel, true, s.rows.data(), size, L, nullptr, nullptr);
+          const std::size_t ldq = padded_cols(theta);
+          s.own.resize((size + features.r - 1) / features.r * features.r * ldq);
+          multiply(d_.kernel, features, 0, size, theta, s.own.data(), ldq);
+          // Candidates of each member (CSR), and its nearest other cluster by q.
+          s.start.assign(size + 1, 0);
+          s.list.clear();
+          s.key.resize(size);
+          for (std::size_t i = 0; i < size; ++i) {
+            const std::size_t p = idx[i];
+            const double sa = s.estimate[i], nx = std::sqrt(d_.norms[p]) + radius[a];
+            const float* q = s.own.data() + i * ldq;
+            const double allowance = kappa * nx * nx;
+            const double limit = sa + allowance;
+            std::uint32_t nearest = static_cast<std::uint32_t>(a);
+            float nearest_q = std::numeric_limits<float>::infinity();
+            for (std::size_t k = 0; k < K; ++k) {
+              if (k == a) continue;
+              const double r = nx + radius[k];
+              if (score_lower_bound(q[k], sa, kappa * r * r) <= limit) {
+                s.list.push_back(static_cast<std::uint32_t>(k));
+                if (q[k] < nearest_q) {
+                  nearest_q = q[k];
+                  nearest = static_cast<std::uint32_t>(k);
+                }
+              }
+            }
+            s.start[i + 1] = s.list.size();
+            s.key[i] = nearest;
+          }
+          // Members in the layout order of their nearest other cluster, then by index.
+          s.sorted.resize(size);
+          std::iota(s.sorted.begin(), s.sorted.end(), 0u);
+          std::stable_sort(s.sorted.begin(), s.sorted.end(), [&](std::uint32_t x, std::uint32_t y) {
+            return group_of[s.key[x]] < group_of[s.key[y]];
+          });
+          std::vector<char> flag(groups);
+          std::uint64_t count = 0;
+          const std::size_t block = kCandidateBlock;
+          for (std::size_t b0 = 0; b0 < size; b0 += block) {
+            const std::size_t rows = std::min(block, size - b0);
+            std::fill(flag.begin(), flag.end(), 0);
+            flag[group_of[a]] = 1;
+            for (std::size_t i = b0; i < b0 + rows; ++i) {
+              const std::uint32_t r = s.sorted[i];
+              for (std::size_t j = s.start[r]; j < s.start[r + 1]; ++j) flag[group_of[s.list[j]]] = 1;
+            }
+            s.points.resize(rows * D);
+            for (std::size_t i = 0; i < rows; ++i)
+              std::copy_n(d_.row(idx[s.sorted[b0 + i]]), D, s.points.data() + i * D);
+            s.packed = make_rows(d_.kernel, true, s.points.data(), rows, D, d_.centre.data(),
+                                 nullptr, d_.scale);
+            s.scores.resize((rows + s.packed.r - 1) / s.packed.r * s.packed.r * group_rows);
+            s.best_score.assign(rows, std::numeric_limits<double>::infinity());
+            s.best_id.assign(rows, 0);
+            for (std::size_t g = 0; g < groups; ++g) {
+              if (!flag[g]) continue;
+              multiply_rows(d_.kernel, s.packed, 0, rows, grouped, g * group_rows, group_rows,
+                            s.scores.data(), group_rows);
+              const std::size_t live = std::min(per_group, K - g * per_group);
+              count += rows * live;
+              for (std::size_t i = 0; i < rows; ++i) {
+                const std::size_t p = idx[s.sorted[b0 + i]];
+                for (std::size_t slot = 0; slot < live; ++slot) {
+                  const std::uint32_t k = layout[g * per_group + slot];
+                  const double sk =
+                      score(s.scores.data() + i * group_rows + slot * per_, k, d_.norms[p]);
+                  if (Top::less(sk, k, s.best_score[i], s.best_id[i])) {
+                    s.best_score[i] = sk;
+                    s.best_id[i] = k;
+                  }
+                }
+              }
+            }
+            for (std::size_t i = 0; i < rows; ++i) {
+              const std::size_t p = idx[s.sorted[b0 + i]];
+              best[p] = s.best_id[i];
+              error[p] = std::max(s.best_score[i], 0.0);
+            }
+          }
+          task_scored[a] = count;
+        },
+        d_.threads);
+    if (scored)
+      for (std::uint64_t c : task_scored) *scored += c;
+  }
+
  private:
   // |x - x0|^2 - sum_i ((x - x0).x_i)^2 from the dot products v of one cluster's rows.
   double score(const float* v, std::uint32_t k, double norm) const {
@@ -416,15 +639,37 @@ class Scorer {
   }
 
   const Data& d_;
+  const Fit& f_;
   std::size_t clusters_;
   int n_;
   std::size_t per_;              // rows per cluster: mean, then n vectors
+  std::vector<float> plain_;     // every cluster's rows, row-major (clusters_ x per_ x D)
   std::vector<double> cc_, cb_;  // |x0 - centre|^2 and (x0 - centre).x_i per cluster
   GemmRows all_;                 // every cluster's rows
   bool incremental_ = false;
   std::vector<std::uint32_t> changed_;  // incremental: the clusters to score again
   GemmRows changed_rows_;               // and their rows
 };
+
+// One assignment step against f with n vectors per cluster (mem: f's members), by `search`.
+// The full search reads and rewrites the score cache; the candidate search leaves it unused.
+// Counts the scores computed in d.scored and those of a full search in d.full_scores.
+void assign_points(const Data& d, const Fit& f, const Members& mem, int n, Search search,
+                   ScoreCache& cache, std::vector<std::uint32_t>& best,
+                   std::vector<double>& error) {
+  const double full = static_cast<double>(d.points) * static_cast<double>(f.clusters);
+  d.full_scores += full;
+  if (search == Search::Candidates && n > 0) {
+    std::uint64_t scored = 0;
+    Scorer(d, f, n).assign_candidates(mem, best, error, &scored);
+    d.scored += static_cast<double>(scored);
+    cache.clusters = 0;  // describes nothing; the caller's flags land in an unused list
+    cache.changed.assign(f.clusters, 0);
+  } else {
+    Scorer(d, f, n, &cache).assign(best, error, &cache);
+    d.scored += full;
+  }
+}
 
 // Re-seeds empty clusters: each takes the point of largest error (ties: lowest index) whose own
 // cluster keeps at least one point; that point's error becomes 0. An empty cluster that no point
@@ -754,11 +999,24 @@ void split_cluster(const Data& d, Fit& f, const Members& mem, std::size_t k, std
   }
 }
 
+// The layout order after clusters were dropped and renumbered (kept[new id] = old id).
+std::vector<std::uint32_t> remap_layout(const std::vector<std::uint32_t>& layout,
+                                        const std::vector<std::uint32_t>& kept,
+                                        std::size_t old_clusters) {
+  constexpr std::uint32_t kDropped = std::numeric_limits<std::uint32_t>::max();
+  std::vector<std::uint32_t> renumber(old_clusters, kDropped), out;
+  for (std::size_t k = 0; k < kept.size(); ++k) renumber[kept[k]] = static_cast<std::uint32_t>(k);
+  for (std::uint32_t k : layout)
+    if (k < old_clusters && renumber[k] != kDropped) out.push_back(renumber[k]);
+  return out;
+}
+
 Fit lbg(const Data& d, const Options& o, Stats& st, const Progress& progress) {
   Fit f;
   f.stride = 0;
   f.assign.assign(d.points, 0);
   f.resize_clusters(1, d.dims);
+  f.layout = {0};
   f.weights.clear();
   Members mem = group(f.assign, 1);
   fit_means(d, f, mem);
@@ -776,6 +1034,16 @@ Fit lbg(const Data& d, const Options& o, Stats& st, const Progress& progress) {
     const std::size_t splits = std::min(candidates.size(), o.clusters - f.clusters);
     const std::size_t base = f.clusters;
     f.resize_clusters(base + splits, d.dims);
+    {  // each child right after its parent in the layout order
+      std::vector<std::uint32_t> child(base, 0), layout;
+      for (std::size_t s = 0; s < splits; ++s)
+        child[candidates[s]] = static_cast<std::uint32_t>(base + s);
+      for (std::uint32_t k : f.layout) {
+        layout.push_back(k);
+        if (child[k] != 0) layout.push_back(child[k]);
+      }
+      f.layout = std::move(layout);
+    }
     parallel_for(
         splits,
         [&](std::size_t s, unsigned) { split_cluster(d, f, mem, candidates[s], base + s, o.seed); },
@@ -786,7 +1054,7 @@ Fit lbg(const Data& d, const Options& o, Stats& st, const Progress& progress) {
     for (int it = 0; it < o.lloyd_iterations; ++it) {
       std::vector<std::uint32_t> next;
       std::vector<double> err;
-      Scorer(d, f, 0, &cache).assign(next, err, &cache);
+      assign_points(d, f, mem, 0, o.search, cache, next, err);
       std::vector<std::uint32_t> kept;
       st.reseeded += reseed_empty(next, err, f.clusters, kept);
       if (kept.size() == f.clusters && next == f.assign) break;  // converged
@@ -801,6 +1069,7 @@ Fit lbg(const Data& d, const Options& o, Stats& st, const Progress& progress) {
         for (std::size_t k : changed) cache.changed[k] = 1;
       } else {
         f.assign = std::move(next);
+        f.layout = remap_layout(f.layout, kept, f.clusters);
         f.resize_clusters(kept.size(), d.dims);
         mem = std::move(next_mem);
         fit_means(d, f, mem);
@@ -843,11 +1112,11 @@ void restride(Fit& f, int stride, std::size_t dims) {
 // One pass: reassign, re-seed, refit the clusters whose points changed. Returns false when no
 // point moved (converged); otherwise `next` holds the refitted model, and the cache describes
 // f with next's refitted clusters flagged.
-bool iterate_once(const Data& d, const Fit& f, const Members& mem, int n, Fit& next,
-                  Members& next_mem, int& reseeded, ScoreCache& cache) {
+bool iterate_once(const Data& d, const Fit& f, const Members& mem, int n, Search search,
+                  Fit& next, Members& next_mem, int& reseeded, ScoreCache& cache) {
   std::vector<std::uint32_t> assign;
   std::vector<double> err;
-  Scorer(d, f, n, &cache).assign(assign, err, &cache);
+  assign_points(d, f, mem, n, search, cache, assign, err);
   std::vector<std::uint32_t> kept;
   reseeded = reseed_empty(assign, err, f.clusters, kept);
   if (kept.size() == f.clusters && assign == f.assign) return false;
@@ -858,6 +1127,7 @@ bool iterate_once(const Data& d, const Fit& f, const Members& mem, int n, Fit& n
   next.assign = std::move(assign);
   next.weights = f.weights;  // points of unchanged clusters keep theirs
   next.resize_clusters(kept.size(), d.dims);
+  next.layout = remap_layout(f.layout, kept, f.clusters);
   const std::size_t D = d.dims, s = static_cast<std::size_t>(f.stride);
   std::vector<std::size_t> changed;
   for (std::size_t k = 0; k < kept.size(); ++k) {
@@ -946,7 +1216,7 @@ void iterate(const Data& d, Fit& f, Members& mem, int n, const Options& o, Stats
     Fit next;
     Members next_mem;
     int reseeded = 0;
-    if (!iterate_once(d, f, mem, n, next, next_mem, reseeded, cache)) break;
+    if (!iterate_once(d, f, mem, n, o.search, next, next_mem, reseeded, cache)) break;
     const double e = next.total_error();
     if (e > previous) break;
     f = std::move(next);
@@ -1116,6 +1386,21 @@ Method parse_method(const std::string& name) {
                           "unknown method '" + name + "' (expected vq, static or iterative)");
 }
 
+const char* to_string(Search search) {
+  switch (search) {
+    case Search::Full: return "full";
+    case Search::Candidates: return "candidates";
+  }
+  return "unknown";
+}
+
+Search parse_search(const std::string& name) {
+  if (name == "full") return Search::Full;
+  if (name == "candidates") return Search::Candidates;
+  throw InputError::value("search",
+                          "unknown search '" + name + "' (expected full or candidates)");
+}
+
 void validate_options(const Options& o) {
   const std::string range = "must be in [0, " + std::to_string(kMaxPca) + "]";
   if (o.clusters == 0) throw InputError::value("clusters", "must be at least 1");
@@ -1127,6 +1412,8 @@ void validate_options(const Options& o) {
     throw InputError::value("pca_max", range + ", got " + std::to_string(o.pca_max));
   if (o.method != Method::Vq && o.method != Method::Static && o.method != Method::Iterative)
     throw InputError::value("method", "unknown method");
+  if (o.search != Search::Full && o.search != Search::Candidates)
+    throw InputError::value("search", "unknown search");
   if (o.adaptive && o.method == Method::Vq)
     throw InputError::value("adaptive",
                             "needs method static or iterative (vq keeps no PCA vectors)");
@@ -1198,7 +1485,13 @@ Model compress(const float* data, std::size_t points, std::size_t dims, const Op
   const int pca_max = std::min(options.pca_max > 0 ? options.pca_max : std::max(2 * options.pca, 1),
                                clamp_int(dims));
 
+  using Clock = std::chrono::steady_clock;
+  const auto seconds_since = [](Clock::time_point t) {
+    return std::chrono::duration<double>(Clock::now() - t).count();
+  };
+  const auto lbg_start = Clock::now();
   Fit f = lbg(d, options, st, progress);
+  st.lbg_seconds = seconds_since(lbg_start);
   st.error_history.push_back(f.total_error());
   Members mem = group(f.assign, f.clusters);
 
@@ -1209,7 +1502,11 @@ Model compress(const float* data, std::size_t points, std::size_t dims, const Op
     st.error_history.push_back(f.total_error());
     if (progress) progress("pca", 1, 1, f.total_error());
 
-    if (options.method == Method::Iterative) iterate(d, f, mem, uniform, options, st, progress);
+    if (options.method == Method::Iterative) {
+      const auto iterate_start = Clock::now();
+      iterate(d, f, mem, uniform, options, st, progress);
+      st.iterate_seconds = seconds_since(iterate_start);
+    }
     if (options.adaptive) {
       adapt(d, f, mem, uniform, pca_max, options.target_error);
       st.error_history.push_back(f.total_error());
@@ -1223,8 +1520,10 @@ Model compress(const float* data, std::size_t points, std::size_t dims, const Op
     final_stats.iterations = st.iterations;
     final_stats.reseeded = st.reseeded;
     final_stats.error_history = std::move(st.error_history);
-    final_stats.seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    final_stats.scored_fraction = d.full_scores > 0 ? d.scored / d.full_scores : 1.0;
+    final_stats.lbg_seconds = st.lbg_seconds;
+    final_stats.iterate_seconds = st.iterate_seconds;
+    final_stats.seconds = seconds_since(start);
     *stats = std::move(final_stats);
   }
   return model;

@@ -60,6 +60,16 @@ enum class Method : std::uint32_t { Vq = 0, Static = 1, Iterative = 2 };
 const char* to_string(Method method);          // "vq", "static", "iterative"
 Method parse_method(const std::string& name);  // InputError::value("method", ...) when unknown
 
+// How Iterative's reassignment finds each point's best cluster: Full scores every cluster;
+// Candidates scores the point's own cluster and only the clusters a lower bound cannot exclude
+// (host/cpca/cpca_bound.h, docs/cpca.md) and makes the same assignment as Full: the same model
+// byte for byte (exact, not an approximation; with Eigen's GEMM, where the CPU has neither
+// AVX-512 nor AVX2, equal up to the rounding of near-ties). LBG's Lloyd passes (n' = 0) always
+// score every cluster (with the score cache).
+enum class Search : std::uint32_t { Full = 0, Candidates = 1 };
+const char* to_string(Search search);          // "full", "candidates"
+Search parse_search(const std::string& name);  // InputError::value("search", ...) when unknown
+
 // The relative error decrease below which Iterative stops: (E_prev - E) / E_prev < 1e-4.
 inline constexpr double kIterativeStopDecrease = 1e-4;
 
@@ -74,13 +84,15 @@ struct Options {
   int lloyd_iterations = 8;  // Lloyd passes after each LBG split, >= 0
   std::uint64_t seed = 1;    // start vectors of the split directions (ties break by index)
   unsigned threads = 0;      // 0: hardware concurrency
+  Search search = Search::Full;  // docs/scale.md: candidates compute fewer scores, not faster yet
 };
 
-// Throws InputError(flag, problem), the flag being "--clusters", "--pca", "--pca-max",
-// "--adaptive", "--target-error", "--max-iterations" or "--lloyd-iterations", for impossible
-// options: clusters 0 (or above 2^32 - 1), pca < 0 or > kMaxPca, pca_max < 0 or > kMaxPca,
-// adaptive with Vq, adaptive with 0 < pca_max < pca, target_error not in [0, 1) or not finite,
-// target_error > 0 without adaptive, negative iteration counts. Vq ignores pca.
+// Throws InputError::value(field, problem), the field being "clusters", "pca", "pca_max",
+// "method", "adaptive", "target_error", "max_iterations", "lloyd_iterations" or "search", for
+// impossible options: clusters 0 (or above 2^32 - 1), pca < 0 or > kMaxPca, pca_max < 0 or >
+// kMaxPca, an unknown method or search, adaptive with Vq, adaptive with 0 < pca_max < pca,
+// target_error not in [0, 1) or not finite, target_error > 0 without adaptive, negative
+// iteration counts. Vq ignores pca.
 inline constexpr int kMaxPca = 64;
 void validate_options(const Options& options);
 
@@ -107,6 +119,10 @@ struct Stats {
                                       // and the adaptive allocation (when adaptive)
   double seconds = 0;
   double average_pca = 0;  // sum_p n'_{c(p)} / P
+  // (point, cluster) scores the assignment steps computed, over P K' per step (1 for Full).
+  double scored_fraction = 0;
+  double lbg_seconds = 0;      // LBG (its Lloyd passes included)
+  double iterate_seconds = 0;  // the iterative passes (reassignment and refits)
 };
 
 // Reports phases to the caller (from the calling thread): a short phase name ("lbg", "pca",

@@ -198,6 +198,10 @@ GemmRows make_rows(const SimdKernel* kernel, bool left, const float* src, std::s
         continue;
       }
       const float* row = src + (i0 + i) * d;
+      if (!subtract && scale == 1.0 && !norms) {  // a plain copy: each value is its own float
+        for (std::size_t t = 0; t < d; ++t) dst[t * r] = row[t];
+        continue;
+      }
       double norm = 0;
       for (std::size_t t = 0; t < d; ++t) {
         const double centred = subtract ? static_cast<double>(row[t]) - subtract[t] : row[t];
@@ -220,24 +224,30 @@ std::size_t padded_cols(const GemmRows& b) { return (b.rows + b.r - 1) / b.r * b
 
 void multiply(const SimdKernel* kernel, const GemmRows& a, std::size_t a0, std::size_t n,
               const GemmRows& b, float* c, std::size_t ldc) {
-  if (n == 0 || b.rows == 0) return;
+  multiply_rows(kernel, a, a0, n, b, 0, b.rows, c, ldc);
+}
+
+void multiply_rows(const SimdKernel* kernel, const GemmRows& a, std::size_t a0, std::size_t n,
+                   const GemmRows& b, std::size_t b0, std::size_t m, float* c, std::size_t ldc) {
+  if (n == 0 || m == 0) return;
   const std::size_t d = a.d;
+  PRT_CHECK(b0 % b.r == 0 && b0 + m <= b.rows);
   if (kernel) {
     const std::size_t mr = kernel->mr, nr = kernel->nr;
     PRT_CHECK(a.r == mr && b.r == nr && a0 % mr == 0);
-    const std::size_t first = a0 / mr, a_panels = (n + mr - 1) / mr, b_panels = padded_cols(b) / nr;
+    const std::size_t first = a0 / mr, a_panels = (n + mr - 1) / mr;
+    const std::size_t b_first = b0 / nr, b_panels = (m + nr - 1) / nr;
     for (std::size_t j = 0; j < b_panels; ++j)
       for (std::size_t i = 0; i < a_panels; ++i)
-        kernel->micro(a.data.data() + (first + i) * mr * d, b.data.data() + j * nr * d, d,
-                      c + i * mr * ldc + j * nr, ldc);
+        kernel->micro(a.data.data() + (first + i) * mr * d, b.data.data() + (b_first + j) * nr * d,
+                      d, c + i * mr * ldc + j * nr, ldc);
     return;
   }
   const Eigen::Map<const RowMatF> x(a.data.data() + a0 * d, static_cast<Index>(n),
                                     static_cast<Index>(d));
-  const Eigen::Map<const RowMatF> y(b.data.data(), static_cast<Index>(b.rows),
+  const Eigen::Map<const RowMatF> y(b.data.data() + b0 * d, static_cast<Index>(m),
                                     static_cast<Index>(d));
-  Eigen::Map<RowMatF, 0, Eigen::OuterStride<>> out(c, static_cast<Index>(n),
-                                                   static_cast<Index>(b.rows),
+  Eigen::Map<RowMatF, 0, Eigen::OuterStride<>> out(c, static_cast<Index>(n), static_cast<Index>(m),
                                                    Eigen::OuterStride<>(static_cast<Index>(ldc)));
   out.noalias() = x * y.transpose();
 }

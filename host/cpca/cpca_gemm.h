@@ -50,6 +50,12 @@ GemmRows make_rows(const SimdKernel* kernel, bool left, const float* src, std::s
 // Row i of packed rows, back in plain order.
 void unpack_row(const GemmRows& g, std::size_t i, float* out);
 
+// c = A[a0, a0 + n) B[b0, b0 + m)^T: multiply() against the rows b0 .. b0 + m of B, a
+// multiple of b.r (whole panels), m <= b.rows - b0; c is (n rounded up to a.r) x ldc with
+// ldc >= m rounded up to b.r. Every element is the same as multiply() gives it.
+void multiply_rows(const SimdKernel* kernel, const GemmRows& a, std::size_t a0, std::size_t n,
+                   const GemmRows& b, std::size_t b0, std::size_t m, float* c, std::size_t ldc);
+
 // Columns of C for B: whole panels for a kernel.
 std::size_t padded_cols(const GemmRows& b);
 

@@ -238,6 +238,20 @@ TEST(CpcaOptions, MethodNamesRoundTrip) {
   }
 }
 
+TEST(CpcaOptions, SearchNamesRoundTrip) {
+  for (Search m : {Search::Full, Search::Candidates}) EXPECT_EQ(parse_search(to_string(m)), m);
+  EXPECT_STREQ(to_string(Search::Full), "full");
+  EXPECT_STREQ(to_string(Search::Candidates), "candidates");
+  EXPECT_EQ(Options{}.search, Search::Full);  // the documented default
+  try {
+    parse_search("nearest");
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.subject(), "search");
+    EXPECT_TRUE(e.is_value());
+  }
+}
+
 TEST(CpcaOptions, BadOptionsGiveInputErrorNamingTheValue) {
   struct Case {
     const char* flag;
@@ -278,6 +292,7 @@ TEST(CpcaOptions, BadOptionsGiveInputErrorNamingTheValue) {
   add("target_error", [](Options& o) { o.target_error = 0.01; });  // without --adaptive
   add("max_iterations", [](Options& o) { o.max_iterations = -1; });
   add("lloyd_iterations", [](Options& o) { o.lloyd_iterations = -1; });
+  add("search", [](Options& o) { o.search = static_cast<Search>(7); });
   const Data x = {1, 2, 3, 4};
   for (const Case& c : cases) {
     try {
@@ -611,6 +626,69 @@ TEST(CpcaDeterminism, ThreadCountDoesNotChangeTheModel) {
       EXPECT_EQ(one.stats.iterations, many.stats.iterations);
     }
   }
+}
+
+// ------------------------------------------------------------------ candidate search
+
+// The candidate search against the full search (the reference): the same model byte for byte,
+// hence the same error (within 1.01 x trivially), while it scores only part of the clusters.
+// Well-separated groups (the bound rules most clusters out) and overlapping ones (many
+// candidates, near-ties), uniform and adaptive n', n' from 1 to 8.
+TEST(CpcaSearch, CandidatesMakeTheFullSearchsModel) {
+  struct Case {
+    std::size_t groups, clusters;
+    int pca;
+    double spread, noise;
+    bool adaptive;
+  };
+  const std::size_t P = 2400, D = 24;
+  for (const Case& c : {Case{16, 32, 3, 1.0, 0.05, false}, Case{16, 32, 1, 1.0, 0.05, false},
+                        Case{6, 40, 8, 3.0, 0.5, false}, Case{16, 24, 2, 1.0, 0.2, true}}) {
+    const Data x = clustered(P, D, c.groups, 4, c.spread, c.noise, 31);
+    Options o = opts(c.clusters, c.pca, Method::Iterative);
+    o.adaptive = c.adaptive;
+    o.search = Search::Full;
+    const Result full = run(x, P, D, o);
+    o.search = Search::Candidates;
+    const Result cand = run(x, P, D, o);
+    SCOPED_TRACE("clusters " + std::to_string(c.clusters) + " pca " + std::to_string(c.pca));
+    expect_same_model(full.model, cand.model);
+    EXPECT_EQ(full.stats.squared_error, cand.stats.squared_error);
+    EXPECT_EQ(full.stats.error_history, cand.stats.error_history);
+    EXPECT_LE(cand.stats.relative_error, 1.01 * full.stats.relative_error);
+    EXPECT_GT(full.stats.iterations, 0);
+    EXPECT_EQ(full.stats.scored_fraction, 1.0);
+    EXPECT_LT(cand.stats.scored_fraction, 1.0);  // it did skip clusters
+  }
+}
+
+// On well-separated groups with as many clusters as groups, every point's own cluster is
+// proven best for nearly all points: the search scores little beyond LBG's full Lloyd passes.
+TEST(CpcaSearch, TightBoundScoresFewClusters) {
+  const std::size_t P = 3200, D = 24;
+  const Data x = clustered(P, D, 32, 3, 1.0, 0.01, 32);
+  Options o = opts(32, 3, Method::Iterative);
+  o.lloyd_iterations = 0;  // LBG alone would leave points to move
+  o.search = Search::Full;
+  const Result full = run(x, P, D, o);
+  o.search = Search::Candidates;
+  const Result cand = run(x, P, D, o);
+  expect_same_model(full.model, cand.model);
+  ASSERT_GT(cand.stats.iterations, 0);
+  EXPECT_LT(cand.stats.scored_fraction, 0.8);
+}
+
+TEST(CpcaSearch, ThreadCountDoesNotChangeTheCandidateModel) {
+  const std::size_t P = 3000, D = 20;
+  const Data x = clustered(P, D, 13, 4, 1.0, 0.3, 33);
+  Options o = opts(24, 4, Method::Iterative, 1);
+  o.search = Search::Candidates;
+  const Result one = run(x, P, D, o);
+  o.threads = 2;
+  const Result two = run(x, P, D, o);
+  expect_same_model(one.model, two.model);
+  EXPECT_EQ(one.stats.error_history, two.stats.error_history);
+  EXPECT_EQ(one.stats.scored_fraction, two.stats.scored_fraction);
 }
 
 TEST(CpcaDeterminism, SameSeedSameModel) {
