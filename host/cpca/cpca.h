@@ -84,7 +84,7 @@ struct Options {
   int lloyd_iterations = 8;  // Lloyd passes after each LBG split, >= 0
   std::uint64_t seed = 1;    // start vectors of the split directions (ties break by index)
   unsigned threads = 0;      // 0: hardware concurrency
-  Search search = Search::Full;  // docs/scale.md: candidates compute fewer scores, not faster yet
+  Search search = Search::Full;  // the default; docs/scale.md gives the measurement behind it
 };
 
 // Throws InputError::value(field, problem), the field being "clusters", "pca", "pca_max",
