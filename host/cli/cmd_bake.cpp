@@ -250,6 +250,7 @@ class BakeCommand {
   nlohmann::json compression_ = nullptr;
   std::uint64_t pilot_rays_ = 0;
   double plan_s_ = 0, compress_s_ = 0, prep_s_ = 0;
+  std::uint64_t memory_limit_ = 0;  // --memory-limit in bytes (0: the system's figure)
   Footprint footprint_;
   AutoPlan plan_;
   std::optional<AutoChoice> medium_choice_;  // --auto's Lambert for a sub-vertex medium
@@ -260,7 +261,7 @@ class BakeCommand {
 // starts.
 void BakeCommand::options(const CLI::App& cmd) {
   const BakeCommandOptions* o = &o_;
-  parse_byte_size("memory-limit", o->memory_limit);  // refused before any work
+  memory_limit_ = parse_byte_size("memory-limit", o->memory_limit);  // before any work
   if (o->automatic)
     for (const char* opt :
          {"--kind", "--order", "--exit-order", "--rays", "--bounces", "--shadows", "--no-shadows"})
@@ -574,7 +575,7 @@ void BakeCommand::run() {
   prep_s_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
   warn_lobe();
   footprint_ = bake_footprint(mesh_, bo_);
-  check_fits(footprint_, "the bake", o_.out, o_.memory_limit);
+  check_fits(footprint_, "the bake", o_.out, memory_limit_);
   ProgressBar bar(!o_.quiet && job_.root(), bo_.material.medium.has_value());
   BakeStats stats;
   const std::unique_ptr<BakeShare> share = job_.share();

@@ -205,7 +205,7 @@ void register_compress(CLI::App& app) {
     co.search = cpca::parse_search(o->search);
     if (co.method == cpca::Method::Vq) co.pca = 0;
     cpca::validate_options(co);  // before reading anything
-    parse_byte_size("memory-limit", o->memory_limit);
+    const std::uint64_t memory_limit = parse_byte_size("memory-limit", o->memory_limit);
     if (!std::isfinite(o->coherence) || o->coherence < 0)
       throw InputError("--coherence",
                        "must be a finite number >= 0 (the allowed relative rise "
@@ -217,7 +217,7 @@ void register_compress(CLI::App& app) {
     if (bake.header.vertices == 0) throw InputError(o->in, "the bake has no vertices to compress");
     const Footprint footprint = compress_footprint(
         bake.header, std::filesystem::file_size(o->in), co, o->keep_reference);
-    check_fits(footprint, "the compression", o->out, o->memory_limit);
+    check_fits(footprint, "the compression", o->out, memory_limit);
     per_draw = resolve_per_draw(per_draw, co, bake.header);
     RunResult r = run(bake, co, stderr_progress(!o->quiet));
     const std::uint32_t* triangles = bake.mesh.triangle_indices();

@@ -106,8 +106,7 @@ void add_memory_limit_option(CLI::App* cmd, std::string& limit) {
 }
 
 void check_fits(const Footprint& footprint, const std::string& what, const std::string& output,
-                const std::string& limit_text) {
-  const std::uint64_t limit = parse_byte_size("memory-limit", limit_text);
+                std::uint64_t limit) {
   const std::optional<std::uint64_t> memory =
       limit > 0 ? std::optional<std::uint64_t>(limit) : available_memory_bytes();
   check_footprint(footprint, what, output, available_disk_bytes(output), memory, "memory-limit",

@@ -44,8 +44,8 @@ void add_memory_limit_option(CLI::App* cmd, std::string& limit);
 // Refuses, before it starts, a job whose footprint does not fit: its output the free space
 // where `output` goes, its peak against `limit` when non-zero, else the system's available memory
 // (host/pipeline/footprint.h check_footprint; the memory figure names --memory-limit).
-// `limit` is --memory-limit's text (parse_byte_size).
+// `limit` is --memory-limit's value (parse_byte_size).
 void check_fits(const Footprint& footprint, const std::string& what, const std::string& output,
-                const std::string& limit);
+                std::uint64_t limit);
 
 }  // namespace prt::cli
