@@ -874,11 +874,6 @@ BakeFile bake(Mesh&& input, const BakeOptions& o, BakeStats* stats,
 
 int bake_channels(const BakeOptions& o, const Mesh& mesh) { return shape_of(o, mesh).channels; }
 
-std::uint64_t bake_transfer_bytes_per_vertex(const BakeOptions& o, const Mesh& mesh) {
-  const Shape s = shape_of(o, mesh);
-  return sizeof(float) * static_cast<std::uint64_t>(s.channels) * s.per_vertex;
-}
-
 double bare_ray_loop(const Mesh& input, const BakeOptions& o, std::uint64_t* rays) {
   Mesh mesh = scale_by_power_of_two(input, range_exponent(input));
   if (!mesh.has_frames()) compute_frames(mesh);

@@ -161,11 +161,9 @@ BakeFile bake(const Mesh& mesh, const BakeOptions& options, BakeStats* stats = n
 BakeFile bake(Mesh&& mesh, const BakeOptions& options, BakeStats* stats = nullptr,
               const BakeProgress& progress = {}, BakeShare* share = nullptr);
 
-// The channels (1 or 3) and the transfer bytes per vertex (4 x channels x rows x cols) that
-// bake() gives for these options and this mesh's albedo (a subsurface material: those of its
-// irradiance pass).
+// The channels (1 or 3) that bake() gives for these options and this mesh's albedo (a
+// subsurface material: those of its irradiance pass).
 int bake_channels(const BakeOptions& options, const Mesh& mesh);
-std::uint64_t bake_transfer_bytes_per_vertex(const BakeOptions& options, const Mesh& mesh);
 
 // The bare Embree loop of the benchmark: the same occlusion rays as bake() casts for direct
 // transfer with these options, on the same threads, doing nothing else. Returns wall seconds.

@@ -12,26 +12,30 @@ namespace {
 
 constexpr std::uint64_t kHeaderBytes = 64 << 10;  // header section, strings and checksums
 
-std::uint64_t mesh_bytes(std::uint64_t vertices, std::uint64_t triangles) {
-  return 48 * vertices + 12 * triangles;  // positions and frames, indices (bake_file.h)
-}
-
 }  // namespace
 
 Footprint bake_footprint(const Mesh& mesh, const BakeOptions& o) {
   const std::uint64_t V = mesh.positions.size(), T = mesh.triangles.size();
-  const int channels = bake_channels(o, mesh);
-  std::uint64_t per_vertex = bake_transfer_bytes_per_vertex(o, mesh);
-  if (o.material.medium) per_vertex = per_vertex / static_cast<std::uint64_t>(channels) * 3;
-  const std::uint64_t transfer = per_vertex * V;
-  const std::uint64_t albedo = mesh.has_albedo() ? 12 * V : 0;
+  // The header the bake will write, for the file's own size formula.
+  BakeHeader h;
+  h.kind = o.kind;
+  h.vertices = static_cast<std::uint32_t>(V);
+  h.triangles = static_cast<std::uint32_t>(T);
+  h.channels = o.material.medium ? 3 : static_cast<std::uint32_t>(bake_channels(o, mesh));
+  h.light_order = static_cast<std::uint32_t>(o.order);
+  h.exit_order = static_cast<std::uint32_t>(
+      o.kind == TransferKind::Exit ? (o.exit_order > 0 ? o.exit_order : o.order) : 0);
+  h.albedo = mesh.has_albedo();
+  const std::uint64_t payload = bake_payload_bytes(h);
+  const std::uint64_t transfer = sizeof(float) * V * h.channels * h.rows() * h.cols();
   Footprint f;
-  f.output_bytes = kHeaderBytes + mesh_bytes(V, T) + albedo + transfer;
+  f.output_bytes = kHeaderBytes + payload;
   std::uint64_t arrays = o.bounces == 0 ? 1 : o.bounces <= 2 ? 2 : 3;
   if (mesh.has_albedo() && o.bounces > 0) ++arrays;
-  std::uint64_t peak = kBakeFixedBytes + mesh_bytes(V, T) + albedo + kBakeBytesPerVertex * V +
+  // The mesh (and albedo) as the file holds it, the working set, and the transfer arrays.
+  std::uint64_t peak = kBakeFixedBytes + (payload - transfer) + kBakeBytesPerVertex * V +
                        kBakeBytesPerTriangle * T + arrays * transfer;
-  if (channels == 3) peak += transfer / 3;  // the one-channel direct term
+  if (h.channels == 3) peak += transfer / 3;  // the one-channel direct term
   if (o.bounces > 0) peak += kBounceBytesPerTriangle * T;
   f.peak_bytes = peak;
   return f;
@@ -49,8 +53,9 @@ Footprint compress_footprint(const BakeHeader& h, std::uint64_t prtb_bytes,
   // size and error.
   const std::uint64_t model = 4 * (K * (1 + n) * D + V * (2 + n)) + 16 * K;
   Footprint f;
-  f.output_bytes = kHeaderBytes + mesh_bytes(V, h.triangles) + model +
-                   (keep_uncompressed ? transfer : 0);
+  // The .cpca holds the bake's mesh (and per-vertex albedo) as the .prtb does.
+  const std::uint64_t mesh = bake_payload_bytes(h) - transfer;
+  f.output_bytes = kHeaderBytes + mesh + model + (keep_uncompressed ? transfer : 0);
   // The .prtb read whole, the model, the output's copy of it, and CPCA's working set (per
   // point its reconstruction error against each cluster searched: one more copy of the data).
   f.peak_bytes = kCompressFixedBytes + prtb_bytes + model + f.output_bytes + transfer;

@@ -7,6 +7,7 @@
 
 #include <filesystem>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "host/core/brdf.h"
@@ -43,13 +44,19 @@ BakeOptions options(prt::TransferKind kind, int order, int bounces, float green 
 }
 
 TEST_F(FootprintTest, OutputBytesCoverTheWrittenBakeAndCompression) {
-  const prt::Mesh mesh = prt::make_sphere(2);
-  for (const BakeOptions& o : {options(prt::TransferKind::Diffuse, 4, 1),
-                               options(prt::TransferKind::Diffuse, 3, 1, 0.9f),
-                               options(prt::TransferKind::Exit, 3, 0)}) {
+  const prt::Mesh plain = prt::make_sphere(2);
+  prt::Mesh coloured = plain;  // a per-vertex albedo, stored in both files
+  coloured.albedo.assign(plain.positions.size(), Eigen::Vector3f(0.3f, 0.6f, 0.9f));
+  BakeOptions unit = options(prt::TransferKind::Diffuse, 4, 1);
+  unit.material.albedo.setOnes();
+  const std::pair<const prt::Mesh*, BakeOptions> cases[] = {
+      {&plain, options(prt::TransferKind::Diffuse, 4, 1)},
+      {&plain, options(prt::TransferKind::Diffuse, 3, 1, 0.9f)},
+      {&plain, options(prt::TransferKind::Exit, 3, 0)},
+      {&coloured, unit}};
+  for (const auto& [mesh_ptr, o] : cases) {
+    const prt::Mesh& mesh = *mesh_ptr;
     const prt::BakeFile baked = prt::bake(mesh, o);
-    EXPECT_EQ(baked.transfer.size() * sizeof(float),
-              prt::bake_transfer_bytes_per_vertex(o, mesh) * mesh.positions.size());
     EXPECT_EQ(baked.header.channels, static_cast<std::uint32_t>(prt::bake_channels(o, mesh)));
     const std::string prtb = path("b.prtb");
     prt::write_bake(prtb, baked);
@@ -83,8 +90,7 @@ TEST(Footprint, PeakGrowsWithTheArraysBouncesHold) {
   const auto peak = [&](int bounces) {
     return prt::bake_footprint(mesh, options(prt::TransferKind::Exit, 5, bounces)).peak_bytes;
   };
-  const std::uint64_t transfer =
-      V * prt::bake_transfer_bytes_per_vertex(options(prt::TransferKind::Exit, 5, 0), mesh);
+  const std::uint64_t transfer = V * sizeof(float) * 25 * 25;  // one grey channel, 25 x 25
   // One array without bounces, two with one or two bounces, three with more (bake.h, memory).
   EXPECT_EQ(peak(1) - peak(0), transfer + prt::kBounceBytesPerTriangle * T);
   EXPECT_EQ(peak(2), peak(1));
