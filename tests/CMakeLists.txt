@@ -51,6 +51,7 @@ prt_add_test(core/brdf_sampling_test prt_core)
 prt_add_test(core/exit_kernel_test prt_core)
 prt_add_test(lighting/env_distribution_test prt_lighting)
 prt_add_test(cpca/cpca_test prt_cpca TIMING CpcaBenchmark.*)
+prt_add_test(cpca/cpca_share_test prt_cpca)
 prt_add_test(cpca/cpca_gemm_test prt_cpca)
 prt_add_test(cpca/cpca_bound_test prt_cpca)
 prt_add_test(cpca/cpca_eigen_test prt_cpca)
@@ -128,29 +129,38 @@ add_test(NAME cli_pifu_numpy
   COMMAND ${PRT_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/cli/pifu_test.py $<TARGET_FILE:prt>
     ${CMAKE_CURRENT_BINARY_DIR}/tmp)
 
-# The distributed bake (host/dist, docs/scale.md): the fingerprints and the launcher's
-# detection always; `mpirun -n 2 prt bake` against the single-process file, and the job's
-# failures, when PRT_MPI is on (each case a ctest entry with a timeout, so that no failure can
+# The distributed bake and compression (host/dist, docs/scale.md): the fingerprints and the
+# launcher's detection always; `mpirun -n 2 prt bake` and `mpirun -n N prt compress` against
+# the single-process files, and the jobs' failures, when PRT_MPI is on (each case a ctest entry with a timeout, so that no failure can
 # leave ranks waiting).
 prt_add_test(dist/bake_fingerprint_test prt_dist prt_mesh)
 prt_add_test(dist/mpi_launch_test prt_dist)
+prt_add_test(dist/compress_fingerprint_test prt_dist)
+prt_add_test(dist/test_failure_test prt_dist)
 if(PRT_MPI)
-  foreach(case diffuse glossy throw kill options mesh disk)
-    add_test(NAME dist.mpi_bake.${case}
-      COMMAND ${PRT_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/dist/mpi_bake_test.py
-        ${MPIEXEC_EXECUTABLE} $<TARGET_FILE:prt> ${CMAKE_CURRENT_BINARY_DIR}/tmp ${case})
-    set_tests_properties(dist.mpi_bake.${case} PROPERTIES TIMEOUT 240)
-    # Sanitizer build: Open MPI's runtime keeps its allocations to the end of the process, as
-    # Mesa's GL driver does (above); leak detection off, address and undefined-behaviour checks
-    # on.
-    if(PRT_SANITIZE)
-      set_tests_properties(dist.mpi_bake.${case} PROPERTIES
-        ENVIRONMENT_MODIFICATION "ASAN_OPTIONS=set:detect_leaks=0")
-    endif()
+  # One ctest entry dist.mpi_JOB.CASE per case of tests/dist/mpi_JOB_test.py.
+  foreach(job_cases "bake;diffuse;glossy;throw;kill;options;mesh;disk"
+                    "compress;diffuse;glossy;throw;kill;options;input;disk")
+    list(POP_FRONT job_cases job)
+    foreach(case ${job_cases})
+      add_test(NAME dist.mpi_${job}.${case}
+        COMMAND ${PRT_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/dist/mpi_${job}_test.py
+          ${MPIEXEC_EXECUTABLE} $<TARGET_FILE:prt> ${CMAKE_CURRENT_BINARY_DIR}/tmp ${case})
+      set_tests_properties(dist.mpi_${job}.${case} PROPERTIES TIMEOUT 300)
+      # Sanitizer build: Open MPI's runtime keeps its allocations to the end of the process, as
+      # Mesa's GL driver does (above); leak detection off, address and undefined-behaviour
+      # checks on.
+      if(PRT_SANITIZE)
+        set_tests_properties(dist.mpi_${job}.${case} PROPERTIES
+          ENVIRONMENT_MODIFICATION "ASAN_OPTIONS=set:detect_leaks=0")
+      endif()
+    endforeach()
   endforeach()
-  message(STATUS "tests/dist: the mpirun tests (dist.mpi_bake.*) are registered")
+  message(STATUS "tests/dist: the mpirun tests (dist.mpi_bake.*, dist.mpi_compress.*) are "
+    "registered")
 else()
-  message(STATUS "tests/dist: PRT_MPI off, the mpirun tests (dist.mpi_bake.*) are not registered")
+  message(STATUS "tests/dist: PRT_MPI off, the mpirun tests (dist.mpi_bake.*, "
+    "dist.mpi_compress.*) are not registered")
 endif()
 
 # The readers under fuzzing: libFuzzer targets with PRT_FUZZ, else a replay of their corpus

@@ -6,6 +6,7 @@ add_executable(prt
   cmd_env.cpp
   cmd_demo.cpp
   cmd_sh.cpp
+  command_job.cpp
   cmd_bake.cpp
   cmd_info.cpp
   cmd_export.cpp

@@ -18,7 +18,6 @@
 #include "host/bake/bake_share.h"
 #include "host/bake/subsurface.h"
 #include "host/dist/bake_fingerprint.h"
-#include "host/dist/mpi_launch.h"
 #if PRT_HAVE_MPI
 #include "host/dist/mpi_bake_job.h"
 #include "host/dist/mpi_bake_share.h"
@@ -37,6 +36,7 @@
 #include "host/mesh/mesh_frames.h"
 #include "host/lighting/environment.h"
 #include "render/gl/gl_renderer.h"
+#include "host/cli/command_job.h"
 #include "host/cli/commands.h"
 #include "host/cli/option_checks.h"
 #include "host/core/error.h"
@@ -102,35 +102,17 @@ class ProgressBar {
   Clock::time_point start_ = Clock::now();
 };
 
-// The processes that run one `prt bake`: this one alone, or the ranks of an MPI job when it was
-// started by mpirun (host/dist/, docs/scale.md "Distributed bake"). Each rank loads the mesh and
-// checks the options itself; the ranks then compare fingerprints of both, share the passes, and
-// rank 0 writes the file and prints the summary while the others wait for it.
-class BakeJob {
+// The processes that run one `prt bake` (host/cli/command_job.h): they compare fingerprints
+// of the options and the mesh, and share the passes.
+class BakeJob : public CommandJob {
  public:
-  BakeJob() {
-#if PRT_HAVE_MPI
-    session_ = std::make_unique<dist::MpiSession>();
-    shared_ = session_->active();
-    rank_ = session_->rank();
-    size_ = session_->size();
-#else
-    if (dist::launched_by_mpi())
-      throw InputError("mpirun",
-                       "this prt was built without MPI (PRT_MPI off): it cannot share "
-                       "a bake between ranks; run it without mpirun");
-#endif
-  }
-  int rank() const { return rank_; }
-  int size() const { return size_; }
-  bool root() const { return rank_ == 0; }
-  bool shared() const { return shared_; }  // under mpirun (-n 1 included)
+  BakeJob() : CommandJob("a bake") {}
 
   // Stops the job if any rank bakes other options or another mesh than rank 0.
   void check_same(const BakeOptions& options, const Mesh& mesh) const {
 #if PRT_HAVE_MPI
     if (shared())
-      dist::check_same_bake(*session_, dist::bake_options_fingerprint(options),
+      dist::check_same_bake(*session(), dist::bake_options_fingerprint(options),
                             dist::mesh_fingerprint(mesh));
 #else
     (void)options;
@@ -140,54 +122,18 @@ class BakeJob {
   // The share the bake runs on; null alone.
   std::unique_ptr<BakeShare> share() const {
 #if PRT_HAVE_MPI
-    if (shared()) return std::make_unique<dist::MpiBakeShare>(*session_);
+    if (shared()) return std::make_unique<dist::MpiBakeShare>(*session());
 #endif
     return nullptr;
   }
   // The job's statistics on rank 0.
   void reduce(BakeStats& stats) const {
 #if PRT_HAVE_MPI
-    if (shared()) dist::reduce_bake_stats(*session_, stats);
+    if (shared()) dist::reduce_bake_stats(*session(), stats);
 #else
     (void)stats;
 #endif
   }
-  // Every rank waits for rank 0 (its file written, or the job aborted when that failed).
-  void wait_for_root() const {
-#if PRT_HAVE_MPI
-    if (shared()) session_->barrier();
-#endif
-  }
-  // A failed command: alone, rethrown (main prints it). Under MPI a mismatch that every rank
-  // found is printed by rank 0 and ends every rank with status 1; any other failure is printed
-  // with its rank and ends the whole job (MPI_Abort), since the other ranks may be waiting for
-  // this one.
-  [[noreturn]] void fail(const std::exception_ptr& error) {
-#if PRT_HAVE_MPI
-    if (shared()) {
-      try {
-        std::rethrow_exception(error);
-      } catch (const dist::JobMismatch&) {
-        const int code = root() ? print_error(error) : 1;
-        session_->barrier();  // printed before any rank leaves (mpirun then ends the job)
-        session_.reset();     // MPI_Finalize
-        std::exit(code);
-      } catch (...) {
-      }
-      const int code = print_error(
-          error, "rank " + std::to_string(rank()) + " of " + std::to_string(size()) + ": ");
-      session_->abort(code);
-    }
-#endif
-    std::rethrow_exception(error);
-  }
-
- private:
-#if PRT_HAVE_MPI
-  std::unique_ptr<dist::MpiSession> session_;
-#endif
-  bool shared_ = false;
-  int rank_ = 0, size_ = 1;
 };
 
 // The options of `prt bake`.

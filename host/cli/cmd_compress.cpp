@@ -13,7 +13,13 @@
 
 #include "host/io/atomic_file.h"
 #include "host/io/bake_file.h"
+#include "host/cli/command_job.h"
 #include "host/cli/commands.h"
+#include "host/dist/compress_fingerprint.h"
+#if PRT_HAVE_MPI
+#include "host/dist/mpi_cpca_share.h"
+#include "host/dist/mpi_job_check.h"
+#endif
 #include "host/cli/option_checks.h"
 #include "host/cpca/coherence.h"
 #include "host/cpca/cpca.h"
@@ -74,11 +80,55 @@ struct RunResult {
   cpca::Stats stats;
 };
 
-RunResult run(const BakeFile& bake, const cpca::Options& o, const cpca::Progress& progress = {}) {
+RunResult run(const BakeFile& bake, const cpca::Options& o, const cpca::Progress& progress = {},
+              cpca::CpcaShare* share = nullptr) {
   RunResult r;
-  r.model = compress_bake(bake, o, &r.stats, progress);
+  r.model = compress_bake(bake, o, &r.stats, progress, share);
   return r;
 }
+
+// The processes that run one `prt compress` (host/cli/command_job.h): every rank reads the bake
+// and compresses it with the others (host/dist/mpi_cpca_share.h); rank 0 writes the file.
+class CompressJob : public CommandJob {
+ public:
+  CompressJob() : CommandJob("a compression") {}
+
+  // Stops the job if any rank has other options or read another bake than rank 0.
+  void check_same(const cpca::Options& options, const dist::CompressJobOptions& job,
+                  const BakeFile& bake) const {
+#if PRT_HAVE_MPI
+    if (shared())
+      dist::check_same_job(
+          *session(), "compress",
+          {{dist::compress_options_fingerprint(options, job),
+            "got other compress options than rank 0"},
+           {dist::bake_file_fingerprint(bake), "read another bake file than rank 0"}});
+#else
+    (void)options;
+    (void)job;
+    (void)bake;
+#endif
+  }
+  // The share the compression runs on; null alone.
+  cpca::CpcaShare* share() {
+#if PRT_HAVE_MPI
+    if (shared() && !share_) share_ = std::make_unique<dist::MpiCpcaShare>(*session());
+#endif
+    return share_.get();
+  }
+  // The exchanges of the compression: their count and the bytes of every rank's parts (each
+  // delivered to every other rank); on rank 0. Zero alone.
+  std::pair<std::size_t, double> exchanged() const {
+#if PRT_HAVE_MPI
+    if (const auto* s = dynamic_cast<const dist::MpiCpcaShare*>(share_.get()))
+      return {s->exchanges(), s->bytes_sent() + s->bytes_received()};
+#endif
+    return {0, 0.0};
+  }
+
+ private:
+  std::unique_ptr<cpca::CpcaShare> share_;
+};
 
 // --max-clusters-per-draw: "" (none), "auto", or a whole number >= 1. Returns 0 for none, and
 // kAuto for auto.
@@ -199,7 +249,7 @@ void register_compress(CLI::App& app) {
   add_memory_limit_option(cmd, o->memory_limit);
   cmd->add_flag("--json", o->json, "Print a JSON summary on stdout");
   cmd->add_flag("-q,--quiet", o->quiet, "No progress on stderr (warnings still print)");
-  cmd->callback([o] {
+  const auto body = [o](CompressJob& job) {
     cpca::Options co = o->cpca;
     co.method = cpca::parse_method(o->method);
     co.search = cpca::parse_search(o->search);
@@ -215,11 +265,16 @@ void register_compress(CLI::App& app) {
     check_output("--output", o->out, {".cpca"}, {o->in});
     const BakeFile bake = read_bake(o->in);
     if (bake.header.vertices == 0) throw InputError(o->in, "the bake has no vertices to compress");
+    job.check_same(co, {o->keep_reference, o->coherence, o->per_draw}, bake);
     const Footprint footprint = compress_footprint(
         bake.header, std::filesystem::file_size(o->in), co, o->keep_reference);
     check_fits(footprint, "the compression", o->out, memory_limit);
     per_draw = resolve_per_draw(per_draw, co, bake.header);
-    RunResult r = run(bake, co, stderr_progress(!o->quiet));
+    RunResult r = run(bake, co, stderr_progress(!o->quiet && job.root()), job.share());
+    if (!job.root()) {  // rank 0 writes the file
+      job.wait_for_root();
+      return;
+    }
     const std::uint32_t* triangles = bake.mesh.triangle_indices();
     cpca::CoherenceStats coherence;
     coherence.error_before = coherence.error_after = r.stats.squared_error;
@@ -263,6 +318,7 @@ void register_compress(CLI::App& app) {
       file.header.max_clusters_per_draw = static_cast<std::uint32_t>(per_draw);
     }
     write_cpca(o->out, file);
+    const auto [exchanges, exchanged_bytes] = job.exchanged();
     const double stored = cpca::storage_floats(r.model);
     const double ratio = uncompressed_floats(r.model.points, r.model.dims) / std::max(stored, 1.0);
     const auto bytes = std::filesystem::file_size(o->out);
@@ -290,6 +346,9 @@ void register_compress(CLI::App& app) {
                           {"lbg_seconds", r.stats.lbg_seconds},
                           {"iterate_seconds", r.stats.iterate_seconds},
                           {"scored_fraction", r.stats.scored_fraction},
+                          {"processes", job.size()},
+                          {"exchanges", exchanges},
+                          {"exchanged_bytes", exchanged_bytes},
                           {"peak_memory_bytes", peak_rss_bytes()},
                           {"estimated_peak_bytes", footprint.peak_bytes},
                           {"input_transfer_bytes", bake.transfer.size() * sizeof(float)},
@@ -308,6 +367,7 @@ void register_compress(CLI::App& app) {
                           {"supercluster_overdraw", super.overdraw},
                           {"options", options_json(co)}};
       print_json(j);
+      job.wait_for_root();
       return;
     }
     std::printf(
@@ -329,6 +389,18 @@ void register_compress(CLI::App& app) {
           "drawn %.4f x the mesh (per cluster %.4f)\n",
           super.superclusters, per_draw, super.superclusters + 1, super.superclusters,
           super.overdraw, coherence.overdraw_after);
+    if (job.size() > 1)
+      std::printf("shared by %d ranks: %zu exchanges, %.4g MB\n", job.size(), exchanges,
+                  exchanged_bytes / 1e6);
+    job.wait_for_root();
+  };
+  cmd->callback([body] {
+    CompressJob job;
+    try {
+      body(job);
+    } catch (...) {
+      job.fail(std::current_exception());
+    }
   });
 }
 

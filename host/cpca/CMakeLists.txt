@@ -2,6 +2,7 @@
 add_library(prt_cpca STATIC
   cpca.cpp
   cpca_gemm.cpp
+  cpca_share.cpp
   cpca_bound.cpp
   cpca_eigen.cpp
   coherence.cpp

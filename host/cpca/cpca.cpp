@@ -8,19 +8,11 @@
 // clusters), each task writes only its own outputs, and sums over tasks are taken in task order
 // afterwards. Nothing depends on the number of threads or on which thread runs a task.
 //
-// Towards a distributed CPCA (ranks each holding a block of points, statistics reduced with
-// MPI_Allreduce), not built: a reduction reproduces these sums bit for bit only if each is
-// formed in the same order whatever the rank count. Today a cluster's mean (cluster_mean,
-// fit_means) and energy are double sums over its members in ascending point order, i.e. one
-// sequential sum; to reduce them exactly, each would become a sum of per-block partial sums
-// over fixed blocks of points (a size fixed by the data, not by the rank count, e.g. 4096
-// points), the partials added in block order on every rank (an Allgather of partials, not
-// MPI_SUM, whose order is unspecified). That changes every model's rounding, so it waits for
-// the distributed version. The assignment needs no reduction (each point's choice is its own;
-// the candidate search's bound needs only the model, which every rank holds). The PCA of a
-// cluster with fewer members than dimensions uses the m x m Gram matrix of its gathered
-// members, which is not a sum over points: a distributed version would send each cluster's
-// members to one rank (an all-to-all by cluster) or reduce the D x D scatter instead.
+// Shared between processes (host/cpca/cpca_share.h): the assignment steps (assign_points) and
+// the per-cluster fits (fit_clusters, adapt) compute only this process's part, then take the
+// others' results (share_points, share_members, share_clusters). Every result is computed by
+// exactly the code and in exactly the order that computes it alone, and nothing is summed
+// across processes, so the model does not depend on the process count either.
 #include "host/cpca/cpca.h"
 
 #include <algorithm>
@@ -39,6 +31,7 @@
 #include "host/cpca/cpca_bound.h"
 #include "host/cpca/cpca_eigen.h"
 #include "host/cpca/cpca_gemm.h"
+#include "host/cpca/cpca_share.h"
 
 namespace prt::cpca {
 namespace {
@@ -123,6 +116,7 @@ struct Data {
   std::size_t points = 0, dims = 0;
   unsigned threads = 1;
   const SimdKernel* kernel = nullptr;
+  CpcaShare* share = nullptr;  // null: this process alone
   // The working copy: (x - centre) * scale, centre the global mean, laid out for the GEMM once,
   // so that the assignment's float dot products see small norms (less cancellation in
   // |x|^2 - 2 x.c + |c|^2) and no pass repacks the points. scale is the power of two that
@@ -147,6 +141,17 @@ struct Data {
   mutable double scored = 0, full_scores = 0;
   const float* row(std::size_t p) const { return x + p * dims; }
 };
+
+int rank_of(const Data& d) { return d.share ? d.share->rank() : 0; }
+int ranks_of(const Data& d) { return d.share ? d.share->processes() : 1; }
+
+// The points [first, last) whose chunks (kAssignChunk points each) process `rank` scores in a
+// full assignment.
+std::pair<std::size_t, std::size_t> point_block(const Data& d, int rank) {
+  const std::size_t chunks = (d.points + kAssignChunk - 1) / kAssignChunk;
+  const auto [c0, c1] = chunk_block(chunks, rank, ranks_of(d));
+  return {std::min(d.points, c0 * kAssignChunk), std::min(d.points, c1 * kAssignChunk)};
+}
 
 // A model under construction. Cluster k has count[k] <= stride vectors; basis rows >= count[k]
 // and weights >= count[c(p)] are zero.
@@ -327,17 +332,19 @@ class Scorer {
       for (std::size_t k = 0; k < clusters_; ++k)
         if (cache->changed[k]) changed_.push_back(static_cast<std::uint32_t>(k));
       // GEMM work relative to a full pass: the changed clusters for every point, plus every
-      // cluster for the points none of whose listed clusters survived.
+      // cluster for the points none of whose listed clusters survived (this process's points).
       std::size_t exhausted = 0;
       const std::size_t T = ScoreCache::kDepth;
-      for (std::size_t p = 0; p < d.points; ++p) {
+      const auto [first, last] = point_block(d, rank_of(d));
+      for (std::size_t p = first; p < last; ++p) {
         bool any = false;
         for (std::size_t i = 0; i < cache->length[p] && !any; ++i)
           any = !cache->changed[cache->id[p * T + i]];
         exhausted += any ? 0 : 1;
       }
       const double work = static_cast<double>(changed_.size()) / static_cast<double>(clusters_) +
-                          static_cast<double>(exhausted) / static_cast<double>(d.points);
+                          static_cast<double>(exhausted) /
+                              static_cast<double>(std::max<std::size_t>(1, last - first));
       incremental_ = work < kIncrementalWork;
       if (incremental_) {
         std::vector<float> sub(changed_.size() * per_ * D);
@@ -349,8 +356,9 @@ class Scorer {
     }
   }
 
-  // best[p] and error[p] (the estimate of |x_p - x~_p|^2, clamped at 0) for every point. With
-  // a cache, its lists are read (when the constructor accepted them) and rewritten for f.
+  // best[p] and error[p] (the estimate of |x_p - x~_p|^2, clamped at 0) for every point of this
+  // process's block (point_block; every point alone), 0 elsewhere. With a cache, its lists are
+  // read (when the constructor accepted them) and rewritten for f, for the same points.
   void assign(std::vector<std::uint32_t>& best, std::vector<double>& error,
               ScoreCache* cache = nullptr) const {
     const std::size_t P = d_.points, T = ScoreCache::kDepth;
@@ -362,10 +370,12 @@ class Scorer {
       cache->length.assign(P, 0);
     }
     const std::size_t chunks = (P + kAssignChunk - 1) / kAssignChunk;
+    const std::pair<std::size_t, std::size_t> block = chunk_block(chunks, rank_of(d_), ranks_of(d_));
     if (d_.scratch.size() < d_.threads) d_.scratch.resize(d_.threads);
     parallel_for(
-        chunks,
-        [&](std::size_t chunk, unsigned worker) {
+        block.second - block.first,
+        [&](std::size_t task, unsigned worker) {
+          const std::size_t chunk = block.first + task;
           Data::Scratch& s = d_.scratch[worker];
           const std::size_t p0 = chunk * kAssignChunk, n = std::min(kAssignChunk, P - p0);
           const std::size_t rows = (n + d_.centred.r - 1) / d_.centred.r * d_.centred.r;
@@ -444,7 +454,9 @@ class Scorer {
   // cluster by more than the rounding allowance, so k can neither beat nor tie the best. Each
   // score computed is the same GEMM element and combination as in assign(), so best and error
   // are the same bit for bit (with the SIMD kernels; Eigen's GEMM may block sums differently).
-  // mem: f's members. Adds to *scored the (point, cluster) scores computed.
+  // mem: f's members. Only the clusters a with owner[a] == this process's rank are searched
+  // (their members' best and error set, the others' 0); an empty owner searches all. Adds to
+  // *scored the (point, cluster) scores computed.
   //
   // Per cluster a (one task): the pair terms theta_ak from a's rows against every cluster's;
   // each member's weights and residual in a, from f (in double, so only an estimate of the
@@ -452,8 +464,9 @@ class Scorer {
   // as one small float GEMM of the members' phi(w) against theta; the candidates; then the
   // members, ordered by their nearest other cluster so that neighbours in the order share most
   // candidates, in blocks scored against the union of the block's candidates and a.
-  void assign_candidates(const Members& mem, std::vector<std::uint32_t>& best,
-                         std::vector<double>& error, std::uint64_t* scored) const {
+  void assign_candidates(const Members& mem, const std::vector<int>& owner,
+                         std::vector<std::uint32_t>& best, std::vector<double>& error,
+                         std::uint64_t* scored) const {
     const std::size_t P = d_.points, D = d_.dims, K = clusters_, L = bound_terms(n_);
     const std::size_t m = static_cast<std::size_t>(n_), stride = static_cast<std::size_t>(f_.stride);
     best.assign(P, 0);
@@ -484,7 +497,9 @@ class Scorer {
     }
     const GemmRows grouped = make_rows(d_.kernel, false, grouped_plain.data(), groups * group_rows,
                                        D, nullptr, nullptr);
-    const std::vector<std::size_t> order = by_size(mem, all_clusters(K));
+    std::vector<std::size_t> order = by_size(mem, all_clusters(K));
+    if (!owner.empty())
+      std::erase_if(order, [&](std::size_t a) { return owner[a] != rank_of(d_); });
     if (d_.scratch.size() < d_.threads) d_.scratch.resize(d_.threads);
     parallel_for(
         order.size(),
@@ -651,9 +666,80 @@ class Scorer {
   GemmRows changed_rows_;               // and their rows
 };
 
+// Shared: each cluster's owner process for one step whose tasks are clusters (cluster_owners
+// of cost(k) over the listed clusters, indexed by cluster id; -1 for clusters not listed).
+// Empty alone.
+template <class Cost>
+std::vector<int> owners_of(const Data& d, std::size_t clusters, const std::vector<std::size_t>& list,
+                           Cost&& cost) {
+  if (!d.share) return {};
+  std::vector<double> c(list.size());
+  for (std::size_t i = 0; i < list.size(); ++i) c[i] = cost(list[i]);
+  const std::vector<int> by_task = cluster_owners(c, ranks_of(d));
+  std::vector<int> owner(clusters, -1);
+  for (std::size_t i = 0; i < list.size(); ++i) owner[list[i]] = by_task[i];
+  return owner;
+}
+
+bool mine(const Data& d, const std::vector<int>& owner, std::size_t k) {
+  return owner.empty() || owner[k] == rank_of(d);
+}
+
+// Shared: every process's block of a full assignment (point_block) into best and error.
+void share_points(const Data& d, std::vector<std::uint32_t>& best, std::vector<double>& error) {
+  if (!d.share) return;
+  const int me = rank_of(d);
+  const auto [first, last] = point_block(d, me);
+  Packer out;
+  out.put(best.data() + first, last - first);
+  out.put(error.data() + first, last - first);
+  const std::vector<Bytes> all = d.share->all_gather(out.bytes());
+  for (int r = 0; r < ranks_of(d); ++r) {
+    if (r == me) continue;
+    const auto [b, e] = point_block(d, r);
+    Unpacker in(all[static_cast<std::size_t>(r)]);
+    in.get(best.data() + b, e - b);
+    in.get(error.data() + b, e - b);
+    PRT_CHECK(in.done());
+  }
+}
+
+// Shared: the best and error of every cluster's members from its owner, and the sum of every
+// process's `scored`.
+void share_members(const Data& d, const Members& mem, const std::vector<int>& owner,
+                   std::vector<std::uint32_t>& best, std::vector<double>& error,
+                   std::uint64_t& scored) {
+  if (!d.share) return;
+  const int me = rank_of(d);
+  Packer out;
+  out.put(scored);
+  for (std::size_t k = 0; k < owner.size(); ++k) {
+    if (owner[k] != me) continue;
+    for (const std::uint32_t* p = mem.begin(k); p != mem.begin(k) + mem.size(k); ++p) {
+      out.put(best[*p]);
+      out.put(error[*p]);
+    }
+  }
+  const std::vector<Bytes> all = d.share->all_gather(out.bytes());
+  for (int r = 0; r < ranks_of(d); ++r) {
+    if (r == me) continue;
+    Unpacker in(all[static_cast<std::size_t>(r)]);
+    scored += in.get<std::uint64_t>();
+    for (std::size_t k = 0; k < owner.size(); ++k) {
+      if (owner[k] != r) continue;
+      for (const std::uint32_t* p = mem.begin(k); p != mem.begin(k) + mem.size(k); ++p) {
+        in.get(&best[*p], 1);
+        in.get(&error[*p], 1);
+      }
+    }
+    PRT_CHECK(in.done());
+  }
+}
+
 // One assignment step against f with n vectors per cluster (mem: f's members), by `search`.
 // The full search reads and rewrites the score cache; the candidate search leaves it unused.
-// Counts the scores computed in d.scored and those of a full search in d.full_scores.
+// Counts the scores computed in d.scored and those of a full search in d.full_scores. Shared:
+// each process computes its part, then every process holds every point's best and error.
 void assign_points(const Data& d, const Fit& f, const Members& mem, int n, Search search,
                    ScoreCache& cache, std::vector<std::uint32_t>& best,
                    std::vector<double>& error) {
@@ -661,12 +747,16 @@ void assign_points(const Data& d, const Fit& f, const Members& mem, int n, Searc
   d.full_scores += full;
   if (search == Search::Candidates && n > 0) {
     std::uint64_t scored = 0;
-    Scorer(d, f, n).assign_candidates(mem, best, error, &scored);
+    const std::vector<int> owner = owners_of(d, f.clusters, all_clusters(f.clusters),
+                                             [&](std::size_t k) { return static_cast<double>(mem.size(k)); });
+    Scorer(d, f, n).assign_candidates(mem, owner, best, error, &scored);
+    share_members(d, mem, owner, best, error, scored);
     d.scored += static_cast<double>(scored);
     cache.clusters = 0;  // describes nothing; the caller's flags land in an unused list
     cache.changed.assign(f.clusters, 0);
   } else {
     Scorer(d, f, n, &cache).assign(best, error, &cache);
+    share_points(d, best, error);
     d.scored += full;
   }
 }
@@ -852,10 +942,65 @@ void project_cluster(const Data& d, Fit& f, const Members& mem, std::size_t k,
   f.error[k] = error;
 }
 
-// PCA with n vectors, then projection, for the listed clusters (in parallel over clusters).
+// Shared: the owner of each listed cluster for a fit, by its cost (the Gram or scatter
+// matrix: m min(m, D) D).
+std::vector<int> fit_owners(const Data& d, const Fit& f, const Members& mem,
+                            const std::vector<std::size_t>& list) {
+  return owners_of(d, f.clusters, list, [&](std::size_t k) {
+    const double m = static_cast<double>(mem.size(k)), D = static_cast<double>(d.dims);
+    return m * std::min(m, D) * D;
+  });
+}
+
+// The listed clusters this process fits, in decreasing size (ties: lower id).
+std::vector<std::size_t> owned_by_size(const Data& d, const Members& mem,
+                                       const std::vector<int>& owner,
+                                       const std::vector<std::size_t>& list) {
+  std::vector<std::size_t> order = by_size(mem, list);
+  std::erase_if(order, [&](std::size_t k) { return !mine(d, owner, k); });
+  return order;
+}
+
+// Shared: every listed cluster's fit from its owner: its count, energy and error, its mean,
+// vectors and lambdas (with `model`), its members' weights (with `weights`).
+void share_clusters(const Data& d, Fit& f, const Members& mem, const std::vector<int>& owner,
+                    bool model, bool weights) {
+  if (!d.share) return;
+  const int me = rank_of(d);
+  const std::size_t D = d.dims, s = static_cast<std::size_t>(f.stride);
+  auto each = [&](int r, auto&& io) {
+    for (std::size_t k = 0; k < owner.size(); ++k) {
+      if (owner[k] != r) continue;
+      io(&f.count[k], 1);
+      io(&f.energy[k], 1);
+      io(&f.error[k], 1);
+      if (model) {
+        io(f.means.data() + k * D, D);
+        io(f.basis.data() + k * s * D, s * D);
+        io(f.lambda.data() + k * s, s);
+      }
+      if (weights)
+        for (const std::uint32_t* p = mem.begin(k); p != mem.begin(k) + mem.size(k); ++p)
+          io(f.weights.data() + *p * s, s);
+    }
+  };
+  Packer out;
+  each(me, [&](const auto* data, std::size_t n) { out.put(data, n); });
+  const std::vector<Bytes> all = d.share->all_gather(out.bytes());
+  for (int r = 0; r < ranks_of(d); ++r) {
+    if (r == me) continue;
+    Unpacker in(all[static_cast<std::size_t>(r)]);
+    each(r, [&](auto* data, std::size_t n) { in.get(data, n); });
+    PRT_CHECK(in.done());
+  }
+}
+
+// PCA with n vectors, then projection, for the listed clusters (in parallel over clusters;
+// shared: each by its owner, then every process holds them all).
 void fit_clusters(const Data& d, Fit& f, const Members& mem, const std::vector<std::size_t>& list,
                   int n) {
-  const std::vector<std::size_t> order = by_size(mem, list);
+  const std::vector<int> owner = fit_owners(d, f, mem, list);
+  const std::vector<std::size_t> order = owned_by_size(d, mem, owner, list);
   parallel_for(
       order.size(),
       [&](std::size_t t, unsigned) {
@@ -864,6 +1009,7 @@ void fit_clusters(const Data& d, Fit& f, const Members& mem, const std::vector<s
         project_cluster(d, f, mem, order[t], y);
       },
       d.threads);
+  share_clusters(d, f, mem, owner, true, true);
 }
 
 // Calls add(c(p), p) for every point in index order, on the calling thread. Reading the data
@@ -1238,7 +1384,9 @@ void adapt(const Data& d, Fit& f, const Members& mem, int uniform, int pca_max, 
   for (std::size_t i = 0; i < d.points * d.dims; ++i)
     data_norm += static_cast<double>(d.x[i]) * d.x[i];
   restride(f, pca_max, d.dims);
-  const std::vector<std::size_t> order = by_size(mem, all_clusters(f.clusters));
+  const std::vector<std::size_t> list = all_clusters(f.clusters);
+  const std::vector<int> owner = fit_owners(d, f, mem, list);
+  const std::vector<std::size_t> order = owned_by_size(d, mem, owner, list);
   parallel_for(
       order.size(),
       [&](std::size_t t, unsigned) {
@@ -1246,14 +1394,13 @@ void adapt(const Data& d, Fit& f, const Members& mem, int uniform, int pca_max, 
         pca_cluster(d, f, mem, order[t], pca_max, y);
       },
       d.threads);
+  share_clusters(d, f, mem, owner, true, false);
   const std::vector<int> counts = allocate(f, mem, uniform, target, data_norm, d.dims);
+  f.count = counts;
   parallel_for(
-      order.size(),
-      [&](std::size_t t, unsigned) {
-        f.count[order[t]] = counts[order[t]];
-        project_cluster(d, f, mem, order[t]);
-      },
+      order.size(), [&](std::size_t t, unsigned) { project_cluster(d, f, mem, order[t]); },
       d.threads);
+  share_clusters(d, f, mem, owner, false, true);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1432,7 +1579,7 @@ void validate_options(const Options& o) {
 }
 
 Model compress(const float* data, std::size_t points, std::size_t dims, const Options& options,
-               Stats* stats, const Progress& progress) {
+               Stats* stats, const Progress& progress, CpcaShare* share) {
   const auto start = std::chrono::steady_clock::now();
   validate_options(options);
   if (points > 0 && dims == 0) throw InputError("data", "points have no components (D = 0)");
@@ -1460,6 +1607,9 @@ Model compress(const float* data, std::size_t points, std::size_t dims, const Op
   d.points = points;
   d.dims = dims;
   d.threads = resolve_threads(options.threads);
+  d.share = share;
+  PRT_CHECK(!share || (share->processes() >= 1 && share->rank() >= 0 &&
+                       share->rank() < share->processes()));
   {
     std::vector<double> acc(dims, 0.0);
     for (std::size_t p = 0; p < points; ++p)

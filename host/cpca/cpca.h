@@ -129,10 +129,14 @@ struct Stats {
 // "iterate", "adapt"), a step and its total (0 when unknown), and the current squared error.
 using Progress = std::function<void(const char* phase, int step, int total, double error)>;
 
+class CpcaShare;  // host/cpca/cpca_share.h
+
 // Compresses P x D data. Preconditions (InputError("data", ...)): every value finite, D >= 1
-// when P >= 1. Options validated first. P = 0 gives an empty model (K' = 0).
+// when P >= 1. Options validated first. P = 0 gives an empty model (K' = 0). With a share,
+// every process of it calls compress with the same data and options and gets the same model and
+// stats (seconds aside), byte for byte the model compress makes alone (host/cpca/cpca_share.h).
 Model compress(const float* data, std::size_t points, std::size_t dims, const Options& options,
-               Stats* stats = nullptr, const Progress& progress = {});
+               Stats* stats = nullptr, const Progress& progress = {}, CpcaShare* share = nullptr);
 
 // x~_p into out (D floats). Preconditions: p < model.points and array sizes matching the
 // model's fields (InternalError otherwise).

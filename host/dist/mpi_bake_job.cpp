@@ -11,32 +11,10 @@ namespace prt::dist {
 
 void check_same_bake(const MpiSession& session, std::uint64_t options_fingerprint,
                      std::uint64_t mesh_fingerprint) {
-  const int size = session.size();
-  const std::uint64_t mine[2] = {options_fingerprint, mesh_fingerprint};
-  std::vector<std::uint64_t> all(2 * static_cast<std::size_t>(size));
-  MPI_Allgather(mine, 2, MPI_UINT64_T, all.data(), 2, MPI_UINT64_T, MPI_COMM_WORLD);
-  constexpr int kNamed = 8;
-  std::string options, mesh;
-  int bad_options = 0, bad_mesh = 0;
-  auto name = [&](std::string& list, int& n, int r) {
-    if (n++ < kNamed) list += (list.empty() ? "" : ", ") + std::to_string(r);
-  };
-  for (int r = 1; r < size; ++r) {
-    if (all[2 * r] != all[0]) name(options, bad_options, r);
-    if (all[2 * r + 1] != all[1]) name(mesh, bad_mesh, r);
-  }
-  if (bad_options == 0 && bad_mesh == 0) return;
-  auto part = [](const std::string& list, int n, const char* what) {
-    return std::string(n == 1 ? "rank " : "ranks ") + list + (n > kNamed ? ", ..." : "") + " (" +
-           std::to_string(n) + " of them) " + what;
-  };
-  std::string problem = "the ranks must bake the same thing, but ";
-  if (bad_options > 0) problem += part(options, bad_options, "got other bake options than rank 0");
-  if (bad_options > 0 && bad_mesh > 0) problem += ", and ";
-  if (bad_mesh > 0)
-    problem +=
-        part(mesh, bad_mesh, "read another mesh than rank 0 (after --flip and --subdivide-to)");
-  throw JobMismatch(problem + ": start every rank with the same command and input files");
+  check_same_job(session, "bake",
+                 {{options_fingerprint, "got other bake options than rank 0"},
+                  {mesh_fingerprint,
+                   "read another mesh than rank 0 (after --flip and --subdivide-to)"}});
 }
 
 void reduce_bake_stats(const MpiSession& session, BakeStats& stats) {

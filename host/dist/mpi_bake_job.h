@@ -5,21 +5,14 @@
 #include <cstdint>
 
 #include "host/bake/bake.h"
-#include "host/core/error.h"
+#include "host/dist/mpi_job_check.h"
 #include "host/dist/mpi_session.h"
 
 namespace prt::dist {
 
-// An error that every rank detects together, with the same message: the ranks can stop
-// without MPI_Abort (rank 0 reports it, every rank finalises MPI and exits non-zero).
-class JobMismatch : public InputError {
- public:
-  explicit JobMismatch(const std::string& problem) : InputError("mpirun", problem) {}
-};
-
-// Collective: every rank's fingerprints (host/dist/bake_fingerprint.h) against rank 0's;
-// throws JobMismatch on every rank when any differs, naming the ranks (up to 8) and whether
-// their options or their mesh differ.
+// Collective: every rank's fingerprints (host/dist/bake_fingerprint.h) against rank 0's
+// (check_same_job); throws JobMismatch on every rank when any differs, naming the ranks (up to
+// 8) and whether their options or their mesh differ.
 void check_same_bake(const MpiSession& session, std::uint64_t options_fingerprint,
                      std::uint64_t mesh_fingerprint);
 

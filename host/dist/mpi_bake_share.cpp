@@ -1,10 +1,7 @@
 #include "host/dist/mpi_bake_share.h"
 
 #include <algorithm>
-#include <csignal>
-#include <cstdlib>
 #include <exception>
-#include <stdexcept>
 #include <string>
 
 #include "host/core/error.h"
@@ -15,19 +12,6 @@ namespace {
 using Ranges = std::vector<std::pair<std::uint64_t, std::uint64_t>>;
 
 constexpr int kExchangeTag = 18;
-
-// An integer from the environment, or `fallback` when unset.
-long env_integer(const char* name, long fallback) {
-  const char* text = std::getenv(name);
-  if (text == nullptr) return fallback;
-  try {
-    std::size_t used = 0;
-    const long v = std::stol(text, &used);
-    if (used == std::string(text).size()) return v;
-  } catch (const std::exception&) {
-  }
-  throw InputError(name, std::string("'") + text + "' is not an integer");
-}
 
 // Sorted, adjacent ranges merged.
 Ranges merged(Ranges r) {
@@ -45,16 +29,10 @@ Ranges merged(Ranges r) {
 }  // namespace
 
 MpiBakeShare::MpiBakeShare(const MpiSession& session)
-    : session_(session), uncaught_(std::uncaught_exceptions()) {
+    : session_(session),
+      uncaught_(std::uncaught_exceptions()),
+      failure_("PRT_TEST_FAIL_AFTER_BATCHES", "batches") {
   if (!session.active()) throw InternalError("MpiBakeShare: MPI is not initialised");
-  fail_rank_ = env_integer("PRT_TEST_FAIL_RANK", -1);
-  fail_after_ = env_integer("PRT_TEST_FAIL_AFTER_BATCHES", 0);
-  if (const char* mode = std::getenv("PRT_TEST_FAIL_MODE")) {
-    const std::string m = mode;
-    if (m != "throw" && m != "kill")
-      throw InputError("PRT_TEST_FAIL_MODE", "'" + m + "' is not throw or kill");
-    fail_kill_ = m == "kill";
-  }
   const MPI_Aint bytes = session.root() ? MPI_Aint(sizeof(std::uint64_t)) : 0;
   MPI_Win_allocate(bytes, sizeof(std::uint64_t), MPI_INFO_NULL, MPI_COMM_WORLD, &counter_,
                    &window_);
@@ -88,17 +66,9 @@ void MpiBakeShare::start(std::size_t first, std::size_t last, std::size_t batch)
   batch_ = static_cast<std::size_t>(agreed);
 }
 
-void MpiBakeShare::test_failure_hook() {
-  if (session_.rank() != fail_rank_ || static_cast<long>(batches_taken_) < fail_after_) return;
-  if (fail_kill_) std::raise(SIGKILL);
-  throw std::runtime_error("PRT_TEST_FAIL_RANK: rank " + std::to_string(session_.rank()) +
-                           " fails on purpose after " + std::to_string(batches_taken_) +
-                           " batches (a testing hook, host/dist/mpi_bake_share.h)");
-}
-
 bool MpiBakeShare::next(std::size_t* begin, std::size_t* end) {
   std::lock_guard<std::mutex> lock(mutex_);
-  test_failure_hook();
+  failure_.check(session_.rank(), batches_taken_);
   const std::uint64_t one = 1;
   std::uint64_t index = 0;
   MPI_Fetch_and_op(&one, &index, MPI_UINT64_T, 0, 0, MPI_SUM, window_);

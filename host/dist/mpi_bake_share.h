@@ -14,10 +14,8 @@
 // from their owner to all (to_all), or sent to rank 0 alone. Every rank runs the same sequence
 // of calls, computed from the same lists.
 //
-// Testing hook: with PRT_TEST_FAIL_RANK=R and PRT_TEST_FAIL_AFTER_BATCHES=K in the environment,
-// rank R fails when it asks for batch K + 1 of the job (counted over every pass): it throws
-// (PRT_TEST_FAIL_MODE=throw, the default), or kills itself with SIGKILL (=kill) as a crashed
-// or killed node would. tests/dist/ runs both; nothing reads these variables otherwise.
+// Testing hook (host/dist/test_failure.h): rank PRT_TEST_FAIL_RANK fails when it asks for batch
+// PRT_TEST_FAIL_AFTER_BATCHES + 1 of the job (counted over every pass).
 #pragma once
 
 #include <atomic>
@@ -31,6 +29,7 @@
 
 #include "host/bake/bake_share.h"
 #include "host/dist/mpi_session.h"
+#include "host/dist/test_failure.h"
 
 namespace prt::dist {
 
@@ -57,7 +56,6 @@ class MpiBakeShare final : public BakeShare {
   int processes() const override { return session_.size(); }
 
  private:
-  void test_failure_hook();  // PRT_TEST_FAIL_* (above), under mutex_
   void send_ranges(const std::vector<std::pair<std::uint64_t, std::uint64_t>>& ranges, int owner,
                    float* data, std::size_t width, bool to_all) const;
 
@@ -71,8 +69,7 @@ class MpiBakeShare final : public BakeShare {
   std::atomic<std::size_t> pass_base_{0}, seen_{0};
   std::vector<std::pair<std::uint64_t, std::uint64_t>> taken_;  // since the last exchange
   std::size_t batches_taken_ = 0;                               // over the job
-  long fail_rank_ = -1, fail_after_ = 0;
-  bool fail_kill_ = false;
+  TestFailure failure_;  // checked under mutex_
 };
 
 }  // namespace prt::dist

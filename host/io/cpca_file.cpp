@@ -406,9 +406,9 @@ std::size_t cpca_point_dims(const BakeHeader& header) {
 }
 
 cpca::Model compress_bake(const BakeFile& bake, const cpca::Options& options, cpca::Stats* stats,
-                          const cpca::Progress& progress) {
+                          const cpca::Progress& progress, cpca::CpcaShare* share) {
   return cpca::compress(bake.transfer.data(), bake.header.vertices, cpca_point_dims(bake.header),
-                        options, stats, progress);
+                        options, stats, progress, share);
 }
 
 CpcaFile make_cpca_file(const BakeFile& bake, const cpca::Model& model, const cpca::Stats& stats,

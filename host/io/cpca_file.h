@@ -80,10 +80,12 @@ struct CpcaFile {
 // colour channels concatenated (docs/cpca.md, Colour channels).
 std::size_t cpca_point_dims(const BakeHeader& header);
 
-// cpca::compress of a bake's transfer, one point per vertex (cpca_point_dims floats each).
-// The one place that says how a bake becomes CPCA data; same errors as cpca::compress.
+// cpca::compress of a bake's transfer, one point per vertex (cpca_point_dims floats each),
+// shared when `share` is given. The one place that says how a bake becomes CPCA data; same
+// errors as cpca::compress.
 cpca::Model compress_bake(const BakeFile& bake, const cpca::Options& options,
-                          cpca::Stats* stats = nullptr, const cpca::Progress& progress = {});
+                          cpca::Stats* stats = nullptr, const cpca::Progress& progress = {},
+                          cpca::CpcaShare* share = nullptr);
 
 // Builds a CpcaFile from a bake and its model (header fields copied from the bake, the options
 // and the stats; options_json written from `options`). vertex_error_p = |x_p - x~_p|^2 with

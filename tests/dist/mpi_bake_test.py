@@ -4,7 +4,7 @@ against the single-process `prt bake`, and the ways a job fails.
 
 Usage: mpi_bake_test.py MPIEXEC PRT_EXE TMP_DIR CASE   (registered in tests/CMakeLists.txt,
 one ctest entry per CASE, each with a TIMEOUT; every mpirun here also has its own timeout, after
-which its process group is killed, so no test leaves ranks behind).
+which its process group is killed, so no test leaves ranks behind: mpi_job.py).
 
 Cases:
   diffuse  diffuse transfer with 1 bounce, -n 2 (and -n 1) byte for byte the single-process file
@@ -18,55 +18,15 @@ Every failure leaves the old file at the output path untouched and no temporary 
 """
 import json
 import os
-import signal
-import subprocess
 import sys
 
+from mpi_job import ENV, MPI_FLAGS, Job
+
 MPIEXEC, PRT, TMP_ROOT, CASE = sys.argv[1:5]
-TMP = os.path.join(TMP_ROOT, "mpi_bake_" + CASE)
-# Seconds one prt or mpirun may take: the cases bake in a few seconds.
-RUN_TIMEOUT = 90
-# The old file at the output path that every failure must leave as it was.
-OLD_BYTES = b"the previous file\n"
-
-MPI = [MPIEXEC, "--oversubscribe"] + (["--allow-run-as-root"] if os.geteuid() == 0 else [])
-# Open MPI's shared-memory transport copies large messages between processes with
-# process_vm_readv (CMA), which a container without ptrace rights refuses ("Read -1, expected
-# ..."): the tests use its copy-in, copy-out path instead, which works everywhere.
-ENV = dict(os.environ, POCL_DEVICES="pthread", OMPI_MCA_btl_vader_single_copy_mechanism="none")
-
-failures = []
-
-
-def check(cond, what):
-    if not cond:
-        failures.append(what)
-        print("FAIL:", what)
-
-
-def run(args, env=None):
-    """Runs a command in its own process group; kills the group after RUN_TIMEOUT."""
-    p = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         env=env or ENV, cwd=TMP, start_new_session=True)
-    try:
-        out, err = p.communicate(timeout=RUN_TIMEOUT)
-    except subprocess.TimeoutExpired:
-        os.killpg(p.pid, signal.SIGKILL)
-        out, err = p.communicate()
-        raise SystemExit("timed out (ranks left hanging?): %s\n%s" % (" ".join(args), err))
-    return p.returncode, out, err
-
-
-def ok(args, env=None):
-    rc, out, err = run(args, env)
-    if rc != 0:
-        raise SystemExit("failed (%d): %s\n%s" % (rc, " ".join(args), err))
-    return out
-
-
-def read(name):
-    with open(os.path.join(TMP, name), "rb") as f:
-        return f.read()
+JOB = Job(os.path.join(TMP_ROOT, "mpi_bake_" + CASE), CASE)
+TMP = JOB.tmp
+check, ok, read = JOB.check, JOB.ok, JOB.read
+MPI = [MPIEXEC] + MPI_FLAGS
 
 
 def mesh(kind, name, vertices=None):
@@ -95,23 +55,8 @@ def same_as_single(name, bake_args, ranks, extra_mpi=()):
 
 
 def fails_cleanly(args, expect_in_stderr, env=None):
-    """The job stops (non-zero), says `expect_in_stderr`, and leaves the old file and no
-    temporary."""
-    out_path = os.path.join(TMP, "out.prtb")
-    with open(out_path, "wb") as f:
-        f.write(OLD_BYTES)
-    rc, _, err = run(args, env)
-    check(rc != 0, "%s: exit status 0" % CASE)
-    for text in expect_in_stderr:
-        check(text in err, "%s: stderr lacks %r:\n%s" % (CASE, text, err))
-    check(read("out.prtb") == OLD_BYTES, "%s: the old output file changed" % CASE)
-    left = [f for f in os.listdir(TMP) if f.startswith(".out.prtb.tmp")]
-    check(not left, "%s: temporaries left: %s" % (CASE, left))
+    JOB.fails_cleanly("out.prtb", args, expect_in_stderr, env)
 
-
-os.makedirs(TMP, exist_ok=True)
-for f in os.listdir(TMP):
-    os.remove(os.path.join(TMP, f))
 
 # A torus (concave: its bounces reach other vertices) of 8192 vertices: 128 batches a pass.
 mesh("torus", "torus.obj", 8000)
@@ -162,6 +107,4 @@ elif CASE == "disk":
 else:
     raise SystemExit("unknown case " + CASE)
 
-if failures:
-    raise SystemExit("%d check(s) failed" % len(failures))
-print("mpi_bake_test %s: passed" % CASE)
+JOB.finish("mpi_bake_test")
