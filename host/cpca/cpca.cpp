@@ -704,21 +704,19 @@ void share_points(const Data& d, std::vector<std::uint32_t>& best, std::vector<d
   }
 }
 
-// Shared: the best and error of every cluster's members from its owner, and the sum of every
-// process's `scored`.
+// Shared: the entries of every cluster's members (mem) in each of `arrays` (indexed by vertex)
+// from the cluster's owner, and the sum of every process's `scored`.
+template <class... Arrays>
 void share_members(const Data& d, const Members& mem, const std::vector<int>& owner,
-                   std::vector<std::uint32_t>& best, std::vector<double>& error,
-                   std::uint64_t& scored) {
+                   std::uint64_t& scored, Arrays&... arrays) {
   if (!d.share) return;
   const int me = rank_of(d);
   Packer out;
   out.put(scored);
   for (std::size_t k = 0; k < owner.size(); ++k) {
     if (owner[k] != me) continue;
-    for (const std::uint32_t* p = mem.begin(k); p != mem.begin(k) + mem.size(k); ++p) {
-      out.put(best[*p]);
-      out.put(error[*p]);
-    }
+    for (const std::uint32_t* p = mem.begin(k); p != mem.begin(k) + mem.size(k); ++p)
+      (out.put(arrays[*p]), ...);
   }
   const std::vector<Bytes> all = d.share->all_gather(out.bytes());
   for (int r = 0; r < ranks_of(d); ++r) {
@@ -727,10 +725,8 @@ void share_members(const Data& d, const Members& mem, const std::vector<int>& ow
     scored += in.get<std::uint64_t>();
     for (std::size_t k = 0; k < owner.size(); ++k) {
       if (owner[k] != r) continue;
-      for (const std::uint32_t* p = mem.begin(k); p != mem.begin(k) + mem.size(k); ++p) {
-        in.get(&best[*p], 1);
-        in.get(&error[*p], 1);
-      }
+      for (const std::uint32_t* p = mem.begin(k); p != mem.begin(k) + mem.size(k); ++p)
+        (in.get(&arrays[*p], 1), ...);
     }
     PRT_CHECK(in.done());
   }
@@ -750,7 +746,7 @@ void assign_points(const Data& d, const Fit& f, const Members& mem, int n, Searc
     const std::vector<int> owner = owners_of(d, f.clusters, all_clusters(f.clusters),
                                              [&](std::size_t k) { return static_cast<double>(mem.size(k)); });
     Scorer(d, f, n).assign_candidates(mem, owner, best, error, &scored);
-    share_members(d, mem, owner, best, error, scored);
+    share_members(d, mem, owner, scored, best, error);
     d.scored += static_cast<double>(scored);
     cache.clusters = 0;  // describes nothing; the caller's flags land in an unused list
     cache.changed.assign(f.clusters, 0);
@@ -1190,10 +1186,20 @@ Fit lbg(const Data& d, const Options& o, Stats& st, const Progress& progress) {
       }
       f.layout = std::move(layout);
     }
+    // Shared: each split by the parent's owner, which sends its members' new ids.
+    const std::vector<std::size_t> parents(candidates.begin(),
+                                           candidates.begin() + static_cast<std::ptrdiff_t>(splits));
+    const std::vector<int> owner = owners_of(d, f.clusters, parents, [&](std::size_t k) {
+      return static_cast<double>(mem.size(k));
+    });
     parallel_for(
         splits,
-        [&](std::size_t s, unsigned) { split_cluster(d, f, mem, candidates[s], base + s, o.seed); },
+        [&](std::size_t s, unsigned) {
+          if (mine(d, owner, candidates[s])) split_cluster(d, f, mem, candidates[s], base + s, o.seed);
+        },
         d.threads);
+    std::uint64_t unused = 0;
+    share_members(d, mem, owner, unused, f.assign);
     mem = group(f.assign, f.clusters);
     fit_means(d, f, mem);
     ScoreCache cache;  // new clusters: the first Lloyd step scores them all

@@ -8,7 +8,8 @@
 //   - an assignment with the candidate search: each process takes the clusters that
 //     cluster_owners gives it (the search's tasks are clusters) and scores their members;
 //   - the per-cluster fits (mean, PCA, projection; the static fit, each pass's refits, the
-//     adaptive fits): each cluster is fitted by its owner, with the single-process code.
+//     adaptive fits): each cluster is fitted by its owner, with the single-process code;
+//   - LBG's splits: each cluster is split by its owner.
 // After each step every process sends what it computed to all (all_gather) and takes the
 // others' results into its copy, so every process holds the same model after every step and
 // continues identically: LBG's splits, the re-seeding of empty clusters, the stopping rule,
