@@ -138,13 +138,14 @@ prt_add_test(dist/mpi_launch_test prt_dist)
 prt_add_test(dist/compress_fingerprint_test prt_dist)
 prt_add_test(dist/test_failure_test prt_dist)
 if(PRT_MPI)
-  # One ctest entry dist.mpi_JOB.CASE per case of tests/dist/mpi_JOB_test.py.
+  # One ctest entry dist.mpi_JOB.CASE per case of tests/dist/mpi_JOB_test.py (-B: its import of
+  # mpi_job.py writes no bytecode into the source tree).
   foreach(job_cases "bake;diffuse;glossy;throw;kill;options;mesh;disk"
                     "compress;diffuse;glossy;throw;kill;options;input;disk")
     list(POP_FRONT job_cases job)
     foreach(case ${job_cases})
       add_test(NAME dist.mpi_${job}.${case}
-        COMMAND ${PRT_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/dist/mpi_${job}_test.py
+        COMMAND ${PRT_PYTHON3} -B ${CMAKE_CURRENT_SOURCE_DIR}/dist/mpi_${job}_test.py
           ${MPIEXEC_EXECUTABLE} $<TARGET_FILE:prt> ${CMAKE_CURRENT_BINARY_DIR}/tmp ${case})
       set_tests_properties(dist.mpi_${job}.${case} PROPERTIES TIMEOUT 300)
       # Sanitizer build: Open MPI's runtime keeps its allocations to the end of the process, as
