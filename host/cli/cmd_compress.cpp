@@ -22,6 +22,7 @@
 #endif
 #include "host/cli/option_checks.h"
 #include "host/cpca/coherence.h"
+#include "host/cpca/cpca_share.h"
 #include "host/cpca/cpca.h"
 #include "host/cpca/supercluster.h"
 #include "render/cpu/renderer_limits.h"

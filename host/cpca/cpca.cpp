@@ -8,11 +8,11 @@
 // clusters), each task writes only its own outputs, and sums over tasks are taken in task order
 // afterwards. Nothing depends on the number of threads or on which thread runs a task.
 //
-// Shared between processes (host/cpca/cpca_share.h): the assignment steps (assign_points) and
-// the per-cluster fits (fit_clusters, adapt) compute only this process's part, then take the
-// others' results (share_points, share_members, share_clusters). Every result is computed by
-// exactly the code and in exactly the order that computes it alone, and nothing is summed
-// across processes, so the model does not depend on the process count either.
+// Shared between processes (host/cpca/cpca_share.h): the assignment steps (assign_points), the
+// splits (lbg) and the per-cluster fits (fit_clusters, adapt) compute only this process's part,
+// then take the others' results (share_points, share_members, share_clusters). Every result is
+// computed by exactly the code and in exactly the order that computes it alone, and nothing is
+// summed across processes, so the model does not depend on the process count either.
 #include "host/cpca/cpca.h"
 
 #include <algorithm>
@@ -370,7 +370,8 @@ class Scorer {
       cache->length.assign(P, 0);
     }
     const std::size_t chunks = (P + kAssignChunk - 1) / kAssignChunk;
-    const std::pair<std::size_t, std::size_t> block = chunk_block(chunks, rank_of(d_), ranks_of(d_));
+    const std::pair<std::size_t, std::size_t> block =
+        chunk_block(chunks, rank_of(d_), ranks_of(d_));
     if (d_.scratch.size() < d_.threads) d_.scratch.resize(d_.threads);
     parallel_for(
         block.second - block.first,
@@ -670,8 +671,8 @@ class Scorer {
 // of cost(k) over the listed clusters, indexed by cluster id; -1 for clusters not listed).
 // Empty alone.
 template <class Cost>
-std::vector<int> owners_of(const Data& d, std::size_t clusters, const std::vector<std::size_t>& list,
-                           Cost&& cost) {
+std::vector<int> owners_of(const Data& d, std::size_t clusters,
+                           const std::vector<std::size_t>& list, Cost&& cost) {
   if (!d.share) return {};
   std::vector<double> c(list.size());
   for (std::size_t i = 0; i < list.size(); ++i) c[i] = cost(list[i]);
@@ -743,8 +744,9 @@ void assign_points(const Data& d, const Fit& f, const Members& mem, int n, Searc
   d.full_scores += full;
   if (search == Search::Candidates && n > 0) {
     std::uint64_t scored = 0;
-    const std::vector<int> owner = owners_of(d, f.clusters, all_clusters(f.clusters),
-                                             [&](std::size_t k) { return static_cast<double>(mem.size(k)); });
+    const std::vector<int> owner =
+        owners_of(d, f.clusters, all_clusters(f.clusters),
+                  [&](std::size_t k) { return static_cast<double>(mem.size(k)); });
     Scorer(d, f, n).assign_candidates(mem, owner, best, error, &scored);
     share_members(d, mem, owner, scored, best, error);
     d.scored += static_cast<double>(scored);
@@ -1187,15 +1189,16 @@ Fit lbg(const Data& d, const Options& o, Stats& st, const Progress& progress) {
       f.layout = std::move(layout);
     }
     // Shared: each split by the parent's owner, which sends its members' new ids.
-    const std::vector<std::size_t> parents(candidates.begin(),
-                                           candidates.begin() + static_cast<std::ptrdiff_t>(splits));
+    const std::vector<std::size_t> parents(
+        candidates.begin(), candidates.begin() + static_cast<std::ptrdiff_t>(splits));
     const std::vector<int> owner = owners_of(d, f.clusters, parents, [&](std::size_t k) {
       return static_cast<double>(mem.size(k));
     });
     parallel_for(
         splits,
         [&](std::size_t s, unsigned) {
-          if (mine(d, owner, candidates[s])) split_cluster(d, f, mem, candidates[s], base + s, o.seed);
+          if (mine(d, owner, candidates[s]))
+            split_cluster(d, f, mem, candidates[s], base + s, o.seed);
         },
         d.threads);
     std::uint64_t unused = 0;

@@ -28,8 +28,8 @@ std::uint64_t bake_file_fingerprint(const BakeFile& bake) {
   Fnv1a h;
   h.value("version", b.version);
   h.value("kind", static_cast<int>(b.kind));
-  const std::uint32_t sizes[7] = {b.vertices, b.triangles,  b.channels, b.light_order,
-                                  b.exit_order, b.rays, b.bounces};
+  const std::uint32_t sizes[7] = {b.vertices,   b.triangles, b.channels, b.light_order,
+                                  b.exit_order, b.rays,      b.bounces};
   h.value("sizes", sizes);
   h.value("shadows", b.shadows);
   h.value("up", b.up);

@@ -46,12 +46,14 @@ std::vector<cpca::Bytes> MpiCpcaShare::all_gather(const cpca::Bytes& mine) {
   MPI_Type_free(&unit);
   std::vector<cpca::Bytes> out(static_cast<std::size_t>(size));
   for (int r = 0; r < size; ++r) {
-    const auto at = all.begin() + static_cast<std::ptrdiff_t>(
-                                      static_cast<std::uint64_t>(displs[static_cast<std::size_t>(r)]) *
-                                      kGatherUnit);
+    const auto at =
+        all.begin() +
+        static_cast<std::ptrdiff_t>(
+            static_cast<std::uint64_t>(displs[static_cast<std::size_t>(r)]) * kGatherUnit);
     out[static_cast<std::size_t>(r)].assign(
         at, at + static_cast<std::ptrdiff_t>(lengths[static_cast<std::size_t>(r)]));
-    if (r != session_.rank()) received_ += static_cast<double>(lengths[static_cast<std::size_t>(r)]);
+    if (r != session_.rank())
+      received_ += static_cast<double>(lengths[static_cast<std::size_t>(r)]);
   }
   sent_ += static_cast<double>(length);
   return out;

@@ -107,7 +107,9 @@ class ThreadShare final : public CpcaShare {
   ThreadShare(ThreadTeam& team, int rank, int ranks) : team_(team), rank_(rank), ranks_(ranks) {}
   int rank() const override { return rank_; }
   int processes() const override { return ranks_; }
-  std::vector<Bytes> all_gather(const Bytes& mine) override { return team_.all_gather(rank_, mine); }
+  std::vector<Bytes> all_gather(const Bytes& mine) override {
+    return team_.all_gather(rank_, mine);
+  }
 
  private:
   ThreadTeam& team_;
