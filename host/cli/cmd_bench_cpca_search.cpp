@@ -61,6 +61,7 @@ void register_bench_cpca_search(CLI::App& bench) {
   struct Opts {
     std::string in;
     cpca::Options cpca;
+    std::string search = "candidates";
     int repeat = 1;
     bool json = false;
   };
@@ -71,6 +72,11 @@ void register_bench_cpca_search(CLI::App& bench) {
   cmd->add_option("--clusters", o->cpca.clusters, "Number of clusters m_c")->capture_default_str();
   cmd->add_option("--pca", o->cpca.pca, "PCA vectors per cluster n'")->capture_default_str();
   add_cpca_pass_options(cmd, o->cpca);
+  cmd->add_option("--search", o->search,
+                  "The search compared with full: candidates or exact-bound (--search of prt "
+                  "compress)")
+      ->check(CLI::IsMember({"candidates", "exact-bound"}))
+      ->capture_default_str();
   cmd->add_option("--repeat", o->repeat,
                   "Runs of each search, alternating full and candidates (the table lists each)")
       ->capture_default_str();
@@ -79,11 +85,12 @@ void register_bench_cpca_search(CLI::App& bench) {
     JsonStdout out(o->json);
     cpca::validate_options(o->cpca);
     if (o->repeat < 1) throw InputError("--repeat", "must be at least 1");
+    const cpca::Search other = cpca::parse_search(o->search);
     const BakeFile bake = read_bake(o->in);
     if (bake.header.vertices == 0) throw InputError(o->in, "the bake has no vertices");
     std::vector<SearchRun> runs;
     for (int i = 0; i < o->repeat; ++i)
-      for (cpca::Search s : {cpca::Search::Full, cpca::Search::Candidates})
+      for (cpca::Search s : {cpca::Search::Full, other})
         runs.push_back(run_search(bake, o->cpca, s));
     const SearchRun& full = runs[runs.size() - 2];
     const SearchRun& cand = runs.back();

@@ -172,10 +172,12 @@ void register_compress(CLI::App& app) {
       ->check(CLI::IsMember({"vq", "static", "iterative"}))
       ->capture_default_str();
   cmd->add_option("--search", o->search,
-                  "How the iterative reassignment finds each vertex's cluster: full (score "
-                  "every cluster) or candidates (score only the clusters a lower bound cannot "
-                  "rule out; the same model byte for byte, docs/scale.md)")
-      ->check(CLI::IsMember({"full", "candidates"}))
+                  "How the reassignment finds each vertex's cluster: full (score every "
+                  "cluster; the reference), exact-bound (score only the clusters a lower bound "
+                  "cannot rule out: full's model byte for byte) or candidates (score only the "
+                  "16 clusters of the nearest means, and refit from the previous PCA vectors: "
+                  "faster, error within 1% of full's; docs/cpca.md)")
+      ->check(CLI::IsMember({"full", "exact-bound", "candidates"}))
       ->capture_default_str();
   cmd->add_flag("--adaptive", o->cpca.adaptive,
                 "Per-cluster n': give vectors where they reduce the error most, under the "

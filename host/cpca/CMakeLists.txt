@@ -3,6 +3,8 @@ add_library(prt_cpca STATIC
   cpca.cpp
   cpca_gemm.cpp
   cpca_bound.cpp
+  cpca_neighbours.cpp
+  cpca_refit.cpp
   cpca_eigen.cpp
   coherence.cpp
   supercluster.cpp

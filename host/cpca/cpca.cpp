@@ -39,18 +39,22 @@
 #include "host/cpca/cpca_bound.h"
 #include "host/cpca/cpca_eigen.h"
 #include "host/cpca/cpca_gemm.h"
+#include "host/cpca/cpca_neighbours.h"
+#include "host/cpca/cpca_refit.h"
 
 namespace prt::cpca {
 namespace {
 
 using detail::bound_features;
 using detail::bound_terms;
+using detail::GatherRows;
 using detail::GemmRows;
 using detail::gram;
 using detail::Index;
 using detail::make_rows;
 using detail::multiply;
 using detail::multiply_rows;
+using detail::nearest_clusters;
 using detail::orthonormal_basis;
 using detail::padded_cols;
 using detail::pair_terms;
@@ -61,6 +65,7 @@ using detail::simd_kernel;
 using detail::SimdKernel;
 using detail::top_eigen;
 using detail::unpack_row;
+using detail::warm_pca;
 
 // Points per task of the assignment step: a whole number of panels of both kernels (12 and 6
 // rows). The scratch of one task is kAssignChunk x K (n'+1) floats of scores (2.5 MB at K = 256,
@@ -77,6 +82,11 @@ constexpr double kIncrementalWork = 0.85;
 // clusters that holds a candidate of one of them: a whole number of panels of both kernels
 // (12 and 6 points). Larger blocks touch more groups per point.
 constexpr std::size_t kCandidateBlock = 12;
+
+// Clusters on each cluster's list in the candidate search (Search::Candidates): itself and the
+// clusters of the nearest means (host/cpca/cpca_neighbours.h); docs/cpca.md gives the
+// measurement behind the count.
+constexpr std::size_t kCandidateClusters = 32;
 
 // The rounding allowance of the candidate search's bound, relative to (|X| + |c_a| + |c_k|)^2:
 // a float dot product of length D is within D 2^-24 |x||y| of its value; each score combines
@@ -99,6 +109,12 @@ constexpr std::size_t kGatherRows = 512;
 // cluster's variance. The basis is completed with orthonormal directions instead (weight ~0),
 // as the header promises.
 constexpr double kRankTolerance = 1e-10;
+
+// The candidate search refits a cluster from its previous vectors (warm_fit_cluster) only when
+// both its member count m and the dimension D exceed this many per vector: otherwise the exact
+// PCA, of the m x m Gram matrix (m^2 D) or the D x D scatter (m D^2), costs no more than the
+// warm step (4 m D n), and it is exact.
+constexpr std::size_t kWarmMembersPerVector = 4;
 
 // Power iterations for the principal direction of a cluster being split. The split needs a
 // direction of large spread, not an exact eigenvector: 8 steps from a random start leave a
@@ -616,7 +632,75 @@ class Scorer {
       for (std::uint64_t c : task_scored) *scored += c;
   }
 
+  // The candidate search's assignment: each point of cluster a (a's members in mem) scored
+  // only against a's list, lists[a * per_list ..] (a itself first, host/cpca/cpca_neighbours.h),
+  // with the same GEMM elements and combination as assign(); the best of the list, ties to the
+  // lower id. The own cluster is listed, so no point's score rises. Adds to *scored the
+  // (point, cluster) scores computed.
+  void assign_listed(const Members& mem, const std::vector<std::uint32_t>& lists,
+                     std::size_t per_list, std::vector<std::uint32_t>& best,
+                     std::vector<double>& error, std::uint64_t* scored) const {
+    const std::size_t P = d_.points, D = d_.dims, K = clusters_;
+    PRT_CHECK(lists.size() == K * per_list);
+    best.assign(P, 0);
+    error.assign(P, 0.0);
+    std::vector<std::uint64_t> task_scored(K, 0);
+    for_clusters(mem, [&](std::size_t a, Data::Scratch& s) {
+      const std::size_t size = mem.size(a);
+      const std::uint32_t* list = lists.data() + a * per_list;
+      PRT_CHECK(list[0] == a);
+      s.sub.resize(per_list * per_ * D);
+      for (std::size_t j = 0; j < per_list; ++j)
+        std::copy_n(plain_.data() + list[j] * per_ * D, per_ * D, s.sub.data() + j * per_ * D);
+      const GemmRows rows_b =
+          make_rows(d_.kernel, false, s.sub.data(), per_list * per_, D, nullptr, nullptr);
+      const std::size_t ldc = padded_cols(rows_b);
+      const std::uint32_t* idx = mem.begin(a);
+      for (std::size_t b0 = 0; b0 < size; b0 += kAssignChunk) {
+        const std::size_t rows = std::min(kAssignChunk, size - b0);
+        s.points.resize(rows * D);
+        for (std::size_t i = 0; i < rows; ++i)
+          std::copy_n(d_.row(idx[b0 + i]), D, s.points.data() + i * D);
+        s.packed = make_rows(d_.kernel, true, s.points.data(), rows, D, d_.centre.data(), nullptr,
+                             d_.scale);
+        s.scores.resize((rows + s.packed.r - 1) / s.packed.r * s.packed.r * ldc);
+        multiply(d_.kernel, s.packed, 0, rows, rows_b, s.scores.data(), ldc);
+        for (std::size_t i = 0; i < rows; ++i) {
+          const std::size_t p = idx[b0 + i];
+          double best_score = std::numeric_limits<double>::infinity();
+          std::uint32_t best_id = 0;
+          for (std::size_t j = 0; j < per_list; ++j) {
+            const double e = score(s.scores.data() + i * ldc + j * per_, list[j], d_.norms[p]);
+            if (Top::less(e, list[j], best_score, best_id)) {
+              best_score = e;
+              best_id = list[j];
+            }
+          }
+          best[p] = best_id;
+          error[p] = std::max(best_score, 0.0);
+        }
+      }
+      task_scored[a] = size * per_list;
+    });
+    if (scored)
+      for (std::uint64_t c : task_scored) *scored += c;
+  }
+
  private:
+  // fn(a, scratch) for every non-empty cluster a of mem, in parallel, largest first; scratch is
+  // the running worker's.
+  template <class Fn>
+  void for_clusters(const Members& mem, Fn&& fn) const {
+    const std::vector<std::size_t> order = by_size(mem, all_clusters(clusters_));
+    if (d_.scratch.size() < d_.threads) d_.scratch.resize(d_.threads);
+    parallel_for(
+        order.size(),
+        [&](std::size_t t, unsigned worker) {
+          if (mem.size(order[t]) > 0) fn(order[t], d_.scratch[worker]);
+        },
+        d_.threads);
+  }
+
   // |x - x0|^2 - sum_i ((x - x0).x_i)^2 from the dot products v of one cluster's rows.
   double score(const float* v, std::uint32_t k, double norm) const {
     double e = norm + cc_[k] - 2.0 * static_cast<double>(v[0]);
@@ -652,14 +736,24 @@ class Scorer {
 };
 
 // One assignment step against f with n vectors per cluster (mem: f's members), by `search`.
-// The full search reads and rewrites the score cache; the candidate search leaves it unused.
+// The full search reads and rewrites the score cache; the others leave it unused. With n = 0
+// (LBG's Lloyd passes) every search is the full one, and so is the candidate search with at
+// most kCandidateClusters clusters (its lists would hold every cluster).
 // Counts the scores computed in d.scored and those of a full search in d.full_scores.
 void assign_points(const Data& d, const Fit& f, const Members& mem, int n, Search search,
                    ScoreCache& cache, std::vector<std::uint32_t>& best,
                    std::vector<double>& error) {
   const double full = static_cast<double>(d.points) * static_cast<double>(f.clusters);
   d.full_scores += full;
-  if (search == Search::Candidates && n > 0) {
+  if (search == Search::Candidates && n > 0 && f.clusters > kCandidateClusters) {
+    std::uint64_t scored = 0;
+    const std::vector<std::uint32_t> lists =
+        nearest_clusters(f.means.data(), f.clusters, d.dims, kCandidateClusters, d.threads);
+    Scorer(d, f, n).assign_listed(mem, lists, kCandidateClusters, best, error, &scored);
+    d.scored += static_cast<double>(scored);
+    cache.clusters = 0;
+    cache.changed.assign(f.clusters, 0);
+  } else if (search == Search::ExactBound && n > 0) {
     std::uint64_t scored = 0;
     Scorer(d, f, n).assign_candidates(mem, best, error, &scored);
     d.scored += static_cast<double>(scored);
@@ -862,6 +956,73 @@ void fit_clusters(const Data& d, Fit& f, const Members& mem, const std::vector<s
         RowMatD y;
         pca_cluster(d, f, mem, order[t], n, y);
         project_cluster(d, f, mem, order[t], y);
+      },
+      d.threads);
+}
+
+// The candidate search's refit of cluster k: its mean, then n vectors by one block Krylov step
+// from `start` (n x D floats, orthonormal: the cluster's vectors before the pass;
+// host/cpca/cpca_refit.h), then the projection. When m or D is at most kWarmMembersPerVector n
+// (the exact PCA as cheap as the step), or n = 0, pca_cluster's exact PCA is taken instead.
+void warm_fit_cluster(const Data& d, Fit& f, const Members& mem, std::size_t k, int n,
+                      const float* start) {
+  const std::size_t D = d.dims, m = mem.size(k), stride = static_cast<std::size_t>(f.stride);
+  const std::size_t vectors = static_cast<std::size_t>(n);
+  if (n == 0 || std::min(m, D) <= kWarmMembersPerVector * vectors) {
+    RowMatD y;
+    pca_cluster(d, f, mem, k, n, y);
+    project_cluster(d, f, mem, k, y);
+    return;
+  }
+  float* mean = f.means.data() + k * D;
+  cluster_mean(d, mem.begin(k), m, mean);
+  const bool once = m <= kGatherRows;
+  RowMatD all, piece;
+  if (once) gather_centred(d, mem.begin(k), m, mean, all);
+  const GatherRows gather = [&](std::size_t r0, std::size_t rows) -> const RowMatD& {
+    if (once) return all;
+    gather_centred(d, mem.begin(k) + r0, rows, mean, piece);
+    return piece;
+  };
+  Eigen::MatrixXd b(static_cast<Index>(D), n);
+  for (int i = 0; i < n; ++i)
+    for (std::size_t j = 0; j < D; ++j)
+      b(static_cast<Index>(j), i) = start[static_cast<std::size_t>(i) * D + j];
+  Eigen::VectorXd values, lam;
+  Eigen::MatrixXd ritz;
+  warm_pca(m, D, once ? m : kGatherRows, gather, b, values, ritz, f.energy[k]);
+  const Eigen::MatrixXd q = orthonormal_basis(ritz, values, n, D, lam);
+  float* basis = f.basis.data() + k * stride * D;
+  double* lambda = f.lambda.data() + k * stride;
+  std::fill(basis, basis + stride * D, 0.0f);
+  std::fill(lambda, lambda + stride, 0.0);
+  f.count[k] = n;
+  for (int i = 0; i < n; ++i) {
+    lambda[i] = lam(i);
+    for (std::size_t j = 0; j < D; ++j)
+      basis[static_cast<std::size_t>(i) * D + j] = static_cast<float>(q(static_cast<Index>(j), i));
+  }
+  project_cluster(d, f, mem, k, once ? all : RowMatD());
+}
+
+// warm_fit_cluster for the listed clusters of `next` (in parallel over clusters), each started
+// from its previous cluster's vectors in `prev` (kept[k]: its id there) when that had n.
+void warm_fit_clusters(const Data& d, Fit& next, const Members& mem,
+                       const std::vector<std::size_t>& list, int n, const Fit& prev,
+                       const std::vector<std::uint32_t>& kept) {
+  const std::vector<std::size_t> order = by_size(mem, list);
+  const std::size_t D = d.dims, s = static_cast<std::size_t>(prev.stride);
+  parallel_for(
+      order.size(),
+      [&](std::size_t t, unsigned) {
+        const std::size_t k = order[t], old = kept[k];
+        if (prev.count[old] == n) {
+          warm_fit_cluster(d, next, mem, k, n, prev.basis.data() + old * s * D);
+        } else {
+          RowMatD y;
+          pca_cluster(d, next, mem, k, n, y);
+          project_cluster(d, next, mem, k, y);
+        }
       },
       d.threads);
 }
@@ -1143,7 +1304,10 @@ bool iterate_once(const Data& d, const Fit& f, const Members& mem, int n, Search
     next.energy[k] = f.energy[old];
     next.error[k] = f.error[old];
   }
-  fit_clusters(d, next, next_mem, changed, n);
+  if (search == Search::Candidates)
+    warm_fit_clusters(d, next, next_mem, changed, n, f, kept);
+  else
+    fit_clusters(d, next, next_mem, changed, n);
   if (kept.size() == f.clusters) {
     for (std::size_t k : changed) cache.changed[k] = 1;
   } else {
@@ -1389,6 +1553,7 @@ Method parse_method(const std::string& name) {
 const char* to_string(Search search) {
   switch (search) {
     case Search::Full: return "full";
+    case Search::ExactBound: return "exact-bound";
     case Search::Candidates: return "candidates";
   }
   return "unknown";
@@ -1396,9 +1561,10 @@ const char* to_string(Search search) {
 
 Search parse_search(const std::string& name) {
   if (name == "full") return Search::Full;
+  if (name == "exact-bound") return Search::ExactBound;
   if (name == "candidates") return Search::Candidates;
-  throw InputError::value("search",
-                          "unknown search '" + name + "' (expected full or candidates)");
+  throw InputError::value("search", "unknown search '" + name +
+                                        "' (expected full, exact-bound or candidates)");
 }
 
 void validate_options(const Options& o) {
@@ -1412,7 +1578,8 @@ void validate_options(const Options& o) {
     throw InputError::value("pca_max", range + ", got " + std::to_string(o.pca_max));
   if (o.method != Method::Vq && o.method != Method::Static && o.method != Method::Iterative)
     throw InputError::value("method", "unknown method");
-  if (o.search != Search::Full && o.search != Search::Candidates)
+  if (o.search != Search::Full && o.search != Search::ExactBound &&
+      o.search != Search::Candidates)
     throw InputError::value("search", "unknown search");
   if (o.adaptive && o.method == Method::Vq)
     throw InputError::value("adaptive",

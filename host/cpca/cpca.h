@@ -60,14 +60,25 @@ enum class Method : std::uint32_t { Vq = 0, Static = 1, Iterative = 2 };
 const char* to_string(Method method);          // "vq", "static", "iterative"
 Method parse_method(const std::string& name);  // InputError::value("method", ...) when unknown
 
-// How Iterative's reassignment finds each point's best cluster: Full scores every cluster;
-// Candidates scores the point's own cluster and only the clusters a lower bound cannot exclude
-// (host/cpca/cpca_bound.h, docs/cpca.md) and makes the same assignment as Full: the same model
-// byte for byte (exact, not an approximation; with Eigen's GEMM, where the CPU has neither
-// AVX-512 nor AVX2, equal up to the rounding of near-ties). LBG's Lloyd passes (n' = 0) always
-// score every cluster (with the score cache).
-enum class Search : std::uint32_t { Full = 0, Candidates = 1 };
-const char* to_string(Search search);          // "full", "candidates"
+// How Iterative's reassignment finds each point's best cluster and refits the clusters:
+//  - Full (the default and the reference) scores every cluster (with the score cache) and
+//    refits each changed cluster by a full eigen-decomposition.
+//  - ExactBound scores the point's own cluster and only the clusters a lower bound cannot
+//    exclude (host/cpca/cpca_bound.h, docs/cpca.md) and makes the same assignment as Full: the
+//    same model byte for byte (exact, not an approximation; with Eigen's GEMM, where the CPU has
+//    neither AVX-512 nor AVX2, equal up to the rounding of near-ties).
+//  - Candidates, an approximation: the points of cluster a are scored only against a's list,
+//    a and the clusters of the 31 nearest means (host/cpca/cpca_neighbours.h), and a changed
+//    cluster is refitted by one block Krylov step from its previous vectors
+//    (host/cpca/cpca_refit.h) instead of a full eigen-decomposition. No pass raises a point's
+//    score or a cluster's error for its members, so the error still falls pass by pass, but the
+//    model differs from Full's: tests/cpca/cpca_test.cpp asserts at most 1.01 x Full's relative
+//    error on generated data, docs/cpca.md gives the measured factor on real bakes. With at
+//    most 32 clusters the lists hold every cluster (the refit is still warm-started).
+// Every search gives the same model for every thread count. LBG's Lloyd passes (n' = 0) and
+// Static's PCA are the same for all three.
+enum class Search : std::uint32_t { Full = 0, ExactBound = 1, Candidates = 2 };
+const char* to_string(Search search);  // "full", "exact-bound", "candidates"
 Search parse_search(const std::string& name);  // InputError::value("search", ...) when unknown
 
 // The relative error decrease below which Iterative stops: (E_prev - E) / E_prev < 1e-4.

@@ -239,8 +239,10 @@ TEST(CpcaOptions, MethodNamesRoundTrip) {
 }
 
 TEST(CpcaOptions, SearchNamesRoundTrip) {
-  for (Search m : {Search::Full, Search::Candidates}) EXPECT_EQ(parse_search(to_string(m)), m);
+  for (Search m : {Search::Full, Search::ExactBound, Search::Candidates})
+    EXPECT_EQ(parse_search(to_string(m)), m);
   EXPECT_STREQ(to_string(Search::Full), "full");
+  EXPECT_STREQ(to_string(Search::ExactBound), "exact-bound");
   EXPECT_STREQ(to_string(Search::Candidates), "candidates");
   EXPECT_EQ(Options{}.search, Search::Full);  // the documented default
   try {
@@ -628,13 +630,13 @@ TEST(CpcaDeterminism, ThreadCountDoesNotChangeTheModel) {
   }
 }
 
-// ------------------------------------------------------------------ candidate search
+// ------------------------------------------------------------------ exact-bound search
 
-// The candidate search against the full search (the reference): the same model byte for byte,
+// The exact-bound search against the full search (the reference): the same model byte for byte,
 // hence the same error (within 1.01 x trivially), while it scores only part of the clusters.
 // Well-separated groups (the bound rules most clusters out) and overlapping ones (many
 // candidates, near-ties), uniform and adaptive n', n' from 1 to 8.
-TEST(CpcaSearch, CandidatesMakeTheFullSearchsModel) {
+TEST(CpcaSearch, ExactBoundMakesTheFullSearchsModel) {
   struct Case {
     std::size_t groups, clusters;
     int pca;
@@ -649,7 +651,7 @@ TEST(CpcaSearch, CandidatesMakeTheFullSearchsModel) {
     o.adaptive = c.adaptive;
     o.search = Search::Full;
     const Result full = run(x, P, D, o);
-    o.search = Search::Candidates;
+    o.search = Search::ExactBound;
     const Result cand = run(x, P, D, o);
     SCOPED_TRACE("clusters " + std::to_string(c.clusters) + " pca " + std::to_string(c.pca));
     expect_same_model(full.model, cand.model);
@@ -671,24 +673,61 @@ TEST(CpcaSearch, TightBoundScoresFewClusters) {
   o.lloyd_iterations = 0;  // LBG alone would leave points to move
   o.search = Search::Full;
   const Result full = run(x, P, D, o);
-  o.search = Search::Candidates;
+  o.search = Search::ExactBound;
   const Result cand = run(x, P, D, o);
   expect_same_model(full.model, cand.model);
   ASSERT_GT(cand.stats.iterations, 0);
   EXPECT_LT(cand.stats.scored_fraction, 0.8);
 }
 
-TEST(CpcaSearch, ThreadCountDoesNotChangeTheCandidateModel) {
-  const std::size_t P = 3000, D = 20;
-  const Data x = clustered(P, D, 13, 4, 1.0, 0.3, 33);
-  Options o = opts(24, 4, Method::Iterative, 1);
-  o.search = Search::Candidates;
-  const Result one = run(x, P, D, o);
-  o.threads = 2;
-  const Result two = run(x, P, D, o);
-  expect_same_model(one.model, two.model);
-  EXPECT_EQ(one.stats.error_history, two.stats.error_history);
-  EXPECT_EQ(one.stats.scored_fraction, two.stats.scored_fraction);
+// ------------------------------------------------------------------ candidate search
+
+// The candidate search (nearest-mean lists, warm-started refits) is an approximation: within
+// this factor of the full search's relative error (the target).
+constexpr double kCandidateErrorFactor = 1.01;
+
+// Overlapping groups and more clusters than a list holds (32), so that the lists exclude
+// clusters and points do move in the passes; n' 2 and 6.
+TEST(CpcaSearch, CandidatesStayWithinOnePercentOfTheFullSearch) {
+  const std::size_t P = 6000, D = 24;
+  for (int pca : {2, 6}) {
+    const Data x = clustered(P, D, 48, 4, 1.5, 0.3, 34);
+    Options o = opts(96, pca, Method::Iterative);
+    o.search = Search::Full;
+    const Result full = run(x, P, D, o);
+    o.search = Search::Candidates;
+    const Result cand = run(x, P, D, o);
+    SCOPED_TRACE("pca " + std::to_string(pca));
+    expect_model_contract(cand.model, x);
+    ASSERT_GT(cand.stats.iterations, 0);
+    EXPECT_LE(cand.stats.relative_error, kCandidateErrorFactor * full.stats.relative_error);
+    // Never worse than the static fit it starts from.
+    EXPECT_LE(cand.stats.error_history.back(), cand.stats.error_history[1]);
+    EXPECT_LT(cand.stats.scored_fraction, full.stats.scored_fraction);
+  }
+}
+
+// 1, 2 and 3 threads give the same model byte for byte, for both searches that skip clusters
+// (the candidate search with more clusters than a list holds).
+TEST(CpcaSearch, ThreadCountDoesNotChangeTheModel) {
+  const std::size_t P = 4000, D = 40;
+  for (Search search : {Search::ExactBound, Search::Candidates}) {
+    const bool exact = search == Search::ExactBound;
+    const Data x =
+        exact ? clustered(P, D, 13, 4, 1.0, 0.3, 33) : clustered(P, D, 40, 4, 1.0, 0.3, 35);
+    Options o = opts(exact ? 24 : 64, 4, Method::Iterative, 1);
+    o.search = search;
+    const Result one = run(x, P, D, o);
+    ASSERT_GT(one.stats.iterations, 0);
+    for (unsigned threads : {2u, 3u}) {
+      o.threads = threads;
+      const Result many = run(x, P, D, o);
+      SCOPED_TRACE(std::string(to_string(search)) + ", threads " + std::to_string(threads));
+      expect_same_model(one.model, many.model);
+      EXPECT_EQ(one.stats.error_history, many.stats.error_history);
+      EXPECT_EQ(one.stats.scored_fraction, many.stats.scored_fraction);
+    }
+  }
 }
 
 TEST(CpcaDeterminism, SameSeedSameModel) {
