@@ -1,6 +1,6 @@
 // prt bench cpca-search BAKE.prtb: iterative CPCA of one bake with the full search and with the
-// candidate search (host/cpca/cpca.h, Search), error and time side by side in one run, and
-// whether the two models are the same (docs/scale.md, "CPCA candidate search").
+// candidate or exact-bound search (host/cpca/cpca.h, Search), error and time side by side in one
+// run, and whether the two models are the same (docs/scale.md, "CPCA candidate search").
 #include <sys/resource.h>
 
 #include <cstdio>
@@ -56,8 +56,9 @@ bool same_model(const cpca::Model& a, const cpca::Model& b) {
 void register_bench_cpca_search(CLI::App& bench) {
   auto* cmd = bench.add_subcommand(
       "cpca-search",
-      "Iterative CPCA with the full search and with the candidate search (--search of prt "
-      "compress): error, time and the scores computed side by side, and whether the models match");
+      "Iterative CPCA with the full search and with the candidate or exact-bound search (--search "
+      "of prt compress): error, time and the scores computed side by side, and whether the models "
+      "match");
   struct Opts {
     std::string in;
     cpca::Options cpca;
@@ -78,7 +79,7 @@ void register_bench_cpca_search(CLI::App& bench) {
       ->check(CLI::IsMember({"candidates", "exact-bound"}))
       ->capture_default_str();
   cmd->add_option("--repeat", o->repeat,
-                  "Runs of each search, alternating full and candidates (the table lists each)")
+                  "Runs of each search, alternating full and --search (the table lists each)")
       ->capture_default_str();
   cmd->add_flag("--json", o->json, "Print every run as JSON on stdout");
   cmd->callback([o] {
@@ -122,9 +123,9 @@ void register_bench_cpca_search(CLI::App& bench) {
                                    : 1.0;
     const bool same = same_model(full.model, cand.model);
     std::printf(
-        "\ncandidates / full (last runs): relative error %.4fx, time %.3fx (%.2fx less), "
+        "\n%s / full (last runs): relative error %.4fx, time %.3fx (%.2fx less), "
         "CPU time %.3fx, iterative passes' time %.3fx; models %s\n",
-        error_ratio, cand.stats.seconds / full.stats.seconds,
+        cpca::to_string(cand.search), error_ratio, cand.stats.seconds / full.stats.seconds,
         full.stats.seconds / cand.stats.seconds, cand.cpu / full.cpu,
         full.stats.iterate_seconds > 0 ? cand.stats.iterate_seconds / full.stats.iterate_seconds
                                        : 1.0,

@@ -84,9 +84,14 @@ constexpr double kIncrementalWork = 0.85;
 constexpr std::size_t kCandidateBlock = 12;
 
 // Clusters on each cluster's list in the candidate search (Search::Candidates): itself and the
-// clusters of the nearest means (host/cpca/cpca_neighbours.h); docs/cpca.md gives the
-// measurement behind the count.
+// clusters of the nearest means (host/cpca/cpca_neighbours.h), at least kCandidateClusters and
+// at least one in kCandidateShare of the clusters; docs/cpca.md gives the measurements behind
+// both.
 constexpr std::size_t kCandidateClusters = 32;
+constexpr std::size_t kCandidateShare = 8;
+std::size_t candidate_list_length(std::size_t clusters) {
+  return std::max(kCandidateClusters, (clusters + kCandidateShare - 1) / kCandidateShare);
+}
 
 // The rounding allowance of the candidate search's bound, relative to (|X| + |c_a| + |c_k|)^2:
 // a float dot product of length D is within D 2^-24 |x||y| of its value; each score combines
@@ -737,19 +742,20 @@ class Scorer {
 
 // One assignment step against f with n vectors per cluster (mem: f's members), by `search`.
 // The full search reads and rewrites the score cache; the others leave it unused. With n = 0
-// (LBG's Lloyd passes) every search is the full one, and so is the candidate search with at
-// most kCandidateClusters clusters (its lists would hold every cluster).
+// (LBG's Lloyd passes) every search is the full one, and so is the candidate search when its
+// lists would hold every cluster.
 // Counts the scores computed in d.scored and those of a full search in d.full_scores.
 void assign_points(const Data& d, const Fit& f, const Members& mem, int n, Search search,
                    ScoreCache& cache, std::vector<std::uint32_t>& best,
                    std::vector<double>& error) {
   const double full = static_cast<double>(d.points) * static_cast<double>(f.clusters);
   d.full_scores += full;
-  if (search == Search::Candidates && n > 0 && f.clusters > kCandidateClusters) {
+  const std::size_t listed = candidate_list_length(f.clusters);
+  if (search == Search::Candidates && n > 0 && f.clusters > listed) {
     std::uint64_t scored = 0;
     const std::vector<std::uint32_t> lists =
-        nearest_clusters(f.means.data(), f.clusters, d.dims, kCandidateClusters, d.threads);
-    Scorer(d, f, n).assign_listed(mem, lists, kCandidateClusters, best, error, &scored);
+        nearest_clusters(f.means.data(), f.clusters, d.dims, listed, d.threads);
+    Scorer(d, f, n).assign_listed(mem, lists, listed, best, error, &scored);
     d.scored += static_cast<double>(scored);
     cache.clusters = 0;
     cache.changed.assign(f.clusters, 0);

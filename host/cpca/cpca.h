@@ -68,9 +68,10 @@ Method parse_method(const std::string& name);  // InputError::value("method", ..
 //    same model byte for byte (exact, not an approximation; with Eigen's GEMM, where the CPU has
 //    neither AVX-512 nor AVX2, equal up to the rounding of near-ties).
 //  - Candidates, an approximation: the points of cluster a are scored only against a's list,
-//    a and the clusters of the 31 nearest means (host/cpca/cpca_neighbours.h), and a changed
-//    cluster is refitted by one block Krylov step from its previous vectors
-//    (host/cpca/cpca_refit.h) instead of a full eigen-decomposition. No pass raises a point's
+//    a and the clusters of the nearest means, max(32, K/8) in all (host/cpca/cpca_neighbours.h),
+//    and a changed cluster whose size and D both exceed 4 n' is refitted by one block Krylov
+//    step from its previous vectors (host/cpca/cpca_refit.h) instead of a full
+//    eigen-decomposition. No pass raises a point's
 //    score or a cluster's error for its members, so the error still falls pass by pass, but the
 //    model differs from Full's: tests/cpca/cpca_test.cpp asserts at most 1.01 x Full's relative
 //    error on generated data, docs/cpca.md gives the measured factor on real bakes. With at
