@@ -1,6 +1,6 @@
 // prt bench cpca-search BAKE.prtb: iterative CPCA of one bake with the full search and with the
-// candidate search (host/cpca/cpca.h, Search), error and time side by side in one run, and
-// whether the two models are the same (docs/scale.md, "CPCA candidate search").
+// candidate or exact-bound search (host/cpca/cpca.h, Search), error and time side by side in one
+// run, and whether the two models are the same (docs/scale.md, "CPCA candidate search").
 #include <sys/resource.h>
 
 #include <cstdio>
@@ -56,11 +56,13 @@ bool same_model(const cpca::Model& a, const cpca::Model& b) {
 void register_bench_cpca_search(CLI::App& bench) {
   auto* cmd = bench.add_subcommand(
       "cpca-search",
-      "Iterative CPCA with the full search and with the candidate search (--search of prt "
-      "compress): error, time and the scores computed side by side, and whether the models match");
+      "Iterative CPCA with the full search and with the candidate or exact-bound search (--search "
+      "of prt compress): error, time and the scores computed side by side, and whether the models "
+      "match");
   struct Opts {
     std::string in;
     cpca::Options cpca;
+    std::string search = "candidates";
     int repeat = 1;
     bool json = false;
   };
@@ -71,19 +73,25 @@ void register_bench_cpca_search(CLI::App& bench) {
   cmd->add_option("--clusters", o->cpca.clusters, "Number of clusters m_c")->capture_default_str();
   cmd->add_option("--pca", o->cpca.pca, "PCA vectors per cluster n'")->capture_default_str();
   add_cpca_pass_options(cmd, o->cpca);
+  cmd->add_option("--search", o->search,
+                  "The search compared with full: candidates or exact-bound (--search of prt "
+                  "compress)")
+      ->check(CLI::IsMember({"candidates", "exact-bound"}))
+      ->capture_default_str();
   cmd->add_option("--repeat", o->repeat,
-                  "Runs of each search, alternating full and candidates (the table lists each)")
+                  "Runs of each search, alternating full and --search (the table lists each)")
       ->capture_default_str();
   cmd->add_flag("--json", o->json, "Print every run as JSON on stdout");
   cmd->callback([o] {
     JsonStdout out(o->json);
     cpca::validate_options(o->cpca);
     if (o->repeat < 1) throw InputError("--repeat", "must be at least 1");
+    const cpca::Search other = cpca::parse_search(o->search);
     const BakeFile bake = read_bake(o->in);
     if (bake.header.vertices == 0) throw InputError(o->in, "the bake has no vertices");
     std::vector<SearchRun> runs;
     for (int i = 0; i < o->repeat; ++i)
-      for (cpca::Search s : {cpca::Search::Full, cpca::Search::Candidates})
+      for (cpca::Search s : {cpca::Search::Full, other})
         runs.push_back(run_search(bake, o->cpca, s));
     const SearchRun& full = runs[runs.size() - 2];
     const SearchRun& cand = runs.back();
@@ -115,9 +123,9 @@ void register_bench_cpca_search(CLI::App& bench) {
                                    : 1.0;
     const bool same = same_model(full.model, cand.model);
     std::printf(
-        "\ncandidates / full (last runs): relative error %.4fx, time %.3fx (%.2fx less), "
+        "\n%s / full (last runs): relative error %.4fx, time %.3fx (%.2fx less), "
         "CPU time %.3fx, iterative passes' time %.3fx; models %s\n",
-        error_ratio, cand.stats.seconds / full.stats.seconds,
+        cpca::to_string(cand.search), error_ratio, cand.stats.seconds / full.stats.seconds,
         full.stats.seconds / cand.stats.seconds, cand.cpu / full.cpu,
         full.stats.iterate_seconds > 0 ? cand.stats.iterate_seconds / full.stats.iterate_seconds
                                        : 1.0,

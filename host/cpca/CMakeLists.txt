@@ -4,6 +4,8 @@ add_library(prt_cpca STATIC
   cpca_gemm.cpp
   cpca_share.cpp
   cpca_bound.cpp
+  cpca_neighbours.cpp
+  cpca_refit.cpp
   cpca_eigen.cpp
   coherence.cpp
   supercluster.cpp

@@ -162,12 +162,15 @@ struct Case {
 };
 
 // Every rank's model is the single-process one: clusters larger than D (scatter matrices) and
-// smaller (Gram matrices), a point count that is not a whole number of assignment chunks, both
-// searches, uniform and adaptive n', static and iterative.
+// smaller (Gram matrices), a point count that is not a whole number of assignment chunks, all
+// three searches (candidates with more clusters than its lists hold, so that the lists and the
+// warm refit run), uniform and adaptive n', static and iterative.
 TEST(CpcaShareCompress, EveryRankCountMakesTheSingleProcessModel) {
   for (const Case& c : {Case{37, 12, 16, 3, Method::Iterative, Search::Full, false},
-                        Case{37, 12, 16, 3, Method::Iterative, Search::Candidates, true},
-                        Case{30, 120, 24, 4, Method::Iterative, Search::Candidates, false},
+                        Case{37, 12, 16, 3, Method::Iterative, Search::ExactBound, true},
+                        Case{30, 120, 24, 4, Method::Iterative, Search::ExactBound, false},
+                        Case{37, 120, 40, 3, Method::Iterative, Search::Candidates, false},
+                        Case{37, 40, 40, 2, Method::Iterative, Search::Candidates, true},
                         Case{30, 120, 24, 4, Method::Iterative, Search::Full, true},
                         Case{30, 40, 12, 2, Method::Static, Search::Full, false},
                         Case{30, 40, 12, 0, Method::Vq, Search::Full, false}}) {
@@ -183,6 +186,9 @@ TEST(CpcaShareCompress, EveryRankCountMakesTheSingleProcessModel) {
     alone.model = compress(g.x.data(), g.points, g.dims, o, &alone.stats);
     if (c.method == Method::Iterative) {
       ASSERT_GT(alone.stats.iterations, 0);
+    }
+    if (c.search == Search::Candidates) {
+      ASSERT_LT(alone.stats.scored_fraction, 1.0);  // the lists ran, not the full search
     }
     for (int ranks : {1, 2, 3}) {
       SCOPED_TRACE(std::to_string(ranks) + " ranks, D " + std::to_string(c.dims) + ", search " +

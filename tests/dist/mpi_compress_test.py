@@ -8,7 +8,7 @@ which its process group is killed, so no test leaves ranks behind: mpi_job.py).
 
 Cases:
   diffuse  a diffuse bake: -n 1, 2, 3 give the single-process file (full search, uniform n';
-           candidate search, adaptive n')
+           exact-bound search, adaptive n'; candidate search with 40 clusters)
   glossy   an exit-matrix (Phong) bake: -n 2, 3 likewise, and static CPCA with a target error
   throw    rank 1 throws at its 4th exchange (PRT_TEST_FAIL_RANK): the job stops, names rank 1
   kill     rank 1 is killed (SIGKILL) at its 4th exchange: the job stops, names rank 1
@@ -66,8 +66,11 @@ def fails_cleanly(args, expect_in_stderr, env=None):
 
 
 UNIFORM = ["--clusters", "24", "--pca", "4", "--search", "full", "--threads", "2"]
-ADAPTIVE = ["--clusters", "24", "--pca", "3", "--search", "candidates", "--adaptive",
+ADAPTIVE = ["--clusters", "24", "--pca", "3", "--search", "exact-bound", "--adaptive",
             "--threads", "2"]
+# More clusters than the candidate search's lists hold (32), so that its lists and warm refit
+# run.
+LISTED = ["--clusters", "40", "--pca", "4", "--search", "candidates", "--threads", "2"]
 FAILING = ["-n", "2", PRT, "compress", "diffuse.prtb", *UNIFORM, "-o", "out.cpca", "-q"]
 FAIL_ENV = dict(ENV, PRT_TEST_FAIL_RANK="1", PRT_TEST_FAIL_AFTER_EXCHANGES="3")
 FAIL_VARS = ["-x", "PRT_TEST_FAIL_RANK", "-x", "PRT_TEST_FAIL_AFTER_EXCHANGES", "-x",
@@ -77,11 +80,13 @@ if CASE == "diffuse":
     bake("diffuse.prtb", ["--rays", "32", "--order", "5"])
     same_as_single("diffuse.prtb", UNIFORM, [1, 2, 3])
     same_as_single("diffuse.prtb", ADAPTIVE, [2, 3])
+    same_as_single("diffuse.prtb", LISTED, [2, 3])
 elif CASE == "glossy":
     bake("glossy.prtb", ["--rays", "16", "--kind", "exit", "--material", "phong:8",
                          "--order", "4"])
-    same_as_single("glossy.prtb", ["--clusters", "20", "--pca", "4", "--search", "candidates",
+    same_as_single("glossy.prtb", ["--clusters", "20", "--pca", "4", "--search", "exact-bound",
                                    "--threads", "2"], [2, 3])
+    same_as_single("glossy.prtb", LISTED, [2])
     same_as_single("glossy.prtb", ["--clusters", "20", "--pca", "2", "--search", "full",
                                    "--adaptive", "--pca-max", "6", "--threads", "2"], [3])
     same_as_single("glossy.prtb", ["--clusters", "16", "--pca", "4", "--method", "static",
