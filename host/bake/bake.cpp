@@ -157,15 +157,22 @@ std::string options_json(const BakeOptions& o) {
 
 // Surfaces are one-sided for the bounces: a diffuse bounce ray that reaches a triangle from
 // behind (d . n_geometric >= 0, n_geometric = (p1 - p0) x (p2 - p0), the winding's front, which
-// the vertex normals follow; `fronts` holds it per triangle, face_normals below) carries no
+// the vertex normals follow; face_normal below) carries no
 // light; such hits are marked as escaped (kNoHit), which the gather skips. On a closed, consistently oriented mesh almost no ray does this; on an open
 // one (a teapot's body and lid seen from inside) the back faces would otherwise reflect their
 // front side's light (docs/bake.md has the measurement on the teapot). The direct pass's
 // visibility is separate and unaffected: a back face still blocks the sky. The glossy gather has
 // its own rule, per hit vertex (host/cl/transfer_kernels.h glossy_gather). The reference
 // integrator (host/bake/reference.h) applies this same geometric rule.
-void drop_back_facing_hits(const std::vector<Eigen::Vector3f>& fronts,
-                           const std::vector<Frame>& frames,
+// (p1 - p0) x (p2 - p0) of triangle `prim`: its winding's front, unnormalised.
+Eigen::Vector3f face_normal(const Mesh& mesh, std::uint32_t prim) {
+  const auto& t = mesh.triangles[prim];
+  const Eigen::Vector3f& p0 = mesh.positions[t[0]];
+  const Eigen::Vector3f e1 = mesh.positions[t[1]] - p0, e2 = mesh.positions[t[2]] - p0;
+  return e1.cross(e2);
+}
+
+void drop_back_facing_hits(const Mesh& mesh, const std::vector<Frame>& frames,
                            const std::vector<Eigen::Vector3f>& dirs, std::size_t begin,
                            std::size_t end, RayHit* hits) {
   const std::size_t S = dirs.size();
@@ -174,20 +181,8 @@ void drop_back_facing_hits(const std::vector<Eigen::Vector3f>& fronts,
       RayHit& h = hits[(v - begin) * S + k];
       if (h.prim == RayHit::kNoHit) continue;
       const Eigen::Vector3f d = frames[v] * dirs[k];
-      if (!(fronts[h.prim].dot(d) < 0.0f)) h.prim = RayHit::kNoHit;
+      if (!(face_normal(mesh, h.prim).dot(d) < 0.0f)) h.prim = RayHit::kNoHit;
     }
-}
-
-// (p1 - p0) x (p2 - p0) of every triangle: its winding's front, unnormalised.
-std::vector<Eigen::Vector3f> face_normals(const Mesh& mesh) {
-  std::vector<Eigen::Vector3f> n(mesh.triangles.size());
-  for (std::size_t i = 0; i < n.size(); ++i) {
-    const auto& t = mesh.triangles[i];
-    const Eigen::Vector3f& p0 = mesh.positions[t[0]];
-    const Eigen::Vector3f e1 = mesh.positions[t[1]] - p0, e2 = mesh.positions[t[2]] - p0;
-    n[i] = e1.cross(e2);
-  }
-  return n;
 }
 
 // The shape of one bake's transfer: orders, matrix size and the albedo's channels.
@@ -343,21 +338,58 @@ std::vector<Frame> pass_frames(const Mesh& mesh, const BakeOptions& o, const Lev
   return in_order;
 }
 
-// Row-major 3 x 3 rotations of the frames, as the kernels read them.
-std::vector<float> frame_rotations(const std::vector<Frame>& frames) {
-  std::vector<float> rotations(9 * frames.size());
-  for (std::size_t v = 0; v < frames.size(); ++v)
+// Row-major 3 x 3 rotations of frames [begin, end), as the kernels read them, into `out`.
+void frame_rotations(const std::vector<Frame>& frames, std::size_t begin, std::size_t end,
+                     float* out) {
+  for (std::size_t v = begin; v < end; ++v)
     for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) rotations[9 * v + 3 * r + c] = frames[v](r, c);
+      for (int c = 0; c < 3; ++c) out[9 * (v - begin) + 3 * r + c] = frames[v](r, c);
+}
+
+// Every frame's rotation when a glossy gather reads the hit vertices' frames (bounces on
+// matrices); else none: the direct pass makes each batch's own.
+std::vector<float> gather_rotations(const std::vector<Frame>& frames, const BakeOptions& o) {
+  if (o.kind == TransferKind::Diffuse || o.bounces == 0) return {};
+  std::vector<float> rotations(9 * frames.size());
+  frame_rotations(frames, 0, frames.size(), rotations.data());
   return rotations;
 }
 
-// Triangles as 3 x T vertex indices, as the gather kernels read them.
-std::vector<std::uint32_t> flat_triangles(const Mesh& mesh) {
-  std::vector<std::uint32_t> t(3 * mesh.triangles.size());
-  for (std::size_t i = 0; i < mesh.triangles.size(); ++i)
-    for (int k = 0; k < 3; ++k) t[3 * i + k] = mesh.triangles[i][k];
-  return t;
+// The albedo's direct factors (Shape::direct_scale) on n vertices' one-channel direct transfer
+// `unit`, into `out` in the output's layout (n x channels x per_vertex); with one channel `out`
+// may be `unit` (scaled in place).
+void direct_albedo(const Shape& s, const float* unit, std::size_t n, float* out) {
+  const std::size_t per_vertex = s.per_vertex;
+  if (s.channels == 1) {
+    const float a = s.direct_scale.x();
+    if (a != 1.0f)
+      for (std::size_t i = 0; i < n * per_vertex; ++i) out[i] = unit[i] * a;
+    else if (out != unit)
+      std::copy_n(unit, n * per_vertex, out);
+    return;
+  }
+  for (std::size_t v = 0; v < n; ++v)
+    for (int c = 0; c < s.channels; ++c) {
+      const float* src = unit + v * per_vertex;
+      float* dst = out + (v * s.channels + c) * per_vertex;
+      for (std::size_t i = 0; i < per_vertex; ++i) dst[i] = s.direct_scale[c] * src[i];
+    }
+}
+
+// No NaN or infinity leaves the bake: every input is validated and every kernel maps finite
+// inputs to finite outputs, so a non-finite value here is a bug, reported with where it is
+// rather than passed on to a file or the renderer. `x`: n values of the output from vertex
+// `first_vertex` on, `width` values a vertex.
+void check_finite(const float* x, std::size_t n, std::size_t width, std::size_t first_vertex) {
+  const float* end = x + n;
+  const float* bad = std::find_if(x, end, [](float y) { return !std::isfinite(y); });
+  if (bad == end) return;
+  const std::size_t at = static_cast<std::size_t>(bad - x);
+  const std::size_t count =
+      static_cast<std::size_t>(std::count_if(x, end, [](float y) { return !std::isfinite(y); }));
+  throw InternalError("bake: " + std::to_string(count) + " of " + std::to_string(n) +
+                      " transfer values are NaN or infinite (the first at vertex " +
+                      std::to_string(first_vertex + at / width) + ")");
 }
 
 // A worker: one device (several workers may share one), its kernels and batch buffers.
@@ -367,6 +399,8 @@ struct Worker {
   std::vector<std::uint8_t> visible;
   std::vector<RayHit> hits;
   std::vector<float> out;
+  std::vector<float> final;  // streamed bakes: the batch's output as the file stores it
+  std::vector<float> rotations;  // the batch's frames, as the kernels read them
   double ray_s = 0, integrate_s = 0;
   std::size_t batches = 0, vertices = 0;
   std::uint64_t rays = 0;
@@ -383,11 +417,15 @@ class BakeRun {
         work_(work),
         levels_(levels),
         frames_(frames),
-        rotations_(frame_rotations(frames)),
+        rotations_(gather_rotations(frames, o)),
         V_(work.positions.size()),
         progress_(progress),
         share_(share) {
-    if (o.shadows || o.bounces > 0) caster_ = std::make_unique<RayCaster>(work);
+    if (o.shadows || o.bounces > 0) {
+      RayCasterOptions ro;
+      ro.share_triangles = true;  // `work` outlives the run
+      caster_ = std::make_unique<RayCaster>(work, ro);
+    }
     chosen_ = cl::select_devices(o.device);
     W_ = worker_count(chosen_.size());
     workers_.resize(W_);
@@ -399,10 +437,13 @@ class BakeRun {
     });
   }
 
-  // Pass 0: the direct transfer with unit albedo, one channel, into `unit` (V x per_vertex).
-  void direct_pass(std::vector<float>& unit);
-  // Every bounce (host/bake/bake.h), added into `transfer` (V x channels x per_vertex).
-  void bounce_passes(std::vector<float>& transfer);
+  // Pass 0: the direct transfer with unit albedo, one channel, into `unit` (V x per_vertex);
+  // with a sink and no bounces, the output (the albedo applied) goes to the sink batch by
+  // batch instead and `unit` stays empty.
+  void direct_pass(std::vector<float>& unit, BakeStreamWriter* sink);
+  // Every bounce (host/bake/bake.h), added into `transfer` (V x channels x per_vertex); with a
+  // sink, the last bounce's sums go to it batch by batch and `transfer` is left as it was.
+  void bounce_passes(std::vector<float>& transfer, BakeStreamWriter* sink);
   void fill_stats(BakeStats& stats) const;
 
  private:
@@ -414,18 +455,27 @@ class BakeRun {
     std::lock_guard<std::mutex> lock(progress_mutex_);
     progress_(share_.progress(d), V_, pass, 1 + o_.bounces, rays_total_.load());
   }
-  // One bounce over one level: gathers `src` at the hits into `dst`.
-  void gather_level(std::size_t li, const std::vector<float>& src, float* dst,
-                    const std::vector<Eigen::Vector3f>& fronts,
-                    const std::vector<std::uint32_t>& tri_flat, const std::vector<float>& dirs_flat,
-                    const std::vector<float>& view_op, int bounce);
+  // Where one bounce's batches go: added into `dst` (V x width), or, with a sink, added to
+  // `base` (the sum of the earlier passes) batch by batch and put to the sink. `into_zeros`:
+  // the bounce is summed on its own first (a separate array of zeros), then added to `base`,
+  // the order of the unstreamed bake's additions.
+  struct BounceTarget {
+    float* dst = nullptr;
+    const float* base = nullptr;
+    BakeStreamWriter* sink = nullptr;
+    bool into_zeros = false;
+  };
+  // One bounce over one level: gathers `src` at the hits into `target`.
+  void gather_level(std::size_t li, const std::vector<float>& src, const BounceTarget& target,
+                    const std::uint32_t* tri_flat, const std::vector<float>& dirs_flat, const std::vector<float>& view_op,
+                    int bounce);
 
   const BakeOptions& o_;
   const Shape& s_;
   const Mesh& work_;
   const std::vector<Level>& levels_;
   const std::vector<Frame>& frames_;
-  const std::vector<float> rotations_;
+  const std::vector<float> rotations_;  // gather_rotations
   const std::size_t V_;
   const BakeProgress& progress_;
   BakeShare& share_;  // where the batches come from, how passes are exchanged
@@ -438,9 +488,10 @@ class BakeRun {
   std::atomic<std::size_t> done_{0};
 };
 
-void BakeRun::direct_pass(std::vector<float>& unit) {
+void BakeRun::direct_pass(std::vector<float>& unit, BakeStreamWriter* sink) {
   const std::size_t per_vertex = s_.per_vertex;
-  unit.assign(V_ * per_vertex, 0.0f);
+  const bool stream = sink && o_.bounces == 0;
+  if (!stream) unit.assign(V_ * per_vertex, 0.0f);
   for (std::size_t li = 0; li < levels_.size(); ++li) {
     const Level& level = levels_[li];
     const int S = level.rays;
@@ -462,10 +513,28 @@ void BakeRun::direct_pass(std::vector<float>& unit) {
         }
         wk.ray_s += since(t0);
         t0 = Clock::now();
-        float* dst = unit.data() + b * per_vertex;
+        if (stream) wk.out.resize(n * per_vertex);
+        float* dst = stream ? wk.out.data() : unit.data() + b * per_vertex;
         wk.kernels[li]->project_visibility(wk.visible.data(), n, dst);
-        wk.kernels[li]->rotate_sh(o_.order, rotations_.data() + 9 * b, n, s_.rows, dst);
+        const float* rotations = rotations_.data() + 9 * b;
+        if (rotations_.empty()) {
+          wk.rotations.resize(9 * n);
+          frame_rotations(frames_, b, e, wk.rotations.data());
+          rotations = wk.rotations.data();
+        }
+        wk.kernels[li]->rotate_sh(o_.order, rotations, n, s_.rows, dst);
         wk.integrate_s += since(t0);
+        if (stream) {
+          const std::size_t width = static_cast<std::size_t>(s_.channels) * per_vertex;
+          float* out = dst;
+          if (s_.channels != 1) {
+            wk.final.resize(n * width);
+            out = wk.final.data();
+          }
+          direct_albedo(s_, dst, n, out);
+          check_finite(out, n * width, width, b);
+          sink->put(b, n, out);
+        }
         wk.batches++;
         wk.vertices += n;
         report(n, 0);
@@ -473,16 +542,17 @@ void BakeRun::direct_pass(std::vector<float>& unit) {
       // The direct pass's batch buffers are not needed by the bounces.
       wk.kernels[li]->release_buffers();
       std::vector<std::uint8_t>().swap(wk.visible);
+      std::vector<float>().swap(wk.out);
+      std::vector<float>().swap(wk.final);
+      std::vector<float>().swap(wk.rotations);
     });
   }
-  share_.exchange(unit.data(), per_vertex, o_.bounces > 0);  // the bounces read every vertex
+  if (!stream) share_.exchange(unit.data(), per_vertex, o_.bounces > 0);  // the bounces read every vertex
 }
 
-void BakeRun::gather_level(std::size_t li, const std::vector<float>& src, float* dst,
-                           const std::vector<Eigen::Vector3f>& fronts,
-                           const std::vector<std::uint32_t>& tri_flat,
-                           const std::vector<float>& dirs_flat, const std::vector<float>& view_op,
-                           int bounce) {
+void BakeRun::gather_level(std::size_t li, const std::vector<float>& src,
+                           const BounceTarget& target, const std::uint32_t* tri_flat, const std::vector<float>& dirs_flat,
+                           const std::vector<float>& view_op, int bounce) {
   const Level& level = levels_[li];
   const int S = level.rays;
   const bool vectors = s_.vectors;
@@ -496,12 +566,12 @@ void BakeRun::gather_level(std::size_t li, const std::vector<float>& src, float*
     TransferKernels& kernels = *wk.kernels[li];
     auto t0 = Clock::now();
     if (vectors) {
-      kernels.set_gather_source(tri_flat.data(), work_.triangles.size(), src.data(), V_,
+      kernels.set_gather_source(tri_flat, work_.triangles.size(), src.data(), V_,
                                 static_cast<int>(width));
     } else {
       GlossySource gs;
       gs.frames = rotations_.data();
-      gs.triangles = tri_flat.data();
+      gs.triangles = tri_flat;
       gs.triangle_count = work_.triangles.size();
       gs.directions = dirs_flat.data();
       gs.source = src.data();
@@ -520,7 +590,7 @@ void BakeRun::gather_level(std::size_t li, const std::vector<float>& src, float*
       t0 = Clock::now();
       caster_->vertex_hits(work_.positions, work_.normals, caster_->vertex_errors(), frames_, b, e,
                            level.dirs, wk.hits.data());
-      if (vectors) drop_back_facing_hits(fronts, frames_, level.dirs, b, e, wk.hits.data());
+      if (vectors) drop_back_facing_hits(work_, frames_, level.dirs, b, e, wk.hits.data());
       wk.rays += n * S;
       rays_total_ += n * S;
       wk.ray_s += since(t0);
@@ -531,7 +601,15 @@ void BakeRun::gather_level(std::size_t li, const std::vector<float>& src, float*
       else
         kernels.glossy_gather(wk.hits.data(), b, n, wk.out.data());
       wk.integrate_s += since(t0);
-      float* batch_dst = dst + b * width;
+      float* batch_dst = target.dst + b * width;
+      if (target.sink) {  // the batch alone, from zeros or from the earlier passes' sum
+        wk.final.resize(n * width);
+        batch_dst = wk.final.data();
+        if (target.into_zeros)
+          std::fill(wk.final.begin(), wk.final.end(), 0.0f);
+        else
+          std::copy_n(target.base + b * width, n * width, batch_dst);
+      }
       for (std::size_t v = 0; v < n; ++v)
         for (int c = 0; c < channels; ++c) {
           const float a = s_.bounce_scale[c];
@@ -540,10 +618,17 @@ void BakeRun::gather_level(std::size_t li, const std::vector<float>& src, float*
           float* row = batch_dst + at;
           for (std::size_t j = 0; j < per_vertex; ++j) row[j] += a * in[j];
         }
+      if (target.sink) {
+        if (target.into_zeros)
+          for (std::size_t i = 0; i < n * width; ++i) batch_dst[i] += target.base[b * width + i];
+        check_finite(batch_dst, n * width, width, b);
+        target.sink->put(b, n, batch_dst);
+      }
       wk.batches++;
       report(n, bounce);
     }
     if (!vectors) kernels.clear_glossy_source();
+    std::vector<float>().swap(wk.final);
   });
 }
 
@@ -555,13 +640,11 @@ void BakeRun::gather_level(std::size_t li, const std::vector<float>& src, float*
 // they share host memory (host/cl/transfer_kernels.h), and the batches are smaller than the
 // direct pass's (pick_bounce_batch) so the closest hits stay small. Each level gathers its own
 // vertex range with its own directions, from the previous bounce of every vertex.
-void BakeRun::bounce_passes(std::vector<float>& transfer) {
+void BakeRun::bounce_passes(std::vector<float>& transfer, BakeStreamWriter* sink) {
   if (o_.bounces == 0) return;
   std::vector<float> prev, cur;
   const int cols = s_.cols;
-  const std::vector<Eigen::Vector3f> fronts =
-      s_.vectors ? face_normals(work_) : std::vector<Eigen::Vector3f>();
-  const std::vector<std::uint32_t> tri_flat = flat_triangles(work_);
+  const std::uint32_t* tri_flat = work_.triangle_indices();
   // Glossy: the sample directions, and for incident matrices the view operator C (the local
   // BRDF operator at N_l x N_l, unit albedo): the hit vertex's exit radiance towards p is
   // y(v)^T C T_q l.
@@ -588,11 +671,22 @@ void BakeRun::bounce_passes(std::vector<float>& transfer) {
     const std::vector<float>& unlit = bounce == 1 ? transfer : prev;
     const std::vector<float>& src = work_.has_albedo() ? times_albedo(unlit, lit) : unlit;
     const bool add_direct = bounce > 1 && bounce == o_.bounces;
-    if (!add_direct) cur.assign(transfer.size(), 0.0f);
     done_ = 0;
+    if (sink && bounce == o_.bounces) {  // the last bounce's sums go to the file
+      BounceTarget target;
+      target.base = transfer.data();
+      target.sink = sink;
+      target.into_zeros = !add_direct;
+      for (std::size_t li = 0; li < levels_.size(); ++li)
+        gather_level(li, src, target, tri_flat, dirs_flat[li], view_op, bounce);
+      return;
+    }
+    if (!add_direct) cur.assign(transfer.size(), 0.0f);
     float* dst = add_direct ? transfer.data() : cur.data();
+    BounceTarget target;
+    target.dst = dst;
     for (std::size_t li = 0; li < levels_.size(); ++li)
-      gather_level(li, src, dst, fronts, tri_flat, dirs_flat[li], view_op, bounce);
+      gather_level(li, src, target, tri_flat, dirs_flat[li], view_op, bounce);
     // The next bounce reads every vertex of this one; after the last only the writer needs it.
     share_.exchange(dst, static_cast<std::size_t>(s_.channels) * s_.per_vertex,
                     bounce < o_.bounces);
@@ -646,18 +740,11 @@ void BakeRun::fill_stats(BakeStats& stats) const {
 void apply_direct_albedo(const Shape& s, std::size_t V, std::vector<float>& unit_rgb,
                          std::vector<float>& transfer) {
   if (s.channels == 1) {
-    if (s.direct_scale.x() != 1.0f)
-      for (float& x : transfer) x *= s.direct_scale.x();
+    direct_albedo(s, transfer.data(), V, transfer.data());
     return;
   }
-  const std::size_t per_vertex = s.per_vertex;
-  transfer.assign(V * s.channels * per_vertex, 0.0f);
-  for (std::size_t v = 0; v < V; ++v)
-    for (int c = 0; c < s.channels; ++c) {
-      const float* src = unit_rgb.data() + v * per_vertex;
-      float* dst = transfer.data() + (v * s.channels + c) * per_vertex;
-      for (std::size_t i = 0; i < per_vertex; ++i) dst[i] = s.direct_scale[c] * src[i];
-    }
+  transfer.assign(V * s.channels * s.per_vertex, 0.0f);
+  direct_albedo(s, unit_rgb.data(), V, transfer.data());
   unit_rgb.clear();
   unit_rgb.shrink_to_fit();
 }
@@ -669,21 +756,6 @@ void restore_vertex_order(const std::vector<std::uint32_t>& order, std::size_t w
   for (std::size_t i = 0; i < order.size(); ++i)
     std::copy_n(transfer.data() + i * width, width, ordered.data() + order[i] * width);
   transfer.swap(ordered);
-}
-
-// No NaN or infinity leaves the bake: every input is validated and every kernel maps finite
-// inputs to finite outputs, so a non-finite value here is a bug, reported with where it is
-// rather than passed on to a file or the renderer.
-void check_finite(const std::vector<float>& transfer, std::size_t width) {
-  const auto bad =
-      std::find_if(transfer.begin(), transfer.end(), [](float x) { return !std::isfinite(x); });
-  if (bad == transfer.end()) return;
-  const std::size_t at = static_cast<std::size_t>(bad - transfer.begin());
-  const std::size_t count = static_cast<std::size_t>(
-      std::count_if(transfer.begin(), transfer.end(), [](float x) { return !std::isfinite(x); }));
-  throw InternalError("bake: " + std::to_string(count) + " of " + std::to_string(transfer.size()) +
-                      " transfer values are NaN or infinite (the first at vertex " +
-                      std::to_string(at / width) + ")");
 }
 
 BakeHeader make_header(const Mesh& mesh, const BakeOptions& o, const Shape& s, int max_rays) {
@@ -821,11 +893,22 @@ BakeFile bake(const Mesh& input, const BakeOptions& o, BakeStats* stats,
   return bake(Mesh(input), o, stats, progress, share);
 }
 
-BakeFile bake(Mesh&& input, const BakeOptions& o, BakeStats* stats,
-              const BakeProgress& progress, BakeShare* share) {
+namespace {
+
+// bake(Mesh&&), and with `path` bake_to_file: the file written there, its transfer streamed
+// when the bake is this process's alone with one ray count (host/bake/bake.h).
+BakeFile bake_mesh(Mesh&& input, const BakeOptions& o, BakeStats* stats,
+                   const BakeProgress& progress, BakeShare* share, const std::string* path) {
   validate_bake_options(o);
   check_medium_bake(input, o, share);
-  if (o.material.medium) return bake_subsurface(input, o, stats, progress);
+  if (o.material.medium) {
+    BakeFile file = bake_subsurface(input, o, stats, progress);
+    if (path) {
+      write_bake(*path, file);
+      std::vector<float>().swap(file.transfer);
+    }
+    return file;
+  }
   const auto t_start = Clock::now();
   if (input.positions.empty() || input.triangles.empty())
     throw InputError("mesh", "nothing to bake: the mesh has no triangles");
@@ -844,10 +927,13 @@ BakeFile bake(Mesh&& input, const BakeOptions& o, BakeStats* stats,
   const Shape s = shape_of(o, file.mesh);
   Levels L = make_levels(mesh, o);
   fill_tables(L.levels, o, s);
+  file.header = make_header(file.mesh, o, s, L.levels.back().rays);
   const std::vector<Frame> frames = pass_frames(mesh, o, L);
   const Mesh& work = L.adaptive() ? L.permuted : mesh;  // the mesh the passes see
   LocalShare local;
   BakeRun run(o, s, work, L.levels, frames, progress, share ? *share : local);
+  std::unique_ptr<BakeStreamWriter> sink;
+  if (path && bake_streams(o, share)) sink = std::make_unique<BakeStreamWriter>(*path, file);
   const double setup_s = since(t_start);
 
   // The direct pass writes one channel, straight into the output when there is one channel;
@@ -855,14 +941,22 @@ BakeFile bake(Mesh&& input, const BakeOptions& o, BakeStats* stats,
   // the output (host/bake/bake.h, memory).
   std::vector<float>& transfer = file.transfer;
   std::vector<float> unit_rgb;
-  run.direct_pass(s.channels == 1 ? transfer : unit_rgb);
-  apply_direct_albedo(s, V, unit_rgb, transfer);
-  run.bounce_passes(transfer);
+  run.direct_pass(s.channels == 1 ? transfer : unit_rgb, sink.get());
+  if (!sink || o.bounces > 0) apply_direct_albedo(s, V, unit_rgb, transfer);
+  run.bounce_passes(transfer, sink.get());
 
   const std::size_t width = static_cast<std::size_t>(s.channels) * s.per_vertex;
-  if (L.adaptive()) restore_vertex_order(L.order, width, transfer);
-  check_finite(transfer, width);
-  file.header = make_header(file.mesh, o, s, L.levels.back().rays);
+  if (sink) {
+    std::vector<float>().swap(transfer);
+    sink->commit();
+  } else {
+    if (L.adaptive()) restore_vertex_order(L.order, width, transfer);
+    check_finite(transfer.data(), transfer.size(), width, 0);
+    if (path) {
+      write_bake(*path, file);
+      std::vector<float>().swap(transfer);
+    }
+  }
   if (stats) {
     *stats = {};
     run.fill_stats(*stats);
@@ -870,6 +964,22 @@ BakeFile bake(Mesh&& input, const BakeOptions& o, BakeStats* stats,
     stats->seconds = since(t_start);
   }
   return file;
+}
+
+}  // namespace
+
+BakeFile bake(Mesh&& input, const BakeOptions& o, BakeStats* stats,
+              const BakeProgress& progress, BakeShare* share) {
+  return bake_mesh(std::move(input), o, stats, progress, share, nullptr);
+}
+
+BakeFile bake_to_file(Mesh&& mesh, const std::string& path, const BakeOptions& o,
+                      BakeStats* stats, const BakeProgress& progress, BakeShare* share) {
+  return bake_mesh(std::move(mesh), o, stats, progress, share, &path);
+}
+
+bool bake_streams(const BakeOptions& o, const BakeShare* share) {
+  return !share && o.vertex_rays.empty() && !o.material.medium;
 }
 
 int bake_channels(const BakeOptions& o, const Mesh& mesh) { return shape_of(o, mesh).channels; }

@@ -43,6 +43,8 @@
 //    Kernel and twin: host/cl/transfer_kernels.h, glossy_gather.
 //  - Memory: up to two bounces peak at twice the output (plus per-batch buffers: bounce
 //    batches keep their closest hits below 2 MiB per worker); three or more hold three arrays.
+//    Streamed to its file (bake_to_file), the last pass holds no array of its own: none
+//    without bounces, one with one bounce, two with two, three with more.
 // Work is split into batches of vertices taken dynamically by one worker thread per device
 // (and at least one per CPU core), so a slow device takes fewer batches; the result does not
 // depend on the split (every per-vertex quantity depends only on the vertex and the seed), nor
@@ -160,6 +162,21 @@ BakeFile bake(const Mesh& mesh, const BakeOptions& options, BakeStats* stats = n
 // no further use for its mesh saves one copy of it at the bake's peak).
 BakeFile bake(Mesh&& mesh, const BakeOptions& options, BakeStats* stats = nullptr,
               const BakeProgress& progress = {}, BakeShare* share = nullptr);
+
+// The same bake, written to `path` as write_bake (host/io/bake_file.h) writes it, byte for
+// byte; returns the file's header and mesh with an empty transfer. When bake_streams(options,
+// share) the last pass goes to the file batch by batch as it is baked (BakeStreamWriter)
+// instead of into an array: without bounces no transfer array is held at all, with one bounce
+// one (the direct term the bounce gathers), with two two. Otherwise it is bake() then
+// write_bake. The write is atomic: a bake that fails leaves nothing at `path`. Also
+// write_bake's InputError for I/O failures.
+BakeFile bake_to_file(Mesh&& mesh, const std::string& path, const BakeOptions& options,
+                      BakeStats* stats = nullptr, const BakeProgress& progress = {},
+                      BakeShare* share = nullptr);
+// Whether bake_to_file streams: this process bakes alone (no share: the batches of a shared
+// bake are spread over the processes), with one ray count (no vertex_rays: ray levels bake the
+// vertices in a permuted order) and no subsurface material (baked in passes of its own).
+bool bake_streams(const BakeOptions& options, const BakeShare* share);
 
 // The channels (1 or 3) that bake() gives for these options and this mesh's albedo (a
 // subsurface material: those of its irradiance pass).

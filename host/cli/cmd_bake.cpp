@@ -574,17 +574,20 @@ void BakeCommand::run() {
   if (o_.automatic) plan();
   prep_s_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
   warn_lobe();
-  footprint_ = bake_footprint(mesh_, bo_);
+  // Alone, a plain .prtb is written as it is baked (its last pass streamed to the file);
+  // shared, rank 0 writes what the ranks gathered; --auto and .cpca outputs need the transfer.
+  const bool to_file = !job_.shared() && !to_cpca_ && !o_.automatic;
+  footprint_ = bake_footprint(mesh_, bo_, to_file && bake_streams(bo_, nullptr));
   check_fits(footprint_, "the bake", o_.out, memory_limit_);
   ProgressBar bar(!o_.quiet && job_.root(), bo_.material.medium.has_value());
   BakeStats stats;
   const std::unique_ptr<BakeShare> share = job_.share();
-  BakeFile file = bake(
-      std::move(mesh_), bo_, &stats,
-      [&](std::size_t done, std::size_t total, int pass, int passes, std::uint64_t rays) {
-        bar.update(done, total, pass, passes, rays);
-      },
-      share.get());
+  const BakeProgress progress = [&](std::size_t done, std::size_t total, int pass, int passes,
+                                    std::uint64_t rays) {
+    bar.update(done, total, pass, passes, rays);
+  };
+  BakeFile file = to_file ? bake_to_file(std::move(mesh_), o_.out, bo_, &stats, progress)
+                          : bake(std::move(mesh_), bo_, &stats, progress, share.get());
   bar.finish();
   job_.reduce(stats);
   if (!job_.root()) {  // rank 0 holds the result
@@ -593,7 +596,7 @@ void BakeCommand::run() {
   }
   if (to_cpca_) {
     compress_to_cpca(file);
-  } else {
+  } else if (!to_file) {
     if (o_.automatic) check(file, nullptr, plan_.expected_error, plan_.compression_share);
     write_bake(o_.out, file);
   }

@@ -244,6 +244,22 @@ void AtomicFile::write(const void* data, std::size_t size) {
   }
 }
 
+void AtomicFile::write_at(const void* data, std::size_t size, std::uint64_t offset) {
+  PRT_CHECK(!committed_);
+  if (fd_ < 0) throw InputError(path_, "write after a failed write");
+  const char* bytes = static_cast<const char*>(data);
+  for (std::size_t done = 0; done < size;) {
+    const std::size_t chunk = std::min(size - done, kMaxWriteChunk);
+    const ssize_t n = ::pwrite(fd_, bytes + done, chunk, static_cast<off_t>(offset + done));
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      fail("cannot write", errno);
+    }
+    if (n == 0) fail("cannot write", ENOSPC);  // pwrite(2) made no progress
+    done += static_cast<std::size_t>(n);
+  }
+}
+
 void AtomicFile::commit() {
   PRT_CHECK(!committed_);
   if (fd_ < 0) throw InputError(path_, "commit after a failed write");

@@ -40,6 +40,10 @@ class AtomicFile {
   // Appends size bytes (size 0 is a no-op; data may then be null). Throws InputError on a
   // failed write (disk full, file size limit); the file is then unusable and must be dropped.
   void write(const void* data, std::size_t size);
+  // Writes size bytes at byte `offset` of the file (pwrite: the append position of write() does
+  // not move; a write past the end leaves a hole of zeros until it is filled). Same failures as
+  // write(). Not thread-safe: concurrent callers serialise their calls.
+  void write_at(const void* data, std::size_t size, std::uint64_t offset);
   // fsync, close, rename over the target. Throws InputError on failure (the temporary is then
   // removed and the target is untouched). Precondition: called once, after the last write().
   void commit();

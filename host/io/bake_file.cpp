@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <memory>
 
 #include "host/io/atomic_file.h"
 #include "host/io/binary_format.h"
@@ -49,30 +50,36 @@ std::string header_problem(const BakeHeader& h) {
   return strings_problem(strings);
 }
 
-// The count of non-finite transfer values and where the first is, or "" when all are finite.
-std::string transfer_problem(const BakeHeader& h, const std::vector<float>& transfer) {
+// The count of non-finite values among the n transfer values at x, which are values
+// [offset, offset + n) of the file's transfer, and where the first is, or "" when all are finite.
+std::string transfer_problem(const BakeHeader& h, const float* x, std::size_t n,
+                             std::size_t offset) {
   std::size_t bad = 0, first = 0;
-  for (std::size_t i = 0; i < transfer.size(); ++i)
-    if (!std::isfinite(transfer[i])) {
-      if (bad++ == 0) first = i;
+  for (std::size_t i = 0; i < n; ++i)
+    if (!std::isfinite(x[i])) {
+      if (bad++ == 0) first = offset + i;
     }
   if (bad == 0) return "";
   const std::size_t cols = h.cols(), rows = h.rows();
   const std::size_t col = first % cols, row = first / cols % rows;
   const std::size_t channel = first / cols / rows % h.channels,
                     vertex = first / cols / rows / h.channels;
-  return std::to_string(bad) + " of " + std::to_string(transfer.size()) +
+  return std::to_string(bad) + " of " + std::to_string(n) +
          " transfer values are NaN or infinite (the first at vertex " + std::to_string(vertex) +
          ", channel " + std::to_string(channel) + ", row " + std::to_string(row) + ", col " +
          std::to_string(col) + ")";
+}
+std::string transfer_problem(const BakeHeader& h, const std::vector<float>& transfer) {
+  return transfer_problem(h, transfer.data(), transfer.size(), 0);
 }
 
 std::uint64_t transfer_count(const BakeHeader& h) {
   return std::uint64_t{h.vertices} * h.channels * h.rows() * h.cols();
 }
 
-// Checks what write_bake and export_npy need of an in-memory BakeFile; InternalError otherwise.
-void check_consistent(const char* who, const BakeFile& f) {
+// Checks what write_bake and export_npy need of an in-memory BakeFile (its transfer too unless
+// `with_transfer` is false: a streamed file's arrives later); InternalError otherwise.
+void check_consistent(const char* who, const BakeFile& f, bool with_transfer = true) {
   const std::string problem = header_problem(f.header);
   if (!problem.empty()) throw InternalError(std::string(who) + ": invalid header: " + problem);
   if (const std::string p = mesh_size_problem(f.mesh, f.header.vertices, f.header.triangles);
@@ -86,7 +93,7 @@ void check_consistent(const char* who, const BakeFile& f) {
     throw InternalError(std::string(who) + ": the header's albedo flag is " +
                         (f.header.albedo ? "set" : "clear") + " but the mesh " +
                         (f.mesh.has_albedo() ? "has" : "has no") + " per-vertex albedo");
-  if (f.transfer.size() != transfer_count(f.header))
+  if (with_transfer && f.transfer.size() != transfer_count(f.header))
     throw InternalError(std::string(who) + ": " + std::to_string(f.transfer.size()) +
                         " transfer values, the header needs " +
                         std::to_string(transfer_count(f.header)) + " (vertices x channels x " +
@@ -116,14 +123,20 @@ std::uint64_t bake_payload_bytes(const BakeHeader& header) {
 
 void write_bake(const std::string& path, const BakeFile& file) {
   check_consistent("write_bake", file);
+  BakeStreamWriter out(path, file);
+  out.put(0, file.header.vertices, file.transfer.data());
+  out.commit();
+}
+
+BakeStreamWriter::BakeStreamWriter(const std::string& path, const BakeFile& file)
+    : path_(path), file_(file) {
+  check_consistent("write_bake", file, false);
   const BakeHeader& h = file.header;
   if (const std::string p = mesh_problem(file.mesh); !p.empty())
     throw InternalError("write_bake: invalid mesh: " + p);
   if (const std::string p = mesh_checksum_problem(h.mesh_checksum, mesh_checksum(file.mesh));
       !p.empty())
     throw InternalError("write_bake: " + p);
-  if (const std::string p = transfer_problem(h, file.transfer); !p.empty())
-    throw InputError(path, "refusing to write a bake file: " + p);
 
   // Header section: fixed fields, strings, zero padding up to the payload alignment.
   const std::uint64_t payload_bytes = bake_payload_bytes(h);
@@ -140,11 +153,65 @@ void write_bake(const std::string& path, const BakeFile& file) {
   w.string(h.options_json);
   end_header(w);
 
-  // Payload, written straight from memory, then its CRC.
-  std::vector<ConstBlock> payload = mesh_blocks(file.mesh, h.vertices, h.triangles);
-  payload.push_back({file.transfer.data(), sizeof(float) * file.transfer.size()});
-  payload.push_back(albedo_block(file.mesh));
-  write_file(path, w, payload, payload_bytes);
+  // The header and the mesh now; the transfer where put() places it, the albedo at commit().
+  width_ = std::uint64_t{h.channels} * h.rows() * h.cols();
+  out_ = std::make_unique<AtomicFile>(path);
+  out_->write(w.bytes().data(), w.size());
+  std::uint64_t mesh_bytes = 0;
+  for (const auto& [data, size] : mesh_blocks(file.mesh, h.vertices, h.triangles)) {
+    out_->write(data, size);
+    mesh_crc_ = crc_update(mesh_crc_, data, size);
+    mesh_bytes += size;
+  }
+  transfer_offset_ = w.size() + mesh_bytes;
+  PRT_CHECK(payload_bytes == mesh_bytes + sizeof(float) * transfer_count(h) +
+                                 albedo_block(file.mesh).bytes);
+}
+
+BakeStreamWriter::~BakeStreamWriter() = default;
+
+void BakeStreamWriter::put(std::uint64_t first, std::uint64_t count, const float* data) {
+  const std::uint64_t vertices = file_.header.vertices;
+  if (first > vertices || count > vertices - first)
+    throw InternalError("BakeStreamWriter::put: vertices [" + std::to_string(first) + ", " +
+                        std::to_string(first + count) + ") outside the mesh's " +
+                        std::to_string(vertices));
+  if (count == 0) return;
+  const std::size_t n = count * width_;
+  if (const std::string p = transfer_problem(file_.header, data, n, first * width_); !p.empty())
+    throw InputError(path_, "refusing to write a bake file: " + p);
+  const std::uint64_t bytes = sizeof(float) * n;
+  const std::uint32_t crc = crc_update(0, data, bytes);
+  std::lock_guard<std::mutex> lock(mutex_);
+  out_->write_at(data, bytes, transfer_offset_ + sizeof(float) * first * width_);
+  pieces_.push_back({first, count, crc});
+}
+
+void BakeStreamWriter::commit() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::sort(pieces_.begin(), pieces_.end(),
+            [](const Piece& a, const Piece& b) { return a.first < b.first; });
+  std::uint32_t crc = mesh_crc_;
+  std::uint64_t next = 0;
+  for (const Piece& p : pieces_) {
+    if (p.first != next)
+      throw InternalError("BakeStreamWriter::commit: the transfer's blocks " +
+                          std::string(p.first > next ? "miss" : "overlap at") + " vertex " +
+                          std::to_string(std::min(p.first, next)));
+    crc = crc_combine(crc, p.crc, sizeof(float) * p.count * width_);
+    next += p.count;
+  }
+  if (next != file_.header.vertices)
+    throw InternalError("BakeStreamWriter::commit: the transfer's blocks end at vertex " +
+                        std::to_string(next) + " of " + std::to_string(file_.header.vertices));
+  const std::uint64_t end = transfer_offset_ + sizeof(float) * next * width_;
+  const ConstBlock albedo = albedo_block(file_.mesh);
+  out_->write_at(albedo.data, albedo.bytes, end);
+  crc = crc_update(crc, albedo.data, albedo.bytes);
+  ByteWriter trailer;
+  trailer.u32(crc);
+  out_->write_at(trailer.bytes().data(), trailer.size(), end + albedo.bytes);
+  out_->commit();
 }
 
 BakeFile read_bake(const std::string& path) {

@@ -8,10 +8,13 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
 #include "host/core/transfer.h"
+#include "host/io/atomic_file.h"
 #include "host/io/binary_format.h"
 #include "host/io/npy.h"
 #include "host/mesh/mesh.h"
@@ -79,6 +82,47 @@ std::uint64_t bake_payload_bytes(const BakeHeader& header);
 // bitangents (the bake always fills them), non-finite or non-unit frames, non-finite positions,
 // a triangle index >= vertices, a header mesh_checksum that is not mesh_checksum(file.mesh).
 void write_bake(const std::string& path, const BakeFile& file);
+
+// A .prtb written while its transfer is computed: the header and the mesh first (the
+// constructor), then the transfer in blocks of whole vertices, in any order and from several
+// threads at once, each written to its place in the file as it arrives (so that no one holds
+// the whole transfer), then the albedo and the payload checksum, the blocks' CRCs combined in
+// file order (commit). The file is byte for byte write_bake's of the same header, mesh and
+// transfer (write_bake is this writer given one block), and as atomic: nothing is at `path`
+// until commit() returns, and a writer destroyed before that leaves nothing.
+class BakeStreamWriter {
+ public:
+  // `file`'s header and mesh, checked as write_bake checks them (InternalError); its transfer
+  // is not read. The writer keeps a reference to `file`, which must outlive it. InputError(path,
+  // ...) for I/O failures here and in put() and commit().
+  BakeStreamWriter(const std::string& path, const BakeFile& file);
+  ~BakeStreamWriter();
+  BakeStreamWriter(const BakeStreamWriter&) = delete;
+  BakeStreamWriter& operator=(const BakeStreamWriter&) = delete;
+
+  // Thread-safe: the transfer of vertices [first, first + count), count x channels x rows x
+  // cols floats at data in the file's layout. InputError(path, "refusing to write a bake file:
+  // ...") for a NaN or infinite value (naming the vertex as write_bake does); InternalError
+  // for a range outside the mesh.
+  void put(std::uint64_t first, std::uint64_t count, const float* data);
+  // InternalError when the blocks put do not cover every vertex exactly once (nothing is then
+  // left at path); else the file is complete and in place.
+  void commit();
+
+ private:
+  struct Piece {
+    std::uint64_t first, count;
+    std::uint32_t crc;  // of the piece's bytes alone
+  };
+  std::string path_;
+  const BakeFile& file_;
+  std::uint64_t width_ = 0;            // floats per vertex
+  std::uint64_t transfer_offset_ = 0;  // of vertex 0's transfer in the file
+  std::uint32_t mesh_crc_ = 0;         // the payload's CRC up to the transfer
+  std::unique_ptr<AtomicFile> out_;
+  std::mutex mutex_;
+  std::vector<Piece> pieces_;
+};
 
 // Reads and verifies magic, version (kOldestBakeVersion to kBakeVersion), sizes and checksums.
 // Throws InputError(path, problem) naming what is wrong: not a bake file, unsupported version,

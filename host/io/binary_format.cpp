@@ -94,6 +94,11 @@ std::uint32_t crc_update(std::uint32_t crc, const void* data, std::size_t size) 
   return static_cast<std::uint32_t>(crc32_z(crc, static_cast<const Bytef*>(data), size));
 }
 
+std::uint32_t crc_combine(std::uint32_t crc_a, std::uint32_t crc_b, std::uint64_t bytes_b) {
+  static_assert(sizeof(z_off_t) >= sizeof(std::uint64_t), "z_off_t must hold a 64-bit length");
+  return static_cast<std::uint32_t>(crc32_combine(crc_a, crc_b, static_cast<z_off_t>(bytes_b)));
+}
+
 std::uint32_t load_u32(const unsigned char* p) {
   return std::uint32_t{p[0]} | std::uint32_t{p[1]} << 8 | std::uint32_t{p[2]} << 16 |
          std::uint32_t{p[3]} << 24;

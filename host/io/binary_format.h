@@ -117,6 +117,9 @@ std::string first_bytes_hex(const unsigned char* p, std::size_t n);
 // zlib's crc32 of size bytes at data, continuing crc (start with 0). data may be null when size
 // is 0 (crc is returned unchanged).
 std::uint32_t crc_update(std::uint32_t crc, const void* data, std::size_t size);
+// The crc32 of A followed by B from crc_a (of A) and crc_b (of B alone, started with 0) and B's
+// length (zlib's crc32_combine): what crc_update over A then B returns.
+std::uint32_t crc_combine(std::uint32_t crc_a, std::uint32_t crc_b, std::uint64_t bytes_b);
 
 // Little-endian loads of 4 and 8 bytes at p (which must hold that many).
 std::uint32_t load_u32(const unsigned char* p);

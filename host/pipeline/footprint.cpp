@@ -14,7 +14,7 @@ constexpr std::uint64_t kHeaderBytes = 64 << 10;  // header section, strings and
 
 }  // namespace
 
-Footprint bake_footprint(const Mesh& mesh, const BakeOptions& o) {
+Footprint bake_footprint(const Mesh& mesh, const BakeOptions& o, bool streamed) {
   const std::uint64_t V = mesh.positions.size(), T = mesh.triangles.size();
   // The header the bake will write, for the file's own size formula.
   BakeHeader h;
@@ -30,14 +30,21 @@ Footprint bake_footprint(const Mesh& mesh, const BakeOptions& o) {
   const std::uint64_t transfer = sizeof(float) * V * h.channels * h.rows() * h.cols();
   Footprint f;
   f.output_bytes = kHeaderBytes + payload;
-  std::uint64_t arrays = o.bounces == 0 ? 1 : o.bounces <= 2 ? 2 : 3;
-  if (mesh.has_albedo() && o.bounces > 0) ++arrays;
+  const std::uint64_t bounces = static_cast<std::uint64_t>(o.bounces);
+  std::uint64_t arrays = streamed ? std::min<std::uint64_t>(bounces, 3)
+                                  : (bounces == 0 ? 1 : bounces <= 2 ? 2 : 3);
+  if (mesh.has_albedo() && bounces > 0) ++arrays;
   // The mesh (and albedo) as the file holds it, the working set, and the transfer arrays.
-  std::uint64_t peak = kBakeFixedBytes + (payload - transfer) + kBakeBytesPerVertex * V +
-                       kBakeBytesPerTriangle * T + arrays * transfer;
-  if (h.channels == 3) peak += transfer / 3;  // the one-channel direct term
-  if (o.bounces > 0) peak += kBounceBytesPerTriangle * T;
+  std::uint64_t held = arrays * transfer;
+  // The one-channel direct term, held with the three-channel array it is spread into (none is
+  // held when that array is the streamed output).
+  if (h.channels == 3 && (bounces > 0 || !streamed))
+    held = std::max(held, transfer + transfer / 3);
+  const std::uint64_t peak = kBakeFixedBytes + (payload - transfer) + kBakeBytesPerVertex * V +
+                             kBakeBytesPerTriangle * T + held;
   f.peak_bytes = peak;
+  if (o.kind != TransferKind::Diffuse && bounces > 0)
+    f.peak_bytes += kGlossyBounceBytesPerVertex * V;
   return f;
 }
 

@@ -5,9 +5,12 @@
 // The bake's peak (host/bake/bake.h, memory) is modelled as
 //   fixed + mesh + working + arrays x transfer,
 // with the mesh as the file stores it (48 V + 12 T bytes), the working set per vertex (frames,
-// the ray caster's copies) and per triangle (Embree's copy and hierarchy, the bounce passes'
-// face tables), and arrays the transfer arrays held at once: 1 without bounces, 2 with one or
-// two, 3 with more (plus one channel's direct term when the file has three). The compression's
+// the ray caster's copies; glossy bounces the frames' rotations too) and per triangle (Embree's
+// copy and hierarchy), and arrays the transfer arrays held at once: written to the file at the
+// end, 1 without bounces, 2 with one or two, 3 with more; streamed to it (bake_to_file), 0
+// without bounces, 1 with one, 2 with two, 3 with more (at least 4/3 when the file has three
+// channels and holds them: the one-channel direct term beside the array it is spread into).
+// The compression's
 // peak is the .prtb read whole, the model, the output and one working copy of the data.
 // The constants are fitted to peaks measured on this project's benchmarks (docs/scale.md
 // prints estimate and measurement side by side); the estimate is meant to be within 25%.
@@ -36,13 +39,14 @@ inline constexpr std::uint64_t kCompressFixedBytes = std::uint64_t{60} << 20;
 // and per triangle (Embree's index copy 12 and its hierarchy, ~80) of the bake.
 inline constexpr std::uint64_t kBakeBytesPerVertex = 60;
 inline constexpr std::uint64_t kBakeBytesPerTriangle = 92;
-// Per triangle added by bounce passes (face normals 12, the flat index table 12).
-inline constexpr std::uint64_t kBounceBytesPerTriangle = 24;
+// Per vertex added by bounces on matrices (every frame's rotation, 36, for the gather).
+inline constexpr std::uint64_t kGlossyBounceBytesPerVertex = 36;
 
 // The .prtb's size and the bake's peak for `mesh` baked with `options` (validated by the
-// caller). A subsurface material counts three channels; a per-vertex albedo with bounces one
-// more transfer array (the bounces' albedo-scaled source) and its 12 bytes per vertex.
-Footprint bake_footprint(const Mesh& mesh, const BakeOptions& options);
+// caller), its transfer `streamed` to the file (bake_to_file when bake_streams) or held whole.
+// A subsurface material counts three channels; a per-vertex albedo with bounces one more
+// transfer array (the bounces' albedo-scaled source) and its 12 bytes per vertex.
+Footprint bake_footprint(const Mesh& mesh, const BakeOptions& options, bool streamed);
 
 // The .cpca's size and the compression's peak for a .prtb of `prtb_bytes` holding `header`
 // (its vertices, channels, rows and columns), compressed with `options` into a file that also

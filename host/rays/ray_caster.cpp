@@ -465,7 +465,12 @@ RayCaster::RayCaster(const Mesh& mesh, const RayCasterOptions& options)
                          3 * sizeof(float), nv);
     check_embree(im.device, "rtcSetGeometryBuffer (vertices)");
   }
-  {
+  if (options.share_triangles) {
+    static_assert(sizeof(mesh.triangles[0]) == 3 * sizeof(std::uint32_t));
+    rtcSetSharedGeometryBuffer(geom.h, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                               mesh.triangles.data(), 0, 3 * sizeof(std::uint32_t), nt);
+    check_embree(im.device, "rtcSetSharedGeometryBuffer (triangles)");
+  } else {
     Owned<RTCBuffer, rtcReleaseBuffer> ib;
     ib.h = rtcNewBuffer(im.device, nt * 3 * sizeof(std::uint32_t) + sizeof(std::uint32_t));
     check_embree(im.device, "rtcNewBuffer (triangles)");

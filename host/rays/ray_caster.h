@@ -162,12 +162,16 @@ struct RayCasterOptions {
   // 0 = unlimited. Exceeding it is a std::runtime_error with Embree's message, not an
   // out-of-memory crash halfway through a bake.
   std::size_t memory_limit_bytes = 0;
+  // Embree reads the mesh's triangles in place instead of a copy (12 bytes per triangle less):
+  // the mesh must then outlive the caster with its triangles unchanged. The vertices are copied
+  // either way (Embree's 16-byte loads need padding after the last one).
+  bool share_triangles = false;
 };
 
 class RayCaster {
  public:
   // Builds the BVH of `mesh` (positions and triangles; copied, so the mesh may change or go
-  // away afterwards; frames are not used). Throws InputError("mesh", ...) for a mesh without
+  // away afterwards, unless options.share_triangles; frames are not used). Throws InputError("mesh", ...) for a mesh without
   // vertices or triangles, a triangle index >= positions.size(), or a non-finite position;
   // std::runtime_error with Embree's message when Embree fails (bad embree_config, memory
   // limit, allocation failure). Degenerate triangles are accepted (zero area: no ray in a

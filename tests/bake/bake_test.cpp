@@ -29,6 +29,7 @@
 #include "host/core/sh_projection.h"
 #include "host/core/sh_rotation.h"
 #include "host/cl/transfer_kernels.h"
+#include "tests/test_support.h"
 
 namespace {
 
@@ -1266,6 +1267,74 @@ TEST(BakeExtremes, NoNonFiniteValueReachesAFile) {
     std::filesystem::remove(path);
   }
   std::filesystem::remove_all(dir);
+}
+
+// ---- Baked straight to a file (bake_to_file) ----
+
+class BakeToFile : public prt::test::TempDirTest {
+ protected:
+  BakeToFile() : TempDirTest("bake_to_file_test") {}
+};
+
+// Streamed (the last pass to the file batch by batch) or not (vertex_rays), the file is
+// write_bake's of bake(), byte for byte: without and with one to three bounces, one and three
+// channels, vectors, exit and incident matrices, a per-vertex albedo, many small batches.
+TEST_F(BakeToFile, TheFileIsWriteBakesOfTheBake) {
+  const Mesh scene = make_plane_occluder();
+  struct Case {
+    const char* name;
+    TransferKind kind;
+    int bounces;
+    Eigen::Vector3f albedo;
+    bool vertex_albedo = false, vertex_rays = false;
+  };
+  const Eigen::Vector3f grey(0.5f, 0.5f, 0.5f), coloured(0.8f, 0.5f, 0.2f);
+  const Case cases[] = {
+      {"diffuse", TransferKind::Diffuse, 0, grey},
+      {"diffuse rgb", TransferKind::Diffuse, 0, coloured},
+      {"diffuse 1 bounce", TransferKind::Diffuse, 1, grey},
+      {"diffuse 1 bounce rgb", TransferKind::Diffuse, 1, coloured},
+      {"diffuse 2 bounces", TransferKind::Diffuse, 2, grey},
+      {"diffuse 3 bounces", TransferKind::Diffuse, 3, coloured},
+      {"diffuse vertex albedo", TransferKind::Diffuse, 1, Eigen::Vector3f::Ones(), true},
+      {"diffuse vertex rays", TransferKind::Diffuse, 1, grey, false, true},
+      {"exit", TransferKind::Exit, 0, coloured},
+      {"exit 1 bounce", TransferKind::Exit, 1, coloured},
+      {"exit 2 bounces", TransferKind::Exit, 2, grey},
+      {"incident 1 bounce", TransferKind::Incident, 1, coloured},
+  };
+  for (const Case& c : cases) {
+    BakeOptions o = diffuse_options(2, 32);
+    o.kind = c.kind;
+    o.bounces = c.bounces;
+    o.material = c.kind == TransferKind::Diffuse ? Material{} : parse_material("phong:8", {1, 1, 1});
+    o.material.albedo = c.albedo;
+    o.batch_vertices = 7;
+    Mesh mesh = scene;
+    if (c.vertex_albedo)
+      for (std::size_t v = 0; v < mesh.positions.size(); ++v)
+        mesh.albedo.emplace_back(0.2f + 0.6f * static_cast<float>(v % 5) / 4.0f, 0.5f, 0.3f);
+    if (c.vertex_rays) o.vertex_rays = std::vector<int>(mesh.positions.size(), 16);
+    if (c.vertex_rays)
+      for (std::size_t v = 0; v < mesh.positions.size(); v += 3) o.vertex_rays[v] = 32;
+    write_bake(path("whole.prtb"), bake(mesh, o));
+    BakeStats stats;
+    const BakeFile streamed = bake_to_file(Mesh(mesh), path("streamed.prtb"), o, &stats);
+    EXPECT_TRUE(streamed.transfer.empty()) << c.name;
+    EXPECT_EQ(stats.vertices, mesh.positions.size()) << c.name;
+    EXPECT_EQ(prt::test::read_bytes(path("streamed.prtb")),
+              prt::test::read_bytes(path("whole.prtb")))
+        << c.name;
+  }
+  EXPECT_EQ(files(), (std::vector<std::string>{"streamed.prtb", "whole.prtb"}));
+}
+
+// A file that cannot be written fails the bake before any pass, leaving nothing.
+TEST_F(BakeToFile, AnUnwritableFileFailsTheBake) {
+  const std::string p = path("missing/out.prtb");
+  prt::test::expect_input_error(
+      [&] { bake_to_file(flat_square(), p, diffuse_options(2, 16)); }, p, "");
+  EXPECT_TRUE(files().empty());
 }
 
 // ---- Rays per vertex (BakeOptions::vertex_rays) ----

@@ -96,6 +96,23 @@ TEST_F(AtomicFileTest, StaleTemporariesOfDeadProcessesAreRemoved) {
   EXPECT_EQ(files(), (std::vector<std::string>{other, alive, "out.prtb"}));
 }
 
+// write_at places bytes at their offsets in any order, past the append position too, and
+// leaves write()'s append position where it was.
+TEST_F(AtomicFileTest, WriteAtPlacesBytesAtTheirOffsets) {
+  {
+    prt::AtomicFile f(path("at.bin"));
+    f.write("head", 4);
+    f.write_at("tail", 4, 10);
+    f.write_at("mid", 3, 6);
+    f.write_at("--", 2, 4);
+    f.write("##", 2);  // appended after "head", over the "--"
+    f.write_at("x", 1, 9);
+    f.commit();
+  }
+  EXPECT_EQ(read_bytes(path("at.bin")), "head##midxtail");
+  EXPECT_EQ(files(), std::vector<std::string>{"at.bin"});
+}
+
 TEST_F(AtomicFileTest, ASignalDuringAWriteRemovesTheTemporary) {
   write_bytes(path("out.bin"), "old");
   const pid_t child = ::fork();

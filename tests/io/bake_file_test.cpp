@@ -3,7 +3,8 @@
 // can be damaged (truncated at every length, any byte flipped, wrong magic, a future version,
 // header values out of range, non-finite or inconsistent payloads, trailing bytes) giving an
 // InputError that names the file and the problem, the writer's refusals (NaN, inconsistent
-// sizes, a mesh without frames), atomic replacement (no temporary left, a good file kept intact
+// sizes, a mesh without frames), the streamed writer (blocks in any order from several threads
+// give the same file; missing, overlapping and non-finite blocks refused), atomic replacement (no temporary left, a good file kept intact
 // on every failure), the mesh checksum's definition, export to .npy and the transfer statistics.
 // Files are written under $PRT_TEST_TMP (set by ctest) or the system temporary directory.
 #include "host/io/bake_file.h"
@@ -21,6 +22,8 @@
 #include <limits>
 #include <random>
 #include <string>
+#include <thread>
+#include <utility>
 #include <vector>
 
 #include "host/io/atomic_file.h"
@@ -558,6 +561,110 @@ TEST_F(BakeFileTest, WriteRejectsInconsistentBakeFiles) {
         f.header.mesh_checksum = prt::mesh_checksum(f.mesh);
       },
       "triangle 2 has vertex index 7");
+  EXPECT_TRUE(files().empty());
+}
+
+// ---- The streamed writer ------------------------------------------------------------------------
+
+// A bake with a per-vertex albedo and enough vertices for many blocks.
+BakeFile albedo_bake() {
+  Spec spec = exit_rgb();
+  spec.vertices = 61;
+  spec.triangles = 40;
+  BakeFile f = make_bake(spec, 5);
+  for (std::size_t v = 0; v < f.mesh.positions.size(); ++v)
+    f.mesh.albedo.emplace_back(0.01f * static_cast<float>(v), 0.5f, 1.0f);
+  f.header.albedo = true;
+  return f;
+}
+
+// Blocks of 1 to 7 vertices covering the mesh, in a shuffled order.
+std::vector<std::pair<std::size_t, std::size_t>> shuffled_blocks(std::size_t vertices,
+                                                                 unsigned seed) {
+  std::mt19937 rng(seed);
+  std::vector<std::pair<std::size_t, std::size_t>> blocks;
+  for (std::size_t v = 0; v < vertices;) {
+    const std::size_t n = std::min<std::size_t>(vertices - v, 1 + rng() % 7);
+    blocks.emplace_back(v, n);
+    v += n;
+  }
+  std::shuffle(blocks.begin(), blocks.end(), rng);
+  return blocks;
+}
+
+// The transfer put block by block, in any order and from several threads, gives write_bake's
+// file byte for byte (its payload checksum combined from the blocks'), for each kind.
+TEST_F(BakeFileTest, StreamedBlocksInAnyOrderGiveWriteBakesFile) {
+  Spec incident;
+  incident.kind = TransferKind::Incident;
+  incident.vertices = 33;
+  incident.triangles = 20;
+  Spec diffuse;
+  diffuse.vertices = 50;
+  diffuse.triangles = 31;
+  for (const BakeFile& f : {albedo_bake(), make_bake(incident, 7), make_bake(diffuse, 8)}) {
+    prt::write_bake(path("whole.prtb"), f);
+    fs::remove(path("streamed.prtb"));  // the previous kind's
+    const std::size_t width = f.transfer.size() / f.header.vertices;
+    const auto blocks = shuffled_blocks(f.header.vertices, f.header.vertices);
+    {
+      prt::BakeStreamWriter out(path("streamed.prtb"), f);
+      constexpr std::size_t kThreads = 3;
+      std::vector<std::thread> threads;
+      for (std::size_t t = 0; t < kThreads; ++t)
+        threads.emplace_back([&, t] {
+          for (std::size_t i = t; i < blocks.size(); i += kThreads)
+            out.put(blocks[i].first, blocks[i].second,
+                    f.transfer.data() + blocks[i].first * width);
+        });
+      for (std::thread& t : threads) t.join();
+      EXPECT_FALSE(fs::exists(path("streamed.prtb")));  // nothing there before commit
+      out.commit();
+    }
+    EXPECT_EQ(read_bytes(path("streamed.prtb")), read_bytes(path("whole.prtb")));
+  }
+  EXPECT_EQ(files(), (std::vector<std::string>{"streamed.prtb", "whole.prtb"}));
+}
+
+// Blocks that miss or overlap vertices, or lie outside the mesh, are refused (InternalError),
+// a non-finite value is named by its vertex, channel, row and column in the file, and a writer
+// dropped before commit: in every case nothing is left.
+TEST_F(BakeFileTest, StreamedWriterRefusalsLeaveNothing) {
+  const BakeFile f = albedo_bake();
+  const std::size_t width = f.transfer.size() / f.header.vertices;
+  const float* t = f.transfer.data();
+  const std::string p = path("s.prtb");
+  {
+    prt::BakeStreamWriter out(p, f);
+    out.put(0, 30, t);
+    out.put(31, 30, t + 31 * width);
+    expect_internal_error([&] { out.commit(); }, "blocks miss vertex 30");
+  }
+  {
+    prt::BakeStreamWriter out(p, f);
+    out.put(0, 31, t);
+    out.put(30, 31, t + 30 * width);
+    expect_internal_error([&] { out.commit(); }, "blocks overlap at vertex 30");
+  }
+  {
+    prt::BakeStreamWriter out(p, f);
+    out.put(0, 60, t);
+    expect_internal_error([&] { out.commit(); }, "blocks end at vertex 60 of 61");
+    expect_internal_error([&] { out.put(60, 2, t); }, "vertices [60, 62) outside the mesh's 61");
+  }
+  {
+    std::vector<float> block(t + 2 * width, t + 5 * width);  // vertices 2, 3, 4
+    block[(1 * 4 + 3) * 9 + 8] = std::numeric_limits<float>::quiet_NaN();  // vertex 2, channel 1
+    prt::BakeStreamWriter out(p, f);
+    expect_input_error([&] { out.put(2, 3, block.data()); }, p,
+                       "refusing to write a bake file: 1 of " + std::to_string(3 * width) +
+                           " transfer values are NaN or infinite (the first at vertex 2, "
+                           "channel 1, row 3, col 8)");
+  }
+  {
+    prt::BakeStreamWriter out(p, f);
+    out.put(0, f.header.vertices, t);
+  }  // dropped before commit
   EXPECT_TRUE(files().empty());
 }
 

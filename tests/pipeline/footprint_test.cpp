@@ -61,10 +61,15 @@ TEST_F(FootprintTest, OutputBytesCoverTheWrittenBakeAndCompression) {
     const std::string prtb = path("b.prtb");
     prt::write_bake(prtb, baked);
     const std::uint64_t prtb_bytes = std::filesystem::file_size(prtb);
-    const Footprint f = prt::bake_footprint(mesh, o);
-    EXPECT_GE(f.output_bytes, prtb_bytes);
-    EXPECT_LE(f.output_bytes, prtb_bytes + kHeaderSlack);
-    EXPECT_GT(f.peak_bytes, prt::kBakeFixedBytes + f.output_bytes - kHeaderSlack);
+    for (bool streamed : {false, true}) {
+      const Footprint f = prt::bake_footprint(mesh, o, streamed);
+      EXPECT_GE(f.output_bytes, prtb_bytes);
+      EXPECT_LE(f.output_bytes, prtb_bytes + kHeaderSlack);
+      // Held whole, the transfer is in the peak; streamed, at least the mesh is.
+      const std::uint64_t transfer = sizeof(float) * baked.transfer.size();
+      EXPECT_GT(f.peak_bytes, prt::kBakeFixedBytes + f.output_bytes - kHeaderSlack -
+                                  (streamed ? transfer : 0));
+    }
 
     prt::cpca::Options co;
     co.clusters = 8;
@@ -86,15 +91,24 @@ TEST(Footprint, PeakGrowsWithTheArraysBouncesHold) {
   prt::Mesh mesh;
   mesh.positions.resize(100000);
   mesh.triangles.resize(200000);
-  const std::uint64_t V = mesh.positions.size(), T = mesh.triangles.size();
-  const auto peak = [&](int bounces) {
-    return prt::bake_footprint(mesh, options(prt::TransferKind::Exit, 5, bounces)).peak_bytes;
+  const std::uint64_t V = mesh.positions.size();
+  const auto peak = [&](int bounces, bool streamed) {
+    return prt::bake_footprint(mesh, options(prt::TransferKind::Exit, 5, bounces), streamed)
+        .peak_bytes;
   };
   const std::uint64_t transfer = V * sizeof(float) * 25 * 25;  // one grey channel, 25 x 25
-  // One array without bounces, two with one or two bounces, three with more (bake.h, memory).
-  EXPECT_EQ(peak(1) - peak(0), transfer + prt::kBounceBytesPerTriangle * T);
-  EXPECT_EQ(peak(2), peak(1));
-  EXPECT_EQ(peak(3) - peak(2), transfer);
+  const std::uint64_t rotations = prt::kGlossyBounceBytesPerVertex * V;
+  // Held whole: one array without bounces, two with one or two bounces, three with more
+  // (bake.h, memory).
+  EXPECT_EQ(peak(1, false) - peak(0, false), transfer + rotations);
+  EXPECT_EQ(peak(2, false), peak(1, false));
+  EXPECT_EQ(peak(3, false) - peak(2, false), transfer);
+  // Streamed: none without bounces, then one array more per bounce up to three.
+  EXPECT_EQ(peak(0, false) - peak(0, true), transfer);
+  EXPECT_EQ(peak(1, false) - peak(1, true), transfer);
+  EXPECT_EQ(peak(2, true) - peak(1, true), transfer);
+  EXPECT_EQ(peak(3, true), peak(3, false));
+  EXPECT_EQ(peak(4, true), peak(3, true));
 }
 
 TEST(Footprint, RefusalsNameTheOutputOrTheOptionWithBothFigures) {

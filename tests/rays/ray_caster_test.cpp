@@ -781,6 +781,28 @@ TEST(RayCaster, MultithreadedMatchesSingleThreaded) {
   }
 }
 
+// Embree reading the mesh's triangles in place (share_triangles) gives the copying caster's
+// visibility and closest hits bit for bit.
+TEST(RayCaster, SharedTrianglesGiveTheCopiesResults) {
+  const std::vector<V> dirs = cosine_hemisphere_samples(100, 4);
+  for (const Mesh& m : {make_torus(), make_plane_occluder()}) {
+    const VertexData d = vertex_data(m);
+    RayCasterOptions shared_options;
+    shared_options.share_triangles = true;
+    const RayCaster copied(m), shared(m, shared_options);
+    EXPECT_EQ(visibility(shared, d, dirs), visibility(copied, d, dirs));
+    const auto hc = hits(copied, d, dirs), hs = hits(shared, d, dirs);
+    ASSERT_EQ(hc.size(), hs.size());
+    std::size_t mismatched = 0, hit = 0;
+    for (std::size_t i = 0; i < hc.size(); ++i) {
+      mismatched += hc[i].prim != hs[i].prim || hc[i].u != hs[i].u || hc[i].v != hs[i].v;
+      hit += hc[i].prim != RayHit::kNoHit;
+    }
+    EXPECT_EQ(mismatched, 0u);
+    EXPECT_GT(hit, 0u);  // the comparison covers real hits
+  }
+}
+
 // The mesh is copied: destroying it after construction changes nothing.
 TEST(RayCaster, MeshIsCopied) {
   auto m = std::make_unique<Mesh>(make_box());
