@@ -399,7 +399,7 @@ struct Worker {
   std::vector<std::uint8_t> visible;
   std::vector<RayHit> hits;
   std::vector<float> out;
-  std::vector<float> final;  // streamed bakes: the batch's output as the file stores it
+  std::vector<float> final;      // streamed bakes: the batch's output as the file stores it
   std::vector<float> rotations;  // the batch's frames, as the kernels read them
   double ray_s = 0, integrate_s = 0;
   std::size_t batches = 0, vertices = 0;
@@ -467,8 +467,8 @@ class BakeRun {
   };
   // One bounce over one level: gathers `src` at the hits into `target`.
   void gather_level(std::size_t li, const std::vector<float>& src, const BounceTarget& target,
-                    const std::uint32_t* tri_flat, const std::vector<float>& dirs_flat, const std::vector<float>& view_op,
-                    int bounce);
+                    const std::uint32_t* tri_flat, const std::vector<float>& dirs_flat,
+                    const std::vector<float>& view_op, int bounce);
 
   const BakeOptions& o_;
   const Shape& s_;
@@ -547,12 +547,14 @@ void BakeRun::direct_pass(std::vector<float>& unit, BakeStreamWriter* sink) {
       std::vector<float>().swap(wk.rotations);
     });
   }
-  if (!stream) share_.exchange(unit.data(), per_vertex, o_.bounces > 0);  // the bounces read every vertex
+  if (!stream)
+    share_.exchange(unit.data(), per_vertex, o_.bounces > 0);  // the bounces read every vertex
 }
 
 void BakeRun::gather_level(std::size_t li, const std::vector<float>& src,
-                           const BounceTarget& target, const std::uint32_t* tri_flat, const std::vector<float>& dirs_flat,
-                           const std::vector<float>& view_op, int bounce) {
+                           const BounceTarget& target, const std::uint32_t* tri_flat,
+                           const std::vector<float>& dirs_flat, const std::vector<float>& view_op,
+                           int bounce) {
   const Level& level = levels_[li];
   const int S = level.rays;
   const bool vectors = s_.vectors;
@@ -968,13 +970,13 @@ BakeFile bake_mesh(Mesh&& input, const BakeOptions& o, BakeStats* stats,
 
 }  // namespace
 
-BakeFile bake(Mesh&& input, const BakeOptions& o, BakeStats* stats,
-              const BakeProgress& progress, BakeShare* share) {
+BakeFile bake(Mesh&& input, const BakeOptions& o, BakeStats* stats, const BakeProgress& progress,
+              BakeShare* share) {
   return bake_mesh(std::move(input), o, stats, progress, share, nullptr);
 }
 
-BakeFile bake_to_file(Mesh&& mesh, const std::string& path, const BakeOptions& o,
-                      BakeStats* stats, const BakeProgress& progress, BakeShare* share) {
+BakeFile bake_to_file(Mesh&& mesh, const std::string& path, const BakeOptions& o, BakeStats* stats,
+                      const BakeProgress& progress, BakeShare* share) {
   return bake_mesh(std::move(mesh), o, stats, progress, share, &path);
 }
 

@@ -164,8 +164,8 @@ BakeStreamWriter::BakeStreamWriter(const std::string& path, const BakeFile& file
     mesh_bytes += size;
   }
   transfer_offset_ = w.size() + mesh_bytes;
-  PRT_CHECK(payload_bytes == mesh_bytes + sizeof(float) * transfer_count(h) +
-                                 albedo_block(file.mesh).bytes);
+  PRT_CHECK(payload_bytes ==
+            mesh_bytes + sizeof(float) * transfer_count(h) + albedo_block(file.mesh).bytes);
 }
 
 BakeStreamWriter::~BakeStreamWriter() = default;

@@ -32,14 +32,15 @@ Footprint bake_footprint(const Mesh& mesh, const BakeOptions& o, bool streamed) 
   f.output_bytes = kHeaderBytes + payload;
   const std::uint64_t bounces = static_cast<std::uint64_t>(o.bounces);
   std::uint64_t arrays = streamed ? std::min<std::uint64_t>(bounces, 3)
-                                  : (bounces == 0 ? 1 : bounces <= 2 ? 2 : 3);
+                                  : (bounces == 0   ? 1
+                                     : bounces <= 2 ? 2
+                                                    : 3);
   if (mesh.has_albedo() && bounces > 0) ++arrays;
   // The mesh (and albedo) as the file holds it, the working set, and the transfer arrays.
   std::uint64_t held = arrays * transfer;
   // The one-channel direct term, held with the three-channel array it is spread into (none is
   // held when that array is the streamed output).
-  if (h.channels == 3 && (bounces > 0 || !streamed))
-    held = std::max(held, transfer + transfer / 3);
+  if (h.channels == 3 && (bounces > 0 || !streamed)) held = std::max(held, transfer + transfer / 3);
   const std::uint64_t peak = kBakeFixedBytes + (payload - transfer) + kBakeBytesPerVertex * V +
                              kBakeBytesPerTriangle * T + held;
   f.peak_bytes = peak;

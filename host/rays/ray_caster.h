@@ -171,8 +171,9 @@ struct RayCasterOptions {
 class RayCaster {
  public:
   // Builds the BVH of `mesh` (positions and triangles; copied, so the mesh may change or go
-  // away afterwards, unless options.share_triangles; frames are not used). Throws InputError("mesh", ...) for a mesh without
-  // vertices or triangles, a triangle index >= positions.size(), or a non-finite position;
+  // away afterwards, unless options.share_triangles; frames are not used). Throws
+  // InputError("mesh", ...) for a mesh without vertices or triangles, a triangle index >=
+  // positions.size(), or a non-finite position;
   // std::runtime_error with Embree's message when Embree fails (bad embree_config, memory
   // limit, allocation failure). Degenerate triangles are accepted (zero area: no ray in a
   // generic direction hits them).

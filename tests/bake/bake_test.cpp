@@ -1307,7 +1307,8 @@ TEST_F(BakeToFile, TheFileIsWriteBakesOfTheBake) {
     BakeOptions o = diffuse_options(2, 32);
     o.kind = c.kind;
     o.bounces = c.bounces;
-    o.material = c.kind == TransferKind::Diffuse ? Material{} : parse_material("phong:8", {1, 1, 1});
+    o.material =
+        c.kind == TransferKind::Diffuse ? Material{} : parse_material("phong:8", {1, 1, 1});
     o.material.albedo = c.albedo;
     o.batch_vertices = 7;
     Mesh mesh = scene;
@@ -1332,8 +1333,8 @@ TEST_F(BakeToFile, TheFileIsWriteBakesOfTheBake) {
 // A file that cannot be written fails the bake before any pass, leaving nothing.
 TEST_F(BakeToFile, AnUnwritableFileFailsTheBake) {
   const std::string p = path("missing/out.prtb");
-  prt::test::expect_input_error(
-      [&] { bake_to_file(flat_square(), p, diffuse_options(2, 16)); }, p, "");
+  prt::test::expect_input_error([&] { bake_to_file(flat_square(), p, diffuse_options(2, 16)); }, p,
+                                "");
   EXPECT_TRUE(files().empty());
 }
 

@@ -4,8 +4,9 @@
 // header values out of range, non-finite or inconsistent payloads, trailing bytes) giving an
 // InputError that names the file and the problem, the writer's refusals (NaN, inconsistent
 // sizes, a mesh without frames), the streamed writer (blocks in any order from several threads
-// give the same file; missing, overlapping and non-finite blocks refused), atomic replacement (no temporary left, a good file kept intact
-// on every failure), the mesh checksum's definition, export to .npy and the transfer statistics.
+// give the same file; missing, overlapping and non-finite blocks refused), atomic replacement
+// (no temporary left, a good file kept intact on every failure), the mesh checksum's
+// definition, export to .npy and the transfer statistics.
 // Files are written under $PRT_TEST_TMP (set by ctest) or the system temporary directory.
 #include "host/io/bake_file.h"
 
@@ -614,8 +615,7 @@ TEST_F(BakeFileTest, StreamedBlocksInAnyOrderGiveWriteBakesFile) {
       for (std::size_t t = 0; t < kThreads; ++t)
         threads.emplace_back([&, t] {
           for (std::size_t i = t; i < blocks.size(); i += kThreads)
-            out.put(blocks[i].first, blocks[i].second,
-                    f.transfer.data() + blocks[i].first * width);
+            out.put(blocks[i].first, blocks[i].second, f.transfer.data() + blocks[i].first * width);
         });
       for (std::thread& t : threads) t.join();
       EXPECT_FALSE(fs::exists(path("streamed.prtb")));  // nothing there before commit
@@ -653,7 +653,7 @@ TEST_F(BakeFileTest, StreamedWriterRefusalsLeaveNothing) {
     expect_internal_error([&] { out.put(60, 2, t); }, "vertices [60, 62) outside the mesh's 61");
   }
   {
-    std::vector<float> block(t + 2 * width, t + 5 * width);  // vertices 2, 3, 4
+    std::vector<float> block(t + 2 * width, t + 5 * width);                // vertices 2, 3, 4
     block[(1 * 4 + 3) * 9 + 8] = std::numeric_limits<float>::quiet_NaN();  // vertex 2, channel 1
     prt::BakeStreamWriter out(p, f);
     expect_input_error([&] { out.put(2, 3, block.data()); }, p,

@@ -67,8 +67,8 @@ TEST_F(FootprintTest, OutputBytesCoverTheWrittenBakeAndCompression) {
       EXPECT_LE(f.output_bytes, prtb_bytes + kHeaderSlack);
       // Held whole, the transfer is in the peak; streamed, at least the mesh is.
       const std::uint64_t transfer = sizeof(float) * baked.transfer.size();
-      EXPECT_GT(f.peak_bytes, prt::kBakeFixedBytes + f.output_bytes - kHeaderSlack -
-                                  (streamed ? transfer : 0));
+      EXPECT_GT(f.peak_bytes,
+                prt::kBakeFixedBytes + f.output_bytes - kHeaderSlack - (streamed ? transfer : 0));
     }
 
     prt::cpca::Options co;
