@@ -516,11 +516,13 @@ void BakeRun::direct_pass(std::vector<float>& unit, BakeStreamWriter* sink) {
         if (stream) wk.out.resize(n * per_vertex);
         float* dst = stream ? wk.out.data() : unit.data() + b * per_vertex;
         wk.kernels[li]->project_visibility(wk.visible.data(), n, dst);
-        const float* rotations = rotations_.data() + 9 * b;
+        const float* rotations = nullptr;
         if (rotations_.empty()) {
           wk.rotations.resize(9 * n);
           frame_rotations(frames_, b, e, wk.rotations.data());
           rotations = wk.rotations.data();
+        } else {
+          rotations = rotations_.data() + 9 * b;
         }
         wk.kernels[li]->rotate_sh(o_.order, rotations, n, s_.rows, dst);
         wk.integrate_s += since(t0);
@@ -603,8 +605,10 @@ void BakeRun::gather_level(std::size_t li, const std::vector<float>& src,
       else
         kernels.glossy_gather(wk.hits.data(), b, n, wk.out.data());
       wk.integrate_s += since(t0);
-      float* batch_dst = target.dst + b * width;
-      if (target.sink) {  // the batch alone, from zeros or from the earlier passes' sum
+      float* batch_dst = nullptr;
+      if (!target.sink) {
+        batch_dst = target.dst + b * width;
+      } else {  // the batch alone, from zeros or from the earlier passes' sum
         wk.final.resize(n * width);
         batch_dst = wk.final.data();
         if (target.into_zeros)
