@@ -519,136 +519,128 @@ class Scorer {
     }
     const GemmRows grouped = make_rows(d_.kernel, false, grouped_plain.data(), groups * group_rows,
                                        D, nullptr, nullptr);
-    std::vector<std::size_t> order = by_size(mem, all_clusters(K));
-    if (!owner.empty())
-      std::erase_if(order, [&](std::size_t a) { return owner[a] != rank_of(d_); });
-    if (d_.scratch.size() < d_.threads) d_.scratch.resize(d_.threads);
-    parallel_for(
-        order.size(),
-        [&](std::size_t t, unsigned worker) {
-          const std::size_t a = order[t], size = mem.size(a);
-          if (size == 0) return;
-          Data::Scratch& s = d_.scratch[worker];
-          const std::uint32_t* idx = mem.begin(a);
-          const float* own_rows = plain_.data() + a * per_ * D;
-          const float* mean = f_.means.data() + a * D;
-          const int vectors = std::min(f_.count[a], n_);
-          // theta_ak for every k, from a's rows against every cluster's.
-          const GemmRows own_left = make_rows(d_.kernel, true, own_rows, per_, D, nullptr, nullptr);
-          const std::size_t ldh = padded_cols(all_);
-          s.h.resize((per_ + own_left.r - 1) / own_left.r * own_left.r * ldh);
-          multiply(d_.kernel, own_left, 0, per_, all_, s.h.data(), ldh);
-          s.theta.resize(K * L);
-          pair_terms(s.h.data(), ldh, K, n_, a, cc_.data(), cb_.data(), s.theta.data());
-          s.sub.resize(K * L);
-          std::copy(s.theta.begin(), s.theta.end(), s.sub.begin());  // as float
-          const GemmRows theta = make_rows(d_.kernel, false, s.sub.data(), K, L, nullptr, nullptr);
-          // Each member's estimated score in a and phi(w), in the GEMM's coordinates.
-          s.estimate.resize(size);
-          s.rows.resize(size * L);
-          std::vector<double> w(m), phi(L);
-          for (std::size_t i = 0; i < size; ++i) {
-            const std::size_t p = idx[i];
-            const float* x = d_.row(p);
-            double yy = 0;
-            for (std::size_t j = 0; j < D; ++j) {
-              const double y = static_cast<double>(x[j]) - static_cast<double>(mean[j]);
-              yy += y * y;
+    for_clusters(mem, owner, [&](std::size_t a, Data::Scratch& s) {
+      const std::size_t size = mem.size(a);
+      const std::uint32_t* idx = mem.begin(a);
+      const float* own_rows = plain_.data() + a * per_ * D;
+      const float* mean = f_.means.data() + a * D;
+      const int vectors = std::min(f_.count[a], n_);
+      // theta_ak for every k, from a's rows against every cluster's.
+      const GemmRows own_left = make_rows(d_.kernel, true, own_rows, per_, D, nullptr, nullptr);
+      const std::size_t ldh = padded_cols(all_);
+      s.h.resize((per_ + own_left.r - 1) / own_left.r * own_left.r * ldh);
+      multiply(d_.kernel, own_left, 0, per_, all_, s.h.data(), ldh);
+      s.theta.resize(K * L);
+      pair_terms(s.h.data(), ldh, K, n_, a, cc_.data(), cb_.data(), s.theta.data());
+      s.sub.resize(K * L);
+      std::copy(s.theta.begin(), s.theta.end(), s.sub.begin());  // as float
+      const GemmRows theta = make_rows(d_.kernel, false, s.sub.data(), K, L, nullptr, nullptr);
+      // Each member's estimated score in a and phi(w), in the GEMM's coordinates.
+      s.estimate.resize(size);
+      s.rows.resize(size * L);
+      std::vector<double> w(m), phi(L);
+      for (std::size_t i = 0; i < size; ++i) {
+        const std::size_t p = idx[i];
+        const float* x = d_.row(p);
+        double yy = 0;
+        for (std::size_t j = 0; j < D; ++j) {
+          const double y = static_cast<double>(x[j]) - static_cast<double>(mean[j]);
+          yy += y * y;
+        }
+        std::fill(w.begin(), w.end(), 0.0);
+        for (int j = 0; j < vectors; ++j) {
+          w[static_cast<std::size_t>(j)] =
+              static_cast<double>(f_.weights[p * stride + static_cast<std::size_t>(j)]);
+          yy -= w[static_cast<std::size_t>(j)] * w[static_cast<std::size_t>(j)];
+          w[static_cast<std::size_t>(j)] *= d_.scale;
+        }
+        s.estimate[i] = std::max(yy, 0.0) * scale2;
+        bound_features(w.data(), n_, phi.data());
+        for (std::size_t l = 0; l < L; ++l) s.rows[i * L + l] = static_cast<float>(phi[l]);
+      }
+      const GemmRows features =
+          make_rows(d_.kernel, true, s.rows.data(), size, L, nullptr, nullptr);
+      const std::size_t ldq = padded_cols(theta);
+      s.own.resize((size + features.r - 1) / features.r * features.r * ldq);
+      multiply(d_.kernel, features, 0, size, theta, s.own.data(), ldq);
+      // Candidates of each member (CSR), and its nearest other cluster by q.
+      s.start.assign(size + 1, 0);
+      s.list.clear();
+      s.key.resize(size);
+      for (std::size_t i = 0; i < size; ++i) {
+        const std::size_t p = idx[i];
+        const double sa = s.estimate[i], nx = std::sqrt(d_.norms[p]) + radius[a];
+        const float* q = s.own.data() + i * ldq;
+        const double allowance = kappa * nx * nx;
+        const double limit = sa + allowance;
+        std::uint32_t nearest = static_cast<std::uint32_t>(a);
+        float nearest_q = std::numeric_limits<float>::infinity();
+        for (std::size_t k = 0; k < K; ++k) {
+          if (k == a) continue;
+          const double r = nx + radius[k];
+          if (score_lower_bound(q[k], sa, kappa * r * r) <= limit) {
+            s.list.push_back(static_cast<std::uint32_t>(k));
+            if (q[k] < nearest_q) {
+              nearest_q = q[k];
+              nearest = static_cast<std::uint32_t>(k);
             }
-            std::fill(w.begin(), w.end(), 0.0);
-            for (int j = 0; j < vectors; ++j) {
-              w[static_cast<std::size_t>(j)] =
-                  static_cast<double>(f_.weights[p * stride + static_cast<std::size_t>(j)]);
-              yy -= w[static_cast<std::size_t>(j)] * w[static_cast<std::size_t>(j)];
-              w[static_cast<std::size_t>(j)] *= d_.scale;
-            }
-            s.estimate[i] = std::max(yy, 0.0) * scale2;
-            bound_features(w.data(), n_, phi.data());
-            for (std::size_t l = 0; l < L; ++l) s.rows[i * L + l] = static_cast<float>(phi[l]);
           }
-          const GemmRows features = make_rows(d_.kernel, true, s.rows.data(), size, L, nullptr, nullptr);
-          const std::size_t ldq = padded_cols(theta);
-          s.own.resize((size + features.r - 1) / features.r * features.r * ldq);
-          multiply(d_.kernel, features, 0, size, theta, s.own.data(), ldq);
-          // Candidates of each member (CSR), and its nearest other cluster by q.
-          s.start.assign(size + 1, 0);
-          s.list.clear();
-          s.key.resize(size);
-          for (std::size_t i = 0; i < size; ++i) {
-            const std::size_t p = idx[i];
-            const double sa = s.estimate[i], nx = std::sqrt(d_.norms[p]) + radius[a];
-            const float* q = s.own.data() + i * ldq;
-            const double allowance = kappa * nx * nx;
-            const double limit = sa + allowance;
-            std::uint32_t nearest = static_cast<std::uint32_t>(a);
-            float nearest_q = std::numeric_limits<float>::infinity();
-            for (std::size_t k = 0; k < K; ++k) {
-              if (k == a) continue;
-              const double r = nx + radius[k];
-              if (score_lower_bound(q[k], sa, kappa * r * r) <= limit) {
-                s.list.push_back(static_cast<std::uint32_t>(k));
-                if (q[k] < nearest_q) {
-                  nearest_q = q[k];
-                  nearest = static_cast<std::uint32_t>(k);
-                }
+        }
+        s.start[i + 1] = s.list.size();
+        s.key[i] = nearest;
+      }
+      // Members in the layout order of their nearest other cluster, then by index.
+      s.sorted.resize(size);
+      std::iota(s.sorted.begin(), s.sorted.end(), 0u);
+      std::stable_sort(s.sorted.begin(), s.sorted.end(), [&](std::uint32_t x, std::uint32_t y) {
+        return group_of[s.key[x]] < group_of[s.key[y]];
+      });
+      std::vector<char> flag(groups);
+      std::uint64_t count = 0;
+      const std::size_t block = kCandidateBlock;
+      for (std::size_t b0 = 0; b0 < size; b0 += block) {
+        const std::size_t rows = std::min(block, size - b0);
+        std::fill(flag.begin(), flag.end(), 0);
+        flag[group_of[a]] = 1;
+        for (std::size_t i = b0; i < b0 + rows; ++i) {
+          const std::uint32_t r = s.sorted[i];
+          for (std::size_t j = s.start[r]; j < s.start[r + 1]; ++j) flag[group_of[s.list[j]]] = 1;
+        }
+        s.points.resize(rows * D);
+        for (std::size_t i = 0; i < rows; ++i)
+          std::copy_n(d_.row(idx[s.sorted[b0 + i]]), D, s.points.data() + i * D);
+        s.packed = make_rows(d_.kernel, true, s.points.data(), rows, D, d_.centre.data(), nullptr,
+                             d_.scale);
+        s.scores.resize((rows + s.packed.r - 1) / s.packed.r * s.packed.r * group_rows);
+        s.best_score.assign(rows, std::numeric_limits<double>::infinity());
+        s.best_id.assign(rows, 0);
+        for (std::size_t g = 0; g < groups; ++g) {
+          if (!flag[g]) continue;
+          multiply_rows(d_.kernel, s.packed, 0, rows, grouped, g * group_rows, group_rows,
+                        s.scores.data(), group_rows);
+          const std::size_t live = std::min(per_group, K - g * per_group);
+          count += rows * live;
+          for (std::size_t i = 0; i < rows; ++i) {
+            const std::size_t p = idx[s.sorted[b0 + i]];
+            for (std::size_t slot = 0; slot < live; ++slot) {
+              const std::uint32_t k = layout[g * per_group + slot];
+              const double sk =
+                  score(s.scores.data() + i * group_rows + slot * per_, k, d_.norms[p]);
+              if (Top::less(sk, k, s.best_score[i], s.best_id[i])) {
+                s.best_score[i] = sk;
+                s.best_id[i] = k;
               }
             }
-            s.start[i + 1] = s.list.size();
-            s.key[i] = nearest;
           }
-          // Members in the layout order of their nearest other cluster, then by index.
-          s.sorted.resize(size);
-          std::iota(s.sorted.begin(), s.sorted.end(), 0u);
-          std::stable_sort(s.sorted.begin(), s.sorted.end(), [&](std::uint32_t x, std::uint32_t y) {
-            return group_of[s.key[x]] < group_of[s.key[y]];
-          });
-          std::vector<char> flag(groups);
-          std::uint64_t count = 0;
-          const std::size_t block = kCandidateBlock;
-          for (std::size_t b0 = 0; b0 < size; b0 += block) {
-            const std::size_t rows = std::min(block, size - b0);
-            std::fill(flag.begin(), flag.end(), 0);
-            flag[group_of[a]] = 1;
-            for (std::size_t i = b0; i < b0 + rows; ++i) {
-              const std::uint32_t r = s.sorted[i];
-              for (std::size_t j = s.start[r]; j < s.start[r + 1]; ++j) flag[group_of[s.list[j]]] = 1;
-            }
-            s.points.resize(rows * D);
-            for (std::size_t i = 0; i < rows; ++i)
-              std::copy_n(d_.row(idx[s.sorted[b0 + i]]), D, s.points.data() + i * D);
-            s.packed = make_rows(d_.kernel, true, s.points.data(), rows, D, d_.centre.data(),
-                                 nullptr, d_.scale);
-            s.scores.resize((rows + s.packed.r - 1) / s.packed.r * s.packed.r * group_rows);
-            s.best_score.assign(rows, std::numeric_limits<double>::infinity());
-            s.best_id.assign(rows, 0);
-            for (std::size_t g = 0; g < groups; ++g) {
-              if (!flag[g]) continue;
-              multiply_rows(d_.kernel, s.packed, 0, rows, grouped, g * group_rows, group_rows,
-                            s.scores.data(), group_rows);
-              const std::size_t live = std::min(per_group, K - g * per_group);
-              count += rows * live;
-              for (std::size_t i = 0; i < rows; ++i) {
-                const std::size_t p = idx[s.sorted[b0 + i]];
-                for (std::size_t slot = 0; slot < live; ++slot) {
-                  const std::uint32_t k = layout[g * per_group + slot];
-                  const double sk =
-                      score(s.scores.data() + i * group_rows + slot * per_, k, d_.norms[p]);
-                  if (Top::less(sk, k, s.best_score[i], s.best_id[i])) {
-                    s.best_score[i] = sk;
-                    s.best_id[i] = k;
-                  }
-                }
-              }
-            }
-            for (std::size_t i = 0; i < rows; ++i) {
-              const std::size_t p = idx[s.sorted[b0 + i]];
-              best[p] = s.best_id[i];
-              error[p] = std::max(s.best_score[i], 0.0);
-            }
-          }
-          task_scored[a] = count;
-        },
-        d_.threads);
+        }
+        for (std::size_t i = 0; i < rows; ++i) {
+          const std::size_t p = idx[s.sorted[b0 + i]];
+          best[p] = s.best_id[i];
+          error[p] = std::max(s.best_score[i], 0.0);
+        }
+      }
+      task_scored[a] = count;
+    });
     if (scored)
       for (std::uint64_t c : task_scored) *scored += c;
   }
