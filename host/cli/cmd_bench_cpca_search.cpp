@@ -64,6 +64,7 @@ void register_bench_cpca_search(CLI::App& bench) {
     cpca::Options cpca;
     std::string search = "candidates";
     int repeat = 1;
+    std::size_t lbg_sample = 0;
     bool json = false;
   };
   auto o = std::make_shared<Opts>();
@@ -78,6 +79,10 @@ void register_bench_cpca_search(CLI::App& bench) {
                   "compress)")
       ->check(CLI::IsMember({"candidates", "exact-bound"}))
       ->capture_default_str();
+  cmd->add_option("--lbg-sample", o->lbg_sample,
+                  "LBG on this many points per cluster (--lbg-sample of prt compress) for the "
+                  "compared search only; full always runs LBG on every point")
+      ->capture_default_str();
   cmd->add_option("--repeat", o->repeat,
                   "Runs of each search, alternating full and --search (the table lists each)")
       ->capture_default_str();
@@ -85,20 +90,27 @@ void register_bench_cpca_search(CLI::App& bench) {
   cmd->callback([o] {
     JsonStdout out(o->json);
     cpca::validate_options(o->cpca);
+    if (o->lbg_sample > cpca::kMaxLbgSample)
+      throw InputError("--lbg-sample",
+                       "must be at most " + std::to_string(cpca::kMaxLbgSample));
     if (o->repeat < 1) throw InputError("--repeat", "must be at least 1");
     const cpca::Search other = cpca::parse_search(o->search);
     const BakeFile bake = read_bake(o->in);
     if (bake.header.vertices == 0) throw InputError(o->in, "the bake has no vertices");
     std::vector<SearchRun> runs;
     for (int i = 0; i < o->repeat; ++i)
-      for (cpca::Search s : {cpca::Search::Full, other})
-        runs.push_back(run_search(bake, o->cpca, s));
+      for (cpca::Search s : {cpca::Search::Full, other}) {
+        cpca::Options run = o->cpca;
+        run.lbg_sample = s == cpca::Search::Full ? 0 : o->lbg_sample;
+        runs.push_back(run_search(bake, run, s));
+      }
     const SearchRun& full = runs[runs.size() - 2];
     const SearchRun& cand = runs.back();
     std::printf(
-        "# CPCA search: %s, %zu vertices x %zu floats, m_c %zu, n' %d, iterative, %s threads\n\n",
+        "# CPCA search: %s, %zu vertices x %zu floats, m_c %zu, n' %d, iterative, %s threads, "
+        "LBG sample of the compared search %zu per cluster (0: every point)\n\n",
         o->in.c_str(), full.model.points, full.model.dims, o->cpca.clusters, o->cpca.pca,
-        o->cpca.threads == 0 ? "all" : std::to_string(o->cpca.threads).c_str());
+        o->cpca.threads == 0 ? "all" : std::to_string(o->cpca.threads).c_str(), o->lbg_sample);
     std::printf(
         "| search | seconds | CPU seconds | LBG s | iterative s | passes | scores computed | "
         "squared error | relative error |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
@@ -133,6 +145,7 @@ void register_bench_cpca_search(CLI::App& bench) {
     out.print({{"input", o->in},
                {"clusters", o->cpca.clusters},
                {"pca", o->cpca.pca},
+               {"lbg_sample", o->lbg_sample},
                {"runs", rows},
                {"error_ratio", error_ratio},
                {"time_ratio", cand.stats.seconds / full.stats.seconds},

@@ -68,6 +68,7 @@ nlohmann::json options_json(const cpca::Options& o) {
           {"target_error", o.target_error},
           {"max_iterations", o.max_iterations},
           {"lloyd_iterations", o.lloyd_iterations},
+          {"lbg_sample", o.lbg_sample},
           {"seed", o.seed}};
 }
 
@@ -238,6 +239,10 @@ void register_compress(CLI::App& app) {
                   "(error / |data|^2) is at most this (0: use the whole budget)")
       ->capture_default_str();
   add_cpca_pass_options(cmd, o->cpca);
+  cmd->add_option("--lbg-sample", o->cpca.lbg_sample,
+                  "LBG on this many points per cluster, then 2 Lloyd passes over every point (0: "
+                  "LBG on every point); faster LBG, another start")
+      ->capture_default_str();
   cmd->add_flag("--keep-uncompressed", o->keep_reference,
                 "Store the uncompressed transfer too (the viewer's ground-truth mode)");
   cmd->add_option("--coherence", o->coherence,

@@ -121,6 +121,10 @@ constexpr int kSplitPowerIterations = 8;
 // Clusters up to this many floats (16 MB) are gathered once for the split's power iteration.
 constexpr std::size_t kSplitGatherFloats = std::size_t{1} << 22;
 
+// Lloyd passes over every point after LBG on a sample (Options::lbg_sample, sampled_lbg);
+// docs/scale.md gives the measurements behind it.
+constexpr int kSampledLbgFullPasses = 2;
+
 // Upper bound on LBG rounds: each round at least doubles K' until the last one, so 64 rounds
 // cover any size_t K; the bound only matters when clusters are dropped (duplicate points).
 constexpr int kMaxLbgRounds = 128;
@@ -1325,6 +1329,40 @@ std::vector<std::uint32_t> remap_layout(const std::vector<std::uint32_t>& layout
   return out;
 }
 
+// Lloyd passes on f (its means and members mem): at most `iterations` steps of nearest mean
+// (assign_points with n = 0, the full search), re-seeding (reseed_empty) and new means, until
+// no point moves. Returns the number of steps that moved a point.
+int lloyd(const Data& d, Fit& f, Members& mem, int iterations, Stats& st) {
+  ScoreCache cache;  // new clusters: the first step scores them all
+  int moved = 0;
+  for (int it = 0; it < iterations; ++it, ++moved) {
+    std::vector<std::uint32_t> next;
+    std::vector<double> err;
+    assign_points(d, f, mem, 0, Search::Full, cache, next, err);
+    std::vector<std::uint32_t> kept;
+    st.reseeded += reseed_empty(next, err, f.clusters, kept);
+    if (kept.size() == f.clusters && next == f.assign) break;  // converged
+    Members next_mem = group(next, kept.size());
+    if (kept.size() == f.clusters) {  // same ids: only clusters whose points changed
+      std::vector<std::size_t> changed;
+      for (std::size_t k = 0; k < f.clusters; ++k)
+        if (!same_members(next_mem, k, mem, k)) changed.push_back(k);
+      f.assign = std::move(next);
+      mem = std::move(next_mem);
+      fit_means(d, f, mem, &changed);
+      for (std::size_t k : changed) cache.changed[k] = 1;
+    } else {
+      f.assign = std::move(next);
+      f.layout = remap_layout(f.layout, kept, f.clusters);
+      f.resize_clusters(kept.size(), d.dims);
+      mem = std::move(next_mem);
+      fit_means(d, f, mem);
+      cache.clusters = 0;  // ids moved
+    }
+  }
+  return moved;
+}
+
 Fit lbg(const Data& d, const Options& o, Stats& st, const Progress& progress) {
   Fit f;
   f.stride = 0;
@@ -1375,37 +1413,49 @@ Fit lbg(const Data& d, const Options& o, Stats& st, const Progress& progress) {
     share_members(d, mem, owner, unused, f.assign);
     mem = group(f.assign, f.clusters);
     fit_means(d, f, mem);
-    ScoreCache cache;  // new clusters: the first Lloyd step scores them all
-    for (int it = 0; it < o.lloyd_iterations; ++it) {
-      std::vector<std::uint32_t> next;
-      std::vector<double> err;
-      assign_points(d, f, mem, 0, o.search, cache, next, err);
-      std::vector<std::uint32_t> kept;
-      st.reseeded += reseed_empty(next, err, f.clusters, kept);
-      if (kept.size() == f.clusters && next == f.assign) break;  // converged
-      Members next_mem = group(next, kept.size());
-      if (kept.size() == f.clusters) {  // same ids: only clusters whose points changed
-        std::vector<std::size_t> changed;
-        for (std::size_t k = 0; k < f.clusters; ++k)
-          if (!same_members(next_mem, k, mem, k)) changed.push_back(k);
-        f.assign = std::move(next);
-        mem = std::move(next_mem);
-        fit_means(d, f, mem, &changed);
-        for (std::size_t k : changed) cache.changed[k] = 1;
-      } else {
-        f.assign = std::move(next);
-        f.layout = remap_layout(f.layout, kept, f.clusters);
-        f.resize_clusters(kept.size(), d.dims);
-        mem = std::move(next_mem);
-        fit_means(d, f, mem);
-        cache.clusters = 0;  // ids moved
-      }
-    }
+    lloyd(d, f, mem, o.lloyd_iterations, st);
     vq_errors(d, f);
     if (progress)
       progress("lbg", static_cast<int>(std::min<std::size_t>(f.clusters, 1u << 30)),
                static_cast<int>(std::min<std::size_t>(o.clusters, 1u << 30)), f.total_error());
   }
+  return f;
+}
+
+// LBG on a sample (Options::lbg_sample = s points per cluster): LBG's splits and Lloyd passes
+// on the S = K s points floor(i P / S), i < S, then kSampledLbgFullPasses Lloyd passes over
+// every point from the sample's means (the first assigns every point to its nearest mean; one
+// pass when lloyd_iterations is 0). Without a sample (s = 0), or when P < 2 S, the plain LBG.
+// The sample is a function of P, K and s alone, so the model is still the same for every thread
+// and process count. When the sample holds too few distinct points for K clusters, the plain
+// LBG is run instead. Scores are counted as computed; a full search's are counted as if the
+// sample's steps had scored every point.
+Fit sampled_lbg(const Data& d, const Options& o, Stats& st, const Progress& progress) {
+  const std::size_t P = d.points, D = d.dims, per = o.lbg_sample;
+  if (per == 0 || o.clusters > P / (2 * per)) return lbg(d, o, st, progress);
+  const std::size_t S = o.clusters * per;
+  std::vector<float> rows(S * D);
+  for (std::size_t i = 0; i < S; ++i) std::copy_n(d.row(i * P / S), D, rows.data() + i * D);
+  Data s{.x = rows.data(), .points = S, .dims = D, .threads = d.threads, .kernel = d.kernel,
+         .share = d.share, .centre = d.centre, .scale = d.scale, .centred = {},
+         .norms = std::vector<double>(S), .scratch = {}};
+  s.centred = make_rows(s.kernel, true, rows.data(), S, D, s.centre.data(), s.norms.data(), s.scale);
+  const int reseeded = st.reseeded;
+  Fit f = lbg(s, o, st, progress);
+  d.scored += s.scored;
+  d.full_scores += s.full_scores * static_cast<double>(P) / static_cast<double>(S);
+  if (f.clusters < o.clusters) {
+    st.reseeded = reseeded;
+    return lbg(d, o, st, progress);
+  }
+  // Every point in cluster 0 to start from: the first step moves points into every other
+  // cluster or re-seeds it, so each gets its mean from its members; with one cluster (no step
+  // moves a point) the mean is taken here.
+  f.assign.assign(P, 0);
+  Members mem = group(f.assign, f.clusters);
+  const int passes = o.lloyd_iterations > 0 ? kSampledLbgFullPasses : 1;
+  if (lloyd(d, f, mem, passes, st) == 0) fit_means(d, f, mem);
+  vq_errors(d, f);
   return f;
 }
 
@@ -1761,6 +1811,9 @@ void validate_options(const Options& o) {
   if (o.lloyd_iterations < 0)
     throw InputError::value("lloyd_iterations",
                             "must be >= 0, got " + std::to_string(o.lloyd_iterations));
+  if (o.lbg_sample > kMaxLbgSample)
+    throw InputError::value("lbg_sample", "must be at most " + std::to_string(kMaxLbgSample) +
+                                              ", got " + std::to_string(o.lbg_sample));
 }
 
 Model compress(const float* data, std::size_t points, std::size_t dims, const Options& options,
@@ -1825,7 +1878,7 @@ Model compress(const float* data, std::size_t points, std::size_t dims, const Op
     return std::chrono::duration<double>(Clock::now() - t).count();
   };
   const auto lbg_start = Clock::now();
-  Fit f = lbg(d, options, st, progress);
+  Fit f = sampled_lbg(d, options, st, progress);
   st.lbg_seconds = seconds_since(lbg_start);
   st.error_history.push_back(f.total_error());
   Members mem = group(f.assign, f.clusters);

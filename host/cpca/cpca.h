@@ -33,6 +33,10 @@
 // `seed`), to the new cluster; when K is not a power of two the last round splits the clusters
 // of largest error. Ties everywhere go to the lower cluster id or point index, and the result is
 // the same for every thread count. n' is capped at D (at most D orthonormal vectors exist).
+// With lbg_sample = s > 0 and P >= 2 K s, LBG runs on the K s points floor(i P / (K s)) and is
+// followed by two Lloyd passes over every point (the first assigns each point to its nearest
+// mean); the sample depends on P, K and s alone, so thread and process counts still do not
+// matter. If the sample has too few distinct points for K clusters, LBG runs on every point.
 //
 // Corners (each has a named test in tests/cpca/cpca_test.cpp): K larger than P (the model uses
 // K' = number of distinct points at most; each gets zero error), duplicate points, zero-variance
@@ -94,18 +98,22 @@ struct Options {
   double target_error = 0;   // relative error goal for adaptive n' (0: none); in [0, 1)
   int max_iterations = 20;   // cap on Iterative reassignment passes, >= 0
   int lloyd_iterations = 8;  // Lloyd passes after each LBG split, >= 0
+  // LBG on a sample of this many points per cluster, then Lloyd passes over every point
+  // (0: LBG on every point, the default). Faster LBG, another start (see LBG details above).
+  std::size_t lbg_sample = 0;
   std::uint64_t seed = 1;    // start vectors of the split directions (ties break by index)
   unsigned threads = 0;      // 0: hardware concurrency
   Search search = Search::Full;  // the default; docs/scale.md gives the measurement behind it
 };
 
 // Throws InputError::value(field, problem), the field being "clusters", "pca", "pca_max",
-// "method", "adaptive", "target_error", "max_iterations", "lloyd_iterations" or "search", for
-// impossible options: clusters 0 (or above 2^32 - 1), pca < 0 or > kMaxPca, pca_max < 0 or >
-// kMaxPca, an unknown method or search, adaptive with Vq, adaptive with 0 < pca_max < pca,
-// target_error not in [0, 1) or not finite, target_error > 0 without adaptive, negative
-// iteration counts. Vq ignores pca.
+// "method", "adaptive", "target_error", "max_iterations", "lloyd_iterations", "lbg_sample" or
+// "search", for impossible options: clusters 0 (or above 2^32 - 1), pca < 0 or > kMaxPca,
+// pca_max < 0 or > kMaxPca, an unknown method or search, adaptive with Vq, adaptive with
+// 0 < pca_max < pca, target_error not in [0, 1) or not finite, target_error > 0 without
+// adaptive, negative iteration counts, lbg_sample above kMaxLbgSample. Vq ignores pca.
 inline constexpr int kMaxPca = 64;
+inline constexpr std::size_t kMaxLbgSample = std::size_t{1} << 20;
 void validate_options(const Options& options);
 
 struct Model {

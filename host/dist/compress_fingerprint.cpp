@@ -15,6 +15,7 @@ std::uint64_t compress_options_fingerprint(const cpca::Options& o, const Compres
   h.value("target_error", o.target_error);
   h.value("max_iterations", o.max_iterations);
   h.value("lloyd_iterations", o.lloyd_iterations);
+  h.value("lbg_sample", static_cast<std::uint64_t>(o.lbg_sample));
   h.value("seed", o.seed);
   h.value("search", static_cast<std::uint32_t>(o.search));
   h.value("keep_uncompressed", job.keep_uncompressed);

@@ -201,6 +201,32 @@ TEST(CpcaShareCompress, EveryRankCountMakesTheSingleProcessModel) {
   }
 }
 
+// LBG on a sample (Options::lbg_sample), then Lloyd passes over every point: every rank's model
+// is the single-process one.
+TEST(CpcaShareCompress, SampledLbgMakesTheSingleProcessModel) {
+  const test::GridData g = test::grid_data(37, 40, 0.3, 5);
+  Options o;
+  o.clusters = 40;
+  o.pca = 2;
+  o.search = Search::Candidates;
+  o.lbg_sample = 8;  // 320 of 1369 points
+  o.threads = 2;
+  Outcome alone;
+  alone.model = compress(g.x.data(), g.points, g.dims, o, &alone.stats);
+  Options plain = o;
+  plain.lbg_sample = 0;
+  Stats plain_stats;
+  compress(g.x.data(), g.points, g.dims, plain, &plain_stats);
+  ASSERT_LT(alone.stats.scored_fraction, plain_stats.scored_fraction);  // the sample was used
+  for (int ranks : {2, 3}) {
+    SCOPED_TRACE(std::to_string(ranks) + " ranks");
+    int exchanges = 0;
+    const std::vector<Outcome> runs = shared_runs(g, o, ranks, &exchanges);
+    EXPECT_GT(exchanges, 0);
+    for (const Outcome& r : runs) expect_same(alone, r);
+  }
+}
+
 // Empty clusters during Lloyd (duplicate points: K' below K, clusters dropped and re-seeded)
 // come out the same.
 TEST(CpcaShareCompress, DroppedAndReseededClustersMatch) {

@@ -294,6 +294,7 @@ TEST(CpcaOptions, BadOptionsGiveInputErrorNamingTheValue) {
   add("target_error", [](Options& o) { o.target_error = 0.01; });  // without --adaptive
   add("max_iterations", [](Options& o) { o.max_iterations = -1; });
   add("lloyd_iterations", [](Options& o) { o.lloyd_iterations = -1; });
+  add("lbg_sample", [](Options& o) { o.lbg_sample = kMaxLbgSample + 1; });
   add("search", [](Options& o) { o.search = static_cast<Search>(7); });
   const Data x = {1, 2, 3, 4};
   for (const Case& c : cases) {
@@ -728,6 +729,53 @@ TEST(CpcaSearch, ThreadCountDoesNotChangeTheModel) {
       EXPECT_EQ(one.stats.scored_fraction, many.stats.scored_fraction);
     }
   }
+}
+
+// LBG on a sample (Options::lbg_sample): the same model for 1, 2 and 3 threads; LBG really ran
+// on the sample (fewer scores than LBG on every point); the candidate search from it stays
+// within the factor of the full search with LBG on every point on this data.
+TEST(CpcaSearch, SampledLbgIsThreadIndependentAndWithinTheBound) {
+  const std::size_t P = 6000, D = 24;
+  const Data x = clustered(P, D, 48, 4, 1.5, 0.3, 34);
+  Options o = opts(96, 4, Method::Iterative, 1);
+  o.search = Search::Full;
+  const Result full = run(x, P, D, o);
+  o.search = Search::Candidates;
+  const Result whole = run(x, P, D, o);
+  o.lbg_sample = 16;  // 1536 of the 6000 points
+  const Result one = run(x, P, D, o);
+  expect_model_contract(one.model, x);
+  EXPECT_EQ(one.model.clusters, 96u);
+  ASSERT_GT(one.stats.iterations, 0);
+  EXPECT_LT(one.stats.scored_fraction, whole.stats.scored_fraction);
+  EXPECT_LE(one.stats.relative_error, kCandidateErrorFactor * full.stats.relative_error);
+  for (unsigned threads : {2u, 3u}) {
+    o.threads = threads;
+    const Result many = run(x, P, D, o);
+    SCOPED_TRACE("threads " + std::to_string(threads));
+    expect_same_model(one.model, many.model);
+    EXPECT_EQ(one.stats.error_history, many.stats.error_history);
+    EXPECT_EQ(one.stats.scored_fraction, many.stats.scored_fraction);
+  }
+}
+
+// A sample with too few distinct points for the clusters (every sampled point, floor(i P / S),
+// the same, the others spread over 30 distinct points): LBG falls back to every point and the
+// model is the plain LBG's, byte for byte; a sample above half the points is not drawn at all.
+TEST(CpcaSearch, SampledLbgFallsBackToEveryPoint) {
+  const std::size_t P = 3000, D = 8, K = 28, per = 2, S = K * per;
+  const Data distinct = clustered(31, D, 6, 2, 1.0, 0.2, 36);
+  Data x(P * D);
+  for (std::size_t p = 0; p < P; ++p)
+    std::copy_n(distinct.data() + (p % 30) * D, D, x.data() + p * D);
+  for (std::size_t i = 0; i < S; ++i) std::copy_n(distinct.data() + 30 * D, D, x.data() + i * P / S * D);
+  Options o = opts(K, 2, Method::Iterative);
+  const Result plain = run(x, P, D, o);
+  o.lbg_sample = per;
+  expect_same_model(plain.model, run(x, P, D, o).model);
+  o.lbg_sample = P / (2 * K) + 1;  // 2 K s > P: no sample
+  expect_same_model(plain.model, run(x, P, D, o).model);
+  EXPECT_EQ(plain.model.clusters, K);
 }
 
 TEST(CpcaDeterminism, SameSeedSameModel) {

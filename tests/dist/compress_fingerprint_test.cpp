@@ -36,6 +36,7 @@ TEST(CompressFingerprint, EveryOptionChangesIt) {
       {"target_error", [](cpca::Options& o, CompressJobOptions&) { o.target_error = 0.01; }},
       {"max_iterations", [](cpca::Options& o, CompressJobOptions&) { o.max_iterations = 3; }},
       {"lloyd_iterations", [](cpca::Options& o, CompressJobOptions&) { o.lloyd_iterations = 2; }},
+      {"lbg_sample", [](cpca::Options& o, CompressJobOptions&) { o.lbg_sample = 32; }},
       {"seed", [](cpca::Options& o, CompressJobOptions&) { o.seed = 2; }},
       {"search",
        [](cpca::Options& o, CompressJobOptions&) { o.search = cpca::Search::Candidates; }},
