@@ -58,20 +58,22 @@ std::size_t worker_count(std::size_t devices) {
 // the spatial coherence CPCA relies on (docs/bake.md has the measurement).
 bool twist_frames(const BakeOptions& o) { return o.kind == TransferKind::Diffuse; }
 
-// Per-vertex frames: the mesh's (tangent, bitangent, normal) turned about the normal by the
+// Vertex v's frame: the mesh's (tangent, bitangent, normal) turned about the normal by the
 // vertex's own azimuth, so that neighbours do not share one sampling pattern (not turned when
 // `twist` is false, see twist_frames).
+Frame vertex_frame(const Mesh& mesh, std::uint64_t seed, bool twist, std::size_t v) {
+  const float a = twist ? vertex_azimuth(seed, static_cast<std::uint32_t>(v)) : 0.0f;
+  const float c = std::cos(a), s = std::sin(a);
+  Frame f;
+  f.col(0) = c * mesh.tangents[v] + s * mesh.bitangents[v];
+  f.col(1) = -s * mesh.tangents[v] + c * mesh.bitangents[v];
+  f.col(2) = mesh.normals[v];
+  return f;
+}
+
 std::vector<Frame> vertex_frames(const Mesh& mesh, std::uint64_t seed, bool twist) {
   std::vector<Frame> frames(mesh.positions.size());
-  for (std::size_t v = 0; v < frames.size(); ++v) {
-    const float a = twist ? vertex_azimuth(seed, static_cast<std::uint32_t>(v)) : 0.0f;
-    const float c = std::cos(a), s = std::sin(a);
-    const Eigen::Vector3f t = c * mesh.tangents[v] + s * mesh.bitangents[v];
-    const Eigen::Vector3f b = -s * mesh.tangents[v] + c * mesh.bitangents[v];
-    frames[v].col(0) = t;
-    frames[v].col(1) = b;
-    frames[v].col(2) = mesh.normals[v];
-  }
+  for (std::size_t v = 0; v < frames.size(); ++v) frames[v] = vertex_frame(mesh, seed, twist, v);
   return frames;
 }
 
@@ -172,13 +174,13 @@ Eigen::Vector3f face_normal(const Mesh& mesh, std::uint32_t prim) {
   return e1.cross(e2);
 }
 
+// `frames`: the frames of the vertices whose S = dirs.size() hits each `hits` holds, in order.
 void drop_back_facing_hits(const Mesh& mesh, const std::vector<Frame>& frames,
-                           const std::vector<Eigen::Vector3f>& dirs, std::size_t begin,
-                           std::size_t end, RayHit* hits) {
+                           const std::vector<Eigen::Vector3f>& dirs, RayHit* hits) {
   const std::size_t S = dirs.size();
-  for (std::size_t v = begin; v < end; ++v)
+  for (std::size_t v = 0; v < frames.size(); ++v)
     for (std::size_t k = 0; k < S; ++k) {
-      RayHit& h = hits[(v - begin) * S + k];
+      RayHit& h = hits[v * S + k];
       if (h.prim == RayHit::kNoHit) continue;
       const Eigen::Vector3f d = frames[v] * dirs[k];
       if (!(face_normal(mesh, h.prim).dot(d) < 0.0f)) h.prim = RayHit::kNoHit;
@@ -279,6 +281,7 @@ Levels make_levels(const Mesh& mesh, const BakeOptions& o) {
   levels.back().end = V;
   std::vector<std::uint32_t> where(V);
   for (std::size_t i = 0; i < V; ++i) where[L.order[i]] = static_cast<std::uint32_t>(i);
+  L.permuted.positions.reserve(V + 1);  // Embree's padding (RayCasterOptions::share_vertices)
   L.permuted.positions.resize(V);
   L.permuted.normals.resize(V);
   L.permuted.albedo.resize(mesh.albedo.size());
@@ -328,30 +331,42 @@ void fill_tables(std::vector<Level>& levels, const BakeOptions& o, const Shape& 
   }
 }
 
-// Frames from the mesh's own vertex indices (the azimuth hashes the index), in the order the
-// passes see the vertices.
-std::vector<Frame> pass_frames(const Mesh& mesh, const BakeOptions& o, const Levels& L) {
-  std::vector<Frame> frames = vertex_frames(mesh, o.seed, twist_frames(o));
-  if (!L.adaptive()) return frames;
-  std::vector<Frame> in_order(frames.size());
-  for (std::size_t i = 0; i < frames.size(); ++i) in_order[i] = frames[L.order[i]];
-  return in_order;
-}
+// The frames the passes see, made a batch at a time rather than held for every vertex: from
+// the mesh's own vertex indices (the azimuth hashes the index), in the order the passes see the
+// vertices (adaptive levels: pass position i is mesh vertex order[i]).
+struct PassFrames {
+  const Mesh& mesh;  // in its own order, with its frames
+  std::uint64_t seed = 0;
+  bool twist = false;
+  const std::vector<std::uint32_t>& order;  // empty: the mesh's order
 
-// Row-major 3 x 3 rotations of frames [begin, end), as the kernels read them, into `out`.
-void frame_rotations(const std::vector<Frame>& frames, std::size_t begin, std::size_t end,
-                     float* out) {
-  for (std::size_t v = begin; v < end; ++v)
+  // The frames of pass positions [begin, end), into `out` (resized to end - begin).
+  void fill(std::size_t begin, std::size_t end, std::vector<Frame>& out) const {
+    out.resize(end - begin);
+    for (std::size_t i = begin; i < end; ++i)
+      out[i - begin] = vertex_frame(mesh, seed, twist, order.empty() ? i : order[i]);
+  }
+};
+
+// Row-major 3 x 3 rotations of `frames`, as the kernels read them, into `out`.
+void frame_rotations(const std::vector<Frame>& frames, float* out) {
+  for (std::size_t v = 0; v < frames.size(); ++v)
     for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) out[9 * (v - begin) + 3 * r + c] = frames[v](r, c);
+      for (int c = 0; c < 3; ++c) out[9 * v + 3 * r + c] = frames[v](r, c);
 }
 
-// Every frame's rotation when a glossy gather reads the hit vertices' frames (bounces on
-// matrices); else none: the direct pass makes each batch's own.
-std::vector<float> gather_rotations(const std::vector<Frame>& frames, const BakeOptions& o) {
+// Every frame's rotation (V of them) when a glossy gather reads the hit vertices' frames
+// (bounces on matrices); else none: each batch makes its own.
+std::vector<float> gather_rotations(const PassFrames& frames, std::size_t V,
+                                    const BakeOptions& o) {
   if (o.kind == TransferKind::Diffuse || o.bounces == 0) return {};
-  std::vector<float> rotations(9 * frames.size());
-  frame_rotations(frames, 0, frames.size(), rotations.data());
+  constexpr std::size_t kChunk = 4096;  // frames made at a time
+  std::vector<float> rotations(9 * V);
+  std::vector<Frame> chunk;
+  for (std::size_t b = 0; b < V; b += kChunk) {
+    frames.fill(b, std::min(V, b + kChunk), chunk);
+    frame_rotations(chunk, rotations.data() + 9 * b);
+  }
   return rotations;
 }
 
@@ -401,6 +416,9 @@ struct Worker {
   std::vector<float> out;
   std::vector<float> final;      // streamed bakes: the batch's output as the file stores it
   std::vector<float> rotations;  // the batch's frames, as the kernels read them
+  // The batch's vertices as its rays leave them: frames, positions, normals, spawn errors.
+  std::vector<Frame> frames;
+  std::vector<Eigen::Vector3f> positions, normals, errors;
   double ray_s = 0, integrate_s = 0;
   std::size_t batches = 0, vertices = 0;
   std::uint64_t rays = 0;
@@ -410,21 +428,26 @@ struct Worker {
 // workers, and the progress count.
 class BakeRun {
  public:
+  // Embree reads `work`'s triangles in place, and its positions when their capacity allows
+  // (RayCasterOptions::share_vertices).
   BakeRun(const BakeOptions& o, const Shape& s, const Mesh& work, const std::vector<Level>& levels,
-          const std::vector<Frame>& frames, const BakeProgress& progress, BakeShare& share)
+          const PassFrames& frames, const BakeProgress& progress, BakeShare& share)
       : o_(o),
         s_(s),
         work_(work),
         levels_(levels),
         frames_(frames),
-        rotations_(gather_rotations(frames, o)),
+        rotations_(gather_rotations(frames, work.positions.size(), o)),
         V_(work.positions.size()),
         progress_(progress),
         share_(share) {
     if (o.shadows || o.bounces > 0) {
       RayCasterOptions ro;
       ro.share_triangles = true;  // `work` outlives the run
+      ro.share_vertices = true;
+      ro.vertex_errors = false;  // errors_ instead, a third of the size
       caster_ = std::make_unique<RayCaster>(work, ro);
+      errors_ = vertex_spawn_error_bounds(work);
     }
     chosen_ = cl::select_devices(o.device);
     W_ = worker_count(chosen_.size());
@@ -449,6 +472,9 @@ class BakeRun {
  private:
   const std::vector<float>& times_albedo(const std::vector<float>& t,
                                          std::vector<float>& out) const;
+  // The worker's batch [b, e) as its rays leave it (Worker::frames, and with rays cast
+  // Worker::positions, normals, errors).
+  void batch_vertices(Worker& wk, std::size_t b, std::size_t e) const;
   void report(std::size_t n, int pass) {
     const std::size_t d = done_.fetch_add(n) + n;
     if (!progress_) return;
@@ -474,8 +500,9 @@ class BakeRun {
   const Shape& s_;
   const Mesh& work_;
   const std::vector<Level>& levels_;
-  const std::vector<Frame>& frames_;
+  const PassFrames& frames_;
   const std::vector<float> rotations_;  // gather_rotations
+  std::vector<float> errors_;           // vertex_spawn_error_bounds of work_, when rays are cast
   const std::size_t V_;
   const BakeProgress& progress_;
   BakeShare& share_;  // where the batches come from, how passes are exchanged
@@ -487,6 +514,16 @@ class BakeRun {
   std::atomic<std::uint64_t> rays_total_{0};
   std::atomic<std::size_t> done_{0};
 };
+
+void BakeRun::batch_vertices(Worker& wk, std::size_t b, std::size_t e) const {
+  frames_.fill(b, e, wk.frames);
+  if (!caster_) return;
+  const auto first = static_cast<std::ptrdiff_t>(b), last = static_cast<std::ptrdiff_t>(e);
+  wk.positions.assign(work_.positions.begin() + first, work_.positions.begin() + last);
+  wk.normals.assign(work_.normals.begin() + first, work_.normals.begin() + last);
+  wk.errors.resize(e - b);
+  for (std::size_t v = b; v < e; ++v) wk.errors[v - b].setConstant(errors_[v]);
+}
 
 void BakeRun::direct_pass(std::vector<float>& unit, BakeStreamWriter* sink) {
   const std::size_t per_vertex = s_.per_vertex;
@@ -503,9 +540,10 @@ void BakeRun::direct_pass(std::vector<float>& unit, BakeStreamWriter* sink) {
         const std::size_t n = e - b;
         wk.visible.resize(n * S);
         auto t0 = Clock::now();
+        batch_vertices(wk, b, e);
         if (o_.shadows) {
-          caster_->vertex_visibility(work_.positions, work_.normals, caster_->vertex_errors(),
-                                     frames_, b, e, level.dirs, wk.visible.data());
+          caster_->vertex_visibility(wk.positions, wk.normals, wk.errors, wk.frames, 0, n,
+                                     level.dirs, wk.visible.data());
           wk.rays += n * S;
           rays_total_ += n * S;
         } else {
@@ -519,7 +557,7 @@ void BakeRun::direct_pass(std::vector<float>& unit, BakeStreamWriter* sink) {
         const float* rotations = nullptr;
         if (rotations_.empty()) {
           wk.rotations.resize(9 * n);
-          frame_rotations(frames_, b, e, wk.rotations.data());
+          frame_rotations(wk.frames, wk.rotations.data());
           rotations = wk.rotations.data();
         } else {
           rotations = rotations_.data() + 9 * b;
@@ -592,9 +630,10 @@ void BakeRun::gather_level(std::size_t li, const std::vector<float>& src,
       const std::size_t n = e - b;
       wk.hits.resize(n * S);
       t0 = Clock::now();
-      caster_->vertex_hits(work_.positions, work_.normals, caster_->vertex_errors(), frames_, b, e,
-                           level.dirs, wk.hits.data());
-      if (vectors) drop_back_facing_hits(work_, frames_, level.dirs, b, e, wk.hits.data());
+      batch_vertices(wk, b, e);
+      caster_->vertex_hits(wk.positions, wk.normals, wk.errors, wk.frames, 0, n, level.dirs,
+                           wk.hits.data());
+      if (vectors) drop_back_facing_hits(work_, wk.frames, level.dirs, wk.hits.data());
       wk.rays += n * S;
       rays_total_ += n * S;
       wk.ray_s += since(t0);
@@ -925,6 +964,9 @@ BakeFile bake_mesh(Mesh&& input, const BakeOptions& o, BakeStats* stats,
 
   BakeFile file;
   file.mesh = std::move(input);
+  // Room for the padding Embree reads after the last position, so that it shares them
+  // (RayCasterOptions::share_vertices) rather than copying them.
+  file.mesh.positions.reserve(file.mesh.positions.size() + 1);
   if (!file.mesh.has_frames()) compute_frames(file.mesh);
   const RangeScaledMesh scaled(file.mesh);  // the file keeps the input's positions
   const Mesh& mesh = scaled.mesh();
@@ -934,7 +976,7 @@ BakeFile bake_mesh(Mesh&& input, const BakeOptions& o, BakeStats* stats,
   Levels L = make_levels(mesh, o);
   fill_tables(L.levels, o, s);
   file.header = make_header(file.mesh, o, s, L.levels.back().rays);
-  const std::vector<Frame> frames = pass_frames(mesh, o, L);
+  const PassFrames frames{mesh, o.seed, twist_frames(o), L.order};
   const Mesh& work = L.adaptive() ? L.permuted : mesh;  // the mesh the passes see
   LocalShare local;
   BakeRun run(o, s, work, L.levels, frames, progress, share ? *share : local);

@@ -44,7 +44,10 @@
 //  - Memory: up to two bounces peak at twice the output (plus per-batch buffers: bounce
 //    batches keep their closest hits below 2 MiB per worker); three or more hold three arrays.
 //    Streamed to its file (bake_to_file), the last pass holds no array of its own: none
-//    without bounces, one with one bounce, two with two, three with more.
+//    without bounces, one with one bounce, two with two, three with more. Beside the mesh and
+//    these arrays: Embree's hierarchy (Embree reads the mesh's positions and triangles in
+//    place) and the ray origins' error bounds, one float a vertex; the frames are made a
+//    batch at a time, except the rotations of every frame that glossy bounces gather.
 // Work is split into batches of vertices taken dynamically by one worker thread per device
 // (and at least one per CPU core), so a slow device takes fewer batches; the result does not
 // depend on the split (every per-vertex quantity depends only on the vertex and the seed), nor

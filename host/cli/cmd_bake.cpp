@@ -1,4 +1,5 @@
 // prt bake MESH -o OUT.prtb: per-vertex transfer (host/bake/bake.h).
+#include <malloc.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -301,6 +302,11 @@ void BakeCommand::load() {
   if (bo_.material.medium) check_medium_scale();
   if (!o_.vertex_rays.empty())
     bo_.vertex_rays = read_vertex_rays(o_.vertex_rays, mesh_.positions.size());
+  // The reader's and the check's freed memory goes back to the system before the bake's peak
+  // (glibc's heap keeps it otherwise: 82 MiB after a 1.66-million-vertex PLY).
+#if defined(__GLIBC__)
+  malloc_trim(0);
+#endif
 }
 
 // A subsurface medium far finer than the mesh is Lambert (--auto bakes it so, and says why);

@@ -350,7 +350,12 @@ void Validator::count_coincident() {
 // boundary (one use), non-manifold (more than two), inconsistent (two in the same direction).
 void Validator::classify_edges() {
   ValidationReport& r = r_;
+  // Reserved whole: grown by doubling it would hold up to three times its size at once (at
+  // 1.66 million vertices 380 MiB against 150, the peak of the whole load).
+  std::size_t corners = 0;
+  for (std::size_t f : topo_faces_) corners += soup_.faces[f].size();
   std::vector<DirectedEdge> directed;
+  directed.reserve(corners);
   for (std::size_t f : topo_faces_) {
     const auto& face = soup_.faces[f];
     for (std::size_t i = 0; i < face.size(); ++i) {

@@ -4,9 +4,9 @@
 //
 // The bake's peak (host/bake/bake.h, memory) is modelled as
 //   fixed + mesh + working + arrays x transfer,
-// with the mesh as the file stores it (48 V + 12 T bytes), the working set per vertex (frames,
-// the ray caster's copies; glossy bounces the frames' rotations too) and per triangle (Embree's
-// copy and hierarchy), and arrays the transfer arrays held at once: written to the file at the
+// with the mesh as the file stores it (48 V + 12 T bytes), the working set per vertex (the ray
+// origins' error bounds; glossy bounces the frames' rotations too) and per triangle (Embree's
+// hierarchy), and arrays the transfer arrays held at once: written to the file at the
 // end, 1 without bounces, 2 with one or two, 3 with more; streamed to it (bake_to_file), 0
 // without bounces, 1 with one, 2 with two, 3 with more (at least 4/3 when the file has three
 // channels and holds them: the one-channel direct term beside the array it is spread into).
@@ -35,10 +35,11 @@ struct Footprint {
 // compression of it at 56 MiB).
 inline constexpr std::uint64_t kBakeFixedBytes = std::uint64_t{104} << 20;
 inline constexpr std::uint64_t kCompressFixedBytes = std::uint64_t{60} << 20;
-// Working bytes per vertex (frames 36, ray origins' error bounds 12, Embree's vertex copy 12)
-// and per triangle (Embree's index copy 12 and its hierarchy, ~80) of the bake.
-inline constexpr std::uint64_t kBakeBytesPerVertex = 60;
-inline constexpr std::uint64_t kBakeBytesPerTriangle = 92;
+// Working bytes per vertex (the ray origins' error bounds, one float) and per triangle
+// (Embree's hierarchy at its build's peak, which reads the mesh's positions and triangles in
+// place) of the bake; the frames are made a batch at a time.
+inline constexpr std::uint64_t kBakeBytesPerVertex = 4;
+inline constexpr std::uint64_t kBakeBytesPerTriangle = 72;
 // Per vertex added by bounces on matrices (every frame's rotation, 36, for the gather).
 inline constexpr std::uint64_t kGlossyBounceBytesPerVertex = 36;
 

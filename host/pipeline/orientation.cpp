@@ -17,7 +17,13 @@ OrientationCheck check_orientation(const Mesh& input, std::size_t vertices) {
   const std::size_t V = mesh.positions.size();
   if (V == 0 || mesh.triangles.empty() || vertices == 0) return c;
   if (!mesh.has_frames()) throw InternalError("check_orientation: the mesh has no frames");
-  const RayCaster caster(mesh);
+  // A few thousand rays: the compact hierarchy's slower traversal costs nothing against the
+  // build, and the mesh is read in place, so the check holds far less than the bake's caster.
+  RayCasterOptions ro;
+  ro.share_triangles = true;
+  ro.share_vertices = true;
+  ro.compact = true;
+  const RayCaster caster(mesh, ro);
   const std::size_t K = std::min(V, vertices);
   std::vector<Eigen::Vector3f> origins(2 * K), dirs(2 * K);
   for (std::size_t i = 0; i < K; ++i) {

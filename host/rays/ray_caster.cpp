@@ -349,6 +349,7 @@ struct RayCaster::Impl {
   RTCDevice device = nullptr;
   RTCScene scene = nullptr;
   std::vector<Eigen::Vector3f> vertex_errors;
+  bool shares_vertices = false;
   RayBatching batching = kDefaultBatching;
   int packet_width = 8;
   std::size_t memory_limit = 0;
@@ -453,7 +454,13 @@ RayCaster::RayCaster(const Mesh& mesh, const RayCasterOptions& options)
   // Embree reads every vertex with one 16-byte load, so a float3 buffer needs 4 bytes of
   // padding after the last vertex; the index buffer gets the same padding for the same reason.
   const std::size_t nv = mesh.positions.size(), nt = mesh.triangles.size();
-  {
+  static_assert(sizeof(mesh.positions[0]) == 3 * sizeof(float));
+  im.shares_vertices = options.share_vertices && mesh.positions.capacity() > nv;
+  if (im.shares_vertices) {
+    rtcSetSharedGeometryBuffer(geom.h, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
+                               mesh.positions.data(), 0, 3 * sizeof(float), nv);
+    check_embree(im.device, "rtcSetSharedGeometryBuffer (vertices)");
+  } else {
     Owned<RTCBuffer, rtcReleaseBuffer> vb;
     vb.h = rtcNewBuffer(im.device, nv * 3 * sizeof(float) + sizeof(float));
     check_embree(im.device, "rtcNewBuffer (vertices)");
@@ -483,20 +490,22 @@ RayCaster::RayCaster(const Mesh& mesh, const RayCasterOptions& options)
                          3 * sizeof(std::uint32_t), nt);
     check_embree(im.device, "rtcSetGeometryBuffer (triangles)");
   }
-  rtcSetGeometryBuildQuality(geom.h, RTC_BUILD_QUALITY_HIGH);
+  const RTCBuildQuality quality = options.compact ? RTC_BUILD_QUALITY_LOW : RTC_BUILD_QUALITY_HIGH;
+  rtcSetGeometryBuildQuality(geom.h, quality);
   rtcCommitGeometry(geom.h);
   check_embree(im.device, "rtcCommitGeometry");
 
   im.scene = rtcNewScene(im.device);
   check_embree(im.device, "rtcNewScene");
-  rtcSetSceneFlags(im.scene, RTC_SCENE_FLAG_ROBUST);
-  rtcSetSceneBuildQuality(im.scene, RTC_BUILD_QUALITY_HIGH);
+  rtcSetSceneFlags(im.scene, options.compact ? RTC_SCENE_FLAG_ROBUST | RTC_SCENE_FLAG_COMPACT
+                                             : RTC_SCENE_FLAG_ROBUST);
+  rtcSetSceneBuildQuality(im.scene, quality);
   rtcAttachGeometryByID(im.scene, geom.h, 0);
   check_embree(im.device, "rtcAttachGeometryByID");
   rtcCommitScene(im.scene);
   check_embree(im.device, "rtcCommitScene");
 
-  im.vertex_errors = vertex_spawn_errors(mesh);
+  if (options.vertex_errors) im.vertex_errors = vertex_spawn_errors(mesh);
 }
 
 RayCaster::~RayCaster() = default;
@@ -504,6 +513,7 @@ RayCaster::~RayCaster() = default;
 const std::vector<Eigen::Vector3f>& RayCaster::vertex_errors() const {
   return impl_->vertex_errors;
 }
+bool RayCaster::shares_vertices() const { return impl_->shares_vertices; }
 RayBatching RayCaster::batching() const { return impl_->batching; }
 int RayCaster::packet_width() const { return impl_->packet_width; }
 
@@ -570,7 +580,7 @@ float spawn_gamma(int n) {
   return static_cast<float>(nu / (1.0 - nu));
 }
 
-std::vector<Eigen::Vector3f> vertex_spawn_errors(const Mesh& mesh) {
+std::vector<float> vertex_spawn_error_bounds(const Mesh& mesh) {
   const std::size_t nv = mesh.positions.size();
   // own[v]: max |coordinate| of vertex v; ring[v]: the same over its one-ring, v included.
   std::vector<float> own(nv);
@@ -582,8 +592,14 @@ std::vector<Eigen::Vector3f> vertex_spawn_errors(const Mesh& mesh) {
     for (std::uint32_t i : t) ring[i] = std::max(ring[i], m);
   }
   const float g = spawn_gamma(kSpawnErrorUlps);
-  std::vector<Eigen::Vector3f> e(nv);
-  for (std::size_t v = 0; v < nv; ++v) e[v].setConstant(g * ring[v]);
+  for (float& r : ring) r *= g;
+  return ring;
+}
+
+std::vector<Eigen::Vector3f> vertex_spawn_errors(const Mesh& mesh) {
+  const std::vector<float> bounds = vertex_spawn_error_bounds(mesh);
+  std::vector<Eigen::Vector3f> e(bounds.size());
+  for (std::size_t v = 0; v < bounds.size(); ++v) e[v].setConstant(bounds[v]);
   return e;
 }
 

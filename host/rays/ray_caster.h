@@ -1,7 +1,8 @@
 // Embree 3 ray casting against a mesh: the only place in the project that includes Embree.
 //
 // Scene: one RTC_GEOMETRY_TYPE_TRIANGLE geometry (geometry id 0) holding a copy of the mesh's
-// positions and triangles, so primitive ids are triangle indices. Built with
+// positions and triangles or reading them in place (RayCasterOptions), so primitive ids are
+// triangle indices. Built with
 // RTC_BUILD_QUALITY_HIGH (spatial-split SAH: the bake casts ~10^8 rays or more per build, so a
 // slower build that speeds up traversal pays for itself) and
 // RTC_SCENE_FLAG_ROBUST (no accuracy-reducing shortcuts; see Watertightness). Both faces of every triangle block and report hits (Embree's default build has no
@@ -135,6 +136,9 @@ float spawn_gamma(int n);
 // times the largest |coordinate| of the vertices of its triangles, on every axis. Precondition:
 // triangle indices < positions.size() (InternalError otherwise). O(V + F).
 std::vector<Eigen::Vector3f> vertex_spawn_errors(const Mesh& mesh);
+// The same bounds, one float a vertex (the value every axis of vertex_spawn_errors holds): a
+// third of the memory for a caller that expands them for a few vertices at a time.
+std::vector<float> vertex_spawn_error_bounds(const Mesh& mesh);
 
 // The spawn error bound of a point inside triangle `triangle` of `mesh`: gamma(kSpawnErrorUlps)
 // times the largest |coordinate| of its three vertices, on every axis. Precondition: a valid
@@ -163,15 +167,28 @@ struct RayCasterOptions {
   // out-of-memory crash halfway through a bake.
   std::size_t memory_limit_bytes = 0;
   // Embree reads the mesh's triangles in place instead of a copy (12 bytes per triangle less):
-  // the mesh must then outlive the caster with its triangles unchanged. The vertices are copied
-  // either way (Embree's 16-byte loads need padding after the last one).
+  // the mesh must then outlive the caster with its triangles unchanged.
   bool share_triangles = false;
+  // Embree reads the mesh's positions in place instead of a copy (12 bytes per vertex less)
+  // when their vector's capacity holds at least one vertex more than its size: Embree loads
+  // every vertex with one 16-byte read, 4 bytes past the last one's end, which must be memory
+  // of the buffer. A vector without that room is copied (with the padding) as without the
+  // option. Shared, the mesh must outlive the caster with its positions unchanged and not
+  // reallocated.
+  bool share_vertices = false;
+  // false: vertex_errors() stays empty (a caller that keeps vertex_spawn_error_bounds instead
+  // saves 12 bytes per vertex).
+  bool vertex_errors = true;
+  // A hierarchy of about half the memory that traces slower (RTC_SCENE_FLAG_COMPACT, Embree's
+  // fast low-quality build): for a caster that casts a few thousand rays, where the build is
+  // the cost. The same hits and visibility (only the traversal differs).
+  bool compact = false;
 };
 
 class RayCaster {
  public:
   // Builds the BVH of `mesh` (positions and triangles; copied, so the mesh may change or go
-  // away afterwards, unless options.share_triangles; frames are not used). Throws
+  // away afterwards, unless options.share_triangles or share_vertices; frames are not used). Throws
   // InputError("mesh", ...) for a mesh without vertices or triangles, a triangle index >=
   // positions.size(), or a non-finite position;
   // std::runtime_error with Embree's message when Embree fails (bad embree_config, memory
@@ -184,8 +201,11 @@ class RayCaster {
 
   // The spawn error bounds of the mesh's own vertices (vertex_spawn_errors of the mesh given
   // to the constructor), indexed like its positions: the `errors` argument of vertex_visibility
-  // and vertex_hits when they cast from the mesh's vertices.
+  // and vertex_hits when they cast from the mesh's vertices. Empty when the options' vertex_errors
+  // is false.
   const std::vector<Eigen::Vector3f>& vertex_errors() const;
+  // Whether Embree reads the mesh's positions in place (RayCasterOptions::share_vertices).
+  bool shares_vertices() const;
   RayBatching batching() const;
   // Rays per packet in kPackets mode: 16 where the device runs 16-wide natively (AVX-512),
   // else 8.

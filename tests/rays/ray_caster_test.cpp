@@ -269,6 +269,12 @@ TEST(RayCaster, SpawnErrorsAreTheOneRingFloatBound) {
   EXPECT_EQ(triangle_spawn_error(m, 0), V::Constant(g * 2));
   const RayCaster rc(m);
   EXPECT_EQ(rc.vertex_errors(), e);
+  RayCasterOptions without;
+  without.vertex_errors = false;
+  EXPECT_TRUE(RayCaster(m, without).vertex_errors().empty());
+  const std::vector<float> bounds = vertex_spawn_error_bounds(m);
+  ASSERT_EQ(bounds.size(), e.size());
+  for (std::size_t v = 0; v < e.size(); ++v) EXPECT_EQ(V::Constant(bounds[v]), e[v]) << v;
   for (float s : {1e-3f, 1e3f}) {
     Mesh big = m;
     for (V& p : big.positions) p *= s;
@@ -781,25 +787,41 @@ TEST(RayCaster, MultithreadedMatchesSingleThreaded) {
   }
 }
 
-// Embree reading the mesh's triangles in place (share_triangles) gives the copying caster's
-// visibility and closest hits bit for bit.
-TEST(RayCaster, SharedTrianglesGiveTheCopiesResults) {
+// Embree reading the mesh's triangles and positions in place (share_triangles,
+// share_vertices), or building the compact hierarchy (compact), gives the copying caster's
+// visibility and closest hits bit for bit. Positions are shared only with room for Embree's
+// padding after the last one.
+TEST(RayCaster, SharedBuffersAndCompactSceneGiveTheCopiesResults) {
   const std::vector<V> dirs = cosine_hemisphere_samples(100, 4);
-  for (const Mesh& m : {make_torus(), make_plane_occluder()}) {
+  for (Mesh m : {make_torus(), make_plane_occluder()}) {
     const VertexData d = vertex_data(m);
-    RayCasterOptions shared_options;
-    shared_options.share_triangles = true;
-    const RayCaster copied(m), shared(m, shared_options);
-    EXPECT_EQ(visibility(shared, d, dirs), visibility(copied, d, dirs));
-    const auto hc = hits(copied, d, dirs), hs = hits(shared, d, dirs);
-    ASSERT_EQ(hc.size(), hs.size());
-    std::size_t mismatched = 0, hit = 0;
-    for (std::size_t i = 0; i < hc.size(); ++i) {
-      mismatched += hc[i].prim != hs[i].prim || hc[i].u != hs[i].u || hc[i].v != hs[i].v;
-      hit += hc[i].prim != RayHit::kNoHit;
+    const RayCaster copied(m);
+    std::vector<RayCasterOptions> variants(3);
+    variants[0].share_triangles = true;
+    variants[1].share_vertices = true;
+    variants[2].compact = true;
+    for (std::size_t i = 0; i < variants.size(); ++i) {
+      SCOPED_TRACE(i);
+      Mesh local = m;
+      local.positions.shrink_to_fit();
+      if (i == 1) {
+        const RayCaster tight(local, variants[i]);
+        EXPECT_FALSE(tight.shares_vertices());  // no room for the padding: copied
+        local.positions.reserve(local.positions.size() + 1);
+      }
+      const RayCaster other(local, variants[i]);
+      EXPECT_EQ(other.shares_vertices(), i == 1);
+      EXPECT_EQ(visibility(other, d, dirs), visibility(copied, d, dirs));
+      const auto hc = hits(copied, d, dirs), ho = hits(other, d, dirs);
+      ASSERT_EQ(hc.size(), ho.size());
+      std::size_t mismatched = 0, hit = 0;
+      for (std::size_t k = 0; k < hc.size(); ++k) {
+        mismatched += hc[k].prim != ho[k].prim || hc[k].u != ho[k].u || hc[k].v != ho[k].v;
+        hit += hc[k].prim != RayHit::kNoHit;
+      }
+      EXPECT_EQ(mismatched, 0u);
+      EXPECT_GT(hit, 0u);  // the comparison covers real hits
     }
-    EXPECT_EQ(mismatched, 0u);
-    EXPECT_GT(hit, 0u);  // the comparison covers real hits
   }
 }
 
