@@ -179,7 +179,7 @@ struct RayCasterOptions {
   // false: vertex_errors() stays empty (a caller that keeps vertex_spawn_error_bounds instead
   // saves 12 bytes per vertex).
   bool vertex_errors = true;
-  // A hierarchy of about half the memory that traces slower (RTC_SCENE_FLAG_COMPACT, Embree's
+  // A smaller hierarchy that traces far slower (RTC_SCENE_FLAG_COMPACT, Embree's
   // fast low-quality build): for a caster that casts a few thousand rays, where the build is
   // the cost. The same hits and visibility (only the traversal differs).
   bool compact = false;
