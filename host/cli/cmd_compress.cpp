@@ -271,18 +271,26 @@ void register_compress(CLI::App& app) {
                            std::to_string(o->coherence));
     std::size_t per_draw = parse_per_draw(o->per_draw, co.clusters);
     check_output("--output", o->out, {".cpca"}, {o->in});
-    const BakeFile bake = read_bake(o->in);
-    if (bake.header.vertices == 0) throw InputError(o->in, "the bake has no vertices to compress");
-    job.check_same(co, {o->keep_reference, o->coherence, o->per_draw}, bake);
-    const Footprint footprint = compress_footprint(
-        bake.header, std::filesystem::file_size(o->in), co, o->keep_reference);
+    // The header first, to refuse what cannot fit before anything large is read; then the
+    // transfer, and the mesh only after the compression, so that CPCA's working set and the
+    // mesh are not held together (docs/scale.md).
+    const BakeHeader header = read_bake(o->in, BakeParts::Header).header;
+    if (header.vertices == 0) throw InputError(o->in, "the bake has no vertices to compress");
+    const Footprint footprint = compress_footprint(header, co, o->keep_reference);
     check_fits(footprint, "the compression", o->out, memory_limit);
-    per_draw = resolve_per_draw(per_draw, co, bake.header);
+    per_draw = resolve_per_draw(per_draw, co, header);
+    BakeFile bake = read_bake(o->in, BakeParts::Transfer);
+    if (bake.header != header)
+      throw InputError(o->in, "changed while it was read: its header is no longer the one read "
+                              "first");
+    job.check_same(co, {o->keep_reference, o->coherence, o->per_draw}, bake);
     RunResult r = run(bake, co, stderr_progress(!o->quiet && job.root()), job.share());
     if (!job.root()) {  // rank 0 writes the file
       job.wait_for_root();
       return;
     }
+    const std::uint64_t input_transfer_bytes = bake.transfer.size() * sizeof(float);
+    read_bake_mesh(o->in, bake);
     const std::uint32_t* triangles = bake.mesh.triangle_indices();
     cpca::CoherenceStats coherence;
     coherence.error_before = coherence.error_after = r.stats.squared_error;
@@ -305,41 +313,45 @@ void register_compress(CLI::App& app) {
                      coherence.overdraw_after, coherence.error_before, coherence.error_after,
                      100 * coherence.relative_rise);
     }
-    CpcaFile file = make_cpca_file(bake, r.model, r.stats, co, o->keep_reference);
+    CpcaFile file =
+        make_cpca_file(std::move(bake), std::move(r.model), r.stats, co, o->keep_reference);
+    const cpca::Model& model = file.model;
+    triangles = file.mesh.triangle_indices();
+    const std::size_t triangle_count = file.mesh.triangles.size();
     file.header.coherence = o->coherence;
     file.header.error_before_coherence = coherence.error_before;
     file.header.overdraw_before_coherence = coherence.overdraw_before;
     cpca::SuperclusterStats super;
     if (per_draw > 0) {
-      if (per_draw > r.model.clusters) {
+      if (per_draw > model.clusters) {
         std::fprintf(stderr,
                      "warning: --max-clusters-per-draw %zu is above the %zu clusters CPCA made "
                      "(duplicate points); using %zu\n",
-                     per_draw, r.model.clusters, r.model.clusters);
-        per_draw = r.model.clusters;
+                     per_draw, model.clusters, model.clusters);
+        per_draw = model.clusters;
       }
       file.supercluster_of = cpca::group_superclusters(
-          r.model.assignment, r.model.clusters, triangles, bake.mesh.triangles.size(), per_draw);
-      super = cpca::supercluster_stats(r.model.assignment, file.supercluster_of, triangles,
-                                       bake.mesh.triangles.size());
+          model.assignment, model.clusters, triangles, triangle_count, per_draw);
+      super = cpca::supercluster_stats(model.assignment, file.supercluster_of, triangles,
+                                       triangle_count);
       file.header.superclusters = static_cast<std::uint32_t>(super.superclusters);
       file.header.max_clusters_per_draw = static_cast<std::uint32_t>(per_draw);
     }
     write_cpca(o->out, file);
     const auto [exchanges, exchanged_bytes] = job.exchanged();
-    const double stored = cpca::storage_floats(r.model);
-    const double ratio = uncompressed_floats(r.model.points, r.model.dims) / std::max(stored, 1.0);
+    const double stored = cpca::storage_floats(model);
+    const double ratio = uncompressed_floats(model.points, model.dims) / std::max(stored, 1.0);
     const auto bytes = std::filesystem::file_size(o->out);
     if (o->json) {
       nlohmann::json j = {{"input", o->in},
                           {"output", o->out},
                           {"bytes", bytes},
-                          {"vertices", r.model.points},
-                          {"dims", r.model.dims},
-                          {"clusters", r.model.clusters},
+                          {"vertices", model.points},
+                          {"dims", model.dims},
+                          {"clusters", model.clusters},
                           {"clusters_requested", co.clusters},
-                          {"pca", co.adaptive ? nlohmann::json(r.model.pca_count)
-                                              : nlohmann::json(r.model.max_pca)},
+                          {"pca", co.adaptive ? nlohmann::json(model.pca_count)
+                                              : nlohmann::json(model.max_pca)},
                           {"average_pca", r.stats.average_pca},
                           {"method", cpca::to_string(co.method)},
                           {"adaptive", co.adaptive},
@@ -359,7 +371,7 @@ void register_compress(CLI::App& app) {
                           {"exchanged_bytes", exchanged_bytes},
                           {"peak_memory_bytes", peak_rss_bytes()},
                           {"estimated_peak_bytes", footprint.peak_bytes},
-                          {"input_transfer_bytes", bake.transfer.size() * sizeof(float)},
+                          {"input_transfer_bytes", input_transfer_bytes},
                           {"coherence",
                            {{"bound", o->coherence},
                             {"moved", coherence.moved},
@@ -382,7 +394,7 @@ void register_compress(CLI::App& app) {
         "%s: %s CPCA of %zu vertices x %zu floats: %zu clusters, n' %s%.2f, "
         "relative squared error %.4g (squared error %.6g), %d iteration%s, %.2f s, "
         "compression %.1fx, %ju bytes\n",
-        o->out.c_str(), cpca::to_string(co.method), r.model.points, r.model.dims, r.model.clusters,
+        o->out.c_str(), cpca::to_string(co.method), model.points, model.dims, model.clusters,
         co.adaptive ? "average " : "", r.stats.average_pca, r.stats.relative_error,
         r.stats.squared_error, r.stats.iterations, r.stats.iterations == 1 ? "" : "s",
         r.stats.seconds, ratio, static_cast<std::uintmax_t>(bytes));

@@ -142,15 +142,15 @@ struct Data {
   unsigned threads = 1;
   const SimdKernel* kernel = nullptr;
   CpcaShare* share = nullptr;  // null: this process alone
-  // The working copy: (x - centre) * scale, centre the global mean, laid out for the GEMM once,
-  // so that the assignment's float dot products see small norms (less cancellation in
-  // |x|^2 - 2 x.c + |c|^2) and no pass repacks the points. scale is the power of two that
-  // brings the largest |x_j - centre_j| into [1, 2): exact, and it keeps the float products
-  // clear of overflow and underflow for any finite data. Every score is homogeneous of degree 2
-  // in (x - centre, x0 - centre), so the argmin is the same. norms: the rows' squared lengths.
+  // The assignment's rows are (x - centre) * scale, centre the global mean, packed for the GEMM
+  // a chunk at a time (make_rows), so that its float dot products see small norms (less
+  // cancellation in |x|^2 - 2 x.c + |c|^2) and no second copy of the data is held. scale is
+  // the power of two that brings the largest |x_j - centre_j| into [1, 2): exact, and it keeps
+  // the float products clear of overflow and underflow for any finite data. Every score is
+  // homogeneous of degree 2 in (x - centre, x0 - centre), so the argmin is the same. norms: those
+  // rows' squared lengths (fill_norms).
   std::vector<float> centre;
   double scale = 1.0;
-  GemmRows centred;
   std::vector<double> norms;
   // Per-worker buffers of the assignment, kept across passes (fresh multi-megabyte buffers
   // cost a page fault per 4 KB on every pass).
@@ -159,13 +159,23 @@ struct Data {
     std::vector<double> theta, estimate, best_score;
     std::vector<std::uint32_t> list, key, sorted, best_id;
     std::vector<std::size_t> start;
-    GemmRows packed;
+    GemmRows packed, chunk;
   };
   mutable std::vector<Scratch> scratch;
   // Scores the assignment steps computed, and those a full search would have (Stats).
   mutable double scored = 0, full_scores = 0;
   const float* row(std::size_t p) const { return x + p * dims; }
 };
+
+// d.norms[p] = |(x_p - centre) * scale|^2 of the float rows the assignment packs, as make_rows
+// computes it, a block of rows at a time (the packed rows themselves are not kept).
+void fill_norms(Data& d) {
+  constexpr std::size_t kBlock = 4096;
+  d.norms.resize(d.points);
+  for (std::size_t p0 = 0; p0 < d.points; p0 += kBlock)
+    make_rows(d.kernel, true, d.row(p0), std::min(kBlock, d.points - p0), d.dims,
+              d.centre.data(), d.norms.data() + p0, d.scale);
+}
 
 int rank_of(const Data& d) { return d.share ? d.share->rank() : 0; }
 int ranks_of(const Data& d) { return d.share ? d.share->processes() : 1; }
@@ -404,12 +414,14 @@ class Scorer {
           const std::size_t chunk = block.first + task;
           Data::Scratch& s = d_.scratch[worker];
           const std::size_t p0 = chunk * kAssignChunk, n = std::min(kAssignChunk, P - p0);
-          const std::size_t rows = (n + d_.centred.r - 1) / d_.centred.r * d_.centred.r;
+          s.chunk = make_rows(d_.kernel, true, d_.row(p0), n, d_.dims, d_.centre.data(), nullptr,
+                              d_.scale);
+          const std::size_t rows = (n + s.chunk.r - 1) / s.chunk.r * s.chunk.r;
           std::vector<std::size_t> full;  // chunk rows scored against every cluster
           if (incremental_) {
             const std::size_t ldc = padded_cols(changed_rows_);
             s.scores.resize(rows * ldc);
-            multiply(d_.kernel, d_.centred, p0, n, changed_rows_, s.scores.data(), ldc);
+            multiply(d_.kernel, s.chunk, 0, n, changed_rows_, s.scores.data(), ldc);
             for (std::size_t r = 0; r < n; ++r) {
               const std::size_t p = p0 + r;
               Top top;
@@ -437,12 +449,12 @@ class Scorer {
           // Score the rows in `full` against every cluster: in place for a whole chunk, else from
           // a packed copy of just those rows.
           const std::size_t ldc = padded_cols(all_);
-          const GemmRows* a = &d_.centred;
-          std::size_t a0 = p0, count = n;
+          const GemmRows* a = &s.chunk;
+          std::size_t a0 = 0, count = n;
           if (incremental_) {
             s.rows.resize(full.size() * d_.dims);
             for (std::size_t i = 0; i < full.size(); ++i)
-              unpack_row(d_.centred, p0 + full[i], s.rows.data() + i * d_.dims);
+              unpack_row(s.chunk, full[i], s.rows.data() + i * d_.dims);
             s.packed =
                 make_rows(d_.kernel, true, s.rows.data(), full.size(), d_.dims, nullptr, nullptr);
             a = &s.packed;
@@ -1437,9 +1449,8 @@ Fit sampled_lbg(const Data& d, const Options& o, Stats& st, const Progress& prog
   std::vector<float> rows(S * D);
   for (std::size_t i = 0; i < S; ++i) std::copy_n(d.row(i * P / S), D, rows.data() + i * D);
   Data s{.x = rows.data(), .points = S, .dims = D, .threads = d.threads, .kernel = d.kernel,
-         .share = d.share, .centre = d.centre, .scale = d.scale, .centred = {},
-         .norms = std::vector<double>(S), .scratch = {}};
-  s.centred = make_rows(s.kernel, true, rows.data(), S, D, s.centre.data(), s.norms.data(), s.scale);
+         .share = d.share, .centre = d.centre, .scale = d.scale, .norms = {}, .scratch = {}};
+  fill_norms(s);
   const int reseeded = st.reseeded;
   Fit f = lbg(s, o, st, progress);
   d.scored += s.scored;
@@ -1866,9 +1877,7 @@ Model compress(const float* data, std::size_t points, std::size_t dims, const Op
     d.scale = std::ldexp(1.0, 1 - exponent);
   }
   d.kernel = simd_kernel();
-  d.norms.resize(points);
-  d.centred =
-      make_rows(d.kernel, true, data, points, dims, d.centre.data(), d.norms.data(), d.scale);
+  fill_norms(d);
   const int uniform = options.method == Method::Vq ? 0 : std::min(options.pca, clamp_int(dims));
   const int pca_max = std::min(options.pca_max > 0 ? options.pca_max : std::max(2 * options.pca, 1),
                                clamp_int(dims));
@@ -1902,7 +1911,12 @@ Model compress(const float* data, std::size_t points, std::size_t dims, const Op
     }
   }
 
+  // The assignment's buffers and the fit are done with: released as the model is made, so that
+  // the peak holds one of the fit and the model.
+  d.norms = {};
+  d.scratch = {};
   Model model = to_model(f, points, dims);
+  f = {};
   if (stats) {
     Stats final_stats = evaluate_impl(model, data, d.threads);
     final_stats.iterations = st.iterations;

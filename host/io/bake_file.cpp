@@ -214,7 +214,7 @@ void BakeStreamWriter::commit() {
   out_->commit();
 }
 
-BakeFile read_bake(const std::string& path) {
+BakeFile read_bake(const std::string& path, BakeParts parts) {
   ReadOnlyFd fd(path);
   const HeaderSection section = read_header_section(path, fd, kFormat);
 
@@ -253,20 +253,41 @@ BakeFile read_bake(const std::string& path) {
 
   // Payload: sizes first (so that a corrupted count never allocates more than the file holds).
   check_file_size(path, kFormat, section, payload_bytes);
+  if (parts == BakeParts::Header) return f;
+  // A part not kept is read as null blocks of its size: checksummed, not stored.
+  const bool mesh = parts != BakeParts::Transfer, transfer = parts != BakeParts::Mesh;
   Mesh& m = f.mesh;
-  std::vector<Block> payload = resize_mesh(m, h.vertices, h.triangles);
-  f.transfer.resize(transfer_count(h));
-  payload.push_back({f.transfer.data(), sizeof(float) * f.transfer.size()});
-  payload.push_back(resize_albedo(m, h.albedo, h.vertices));
+  std::vector<Block> payload;
+  if (mesh)
+    payload = resize_mesh(m, h.vertices, h.triangles);
+  else
+    for (const ConstBlock& b : mesh_blocks(Mesh{}, h.vertices, h.triangles))
+      payload.push_back({nullptr, b.bytes});
+  if (transfer) f.transfer.resize(transfer_count(h));
+  payload.push_back({transfer ? f.transfer.data() : nullptr, sizeof(float) * transfer_count(h)});
+  payload.push_back(mesh ? resize_albedo(m, h.albedo, h.vertices)
+                         : Block{nullptr, h.albedo ? kBytesPerVector * h.vertices : 0});
   read_payload(path, kFormat, fd, section, payload);
 
   // Values: the checksums prove the bytes are what was written, these prove it was valid.
-  if (const std::string p = mesh_problem(m); !p.empty())
-    throw InputError(path, "invalid .prtb payload: " + p);
-  if (const std::string p = transfer_problem(h, f.transfer); !p.empty())
-    throw InputError(path, "invalid .prtb payload: " + p);
-  check_mesh_checksum(path, kFormat, m, h.mesh_checksum);
+  if (mesh) {
+    if (const std::string p = mesh_problem(m); !p.empty())
+      throw InputError(path, "invalid .prtb payload: " + p);
+    check_mesh_checksum(path, kFormat, m, h.mesh_checksum);
+  }
+  if (transfer)
+    if (const std::string p = transfer_problem(h, f.transfer); !p.empty())
+      throw InputError(path, "invalid .prtb payload: " + p);
   return f;
+}
+
+void read_bake_mesh(const std::string& path, BakeFile& bake) {
+  BakeFile meshed = read_bake(path, BakeParts::Mesh);
+  if (meshed.header != bake.header)
+    throw InputError(path,
+                     "changed while it was read: its header is no longer the one read first "
+                     "(the mesh would not be the transfer's)");
+  bake.mesh = std::move(meshed.mesh);
 }
 
 std::vector<NpyArray> bake_npy_arrays(const BakeFile& file) {

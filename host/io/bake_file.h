@@ -62,6 +62,7 @@ struct BakeHeader {
   // Diffuse: 1; Exit: exit_order^2; Incident: light_order^2. InternalError for an unknown kind.
   std::uint32_t rows() const;
   std::uint32_t cols() const;  // light_order^2
+  bool operator==(const BakeHeader&) const = default;  // every field
 };
 
 struct BakeFile {
@@ -124,6 +125,15 @@ class BakeStreamWriter {
   std::vector<Piece> pieces_;
 };
 
+// What read_bake keeps of the payload. But for Header, every byte is read and checksummed
+// whichever it is; the value checks are those of the parts kept.
+enum class BakeParts {
+  All,       // header, mesh and transfer
+  Transfer,  // header and transfer; the mesh is empty (no positions, triangles, frames, albedo)
+  Mesh,      // header and mesh; the transfer is empty
+  Header,    // the header alone, checked, and the file's size; the payload is not read
+};
+
 // Reads and verifies magic, version (kOldestBakeVersion to kBakeVersion), sizes and checksums.
 // Throws InputError(path, problem) naming what is wrong: not a bake file, unsupported version,
 // truncated (expected and actual size), checksum mismatch (corrupted), inconsistent header (an
@@ -131,7 +141,14 @@ class BakeStreamWriter {
 // Every check write_bake makes is repeated (header values, NaN or infinite values anywhere in the
 // payload, index range, unit frames, the mesh checksum), so a file read without error satisfies
 // every invariant of BakeFile. Trailing bytes after the payload checksum are an error too.
-BakeFile read_bake(const std::string& path);
+// With `parts` other than All the result holds only those parts, checked as above.
+BakeFile read_bake(const std::string& path, BakeParts parts = BakeParts::All);
+
+// Reads the mesh of the .prtb that `bake` was read from with BakeParts::Transfer (read_bake's
+// errors) into bake.mesh. InputError(path, "changed while it was read: ...") when the file's
+// header is no longer bake.header (so the mesh is the one the transfer was baked on: the header
+// holds its checksum, which the read checks).
+void read_bake_mesh(const std::string& path, BakeFile& bake);
 
 // Writes NumPy .npy files into dir (created if needed): positions (V x 3 float32), normals,
 // tangents, bitangents (V x 3 float32), indices (T x 3 uint32), transfer (float32,

@@ -216,6 +216,9 @@ void write_file(const std::string& path, const ByteWriter& header,
 
 namespace {
 
+// read_payload's buffer for a block it does not keep.
+constexpr std::uint64_t kSkipChunkBytes = std::uint64_t{4} << 20;
+
 // The five mesh blocks of a Mesh (B = ConstBlock) or a mutable one (B = Block).
 template <class B, class M>
 std::vector<B> blocks_of(M& mesh, std::uint64_t vertices, std::uint64_t triangles) {
@@ -343,9 +346,20 @@ void read_payload(const std::string& path, const Format& format, const ReadOnlyF
                   const HeaderSection& section, std::span<const Block> payload) {
   std::uint64_t offset = section.payload_offset;
   std::uint32_t crc = 0;
+  std::vector<unsigned char> skip;  // the bounded buffer of the blocks not kept
   for (const auto& [data, bytes] : payload) {
-    read_exact(path, format, fd, data, bytes, offset);
-    crc = crc_update(crc, data, bytes);
+    if (data == nullptr && bytes > 0) {
+      skip.resize(static_cast<std::size_t>(std::min<std::uint64_t>(bytes, kSkipChunkBytes)));
+      for (std::uint64_t done = 0; done < bytes;) {
+        const std::uint64_t n = std::min<std::uint64_t>(bytes - done, skip.size());
+        read_exact(path, format, fd, skip.data(), n, offset + done);
+        crc = crc_update(crc, skip.data(), n);
+        done += n;
+      }
+    } else {
+      read_exact(path, format, fd, data, bytes, offset);
+      crc = crc_update(crc, data, bytes);
+    }
     offset += bytes;
   }
   unsigned char stored[kCrcBytes];

@@ -178,7 +178,8 @@ class ByteReader {
 
 // ---- Writing ----------------------------------------------------------------------------------
 
-// A payload array: `bytes` bytes at `data` (null only when bytes is 0).
+// A payload array: `bytes` bytes at `data` (null only when bytes is 0, except that read_payload
+// takes a null Block of any size as bytes to read and checksum without keeping).
 struct ConstBlock {
   const void* data;
   std::uint64_t bytes;
@@ -259,8 +260,8 @@ void check_file_size(const std::string& path, const Format& format, const Header
 // mesh_blocks does, to read into.
 std::vector<Block> resize_mesh(Mesh& mesh, std::uint32_t vertices, std::uint32_t triangles);
 
-// Reads the payload blocks in order from section.payload_offset, then the payload CRC, and
-// compares: InputError(path, "corrupted <ext> file: payload checksum mismatch (stored X,
+// Reads the payload blocks in order from section.payload_offset (a block with null data is read
+// through a bounded buffer and only checksummed), then the payload CRC, and compares: InputError(path, "corrupted <ext> file: payload checksum mismatch (stored X,
 // computed Y)"). Precondition: check_file_size passed for these blocks; read_exact's errors.
 void read_payload(const std::string& path, const Format& format, const ReadOnlyFd& fd,
                   const HeaderSection& section, std::span<const Block> payload);

@@ -7,6 +7,7 @@
 #include <cstring>
 #include <initializer_list>
 #include <limits>
+#include <span>
 #include <utility>
 
 #include "host/cpca/coherence.h"
@@ -411,14 +412,21 @@ cpca::Model compress_bake(const BakeFile& bake, const cpca::Options& options, cp
                         options, stats, progress, share);
 }
 
-CpcaFile make_cpca_file(const BakeFile& bake, const cpca::Model& model, const cpca::Stats& stats,
-                        const cpca::Options& options, bool keep_reference) {
-  const BakeHeader& b = bake.header;
+namespace {
+
+// make_cpca_file of a header, its transfer (vertices x dims floats), mesh and model, the last
+// two taken over; reference is the stored copy (empty without keep_reference).
+CpcaFile make_file(const BakeHeader& b, std::span<const float> transfer, Mesh mesh,
+                   cpca::Model taken, std::vector<float> reference, const cpca::Stats& stats,
+                   const cpca::Options& options, bool keep_reference) {
+  CpcaFile f;
+  f.model = std::move(taken);
+  const cpca::Model& model = f.model;
   const std::size_t v_count = b.vertices;
   const std::size_t d = cpca_point_dims(b);
-  if (bake.transfer.size() != v_count * d || bake.mesh.positions.size() != v_count)
-    throw InternalError("make_cpca_file: the bake has " + std::to_string(bake.transfer.size()) +
-                        " transfer values and " + std::to_string(bake.mesh.positions.size()) +
+  if (transfer.size() != v_count * d || mesh.positions.size() != v_count)
+    throw InternalError("make_cpca_file: the bake has " + std::to_string(transfer.size()) +
+                        " transfer values and " + std::to_string(mesh.positions.size()) +
                         " positions, its header needs " + std::to_string(v_count * d) + " and " +
                         std::to_string(v_count));
   if (model.points != v_count || model.dims != d)
@@ -431,7 +439,6 @@ CpcaFile make_cpca_file(const BakeFile& bake, const cpca::Model& model, const cp
                         " clusters, max_pca " + std::to_string(model.max_pca));
   const std::size_t k_count = model.clusters, stride = static_cast<std::size_t>(model.max_pca);
 
-  CpcaFile f;
   CpcaHeader& h = f.header;
   h.version = kCpcaVersion;
   h.kind = b.kind;
@@ -457,13 +464,12 @@ CpcaFile make_cpca_file(const BakeFile& bake, const cpca::Model& model, const cp
   h.seconds = stats.seconds;
   h.options_json = options_json(options);
   h.has_reference = keep_reference;
-  h.albedo = bake.header.albedo;
-  f.mesh = bake.mesh;
-  f.model = model;
+  h.albedo = b.albedo;
+  f.mesh = std::move(mesh);
   f.cluster_size.assign(k_count, 0);
   f.cluster_error.assign(k_count, 0.0);
   f.vertex_error.assign(v_count, 0.0f);
-  if (keep_reference) f.reference = bake.transfer;
+  f.reference = std::move(reference);
   // Sizes first (values are checked at the end, by check_consistent).
   check_sizes("make_cpca_file", f);
   for (std::size_t p = 0; p < v_count; ++p)
@@ -489,7 +495,7 @@ CpcaFile make_cpca_file(const BakeFile& bake, const cpca::Model& model, const cp
       const float* x = model.basis.data() + (k * stride + i) * d;
       for (std::size_t j = 0; j < d; ++j) recon[j] += w * x[j];
     }
-    const float* x = bake.transfer.data() + p * d;
+    const float* x = transfer.data() + p * d;
     double e = 0, s = 0;
     for (std::size_t j = 0; j < d; ++j) {
       const double diff = double{x[j]} - recon[j];
@@ -527,6 +533,26 @@ CpcaFile make_cpca_file(const BakeFile& bake, const cpca::Model& model, const cp
   h.error_before_coherence = h.squared_error;
   h.overdraw_before_coherence = model_overdraw(f);
   check_consistent("make_cpca_file", f);
+  return f;
+}
+
+}  // namespace
+
+CpcaFile make_cpca_file(const BakeFile& bake, const cpca::Model& model, const cpca::Stats& stats,
+                        const cpca::Options& options, bool keep_reference) {
+  return make_file(bake.header, bake.transfer, bake.mesh, model,
+                   keep_reference ? bake.transfer : std::vector<float>{}, stats, options,
+                   keep_reference);
+}
+
+CpcaFile make_cpca_file(BakeFile&& bake, cpca::Model&& model, const cpca::Stats& stats,
+                        const cpca::Options& options, bool keep_reference) {
+  const std::span<const float> transfer(bake.transfer);  // the buffer moves with the vector
+  std::vector<float> reference = keep_reference ? std::move(bake.transfer) : std::vector<float>{};
+  CpcaFile f = make_file(bake.header, transfer, std::move(bake.mesh), std::move(model),
+                         std::move(reference), stats, options, keep_reference);
+  bake.transfer = {};
+  bake.mesh = {};
   return f;
 }
 

@@ -98,6 +98,10 @@ cpca::Model compress_bake(const BakeFile& bake, const cpca::Options& options,
 // id >= K' or an n'_k outside [0, max_pca], or the result would not pass write_cpca's checks.
 CpcaFile make_cpca_file(const BakeFile& bake, const cpca::Model& model, const cpca::Stats& stats,
                         const cpca::Options& options, bool keep_reference);
+// The same file, taking over the bake's mesh and transfer (the reference, with keep_reference)
+// and the model instead of copying them: bake is left empty, and no input is held twice.
+CpcaFile make_cpca_file(BakeFile&& bake, cpca::Model&& model, const cpca::Stats& stats,
+                        const cpca::Options& options, bool keep_reference);
 
 // Writes atomically (host/io/atomic_file.h); nothing is left at `path` on failure.
 // InputError(path, ...) for I/O failures; InternalError for a file whose sizes disagree with its

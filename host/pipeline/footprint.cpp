@@ -11,6 +11,8 @@ namespace prt {
 namespace {
 
 constexpr std::uint64_t kHeaderBytes = 64 << 10;  // header section, strings and checksums
+// CPCA's score lists (host/cpca/cpca.cpp, ScoreCache): 8 (double, id) pairs and a length a point.
+constexpr std::uint64_t kScoreListBytesPerPoint = 8 * (8 + 4) + 1;
 
 }  // namespace
 
@@ -49,8 +51,7 @@ Footprint bake_footprint(const Mesh& mesh, const BakeOptions& o, bool streamed) 
   return f;
 }
 
-Footprint compress_footprint(const BakeHeader& h, std::uint64_t prtb_bytes,
-                             const cpca::Options& o, bool keep_uncompressed) {
+Footprint compress_footprint(const BakeHeader& h, const cpca::Options& o, bool keep_uncompressed) {
   const std::uint64_t V = h.vertices;
   const std::uint64_t D = cpca_point_dims(h);  // one point per vertex, channels concatenated
   const std::uint64_t transfer = 4 * V * D;
@@ -64,9 +65,14 @@ Footprint compress_footprint(const BakeHeader& h, std::uint64_t prtb_bytes,
   // The .cpca holds the bake's mesh (and per-vertex albedo) as the .prtb does.
   const std::uint64_t mesh = bake_payload_bytes(h) - transfer;
   f.output_bytes = kHeaderBytes + mesh + model + (keep_uncompressed ? transfer : 0);
-  // The .prtb read whole, the model, the output's copy of it, and CPCA's working set (per
-  // point its reconstruction error against each cluster searched: one more copy of the data).
-  f.peak_bytes = kCompressFixedBytes + prtb_bytes + model + f.output_bytes + transfer;
+  // Compressing: the transfer, per point its squared norm (8 bytes) and its list of the
+  // nearest clusters' scores (kScoreListBytesPerPoint), and the model (CPCA packs the points
+  // for its GEMM a chunk at a time). Then the mesh is read, and held with the transfer, the
+  // model (which the file takes over) and the per-vertex errors (12 bytes a vertex); the
+  // reference, when kept, is the transfer itself.
+  const std::uint64_t compressing = (8 + kScoreListBytesPerPoint) * V;
+  const std::uint64_t writing = mesh + 12 * V;
+  f.peak_bytes = kCompressFixedBytes + transfer + model + std::max(compressing, writing);
   return f;
 }
 

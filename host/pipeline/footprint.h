@@ -10,8 +10,9 @@
 // end, 1 without bounces, 2 with one or two, 3 with more; streamed to it (bake_to_file), 0
 // without bounces, 1 with one, 2 with two, 3 with more (at least 4/3 when the file has three
 // channels and holds them: the one-channel direct term beside the array it is spread into).
-// The compression's
-// peak is the .prtb read whole, the model, the output and one working copy of the data.
+// The compression reads the .prtb's transfer, then its mesh after CPCA; its peak is the larger
+// of CPCA's (the transfer, the score lists and the model) and the writing's
+// (the transfer, the mesh, the model and the per-vertex errors).
 // The constants are fitted to peaks measured on this project's benchmarks (docs/scale.md
 // prints estimate and measurement side by side); the estimate is meant to be within 25%.
 #pragma once
@@ -49,11 +50,12 @@ inline constexpr std::uint64_t kGlossyBounceBytesPerVertex = 36;
 // transfer array (the bounces' albedo-scaled source) and its 12 bytes per vertex.
 Footprint bake_footprint(const Mesh& mesh, const BakeOptions& options, bool streamed);
 
-// The .cpca's size and the compression's peak for a .prtb of `prtb_bytes` holding `header`
-// (its vertices, channels, rows and columns), compressed with `options` into a file that also
-// keeps the uncompressed transfer when `keep_uncompressed`.
-Footprint compress_footprint(const BakeHeader& header, std::uint64_t prtb_bytes,
-                             const cpca::Options& options, bool keep_uncompressed);
+// The .cpca's size and the compression's peak for a .prtb holding `header` (its vertices,
+// channels, rows and columns), compressed with `options` into a file that also keeps the
+// uncompressed transfer when `keep_uncompressed`. prt compress never holds the .prtb whole: its
+// transfer is read first, its mesh after CPCA.
+Footprint compress_footprint(const BakeHeader& header, const cpca::Options& options,
+                             bool keep_uncompressed);
 
 // Throws InputError when the footprint does not fit: InputError(output, ...) when the output
 // exceeds `disk` (the free space where it goes), InputError::value(memory_option, ...) when the

@@ -257,6 +257,69 @@ TEST_F(BakeFileTest, RoundTripWithAlbedo) {
   expect_internal_error([&] { prt::write_bake(path("b.prtb"), f); }, "albedo flag");
 }
 
+// A read of some parts holds those parts alone, bit for bit what the whole read holds, and
+// read_bake_mesh completes a transfer read into the whole file; a file replaced between the
+// two reads is refused.
+TEST_F(BakeFileTest, PartsReadHoldWhatTheyName) {
+  for (const bool albedo : {false, true}) {
+    SCOPED_TRACE(albedo ? "with albedo" : "without albedo");
+    BakeFile f = make_bake(exit_rgb(), 7);
+    if (albedo) {
+      for (std::size_t v = 0; v < f.mesh.positions.size(); ++v)
+        f.mesh.albedo.emplace_back(0.1f * static_cast<float>(v % 10), 0.5f, 1.0f);
+      f.header.albedo = true;
+    }
+    const std::string p = path("parts.prtb");
+    prt::write_bake(p, f);
+    const BakeFile whole = prt::read_bake(p);
+    BakeFile transfer = prt::read_bake(p, prt::BakeParts::Transfer);
+    EXPECT_TRUE(transfer.header == whole.header);
+    EXPECT_TRUE(same_bits(transfer.transfer, whole.transfer));
+    EXPECT_TRUE(transfer.mesh.positions.empty() && transfer.mesh.normals.empty() &&
+                transfer.mesh.tangents.empty() && transfer.mesh.bitangents.empty() &&
+                transfer.mesh.triangles.empty() && transfer.mesh.albedo.empty());
+    const BakeFile header = prt::read_bake(p, prt::BakeParts::Header);
+    EXPECT_TRUE(header.header == whole.header);
+    EXPECT_TRUE(header.transfer.empty() && header.mesh.positions.empty() &&
+                header.mesh.triangles.empty() && header.mesh.albedo.empty());
+    const BakeFile mesh = prt::read_bake(p, prt::BakeParts::Mesh);
+    EXPECT_TRUE(mesh.transfer.empty());
+    BakeFile mesh_only = whole;
+    mesh_only.transfer.clear();
+    expect_same(mesh_only, mesh);
+    prt::read_bake_mesh(p, transfer);
+    expect_same(whole, transfer);
+
+    BakeFile again = prt::read_bake(p, prt::BakeParts::Transfer);
+    prt::write_bake(p, make_bake(exit_rgb(), 8));  // another bake at the same path
+    expect_input_error([&] { prt::read_bake_mesh(p, again); }, p, "changed while it was read");
+    EXPECT_TRUE(again.mesh.positions.empty());
+  }
+}
+
+// The parts not kept are still read and checksummed: a flipped byte anywhere in the payload is
+// corruption whichever part it falls in and whichever parts are kept. The header alone sees no
+// payload byte, but still a file cut short.
+TEST_F(BakeFileTest, PartsReadSeeEveryPayloadByte) {
+  const std::string good = small_file_bytes();
+  const std::string p = path("flipped.prtb");
+  std::string flipped = good;
+  flipped[payload_offset(good)] = static_cast<char>(flipped[payload_offset(good)] ^ 0x10);
+  write_bytes(p, flipped);
+  EXPECT_NO_THROW(prt::read_bake(p, prt::BakeParts::Header));
+  write_bytes(p, good.substr(0, good.size() - 1));
+  expect_input_error([&] { prt::read_bake(p, prt::BakeParts::Header); }, p, "truncated");
+  for (const prt::BakeParts parts : {prt::BakeParts::Transfer, prt::BakeParts::Mesh})
+    for (std::size_t at = payload_offset(good); at < good.size(); ++at) {
+      std::string bad = good;
+      bad[at] = static_cast<char>(bad[at] ^ 0x10);
+      write_bytes(p, bad);
+      SCOPED_TRACE("byte " + std::to_string(at));
+      expect_input_error([&] { prt::read_bake(p, parts); }, p,
+                         "corrupted .prtb file: payload checksum mismatch");
+    }
+}
+
 // Version 2 and 1 files (the layouts without the albedo field, and without the up field too,
 // made here from a version 3 file) still read: without a per-vertex albedo, as up = z for
 // version 1, everything else as written.

@@ -1031,6 +1031,27 @@ TEST(MakeCpcaFile, RandomModelErrorsAndHeaderFields) {
   EXPECT_TRUE(same_bits(f.model.means, m.means));
 }
 
+// The overload that takes the bake and the model over makes the same file as the one that
+// copies them, with and without the reference, and leaves the bake empty.
+TEST_F(CpcaFileTest, TakingTheBakeOverMakesTheCopiesFile) {
+  const Spec s = exit_rgb(false);
+  const prt::cpca::Options options = make_options(s);
+  for (const bool keep : {false, true}) {
+    SCOPED_TRACE(keep ? "with the reference" : "without the reference");
+    BakeFile bake = make_bake(s, 9);
+    prt::cpca::Model m = make_model(7, 108, s.pca_count, 9);
+    const prt::cpca::Stats st = make_stats(m);
+    prt::write_cpca(path("copied.cpca"), prt::make_cpca_file(bake, m, st, options, keep));
+    const std::vector<float> transfer = bake.transfer;
+    const CpcaFile taken = prt::make_cpca_file(std::move(bake), std::move(m), st, options, keep);
+    prt::write_cpca(path("taken.cpca"), taken);
+    EXPECT_EQ(read_bytes(path("taken.cpca")), read_bytes(path("copied.cpca")));
+    EXPECT_TRUE(bake.transfer.empty());  // NOLINT(bugprone-use-after-move): left empty, said so
+    EXPECT_TRUE(bake.mesh.positions.empty() && bake.mesh.triangles.empty());
+    EXPECT_TRUE(same_bits(taken.reference, keep ? transfer : std::vector<float>{}));
+  }
+}
+
 TEST(MakeCpcaFile, RejectsAModelThatDoesNotMatchTheBake) {
   const Spec s = exit_rgb(false);
   const BakeFile bake = make_bake(s, 8);

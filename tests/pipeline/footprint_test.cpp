@@ -76,13 +76,17 @@ TEST_F(FootprintTest, OutputBytesCoverTheWrittenBakeAndCompression) {
     co.pca = 3;
     prt::cpca::Stats stats;
     const prt::cpca::Model model = prt::compress_bake(baked, co, &stats);
+    const std::uint64_t input_transfer = sizeof(float) * baked.transfer.size();
     for (bool keep : {false, true}) {
       const std::string cpca = path("c.cpca");
       prt::write_cpca(cpca, prt::make_cpca_file(baked, model, stats, co, keep));
-      const Footprint c = prt::compress_footprint(baked.header, prtb_bytes, co, keep);
+      const Footprint c = prt::compress_footprint(baked.header, co, keep);
       EXPECT_GE(c.output_bytes, std::filesystem::file_size(cpca)) << keep;
       EXPECT_LE(c.output_bytes, std::filesystem::file_size(cpca) + kHeaderSlack) << keep;
-      EXPECT_GT(c.peak_bytes, prtb_bytes + c.output_bytes);
+      // The input's transfer is held with everything the output holds (the reference, when
+      // kept, is that transfer).
+      EXPECT_GT(c.peak_bytes, prt::kCompressFixedBytes + c.output_bytes - kHeaderSlack +
+                                  (keep ? 0 : input_transfer));
     }
   }
 }
