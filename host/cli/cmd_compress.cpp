@@ -281,8 +281,9 @@ void register_compress(CLI::App& app) {
     per_draw = resolve_per_draw(per_draw, co, header);
     BakeFile bake = read_bake(o->in, BakeParts::Transfer);
     if (bake.header != header)
-      throw InputError(o->in, "changed while it was read: its header is no longer the one read "
-                              "first");
+      throw InputError(o->in,
+                       "changed while it was read: its header is no longer the one read "
+                       "first");
     job.check_same(co, {o->keep_reference, o->coherence, o->per_draw}, bake);
     RunResult r = run(bake, co, stderr_progress(!o->quiet && job.root()), job.share());
     if (!job.root()) {  // rank 0 writes the file
@@ -330,8 +331,8 @@ void register_compress(CLI::App& app) {
                      per_draw, model.clusters, model.clusters);
         per_draw = model.clusters;
       }
-      file.supercluster_of = cpca::group_superclusters(
-          model.assignment, model.clusters, triangles, triangle_count, per_draw);
+      file.supercluster_of = cpca::group_superclusters(model.assignment, model.clusters, triangles,
+                                                       triangle_count, per_draw);
       super = cpca::supercluster_stats(model.assignment, file.supercluster_of, triangles,
                                        triangle_count);
       file.header.superclusters = static_cast<std::uint32_t>(super.superclusters);

@@ -173,8 +173,8 @@ void fill_norms(Data& d) {
   constexpr std::size_t kBlock = 4096;
   d.norms.resize(d.points);
   for (std::size_t p0 = 0; p0 < d.points; p0 += kBlock)
-    make_rows(d.kernel, true, d.row(p0), std::min(kBlock, d.points - p0), d.dims,
-              d.centre.data(), d.norms.data() + p0, d.scale);
+    make_rows(d.kernel, true, d.row(p0), std::min(kBlock, d.points - p0), d.dims, d.centre.data(),
+              d.norms.data() + p0, d.scale);
 }
 
 int rank_of(const Data& d) { return d.share ? d.share->rank() : 0; }
@@ -302,7 +302,7 @@ void cluster_mean(const Data& d, const std::uint32_t* idx, std::size_t m, float*
 // and a changed cluster's pair joins the list if it is below beta. A point whose listed clusters
 // all changed is scored against every cluster. The assignment is the one a full pass makes.
 struct ScoreCache {
-  static constexpr std::size_t kDepth = 8;
+  static constexpr std::size_t kDepth = kScoreListDepth;
   std::size_t clusters = 0;          // K of the model the lists describe; 0: no lists
   std::vector<double> score;         // P x kDepth
   std::vector<std::uint32_t> id;     // P x kDepth

@@ -113,6 +113,11 @@ struct Options {
 // 0 < pca_max < pca, target_error not in [0, 1) or not finite, target_error > 0 without
 // adaptive, negative iteration counts, lbg_sample above kMaxLbgSample. Vq ignores pca.
 inline constexpr int kMaxPca = 64;
+// Between assignments every point keeps its kScoreListDepth best (score, cluster) pairs, a
+// double and a 32-bit id each, and their count: kScoreListBytesPerPoint bytes of working memory.
+inline constexpr std::size_t kScoreListDepth = 8;
+inline constexpr std::size_t kScoreListBytesPerPoint =
+    kScoreListDepth * (sizeof(double) + sizeof(std::uint32_t)) + 1;
 inline constexpr std::size_t kMaxLbgSample = std::size_t{1} << 20;
 void validate_options(const Options& options);
 

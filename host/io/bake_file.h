@@ -62,7 +62,8 @@ struct BakeHeader {
   // Diffuse: 1; Exit: exit_order^2; Incident: light_order^2. InternalError for an unknown kind.
   std::uint32_t rows() const;
   std::uint32_t cols() const;  // light_order^2
-  bool operator==(const BakeHeader&) const = default;  // every field
+  // Every field equal.
+  bool operator==(const BakeHeader&) const = default;
 };
 
 struct BakeFile {

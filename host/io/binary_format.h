@@ -261,8 +261,9 @@ void check_file_size(const std::string& path, const Format& format, const Header
 std::vector<Block> resize_mesh(Mesh& mesh, std::uint32_t vertices, std::uint32_t triangles);
 
 // Reads the payload blocks in order from section.payload_offset (a block with null data is read
-// through a bounded buffer and only checksummed), then the payload CRC, and compares: InputError(path, "corrupted <ext> file: payload checksum mismatch (stored X,
-// computed Y)"). Precondition: check_file_size passed for these blocks; read_exact's errors.
+// through a bounded buffer and only checksummed), then the payload CRC, and compares:
+// InputError(path, "corrupted <ext> file: payload checksum mismatch (stored X, computed Y)").
+// Precondition: check_file_size passed for these blocks; read_exact's errors.
 void read_payload(const std::string& path, const Format& format, const ReadOnlyFd& fd,
                   const HeaderSection& section, std::span<const Block> payload);
 

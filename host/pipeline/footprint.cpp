@@ -11,8 +11,6 @@ namespace prt {
 namespace {
 
 constexpr std::uint64_t kHeaderBytes = 64 << 10;  // header section, strings and checksums
-// CPCA's score lists (host/cpca/cpca.cpp, ScoreCache): 8 (double, id) pairs and a length a point.
-constexpr std::uint64_t kScoreListBytesPerPoint = 8 * (8 + 4) + 1;
 
 }  // namespace
 
@@ -66,11 +64,11 @@ Footprint compress_footprint(const BakeHeader& h, const cpca::Options& o, bool k
   const std::uint64_t mesh = bake_payload_bytes(h) - transfer;
   f.output_bytes = kHeaderBytes + mesh + model + (keep_uncompressed ? transfer : 0);
   // Compressing: the transfer, per point its squared norm (8 bytes) and its list of the
-  // nearest clusters' scores (kScoreListBytesPerPoint), and the model (CPCA packs the points
+  // nearest clusters' scores (cpca::kScoreListBytesPerPoint), and the model (CPCA packs the points
   // for its GEMM a chunk at a time). Then the mesh is read, and held with the transfer, the
   // model (which the file takes over) and the per-vertex errors (12 bytes a vertex); the
   // reference, when kept, is the transfer itself.
-  const std::uint64_t compressing = (8 + kScoreListBytesPerPoint) * V;
+  const std::uint64_t compressing = (8 + cpca::kScoreListBytesPerPoint) * V;
   const std::uint64_t writing = mesh + 12 * V;
   f.peak_bytes = kCompressFixedBytes + transfer + model + std::max(compressing, writing);
   return f;
