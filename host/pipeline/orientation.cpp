@@ -17,8 +17,8 @@ OrientationCheck check_orientation(const Mesh& input, std::size_t vertices) {
   const std::size_t V = mesh.positions.size();
   if (V == 0 || mesh.triangles.empty() || vertices == 0) return c;
   if (!mesh.has_frames()) throw InternalError("check_orientation: the mesh has no frames");
-  // A few thousand rays: the compact hierarchy's slower traversal costs nothing against the
-  // build, and the mesh is read in place, so the check holds far less than the bake's caster.
+  // A few thousand rays: the low-quality hierarchy's slower traversal costs nothing against
+  // the build, and the mesh is read in place, so the check holds less than the bake's caster.
   RayCasterOptions ro;
   ro.share_triangles = true;
   ro.share_vertices = true;

@@ -497,8 +497,7 @@ RayCaster::RayCaster(const Mesh& mesh, const RayCasterOptions& options)
 
   im.scene = rtcNewScene(im.device);
   check_embree(im.device, "rtcNewScene");
-  rtcSetSceneFlags(im.scene, options.compact ? RTC_SCENE_FLAG_ROBUST | RTC_SCENE_FLAG_COMPACT
-                                             : RTC_SCENE_FLAG_ROBUST);
+  rtcSetSceneFlags(im.scene, RTC_SCENE_FLAG_ROBUST);
   rtcSetSceneBuildQuality(im.scene, quality);
   rtcAttachGeometryByID(im.scene, geom.h, 0);
   check_embree(im.device, "rtcAttachGeometryByID");

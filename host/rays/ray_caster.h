@@ -179,9 +179,10 @@ struct RayCasterOptions {
   // false: vertex_errors() stays empty (a caller that keeps vertex_spawn_error_bounds instead
   // saves 12 bytes per vertex).
   bool vertex_errors = true;
-  // A smaller hierarchy that traces far slower (RTC_SCENE_FLAG_COMPACT, Embree's
-  // fast low-quality build): for a caster that casts a few thousand rays, where the build is
-  // the cost. The same hits and visibility (only the traversal differs).
+  // A hierarchy of Embree's fast low-quality (Morton) build, which traces slower: for a caster
+  // that casts a few thousand rays, where the build is the cost. The same hits and visibility
+  // (only the traversal differs). Embree's RTC_SCENE_FLAG_COMPACT is not set: with it, this
+  // Embree 3's 16-wide occlusion packets never returned on the tests' torus (sanitizer build).
   bool compact = false;
 };
 
